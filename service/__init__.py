@@ -1,0 +1,1 @@
+"""pkmcheck's HTTP layer (FastAPI): routes, settings and error mapping only."""

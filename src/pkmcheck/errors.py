@@ -1,0 +1,156 @@
+"""The one error hierarchy of pkmcheck.
+
+Every error the library raises on purpose derives from :class:`PkmcheckError`. Each one
+carries *where* the problem is (a field path, a line and a column) and *what was
+expected there*, in one sentence, so that the CLI and the service can show it without
+guessing::
+
+    PkmcheckError                  anything pkmcheck rejects on purpose
+    ├── MachineError               a machine description that is not usable
+    │                              (.field: dotted path such as "legs.0.length")
+    ├── OptionError                a request option that is not usable
+    │                              (.option: its name, e.g. "offset", "tolerance")
+    └── SourceError                text with a position: .diagnostics, each with
+        │                          (source, line, column, message)
+        ├── ToolTableError         a LinuxCNC tool table that cannot be read
+        └── GcodeError             a G-code program that cannot be interpreted
+
+A failed *validation* is not an error: it is a report with ``ok == False``. Only input
+that cannot be used at all raises.
+
+Lines and columns are 1-based, as compilers and editors show them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+__all__ = [
+    "Diagnostic",
+    "GcodeError",
+    "MachineError",
+    "OptionError",
+    "PkmcheckError",
+    "SourceError",
+    "ToolTableError",
+]
+
+
+class PkmcheckError(Exception):
+    """Base of every error pkmcheck raises on purpose.
+
+    Parameters
+    ----------
+    message
+        One sentence saying what is wrong and what was expected instead.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class MachineError(PkmcheckError):
+    """A machine description that cannot be used.
+
+    Parameters
+    ----------
+    field
+        Dotted path of the offending field (``"legs.1.rail_angle_deg"``), or ``""`` when the
+        document as a whole is wrong (not JSON, unknown preset name...).
+    message
+        What is wrong with it and what was expected.
+    source
+        Where the description came from (preset name or file path), for messages.
+    """
+
+    def __init__(self, field: str, message: str, *, source: str = "") -> None:
+        self.field = field
+        self.source = source
+        where = f"{source}: " if source else ""
+        at = f"field '{field}': " if field else ""
+        super().__init__(f"{where}{at}{message}")
+        self.detail = message
+
+
+class OptionError(PkmcheckError):
+    """A request option (offset, tolerance, format...) that cannot be used.
+
+    Parameters
+    ----------
+    option
+        Name of the option as the user spelled it (``"offset"``, ``"--tolerance"``).
+    message
+        What is wrong with it and what was expected.
+    """
+
+    def __init__(self, option: str, message: str) -> None:
+        self.option = option
+        super().__init__(f"option '{option}': {message}")
+        self.detail = message
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostic:
+    """One positioned problem in a text input.
+
+    Attributes
+    ----------
+    line, column
+        1-based position of the offending word (column counts characters of the line as
+        it was read, after decoding).
+    message
+        One sentence: what is wrong and what was expected.
+    source
+        File name (or ``"<program>"``) for ``FILE:LINE:COL: error: MESSAGE`` output.
+    """
+
+    line: int
+    column: int
+    message: str
+    source: str = "<program>"
+
+    def format(self, source: str | None = None) -> str:
+        """Render as ``FILE:LINE:COL: error: MESSAGE``."""
+        return f"{source or self.source}:{self.line}:{self.column}: error: {self.message}"
+
+
+class SourceError(PkmcheckError):
+    """Text input with one or more positioned problems.
+
+    Parameters
+    ----------
+    diagnostics
+        Every problem found, in source order (at least one).
+    """
+
+    def __init__(self, diagnostics: Iterable[Diagnostic]) -> None:
+        self.diagnostics: Sequence[Diagnostic] = tuple(diagnostics)
+        if not self.diagnostics:
+            raise ValueError("a SourceError needs at least one diagnostic")
+        first = self.diagnostics[0]
+        more = len(self.diagnostics) - 1
+        tail = f" (and {more} more)" if more else ""
+        super().__init__(first.format() + tail)
+
+    @property
+    def line(self) -> int:
+        """Line of the first problem."""
+        return self.diagnostics[0].line
+
+    @property
+    def column(self) -> int:
+        """Column of the first problem."""
+        return self.diagnostics[0].column
+
+
+class ToolTableError(SourceError):
+    """A LinuxCNC tool table that cannot be read."""
+
+
+class GcodeError(SourceError):
+    """A G-code program that cannot be interpreted (all its errors, capped)."""

@@ -1,0 +1,148 @@
+"""The interpreter's output: every motion the controller executes, as a struct of arrays.
+
+All coordinates are machine coordinates in mm, feeds in mm/min. Row ``i`` of every array
+describes motion ``i``; ``line[i]`` maps it back to its 1-based source line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["ArcPlane", "InterpretedProgram", "MotionKind", "Motions", "Notice"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+Int8Array = npt.NDArray[np.int8]
+BoolArray = npt.NDArray[np.bool_]
+
+
+class MotionKind(IntEnum):
+    """What kind of path a motion follows."""
+
+    RAPID = 0  #: G0 (and rapids made by G28/G30, canned cycles): a straight line
+    LINE = 1  #: G1 and feed moves of canned cycles: a straight line
+    ARC = 2  #: G2/G3: an exact circle in the plane, possibly helical
+
+
+class ArcPlane(IntEnum):
+    """The arc plane; the value is also the index triple used by geometry code."""
+
+    XY = 0  #: G17, helix along Z
+    XZ = 1  #: G18, helix along Y (LinuxCNC: the arc is in ZX, see ``direction``)
+    YZ = 2  #: G19, helix along X
+
+
+#: For each :class:`ArcPlane`, the (first, second, normal) axis indices such that
+#: ``direction == +1`` (G3, counter-clockwise) turns from ``first`` towards ``second``
+#: looking from the positive ``normal`` axis. G17: (X, Y, Z); G18: (Z, X, Y); G19: (Y, Z, X),
+#: as in RS274/NGC.
+PLANE_AXES: tuple[tuple[int, int, int], ...] = ((0, 1, 2), (2, 0, 1), (1, 2, 0))
+
+
+@dataclass(frozen=True, slots=True)
+class Notice:
+    """Something the interpreter read and did not act on, or a remark about the program."""
+
+    line: int
+    message: str
+
+
+@dataclass(frozen=True, eq=False)
+class Motions:
+    """Every motion of a program, struct of arrays, machine coordinates (mm, mm/min).
+
+    Attributes
+    ----------
+    kind : (N,) int8
+        :class:`MotionKind` values.
+    start, end : (N, 3) float64
+        Start and end points, mm. ``start[i + 1] == end[i]`` for consecutive motions.
+    center : (N, 3) float64
+        Arc centre (for arcs; NaN otherwise). Its normal-axis coordinate equals the
+        start's normal coordinate.
+    plane : (N,) int8
+        :class:`ArcPlane` (meaningful for arcs; 0 otherwise).
+    direction : (N,) int8
+        +1 counter-clockwise (G3), -1 clockwise (G2) in the plane's (first, second) axes
+        of :data:`PLANE_AXES`; 0 for straight motions.
+    turns : (N,) int64
+        Full turns of an arc beyond the first partial turn (LinuxCNC's ``P - 1``); 0 otherwise.
+    feed : (N,) float64
+        Programmed feed, mm/min, for G94 moves; NaN for rapids and for G93 moves.
+    inverse_time : (N,) float64
+        For G93 moves, the programmed F (1/min: the move takes ``1/F`` minutes); NaN
+        otherwise.
+    work_offset : (N, 3) float64
+        Total offset from program to machine coordinates in force during the motion
+        (work coordinate system + G92 + tool length along Z), mm:
+        ``machine = program + work_offset``. A G53 move carries the offset of the frame
+        the program is in at that block, so its points can still be shown in program
+        coordinates.
+    line : (N,) int64
+        1-based source line of the block that produced the motion.
+    xy_rotation : (N,) float64 or None
+        XY rotation of the coordinate system in force (G10 L2 ... R), degrees; ``None``
+        when no motion is in a rotated system (the usual case). With a rotation,
+        ``machine_xy = rot(xy_rotation) @ program_xy + work_offset_xy``.
+    """
+
+    kind: Int8Array
+    start: FloatArray
+    end: FloatArray
+    center: FloatArray
+    plane: Int8Array
+    direction: Int8Array
+    turns: IntArray
+    feed: FloatArray
+    inverse_time: FloatArray
+    work_offset: FloatArray
+    line: IntArray
+    xy_rotation: FloatArray | None = None
+
+    def __len__(self) -> int:
+        return int(self.kind.shape[0])
+
+    @staticmethod
+    def empty() -> Motions:
+        """No motion at all."""
+        z3 = np.zeros((0, 3))
+        return Motions(
+            kind=np.zeros(0, np.int8),
+            start=z3,
+            end=z3.copy(),
+            center=z3.copy(),
+            plane=np.zeros(0, np.int8),
+            direction=np.zeros(0, np.int8),
+            turns=np.zeros(0, np.int64),
+            feed=np.zeros(0),
+            inverse_time=np.zeros(0),
+            work_offset=z3.copy(),
+            line=np.zeros(0, np.int64),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class InterpretedProgram:
+    """What the interpreter makes of a program that has no error.
+
+    Attributes
+    ----------
+    motions
+        Every motion, in execution order.
+    notices
+        Words and blocks read but not acted on, and remarks (no M2/M30, ...), by line.
+    lines
+        Number of source lines.
+    units
+        Units the program *started* its motion in after its preamble (``"mm"`` or
+        ``"inch"``): the units of the first motion, or of the last G20/G21 if no motion.
+    """
+
+    motions: Motions
+    notices: tuple[Notice, ...] = field(default_factory=tuple)
+    lines: int = 0
+    units: str = "mm"

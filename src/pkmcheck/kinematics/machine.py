@@ -1,0 +1,260 @@
+"""The machine description (DESIGN §2): one pydantic model shared by the CLI and the service.
+
+Lengths are mm, speeds mm/min, angles degrees. Positions (work offsets, stored positions,
+the initial position) are machine coordinates. A description is loaded from a preset
+name, a JSON or TOML file, or a mapping; every problem becomes a
+:class:`~pkmcheck.errors.MachineError` naming the field.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from pkmcheck.errors import MachineError
+
+__all__ = [
+    "PRESET_NAMES",
+    "WORK_OFFSET_NAMES",
+    "Leg",
+    "MachineDescription",
+    "load_machine",
+    "machine_from_mapping",
+    "preset",
+]
+
+PRESET_NAMES: tuple[str, ...] = ("isotropic", "biglide", "ppp")
+
+#: LinuxCNC's nine work coordinate systems, in P-number order (G10 L2 P1 is G54).
+WORK_OFFSET_NAMES: tuple[str, ...] = (
+    "G54",
+    "G55",
+    "G56",
+    "G57",
+    "G58",
+    "G59",
+    "G59.1",
+    "G59.2",
+    "G59.3",
+)
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Mode = Literal[-1, 1]
+Vec2 = tuple[Finite, Finite]
+Vec3 = tuple[Finite, Finite, Finite]
+
+
+def _check_interval(value: tuple[float, float], what: str) -> tuple[float, float]:
+    lo, hi = value
+    if not lo < hi:
+        raise ValueError(f"{what} must be [low, high] with low < high, got [{lo}, {hi}]")
+    return value
+
+
+class Leg(BaseModel):
+    """One prismatic-revolute-revolute leg: a rail, its slider, a leg of fixed length.
+
+    Attributes
+    ----------
+    rail_origin
+        ``O_i``: origin of the rail in the base frame, mm (the paper's points A and B).
+    rail_angle_deg
+        ``alpha_i``: direction of the rail from the base x axis, degrees.
+    length
+        ``L_i``: leg length from the slider ``C_i`` to the table point ``P``, mm.
+    working_mode
+        ``sigma_i = sign(u_i . v_i)``: which of the two inverse-kinematic branches the
+        leg is built in; fixed for the machine.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    rail_origin: Vec2
+    rail_angle_deg: Finite
+    length: Positive
+    working_mode: Mode = 1
+
+
+class MachineDescription(BaseModel):
+    """A whole machine: mechanism geometry, modes, limits, speeds and offsets (DESIGN §2)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    morphology: Literal["prr2", "ppp"] = "prr2"
+    legs: tuple[Leg, ...] = ()
+    assembly_mode: Mode = 1
+    lambda_bounds: tuple[Positive, Positive] = (1.0 / 3.0, 3.0)
+    joint_limits: tuple[tuple[Finite, Finite], tuple[Finite, Finite]] | None = None
+    z_travel: tuple[Finite, Finite] = (-150.0, 150.0)
+    carrier: Literal["table", "tool"] = "table"
+    table_origin: Vec2 | None = None
+    max_joint_speed: tuple[Positive, Positive, Positive] = (30000.0, 30000.0, 15000.0)
+    rapid_rate: Positive = 15000.0
+    work_offsets: dict[str, Vec3] = Field(default_factory=lambda: {"G54": (0.0, 0.0, 0.0)})
+    stored_positions: dict[str, Vec3] = Field(
+        default_factory=lambda: {"G28": (0.0, 0.0, 0.0), "G30": (0.0, 0.0, 0.0)}
+    )
+    initial_position: Vec3 = (0.0, 0.0, 0.0)
+
+    @field_validator("lambda_bounds")
+    @classmethod
+    def _lambda_interval(cls, value: tuple[float, float]) -> tuple[float, float]:
+        return _check_interval(value, "lambda_bounds")
+
+    @field_validator("z_travel")
+    @classmethod
+    def _z_interval(cls, value: tuple[float, float]) -> tuple[float, float]:
+        return _check_interval(value, "z_travel")
+
+    @field_validator("joint_limits")
+    @classmethod
+    def _joint_intervals(
+        cls, value: tuple[tuple[float, float], tuple[float, float]] | None
+    ) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        if value is not None:
+            _check_interval(value[0], "joint_limits[0] (rho1)")
+            _check_interval(value[1], "joint_limits[1] (rho2)")
+        return value
+
+    @field_validator("work_offsets")
+    @classmethod
+    def _known_offsets(cls, value: dict[str, tuple[float, float, float]]) -> dict[str, Any]:
+        unknown = sorted(set(value) - set(WORK_OFFSET_NAMES))
+        if unknown:
+            raise ValueError(
+                f"unknown work offset {unknown[0]!r}; expected names among "
+                + ", ".join(WORK_OFFSET_NAMES)
+            )
+        return value
+
+    @field_validator("stored_positions")
+    @classmethod
+    def _known_positions(cls, value: dict[str, tuple[float, float, float]]) -> dict[str, Any]:
+        unknown = sorted(set(value) - {"G28", "G30"})
+        if unknown:
+            raise ValueError(f"unknown stored position {unknown[0]!r}; expected G28 or G30")
+        return value
+
+    @model_validator(mode="after")
+    def _morphology_consistent(self) -> MachineDescription:
+        if self.morphology == "prr2":
+            if len(self.legs) != 2:
+                raise ValueError(f"a 'prr2' machine needs exactly 2 legs, got {len(self.legs)}")
+        else:
+            if self.legs:
+                raise ValueError("a 'ppp' machine has no legs; give 'legs': []")
+            if self.joint_limits is None:
+                raise ValueError("a 'ppp' machine needs explicit 'joint_limits'")
+        return self
+
+    def offset(self, name: str) -> tuple[float, float, float]:
+        """Work offset ``name`` (``"G54"``...), zero when the description does not set it."""
+        return self.work_offsets.get(name, (0.0, 0.0, 0.0))
+
+    def stored_position(self, name: str) -> tuple[float, float, float]:
+        """Stored position ``"G28"`` or ``"G30"``, zero when not set."""
+        return self.stored_positions.get(name, (0.0, 0.0, 0.0))
+
+
+def _field_path(loc: tuple[int | str, ...]) -> str:
+    return ".".join(str(part) for part in loc)
+
+
+def machine_from_mapping(data: object, *, source: str = "") -> MachineDescription:
+    """Build and check a machine description from already-parsed JSON or TOML data.
+
+    Raises
+    ------
+    MachineError
+        Naming the first offending field and what was expected there.
+    """
+    if not isinstance(data, Mapping):
+        raise MachineError(
+            "", "a machine description must be a JSON object / TOML table", source=source
+        )
+    try:
+        return MachineDescription.model_validate(dict(data))
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        path = _field_path(tuple(first["loc"]))
+        message = str(first["msg"])
+        if first["type"] == "extra_forbidden":
+            message = "unknown field; see DESIGN §2 for the fields of a machine description"
+        elif first["type"] == "missing":
+            message = "this field is required"
+        raise MachineError(path, message, source=source) from None
+
+
+def preset(name: str) -> MachineDescription:
+    """One of the built-in machines, ``isotropic``, ``biglide`` or ``ppp``.
+
+    Raises
+    ------
+    MachineError
+        If ``name`` is not a preset.
+    """
+    if name not in PRESET_NAMES:
+        raise MachineError(
+            "",
+            f"unknown machine {name!r}; expected one of {', '.join(PRESET_NAMES)} or a file",
+            source=name,
+        )
+    text = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.json").read_text()
+    return machine_from_mapping(json.loads(text), source=name)
+
+
+def parse_machine_text(
+    text: str, *, fmt: Literal["json", "toml"], source: str
+) -> MachineDescription:
+    """Parse a machine description from JSON or TOML text.
+
+    Raises
+    ------
+    MachineError
+        For text that is not valid JSON/TOML (with its position) or a bad field.
+    """
+    data: object
+    try:
+        if fmt == "json":
+            data = json.loads(text)
+        else:
+            data = tomllib.loads(text)
+    except json.JSONDecodeError as exc:
+        raise MachineError(
+            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=source
+        ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise MachineError("", f"not valid TOML: {exc}", source=source) from None
+    return machine_from_mapping(data, source=source)
+
+
+def load_machine(spec: str | Path) -> MachineDescription:
+    """A preset by name, or a ``.json`` / ``.toml`` machine file by path.
+
+    Raises
+    ------
+    MachineError
+        Unknown preset, unreadable file, bad syntax or a bad field.
+    """
+    text_spec = str(spec)
+    if isinstance(spec, str) and spec in PRESET_NAMES:
+        return preset(spec)
+    path = Path(spec)
+    if not path.exists():
+        if isinstance(spec, str) and "/" not in spec and "." not in spec:
+            return preset(spec)  # raises the "unknown machine" error
+        raise MachineError("", "no such machine file", source=text_spec)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise MachineError("", f"cannot read the machine file: {exc}", source=text_spec) from None
+    fmt: Literal["json", "toml"] = "toml" if path.suffix.lower() == ".toml" else "json"
+    return parse_machine_text(text, fmt=fmt, source=text_spec)
