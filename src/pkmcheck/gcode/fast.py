@@ -1,0 +1,426 @@
+"""The vectorized path: runs of plain modal G0/G1/G2/G3 lines, parsed and moved with numpy.
+
+CAM output is almost entirely lines such as ``G1 X12.3456 Y-23.4567 Z-1.2345 F1000``.
+This module takes a run of such lines, finds its words with a byte-class table and
+cumulative sums (no Python loop per line), converts the numbers exactly (integer
+mantissa divided by a power of ten: the same double ``float()`` gives), and computes
+positions (``G90`` forward fill, ``G91`` cumulative sum, in the same order of
+operations as :mod:`pkmcheck.gcode.interpreter`), arc centres and LinuxCNC's arc checks
+for the whole run at once.
+
+A line is left to the general interpreter whenever anything in it is not plain: other
+letters or characters, comments, a G code other than 0-3, repeated letters, more than 15
+digits, an arc that fails a check, a feed move without feed... The run stops before such
+a line; the general interpreter executes it (and reports its error, if it is one) and
+the next run starts after it. The differential tests hold both paths to the same output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.gcode.interpreter import (
+    ARC_REL_TOL,
+    ARC_TOL_INCH_AS_MM,
+    ARC_TOL_MM,
+    RADIUS_TOL_INCH_AS_MM,
+    RADIUS_TOL_MM,
+    TINY,
+    Interpreter,
+)
+from pkmcheck.gcode.motions import PLANE_AXES
+
+__all__ = ["Source", "run_fast"]
+
+IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+# byte classes
+SPACE, LF, DIGIT, DOT, PLUS, MINUS, LETTER, BAD = range(8)
+_LETTERS = "gxyzijkrfns"
+G, X, Y, Z, I_, J_, K_, R, F, N, S = range(11)
+NLET = len(_LETTERS)
+
+_CLASS = np.full(256, BAD, dtype=np.uint8)
+for _c in b" \t\r\v\f":
+    _CLASS[_c] = SPACE
+_CLASS[ord("\n")] = LF
+for _c in b"0123456789":
+    _CLASS[_c] = DIGIT
+_CLASS[ord(".")] = DOT
+_CLASS[ord("+")] = PLUS
+_CLASS[ord("-")] = MINUS
+_LETTER_INDEX = np.full(256, 255, dtype=np.uint8)
+for _k, _ch in enumerate(_LETTERS):
+    for _c in (ord(_ch), ord(_ch.upper())):
+        _CLASS[_c] = LETTER
+        _LETTER_INDEX[_c] = _k
+_POW10 = np.array([10.0**k for k in range(23)])
+_MAX_DIGITS = 15
+
+MIN_CHUNK = 64
+MAX_CHUNK = 1 << 16
+
+
+_ALLOWED = bytes(sorted(set(b" \t\r\v\f0123456789.+-") | set(_LETTERS.encode())
+                       | set(_LETTERS.upper().encode())))
+
+
+@dataclass
+class Source:
+    """A program as bytes with its line table."""
+
+    data: bytes
+    arr: npt.NDArray[np.uint8]
+    starts: IntArray
+    ends: IntArray
+    lf_lines: bool  # lines end at LF (the fast path needs that)
+
+    @property
+    def nlines(self) -> int:
+        return int(self.starts.shape[0])
+
+    def text(self, k: int) -> str:
+        """Line ``k`` (0-based) decoded, without its terminator."""
+        return self.data[int(self.starts[k]) : int(self.ends[k])].decode(
+            "utf-8", errors="surrogateescape")
+
+    def candidate(self, k: int) -> bool:
+        """Whether line ``k`` has only bytes the fast path reads (one C-level pass)."""
+        if not self.lf_lines:
+            return False
+        line = self.data[int(self.starts[k]) : int(self.ends[k])]
+        return not line.translate(None, _ALLOWED)
+
+    @staticmethod
+    def from_bytes(data: bytes) -> Source:
+        """Line table of ``data`` (see :mod:`pkmcheck.gcode.lexer` for the line-end rule)."""
+        arr = np.frombuffer(data, dtype=np.uint8)
+        n = arr.shape[0]
+        lf = np.flatnonzero(arr == 10)
+        if lf.shape[0] == 0 and n and data.find(b"\r") >= 0:
+            # classic Mac line ends: lines at CR, general path only; such files are rare
+            cr = np.flatnonzero(arr == 13)
+            ends = cr if cr[-1] == n - 1 else np.append(cr, n)
+            starts = np.concatenate(([0], cr + 1))[: ends.shape[0]]
+            return Source(data, arr, starts.astype(np.int64), ends.astype(np.int64), False)
+        ends = lf.astype(np.int64)
+        if n and (lf.shape[0] == 0 or lf[-1] != n - 1):
+            ends = np.append(ends, n)
+        starts = np.empty_like(ends)
+        if starts.shape[0]:
+            starts[0] = 0
+            starts[1:] = lf[: ends.shape[0] - 1] + 1
+        return Source(data, arr, starts, ends, True)
+
+
+def _ffill(values: FloatArray, initial: float) -> FloatArray:
+    """Forward-fill NaNs of ``values`` with the last value before them (or ``initial``)."""
+    n = values.shape[0]
+    present = ~np.isnan(values)
+    idx = np.where(present, np.arange(n), -1)
+    np.maximum.accumulate(idx, out=idx)
+    out = np.where(idx >= 0, values[np.maximum(idx, 0)], initial)
+    return out
+
+
+def _parse(seg: npt.NDArray[np.uint8], nl: int) -> tuple[FloatArray, BoolArray]:
+    """Words of ``nl`` candidate lines joined by LF: values ``(nl, 11)`` (NaN = absent),
+    and which lines are not plain (to be left to the general interpreter).
+
+    A word is a letter immediately followed by ``[+-]digits[.digits]``; anything else
+    (a blank inside a word, a number without a letter) makes the line "not plain", and
+    the table is only meaningful up to the first such line (the caller stops there).
+    """
+    m = seg.shape[0]
+    cls = np.take(_CLASS, seg)
+    lf = np.flatnonzero(cls == LF)
+    numeric = (cls - DIGIT) <= (MINUS - DIGIT)  # uint8 arithmetic wraps below DIGIT
+    lp = np.flatnonzero(cls == LETTER)
+    # structure: every letter is followed by a number, every number follows a letter
+    nxt = lp + 1
+    ok_letter = np.zeros(lp.shape[0], dtype=bool)
+    inside = nxt < m
+    ok_letter[inside] = numeric[nxt[inside]]
+    run_start = numeric.copy()
+    run_start[1:] &= ~numeric[:-1]
+    rs = np.flatnonzero(run_start)
+    ok_run = rs > 0
+    ok_run[ok_run] = cls[rs[ok_run] - 1] == LETTER
+    signs = np.flatnonzero((cls == MINUS) | (cls == PLUS))
+    inner_sign = signs[(signs == 0) | (cls[np.maximum(signs - 1, 0)] != LETTER)]
+    bad_pos = np.concatenate((lp[~ok_letter], rs[~ok_run], np.flatnonzero(cls == BAD),
+                              inner_sign))
+    cut_line = nl
+    if bad_pos.shape[0]:
+        cut_line = int(np.searchsorted(lf, bad_pos.min()))
+    if cut_line >= nl:
+        cut = m
+    else:
+        cut = int(lf[cut_line - 1]) + 1 if cut_line > 0 else 0
+    lp = lp[: int(np.searchsorted(lp, cut))]
+    run_end = numeric.copy()
+    run_end[:-1] &= ~numeric[1:]
+    ends = np.flatnonzero(run_end[:cut]) + 1
+    del run_start, run_end, numeric
+    n = lp.shape[0]
+    bad_line = np.zeros(nl + 1, dtype=bool)
+    bad_line[cut_line:] = True
+    table = np.full((nl + 1, NLET), np.nan)
+    if n == 0:
+        return table[:nl], bad_line[:nl]
+    per_line = np.diff(np.searchsorted(lp, lf[: max(cut_line, 0)]), prepend=0)
+    line = np.repeat(np.arange(per_line.shape[0]), per_line)
+    if line.shape[0] < n:
+        line = np.concatenate((line, np.full(n - line.shape[0], per_line.shape[0])))
+    length = ends - lp - 1
+    width = int(min(int(length.max()), 16))
+    too_long = length > 16
+    # numbers right-aligned in rows of `width` bytes: row t is seg[end_t - width : end_t]
+    padded = np.concatenate((np.zeros(width, dtype=np.uint8), seg[:cut]))
+    rows = np.lib.stride_tricks.sliding_window_view(padded, width)[ends]
+    valid = np.arange(width) >= (width - length)[:, None]
+    dv = rows - np.uint8(48)  # wraps: non-digits become >= 10
+    digit = dv.astype(np.float64)
+    digit *= valid & (dv < 10)
+    del dv
+    mant_all = digit @ _POW10[width - 1 :: -1][:width]
+    is_dot = rows == 46
+    is_dot &= valid
+    ndots = is_dot.sum(axis=1)
+    # characters right of the (first) dot
+    frac = (width - 1) - np.argmax(is_dot, axis=1)
+    del rows, digit, padded, is_dot, valid
+    # a sign may only open a number (LinuxCNC read_real_number); the first character
+    # after the letter tells the sign
+    first_char = seg[lp + 1]
+    negative = first_char == 45
+    nsigns = (negative | (first_char == 43)).astype(np.int64)
+    ndigits = length - ndots - nsigns
+    bad_tok = too_long | (ndots > 1) | (ndigits < 1) | (ndigits > _MAX_DIGITS)
+    # the dot's slot weighs like a digit in mant_all: digits left of it are 10x too big.
+    # Split at 10**(frac+1) (exact for integers below 2**53) and put the left part back.
+    has_dot = ndots == 1
+    fr = np.clip(frac, 0, 21)
+    right = np.fmod(mant_all, _POW10[fr + 1])
+    mant = np.where(has_dot, (mant_all - right) / 10.0 + right, mant_all)
+    value = mant / _POW10[np.where(has_dot, fr, 0)]
+    value = np.where(negative, -value, value)
+
+    let = _LETTER_INDEX[seg[lp]].astype(np.int64)
+    bad_line[line[bad_tok]] = True
+    key = line * NLET + let
+    counts = np.bincount(key, minlength=(nl + 1) * NLET)
+    bad_line[np.flatnonzero(counts > 1) // NLET] = True
+    # N only as the first word of its line, and a plain integer
+    is_n = np.flatnonzero(let == N)
+    if is_n.shape[0]:
+        first_word = (is_n == 0) | (line[np.maximum(is_n - 1, 0)] != line[is_n])
+        bad_n = ~first_word | (ndots[is_n] > 0) | (nsigns[is_n] > 0)
+        bad_line[line[is_n[bad_n]]] = True
+    flat = table.reshape(-1)
+    flat[key] = value
+    table = table[:nl]
+    gv = table[:, G]
+    bad_g = ~np.isnan(gv) & ~np.isin(gv, (0.0, 1.0, 2.0, 3.0))
+    bad = bad_line[:nl] | bad_g
+    return table, bad
+
+
+def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[int, int]:
+    """Execute plain lines from ``first`` on; returns (next line, next chunk size).
+
+    The state of ``interp`` is updated and its motions appended. Returns ``first`` itself
+    if the very first line is not plain (the caller runs it through the general path).
+    """
+    st = interp.state
+    if (st.inverse_time or st.cutter_comp or st.rot[st.g5x_index] != 0.0
+            or st.motion not in (-1, 0, 10, 20, 30)):
+        return first, chunk
+    last = min(src.nlines, first + chunk)
+    if last <= first:
+        return first, chunk
+    nl = last - first
+    b0 = int(src.starts[first])
+    b1 = int(src.ends[last - 1])
+    table, bad = _parse(src.arr[b0:b1], nl)
+    sc = st.scale
+    # modal motion per line, 0..3 or -1
+    gv = table[:, G]
+    init_mode = float(st.motion // 10) if st.motion >= 0 else -1.0
+    mode = _ffill(gv, init_mode)
+    has_g = ~np.isnan(gv)
+    has_x = ~np.isnan(table[:, X])
+    has_y = ~np.isnan(table[:, Y])
+    has_z = ~np.isnan(table[:, Z])
+    axis = has_x | has_y | has_z
+    moving = has_g | axis
+    bad |= moving & (mode < 0)
+    fv = table[:, F]
+    bad |= fv < 0
+    bad |= table[:, S] < 0
+    feed = _ffill(fv * sc, st.feed)
+    is_arc = moving & (mode >= 2)
+    bad |= moving & (mode >= 1) & (feed == 0.0)
+    has_ijkr = ~np.isnan(table[:, I_:R + 1])
+    bad |= np.any(has_ijkr, axis=1) & ~is_arc
+    ia, ib, inn = PLANE_AXES[st.plane]
+    la, lb, ln = I_ + ia, I_ + ib, I_ + inn
+    has_r = has_ijkr[:, 3]
+    has_a = has_ijkr[:, ia]
+    has_b = has_ijkr[:, ib]
+    has_in = has_a | has_b
+    bad |= is_arc & (has_ijkr[:, inn] | (has_r & has_in) | ~(has_r | has_in))
+    plane_axis = [has_x, has_y, has_z]
+    bad |= is_arc & has_r & ~(plane_axis[ia] | plane_axis[ib])
+    if st.ijk_absolute:
+        bad |= is_arc & ~has_r & ~(has_a & has_b)
+    del ln
+
+    def stop_at(mask: BoolArray) -> int:
+        hits = np.flatnonzero(mask)
+        return int(hits[0]) if hits.shape[0] else nl
+
+    f = stop_at(bad)
+    # positions; arcs are checked after, which may move the stop earlier
+    while True:
+        if f == 0:
+            return first, max(MIN_CHUNK, chunk // 2)
+        mv = np.flatnonzero(moving[:f])
+        pos = np.empty((mv.shape[0] + 1, 3))
+        pos[0] = st.pos
+        for a, col in enumerate((X, Y, Z)):
+            v = table[mv, col] * sc
+            if st.incremental:
+                d = np.where(np.isnan(v), 0.0, v)
+                pos[1:, a] = np.cumsum(np.concatenate(([st.pos[a]], d)))[1:]
+            else:
+                pos[1:, a] = _ffill(v, st.pos[a])
+        arc_rows = np.flatnonzero(is_arc[mv])
+        if arc_rows.shape[0] == 0:
+            break
+        s = pos[arc_rows]
+        e = pos[arc_rows + 1]
+        lines_a = mv[arc_rows]
+        sa, sb = s[:, ia], s[:, ib]
+        ea, eb = e[:, ia], e[:, ib]
+        rv = table[lines_a, R] * sc
+        use_r = ~np.isnan(rv)
+        inch = sc != 1.0
+        rtol = RADIUS_TOL_INCH_AS_MM if inch else RADIUS_TOL_MM
+        ca = np.empty_like(sa)
+        cb = np.empty_like(sb)
+        fail = np.zeros(arc_rows.shape[0], dtype=bool)
+        ij = ~use_r
+        if np.any(ij):
+            iv = table[lines_a[ij], la] * sc
+            jv = table[lines_a[ij], lb] * sc
+            iv = np.where(np.isnan(iv), 0.0, iv)
+            jv = np.where(np.isnan(jv), 0.0, jv)
+            if st.ijk_absolute:
+                cai, cbi = iv, jv
+            else:
+                cai, cbi = sa[ij] + iv, sb[ij] + jv
+            r1 = np.hypot(cai - sa[ij], cbi - sb[ij])
+            r2 = np.hypot(cai - ea[ij], cbi - eb[ij])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                abs_err = np.abs(r1 - r2)
+                rel_err = abs_err / np.maximum(r1, r2)
+                tol = ARC_TOL_INCH_AS_MM if inch else ARC_TOL_MM
+                bad_ij = ~((r1 >= rtol) & (r2 >= rtol)) | (abs_err > 100 * tol) | (
+                    (rel_err > ARC_REL_TOL) & (abs_err > tol)) | ~np.isfinite(abs_err)
+            ca[ij] = cai
+            cb[ij] = cbi
+            fail[ij] = bad_ij
+        if np.any(use_r):
+            radius = rv[use_r]
+            sra, srb, era, erb = sa[use_r], sb[use_r], ea[use_r], eb[use_r]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                same = (era == sra) & (erb == srb)
+                absr = np.abs(radius)
+                mid_a = (era + sra) / 2.0
+                mid_b = (erb + srb) / 2.0
+                half = np.hypot(mid_a - era, mid_b - erb)
+                too_small = ~(half - absr <= rtol)
+                half = np.where((absr == 0.0) | (half / absr > 1 - TINY), absr, half)
+                cw = mode[lines_a[use_r]] == 2.0
+                flip = (cw & (radius > 0)) | (~cw & (radius < 0))
+                theta = np.arctan2(erb - srb, era - sra) + np.where(flip, -math.pi / 2,
+                                                                   math.pi / 2)
+                turn2 = np.where(absr > 0, np.arcsin(np.minimum(half / absr, 1.0)), 0.0)
+                offset = absr * np.cos(turn2)
+                ca[use_r] = mid_a + offset * np.cos(theta)
+                cb[use_r] = mid_b + offset * np.sin(theta)
+                fail[use_r] = same | too_small | ~np.isfinite(ca[use_r]) | ~np.isfinite(
+                    cb[use_r])
+        if np.any(fail):
+            f = int(lines_a[np.flatnonzero(fail)[0]])
+            continue
+        break
+
+    # --- outputs ----------------------------------------------------------------------------
+    nm = mv.shape[0]
+    g92 = st.g92
+    o = st.g5x[st.g5x_index]
+    t = st.tool_offset
+    # machine = ((program + g92) + g5x) + tool, the order of State.to_machine; written
+    # straight into the output arrays
+    out = interp.out
+    k0 = out.take(nm)
+    k1 = k0 + nm
+    A = out.arrays
+    end: FloatArray = A["end"][k0:k1]  # type: ignore[assignment]
+    np.add(pos[1:], np.asarray(g92), out=end)
+    end += np.asarray(o)
+    end += np.asarray(t)
+    start = A["start"][k0:k1]
+    if nm:
+        start[0] = st.to_machine(st.pos)
+        start[1:] = end[:-1]
+    kind = A["kind"][k0:k1]
+    np.minimum(mode[mv], 2.0, out=kind, casting="unsafe")
+    center = A["center"][k0:k1]
+    center.fill(np.nan)
+    plane = A["plane"][k0:k1]
+    plane.fill(0)
+    direction = A["direction"][k0:k1]
+    direction.fill(0)
+    if arc_rows.shape[0]:
+        cprog = pos[arc_rows].copy()
+        cprog[:, ia] = ca
+        cprog[:, ib] = cb
+        center[arc_rows] = ((cprog + np.asarray(g92)) + np.asarray(o)) + np.asarray(t)
+        plane[arc_rows] = st.plane
+        direction[arc_rows] = np.where(mode[mv[arc_rows]] == 3.0, 1, -1)
+    feed_out = A["feed"][k0:k1]
+    np.copyto(feed_out, feed[mv])
+    feed_out[kind == 0] = np.nan
+    A["turns"][k0:k1] = 0
+    A["inverse_time"][k0:k1] = np.nan
+    A["work_offset"][k0:k1] = st.offset()
+    np.add(mv, first + 1, out=A["line"][k0:k1])
+    A["xy_rotation"][k0:k1] = 0.0
+    # --- state after the run ----------------------------------------------------------------
+    if nm:
+        st.pos = [float(v) for v in pos[-1]]
+        if interp.first_motion_units is None:
+            interp.first_motion_units = interp._units_name()
+    st.feed = float(feed[f - 1])
+    g_lines = np.flatnonzero(has_g[:f])
+    if g_lines.shape[0]:
+        st.motion = int(gv[g_lines[-1]]) * 10
+        st.cycle_il_flag = False
+    s_lines = np.flatnonzero(~np.isnan(table[:f, S]))
+    if s_lines.shape[0]:
+        interp.note("S", first + 1 + int(s_lines[0]), "S (spindle speed) read; speeds are not "
+                    "part of the motion model")
+        interp.notices["S"][1] += int(s_lines.shape[0]) - 1
+    st.version += 1
+    nxt = first + f
+    grow = min(MAX_CHUNK, chunk * 2) if f == nl else max(MIN_CHUNK, 2 * f)
+    return nxt, grow

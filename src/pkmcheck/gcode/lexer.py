@@ -1,0 +1,216 @@
+"""Split a program into lines and one line into words, as LinuxCNC's reader does.
+
+The rules follow ``src/emc/rs274ngc/interp_read.cc`` (``read_text``,
+``close_and_downcase``, ``read_real_number``): outside comments, spaces and tabs are
+ignored anywhere (``X 1 0`` is ``X10``) and letters are case-insensitive; ``( ... )`` is a
+comment that may not nest or stay open, ``;`` comments out the rest of the line; ``N``
+may only open a block; a number is ``[+-]digits[.digits]``. Constructs of RS274/NGC that
+pkmcheck does not run (``#`` parameters, ``[ ]`` expressions, O-words) are reported with
+the column where they start.
+
+Line ends: a buffer that holds an LF anywhere is split at LF and every CR is blank
+space (CRLF, and CR CR LF as PyCAM writes it, give the same lines as an editor in DOS
+mode and as rs274); a buffer with CRs and no LF at all (classic Mac) is split at CR.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from pkmcheck.errors import Diagnostic
+
+__all__ = ["Block", "Word", "decode_source", "lex_line", "split_lines"]
+
+_SPACE = frozenset(" \t\r\v\f")
+_DIGITS = frozenset("0123456789")
+#: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table).
+_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
+#: Comment keywords LinuxCNC acts on (``convert_comment``); pkmcheck reports them.
+_ACTIVE_COMMENTS = ("msg,", "debug,", "print,", "log,", "logopen,", "logappend,", "logclose")
+
+
+@dataclass(frozen=True, slots=True)
+class Word:
+    """One word: a letter and its number, with the 1-based column of the letter."""
+
+    letter: str
+    value: float
+    column: int
+    text: str
+
+
+@dataclass(slots=True)
+class Block:
+    """The words and comments of one line (a block, in RS274/NGC's words)."""
+
+    line: int
+    words: list[Word] = field(default_factory=list)
+    comments: list[tuple[int, str]] = field(default_factory=list)
+    block_delete: bool = False
+    percent: bool = False
+    empty: bool = True
+
+
+def decode_source(source: str | bytes) -> str:
+    """Text of a program given as ``str`` or ``bytes``.
+
+    Bytes are read as UTF-8; bytes that are not UTF-8 are kept as lone surrogates so
+    that every line keeps its columns and the offending character is reported where it
+    stands (LinuxCNC reads bytes and rejects anything outside a comment that is not
+    G-code).
+    """
+    if isinstance(source, bytes):
+        return source.decode("utf-8", errors="surrogateescape")
+    return source
+
+
+def split_lines(text: str) -> list[str]:
+    """Split ``text`` into lines with the line-end rule of this module (no terminators)."""
+    if "\n" in text:
+        lines = text.split("\n")
+    elif "\r" in text:
+        lines = text.split("\r")
+    else:
+        lines = [text]
+    if lines and lines[-1] == "":
+        lines.pop()
+    return lines
+
+
+def _number(text: str, start: int) -> tuple[float | None, int, str]:
+    """Read ``[+-]digits[.digits]`` with embedded blanks from ``start``.
+
+    Returns the value (``None`` if there is no number), the index after it and the
+    characters read, blanks removed.
+    """
+    i = start
+    n = len(text)
+    chars: list[str] = []
+    while i < n and text[i] in _SPACE:
+        i += 1
+    if i < n and text[i] in "+-":
+        chars.append(text[i])
+        i += 1
+    digits = 0
+    dots = 0
+    while i < n:
+        c = text[i]
+        if c in _DIGITS:
+            digits += 1
+            chars.append(c)
+        elif c == "." and dots == 0:
+            dots = 1
+            chars.append(c)
+        elif c not in _SPACE:
+            break
+        i += 1
+    if digits == 0:
+        return None, i, "".join(chars)
+    s = "".join(chars)
+    return float(s), i, s
+
+
+def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | None:
+    """Words and comments of one line; ``None`` (with diagnostics added) if unreadable.
+
+    Parameters
+    ----------
+    text
+        The line without its terminator.
+    line
+        Its 1-based number, for diagnostics.
+    diagnostics
+        Problems are appended here (one per line at most: like LinuxCNC, reading a
+        line stops at its first problem).
+    """
+    block = Block(line)
+    n = len(text)
+    i = 0
+    while i < n and text[i] in _SPACE:
+        i += 1
+    if i < n and text[i] == "/":
+        block.block_delete = True
+        i += 1
+    stripped = text.strip(" \t\r\v\f")
+    if stripped == "%":
+        block.percent = True
+        return block
+
+    def fail(col: int, message: str) -> None:
+        diagnostics.append(Diagnostic(line, col, message))
+
+    first_word = True
+    while i < n:
+        c = text[i]
+        if c in _SPACE:
+            i += 1
+            continue
+        if c == "(":
+            close = text.find(")", i + 1)
+            nested = text.find("(", i + 1)
+            if close < 0:
+                fail(i + 1, "comment opened here is not closed on this line")
+                return None
+            if 0 <= nested < close:
+                fail(nested + 1, "nested comment: '(' inside a comment")
+                return None
+            block.comments.append((i + 1, text[i + 1 : close]))
+            i = close + 1
+            continue
+        if c == ";":
+            block.comments.append((i + 1, text[i + 1 :]))
+            break
+        low = c.lower()
+        col = i + 1
+        if low == "o":
+            fail(col, "O-word subroutines are not supported")
+            return None
+        if c == "#":
+            fail(col, "'#' parameters are not supported")
+            return None
+        if c == "[":
+            fail(col, "'[ ]' expressions are not supported")
+            return None
+        if low not in _WORD_LETTERS:
+            if low == "e":
+                fail(col, "E word with no G-code to use it (LinuxCNC reads E only with "
+                     "G70, G76, M66, M67, M68)")
+            elif c.isprintable() and not ("\udc80" <= c <= "\udcff"):
+                fail(col, f"bad character {c!r}: not a G-code word letter")
+            else:
+                fail(col, f"bad character (code {ord(c) & 0xFF if c >= chr(0xDC80) else ord(c)}"
+                     "): G-code is ASCII outside comments")
+            return None
+        if low == "n" and not first_word:
+            fail(col, "N word (line number) must be the first word of a block")
+            return None
+        j = i + 1
+        while j < n and text[j] in _SPACE:
+            j += 1
+        if j < n and text[j] == "#":
+            fail(j + 1, "'#' parameters are not supported")
+            return None
+        if j < n and text[j] == "[":
+            fail(j + 1, "'[ ]' expressions are not supported")
+            return None
+        value, end, raw = _number(text, i + 1)
+        if value is None:
+            fail(col, f"{c.upper()} word without a number")
+            return None
+        if end < n and text[end] == ".":
+            fail(end + 1, f"number after {c.upper()} has two decimal points")
+            return None
+        block.words.append(Word(low, value, col, raw))
+        first_word = False
+        i = end
+    block.empty = not block.words
+    return block
+
+
+def active_comment(comment: str) -> str | None:
+    """The keyword if ``comment`` is one LinuxCNC acts on (``MSG,``, ``DEBUG,``...)."""
+    low = comment.lstrip(" \t").lower()
+    for key in _ACTIVE_COMMENTS:
+        if low.startswith(key):
+            return key.rstrip(",").upper()
+    return None

@@ -1,0 +1,126 @@
+"""Motion storage shared by the general interpreter (rows) and the fast path (slices).
+
+The arrays are allocated once for about one motion per source line and grown if a
+program makes more (canned cycles); the fast path writes its results straight into
+them, so no second copy of the output is ever made (the interpreter's memory budget is
+300 bytes per source line).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.gcode.motions import Motions
+
+__all__ = ["COLS", "FIELDS", "MotionBuffer"]
+
+#: Column layout of one motion row in the general path:
+#: kind, start(3), end(3), center(3), plane, direction, turns, feed, inverse_time,
+#: offset(3), line, rotation.
+COLS = 20
+
+#: Field name, first column, width, dtype.
+FIELDS: tuple[tuple[str, int, int, type], ...] = (
+    ("kind", 0, 1, np.int8),
+    ("start", 1, 3, np.float64),
+    ("end", 4, 3, np.float64),
+    ("center", 7, 3, np.float64),
+    ("plane", 10, 1, np.int8),
+    ("direction", 11, 1, np.int8),
+    ("turns", 12, 1, np.int64),
+    ("feed", 13, 1, np.float64),
+    ("inverse_time", 14, 1, np.float64),
+    ("work_offset", 15, 3, np.float64),
+    ("line", 18, 1, np.int64),
+    ("xy_rotation", 19, 1, np.float64),
+)
+
+Array = npt.NDArray[np.generic]
+
+
+class MotionBuffer:
+    """Growable struct-of-arrays store of motions."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self.rows: list[tuple[float, ...]] = []
+        self.n = 0
+        self.capacity = 0
+        self.arrays: dict[str, Array] = {}
+        self._grow(max(capacity, 16))
+
+    @property
+    def count(self) -> int:
+        """Motions stored so far (pending rows included)."""
+        return self.n + len(self.rows)
+
+    def _grow(self, capacity: int) -> None:
+        for name, _col, width, dtype in FIELDS:
+            shape = (capacity, 3) if width == 3 else (capacity,)
+            new: Array = np.empty(shape, dtype=dtype)
+            old = self.arrays.get(name)
+            if old is not None:
+                new[: self.n] = old[: self.n]
+            self.arrays[name] = new
+        self.capacity = capacity
+
+    def add(self, row: tuple[float, ...]) -> None:
+        """One motion, laid out as :data:`COLS` (kept as a row until the next flush)."""
+        self.rows.append(row)
+        if len(self.rows) >= 4096:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write pending rows into the arrays."""
+        if not self.rows:
+            return
+        a = np.array(self.rows, dtype=np.float64).reshape(-1, COLS)
+        self.rows = []
+        k = self.take(a.shape[0])
+        for name, col, width, _dtype in FIELDS:
+            dst = self.arrays[name]
+            if width == 1:
+                dst[k : k + a.shape[0]] = a[:, col]
+            else:
+                dst[k : k + a.shape[0]] = a[:, col : col + width]
+
+    def take(self, count: int) -> int:
+        """Reserve ``count`` motions at the end; returns the index of the first.
+
+        The caller fills every field of ``arrays[name][k : k + count]``.
+        """
+        if self.rows:
+            self.flush()
+        need = self.n + count
+        if need > self.capacity:
+            self._grow(max(need, self.capacity + self.capacity // 2))
+        k = self.n
+        self.n = need
+        return k
+
+    def build(self) -> Motions:
+        """All motions, in order."""
+        self.flush()
+        n = self.n
+        out: dict[str, Array] = {}
+        for name, _col, _width, _dtype in FIELDS:
+            arr = self.arrays[name]
+            # keep the allocation when it is mostly used; otherwise free the slack
+            out[name] = arr[:n] if n >= self.capacity // 2 else arr[:n].copy()
+        self.arrays = {}
+        rotation = out.pop("xy_rotation")
+        rotated = bool(np.any(rotation != 0.0))
+        return Motions(
+            kind=out["kind"],  # type: ignore[arg-type]
+            start=out["start"],  # type: ignore[arg-type]
+            end=out["end"],  # type: ignore[arg-type]
+            center=out["center"],  # type: ignore[arg-type]
+            plane=out["plane"],  # type: ignore[arg-type]
+            direction=out["direction"],  # type: ignore[arg-type]
+            turns=out["turns"],  # type: ignore[arg-type]
+            feed=out["feed"],  # type: ignore[arg-type]
+            inverse_time=out["inverse_time"],  # type: ignore[arg-type]
+            work_offset=out["work_offset"],  # type: ignore[arg-type]
+            line=out["line"],  # type: ignore[arg-type]
+            xy_rotation=rotation if rotated else None,  # type: ignore[arg-type]
+        )

@@ -1,0 +1,54 @@
+"""``pkmcheck motions``: JSON lines, --summary, positioned errors with status 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pkmcheck.cli import main
+
+
+def test_motions_json_lines(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 F100\nG0 X10\nG3 X0 Y10 I-10 J0\nM2\n")
+    assert main(["motions", str(prog)]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert rows[0] == {"kind": "rapid", "line": 2, "start": [0.0, 0.0, 0.0],
+                       "end": [10.0, 0.0, 0.0], "feed": None}
+    assert rows[1] == {"kind": "arc", "line": 3, "start": [10.0, 0.0, 0.0],
+                       "end": [0.0, 10.0, 0.0], "feed": 100.0, "plane": "XY",
+                       "center": [0.0, 0.0, 0.0], "direction": "ccw", "turns": 0}
+
+
+def test_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 F100\nG0 X10\nG3 X10 Y0 I-10 J0\nG1 Y5\nM2\n")
+    assert main(["motions", str(prog), "--summary"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["lines"] == 5 and s["motions"] == 3
+    assert s["extent"] == {"min": [0.0, 0.0, 0.0], "max": [10.0, 5.0, 0.0]}
+    assert s["length_mm"] == pytest.approx(10 + 20 * 3.141592653589793 + 5, abs=1e-6)
+
+
+def test_errors_and_status(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    prog = tmp_path / "part.nc"
+    prog.write_text("G21\n" * 11 + "O100 sub\nG1 X#1\n")
+    assert main(["motions", str(prog)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"{prog}:12:1: error: O-word subroutines are not supported",
+                   f"{prog}:13:5: error: '#' parameters are not supported"]
+
+
+def test_tools_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21\nG43 H1\nG0 Z0\nM2\n")
+    tools = tmp_path / "t.tbl"
+    tools.write_text("T1 P1 Z20\n")
+    assert main(["motions", str(prog), "--tools", str(tools)]) == 0
+    row = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert row["end"] == [0.0, 0.0, 20.0]
+    tools.write_text("T1 P1 Z20 K\n")
+    assert main(["motions", str(prog), "--tools", str(tools)]) == 2
+    assert f"{tools}:1:" in capsys.readouterr().err

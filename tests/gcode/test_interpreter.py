@@ -1,0 +1,190 @@
+"""Unit tests of the interpreter: values, modes, offsets, errors, notices, tool tables."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pkmcheck.errors import GcodeError, ToolTableError
+from pkmcheck.gcode import MotionKind, interpret, parse_tool_table
+from pkmcheck.gcode.driver import run
+from pkmcheck.kinematics.machine import MachineDescription, load_machine
+
+ISO = load_machine("isotropic")
+
+
+def machine_with(**fields: object) -> MachineDescription:
+    data = ISO.model_dump()
+    data.update(fields)
+    return MachineDescription.model_validate(data)
+
+
+def errors_of(program: str | bytes, **kw: object) -> list[tuple[int, int, str]]:
+    with pytest.raises(GcodeError) as exc:
+        interpret(program, ISO, **kw)  # type: ignore[arg-type]
+    return [(d.line, d.column, d.message) for d in exc.value.diagnostics]
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_straight_moves_and_feeds(fast: bool) -> None:
+    p = run(b"G21 G90\nG0 X10 Y5\nG1 X20 F100\nY7 Z-1\nM2\n", ISO, None, fast=fast)
+    m = p.motions
+    assert m.kind.tolist() == [MotionKind.RAPID, MotionKind.LINE, MotionKind.LINE]
+    np.testing.assert_array_equal(m.start[0], [0, 0, 0])
+    np.testing.assert_array_equal(m.end, [[10, 5, 0], [20, 5, 0], [20, 7, -1]])
+    np.testing.assert_array_equal(m.start[1:], m.end[:-1])
+    assert math.isnan(m.feed[0])
+    assert m.feed[1:].tolist() == [100.0, 100.0]
+    assert m.line.tolist() == [2, 3, 4]
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_inch_and_incremental(fast: bool) -> None:
+    p = run(b"G20 G91 F10\nG1 X1 Y2\nX1\nG90 G21 X0\nM2\n", ISO, None, fast=fast)
+    m = p.motions
+    np.testing.assert_allclose(m.end, [[25.4, 50.8, 0], [50.8, 50.8, 0], [0, 50.8, 0]])
+    assert m.feed[0] == pytest.approx(10.0)  # F10 read before G20 takes effect (LinuxCNC)
+    assert p.units == "inch"
+
+
+def test_feed_after_g20_is_read_in_inches() -> None:
+    m = interpret(b"G20\nG1 X1 F10\nM2\n", ISO).motions
+    assert m.feed[0] == pytest.approx(254.0)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_arcs_ijk_and_r(fast: bool) -> None:
+    prog = b"G21 G17 F100\nG0 X10\nG3 X0 Y10 I-10 J0\nG2 X10 Y0 R-10\nM2\n"
+    m = run(prog, ISO, None, fast=fast).motions
+    assert m.kind.tolist() == [0, 2, 2]
+    np.testing.assert_allclose(m.center[1], [0, 0, 0], atol=1e-12)
+    assert m.direction.tolist() == [0, 1, -1]
+    # R-10 (negative: the long way) from (0,10) to (10,0) clockwise: centre at (10, 10)
+    np.testing.assert_allclose(m.center[2], [10, 10, 0], atol=1e-9)
+
+
+def test_helix_turns_and_planes() -> None:
+    prog = b"G21 F100\nG0 X10\nG3 X10 Y0 I-10 Z-5 P3\nG18 G2 X0 Z5 I-10 K0\nM2\n"
+    m = interpret(prog, ISO).motions
+    assert m.turns.tolist() == [0, 2, 0]
+    assert m.plane.tolist()[1:] == [0, 1]
+    np.testing.assert_allclose(m.end[1], [10, 0, -5])
+    np.testing.assert_allclose(m.center[1], [0, 0, 0])
+    # G18: centre's Y (normal) is the start's Y
+    np.testing.assert_allclose(m.center[2], [0, 0, -5])
+
+
+def test_arc_radius_tolerance_is_linuxcnc_2_9() -> None:
+    ok = b"G21 F100\nG1 X200\nG2 X100 Y100.05 I-100\nM2\n"  # 0.05 mm off, 0.05 %
+    assert len(interpret(ok, ISO).motions) == 2
+    errs = errors_of(b"G21 F100\nG1 X20\nG2 X10 Y10.0285 I-10\nM2\n")
+    assert errs[0][0] == 3
+    msg = errs[0][2]
+    assert "start=(X20.0000, Y0.0000)" in msg and "centre=(X10.0000, Y0.0000)" in msg
+    assert "r1=10.0000 r2=10.0285" in msg and "abs_err=0.0285" in msg
+
+
+def test_offsets_g92_g53_and_work_offset_column() -> None:
+    machine = machine_with(work_offsets={"G54": (1.0, 2.0, 3.0), "G55": (10.0, 0.0, 0.0)})
+    prog = b"G21\nG0 X1\nG92 X0\nG0 X1\nG55 G0 Y1\nG53 G0 X0\nG92.1\nG0 X0\nM2\n"
+    m = interpret(prog, machine).motions
+    # G55 keeps the machine position: Y moves, X stays at 3
+    np.testing.assert_allclose(m.end[:, 0], [2.0, 3.0, 3.0, 0.0, 10.0])
+    np.testing.assert_allclose(m.work_offset[0], [1, 2, 3])
+    np.testing.assert_allclose(m.work_offset[1], [2, 2, 3])  # G54 + G92 (X +1)
+    np.testing.assert_allclose(m.end - m.work_offset, [[1, -2, -3], [1, -2, -3], [-8, 1, 0],
+                                                        [-11, 1, 0], [0, 1, 0]])
+
+
+def test_initial_position_and_home() -> None:
+    machine = machine_with(initial_position=(5.0, 6.0, 7.0),
+                           stored_positions={"G28": (1.0, 2.0, 3.0), "G30": (0.0, 0.0, 0.0)})
+    m = interpret(b"G21\nG28 X10\nM2\n", machine).motions
+    np.testing.assert_allclose(m.start[0], [5, 6, 7])
+    np.testing.assert_allclose(m.end, [[10, 6, 7], [1, 6, 7]])
+
+
+def test_tool_length_offsets() -> None:
+    tools = parse_tool_table("T1 P1 Z10 ;ten\nT2 Z-2.5 D6\n")
+    m = interpret(b"G21\nG43 H1\nG0 Z0\nG43.1 Z1\nG0 Z0\nG49 G0 Z0\nM2\n", ISO, tools).motions
+    np.testing.assert_allclose(m.end[:, 2], [10, 1, 0])
+    assert errors_of(b"G21\nG43 H1\nM2\n")[0][:2] == (2, 5)
+
+
+def test_canned_cycle_g81_g99() -> None:
+    m = interpret(b"G21 F100\nG0 Z10\nG99 G81 X1 Y1 Z-2 R2\nX2\nG80\nM2\n", ISO).motions
+    assert m.kind.tolist() == [0, 0, 0, 1, 0, 0, 1, 0]
+    np.testing.assert_allclose(m.end[1:4], [[1, 1, 10], [1, 1, 2], [1, 1, -2]])
+    np.testing.assert_allclose(m.end[-1], [2, 1, 2])
+
+
+def test_all_errors_reported_with_positions() -> None:
+    errs = errors_of("G21 F100\nO100 sub\nG1 X#1\nG1 X[1+2]\nG41 D4\nG33 X1 K1\nG87 X1\n"
+                     "G5 X1\nG7\nG1 X1 (open\n", tools=parse_tool_table("T4 D6\n"))
+    assert errs == [
+        (2, 1, "O-word subroutines are not supported"),
+        (3, 5, "'#' parameters are not supported"),
+        (4, 5, "'[ ]' expressions are not supported"),
+        (5, 1, "cutter radius compensation G41 with a non-zero radius is not supported"),
+        (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
+        (7, 1, "G87 back boring cycle is not supported"),
+        (8, 1, "G5 cubic splines are not supported"),
+        (9, 1, "G7 lathe diameter mode is not supported"),
+        (10, 7, "comment opened here is not closed on this line"),
+    ]
+
+
+def test_error_cap_and_format() -> None:
+    with pytest.raises(GcodeError) as exc:
+        interpret("#1=2\n" * 500, ISO, name="part.nc")
+    assert len(exc.value.diagnostics) == 100
+    assert exc.value.diagnostics[0].format() == \
+        "part.nc:1:1: error: '#' parameters are not supported"
+
+
+def test_feed_move_before_f_is_an_error() -> None:
+    assert errors_of(b"G21\nG1 X1\nM2\n")[0][:2] == (2, 1)
+    assert errors_of(b"G21 G93 F10\nG1 X1\nM2\n")[0][:2] == (2, 1)
+
+
+def test_notices_and_program_end() -> None:
+    p = interpret(b"G21 S1000 M3\nG0 X1\nM8\nG64 P0.01\nM2\nG0 X5\n", ISO)
+    text = " | ".join(f"{n.line}:{n.message}" for n in p.notices)
+    assert "1:S (spindle speed)" in text
+    assert "3:M8 (coolant)" in text
+    assert "4:G61/G64" in text
+    assert "6:lines after the end" in text
+    assert len(p.motions) == 1
+    p2 = interpret(b"G0 X1\n", ISO)
+    assert any("no M2 or M30" in n.message for n in p2.notices)
+
+
+def test_percent_delimited_program() -> None:
+    p = interpret(b"%\nG21 G0 X1\n%\nG0 X2\n", ISO)
+    assert p.motions.end[:, 0].tolist() == [1.0]
+
+
+@pytest.mark.parametrize("ending", [b"\n", b"\r\n", b"\r\r\n", b"\r"])
+def test_line_ends(ending: bytes) -> None:
+    prog = ending.join([b"G21 F100", b"G1 X1", b"G1 X2 (c)", b"M2"]) + ending
+    m = interpret(prog, ISO).motions
+    assert m.line.tolist() == [2, 3]
+    assert m.end[:, 0].tolist() == [1.0, 2.0]
+
+
+def test_empty_and_binary_inputs() -> None:
+    assert len(interpret(b"", ISO).motions) == 0
+    errs = errors_of(b"G0 X1\n\xff\xfe\x00G1\n")
+    assert errs[0][:2] == (2, 1)
+
+
+def test_tool_table_parsing() -> None:
+    t = parse_tool_table("; header\nT1 P1 Z1.5 D6.0 ;first\n t2 p5 x0.5 z-2\n")
+    assert t.get(1) is not None and t.get(1).offset == (0.0, 0.0, 1.5)  # type: ignore[union-attr]
+    assert t.get(1).diameter == 6.0 and t.get(1).comment == "first"  # type: ignore[union-attr]
+    assert t.get(2).pocket == 5 and t.get(2).offset == (0.5, 0.0, -2.0)  # type: ignore[union-attr]
+    with pytest.raises(ToolTableError) as exc:
+        parse_tool_table("T1 Z1\nT1 Z2\nP3 Z1\nT4 K9\n")
+    assert [(d.line, d.column) for d in exc.value.diagnostics] == [(2, 1), (3, 1), (4, 4)]
