@@ -121,7 +121,7 @@ def test_canned_cycle_g81_g99() -> None:
 
 
 def test_all_errors_reported_with_positions() -> None:
-    errs = errors_of("G21 F100\nO100 sub\nG1 X#1\nG1 X[1+2]\nG41 D4\nG33 X1 K1\nG87 X1\n"
+    errs = errors_of("G21 F100\nO100 sub\nG1 X#1\nG1 X[1+2]\nG41 D4\nG33 X1 K1\nG76 X1\n"
                      "G5 X1\nG7\nG1 X1 (open\n", tools=parse_tool_table("T4 D6\n"))
     assert errs == [
         (2, 1, "O-word subroutines are not supported"),
@@ -129,7 +129,7 @@ def test_all_errors_reported_with_positions() -> None:
         (4, 5, "'[ ]' expressions are not supported"),
         (5, 1, "cutter radius compensation G41 with a non-zero radius is not supported"),
         (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
-        (7, 1, "G87 back boring cycle is not supported"),
+        (7, 1, "G76 threading cycle is not supported"),
         (8, 1, "G5 cubic splines are not supported"),
         (9, 1, "G7 lathe diameter mode is not supported"),
         (10, 7, "comment opened here is not closed on this line"),

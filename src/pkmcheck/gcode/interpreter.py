@@ -109,13 +109,9 @@ UNSUPPORTED_G: dict[int, str] = {
     383: "G38.3 probing is not supported",
     384: "G38.4 probing is not supported",
     385: "G38.5 probing is not supported",
-    520: "G52 local coordinate offsets are not supported",
     740: "G74 left-hand tapping cycle is not supported",
     760: "G76 threading cycle is not supported",
-    870: "G87 back boring cycle is not supported",
-    880: "G88 boring cycle with manual retract is not supported",
     950: "G95 feed per revolution is not supported",
-    960: "G96 constant surface speed is not supported",
 }
 
 # M codes: LinuxCNC's modal groups (interp_array.cc, _ems).
@@ -156,6 +152,7 @@ class State:
     cycle_q: float = -1.0
     cycle_il: float = 0.0
     cycle_il_flag: bool = False
+    cycle_ijk: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     spindle: int = 0  # 0 stopped, 1 cw, -1 ccw
     tool: int = 0
     selected_tool: int = 0
@@ -371,23 +368,39 @@ class Interpreter:
         group0 = g.get(0)
         g0code = group0[0] if group0 else None
         axis_given = any(a in w for a in AXES)
-        motion = motion_word[0] if motion_word else st.motion
         g53 = g0code == 530
-        # codes other than motions that take the axis words (G43.1: the offsets)
-        axis_group0 = g0code in (100, 280, 300, 920) or (8 in g and g[8][0] == 431)
-        if axis_group0 and motion_word and axis_given:
-            raise _BlockError(motion_word[1].column, "two G codes that both use axis values "
-                              "(group 0 and motion) in one block")
-        motion_uses_axes = not axis_group0
-        if motion_word and motion_word[0] == 800 and axis_given and motion_uses_axes:
-            raise _BlockError(w[next(a for a in AXES if a in w)].column,
-                              "axis words with G80: cancel the cycle in a block of its own")
-        if axis_given and motion_uses_axes and motion < 0:
-            raise _BlockError(w[next(a for a in AXES if a in w)].column,
-                              "axis words without a motion mode (G0, G1, ...) to use them")
+        g431 = 8 in g and g[8][0] == 431
+        # LinuxCNC's enhance_block: which motion the block makes (motion_to_be), -1 none
+        covets = g0code in (100, 280, 300, 520, 920)  # group 0 codes that take the axes
+        motion = -1
+        if motion_word:
+            mcol = motion_word[1].column
+            if motion_word[0] == 800:
+                if axis_given and not covets:
+                    raise _BlockError(w[next(a for a in AXES if a in w)].column,
+                                      "axis words with G80: cancel the cycle in a block of "
+                                      "its own")
+            else:
+                if covets:
+                    raise _BlockError(mcol, "two G codes that both use axis values (group 0 "
+                                      "and motion) in one block")
+                if not axis_given and motion_word[0] not in (0, 10, 20, 30):
+                    raise _BlockError(mcol, f"G{motion_word[1].text} without any axis word "
+                                      "(all axes missing with motion code)")
+            motion = motion_word[0]
+        elif covets:
+            pass
+        elif axis_given:
+            if st.motion < 0 and not g431:
+                raise _BlockError(w[next(a for a in AXES if a in w)].column,
+                                  "axis words without a motion mode (G0, G1, ...) to use them")
+            if not g431:
+                motion = st.motion
+        elif any(k in w for k in "ijk") and st.motion in (20, 30):
+            motion = st.motion  # a block like "I1" in arc mode is an arc
         if g53 and motion not in (0, 10):
             raise _BlockError(group0[1].column if group0 else 1, "G53 needs G0 or G1")
-        self._check_unused_words(p, motion if motion_word or axis_given else -1)
+        self._check_unused_words(p, motion)
 
         # 2. feed mode
         fm = g.get(5)
@@ -495,7 +508,8 @@ class Interpreter:
             self.note("G6x", self.line, "G61/G64 path control read; the path is checked as "
                       "programmed (exact path)")
         if g.get(14):
-            self.note("G97", self.line, "G97 spindle RPM mode read")
+            self.note("G96", self.line, "G96/G97 spindle speed mode read; speeds are not "
+                      "part of the motion model")
         # 17. distance modes
         gd = g.get(3)
         if gd:
@@ -513,7 +527,7 @@ class Interpreter:
         # 20. motion
         if motion_word and motion_word[0] not in CYCLE_G:
             st.cycle_il_flag = False
-        if motion_word or (axis_given and motion_uses_axes):
+        if motion >= 0:
             self._motion(motion, motion_word, p, sc, g53)
         # 21. stop
         mg4 = p.m.get(4)
@@ -534,12 +548,12 @@ class Interpreter:
         arc = motion in (20, 30)
         cycle = motion in CYCLE_G
         for letter in "ijk":
-            if letter in w and not arc:
+            if letter in w and not (arc or motion == 870):
                 raise _BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
                                   "to use it")
         if "r" in w and not (arc or cycle or g0code == 100):
             raise _BlockError(w["r"].column, "R word with no G code that uses it")
-        if "p" in w and not (arc or motion in (820, 860, 890) or g0code in (40, 100)
+        if "p" in w and not (arc or motion in (820, 860, 880, 890) or g0code in (40, 100)
                              or (p.g.get(13) and p.g[13][0] == 640)):
             raise _BlockError(w["p"].column, "P word with no G code that uses it")
         if "q" in w and not (motion in (730, 830) or (p.m.get(6) and p.m[6][0] == 61)
@@ -549,7 +563,8 @@ class Interpreter:
             raise _BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
         if "h" in w and not (p.g.get(8) and p.g[8][0] in (430, 432)):
             raise _BlockError(w["h"].column, "H word with no G43 to use it")
-        if "d" in w and not (p.g.get(7) and p.g[7][0] in (410, 411, 420, 421)):
+        if "d" in w and not (p.g.get(7) and p.g[7][0] in (410, 411, 420, 421)) and not (
+                p.g.get(14) and p.g[14][0] == 960):
             raise _BlockError(w["d"].column, "D word with no G41 or G42 to use it")
 
     def _cutter_comp(self, gc: tuple[int, Word], w: dict[str, Word]) -> None:
@@ -588,6 +603,8 @@ class Interpreter:
                 if a in w:
                     st.tool_offset[i] = w[a].value * sc
         else:
+            if code == 432 and "h" in w and any(a in w for a in AXES):
+                raise _BlockError(word.column, "G43.2: cannot have both H and axis words")
             if "h" in w:
                 h = w["h"].value
                 if h < 0 or h != int(h):
@@ -629,6 +646,20 @@ class Interpreter:
                     v = w[a].value * sc
                     st.g92[i] = st.pos[i] + st.g92[i] - v
                     st.pos[i] = v
+            st.g92_saved = list(st.g92)
+        elif code == 520:
+            # G52 (LinuxCNC 2.9): the given values become the G92-style offsets, in G90
+            # and G91 alike; the current point keeps its machine position
+            if st.cutter_comp:
+                raise _BlockError(col, "cannot change axis offsets with cutter compensation "
+                                  "on")
+            if not any(a in w for a in AXES):
+                raise _BlockError(col, "G52 needs at least one axis word")
+            for i, a in enumerate(AXES):
+                if a in w:
+                    v = w[a].value * sc
+                    st.pos[i] = st.pos[i] + st.g92[i] - v
+                    st.g92[i] = v
             st.g92_saved = list(st.g92)
         elif code in (921, 922):
             m = st.to_machine(st.pos)
@@ -880,7 +911,12 @@ class Interpreter:
     # --- canned cycles -----------------------------------------------------------------------
 
     def _cycle(self, motion: int, col: int, p: _Parsed, sc: float) -> None:
-        """G73, G81-G86, G89 as LinuxCNC 2.9 makes them (interp_cycles.cc)."""
+        """G73, G81-G89 as LinuxCNC 2.9 makes them (interp_cycles.cc).
+
+        The arithmetic is LinuxCNC's, in program units (a peck count depends on it), and
+        the cycle's remembered R, Z, Q, I/J/K and initial level are kept as the numbers
+        read: LinuxCNC does not convert them when G20/G21 changes the units.
+        """
         st = self.state
         w = p.words
         if st.feed == 0.0:
@@ -893,7 +929,7 @@ class Interpreter:
         la, lb, lc = AXES[ia], AXES[ib], AXES[ic]
         pname = ("XY", "XZ", "YZ")[st.plane]
         if "r" in w:
-            r_number = w["r"].value * sc
+            r_number = w["r"].value
         elif st.motion == motion:
             r_number = st.cycle_r
         else:
@@ -912,8 +948,10 @@ class Interpreter:
         if st.motion != motion and lc not in w:
             raise _BlockError(col, f"{lc.upper()} value unspecified in {pname} plane canned "
                               "cycle")
-        cc_number = w[lc].value * sc if lc in w else st.cycle_cc
-        current_cc = st.pos[ic]
+        cc_number = w[lc].value if lc in w else st.cycle_cc
+        # program-unit positions (LinuxCNC's current_x...)
+        cur_u = [v / sc for v in st.pos]
+        current_cc = cur_u[ic]
         if st.cycle_il_flag:
             old_cc = st.cycle_il
         else:
@@ -923,20 +961,20 @@ class Interpreter:
             a_inc = b_inc = 0.0
             r = r_number
             cc = cc_number
-            aa = w[la].value * sc if la in w else st.pos[ia]
-            bb = w[lb].value * sc if lb in w else st.pos[ib]
+            aa = w[la].value if la in w else cur_u[ia]
+            bb = w[lb].value if lb in w else cur_u[ib]
         else:
-            a_inc = w[la].value * sc if la in w else 0.0
-            b_inc = w[lb].value * sc if lb in w else 0.0
+            a_inc = w[la].value if la in w else 0.0
+            b_inc = w[lb].value if lb in w else 0.0
             r = r_number + old_cc
             cc = r + cc_number
-            aa = st.pos[ia]
-            bb = st.pos[ib]
+            aa = cur_u[ia]
+            bb = cur_u[ib]
         if r < cc:
             raise _BlockError(col, f"R less than {lc.upper()} in cycle in {pname} plane")
         dwell = -1.0
         q = -1.0
-        if motion in (820, 860, 890):
+        if motion in (820, 860, 880, 890):
             if "p" in w:
                 dwell = w["p"].value
             elif st.motion != motion or st.cycle_p < 0:
@@ -945,7 +983,7 @@ class Interpreter:
                 dwell = st.cycle_p
         if motion in (730, 830):
             if "q" in w:
-                q = w["q"].value * sc
+                q = w["q"].value
             elif st.motion != motion or st.cycle_q < 0:
                 raise _BlockError(col, f"Q word missing with G{motion // 10}")
             else:
@@ -956,23 +994,33 @@ class Interpreter:
             pecks = (r - cc) / q
             if not pecks * repeats * 3 <= MAX_MOTIONS_PER_BLOCK:
                 raise _BlockError(w["q"].column if "q" in w else col,
-                                  f"Q{q / sc:g} makes more than {MAX_MOTIONS_PER_BLOCK} "
+                                  f"Q{q:g} makes more than {MAX_MOTIONS_PER_BLOCK} "
                                   "motions in one block")
+        ijk = list(st.cycle_ijk)
+        if motion == 870:
+            # I, J, K: the offsets along the plane's axes are increments, the normal one
+            # (the top of the back bore) absolute, or from the bottom in G91
+            letters = "ijk"
+            for letter in letters:
+                if letter not in w and st.motion != 870:
+                    raise _BlockError(col, f"{letter.upper()} word missing with G87")
+            for k, letter in enumerate(letters):
+                if letter in w:
+                    ijk[k] = w[letter].value
         if motion == 840 and st.spindle != 1:
             raise _BlockError(col, "spindle not turning clockwise in G84 (give M3 first)")
-        if motion == 860 and st.spindle == 0:
-            raise _BlockError(col, "spindle not turning in G86 (give M3 or M4 first)")
-
-        pos = st.to_machine(st.pos)
+        if motion in (860, 870, 880) and st.spindle == 0:
+            raise _BlockError(col, f"spindle not turning in G{motion // 10} (give M3 or M4 "
+                              "first)")
 
         def pt(a: float, b: float, c: float) -> tuple[float, float, float]:
             v = [0.0, 0.0, 0.0]
-            v[ia] = a
-            v[ib] = b
-            v[ic] = c
+            v[ia] = a * sc
+            v[ib] = b * sc
+            v[ic] = c * sc
             return st.to_machine(v)
 
-        cur = [pos]
+        cur = [st.to_machine(st.pos)]
 
         def trav(a: float, b: float, c: float) -> None:
             e = pt(a, b, c)
@@ -985,10 +1033,11 @@ class Interpreter:
             cur[0] = e
 
         if old_cc < r:
-            trav(st.pos[ia], st.pos[ib], r)
+            trav(cur_u[ia], cur_u[ib], r)
             old_cc = r
             current_cc = old_cc
         clear_cc = r if st.r_plane_retract else old_cc
+        delta = G83_RAPID_DELTA_MM / MM_PER_INCH if sc != 1.0 else G83_RAPID_DELTA_MM
         for repeat in range(repeats):
             aa += a_inc
             bb += b_inc
@@ -1009,25 +1058,48 @@ class Interpreter:
                 feed(aa, bb, cc)
                 feed(aa, bb, r)
                 trav(aa, bb, clear_cc)
+            elif motion == 870:
+                oa = aa + ijk[ia]
+                ob = bb + ijk[ib]
+                middle = cc + ijk[ic] if st.incremental else ijk[ic]
+                trav(oa, ob, r)
+                trav(oa, ob, cc)
+                trav(aa, bb, cc)
+                feed(aa, bb, middle)
+                feed(aa, bb, cc)
+                trav(oa, ob, cc)
+                trav(oa, ob, clear_cc)
+                trav(aa, bb, clear_cc)
+            elif motion == 880:
+                feed(aa, bb, cc)
+                # the operator retracts the spindle by hand; the interpreter carries on
+                # from the clearance plane
+                cur[0] = pt(aa, bb, clear_cc)
             else:  # G73 chip break, G83 peck
                 depth = r - q
                 while depth > cc:
                     feed(aa, bb, depth)
                     if motion == 830:
                         trav(aa, bb, r)
-                    trav(aa, bb, depth + G83_RAPID_DELTA_MM)
+                    trav(aa, bb, depth + delta)
                     depth -= q
                 feed(aa, bb, cc)
                 trav(aa, bb, clear_cc)
-        if motion in (820, 860, 890):
+        if motion in (820, 860, 880, 890):
             st.cycle_p = dwell
             self.note("G4", self.line, "cycle dwell (P): a pause, not a motion")
+        if motion == 880:
+            self.note("G88", self.line, "G88: the spindle is retracted by hand (M0 stop); "
+                      "that move is not programmed and not checked, the path continues "
+                      "from the clearance plane")
         if motion in (730, 830):
             st.cycle_q = q
-        newpos = list(st.pos)
-        newpos[ia] = aa
-        newpos[ib] = bb
-        newpos[ic] = clear_cc
+        if motion == 870:
+            st.cycle_ijk = ijk
+        newpos = [0.0, 0.0, 0.0]
+        newpos[ia] = aa * sc
+        newpos[ib] = bb * sc
+        newpos[ic] = clear_cc * sc
         st.pos = newpos
         st.cycle_cc = cc_number
         st.cycle_r = r_number
@@ -1053,7 +1125,9 @@ class Interpreter:
             if self.percent_mode:
                 self.ended = True
                 return
-            self.note("%", lineno, "'%' line in the middle of the program ignored")
+            # LinuxCNC: '%' opens a program only as its first non-blank line
+            self.error(lineno, text.index("%") + 1, "bad character '%': a '%' line may only "
+                       "open the program (as its first line) and close it")
             return
         for col, comment in block.comments:
             kind = active_comment(comment)

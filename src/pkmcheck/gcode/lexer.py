@@ -4,7 +4,8 @@ The rules follow ``src/emc/rs274ngc/interp_read.cc`` (``read_text``,
 ``close_and_downcase``, ``read_real_number``): outside comments, spaces and tabs are
 ignored anywhere (``X 1 0`` is ``X10``) and letters are case-insensitive; ``( ... )`` is a
 comment that may not nest or stay open, ``;`` comments out the rest of the line; ``N``
-may only open a block; a number is ``[+-]digits[.digits]``. Constructs of RS274/NGC that
+may only open a block; a number is ``[+-]...digits[.digits]`` (a run of signs is read
+as unary operators, as LinuxCNC 2.9 does: ``X--1`` is ``X1``). Constructs of RS274/NGC that
 pkmcheck does not run (``#`` parameters, ``[ ]`` expressions, O-words) are reported with
 the column where they start.
 
@@ -86,11 +87,19 @@ def _number(text: str, start: int) -> tuple[float | None, int, str]:
     i = start
     n = len(text)
     chars: list[str] = []
-    while i < n and text[i] in _SPACE:
+    negative = False
+    signs = 0
+    # LinuxCNC 2.9 reads signs as unary operators: any run of them, blanks between
+    while i < n and (text[i] in _SPACE or text[i] in "+-"):
+        if text[i] == "-":
+            negative = not negative
+        if text[i] in "+-":
+            signs += 1
         i += 1
-    if i < n and text[i] in "+-":
-        chars.append(text[i])
-        i += 1
+    if negative:
+        chars.append("-")
+    elif signs:
+        chars.append("+")
     digits = 0
     dots = 0
     while i < n:
@@ -194,6 +203,10 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
             fail(j + 1, "'[ ]' expressions are not supported")
             return None
         value, end, raw = _number(text, i + 1)
+        if value is None and end < n and text[end] in "#[":
+            fail(end + 1, "'#' parameters are not supported" if text[end] == "#" else
+                 "'[ ]' expressions are not supported")
+            return None
         if value is None:
             fail(col, f"{c.upper()} word without a number")
             return None
