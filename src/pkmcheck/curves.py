@@ -1,0 +1,331 @@
+"""Motions as exact parametric curves, and certified ranges of linear functionals on them.
+
+Every motion of :class:`~pkmcheck.gcode.motions.Motions` is written, for ``s ∈ [0, 1]``
+(the fraction of its path length), as::
+
+    M(s) = C + s·D + r(s)·(cos φ(s)·E_a + sin φ(s)·E_b),   r(s) = r_0 + s·dr,
+    φ(s) = φ_0 + s·Δ                                           (machine coordinates, mm)
+
+- lines and rapids: ``C = start``, ``D = end − start``, ``r ≡ 0``;
+- arcs and helices in the plane with axes (a, b, normal) of
+  :data:`~pkmcheck.gcode.motions.PLANE_AXES`: ``C`` the centre (its normal coordinate is
+  the start's), ``D = (end − start)·e_n`` the helical rise, ``E_a = e_a``, ``E_b = e_b``,
+  ``φ_0`` the start angle, ``Δ`` the signed sweep including full turns (LinuxCNC's rule:
+  an arc whose end angle equals its start angle is a full turn). ``r`` goes linearly from
+  the start radius to the end radius, so the curve passes exactly through both end
+  points even when the interpreter accepted a small radius mismatch (as LinuxCNC's
+  spiral arcs do); ``s`` is then proportional to the angle, which equals the fraction of
+  length to the relative radius mismatch (≤ 1e-5 for accepted arcs).
+
+Any quantity that is an affine function of ``M`` (a coordinate, the signed distance
+``n_i`` of the table point to rail ``i``, its abscissa ``t_i`` along the rail) is then of
+the *sinusoid-affine* form ``f(s) = a + b·s + r(s)·(p cos φ(s) + q sin φ(s))``.
+:func:`family_ranges` gives certified enclosures of ``f`` and ``f' = df/ds`` over
+sub-intervals ``[s_0, s_1]``:
+
+- lines: ``f`` is affine, its range is the hull of the end values (exact);
+- arcs: the intersection of the natural enclosure (affine part + ``r·R·cos(φ − ψ)``
+  with the exact range of the cosine over the angle interval) and the mean-value form
+  ``f(m) ± h·max|f'|`` (quadratic convergence as the pieces shrink).
+
+Rounding: evaluations are in IEEE double round-to-nearest. Every enclosure here is a
+fixed expression of at most ~20 operations on numbers of magnitude ≤ 1e4, so its
+rounding error is below 1e-10 in the quantity's unit; the checks of
+:mod:`pkmcheck.validate` decide with a band ε = 1e-9 that covers it (see there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
+
+__all__ = ["Curves", "Family", "Ranges", "cos_range", "curves_from_motions", "family_ranges"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True, eq=False)
+class Curves:
+    """The exact curves of N motions (see the module docstring for the formula).
+
+    Attributes
+    ----------
+    base, lin, ea, eb : (N, 3)
+        ``C``, ``D``, ``E_a``, ``E_b``, machine mm (``E_a``, ``E_b`` unit or zero).
+    r0, dr : (N,)
+        Start radius and radius change, mm (0 for straight motions).
+    phi0, sweep : (N,)
+        ``φ_0`` and ``Δ``, rad.
+    length : (N,)
+        Path length in machine XYZ, mm.
+    is_arc : (N,) bool
+    """
+
+    base: FloatArray
+    lin: FloatArray
+    ea: FloatArray
+    eb: FloatArray
+    r0: FloatArray
+    dr: FloatArray
+    phi0: FloatArray
+    sweep: FloatArray
+    length: FloatArray
+    is_arc: BoolArray
+
+    def __len__(self) -> int:
+        return int(self.r0.shape[0])
+
+    def points(self, m: IntArray, s: FloatArray) -> FloatArray:
+        """``M(s)`` for motions ``m`` at parameters ``s`` (same shape ``(K,)``), ``(K, 3)`` mm."""
+        out = self.base[m] + s[:, None] * self.lin[m]
+        arc = self.is_arc[m]
+        if arc.any():
+            ma, sa = m[arc], s[arc]
+            phi = self.phi0[ma] + sa * self.sweep[ma]
+            r = (self.r0[ma] + sa * self.dr[ma])[:, None]
+            out[arc] += r * (
+                np.cos(phi)[:, None] * self.ea[ma] + np.sin(phi)[:, None] * self.eb[ma]
+            )
+        return out
+
+    def derivatives(self, m: IntArray, s: FloatArray) -> FloatArray:
+        """``dM/ds`` for motions ``m`` at parameters ``s``, ``(K, 3)`` mm."""
+        out = self.lin[m].copy()
+        arc = self.is_arc[m]
+        if arc.any():
+            ma, sa = m[arc], s[arc]
+            phi = self.phi0[ma] + sa * self.sweep[ma]
+            r = (self.r0[ma] + sa * self.dr[ma])[:, None]
+            c, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
+            ea, eb = self.ea[ma], self.eb[ma]
+            out[arc] += self.dr[ma][:, None] * (c * ea + sn * eb) + r * self.sweep[ma][:, None] * (
+                c * eb - sn * ea
+            )
+        return out
+
+
+def curves_from_motions(motions: Motions) -> Curves:
+    """Build the exact curves of every motion, vectorized.
+
+    Parameters
+    ----------
+    motions
+        The interpreter's motions (machine coordinates, mm).
+    """
+    n = len(motions)
+    start, end = motions.start, motions.end
+    base = np.ascontiguousarray(start, dtype=np.float64).copy()
+    lin = end - start
+    ea = np.zeros((n, 3))
+    eb = np.zeros((n, 3))
+    r0 = np.zeros(n)
+    dr = np.zeros(n)
+    phi0 = np.zeros(n)
+    sweep = np.zeros(n)
+    is_arc = np.asarray(motions.kind == MotionKind.ARC)
+    length = np.sqrt(np.einsum("ij,ij->i", lin, lin))
+    idx = np.flatnonzero(is_arc)
+    if idx.size:
+        axes = np.asarray(PLANE_AXES, dtype=np.int64)[motions.plane[idx].astype(np.int64)]
+        ia, ib, inn = axes[:, 0], axes[:, 1], axes[:, 2]
+        k = np.arange(idx.size)
+        st, en, ce = start[idx], end[idx], motions.center[idx]
+        sa, sb = st[k, ia] - ce[k, ia], st[k, ib] - ce[k, ib]
+        fa, fb = en[k, ia] - ce[k, ia], en[k, ib] - ce[k, ib]
+        th0 = np.arctan2(sb, sa)
+        th1 = np.arctan2(fb, fa)
+        direction = motions.direction[idx].astype(np.float64)
+        # LinuxCNC (rs274ngc find_turn): counter-clockwise, the end angle is pushed above
+        # the start angle (equal angles: a full turn); clockwise, below it.
+        ccw = np.mod(th1 - th0, TWO_PI)
+        ccw = np.where(ccw <= 0.0, TWO_PI, ccw)
+        cw = np.mod(th0 - th1, TWO_PI)
+        cw = np.where(cw <= 0.0, TWO_PI, cw)
+        sw = np.where(direction > 0, ccw, -cw)
+        sw = sw + np.sign(sw) * TWO_PI * motions.turns[idx].astype(np.float64)
+        rs = np.hypot(sa, sb)
+        re = np.hypot(fa, fb)
+        b = ce.copy()
+        b[k, inn] = st[k, inn]
+        li = np.zeros((idx.size, 3))
+        li[k, inn] = en[k, inn] - st[k, inn]
+        e_a = np.zeros((idx.size, 3))
+        e_b = np.zeros((idx.size, 3))
+        e_a[k, ia] = 1.0
+        e_b[k, ib] = 1.0
+        base[idx], lin[idx], ea[idx], eb[idx] = b, li, e_a, e_b
+        r0[idx], dr[idx], phi0[idx], sweep[idx] = rs, re - rs, th0, sw
+        length[idx] = np.hypot(0.5 * (rs + re) * np.abs(sw), li[k, inn])
+    return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc)
+
+
+@dataclass(frozen=True, eq=False)
+class Family:
+    """Coefficients of K sinusoid-affine functions on N motions, each ``(K, N)``.
+
+    ``f_k(s) = a + b·s + r(s)·(p cos φ(s) + q sin φ(s))`` for motion ``i``: column ``i``
+    of row ``k`` (rows are contiguous: every computation runs on 1-D arrays).
+    Built from linear functionals ``f = M·w + w_0`` by :meth:`of`.
+    """
+
+    a: FloatArray
+    b: FloatArray
+    p: FloatArray
+    q: FloatArray
+
+    @staticmethod
+    def of(curves: Curves, w: FloatArray, w0: FloatArray) -> Family:
+        """The functions ``M(s)·w_k + w0_k`` for functionals ``w (3, K)``, ``w0 (K,)``."""
+
+        def rows(x: FloatArray) -> FloatArray:
+            return np.ascontiguousarray(np.einsum("nj,jk->kn", x, w))
+
+        return Family(
+            a=rows(curves.base) + w0[:, None],
+            b=rows(curves.lin),
+            p=rows(curves.ea),
+            q=rows(curves.eb),
+        )
+
+    def values(self, curves: Curves, m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``f(s)`` and ``f'(s)`` at points ``(m, s)``, each ``(K, n)``."""
+        a, b = self.a[:, m], self.b[:, m]
+        val = a + s[None, :] * b
+        der = b
+        arc = np.flatnonzero(curves.is_arc[m])
+        if arc.size:
+            ma = m[arc]
+            sa = s[arc]
+            phi = curves.phi0[ma] + sa * curves.sweep[ma]
+            r = curves.r0[ma] + sa * curves.dr[ma]
+            c, sn = np.cos(phi), np.sin(phi)
+            p, q = self.p[:, ma], self.q[:, ma]
+            trig = p * c + q * sn
+            val[:, arc] += r * trig
+            der[:, arc] += curves.dr[ma] * trig + r * curves.sweep[ma] * (q * c - p * sn)
+        return val, der
+
+
+def cos_range(x0: FloatArray, x1: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Exact range of ``cos`` over ``[x0, x1]`` (elementwise, ``x0 ≤ x1``), rad.
+
+    The maximum 1 is reached iff the interval holds a multiple of 2π, the minimum −1 iff
+    it holds an odd multiple of π; otherwise the extremes are at the ends (cos is
+    monotone between its critical points).
+    """
+    c0, c1 = np.cos(x0), np.cos(x1)
+    has_max = np.ceil(x0 / TWO_PI) <= np.floor(x1 / TWO_PI)
+    has_min = np.ceil((x0 - np.pi) / TWO_PI) <= np.floor((x1 - np.pi) / TWO_PI)
+    lo = np.where(has_min, -1.0, np.minimum(c0, c1))
+    hi = np.where(has_max, 1.0, np.maximum(c0, c1))
+    return lo, hi
+
+
+@dataclass(frozen=True, eq=False)
+class Ranges:
+    """Enclosures over pieces, each ``(K, n)``: ``f ∈ [lo, hi]``, ``f' ∈ [d_lo, d_hi]``.
+
+    ``v0``, ``v1`` are the values at the piece ends (exact up to rounding).
+    """
+
+    lo: FloatArray
+    hi: FloatArray
+    d_lo: FloatArray
+    d_hi: FloatArray
+    v0: FloatArray
+    v1: FloatArray
+
+
+def family_ranges(
+    fam: Family, curves: Curves, m: IntArray | None, s0: FloatArray, s1: FloatArray
+) -> Ranges:
+    """Certified enclosures of ``f`` and ``f'`` over pieces ``[s0, s1]`` of motions ``m``.
+
+    Parameters
+    ----------
+    fam
+        K functions on the N motions of ``curves``.
+    curves
+        The motions' curves.
+    m : (n,) or None
+        Motion index of each piece; ``None`` means one piece per motion, in order.
+    s0, s1 : (n,)
+        Parameter interval of each piece, ``0 ≤ s0 ≤ s1 ≤ 1``.
+
+    Returns
+    -------
+    Ranges
+        ``f([s0, s1]) ⊂ [lo, hi]`` and ``f'([s0, s1]) ⊂ [d_lo, d_hi]``, ``(K, n)`` each
+        (up to the rounding bound of the module docstring). Exact for straight motions.
+    """
+    if m is None:
+        a, b, is_arc = fam.a, fam.b, curves.is_arc
+        m = np.arange(is_arc.shape[0], dtype=np.int64)
+    else:
+        a, b, is_arc = fam.a[:, m], fam.b[:, m], curves.is_arc[m]
+    v0 = a + s0 * b
+    v1 = a + s1 * b
+    f_lo = np.minimum(v0, v1)
+    f_hi = np.maximum(v0, v1)
+    d_lo = b
+    d_hi = b
+    arc = np.flatnonzero(is_arc)
+    if arc.size:
+        d_lo = b.copy()
+        d_hi = b.copy()
+        ma = m[arc]
+        t0, t1 = s0[arc], s1[arc]
+        sw = curves.sweep[ma]
+        x0 = curves.phi0[ma] + t0 * sw
+        x1 = curves.phi0[ma] + t1 * sw
+        xl = np.minimum(x0, x1)
+        xh = np.maximum(x0, x1)
+        r0 = curves.r0[ma] + t0 * curves.dr[ma]
+        r1 = curves.r0[ma] + t1 * curves.dr[ma]
+        rl = np.minimum(r0, r1)
+        rh = np.maximum(r0, r1)
+        p, q = fam.p[:, ma], fam.q[:, ma]
+        amp = np.hypot(p, q)
+        psi = np.arctan2(q, p)
+        # p cos φ + q sin φ = R cos(φ − ψ);  its φ-derivative: R cos(φ − ψ + π/2).
+        cl, ch = cos_range(xl - psi, xh - psi)
+        tl, th = amp * cl, amp * ch
+        cl, ch = cos_range(xl - psi + 0.5 * np.pi, xh - psi + 0.5 * np.pi)
+        ul, uh = amp * cl, amp * ch
+        trig0 = p * np.cos(x0) + q * np.sin(x0)
+        trig1 = p * np.cos(x1) + q * np.sin(x1)
+        v0[:, arc] += r0 * trig0
+        v1[:, arc] += r1 * trig1
+        # natural enclosure of f: affine part + r·trig (r ≥ 0)
+        nat_lo = f_lo[:, arc] + np.minimum(rl * tl, rh * tl)
+        nat_hi = f_hi[:, arc] + np.maximum(rl * th, rh * th)
+        # f' = b + dr·trig + r·Δ·trig⊥
+        drc = curves.dr[ma]
+        e1l, e1h = np.minimum(drc * tl, drc * th), np.maximum(drc * tl, drc * th)
+        rsl, rsh = np.minimum(rl * sw, rh * sw), np.maximum(rl * sw, rh * sw)
+        prods = np.stack([rsl * ul, rsl * uh, rsh * ul, rsh * uh])
+        dl = b[:, arc] + e1l + prods.min(axis=0)
+        dh = b[:, arc] + e1h + prods.max(axis=0)
+        # mean-value form around the midpoint
+        sm = 0.5 * (t0 + t1)
+        h = 0.5 * (t1 - t0)
+        xm = curves.phi0[ma] + sm * sw
+        rm = curves.r0[ma] + sm * curves.dr[ma]
+        fm = a[:, arc] + sm * b[:, arc] + rm * (p * np.cos(xm) + q * np.sin(xm))
+        dmax = np.maximum(np.abs(dl), np.abs(dh))
+        lo_arc = np.maximum(nat_lo, fm - h * dmax)
+        hi_arc = np.minimum(nat_hi, fm + h * dmax)
+        # the end values belong to the range: keep them inside it despite rounding
+        f_lo[:, arc] = np.minimum(lo_arc, np.minimum(v0[:, arc], v1[:, arc]))
+        f_hi[:, arc] = np.maximum(hi_arc, np.maximum(v0[:, arc], v1[:, arc]))
+        d_lo[:, arc] = dl
+        d_hi[:, arc] = dh
+    return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1)

@@ -1,0 +1,166 @@
+"""The validation report (ISSUE 4): one pydantic model shared by the CLI and the service.
+
+Coordinates in ``from``, ``to`` and ``program.extent`` are *program* coordinates (what the
+CAM programmer wrote), mm; ``s`` is the fraction of the motion's path length; ``motion``
+is the 0-based index in the interpreter's motions; ``line`` the 1-based source line.
+Joint values ``rho1``, ``rho2`` (ρ_1, ρ_2, the actuated sliders) and ``rho3`` (ρ_3 = z in
+machine coordinates) are mm; speeds mm/min; ``lambda`` (λ_1 ≤ λ_2, the velocity
+amplification factors, singular values of ``J``) is dimensionless.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from pkmcheck.kinematics.machine import MachineDescription
+
+__all__ = [
+    "KINDS",
+    "Extent",
+    "Notice",
+    "ProgramInfo",
+    "Report",
+    "Summary",
+    "TrajectoryData",
+    "Violation",
+    "ViolationKind",
+]
+
+ViolationKind = Literal[
+    "unreachable",
+    "joint_limit",
+    "lambda_min",
+    "lambda_max",
+    "parallel_singularity",
+    "serial_singularity",
+    "z_limit",
+    "joint_speed",
+]
+
+#: Every kind of DESIGN §5, in the order the report lists them.
+KINDS: tuple[ViolationKind, ...] = (
+    "unreachable",
+    "joint_limit",
+    "lambda_min",
+    "lambda_max",
+    "parallel_singularity",
+    "serial_singularity",
+    "z_limit",
+    "joint_speed",
+)
+
+Axis = Literal["rho1", "rho2", "rho3"]
+Vec3 = tuple[float, float, float]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Extent(_Model):
+    """Axis-aligned box of the whole toolpath (the exact curves), program coordinates, mm."""
+
+    min: Vec3
+    max: Vec3
+
+
+class ProgramInfo(_Model):
+    """What the program is: size, units, extent, length and duration."""
+
+    lines: int
+    motions: int
+    units: Literal["mm", "inch"]
+    extent: Extent | None = Field(description="None when the program has no motion")
+    length_mm: float
+    duration_s: float
+
+
+class Summary(_Model):
+    """Counts and program-wide extremes.
+
+    ``lam`` is ``[min λ_1, max λ_2]`` over every motion (serialized as ``lambda``);
+    ``joints`` the range of each of ρ_1, ρ_2, ρ_3 over every motion, mm; ``margin_mm``
+    the smallest distance of any joint to its limit over the whole program (negative
+    when violated). Extremes are computed by branch and bound on the same enclosures as
+    the checks, to 1e-6 (mm or dimensionless); they are ``None`` without motions.
+    """
+
+    errors: int
+    warnings: int
+    by_kind: dict[str, int]
+    lam: tuple[float, float] | None = Field(alias="lambda", serialization_alias="lambda")
+    joints: dict[str, tuple[float, float]] | None
+    margin_mm: float | None
+
+
+class Violation(_Model):
+    """One maximal stretch of one motion on which one check fails.
+
+    ``s = [s0, s1]``: entry and exit as fractions of the motion's path length (within
+    1 µm of path, on the outside of the stretch); ``from_``/``to`` (serialized ``from``,
+    ``to``): the program coordinates of entry and exit; ``worst``: the extreme value of
+    the checked quantity on the stretch; ``limit``: the bound it violates; ``axis``:
+    the joint concerned (``rho1``/``rho2``/``rho3``) or ``None``; ``max_feed``: for
+    ``joint_speed``, the largest feed (mm/min) every actuator holds on the stretch.
+    """
+
+    kind: ViolationKind
+    severity: Literal["error", "warning"]
+    line: int
+    motion: int
+    s: tuple[float, float]
+    from_: Vec3 = Field(alias="from", serialization_alias="from")
+    to: Vec3
+    worst: float
+    limit: float
+    axis: Axis | None
+    message: str
+    max_feed: float | None = None
+
+
+class Notice(_Model):
+    """A remark about the program or about what the validation assumed."""
+
+    line: int
+    message: str
+
+
+class TrajectoryData(_Model):
+    """The joint trajectory (DESIGN §6), column-wise: one entry per point.
+
+    ``t_s`` time stamps, s; ``line`` source line of the motion a point ends; ``x, y, z``
+    machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm.
+    """
+
+    tolerance_mm: float
+    duration_s: float
+    points: int
+    t_s: list[float]
+    line: list[int]
+    x: list[float]
+    y: list[float]
+    z: list[float]
+    rho1: list[float]
+    rho2: list[float]
+    rho3: list[float]
+
+
+class Report(_Model):
+    """The whole answer of ``pkmcheck validate`` and of the service.
+
+    ``ok`` is true iff no violation has severity ``error``.
+    """
+
+    ok: bool
+    machine: MachineDescription
+    program: ProgramInfo
+    summary: Summary
+    violations: list[Violation]
+    notices: list[Notice]
+    trajectory: TrajectoryData | None = None
+
+    def to_json(self, *, indent: int | None = None) -> str:
+        """The report as JSON text, with the field names of ISSUE 4 (``from``, ``lambda``)."""
+        return self.model_dump_json(by_alias=True, indent=indent)

@@ -1,0 +1,291 @@
+"""Joint trajectories (DESIGN §6): joint-space subdivision, time stamps and exporters.
+
+The controller of a parallel machine interpolates *linearly in joint space* between the
+points it is given. :func:`joint_trajectory` chooses points on every motion's exact curve
+(:mod:`pkmcheck.curves`) such that the Cartesian path of that joint-linear interpolation,
+mapped by forward kinematics, deviates from the programmed path by at most ``tolerance``
+(default 0.001 mm).
+
+Method: every motion starts as one segment (arcs: one per 22.5° of sweep). For a segment
+``[s_a, s_b]`` with joint values ``ρ_a, ρ_b`` the deviation is measured at 15 interior
+fractions ``u``: ``|FK((1 − u) ρ_a + u ρ_b) − M(s_a + u (s_b − s_a))|`` in XYZ, the
+distance to the programmed point *at the same parameter*, which bounds the distance to
+the path from above. A segment is accepted when this is ≤ ``tolerance / 2``; otherwise it
+is bisected (vectorized over all segments of all motions, a loop over rounds only). The
+deviation of a short segment is a smooth, nearly parabolic function of ``u``
+(``h² ρ''/8`` to leading order), so sampling at 1/16 spacing with a factor 2 of headroom
+keeps the true maximum below ``tolerance``; the tests check it with dense forward
+kinematics.
+
+Time stamps: every motion runs at constant speed along its path, at its programmed feed
+(G94, mm/min), in ``1/F`` minutes (G93), or at the machine's rapid rate (G0), so a point
+at fraction ``s`` of motion ``i`` has ``t = T_i + s·d_i``.
+
+Exporters: :func:`to_csv` (``t_s,line,x,y,z,rho1,rho2,rho3``), :func:`to_json`, and
+:func:`to_gcode`, a joint-space program (axes X Y Z carry ρ_1 ρ_2 ρ_3, G93 inverse-time
+feeds so that every segment keeps its duration) that a trivial-kinematics controller,
+and pkmcheck's own interpreter on a ``ppp`` machine, read as it is. ``x, y, z`` are
+machine coordinates of the tool, mm.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.curves import Curves, curves_from_motions
+from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.report import TrajectoryData
+
+__all__ = [
+    "JointTrajectory",
+    "joint_trajectory",
+    "motion_durations",
+    "to_csv",
+    "to_gcode",
+    "to_json",
+    "to_model",
+]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+_PROBES = np.arange(1, 16) / 16.0
+_MAX_ROUNDS = 40
+
+
+@dataclass(frozen=True, eq=False)
+class JointTrajectory:
+    """A joint trajectory: ``K`` points in time order.
+
+    Attributes
+    ----------
+    t_s : (K,)
+        Time stamps, s (the first point at 0).
+    line : (K,)
+        Source line of the motion each point belongs to (the one it ends).
+    points : (K, 3)
+        Tool position, machine coordinates, mm.
+    joints : (K, 3)
+        ``[ρ_1, ρ_2, ρ_3]``, mm (NaN where the table point is unreachable).
+    tolerance_mm : float
+        The deviation bound the subdivision was built for, mm.
+    """
+
+    t_s: FloatArray
+    line: IntArray
+    points: FloatArray
+    joints: FloatArray
+    tolerance_mm: float
+
+    @property
+    def duration_s(self) -> float:
+        """Total duration, s."""
+        return float(self.t_s[-1]) if self.t_s.size else 0.0
+
+
+def motion_durations(motions: Motions, curves: Curves, rapid_rate: float) -> FloatArray:
+    """Duration of every motion, minutes, ``(N,)``.
+
+    G93 moves take ``1/F``; G94 moves ``length / feed``; rapids ``length / rapid_rate``;
+    moves without a usable feed take 0.
+    """
+    length = curves.length
+    inv = motions.inverse_time
+    feed = motions.feed
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g94 = np.where(np.isfinite(feed) & (feed > 0), length / feed, 0.0)
+        g93 = np.where(np.isfinite(inv) & (inv > 0), 1.0 / inv, g94)
+    return np.where(motions.kind == MotionKind.RAPID, length / rapid_rate, g93)
+
+
+def _table(machine: MachineDescription, xyz: FloatArray) -> FloatArray:
+    """Table point ``P = table_origin ∓ (X, Y)`` (DESIGN §4), ``(n, 2)``."""
+    assert machine.table_origin is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    return np.asarray(machine.table_origin)[None, :] + sign * xyz[:, 0:2]
+
+
+def _machine_xy(machine: MachineDescription, p: FloatArray) -> FloatArray:
+    assert machine.table_origin is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    out: FloatArray = sign * (p - np.asarray(machine.table_origin)[None, :])
+    return out
+
+
+def joint_trajectory(
+    motions: Motions, machine: MachineDescription, *, tolerance: float = 0.001
+) -> JointTrajectory:
+    """Subdivide every motion so joint-linear interpolation stays within ``tolerance``.
+
+    Parameters
+    ----------
+    motions
+        The interpreter's motions, machine coordinates (mm, mm/min).
+    machine
+        A *resolved* machine (``table_origin`` set; see :func:`pkmcheck.zone.resolve_machine`).
+    tolerance
+        Largest deviation of the joint-interpolated path from the programmed one, mm.
+
+    Returns
+    -------
+    JointTrajectory
+    """
+    kin = kinematics_for(machine)
+    curves = curves_from_motions(motions)
+    n = len(motions)
+    if n == 0:
+        e = np.zeros((0, 3))
+        return JointTrajectory(np.zeros(0), np.zeros(0, np.int64), e, e.copy(), tolerance)
+
+    def joints_at(m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        xyz = curves.points(m, s)
+        rho, _ = kin.inverse_kinematics(_table(machine, xyz))
+        return xyz, np.concatenate([rho, xyz[:, 2:3]], axis=1)
+
+    # initial segments: one per motion, arcs one per 22.5° of sweep
+    parts = np.where(curves.is_arc, np.ceil(np.abs(curves.sweep) / (np.pi / 8)), 1.0)
+    parts = np.maximum(parts, 1).astype(np.int64)
+    seg_m = np.repeat(np.arange(n, dtype=np.int64), parts)
+    first = np.cumsum(parts) - parts
+    j = (np.arange(seg_m.size) - np.repeat(first, parts)).astype(np.float64)
+    k = np.repeat(parts, parts).astype(np.float64)
+    seg_a = j / k
+    seg_b = np.where(j == k - 1, 1.0, (j + 1) / k)
+    done_m: list[IntArray] = []
+    done_b: list[FloatArray] = []
+    half = 0.5 * tolerance
+    for rnd in range(_MAX_ROUNDS):
+        _, ra = joints_at(seg_m, seg_a)
+        _, rb = joints_at(seg_m, seg_b)
+        u = _PROBES[None, :, None]
+        rho = (1.0 - u) * ra[:, None, :] + u * rb[:, None, :]  # (S, P, 3)
+        flat = rho.reshape(-1, 3)
+        p_hat, _ = kin.forward_kinematics(flat[:, 0:2])
+        xy_hat = _machine_xy(machine, p_hat)
+        mm = np.repeat(seg_m, _PROBES.size)
+        ss = (seg_a[:, None] + (seg_b - seg_a)[:, None] * _PROBES[None, :]).ravel()
+        xyz = curves.points(mm, ss)
+        dev = np.sqrt(
+            ((xy_hat - xyz[:, 0:2]) ** 2).sum(axis=1) + (flat[:, 2] - xyz[:, 2]) ** 2
+        ).reshape(-1, _PROBES.size)
+        # NaN (unreachable) never asks for a split: the validation reports it
+        ok = ~(np.nanmax(np.where(np.isnan(dev), 0.0, dev), axis=1) > half)
+        short = (seg_b - seg_a) * curves.length[seg_m] <= 1e-6
+        ok |= short | (rnd == _MAX_ROUNDS - 1)
+        done_m.append(seg_m[ok])
+        done_b.append(seg_b[ok])
+        if ok.all():
+            break
+        bad = ~ok
+        mid = 0.5 * (seg_a[bad] + seg_b[bad])
+        seg_m = np.concatenate([seg_m[bad], seg_m[bad]])
+        seg_a, seg_b = np.concatenate([seg_a[bad], mid]), np.concatenate([mid, seg_b[bad]])
+    pm = np.concatenate(done_m)
+    pb = np.concatenate(done_b)
+    order = np.lexsort((pb, pm))
+    pm, pb = pm[order], pb[order]
+    # the start of the program, then every segment end
+    pm = np.concatenate([[0], pm])
+    ps = np.concatenate([[0.0], pb])
+    xyz, rho = joints_at(pm, ps)
+    dur = motion_durations(motions, curves, machine.rapid_rate) * 60.0
+    t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
+    t = t0[pm] + ps * dur[pm]
+    return JointTrajectory(
+        t_s=t,
+        line=motions.line[pm].astype(np.int64),
+        points=xyz,
+        joints=rho,
+        tolerance_mm=float(tolerance),
+    )
+
+
+def to_model(traj: JointTrajectory) -> TrajectoryData:
+    """The trajectory as the report's column-wise model (NaN becomes ``null`` in JSON)."""
+    cols = {
+        "x": traj.points[:, 0],
+        "y": traj.points[:, 1],
+        "z": traj.points[:, 2],
+        "rho1": traj.joints[:, 0],
+        "rho2": traj.joints[:, 1],
+        "rho3": traj.joints[:, 2],
+    }
+    return TrajectoryData(
+        tolerance_mm=traj.tolerance_mm,
+        duration_s=traj.duration_s,
+        points=int(traj.t_s.size),
+        t_s=traj.t_s.tolist(),
+        line=traj.line.tolist(),
+        **{k: v.tolist() for k, v in cols.items()},
+    )
+
+
+def to_json(traj: JointTrajectory) -> str:
+    """JSON text of :func:`to_model` (NaN written as ``null``)."""
+    data = to_model(traj).model_dump()
+    for key in ("x", "y", "z", "rho1", "rho2", "rho3", "t_s"):
+        data[key] = [None if v != v else v for v in data[key]]  # NaN → null
+    return json.dumps(data)
+
+
+def to_csv(traj: JointTrajectory) -> str:
+    """CSV text: header ``t_s,line,x,y,z,rho1,rho2,rho3``, one row per point.
+
+    Times to the µs, lengths to the nm.
+    """
+    rows = ["t_s,line,x,y,z,rho1,rho2,rho3"]
+    data = np.column_stack([traj.points, traj.joints])
+    for t, ln, vals in zip(traj.t_s.tolist(), traj.line.tolist(), data.tolist(), strict=True):
+        rows.append(f"{t:.6f},{ln}," + ",".join(f"{v:.6f}" for v in vals))
+    return "\n".join(rows) + "\n"
+
+
+def _num(v: float, digits: int = 6) -> str:
+    """A number as RS274/NGC reads it: positional, no exponent."""
+    return np.format_float_positional(v, precision=digits, unique=False, trim="-")
+
+
+def to_gcode(traj: JointTrajectory) -> str:
+    """A joint-space program: X Y Z carry ρ_1 ρ_2 ρ_3 (mm), G93 inverse-time feeds.
+
+    The first block is a ``G0`` to the first posture (zero-length when the machine is
+    there already); every later point is a ``G1`` whose ``F`` is ``1 / duration`` in
+    1/min, so each segment keeps its time stamp difference. Segments of zero duration
+    that move (feedless moves) are written as ``G0``; points that repeat the previous
+    one with no time are dropped. Unreachable postures (NaN) cannot be written and are
+    skipped with a comment.
+    """
+    out = [
+        "(pkmcheck joint-space program: X Y Z are rho1 rho2 rho3, mm)",
+        f"(tolerance {traj.tolerance_mm:g} mm, {traj.t_s.size} points, {traj.duration_s:.3f} s)",
+        "G21 G90 G17 G93",
+    ]
+    rho = traj.joints
+    prev: FloatArray | None = None
+    prev_t = 0.0
+    for i in range(traj.t_s.size):
+        r = rho[i]
+        if not np.isfinite(r).all():
+            out.append(f"(line {int(traj.line[i])}: unreachable posture skipped)")
+            continue
+        axes = f"X{_num(float(r[0]))} Y{_num(float(r[1]))} Z{_num(float(r[2]))}"
+        t = float(traj.t_s[i])
+        if prev is None:
+            out.append(f"G0 {axes}")
+        else:
+            dt_min = (t - prev_t) / 60.0
+            if dt_min > 0:
+                out.append(f"G1 {axes} F{_num(1.0 / dt_min, 9)}")
+            elif not np.array_equal(r, prev):
+                out.append(f"G0 {axes}")
+            else:
+                continue
+        prev, prev_t = r, t
+    out.append("M2")
+    return "\n".join(out) + "\n"

@@ -1,0 +1,172 @@
+"""``pkmcheck validate``: report shape, text format, exit statuses, options."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pkmcheck.cli import main
+
+MACHINE = {
+    "name": "iso-explicit",
+    "legs": [
+        {"rail_origin": [0, 0], "rail_angle_deg": 0, "length": 400},
+        {"rail_origin": [400, -400], "rail_angle_deg": 90, "length": 400},
+    ],
+    "joint_limits": [[-250, 260], [-100, 380]],
+    "table_origin": [373, 87],
+}
+
+VALID = "G21 G90 G17\nG0 X0 Y0 Z5\nG1 X20 Y10 F600\nG2 X40 Y10 I10 J0\nG0 Z10\nM2\n"
+# table point (300, 0) -> machine (73, 87); rho1 = 300 - 400 at Py = 0: below -99.9
+INVALID = "G21 G90\nG0 X73 Y47\nG1 Y127 F1000\nM2\n"
+
+
+@pytest.fixture
+def files(tmp_path: Path) -> dict[str, Path]:
+    m = dict(MACHINE)
+    m["joint_limits"] = [[-99.9, 260], [-100, 380]]
+    paths = {
+        "machine": tmp_path / "m.json",
+        "valid": tmp_path / "ok.ngc",
+        "invalid": tmp_path / "bad.ngc",
+        "broken": tmp_path / "broken.ngc",
+    }
+    paths["machine"].write_text(json.dumps(m))
+    paths["valid"].write_text(VALID)
+    paths["invalid"].write_text(INVALID)
+    paths["broken"].write_text("G21\nG1 X1 Q\n")
+    return paths
+
+
+def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(
+        ["validate", str(files["invalid"]), "--machine", str(files["machine"]), "--format", "json"]
+    )
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1
+    assert set(out) == {
+        "ok",
+        "machine",
+        "program",
+        "summary",
+        "violations",
+        "notices",
+        "trajectory",
+    }
+    assert out["ok"] is False
+    assert out["machine"]["joint_limits"] == [[-99.9, 260], [-100, 380]]
+    assert out["program"]["motions"] == 2 and out["program"]["units"] == "mm"
+    assert out["program"]["extent"] == {"min": [0.0, 0.0, 0.0], "max": [73.0, 127.0, 0.0]}
+    assert set(out["summary"]) == {"errors", "warnings", "by_kind", "lambda", "joints", "margin_mm"}
+    assert out["summary"]["by_kind"] == {"joint_limit": 1}
+    assert out["summary"]["margin_mm"] == pytest.approx(-0.1, abs=1e-6)
+    (v,) = out["violations"]
+    assert set(v) == {
+        "kind",
+        "severity",
+        "line",
+        "motion",
+        "s",
+        "from",
+        "to",
+        "worst",
+        "limit",
+        "axis",
+        "message",
+        "max_feed",
+    }
+    assert (v["kind"], v["severity"], v["line"], v["motion"], v["axis"]) == (
+        "joint_limit",
+        "error",
+        3,
+        1,
+        "rho1",
+    )
+    assert v["worst"] == pytest.approx(-100.0, abs=1e-9)
+    assert v["from"][0] == pytest.approx(73.0) and v["to"][0] == pytest.approx(73.0)
+    half = (400.0**2 - 399.9**2) ** 0.5  # |Py| where rho1 = -99.9: the stretch's ends
+    assert v["from"][1] == pytest.approx(87 - half, abs=1e-3)
+    assert v["to"][1] == pytest.approx(87 + half, abs=1e-3)
+    assert out["trajectory"] is None
+
+
+def test_text_and_exit_codes(files: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["validate", str(files["valid"]), "--machine", str(files["machine"])]) == 0
+    out = capsys.readouterr().out
+    assert "valid on machine iso-explicit" in out and "NOT" not in out
+    assert main(["validate", str(files["invalid"]), "--machine", str(files["machine"])]) == 1
+    out = capsys.readouterr().out
+    assert f"{files['invalid']}:3: error: joint_limit: rho1 = -100.0000 mm below" in out
+    assert main(["validate", str(files["broken"])]) == 2
+    err = capsys.readouterr().err
+    assert f"{files['broken']}:2:" in err
+
+
+def test_offset_moves_the_program(
+    files: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    # the valid program shifted by the G54 offset (73, 87, 0) -> table point P = T0 - XY
+    # near (300, 0): still valid; shifted far away it leaves the zone
+    assert (
+        main(
+            [
+                "validate",
+                str(files["valid"]),
+                "--machine",
+                str(files["machine"]),
+                "--offset",
+                "30,40,0",
+                "--format",
+                "json",
+            ]
+        )
+        == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    assert out["machine"]["work_offsets"]["G54"] == [30.0, 40.0, 0.0]
+    assert (
+        main(
+            [
+                "validate",
+                str(files["valid"]),
+                "--machine",
+                str(files["machine"]),
+                "--offset",
+                "600,0,0",
+            ]
+        )
+        == 1
+    )
+    capsys.readouterr()
+    assert main(["validate", str(files["valid"]), "--offset", "1,2"]) == 2
+    assert "option '--offset'" in capsys.readouterr().err
+
+
+def test_trajectory_outputs(
+    files: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("t.csv", "t.json", "t.ngc"):
+        out = tmp_path / name
+        assert (
+            main(
+                [
+                    "validate",
+                    str(files["valid"]),
+                    "--machine",
+                    str(files["machine"]),
+                    "--trajectory",
+                    str(out),
+                    "--tolerance",
+                    "0.01",
+                ]
+            )
+            == 0
+        )
+        assert out.stat().st_size > 100
+    assert out.read_text().startswith("(pkmcheck joint-space program")
+    assert main(["validate", str(files["valid"]), "--trajectory", str(tmp_path / "t.txt")]) == 2
+    assert main(["validate", str(files["valid"]), "--tolerance", "-1"]) == 2
+    capsys.readouterr()
