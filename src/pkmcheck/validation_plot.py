@@ -1,0 +1,387 @@
+"""The picture of a validated program: the toolpath on the machine, in program coordinates.
+
+Left: the machinable region at the program's work offset (the useful workspace mapped
+through DESIGN §4, with its inscribed square), the λ field shaded underneath, the
+toolpath (feeds solid, rapids dashed) and every violating stretch in red with its line
+number. Right: the same path in joint space inside the useful-zone square.
+
+Large programs stay light: every motion is sampled only as finely as one pixel needs, the
+samples are merged into one polyline per style (NaN-separated runs: one SVG element each,
+never one per motion) and simplified to half a pixel before matplotlib sees them.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Rectangle
+
+from pkmcheck.curves import Curves, curves_from_motions
+from pkmcheck.gcode.motions import InterpretedProgram, MotionKind
+from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.report import Report
+from pkmcheck.zone import useful_zone
+
+LineStyle = Literal["-", "--"]
+
+__all__ = ["program_figure", "simplify_polyline"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+#: Figure size in inches and resolution: a panel is about PANEL_PX pixels wide.
+_FIG_SIZE = (14.0, 6.6)
+_DPI = 100
+_PANEL_PX = 560.0
+_MAX_SAMPLES_PER_ARC = 256
+_MAX_LABELS = 40
+
+
+def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
+    """Drop the vertices a viewer cannot see: within ``tolerance`` of their neighbours.
+
+    NaN rows separate runs and are kept. Two vectorized passes: consecutive vertices in
+    the same ``tolerance`` cell collapse to one; then, repeatedly, every other vertex
+    whose distance to the chord of its two neighbours is below ``tolerance`` is removed
+    (alternating keeps neighbours from going together, so no removed vertex is farther
+    than ``tolerance`` from the result of its own pass).
+
+    Parameters
+    ----------
+    xy : (N, 2)
+        Vertices in display units (pixels), NaN rows as separators.
+    tolerance
+        Half a pixel, typically.
+
+    Returns
+    -------
+    (M, 2) ndarray, M ≤ N
+    """
+    if xy.shape[0] < 3:
+        return xy
+    breaks = np.isnan(xy[:, 0])
+    cells = np.floor(np.nan_to_num(xy) / tolerance).astype(np.int64)
+    same = np.zeros(xy.shape[0], dtype=bool)
+    same[1:] = (cells[1:] == cells[:-1]).all(axis=1) & ~breaks[1:] & ~breaks[:-1]
+    # keep the last vertex of a run even when it shares the cell of the previous one
+    last = np.zeros(xy.shape[0], dtype=bool)
+    last[-1] = True
+    last[:-1] = breaks[1:]
+    pts = xy[~same | last]
+    for parity in (0, 1, 0, 1, 0, 1):
+        if pts.shape[0] < 3:
+            break
+        a, b, c = pts[:-2], pts[1:-1], pts[2:]
+        chord = c - a
+        length = np.hypot(chord[:, 0], chord[:, 1])
+        cross = np.abs(chord[:, 0] * (b[:, 1] - a[:, 1]) - chord[:, 1] * (b[:, 0] - a[:, 0]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = np.where(length > 0, cross / length, np.hypot(*(b - a).T))
+            # a vertex is only dropped when it lies between its neighbours along the chord
+            along = np.einsum("ij,ij->i", b - a, chord) / (length * length)
+        drop = (dist < tolerance) & (along > 0) & (along < 1)
+        drop &= ~np.isnan(a[:, 0]) & ~np.isnan(b[:, 0]) & ~np.isnan(c[:, 0])
+        drop &= (np.arange(drop.size) % 2) == parity
+        keep = np.ones(pts.shape[0], dtype=bool)
+        keep[1:-1] = ~drop
+        pts = pts[keep]
+    return pts
+
+
+def _to_program_xy(machine: MachineDescription, p: FloatArray, offset: FloatArray) -> FloatArray:
+    """Table points (base frame) to program XY at ``offset`` (DESIGN §4, inverted)."""
+    assert machine.table_origin is not None
+    origin = np.asarray(machine.table_origin)
+    machine_xy = origin - p if machine.carrier == "table" else p - origin
+    return machine_xy - offset[:2]
+
+
+def _to_table(
+    machine: MachineDescription, program_xy: FloatArray, offset: FloatArray
+) -> FloatArray:
+    """Program XY at ``offset`` to table points in the base frame (DESIGN §4)."""
+    assert machine.table_origin is not None
+    origin = np.asarray(machine.table_origin)
+    xy = program_xy + offset[:2]
+    return origin - xy if machine.carrier == "table" else origin + xy
+
+
+def _samples(curves: Curves, idx: IntArray, mm_per_px: float) -> FloatArray:
+    """The path of motions ``idx`` as one polyline (machine XYZ), NaN rows between runs.
+
+    Consecutive motions share their end points, so a line adds only its end point (and
+    its start where a run of consecutive motions begins); an arc adds one point per pixel
+    of arc, capped.
+    """
+    n = np.ones(idx.size, dtype=np.int64)
+    arc = curves.is_arc[idx]
+    span = np.abs(curves.sweep[idx]) * np.maximum(curves.r0[idx], curves.r0[idx] + curves.dr[idx])
+    n[arc] = np.clip(np.ceil(span[arc] / mm_per_px), 4, _MAX_SAMPLES_PER_ARC).astype(np.int64)
+    run_start = np.ones(idx.size, dtype=bool)
+    run_start[1:] = np.diff(idx) > 1
+    counts = n + run_start
+    owner = np.repeat(idx, counts)
+    first = np.cumsum(counts) - counts
+    k = np.arange(owner.size) - np.repeat(first, counts)
+    # a run's first motion starts at s = 0; the others at s = 1/n (their start is the
+    # previous motion's end, already in the polyline)
+    s = (k + np.repeat(~run_start, counts)) / np.repeat(n, counts)
+    points = curves.points(owner, s.astype(np.float64))
+    return np.insert(points, first[run_start][1:], np.nan, axis=0)
+
+
+def _subdivide(xy: FloatArray, step: float) -> FloatArray:
+    """Insert points so that no segment is longer than ``step``; NaN separators kept."""
+    if xy.shape[0] < 2:
+        return xy
+    seg = np.diff(xy, axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    finite = np.isfinite(length)
+    m = np.where(finite, np.clip(np.ceil(np.nan_to_num(length) / step), 1, 64), 1)
+    m = m.astype(np.int64)
+    first = np.cumsum(m) - m
+    t = (np.arange(int(m.sum())) - np.repeat(first, m)) / np.repeat(m, m)
+    start = np.repeat(xy[:-1], m, axis=0)
+    out = start + np.where(
+        np.repeat(finite, m)[:, None], t[:, None] * np.repeat(seg, m, axis=0), 0.0
+    )
+    return np.concatenate([out, xy[-1:]])
+
+
+def _draw_region(
+    ax: Axes, machine: MachineDescription, offset: FloatArray, bbox: tuple[FloatArray, FloatArray]
+) -> None:
+    zone = useful_zone(machine)
+    kin = kinematics_for(machine)
+    lo, hi = bbox
+    gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 220), np.linspace(lo[1], hi[1], 220))
+    prog = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    post = kin.postures(_to_table(machine, prog, offset))
+    assert machine.joint_limits is not None
+    (lo1, hi1), (lo2, hi2) = machine.joint_limits
+    j = post.joints
+    inside = (
+        post.reachable & (j[:, 0] >= lo1) & (j[:, 0] <= hi1) & (j[:, 1] >= lo2) & (j[:, 1] <= hi2)
+    )
+    lam = post.amplification_factors
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distortion = np.maximum(lam[:, 1], 1.0 / lam[:, 0])
+    field = np.where(inside, distortion, np.nan).reshape(gx.shape)
+    image = ax.imshow(
+        field,
+        origin="lower",
+        extent=(lo[0], hi[0], lo[1], hi[1]),
+        cmap="Blues",
+        vmin=1.0,
+        vmax=max(3.0, 1.0 / machine.lambda_bounds[0], machine.lambda_bounds[1]),
+        alpha=0.55,
+        interpolation="nearest",
+        zorder=0,
+    )
+    colorbar = ax.figure.colorbar(image, ax=ax, fraction=0.04, pad=0.02)
+    colorbar.set_label("max(λ2, 1/λ1)")
+    boundary = _to_program_xy(machine, zone.boundary, offset)
+    ax.plot(
+        boundary[:, 0],
+        boundary[:, 1],
+        color="#1f5fa8",
+        linewidth=1.4,
+        label="machinable region",
+        zorder=1,
+    )
+    sq = zone.inscribed_square
+    corners = _to_program_xy(machine, np.array([sq.lower, sq.upper]), offset)
+    c_lo, c_hi = corners.min(axis=0), corners.max(axis=0)
+    ax.add_patch(
+        Rectangle(
+            tuple(c_lo),
+            *(c_hi - c_lo),
+            fill=False,
+            edgecolor="#1f5fa8",
+            linestyle=":",
+            linewidth=1.2,
+            label="inscribed square",
+            zorder=1,
+        )
+    )
+
+
+def _bbox(*arrays: FloatArray) -> tuple[FloatArray, FloatArray]:
+    stacked = np.concatenate([a[np.isfinite(a).all(axis=1)] for a in arrays if a.size])
+    lo, hi = stacked.min(axis=0), stacked.max(axis=0)
+    centre = (lo + hi) / 2
+    half = 0.55 * float(max(np.max(hi - lo), 1.0))
+    return centre - half, centre + half
+
+
+def _styled_lines(
+    ax: Axes,
+    xy: FloatArray,
+    mm_per_px: float,
+    color: str,
+    linestyle: LineStyle,
+    linewidth: float,
+    label: str,
+) -> None:
+    if xy.shape[0] == 0:
+        return
+    px = simplify_polyline(xy / mm_per_px, 0.5) * mm_per_px
+    ax.add_line(
+        Line2D(
+            px[:, 0],
+            px[:, 1],
+            color=color,
+            linestyle=linestyle,
+            linewidth=linewidth,
+            label=label,
+            zorder=2,
+        )
+    )
+
+
+def program_figure(report: Report, program: InterpretedProgram) -> Figure:
+    """The validation picture of ``program`` as ``report`` judged it.
+
+    Parameters
+    ----------
+    report
+        The report of :func:`pkmcheck.validate.validate_program`; its ``machine`` is the
+        resolved machine (joint limits and table origin filled in).
+    program
+        The interpreted program the report is about.
+    """
+    machine = report.machine
+    motions = program.motions
+    zone = useful_zone(machine)
+    kin = kinematics_for(machine)
+    offset = (
+        np.asarray(motions.work_offset[0], dtype=np.float64)
+        if len(motions)
+        else np.asarray(machine.offset("G54"), dtype=np.float64)
+    )
+    fig = Figure(figsize=_FIG_SIZE, dpi=_DPI, layout="constrained")
+    ax, jx = fig.subplots(1, 2, width_ratios=[1.25, 1.0])
+
+    region = _to_program_xy(machine, zone.boundary, offset)
+    curves = curves_from_motions(motions)
+    if len(motions):
+        ends = np.concatenate([motions.start[:1], motions.end])[:, :2] - offset[:2]
+        bbox = _bbox(region, ends)
+    else:
+        bbox = _bbox(region)
+    mm_per_px = float(np.max(bbox[1] - bbox[0])) / _PANEL_PX
+    _draw_region(ax, machine, offset, bbox)
+
+    # Joint-space panel frame: the zone square and the joint limits.
+    assert machine.joint_limits is not None
+    (lo1, hi1), (lo2, hi2) = machine.joint_limits
+    jx.add_patch(
+        Rectangle(
+            (lo1, lo2),
+            hi1 - lo1,
+            hi2 - lo2,
+            fill=True,
+            facecolor="#e8f0fa",
+            edgecolor="#1f5fa8",
+            linewidth=1.4,
+            label="useful zone",
+        )
+    )
+
+    joint_pts: list[FloatArray] = []
+    rapid = np.asarray(motions.kind == MotionKind.RAPID)
+    all_idx = np.arange(len(motions), dtype=np.int64)
+    styles: tuple[tuple[npt.NDArray[np.bool_], LineStyle, str, float], ...] = (
+        (~rapid, "-", "feed", 0.9),
+        (rapid, "--", "rapid", 0.7),
+    )
+    for mask, style, label, width in styles:
+        idx = all_idx[mask]
+        if idx.size == 0:
+            continue
+        prog_xy = _samples(curves, idx, mm_per_px)[:, :2] - offset[:2]
+        prog_xy = simplify_polyline(prog_xy / mm_per_px, 0.5) * mm_per_px
+        _styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width, label)
+        # A straight move is curved in joint space: subdivide what simplification merged.
+        dense = _subdivide(prog_xy, 8.0 * mm_per_px)
+        joints, _ = kin.inverse_kinematics(_to_table(machine, dense, offset))
+        joint_pts.append(joints)
+        j_mm_per_px = max(hi1 - lo1, hi2 - lo2) * 1.3 / _PANEL_PX
+        _styled_lines(jx, joints, j_mm_per_px, "#222222", style, width, label)
+
+    # Violating stretches, in red, labelled with their line numbers.
+    # Each stretch carries an SVG id (``violation-K`` in the toolpath panel,
+    # ``violation-K-joint`` in joint space) so that a page can highlight it.
+    labelled = 0
+    for k, v in enumerate(report.violations):
+        red = "#d62728" if v.severity == "error" else "#ff9f1c"
+        s = np.linspace(v.s[0], v.s[1], 48)
+        m = np.full(s.shape, v.motion, dtype=np.int64)
+        xyz = curves.points(m, s)
+        prog_xy = xyz[:, :2] - offset[:2]
+        (line,) = ax.plot(prog_xy[:, 0], prog_xy[:, 1], color=red, linewidth=2.6, zorder=3)
+        line.set_gid(f"violation-{k}")
+        joints, _ = kin.inverse_kinematics(_to_table(machine, prog_xy, offset))
+        (jline,) = jx.plot(joints[:, 0], joints[:, 1], color=red, linewidth=2.6, zorder=3)
+        jline.set_gid(f"violation-{k}-joint")
+        if labelled < _MAX_LABELS:
+            mid = prog_xy[len(s) // 2]
+            ax.annotate(
+                f"L{v.line}",
+                mid,
+                color=red,
+                fontsize=8,
+                fontweight="bold",
+                xytext=(4, 4),
+                textcoords="offset points",
+                zorder=4,
+            )
+            labelled += 1
+    ax.plot([], [], color="#d62728", linewidth=2.6, label="violation (error)")
+    if any(v.severity == "warning" for v in report.violations):
+        ax.plot([], [], color="#ff9f1c", linewidth=2.6, label="violation (warning)")
+
+    ax.set_xlim(bbox[0][0], bbox[1][0])
+    ax.set_ylim(bbox[0][1], bbox[1][1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("X (mm, program)")
+    ax.set_ylabel("Y (mm, program)")
+    ax.set_title("toolpath on the machinable region")
+    ax.legend(loc="upper right", fontsize=7)
+
+    finite = [j[np.isfinite(j).all(axis=1)] for j in joint_pts]
+    jlo, jhi = np.array([lo1, lo2]), np.array([hi1, hi2])
+    if any(f.size for f in finite):
+        allj = np.concatenate([f for f in finite if f.size])
+        jlo, jhi = np.minimum(jlo, allj.min(axis=0)), np.maximum(jhi, allj.max(axis=0))
+    pad = 0.08 * float(np.max(jhi - jlo))
+    jx.set_xlim(jlo[0] - pad, jhi[0] + pad)
+    jx.set_ylim(jlo[1] - pad, jhi[1] + pad)
+    jx.set_aspect("equal")
+    jx.set_xlabel("ρ1 (mm)")
+    jx.set_ylabel("ρ2 (mm)")
+    jx.set_title("joint space")
+    jx.legend(loc="upper right", fontsize=7)
+
+    summary = report.summary
+    if report.ok:
+        verdict = "VALID"
+        if summary.warnings:
+            verdict += f", {summary.warnings} warning{'s' if summary.warnings != 1 else ''}"
+    else:
+        verdict = (
+            f"INVALID: {summary.errors} error{'s' if summary.errors != 1 else ''},"
+            f" {summary.warnings} warning{'s' if summary.warnings != 1 else ''}"
+        )
+    fig.suptitle(
+        f"{verdict} — {report.program.motions} motions on {machine.name}",
+        color="#1a7f37" if report.ok else "#b42318",
+        fontweight="bold",
+    )
+    return fig
