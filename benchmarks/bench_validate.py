@@ -33,7 +33,7 @@ from pkmcheck.zone import resolve_machine
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lines", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--machine", default="isotropic")
     args = ap.parse_args()
     data = generate(args.lines)

@@ -83,6 +83,21 @@ class Curves:
     def __len__(self) -> int:
         return int(self.r0.shape[0])
 
+    def subset(self, idx: IntArray) -> Curves:
+        """The curves of motions ``idx``, in that order."""
+        return Curves(
+            self.base[idx],
+            self.lin[idx],
+            self.ea[idx],
+            self.eb[idx],
+            self.r0[idx],
+            self.dr[idx],
+            self.phi0[idx],
+            self.sweep[idx],
+            self.length[idx],
+            self.is_arc[idx],
+        )
+
     def points(self, m: IntArray, s: FloatArray) -> FloatArray:
         """``M(s)`` for motions ``m`` at parameters ``s`` (same shape ``(K,)``), ``(K, 3)`` mm."""
         out = self.base[m] + s[:, None] * self.lin[m]
@@ -185,8 +200,11 @@ class Family:
     def of(curves: Curves, w: FloatArray, w0: FloatArray) -> Family:
         """The functions ``M(s)·w_k + w0_k`` for functionals ``w (3, K)``, ``w0 (K,)``."""
 
+        wt = np.ascontiguousarray(w.T)
+
         def rows(x: FloatArray) -> FloatArray:
-            return np.ascontiguousarray(np.einsum("nj,jk->kn", x, w))
+            # (K, 3) @ (3, N): a BLAS product, ~20x faster than the equivalent einsum
+            return np.ascontiguousarray(wt @ x.T)
 
         return Family(
             a=rows(curves.base) + w0[:, None],

@@ -79,13 +79,27 @@ long pieces) and re-examined. Splitting stops when a piece is no longer than
 - Where ``|ν_i| → 1`` (serial singularity) ``q_i`` is clipped to ±1e50; such pieces are
   violating for ``lambda_min`` and ``serial_singularity`` anyway.
 
-Performance: the first round examines every motion as one piece; short CAM moves well
-inside the zone are decided there, so only long or marginal motions are refined.
+Fast pass (:func:`_fast_pass`): before the paving, the program's XY extent is cut into
+at most 256 × 256 square tiles and each tile, padded far beyond the rounding of the tile
+index, is checked once with the same box enclosures (ν_i, t_i affine in the table point:
+exact ranges over the box; ρ by its natural extension; λ and δ over the q box). A
+straight motion whose bounding box lies in a 2×2 block of proven tiles lies, as a
+segment, in their union, so every position margin is ≥ −ε along it; its Z range is exact
+and its joint speeds are bounded by ``|t_i'| + max|q_i| L_i |ν_i'|`` over the block. Such
+a motion is proven valid for every check; everything else (arcs, long or marginal lines)
+goes to the paving below, unchanged. The fast pass only ever *accepts* (never reports),
+so the no-miss argument is the paving's plus tile containment.
+
+Performance: the fast pass decides short CAM moves well inside the zone with a table
+lookup each, in cache-sized blocks (no N-sized temporaries); the paving's first round
+examines the remaining motions as one piece each, so only long or marginal motions are
+refined.
 
 Worst values and ``max_feed`` are the extreme over 129 samples of the stretch, refined
 twice around the best sample (not certified: the certified part is the stretch itself).
 Program-wide extremes (``summary``) come from a branch and bound on the same enclosures,
-to 1e-6.
+to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
+the fast pass accepted (only motions whose bound can beat the best value are refined).
 """
 
 from __future__ import annotations
@@ -492,13 +506,7 @@ def _enclose(
     a1l, a1h = _sq_range(q1l, q1h)
     a2l, a2h = _sq_range(q2l, q2h)
     s_lo, s_hi = 2.0 + a1l + a2l, 2.0 + a1h + a2h
-    # D = s12 (1 + q1 q2) + c12 (q2 − q1) is bilinear: its range is attained at corners
-    c1 = st.s12 * (1.0 + q1l * q2l) + st.c12 * (q2l - q1l)
-    c2 = st.s12 * (1.0 + q1l * q2h) + st.c12 * (q2h - q1l)
-    c3 = st.s12 * (1.0 + q1h * q2l) + st.c12 * (q2l - q1h)
-    c4 = st.s12 * (1.0 + q1h * q2h) + st.c12 * (q2h - q1h)
-    dd_lo = np.minimum(np.minimum(c1, c2), np.minimum(c3, c4))
-    dd_hi = np.maximum(np.maximum(c1, c2), np.maximum(c3, c4))
+    dd_lo, dd_hi = _d_range(st, q1l, q1h, q2l, q2h)
     mv = m is not None and not st.serial and n > 0 and not points and not first
     if mv:
         # Mean-value forms along the path (refinement rounds): the q box holds points off
@@ -534,18 +542,7 @@ def _enclose(
         ddd = np.maximum(np.abs(e1[0] + e2[0]), np.abs(e1[1] + e2[1]))
         dm = st.s12 * (1.0 + qm[0] * qm[1]) + st.c12 * (qm[1] - qm[0])
         dd_lo, dd_hi = np.maximum(dd_lo, dm - h * ddd), np.minimum(dd_hi, dm + h * ddd)
-    d2_lo, d2_hi = _sq_range(dd_lo, dd_hi)
-    # σ_max² = (S + √(S² − 4D²))/2 grows with S and falls with D²; σ_min² = D²/σ_max²
-    # = 2D²/(S + √(S² − 4D²)) does the opposite: corners of the (S, D²) box bound both.
-    disc_l = np.sqrt(np.maximum(s_lo * s_lo - 4.0 * d2_hi, 0.0))
-    disc_h = np.sqrt(np.maximum(s_hi * s_hi - 4.0 * d2_lo, 0.0))
-    big_lo = 0.5 * (s_lo + disc_l)
-    big_hi = 0.5 * (s_hi + disc_h)
-    small_lo = 2.0 * d2_lo / (s_hi + disc_h)
-    # off the feasible corner (S_lo < 2√D²_hi) σ_min² ≤ σ_min σ_max = |D| bounds it
-    small_hi = np.where(
-        s_lo * s_lo >= 4.0 * d2_hi, 2.0 * d2_hi / np.maximum(s_lo + disc_l, 1e-300), np.sqrt(d2_hi)
-    )
+    big_lo, big_hi, small_lo, small_hi = _sigma_bounds(s_lo, s_hi, dd_lo, dd_hi)
     lam_min, lam_max = st.lam_bounds
     # λ_1 = 1/σ_max > λ_min ⟺ 1 − λ_min² σ_max² > 0;  λ_2 = 1/σ_min < λ_max ⟺
     # λ_max² σ_min² − 1 > 0. Both are O(1) near the bound whatever the bounds are.
@@ -821,6 +818,293 @@ def _worst(pb: _Problem, st_rec: _Records) -> tuple[FloatArray, IntArray, FloatA
     return best_s, best_c, best_g
 
 
+# --- the fast pass: a certified tile grid for short lines ------------------------------
+
+#: Tiles per side of the fast pass's grid over the program's XY extent.
+_TILES = 256
+
+
+@dataclass(frozen=True, eq=False)
+class _Fast:
+    """What the fast pass decided and learnt, for N motions.
+
+    ``accepted`` motions are proven valid for every check. ``cell`` ``(N,)`` is the block
+    of tiles holding each accepted motion (−1 for the others); ``lam1_lo``, ``lam2_hi``
+    bound λ_1 from below and λ_2 from above over each block. ``seen_lo``, ``seen_hi``
+    ``(5,)`` are the extremes of ρ_1, ρ_2, ρ_3, λ_1, λ_2 at points of the path (attained
+    values); over the accepted motions the ranges of ρ_1, ρ_2, ρ_3 are exact and are
+    folded in, so only their λ bounds (per block, not per motion: no N-sized arrays) may
+    still need refining.
+    """
+
+    accepted: BoolArray
+    cell: npt.NDArray[np.int32]
+    lam1_lo: FloatArray
+    lam2_hi: FloatArray
+    seen_lo: FloatArray
+    seen_hi: FloatArray
+
+
+def _sigma_bounds(
+    s_lo: FloatArray, s_hi: FloatArray, dd_lo: FloatArray, dd_hi: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Bounds of ``σ_max²`` and ``σ_min²`` of ``J⁻¹`` over the box ``[S] × [D]``.
+
+    ``σ_max² = (S + √(S² − 4D²))/2`` grows with ``S`` and falls with ``D²``;
+    ``σ_min² = 2D²/(S + √(S² − 4D²))`` does the opposite: corners of the ``(S, D²)`` box
+    bound both; off the feasible corner (``S_lo < 2√D²_hi``) ``σ_min² ≤ σ_min σ_max = |D|``.
+    """
+    d2_lo, d2_hi = _sq_range(dd_lo, dd_hi)
+    disc_l = np.sqrt(np.maximum(s_lo * s_lo - 4.0 * d2_hi, 0.0))
+    disc_h = np.sqrt(np.maximum(s_hi * s_hi - 4.0 * d2_lo, 0.0))
+    big_lo = 0.5 * (s_lo + disc_l)
+    big_hi = 0.5 * (s_hi + disc_h)
+    small_lo = 2.0 * d2_lo / (s_hi + disc_h)
+    small_hi = np.where(
+        s_lo * s_lo >= 4.0 * d2_hi, 2.0 * d2_hi / np.maximum(s_lo + disc_l, 1e-300), np.sqrt(d2_hi)
+    )
+    return big_lo, big_hi, small_lo, small_hi
+
+
+def _d_range(
+    st: _Setup, q1l: FloatArray, q1h: FloatArray, q2l: FloatArray, q2h: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Range of ``D = s12 (1 + q1 q2) + c12 (q2 − q1)`` over a q box (bilinear: corners)."""
+    c1 = st.s12 * (1.0 + q1l * q2l) + st.c12 * (q2l - q1l)
+    c2 = st.s12 * (1.0 + q1l * q2h) + st.c12 * (q2h - q1l)
+    c3 = st.s12 * (1.0 + q1h * q2l) + st.c12 * (q2l - q1h)
+    c4 = st.s12 * (1.0 + q1h * q2h) + st.c12 * (q2h - q1h)
+    return (
+        np.minimum(np.minimum(c1, c2), np.minimum(c3, c4)),
+        np.maximum(np.maximum(c1, c2), np.maximum(c3, c4)),
+    )
+
+
+def _box_margins(
+    st: _Setup, nl: FloatArray, nh: FloatArray, tl: FloatArray, th: FloatArray
+) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
+    """Position checks over boxes of ``(ν_1, ν_2, t_1, t_2)`` (rows of the ``(2, n)`` args).
+
+    Returns whether every position margin (reach, serial and parallel singularity, joint
+    limits, λ bounds: rows 0-10 of :data:`SUB_CHECKS`) is proven ``≥ −ε`` over the box,
+    the bound ``max |q_i|`` ``(2, n)``, and bounds ``λ_1 ≥ lam1_lo``, ``λ_2 ≤ lam2_hi``.
+    The enclosures are those of :func:`_enclose` without the path-dependent forms: exact
+    ranges of ``ν²``, monotonicity of ``q`` in ``ν``, the natural extension of ``ρ`` and
+    the corners of the ``[q_1] × [q_2]`` box.
+    """
+    eps = -DECISION_EPS
+    lim = st.limits
+    ok = np.ones(nl.shape[1], dtype=bool)
+    qb: list[tuple[FloatArray, FloatArray]] = []
+    nu2: list[tuple[FloatArray, FloatArray]] = []
+    qabs = np.empty_like(nl)
+    for i in range(2):
+        sigma = float(st.modes[i])
+        a2l, a2h = _sq_range(nl[i], nh[i])
+        nu2.append((a2l, a2h))
+        ok &= 1.0 - a2h >= eps  # reach
+        ok &= (1.0 - SERIAL_THRESHOLD**2) - a2h >= eps  # serial singularity
+        if sigma > 0:
+            ql, qh = _q_of_nu(nl[i], sigma), _q_of_nu(nh[i], sigma)
+        else:
+            ql, qh = _q_of_nu(nh[i], sigma), _q_of_nu(nl[i], sigma)
+        qb.append((ql, qh))
+        qabs[i] = np.maximum(np.abs(ql), np.abs(qh))
+        if st.serial:
+            r_lo, r_hi = tl[i], th[i]
+        else:
+            li = float(st.lengths[i])
+            b_lo = np.sqrt(np.maximum(1.0 - a2h, 0.0)) * (sigma * li)
+            b_hi = np.sqrt(np.maximum(1.0 - a2l, 0.0)) * (sigma * li)
+            r_lo = tl[i] - np.maximum(b_lo, b_hi)
+            r_hi = th[i] - np.minimum(b_lo, b_hi)
+        ok &= (r_lo - lim[i, 0] >= eps) & (lim[i, 1] - r_hi >= eps)
+    (q1l, q1h), (q2l, q2h) = qb
+    a1l, a1h = _sq_range(q1l, q1h)
+    b1l, b1h = _sq_range(q2l, q2h)
+    dd_lo, dd_hi = _d_range(st, q1l, q1h, q2l, q2h)
+    _, big_hi, small_lo, _ = _sigma_bounds(2.0 + a1l + b1l, 2.0 + a1h + b1h, dd_lo, dd_hi)
+    lam_min, lam_max = st.lam_bounds
+    ok &= 1.0 - (lam_min * lam_min) * big_hi >= eps
+    ok &= (lam_max * lam_max) * small_lo - 1.0 >= eps
+    if not st.serial:
+        (n1l, n1h), (n2l, n2h) = nu2
+        bb_lo = np.sqrt(np.maximum(1.0 - n1h, 0.0) * np.maximum(1.0 - n2h, 0.0))
+        bb_hi = np.sqrt(np.maximum(1.0 - n1l, 0.0) * np.maximum(1.0 - n2l, 0.0))
+        sgn = st.tau * st.modes[0] * st.modes[1]
+        dl, dh = (dd_lo, dd_hi) if sgn > 0 else (-dd_hi, -dd_lo)
+        td_lo, _ = _mul_range(bb_lo, bb_hi, dl, dh)
+        ok &= td_lo - PARALLEL_THRESHOLD >= eps
+    with np.errstate(divide="ignore"):
+        lam1_lo = 1.0 / np.sqrt(big_hi)
+        lam2_hi = 1.0 / np.sqrt(small_lo)
+    return ok, qabs, lam1_lo, lam2_hi
+
+
+def _block(x: npt.NDArray[Any], fill: Any, reduce: Any) -> npt.NDArray[Any]:
+    """``reduce`` over each 2×2 block of tiles ``[i, i+1] × [j, j+1]`` (``fill`` past the
+    far edges): what a motion spanning at most two tiles per axis needs."""
+    p = np.pad(x, ((0, 1), (0, 1)), constant_values=fill)
+    out: npt.NDArray[Any] = reduce(
+        reduce(p[:-1, :-1], p[1:, :-1]), reduce(p[:-1, 1:], p[1:, 1:])
+    )
+    return out
+
+
+#: Motions the fast pass examines together (temporaries stay in cache, see _BLOCK).
+_FAST_BLOCK = 65536
+
+
+def _fast_pass(st: _Setup, curves: Curves, motions: Motions, feeds: FloatArray) -> _Fast:
+    """Decide most straight motions with one table lookup each (soundness below).
+
+    The program's XY extent (machine coordinates) is cut into at most
+    :data:`_TILES` × :data:`_TILES` square tiles; every tile, *padded* by far more than
+    the rounding of the tile index computation, is checked once with the box enclosures
+    of :func:`_box_margins` (ν_i and t_i are affine in the table point, so their ranges
+    over a box are exact). A straight motion whose bounding box lies in a 2×2 block of
+    tiles that are all proven lies, as a segment, inside their union (a box), so every
+    position margin is ≥ −ε along it. Z is affine along a line (exact range from the end
+    points); the joint speeds obey ``|ρ̇_i| / F · ℓ = |t_i' + q_i n_i'| ≤ |t_i'| +
+    max|q_i| L_i |ν_i'|`` with ``max|q_i|`` over the block. A motion passing all of this is
+    proven valid for every check; every other motion (arcs, long or marginal lines) goes
+    to the full refinement of :func:`_pave`.
+    """
+    n = len(curves)
+    seen_lo, seen_hi = np.full(_N_QTY, np.inf), np.full(_N_QTY, -np.inf)
+    none = _Fast(
+        np.zeros(n, dtype=bool), np.full(n, -1, np.int32), np.zeros(0), np.zeros(0),
+        seen_lo, seen_hi,
+    )
+    if n == 0:
+        return none
+    w, w0 = _functionals(st)
+    wt = np.ascontiguousarray(w.T)
+    start, end = motions.start, motions.end
+    # start[k+1] == end[k] (the interpreter's invariant, checked): the values at the ends
+    # of the motions and at the first start are the values at every vertex
+    chained = bool(np.array_equal(start[1:], end[:-1]))
+    _seen(st, wt @ start[:1].T + w0[:, None], none)
+    ends = (end, start) if not chained else (end,)
+    bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in (start, end)]
+    gx0, gx1 = min(bounds[0][0], bounds[1][0]), max(bounds[0][1], bounds[1][1])
+    gy0, gy1 = min(bounds[2][0], bounds[3][0]), max(bounds[2][1], bounds[3][1])
+    if not all(math.isfinite(v) for v in (gx0, gx1, gy0, gy1)):
+        return none
+    h = max(gx1 - gx0, gy1 - gy0, 1e-3) / _TILES
+    nx = int((gx1 - gx0) / h) + 2
+    ny = int((gy1 - gy0) / h) + 2
+    # padding: ≫ the rounding of floor((x − x0) / h) (relative 1e-16 of the coordinates)
+    pad = 1e-7 * max(h, abs(gx0), abs(gx1), abs(gy0), abs(gy1), 1.0)
+    cx = np.repeat(gx0 + (np.arange(nx) + 0.5) * h, ny)
+    cy = np.tile(gy0 + (np.arange(ny) + 0.5) * h, nx)
+    # exact ranges of the functionals ν_1, ν_2, t_1, t_2 over the padded tiles
+    cen = w[0, :4, None] * cx[None, :] + w[1, :4, None] * cy[None, :] + w0[:4, None]
+    rad = (np.abs(w[0, :4]) + np.abs(w[1, :4]))[:, None] * (0.5 * h + pad)
+    t_lo, t_hi = cen - rad, cen + rad
+    ok, qabs, lam1_lo, lam2_hi = _box_margins(st, t_lo[0:2], t_hi[0:2], t_lo[2:4], t_hi[2:4])
+    ok2 = _block(ok.reshape(nx, ny), False, np.logical_and).ravel()
+    qmax = [_block(qabs[i].reshape(nx, ny), np.inf, np.maximum).ravel() for i in range(2)]
+    l1 = _block(lam1_lo.reshape(nx, ny), np.inf, np.minimum).ravel()
+    l2 = _block(lam2_hi.reshape(nx, ny), -np.inf, np.maximum).ravel()
+    fast = _Fast(none.accepted, none.cell, l1, l2, seen_lo, seen_hi)
+    lim = st.limits
+    eps = -DECISION_EPS
+    for a0 in range(0, n, _FAST_BLOCK):
+        sl = slice(a0, min(n, a0 + _FAST_BLOCK))
+        pa, pb = start[sl], end[sl]
+        va = wt @ pa.T + w0[:, None]  # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0
+        vb = wt @ pb.T + w0[:, None]  # ... and at s = 1 (lines)
+        for x in ends:
+            _seen(st, vb if x is end else va, fast)
+        xa, xb, ya, yb = pa[:, 0], pb[:, 0], pa[:, 1], pb[:, 1]
+        i0 = np.floor((np.minimum(xa, xb) - gx0) / h)
+        j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
+        acc = np.floor((np.maximum(xa, xb) - gx0) / h) - i0 <= 1.0
+        acc &= np.floor((np.maximum(ya, yb) - gy0) / h) - j0 <= 1.0
+        acc &= ~curves.is_arc[sl]
+        cell = (np.minimum(i0, nx - 1) * ny + np.minimum(j0, ny - 1)).astype(np.int64)
+        acc &= ok2[cell]
+        # Z travel: exact along a line
+        z_lo, z_hi = np.minimum(va[4], vb[4]), np.maximum(va[4], vb[4])
+        acc &= (z_lo - lim[2, 0] >= eps) & (lim[2, 1] - z_hi >= eps)
+        # joint speeds: ρ̇_i / F · ℓ = t_i' + q_i L_i ν_i' with |q_i| ≤ its max over the block
+        der = vb - va  # f' = f(1) − f(0) along a line
+        length = curves.length[sl]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fol = np.where(length > 0, feeds[sl] / length, 0.0)
+        for i in range(2):
+            k = np.abs(der[2 + i])
+            if not st.serial:
+                k += qmax[i][cell] * (float(st.lengths[i]) * np.abs(der[i]))
+            acc &= 1.0 - k * fol / st.vmax[i] >= eps
+        acc &= 1.0 - np.abs(der[4]) * fol / st.vmax[2] >= eps
+        fast.accepted[sl] = acc
+        fast.cell[sl] = np.where(acc, cell, -1)
+        if not acc.any():
+            continue
+        # over the accepted lines ρ_i (ends and the interior critical point) and z have
+        # exact ranges: fold them into the attained extremes
+        for i in range(2):
+            r0 = _rho(st, i, va[i], va[2 + i])
+            r1 = _rho(st, i, vb[i], vb[2 + i])
+            r_lo, r_hi = np.minimum(r0, r1)[acc], np.maximum(r0, r1)[acc]
+            if not st.serial:
+                crit = _line_crit(st, i, va, der)
+                inside = np.flatnonzero(np.isfinite(crit) & acc)
+                if inside.size:
+                    sc = crit[inside]
+                    rc = _rho(
+                        st,
+                        i,
+                        va[i, inside] + sc * der[i, inside],
+                        va[2 + i, inside] + sc * der[2 + i, inside],
+                    )
+                    r_lo, r_hi = np.concatenate([r_lo, rc]), np.concatenate([r_hi, rc])
+            seen_lo[i] = min(seen_lo[i], float(r_lo.min()))
+            seen_hi[i] = max(seen_hi[i], float(r_hi.max()))
+        seen_lo[2] = min(seen_lo[2], float(z_lo[acc].min()))
+        seen_hi[2] = max(seen_hi[2], float(z_hi[acc].max()))
+    return fast
+
+
+def _line_crit(st: _Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray:
+    """``s*`` in (0, 1) of the interior critical point of ``ρ_i`` along lines (NaN if none).
+
+    ``v0`` and ``der`` are the functionals at ``s = 0`` and their s-derivatives, ``(5, n)``;
+    ``n* / L = −σ sgn(t' ν') |t'| / ℓ_P`` (see :func:`_problem`).
+    """
+    tp, nup = der[2 + i], der[i]
+    lp = np.hypot(tp, st.lengths[i] * nup)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nstar = -st.modes[i] * np.sign(tp * nup) * np.abs(tp) / lp
+        s_star = (nstar - v0[i]) / nup
+    ok = (nup != 0) & (lp > 0) & np.isfinite(s_star) & (s_star > 0.0) & (s_star < 1.0)
+    return np.where(ok, s_star, np.nan)
+
+
+def _seen(st: _Setup, vv: FloatArray, fast: _Fast) -> None:
+    """Record the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)``."""
+    vals = [_rho(st, i, vv[i], vv[2 + i]) for i in range(2)] + [vv[4]]
+    if st.serial:
+        lam1 = lam2 = np.ones(1)
+    else:
+        q = [_q_of_nu(vv[i].copy(), float(st.modes[i])) for i in range(2)]
+        s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
+        det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
+        big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
+        small = det * det / np.maximum(big, 1e-300)
+        with np.errstate(divide="ignore"):
+            lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
+    # as the enclosures do, ρ and λ are taken with ν clipped to the reach where a leg
+    # cannot reach (those points are reported as unreachable anyway)
+    for col, x in enumerate([*vals, lam1, lam2]):
+        x = x[np.isfinite(x)]
+        if x.size:
+            fast.seen_lo[col] = min(fast.seen_lo[col], float(x.min()))
+            fast.seen_hi[col] = max(fast.seen_hi[col], float(x.max()))
+
+
 # --- the public API ---------------------------------------------------------------------
 
 
@@ -899,16 +1183,36 @@ def _fmt(v: float) -> str:
 _UNITS = {"unreachable": "mm", "joint_limit": "mm", "z_limit": "mm", "joint_speed": "mm/min"}
 
 
+def _to_program(motions: Motions, idx: IntArray | None, pts: FloatArray) -> FloatArray:
+    """Program coordinates of machine points ``pts (K, 3)`` of motions ``idx`` (``None``:
+    one point per motion, in order).
+
+    ``machine_xy = R(θ) program_xy + offset_xy`` (θ the G10 L2 R rotation, degrees), so
+    ``program = R(−θ) (machine − offset)``; Z is not rotated.
+    """
+    p: FloatArray = pts - _take(motions.work_offset.T, idx).T
+    if motions.xy_rotation is not None:
+        th = np.radians(_take(motions.xy_rotation, idx))
+        c, s = np.cos(th), np.sin(th)
+        x, y = p[:, 0].copy(), p[:, 1].copy()
+        p[:, 0] = c * x + s * y
+        p[:, 1] = c * y - s * x
+    return p
+
+
 def _violations(
-    pb: _Problem, motions: Motions, rec: _Records, feeds: FloatArray
+    pb: _Problem, motions: Motions, rec: _Records, feeds: FloatArray, index: IntArray
 ) -> list[Violation]:
+    """The report's violations of stretches ``rec`` of the motions of ``pb``, which are
+    motions ``index`` of ``motions`` (``feeds`` is per motion of ``pb``)."""
     if rec.kind.size == 0:
         return []
     st = pb.st
     s_w, sub, _gw = _worst(pb, rec)
     q = _point_quantities(pb, rec.motion, s_w)
-    p_from = pb.curves.points(rec.motion, rec.s0) - motions.work_offset[rec.motion]
-    p_to = pb.curves.points(rec.motion, rec.s1) - motions.work_offset[rec.motion]
+    glob = index[rec.motion]
+    p_from = _to_program(motions, glob, pb.curves.points(rec.motion, rec.s0))
+    p_to = _to_program(motions, glob, pb.curves.points(rec.motion, rec.s1))
     # max_feed: largest |ρ̇_i| per unit feed over samples of each joint_speed stretch
     speed_rows = np.flatnonzero(np.asarray(KINDS)[rec.kind] == "joint_speed")
     max_feed = np.full(rec.kind.size, np.nan)
@@ -980,8 +1284,8 @@ def _violations(
             Violation(
                 kind=kind,
                 severity="warning" if kind == "joint_speed" else "error",
-                line=int(motions.line[rec.motion[r]]),
-                motion=int(rec.motion[r]),
+                line=int(motions.line[glob[r]]),
+                motion=int(glob[r]),
                 s=(s0, s1),
                 **{"from": tuple(float(v) for v in p_from[r])},
                 to=tuple(float(v) for v in p_to[r]),
@@ -995,25 +1299,57 @@ def _violations(
     return out
 
 
-def _global_extremes(
-    pb: _Problem, first_q: tuple[FloatArray, FloatArray], tol: float = 1e-6
-) -> tuple[FloatArray, FloatArray]:
-    """Program-wide min and max of ρ_1, ρ_2, ρ_3, λ_1, λ_2 by branch and bound, ``(5,)`` each.
+#: The program-wide extremes the summary reports: (quantity column, +1 min / −1 max).
+_SUMMARY_SEARCHES = (
+    (0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0), (3, 1.0), (4, -1.0)
+)
 
-    The enclosures bound the extremes from outside; the best value seen at a point bounds
-    them from inside; pieces are refined while their bound can still beat the best point
-    value by more than ``tol`` (the most promising 4096 are kept each round).
+
+def _global_extremes(
+    st: _Setup,
+    curves: Curves,
+    feeds: FloatArray,
+    fast: _Fast,
+    rest: IntArray,
+    rest_bounds: tuple[FloatArray, FloatArray],
+    tol: float = 1e-6,
+) -> tuple[FloatArray, FloatArray]:
+    """Program-wide min and max of ρ_1, ρ_2, ρ_3, min λ_1, max λ_2 by branch and bound.
+
+    The motions the fast pass accepted contribute their exact ρ and z ranges (in
+    ``fast.seen_*``) and per-block λ bounds; the others (``rest``) their first-round
+    enclosures ``rest_bounds`` ``(5, len(rest))`` lo/hi. The best value attained bounds
+    an extreme from inside, the enclosures from outside; only motions whose bound can beat
+    the best by more than ``tol`` are refined (the most promising 4096 are kept each
+    round), so a program whose extremes sit at vertices needs little refinement.
+    Returns ``(5,)`` lows and highs (``lows[4]``, ``highs[3]`` are not searched: NaN).
     """
-    lows = np.empty(_N_QTY)
-    highs = np.empty(_N_QTY)
-    q_lo, q_hi = first_q
-    n = len(pb.curves)
-    for col in range(_N_QTY):
-        for sense in (1.0, -1.0):  # +1: minimum; −1: maximum (as the minimum of −x)
-            bound = q_lo[col] if sense > 0 else -q_hi[col]
-            m = np.arange(n, dtype=np.int64)
-            s0, s1 = np.zeros(n), np.ones(n)
-            best = np.inf
+    lows = np.full(_N_QTY, np.nan)
+    highs = np.full(_N_QTY, np.nan)
+    q_lo, q_hi = rest_bounds
+    for col, sense in _SUMMARY_SEARCHES:
+        rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
+        best = float(fast.seen_lo[col]) if sense > 0 else -float(fast.seen_hi[col])
+        with np.errstate(invalid="ignore"):
+            pick = np.flatnonzero(~(rest_bound >= best - tol))  # NaN bounds are refined too
+        cand, all_bound = rest[pick], rest_bound[pick]
+        if col >= 3 and fast.lam1_lo.size:
+            block = fast.lam1_lo if sense > 0 else -fast.lam2_hi
+            mark = np.zeros(block.size + 1, dtype=bool)  # last entry: cell −1
+            mark[:-1] = block < best - tol
+            if mark.any():
+                extra = np.flatnonzero(mark[fast.cell])
+                cand = np.concatenate([cand, extra])
+                all_bound = np.concatenate([all_bound, block[fast.cell[extra]]])
+        all_bound = np.nan_to_num(all_bound, nan=-np.inf)
+        if cand.size > 4096:
+            top = np.argpartition(all_bound, 4095)[:4096]
+            cand, all_bound = cand[top], all_bound[top]
+        if cand.size:
+            pb = _problem(st, curves.subset(cand), feeds[cand])
+            bound = all_bound
+            m = np.arange(cand.size, dtype=np.int64)
+            s0, s1 = np.zeros(cand.size), np.ones(cand.size)
             for rnd in range(40):
                 if rnd > 2 and not math.isfinite(best):
                     break  # unbounded (e.g. λ at a serial singularity): reported as such
@@ -1035,32 +1371,46 @@ def _global_extremes(
                 s0, s1 = np.concatenate([s0, mid]), np.concatenate([mid, s1])
                 _, _, lo, hi = _enclose(pb, m, s0, s1)
                 bound = lo[col] if sense > 0 else -hi[col]
-            if sense > 0:
-                lows[col] = best
-            else:
-                highs[col] = -best
+        if sense > 0:
+            lows[col] = best
+        else:
+            highs[col] = -best
     return lows, highs
 
 
 def _extent(curves: Curves, motions: Motions) -> Extent | None:
-    """Bounding box of every exact curve, program coordinates (``machine − work_offset``)."""
-    if len(curves) == 0:
+    """Bounding box of every exact curve, program coordinates (:func:`_to_program`)."""
+    n = len(curves)
+    if n == 0:
         return None
-    off = motions.work_offset
-    a, b = motions.start - off, motions.end - off
+    a = _to_program(motions, None, motions.start)
+    b = _to_program(motions, None, motions.end)
     lo = np.minimum(a.min(axis=0), b.min(axis=0))
     hi = np.maximum(a.max(axis=0), b.max(axis=0))
     arc = np.flatnonzero(curves.is_arc)
     if arc.size:
-        sub = Curves(
-            *(getattr(curves, f)[arc] for f in ("base", "lin", "ea", "eb", "r0", "dr")),
-            *(getattr(curves, f)[arc] for f in ("phi0", "sweep", "length", "is_arc")),
+        sub = curves.subset(arc)
+        # the same curves in program coordinates: C as a point, D, E_a, E_b as vectors
+        off = motions.work_offset[arc]
+        lin, ea, eb = (_to_program(motions, arc, x + off) for x in (sub.lin, sub.ea, sub.eb))
+        prog = Curves(
+            _to_program(motions, arc, sub.base),
+            lin,
+            ea,
+            eb,
+            sub.r0,
+            sub.dr,
+            sub.phi0,
+            sub.sweep,
+            sub.length,
+            sub.is_arc,
         )
         rg = family_ranges(
-            Family.of(sub, np.eye(3), np.zeros(3)), sub, None, np.zeros(arc.size), np.ones(arc.size)
+            Family.of(prog, np.eye(3), np.zeros(3)), prog, None, np.zeros(arc.size),
+            np.ones(arc.size),
         )
-        lo = np.minimum(lo, (rg.lo - off[arc].T).min(axis=1))
-        hi = np.maximum(hi, (rg.hi - off[arc].T).max(axis=1))
+        lo = np.minimum(lo, rg.lo.min(axis=1))
+        hi = np.maximum(hi, rg.hi.max(axis=1))
     return Extent(
         min=(float(lo[0]), float(lo[1]), float(lo[2])),
         max=(float(hi[0]), float(hi[1]), float(hi[2])),
@@ -1110,10 +1460,13 @@ def validate_program(
     motions = program.motions
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
-    pb = _problem(st, curves, feeds)
+    # Most motions are proven valid by the fast pass; the full refinement takes the rest.
+    fast = _fast_pass(st, curves, motions, feeds)
+    rest = np.flatnonzero(~fast.accepted)
+    pb = _problem(st, curves.subset(rest), feeds[rest])
     rec, first_q, capped = _pave(pb)
     stretches = _stretches(rec)
-    violations = _violations(pb, motions, stretches, feeds)
+    violations = _violations(pb, motions, stretches, feeds[rest], rest)
     notices = [Notice(line=n.line, message=n.message) for n in program.notices]
     if len(motions):
         x0, y0, z0 = (float(v) for v in motions.start[0])
@@ -1140,7 +1493,7 @@ def validate_program(
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
     errors = sum(1 for v in violations if v.severity == "error")
     if len(motions):
-        lows, highs = _global_extremes(pb, first_q)
+        lows, highs = _global_extremes(st, curves, feeds, fast, rest, first_q)
         joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
         lim = st.limits
         margin = float(np.min(np.concatenate([lows[:3] - lim[:, 0], lim[:, 1] - highs[:3]])))

@@ -84,7 +84,31 @@ def _read_tools(path: str, args: argparse.Namespace) -> ToolTable:
         raise
 
 
+def _keep_freed_memory() -> None:
+    """Let glibc's malloc reuse freed blocks instead of returning them to the system.
+
+    The interpreter and the validation allocate and free many arrays of megabytes; by
+    default glibc maps each afresh (``mmap``) and unmaps it on free, and touching fresh
+    pages costs more than the arithmetic on them (~0.4 s on 10⁶ lines). A one-shot CLI
+    process loses nothing by keeping its freed memory until it exits. Elsewhere (no
+    glibc) this does nothing.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    mallopt(m_mmap_threshold, 32 * 1024 * 1024)  # glibc's maximum on 64-bit
+    mallopt(m_trim_threshold, 1 << 30)
+
+
 def _handle(args: argparse.Namespace) -> int:
+    _keep_freed_memory()
     machine = load_machine(args.machine)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None

@@ -46,13 +46,14 @@ machine geometry.
 from __future__ import annotations
 
 import functools
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage, optimize
 
 from pkmcheck.kinematics.linalg import singular_values_2x2
 from pkmcheck.kinematics.machine import MachineDescription
@@ -62,9 +63,13 @@ __all__ = [
     "IsotropicPosture",
     "Square",
     "UsefulZone",
+    "compute_useful_zone",
     "feasibility_margin",
+    "geometry_key",
     "resolve_machine",
     "useful_zone",
+    "zone_from_record",
+    "zone_to_record",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -311,6 +316,8 @@ def _coarse_square(
     # Chessboard distance to the nearest outside cell (the box edge counts as outside),
     # i.e. the half-side of the largest square centred at each cell.
     padded = np.pad(inside, 1, constant_values=False)
+    from scipy import ndimage  # lazy: scipy costs ~0.4 s of import at every CLI start
+
     clearance = ndimage.distance_transform_cdt(padded, metric="chessboard")[1:-1, 1:-1]
     best = clearance.max()
     cand = np.argwhere(clearance == best)
@@ -332,6 +339,8 @@ def _band_boundary(
     ``band`` along the sides of the square ``(center, half)``: the sampled boundary of
     the set where the largest square can touch it. Points outside ``[lo, hi]`` count as
     outside. Returns (K, 2)."""
+    from scipy import ndimage  # lazy, as in _coarse_square
+
     cx, cy = float(center[0]), float(center[1])
     along = np.arange(-half - band, half + band + delta, delta)
     across = np.arange(-band, band + delta, delta)
@@ -486,10 +495,87 @@ def _verify_box(margin: MarginFunction, lo: FloatArray, hi: FloatArray, delta: f
     return True
 
 
+# --- precomputed zones ---------------------------------------------------------------------
+
+
+def zone_to_record(zone: UsefulZone) -> dict[str, object]:
+    """Every field of ``zone`` as JSON values (floats kept exact: JSON numbers written by
+    :func:`json.dumps` read back to the same double)."""
+    iso = zone.isotropic_posture
+    return {
+        "machine_name": zone.machine_name,
+        "joint_limits": [list(zone.joint_limits[0]), list(zone.joint_limits[1])],
+        "z_travel": list(zone.z_travel),
+        "zone": [list(zone.zone.center), zone.zone.side],
+        "verified": zone.verified,
+        "explicit_limits": zone.explicit_limits,
+        "infeasible_joints": zone.infeasible_joints.tolist(),
+        "boundary": zone.boundary.tolist(),
+        "workspace_area": zone.workspace_area,
+        "inscribed_square": [list(zone.inscribed_square.center), zone.inscribed_square.side],
+        "lambda_inscribed": list(zone.lambda_inscribed),
+        "lambda_workspace": list(zone.lambda_workspace),
+        "isotropic_posture": None
+        if iso is None
+        else [list(iso.point), list(iso.joints), iso.amplification],
+        "tolerance": zone.tolerance,
+    }
+
+
+def _pair(v: Any) -> tuple[float, float]:
+    return (float(v[0]), float(v[1]))
+
+
+def _square(v: Any) -> Square:
+    return Square(_pair(v[0]), float(v[1]))
+
+
+def zone_from_record(rec: dict[str, Any]) -> UsefulZone:
+    """The inverse of :func:`zone_to_record`."""
+    iso = rec["isotropic_posture"]
+    return UsefulZone(
+        machine_name=str(rec["machine_name"]),
+        joint_limits=(_pair(rec["joint_limits"][0]), _pair(rec["joint_limits"][1])),
+        z_travel=_pair(rec["z_travel"]),
+        zone=_square(rec["zone"]),
+        verified=bool(rec["verified"]),
+        explicit_limits=bool(rec["explicit_limits"]),
+        infeasible_joints=np.asarray(rec["infeasible_joints"], dtype=np.float64).reshape(-1, 2),
+        boundary=np.asarray(rec["boundary"], dtype=np.float64).reshape(-1, 2),
+        workspace_area=float(rec["workspace_area"]),
+        inscribed_square=_square(rec["inscribed_square"]),
+        lambda_inscribed=_pair(rec["lambda_inscribed"]),
+        lambda_workspace=_pair(rec["lambda_workspace"]),
+        isotropic_posture=None
+        if iso is None
+        else IsotropicPosture(_pair(iso[0]), _pair(iso[1]), float(iso[2])),
+        tolerance=float(rec["tolerance"]),
+    )
+
+
+def _precomputed(key: str) -> UsefulZone | None:
+    """The shipped zone of a preset whose geometry is exactly ``key``, else ``None``.
+
+    The zone is a pure function of the geometry key, so a preset's zone is computed once
+    (``scripts/gen_zone_presets.py``) and shipped in :mod:`pkmcheck.zone_presets`; this
+    saves ~0.8 s per process. Any other geometry (an edited preset, a custom machine)
+    misses the table and is computed.
+    """
+    try:
+        from pkmcheck.zone_presets import ZONES
+    except ImportError:  # pragma: no cover - the table is generated, it may be absent
+        return None
+    text = ZONES.get(key)
+    if text is None:
+        return None
+    return zone_from_record(json.loads(text))
+
+
 # --- the whole zone -----------------------------------------------------------------------
 
 
-def _geometry_key(machine: MachineDescription) -> str:
+def geometry_key(machine: MachineDescription) -> str:
+    """Everything the zone of ``machine`` depends on, as a canonical JSON string."""
     return machine.model_dump_json(
         include={
             "name",
@@ -514,11 +600,21 @@ def useful_zone(machine: MachineDescription) -> UsefulZone:
     -------
     UsefulZone
     """
-    return _useful_zone_cached(_geometry_key(machine))
+    return _useful_zone_cached(geometry_key(machine))
 
 
 @functools.lru_cache(maxsize=64)
 def _useful_zone_cached(key: str) -> UsefulZone:
+    shipped = _precomputed(key)
+    if shipped is not None:
+        return shipped
+    return compute_useful_zone(key)
+
+
+def compute_useful_zone(key: str) -> UsefulZone:
+    """Compute the zone of the machine whose :func:`geometry_key` is ``key`` (no cache,
+    no precomputed table: what :mod:`pkmcheck.zone_presets` is generated from and
+    checked against)."""
     # The key holds every field the zone depends on (the model itself is not hashable:
     # it has dict fields), so the machine is rebuilt from it.
     machine = MachineDescription.model_validate_json(key)
@@ -607,6 +703,8 @@ def _isotropic_posture(
     with ``m_1, m_2`` the rows of ``J⁻¹`` and ``S = ‖J⁻¹‖_F²``, isotropy is
     ``|m_1|² = |m_2|²`` and ``m_1·m_2 = 0``, and ``S / 2 = 1/λ²`` there.
     """
+    from scipy import optimize  # lazy: only zone computations need it
+
     (lo1, hi1), (lo2, hi2) = limits
     scale = float(kin.leg_lengths.mean())
 
