@@ -1,7 +1,8 @@
 """The validation picture of the 1,000,000-line benchmark program: time and size.
 
 Target (issue 6): at most 2 s and 2 MB for the SVG. Uses the interpreter benchmark's
-generator, validates once (not timed), then times the figure and its rendering.
+generator, validates once (not timed), then times the figure and its rendering: first in
+a cold process (matplotlib's first figure loads its fonts), then warm, as in the service.
 
     python benchmarks/bench_plot.py [--lines N]
 """
@@ -15,13 +16,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from bench_interpreter import generate  # noqa: E402
+from bench_interpreter import generate
 
-from pkmcheck.gcode import interpret  # noqa: E402
-from pkmcheck.kinematics.machine import load_machine  # noqa: E402
-from pkmcheck.plotting import render  # noqa: E402
-from pkmcheck.validate import validate_program  # noqa: E402
-from pkmcheck.validation_plot import program_figure  # noqa: E402
+from pkmcheck.gcode import interpret
+from pkmcheck.kinematics.machine import load_machine
+from pkmcheck.plotting import render
+from pkmcheck.validate import validate_program
+from pkmcheck.validation_plot import program_figure
 
 
 def main() -> None:
@@ -31,13 +32,13 @@ def main() -> None:
     machine = load_machine("isotropic")
     program = interpret(generate(args.lines), machine, name="bench.nc")
     report = validate_program(program, machine)
-    for fmt in ("svg", "png"):
+    for when, fmt in (("cold", "svg"), ("warm", "svg"), ("warm", "png")):
         t0 = time.perf_counter()
         data = render(program_figure(report, program), fmt)  # type: ignore[arg-type]
         dt = time.perf_counter() - t0
         print(
-            f"{fmt}: {len(program.motions):,} motions, {len(report.violations)} violations,"
-            f" {dt:.2f} s, {len(data) / 1e6:.2f} MB"
+            f"{fmt} ({when}): {len(program.motions):,} motions, {len(report.violations)}"
+            f" violations, {dt:.2f} s, {len(data) / 1e6:.2f} MB"
         )
 
 

@@ -5,6 +5,7 @@
     pkmcheck validate FILE [--machine NAME|FILE] [--offset X,Y,Z] [--initial X,Y,Z]
                            [--tools FILE] [--tolerance MM]
                            [--trajectory OUT.json|OUT.csv|OUT.ngc] [--format text|json]
+                           [--plot OUT.svg|OUT.png]
 
 ``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
 machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
@@ -27,6 +28,7 @@ from pkmcheck.gcode.tools import ToolTable, parse_tool_table
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.report import Report
 from pkmcheck.validate import machine_for_request, parse_vector, validate_program
+from pkmcheck.zone_cli import plot_format
 
 __all__ = ["add_commands", "format_text", "trajectory_format"]
 
@@ -115,6 +117,7 @@ def _handle(args: argparse.Namespace) -> int:
     if args.tolerance is not None and not (args.tolerance > 0 and args.tolerance < 1e3):
         raise OptionError("--tolerance", f"expected a positive length in mm, got {args.tolerance}")
     fmt = trajectory_format(args.trajectory) if args.trajectory else None
+    plot_fmt = plot_format(args.plot) if args.plot else None
     tools = _read_tools(args.tools, args) if args.tools else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial)
     try:
@@ -140,6 +143,15 @@ def _handle(args: argparse.Namespace) -> int:
             raise OptionError(
                 "--trajectory", f"cannot write {args.trajectory}: {exc.strerror}"
             ) from None
+    if plot_fmt is not None:
+        from pkmcheck.plotting import render  # matplotlib: imported only to draw
+        from pkmcheck.validation_plot import program_figure
+
+        image = render(program_figure(report, program), "svg" if plot_fmt == "svg" else "png")
+        try:
+            Path(args.plot).write_bytes(image)
+        except OSError as exc:
+            raise OptionError("--plot", f"cannot write {args.plot}: {exc.strerror}") from None
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
     else:
@@ -190,5 +202,10 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         choices=("text", "json"),
         default="text",
         help="report format on stdout (default: text)",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="OUT",
+        help="draw the toolpath on the machine to OUT.svg or OUT.png",
     )
     p.set_defaults(handler=_handle, error_source=None)

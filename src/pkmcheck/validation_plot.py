@@ -44,13 +44,17 @@ _MAX_LABELS = 40
 
 
 def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
-    """Drop the vertices a viewer cannot see: within ``tolerance`` of their neighbours.
+    """Drop the vertices a viewer cannot see, keeping the polyline within ``tolerance``.
 
-    NaN rows separate runs and are kept. Two vectorized passes: consecutive vertices in
-    the same ``tolerance`` cell collapse to one; then, repeatedly, every other vertex
-    whose distance to the chord of its two neighbours is below ``tolerance`` is removed
-    (alternating keeps neighbours from going together, so no removed vertex is farther
-    than ``tolerance`` from the result of its own pass).
+    NaN rows separate runs and are kept. Vectorized passes, each bounded so that the
+    result stays within ``tolerance`` of every original vertex:
+
+    1. consecutive vertices in the same square cell of side ``tolerance / 4`` collapse to
+       the first (moves the polyline by at most the cell's diagonal, 0.36·tolerance);
+    2. six times, every other vertex whose distance to the chord of its neighbours is
+       below ``tolerance / 10`` is removed (alternating keeps neighbours from going
+       together; removing a vertex moves the polyline by less than that distance), so
+       these passes add at most 0.6·tolerance.
 
     Parameters
     ----------
@@ -66,7 +70,7 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
     if xy.shape[0] < 3:
         return xy
     breaks = np.isnan(xy[:, 0])
-    cells = np.floor(np.nan_to_num(xy) / tolerance).astype(np.int64)
+    cells = np.floor(np.nan_to_num(xy) / (tolerance / 4.0)).astype(np.int64)
     same = np.zeros(xy.shape[0], dtype=bool)
     same[1:] = (cells[1:] == cells[:-1]).all(axis=1) & ~breaks[1:] & ~breaks[:-1]
     # keep the last vertex of a run even when it shares the cell of the previous one
@@ -74,6 +78,7 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
     last[-1] = True
     last[:-1] = breaks[1:]
     pts = xy[~same | last]
+    step = tolerance / 10.0
     for parity in (0, 1, 0, 1, 0, 1):
         if pts.shape[0] < 3:
             break
@@ -85,7 +90,7 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
             dist = np.where(length > 0, cross / length, np.hypot(*(b - a).T))
             # a vertex is only dropped when it lies between its neighbours along the chord
             along = np.einsum("ij,ij->i", b - a, chord) / (length * length)
-        drop = (dist < tolerance) & (along > 0) & (along < 1)
+        drop = (dist < step) & (along > 0) & (along < 1)
         drop &= ~np.isnan(a[:, 0]) & ~np.isnan(b[:, 0]) & ~np.isnan(c[:, 0])
         drop &= (np.arange(drop.size) % 2) == parity
         keep = np.ones(pts.shape[0], dtype=bool)

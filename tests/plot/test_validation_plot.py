@@ -1,0 +1,127 @@
+"""The validation picture: what it draws, that it stays light, and its simplification."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pkmcheck.gcode import interpret
+from pkmcheck.kinematics import preset
+from pkmcheck.plotting import render
+from pkmcheck.validate import validate_program
+from pkmcheck.validation_plot import program_figure, simplify_polyline
+
+SAMPLES = Path(__file__).resolve().parents[2] / "samples"
+
+
+def _distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    t = np.einsum("pk,sk->ps", points, ab) - np.einsum("sk,sk->s", a, ab)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(t / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
+    t = np.nan_to_num(t)
+    nearest = a[None] + t[:, :, None] * ab[None]
+    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1)
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.integers(3, 400),
+    roughness=st.sampled_from([0.01, 0.2, 1.0, 5.0]),
+)
+def test_simplified_polyline_stays_within_tolerance(seed: int, n: int, roughness: float) -> None:
+    rng = np.random.default_rng(seed)
+    walk = np.cumsum(rng.normal(0, roughness, (n, 2)) + [0.3, 0.0], axis=0)
+    tol = 0.5
+    out = simplify_polyline(walk, tol)
+    assert out.shape[0] <= n
+    np.testing.assert_array_equal(out[0], walk[0])
+    np.testing.assert_array_equal(out[-1], walk[-1])
+    assert _distance_to_polyline(walk, out).max() <= tol + 1e-9
+
+
+def test_nan_separators_are_kept() -> None:
+    line = np.stack([np.linspace(0, 100, 200), np.zeros(200)], axis=1)
+    runs = np.concatenate([line, [[np.nan, np.nan]], line + [0, 50]])
+    out = simplify_polyline(runs, 0.5)
+    assert np.isnan(out[:, 0]).sum() == 1
+    # a straight run keeps little more than its two ends
+    assert out.shape[0] <= 12
+
+
+def _figure_svg(name: str) -> tuple[str, object]:
+    machine = preset("isotropic")
+    program = interpret((SAMPLES / name).read_bytes(), machine, name=name)
+    report = validate_program(program, machine)
+    return render(program_figure(report, program), "svg").decode(), report
+
+
+def test_violations_are_drawn_with_ids_and_the_verdict() -> None:
+    svg, report = _figure_svg("line-dips-out.ngc")
+    assert len(report.violations) == 1  # type: ignore[attr-defined]
+    assert 'id="violation-0"' in svg
+    assert 'id="violation-0-joint"' in svg
+    assert "L7" in svg  # the line number beside the stretch (text is drawn as glyphs too)
+    assert "INVALID" in svg
+
+
+def test_large_program_stays_light() -> None:
+    # a 200,000-move raster over the table: the picture must not grow with the motions
+    n_rows, per_row = 200, 1000
+    x = np.tile(np.linspace(-150, 150, per_row), n_rows)
+    y = np.repeat(np.linspace(-150, 150, n_rows), per_row)
+    z = -1 + 0.3 * np.sin(x / 9) * np.cos(y / 13)
+    body = "\n".join(f"X{a:.4f} Y{b:.4f} Z{c:.4f}" for a, b, c in zip(x, y, z, strict=True))
+    text = f"G21 G90 G17\nG0 X-150 Y-150 Z5\nG1 F2000 Z-1\n{body}\nG0 Z5\nM2\n"
+    machine = preset("isotropic")
+    program = interpret(text, machine)
+    assert len(program.motions) > 200_000
+    report = validate_program(program, machine)
+    svg = render(program_figure(report, program), "svg")
+    assert len(svg) < 2_000_000
+    # one element per line style and panel, not one per motion
+    assert len(re.findall(rb"<path ", svg)) < 400
+
+
+def test_cli_plot(tmp_path: Path) -> None:
+    out = tmp_path / "arc.png"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pkmcheck.cli",
+            "validate",
+            str(SAMPLES / "arc-bulges-out.ngc"),
+            "--plot",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 1  # the arc bulges out: a violation of severity error
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pkmcheck.cli",
+            "validate",
+            str(SAMPLES / "arc-bulges-out.ngc"),
+            "--plot",
+            str(tmp_path / "arc.gif"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert bad.returncode == 2
+    assert "expected a file name ending in .svg or .png" in bad.stderr
