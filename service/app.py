@@ -1,0 +1,90 @@
+"""The FastAPI application: :func:`create_app` wires settings, services, routes, errors.
+
+``pkmcheck serve`` runs ``uvicorn service.app:create_app --factory``. The lifespan builds
+the machine catalog and starts the worker processes; it stops them at shutdown.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, FastAPI
+
+import pkmcheck
+from service import jobs, openapi, problems
+from service.catalog import MachineCatalog
+from service.deps import ApiKeyDep, Services
+from service.metrics import Metrics
+from service.middleware import BodyLimitMiddleware, MetricsMiddleware, RouteTemplates
+from service.pool import WorkerPool
+from service.routes import health, kinematics, machines, programs
+from service.settings import Settings, get_settings
+
+__all__ = ["create_app"]
+
+log = logging.getLogger("pkmcheck.service")
+
+DESCRIPTION = """\
+Certified validation of G-code toolpaths for machine tools whose XY table is a planar
+parallel mechanism (2-PRR). Send a program; get a line-by-line report of every place
+where the path leaves the useful zone or the velocity-amplification bounds, and the
+joint trajectory. Every error is `application/problem+json` (RFC 9457).
+"""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the application (``settings`` default to the environment's ``PKMCHECK_*``)."""
+    settings = settings or get_settings()
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        catalog = MachineCatalog(settings.machines_dir)
+        pool = WorkerPool(
+            size=settings.max_concurrent,
+            timeout_s=settings.request_timeout_s,
+            retry_after_s=settings.retry_after_s,
+            initializer=jobs.init_worker,
+            init_arg={"machines": catalog.worker_config(), "max_points": settings.max_points},
+        )
+        app.state.services = Services(
+            settings=settings, catalog=catalog, metrics=metrics, pool=pool
+        )
+        await pool.start()
+        log.info("pkmcheck service ready: %d worker processes", pool.size)
+        try:
+            yield
+        finally:
+            await pool.close()
+
+    app = FastAPI(
+        title="pkmcheck",
+        version=pkmcheck.__version__,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+    )
+    if settings is not get_settings():
+        # Explicit settings (a test, an embedding application) win over the environment
+        # for the dependencies too, not only for what is built here.
+        frozen = settings
+        app.dependency_overrides[get_settings] = lambda: frozen
+    problems.install(app)
+    openapi.install(app)
+
+    app.include_router(health.router)
+    v1 = APIRouter(prefix="/v1", dependencies=[ApiKeyDep])
+    v1.include_router(programs.router)
+    v1.include_router(machines.router)
+    v1.include_router(kinematics.router)
+    app.include_router(v1)
+
+    # add_middleware wraps what is already there: the metrics, added last, see the 413s.
+    app.add_middleware(BodyLimitMiddleware, limit=settings.max_upload_bytes)
+    templates = RouteTemplates(
+        [path for route in app.routes if isinstance(path := getattr(route, "path", None), str)]
+        + list(app.openapi()["paths"])
+    )
+    app.add_middleware(MetricsMiddleware, metrics=metrics, templates=templates)
+    return app

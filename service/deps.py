@@ -1,0 +1,185 @@
+"""FastAPI dependencies: settings, the application's services, API keys, request bodies.
+
+Routes declare what they need with the ``Annotated`` aliases here (``SettingsDep``,
+``ServicesDep``, ``ProgramInputDep``, ``JsonBodyDep``) and stay thin.
+"""
+
+from __future__ import annotations
+
+import hmac
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Annotated, Any, TypeVar
+
+from fastapi import Depends, Request
+from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
+from starlette.datastructures import UploadFile
+from starlette.formparsers import MultiPartException
+from starlette.requests import ClientDisconnect
+from starlette.responses import Response
+
+from service.catalog import MachineCatalog
+from service.jobs import Answer, RawProgramInput
+from service.metrics import Metrics
+from service.pool import WorkerPool
+from service.problems import (
+    BadRequestError,
+    BusyError,
+    JobTimeoutError,
+    UnauthorizedError,
+    UnsupportedMediaTypeError,
+)
+from service.settings import Settings, get_settings
+
+__all__ = [
+    "ApiKeyDep",
+    "JsonBodyDep",
+    "ProgramInputDep",
+    "Services",
+    "ServicesDep",
+    "SettingsDep",
+    "answer_response",
+]
+
+T = TypeVar("T")
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+@dataclass
+class Services:
+    """What the application holds for its whole life (built by the lifespan)."""
+
+    settings: Settings
+    catalog: MachineCatalog
+    metrics: Metrics
+    pool: WorkerPool
+    #: Zone JSON and SVG of named machines, computed once each (machines do not change).
+    zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
+
+    async def compute(self, fn: Callable[..., T], *args: Any) -> T:
+        """Run ``fn(*args)`` in a worker process, counting it in the metrics.
+
+        Raises what :meth:`WorkerPool.run` raises (503, 504, library errors).
+        """
+        try:
+            self.metrics.in_progress.inc()
+            try:
+                result = await self.pool.run(fn, *args)
+            finally:
+                self.metrics.in_progress.dec()
+        except BusyError:
+            self.metrics.rejected.labels("busy").inc()
+            raise
+        except JobTimeoutError:
+            self.metrics.rejected.labels("timeout").inc()
+            raise
+        if isinstance(result, Answer) and result.stats is not None:
+            st = result.stats
+            self.metrics.observe_program(st.ok, st.lines, st.by_kind)
+        return result
+
+
+def answer_response(answer: Answer) -> Response:
+    """The HTTP response of a job's answer (Starlette adds ``charset=utf-8`` to text)."""
+    return Response(content=answer.content, media_type=answer.media_type, headers=answer.headers)
+
+
+def get_services(request: Request) -> Services:
+    """The application's :class:`Services`."""
+    services: Services = request.app.state.services
+    return services
+
+
+ServicesDep = Annotated[Services, Depends(get_services)]
+
+# auto_error=False: a missing key is ours to answer (401 problem), not FastAPI's 403.
+_bearer = HTTPBearer(auto_error=False, description="Authorization: Bearer KEY")
+_api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="X-API-Key: KEY")
+
+
+def require_api_key(
+    settings: SettingsDep,
+    bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+    api_key: Annotated[str | None, Depends(_api_key)],
+) -> None:
+    """401 unless ``PKMCHECK_API_KEYS`` is empty or the request carries one of its keys."""
+    if not settings.api_keys:
+        return
+    offered = [k for k in (bearer.credentials if bearer else None, api_key) if k]
+    for key in offered:
+        # compare_digest on every configured key: the time taken says nothing of the keys.
+        if any(hmac.compare_digest(key.encode(), k.encode()) for k in settings.api_keys):
+            return
+    raise UnauthorizedError()
+
+
+ApiKeyDep = Depends(require_api_key)
+
+JSON_TYPES = ("application/json",)
+FORM_TYPE = "multipart/form-data"
+
+
+def _media_type(request: Request) -> str:
+    return request.headers.get("content-type", "").split(";")[0].strip().lower()
+
+
+def _is_json(media_type: str) -> bool:
+    return media_type in JSON_TYPES or (
+        media_type.startswith("application/") and media_type.endswith("+json")
+    )
+
+
+async def _body(request: Request) -> bytes:
+    try:
+        return await request.body()
+    except ClientDisconnect:
+        # The client left, or the body-size limit already answered 413: nobody reads this.
+        raise BadRequestError("body", "the request body was not received in full") from None
+
+
+async def read_json_body(request: Request) -> bytes:
+    """The raw JSON body (parsed later, in a worker process); 415 for another media type."""
+    media_type = _media_type(request)
+    if not _is_json(media_type):
+        raise UnsupportedMediaTypeError(media_type, JSON_TYPES)
+    return await _body(request)
+
+
+async def read_program_input(request: Request, settings: SettingsDep) -> RawProgramInput:
+    """A validation request as JSON or as a multipart form; 415 for anything else."""
+    media_type = _media_type(request)
+    if _is_json(media_type):
+        return RawProgramInput(kind="json", body=await _body(request))
+    if media_type != FORM_TYPE:
+        raise UnsupportedMediaTypeError(media_type, (*JSON_TYPES, FORM_TYPE))
+    try:
+        # Form fields may be as large as the body (a tool table, a program sent as text).
+        form = await request.form(max_part_size=settings.max_upload_bytes)
+    except MultiPartException as exc:
+        raise BadRequestError("body", f"not a valid multipart form: {exc.message}") from None
+    except ClientDisconnect:
+        raise BadRequestError("body", "the request body was not received in full") from None
+    program: bytes | None = None
+    fields: dict[str, str] = {}
+    try:
+        for name, value in form.multi_items():
+            if isinstance(value, UploadFile):
+                data = await value.read()
+                if name == "program":
+                    program = data
+                else:
+                    fields[name] = data.decode("utf-8", errors="replace")
+            elif name == "program":
+                program = value.encode("utf-8", errors="surrogatepass")
+            else:
+                fields[name] = value
+    finally:
+        await form.close()
+    if program is None:
+        raise BadRequestError("program", "the form has no 'program' field (the G-code file)")
+    return RawProgramInput(kind="form", program=program, fields=fields)
+
+
+ProgramInputDep = Annotated[RawProgramInput, Depends(read_program_input)]
+JsonBodyDep = Annotated[bytes, Depends(read_json_body)]

@@ -1,0 +1,382 @@
+"""What the worker processes run: request bodies in, library calls, answer bytes out.
+
+Everything CPU-bound happens here, in a worker process, never on the event loop: the
+JSON body is parsed here (a 64 MiB program is a lot of JSON), the machine is resolved,
+the program interpreted and validated, the answer serialized. A function here takes
+plain picklable data and returns a :class:`Answer`; it raises only
+:class:`~pkmcheck.errors.PkmcheckError` subclasses for bad input (an input problem of
+the request itself becomes :class:`~pkmcheck.errors.OptionError` naming the field), which
+the pool rebuilds in the server process for :mod:`service.problems` to map.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ValidationError
+
+from pkmcheck.errors import MachineError, OptionError
+from pkmcheck.kinematics import (
+    MachineDescription,
+    kinematics_for,
+    machine_from_mapping,
+)
+from service.schemas import (
+    ForwardRequest,
+    ForwardResponse,
+    InverseRequest,
+    InverseResponse,
+    TrajectoryFormat,
+    ValidateRequest,
+)
+
+__all__ = [
+    "Answer",
+    "ProgramStats",
+    "RawProgramInput",
+    "forward_job",
+    "init_worker",
+    "inverse_job",
+    "trajectory_job",
+    "validate_job",
+    "zone_json_job",
+    "zone_svg_job",
+]
+
+M = TypeVar("M", bound=BaseModel)
+
+#: Media type of each trajectory format.
+TRAJECTORY_MEDIA_TYPES: dict[TrajectoryFormat, str] = {
+    "json": "application/json",
+    "csv": "text/csv",
+    "gcode": "text/x-gcode",
+}
+
+
+@dataclass(frozen=True)
+class ProgramStats:
+    """What the metrics count of one validated program."""
+
+    ok: bool
+    lines: int
+    by_kind: dict[str, int]
+
+
+@dataclass(frozen=True)
+class Answer:
+    """A computed answer: its bytes, media type and extra headers."""
+
+    content: bytes
+    media_type: str
+    headers: dict[str, str] = field(default_factory=dict)
+    stats: ProgramStats | None = None
+
+
+@dataclass(frozen=True)
+class RawProgramInput:
+    """A validation request as the server read it, before any parsing.
+
+    ``kind == "json"``: ``body`` is the raw JSON body. ``kind == "form"``: ``program`` is
+    the uploaded file's bytes and ``fields`` the other form fields as text.
+    """
+
+    kind: Literal["json", "form"]
+    body: bytes = b""
+    program: bytes = b""
+    fields: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Inputs:
+    program: bytes | str
+    machine: MachineDescription
+    offset: tuple[float, float, float] | None
+    initial_position: tuple[float, float, float] | None
+    tools: str | None
+    tolerance: float
+    trajectory: bool
+    format: TrajectoryFormat | None
+
+
+# --- the worker's machines ----------------------------------------------------------------
+
+#: Machines by name, set once per worker process by :func:`init_worker`.
+_machines: dict[str, MachineDescription] = {}
+_limits: dict[str, int] = {"max_points": 1_000_000}
+
+
+def init_worker(config: Mapping[str, Any]) -> None:
+    """Initializer of a worker process: load the machines, import and warm the library.
+
+    ``config``: ``{"machines": {name: description as JSON data}, "max_points": int}``.
+    """
+    for name, data in config.get("machines", {}).items():
+        _machines[name] = machine_from_mapping(data, source=name)
+    _limits["max_points"] = int(config.get("max_points", _limits["max_points"]))
+    # The first validation must not pay for the imports and the default machine's zone.
+    from pkmcheck import gcode, validate  # noqa: F401
+    from pkmcheck.zone import useful_zone
+
+    if "isotropic" in _machines:
+        useful_zone(_machines["isotropic"])
+
+
+def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
+    if isinstance(spec, str):
+        text = spec.strip()
+        if text.startswith("{"):  # a description sent as JSON text (multipart forms)
+            try:
+                data = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise MachineError(
+                    "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
+                ) from None
+            return machine_from_mapping(data, source=field_name)
+        if text in _machines:
+            return _machines[text]
+        known = ", ".join(sorted(_machines))
+        raise MachineError("", f"unknown machine {text!r}; expected one of {known}")
+    return machine_from_mapping(spec, source=field_name)
+
+
+def _parse(model: type[M], body: bytes) -> M:
+    """Validate a JSON body; a problem becomes an :class:`OptionError` naming the field."""
+    try:
+        return model.model_validate_json(body)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        loc = ".".join(str(p) for p in first["loc"]) or "body"
+        if first["type"] == "json_invalid":
+            raise OptionError("body", f"not valid JSON: {first['msg']}") from None
+        if first["type"] == "extra_forbidden":
+            raise OptionError(loc, "unknown field") from None
+        if first["type"] == "missing":
+            raise OptionError(loc, "this field is required") from None
+        raise OptionError(loc, str(first["msg"])) from None
+
+
+def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:
+    from pkmcheck.validate import parse_vector
+
+    text = fields.get(name)
+    if text is None or not text.strip():
+        return None
+    return parse_vector(text.strip().removeprefix("[").removesuffix("]"), name)
+
+
+def _form_float(fields: Mapping[str, str], name: str, default: float) -> float:
+    text = fields.get(name)
+    if text is None or not text.strip():
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise OptionError(name, f"expected a positive length in mm, got {text!r}")
+    return value
+
+
+def _form_bool(fields: Mapping[str, str], name: str) -> bool:
+    text = (fields.get(name) or "false").strip().lower()
+    if text in ("1", "true", "yes", "on"):
+        return True
+    if text in ("", "0", "false", "no", "off"):
+        return False
+    raise OptionError(name, f"expected true or false, got {fields[name]!r}")
+
+
+_FORMATS: dict[str, TrajectoryFormat] = {"json": "json", "csv": "csv", "gcode": "gcode"}
+
+_FORM_FIELDS = (
+    "machine",
+    "offset",
+    "initial_position",
+    "tools",
+    "tolerance",
+    "trajectory",
+    "format",
+)
+
+
+def _inputs(raw: RawProgramInput) -> _Inputs:
+    if raw.kind == "json":
+        req = _parse(ValidateRequest, raw.body)
+        return _Inputs(
+            program=req.program,
+            machine=_machine(req.machine),
+            offset=req.offset,
+            initial_position=req.initial_position,
+            tools=req.tools,
+            tolerance=req.tolerance,
+            trajectory=req.trajectory,
+            format=req.format,
+        )
+    f = raw.fields
+    unknown = sorted(set(f) - set(_FORM_FIELDS))
+    if unknown:
+        raise OptionError(unknown[0], "unknown field")
+    fmt_text = (f.get("format") or "").strip()
+    fmt: TrajectoryFormat | None = None
+    if fmt_text:
+        if fmt_text not in _FORMATS:
+            raise OptionError("format", f"expected json, csv or gcode, got {fmt_text!r}")
+        fmt = _FORMATS[fmt_text]
+    return _Inputs(
+        program=raw.program,
+        machine=_machine(f.get("machine") or "isotropic"),
+        offset=_form_vector(f, "offset"),
+        initial_position=_form_vector(f, "initial_position"),
+        tools=f.get("tools") or None,
+        tolerance=_form_float(f, "tolerance", 0.001),
+        trajectory=_form_bool(f, "trajectory"),
+        format=fmt,
+    )
+
+
+def _report(inputs: _Inputs, *, trajectory: bool) -> tuple[Any, Any]:
+    """Interpret and validate: ``(InterpretedProgram, Report)``."""
+    from pkmcheck.gcode import interpret, parse_tool_table
+    from pkmcheck.validate import machine_for_request, validate_program
+
+    tools = parse_tool_table(inputs.tools, source="tools") if inputs.tools else None
+    machine = machine_for_request(
+        inputs.machine, offset=inputs.offset, initial_position=inputs.initial_position
+    )
+    program = interpret(inputs.program, machine, tools, name="program")
+    report = validate_program(
+        program,
+        machine,
+        tolerance=inputs.tolerance,
+        trajectory=trajectory,
+        initial_position_source=(
+            "the request" if inputs.initial_position is not None else "the machine description"
+        ),
+    )
+    return program, report
+
+
+def _stats(report: Any) -> ProgramStats:
+    return ProgramStats(
+        ok=bool(report.ok),
+        lines=int(report.program.lines),
+        by_kind=dict(report.summary.by_kind),
+    )
+
+
+def _verdict_headers(report: Any) -> dict[str, str]:
+    return {
+        "X-Pkmcheck-Ok": "true" if report.ok else "false",
+        "X-Pkmcheck-Errors": str(report.summary.errors),
+        "X-Pkmcheck-Warnings": str(report.summary.warnings),
+    }
+
+
+def validate_job(raw: RawProgramInput) -> Answer:
+    """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid)."""
+    inputs = _inputs(raw)
+    _, report = _report(inputs, trajectory=inputs.trajectory)
+    return Answer(
+        content=report.to_json().encode(),
+        media_type="application/json",
+        headers=_verdict_headers(report),
+        stats=_stats(report),
+    )
+
+
+def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -> Answer:
+    """``POST /v1/trajectory``: the joint trajectory as JSON, CSV or joint-space G-code.
+
+    The format is the body's ``format`` field if set, else the first of ``accepted`` (from
+    the Accept header), else JSON.
+    """
+    from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
+
+    inputs = _inputs(raw)
+    fmt: TrajectoryFormat = inputs.format or (accepted[0] if accepted else "json")
+    program, report = _report(inputs, trajectory=False)
+    # report.machine is the resolved machine (joint limits and table origin filled in).
+    traj = joint_trajectory(program.motions, report.machine, tolerance=inputs.tolerance)
+    text = {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt](traj)
+    return Answer(
+        content=text.encode(),
+        media_type=TRAJECTORY_MEDIA_TYPES[fmt],
+        headers=_verdict_headers(report),
+        stats=_stats(report),
+    )
+
+
+def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:
+    """Nested lists with ``None`` where a value is not finite (JSON has no NaN)."""
+    out = values.astype(object)
+    out[~np.isfinite(values)] = None
+    result: list[Any] = out.tolist()
+    return result
+
+
+def _check_count(n: int, field_name: str) -> None:
+    if n > _limits["max_points"]:
+        raise OptionError(
+            field_name,
+            f"at most {_limits['max_points']} per request (PKMCHECK_MAX_POINTS), got {n}",
+        )
+
+
+def inverse_job(body: bytes) -> Answer:
+    """``POST /v1/kinematics/inverse``."""
+    req = _parse(InverseRequest, body)
+    _check_count(len(req.points), "points")
+    kin = kinematics_for(_machine(req.machine))
+    points = np.asarray(req.points, dtype=np.float64).reshape(-1, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):  # NaN where out of reach: expected
+        post = kin.postures(points)
+    reach = post.reachable
+    lam = np.where(reach[:, None], post.amplification_factors, np.nan)
+    det = np.where(reach, post.normalized_det_a, np.nan)
+    res = InverseResponse(
+        joints=_nullable(np.where(reach[:, None], post.joints, np.nan)),
+        reachable=reach.tolist(),
+        lam=_nullable(lam),
+        det_a=_nullable(det),
+    )
+    return Answer(res.model_dump_json(by_alias=True).encode(), "application/json")
+
+
+def forward_job(body: bytes) -> Answer:
+    """``POST /v1/kinematics/forward``."""
+    req = _parse(ForwardRequest, body)
+    _check_count(len(req.joints), "joints")
+    kin = kinematics_for(_machine(req.machine))
+    joints = np.asarray(req.joints, dtype=np.float64).reshape(-1, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):  # NaN where it cannot assemble
+        points, assembled = kin.forward_kinematics(joints)
+        safe = np.where(assembled[:, None], points, 0.0)  # postures() wants finite points
+        post = kin.postures(safe)
+    ok = assembled & post.reachable
+    res = ForwardResponse(
+        points=_nullable(np.where(assembled[:, None], points, np.nan)),
+        assembled=assembled.tolist(),
+        lam=_nullable(np.where(ok[:, None], post.amplification_factors, np.nan)),
+        det_a=_nullable(np.where(ok, post.normalized_det_a, np.nan)),
+    )
+    return Answer(res.model_dump_json(by_alias=True).encode(), "application/json")
+
+
+def zone_json_job(name: str) -> dict[str, Any]:
+    """The zone JSON of a known machine (``pkmcheck zone --format json``)."""
+    from pkmcheck.zone import useful_zone
+
+    return useful_zone(_machine(name)).to_json_dict()
+
+
+def zone_svg_job(name: str) -> bytes:
+    """The zone plot of a known machine, SVG."""
+    from pkmcheck.plotting import render, zone_figure
+
+    return render(zone_figure(_machine(name)), "svg")

@@ -1,0 +1,307 @@
+"""Every error answer of the service, as ``application/problem+json`` (RFC 9457).
+
+This module is the one place where errors become HTTP: :func:`install` registers the
+exception handlers that turn
+
+- :class:`~pkmcheck.errors.GcodeError` into 422 with ``errors: [{line, column, message}]``;
+- :class:`~pkmcheck.errors.ToolTableError` into 400 naming the field ``tools``, with the
+  same ``errors`` list;
+- :class:`~pkmcheck.errors.MachineError` into 400 naming ``machine`` or ``machine.<field>``;
+- :class:`~pkmcheck.errors.OptionError` into 400 naming the option;
+- FastAPI's request validation errors into 400 naming the first offending field;
+- :class:`ServiceError` (limits, auth, busy, timeout, media types) into its status;
+- HTTP errors of the router (404, 405) into problems too;
+- anything else into a bare 500 problem without a trace (the trace goes to the log).
+
+The only problem built outside a handler is the 413 of the body-size middleware, which
+answers before the application sees the request; it uses :func:`problem_bytes` too.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Mapping, Sequence
+from http import HTTPStatus
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.responses import Response
+
+from pkmcheck.errors import GcodeError, MachineError, OptionError, PkmcheckError, SourceError
+
+__all__ = [
+    "PROBLEM_MEDIA_TYPE",
+    "BadRequestError",
+    "BusyError",
+    "JobTimeoutError",
+    "Problem",
+    "ProblemError",
+    "ServiceError",
+    "UnauthorizedError",
+    "UnsupportedMediaTypeError",
+    "install",
+    "problem_bytes",
+    "problem_responses",
+]
+
+PROBLEM_MEDIA_TYPE = "application/problem+json"
+_TYPE_BASE = "urn:pkmcheck:problem:"
+
+log = logging.getLogger("pkmcheck.service")
+
+
+class ProblemError(BaseModel):
+    """One positioned error of a text input (a program or a tool table), 1-based."""
+
+    line: int
+    column: int
+    message: str
+
+
+class Problem(BaseModel):
+    """An RFC 9457 problem details object, with pkmcheck's extension members."""
+
+    model_config = ConfigDict(extra="allow")
+
+    type: str = Field(description="URI naming the kind of problem")
+    title: str
+    status: int
+    detail: str
+    instance: str | None = Field(default=None, description="the request path")
+    field: str | None = Field(
+        default=None, description="the request field at fault (dotted path), when one is"
+    )
+    errors: list[ProblemError] | None = Field(
+        default=None, description="every positioned error of a program or tool table"
+    )
+
+
+class ServiceError(Exception):
+    """An error of the HTTP layer itself (limits, auth, media types, load).
+
+    Parameters
+    ----------
+    status
+        HTTP status.
+    slug
+        Last part of the problem type URI.
+    detail
+        One sentence for the client.
+    headers
+        Extra response headers (``Retry-After``, ``WWW-Authenticate``).
+    extra
+        Extension members of the problem.
+    """
+
+    def __init__(
+        self,
+        status: int,
+        slug: str,
+        detail: str,
+        *,
+        headers: Mapping[str, str] | None = None,
+        extra: Mapping[str, Any] | None = None,
+    ) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.slug = slug
+        self.detail = detail
+        self.headers = dict(headers or {})
+        self.extra = dict(extra or {})
+
+
+class BadRequestError(ServiceError):
+    """400 naming the request field at fault."""
+
+    def __init__(self, field: str, detail: str) -> None:
+        super().__init__(400, "bad-request", detail, extra={"field": field})
+
+
+class UnauthorizedError(ServiceError):
+    """401: no valid API key."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            401,
+            "unauthorized",
+            "a valid API key is required: send 'Authorization: Bearer KEY' or 'X-API-Key: KEY'",
+            headers={"WWW-Authenticate": 'Bearer realm="pkmcheck"'},
+        )
+
+
+class UnsupportedMediaTypeError(ServiceError):
+    """415: a body in a media type the endpoint does not read."""
+
+    def __init__(self, got: str, expected: Sequence[str]) -> None:
+        super().__init__(
+            415,
+            "unsupported-media-type",
+            f"cannot read a body of type {got or '(none)'!r}; send " + " or ".join(expected),
+        )
+
+
+class BusyError(ServiceError):
+    """503: every validation process is taken."""
+
+    def __init__(self, running: int, retry_after_s: int) -> None:
+        super().__init__(
+            503,
+            "busy",
+            f"{running} validations are already running (PKMCHECK_MAX_CONCURRENT); retry later",
+            headers={"Retry-After": str(retry_after_s)},
+        )
+
+
+class JobTimeoutError(ServiceError):
+    """504: the computation ran past ``PKMCHECK_REQUEST_TIMEOUT_S`` and was stopped."""
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__(
+            504,
+            "timeout",
+            f"the computation ran longer than {seconds:g} s (PKMCHECK_REQUEST_TIMEOUT_S) "
+            "and was stopped",
+        )
+
+
+def problem_bytes(
+    status: int,
+    slug: str,
+    detail: str,
+    *,
+    instance: str | None = None,
+    **extra: Any,
+) -> bytes:
+    """The JSON text of a problem (also used by the ASGI middleware, before FastAPI)."""
+    title = HTTPStatus(status).phrase
+    body: dict[str, Any] = {
+        "type": "about:blank" if slug == "" else _TYPE_BASE + slug,
+        "title": title,
+        "status": status,
+        "detail": detail,
+    }
+    if instance is not None:
+        body["instance"] = instance
+    body.update({k: v for k, v in extra.items() if v is not None})
+    return json.dumps(body, allow_nan=False, separators=(",", ":")).encode()
+
+
+def _response(
+    request: Request,
+    status: int,
+    slug: str,
+    detail: str,
+    *,
+    headers: Mapping[str, str] | None = None,
+    **extra: Any,
+) -> Response:
+    return Response(
+        content=problem_bytes(status, slug, detail, instance=request.url.path, **extra),
+        status_code=status,
+        media_type=PROBLEM_MEDIA_TYPE,
+        headers=dict(headers or {}),
+    )
+
+
+def _diagnostics(exc: SourceError) -> list[dict[str, Any]]:
+    return [{"line": d.line, "column": d.column, "message": d.message} for d in exc.diagnostics]
+
+
+def _field_path(loc: Sequence[int | str]) -> str:
+    # FastAPI prefixes the location with where it looked ("body", "query", "path").
+    parts = [str(p) for p in loc]
+    if parts and parts[0] in ("body", "query", "path", "header", "cookie"):
+        parts = parts[1:]
+    return ".".join(parts) or "body"
+
+
+def library_problem(request: Request, exc: PkmcheckError) -> Response:
+    """The problem answer of a library error (see the module docstring for the mapping)."""
+    if isinstance(exc, GcodeError):
+        n = len(exc.diagnostics)
+        return _response(
+            request,
+            422,
+            "gcode",
+            f"the program cannot be interpreted: {n} error{'s' if n > 1 else ''}, "
+            f"the first at line {exc.line}, column {exc.column}: {exc.diagnostics[0].message}",
+            field="program",
+            errors=_diagnostics(exc),
+        )
+    if isinstance(exc, SourceError):  # a tool table: an option of the request
+        return _response(
+            request,
+            400,
+            "tool-table",
+            f"the tool table cannot be read: line {exc.line}, column {exc.column}: "
+            f"{exc.diagnostics[0].message}",
+            field="tools",
+            errors=_diagnostics(exc),
+        )
+    if isinstance(exc, MachineError):
+        field = "machine" + (f".{exc.field}" if exc.field else "")
+        return _response(request, 400, "machine", f"bad machine: {exc.detail}", field=field)
+    if isinstance(exc, OptionError):
+        return _response(request, 400, "option", str(exc), field=exc.option)
+    return _response(request, 400, "bad-request", str(exc))
+
+
+def install(app: FastAPI) -> None:
+    """Register the exception handlers that turn every error into a problem."""
+
+    async def on_library_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, PkmcheckError)
+        return library_problem(request, exc)
+
+    async def on_service_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, ServiceError)
+        return _response(
+            request, exc.status, exc.slug, exc.detail, headers=exc.headers, **exc.extra
+        )
+
+    async def on_validation_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, RequestValidationError)
+        errors = exc.errors()
+        first = errors[0] if errors else {"loc": (), "msg": "invalid request"}
+        field = _field_path(tuple(first.get("loc", ())))
+        message = str(first.get("msg", "invalid value"))
+        return _response(request, 400, "bad-request", f"{field}: {message}", field=field)
+
+    async def on_http_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, StarletteHTTPException)
+        detail = exc.detail if isinstance(exc.detail, str) else HTTPStatus(exc.status_code).phrase
+        return _response(request, exc.status_code, "", detail, headers=exc.headers)
+
+    async def on_unexpected(request: Request, exc: Exception) -> Response:
+        # A bug, never the client's input: log the trace, tell the client nothing of it.
+        log.exception("unexpected error on %s %s", request.method, request.url.path)
+        return _response(request, 500, "internal", "internal error; it has been logged")
+
+    app.add_exception_handler(PkmcheckError, on_library_error)
+    app.add_exception_handler(ServiceError, on_service_error)
+    app.add_exception_handler(RequestValidationError, on_validation_error)
+    app.add_exception_handler(StarletteHTTPException, on_http_error)
+    app.add_exception_handler(Exception, on_unexpected)
+
+
+def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI ``responses`` entries documenting problem answers of the given statuses."""
+    out: dict[int | str, dict[str, Any]] = {}
+    for status in statuses:
+        entry: dict[str, Any] = {
+            "description": HTTPStatus(status).phrase,
+            "content": {PROBLEM_MEDIA_TYPE: {"schema": {"$ref": "#/components/schemas/Problem"}}},
+        }
+        if status == 503:
+            entry["headers"] = {
+                "Retry-After": {
+                    "description": "seconds to wait before trying again",
+                    "schema": {"type": "integer"},
+                }
+            }
+        out[status] = entry
+    return out

@@ -1,0 +1,66 @@
+"""``/v1/validate`` and ``/v1/trajectory``: a G-code program in, a report or a trajectory out."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Header
+from starlette.responses import Response
+
+from pkmcheck.report import Report
+from service import jobs
+from service.deps import ProgramInputDep, ServicesDep, answer_response
+from service.negotiation import trajectory_formats
+from service.openapi import request_body
+from service.problems import problem_responses
+from service.schemas import ValidateForm, ValidateRequest
+
+router = APIRouter(tags=["programs"])
+
+_ERRORS = problem_responses(400, 401, 413, 415, 422, 503, 504)
+_BODY = request_body(ValidateRequest, ValidateForm)
+
+
+@router.post(
+    "/validate",
+    summary="Validate a program on a machine",
+    response_class=Response,
+    responses={
+        200: {"model": Report, "description": "the report; `ok` says whether it is valid"},
+        **_ERRORS,
+    },
+    openapi_extra=_BODY,
+)
+async def validate(raw: ProgramInputDep, services: ServicesDep) -> Response:
+    """Interpret the program as LinuxCNC would and prove every motion valid on the machine,
+    or report where it is not. 200 whether or not the program is valid."""
+    return answer_response(await services.compute(jobs.validate_job, raw))
+
+
+@router.post(
+    "/trajectory",
+    summary="The joint trajectory of a program",
+    response_class=Response,
+    responses={
+        200: {
+            "description": "the joint trajectory (DESIGN §6)",
+            "content": {
+                "application/json": {"schema": {"type": "object"}},
+                "text/csv": {"schema": {"type": "string"}},
+                "text/x-gcode": {"schema": {"type": "string"}},
+            },
+        },
+        **_ERRORS,
+    },
+    openapi_extra=_BODY,
+)
+async def trajectory(
+    raw: ProgramInputDep,
+    services: ServicesDep,
+    accept: Annotated[str | None, Header(include_in_schema=False)] = None,
+) -> Response:
+    """The joint trajectory as JSON, CSV or a joint-space G-code program, chosen by the
+    ``format`` field, else the Accept header (``application/json``, ``text/csv``,
+    ``text/x-gcode``), else JSON."""
+    formats = trajectory_formats(accept)
+    return answer_response(await services.compute(jobs.trajectory_job, raw, formats))

@@ -1,0 +1,183 @@
+"""The request and response bodies of the HTTP API (pydantic), as OpenAPI documents them.
+
+The validation report itself is :class:`pkmcheck.report.Report`, shared with the CLI;
+the machine description is :class:`pkmcheck.kinematics.MachineDescription`. Lengths are
+mm, in the mechanism's base frame for the kinematics endpoints (as ``pkmcheck zone``).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from pkmcheck.kinematics import MachineDescription
+
+__all__ = [
+    "ForwardRequest",
+    "ForwardResponse",
+    "Health",
+    "InverseRequest",
+    "InverseResponse",
+    "MachineDetail",
+    "MachineList",
+    "MachineSummary",
+    "Readiness",
+    "TrajectoryFormat",
+    "ValidateForm",
+    "ValidateRequest",
+]
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vec2 = tuple[Finite, Finite]
+Vec3 = tuple[Finite, Finite, Finite]
+TrajectoryFormat = Literal["json", "csv", "gcode"]
+
+MachineField = Annotated[
+    str | dict[str, Any],
+    Field(
+        description=(
+            "a machine name (GET /v1/machines lists them) or a whole machine description "
+            "(the schema MachineDescription, DESIGN §2)"
+        ),
+    ),
+]
+
+
+class _Request(BaseModel):
+    # Unknown fields are refused: a misspelt option must not be silently ignored.
+    model_config = ConfigDict(extra="forbid")
+
+
+class ValidateRequest(_Request):
+    """The JSON body of ``POST /v1/validate`` and ``POST /v1/trajectory``."""
+
+    program: str = Field(description="the G-code program (LinuxCNC RS274/NGC)")
+    machine: MachineField = "isotropic"
+    offset: Vec3 | None = Field(
+        default=None,
+        description="where the part zero is, machine coordinates, mm: replaces G54",
+    )
+    initial_position: Vec3 | None = Field(
+        default=None,
+        description="where the machine is when the program starts, machine coordinates, mm",
+    )
+    tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
+    tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
+        default=0.001, description="trajectory tolerance, mm (DESIGN §6)"
+    )
+    trajectory: bool = Field(
+        default=False, description="include the joint trajectory in the report"
+    )
+    format: TrajectoryFormat | None = Field(
+        default=None,
+        description="POST /v1/trajectory only: the answer's format (wins over Accept)",
+    )
+
+
+class ValidateForm(BaseModel):
+    """The multipart form of ``POST /v1/validate`` and ``POST /v1/trajectory``."""
+
+    program: bytes = Field(
+        description="the G-code program file",
+        json_schema_extra={"format": "binary"},
+    )
+    machine: str = Field(
+        default="isotropic",
+        description="a machine name, or a machine description as JSON text",
+    )
+    offset: str | None = Field(default=None, description="X,Y,Z (or [X, Y, Z]), mm")
+    initial_position: str | None = Field(default=None, description="X,Y,Z (or [X, Y, Z]), mm")
+    tools: str | None = Field(default=None, description="a LinuxCNC tool table (text or file)")
+    tolerance: str | None = Field(default=None, description="trajectory tolerance, mm")
+    trajectory: str | None = Field(default=None, description="true or false")
+    format: str | None = Field(default=None, description="json, csv or gcode (trajectory only)")
+
+
+class InverseRequest(_Request):
+    """``POST /v1/kinematics/inverse``: table points in the mechanism's base frame, mm."""
+
+    machine: MachineField = "isotropic"
+    points: list[Vec2] = Field(description="table points [x, y], mm")
+
+
+class ForwardRequest(_Request):
+    """``POST /v1/kinematics/forward``: joint values ``[ρ1, ρ2]``, mm."""
+
+    machine: MachineField = "isotropic"
+    joints: list[Vec2] = Field(description="joint values [rho1, rho2], mm")
+
+
+# A list of two rather than a tuple: arrays of tuples become nested ``prefixItems``,
+# which some OpenAPI tools still mishandle; the length is stated all the same.
+Pair = Annotated[list[float | None], Field(min_length=2, max_length=2)]
+
+
+class InverseResponse(BaseModel):
+    """Joints and velocity figures at each point; ``null`` where a leg cannot reach."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    joints: list[Pair] = Field(description="[rho1, rho2], mm, in the machine's working modes")
+    reachable: list[bool] = Field(description="both legs reach the point")
+    lam: list[Pair] = Field(
+        alias="lambda",
+        serialization_alias="lambda",
+        description="velocity amplification factors [lambda1, lambda2], lambda1 <= lambda2",
+    )
+    det_a: list[float | None] = Field(
+        description="det A / (L1 L2) = sin(theta2 - theta1): 0 at a parallel singularity"
+    )
+
+
+class ForwardResponse(BaseModel):
+    """Table points in the machine's assembly mode; ``null`` where it cannot assemble."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    points: list[Pair] = Field(description="table points [x, y], mm")
+    assembled: list[bool] = Field(description="the legs' circles meet")
+    lam: list[Pair] = Field(
+        alias="lambda",
+        serialization_alias="lambda",
+        description="velocity amplification factors at the points",
+    )
+    det_a: list[float | None] = Field(description="det A / (L1 L2) at the points")
+
+
+class MachineSummary(BaseModel):
+    """One machine the service knows by name."""
+
+    name: str
+    morphology: Literal["prr2", "ppp"]
+    source: Literal["builtin", "file"]
+
+
+class MachineList(BaseModel):
+    """``GET /v1/machines``."""
+
+    machines: list[MachineSummary]
+
+
+class MachineDetail(BaseModel):
+    """``GET /v1/machines/{name}``: the description and its useful zone (``pkmcheck zone``)."""
+
+    name: str
+    source: Literal["builtin", "file"]
+    description: MachineDescription
+    zone: dict[str, Any] = Field(description="the JSON of `pkmcheck zone --format json`")
+
+
+class Health(BaseModel):
+    """``GET /healthz``: the process answers."""
+
+    status: Literal["ok"]
+    version: str
+
+
+class Readiness(BaseModel):
+    """``GET /readyz``: every worker process is up."""
+
+    status: Literal["ready", "starting"]
+    workers: int
+    busy: int
