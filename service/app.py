@@ -11,6 +11,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
 from fastapi import APIRouter, FastAPI
+from fastapi.staticfiles import StaticFiles
 
 import pkmcheck
 from service import jobs, openapi, problems
@@ -19,7 +20,7 @@ from service.deps import ApiKeyDep, Services
 from service.metrics import Metrics
 from service.middleware import BodyLimitMiddleware, MetricsMiddleware, RouteTemplates
 from service.pool import WorkerPool
-from service.routes import health, kinematics, machines, programs
+from service.routes import health, kinematics, machines, programs, web
 from service.settings import Settings, get_settings
 
 __all__ = ["create_app"]
@@ -74,6 +75,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     openapi.install(app)
 
     app.include_router(health.router)
+    app.include_router(web.router)
+    app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
     v1 = APIRouter(prefix="/v1", dependencies=[ApiKeyDep])
     v1.include_router(programs.router)
     v1.include_router(machines.router)

@@ -32,6 +32,8 @@ from service.schemas import (
     ForwardResponse,
     InverseRequest,
     InverseResponse,
+    OutputFormat,
+    PlotFormat,
     TrajectoryFormat,
     ValidateRequest,
 )
@@ -43,6 +45,7 @@ __all__ = [
     "forward_job",
     "init_worker",
     "inverse_job",
+    "plot_job",
     "trajectory_job",
     "validate_job",
     "zone_json_job",
@@ -101,7 +104,7 @@ class _Inputs:
     tools: str | None
     tolerance: float
     trajectory: bool
-    format: TrajectoryFormat | None
+    format: OutputFormat | None
 
 
 # --- the worker's machines ----------------------------------------------------------------
@@ -192,7 +195,17 @@ def _form_bool(fields: Mapping[str, str], name: str) -> bool:
     raise OptionError(name, f"expected true or false, got {fields[name]!r}")
 
 
-_FORMATS: dict[str, TrajectoryFormat] = {"json": "json", "csv": "csv", "gcode": "gcode"}
+_FORMATS: dict[str, OutputFormat] = {
+    "json": "json",
+    "csv": "csv",
+    "gcode": "gcode",
+    "svg": "svg",
+    "png": "png",
+}
+_TRAJECTORY_FORMATS: dict[str, TrajectoryFormat] = {"json": "json", "csv": "csv", "gcode": "gcode"}
+_PLOT_FORMATS: dict[str, PlotFormat] = {"svg": "svg", "png": "png"}
+#: Media type of each picture format.
+PLOT_MEDIA_TYPES: dict[PlotFormat, str] = {"svg": "image/svg+xml", "png": "image/png"}
 
 _FORM_FIELDS = (
     "machine",
@@ -223,10 +236,13 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
-    fmt: TrajectoryFormat | None = None
+    fmt: OutputFormat | None = None
     if fmt_text:
         if fmt_text not in _FORMATS:
-            raise OptionError("format", f"expected json, csv or gcode, got {fmt_text!r}")
+            raise OptionError(
+                "format",
+                f"expected json, csv, gcode (trajectory), svg or png (plot), got {fmt_text!r}",
+            )
         fmt = _FORMATS[fmt_text]
     return _Inputs(
         program=raw.program,
@@ -299,7 +315,13 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
     from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
 
     inputs = _inputs(raw)
-    fmt: TrajectoryFormat = inputs.format or (accepted[0] if accepted else "json")
+    fmt: TrajectoryFormat = accepted[0] if accepted else "json"
+    if inputs.format is not None:
+        if inputs.format not in _TRAJECTORY_FORMATS:
+            raise OptionError(
+                "format", f"expected json, csv or gcode for a trajectory, got {inputs.format!r}"
+            )
+        fmt = _TRAJECTORY_FORMATS[inputs.format]
     program, report = _report(inputs, trajectory=False)
     # report.machine is the resolved machine (joint limits and table origin filled in).
     traj = joint_trajectory(program.motions, report.machine, tolerance=inputs.tolerance)
@@ -310,6 +332,25 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
         headers=_verdict_headers(report),
         stats=_stats(report),
     )
+
+
+def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
+    """``POST /v1/plot``: the validation picture (``pkmcheck validate --plot``) as SVG or
+    PNG, chosen by the ``format`` field, else the Accept header, else SVG."""
+    from pkmcheck.plotting import render
+    from pkmcheck.validation_plot import program_figure
+
+    inputs = _inputs(raw)
+    fmt: PlotFormat = accepted[0] if accepted else "svg"
+    if inputs.format is not None:
+        if inputs.format not in _PLOT_FORMATS:
+            raise OptionError("format", f"expected svg or png for a plot, got {inputs.format!r}")
+        fmt = _PLOT_FORMATS[inputs.format]
+    program, report = _report(inputs, trajectory=False)
+    image = render(program_figure(report, program), fmt)
+    # No stats: the page asks for the report and the picture of the same program, and
+    # the metrics count validated programs once (from /v1/validate and /v1/trajectory).
+    return Answer(content=image, media_type=PLOT_MEDIA_TYPES[fmt], headers=_verdict_headers(report))
 
 
 def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:

@@ -1,10 +1,17 @@
-"""Content negotiation of ``/v1/trajectory`` from the Accept header (RFC 9110 §12.5.1)."""
+"""Content negotiation of ``/v1/trajectory`` and ``/v1/plot`` from the Accept header
+(RFC 9110 §12.5.1)."""
 
 from __future__ import annotations
 
-from service.schemas import TrajectoryFormat
+from typing import TypeVar
 
-__all__ = ["trajectory_formats"]
+from service.schemas import PlotFormat, TrajectoryFormat
+
+__all__ = ["plot_formats", "trajectory_formats"]
+
+F = TypeVar("F", bound=str)
+
+_PLOT_TYPES: dict[str, PlotFormat] = {"image/svg+xml": "svg", "image/png": "png"}
 
 _BY_TYPE: dict[str, TrajectoryFormat] = {
     "application/json": "json",
@@ -20,9 +27,21 @@ def trajectory_formats(accept: str | None) -> list[TrajectoryFormat]:
     same weight; types the service cannot produce are ignored (the answer is then JSON, as
     RFC 9110 allows instead of a 406).
     """
+    return _ranked(accept, _BY_TYPE, {"text/*": "csv", "*/*": "json"})
+
+
+def plot_formats(accept: str | None) -> list[PlotFormat]:
+    """The picture formats the Accept header asks for, most preferred first (``image/*``
+    and ``*/*`` stand for SVG)."""
+    return _ranked(accept, _PLOT_TYPES, {"image/*": "svg", "*/*": "svg"})
+
+
+def _ranked(accept: str | None, exact: dict[str, F], wildcards: dict[str, F]) -> list[F]:
+    """Formats by the Accept header's weights; a wildcard ranks just below an exact type
+    of the same weight; unknown types are ignored."""
     if not accept:
         return []
-    ranked: list[tuple[float, int, TrajectoryFormat]] = []
+    ranked: list[tuple[float, int, F]] = []
     for order, part in enumerate(accept.split(",")):
         media, *params = (p.strip() for p in part.split(";"))
         q = 1.0
@@ -36,14 +55,13 @@ def trajectory_formats(accept: str | None) -> list[TrajectoryFormat]:
         media = media.lower()
         if q <= 0:
             continue
-        if media in _BY_TYPE:
-            ranked.append((q, order, _BY_TYPE[media]))
-        elif media == "text/*":
-            ranked.append((q - 1e-6, order, "csv"))
-        elif media == "*/*":
-            ranked.append((q - 2e-6, order, "json"))
+        if media in exact:
+            ranked.append((q, order, exact[media]))
+        elif media in wildcards:
+            # the more general the range, the lower it ranks (RFC 9110 §12.5.1)
+            ranked.append((q - (2e-6 if media == "*/*" else 1e-6), order, wildcards[media]))
     ranked.sort(key=lambda r: (-r[0], r[1]))
-    out: list[TrajectoryFormat] = []
+    out: list[F] = []
     for _, _, fmt in ranked:
         if fmt not in out:
             out.append(fmt)

@@ -22,6 +22,8 @@ __all__ = [
     "MachineDetail",
     "MachineList",
     "MachineSummary",
+    "OutputFormat",
+    "PlotFormat",
     "Readiness",
     "TrajectoryFormat",
     "ValidateForm",
@@ -32,6 +34,8 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
 TrajectoryFormat = Literal["json", "csv", "gcode"]
+PlotFormat = Literal["svg", "png"]
+OutputFormat = Literal["json", "csv", "gcode", "svg", "png"]
 
 MachineField = Annotated[
     str | dict[str, Any],
@@ -50,7 +54,7 @@ class _Request(BaseModel):
 
 
 class ValidateRequest(_Request):
-    """The JSON body of ``POST /v1/validate`` and ``POST /v1/trajectory``."""
+    """The JSON body of ``POST /v1/validate``, ``/v1/trajectory`` and ``/v1/plot``."""
 
     program: str = Field(description="the G-code program (LinuxCNC RS274/NGC)")
     machine: MachineField = "isotropic"
@@ -69,14 +73,17 @@ class ValidateRequest(_Request):
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"
     )
-    format: TrajectoryFormat | None = Field(
+    format: OutputFormat | None = Field(
         default=None,
-        description="POST /v1/trajectory only: the answer's format (wins over Accept)",
+        description=(
+            "the answer's format, winning over Accept: json, csv or gcode for "
+            "POST /v1/trajectory, svg or png for POST /v1/plot"
+        ),
     )
 
 
 class ValidateForm(BaseModel):
-    """The multipart form of ``POST /v1/validate`` and ``POST /v1/trajectory``."""
+    """The multipart form of ``POST /v1/validate``, ``/v1/trajectory`` and ``/v1/plot``."""
 
     program: bytes = Field(
         description="the G-code program file",
@@ -91,7 +98,9 @@ class ValidateForm(BaseModel):
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (text or file)")
     tolerance: str | None = Field(default=None, description="trajectory tolerance, mm")
     trajectory: str | None = Field(default=None, description="true or false")
-    format: str | None = Field(default=None, description="json, csv or gcode (trajectory only)")
+    format: str | None = Field(
+        default=None, description="json, csv or gcode (trajectory); svg or png (plot)"
+    )
 
 
 class InverseRequest(_Request):

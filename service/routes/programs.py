@@ -1,4 +1,5 @@
-"""``/v1/validate`` and ``/v1/trajectory``: a G-code program in, a report or a trajectory out."""
+"""``/v1/validate``, ``/v1/trajectory`` and ``/v1/plot``: a G-code program in; a report, a
+trajectory or a picture out."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from starlette.responses import Response
 from pkmcheck.report import Report
 from service import jobs
 from service.deps import ProgramInputDep, ServicesDep, answer_response
-from service.negotiation import trajectory_formats
+from service.negotiation import plot_formats, trajectory_formats
 from service.openapi import request_body
 from service.problems import problem_responses
 from service.schemas import ValidateForm, ValidateRequest
@@ -64,3 +65,35 @@ async def trajectory(
     ``text/x-gcode``), else JSON."""
     formats = trajectory_formats(accept)
     return answer_response(await services.compute(jobs.trajectory_job, raw, formats))
+
+
+@router.post(
+    "/plot",
+    summary="The picture of a validated program",
+    response_class=Response,
+    responses={
+        200: {
+            "description": (
+                "the toolpath on the machinable region (program coordinates) with the λ "
+                "field, every violating stretch in red with its line number, and the path "
+                "in joint space (as `pkmcheck validate --plot`)"
+            ),
+            "content": {
+                "image/svg+xml": {"schema": {"type": "string"}},
+                "image/png": {"schema": {"type": "string", "format": "binary"}},
+            },
+        },
+        **_ERRORS,
+    },
+    openapi_extra=_BODY,
+)
+async def plot(
+    raw: ProgramInputDep,
+    services: ServicesDep,
+    accept: Annotated[str | None, Header(include_in_schema=False)] = None,
+) -> Response:
+    """SVG or PNG, chosen by the ``format`` field, else the Accept header
+    (``image/svg+xml``, ``image/png``), else SVG. Each violating stretch of the SVG is a
+    group with the id ``violation-K`` (toolpath) and ``violation-K-joint`` (joint space),
+    ``K`` its index in the report's violations."""
+    return answer_response(await services.compute(jobs.plot_job, raw, plot_formats(accept)))

@@ -34,7 +34,7 @@ def _schema(guarded: Server) -> schemathesis.BaseSchema:
 
 def test_api_conforms_to_its_openapi_document(guarded: Server) -> None:
     schema = _schema(guarded)
-    assert len(list(schema.get_all_operations())) == 10
+    assert len(list(schema.get_all_operations())) == 11  # every route of the API
     failures: list[str] = []
 
     for result in schema.get_all_operations():

@@ -1,0 +1,227 @@
+// pkmcheck's page: plain JavaScript, no library, no network but the service itself.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+let programText = "";
+let lastBody = null;
+let objectUrls = [];
+
+function headers(accept) {
+  const h = { "Content-Type": "application/json", "Accept": accept };
+  const key = $("api-key").value.trim();
+  if (key) h["X-API-Key"] = key;
+  return h;
+}
+
+async function loadMachines() {
+  try {
+    const r = await fetch("/v1/machines", { headers: headers("application/json") });
+    if (!r.ok) return;
+    const data = await r.json();
+    const select = $("machine");
+    select.innerHTML = "";
+    for (const m of data.machines) select.add(new Option(m.name, m.name));
+    select.add(new Option("custom (paste a description)", "__custom__"));
+  } catch (e) { /* the preset list stays as it is */ }
+}
+
+$("machine").addEventListener("change", () => {
+  const custom = $("machine").value === "__custom__";
+  $("machine-json").hidden = !custom;
+  $("machine-json-label").hidden = !custom;
+});
+
+$("program-file").addEventListener("change", async () => {
+  const f = $("program-file").files[0];
+  if (f) $("program-text").value = await f.text();
+});
+
+function requestBody() {
+  let machine = $("machine").value;
+  if (machine === "__custom__") {
+    try { machine = JSON.parse($("machine-json").value); }
+    catch (e) { throw new Error("The machine description is not valid JSON: " + e.message); }
+  }
+  const body = {
+    program: $("program-text").value,
+    machine: machine,
+    offset: ["offset-x", "offset-y", "offset-z"].map((id) => Number($(id).value || 0)),
+  };
+  const tol = $("tolerance").value;
+  if (tol !== "") body.tolerance = Number(tol);
+  return body;
+}
+
+function setBusy(busy, text) {
+  $("validate").disabled = busy;
+  $("progress").className = busy ? "busy" : "";
+  $("progress").textContent = text || "";
+}
+
+function fmt(x) {
+  if (x === null || x === undefined) return "–";
+  if (typeof x !== "number") return String(x);
+  return Math.abs(x) >= 1000 || Number.isInteger(x) ? x.toFixed(0) : x.toPrecision(5);
+}
+
+function showErrors(problem) {
+  $("errors").hidden = false;
+  $("error-title").textContent = problem.title + (problem.detail ? ": " + problem.detail : "");
+  const list = $("error-list");
+  list.innerHTML = "";
+  const lines = programText.split(/\r\n|\r|\n/);
+  for (const e of problem.errors || []) {
+    const li = document.createElement("li");
+    li.className = "gcode-error";
+    li.dataset.line = e.line;
+    const where = document.createElement("strong");
+    where.textContent = `line ${e.line}, column ${e.column}: `;
+    li.append(where, document.createTextNode(e.message));
+    const src = lines[e.line - 1];
+    if (src !== undefined) {
+      const pre = document.createElement("pre");
+      pre.textContent = `${String(e.line).padStart(5)} | ${src}\n        ${" ".repeat(Math.max(0, e.column - 1))}^`;
+      li.append(pre);
+    }
+    list.append(li);
+  }
+}
+
+function showSource(line) {
+  const lines = programText.split(/\r\n|\r|\n/);
+  const pre = $("source");
+  pre.innerHTML = "";
+  for (let n = Math.max(1, line - 3); n <= Math.min(lines.length, line + 3); n++) {
+    const span = document.createElement("span");
+    span.textContent = `${String(n).padStart(5)} | ${lines[n - 1]}`;
+    if (n === line) span.className = "current";
+    pre.append(span);
+  }
+  $("source-title").textContent = `Source around line ${line}`;
+  $("source-view").hidden = false;
+}
+
+function selectViolation(k, row, line) {
+  for (const tr of document.querySelectorAll("#violations tbody tr")) tr.classList.remove("selected");
+  row.classList.add("selected");
+  for (const g of document.querySelectorAll("#picture g.highlight")) g.classList.remove("highlight");
+  for (const id of [`violation-${k}`, `violation-${k}-joint`]) {
+    const g = document.getElementById(id);
+    if (g) g.classList.add("highlight");
+  }
+  showSource(line);
+}
+
+function showReport(report) {
+  $("result").hidden = false;
+  const s = report.summary;
+  const v = $("verdict");
+  v.textContent = report.ok
+    ? `Valid: the whole path stays inside the machine${s.warnings ? ` (${s.warnings} warning${s.warnings > 1 ? "s" : ""})` : ""}`
+    : `Invalid: ${s.errors} error${s.errors !== 1 ? "s" : ""}, ${s.warnings} warning${s.warnings !== 1 ? "s" : ""}`;
+  v.className = report.ok ? "ok" : "bad";
+  const p = report.program;
+  const figs = [
+    ["lines", p.lines], ["motions", p.motions], ["length", fmt(p.length_mm) + " mm"],
+    ["duration", fmt(p.duration_s) + " s"], ["units", p.units],
+    ["λ range", s.lambda ? `${fmt(s.lambda[0])} – ${fmt(s.lambda[1])}` : "–"],
+    ["joint margin", s.margin_mm === null ? "–" : fmt(s.margin_mm) + " mm"],
+    ["machine", report.machine.name],
+  ];
+  const dl = $("figures");
+  dl.innerHTML = "";
+  for (const [k, val] of figs) {
+    const dt = document.createElement("dt"); dt.textContent = k;
+    const dd = document.createElement("dd"); dd.textContent = val;
+    dl.append(dt, dd);
+  }
+  const tbody = document.querySelector("#violations tbody");
+  tbody.innerHTML = "";
+  report.violations.forEach((viol, k) => {
+    const tr = document.createElement("tr");
+    tr.className = viol.severity;
+    tr.dataset.line = viol.line;
+    tr.dataset.index = k;
+    for (const val of [viol.line, viol.kind, viol.severity, fmt(viol.worst), fmt(viol.limit), viol.message]) {
+      const td = document.createElement("td"); td.textContent = val; tr.append(td);
+    }
+    tr.addEventListener("click", () => selectViolation(k, tr, viol.line));
+    tbody.append(tr);
+  });
+  $("no-violations").hidden = report.violations.length > 0;
+  $("violations").hidden = report.violations.length === 0;
+  const notes = $("notices");
+  notes.innerHTML = "";
+  for (const n of report.notices) {
+    const li = document.createElement("li");
+    li.textContent = (n.line ? `line ${n.line}: ` : "") + n.message;
+    notes.append(li);
+  }
+  const blob = new Blob([JSON.stringify(report, null, 2)], { type: "application/json" });
+  $("download-report").href = track(URL.createObjectURL(blob));
+}
+
+function track(url) { objectUrls.push(url); return url; }
+
+async function fetchDownload(format, anchor) {
+  anchor.textContent = anchor.textContent.replace(/ …$/, "") + " …";
+  try {
+    const r = await fetch("/v1/trajectory", {
+      method: "POST", headers: headers("*/*"), body: JSON.stringify({ ...lastBody, format: format }),
+    });
+    if (!r.ok) throw new Error((await r.json()).detail || r.statusText);
+    return await r.blob();
+  } finally {
+    anchor.textContent = anchor.textContent.replace(/ …$/, "");
+  }
+}
+
+for (const [id, format] of [["download-csv", "csv"], ["download-gcode", "gcode"]]) {
+  $(id).addEventListener("click", async (event) => {
+    const a = event.currentTarget;
+    if (a.dataset.ready === "1") return;  // the second, programmatic click downloads
+    event.preventDefault();
+    if (!lastBody) return;
+    try {
+      const blob = await fetchDownload(format, a);
+      a.href = track(URL.createObjectURL(blob));
+      a.dataset.ready = "1";
+      a.click();
+    } catch (e) { $("progress").textContent = "Download failed: " + e.message; }
+  });
+}
+
+$("request").addEventListener("submit", async (event) => {
+  event.preventDefault();
+  $("errors").hidden = true;
+  $("result").hidden = true;
+  $("source-view").hidden = true;
+  for (const url of objectUrls) URL.revokeObjectURL(url);
+  objectUrls = [];
+  for (const id of ["download-csv", "download-gcode"]) { $(id).dataset.ready = ""; $(id).href = "#"; }
+  let body;
+  try { body = requestBody(); } catch (e) { setBusy(false, e.message); return; }
+  programText = body.program;
+  lastBody = body;
+  const started = performance.now();
+  setBusy(true, "Validating…");
+  const tick = setInterval(() => {
+    $("progress").textContent = `Validating… ${((performance.now() - started) / 1000).toFixed(1)} s`;
+  }, 200);
+  try {
+    const [rep, pic] = await Promise.all([
+      fetch("/v1/validate", { method: "POST", headers: headers("application/json"), body: JSON.stringify(body) }),
+      fetch("/v1/plot", { method: "POST", headers: headers("image/svg+xml"), body: JSON.stringify(body) }),
+    ]);
+    if (!rep.ok) { showErrors(await rep.json()); setBusy(false, ""); return; }
+    showReport(await rep.json());
+    $("picture").innerHTML = pic.ok ? await pic.text() : "<p>(no picture: " + pic.status + ")</p>";
+    setBusy(false, `Done in ${((performance.now() - started) / 1000).toFixed(1)} s`);
+  } catch (e) {
+    setBusy(false, "The service did not answer: " + e.message);
+  } finally {
+    clearInterval(tick);
+  }
+});
+
+loadMachines();
