@@ -11,7 +11,9 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from pkmcheck import serve_cli, validate_cli, zone_cli
 from pkmcheck.errors import PkmcheckError, SourceError
+from pkmcheck.gcode import cli as gcode_cli
 
 __all__ = ["main"]
 
@@ -30,48 +32,6 @@ def _report_error(exc: PkmcheckError, source: str | None) -> None:
         print(f"pkmcheck: error: {exc}", file=sys.stderr)
 
 
-# --- zone / compare ---------------------------------------------------------------------
-
-
-def _add_zone_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from pkmcheck import zone_cli
-
-    zone_cli.add_commands(sub)
-
-
-# --- motions ----------------------------------------------------------------------------
-
-
-def _add_motions_command(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    try:
-        from pkmcheck.gcode import cli as gcode_cli
-    except ImportError:  # the interpreter's command is registered once it exists
-        return
-    gcode_cli.add_commands(sub)
-
-
-# --- validate ---------------------------------------------------------------------------
-
-
-def _add_validate_command(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    try:
-        from pkmcheck import validate_cli
-    except ImportError:
-        return
-    validate_cli.add_commands(sub)
-
-
-# --- serve ------------------------------------------------------------------------------
-
-
-def _add_serve_command(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    try:
-        from pkmcheck import serve_cli
-    except ImportError:
-        return
-    serve_cli.add_commands(sub)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every available sub-command."""
     parser = argparse.ArgumentParser(
@@ -79,10 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Certified toolpath validation for planar parallel XY tables.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    _add_zone_commands(sub)
-    _add_motions_command(sub)
-    _add_validate_command(sub)
-    _add_serve_command(sub)
+    # Each module registers its own sub-commands with a handler returning the exit status.
+    for module in (zone_cli, gcode_cli, validate_cli, serve_cli):
+        module.add_commands(sub)
     return parser
 
 
