@@ -22,9 +22,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from pkmcheck.errors import OptionError, ToolTableError
+from pkmcheck.errors import OptionError
+from pkmcheck.gcode.cli import read_tool_table
 from pkmcheck.gcode.interpreter import interpret
-from pkmcheck.gcode.tools import ToolTable, parse_tool_table
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.report import Report
 from pkmcheck.validate import machine_for_request, parse_vector, validate_program
@@ -74,18 +74,6 @@ def format_text(report: Report, source: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def _read_tools(path: str, args: argparse.Namespace) -> ToolTable:
-    try:
-        text = Path(path).read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise OptionError("--tools", f"cannot read {path}: {exc.strerror}") from None
-    try:
-        return parse_tool_table(text, source=path)
-    except ToolTableError:
-        args.error_source = path  # positions refer to the tool table, not the program
-        raise
-
-
 def _keep_freed_memory() -> None:
     """Let glibc's malloc reuse freed blocks instead of returning them to the system.
 
@@ -118,7 +106,7 @@ def _handle(args: argparse.Namespace) -> int:
         raise OptionError("--tolerance", f"expected a positive length in mm, got {args.tolerance}")
     fmt = trajectory_format(args.trajectory) if args.trajectory else None
     plot_fmt = plot_format(args.plot) if args.plot else None
-    tools = _read_tools(args.tools, args) if args.tools else None
+    tools = read_tool_table(args.tools) if args.tools else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial)
     try:
         data = Path(args.file).read_bytes()

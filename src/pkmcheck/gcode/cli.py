@@ -17,7 +17,7 @@ from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, M
 from pkmcheck.gcode.tools import ToolTable, parse_tool_table
 from pkmcheck.kinematics.machine import load_machine
 
-__all__ = ["add_commands", "motion_records", "path_length", "summary"]
+__all__ = ["add_commands", "motion_records", "path_length", "read_tool_table", "summary"]
 
 _KIND = {int(MotionKind.RAPID): "rapid", int(MotionKind.LINE): "line", int(MotionKind.ARC): "arc"}
 _PLANE = ("XY", "XZ", "YZ")
@@ -86,7 +86,16 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
             "length_mm": round(path_length(m), 6)}
 
 
-def _read_tools(path: str) -> ToolTable:
+def read_tool_table(path: str) -> ToolTable:
+    """Read and parse the ``--tools`` file; its errors are positioned in that file.
+
+    Raises
+    ------
+    OptionError
+        If the file cannot be read.
+    ToolTableError
+        If it is not a LinuxCNC tool table (diagnostics carry ``path`` as their source).
+    """
     try:
         text = Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
@@ -100,7 +109,7 @@ def _read_tools(path: str) -> ToolTable:
 
 def _handle(args: argparse.Namespace) -> int:
     machine = load_machine(args.machine)
-    tools = _read_tools(args.tools) if args.tools else None
+    tools = read_tool_table(args.tools) if args.tools else None
     try:
         data = Path(args.file).read_bytes()
     except OSError as exc:
