@@ -47,7 +47,9 @@ margin is computed:
   ``s``); along arcs the intersection of the natural enclosure and the mean-value form
   (:func:`pkmcheck.curves.family_ranges`);
 - ``ρ_i`` along lines: the exact range, from the closed-form critical point of
-  ``ρ_i(s) = a + b s − σ √(L² − (c + d s)²)`` (at ``n* = −σ sgn(t'n') |t'| L / ℓ_P``);
+  ``ρ_i(s) = a + b s − σ √(L² − (c + d s)²)`` (at ``n* = −σ sgn(t'n') |t'| L / ℓ_P``)
+  and, where the piece leaves the reach, the value ``t_i`` at ``|ν_i| = 1`` (ν is clipped
+  to the reach, so ρ has a kink there: an extreme the end values need not show);
   along arcs the natural enclosure intersected with the mean-value form
   ``ρ(m) ± h·max|t' + q n'|``;
 - ``q_i`` from the range of ``ν_i`` (``q`` is monotone in ``ν``); ``S`` and ``D`` over the
@@ -95,8 +97,9 @@ lookup each, in cache-sized blocks (no N-sized temporaries); the paving's first 
 examines the remaining motions as one piece each, so only long or marginal motions are
 refined.
 
-Worst values and ``max_feed`` are the extreme over 129 samples of the stretch, refined
-twice around the best sample (not certified: the certified part is the stretch itself).
+Worst values and ``max_feed`` are the extreme over 33 samples of the stretch, zoomed
+four times (×16) around the best sample (not certified: the certified part is the
+stretch itself).
 Program-wide extremes (``summary``) come from a branch and bound on the same enclosures,
 to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
 the fast pass accepted (only motions whose bound can beat the best value are refined).
@@ -460,6 +463,21 @@ def _enclose(
                 rc = _rho(st, i, val[i], val[2 + i])
                 r_lo[inside] = np.minimum(r_lo[inside], rc)
                 r_hi[inside] = np.maximum(r_hi[inside], rc)
+            # Where a line leaves the reach (|ν| = 1 inside the piece), ρ (ν clipped) has a
+            # kink: its value there, t, is an extreme the end values may not show (the
+            # reachable side runs steeply up or down to it), so it joins the range.
+            kink = np.flatnonzero((a2h >= 1.0) & (a2l <= 1.0) & ~is_arc)
+            if kink.size and not points:
+                mk = kink if m is None else m[kink]
+                nu0, nup = pb.fam.a[i, mk], pb.fam.b[i, mk]
+                t0, tp = pb.fam.a[2 + i, mk], pb.fam.b[2 + i, mk]
+                for side in (-1.0, 1.0):
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        sk = (side - nu0) / nup
+                    hit = np.isfinite(sk) & (sk >= s0[kink]) & (sk <= s1[kink])
+                    tk = np.where(hit, t0 + sk * tp, np.nan)
+                    r_lo[kink] = np.fmin(r_lo[kink], tk)
+                    r_hi[kink] = np.fmax(r_hi[kink], tk)
             if arc.size and not points:
                 li = float(st.lengths[i])
                 # natural: [t] − σ L √(1 − [ν²])
@@ -1208,26 +1226,19 @@ def _violations(
     if rec.kind.size == 0:
         return []
     st = pb.st
-    s_w, sub, _gw = _worst(pb, rec)
+    s_w, sub, g_w = _worst(pb, rec)
     q = _point_quantities(pb, rec.motion, s_w)
     glob = index[rec.motion]
     p_from = _to_program(motions, glob, pb.curves.points(rec.motion, rec.s0))
     p_to = _to_program(motions, glob, pb.curves.points(rec.motion, rec.s1))
-    # max_feed: largest |ρ̇_i| per unit feed over samples of each joint_speed stretch
-    speed_rows = np.flatnonzero(np.asarray(KINDS)[rec.kind] == "joint_speed")
-    max_feed = np.full(rec.kind.size, np.nan)
-    if speed_rows.size:
-        grid = np.linspace(0.0, 1.0, _SAMPLES)
-        a, b = rec.s0[speed_rows], rec.s1[speed_rows]
-        s = (a[:, None] + (b - a)[:, None] * grid[None, :]).ravel()
-        mm = np.repeat(rec.motion[speed_rows], _SAMPLES)
-        per_feed = _point_quantities(pb, mm, s)["speed_per_feed"].reshape(
-            3, speed_rows.size, _SAMPLES
-        )
-        peak = per_feed.max(axis=2)  # (3, rows): mm/min of joint per mm/min of feed
-        with np.errstate(divide="ignore"):
-            hold = np.where(peak > 0, st.vmax[:, None] / peak, np.inf).min(axis=0)
-        max_feed[speed_rows] = hold
+    # max_feed of a joint_speed stretch: the feed at which its fastest joint, relative to
+    # its maximum, just reaches it. The joint-speed margin is 1 − max_i |ρ̇_i| / ρ̇_max,i and
+    # |ρ̇_i| is proportional to the feed, so the feed it holds is F / (1 − g_w) with g_w
+    # the margin at the worst point found by the zoomed search of _worst (coarse samples
+    # alone miss a sharp peak and report a feed the actuators cannot hold).
+    is_speed = np.asarray(KINDS)[rec.kind] == "joint_speed"
+    with np.errstate(divide="ignore", invalid="ignore"):
+        max_feed = np.where(is_speed, feeds[rec.motion] / (1.0 - g_w), np.nan)
     out: list[Violation] = []
     lim = st.limits
     lam_min, lam_max = st.lam_bounds

@@ -82,14 +82,22 @@ def path_length(motions: Motions, i: int) -> float:
 
 
 def predicates(
-    machine: MachineDescription, motions: Motions, i: int, feed: float
+    machine: MachineDescription,
+    motions: Motions,
+    i: int,
+    feed: float,
+    ell: float | None = None,
 ) -> dict[str, Predicate]:
-    """For each kind, a function ``s -> violated`` (vectorized) on motion ``i``."""
+    """For each kind, a function ``s -> violated`` (vectorized) on motion ``i``.
+
+    ``ell`` is the motion's path length (measured by :func:`path_length` if omitted; a
+    caller checking many straight moves passes their exact length)."""
     kin = kinematics_for(machine)
     assert machine.table_origin is not None and machine.joint_limits is not None
     t0 = np.asarray(machine.table_origin)
     sign = -1.0 if machine.carrier == "table" else 1.0
-    ell = path_length(motions, i)
+    if ell is None:
+        ell = path_length(motions, i)
     lam_min, lam_max = machine.lambda_bounds
     lim = np.asarray(machine.joint_limits)
     z_lo, z_hi = machine.z_travel

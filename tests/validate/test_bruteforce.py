@@ -44,8 +44,13 @@ def run(machine: MachineDescription, rows: list[dict[str, object]]) -> tuple[Rep
 
 
 def feed_of(machine: MachineDescription, motions: Motions, i: int) -> float:
+    """The speed along the path, mm/min: the rapid rate for rapids, ``ℓ × F`` for G93
+    inverse-time moves (the move takes ``1/F`` min), the feed otherwise."""
     if motions.kind[i] == MotionKind.RAPID:
         return machine.rapid_rate
+    inv = float(motions.inverse_time[i])
+    if math.isfinite(inv):
+        return inv * path_length(motions, i)
     return float(motions.feed[i])
 
 
@@ -55,19 +60,25 @@ def compare(
     i: int,
     kinds: tuple[str, ...] = KINDS,
     samples: int = 1_000_000,
+    slack_mm: float = 0.0,
 ) -> dict[str, list[tuple[float, float]]]:
     """Assert that the report's stretches of motion ``i`` are brute force's, per kind:
-    same number, each containing the true one, entry and exit within 1 µm of path."""
+    same number, each containing the true one, entry and exit within 1 µm of path.
+
+    ``slack_mm`` (path mm) relaxes the containment by the engine's decision band (a
+    violation shallower than ε = 1e-9 is accepted by design): random motions cross
+    limits at any depth, so their ends may sit a few nm inside the true ones."""
     machine = report.machine
     preds = predicates(machine, motions, i, feed_of(machine, motions, i))
     ell = path_length(motions, i)
+    tol = slack_mm / ell if ell > 0 else 0.0
     found: dict[str, list[tuple[float, float]]] = {}
     for kind in kinds:
         truth = stretches(preds[kind], samples)
         got = sorted(v.s for v in report.violations if v.motion == i and v.kind == kind)
         assert len(got) == len(truth), (kind, got, truth)
         for (g0, g1), (t0, t1) in zip(got, truth, strict=True):
-            assert g0 <= t0 + 1e-12 and g1 >= t1 - 1e-12, (kind, (g0, g1), (t0, t1))
+            assert g0 <= t0 + 1e-12 + tol and g1 >= t1 - 1e-12 - tol, (kind, (g0, g1), (t0, t1))
             assert (t0 - g0) * ell <= ENTRY_TOL_MM, (kind, (t0 - g0) * ell)
             assert (g1 - t1) * ell <= ENTRY_TOL_MM, (kind, (g1 - t1) * ell)
         found[kind] = truth
