@@ -10,7 +10,7 @@ amplification factors, singular values of ``J``) is dimensionless.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -40,16 +40,7 @@ ViolationKind = Literal[
 ]
 
 #: Every kind of DESIGN §5, in the order the report lists them.
-KINDS: tuple[ViolationKind, ...] = (
-    "unreachable",
-    "joint_limit",
-    "lambda_min",
-    "lambda_max",
-    "parallel_singularity",
-    "serial_singularity",
-    "z_limit",
-    "joint_speed",
-)
+KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
 
 Axis = Literal["rho1", "rho2", "rho3"]
 Vec3 = tuple[float, float, float]

@@ -12,9 +12,11 @@ Nothing here downloads a browser: Playwright drives ``/usr/bin/chromium`` (insta
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from playwright.sync_api import Browser, sync_playwright
 
 from tests.service.conftest import SAMPLES, Server
 
@@ -32,98 +34,84 @@ CHROMIUM_ARGS = [
 ]
 
 
-def _require_chromium() -> None:
-    if CHROMIUM.exists():
-        return
-    if os.environ.get("CI") == "true":
-        pytest.fail("CI must have Debian's chromium installed for the browser test")
-    pytest.skip("no /usr/bin/chromium on this machine")
-
-
-def test_validate_a_sample_in_the_browser(server: Server, tmp_path: Path) -> None:
-    _require_chromium()
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(
+@pytest.fixture
+def browser() -> Iterator[Browser]:
+    """Headless Debian Chromium (skipped locally without it, a failure in CI)."""
+    if not CHROMIUM.exists():
+        if os.environ.get("CI") == "true":
+            pytest.fail("CI must have Debian's chromium installed for the browser test")
+        pytest.skip("no /usr/bin/chromium on this machine")
+    with sync_playwright() as pw:
+        chromium = pw.chromium.launch(
             executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
         )
         try:
-            page = browser.new_page(accept_downloads=True, viewport={"width": 1400, "height": 1000})
-            page.goto(f"{server.url}/")
-            # the preset list comes from the service
-            page.wait_for_function("document.querySelectorAll('#machine option').length >= 4")
-            assert page.input_value("#machine") == "isotropic"
-
-            page.set_input_files("#program-file", str(SAMPLES / "line-dips-out.ngc"))
-            page.wait_for_function("document.getElementById('program-text').value.includes('G1')")
-            page.click("#validate")
-            page.wait_for_selector("#result:not([hidden])", timeout=60_000)
-            page.wait_for_selector("#picture svg", timeout=60_000)
-
-            verdict = page.text_content("#verdict") or ""
-            assert verdict.startswith("Invalid: 1 error")
-            assert "bad" in (page.get_attribute("#verdict", "class") or "")
-
-            rows = page.query_selector_all("#violations tbody tr")
-            assert len(rows) == 1
-            cells = [c.text_content() for c in rows[0].query_selector_all("td")]
-            # line 7 is `G1 X-150 Y190`: the straight cut whose middle leaves the zone
-            assert cells[0] == "7"
-            assert cells[1] == "joint_limit"
-            assert cells[2] == "error"
-
-            # choosing the row highlights the stretch in both panels and shows the source
-            assert (
-                page.eval_on_selector("#violation-0", "g => g.classList.contains('highlight')")
-                is False
-            )
-            rows[0].click()
-            assert page.eval_on_selector("#violation-0", "g => g.classList.contains('highlight')")
-            assert page.eval_on_selector(
-                "#violation-0-joint", "g => g.classList.contains('highlight')"
-            )
-            assert "selected" in (rows[0].get_attribute("class") or "")
-            current = page.text_content("#source .current") or ""
-            assert current.strip() == "7 | G1 X-150 Y190"
-            assert page.is_visible("#source-view")
-            # the neighbours, each on its own visible line
-            shown = [s.inner_text().strip() for s in page.query_selector_all("#source span")]
-            assert [t.split(" |")[0] for t in shown] == ["4", "5", "6", "7", "8", "9", "10"]
-            assert page.is_hidden("#machine-json")
-
-            page.screenshot(path=str(tmp_path / "page.png"), full_page=True)
-            assert (tmp_path / "page.png").stat().st_size > 10_000
-
-            with page.expect_download(timeout=60_000) as info:
-                page.click("#download-csv")
-            csv_path = tmp_path / "trajectory.csv"
-            info.value.save_as(str(csv_path))
-            lines = csv_path.read_text().splitlines()
-            assert lines[0] == "t_s,line,x,y,z,rho1,rho2,rho3"
-            assert len(lines) > 10
+            yield chromium
         finally:
-            browser.close()
+            chromium.close()
 
 
-def test_program_errors_are_shown_next_to_the_source(server: Server, tmp_path: Path) -> None:
-    _require_chromium()
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(
-            executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
-        )
-        try:
-            page = browser.new_page()
-            page.goto(f"{server.url}/")
-            page.fill("#program-text", "G21 G90\nG1 X10 F100\nG1 X20 Q\nM2\n")
-            page.click("#validate")
-            page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
-            item = page.query_selector("#error-list li")
-            assert item is not None
-            assert item.get_attribute("data-line") == "3"
-            text = item.text_content() or ""
-            assert text.startswith("line 3, column")
-            assert "G1 X20 Q" in text  # the source line, with a caret under the column
-            assert page.is_hidden("#result")
-        finally:
-            browser.close()
+def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_path: Path) -> None:
+    page = browser.new_page(accept_downloads=True, viewport={"width": 1400, "height": 1000})
+    page.goto(f"{server.url}/")
+    # the preset list comes from the service
+    page.wait_for_function("document.querySelectorAll('#machine option').length >= 4")
+    assert page.input_value("#machine") == "isotropic"
+
+    page.set_input_files("#program-file", str(SAMPLES / "line-dips-out.ngc"))
+    page.wait_for_function("document.getElementById('program-text').value.includes('G1')")
+    page.click("#validate")
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    page.wait_for_selector("#picture svg", timeout=60_000)
+
+    verdict = page.text_content("#verdict") or ""
+    assert verdict.startswith("Invalid: 1 error")
+    assert "bad" in (page.get_attribute("#verdict", "class") or "")
+
+    rows = page.query_selector_all("#violations tbody tr")
+    assert len(rows) == 1
+    cells = [c.text_content() for c in rows[0].query_selector_all("td")]
+    # line 7 is `G1 X-150 Y190`: the straight cut whose middle leaves the zone
+    assert cells[0] == "7"
+    assert cells[1] == "joint_limit"
+    assert cells[2] == "error"
+
+    # choosing the row highlights the stretch in both panels and shows the source
+    assert page.eval_on_selector("#violation-0", "g => g.classList.contains('highlight')") is False
+    rows[0].click()
+    assert page.eval_on_selector("#violation-0", "g => g.classList.contains('highlight')")
+    assert page.eval_on_selector("#violation-0-joint", "g => g.classList.contains('highlight')")
+    assert "selected" in (rows[0].get_attribute("class") or "")
+    current = page.text_content("#source .current") or ""
+    assert current.strip() == "7 | G1 X-150 Y190"
+    assert page.is_visible("#source-view")
+    # the neighbours, each on its own visible line
+    shown = [s.inner_text().strip() for s in page.query_selector_all("#source span")]
+    assert [t.split(" |")[0] for t in shown] == ["4", "5", "6", "7", "8", "9", "10"]
+    assert page.is_hidden("#machine-json")
+
+    page.screenshot(path=str(tmp_path / "page.png"), full_page=True)
+    assert (tmp_path / "page.png").stat().st_size > 10_000
+
+    with page.expect_download(timeout=60_000) as info:
+        page.click("#download-csv")
+    csv_path = tmp_path / "trajectory.csv"
+    info.value.save_as(str(csv_path))
+    lines = csv_path.read_text().splitlines()
+    assert lines[0] == "t_s,line,x,y,z,rho1,rho2,rho3"
+    assert len(lines) > 10
+
+
+def test_program_errors_are_shown_next_to_the_source(server: Server, browser: Browser) -> None:
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.fill("#program-text", "G21 G90\nG1 X10 F100\nG1 X20 Q\nM2\n")
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
+    item = page.query_selector("#error-list li")
+    assert item is not None
+    assert item.get_attribute("data-line") == "3"
+    text = item.text_content() or ""
+    assert text.startswith("line 3, column")
+    assert "G1 X20 Q" in text  # the source line, with a caret under the column
+    assert page.is_hidden("#result")
