@@ -224,4 +224,6 @@ $("request").addEventListener("submit", async (event) => {
   }
 });
 
+// With PKMCHECK_API_KEYS set, the machine list needs the key: reload it once typed.
+$("api-key").addEventListener("change", loadMachines);
 loadMachines();
