@@ -789,6 +789,90 @@ def _stretches(rec: _Records) -> _Records:
     return _Records(k[first], mo[first], a[first], ends)
 
 
+_UNREACHABLE = KINDS.index("unreachable")
+#: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
+_LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
+
+
+def _unreachable_of(rec: _Records) -> _Records:
+    """The unreachable stretches of ``rec`` (merged stretches), sorted by motion and s."""
+    sel = np.flatnonzero(rec.kind == _UNREACHABLE)
+    order = sel[np.lexsort((rec.s0[sel], rec.motion[sel]))]
+    return _Records(rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order])
+
+
+def _inside(un: _Records, m: IntArray, a: FloatArray, b: FloatArray) -> BoolArray:
+    """Pieces ``[a, b]`` of motions ``m`` lying wholly inside an unreachable stretch
+    ``un`` (sorted by motion and s, as :func:`_unreachable_of`) of the same motion."""
+    n, k = m.size, un.motion.size
+    if n == 0 or k == 0:
+        return np.zeros(n, dtype=bool)
+    mo = np.concatenate([un.motion, m])
+    s = np.concatenate([un.s0, a])
+    tag = np.r_[np.zeros(k, np.int8), np.ones(n, np.int8)]  # a stretch first at ties
+    order = np.lexsort((tag, s, mo))
+    last = np.maximum.accumulate(np.where(order < k, order, -1))
+    j = np.empty(n, dtype=np.int64)
+    is_piece = order >= k
+    j[order[is_piece] - k] = last[is_piece]
+    ok = j >= 0
+    jj = np.where(ok, j, 0)
+    inside: BoolArray = ok & (un.motion[jj] == m) & (un.s1[jj] >= b)
+    return inside
+
+
+def _trim(rec: _Records) -> _Records:
+    """Cut every stretch of a leg-dependent kind down to the reachable part of its motion.
+
+    Inside an unreachable stretch the mechanism does not exist (ν is clipped to the
+    reach), so only ``unreachable`` and ``z_limit`` are reported there. The parts removed
+    are exactly the parts lying in a *reported* unreachable stretch of the same motion:
+    a stretch split by one becomes two, one wholly inside is dropped. Nothing outside the
+    reported unreachable stretches is removed, so the no-miss argument is unchanged.
+    """
+    un = _unreachable_of(rec)
+    if un.motion.size == 0:
+        return rec
+    by_motion: dict[int, list[tuple[float, float]]] = {}
+    for mo, u0, u1 in zip(un.motion.tolist(), un.s0.tolist(), un.s1.tolist(), strict=True):
+        by_motion.setdefault(mo, []).append((u0, u1))
+    kinds: list[int] = []
+    motions: list[int] = []
+    s0s: list[float] = []
+    s1s: list[float] = []
+    for kd, mo, a, b in zip(
+        rec.kind.tolist(), rec.motion.tolist(), rec.s0.tolist(), rec.s1.tolist(), strict=True
+    ):
+        cuts = by_motion.get(mo) if not _LEGLESS[kd] else None
+        parts = [(a, b)]
+        if cuts:
+            parts = []
+            lo = a
+            for u0, u1 in cuts:  # sorted, disjoint
+                if u1 <= lo or u0 >= b:
+                    continue
+                if u0 > lo:
+                    parts.append((lo, u0))
+                lo = max(lo, u1)
+                if lo >= b:
+                    break
+            if lo < b:
+                parts.append((lo, b))
+        for p0, p1 in parts:
+            kinds.append(kd)
+            motions.append(mo)
+            s0s.append(p0)
+            s1s.append(p1)
+    out = _Records(
+        np.array(kinds, dtype=np.int64),
+        np.array(motions, dtype=np.int64),
+        np.array(s0s, dtype=np.float64),
+        np.array(s1s, dtype=np.float64),
+    )
+    order = np.lexsort((out.s0, out.kind, out.motion))
+    return _Records(out.kind[order], out.motion[order], out.s0[order], out.s1[order])
+
+
 # --- worst values -----------------------------------------------------------------------
 
 _SAMPLES = 33
@@ -813,6 +897,7 @@ def _worst(pb: _Problem, st_rec: _Records) -> tuple[FloatArray, IntArray, FloatA
         kind, s0, s1 = st_rec.kind[sl], st_rec.s0[sl], st_rec.s1[sl]
         k = kind.size
         rows_of_kind = _KIND_OF_SUB[:, None] == kind[None, :]  # (SUB, k)
+        legless = _LEGLESS[kind]
         mm = np.repeat(st_rec.motion[sl], _SAMPLES)
         lo, hi = s0.copy(), s1.copy()
         bs, bg, bc = best_s[sl], best_g[sl], best_c[sl]
@@ -820,7 +905,11 @@ def _worst(pb: _Problem, st_rec: _Records) -> tuple[FloatArray, IntArray, FloatA
         for _zoom in range(5):
             s = (lo[:, None] + (hi - lo)[:, None] * grid[None, :]).ravel()
             g = _enclose(pb, mm, s, s, points=True)[0].reshape(_N_SUB, k, _SAMPLES)
-            g = np.where(rows_of_kind[:, :, None], g, np.inf)
+            # a leg-dependent kind is only evaluated where both legs reach (ν unclipped):
+            # beyond, its values are those of a clipped, non-existent mechanism
+            gone = (g[0] <= 0.0) | (g[1] <= 0.0)
+            gone &= ~legless[:, None]
+            g = np.where(rows_of_kind[:, :, None] & ~gone[None], g, np.inf)
             col = g.argmin(axis=0)  # (k, SAMPLES)
             gmin = g.min(axis=0)
             j = gmin.argmin(axis=1)
@@ -1105,7 +1194,7 @@ def _seen(st: _Setup, vv: FloatArray, fast: _Fast) -> None:
     """Record the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)``."""
     vals = [_rho(st, i, vv[i], vv[2 + i]) for i in range(2)] + [vv[4]]
     if st.serial:
-        lam1 = lam2 = np.ones(1)
+        lam1 = lam2 = np.ones(vv.shape[1])
     else:
         q = [_q_of_nu(vv[i].copy(), float(st.modes[i])) for i in range(2)]
         s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
@@ -1114,10 +1203,13 @@ def _seen(st: _Setup, vv: FloatArray, fast: _Fast) -> None:
         small = det * det / np.maximum(big, 1e-300)
         with np.errstate(divide="ignore"):
             lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
-    # as the enclosures do, ρ and λ are taken with ν clipped to the reach where a leg
-    # cannot reach (those points are reported as unreachable anyway)
+    # ρ and λ only where both legs reach: beyond, ν is clipped and the values are those
+    # of a mechanism that does not exist (the points are reported as unreachable)
+    reach = np.ones(vv.shape[1], dtype=bool)
+    if not st.serial:
+        reach = (1.0 - vv[0] * vv[0] > 0.0) & (1.0 - vv[1] * vv[1] > 0.0)
     for col, x in enumerate([*vals, lam1, lam2]):
-        x = x[np.isfinite(x)]
+        x = x[np.isfinite(x) & (reach | (col == 2))]  # z (column 2) needs no leg
         if x.size:
             fast.seen_lo[col] = min(fast.seen_lo[col], float(x.min()))
             fast.seen_hi[col] = max(fast.seen_hi[col], float(x.max()))
@@ -1316,6 +1408,49 @@ _SUMMARY_SEARCHES = (
 )
 
 
+def _edge_values(st: _Setup, curves: Curves, feeds: FloatArray, un: _Records) -> FloatArray:
+    """ρ_1, ρ_2, ρ_3, λ_1, λ_2 ``(5, K)`` at the reach limits next to the ends of the
+    unreachable stretches ``un`` (global motion indices): where ρ_i has an infinite
+    slope and λ_1 → 0, so the summary's branch and bound would only creep towards them.
+
+    Each edge is bracketed between the stretch end and a point 1 µm outside it, on the
+    reachable side, and bisected (60 halvings); the value is taken at the reachable end of
+    the final bracket (both legs reach: a value of the mechanism).
+    """
+    ends_m = np.concatenate([un.motion[un.s0 > 0.0], un.motion[un.s1 < 1.0]])
+    inner = np.concatenate([un.s0[un.s0 > 0.0], un.s1[un.s1 < 1.0]])
+    length = curves.length[ends_m]
+    step = np.where(length > 0, 1e-3 / np.where(length > 0, length, 1.0), 0.0)
+    n0 = int((un.s0 > 0.0).sum())
+    outer = np.concatenate([un.s0[un.s0 > 0.0] - step[:n0], un.s1[un.s1 < 1.0] + step[n0:]])
+    outer = np.clip(outer, 0.0, 1.0)
+    # the reported end may lie up to FLOOR_MM outside the true edge: look 2 FLOOR_MM inside
+    into = 2e3 * FLOOR_MM * step  # step is 1e-3 mm of path
+    inner = np.concatenate([np.minimum(inner[:n0] + into[:n0], un.s1[un.s0 > 0.0]),
+                            np.maximum(inner[n0:] - into[n0:], un.s0[un.s1 < 1.0])])
+    if ends_m.size == 0:
+        return np.zeros((_N_QTY, 0))
+    motions_u, mi = np.unique(ends_m, return_inverse=True)
+    pb = _problem(st, curves.subset(motions_u), feeds[motions_u])
+    m = mi.astype(np.int64)
+
+    def reach(s: FloatArray) -> BoolArray:
+        g = _enclose(pb, m, s, s, points=True)[0]
+        out: BoolArray = (g[0] > 0.0) & (g[1] > 0.0)
+        return out
+
+    good = reach(outer) & ~reach(inner)
+    r, u = outer.copy(), inner.copy()  # reachable, unreachable ends of the bracket
+    for _ in range(60):
+        mid = 0.5 * (r + u)
+        ok = reach(mid)
+        r = np.where(ok, mid, r)
+        u = np.where(ok, u, mid)
+    q = _enclose(pb, m, r, r, points=True)[2]
+    keep: FloatArray = q[:, good & reach(r)]
+    return keep
+
+
 def _global_extremes(
     st: _Setup,
     curves: Curves,
@@ -1324,6 +1459,7 @@ def _global_extremes(
     rest: IntArray,
     rest_bounds: tuple[FloatArray, FloatArray],
     tol: float = 1e-6,
+    unreachable: _Records | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Program-wide min and max of ρ_1, ρ_2, ρ_3, min λ_1, max λ_2 by branch and bound.
 
@@ -1334,13 +1470,21 @@ def _global_extremes(
     the best by more than ``tol`` are refined (the most promising 4096 are kept each
     round), so a program whose extremes sit at vertices needs little refinement.
     Returns ``(5,)`` lows and highs (``lows[4]``, ``highs[3]`` are not searched: NaN).
+
+    With ``unreachable`` (the reported unreachable stretches, global motion indices,
+    sorted as :func:`_unreachable_of`), the extremes are those of the reachable parts:
+    pieces wholly inside a stretch are dropped and only points where both legs reach
+    (ν unclipped) count as attained values.
     """
     lows = np.full(_N_QTY, np.nan)
     highs = np.full(_N_QTY, np.nan)
     q_lo, q_hi = rest_bounds
+    edge_q = _edge_values(st, curves, feeds, unreachable) if unreachable is not None else None
     for col, sense in _SUMMARY_SEARCHES:
         rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
         best = float(fast.seen_lo[col]) if sense > 0 else -float(fast.seen_hi[col])
+        if edge_q is not None and edge_q.shape[1]:
+            best = min(best, float((sense * edge_q[col]).min()))
         with np.errstate(invalid="ignore"):
             pick = np.flatnonzero(~(rest_bound >= best - tol))  # NaN bounds are refined too
         cand, all_bound = rest[pick], rest_bound[pick]
@@ -1367,8 +1511,12 @@ def _global_extremes(
                 top = np.argpartition(bound, 63)[:64] if bound.size > 64 else np.arange(bound.size)
                 pm = np.concatenate([m[top]] * 3)
                 ps = np.concatenate([s0[top], s1[top], 0.5 * (s0[top] + s1[top])])
-                vals = sense * _enclose(pb, pm, ps, ps, points=True)[2][col]
-                vals = vals[np.isfinite(vals)]
+                g_pt, _, q_pt, _ = _enclose(pb, pm, ps, ps, points=True)
+                vals = sense * q_pt[col]
+                ok = np.isfinite(vals)
+                if unreachable is not None:
+                    ok &= (g_pt[0] > 0.0) & (g_pt[1] > 0.0)
+                vals = vals[ok]
                 if vals.size:
                     best = min(best, float(vals.min()))
                 keep = np.flatnonzero(bound < best - tol)
@@ -1380,6 +1528,12 @@ def _global_extremes(
                 mid = 0.5 * (s0 + s1)
                 m = np.concatenate([m, m])
                 s0, s1 = np.concatenate([s0, mid]), np.concatenate([mid, s1])
+                if unreachable is not None:
+                    out = _inside(unreachable, cand[m], s0, s1)
+                    if out.any():
+                        m, s0, s1 = m[~out], s0[~out], s1[~out]
+                        if m.size == 0:
+                            break
                 _, _, lo, hi = _enclose(pb, m, s0, s1)
                 bound = lo[col] if sense > 0 else -hi[col]
         if sense > 0:
@@ -1477,7 +1631,9 @@ def validate_program(
     pb = _problem(st, curves.subset(rest), feeds[rest])
     rec, first_q, capped = _pave(pb)
     stretches = _stretches(rec)
-    violations = _violations(pb, motions, stretches, feeds[rest], rest)
+    un = _unreachable_of(stretches)
+    un = _Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
+    violations = _violations(pb, motions, _trim(stretches), feeds[rest], rest)
     notices = [Notice(line=n.line, message=n.message) for n in program.notices]
     if len(motions):
         x0, y0, z0 = (float(v) for v in motions.start[0])
@@ -1504,7 +1660,28 @@ def validate_program(
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
     errors = sum(1 for v in violations if v.severity == "error")
     if len(motions):
-        lows, highs = _global_extremes(st, curves, feeds, fast, rest, first_q)
+        everywhere = np.zeros(len(motions), dtype=bool)  # motions wholly unreachable
+        everywhere[un.motion[(un.s0 <= 0.0) & (un.s1 >= 1.0)]] = True
+        if everywhere.all():
+            # no point of the program is reachable: the extremes are those of the legs
+            # clipped to their reach (as ever), and the report says so
+            lows, highs = _global_extremes(st, curves, feeds, fast, rest, first_q)
+            if lows[3] < 1e-40:  # the clip of q at a serial singularity, not a value
+                lows[3] = 0.0
+            notices.append(
+                Notice(
+                    line=0,
+                    message=(
+                        "no point of the program is within the reach of both legs: the "
+                        "summary's lambda and joint ranges are those of legs clipped to "
+                        "their reach (lambda1 = 0 at the reach limit), not of the mechanism"
+                    ),
+                )
+            )
+        else:
+            lows, highs = _global_extremes(
+                st, curves, feeds, fast, rest, first_q, unreachable=un if un.kind.size else None
+            )
         joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
         lim = st.limits
         margin = float(np.min(np.concatenate([lows[:3] - lim[:, 0], lim[:, 1] - highs[:3]])))

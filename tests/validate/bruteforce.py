@@ -198,3 +198,21 @@ def stretches(pred: Predicate, n: int = SAMPLES) -> list[tuple[float, float]]:
     if start is not None:
         out.append((start, 1.0))
     return out
+
+
+def subtract(
+    spans: list[tuple[float, float]], cuts: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
+    """``spans`` minus the union of ``cuts`` (both sorted, disjoint), slivers dropped."""
+    out: list[tuple[float, float]] = []
+    for a, b in spans:
+        lo = a
+        for u0, u1 in cuts:
+            if u1 <= lo or u0 >= b:
+                continue
+            if u0 > lo:
+                out.append((lo, u0))
+            lo = max(lo, u1)
+        if lo < b:
+            out.append((lo, b))
+    return [(a, b) for a, b in out if b - a > 1e-12]

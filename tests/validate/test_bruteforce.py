@@ -16,7 +16,7 @@ from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import validate_program
 
-from .bruteforce import make_motions, path_length, predicates, stretches
+from .bruteforce import make_motions, path_length, predicates, stretches, subtract
 
 T0 = (373.0, 87.0)  # table origin of the test machines: P = T0 − (X, Y)
 ENTRY_TOL_MM = 1e-3  # the issue's 1 µm
@@ -73,8 +73,13 @@ def compare(
     ell = path_length(motions, i)
     tol = slack_mm / ell if ell > 0 else 0.0
     found: dict[str, list[tuple[float, float]]] = {}
+    # inside a reported unreachable stretch only unreachable and z_limit are reported: the
+    # other kinds' truth is cut by the reported stretch (itself checked against the truth)
+    cut = sorted(v.s for v in report.violations if v.motion == i and v.kind == "unreachable")
     for kind in kinds:
         truth = stretches(preds[kind], samples)
+        if kind not in ("unreachable", "z_limit"):
+            truth = subtract(truth, cut)
         got = sorted(v.s for v in report.violations if v.motion == i and v.kind == kind)
         assert len(got) == len(truth), (kind, got, truth)
         for (g0, g1), (t0, t1) in zip(got, truth, strict=True):

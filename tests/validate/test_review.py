@@ -31,7 +31,7 @@ from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import validate_program
 
-from .bruteforce import curve, make_motions, path_length, predicates, stretches
+from .bruteforce import curve, make_motions, path_length, predicates, stretches, subtract
 from .test_bruteforce import ENTRY_TOL_MM, T0, compare, feed_of, iso, machine_xy
 
 #: Containment slack for random motions: the engine accepts violations shallower than
@@ -52,13 +52,17 @@ def covers(
     report: Report, motions: Motions, i: int, kind: str, samples: int
 ) -> list[tuple[float, float]]:
     """Every true stretch of ``kind`` lies in a reported one (the no-miss half of
-    :func:`compare`, for motions that also leave the reach: beyond it the engine keeps
-    judging ρ with ν clipped, where brute force has no joints)."""
+    :func:`compare`, for motions that also leave the reach). Inside a reported
+    ``unreachable`` stretch the engine reports nothing else (the mechanism does not exist
+    there; brute force's ν is clipped), so the truth is cut by those stretches first."""
     preds = predicates(report.machine, motions, i, feed_of(report.machine, motions, i))
     ell = path_length(motions, i)
     tol = SLACK_MM / ell if ell > 0 else 0.0
     got = [v.s for v in report.violations if v.motion == i and v.kind == kind]
-    truth = stretches(preds[kind], samples)
+    cut = sorted(v.s for v in report.violations if v.motion == i and v.kind == "unreachable")
+    truth = [
+        (a, b) for a, b in subtract(stretches(preds[kind], samples), cut) if b - a > 2 * tol
+    ]
     for t0, t1 in truth:
         hit = [g for g in got if g[0] <= t0 + tol and g[1] >= t1 - tol]
         assert hit, (kind, (t0, t1), got)

@@ -1,0 +1,189 @@
+"""Motions leaving the reach of a leg, against brute force (:mod:`.bruteforce`).
+
+Inside an ``unreachable`` stretch the mechanism does not exist: only ``unreachable`` and
+``z_limit`` are reported there, every other stretch is trimmed to the reachable part of
+its motion, and worst values, ``max_feed`` and the summary's extremes are real values of
+the mechanism at reachable points (never the 1e±50 of ν clipped to the reach).
+
+At the reach limit a leg is perpendicular to its rail (a serial singularity): λ_1 → 0,
+joint speeds → ∞ and ρ_i has an infinite slope there. Quantities that blow up at the edge
+are checked to be finite and at least as extreme as brute force on the reachable part;
+bounded ones (ρ, λ_2 away from a parallel singularity) to equal brute force.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode.motions import Motions
+from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
+from pkmcheck.report import KINDS, Report
+from pkmcheck.validate import machine_for_request, validate_program
+
+from .bruteforce import curve, path_length, predicates, stretches, subtract
+
+ENTRY_TOL_MM = 1e-3  # the issue's 1 µm
+FEED = 1000.0
+FAR = "G21 G90\nG0 X0 Y0 Z0\nG1 X-900 Y0 F1000\nM2\n"
+# a full circle through X = -500: leg 2 leaves its reach around s = 0.36 and is back at 0.64
+ARC = "G21 G90\nG0 X-100 Y0 Z0\nG2 X-100 Y0 I-200 J0 F1000\nM2\n"
+LEGLESS = ("unreachable", "z_limit")
+
+
+def run(text: str) -> tuple[Report, Motions]:
+    machine = preset("isotropic")
+    program = interpret(text, machine)
+    return validate_program(program, machine), program.motions
+
+
+def values(machine: MachineDescription, motions: Motions, i: int, s: np.ndarray) -> dict:
+    """Brute-force quantities at reachable points ``s`` of motion ``i`` (others dropped)."""
+    kin = kinematics_for(machine)
+    assert machine.table_origin is not None
+    t0 = np.asarray(machine.table_origin)
+    reach = ~predicates(machine, motions, i, FEED)["unreachable"](s)
+    s = s[reach]
+    m = curve(motions, i, s)
+    ps = kin.postures(t0[None, :] - m[:, 0:2])  # carrier: table
+    h = 1e-9
+    lo, hi = np.clip(s - h, 0, 1), np.clip(s + h, 0, 1)
+    dm = (curve(motions, i, hi) - curve(motions, i, lo)) / (hi - lo)[:, None]
+    ell = path_length(motions, i)
+    pdot = -dm[:, 0:2] * (FEED / ell if ell > 0 else 0.0)
+    speed = np.abs(np.einsum("nij,nj->ni", ps.inverse_jacobian, pdot))
+    return {
+        "s": s,
+        "rho": ps.joints,
+        "lam1": ps.amplification_factors[:, 0],
+        "lam2": ps.amplification_factors[:, 1],
+        "delta": machine.assembly_mode * ps.normalized_det_a,
+        "speed": speed,
+    }
+
+
+def grid_with_edges(a: float, b: float, edges: list[float], n: int = 200_001) -> np.ndarray:
+    """Dense samples of [a, b] plus points within 1e-12 of the reach edges inside it."""
+    extra = [e + d for e in edges for d in (-1e-12, 1e-12) if a <= e + d <= b]
+    return np.sort(np.r_[np.linspace(a, b, n), extra])
+
+
+def check(text: str, n_split: int) -> None:
+    report, motions = run(text)
+    machine = report.machine
+    i = len(motions) - 1
+    preds = predicates(machine, motions, i, FEED)
+    tol = ENTRY_TOL_MM / path_length(motions, i)
+    unreach = stretches(preds["unreachable"])
+    assert unreach and not (unreach[0][0] == 0.0 and unreach[-1][1] == 1.0)
+    edges = [e for span in unreach for e in span if 0.0 < e < 1.0]
+    splits = 0
+    for kind in KINDS:
+        want = stretches(preds[kind])
+        if kind not in LEGLESS:
+            want = subtract(want, unreach)
+        got = [v for v in report.violations if v.kind == kind and v.motion == i]
+        assert len(got) == len(want), (kind, [v.s for v in got], want)
+        for v, (a, b) in zip(got, want, strict=True):
+            assert abs(v.s[0] - a) <= tol and abs(v.s[1] - b) <= tol, (kind, v.s, (a, b))
+        if kind in LEGLESS:
+            continue
+        # no stretch of a leg-dependent kind overlaps an unreachable one
+        for v in got:
+            for u0, u1 in [w.s for w in report.violations if w.kind == "unreachable"]:
+                assert v.s[1] <= u0 or v.s[0] >= u1, (kind, v.s, (u0, u1))
+        splits += sum(
+            1 for v, w in itertools.pairwise(got)
+            if any(v.s[1] <= u0 and w.s[0] >= u1 for u0, u1 in unreach)
+            or any(abs(v.s[1] - u0) < tol and abs(w.s[0] - u1) < tol for u0, u1 in unreach)
+        )
+        for v in got:
+            q = values(machine, motions, i, grid_with_edges(v.s[0], v.s[1], edges))
+            assert q["s"].size
+            assert math.isfinite(v.worst) and abs(v.worst) < 1e20, (kind, v.worst)
+            assert "e+5" not in v.message and "e-5" not in v.message, v.message
+            if kind == "lambda_min":
+                assert 0.0 < v.worst <= q["lam1"].min() * (1 + 1e-6)
+            elif kind == "serial_singularity":
+                assert 0.0 < v.worst < 0.01
+            elif kind == "joint_speed":
+                assert v.axis is not None
+                ax = int(v.axis[-1]) - 1
+                assert v.worst >= q["speed"][:, ax].max() * (1 - 1e-6)
+                assert v.max_feed is not None and math.isfinite(v.max_feed) and v.max_feed > 0
+                vmax = machine.max_joint_speed[ax]
+                assert v.max_feed == pytest.approx(FEED * vmax / v.worst, rel=1e-6)
+            elif kind == "joint_limit":
+                assert v.axis is not None
+                ax = int(v.axis[-1]) - 1
+                rho = q["rho"][:, ax]
+                ext = rho.max() if v.worst > v.limit else rho.min()
+                # ρ has an infinite slope at the reach limit (√ of the distance to it):
+                # 1e-7 mm of path off the edge is ~0.3 mm of ρ
+                assert v.worst == pytest.approx(ext, abs=0.5)
+                assert rho.min() - 1e-6 <= v.worst <= rho.max() + 1e-6
+            elif kind == "lambda_max":
+                if (np.diff(np.sign(q["delta"])) != 0).any():
+                    # a parallel singularity crossed inside: λ_2 is unbounded, any sample
+                    # near the crossing is as good as another
+                    assert v.worst > 1e3
+                else:
+                    assert v.worst == pytest.approx(q["lam2"].max(), rel=1e-2)
+            elif kind == "parallel_singularity":
+                assert v.worst == pytest.approx(q["delta"].min(), abs=1e-3)
+    assert splits >= n_split
+    # the summary: extremes over the reachable parts of every motion
+    s = report.summary
+    assert s.lam is not None and s.joints is not None
+    lam1, lam2 = s.lam
+    rho_lo, rho_hi = np.full(2, np.inf), np.full(2, -np.inf)
+    l1, l2 = np.inf, -np.inf
+    for k in range(len(motions)):
+        q = values(machine, motions, k, grid_with_edges(0.0, 1.0, edges if k == i else []))
+        if q["s"].size:
+            rho_lo = np.minimum(rho_lo, q["rho"].min(axis=0))
+            rho_hi = np.maximum(rho_hi, q["rho"].max(axis=0))
+        # λ_1 → 0 at the reach limit: as deep as a dense grid, not the edge points
+        q = values(machine, motions, k, np.linspace(0.0, 1.0, 1_000_001))
+        if q["s"].size:
+            l1, l2 = min(l1, float(q["lam1"].min())), max(l2, float(q["lam2"].max()))
+    assert 0.0 < lam1 <= l1 * (1 + 1e-6)
+    assert math.isfinite(lam2) and lam2 >= l2 * (1 - 1e-6)
+    for ax in range(2):
+        lo, hi = s.joints[f"rho{ax + 1}"]
+        # the true extremes, within the √-slope of ρ at the reach limit
+        assert lo == pytest.approx(rho_lo[ax], abs=0.1)
+        assert hi == pytest.approx(rho_hi[ax], abs=0.1)
+
+
+def test_far_line_leaves_the_reach() -> None:
+    check(FAR, n_split=0)
+
+
+def test_arc_leaves_and_reenters_the_reach() -> None:
+    check(ARC, n_split=1)
+
+
+def test_far_line_summary_and_messages() -> None:
+    report, _ = run(FAR)
+    lam = report.summary.lam
+    assert lam is not None
+    assert lam[0] > 1e-20
+    assert report.summary.joints is not None
+    assert report.summary.joints["rho1"][1] < 500.0  # not the clipped 882.9 mm at X = -900
+    kinds = {v.kind for v in report.violations}
+    assert "unreachable" in kinds
+
+
+def test_wholly_unreachable_program_says_so() -> None:
+    machine = machine_for_request(preset("isotropic"), initial_position=(-900.0, 0.0, 0.0))
+    text = "G21 G90\nG0 X-900 Y0 Z0\nG1 X-950 Y0 F1000\nM2\n"
+    report = validate_program(interpret(text, machine), machine)
+    assert {v.kind for v in report.violations} <= {"unreachable", "z_limit"}
+    lam = report.summary.lam
+    assert lam is not None and lam[0] >= 0.0 and not (0.0 < lam[0] < 1e-20)
+    assert any("reach of both legs" in n.message for n in report.notices)
