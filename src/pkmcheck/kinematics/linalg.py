@@ -30,6 +30,11 @@ def singular_values_2x2(matrices: npt.ArrayLike) -> FloatArray:
     m = np.asarray(matrices, dtype=np.float64)
     a, b = m[..., 0, 0], m[..., 0, 1]
     c, d = m[..., 1, 0], m[..., 1, 1]
+    with np.errstate(invalid="ignore", over="ignore"):  # inf entries (singular postures)
+        return _singular_values(a, b, c, d)
+
+
+def _singular_values(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> FloatArray:
     frob = a * a + b * b + c * c + d * d
     det = a * d - b * c
     # S² − 4D² = ((a−d)² + (b+c)²)((a+d)² + (b−c)²) ≥ 0: the factored form has no

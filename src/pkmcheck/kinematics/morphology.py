@@ -272,11 +272,12 @@ class Prr2Kinematics:
         # v_i = P − O_i − ρ_i u_i, built per component to stay in 2-D arrays (speed).
         vx = p[:, 0:1] - self.rail_origins[None, :, 0] - joints * self.rail_directions[None, :, 0]
         vy = p[:, 1:2] - self.rail_origins[None, :, 1] - joints * self.rail_directions[None, :, 1]
+        inv_jac = np.empty((p.shape[0], 2, 2))
+        # At a serial singularity u·v = 0 and J⁻¹ is infinite; unreachable points are NaN.
         with np.errstate(divide="ignore", invalid="ignore"):
             inv_u_dot_v = 1.0 / u_dot_v
-        inv_jac = np.empty((p.shape[0], 2, 2))
-        inv_jac[:, :, 0] = vx * inv_u_dot_v
-        inv_jac[:, :, 1] = vy * inv_u_dot_v
+            inv_jac[:, :, 0] = vx * inv_u_dot_v
+            inv_jac[:, :, 1] = vy * inv_u_dot_v
         det_a = vx[:, 0] * vy[:, 1] - vy[:, 0] * vx[:, 1]
         sv = singular_values_2x2(inv_jac)
         with np.errstate(divide="ignore", invalid="ignore"):
