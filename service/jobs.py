@@ -122,12 +122,18 @@ def init_worker(config: Mapping[str, Any]) -> None:
     for name, data in config.get("machines", {}).items():
         _machines[name] = machine_from_mapping(data, source=name)
     _limits["max_points"] = int(config.get("max_points", _limits["max_points"]))
-    # The first validation must not pay for the imports and the default machine's zone.
-    from pkmcheck import gcode, validate  # noqa: F401
+    # The first validation must not pay for the imports and the default machine's zone,
+    # nor the first picture for matplotlib's start (its fonts take about a second).
+    from pkmcheck import gcode, validate
+    from pkmcheck.plotting import render
+    from pkmcheck.validation_plot import program_figure
     from pkmcheck.zone import useful_zone
 
     if "isotropic" in _machines:
-        useful_zone(_machines["isotropic"])
+        machine = _machines["isotropic"]
+        useful_zone(machine)
+        program = gcode.interpret("G0 X1\nM2\n", machine)
+        render(program_figure(validate.validate_program(program, machine), program), "svg")
 
 
 def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
