@@ -1,0 +1,265 @@
+"""Certified validation of every motion of a program: the public API and why it is sound.
+
+What is checked
+---------------
+For every motion (rapids and canned-cycle moves included), the *whole continuum* of its
+exact curve (:mod:`pkmcheck.curves`: lines, circles, helices, never chords) is mapped to
+the mechanism: machine coordinates ``M = program + work offset``, table point
+``P = table_origin − (X, Y)`` (``carrier: table``) or ``+ (X, Y)`` (``carrier: tool``),
+``ρ_3 = z = M_z``. With, for leg ``i``, ``ν_i = n_i / L_i = u_i × (P − O_i) / L_i`` and
+``t_i = u_i·(P − O_i)``, the kinematics give everything in closed form:
+
+- ``u_i·v_i = σ_i L_i β_i`` with ``β_i = σ_i √(1 − ν_i²)`` (the signed leg/rail cosine;
+  ``σ_i`` the working mode), ``ρ_i = t_i − σ_i L_i √(1 − ν_i²)``;
+- ``J⁻¹`` has rows ``m_i = u_i + q_i u_i^⊥`` with ``q_i = ν_i / β_i`` (``u^⊥`` = ``u``
+  turned +90°), so ``S = ‖J⁻¹‖_F² = 2 + q_1² + q_2²`` and
+  ``D = det J⁻¹ = s₁₂ (1 + q_1 q_2) + c₁₂ (q_2 − q_1)`` (``s₁₂ = u_1 × u_2``,
+  ``c₁₂ = u_1·u_2``); ``δ = det A / (L_1 L_2) = β_1 β_2 D`` (its sign is the assembly mode
+  ``τ``);
+- the squared singular values of ``J⁻¹`` are the roots of ``x² − S x + D²``:
+  ``σ_max² = (S + √(S² − 4D²))/2`` (increasing in ``S``, decreasing in ``D²``) and
+  ``σ_min² = 2D²/(S + √(S² − 4D²))`` (the reverse), so ``λ_1 = 1/σ_max`` and
+  ``λ_2 = 1/σ_min``; ``λ_1 > λ_min`` ⟺ ``1 − λ_min² σ_max² > 0`` and ``λ_2 < λ_max`` ⟺
+  ``λ_max² σ_min² − 1 > 0``. These margins are O(1) near the bound whatever the bounds
+  (the expanded quadratic ``c² − cS + D²`` is not: with ``λ_max = 1000`` its two terms are
+  1e6 times the margin and interval enclosures lose the µm);
+- joint speeds ``ρ̇_i = m_i·ṗ = (t_i' + q_i n_i') · F / ℓ`` (``'`` = d/ds, ``F`` the feed,
+  ``ℓ`` the path length), ``ρ̇_3 = z' F / ℓ``.
+
+Each check is a set of *margins* ``g(s)`` that are ≥ 0 exactly where the
+check holds (table :data:`SUB_CHECKS`): reach ``1 − ν_i²``; serial singularity
+``1 − β_min² − ν_i²``; joint limits ``ρ_i − lo_i``, ``hi_i − ρ_i``; the λ margins
+above; parallel singularity ``τ δ − δ_min``; Z travel; joint speed ``1 − |ρ̇_i| / ρ̇_max,i``.
+Thresholds (our choice, documented in :data:`PARALLEL_THRESHOLD`,
+:data:`SERIAL_THRESHOLD`): ``δ_min = 0.01`` (legs at least 0.57° from aligned) and
+``β_min = 0.01`` (each leg at least 0.57° from perpendicular to its rail). With the default
+λ bounds these never bind first: ``λ_1 > λ_min`` forces ``|β_i| > λ_min`` and
+``λ_min < λ_1 ≤ λ_2 < λ_max`` forces ``|δ| > (λ_min/λ_max)²`` = 1/81; they matter for
+custom machines with wide λ bounds.
+
+Method (a certified paving in ``s``)
+------------------------------------
+Pieces ``[s_0, s_1]`` of every motion are processed all at once, in rounds (a Python loop
+over rounds, never over motions). For each piece an *enclosure* ``[lo, hi]`` of every
+margin is computed:
+
+- ``ν_i``, ``t_i``, ``z`` and their s-derivatives: exact ranges along lines (affine in
+  ``s``); along arcs the intersection of the natural enclosure and the mean-value form
+  (:func:`pkmcheck.curves.family_ranges`);
+- ``ρ_i`` along lines: the exact range, from the closed-form critical point of
+  ``ρ_i(s) = a + b s − σ √(L² − (c + d s)²)`` (at ``n* = −σ sgn(t'n') |t'| L / ℓ_P``)
+  and, where the piece leaves the reach, the value ``t_i`` at ``|ν_i| = 1`` (ν is clipped
+  to the reach, so ρ has a kink there: an extreme the end values need not show);
+  along arcs the natural enclosure intersected with the mean-value form
+  ``ρ(m) ± h·max|t' + q n'|``;
+- ``q_i`` from the range of ``ν_i`` (``q`` is monotone in ``ν``); ``S`` and ``D`` over the
+  box ``[q_1] × [q_2]`` (``D`` is bilinear: its range is attained at corners), ``σ_max²``
+  and ``σ_min²`` at the corners of the ``(S, D²)`` box by their monotonicity (off the
+  feasible corner ``S < 2|D|``, ``σ_min² ≤ |D|``).
+
+A piece is **proven valid** for a check if every margin's lower bound is ≥ −ε, **proven
+violating** if one margin's upper bound is < −ε, otherwise it is split in two (eight for
+long pieces) and re-examined. Splitting stops when a piece is no longer than
+:data:`FLOOR_MM` (0.1 µm) of path: such a *boundary* piece is counted as violating. Hence:
+
+- *No miss* (soundness): every point of every motion lies in a piece that was proven
+  valid — where the margin is ≥ −ε − (rounding) — or in a reported stretch. Enclosures
+  are sound because each is either an exact range or an interval extension / mean-value
+  form of the exact function (the mean-value theorem with an enclosure of the derivative).
+- *Entry and exit*: a stretch is a maximal union of adjacent violating pieces; its ends are
+  the outer ends of boundary pieces (or the motion's ends), so the true entry and exit
+  are within 0.1 µm inside the reported ones (the report promises 1 µm).
+- *No false alarm* on paths kept ≥ 1 µm inside: enclosures converge to the exact range as
+  pieces shrink (linearly for the natural form, quadratically for the mean-value form),
+  and the over-estimation on a 0.1 µm piece is far below the margin of a point 1 µm inside.
+- *Rounding*: evaluation is in double precision, round-to-nearest. Every enclosure is a
+  fixed expression of a few dozen operations on quantities of magnitude ≤ 1e4 (mm) or
+  normalized to O(1) near the decision boundary, so its rounding error is < 1e-10;
+  decisions use the band ε = 1e-9 (:data:`DECISION_EPS`), mm for lengths and
+  dimensionless otherwise, which covers it. A violation shallower than ε (1 nm) is
+  accepted as valid; nothing deeper can hide.
+- Where ``|ν_i| → 1`` (serial singularity) ``q_i`` is clipped to ±1e50; such pieces are
+  violating for ``lambda_min`` and ``serial_singularity`` anyway.
+
+Fast pass (:func:`pkmcheck.validate.fastpass.fast_pass`): before the paving, the
+program's XY extent is cut into at most 256 × 256 square tiles and each tile, padded far
+beyond the rounding of the tile index, is checked once with the same box enclosures
+(ν_i, t_i affine in the table point: exact ranges over the box; ρ by its natural
+extension; λ and δ over the q box). A straight motion whose bounding box lies in a 2×2
+block of proven tiles lies, as a segment, in their union, so every position margin is ≥
+−ε along it; its Z range is exact and its joint speeds are bounded by ``|t_i'| +
+max|q_i| L_i |ν_i'|`` over the block. Such a motion is proven valid for every check;
+everything else (arcs, long or marginal lines) goes to the paving below, unchanged. The
+fast pass only ever *accepts* (never reports), so the no-miss argument is the paving's
+plus tile containment.
+
+Rooms: :mod:`~pkmcheck.validate.setup` (the machine as numbers, the margins),
+:mod:`~pkmcheck.validate.enclose` (enclosures over pieces), :mod:`~pkmcheck.validate.pave`
+(the paving and the stretches), :mod:`~pkmcheck.validate.fastpass` (the tile grid),
+:mod:`~pkmcheck.validate.extremes` (worst values, summary extremes),
+:mod:`~pkmcheck.validate.violations` (the report's violations).
+
+Performance: the fast pass decides short CAM moves well inside the zone with a table
+lookup each, in cache-sized blocks (no N-sized temporaries); the paving's first round
+examines the remaining motions as one piece each, so only long or marginal motions are
+refined.
+
+Worst values and ``max_feed`` are the extreme over 33 samples of the stretch, zoomed
+four times (×16) around the best sample (not certified: the certified part is the
+stretch itself).
+Program-wide extremes (``summary``) come from a branch and bound on the same enclosures,
+to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
+the fast pass accepted (only motions whose bound can beat the best value are refined).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pkmcheck.curves import curves_from_motions
+from pkmcheck.errors import OptionError
+from pkmcheck.gcode.motions import InterpretedProgram
+from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData
+from pkmcheck.trajectory import joint_trajectory, motion_durations, to_model
+from pkmcheck.validate.enclose import make_problem
+from pkmcheck.validate.extremes import summary_extremes
+from pkmcheck.validate.fastpass import fast_pass
+from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
+from pkmcheck.validate.setup import (
+    DECISION_EPS,
+    FLOOR_MM,
+    PARALLEL_THRESHOLD,
+    SERIAL_THRESHOLD,
+    SUB_CHECKS,
+    effective_feeds,
+    machine_for_request,
+    make_setup,
+    parse_vector,
+    resolve,
+)
+from pkmcheck.validate.violations import extent_of, report_violations
+
+__all__ = [
+    "DECISION_EPS",
+    "FLOOR_MM",
+    "PARALLEL_THRESHOLD",
+    "SERIAL_THRESHOLD",
+    "SUB_CHECKS",
+    "effective_feeds",
+    "machine_for_request",
+    "parse_vector",
+    "validate_program",
+]
+
+
+def validate_program(
+    program: InterpretedProgram,
+    machine: MachineDescription,
+    *,
+    tolerance: float = 0.001,
+    trajectory: bool = False,
+    initial_position_source: str = "the machine description",
+) -> Report:
+    """Prove every motion of ``program`` valid on ``machine``, or say where it is not.
+
+    Parameters
+    ----------
+    program
+        The interpreter's output for ``machine`` (interpret with
+        :func:`machine_for_request` applied first when the request sets an offset or an
+        initial position).
+    machine
+        The machine; ``joint_limits`` / ``table_origin`` left ``None`` are resolved to the
+        useful zone and the centre of its inscribed square (:func:`pkmcheck.zone.resolve_machine`).
+    tolerance
+        Trajectory tolerance, mm (largest deviation of the joint-linear path), used
+        when ``trajectory`` is true.
+    trajectory
+        Also compute the joint trajectory (:func:`pkmcheck.trajectory.joint_trajectory`).
+    initial_position_source
+        Wording of the notice saying where the first motion was assumed to start from.
+
+    Returns
+    -------
+    Report
+        ``ok`` iff no violation of severity ``error``. A failed validation is a result.
+
+    Raises
+    ------
+    OptionError
+        If ``tolerance`` is not a positive finite number.
+    """
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
+    resolved = resolve(machine)
+    st = make_setup(resolved)
+    motions = program.motions
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
+    # Most motions are proven valid by the fast pass; the full refinement takes the rest.
+    fast = fast_pass(st, curves, motions, feeds)
+    rest = np.flatnonzero(~fast.accepted)
+    pb = make_problem(st, curves.subset(rest), feeds[rest])
+    rec, first_q, capped = pave(pb)
+    stretches = merge_stretches(rec)
+    un = unreachable_of(stretches)
+    un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
+    violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest)
+    notices = [Notice(line=n.line, message=n.message) for n in program.notices]
+    if len(motions):
+        x0, y0, z0 = (float(v) for v in motions.start[0])
+        notices.append(
+            Notice(
+                line=int(motions.line[0]),
+                message=(
+                    f"the first motion is checked from the initial position "
+                    f"({x0:g}, {y0:g}, {z0:g}) mm, machine coordinates, from "
+                    f"{initial_position_source}"
+                ),
+            )
+        )
+    if capped:
+        notices.append(
+            Notice(
+                line=0,
+                message="refinement budget exhausted: undecided pieces are reported as violations",
+            )
+        )
+    durations_min = motion_durations(motions, curves, resolved.rapid_rate)
+    by_kind: dict[str, int] = {}
+    for v in violations:
+        by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
+    errors = sum(1 for v in violations if v.severity == "error")
+    joints, margin, lam, extra = summary_extremes(st, curves, feeds, fast, rest, first_q, un)
+    notices.extend(extra)
+    summary = Summary(
+        errors=errors,
+        warnings=len(violations) - errors,
+        by_kind=by_kind,
+        **{"lambda": lam},
+        joints=joints,
+        margin_mm=margin,
+    )
+    info = ProgramInfo(
+        lines=program.lines,
+        motions=len(motions),
+        units="inch" if program.units == "inch" else "mm",
+        extent=extent_of(curves, motions),
+        length_mm=float(curves.length.sum()),
+        duration_s=float(60.0 * durations_min.sum()),
+    )
+    traj: TrajectoryData | None = None
+    if trajectory:
+        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+    return Report(
+        ok=errors == 0,
+        machine=resolved,
+        program=info,
+        summary=summary,
+        violations=violations,
+        notices=notices,
+        trajectory=traj,
+    )

@@ -1,0 +1,507 @@
+"""Enclosures of every margin and quantity over pieces of motions (see the package docstring).
+
+Sections: interval helpers; the problem (functionals along the curves, critical points of
+ρ along lines); the enclosure of the legs (reach, serial singularity, ρ, joint speed), of
+Z, of ``S``, ``D`` and λ, of the parallel singularity; point values for the report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.curves import Curves, Family, Ranges, family_ranges
+from pkmcheck.validate.setup import (
+    N_QTY,
+    N_SUB,
+    PARALLEL_THRESHOLD,
+    Q_CLIP,
+    SERIAL_THRESHOLD,
+    FloatArray,
+    IntArray,
+    Setup,
+    functionals,
+)
+
+
+def sq_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Range of ``x²`` for ``x ∈ [lo, hi]``."""
+    a, b = lo * lo, hi * hi
+    big = np.maximum(a, b)
+    small = np.minimum(a, b)
+    small[(lo <= 0) & (hi >= 0)] = 0.0
+    return small, big
+
+
+def abs_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Range of ``|x|`` for ``x ∈ [lo, hi]``."""
+    al, ah = np.abs(lo), np.abs(hi)
+    small = np.minimum(al, ah)
+    small[(lo <= 0) & (hi >= 0)] = 0.0
+    return small, np.maximum(al, ah)
+
+
+def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
+    """``q = ν / (σ √(1 − ν²))``, clipped to ±1e50 at and beyond ``|ν| = 1``."""
+    rad = 1.0 - nu * nu
+    bad = rad <= 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = nu / (sigma * np.sqrt(rad))
+    if bad.any():
+        q[bad] = np.sign(nu[bad]) * sigma * Q_CLIP
+    return np.clip(q, -Q_CLIP, Q_CLIP, out=q)
+
+
+def mul_range(
+    al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Interval product ``[al, ah] × [bl, bh]``."""
+    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
+    return (
+        np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
+        np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Everything the enclosures need, for N motions."""
+
+    st: Setup
+    curves: Curves
+    fam: Family  # rows ν_1, ν_2, t_1, t_2, z
+    feed_over_len: FloatArray  # (N,) F / ℓ, 1/min (0 for zero-length or feedless moves)
+    crit: FloatArray  # (2, N) s* of ρ_i along lines (NaN if none)
+
+
+def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
+    w, w0 = functionals(st)
+    fam = Family.of(curves, w, w0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fol = np.where(curves.length > 0, feeds / curves.length, 0.0)
+    crit = np.full((2, len(curves)), np.nan)
+    if not st.serial:
+        tp = fam.b[2:4]  # t'
+        nu0, nup = fam.a[0:2], fam.b[0:2]
+        lp = np.hypot(fam.b[2], st.lengths[0] * fam.b[0])  # table-plane length
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # n* / L = −σ sgn(t' n') |t'| / ℓ_P  (closed-form critical point of ρ_i)
+            nstar = -st.modes[:, None] * np.sign(tp * nup) * np.abs(tp) / lp[None, :]
+            s_star = (nstar - nu0) / nup
+        ok = (~curves.is_arc)[None, :] & (nup != 0) & (lp[None, :] > 0) & np.isfinite(s_star)
+        ok &= (s_star > 0.0) & (s_star < 1.0)
+        crit = np.where(ok, s_star, np.nan)
+    return Problem(st, curves, fam, fol, crit)
+
+
+def rho_of(st: Setup, i: int, nu: FloatArray, t: FloatArray) -> FloatArray:
+    """``ρ_i = t_i − σ_i L_i √(1 − ν_i²)`` (ν clipped to the reach)."""
+    if st.serial:
+        return t
+    out: FloatArray = t - float(st.modes[i] * st.lengths[i]) * np.sqrt(
+        np.maximum(1.0 - nu * nu, 0.0)
+    )
+    return out
+
+
+def _lin(k: float, lo: FloatArray, hi: FloatArray, c: float) -> tuple[FloatArray, FloatArray]:
+    """Range of ``k x + c`` for ``x ∈ [lo, hi]``."""
+    a, b = k * lo + c, k * hi + c
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def take(x: npt.NDArray[Any], m: IntArray | None) -> npt.NDArray[Any]:
+    return x if m is None else x[..., m]
+
+
+def sigma_bounds(
+    s_lo: FloatArray, s_hi: FloatArray, dd_lo: FloatArray, dd_hi: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Bounds of ``σ_max²`` and ``σ_min²`` of ``J⁻¹`` over the box ``[S] × [D]``.
+
+    ``σ_max² = (S + √(S² − 4D²))/2`` grows with ``S`` and falls with ``D²``;
+    ``σ_min² = 2D²/(S + √(S² − 4D²))`` does the opposite: corners of the ``(S, D²)`` box
+    bound both; off the feasible corner (``S_lo < 2√D²_hi``) ``σ_min² ≤ σ_min σ_max = |D|``.
+    """
+    d2_lo, d2_hi = sq_range(dd_lo, dd_hi)
+    disc_l = np.sqrt(np.maximum(s_lo * s_lo - 4.0 * d2_hi, 0.0))
+    disc_h = np.sqrt(np.maximum(s_hi * s_hi - 4.0 * d2_lo, 0.0))
+    big_lo = 0.5 * (s_lo + disc_l)
+    big_hi = 0.5 * (s_hi + disc_h)
+    small_lo = 2.0 * d2_lo / (s_hi + disc_h)
+    small_hi = np.where(
+        s_lo * s_lo >= 4.0 * d2_hi, 2.0 * d2_hi / np.maximum(s_lo + disc_l, 1e-300), np.sqrt(d2_hi)
+    )
+    return big_lo, big_hi, small_lo, small_hi
+
+
+def d_range(
+    st: Setup, q1l: FloatArray, q1h: FloatArray, q2l: FloatArray, q2h: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Range of ``D = s12 (1 + q1 q2) + c12 (q2 − q1)`` over a q box (bilinear: corners)."""
+    c1 = st.s12 * (1.0 + q1l * q2l) + st.c12 * (q2l - q1l)
+    c2 = st.s12 * (1.0 + q1l * q2h) + st.c12 * (q2h - q1l)
+    c3 = st.s12 * (1.0 + q1h * q2l) + st.c12 * (q2l - q1h)
+    c4 = st.s12 * (1.0 + q1h * q2h) + st.c12 * (q2h - q1h)
+    return (
+        np.minimum(np.minimum(c1, c2), np.minimum(c3, c4)),
+        np.maximum(np.maximum(c1, c2), np.maximum(c3, c4)),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Pieces:
+    """The pieces one call of :func:`enclose` examines, and what every section shares."""
+
+    pb: Problem
+    m: IntArray | None
+    s0: FloatArray
+    s1: FloatArray
+    rg: Ranges
+    arc: IntArray  # pieces on arcs
+    points: bool
+
+
+def enclose(
+    pb: Problem,
+    m: IntArray | None,
+    s0: FloatArray,
+    s1: FloatArray,
+    *,
+    points: bool = False,
+    first: bool = False,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Enclosures of every margin and quantity over pieces ``[s0, s1]`` of motions ``m``.
+
+    ``m = None`` means one piece per motion, in order (the first round: no gathering).
+    ``points=True`` promises ``s0 == s1`` (point values): the mean-value forms, which
+    add nothing at zero width, are skipped. ``first=True`` (whole motions, first round)
+    skips the mean-value forms of ``S``, ``D`` and ``δ`` for speed: they only sharpen
+    enclosures, which matters on the small pieces of later rounds.
+
+    Returns
+    -------
+    g_lo, g_hi : (len(SUB_CHECKS), n)
+        Margin enclosures (≥ 0 is valid), rows as :data:`SUB_CHECKS`.
+    q_lo, q_hi : (5, n)
+        Enclosures of ρ_1, ρ_2, ρ_3 (mm), λ_1, λ_2.
+    """
+    n = s0.shape[0]
+    rg = family_ranges(pb.fam, pb.curves, m, s0, s1)
+    arc = np.flatnonzero(take(pb.curves.is_arc, m))
+    pc = _Pieces(pb, m, s0, s1, rg, arc, points)
+    g_lo = np.empty((N_SUB, n))
+    g_hi = np.empty((N_SUB, n))
+    q_lo = np.empty((N_QTY, n))
+    q_hi = np.empty((N_QTY, n))
+    fol = take(pb.feed_over_len, m)
+    qbox = [_leg(pc, i, fol, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
+    _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
+    mv = m is not None and not pb.st.serial and n > 0 and not points and not first
+    mid: FloatArray | None = None
+    if mv:
+        mid, _ = pb.fam.values(pb.curves, m, 0.5 * (s0 + s1))  # type: ignore[arg-type]
+    dd_lo, dd_hi = _lambda(pc, qbox, mid, g_lo, g_hi, q_lo, q_hi)
+    _parallel(pc, qbox, mid, dd_lo, dd_hi, g_lo, g_hi)
+    return g_lo, g_hi, q_lo, q_hi
+
+
+def _leg(
+    pc: _Pieces,
+    i: int,
+    fol: FloatArray,
+    g_lo: FloatArray,
+    g_hi: FloatArray,
+    q_lo: FloatArray,
+    q_hi: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Reach, serial singularity, joint limits and joint speed of leg ``i`` (rows filled in
+    place); returns the leg's ``q`` range."""
+    st, rg = pc.pb.st, pc.rg
+    lim = st.limits
+    nl, nh = rg.lo[i], rg.hi[i]
+    sigma = float(st.modes[i])
+    # -- reach and serial singularity: functions of ν² only (exact range) --------
+    a2l, a2h = sq_range(nl, nh)
+    g_lo[i], g_hi[i] = 1.0 - a2h, 1.0 - a2l
+    ser = 1.0 - SERIAL_THRESHOLD**2
+    g_lo[2 + i], g_hi[2 + i] = ser - a2h, ser - a2l
+    # -- q box: q is monotone in ν ------------------------------------------------
+    if sigma > 0:
+        ql, qh = q_of_nu(nl, sigma), q_of_nu(nh, sigma)
+    else:
+        ql, qh = q_of_nu(nh, sigma), q_of_nu(nl, sigma)
+    # -- joint ρ_i ----------------------------------------------------------------
+    r_lo, r_hi = _rho_range(pc, i, a2l, a2h, ql, qh)
+    g_lo[4 + 2 * i], g_hi[4 + 2 * i] = r_lo - lim[i, 0], r_hi - lim[i, 0]
+    g_lo[5 + 2 * i], g_hi[5 + 2 * i] = lim[i, 1] - r_hi, lim[i, 1] - r_lo
+    q_lo[i], q_hi[i] = r_lo, r_hi
+    # -- joint speed: ρ̇_i / F = (t_i' + q_i n_i') / ℓ --------------------------------
+    if st.serial:
+        k_lo, k_hi = rg.d_lo[2 + i], rg.d_hi[2 + i]
+    else:
+        li = float(st.lengths[i])
+        pl, ph = mul_range(ql, qh, li * rg.d_lo[i], li * rg.d_hi[i])
+        k_lo, k_hi = rg.d_lo[2 + i] + pl, rg.d_hi[2 + i] + ph
+    a_lo, a_hi = abs_range(k_lo, k_hi)
+    g_lo[13 + i] = 1.0 - a_hi * fol / st.vmax[i]
+    g_hi[13 + i] = 1.0 - a_lo * fol / st.vmax[i]
+    return ql, qh
+
+
+def _rho_range(
+    pc: _Pieces, i: int, a2l: FloatArray, a2h: FloatArray, ql: FloatArray, qh: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Range of ``ρ_i`` over the pieces: exact along lines (ends, critical point, kink at
+    the reach limit), natural ∩ mean-value form along arcs."""
+    pb, rg, m, s0, s1, arc = pc.pb, pc.rg, pc.m, pc.s0, pc.s1, pc.arc
+    st, curves = pb.st, pb.curves
+    if st.serial:
+        return rg.lo[2 + i], rg.hi[2 + i]
+    sigma = float(st.modes[i])
+    r0 = rho_of(st, i, rg.v0[i], rg.v0[2 + i])
+    r1 = rho_of(st, i, rg.v1[i], rg.v1[2 + i])
+    r_lo, r_hi = np.minimum(r0, r1), np.maximum(r0, r1)
+    ci = take(pb.crit, m)[i]
+    inside = np.flatnonzero((ci > s0) & (ci < s1))
+    if inside.size:
+        mi = inside if m is None else m[inside]
+        val, _ = pb.fam.values(curves, mi, ci[inside])
+        rc = rho_of(st, i, val[i], val[2 + i])
+        r_lo[inside] = np.minimum(r_lo[inside], rc)
+        r_hi[inside] = np.maximum(r_hi[inside], rc)
+    # Where a line leaves the reach (|ν| = 1 inside the piece), ρ (ν clipped) has a
+    # kink: its value there, t, is an extreme the end values may not show (the
+    # reachable side runs steeply up or down to it), so it joins the range.
+    kink = np.flatnonzero((a2h >= 1.0) & (a2l <= 1.0) & ~take(curves.is_arc, m))
+    if kink.size and not pc.points:
+        mk = kink if m is None else m[kink]
+        nu0, nup = pb.fam.a[i, mk], pb.fam.b[i, mk]
+        t0, tp = pb.fam.a[2 + i, mk], pb.fam.b[2 + i, mk]
+        for side in (-1.0, 1.0):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                sk = (side - nu0) / nup
+            hit = np.isfinite(sk) & (sk >= s0[kink]) & (sk <= s1[kink])
+            tk = np.where(hit, t0 + sk * tp, np.nan)
+            r_lo[kink] = np.fmin(r_lo[kink], tk)
+            r_hi[kink] = np.fmax(r_hi[kink], tk)
+    if arc.size and not pc.points:
+        li = float(st.lengths[i])
+        # natural: [t] − σ L √(1 − [ν²])
+        b_lo = np.sqrt(np.maximum(1.0 - a2h[arc], 0.0)) * (sigma * li)
+        b_hi = np.sqrt(np.maximum(1.0 - a2l[arc], 0.0)) * (sigma * li)
+        nat_lo = rg.lo[2 + i, arc] - np.maximum(b_lo, b_hi)
+        nat_hi = rg.hi[2 + i, arc] - np.minimum(b_lo, b_hi)
+        # mean value: ρ(mid) ± h max|t' + q n'|
+        pl, ph = mul_range(ql[arc], qh[arc], li * rg.d_lo[i, arc], li * rg.d_hi[i, arc])
+        der = np.maximum(np.abs(rg.d_lo[2 + i, arc] + pl), np.abs(rg.d_hi[2 + i, arc] + ph))
+        sa0, sa1 = s0[arc], s1[arc]
+        ma = arc if m is None else m[arc]
+        val, _ = pb.fam.values(curves, ma, 0.5 * (sa0 + sa1))
+        rm = rho_of(st, i, val[i], val[2 + i])
+        h = 0.5 * (sa1 - sa0)
+        lo_a = np.maximum(nat_lo, rm - h * der)
+        hi_a = np.minimum(nat_hi, rm + h * der)
+        r_lo[arc] = np.minimum(lo_a, r_lo[arc])
+        r_hi[arc] = np.maximum(hi_a, r_hi[arc])
+    return r_lo, r_hi
+
+
+def _z(
+    pc: _Pieces,
+    fol: FloatArray,
+    g_lo: FloatArray,
+    g_hi: FloatArray,
+    q_lo: FloatArray,
+    q_hi: FloatArray,
+) -> None:
+    """Z travel and Z speed (exact: ``z`` is a functional of the curve)."""
+    st, rg = pc.pb.st, pc.rg
+    lim = st.limits
+    z_lo, z_hi = rg.lo[4], rg.hi[4]
+    g_lo[11], g_hi[11] = z_lo - lim[2, 0], z_hi - lim[2, 0]
+    g_lo[12], g_hi[12] = lim[2, 1] - z_hi, lim[2, 1] - z_lo
+    q_lo[2], q_hi[2] = z_lo, z_hi
+    a_lo, a_hi = abs_range(rg.d_lo[4], rg.d_hi[4])
+    g_lo[15] = 1.0 - a_hi * fol / st.vmax[2]
+    g_hi[15] = 1.0 - a_lo * fol / st.vmax[2]
+
+
+def _lambda(
+    pc: _Pieces,
+    qbox: list[tuple[FloatArray, FloatArray]],
+    mid: FloatArray | None,
+    g_lo: FloatArray,
+    g_hi: FloatArray,
+    q_lo: FloatArray,
+    q_hi: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``S``, ``D`` and the λ margins over the q box, sharpened by the mean-value forms
+    along the path where ``mid`` (the functionals at the pieces' midpoints) is given.
+    Returns the range of ``D``."""
+    st, rg = pc.pb.st, pc.rg
+    (q1l, q1h), (q2l, q2h) = qbox
+    a1l, a1h = sq_range(q1l, q1h)
+    a2l, a2h = sq_range(q2l, q2h)
+    s_lo, s_hi = 2.0 + a1l + a2l, 2.0 + a1h + a2h
+    dd_lo, dd_hi = d_range(st, q1l, q1h, q2l, q2h)
+    if mid is not None:
+        # Mean-value forms along the path (refinement rounds): the q box holds points off
+        # the path, which matters where the path runs along a level set of D (e.g. along
+        # a singular curve); f(mid) ± h·max|f'| with f' from the chain rule does not.
+        dq = []
+        for i in range(2):
+            a_l, a_h = sq_range(rg.lo[i], rg.hi[i])
+            sig = float(st.modes[i])
+            with np.errstate(divide="ignore"):
+                k_lo = np.minimum(np.maximum(1.0 - a_l, 0.0) ** -1.5, Q_CLIP)
+                k_hi = np.minimum(np.maximum(1.0 - a_h, 0.0) ** -1.5, Q_CLIP)
+            dq.append(
+                mul_range(
+                    rg.d_lo[i],
+                    rg.d_hi[i],
+                    sig * np.minimum(k_lo, k_hi),
+                    sig * np.maximum(k_lo, k_hi),
+                )
+            )
+        h = 0.5 * (pc.s1 - pc.s0)
+        qm = [q_of_nu(mid[i], float(st.modes[i])) for i in range(2)]
+        # S' = 2 q1 q1' + 2 q2 q2'
+        t1 = mul_range(2.0 * q1l, 2.0 * q1h, *dq[0])
+        t2 = mul_range(2.0 * q2l, 2.0 * q2h, *dq[1])
+        sd = np.maximum(np.abs(t1[0] + t2[0]), np.abs(t1[1] + t2[1]))
+        sm = 2.0 + qm[0] ** 2 + qm[1] ** 2
+        s_lo, s_hi = np.maximum(s_lo, sm - h * sd), np.minimum(s_hi, sm + h * sd)
+        # D' = (s12 q2 − c12) q1' + (s12 q1 + c12) q2'
+        e1 = mul_range(*_lin(st.s12, q2l, q2h, -st.c12), *dq[0])
+        e2 = mul_range(*_lin(st.s12, q1l, q1h, st.c12), *dq[1])
+        ddd = np.maximum(np.abs(e1[0] + e2[0]), np.abs(e1[1] + e2[1]))
+        dm = st.s12 * (1.0 + qm[0] * qm[1]) + st.c12 * (qm[1] - qm[0])
+        dd_lo, dd_hi = np.maximum(dd_lo, dm - h * ddd), np.minimum(dd_hi, dm + h * ddd)
+    big_lo, big_hi, small_lo, small_hi = sigma_bounds(s_lo, s_hi, dd_lo, dd_hi)
+    lam_min, lam_max = st.lam_bounds
+    # λ_1 = 1/σ_max > λ_min ⟺ 1 − λ_min² σ_max² > 0;  λ_2 = 1/σ_min < λ_max ⟺
+    # λ_max² σ_min² − 1 > 0. Both are O(1) near the bound whatever the bounds are.
+    g_lo[8], g_hi[8] = 1.0 - (lam_min * lam_min) * big_hi, 1.0 - (lam_min * lam_min) * big_lo
+    g_lo[9], g_hi[9] = (lam_max * lam_max) * small_lo - 1.0, (lam_max * lam_max) * small_hi - 1.0
+    with np.errstate(divide="ignore"):
+        q_lo[3], q_hi[3] = 1.0 / np.sqrt(big_hi), 1.0 / np.sqrt(big_lo)
+        q_lo[4], q_hi[4] = 1.0 / np.sqrt(small_hi), 1.0 / np.sqrt(small_lo)
+    return dd_lo, dd_hi
+
+
+def _parallel(
+    pc: _Pieces,
+    qbox: list[tuple[FloatArray, FloatArray]],
+    mid: FloatArray | None,
+    dd_lo: FloatArray,
+    dd_hi: FloatArray,
+    g_lo: FloatArray,
+    g_hi: FloatArray,
+) -> None:
+    """The parallel-singularity margin ``τ δ − δ_min`` (row 10)."""
+    st, rg = pc.pb.st, pc.rg
+    if st.serial:
+        g_lo[10] = g_hi[10] = 1.0 - PARALLEL_THRESHOLD
+        return
+    # τ δ = τ σ_1 σ_2 |β_1| |β_2| D,  |β_i| = √(1 − ν_i²)
+    (n1l, n1h), (n2l, n2h) = (sq_range(rg.lo[i], rg.hi[i]) for i in range(2))
+    bb_lo = np.sqrt(np.maximum(1.0 - n1h, 0.0) * np.maximum(1.0 - n2h, 0.0))
+    bb_hi = np.sqrt(np.maximum(1.0 - n1l, 0.0) * np.maximum(1.0 - n2l, 0.0))
+    sgn = st.tau * st.modes[0] * st.modes[1]
+    dl, dh = (dd_lo, dd_hi) if sgn > 0 else (-dd_hi, -dd_lo)
+    td_lo, td_hi = mul_range(bb_lo, bb_hi, dl, dh)
+    if mid is not None:
+        dm, dmax = _delta_mean_value(pc, qbox, mid)
+        h = 0.5 * (pc.s1 - pc.s0)
+        td_lo = np.maximum(td_lo, st.tau * dm - h * dmax)
+        td_hi = np.minimum(td_hi, st.tau * dm + h * dmax)
+    g_lo[10], g_hi[10] = td_lo - PARALLEL_THRESHOLD, td_hi - PARALLEL_THRESHOLD
+
+
+def _delta_mean_value(
+    pc: _Pieces, qbox: list[tuple[FloatArray, FloatArray]], mid: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``δ`` at the midpoints and a bound of ``|δ'|`` over the pieces.
+
+    ``δ = s12 (β1 β2 + ν1 ν2) + c12 (β1 ν2 − ν1 β2)`` with signed ``β_i`` and
+    ``β_i' = −q_i ν_i'``.
+    """
+    st, rg = pc.pb.st, pc.rg
+    n = pc.s0.shape[0]
+    beta = []
+    dbeta = []
+    for i in range(2):
+        a_l, a_h = sq_range(rg.lo[i], rg.hi[i])
+        sig = float(st.modes[i])
+        b_l, b_h = np.sqrt(np.maximum(1.0 - a_h, 0.0)), np.sqrt(np.maximum(1.0 - a_l, 0.0))
+        beta.append((b_l, b_h) if sig > 0 else (-b_h, -b_l))
+        nd = mul_range(*qbox[i], rg.d_lo[i], rg.d_hi[i])
+        dbeta.append((-nd[1], -nd[0]))
+    nu = [(rg.lo[i], rg.hi[i]) for i in range(2)]
+    nud = [(rg.d_lo[i], rg.d_hi[i]) for i in range(2)]
+    terms_s = [
+        mul_range(*dbeta[0], *beta[1]),
+        mul_range(*beta[0], *dbeta[1]),
+        mul_range(*nud[0], *nu[1]),
+        mul_range(*nu[0], *nud[1]),
+    ]
+    terms_c = [
+        mul_range(*dbeta[0], *nu[1]),
+        mul_range(*beta[0], *nud[1]),
+        mul_range(*nud[0], *beta[1]),
+        mul_range(*nu[0], *dbeta[1]),
+    ]
+    lo_s = terms_s[0][0] + terms_s[1][0] + terms_s[2][0] + terms_s[3][0]
+    hi_s = terms_s[0][1] + terms_s[1][1] + terms_s[2][1] + terms_s[3][1]
+    lo_c = terms_c[0][0] + terms_c[1][0] - terms_c[2][1] - terms_c[3][1]
+    hi_c = terms_c[0][1] + terms_c[1][1] - terms_c[2][0] - terms_c[3][0]
+    d_l, d_h = mul_range(lo_s, hi_s, np.full(n, st.s12), np.full(n, st.s12))
+    e_l, e_h = mul_range(lo_c, hi_c, np.full(n, st.c12), np.full(n, st.c12))
+    dmax = np.maximum(np.abs(d_l + e_l), np.abs(d_h + e_h))
+    bm = [float(st.modes[i]) * np.sqrt(np.maximum(1.0 - mid[i] ** 2, 0.0)) for i in range(2)]
+    delta_m = st.s12 * (bm[0] * bm[1] + mid[0] * mid[1]) + st.c12 * (
+        bm[0] * mid[1] - mid[0] * bm[1]
+    )
+    return delta_m, dmax
+
+
+def point_quantities(pb: Problem, m: IntArray, s: FloatArray) -> dict[str, FloatArray]:
+    """Quantities the report shows, at points ``(m, s)``; per-leg arrays are ``(2, n)``."""
+    st = pb.st
+    val, der = pb.fam.values(pb.curves, m, s)
+    nu, z = val[0:2], val[4]
+    rho = np.stack([rho_of(st, i, val[i], val[2 + i]) for i in range(2)])
+    beta = np.sqrt(np.maximum(1.0 - nu * nu, 0.0))
+    q = np.stack([q_of_nu(nu[i].copy(), float(st.modes[i])) for i in range(2)])
+    if st.serial:
+        q[:] = 0.0
+    s_f = 2.0 + q[0] ** 2 + q[1] ** 2
+    det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
+    big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
+    small = det * det / np.maximum(big, 1e-300)
+    with np.errstate(divide="ignore"):
+        lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
+    sgn = st.tau * st.modes[0] * st.modes[1]
+    delta = sgn * beta[0] * beta[1] * det if not st.serial else np.ones(m.shape[0])
+    if st.serial:
+        k = der[2:4]
+    else:
+        k = der[2:4] + q * st.lengths[:, None] * der[0:2]
+    length = pb.curves.length[m]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per_feed = np.abs(np.concatenate([k, der[4:5]])) / np.where(length > 0, length, np.inf)
+    return {
+        "n": np.abs(nu) * st.lengths[:, None],
+        "beta": beta,
+        "rho": rho,
+        "z": z,
+        "lam1": lam1,
+        "lam2": lam2,
+        "delta": delta,
+        "speed": per_feed * (pb.feed_over_len[m] * length),
+        "speed_per_feed": per_feed,
+    }

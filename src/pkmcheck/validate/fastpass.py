@@ -1,0 +1,291 @@
+"""The fast pass: a certified tile grid that accepts short straight motions at once.
+
+Soundness: tile containment plus the box enclosures of :func:`_box_margins` (see
+:func:`fast_pass` and the package docstring). The pass only ever accepts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.curves import Curves
+from pkmcheck.gcode.motions import Motions
+from pkmcheck.validate.enclose import (
+    d_range,
+    mul_range,
+    q_of_nu,
+    rho_of,
+    sigma_bounds,
+    sq_range,
+)
+from pkmcheck.validate.setup import (
+    DECISION_EPS,
+    N_QTY,
+    PARALLEL_THRESHOLD,
+    SERIAL_THRESHOLD,
+    BoolArray,
+    FloatArray,
+    Setup,
+    functionals,
+)
+
+# --- the fast pass: a certified tile grid for short lines ------------------------------
+
+#: Tiles per side of the fast pass's grid over the program's XY extent.
+_TILES = 256
+
+
+@dataclass(frozen=True, eq=False)
+class Fast:
+    """What the fast pass decided and learnt, for N motions.
+
+    ``accepted`` motions are proven valid for every check. ``cell`` ``(N,)`` is the block
+    of tiles holding each accepted motion (−1 for the others); ``lam1_lo``, ``lam2_hi``
+    bound λ_1 from below and λ_2 from above over each block. ``seen_lo``, ``seen_hi``
+    ``(5,)`` are the extremes of ρ_1, ρ_2, ρ_3, λ_1, λ_2 at points of the path (attained
+    values); over the accepted motions the ranges of ρ_1, ρ_2, ρ_3 are exact and are
+    folded in, so only their λ bounds (per block, not per motion: no N-sized arrays) may
+    still need refining.
+    """
+
+    accepted: BoolArray
+    cell: npt.NDArray[np.int32]
+    lam1_lo: FloatArray
+    lam2_hi: FloatArray
+    seen_lo: FloatArray
+    seen_hi: FloatArray
+
+
+def _box_margins(
+    st: Setup, nl: FloatArray, nh: FloatArray, tl: FloatArray, th: FloatArray
+) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
+    """Position checks over boxes of ``(ν_1, ν_2, t_1, t_2)`` (rows of the ``(2, n)`` args).
+
+    Returns whether every position margin (reach, serial and parallel singularity, joint
+    limits, λ bounds: rows 0-10 of :data:`SUB_CHECKS`) is proven ``≥ −ε`` over the box,
+    the bound ``max |q_i|`` ``(2, n)``, and bounds ``λ_1 ≥ lam1_lo``, ``λ_2 ≤ lam2_hi``.
+    The enclosures are those of :func:`enclose` without the path-dependent forms: exact
+    ranges of ``ν²``, monotonicity of ``q`` in ``ν``, the natural extension of ``ρ`` and
+    the corners of the ``[q_1] × [q_2]`` box.
+    """
+    eps = -DECISION_EPS
+    lim = st.limits
+    ok = np.ones(nl.shape[1], dtype=bool)
+    qb: list[tuple[FloatArray, FloatArray]] = []
+    nu2: list[tuple[FloatArray, FloatArray]] = []
+    qabs = np.empty_like(nl)
+    for i in range(2):
+        sigma = float(st.modes[i])
+        a2l, a2h = sq_range(nl[i], nh[i])
+        nu2.append((a2l, a2h))
+        ok &= 1.0 - a2h >= eps  # reach
+        ok &= (1.0 - SERIAL_THRESHOLD**2) - a2h >= eps  # serial singularity
+        if sigma > 0:
+            ql, qh = q_of_nu(nl[i], sigma), q_of_nu(nh[i], sigma)
+        else:
+            ql, qh = q_of_nu(nh[i], sigma), q_of_nu(nl[i], sigma)
+        qb.append((ql, qh))
+        qabs[i] = np.maximum(np.abs(ql), np.abs(qh))
+        if st.serial:
+            r_lo, r_hi = tl[i], th[i]
+        else:
+            li = float(st.lengths[i])
+            b_lo = np.sqrt(np.maximum(1.0 - a2h, 0.0)) * (sigma * li)
+            b_hi = np.sqrt(np.maximum(1.0 - a2l, 0.0)) * (sigma * li)
+            r_lo = tl[i] - np.maximum(b_lo, b_hi)
+            r_hi = th[i] - np.minimum(b_lo, b_hi)
+        ok &= (r_lo - lim[i, 0] >= eps) & (lim[i, 1] - r_hi >= eps)
+    (q1l, q1h), (q2l, q2h) = qb
+    a1l, a1h = sq_range(q1l, q1h)
+    b1l, b1h = sq_range(q2l, q2h)
+    dd_lo, dd_hi = d_range(st, q1l, q1h, q2l, q2h)
+    _, big_hi, small_lo, _ = sigma_bounds(2.0 + a1l + b1l, 2.0 + a1h + b1h, dd_lo, dd_hi)
+    lam_min, lam_max = st.lam_bounds
+    ok &= 1.0 - (lam_min * lam_min) * big_hi >= eps
+    ok &= (lam_max * lam_max) * small_lo - 1.0 >= eps
+    if not st.serial:
+        (n1l, n1h), (n2l, n2h) = nu2
+        bb_lo = np.sqrt(np.maximum(1.0 - n1h, 0.0) * np.maximum(1.0 - n2h, 0.0))
+        bb_hi = np.sqrt(np.maximum(1.0 - n1l, 0.0) * np.maximum(1.0 - n2l, 0.0))
+        sgn = st.tau * st.modes[0] * st.modes[1]
+        dl, dh = (dd_lo, dd_hi) if sgn > 0 else (-dd_hi, -dd_lo)
+        td_lo, _ = mul_range(bb_lo, bb_hi, dl, dh)
+        ok &= td_lo - PARALLEL_THRESHOLD >= eps
+    with np.errstate(divide="ignore"):
+        lam1_lo = 1.0 / np.sqrt(big_hi)
+        lam2_hi = 1.0 / np.sqrt(small_lo)
+    return ok, qabs, lam1_lo, lam2_hi
+
+
+def _block(x: npt.NDArray[Any], fill: Any, reduce: Any) -> npt.NDArray[Any]:
+    """``reduce`` over each 2×2 block of tiles ``[i, i+1] × [j, j+1]`` (``fill`` past the
+    far edges): what a motion spanning at most two tiles per axis needs."""
+    p = np.pad(x, ((0, 1), (0, 1)), constant_values=fill)
+    out: npt.NDArray[Any] = reduce(reduce(p[:-1, :-1], p[1:, :-1]), reduce(p[:-1, 1:], p[1:, 1:]))
+    return out
+
+
+#: Motions the fast pass examines together (temporaries stay in cache, see _BLOCK).
+_FAST_BLOCK = 65536
+
+
+def fast_pass(st: Setup, curves: Curves, motions: Motions, feeds: FloatArray) -> Fast:
+    """Decide most straight motions with one table lookup each (soundness below).
+
+    The program's XY extent (machine coordinates) is cut into at most
+    :data:`_TILES` × :data:`_TILES` square tiles; every tile, *padded* by far more than
+    the rounding of the tile index computation, is checked once with the box enclosures
+    of :func:`_box_margins` (ν_i and t_i are affine in the table point, so their ranges
+    over a box are exact). A straight motion whose bounding box lies in a 2×2 block of
+    tiles that are all proven lies, as a segment, inside their union (a box), so every
+    position margin is ≥ −ε along it. Z is affine along a line (exact range from the end
+    points); the joint speeds obey ``|ρ̇_i| / F · ℓ = |t_i' + q_i n_i'| ≤ |t_i'| +
+    max|q_i| L_i |ν_i'|`` with ``max|q_i|`` over the block. A motion passing all of this is
+    proven valid for every check; every other motion (arcs, long or marginal lines) goes
+    to the full refinement of :func:`pave`.
+    """
+    n = len(curves)
+    seen_lo, seen_hi = np.full(N_QTY, np.inf), np.full(N_QTY, -np.inf)
+    none = Fast(
+        np.zeros(n, dtype=bool),
+        np.full(n, -1, np.int32),
+        np.zeros(0),
+        np.zeros(0),
+        seen_lo,
+        seen_hi,
+    )
+    if n == 0:
+        return none
+    w, w0 = functionals(st)
+    wt = np.ascontiguousarray(w.T)
+    start, end = motions.start, motions.end
+    # start[k+1] == end[k] (the interpreter's invariant, checked): the values at the ends
+    # of the motions and at the first start are the values at every vertex
+    chained = bool(np.array_equal(start[1:], end[:-1]))
+    _seen(st, wt @ start[:1].T + w0[:, None], none)
+    ends = (end, start) if not chained else (end,)
+    bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in (start, end)]
+    gx0, gx1 = min(bounds[0][0], bounds[1][0]), max(bounds[0][1], bounds[1][1])
+    gy0, gy1 = min(bounds[2][0], bounds[3][0]), max(bounds[2][1], bounds[3][1])
+    if not all(math.isfinite(v) for v in (gx0, gx1, gy0, gy1)):
+        return none
+    h = max(gx1 - gx0, gy1 - gy0, 1e-3) / _TILES
+    nx = int((gx1 - gx0) / h) + 2
+    ny = int((gy1 - gy0) / h) + 2
+    # padding: ≫ the rounding of floor((x − x0) / h) (relative 1e-16 of the coordinates)
+    pad = 1e-7 * max(h, abs(gx0), abs(gx1), abs(gy0), abs(gy1), 1.0)
+    cx = np.repeat(gx0 + (np.arange(nx) + 0.5) * h, ny)
+    cy = np.tile(gy0 + (np.arange(ny) + 0.5) * h, nx)
+    # exact ranges of the functionals ν_1, ν_2, t_1, t_2 over the padded tiles
+    cen = w[0, :4, None] * cx[None, :] + w[1, :4, None] * cy[None, :] + w0[:4, None]
+    rad = (np.abs(w[0, :4]) + np.abs(w[1, :4]))[:, None] * (0.5 * h + pad)
+    t_lo, t_hi = cen - rad, cen + rad
+    ok, qabs, lam1_lo, lam2_hi = _box_margins(st, t_lo[0:2], t_hi[0:2], t_lo[2:4], t_hi[2:4])
+    ok2 = _block(ok.reshape(nx, ny), False, np.logical_and).ravel()
+    qmax = [_block(qabs[i].reshape(nx, ny), np.inf, np.maximum).ravel() for i in range(2)]
+    l1 = _block(lam1_lo.reshape(nx, ny), np.inf, np.minimum).ravel()
+    l2 = _block(lam2_hi.reshape(nx, ny), -np.inf, np.maximum).ravel()
+    fast = Fast(none.accepted, none.cell, l1, l2, seen_lo, seen_hi)
+    lim = st.limits
+    eps = -DECISION_EPS
+    for a0 in range(0, n, _FAST_BLOCK):
+        sl = slice(a0, min(n, a0 + _FAST_BLOCK))
+        pa, pb = start[sl], end[sl]
+        va = wt @ pa.T + w0[:, None]  # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0
+        vb = wt @ pb.T + w0[:, None]  # ... and at s = 1 (lines)
+        for x in ends:
+            _seen(st, vb if x is end else va, fast)
+        xa, xb, ya, yb = pa[:, 0], pb[:, 0], pa[:, 1], pb[:, 1]
+        i0 = np.floor((np.minimum(xa, xb) - gx0) / h)
+        j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
+        acc = np.floor((np.maximum(xa, xb) - gx0) / h) - i0 <= 1.0
+        acc &= np.floor((np.maximum(ya, yb) - gy0) / h) - j0 <= 1.0
+        acc &= ~curves.is_arc[sl]
+        cell = (np.minimum(i0, nx - 1) * ny + np.minimum(j0, ny - 1)).astype(np.int64)
+        acc &= ok2[cell]
+        # Z travel: exact along a line
+        z_lo, z_hi = np.minimum(va[4], vb[4]), np.maximum(va[4], vb[4])
+        acc &= (z_lo - lim[2, 0] >= eps) & (lim[2, 1] - z_hi >= eps)
+        # joint speeds: ρ̇_i / F · ℓ = t_i' + q_i L_i ν_i' with |q_i| ≤ its max over the block
+        der = vb - va  # f' = f(1) − f(0) along a line
+        length = curves.length[sl]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fol = np.where(length > 0, feeds[sl] / length, 0.0)
+        for i in range(2):
+            k = np.abs(der[2 + i])
+            if not st.serial:
+                k += qmax[i][cell] * (float(st.lengths[i]) * np.abs(der[i]))
+            acc &= 1.0 - k * fol / st.vmax[i] >= eps
+        acc &= 1.0 - np.abs(der[4]) * fol / st.vmax[2] >= eps
+        fast.accepted[sl] = acc
+        fast.cell[sl] = np.where(acc, cell, -1)
+        if not acc.any():
+            continue
+        # over the accepted lines ρ_i (ends and the interior critical point) and z have
+        # exact ranges: fold them into the attained extremes
+        for i in range(2):
+            r0 = rho_of(st, i, va[i], va[2 + i])
+            r1 = rho_of(st, i, vb[i], vb[2 + i])
+            r_lo, r_hi = np.minimum(r0, r1)[acc], np.maximum(r0, r1)[acc]
+            if not st.serial:
+                crit = _line_crit(st, i, va, der)
+                inside = np.flatnonzero(np.isfinite(crit) & acc)
+                if inside.size:
+                    sc = crit[inside]
+                    rc = rho_of(
+                        st,
+                        i,
+                        va[i, inside] + sc * der[i, inside],
+                        va[2 + i, inside] + sc * der[2 + i, inside],
+                    )
+                    r_lo, r_hi = np.concatenate([r_lo, rc]), np.concatenate([r_hi, rc])
+            seen_lo[i] = min(seen_lo[i], float(r_lo.min()))
+            seen_hi[i] = max(seen_hi[i], float(r_hi.max()))
+        seen_lo[2] = min(seen_lo[2], float(z_lo[acc].min()))
+        seen_hi[2] = max(seen_hi[2], float(z_hi[acc].max()))
+    return fast
+
+
+def _line_crit(st: Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray:
+    """``s*`` in (0, 1) of the interior critical point of ``ρ_i`` along lines (NaN if none).
+
+    ``v0`` and ``der`` are the functionals at ``s = 0`` and their s-derivatives, ``(5, n)``;
+    ``n* / L = −σ sgn(t' ν') |t'| / ℓ_P`` (see :func:`make_problem`).
+    """
+    tp, nup = der[2 + i], der[i]
+    lp = np.hypot(tp, st.lengths[i] * nup)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nstar = -st.modes[i] * np.sign(tp * nup) * np.abs(tp) / lp
+        s_star = (nstar - v0[i]) / nup
+    ok = (nup != 0) & (lp > 0) & np.isfinite(s_star) & (s_star > 0.0) & (s_star < 1.0)
+    return np.where(ok, s_star, np.nan)
+
+
+def _seen(st: Setup, vv: FloatArray, fast: Fast) -> None:
+    """Record the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)``."""
+    vals = [rho_of(st, i, vv[i], vv[2 + i]) for i in range(2)] + [vv[4]]
+    if st.serial:
+        lam1 = lam2 = np.ones(vv.shape[1])
+    else:
+        q = [q_of_nu(vv[i].copy(), float(st.modes[i])) for i in range(2)]
+        s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
+        det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
+        big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
+        small = det * det / np.maximum(big, 1e-300)
+        with np.errstate(divide="ignore"):
+            lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
+    # ρ and λ only where both legs reach: beyond, ν is clipped and the values are those
+    # of a mechanism that does not exist (the points are reported as unreachable)
+    reach = np.ones(vv.shape[1], dtype=bool)
+    if not st.serial:
+        reach = (1.0 - vv[0] * vv[0] > 0.0) & (1.0 - vv[1] * vv[1] > 0.0)
+    for col, x in enumerate([*vals, lam1, lam2]):
+        x = x[np.isfinite(x) & (reach | (col == 2))]  # z (column 2) needs no leg
+        if x.size:
+            fast.seen_lo[col] = min(fast.seen_lo[col], float(x.min()))
+            fast.seen_hi[col] = max(fast.seen_hi[col], float(x.max()))

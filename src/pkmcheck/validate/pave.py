@@ -1,0 +1,241 @@
+"""The certified paving: pieces of every motion refined until each check is decided.
+
+Also the stretches (maximal unions of violating pieces) and their trimming to the
+reachable part of each motion. The soundness argument is in :mod:`pkmcheck.validate`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pkmcheck.report import KINDS
+from pkmcheck.validate.enclose import Problem, enclose
+from pkmcheck.validate.setup import (
+    DECISION_EPS,
+    FLOOR_MM,
+    KIND_OF_SUB,
+    N_KINDS,
+    N_QTY,
+    N_SUB,
+    BoolArray,
+    FloatArray,
+    IntArray,
+)
+
+#: Pieces longer than this (mm of path) are split in eight, shorter ones in two.
+_LONG_PIECE_MM = 16.0
+#: Safety cap on the number of pieces examined in one round; beyond it the undecided
+#: pieces are reported as violating (conservative) and a notice says so.
+_MAX_PIECES = 4_000_000
+_MAX_ROUNDS = 64
+
+#: SUB_CHECKS columns are grouped by kind: first column of each group, and the KINDS index
+#: of each group.
+_GROUP_STARTS = np.flatnonzero(np.r_[True, KIND_OF_SUB[1:] != KIND_OF_SUB[:-1]])
+_GROUP_KIND = KIND_OF_SUB[_GROUP_STARTS]
+
+
+def _by_kind(sub: BoolArray, out: BoolArray) -> None:
+    """Any-of over the margin rows of each kind: ``(SUB, n)`` → ``out (KINDS, n)``."""
+    ends = [*_GROUP_STARTS[1:].tolist(), N_SUB]
+    for g, (a, b) in enumerate(zip(_GROUP_STARTS.tolist(), ends, strict=True)):
+        row = out[int(_GROUP_KIND[g])]
+        np.copyto(row, sub[a])
+        for r in range(a + 1, b):
+            np.logical_or(row, sub[r], out=row)
+
+
+@dataclass(frozen=True, eq=False)
+class Records:
+    """Violating pieces: kind index, motion, parameter interval."""
+
+    kind: IntArray
+    motion: IntArray
+    s0: FloatArray
+    s1: FloatArray
+
+
+#: Pieces evaluated together: large enough to amortize numpy's per-call cost, small
+#: enough that temporaries stay in cache and are recycled (whole-array temporaries of
+#: millions of elements cost more in page faults than in arithmetic).
+_BLOCK = 32768
+
+
+def _classify(
+    pb: Problem, m: IntArray | None, s0: FloatArray, s1: FloatArray
+) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray]:
+    """Per kind: not proven valid, proven violating; and the quantity enclosures.
+
+    Evaluated in blocks of :data:`_BLOCK` pieces. Returns ``(KINDS, n)`` booleans and
+    ``(5, n)`` quantity bounds.
+    """
+    n = s0.size
+    not_valid = np.empty((N_KINDS, n), dtype=bool)
+    invalid = np.empty((N_KINDS, n), dtype=bool)
+    q_lo = np.empty((N_QTY, n))
+    q_hi = np.empty((N_QTY, n))
+    for a in range(0, n, _BLOCK):
+        b = min(n, a + _BLOCK)
+        mb = np.arange(a, b, dtype=np.int64) if m is None else m[a:b]
+        g_lo, g_hi, ql, qh = enclose(pb, mb, s0[a:b], s1[a:b], first=m is None)
+        # a kind is valid iff all its margins are; violating as soon as one margin is
+        _by_kind(g_lo < -DECISION_EPS, not_valid[:, a:b])
+        _by_kind(g_hi < -DECISION_EPS, invalid[:, a:b])
+        q_lo[:, a:b], q_hi[:, a:b] = ql, qh
+    return not_valid, invalid, q_lo, q_hi
+
+
+def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
+    """Run the certified refinement on every motion.
+
+    Returns the violating pieces, the first-round quantity enclosures per motion
+    ``(5, N)`` lo/hi, and whether the safety cap was hit.
+    """
+    n = len(pb.curves)
+    length = pb.curves.length
+    m: IntArray | None = None  # first round: every motion as one piece, no gathering
+    s0 = np.zeros(n)
+    s1 = np.ones(n)
+    pending = np.ones((N_KINDS, n), dtype=bool)
+    out: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
+    first_q: tuple[FloatArray, FloatArray] = (np.zeros((N_QTY, 0)), np.zeros((N_QTY, 0)))
+    capped = False
+    for rnd in range(_MAX_ROUNDS):
+        if s0.size == 0:
+            break
+        kind_notvalid, kind_invalid, q_lo, q_hi = _classify(pb, m, s0, s1)
+        if rnd == 0:
+            first_q = (q_lo, q_hi)
+        mixed = pending & kind_notvalid & ~kind_invalid
+        invalid = pending & kind_invalid
+        mm = np.arange(n, dtype=np.int64) if m is None else m
+        width = (s1 - s0) * length[mm]
+        at_floor = width <= FLOOR_MM
+        split = mixed.any(axis=0) & ~at_floor
+        parts = np.where(width > _LONG_PIECE_MM, 8, 2)
+        if rnd == _MAX_ROUNDS - 1 or int(parts[split].sum()) > _MAX_PIECES:
+            capped = capped or bool(split.any())
+            at_floor[:] = True
+            split[:] = False
+        record = invalid | (mixed & at_floor[None, :])
+        kinds, rows = np.nonzero(record)
+        if rows.size:
+            out.append((kinds.astype(np.int64), mm[rows], s0[rows], s1[rows]))
+        if not split.any():
+            break
+        idx = np.flatnonzero(split)
+        parts = parts[idx]
+        rep = np.repeat(idx, parts)
+        starts = np.cumsum(parts) - parts
+        j = (np.arange(rep.size) - np.repeat(starts, parts)).astype(np.float64)
+        k = np.repeat(parts, parts).astype(np.float64)
+        a, b = s0[rep], s1[rep]
+        # children share their boundary values exactly (needed to merge stretches)
+        new_s0 = np.where(j == 0, a, a + (b - a) * (j / k))
+        new_s1 = np.where(j == k - 1, b, a + (b - a) * ((j + 1) / k))
+        pending = mixed[:, rep]
+        m, s0, s1 = mm[rep], new_s0, new_s1
+    if not out:
+        empty = Records(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+        return empty, first_q, capped
+    ks, ms, a0, a1 = (np.concatenate(x) for x in zip(*out, strict=True))
+    return Records(ks, ms, a0, a1), first_q, capped
+
+
+def merge_stretches(rec: Records) -> Records:
+    """Merge adjacent violating pieces into maximal stretches, per motion and kind."""
+    if rec.kind.size == 0:
+        return rec
+    order = np.lexsort((rec.s0, rec.kind, rec.motion))
+    k, mo, a, b = rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order]
+    new = np.ones(k.size, dtype=bool)
+    new[1:] = (k[1:] != k[:-1]) | (mo[1:] != mo[:-1]) | (a[1:] > b[:-1])
+    first = np.flatnonzero(new)
+    ends = np.maximum.reduceat(b, first)
+    return Records(k[first], mo[first], a[first], ends)
+
+
+UNREACHABLE = KINDS.index("unreachable")
+#: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
+LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
+
+
+def unreachable_of(rec: Records) -> Records:
+    """The unreachable stretches of ``rec`` (merged stretches), sorted by motion and s."""
+    sel = np.flatnonzero(rec.kind == UNREACHABLE)
+    order = sel[np.lexsort((rec.s0[sel], rec.motion[sel]))]
+    return Records(rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order])
+
+
+def inside_stretches(un: Records, m: IntArray, a: FloatArray, b: FloatArray) -> BoolArray:
+    """Pieces ``[a, b]`` of motions ``m`` lying wholly inside an unreachable stretch
+    ``un`` (sorted by motion and s, as :func:`unreachable_of`) of the same motion."""
+    n, k = m.size, un.motion.size
+    if n == 0 or k == 0:
+        return np.zeros(n, dtype=bool)
+    mo = np.concatenate([un.motion, m])
+    s = np.concatenate([un.s0, a])
+    tag = np.r_[np.zeros(k, np.int8), np.ones(n, np.int8)]  # a stretch first at ties
+    order = np.lexsort((tag, s, mo))
+    last = np.maximum.accumulate(np.where(order < k, order, -1))
+    j = np.empty(n, dtype=np.int64)
+    is_piece = order >= k
+    j[order[is_piece] - k] = last[is_piece]
+    ok = j >= 0
+    jj = np.where(ok, j, 0)
+    inside: BoolArray = ok & (un.motion[jj] == m) & (un.s1[jj] >= b)
+    return inside
+
+
+def trim_to_reach(rec: Records) -> Records:
+    """Cut every stretch of a leg-dependent kind down to the reachable part of its motion.
+
+    Inside an unreachable stretch the mechanism does not exist (ν is clipped to the
+    reach), so only ``unreachable`` and ``z_limit`` are reported there. The parts removed
+    are exactly the parts lying in a *reported* unreachable stretch of the same motion:
+    a stretch split by one becomes two, one wholly inside is dropped. Nothing outside the
+    reported unreachable stretches is removed, so the no-miss argument is unchanged.
+    """
+    un = unreachable_of(rec)
+    if un.motion.size == 0:
+        return rec
+    by_motion: dict[int, list[tuple[float, float]]] = {}
+    for mo, u0, u1 in zip(un.motion.tolist(), un.s0.tolist(), un.s1.tolist(), strict=True):
+        by_motion.setdefault(mo, []).append((u0, u1))
+    kinds: list[int] = []
+    motions: list[int] = []
+    s0s: list[float] = []
+    s1s: list[float] = []
+    for kd, mo, a, b in zip(
+        rec.kind.tolist(), rec.motion.tolist(), rec.s0.tolist(), rec.s1.tolist(), strict=True
+    ):
+        cuts = by_motion.get(mo) if not LEGLESS[kd] else None
+        parts = [(a, b)]
+        if cuts:
+            parts = []
+            lo = a
+            for u0, u1 in cuts:  # sorted, disjoint
+                if u1 <= lo or u0 >= b:
+                    continue
+                if u0 > lo:
+                    parts.append((lo, u0))
+                lo = max(lo, u1)
+                if lo >= b:
+                    break
+            if lo < b:
+                parts.append((lo, b))
+        for p0, p1 in parts:
+            kinds.append(kd)
+            motions.append(mo)
+            s0s.append(p0)
+            s1s.append(p1)
+    out = Records(
+        np.array(kinds, dtype=np.int64),
+        np.array(motions, dtype=np.int64),
+        np.array(s0s, dtype=np.float64),
+        np.array(s1s, dtype=np.float64),
+    )
+    order = np.lexsort((out.s0, out.kind, out.motion))
+    return Records(out.kind[order], out.motion[order], out.s0[order], out.s1[order])

@@ -1,0 +1,241 @@
+"""The machine as the numbers the checks need, the checks' margins, and the request's machine.
+
+:class:`Setup` holds a resolved machine's rails, modes, limits and bounds as arrays;
+:func:`functionals` writes ``ν_1, ν_2, t_1, t_2, z`` as affine functions of the machine
+point; :data:`SUB_CHECKS` lists the margins (≥ 0 where a check holds) in the column order
+every enclosure uses.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.errors import OptionError
+from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.report import KINDS, ViolationKind
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Decision band ε (mm for lengths, dimensionless for normalized margins): a margin whose
+#: enclosure lower bound is ≥ −ε is accepted. It covers the a-priori rounding error
+#: (< 1e-10) of the enclosures; see the module docstring.
+DECISION_EPS = 1e-9
+#: Refinement floor, mm of path: a still undecided piece this short is a boundary piece,
+#: counted as violating. 0.1 µm, ten times finer than the 1 µm promised for entry
+#: and exit, so that paths 1 µm inside are never flagged.
+FLOOR_MM = 1e-4
+#: ``δ_min``: smallest accepted ``τ·det A / (L_1 L_2) = τ sin(θ_2 − θ_1)``; 0.01 is legs
+#: at least 0.57° from aligned (our choice; implied by the default λ bounds, see above).
+PARALLEL_THRESHOLD = 0.01
+#: ``β_min``: smallest accepted ``|u_i·v_i| / L_i = |cos(θ_i − α_i)|``; 0.01 is each leg at
+#: least 0.57° from perpendicular to its rail (our choice, as above).
+SERIAL_THRESHOLD = 0.01
+#: Clip of ``q_i = ν_i / β_i`` at a serial singularity (keeps the λ polynomials finite).
+Q_CLIP = 1e50
+
+
+@dataclass(frozen=True, slots=True)
+class SubCheck:
+    """One margin of one check: ``kind``, the joint concerned, and what the margin bounds."""
+
+    kind: ViolationKind
+    axis: str | None
+    what: str
+
+
+#: Columns of the margin arrays, in order. Several columns may make one kind; a kind is
+#: violated where any of its margins is negative.
+SUB_CHECKS: tuple[SubCheck, ...] = (
+    SubCheck("unreachable", "rho1", "leg 1 reach |n1| <= L1"),
+    SubCheck("unreachable", "rho2", "leg 2 reach |n2| <= L2"),
+    SubCheck("serial_singularity", "rho1", "leg 1 |cos(theta1 - alpha1)| >= beta_min"),
+    SubCheck("serial_singularity", "rho2", "leg 2 |cos(theta2 - alpha2)| >= beta_min"),
+    SubCheck("joint_limit", "rho1", "rho1 >= low"),
+    SubCheck("joint_limit", "rho1", "rho1 <= high"),
+    SubCheck("joint_limit", "rho2", "rho2 >= low"),
+    SubCheck("joint_limit", "rho2", "rho2 <= high"),
+    SubCheck("lambda_min", None, "1 - lambda_min^2 sigma_max(J^-1)^2 >= 0"),
+    SubCheck("lambda_max", None, "lambda_max^2 sigma_min(J^-1)^2 - 1 >= 0"),
+    SubCheck("parallel_singularity", None, "tau * det A / (L1 L2) >= delta_min"),
+    SubCheck("z_limit", "rho3", "z >= z_min"),
+    SubCheck("z_limit", "rho3", "z <= z_max"),
+    SubCheck("joint_speed", "rho1", "|rho1'| <= max"),
+    SubCheck("joint_speed", "rho2", "|rho2'| <= max"),
+    SubCheck("joint_speed", "rho3", "|rho3'| <= max"),
+)
+N_SUB = len(SUB_CHECKS)
+KIND_OF_SUB = np.array([KINDS.index(c.kind) for c in SUB_CHECKS], dtype=np.int64)
+N_KINDS = len(KINDS)
+#: Columns of the quantity enclosures used for the summary: ρ_1, ρ_2, ρ_3, λ_1, λ_2.
+N_QTY = 5
+# --- the machine, as the numbers the checks need -----------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Setup:
+    serial: bool
+    carrier: float  # c: −1 (table) or +1 (tool)
+    table_origin: FloatArray  # (2,)
+    origins: FloatArray  # (2, 2) O_i
+    dirs: FloatArray  # (2, 2) u_i
+    lengths: FloatArray  # (2,) L_i
+    modes: FloatArray  # (2,) σ_i
+    tau: float
+    s12: float
+    c12: float
+    limits: FloatArray  # (3, 2): rho1, rho2, z
+    lam_bounds: tuple[float, float]
+    vmax: FloatArray  # (3,)
+
+
+def make_setup(machine: MachineDescription) -> Setup:
+    if machine.joint_limits is None or machine.table_origin is None:
+        raise ValueError("resolve the machine first (joint_limits and table_origin)")
+    limits = np.array([*machine.joint_limits, machine.z_travel], dtype=np.float64)
+    common = {
+        "carrier": -1.0 if machine.carrier == "table" else 1.0,
+        "table_origin": np.asarray(machine.table_origin, dtype=np.float64),
+        "limits": limits,
+        "lam_bounds": (float(machine.lambda_bounds[0]), float(machine.lambda_bounds[1])),
+        "vmax": np.asarray(machine.max_joint_speed, dtype=np.float64),
+    }
+    if machine.morphology == "ppp":
+        return Setup(
+            serial=True,
+            origins=np.zeros((2, 2)),
+            dirs=np.eye(2),
+            lengths=np.ones(2),
+            modes=np.ones(2),
+            tau=1.0,
+            s12=1.0,
+            c12=0.0,
+            **common,  # type: ignore[arg-type]
+        )
+    angles = [math.radians(leg.rail_angle_deg) for leg in machine.legs]
+    dirs = np.array([[math.cos(a), math.sin(a)] for a in angles])
+    return Setup(
+        serial=False,
+        origins=np.array([leg.rail_origin for leg in machine.legs], dtype=np.float64),
+        dirs=dirs,
+        lengths=np.array([leg.length for leg in machine.legs], dtype=np.float64),
+        modes=np.array([leg.working_mode for leg in machine.legs], dtype=np.float64),
+        tau=float(machine.assembly_mode),
+        s12=float(dirs[0, 0] * dirs[1, 1] - dirs[0, 1] * dirs[1, 0]),
+        c12=float(dirs[0] @ dirs[1]),
+        **common,  # type: ignore[arg-type]
+    )
+
+
+def functionals(st: Setup) -> tuple[FloatArray, FloatArray]:
+    """Linear functionals of ``M`` (columns): ``ν_1, ν_2, t_1, t_2, z``.
+
+    For PPP, ``t_i`` is ``P_i = ρ_i`` and ``ν_i ≡ 0``.
+    """
+    c = st.carrier
+    w = np.zeros((3, 5))
+    w0 = np.zeros(5)
+    for i in range(2):
+        ux, uy = st.dirs[i]
+        d = st.table_origin - st.origins[i]
+        if not st.serial:
+            # ν = u × (T0 + c M_xy − O) / L
+            w[0, i], w[1, i] = -c * uy / st.lengths[i], c * ux / st.lengths[i]
+            w0[i] = (ux * d[1] - uy * d[0]) / st.lengths[i]
+        w[0, 2 + i], w[1, 2 + i] = c * ux, c * uy
+        w0[2 + i] = ux * d[0] + uy * d[1]
+    w[2, 4] = 1.0
+    return w, w0
+
+
+def effective_feeds(motions: Motions, rapid_rate: float, length: FloatArray) -> FloatArray:
+    """The speed each motion is run at along its path, mm/min, ``(N,)``.
+
+    Rapids at ``rapid_rate``; G93 moves at ``length × F`` (the move takes ``1/F`` min);
+    G94 moves at their feed. 0 where no feed is known (such moves get no speed check and
+    no duration).
+    """
+    feed = np.where(np.isfinite(motions.feed), motions.feed, 0.0)
+    inv = motions.inverse_time
+    g93 = np.isfinite(inv)
+    feed = np.where(g93, length * np.where(g93, inv, 0.0), feed)
+    feed = np.where(motions.kind == MotionKind.RAPID, rapid_rate, feed)
+    return np.maximum(feed, 0.0)
+
+
+# --- the machine a request validates on -------------------------------------------------
+
+
+def parse_vector(text: str, option: str) -> tuple[float, float, float]:
+    """``"X,Y,Z"`` → three finite floats (mm).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
+    """
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise OptionError(option, f"expected three numbers X,Y,Z in mm, got {text!r}")
+    return values[0], values[1], values[2]
+
+
+def machine_for_request(
+    machine: MachineDescription,
+    *,
+    offset: Sequence[float] | None = None,
+    initial_position: Sequence[float] | None = None,
+) -> MachineDescription:
+    """The machine description a request validates on.
+
+    Parameters
+    ----------
+    machine
+        The chosen machine.
+    offset : (3,), optional
+        Where the part zero is, machine coordinates, mm: it **replaces the G54 work
+        offset** (the default coordinate system of LinuxCNC), so a program that selects
+        no coordinate system runs at ``machine = program + offset`` (+ G92 and tool
+        length). Other systems (G55...) and G53 moves are unaffected.
+    initial_position : (3,), optional
+        Where the machine is when the program starts, machine coordinates, mm; replaces
+        the description's ``initial_position``.
+
+    Raises
+    ------
+    OptionError
+        For a non-finite or mis-shaped vector.
+    """
+    update: dict[str, object] = {}
+    for name, vec in (("offset", offset), ("initial_position", initial_position)):
+        if vec is None:
+            continue
+        vals = tuple(float(v) for v in vec)
+        if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+            raise OptionError(name, f"expected three finite numbers (mm), got {list(vec)!r}")
+        if name == "offset":
+            offsets = dict(machine.work_offsets)
+            offsets["G54"] = vals
+            update["work_offsets"] = offsets
+        else:
+            update["initial_position"] = vals
+    return machine.model_copy(update=update) if update else machine
+
+
+def resolve(machine: MachineDescription) -> MachineDescription:
+    if machine.joint_limits is not None and machine.table_origin is not None:
+        return machine
+    from pkmcheck.zone import resolve_machine
+
+    return resolve_machine(machine)
