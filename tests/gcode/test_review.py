@@ -16,12 +16,12 @@ import pytest
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.driver import run
-from tests.gcode import rs274
-from tests.gcode.test_differential import (
-    _require_rs274,
+from tests.support import rs274
+from tests.support.rs274 import (
     check_against_rs274,
     feature_machine,
     feature_tools,
+    require_rs274,
 )
 
 #: (id, program, expected outcome: "accepted" or "rejected")
@@ -171,7 +171,7 @@ CASES: list[tuple[str, str, str]] = [
 @pytest.mark.parametrize(("program", "expected"), [(c[1], c[2]) for c in CASES],
                          ids=[c[0] for c in CASES])
 def test_review_case_matches_rs274(program: str, expected: str) -> None:
-    _require_rs274()
+    require_rs274()
     outcome = check_against_rs274(program.encode(), feature_machine(), feature_tools(),
                                   "review.ngc")
     assert outcome == expected
@@ -187,7 +187,7 @@ PERCENT_ERRORS = [
 
 @pytest.mark.parametrize(("program", "line"), PERCENT_ERRORS)
 def test_percent_inside_program_is_an_error(program: str, line: int) -> None:
-    _require_rs274()
+    require_rs274()
     ref = rs274.run_rs274(program.encode(), feature_machine(), feature_tools())
     assert ref.error_line is not None and "%" in ref.error_message
     with pytest.raises(GcodeError) as exc:

@@ -15,8 +15,7 @@ from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.trajectory import JointTrajectory, joint_trajectory, to_csv, to_gcode, to_json
-
-from ..validate.bruteforce import curve, make_motions
+from tests.support.bruteforce import curve, make_motions
 
 ISO = preset("isotropic").model_copy(
     update={"joint_limits": ((-250.0, 260.0), (-100.0, 380.0)), "table_origin": (373.0, 87.0)}

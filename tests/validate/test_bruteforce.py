@@ -15,8 +15,7 @@ from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import validate_program
-
-from .bruteforce import make_motions, path_length, predicates, stretches, subtract
+from tests.support.bruteforce import make_motions, path_length, predicates, stretches, subtract
 
 T0 = (373.0, 87.0)  # table origin of the test machines: P = T0 − (X, Y)
 ENTRY_TOL_MM = 1e-3  # the 1 µm

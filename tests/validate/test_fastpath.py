@@ -13,8 +13,8 @@ from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics import preset
 from pkmcheck.report import KINDS
 from pkmcheck.validate import validate_program
+from tests.support.bruteforce import make_motions
 
-from .bruteforce import make_motions
 from .test_bruteforce import RHO1_MIN, compare, iso, machine_xy
 
 

@@ -30,8 +30,15 @@ from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, M
 from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import validate_program
+from tests.support.bruteforce import (
+    curve,
+    make_motions,
+    path_length,
+    predicates,
+    stretches,
+    subtract,
+)
 
-from .bruteforce import curve, make_motions, path_length, predicates, stretches, subtract
 from .test_bruteforce import ENTRY_TOL_MM, T0, compare, feed_of, iso, machine_xy
 
 #: Containment slack for random motions: the engine accepts violations shallower than

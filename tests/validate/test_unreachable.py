@@ -24,8 +24,7 @@ from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import machine_for_request, validate_program
-
-from .bruteforce import curve, path_length, predicates, stretches, subtract
+from tests.support.bruteforce import curve, path_length, predicates, stretches, subtract
 
 ENTRY_TOL_MM = 1e-3  # the 1 µm
 FEED = 1000.0
