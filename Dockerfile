@@ -16,13 +16,13 @@ ENV PATH=/opt/pkmcheck/bin:$PATH
 
 # Only what the package needs; a plain (non-editable) install, so the source tree can go.
 WORKDIR /build
-COPY pyproject.toml README.md ./
+COPY pyproject.toml setup.py README.md ./
 COPY src ./src
 COPY service ./service
 RUN pip install --upgrade pip setuptools wheel \
     && pip install . \
     && cd / && rm -rf /build \
-    && python3 -c "import pkmcheck, service.app"
+    && python3 -c "import pkmcheck, pkmcheck_service.app"
 
 RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /nonexistent \
         --shell /usr/sbin/nologin pkmcheck

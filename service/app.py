@@ -1,7 +1,7 @@
 """The FastAPI application: :func:`create_app` wires settings, services, routes, errors.
 
-``pkmcheck serve`` runs ``uvicorn service.app:create_app --factory``. The lifespan builds
-the machine catalog and starts the worker processes; it stops them at shutdown.
+``pkmcheck serve`` runs ``uvicorn pkmcheck_service.app:create_app --factory``. The lifespan
+builds the machine catalog and starts the worker processes; it stops them at shutdown.
 """
 
 from __future__ import annotations
@@ -14,14 +14,15 @@ from fastapi import APIRouter, FastAPI
 from fastapi.staticfiles import StaticFiles
 
 import pkmcheck
-from service import jobs, openapi, problems
-from service.catalog import MachineCatalog
-from service.deps import ApiKeyDep, Services
-from service.metrics import Metrics
-from service.middleware import BodyLimitMiddleware, MetricsMiddleware, RouteTemplates
-from service.pool import WorkerPool
-from service.routes import health, kinematics, machines, programs, web
-from service.settings import Settings, get_settings
+
+from . import jobs, openapi, problems
+from .catalog import MachineCatalog
+from .deps import ApiKeyDep, Services
+from .metrics import Metrics
+from .middleware import BodyLimitMiddleware, MetricsMiddleware, RouteTemplates
+from .pool import WorkerPool
+from .routes import health, kinematics, machines, programs, web
+from .settings import Settings, get_settings
 
 __all__ = ["create_app"]
 

@@ -18,18 +18,18 @@ from starlette.formparsers import MultiPartException
 from starlette.requests import ClientDisconnect
 from starlette.responses import Response
 
-from service.catalog import MachineCatalog
-from service.jobs import Answer, RawProgramInput
-from service.metrics import Metrics
-from service.pool import WorkerPool
-from service.problems import (
+from .catalog import MachineCatalog
+from .jobs import Answer, RawProgramInput
+from .metrics import Metrics
+from .pool import WorkerPool
+from .problems import (
     BadRequestError,
     BusyError,
     JobTimeoutError,
     UnauthorizedError,
     UnsupportedMediaTypeError,
 )
-from service.settings import Settings, get_settings
+from .settings import Settings, get_settings
 
 __all__ = [
     "ApiKeyDep",

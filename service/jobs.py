@@ -6,7 +6,7 @@ the program interpreted and validated, the answer serialized. A function here ta
 plain picklable data and returns a :class:`Answer`; it raises only
 :class:`~pkmcheck.errors.PkmcheckError` subclasses for bad input (an input problem of
 the request itself becomes :class:`~pkmcheck.errors.OptionError` naming the field), which
-the pool rebuilds in the server process for :mod:`service.problems` to map.
+the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to map.
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ from pkmcheck.kinematics import (
     kinematics_for,
     machine_from_mapping,
 )
-from service.schemas import (
+
+from .schemas import (
     ForwardRequest,
     ForwardResponse,
     InverseRequest,

@@ -14,8 +14,8 @@ from collections.abc import Iterable
 from starlette.routing import compile_path
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from service.metrics import Metrics
-from service.problems import PROBLEM_MEDIA_TYPE, problem_bytes
+from .metrics import Metrics
+from .problems import PROBLEM_MEDIA_TYPE, problem_bytes
 
 __all__ = ["BodyLimitMiddleware", "MetricsMiddleware", "RouteTemplates"]
 

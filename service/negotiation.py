@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
-from service.schemas import PlotFormat, TrajectoryFormat
+from .schemas import PlotFormat, TrajectoryFormat
 
 __all__ = ["plot_formats", "trajectory_formats"]
 

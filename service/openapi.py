@@ -14,8 +14,8 @@ from fastapi import FastAPI
 from pydantic import BaseModel
 from pydantic.json_schema import models_json_schema
 
-from service.problems import Problem
-from service.schemas import ForwardRequest, InverseRequest, ValidateForm, ValidateRequest
+from .problems import Problem
+from .schemas import ForwardRequest, InverseRequest, ValidateForm, ValidateRequest
 
 __all__ = ["install", "request_body"]
 

@@ -26,7 +26,8 @@ import anyio
 import anyio.to_thread
 
 from pkmcheck.errors import PkmcheckError
-from service.problems import BusyError, JobTimeoutError
+
+from .problems import BusyError, JobTimeoutError
 
 __all__ = ["WorkerCrashedError", "WorkerPool"]
 

@@ -6,9 +6,10 @@ from fastapi import APIRouter
 from starlette.responses import JSONResponse, Response
 
 import pkmcheck
-from service.deps import ServicesDep
-from service.metrics import CONTENT_TYPE
-from service.schemas import Health, Readiness
+
+from ..deps import ServicesDep
+from ..metrics import CONTENT_TYPE
+from ..schemas import Health, Readiness
 
 router = APIRouter(tags=["operations"])
 

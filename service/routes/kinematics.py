@@ -5,11 +5,11 @@ from __future__ import annotations
 from fastapi import APIRouter
 from starlette.responses import Response
 
-from service import jobs
-from service.deps import JsonBodyDep, ServicesDep, answer_response
-from service.openapi import request_body
-from service.problems import problem_responses
-from service.schemas import ForwardRequest, ForwardResponse, InverseRequest, InverseResponse
+from .. import jobs
+from ..deps import JsonBodyDep, ServicesDep, answer_response
+from ..openapi import request_body
+from ..problems import problem_responses
+from ..schemas import ForwardRequest, ForwardResponse, InverseRequest, InverseResponse
 
 router = APIRouter(prefix="/kinematics", tags=["kinematics"])
 

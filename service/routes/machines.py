@@ -8,11 +8,11 @@ from fastapi import APIRouter
 from starlette.exceptions import HTTPException
 from starlette.responses import Response
 
-from service import jobs
-from service.catalog import CatalogEntry
-from service.deps import Services, ServicesDep
-from service.problems import problem_responses
-from service.schemas import MachineDetail, MachineList, MachineSummary
+from .. import jobs
+from ..catalog import CatalogEntry
+from ..deps import Services, ServicesDep
+from ..problems import problem_responses
+from ..schemas import MachineDetail, MachineList, MachineSummary
 
 router = APIRouter(prefix="/machines", tags=["machines"])
 

@@ -9,12 +9,13 @@ from fastapi import APIRouter, Header
 from starlette.responses import Response
 
 from pkmcheck.report import Report
-from service import jobs
-from service.deps import ProgramInputDep, ServicesDep, answer_response
-from service.negotiation import plot_formats, trajectory_formats
-from service.openapi import request_body
-from service.problems import problem_responses
-from service.schemas import ValidateForm, ValidateRequest
+
+from .. import jobs
+from ..deps import ProgramInputDep, ServicesDep, answer_response
+from ..negotiation import plot_formats, trajectory_formats
+from ..openapi import request_body
+from ..problems import problem_responses
+from ..schemas import ValidateForm, ValidateRequest
 
 router = APIRouter(tags=["programs"])
 

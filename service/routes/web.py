@@ -11,8 +11,8 @@ from starlette.responses import FileResponse
 
 __all__ = ["STATIC_DIR", "router"]
 
-#: The page's files, shipped as package data of ``service``.
-STATIC_DIR = Path(str(resources.files("service").joinpath("static")))
+#: The page's files, shipped as package data of ``pkmcheck_service``.
+STATIC_DIR = Path(str(resources.files("pkmcheck_service").joinpath("static")))
 
 router = APIRouter(include_in_schema=False)
 

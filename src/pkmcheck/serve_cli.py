@@ -1,43 +1,18 @@
-"""``pkmcheck serve``: run the HTTP service (the ``service`` package) with uvicorn."""
+"""``pkmcheck serve``: run the HTTP service (the ``pkmcheck_service`` package) with uvicorn."""
 
 from __future__ import annotations
 
 import argparse
-
-from pkmcheck.errors import OptionError
 
 __all__ = ["add_commands"]
 
 
 def _run_serve(args: argparse.Namespace) -> int:
     # Imported here: the other commands must not pay for the web stack.
-    import uvicorn
-    from pydantic import ValidationError
-    from service.catalog import MachineCatalog
-    from service.settings import get_settings
+    from pkmcheck_service.server import serve
 
-    try:
-        settings = get_settings()
-    except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        name = "PKMCHECK_" + "_".join(str(p) for p in first["loc"]).upper()
-        raise OptionError(name, str(first["msg"])) from None
-    # Read the machine files now: a bad one is a one-line error here, not a trace at start-up.
-    MachineCatalog(settings.machines_dir)
-    for option, value in (("--port", args.port), ("--workers", args.workers)):
-        if value is not None and value < (0 if option == "--port" else 1):
-            raise OptionError(option, f"expected a positive number, got {value}")
-    uvicorn.run(
-        "service.app:create_app",
-        factory=True,
-        host=args.host or settings.host,
-        port=args.port if args.port is not None else settings.port,
-        workers=args.workers or settings.workers,
-        log_level=settings.log_level,
-        # Behind a proxy the client's address comes in X-Forwarded-For; trust none by default.
-        proxy_headers=False,
-    )
-    return 0
+    result: int = serve(args.host, args.port, args.workers)
+    return result
 
 
 def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
-from service.middleware import RouteTemplates
-from service.negotiation import trajectory_formats
-from service.settings import Settings
+
+from pkmcheck_service.middleware import RouteTemplates
+from pkmcheck_service.negotiation import trajectory_formats
+from pkmcheck_service.settings import Settings
 
 
 def test_settings_defaults(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -63,3 +66,17 @@ def test_route_templates() -> None:
     assert names("/v1/machines/isotropic/zone.svg") == "/v1/machines/{name}/zone.svg"
     assert names("/v1/machines/a/b") == "unmatched"
     assert names("/nope") == "unmatched"
+
+
+def test_installed_under_its_own_name(tmp_path: Path) -> None:
+    # Run away from the repository so that the folder service/ is not on sys.path: only the
+    # installed names count.
+    probe = (
+        "import importlib.util, pathlib, pkmcheck_service.app as app\n"
+        "print(importlib.util.find_spec('service') is None)\n"
+        "print(pathlib.Path(app.__file__).parent.name)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert out == ["True", "service"]

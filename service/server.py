@@ -1,0 +1,45 @@
+"""Run the service with uvicorn: what ``pkmcheck serve`` calls once its options are read."""
+
+from __future__ import annotations
+
+import uvicorn
+from pydantic import ValidationError
+
+from pkmcheck.errors import OptionError
+
+from .catalog import MachineCatalog
+from .settings import get_settings
+
+__all__ = ["serve"]
+
+
+def serve(host: str | None, port: int | None, workers: int | None) -> int:
+    """Check the settings and the machine files, then serve until stopped.
+
+    ``host``, ``port`` and ``workers`` override ``PKMCHECK_HOST``, ``PKMCHECK_PORT`` and
+    ``PKMCHECK_WORKERS`` when given. A bad setting or machine file raises
+    :class:`~pkmcheck.errors.OptionError` (a one-line error, exit status 2) before
+    anything listens.
+    """
+    try:
+        settings = get_settings()
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        name = "PKMCHECK_" + "_".join(str(p) for p in first["loc"]).upper()
+        raise OptionError(name, str(first["msg"])) from None
+    # Read the machine files now: a bad one is a one-line error here, not a trace at start-up.
+    MachineCatalog(settings.machines_dir)
+    for option, value in (("--port", port), ("--workers", workers)):
+        if value is not None and value < (0 if option == "--port" else 1):
+            raise OptionError(option, f"expected a positive number, got {value}")
+    uvicorn.run(
+        "pkmcheck_service.app:create_app",
+        factory=True,
+        host=host or settings.host,
+        port=port if port is not None else settings.port,
+        workers=workers or settings.workers,
+        log_level=settings.log_level,
+        # Behind a proxy the client's address comes in X-Forwarded-For; trust none by default.
+        proxy_headers=False,
+    )
+    return 0
