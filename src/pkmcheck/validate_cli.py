@@ -23,8 +23,8 @@ import sys
 from pathlib import Path
 
 from pkmcheck.errors import OptionError
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.cli import read_tool_table
-from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.report import Report
 from pkmcheck.validate import machine_for_request, parse_vector, validate_program

@@ -199,7 +199,7 @@ def test_errors_on_rs274_line(program: bytes) -> None:
 
 def test_fast_and_general_paths_agree_on_corpus() -> None:
     """The vectorized path and the per-block interpreter give the same motions."""
-    from pkmcheck.gcode.driver import run
+    from pkmcheck.gcode.program import run
 
     isotropic = load_machine("isotropic")
     compared = 0

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
-from pkmcheck.gcode.driver import run
+from pkmcheck.gcode.program import run
 from pkmcheck.kinematics.machine import load_machine
 
 ISO = load_machine("isotropic")

@@ -9,7 +9,7 @@ import pytest
 
 from pkmcheck.errors import GcodeError, ToolTableError
 from pkmcheck.gcode import MotionKind, interpret, parse_tool_table
-from pkmcheck.gcode.driver import run
+from pkmcheck.gcode.program import run
 from pkmcheck.kinematics.machine import MachineDescription, load_machine
 
 ISO = load_machine("isotropic")

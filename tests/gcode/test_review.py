@@ -15,7 +15,7 @@ import pytest
 
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
-from pkmcheck.gcode.driver import run
+from pkmcheck.gcode.program import run
 from tests.gcode import rs274
 from tests.gcode.test_differential import (
     _require_rs274,

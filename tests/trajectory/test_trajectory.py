@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.trajectory import JointTrajectory, joint_trajectory, to_csv, to_gcode, to_json

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from pkmcheck.errors import GcodeError
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import preset
 from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine

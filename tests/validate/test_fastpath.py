@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics import preset
 from pkmcheck.report import KINDS

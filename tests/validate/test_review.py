@@ -25,7 +25,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as hst
 
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, Motions
 from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.report import KINDS, Report

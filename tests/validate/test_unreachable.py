@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
 from pkmcheck.report import KINDS, Report

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from pkmcheck.errors import Diagnostic, GcodeError, OptionError, ToolTableError
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, Motions
 from pkmcheck.gcode.tools import ToolTable, parse_tool_table
 from pkmcheck.kinematics.machine import load_machine

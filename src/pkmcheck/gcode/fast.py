@@ -5,7 +5,7 @@ This module takes a run of such lines, finds its words with a byte-class table a
 cumulative sums (no Python loop per line), converts the numbers exactly (integer
 mantissa divided by a power of ten: the same double ``float()`` gives), and computes
 positions (``G90`` forward fill, ``G91`` cumulative sum, in the same order of
-operations as :mod:`pkmcheck.gcode.interpreter`), arc centres and LinuxCNC's arc checks
+operations as :class:`pkmcheck.gcode.state.State`), arc centres and LinuxCNC's arc checks
 for the whole run at once.
 
 A line is left to the general interpreter whenever anything in it is not plain: other
@@ -23,16 +23,17 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.gcode.interpreter import (
+from pkmcheck.gcode.motionbuf import MotionBuffer
+from pkmcheck.gcode.motions import PLANE_AXES
+from pkmcheck.gcode.rs274 import (
     ARC_REL_TOL,
     ARC_TOL_INCH_AS_MM,
     ARC_TOL_MM,
     RADIUS_TOL_INCH_AS_MM,
     RADIUS_TOL_MM,
     TINY,
-    Interpreter,
 )
-from pkmcheck.gcode.motions import PLANE_AXES
+from pkmcheck.gcode.state import Notices, State
 
 __all__ = ["Source", "run_fast"]
 
@@ -232,13 +233,77 @@ def _parse(seg: npt.NDArray[np.uint8], nl: int) -> tuple[FloatArray, BoolArray]:
     return table, bad
 
 
-def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[int, int]:
+
+def _arc_centres(table: FloatArray, mode: FloatArray, pos: FloatArray, arc_rows: IntArray,
+                 lines_a: IntArray, st: State, sc: float) -> tuple[FloatArray, FloatArray,
+                                                                     BoolArray]:
+    """Centres (plane coordinates, mm) of the arcs at ``pos[arc_rows]``, and which fail
+    LinuxCNC's checks (the same as :mod:`pkmcheck.gcode.arcs`, vectorized)."""
+    ia, ib, _inn = PLANE_AXES[st.plane]
+    la, lb = I_ + ia, I_ + ib
+    s = pos[arc_rows]
+    e = pos[arc_rows + 1]
+    sa, sb = s[:, ia], s[:, ib]
+    ea, eb = e[:, ia], e[:, ib]
+    rv = table[lines_a, R] * sc
+    use_r = ~np.isnan(rv)
+    inch = sc != 1.0
+    rtol = RADIUS_TOL_INCH_AS_MM if inch else RADIUS_TOL_MM
+    ca = np.empty_like(sa)
+    cb = np.empty_like(sb)
+    fail = np.zeros(arc_rows.shape[0], dtype=bool)
+    ij = ~use_r
+    if np.any(ij):
+        iv = table[lines_a[ij], la] * sc
+        jv = table[lines_a[ij], lb] * sc
+        iv = np.where(np.isnan(iv), 0.0, iv)
+        jv = np.where(np.isnan(jv), 0.0, jv)
+        if st.ijk_absolute:
+            cai, cbi = iv, jv
+        else:
+            cai, cbi = sa[ij] + iv, sb[ij] + jv
+        r1 = np.hypot(cai - sa[ij], cbi - sb[ij])
+        r2 = np.hypot(cai - ea[ij], cbi - eb[ij])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            abs_err = np.abs(r1 - r2)
+            rel_err = abs_err / np.maximum(r1, r2)
+            tol = ARC_TOL_INCH_AS_MM if inch else ARC_TOL_MM
+            bad_ij = ~((r1 >= rtol) & (r2 >= rtol)) | (abs_err > 100 * tol) | (
+                (rel_err > ARC_REL_TOL) & (abs_err > tol)) | ~np.isfinite(abs_err)
+        ca[ij] = cai
+        cb[ij] = cbi
+        fail[ij] = bad_ij
+    if np.any(use_r):
+        radius = rv[use_r]
+        sra, srb, era, erb = sa[use_r], sb[use_r], ea[use_r], eb[use_r]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            same = (era == sra) & (erb == srb)
+            absr = np.abs(radius)
+            mid_a = (era + sra) / 2.0
+            mid_b = (erb + srb) / 2.0
+            half = np.hypot(mid_a - era, mid_b - erb)
+            too_small = ~(half - absr <= rtol)
+            half = np.where((absr == 0.0) | (half / absr > 1 - TINY), absr, half)
+            cw = mode[lines_a[use_r]] == 2.0
+            flip = (cw & (radius > 0)) | (~cw & (radius < 0))
+            theta = np.arctan2(erb - srb, era - sra) + np.where(flip, -math.pi / 2,
+                                                               math.pi / 2)
+            turn2 = np.where(absr > 0, np.arcsin(np.minimum(half / absr, 1.0)), 0.0)
+            offset = absr * np.cos(turn2)
+            ca[use_r] = mid_a + offset * np.cos(theta)
+            cb[use_r] = mid_b + offset * np.sin(theta)
+            fail[use_r] = same | too_small | ~np.isfinite(ca[use_r]) | ~np.isfinite(
+                cb[use_r])
+    return ca, cb, fail
+
+def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Notices,
+             chunk: int) -> tuple[int, int]:
     """Execute plain lines from ``first`` on; returns (next line, next chunk size).
 
-    The state of ``interp`` is updated and its motions appended. Returns ``first`` itself
-    if the very first line is not plain (the caller runs it through the general path).
+    ``st`` is updated, the motions are appended to ``out``, the S notice to ``notices``.
+    Returns ``first`` itself if the very first line is not plain (the caller runs it
+    through the general path).
     """
-    st = interp.state
     if (st.inverse_time or st.cutter_comp or st.rot[st.g5x_index] != 0.0
             or st.motion not in (-1, 0, 10, 20, 30)):
         return first, chunk
@@ -270,7 +335,6 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
     has_ijkr = ~np.isnan(table[:, I_:R + 1])
     bad |= np.any(has_ijkr, axis=1) & ~is_arc
     ia, ib, inn = PLANE_AXES[st.plane]
-    la, lb, ln = I_ + ia, I_ + ib, I_ + inn
     has_r = has_ijkr[:, 3]
     has_a = has_ijkr[:, ia]
     has_b = has_ijkr[:, ib]
@@ -280,7 +344,6 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
     bad |= is_arc & has_r & ~(plane_axis[ia] | plane_axis[ib])
     if st.ijk_absolute:
         bad |= is_arc & ~has_r & ~(has_a & has_b)
-    del ln
 
     def stop_at(mask: BoolArray) -> int:
         hits = np.flatnonzero(mask)
@@ -304,62 +367,9 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
         arc_rows = np.flatnonzero(is_arc[mv])
         if arc_rows.shape[0] == 0:
             break
-        s = pos[arc_rows]
-        e = pos[arc_rows + 1]
-        lines_a = mv[arc_rows]
-        sa, sb = s[:, ia], s[:, ib]
-        ea, eb = e[:, ia], e[:, ib]
-        rv = table[lines_a, R] * sc
-        use_r = ~np.isnan(rv)
-        inch = sc != 1.0
-        rtol = RADIUS_TOL_INCH_AS_MM if inch else RADIUS_TOL_MM
-        ca = np.empty_like(sa)
-        cb = np.empty_like(sb)
-        fail = np.zeros(arc_rows.shape[0], dtype=bool)
-        ij = ~use_r
-        if np.any(ij):
-            iv = table[lines_a[ij], la] * sc
-            jv = table[lines_a[ij], lb] * sc
-            iv = np.where(np.isnan(iv), 0.0, iv)
-            jv = np.where(np.isnan(jv), 0.0, jv)
-            if st.ijk_absolute:
-                cai, cbi = iv, jv
-            else:
-                cai, cbi = sa[ij] + iv, sb[ij] + jv
-            r1 = np.hypot(cai - sa[ij], cbi - sb[ij])
-            r2 = np.hypot(cai - ea[ij], cbi - eb[ij])
-            with np.errstate(invalid="ignore", divide="ignore"):
-                abs_err = np.abs(r1 - r2)
-                rel_err = abs_err / np.maximum(r1, r2)
-                tol = ARC_TOL_INCH_AS_MM if inch else ARC_TOL_MM
-                bad_ij = ~((r1 >= rtol) & (r2 >= rtol)) | (abs_err > 100 * tol) | (
-                    (rel_err > ARC_REL_TOL) & (abs_err > tol)) | ~np.isfinite(abs_err)
-            ca[ij] = cai
-            cb[ij] = cbi
-            fail[ij] = bad_ij
-        if np.any(use_r):
-            radius = rv[use_r]
-            sra, srb, era, erb = sa[use_r], sb[use_r], ea[use_r], eb[use_r]
-            with np.errstate(invalid="ignore", divide="ignore"):
-                same = (era == sra) & (erb == srb)
-                absr = np.abs(radius)
-                mid_a = (era + sra) / 2.0
-                mid_b = (erb + srb) / 2.0
-                half = np.hypot(mid_a - era, mid_b - erb)
-                too_small = ~(half - absr <= rtol)
-                half = np.where((absr == 0.0) | (half / absr > 1 - TINY), absr, half)
-                cw = mode[lines_a[use_r]] == 2.0
-                flip = (cw & (radius > 0)) | (~cw & (radius < 0))
-                theta = np.arctan2(erb - srb, era - sra) + np.where(flip, -math.pi / 2,
-                                                                   math.pi / 2)
-                turn2 = np.where(absr > 0, np.arcsin(np.minimum(half / absr, 1.0)), 0.0)
-                offset = absr * np.cos(turn2)
-                ca[use_r] = mid_a + offset * np.cos(theta)
-                cb[use_r] = mid_b + offset * np.sin(theta)
-                fail[use_r] = same | too_small | ~np.isfinite(ca[use_r]) | ~np.isfinite(
-                    cb[use_r])
+        ca, cb, fail = _arc_centres(table, mode, pos, arc_rows, mv[arc_rows], st, sc)
         if np.any(fail):
-            f = int(lines_a[np.flatnonzero(fail)[0]])
+            f = int(mv[arc_rows][np.flatnonzero(fail)[0]])
             continue
         break
 
@@ -370,7 +380,6 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
     t = st.tool_offset
     # machine = ((program + g92) + g5x) + tool, the order of State.to_machine; written
     # straight into the output arrays
-    out = interp.out
     k0 = out.take(nm)
     k1 = k0 + nm
     A = out.arrays
@@ -408,8 +417,8 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
     # --- state after the run ----------------------------------------------------------------
     if nm:
         st.pos = [float(v) for v in pos[-1]]
-        if interp.first_motion_units is None:
-            interp.first_motion_units = interp._units_name()
+        if st.first_motion_units is None:
+            st.first_motion_units = st.units_name()
     st.feed = float(feed[f - 1])
     g_lines = np.flatnonzero(has_g[:f])
     if g_lines.shape[0]:
@@ -417,9 +426,8 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
         st.cycle_il_flag = False
     s_lines = np.flatnonzero(~np.isnan(table[:f, S]))
     if s_lines.shape[0]:
-        interp.note("S", first + 1 + int(s_lines[0]), "S (spindle speed) read; speeds are not "
-                    "part of the motion model")
-        interp.notices["S"][1] += int(s_lines.shape[0]) - 1
+        notices.note("S", first + 1 + int(s_lines[0]), "S (spindle speed) read; speeds are "
+                     "not part of the motion model", count=int(s_lines.shape[0]))
     st.version += 1
     nxt = first + f
     grow = min(MAX_CHUNK, chunk * 2) if f == nl else max(MIN_CHUNK, 2 * f)

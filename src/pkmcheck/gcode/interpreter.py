@@ -1,214 +1,47 @@
 """The general RS274/NGC interpreter: one block at a time, LinuxCNC's semantics.
 
 Almost all lines of CAM output are plain modal moves; those go through the vectorized
-path of :mod:`pkmcheck.gcode.fast` in runs. This module handles every other line and
-owns the modal state both paths share.
+path of :mod:`pkmcheck.gcode.fast` in runs. This module handles every other line; the
+modal state both paths share is :class:`pkmcheck.gcode.state.State`.
 
 The order in which a block's words take effect is LinuxCNC's ``execute_block``
 (``src/emc/rs274ngc/interp_execute.cc``): feed mode, F, S, T, M6, spindle, coolant,
 overrides, dwell, plane, units, cutter compensation, tool length, coordinate system,
 path control, distance modes, retract mode, G10/G28/G30/G92 (group 0), motion, stop.
 
-Internally every length is mm; positions are kept in program coordinates (as LinuxCNC
-keeps ``current_x``) and turned into machine coordinates per motion:
-``machine = R(rotation) (program + G92) + G5x + tool offset`` (``emccanon.cc``,
-``rotate_and_offset_pos``).
+Every motion leaves through :meth:`Interpreter.emit_line` or :meth:`Interpreter.emit_arc`
+(machine coordinates, the block's line): the one place where programmed moves become
+motions.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-
-import numpy as np
-import numpy.typing as npt
+from dataclasses import dataclass
 
 from pkmcheck.errors import Diagnostic
+from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
+from pkmcheck.gcode.cycles import run_cycle
 from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
 from pkmcheck.gcode.motionbuf import MotionBuffer
-from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, Notice
+from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
+from pkmcheck.gcode.rs274 import (
+    AXES,
+    CYCLE_G,
+    GROUP_OF_G,
+    GROUP_OF_M,
+    MAX_ERRORS,
+    MAX_TURNS,
+    MM_PER_INCH,
+    NAN,
+    RADIUS_TOL_INCH_AS_MM,
+    RADIUS_TOL_MM,
+    UNSUPPORTED_G,
+)
+from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
 
-__all__ = ["MAX_ERRORS", "interpret"]
-
-MAX_ERRORS = 100
-MM_PER_INCH = 25.4
-NAN = math.nan
-
-#: interp_internal.hh: CENTER_ARC_RADIUS_TOLERANCE_{MM,INCH} = 2 * 0.01 * sqrt(2) mm /
-#: 2 * 0.001 * sqrt(2) in, the allowed difference of start and end radius.
-ARC_TOL_MM = 2 * 0.01 * math.sqrt(2)
-ARC_TOL_INCH_AS_MM = 2 * 0.001 * math.sqrt(2) * MM_PER_INCH
-#: interp_internal.hh: SPIRAL_RELATIVE_TOLERANCE.
-ARC_REL_TOL = 0.001
-#: interp_internal.hh: RADIUS_TOLERANCE_INCH = 0.00005, RADIUS_TOLERANCE_MM = 0.00127:
-#: smaller radii are "zero-radius arcs"; also the slack of R-format arcs.
-RADIUS_TOL_MM = 0.00005 * MM_PER_INCH
-RADIUS_TOL_INCH_AS_MM = 0.00005 * MM_PER_INCH
-#: interp_internal.hh: TINY, for arc_data_r.
-TINY = 1e-12
-#: interp_internal.hh: G83_RAPID_DELTA = 0.010 in; G73/G83 back off this much.
-G83_RAPID_DELTA_MM = 0.010 * MM_PER_INCH
-#: No single block may make more motions than this (canned cycles with huge L or tiny Q).
-MAX_MOTIONS_PER_BLOCK = 100_000
-#: Largest P (turns) accepted for an arc: LinuxCNC rounds P to a C int.
-MAX_TURNS = 2**31 - 1
-
-# G codes, as round(10 * value).
-MOTION_G = {0, 10, 20, 30, 730, 800, 810, 820, 830, 840, 850, 860, 870, 880, 890}
-CYCLE_G = {730, 810, 820, 830, 840, 850, 860, 870, 880, 890}
-GROUP_OF_G: dict[int, int] = {}
-for _g in (0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 760, 800, 810, 820, 830, 840,
-           850, 860, 870, 880, 890, 50, 51, 52, 53, 740):
-    GROUP_OF_G[_g] = 1
-for _g in (40, 100, 280, 281, 300, 301, 520, 530, 920, 921, 922, 923):
-    GROUP_OF_G[_g] = 0
-for _g in (170, 180, 190, 171, 181, 191):
-    GROUP_OF_G[_g] = 2
-for _g in (900, 910):
-    GROUP_OF_G[_g] = 3
-for _g in (901, 911):
-    GROUP_OF_G[_g] = 4
-for _g in (930, 940, 950):
-    GROUP_OF_G[_g] = 5
-for _g in (200, 210):
-    GROUP_OF_G[_g] = 6
-for _g in (400, 410, 411, 420, 421):
-    GROUP_OF_G[_g] = 7
-for _g in (430, 431, 432, 490):
-    GROUP_OF_G[_g] = 8
-for _g in (980, 990):
-    GROUP_OF_G[_g] = 10
-for _g in (540, 550, 560, 570, 580, 590, 591, 592, 593):
-    GROUP_OF_G[_g] = 12
-for _g in (610, 611, 640):
-    GROUP_OF_G[_g] = 13
-for _g in (960, 970):
-    GROUP_OF_G[_g] = 14
-for _g in (70, 80):
-    GROUP_OF_G[_g] = 15
-for _g in (150, 160):
-    GROUP_OF_G[_g] = 16
-
-UNSUPPORTED_G: dict[int, str] = {
-    50: "G5 cubic splines are not supported",
-    51: "G5.1 quadratic splines are not supported",
-    52: "G5.2 NURBS blocks are not supported",
-    53: "G5.3 NURBS blocks are not supported",
-    70: "G7 lathe diameter mode is not supported",
-    80: "G8 lathe radius mode is not supported",
-    150: "G15 polar coordinates are not supported",
-    160: "G16 polar coordinates are not supported",
-    171: "G17.1 UV plane is not supported (the machine has X, Y, Z only)",
-    181: "G18.1 WU plane is not supported (the machine has X, Y, Z only)",
-    191: "G19.1 VW plane is not supported (the machine has X, Y, Z only)",
-    330: "G33 spindle-synchronized motion (threading) is not supported",
-    331: "G33.1 rigid tapping is not supported",
-    382: "G38.2 probing is not supported",
-    383: "G38.3 probing is not supported",
-    384: "G38.4 probing is not supported",
-    385: "G38.5 probing is not supported",
-    740: "G74 left-hand tapping cycle is not supported",
-    760: "G76 threading cycle is not supported",
-    950: "G95 feed per revolution is not supported",
-}
-
-# M codes: LinuxCNC's modal groups (interp_array.cc, _ems).
-GROUP_OF_M: dict[int, int] = {0: 4, 1: 4, 2: 4, 30: 4, 60: 4, 6: 6, 61: 6, 3: 7, 4: 7, 5: 7,
-                              19: 7, 7: 8, 8: 8, 9: 8, 48: 9, 49: 9, 50: 9, 51: 9, 52: 9,
-                              53: 9, 62: 5, 63: 5, 64: 5, 65: 5, 66: 5, 67: 5, 68: 5}
-
-AXES = "xyz"
-FloatArray = npt.NDArray[np.float64]
-
-
-def _fmt(v: float) -> str:
-    return f"{v:.4f}"
-
-
-@dataclass
-class State:
-    """The interpreter's modal state. Lengths mm, positions in program coordinates."""
-
-    pos: list[float]
-    g5x: list[list[float]]
-    rot: list[float]
-    g5x_index: int = 0  # 0..8 for G54..G59.3
-    g92: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    g92_saved: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    tool_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    scale: float = 1.0  # mm per program unit: 1 (G21) or 25.4 (G20)
-    motion: int = -1  # G code *10 of the motion mode; -1 before any (LinuxCNC: none)
-    incremental: bool = False
-    ijk_absolute: bool = False
-    plane: int = 0
-    inverse_time: bool = False
-    feed: float = 0.0  # mm/min in G94; the F number in G93
-    r_plane_retract: bool = True  # G99; rs274 starts in G99 (retract_mode = R_PLANE)
-    cycle_r: float = 0.0
-    cycle_cc: float = 0.0
-    cycle_p: float = -1.0
-    cycle_q: float = -1.0
-    cycle_il: float = 0.0
-    cycle_il_flag: bool = False
-    cycle_ijk: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    spindle: int = 0  # 0 stopped, 1 cw, -1 ccw
-    tool: int = 0
-    selected_tool: int = 0
-    cutter_comp: bool = False
-    stored: dict[str, list[float]] = field(default_factory=dict)
-    version: int = 0  # bumped whenever offsets/units/modes the fast path reads change
-
-    def offset(self) -> tuple[float, float, float]:
-        """Translation part of program -> machine, mm (``R g92 + g5x + tool``)."""
-        o = self.g5x[self.g5x_index]
-        t = self.tool_offset
-        gx, gy, gz = self.g92
-        r = self.rot[self.g5x_index]
-        if r:
-            c, s = math.cos(math.radians(r)), math.sin(math.radians(r))
-            gx, gy = c * gx - s * gy, s * gx + c * gy
-        return (gx + o[0] + t[0], gy + o[1] + t[1], gz + o[2] + t[2])
-
-    def to_machine(self, p: list[float] | tuple[float, float, float]) -> tuple[float, float, float]:
-        """Machine coordinates of program point ``p``."""
-        o = self.g5x[self.g5x_index]
-        t = self.tool_offset
-        x = p[0] + self.g92[0]
-        y = p[1] + self.g92[1]
-        z = p[2] + self.g92[2]
-        r = self.rot[self.g5x_index]
-        if r:
-            c, s = math.cos(math.radians(r)), math.sin(math.radians(r))
-            x, y = c * x - s * y, s * x + c * y
-        return (x + o[0] + t[0], y + o[1] + t[1], z + o[2] + t[2])
-
-    def to_program(self, m: tuple[float, float, float] | list[float]) -> list[float]:
-        """Program coordinates of machine point ``m`` (inverse of :meth:`to_machine`)."""
-        o = self.g5x[self.g5x_index]
-        t = self.tool_offset
-        x = m[0] - o[0] - t[0]
-        y = m[1] - o[1] - t[1]
-        z = m[2] - o[2] - t[2]
-        r = self.rot[self.g5x_index]
-        if r:
-            c, s = math.cos(math.radians(r)), math.sin(math.radians(r))
-            x, y = c * x + s * y, -s * x + c * y
-        return [x - self.g92[0], y - self.g92[1], z - self.g92[2]]
-
-
-class _BlockError(Exception):
-    """A problem with the block being executed (column, message)."""
-
-    def __init__(self, column: int, message: str) -> None:
-        super().__init__(message)
-        self.column = column
-        self.message = message
-
-
-class _EndOfProgramError(Exception):
-    pass
+__all__ = ["Interpreter"]
 
 
 @dataclass
@@ -239,50 +72,36 @@ class Interpreter:
         ix, iy, iz = machine.initial_position
         self.state.pos = self.state.to_program((ix, iy, iz))
         self.out = MotionBuffer(capacity)
+        self.notices = Notices()
         self.diags: list[Diagnostic] = []
-        self.notices: dict[str, list[int]] = {}
-        self.notice_text: dict[str, str] = {}
         self.ended = False
         self.percent_mode = False
         self.seen_code = False
         self.line = 0
-        self.first_motion_units: str | None = None
 
     # --- reporting -----------------------------------------------------------------------
 
     def note(self, key: str, line: int, message: str) -> None:
         """Record a notice; repeated notices of one kind are counted, not repeated."""
-        entry = self.notices.get(key)
-        if entry is None:
-            self.notices[key] = [line, 1]
-            self.notice_text[key] = message
-        else:
-            entry[1] += 1
+        self.notices.note(key, line, message)
 
     def error(self, line: int, column: int, message: str) -> None:
+        """Record an error at ``line``, ``column`` (at most :data:`MAX_ERRORS`)."""
         if len(self.diags) < MAX_ERRORS:
             self.diags.append(Diagnostic(line, column, message, self.name))
 
     def notices_out(self) -> tuple[Notice, ...]:
-        out = []
-        for key, (line, count) in self.notices.items():
-            msg = self.notice_text[key]
-            if count > 1:
-                msg = f"{msg} ({count} blocks, the first here)"
-            out.append(Notice(line, msg))
-        out.sort(key=lambda n: n.line)
-        return tuple(out)
+        """The notices, by line."""
+        return self.notices.out()
 
-    # --- motions -------------------------------------------------------------------------
-
-    def _units_name(self) -> str:
-        return "inch" if self.state.scale != 1.0 else "mm"
+    # --- motions: the one place programmed moves become motions ----------------------------
 
     def emit_line(self, kind: int, start_m: tuple[float, float, float],
                   end_m: tuple[float, float, float]) -> None:
+        """A straight motion (rapid or feed) from ``start_m`` to ``end_m``, machine mm."""
         st = self.state
-        if self.first_motion_units is None:
-            self.first_motion_units = self._units_name()
+        if st.first_motion_units is None:
+            st.first_motion_units = st.units_name()
         off = st.offset()
         rapid = kind == MotionKind.RAPID
         feed = NAN if rapid or st.inverse_time else st.feed
@@ -293,9 +112,10 @@ class Interpreter:
     def emit_arc(self, start_m: tuple[float, float, float], end_m: tuple[float, float, float],
                  center_m: tuple[float, float, float], plane: int, direction: int,
                  turns: int) -> None:
+        """An arc (``direction`` +1 G3, -1 G2; ``turns`` beyond the first), machine mm."""
         st = self.state
-        if self.first_motion_units is None:
-            self.first_motion_units = self._units_name()
+        if st.first_motion_units is None:
+            st.first_motion_units = st.units_name()
         off = st.offset()
         feed = NAN if st.inverse_time else st.feed
         inv = st.feed if st.inverse_time else NAN
@@ -313,12 +133,12 @@ class Interpreter:
             if w.letter == "g":
                 code = round(w.value * 10)
                 if abs(w.value * 10 - code) > 1e-4 or code < 0:
-                    raise _BlockError(w.column, f"G{w.text} is not a G code")
+                    raise BlockError(w.column, f"G{w.text} is not a G code")
                 if code in UNSUPPORTED_G:
-                    raise _BlockError(w.column, UNSUPPORTED_G[code])
+                    raise BlockError(w.column, UNSUPPORTED_G[code])
                 group = GROUP_OF_G.get(code)
                 if group is None:
-                    raise _BlockError(w.column, f"unknown G code G{w.text}")
+                    raise BlockError(w.column, f"unknown G code G{w.text}")
                 if group == 1 and group in g and 800 in (code, g[group][0]):
                     # LinuxCNC's read_g lets G80 share a block with another motion code
                     # (Fanuc-style "G00 G80"): the other one is the block's motion
@@ -327,31 +147,31 @@ class Interpreter:
                     g[group] = (code, w)
                     continue
                 if group in g:
-                    raise _BlockError(w.column, "two G codes from the same modal group "
+                    raise BlockError(w.column, "two G codes from the same modal group "
                                       f"(G{g[group][1].text} and G{w.text})")
                 g[group] = (code, w)
             elif w.letter == "m":
                 if w.value != int(w.value) or w.value < 0:
-                    raise _BlockError(w.column, f"M{w.text} is not an M code")
+                    raise BlockError(w.column, f"M{w.text} is not an M code")
                 code = int(w.value)
                 if 100 <= code <= 199:
-                    raise _BlockError(w.column, f"user M code M{code} is not supported")
+                    raise BlockError(w.column, f"user M code M{code} is not supported")
                 if 70 <= code <= 73:
-                    raise _BlockError(w.column, f"M{code} modal state save/restore is not "
+                    raise BlockError(w.column, f"M{code} modal state save/restore is not "
                                       "supported")
                 mgroup = GROUP_OF_M.get(code)
                 if mgroup is None:
-                    raise _BlockError(w.column, f"unknown M code M{w.text}")
+                    raise BlockError(w.column, f"unknown M code M{w.text}")
                 if mgroup in m:
-                    raise _BlockError(w.column, "two M codes from the same modal group "
+                    raise BlockError(w.column, "two M codes from the same modal group "
                                       f"(M{m[mgroup][1].text} and M{w.text})")
                 m[mgroup] = (code, w)
             else:
                 if w.letter in words:
-                    raise _BlockError(w.column, f"{w.letter.upper()} word given twice in one "
+                    raise BlockError(w.column, f"{w.letter.upper()} word given twice in one "
                                       "block")
                 if w.letter in "abcuvw":
-                    raise _BlockError(w.column, f"{w.letter.upper()} axis words are not "
+                    raise BlockError(w.column, f"{w.letter.upper()} axis words are not "
                                       "supported: the machine has X, Y and Z only")
                 words[w.letter] = w
         return _Parsed(g, m, words, block.words[0].column if block.words else 1)
@@ -359,11 +179,42 @@ class Interpreter:
     # --- the block -------------------------------------------------------------------------
 
     def run_block(self, block: Block) -> None:
+        """Execute one block (LinuxCNC's ``execute_block`` order)."""
         st = self.state
         p = self.parse(block)
+        motion = self._motion_to_be(p)
+        self._check_unused_words(p, motion)
+        self._feed_tool_spindle(p)
+        self._modes(p)
+        g = p.g
+        group0 = g.get(0)
+        g0code = group0[0] if group0 else None
+        sc = st.scale
+        # 19. group 0
+        if g0code is not None and g0code not in (40, 530):
+            self._group0(g0code, group0[1] if group0 else None, p.words, sc)
+        # 20. motion
+        motion_word = g.get(1)
+        if motion_word and motion_word[0] not in CYCLE_G:
+            st.cycle_il_flag = False
+        if motion >= 0:
+            self._motion(motion, motion_word, p, sc, g0code == 530)
+        # 21. stop
+        mg4 = p.m.get(4)
+        if mg4:
+            code = mg4[0]
+            if code in (2, 30):
+                self._program_end()
+                raise EndOfProgramError
+            self.note(f"M{code}", self.line, f"M{code} program pause read; the path "
+                      "continues")
+        st.version += 1
+
+    def _motion_to_be(self, p: _Parsed) -> int:
+        """LinuxCNC's enhance_block: which motion the block makes (G code x 10), -1 none."""
+        st = self.state
         w = p.words
         g = p.g
-        sc = st.scale
         motion_word = g.get(1)
         group0 = g.get(0)
         g0code = group0[0] if group0 else None
@@ -377,31 +228,37 @@ class Interpreter:
             mcol = motion_word[1].column
             if motion_word[0] == 800:
                 if axis_given and not covets:
-                    raise _BlockError(w[next(a for a in AXES if a in w)].column,
+                    raise BlockError(w[next(a for a in AXES if a in w)].column,
                                       "axis words with G80: cancel the cycle in a block of "
                                       "its own")
             else:
                 if covets:
-                    raise _BlockError(mcol, "two G codes that both use axis values (group 0 "
+                    raise BlockError(mcol, "two G codes that both use axis values (group 0 "
                                       "and motion) in one block")
                 if not axis_given and motion_word[0] not in (0, 10, 20, 30):
-                    raise _BlockError(mcol, f"G{motion_word[1].text} without any axis word "
+                    raise BlockError(mcol, f"G{motion_word[1].text} without any axis word "
                                       "(all axes missing with motion code)")
             motion = motion_word[0]
         elif covets:
             pass
         elif axis_given:
             if st.motion < 0 and not g431:
-                raise _BlockError(w[next(a for a in AXES if a in w)].column,
+                raise BlockError(w[next(a for a in AXES if a in w)].column,
                                   "axis words without a motion mode (G0, G1, ...) to use them")
             if not g431:
                 motion = st.motion
         elif any(k in w for k in "ijk") and st.motion in (20, 30):
             motion = st.motion  # a block like "I1" in arc mode is an arc
         if g53 and motion not in (0, 10):
-            raise _BlockError(group0[1].column if group0 else 1, "G53 needs G0 or G1")
-        self._check_unused_words(p, motion)
+            raise BlockError(group0[1].column if group0 else 1, "G53 needs G0 or G1")
+        return motion
 
+    def _feed_tool_spindle(self, p: _Parsed) -> None:
+        """Steps 2-9 of execute_block: feed mode, F, S, T, M6/M61, spindle, coolant, I/O."""
+        st = self.state
+        w = p.words
+        g = p.g
+        sc = st.scale
         # 2. feed mode
         fm = g.get(5)
         if fm is not None:
@@ -414,23 +271,23 @@ class Interpreter:
         if "f" in w:
             f = w["f"].value
             if f < 0:
-                raise _BlockError(w["f"].column, "negative F word")
+                raise BlockError(w["f"].column, "negative F word")
             st.feed = f if st.inverse_time else f * sc
         # 4. S
         if "s" in w:
             if w["s"].value < 0:
-                raise _BlockError(w["s"].column, "negative spindle speed (S)")
+                raise BlockError(w["s"].column, "negative spindle speed (S)")
             self.note("S", self.line, "S (spindle speed) read; speeds are not part of the "
                       "motion model")
         # 5. T
         if "t" in w:
             t = w["t"].value
             if t < 0 or t != int(t):
-                raise _BlockError(w["t"].column, "T must be a whole number >= 0")
+                raise BlockError(w["t"].column, "T must be a whole number >= 0")
             if self.tools is not None and int(t) != 0 and self.tools.get(int(t)) is None:
                 # LinuxCNC (convert_tool_select): "Requested tool %d not found in the tool
                 # table"; without a table pkmcheck does not check T at all
-                raise _BlockError(w["t"].column, f"tool {int(t)} is not in the tool table")
+                raise BlockError(w["t"].column, f"tool {int(t)} is not in the tool table")
             st.selected_tool = int(t)
             self.note("T", self.line, "T (tool select) read; the tool is only used by "
                       "G43 without H")
@@ -443,7 +300,7 @@ class Interpreter:
                           "tool-change position is not modelled); lengths apply with G43")
             else:
                 if "q" not in w:
-                    raise _BlockError(mg6[1].column, "M61 needs a Q word (tool number)")
+                    raise BlockError(mg6[1].column, "M61 needs a Q word (tool number)")
                 st.tool = int(w["q"].value)
         # 7. spindle
         mg7 = p.m.get(7)
@@ -468,13 +325,22 @@ class Interpreter:
         if mg5:
             self.note(f"M{mg5[0]}", self.line, f"M{mg5[0]} (digital/analog I/O) read; not "
                       "modelled")
+
+    def _modes(self, p: _Parsed) -> None:
+        """Steps 10-18 of execute_block: dwell, plane, units ... retract mode."""
+        st = self.state
+        w = p.words
+        g = p.g
+        group0 = g.get(0)
+        g0code = group0[0] if group0 else None
+        sc = st.scale
         # 10. dwell
         if g0code == 40:
             if "p" not in w:
-                raise _BlockError(group0[1].column if group0 else 1, "G4 needs a P word "
+                raise BlockError(group0[1].column if group0 else 1, "G4 needs a P word "
                                   "(dwell seconds)")
             if w["p"].value < 0:
-                raise _BlockError(w["p"].column, "negative dwell time")
+                raise BlockError(w["p"].column, "negative dwell time")
             self.note("G4", self.line, "G4 dwell: a pause, not a motion")
         # 11. plane
         gp = g.get(2)
@@ -497,7 +363,7 @@ class Interpreter:
         gcs = g.get(12)
         if gcs:
             if st.cutter_comp:
-                raise _BlockError(gcs[1].column, "cannot change the coordinate system with "
+                raise BlockError(gcs[1].column, "cannot change the coordinate system with "
                                   "cutter compensation on")
             m = st.to_machine(st.pos)
             st.g5x_index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
@@ -521,24 +387,6 @@ class Interpreter:
         gr = g.get(10)
         if gr:
             st.r_plane_retract = gr[0] == 990
-        # 19. group 0
-        if g0code is not None and g0code not in (40, 530):
-            self._group0(g0code, group0[1] if group0 else None, w, sc)
-        # 20. motion
-        if motion_word and motion_word[0] not in CYCLE_G:
-            st.cycle_il_flag = False
-        if motion >= 0:
-            self._motion(motion, motion_word, p, sc, g53)
-        # 21. stop
-        mg4 = p.m.get(4)
-        if mg4:
-            code = mg4[0]
-            if code in (2, 30):
-                self._program_end()
-                raise _EndOfProgramError
-            self.note(f"M{code}", self.line, f"M{code} program pause read; the path "
-                      "continues")
-        st.version += 1
 
     def _check_unused_words(self, p: _Parsed, motion: int) -> None:
         """LinuxCNC's check_other_codes: a word no code of the block uses is an error."""
@@ -549,23 +397,23 @@ class Interpreter:
         cycle = motion in CYCLE_G
         for letter in "ijk":
             if letter in w and not (arc or motion == 870):
-                raise _BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
+                raise BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
                                   "to use it")
         if "r" in w and not (arc or cycle or g0code == 100):
-            raise _BlockError(w["r"].column, "R word with no G code that uses it")
+            raise BlockError(w["r"].column, "R word with no G code that uses it")
         if "p" in w and not (arc or motion in (820, 860, 880, 890) or g0code in (40, 100)
                              or (p.g.get(13) and p.g[13][0] == 640)):
-            raise _BlockError(w["p"].column, "P word with no G code that uses it")
+            raise BlockError(w["p"].column, "P word with no G code that uses it")
         if "q" in w and not (motion in (730, 830) or (p.m.get(6) and p.m[6][0] == 61)
                              or (p.g.get(13) and p.g[13][0] == 640)):
-            raise _BlockError(w["q"].column, "Q word with no G code that uses it")
+            raise BlockError(w["q"].column, "Q word with no G code that uses it")
         if "l" in w and not (cycle or g0code == 100):
-            raise _BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
+            raise BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
         if "h" in w and not (p.g.get(8) and p.g[8][0] in (430, 432)):
-            raise _BlockError(w["h"].column, "H word with no G43 to use it")
+            raise BlockError(w["h"].column, "H word with no G43 to use it")
         if "d" in w and not (p.g.get(7) and p.g[7][0] in (410, 411, 420, 421)) and not (
                 p.g.get(14) and p.g[14][0] == 960):
-            raise _BlockError(w["d"].column, "D word with no G41 or G42 to use it")
+            raise BlockError(w["d"].column, "D word with no G41 or G42 to use it")
 
     def _cutter_comp(self, gc: tuple[int, Word], w: dict[str, Word]) -> None:
         st = self.state
@@ -583,11 +431,11 @@ class Interpreter:
                 entry = self.tools.get(number) if self.tools else None
                 if entry is None:
                     col = w["d"].column if "d" in w else word.column
-                    raise _BlockError(col, f"cutter compensation uses tool {number}, which "
+                    raise BlockError(col, f"cutter compensation uses tool {number}, which "
                                       "is not in the tool table")
                 radius = entry.diameter / 2
         if radius != 0.0:
-            raise _BlockError(word.column, f"cutter radius compensation G{word.text} with a "
+            raise BlockError(word.column, f"cutter radius compensation G{word.text} with a "
                               "non-zero radius is not supported")
         st.cutter_comp = True
         self.note("G41", self.line, "cutter compensation with zero radius: no effect")
@@ -604,11 +452,11 @@ class Interpreter:
                     st.tool_offset[i] = w[a].value * sc
         else:
             if code == 432 and "h" in w and any(a in w for a in AXES):
-                raise _BlockError(word.column, "G43.2: cannot have both H and axis words")
+                raise BlockError(word.column, "G43.2: cannot have both H and axis words")
             if "h" in w:
                 h = w["h"].value
                 if h < 0 or h != int(h):
-                    raise _BlockError(w["h"].column, "H must be a whole number >= 0")
+                    raise BlockError(w["h"].column, "H must be a whole number >= 0")
                 number = int(h)
             else:
                 number = st.tool
@@ -620,7 +468,7 @@ class Interpreter:
                     col = w["h"].column if "h" in w else word.column
                     what = "no tool table was given" if self.tools is None else \
                         "it is not in the tool table"
-                    raise _BlockError(col, f"G{word.text} uses tool {number}, but {what}")
+                    raise BlockError(col, f"G{word.text} uses tool {number}, but {what}")
                 off = entry.offset
             if code == 430:
                 st.tool_offset = list(off)
@@ -640,7 +488,7 @@ class Interpreter:
             st.stored[key] = list(st.to_machine(st.pos))
         elif code == 920:
             if not any(a in w for a in AXES):
-                raise _BlockError(col, "G92 needs at least one axis word")
+                raise BlockError(col, "G92 needs at least one axis word")
             for i, a in enumerate(AXES):
                 if a in w:
                     v = w[a].value * sc
@@ -651,10 +499,10 @@ class Interpreter:
             # G52 (LinuxCNC 2.9): the given values become the G92-style offsets, in G90
             # and G91 alike; the current point keeps its machine position
             if st.cutter_comp:
-                raise _BlockError(col, "cannot change axis offsets with cutter compensation "
+                raise BlockError(col, "cannot change axis offsets with cutter compensation "
                                   "on")
             if not any(a in w for a in AXES):
-                raise _BlockError(col, "G52 needs at least one axis word")
+                raise BlockError(col, "G52 needs at least one axis word")
             for i, a in enumerate(AXES):
                 if a in w:
                     v = w[a].value * sc
@@ -675,16 +523,16 @@ class Interpreter:
     def _g10(self, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
         if "l" not in w:
-            raise _BlockError(col, "G10 needs an L word (L2 or L20)")
+            raise BlockError(col, "G10 needs an L word (L2 or L20)")
         lval = w["l"].value
         if lval not in (2.0, 20.0):
-            raise _BlockError(w["l"].column, f"G10 L{w['l'].text} is not supported "
+            raise BlockError(w["l"].column, f"G10 L{w['l'].text} is not supported "
                               "(only L2 and L20)")
         if "p" not in w:
-            raise _BlockError(col, "G10 L2/L20 needs a P word (coordinate system 0-9)")
+            raise BlockError(col, "G10 L2/L20 needs a P word (coordinate system 0-9)")
         pv = w["p"].value
         if pv != int(pv) or not 0 <= pv <= 9:
-            raise _BlockError(w["p"].column, "G10 P must be a coordinate system number 0 to 9")
+            raise BlockError(w["p"].column, "G10 P must be a coordinate system number 0 to 9")
         index = st.g5x_index if int(pv) == 0 else int(pv) - 1
         m = st.to_machine(st.pos)
         if lval == 2.0:
@@ -720,7 +568,7 @@ class Interpreter:
         convert_home): both traverses are made, the first one possibly of length 0."""
         st = self.state
         if st.cutter_comp:
-            raise _BlockError(1, "cannot use G28 or G30 with cutter compensation on")
+            raise BlockError(1, "cannot use G28 or G30 with cutter compensation on")
         start = st.to_machine(st.pos)
         inter = self._target(w, sc)
         inter_m = st.to_machine(inter)
@@ -759,15 +607,15 @@ class Interpreter:
             if motion == 10:
                 if st.inverse_time:
                     if "f" not in w:
-                        raise _BlockError(col, "G1 in inverse time (G93) needs an F word in "
+                        raise BlockError(col, "G1 in inverse time (G93) needs an F word in "
                                           "its block")
                 elif st.feed == 0.0:
-                    raise _BlockError(col, "G1 with zero feed rate: give F before the "
+                    raise BlockError(col, "G1 with zero feed rate: give F before the "
                                       "first feed move")
             start = st.to_machine(st.pos)
             if g53:
                 if st.incremental:
-                    raise _BlockError(col, "G53 cannot be used in incremental mode (G91)")
+                    raise BlockError(col, "G53 cannot be used in incremental mode (G91)")
                 end_m = list(start)
                 for i, a in enumerate(AXES):
                     if a in w:
@@ -787,15 +635,15 @@ class Interpreter:
             st.motion = -1
             st.cycle_il_flag = False
         else:
-            self._cycle(motion, col, p, sc)
+            run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line)
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
         if st.inverse_time:
             if "f" not in w:
-                raise _BlockError(col, "arc in inverse time (G93) needs an F word in its block")
+                raise BlockError(col, "arc in inverse time (G93) needs an F word in its block")
         elif st.feed == 0.0:
-            raise _BlockError(col, "arc with zero feed rate: give F before the first feed "
+            raise BlockError(col, "arc with zero feed rate: give F before the first feed "
                               "move")
         ia, ib, inn = PLANE_AXES[st.plane]
         letters = "ijk"
@@ -803,27 +651,27 @@ class Interpreter:
         ln = letters[inn]
         pname = ("XY", "XZ", "YZ")[st.plane]
         if ln in w:
-            raise _BlockError(w[ln].column, f"{ln.upper()} word given for an arc in the "
+            raise BlockError(w[ln].column, f"{ln.upper()} word given for an arc in the "
                               f"{pname} plane")
         has_r = "r" in w
         has_ij = la in w or lb in w
         axes_in_plane = AXES[ia] in w or AXES[ib] in w
         if has_r and has_ij:
-            raise _BlockError(w["r"].column, "arc with both R and I/J/K: use one format")
+            raise BlockError(w["r"].column, "arc with both R and I/J/K: use one format")
         if not has_r and not has_ij:
-            raise _BlockError(col, f"arc without {la.upper()}{lb.upper()} centre or R radius")
+            raise BlockError(col, f"arc without {la.upper()}{lb.upper()} centre or R radius")
         if has_r and not axes_in_plane:
-            raise _BlockError(col, f"R-format arc needs an end point ({AXES[ia].upper()} or "
+            raise BlockError(col, f"R-format arc needs an end point ({AXES[ia].upper()} or "
                               f"{AXES[ib].upper()})")
         turns = 1
         if "p" in w:
             pv = w["p"].value
             if pv != int(pv):
-                raise _BlockError(w["p"].column, "P (turns) of an arc must be a whole number")
+                raise BlockError(w["p"].column, "P (turns) of an arc must be a whole number")
             if pv < 1:
-                raise _BlockError(w["p"].column, "P (turns) of an arc must be 1 or more")
+                raise BlockError(w["p"].column, "P (turns) of an arc must be 1 or more")
             if pv > MAX_TURNS:
-                raise _BlockError(w["p"].column, f"P (turns) of an arc is too large (at most "
+                raise BlockError(w["p"].column, f"P (turns) of an arc is too large (at most "
                                   f"{MAX_TURNS})")
             turns = int(pv)
         target = self._target(w, sc)
@@ -831,46 +679,21 @@ class Interpreter:
         sa, sb = s[ia], s[ib]
         ea, eb = target[ia], target[ib]
         inch = st.scale != 1.0
-        unit = st.scale
         if has_r:
-            radius = w["r"].value * sc
-            ca, cb = self._arc_r(motion, col, sa, sb, ea, eb, radius,
-                                 RADIUS_TOL_INCH_AS_MM if inch else RADIUS_TOL_MM)
+            ca, cb = arc_centre_r(motion, col, sa, sb, ea, eb, w["r"].value * sc,
+                                  RADIUS_TOL_INCH_AS_MM if inch else RADIUS_TOL_MM)
         else:
             ia_v = w[la].value * sc if la in w else 0.0
             ib_v = w[lb].value * sc if lb in w else 0.0
             if st.ijk_absolute:
                 if la not in w or lb not in w:
                     missing = la if la not in w else lb
-                    raise _BlockError(col, f"{missing.upper()} word missing in absolute-centre "
-                                      "arc (G90.1)")
+                    raise BlockError(col, f"{missing.upper()} word missing in absolute-centre "
+                                     "arc (G90.1)")
                 ca, cb = ia_v, ib_v
             else:
                 ca, cb = sa + ia_v, sb + ib_v
-            r1 = math.hypot(ca - sa, cb - sb)
-            r2 = math.hypot(ca - ea, cb - eb)
-            an, bn = AXES[ia].upper(), AXES[ib].upper()
-
-            def where() -> str:
-                return (f"start=({an}{_fmt(sa / unit)}, {bn}{_fmt(sb / unit)}) centre=("
-                        f"{an}{_fmt(ca / unit)}, {bn}{_fmt(cb / unit)}) end=({an}"
-                        f"{_fmt(ea / unit)}, {bn}{_fmt(eb / unit)}) r1={_fmt(r1 / unit)} "
-                        f"r2={_fmt(r2 / unit)}")
-
-            rtol = RADIUS_TOL_INCH_AS_MM if inch else RADIUS_TOL_MM
-            if not (r1 >= rtol and r2 >= rtol):
-                raise _BlockError(col, f"zero-radius arc: {where()}")
-            abs_err = abs(r1 - r2)
-            rel_err = abs_err / max(r1, r2)
-            tol = ARC_TOL_INCH_AS_MM if inch else ARC_TOL_MM
-            # rs274 (LinuxCNC 2.9 interp_arc.cc, arc_data_ijk) rejects a spiral whose end
-            # radius is off by more than 100 tolerances, or by more than one tolerance
-            # and 0.1 %.
-            if abs_err > 100 * tol or (rel_err > ARC_REL_TOL and abs_err > tol) or not (
-                    math.isfinite(abs_err)):
-                raise _BlockError(col, f"radius to end of arc differs from radius to start: "
-                                  f"{where()} abs_err={abs_err / unit:.4g} "
-                                  f"rel_err={rel_err * 100:.4f}%")
+            arc_centre_ijk(col, (sa, sb), (ca, cb), (ea, eb), (AXES[ia], AXES[ib]), st.scale)
         center = list(s)
         center[ia] = ca
         center[ib] = cb
@@ -878,232 +701,11 @@ class Interpreter:
         end_m = st.to_machine(target)
         center_m = st.to_machine(center)
         if st.rot[st.g5x_index] and st.plane != 0:
-            raise _BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
+            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
                               "supported")
         self.emit_arc(start_m, end_m, center_m, st.plane, 1 if motion == 30 else -1,
                       turns - 1)
         st.pos = target
-
-    @staticmethod
-    def _arc_r(motion: int, col: int, sa: float, sb: float, ea: float, eb: float,
-               radius: float, tolerance: float) -> tuple[float, float]:
-        """Centre of an R-format arc, exactly as interp_arc.cc arc_data_r computes it."""
-        if ea == sa and eb == sb:
-            raise _BlockError(col, "R-format arc whose end is its start: a full circle needs "
-                              "the I/J/K format")
-        abs_radius = abs(radius)
-        mid_a = (ea + sa) / 2.0
-        mid_b = (eb + sb) / 2.0
-        half = math.hypot(mid_a - ea, mid_b - eb)
-        if not half - abs_radius <= tolerance:
-            raise _BlockError(col, f"arc radius R{abs_radius:.4f} too small to reach the end "
-                              "point")
-        if abs_radius == 0.0 or half / abs_radius > 1 - TINY:
-            half = abs_radius
-        if (motion == 20 and radius > 0) or (motion == 30 and radius < 0):
-            theta = math.atan2(eb - sb, ea - sa) - math.pi / 2
-        else:
-            theta = math.atan2(eb - sb, ea - sa) + math.pi / 2
-        turn2 = math.asin(half / abs_radius) if abs_radius else 0.0
-        offset = abs_radius * math.cos(turn2)
-        return mid_a + offset * math.cos(theta), mid_b + offset * math.sin(theta)
-
-    # --- canned cycles -----------------------------------------------------------------------
-
-    def _cycle(self, motion: int, col: int, p: _Parsed, sc: float) -> None:
-        """G73, G81-G89 as LinuxCNC 2.9 makes them (interp_cycles.cc).
-
-        The arithmetic is LinuxCNC's, in program units (a peck count depends on it), and
-        the cycle's remembered R, Z, Q, I/J/K and initial level are kept as the numbers
-        read: LinuxCNC does not convert them when G20/G21 changes the units.
-        """
-        st = self.state
-        w = p.words
-        if st.feed == 0.0:
-            raise _BlockError(col, "canned cycle with zero feed rate: give F first")
-        if st.inverse_time:
-            raise _BlockError(col, "canned cycles cannot be used in inverse time (G93)")
-        if st.cutter_comp:
-            raise _BlockError(col, "canned cycles cannot be used with cutter compensation on")
-        ia, ib, ic = PLANE_AXES[st.plane]
-        la, lb, lc = AXES[ia], AXES[ib], AXES[ic]
-        pname = ("XY", "XZ", "YZ")[st.plane]
-        if "r" in w:
-            r_number = w["r"].value
-        elif st.motion == motion:
-            r_number = st.cycle_r
-        else:
-            raise _BlockError(col, "R clearance plane unspecified in the cycle")
-        repeats = 1
-        if "l" in w:
-            lv = w["l"].value
-            if lv != int(lv) or lv < 0:
-                raise _BlockError(w["l"].column, "L (repeats) must be a whole number")
-            if lv == 0:
-                raise _BlockError(w["l"].column, "cannot do zero repeats (L0) of a cycle")
-            if lv > MAX_MOTIONS_PER_BLOCK:
-                raise _BlockError(w["l"].column, f"L{lv:g}: more than "
-                                  f"{MAX_MOTIONS_PER_BLOCK} repeats in one block")
-            repeats = int(lv)
-        if st.motion != motion and lc not in w:
-            raise _BlockError(col, f"{lc.upper()} value unspecified in {pname} plane canned "
-                              "cycle")
-        cc_number = w[lc].value if lc in w else st.cycle_cc
-        # program-unit positions (LinuxCNC's current_x...)
-        cur_u = [v / sc for v in st.pos]
-        current_cc = cur_u[ic]
-        if st.cycle_il_flag:
-            old_cc = st.cycle_il
-        else:
-            old_cc = st.cycle_il = current_cc
-            st.cycle_il_flag = True
-        if not st.incremental:
-            a_inc = b_inc = 0.0
-            r = r_number
-            cc = cc_number
-            aa = w[la].value if la in w else cur_u[ia]
-            bb = w[lb].value if lb in w else cur_u[ib]
-        else:
-            a_inc = w[la].value if la in w else 0.0
-            b_inc = w[lb].value if lb in w else 0.0
-            r = r_number + old_cc
-            cc = r + cc_number
-            aa = cur_u[ia]
-            bb = cur_u[ib]
-        if r < cc:
-            raise _BlockError(col, f"R less than {lc.upper()} in cycle in {pname} plane")
-        dwell = -1.0
-        q = -1.0
-        if motion in (820, 860, 880, 890):
-            if "p" in w:
-                dwell = w["p"].value
-            elif st.motion != motion or st.cycle_p < 0:
-                raise _BlockError(col, f"dwell time P word missing with G{motion // 10}")
-            else:
-                dwell = st.cycle_p
-        if motion in (730, 830):
-            if "q" in w:
-                q = w["q"].value
-            elif st.motion != motion or st.cycle_q < 0:
-                raise _BlockError(col, f"Q word missing with G{motion // 10}")
-            else:
-                q = st.cycle_q
-            if q <= 0.0:
-                raise _BlockError(w["q"].column if "q" in w else col, "negative or zero Q "
-                                  "value used")
-            pecks = (r - cc) / q
-            if not pecks * repeats * 3 <= MAX_MOTIONS_PER_BLOCK:
-                raise _BlockError(w["q"].column if "q" in w else col,
-                                  f"Q{q:g} makes more than {MAX_MOTIONS_PER_BLOCK} "
-                                  "motions in one block")
-        ijk = list(st.cycle_ijk)
-        if motion == 870:
-            # I, J, K: the offsets along the plane's axes are increments, the normal one
-            # (the top of the back bore) absolute, or from the bottom in G91
-            letters = "ijk"
-            for letter in letters:
-                if letter not in w and st.motion != 870:
-                    raise _BlockError(col, f"{letter.upper()} word missing with G87")
-            for k, letter in enumerate(letters):
-                if letter in w:
-                    ijk[k] = w[letter].value
-        if motion == 840 and st.spindle != 1:
-            raise _BlockError(col, "spindle not turning clockwise in G84 (give M3 first)")
-        if motion in (860, 870, 880) and st.spindle == 0:
-            raise _BlockError(col, f"spindle not turning in G{motion // 10} (give M3 or M4 "
-                              "first)")
-
-        def pt(a: float, b: float, c: float) -> tuple[float, float, float]:
-            v = [0.0, 0.0, 0.0]
-            v[ia] = a * sc
-            v[ib] = b * sc
-            v[ic] = c * sc
-            return st.to_machine(v)
-
-        cur = [st.to_machine(st.pos)]
-
-        def trav(a: float, b: float, c: float) -> None:
-            e = pt(a, b, c)
-            self.emit_line(MotionKind.RAPID, cur[0], e)
-            cur[0] = e
-
-        def feed(a: float, b: float, c: float) -> None:
-            e = pt(a, b, c)
-            self.emit_line(MotionKind.LINE, cur[0], e)
-            cur[0] = e
-
-        if old_cc < r:
-            trav(cur_u[ia], cur_u[ib], r)
-            old_cc = r
-            current_cc = old_cc
-        clear_cc = r if st.r_plane_retract else old_cc
-        delta = G83_RAPID_DELTA_MM / MM_PER_INCH if sc != 1.0 else G83_RAPID_DELTA_MM
-        for repeat in range(repeats):
-            aa += a_inc
-            bb += b_inc
-            if repeat == 0 and current_cc > r:
-                trav(aa, bb, current_cc)
-                trav(aa, bb, r)
-            else:
-                trav(aa, bb, clear_cc)
-                if clear_cc > r:
-                    trav(aa, bb, r)
-            if motion in (810, 820, 860):
-                feed(aa, bb, cc)
-                trav(aa, bb, clear_cc)
-            elif motion in (840, 890):
-                feed(aa, bb, cc)
-                feed(aa, bb, clear_cc)
-            elif motion == 850:
-                feed(aa, bb, cc)
-                feed(aa, bb, r)
-                trav(aa, bb, clear_cc)
-            elif motion == 870:
-                oa = aa + ijk[ia]
-                ob = bb + ijk[ib]
-                middle = cc + ijk[ic] if st.incremental else ijk[ic]
-                trav(oa, ob, r)
-                trav(oa, ob, cc)
-                trav(aa, bb, cc)
-                feed(aa, bb, middle)
-                feed(aa, bb, cc)
-                trav(oa, ob, cc)
-                trav(oa, ob, clear_cc)
-                trav(aa, bb, clear_cc)
-            elif motion == 880:
-                feed(aa, bb, cc)
-                # the operator retracts the spindle by hand; the interpreter carries on
-                # from the clearance plane
-                cur[0] = pt(aa, bb, clear_cc)
-            else:  # G73 chip break, G83 peck
-                depth = r - q
-                while depth > cc:
-                    feed(aa, bb, depth)
-                    if motion == 830:
-                        trav(aa, bb, r)
-                    trav(aa, bb, depth + delta)
-                    depth -= q
-                feed(aa, bb, cc)
-                trav(aa, bb, clear_cc)
-        if motion in (820, 860, 880, 890):
-            st.cycle_p = dwell
-            self.note("G4", self.line, "cycle dwell (P): a pause, not a motion")
-        if motion == 880:
-            self.note("G88", self.line, "G88: the spindle is retracted by hand (M0 stop); "
-                      "that move is not programmed and not checked, the path continues "
-                      "from the clearance plane")
-        if motion in (730, 830):
-            st.cycle_q = q
-        if motion == 870:
-            st.cycle_ijk = ijk
-        newpos = [0.0, 0.0, 0.0]
-        newpos[ia] = aa * sc
-        newpos[ib] = bb * sc
-        newpos[ic] = clear_cc * sc
-        st.pos = newpos
-        st.cycle_cc = cc_number
-        st.cycle_r = r_number
-        st.motion = motion
 
     # --- driver --------------------------------------------------------------------------
 
@@ -1145,41 +747,9 @@ class Interpreter:
                       "as in rs274)")
         try:
             self.run_block(block)
-        except _BlockError as exc:
+        except BlockError as exc:
             self.error(lineno, exc.column, exc.message)
-        except _EndOfProgramError:
+        except EndOfProgramError:
             self.ended = True
 
 
-def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable | None = None,
-              *, name: str = "<program>") -> InterpretedProgram:
-    """Turn a G-code program into the motions a LinuxCNC controller would execute.
-
-    Parameters
-    ----------
-    source
-        The program text (``bytes`` are read as UTF-8; anything may come in).
-    machine
-        Work offsets (G54-G59.3), stored positions (G28/G30) and the initial position,
-        machine coordinates, mm.
-    tools
-        Tool table for G43 H / M6 (lengths mm), or ``None``.
-    name
-        File name for diagnostics.
-
-    Returns
-    -------
-    InterpretedProgram
-        Motions ``(N,)``/``(N, 3)`` in machine coordinates, mm and mm/min; notices.
-
-    Raises
-    ------
-    GcodeError
-        With every error found (at most 100), each with line, column and message.
-    """
-    from pkmcheck.gcode.driver import run
-
-    return run(source, machine, tools, name=name)
-
-
-__all__ += ["Interpreter", "State"]

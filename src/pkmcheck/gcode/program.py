@@ -1,15 +1,16 @@
-"""Runs a whole program: the fast path for runs of plain lines, the interpreter for the rest."""
+"""The entry point: a whole program, fast path for runs of plain lines, interpreter for the rest."""
 
 from __future__ import annotations
 
 from pkmcheck.errors import Diagnostic, GcodeError
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
-from pkmcheck.gcode.interpreter import MAX_ERRORS, Interpreter
+from pkmcheck.gcode.interpreter import Interpreter
 from pkmcheck.gcode.motions import InterpretedProgram
+from pkmcheck.gcode.rs274 import MAX_ERRORS
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription
 
-__all__ = ["run"]
+__all__ = ["interpret", "run"]
 
 #: Plain lines that must follow for the fast path to be tried.
 LOOKAHEAD = 24
@@ -26,7 +27,7 @@ def _as_bytes(source: str | bytes) -> bytes:
 
 def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | None, *,
         name: str = "<program>", fast: bool = True) -> InterpretedProgram:
-    """See :func:`pkmcheck.gcode.interpret`; ``fast=False`` uses the general path only."""
+    """See :func:`interpret`; ``fast=False`` uses the general path only."""
     try:
         data = _as_bytes(source)
     except Exception:  # pragma: no cover - str.encode with surrogatepass does not fail
@@ -51,7 +52,8 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
             while j < end and src.candidate(j):
                 j += 1
             if j == end:
-                nxt, chunk = run_fast(src, i, interp, chunk)
+                nxt, chunk = run_fast(src, i, interp.state, interp.out, interp.notices,
+                                       chunk)
                 if nxt > i:
                     i = nxt
                     rest = 1
@@ -77,6 +79,35 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
         interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted (rs274 "
                     "rejects a file that ends without one)")
     motions = interp.out.build()
-    units = interp.first_motion_units or interp._units_name()
+    units = interp.state.first_motion_units or interp.state.units_name()
     return InterpretedProgram(motions=motions, notices=interp.notices_out(), lines=n,
                               units=units)
+
+
+def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable | None = None,
+              *, name: str = "<program>") -> InterpretedProgram:
+    """Turn a G-code program into the motions a LinuxCNC controller would execute.
+
+    Parameters
+    ----------
+    source
+        The program text (``bytes`` are read as UTF-8; anything may come in).
+    machine
+        Work offsets (G54-G59.3), stored positions (G28/G30) and the initial position,
+        machine coordinates, mm.
+    tools
+        Tool table for G43 H / M6 (lengths mm), or ``None``.
+    name
+        File name for diagnostics.
+
+    Returns
+    -------
+    InterpretedProgram
+        Motions ``(N,)``/``(N, 3)`` in machine coordinates, mm and mm/min; notices.
+
+    Raises
+    ------
+    GcodeError
+        With every error found (at most 100), each with line, column and message.
+    """
+    return run(source, machine, tools, name=name)
