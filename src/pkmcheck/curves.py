@@ -249,7 +249,8 @@ def cos_range(x0: FloatArray, x1: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 @dataclass(frozen=True, eq=False)
 class Ranges:
-    """Enclosures over pieces, each ``(K, n)``: ``f ∈ [lo, hi]``, ``f' ∈ [d_lo, d_hi]``.
+    """Enclosures over pieces, each ``(K, n)``: ``f ∈ [lo, hi]``, ``f' ∈ [d_lo, d_hi]``,
+    ``f'' ∈ [d2_lo, d2_hi]``.
 
     ``v0``, ``v1`` are the values at the piece ends (exact up to rounding).
     """
@@ -260,6 +261,8 @@ class Ranges:
     d_hi: FloatArray
     v0: FloatArray
     v1: FloatArray
+    d2_lo: FloatArray
+    d2_hi: FloatArray
 
 
 def family_ranges(
@@ -295,6 +298,8 @@ def family_ranges(
     f_hi = np.maximum(v0, v1)
     d_lo = b
     d_hi = b
+    d2_lo = np.zeros_like(b)
+    d2_hi = np.zeros_like(b)
     arc = np.flatnonzero(is_arc)
     if arc.size:
         d_lo = b.copy()
@@ -346,4 +351,13 @@ def family_ranges(
         f_hi[:, arc] = np.maximum(hi_arc, np.maximum(v0[:, arc], v1[:, arc]))
         d_lo[:, arc] = dl
         d_hi[:, arc] = dh
-    return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1)
+        # f'' = 2·dr·Δ·trig⊥ − r·Δ²·trig
+        a1l, a1h = (
+            np.minimum(2 * drc * sw * ul, 2 * drc * sw * uh),
+            np.maximum(2 * drc * sw * ul, 2 * drc * sw * uh),
+        )
+        r2l, r2h = rl * sw * sw, rh * sw * sw  # r·Δ² ≥ 0
+        p2 = np.stack([r2l * tl, r2l * th, r2h * tl, r2h * th])
+        d2_lo[:, arc] = a1l - p2.max(axis=0)
+        d2_hi[:, arc] = a1h - p2.min(axis=0)
+    return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1, d2_lo, d2_hi)

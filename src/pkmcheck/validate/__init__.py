@@ -55,7 +55,18 @@ margin is computed:
 - ``q_i`` from the range of ``ν_i`` (``q`` is monotone in ``ν``); ``S`` and ``D`` over the
   box ``[q_1] × [q_2]`` (``D`` is bilinear: its range is attained at corners), ``σ_max²``
   and ``σ_min²`` at the corners of the ``(S, D²)`` box by their monotonicity (off the
-  feasible corner ``S < 2|D|``, ``σ_min² ≤ |D|``).
+  feasible corner ``S < 2|D|``, ``σ_min² ≤ |D|``);
+- the same in bounded variables, intersected with the above: ``δ`` from its expression
+  in ``β_i`` and ``ν_i``, and with ``x = β_1²``, ``y = β_2²``, ``e = δ²`` (all in [0, 1]),
+  ``λ_1² = 2xy / (x + y + R)`` and ``1/λ_2² = 2e / (x + y + R)``,
+  ``R = √((x + y)² − 4exy)``, monotone in each variable (the first increasing in all
+  three, the second decreasing in ``x``, ``y`` and increasing in ``e``, since ``e ≤ 1``),
+  so their ranges are attained at corners of the box. ``S`` and ``D`` blow up at a
+  leg's reach limit; these stay finite and decide pieces next to it;
+- the mean-value forms ``f(m) ± h·max|f'|`` of ``S``, ``D``, ``δ`` (and ``ρ`` on arcs) only
+  on pieces where both legs stay ``1 − ν_i² ≥ 1e-12`` inside their reach: there the
+  midpoint is a point of the mechanism and the derivative bounds (∝ ``(1 − ν²)^−3/2``)
+  are finite and true. Elsewhere the natural forms alone are used.
 
 A piece is **proven valid** for a check if every margin's lower bound is ≥ −ε, **proven
 violating** if one margin's upper bound is < −ε, otherwise it is split in two (eight for
@@ -78,8 +89,31 @@ long pieces) and re-examined. Splitting stops when a piece is no longer than
   decisions use the band ε = 1e-9 (:data:`DECISION_EPS`), mm for lengths and
   dimensionless otherwise, which covers it. A violation shallower than ε (1 nm) is
   accepted as valid; nothing deeper can hide.
-- Where ``|ν_i| → 1`` (serial singularity) ``q_i`` is clipped to ±1e50; such pieces are
-  violating for ``lambda_min`` and ``serial_singularity`` anyway.
+- Where ``|ν_i| → 1`` (serial singularity) ``q_i`` is clipped to ±1e50: the clipped box
+  holds the limit values, and only the single point ``|ν_i| = 1`` is left out.
+
+Pieces at the reach limit
+-------------------------
+Past a leg's reach (``|ν_i| > 1``) the mechanism does not exist: only ``unreachable`` and
+``z_limit`` are defined there, and a value computed with ``ν`` clipped to the reach is
+not a value of anything. So a kind that needs the mechanism is decided on a piece only
+when the reach is: where the piece is proven out of some leg's reach
+(``1 − ν_i² < −ε`` throughout) nothing of that kind is reported; where it is not proven
+within both reaches (by this piece or an ancestor) the kind is left undecided whatever
+its clipped enclosure says, and the piece is split. Straight pieces are split at the
+roots of ``ν_i(s) = ±1`` (``ν_i`` is affine along a line: the children lie each on one
+side, up to the rounding of the root, ~1e-16 of the parameter); arcs are bisected, so
+their crossings are bracketed to :data:`FLOOR_MM` like any other boundary. Hence each
+kind's stretches are those of the reachable part, to the same 0.1 µm: their ends at the
+reach limit are the ends of the ``unreachable`` stretch.
+
+One exception, stated: an undecided boundary piece of a kind that needs the mechanism is
+not reported when it touches the reach limit (``1 − ν_i² ≤ ε`` not excluded). There,
+when both legs reach their limits at the same point (rails on one line, as the
+``biglide``'s), ``β_1²``, ``β_2²`` and ``δ²`` vanish together and ``λ_2`` is undecidable on a
+piece of any width; ``lambda_min`` and ``serial_singularity`` are proven violating there
+(``λ_1 → 0``) and are unaffected. A stretch of another kind lying wholly within 0.1 µm of
+a reach limit can thus go unreported; a longer one is reported with its end within 0.1 µm.
 
 Fast pass (:func:`pkmcheck.validate.fastpass.fast_pass`): before the paving, the
 program's XY extent is cut into at most 256 × 256 square tiles and each tile, padded far

@@ -20,6 +20,7 @@ from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     Q_CLIP,
     SERIAL_THRESHOLD,
+    BoolArray,
     FloatArray,
     IntArray,
     Setup,
@@ -152,6 +153,11 @@ def d_range(
     )
 
 
+#: Mean-value forms are used where ``1 − ν_i² ≥`` this on the whole piece (see
+#: :attr:`_Pieces.mv_ok`).
+_MV_REACH = 1e-12
+
+
 @dataclass(frozen=True, eq=False)
 class _Pieces:
     """The pieces one call of :func:`enclose` examines, and what every section shares."""
@@ -163,6 +169,11 @@ class _Pieces:
     rg: Ranges
     arc: IntArray  # pieces on arcs
     points: bool
+    #: ``(n,)``: both legs stay at least :data:`_MV_REACH` inside their reach
+    #: (``1 − ν_i² ≥ 1e-12``) on the piece, so the mean-value forms' derivative bounds
+    #: (∝ ``(1 − ν²)^−3/2``) are finite and true, and the midpoint is a point of the
+    #: mechanism. Elsewhere only the natural forms are used.
+    mv_ok: BoolArray
 
 
 def enclose(
@@ -192,20 +203,34 @@ def enclose(
     n = s0.shape[0]
     rg = family_ranges(pb.fam, pb.curves, m, s0, s1)
     arc = np.flatnonzero(take(pb.curves.is_arc, m))
-    pc = _Pieces(pb, m, s0, s1, rg, arc, points)
+    inner = np.minimum(1.0 - rg.lo[0] ** 2, 1.0 - rg.hi[0] ** 2)
+    inner = np.minimum(inner, np.minimum(1.0 - rg.lo[1] ** 2, 1.0 - rg.hi[1] ** 2))
+    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= _MV_REACH)
     g_lo = np.empty((N_SUB, n))
     g_hi = np.empty((N_SUB, n))
     q_lo = np.empty((N_QTY, n))
     q_hi = np.empty((N_QTY, n))
     fol = take(pb.feed_over_len, m)
-    qbox = [_leg(pc, i, fol, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
-    _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
     mv = m is not None and not pb.st.serial and n > 0 and not points and not first
     mid: FloatArray | None = None
+    mid_der: FloatArray | None = None
     if mv:
-        mid, _ = pb.fam.values(pb.curves, m, 0.5 * (s0 + s1))  # type: ignore[arg-type]
-    dd_lo, dd_hi = _lambda(pc, qbox, mid, g_lo, g_hi, q_lo, q_hi)
-    _parallel(pc, qbox, mid, dd_lo, dd_hi, g_lo, g_hi)
+        mid, mid_der = pb.fam.values(pb.curves, m, 0.5 * (s0 + s1))  # type: ignore[arg-type]
+    qbox = [_leg(pc, i, fol, mid, mid_der, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
+    _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
+    sig, dd_lo, dd_hi = _sigmas(pc, qbox, mid)
+    td = _parallel(pc, qbox, mid, dd_lo, dd_hi, g_lo, g_hi)
+    if not pb.st.serial:
+        sig = _sigmas_bounded(pc, td, sig)
+    big_lo, big_hi, small_lo, small_hi = sig
+    lam_min, lam_max = pb.st.lam_bounds
+    # λ_1 = 1/σ_max > λ_min ⟺ 1 − λ_min² σ_max² > 0;  λ_2 = 1/σ_min < λ_max ⟺
+    # λ_max² σ_min² − 1 > 0. Both are O(1) near the bound whatever the bounds are.
+    g_lo[8], g_hi[8] = 1.0 - (lam_min * lam_min) * big_hi, 1.0 - (lam_min * lam_min) * big_lo
+    g_lo[9], g_hi[9] = (lam_max * lam_max) * small_lo - 1.0, (lam_max * lam_max) * small_hi - 1.0
+    with np.errstate(divide="ignore"):
+        q_lo[3], q_hi[3] = 1.0 / np.sqrt(big_hi), 1.0 / np.sqrt(big_lo)
+        q_lo[4], q_hi[4] = 1.0 / np.sqrt(small_hi), 1.0 / np.sqrt(small_lo)
     return g_lo, g_hi, q_lo, q_hi
 
 
@@ -213,6 +238,8 @@ def _leg(
     pc: _Pieces,
     i: int,
     fol: FloatArray,
+    mid: FloatArray | None,
+    mid_der: FloatArray | None,
     g_lo: FloatArray,
     g_hi: FloatArray,
     q_lo: FloatArray,
@@ -246,10 +273,55 @@ def _leg(
         li = float(st.lengths[i])
         pl, ph = mul_range(ql, qh, li * rg.d_lo[i], li * rg.d_hi[i])
         k_lo, k_hi = rg.d_lo[2 + i] + pl, rg.d_hi[2 + i] + ph
+        if mid is not None and mid_der is not None:
+            k_lo, k_hi = _speed_mean_value(pc, i, mid, mid_der, ql, qh, k_lo, k_hi)
     a_lo, a_hi = abs_range(k_lo, k_hi)
     g_lo[13 + i] = 1.0 - a_hi * fol / st.vmax[i]
     g_hi[13 + i] = 1.0 - a_lo * fol / st.vmax[i]
     return ql, qh
+
+
+def _speed_mean_value(
+    pc: _Pieces,
+    i: int,
+    mid: FloatArray,
+    mid_der: FloatArray,
+    ql: FloatArray,
+    qh: FloatArray,
+    k_lo: FloatArray,
+    k_hi: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``k = t' + q L ν'`` (joint speed per unit of ``s``) sharpened by its mean-value
+    form where :attr:`_Pieces.mv_ok`: ``k' = t'' + L (q' ν' + q ν'')`` with
+    ``q' = σ ν' (1 − ν²)^−3/2``. Quadratic convergence, so that the worst-speed search
+    needs few pieces around a sharp peak."""
+    st, rg = pc.pb.st, pc.rg
+    li, sig = float(st.lengths[i]), float(st.modes[i])
+    dq = _dq_range(rg, i, sig)
+    a = mul_range(*dq, rg.d_lo[i], rg.d_hi[i])
+    b = mul_range(ql, qh, rg.d2_lo[i], rg.d2_hi[i])
+    dk_lo = rg.d2_lo[2 + i] + li * (a[0] + b[0])
+    dk_hi = rg.d2_hi[2 + i] + li * (a[1] + b[1])
+    km = mid_der[2 + i] + q_of_nu(mid[i].copy(), sig) * li * mid_der[i]
+    h = 0.5 * (pc.s1 - pc.s0)
+    dmax = np.maximum(np.abs(dk_lo), np.abs(dk_hi))
+    ok = pc.mv_ok
+    return (
+        np.where(ok, np.maximum(k_lo, km - h * dmax), k_lo),
+        np.where(ok, np.minimum(k_hi, km + h * dmax), k_hi),
+    )
+
+
+def _dq_range(rg: Ranges, i: int, sig: float) -> tuple[FloatArray, FloatArray]:
+    """Range of ``q_i' = σ ν' (1 − ν²)^−3/2`` over the pieces (clipped where ``|ν| → 1``;
+    used only where :attr:`_Pieces.mv_ok`, where it is not clipped)."""
+    a_l, a_h = sq_range(rg.lo[i], rg.hi[i])
+    with np.errstate(divide="ignore"):
+        k_lo = np.minimum(np.maximum(1.0 - a_l, 0.0) ** -1.5, Q_CLIP)
+        k_hi = np.minimum(np.maximum(1.0 - a_h, 0.0) ** -1.5, Q_CLIP)
+    return mul_range(
+        rg.d_lo[i], rg.d_hi[i], sig * np.minimum(k_lo, k_hi), sig * np.maximum(k_lo, k_hi)
+    )
 
 
 def _rho_range(
@@ -303,8 +375,9 @@ def _rho_range(
         val, _ = pb.fam.values(curves, ma, 0.5 * (sa0 + sa1))
         rm = rho_of(st, i, val[i], val[2 + i])
         h = 0.5 * (sa1 - sa0)
-        lo_a = np.maximum(nat_lo, rm - h * der)
-        hi_a = np.minimum(nat_hi, rm + h * der)
+        ok = pc.mv_ok[arc]
+        lo_a = np.where(ok, np.maximum(nat_lo, rm - h * der), nat_lo)
+        hi_a = np.where(ok, np.minimum(nat_hi, rm + h * der), nat_hi)
         r_lo[arc] = np.minimum(lo_a, r_lo[arc])
         r_hi[arc] = np.maximum(hi_a, r_hi[arc])
     return r_lo, r_hi
@@ -330,18 +403,18 @@ def _z(
     g_hi[15] = 1.0 - a_lo * fol / st.vmax[2]
 
 
-def _lambda(
+_Sig = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def _sigmas(
     pc: _Pieces,
     qbox: list[tuple[FloatArray, FloatArray]],
     mid: FloatArray | None,
-    g_lo: FloatArray,
-    g_hi: FloatArray,
-    q_lo: FloatArray,
-    q_hi: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """``S``, ``D`` and the λ margins over the q box, sharpened by the mean-value forms
-    along the path where ``mid`` (the functionals at the pieces' midpoints) is given.
-    Returns the range of ``D``."""
+) -> tuple[_Sig, FloatArray, FloatArray]:
+    """Bounds of ``σ_max²`` and ``σ_min²`` of ``J⁻¹`` from ``S`` and ``D`` over the q box,
+    sharpened by the mean-value forms along the path where ``mid`` (the functionals at
+    the pieces' midpoints) is given and :attr:`_Pieces.mv_ok`. Returns them and the range
+    of ``D``."""
     st, rg = pc.pb.st, pc.rg
     (q1l, q1h), (q2l, q2h) = qbox
     a1l, a1h = sq_range(q1l, q1h)
@@ -352,21 +425,8 @@ def _lambda(
         # Mean-value forms along the path (refinement rounds): the q box holds points off
         # the path, which matters where the path runs along a level set of D (e.g. along
         # a singular curve); f(mid) ± h·max|f'| with f' from the chain rule does not.
-        dq = []
-        for i in range(2):
-            a_l, a_h = sq_range(rg.lo[i], rg.hi[i])
-            sig = float(st.modes[i])
-            with np.errstate(divide="ignore"):
-                k_lo = np.minimum(np.maximum(1.0 - a_l, 0.0) ** -1.5, Q_CLIP)
-                k_hi = np.minimum(np.maximum(1.0 - a_h, 0.0) ** -1.5, Q_CLIP)
-            dq.append(
-                mul_range(
-                    rg.d_lo[i],
-                    rg.d_hi[i],
-                    sig * np.minimum(k_lo, k_hi),
-                    sig * np.maximum(k_lo, k_hi),
-                )
-            )
+        ok = pc.mv_ok
+        dq = [_dq_range(rg, i, float(st.modes[i])) for i in range(2)]
         h = 0.5 * (pc.s1 - pc.s0)
         qm = [q_of_nu(mid[i], float(st.modes[i])) for i in range(2)]
         # S' = 2 q1 q1' + 2 q2 q2'
@@ -374,23 +434,57 @@ def _lambda(
         t2 = mul_range(2.0 * q2l, 2.0 * q2h, *dq[1])
         sd = np.maximum(np.abs(t1[0] + t2[0]), np.abs(t1[1] + t2[1]))
         sm = 2.0 + qm[0] ** 2 + qm[1] ** 2
-        s_lo, s_hi = np.maximum(s_lo, sm - h * sd), np.minimum(s_hi, sm + h * sd)
+        s_lo = np.where(ok, np.maximum(s_lo, sm - h * sd), s_lo)
+        s_hi = np.where(ok, np.minimum(s_hi, sm + h * sd), s_hi)
         # D' = (s12 q2 − c12) q1' + (s12 q1 + c12) q2'
         e1 = mul_range(*_lin(st.s12, q2l, q2h, -st.c12), *dq[0])
         e2 = mul_range(*_lin(st.s12, q1l, q1h, st.c12), *dq[1])
         ddd = np.maximum(np.abs(e1[0] + e2[0]), np.abs(e1[1] + e2[1]))
         dm = st.s12 * (1.0 + qm[0] * qm[1]) + st.c12 * (qm[1] - qm[0])
-        dd_lo, dd_hi = np.maximum(dd_lo, dm - h * ddd), np.minimum(dd_hi, dm + h * ddd)
-    big_lo, big_hi, small_lo, small_hi = sigma_bounds(s_lo, s_hi, dd_lo, dd_hi)
-    lam_min, lam_max = st.lam_bounds
-    # λ_1 = 1/σ_max > λ_min ⟺ 1 − λ_min² σ_max² > 0;  λ_2 = 1/σ_min < λ_max ⟺
-    # λ_max² σ_min² − 1 > 0. Both are O(1) near the bound whatever the bounds are.
-    g_lo[8], g_hi[8] = 1.0 - (lam_min * lam_min) * big_hi, 1.0 - (lam_min * lam_min) * big_lo
-    g_lo[9], g_hi[9] = (lam_max * lam_max) * small_lo - 1.0, (lam_max * lam_max) * small_hi - 1.0
-    with np.errstate(divide="ignore"):
-        q_lo[3], q_hi[3] = 1.0 / np.sqrt(big_hi), 1.0 / np.sqrt(big_lo)
-        q_lo[4], q_hi[4] = 1.0 / np.sqrt(small_hi), 1.0 / np.sqrt(small_lo)
-    return dd_lo, dd_hi
+        dd_lo = np.where(ok, np.maximum(dd_lo, dm - h * ddd), dd_lo)
+        dd_hi = np.where(ok, np.minimum(dd_hi, dm + h * ddd), dd_hi)
+    return sigma_bounds(s_lo, s_hi, dd_lo, dd_hi), dd_lo, dd_hi
+
+
+def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -> _Sig:
+    """``σ_max²``, ``σ_min²`` bounds sharpened by a form in bounded variables only.
+
+    With ``x = β_1²``, ``y = β_2²`` (``1 − ν_i²``, in [0, 1]) and ``e = δ²`` (in [0, 1]),
+    ``S = 1/x + 1/y`` and ``D² = e/(x y)``, so with ``R = √((x + y)² − 4 e x y)``::
+
+        1/σ_max² = λ_1² = 2 x y / (x + y + R)   (increasing in x, y and e)
+        σ_min² = 1/λ_2² = 2 e / (x + y + R)       (decreasing in x and y, increasing in e)
+
+    (the signs of the partial derivatives follow from ``e ≤ 1``). Unlike ``S`` and ``D``,
+    which blow up as a leg nears its reach limit (``x → 0``), these stay finite and
+    correlated there, so pieces next to the reach limit are decided.
+    """
+    rg = pc.rg
+    big_lo, big_hi, small_lo, small_hi = sig
+    x_lo, x_hi = _beta2_range(rg.lo[0], rg.hi[0])
+    y_lo, y_hi = _beta2_range(rg.lo[1], rg.hi[1])
+    e_lo, e_hi = sq_range(np.clip(td[0], -1.0, 1.0), np.clip(td[1], -1.0, 1.0))
+
+    def denom(x: FloatArray, y: FloatArray, e: FloatArray) -> FloatArray:
+        out: FloatArray = x + y + np.sqrt(np.maximum((x + y) ** 2 - 4.0 * e * x * y, 0.0))
+        return out
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        l1_lo = 2.0 * x_lo * y_lo / denom(x_lo, y_lo, e_lo)
+        l1_hi = 2.0 * x_hi * y_hi / denom(x_hi, y_hi, e_hi)
+        sm_lo = 2.0 * e_lo / denom(x_hi, y_hi, e_lo)
+        sm_hi = 2.0 * e_hi / denom(x_lo, y_lo, e_hi)
+        big_lo = np.fmax(big_lo, 1.0 / l1_hi)
+        big_hi = np.fmin(big_hi, 1.0 / l1_lo)
+    small_lo = np.fmax(small_lo, sm_lo)
+    small_hi = np.fmin(small_hi, sm_hi)
+    return big_lo, big_hi, small_lo, small_hi
+
+
+def _beta2_range(nl: FloatArray, nh: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Range of ``β² = 1 − ν²`` for ``ν ∈ [nl, nh]``, clipped to [0, 1] (the reach)."""
+    a2l, a2h = sq_range(nl, nh)
+    return np.maximum(1.0 - a2h, 0.0), np.clip(1.0 - a2l, 0.0, 1.0)
 
 
 def _parallel(
@@ -401,25 +495,49 @@ def _parallel(
     dd_hi: FloatArray,
     g_lo: FloatArray,
     g_hi: FloatArray,
-) -> None:
-    """The parallel-singularity margin ``τ δ − δ_min`` (row 10)."""
+) -> tuple[FloatArray, FloatArray]:
+    """The parallel-singularity margin ``τ δ − δ_min`` (row 10); returns the range of
+    ``τ δ``."""
     st, rg = pc.pb.st, pc.rg
     if st.serial:
         g_lo[10] = g_hi[10] = 1.0 - PARALLEL_THRESHOLD
-        return
+        one = np.ones(pc.s0.shape[0])
+        return one, one
     # τ δ = τ σ_1 σ_2 |β_1| |β_2| D,  |β_i| = √(1 − ν_i²)
-    (n1l, n1h), (n2l, n2h) = (sq_range(rg.lo[i], rg.hi[i]) for i in range(2))
-    bb_lo = np.sqrt(np.maximum(1.0 - n1h, 0.0) * np.maximum(1.0 - n2h, 0.0))
-    bb_hi = np.sqrt(np.maximum(1.0 - n1l, 0.0) * np.maximum(1.0 - n2l, 0.0))
+    (x_lo, x_hi), (y_lo, y_hi) = (_beta2_range(rg.lo[i], rg.hi[i]) for i in range(2))
+    bb_lo, bb_hi = np.sqrt(x_lo * y_lo), np.sqrt(x_hi * y_hi)
     sgn = st.tau * st.modes[0] * st.modes[1]
     dl, dh = (dd_lo, dd_hi) if sgn > 0 else (-dd_hi, -dd_lo)
     td_lo, td_hi = mul_range(bb_lo, bb_hi, dl, dh)
+    # and in bounded variables: δ = s12 (β1 β2 + ν1 ν2) + c12 (β1 ν2 − ν1 β2), signed β_i
+    beta = _signed_beta(pc)
+    nu = [(rg.lo[i], rg.hi[i]) for i in range(2)]
+    bb = mul_range(*beta[0], *beta[1])
+    nn = mul_range(*nu[0], *nu[1])
+    bn = mul_range(*beta[0], *nu[1])
+    nb = mul_range(*nu[0], *beta[1])
+    s_l, s_h = _lin(st.s12, bb[0] + nn[0], bb[1] + nn[1], 0.0)
+    c_l, c_h = _lin(st.c12, bn[0] - nb[1], bn[1] - nb[0], 0.0)
+    nat_l, nat_h = _lin(st.tau, s_l + c_l, s_h + c_h, 0.0)
+    td_lo, td_hi = np.maximum(td_lo, nat_l), np.minimum(td_hi, nat_h)
     if mid is not None:
         dm, dmax = _delta_mean_value(pc, qbox, mid)
         h = 0.5 * (pc.s1 - pc.s0)
-        td_lo = np.maximum(td_lo, st.tau * dm - h * dmax)
-        td_hi = np.minimum(td_hi, st.tau * dm + h * dmax)
+        ok = pc.mv_ok
+        td_lo = np.where(ok, np.maximum(td_lo, st.tau * dm - h * dmax), td_lo)
+        td_hi = np.where(ok, np.minimum(td_hi, st.tau * dm + h * dmax), td_hi)
     g_lo[10], g_hi[10] = td_lo - PARALLEL_THRESHOLD, td_hi - PARALLEL_THRESHOLD
+    return td_lo, td_hi
+
+
+def _signed_beta(pc: _Pieces) -> list[tuple[FloatArray, FloatArray]]:
+    """Ranges of the signed ``β_i = σ_i √(1 − ν_i²)`` (ν clipped to the reach)."""
+    out = []
+    for i in range(2):
+        b2l, b2h = _beta2_range(pc.rg.lo[i], pc.rg.hi[i])
+        b_l, b_h = np.sqrt(b2l), np.sqrt(b2h)
+        out.append((b_l, b_h) if pc.pb.st.modes[i] > 0 else (-b_h, -b_l))
+    return out
 
 
 def _delta_mean_value(
@@ -432,13 +550,9 @@ def _delta_mean_value(
     """
     st, rg = pc.pb.st, pc.rg
     n = pc.s0.shape[0]
-    beta = []
+    beta = _signed_beta(pc)
     dbeta = []
     for i in range(2):
-        a_l, a_h = sq_range(rg.lo[i], rg.hi[i])
-        sig = float(st.modes[i])
-        b_l, b_h = np.sqrt(np.maximum(1.0 - a_h, 0.0)), np.sqrt(np.maximum(1.0 - a_l, 0.0))
-        beta.append((b_l, b_h) if sig > 0 else (-b_h, -b_l))
         nd = mul_range(*qbox[i], rg.d_lo[i], rg.d_hi[i])
         dbeta.append((-nd[1], -nd[0]))
     nu = [(rg.lo[i], rg.hi[i]) for i in range(2)]

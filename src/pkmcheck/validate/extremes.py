@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from pkmcheck.curves import Curves
-from pkmcheck.report import Notice
+from pkmcheck.report import KINDS, Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem
 from pkmcheck.validate.fastpass import Fast
 from pkmcheck.validate.pave import LEGLESS, Records, inside_stretches
@@ -15,7 +15,7 @@ from pkmcheck.validate.setup import (
     FLOOR_MM,
     KIND_OF_SUB,
     N_QTY,
-    N_SUB,
+    SERIAL_THRESHOLD,
     BoolArray,
     FloatArray,
     IntArray,
@@ -24,53 +24,153 @@ from pkmcheck.validate.setup import (
 
 # --- worst values -----------------------------------------------------------------------
 
-_SAMPLES = 33
 #: Stretches examined together by the worst-value search (memory bound).
 _CHUNK = 4096
+#: Rounds of the worst-value branch and bound, and pieces kept per stretch each round.
+#: Where the extreme is unbounded (a joint speed or λ_1 = 0 at the reach limit, λ_2 at
+#: a parallel singularity) the search stops after these rounds at the most extreme point
+#: found, within 2^-48 of the stretch's length of the point where it blows up.
+_WORST_ROUNDS = 48
+_WORST_KEEP = 64
+_LAMBDA_MIN = KINDS.index("lambda_min")
+_LAMBDA_MAX = KINDS.index("lambda_max")
+_KIND_NAMES = np.array(KINDS)
+
+
+def _objective(
+    kind: IntArray, g: FloatArray, lam1: FloatArray, lam2: FloatArray
+) -> tuple[FloatArray, IntArray]:
+    """The value each stretch's worst point minimizes, and its margin row.
+
+    For a λ kind the quantity itself (``λ_1``, or ``−λ_2``: their margins flatten as λ
+    grows, so their precision would not carry to λ); otherwise the smallest margin of
+    the kind's rows (``g (SUB, n)``), which is affine in the reported quantity or a
+    monotone function of it with a known slope.
+    """
+    rows = KIND_OF_SUB[:, None] == kind[None, :]
+    gk = np.where(rows, g, np.inf)
+    row = gk.argmin(axis=0)
+    f = gk.min(axis=0)
+    f = np.where(kind == _LAMBDA_MIN, lam1, f)
+    f = np.where(kind == _LAMBDA_MAX, -lam2, f)
+    return f, row.astype(np.int64)
+
+
+def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
+    """How close to the true minimum ``best`` of :func:`_objective` must be, so that the
+    reported value is within 1e-6 relative (λ, speeds, distances to a rail) or 1e-6
+    absolute (mm for joints and Z, dimensionless for ``δ`` and ``β``) of the extreme.
+
+    ``unreachable``: ``f = 1 − ν²``, ``n = L|ν|``, so ``dn/n = df / (2(1 − f))``;
+    ``serial_singularity``: ``f = β² − β_min²``, ``dβ = df / (2β)``; ``joint_speed``:
+    ``f = 1 − v/v_max``, ``dv/v = df/(1 − f)``; λ: relative.
+    """
+    name = _KIND_NAMES[kind]
+    b = np.where(np.isfinite(best), best, 0.0)
+    beta2 = np.maximum(b + SERIAL_THRESHOLD**2, 0.0)
+    tol = np.full(kind.shape, 1e-6)
+    tol = np.where(name == "unreachable", 2e-6 * np.abs(1.0 - b), tol)
+    tol = np.where(name == "serial_singularity", 2e-6 * np.sqrt(beta2), tol)
+    # speeds tighter (1e-8): max_feed = F / (1 − f) must not promise a feed the joints
+    # cannot hold by more than a hair
+    tol = np.where(name == "joint_speed", 1e-8 * np.abs(1.0 - b), tol)
+    tol = np.where((kind == _LAMBDA_MIN) | (kind == _LAMBDA_MAX), 1e-6 * np.abs(b), tol)
+    out: FloatArray = tol
+    return out
+
+
+def _attained(
+    pb: Problem, kind: IntArray, mo: IntArray, s: FloatArray
+) -> tuple[FloatArray, IntArray]:
+    """:func:`_objective` at points ``(mo, s)``, ``+inf`` where a kind that needs the
+    mechanism is evaluated out of a leg's reach (or on its limit, where ν is clipped)."""
+    g, _, q, _ = enclose(pb, mo, s, s, points=True)
+    f, row = _objective(kind, g, q[3], q[4])
+    ok = np.isfinite(f) & (LEGLESS[kind] | ((g[0] > 0.0) & (g[1] > 0.0)))
+    return np.where(ok, f, np.inf), row
+
+
+def _best_per_owner(
+    owner: IntArray, f: FloatArray, s: FloatArray, row: IntArray, k: int
+) -> tuple[FloatArray, FloatArray, IntArray]:
+    """Per owner in ``range(k)``: the smallest ``f``, and its ``s`` and ``row``
+    (``inf`` where an owner has no finite value)."""
+    order = np.lexsort((f, owner))
+    first = np.flatnonzero(np.r_[True, owner[order][1:] != owner[order][:-1]])
+    pick = order[first]
+    bf = np.full(k, np.inf)
+    bs = np.zeros(k)
+    br = np.zeros(k, dtype=np.int64)
+    bf[owner[pick]], bs[owner[pick]], br[owner[pick]] = f[pick], s[pick], row[pick]
+    return bf, bs, br
 
 
 def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, FloatArray]:
-    """For every stretch: the margin row with the most negative value, where, and how deep.
+    """For every stretch: where its kind is worst, the margin row there, and the margin.
 
-    Returns ``(s_worst, sub_index, margin)``. The search samples the stretch at 33 points
-    and zooms four times (×16) around the best sample, vectorized over stretches in
-    chunks (bounded memory).
+    A branch and bound on the enclosures of :func:`~pkmcheck.validate.enclose.enclose`:
+    the values attained at the ends, midpoints and interior critical points of ρ of the
+    pieces bound the extreme from inside, the pieces' enclosures from outside; a piece
+    that cannot beat the best value by more than the tolerance of :func:`_tolerance` is
+    dropped, the others are halved (the :data:`_WORST_KEEP` most promising per stretch).
+    The reported value is within that tolerance of the true extreme over the stretch —
+    over its reachable points for a kind that needs the mechanism — wherever that extreme
+    is finite. Vectorized over stretches in chunks (bounded memory).
+
+    Returns ``(s_worst, sub_index, margin)``.
     """
     ns = st_rec.kind.size
     best_s = st_rec.s0.copy()
-    best_g = np.full(ns, np.inf)
     best_c = np.zeros(ns, dtype=np.int64)
-    grid = np.linspace(0.0, 1.0, _SAMPLES)
+    best_g = np.full(ns, np.inf)
     for c0 in range(0, ns, _CHUNK):
         sl = slice(c0, min(ns, c0 + _CHUNK))
-        kind, s0, s1 = st_rec.kind[sl], st_rec.s0[sl], st_rec.s1[sl]
+        kind, mo, a, b = st_rec.kind[sl], st_rec.motion[sl], st_rec.s0[sl], st_rec.s1[sl]
         k = kind.size
-        rows_of_kind = KIND_OF_SUB[:, None] == kind[None, :]  # (SUB, k)
-        legless = LEGLESS[kind]
-        mm = np.repeat(st_rec.motion[sl], _SAMPLES)
-        lo, hi = s0.copy(), s1.copy()
-        bs, bg, bc = best_s[sl], best_g[sl], best_c[sl]
-        r = np.arange(k)
-        for _zoom in range(5):
-            s = (lo[:, None] + (hi - lo)[:, None] * grid[None, :]).ravel()
-            g = enclose(pb, mm, s, s, points=True)[0].reshape(N_SUB, k, _SAMPLES)
-            # a leg-dependent kind is only evaluated where both legs reach (ν unclipped):
-            # beyond, its values are those of a clipped, non-existent mechanism
-            gone = (g[0] <= 0.0) | (g[1] <= 0.0)
-            gone &= ~legless[:, None]
-            g = np.where(rows_of_kind[:, :, None] & ~gone[None], g, np.inf)
-            col = g.argmin(axis=0)  # (k, SAMPLES)
-            gmin = g.min(axis=0)
-            j = gmin.argmin(axis=1)
-            cand = gmin[r, j]
-            better = cand < bg
-            bs = np.where(better, s.reshape(k, _SAMPLES)[r, j], bs)
-            bc = np.where(better, col[r, j], bc)
-            bg = np.where(better, cand, bg)
-            step = (hi - lo) / (_SAMPLES - 1)
-            lo = np.maximum(s0, bs - step)
-            hi = np.minimum(s1, bs + step)
-        best_s[sl], best_g[sl], best_c[sl] = bs, bg, bc
+        own = np.arange(k, dtype=np.int64)
+        crit = pb.crit[:, mo]
+        # first candidates: the ends, the middle and the critical points of ρ_1, ρ_2
+        cs = [a, b, 0.5 * (a + b)] + [
+            np.clip(np.nan_to_num(crit[i], nan=0.0), a, b) for i in (0, 1)
+        ]
+        co = np.concatenate([own] * len(cs))
+        sv = np.concatenate(cs)
+        f, row = _attained(pb, kind[co], mo[co], sv)
+        bf, bs, br = _best_per_owner(co, f, sv, row, k)
+        p_own, p0, p1 = own, a.copy(), b.copy()
+        for _rnd in range(_WORST_ROUNDS):
+            g_lo, g_hi, q_lo, q_hi = enclose(pb, mo[p_own], p0, p1)
+            kp = kind[p_own]
+            lb, _ = _objective(kp, g_lo, q_lo[3], q_hi[4])  # −λ_2 ≥ −(its upper bound)
+            live = lb < bf[p_own] - _tolerance(kp, bf[p_own])
+            # no point of the mechanism on a piece out of a leg's reach
+            live &= LEGLESS[kp] | (np.minimum(g_hi[0], g_hi[1]) >= 0.0)
+            live &= p1 > p0
+            idx = np.flatnonzero(live)
+            if idx.size == 0:
+                break
+            order = idx[np.lexsort((lb[idx], p_own[idx]))]
+            grp = p_own[order]
+            start = np.flatnonzero(np.r_[True, grp[1:] != grp[:-1]])
+            rank = np.arange(order.size) - np.repeat(start, np.diff(np.r_[start, order.size]))
+            keep = order[rank < _WORST_KEEP]
+            mid = 0.5 * (p0[keep] + p1[keep])
+            p_own = np.concatenate([p_own[keep], p_own[keep]])
+            p0, p1 = np.concatenate([p0[keep], mid]), np.concatenate([mid, p1[keep]])
+            # attained values at the new midpoints (the ends were seen already)
+            sv = 0.5 * (p0 + p1)
+            f, row = _attained(pb, kind[p_own], mo[p_own], sv)
+            nf, ns_, nr = _best_per_owner(p_own, f, sv, row, k)
+            better = nf < bf
+            bf = np.where(better, nf, bf)
+            bs = np.where(better, ns_, bs)
+            br = np.where(better, nr, br)
+        found = np.isfinite(bf)
+        best_s[sl] = np.where(found, bs, a)
+        best_c[sl] = br
+        # the margin at the worst point (λ kinds: their margin row, not the quantity)
+        gw = enclose(pb, mo, best_s[sl], best_s[sl], points=True)[0]
+        best_g[sl] = np.where(found, gw[br, np.arange(k)], np.inf)
     return best_s, best_c, best_g
 
 

@@ -63,15 +63,34 @@ class Records:
 _BLOCK = 32768
 
 
-def _classify(
-    pb: Problem, m: IntArray | None, s0: FloatArray, s1: FloatArray
-) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray]:
-    """Per kind: not proven valid, proven violating; and the quantity enclosures.
+UNREACHABLE = KINDS.index("unreachable")
+#: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
+LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
+#: The kinds that need the mechanism (both legs within reach).
+_LEG_KINDS = np.flatnonzero(~LEGLESS)
 
-    Evaluated in blocks of :data:`_BLOCK` pieces. Returns ``(KINDS, n)`` booleans and
-    ``(5, n)`` quantity bounds.
+
+def _classify(
+    pb: Problem,
+    m: IntArray | None,
+    s0: FloatArray,
+    s1: FloatArray,
+    reach_open: BoolArray | None,
+) -> tuple[BoolArray, BoolArray, BoolArray, FloatArray, FloatArray]:
+    """Per kind: not proven valid, proven violating; pieces touching the reach limit; and
+    the quantity enclosures.
+
+    A kind that needs the mechanism is decided only on pieces where it exists: where some
+    leg is proven out of reach on the whole piece there is nothing to report (neither
+    flag); where the reach is not decided (``reach_open``: no ancestor proved it, and
+    this piece's enclosure does not either) the kind is left undecided whatever its
+    enclosure says, since values past the reach are those of legs clipped to it (not
+    valid, not violating: the piece is split). A piece *touches* the reach limit where
+    ``1 − ν_i² ≤ ε`` is not excluded for a leg. Evaluated in blocks of :data:`_BLOCK`
+    pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
     """
     n = s0.size
+    touch = np.empty(n, dtype=bool)
     not_valid = np.empty((N_KINDS, n), dtype=bool)
     invalid = np.empty((N_KINDS, n), dtype=bool)
     q_lo = np.empty((N_QTY, n))
@@ -81,10 +100,68 @@ def _classify(
         mb = np.arange(a, b, dtype=np.int64) if m is None else m[a:b]
         g_lo, g_hi, ql, qh = enclose(pb, mb, s0[a:b], s1[a:b], first=m is None)
         # a kind is valid iff all its margins are; violating as soon as one margin is
-        _by_kind(g_lo < -DECISION_EPS, not_valid[:, a:b])
-        _by_kind(g_hi < -DECISION_EPS, invalid[:, a:b])
+        nv, inv = not_valid[:, a:b], invalid[:, a:b]
+        _by_kind(g_lo < -DECISION_EPS, nv)
+        _by_kind(g_hi < -DECISION_EPS, inv)
+        gone = np.minimum(g_hi[0], g_hi[1]) < -DECISION_EPS
+        open_ = (np.minimum(g_lo[0], g_lo[1]) < -DECISION_EPS) & ~gone
+        touch[a:b] = np.minimum(g_lo[0], g_lo[1]) <= DECISION_EPS
+        if reach_open is not None:
+            open_ &= reach_open[a:b]
+        if gone.any() or open_.any():
+            for k in _LEG_KINDS:
+                nv[k] = (nv[k] | open_) & ~gone
+                inv[k] &= ~(gone | open_)
         q_lo[:, a:b], q_hi[:, a:b] = ql, qh
-    return not_valid, invalid, q_lo, q_hi
+    return not_valid, invalid, touch, q_lo, q_hi
+
+
+def _cuts(
+    pb: Problem,
+    mm: IntArray,
+    idx: IntArray,
+    s0: FloatArray,
+    s1: FloatArray,
+    parts: IntArray,
+    at_reach: BoolArray,
+) -> tuple[IntArray, FloatArray, FloatArray]:
+    """Children of the pieces ``idx``: ``parts`` equal parts each, except straight pieces
+    whose reach is undecided (``at_reach``), cut at the roots of ``ν_i(s) = ±1`` inside
+    them (``ν_i`` is affine along a line: the children lie each on one side of the reach
+    limit, up to the rounding of the root). Returns the parent row of each child and the
+    children's intervals; children share their boundary values exactly (needed to merge
+    stretches)."""
+    a, b = s0[idx], s1[idx]
+    k = parts[idx].astype(np.float64)
+    cols = np.arange(7, dtype=np.float64)[None, :] + 1.0
+    cut = np.where(cols < k[:, None], a[:, None] + (b - a)[:, None] * (cols / k[:, None]), np.nan)
+    line = at_reach[idx] & ~pb.curves.is_arc[mm[idx]]
+    if line.any():
+        li = np.flatnonzero(line)
+        mo = mm[idx[li]]
+        roots = []
+        for i in range(2):
+            nu0, nup = pb.fam.a[i, mo], pb.fam.b[i, mo]
+            for side in (-1.0, 1.0):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    r = (side - nu0) / nup
+                roots.append(np.where((r > a[li]) & (r < b[li]), r, np.nan))
+        rts = np.stack(roots, axis=1)  # (len(li), 4)
+        has = np.isfinite(rts).any(axis=1)
+        rows = li[has]
+        cut[rows] = np.nan
+        cut[rows, :4] = rts[has]
+    cut.sort(axis=1)  # NaN last
+    count = np.isfinite(cut).sum(axis=1) + 1
+    rep = np.repeat(np.arange(idx.size), count)
+    starts = np.cumsum(count) - count
+    j = np.arange(rep.size) - np.repeat(starts, count)
+    bounds = np.concatenate([a[:, None], cut, np.full((idx.size, 1), np.nan)], axis=1)
+    # the last child ends at the parent's end: put b after the last finite cut
+    bounds[np.arange(idx.size), count] = b
+    new_s0 = bounds[rep, j]
+    new_s1 = bounds[rep, j + 1]
+    return idx[rep], new_s0, new_s1
 
 
 def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
@@ -105,7 +182,8 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
     for rnd in range(_MAX_ROUNDS):
         if s0.size == 0:
             break
-        kind_notvalid, kind_invalid, q_lo, q_hi = _classify(pb, m, s0, s1)
+        reach_open = None if m is None else pending[UNREACHABLE]
+        kind_notvalid, kind_invalid, touch, q_lo, q_hi = _classify(pb, m, s0, s1, reach_open)
         if rnd == 0:
             first_q = (q_lo, q_hi)
         mixed = pending & kind_notvalid & ~kind_invalid
@@ -119,24 +197,22 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
             capped = capped or bool(split.any())
             at_floor[:] = True
             split[:] = False
-        record = invalid | (mixed & at_floor[None, :])
+        # An undecided boundary piece is a violation, except for a kind that needs the
+        # mechanism on a piece touching the reach limit: there λ_2 and δ may be
+        # undecidable at any width (both legs at their limit at once: β_1², β_2² and δ²
+        # vanish together), and such a piece lies within FLOOR_MM of the limit (see the
+        # package docstring).
+        keep = at_floor[None, :] & ~(touch[None, :] & ~LEGLESS[:, None])
+        record = invalid | (mixed & keep)
         kinds, rows = np.nonzero(record)
         if rows.size:
             out.append((kinds.astype(np.int64), mm[rows], s0[rows], s1[rows]))
         if not split.any():
             break
-        idx = np.flatnonzero(split)
-        parts = parts[idx]
-        rep = np.repeat(idx, parts)
-        starts = np.cumsum(parts) - parts
-        j = (np.arange(rep.size) - np.repeat(starts, parts)).astype(np.float64)
-        k = np.repeat(parts, parts).astype(np.float64)
-        a, b = s0[rep], s1[rep]
-        # children share their boundary values exactly (needed to merge stretches)
-        new_s0 = np.where(j == 0, a, a + (b - a) * (j / k))
-        new_s1 = np.where(j == k - 1, b, a + (b - a) * ((j + 1) / k))
+        at_reach = mixed[UNREACHABLE]
+        rep, s0, s1 = _cuts(pb, mm, np.flatnonzero(split), s0, s1, parts, at_reach)
         pending = mixed[:, rep]
-        m, s0, s1 = mm[rep], new_s0, new_s1
+        m = mm[rep]
     if not out:
         empty = Records(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
         return empty, first_q, capped
@@ -155,11 +231,6 @@ def merge_stretches(rec: Records) -> Records:
     first = np.flatnonzero(new)
     ends = np.maximum.reduceat(b, first)
     return Records(k[first], mo[first], a[first], ends)
-
-
-UNREACHABLE = KINDS.index("unreachable")
-#: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
-LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
 
 
 def unreachable_of(rec: Records) -> Records:
