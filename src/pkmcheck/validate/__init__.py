@@ -138,9 +138,17 @@ lookup each, in cache-sized blocks (no N-sized temporaries); the paving's first 
 examines the remaining motions as one piece each, so only long or marginal motions are
 refined.
 
-Worst values and ``max_feed`` are the extreme over 33 samples of the stretch, zoomed
-four times (×16) around the best sample (not certified: the certified part is the
-stretch itself).
+Worst values and ``max_feed`` are certified like the stretches
+(:func:`pkmcheck.validate.extremes.worst_points`): a branch and bound on the same
+enclosures (with a mean-value form of the joint speeds, from the curves' second
+derivatives), the values attained at points of the stretch bounding the extreme from
+inside and the enclosures from outside, refined until the reported value is within 1e-6
+of the true extreme (relative for λ, speeds and distances; 1e-6 mm for joints and Z;
+1e-8 relative for speeds, so that ``max_feed`` never promises more than the joints hold).
+For a kind that needs the mechanism only reachable points count. Where the extreme is
+unbounded (λ_1 → 0 and joint speeds → ∞ at the reach limit, λ_2 → ∞ at a parallel
+singularity) the most extreme value found after 48 halvings is reported, a finite value
+of the mechanism at a point next to where it blows up.
 Program-wide extremes (``summary``) come from a branch and bound on the same enclosures,
 to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
 the fast pass accepted (only motions whose bound can beat the best value are refined).
