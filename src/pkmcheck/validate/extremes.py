@@ -62,7 +62,8 @@ def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
     absolute (mm for joints and Z, dimensionless for ``δ`` and ``β``) of the extreme.
 
     ``unreachable``: ``f = 1 − ν²``, ``n = L|ν|``, so ``dn/n = df / (2(1 − f))``;
-    ``serial_singularity``: ``f = β² − β_min²``, ``dβ = df / (2β)``; ``joint_speed``:
+    ``serial_singularity``: ``f = β² − β_min²``, so ``β − √(β² − 1e-6 β) < 1e-6``;
+    ``joint_speed``:
     ``f = 1 − v/v_max``, ``dv/v = df/(1 − f)``; λ: relative.
     """
     name = _KIND_NAMES[kind]
@@ -70,7 +71,8 @@ def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
     beta2 = np.maximum(b + SERIAL_THRESHOLD**2, 0.0)
     tol = np.full(kind.shape, 1e-6)
     tol = np.where(name == "unreachable", 2e-6 * np.abs(1.0 - b), tol)
-    tol = np.where(name == "serial_singularity", 2e-6 * np.sqrt(beta2), tol)
+    # β = √(f + β_min²): a gap of 1e-6·β in f moves β by < 1e-6 at any β ≥ 0
+    tol = np.where(name == "serial_singularity", 1e-6 * np.sqrt(beta2), tol)
     # speeds tighter (1e-8): max_feed = F / (1 − f) must not promise a feed the joints
     # cannot hold by more than a hair
     tol = np.where(name == "joint_speed", 1e-8 * np.abs(1.0 - b), tol)

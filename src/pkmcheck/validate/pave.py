@@ -85,8 +85,8 @@ def _classify(
     flag); where the reach is not decided (``reach_open``: no ancestor proved it, and
     this piece's enclosure does not either) the kind is left undecided whatever its
     enclosure says, since values past the reach are those of legs clipped to it (not
-    valid, not violating: the piece is split). A piece *touches* the reach limit where
-    ``1 − ν_i² ≤ ε`` is not excluded for a leg. Evaluated in blocks of :data:`_BLOCK`
+    valid, not violating: the piece is split). A piece *touches* both reach limits where
+    ``1 − ν_i² ≤ ε`` is not excluded for either leg. Evaluated in blocks of :data:`_BLOCK`
     pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
     """
     n = s0.size
@@ -105,7 +105,7 @@ def _classify(
         _by_kind(g_hi < -DECISION_EPS, inv)
         gone = np.minimum(g_hi[0], g_hi[1]) < -DECISION_EPS
         open_ = (np.minimum(g_lo[0], g_lo[1]) < -DECISION_EPS) & ~gone
-        touch[a:b] = np.minimum(g_lo[0], g_lo[1]) <= DECISION_EPS
+        touch[a:b] = np.maximum(g_lo[0], g_lo[1]) <= DECISION_EPS
         if reach_open is not None:
             open_ &= reach_open[a:b]
         if gone.any() or open_.any():
@@ -198,10 +198,9 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
             at_floor[:] = True
             split[:] = False
         # An undecided boundary piece is a violation, except for a kind that needs the
-        # mechanism on a piece touching the reach limit: there λ_2 and δ may be
-        # undecidable at any width (both legs at their limit at once: β_1², β_2² and δ²
-        # vanish together), and such a piece lies within FLOOR_MM of the limit (see the
-        # package docstring).
+        # mechanism on a piece touching both legs' reach limits: there λ_2 and δ may be
+        # undecidable at any width (β_1², β_2² and δ² vanish together), and such a piece
+        # lies within FLOOR_MM of the limit (see the package docstring).
         keep = at_floor[None, :] & ~(touch[None, :] & ~LEGLESS[:, None])
         record = invalid | (mixed & keep)
         kinds, rows = np.nonzero(record)
