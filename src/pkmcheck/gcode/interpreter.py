@@ -16,6 +16,7 @@ motions.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from pkmcheck.errors import Diagnostic
@@ -52,6 +53,20 @@ class _Parsed:
     m: dict[int, tuple[int, Word]]
     words: dict[str, Word]
     first_col: int
+
+
+def _check_finite(st: State, p: _Parsed) -> None:
+    """Every number the block left in the state is finite (a product or a sum of offsets
+    may overflow even where each word fits a double)."""
+    values = (*st.pos, *st.g92, *st.g5x[st.g5x_index], *st.tool_offset, st.feed,
+              st.rot[st.g5x_index], *st.offset(), *st.to_machine(st.pos))
+    if all(math.isfinite(v) for v in values):
+        return
+    words = sorted((w for a, w in p.words.items() if a in "xyzijkrf"), key=lambda w: w.column)
+    scaled = [w for w in words if not math.isfinite(w.value * st.scale)]
+    col = (scaled or words)[0].column if words else p.first_col
+    raise BlockError(col, "the block makes a coordinate, offset or feed that is not a "
+                     "finite number (overflow: values must stay within about 1.8e308 mm)")
 
 
 class Interpreter:
@@ -131,6 +146,8 @@ class Interpreter:
         words: dict[str, Word] = {}
         for w in block.words:
             if w.letter == "g":
+                if not abs(w.value) < 10_000:
+                    raise BlockError(w.column, f"G{w.text} is not a G code")
                 code = round(w.value * 10)
                 if abs(w.value * 10 - code) > 1e-4 or code < 0:
                     raise BlockError(w.column, f"G{w.text} is not a G code")
@@ -208,6 +225,7 @@ class Interpreter:
                 raise EndOfProgramError
             self.note(f"M{code}", self.line, f"M{code} program pause read; the path "
                       "continues")
+        _check_finite(st, p)
         st.version += 1
 
     def _motion_to_be(self, p: _Parsed) -> int:

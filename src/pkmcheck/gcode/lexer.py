@@ -16,11 +16,12 @@ mode and as rs274); a buffer with CRs and no LF at all (classic Mac) is split at
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from pkmcheck.errors import Diagnostic
 
-__all__ = ["Block", "Word", "decode_source", "lex_line", "split_lines"]
+__all__ = ["TOO_LARGE", "Block", "Word", "decode_source", "lex_line", "split_lines"]
 
 _SPACE = frozenset(" \t\r\v\f")
 _DIGITS = frozenset("0123456789")
@@ -119,6 +120,10 @@ def _number(text: str, start: int) -> tuple[float | None, int, str]:
     return float(s), i, s
 
 
+#: Message for a number that does not fit a finite double.
+TOO_LARGE = "number too large: it does not fit a double (at most about 1.8e308)"
+
+
 def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | None:
     """Words and comments of one line; ``None`` (with diagnostics added) if unreadable.
 
@@ -169,7 +174,8 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         if c == ";":
             block.comments.append((i + 1, text[i + 1 :]))
             break
-        low = c.lower()
+        # LinuxCNC reads ASCII only: no Unicode case folding (KELVIN SIGN is not K)
+        low = c.lower() if c.isascii() else c
         col = i + 1
         if low == "o":
             fail(col, "O-word subroutines are not supported")
@@ -184,6 +190,9 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
             if low == "e":
                 fail(col, "E word with no G-code to use it (LinuxCNC reads E only with "
                      "G70, G76, M66, M67, M68)")
+            elif c.isprintable() and not c.isascii() and not ("\udc80" <= c <= "\udcff"):
+                fail(col, f"bad character U+{ord(c):04X} {c!r}: G-code is ASCII outside "
+                     "comments")
             elif c.isprintable() and not ("\udc80" <= c <= "\udcff"):
                 fail(col, f"bad character {c!r}: not a G-code word letter")
             else:
@@ -212,6 +221,9 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
             return None
         if end < n and text[end] == ".":
             fail(end + 1, f"number after {c.upper()} has two decimal points")
+            return None
+        if not math.isfinite(value):
+            fail(col, f"{c.upper()} word: {TOO_LARGE}")
             return None
         block.words.append(Word(low, value, col, raw))
         first_word = False
