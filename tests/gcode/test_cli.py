@@ -34,11 +34,11 @@ def test_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_errors_and_status(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     prog = tmp_path / "part.nc"
-    prog.write_text("G21\n" * 11 + "O100 sub\nG1 X#1\n")
+    prog.write_text("G21\n" * 11 + "G1 X[1/0]\nG1 X#0\n")
     assert main(["motions", str(prog)]) == 2
     err = capsys.readouterr().err.splitlines()
-    assert err == [f"{prog}:12:1: error: O-word subroutines are not supported",
-                   f"{prog}:13:5: error: '#' parameters are not supported"]
+    assert err == [f"{prog}:12:7: error: attempt to divide by zero",
+                   f"{prog}:13:5: error: parameter number 0 out of range (1 to 5601)"]
 
 
 def test_tools_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

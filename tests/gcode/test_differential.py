@@ -4,8 +4,7 @@ For a program rs274 accepts: same motion count, kinds and source lines, end poin
 arc centres within 1e-4 mm (2.6e-3 mm when the program uses G20: rs274 prints four
 decimals in the program's units), feeds within 0.1 %. For a program rs274 rejects: our
 first error is on the same line. Programs that use constructs pkmcheck rejects by design
-(DESIGN §7: O-words, ``#`` parameters, lathe modes...) must fail with a "not supported"
-error.
+(lathe modes, splines, rigid tapping...) must fail with a "not supported" error.
 
 rs274 missing: the tests fail when ``CI=true`` (never skipped in CI) and skip locally.
 """
@@ -31,15 +30,12 @@ HERE = Path(__file__).parent
 PROGRAMS = HERE / "programs"
 CORPUS = (Path(__file__).parents[2] / ".." / "shared" / "gcode-corpus").resolve()
 
-#: Corpus files rs274 runs but pkmcheck rejects by design (DESIGN §7), with the reason.
+#: Corpus files rs274 runs but pkmcheck rejects by design, with the reason.
 UNSUPPORTED_BY_DESIGN = {
-    "cluck2sesame__Enclosure.nc": "O-word",
-    "linuxcnc__3D_Chips.ngc": "'#' parameters",
-    "linuxcnc__flowsnake.ngc": "O-word",
     "linuxcnc__lathe_pawn.ngc": "G8 lathe",
-    "linuxcnc__mmount.ngc": "'#' parameters",
-    "linuxcnc__systems.ngc": "'#' parameters",
-    "pcb2gcode__back.ngc": "O-word",
+    "linuxcnc__mmount.ngc": "G33.1 rigid tapping",
+    "linuxcnc__systems.ngc": "G5.1 splines",
+    "pcb2gcode__back.ngc": "G38.2 probing",
 }
 
 

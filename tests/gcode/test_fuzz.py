@@ -89,6 +89,14 @@ def test_named_hostile_inputs() -> None:
         check(data, fast=False)
 
 
-def test_huge_turns_is_one_motion() -> None:
-    p = interpret(b"G21 F1\nG2 X1 I0.5 P1000000000\nM2\n", ISO)
-    assert p.motions.turns.tolist() == [999_999_999]
+def test_huge_turns_is_one_motion_within_the_bound() -> None:
+    p = interpret(b"G21 F1\nG2 X1 I0.5 P1000000\nM2\n", ISO)
+    assert p.motions.turns.tolist() == [999_999]
+    # the turns count against the bound on motions before the arc is made
+    with pytest.raises(GcodeError) as exc:
+        interpret(b"G21 F1\nG2 X1 I0.5 P1000000000\nM2\n", ISO)
+    d = exc.value.diagnostics[0]
+    assert (d.line, d.column) == (2, 12) and "more than 50,000,000 motions" in d.message
+    with pytest.raises(GcodeError) as exc:
+        interpret(b"G21 F1\nG2 X1 I0.5 P1000\nM2\n", ISO, max_motions=999)
+    assert exc.value.diagnostics[0].line == 2

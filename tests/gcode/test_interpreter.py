@@ -121,12 +121,12 @@ def test_canned_cycle_g81_g99() -> None:
 
 
 def test_all_errors_reported_with_positions() -> None:
-    errs = errors_of("G21 F100\nO100 sub\nG1 X#1\nG1 X[1+2]\nG41 D4\nG33 X1 K1\nG76 X1\n"
+    errs = errors_of("G21 F100\nG1 X#<nope>\nG1 X#0\nG1 X[1/0]\nG41 D4\nG33 X1 K1\nG76 X1\n"
                      "G5 X1\nG7\nG1 X1 (open\n", tools=parse_tool_table("T4 D6\n"))
     assert errs == [
-        (2, 1, "O-word subroutines are not supported"),
-        (3, 5, "'#' parameters are not supported"),
-        (4, 5, "'[ ]' expressions are not supported"),
+        (2, 5, "named parameter #<nope> not defined"),
+        (3, 5, "parameter number 0 out of range (1 to 5601)"),
+        (4, 7, "attempt to divide by zero"),
         (5, 1, "cutter radius compensation G41 with a non-zero radius is not supported"),
         (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
         (7, 1, "G76 threading cycle is not supported"),
@@ -138,10 +138,10 @@ def test_all_errors_reported_with_positions() -> None:
 
 def test_error_cap_and_format() -> None:
     with pytest.raises(GcodeError) as exc:
-        interpret("#1=2\n" * 500, ISO, name="part.nc")
+        interpret("#1=[1/0]\n" * 500, ISO, name="part.nc")
     assert len(exc.value.diagnostics) == 100
     assert exc.value.diagnostics[0].format() == \
-        "part.nc:1:1: error: '#' parameters are not supported"
+        "part.nc:1:6: error: attempt to divide by zero"
 
 
 def test_feed_move_before_f_is_an_error() -> None:

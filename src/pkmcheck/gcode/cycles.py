@@ -20,6 +20,8 @@ __all__ = ["CYCLE_MOTIONS", "run_cycle"]
 Point = tuple[float, float, float]
 #: ``emit(kind, start, end)``: one straight motion in machine coordinates.
 EmitLine = Callable[[int, Point, Point], None]
+#: ``charge(motions, column)``: count motions against the program's bound before making them.
+Charge = Callable[[int, int], None]
 
 #: Most motions one repeat of a cycle makes without pecks (G87).
 CYCLE_MOTIONS = 9
@@ -232,7 +234,7 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
 
 
 def run_cycle(st: State, notices: Notices, line: int, motion: int, col: int,
-              w: dict[str, Word], sc: float, emit: EmitLine) -> None:
+              w: dict[str, Word], sc: float, emit: EmitLine, charge: Charge) -> None:
     """Execute one canned-cycle block: check its words, emit its motions, keep its state.
 
     Parameters
@@ -253,8 +255,13 @@ def run_cycle(st: State, notices: Notices, line: int, motion: int, col: int,
         mm per program unit.
     emit
         Called for each motion.
+    charge
+        Called once, before any motion, with the number of motions the block will make
+        at most (repeats times pecks), so that a huge L is refused before it is expanded.
     """
     c = _read(st, motion, col, w, sc)
+    pecks = int((c.r - c.cc) / c.q) + 1 if c.q > 0 else 0
+    charge(c.repeats * (CYCLE_MOTIONS + 3 * pecks), w["l"].column if "l" in w else col)
     clear_cc = _expand(st, c, sc, emit)
     if motion in (820, 860, 880, 890):
         st.cycle_p = c.dwell

@@ -297,10 +297,11 @@ def _arc_centres(table: FloatArray, mode: FloatArray, pos: FloatArray, arc_rows:
     return ca, cb, fail
 
 def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Notices,
-             chunk: int) -> tuple[int, int]:
+             chunk: int, call_site: int = 0) -> tuple[int, int]:
     """Execute plain lines from ``first`` on; returns (next line, next chunk size).
 
-    ``st`` is updated, the motions are appended to ``out``, the S notice to ``notices``.
+    ``st`` is updated, the motions are appended to ``out`` (with ``call_site``), the S
+    notice to ``notices``.
     Returns ``first`` itself if the very first line is not plain (the caller runs it
     through the general path).
     """
@@ -414,6 +415,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     A["work_offset"][k0:k1] = st.offset()
     np.add(mv, first + 1, out=A["line"][k0:k1])
     A["xy_rotation"][k0:k1] = 0.0
+    A["call_site"][k0:k1] = call_site
     # --- state after the run ----------------------------------------------------------------
     if nm:
         st.pos = [float(v) for v in pos[-1]]

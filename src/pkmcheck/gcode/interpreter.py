@@ -22,9 +22,11 @@ from dataclasses import dataclass
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
 from pkmcheck.gcode.cycles import run_cycle
+from pkmcheck.gcode.expr import LangLine, OWord, read_language_line
 from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
+from pkmcheck.gcode.params import Parameters
 from pkmcheck.gcode.rs274 import (
     AXES,
     CYCLE_G,
@@ -42,7 +44,10 @@ from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
 
-__all__ = ["Interpreter"]
+__all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
+
+#: Default bound on the motions a program may make (an endless loop stops there).
+DEFAULT_MAX_MOTIONS = 50_000_000
 
 
 @dataclass
@@ -93,6 +98,19 @@ class Interpreter:
         self.percent_mode = False
         self.seen_code = False
         self.line = 0
+        self.params = Parameters(self.state, tools)
+        #: lines of the language read so far, by (source key, line index)
+        self.lang_cache: dict[tuple[str, int], LangLine] = {}
+        self.block_cache: dict[tuple[str, int], Block] = {}
+        #: call site of the motions made now (index into call_stacks)
+        self.call_site = 0
+        self.call_stacks: list[tuple[int, ...]] = [()]
+        self._sites: dict[tuple[int, ...], int] = {(): 0}
+        self.max_motions = DEFAULT_MAX_MOTIONS
+        #: keep the lines read (the program loops or calls: lines run again)
+        self.keep_lines = False
+        #: full turns of arcs beyond the first: they count against max_motions
+        self.extra_turns = 0
 
     # --- reporting -----------------------------------------------------------------------
 
@@ -122,7 +140,8 @@ class Interpreter:
         feed = NAN if rapid or st.inverse_time else st.feed
         inv = st.feed if (not rapid and st.inverse_time) else NAN
         self.out.add((float(kind), *start_m, *end_m, NAN, NAN, NAN, 0.0, 0.0, 0.0,
-                      feed, inv, *off, float(self.line), st.rot[st.g5x_index]))
+                      feed, inv, *off, float(self.line), st.rot[st.g5x_index],
+                      float(self.call_site)))
 
     def emit_arc(self, start_m: tuple[float, float, float], end_m: tuple[float, float, float],
                  center_m: tuple[float, float, float], plane: int, direction: int,
@@ -136,7 +155,21 @@ class Interpreter:
         inv = st.feed if st.inverse_time else NAN
         self.out.add((float(MotionKind.ARC), *start_m, *end_m, *center_m, float(plane),
                       float(direction), float(turns), feed, inv, *off, float(self.line),
-                      st.rot[st.g5x_index]))
+                      st.rot[st.g5x_index], float(self.call_site)))
+
+    def set_call_lines(self, lines: tuple[int, ...]) -> None:
+        """The calls in progress changed: motions from now on carry ``lines``."""
+        site = self._sites.get(lines)
+        if site is None:
+            site = self._sites[lines] = len(self.call_stacks)
+            self.call_stacks.append(lines)
+        self.call_site = site
+
+    def charge(self, motions: int, col: int) -> None:
+        """Count ``motions`` more against :attr:`max_motions` before making them."""
+        if self.out.count + self.extra_turns + motions > self.max_motions:
+            raise BlockError(col, f"the program makes more than {self.max_motions:,} "
+                             "motions (the bound on motions; an endless loop?)")
 
     # --- parsing -------------------------------------------------------------------------
 
@@ -384,7 +417,11 @@ class Interpreter:
                 raise BlockError(gcs[1].column, "cannot change the coordinate system with "
                                   "cutter compensation on")
             m = st.to_machine(st.pos)
-            st.g5x_index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
+            index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
+            if index != st.g5x_index:
+                # parameters written while the system was in force take effect now
+                self.params.reload_offsets()
+            st.g5x_index = index
             st.pos = st.to_program(m)
         # 16. path control
         gpc = g.get(13)
@@ -552,6 +589,7 @@ class Interpreter:
         if pv != int(pv) or not 0 <= pv <= 9:
             raise BlockError(w["p"].column, "G10 P must be a coordinate system number 0 to 9")
         index = st.g5x_index if int(pv) == 0 else int(pv) - 1
+        self.params.forget_pending(index)
         m = st.to_machine(st.pos)
         if lval == 2.0:
             for i, a in enumerate(AXES):
@@ -612,6 +650,7 @@ class Interpreter:
         st.cutter_comp = False
         st.spindle = 0
         st.motion = 10
+        self.params.reload_offsets()
         st.pos = st.to_program(m)
 
     # --- motion --------------------------------------------------------------------------
@@ -653,7 +692,8 @@ class Interpreter:
             st.motion = -1
             st.cycle_il_flag = False
         else:
-            run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line)
+            run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line,
+                      self.charge)
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
@@ -692,6 +732,8 @@ class Interpreter:
                 raise BlockError(w["p"].column, f"P (turns) of an arc is too large (at most "
                                   f"{MAX_TURNS})")
             turns = int(pv)
+            self.charge(turns, w["p"].column)
+            self.extra_turns += turns - 1
         target = self._target(w, sc)
         s = st.pos
         sa, sb = s[ia], s[ib]
@@ -727,16 +769,56 @@ class Interpreter:
 
     # --- driver --------------------------------------------------------------------------
 
-    def run_text_line(self, text: str, lineno: int) -> None:
-        """Lex and execute one line; errors are recorded, never raised."""
+    def run_text_line(self, text: str, lineno: int,
+                      key: tuple[str, int] = ("", -1)) -> OWord | None:
+        """Read and execute one line; errors are recorded, never raised.
+
+        Returns the line's O-word (for the caller's control flow) without executing it.
+        ``key`` (source, line index) lets a line run again (in a loop or a subroutine)
+        without being read again, once :attr:`keep_lines` is set.
+        """
         self.line = lineno
-        before = len(self.diags)
-        block = lex_line(text, lineno, self.diags)
-        if block is None:
-            for d in self.diags[before:]:
-                object.__setattr__(d, "source", self.name)
-            del self.diags[MAX_ERRORS:]
-            return
+        self.params.line = lineno
+        block = self.block_cache.get(key)
+        if block is not None:
+            self._execute(block, lineno)
+            return None
+        lang = self.lang_cache.get(key)
+        if lang is None:
+            before = len(self.diags)
+            block = lex_line(text, lineno, self.diags)
+            if block is None:
+                for d in self.diags[before:]:
+                    object.__setattr__(d, "source", self.name)
+                del self.diags[MAX_ERRORS:]
+                return None
+            if not block.language:
+                self._run_block_line(block, text, lineno, key)
+                return None
+            try:
+                lang = read_language_line(text)
+            except BlockError as exc:
+                self.error(lineno, exc.column, exc.message)
+                return None
+            if self.keep_lines:
+                self.lang_cache[key] = lang
+            self._comment_notices(lang.comments, lineno)
+        self.seen_code = True
+        if lang.oword is not None:
+            return lang.oword
+        self._run_language(lang, lineno)
+        return None
+
+    def _comment_notices(self, comments: list[tuple[int, str]], lineno: int) -> None:
+        for _col, comment in comments:
+            kind = active_comment(comment)
+            if kind is not None:
+                self.note(f"({kind}", lineno, f"({kind},...) comment: LinuxCNC would act on "
+                          "it (message, debug output); pkmcheck does not")
+
+    def _run_block_line(self, block: Block, text: str, lineno: int,
+                        key: tuple[str, int]) -> None:
+        """A line without the language: '%', comments, a block."""
         if block.percent:
             if not self.seen_code:
                 self.percent_mode = True
@@ -749,17 +831,17 @@ class Interpreter:
             self.error(lineno, text.index("%") + 1, "bad character '%': a '%' line may only "
                        "open the program (as its first line) and close it")
             return
-        for col, comment in block.comments:
-            kind = active_comment(comment)
-            if kind is not None:
-                self.note(f"({kind}", lineno, f"({kind},...) comment: LinuxCNC would act on "
-                          "it (message, debug output); pkmcheck does not")
-            del col
+        self._comment_notices(block.comments, lineno)
         if block.empty:
             if block.comments:
                 self.seen_code = True
             return
         self.seen_code = True
+        if self.keep_lines:
+            self.block_cache[key] = block
+        self._execute(block, lineno)
+
+    def _execute(self, block: Block, lineno: int) -> None:
         if block.block_delete:
             self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
                       "as in rs274)")
@@ -770,4 +852,32 @@ class Interpreter:
         except EndOfProgramError:
             self.ended = True
 
-
+    def _run_language(self, lang: LangLine, lineno: int) -> None:
+        """Evaluate a line's words and settings (read time), set the parameters, run it."""
+        p = self.params
+        words: list[Word] = []
+        sets: list[tuple[int | str, float, int]] = []
+        try:
+            for letter, v, col in lang.words:
+                val = v if isinstance(v, float) else v(p)
+                words.append(Word(letter, val, col, f"{val:.10g}"))
+            for target, v, col in lang.settings:
+                val = v if isinstance(v, float) else v(p)
+                if isinstance(target, str):
+                    sets.append((target, val, col))
+                else:
+                    index = target if isinstance(target, float) else target(p)
+                    sets.append((p.check_writable(index, col), val, col))
+            for t, val, col in sets:
+                if isinstance(t, str):
+                    p.set_named(t, val, col)
+                else:
+                    p.set_num(t, val)
+        except BlockError as exc:
+            self.error(lineno, exc.column, exc.message)
+            return
+        if words:
+            self._execute(Block(lineno, words, [], lang.block_delete, False, False), lineno)
+        elif lang.block_delete:
+            self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
+                      "as in rs274)")

@@ -5,9 +5,9 @@ The rules follow ``src/emc/rs274ngc/interp_read.cc`` (``read_text``,
 ignored anywhere (``X 1 0`` is ``X10``) and letters are case-insensitive; ``( ... )`` is a
 comment that may not nest or stay open, ``;`` comments out the rest of the line; ``N``
 may only open a block; a number is ``[+-]...digits[.digits]`` (a run of signs is read
-as unary operators, as LinuxCNC 2.9 does: ``X--1`` is ``X1``). Constructs of RS274/NGC that
-pkmcheck does not run (``#`` parameters, ``[ ]`` expressions, O-words) are reported with
-the column where they start.
+as unary operators, as LinuxCNC 2.9 does: ``X--1`` is ``X1``). A line that uses the
+language (``#`` parameters, ``[ ]`` expressions, functions, O-words) is marked
+:attr:`Block.language` and read by :mod:`pkmcheck.gcode.expr` instead.
 
 Line ends: a buffer that holds an LF anywhere is split at LF and every CR is blank
 space (CRLF, and CR CR LF as PyCAM writes it, give the same lines as an editor in DOS
@@ -28,6 +28,9 @@ _DIGITS = frozenset("0123456789")
 #: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table).
 _WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
 #: Comment keywords LinuxCNC acts on (``convert_comment``); pkmcheck reports them.
+#: Unary functions of expressions (a word value may be one: ``Xsin[30]``).
+_FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
+              "round", "sin", "sqrt", "tan")
 _ACTIVE_COMMENTS = ("msg,", "debug,", "print,", "log,", "logopen,", "logappend,", "logclose")
 
 
@@ -51,6 +54,9 @@ class Block:
     block_delete: bool = False
     percent: bool = False
     empty: bool = True
+    #: the line uses the language (parameters, expressions, O-words): read it with
+    #: :func:`pkmcheck.gcode.expr.read_language_line`
+    language: bool = False
 
 
 def decode_source(source: str | bytes) -> str:
@@ -177,15 +183,9 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         # LinuxCNC reads ASCII only: no Unicode case folding (KELVIN SIGN is not K)
         low = c.lower() if c.isascii() else c
         col = i + 1
-        if low == "o":
-            fail(col, "O-word subroutines are not supported")
-            return None
-        if c == "#":
-            fail(col, "'#' parameters are not supported")
-            return None
-        if c == "[":
-            fail(col, "'[ ]' expressions are not supported")
-            return None
+        if low == "o" or c in "#[":
+            block.language = True
+            return block
         if low not in _WORD_LETTERS:
             if low == "e":
                 fail(col, "E word with no G-code to use it (LinuxCNC reads E only with "
@@ -205,17 +205,15 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         j = i + 1
         while j < n and text[j] in _SPACE:
             j += 1
-        if j < n and text[j] == "#":
-            fail(j + 1, "'#' parameters are not supported")
-            return None
-        if j < n and text[j] == "[":
-            fail(j + 1, "'[ ]' expressions are not supported")
-            return None
+        if j < n and text[j] in "#[":
+            block.language = True
+            return block
         value, end, raw = _number(text, i + 1)
-        if value is None and end < n and text[end] in "#[":
-            fail(end + 1, "'#' parameters are not supported" if text[end] == "#" else
-                 "'[ ]' expressions are not supported")
-            return None
+        if value is None and end < n and (text[end] in "#[" or text[end:end + 6].lower(
+                ).startswith(_FUNCTIONS)):
+            # X#1, X[1+2], X-#1, Xsin[30]: values of the language
+            block.language = True
+            return block
         if value is None:
             fail(col, f"{c.upper()} word without a number")
             return None

@@ -17,8 +17,8 @@ __all__ = ["COLS", "FIELDS", "MotionBuffer"]
 
 #: Column layout of one motion row in the general path:
 #: kind, start(3), end(3), center(3), plane, direction, turns, feed, inverse_time,
-#: offset(3), line, rotation.
-COLS = 20
+#: offset(3), line, rotation, call site (index into the interpreter's call stacks).
+COLS = 21
 
 #: Field name, first column, width, dtype.
 FIELDS: tuple[tuple[str, int, int, type], ...] = (
@@ -34,6 +34,7 @@ FIELDS: tuple[tuple[str, int, int, type], ...] = (
     ("work_offset", 15, 3, np.float64),
     ("line", 18, 1, np.int64),
     ("xy_rotation", 19, 1, np.float64),
+    ("call_site", 20, 1, np.int64),
 )
 
 Array = npt.NDArray[np.generic]
@@ -98,8 +99,8 @@ class MotionBuffer:
         self.n = need
         return k
 
-    def build(self) -> Motions:
-        """All motions, in order."""
+    def build(self, call_stacks: tuple[tuple[int, ...], ...] = ((),)) -> Motions:
+        """All motions, in order; ``call_stacks[k]`` are the call lines of call site ``k``."""
         self.flush()
         n = self.n
         out: dict[str, Array] = {}
@@ -110,6 +111,8 @@ class MotionBuffer:
         self.arrays = {}
         rotation = out.pop("xy_rotation")
         rotated = bool(np.any(rotation != 0.0))
+        site = out.pop("call_site")
+        called = bool(np.any(site != 0))
         return Motions(
             kind=out["kind"],  # type: ignore[arg-type]
             start=out["start"],  # type: ignore[arg-type]
@@ -123,4 +126,6 @@ class MotionBuffer:
             work_offset=out["work_offset"],  # type: ignore[arg-type]
             line=out["line"],  # type: ignore[arg-type]
             xy_rotation=rotation if rotated else None,  # type: ignore[arg-type]
+            call_site=site if called else None,  # type: ignore[arg-type]
+            call_stacks=call_stacks if called else ((),),
         )

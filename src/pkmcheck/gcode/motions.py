@@ -88,6 +88,12 @@ class Motions:
         XY rotation of the coordinate system in force (G10 L2 ... R), degrees; ``None``
         when no motion is in a rotated system (the usual case). With a rotation,
         ``machine_xy = rot(xy_rotation) @ program_xy + work_offset_xy``.
+    call_site : (N,) int64 or None
+        Index into ``call_stacks`` of the subroutine calls that led to the motion; ``None``
+        when every motion is made at the program's top level (the usual case).
+    call_stacks : tuple of tuple of int
+        For each call site, the 1-based lines of the ``call`` blocks in progress, outermost
+        first; entry 0 is ``()`` (top level). See :meth:`called_from`.
     """
 
     kind: Int8Array
@@ -102,9 +108,17 @@ class Motions:
     work_offset: FloatArray
     line: IntArray
     xy_rotation: FloatArray | None = None
+    call_site: IntArray | None = None
+    call_stacks: tuple[tuple[int, ...], ...] = ((),)
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
+
+    def called_from(self, i: int) -> tuple[int, ...]:
+        """Lines of the calls that led to motion ``i`` (outermost first; ``()`` at top level)."""
+        if self.call_site is None:
+            return ()
+        return self.call_stacks[int(self.call_site[i])]
 
     @staticmethod
     def empty() -> Motions:

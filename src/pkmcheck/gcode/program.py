@@ -1,19 +1,40 @@
-"""The entry point: a whole program, fast path for runs of plain lines, interpreter for the rest."""
+"""The entry point: a whole program, fast path for runs of plain lines, interpreter for the rest.
+
+The runner walks the lines as LinuxCNC reads them: one after the other, except where an
+O-word (:mod:`pkmcheck.gcode.control`) skips ahead or jumps back, and where a call
+reads a subroutine from a file of the subroutine folders. Runs of plain lines go
+through the vectorized path of :mod:`pkmcheck.gcode.fast`.
+"""
 
 from __future__ import annotations
 
+import os
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
 from pkmcheck.errors import Diagnostic, GcodeError
+from pkmcheck.gcode.control import Flow, Position
+from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
-from pkmcheck.gcode.interpreter import Interpreter
+from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS, Interpreter
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.gcode.rs274 import MAX_ERRORS
+from pkmcheck.gcode.state import BlockError
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription
 
-__all__ = ["interpret", "run"]
+__all__ = ["DEFAULT_MAX_LINES", "DEFAULT_MAX_MOTIONS", "interpret", "run"]
 
 #: Plain lines that must follow for the fast path to be tried.
 LOOKAHEAD = 24
+#: Default bound on executed lines (a loop that makes no motion stops there).
+DEFAULT_MAX_LINES = 20_000_000
+#: A line whose first word is an O-word (after an optional '/' and N number).
+_OLINE = re.compile(r"^[ \t\r]*/?[ \t\r]*(?:[nN][ \t0-9.]*)?[oO]")
+
+SubroutineDirs = Sequence[str | os.PathLike[str]]
+SubroutineSources = Mapping[str, str | bytes]
 
 
 def _as_bytes(source: str | bytes) -> bytes:
@@ -25,67 +46,201 @@ def _as_bytes(source: str | bytes) -> bytes:
     return source.encode("utf-8", errors="surrogatepass")
 
 
+class _StopError(Exception):
+    """The run stops with an error at ``line`` (1-based), ``column``."""
+
+    def __init__(self, line: int, column: int, message: str) -> None:
+        super().__init__(message)
+        self.line = line
+        self.column = column
+        self.message = message
+
+
+class _Runner:
+    """One run of a program (see :func:`interpret`)."""
+
+    def __init__(self, data: bytes, machine: MachineDescription, tools: ToolTable | None,
+                 name: str, fast: bool, max_motions: int, max_lines: int,
+                 dirs: SubroutineDirs, extra: SubroutineSources) -> None:
+        main = Source.from_bytes(data)
+        self.sources: dict[str, Source] = {"": main}
+        self.names: dict[str, str] = {"": name}
+        self.interp = Interpreter(machine, tools, name, capacity=main.nlines + 16)
+        self.interp.max_motions = max_motions
+        self.flow = Flow(self.interp.params, self._find_file, self.interp.set_call_lines)
+        self.fast = fast
+        self.max_lines = max_lines
+        self.dirs = [Path(d) for d in dirs]
+        self.extra = {k.lower().removesuffix(".ngc"): v for k, v in extra.items()}
+        self.executed = 0
+
+    def _find_file(self, sub: str) -> str | None:
+        """Source key of ``SUB.ngc`` from the extra sources or the folders, loaded once."""
+        key = f"{sub}.ngc"
+        if key in self.sources:
+            return key
+        text = self.extra.get(sub)
+        path_name = key
+        if text is None:
+            for d in self.dirs:
+                try:
+                    found = next((p for p in d.iterdir() if p.name.lower() == key), None)
+                except OSError:
+                    continue
+                if found is not None and found.is_file():
+                    text = found.read_bytes()
+                    path_name = str(found)
+                    break
+        if text is None:
+            return None
+        self.sources[key] = Source.from_bytes(_as_bytes(text))
+        self.names[key] = path_name
+        return key
+
+    def _oword_at(self, key: str, src: Source, i: int) -> OWord | None:
+        """The O-word of line ``i`` if it has one (read while skipping)."""
+        interp = self.interp
+        lang = interp.lang_cache.get((key, i))
+        if lang is None:
+            text = src.text(i)
+            if not _OLINE.match(text):
+                return None
+            lang = read_language_line(text)
+            interp.lang_cache[(key, i)] = lang
+        return lang.oword
+
+    def _budget(self) -> None:
+        interp = self.interp
+        if interp.out.count + interp.extra_turns > interp.max_motions:
+            what = f"more than {interp.max_motions:,} motions"
+        elif self.executed > self.max_lines:
+            what = f"more than {self.max_lines:,} executed lines"
+        else:
+            return
+        loop = self.flow.loop_line
+        where = "this loop runs on" if loop else "the bound on the program's size"
+        raise _StopError(loop or interp.line, 1, f"the program does not end within its bounds: "
+                    f"{what} ({where}; an endless loop?)")
+
+    def _fast_run(self, src: Source, i: int, state: list[int]) -> int:
+        """Try the fast path at line ``i``; returns the next line (``i`` if not taken)."""
+        known_bad, rest_until, rest, chunk = state
+        # The fast path pays a fixed cost per call (about a hundred numpy calls): it is
+        # only tried where a run of plain lines starts (the next LOOKAHEAD lines have only
+        # bytes it reads), and after a call that made no progress it rests for a growing
+        # number of lines (a file whose lines are all plain-looking but not plain, e.g.
+        # blanks inside words, runs on the general path at its own speed).
+        if i < rest_until or i == known_bad:
+            return i
+        n = src.nlines
+        end = min(n, i + LOOKAHEAD)
+        j = i
+        while j < end and src.candidate(j):
+            j += 1
+        if j != end:
+            state[0] = j
+            if j > i:
+                state[1] = j  # a short run: the general path is cheaper
+            return i
+        interp = self.interp
+        nxt, state[3] = run_fast(src, i, interp.state, interp.out, interp.notices, chunk,
+                                 interp.call_site)
+        if nxt > i:
+            state[2] = 1
+            self.executed += nxt - i
+            return nxt
+        state[1] = i + rest
+        state[2] = min(rest * 2, 4096)
+        return i
+
+    def _step(self, ow: OWord, here: Position, line: int) -> Position:
+        self.interp.keep_lines = True
+        return self.flow.step(ow, here, line)
+
+    def run(self) -> tuple[str, int]:
+        """Run to the end; returns where it stopped (source key, line index)."""
+        interp, flow = self.interp, self.flow
+        key, i = "", 0
+        src = self.sources[key]
+        fast_state = {"": [-1, 0, 1, MIN_CHUNK]}
+        while not interp.ended:
+            if i >= src.nlines:
+                if flow.skipping_o is not None:
+                    raise _StopError(flow.skip_started, 1, "the end of the file comes before the "
+                                "O-word this one skips to (a 'sub', 'endif', 'endwhile'... "
+                                "with the same label)")
+                if key:
+                    raise _StopError(interp.line, 1, f"the subroutine file {self.names[key]} "
+                                "ends before its 'endsub'")
+                break
+            if flow.skipping_o is not None:
+                interp.line = i + 1
+                ow = self._oword_at(key, src, i)
+                nxt = self._step(ow, (key, i), i + 1) if ow is not None else (key, i + 1)
+            else:
+                if self.fast and key == "":
+                    j = self._fast_run(src, i, fast_state[key])
+                    if j > i:
+                        i = j
+                        self._budget()
+                        continue
+                self.executed += 1
+                ow = interp.run_text_line(src.text(i), i + 1, (key, i))
+                if interp.diags and (interp.keep_lines or len(interp.diags) >= MAX_ERRORS):
+                    break
+                nxt = self._step(ow, (key, i), i + 1) if ow is not None else (key, i + 1)
+                self._budget()
+            if nxt[0] != key:
+                key = nxt[0]
+                src = self.sources[key]
+                interp.name = self.names[key]
+                fast_state.setdefault(key, [-1, 0, 1, MIN_CHUNK])
+            i = nxt[1]
+        return key, i
+
+
 def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | None, *,
-        name: str = "<program>", fast: bool = True) -> InterpretedProgram:
+        name: str = "<program>", fast: bool = True, max_motions: int = DEFAULT_MAX_MOTIONS,
+        max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
+        subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
     """See :func:`interpret`; ``fast=False`` uses the general path only."""
     try:
         data = _as_bytes(source)
     except Exception:  # pragma: no cover - str.encode with surrogatepass does not fail
         raise GcodeError([Diagnostic(1, 1, "the program is not text", name)]) from None
-    src = Source.from_bytes(data)
-    interp = Interpreter(machine, tools, name, capacity=src.nlines + 16)
-    n = src.nlines
-    i = 0
-    chunk = MIN_CHUNK
-    # The fast path pays a fixed cost per call (about a hundred numpy calls): it is only
-    # tried where a run of plain lines starts (the next LOOKAHEAD lines have only bytes it
-    # reads), and after a call that made no progress it rests for a growing number of
-    # lines (a file whose lines are all plain-looking but not plain, e.g. blanks inside
-    # words, runs on the general path at its own speed).
-    known_bad = -1  # a line known not to be a candidate, at or after i
-    rest_until = 0
-    rest = 1
-    while i < n and not interp.ended:
-        if fast and i >= rest_until and i != known_bad:
-            end = min(n, i + LOOKAHEAD)
-            j = i
-            while j < end and src.candidate(j):
-                j += 1
-            if j == end:
-                nxt, chunk = run_fast(src, i, interp.state, interp.out, interp.notices,
-                                       chunk)
-                if nxt > i:
-                    i = nxt
-                    rest = 1
-                    continue
-                rest_until = i + rest
-                rest = min(rest * 2, 4096)
-            else:
-                known_bad = j
-                if j > i:
-                    rest_until = j  # a short run: the general path is cheaper
-        interp.run_text_line(src.text(i), i + 1)
-        i += 1
-        if len(interp.diags) >= MAX_ERRORS:
-            break
+    runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
+                     subroutine_dirs, subroutine_sources or {})
+    interp = runner.interp
+    try:
+        key, i = runner.run()
+    except BlockError as exc:
+        interp.error(interp.line, exc.column, exc.message)
+        key, i = "", 0
+    except _StopError as exc:
+        interp.error(exc.line, exc.column, exc.message)
+        key, i = "", 0
     if interp.diags:
         raise GcodeError(interp.diags[:MAX_ERRORS])
-    if interp.ended and i < n:
-        after = next((k for k in range(i, n) if src.text(k).strip()), None)
+    main = runner.sources[""]
+    n = main.nlines
+    if interp.ended and key == "" and i < n and not runner.flow.offsets:
+        after = next((k for k in range(i, n) if main.text(k).strip()), None)
         if after is not None:
             interp.note("after-end", after + 1, "lines after the end of the program (M2, M30 "
                         "or '%') are not read")
     if not interp.ended:
         interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted (rs274 "
                     "rejects a file that ends without one)")
-    motions = interp.out.build()
+    motions = interp.out.build(tuple(interp.call_stacks))
     units = interp.state.first_motion_units or interp.state.units_name()
     return InterpretedProgram(motions=motions, notices=interp.notices_out(), lines=n,
                               units=units)
 
 
 def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable | None = None,
-              *, name: str = "<program>") -> InterpretedProgram:
+              *, name: str = "<program>", max_motions: int = DEFAULT_MAX_MOTIONS,
+              max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
+              subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
     """Turn a G-code program into the motions a LinuxCNC controller would execute.
 
     Parameters
@@ -94,11 +249,23 @@ def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable
         The program text (``bytes`` are read as UTF-8; anything may come in).
     machine
         Work offsets (G54-G59.3), stored positions (G28/G30) and the initial position,
-        machine coordinates, mm.
+        machine coordinates, mm; they also seed the predefined parameters.
     tools
-        Tool table for G43 H / M6 (lengths mm), or ``None``.
+        Tool table for G43 H / M6 / G41 D (lengths mm), or ``None``.
     name
         File name for diagnostics.
+    max_motions
+        Bound on the motions the program may make (an arc's extra turns and a canned
+        cycle's repeats count before they are made): beyond it the program is an error
+        naming the loop that runs on, never a hang.
+    max_lines
+        Bound on the lines executed (counting every pass through a loop).
+    subroutine_dirs
+        Folders searched for ``NAME.ngc`` when ``o<name> call`` calls a subroutine the
+        program does not define (as LinuxCNC's ``SUBROUTINE_PATH``).
+    subroutine_sources
+        Extra subroutine files by name (``"name"`` or ``"name.ngc"`` -> text), searched
+        before the folders.
 
     Returns
     -------
@@ -110,4 +277,6 @@ def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable
     GcodeError
         With every error found (at most 100), each with line, column and message.
     """
-    return run(source, machine, tools, name=name)
+    return run(source, machine, tools, name=name, max_motions=max_motions,
+               max_lines=max_lines, subroutine_dirs=subroutine_dirs,
+               subroutine_sources=subroutine_sources)
