@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pkmcheck.cli.motions import path_length
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret, parse_tool_table
-from pkmcheck.gcode.cli import path_length
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics.machine import MachineDescription, load_machine
 from tests.gcode import rs274

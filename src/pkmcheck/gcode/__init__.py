@@ -1,6 +1,5 @@
 """G-code (LinuxCNC RS274/NGC dialect) to motions."""
 
-from pkmcheck.gcode import cli as cli  # the `motions` command, registered by pkmcheck.cli
 from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.gcode.motions import ArcPlane, InterpretedProgram, MotionKind, Motions, Notice
 from pkmcheck.gcode.tools import ToolEntry, ToolTable, parse_tool_table

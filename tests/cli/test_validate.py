@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pkmcheck.cli import main
+from pkmcheck.cli.main import main
 
 MACHINE = {
     "name": "iso-explicit",

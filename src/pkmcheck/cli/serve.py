@@ -1,9 +1,10 @@
-"""``pkmcheck serve``: run the HTTP service (the ``service`` package) with uvicorn."""
+"""``pkmcheck serve``: run the HTTP service with uvicorn."""
 
 from __future__ import annotations
 
 import argparse
 
+from pkmcheck.cli.common import Subparsers
 from pkmcheck.errors import OptionError
 
 __all__ = ["add_commands"]
@@ -40,7 +41,7 @@ def _run_serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     """Register ``serve``."""
     serve = sub.add_parser(
         "serve",

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
 
-from pkmcheck.cli import main
+from pkmcheck.cli.main import main
 
 
 def test_motions_json_lines(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -52,3 +53,18 @@ def test_tools_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     tools.write_text("T1 P1 Z20 K\n")
     assert main(["motions", str(prog), "--tools", str(tools)]) == 2
     assert f"{tools}:1:" in capsys.readouterr().err
+
+
+def test_summary_length_is_the_validation_length() -> None:
+    # a full circle of radius 10 (2π·10) plus a helix of a half turn of radius 5 rising 3
+    # (hypot(π·5, 3)) plus the 10 mm line to the circle's start
+    from pkmcheck.cli.motions import summary
+    from pkmcheck.gcode import interpret
+    from pkmcheck.kinematics import preset
+
+    text = b"G21 G90 G17\nG0 X0 Y0 Z0\nG1 X10 F100\nG2 X10 Y0 I-10 J0\nG3 X0 Y0 Z3 I-5 J0\nM2\n"
+    program = interpret(text, preset("isotropic"))
+    m = program.motions
+    rapid = math.dist(m.start[0], m.end[0])  # from the machine's initial position
+    expected = rapid + 10.0 + 2 * math.pi * 10.0 + math.hypot(math.pi * 5.0, 3.0)
+    assert summary(program)["length_mm"] == pytest.approx(expected, abs=1e-6)

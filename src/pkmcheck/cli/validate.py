@@ -1,4 +1,4 @@
-"""``pkmcheck validate FILE``: certified validation of a program on a machine (ISSUE 4).
+"""``pkmcheck validate FILE``: certified validation of a program on a machine.
 
 ::
 
@@ -21,14 +21,25 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from pkmcheck.cli.common import (
+    EXIT_OK,
+    EXIT_VIOLATION,
+    Subparsers,
+    add_machine_option,
+    add_tools_option,
+    add_vector_option,
+    load_machine_option,
+    parse_vector,
+    read_input,
+    read_tool_table,
+    write_output,
+)
 from pkmcheck.errors import OptionError
-from pkmcheck.gcode.cli import read_tool_table
-from pkmcheck.gcode.interpreter import interpret
-from pkmcheck.kinematics.machine import load_machine
-from pkmcheck.report import Report
-from pkmcheck.validate import machine_for_request, parse_vector, validate_program
-from pkmcheck.zone_cli import plot_format
+
+if TYPE_CHECKING:
+    from pkmcheck.report import Report
 
 __all__ = ["add_commands", "format_text", "trajectory_format"]
 
@@ -97,9 +108,13 @@ def _keep_freed_memory() -> None:
     mallopt(m_trim_threshold, 1 << 30)
 
 
-def _handle(args: argparse.Namespace) -> int:
+def _run_validate(args: argparse.Namespace) -> int:
+    from pkmcheck.cli.zone import plot_format
+    from pkmcheck.gcode.interpreter import interpret
+    from pkmcheck.validate import machine_for_request, validate_program
+
     _keep_freed_memory()
-    machine = load_machine(args.machine)
+    machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
     if args.tolerance is not None and not (args.tolerance > 0 and args.tolerance < 1e3):
@@ -108,10 +123,7 @@ def _handle(args: argparse.Namespace) -> int:
     plot_fmt = plot_format(args.plot) if args.plot else None
     tools = read_tool_table(args.tools) if args.tools else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial)
-    try:
-        data = Path(args.file).read_bytes()
-    except OSError as exc:
-        raise OptionError("FILE", f"cannot read {args.file}: {exc.strerror}") from None
+    data = read_input(args.file)
     program = interpret(data, machine, tools, name=args.file)
     tolerance = 0.001 if args.tolerance is None else float(args.tolerance)
     report = validate_program(
@@ -125,32 +137,24 @@ def _handle(args: argparse.Namespace) -> int:
 
         traj = joint_trajectory(program.motions, report.machine, tolerance=tolerance)
         text = {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt](traj)
-        try:
-            Path(args.trajectory).write_text(text, encoding="utf-8")
-        except OSError as exc:
-            raise OptionError(
-                "--trajectory", f"cannot write {args.trajectory}: {exc.strerror}"
-            ) from None
+        write_output(args.trajectory, text, "--trajectory")
     if plot_fmt is not None:
         from pkmcheck.plotting import render  # matplotlib: imported only to draw
         from pkmcheck.validation_plot import program_figure
 
         image = render(program_figure(report, program), "svg" if plot_fmt == "svg" else "png")
-        try:
-            Path(args.plot).write_bytes(image)
-        except OSError as exc:
-            raise OptionError("--plot", f"cannot write {args.plot}: {exc.strerror}") from None
+        write_output(args.plot, image, "--plot")
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
     else:
         sys.stdout.write(format_text(report, args.file))
         for n in report.notices:
             print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
-    return 0 if report.ok else 1
+    return EXIT_OK if report.ok else EXIT_VIOLATION
 
 
-def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Register ``validate`` on the ``pkmcheck`` parser."""
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
+    """Register ``validate``."""
     p = sub.add_parser(
         "validate",
         help="prove every motion of a G-code program valid on a machine",
@@ -159,24 +163,17 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         "valid, 1 on an error violation, 2 for unusable input.",
     )
     p.add_argument("file", metavar="FILE", help="G-code program")
-    p.add_argument(
-        "--machine",
-        default="isotropic",
-        metavar="NAME|FILE",
-        help="preset name or machine file (default: isotropic)",
+    add_machine_option(p)
+    add_vector_option(
+        p, "--offset", "G54 work offset: the part zero in machine coordinates, mm"
     )
-    p.add_argument(
-        "--offset",
-        metavar="X,Y,Z",
-        help="G54 work offset: the part zero in machine coordinates, mm",
-    )
-    p.add_argument(
+    add_vector_option(
+        p,
         "--initial",
-        metavar="X,Y,Z",
-        help="initial machine position, machine coordinates, mm "
-        "(default: the machine description's)",
+        "initial machine position, machine coordinates, mm (default: the machine "
+        "description's)",
     )
-    p.add_argument("--tools", metavar="FILE", help="LinuxCNC tool table (lengths in mm)")
+    add_tools_option(p)
     p.add_argument(
         "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
     )
@@ -196,4 +193,4 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         metavar="OUT",
         help="draw the toolpath on the machine to OUT.svg or OUT.png",
     )
-    p.set_defaults(handler=_handle, error_source=None)
+    p.set_defaults(handler=_run_validate)

@@ -7,11 +7,14 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
+from pkmcheck.cli.common import EXIT_OK, Subparsers, add_machine_option, load_machine_option
 from pkmcheck.errors import OptionError
-from pkmcheck.kinematics.machine import MachineDescription, load_machine, preset
-from pkmcheck.zone import UsefulZone, useful_zone
+
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.zone import UsefulZone
 
 __all__ = ["add_commands", "compare_json", "format_zone_text", "plot_format"]
 
@@ -129,7 +132,9 @@ def _emit(text: str, out: TextIO) -> None:
 
 
 def _run_zone(args: argparse.Namespace) -> int:
-    machine = load_machine(args.machine)
+    from pkmcheck.zone import useful_zone
+
+    machine = load_machine_option(args)
     if args.plot:
         plot_format(args.plot)  # reject a bad name before computing anything
     zone = useful_zone(machine)
@@ -139,10 +144,13 @@ def _run_zone(args: argparse.Namespace) -> int:
         _emit(format_zone_text(zone), sys.stdout)
     if args.plot:
         _write_plot(args.plot, [machine])
-    return 0
+    return EXIT_OK
 
 
 def _run_compare(args: argparse.Namespace) -> int:
+    from pkmcheck.kinematics.machine import preset
+    from pkmcheck.zone import useful_zone
+
     if args.plot:
         plot_format(args.plot)
     machines = [preset(name) for name in COMPARED]
@@ -153,13 +161,13 @@ def _run_compare(args: argparse.Namespace) -> int:
         _emit(_compare_text(zones), sys.stdout)
     if args.plot:
         _write_plot(args.plot, machines)
-    return 0
+    return EXIT_OK
 
 
-def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     """Register ``zone`` and ``compare``."""
     zone = sub.add_parser("zone", help="useful zone and useful workspace of a machine")
-    zone.add_argument("--machine", default="isotropic", help="preset name or .json/.toml file")
+    add_machine_option(zone)
     zone.add_argument("--format", choices=("text", "json"), default="text")
     zone.add_argument("--plot", metavar="FILE", help="draw the zone to FILE.svg or FILE.png")
     zone.set_defaults(handler=_run_zone)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from pkmcheck.cli import main
+from pkmcheck.cli.main import main
 
 
 def test_zone_json(capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,0 +1,178 @@
+"""What the commands share: ``--machine``, ``--tools``, ``X,Y,Z`` vectors, reading files.
+
+Importing this module is cheap (argparse and :mod:`pkmcheck.errors`): the library is
+imported by the functions that need it, when a command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from pkmcheck.errors import OptionError
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.tools import ToolTable
+    from pkmcheck.kinematics.machine import MachineDescription
+
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_OK",
+    "EXIT_VIOLATION",
+    "Subparsers",
+    "add_machine_option",
+    "add_tools_option",
+    "add_vector_option",
+    "join_vector_values",
+    "load_machine_option",
+    "parse_vector",
+    "read_input",
+    "read_tool_table",
+    "write_output",
+]
+
+Subparsers = argparse._SubParsersAction  # the type argparse's add_subparsers returns
+
+EXIT_OK = 0
+EXIT_VIOLATION = 1
+EXIT_BAD_INPUT = 2
+
+VECTOR_METAVAR = "X,Y,Z"
+
+#: Options registered by :func:`add_vector_option`; their value may start with ``-``.
+_VECTOR_FLAGS: set[str] = set()
+
+# A value such as "-10,0,0" or "-.5,1,2": argparse would take it for an option.
+_NEGATIVE_VECTOR = re.compile(r"^-(\d|\.\d)")
+
+
+def add_machine_option(parser: argparse.ArgumentParser) -> None:
+    """``--machine NAME|FILE`` (default ``isotropic``): read by :func:`load_machine_option`."""
+    parser.add_argument(
+        "--machine",
+        default="isotropic",
+        metavar="NAME|FILE",
+        help="preset name or machine file, .json or .toml (default: isotropic)",
+    )
+
+
+def add_tools_option(parser: argparse.ArgumentParser) -> None:
+    """``--tools FILE``: a LinuxCNC tool table, read by :func:`read_tool_table`."""
+    parser.add_argument("--tools", metavar="FILE", help="LinuxCNC tool table (lengths in mm)")
+
+
+def add_vector_option(parser: argparse.ArgumentParser, flag: str, help: str) -> None:
+    """An ``X,Y,Z`` option, parsed by :func:`parse_vector`.
+
+    Its value may start with a minus sign (``--offset -10,0,0``): :func:`join_vector_values`
+    joins it to the flag before argparse sees it.
+    """
+    _VECTOR_FLAGS.add(flag)
+    parser.add_argument(flag, metavar=VECTOR_METAVAR, help=help)
+
+
+def join_vector_values(argv: Sequence[str]) -> list[str]:
+    """``[..., "--offset", "-10,0,0", ...]`` → ``[..., "--offset=-10,0,0", ...]``.
+
+    argparse takes any word starting with ``-`` that is not a plain negative number for an
+    option, so ``--offset -10,0,0`` would be "expected one argument"; joined with ``=`` it
+    is the option's value.
+    """
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        word = args[i]
+        if (
+            word in _VECTOR_FLAGS
+            and i + 1 < len(args)
+            and _NEGATIVE_VECTOR.match(args[i + 1])
+        ):
+            out.append(f"{word}={args[i + 1]}")
+            i += 2
+            continue
+        if word == "--":
+            out.extend(args[i:])
+            break
+        out.append(word)
+        i += 1
+    return out
+
+
+def parse_vector(text: str, option: str) -> tuple[float, float, float]:
+    """``"X,Y,Z"`` → three finite floats (mm).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
+    """
+    from pkmcheck.validate import parse_vector as parse
+
+    return parse(text, option)
+
+
+def load_machine_option(args: argparse.Namespace) -> MachineDescription:
+    """The machine of ``--machine`` (a preset name or a file)."""
+    from pkmcheck.kinematics.machine import load_machine
+
+    return load_machine(args.machine)
+
+
+def read_input(path: str, option: str = "FILE") -> bytes:
+    """The bytes of an input file.
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` if the file cannot be read.
+    """
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise OptionError(option, f"cannot read {path}: {exc.strerror}") from None
+
+
+def read_tool_table(path: str) -> ToolTable:
+    """Read and parse the ``--tools`` file; its errors are positioned in that file.
+
+    Raises
+    ------
+    OptionError
+        If the file cannot be read.
+    ToolTableError
+        If it is not a LinuxCNC tool table (diagnostics carry ``path`` as their source).
+    """
+    from pkmcheck.errors import Diagnostic, ToolTableError
+    from pkmcheck.gcode.tools import parse_tool_table
+
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+    except OSError as exc:
+        raise OptionError("--tools", f"cannot read {path}: {exc.strerror}") from None
+    try:
+        return parse_tool_table(text, source=path)
+    except ToolTableError as exc:
+        raise ToolTableError(
+            [Diagnostic(d.line, d.column, d.message, path) for d in exc.diagnostics]
+        ) from None
+
+
+def write_output(path: str, data: bytes | str, option: str) -> None:
+    """Write an output file (text as UTF-8).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` if the file cannot be written.
+    """
+    try:
+        if isinstance(data, str):
+            Path(path).write_text(data, encoding="utf-8")
+        else:
+            Path(path).write_bytes(data)
+    except OSError as exc:
+        raise OptionError(option, f"cannot write {path}: {exc.strerror}") from None

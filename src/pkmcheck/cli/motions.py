@@ -1,0 +1,106 @@
+"""``pkmcheck motions FILE [--machine NAME|FILE] [--tools FILE] [--summary]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import TYPE_CHECKING, Any
+
+from pkmcheck.cli.common import (
+    Subparsers,
+    add_machine_option,
+    add_tools_option,
+    load_machine_option,
+    read_input,
+    read_tool_table,
+)
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.motions import InterpretedProgram, Motions
+
+__all__ = ["add_commands", "motion_records", "path_length", "summary"]
+
+def motion_records(motions: Motions) -> list[dict[str, Any]]:
+    """One JSON-ready dict per motion (the ``pkmcheck motions`` output format)."""
+    import numpy as np
+
+    from pkmcheck.gcode.motions import ArcPlane, MotionKind
+
+    kind_name = {int(k): k.name.lower() for k in MotionKind}
+    plane_name = {int(p): p.name for p in ArcPlane}
+    out: list[dict[str, Any]] = []
+    kinds = motions.kind.tolist()
+    lines = motions.line.tolist()
+    start = np.round(motions.start, 6).tolist()
+    end = np.round(motions.end, 6).tolist()
+    feed = motions.feed.tolist()
+    center = np.round(motions.center, 6).tolist()
+    for i, k in enumerate(kinds):
+        f = feed[i]
+        rec: dict[str, Any] = {"kind": kind_name[k], "line": lines[i], "start": start[i],
+                               "end": end[i], "feed": None if math.isnan(f) else f}
+        if k == MotionKind.ARC:
+            rec["plane"] = plane_name[int(motions.plane[i])]
+            rec["center"] = center[i]
+            rec["direction"] = "ccw" if motions.direction[i] > 0 else "cw"
+            rec["turns"] = int(motions.turns[i])
+        out.append(rec)
+    return out
+
+
+def path_length(motions: Motions) -> float:
+    """Length of the whole path in mm: the exact curves' (arcs and helices, full turns
+    included), as the validation measures it (:func:`pkmcheck.curves.curves_from_motions`)."""
+    from pkmcheck.curves import curves_from_motions
+
+    if len(motions) == 0:
+        return 0.0
+    return float(curves_from_motions(motions).length.sum())
+
+
+def summary(program: InterpretedProgram) -> dict[str, Any]:
+    """The ``--summary`` object: lines, motions, extent of all end points, length (mm)."""
+    import numpy as np
+
+    m = program.motions
+    if len(m):
+        pts = np.concatenate([m.start[:1], m.end])
+        lo = np.round(pts.min(axis=0), 6).tolist()
+        hi = np.round(pts.max(axis=0), 6).tolist()
+    else:
+        lo = hi = None
+    return {"lines": program.lines, "motions": len(m), "extent": {"min": lo, "max": hi},
+            "length_mm": round(path_length(m), 6)}
+
+
+def _run_motions(args: argparse.Namespace) -> int:
+    from pkmcheck.gcode.interpreter import interpret
+
+    machine = load_machine_option(args)
+    tools = read_tool_table(args.tools) if args.tools else None
+    program = interpret(read_input(args.file), machine, tools, name=args.file)
+    out = sys.stdout
+    if args.summary:
+        out.write(json.dumps(summary(program)) + "\n")
+    else:
+        write = out.write
+        for rec in motion_records(program.motions):
+            write(json.dumps(rec) + "\n")
+    for notice in program.notices:
+        print(f"{args.file}:{notice.line}: notice: {notice.message}", file=sys.stderr)
+    return 0
+
+
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
+    """Register ``motions``."""
+    p = sub.add_parser("motions", help="print the motions a G-code program makes (JSON lines)",
+                       description="Interpret FILE with LinuxCNC's semantics and print one "
+                       "JSON object per motion (machine coordinates, mm, mm/min).")
+    p.add_argument("file", metavar="FILE", help="G-code program")
+    add_machine_option(p)
+    add_tools_option(p)
+    p.add_argument("--summary", action="store_true",
+                   help="print one summary object instead of the motions")
+    p.set_defaults(handler=_run_motions)

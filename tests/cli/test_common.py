@@ -1,0 +1,73 @@
+"""What the commands share: negative ``X,Y,Z`` values, what a command imports at start-up."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pkmcheck.cli.common import join_vector_values
+from pkmcheck.cli.main import build_parser, main
+
+PROGRAM = "G21 G90\nG0 X0 Y0 Z5\nG1 X10 F600\nM2\n"
+
+
+def test_join_vector_values_only_joins_vector_options() -> None:
+    build_parser()  # registers the vector options
+    argv = ["validate", "f.ngc", "--offset", "-10,0,0", "--initial", "-.5,1,2", "--tolerance",
+            "-1", "--machine", "-x"]
+    assert join_vector_values(argv) == [
+        "validate", "f.ngc", "--offset=-10,0,0", "--initial=-.5,1,2", "--tolerance", "-1",
+        "--machine", "-x",
+    ]
+    # a flag-like word after a vector option stays a flag; after "--" nothing is touched
+    assert join_vector_values(["--offset", "--format", "--", "--offset", "-1,0,0"]) == [
+        "--offset", "--format", "--", "--offset", "-1,0,0",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("flag", "key"), [("--offset", "work_offsets"), ("--initial", "initial_position")]
+)
+def test_negative_first_value(
+    flag: str, key: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "p.ngc"
+    path.write_text(PROGRAM)
+    rc = main(["validate", str(path), flag, "-10,0.5,0", "--format", "json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc in (0, 1)
+    got = out["machine"][key]["G54"] if key == "work_offsets" else out["machine"][key]
+    assert got == [-10.0, 0.5, 0.0]
+    # the joined and the "=" spelling give the same report
+    main(["validate", str(path), f"{flag}=-10,0.5,0", "--format", "json"])
+    assert json.loads(capsys.readouterr().out) == out
+
+
+def _modules_after(code: str) -> set[str]:
+    run = subprocess.run(
+        [sys.executable, "-c", f"{code}\nimport sys\nprint('\\n'.join(sorted(sys.modules)))"],
+        capture_output=True, text=True, check=True, timeout=60,
+    )
+    return set(run.stdout.split())
+
+
+def test_help_loads_no_library() -> None:
+    mods = _modules_after(
+        "from pkmcheck.cli.main import build_parser\nbuild_parser().format_help()"
+    )
+    assert "argparse" in mods
+    heavy = {"numpy", "pydantic", "scipy", "matplotlib", "fastapi", "uvicorn", "pkmcheck.validate",
+             "pkmcheck.gcode", "pkmcheck.kinematics"}
+    assert not heavy & mods, heavy & mods
+
+
+def test_help_through_the_module() -> None:
+    run = subprocess.run([sys.executable, "-m", "pkmcheck.cli", "--help"],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0
+    for command in ("zone", "compare", "motions", "validate", "serve"):
+        assert command in run.stdout
