@@ -12,21 +12,22 @@ the pool rebuilds in the server process for :mod:`service.problems` to map.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, TypeVar
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
 from pkmcheck.errors import MachineError, OptionError
+from pkmcheck.formats import format_named
 from pkmcheck.kinematics import (
     MachineDescription,
     kinematics_for,
     machine_from_mapping,
 )
+from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 from service.schemas import (
     ForwardRequest,
     ForwardResponse,
@@ -52,15 +53,10 @@ __all__ = [
     "zone_svg_job",
 ]
 
+if TYPE_CHECKING:
+    from pkmcheck.pipeline import CheckedProgram
+
 M = TypeVar("M", bound=BaseModel)
-
-#: Media type of each trajectory format.
-TRAJECTORY_MEDIA_TYPES: dict[TrajectoryFormat, str] = {
-    "json": "application/json",
-    "csv": "text/csv",
-    "gcode": "text/x-gcode",
-}
-
 
 @dataclass(frozen=True)
 class ProgramStats:
@@ -179,17 +175,11 @@ def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, fl
     return parse_vector(text.strip().removeprefix("[").removesuffix("]"), name)
 
 
-def _form_float(fields: Mapping[str, str], name: str, default: float) -> float:
+def _form_tolerance(fields: Mapping[str, str], name: str) -> float:
     text = fields.get(name)
     if text is None or not text.strip():
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise OptionError(name, f"expected a positive length in mm, got {text!r}")
-    return value
+        return DEFAULT_TOLERANCE_MM
+    return check_tolerance(text, name)
 
 
 def _form_bool(fields: Mapping[str, str], name: str) -> bool:
@@ -200,18 +190,6 @@ def _form_bool(fields: Mapping[str, str], name: str) -> bool:
         return False
     raise OptionError(name, f"expected true or false, got {fields[name]!r}")
 
-
-_FORMATS: dict[str, OutputFormat] = {
-    "json": "json",
-    "csv": "csv",
-    "gcode": "gcode",
-    "svg": "svg",
-    "png": "png",
-}
-_TRAJECTORY_FORMATS: dict[str, TrajectoryFormat] = {"json": "json", "csv": "csv", "gcode": "gcode"}
-_PLOT_FORMATS: dict[str, PlotFormat] = {"svg": "svg", "png": "png"}
-#: Media type of each picture format.
-PLOT_MEDIA_TYPES: dict[PlotFormat, str] = {"svg": "image/svg+xml", "png": "image/png"}
 
 _FORM_FIELDS = (
     "machine",
@@ -242,46 +220,41 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
-    fmt: OutputFormat | None = None
-    if fmt_text:
-        if fmt_text not in _FORMATS:
-            raise OptionError(
-                "format",
-                f"expected json, csv, gcode (trajectory), svg or png (plot), got {fmt_text!r}",
-            )
-        fmt = _FORMATS[fmt_text]
+    fmt = cast(OutputFormat, format_named(fmt_text).name) if fmt_text else None
     return _Inputs(
         program=raw.program,
         machine=_machine(f.get("machine") or "isotropic"),
         offset=_form_vector(f, "offset"),
         initial_position=_form_vector(f, "initial_position"),
         tools=f.get("tools") or None,
-        tolerance=_form_float(f, "tolerance", 0.001),
+        tolerance=_form_tolerance(f, "tolerance"),
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
     )
 
 
-def _report(inputs: _Inputs, *, trajectory: bool) -> tuple[Any, Any]:
-    """Interpret and validate: ``(InterpretedProgram, Report)``."""
-    from pkmcheck.gcode import interpret, parse_tool_table
-    from pkmcheck.validate import machine_for_request, validate_program
+def _check(
+    inputs: _Inputs,
+    *,
+    trajectory: bool = False,
+    export: str | None = None,
+    picture: str | None = None,
+) -> CheckedProgram:
+    """Interpret and validate (and export) with :func:`pkmcheck.pipeline.check_program`."""
+    from pkmcheck.gcode import parse_tool_table
 
-    tools = parse_tool_table(inputs.tools, source="tools") if inputs.tools else None
-    machine = machine_for_request(
-        inputs.machine, offset=inputs.offset, initial_position=inputs.initial_position
-    )
-    program = interpret(inputs.program, machine, tools, name="program")
-    report = validate_program(
-        program,
-        machine,
+    return check_program(
+        inputs.program,
+        inputs.machine,
+        name="program",
+        tools=parse_tool_table(inputs.tools, source="tools") if inputs.tools else None,
+        offset=inputs.offset,
+        initial_position=inputs.initial_position,
         tolerance=inputs.tolerance,
-        trajectory=trajectory,
-        initial_position_source=(
-            "the request" if inputs.initial_position is not None else "the machine description"
-        ),
+        report_trajectory=trajectory,
+        export=export,
+        picture=picture,
     )
-    return program, report
 
 
 def _stats(report: Any) -> ProgramStats:
@@ -303,7 +276,7 @@ def _verdict_headers(report: Any) -> dict[str, str]:
 def validate_job(raw: RawProgramInput) -> Answer:
     """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid)."""
     inputs = _inputs(raw)
-    _, report = _report(inputs, trajectory=inputs.trajectory)
+    report = _check(inputs, trajectory=inputs.trajectory).report
     return Answer(
         content=report.to_json().encode(),
         media_type="application/json",
@@ -318,23 +291,14 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
     The format is the body's ``format`` field if set, else the first of ``accepted`` (from
     the Accept header), else JSON.
     """
-    from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
-
     inputs = _inputs(raw)
-    fmt: TrajectoryFormat = accepted[0] if accepted else "json"
-    if inputs.format is not None:
-        if inputs.format not in _TRAJECTORY_FORMATS:
-            raise OptionError(
-                "format", f"expected json, csv or gcode for a trajectory, got {inputs.format!r}"
-            )
-        fmt = _TRAJECTORY_FORMATS[inputs.format]
-    program, report = _report(inputs, trajectory=False)
-    # report.machine is the resolved machine (joint limits and table origin filled in).
-    traj = joint_trajectory(program.motions, report.machine, tolerance=inputs.tolerance)
-    text = {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt](traj)
+    fmt = format_named(inputs.format or (accepted[0] if accepted else "json"), "trajectory")
+    checked = _check(inputs, export=fmt.name)
+    report = checked.report
+    assert checked.exported is not None
     return Answer(
-        content=text.encode(),
-        media_type=TRAJECTORY_MEDIA_TYPES[fmt],
+        content=checked.exported.encode(),
+        media_type=fmt.media_type,
         headers=_verdict_headers(report),
         stats=_stats(report),
     )
@@ -343,20 +307,17 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
 def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
     """``POST /v1/plot``: the validation picture (``pkmcheck validate --plot``) as SVG or
     PNG, chosen by the ``format`` field, else the Accept header, else SVG."""
-    from pkmcheck.plotting import render
-    from pkmcheck.validation_plot import program_figure
-
     inputs = _inputs(raw)
-    fmt: PlotFormat = accepted[0] if accepted else "svg"
-    if inputs.format is not None:
-        if inputs.format not in _PLOT_FORMATS:
-            raise OptionError("format", f"expected svg or png for a plot, got {inputs.format!r}")
-        fmt = _PLOT_FORMATS[inputs.format]
-    program, report = _report(inputs, trajectory=False)
-    image = render(program_figure(report, program), fmt)
+    fmt = format_named(inputs.format or (accepted[0] if accepted else "svg"), "plot")
+    checked = _check(inputs, picture=fmt.name)
+    assert checked.picture is not None
     # No stats: the page asks for the report and the picture of the same program, and
     # the metrics count validated programs once (from /v1/validate and /v1/trajectory).
-    return Answer(content=image, media_type=PLOT_MEDIA_TYPES[fmt], headers=_verdict_headers(report))
+    return Answer(
+        content=checked.picture,
+        media_type=fmt.media_type,
+        headers=_verdict_headers(checked.report),
+    )
 
 
 def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:

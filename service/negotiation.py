@@ -3,21 +3,18 @@
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import TypeVar, cast
 
+from pkmcheck.formats import media_types
 from service.schemas import PlotFormat, TrajectoryFormat
 
 __all__ = ["plot_formats", "trajectory_formats"]
 
 F = TypeVar("F", bound=str)
 
-_PLOT_TYPES: dict[str, PlotFormat] = {"image/svg+xml": "svg", "image/png": "png"}
-
-_BY_TYPE: dict[str, TrajectoryFormat] = {
-    "application/json": "json",
-    "text/csv": "csv",
-    "text/x-gcode": "gcode",
-}
+# {media type: format} from the one registry of formats
+_PLOT_TYPES = cast(dict[str, PlotFormat], media_types("plot"))
+_TRAJECTORY_TYPES = cast(dict[str, TrajectoryFormat], media_types("trajectory"))
 
 
 def trajectory_formats(accept: str | None) -> list[TrajectoryFormat]:
@@ -27,7 +24,7 @@ def trajectory_formats(accept: str | None) -> list[TrajectoryFormat]:
     same weight; types the service cannot produce are ignored (the answer is then JSON, as
     RFC 9110 allows instead of a 406).
     """
-    return _ranked(accept, _BY_TYPE, {"text/*": "csv", "*/*": "json"})
+    return _ranked(accept, _TRAJECTORY_TYPES, {"text/*": "csv", "*/*": "json"})
 
 
 def plot_formats(accept: str | None) -> list[PlotFormat]:

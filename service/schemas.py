@@ -11,6 +11,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.formats import PlotFormat, TrajectoryFormat
 from pkmcheck.kinematics import MachineDescription
 
 __all__ = [
@@ -33,9 +34,7 @@ __all__ = [
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
-TrajectoryFormat = Literal["json", "csv", "gcode"]
-PlotFormat = Literal["svg", "png"]
-OutputFormat = Literal["json", "csv", "gcode", "svg", "png"]
+OutputFormat = TrajectoryFormat | PlotFormat  # the names of pkmcheck.formats.FORMATS
 
 MachineField = Annotated[
     str | dict[str, Any],

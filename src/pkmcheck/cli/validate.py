@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pkmcheck.cli.common import (
@@ -36,31 +35,11 @@ from pkmcheck.cli.common import (
     read_tool_table,
     write_output,
 )
-from pkmcheck.errors import OptionError
 
 if TYPE_CHECKING:
     from pkmcheck.report import Report
 
-__all__ = ["add_commands", "format_text", "trajectory_format"]
-
-_TRAJECTORY_SUFFIXES = {".json": "json", ".csv": "csv", ".ngc": "gcode", ".nc": "gcode"}
-
-
-def trajectory_format(path: str) -> str:
-    """``"json"``, ``"csv"`` or ``"gcode"`` from a trajectory file name.
-
-    Raises
-    ------
-    OptionError
-        For another suffix.
-    """
-    fmt = _TRAJECTORY_SUFFIXES.get(Path(path).suffix.lower())
-    if fmt is None:
-        raise OptionError(
-            "--trajectory", f"expected a file name ending in .json, .csv or .ngc, got {path!r}"
-        )
-    return fmt
-
+__all__ = ["add_commands", "format_text"]
 
 def format_text(report: Report, source: str) -> str:
     """The text form: a summary, then ``FILE:LINE: error|warning: KIND: MESSAGE`` lines."""
@@ -109,41 +88,37 @@ def _keep_freed_memory() -> None:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
-    from pkmcheck.cli.zone import plot_format
-    from pkmcheck.gcode.interpreter import interpret
-    from pkmcheck.validate import machine_for_request, validate_program
+    from pkmcheck.formats import format_from_path
+    from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
     _keep_freed_memory()
     machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
-    if args.tolerance is not None and not (args.tolerance > 0 and args.tolerance < 1e3):
-        raise OptionError("--tolerance", f"expected a positive length in mm, got {args.tolerance}")
-    fmt = trajectory_format(args.trajectory) if args.trajectory else None
-    plot_fmt = plot_format(args.plot) if args.plot else None
+    tolerance = DEFAULT_TOLERANCE_MM
+    if args.tolerance is not None:
+        tolerance = check_tolerance(args.tolerance, "--tolerance")
+    export = format_from_path(args.trajectory, "trajectory", "--trajectory") if args.trajectory \
+        else None
+    picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None
     tools = read_tool_table(args.tools) if args.tools else None
-    machine = machine_for_request(machine, offset=offset, initial_position=initial)
-    data = read_input(args.file)
-    program = interpret(data, machine, tools, name=args.file)
-    tolerance = 0.001 if args.tolerance is None else float(args.tolerance)
-    report = validate_program(
-        program,
+    checked = check_program(
+        read_input(args.file),
         machine,
+        name=args.file,
+        tools=tools,
+        offset=offset,
+        initial_position=initial,
+        initial_position_from="the --initial option",
         tolerance=tolerance,
-        initial_position_source="the --initial option" if initial else "the machine description",
+        export=export.name if export else None,
+        picture=picture.name if picture else None,
     )
-    if fmt is not None:
-        from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
-
-        traj = joint_trajectory(program.motions, report.machine, tolerance=tolerance)
-        text = {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt](traj)
-        write_output(args.trajectory, text, "--trajectory")
-    if plot_fmt is not None:
-        from pkmcheck.plotting import render  # matplotlib: imported only to draw
-        from pkmcheck.validation_plot import program_figure
-
-        image = render(program_figure(report, program), "svg" if plot_fmt == "svg" else "png")
-        write_output(args.plot, image, "--plot")
+    if checked.exported is not None:
+        write_output(args.trajectory, checked.exported, "--trajectory")
+    if checked.picture is not None:
+        write_output(args.plot, checked.picture, "--plot")
+    report = checked.report
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
     else:

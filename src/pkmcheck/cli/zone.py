@@ -6,45 +6,39 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
-from pkmcheck.cli.common import EXIT_OK, Subparsers, add_machine_option, load_machine_option
-from pkmcheck.errors import OptionError
+from pkmcheck.cli.common import (
+    EXIT_OK,
+    Subparsers,
+    add_machine_option,
+    load_machine_option,
+    write_output,
+)
 
 if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
     from pkmcheck.zone import UsefulZone
 
-__all__ = ["add_commands", "compare_json", "format_zone_text", "plot_format"]
+__all__ = ["add_commands", "compare_json", "format_zone_text"]
 
 COMPARED = ("isotropic", "biglide", "ppp")
 
 
-def plot_format(path: str) -> str:
-    """``"svg"`` or ``"png"`` from a plot file name.
+def _plot_format(path: str) -> str:
+    """The picture format of ``--plot PATH`` (checked before anything is computed)."""
+    from pkmcheck.formats import format_from_path
 
-    Raises
-    ------
-    OptionError
-        For any other suffix.
-    """
-    suffix = Path(path).suffix.lower().lstrip(".")
-    if suffix not in ("svg", "png"):
-        raise OptionError("--plot", f"expected a file name ending in .svg or .png, got {path!r}")
-    return suffix
+    return format_from_path(path, "plot", "--plot").name
 
 
 def _write_plot(path: str, machines: list[MachineDescription]) -> None:
-    fmt = plot_format(path)
-    from pkmcheck.plotting import (
-        compare_figure,
-        render,
-        zone_figure,
-    )  # matplotlib is slow to import
+    fmt = _plot_format(path)
+    from pkmcheck.formats import render_figure
+    from pkmcheck.plotting import compare_figure, zone_figure  # matplotlib: only to draw
 
     fig = zone_figure(machines[0]) if len(machines) == 1 else compare_figure(machines)
-    Path(path).write_bytes(render(fig, "svg" if fmt == "svg" else "png"))
+    write_output(path, render_figure(fig, fmt), "--plot")
 
 
 def format_zone_text(zone: UsefulZone) -> str:
@@ -136,7 +130,7 @@ def _run_zone(args: argparse.Namespace) -> int:
 
     machine = load_machine_option(args)
     if args.plot:
-        plot_format(args.plot)  # reject a bad name before computing anything
+        _plot_format(args.plot)  # reject a bad name before computing anything
     zone = useful_zone(machine)
     if args.format == "json":
         _emit(json.dumps(zone.to_json_dict()), sys.stdout)
@@ -152,7 +146,7 @@ def _run_compare(args: argparse.Namespace) -> int:
     from pkmcheck.zone import useful_zone
 
     if args.plot:
-        plot_format(args.plot)
+        _plot_format(args.plot)
     machines = [preset(name) for name in COMPARED]
     zones = [useful_zone(m) for m in machines]
     if args.format == "json":

@@ -1,0 +1,143 @@
+"""The one registry of output formats: name, kind, media type, file suffixes, exporter.
+
+Two kinds of output leave pkmcheck besides the report: the joint trajectory
+(:mod:`pkmcheck.trajectory`: JSON, CSV, joint-space G-code) and pictures (SVG, PNG). The
+command line chooses a format by the output file's suffix, the service by the ``format``
+field or the Accept header; both look it up here, so a format is added in one place.
+
+Importing this module is cheap: the exporters import what they need when they run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal, cast
+
+from pkmcheck.errors import OptionError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from pkmcheck.trajectory import JointTrajectory
+
+__all__ = [
+    "FORMATS",
+    "Format",
+    "FormatKind",
+    "PlotFormat",
+    "TrajectoryFormat",
+    "export_trajectory",
+    "format_from_path",
+    "format_named",
+    "formats_of",
+    "media_types",
+    "render_figure",
+]
+
+FormatKind = Literal["trajectory", "plot"]
+TrajectoryFormat = Literal["json", "csv", "gcode"]
+PlotFormat = Literal["svg", "png"]
+
+
+@dataclass(frozen=True, slots=True)
+class Format:
+    """One output format.
+
+    Attributes
+    ----------
+    name
+        Its name in options and request fields (``"csv"``).
+    kind
+        ``"trajectory"`` or ``"plot"``.
+    media_type
+        Its media type in HTTP answers and Accept headers.
+    suffixes
+        File name suffixes that select it on the command line (the first is the one named
+        in messages).
+    """
+
+    name: str
+    kind: FormatKind
+    media_type: str
+    suffixes: tuple[str, ...]
+
+
+#: Every format, in the order messages list them.
+FORMATS: tuple[Format, ...] = (
+    Format("json", "trajectory", "application/json", (".json",)),
+    Format("csv", "trajectory", "text/csv", (".csv",)),
+    Format("gcode", "trajectory", "text/x-gcode", (".ngc", ".nc")),
+    Format("svg", "plot", "image/svg+xml", (".svg",)),
+    Format("png", "plot", "image/png", (".png",)),
+)
+
+
+def _either(words: list[str]) -> str:
+    """``["a", "b", "c"]`` → ``"a, b or c"``."""
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
+
+
+def formats_of(kind: FormatKind | None = None) -> tuple[Format, ...]:
+    """The formats of one kind (all of them for ``None``)."""
+    return tuple(f for f in FORMATS if kind is None or f.kind == kind)
+
+
+def format_named(name: str, kind: FormatKind | None = None, option: str = "format") -> Format:
+    """The format called ``name`` (of ``kind`` if given).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option``, listing the formats expected.
+    """
+    for f in formats_of(kind):
+        if f.name == name:
+            return f
+    if kind is None:
+        # "json, csv, gcode (trajectory), svg or png (plot)": each kind after its last
+        words = [
+            f.name + (f" ({f.kind})" if i + 1 == len(FORMATS) or FORMATS[i + 1].kind != f.kind
+                      else "")
+            for i, f in enumerate(FORMATS)
+        ]
+        raise OptionError(option, f"expected {_either(words)}, got {name!r}")
+    names = _either([f.name for f in formats_of(kind)])
+    raise OptionError(option, f"expected {names} for a {kind}, got {name!r}")
+
+
+def format_from_path(path: str, kind: FormatKind, option: str) -> Format:
+    """The format of an output file, by its suffix (case-insensitive).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` for a suffix no format of ``kind`` has.
+    """
+    suffix = Path(path).suffix.lower()
+    for f in formats_of(kind):
+        if suffix in f.suffixes:
+            return f
+    endings = _either([f.suffixes[0] for f in formats_of(kind)])
+    raise OptionError(option, f"expected a file name ending in {endings}, got {path!r}")
+
+
+def media_types(kind: FormatKind) -> dict[str, str]:
+    """``{media type: format name}`` of one kind, for content negotiation."""
+    return {f.media_type: f.name for f in formats_of(kind)}
+
+
+def export_trajectory(traj: JointTrajectory, name: str) -> str:
+    """The joint trajectory as the text of format ``name`` (``json``, ``csv``, ``gcode``)."""
+    from pkmcheck.trajectory import to_csv, to_gcode, to_json
+
+    fmt = format_named(name, "trajectory")
+    return {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt.name](traj)
+
+
+def render_figure(fig: Figure, name: str) -> bytes:
+    """A matplotlib figure as the bytes of format ``name`` (``svg``, ``png``)."""
+    from pkmcheck.plotting import render
+
+    fmt = format_named(name, "plot")
+    return render(fig, cast(PlotFormat, fmt.name))

@@ -1,0 +1,175 @@
+"""The one orchestration of a check: tool table → machine for the request → interpret →
+validate → joint trajectory → exports.
+
+``pkmcheck validate`` and the service's ``/v1/validate``, ``/v1/trajectory`` and
+``/v1/plot`` all run :func:`check_program`; they differ only in where the inputs come from
+(files and options, a JSON body or a form) and where the outputs go.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from pkmcheck.errors import OptionError
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.motions import InterpretedProgram
+    from pkmcheck.gcode.tools import ToolTable
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.report import Report
+    from pkmcheck.trajectory import JointTrajectory
+
+__all__ = [
+    "DEFAULT_TOLERANCE_MM",
+    "MAX_TOLERANCE_MM",
+    "CheckedProgram",
+    "check_program",
+    "check_tolerance",
+]
+
+#: Trajectory tolerance when a request sets none, mm (1 µm).
+DEFAULT_TOLERANCE_MM = 0.001
+#: Largest accepted trajectory tolerance, mm: beyond a metre the joint trajectory would be
+#: the end points alone, which is not what anyone asking for a tolerance means.
+MAX_TOLERANCE_MM = 1e3
+
+
+def check_tolerance(value: float | str, option: str = "tolerance", *, floor: float = 0.0) -> float:
+    """The trajectory tolerance of a request, checked: ``floor ≤ value < 1000`` mm, > 0.
+
+    Parameters
+    ----------
+    value
+        The tolerance in mm, or its text (a form field).
+    option
+        How the request named it, for the error (``"tolerance"``, ``"--tolerance"``).
+    floor
+        Smallest accepted tolerance, mm (0: any positive value).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` when ``value`` is not a number in that range.
+    """
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not (math.isfinite(number) and number > 0 and number >= floor and number < MAX_TOLERANCE_MM):
+        expected = "a positive length in mm" if floor <= 0 else f"a length of at least {floor:g} mm"
+        raise OptionError(option, f"expected {expected}, got {value!r}")
+    return number
+
+
+@dataclass(frozen=True, eq=False)
+class CheckedProgram:
+    """What :func:`check_program` computed.
+
+    Attributes
+    ----------
+    program
+        The interpreted program (motions in machine coordinates of ``report.machine``).
+    report
+        The validation report (``report.machine`` is the resolved machine).
+    trajectory
+        The joint trajectory, when an export or the report asked for it.
+    exported
+        The trajectory as the text of the requested export format.
+    picture
+        The validation picture in the requested picture format.
+    """
+
+    program: InterpretedProgram
+    report: Report
+    trajectory: JointTrajectory | None = None
+    exported: str | None = None
+    picture: bytes | None = None
+
+
+def check_program(
+    source: bytes | str,
+    machine: MachineDescription,
+    *,
+    name: str = "<program>",
+    tools: ToolTable | None = None,
+    offset: Sequence[float] | None = None,
+    initial_position: Sequence[float] | None = None,
+    initial_position_from: str = "the request",
+    tolerance: float = DEFAULT_TOLERANCE_MM,
+    report_trajectory: bool = False,
+    export: str | None = None,
+    picture: str | None = None,
+) -> CheckedProgram:
+    """Interpret and validate a program, and produce what the request asks for.
+
+    Parameters
+    ----------
+    source
+        The G-code program (bytes are decoded as the interpreter does).
+    machine
+        The chosen machine, before the request's offset and initial position.
+    name
+        The program's name in diagnostics (``FILE:LINE:COL``).
+    tools
+        The tool table (``None``: no tools).
+    offset : (3,), optional
+        Replaces the G54 work offset, machine coordinates, mm
+        (:func:`pkmcheck.validate.machine_for_request`).
+    initial_position : (3,), optional
+        Replaces the machine's initial position, machine coordinates, mm.
+    initial_position_from
+        How the report names where ``initial_position`` came from (``"the --initial
+        option"``); without one, the report says "the machine description".
+    tolerance
+        Trajectory tolerance, mm (:func:`check_tolerance`).
+    report_trajectory
+        Put the joint trajectory in the report.
+    export
+        Also write the joint trajectory in this trajectory format
+        (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``).
+    picture
+        Also draw the validation picture in this picture format (``svg``, ``png``).
+
+    Raises
+    ------
+    PkmcheckError
+        For unusable input (options, machine, program); a failed validation is a report.
+    """
+    from pkmcheck.formats import format_named
+    from pkmcheck.gcode.interpreter import interpret
+    from pkmcheck.validate import machine_for_request, validate_program
+
+    tolerance = check_tolerance(tolerance)
+    export_fmt = format_named(export, "trajectory") if export is not None else None
+    picture_fmt = format_named(picture, "plot") if picture is not None else None
+    machine = machine_for_request(machine, offset=offset, initial_position=initial_position)
+    program = interpret(source, machine, tools, name=name)
+    report = validate_program(
+        program,
+        machine,
+        tolerance=tolerance,
+        initial_position_source=(
+            initial_position_from if initial_position is not None else "the machine description"
+        ),
+    )
+    traj = exported = image = None
+    if report_trajectory or export_fmt is not None:
+        from pkmcheck.trajectory import joint_trajectory, to_model
+
+        # report.machine is the resolved machine (joint limits and table origin filled in)
+        traj = joint_trajectory(program.motions, report.machine, tolerance=tolerance)
+        if report_trajectory:
+            report = report.model_copy(update={"trajectory": to_model(traj)})
+        if export_fmt is not None:
+            from pkmcheck.formats import export_trajectory
+
+            exported = export_trajectory(traj, export_fmt.name)
+    if picture_fmt is not None:
+        from pkmcheck.formats import render_figure
+        from pkmcheck.validation_plot import program_figure
+
+        image = render_figure(program_figure(report, program), picture_fmt.name)
+    return CheckedProgram(program, report, traj, exported, image)

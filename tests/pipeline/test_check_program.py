@@ -1,0 +1,73 @@
+"""check_program: the one orchestration gives what its steps give one by one."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from pkmcheck.errors import OptionError
+from pkmcheck.gcode import interpret, parse_tool_table
+from pkmcheck.kinematics import preset
+from pkmcheck.pipeline import MAX_TOLERANCE_MM, check_program, check_tolerance
+from pkmcheck.trajectory import joint_trajectory, to_csv
+from pkmcheck.validate import machine_for_request, validate_program
+
+PROGRAM = "G21 G90 G17\nG0 X0 Y0 Z5\nT1 M6 G43\nG1 X20 Y10 F600\nG2 X40 Y10 I10 J0\nM2\n"
+TOOLS = "T1 P1 Z10 ;ten\n"
+
+
+def test_same_report_as_the_steps() -> None:
+    base = preset("isotropic")
+    tools = parse_tool_table(TOOLS)
+    checked = check_program(
+        PROGRAM, base, name="p.ngc", tools=tools, offset=(5.0, -3.0, 0.0),
+        initial_position=(1.0, 2.0, 30.0), initial_position_from="the test",
+        tolerance=0.01, report_trajectory=True, export="csv",
+    )
+    machine = machine_for_request(base, offset=(5.0, -3.0, 0.0),
+                                  initial_position=(1.0, 2.0, 30.0))
+    program = interpret(PROGRAM, machine, tools, name="p.ngc")
+    report = validate_program(program, machine, tolerance=0.01, trajectory=True,
+                              initial_position_source="the test")
+    assert json.loads(checked.report.to_json()) == json.loads(report.to_json())
+    assert checked.report.machine.work_offsets["G54"] == (5.0, -3.0, 0.0)
+    assert any("from the test" in n.message for n in checked.report.notices)
+    assert checked.exported == to_csv(
+        joint_trajectory(program.motions, report.machine, tolerance=0.01)
+    )
+    assert checked.picture is None
+
+
+def test_without_initial_position_the_machine_is_named() -> None:
+    checked = check_program(PROGRAM, preset("isotropic"), tools=parse_tool_table(TOOLS))
+    assert any("from the machine description" in n.message for n in checked.report.notices)
+    assert checked.trajectory is None and checked.exported is None
+    assert checked.report.trajectory is None
+
+
+def test_picture_and_bad_formats() -> None:
+    checked = check_program("G0 X1\nM2\n", preset("isotropic"), picture="svg")
+    assert checked.picture is not None and checked.picture.lstrip().startswith(b"<?xml")
+    with pytest.raises(OptionError, match="expected svg or png for a plot, got 'csv'"):
+        check_program("G0 X1\nM2\n", preset("isotropic"), picture="csv")
+    with pytest.raises(OptionError, match="expected json, csv or gcode for a trajectory"):
+        check_program("G0 X1\nM2\n", preset("isotropic"), export="png")
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, MAX_TOLERANCE_MM, "fine", ""])
+def test_tolerance_rejected(bad: float | str) -> None:
+    with pytest.raises(OptionError, match="option '--tolerance': expected a positive length"):
+        check_tolerance(bad, "--tolerance")
+    with pytest.raises(OptionError, match="option 'tolerance'"):
+        check_program("G0 X1\nM2\n", preset("isotropic"), tolerance=bad)  # type: ignore[arg-type]
+
+
+def test_tolerance_accepted_and_floor() -> None:
+    assert check_tolerance(0.5) == 0.5
+    assert check_tolerance(" 0.25 ") == 0.25
+    assert check_tolerance(999.0) == 999.0
+    assert check_tolerance(1e-4, floor=1e-4) == 1e-4
+    with pytest.raises(OptionError, match=r"at least 0\.0001 mm, got 5e-05"):
+        check_tolerance(5e-5, floor=1e-4)
