@@ -18,11 +18,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_interpreter import generate
 
+from pkmcheck.formats import render_figure as render
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
-from pkmcheck.plotting import render
+from pkmcheck.plot.program import program_figure
 from pkmcheck.validate import validate_program
-from pkmcheck.validation_plot import program_figure
 
 
 def main() -> None:

@@ -120,16 +120,12 @@ def init_worker(config: Mapping[str, Any]) -> None:
     _limits["max_points"] = int(config.get("max_points", _limits["max_points"]))
     # The first validation must not pay for the imports and the default machine's zone,
     # nor the first picture for matplotlib's start (its fonts take about a second).
-    from pkmcheck import gcode, validate
-    from pkmcheck.plotting import render
-    from pkmcheck.validation_plot import program_figure
     from pkmcheck.zone import useful_zone
 
     if "isotropic" in _machines:
         machine = _machines["isotropic"]
         useful_zone(machine)
-        program = gcode.interpret("G0 X1\nM2\n", machine)
-        render(program_figure(validate.validate_program(program, machine), program), "svg")
+        check_program("G0 X1\nM2\n", machine, picture="svg")
 
 
 def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
@@ -385,6 +381,7 @@ def zone_json_job(name: str) -> dict[str, Any]:
 
 def zone_svg_job(name: str) -> bytes:
     """The zone plot of a known machine, SVG."""
-    from pkmcheck.plotting import render, zone_figure
+    from pkmcheck.formats import render_figure
+    from pkmcheck.plot.zone import zone_figure
 
-    return render(zone_figure(_machine(name)), "svg")
+    return render_figure(zone_figure(_machine(name)), "svg")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal, cast
+from typing import TYPE_CHECKING, Literal
 
 from pkmcheck.errors import OptionError
 
@@ -137,7 +137,9 @@ def export_trajectory(traj: JointTrajectory, name: str) -> str:
 
 def render_figure(fig: Figure, name: str) -> bytes:
     """A matplotlib figure as the bytes of format ``name`` (``svg``, ``png``)."""
-    from pkmcheck.plotting import render
+    import io
 
     fmt = format_named(name, "plot")
-    return render(fig, cast(PlotFormat, fmt.name))
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt.name, dpi=110)
+    return buf.getvalue()

@@ -36,23 +36,24 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.curves import Curves, curves_from_motions
-from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.arrays import FloatArray
+from pkmcheck.curves import curves_from_motions
+from pkmcheck.frames import machine_to_table, table_to_machine
+from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import kinematics_for
 from pkmcheck.report import TrajectoryData
+from pkmcheck.timing import motion_durations
 
 __all__ = [
     "JointTrajectory",
     "joint_trajectory",
-    "motion_durations",
     "to_csv",
     "to_gcode",
     "to_json",
     "to_model",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 _PROBES = np.arange(1, 16) / 16.0
@@ -89,35 +90,6 @@ class JointTrajectory:
         return float(self.t_s[-1]) if self.t_s.size else 0.0
 
 
-def motion_durations(motions: Motions, curves: Curves, rapid_rate: float) -> FloatArray:
-    """Duration of every motion, minutes, ``(N,)``.
-
-    G93 moves take ``1/F``; G94 moves ``length / feed``; rapids ``length / rapid_rate``;
-    moves without a usable feed take 0.
-    """
-    length = curves.length
-    inv = motions.inverse_time
-    feed = motions.feed
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g94 = np.where(np.isfinite(feed) & (feed > 0), length / feed, 0.0)
-        g93 = np.where(np.isfinite(inv) & (inv > 0), 1.0 / inv, g94)
-    return np.where(motions.kind == MotionKind.RAPID, length / rapid_rate, g93)
-
-
-def _table(machine: MachineDescription, xyz: FloatArray) -> FloatArray:
-    """Table point ``P = table_origin ∓ (X, Y)`` (DESIGN §4), ``(n, 2)``."""
-    assert machine.table_origin is not None
-    sign = -1.0 if machine.carrier == "table" else 1.0
-    return np.asarray(machine.table_origin)[None, :] + sign * xyz[:, 0:2]
-
-
-def _machine_xy(machine: MachineDescription, p: FloatArray) -> FloatArray:
-    assert machine.table_origin is not None
-    sign = -1.0 if machine.carrier == "table" else 1.0
-    out: FloatArray = sign * (p - np.asarray(machine.table_origin)[None, :])
-    return out
-
-
 def joint_trajectory(
     motions: Motions, machine: MachineDescription, *, tolerance: float = 0.001
 ) -> JointTrajectory:
@@ -145,7 +117,7 @@ def joint_trajectory(
 
     def joints_at(m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         xyz = curves.points(m, s)
-        rho, _ = kin.inverse_kinematics(_table(machine, xyz))
+        rho, _ = kin.inverse_kinematics(machine_to_table(machine, xyz))
         return xyz, np.concatenate([rho, xyz[:, 2:3]], axis=1)
 
     # initial segments: one per motion, arcs one per 22.5° of sweep
@@ -167,7 +139,7 @@ def joint_trajectory(
         rho = (1.0 - u) * ra[:, None, :] + u * rb[:, None, :]  # (S, P, 3)
         flat = rho.reshape(-1, 3)
         p_hat, _ = kin.forward_kinematics(flat[:, 0:2])
-        xy_hat = _machine_xy(machine, p_hat)
+        xy_hat = table_to_machine(machine, p_hat)
         mm = np.repeat(seg_m, _PROBES.size)
         ss = (seg_a[:, None] + (seg_b - seg_a)[:, None] * _PROBES[None, :]).ravel()
         xyz = curves.points(mm, ss)
@@ -194,7 +166,7 @@ def joint_trajectory(
     pm = np.concatenate([[0], pm])
     ps = np.concatenate([[0.0], pb])
     xyz, rho = joints_at(pm, ps)
-    dur = motion_durations(motions, curves, machine.rapid_rate) * 60.0
+    dur = motion_durations(motions, curves.length, machine.rapid_rate) * 60.0
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     t = t0[pm] + ps * dur[pm]
     return JointTrajectory(

@@ -117,7 +117,7 @@ import numpy.typing as npt
 
 from pkmcheck.curves import Curves, Family, curves_from_motions, family_ranges
 from pkmcheck.errors import OptionError
-from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
+from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import (
     KINDS,
@@ -130,7 +130,8 @@ from pkmcheck.report import (
     Violation,
     ViolationKind,
 )
-from pkmcheck.trajectory import joint_trajectory, motion_durations, to_model
+from pkmcheck.timing import effective_feeds, motion_durations
+from pkmcheck.trajectory import joint_trajectory, to_model
 
 __all__ = [
     "DECISION_EPS",
@@ -285,21 +286,6 @@ def _functionals(st: _Setup) -> tuple[FloatArray, FloatArray]:
         w0[2 + i] = ux * d[0] + uy * d[1]
     w[2, 4] = 1.0
     return w, w0
-
-
-def effective_feeds(motions: Motions, rapid_rate: float, length: FloatArray) -> FloatArray:
-    """The speed each motion is run at along its path, mm/min, ``(N,)``.
-
-    Rapids at ``rapid_rate``; G93 moves at ``length × F`` (the move takes ``1/F`` min);
-    G94 moves at their feed. 0 where no feed is known (such moves get no speed check and
-    no duration).
-    """
-    feed = np.where(np.isfinite(motions.feed), motions.feed, 0.0)
-    inv = motions.inverse_time
-    g93 = np.isfinite(inv)
-    feed = np.where(g93, length * np.where(g93, inv, 0.0), feed)
-    feed = np.where(motions.kind == MotionKind.RAPID, rapid_rate, feed)
-    return np.maximum(feed, 0.0)
 
 
 # --- enclosures -----------------------------------------------------------------------
@@ -1654,7 +1640,7 @@ def validate_program(
                 message="refinement budget exhausted: undecided pieces are reported as violations",
             )
         )
-    durations_min = motion_durations(motions, curves, resolved.rapid_rate)
+    durations_min = motion_durations(motions, curves.length, resolved.rapid_rate)
     by_kind: dict[str, int] = {}
     for v in violations:
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1

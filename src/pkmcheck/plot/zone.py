@@ -8,24 +8,20 @@ workspace with the feasible region, the useful workspace and its inscribed squar
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
-from typing import Literal
 
 import numpy as np
-import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from pkmcheck.arrays import FloatArray
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import PppKinematics, kinematics_for
 from pkmcheck.zone import UsefulZone, feasibility_margin, useful_zone
 
-__all__ = ["compare_figure", "render", "zone_figure"]
+__all__ = ["compare_figure", "zone_figure"]
 
-FloatArray = npt.NDArray[np.float64]
-ImageFormat = Literal["svg", "png"]
 
 _FEASIBLE = "#cfe3f5"
 _ZONE = "#1f5fa8"
@@ -185,10 +181,3 @@ def compare_figure(machines: Sequence[MachineDescription]) -> Figure:
         )
     fig.suptitle("Useful zones compared (equal |AB| and L)")
     return fig
-
-
-def render(fig: Figure, fmt: ImageFormat) -> bytes:
-    """The figure as SVG or PNG bytes."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=110)
-    return buf.getvalue()

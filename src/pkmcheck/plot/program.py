@@ -1,7 +1,7 @@
 """The picture of a validated program: the toolpath on the machine, in program coordinates.
 
 Left: the machinable region at the program's work offset (the useful workspace mapped
-through DESIGN §4, with its inscribed square), the λ field shaded underneath, the
+to program coordinates, with its inscribed square), the λ field shaded underneath, the
 toolpath (feeds solid, rapids dashed) and every violating stretch in red with its line
 number. Right: the same path in joint space inside the useful-zone square.
 
@@ -19,9 +19,11 @@ import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Rectangle
+from matplotlib.patches import Polygon, Rectangle
 
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Curves, curves_from_motions
+from pkmcheck.frames import ProgramFrame
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import kinematics_for
@@ -32,8 +34,6 @@ LineStyle = Literal["-", "--"]
 
 __all__ = ["program_figure", "simplify_polyline"]
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
 
 #: Figure size in inches and resolution: a panel is about PANEL_PX pixels wide.
 _FIG_SIZE = (14.0, 6.6)
@@ -99,24 +99,6 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
     return pts
 
 
-def _to_program_xy(machine: MachineDescription, p: FloatArray, offset: FloatArray) -> FloatArray:
-    """Table points (base frame) to program XY at ``offset`` (DESIGN §4, inverted)."""
-    assert machine.table_origin is not None
-    origin = np.asarray(machine.table_origin)
-    machine_xy = origin - p if machine.carrier == "table" else p - origin
-    return machine_xy - offset[:2]
-
-
-def _to_table(
-    machine: MachineDescription, program_xy: FloatArray, offset: FloatArray
-) -> FloatArray:
-    """Program XY at ``offset`` to table points in the base frame (DESIGN §4)."""
-    assert machine.table_origin is not None
-    origin = np.asarray(machine.table_origin)
-    xy = program_xy + offset[:2]
-    return origin - xy if machine.carrier == "table" else origin + xy
-
-
 def _samples(curves: Curves, idx: IntArray, mm_per_px: float) -> FloatArray:
     """The path of motions ``idx`` as one polyline (machine XYZ), NaN rows between runs.
 
@@ -160,14 +142,14 @@ def _subdivide(xy: FloatArray, step: float) -> FloatArray:
 
 
 def _draw_region(
-    ax: Axes, machine: MachineDescription, offset: FloatArray, bbox: tuple[FloatArray, FloatArray]
+    ax: Axes, machine: MachineDescription, frame: ProgramFrame, bbox: tuple[FloatArray, FloatArray]
 ) -> None:
     zone = useful_zone(machine)
     kin = kinematics_for(machine)
     lo, hi = bbox
     gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 220), np.linspace(lo[1], hi[1], 220))
     prog = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    post = kin.postures(_to_table(machine, prog, offset))
+    post = kin.postures(frame.program_xy_to_table(machine, prog))
     assert machine.joint_limits is not None
     (lo1, hi1), (lo2, hi2) = machine.joint_limits
     j = post.joints
@@ -191,7 +173,7 @@ def _draw_region(
     )
     colorbar = ax.figure.colorbar(image, ax=ax, fraction=0.04, pad=0.02)
     colorbar.set_label("max(λ2, 1/λ1)")
-    boundary = _to_program_xy(machine, zone.boundary, offset)
+    boundary = frame.table_to_program_xy(machine, zone.boundary)
     ax.plot(
         boundary[:, 0],
         boundary[:, 1],
@@ -201,12 +183,13 @@ def _draw_region(
         zorder=1,
     )
     sq = zone.inscribed_square
-    corners = _to_program_xy(machine, np.array([sq.lower, sq.upper]), offset)
-    c_lo, c_hi = corners.min(axis=0), corners.max(axis=0)
+    (x0, y0), (x1, y1) = sq.lower, sq.upper
+    # a square of the base frame; rotated in program coordinates under G10 L2 R
+    corners = frame.table_to_program_xy(machine, np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
     ax.add_patch(
-        Rectangle(
-            tuple(c_lo),
-            *(c_hi - c_lo),
+        Polygon(
+            corners,
+            closed=True,
             fill=False,
             edgecolor="#1f5fa8",
             linestyle=":",
@@ -265,23 +248,24 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     motions = program.motions
     zone = useful_zone(machine)
     kin = kinematics_for(machine)
-    offset = (
-        np.asarray(motions.work_offset[0], dtype=np.float64)
+    # one frame for the whole picture: the one the program starts in
+    frame = (
+        ProgramFrame.of_motion(motions, 0)
         if len(motions)
-        else np.asarray(machine.offset("G54"), dtype=np.float64)
+        else ProgramFrame(np.asarray(machine.offset("G54"), dtype=np.float64))
     )
     fig = Figure(figsize=_FIG_SIZE, dpi=_DPI, layout="constrained")
     ax, jx = fig.subplots(1, 2, width_ratios=[1.25, 1.0])
 
-    region = _to_program_xy(machine, zone.boundary, offset)
+    region = frame.table_to_program_xy(machine, zone.boundary)
     curves = curves_from_motions(motions)
     if len(motions):
-        ends = np.concatenate([motions.start[:1], motions.end])[:, :2] - offset[:2]
+        ends = frame.to_program_xy(np.concatenate([motions.start[:1], motions.end]))
         bbox = _bbox(region, ends)
     else:
         bbox = _bbox(region)
     mm_per_px = float(np.max(bbox[1] - bbox[0])) / _PANEL_PX
-    _draw_region(ax, machine, offset, bbox)
+    _draw_region(ax, machine, frame, bbox)
 
     # Joint-space panel frame: the zone square and the joint limits.
     assert machine.joint_limits is not None
@@ -310,12 +294,12 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         idx = all_idx[mask]
         if idx.size == 0:
             continue
-        prog_xy = _samples(curves, idx, mm_per_px)[:, :2] - offset[:2]
+        prog_xy = frame.to_program_xy(_samples(curves, idx, mm_per_px))
         prog_xy = simplify_polyline(prog_xy / mm_per_px, 0.5) * mm_per_px
         _styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width, label)
         # A straight move is curved in joint space: subdivide what simplification merged.
         dense = _subdivide(prog_xy, 8.0 * mm_per_px)
-        joints, _ = kin.inverse_kinematics(_to_table(machine, dense, offset))
+        joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(machine, dense))
         joint_pts.append(joints)
         j_mm_per_px = max(hi1 - lo1, hi2 - lo2) * 1.3 / _PANEL_PX
         _styled_lines(jx, joints, j_mm_per_px, "#222222", style, width, label)
@@ -329,10 +313,10 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         s = np.linspace(v.s[0], v.s[1], 48)
         m = np.full(s.shape, v.motion, dtype=np.int64)
         xyz = curves.points(m, s)
-        prog_xy = xyz[:, :2] - offset[:2]
+        prog_xy = frame.to_program_xy(xyz)
         (line,) = ax.plot(prog_xy[:, 0], prog_xy[:, 1], color=red, linewidth=2.6, zorder=3)
         line.set_gid(f"violation-{k}")
-        joints, _ = kin.inverse_kinematics(_to_table(machine, prog_xy, offset))
+        joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(machine, prog_xy))
         (jline,) = jx.plot(joints[:, 0], joints[:, 1], color=red, linewidth=2.6, zorder=3)
         jline.set_gid(f"violation-{k}-joint")
         if labelled < _MAX_LABELS:

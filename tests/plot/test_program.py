@@ -11,11 +11,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pkmcheck.formats import render_figure as render
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import preset
-from pkmcheck.plotting import render
+from pkmcheck.plot.program import program_figure, simplify_polyline
 from pkmcheck.validate import validate_program
-from pkmcheck.validation_plot import program_figure, simplify_polyline
 
 SAMPLES = Path(__file__).resolve().parents[2] / "samples"
 
@@ -125,3 +125,37 @@ def test_cli_plot(tmp_path: Path) -> None:
     )
     assert bad.returncode == 2
     assert "expected a file name ending in .svg or .png" in bad.stderr
+
+
+def _lines(ax: object, label: str) -> list[np.ndarray]:
+    return [
+        np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float)
+        for line in ax.get_lines()  # type: ignore[attr-defined]
+        if line.get_label() == label
+    ]
+
+
+def test_rotated_program_is_drawn_in_program_coordinates() -> None:
+    # G10 L2 P1 R30 rotates G54 by 30°: the program's X axis is drawn along X, and the
+    # machinable region is the zone seen from that rotated frame
+    from pkmcheck.frames import ProgramFrame
+    from pkmcheck.zone import useful_zone
+
+    machine = preset("isotropic")
+    text = "G21 G90\nG10 L2 P1 X0 Y0 R30\nG54\nG0 X0 Y0 Z5\nG1 X50 Y0 F600\nG1 X50 Y20\nM2\n"
+    program = interpret(text, machine)
+    report = validate_program(program, machine)
+    fig = program_figure(report, program)
+    ax = fig.axes[0]
+    (feed,) = _lines(ax, "feed")
+    finite = feed[np.isfinite(feed).all(axis=1)]
+    np.testing.assert_allclose(finite[0], [0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(finite[-1], [50.0, 20.0], atol=1e-6)
+    assert np.abs(finite[:, 1][finite[:, 0] < 49.9]).max() < 1e-6  # the X50 line stays on Y0
+    (region,) = _lines(ax, "machinable region")
+    frame = ProgramFrame.of_motion(program.motions, 0)
+    assert frame.rotation_deg == 30.0
+    np.testing.assert_allclose(
+        frame.program_xy_to_table(report.machine, region), useful_zone(report.machine).boundary,
+        atol=1e-9,
+    )

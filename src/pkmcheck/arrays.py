@@ -1,0 +1,15 @@
+"""The array types of the numeric core (numpy arrays of one dtype, any shape).
+
+Shapes and units are stated where the arrays are used (``(N, 3)`` machine points, mm...).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["BoolArray", "FloatArray", "IntArray"]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
