@@ -50,6 +50,7 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -557,18 +558,21 @@ def _precomputed(key: str) -> UsefulZone | None:
     """The shipped zone of a preset whose geometry is exactly ``key``, else ``None``.
 
     The zone is a pure function of the geometry key, so a preset's zone is computed once
-    (``scripts/gen_zone_presets.py``) and shipped in :mod:`pkmcheck.zone_presets`; this
+    (``scripts/gen_zone_presets.py``) and shipped as the data file
+    ``kinematics/presets/NAME.zone.json`` (``{"geometry_key": ..., "zone": record}``); this
     saves ~0.8 s per process. Any other geometry (an edited preset, a custom machine)
-    misses the table and is computed.
+    misses and is computed.
     """
-    try:
-        from pkmcheck.zone_presets import ZONES
-    except ImportError:  # pragma: no cover - the table is generated, it may be absent
+    name = json.loads(key).get("name")
+    if not isinstance(name, str) or not name.isidentifier():
         return None
-    text = ZONES.get(key)
-    if text is None:
+    path = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.zone.json")
+    if not path.is_file():
         return None
-    return zone_from_record(json.loads(text))
+    shipped = json.loads(path.read_text(encoding="utf-8"))
+    if shipped.get("geometry_key") != key:
+        return None
+    return zone_from_record(shipped["zone"])
 
 
 # --- the whole zone -----------------------------------------------------------------------
@@ -613,7 +617,7 @@ def _useful_zone_cached(key: str) -> UsefulZone:
 
 def compute_useful_zone(key: str) -> UsefulZone:
     """Compute the zone of the machine whose :func:`geometry_key` is ``key`` (no cache,
-    no precomputed table: what :mod:`pkmcheck.zone_presets` is generated from and
+    no shipped data: what ``kinematics/presets/NAME.zone.json`` is generated from and
     checked against)."""
     # The key holds every field the zone depends on (the model itself is not hashable:
     # it has dict fields), so the machine is rebuilt from it.

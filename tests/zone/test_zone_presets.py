@@ -1,4 +1,5 @@
-"""The shipped zones of the presets (pkmcheck.zone_presets) are what the computation gives."""
+"""The shipped zones of the presets (kinematics/presets/NAME.zone.json) are what the
+computation gives."""
 
 from __future__ import annotations
 
