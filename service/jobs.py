@@ -6,7 +6,7 @@ the program interpreted and validated, the answer serialized. A function here ta
 plain picklable data and returns a :class:`Answer`; it raises only
 :class:`~pkmcheck.errors.PkmcheckError` subclasses for bad input (an input problem of
 the request itself becomes :class:`~pkmcheck.errors.OptionError` naming the field), which
-the pool rebuilds in the server process for :mod:`service.problems` to map.
+the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to map.
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ from pkmcheck.kinematics import (
     machine_from_mapping,
 )
 from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
-from service.schemas import (
+
+from .schemas import (
     ForwardRequest,
     ForwardResponse,
     InverseRequest,

@@ -6,7 +6,8 @@ from __future__ import annotations
 from typing import TypeVar, cast
 
 from pkmcheck.formats import media_types
-from service.schemas import PlotFormat, TrajectoryFormat
+
+from .schemas import PlotFormat, TrajectoryFormat
 
 __all__ = ["plot_formats", "trajectory_formats"]
 

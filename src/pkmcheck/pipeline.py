@@ -139,7 +139,7 @@ def check_program(
         For unusable input (options, machine, program); a failed validation is a report.
     """
     from pkmcheck.formats import format_named
-    from pkmcheck.gcode.interpreter import interpret
+    from pkmcheck.gcode.program import interpret
     from pkmcheck.validate import machine_for_request, validate_program
 
     tolerance = check_tolerance(tolerance)

@@ -76,7 +76,7 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
 
 
 def _run_motions(args: argparse.Namespace) -> int:
-    from pkmcheck.gcode.interpreter import interpret
+    from pkmcheck.gcode.program import interpret
 
     machine = load_machine_option(args)
     tools = read_tool_table(args.tools) if args.tools else None
