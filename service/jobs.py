@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
-from pkmcheck.errors import MachineError, OptionError
+from pkmcheck.errors import MachineError, OptionError, from_validation_error
 from pkmcheck.formats import format_named
 from pkmcheck.kinematics import (
     MachineDescription,
@@ -152,15 +152,7 @@ def _parse(model: type[M], body: bytes) -> M:
     try:
         return model.model_validate_json(body)
     except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "body"
-        if first["type"] == "json_invalid":
-            raise OptionError("body", f"not valid JSON: {first['msg']}") from None
-        if first["type"] == "extra_forbidden":
-            raise OptionError(loc, "unknown field") from None
-        if first["type"] == "missing":
-            raise OptionError(loc, "this field is required") from None
-        raise OptionError(loc, str(first["msg"])) from None
+        raise from_validation_error(exc, whole="body") from None
 
 
 def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:

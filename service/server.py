@@ -5,12 +5,17 @@ from __future__ import annotations
 import uvicorn
 from pydantic import ValidationError
 
-from pkmcheck.errors import OptionError
+from pkmcheck.errors import OptionError, from_validation_error
 
 from .catalog import MachineCatalog
 from .settings import get_settings
 
 __all__ = ["serve"]
+
+
+def _setting_name(loc: tuple[str | int, ...]) -> str:
+    """The environment variable of a setting: ``("max_points",)`` → ``PKMCHECK_MAX_POINTS``."""
+    return "PKMCHECK_" + "_".join(str(p) for p in loc).upper()
 
 
 def serve(host: str | None, port: int | None, workers: int | None) -> int:
@@ -24,9 +29,7 @@ def serve(host: str | None, port: int | None, workers: int | None) -> int:
     try:
         settings = get_settings()
     except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        name = "PKMCHECK_" + "_".join(str(p) for p in first["loc"]).upper()
-        raise OptionError(name, str(first["msg"])) from None
+        raise from_validation_error(exc, field=_setting_name) from None
     # Read the machine files now: a bad one is a one-line error here, not a trace at start-up.
     MachineCatalog(settings.machines_dir)
     for option, value in (("--port", port), ("--workers", workers)):

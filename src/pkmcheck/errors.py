@@ -19,12 +19,20 @@ A failed *validation* is not an error: it is a report with ``ok == False``. Only
 that cannot be used at all raises.
 
 Lines and columns are 1-based, as compilers and editors show them.
+
+Every error pickles (the service computes in worker processes and re-raises there what a
+worker raised), and :func:`from_validation_error` is the one translation of a pydantic
+validation error into one of these.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from pydantic import ValidationError
 
 __all__ = [
     "Diagnostic",
@@ -34,6 +42,8 @@ __all__ = [
     "PkmcheckError",
     "SourceError",
     "ToolTableError",
+    "dotted_path",
+    "from_validation_error",
 ]
 
 
@@ -52,6 +62,20 @@ class PkmcheckError(Exception):
 
     def __str__(self) -> str:
         return self.message
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # The subclasses' constructors take other arguments than ``args`` (keyword-only,
+        # diagnostics...), so the default ``cls(*args)`` cannot rebuild them: restore the
+        # attributes instead.
+        return (_restore, (type(self), self.args, dict(self.__dict__)))
+
+
+def _restore(
+    cls: type[PkmcheckError], args: tuple[Any, ...], state: dict[str, Any]
+) -> PkmcheckError:
+    exc = cls.__new__(cls, *args)
+    exc.__dict__.update(state)
+    return exc
 
 
 class MachineError(PkmcheckError):
@@ -154,3 +178,54 @@ class ToolTableError(SourceError):
 
 class GcodeError(SourceError):
     """A G-code program that cannot be interpreted (all its errors, capped)."""
+
+
+def dotted_path(loc: tuple[str | int, ...]) -> str:
+    """A pydantic error location as a dotted field path: ``("legs", 0, "length")`` →
+    ``"legs.0.length"``."""
+    return ".".join(str(p) for p in loc)
+
+
+def from_validation_error(
+    exc: ValidationError,
+    *,
+    field: Callable[[tuple[str | int, ...]], str] = dotted_path,
+    whole: str = "",
+    machine_source: str | None = None,
+    unknown_field: str = "unknown field",
+) -> MachineError | OptionError:
+    """The error of pkmcheck that says what pydantic found first.
+
+    Parameters
+    ----------
+    exc
+        The validation error (of a request body, a machine description, the settings).
+    field
+        How a location is named for the user (default :func:`dotted_path`).
+    whole
+        The name used when the location is empty (the document as a whole: ``"body"``).
+    machine_source
+        Given, the document is a machine description from this source and the result is a
+        :class:`MachineError`; otherwise an :class:`OptionError` naming the field.
+    unknown_field
+        The message for a field the model does not have.
+
+    Returns
+    -------
+    MachineError or OptionError
+        To be raised ``from None`` (the pydantic trace says nothing more to a user).
+    """
+    first = exc.errors(include_url=False)[0]
+    path = field(tuple(first["loc"])) or whole
+    kind = first["type"]
+    if kind == "json_invalid":
+        message = f"not valid JSON: {first['msg']}"
+    elif kind == "extra_forbidden":
+        message = unknown_field
+    elif kind == "missing":
+        message = "this field is required"
+    else:
+        message = str(first["msg"])
+    if machine_source is not None:
+        return MachineError(path, message, source=machine_source)
+    return OptionError(path, message)

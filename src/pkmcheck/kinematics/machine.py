@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from pkmcheck.errors import MachineError
+from pkmcheck.errors import MachineError, from_validation_error
 
 __all__ = [
     "PRESET_NAMES",
@@ -164,10 +164,6 @@ class MachineDescription(BaseModel):
         return self.stored_positions.get(name, (0.0, 0.0, 0.0))
 
 
-def _field_path(loc: tuple[int | str, ...]) -> str:
-    return ".".join(str(part) for part in loc)
-
-
 def machine_from_mapping(data: object, *, source: str = "") -> MachineDescription:
     """Build and check a machine description from already-parsed JSON or TOML data.
 
@@ -183,14 +179,12 @@ def machine_from_mapping(data: object, *, source: str = "") -> MachineDescriptio
     try:
         return MachineDescription.model_validate(dict(data))
     except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        path = _field_path(tuple(first["loc"]))
-        message = str(first["msg"])
-        if first["type"] == "extra_forbidden":
-            message = "unknown field; see DESIGN §2 for the fields of a machine description"
-        elif first["type"] == "missing":
-            message = "this field is required"
-        raise MachineError(path, message, source=source) from None
+        raise from_validation_error(
+            exc,
+            machine_source=source,
+            unknown_field="unknown field (a machine description has the fields of the presets;"
+            " see docs/design.md, Machine description)",
+        ) from None
 
 
 def preset(name: str) -> MachineDescription:
