@@ -41,15 +41,6 @@ class WorkerCrashedError(RuntimeError):
     """A worker process died or failed in an unexpected way (a bug, answered 500)."""
 
 
-def _rebuild_error(cls: type[PkmcheckError], args: tuple[Any, ...], state: dict[str, Any]) -> Any:
-    # PkmcheckError subclasses take keyword-only or differently-shaped constructor
-    # arguments, so the default exception pickling (cls(*args)) cannot rebuild them.
-    exc = cls.__new__(cls)
-    exc.args = args
-    exc.__dict__.update(state)
-    return exc
-
-
 def _worker_main(
     conn: multiprocessing.connection.Connection,
     initializer: Initializer | None,
@@ -67,7 +58,7 @@ def _worker_main(
         try:
             reply: tuple[str, Any] = ("ok", fn(*args))
         except PkmcheckError as exc:
-            reply = ("error", (type(exc), exc.args, dict(exc.__dict__)))
+            reply = ("error", exc)  # pkmcheck's errors pickle whole
         except Exception as exc:
             reply = ("crash", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
         conn.send(reply)
@@ -214,8 +205,7 @@ class WorkerPool:
             result: T = payload
             return result
         if tag == "error":
-            cls, exc_args, state = payload
-            raise _rebuild_error(cls, exc_args, state)
+            raise payload
         raise WorkerCrashedError(str(payload))
 
     async def close(self) -> None:
