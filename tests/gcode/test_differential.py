@@ -1,14 +1,14 @@
 """pkmcheck's interpreter against LinuxCNC's own (``rs274``), on the corpus and feature programs.
 
-For a program rs274 accepts: same motion count, kinds and source lines, end points and
-arc centres within 1e-4 mm (2.6e-3 mm when the program uses G20: rs274 prints four
-decimals in the program's units), feeds within 0.1 %. For a program rs274 rejects: our
+For a program rs274 accepts: same motion count, kinds and source lines; for every arc the
+same plane, direction and turns; end points and arc centres within one printed step of the
+motion's units (rs274 prints four decimals: 1e-4 mm in G21, 1e-4 in in G20); feeds within
+0.1 %, G93 feeds converted by the test's own arithmetic. For a program rs274 rejects: our
 first error is on the same line. Programs that use constructs pkmcheck rejects by design
-(DESIGN §7: O-words, ``#`` parameters, lathe modes...) must fail with a "not supported"
-error.
+(O-words, ``#`` parameters, lathe modes...) must fail with a "not supported" error.
 
-rs274 missing: the tests fail when ``CI=true`` (never skipped in CI) and skip locally.
-"""
+rs274 or the corpus missing: the tests fail when ``CI=true`` (never skipped in CI) and skip
+locally with the reason."""
 
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ from tests.support.rs274 import (
     PROGRAMS,
     check_against_rs274,
     corpus_files,
+    corpus_params,
     corpus_tools,
     feature_machine,
     feature_tools,
@@ -33,8 +34,9 @@ from tests.support.rs274 import (
 _require_rs274 = require_rs274
 __all__ = ["check_against_rs274", "feature_machine", "feature_tools"]
 
-@pytest.mark.parametrize("path", corpus_files(), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", corpus_params(), ids=lambda p: p.name)
 def test_corpus_matches_rs274(path: Path) -> None:
+    corpus_files()
     require_rs274()
     isotropic = load_machine("isotropic")
     check_against_rs274(path.read_bytes(), isotropic, corpus_tools(), path.name)

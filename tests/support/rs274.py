@@ -22,23 +22,32 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
-import pytest
+import numpy.typing as npt
 
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret, parse_tool_table
-from pkmcheck.gcode.cli import path_length
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription, load_machine
+from tests.support.references import CORPUS, corpus_files, corpus_params, require
 
 __all__ = [
     "CORPUS", "PROGRAMS", "UNSUPPORTED_BY_DESIGN", "Rs274Result", "ToolTable", "available",
-    "check_against_rs274", "corpus_files", "corpus_tools", "feature_machine", "feature_tools",
-    "number_lines", "parse_output", "require_rs274", "run_rs274",
+    "check_against_rs274", "corpus_files", "corpus_params", "corpus_tools", "feature_machine",
+    "feature_tools", "g93_feed", "number_lines", "parse_output", "require_rs274", "run_rs274",
 ]
+
+FloatArray = npt.NDArray[np.float64]
 
 RS274 = shutil.which("rs274") or "/usr/bin/rs274"
 MM = 25.4
+#: rs274 prints every coordinate and feed with four decimals in the units in effect.
+PRINT_STEP = 1e-4
+#: Feeds agree within 0.1 % (beyond rs274's printed step).
+FEED_RTOL = 1e-3
+#: LinuxCNC's smallest inverse-time feed rate, in program units per minute
+#: (``MAX(0.1, length * F)`` in ``inverse_time_rate_straight``/``_arc``, interp_inverse.cc).
+G93_MIN_RATE = 0.1
 
 _N_WORD = re.compile(r"^([ \t]*/?)[ \t]*[nN][ \t]*[0-9]+(\.[0-9]*)?")
 _CALL = re.compile(r"^\s*\d+\s+N(\S+)\s+([A-Z_0-9]+)\((.*)\)\s*$")
@@ -108,6 +117,8 @@ class Rs274Result:
     plane: list[int] = field(default_factory=list)
     feed: list[float] = field(default_factory=list)
     line: list[int] = field(default_factory=list)
+    unit_mm: list[float] = field(default_factory=list)  # mm per program unit at the motion
+    tolerance: list[float] = field(default_factory=list)  # mm: rounding of end and centre
     error_line: int | None = None
     error_message: str = ""
     inch: bool = False
@@ -119,6 +130,11 @@ class Rs274Result:
             "center": np.array(self.center, dtype=np.float64).reshape(-1, 3),
             "line": np.array(self.line, dtype=np.int64),
             "feed": np.array(self.feed, dtype=np.float64),
+            "direction": np.array(self.direction, dtype=np.int64),
+            "turns": np.array(self.turns, dtype=np.int64),
+            "plane": np.array(self.plane, dtype=np.int64),
+            "unit_mm": np.array(self.unit_mm, dtype=np.float64),
+            "tolerance": np.array(self.tolerance, dtype=np.float64),
         }
 
 
@@ -134,6 +150,8 @@ def parse_output(out: str) -> Rs274Result:
     g92 = [0.0, 0.0, 0.0]
     tool = [0.0, 0.0, 0.0]
     rot = 0.0
+    # the printed step (mm) of each offset as rs274 last printed it; 0 while it is zero
+    step = {"g5x": 0.0, "g92": 0.0, "tool": 0.0}
     plane = 0
     feed = 0.0
     inverse = False
@@ -146,6 +164,17 @@ def parse_output(out: str) -> Rs274Result:
             c, s = math.cos(math.radians(rot)), math.sin(math.radians(rot))
             x, y = c * x - s * y, s * x + c * y
         return (x + g5x[0] + tool[0], y + g5x[1] + tool[1], z + g5x[2] + tool[2])
+
+    def rounding(p: list[float]) -> float:
+        """How far (mm, per axis) the rebuilt point may be from the exact one: half a
+        printed step of every printed term, the rotation's mixing of X and Y, and of its
+        angle (printed in degrees, four decimals)."""
+        mixed = (scale + step["g92"]) * (math.sqrt(2.0) if rot else 1.0)
+        out = 0.5 * PRINT_STEP * (mixed + step["g5x"] + step["tool"])
+        if rot:
+            arm = math.hypot(p[0] * scale + g92[0], p[1] * scale + g92[1])
+            out += math.radians(0.5 * PRINT_STEP) * arm
+        return out + 1e-9
 
     for raw in out.splitlines():
         m = _CALL.match(raw)
@@ -167,14 +196,17 @@ def parse_output(out: str) -> Rs274Result:
         elif name == "SET_G5X_OFFSET":
             v = _nums(args)
             g5x = [v[1] * scale, v[2] * scale, v[3] * scale]
+            step["g5x"] = scale if any(v[1:4]) else 0.0
         elif name == "SET_G92_OFFSET":
             v = _nums(args)
             g92 = [v[0] * scale, v[1] * scale, v[2] * scale]
+            step["g92"] = scale if any(v[0:3]) else 0.0
         elif name == "SET_XY_ROTATION":
             rot = _nums(args)[0]
         elif name == "USE_TOOL_LENGTH_OFFSET":
             v = _nums(args)
             tool = [v[0] * scale, v[1] * scale, v[2] * scale]
+            step["tool"] = scale if any(v[0:3]) else 0.0
         elif name == "SELECT_PLANE":
             plane = {"CANON_PLANE_XY": 0, "CANON_PLANE_XZ": 1, "CANON_PLANE_YZ": 2}.get(
                 args.strip(), 0)
@@ -194,6 +226,8 @@ def parse_output(out: str) -> Rs274Result:
             res.plane.append(0)
             res.feed.append(math.nan if name == "STRAIGHT_TRAVERSE" else feed)
             res.line.append(line)
+            res.unit_mm.append(scale)
+            res.tolerance.append(rounding(v[:3]))
         elif name == "ARC_FEED":
             v = _nums(args)
             e1, e2, c1, c2, turn, axis_end = v[:6]
@@ -213,6 +247,8 @@ def parse_output(out: str) -> Rs274Result:
             res.plane.append(plane)
             res.feed.append(feed)
             res.line.append(line)
+            res.unit_mm.append(scale)
+            res.tolerance.append(max(rounding(end), rounding([c1, c2, 0.0])))
     return res
 
 
@@ -222,7 +258,7 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
     with tempfile.TemporaryDirectory(prefix="rs274-") as tmp:
         d = Path(tmp)
         (d / "p.ngc").write_bytes(number_lines(data))
-        (d / "t.tbl").write_text(tool_table_inches(tools))
+        (d / "t.tbl").write_text(_rs274_tools(tools))
         (d / "e.var").write_text(var_file_inches(machine))
         env = dict(os.environ, HOME=tmp)
         proc = subprocess.run(
@@ -256,9 +292,9 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
 
 
 PROGRAMS = Path(__file__).parents[1] / "gcode" / "programs"
-CORPUS = (Path(__file__).parents[2] / ".." / "shared" / "gcode-corpus").resolve()
 
-#: Corpus files rs274 runs but pkmcheck rejects by design (DESIGN §7), with the reason.
+#: Corpus files rs274 runs but pkmcheck rejects by design (O-words, parameters, lathe
+#: cycles are outside the supported dialect), with the reason.
 UNSUPPORTED_BY_DESIGN = {
     "cluck2sesame__Enclosure.nc": "O-word",
     "linuxcnc__3D_Chips.ngc": "'#' parameters",
@@ -271,22 +307,13 @@ UNSUPPORTED_BY_DESIGN = {
 
 
 def require_rs274() -> None:
-    if not available():
-        if os.environ.get("CI") == "true":
-            pytest.fail("rs274 (linuxcnc-uspace) is not installed; the differential tests "
-                        "must run in CI")
-        pytest.skip("rs274 not installed (apt-get install linuxcnc-uspace)")
-
-
-def corpus_files() -> list[Path]:
-    if not CORPUS.is_dir():
-        return []
-    return sorted(p for p in CORPUS.iterdir() if p.is_file() and p.name != "MANIFEST.md")
+    """Skip (locally) or fail (in CI) when rs274 is not installed."""
+    require(available(), "LinuxCNC's rs274", "apt-get install linuxcnc-uspace")
 
 
 @cache
 def corpus_tools() -> ToolTable:
-    return parse_tool_table((PROGRAMS / "corpus.tbl").read_text())
+    return tool_table_from_file(PROGRAMS / "corpus.tbl")
 
 
 @cache
@@ -296,24 +323,91 @@ def feature_machine() -> MachineDescription:
 
 @cache
 def feature_tools() -> ToolTable:
-    return parse_tool_table((PROGRAMS / "tools.tbl").read_text())
+    return tool_table_from_file(PROGRAMS / "tools.tbl")
 
 
-def _expected_feed(m: Motions) -> np.ndarray:
-    """mm/min of every motion as rs274 states it: G93 moves are converted by length."""
-    feed = m.feed.copy()
-    inv = ~np.isnan(m.inverse_time)
-    if np.any(inv):
-        for i in np.flatnonzero(inv).tolist():
-            one = Motions(**{k: (getattr(m, k)[i : i + 1] if getattr(m, k) is not None
-                                 else None) for k in m.__dataclass_fields__})
-            feed[i] = path_length(one) * m.inverse_time[i]
+#: The text of every tool table read by :func:`tool_table_from_file`, keyed by the id of
+#: the table pkmcheck made of it: rs274 gets the file, converted by this module's own code.
+_TOOL_TEXT: dict[int, tuple[ToolTable, str]] = {}
+
+
+def tool_table_from_file(path: Path) -> ToolTable:
+    """pkmcheck's table of a mm tool table file; rs274 will get the file itself."""
+    text = path.read_text()
+    table = parse_tool_table(text)
+    _TOOL_TEXT[id(table)] = (table, text)
+    return table
+
+
+_TOOL_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+))")
+
+
+def tool_text_inches(text: str) -> str:
+    """A LinuxCNC tool table in mm rewritten in inches, by this module's own reading:
+    ``T P`` kept, the lengths ``X Y Z D`` divided by 25.4, comments dropped."""
+    rows = []
+    for raw in text.splitlines():
+        body = raw.split(";", 1)[0]
+        words = {k.upper(): v for k, v in _TOOL_WORD.findall(body)}
+        if "T" not in words:
+            continue
+        row = [f"T{int(float(words['T']))}", f"P{int(float(words.get('P', words['T'])))}"]
+        row += [f"{k}{float(words[k]) / MM:.9f}" for k in "XYZD" if k in words]
+        rows.append(" ".join(row))
+    return "\n".join(rows) + "\n"
+
+
+def _rs274_tools(tools: ToolTable | None) -> str:
+    if tools is None:
+        return ""
+    known = _TOOL_TEXT.get(id(tools))
+    if known is not None and known[0] is tools:
+        return tool_text_inches(known[1])
+    # a table built in code by a test: written from its entries
+    return tool_table_inches(tools)
+
+
+def g93_feed(m: Motions) -> FloatArray:
+    """mm/min of every motion as rs274 states it, from this module's own arithmetic.
+
+    A G93 move's rate is its length times F (LinuxCNC ``find_straight_length``,
+    ``find_arc_length``: the radius from the start, the turn from ``find_turn``, the
+    helix as the hypotenuse), at least :data:`G93_MIN_RATE` in the program's units."""
+    feed = m.feed.astype(np.float64, copy=True)
+    for i in np.flatnonzero(~np.isnan(m.inverse_time)).tolist():
+        st, en = m.start[i], m.end[i]
+        if m.kind[i] == 2:
+            a, b, nrm = ((0, 1, 2), (2, 0, 1), (1, 2, 0))[int(m.plane[i])]
+            c = m.center[i]
+            radius = math.hypot(c[a] - st[a], c[b] - st[b])
+            alpha = math.atan2(st[b] - c[b], st[a] - c[a])
+            beta = math.atan2(en[b] - c[b], en[a] - c[a])
+            turn = int(m.direction[i]) * (int(m.turns[i]) + 1)
+            if turn > 0:
+                if beta <= alpha:
+                    beta += 2 * math.pi
+                theta = beta - alpha + (turn - 1) * 2 * math.pi
+            else:
+                if alpha <= beta:
+                    alpha += 2 * math.pi
+                theta = beta - alpha + (turn + 1) * 2 * math.pi
+            dz = en[nrm] - st[nrm]
+            length = radius * abs(theta) if dz == 0 else math.hypot(radius * theta, dz)
+        else:
+            length = math.dist(st.tolist(), en.tolist())
+        feed[i] = length * float(m.inverse_time[i])
     return feed
 
 
 def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTable,
                         name: str) -> str:
-    """Compare; returns "accepted" / "rejected" for the caller's bookkeeping."""
+    """Compare; returns "accepted" / "rejected" for the caller's bookkeeping.
+
+    Accepted by both: the same motion count, kinds and source lines; for arcs the same
+    plane, direction and number of turns; end points and arc centres within the rounding
+    of rs274's four printed decimals, per motion from the units in effect when it printed
+    the point and each offset (see :func:`parse_output`); feeds
+    within 0.1 % (G93 moves converted to mm/min by :func:`g93_feed`)."""
     ref = run_rs274(data, machine, tools)
     try:
         mine = interpret(data, machine, tools, name=name)
@@ -333,34 +427,45 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
         f"rs274 rejects line {ref.error_line} ({ref.error_message}), pkmcheck accepts")
     r = ref.arrays()
     m = mine.motions
-    inch = b"g20" in data.lower().replace(b" ", b"")
-    tol = 2.6e-3 if inch else 1e-4
     assert len(m) == r["kind"].shape[0], f"{len(m)} motions, rs274 {r['kind'].shape[0]}"
     if len(m) == 0:
         return "accepted"
-    np.testing.assert_array_equal(m.kind, r["kind"])
-    np.testing.assert_array_equal(m.line, r["line"])
+    np.testing.assert_array_equal(m.kind, r["kind"], err_msg="motion kinds")
+    np.testing.assert_array_equal(m.line, r["line"], err_msg="source lines")
+    tol = r["tolerance"]
     err = np.abs(m.end - r["end"]).max(axis=1)
-    worst = int(np.argmax(err))
-    assert err[worst] <= tol, f"end of motion {worst} (line {m.line[worst]}): " \
+    worst = int(np.argmax(err - tol))
+    assert err[worst] <= tol[worst], f"end of motion {worst} (line {m.line[worst]}): " \
         f"{m.end[worst]} vs rs274 {r['end'][worst]}"
-    arcs = m.kind == 2
-    if np.any(arcs):
+    arcs = np.flatnonzero(m.kind == 2)
+    if arcs.size:
+        for field_name in ("plane", "direction", "turns"):
+            mine_v, ref_v = getattr(m, field_name)[arcs], r[field_name][arcs]
+            bad = np.flatnonzero(mine_v != ref_v)
+            assert bad.size == 0, (
+                f"arc {field_name} of motion {arcs[bad[0]]} (line {m.line[arcs[bad[0]]]}): "
+                f"{mine_v[bad[0]]} vs rs274 {ref_v[bad[0]]}")
         mine_c = m.center[arcs]
         ref_c = r["center"][arcs]
         known = ~np.isnan(ref_c)
         cerr = np.where(known, np.abs(mine_c - np.where(known, ref_c, 0.0)), 0.0).max(axis=1)
-        assert cerr.max() <= tol, f"arc centre off by {cerr.max():.3g} mm"
+        worst = int(np.argmax(cerr - tol[arcs]))
+        assert cerr[worst] <= tol[arcs][worst], \
+            f"arc centre of line {m.line[arcs[worst]]} off by {cerr[worst]:.3g} mm"
         # the centre's normal coordinate is the start's (Motions contract)
-        for plane in range(3):
-            sel = m.plane[arcs] == plane
-            n = (2, 1, 0)[plane]
-            assert np.allclose(mine_c[sel, n], m.start[arcs][sel, n])
-    feed = _expected_feed(m)
+        normal = np.array([2, 1, 0])[m.plane[arcs]]
+        np.testing.assert_array_equal(mine_c[np.arange(arcs.size), normal],
+                                      m.start[arcs, normal])
+    feed = g93_feed(m)
+    inverse = ~np.isnan(m.inverse_time)
+    feed[inverse] = np.maximum(feed[inverse], G93_MIN_RATE * r["unit_mm"][inverse])
     rf = r["feed"]
-    both = ~np.isnan(feed) & ~np.isnan(rf)
-    np.testing.assert_array_equal(np.isnan(feed), np.isnan(rf))
-    rel = np.abs(feed[both] - rf[both]) / np.maximum(np.abs(rf[both]), 1.0)
-    assert rel.size == 0 or rel.max() <= 2e-3, f"feed off by {rel.max():.3g}"
+    np.testing.assert_array_equal(np.isnan(feed), np.isnan(rf), err_msg="which motions feed")
+    both = ~np.isnan(feed)
+    allowed = FEED_RTOL * np.abs(rf[both]) + 0.5 * PRINT_STEP * r["unit_mm"][both]
+    off = np.abs(feed[both] - rf[both]) - allowed
+    assert off.size == 0 or off.max() <= 0, (
+        f"feed of line {m.line[both][np.argmax(off)]}: {feed[both][np.argmax(off)]} vs "
+        f"rs274 {rf[both][np.argmax(off)]}")
     assert math.isfinite(float(np.abs(m.start).max()))
     return "accepted"
