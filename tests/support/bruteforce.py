@@ -1,28 +1,131 @@
 """Brute-force oracle for the validation tests: dense samples and bisection.
 
-Independent of :mod:`pkmcheck.curves` and :mod:`pkmcheck.validate`: the curve is
-re-derived here from the motion's fields, and every check uses
-:meth:`Prr2Kinematics.postures` (the kinematics module's own closed forms).
+Independent of the code under test: the curve is re-derived here from the motion's fields,
+and the mechanism from the machine description's numbers (rail origins and angles, leg
+lengths, working and assembly modes) by this module's own arithmetic: per leg
+``t = u·(P − O)``, ``n = u × (P − O)``, ``ρ = t − σ√(L² − n²)``, ``v = P − O − ρu``;
+``det A = v_1 × v_2``; ``J⁻¹`` with rows ``v_iᵀ/(u_i·v_i)``; ``λ`` the reciprocals of the
+singular values of ``J⁻¹`` by the polar-decomposition formula (not the closed form the
+kinematics module uses). Nothing is imported from :mod:`pkmcheck.kinematics`' numeric
+code, :mod:`pkmcheck.curves` or :mod:`pkmcheck.validate`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
-from pkmcheck.kinematics import MachineDescription, kinematics_for
-from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
+from pkmcheck.kinematics import MachineDescription
 
 FloatArray = npt.NDArray[np.float64]
 Predicate = Callable[[FloatArray], npt.NDArray[np.bool_]]
 
 SAMPLES = 1_000_000
 
-__all__ = ["SAMPLES", "curve", "make_motions", "path_length", "predicates", "stretches", "subtract"]
+#: Smallest accepted ``τ det A / (L_1 L_2)``: legs at least 0.57° from aligned (the
+#: validator's documented threshold, stated here as a number).
+PARALLEL_THRESHOLD = 0.01
+#: Smallest accepted ``|u_i·v_i| / L_i``: each leg at least 0.57° from perpendicular to its
+#: rail (as above).
+SERIAL_THRESHOLD = 0.01
+
+__all__ = [
+    "PARALLEL_THRESHOLD", "SAMPLES", "SERIAL_THRESHOLD", "Mechanism", "curve", "make_motions",
+    "mechanism", "path_length", "predicates", "singular_values", "stretches", "subtract",
+    "table_points",
+]
+
+
+def singular_values(m: FloatArray) -> FloatArray:
+    """``[σ_min, σ_max]`` of a stack of 2×2 matrices ``(..., 2, 2)``.
+
+    With ``M = [[a, b], [c, d]]``, ``p = ½√((a+d)² + (c−b)²)`` and
+    ``q = ½√((a−d)² + (b+c)²)`` (the rotation and reflection parts of ``M``),
+    ``σ_max = p + q`` and ``σ_min = |p − q|``."""
+    a, b, c, d = m[..., 0, 0], m[..., 0, 1], m[..., 1, 0], m[..., 1, 1]
+    with np.errstate(invalid="ignore", over="ignore"):
+        p = 0.5 * np.hypot(a + d, c - b)
+        q = 0.5 * np.hypot(a - d, b + c)
+        return np.stack([np.abs(p - q), p + q], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class Mechanism:
+    """The oracle's view of the mechanism at ``N`` table points (base frame, mm).
+
+    Attributes
+    ----------
+    joints : (N, 2)
+        ``ρ_i = t_i − σ_i √(L_i² − n_i²)``, mm; NaN where leg ``i`` cannot reach.
+    reach : (N, 2)
+        ``|n_i| / L_i``: > 1 where leg ``i`` cannot reach.
+    cosines : (N, 2)
+        ``u_i·v_i / L_i = σ_i √(1 − (n_i/L_i)²)``.
+    det : (N,)
+        ``det A / (L_1 L_2) = (v_1 × v_2) / (L_1 L_2)``.
+    inverse_jacobian : (N, 2, 2)
+        ``J⁻¹``, rows ``v_iᵀ / (u_i·v_i)``.
+    lam : (N, 2)
+        ``[λ_1, λ_2]`` ascending, the singular values of ``J``.
+    """
+
+    joints: FloatArray
+    reach: FloatArray
+    cosines: FloatArray
+    det: FloatArray
+    inverse_jacobian: FloatArray
+    lam: FloatArray
+
+
+def mechanism(machine: MachineDescription, points: npt.ArrayLike) -> Mechanism:
+    """The mechanism at table points ``(N, 2)`` (base frame, mm), from the description."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n_pts = p.shape[0]
+    if machine.morphology == "ppp":
+        ones = np.ones((n_pts, 2))
+        eye = np.broadcast_to(np.eye(2), (n_pts, 2, 2)).copy()
+        return Mechanism(p.copy(), np.zeros((n_pts, 2)), ones, np.ones(n_pts), eye, ones)
+    joints = np.empty((n_pts, 2))
+    reach = np.empty((n_pts, 2))
+    cosines = np.empty((n_pts, 2))
+    legs = np.empty((n_pts, 2, 2))  # v_i
+    inv_jac = np.empty((n_pts, 2, 2))
+    for k, leg in enumerate(machine.legs):
+        ang = math.radians(leg.rail_angle_deg)
+        ux, uy = math.cos(ang), math.sin(ang)
+        dx = p[:, 0] - leg.rail_origin[0]
+        dy = p[:, 1] - leg.rail_origin[1]
+        t = ux * dx + uy * dy
+        n = ux * dy - uy * dx
+        length = float(leg.length)
+        with np.errstate(invalid="ignore"):
+            w = leg.working_mode * np.sqrt(length * length - n * n)  # u·v
+        rho = t - w
+        vx, vy = dx - rho * ux, dy - rho * uy
+        joints[:, k] = rho
+        reach[:, k] = np.abs(n) / length
+        cosines[:, k] = w / length
+        legs[:, k, 0], legs[:, k, 1] = vx, vy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_jac[:, k, 0], inv_jac[:, k, 1] = vx / w, vy / w
+    det = legs[:, 0, 0] * legs[:, 1, 1] - legs[:, 0, 1] * legs[:, 1, 0]
+    det = det / (float(machine.legs[0].length) * float(machine.legs[1].length))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = 1.0 / singular_values(inv_jac)[:, ::-1]
+    return Mechanism(joints, reach, cosines, det, inv_jac, lam)
+
+
+def table_points(machine: MachineDescription, machine_xy: FloatArray) -> FloatArray:
+    """Table points (base frame) of machine XY coordinates ``(N, 2)``: the table origin
+    plus the motion, or minus it when the table carries the work."""
+    assert machine.table_origin is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    return np.asarray(machine.table_origin)[None, :] + sign * machine_xy
 
 
 def make_motions(rows: Sequence[dict[str, object]]) -> Motions:
@@ -94,9 +197,7 @@ def predicates(
 
     ``ell`` is the motion's path length (measured by :func:`path_length` if omitted; a
     caller checking many straight moves passes their exact length)."""
-    kin = kinematics_for(machine)
     assert machine.table_origin is not None and machine.joint_limits is not None
-    t0 = np.asarray(machine.table_origin)
     sign = -1.0 if machine.carrier == "table" else 1.0
     if ell is None:
         ell = path_length(motions, i)
@@ -107,18 +208,14 @@ def predicates(
 
     def table(s: FloatArray) -> tuple[FloatArray, FloatArray]:
         m = curve(motions, i, s)
-        return t0[None, :] + sign * m[:, 0:2], m[:, 2]
+        return table_points(machine, m[:, 0:2]), m[:, 2]
 
     def ndist(s: FloatArray) -> FloatArray:
-        p, _ = table(s)
-        if kin.is_serial:
-            return np.zeros((s.size, 2))
-        _, n = kin.rail_coordinates(p)  # type: ignore[union-attr]
-        return np.abs(n) / kin.leg_lengths[None, :]  # type: ignore[union-attr]
+        return mechanism(machine, table(s)[0]).reach
 
-    def post(s: FloatArray):  # type: ignore[no-untyped-def]
+    def post(s: FloatArray) -> tuple[Mechanism, FloatArray]:
         p, z = table(s)
-        return kin.postures(p), z
+        return mechanism(machine, p), z
 
     def unreachable(s: FloatArray) -> npt.NDArray[np.bool_]:
         return (ndist(s) > 1.0).any(axis=1)
@@ -133,15 +230,15 @@ def predicates(
 
     def lmin(s: FloatArray) -> npt.NDArray[np.bool_]:
         ps, _ = post(s)
-        return ~(ps.amplification_factors[:, 0] > lam_min)
+        return ~(ps.lam[:, 0] > lam_min)
 
     def lmax(s: FloatArray) -> npt.NDArray[np.bool_]:
         ps, _ = post(s)
-        return ~(ps.amplification_factors[:, 1] < lam_max)
+        return ~(ps.lam[:, 1] < lam_max)
 
     def parallel(s: FloatArray) -> npt.NDArray[np.bool_]:
         ps, _ = post(s)
-        return ~(machine.assembly_mode * ps.normalized_det_a >= PARALLEL_THRESHOLD)
+        return ~(machine.assembly_mode * ps.det >= PARALLEL_THRESHOLD)
 
     def zlim(s: FloatArray) -> npt.NDArray[np.bool_]:
         _, z = table(s)

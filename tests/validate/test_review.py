@@ -27,12 +27,14 @@ from hypothesis import strategies as hst
 
 from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, Motions
-from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
+from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import validate_program
 from tests.support.bruteforce import (
+    PARALLEL_THRESHOLD,
     curve,
     make_motions,
+    mechanism,
     path_length,
     predicates,
     stretches,
@@ -114,11 +116,11 @@ def random_machine(rng: np.random.Generator) -> MachineDescription:
             }
         )
         p0 = rng.uniform(-300, 300, 2)
-        ps = kinematics_for(probe).postures(p0[None, :])
-        det = float(ps.normalized_det_a[0])
-        if not ps.reachable[0] or abs(det) < 0.05:
+        ps = mechanism(probe, p0[None, :])
+        det = float(ps.det[0])
+        if not (ps.reach[0] <= 1.0).all() or abs(det) < 0.05:
             continue
-        lam = ps.amplification_factors[0]
+        lam = ps.lam[0]
         rho = ps.joints[0]
         w = rng.uniform(5, 300, 2)
         return probe.model_copy(
@@ -245,7 +247,6 @@ def test_max_feed_is_a_feed_the_actuators_hold(py: float) -> None:
         }
     ]
     report, motions = validate(m, rows)
-    kin = kinematics_for(report.machine)
     ell = path_length(motions, 0)
     speed = [v for v in report.violations if v.kind == "joint_speed"]
     assert len(speed) == 2
@@ -253,7 +254,7 @@ def test_max_feed_is_a_feed_the_actuators_hold(py: float) -> None:
         s = np.linspace(v.s[0], v.s[1], 400_001)
         pts = curve(motions, 0, s)
         dp = -np.gradient(pts[:, :2], s, axis=0) / ell  # table velocity per unit feed
-        inv = kin.postures(np.asarray(T0)[None, :] - pts[:, :2]).inverse_jacobian
+        inv = mechanism(report.machine, np.asarray(T0)[None, :] - pts[:, :2]).inverse_jacobian
         peak = np.abs(np.einsum("nij,nj->ni", inv, dp)[:, 0]).max()
         hold = 1000.0 / peak
         assert v.max_feed is not None
@@ -527,18 +528,17 @@ G94 G0 X10 Y100
 
 
 def _margin(machine: MachineDescription, kind: str):  # type: ignore[no-untyped-def]
-    """The signed margin (> 0 valid) of ``kind`` at table points, from the kinematics."""
-    kin = kinematics_for(machine)
+    """The signed margin (> 0 valid) of ``kind`` at table points, from the oracle."""
     lo, hi = machine.lambda_bounds
     lim = machine.joint_limits
     assert lim is not None
 
     def g(p: np.ndarray) -> np.ndarray:
-        ps = kin.postures(np.atleast_2d(p))
+        ps = mechanism(machine, np.atleast_2d(p))
         return {
-            "lambda_max": lambda: hi - ps.amplification_factors[:, 1],
-            "lambda_min": lambda: ps.amplification_factors[:, 0] - lo,
-            "parallel_singularity": lambda: machine.assembly_mode * ps.normalized_det_a - 0.01,
+            "lambda_max": lambda: hi - ps.lam[:, 1],
+            "lambda_min": lambda: ps.lam[:, 0] - lo,
+            "parallel_singularity": lambda: machine.assembly_mode * ps.det - PARALLEL_THRESHOLD,
             "joint_limit": lambda: lim[0][1] - ps.joints[:, 0],
         }[kind]()
 

@@ -21,10 +21,18 @@ import pytest
 
 from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.gcode.motions import Motions
-from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
+from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import machine_for_request, validate_program
-from tests.support.bruteforce import curve, path_length, predicates, stretches, subtract
+from tests.support.bruteforce import (
+    curve,
+    mechanism,
+    path_length,
+    predicates,
+    stretches,
+    subtract,
+    table_points,
+)
 
 ENTRY_TOL_MM = 1e-3  # the issue's 1 µm
 FEED = 1000.0
@@ -42,13 +50,11 @@ def run(text: str) -> tuple[Report, Motions]:
 
 def values(machine: MachineDescription, motions: Motions, i: int, s: np.ndarray) -> dict:
     """Brute-force quantities at reachable points ``s`` of motion ``i`` (others dropped)."""
-    kin = kinematics_for(machine)
-    assert machine.table_origin is not None
-    t0 = np.asarray(machine.table_origin)
     reach = ~predicates(machine, motions, i, FEED)["unreachable"](s)
     s = s[reach]
     m = curve(motions, i, s)
-    ps = kin.postures(t0[None, :] - m[:, 0:2])  # carrier: table
+    ps = mechanism(machine, table_points(machine, m[:, 0:2]))
+    assert machine.carrier == "table"  # the table moves opposite to the motion
     h = 1e-9
     lo, hi = np.clip(s - h, 0, 1), np.clip(s + h, 0, 1)
     dm = (curve(motions, i, hi) - curve(motions, i, lo)) / (hi - lo)[:, None]
@@ -58,9 +64,9 @@ def values(machine: MachineDescription, motions: Motions, i: int, s: np.ndarray)
     return {
         "s": s,
         "rho": ps.joints,
-        "lam1": ps.amplification_factors[:, 0],
-        "lam2": ps.amplification_factors[:, 1],
-        "delta": machine.assembly_mode * ps.normalized_det_a,
+        "lam1": ps.lam[:, 0],
+        "lam2": ps.lam[:, 1],
+        "delta": machine.assembly_mode * ps.det,
         "speed": speed,
     }
 
