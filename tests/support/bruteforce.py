@@ -1,0 +1,317 @@
+"""Brute-force oracle for the validation tests: dense samples and bisection.
+
+Independent of the code under test: the curve is re-derived here from the motion's fields,
+and the mechanism from the machine description's numbers (rail origins and angles, leg
+lengths, working and assembly modes) by this module's own arithmetic: per leg
+``t = u·(P − O)``, ``n = u × (P − O)``, ``ρ = t − σ√(L² − n²)``, ``v = P − O − ρu``;
+``det A = v_1 × v_2``; ``J⁻¹`` with rows ``v_iᵀ/(u_i·v_i)``; ``λ`` the reciprocals of the
+singular values of ``J⁻¹`` by the polar-decomposition formula (not the closed form the
+kinematics module uses). Nothing is imported from :mod:`pkmcheck.kinematics`' numeric
+code, :mod:`pkmcheck.curves` or :mod:`pkmcheck.validate`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
+from pkmcheck.kinematics import MachineDescription
+
+FloatArray = npt.NDArray[np.float64]
+Predicate = Callable[[FloatArray], npt.NDArray[np.bool_]]
+
+SAMPLES = 1_000_000
+
+#: Smallest accepted ``τ det A / (L_1 L_2)``: legs at least 0.57° from aligned (the
+#: validator's documented threshold, stated here as a number).
+PARALLEL_THRESHOLD = 0.01
+#: Smallest accepted ``|u_i·v_i| / L_i``: each leg at least 0.57° from perpendicular to its
+#: rail (as above).
+SERIAL_THRESHOLD = 0.01
+
+__all__ = [
+    "PARALLEL_THRESHOLD", "SAMPLES", "SERIAL_THRESHOLD", "Mechanism", "curve", "make_motions",
+    "mechanism", "path_length", "predicates", "singular_values", "stretches", "subtract",
+    "table_points",
+]
+
+
+def singular_values(m: FloatArray) -> FloatArray:
+    """``[σ_min, σ_max]`` of a stack of 2×2 matrices ``(..., 2, 2)``.
+
+    With ``M = [[a, b], [c, d]]``, ``p = ½√((a+d)² + (c−b)²)`` and
+    ``q = ½√((a−d)² + (b+c)²)`` (the rotation and reflection parts of ``M``),
+    ``σ_max = p + q`` and ``σ_min = |p − q|``."""
+    a, b, c, d = m[..., 0, 0], m[..., 0, 1], m[..., 1, 0], m[..., 1, 1]
+    with np.errstate(invalid="ignore", over="ignore"):
+        p = 0.5 * np.hypot(a + d, c - b)
+        q = 0.5 * np.hypot(a - d, b + c)
+        return np.stack([np.abs(p - q), p + q], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class Mechanism:
+    """The oracle's view of the mechanism at ``N`` table points (base frame, mm).
+
+    Attributes
+    ----------
+    joints : (N, 2)
+        ``ρ_i = t_i − σ_i √(L_i² − n_i²)``, mm; NaN where leg ``i`` cannot reach.
+    reach : (N, 2)
+        ``|n_i| / L_i``: > 1 where leg ``i`` cannot reach.
+    cosines : (N, 2)
+        ``u_i·v_i / L_i = σ_i √(1 − (n_i/L_i)²)``.
+    det : (N,)
+        ``det A / (L_1 L_2) = (v_1 × v_2) / (L_1 L_2)``.
+    inverse_jacobian : (N, 2, 2)
+        ``J⁻¹``, rows ``v_iᵀ / (u_i·v_i)``.
+    lam : (N, 2)
+        ``[λ_1, λ_2]`` ascending, the singular values of ``J``.
+    """
+
+    joints: FloatArray
+    reach: FloatArray
+    cosines: FloatArray
+    det: FloatArray
+    inverse_jacobian: FloatArray
+    lam: FloatArray
+
+
+def mechanism(machine: MachineDescription, points: npt.ArrayLike) -> Mechanism:
+    """The mechanism at table points ``(N, 2)`` (base frame, mm), from the description."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n_pts = p.shape[0]
+    if machine.morphology == "ppp":
+        ones = np.ones((n_pts, 2))
+        eye = np.broadcast_to(np.eye(2), (n_pts, 2, 2)).copy()
+        return Mechanism(p.copy(), np.zeros((n_pts, 2)), ones, np.ones(n_pts), eye, ones)
+    joints = np.empty((n_pts, 2))
+    reach = np.empty((n_pts, 2))
+    cosines = np.empty((n_pts, 2))
+    legs = np.empty((n_pts, 2, 2))  # v_i
+    inv_jac = np.empty((n_pts, 2, 2))
+    for k, leg in enumerate(machine.legs):
+        ang = math.radians(leg.rail_angle_deg)
+        ux, uy = math.cos(ang), math.sin(ang)
+        dx = p[:, 0] - leg.rail_origin[0]
+        dy = p[:, 1] - leg.rail_origin[1]
+        t = ux * dx + uy * dy
+        n = ux * dy - uy * dx
+        length = float(leg.length)
+        with np.errstate(invalid="ignore"):
+            w = leg.working_mode * np.sqrt(length * length - n * n)  # u·v
+        rho = t - w
+        vx, vy = dx - rho * ux, dy - rho * uy
+        joints[:, k] = rho
+        reach[:, k] = np.abs(n) / length
+        cosines[:, k] = w / length
+        legs[:, k, 0], legs[:, k, 1] = vx, vy
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_jac[:, k, 0], inv_jac[:, k, 1] = vx / w, vy / w
+    det = legs[:, 0, 0] * legs[:, 1, 1] - legs[:, 0, 1] * legs[:, 1, 0]
+    det = det / (float(machine.legs[0].length) * float(machine.legs[1].length))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = 1.0 / singular_values(inv_jac)[:, ::-1]
+    return Mechanism(joints, reach, cosines, det, inv_jac, lam)
+
+
+def table_points(machine: MachineDescription, machine_xy: FloatArray) -> FloatArray:
+    """Table points (base frame) of machine XY coordinates ``(N, 2)``: the table origin
+    plus the motion, or minus it when the table carries the work."""
+    assert machine.table_origin is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    return np.asarray(machine.table_origin)[None, :] + sign * machine_xy
+
+
+def make_motions(rows: Sequence[dict[str, object]]) -> Motions:
+    """Motions from dicts with keys kind, start, end and optionally center, plane,
+    direction, turns, feed, inverse_time, work_offset, line."""
+    n = len(rows)
+
+    def col(key: str, default: object, dtype: type) -> npt.NDArray[np.generic]:
+        return np.array([r.get(key, default) for r in rows], dtype=dtype)
+
+    return Motions(
+        kind=col("kind", MotionKind.LINE, np.int8),  # type: ignore[arg-type]
+        start=np.array([r["start"] for r in rows], dtype=np.float64).reshape(n, 3),
+        end=np.array([r["end"] for r in rows], dtype=np.float64).reshape(n, 3),
+        center=np.array([r.get("center", (math.nan,) * 3) for r in rows], dtype=np.float64).reshape(
+            n, 3
+        ),
+        plane=col("plane", 0, np.int8),  # type: ignore[arg-type]
+        direction=col("direction", 0, np.int8),  # type: ignore[arg-type]
+        turns=col("turns", 0, np.int64),  # type: ignore[arg-type]
+        feed=col("feed", 1000.0, np.float64),  # type: ignore[arg-type]
+        inverse_time=col("inverse_time", math.nan, np.float64),  # type: ignore[arg-type]
+        work_offset=np.array(
+            [r.get("work_offset", (0.0, 0.0, 0.0)) for r in rows], dtype=np.float64
+        ).reshape(n, 3),
+        line=np.arange(1, n + 1, dtype=np.int64),
+    )
+
+
+def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
+    """Machine coordinates of motion ``i`` at fractions ``s`` of its path, ``(n, 3)``."""
+    st, en = motions.start[i], motions.end[i]
+    if motions.kind[i] != MotionKind.ARC:
+        return st[None, :] + s[:, None] * (en - st)[None, :]
+    a, b, nrm = PLANE_AXES[int(motions.plane[i])]
+    c = motions.center[i]
+    t0 = math.atan2(st[b] - c[b], st[a] - c[a])
+    t1 = math.atan2(en[b] - c[b], en[a] - c[a])
+    if motions.direction[i] > 0:
+        sweep = (t1 - t0) % (2 * math.pi) or 2 * math.pi
+    else:
+        sweep = -((t0 - t1) % (2 * math.pi) or 2 * math.pi)
+    sweep += math.copysign(2 * math.pi * int(motions.turns[i]), sweep)
+    r0 = math.hypot(st[a] - c[a], st[b] - c[b])
+    r1 = math.hypot(en[a] - c[a], en[b] - c[b])
+    phi = t0 + s * sweep
+    r = r0 + s * (r1 - r0)
+    out = np.empty((s.size, 3))
+    out[:, a] = c[a] + r * np.cos(phi)
+    out[:, b] = c[b] + r * np.sin(phi)
+    out[:, nrm] = st[nrm] + s * (en[nrm] - st[nrm])
+    return out
+
+
+def path_length(motions: Motions, i: int) -> float:
+    s = np.linspace(0.0, 1.0, 200_001)
+    p = curve(motions, i, s)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def predicates(
+    machine: MachineDescription,
+    motions: Motions,
+    i: int,
+    feed: float,
+    ell: float | None = None,
+) -> dict[str, Predicate]:
+    """For each kind, a function ``s -> violated`` (vectorized) on motion ``i``.
+
+    ``ell`` is the motion's path length (measured by :func:`path_length` if omitted; a
+    caller checking many straight moves passes their exact length)."""
+    assert machine.table_origin is not None and machine.joint_limits is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    if ell is None:
+        ell = path_length(motions, i)
+    lam_min, lam_max = machine.lambda_bounds
+    lim = np.asarray(machine.joint_limits)
+    z_lo, z_hi = machine.z_travel
+    vmax = np.asarray(machine.max_joint_speed)
+
+    def table(s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        m = curve(motions, i, s)
+        return table_points(machine, m[:, 0:2]), m[:, 2]
+
+    def ndist(s: FloatArray) -> FloatArray:
+        return mechanism(machine, table(s)[0]).reach
+
+    def post(s: FloatArray) -> tuple[Mechanism, FloatArray]:
+        p, z = table(s)
+        return mechanism(machine, p), z
+
+    def unreachable(s: FloatArray) -> npt.NDArray[np.bool_]:
+        return (ndist(s) > 1.0).any(axis=1)
+
+    def serial(s: FloatArray) -> npt.NDArray[np.bool_]:
+        return (ndist(s) > math.sqrt(1 - SERIAL_THRESHOLD**2)).any(axis=1)
+
+    def joint(s: FloatArray) -> npt.NDArray[np.bool_]:
+        ps, _ = post(s)
+        j = ps.joints
+        return ((j < lim[None, :, 0]) | (j > lim[None, :, 1])).any(axis=1)
+
+    def lmin(s: FloatArray) -> npt.NDArray[np.bool_]:
+        ps, _ = post(s)
+        return ~(ps.lam[:, 0] > lam_min)
+
+    def lmax(s: FloatArray) -> npt.NDArray[np.bool_]:
+        ps, _ = post(s)
+        return ~(ps.lam[:, 1] < lam_max)
+
+    def parallel(s: FloatArray) -> npt.NDArray[np.bool_]:
+        ps, _ = post(s)
+        return ~(machine.assembly_mode * ps.det >= PARALLEL_THRESHOLD)
+
+    def zlim(s: FloatArray) -> npt.NDArray[np.bool_]:
+        _, z = table(s)
+        return (z < z_lo) | (z > z_hi)
+
+    def speed(s: FloatArray) -> npt.NDArray[np.bool_]:
+        h = 1e-7
+        lo, hi = np.clip(s - h, 0, 1), np.clip(s + h, 0, 1)
+        dm = (curve(motions, i, hi) - curve(motions, i, lo)) / (hi - lo)[:, None]
+        rate = feed / ell if ell > 0 else 0.0  # a zero-length motion has no speed
+        pdot = sign * dm[:, 0:2] * rate
+        ps, _ = post(s)
+        rho_dot = np.einsum("nij,nj->ni", ps.inverse_jacobian, pdot)
+        zdot = dm[:, 2] * rate
+        return (np.abs(rho_dot) > vmax[None, :2]).any(axis=1) | (np.abs(zdot) > vmax[2])
+
+    return {
+        "unreachable": unreachable,
+        "serial_singularity": serial,
+        "joint_limit": joint,
+        "lambda_min": lmin,
+        "lambda_max": lmax,
+        "parallel_singularity": parallel,
+        "z_limit": zlim,
+        "joint_speed": speed,
+    }
+
+
+def stretches(pred: Predicate, n: int = SAMPLES) -> list[tuple[float, float]]:
+    """Maximal violating stretches of ``pred`` on [0, 1]: dense samples, then bisection
+    of every entry and exit to 1e-13."""
+    s = np.linspace(0.0, 1.0, n)
+    v = pred(s)
+    if not v.any():
+        return []
+    edges = np.flatnonzero(np.diff(v.astype(np.int8)))
+    # bisection of every change between samples s[e] and s[e + 1]
+    lo, hi = s[edges], s[edges + 1]
+    left_v = v[edges]
+    for _ in range(45):
+        mid = 0.5 * (lo + hi)
+        vm = pred(mid)
+        same = vm == left_v
+        lo = np.where(same, mid, lo)
+        hi = np.where(same, hi, mid)
+    cuts = 0.5 * (lo + hi)
+    out: list[tuple[float, float]] = []
+    start = 0.0 if v[0] else None
+    for c, lv in zip(cuts.tolist(), left_v.tolist(), strict=True):
+        if not lv:
+            start = c
+        else:
+            assert start is not None
+            out.append((start, c))
+            start = None
+    if start is not None:
+        out.append((start, 1.0))
+    return out
+
+
+def subtract(
+    spans: list[tuple[float, float]], cuts: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
+    """``spans`` minus the union of ``cuts`` (both sorted, disjoint), slivers dropped."""
+    out: list[tuple[float, float]] = []
+    for a, b in spans:
+        lo = a
+        for u0, u1 in cuts:
+            if u1 <= lo or u0 >= b:
+                continue
+            if u0 > lo:
+                out.append((lo, u0))
+            lo = max(lo, u1)
+        if lo < b:
+            out.append((lo, b))
+    return [(a, b) for a, b in out if b - a > 1e-12]
