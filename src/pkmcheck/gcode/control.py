@@ -140,6 +140,9 @@ class Flow:
     def step(self, ow: OWord, here: Position, line: int) -> Position:
         """Execute the O-word line at ``here`` (1-based ``line``); returns the next line."""
         name = self.full_name(ow)
+        if ow.keyword == "sub" and self.defining_sub:
+            raise self._error(ow, "nested subroutine definition (a 'sub' before the "
+                              "'endsub' of the previous one)")
         values = self._evaluate(ow, name)
         nxt: Position = (here[0], here[1] + 1)
         if self.skipping_o is not None and self.skipping_o != name:

@@ -229,15 +229,18 @@ class _Reader:
         col = self.col(start)
         self.i = start + len(name)
         if name == "exists":
-            if self.s[self.i : self.i + 3] != "[#<":
-                raise self.fail("EXISTS needs a named parameter: EXISTS[#<name>]")
+            if self.s[self.i : self.i + 2] != "[#":
+                raise self.fail("EXISTS needs a parameter: EXISTS[#<name>]")
             self.i += 2
-            nm = self.name()
-            if self.peek() != "]":
-                raise self.fail("']' expected after EXISTS[#<name>")
-            self.i += 1
             self.dynamic = True
-            return f"E.exists({nm!r})"
+            if self.peek() == "<":
+                test = f"E.exists({self.name()!r})"
+            else:  # a numbered parameter exists when its number is in range
+                test = f"_exists_number({self.value()})"
+            if self.peek() != "]":
+                raise self.fail("']' expected after EXISTS[#...")
+            self.i += 1
+            return test
         if self.peek() != "[":
             raise self.fail(f"'[' expected after {name.upper()}")
         arg = self.expression()
@@ -421,6 +424,10 @@ def _round(a: float, col: int) -> float:
     return float(math.trunc(a + (-0.5 if a < 0.0 else 0.5)))
 
 
+def _exists_number(a: float) -> float:
+    return 1.0 if 1 <= math.floor(a + 0.0001) <= 5601 else 0.0
+
+
 def _sqrt(a: float, col: int) -> float:
     if a < 0.0:
         raise BlockError(col, f"square root of a negative number ({a:g})")
@@ -443,6 +450,7 @@ def _finite(v: float, col: int) -> float:
 
 
 _HELPERS["_finite"] = _finite
+_HELPERS["_exists_number"] = _exists_number
 _COMPILED: dict[str, Callable[[Store], float]] = {}
 
 

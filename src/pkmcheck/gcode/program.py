@@ -166,9 +166,9 @@ class _Runner:
         while not interp.ended:
             if i >= src.nlines:
                 if flow.skipping_o is not None:
-                    raise _StopError(flow.skip_started, 1, "the end of the file comes before the "
-                                "O-word this one skips to (a 'sub', 'endif', 'endwhile'... "
-                                "with the same label)")
+                    raise _StopError(max(src.nlines, 1), 1, "the file ends before the O-word "
+                                     f"that line {flow.skip_started} skips to (the 'sub', "
+                                     "'endif', 'endwhile'... with the same label)")
                 if key:
                     raise _StopError(interp.line, 1, f"the subroutine file {self.names[key]} "
                                 "ends before its 'endsub'")
