@@ -110,7 +110,12 @@ def test_tool_length_offsets() -> None:
     tools = parse_tool_table("T1 P1 Z10 ;ten\nT2 Z-2.5 D6\n")
     m = interpret(b"G21\nG43 H1\nG0 Z0\nG43.1 Z1\nG0 Z0\nG49 G0 Z0\nM2\n", ISO, tools).motions
     np.testing.assert_allclose(m.end[:, 2], [10, 1, 0])
-    assert errors_of(b"G21\nG43 H1\nM2\n")[0][:2] == (2, 5)
+    assert errors_of(b"G21\nG43 H3\nM2\n", tools=tools)[0][:2] == (2, 5)
+    # without a table: zero length, and a notice naming the tool and the line
+    p = interpret(b"G21\nG43 H1\nG0 Z0\nM2\n", ISO)
+    assert p.motions.end[0, 2] == 0.0
+    assert any(n.line == 2 and "tool 1" in n.message and "no tool table" in n.message
+               for n in p.notices)
 
 
 def test_canned_cycle_g81_g99() -> None:

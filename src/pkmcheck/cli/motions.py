@@ -35,12 +35,24 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
     lines = motions.line.tolist()
     start = np.round(motions.start, 6).tolist()
     end = np.round(motions.end, 6).tolist()
-    feed = motions.feed.tolist()
+    feeds = motions.feed.tolist()
+    inverse = np.flatnonzero(~np.isnan(motions.inverse_time))
+    if inverse.shape[0]:
+        # G93: the feed each move runs at, mm/min, from its length and its time (1/F min)
+        from pkmcheck.curves import curves_from_motions
+
+        length = curves_from_motions(motions).length
+        rates = np.round(length[inverse] * motions.inverse_time[inverse], 6).tolist()
+        for k, rate in zip(inverse.tolist(), rates, strict=True):
+            feeds[k] = rate
     center = np.round(motions.center, 6).tolist()
     for i, k in enumerate(kinds):
-        f = feed[i]
+        f = feeds[i]
         rec: dict[str, Any] = {"kind": kind_name[k], "line": lines[i], "start": start[i],
                                "end": end[i], "feed": None if math.isnan(f) else f}
+        calls = motions.called_from(i)
+        if calls:
+            rec["called_from"] = list(calls)
         if k == MotionKind.ARC:
             rec["plane"] = plane_name[int(motions.plane[i])]
             rec["center"] = center[i]

@@ -41,7 +41,7 @@ from pkmcheck.gcode.rs274 import (
     UNSUPPORTED_G,
 )
 from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
-from pkmcheck.gcode.tools import ToolTable
+from pkmcheck.gcode.tools import ToolEntry, ToolTable
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
 
 __all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
@@ -313,10 +313,10 @@ class Interpreter:
         # 2. feed mode
         fm = g.get(5)
         if fm is not None:
-            inv = fm[0] == 930
-            if inv != st.inverse_time:
-                st.feed = 0.0
-            st.inverse_time = inv
+            # any G93/G94 sets the feed to 0 (LinuxCNC convert_feed_mode), so the next
+            # feed move needs an F
+            st.inverse_time = fm[0] == 930
+            st.feed = 0.0
         # 3. F: read in the units in force before this block's G20/G21, as LinuxCNC's
         # SET_FEED_RATE precedes USE_LENGTH_UNITS (execute_block order).
         if "f" in w:
@@ -480,20 +480,30 @@ class Interpreter:
             radius = w["d"].value * st.scale / 2 if "d" in w else 0.0
         else:
             number = int(w["d"].value) if "d" in w else st.tool
-            if number == 0:
-                radius = 0.0
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["d"].column if "d" in w else word.column
-                    raise BlockError(col, f"cutter compensation uses tool {number}, which "
-                                      "is not in the tool table")
-                radius = entry.diameter / 2
+            col = w["d"].column if "d" in w else word.column
+            entry = self.tool_entry(number, col, f"G{word.text}", "radius")
+            radius = entry.diameter / 2 if entry else 0.0
         if radius != 0.0:
             raise BlockError(word.column, f"cutter radius compensation G{word.text} with a "
                               "non-zero radius is not supported")
         st.cutter_comp = True
         self.note("G41", self.line, "cutter compensation with zero radius: no effect")
+
+    def tool_entry(self, number: int, col: int, code: str, what: str) -> ToolEntry | None:
+        """Tool ``number`` of the table; ``None`` for tool 0 or when no table was given
+        (a notice says the tool is checked with zero ``what``); an error when the table
+        does not have it."""
+        if number == 0:
+            return None
+        if self.tools is None:
+            self.note(f"no-tool-{number}", self.line, f"{code} uses tool {number}, but no "
+                      f"tool table was given: checked with zero tool {what}")
+            return None
+        entry = self.tools.get(number)
+        if entry is None:
+            raise BlockError(col, f"{code} uses tool {number}, which is not in the tool "
+                             "table")
+        return entry
 
     def _tool_length(self, gt: tuple[int, Word], w: dict[str, Word], sc: float) -> None:
         st = self.state
@@ -508,23 +518,16 @@ class Interpreter:
         else:
             if code == 432 and "h" in w and any(a in w for a in AXES):
                 raise BlockError(word.column, "G43.2: cannot have both H and axis words")
+            number = st.tool
             if "h" in w:
                 h = w["h"].value
                 if h < 0 or h != int(h):
                     raise BlockError(w["h"].column, "H must be a whole number >= 0")
-                number = int(h)
-            else:
-                number = st.tool
-            if number == 0:
-                off: tuple[float, float, float] = (0.0, 0.0, 0.0)
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["h"].column if "h" in w else word.column
-                    what = "no tool table was given" if self.tools is None else \
-                        "it is not in the tool table"
-                    raise BlockError(col, f"G{word.text} uses tool {number}, but {what}")
-                off = entry.offset
+                # H0 is the tool in the spindle (LinuxCNC convert_tool_length_offset)
+                number = int(h) or st.tool
+            col = w["h"].column if "h" in w else word.column
+            entry = self.tool_entry(number, col, f"G{word.text}", "length")
+            off: tuple[float, float, float] = entry.offset if entry else (0.0, 0.0, 0.0)
             if code == 430:
                 st.tool_offset = list(off)
             else:  # G43.2 adds

@@ -21,7 +21,7 @@ from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS, Interpreter
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.gcode.rs274 import MAX_ERRORS
 from pkmcheck.gcode.state import BlockError
-from pkmcheck.gcode.tools import ToolTable
+from pkmcheck.gcode.tools import ToolTable, machine_tool_table
 from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = ["DEFAULT_MAX_LINES", "DEFAULT_MAX_MOTIONS", "interpret", "run"]
@@ -208,6 +208,8 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
         data = _as_bytes(source)
     except Exception:  # pragma: no cover - str.encode with surrogatepass does not fail
         raise GcodeError([Diagnostic(1, 1, "the program is not text", name)]) from None
+    if tools is None:
+        tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
                      subroutine_dirs, subroutine_sources or {})
     interp = runner.interp
@@ -251,7 +253,9 @@ def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable
         Work offsets (G54-G59.3), stored positions (G28/G30) and the initial position,
         machine coordinates, mm; they also seed the predefined parameters.
     tools
-        Tool table for G43 H / M6 / G41 D (lengths mm), or ``None``.
+        Tool table for G43 H / M6 / G41 D (lengths mm), or ``None``: then the machine
+        description's own ``tools``, if any; with no table at all, tools are checked with
+        zero lengths and radii (a notice names each tool).
     name
         File name for diagnostics.
     max_motions

@@ -18,10 +18,14 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 from pkmcheck.errors import Diagnostic, ToolTableError
 
-__all__ = ["ToolEntry", "ToolTable", "parse_tool_table"]
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+
+__all__ = ["ToolEntry", "ToolTable", "machine_tool_table", "parse_tool_table"]
 
 _OFFSET_LETTERS = "xyzabcuvw"
 _OTHER_LETTERS = "dijq"
@@ -189,3 +193,14 @@ def parse_tool_table(text: str, *, source: str = "<tools>") -> ToolTable:
     if diags:
         raise ToolTableError(diags[:100])
     return ToolTable(MappingProxyType(tools), source)
+
+
+def machine_tool_table(machine: MachineDescription) -> ToolTable | None:
+    """The tool table a machine description carries (its ``tools``), or ``None``."""
+    if not machine.tools:
+        return None
+    entries = {t.number: ToolEntry(t.number, t.number if t.pocket is None else t.pocket,
+                                   (float(t.offset[0]), float(t.offset[1]),
+                                    float(t.offset[2])), float(t.diameter))
+               for t in machine.tools}
+    return ToolTable(MappingProxyType(entries), f"{machine.name} (machine tools)")

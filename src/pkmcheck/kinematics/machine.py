@@ -82,6 +82,17 @@ class Leg(BaseModel):
     working_mode: Mode = 1
 
 
+class MachineTool(BaseModel):
+    """One tool of a machine's own tool table (used when a request brings no table)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    number: Annotated[int, Field(ge=1, le=99999)]
+    pocket: Annotated[int, Field(ge=0, le=99999)] | None = None
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    diameter: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+
+
 class MachineDescription(BaseModel):
     """A whole machine: mechanism geometry, modes, limits, speeds and offsets (DESIGN §2)."""
 
@@ -103,6 +114,8 @@ class MachineDescription(BaseModel):
         default_factory=lambda: {"G28": (0.0, 0.0, 0.0), "G30": (0.0, 0.0, 0.0)}
     )
     initial_position: Vec3 = (0.0, 0.0, 0.0)
+    #: tool lengths (``offset``, mm) and diameters of the machine's own tool table
+    tools: tuple[MachineTool, ...] = ()
 
     @field_validator("lambda_bounds")
     @classmethod
