@@ -60,8 +60,8 @@ def test_non_finite_results_are_errors(program: str, line: int, col: int) -> Non
     ("M{n}", "unknown M code"),
     ("G81 Z-1 R1 L{n}", "repeats"),
     ("G2 X1 I0.5 P{n}", "too large"),
-    ("G43 H{n}", "tool"),
-    ("G41 D{n}", "tool"),
+    ("G43 H{n}", ""),  # no tool table: zero length, with a notice
+    ("G41 D{n}", ""),
     ("M61 Q{n}", ""),
     ("T{n}", ""),
     ("G4 P{n}", ""),

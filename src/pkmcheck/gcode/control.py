@@ -108,6 +108,8 @@ class Flow:
         if ow.label_value is not None:
             label = str(integer_value(_value(ow.label_value, self.params), ow.column,
                                       "O-word number"))
+        elif ow.global_label:
+            return label
         if ow.keyword in ("sub", "endsub", "call", "return", ""):
             return label
         if self.call_level:
@@ -116,6 +118,11 @@ class Flow:
             prefix = self.sub_name or ""
         else:
             prefix = ""
+        if ow.label_value is None:
+            name = ow.names.get(prefix)
+            if name is None:
+                name = ow.names[prefix] = f"{prefix}#{label}"
+            return name
         return f"{prefix}#{label}"
 
     def _evaluate(self, ow: OWord, name: str) -> list[float] | None:
@@ -127,7 +134,8 @@ class Flow:
         if ow.keyword in ("sub", "") or (self.defining_sub and ow.keyword not in (
                 "endsub", "return")):
             return []
-        values = [_value(a, self.params) for a in ow.args]
+        p = self.params
+        values = [a if a.__class__ is float else a(p) for a in ow.args]  # type: ignore[operator]
         if ow.keyword in ("if", "elseif", "while", "repeat"):
             self.test_value = values[0]
         elif ow.keyword in ("endsub", "return"):

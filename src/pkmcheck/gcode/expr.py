@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 from pkmcheck.gcode.state import BlockError
 
@@ -69,6 +69,9 @@ class OWord:
     args: list[Value] = field(default_factory=list)
     arg_columns: list[int] = field(default_factory=list)
     label_value: Value | None = None  # a computed numeric label (o#1 ...), else None
+    #: subroutine labels are global, loop and condition labels are per subroutine
+    global_label: bool = False
+    names: dict[str, str] = field(default_factory=dict)  # full label by subroutine
 
 
 @dataclass(slots=True)
@@ -82,6 +85,11 @@ class LangLine:
     oword: OWord | None = None
     block_delete: bool = False
     constant: bool = True  # no word depends on a parameter
+    #: only G, X, Y, Z, F words, each once, no settings: a candidate for the short way
+    quick: bool = False
+    #: for such a line, a function of the store giving (G, X, Y, Z, F), None if absent
+    quick_values: Callable[[Store], tuple[float | None, ...]] | None = None
+    sources: list[tuple[str, str, int]] = field(default_factory=list)
 
 
 # --- cleaning ---------------------------------------------------------------------------------
@@ -451,7 +459,7 @@ def _finite(v: float, col: int) -> float:
 
 _HELPERS["_finite"] = _finite
 _HELPERS["_exists_number"] = _exists_number
-_COMPILED: dict[str, Callable[[Store], float]] = {}
+_COMPILED: dict[str, Callable[[Store], Any]] = {}
 
 
 def _compile(source: str, col: int) -> Value:
@@ -495,7 +503,8 @@ def _read_oword(r: _Reader, line: LangLine) -> None:
     rest = r.s[r.i :]
     keyword = next((k for k in _O_KEYWORDS if rest.startswith(k)), "")
     r.i += len(keyword)
-    ow = OWord(label, keyword, col, label_value=label_value)
+    ow = OWord(label, keyword, col, label_value=label_value,
+               global_label=keyword in ("sub", "endsub", "call", "return", ""))
     line.oword = ow
     if not keyword:
         if r.i >= len(r.s) or r.peek() == COMMENT:
@@ -577,6 +586,7 @@ def _read_items(r: _Reader, line: LangLine) -> None:
         if r.dynamic:
             line.constant = False
         line.words.append((c, _compile(src, vcol), col))
+        line.sources.append((c, src, vcol))
         first = False
 
 
@@ -596,4 +606,16 @@ def read_language_line(text: str) -> LangLine:
         _read_oword(r, line)
         return line
     _read_items(r, line)
+    letters = [w[0] for w in line.words]
+    line.quick = (not line.settings and not line.block_delete and bool(letters)
+                  and len(set(letters)) == len(letters) and set(letters) <= set("gxyzf"))
+    if line.quick:
+        by_letter = {c: f"_finite({s}, {col})" for c, s, col in line.sources}
+        code = "lambda E: (" + ", ".join(by_letter.get(c, "None") for c in "gxyzf") + ")"
+        fn = _COMPILED.get(code)
+        if fn is None:
+            fn = eval(compile(code, "<g-code line>", "eval"), dict(_HELPERS))
+            _COMPILED[code] = fn
+        line.quick_values = fn
+    line.sources = []
     return line

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
 from pkmcheck.gcode.cycles import run_cycle
-from pkmcheck.gcode.expr import LangLine, OWord, read_language_line
-from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
+from pkmcheck.gcode.expr import LangLine
+from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
 from pkmcheck.gcode.params import Parameters
@@ -65,6 +65,9 @@ def _check_finite(st: State, p: _Parsed) -> None:
     may overflow even where each word fits a double)."""
     values = (*st.pos, *st.g92, *st.g5x[st.g5x_index], *st.tool_offset, st.feed,
               st.rot[st.g5x_index], *st.offset(), *st.to_machine(st.pos))
+    total = sum(values)
+    if total - total == 0.0:  # finite (an inf or NaN anywhere makes it NaN)
+        return
     if all(math.isfinite(v) for v in values):
         return
     words = sorted((w for a, w in p.words.items() if a in "xyzijkrf"), key=lambda w: w.column)
@@ -769,118 +772,3 @@ class Interpreter:
         self.emit_arc(start_m, end_m, center_m, st.plane, 1 if motion == 30 else -1,
                       turns - 1)
         st.pos = target
-
-    # --- driver --------------------------------------------------------------------------
-
-    def run_text_line(self, text: str, lineno: int,
-                      key: tuple[str, int] = ("", -1)) -> OWord | None:
-        """Read and execute one line; errors are recorded, never raised.
-
-        Returns the line's O-word (for the caller's control flow) without executing it.
-        ``key`` (source, line index) lets a line run again (in a loop or a subroutine)
-        without being read again, once :attr:`keep_lines` is set.
-        """
-        self.line = lineno
-        self.params.line = lineno
-        block = self.block_cache.get(key)
-        if block is not None:
-            self._execute(block, lineno)
-            return None
-        lang = self.lang_cache.get(key)
-        if lang is None:
-            before = len(self.diags)
-            block = lex_line(text, lineno, self.diags)
-            if block is None:
-                for d in self.diags[before:]:
-                    object.__setattr__(d, "source", self.name)
-                del self.diags[MAX_ERRORS:]
-                return None
-            if not block.language:
-                self._run_block_line(block, text, lineno, key)
-                return None
-            try:
-                lang = read_language_line(text)
-            except BlockError as exc:
-                self.error(lineno, exc.column, exc.message)
-                return None
-            if self.keep_lines:
-                self.lang_cache[key] = lang
-            self._comment_notices(lang.comments, lineno)
-        self.seen_code = True
-        if lang.oword is not None:
-            return lang.oword
-        self._run_language(lang, lineno)
-        return None
-
-    def _comment_notices(self, comments: list[tuple[int, str]], lineno: int) -> None:
-        for _col, comment in comments:
-            kind = active_comment(comment)
-            if kind is not None:
-                self.note(f"({kind}", lineno, f"({kind},...) comment: LinuxCNC would act on "
-                          "it (message, debug output); pkmcheck does not")
-
-    def _run_block_line(self, block: Block, text: str, lineno: int,
-                        key: tuple[str, int]) -> None:
-        """A line without the language: '%', comments, a block."""
-        if block.percent:
-            if not self.seen_code:
-                self.percent_mode = True
-                self.seen_code = True
-                return
-            if self.percent_mode:
-                self.ended = True
-                return
-            # LinuxCNC: '%' opens a program only as its first non-blank line
-            self.error(lineno, text.index("%") + 1, "bad character '%': a '%' line may only "
-                       "open the program (as its first line) and close it")
-            return
-        self._comment_notices(block.comments, lineno)
-        if block.empty:
-            if block.comments:
-                self.seen_code = True
-            return
-        self.seen_code = True
-        if self.keep_lines:
-            self.block_cache[key] = block
-        self._execute(block, lineno)
-
-    def _execute(self, block: Block, lineno: int) -> None:
-        if block.block_delete:
-            self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
-                      "as in rs274)")
-        try:
-            self.run_block(block)
-        except BlockError as exc:
-            self.error(lineno, exc.column, exc.message)
-        except EndOfProgramError:
-            self.ended = True
-
-    def _run_language(self, lang: LangLine, lineno: int) -> None:
-        """Evaluate a line's words and settings (read time), set the parameters, run it."""
-        p = self.params
-        words: list[Word] = []
-        sets: list[tuple[int | str, float, int]] = []
-        try:
-            for letter, v, col in lang.words:
-                val = v if isinstance(v, float) else v(p)
-                words.append(Word(letter, val, col, f"{val:.10g}"))
-            for target, v, col in lang.settings:
-                val = v if isinstance(v, float) else v(p)
-                if isinstance(target, str):
-                    sets.append((target, val, col))
-                else:
-                    index = target if isinstance(target, float) else target(p)
-                    sets.append((p.check_writable(index, col), val, col))
-            for t, val, col in sets:
-                if isinstance(t, str):
-                    p.set_named(t, val, col)
-                else:
-                    p.set_num(t, val)
-        except BlockError as exc:
-            self.error(lineno, exc.column, exc.message)
-            return
-        if words:
-            self._execute(Block(lineno, words, [], lang.block_delete, False, False), lineno)
-        elif lang.block_delete:
-            self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
-                      "as in rs274)")

@@ -17,7 +17,8 @@ from pkmcheck.errors import Diagnostic, GcodeError
 from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
-from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS, Interpreter
+from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
+from pkmcheck.gcode.lines import LineInterpreter
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.gcode.rs274 import MAX_ERRORS
 from pkmcheck.gcode.state import BlockError
@@ -65,7 +66,7 @@ class _Runner:
         main = Source.from_bytes(data)
         self.sources: dict[str, Source] = {"": main}
         self.names: dict[str, str] = {"": name}
-        self.interp = Interpreter(machine, tools, name, capacity=main.nlines + 16)
+        self.interp = LineInterpreter(machine, tools, name, capacity=main.nlines + 16)
         self.interp.max_motions = max_motions
         self.flow = Flow(self.interp.params, self._find_file, self.interp.set_call_lines)
         self.fast = fast
@@ -73,6 +74,8 @@ class _Runner:
         self.dirs = [Path(d) for d in dirs]
         self.extra = {k.lower().removesuffix(".ngc"): v for k, v in extra.items()}
         self.executed = 0
+        #: lines of the program known not to be plain (the fast path is not tried there)
+        self.not_plain = bytearray(main.nlines + 1)
 
     def _find_file(self, sub: str) -> str | None:
         """Source key of ``SUB.ngc`` from the extra sources or the folders, loaded once."""
@@ -130,7 +133,7 @@ class _Runner:
         # bytes it reads), and after a call that made no progress it rests for a growing
         # number of lines (a file whose lines are all plain-looking but not plain, e.g.
         # blanks inside words, runs on the general path at its own speed).
-        if i < rest_until or i == known_bad:
+        if i < rest_until or i == known_bad or self.not_plain[i]:
             return i
         n = src.nlines
         end = min(n, i + LOOKAHEAD)
@@ -138,6 +141,7 @@ class _Runner:
         while j < end and src.candidate(j):
             j += 1
         if j != end:
+            self.not_plain[j] = 1
             state[0] = j
             if j > i:
                 state[1] = j  # a short run: the general path is cheaper
@@ -153,6 +157,17 @@ class _Runner:
         state[2] = min(rest * 2, 4096)
         return i
 
+    def _at_end(self, key: str, src: Source) -> None:
+        """The end of a file: an error if a skip or a subroutine file is unfinished."""
+        flow = self.flow
+        if flow.skipping_o is not None:
+            raise _StopError(max(src.nlines, 1), 1, "the file ends before the O-word that "
+                             f"line {flow.skip_started} skips to (the 'sub', 'endif', "
+                             "'endwhile'... with the same label)")
+        if key:
+            raise _StopError(self.interp.line, 1, f"the subroutine file {self.names[key]} "
+                             "ends before its 'endsub'")
+
     def _step(self, ow: OWord, here: Position, line: int) -> Position:
         self.interp.keep_lines = True
         return self.flow.step(ow, here, line)
@@ -160,42 +175,66 @@ class _Runner:
     def run(self) -> tuple[str, int]:
         """Run to the end; returns where it stopped (source key, line index)."""
         interp, flow = self.interp, self.flow
+        out = interp.out
+        max_motions, max_lines = interp.max_motions, self.max_lines
+        not_plain = self.not_plain
         key, i = "", 0
         src = self.sources[key]
-        fast_state = {"": [-1, 0, 1, MIN_CHUNK]}
+        nlines = src.nlines
+        fast_state = [-1, 0, 1, MIN_CHUNK]
+        executed = 0
+        lang_get = interp.lang_cache.get
+        params = interp.params
+        quick = interp.quick_move
         while not interp.ended:
-            if i >= src.nlines:
-                if flow.skipping_o is not None:
-                    raise _StopError(max(src.nlines, 1), 1, "the file ends before the O-word "
-                                     f"that line {flow.skip_started} skips to (the 'sub', "
-                                     "'endif', 'endwhile'... with the same label)")
-                if key:
-                    raise _StopError(interp.line, 1, f"the subroutine file {self.names[key]} "
-                                "ends before its 'endsub'")
+            if i >= nlines:
+                self.executed = executed
+                self._at_end(key, src)
                 break
             if flow.skipping_o is not None:
                 interp.line = i + 1
                 ow = self._oword_at(key, src, i)
                 nxt = self._step(ow, (key, i), i + 1) if ow is not None else (key, i + 1)
             else:
-                if self.fast and key == "":
-                    j = self._fast_run(src, i, fast_state[key])
+                if key == "" and self.fast and not not_plain[i]:
+                    self.executed = executed
+                    j = self._fast_run(src, i, fast_state)
+                    executed = self.executed
                     if j > i:
                         i = j
                         self._budget()
                         continue
-                self.executed += 1
-                ow = interp.run_text_line(src.text(i), i + 1, (key, i))
+                executed += 1
+                lang = lang_get((key, i))
+                interp.line = params.line = i + 1
+                if lang is not None and lang.quick and quick(lang):
+                    # a motion line of the language read before: the short way
+                    if out.n + len(out.rows) + interp.extra_turns > max_motions:
+                        self.executed = executed
+                        self._budget()
+                    i += 1
+                    continue
+                ow = interp.run_line(src, i, key)
                 if interp.diags and (interp.keep_lines or len(interp.diags) >= MAX_ERRORS):
                     break
-                nxt = self._step(ow, (key, i), i + 1) if ow is not None else (key, i + 1)
-                self._budget()
+                if ow is None:
+                    if (executed > max_lines
+                            or out.n + len(out.rows) + interp.extra_turns > max_motions):
+                        self.executed = executed
+                        self._budget()
+                    i += 1
+                    continue
+                nxt = self._step(ow, (key, i), i + 1)
+                if executed > max_lines:
+                    self.executed = executed
+                    self._budget()
             if nxt[0] != key:
                 key = nxt[0]
                 src = self.sources[key]
+                nlines = src.nlines
                 interp.name = self.names[key]
-                fast_state.setdefault(key, [-1, 0, 1, MIN_CHUNK])
             i = nxt[1]
+        self.executed = executed
         return key, i
 
 
