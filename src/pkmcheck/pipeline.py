@@ -9,7 +9,7 @@ validate → joint trajectory → exports.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -102,6 +102,9 @@ def check_program(
     report_trajectory: bool = False,
     export: str | None = None,
     picture: str | None = None,
+    subroutine_dirs: Sequence[str] = (),
+    subroutine_sources: Mapping[str, str | bytes] | None = None,
+    max_motions: int | None = None,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -132,6 +135,13 @@ def check_program(
         (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``).
     picture
         Also draw the validation picture in this picture format (``svg``, ``png``).
+    subroutine_dirs, subroutine_sources
+        Where ``o<name> call`` finds ``NAME.ngc`` when the program does not define it:
+        folders, and extra files by name (searched first); see
+        :func:`pkmcheck.gcode.interpret`.
+    max_motions
+        Bound on the motions the program may make (``None``: the interpreter's default,
+        50,000,000); a program beyond it is an error at the loop that runs on.
 
     Raises
     ------
@@ -146,7 +156,9 @@ def check_program(
     export_fmt = format_named(export, "trajectory") if export is not None else None
     picture_fmt = format_named(picture, "plot") if picture is not None else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial_position)
-    program = interpret(source, machine, tools, name=name)
+    bounds = {} if max_motions is None else {"max_motions": max_motions}
+    program = interpret(source, machine, tools, name=name, subroutine_dirs=subroutine_dirs,
+                        subroutine_sources=subroutine_sources, **bounds)
     report = validate_program(
         program,
         machine,

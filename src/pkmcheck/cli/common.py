@@ -64,6 +64,13 @@ def add_tools_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tools", metavar="FILE", help="LinuxCNC tool table (lengths in mm)")
 
 
+def add_subroutines_option(parser: argparse.ArgumentParser) -> None:
+    """``--subroutines DIR`` (repeatable): where ``o<name> call`` finds ``NAME.ngc``."""
+    parser.add_argument("--subroutines", metavar="DIR", action="append", default=[],
+                        help="folder of subroutine files NAME.ngc for o<name> call "
+                        "(repeatable; searched in order)")
+
+
 def add_vector_option(parser: argparse.ArgumentParser, flag: str, help: str) -> None:
     """An ``X,Y,Z`` option, parsed by :func:`parse_vector`.
 

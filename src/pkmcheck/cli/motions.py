@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 from pkmcheck.cli.common import (
     Subparsers,
     add_machine_option,
+    add_subroutines_option,
     add_tools_option,
     load_machine_option,
     read_input,
@@ -92,7 +93,8 @@ def _run_motions(args: argparse.Namespace) -> int:
 
     machine = load_machine_option(args)
     tools = read_tool_table(args.tools) if args.tools else None
-    program = interpret(read_input(args.file), machine, tools, name=args.file)
+    program = interpret(read_input(args.file), machine, tools, name=args.file,
+                        subroutine_dirs=args.subroutines)
     out = sys.stdout
     if args.summary:
         out.write(json.dumps(summary(program)) + "\n")
@@ -113,6 +115,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     p.add_argument("file", metavar="FILE", help="G-code program")
     add_machine_option(p)
     add_tools_option(p)
+    add_subroutines_option(p)
     p.add_argument("--summary", action="store_true",
                    help="print one summary object instead of the motions")
     p.set_defaults(handler=_run_motions)

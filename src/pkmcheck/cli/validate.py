@@ -27,6 +27,7 @@ from pkmcheck.cli.common import (
     EXIT_VIOLATION,
     Subparsers,
     add_machine_option,
+    add_subroutines_option,
     add_tools_option,
     add_vector_option,
     load_machine_option,
@@ -113,6 +114,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         tolerance=tolerance,
         export=export.name if export else None,
         picture=picture.name if picture else None,
+        subroutine_dirs=args.subroutines,
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -149,6 +151,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "description's)",
     )
     add_tools_option(p)
+    add_subroutines_option(p)
     p.add_argument(
         "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
     )

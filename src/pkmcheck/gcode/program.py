@@ -160,6 +160,11 @@ class _Runner:
     def _at_end(self, key: str, src: Source) -> None:
         """The end of a file: an error if a skip or a subroutine file is unfinished."""
         flow = self.flow
+        sub = flow.skipping_to_sub
+        if sub is not None:
+            raise _StopError(max(src.nlines, 1), 1, f"subroutine o<{sub}> called at line "
+                             f"{flow.skip_started} is not defined in the program and no file "
+                             f"{sub}.ngc is in the subroutine folders")
         if flow.skipping_o is not None:
             raise _StopError(max(src.nlines, 1), 1, "the file ends before the O-word that "
                              f"line {flow.skip_started} skips to (the 'sub', 'endif', "
