@@ -202,3 +202,40 @@ def test_deep_nesting_of_brackets_and_loops() -> None:
         f"o{k} endif\n" for k in reversed(range(50)))
     p = interpret("G21 F100\n" + loops + "M2\n", ISO)
     assert p.motions.end[0, 0] == 2.0
+
+
+def test_cli_subroutines_option_and_called_from(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from pkmcheck.cli.main import main
+
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    (lib / "hole.ngc").write_text("o<hole> sub\nG0 X#1\nG1 Z-1\no<hole> endsub\n")
+    prog = tmp_path / "p.ngc"
+    prog.write_text("G21 F100\no<hole> call [5]\nG93 G1 X15 F2\nM2\n")
+    assert main(["motions", str(prog), "--subroutines", str(lib)]) == 0
+    rows = [json.loads(r) for r in capsys.readouterr().out.splitlines()]
+    assert [r.get("called_from") for r in rows] == [[2], [2], None]
+    assert rows[2]["feed"] == pytest.approx(10 * 2)  # G93: 10 mm in 1/2 min
+    assert main(["motions", str(prog)]) == 2
+    assert "no file hole.ngc" in capsys.readouterr().err
+    assert main(["validate", str(prog), "--subroutines", str(lib)]) == 0
+
+
+def test_machine_description_tools() -> None:
+    import json
+
+    from pkmcheck.kinematics.machine import machine_from_mapping
+
+    data = json.loads(ISO.model_dump_json())
+    data["tools"] = [{"number": 3, "offset": [0, 0, 12.5], "diameter": 6}]
+    machine = machine_from_mapping(data)
+    p = interpret("G21 G43 H3\nG0 Z0\nM2\n", machine)
+    assert p.motions.end[0].tolist() == [0.0, 0.0, 12.5]
+    # a table given with the request wins over the machine's
+    from pkmcheck.gcode import parse_tool_table
+
+    p = interpret("G21 G43 H3\nG0 Z0\nM2\n", machine, parse_tool_table("T3 Z1\n"))
+    assert p.motions.end[0].tolist() == [0.0, 0.0, 1.0]
