@@ -14,6 +14,7 @@ from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
 from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = [
@@ -109,13 +110,6 @@ class Violation(_Model):
     axis: Axis | None
     message: str
     max_feed: float | None = None
-
-
-class Notice(_Model):
-    """A remark about the program or about what the validation assumed."""
-
-    line: int
-    message: str
 
 
 class TrajectoryData(_Model):

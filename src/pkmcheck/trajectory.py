@@ -34,9 +34,8 @@ import json
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
-from pkmcheck.arrays import FloatArray
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.frames import machine_to_table, table_to_machine
 from pkmcheck.gcode.motions import Motions
@@ -54,7 +53,6 @@ __all__ = [
     "to_model",
 ]
 
-IntArray = npt.NDArray[np.int64]
 
 _PROBES = np.arange(1, 16) / 16.0
 _MAX_ROUNDS = 40

@@ -56,6 +56,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray
 from pkmcheck.kinematics.linalg import singular_values_2x2
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import PppKinematics, Prr2Kinematics, kinematics_for
@@ -73,8 +74,6 @@ __all__ = [
     "zone_to_record",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 MarginFunction = Callable[[FloatArray], FloatArray]
 
 #: Samples per side of the coarse grids of step 1.

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES
 from pkmcheck.gcode.rs274 import (
@@ -37,9 +38,6 @@ from pkmcheck.gcode.state import Notices, State
 
 __all__ = ["Source", "run_fast"]
 
-IntArray = npt.NDArray[np.int64]
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 # byte classes
 SPACE, LF, DIGIT, DOT, PLUS, MINUS, LETTER, BAD = range(8)

@@ -10,14 +10,10 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
-import numpy.typing as npt
+
+from pkmcheck.arrays import FloatArray, Int8Array, IntArray
 
 __all__ = ["ArcPlane", "InterpretedProgram", "MotionKind", "Motions", "Notice"]
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-Int8Array = npt.NDArray[np.int8]
-BoolArray = npt.NDArray[np.bool_]
 
 
 class MotionKind(IntEnum):

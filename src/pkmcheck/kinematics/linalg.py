@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import FloatArray
+
 __all__ = ["condition_number", "inverse_2x2", "singular_values_2x2"]
 
-FloatArray = npt.NDArray[np.float64]
 
 
 def singular_values_2x2(matrices: npt.ArrayLike) -> FloatArray:

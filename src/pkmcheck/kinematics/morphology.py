@@ -25,6 +25,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray
 from pkmcheck.kinematics.linalg import condition_number, inverse_2x2, singular_values_2x2
 from pkmcheck.kinematics.machine import MachineDescription
 
@@ -36,8 +37,6 @@ __all__ = [
     "kinematics_for",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 
 def _as_points(points: npt.ArrayLike) -> FloatArray:
