@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from pkmcheck.cli import main
+from pkmcheck.cli.main import main
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine

@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.cli.motions import path_length
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.gcode.motions import Motions
