@@ -293,16 +293,13 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
 
 PROGRAMS = Path(__file__).parents[1] / "gcode" / "programs"
 
-#: Corpus files rs274 runs but pkmcheck rejects by design (O-words, parameters, lathe
-#: cycles are outside the supported dialect), with the reason.
+#: Corpus files rs274 runs but pkmcheck rejects by design (lathe modes, splines, probing
+#: and rigid tapping are outside the supported dialect), with the reason.
 UNSUPPORTED_BY_DESIGN = {
-    "cluck2sesame__Enclosure.nc": "O-word",
-    "linuxcnc__3D_Chips.ngc": "'#' parameters",
-    "linuxcnc__flowsnake.ngc": "O-word",
     "linuxcnc__lathe_pawn.ngc": "G8 lathe",
-    "linuxcnc__mmount.ngc": "'#' parameters",
-    "linuxcnc__systems.ngc": "'#' parameters",
-    "pcb2gcode__back.ngc": "O-word",
+    "linuxcnc__mmount.ngc": "G33.1 rigid tapping",
+    "linuxcnc__systems.ngc": "G5.1 splines",
+    "pcb2gcode__back.ngc": "G38.2 probing",
 }
 
 
