@@ -18,6 +18,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = [
     "KINDS",
+    "Event",
     "Extent",
     "Notice",
     "ProgramInfo",
@@ -111,6 +112,29 @@ class Violation(_Model):
     max_feed: float | None = None
 
 
+class Event(_Model):
+    """Consecutive motions that violate the same check on the same joint, grouped.
+
+    Violations of one kind, axis and limit on the same or adjacent motions form one event
+    (:func:`pkmcheck.events.group_events`). ``first_line``/``last_line``: the lowest and
+    highest source line of its violations; ``motions = [first, last]``: its first and last
+    motion (0-based); ``count``: how many violations it groups; ``worst``, ``worst_line``:
+    the value farthest beyond ``limit`` and its line; ``message``: one sentence.
+    """
+
+    kind: ViolationKind
+    severity: Literal["error", "warning"]
+    axis: Axis | None
+    first_line: int
+    last_line: int
+    motions: tuple[int, int]
+    count: int
+    worst: float
+    worst_line: int
+    limit: float
+    message: str
+
+
 class Notice(_Model):
     """A remark about the program or about what the validation assumed."""
 
@@ -141,13 +165,15 @@ class TrajectoryData(_Model):
 class Report(_Model):
     """The whole answer of ``pkmcheck validate`` and of the service.
 
-    ``ok`` is true iff no violation has severity ``error``.
+    ``ok`` is true iff no violation has severity ``error``. ``events`` groups the
+    violations of consecutive motions (same check, same joint), in program order.
     """
 
     ok: bool
     machine: MachineDescription
     program: ProgramInfo
     summary: Summary
+    events: list[Event]
     violations: list[Violation]
     notices: list[Notice]
     trajectory: TrajectoryData | None = None

@@ -117,6 +117,7 @@ import numpy.typing as npt
 
 from pkmcheck.curves import Curves, Family, curves_from_motions, family_ranges
 from pkmcheck.errors import OptionError
+from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import (
@@ -1712,6 +1713,7 @@ def validate_program(
         machine=resolved,
         program=info,
         summary=summary,
+        events=group_events(violations),
         violations=violations,
         notices=notices,
         trajectory=traj,

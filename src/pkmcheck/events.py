@@ -1,0 +1,128 @@
+"""Events: runs of consecutive motions that violate the same check on the same joint.
+
+A program that leaves the useful zone on a long pocket pass gets one violation per motion
+(hundreds of rows that say the same thing). :func:`group_events` folds them into
+*events*: violations of the same kind, on the same axis, against the same limit (the
+lower and the upper joint limits are different checks), on the same or adjacent motions,
+form one event. Events are listed in program order (by their first motion); the
+violations themselves are unchanged and an event's violations are exactly those of its
+kind and axis whose motion lies in ``motions = [first, last]`` and whose limit is its
+limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from pkmcheck.report import KINDS, Event, Violation
+
+__all__ = ["group_events"]
+
+_AXES = (None, "rho1", "rho2", "rho3")
+
+
+def _unit(kind: str) -> str:
+    if kind in ("unreachable", "joint_limit", "z_limit"):
+        return " mm"
+    if kind == "joint_speed":
+        return " mm/min"
+    return ""
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.6g}" if abs(v) < 1e-3 or abs(v) >= 1e6 else f"{v:.4f}"
+
+
+def _what(kind: str, axis: str | None, worst: float, limit: float) -> str:
+    """What is wrong, in the words of the violations' messages (no value, no place)."""
+    leg = "leg 1" if axis == "rho1" else "leg 2"
+    upper = worst > limit
+    if kind == "unreachable":
+        return f"{leg} cannot reach (distance to its rail > L = {_fmt(limit)} mm)"
+    if kind == "joint_limit":
+        side = "above its upper" if upper else "below its lower"
+        return f"{axis} {side} limit {_fmt(limit)} mm"
+    if kind == "z_limit":
+        side = "above the Z travel maximum" if upper else "below the Z travel minimum"
+        return f"z {side} {_fmt(limit)} mm"
+    if kind == "lambda_min":
+        return f"lambda1 not above lambda_min = {_fmt(limit)}"
+    if kind == "lambda_max":
+        return f"lambda2 not below lambda_max = {_fmt(limit)}"
+    if kind == "parallel_singularity":
+        return f"near a parallel singularity (tau * det A / (L1 L2) < {limit})"
+    if kind == "serial_singularity":
+        return f"{leg} near a serial singularity (|cos(theta - alpha)| < {limit})"
+    return f"{axis} speed above its maximum {_fmt(limit)} mm/min"
+
+
+def group_events(violations: Sequence[Violation]) -> list[Event]:
+    """Group ``violations`` into events, in program order.
+
+    Parameters
+    ----------
+    violations
+        The report's violations (any order).
+
+    Returns
+    -------
+    list of Event
+        One per maximal run of violations with the same kind, axis and limit on the same
+        or adjacent motions, sorted by first motion (then kind). ``worst`` is the value of
+        the run's violation farthest beyond the limit, ``worst_line`` its line.
+    """
+    n = len(violations)
+    if n == 0:
+        return []
+    kind = np.fromiter((KINDS.index(v.kind) for v in violations), np.int64, n)
+    axis = np.fromiter((_AXES.index(v.axis) for v in violations), np.int64, n)
+    motion = np.fromiter((v.motion for v in violations), np.int64, n)
+    line = np.fromiter((v.line for v in violations), np.int64, n)
+    worst = np.fromiter((v.worst for v in violations), np.float64, n)
+    limit = np.fromiter((v.limit for v in violations), np.float64, n)
+    order = np.lexsort((motion, limit, axis, kind))
+    k, a, m, lim = kind[order], axis[order], motion[order], limit[order]
+    new = np.ones(n, dtype=bool)
+    new[1:] = (k[1:] != k[:-1]) | (a[1:] != a[:-1]) | (lim[1:] != lim[:-1]) | (
+        m[1:] > m[:-1] + 1
+    )
+    starts = np.flatnonzero(new)
+    ends = np.r_[starts[1:], n] - 1
+    group = np.cumsum(new) - 1
+    beyond = np.abs(worst[order] - lim)
+    # the worst violation of each group: the largest distance beyond the limit, first wins
+    best = np.lexsort((np.arange(n), -beyond, group))
+    worst_idx = order[best[np.r_[True, group[best][1:] != group[best][:-1]]]]
+    first_motion, last_motion = m[starts], m[ends]
+    first_line = np.minimum.reduceat(line[order], starts)
+    last_line = np.maximum.reduceat(line[order], starts)
+    count = np.diff(np.r_[starts, n])
+    events: list[Event] = []
+    for g in np.lexsort((k[starts], first_motion)).tolist():
+        v = violations[int(worst_idx[g])]
+        l0, l1 = int(first_line[g]), int(last_line[g])
+        c = int(count[g])
+        where = f"line {l0}" if l0 == l1 else f"lines {l0}-{l1}"
+        what = _what(v.kind, v.axis, v.worst, v.limit)
+        runs = "1 violation" if c == 1 else f"{c} violations"
+        events.append(
+            Event(
+                kind=v.kind,
+                severity=v.severity,
+                axis=v.axis,
+                first_line=l0,
+                last_line=l1,
+                motions=(int(first_motion[g]), int(last_motion[g])),
+                count=c,
+                worst=v.worst,
+                worst_line=v.line,
+                limit=v.limit,
+                message=(
+                    f"{what} on {where} ({runs}); worst {_fmt(v.worst)}{_unit(v.kind)} "
+                    f"at line {v.line}"
+                ),
+            )
+        )
+    return events
