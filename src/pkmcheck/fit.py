@@ -1,0 +1,344 @@
+"""Placement: the G54 work offset (and optionally rotation) at which a program runs.
+
+A program that fails at the offset it was sent with often runs elsewhere on the table.
+:func:`fit_program` searches the XY part of the G54 work offset (Z stays as given) that
+makes the program valid under every check of :func:`pkmcheck.validate.validate_program`
+and, among those, maximizes the **XY margin**: the smallest distance of ρ_1, ρ_2 to their
+limits over the whole path. With ``rotate`` it also searches the rotation about Z of the
+coordinate system (LinuxCNC's ``G10 L2 P1 R``).
+
+How
+---
+The motions are the interpreter's: the program is interpreted at the given offset and
+at a probe offset, and each motion end is classified as moving with the G54 offset or not
+(the initial position, G53 moves, G28/G30 stored positions stay where the machine puts
+them; the lines joining such a point to the part stretch). The whole path is sampled
+(every 0.5 mm, arcs as arcs) and :func:`pkmcheck.fit_search.search` finds the set of valid
+shifts (the useful workspace eroded by the path's footprint, the stretched lines by ray
+tables from their fixed ends) and its best point. The program is then interpreted again
+at the chosen offset (rounded to 1 µm, what a machinist types) and the certified validator
+gives the report: ``fits`` is true only when that report is ``ok``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict
+
+from pkmcheck.curves import curves_from_motions
+from pkmcheck.fit_grid import TableModel
+from pkmcheck.fit_region import region_polygon
+from pkmcheck.fit_search import Samples, SearchResult, search
+from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
+from pkmcheck.gcode.tools import ToolTable
+from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.report import Report
+from pkmcheck.validate import machine_for_request, validate_program
+from pkmcheck.zone import resolve_machine
+
+__all__ = ["FitRegion", "FitResult", "fit_program", "xy_margin"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Probe shift of the G54 offset (mm): exact in binary, so that moving points move by it
+#: exactly and fixed points by exactly zero.
+_PROBE = (512.0, 256.0)
+#: Sample spacing along the path, mm (the fine lattice's spacing).
+_DS = 0.5
+#: At most this many samples (a longer path is sampled more coarsely).
+_MAX_SAMPLES = 1_500_000
+#: Rotations tried first with ``rotate`` (degrees), then refined around the best.
+_ANGLE_STEP = 10.0
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class FitRegion(_Model):
+    """The set of valid G54 XY offsets: outer boundary ``polygon`` (mm, machine
+    coordinates, closed: first point repeated last) and its area (holes removed), mm²."""
+
+    polygon: list[tuple[float, float]]
+    area_mm2: float
+
+
+class FitResult(_Model):
+    """The answer of ``pkmcheck fit`` and ``POST /v1/fit``.
+
+    ``offset``: the G54 work offset (machine coordinates, mm) found, or the least bad one
+    when nothing fits (``None`` only for a program without motion); ``rotation_deg``: the
+    rotation about Z (G10 L2 R), degrees; ``margin_mm``: the XY margin of ``report`` (the
+    smallest distance of ρ_1, ρ_2 to their limits, negative when violated); ``region``: the
+    valid offsets at that rotation (``None`` when nothing fits); ``gcode``: the line that
+    sets the offset; ``reason``: why nothing fits, else ``None``; ``report``: the certified
+    validation at ``offset``.
+    """
+
+    fits: bool
+    offset: tuple[float, float, float] | None
+    rotation_deg: float
+    margin_mm: float | None
+    region: FitRegion | None
+    gcode: str | None
+    reason: str | None
+    report: Report
+
+    def to_json(self, *, indent: int | None = None) -> str:
+        """The result as JSON text (the report with its field names ``from``, ``lambda``)."""
+        return self.model_dump_json(by_alias=True, indent=indent)
+
+
+def xy_margin(report: Report) -> float | None:
+    """Smallest distance of ρ_1, ρ_2 to their limits over the whole path (mm), from the
+    report's certified joint ranges; ``None`` without motion."""
+    joints, limits = report.summary.joints, report.machine.joint_limits
+    if joints is None or limits is None:
+        return None
+    return min(
+        min(joints[f"rho{i + 1}"][0] - limits[i][0], limits[i][1] - joints[f"rho{i + 1}"][1])
+        for i in range(2)
+    )
+
+
+def _weights(a: Motions, b: Motions) -> tuple[FloatArray, FloatArray]:
+    """How far each motion's start and end move per unit of G54 shift (0 or 1), from the
+    motions at the base offset ``a`` and at the probe offset ``b``."""
+    probe = np.asarray(_PROBE)
+
+    def w(pa: FloatArray, pb: FloatArray) -> FloatArray:
+        ratio = (pb[:, :2] - pa[:, :2]) / probe
+        fixed = np.all(np.abs(ratio) < 1e-9, axis=1)
+        return np.where(fixed, 0.0, 1.0)
+
+    return w(a.start, b.start), w(a.end, b.end)
+
+
+def _samples(motions: Motions, ws: FloatArray, we: FloatArray) -> Samples:
+    """The path sampled every :data:`_DS` mm or less (arcs at least 64 per turn)."""
+    curves = curves_from_motions(motions)
+    total = float(curves.length.sum())
+    ds = max(_DS, total / _MAX_SAMPLES)
+    n = np.ceil(curves.length / ds).astype(np.int64)
+    n = np.maximum(n, np.ceil(np.abs(curves.sweep) * (32.0 / math.pi)).astype(np.int64))
+    n = np.maximum(n, 1)
+    # s = j / n for j < n; the end (s = 1) only where the next motion does not start there
+    gap = np.ones(len(motions), dtype=bool)
+    gap[:-1] = np.any(motions.end[:-1] != motions.start[1:], axis=1)
+    count = n + gap
+    m = np.repeat(np.arange(len(motions)), count)
+    first = np.cumsum(count) - count
+    j = np.arange(m.size) - np.repeat(first, count)
+    s = j / n[m].astype(np.float64)
+    a = curves.points(m, s)[:, :2]
+    hinge = (ws[m] != we[m]) & (motions.kind[m] != MotionKind.ARC)
+    w = np.where(hinge, ws[m] + (we[m] - ws[m]) * s, we[m])
+    fixed_end = np.where((ws[m] == 0.0)[:, None], motions.start[m, :2], motions.end[m, :2])
+    f = np.where(hinge[:, None], fixed_end, np.nan)
+    return Samples(a, w, f)
+
+
+def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, pivot: FloatArray,
+             degrees: float) -> Motions:
+    """The motions with the moving points turned by ``degrees`` about ``pivot`` (machine
+    XY, the part zero): the G54 system rotated as G10 L2 R does."""
+    if degrees == 0.0:
+        return motions
+    th = math.radians(degrees)
+    c, s = math.cos(th), math.sin(th)
+
+    def turn(p: FloatArray, moving: FloatArray) -> FloatArray:
+        out = p.copy()
+        d = p[:, :2] - pivot
+        rot = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], axis=1) + pivot
+        out[:, :2] = np.where(moving[:, None] > 0.0, rot, p[:, :2])
+        return out
+
+    rotation = np.where(we > 0.0, degrees, 0.0)
+    return Motions(
+        kind=motions.kind,
+        start=turn(motions.start, ws),
+        end=turn(motions.end, we),
+        center=turn(motions.center, we),
+        plane=motions.plane,
+        direction=motions.direction,
+        turns=motions.turns,
+        feed=motions.feed,
+        inverse_time=motions.inverse_time,
+        work_offset=motions.work_offset,
+        line=motions.line,
+        xy_rotation=rotation,
+    )
+
+
+def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray,
+             delta: FloatArray) -> InterpretedProgram:
+    """The program with its moving points moved by ``delta`` (XY, mm)."""
+    mo = program.motions
+    d3 = np.array([delta[0], delta[1], 0.0])
+    moved = Motions(
+        kind=mo.kind,
+        start=mo.start + ws[:, None] * d3,
+        end=mo.end + we[:, None] * d3,
+        center=mo.center + we[:, None] * d3,
+        plane=mo.plane,
+        direction=mo.direction,
+        turns=mo.turns,
+        feed=mo.feed,
+        inverse_time=mo.inverse_time,
+        work_offset=mo.work_offset + we[:, None] * d3,
+        line=mo.line,
+        xy_rotation=mo.xy_rotation,
+    )
+    return InterpretedProgram(moved, program.notices, program.lines, program.units)
+
+
+def _gcode(offset: Sequence[float], degrees: float) -> str:
+    x, y, z = (0.0 if abs(v) < 5e-4 else v for v in offset)
+    line = f"G10 L2 P1 X{x:.3f} Y{y:.3f} Z{z:.3f}"
+    return line + (f" R{degrees:.3f}" if degrees else "")
+
+
+def _can_rotate(program: InterpretedProgram, we: FloatArray) -> bool:
+    """Rotating needs a program in an unrotated system and no G18/G19 arc that moves."""
+    mo = program.motions
+    if mo.xy_rotation is not None:
+        return False
+    arcs = (mo.kind == MotionKind.ARC) & (mo.plane != 0) & (we > 0.0)
+    return not bool(arcs.any())
+
+
+def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArray,
+                   we: FloatArray, pivot: FloatArray) -> tuple[float, SearchResult]:
+    """The rotation (degrees, in (−180, 180]) whose best placement has the largest margin:
+    a scan every :data:`_ANGLE_STEP`°, then halving steps around the best."""
+    cache: dict[float, SearchResult] = {}
+
+    def run(deg: float) -> SearchResult:
+        deg = round(((deg + 180.0) % 360.0) - 180.0, 6)
+        if deg == -180.0:
+            deg = 180.0
+        if deg not in cache:
+            mo = _rotated(program.motions, ws, we, pivot, deg)
+            cache[deg] = search(model, _samples(mo, ws, we))
+        return cache[deg]
+
+    def key(deg: float) -> tuple[bool, float]:
+        r = run(deg)
+        return (r.fits, r.margin)
+
+    angles = [k * _ANGLE_STEP for k in range(int(360 / _ANGLE_STEP))]
+    best = max(angles, key=key)
+    step = _ANGLE_STEP / 2.0
+    while step >= 0.25:
+        best = max((best - step, best, best + step), key=key)
+        step /= 2.0
+    deg = round(((best + 180.0) % 360.0) - 180.0, 6)
+    return (180.0 if deg == -180.0 else deg), run(best)
+
+
+def fit_program(
+    source: str | bytes,
+    machine: MachineDescription,
+    tools: ToolTable | None = None,
+    *,
+    name: str = "<program>",
+    offset: Sequence[float] | None = None,
+    rotate: bool = False,
+) -> FitResult:
+    """Search the G54 work offset (and with ``rotate`` the rotation) that makes the program
+    valid with the largest XY margin.
+
+    Parameters
+    ----------
+    source
+        The program text.
+    machine
+        The machine (joint limits and table origin resolved if left ``None``).
+    tools
+        Tool table for G43 / M6, or ``None``.
+    name
+        File name for diagnostics.
+    offset : (3,), optional
+        The G54 offset to start from, machine mm; its Z is kept. Default: the machine's.
+    rotate
+        Also search the rotation about Z (G10 L2 R).
+
+    Returns
+    -------
+    FitResult
+        ``fits`` iff the certified report at ``offset`` is ``ok``.
+
+    Raises
+    ------
+    GcodeError
+        When the program does not interpret.
+    OptionError
+        For a non-finite offset.
+    """
+    base = tuple(float(v) for v in (offset if offset is not None else machine.offset("G54")))
+    at_base = machine_for_request(machine, offset=base)
+    resolved = resolve_machine(at_base)
+    program = interpret(source, at_base, tools, name=name)
+    mo = program.motions
+    if len(mo) == 0:
+        report = validate_program(program, resolved)
+        return FitResult(fits=report.ok, offset=None, rotation_deg=0.0, margin_mm=None,
+                         region=None, gcode=None, reason=None if report.ok else
+                         "the program has no motion", report=report)
+    probe = (base[0] + _PROBE[0], base[1] + _PROBE[1], base[2])
+    probed = interpret(source, machine_for_request(machine, offset=probe), tools, name=name)
+    if len(probed.motions) != len(mo):
+        ws = we = np.ones(len(mo))  # the program branches on its offset: all move
+    else:
+        ws, we = _weights(mo, probed.motions)
+    model = TableModel.of(resolved, explicit=machine.joint_limits is not None)
+    pivot = np.asarray(base[:2])
+    if not (we > 0.0).any():
+        report = validate_program(program, resolved)
+        return FitResult(fits=report.ok, offset=base, rotation_deg=0.0,
+                         margin_mm=xy_margin(report), region=None, gcode=_gcode(base, 0.0),
+                         reason=None if report.ok else "no motion moves with the G54 offset "
+                         "(G53 moves and stored positions only)", report=report)
+    degrees = 0.0
+    if rotate and _can_rotate(program, we):
+        degrees, found = _best_rotation(model, program, ws, we, pivot)
+    else:
+        found = search(model, _samples(mo, ws, we))
+    xy = np.round(pivot + found.delta, 3)
+    chosen = (float(xy[0]), float(xy[1]), base[2])
+    delta = xy - pivot
+    if degrees == 0.0:
+        final = _shifted(program, ws, we, delta)
+    else:
+        turned = _rotated(mo, ws, we, pivot, degrees)
+        final = _shifted(InterpretedProgram(turned, program.notices, program.lines,
+                                            program.units), ws, we, delta)
+    report = validate_program(final, machine_for_request(resolved, offset=chosen))
+    region = None
+    if found.fits and found.field is not None and found.x is not None and found.y is not None:
+        poly, area = region_polygon(found.field, found.x, found.y, found.delta)
+        if poly is not None:
+            region = FitRegion(polygon=[(round(float(px + pivot[0]), 3),
+                                         round(float(py + pivot[1]), 3)) for px, py in poly],
+                               area_mm2=round(area, 1))
+    fits = found.fits and report.ok
+    from pkmcheck.fit_reason import reason_for
+
+    return FitResult(
+        fits=fits,
+        offset=chosen,
+        rotation_deg=degrees,
+        margin_mm=xy_margin(report),
+        region=region if fits else None,
+        gcode=_gcode(chosen, degrees),
+        reason=None if fits else reason_for(report, final.motions, ws, we,
+                                           explicit=machine.joint_limits is not None),
+        report=report,
+    )

@@ -1,0 +1,332 @@
+"""The numeric machinery of the placement search: margins of table points, rasters, erosion.
+
+Everything is in *machine* XY coordinates (mm). A machine point ``x`` puts the table
+point at ``P = T + c x`` (``T`` the table origin, ``c = −1`` when the mechanism carries the
+table, ``+1`` when it carries the tool). :class:`TableModel` gives, at any machine points,
+
+- the **joint margin** ``min_i min(ρ_i − lo_i, hi_i − ρ_i)`` (mm of joint travel, negative
+  outside the limits; where a leg cannot reach, ρ is taken at the reach limit and the
+  excess distance is subtracted, so the value stays graded for the "least bad" search);
+- **feasibility**: reach, the serial and parallel singularity thresholds and the λ bounds
+  of the validator (:mod:`pkmcheck.validate`), the same closed forms.
+
+A program placed with XY shift ``Δ`` passes through ``A_k + w_k Δ`` for its sampled points
+(``w = 1`` for points that move with the work offset, ``0`` for points that do not, and in
+between on a line from one to the other). For the points with ``w = 1`` the shifted
+program is valid iff ``Δ`` lies in the *erosion* of the valid machine set by the sampled
+footprint: :func:`erode` computes the minimum of a margin raster over the footprint's
+cells, shifted, on a lattice of spacing ``h``. Lines from a point that does not move (the
+initial position, G53/G28/G30 targets) to one that does are handled by
+:class:`RayTable`: the running minimum of the margin along rays from the fixed point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
+
+__all__ = [
+    "BAD",
+    "Lattice",
+    "RayTable",
+    "TableModel",
+    "boundary_cells",
+    "erode",
+    "unique_cells",
+]
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Margin given to infeasible points in the "valid" field (mm): far below any real one.
+BAD = -1.0e9
+
+
+@dataclass(frozen=True, eq=False)
+class TableModel:
+    """Margins and feasibility of machine XY points on a resolved machine."""
+
+    serial: bool
+    carrier: float
+    table_origin: FloatArray  # (2,)
+    origins: FloatArray  # (2, 2)
+    dirs: FloatArray  # (2, 2)
+    lengths: FloatArray  # (2,)
+    modes: FloatArray  # (2,)
+    tau: float
+    s12: float
+    c12: float
+    limits: FloatArray  # (2, 2)
+    lam_bounds: tuple[float, float]
+    explicit: bool
+
+    @staticmethod
+    def of(machine: MachineDescription, *, explicit: bool) -> TableModel:
+        """The model of a machine whose joint limits and table origin are resolved."""
+        if machine.joint_limits is None or machine.table_origin is None:
+            raise ValueError("resolve the machine first (joint_limits and table_origin)")
+        serial = machine.morphology == "ppp"
+        if serial:
+            origins, dirs = np.zeros((2, 2)), np.eye(2)
+            lengths, modes = np.ones(2), np.ones(2)
+        else:
+            angles = [math.radians(leg.rail_angle_deg) for leg in machine.legs]
+            dirs = np.array([[math.cos(a), math.sin(a)] for a in angles])
+            origins = np.array([leg.rail_origin for leg in machine.legs], dtype=np.float64)
+            lengths = np.array([leg.length for leg in machine.legs], dtype=np.float64)
+            modes = np.array([leg.working_mode for leg in machine.legs], dtype=np.float64)
+        return TableModel(
+            serial=serial,
+            carrier=-1.0 if machine.carrier == "table" else 1.0,
+            table_origin=np.asarray(machine.table_origin, dtype=np.float64),
+            origins=origins,
+            dirs=dirs,
+            lengths=lengths,
+            modes=modes,
+            tau=float(machine.assembly_mode),
+            s12=float(dirs[0, 0] * dirs[1, 1] - dirs[0, 1] * dirs[1, 0]),
+            c12=float(dirs[0] @ dirs[1]),
+            limits=np.asarray(machine.joint_limits, dtype=np.float64),
+            lam_bounds=(float(machine.lambda_bounds[0]), float(machine.lambda_bounds[1])),
+            explicit=explicit,
+        )
+
+    def joints(self, xy: FloatArray) -> tuple[FloatArray, BoolArray]:
+        """ρ ``(N, 2)`` at machine points ``xy (N, 2)`` (legs clipped to their reach) and
+        whether both legs reach ``(N,)``."""
+        p = self.table_origin + self.carrier * xy
+        if self.serial:
+            return p, np.ones(p.shape[0], dtype=bool)
+        rho = np.empty_like(p)
+        reach = np.ones(p.shape[0], dtype=bool)
+        for i in range(2):
+            w = p - self.origins[i]
+            ux, uy = self.dirs[i]
+            t = ux * w[:, 0] + uy * w[:, 1]
+            nu = (ux * w[:, 1] - uy * w[:, 0]) / self.lengths[i]
+            reach &= np.abs(nu) <= 1.0
+            root = np.sqrt(np.maximum(0.0, 1.0 - nu * nu))
+            rho[:, i] = t - self.modes[i] * self.lengths[i] * root
+        return rho, reach
+
+    def evaluate(self, xy: FloatArray) -> tuple[FloatArray, BoolArray]:
+        """Joint margin ``(N,)`` (mm) and feasibility ``(N,)`` at machine points ``xy``.
+
+        Feasible: both legs reach, ``|cos(θ_i − α_i)| ≥`` the serial threshold,
+        ``τ det A / (L_1 L_2) ≥`` the parallel threshold and ``λ_min < λ_1 ≤ λ_2 < λ_max``.
+        """
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        px = self.table_origin[0] + self.carrier * xy[:, 0]
+        py = self.table_origin[1] + self.carrier * xy[:, 1]
+        lo, hi = self.limits[:, 0], self.limits[:, 1]
+        if self.serial:
+            margin = np.minimum(np.minimum(px - lo[0], hi[0] - px),
+                                np.minimum(py - lo[1], hi[1] - py))
+            return margin, np.ones(margin.shape[0], dtype=bool)
+        margin = np.full(px.shape[0], np.inf)
+        feasible = np.ones(px.shape[0], dtype=bool)
+        qs = []
+        betas = []
+        for i in range(2):
+            ux, uy = self.dirs[i]
+            wx, wy = px - self.origins[i, 0], py - self.origins[i, 1]
+            t = ux * wx + uy * wy
+            n = ux * wy - uy * wx
+            ln = self.lengths[i]
+            nu = n / ln
+            nu2 = nu * nu
+            root = np.sqrt(np.maximum(0.0, 1.0 - nu2))
+            rho = t - (self.modes[i] * ln) * root
+            m = np.minimum(rho - lo[i], hi[i] - rho) - np.maximum(0.0, np.abs(n) - ln)
+            np.minimum(margin, m, out=margin)
+            feasible &= root >= SERIAL_THRESHOLD
+            beta = self.modes[i] * root
+            with np.errstate(divide="ignore", invalid="ignore"):
+                qs.append(nu / beta)
+            betas.append(beta)
+        with np.errstate(invalid="ignore", over="ignore"):
+            q1, q2 = qs
+            s = 2.0 + q1 * q1 + q2 * q2
+            d = self.s12 * (1.0 + q1 * q2) + self.c12 * (q2 - q1)
+            delta = betas[0] * betas[1] * d
+            disc = np.sqrt(np.maximum(0.0, s * s - 4.0 * d * d))
+            smax2 = 0.5 * (s + disc)
+            smin2 = 2.0 * d * d / (s + disc)
+            lam_min, lam_max = self.lam_bounds
+            feasible &= self.tau * delta >= PARALLEL_THRESHOLD
+            feasible &= 1.0 - lam_min * lam_min * smax2 > 0.0
+            feasible &= lam_max * lam_max * smin2 - 1.0 > 0.0
+        return margin, feasible
+
+    def domain(self) -> tuple[FloatArray, FloatArray]:
+        """A box ``(lo (2,), hi (2,))`` of machine XY holding every point with a
+        non-negative joint margin where both legs reach."""
+        boxes = []
+        for i in range(2):
+            lo, hi = self.limits[i]
+            ln = 0.0 if self.serial else float(self.lengths[i])
+            u = self.dirs[i]
+            perp = np.array([-u[1], u[0]])
+            ts = np.array([lo - ln, hi + ln])
+            ns = np.array([-ln, ln]) if not self.serial else np.array([-1e6, 1e6])
+            pts = np.array(
+                [self.origins[i] + t * u + n * perp for t in ts for n in ns], dtype=np.float64
+            )
+            boxes.append((pts.min(axis=0), pts.max(axis=0)))
+        p_lo = np.maximum(boxes[0][0], boxes[1][0])
+        p_hi = np.minimum(boxes[0][1], boxes[1][1])
+        a = (p_lo - self.table_origin) * self.carrier
+        b = (p_hi - self.table_origin) * self.carrier
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        # shrink the box to the valid points of a 256 × 256 raster (plus two cells)
+        n = 256
+        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n))
+        pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        margin, feasible = self.evaluate(pts)
+        ok = feasible & (margin >= 0.0)
+        if not ok.any():
+            return lo, hi
+        cell = (hi - lo) / (n - 1)
+        return pts[ok].min(axis=0) - 2 * cell, pts[ok].max(axis=0) + 2 * cell
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """Nodes ``k h`` (``k`` integer, per axis) of machine XY, mm."""
+
+    h: float
+
+    def index(self, xy: FloatArray) -> IntArray:
+        """Nearest node index ``(N, 2)`` of points ``xy (N, 2)``."""
+        return np.rint(np.asarray(xy) / self.h).astype(np.int64)
+
+    def nodes(self, lo: IntArray, shape: tuple[int, int]) -> FloatArray:
+        """Node coordinates ``(ny, nx, 2)`` of the block of ``shape`` (rows y, columns x)
+        starting at index ``lo = (ix, iy)``."""
+        ix = (lo[0] + np.arange(shape[1])) * self.h
+        iy = (lo[1] + np.arange(shape[0])) * self.h
+        gx, gy = np.meshgrid(ix, iy)
+        return np.stack([gx, gy], axis=-1)
+
+
+def unique_cells(cells: IntArray) -> IntArray:
+    """The distinct rows of lattice indices ``(K, 2)`` (sorted by y then x)."""
+    if cells.shape[0] == 0:
+        return cells
+    lo = cells.min(axis=0)
+    c = cells - lo
+    width = int(c[:, 0].max()) + 1
+    keys = np.unique(c[:, 1] * width + c[:, 0])
+    out: IntArray = np.stack([keys % width, keys // width], axis=1) + lo
+    return out
+
+
+def boundary_cells(cells: IntArray) -> IntArray:
+    """The cells of a footprint ``(K, 2)`` (unique lattice indices) with a 4-neighbour
+    outside it: its outline, outer and inner. Eroding by the outline alone is eroding by
+    the whole footprint wherever the valid set has no hole smaller than the part."""
+    if cells.shape[0] <= 4:
+        return cells
+    lo = cells.min(axis=0)
+    span = cells.max(axis=0) - lo + 3
+    img = np.zeros((int(span[1]), int(span[0])), dtype=bool)
+    c = cells - lo + 1
+    img[c[:, 1], c[:, 0]] = True
+    inner = img[1:-1, 1:-1] & img[:-2, 1:-1] & img[2:, 1:-1] & img[1:-1, :-2] & img[1:-1, 2:]
+    keep = ~inner[c[:, 1] - 1, c[:, 0] - 1]
+    out: IntArray = cells[keep]
+    return out
+
+
+def erode(field: FloatArray, origin: IntArray, cells: IntArray, lo: IntArray,
+          shape: tuple[int, int]) -> FloatArray:
+    """``E[Δ] = min over footprint cells s of field[Δ + s]`` on a block of Δ nodes.
+
+    Parameters
+    ----------
+    field : (my, mx)
+        Margin raster on lattice nodes, its node ``[0, 0]`` at index ``origin = (ix, iy)``.
+    cells : (K, 2) int
+        Footprint cells (lattice indices, x then y).
+    lo : (2,) int
+        Index ``(ix, iy)`` of the first Δ node; ``shape`` = (rows, columns) of Δ nodes.
+
+    Every ``Δ + s`` must lie inside ``field``.
+    """
+    out = np.full(shape, np.inf)
+    ny, nx = shape
+    offs = cells + lo - origin  # field index of Δ = lo for each cell
+    for ox, oy in offs.tolist():
+        np.minimum(out, field[oy : oy + ny, ox : ox + nx], out=out)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class RayTable:
+    """Running minimum of a margin along rays from a fixed machine point ``f``.
+
+    ``table[i, j]`` is the least margin on the segment from ``f`` to ``f + r_j (cos θ_i,
+    sin θ_i)``, ``r_j = j dr``; rays every ``dθ`` over ``[θ_0, θ_0 + len·dθ)``.
+    """
+
+    f: FloatArray
+    theta0: float
+    dtheta: float
+    dr: float
+    table: FloatArray
+
+    @staticmethod
+    def build(model: TableModel, f: FloatArray, targets: FloatArray, h: float,
+              valid: bool, *, around: bool = False) -> RayTable:
+        """The table from ``f`` covering the machine points ``targets (K, 2)`` (the
+        corners of the areas to cover; ``around``: they surround ``f``, all directions),
+        with position resolution about ``h`` (mm); ``valid``: infeasible points count as
+        :data:`BAD`."""
+        d = targets - f
+        r = np.hypot(d[:, 0], d[:, 1])
+        rmax = float(r.max()) + 2.0 * h
+        ang = np.arctan2(d[:, 1], d[:, 0])
+        mid = math.atan2(float(np.sin(ang).sum()), float(np.cos(ang).sum()))
+        rel = np.angle(np.exp(1j * (ang - mid)))
+        far = r > 4.0 * h
+        if not around and far.any() and float(np.abs(rel[far]).max()) < 3.0:
+            half = float(np.abs(rel[far]).max())
+            # points near f may be in any direction, but there r is small
+            a0, a1 = mid - half, mid + half
+        else:
+            a0, a1 = -math.pi, math.pi
+        dtheta = max(h / rmax, 1e-5)
+        n_rays = math.ceil((a1 - a0) / dtheta) + 3
+        theta0 = a0 - dtheta
+        dr = h / 2.0
+        n_r = math.ceil(rmax / dr) + 2
+        th = theta0 + dtheta * np.arange(n_rays)
+        rr = dr * np.arange(n_r)
+        pts = f + np.stack(
+            [np.cos(th)[:, None] * rr[None, :], np.sin(th)[:, None] * rr[None, :]], axis=-1
+        ).reshape(-1, 2)
+        margin, feasible = model.evaluate(pts)
+        if valid:
+            margin = np.where(feasible, margin, BAD)
+        table = np.minimum.accumulate(margin.reshape(n_rays, n_r), axis=1)
+        return RayTable(f, theta0, dtheta, dr, table)
+
+    def lookup(self, y: FloatArray) -> FloatArray:
+        """Least margin on the segments from ``f`` to each of ``y (..., 2)``
+        (the nearer of two rays, the radius rounded up)."""
+        d = y - self.f
+        r = np.hypot(d[..., 0], d[..., 1])
+        ang = np.arctan2(d[..., 1], d[..., 0])
+        rel = np.mod(ang - self.theta0, 2.0 * math.pi) / self.dtheta
+        n_rays, n_r = self.table.shape
+        i0 = np.clip(np.floor(rel).astype(np.int64), 0, n_rays - 2)
+        j = np.clip(np.ceil(r / self.dr).astype(np.int64), 0, n_r - 1)
+        out: FloatArray = np.minimum(self.table[i0, j], self.table[i0 + 1, j])
+        return out

@@ -1,0 +1,77 @@
+"""Why a program fits nowhere, in a sentence a machinist understands.
+
+The sentence is read off the certified report at the least bad placement, in this order:
+a motion that does not move with the work offset is invalid by itself; Z leaves its
+travel (no XY placement changes that); the part needs more travel of a joint than the
+limits give; otherwise the first error event there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.gcode.motions import Motions
+from pkmcheck.report import Report
+
+__all__ = ["reason_for"]
+
+FloatArray = npt.NDArray[np.float64]
+
+_JOINT = {"rho1": "ρ₁", "rho2": "ρ₂", "rho3": "ρ₃"}
+
+
+def reason_for(report: Report, motions: Motions, ws: FloatArray, we: FloatArray, *,
+               explicit: bool) -> str:
+    """The reason no placement works, from the report at the least bad one.
+
+    Parameters
+    ----------
+    report
+        The certified report at the least bad placement (not ``ok``).
+    motions
+        Its motions; ``ws``, ``we`` ``(N,)``: 1 where a motion's start / end moves with
+        the G54 offset, 0 where it does not.
+    explicit
+        The machine gives its own joint limits (else they are the useful zone).
+    """
+    errors = [v for v in report.violations if v.severity == "error"]
+    fixed = (ws == 0.0) & (we == 0.0)
+    for v in errors:
+        if fixed[v.motion]:
+            return (
+                f"the motion at line {v.line} does not move with the work offset (a G53 "
+                f"move, a move between stored positions or from the initial position) and "
+                f"is invalid wherever the part is: {v.message}"
+            )
+    limits = report.machine.joint_limits
+    joints = report.summary.joints
+    zone = "the joint limits give" if explicit else "the useful zone gives"
+    if any(v.kind == "z_limit" for v in errors) and joints is not None:
+        lo, hi = report.machine.z_travel
+        z0, z1 = joints["rho3"]
+        return (
+            f"Z leaves its travel: the program goes from z = {z0:.3f} to {z1:.3f} mm "
+            f"(machine) and the Z travel is [{lo:g}, {hi:g}] mm; no XY placement changes "
+            f"that (change the Z offset or the tool length)"
+        )
+    if joints is not None and limits is not None:
+        need = [(joints[f"rho{i + 1}"][1] - joints[f"rho{i + 1}"][0], limits[i][1] - limits[i][0])
+                for i in range(2)]
+        ratio = [n / g for n, g in need]
+        i = int(np.argmax(ratio))
+        if ratio[i] > 1.0:
+            n, g = need[i]
+            return f"the part needs {_JOINT[f'rho{i + 1}']} to travel {n:.1f} mm; {zone} {g:.1f} mm"
+    margin = min(
+        (joints[f"rho{i + 1}"][0] - limits[i][0], limits[i][1] - joints[f"rho{i + 1}"][1])[k]
+        for i in range(2) for k in range(2)
+    ) if joints is not None and limits is not None else 0.0
+    first = next((e for e in report.events if e.severity == "error"), None)
+    detail = first.message if first is not None else "the path leaves the useful zone"
+    if margin < 0.0:
+        return (
+            f"each joint's travel is long enough but not together: at the least bad placement "
+            f"the path still goes {-margin:.1f} mm beyond the joint limits ({detail})"
+        )
+    return f"no placement keeps the whole path valid: at the least bad one, {detail}"
