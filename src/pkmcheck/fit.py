@@ -32,7 +32,7 @@ from pydantic import BaseModel, ConfigDict
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.fit_grid import TableModel
 from pkmcheck.fit_region import region_polygon
-from pkmcheck.fit_search import Samples, SearchResult, search
+from pkmcheck.fit_search import Samples, SearchResult, score, search
 from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.gcode.tools import ToolTable
@@ -216,31 +216,38 @@ def _can_rotate(program: InterpretedProgram, we: FloatArray) -> bool:
 
 def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArray,
                    we: FloatArray, pivot: FloatArray) -> tuple[float, SearchResult]:
-    """The rotation (degrees, in (−180, 180]) whose best placement has the largest margin:
-    a scan every :data:`_ANGLE_STEP`°, then halving steps around the best."""
-    cache: dict[float, SearchResult] = {}
+    """The rotation (degrees, in (−180, 180]) whose best placement has the largest margin.
 
-    def run(deg: float) -> SearchResult:
-        deg = round(((deg + 180.0) % 360.0) - 180.0, 6)
-        if deg == -180.0:
-            deg = 180.0
-        if deg not in cache:
-            mo = _rotated(program.motions, ws, we, pivot, deg)
-            cache[deg] = search(model, _samples(mo, ws, we))
-        return cache[deg]
+    Rotations are ranked by the coarse pass (:func:`pkmcheck.fit_search.score`): a scan
+    every :data:`_ANGLE_STEP`°, halving steps down to 0.25° around the best three, then
+    the full search at those three decides.
+    """
+    ranks: dict[float, tuple[bool, float]] = {}
 
-    def key(deg: float) -> tuple[bool, float]:
-        r = run(deg)
-        return (r.fits, r.margin)
+    def norm(deg: float) -> float:
+        d = round(((deg + 180.0) % 360.0) - 180.0, 6)
+        return 180.0 if d == -180.0 else d
 
-    angles = [k * _ANGLE_STEP for k in range(int(360 / _ANGLE_STEP))]
-    best = max(angles, key=key)
-    step = _ANGLE_STEP / 2.0
-    while step >= 0.25:
-        best = max((best - step, best, best + step), key=key)
-        step /= 2.0
-    deg = round(((best + 180.0) % 360.0) - 180.0, 6)
-    return (180.0 if deg == -180.0 else deg), run(best)
+    def samples(deg: float) -> Samples:
+        return _samples(_rotated(program.motions, ws, we, pivot, deg), ws, we)
+
+    def rank(deg: float) -> tuple[bool, float]:
+        deg = norm(deg)
+        if deg not in ranks:
+            ranks[deg] = score(model, samples(deg))
+        return ranks[deg]
+
+    scan = [norm(k * _ANGLE_STEP) for k in range(int(360 / _ANGLE_STEP))]
+    top = sorted(scan, key=rank, reverse=True)[:3]
+    finals: list[tuple[float, SearchResult]] = []
+    for start in top:
+        best, step = start, _ANGLE_STEP / 2.0
+        while step >= 0.25:
+            best = max((best - step, best, best + step), key=rank)
+            step /= 2.0
+        deg = norm(best)
+        finals.append((deg, search(model, samples(deg))))
+    return max(finals, key=lambda f: (f[1].fits, f[1].margin))
 
 
 def fit_program(

@@ -284,14 +284,21 @@ class RayTable:
 
     @staticmethod
     def build(model: TableModel, f: FloatArray, targets: FloatArray, h: float,
-              valid: bool, *, around: bool = False) -> RayTable:
+              valid: bool, *, around: bool = False,
+              box: tuple[FloatArray, FloatArray] | None = None) -> RayTable:
         """The table from ``f`` covering the machine points ``targets (K, 2)`` (the
         corners of the areas to cover; ``around``: they surround ``f``, all directions),
         with position resolution about ``h`` (mm); ``valid``: infeasible points count as
-        :data:`BAD`."""
+        :data:`BAD`; ``box``: the machine points beyond it are never valid, rays stop
+        there."""
         d = targets - f
         r = np.hypot(d[:, 0], d[:, 1])
-        rmax = float(r.max()) + 2.0 * h
+        rmax = float(r.max())
+        if box is not None:
+            corners = np.array([[x, y] for x in (box[0][0], box[1][0])
+                                for y in (box[0][1], box[1][1])])
+            rmax = min(rmax, float(np.hypot(*(corners - f).T).max()))
+        rmax += 2.0 * h
         ang = np.arctan2(d[:, 1], d[:, 0])
         mid = math.atan2(float(np.sin(ang).sum()), float(np.cos(ang).sum()))
         rel = np.angle(np.exp(1j * (ang - mid)))

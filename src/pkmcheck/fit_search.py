@@ -36,7 +36,7 @@ from pkmcheck.fit_grid import (
     unique_cells,
 )
 
-__all__ = ["Samples", "SearchResult", "search"]
+__all__ = ["Samples", "SearchResult", "score", "search"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -51,7 +51,7 @@ _FINE_H = 0.5
 #: spacing grows.
 _FINE_WORK = 3.0e8
 #: Most tangent planes in one linear program of the refinement.
-_LP_ROWS = 400
+_LP_ROWS = 40
 #: Least position resolution of the ray tables of hinged lines, mm.
 _RAY_H = 2.0
 
@@ -100,10 +100,11 @@ def _liberal(field: FloatArray, slack: float) -> FloatArray:
 
 
 def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: tuple[int, int],
-           valid: bool, liberal: bool, tables: dict[int, RayTable]) -> FloatArray:
+           valid: bool, liberal: bool, tables: dict[int, RayTable],
+           box: tuple[FloatArray, FloatArray]) -> FloatArray:
     """The margin field of shifts on the block of ``lat`` nodes ``lo``/``shape``.
 
-    ``tables``: the ray tables of the hinged lines by fixed point, built on first use
+    ``box``: the table's box (machine XY). ``tables``: the ray tables of the hinged lines by fixed point, built on first use
     (at this level's resolution: the coarse one, whose tables the fine level reuses, so
     near a line hinged on a fixed point the fine field is only as sharp as the coarse
     one; the exact refinement and the certified validation see those lines exactly).
@@ -140,7 +141,7 @@ def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: t
                 rect_hi = y0 + corners.max(axis=0) + 4.0 * h
                 around = bool(np.any(np.all((rect_lo <= f) & (f <= rect_hi), axis=1)))
                 tables[k] = RayTable.build(model, f, targets, max(h, _RAY_H), valid,
-                                           around=around)
+                                           around=around, box=box if valid else None)
             table = tables[k]
             for end in y0:
                 val = table.lookup(deltas + end)
@@ -164,12 +165,42 @@ def _take(smp: Samples, sel: BoolArray | IntArray) -> Samples:
     return Samples(smp.a[sel], smp.w[sel], smp.f[sel])
 
 
+def _max_min_planes(m: FloatArray, g: FloatArray, radius: float) -> FloatArray:
+    """The ``d`` in the box ``|d_i| ≤ radius`` maximizing ``min_k (m_k + g_k·d)``.
+
+    A linear program in ``(d, t)``: its optimum is a vertex where three of the
+    constraints (planes or box sides) are active, so every such vertex is formed and the
+    best one kept (the planes are few: the lowest :data:`_LP_ROWS`)."""
+    k = m.size
+    cands = [np.array([[sx, sy] for sx in (-radius, radius) for sy in (-radius, radius)])]
+    i, j = np.triu_indices(k, 1)
+    dg = g[i] - g[j]
+    dm = m[j] - m[i]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for side in (-radius, radius):  # two planes and one side of the box
+            cands.append(np.stack([np.full(i.size, side), (dm - dg[:, 0] * side) / dg[:, 1]], 1))
+            cands.append(np.stack([(dm - dg[:, 1] * side) / dg[:, 0], np.full(i.size, side)], 1))
+        if k >= 3:  # three planes
+            a, b, c = (x.ravel() for x in np.meshgrid(*(np.arange(k),) * 3, indexing="ij"))
+            sel = (a < b) & (b < c)
+            a, b, c = a[sel], b[sel], c[sel]
+            r1, r2 = g[a] - g[b], g[a] - g[c]
+            det = r1[:, 0] * r2[:, 1] - r1[:, 1] * r2[:, 0]
+            v1, v2 = m[b] - m[a], m[c] - m[a]
+            dx = (v1 * r2[:, 1] - v2 * r1[:, 1]) / det
+            dy = (r1[:, 0] * v2 - r2[:, 0] * v1) / det
+            cands.append(np.stack([dx, dy], 1))
+    d = np.concatenate(cands)
+    d = d[np.all(np.isfinite(d), axis=1) & np.all(np.abs(d) <= radius * (1 + 1e-9), axis=1)]
+    value = (m[None, :] + d @ g.T).min(axis=1)
+    out: FloatArray = d[int(np.argmax(value))]
+    return out
+
+
 def _slp_step(model: TableModel, active: Samples, best: FloatArray, radius: float,
               valid: bool) -> FloatArray | None:
-    """One linear program: the shift within ``radius`` (mm, per axis) that maximizes the
-    least tangent plane of the samples near binding; ``None`` if it cannot be set up."""
-    from scipy.optimize import linprog
-
+    """The shift within ``radius`` (mm, per axis) that maximizes the least tangent plane
+    of the samples nearest to binding; ``None`` if no tangent plane is defined."""
     eps = 1e-4
     m0 = _sample_margin(model, active, best, valid)
     near = np.flatnonzero(m0 <= m0.min() + 2.0 * model_lipschitz(model) * radius + 1e-6)
@@ -184,13 +215,7 @@ def _slp_step(model: TableModel, active: Samples, best: FloatArray, radius: floa
         my > BAD / 2)
     if not good.any():
         return None
-    # maximize t: t ≤ m_k + g_k·d, |d_i| ≤ radius; variables (d_x, d_y, t)
-    a_ub = np.column_stack([-grad[good], np.ones(int(good.sum()))])
-    res = linprog(np.array([0.0, 0.0, -1.0]), A_ub=a_ub, b_ub=m_near[good],
-                  bounds=[(-radius, radius), (-radius, radius), (None, None)], method="highs")
-    if res.status != 0 or res.x is None:
-        return None
-    out: FloatArray = best + np.asarray(res.x[:2], dtype=np.float64)
+    out: FloatArray = best + _max_min_planes(m_near[good], grad[good], radius)
     return out
 
 
@@ -237,11 +262,10 @@ def _refine(model: TableModel, smp: Samples, delta: FloatArray, step: float,
     return best, final
 
 
-def _box(model: TableModel, smp: Samples) -> tuple[FloatArray, FloatArray]:
-    """Shifts for which the moving points overlap the table's box at all."""
-    d_lo, d_hi = model.domain()
+def _box(dom: tuple[FloatArray, FloatArray], smp: Samples) -> tuple[FloatArray, FloatArray]:
+    """Shifts for which the moving points overlap the table's box ``dom`` at all."""
     mv = smp.a[smp.w > 0.0]
-    return d_lo - mv.max(axis=0), d_hi - mv.min(axis=0)
+    return dom[0] - mv.max(axis=0), dom[1] - mv.min(axis=0)
 
 
 def _block(lat: Lattice, a: FloatArray, b: FloatArray) -> tuple[IntArray, tuple[int, int]]:
@@ -260,12 +284,14 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
     smp
         The sampled path (at least one sample with ``w > 0``).
     """
-    a, b = _box(model, smp)
+    dom = model.domain()
+    a, b = _box(dom, smp)
     area = float(np.prod(b - a + np.ptp(smp.a, axis=0)))
     lat1 = Lattice(max(0.5, math.sqrt(area / _COARSE_NODES)))
     lo1, shape1 = _block(lat1, a, b)
     tables: dict[int, RayTable] = {}
-    coarse = _level(model, smp, lat1, lo1, shape1, valid=True, liberal=True, tables=tables)
+    coarse = _level(model, smp, lat1, lo1, shape1, valid=True, liberal=True, tables=tables,
+                    box=dom)
     if coarse.max() >= 0.0:
         ok = np.argwhere(coarse >= 0.0)
         r_lo = lo1 + ok.min(axis=0)[::-1] - 2
@@ -278,7 +304,8 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
             h *= 1.25
         lat2 = Lattice(h)
         lo2, shape2 = _block(lat2, r_lo * lat1.h, r_hi * lat1.h)
-        fine = _level(model, smp, lat2, lo2, shape2, valid=True, liberal=False, tables=tables)
+        fine = _level(model, smp, lat2, lo2, shape2, valid=True, liberal=False,
+                      tables=tables, box=dom)
         if fine.max() >= 0.0:
             iy, ix = np.unravel_index(int(np.argmax(fine)), fine.shape)
             start = (lo2 + np.array([ix, iy])) * h
@@ -287,8 +314,28 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
             ys = (lo2[1] + np.arange(shape2[0])) * h
             return SearchResult(margin >= 0.0, delta, margin, fine, xs, ys)
     # nothing fits: the least bad shift by the joint margin alone
-    graded = _level(model, smp, lat1, lo1, shape1, valid=False, liberal=False, tables={})
+    graded = _level(model, smp, lat1, lo1, shape1, valid=False, liberal=False, tables={},
+                    box=dom)
     iy, ix = np.unravel_index(int(np.argmax(graded)), graded.shape)
     start = (lo1 + np.array([ix, iy])) * lat1.h
     delta, margin = _refine(model, smp, start, lat1.h, valid=False)
     return SearchResult(False, delta, margin, None, None, None)
+
+
+def score(model: TableModel, smp: Samples) -> tuple[bool, float]:
+    """A quick rank of a sampled placement problem (used to compare rotations): whether
+    the coarse pass finds valid shifts, and the coarse field's best value (liberal: up to
+    a few mm above the exact margin)."""
+    dom = model.domain()
+    a, b = _box(dom, smp)
+    area = float(np.prod(b - a + np.ptp(smp.a, axis=0)))
+    lat1 = Lattice(max(0.5, math.sqrt(area / _COARSE_NODES)))
+    lo1, shape1 = _block(lat1, a, b)
+    coarse = _level(model, smp, lat1, lo1, shape1, valid=True, liberal=True, tables={},
+                    box=dom)
+    best = float(coarse.max())
+    if best >= 0.0:
+        return True, best
+    graded = _level(model, smp, lat1, lo1, shape1, valid=False, liberal=False, tables={},
+                    box=dom)
+    return False, float(graded.max())
