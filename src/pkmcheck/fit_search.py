@@ -104,10 +104,11 @@ def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: t
            box: tuple[FloatArray, FloatArray]) -> FloatArray:
     """The margin field of shifts on the block of ``lat`` nodes ``lo``/``shape``.
 
-    ``box``: the table's box (machine XY). ``tables``: the ray tables of the hinged lines by fixed point, built on first use
-    (at this level's resolution: the coarse one, whose tables the fine level reuses, so
-    near a line hinged on a fixed point the fine field is only as sharp as the coarse
-    one; the exact refinement and the certified validation see those lines exactly).
+    ``box``: the table's box (machine XY). ``tables``: the ray tables of the hinged
+    lines by fixed point, built on first use (at this level's resolution: the coarse
+    one, whose tables the fine level reuses, so near a line hinged on a fixed point the
+    fine field is only as sharp as the coarse one; the exact refinement and the
+    certified validation see those lines exactly).
     """
     h = lat.h
     moving = smp.w == 1.0
