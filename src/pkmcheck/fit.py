@@ -54,7 +54,7 @@ _DS = 0.5
 #: At most this many samples (a longer path is sampled more coarsely).
 _MAX_SAMPLES = 1_500_000
 #: Rotations tried first with ``rotate`` (degrees), then refined around the best.
-_ANGLE_STEP = 10.0
+_ANGLE_STEP = 15.0
 
 
 class _Model(BaseModel):
@@ -219,8 +219,8 @@ def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArra
     """The rotation (degrees, in (−180, 180]) whose best placement has the largest margin.
 
     Rotations are ranked by the coarse pass (:func:`pkmcheck.fit_search.score`): a scan
-    every :data:`_ANGLE_STEP`°, halving steps down to 0.25° around the best three, then
-    the full search at those three decides.
+    every :data:`_ANGLE_STEP`°, halving steps down to 0.25° around the best two, then
+    the full search at those two decides.
     """
     ranks: dict[float, tuple[bool, float]] = {}
 
@@ -238,7 +238,7 @@ def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArra
         return ranks[deg]
 
     scan = [norm(k * _ANGLE_STEP) for k in range(int(360 / _ANGLE_STEP))]
-    top = sorted(scan, key=rank, reverse=True)[:3]
+    top = sorted(scan, key=rank, reverse=True)[:2]
     finals: list[tuple[float, SearchResult]] = []
     for start in top:
         best, step = start, _ANGLE_STEP / 2.0

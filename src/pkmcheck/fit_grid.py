@@ -38,7 +38,9 @@ __all__ = [
     "TableModel",
     "boundary_cells",
     "erode",
+    "runs",
     "unique_cells",
+    "valid_margin",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -47,6 +49,17 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: Margin given to infeasible points in the "valid" field (mm): far below any real one.
 BAD = -1.0e9
+#: Valid margin of an infeasible point whose joints are inside their limits, mm: just
+#: below zero, so that the zero contour between it and a valid neighbour stays near the
+#: valid one (with a joint margin below it, the joint margin is kept: graded, it puts the
+#: contour where the limit is crossed).
+INFEASIBLE = -1.0
+
+
+def valid_margin(margin: FloatArray, feasible: BoolArray) -> FloatArray:
+    """The margin where the mechanism is feasible, at most :data:`INFEASIBLE` elsewhere."""
+    out: FloatArray = np.where(feasible, margin, np.minimum(margin, INFEASIBLE))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,6 +258,32 @@ def boundary_cells(cells: IntArray) -> IntArray:
     return out
 
 
+def runs(cells: IntArray) -> list[tuple[int, int, int, int]]:
+    """Cover footprint cells ``(K, 2)`` by straight runs ``(x, y, length, axis)``:
+    horizontal runs (axis 1, along x) of at least 3 cells, the rest by vertical runs
+    (axis 0, along y)."""
+    out: list[tuple[int, int, int, int]] = []
+    if cells.shape[0] == 0:
+        return out
+    rest: list[list[int]] = []
+    for first, second, axis in ((1, 0, 1), (0, 1, 0)):
+        src = cells if axis == 1 else np.asarray(rest, dtype=np.int64).reshape(-1, 2)
+        if src.shape[0] == 0:
+            break
+        order = np.lexsort((src[:, second], src[:, first]))
+        c = src[order]
+        new = np.ones(c.shape[0], dtype=bool)
+        new[1:] = (c[1:, first] != c[:-1, first]) | (c[1:, second] != c[:-1, second] + 1)
+        starts = np.flatnonzero(new)
+        lengths = np.diff(np.r_[starts, c.shape[0]])
+        for st, ln in zip(starts.tolist(), lengths.tolist(), strict=True):
+            if axis == 1 and ln < 3:
+                rest.extend(c[st : st + ln].tolist())
+            else:
+                out.append((int(c[st, 0]), int(c[st, 1]), int(ln), axis))
+    return out
+
+
 def erode(field: FloatArray, origin: IntArray, cells: IntArray, lo: IntArray,
           shape: tuple[int, int]) -> FloatArray:
     """``E[Δ] = min over footprint cells s of field[Δ + s]`` on a block of Δ nodes.
@@ -258,13 +297,31 @@ def erode(field: FloatArray, origin: IntArray, cells: IntArray, lo: IntArray,
     lo : (2,) int
         Index ``(ix, iy)`` of the first Δ node; ``shape`` = (rows, columns) of Δ nodes.
 
-    Every ``Δ + s`` must lie inside ``field``.
+    Every ``Δ + s`` must lie inside ``field``. The cells are covered by straight runs
+    (:func:`runs`); a run is a few slices of minima of ``field`` over power-of-two
+    stretches, each built once from the previous one (a sparse table).
     """
     out = np.full(shape, np.inf)
     ny, nx = shape
-    offs = cells + lo - origin  # field index of Δ = lo for each cell
-    for ox, oy in offs.tolist():
-        np.minimum(out, field[oy : oy + ny, ox : ox + nx], out=out)
+    # levels[axis][k]: minimum of field over 2**k consecutive nodes along axis (a run of
+    # length L is the union of the power-of-two pieces of L's binary digits)
+    levels: dict[int, list[FloatArray]] = {0: [field], 1: [field]}
+    for x, y, length, axis in runs(cells):
+        ox, oy = x + lo[0] - origin[0], y + lo[1] - origin[1]
+        lev = levels[axis]
+        pos = 0
+        for k in range(length.bit_length() - 1, -1, -1):
+            if not length >> k & 1:
+                continue
+            while len(lev) <= k:
+                prev, half = lev[-1], 1 << (len(lev) - 1)
+                if axis == 1:
+                    lev.append(np.minimum(prev[:, :-half], prev[:, half:]))
+                else:
+                    lev.append(np.minimum(prev[:-half, :], prev[half:, :]))
+            px, py = (ox + pos, oy) if axis == 1 else (ox, oy + pos)
+            np.minimum(out, lev[k][py : py + ny, px : px + nx], out=out)
+            pos += 1 << k
     return out
 
 
@@ -289,7 +346,7 @@ class RayTable:
         """The table from ``f`` covering the machine points ``targets (K, 2)`` (the
         corners of the areas to cover; ``around``: they surround ``f``, all directions),
         with position resolution about ``h`` (mm); ``valid``: infeasible points count as
-        :data:`BAD`; ``box``: the machine points beyond it are never valid, rays stop
+        their :func:`valid_margin`; ``box``: the machine points beyond it are never valid, rays stop
         there."""
         d = targets - f
         r = np.hypot(d[:, 0], d[:, 1])
@@ -321,19 +378,24 @@ class RayTable:
         ).reshape(-1, 2)
         margin, feasible = model.evaluate(pts)
         if valid:
-            margin = np.where(feasible, margin, BAD)
+            margin = valid_margin(margin, feasible)
         table = np.minimum.accumulate(margin.reshape(n_rays, n_r), axis=1)
         return RayTable(f, theta0, dtheta, dr, table)
 
     def lookup(self, y: FloatArray) -> FloatArray:
-        """Least margin on the segments from ``f`` to each of ``y (..., 2)``
-        (the nearer of two rays, the radius rounded up)."""
+        """Least margin on the segments from ``f`` to each of ``y (..., 2)``, interpolated
+        bilinearly in angle and radius."""
         d = y - self.f
-        r = np.hypot(d[..., 0], d[..., 1])
+        r = np.hypot(d[..., 0], d[..., 1]) / self.dr
         ang = np.arctan2(d[..., 1], d[..., 0])
         rel = np.mod(ang - self.theta0, 2.0 * math.pi) / self.dtheta
         n_rays, n_r = self.table.shape
         i0 = np.clip(np.floor(rel).astype(np.int64), 0, n_rays - 2)
-        j = np.clip(np.ceil(r / self.dr).astype(np.int64), 0, n_r - 1)
-        out: FloatArray = np.minimum(self.table[i0, j], self.table[i0 + 1, j])
+        j0 = np.clip(np.floor(r).astype(np.int64), 0, n_r - 2)
+        a = np.clip(rel - i0, 0.0, 1.0)
+        b = np.clip(r - j0, 0.0, 1.0)
+        t = self.table
+        out: FloatArray = (1 - a) * ((1 - b) * t[i0, j0] + b * t[i0, j0 + 1]) + a * (
+            (1 - b) * t[i0 + 1, j0] + b * t[i0 + 1, j0 + 1]
+        )
         return out

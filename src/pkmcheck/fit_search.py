@@ -33,7 +33,9 @@ from pkmcheck.fit_grid import (
     TableModel,
     boundary_cells,
     erode,
+    runs,
     unique_cells,
+    valid_margin,
 )
 
 __all__ = ["Samples", "SearchResult", "score", "search"]
@@ -47,9 +49,9 @@ _COARSE_NODES = 120_000
 #: Spacing of the fine lattice, mm: the footprint is snapped to it, so the region's
 #: boundary is within h/√2 ≈ 0.35 mm of the sampled one.
 _FINE_H = 0.5
-#: Work bound of the fine erosion (footprint cells × window nodes); beyond it the fine
-#: spacing grows.
-_FINE_WORK = 3.0e8
+#: Work bound of the fine erosion (runs of footprint cells × window nodes); beyond it
+#: the fine spacing grows.
+_FINE_WORK = 1.0e8
 #: Most tangent planes in one linear program of the refinement.
 _LP_ROWS = 40
 #: Least position resolution of the ray tables of hinged lines, mm.
@@ -85,7 +87,7 @@ class SearchResult:
 
 def _sample_margin(model: TableModel, smp: Samples, delta: FloatArray, valid: bool) -> FloatArray:
     m, ok = model.evaluate(smp.a + smp.w[:, None] * delta)
-    return np.where(ok, m, BAD) if valid else m
+    return valid_margin(m, ok) if valid else m
 
 
 def _liberal(field: FloatArray, slack: float) -> FloatArray:
@@ -105,10 +107,9 @@ def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: t
     """The margin field of shifts on the block of ``lat`` nodes ``lo``/``shape``.
 
     ``box``: the table's box (machine XY). ``tables``: the ray tables of the hinged
-    lines by fixed point, built on first use (at this level's resolution: the coarse
-    one, whose tables the fine level reuses, so near a line hinged on a fixed point the
-    fine field is only as sharp as the coarse one; the exact refinement and the
-    certified validation see those lines exactly).
+    lines by fixed point, built on first use at a resolution of at least :data:`_RAY_H`
+    (the fine level reuses the coarse level's: interpolated bilinearly, they are off by
+    the square of their resolution times the margin's curvature, far below a mm).
     """
     h = lat.h
     moving = smp.w == 1.0
@@ -120,7 +121,7 @@ def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: t
         g_shape = (ny + int(np.ptp(cells[:, 1])), nx + int(np.ptp(cells[:, 0])))
         nodes = lat.nodes(g_lo, g_shape).reshape(-1, 2)
         m, ok = model.evaluate(nodes)
-        g = (np.where(ok, m, BAD) if valid else m).reshape(g_shape)
+        g = (valid_margin(m, ok) if valid else m).reshape(g_shape)
         if liberal:
             g = _liberal(g, model_lipschitz(model) * h)
         out = erode(g, g_lo, cells, lo, shape)
@@ -297,11 +298,10 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
         ok = np.argwhere(coarse >= 0.0)
         r_lo = lo1 + ok.min(axis=0)[::-1] - 2
         r_hi = lo1 + ok.max(axis=0)[::-1] + 2
-        n_cells = max(1, int(boundary_cells(unique_cells(lat1.index(
-            smp.a[smp.w == 1.0]))).shape[0])) if (smp.w == 1.0).any() else 1
+        n_runs = len(runs(boundary_cells(unique_cells(lat1.index(smp.a[smp.w == 1.0])))))
         span = (r_hi - r_lo + 1) * lat1.h
         h = _FINE_H
-        while (span[0] / h) * (span[1] / h) * n_cells * lat1.h / h > _FINE_WORK:
+        while (span[0] / h) * (span[1] / h) * max(1, n_runs) * lat1.h / h > _FINE_WORK:
             h *= 1.25
         lat2 = Lattice(h)
         lo2, shape2 = _block(lat2, r_lo * lat1.h, r_hi * lat1.h)

@@ -5,8 +5,8 @@ module: its own dense sampling of lines and XY arcs, the postures of
 :meth:`pkmcheck.kinematics.Prr2Kinematics.postures` (joints, leg/rail cosines, det A, λ),
 and an exhaustive search over a grid of shifts refined around its best cells.
 
-Only for programs whose first motion starts at the machine's initial position and whose
-every other point moves with the G54 offset (no G53/G28/G30).
+Which points move with the G54 offset is read off two interpretations (at offsets 0 and
+(100, 100, 0)); lines between a point that moves and one that does not stretch.
 """
 
 from __future__ import annotations
@@ -24,9 +24,11 @@ FloatArray = npt.NDArray[np.float64]
 STEP_MM = 0.5  # sampling of the path
 
 
-def dense_points(motions: Motions) -> tuple[FloatArray, FloatArray]:
-    """Machine XY points ``(K, 2)`` along every motion and their weights (1 moves with the
-    offset; the first motion goes from the fixed initial position to a moving point)."""
+def dense_points(motions: Motions, moved: Motions) -> tuple[FloatArray, FloatArray]:
+    """Machine XY points ``(K, 2)`` along every motion and their weights (1: moves with
+    the offset, 0: does not), from the motions at offset 0 and at offset (100, 100, 0)."""
+    ws = (moved.start[:, 0] - motions.start[:, 0]) / 100.0
+    we = (moved.end[:, 0] - motions.end[:, 0]) / 100.0
     pts: list[FloatArray] = []
     wts: list[FloatArray] = []
     for i in range(len(motions)):
@@ -49,7 +51,7 @@ def dense_points(motions: Motions) -> tuple[FloatArray, FloatArray]:
             u = np.linspace(0.0, 1.0, n)
             p = s + u[:, None] * (e - s)
         pts.append(p)
-        wts.append(np.linspace(0.0, 1.0, p.shape[0]) if i == 0 else np.ones(p.shape[0]))
+        wts.append(np.linspace(ws[i], we[i], p.shape[0]))
     return np.concatenate(pts), np.concatenate(wts)
 
 

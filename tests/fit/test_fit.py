@@ -1,0 +1,195 @@
+"""Placement search on programs with known answers, against an independent brute force."""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pkmcheck.fit import FitResult, fit_program, xy_margin
+from pkmcheck.fit_region import inside
+from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.kinematics import MachineDescription, load_machine, preset
+from pkmcheck.validate import machine_for_request, validate_program
+from pkmcheck.zone import resolve_machine, useful_zone
+from tests.fit.oracle import Oracle, dense_points
+
+PROGRAMS = Path(__file__).parent / "programs"
+REPO = Path(__file__).resolve().parents[2]
+CORPUS = REPO.parent / "shared" / "gcode-corpus"
+
+ISOTROPIC = preset("isotropic")
+#: the isotropic useful zone's side (``pkmcheck zone``): both joints travel this much
+ZONE_SIDE = 467.571
+
+
+@cache
+def fitted(name: str, machine: str = "isotropic", rotate: bool = False) -> FitResult:
+    m = ISOTROPIC if machine == "isotropic" else load_machine(REPO / "samples" / machine)
+    return fit_program((PROGRAMS / name).read_bytes(), m, name=name, rotate=rotate)
+
+
+def oracle_for(name: str, machine: MachineDescription) -> tuple[Oracle, np.ndarray, np.ndarray]:
+    """The oracle at zero offset and the box of shifts that keep the program's extent
+    inside the box of the useful workspace (machine coordinates)."""
+    resolved = resolve_machine(machine)
+    text = (PROGRAMS / name).read_bytes()
+    program = interpret(text, resolved, name=name)
+    moved = interpret(text, machine_for_request(resolved, offset=(100, 100, 0)), name=name)
+    pts, wts = dense_points(program.motions, moved.motions)
+    boundary = useful_zone(resolved).boundary  # table points
+    sign = -1.0 if resolved.carrier == "table" else 1.0
+    ws = sign * (boundary - np.asarray(resolved.table_origin))
+    moving = pts[wts == 1.0]
+    lo = ws.min(axis=0) - moving.min(axis=0)
+    hi = ws.max(axis=0) - moving.max(axis=0)
+    return Oracle(resolved, pts, wts), lo, hi
+
+
+def check_fit(name: str, result: FitResult, machine: MachineDescription, step: float) -> None:
+    assert result.fits, result.reason
+    assert result.report.ok
+    assert result.offset is not None and result.region is not None
+    # the report is the certified validator's at that offset, and agrees with a new run
+    again = machine_for_request(machine, offset=result.offset)
+    report = validate_program(interpret((PROGRAMS / name).read_bytes(), again, name=name), again)
+    assert report.ok
+    assert xy_margin(report) == pytest.approx(result.margin_mm, abs=1e-6)
+    assert result.gcode == (
+        f"G10 L2 P1 X{result.offset[0]:.3f} Y{result.offset[1]:.3f} Z{result.offset[2]:.3f}"
+    )
+    # the margin is the best one within 0.5 mm or 1 %, by brute force over shifts
+    oracle, lo, hi = oracle_for(name, machine)
+    _, best = oracle.best(lo, hi, step)
+    assert result.margin_mm is not None
+    tolerance = max(0.5, 0.01 * best)
+    assert result.margin_mm >= best - tolerance
+    assert result.margin_mm <= best + tolerance
+    # the oracle's margin at the offset found is the certified one (dense sampling)
+    at = oracle.margins(np.array([result.offset[:2]]))[0]
+    assert at == pytest.approx(result.margin_mm, abs=0.05)
+    # the region holds the offset; its boundary is where the margin crosses zero
+    poly = np.asarray(result.region.polygon)
+    assert inside(poly, np.asarray(result.offset[:2]))
+    assert poly[0].tolist() == poly[-1].tolist()
+    vertices = poly[:: max(1, poly.shape[0] // 24)]
+    values = oracle.margins(vertices)
+    lipschitz = 3.0  # |grad rho| < 1/lambda_min on the useful zone
+    assert np.all(np.isfinite(values))
+    assert np.all(np.abs(values) <= lipschitz * 0.5)
+
+
+def test_far_pocket_fits_after_a_large_shift() -> None:
+    at_zero = validate_program(
+        interpret((PROGRAMS / "far-pocket.ngc").read_bytes(), ISOTROPIC), ISOTROPIC
+    )
+    assert not at_zero.ok
+    result = fitted("far-pocket.ngc")
+    check_fit("far-pocket.ngc", result, ISOTROPIC, step=16.0)
+    assert result.offset is not None
+    assert np.hypot(result.offset[0], result.offset[1]) > 400.0
+
+
+def test_ring_of_holes_around_a_far_centre() -> None:
+    result = fitted("far-ring.ngc")
+    check_fit("far-ring.ngc", result, ISOTROPIC, step=16.0)
+    assert result.offset is not None
+    # the ring's centre (500, -300) is moved near the table's middle
+    assert abs(result.offset[0] + 500.0) < 150.0 and abs(result.offset[1] - 300.0) < 150.0
+
+
+def test_diagonal_slot_longer_than_the_inscribed_square_fits() -> None:
+    zone = useful_zone(resolve_machine(ISOTROPIC))
+    assert 297.0 * np.sqrt(2.0) > zone.inscribed_square.side
+    check_fit("diagonal-slot.ngc", fitted("diagonal-slot.ngc"), ISOTROPIC, step=4.0)
+
+
+def test_semicircle() -> None:
+    check_fit("semicircle.ngc", fitted("semicircle.ngc"), ISOTROPIC, step=16.0)
+
+
+def test_square_larger_than_the_zone_does_not_fit() -> None:
+    result = fitted("big-square.ngc")
+    assert not result.fits
+    assert result.region is None
+    assert not result.report.ok
+    assert result.offset is not None and result.margin_mm is not None
+    assert result.margin_mm < 0.0
+    match = re.fullmatch(
+        r"the part needs ρ([₁₂]) to travel (\d+\.\d) mm; the useful zone gives (\d+\.\d) mm",
+        result.reason or "",
+    )
+    assert match, result.reason
+    axis = "rho1" if match.group(1) == "₁" else "rho2"
+    joints = result.report.summary.joints
+    assert joints is not None
+    assert float(match.group(2)) == pytest.approx(joints[axis][1] - joints[axis][0], abs=0.05)
+    assert float(match.group(2)) > 500.0
+    assert float(match.group(3)) == pytest.approx(ZONE_SIDE, abs=0.05)
+    # the brute force finds no valid shift either
+    oracle, lo, hi = oracle_for("big-square.ngc", ISOTROPIC)
+    xs = np.linspace(lo[0] - 100, hi[0] + 100, 25)
+    ys = np.linspace(lo[1] - 100, hi[1] + 100, 25)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    assert np.max(oracle.margins(grid)) < 0.0
+
+
+def test_long_slot_fits_only_turned() -> None:
+    plain = fitted("long-slot.ngc")
+    assert not plain.fits
+    assert plain.reason == "the part needs ρ₁ to travel 480.0 mm; the useful zone gives 467.6 mm"
+    turned = fitted("long-slot.ngc", rotate=True)
+    assert turned.fits and turned.report.ok
+    assert turned.gcode is not None and turned.gcode.endswith(f" R{turned.rotation_deg:.3f}")
+    # a slot along X turned by about ±40° or ±140° (the slot is symmetric)
+    assert 25.0 < abs(turned.rotation_deg) % 180.0 < 155.0
+    assert turned.margin_mm is not None and turned.margin_mm > 50.0
+
+
+def test_wide_limits_region_is_cut_by_the_lambda_bounds() -> None:
+    """With joint limits wider than the useful zone, λ decides where the part may go."""
+    machine = load_machine(REPO / "samples" / "wide-limits.json")
+    result = fitted("far-pocket.ngc", "wide-limits.json")
+    assert result.fits and result.report.ok
+    assert result.offset is not None and result.region is not None
+    oracle, _, _ = oracle_for("far-pocket.ngc", machine)
+    poly = np.asarray(result.region.polygon)
+    values = oracle.margins(poly[:: max(1, poly.shape[0] // 24)])
+    # on the boundary the program is just valid or just invalid; where the oracle says
+    # "invalid" (-inf) it is λ or a singularity, not a joint limit: a step inward is valid
+    centre = np.asarray(result.offset[:2])
+    cut = ~np.isfinite(values)
+    assert cut.any(), "the joint limits alone bound this region"
+    inward = poly[:: max(1, poly.shape[0] // 24)][cut]
+    inward = inward + 1.5 * (centre - inward) / np.hypot(*(centre - inward).T)[:, None]
+    assert np.all(np.isfinite(oracle.margins(inward)))
+    zone = fitted("far-pocket.ngc")
+    assert zone.region is not None
+    assert result.region.area_mm2 != pytest.approx(zone.region.area_mm2, rel=0.01)
+
+
+@pytest.mark.skipif(not CORPUS.is_dir(), reason="the shared G-code corpus is not here")
+def test_corpus_program_that_does_not_fit() -> None:
+    path = CORPUS / "gsender__KB-17_test.gcode"
+    result = fit_program(path.read_bytes(), ISOTROPIC, name=path.name)
+    assert not result.fits
+    assert result.reason is not None
+    assert result.reason.startswith("the part needs ρ₂ to travel ")
+    assert result.reason.endswith("; the useful zone gives 467.6 mm")
+    assert len(result.report.events) < 20
+
+
+@pytest.mark.skipif(not CORPUS.is_dir(), reason="the shared G-code corpus is not here")
+def test_corpus_program_that_fails_at_zero_fits_moved() -> None:
+    path = CORPUS / "mattvenn-cad__drill.ngc"
+    data = path.read_bytes()
+    at_zero = validate_program(interpret(data, ISOTROPIC, name=path.name), ISOTROPIC)
+    assert not at_zero.ok
+    result = fit_program(data, ISOTROPIC, name=path.name)
+    assert result.fits and result.report.ok
+    assert result.margin_mm is not None and result.margin_mm > 0.0
+    assert result.region is not None and result.offset is not None
+    assert inside(np.asarray(result.region.polygon), np.asarray(result.offset[:2]))
