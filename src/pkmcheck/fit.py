@@ -33,7 +33,7 @@ from pkmcheck.curves import curves_from_motions
 from pkmcheck.fit_grid import TableModel
 from pkmcheck.fit_region import region_polygon
 from pkmcheck.fit_search import Samples, SearchResult, score, search
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from pkmcheck.events import group_events
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import preset
 from pkmcheck.report import Violation
 from pkmcheck.validate import validate_program

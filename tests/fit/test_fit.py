@@ -11,7 +11,7 @@ import pytest
 
 from pkmcheck.fit import FitResult, fit_program, xy_margin
 from pkmcheck.fit_region import inside
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import MachineDescription, load_machine, preset
 from pkmcheck.validate import machine_for_request, validate_program
 from pkmcheck.zone import resolve_machine, useful_zone

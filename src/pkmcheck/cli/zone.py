@@ -6,42 +6,39 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
-from pkmcheck.errors import OptionError
-from pkmcheck.kinematics.machine import MachineDescription, load_machine, preset
-from pkmcheck.zone import UsefulZone, useful_zone
+from pkmcheck.cli.common import (
+    EXIT_OK,
+    Subparsers,
+    add_machine_option,
+    load_machine_option,
+    write_output,
+)
 
-__all__ = ["add_commands", "compare_json", "format_zone_text", "plot_format"]
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.zone import UsefulZone
+
+__all__ = ["add_commands", "compare_json", "format_zone_text"]
 
 COMPARED = ("isotropic", "biglide", "ppp")
 
 
-def plot_format(path: str) -> str:
-    """``"svg"`` or ``"png"`` from a plot file name.
+def _plot_format(path: str) -> str:
+    """The picture format of ``--plot PATH`` (checked before anything is computed)."""
+    from pkmcheck.formats import format_from_path
 
-    Raises
-    ------
-    OptionError
-        For any other suffix.
-    """
-    suffix = Path(path).suffix.lower().lstrip(".")
-    if suffix not in ("svg", "png"):
-        raise OptionError("--plot", f"expected a file name ending in .svg or .png, got {path!r}")
-    return suffix
+    return format_from_path(path, "plot", "--plot").name
 
 
 def _write_plot(path: str, machines: list[MachineDescription]) -> None:
-    fmt = plot_format(path)
-    from pkmcheck.plotting import (
-        compare_figure,
-        render,
-        zone_figure,
-    )  # matplotlib is slow to import
+    fmt = _plot_format(path)
+    from pkmcheck.formats import render_figure
+    from pkmcheck.plot.zone import compare_figure, zone_figure  # matplotlib: only to draw
 
     fig = zone_figure(machines[0]) if len(machines) == 1 else compare_figure(machines)
-    Path(path).write_bytes(render(fig, "svg" if fmt == "svg" else "png"))
+    write_output(path, render_figure(fig, fmt), "--plot")
 
 
 def format_zone_text(zone: UsefulZone) -> str:
@@ -129,9 +126,11 @@ def _emit(text: str, out: TextIO) -> None:
 
 
 def _run_zone(args: argparse.Namespace) -> int:
-    machine = load_machine(args.machine)
+    from pkmcheck.zone import useful_zone
+
+    machine = load_machine_option(args)
     if args.plot:
-        plot_format(args.plot)  # reject a bad name before computing anything
+        _plot_format(args.plot)  # reject a bad name before computing anything
     zone = useful_zone(machine)
     if args.format == "json":
         _emit(json.dumps(zone.to_json_dict()), sys.stdout)
@@ -139,12 +138,15 @@ def _run_zone(args: argparse.Namespace) -> int:
         _emit(format_zone_text(zone), sys.stdout)
     if args.plot:
         _write_plot(args.plot, [machine])
-    return 0
+    return EXIT_OK
 
 
 def _run_compare(args: argparse.Namespace) -> int:
+    from pkmcheck.kinematics.machine import preset
+    from pkmcheck.zone import useful_zone
+
     if args.plot:
-        plot_format(args.plot)
+        _plot_format(args.plot)
     machines = [preset(name) for name in COMPARED]
     zones = [useful_zone(m) for m in machines]
     if args.format == "json":
@@ -153,13 +155,13 @@ def _run_compare(args: argparse.Namespace) -> int:
         _emit(_compare_text(zones), sys.stdout)
     if args.plot:
         _write_plot(args.plot, machines)
-    return 0
+    return EXIT_OK
 
 
-def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     """Register ``zone`` and ``compare``."""
     zone = sub.add_parser("zone", help="useful zone and useful workspace of a machine")
-    zone.add_argument("--machine", default="isotropic", help="preset name or .json/.toml file")
+    add_machine_option(zone)
     zone.add_argument("--format", choices=("text", "json"), default="text")
     zone.add_argument("--plot", metavar="FILE", help="draw the zone to FILE.svg or FILE.png")
     zone.set_defaults(handler=_run_zone)
