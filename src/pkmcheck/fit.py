@@ -15,15 +15,19 @@ at a probe offset, and each motion end is classified as moving with the G54 offs
 them; the lines joining such a point to the part stretch). The whole path is sampled
 (every 0.5 mm, arcs as arcs) and :func:`pkmcheck.fit_search.search` finds the set of valid
 shifts (the useful workspace eroded by the path's footprint, the stretched lines by ray
-tables from their fixed ends) and its best point. The program is then interpreted again
-at the chosen offset (rounded to 1 µm, what a machinist types) and the certified validator
-gives the report: ``fits`` is true only when that report is ``ok``.
+tables from their fixed ends) and its best point. The motions at the chosen offset
+(rounded to 1 µm, what a machinist types) are those at the given offset with the moving
+points moved, which the probe confirms (the motions at the probe offset must be exactly
+that; a program whose motions depend otherwise on its offset is interpreted again at the
+chosen one), and the certified validator gives the report: ``fits`` is true only when
+that report is ``ok``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -41,7 +45,7 @@ from pkmcheck.report import Report
 from pkmcheck.validate import machine_for_request, validate_program
 from pkmcheck.zone import resolve_machine
 
-__all__ = ["FitRegion", "FitResult", "fit_program", "xy_margin"]
+__all__ = ["FitRegion", "FitResult", "Placement", "fit_placement", "fit_program", "xy_margin"]
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -107,9 +111,9 @@ def xy_margin(report: Report) -> float | None:
     )
 
 
-def _weights(a: Motions, b: Motions) -> tuple[FloatArray, FloatArray]:
-    """How far each motion's start and end move per unit of G54 shift (0 or 1), from the
-    motions at the base offset ``a`` and at the probe offset ``b``."""
+def _weights(a: Motions, b: Motions) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """How far each motion's start, end and frame (work offset) move per unit of G54
+    shift (0 or 1), from the motions at the base offset ``a`` and at the probe ``b``."""
     probe = np.asarray(_PROBE)
 
     def w(pa: FloatArray, pb: FloatArray) -> FloatArray:
@@ -117,7 +121,7 @@ def _weights(a: Motions, b: Motions) -> tuple[FloatArray, FloatArray]:
         fixed = np.all(np.abs(ratio) < 1e-9, axis=1)
         return np.where(fixed, 0.0, 1.0)
 
-    return w(a.start, b.start), w(a.end, b.end)
+    return w(a.start, b.start), w(a.end, b.end), w(a.work_offset, b.work_offset)
 
 
 def _samples(motions: Motions, ws: FloatArray, we: FloatArray) -> Samples:
@@ -144,8 +148,8 @@ def _samples(motions: Motions, ws: FloatArray, we: FloatArray) -> Samples:
     return Samples(a, w, f)
 
 
-def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, pivot: FloatArray,
-             degrees: float) -> Motions:
+def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, wo: FloatArray,
+             pivot: FloatArray, degrees: float) -> Motions:
     """The motions with the moving points turned by ``degrees`` about ``pivot`` (machine
     XY, the part zero): the G54 system rotated as G10 L2 R does."""
     if degrees == 0.0:
@@ -160,7 +164,7 @@ def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, pivot: FloatArray
         out[:, :2] = np.where(moving[:, None] > 0.0, rot, p[:, :2])
         return out
 
-    rotation = np.where(we > 0.0, degrees, 0.0)
+    rotation = np.where(wo > 0.0, degrees, 0.0)
     return Motions(
         kind=motions.kind,
         start=turn(motions.start, ws),
@@ -177,9 +181,9 @@ def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, pivot: FloatArray
     )
 
 
-def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray,
+def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray, wo: FloatArray,
              delta: FloatArray) -> InterpretedProgram:
-    """The program with its moving points moved by ``delta`` (XY, mm)."""
+    """The program with its moving points and frames moved by ``delta`` (XY, mm)."""
     mo = program.motions
     d3 = np.array([delta[0], delta[1], 0.0])
     moved = Motions(
@@ -192,7 +196,7 @@ def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray,
         turns=mo.turns,
         feed=mo.feed,
         inverse_time=mo.inverse_time,
-        work_offset=mo.work_offset + we[:, None] * d3,
+        work_offset=mo.work_offset + wo[:, None] * d3,
         line=mo.line,
         xy_rotation=mo.xy_rotation,
     )
@@ -215,7 +219,8 @@ def _can_rotate(program: InterpretedProgram, we: FloatArray) -> bool:
 
 
 def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArray,
-                   we: FloatArray, pivot: FloatArray) -> tuple[float, SearchResult]:
+                   we: FloatArray, wo: FloatArray,
+                   pivot: FloatArray) -> tuple[float, SearchResult]:
     """The rotation (degrees, in (−180, 180]) whose best placement has the largest margin.
 
     Rotations are ranked by the coarse pass (:func:`pkmcheck.fit_search.score`): a scan
@@ -229,7 +234,7 @@ def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArra
         return 180.0 if d == -180.0 else d
 
     def samples(deg: float) -> Samples:
-        return _samples(_rotated(program.motions, ws, we, pivot, deg), ws, we)
+        return _samples(_rotated(program.motions, ws, we, wo, pivot, deg), ws, we)
 
     def rank(deg: float) -> tuple[bool, float]:
         deg = norm(deg)
@@ -250,6 +255,15 @@ def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArra
     return max(finals, key=lambda f: (f[1].fits, f[1].margin))
 
 
+@dataclass(frozen=True, eq=False)
+class Placement:
+    """:func:`fit_placement`'s answer: the result and the program as placed (its motions
+    at the returned offset and rotation, for pictures)."""
+
+    result: FitResult
+    program: InterpretedProgram
+
+
 def fit_program(
     source: str | bytes,
     machine: MachineDescription,
@@ -259,6 +273,19 @@ def fit_program(
     offset: Sequence[float] | None = None,
     rotate: bool = False,
 ) -> FitResult:
+    """:func:`fit_placement`'s result alone."""
+    return fit_placement(source, machine, tools, name=name, offset=offset, rotate=rotate).result
+
+
+def fit_placement(
+    source: str | bytes,
+    machine: MachineDescription,
+    tools: ToolTable | None = None,
+    *,
+    name: str = "<program>",
+    offset: Sequence[float] | None = None,
+    rotate: bool = False,
+) -> Placement:
     """Search the G54 work offset (and with ``rotate`` the rotation) that makes the program
     valid with the largest XY margin.
 
@@ -279,8 +306,8 @@ def fit_program(
 
     Returns
     -------
-    FitResult
-        ``fits`` iff the certified report at ``offset`` is ``ok``.
+    Placement
+        ``result.fits`` iff the certified report at ``result.offset`` is ``ok``.
 
     Raises
     ------
@@ -296,37 +323,48 @@ def fit_program(
     mo = program.motions
     if len(mo) == 0:
         report = validate_program(program, resolved)
-        return FitResult(fits=report.ok, offset=None, rotation_deg=0.0, margin_mm=None,
-                         region=None, gcode=None, reason=None if report.ok else
-                         "the program has no motion", report=report)
+        return Placement(FitResult(fits=report.ok, offset=None, rotation_deg=0.0,
+                                   margin_mm=None, region=None, gcode=None, reason=None,
+                                   report=report), program)
     probe = (base[0] + _PROBE[0], base[1] + _PROBE[1], base[2])
     probed = interpret(source, machine_for_request(machine, offset=probe), tools, name=name)
     if len(probed.motions) != len(mo):
-        ws = we = np.ones(len(mo))  # the program branches on its offset: all move
+        ws = we = wo = np.ones(len(mo))  # the program branches on its offset: all move
+        affine = False
     else:
-        ws, we = _weights(mo, probed.motions)
+        ws, we, wo = _weights(mo, probed.motions)
+        # the motions at the probe are those at the base with the moving points moved
+        predicted = _shifted(program, ws, we, wo, np.asarray(_PROBE)).motions
+        affine = all(
+            np.allclose(getattr(predicted, k), getattr(probed.motions, k), rtol=0.0,
+                        atol=1e-9, equal_nan=True)
+            for k in ("start", "end", "center", "work_offset")
+        )
     model = TableModel.of(resolved, explicit=machine.joint_limits is not None)
     pivot = np.asarray(base[:2])
     if not (we > 0.0).any():
         report = validate_program(program, resolved)
-        return FitResult(fits=report.ok, offset=base, rotation_deg=0.0,
-                         margin_mm=xy_margin(report), region=None, gcode=_gcode(base, 0.0),
-                         reason=None if report.ok else "no motion moves with the G54 offset "
-                         "(G53 moves and stored positions only)", report=report)
+        return Placement(FitResult(
+            fits=report.ok, offset=base, rotation_deg=0.0, margin_mm=xy_margin(report),
+            region=None, gcode=_gcode(base, 0.0), reason=None if report.ok else "no motion "
+            "moves with the G54 offset (G53 moves and stored positions only)", report=report,
+        ), program)
     degrees = 0.0
     if rotate and _can_rotate(program, we):
-        degrees, found = _best_rotation(model, program, ws, we, pivot)
+        degrees, found = _best_rotation(model, program, ws, we, wo, pivot)
     else:
         found = search(model, _samples(mo, ws, we))
     xy = np.round(pivot + found.delta, 3)
     chosen = (float(xy[0]), float(xy[1]), base[2])
     delta = xy - pivot
-    if degrees == 0.0:
-        final = _shifted(program, ws, we, delta)
+    if degrees == 0.0 and not affine:
+        final = interpret(source, machine_for_request(machine, offset=chosen), tools, name=name)
+    elif degrees == 0.0:
+        final = _shifted(program, ws, we, wo, delta)
     else:
-        turned = _rotated(mo, ws, we, pivot, degrees)
+        turned = _rotated(mo, ws, we, wo, pivot, degrees)
         final = _shifted(InterpretedProgram(turned, program.notices, program.lines,
-                                            program.units), ws, we, delta)
+                                            program.units), ws, we, wo, delta)
     report = validate_program(final, machine_for_request(resolved, offset=chosen))
     region = None
     if found.fits and found.field is not None and found.x is not None and found.y is not None:
@@ -338,7 +376,7 @@ def fit_program(
     fits = found.fits and report.ok
     from pkmcheck.fit_reason import reason_for
 
-    return FitResult(
+    return Placement(FitResult(
         fits=fits,
         offset=chosen,
         rotation_deg=degrees,
@@ -348,4 +386,4 @@ def fit_program(
         reason=None if fits else reason_for(report, final.motions, ws, we,
                                            explicit=machine.joint_limits is not None),
         report=report,
-    )
+    ), final)

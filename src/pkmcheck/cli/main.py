@@ -1,4 +1,5 @@
-"""The ``pkmcheck`` console script: ``zone``, ``compare``, ``motions``, ``validate``, ``serve``.
+"""The ``pkmcheck`` console script: ``zone``, ``compare``, ``motions``, ``validate``, ``fit``,
+``serve``.
 
 Every command turns library errors into ``FILE:LINE:COL: error: MESSAGE`` (or
 ``pkmcheck: error: MESSAGE`` for errors without a position) on stderr and exit status 2;
@@ -14,7 +15,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from pkmcheck.cli import motions, serve, validate, zone
+from pkmcheck.cli import fit, motions, serve, validate, zone
 from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
 from pkmcheck.errors import PkmcheckError, SourceError
 
@@ -39,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     # Each module registers its own sub-commands with a handler returning the exit status.
-    for module in (zone, motions, validate, serve):
+    for module in (zone, motions, validate, fit, serve):
         module.add_commands(sub)
     return parser
 

@@ -1,0 +1,118 @@
+"""``pkmcheck fit FILE``: where to put the part so that the program runs.
+
+::
+
+    pkmcheck fit FILE [--machine NAME|FILE] [--tools FILE] [--offset X,Y,Z] [--rotate]
+                      [--format text|json] [--plot OUT.svg|OUT.png]
+
+Searches the G54 XY work offset (Z as ``--offset`` gives it, default the machine's) that
+makes the program valid with the largest XY margin (:func:`pkmcheck.fit.fit_placement`);
+with ``--rotate`` also the rotation about Z (G10 L2 R).
+
+Exit status: 0 when the program fits, 1 when it fits nowhere, 2 for unusable input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import TYPE_CHECKING
+
+from pkmcheck.cli.common import (
+    EXIT_OK,
+    EXIT_VIOLATION,
+    Subparsers,
+    add_machine_option,
+    add_tools_option,
+    add_vector_option,
+    load_machine_option,
+    parse_vector,
+    read_input,
+    read_tool_table,
+    write_output,
+)
+
+if TYPE_CHECKING:
+    from pkmcheck.fit import FitResult
+
+__all__ = ["add_commands", "format_fit_text"]
+
+
+def format_fit_text(result: FitResult, source: str) -> str:
+    """The text form: the verdict and offset, the G10 line, the margin, the region's size
+    (or the reason and the least bad placement's events)."""
+    machine = result.report.machine.name
+    out: list[str] = []
+    if result.offset is None:
+        out.append(f"{source}: no motion to place on machine {machine}")
+        return "\n".join(out) + "\n"
+    x, y, z = result.offset
+    turn = f", turned {result.rotation_deg:g}°" if result.rotation_deg else ""
+    margin = "" if result.margin_mm is None else f"{result.margin_mm:.3f} mm"
+    if result.fits:
+        out.append(f"{source}: fits on machine {machine} with the G54 offset "
+                   f"X{x:.3f} Y{y:.3f} Z{z:.3f} mm{turn}")
+        out.append(f"  {result.gcode}")
+        out.append(f"  margin {margin} (rho1, rho2 to their limits over the whole path)")
+        if result.region is not None:
+            poly = result.region.polygon
+            xs, ys = [p[0] for p in poly], [p[1] for p in poly]
+            out.append(
+                f"  valid offsets: a region of {result.region.area_mm2:.1f} mm², X "
+                f"[{min(xs):.3f}, {max(xs):.3f}] Y [{min(ys):.3f}, {max(ys):.3f}] mm"
+            )
+    else:
+        out.append(f"{source}: does NOT fit on machine {machine}: {result.reason}")
+        out.append(f"  least bad offset X{x:.3f} Y{y:.3f} Z{z:.3f} mm{turn}, margin {margin}")
+        for e in result.report.events:
+            out.append(f"{source}:{e.first_line}: {e.severity}: {e.kind}: {e.message}")
+    return "\n".join(out) + "\n"
+
+
+def _run_fit(args: argparse.Namespace) -> int:
+    from pkmcheck.fit import fit_placement
+    from pkmcheck.formats import format_from_path
+
+    machine = load_machine_option(args)
+    offset = parse_vector(args.offset, "--offset") if args.offset else None
+    picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None
+    tools = read_tool_table(args.tools) if args.tools else None
+    placement = fit_placement(read_input(args.file), machine, tools, name=args.file,
+                              offset=offset, rotate=args.rotate)
+    result = placement.result
+    if picture is not None:
+        from pkmcheck.formats import render_figure
+        from pkmcheck.plot.placement import placement_figure
+
+        write_output(args.plot, render_figure(placement_figure(placement), picture.name),
+                     "--plot")
+    if args.format == "json":
+        sys.stdout.write(result.to_json() + "\n")
+    else:
+        sys.stdout.write(format_fit_text(result, args.file))
+    return EXIT_OK if result.fits else EXIT_VIOLATION
+
+
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
+    """Register ``fit``."""
+    p = sub.add_parser(
+        "fit",
+        help="find the work offset at which a G-code program runs",
+        description="Search the G54 XY work offset (and with --rotate the rotation about "
+        "Z) that makes every motion of FILE valid with the largest margin of rho1, rho2 to "
+        "their limits. Exit 0 when it fits, 1 when it fits nowhere, 2 for unusable input.",
+    )
+    p.add_argument("file", metavar="FILE", help="G-code program")
+    add_machine_option(p)
+    add_tools_option(p)
+    add_vector_option(
+        p, "--offset", "G54 work offset to start from, machine coordinates, mm; its Z is "
+        "kept (default: the machine description's)"
+    )
+    p.add_argument("--rotate", action="store_true",
+                   help="also search the rotation about Z (G10 L2 R)")
+    p.add_argument("--format", choices=("text", "json"), default="text",
+                   help="output format on stdout (default: text)")
+    p.add_argument("--plot", metavar="OUT",
+                   help="draw the placed toolpath and the valid offsets to OUT.svg or OUT.png")
+    p.set_defaults(handler=_run_fit)

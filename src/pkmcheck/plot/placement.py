@@ -1,0 +1,52 @@
+"""The picture of a placement: the validation picture at the offset found, with the region
+of valid offsets drawn where the part zero may go.
+
+The left panel of :func:`pkmcheck.plot.program.program_figure` is in program coordinates
+at the returned offset, so a G54 offset ``o`` (machine coordinates) is the point where the
+part zero would be, ``o`` seen from the current zero: the region is drawn there, with the
+current zero marked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from pkmcheck.fit import Placement
+from pkmcheck.frames import ProgramFrame
+from pkmcheck.plot.program import program_figure
+
+__all__ = ["placement_figure"]
+
+
+def placement_figure(placement: Placement) -> Figure:
+    """The validation picture of the placed program, with the valid offsets' region."""
+    result, program = placement.result, placement.program
+    fig = program_figure(result.report, program)
+    ax = fig.axes[0]
+    if result.offset is not None:
+        frame = ProgramFrame(np.asarray(result.offset, dtype=np.float64), result.rotation_deg)
+        if result.region is not None:
+            poly = frame.to_program_xy(np.asarray(result.region.polygon, dtype=np.float64))
+            patch = Polygon(poly, closed=True, facecolor="#2ca02c", edgecolor="#1a7f37",
+                            alpha=0.25, linewidth=1.2, label="valid positions of the part zero",
+                            zorder=1)
+            patch.set_gid("fit-region")
+            ax.add_patch(patch)
+            (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+            lo = np.minimum([x0, y0], poly.min(axis=0))
+            hi = np.maximum([x1, y1], poly.max(axis=0))
+            centre, half = (lo + hi) / 2, float(np.max(hi - lo)) / 2
+            ax.set_xlim(centre[0] - half, centre[0] + half)
+            ax.set_ylim(centre[1] - half, centre[1] + half)
+        ax.plot([0.0], [0.0], marker="+", color="#1a7f37", markersize=12, mew=2,
+                label="part zero at the offset found", zorder=4)
+        ax.legend(loc="upper right", fontsize=7)
+    x, y, z = result.offset if result.offset is not None else (0.0, 0.0, 0.0)
+    verdict = "FITS" if result.fits else "DOES NOT FIT"
+    margin = "" if result.margin_mm is None else f", margin {result.margin_mm:.3f} mm"
+    fig.suptitle(f"{verdict} at G54 X{x:.3f} Y{y:.3f} Z{z:.3f}{margin} on "
+                 f"{result.report.machine.name}", color="#1a7f37" if result.fits else "#b42318",
+                 fontweight="bold")
+    return fig
