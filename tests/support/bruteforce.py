@@ -35,9 +35,9 @@ PARALLEL_THRESHOLD = 0.01
 SERIAL_THRESHOLD = 0.01
 
 __all__ = [
-    "PARALLEL_THRESHOLD", "SAMPLES", "SERIAL_THRESHOLD", "Mechanism", "curve", "make_motions",
-    "mechanism", "path_length", "predicates", "singular_values", "stretches", "subtract",
-    "table_points",
+    "EDGE_TOL_MM", "PARALLEL_THRESHOLD", "SAMPLES", "SERIAL_THRESHOLD", "Mechanism", "curve",
+    "make_motions", "mechanism", "path_length", "predicates", "reach_limit", "singular_values",
+    "stretches", "subtract", "table_points",
 ]
 
 
@@ -82,8 +82,13 @@ class Mechanism:
     lam: FloatArray
 
 
-def mechanism(machine: MachineDescription, points: npt.ArrayLike) -> Mechanism:
-    """The mechanism at table points ``(N, 2)`` (base frame, mm), from the description."""
+def mechanism(machine: MachineDescription, points: npt.ArrayLike, *,
+              closure: bool | Sequence[bool] = False) -> Mechanism:
+    """The mechanism at table points ``(N, 2)`` (base frame, mm), from the description.
+
+    ``closure``: legs in ``at_limit`` (a boolean per leg, or all legs if ``True``) are
+    taken exactly at their reach limit (``√(L² − n²) = 0``): the values on the closure of
+    the reachable set at a point bisected onto the limit (see :func:`reach_limit`)."""
     p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     n_pts = p.shape[0]
     if machine.morphology == "ppp":
@@ -103,8 +108,11 @@ def mechanism(machine: MachineDescription, points: npt.ArrayLike) -> Mechanism:
         t = ux * dx + uy * dy
         n = ux * dy - uy * dx
         length = float(leg.length)
+        radicand = length * length - n * n
+        if closure is True or (not isinstance(closure, bool) and closure[k]):
+            radicand = np.zeros_like(radicand)
         with np.errstate(invalid="ignore"):
-            w = leg.working_mode * np.sqrt(length * length - n * n)  # u·v
+            w = leg.working_mode * np.sqrt(radicand)  # u·v
         rho = t - w
         vx, vy = dx - rho * ux, dy - rho * uy
         joints[:, k] = rho
@@ -118,6 +126,42 @@ def mechanism(machine: MachineDescription, points: npt.ArrayLike) -> Mechanism:
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = 1.0 / singular_values(inv_jac)[:, ::-1]
     return Mechanism(joints, reach, cosines, det, inv_jac, lam)
+
+
+#: ρ at a reach limit is ill-conditioned: an error δn in ``n`` moves ``√(L² − n²)`` by
+#: ``√(2 L δn)``; with ``n`` known to a few ulps (4 · 2⁻⁵² L) that is 1.3e-5 mm for L = 400
+#: mm, for the oracle and for the code under test alike. Values there agree to this, mm.
+EDGE_TOL_MM = math.sqrt(2 * 400.0 * 4 * 2.0**-52 * 400.0)
+
+
+def reach_limit(machine: MachineDescription, motions: Motions, i: int,
+                s_near: float) -> tuple[float, Mechanism]:
+    """Where motion ``i`` meets a leg's reach limit near ``s_near`` (an edge found by
+    :func:`stretches`): ``s`` refined by bisection of ``|n(s)| − L`` (a continuous
+    function, to the last bit), and the mechanism there with that leg exactly at its limit
+    (``ρ = t``)."""
+    s0 = np.array([s_near])
+    reach = mechanism(machine, table_points(machine, curve(motions, i, s0)[:, 0:2])).reach[0]
+    leg = int(np.argmin(np.abs(reach - 1.0)))
+
+    def excess(s: float) -> float:
+        pt = table_points(machine, curve(motions, i, np.array([s]))[:, 0:2])
+        return float(mechanism(machine, pt).reach[0, leg]) - 1.0
+
+    lo, hi = max(0.0, s_near - 1e-9), min(1.0, s_near + 1e-9)
+    f_lo = excess(lo)
+    assert f_lo * excess(hi) < 0, "no reach limit of one leg near s_near"
+    while True:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if (excess(mid) < 0) == (f_lo < 0):
+            lo = mid
+        else:
+            hi = mid
+    s = lo if f_lo < 0 else hi  # the reachable side
+    pt = table_points(machine, curve(motions, i, np.array([s]))[:, 0:2])
+    return s, mechanism(machine, pt, closure=[k == leg for k in range(2)])
 
 
 def table_points(machine: MachineDescription, machine_xy: FloatArray) -> FloatArray:

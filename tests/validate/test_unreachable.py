@@ -1,4 +1,5 @@
-"""Motions leaving the reach of a leg, against brute force (:mod:`.bruteforce`).
+"""Motions leaving the reach of a leg, against the brute-force oracle
+(:mod:`tests.support.bruteforce`).
 
 Inside an ``unreachable`` stretch the mechanism does not exist: only ``unreachable`` and
 ``z_limit`` are reported there, every other stretch is trimmed to the reachable part of
@@ -6,9 +7,11 @@ its motion, and worst values, ``max_feed`` and the summary's extremes are real v
 the mechanism at reachable points (never the 1e±50 of ν clipped to the reach).
 
 At the reach limit a leg is perpendicular to its rail (a serial singularity): λ_1 → 0,
-joint speeds → ∞ and ρ_i has an infinite slope there. Quantities that blow up at the edge
-are checked to be finite and at least as extreme as brute force on the reachable part;
-bounded ones (ρ, λ_2 away from a parallel singularity) to equal brute force.
+joint speeds → ∞ and ρ_i has an infinite slope there. Every worst value equals the
+oracle's extreme over the reported stretch (to 1e-6, relative for the quantities that blow
+up); the summary's λ extremes are finite and at least as extreme as a dense grid, its ρ
+ranges equal the oracle's over the reachable closure (with the limiting leg's ρ = t at the
+reach limit) to 1e-6 plus the rounding of √(L² − n²) there.
 """
 
 from __future__ import annotations
@@ -25,10 +28,13 @@ from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import machine_for_request, validate_program
 from tests.support.bruteforce import (
+    EDGE_TOL_MM,
+    SERIAL_THRESHOLD,
     curve,
     mechanism,
     path_length,
     predicates,
+    reach_limit,
     stretches,
     subtract,
     table_points,
@@ -67,14 +73,9 @@ def values(machine: MachineDescription, motions: Motions, i: int, s: np.ndarray)
         "lam1": ps.lam[:, 0],
         "lam2": ps.lam[:, 1],
         "delta": machine.assembly_mode * ps.det,
+        "cos": ps.cosines,
         "speed": speed,
     }
-
-
-def grid_with_edges(a: float, b: float, edges: list[float], n: int = 200_001) -> np.ndarray:
-    """Dense samples of [a, b] plus points within 1e-12 of the reach edges inside it."""
-    extra = [e + d for e in edges for d in (-1e-12, 1e-12) if a <= e + d <= b]
-    return np.sort(np.r_[np.linspace(a, b, n), extra])
 
 
 def check(text: str, n_split: int) -> None:
@@ -107,18 +108,21 @@ def check(text: str, n_split: int) -> None:
             or any(abs(v.s[1] - u0) < tol and abs(w.s[0] - u1) < tol for u0, u1 in unreach)
         )
         for v in got:
-            q = values(machine, motions, i, grid_with_edges(v.s[0], v.s[1], edges))
+            # the worst value is the extreme over the reported stretch (its ends are the
+            # certified 1 µm ones): the oracle's, to the validator's 1e-6
+            q = values(machine, motions, i, np.linspace(v.s[0], v.s[1], 400_001))
             assert q["s"].size
             assert math.isfinite(v.worst) and abs(v.worst) < 1e20, (kind, v.worst)
             assert "e+5" not in v.message and "e-5" not in v.message, v.message
             if kind == "lambda_min":
-                assert 0.0 < v.worst <= q["lam1"].min() * (1 + 1e-6)
+                assert v.worst == pytest.approx(q["lam1"].min(), rel=1e-6)
             elif kind == "serial_singularity":
-                assert 0.0 < v.worst < 0.01
+                assert v.worst == pytest.approx(np.abs(q["cos"]).min(), rel=1e-6)
+                assert 0.0 < v.worst < SERIAL_THRESHOLD
             elif kind == "joint_speed":
                 assert v.axis is not None
                 ax = int(v.axis[-1]) - 1
-                assert v.worst >= q["speed"][:, ax].max() * (1 - 1e-6)
+                assert v.worst == pytest.approx(q["speed"][:, ax].max(), rel=1e-6)
                 assert v.max_feed is not None and math.isfinite(v.max_feed) and v.max_feed > 0
                 vmax = machine.max_joint_speed[ax]
                 assert v.max_feed == pytest.approx(FEED * vmax / v.worst, rel=1e-6)
@@ -127,42 +131,40 @@ def check(text: str, n_split: int) -> None:
                 ax = int(v.axis[-1]) - 1
                 rho = q["rho"][:, ax]
                 ext = rho.max() if v.worst > v.limit else rho.min()
-                # ρ has an infinite slope at the reach limit (√ of the distance to it):
-                # 1e-7 mm of path off the edge is ~0.3 mm of ρ
-                assert v.worst == pytest.approx(ext, abs=0.5)
-                assert rho.min() - 1e-6 <= v.worst <= rho.max() + 1e-6
+                assert v.worst == pytest.approx(ext, abs=1e-6)
             elif kind == "lambda_max":
                 if (np.diff(np.sign(q["delta"])) != 0).any():
                     # a parallel singularity crossed inside: λ_2 is unbounded, any sample
                     # near the crossing is as good as another
                     assert v.worst > 1e3
                 else:
-                    assert v.worst == pytest.approx(q["lam2"].max(), rel=1e-2)
+                    assert v.worst == pytest.approx(q["lam2"].max(), rel=1e-6)
             elif kind == "parallel_singularity":
-                assert v.worst == pytest.approx(q["delta"].min(), abs=1e-3)
+                assert v.worst == pytest.approx(q["delta"].min(), abs=1e-6)
     assert splits >= n_split
-    # the summary: extremes over the reachable parts of every motion
+    # the summary: extremes over the reachable parts of every motion, which reach up to
+    # the reach limits (where the limiting leg's ρ is its t)
     s = report.summary
     assert s.lam is not None and s.joints is not None
     lam1, lam2 = s.lam
-    rho_lo, rho_hi = np.full(2, np.inf), np.full(2, -np.inf)
+    at_limit = [reach_limit(machine, motions, i, e)[1] for e in edges]
+    rho_lo = np.min([m.joints[0] for m in at_limit], axis=0)
+    rho_hi = np.max([m.joints[0] for m in at_limit], axis=0)
     l1, l2 = np.inf, -np.inf
     for k in range(len(motions)):
-        q = values(machine, motions, k, grid_with_edges(0.0, 1.0, edges if k == i else []))
+        q = values(machine, motions, k, np.linspace(0.0, 1.0, 1_000_001))
         if q["s"].size:
             rho_lo = np.minimum(rho_lo, q["rho"].min(axis=0))
             rho_hi = np.maximum(rho_hi, q["rho"].max(axis=0))
-        # λ_1 → 0 at the reach limit: as deep as a dense grid, not the edge points
-        q = values(machine, motions, k, np.linspace(0.0, 1.0, 1_000_001))
-        if q["s"].size:
+            # λ_1 → 0 at the reach limit: as deep as a dense grid, not the edge points
             l1, l2 = min(l1, float(q["lam1"].min())), max(l2, float(q["lam2"].max()))
     assert 0.0 < lam1 <= l1 * (1 + 1e-6)
     assert math.isfinite(lam2) and lam2 >= l2 * (1 - 1e-6)
     for ax in range(2):
         lo, hi = s.joints[f"rho{ax + 1}"]
-        # the true extremes, within the √-slope of ρ at the reach limit
-        assert lo == pytest.approx(rho_lo[ax], abs=0.1)
-        assert hi == pytest.approx(rho_hi[ax], abs=0.1)
+        # the validator's 1e-6, plus the rounding of √(L² − n²) at the reach limit
+        assert lo == pytest.approx(rho_lo[ax], abs=1e-6 + EDGE_TOL_MM)
+        assert hi == pytest.approx(rho_hi[ax], abs=1e-6 + EDGE_TOL_MM)
 
 
 def test_far_line_leaves_the_reach() -> None:
