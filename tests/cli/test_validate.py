@@ -53,6 +53,7 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
         "program",
         "summary",
         "violations",
+        "events",
         "notices",
         "trajectory",
     }
