@@ -127,7 +127,6 @@ def test_all_errors_reported_with_positions() -> None:
         (2, 1, "O-word subroutines are not supported"),
         (3, 5, "'#' parameters are not supported"),
         (4, 5, "'[ ]' expressions are not supported"),
-        (5, 1, "cutter radius compensation G41 with a non-zero radius is not supported"),
         (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
         (7, 1, "G76 threading cycle is not supported"),
         (8, 1, "G5 cubic splines are not supported"),

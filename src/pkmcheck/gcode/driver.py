@@ -66,6 +66,7 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
         i += 1
         if len(interp.diags) >= MAX_ERRORS:
             break
+    interp.finish()
     if interp.diags:
         raise GcodeError(interp.diags[:MAX_ERRORS])
     if interp.ended and i < n:

@@ -239,7 +239,7 @@ def run_fast(src: Source, first: int, interp: Interpreter, chunk: int) -> tuple[
     if the very first line is not plain (the caller runs it through the general path).
     """
     st = interp.state
-    if (st.inverse_time or st.cutter_comp or st.rot[st.g5x_index] != 0.0
+    if (st.inverse_time or st.cutter_comp or st.tool_at is not None or st.rot[st.g5x_index] != 0.0
             or st.motion not in (-1, 0, 10, 20, 30)):
         return first, chunk
     last = min(src.nlines, first + chunk)

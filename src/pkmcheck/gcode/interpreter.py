@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.errors import Diagnostic
+from pkmcheck.errors import Diagnostic, GcodeError
+from pkmcheck.gcode.compensation import Compensated, Compensator, Programmed, Side, find_turn
 from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, Notice
@@ -120,6 +121,11 @@ GROUP_OF_M: dict[int, int] = {0: 4, 1: 4, 2: 4, 30: 4, 60: 4, 6: 6, 61: 6, 3: 7,
                               53: 9, 62: 5, 63: 5, 64: 5, 65: 5, 66: 5, 67: 5, 68: 5}
 
 AXES = "xyz"
+#: What the M codes of group 5 do, for "Cannot ... with cutter radius compensation on".
+IO_WHAT = {62: "set motion output", 63: "set motion digital output",
+           64: "set auxiliary digital output", 65: "set auxiliary digital output",
+           66: "wait for digital input", 67: "set motion analog output",
+           68: "set auxiliary analog output"}
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -156,7 +162,10 @@ class State:
     spindle: int = 0  # 0 stopped, 1 cw, -1 ccw
     tool: int = 0
     selected_tool: int = 0
-    cutter_comp: bool = False
+    cutter_comp: bool = False  # G41/G42 in force (with any radius, zero included)
+    #: program coordinates of the tool when it is not at ``pos``: after G40 the programmed
+    #: point is current again, but the tool stays at its compensated point until it moves
+    tool_at: list[float] | None = None
     stored: dict[str, list[float]] = field(default_factory=dict)
     version: int = 0  # bumped whenever offsets/units/modes the fast path reads change
 
@@ -247,6 +256,10 @@ class Interpreter:
         self.seen_code = False
         self.line = 0
         self.first_motion_units: str | None = None
+        #: cutter radius compensation with a radius, from G41/G42 to G40
+        self.comp: Compensator[tuple[int, float, float]] | None = None
+        #: just after G40: the next motion must be straight (LinuxCNC arc_not_allowed)
+        self.arc_not_allowed = False
 
     # --- reporting -----------------------------------------------------------------------
 
@@ -278,30 +291,50 @@ class Interpreter:
     def _units_name(self) -> str:
         return "inch" if self.state.scale != 1.0 else "mm"
 
+    def _start(self, start_m: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Where a motion really starts: after G40 the tool is still at its compensated
+        point, and the first motion after goes from there."""
+        st = self.state
+        if st.tool_at is None:
+            return start_m
+        at = st.to_machine(st.tool_at)
+        st.tool_at = None
+        return at
+
     def emit_line(self, kind: int, start_m: tuple[float, float, float],
-                  end_m: tuple[float, float, float]) -> None:
+                  end_m: tuple[float, float, float], *, line: int | None = None,
+                  feed: tuple[float, float] | None = None) -> None:
+        """One straight motion, machine mm; ``line``/``feed`` (mm/min, G93 F) default to
+        the block's."""
         st = self.state
         if self.first_motion_units is None:
             self.first_motion_units = self._units_name()
         off = st.offset()
-        rapid = kind == MotionKind.RAPID
-        feed = NAN if rapid or st.inverse_time else st.feed
-        inv = st.feed if (not rapid and st.inverse_time) else NAN
-        self.out.add((float(kind), *start_m, *end_m, NAN, NAN, NAN, 0.0, 0.0, 0.0,
-                      feed, inv, *off, float(self.line), st.rot[st.g5x_index]))
+        if feed is None:
+            rapid = kind == MotionKind.RAPID
+            feed = (NAN if rapid or st.inverse_time else st.feed,
+                    st.feed if (not rapid and st.inverse_time) else NAN)
+            if st.tool_at is not None and not rapid and st.inverse_time:
+                # the exit move after G40 runs at the rate of its programmed length
+                feed = (max(0.1 * st.scale, math.dist(start_m, end_m) * st.feed), NAN)
+        self.out.add((float(kind), *self._start(start_m), *end_m, NAN, NAN, NAN, 0.0, 0.0,
+                      0.0, *feed, *off, float(self.line if line is None else line),
+                      st.rot[st.g5x_index]))
 
     def emit_arc(self, start_m: tuple[float, float, float], end_m: tuple[float, float, float],
                  center_m: tuple[float, float, float], plane: int, direction: int,
-                 turns: int) -> None:
+                 turns: int, *, line: int | None = None,
+                 feed: tuple[float, float] | None = None) -> None:
+        """One arc, machine mm (see :class:`~pkmcheck.gcode.motions.Motions`)."""
         st = self.state
         if self.first_motion_units is None:
             self.first_motion_units = self._units_name()
         off = st.offset()
-        feed = NAN if st.inverse_time else st.feed
-        inv = st.feed if st.inverse_time else NAN
-        self.out.add((float(MotionKind.ARC), *start_m, *end_m, *center_m, float(plane),
-                      float(direction), float(turns), feed, inv, *off, float(self.line),
-                      st.rot[st.g5x_index]))
+        if feed is None:
+            feed = (NAN if st.inverse_time else st.feed, st.feed if st.inverse_time else NAN)
+        self.out.add((float(MotionKind.ARC), *self._start(start_m), *end_m, *center_m,
+                      float(plane), float(direction), float(turns), *feed, *off,
+                      float(self.line if line is None else line), st.rot[st.g5x_index]))
 
     # --- parsing -------------------------------------------------------------------------
 
@@ -438,6 +471,8 @@ class Interpreter:
         mg6 = p.m.get(6)
         if mg6:
             if mg6[0] == 6:
+                self._no_comp(mg6[1].column, "Cannot change tools with cutter radius "
+                              "compensation on")
                 st.tool = st.selected_tool
                 self.note("M6", self.line, "M6 tool change: no motion is made for it (the "
                           "tool-change position is not modelled); lengths apply with G43")
@@ -462,10 +497,17 @@ class Interpreter:
                       "the motion model")
         mg9 = p.m.get(9)
         if mg9:
+            if mg9[0] == 49 or (mg9[0] != 48 and "p" in w and w["p"].value == 0):
+                self._no_comp(mg9[1].column, "Cannot disable overrides with cutter radius "
+                              "compensation on")
+            self._no_comp(mg9[1].column, "Cannot enable overrides with cutter radius "
+                          "compensation on")
             self.note(f"M{mg9[0]}", self.line, f"M{mg9[0]} (override switch) read; not "
                       "modelled")
         mg5 = p.m.get(5)
         if mg5:
+            self._no_comp(mg5[1].column, f"Cannot {IO_WHAT[mg5[0]]} with cutter radius "
+                          "compensation on")
             self.note(f"M{mg5[0]}", self.line, f"M{mg5[0]} (digital/analog I/O) read; not "
                       "modelled")
         # 10. dwell
@@ -479,6 +521,9 @@ class Interpreter:
         # 11. plane
         gp = g.get(2)
         if gp:
+            if st.cutter_comp and gp[0] != (170, 180, 190)[st.plane]:
+                raise _BlockError(gp[1].column, "Cannot change planes with cutter radius "
+                                  "compensation on")
             st.plane = {170: 0, 180: 1, 190: 2}[gp[0]]
         # 12. units
         gu = g.get(6)
@@ -492,19 +537,23 @@ class Interpreter:
         # 14. tool length
         gt = g.get(8)
         if gt:
+            self._no_comp(gt[1].column, "Cannot change tool offset with cutter radius "
+                          "compensation on")
             self._tool_length(gt, w, sc)
         # 15. coordinate system
         gcs = g.get(12)
         if gcs:
             if st.cutter_comp:
-                raise _BlockError(gcs[1].column, "cannot change the coordinate system with "
-                                  "cutter compensation on")
+                raise _BlockError(gcs[1].column, "Cannot change coordinate systems with "
+                                  "cutter radius compensation on")
             m = st.to_machine(st.pos)
             st.g5x_index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
             st.pos = st.to_program(m)
         # 16. path control
         gpc = g.get(13)
         if gpc:
+            self._no_comp(gpc[1].column, "Cannot change control mode with cutter radius "
+                          "compensation on")
             self.note("G6x", self.line, "G61/G64 path control read; the path is checked as "
                       "programmed (exact path)")
         if g.get(14):
@@ -520,6 +569,8 @@ class Interpreter:
         # 18. retract mode
         gr = g.get(10)
         if gr:
+            self._no_comp(gr[1].column, "Cannot change retract mode with cutter radius "
+                          "compensation on")
             st.r_plane_retract = gr[0] == 990
         # 19. group 0
         if g0code is not None and g0code not in (40, 530):
@@ -533,6 +584,7 @@ class Interpreter:
         mg4 = p.m.get(4)
         if mg4:
             code = mg4[0]
+            self._comp_flush(mg4[1].column)
             if code in (2, 30):
                 self._program_end()
                 raise _EndOfProgramError
@@ -568,29 +620,157 @@ class Interpreter:
             raise _BlockError(w["d"].column, "D word with no G41 or G42 to use it")
 
     def _cutter_comp(self, gc: tuple[int, Word], w: dict[str, Word]) -> None:
+        """G40, G41/G42 (D: a tool), G41.1/G42.1 (D: the diameter), as LinuxCNC's
+        convert_cutter_compensation_on/off."""
         st = self.state
         code, word = gc
         if code == 400:
-            st.cutter_comp = False
+            self._comp_off(word.column)
             return
+        if st.cutter_comp:
+            raise _BlockError(word.column, "Cannot turn cutter radius comp on when on")
+        if st.plane == 2:
+            raise _BlockError(word.column, "Cutter radius compensation allowed only in XY, "
+                              "XZ planes")
+        name = f"G{word.text}"
         if code in (411, 421):
-            radius = w["d"].value * st.scale / 2 if "d" in w else 0.0
+            if "d" not in w:
+                raise _BlockError(word.column, f"{name} with no D word")
+            radius = w["d"].value * st.scale / 2
         else:
-            number = int(w["d"].value) if "d" in w else st.tool
-            if number == 0:
-                radius = 0.0
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["d"].column if "d" in w else word.column
-                    raise _BlockError(col, f"cutter compensation uses tool {number}, which "
-                                      "is not in the tool table")
-                radius = entry.diameter / 2
-        if radius != 0.0:
-            raise _BlockError(word.column, f"cutter radius compensation G{word.text} with a "
-                              "non-zero radius is not supported")
+            number = st.tool  # no D, or D0: the tool in the spindle (tool_table[0])
+            if "d" in w:
+                d = w["d"].value
+                # interp_convert.cc is_near_int: (int)(d + .5) within .0001 of d (so a
+                # negative D is "not a whole number" there too)
+                near = math.trunc(d + 0.5)
+                if abs(near - d) >= 0.0001:
+                    raise _BlockError(w["d"].column, f"{name} requires D word to be a whole "
+                                      "number")
+                number = near or st.tool
+            radius = self._tool_radius(number, w["d"].column if "d" in w else word.column)
+        side = Side.LEFT if code in (410, 411) else Side.RIGHT
+        if radius < 0:
+            # a negative radius (a worn tool under a nominal one) runs on the other side
+            radius = -radius
+            side = Side.RIGHT if side == Side.LEFT else Side.LEFT
         st.cutter_comp = True
-        self.note("G41", self.line, "cutter compensation with zero radius: no effect")
+        if radius == 0.0:
+            self.note("G41", self.line, "cutter compensation with zero radius: no effect")
+            return
+        ia, ib, ic = PLANE_AXES[st.plane]
+        pos = st.pos
+        at = st.tool_at
+        self.comp = Compensator(side, radius, (pos[ia], pos[ib], pos[ic]),
+                                (at[ia], at[ib], at[ic]) if at is not None else None,
+                                inch=st.scale != 1.0)
+        st.tool_at = None
+
+    def _no_comp(self, column: int, message: str) -> None:
+        """LinuxCNC refuses many mode changes while G41/G42 is in force (any radius)."""
+        if self.state.cutter_comp:
+            raise _BlockError(column, message)
+
+    def _tool_radius(self, number: int, column: int) -> float:
+        """Radius of tool ``number`` (0: none in the spindle), mm."""
+        if number == 0:
+            return 0.0
+        entry = self.tools.get(number) if self.tools is not None else None
+        if entry is None:
+            if self.tools is not None:
+                raise _BlockError(column, f"Requested tool {number} not found in the tool "
+                                  "table")
+            self.note(f"radius-T{number}", self.line, f"cutter compensation uses tool "
+                      f"{number}, but no tool table was given: checked with radius 0")
+            return 0.0
+        return entry.diameter / 2
+
+    def _comp_off(self, column: int) -> None:
+        """G40: the held-back motions go as they are; the programmed point is current again
+        (LinuxCNC convert_cutter_compensation_off)."""
+        st = self.state
+        comp = self.comp
+        if comp is not None:
+            if not comp.first:
+                self._comp_flush(column)
+                self.arc_not_allowed = True
+            if not comp.first or comp.start is not None:
+                ia, ib, ic = PLANE_AXES[st.plane]
+                at = [0.0, 0.0, 0.0]
+                at[ia], at[ib], at[ic] = comp.tool
+                st.tool_at = at
+            self.comp = None
+        st.cutter_comp = False
+
+    def _comp_flush(self, column: int) -> None:
+        """Let the motions compensation holds back go (G40, M0/M1/M2/M30, end of file)."""
+        comp = self.comp
+        if comp is None:
+            return
+        comp.inch = self.state.scale != 1.0
+        try:
+            done = comp.flush(self.line, column)
+        except GcodeError as exc:
+            raise _BlockError(column, exc.diagnostics[0].message) from None
+        self._emit_compensated(done)
+
+    def _comp_move(self, kind: MotionKind, col: int, target: list[float],
+                   center: tuple[float, float] = (NAN, NAN), turn: int = 0) -> None:
+        """Hand one programmed motion (program coordinates, mm) to the compensator."""
+        st = self.state
+        comp = self.comp
+        assert comp is not None
+        ia, ib, ic = PLANE_AXES[st.plane]
+        end = (target[ia], target[ib], target[ic])
+        feed = NAN if kind == MotionKind.RAPID else st.feed
+        if st.inverse_time and kind != MotionKind.RAPID:
+            # G93: LinuxCNC sets the rate from the programmed length (inverse_time_rate_*);
+            # the compensated motions run at that rate, whatever their own length
+            s = st.pos
+            if kind == MotionKind.ARC:
+                sa, sb = s[ia], s[ib]
+                radius = math.hypot(center[0] - sa, center[1] - sb)
+                sweep = find_turn(sa, sb, center[0], center[1], turn, end[0], end[1])
+                length = math.hypot(radius * sweep, end[2] - s[ic])
+            else:
+                length = math.dist(s, target)
+            feed = max(0.1 * st.scale, length * st.feed)
+        comp.inch = st.scale != 1.0
+        move = Programmed(kind, end, self.line, col, (self.line, feed, NAN), center, turn)
+        try:
+            done = comp.move(move)
+        except GcodeError as exc:
+            raise _BlockError(col, exc.diagnostics[0].message) from None
+        self._emit_compensated(done)
+        st.pos = target
+
+    def _emit_compensated(self, done: list[Compensated[tuple[int, float, float]]]) -> None:
+        st = self.state
+        ia, ib, ic = PLANE_AXES[st.plane]
+        for c in done:
+            start = [0.0, 0.0, 0.0]
+            end = [0.0, 0.0, 0.0]
+            start[ia], start[ib], start[ic] = c.start
+            end[ia], end[ib], end[ic] = c.end
+            line, feed, inv = c.payload
+            if c.kind == MotionKind.ARC:
+                center = list(start)
+                center[ia], center[ib] = c.center
+                self.emit_arc(st.to_machine(start), st.to_machine(end), st.to_machine(center),
+                              st.plane, 1 if c.turn > 0 else -1, abs(c.turn) - 1,
+                              line=line, feed=(feed, inv))
+            else:
+                self.emit_line(c.kind, st.to_machine(start), st.to_machine(end), line=line,
+                               feed=(feed, inv))
+
+    def finish(self) -> None:
+        """The end of the file (or a closing '%'): compensation lets its motions go."""
+        if self.comp is not None:
+            try:
+                self._comp_flush(1)
+            except _BlockError as exc:
+                self.error(self.line, exc.column, exc.message)
+            self.comp = None
 
     def _tool_length(self, gt: tuple[int, Word], w: dict[str, Word], sc: float) -> None:
         st = self.state
@@ -636,8 +816,12 @@ class Interpreter:
         elif code in (280, 300):
             self._home(code, w, sc)
         elif code in (281, 301):
+            self._no_comp(col, "Cannot set reference point with cutter compensation in "
+                          "effect")
             key = "G28" if code == 281 else "G30"
             st.stored[key] = list(st.to_machine(st.pos))
+        elif code in (520, 920, 921, 922, 923) and st.cutter_comp:
+            raise _BlockError(col, "Cannot change axis offsets with cutter radius comp")
         elif code == 920:
             if not any(a in w for a in AXES):
                 raise _BlockError(col, "G92 needs at least one axis word")
@@ -650,9 +834,6 @@ class Interpreter:
         elif code == 520:
             # G52 (LinuxCNC 2.9): the given values become the G92-style offsets, in G90
             # and G91 alike; the current point keeps its machine position
-            if st.cutter_comp:
-                raise _BlockError(col, "cannot change axis offsets with cutter compensation "
-                                  "on")
             if not any(a in w for a in AXES):
                 raise _BlockError(col, "G52 needs at least one axis word")
             for i, a in enumerate(AXES):
@@ -686,6 +867,9 @@ class Interpreter:
         if pv != int(pv) or not 0 <= pv <= 9:
             raise _BlockError(w["p"].column, "G10 P must be a coordinate system number 0 to 9")
         index = st.g5x_index if int(pv) == 0 else int(pv) - 1
+        if index == st.g5x_index:
+            self._no_comp(col, "Cannot change the active coordinate system with cutter "
+                          "radius compensation on")
         m = st.to_machine(st.pos)
         if lval == 2.0:
             for i, a in enumerate(AXES):
@@ -720,7 +904,7 @@ class Interpreter:
         convert_home): both traverses are made, the first one possibly of length 0."""
         st = self.state
         if st.cutter_comp:
-            raise _BlockError(1, "cannot use G28 or G30 with cutter compensation on")
+            raise _BlockError(1, "Cannot use g28 or g30 with cutter radius comp")
         start = st.to_machine(st.pos)
         inter = self._target(w, sc)
         inter_m = st.to_machine(inter)
@@ -744,6 +928,7 @@ class Interpreter:
         st.incremental = False
         st.inverse_time = False
         st.cutter_comp = False
+        self.comp = None
         st.spindle = 0
         st.motion = 10
         st.pos = st.to_program(m)
@@ -756,6 +941,7 @@ class Interpreter:
         w = p.words
         col = motion_word[1].column if motion_word else p.first_col
         if motion in (0, 10):
+            self.arc_not_allowed = False
             if motion == 10:
                 if st.inverse_time:
                     if "f" not in w:
@@ -766,6 +952,8 @@ class Interpreter:
                                       "first feed move")
             start = st.to_machine(st.pos)
             if g53:
+                if self.comp is not None:
+                    raise _BlockError(col, "Cannot use g53 with cutter radius comp")
                 if st.incremental:
                     raise _BlockError(col, "G53 cannot be used in incremental mode (G91)")
                 end_m = list(start)
@@ -778,7 +966,11 @@ class Interpreter:
                 target = self._target(w, sc)
                 end = st.to_machine(target)
             st.motion = motion
-            self.emit_line(MotionKind.RAPID if motion == 0 else MotionKind.LINE, start, end)
+            kind = MotionKind.RAPID if motion == 0 else MotionKind.LINE
+            if self.comp is not None:
+                self._comp_move(kind, col, target)
+                return
+            self.emit_line(kind, start, end)
             st.pos = target
         elif motion in (20, 30):
             self._arc(motion, col, w, sc)
@@ -791,6 +983,9 @@ class Interpreter:
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
+        if self.arc_not_allowed:
+            raise _BlockError(col, "The move just after exiting cutter compensation mode must "
+                              "be straight, not an arc")
         if st.inverse_time:
             if "f" not in w:
                 raise _BlockError(col, "arc in inverse time (G93) needs an F word in its block")
@@ -871,6 +1066,10 @@ class Interpreter:
                 raise _BlockError(col, f"radius to end of arc differs from radius to start: "
                                   f"{where()} abs_err={abs_err / unit:.4g} "
                                   f"rel_err={rel_err * 100:.4f}%")
+        if self.comp is not None:
+            self._comp_move(MotionKind.ARC, col, target, (ca, cb),
+                            turns if motion == 30 else -turns)
+            return
         center = list(s)
         center[ia] = ca
         center[ib] = cb
@@ -924,7 +1123,7 @@ class Interpreter:
         if st.inverse_time:
             raise _BlockError(col, "canned cycles cannot be used in inverse time (G93)")
         if st.cutter_comp:
-            raise _BlockError(col, "canned cycles cannot be used with cutter compensation on")
+            raise _BlockError(col, "Cannot use canned cycles with cutter compensation on")
         ia, ib, ic = PLANE_AXES[st.plane]
         la, lb, lc = AXES[ia], AXES[ib], AXES[ic]
         pname = ("XY", "XZ", "YZ")[st.plane]
