@@ -31,8 +31,8 @@ from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription, load_machine
-from tests.gcode import rs274
-from tests.gcode.test_differential import _expected_feed, _require_rs274
+from tests.support import rs274
+from tests.support.rs274 import _expected_feed, require_rs274
 
 HERE = Path(__file__).parent
 PROGRAMS = HERE / "programs" / "compensation"
@@ -115,13 +115,13 @@ def test_enough_programs() -> None:
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
 def test_program_matches_rs274(path: Path) -> None:
-    _require_rs274()
+    require_rs274()
     assert compare(path.read_bytes()) == "accepted"
 
 
 def test_helical_thread_milling_with_a_tool_table() -> None:
     """The corpus program with G42 D08, tool 8 a 1/8 in cutter (3.175 mm)."""
-    _require_rs274()
+    require_rs274()
     data = (CORPUS / "cncjs__helical-thread-milling.gcode").read_bytes()
     assert compare(data, tools(), load_machine("isotropic")) == "accepted"
     m = interpret(data, load_machine("isotropic"), tools()).motions
@@ -212,7 +212,7 @@ ERRORS: list[tuple[bytes, str]] = [
 
 @pytest.mark.parametrize(("program", "message"), ERRORS, ids=lambda v: repr(v)[:60])
 def test_error_on_rs274_line(program: bytes, message: str) -> None:
-    _require_rs274()
+    require_rs274()
     assert compare(program) == "rejected"
     ref = rs274.run_rs274(program, machine(), tools())
     assert message.lower() in ref.error_message.lower(), ref.error_message
@@ -274,7 +274,7 @@ def test_random_convex_polygons_match_rs274(corners: list[tuple[float, float]], 
                                             tool: int, rounded: bool) -> None:
     """G42 on a counter-clockwise polygon runs outside (arcs at the corners), G41 inside
     (intersections); either may be refused by both for a corner too tight."""
-    _require_rs274()
+    require_rs274()
     compare(polygon_program(corners, side, tool, rounded))
 
 
@@ -309,5 +309,5 @@ def mixed_paths(draw: st.DrawFn) -> bytes:
           suppress_health_check=[HealthCheck.too_slow])
 @given(program=mixed_paths())
 def test_random_line_arc_paths_match_rs274(program: bytes) -> None:
-    _require_rs274()
+    require_rs274()
     compare(program)
