@@ -1,0 +1,187 @@
+"""Cutter radius compensation by hand: the compensator alone, then through the interpreter.
+
+Numbers are derived on paper (unit tool radius, axis-aligned corners); the agreement with
+LinuxCNC on many more programs is ``test_compensation_rs274.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pkmcheck.errors import GcodeError
+from pkmcheck.gcode import MotionKind, interpret, parse_tool_table
+from pkmcheck.gcode.compensation import Compensated, Compensator, Programmed, Side, find_turn
+from pkmcheck.gcode.program import run
+from pkmcheck.kinematics.machine import load_machine
+
+LINE, ARC, RAPID = MotionKind.LINE, MotionKind.ARC, MotionKind.RAPID
+ISO = load_machine("isotropic")
+TOOLS = parse_tool_table("T1 P1 D2\nT2 P2 D6\n")
+
+
+def line_to(x: float, y: float, tag: int, z: float = 0.0) -> Programmed[int]:
+    return Programmed(LINE, (x, y, z), tag, 1, tag)
+
+
+def arc_to(x: float, y: float, cx: float, cy: float, turn: int, tag: int,
+           z: float = 0.0) -> Programmed[int]:
+    return Programmed(ARC, (x, y, z), tag, 1, tag, (cx, cy), turn)
+
+
+def simple(out: list[Compensated[int]]) -> list[tuple[object, ...]]:
+    return [(c.kind, tuple(round(v, 9) + 0.0 for v in c.start[:2]),
+             tuple(round(v, 9) + 0.0 for v in c.end[:2]), c.payload) for c in out]
+
+
+def test_find_turn() -> None:
+    assert find_turn(1, 0, 0, 0, 1, 0, 1) == pytest.approx(math.pi / 2)
+    assert find_turn(1, 0, 0, 0, -1, 0, 1) == pytest.approx(-3 * math.pi / 2)
+    assert find_turn(1, 0, 0, 0, 1, 1, 0) == pytest.approx(2 * math.pi)  # a full circle
+    assert find_turn(1, 0, 0, 0, 3, 0, 1) == pytest.approx(math.pi / 2 + 4 * math.pi)
+    assert find_turn(1, 0, 0, 0, 0, 0, 1) == 0.0
+
+
+def test_entry_concave_and_convex_corners() -> None:
+    """Tool right, radius 1: up the Y axis to the origin, right to (10, 0), up to (10, 10).
+
+    The entry ends one radius right of (0, 0), at (1, 0); the corner at the origin is
+    concave for a tool below the X axis: the entry is cut back to (1, -1), where x = 1
+    meets y = -1. The corner at (10, 0) is convex: a quarter arc around it, counter-
+    clockwise from (10, -1) to (11, 0), carried by the block after the corner.
+    """
+    c: Compensator[int] = Compensator(Side.RIGHT, 1.0, (0.0, -10.0, 0.0))
+    assert c.move(line_to(0, 0, 1)) == []  # held back: its end depends on the next block
+    out = c.move(line_to(10, 0, 2))
+    assert simple(out) == [(LINE, (0.0, -10.0), (1.0, -1.0), 1)]
+    out = c.move(line_to(10, 10, 3))
+    assert simple(out) == [(LINE, (1.0, -1.0), (10.0, -1.0), 2),
+                           (ARC, (10.0, -1.0), (11.0, 0.0), 3)]
+    assert out[1].center == (10.0, 0.0) and out[1].turn == 1
+    out = c.flush(4, 1)
+    assert simple(out) == [(LINE, (11.0, 0.0), (11.0, 10.0), 3)]
+    assert c.tool == (11.0, 10.0, 0.0)
+
+
+def test_left_side_outside_square_gets_arcs_of_the_radius() -> None:
+    """Clockwise around a square with the tool left: outside, four arcs of radius 1."""
+    c: Compensator[int] = Compensator(Side.LEFT, 1.0, (-5.0, -10.0, 0.0))
+    out: list[Compensated[int]] = []
+    for k, (x, y) in enumerate([(-5, -5), (-5, 5), (5, 5), (5, -5), (-5, -5)]):
+        out += c.move(line_to(x, y, k))
+    out += c.flush(9, 1)
+    arcs = [m for m in out if m.kind == ARC]
+    assert len(arcs) == 3  # the entry corner at (-5, -5) is straight on (collinear)
+    for a in arcs:
+        assert math.hypot(a.start[0] - a.center[0], a.start[1] - a.center[1]) == \
+            pytest.approx(1.0)
+        assert math.hypot(a.end[0] - a.center[0], a.end[1] - a.center[1]) == \
+            pytest.approx(1.0)
+        assert a.turn == -1  # clockwise, like the path
+    lines = [m for m in out if m.kind == LINE]
+    # the sides run one radius outside: x = -6, y = 6, x = 6, y = -6
+    assert [round(v, 9) for v in (lines[1].start[0], lines[2].start[1], lines[3].start[0],
+                                  lines[4].start[1])] == [-6.0, 6.0, 6.0, -6.0]
+
+
+@pytest.mark.parametrize(("side", "radius"), [(Side.LEFT, 9.0), (Side.RIGHT, 11.0)])
+def test_compensated_arc_keeps_its_centre(side: Side, radius: float) -> None:
+    """A counter-clockwise arc of radius 10: tool left is inside (9), right outside (11)."""
+    c: Compensator[int] = Compensator(side, 1.0, (10.0, -10.0, 0.0))
+    c.move(line_to(10, 0, 1))
+    out = c.move(arc_to(0, 10, 0, 0, 1, 2, z=-3))
+    out += c.flush(3, 1)
+    arc = out[-1]
+    assert arc.kind == ARC and arc.center == (0.0, 0.0) and arc.turn == 1
+    assert math.hypot(*arc.end[:2]) == pytest.approx(radius)
+    assert arc.end[2] == -3.0  # the helix part stays with the arc
+    assert math.hypot(*arc.start[:2]) == pytest.approx(radius)
+
+
+def test_plunge_is_held_back_and_moved_with_the_corner() -> None:
+    """A Z move between two lines waits with the first; both end at the intersection."""
+    c: Compensator[int] = Compensator(Side.LEFT, 1.0, (0.0, -10.0, 5.0))
+    c.move(line_to(0, 0, 1, z=5))
+    assert c.move(line_to(0, 0, 2, z=-2)) == []
+    out = c.move(line_to(-10, 0, 3, z=-2))  # a left turn: concave for a left tool
+    assert simple(out) == [(LINE, (0.0, -10.0), (-1.0, -1.0), 1),
+                           (LINE, (-1.0, -1.0), (-1.0, -1.0), 2)]
+    assert out[1].end[2] == -2.0
+
+
+def test_rapid_convex_corner_is_a_traverse() -> None:
+    c: Compensator[int] = Compensator(Side.RIGHT, 1.0, (0.0, -10.0, 0.0))
+    c.move(Programmed(RAPID, (0.0, 0.0, 0.0), 1, 1, 1))
+    out = c.move(Programmed(RAPID, (-10.0, 0.0, 0.0), 2, 1, 2))
+    assert [m.kind for m in out] == [RAPID, RAPID]
+    assert simple(out)[1] == (RAPID, (1.0, 0.0), (0.0, 1.0), 2)
+
+
+def test_errors_carry_the_block_position() -> None:
+    c: Compensator[int] = Compensator(Side.LEFT, 3.0, (0.0, 0.0, 0.0))
+    with pytest.raises(GcodeError) as exc:
+        c.move(Programmed(LINE, (2.0, 2.0, 0.0), 7, 4, 0))
+    d = exc.value.diagnostics[0]
+    assert (d.line, d.column) == (7, 4)
+    assert "entry move is not greater than the tool radius" in d.message
+    c = Compensator(Side.LEFT, 3.0, (0.0, -20.0, 0.0))
+    c.move(line_to(0, 0, 1))
+    with pytest.raises(GcodeError, match="Tool radius not less than arc radius"):
+        c.move(arc_to(-4, 0, -2, 0, 1, 2))  # inside an arc of radius 2
+
+
+def test_line_numbers_are_the_blocks_that_made_the_motions() -> None:
+    """Through the interpreter: the corner arcs carry the next block's line."""
+    prog = (b"G21 G90 F300\nT1 M6\nG0 X-5 Y-10\nG41 D1\nG1 X-5 Y-5\nG1 X-5 Y5\n"
+            b"G1 X5 Y5\nG1 X5 Y-5\nG40\nG1 X0 Y-10\nM2\n")
+    m = interpret(prog, ISO, TOOLS).motions
+    assert m.kind.tolist() == [0, 1, 1, 2, 1, 2, 1, 1]
+    assert m.line.tolist() == [3, 5, 6, 7, 7, 8, 8, 10]
+    np.testing.assert_allclose(m.end[1, :2], [-6, -5], atol=1e-12)
+    np.testing.assert_allclose(m.center[3, :2], [-5, 5], atol=1e-12)
+    # the exit move starts where compensation left the tool, not at the programmed point
+    np.testing.assert_allclose(m.start[-1, :2], [6, -5], atol=1e-12)
+    np.testing.assert_allclose(m.start[1:], m.end[:-1], atol=1e-12)
+
+
+def test_fast_path_after_g40_starts_from_the_compensated_point() -> None:
+    tail = b"".join(b"G1 X%d Y-20\n" % k for k in range(40))
+    prog = b"G21 G90 F300\nT2 M6\nG0 X-20 Y-20\nG42 D2\nG1 X0 Y0\nG1 X20 Y0\nG40\n" + tail \
+        + b"M2\n"
+    fast = run(prog, ISO, TOOLS, fast=True).motions
+    slow = run(prog, ISO, TOOLS, fast=False).motions
+    np.testing.assert_allclose(fast.start, slow.start, atol=1e-12)
+    np.testing.assert_allclose(fast.end, slow.end, atol=1e-12)
+    np.testing.assert_array_equal(fast.line, slow.line)
+    exit_move = int(np.flatnonzero(fast.line == 8)[0])
+    np.testing.assert_allclose(fast.start[exit_move, :2], [20, -3], atol=1e-12)
+
+
+def test_no_tool_table_means_radius_zero_and_a_notice() -> None:
+    prog = b"G21 G90 F300\nG0 X0 Y0\nG42 D8\nG1 X10 Y0\nG1 X10 Y10\nG40\nM2\n"
+    p = interpret(prog, ISO)
+    np.testing.assert_allclose(p.motions.end[:, :2], [[0, 0], [10, 0], [10, 10]])
+    named = [n for n in p.notices if "tool 8" in n.message]
+    assert [n.line for n in named] == [3]
+    assert "no tool table" in named[0].message and "radius 0" in named[0].message
+    with pytest.raises(GcodeError, match="Requested tool 8 not found in the tool table"):
+        interpret(prog, ISO, TOOLS)
+
+
+def test_zero_radius_compensation_still_forbids_mode_changes() -> None:
+    with pytest.raises(GcodeError) as exc:
+        interpret(b"G21\nG41 D0\nG43 H1\nM2\n", ISO, TOOLS)
+    d = exc.value.diagnostics[0]
+    assert (d.line, d.column) == (3, 1)
+    assert d.message == "Cannot change tool offset with cutter radius compensation on"
+
+
+def test_a_pause_lets_held_back_motions_go() -> None:
+    """After M1 the concave corner cannot cut back the line before the pause."""
+    base = b"G21 G90 F300\nT1 M6\nG0 X0 Y-10\nG41 D1\nG1 X0 Y0\n%sG1 X-10 Y0\nM2\n"
+    paused = interpret(base % b"M1\n", ISO, TOOLS).motions
+    plain = interpret(base % b"", ISO, TOOLS).motions
+    np.testing.assert_allclose(plain.end[1, :2], [-1, -1], atol=1e-12)  # cut back
+    np.testing.assert_allclose(paused.end[1, :2], [-1, 0], atol=1e-12)  # as it was
