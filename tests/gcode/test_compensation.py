@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import MotionKind, interpret, parse_tool_table
@@ -185,3 +187,74 @@ def test_a_pause_lets_held_back_motions_go() -> None:
     plain = interpret(base % b"", ISO, TOOLS).motions
     np.testing.assert_allclose(plain.end[1, :2], [-1, -1], atol=1e-12)  # cut back
     np.testing.assert_allclose(paused.end[1, :2], [-1, 0], atol=1e-12)  # as it was
+
+
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@st.composite
+def programmed_moves(draw: st.DrawFn) -> list[Programmed[int]]:
+    moves: list[Programmed[int]] = []
+    for k in range(draw(st.integers(1, 8))):
+        kind = draw(st.sampled_from([LINE, RAPID, ARC]))
+        # repeated points and zero-length moves on purpose
+        end = draw(st.sampled_from([(0.0, 0.0), (1.0, 0.0)]) | st.tuples(finite, finite))
+        z = draw(finite)
+        if kind == ARC:
+            center = draw(st.tuples(finite, finite))
+            turn = draw(st.sampled_from([-2, -1, 1, 2]))
+            moves.append(Programmed(kind, (*end, z), k, 1, k, center, turn))
+        else:
+            moves.append(Programmed(kind, (*end, z), k, 1, k))
+    return moves
+
+
+@settings(max_examples=300, deadline=None)
+@given(moves=programmed_moves(), side=st.sampled_from([Side.LEFT, Side.RIGHT]),
+       radius=st.floats(1e-6, 50), inch=st.booleans())
+def test_any_moves_give_a_connected_path_or_a_positioned_error(
+        moves: list[Programmed[int]], side: Side, radius: float, inch: bool) -> None:
+    c: Compensator[int] = Compensator(side, radius, (0.0, 0.0, 0.0), inch=inch)
+    out: list[Compensated[int]] = []
+    try:
+        for m in moves:
+            out += c.move(m)
+        out += c.flush(99, 1)
+    except GcodeError as exc:
+        assert exc.diagnostics[0].line in {m.line for m in moves} | {99}
+        return
+    assert len(out) >= len(moves)
+    for a, b in zip(out, out[1:], strict=False):
+        assert a.end == b.start
+    assert out[0].start == (0.0, 0.0, 0.0)
+    assert [m.payload for m in out] == sorted(m.payload for m in out)
+
+
+SOUP = ["G0", "G1", "G2", "G3", "G40", "G41 D1", "G42 D2", "G41.1 D3", "G42.1 D-2", "G41",
+        "G20", "G21", "G90", "G91", "G93", "G94", "G17", "G18", "M1", "M2", "T1 M6", "G53",
+        "G43 H1", "G92 X0", "G81 R1 Z-1", "G80"]
+NUMBER = st.one_of(st.integers(-30, 30).map(str), st.sampled_from(["1e308", "0.0001", "-0"]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.lists(st.one_of(st.sampled_from(SOUP),
+                                   st.tuples(st.sampled_from("XYZIJRFP"), NUMBER)
+                                   .map("".join)), max_size=5).map(" ".join), max_size=25))
+def test_compensation_word_soup(lines: list[str]) -> None:
+    """Motions (finite, connected, the same on both paths) or errors with positions."""
+    data = ("G21 F100\n" + "\n".join(lines) + "\nG1 X1 Y1\n" * 30).encode()
+    try:
+        a = run(data, ISO, TOOLS, fast=True)
+    except GcodeError as exc:
+        assert all(d.line >= 1 and d.column >= 1 and d.message for d in exc.diagnostics)
+        with pytest.raises(GcodeError) as again:
+            run(data, ISO, TOOLS, fast=False)
+        assert [d.format() for d in again.value.diagnostics] == \
+            [d.format() for d in exc.diagnostics]
+        return
+    b = run(data, ISO, TOOLS, fast=False)
+    m = a.motions
+    assert np.all(np.isfinite(m.end))
+    np.testing.assert_allclose(m.start[1:], m.end[:-1], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(m.end, b.motions.end, atol=1e-9)
+    np.testing.assert_array_equal(m.line, b.motions.line)

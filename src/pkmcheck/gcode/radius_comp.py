@@ -44,6 +44,10 @@ IO_WHAT = {62: "set motion output", 63: "set motion digital output",
            68: "set auxiliary analog output"}
 
 
+_OUT_OF_RANGE = ("cutter compensation cannot offset this move: its coordinates are out of "
+                 "range (expected finite numbers of a sensible size)")
+
+
 def forbid_with_comp(st: State, column: int, message: str) -> None:
     """LinuxCNC refuses many mode changes while G41/G42 is in force, any radius."""
     if st.cutter_comp:
@@ -100,7 +104,7 @@ class RadiusComp:
                 d = w["d"].value
                 # interp_convert.cc is_near_int: (int)(d + .5) within .0001 of d (so a
                 # negative D is "not a whole number" there too)
-                near = math.trunc(d + 0.5)
+                near = math.trunc(d + 0.5) if math.isfinite(d) else -1
                 if abs(near - d) >= 0.0001:
                     raise BlockError(w["d"].column, f"{name} requires D word to be a whole "
                                      "number")
@@ -193,6 +197,8 @@ class RadiusComp:
                                         turn))
         except GcodeError as exc:
             raise BlockError(column, exc.diagnostics[0].message) from None
+        except (ValueError, OverflowError, ZeroDivisionError):
+            raise BlockError(column, _OUT_OF_RANGE) from None
         self._emit(done)
         st.pos = target
 
@@ -206,6 +212,8 @@ class RadiusComp:
             done = comp.flush(line, column)
         except GcodeError as exc:
             raise BlockError(column, exc.diagnostics[0].message) from None
+        except (ValueError, OverflowError, ZeroDivisionError):
+            raise BlockError(column, _OUT_OF_RANGE) from None
         self._emit(done)
 
     def _emit(self, done: list[Compensated[Tag]]) -> None:
