@@ -6,6 +6,7 @@ LinuxCNC on many more programs is ``test_compensation_rs274.py``.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -216,15 +217,18 @@ def test_any_moves_give_a_connected_path_or_a_positioned_error(
         moves: list[Programmed[int]], side: Side, radius: float, inch: bool) -> None:
     c: Compensator[int] = Compensator(side, radius, (0.0, 0.0, 0.0), inch=inch)
     out: list[Compensated[int]] = []
+    errors = []
     try:
         for m in moves:
             out += c.move(m)
         out += c.flush(99, 1)
     except GcodeError as exc:
-        assert exc.diagnostics[0].line in {m.line for m in moves} | {99}
+        errors = list(exc.diagnostics)
+    if errors:
+        assert errors[0].line in {m.line for m in moves} | {99}
         return
     assert len(out) >= len(moves)
-    for a, b in zip(out, out[1:], strict=False):
+    for a, b in itertools.pairwise(out):
         assert a.end == b.start
     assert out[0].start == (0.0, 0.0, 0.0)
     assert [m.payload for m in out] == sorted(m.payload for m in out)
@@ -243,14 +247,16 @@ NUMBER = st.one_of(st.integers(-30, 30).map(str), st.sampled_from(["1e308", "0.0
 def test_compensation_word_soup(lines: list[str]) -> None:
     """Motions (finite, connected, the same on both paths) or errors with positions."""
     data = ("G21 F100\n" + "\n".join(lines) + "\nG1 X1 Y1\n" * 30).encode()
+    errors = []
     try:
         a = run(data, ISO, TOOLS, fast=True)
     except GcodeError as exc:
-        assert all(d.line >= 1 and d.column >= 1 and d.message for d in exc.diagnostics)
+        errors = [d.format() for d in exc.diagnostics]
+    if errors:
+        assert all(":0:" not in e and e.split(": error: ")[1] for e in errors)
         with pytest.raises(GcodeError) as again:
             run(data, ISO, TOOLS, fast=False)
-        assert [d.format() for d in again.value.diagnostics] == \
-            [d.format() for d in exc.diagnostics]
+        assert [d.format() for d in again.value.diagnostics] == errors
         return
     b = run(data, ISO, TOOLS, fast=False)
     m = a.motions

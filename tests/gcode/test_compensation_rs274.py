@@ -170,6 +170,9 @@ ERRORS: list[tuple[bytes, str]] = [
     (b"G21 F100 T1 M6\nG0 X-30 Y-30\nG42 D1\nG1 X0 Y0\nG1 X-6.6 Y-2.6\n"
      b"G2 X5.8524 Y2.28 I7.3 J-0.3\nG2 X20.4416 Y-17.5424 I5.0 J-11.6\nM2\n",
      "Arc move in concave corner cannot be reached by the tool without gouging"),
+    (b"G21 F100 T1 M6\nG0 X10 Y-10\nG41 D1\nG1 X10 Y0\nG3 X0 Y10 I-10 J0\n"
+     b"G2 X10 Y0 I0 J-10\nM2\n",
+     "Arc to arc motion is invalid because the arcs have the same center"),
     (b"G21 F100 T1 M6\nG0 X0 Y0\nG41 D1\nG42 D1\nM2\n",
      "Cannot turn cutter radius comp on when on"),
     (b"G21 F100 T1 M6\nG0 X0 Y0\nG19 G41 D1\nM2\n",
