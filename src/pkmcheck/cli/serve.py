@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from pkmcheck.cli.common import Subparsers
+
 __all__ = ["add_commands"]
 
 
@@ -15,7 +17,7 @@ def _run_serve(args: argparse.Namespace) -> int:
     return result
 
 
-def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     """Register ``serve``."""
     serve = sub.add_parser(
         "serve",
