@@ -1,9 +1,9 @@
 """Cutter radius compensation against LinuxCNC's own interpreter (``rs274``).
 
 Every program of ``programs/compensation/`` and every error program below runs through
-rs274 and through pkmcheck: the same motions (kinds, end points and arc centres within
-1e-4 mm, 2.6e-3 mm in G20 where rs274 prints four decimals of an inch; feeds within
-0.2 %), or the same first error line.
+rs274 and through pkmcheck: the same motions (kinds, end points, arc centres, feeds, to
+the rounding of rs274's listing: ``tests.support.rs274.check_against_rs274``), or the
+same first error line.
 
 Line numbers: a motion carries the line of the block that made it, as LinuxCNC's
 canonical calls do (a corner arc: the block after the corner). rs274's listing prints
@@ -18,7 +18,6 @@ seed). rs274 missing: the tests fail when ``CI=true`` (never skipped in CI), ski
 from __future__ import annotations
 
 import math
-import re
 from functools import cache
 from pathlib import Path
 
@@ -32,7 +31,7 @@ from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription, load_machine
 from tests.support import rs274
-from tests.support.rs274 import _expected_feed, require_rs274
+from tests.support.rs274 import check_against_rs274, require_rs274
 
 HERE = Path(__file__).parent
 PROGRAMS = HERE / "programs" / "compensation"
@@ -49,61 +48,11 @@ def tools() -> ToolTable:
     return parse_tool_table((PROGRAMS / "tools.tbl").read_text())
 
 
-def _has_end(data: bytes) -> bool:
-    text = re.sub(rb"\([^)]*\)|;.*", b"", data.lower()).replace(b" ", b"")
-    return re.search(rb"m0*(2|30)(?![0-9.])", text) is not None or text.count(b"%") >= 2
-
-
 def compare(data: bytes, table: ToolTable | None = None,
             where: MachineDescription | None = None) -> str:
-    """Run both; returns "accepted" or "rejected" (same line) or fails the test."""
-    where = where or machine()
-    table = tools() if table is None else table
-    ref = rs274.run_rs274(data, where, table)
-    said = f"rs274: line {ref.error_line} {ref.error_message!r}"
-    try:
-        mine = interpret(data, where, table)
-    except GcodeError as exc:
-        first = exc.diagnostics[0]
-        assert (first.line, ref.error_line is None) == (ref.error_line, False), \
-            f"{said}; pkmcheck: {first.format()}"
-        return "rejected"
-    assert ref.error_line is None, f"{said}; pkmcheck accepts"
-    r = ref.arrays()
-    m = mine.motions
-    n = r["kind"].shape[0]
-    if _has_end(data):
-        assert len(m) == n, f"{len(m)} motions, rs274 {n}"
-    else:
-        # rs274 stops at the end of a file without M2 with motions still held back;
-        # pkmcheck lets them go as M2 would
-        assert n <= len(m) <= n + 3, f"{len(m)} motions, rs274 {n}"
-    inch = b"g20" in data.lower().replace(b" ", b"")
-    tol = 2.6e-3 if inch else 1e-4
-    np.testing.assert_array_equal(m.kind[:n], r["kind"])
-    lines = m.line[:n]
-    assert np.all(lines <= r["line"]), f"lines {lines.tolist()} vs rs274 {r['line'].tolist()}"
-    assert np.all(np.diff(m.line) >= 0)
-    err = np.abs(m.end[:n] - r["end"]).max(axis=1)
-    worst = int(np.argmax(err)) if n else 0
-    assert n == 0 or err[worst] <= tol, (
-        f"end of motion {worst} (line {m.line[worst]}): {m.end[worst]} vs rs274 "
-        f"{r['end'][worst]}")
-    np.testing.assert_allclose(m.start[1:], m.end[:-1], rtol=0, atol=1e-9)
-    arcs = m.kind[:n] == 2
-    if np.any(arcs):
-        ref_c = r["center"][arcs]
-        known = ~np.isnan(ref_c)
-        mine_c = m.center[:n][arcs]
-        cerr = np.where(known, np.abs(mine_c - np.where(known, ref_c, 0.0)), 0.0).max()
-        assert cerr <= tol, f"arc centre off by {cerr:.3g} mm"
-    feed = _expected_feed(m)[:n]
-    rf = r["feed"]
-    np.testing.assert_array_equal(np.isnan(feed), np.isnan(rf))
-    both = ~np.isnan(feed)
-    rel = np.abs(feed[both] - rf[both]) / np.maximum(np.abs(rf[both]), 1.0)
-    assert rel.size == 0 or rel.max() <= 2e-3, f"feed off by {rel.max():.3g}"
-    return "accepted"
+    """Run both; "accepted" (same motions) or "rejected" (same line), else the test fails."""
+    return check_against_rs274(data, where or machine(), tools() if table is None else table,
+                               "comp.ngc", held_back=True)
 
 
 FILES = sorted(PROGRAMS.glob("*.ngc"))

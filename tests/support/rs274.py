@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.cli.motions import path_length
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.gcode.motions import Motions
@@ -401,14 +400,20 @@ def g93_feed(m: Motions) -> FloatArray:
 
 
 def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTable,
-                        name: str) -> str:
+                        name: str, *, held_back: bool = False) -> str:
     """Compare; returns "accepted" / "rejected" for the caller's bookkeeping.
 
     Accepted by both: the same motion count, kinds and source lines; for arcs the same
     plane, direction and number of turns; end points and arc centres within the rounding
     of rs274's four printed decimals, per motion from the units in effect when it printed
     the point and each offset (see :func:`parse_output`); feeds
-    within 0.1 % (G93 moves converted to mm/min by :func:`g93_feed`)."""
+    within 0.1 % (G93 moves converted to mm/min by :func:`g93_feed`).
+
+    ``held_back``: the program uses cutter compensation, whose motions wait for the next
+    block. A motion carries the line of the block that made it, as LinuxCNC's canonical
+    calls do; rs274's listing prints the block being read when it is let go, so the
+    listing's line may be later (never earlier). And rs274 stops at the end of a file
+    without M2 with motions still held back, which pkmcheck lets go as M2 would."""
     ref = run_rs274(data, machine, tools)
     try:
         mine = interpret(data, machine, tools, name=name)
@@ -428,11 +433,19 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
         f"rs274 rejects line {ref.error_line} ({ref.error_message}), pkmcheck accepts")
     r = ref.arrays()
     m = mine.motions
-    assert len(m) == r["kind"].shape[0], f"{len(m)} motions, rs274 {r['kind'].shape[0]}"
+    n = r["kind"].shape[0]
+    if held_back and len(m) > n and any("no M2" in t.message for t in mine.notices):
+        m = Motions(**{k: (v[:n] if v is not None else None)
+                       for k, v in ((k, getattr(m, k)) for k in m.__dataclass_fields__)})
+    assert len(m) == n, f"{len(m)} motions, rs274 {n}"
     if len(m) == 0:
         return "accepted"
     np.testing.assert_array_equal(m.kind, r["kind"], err_msg="motion kinds")
-    np.testing.assert_array_equal(m.line, r["line"], err_msg="source lines")
+    if held_back:
+        assert np.all(m.line <= r["line"]) and np.all(np.diff(m.line) >= 0), \
+            f"source lines {m.line.tolist()}, rs274 {r['line'].tolist()}"
+    else:
+        np.testing.assert_array_equal(m.line, r["line"], err_msg="source lines")
     tol = r["tolerance"]
     err = np.abs(m.end - r["end"]).max(axis=1)
     worst = int(np.argmax(err - tol))

@@ -103,11 +103,11 @@ class RadiusComp:
             if "d" in w:
                 d = w["d"].value
                 # interp_convert.cc is_near_int: (int)(d + .5) within .0001 of d (so a
-                # negative D is "not a whole number" there too)
-                near = math.trunc(d + 0.5) if math.isfinite(d) else -1
-                if abs(near - d) >= 0.0001:
+                # negative D, or one beyond a C int, is "not a whole number" there too)
+                near = math.trunc(d + 0.5) if -2**31 <= d + 0.5 < 2**31 else -2**31
+                if not abs(near - d) < 0.0001:
                     raise BlockError(w["d"].column, f"{name} requires D word to be a whole "
-                                     "number")
+                                     "number (a tool number)")
                 number = near or st.tool
             radius = self._tool_radius(number, w["d"].column if "d" in w else word.column,
                                        line)
