@@ -264,3 +264,22 @@ def test_compensation_word_soup(lines: list[str]) -> None:
     np.testing.assert_allclose(m.start[1:], m.end[:-1], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(m.end, b.motions.end, atol=1e-9)
     np.testing.assert_array_equal(m.line, b.motions.line)
+
+
+@pytest.mark.parametrize(("inch", "gouges"), [(False, False), (True, True)])
+def test_arc_cut_back_slack_is_in_program_units(inch: bool, gouges: bool) -> None:
+    """interp_queue.cc: an arc may end up sweeping .0254 (mm) or .001 (inch) more than
+    programmed; here it sweeps 0.01 rad more."""
+    from pkmcheck.gcode.compensation import _Queued
+
+    c: Compensator[int] = Compensator(Side.LEFT, 1.0, (1.0, 0.0, 0.0), inch=inch)
+    c._enqueue(_Queued(ARC, [0.0, 1.0, 0.0], 1, center=(0.0, 0.0), turn=1,
+                       sweep=math.pi / 2))
+    c._set_endpoint(1.0, 0.0)
+    a = math.pi / 2 + 0.01
+    if gouges:
+        with pytest.raises(GcodeError, match="Arc move in concave corner"):
+            c._move_endpoint_and_flush(math.cos(a), math.sin(a), 5, 1)
+    else:
+        out = c._move_endpoint_and_flush(math.cos(a), math.sin(a), 5, 1)
+        assert out[0].end[:2] == (math.cos(a), math.sin(a))

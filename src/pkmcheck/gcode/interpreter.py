@@ -743,6 +743,9 @@ class Interpreter:
             else:
                 ca, cb = sa + ia_v, sb + ib_v
             arc_centre_ijk(col, (sa, sb), (ca, cb), (ea, eb), (AXES[ia], AXES[ib]), st.scale)
+        if st.rot[st.g5x_index] and st.plane != 0:
+            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
+                              "supported")
         if self.cc.comp is not None:
             self.cc.move(MotionKind.ARC, self.line, col, target, (ca, cb),
                          turns if motion == 30 else -turns)
@@ -753,9 +756,6 @@ class Interpreter:
         start_m = st.to_machine(s)
         end_m = st.to_machine(target)
         center_m = st.to_machine(center)
-        if st.rot[st.g5x_index] and st.plane != 0:
-            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
-                              "supported")
         self.emit_arc(start_m, end_m, center_m, st.plane, 1 if motion == 30 else -1,
                       turns - 1)
         st.pos = target
