@@ -169,6 +169,7 @@ def test_no_tool_table_means_radius_zero_and_a_notice() -> None:
     named = [n for n in p.notices if "tool 8" in n.message]
     assert [n.line for n in named] == [3]
     assert "no tool table" in named[0].message and "radius 0" in named[0].message
+    assert not any("zero radius" in n.message for n in p.notices)  # said once, not twice
     with pytest.raises(GcodeError, match="Requested tool 8 not found in the tool table"):
         interpret(prog, ISO, TOOLS)
 

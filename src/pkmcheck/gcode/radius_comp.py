@@ -94,10 +94,11 @@ class RadiusComp:
             raise BlockError(word.column, "Cutter radius compensation allowed only in XY, "
                              "XZ planes")
         name = f"G{word.text}"
+        known: float | None  # None: no tool table to take it from (noticed)
         if code in (411, 421):
             if "d" not in w:
                 raise BlockError(word.column, f"{name} with no D word")
-            radius = w["d"].value * st.scale / 2
+            known = w["d"].value * st.scale / 2
         else:
             number = st.tool  # no D, or D0: the tool in the spindle (tool_table[0])
             if "d" in w:
@@ -109,8 +110,9 @@ class RadiusComp:
                     raise BlockError(w["d"].column, f"{name} requires D word to be a whole "
                                      "number (a tool number)")
                 number = near or st.tool
-            radius = self._tool_radius(number, w["d"].column if "d" in w else word.column,
-                                       line)
+            known = self._tool_radius(number, w["d"].column if "d" in w else word.column,
+                                      line)
+        radius = 0.0 if known is None else known
         side = Side.LEFT if code in (410, 411) else Side.RIGHT
         if radius < 0:
             # a negative radius (a worn tool under a nominal one) runs on the other side
@@ -118,7 +120,9 @@ class RadiusComp:
             side = Side.RIGHT if side == Side.LEFT else Side.LEFT
         st.cutter_comp = True
         if radius == 0.0:
-            self.notices.note("G41", line, "cutter compensation with zero radius: no effect")
+            if known is not None:
+                self.notices.note("G41", line, "cutter compensation with zero radius: no "
+                                  "effect")
             return
         at = st.tool_at
         self.comp = Compensator(side, radius, _plane(st, st.pos),
@@ -126,8 +130,9 @@ class RadiusComp:
                                 inch=st.scale != 1.0)
         st.tool_at = None
 
-    def _tool_radius(self, number: int, column: int, line: int) -> float:
-        """Radius of tool ``number`` (0: none in the spindle), mm."""
+    def _tool_radius(self, number: int, column: int, line: int) -> float | None:
+        """Radius of tool ``number`` (0: none in the spindle), mm; ``None`` when there
+        is no tool table (noticed)."""
         if number == 0:
             return 0.0
         entry = self.tools.get(number) if self.tools is not None else None
@@ -137,7 +142,7 @@ class RadiusComp:
                                  "table")
             self.notices.note(f"radius-T{number}", line, f"cutter compensation uses tool "
                               f"{number}, but no tool table was given: checked with radius 0")
-            return 0.0
+            return None
         return entry.diameter / 2
 
     def off(self, column: int, line: int) -> None:
