@@ -177,10 +177,12 @@ class Compensator(Generic[P]):
     inch
         Whether the program is in G20: one tolerance is in program units.
 
-    Raises (from :meth:`move` and :meth:`flush`)
-    --------------------------------------------
-    GcodeError
-        One diagnostic at the block's line and column, LinuxCNC's message.
+    Notes
+    -----
+    :meth:`move` and :meth:`flush` raise :class:`~pkmcheck.errors.GcodeError` with one
+    diagnostic at the block's line and column and LinuxCNC's message when the tool cannot
+    follow the path (entry move too short, tool not smaller than an arc it is inside, a
+    corner it cannot reach without gouging).
     """
 
     side: Side
@@ -215,7 +217,20 @@ class Compensator(Generic[P]):
         return self._chain
 
     def move(self, m: Programmed[P]) -> list[Compensated[P]]:
-        """Take one programmed motion; returns the motions that are now final."""
+        """Take one programmed motion; returns the motions that are now final.
+
+        Parameters
+        ----------
+        m
+            The next programmed motion of the plane (lines, rapids, arcs; a move along
+            the normal only is held back with the motion before it).
+
+        Returns
+        -------
+        list of Compensated
+            Zero or more motions, in order, each starting where the previous one ended;
+            the motion made for ``m`` itself is held back until the next call.
+        """
         if m.kind == MotionKind.ARC:
             return self._arc_first(m) if self.first else self._arc_next(m)
         return self._straight_first(m) if self.first else self._straight_next(m)
