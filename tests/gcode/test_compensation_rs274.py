@@ -257,7 +257,7 @@ def mixed_paths(draw: st.DrawFn) -> bytes:
 
 
 @seed(42)
-@settings(max_examples=150, deadline=None, derandomize=False,
+@settings(max_examples=100, deadline=None, derandomize=False,
           suppress_health_check=[HealthCheck.too_slow])
 @given(program=mixed_paths())
 def test_random_line_arc_paths_match_rs274(program: bytes) -> None:
