@@ -27,11 +27,11 @@ from pkmcheck.gcode.rs274 import NAN
 from pkmcheck.gcode.state import BlockError, Notices, State
 from pkmcheck.gcode.tools import ToolTable
 
-__all__ = ["IO_WHAT", "RadiusComp", "forbid_with_comp"]
+__all__ = ["RadiusComp", "check_mode_changes", "forbid_with_comp"]
 
 Point = tuple[float, float, float]
-#: what each compensated motion carries back: (line, feed mm/min, G93 F)
-Tag = tuple[int, float, float]
+#: what each compensated motion carries back: (line, feed mm/min, G93 F, call site)
+Tag = tuple[int, float, float, int]
 #: ``emit_line(kind, start, end, line=, feed=)`` of the interpreter
 EmitLine = Callable[..., None]
 #: ``emit_arc(start, end, centre, plane, direction, turns, line=, feed=)``
@@ -52,6 +52,55 @@ def forbid_with_comp(st: State, column: int, message: str) -> None:
     """LinuxCNC refuses many mode changes while G41/G42 is in force, any radius."""
     if st.cutter_comp:
         raise BlockError(column, message)
+
+
+Codes = dict[int, tuple[int, Word]]
+_ON = " with cutter radius compensation on"
+#: group 0 codes refused while compensation is on, and what LinuxCNC says
+_GROUP0 = {281: "Cannot set reference point with cutter compensation in effect",
+           301: "Cannot set reference point with cutter compensation in effect",
+           **dict.fromkeys((520, 920, 921, 922, 923),
+                           "Cannot change axis offsets with cutter radius comp")}
+
+
+def check_mode_changes(st: State, g: Codes, m: Codes, w: dict[str, Word]) -> None:
+    """The block changes nothing LinuxCNC keeps fixed while G41/G42 is in force (any
+    radius): tools, overrides, I/O, plane, tool offset, path control, retract mode, axis
+    offsets, stored positions, the active coordinate system (interp_convert.cc, the
+    CHKS on cutter_comp_side). Raises :class:`BlockError` at the code's word.
+
+    Codes read before the block's G40/G41/G42 (execute_block order) see the mode in force
+    before the block, the others the mode it sets.
+    """
+    gc = g.get(7)
+    after = st.cutter_comp if gc is None else gc[0] != 400
+    refused: list[tuple[bool, tuple[int, Word] | None, str]] = []
+    mg6 = m.get(6)
+    refused.append((st.cutter_comp, mg6 if mg6 and mg6[0] == 6 else None,
+                    "Cannot change tools" + _ON))
+    mg9 = m.get(9)
+    if mg9:
+        enable = mg9[0] == 48 or (mg9[0] != 49 and not ("p" in w and w["p"].value == 0))
+        refused.append((st.cutter_comp, mg9,
+                        f"Cannot {'en' if enable else 'dis'}able overrides" + _ON))
+    mg5 = m.get(5)
+    if mg5:
+        refused.append((st.cutter_comp, mg5, f"Cannot {IO_WHAT[mg5[0]]}" + _ON))
+    gp = g.get(2)
+    refused.append((st.cutter_comp and gp is not None and gp[0] != (170, 180, 190)[st.plane],
+                    gp, "Cannot change planes" + _ON))
+    refused.append((after, g.get(8), "Cannot change tool offset" + _ON))
+    refused.append((after, g.get(13), "Cannot change control mode" + _ON))
+    refused.append((after, g.get(10), "Cannot change retract mode" + _ON))
+    g0 = g.get(0)
+    if g0 and g0[0] in _GROUP0:
+        refused.append((after, g0, _GROUP0[g0[0]]))
+    elif g0 and g0[0] == 100 and "p" in w and (int(w["p"].value) - 1 == st.g5x_index
+                                                or w["p"].value == 0):
+        refused.append((after, g0, "Cannot change the active coordinate system" + _ON))
+    for on, code, message in refused:
+        if on and code is not None:
+            raise BlockError(code[1].column, message)
 
 
 def _plane(st: State, p: list[float] | Point) -> Point:
@@ -75,6 +124,8 @@ class RadiusComp:
     notices: Notices
     emit_line: EmitLine
     emit_arc: EmitArc
+    #: the interpreter's call site now (which subroutine calls led to the block)
+    call_site: Callable[[], int]
     #: compensation with a radius, from G41/G42 to G40
     comp: Compensator[Tag] | None = field(default=None, init=False)
     #: just after G40 (with a radius): the next motion must be straight
@@ -198,8 +249,8 @@ class RadiusComp:
             feed = max(0.1 * st.scale, length * st.feed)
         comp.inch = st.scale != 1.0
         try:
-            done = comp.move(Programmed(kind, end, line, column, (line, feed, NAN), center,
-                                        turn))
+            done = comp.move(Programmed(kind, end, line, column,
+                                        (line, feed, NAN, self.call_site()), center, turn))
         except GcodeError as exc:
             raise BlockError(column, exc.diagnostics[0].message) from None
         except (ValueError, OverflowError, ZeroDivisionError):
@@ -226,14 +277,14 @@ class RadiusComp:
         ia, ib, _ = PLANE_AXES[st.plane]
         for c in done:
             start = _program(st, c.start)
-            line, feed, inv = c.payload
+            line, feed, inv, site = c.payload
             end_m = st.to_machine(_program(st, c.end))
             if c.kind == MotionKind.ARC:
                 center = list(start)
                 center[ia], center[ib] = c.center
                 self.emit_arc(st.to_machine(start), end_m, st.to_machine(center), st.plane,
                               1 if c.turn > 0 else -1, abs(c.turn) - 1, line=line,
-                              feed=(feed, inv))
+                              feed=(feed, inv), site=site)
             else:
                 self.emit_line(c.kind, st.to_machine(start), end_m, line=line,
-                               feed=(feed, inv))
+                               feed=(feed, inv), site=site)

@@ -120,6 +120,7 @@ import numpy as np
 
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.errors import OptionError
+from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData
@@ -259,6 +260,7 @@ def validate_program(
         machine=resolved,
         program=info,
         summary=summary,
+        events=group_events(violations),
         violations=violations,
         notices=notices,
         trajectory=traj,
