@@ -284,3 +284,15 @@ def test_arc_cut_back_slack_is_in_program_units(inch: bool, gouges: bool) -> Non
     else:
         out = c._move_endpoint_and_flush(math.cos(a), math.sin(a), 5, 1)
         assert out[0].end[:2] == (math.cos(a), math.sin(a))
+
+
+def test_held_back_motions_keep_the_call_that_made_them() -> None:
+    """The side made in the first call is let go during the second: it still says it
+    comes from the first call's line."""
+    prog = (b"G21 G90 F300\nT1 M6\nG0 X-10 Y-10\nG41 D1\nG1 X0 Y0\no<side> sub\n"
+            b"  G1 X#1 Y#2\no<side> endsub\no<side> call [20] [0]\no<side> call [20] [20]\n"
+            b"G1 X0 Y20\nG40\nG1 X-10 Y30\nM2\n")
+    m = interpret(prog, ISO, TOOLS).motions
+    assert m.line.tolist() == [3, 5, 7, 7, 7, 11, 13]
+    assert [m.called_from(i) for i in range(len(m))] == [(), (), (9,), (9,), (10,), (), ()]
+    np.testing.assert_allclose(m.end[3, :2], [19, 1], atol=1e-12)  # cut back at the corner
