@@ -296,3 +296,17 @@ def test_held_back_motions_keep_the_call_that_made_them() -> None:
     assert m.line.tolist() == [3, 5, 7, 7, 7, 11, 13]
     assert [m.called_from(i) for i in range(len(m))] == [(), (), (9,), (9,), (10,), (), ()]
     np.testing.assert_allclose(m.end[3, :2], [19, 1], atol=1e-12)  # cut back at the corner
+
+
+def test_plunges_held_back_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    import pkmcheck.gcode.compensation as compensation
+
+    monkeypatch.setattr(compensation, "MAX_HELD_BACK", 5)
+    c: Compensator[int] = Compensator(Side.LEFT, 1.0, (0.0, -10.0, 0.0))
+    c.move(line_to(0, 0, 1))
+    for k in range(4):
+        c.move(line_to(0, 0, 2 + k, z=-k))
+    with pytest.raises(GcodeError) as exc:
+        c.move(line_to(0, 0, 9, z=1))
+    assert exc.value.diagnostics[0].line == 9
+    assert "more than 5 motions" in exc.value.diagnostics[0].message

@@ -48,6 +48,11 @@ EQUAL_TOLERANCE = 0.0001
 SWEEP_SLACK_MM = 0.0254
 SWEEP_SLACK_INCH = 0.001
 
+#: Motions along the normal only wait, without bound in LinuxCNC, for the next motion in
+#: the plane; pkmcheck refuses to hold back more than this many (an endless loop of
+#: plunges would otherwise fill the memory).
+MAX_HELD_BACK = 1_000_000
+
 HALF_PI = math.pi / 2
 TWO_PI = 2 * math.pi
 NAN = math.nan
@@ -231,6 +236,10 @@ class Compensator(Generic[P]):
             Zero or more motions, in order, each starting where the previous one ended;
             the motion made for ``m`` itself is held back until the next call.
         """
+        if len(self._queue) >= MAX_HELD_BACK:
+            raise _fail(m.line, m.column, f"cutter compensation would hold back more than "
+                        f"{MAX_HELD_BACK:,} motions along the tool axis waiting for a motion "
+                        "in the plane (an endless loop of plunges?)")
         if m.kind == MotionKind.ARC:
             return self._arc_first(m) if self.first else self._arc_next(m)
         return self._straight_first(m) if self.first else self._straight_next(m)
