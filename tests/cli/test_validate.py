@@ -52,6 +52,7 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
         "machine",
         "program",
         "summary",
+        "events",
         "violations",
         "notices",
         "trajectory",
@@ -99,7 +100,12 @@ def test_text_and_exit_codes(files: dict[str, Path], capsys: pytest.CaptureFixtu
     assert "valid on machine iso-explicit" in out and "NOT" not in out
     assert main(["validate", str(files["invalid"]), "--machine", str(files["machine"])]) == 1
     out = capsys.readouterr().out
-    assert f"{files['invalid']}:3: error: joint_limit: rho1 = -100.0000 mm below" in out
+    assert f"{files['invalid']}:3: error: joint_limit: rho1 below its lower limit" in out
+    assert "rho1 = -100.0000 mm below" not in out
+    assert main(["validate", str(files["invalid"]), "--machine", str(files["machine"]),
+                 "--violations"]) == 1
+    out = capsys.readouterr().out
+    assert f"    {files['invalid']}:3: error: joint_limit: rho1 = -100.0000 mm below" in out
     assert main(["validate", str(files["broken"])]) == 2
     err = capsys.readouterr().err
     assert f"{files['broken']}:2:" in err

@@ -5,7 +5,10 @@
     pkmcheck validate FILE [--machine NAME|FILE] [--offset X,Y,Z] [--initial X,Y,Z]
                            [--tools FILE] [--tolerance MM]
                            [--trajectory OUT.json|OUT.csv|OUT.ngc] [--format text|json]
-                           [--plot OUT.svg|OUT.png]
+                           [--plot OUT.svg|OUT.png] [--violations]
+
+The text output lists *events* (consecutive motions that violate the same check on the
+same joint, one line each); ``--violations`` lists every violation under its event.
 
 ``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
 machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
@@ -41,8 +44,10 @@ if TYPE_CHECKING:
 
 __all__ = ["add_commands", "format_text"]
 
-def format_text(report: Report, source: str) -> str:
-    """The text form: a summary, then ``FILE:LINE: error|warning: KIND: MESSAGE`` lines."""
+def format_text(report: Report, source: str, *, violations: bool = False) -> str:
+    """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
+    per event (consecutive motions failing the same check on the same joint, ``LINE`` its
+    first line); with ``violations``, every violation indented under its event."""
     p, s = report.program, report.summary
     verdict = "valid" if report.ok else "NOT valid"
     out = [
@@ -59,8 +64,14 @@ def format_text(report: Report, source: str) -> str:
         )
     if s.by_kind:
         out.append("  " + ", ".join(f"{k}: {v}" for k, v in sorted(s.by_kind.items())))
-    for v in report.violations:
-        out.append(f"{source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
+    for e in report.events:
+        out.append(f"{source}:{e.first_line}: {e.severity}: {e.kind}: {e.message}")
+        if violations:
+            for v in report.violations:
+                if (v.kind, v.axis, v.limit) == (e.kind, e.axis, e.limit) and (
+                    e.motions[0] <= v.motion <= e.motions[1]
+                ):
+                    out.append(f"    {source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
     return "\n".join(out) + "\n"
 
 
@@ -122,7 +133,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
     else:
-        sys.stdout.write(format_text(report, args.file))
+        sys.stdout.write(format_text(report, args.file, violations=args.violations))
         for n in report.notices:
             print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
     return EXIT_OK if report.ok else EXIT_VIOLATION
@@ -167,5 +178,10 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "--plot",
         metavar="OUT",
         help="draw the toolpath on the machine to OUT.svg or OUT.png",
+    )
+    p.add_argument(
+        "--violations",
+        action="store_true",
+        help="text format: list every violation under its event",
     )
     p.set_defaults(handler=_run_validate)
