@@ -30,6 +30,7 @@ from pkmcheck.kinematics import (
 from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
 from .schemas import (
+    FitRequest,
     ForwardRequest,
     ForwardResponse,
     InverseRequest,
@@ -44,6 +45,7 @@ __all__ = [
     "Answer",
     "ProgramStats",
     "RawProgramInput",
+    "fit_job",
     "forward_job",
     "init_worker",
     "inverse_job",
@@ -102,6 +104,7 @@ class _Inputs:
     tolerance: float
     trajectory: bool
     format: OutputFormat | None
+    rotate: bool = False
 
 
 # --- the worker's machines ----------------------------------------------------------------
@@ -191,9 +194,9 @@ _FORM_FIELDS = (
 )
 
 
-def _inputs(raw: RawProgramInput) -> _Inputs:
+def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
     if raw.kind == "json":
-        req = _parse(ValidateRequest, raw.body)
+        req = _parse(FitRequest if fit else ValidateRequest, raw.body)
         return _Inputs(
             program=req.program,
             machine=_machine(req.machine),
@@ -203,9 +206,10 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
             tolerance=req.tolerance,
             trajectory=req.trajectory,
             format=req.format,
+            rotate=isinstance(req, FitRequest) and req.rotate,
         )
     f = raw.fields
-    unknown = sorted(set(f) - set(_FORM_FIELDS))
+    unknown = sorted(set(f) - set(_FORM_FIELDS) - ({"rotate"} if fit else set()))
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
@@ -219,6 +223,7 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
         tolerance=_form_tolerance(f, "tolerance"),
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
+        rotate=_form_bool(f, "rotate"),
     )
 
 
@@ -307,6 +312,36 @@ def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
         media_type=fmt.media_type,
         headers=_verdict_headers(checked.report),
     )
+
+
+def fit_job(raw: RawProgramInput) -> Answer:
+    """``POST /v1/fit``: the placement search (``pkmcheck fit``) as JSON, or with
+    ``format`` ``svg``/``png`` its picture."""
+    from pkmcheck.fit import fit_placement
+    from pkmcheck.gcode import parse_tool_table
+    from pkmcheck.validate import machine_for_request
+
+    inputs = _inputs(raw, fit=True)
+    fmt = format_named(inputs.format, "plot") if inputs.format not in (None, "json") else None
+    machine = machine_for_request(inputs.machine, initial_position=inputs.initial_position)
+    placement = fit_placement(
+        inputs.program,
+        machine,
+        parse_tool_table(inputs.tools, source="tools") if inputs.tools else None,
+        name="program",
+        offset=inputs.offset,
+        rotate=inputs.rotate,
+    )
+    result = placement.result
+    headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}
+    if fmt is not None:
+        from pkmcheck.formats import render_figure
+        from pkmcheck.plot.placement import placement_figure
+
+        image = render_figure(placement_figure(placement), fmt.name)
+        return Answer(content=image, media_type=fmt.media_type, headers=headers)
+    return Answer(content=result.to_json().encode(), media_type="application/json",
+                  headers=headers)
 
 
 def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:

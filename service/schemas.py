@@ -15,6 +15,8 @@ from pkmcheck.formats import PlotFormat, TrajectoryFormat
 from pkmcheck.kinematics import MachineDescription
 
 __all__ = [
+    "FitForm",
+    "FitRequest",
     "ForwardRequest",
     "ForwardResponse",
     "Health",
@@ -100,6 +102,24 @@ class ValidateForm(BaseModel):
     format: str | None = Field(
         default=None, description="json, csv or gcode (trajectory); svg or png (plot)"
     )
+
+
+class FitRequest(ValidateRequest):
+    """The JSON body of ``POST /v1/fit``: the inputs of ``/v1/validate`` plus ``rotate``.
+
+    ``offset`` is where the search starts from (its Z is kept); ``format``: ``svg`` or
+    ``png`` for the picture of the placement instead of the JSON answer.
+    """
+
+    rotate: bool = Field(
+        default=False, description="also search the rotation about Z (G10 L2 R)"
+    )
+
+
+class FitForm(ValidateForm):
+    """The multipart form of ``POST /v1/fit``."""
+
+    rotate: str | None = Field(default=None, description="true or false")
 
 
 class InverseRequest(_Request):

@@ -1,5 +1,5 @@
-"""``/v1/validate``, ``/v1/trajectory`` and ``/v1/plot``: a G-code program in; a report, a
-trajectory or a picture out."""
+"""``/v1/validate``, ``/v1/trajectory``, ``/v1/plot`` and ``/v1/fit``: a G-code program in;
+a report, a trajectory, a picture or a placement out."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Header
 from starlette.responses import Response
 
+from pkmcheck.fit import FitResult
 from pkmcheck.report import Report
 
 from .. import jobs
@@ -15,7 +16,7 @@ from ..deps import ProgramInputDep, ServicesDep, answer_response
 from ..negotiation import plot_formats, trajectory_formats
 from ..openapi import request_body
 from ..problems import problem_responses
-from ..schemas import ValidateForm, ValidateRequest
+from ..schemas import FitForm, FitRequest, ValidateForm, ValidateRequest
 
 router = APIRouter(tags=["programs"])
 
@@ -98,3 +99,31 @@ async def plot(
     group with the id ``violation-K`` (toolpath) and ``violation-K-joint`` (joint space),
     ``K`` its index in the report's violations."""
     return answer_response(await services.compute(jobs.plot_job, raw, plot_formats(accept)))
+
+
+@router.post(
+    "/fit",
+    summary="Where to put the part so that the program runs",
+    response_class=Response,
+    responses={
+        200: {
+            "model": FitResult,
+            "description": (
+                "the G54 offset (and rotation) with the largest XY margin, the region of "
+                "valid offsets and the certified report there; `fits` false with the least "
+                "bad offset and a `reason` when nothing fits (or, with `format`, the picture)"
+            ),
+            "content": {
+                "image/svg+xml": {"schema": {"type": "string"}},
+                "image/png": {"schema": {"type": "string", "format": "binary"}},
+            },
+        },
+        **_ERRORS,
+    },
+    openapi_extra=request_body(FitRequest, FitForm),
+)
+async def fit(raw: ProgramInputDep, services: ServicesDep) -> Response:
+    """Search the G54 XY work offset (Z as ``offset`` gives it) that makes the program
+    valid with the largest margin of ρ1, ρ2 to their limits; with ``rotate`` also the
+    rotation about Z. 200 whether or not it fits."""
+    return answer_response(await services.compute(jobs.fit_job, raw))
