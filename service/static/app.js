@@ -54,6 +54,7 @@ function requestBody() {
 
 function setBusy(busy, text) {
   $("validate").disabled = busy;
+  $("fit").disabled = busy;
   $("progress").className = busy ? "busy" : "";
   $("progress").textContent = text || "";
 }
@@ -112,6 +113,54 @@ function selectViolation(k, row, line) {
   showSource(line);
 }
 
+function eventViolations(report, ev) {
+  // the violations an event groups: its kind, axis and limit, on its motions
+  const out = [];
+  report.violations.forEach((v, k) => {
+    if (v.kind === ev.kind && v.axis === ev.axis && v.limit === ev.limit
+        && v.motion >= ev.motions[0] && v.motion <= ev.motions[1]) out.push(k);
+  });
+  return out;
+}
+
+function filterViolations(indices) {
+  const keep = indices === null ? null : new Set(indices);
+  for (const tr of document.querySelectorAll("#violations tbody tr")) {
+    tr.classList.toggle("filtered", keep !== null && !keep.has(Number(tr.dataset.index)));
+  }
+  $("all-violations").hidden = keep === null;
+}
+
+function showEvents(report) {
+  const tbody = document.querySelector("#events tbody");
+  tbody.innerHTML = "";
+  for (const ev of report.events) {
+    const tr = document.createElement("tr");
+    tr.className = ev.severity;
+    tr.dataset.line = ev.first_line;
+    const lines = ev.first_line === ev.last_line ? `${ev.first_line}` : `${ev.first_line}–${ev.last_line}`;
+    for (const val of [lines, ev.kind, ev.severity, ev.count, fmt(ev.worst), fmt(ev.limit), ev.message]) {
+      const td = document.createElement("td"); td.textContent = val; tr.append(td);
+    }
+    tr.addEventListener("click", () => {
+      for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
+      tr.classList.add("selected");
+      filterViolations(eventViolations(report, ev));
+      showSource(ev.worst_line);
+    });
+    tbody.append(tr);
+  }
+  $("events").hidden = report.events.length === 0;
+  $("events-help").hidden = report.events.length === 0;
+  filterViolations(null);
+}
+
+$("all-violations").addEventListener("click", (event) => {
+  event.preventDefault();
+  for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
+  filterViolations(null);
+});
+
 function showReport(report) {
   $("result").hidden = false;
   const s = report.summary;
@@ -148,6 +197,7 @@ function showReport(report) {
     tr.addEventListener("click", () => selectViolation(k, tr, viol.line));
     tbody.append(tr);
   });
+  showEvents(report);
   $("no-violations").hidden = report.violations.length > 0;
   $("violations").hidden = report.violations.length === 0;
   const notes = $("notices");
@@ -191,11 +241,81 @@ for (const [id, format] of [["download-csv", "csv"], ["download-gcode", "gcode"]
   });
 }
 
-$("request").addEventListener("submit", async (event) => {
-  event.preventDefault();
+function resetResults() {
   $("errors").hidden = true;
   $("result").hidden = true;
+  $("placement").hidden = true;
   $("source-view").hidden = true;
+}
+
+function showPlacement(fit) {
+  $("placement").hidden = false;
+  const v = $("placement-verdict");
+  const o = fit.offset;
+  const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)}` : "";
+  const turn = fit.rotation_deg ? `, turned ${fit.rotation_deg}°` : "";
+  v.textContent = fit.fits ? `Fits at ${where}${turn}` : "Does not fit anywhere on this machine";
+  v.className = fit.fits ? "ok" : "bad";
+  $("placement-reason").hidden = fit.fits;
+  $("placement-reason").textContent = fit.reason ? `Why: ${fit.reason}.` : "";
+  const figs = [
+    [fit.fits ? "margin" : "least bad margin", fit.margin_mm === null ? "–" : fit.margin_mm.toFixed(3) + " mm (ρ1, ρ2 to their limits over the whole path)"],
+  ];
+  if (!fit.fits && o) figs.push(["least bad offset", where + turn]);
+  if (fit.region) {
+    const xs = fit.region.polygon.map((p) => p[0]);
+    const ys = fit.region.polygon.map((p) => p[1]);
+    const w = Math.max(...xs) - Math.min(...xs), h = Math.max(...ys) - Math.min(...ys);
+    figs.push(["valid offsets", `a region of ${fit.region.area_mm2.toFixed(1)} mm² (${w.toFixed(1)} × ${h.toFixed(1)} mm), green in the picture`]);
+  }
+  const dl = $("placement-figures");
+  dl.innerHTML = "";
+  for (const [k, val] of figs) {
+    const dt = document.createElement("dt"); dt.textContent = k;
+    const dd = document.createElement("dd"); dd.textContent = val;
+    dl.append(dt, dd);
+  }
+  $("placement-gcode").textContent = fit.gcode || "";
+  if (fit.fits && o) {
+    ["offset-x", "offset-y", "offset-z"].forEach((id, i) => { $(id).value = String(o[i]); });
+  }
+}
+
+$("fit").addEventListener("click", async () => {
+  resetResults();
+  let body;
+  try { body = requestBody(); } catch (e) { setBusy(false, e.message); return; }
+  body.rotate = $("rotate").checked;
+  delete body.tolerance;
+  programText = body.program;
+  const started = performance.now();
+  setBusy(true, "Searching…");
+  const tick = setInterval(() => {
+    $("progress").textContent = `Searching… ${((performance.now() - started) / 1000).toFixed(1)} s`;
+  }, 200);
+  try {
+    const [res, pic] = await Promise.all([
+      fetch("/v1/fit", { method: "POST", headers: headers("application/json"), body: JSON.stringify(body) }),
+      fetch("/v1/fit", { method: "POST", headers: headers("image/svg+xml"), body: JSON.stringify({ ...body, format: "svg" }) }),
+    ]);
+    if (!res.ok) { showErrors(await res.json()); setBusy(false, ""); return; }
+    const fit = await res.json();
+    showPlacement(fit);
+    lastBody = { ...body, offset: fit.offset || body.offset };
+    delete lastBody.rotate;
+    showReport(fit.report);
+    $("picture").innerHTML = pic.ok ? await pic.text() : "<p>(no picture: " + pic.status + ")</p>";
+    setBusy(false, `Done in ${((performance.now() - started) / 1000).toFixed(1)} s`);
+  } catch (e) {
+    setBusy(false, "The service did not answer: " + e.message);
+  } finally {
+    clearInterval(tick);
+  }
+});
+
+$("request").addEventListener("submit", async (event) => {
+  event.preventDefault();
+  resetResults();
   for (const url of objectUrls) URL.revokeObjectURL(url);
   objectUrls = [];
   for (const id of ["download-csv", "download-gcode"]) { $(id).dataset.ready = ""; $(id).href = "#"; }
