@@ -1,9 +1,9 @@
 """Why a program fits nowhere, in a sentence a machinist understands.
 
 The sentence is read off the certified report at the least bad placement, in this order:
-a motion that does not move with the work offset is invalid by itself; Z leaves its
-travel (no XY placement changes that); the part needs more travel of a joint than the
-limits give; otherwise the first error event there.
+a motion that does not move with the work offset is invalid by itself; the part needs
+more travel of a joint than the limits give, and (or) Z leaves its travel (no XY
+placement changes that); otherwise the first error event there.
 """
 
 from __future__ import annotations
@@ -47,14 +47,7 @@ def reason_for(report: Report, motions: Motions, ws: FloatArray, we: FloatArray,
     limits = report.machine.joint_limits
     joints = report.summary.joints
     zone = "the joint limits give" if explicit else "the useful zone gives"
-    if any(v.kind == "z_limit" for v in errors) and joints is not None:
-        lo, hi = report.machine.z_travel
-        z0, z1 = joints["rho3"]
-        return (
-            f"Z leaves its travel: the program goes from z = {z0:.3f} to {z1:.3f} mm "
-            f"(machine) and the Z travel is [{lo:g}, {hi:g}] mm; no XY placement changes "
-            f"that (change the Z offset or the tool length)"
-        )
+    parts: list[str] = []
     if joints is not None and limits is not None:
         need = [(joints[f"rho{i + 1}"][1] - joints[f"rho{i + 1}"][0], limits[i][1] - limits[i][0])
                 for i in range(2)]
@@ -62,7 +55,18 @@ def reason_for(report: Report, motions: Motions, ws: FloatArray, we: FloatArray,
         i = int(np.argmax(ratio))
         if ratio[i] > 1.0:
             n, g = need[i]
-            return f"the part needs {_JOINT[f'rho{i + 1}']} to travel {n:.1f} mm; {zone} {g:.1f} mm"
+            parts.append(f"the part needs {_JOINT[f'rho{i + 1}']} to travel {n:.1f} mm; "
+                         f"{zone} {g:.1f} mm")
+    if any(v.kind == "z_limit" for v in errors) and joints is not None:
+        lo, hi = report.machine.z_travel
+        z0, z1 = joints["rho3"]
+        parts.append(
+            f"Z leaves its travel: the program goes from z = {z0:.3f} to {z1:.3f} mm "
+            f"(machine) and the Z travel is [{lo:g}, {hi:g}] mm; no XY placement changes "
+            f"that (change the Z offset or the tool length)"
+        )
+    if parts:
+        return "; besides, ".join(parts)
     margin = min(
         (joints[f"rho{i + 1}"][0] - limits[i][0], limits[i][1] - joints[f"rho{i + 1}"][1])[k]
         for i in range(2) for k in range(2)

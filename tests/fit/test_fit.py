@@ -193,3 +193,26 @@ def test_corpus_program_that_fails_at_zero_fits_moved() -> None:
     assert result.margin_mm is not None and result.margin_mm > 0.0
     assert result.region is not None and result.offset is not None
     assert inside(np.asarray(result.region.polygon), np.asarray(result.offset[:2]))
+
+
+def test_tool_change_by_g53_stays_where_the_machine_puts_it() -> None:
+    result = fitted("tool-change.ngc")
+    check_fit("tool-change.ngc", result, ISOTROPIC, step=16.0)
+    # the G53 moves end at machine (-150, -150) whatever the offset
+    motions = interpret(
+        (PROGRAMS / "tool-change.ngc").read_bytes(),
+        machine_for_request(ISOTROPIC, offset=result.offset),
+    ).motions
+    assert motions.end[0, :2].tolist() == [-150.0, -150.0]
+    assert motions.line[8] == 12 and motions.end[8, :2].tolist() == [-150.0, -150.0]
+
+
+def test_fixed_move_off_the_table_fits_nowhere() -> None:
+    result = fitted("far-tool-change.ngc")
+    assert not result.fits and result.region is None
+    assert result.reason is not None
+    assert result.reason.startswith(
+        "the motion at line 4 does not move with the work offset (a G53 move, a move between "
+        "stored positions or from the initial position) and is invalid wherever the part is: "
+        "leg 1 cannot reach"
+    )
