@@ -46,6 +46,8 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: Nodes of the coarse margin raster (its spacing follows from the table's size).
 _COARSE_NODES = 120_000
+#: Nodes of the raster that ranks rotations (:func:`score`).
+_SCORE_NODES = _COARSE_NODES
 #: Spacing of the fine lattice, mm: the footprint is snapped to it, so the region's
 #: boundary is within h/√2 ≈ 0.35 mm of the sampled one.
 _FINE_H = 0.5
@@ -323,14 +325,14 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
     return SearchResult(False, delta, margin, None, None, None)
 
 
-def score(model: TableModel, smp: Samples) -> tuple[bool, float]:
+def score(model: TableModel, smp: Samples, *, nodes: int = _SCORE_NODES) -> tuple[bool, float]:
     """A quick rank of a sampled placement problem (used to compare rotations): whether
-    the coarse pass finds valid shifts, and the coarse field's best value (liberal: up to
-    a few mm above the exact margin)."""
+    a coarse pass (about ``nodes`` raster nodes) finds valid shifts, and the coarse field's
+    best value (liberal: up to a few mm above the exact margin)."""
     dom = model.domain()
     a, b = _box(dom, smp)
     area = float(np.prod(b - a + np.ptp(smp.a, axis=0)))
-    lat1 = Lattice(max(0.5, math.sqrt(area / _COARSE_NODES)))
+    lat1 = Lattice(max(0.5, math.sqrt(area / nodes)))
     lo1, shape1 = _block(lat1, a, b)
     coarse = _level(model, smp, lat1, lo1, shape1, valid=True, liberal=True, tables={},
                     box=dom)
