@@ -54,7 +54,6 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
         "summary",
         "events",
         "violations",
-        "events",
         "notices",
         "trajectory",
     }
