@@ -45,7 +45,10 @@ class State:
     spindle: int = 0  # 0 stopped, 1 cw, -1 ccw
     tool: int = 0
     selected_tool: int = 0
-    cutter_comp: bool = False
+    cutter_comp: bool = False  # G41/G42 in force (with any radius, zero included)
+    #: program coordinates of the tool when it is not at ``pos``: after G40 the programmed
+    #: point is current again, but the tool stays at its compensated point until it moves
+    tool_at: list[float] | None = None
     stored: dict[str, list[float]] = field(default_factory=dict)
     version: int = 0  # bumped whenever offsets/units/modes the fast path reads change
     #: units of the first motion (``"mm"``/``"inch"``), ``None`` before any
