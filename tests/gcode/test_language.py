@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
@@ -239,3 +241,27 @@ def test_machine_description_tools() -> None:
 
     p = interpret("G21 G43 H3\nG0 Z0\nM2\n", machine, parse_tool_table("T3 Z1\n"))
     assert p.motions.end[0].tolist() == [0.0, 0.0, 1.0]
+
+
+_TOKENS = ["#1", "#2", "#<a>", "#<_b>", "=", "[", "]", "1", "2.5", "-", "+", "*", "/", "**",
+           " MOD ", " EQ ", " LT ", " AND ", "SQRT", "ATAN", "EXISTS", "G1 ", "G0 ", "G2 ",
+           "X", "Y", "Z", "F100 ", "I1 ", "R2 ", "P3 ", "L2 ", "G81 ", "o1 ", "o<s> ", "sub",
+           "endsub", "call ", "while ", "endwhile", "do", "repeat ", "endrepeat", "if ",
+           "else", "endif", "break", "continue", "return ", "(c)", ";x", "\n", "\n", "\n",
+           "M2", "%", "\u212a", "\xff"]
+
+
+@settings(max_examples=300, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(_TOKENS), max_size=60))
+def test_any_language_text_gives_motions_or_positioned_errors(tokens: list[str]) -> None:
+    text = "".join(tokens)
+    try:
+        p = interpret(text, ISO, max_motions=2_000, max_lines=5_000)
+    except GcodeError as exc:
+        n_lines = max(1, text.count("\n") + 1)
+        for d in exc.diagnostics:
+            assert 1 <= d.line <= n_lines and d.column >= 1 and d.message
+    else:
+        assert len(p.motions) <= 2_000 + 200
+        assert np.isfinite(p.motions.end).all()

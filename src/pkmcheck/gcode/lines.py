@@ -87,7 +87,8 @@ class LineInterpreter(Interpreter):
         """A G0/G1 line of X, Y, Z, F words, as :meth:`run_block` would run it; ``False``
         (nothing done) when the line or the state needs the block path."""
         st = self.state
-        if st.cutter_comp or st.inverse_time or lang.quick_values is None:
+        if (st.cutter_comp or st.inverse_time or lang.quick_values is None
+                or self.cc.comp is not None):
             return False
         try:
             g, x, y, z, f = lang.quick_values(self.params)
@@ -127,6 +128,7 @@ class LineInterpreter(Interpreter):
         if g is not None:
             st.cycle_il_flag = False
         st.motion = motion
+        self.cc.straight()
         self.emit_line(MotionKind.RAPID if motion == 0 else MotionKind.LINE, start, end)
         st.pos = target
         st.version += 1
