@@ -15,7 +15,14 @@ from pydantic import BaseModel
 from pydantic.json_schema import models_json_schema
 
 from .problems import Problem
-from .schemas import ForwardRequest, InverseRequest, ValidateForm, ValidateRequest
+from .schemas import (
+    FitForm,
+    FitRequest,
+    ForwardRequest,
+    InverseRequest,
+    ValidateForm,
+    ValidateRequest,
+)
 
 __all__ = ["install", "request_body"]
 
@@ -23,6 +30,8 @@ _REF = "#/components/schemas/{model}"
 _DOCUMENTED: tuple[type[BaseModel], ...] = (
     ValidateRequest,
     ValidateForm,
+    FitRequest,
+    FitForm,
     InverseRequest,
     ForwardRequest,
     Problem,

@@ -7,7 +7,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["inside", "polygon_area", "region_polygon"]
+__all__ = ["inside", "polygon_area", "region_polygon", "simplify_ring"]
+
+#: Largest distance (mm) of a dropped contour vertex from the simplified boundary.
+SIMPLIFY_MM = 0.02
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -27,6 +30,36 @@ def inside(poly: FloatArray, point: FloatArray) -> bool:
     with np.errstate(divide="ignore", invalid="ignore"):
         xs = x + (py - y) * (x2 - x) / (y2 - y)
     return bool(np.count_nonzero(crosses & (px < xs)) % 2 == 1)
+
+
+def simplify_ring(ring: FloatArray, tolerance: float) -> FloatArray:
+    """Ramer-Douglas-Peucker on an open polyline ``(M, 2)``: the vertices kept are such
+    that every dropped one is within ``tolerance`` of the segment that replaces it."""
+    n = ring.shape[0]
+    if n <= 2:
+        return ring
+    keep = np.zeros(n, dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        a, b = ring[i], ring[j]
+        d = b - a
+        seg = float(np.hypot(*d))
+        pts = ring[i + 1 : j] - a
+        if seg == 0.0:
+            dist = np.hypot(pts[:, 0], pts[:, 1])
+        else:
+            dist = np.abs(pts[:, 0] * d[1] - pts[:, 1] * d[0]) / seg
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            m = i + 1 + k
+            keep[m] = True
+            stack.extend(((i, m), (m, j)))
+    out: FloatArray = ring[keep]
+    return out
 
 
 def region_polygon(field: FloatArray, xs: FloatArray, ys: FloatArray,
@@ -64,6 +97,14 @@ def region_polygon(field: FloatArray, xs: FloatArray, ys: FloatArray,
 
 
 def _closed(ring: FloatArray) -> FloatArray:
-    if ring.shape[0] and not np.array_equal(ring[0], ring[-1]):
+    """The ring simplified (:data:`SIMPLIFY_MM`), its first point repeated last."""
+    if ring.shape[0] and np.array_equal(ring[0], ring[-1]):
+        ring = ring[:-1]
+    if ring.shape[0] < 4:
         return np.vstack([ring, ring[:1]])
-    return ring
+    # split at the vertex farthest from the first, simplify both halves
+    far = int(np.argmax(np.hypot(*(ring - ring[0]).T)))
+    a = simplify_ring(ring[: far + 1], SIMPLIFY_MM)
+    b = simplify_ring(np.vstack([ring[far:], ring[:1]]), SIMPLIFY_MM)
+    out: FloatArray = np.vstack([a[:-1], b])
+    return out

@@ -16,7 +16,7 @@ from schemathesis.config import SchemathesisConfig
 
 from tests.service.conftest import Server, auth
 
-#: Generated requests per operation (ten operations).
+#: Generated requests per operation (twelve operations).
 EXAMPLES = 50
 
 CONFIG = SchemathesisConfig.from_dict(
@@ -34,7 +34,7 @@ def _schema(guarded: Server) -> schemathesis.BaseSchema:
 
 def test_api_conforms_to_its_openapi_document(guarded: Server) -> None:
     schema = _schema(guarded)
-    assert len(list(schema.get_all_operations())) == 11  # every route of the API
+    assert len(list(schema.get_all_operations())) == 12  # every route of the API
     failures: list[str] = []
 
     for result in schema.get_all_operations():
