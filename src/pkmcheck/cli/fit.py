@@ -70,9 +70,11 @@ def format_fit_text(result: FitResult, source: str) -> str:
 
 
 def _run_fit(args: argparse.Namespace) -> int:
+    from pkmcheck.cli.validate import keep_freed_memory
     from pkmcheck.fit import fit_placement
     from pkmcheck.formats import format_from_path
 
+    keep_freed_memory()  # rasters of megabytes, allocated and freed: as validate
     machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None

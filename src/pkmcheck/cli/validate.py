@@ -42,7 +42,7 @@ from pkmcheck.cli.common import (
 if TYPE_CHECKING:
     from pkmcheck.report import Report
 
-__all__ = ["add_commands", "format_text"]
+__all__ = ["add_commands", "format_text", "keep_freed_memory"]
 
 def format_text(report: Report, source: str, *, violations: bool = False) -> str:
     """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
@@ -75,7 +75,7 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
     return "\n".join(out) + "\n"
 
 
-def _keep_freed_memory() -> None:
+def keep_freed_memory() -> None:
     """Let glibc's malloc reuse freed blocks instead of returning them to the system.
 
     The interpreter and the validation allocate and free many arrays of megabytes; by
@@ -102,7 +102,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     from pkmcheck.formats import format_from_path
     from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
-    _keep_freed_memory()
+    keep_freed_memory()
     machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
