@@ -14,6 +14,7 @@ from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
 from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = [
@@ -132,13 +133,6 @@ class Event(_Model):
     worst: float
     worst_line: int
     limit: float
-    message: str
-
-
-class Notice(_Model):
-    """A remark about the program or about what the validation assumed."""
-
-    line: int
     message: str
 
 

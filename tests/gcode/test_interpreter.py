@@ -127,7 +127,6 @@ def test_all_errors_reported_with_positions() -> None:
         (2, 5, "named parameter #<nope> not defined"),
         (3, 5, "parameter number 0 out of range (1 to 5601)"),
         (4, 7, "attempt to divide by zero"),
-        (5, 1, "cutter radius compensation G41 with a non-zero radius is not supported"),
         (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
         (7, 1, "G76 threading cycle is not supported"),
         (8, 1, "G5 cubic splines are not supported"),

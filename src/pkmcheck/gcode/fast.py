@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES
 from pkmcheck.gcode.rs274 import (
@@ -37,9 +38,6 @@ from pkmcheck.gcode.state import Notices, State
 
 __all__ = ["Source", "run_fast"]
 
-IntArray = npt.NDArray[np.int64]
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 # byte classes
 SPACE, LF, DIGIT, DOT, PLUS, MINUS, LETTER, BAD = range(8)
@@ -305,7 +303,8 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     Returns ``first`` itself if the very first line is not plain (the caller runs it
     through the general path).
     """
-    if (st.inverse_time or st.cutter_comp or st.rot[st.g5x_index] != 0.0
+    if (st.inverse_time or st.cutter_comp or st.tool_at is not None
+            or st.rot[st.g5x_index] != 0.0
             or st.motion not in (-1, 0, 10, 20, 30)):
         return first, chunk
     last = min(src.nlines, first + chunk)

@@ -219,6 +219,8 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
     except _StopError as exc:
         interp.error(exc.line, exc.column, exc.message)
         key, i = "", 0
+    if not interp.diags:
+        interp.finish()
     if interp.diags:
         raise GcodeError(interp.diags[:MAX_ERRORS])
     main = runner.sources[""]
