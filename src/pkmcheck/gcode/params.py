@@ -210,7 +210,7 @@ class Parameters:
             "_line": lambda: float(self.line),
             "_motion_mode": lambda: float(max(st.motion, 800) if st.motion < 0 else st.motion),
             "_plane": lambda: (170.0, 180.0, 190.0)[st.plane],
-            "_ccomp": lambda: 410.0 if st.cutter_comp else 400.0,
+            "_ccomp": lambda: float(st.cutter_comp_code),
             "_metric": lambda: flag(st.scale == 1.0),
             "_imperial": lambda: flag(st.scale != 1.0),
             "_absolute": lambda: flag(not st.incremental),

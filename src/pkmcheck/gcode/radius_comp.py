@@ -170,6 +170,7 @@ class RadiusComp:
             radius = -radius
             side = Side.RIGHT if side == Side.LEFT else Side.LEFT
         st.cutter_comp = True
+        st.cutter_comp_code = 410 if side == Side.LEFT else 420
         if radius == 0.0:
             if known is not None:
                 self.notices.note("G41", line, "cutter compensation with zero radius: no "
@@ -209,11 +210,13 @@ class RadiusComp:
                 st.tool_at = _program(st, comp.tool)
             self.comp = None
         st.cutter_comp = False
+        st.cutter_comp_code = 400
 
     def program_end(self) -> None:
         """M2/M30 after :meth:`flush`: compensation is off."""
         self.comp = None
         self.state.cutter_comp = False
+        self.state.cutter_comp_code = 400
 
     # --- motions ---------------------------------------------------------------------------
 
