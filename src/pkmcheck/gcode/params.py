@@ -201,10 +201,11 @@ class Parameters:
             return 1.0 if b else 0.0
 
         def prog(a: int) -> Callable[[], float]:
-            return lambda: st.pos[a] / st.scale
+            # LinuxCNC's current point: under cutter compensation, the tool's
+            return lambda: (st.comp_current or st.pos)[a] / st.scale
 
         def absolute(a: int) -> Callable[[], float]:
-            return lambda: st.to_machine(st.pos)[a] / st.scale
+            return lambda: st.to_machine(st.comp_current or st.pos)[a] / st.scale
 
         table: dict[str, Callable[[], float]] = {
             "_line": lambda: float(self.line),

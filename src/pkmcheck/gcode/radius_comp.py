@@ -211,12 +211,14 @@ class RadiusComp:
             self.comp = None
         st.cutter_comp = False
         st.cutter_comp_code = 400
+        st.comp_current = None
 
     def program_end(self) -> None:
         """M2/M30 after :meth:`flush`: compensation is off."""
         self.comp = None
         self.state.cutter_comp = False
         self.state.cutter_comp_code = 400
+        self.state.comp_current = None
 
     # --- motions ---------------------------------------------------------------------------
 
@@ -260,6 +262,7 @@ class RadiusComp:
             raise BlockError(column, _OUT_OF_RANGE) from None
         self._emit(done)
         st.pos = target
+        st.comp_current = _program(st, comp.current)
 
     def flush(self, column: int, line: int) -> None:
         """G40, M0/M1/M60, M2/M30: the held-back motions go (LinuxCNC convert_stop)."""
