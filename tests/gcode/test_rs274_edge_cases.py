@@ -1,11 +1,11 @@
-"""Adversarial programs against rs274 (second review of the interpreter).
+"""Edge cases of LinuxCNC's semantics, each a small program, against rs274.
 
 Each case is a small program aimed at an edge of LinuxCNC's semantics: modal-group
 interactions, canned cycles (G91 with L, G98/G99 with R below the start, pecks that do
 not divide the depth, G87/G88), arcs at the radius tolerances in mm and inch, units and
 offsets switching, G52/G92 family, G10, G28/G30, tool length offsets, and the lexical
 corners (signs, comments, '%', block delete). Every case goes through the shared
-comparison of :mod:`tests.gcode.test_differential` (same motions as rs274, or the first
+comparison of :mod:`tests.support.rs274` (same motions as rs274, or the first
 error on rs274's line). The same CI rule applies: without rs274, fail in CI, skip locally.
 """
 
@@ -170,7 +170,7 @@ CASES: list[tuple[str, str, str]] = [
 
 @pytest.mark.parametrize(("program", "expected"), [(c[1], c[2]) for c in CASES],
                          ids=[c[0] for c in CASES])
-def test_review_case_matches_rs274(program: str, expected: str) -> None:
+def test_edge_case_matches_rs274(program: str, expected: str) -> None:
     require_rs274()
     outcome = check_against_rs274(program.encode(), feature_machine(), feature_tools(),
                                   "review.ngc")
@@ -191,12 +191,12 @@ def test_percent_inside_program_is_an_error(program: str, line: int) -> None:
     ref = rs274.run_rs274(program.encode(), feature_machine(), feature_tools())
     assert ref.error_line is not None and "%" in ref.error_message
     with pytest.raises(GcodeError) as exc:
-        interpret(program, feature_machine(), feature_tools(), name="review.ngc")
+        interpret(program, feature_machine(), feature_tools(), name="edge.ngc")
     assert exc.value.diagnostics[0].line == line
 
 
 @pytest.mark.parametrize("program", [c[1] for c in CASES], ids=[c[0] for c in CASES])
-def test_review_fast_and_general_paths_agree(program: str) -> None:
+def test_edge_case_fast_and_general_paths_agree(program: str) -> None:
     """The vectorized path and the general one agree on every review case."""
     import numpy as np
 
