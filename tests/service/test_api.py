@@ -1,19 +1,22 @@
-"""Every endpoint of the service, against a real server, with the values the library gives."""
+"""Every endpoint of the service, against a real server: the values the library gives, and
+the postures checked against the independent oracle (:mod:`tests.support.bruteforce`)."""
 
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
 import pytest
 
 from pkmcheck.gcode import interpret, parse_tool_table
-from pkmcheck.kinematics import kinematics_for, load_machine, preset
+from pkmcheck.kinematics import load_machine, preset
 from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
 from pkmcheck.validate import validate_program
-from pkmcheck.zone import useful_zone
+from pkmcheck.zone import resolve_machine, useful_zone
 from tests.service.conftest import SAMPLES, Server, auth
+from tests.support.bruteforce import mechanism, table_points
 
 
 def sample(name: str) -> str:
@@ -152,6 +155,19 @@ def _library_trajectory(program: str) -> object:
     return joint_trajectory(interpret(program, machine).motions, report.machine, tolerance=0.001)
 
 
+def assert_csv_postures(text: str, machine_name: str = "isotropic") -> None:
+    """Every CSV row's joints are the oracle's inverse kinematics of its XYZ (to the
+    printed µm's rounding), times never decrease and lines are the program's."""
+    rows = np.array([[float(v) for v in row.split(",")] for row in text.splitlines()[1:]])
+    assert rows.shape[0] > 10 and rows.shape[1] == 8
+    machine = resolve_machine(preset(machine_name))
+    want = mechanism(machine, table_points(machine, rows[:, 2:4])).joints
+    np.testing.assert_allclose(rows[:, 5:7], want, rtol=0, atol=2e-6)
+    np.testing.assert_array_equal(rows[:, 7], rows[:, 4])  # ρ_3 is Z
+    assert (np.diff(rows[:, 0]) >= 0).all()
+    assert rows[:, 1].min() >= 1
+
+
 @pytest.mark.parametrize(
     ("how", "media_type", "exporter"),
     [
@@ -177,6 +193,8 @@ def test_trajectory_formats(server: Server, how: dict, media_type: str, exporter
     assert r.headers["content-type"].split(";")[0] == media_type
     assert r.headers["x-pkmcheck-ok"] == "false"
     assert r.text == exporter(_library_trajectory(program))  # type: ignore[operator]
+    if media_type == "text/csv":
+        assert_csv_postures(r.text)
 
 
 def test_trajectory_format_field_wins_over_accept_in_a_form(server: Server) -> None:
@@ -192,7 +210,7 @@ def test_trajectory_format_field_wins_over_accept_in_a_form(server: Server) -> N
     assert r.text == to_csv(_library_trajectory(sample("arc-bulges-out.ngc")))  # type: ignore[arg-type]
     lines = r.text.splitlines()
     assert lines[0] == "t_s,line,x,y,z,rho1,rho2,rho3"
-    assert all(len(row.split(",")) == 8 for row in lines[1:])
+    assert_csv_postures(r.text)
 
 
 # --- /v1/machines -----------------------------------------------------------------------
@@ -255,13 +273,16 @@ def test_inverse_kinematics_values(server: Server) -> None:
     r = post_json(server, "/v1/kinematics/inverse", {"machine": "isotropic", "points": points})
     assert r.status_code == 200
     body = r.json()
-    post = kinematics_for(preset("isotropic")).postures(np.array(points[:2]))
     # The isotropic posture: rho = (0, 0), J = I.
     assert body["joints"][0] == pytest.approx([0.0, 0.0], abs=1e-12)
-    assert body["lambda"][0] == pytest.approx([1.0, 1.0])
-    assert body["det_a"][0] == pytest.approx(1.0)
-    assert body["joints"][1] == pytest.approx(post.joints[1].tolist())
-    assert body["lambda"][1] == pytest.approx(post.amplification_factors[1].tolist())
+    assert body["lambda"][0] == pytest.approx([1.0, 1.0], rel=1e-12)
+    assert body["det_a"][0] == pytest.approx(1.0, rel=1e-12)
+    # (350, 60): leg 1 t = 350, n = 60; leg 2 (rail from (400, -400) along Y) t = 460, n = 50
+    rho = [350.0 - math.sqrt(400.0**2 - 60.0**2), 460.0 - math.sqrt(400.0**2 - 50.0**2)]
+    assert body["joints"][1] == pytest.approx(rho, abs=1e-9)
+    oracle = mechanism(preset("isotropic"), np.array(points[1:2]))
+    assert body["lambda"][1] == pytest.approx(oracle.lam[0].tolist(), rel=1e-9)
+    assert body["det_a"][1] == pytest.approx(float(oracle.det[0]), abs=1e-12)
     assert body["reachable"] == [True, True, False]
     assert body["joints"][2] == [None, None]
     assert body["lambda"][2] == [None, None]
@@ -279,7 +300,10 @@ def test_forward_kinematics_inverts_inverse(server: Server) -> None:
     assert fwd["assembled"] == [True] * 50 + [False]
     assert np.allclose(np.array(fwd["points"][:50]), points, atol=1e-9)
     assert fwd["points"][50] == [None, None]
-    assert np.allclose(np.array(fwd["lambda"][:50]), np.array(inv["lambda"]), atol=1e-9)
+    oracle = mechanism(preset("isotropic"), np.array(points))
+    np.testing.assert_allclose(np.array(inv["joints"]), oracle.joints, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.array(inv["lambda"]), oracle.lam, rtol=1e-9)
+    np.testing.assert_allclose(np.array(fwd["lambda"][:50]), oracle.lam, rtol=1e-9)
 
 
 def test_kinematics_of_a_custom_machine(server: Server) -> None:
