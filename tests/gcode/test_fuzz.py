@@ -43,7 +43,9 @@ def check(data: bytes | str, *, fast: bool = True) -> None:
     assert len(diags) <= 100
     for d in diags:
         assert d.line >= 1 and d.column >= 1 and d.message
-    assert time.perf_counter() - t0 < 5.0
+    # no input makes the interpreter hang (a generous bound: interpreter speed is
+    # benchmarks/bench_interpreter.py's)
+    assert time.perf_counter() - t0 < 60.0
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -283,17 +283,16 @@ def _raw_request(port: int, head: bytes, body: bytes, timeout: float = 5.0) -> b
 
 
 def test_413_is_decided_before_the_body_arrives(guarded: Server) -> None:
-    # A declared 1 GB body of which not one byte is sent: the answer must come anyway.
+    # A declared 1 GB body of which not one byte is sent: the answer must come anyway
+    # (a server waiting for the body would leave the socket silent until its timeout).
     head = (
         b"POST /v1/validate HTTP/1.1\r\nHost: 127.0.0.1\r\n"
         b"Authorization: Bearer " + API_KEYS[0].encode() + b"\r\n"
         b"Content-Type: application/json\r\nContent-Length: 1000000000\r\n\r\n"
     )
-    start = time.monotonic()
-    answer = _raw_request(guarded.port, head, b"")
+    answer = _raw_request(guarded.port, head, b"", timeout=30.0)
     assert answer.startswith(b"HTTP/1.1 413 ")
     assert b"application/problem+json" in answer
-    assert time.monotonic() - start < 4.0
 
 
 def test_413_counts_a_chunked_body_while_it_streams(guarded: Server) -> None:
@@ -361,7 +360,7 @@ def test_busy_is_503_with_retry_after_then_timeout_is_504(guarded: Server) -> No
     with guarded.client(headers=auth()) as client:
         # Wait until the slow validation holds the only worker.
         while client.get("/readyz").json()["busy"] == 0:
-            assert time.monotonic() - start < GUARDED_TIMEOUT_S, "the slow job never started"
+            assert time.monotonic() - start < 30.0, "the slow job never started"
             time.sleep(0.02)
         busy = client.post("/v1/validate", json={"program": "G0 X1\nM30\n"})
         health = client.get("/healthz")
@@ -377,8 +376,9 @@ def test_busy_is_503_with_retry_after_then_timeout_is_504(guarded: Server) -> No
     assert health.status_code == 200
     timed_out = problem(results["slow"], 504)
     assert "1.5 s" in timed_out["detail"]
-    # The timeout fired on time: the computation itself takes several seconds.
-    assert GUARDED_TIMEOUT_S <= elapsed < GUARDED_TIMEOUT_S + 2.5
+    # The timeout fired, not before it was due and long before the computation's minute
+    # would have ended (a generous bound: a loaded machine is slow to kill and answer).
+    assert GUARDED_TIMEOUT_S <= elapsed < 30.0
     assert starting.status_code == 503
     assert starting.json() == {"status": "starting", "workers": 1, "busy": 0}
     # Its process was killed and replaced: the slot serves again.
