@@ -27,7 +27,12 @@ from pkmcheck.kinematics import (
     kinematics_for,
     machine_from_mapping,
 )
-from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
+from pkmcheck.pipeline import (
+    DEFAULT_TOLERANCE_MM,
+    check_program,
+    check_tolerance,
+    parse_vector,
+)
 
 from .schemas import (
     ForwardRequest,
@@ -156,8 +161,6 @@ def _parse(model: type[M], body: bytes) -> M:
 
 
 def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:
-    from pkmcheck.validate import parse_vector
-
     text = fields.get(name)
     if text is None or not text.strip():
         return None

@@ -39,15 +39,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
 
 __all__ = ["Curves", "Family", "Ranges", "cos_range", "curves_from_motions", "family_ranges"]
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
 
 TWO_PI = 2.0 * np.pi
 

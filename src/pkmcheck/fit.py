@@ -30,9 +30,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict
 
+from pkmcheck.arrays import FloatArray
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.fit_grid import TableModel
 from pkmcheck.fit_region import region_polygon
@@ -41,14 +41,13 @@ from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.pipeline import machine_for_request
 from pkmcheck.report import Report
-from pkmcheck.validate import machine_for_request, validate_program
+from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine
 
 __all__ = ["FitRegion", "FitResult", "Placement", "fit_placement", "fit_program", "xy_margin"]
 
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Probe shift of the G54 offset (mm): exact in binary, so that moving points move by it
 #: exactly and fixed points by exactly zero.

@@ -26,8 +26,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 
@@ -43,9 +43,6 @@ __all__ = [
     "valid_margin",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Margin given to infeasible points in the "valid" field (mm): far below any real one.
 BAD = -1.0e9

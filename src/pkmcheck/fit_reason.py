@@ -9,14 +9,13 @@ limits give; otherwise the first error event there.
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
 
+from pkmcheck.arrays import FloatArray
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import Report
 
 __all__ = ["reason_for"]
 
-FloatArray = npt.NDArray[np.float64]
 
 _JOINT = {"rho1": "ρ₁", "rho2": "ρ₂", "rho3": "ρ₃"}
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
+
+from pkmcheck.arrays import FloatArray
 
 __all__ = ["inside", "polygon_area", "region_polygon"]
 
-FloatArray = npt.NDArray[np.float64]
 
 
 def polygon_area(poly: FloatArray) -> float:

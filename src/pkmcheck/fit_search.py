@@ -24,8 +24,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.fit_grid import (
     BAD,
     Lattice,
@@ -40,9 +40,6 @@ from pkmcheck.fit_grid import (
 
 __all__ = ["Samples", "SearchResult", "score", "search"]
 
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Nodes of the coarse margin raster (its spacing follows from the table's size).
 _COARSE_NODES = 120_000

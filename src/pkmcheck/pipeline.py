@@ -28,6 +28,8 @@ __all__ = [
     "CheckedProgram",
     "check_program",
     "check_tolerance",
+    "machine_for_request",
+    "parse_vector",
 ]
 
 #: Trajectory tolerance when a request sets none, mm (1 µm).
@@ -62,6 +64,66 @@ def check_tolerance(value: float | str, option: str = "tolerance", *, floor: flo
         expected = "a positive length in mm" if floor <= 0 else f"a length of at least {floor:g} mm"
         raise OptionError(option, f"expected {expected}, got {value!r}")
     return number
+
+
+def parse_vector(text: str, option: str) -> tuple[float, float, float]:
+    """``"X,Y,Z"`` → three finite floats (mm).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
+    """
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise OptionError(option, f"expected three numbers X,Y,Z in mm, got {text!r}")
+    return values[0], values[1], values[2]
+
+
+def machine_for_request(
+    machine: MachineDescription,
+    *,
+    offset: Sequence[float] | None = None,
+    initial_position: Sequence[float] | None = None,
+) -> MachineDescription:
+    """The machine description a request validates on.
+
+    Parameters
+    ----------
+    machine
+        The chosen machine.
+    offset : (3,), optional
+        Where the part zero is, machine coordinates, mm: it **replaces the G54 work
+        offset** (the default coordinate system of LinuxCNC), so a program that selects
+        no coordinate system runs at ``machine = program + offset`` (+ G92 and tool
+        length). Other systems (G55...) and G53 moves are unaffected.
+    initial_position : (3,), optional
+        Where the machine is when the program starts, machine coordinates, mm; replaces
+        the description's ``initial_position``.
+
+    Raises
+    ------
+    OptionError
+        For a non-finite or mis-shaped vector.
+    """
+    update: dict[str, object] = {}
+    for name, vec in (("offset", offset), ("initial_position", initial_position)):
+        if vec is None:
+            continue
+        vals = tuple(float(v) for v in vec)
+        if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+            raise OptionError(name, f"expected three finite numbers (mm), got {list(vec)!r}")
+        if name == "offset":
+            offsets = dict(machine.work_offsets)
+            offsets["G54"] = vals
+            update["work_offsets"] = offsets
+        else:
+            update["initial_position"] = vals
+    return machine.model_copy(update=update) if update else machine
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +179,7 @@ def check_program(
         The tool table (``None``: no tools).
     offset : (3,), optional
         Replaces the G54 work offset, machine coordinates, mm
-        (:func:`pkmcheck.validate.machine_for_request`).
+        (:func:`machine_for_request`).
     initial_position : (3,), optional
         Replaces the machine's initial position, machine coordinates, mm.
     initial_position_from
@@ -140,7 +202,7 @@ def check_program(
     """
     from pkmcheck.formats import format_named
     from pkmcheck.gcode.program import interpret
-    from pkmcheck.validate import machine_for_request, validate_program
+    from pkmcheck.validate import validate_program
 
     tolerance = check_tolerance(tolerance)
     export_fmt = format_named(export, "trajectory") if export is not None else None

@@ -13,7 +13,8 @@ from pkmcheck.fit import FitResult, fit_program, xy_margin
 from pkmcheck.fit_region import inside
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import MachineDescription, load_machine, preset
-from pkmcheck.validate import machine_for_request, validate_program
+from pkmcheck.pipeline import machine_for_request
+from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine, useful_zone
 from tests.fit.oracle import Oracle, dense_points
 

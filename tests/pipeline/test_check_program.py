@@ -10,9 +10,9 @@ import pytest
 from pkmcheck.errors import OptionError
 from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.kinematics import preset
-from pkmcheck.pipeline import MAX_TOLERANCE_MM, check_program, check_tolerance
+from pkmcheck.pipeline import MAX_TOLERANCE_MM, check_program, check_tolerance, machine_for_request
 from pkmcheck.trajectory import joint_trajectory, to_csv
-from pkmcheck.validate import machine_for_request, validate_program
+from pkmcheck.validate import validate_program
 
 PROGRAM = "G21 G90 G17\nG0 X0 Y0 Z5\nT1 M6 G43\nG1 X20 Y10 F600\nG2 X40 Y10 I10 J0\nM2\n"
 TOOLS = "T1 P1 Z10 ;ten\n"

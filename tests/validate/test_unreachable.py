@@ -25,8 +25,9 @@ import pytest
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics import MachineDescription, preset
+from pkmcheck.pipeline import machine_for_request
 from pkmcheck.report import KINDS, Report
-from pkmcheck.validate import machine_for_request, validate_program
+from pkmcheck.validate import validate_program
 from tests.support.bruteforce import (
     EDGE_TOL_MM,
     SERIAL_THRESHOLD,

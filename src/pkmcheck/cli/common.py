@@ -110,7 +110,7 @@ def parse_vector(text: str, option: str) -> tuple[float, float, float]:
     OptionError
         Naming ``option`` when ``text`` is not three finite comma-separated numbers.
     """
-    from pkmcheck.validate import parse_vector as parse
+    from pkmcheck.pipeline import parse_vector as parse
 
     return parse(text, option)
 

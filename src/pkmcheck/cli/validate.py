@@ -8,7 +8,7 @@
                            [--plot OUT.svg|OUT.png]
 
 ``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
-machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
+machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
 

@@ -114,15 +114,13 @@ the fast pass accepted (only motions whose bound can beat the best value are ref
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from pkmcheck.curves import curves_from_motions
-from pkmcheck.errors import OptionError
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.pipeline import check_tolerance
 from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.trajectory import joint_trajectory, to_model
@@ -136,9 +134,7 @@ from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
     SUB_CHECKS,
-    machine_for_request,
     make_setup,
-    parse_vector,
     resolve,
 )
 from pkmcheck.validate.violations import extent_of, report_violations
@@ -150,8 +146,6 @@ __all__ = [
     "SERIAL_THRESHOLD",
     "SUB_CHECKS",
     "effective_feeds",
-    "machine_for_request",
-    "parse_vector",
     "validate_program",
 ]
 
@@ -170,8 +164,8 @@ def validate_program(
     ----------
     program
         The interpreter's output for ``machine`` (interpret with
-        :func:`machine_for_request` applied first when the request sets an offset or an
-        initial position).
+        :func:`pkmcheck.pipeline.machine_for_request` applied first when the request sets
+        an offset or an initial position).
     machine
         The machine; ``joint_limits`` / ``table_origin`` left ``None`` are resolved to the
         useful zone and the centre of its inscribed square (:func:`pkmcheck.zone.resolve_machine`).
@@ -193,8 +187,7 @@ def validate_program(
     OptionError
         If ``tolerance`` is not a positive finite number.
     """
-    if not (math.isfinite(tolerance) and tolerance > 0):
-        raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
+    tolerance = check_tolerance(tolerance)
     resolved = resolve(machine)
     st = make_setup(resolved)
     motions = program.motions

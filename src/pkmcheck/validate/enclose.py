@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Curves, Family, Ranges, family_ranges
 from pkmcheck.validate.setup import (
     N_QTY,
@@ -20,8 +21,6 @@ from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     Q_CLIP,
     SERIAL_THRESHOLD,
-    FloatArray,
-    IntArray,
     Setup,
     functionals,
 )

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.curves import Curves
 from pkmcheck.report import Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem
@@ -16,9 +17,6 @@ from pkmcheck.validate.setup import (
     KIND_OF_SUB,
     N_QTY,
     N_SUB,
-    BoolArray,
-    FloatArray,
-    IntArray,
     Setup,
 )
 

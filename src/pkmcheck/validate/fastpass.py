@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray
 from pkmcheck.curves import Curves
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.validate.enclose import (
@@ -28,8 +29,6 @@ from pkmcheck.validate.setup import (
     N_QTY,
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
-    BoolArray,
-    FloatArray,
     Setup,
     functionals,
 )

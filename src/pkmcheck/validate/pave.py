@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.report import KINDS
 from pkmcheck.validate.enclose import Problem, enclose
 from pkmcheck.validate.setup import (
@@ -19,9 +20,6 @@ from pkmcheck.validate.setup import (
     N_KINDS,
     N_QTY,
     N_SUB,
-    BoolArray,
-    FloatArray,
-    IntArray,
 )
 
 #: Pieces longer than this (mm of path) are split in eight, shorter ones in two.

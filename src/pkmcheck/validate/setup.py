@@ -9,19 +9,13 @@ every enclosure uses.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
-from pkmcheck.errors import OptionError
+from pkmcheck.arrays import FloatArray
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import KINDS, ViolationKind
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Decision band ε (mm for lengths, dimensionless for normalized margins): a margin whose
 #: enclosure lower bound is ≥ −ε is accepted. It covers the a-priori rounding error
@@ -152,69 +146,6 @@ def functionals(st: Setup) -> tuple[FloatArray, FloatArray]:
         w0[2 + i] = ux * d[0] + uy * d[1]
     w[2, 4] = 1.0
     return w, w0
-
-
-# --- the machine a request validates on -------------------------------------------------
-
-
-def parse_vector(text: str, option: str) -> tuple[float, float, float]:
-    """``"X,Y,Z"`` → three finite floats (mm).
-
-    Raises
-    ------
-    OptionError
-        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
-    """
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        values = []
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise OptionError(option, f"expected three numbers X,Y,Z in mm, got {text!r}")
-    return values[0], values[1], values[2]
-
-
-def machine_for_request(
-    machine: MachineDescription,
-    *,
-    offset: Sequence[float] | None = None,
-    initial_position: Sequence[float] | None = None,
-) -> MachineDescription:
-    """The machine description a request validates on.
-
-    Parameters
-    ----------
-    machine
-        The chosen machine.
-    offset : (3,), optional
-        Where the part zero is, machine coordinates, mm: it **replaces the G54 work
-        offset** (the default coordinate system of LinuxCNC), so a program that selects
-        no coordinate system runs at ``machine = program + offset`` (+ G92 and tool
-        length). Other systems (G55...) and G53 moves are unaffected.
-    initial_position : (3,), optional
-        Where the machine is when the program starts, machine coordinates, mm; replaces
-        the description's ``initial_position``.
-
-    Raises
-    ------
-    OptionError
-        For a non-finite or mis-shaped vector.
-    """
-    update: dict[str, object] = {}
-    for name, vec in (("offset", offset), ("initial_position", initial_position)):
-        if vec is None:
-            continue
-        vals = tuple(float(v) for v in vec)
-        if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-            raise OptionError(name, f"expected three finite numbers (mm), got {list(vec)!r}")
-        if name == "offset":
-            offsets = dict(machine.work_offsets)
-            offsets["G54"] = vals
-            update["work_offsets"] = offsets
-        else:
-            update["initial_position"] = vals
-    return machine.model_copy(update=update) if update else machine
 
 
 def resolve(machine: MachineDescription) -> MachineDescription:

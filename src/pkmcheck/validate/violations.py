@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Curves, Family, family_ranges
+from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import KINDS, Extent, Violation
-from pkmcheck.validate.enclose import Problem, point_quantities, take
+from pkmcheck.validate.enclose import Problem, point_quantities
 from pkmcheck.validate.extremes import worst_points
 from pkmcheck.validate.pave import Records
 from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
     SUB_CHECKS,
-    FloatArray,
-    IntArray,
 )
 
 
@@ -24,23 +24,6 @@ def fmt(v: float) -> str:
 
 
 _UNITS = {"unreachable": "mm", "joint_limit": "mm", "z_limit": "mm", "joint_speed": "mm/min"}
-
-
-def to_program(motions: Motions, idx: IntArray | None, pts: FloatArray) -> FloatArray:
-    """Program coordinates of machine points ``pts (K, 3)`` of motions ``idx`` (``None``:
-    one point per motion, in order).
-
-    ``machine_xy = R(θ) program_xy + offset_xy`` (θ the G10 L2 R rotation, degrees), so
-    ``program = R(−θ) (machine − offset)``; Z is not rotated.
-    """
-    p: FloatArray = pts - take(motions.work_offset.T, idx).T
-    if motions.xy_rotation is not None:
-        th = np.radians(take(motions.xy_rotation, idx))
-        c, s = np.cos(th), np.sin(th)
-        x, y = p[:, 0].copy(), p[:, 1].copy()
-        p[:, 0] = c * x + s * y
-        p[:, 1] = c * y - s * x
-    return p
 
 
 def report_violations(
@@ -54,8 +37,8 @@ def report_violations(
     s_w, sub, g_w = worst_points(pb, rec)
     q = point_quantities(pb, rec.motion, s_w)
     glob = index[rec.motion]
-    p_from = to_program(motions, glob, pb.curves.points(rec.motion, rec.s0))
-    p_to = to_program(motions, glob, pb.curves.points(rec.motion, rec.s1))
+    p_from = machine_to_program(motions, glob, pb.curves.points(rec.motion, rec.s0))
+    p_to = machine_to_program(motions, glob, pb.curves.points(rec.motion, rec.s1))
     # max_feed of a joint_speed stretch: the feed at which its fastest joint, relative to
     # its maximum, just reaches it. The joint-speed margin is 1 − max_i |ρ̇_i| / ρ̇_max,i and
     # |ρ̇_i| is proportional to the feed, so the feed it holds is F / (1 − g_w) with g_w
@@ -140,8 +123,8 @@ def extent_of(curves: Curves, motions: Motions) -> Extent | None:
     n = len(curves)
     if n == 0:
         return None
-    a = to_program(motions, None, motions.start)
-    b = to_program(motions, None, motions.end)
+    a = machine_to_program(motions, None, motions.start)
+    b = machine_to_program(motions, None, motions.end)
     lo = np.minimum(a.min(axis=0), b.min(axis=0))
     hi = np.maximum(a.max(axis=0), b.max(axis=0))
     arc = np.flatnonzero(curves.is_arc)
@@ -149,9 +132,9 @@ def extent_of(curves: Curves, motions: Motions) -> Extent | None:
         sub = curves.subset(arc)
         # the same curves in program coordinates: C as a point, D, E_a, E_b as vectors
         off = motions.work_offset[arc]
-        lin, ea, eb = (to_program(motions, arc, x + off) for x in (sub.lin, sub.ea, sub.eb))
+        lin, ea, eb = (machine_to_program(motions, arc, x + off) for x in (sub.lin, sub.ea, sub.eb))
         prog = Curves(
-            to_program(motions, arc, sub.base),
+            machine_to_program(motions, arc, sub.base),
             lin,
             ea,
             eb,
