@@ -1,0 +1,63 @@
+"""The package: its public API, and what importing the core loads."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+
+import pytest
+
+import pkmcheck
+
+
+def test_every_public_name_is_its_home_module_object() -> None:
+    assert pkmcheck.__all__ == ["__version__", *sorted(pkmcheck._HOME)]
+    for name in pkmcheck.__all__:
+        if name == "__version__":
+            continue
+        value = getattr(pkmcheck, name)
+        home = importlib.import_module(pkmcheck._HOME[name])
+        assert getattr(home, name) is value, name
+        assert name in dir(pkmcheck)
+    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
+        pkmcheck.nothing_here  # noqa: B018
+
+
+def test_the_api_checks_a_program() -> None:
+    checked = pkmcheck.check_program("G21 G90\nG0 X10 Y5 Z2\nM2\n", pkmcheck.preset("isotropic"))
+    assert isinstance(checked.report, pkmcheck.Report)
+    assert checked.report.ok and checked.report.program.motions == 1
+    with pytest.raises(pkmcheck.GcodeError):
+        pkmcheck.interpret("G1 X1 Q\n", pkmcheck.preset("isotropic"))
+
+
+def _loaded_after(code: str) -> set[str]:
+    run = subprocess.run(
+        [sys.executable, "-c", f"{code}\nimport sys\nprint('\\n'.join(sys.modules))"],
+        capture_output=True, text=True, check=True, timeout=120,
+    )
+    return set(run.stdout.split())
+
+
+#: Top-level modules the numeric core must not load: HTTP, plotting, argparse.
+FORBIDDEN = {
+    "argparse", "matplotlib", "fastapi", "starlette", "uvicorn", "httpx", "h11", "anyio",
+    "multipart", "prometheus_client", "pkmcheck_service", "http",
+}
+
+
+def test_importing_the_core_loads_no_http_plotting_or_argparse() -> None:
+    mods = _loaded_after(
+        "import pkmcheck, pkmcheck.gcode, pkmcheck.kinematics, pkmcheck.zone, pkmcheck.validate"
+        "\nimport pkmcheck.pipeline, pkmcheck.trajectory, pkmcheck.formats, pkmcheck.frames"
+    )
+    assert "pkmcheck.validate" in mods and "numpy" in mods  # the imports did run
+    top = {m.split(".")[0] for m in mods}
+    assert not top & FORBIDDEN, sorted(top & FORBIDDEN)
+    assert not {m for m in mods if m.startswith(("pkmcheck.plot", "pkmcheck.cli"))}
+
+
+def test_importing_the_package_loads_nothing_heavy() -> None:
+    mods = _loaded_after("import pkmcheck\npkmcheck.__version__")
+    assert not {"numpy", "pydantic", "scipy"} & mods
