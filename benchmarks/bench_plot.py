@@ -1,6 +1,6 @@
 """The validation picture of the 1,000,000-line benchmark program: time and size.
 
-Target (issue 6): at most 2 s and 2 MB for the SVG. Uses the interpreter benchmark's
+Target: at most 2 s and 2 MB for the SVG. Uses the interpreter benchmark's
 generator, validates once (not timed), then times the figure and its rendering: first in
 a cold process (matplotlib's first figure loads its fonts), then warm, as in the service.
 

@@ -52,7 +52,7 @@ class Metrics:
         )
         self.violations = Counter(
             "pkmcheck_violations",
-            "Violations reported, by kind (DESIGN §5).",
+            "Violations reported, by kind.",
             ("kind",),
             registry=self.registry,
         )

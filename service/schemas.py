@@ -41,7 +41,7 @@ MachineField = Annotated[
     Field(
         description=(
             "a machine name (GET /v1/machines lists them) or a whole machine description "
-            "(the schema MachineDescription, DESIGN §2)"
+            "(the schema MachineDescription)"
         ),
     ),
 ]
@@ -67,7 +67,7 @@ class ValidateRequest(_Request):
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
     tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
-        default=0.001, description="trajectory tolerance, mm (DESIGN §6)"
+        default=0.001, description="trajectory tolerance, mm"
     )
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"

@@ -45,7 +45,7 @@ async def validate(raw: ProgramInputDep, services: ServicesDep) -> Response:
     response_class=Response,
     responses={
         200: {
-            "description": "the joint trajectory (DESIGN §6)",
+            "description": "the joint trajectory",
             "content": {
                 "application/json": {"schema": {"type": "object"}},
                 "text/csv": {"schema": {"type": "string"}},

@@ -1,4 +1,4 @@
-"""The validation report (ISSUE 4): one pydantic model shared by the CLI and the service.
+"""The validation report: one pydantic model shared by the CLI and the service.
 
 Coordinates in ``from``, ``to`` and ``program.extent`` are *program* coordinates (what the
 CAM programmer wrote), mm; ``s`` is the fraction of the motion's path length; ``motion``
@@ -41,7 +41,7 @@ ViolationKind = Literal[
     "joint_speed",
 ]
 
-#: Every kind of DESIGN §5, in the order the report lists them.
+#: Every kind of check (docs/design.md, Checks), in the order the report lists them.
 KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
 
 Axis = Literal["rho1", "rho2", "rho3"]
@@ -137,7 +137,7 @@ class Event(_Model):
 
 
 class TrajectoryData(_Model):
-    """The joint trajectory (DESIGN §6), column-wise: one entry per point.
+    """The joint trajectory (docs/design.md, Joint trajectory), column-wise: one entry per point.
 
     ``t_s`` time stamps, s; ``line`` source line of the motion a point ends; ``x, y, z``
     machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm.
@@ -173,5 +173,5 @@ class Report(_Model):
     trajectory: TrajectoryData | None = None
 
     def to_json(self, *, indent: int | None = None) -> str:
-        """The report as JSON text, with the field names of ISSUE 4 (``from``, ``lambda``)."""
+        """The report as JSON text, with its public field names (``from``, ``lambda``)."""
         return self.model_dump_json(by_alias=True, indent=indent)

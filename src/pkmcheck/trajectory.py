@@ -1,4 +1,5 @@
-"""Joint trajectories (DESIGN §6): joint-space subdivision, time stamps and exporters.
+"""Joint trajectories: joint-space subdivision, time stamps and exporters
+(docs/design.md, Joint trajectory).
 
 The controller of a parallel machine interpolates *linearly in joint space* between the
 points it is given. :func:`joint_trajectory` chooses points on every motion's exact curve

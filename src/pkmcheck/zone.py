@@ -1,4 +1,4 @@
-"""The useful zone and the useful workspace of a machine (paper §2.5, DESIGN §3).
+"""The useful zone and the useful workspace of a machine (paper §2.5; docs/design.md, Useful zone).
 
 Definitions
 -----------
@@ -171,7 +171,7 @@ class UsefulZone:
     tolerance: float
 
     def to_json_dict(self) -> dict[str, object]:
-        """The JSON object of ``pkmcheck zone --format json`` (issue 2), mm."""
+        """The JSON object of ``pkmcheck zone --format json``, mm."""
         (lo1, hi1), (lo2, hi2) = self.joint_limits
         iso = self.isotropic_posture
         return {
@@ -228,7 +228,7 @@ def _joint_space_state(
 
 
 def feasibility_margin(machine: MachineDescription, joints: npt.ArrayLike) -> FloatArray:
-    """A margin that is positive exactly on the feasible joint set (DESIGN §3).
+    """A margin that is positive exactly on the feasible joint set.
 
     ``min(σ_1 cos(θ_1 − α_1), σ_2 cos(θ_2 − α_2), λ_1/λ_min − 1, 1 − λ_2/λ_max)`` on the
     posture assembled in mode τ; −1 where the mechanism does not assemble.
@@ -436,7 +436,7 @@ def _fine_search(
 
 
 def _verify_square(margin: MarginFunction, square: Square, delta: float) -> bool:
-    """Verify ``margin > 0`` on the whole closed square (DESIGN §3); see :func:`_verify_box`."""
+    """Verify ``margin > 0`` on the whole closed square; see :func:`_verify_box`."""
     if square.side <= 0:
         return False
     return _verify_box(margin, np.array(square.lower), np.array(square.upper), delta)
@@ -593,7 +593,7 @@ def geometry_key(machine: MachineDescription) -> str:
 
 
 def useful_zone(machine: MachineDescription) -> UsefulZone:
-    """The useful zone, useful workspace and inscribed square of a machine (DESIGN §3).
+    """The useful zone, useful workspace and inscribed square of a machine.
 
     For a machine with explicit ``joint_limits`` the limits are used as they are and
     checked against the feasible set (``verified`` and ``infeasible_joints`` say whether
@@ -850,7 +850,7 @@ def _prr2_zone(machine: MachineDescription, kin: Prr2Kinematics) -> UsefulZone:
 
 
 def resolve_machine(machine: MachineDescription) -> MachineDescription:
-    """The machine with ``joint_limits`` and ``table_origin`` filled in (DESIGN §2-§4).
+    """The machine with ``joint_limits`` and ``table_origin`` filled in.
 
     ``joint_limits: null`` becomes the useful zone; ``table_origin: null`` the centre of
     the inscribed square of the useful workspace.

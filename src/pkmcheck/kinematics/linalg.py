@@ -15,7 +15,7 @@ def singular_values_2x2(matrices: npt.ArrayLike) -> FloatArray:
     """Singular values of a stack of 2×2 matrices, ascending, in closed form.
 
     With ``S = ‖M‖_F²`` and ``D = det M``, the squared singular values are
-    ``(S ± √(S² − 4D²)) / 2`` (DESIGN §1). The smaller one is computed as
+    ``(S ± √(S² − 4D²)) / 2``. The smaller one is computed as
     ``2D² / (S + √(S² − 4D²))`` so that it keeps full relative accuracy near a singular
     matrix, where the difference form cancels.
 

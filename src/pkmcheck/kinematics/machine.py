@@ -1,4 +1,5 @@
-"""The machine description (DESIGN §2): one pydantic model shared by the CLI and the service.
+"""The machine description: one pydantic model shared by the CLI and the service
+(docs/design.md, Machine description).
 
 Lengths are mm, speeds mm/min, angles degrees. Positions (work offsets, stored positions,
 the initial position) are machine coordinates. A description is loaded from a preset
@@ -83,7 +84,7 @@ class Leg(BaseModel):
 
 
 class MachineDescription(BaseModel):
-    """A whole machine: mechanism geometry, modes, limits, speeds and offsets (DESIGN §2)."""
+    """A whole machine: mechanism geometry, modes, limits, speeds and offsets."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 

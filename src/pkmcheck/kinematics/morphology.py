@@ -1,6 +1,6 @@
 """Vectorized kinematics of the planar morphologies: 2-PRR ("prismatic five-bar") and PPP.
 
-Conventions (DESIGN §1), for each leg ``i`` in {1, 2}:
+Conventions (docs/design.md, Mechanism), for each leg ``i`` in {1, 2}:
 
 - ``O_i`` rail origin, ``u_i = (cos α_i, sin α_i)`` rail direction (``alpha``: rail angle);
 - ``rho_i`` (ρ_i) the actuated joint: slider ``C_i = O_i + ρ_i u_i``;
@@ -112,7 +112,7 @@ class Kinematics(Protocol):
 
 @dataclass(frozen=True, eq=False)
 class Prr2Kinematics:
-    """The general planar 2-PRR mechanism of DESIGN §1.
+    """The general planar 2-PRR mechanism (docs/design.md, Mechanism).
 
     Attributes
     ----------
@@ -345,8 +345,8 @@ def condition_numbers(kin: Kinematics, points: npt.ArrayLike) -> dict[str, Float
     """``κ(A)``, ``κ(B)`` and ``κ(J)`` (singular-value definition), each ``(N,)``.
 
     The paper's ``κ(A) = 1/|tan((θ₂−θ₁)/2)|`` holds for ``|θ₂−θ₁| ≤ π/2``; in general
-    ``κ(A) = max(|tan(Δ/2)|, |cot(Δ/2)|)`` (DESIGN §1). ``κ(B)`` here is the ratio of
-    singular values, without the paper's square root.
+    ``κ(A) = max(|tan(Δ/2)|, |cot(Δ/2)|)`` (the singular values' ratio, for any Δ).
+    ``κ(B)`` here is the ratio of singular values, without the paper's square root.
     """
     post = kin.postures(points)
     lam = post.amplification_factors
