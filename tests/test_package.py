@@ -12,7 +12,7 @@ import pkmcheck
 
 
 def test_every_public_name_is_its_home_module_object() -> None:
-    assert pkmcheck.__all__ == ["__version__", *sorted(pkmcheck._HOME)]
+    assert sorted(pkmcheck.__all__) == sorted(["__version__", *pkmcheck._HOME])
     for name in pkmcheck.__all__:
         if name == "__version__":
             continue

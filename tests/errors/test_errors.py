@@ -83,6 +83,6 @@ def test_machine_errors() -> None:
     data = preset("isotropic").model_dump(mode="json")
     data["colour"] = "red"
     with pytest.raises(MachineError) as info:
-        machine_from_mapping(data, source="m.json")
+        machine_from_mapping(data, name="m.json")
     assert info.value.field == "colour" and "DESIGN" not in str(info.value)
     assert str(info.value).startswith("m.json: field 'colour': unknown field")

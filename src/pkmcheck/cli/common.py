@@ -154,7 +154,7 @@ def read_tool_table(path: str) -> ToolTable:
     except OSError as exc:
         raise OptionError("--tools", f"cannot read {path}: {exc.strerror}") from None
     try:
-        return parse_tool_table(text, source=path)
+        return parse_tool_table(text, name=path)
     except ToolTableError as exc:
         raise ToolTableError(
             [Diagnostic(d.line, d.column, d.message, path) for d in exc.diagnostics]

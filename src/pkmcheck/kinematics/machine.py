@@ -165,8 +165,9 @@ class MachineDescription(BaseModel):
         return self.stored_positions.get(name, (0.0, 0.0, 0.0))
 
 
-def machine_from_mapping(data: object, *, source: str = "") -> MachineDescription:
-    """Build and check a machine description from already-parsed JSON or TOML data.
+def machine_from_mapping(data: object, *, name: str = "") -> MachineDescription:
+    """Build and check a machine description from already-parsed JSON or TOML data
+    (``name``: where it came from, for messages).
 
     Raises
     ------
@@ -175,14 +176,14 @@ def machine_from_mapping(data: object, *, source: str = "") -> MachineDescriptio
     """
     if not isinstance(data, Mapping):
         raise MachineError(
-            "", "a machine description must be a JSON object / TOML table", source=source
+            "", "a machine description must be a JSON object / TOML table", source=name
         )
     try:
         return MachineDescription.model_validate(dict(data))
     except ValidationError as exc:
         raise from_validation_error(
             exc,
-            machine_source=source,
+            machine_source=name,
             unknown_field="unknown field (a machine description has the fields of the presets;"
             " see docs/design.md, Machine description)",
         ) from None
@@ -203,11 +204,11 @@ def preset(name: str) -> MachineDescription:
             source=name,
         )
     text = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.json").read_text()
-    return machine_from_mapping(json.loads(text), source=name)
+    return machine_from_mapping(json.loads(text), name=name)
 
 
 def parse_machine_text(
-    text: str, *, fmt: Literal["json", "toml"], source: str
+    text: str, *, fmt: Literal["json", "toml"], name: str
 ) -> MachineDescription:
     """Parse a machine description from JSON or TOML text.
 
@@ -224,11 +225,11 @@ def parse_machine_text(
             data = tomllib.loads(text)
     except json.JSONDecodeError as exc:
         raise MachineError(
-            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=source
+            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=name
         ) from None
     except tomllib.TOMLDecodeError as exc:
-        raise MachineError("", f"not valid TOML: {exc}", source=source) from None
-    return machine_from_mapping(data, source=source)
+        raise MachineError("", f"not valid TOML: {exc}", source=name) from None
+    return machine_from_mapping(data, name=name)
 
 
 def load_machine(spec: str | Path) -> MachineDescription:
@@ -252,4 +253,4 @@ def load_machine(spec: str | Path) -> MachineDescription:
     except (OSError, UnicodeDecodeError) as exc:
         raise MachineError("", f"cannot read the machine file: {exc}", source=text_spec) from None
     fmt: Literal["json", "toml"] = "toml" if path.suffix.lower() == ".toml" else "json"
-    return parse_machine_text(text, fmt=fmt, source=text_spec)
+    return parse_machine_text(text, fmt=fmt, name=text_spec)
