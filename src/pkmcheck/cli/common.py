@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pkmcheck.errors import OptionError
+from pkmcheck.pipeline import parse_vector  # cheap: the pipeline imports lazily
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.tools import ToolTable
@@ -100,19 +101,6 @@ def join_vector_values(argv: Sequence[str]) -> list[str]:
         out.append(word)
         i += 1
     return out
-
-
-def parse_vector(text: str, option: str) -> tuple[float, float, float]:
-    """``"X,Y,Z"`` → three finite floats (mm).
-
-    Raises
-    ------
-    OptionError
-        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
-    """
-    from pkmcheck.pipeline import parse_vector as parse
-
-    return parse(text, option)
 
 
 def load_machine_option(args: argparse.Namespace) -> MachineDescription:
