@@ -41,7 +41,8 @@ PLANE_AXES: tuple[tuple[int, int, int], ...] = ((0, 1, 2), (2, 0, 1), (1, 2, 0))
 
 @dataclass(frozen=True, slots=True)
 class Notice:
-    """Something the interpreter read and did not act on, or a remark about the program."""
+    """A remark about the program: something the interpreter read and did not act on, or
+    what the validation assumed (the report lists both)."""
 
     line: int
     message: str
