@@ -5,14 +5,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
+
+from pkmcheck.arrays import FloatArray
 
 __all__ = ["inside", "polygon_area", "region_polygon", "simplify_ring"]
 
 #: Largest distance (mm) of a dropped contour vertex from the simplified boundary.
 SIMPLIFY_MM = 0.02
 
-FloatArray = npt.NDArray[np.float64]
 
 
 def polygon_area(poly: FloatArray) -> float:

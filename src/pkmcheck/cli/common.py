@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pkmcheck.errors import OptionError
+from pkmcheck.pipeline import parse_vector  # cheap: the pipeline imports lazily
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.tools import ToolTable
@@ -109,19 +110,6 @@ def join_vector_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
-def parse_vector(text: str, option: str) -> tuple[float, float, float]:
-    """``"X,Y,Z"`` → three finite floats (mm).
-
-    Raises
-    ------
-    OptionError
-        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
-    """
-    from pkmcheck.validate import parse_vector as parse
-
-    return parse(text, option)
-
-
 def load_machine_option(args: argparse.Namespace) -> MachineDescription:
     """The machine of ``--machine`` (a preset name or a file)."""
     from pkmcheck.kinematics.machine import load_machine
@@ -161,7 +149,7 @@ def read_tool_table(path: str) -> ToolTable:
     except OSError as exc:
         raise OptionError("--tools", f"cannot read {path}: {exc.strerror}") from None
     try:
-        return parse_tool_table(text, source=path)
+        return parse_tool_table(text, name=path)
     except ToolTableError as exc:
         raise ToolTableError(
             [Diagnostic(d.line, d.column, d.message, path) for d in exc.diagnostics]

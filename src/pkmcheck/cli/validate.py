@@ -11,7 +11,7 @@ The text output lists *events* (consecutive motions that violate the same check 
 same joint, one line each); ``--violations`` lists every violation under its event.
 
 ``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
-machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
+machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
 
