@@ -1,4 +1,4 @@
-"""The validation report (ISSUE 4): one pydantic model shared by the CLI and the service.
+"""The validation report: one pydantic model shared by the CLI and the service.
 
 Coordinates in ``from``, ``to`` and ``program.extent`` are *program* coordinates (what the
 CAM programmer wrote), mm; ``s`` is the fraction of the motion's path length; ``motion``
@@ -14,10 +14,12 @@ from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
 from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = [
     "KINDS",
+    "Event",
     "Extent",
     "Notice",
     "ProgramInfo",
@@ -39,7 +41,7 @@ ViolationKind = Literal[
     "joint_speed",
 ]
 
-#: Every kind of DESIGN §5, in the order the report lists them.
+#: Every kind of check (docs/design.md, Checks), in the order the report lists them.
 KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
 
 Axis = Literal["rho1", "rho2", "rho3"]
@@ -111,15 +113,31 @@ class Violation(_Model):
     max_feed: float | None = None
 
 
-class Notice(_Model):
-    """A remark about the program or about what the validation assumed."""
+class Event(_Model):
+    """Consecutive motions that violate the same check on the same joint, grouped.
 
-    line: int
+    Violations of one kind, axis and limit on the same or adjacent motions form one event
+    (:func:`pkmcheck.events.group_events`). ``first_line``/``last_line``: the lowest and
+    highest source line of its violations; ``motions = [first, last]``: its first and last
+    motion (0-based); ``count``: how many violations it groups; ``worst``, ``worst_line``:
+    the value farthest beyond ``limit`` and its line; ``message``: one sentence.
+    """
+
+    kind: ViolationKind
+    severity: Literal["error", "warning"]
+    axis: Axis | None
+    first_line: int
+    last_line: int
+    motions: tuple[int, int]
+    count: int
+    worst: float
+    worst_line: int
+    limit: float
     message: str
 
 
 class TrajectoryData(_Model):
-    """The joint trajectory (DESIGN §6), column-wise: one entry per point.
+    """The joint trajectory (docs/design.md, Joint trajectory), column-wise: one entry per point.
 
     ``t_s`` time stamps, s; ``line`` source line of the motion a point ends; ``x, y, z``
     machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm.
@@ -141,17 +159,19 @@ class TrajectoryData(_Model):
 class Report(_Model):
     """The whole answer of ``pkmcheck validate`` and of the service.
 
-    ``ok`` is true iff no violation has severity ``error``.
+    ``ok`` is true iff no violation has severity ``error``. ``events`` groups the
+    violations of consecutive motions (same check, same joint), in program order.
     """
 
     ok: bool
     machine: MachineDescription
     program: ProgramInfo
     summary: Summary
+    events: list[Event]
     violations: list[Violation]
     notices: list[Notice]
     trajectory: TrajectoryData | None = None
 
     def to_json(self, *, indent: int | None = None) -> str:
-        """The report as JSON text, with the field names of ISSUE 4 (``from``, ``lambda``)."""
+        """The report as JSON text, with its public field names (``from``, ``lambda``)."""
         return self.model_dump_json(by_alias=True, indent=indent)

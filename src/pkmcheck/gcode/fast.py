@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES
 from pkmcheck.gcode.rs274 import (
@@ -37,9 +38,6 @@ from pkmcheck.gcode.state import Notices, State
 
 __all__ = ["Source", "run_fast"]
 
-IntArray = npt.NDArray[np.int64]
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 # byte classes
 SPACE, LF, DIGIT, DOT, PLUS, MINUS, LETTER, BAD = range(8)
@@ -297,14 +295,16 @@ def _arc_centres(table: FloatArray, mode: FloatArray, pos: FloatArray, arc_rows:
     return ca, cb, fail
 
 def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Notices,
-             chunk: int) -> tuple[int, int]:
+             chunk: int, call_site: int = 0) -> tuple[int, int]:
     """Execute plain lines from ``first`` on; returns (next line, next chunk size).
 
-    ``st`` is updated, the motions are appended to ``out``, the S notice to ``notices``.
+    ``st`` is updated, the motions are appended to ``out`` (with ``call_site``), the S
+    notice to ``notices``.
     Returns ``first`` itself if the very first line is not plain (the caller runs it
     through the general path).
     """
-    if (st.inverse_time or st.cutter_comp or st.rot[st.g5x_index] != 0.0
+    if (st.inverse_time or st.cutter_comp or st.tool_at is not None
+            or st.rot[st.g5x_index] != 0.0
             or st.motion not in (-1, 0, 10, 20, 30)):
         return first, chunk
     last = min(src.nlines, first + chunk)
@@ -414,6 +414,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     A["work_offset"][k0:k1] = st.offset()
     np.add(mv, first + 1, out=A["line"][k0:k1])
     A["xy_rotation"][k0:k1] = 0.0
+    A["call_site"][k0:k1] = call_site
     # --- state after the run ----------------------------------------------------------------
     if nm:
         st.pos = [float(v) for v in pos[-1]]

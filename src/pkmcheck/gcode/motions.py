@@ -10,14 +10,10 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
-import numpy.typing as npt
+
+from pkmcheck.arrays import FloatArray, Int8Array, IntArray
 
 __all__ = ["ArcPlane", "InterpretedProgram", "MotionKind", "Motions", "Notice"]
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-Int8Array = npt.NDArray[np.int8]
-BoolArray = npt.NDArray[np.bool_]
 
 
 class MotionKind(IntEnum):
@@ -45,7 +41,8 @@ PLANE_AXES: tuple[tuple[int, int, int], ...] = ((0, 1, 2), (2, 0, 1), (1, 2, 0))
 
 @dataclass(frozen=True, slots=True)
 class Notice:
-    """Something the interpreter read and did not act on, or a remark about the program."""
+    """A remark about the program: something the interpreter read and did not act on, or
+    what the validation assumed (the report lists both)."""
 
     line: int
     message: str
@@ -88,6 +85,12 @@ class Motions:
         XY rotation of the coordinate system in force (G10 L2 ... R), degrees; ``None``
         when no motion is in a rotated system (the usual case). With a rotation,
         ``machine_xy = rot(xy_rotation) @ program_xy + work_offset_xy``.
+    call_site : (N,) int64 or None
+        Index into ``call_stacks`` of the subroutine calls that led to the motion; ``None``
+        when every motion is made at the program's top level (the usual case).
+    call_stacks : tuple of tuple of int
+        For each call site, the 1-based lines of the ``call`` blocks in progress, outermost
+        first; entry 0 is ``()`` (top level). See :meth:`called_from`.
     """
 
     kind: Int8Array
@@ -102,9 +105,17 @@ class Motions:
     work_offset: FloatArray
     line: IntArray
     xy_rotation: FloatArray | None = None
+    call_site: IntArray | None = None
+    call_stacks: tuple[tuple[int, ...], ...] = ((),)
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
+
+    def called_from(self, i: int) -> tuple[int, ...]:
+        """Lines of the calls that led to motion ``i`` (outermost first; ``()`` at top level)."""
+        if self.call_site is None:
+            return ()
+        return self.call_stacks[int(self.call_site[i])]
 
     @staticmethod
     def empty() -> Motions:

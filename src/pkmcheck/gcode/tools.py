@@ -18,10 +18,14 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 from pkmcheck.errors import Diagnostic, ToolTableError
 
-__all__ = ["ToolEntry", "ToolTable", "parse_tool_table"]
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+
+__all__ = ["ToolEntry", "ToolTable", "machine_tool_table", "parse_tool_table"]
 
 _OFFSET_LETTERS = "xyzabcuvw"
 _OTHER_LETTERS = "dijq"
@@ -106,15 +110,15 @@ def _read_number(text: str, start: int) -> tuple[float | None, int]:
     return value, j
 
 
-def parse_tool_table(text: str, *, source: str = "<tools>") -> ToolTable:
+def parse_tool_table(text: str, *, name: str = "<tools>") -> ToolTable:
     """Read a LinuxCNC tool table; lengths are mm (see the module docstring).
 
     Parameters
     ----------
     text
         The table.
-    source
-        Its name, for messages.
+    name
+        Its name in messages (as ``interpret``'s ``name``).
 
     Returns
     -------
@@ -143,18 +147,18 @@ def parse_tool_table(text: str, *, source: str = "<tools>") -> ToolTable:
             low = c.lower()
             if low not in "tp" + _OFFSET_LETTERS + _OTHER_LETTERS:
                 diags.append(Diagnostic(lineno, i + 1, f"unexpected {c!r} in a tool table line; "
-                                        "expected T, P, X..W, D, I, J or Q", source))
+                                        "expected T, P, X..W, D, I, J or Q", name))
                 bad = True
                 break
             value, end = _read_number(body, i + 1)
             if value is None or not math.isfinite(value):
                 diags.append(Diagnostic(lineno, i + 1, f"{c.upper()} needs a finite number",
-                                        source))
+                                        name))
                 bad = True
                 break
             if low in values:
                 diags.append(Diagnostic(lineno, i + 1, f"{c.upper()} given twice on one line",
-                                        source))
+                                        name))
                 bad = True
                 break
             values[low] = value
@@ -163,17 +167,17 @@ def parse_tool_table(text: str, *, source: str = "<tools>") -> ToolTable:
             continue
         if "t" not in values:
             diags.append(Diagnostic(lineno, 1, "tool table line without a T (tool number)",
-                                    source))
+                                    name))
             continue
         t = values["t"]
         if t != int(t) or t < 0:
             diags.append(Diagnostic(lineno, 1, f"tool number must be a whole number >= 0, "
-                                    f"got {t:g}", source))
+                                    f"got {t:g}", name))
             continue
         number = int(t)
         if number in tools:
             diags.append(Diagnostic(lineno, 1, f"tool {number} is already defined on line "
-                                    f"{tools[number].line}", source))
+                                    f"{tools[number].line}", name))
             continue
         pocket = int(values.get("p", number))
         tools[number] = ToolEntry(
@@ -188,4 +192,15 @@ def parse_tool_table(text: str, *, source: str = "<tools>") -> ToolTable:
             break
     if diags:
         raise ToolTableError(diags[:100])
-    return ToolTable(MappingProxyType(tools), source)
+    return ToolTable(MappingProxyType(tools), name)
+
+
+def machine_tool_table(machine: MachineDescription) -> ToolTable | None:
+    """The tool table a machine description carries (its ``tools``), or ``None``."""
+    if not machine.tools:
+        return None
+    entries = {t.number: ToolEntry(t.number, t.number if t.pocket is None else t.pocket,
+                                   (float(t.offset[0]), float(t.offset[1]),
+                                    float(t.offset[2])), float(t.diameter))
+               for t in machine.tools}
+    return ToolTable(MappingProxyType(entries), f"{machine.name} (machine tools)")

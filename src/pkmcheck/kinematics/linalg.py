@@ -5,16 +5,17 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import FloatArray
+
 __all__ = ["condition_number", "inverse_2x2", "singular_values_2x2"]
 
-FloatArray = npt.NDArray[np.float64]
 
 
 def singular_values_2x2(matrices: npt.ArrayLike) -> FloatArray:
     """Singular values of a stack of 2×2 matrices, ascending, in closed form.
 
     With ``S = ‖M‖_F²`` and ``D = det M``, the squared singular values are
-    ``(S ± √(S² − 4D²)) / 2`` (DESIGN §1). The smaller one is computed as
+    ``(S ± √(S² − 4D²)) / 2``. The smaller one is computed as
     ``2D² / (S + √(S² − 4D²))`` so that it keeps full relative accuracy near a singular
     matrix, where the difference form cancels.
 

@@ -1,4 +1,5 @@
-"""The machine description (DESIGN §2): one pydantic model shared by the CLI and the service.
+"""The machine description: one pydantic model shared by the CLI and the service
+(docs/design.md, Machine description).
 
 Lengths are mm, speeds mm/min, angles degrees. Positions (work offsets, stored positions,
 the initial position) are machine coordinates. A description is loaded from a preset
@@ -17,7 +18,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from pkmcheck.errors import MachineError
+from pkmcheck.errors import MachineError, from_validation_error
 
 __all__ = [
     "PRESET_NAMES",
@@ -82,8 +83,19 @@ class Leg(BaseModel):
     working_mode: Mode = 1
 
 
+class MachineTool(BaseModel):
+    """One tool of a machine's own tool table (used when a request brings no table)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    number: Annotated[int, Field(ge=1, le=99999)]
+    pocket: Annotated[int, Field(ge=0, le=99999)] | None = None
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    diameter: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+
+
 class MachineDescription(BaseModel):
-    """A whole machine: mechanism geometry, modes, limits, speeds and offsets (DESIGN §2)."""
+    """A whole machine: mechanism geometry, modes, limits, speeds and offsets."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -103,6 +115,8 @@ class MachineDescription(BaseModel):
         default_factory=lambda: {"G28": (0.0, 0.0, 0.0), "G30": (0.0, 0.0, 0.0)}
     )
     initial_position: Vec3 = (0.0, 0.0, 0.0)
+    #: tool lengths (``offset``, mm) and diameters of the machine's own tool table
+    tools: tuple[MachineTool, ...] = ()
 
     @field_validator("lambda_bounds")
     @classmethod
@@ -164,12 +178,9 @@ class MachineDescription(BaseModel):
         return self.stored_positions.get(name, (0.0, 0.0, 0.0))
 
 
-def _field_path(loc: tuple[int | str, ...]) -> str:
-    return ".".join(str(part) for part in loc)
-
-
-def machine_from_mapping(data: object, *, source: str = "") -> MachineDescription:
-    """Build and check a machine description from already-parsed JSON or TOML data.
+def machine_from_mapping(data: object, *, name: str = "") -> MachineDescription:
+    """Build and check a machine description from already-parsed JSON or TOML data
+    (``name``: where it came from, for messages).
 
     Raises
     ------
@@ -178,19 +189,17 @@ def machine_from_mapping(data: object, *, source: str = "") -> MachineDescriptio
     """
     if not isinstance(data, Mapping):
         raise MachineError(
-            "", "a machine description must be a JSON object / TOML table", source=source
+            "", "a machine description must be a JSON object / TOML table", source=name
         )
     try:
         return MachineDescription.model_validate(dict(data))
     except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        path = _field_path(tuple(first["loc"]))
-        message = str(first["msg"])
-        if first["type"] == "extra_forbidden":
-            message = "unknown field; see DESIGN §2 for the fields of a machine description"
-        elif first["type"] == "missing":
-            message = "this field is required"
-        raise MachineError(path, message, source=source) from None
+        raise from_validation_error(
+            exc,
+            machine_source=name,
+            unknown_field="unknown field (a machine description has the fields of the presets;"
+            " see docs/design.md, Machine description)",
+        ) from None
 
 
 def preset(name: str) -> MachineDescription:
@@ -208,11 +217,11 @@ def preset(name: str) -> MachineDescription:
             source=name,
         )
     text = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.json").read_text()
-    return machine_from_mapping(json.loads(text), source=name)
+    return machine_from_mapping(json.loads(text), name=name)
 
 
 def parse_machine_text(
-    text: str, *, fmt: Literal["json", "toml"], source: str
+    text: str, *, fmt: Literal["json", "toml"], name: str
 ) -> MachineDescription:
     """Parse a machine description from JSON or TOML text.
 
@@ -229,11 +238,11 @@ def parse_machine_text(
             data = tomllib.loads(text)
     except json.JSONDecodeError as exc:
         raise MachineError(
-            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=source
+            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=name
         ) from None
     except tomllib.TOMLDecodeError as exc:
-        raise MachineError("", f"not valid TOML: {exc}", source=source) from None
-    return machine_from_mapping(data, source=source)
+        raise MachineError("", f"not valid TOML: {exc}", source=name) from None
+    return machine_from_mapping(data, name=name)
 
 
 def load_machine(spec: str | Path) -> MachineDescription:
@@ -257,4 +266,4 @@ def load_machine(spec: str | Path) -> MachineDescription:
     except (OSError, UnicodeDecodeError) as exc:
         raise MachineError("", f"cannot read the machine file: {exc}", source=text_spec) from None
     fmt: Literal["json", "toml"] = "toml" if path.suffix.lower() == ".toml" else "json"
-    return parse_machine_text(text, fmt=fmt, source=text_spec)
+    return parse_machine_text(text, fmt=fmt, name=text_spec)

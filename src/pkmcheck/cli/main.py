@@ -1,0 +1,63 @@
+"""The ``pkmcheck`` console script: ``zone``, ``compare``, ``motions``, ``validate``, ``fit``,
+``serve``.
+
+Every command turns library errors into ``FILE:LINE:COL: error: MESSAGE`` (or
+``pkmcheck: error: MESSAGE`` for errors without a position) on stderr and exit status 2;
+it never shows a traceback for bad input.
+
+Only argparse and the command modules' registrations are imported here; a command imports
+the library it runs when it runs (``pkmcheck --help`` loads neither numpy nor pydantic).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+
+from pkmcheck.cli import fit, motions, serve, validate, zone
+from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
+from pkmcheck.errors import PkmcheckError, SourceError
+
+__all__ = ["build_parser", "main"]
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def _report_error(exc: PkmcheckError) -> None:
+    if isinstance(exc, SourceError):
+        for diag in exc.diagnostics:
+            print(diag.format(), file=sys.stderr)
+    else:
+        print(f"pkmcheck: error: {exc}", file=sys.stderr)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="pkmcheck",
+        description="Certified toolpath validation for planar parallel XY tables.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # Each module registers its own sub-commands with a handler returning the exit status.
+    for module in (zone, motions, validate, fit, serve):
+        module.add_commands(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pkmcheck`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(join_vector_values(sys.argv[1:] if argv is None else argv))
+    handler: Handler = args.handler
+    try:
+        return handler(args)
+    except PkmcheckError as exc:
+        _report_error(exc)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:  # `pkmcheck motions big.nc | head`
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,172 @@
+"""``pkmcheck zone`` and ``pkmcheck compare``: the useful zone of a machine, the paper's
+comparison of the presets."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import TYPE_CHECKING, TextIO
+
+from pkmcheck.cli.common import (
+    EXIT_OK,
+    Subparsers,
+    add_machine_option,
+    load_machine_option,
+    write_output,
+)
+
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.zone import UsefulZone
+
+__all__ = ["add_commands", "compare_json", "format_zone_text"]
+
+COMPARED = ("isotropic", "biglide", "ppp")
+
+
+def _plot_format(path: str) -> str:
+    """The picture format of ``--plot PATH`` (checked before anything is computed)."""
+    from pkmcheck.formats import format_from_path
+
+    return format_from_path(path, "plot", "--plot").name
+
+
+def _write_plot(path: str, machines: list[MachineDescription]) -> None:
+    fmt = _plot_format(path)
+    from pkmcheck.formats import render_figure
+    from pkmcheck.plot.zone import compare_figure, zone_figure  # matplotlib: only to draw
+
+    fig = zone_figure(machines[0]) if len(machines) == 1 else compare_figure(machines)
+    write_output(path, render_figure(fig, fmt), "--plot")
+
+
+def format_zone_text(zone: UsefulZone) -> str:
+    """A readable summary of a machine's useful zone."""
+    (lo1, hi1), (lo2, hi2) = zone.joint_limits
+    sq = zone.inscribed_square
+    lines = [
+        f"machine {zone.machine_name}",
+        f"  joint limits      rho1 [{lo1:.3f}, {hi1:.3f}]  rho2 [{lo2:.3f}, {hi2:.3f}]"
+        f"  rho3 [{zone.z_travel[0]:.3f}, {zone.z_travel[1]:.3f}] mm",
+    ]
+    if zone.explicit_limits:
+        state = "inside the feasible set" if zone.verified else "LEAVE the feasible set"
+        lines.append(f"  explicit limits   {state}")
+        if zone.infeasible_joints.shape[0]:
+            bad = zone.infeasible_joints
+            lines.append(
+                f"    {bad.shape[0]} of the sampled joint values violate a bound, within"
+                f" rho1 [{bad[:, 0].min():.3f}, {bad[:, 0].max():.3f}]"
+                f" rho2 [{bad[:, 1].min():.3f}, {bad[:, 1].max():.3f}] mm"
+            )
+    else:
+        verdict = "verified" if zone.verified else "NOT verified"
+        lines.append(
+            f"  useful zone       square of side {zone.zone.side:.3f} mm centred at"
+            f" ({zone.zone.center[0]:.3f}, {zone.zone.center[1]:.3f}), {verdict}"
+            f" (tolerance {zone.tolerance:.3f} mm)"
+        )
+    lines += [
+        f"  useful workspace  area {zone.workspace_area:.1f} mm²",
+        f"  inscribed square  side {sq.side:.3f} mm, area {sq.area:.1f} mm², centred at"
+        f" ({sq.center[0]:.3f}, {sq.center[1]:.3f})",
+        f"  lambda            [{zone.lambda_inscribed[0]:.3f}, {zone.lambda_inscribed[1]:.3f}]"
+        f" over the inscribed square, [{zone.lambda_workspace[0]:.3f},"
+        f" {zone.lambda_workspace[1]:.3f}] over the useful workspace",
+    ]
+    iso = zone.isotropic_posture
+    if iso is None:
+        lines.append("  isotropic posture none in the joint limits")
+    else:
+        lines.append(
+            f"  isotropic posture P = ({iso.point[0]:.3f}, {iso.point[1]:.3f}),"
+            f" rho = ({iso.joints[0]:.3f}, {iso.joints[1]:.3f}), lambda = {iso.amplification:.4f}"
+        )
+    return "\n".join(lines)
+
+
+def compare_json(zones: list[UsefulZone]) -> dict[str, object]:
+    """The JSON object of ``pkmcheck compare --format json``."""
+    by_name = {z.machine_name: z for z in zones}
+    ratio = by_name["isotropic"].inscribed_square.area / by_name["biglide"].inscribed_square.area
+    return {
+        "machines": [z.to_json_dict() for z in zones],
+        "area_ratio_isotropic_to_biglide": ratio,
+    }
+
+
+def _compare_text(zones: list[UsefulZone]) -> str:
+    biglide_area = next(z for z in zones if z.machine_name == "biglide").inscribed_square.area
+    head = (
+        f"{'machine':<10} {'joint square':>13} {'inscribed':>10} {'area mm²':>11}"
+        f" {'vs biglide':>10} {'λ inscribed':>15} {'λ workspace':>15}"
+    )
+    rows = [head, "-" * len(head)]
+    for z in zones:
+        sq = z.inscribed_square
+        rows.append(
+            f"{z.machine_name:<10} {z.zone.side:>10.1f} mm {sq.side:>7.1f} mm {sq.area:>11.0f}"
+            f" {sq.area / biglide_area:>9.2f}x"
+            f" {z.lambda_inscribed[0]:>7.3f}-{z.lambda_inscribed[1]:<7.3f}"
+            f" {z.lambda_workspace[0]:>7.3f}-{z.lambda_workspace[1]:.3f}"
+        )
+    iso = next(z for z in zones if z.machine_name == "isotropic")
+    rows.append("")
+    rows.append(
+        f"The isotropic design's inscribed square is {iso.inscribed_square.area / biglide_area:.1f}"
+        " times the biglide's in area (the paper reports about 7)."
+    )
+    return "\n".join(rows)
+
+
+def _emit(text: str, out: TextIO) -> None:
+    out.write(text)
+    out.write("\n")
+
+
+def _run_zone(args: argparse.Namespace) -> int:
+    from pkmcheck.zone import useful_zone
+
+    machine = load_machine_option(args)
+    if args.plot:
+        _plot_format(args.plot)  # reject a bad name before computing anything
+    zone = useful_zone(machine)
+    if args.format == "json":
+        _emit(json.dumps(zone.to_json_dict()), sys.stdout)
+    else:
+        _emit(format_zone_text(zone), sys.stdout)
+    if args.plot:
+        _write_plot(args.plot, [machine])
+    return EXIT_OK
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    from pkmcheck.kinematics.machine import preset
+    from pkmcheck.zone import useful_zone
+
+    if args.plot:
+        _plot_format(args.plot)
+    machines = [preset(name) for name in COMPARED]
+    zones = [useful_zone(m) for m in machines]
+    if args.format == "json":
+        _emit(json.dumps(compare_json(zones)), sys.stdout)
+    else:
+        _emit(_compare_text(zones), sys.stdout)
+    if args.plot:
+        _write_plot(args.plot, machines)
+    return EXIT_OK
+
+
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
+    """Register ``zone`` and ``compare``."""
+    zone = sub.add_parser("zone", help="useful zone and useful workspace of a machine")
+    add_machine_option(zone)
+    zone.add_argument("--format", choices=("text", "json"), default="text")
+    zone.add_argument("--plot", metavar="FILE", help="draw the zone to FILE.svg or FILE.png")
+    zone.set_defaults(handler=_run_zone)
+
+    compare = sub.add_parser("compare", help="the paper's comparison: isotropic, biglide, ppp")
+    compare.add_argument("--format", choices=("text", "json"), default="text")
+    compare.add_argument("--plot", metavar="FILE", help="draw the comparison to FILE.svg/.png")
+    compare.set_defaults(handler=_run_compare)
