@@ -135,7 +135,8 @@ def curves_from_motions(motions: Motions) -> Curves:
     n = len(motions)
     start, end = motions.start, motions.end
     base = np.ascontiguousarray(start, dtype=np.float64).copy()
-    lin = end - start
+    with np.errstate(over="ignore"):  # an overflow gives an infinite length, refused later
+        lin = end - start
     ea = np.zeros((n, 3))
     eb = np.zeros((n, 3))
     r0 = np.zeros(n)

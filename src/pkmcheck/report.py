@@ -19,6 +19,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = [
     "KINDS",
+    "LAMBDA_TEXT_MAX",
     "Event",
     "Extent",
     "Notice",
@@ -28,6 +29,7 @@ __all__ = [
     "TrajectoryData",
     "Violation",
     "ViolationKind",
+    "lambda_text",
 ]
 
 ViolationKind = Literal[
@@ -86,6 +88,16 @@ class Summary(_Model):
     lam: tuple[float, float] | None = Field(alias="lambda", serialization_alias="lambda")
     joints: dict[str, tuple[float, float]] | None
     margin_mm: float | None
+
+
+#: Above this a λ is printed as ``>1e6`` in text (a posture next to a singularity: the
+#: number's digits say nothing a machinist can use); JSON keeps the number.
+LAMBDA_TEXT_MAX = 1e6
+
+
+def lambda_text(value: float) -> str:
+    """A λ for text output: ``0.7262``, or ``>1e6`` above :data:`LAMBDA_TEXT_MAX`."""
+    return ">1e6" if value > LAMBDA_TEXT_MAX else f"{value:.4f}"
 
 
 class Violation(_Model):

@@ -115,15 +115,24 @@ def check(text: str, n_split: int) -> None:
             assert q["s"].size
             assert math.isfinite(v.worst) and abs(v.worst) < 1e20, (kind, v.worst)
             assert "e+5" not in v.message and "e-5" not in v.message, v.message
+            # λ_1 and |cos| tend to 0 at the reach limit: there both sides hold values at
+            # the last points of the mechanism, which differ by the rounding of 1 − ν²
+            # (~1e-8 after the square root): 1e-6 absolute
             if kind == "lambda_min":
-                assert v.worst == pytest.approx(q["lam1"].min(), rel=1e-6)
+                assert v.worst == pytest.approx(q["lam1"].min(), rel=1e-6, abs=1e-6)
             elif kind == "serial_singularity":
-                assert v.worst == pytest.approx(np.abs(q["cos"]).min(), rel=1e-6)
+                assert v.worst == pytest.approx(np.abs(q["cos"]).min(), rel=1e-6, abs=1e-6)
                 assert 0.0 < v.worst < SERIAL_THRESHOLD
             elif kind == "joint_speed":
                 assert v.axis is not None
                 ax = int(v.axis[-1]) - 1
-                assert v.worst == pytest.approx(q["speed"][:, ax].max(), rel=1e-6)
+                peak = q["speed"][:, ax].max()
+                if peak > 1e9:
+                    # → ∞ at the reach limit: values at the last points of the mechanism,
+                    # as large as the oracle's (which differentiates numerically there)
+                    assert v.worst >= peak * (1 - 1e-6), (v.worst, peak)
+                else:
+                    assert v.worst == pytest.approx(peak, rel=1e-6)
                 assert v.max_feed is not None and math.isfinite(v.max_feed) and v.max_feed > 0
                 vmax = machine.max_joint_speed[ax]
                 assert v.max_feed == pytest.approx(FEED * vmax / v.worst, rel=1e-6)

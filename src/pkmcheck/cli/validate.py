@@ -49,6 +49,8 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
     """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
     per event (consecutive motions failing the same check on the same joint, ``LINE`` its
     first line); with ``violations``, every violation indented under its event."""
+    from pkmcheck.report import lambda_text  # loaded already: the report is one of its models
+
     p, s = report.program, report.summary
     verdict = "valid" if report.ok else "NOT valid"
     out = [
@@ -59,7 +61,8 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
     if s.lam is not None and s.joints is not None and s.margin_mm is not None:
         j = s.joints
         out.append(
-            f"  lambda [{s.lam[0]:.4f}, {s.lam[1]:.4f}]  rho1 [{j['rho1'][0]:.3f}, "
+            f"  lambda [{lambda_text(s.lam[0])}, {lambda_text(s.lam[1])}]  "
+            f"rho1 [{j['rho1'][0]:.3f}, "
             f"{j['rho1'][1]:.3f}]  rho2 [{j['rho2'][0]:.3f}, {j['rho2'][1]:.3f}]  rho3 "
             f"[{j['rho3'][0]:.3f}, {j['rho3'][1]:.3f}] mm  margin {s.margin_mm:.3f} mm"
         )

@@ -170,6 +170,7 @@ from pkmcheck.trajectory import joint_trajectory, to_model
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
+from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.setup import (
     DECISION_EPS,
@@ -234,8 +235,11 @@ def validate_program(
     resolved = resolve(machine)
     st = make_setup(resolved)
     motions = program.motions
+    check_finite_motions(motions)
     curves = curves_from_motions(motions)
-    feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
+        feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
+    check_finite_motions(motions, curves.length, feeds)
     # Most motions are proven valid by the fast pass; the full refinement takes the rest.
     fast = fast_pass(st, curves, motions, feeds)
     rest = np.flatnonzero(~fast.accepted)
@@ -291,7 +295,7 @@ def validate_program(
     traj: TrajectoryData | None = None
     if trajectory:
         traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
-    return Report(
+    report = Report(
         ok=errors == 0,
         machine=resolved,
         program=info,
@@ -301,3 +305,5 @@ def validate_program(
         notices=notices,
         trajectory=traj,
     )
+    check_finite_report(report)
+    return report

@@ -105,6 +105,31 @@ def _best_per_owner(
     return bf, bs, br
 
 
+def _edge_ends(
+    pb: Problem,
+    kind: IntArray,
+    mo: IntArray,
+    a: FloatArray,
+    b: FloatArray,
+    f: FloatArray,
+    row: IntArray,
+) -> tuple[FloatArray, FloatArray, IntArray]:
+    """Per stretch, the objective at whichever of its ends lies on a leg's reach limit
+    (``1 − ν_i² < 1e-9``; ``f``, ``row`` are the values at ``a`` then ``b``), ``inf``
+    where neither does."""
+    k = kind.size
+    s = np.concatenate([a, b])
+    g = enclose(pb, np.concatenate([mo, mo]), s, s, points=True)[0]
+    edge = (np.minimum(g[0], g[1]) < 1e-9) & ~LEGLESS[np.concatenate([kind, kind])]
+    fe = np.where(edge, f, np.inf)
+    pick_b = fe[k:] < fe[:k]
+    return (
+        np.where(pick_b, fe[k:], fe[:k]),
+        np.where(pick_b, b, a),
+        np.where(pick_b, row[k:], row[:k]),
+    )
+
+
 def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, FloatArray]:
     """For every stretch: where its kind is worst, the margin row there, and the margin.
 
@@ -137,8 +162,10 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
         sv = np.concatenate(cs)
         f, row = _attained(pb, kind[co], mo[co], sv)
         bf, bs, br = _best_per_owner(co, f, sv, row, k)
+        ends = _edge_ends(pb, kind, mo, a, b, f[: 2 * k], row[: 2 * k])
         p_own, p0, p1 = own, a.copy(), b.copy()
-        for _rnd in range(_WORST_ROUNDS):
+        converged = np.zeros(k, dtype=bool)
+        for rnd in range(_WORST_ROUNDS):
             g_lo, g_hi, q_lo, q_hi = enclose(pb, mo[p_own], p0, p1)
             kp = kind[p_own]
             lb, _ = _objective(kp, g_lo, q_lo[3], q_hi[4])  # −λ_2 ≥ −(its upper bound)
@@ -147,7 +174,8 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
             live &= LEGLESS[kp] | (np.minimum(g_hi[0], g_hi[1]) >= 0.0)
             live &= p1 > p0
             idx = np.flatnonzero(live)
-            if idx.size == 0:
+            converged = ~np.isin(own, p_own[idx])
+            if idx.size == 0 or rnd == _WORST_ROUNDS - 1:
                 break
             order = idx[np.lexsort((lb[idx], p_own[idx]))]
             grp = p_own[order]
@@ -165,6 +193,11 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
             bf = np.where(better, nf, bf)
             bs = np.where(better, ns_, bs)
             br = np.where(better, nr, br)
+        # unbounded at a reach limit (λ_1 → 0, speeds → ∞ there): the value at the stretch's
+        # end on the limit, the last point of the mechanism (deeper points found by the
+        # halvings differ from it only by the rounding of 1 − ν² there)
+        use = ~converged & np.isfinite(ends[0])
+        bf, bs, br = (np.where(use, e, x) for e, x in zip(ends, (bf, bs, br), strict=True))
         found = np.isfinite(bf)
         best_s[sl] = np.where(found, bs, a)
         best_c[sl] = br

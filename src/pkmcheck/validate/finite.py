@@ -1,0 +1,94 @@
+"""Defence in depth: nothing non-finite reaches a check or a report.
+
+The interpreter rejects numbers that overflow a double at their line and column; these
+checks catch what still slips through (a sum or product of finite values that
+overflows, a caller building motions by hand) before any enclosure is computed, and
+refuse a report holding a non-finite number instead of calling anything valid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pkmcheck.arrays import BoolArray, FloatArray
+from pkmcheck.errors import Diagnostic, GcodeError, PkmcheckError
+from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.report import Report
+
+__all__ = ["check_finite_motions", "check_finite_report"]
+
+
+def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | None) -> BoolArray:
+    """Motions with a non-finite coordinate, offset, centre, feed, length or rotation."""
+    bad: BoolArray = np.zeros(len(motions.line), dtype=bool)
+    bad |= ~np.isfinite(motions.start).all(axis=1)
+    bad |= ~np.isfinite(motions.end).all(axis=1)
+    bad |= ~np.isfinite(motions.work_offset).all(axis=1)
+    arc = motions.kind == MotionKind.ARC
+    bad |= arc & ~np.isfinite(motions.center).all(axis=1)
+    # NaN means "no feed known" (no speed check); an infinite feed is an overflow
+    bad |= np.isinf(motions.feed) | np.isinf(motions.inverse_time)
+    if length is not None and feeds is not None:
+        bad |= ~np.isfinite(length) | ~np.isfinite(feeds)
+    if motions.xy_rotation is not None:
+        bad |= ~np.isfinite(motions.xy_rotation)
+    return bad
+
+
+def check_finite_motions(
+    motions: Motions, length: FloatArray | None = None, feeds: FloatArray | None = None
+) -> None:
+    """Raise :class:`~pkmcheck.errors.GcodeError` at the first motion (by its source
+    line) holding a value that is not a finite number.
+
+    Parameters
+    ----------
+    motions
+        The interpreted motions.
+    length, feeds : (N,), optional
+        Their path lengths (mm) and effective feeds (mm/min), checked too when given.
+    """
+    bad = _bad_rows(motions, length, feeds)
+    if not bad.any():
+        return
+    first = int(np.flatnonzero(bad)[0])
+    raise GcodeError(
+        [
+            Diagnostic(
+                line=int(motions.line[first]),
+                column=1,
+                message=(
+                    "this block moves to, at or by a value that is not a finite number "
+                    "(beyond ±1.8e308 once offsets, units and feeds are applied): "
+                    "expected coordinates, offsets and feeds a double can hold"
+                ),
+            )
+        ]
+    )
+
+
+def check_finite_report(report: Report) -> None:
+    """Raise :class:`~pkmcheck.errors.PkmcheckError` if any number of ``report`` (summary,
+    program info, violations) is not finite: a report must never call a path at infinity
+    valid."""
+    s, p = report.summary, report.program
+    values: list[float] = [p.length_mm, p.duration_s]
+    if s.lam is not None:
+        values += list(s.lam)
+    if s.joints is not None:
+        values += [v for pair in s.joints.values() for v in pair]
+    if s.margin_mm is not None:
+        values.append(s.margin_mm)
+    if p.extent is not None:
+        values += [*p.extent.min, *p.extent.max]
+    for v in report.violations:
+        values += [v.worst, v.limit, *v.s, *v.from_, *v.to]
+        if v.max_feed is not None:
+            values.append(v.max_feed)
+    if not all(math.isfinite(x) for x in values):
+        raise PkmcheckError(
+            "the validation produced a value that is not a finite number; "
+            "expected every coordinate and result to fit a double"
+        )

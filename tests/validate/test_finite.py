@@ -1,0 +1,65 @@
+"""Nothing non-finite reaches a check or a report: motions holding an overflowed value
+are refused at their line, never called valid."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pkmcheck.errors import GcodeError
+from pkmcheck.gcode.motions import InterpretedProgram, MotionKind
+from pkmcheck.kinematics import preset
+from pkmcheck.report import lambda_text
+from pkmcheck.validate import validate_program
+from tests.support.bruteforce import make_motions
+
+from .test_bruteforce import iso
+
+
+def program(rows: list[dict[str, object]]) -> InterpretedProgram:
+    motions = make_motions(rows)
+    return InterpretedProgram(motions, (), len(rows), "mm")
+
+
+OK = {"kind": MotionKind.LINE, "start": (0.0, 0.0, 0.0), "end": (1.0, 0.0, 0.0)}
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"end": (math.inf, 0.0, 0.0)},
+        {"start": (1.0, -math.inf, 0.0)},
+        {"end": (1.0, 0.0, math.nan)},
+        {"feed": math.inf},
+        {"inverse_time": math.inf},
+        {"work_offset": (0.0, math.inf, 0.0)},
+        # finite ends whose difference overflows: the path length is infinite
+        {"start": (-1.7e308, 0.0, 0.0), "end": (1.7e308, 0.0, 0.0)},
+        {"kind": MotionKind.ARC, "center": (math.nan, 0.0, 0.0), "direction": 1},
+    ],
+)
+def test_non_finite_motion_is_an_error_at_its_line(bad: dict[str, object]) -> None:
+    row = {**OK, "start": (1.0, 0.0, 0.0), "end": (2.0, 0.0, 0.0), **bad}
+    prog = program([OK, row])
+    with pytest.raises(GcodeError) as err:
+        validate_program(prog, iso())
+    assert err.value.line == 2  # the second motion's line (make_motions numbers them 1..N)
+    assert "not a finite number" in str(err.value)
+
+
+def test_finite_program_still_validates() -> None:
+    report = validate_program(program([OK]), iso())
+    assert report.ok
+    assert report.summary.lam is not None and all(math.isfinite(x) for x in report.summary.lam)
+
+
+def test_lambda_text_near_a_singularity() -> None:
+    """Above 1e6 the text says so instead of printing 15 digits; JSON keeps the number."""
+    assert lambda_text(0.72624) == "0.7262"
+    assert lambda_text(999_999.0) == "999999.0000"
+    assert lambda_text(104321402494148.6) == ">1e6"
+    assert lambda_text(1.49e-8) == "0.0000"
+    m = preset("isotropic")
+    assert np.isfinite(m.lambda_bounds).all()
