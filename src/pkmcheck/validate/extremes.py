@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
@@ -295,7 +293,9 @@ def global_extremes(
     highs = np.full(N_QTY, np.nan)
     q_lo, q_hi = rest_bounds
     edge_q = _edge_values(st, curves, feeds, unreachable) if unreachable is not None else None
-    for col, sense in _SUMMARY_SEARCHES:
+    searches: list[tuple[IntArray, FloatArray]] = []
+    bests = np.empty(len(_SUMMARY_SEARCHES))
+    for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
         rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
         best = float(fast.seen_lo[col]) if sense > 0 else -float(fast.seen_hi[col])
         if edge_q is not None and edge_q.shape[1]:
@@ -315,47 +315,93 @@ def global_extremes(
         if cand.size > 4096:
             top = np.argpartition(all_bound, 4095)[:4096]
             cand, all_bound = cand[top], all_bound[top]
-        if cand.size:
-            pb = make_problem(st, curves.subset(cand), feeds[cand])
-            bound = all_bound
-            m = np.arange(cand.size, dtype=np.int64)
-            s0, s1 = np.zeros(cand.size), np.ones(cand.size)
-            for rnd in range(40):
-                if rnd > 2 and not math.isfinite(best):
-                    break  # unbounded (e.g. λ at a serial singularity): reported as such
-                top = np.argpartition(bound, 63)[:64] if bound.size > 64 else np.arange(bound.size)
-                pm = np.concatenate([m[top]] * 3)
-                ps = np.concatenate([s0[top], s1[top], 0.5 * (s0[top] + s1[top])])
-                g_pt, _, q_pt, _ = enclose(pb, pm, ps, ps, points=True)
-                vals = sense * q_pt[col]
-                ok = np.isfinite(vals)
-                if unreachable is not None:
-                    ok &= (g_pt[0] > 0.0) & (g_pt[1] > 0.0)
-                vals = vals[ok]
-                if vals.size:
-                    best = min(best, float(vals.min()))
-                keep = np.flatnonzero(bound < best - tol)
-                if keep.size == 0:
-                    break
-                if keep.size > 4096:
-                    keep = keep[np.argpartition(bound[keep], 4095)[:4096]]
-                m, s0, s1 = m[keep], s0[keep], s1[keep]
-                mid = 0.5 * (s0 + s1)
-                m = np.concatenate([m, m])
-                s0, s1 = np.concatenate([s0, mid]), np.concatenate([mid, s1])
-                if unreachable is not None:
-                    out = inside_stretches(unreachable, cand[m], s0, s1)
-                    if out.any():
-                        m, s0, s1 = m[~out], s0[~out], s1[~out]
-                        if m.size == 0:
-                            break
-                _, _, lo, hi = enclose(pb, m, s0, s1)
-                bound = lo[col] if sense > 0 else -hi[col]
+        searches.append((cand, all_bound))
+        bests[j] = best
+    bests = _refine_extremes(st, curves, feeds, searches, bests, tol, unreachable)
+    for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
         if sense > 0:
-            lows[col] = best
+            lows[col] = bests[j]
         else:
-            highs[col] = -best
+            highs[col] = -bests[j]
     return lows, highs
+
+
+def _top_per_group(group: IntArray, key: FloatArray, idx: IntArray, cap: int) -> IntArray:
+    """The entries ``idx`` with the ``cap`` smallest ``key`` of each ``group``."""
+    order = idx[np.lexsort((key[idx], group[idx]))]
+    g = group[order]
+    start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
+    rank = np.arange(order.size) - np.repeat(start, np.diff(np.r_[start, order.size]))
+    out: IntArray = order[rank < cap]
+    return out
+
+
+def _refine_extremes(
+    st: Setup,
+    curves: Curves,
+    feeds: FloatArray,
+    searches: list[tuple[IntArray, FloatArray]],
+    bests: FloatArray,
+    tol: float,
+    unreachable: Records | None,
+) -> FloatArray:
+    """The branch and bound of :func:`global_extremes`, every search at once (one
+    enclosure call per round for all of them: a small program pays numpy's per-call cost
+    once per round, not once per search and round). ``searches`` are the candidate
+    motions of each search of :data:`_SUMMARY_SEARCHES` and their bounds; ``bests`` the
+    values attained so far (``sense × value``, minimized). Returns the refined ``bests``."""
+    bests = bests.copy()
+    cols = np.array([c for c, _ in _SUMMARY_SEARCHES], dtype=np.int64)
+    senses = np.array([s for _, s in _SUMMARY_SEARCHES])
+    cands = [c for c, _ in searches]
+    if not any(c.size for c in cands):
+        return bests
+    union, inv = np.unique(np.concatenate(cands), return_inverse=True)
+    pb = make_problem(st, curves.subset(union), feeds[union])
+    sid = np.repeat(np.arange(len(searches), dtype=np.int64), [c.size for c in cands])
+    m = inv.astype(np.int64)
+    bound = np.concatenate([b for _, b in searches])
+    s0, s1 = np.zeros(m.size), np.ones(m.size)
+    for rnd in range(40):
+        if rnd > 2:
+            # unbounded (e.g. λ at a serial singularity): reported as such
+            live = np.isfinite(bests)[sid]
+            sid, m, s0, s1, bound = sid[live], m[live], s0[live], s1[live], bound[live]
+        if sid.size == 0:
+            break
+        top = _top_per_group(sid, bound, np.arange(sid.size), 64)
+        pm = np.concatenate([m[top]] * 3)
+        psid = np.concatenate([sid[top]] * 3)
+        ps = np.concatenate([s0[top], s1[top], 0.5 * (s0[top] + s1[top])])
+        g_pt, _, q_pt, _ = enclose(pb, pm, ps, ps, points=True)
+        vals = senses[psid] * q_pt[cols[psid], np.arange(ps.size)]
+        ok = np.isfinite(vals)
+        if unreachable is not None:
+            ok &= (g_pt[0] > 0.0) & (g_pt[1] > 0.0)
+        np.minimum.at(bests, psid[ok], vals[ok])
+        keep = np.flatnonzero(bound < bests[sid] - tol)
+        if keep.size == 0:
+            break
+        keep = _top_per_group(sid, bound, keep, 4096)
+        sid, m, s0, s1 = sid[keep], m[keep], s0[keep], s1[keep]
+        # few pieces: numpy's per-call cost dominates a round, so cut each in 16 (four
+        # halvings a round); many: halve them
+        k = 16 if keep.size <= 512 else 2
+        frac = np.arange(k + 1) / k
+        edges = s0[:, None] + (s1 - s0)[:, None] * frac[None, :]
+        edges[:, -1] = s1
+        sid, m = np.repeat(sid, k), np.repeat(m, k)
+        s0, s1 = edges[:, :-1].ravel(), edges[:, 1:].ravel()
+        if unreachable is not None:
+            out = inside_stretches(unreachable, union[m], s0, s1)
+            if out.any():
+                sid, m, s0, s1 = sid[~out], m[~out], s0[~out], s1[~out]
+                if sid.size == 0:
+                    break
+        _, _, lo, hi = enclose(pb, m, s0, s1)
+        r = np.arange(sid.size)
+        bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
+    return bests
 
 
 def summary_extremes(

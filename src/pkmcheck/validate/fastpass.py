@@ -129,6 +129,9 @@ def _block(x: npt.NDArray[Any], fill: Any, reduce: Any) -> npt.NDArray[Any]:
     return out
 
 
+#: Below this many motions the fast pass only records the vertex values (the paving
+#: decides every motion: cheaper than building the tile grid).
+_FAST_MIN_MOTIONS = 512
 #: Motions the fast pass examines together (temporaries stay in cache, see _BLOCK).
 _FAST_BLOCK = 65536
 
@@ -168,6 +171,12 @@ def fast_pass(st: Setup, curves: Curves, motions: Motions, feeds: FloatArray) ->
     chained = bool(np.array_equal(start[1:], end[:-1]))
     _seen(st, wt @ start[:1].T + w0[:, None], none)
     ends = (end, start) if not chained else (end,)
+    if n < _FAST_MIN_MOTIONS:
+        # a small program: the tile grid (65,536 tiles) costs more than the paving's first
+        # round on every motion; only the vertex values are recorded
+        for x in ends:
+            _seen(st, wt @ x.T + w0[:, None], none)
+        return none
     bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in (start, end)]
     gx0, gx1 = min(bounds[0][0], bounds[1][0]), max(bounds[0][1], bounds[1][1])
     gy0, gy1 = min(bounds[2][0], bounds[3][0]), max(bounds[2][1], bounds[3][1])
