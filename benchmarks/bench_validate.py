@@ -2,12 +2,16 @@
 
 Generates the interpreter benchmark's 1,000,000-line surfacing program
 (:func:`bench_interpreter.generate`), runs the CLI on it in a subprocess (one process,
-no trajectory) and prints lines/s, best of ``--repeat``; then the in-process breakdown
-(machine resolution, interpretation, validation, JSON) so a regression can be placed.
+no trajectory) and prints lines/s, best of ``--repeat``, beside the time LinuxCNC's
+``rs274`` takes to interpret the same file (when installed); then the in-process
+breakdown (machine resolution, interpretation, validation, JSON) so a regression can be
+placed; then the in-process latency of ``validate_program`` on the 28-line
+``samples/pocket-mm.ngc`` (median of 50, machine resolved once: the small-program path).
 
     python benchmarks/bench_validate.py [--lines N] [--repeat K] [--machine NAME|FILE]
+                                        [--no-rs274] [--small-only]
 
-The issue's target is ≥ 500,000 lines/s on one core.
+Targets: ≥ 500,000 lines/s on one core; the small program in ≤ 5 ms.
 """
 
 from __future__ import annotations
@@ -23,7 +27,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_interpreter import generate
+from bench_language import rs274_seconds
 
+from pkmcheck.cli.common import read_tool_table
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.validate import validate_program
@@ -35,7 +41,12 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--machine", default="isotropic")
+    ap.add_argument("--no-rs274", action="store_true", help="do not time rs274")
+    ap.add_argument("--small-only", action="store_true", help="only the small-program latency")
     args = ap.parse_args()
+    if args.small_only:
+        small_program(args.machine)
+        return
     data = generate(args.lines)
     nlines = data.count(b"\n")
     with tempfile.TemporaryDirectory() as tmp:
@@ -64,6 +75,10 @@ def main() -> None:
                 sys.exit(f"pkmcheck validate failed: {proc.stderr.decode()[:500]}")
     print(f"lines: {nlines}  machine: {args.machine}  report: {len(proc.stdout)} bytes")
     print(f"end to end: {best:.3f} s  ->  {nlines / best:,.0f} lines/s  (target 500,000)")
+    if not args.no_rs274:
+        ref = rs274_seconds(data)
+        if ref is not None:
+            print(f"rs274 interpretation alone: {ref:.3f} s  ->  pkmcheck {ref / best:.2f}x faster")
     t0 = time.perf_counter()
     machine = resolve_machine(load_machine(args.machine))
     t1 = time.perf_counter()
@@ -77,6 +92,28 @@ def main() -> None:
         f"in process: resolve machine {t1 - t0:.3f} s, interpret {t2 - t1:.3f} s, "
         f"validate {t3 - t2:.3f} s ({len(program.motions) / (t3 - t2):,.0f} motions/s), "
         f"json {t4 - t3:.3f} s; {len(report.violations)} violations"
+    )
+    small_program(args.machine)
+
+
+def small_program(machine_name: str) -> None:
+    """Median in-process latency of ``validate_program`` on ``samples/pocket-mm.ngc``."""
+    root = Path(__file__).resolve().parents[1]
+    machine = resolve_machine(load_machine(machine_name))
+    tools = read_tool_table(str(root / "samples" / "tools.tbl"))
+    program = interpret((root / "samples" / "pocket-mm.ngc").read_bytes(), machine, tools)
+    for _ in range(5):
+        validate_program(program, machine)
+    times = []
+    for _ in range(50):
+        t0 = time.perf_counter()
+        validate_program(program, machine)
+        times.append(time.perf_counter() - t0)
+    times.sort()
+    print(
+        f"small program (pocket-mm.ngc, {len(program.motions)} motions): validate "
+        f"{1e3 * times[len(times) // 2]:.2f} ms median, {1e3 * times[0]:.2f} ms best "
+        f"(target 5 ms)"
     )
 
 

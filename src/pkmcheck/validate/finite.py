@@ -70,9 +70,10 @@ def check_finite_motions(
 
 
 def check_finite_report(report: Report) -> None:
-    """Raise :class:`~pkmcheck.errors.PkmcheckError` if any number of ``report`` (summary,
-    program info, violations) is not finite: a report must never call a path at infinity
-    valid."""
+    """Raise :class:`~pkmcheck.errors.PkmcheckError` if any number of ``report``'s summary
+    or program info is not finite (the violations' are checked as they are built, by
+    :func:`pkmcheck.validate.violations.report_violations`): a report must never call a
+    path at infinity valid."""
     s, p = report.summary, report.program
     values: list[float] = [p.length_mm, p.duration_s]
     if s.lam is not None:
@@ -83,10 +84,7 @@ def check_finite_report(report: Report) -> None:
         values.append(s.margin_mm)
     if p.extent is not None:
         values += [*p.extent.min, *p.extent.max]
-    for v in report.violations:
-        values += [v.worst, v.limit, *v.s, *v.from_, *v.to]
-        if v.max_feed is not None:
-            values.append(v.max_feed)
+    # the violations' numbers are checked where they are built (report_violations)
     if not all(math.isfinite(x) for x in values):
         raise PkmcheckError(
             "the validation produced a value that is not a finite number; "

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.curves import Curves, Family, family_ranges
+from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import KINDS, Extent, Violation
@@ -24,6 +27,20 @@ def fmt(v: float) -> str:
 
 
 _UNITS = {"unreachable": "mm", "joint_limit": "mm", "z_limit": "mm", "joint_speed": "mm/min"}
+
+
+def _check_finite_rows(
+    p_from: FloatArray, p_to: FloatArray, rec: Records, max_feed: FloatArray, is_speed: BoolArray
+) -> None:
+    """Refuse non-finite entry and exit points, parameters or ``max_feed`` (vectorized)."""
+    ok = np.isfinite(p_from).all(axis=1) & np.isfinite(p_to).all(axis=1)
+    ok &= np.isfinite(rec.s0) & np.isfinite(rec.s1)
+    ok &= ~is_speed | np.isfinite(max_feed)
+    if not ok.all():
+        raise PkmcheckError(
+            "the validation produced a violation with a value that is not a finite number; "
+            "expected every coordinate and result to fit a double"
+        )
 
 
 def report_violations(
@@ -48,71 +65,87 @@ def report_violations(
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = np.where(is_speed, feeds[rec.motion] / (1.0 - g_w), np.nan)
     out: list[Violation] = []
-    lim = st.limits
+    lim = st.limits.tolist()
+    vmax = st.vmax.tolist()
+    lengths = st.lengths.tolist()
     lam_min, lam_max = st.lam_bounds
-    for r in range(rec.kind.size):
-        kind = KINDS[int(rec.kind[r])]
-        j = int(sub[r])
+    # Python lists, not numpy scalars, in the per-violation loop (a report may hold tens of
+    # thousands); the values are checked finite here, before any model is built
+    n_, beta_, rho_, speed_ = (q[k].tolist() for k in ("n", "beta", "rho", "speed"))
+    z_, lam1_, lam2_, delta_ = (q[k].tolist() for k in ("z", "lam1", "lam2", "delta"))
+    feed_of = feeds[rec.motion].tolist()
+    _check_finite_rows(p_from, p_to, rec, max_feed, is_speed)
+    kinds, subs, s0s, s1s = rec.kind.tolist(), sub.tolist(), rec.s0.tolist(), rec.s1.tolist()
+    lines, globs = motions.line[glob].tolist(), glob.tolist()
+    froms, tos, mfs = p_from.tolist(), p_to.tolist(), max_feed.tolist()
+    for r in range(len(kinds)):
+        kind = KINDS[kinds[r]]
+        j = subs[r]
         axis = SUB_CHECKS[j].axis
         leg = 0 if axis == "rho1" else 1
         worst: float
         limit: float
         if kind == "unreachable":
-            worst, limit = float(q["n"][leg, r]), float(st.lengths[leg])
+            worst, limit = n_[leg][r], lengths[leg]
             what = (
                 f"leg {leg + 1} cannot reach: distance to its rail {fmt(worst)} mm"
                 f" > L = {fmt(limit)} mm"
             )
         elif kind == "serial_singularity":
-            worst, limit = float(q["beta"][leg, r]), SERIAL_THRESHOLD
+            worst, limit = beta_[leg][r], SERIAL_THRESHOLD
             what = (
                 f"leg {leg + 1} near a serial singularity:"
                 f" |cos(theta - alpha)| = {fmt(worst)} < {limit}"
             )
         elif kind == "joint_limit":
-            worst = float(q["rho"][leg, r])
+            worst = rho_[leg][r]
             upper = j in (5, 7)  # rows of the upper joint limits
-            limit = float(lim[leg, 1 if upper else 0])
+            limit = lim[leg][1 if upper else 0]
             side = "above its upper" if upper else "below its lower"
             what = f"{axis} = {fmt(worst)} mm {side} limit {fmt(limit)} mm"
         elif kind == "z_limit":
-            worst = float(q["z"][r])
+            worst = z_[r]
             upper = j == 12  # row of z <= z_max
-            limit = float(lim[2, 1 if upper else 0])
+            limit = lim[2][1 if upper else 0]
             side = "above the Z travel maximum" if upper else "below the Z travel minimum"
             what = f"z = {fmt(worst)} mm (machine) {side} {fmt(limit)} mm"
         elif kind == "lambda_min":
-            worst, limit = float(q["lam1"][r]), lam_min
+            worst, limit = lam1_[r], lam_min
             what = f"lambda1 = {fmt(worst)} not above lambda_min = {fmt(limit)}"
         elif kind == "lambda_max":
-            worst, limit = float(q["lam2"][r]), lam_max
+            worst, limit = lam2_[r], lam_max
             what = f"lambda2 = {fmt(worst)} not below lambda_max = {fmt(limit)}"
         elif kind == "parallel_singularity":
-            worst, limit = float(q["delta"][r]), PARALLEL_THRESHOLD
+            worst, limit = delta_[r], PARALLEL_THRESHOLD
             what = f"near a parallel singularity: tau * det A / (L1 L2) = {fmt(worst)} < {limit}"
         else:  # joint_speed
             ax = j - 13  # rows 13..15: rho1, rho2, rho3 speeds
-            worst, limit = float(q["speed"][ax, r]), float(st.vmax[ax])
+            worst, limit = speed_[ax][r], vmax[ax]
             what = (
                 f"{axis} speed {fmt(worst)} mm/min exceeds its maximum {fmt(limit)} mm/min "
-                f"at feed {fmt(float(feeds[rec.motion[r]]))} mm/min; the actuators hold "
-                f"{fmt(float(max_feed[r]))} mm/min"
+                f"at feed {fmt(feed_of[r])} mm/min; the actuators hold "
+                f"{fmt(mfs[r])} mm/min"
             )
-        s0, s1 = float(rec.s0[r]), float(rec.s1[r])
+        if not (math.isfinite(worst) and math.isfinite(limit)):
+            raise PkmcheckError(
+                f"the validation of line {lines[r]} produced a {kind} value that is not a "
+                "finite number; expected every result to fit a double"
+            )
+        s0, s1 = s0s[r], s1s[r]
         out.append(
             Violation(
                 kind=kind,
                 severity="warning" if kind == "joint_speed" else "error",
-                line=int(motions.line[glob[r]]),
-                motion=int(glob[r]),
+                line=lines[r],
+                motion=globs[r],
                 s=(s0, s1),
-                **{"from": tuple(float(v) for v in p_from[r])},
-                to=tuple(float(v) for v in p_to[r]),
+                from_=tuple(froms[r]),
+                to=tuple(tos[r]),
                 worst=worst,
                 limit=limit,
                 axis=axis,
                 message=f"{what} (s = {s0:.6f}..{s1:.6f} of the motion)",
-                max_feed=float(max_feed[r]) if kind == "joint_speed" else None,
+                max_feed=mfs[r] if kind == "joint_speed" else None,
             )
         )
     return out
