@@ -147,10 +147,12 @@ class Flow:
 
     def step(self, ow: OWord, here: Position, line: int) -> Position:
         """Execute the O-word line at ``here`` (1-based ``line``); returns the next line."""
-        name = self.full_name(ow)
-        if ow.keyword == "sub" and self.defining_sub:
-            raise self._error(ow, "nested subroutine definition (a 'sub' before the "
-                              "'endsub' of the previous one)")
+        if (ow.keyword in ("while", "endwhile") and self.skipping_o is None
+                and not self.defining_sub and ow.label_value is None):
+            return self._loop_fast(ow, here, line)
+        return self.step_general(ow, here, line)
+
+    def _dispatch(self, ow: OWord, name: str, here: Position, line: int) -> Position:
         values = self._evaluate(ow, name)
         nxt: Position = (here[0], here[1] + 1)
         if self.skipping_o is not None and self.skipping_o != name:
@@ -172,6 +174,33 @@ class Flow:
             self._condition(ow, kw, name, here, line)
             return nxt
         return self._loop_end(ow, kw, name, here, line)
+
+    def _loop_fast(self, ow: OWord, here: Position, line: int) -> Position:
+        """``while`` and ``endwhile`` read on (not skipping): the loops' common case."""
+        name = ow.names.get(self.frames[-1].sub_name or "" if self.call_level else "")
+        op = self.offsets.get(name) if name is not None else None
+        if name is None or op is None or (op.position != here and ow.keyword == "while"):
+            return self.step_general(ow, here, line)
+        if ow.keyword == "endwhile":
+            if op.keyword != "while":
+                return self.step_general(ow, here, line)
+            self.loop_line = op.line
+            return op.position
+        if op.keyword != "while":
+            return self.step_general(ow, here, line)
+        arg = ow.args[0]
+        self.test_value = arg if arg.__class__ is float else arg(self.params)  # type: ignore[operator]
+        if self.test_value == 0.0:
+            self._skip(name, line)
+        return (here[0], here[1] + 1)
+
+    def step_general(self, ow: OWord, here: Position, line: int) -> Position:
+        """:meth:`step` without its short way."""
+        name = self.full_name(ow)
+        if ow.keyword == "sub" and self.defining_sub:
+            raise self._error(ow, "nested subroutine definition (a 'sub' before the "
+                              "'endsub' of the previous one)")
+        return self._dispatch(ow, name, here, line)
 
     def _error(self, ow: OWord, message: str) -> BlockError:
         return BlockError(ow.column, message)

@@ -462,6 +462,11 @@ _HELPERS["_exists_number"] = _exists_number
 _COMPILED: dict[str, Callable[[Store], Any]] = {}
 
 
+def _checked(source: str, col: int) -> str:
+    """Code of ``source`` that raises unless the value is finite (x - x is 0 only then)."""
+    return f"(_v if (_v := {source}) - _v == 0.0 else _finite(_v, {col}))"
+
+
 def _compile(source: str, col: int) -> Value:
     """A constant, or a function of the store, for the value ``source`` read at ``col``."""
     if "E." not in source:
@@ -469,7 +474,7 @@ def _compile(source: str, col: int) -> Value:
             return float(_finite(eval(source, dict(_HELPERS)), col))
         except BlockError:
             pass  # a constant with an error (1/0): raised when the line runs
-    code = f"lambda E: _finite({source}, {col})"
+    code = f"lambda E: {_checked(source, col)}"
     fn = _COMPILED.get(code)
     if fn is None:
         fn = eval(compile(code, "<g-code expression>", "eval"), dict(_HELPERS))
@@ -610,7 +615,8 @@ def read_language_line(text: str) -> LangLine:
     line.quick = (not line.settings and not line.block_delete and bool(letters)
                   and len(set(letters)) == len(letters) and set(letters) <= set("gxyzf"))
     if line.quick:
-        by_letter = {c: f"_finite({s}, {col})" for c, s, col in line.sources}
+        by_letter = {c: s if "E." not in s else _checked(s, col)
+                     for c, s, col in line.sources}
         code = "lambda E: (" + ", ".join(by_letter.get(c, "None") for c in "gxyzf") + ")"
         fn = _COMPILED.get(code)
         if fn is None:
