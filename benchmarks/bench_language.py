@@ -4,7 +4,9 @@ A loop-driven pocket macro (a subroutine with named parameters, a ``while`` loop
 computed coordinates) executes ``--lines`` lines (default 1,000,000: five lines per pass,
 two motions). Prints executed lines/s of :func:`pkmcheck.gcode.interpret` in process
 (best of ``--repeat``), and the time LinuxCNC's ``rs274`` takes on the same file when it
-is installed (a separate process writing its canonical commands to a file).
+is installed (a separate process writing its canonical commands to a file). Wall time and
+CPU time are both printed: on a shared machine the wall time also counts other
+processes, the CPU time only the interpreter's own work.
 
     python benchmarks/bench_language.py [--lines N] [--repeat K]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import tempfile
@@ -48,8 +51,8 @@ M2
 """.encode()
 
 
-def rs274_seconds(data: bytes) -> float | None:
-    """Wall time of ``rs274`` on ``data`` (``None`` when it is not installed)."""
+def rs274_seconds(data: bytes) -> tuple[float, float] | None:
+    """Wall and CPU time of ``rs274`` on ``data`` (``None`` when it is not installed)."""
     exe = shutil.which("rs274")
     if exe is None:
         return None
@@ -59,10 +62,13 @@ def rs274_seconds(data: bytes) -> float | None:
         (d / "t.tbl").write_text("")
         (d / "e.var").write_text("5220\t1.0\n")
         t0 = time.perf_counter()
+        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         subprocess.run([exe, "-g", "-n", "2", "-t", "t.tbl", "-v", "e.var", "p.ngc", "out.txt"],
                        cwd=tmp, env=dict(os.environ, HOME=tmp), stdin=subprocess.DEVNULL,
                        capture_output=True, check=False, timeout=3600)
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return wall, (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
 
 
 def main() -> None:
@@ -74,23 +80,28 @@ def main() -> None:
     data = generate(args.lines)
     machine = load_machine("isotropic")
     executed = (args.lines // LINES_PER_PASS) * LINES_PER_PASS
-    best = float("inf")
+    best = best_cpu = float("inf")
     motions = 0
     for _ in range(args.repeat):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         program = interpret(data, machine)
+        best_cpu = min(best_cpu, time.process_time() - c0)
         best = min(best, time.perf_counter() - t0)
         motions = len(program.motions)
     source_lines = data.count(b"\n")
     print(f"executed lines: {executed:,}  motions: {motions:,}  source lines: {source_lines}")
-    print(f"pkmcheck interpret: {best:.3f} s  ->  {executed / best:,.0f} executed lines/s")
+    print(f"pkmcheck interpret: wall {best:.3f} s -> {executed / best:,.0f} executed lines/s; "
+          f"CPU {best_cpu:.3f} s -> {executed / best_cpu:,.0f} lines/s")
     if not args.no_rs274:
         ref = rs274_seconds(data)
         if ref is None:
             print("rs274: not installed")
         else:
-            print(f"rs274 (LinuxCNC):   {ref:.3f} s  ->  {executed / ref:,.0f} executed lines/s "
-                  f"(pkmcheck is {ref / best:.2f}x its speed)")
+            wall, cpu = ref
+            print(f"rs274 (LinuxCNC):   wall {wall:.3f} s -> {executed / wall:,.0f} executed "
+                  f"lines/s; CPU {cpu:.3f} s -> {executed / cpu:,.0f} lines/s (pkmcheck: "
+                  f"{wall / best:.2f}x its speed by wall time, {cpu / best_cpu:.2f}x by CPU)")
 
 
 if __name__ == "__main__":

@@ -201,7 +201,8 @@ class _Runner:
                 ow = self._oword_at(key, src, i)
                 nxt = self._step(ow, (key, i), i + 1) if ow is not None else (key, i + 1)
             else:
-                if key == "" and self.fast and not not_plain[i]:
+                lang = lang_get((key, i))
+                if lang is None and key == "" and self.fast and not not_plain[i]:
                     self.executed = executed
                     j = self._fast_run(src, i, fast_state)
                     executed = self.executed
@@ -210,7 +211,6 @@ class _Runner:
                         self._budget()
                         continue
                 executed += 1
-                lang = lang_get((key, i))
                 interp.line = params.line = i + 1
                 if lang is not None and lang.quick and quick(lang):
                     # a motion line of the language read before: the short way
