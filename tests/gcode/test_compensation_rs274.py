@@ -232,18 +232,29 @@ def test_random_convex_polygons_match_rs274(corners: list[tuple[float, float]], 
 
 @st.composite
 def mixed_paths(draw: st.DrawFn) -> bytes:
-    """Three random lines or centre-format arcs after an entry move, either side, any of
-    the tools: convex and concave corners of every pair, and the errors of tight ones."""
+    """Three random lines, traverses, plunges, centre- or radius-format arcs after an
+    entry move, either side, any of the tools: convex and concave corners of every pair,
+    and the errors of tight ones."""
     side = draw(st.sampled_from(["G41", "G42"]))
     tool = draw(st.sampled_from([1, 2, 3]))
     coord = st.integers(-200, 200).map(lambda v: v / 10)
     out = [f"G21 G90 G94 F100 T{tool} M6", "G0 X-30 Y-30", f"{side} D{tool}", "G1 X0 Y0"]
     x = y = 0.0
     for _ in range(3):
-        kind = draw(st.sampled_from(["G1", "G2", "G3"]))
-        if kind == "G1":
+        kind = draw(st.sampled_from(["G1", "G2", "G3", "G0", "Z", "R"]))
+        if kind in ("G1", "G0"):
             x, y = draw(coord), draw(coord)
-            out.append(f"G1 X{x} Y{y}")
+            out.append(f"{kind} X{x} Y{y}")
+        elif kind == "Z":
+            out.append(f"G1 Z{draw(coord)}")  # held back with the motion before it
+        elif kind == "R":
+            nx, ny = draw(coord), draw(coord)
+            chord = math.hypot(nx - x, ny - y)
+            if chord == 0:
+                continue
+            r = chord / 2 * draw(st.floats(1.0, 3.0)) * draw(st.sampled_from([1, -1]))
+            x, y = nx, ny
+            out.append(f"{draw(st.sampled_from(['G2', 'G3']))} X{x} Y{y} R{r:.4f}")
         else:
             i, j = draw(coord), draw(coord)
             if math.hypot(i, j) < 0.5:
