@@ -73,34 +73,37 @@ def check_mode_changes(st: State, g: Codes, m: Codes, w: dict[str, Word]) -> Non
     before the block, the others the mode it sets.
     """
     gc = g.get(7)
-    after = st.cutter_comp if gc is None else gc[0] != 400
-    refused: list[tuple[bool, tuple[int, Word] | None, str]] = []
-    mg6 = m.get(6)
-    refused.append((st.cutter_comp, mg6 if mg6 and mg6[0] == 6 else None,
-                    "Cannot change tools" + _ON))
-    mg9 = m.get(9)
-    if mg9:
-        enable = mg9[0] == 48 or (mg9[0] != 49 and not ("p" in w and w["p"].value == 0))
-        refused.append((st.cutter_comp, mg9,
-                        f"Cannot {'en' if enable else 'dis'}able overrides" + _ON))
-    mg5 = m.get(5)
-    if mg5:
-        refused.append((st.cutter_comp, mg5, f"Cannot {IO_WHAT[mg5[0]]}" + _ON))
-    gp = g.get(2)
-    refused.append((st.cutter_comp and gp is not None and gp[0] != (170, 180, 190)[st.plane],
-                    gp, "Cannot change planes" + _ON))
-    refused.append((after, g.get(8), "Cannot change tool offset" + _ON))
-    refused.append((after, g.get(13), "Cannot change control mode" + _ON))
-    refused.append((after, g.get(10), "Cannot change retract mode" + _ON))
+    before = st.cutter_comp
+    if not before and gc is None:
+        return  # almost every block: nothing to check
+    after = before if gc is None else gc[0] != 400
+    if before:
+        mg6 = m.get(6)
+        if mg6 and mg6[0] == 6:
+            raise BlockError(mg6[1].column, "Cannot change tools" + _ON)
+        mg9 = m.get(9)
+        if mg9:
+            enable = mg9[0] == 48 or (mg9[0] != 49 and not ("p" in w and w["p"].value == 0))
+            raise BlockError(mg9[1].column,
+                             f"Cannot {'en' if enable else 'dis'}able overrides" + _ON)
+        mg5 = m.get(5)
+        if mg5:
+            raise BlockError(mg5[1].column, f"Cannot {IO_WHAT[mg5[0]]}" + _ON)
+        gp = g.get(2)
+        if gp and gp[0] != (170, 180, 190)[st.plane]:
+            raise BlockError(gp[1].column, "Cannot change planes" + _ON)
+    if not after:
+        return
+    for group, what in ((8, "tool offset"), (13, "control mode"), (10, "retract mode")):
+        code = g.get(group)
+        if code:
+            raise BlockError(code[1].column, f"Cannot change {what}" + _ON)
     g0 = g.get(0)
     if g0 and g0[0] in _GROUP0:
-        refused.append((after, g0, _GROUP0[g0[0]]))
-    elif g0 and g0[0] == 100 and "p" in w and (int(w["p"].value) - 1 == st.g5x_index
-                                                or w["p"].value == 0):
-        refused.append((after, g0, "Cannot change the active coordinate system" + _ON))
-    for on, code, message in refused:
-        if on and code is not None:
-            raise BlockError(code[1].column, message)
+        raise BlockError(g0[1].column, _GROUP0[g0[0]])
+    if g0 and g0[0] == 100 and "p" in w and (int(w["p"].value) - 1 == st.g5x_index
+                                             or w["p"].value == 0):
+        raise BlockError(g0[1].column, "Cannot change the active coordinate system" + _ON)
 
 
 def _plane(st: State, p: list[float] | Point) -> Point:
