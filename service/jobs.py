@@ -27,7 +27,12 @@ from pkmcheck.kinematics import (
     kinematics_for,
     machine_from_mapping,
 )
-from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
+from pkmcheck.pipeline import (
+    DEFAULT_TOLERANCE_MM,
+    check_program,
+    check_tolerance,
+    parse_vector,
+)
 
 from .schemas import (
     FitRequest,
@@ -120,7 +125,7 @@ def init_worker(config: Mapping[str, Any]) -> None:
     ``config``: ``{"machines": {name: description as JSON data}, "max_points": int}``.
     """
     for name, data in config.get("machines", {}).items():
-        _machines[name] = machine_from_mapping(data, source=name)
+        _machines[name] = machine_from_mapping(data, name=name)
     _limits["max_points"] = int(config.get("max_points", _limits["max_points"]))
     # The first validation must not pay for the imports and the default machine's zone,
     # nor the first picture for matplotlib's start (its fonts take about a second).
@@ -142,12 +147,12 @@ def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> Mach
                 raise MachineError(
                     "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
                 ) from None
-            return machine_from_mapping(data, source=field_name)
+            return machine_from_mapping(data, name=field_name)
         if text in _machines:
             return _machines[text]
         known = ", ".join(sorted(_machines))
         raise MachineError("", f"unknown machine {text!r}; expected one of {known}")
-    return machine_from_mapping(spec, source=field_name)
+    return machine_from_mapping(spec, name=field_name)
 
 
 def _parse(model: type[M], body: bytes) -> M:
@@ -159,8 +164,6 @@ def _parse(model: type[M], body: bytes) -> M:
 
 
 def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:
-    from pkmcheck.validate import parse_vector
-
     text = fields.get(name)
     if text is None or not text.strip():
         return None
@@ -241,7 +244,7 @@ def _check(
         inputs.program,
         inputs.machine,
         name="program",
-        tools=parse_tool_table(inputs.tools, source="tools") if inputs.tools else None,
+        tools=parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
         offset=inputs.offset,
         initial_position=inputs.initial_position,
         tolerance=inputs.tolerance,
@@ -319,7 +322,7 @@ def fit_job(raw: RawProgramInput) -> Answer:
     ``format`` ``svg``/``png`` its picture."""
     from pkmcheck.fit import fit_placement
     from pkmcheck.gcode import parse_tool_table
-    from pkmcheck.validate import machine_for_request
+    from pkmcheck.pipeline import machine_for_request
 
     inputs = _inputs(raw, fit=True)
     fmt = format_named(inputs.format, "plot") if inputs.format not in (None, "json") else None
@@ -327,7 +330,7 @@ def fit_job(raw: RawProgramInput) -> Answer:
     placement = fit_placement(
         inputs.program,
         machine,
-        parse_tool_table(inputs.tools, source="tools") if inputs.tools else None,
+        parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
         name="program",
         offset=inputs.offset,
         rotate=inputs.rotate,

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Header
 from starlette.responses import Response
 
 from pkmcheck.fit import FitResult
+from pkmcheck.formats import openapi_content
 from pkmcheck.report import Report
 
 from .. import jobs
@@ -46,12 +47,8 @@ async def validate(raw: ProgramInputDep, services: ServicesDep) -> Response:
     response_class=Response,
     responses={
         200: {
-            "description": "the joint trajectory (DESIGN §6)",
-            "content": {
-                "application/json": {"schema": {"type": "object"}},
-                "text/csv": {"schema": {"type": "string"}},
-                "text/x-gcode": {"schema": {"type": "string"}},
-            },
+            "description": "the joint trajectory",
+            "content": openapi_content("trajectory"),
         },
         **_ERRORS,
     },
@@ -80,10 +77,7 @@ async def trajectory(
                 "field, every violating stretch in red with its line number, and the path "
                 "in joint space (as `pkmcheck validate --plot`)"
             ),
-            "content": {
-                "image/svg+xml": {"schema": {"type": "string"}},
-                "image/png": {"schema": {"type": "string", "format": "binary"}},
-            },
+            "content": openapi_content("plot"),
         },
         **_ERRORS,
     },
@@ -113,10 +107,7 @@ async def plot(
                 "valid offsets and the certified report there; `fits` false with the least "
                 "bad offset and a `reason` when nothing fits (or, with `format`, the picture)"
             ),
-            "content": {
-                "image/svg+xml": {"schema": {"type": "string"}},
-                "image/png": {"schema": {"type": "string", "format": "binary"}},
-            },
+            "content": openapi_content("plot"),
         },
         **_ERRORS,
     },

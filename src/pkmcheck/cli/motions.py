@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 from pkmcheck.cli.common import (
     Subparsers,
     add_machine_option,
+    add_subroutines_option,
     add_tools_option,
     load_machine_option,
     read_input,
@@ -35,12 +36,24 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
     lines = motions.line.tolist()
     start = np.round(motions.start, 6).tolist()
     end = np.round(motions.end, 6).tolist()
-    feed = motions.feed.tolist()
+    feeds = motions.feed.tolist()
+    inverse = np.flatnonzero(~np.isnan(motions.inverse_time))
+    if inverse.shape[0]:
+        # G93: the feed each move runs at, mm/min, from its length and its time (1/F min)
+        from pkmcheck.curves import curves_from_motions
+
+        length = curves_from_motions(motions).length
+        rates = np.round(length[inverse] * motions.inverse_time[inverse], 6).tolist()
+        for k, rate in zip(inverse.tolist(), rates, strict=True):
+            feeds[k] = rate
     center = np.round(motions.center, 6).tolist()
     for i, k in enumerate(kinds):
-        f = feed[i]
+        f = feeds[i]
         rec: dict[str, Any] = {"kind": kind_name[k], "line": lines[i], "start": start[i],
                                "end": end[i], "feed": None if math.isnan(f) else f}
+        calls = motions.called_from(i)
+        if calls:
+            rec["called_from"] = list(calls)
         if k == MotionKind.ARC:
             rec["plane"] = plane_name[int(motions.plane[i])]
             rec["center"] = center[i]
@@ -80,7 +93,8 @@ def _run_motions(args: argparse.Namespace) -> int:
 
     machine = load_machine_option(args)
     tools = read_tool_table(args.tools) if args.tools else None
-    program = interpret(read_input(args.file), machine, tools, name=args.file)
+    program = interpret(read_input(args.file), machine, tools, name=args.file,
+                        subroutine_dirs=args.subroutines)
     out = sys.stdout
     if args.summary:
         out.write(json.dumps(summary(program)) + "\n")
@@ -101,6 +115,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     p.add_argument("file", metavar="FILE", help="G-code program")
     add_machine_option(p)
     add_tools_option(p)
+    add_subroutines_option(p)
     p.add_argument("--summary", action="store_true",
                    help="print one summary object instead of the motions")
     p.set_defaults(handler=_run_motions)

@@ -11,7 +11,7 @@ The text output lists *events* (consecutive motions that violate the same check 
 same joint, one line each); ``--violations`` lists every violation under its event.
 
 ``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
-machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
+machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
 
@@ -30,6 +30,7 @@ from pkmcheck.cli.common import (
     EXIT_VIOLATION,
     Subparsers,
     add_machine_option,
+    add_subroutines_option,
     add_tools_option,
     add_vector_option,
     load_machine_option,
@@ -42,7 +43,7 @@ from pkmcheck.cli.common import (
 if TYPE_CHECKING:
     from pkmcheck.report import Report
 
-__all__ = ["add_commands", "format_text"]
+__all__ = ["add_commands", "format_text", "keep_freed_memory"]
 
 def format_text(report: Report, source: str, *, violations: bool = False) -> str:
     """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
@@ -75,7 +76,7 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
     return "\n".join(out) + "\n"
 
 
-def _keep_freed_memory() -> None:
+def keep_freed_memory() -> None:
     """Let glibc's malloc reuse freed blocks instead of returning them to the system.
 
     The interpreter and the validation allocate and free many arrays of megabytes; by
@@ -102,7 +103,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     from pkmcheck.formats import format_from_path
     from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
-    _keep_freed_memory()
+    keep_freed_memory()
     machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
@@ -124,6 +125,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         tolerance=tolerance,
         export=export.name if export else None,
         picture=picture.name if picture else None,
+        subroutine_dirs=args.subroutines,
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -160,6 +162,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "description's)",
     )
     add_tools_option(p)
+    add_subroutines_option(p)
     p.add_argument(
         "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
     )
