@@ -4,7 +4,8 @@ It reads the block's words as LinuxCNC's ``convert_cutter_compensation_on/off`` 
 radius from the tool table or from D, a negative radius swapping the side), keeps one
 :class:`~pkmcheck.gcode.compensation.Compensator` from G41/G42 to G40, hands it every
 programmed motion of the plane, and emits what it lets go through the interpreter's
-``emit_line``/``emit_arc`` with the line and feed of the block that made each motion.
+``emit_line``/``emit_arc`` with the line, feed and call site of the block that made each
+motion.
 
 While compensation has a radius the interpreter's ``pos`` is the *programmed* point
 (LinuxCNC's ``program_x``: incremental moves and missing axes are read from it); the tool
@@ -32,9 +33,9 @@ __all__ = ["RadiusComp", "check_mode_changes", "forbid_with_comp"]
 Point = tuple[float, float, float]
 #: what each compensated motion carries back: (line, feed mm/min, G93 F, call site)
 Tag = tuple[int, float, float, int]
-#: ``emit_line(kind, start, end, line=, feed=)`` of the interpreter
+#: ``emit_line(kind, start, end, line=, feed=, site=)`` of the interpreter
 EmitLine = Callable[..., None]
-#: ``emit_arc(start, end, centre, plane, direction, turns, line=, feed=)``
+#: ``emit_arc(start, end, centre, plane, direction, turns, line=, feed=, site=)``
 EmitArc = Callable[..., None]
 #: What the M codes of group 5 do, for LinuxCNC's "Cannot ... with cutter radius
 #: compensation on" (interp_convert.cc convert_m).
