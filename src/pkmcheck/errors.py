@@ -9,7 +9,9 @@ guessing::
     ├── MachineError               a machine description that is not usable
     │                              (.field: dotted path such as "legs.0.length")
     ├── OptionError                a request option that is not usable
-    │                              (.option: its name, e.g. "offset", "tolerance")
+    │   │                          (.option: its name, e.g. "offset", "tolerance")
+    │   └── LimitError             a request that would need more than a limit allows
+    │                              (.limit: the limit, .setting: what sets it)
     └── SourceError                text with a position: .diagnostics, each with
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
@@ -29,6 +31,7 @@ from dataclasses import dataclass
 __all__ = [
     "Diagnostic",
     "GcodeError",
+    "LimitError",
     "MachineError",
     "OptionError",
     "PkmcheckError",
@@ -92,6 +95,30 @@ class OptionError(PkmcheckError):
         self.option = option
         super().__init__(f"option '{option}': {message}")
         self.detail = message
+
+
+class LimitError(OptionError):
+    """A request whose work or answer would exceed a limit (points, motions, memory).
+
+    Raised *before* the memory is spent, from what the request says (lengths, tolerance,
+    repeat counts), so that a small request cannot make a large job.
+
+    Parameters
+    ----------
+    option
+        The field of the request that asks for too much (``"tolerance"``, ``"program"``).
+    message
+        What would exceed the limit, and by how much.
+    limit
+        The limit (a count, or bytes).
+    setting
+        What sets the limit: a keyword argument or a ``PKMCHECK_*`` setting.
+    """
+
+    def __init__(self, option: str, message: str, *, limit: int, setting: str) -> None:
+        super().__init__(option, message)
+        self.limit = limit
+        self.setting = setting
 
 
 @dataclass(frozen=True, slots=True)

@@ -31,19 +31,29 @@ machine coordinates of the tool, mm.
 from __future__ import annotations
 
 import json
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.curves import Curves, curves_from_motions
+from pkmcheck.errors import LimitError, OptionError
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import kinematics_for
 from pkmcheck.report import TrajectoryData
 
 __all__ = [
+    "MAX_TOLERANCE_MM",
+    "MIN_TOLERANCE_MM",
     "JointTrajectory",
+    "check_tolerance",
+    "estimate_points",
+    "iter_csv",
+    "iter_gcode",
+    "iter_json",
     "joint_trajectory",
     "motion_durations",
     "to_csv",
@@ -54,6 +64,7 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
 
 _PROBES = np.arange(1, 16) / 16.0
 _MAX_ROUNDS = 40
@@ -118,8 +129,80 @@ def _machine_xy(machine: MachineDescription, p: FloatArray) -> FloatArray:
     return out
 
 
+#: Smallest trajectory tolerance accepted, mm: 0.1 µm, below any machine's resolution;
+#: the number of points grows as ``1 / sqrt(tolerance)`` and memory with it.
+MIN_TOLERANCE_MM = 1e-4
+#: Largest trajectory tolerance accepted, mm.
+MAX_TOLERANCE_MM = 1000.0
+#: Segments evaluated at once in a subdivision round (bounds the round's temporaries:
+#: 15 probes × 3 joints × 8 bytes × this, about 24 MB per array).
+_CHUNK = 1 << 16
+
+
+def check_tolerance(tolerance: float, option: str = "tolerance") -> float:
+    """``tolerance`` as a float if it is a usable trajectory tolerance, mm.
+
+    Raises
+    ------
+    OptionError
+        Unless ``MIN_TOLERANCE_MM <= tolerance <= MAX_TOLERANCE_MM`` (``option`` names it).
+    """
+    value = float(tolerance)
+    if not (math.isfinite(value) and MIN_TOLERANCE_MM <= value <= MAX_TOLERANCE_MM):
+        raise OptionError(
+            option,
+            f"expected a length from {MIN_TOLERANCE_MM:g} to {MAX_TOLERANCE_MM:g} mm, "
+            f"got {tolerance!r}",
+        )
+    return value
+
+
+def _initial_parts(curves: Curves) -> FloatArray:
+    """Initial segments of every motion (arcs: one per 22.5° of sweep), as floats so that a
+    huge turn count is a number here, not an allocation."""
+    with np.errstate(invalid="ignore"):
+        parts = np.where(curves.is_arc, np.ceil(np.abs(curves.sweep) / (np.pi / 8)), 1.0)
+    out: FloatArray = np.maximum(np.nan_to_num(parts, nan=1.0, posinf=np.inf), 1.0)
+    return out
+
+
+def estimate_points(curves: Curves, machine: MachineDescription, tolerance: float) -> float:
+    """Points :func:`joint_trajectory` is expected to produce, from lengths and tolerance.
+
+    A segment of length ``h`` on a path whose image in joint space bends with radius
+    ``R`` deviates by about ``h² / (8 R)``; accepted at ``tolerance / 2``, so
+    ``h ≈ sqrt(4 R tolerance)``. ``R`` is taken as the shorter leg (the mechanism's
+    scale) or the arc's radius when smaller. Computed without building anything; may be
+    ``inf`` (a non-finite length or turn count).
+    """
+    legs = [leg.length for leg in getattr(machine, "legs", None) or []]
+    scale = min(legs) if legs else 1000.0
+    radius = np.where(
+        curves.is_arc, np.minimum(np.abs(curves.r0) + np.abs(curves.dr), scale), scale
+    )
+    step = np.sqrt(4.0 * np.maximum(radius, 1e-3) * tolerance)
+    with np.errstate(invalid="ignore", over="ignore"):
+        by_length = np.ceil(np.nan_to_num(curves.length, nan=np.inf) / step)
+    return float(np.maximum(_initial_parts(curves), by_length).sum()) + 1.0
+
+
+def _too_many(count: float, max_points: int) -> LimitError:
+    shown = "an unbounded number of" if not math.isfinite(count) else f"{count:.0f}"
+    return LimitError(
+        "tolerance",
+        f"the trajectory would have {shown} points, more than the limit of {max_points} "
+        "(raise the tolerance, or split the program)",
+        limit=max_points,
+        setting="max_points",
+    )
+
+
 def joint_trajectory(
-    motions: Motions, machine: MachineDescription, *, tolerance: float = 0.001
+    motions: Motions,
+    machine: MachineDescription,
+    *,
+    tolerance: float = 0.001,
+    max_points: int | None = None,
 ) -> JointTrajectory:
     """Subdivide every motion so joint-linear interpolation stays within ``tolerance``.
 
@@ -130,37 +213,44 @@ def joint_trajectory(
     machine
         A *resolved* machine (``table_origin`` set; see :func:`pkmcheck.zone.resolve_machine`).
     tolerance
-        Largest deviation of the joint-interpolated path from the programmed one, mm.
+        Largest deviation of the joint-interpolated path from the programmed one, mm,
+        from ``MIN_TOLERANCE_MM`` to ``MAX_TOLERANCE_MM``.
+    max_points
+        Most points the trajectory may have (``None``: no limit). Checked before building
+        (:func:`estimate_points`) and before every round of subdivision, so that memory
+        stays proportional to the limit: about 100 bytes per point at the end, the
+        rounds' temporaries bounded by a fixed chunk.
 
     Returns
     -------
     JointTrajectory
+
+    Raises
+    ------
+    OptionError
+        A tolerance out of range.
+    LimitError
+        The trajectory would have more than ``max_points`` points.
     """
+    tolerance = check_tolerance(tolerance)
     kin = kinematics_for(machine)
     curves = curves_from_motions(motions)
     n = len(motions)
     if n == 0:
         e = np.zeros((0, 3))
         return JointTrajectory(np.zeros(0), np.zeros(0, np.int64), e, e.copy(), tolerance)
+    if max_points is not None:
+        expected = estimate_points(curves, machine, tolerance)
+        if expected > max_points:
+            raise _too_many(expected, max_points)
 
     def joints_at(m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         xyz = curves.points(m, s)
         rho, _ = kin.inverse_kinematics(_table(machine, xyz))
         return xyz, np.concatenate([rho, xyz[:, 2:3]], axis=1)
 
-    # initial segments: one per motion, arcs one per 22.5° of sweep
-    parts = np.where(curves.is_arc, np.ceil(np.abs(curves.sweep) / (np.pi / 8)), 1.0)
-    parts = np.maximum(parts, 1).astype(np.int64)
-    seg_m = np.repeat(np.arange(n, dtype=np.int64), parts)
-    first = np.cumsum(parts) - parts
-    j = (np.arange(seg_m.size) - np.repeat(first, parts)).astype(np.float64)
-    k = np.repeat(parts, parts).astype(np.float64)
-    seg_a = j / k
-    seg_b = np.where(j == k - 1, 1.0, (j + 1) / k)
-    done_m: list[IntArray] = []
-    done_b: list[FloatArray] = []
-    half = 0.5 * tolerance
-    for rnd in range(_MAX_ROUNDS):
+    def within(seg_m: IntArray, seg_a: FloatArray, seg_b: FloatArray) -> BoolArray:
+        """Whether each segment's joint-linear path stays within ``tolerance / 2``."""
         _, ra = joints_at(seg_m, seg_a)
         _, rb = joints_at(seg_m, seg_b)
         u = _PROBES[None, :, None]
@@ -175,14 +265,38 @@ def joint_trajectory(
             ((xy_hat - xyz[:, 0:2]) ** 2).sum(axis=1) + (flat[:, 2] - xyz[:, 2]) ** 2
         ).reshape(-1, _PROBES.size)
         # NaN (unreachable) never asks for a split: the validation reports it
-        ok = ~(np.nanmax(np.where(np.isnan(dev), 0.0, dev), axis=1) > half)
+        ok: BoolArray = ~(np.nanmax(np.where(np.isnan(dev), 0.0, dev), axis=1) > half)
+        return ok
+
+    # initial segments: one per motion, arcs one per 22.5° of sweep
+    parts = _initial_parts(curves).astype(np.int64)
+    seg_m = np.repeat(np.arange(n, dtype=np.int64), parts)
+    first = np.cumsum(parts) - parts
+    j = (np.arange(seg_m.size) - np.repeat(first, parts)).astype(np.float64)
+    k = np.repeat(parts, parts).astype(np.float64)
+    seg_a = j / k
+    seg_b = np.where(j == k - 1, 1.0, (j + 1) / k)
+    done_m: list[IntArray] = []
+    done_b: list[FloatArray] = []
+    done = 0
+    half = 0.5 * tolerance
+    for rnd in range(_MAX_ROUNDS):
+        ok = np.concatenate(
+            [
+                within(seg_m[i : i + _CHUNK], seg_a[i : i + _CHUNK], seg_b[i : i + _CHUNK])
+                for i in range(0, seg_m.size, _CHUNK)
+            ]
+        )
         short = (seg_b - seg_a) * curves.length[seg_m] <= 1e-6
         ok |= short | (rnd == _MAX_ROUNDS - 1)
         done_m.append(seg_m[ok])
         done_b.append(seg_b[ok])
+        done += int(ok.sum())
         if ok.all():
             break
         bad = ~ok
+        if max_points is not None and done + 2 * int(bad.sum()) + 1 > max_points:
+            raise _too_many(done + 2 * int(bad.sum()) + 1, max_points)
         mid = 0.5 * (seg_a[bad] + seg_b[bad])
         seg_m = np.concatenate([seg_m[bad], seg_m[bad]])
         seg_a, seg_b = np.concatenate([seg_a[bad], mid]), np.concatenate([mid, seg_b[bad]])
@@ -226,12 +340,71 @@ def to_model(traj: JointTrajectory) -> TrajectoryData:
     )
 
 
+#: Points per piece of the streamed exporters.
+_ROWS = 8192
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def _json_numbers(values: FloatArray | IntArray) -> str:
+    """``v, v, ...`` for a JSON array, ``null`` where a value is not finite."""
+    if values.dtype.kind == "f":
+        data: list[float | None] = [_finite_or_none(v) for v in values.tolist()]
+        return json.dumps(data, allow_nan=False)[1:-1]
+    return json.dumps(values.tolist())[1:-1]
+
+
+def iter_json(traj: JointTrajectory) -> Iterator[str]:
+    """The JSON text of :func:`to_model`, in pieces of a few hundred kB.
+
+    Keys in the model's order; NaN and infinities are written as ``null`` (JSON has
+    neither), so the text always parses with a strict reader.
+    """
+    head = {
+        "tolerance_mm": _finite_or_none(traj.tolerance_mm),
+        "duration_s": _finite_or_none(traj.duration_s),
+        "points": int(traj.t_s.size),
+    }
+    yield json.dumps(head, allow_nan=False)[:-1]
+    columns: list[tuple[str, FloatArray | IntArray]] = [
+        ("t_s", traj.t_s),
+        ("line", traj.line),
+        ("x", traj.points[:, 0]),
+        ("y", traj.points[:, 1]),
+        ("z", traj.points[:, 2]),
+        ("rho1", traj.joints[:, 0]),
+        ("rho2", traj.joints[:, 1]),
+        ("rho3", traj.joints[:, 2]),
+    ]
+    for key, column in columns:
+        yield f', "{key}": ['
+        for i in range(0, column.size, _ROWS):
+            yield (", " if i else "") + _json_numbers(column[i : i + _ROWS])
+        yield "]"
+    yield "}"
+
+
 def to_json(traj: JointTrajectory) -> str:
-    """JSON text of :func:`to_model` (NaN written as ``null``)."""
-    data = to_model(traj).model_dump()
-    for key in ("x", "y", "z", "rho1", "rho2", "rho3", "t_s"):
-        data[key] = [None if v != v else v for v in data[key]]  # NaN → null
-    return json.dumps(data)
+    """JSON text of :func:`to_model` (non-finite numbers written as ``null``)."""
+    return "".join(iter_json(traj))
+
+
+def iter_csv(traj: JointTrajectory) -> Iterator[str]:
+    """The CSV text of :func:`to_csv`, in pieces of a few thousand rows."""
+    yield "t_s,line,x,y,z,rho1,rho2,rho3\n"
+    for i in range(0, traj.t_s.size, _ROWS):
+        data = np.column_stack([traj.points[i : i + _ROWS], traj.joints[i : i + _ROWS]])
+        rows = zip(
+            traj.t_s[i : i + _ROWS].tolist(),
+            traj.line[i : i + _ROWS].tolist(),
+            data.tolist(),
+            strict=True,
+        )
+        yield "".join(
+            f"{t:.6f},{ln}," + ",".join(f"{v:.6f}" for v in vals) + "\n" for t, ln, vals in rows
+        )
 
 
 def to_csv(traj: JointTrajectory) -> str:
@@ -239,16 +412,49 @@ def to_csv(traj: JointTrajectory) -> str:
 
     Times to the µs, lengths to the nm.
     """
-    rows = ["t_s,line,x,y,z,rho1,rho2,rho3"]
-    data = np.column_stack([traj.points, traj.joints])
-    for t, ln, vals in zip(traj.t_s.tolist(), traj.line.tolist(), data.tolist(), strict=True):
-        rows.append(f"{t:.6f},{ln}," + ",".join(f"{v:.6f}" for v in vals))
-    return "\n".join(rows) + "\n"
+    return "".join(iter_csv(traj))
 
 
 def _num(v: float, digits: int = 6) -> str:
     """A number as RS274/NGC reads it: positional, no exponent."""
     return np.format_float_positional(v, precision=digits, unique=False, trim="-")
+
+
+def iter_gcode(traj: JointTrajectory) -> Iterator[str]:
+    """The text of :func:`to_gcode`, in pieces of a few thousand blocks."""
+    yield (
+        "(pkmcheck joint-space program: X Y Z are rho1 rho2 rho3, mm)\n"
+        f"(tolerance {traj.tolerance_mm:g} mm, {traj.t_s.size} points, "
+        f"{traj.duration_s:.3f} s)\n"
+        "G21 G90 G17 G93\n"
+    )
+    rho = traj.joints
+    prev: FloatArray | None = None
+    prev_t = 0.0
+    out: list[str] = []
+    for i in range(traj.t_s.size):
+        if len(out) >= _ROWS:
+            yield "".join(out)
+            out = []
+        r = rho[i]
+        if not np.isfinite(r).all():
+            out.append(f"(line {int(traj.line[i])}: unreachable posture skipped)\n")
+            continue
+        axes = f"X{_num(float(r[0]))} Y{_num(float(r[1]))} Z{_num(float(r[2]))}"
+        t = float(traj.t_s[i])
+        if prev is None:
+            out.append(f"G0 {axes}\n")
+        else:
+            dt_min = (t - prev_t) / 60.0
+            if dt_min > 0:
+                out.append(f"G1 {axes} F{_num(1.0 / dt_min, 9)}\n")
+            elif not np.array_equal(r, prev):
+                out.append(f"G0 {axes}\n")
+            else:
+                continue
+        prev, prev_t = r, t
+    out.append("M2\n")
+    yield "".join(out)
 
 
 def to_gcode(traj: JointTrajectory) -> str:
@@ -261,31 +467,4 @@ def to_gcode(traj: JointTrajectory) -> str:
     one with no time are dropped. Unreachable postures (NaN) cannot be written and are
     skipped with a comment.
     """
-    out = [
-        "(pkmcheck joint-space program: X Y Z are rho1 rho2 rho3, mm)",
-        f"(tolerance {traj.tolerance_mm:g} mm, {traj.t_s.size} points, {traj.duration_s:.3f} s)",
-        "G21 G90 G17 G93",
-    ]
-    rho = traj.joints
-    prev: FloatArray | None = None
-    prev_t = 0.0
-    for i in range(traj.t_s.size):
-        r = rho[i]
-        if not np.isfinite(r).all():
-            out.append(f"(line {int(traj.line[i])}: unreachable posture skipped)")
-            continue
-        axes = f"X{_num(float(r[0]))} Y{_num(float(r[1]))} Z{_num(float(r[2]))}"
-        t = float(traj.t_s[i])
-        if prev is None:
-            out.append(f"G0 {axes}")
-        else:
-            dt_min = (t - prev_t) / 60.0
-            if dt_min > 0:
-                out.append(f"G1 {axes} F{_num(1.0 / dt_min, 9)}")
-            elif not np.array_equal(r, prev):
-                out.append(f"G0 {axes}")
-            else:
-                continue
-        prev, prev_t = r, t
-    out.append("M2")
-    return "\n".join(out) + "\n"
+    return "".join(iter_gcode(traj))

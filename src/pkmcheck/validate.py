@@ -130,7 +130,12 @@ from pkmcheck.report import (
     Violation,
     ViolationKind,
 )
-from pkmcheck.trajectory import joint_trajectory, motion_durations, to_model
+from pkmcheck.trajectory import (
+    check_tolerance,
+    joint_trajectory,
+    motion_durations,
+    to_model,
+)
 
 __all__ = [
     "DECISION_EPS",
@@ -1616,10 +1621,9 @@ def validate_program(
     Raises
     ------
     OptionError
-        If ``tolerance`` is not a positive finite number.
+        If ``tolerance`` is out of range (:func:`pkmcheck.trajectory.check_tolerance`).
     """
-    if not (math.isfinite(tolerance) and tolerance > 0):
-        raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
+    tolerance = check_tolerance(tolerance)
     resolved = _resolve(machine)
     st = _setup(resolved)
     motions = program.motions

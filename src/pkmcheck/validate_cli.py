@@ -27,6 +27,7 @@ from pkmcheck.gcode.cli import read_tool_table
 from pkmcheck.gcode.interpreter import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.report import Report
+from pkmcheck.trajectory import check_tolerance
 from pkmcheck.validate import machine_for_request, parse_vector, validate_program
 from pkmcheck.zone_cli import plot_format
 
@@ -102,8 +103,8 @@ def _handle(args: argparse.Namespace) -> int:
     machine = load_machine(args.machine)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
-    if args.tolerance is not None and not (args.tolerance > 0 and args.tolerance < 1e3):
-        raise OptionError("--tolerance", f"expected a positive length in mm, got {args.tolerance}")
+    if args.tolerance is not None:
+        check_tolerance(args.tolerance, "--tolerance")
     fmt = trajectory_format(args.trajectory) if args.trajectory else None
     plot_fmt = plot_format(args.plot) if args.plot else None
     tools = read_tool_table(args.tools) if args.tools else None

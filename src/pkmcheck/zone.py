@@ -84,6 +84,12 @@ _FINE_FRACTION = 1.0 / 4400.0
 _VERIFY_INTERIOR = 300
 #: Samples per side of the useful workspace's boundary polyline (kept in results).
 _BOUNDARY_PER_SIDE = 256
+#: Fewest samples across the half-width of a fine boundary strip (step 2), which bounds
+#: the strips' size whatever the square's size.
+_BAND_SAMPLES = 128
+#: Most cells a verification may hold at once (step 3): past it the set is not proven
+#: (reported as unverified) rather than refined further. About 100 MB of temporaries.
+_MAX_VERIFY_CELLS = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -390,8 +396,12 @@ def _largest_square(
     # searched on shrinking local grids (chessboard clearance to those samples). Where
     # the best square reaches the band's outer edge, beyond which nothing was sampled,
     # the band is laid again around it.
-    delta = max(2.0 * half * _FINE_FRACTION, 1e-6)
     band = 2.0 * step  # the coarse half-side is within one step of the fine one
+    # δ follows the square, but never so fine next to the band that the strips' sample
+    # count runs away (a sliver of a set: a square far smaller than the grid's step). The
+    # strips then hold at most about (4400 + 2·_BAND_SAMPLES) × _BAND_SAMPLES samples, and
+    # the tolerance reported (4δ) says what this costs in accuracy.
+    delta = max(2.0 * half * _FINE_FRACTION, band / _BAND_SAMPLES, 1e-6)
     for _ in range(4):
         center, half, capped = _fine_search(margin, center, half, band, delta, lo, hi, reference)
         if not capped:
@@ -449,9 +459,9 @@ def _verify_box(margin: MarginFunction, lo: FloatArray, hi: FloatArray, delta: f
     differences of a dense grid of samples (doubled for safety). A cell of side ``h`` is
     proven when the smallest of its corner values exceeds ``K h / √2`` (no point of the
     cell is farther than ``h / √2`` from its nearest corner); failing cells are split in
-    four, down to a side of ``δ / 1024``. The cells tile the closed box, boundary included.
-    A rectangle is covered by square cells of its smaller width, the last row or column
-    overlapping the previous one.
+    four, down to a side of ``δ / 1024`` and at most ``_MAX_VERIFY_CELLS`` cells (past
+    either the box is reported unverified). The cells tile the closed box, boundary
+    included.
     """
     size = hi - lo
     if np.any(size <= 0):
@@ -467,31 +477,31 @@ def _verify_box(margin: MarginFunction, lo: FloatArray, hi: FloatArray, delta: f
         float(np.abs(np.diff(values, axis=1)).max()) / float(ty[1] - ty[0]),
     )
     lipschitz = 2.0 * slope
-    # Start from the cells of a coarse grid of squares of side h covering the box.
-    h = float(size.min()) / 64
-    nx, ny = math.ceil(size[0] / h - 1e-9), math.ceil(size[1] / h - 1e-9)
+    # Start from a grid covering the box: 64 cells across its smaller width, near-square
+    # cells (rectangles where the box is a sliver, at most
+    # _MAX_VERIFY_CELLS of them). No point of a w × h cell is
+    # farther than hypot(w, h) / 2 from its nearest corner.
+    nx = min(math.ceil(64 * size[0] / size.min() - 1e-9), _MAX_VERIFY_CELLS // 64)
+    ny = min(math.ceil(64 * size[1] / size.min() - 1e-9), _MAX_VERIFY_CELLS // 64)
+    cell = np.array([size[0] / nx, size[1] / ny])
     ci, cj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    lower = np.stack(
-        [
-            np.minimum(lo[0] + ci.ravel() * h, hi[0] - h),
-            np.minimum(lo[1] + cj.ravel() * h, hi[1] - h),
-        ],
-        axis=1,
-    )
+    lower = np.stack([lo[0] + ci.ravel() * cell[0], lo[1] + cj.ravel() * cell[1]], axis=1)
     floor = delta / 1024.0
     while lower.shape[0]:
-        corners = np.concatenate([lower, lower + [h, 0.0], lower + [0.0, h], lower + [h, h]])
+        w, h = float(cell[0]), float(cell[1])
+        corners = np.concatenate([lower, lower + [w, 0.0], lower + [0.0, h], lower + [w, h]])
         values = margin(corners).reshape(4, -1)
         if not np.all(np.isfinite(values)) or values.min() <= 0:
             return False
-        failing = values.min(axis=0) <= lipschitz * h / math.sqrt(2.0)
+        failing = values.min(axis=0) <= lipschitz * math.hypot(w, h) / 2.0
         if not failing.any():
             return True
-        if h / 2.0 < floor:
+        if max(w, h) / 2.0 < floor or 4 * int(failing.sum()) > _MAX_VERIFY_CELLS:
             return False
         lower = lower[failing]
-        h /= 2.0
-        lower = np.concatenate([lower, lower + [h, 0.0], lower + [0.0, h], lower + [h, h]])
+        cell = cell / 2.0
+        w, h = float(cell[0]), float(cell[1])
+        lower = np.concatenate([lower, lower + [w, 0.0], lower + [0.0, h], lower + [w, h]])
     return True
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,3 +130,24 @@ def test_zone_json_shape() -> None:
     ]
     assert list(d["joint_limits"]) == ["rho1", "rho2", "rho3"]  # type: ignore[call-overload]
     json.dumps(d)
+
+
+@pytest.mark.parametrize("width", [1e-3, 1e-2])
+def test_narrow_joint_limits_need_little_memory(width: float) -> None:
+    # The grids follow the mechanism, not the limits: a sliver of a workspace once asked
+    # for a 22001 × 17601 grid (2.9 GiB).
+    import tracemalloc
+
+    data = json.loads(
+        (Path(__file__).resolve().parents[2] / "samples" / "wide-limits.json").read_text()
+    )
+    data["joint_limits"] = [[-350, 350], [0, width]]
+    machine = machine_from_mapping(data, source="narrow")
+    tracemalloc.start()
+    try:
+        zone = useful_zone(machine)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert zone.joint_limits == ((-350, 350), (0, width))
+    assert peak < 400 * 2**20
