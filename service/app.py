@@ -18,6 +18,7 @@ import pkmcheck
 from . import jobs, openapi, problems
 from .catalog import MachineCatalog
 from .deps import ApiKeyDep, Services
+from .guard import SiteGuardMiddleware
 from .metrics import Metrics
 from .middleware import BodyLimitMiddleware, MetricsMiddleware, RouteTemplates
 from .pool import WorkerPool
@@ -48,8 +49,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             size=settings.max_concurrent,
             timeout_s=settings.request_timeout_s,
             retry_after_s=settings.retry_after_s,
+            queue_size=settings.queue_size,
+            queue_timeout_s=settings.queue_timeout_s,
+            memory_limit_mb=settings.worker_memory_mb,
             initializer=jobs.init_worker,
-            init_arg={"machines": catalog.worker_config(), "max_points": settings.max_points},
+            init_arg={"machines": catalog.worker_config(), "limits": jobs.limits(settings)},
         )
         app.state.services = Services(
             settings=settings, catalog=catalog, metrics=metrics, pool=pool
@@ -66,6 +70,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version=pkmcheck.__version__,
         description=DESCRIPTION,
         lifespan=lifespan,
+        # Swagger UI from the swagger-ui-bundle package (served below), never a CDN: the
+        # docs work offline. ReDoc has no such package: off.
+        docs_url=None,
+        redoc_url=None,
     )
     if settings is not get_settings():
         # Explicit settings (a test, an embedding application) win over the environment
@@ -78,14 +86,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(health.router)
     app.include_router(web.router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
+    app.mount("/docs-assets", StaticFiles(directory=web.SWAGGER_UI_DIR), name="docs-assets")
     v1 = APIRouter(prefix="/v1", dependencies=[ApiKeyDep])
     v1.include_router(programs.router)
     v1.include_router(machines.router)
     v1.include_router(kinematics.router)
     app.include_router(v1)
 
-    # add_middleware wraps what is already there: the metrics, added last, see the 413s.
-    app.add_middleware(BodyLimitMiddleware, limit=settings.max_upload_bytes)
+    # add_middleware wraps what is already there: the metrics, added last, see the 413s
+    # and the guard's 403s and 503s.
+    app.add_middleware(
+        BodyLimitMiddleware, limit=settings.max_upload_bytes, timeout_s=settings.body_timeout_s
+    )
+    app.add_middleware(
+        SiteGuardMiddleware,
+        allowed_hosts=settings.allowed_hosts,
+        allowed_origins=settings.allowed_origins,
+        retry_after_s=settings.retry_after_s,
+    )
     templates = RouteTemplates(
         [path for route in app.routes if isinstance(path := getattr(route, "path", None), str)]
         + list(app.openapi()["paths"])

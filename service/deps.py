@@ -6,17 +6,21 @@ Routes declare what they need with the ``Annotated`` aliases here (``SettingsDep
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import hmac
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable, Coroutine
 from dataclasses import dataclass, field
 from typing import Annotated, Any, TypeVar
 
+import anyio
+import anyio.to_thread
 from fastapi import Depends, Request
 from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBearer
 from starlette.datastructures import UploadFile
 from starlette.formparsers import MultiPartException
 from starlette.requests import ClientDisconnect
-from starlette.responses import Response
+from starlette.responses import Response, StreamingResponse
 
 from .catalog import MachineCatalog
 from .jobs import Answer, RawProgramInput
@@ -25,9 +29,12 @@ from .pool import WorkerPool
 from .problems import (
     BadRequestError,
     BusyError,
+    ClientGoneError,
     JobTimeoutError,
+    MemoryLimitError,
     UnauthorizedError,
     UnsupportedMediaTypeError,
+    WorkerLostError,
 )
 from .settings import Settings, get_settings
 
@@ -35,6 +42,8 @@ __all__ = [
     "ApiKeyDep",
     "JsonBodyDep",
     "ProgramInputDep",
+    "Runner",
+    "RunnerDep",
     "Services",
     "ServicesDep",
     "SettingsDep",
@@ -44,6 +53,17 @@ __all__ = [
 T = TypeVar("T")
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+#: The ``reason`` label of ``pkmcheck_jobs_rejected_total`` for each way a job is refused
+#: or stopped.
+_REJECTION_REASONS: dict[type[Exception], str] = {
+    BusyError: "busy",
+    JobTimeoutError: "timeout",
+    WorkerLostError: "worker_lost",
+    MemoryLimitError: "memory",
+    ClientGoneError: "client_gone",
+}
 
 
 @dataclass
@@ -57,22 +77,31 @@ class Services:
     #: Zone JSON and SVG of named machines, computed once each (machines do not change).
     zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
 
-    async def compute(self, fn: Callable[..., T], *args: Any) -> T:
+    async def compute(self, fn: Callable[..., T], *args: Any, request: Request | None = None) -> T:
         """Run ``fn(*args)`` in a worker process, counting it in the metrics.
 
-        Raises what :meth:`WorkerPool.run` raises (503, 504, library errors).
+        With ``request``, a client that disconnects meanwhile stops the computation at
+        once (its process is killed) and :class:`ClientGoneError` is raised.
+
+        Raises what :meth:`WorkerPool.run` raises (503, 504, 413, library errors).
         """
         try:
             self.metrics.in_progress.inc()
             try:
-                result = await self.pool.run(fn, *args)
+                if request is None:
+                    result = await self.pool.run(fn, *args)
+                else:
+                    result = await _unless_gone(request, self.pool.run(fn, *args))
             finally:
                 self.metrics.in_progress.dec()
-        except BusyError:
-            self.metrics.rejected.labels("busy").inc()
-            raise
-        except JobTimeoutError:
-            self.metrics.rejected.labels("timeout").inc()
+        except (
+            BusyError,
+            JobTimeoutError,
+            WorkerLostError,
+            MemoryLimitError,
+            ClientGoneError,
+        ) as exc:
+            self.metrics.rejected.labels(_REJECTION_REASONS[type(exc)]).inc()
             raise
         if isinstance(result, Answer) and result.stats is not None:
             st = result.stats
@@ -80,9 +109,55 @@ class Services:
         return result
 
 
+async def _unless_gone(request: Request, work: Coroutine[Any, Any, T]) -> T:
+    """``await work``, cancelled as soon as the client of ``request`` disconnects.
+
+    Called once the body has been read: the next ASGI message is the disconnect.
+    """
+
+    async def disconnected() -> None:
+        while (await request.receive())["type"] != "http.disconnect":
+            pass
+
+    job = asyncio.ensure_future(work)
+    watcher = asyncio.ensure_future(disconnected())
+    try:
+        await asyncio.wait({job, watcher}, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        watcher.cancel()
+        if not job.done():
+            job.cancel()  # the pool kills the job's process
+            with contextlib.suppress(asyncio.CancelledError):
+                await job
+    if job.cancelled():
+        raise ClientGoneError()
+    return job.result()
+
+
 def answer_response(answer: Answer) -> Response:
-    """The HTTP response of a job's answer (Starlette adds ``charset=utf-8`` to text)."""
-    return Response(content=answer.content, media_type=answer.media_type, headers=answer.headers)
+    """The HTTP response of a job's answer (Starlette adds ``charset=utf-8`` to text).
+
+    A trajectory is streamed: its text is made a few thousand rows at a time, in a
+    thread (the event loop stays free), and sent as it is made.
+    """
+    if answer.trajectory is None:
+        return Response(
+            content=answer.content, media_type=answer.media_type, headers=answer.headers
+        )
+    from pkmcheck.trajectory import iter_csv, iter_gcode, iter_json
+
+    exporter = {"json": iter_json, "csv": iter_csv, "gcode": iter_gcode}[answer.trajectory_format]
+    pieces = exporter(answer.trajectory)
+
+    def next_piece() -> bytes | None:
+        piece = next(pieces, None)
+        return None if piece is None else piece.encode()
+
+    async def body() -> AsyncIterator[bytes]:
+        while (piece := await anyio.to_thread.run_sync(next_piece)) is not None:
+            yield piece
+
+    return StreamingResponse(body(), media_type=answer.media_type, headers=answer.headers)
 
 
 def get_services(request: Request) -> Services:
@@ -92,6 +167,26 @@ def get_services(request: Request) -> Services:
 
 
 ServicesDep = Annotated[Services, Depends(get_services)]
+
+
+@dataclass(frozen=True)
+class Runner:
+    """Runs a job for one request: stopped when its client leaves (see :meth:`Services.compute`)."""
+
+    services: Services
+    request: Request
+
+    async def __call__(self, fn: Callable[..., T], *args: Any) -> T:
+        """``fn(*args)`` in a worker process."""
+        return await self.services.compute(fn, *args, request=self.request)
+
+
+def get_runner(request: Request, services: ServicesDep) -> Runner:
+    """The :class:`Runner` of this request."""
+    return Runner(services, request)
+
+
+RunnerDep = Annotated[Runner, Depends(get_runner)]
 
 # auto_error=False: a missing key is ours to answer (401 problem), not FastAPI's 403.
 _bearer = HTTPBearer(auto_error=False, description="Authorization: Bearer KEY")
@@ -135,7 +230,7 @@ async def _body(request: Request) -> bytes:
         return await request.body()
     except ClientDisconnect:
         # The client left, or the body-size limit already answered 413: nobody reads this.
-        raise BadRequestError("body", "the request body was not received in full") from None
+        raise ClientGoneError() from None
 
 
 async def read_json_body(request: Request) -> bytes:
@@ -159,7 +254,7 @@ async def read_program_input(request: Request, settings: SettingsDep) -> RawProg
     except MultiPartException as exc:
         raise BadRequestError("body", f"not a valid multipart form: {exc.message}") from None
     except ClientDisconnect:
-        raise BadRequestError("body", "the request body was not received in full") from None
+        raise ClientGoneError() from None
     program: bytes | None = None
     fields: dict[str, str] = {}
     try:

@@ -12,7 +12,6 @@ the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to 
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
@@ -21,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
-from pkmcheck.errors import MachineError, OptionError
+from pkmcheck.errors import LimitError, MachineError, OptionError
 from pkmcheck.kinematics import (
     MachineDescription,
     kinematics_for,
@@ -74,12 +73,19 @@ class ProgramStats:
 
 @dataclass(frozen=True)
 class Answer:
-    """A computed answer: its bytes, media type and extra headers."""
+    """A computed answer: its bytes, media type and extra headers.
+
+    A trajectory comes back as its arrays (``trajectory``, about 100 bytes a point, and
+    ``trajectory_format``) rather than as text: the server streams the text from them,
+    a few thousand rows at a time, instead of holding the whole answer.
+    """
 
     content: bytes
     media_type: str
     headers: dict[str, str] = field(default_factory=dict)
     stats: ProgramStats | None = None
+    trajectory: Any = None
+    trajectory_format: TrajectoryFormat = "json"
 
 
 @dataclass(frozen=True)
@@ -112,17 +118,27 @@ class _Inputs:
 
 #: Machines by name, set once per worker process by :func:`init_worker`.
 _machines: dict[str, MachineDescription] = {}
-_limits: dict[str, int] = {"max_points": 1_000_000}
+#: The budgets of a job (the ``PKMCHECK_*`` settings of the same names).
+_limits: dict[str, int] = {
+    "max_points": 1_000_000,
+    "max_motions": 2_000_000,
+    "max_trajectory_points": 2_000_000,
+}
+
+
+def limits(settings: Any) -> dict[str, int]:
+    """The budgets a worker process needs, from the service's settings."""
+    return {name: int(getattr(settings, name)) for name in _limits}
 
 
 def init_worker(config: Mapping[str, Any]) -> None:
     """Initializer of a worker process: load the machines, import and warm the library.
 
-    ``config``: ``{"machines": {name: description as JSON data}, "max_points": int}``.
+    ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int}}``.
     """
     for name, data in config.get("machines", {}).items():
         _machines[name] = machine_from_mapping(data, source=name)
-    _limits["max_points"] = int(config.get("max_points", _limits["max_points"]))
+    _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
     # The first validation must not pay for the imports and the default machine's zone,
     # nor the first picture for matplotlib's start (its fonts take about a second).
     from pkmcheck import gcode, validate
@@ -180,17 +196,17 @@ def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, fl
     return parse_vector(text.strip().removeprefix("[").removesuffix("]"), name)
 
 
-def _form_float(fields: Mapping[str, str], name: str, default: float) -> float:
-    text = fields.get(name)
+def _form_tolerance(fields: Mapping[str, str], default: float) -> float:
+    from pkmcheck.trajectory import check_tolerance
+
+    text = fields.get("tolerance")
     if text is None or not text.strip():
         return default
     try:
         value = float(text)
     except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise OptionError(name, f"expected a positive length in mm, got {text!r}")
-    return value
+        raise OptionError("tolerance", f"expected a length in mm, got {text!r}") from None
+    return check_tolerance(value)
 
 
 def _form_bool(fields: Mapping[str, str], name: str) -> bool:
@@ -257,7 +273,7 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
         offset=_form_vector(f, "offset"),
         initial_position=_form_vector(f, "initial_position"),
         tools=f.get("tools") or None,
-        tolerance=_form_float(f, "tolerance", 0.001),
+        tolerance=_form_tolerance(f, 0.001),
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
     )
@@ -273,6 +289,15 @@ def _report(inputs: _Inputs, *, trajectory: bool) -> tuple[Any, Any]:
         inputs.machine, offset=inputs.offset, initial_position=inputs.initial_position
     )
     program = interpret(inputs.program, machine, tools, name="program")
+    motions = len(program.motions)
+    if motions > _limits["max_motions"]:
+        raise LimitError(
+            "program",
+            f"the program expands to {motions} motions, more than the limit of "
+            f"{_limits['max_motions']} (PKMCHECK_MAX_MOTIONS)",
+            limit=_limits["max_motions"],
+            setting="PKMCHECK_MAX_MOTIONS",
+        )
     report = validate_program(
         program,
         machine,
@@ -319,9 +344,10 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
     The format is the body's ``format`` field if set, else the first of ``accepted`` (from
     the Accept header), else JSON.
     """
-    from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
+    from pkmcheck.trajectory import check_tolerance, joint_trajectory
 
     inputs = _inputs(raw)
+    check_tolerance(inputs.tolerance)
     fmt: TrajectoryFormat = accepted[0] if accepted else "json"
     if inputs.format is not None:
         if inputs.format not in _TRAJECTORY_FORMATS:
@@ -331,13 +357,25 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
         fmt = _TRAJECTORY_FORMATS[inputs.format]
     program, report = _report(inputs, trajectory=False)
     # report.machine is the resolved machine (joint limits and table origin filled in).
-    traj = joint_trajectory(program.motions, report.machine, tolerance=inputs.tolerance)
-    text = {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt](traj)
+    limit = _limits["max_trajectory_points"]
+    try:
+        traj = joint_trajectory(
+            program.motions, report.machine, tolerance=inputs.tolerance, max_points=limit
+        )
+    except LimitError as exc:
+        raise LimitError(
+            exc.option,
+            exc.detail.replace("the limit of", "the limit (PKMCHECK_MAX_TRAJECTORY_POINTS) of"),
+            limit=limit,
+            setting="PKMCHECK_MAX_TRAJECTORY_POINTS",
+        ) from None
     return Answer(
-        content=text.encode(),
+        content=b"",
         media_type=TRAJECTORY_MEDIA_TYPES[fmt],
         headers=_verdict_headers(report),
         stats=_stats(report),
+        trajectory=traj,
+        trajectory_format=fmt,
     )
 
 

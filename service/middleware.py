@@ -11,6 +11,7 @@ import re
 import time
 from collections.abc import Iterable
 
+import anyio
 from starlette.routing import compile_path
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -21,30 +22,43 @@ __all__ = ["BodyLimitMiddleware", "MetricsMiddleware", "RouteTemplates"]
 
 
 class BodyLimitMiddleware:
-    """Answer 413 as soon as a request body is known to exceed ``limit`` bytes.
+    """Answer 413 as soon as a request body is known to exceed ``limit`` bytes, and 408
+    when it is not complete ``timeout_s`` after the request's headers.
 
     Known means: a ``Content-Length`` above the limit (answered before any byte of the
     body is read), or a running count of the received chunks that passes it (chunked
     uploads). The application then sees the client as gone, and whatever it tries to
-    send is dropped: the 413 is the whole answer.
+    send is dropped: the 413 (or 408) is the whole answer.
     """
 
-    def __init__(self, app: ASGIApp, limit: int) -> None:
+    def __init__(self, app: ASGIApp, limit: int, timeout_s: float = 60.0) -> None:
         self.app = app
         self.limit = limit
+        self.timeout_s = timeout_s
 
-    async def _reject(self, scope: Scope, send: Send) -> None:
-        body = problem_bytes(
-            413,
-            "payload-too-large",
-            f"the request body exceeds the limit of {self.limit} bytes (PKMCHECK_MAX_UPLOAD_BYTES)",
-            instance=scope.get("path"),
-            limit=self.limit,
-        )
+    async def _reject(self, scope: Scope, send: Send, status: int = 413) -> None:
+        if status == 413:
+            body = problem_bytes(
+                413,
+                "payload-too-large",
+                f"the request body exceeds the limit of {self.limit} bytes "
+                "(PKMCHECK_MAX_UPLOAD_BYTES)",
+                instance=scope.get("path"),
+                limit=self.limit,
+            )
+        else:
+            body = problem_bytes(
+                408,
+                "body-timeout",
+                f"the request body did not arrive within {self.timeout_s:g} s "
+                "(PKMCHECK_BODY_TIMEOUT_S)",
+                instance=scope.get("path"),
+                limit=self.timeout_s,
+            )
         await send(
             {
                 "type": "http.response.start",
-                "status": 413,
+                "status": status,
                 "headers": [
                     (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
                     (b"content-length", str(len(body)).encode()),
@@ -70,10 +84,10 @@ class BodyLimitMiddleware:
                 started = True
             await send(message)
 
-        async def reject() -> None:
+        async def reject(status: int = 413) -> None:
             nonlocal rejected
             if not started:
-                await self._reject(scope, send)
+                await self._reject(scope, send, status)
             rejected = True
 
         declared = _content_length(scope)
@@ -88,18 +102,26 @@ class BodyLimitMiddleware:
             return
 
         received = 0
+        complete = False
+        deadline = time.monotonic() + self.timeout_s
 
         async def counting_receive() -> Message:
-            nonlocal received
+            nonlocal received, complete
             if rejected:
                 return {"type": "http.disconnect"}
-            message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > self.limit:
-                    await reject()
-                    return {"type": "http.disconnect"}
-            return message
+            if complete:  # only the disconnect can come now: no deadline
+                return await receive()
+            with anyio.move_on_after(deadline - time.monotonic()):
+                message = await receive()
+                if message["type"] == "http.request":
+                    received += len(message.get("body", b""))
+                    complete = not message.get("more_body", False)
+                    if received > self.limit:
+                        await reject()
+                        return {"type": "http.disconnect"}
+                return message
+            await reject(408)
+            return {"type": "http.disconnect"}
 
         await self.app(scope, counting_receive, guarded_send)
 

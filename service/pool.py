@@ -1,10 +1,20 @@
-"""A pool of worker processes for the CPU-bound computations, with a hard timeout.
+"""A pool of worker processes for the CPU-bound computations: a queue, a hard timeout,
+cancellation, a memory limit and dead workers replaced.
 
-Why not :class:`concurrent.futures.ProcessPoolExecutor`: a timed-out task there keeps
-its process busy until it ends by itself, so a 504 would free nothing. Here each
-computation owns one process for its duration; past the timeout that process is killed
-and replaced, and the slot is free again. A request that finds every process busy is
-refused at once (503) instead of queueing behind work it cannot see.
+Why not :class:`concurrent.futures.ProcessPoolExecutor`: a timed-out or abandoned task
+there keeps its process busy until it ends by itself, so neither a 504 nor a client that
+hangs up would free anything. Here each computation owns one process for its duration;
+past the timeout, or as soon as the caller is cancelled (its client left), that process
+is killed and replaced, and the slot is free again.
+
+A request that finds every process busy waits in a first-come first-served queue of at
+most ``queue_size`` requests, for at most ``queue_timeout_s``; only a full queue or that
+deadline gives 503. A worker process that dies while idle is noticed (at the latest
+``check_interval_s`` later, and always before a computation is given to it) and
+replaced; one that dies during a computation makes that request a 503 with
+``Retry-After``. Each process may use at most ``memory_limit_mb`` of address space
+(``RLIMIT_AS``): a computation that needs more gets :class:`MemoryError` there, answered
+413, and its process is replaced.
 
 Processes are started with ``spawn`` (never ``fork``: the parent runs an event loop and
 threads), and import pkmcheck and warm its caches before they are counted as ready.
@@ -13,6 +23,8 @@ threads), and import pkmcheck and warm its caches before they are counted as rea
 from __future__ import annotations
 
 import asyncio
+import collections
+import contextlib
 import logging
 import multiprocessing
 import multiprocessing.connection
@@ -27,7 +39,7 @@ import anyio.to_thread
 
 from pkmcheck.errors import PkmcheckError
 
-from .problems import BusyError, JobTimeoutError
+from .problems import BusyError, JobTimeoutError, MemoryLimitError, WorkerLostError
 
 __all__ = ["WorkerCrashedError", "WorkerPool"]
 
@@ -38,7 +50,7 @@ Initializer = Callable[[Mapping[str, Any]], None]
 
 
 class WorkerCrashedError(RuntimeError):
-    """A worker process died or failed in an unexpected way (a bug, answered 500)."""
+    """A computation raised something unexpected in its worker (a bug, answered 500)."""
 
 
 def _rebuild_error(cls: type[PkmcheckError], args: tuple[Any, ...], state: dict[str, Any]) -> Any:
@@ -50,14 +62,26 @@ def _rebuild_error(cls: type[PkmcheckError], args: tuple[Any, ...], state: dict[
     return exc
 
 
+def _limit_memory(limit_mb: int | None) -> None:
+    if limit_mb is None:
+        return
+    import resource
+
+    limit = limit_mb * 1024 * 1024
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
 def _worker_main(
     conn: multiprocessing.connection.Connection,
     initializer: Initializer | None,
     init_arg: Mapping[str, Any],
+    memory_limit_mb: int | None,
 ) -> None:
     """Body of a worker process: run the jobs it is sent, one at a time, until EOF."""
     if initializer is not None:
         initializer(init_arg)
+    # After the imports: their address space (libraries, thread stacks) is not the job's.
+    _limit_memory(memory_limit_mb)
     conn.send(("ready", None))
     while True:
         try:
@@ -68,9 +92,16 @@ def _worker_main(
             reply: tuple[str, Any] = ("ok", fn(*args))
         except PkmcheckError as exc:
             reply = ("error", (type(exc), exc.args, dict(exc.__dict__)))
+        except MemoryError:
+            reply = ("memory", None)
         except Exception as exc:
             reply = ("crash", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
-        conn.send(reply)
+        try:
+            conn.send(reply)
+        except MemoryError:
+            conn.send(("memory", None))
+        if reply[0] == "memory":
+            return  # a fresh process rather than a fragmented heap
 
 
 @dataclass(eq=False)
@@ -78,6 +109,9 @@ class _Worker:
     process: BaseProcess
     conn: multiprocessing.connection.Connection
     ready: bool = False
+
+    def alive(self) -> bool:
+        return self.process.is_alive()
 
     def kill(self) -> None:
         # The pipe is not closed here: a thread may still be blocked reading it, and a
@@ -100,7 +134,15 @@ class WorkerPool:
     timeout_s
         Longest a computation may run before its process is killed (504).
     retry_after_s
-        ``Retry-After`` advised when every process is busy (503).
+        ``Retry-After`` advised with a 503.
+    queue_size
+        Most requests waiting for a process; one more gets 503 at once.
+    queue_timeout_s
+        Longest a request waits for a process before it gets 503.
+    memory_limit_mb
+        Address space a process may use once started, MiB (``None``: no limit).
+    check_interval_s
+        How often idle processes are checked for life.
     initializer
         Called once in each new process with ``init_arg`` (loads machines, warms caches).
     """
@@ -108,10 +150,19 @@ class WorkerPool:
     size: int
     timeout_s: float
     retry_after_s: int = 2
+    queue_size: int = 64
+    queue_timeout_s: float = 30.0
+    memory_limit_mb: int | None = None
+    check_interval_s: float = 1.0
     initializer: Initializer | None = None
     init_arg: Mapping[str, Any] = field(default_factory=dict)
+    #: Worker processes found dead (idle or during a computation) and replaced.
+    lost: int = field(default=0, init=False)
     _idle: list[_Worker] = field(default_factory=list, init=False)
     _all: set[_Worker] = field(default_factory=set, init=False)
+    _waiters: collections.deque[asyncio.Future[_Worker]] = field(
+        default_factory=collections.deque, init=False
+    )
     _closed: bool = field(default=False, init=False)
     _tasks: set[asyncio.Task[None]] = field(default_factory=set, init=False)
 
@@ -122,7 +173,7 @@ class WorkerPool:
 
     @property
     def starting(self) -> int:
-        """Processes started but not ready yet (at start-up, or replacing a killed one)."""
+        """Processes started but not ready yet (at start-up, or replacing a lost one)."""
         return sum(1 for w in self._all if not w.ready)
 
     @property
@@ -130,12 +181,42 @@ class WorkerPool:
         """Processes ready for a computation now."""
         return len(self._idle)
 
+    @property
+    def waiting(self) -> int:
+        """Requests waiting in the queue for a process."""
+        return sum(1 for f in self._waiters if not f.done())
+
+    def has_room(self) -> bool:
+        """Whether a request arriving now would run or wait rather than get 503."""
+        return bool(self._idle) or self.waiting < self.queue_size
+
+    def check(self) -> None:
+        """Replace the idle processes that died (``/readyz`` calls it before answering)."""
+        for worker in [w for w in self._idle if not w.alive()]:
+            self._idle.remove(worker)
+            self._lose(worker, "while idle")
+
+    def _lose(self, worker: _Worker, when: str) -> None:
+        self.lost += 1
+        log.error(
+            "worker process %s died %s (exit code %s); starting another",
+            worker.process.pid,
+            when,
+            worker.process.exitcode,
+        )
+        self._in_background(self._replace(worker))
+
+    def _in_background(self, coro: Any) -> None:
+        task = asyncio.get_running_loop().create_task(coro)
+        self._tasks.add(task)  # a reference, so the task is not collected
+        task.add_done_callback(self._tasks.discard)
+
     def _spawn(self) -> _Worker:
         ctx = multiprocessing.get_context("spawn")
         parent, child = ctx.Pipe(duplex=True)
         process = ctx.Process(
             target=_worker_main,
-            args=(child, self.initializer, self.init_arg),
+            args=(child, self.initializer, self.init_arg, self.memory_limit_mb),
             name="pkmcheck-worker",
             daemon=True,
         )
@@ -154,7 +235,12 @@ class WorkerPool:
             return
         if tag == "ready" and not self._closed:
             worker.ready = True
-            self._idle.append(worker)
+            self._release(worker)
+
+    async def _watch(self) -> None:
+        while not self._closed:
+            await asyncio.sleep(self.check_interval_s)
+            self.check()
 
     async def start(self) -> None:
         """Start every process and wait until each has imported pkmcheck."""
@@ -162,6 +248,7 @@ class WorkerPool:
         async with anyio.create_task_group() as tg:
             for worker in workers:
                 tg.start_soon(self._await_ready, worker)
+        self._in_background(self._watch())
 
     async def _replace(self, worker: _Worker) -> None:
         """Kill ``worker`` and start another in its place (in the background)."""
@@ -171,24 +258,63 @@ class WorkerPool:
         if not self._closed:
             await self._await_ready(self._spawn())
 
+    def _release(self, worker: _Worker) -> None:
+        """Give ``worker`` to the first request waiting, else mark it idle."""
+        while self._waiters:
+            waiter = self._waiters.popleft()
+            if not waiter.done():
+                waiter.set_result(worker)
+                return
+        self._idle.append(worker)
+
+    async def _acquire(self) -> _Worker:
+        while self._idle:
+            worker = self._idle.pop()
+            if worker.alive():
+                return worker
+            self._lose(worker, "while idle")
+        if self.waiting >= self.queue_size:
+            raise BusyError.queue_full(self.waiting, self.retry_after_s)
+        waiter: asyncio.Future[_Worker] = asyncio.get_running_loop().create_future()
+        self._waiters.append(waiter)
+        try:
+            with anyio.fail_after(self.queue_timeout_s):
+                worker = await waiter
+        except BaseException as exc:
+            if waiter.done() and not waiter.cancelled():
+                self._release(waiter.result())  # given a process just as the wait ended
+            else:
+                waiter.cancel()
+            if isinstance(exc, TimeoutError):
+                raise BusyError.queue_timeout(self.queue_timeout_s, self.retry_after_s) from None
+            raise
+        return worker
+
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
         """Run ``fn(*args)`` in a worker process and return its result.
+
+        If the caller is cancelled meanwhile (its client left), the process is killed at
+        once and replaced.
 
         Raises
         ------
         BusyError
-            Every process is running a computation (503).
+            The queue is full, or no process was free within ``queue_timeout_s`` (503).
         JobTimeoutError
             The computation ran past ``timeout_s``; its process was killed (504).
+        WorkerLostError
+            The process died during the computation (503, the request can be retried).
+        MemoryLimitError
+            The computation needed more than ``memory_limit_mb`` (413).
         PkmcheckError
             Whatever the library raised, rebuilt in this process.
         WorkerCrashedError
-            The process died or raised something unexpected.
+            The computation raised something unexpected (a bug).
         """
-        if not self._idle:
-            raise BusyError(self.busy, self.retry_after_s)
-        worker = self._idle.pop()
+        worker = await self._acquire()
         healthy = False
+        tag: str = "crash"
+        payload: Any = None
         try:
             with anyio.fail_after(self.timeout_s):
                 # Both ends run in threads: a big program takes time to go through the
@@ -197,35 +323,49 @@ class WorkerPool:
                 tag, payload = await anyio.to_thread.run_sync(
                     worker.conn.recv, abandon_on_cancel=True
                 )
-            healthy = True
+            healthy = tag != "memory"
         except TimeoutError:
             raise JobTimeoutError(self.timeout_s) from None
-        except (EOFError, OSError) as exc:
-            raise WorkerCrashedError(f"the worker process died: {exc!r}") from None
+        except (EOFError, OSError):
+            await anyio.to_thread.run_sync(worker.join)
+            self.lost += 1
+            log.error(
+                "worker process %s died during a request (exit code %s)",
+                worker.process.pid,
+                worker.process.exitcode,
+            )
+            raise WorkerLostError(self.retry_after_s) from None
         finally:
             if healthy and not self._closed:
-                self._idle.append(worker)
+                self._release(worker)
             elif not self._closed:
-                # Killed on timeout or dead: replace it without holding up the answer.
-                task = asyncio.get_running_loop().create_task(self._replace(worker))
-                self._tasks.add(task)  # a reference, so the task is not collected
-                task.add_done_callback(self._tasks.discard)
+                # Killed on timeout or cancellation, or dead: replace it without holding
+                # up the answer.
+                self._in_background(self._replace(worker))
         if tag == "ok":
             result: T = payload
             return result
         if tag == "error":
             cls, exc_args, state = payload
             raise _rebuild_error(cls, exc_args, state)
+        if tag == "memory":
+            raise MemoryLimitError(self.memory_limit_mb or 0)
         raise WorkerCrashedError(str(payload))
 
     async def close(self) -> None:
         """Stop every process."""
         self._closed = True
+        for task in list(self._tasks):
+            task.cancel()
         workers = list(self._all)
         self._all.clear()
         self._idle.clear()
+        for waiter in self._waiters:
+            waiter.cancel()
         for worker in workers:
             worker.kill()
-            worker.conn.close()
+            with contextlib.suppress(OSError):
+                worker.conn.close()
         for worker in workers:
             await anyio.to_thread.run_sync(worker.join)
+

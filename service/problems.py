@@ -7,9 +7,11 @@ exception handlers that turn
 - :class:`~pkmcheck.errors.ToolTableError` into 400 naming the field ``tools``, with the
   same ``errors`` list;
 - :class:`~pkmcheck.errors.MachineError` into 400 naming ``machine`` or ``machine.<field>``;
+- :class:`~pkmcheck.errors.LimitError` into 413 naming the field and the limit;
 - :class:`~pkmcheck.errors.OptionError` into 400 naming the option;
 - FastAPI's request validation errors into 400 naming the first offending field;
-- :class:`ServiceError` (limits, auth, busy, timeout, media types) into its status;
+- :class:`ServiceError` (limits, auth, busy, timeout, media types, a lost worker) into its
+  status; a client that left (:class:`ClientGoneError`) gets nothing, recorded as 499;
 - HTTP errors of the router (404, 405) into problems too;
 - anything else into a bare 500 problem without a trace (the trace goes to the log).
 
@@ -31,18 +33,28 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.responses import Response
 
-from pkmcheck.errors import GcodeError, MachineError, OptionError, PkmcheckError, SourceError
+from pkmcheck.errors import (
+    GcodeError,
+    LimitError,
+    MachineError,
+    OptionError,
+    PkmcheckError,
+    SourceError,
+)
 
 __all__ = [
     "PROBLEM_MEDIA_TYPE",
     "BadRequestError",
     "BusyError",
+    "ClientGoneError",
     "JobTimeoutError",
+    "MemoryLimitError",
     "Problem",
     "ProblemError",
     "ServiceError",
     "UnauthorizedError",
     "UnsupportedMediaTypeError",
+    "WorkerLostError",
     "install",
     "problem_bytes",
     "problem_responses",
@@ -145,15 +157,57 @@ class UnsupportedMediaTypeError(ServiceError):
 
 
 class BusyError(ServiceError):
-    """503: every validation process is taken."""
+    """503: the queue of waiting computations is full, or a request waited too long in it."""
 
-    def __init__(self, running: int, retry_after_s: int) -> None:
+    def __init__(self, detail: str, retry_after_s: int) -> None:
+        super().__init__(503, "busy", detail, headers={"Retry-After": str(retry_after_s)})
+
+    @classmethod
+    def queue_full(cls, waiting: int, retry_after_s: int) -> BusyError:
+        """Every process is busy and ``waiting`` requests already wait."""
+        why = f"every worker process is busy and {waiting} requests are waiting"
+        return cls(f"{why} (PKMCHECK_QUEUE_SIZE); retry later", retry_after_s)
+
+    @classmethod
+    def queue_timeout(cls, seconds: float, retry_after_s: int) -> BusyError:
+        """The request waited ``seconds`` for a worker process without getting one."""
+        why = f"no worker process was free within {seconds:g} s"
+        return cls(f"{why} (PKMCHECK_QUEUE_TIMEOUT_S); retry later", retry_after_s)
+
+
+class WorkerLostError(ServiceError):
+    """503: the worker process running the computation died; the request can be retried."""
+
+    def __init__(self, retry_after_s: int) -> None:
         super().__init__(
             503,
-            "busy",
-            f"{running} validations are already running (PKMCHECK_MAX_CONCURRENT); retry later",
+            "worker-lost",
+            "the worker process running this request stopped unexpectedly; it is being "
+            "replaced, retry the request",
             headers={"Retry-After": str(retry_after_s)},
         )
+
+
+class MemoryLimitError(ServiceError):
+    """413: the computation needed more memory than a worker process may use."""
+
+    def __init__(self, limit_mb: int) -> None:
+        super().__init__(
+            413,
+            "memory-limit",
+            f"the computation needs more memory than the limit of {limit_mb} MiB per "
+            "worker process (PKMCHECK_WORKER_MEMORY_MB); send a smaller program or a "
+            "larger tolerance",
+            extra={"field": "program", "limit": limit_mb},
+        )
+
+
+class ClientGoneError(ServiceError):
+    """The client closed the connection before its answer: nothing is sent, the metrics
+    record status 499 (as nginx does) and the computation is stopped."""
+
+    def __init__(self) -> None:
+        super().__init__(499, "client-closed-request", "the client closed the connection")
 
 
 class JobTimeoutError(ServiceError):
@@ -245,6 +299,11 @@ def library_problem(request: Request, exc: PkmcheckError) -> Response:
     if isinstance(exc, MachineError):
         field = "machine" + (f".{exc.field}" if exc.field else "")
         return _response(request, 400, "machine", f"bad machine: {exc.detail}", field=field)
+    if isinstance(exc, LimitError):
+        return _response(
+            request, 413, "limit", str(exc), field=exc.option, limit=exc.limit,
+            setting=exc.setting,
+        )
     if isinstance(exc, OptionError):
         return _response(request, 400, "option", str(exc), field=exc.option)
     return _response(request, 400, "bad-request", str(exc))
@@ -259,6 +318,8 @@ def install(app: FastAPI) -> None:
 
     async def on_service_error(request: Request, exc: Exception) -> Response:
         assert isinstance(exc, ServiceError)
+        if isinstance(exc, ClientGoneError):
+            return Response(status_code=exc.status)  # for the metrics: nobody reads it
         return _response(
             request, exc.status, exc.slug, exc.detail, headers=exc.headers, **exc.extra
         )

@@ -12,6 +12,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from pkmcheck.kinematics import MachineDescription
+from pkmcheck.trajectory import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
 __all__ = [
     "ForwardRequest",
@@ -67,9 +68,9 @@ class ValidateRequest(_Request):
         description="where the machine is when the program starts, machine coordinates, mm",
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
-    tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
-        default=0.001, description="trajectory tolerance, mm (DESIGN §6)"
-    )
+    tolerance: Annotated[
+        float, Field(ge=MIN_TOLERANCE_MM, le=MAX_TOLERANCE_MM, allow_inf_nan=False)
+    ] = Field(default=0.001, description="trajectory tolerance, mm")
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"
     )

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import uvicorn
 from pydantic import ValidationError
 
 from pkmcheck.errors import OptionError
 
 from .catalog import MachineCatalog
+from .protocol import guarded_protocol
 from .settings import get_settings
 
 __all__ = ["serve"]
@@ -26,7 +29,7 @@ def serve(host: str | None, port: int | None, workers: int | None) -> int:
     except ValidationError as exc:
         first = exc.errors(include_url=False)[0]
         name = "PKMCHECK_" + "_".join(str(p) for p in first["loc"]).upper()
-        raise OptionError(name, str(first["msg"])) from None
+        raise OptionError(name, str(first["msg"]).removeprefix("Value error, ")) from None
     # Read the machine files now: a bad one is a one-line error here, not a trace at start-up.
     MachineCatalog(settings.machines_dir)
     for option, value in (("--port", port), ("--workers", workers)):
@@ -41,5 +44,9 @@ def serve(host: str | None, port: int | None, workers: int | None) -> int:
         log_level=settings.log_level,
         # Behind a proxy the client's address comes in X-Forwarded-For; trust none by default.
         proxy_headers=False,
+        http=guarded_protocol(settings.header_timeout_s),
+        timeout_keep_alive=max(1, math.ceil(settings.keep_alive_timeout_s)),
+        limit_concurrency=settings.max_connections,
+        timeout_graceful_shutdown=math.ceil(settings.shutdown_timeout_s),
     )
     return 0

@@ -39,9 +39,36 @@ class Settings(BaseSettings):
         Largest request body accepted; beyond it the answer is 413, decided while the
         body is read.
     max_concurrent
-        Validation processes per worker; one more simultaneous validation gets 503.
+        Validation processes per worker: at most that many computations run at once.
+    queue_size
+        Requests that may wait for a validation process; one more gets 503 at once
+        (before its body is read).
+    queue_timeout_s
+        Longest a request waits in the queue; past it the answer is 503.
     request_timeout_s
         Longest a validation may run; past it the answer is 504 and its process is killed.
+    worker_memory_mb
+        Address space each validation process may use once started, MiB; a computation
+        that needs more gets 413 and its process is replaced.
+    max_motions
+        Most motions one program may expand to (canned-cycle repeats and arc turns
+        counted); one more gets 413.
+    max_trajectory_points
+        Most points of a joint trajectory (estimated from lengths and tolerance before it
+        is built); one more gets 413.
+    allowed_hosts
+        Host names the service answers (the ``Host`` header); empty: loopback names when
+        listening on loopback, any name otherwise. Requests for another name get 403.
+    allowed_origins
+        Origins (``scheme://host:port``) from which browsers may POST besides the
+        service's own; a POST from another origin gets 403.
+    keep_alive_timeout_s, header_timeout_s, body_timeout_s
+        Idle time before a kept-alive connection is closed; longest time to send a
+        request's headers (then the connection is closed) and its body (then 408).
+    max_connections
+        Open connections accepted at once (uvicorn's ``limit_concurrency``); more get 503.
+    shutdown_timeout_s
+        On SIGTERM, longest wait for the requests in progress before they are cut.
     api_keys
         Comma-separated keys; when any is set, ``/v1`` requires ``Authorization: Bearer
         KEY`` or ``X-API-Key: KEY``.
@@ -64,7 +91,19 @@ class Settings(BaseSettings):
     max_concurrent: Annotated[int, Field(ge=1, le=256)] = Field(
         default_factory=_default_concurrency
     )
+    queue_size: Annotated[int, Field(ge=0, le=100_000)] = 256
+    queue_timeout_s: Annotated[float, Field(gt=0)] = 60.0
     request_timeout_s: Annotated[float, Field(gt=0)] = 120.0
+    worker_memory_mb: Annotated[int, Field(ge=512)] = 2048
+    max_motions: Annotated[int, Field(ge=1)] = 2_000_000
+    max_trajectory_points: Annotated[int, Field(ge=1)] = 2_000_000
+    allowed_hosts: Annotated[tuple[str, ...], NoDecode] = ()
+    allowed_origins: Annotated[tuple[str, ...], NoDecode] = ()
+    keep_alive_timeout_s: Annotated[float, Field(gt=0)] = 5.0
+    header_timeout_s: Annotated[float, Field(gt=0)] = 10.0
+    body_timeout_s: Annotated[float, Field(gt=0)] = 60.0
+    max_connections: Annotated[int, Field(ge=1)] = 512
+    shutdown_timeout_s: Annotated[float, Field(ge=0)] = 10.0
     api_keys: Annotated[tuple[str, ...], NoDecode, Field(repr=False)] = ()
     machines_dir: Path | None = None
     max_points: Annotated[int, Field(ge=1)] = 1_000_000
@@ -77,7 +116,18 @@ class Settings(BaseSettings):
         # A comma-separated list is what an operator types in an environment variable;
         # JSON lists would be easy to get wrong in a shell.
         if isinstance(value, str):
-            return tuple(key.strip() for key in value.split(",") if key.strip())
+            keys = tuple(key.strip() for key in value.split(",") if key.strip())
+            if value and not keys:
+                # Given but empty (" , "): a typo would otherwise turn authentication off.
+                raise ValueError("holds no key; unset it to run without authentication")
+            return keys
+        return value
+
+    @field_validator("allowed_hosts", "allowed_origins", mode="before")
+    @classmethod
+    def _split_names(cls, value: object) -> object:
+        if isinstance(value, str):
+            return tuple(name.strip().lower() for name in value.split(",") if name.strip())
         return value
 
     @field_validator("machines_dir", mode="before")

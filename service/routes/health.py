@@ -27,8 +27,10 @@ async def healthz() -> Health:
     responses={503: {"model": Readiness, "description": "worker processes still starting"}},
 )
 async def readyz(services: ServicesDep) -> Response:
-    """200 once every worker process has started; 503 while some are (re)starting."""
+    """200 once every worker process has started; 503 while some are (re)starting
+    (a process found dead is replaced, so the answer is 503 until its successor is up)."""
     pool = services.pool
+    pool.check()
     ready = pool.starting == 0 and pool.idle + pool.busy >= pool.size
     body = Readiness(status="ready" if ready else "starting", workers=pool.size, busy=pool.busy)
     return JSONResponse(body.model_dump(), status_code=200 if ready else 503)

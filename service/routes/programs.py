@@ -11,7 +11,7 @@ from starlette.responses import Response
 from pkmcheck.report import Report
 
 from .. import jobs
-from ..deps import ProgramInputDep, ServicesDep, answer_response
+from ..deps import ProgramInputDep, RunnerDep, answer_response
 from ..negotiation import plot_formats, trajectory_formats
 from ..openapi import request_body
 from ..problems import problem_responses
@@ -33,10 +33,10 @@ _BODY = request_body(ValidateRequest, ValidateForm)
     },
     openapi_extra=_BODY,
 )
-async def validate(raw: ProgramInputDep, services: ServicesDep) -> Response:
+async def validate(raw: ProgramInputDep, run: RunnerDep) -> Response:
     """Interpret the program as LinuxCNC would and prove every motion valid on the machine,
     or report where it is not. 200 whether or not the program is valid."""
-    return answer_response(await services.compute(jobs.validate_job, raw))
+    return answer_response(await run(jobs.validate_job, raw))
 
 
 @router.post(
@@ -58,14 +58,14 @@ async def validate(raw: ProgramInputDep, services: ServicesDep) -> Response:
 )
 async def trajectory(
     raw: ProgramInputDep,
-    services: ServicesDep,
+    run: RunnerDep,
     accept: Annotated[str | None, Header(include_in_schema=False)] = None,
 ) -> Response:
     """The joint trajectory as JSON, CSV or a joint-space G-code program, chosen by the
     ``format`` field, else the Accept header (``application/json``, ``text/csv``,
     ``text/x-gcode``), else JSON."""
     formats = trajectory_formats(accept)
-    return answer_response(await services.compute(jobs.trajectory_job, raw, formats))
+    return answer_response(await run(jobs.trajectory_job, raw, formats))
 
 
 @router.post(
@@ -90,11 +90,11 @@ async def trajectory(
 )
 async def plot(
     raw: ProgramInputDep,
-    services: ServicesDep,
+    run: RunnerDep,
     accept: Annotated[str | None, Header(include_in_schema=False)] = None,
 ) -> Response:
     """SVG or PNG, chosen by the ``format`` field, else the Accept header
     (``image/svg+xml``, ``image/png``), else SVG. Each violating stretch of the SVG is a
     group with the id ``violation-K`` (toolpath) and ``violation-K-joint`` (joint space),
     ``K`` its index in the report's violations."""
-    return answer_response(await services.compute(jobs.plot_job, raw, plot_formats(accept)))
+    return answer_response(await run(jobs.plot_job, raw, plot_formats(accept)))

@@ -22,7 +22,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import PppKinematics, kinematics_for
 from pkmcheck.zone import UsefulZone, feasibility_margin, useful_zone
 
-__all__ = ["compare_figure", "render", "zone_figure"]
+__all__ = ["compare_figure", "plain_text", "render", "zone_figure"]
 
 FloatArray = npt.NDArray[np.float64]
 ImageFormat = Literal["svg", "png"]
@@ -30,6 +30,13 @@ ImageFormat = Literal["svg", "png"]
 _FEASIBLE = "#cfe3f5"
 _ZONE = "#1f5fa8"
 _SQUARE = "#c0392b"
+
+
+
+def plain_text(text: str) -> str:
+    """``text`` drawn as it is: matplotlib reads ``$...$`` as mathematics (and fails on
+    an unknown macro), so dollars are escaped."""
+    return text.replace("$", r"\$")
 
 
 def _square_patch(lower: tuple[float, float], side: float, color: str, label: str) -> Rectangle:
@@ -164,7 +171,7 @@ def zone_figure(machine: MachineDescription) -> Figure:
     fig = Figure(figsize=(15, 5), layout="constrained")
     axes = fig.subplots(1, 3)
     _machine_row(list(axes), machine)
-    fig.suptitle(f"{machine.name}: useful zone and useful workspace")
+    fig.suptitle(f"{plain_text(machine.name)}: useful zone and useful workspace")
     return fig
 
 
@@ -175,7 +182,7 @@ def compare_figure(machines: Sequence[MachineDescription]) -> Figure:
     for row, machine in zip(axes, machines, strict=True):
         _machine_row(list(row), machine)
         row[0].annotate(
-            machine.name,
+            plain_text(machine.name),
             xy=(-0.3, 0.5),
             xycoords="axes fraction",
             rotation=90,

@@ -25,6 +25,7 @@ from pkmcheck.curves import Curves, curves_from_motions
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.plotting import plain_text
 from pkmcheck.report import Report
 from pkmcheck.zone import useful_zone
 
@@ -41,6 +42,20 @@ _DPI = 100
 _PANEL_PX = 560.0
 _MAX_SAMPLES_PER_ARC = 256
 _MAX_LABELS = 40
+#: Violating stretches drawn (each one a group in the SVG); past it the title says how
+#: many more there are. With the vertex cap below, an SVG stays under a few MB.
+_MAX_DRAWN_VIOLATIONS = 1000
+#: Most vertices of one drawn polyline: simplification coarsens until it holds.
+_MAX_VERTICES = 50_000
+
+
+def _bounded(xy: FloatArray, tolerance_px: float) -> FloatArray:
+    """``simplify_polyline`` at ``tolerance_px``, coarser until at most ``_MAX_VERTICES``."""
+    out = simplify_polyline(xy, tolerance_px)
+    while out.shape[0] > _MAX_VERTICES:
+        tolerance_px *= 2.0
+        out = simplify_polyline(out, tolerance_px)
+    return out
 
 
 def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
@@ -236,7 +251,7 @@ def _styled_lines(
 ) -> None:
     if xy.shape[0] == 0:
         return
-    px = simplify_polyline(xy / mm_per_px, 0.5) * mm_per_px
+    px = _bounded(xy / mm_per_px, 0.5) * mm_per_px
     ax.add_line(
         Line2D(
             px[:, 0],
@@ -311,7 +326,7 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         if idx.size == 0:
             continue
         prog_xy = _samples(curves, idx, mm_per_px)[:, :2] - offset[:2]
-        prog_xy = simplify_polyline(prog_xy / mm_per_px, 0.5) * mm_per_px
+        prog_xy = _bounded(prog_xy / mm_per_px, 0.5) * mm_per_px
         _styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width, label)
         # A straight move is curved in joint space: subdivide what simplification merged.
         dense = _subdivide(prog_xy, 8.0 * mm_per_px)
@@ -324,7 +339,7 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     # Each stretch carries an SVG id (``violation-K`` in the toolpath panel,
     # ``violation-K-joint`` in joint space) so that a page can highlight it.
     labelled = 0
-    for k, v in enumerate(report.violations):
+    for k, v in enumerate(report.violations[:_MAX_DRAWN_VIOLATIONS]):
         red = "#d62728" if v.severity == "error" else "#ff9f1c"
         s = np.linspace(v.s[0], v.s[1], 48)
         m = np.full(s.shape, v.motion, dtype=np.int64)
@@ -384,8 +399,10 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
             f"INVALID: {summary.errors} error{'s' if summary.errors != 1 else ''},"
             f" {summary.warnings} warning{'s' if summary.warnings != 1 else ''}"
         )
+    hidden = len(report.violations) - _MAX_DRAWN_VIOLATIONS
+    more = f" (the first {_MAX_DRAWN_VIOLATIONS} violations drawn)" if hidden > 0 else ""
     fig.suptitle(
-        f"{verdict} — {report.program.motions} motions on {machine.name}",
+        f"{verdict} — {report.program.motions} motions on {plain_text(machine.name)}{more}",
         color="#1a7f37" if report.ok else "#b42318",
         fontweight="bold",
     )

@@ -117,6 +117,8 @@ def guarded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         "PKMCHECK_REQUEST_TIMEOUT_S": str(GUARDED_TIMEOUT_S),
         "PKMCHECK_MACHINES_DIR": str(machines),
         "PKMCHECK_RETRY_AFTER_S": "3",
+        # No queue: a second simultaneous computation gets 503 at once.
+        "PKMCHECK_QUEUE_SIZE": "0",
     }
     srv = start_server(env, root / "server.log")
     yield srv

@@ -12,11 +12,12 @@ Nothing here downloads a browser: Playwright drives ``/usr/bin/chromium`` (insta
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import Browser, sync_playwright
+from playwright.sync_api import Browser, expect, sync_playwright
 
 from tests.service.conftest import SAMPLES, Server
 
@@ -55,11 +56,13 @@ def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_
     page = browser.new_page(accept_downloads=True, viewport={"width": 1400, "height": 1000})
     page.goto(f"{server.url}/")
     # the preset list comes from the service
-    page.wait_for_function("document.querySelectorAll('#machine option').length >= 4")
+    # Locator waits, not wait_for_function: the page's Content-Security-Policy forbids the
+    # eval that a string predicate needs (and the test must run under that policy).
+    expect(page.locator("#machine option").nth(3)).to_be_attached()
     assert page.input_value("#machine") == "isotropic"
 
     page.set_input_files("#program-file", str(SAMPLES / "line-dips-out.ngc"))
-    page.wait_for_function("document.getElementById('program-text').value.includes('G1')")
+    expect(page.locator("#program-text")).to_have_value(re.compile("G1"))
     page.click("#validate")
     page.wait_for_selector("#result:not([hidden])", timeout=60_000)
     page.wait_for_selector("#picture svg", timeout=60_000)

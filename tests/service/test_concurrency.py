@@ -80,7 +80,8 @@ def test_many_simultaneous_validations_while_health_answers(server: Server) -> N
         assert report == reports[i % 3]
         assert report["ok"] is True
         assert report["program"]["motions"] == 50_002
-    # Two worker processes, twelve clients: most were told to come back.
-    assert sum(refused for _, refused in results) > 0
+    # Two worker processes, twelve clients: the others waited in the queue, none was
+    # told to come back.
+    assert sum(refused for _, refused in results) == 0
     assert len(latencies) >= 10, f"only {len(latencies)} probes in {elapsed:.1f} s"
     assert max(latencies) < HEALTH_LATENCY_S, sorted(latencies)[-5:]
