@@ -11,7 +11,6 @@ the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
@@ -25,6 +24,7 @@ from pkmcheck.kinematics import (
     MachineDescription,
     kinematics_for,
     machine_from_mapping,
+    parse_machine_text,
 )
 
 from .schemas import (
@@ -140,7 +140,11 @@ def init_worker(config: Mapping[str, Any]) -> None:
         _machines[name] = machine_from_mapping(data, source=name)
     _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
     # The first validation must not pay for the imports and the default machine's zone,
-    # nor the first picture for matplotlib's start (its fonts take about a second).
+    # nor the first picture for matplotlib's start (its fonts take about a second), nor
+    # the first zone of a machine that is not a preset for scipy's (a second or more).
+    import scipy.ndimage
+    import scipy.optimize  # noqa: F401
+
     from pkmcheck import gcode, validate
     from pkmcheck.plotting import render
     from pkmcheck.validation_plot import program_figure
@@ -157,13 +161,7 @@ def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> Mach
     if isinstance(spec, str):
         text = spec.strip()
         if text.startswith("{"):  # a description sent as JSON text (multipart forms)
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise MachineError(
-                    "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
-                ) from None
-            return machine_from_mapping(data, source=field_name)
+            return parse_machine_text(text, fmt="json", source=field_name)
         if text in _machines:
             return _machines[text]
         known = ", ".join(sorted(_machines))

@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.errors import MachineError
 from pkmcheck.kinematics.linalg import singular_values_2x2
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import PppKinematics, Prr2Kinematics, kinematics_for
@@ -289,6 +290,10 @@ def _limits_margin(
 
 def _grid(lo: FloatArray, hi: FloatArray, n: int) -> tuple[FloatArray, FloatArray, float]:
     step = float(max(hi[0] - lo[0], hi[1] - lo[1]) / (n - 1))
+    if not (math.isfinite(step) and step > 0):
+        # Descriptions are checked for this (finite, bounded, distinct rails, λ room);
+        # a mechanism that still leaves nothing to search is said so, not a trace.
+        raise MachineError("", "the mechanism leaves no region to search for a useful zone")
     xs = lo[0] + step * np.arange(math.ceil((hi[0] - lo[0]) / step) + 1)
     ys = lo[1] + step * np.arange(math.ceil((hi[1] - lo[1]) / step) + 1)
     return xs, ys, step

@@ -9,7 +9,14 @@ from pathlib import Path
 import pytest
 
 from pkmcheck.errors import MachineError
-from pkmcheck.kinematics import PRESET_NAMES, load_machine, machine_from_mapping, preset
+from pkmcheck.kinematics import (
+    PRESET_NAMES,
+    load_machine,
+    machine_from_mapping,
+    parse_machine_text,
+    preset,
+)
+from pkmcheck.kinematics.machine import MIN_LAMBDA_ROOM
 
 
 def test_presets_carry_design_defaults() -> None:
@@ -48,8 +55,22 @@ def test_json_and_toml_files(tmp_path: Path) -> None:
         (
             {"legs": [{"rail_origin": [0, 0], "rail_angle_deg": 0, "length": -1}]},
             "legs.0.length",
-            "greater than 0",
+            "greater than or equal to 0.001",
         ),
+        (
+            {"legs": [{"rail_origin": [0, 0], "rail_angle_deg": 0, "length": 1e308}] * 2},
+            "legs.0.length",
+            "less than or equal to 1000000",
+        ),
+        (
+            {"legs": [{"rail_origin": [1e308, 0], "rail_angle_deg": 0, "length": 400}] * 2},
+            "legs.0.rail_origin.0",
+            "less than or equal to 1000000",
+        ),
+        ({"lambda_bounds": [1, 1.0000001]}, "lambda_bounds", "must leave room for a zone"),
+        ({"lambda_bounds": [1, 1.0009]}, "lambda_bounds", "must leave room for a zone"),
+        ({"joint_limits": [[-1e300, 1e300], [0, 1]]}, "joint_limits.0.0", "greater than or"),
+        ({"table_origin": [0, 1e7]}, "table_origin.1", "less than or equal to 1000000"),
         ({"lambda_bounds": [3, 1]}, "lambda_bounds", "low < high"),
         ({"colour": "red"}, "colour", "unknown field"),
         ({"carrier": "spindle"}, "carrier", "'table' or 'tool'"),
@@ -83,3 +104,48 @@ def test_bad_syntax_and_unknown_names(tmp_path: Path) -> None:
         load_machine(tmp_path / "missing.json")
     with pytest.raises(MachineError, match="ppp' machine needs explicit 'joint_limits'"):
         machine_from_mapping({"name": "p", "morphology": "ppp"})
+
+
+def test_lambda_room_exactly_at_its_limit_is_accepted() -> None:
+    data = preset("isotropic").model_dump(mode="json")
+    data["lambda_bounds"] = [2.0, 2.0 * (1.0 + MIN_LAMBDA_ROOM)]
+    assert machine_from_mapping(data).lambda_bounds == (2.0, 2.002)
+    data["lambda_bounds"] = [2.0, math.nextafter(2.0 * (1.0 + MIN_LAMBDA_ROOM), 0.0)]
+    with pytest.raises(MachineError, match="room"):
+        machine_from_mapping(data)
+
+
+def test_deeply_nested_text_is_a_machine_error() -> None:
+    deep = '{"name": ' + "[" * 100_000 + "]" * 100_000 + "}"
+    with pytest.raises(MachineError, match="nested too deeply"):
+        parse_machine_text(deep, fmt="json", source="m")
+
+
+@pytest.mark.parametrize(
+    ("legs", "verified"),
+    [
+        # parallel rails on distinct lines (a zone), the same rail twice and two tiny legs
+        # a kilometre apart (no zone): never a ValueError from the grids
+        (
+            [{"rail_origin": [0, 0], "rail_angle_deg": 0, "length": 400},
+             {"rail_origin": [0, -300], "rail_angle_deg": 0, "length": 400, "working_mode": -1}],
+            True,
+        ),
+        ([{"rail_origin": [0, 0], "rail_angle_deg": 0, "length": 400}] * 2, False),
+        (
+            [{"rail_origin": [0, 0], "rail_angle_deg": 0, "length": 1e-3},
+             {"rail_origin": [1e6, 0], "rail_angle_deg": 180, "length": 1e-3}],
+            False,
+        ),
+    ],
+)
+def test_degenerate_mechanisms_give_a_zone_or_none(
+    legs: list[dict[str, object]], verified: bool
+) -> None:
+    from pkmcheck.zone import useful_zone
+
+    data = preset("isotropic").model_dump(mode="json")
+    data["legs"] = legs
+    zone = useful_zone(machine_from_mapping(data, source="m"))
+    assert zone.verified is verified
+    assert (zone.zone.side > 50) is verified

@@ -125,3 +125,21 @@ def test_cli_plot(tmp_path: Path) -> None:
     )
     assert bad.returncode == 2
     assert "expected a file name ending in .svg or .png" in bad.stderr
+
+
+def test_text_drawn_as_it_is_and_pictures_bounded() -> None:
+    # A machine name that matplotlib would read as mathematics with an unknown macro,
+    # and a program with thousands of violating stretches: the SVG is drawn, says the
+    # name as it is, and stays a few MB.
+    from pkmcheck.plotting import zone_figure
+
+    machine = preset("isotropic").model_copy(update={"name": r"$\undefinedmacro$"})
+    out = "\n".join(f"G1 X{300 if i % 2 else 0} Y{(i % 7) * 10} F3000" for i in range(4000))
+    program = interpret(f"G21 G90 G0 X0 Y0\n{out}\nM2\n", machine)
+    report = validate_program(program, machine)
+    assert len(report.violations) > 1000
+    svg = render(program_figure(report, program), "svg")
+    assert len(svg) < 5_000_000
+    assert b"undefinedmacro" in svg and b"the first 1000 violations drawn" in svg
+    assert b"violation-999" in svg and b"violation-1000" not in svg
+    assert b"undefinedmacro" in render(zone_figure(machine), "svg")

@@ -44,8 +44,19 @@ WORK_OFFSET_NAMES: tuple[str, ...] = (
     "G59.3",
 )
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+#: Largest coordinate or length a description may hold, mm (1 km): beyond any machine,
+#: and far from where squares and products of lengths overflow double precision.
+MAX_COORDINATE_MM = 1e6
+#: Shortest leg, mm.
+MIN_LEG_MM = 1e-3
+#: Least relative room between the λ bounds: the zone computation needs a region with
+#: an interior, which bounds that nearly meet do not leave.
+MIN_LAMBDA_ROOM = 1e-3
+
+Finite = Annotated[
+    float, Field(ge=-MAX_COORDINATE_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False)
+]
+Positive = Annotated[float, Field(gt=0, le=MAX_COORDINATE_MM, allow_inf_nan=False)]
 Mode = Literal[-1, 1]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
@@ -78,7 +89,7 @@ class Leg(BaseModel):
 
     rail_origin: Vec2
     rail_angle_deg: Finite
-    length: Positive
+    length: Annotated[float, Field(ge=MIN_LEG_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False)]
     working_mode: Mode = 1
 
 
@@ -107,7 +118,13 @@ class MachineDescription(BaseModel):
     @field_validator("lambda_bounds")
     @classmethod
     def _lambda_interval(cls, value: tuple[float, float]) -> tuple[float, float]:
-        return _check_interval(value, "lambda_bounds")
+        lo, hi = _check_interval(value, "lambda_bounds")
+        if hi < lo * (1.0 + MIN_LAMBDA_ROOM):
+            raise ValueError(
+                f"lambda_bounds must leave room for a zone: high >= {1 + MIN_LAMBDA_ROOM:g} "
+                f"x low, got [{lo}, {hi}]"
+            )
+        return value
 
     @field_validator("z_travel")
     @classmethod
@@ -185,7 +202,7 @@ def machine_from_mapping(data: object, *, source: str = "") -> MachineDescriptio
     except ValidationError as exc:
         first = exc.errors(include_url=False)[0]
         path = _field_path(tuple(first["loc"]))
-        message = str(first["msg"])
+        message = str(first["msg"]).removeprefix("Value error, ")
         if first["type"] == "extra_forbidden":
             message = "unknown field; see DESIGN §2 for the fields of a machine description"
         elif first["type"] == "missing":
@@ -233,6 +250,9 @@ def parse_machine_text(
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise MachineError("", f"not valid TOML: {exc}", source=source) from None
+    except RecursionError:
+        message = "not a machine description: nested too deeply"
+        raise MachineError("", message, source=source) from None
     return machine_from_mapping(data, source=source)
 
 
