@@ -96,13 +96,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # add_middleware wraps what is already there: the metrics, added last, see the 413s
     # and the guard's 403s and 503s.
     app.add_middleware(
-        BodyLimitMiddleware, limit=settings.max_upload_bytes, timeout_s=settings.body_timeout_s
-    )
-    app.add_middleware(
         SiteGuardMiddleware,
         allowed_hosts=settings.allowed_hosts,
         allowed_origins=settings.allowed_origins,
         retry_after_s=settings.retry_after_s,
+    )
+    # Outside the guard: a declared length over the limit is 413 whatever the load.
+    app.add_middleware(
+        BodyLimitMiddleware, limit=settings.max_upload_bytes, timeout_s=settings.body_timeout_s
     )
     templates = RouteTemplates(
         [path for route in app.routes if isinstance(path := getattr(route, "path", None), str)]

@@ -13,19 +13,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, TypeVar
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
 
 import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
-from pkmcheck.errors import LimitError, MachineError, OptionError
+from pkmcheck.errors import LimitError, MachineError, OptionError, from_validation_error
+from pkmcheck.formats import format_named
 from pkmcheck.kinematics import (
     MachineDescription,
     kinematics_for,
     machine_from_mapping,
     parse_machine_text,
 )
+from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
 from .schemas import (
     ForwardRequest,
@@ -52,15 +54,10 @@ __all__ = [
     "zone_svg_job",
 ]
 
+if TYPE_CHECKING:
+    from pkmcheck.pipeline import CheckedProgram
+
 M = TypeVar("M", bound=BaseModel)
-
-#: Media type of each trajectory format.
-TRAJECTORY_MEDIA_TYPES: dict[TrajectoryFormat, str] = {
-    "json": "application/json",
-    "csv": "text/csv",
-    "gcode": "text/x-gcode",
-}
-
 
 @dataclass(frozen=True)
 class ProgramStats:
@@ -145,16 +142,14 @@ def init_worker(config: Mapping[str, Any]) -> None:
     import scipy.ndimage
     import scipy.optimize  # noqa: F401
 
-    from pkmcheck import gcode, validate
-    from pkmcheck.plotting import render
-    from pkmcheck.validation_plot import program_figure
     from pkmcheck.zone import useful_zone
 
-    if "isotropic" in _machines:
-        machine = _machines["isotropic"]
+    # Every named machine's zone once, here (presets are read from data; a machine from
+    # PKMCHECK_MACHINES_DIR is computed, a second or more): never in a request.
+    for machine in _machines.values():
         useful_zone(machine)
-        program = gcode.interpret("G0 X1\nM2\n", machine)
-        render(program_figure(validate.validate_program(program, machine), program), "svg")
+    if "isotropic" in _machines:
+        check_program("G0 X1\nM2\n", _machines["isotropic"], picture="svg")
 
 
 def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
@@ -174,15 +169,7 @@ def _parse(model: type[M], body: bytes) -> M:
     try:
         return model.model_validate_json(body)
     except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        loc = ".".join(str(p) for p in first["loc"]) or "body"
-        if first["type"] == "json_invalid":
-            raise OptionError("body", f"not valid JSON: {first['msg']}") from None
-        if first["type"] == "extra_forbidden":
-            raise OptionError(loc, "unknown field") from None
-        if first["type"] == "missing":
-            raise OptionError(loc, "this field is required") from None
-        raise OptionError(loc, str(first["msg"])) from None
+        raise from_validation_error(exc, whole="body") from None
 
 
 def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:
@@ -194,17 +181,11 @@ def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, fl
     return parse_vector(text.strip().removeprefix("[").removesuffix("]"), name)
 
 
-def _form_tolerance(fields: Mapping[str, str], default: float) -> float:
-    from pkmcheck.trajectory import check_tolerance
-
-    text = fields.get("tolerance")
+def _form_tolerance(fields: Mapping[str, str], name: str) -> float:
+    text = fields.get(name)
     if text is None or not text.strip():
-        return default
-    try:
-        value = float(text)
-    except ValueError:
-        raise OptionError("tolerance", f"expected a length in mm, got {text!r}") from None
-    return check_tolerance(value)
+        return DEFAULT_TOLERANCE_MM
+    return check_tolerance(text, name)
 
 
 def _form_bool(fields: Mapping[str, str], name: str) -> bool:
@@ -215,18 +196,6 @@ def _form_bool(fields: Mapping[str, str], name: str) -> bool:
         return False
     raise OptionError(name, f"expected true or false, got {fields[name]!r}")
 
-
-_FORMATS: dict[str, OutputFormat] = {
-    "json": "json",
-    "csv": "csv",
-    "gcode": "gcode",
-    "svg": "svg",
-    "png": "png",
-}
-_TRAJECTORY_FORMATS: dict[str, TrajectoryFormat] = {"json": "json", "csv": "csv", "gcode": "gcode"}
-_PLOT_FORMATS: dict[str, PlotFormat] = {"svg": "svg", "png": "png"}
-#: Media type of each picture format.
-PLOT_MEDIA_TYPES: dict[PlotFormat, str] = {"svg": "image/svg+xml", "png": "image/png"}
 
 _FORM_FIELDS = (
     "machine",
@@ -257,55 +226,51 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
-    fmt: OutputFormat | None = None
-    if fmt_text:
-        if fmt_text not in _FORMATS:
-            raise OptionError(
-                "format",
-                f"expected json, csv, gcode (trajectory), svg or png (plot), got {fmt_text!r}",
-            )
-        fmt = _FORMATS[fmt_text]
+    fmt = cast(OutputFormat, format_named(fmt_text).name) if fmt_text else None
     return _Inputs(
         program=raw.program,
         machine=_machine(f.get("machine") or "isotropic"),
         offset=_form_vector(f, "offset"),
         initial_position=_form_vector(f, "initial_position"),
         tools=f.get("tools") or None,
-        tolerance=_form_tolerance(f, 0.001),
+        tolerance=_form_tolerance(f, "tolerance"),
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
     )
 
 
-def _report(inputs: _Inputs, *, trajectory: bool) -> tuple[Any, Any]:
-    """Interpret and validate: ``(InterpretedProgram, Report)``."""
-    from pkmcheck.gcode import interpret, parse_tool_table
-    from pkmcheck.validate import machine_for_request, validate_program
+def _check(
+    inputs: _Inputs,
+    *,
+    report_trajectory: bool = False,
+    trajectory: bool = False,
+    picture: str | None = None,
+) -> CheckedProgram:
+    """Interpret and validate (and draw) with :func:`pkmcheck.pipeline.check_program`,
+    within the worker's budgets."""
+    from pkmcheck.gcode import parse_tool_table
 
-    tools = parse_tool_table(inputs.tools, source="tools") if inputs.tools else None
-    machine = machine_for_request(
-        inputs.machine, offset=inputs.offset, initial_position=inputs.initial_position
-    )
-    program = interpret(inputs.program, machine, tools, name="program")
-    motions = len(program.motions)
-    if motions > _limits["max_motions"]:
-        raise LimitError(
-            "program",
-            f"the program expands to {motions} motions, more than the limit of "
-            f"{_limits['max_motions']} (PKMCHECK_MAX_MOTIONS)",
-            limit=_limits["max_motions"],
-            setting="PKMCHECK_MAX_MOTIONS",
+    try:
+        return check_program(
+            inputs.program,
+            inputs.machine,
+            name="program",
+            tools=parse_tool_table(inputs.tools, source="tools") if inputs.tools else None,
+            offset=inputs.offset,
+            initial_position=inputs.initial_position,
+            max_motions=_limits["max_motions"],
+            max_trajectory_points=_limits["max_trajectory_points"],
+            tolerance=inputs.tolerance,
+            report_trajectory=report_trajectory,
+            trajectory=trajectory,
+            picture=picture,
         )
-    report = validate_program(
-        program,
-        machine,
-        tolerance=inputs.tolerance,
-        trajectory=trajectory,
-        initial_position_source=(
-            "the request" if inputs.initial_position is not None else "the machine description"
-        ),
-    )
-    return program, report
+    except LimitError as exc:
+        # Say which setting holds the limit here.
+        setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
+        raise LimitError(
+            exc.option, f"{exc.detail} ({setting})", limit=exc.limit, setting=setting
+        ) from None
 
 
 def _stats(report: Any) -> ProgramStats:
@@ -327,7 +292,7 @@ def _verdict_headers(report: Any) -> dict[str, str]:
 def validate_job(raw: RawProgramInput) -> Answer:
     """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid)."""
     inputs = _inputs(raw)
-    _, report = _report(inputs, trajectory=inputs.trajectory)
+    report = _check(inputs, report_trajectory=inputs.trajectory).report
     return Answer(
         content=report.to_json().encode(),
         media_type="application/json",
@@ -342,58 +307,34 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
     The format is the body's ``format`` field if set, else the first of ``accepted`` (from
     the Accept header), else JSON.
     """
-    from pkmcheck.trajectory import check_tolerance, joint_trajectory
-
     inputs = _inputs(raw)
-    check_tolerance(inputs.tolerance)
-    fmt: TrajectoryFormat = accepted[0] if accepted else "json"
-    if inputs.format is not None:
-        if inputs.format not in _TRAJECTORY_FORMATS:
-            raise OptionError(
-                "format", f"expected json, csv or gcode for a trajectory, got {inputs.format!r}"
-            )
-        fmt = _TRAJECTORY_FORMATS[inputs.format]
-    program, report = _report(inputs, trajectory=False)
-    # report.machine is the resolved machine (joint limits and table origin filled in).
-    limit = _limits["max_trajectory_points"]
-    try:
-        traj = joint_trajectory(
-            program.motions, report.machine, tolerance=inputs.tolerance, max_points=limit
-        )
-    except LimitError as exc:
-        raise LimitError(
-            exc.option,
-            exc.detail.replace("the limit of", "the limit (PKMCHECK_MAX_TRAJECTORY_POINTS) of"),
-            limit=limit,
-            setting="PKMCHECK_MAX_TRAJECTORY_POINTS",
-        ) from None
+    fmt = format_named(inputs.format or (accepted[0] if accepted else "json"), "trajectory")
+    checked = _check(inputs, trajectory=True)
+    report = checked.report
     return Answer(
         content=b"",
-        media_type=TRAJECTORY_MEDIA_TYPES[fmt],
+        media_type=fmt.media_type,
         headers=_verdict_headers(report),
         stats=_stats(report),
-        trajectory=traj,
-        trajectory_format=fmt,
+        trajectory=checked.trajectory,
+        trajectory_format=cast(TrajectoryFormat, fmt.name),
     )
 
 
 def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
     """``POST /v1/plot``: the validation picture (``pkmcheck validate --plot``) as SVG or
     PNG, chosen by the ``format`` field, else the Accept header, else SVG."""
-    from pkmcheck.plotting import render
-    from pkmcheck.validation_plot import program_figure
-
     inputs = _inputs(raw)
-    fmt: PlotFormat = accepted[0] if accepted else "svg"
-    if inputs.format is not None:
-        if inputs.format not in _PLOT_FORMATS:
-            raise OptionError("format", f"expected svg or png for a plot, got {inputs.format!r}")
-        fmt = _PLOT_FORMATS[inputs.format]
-    program, report = _report(inputs, trajectory=False)
-    image = render(program_figure(report, program), fmt)
+    fmt = format_named(inputs.format or (accepted[0] if accepted else "svg"), "plot")
+    checked = _check(inputs, picture=fmt.name)
+    assert checked.picture is not None
     # No stats: the page asks for the report and the picture of the same program, and
     # the metrics count validated programs once (from /v1/validate and /v1/trajectory).
-    return Answer(content=image, media_type=PLOT_MEDIA_TYPES[fmt], headers=_verdict_headers(report))
+    return Answer(
+        content=checked.picture,
+        media_type=fmt.media_type,
+        headers=_verdict_headers(checked.report),
+    )
 
 
 def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:
@@ -461,6 +402,7 @@ def zone_json_job(name: str) -> dict[str, Any]:
 
 def zone_svg_job(name: str) -> bytes:
     """The zone plot of a known machine, SVG."""
-    from pkmcheck.plotting import render, zone_figure
+    from pkmcheck.formats import render_figure
+    from pkmcheck.plot.zone import zone_figure
 
-    return render(zone_figure(_machine(name)), "svg")
+    return render_figure(zone_figure(_machine(name)), "svg")

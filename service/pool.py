@@ -53,15 +53,6 @@ class WorkerCrashedError(RuntimeError):
     """A computation raised something unexpected in its worker (a bug, answered 500)."""
 
 
-def _rebuild_error(cls: type[PkmcheckError], args: tuple[Any, ...], state: dict[str, Any]) -> Any:
-    # PkmcheckError subclasses take keyword-only or differently-shaped constructor
-    # arguments, so the default exception pickling (cls(*args)) cannot rebuild them.
-    exc = cls.__new__(cls)
-    exc.args = args
-    exc.__dict__.update(state)
-    return exc
-
-
 def _limit_memory(limit_mb: int | None) -> None:
     if limit_mb is None:
         return
@@ -91,7 +82,7 @@ def _worker_main(
         try:
             reply: tuple[str, Any] = ("ok", fn(*args))
         except PkmcheckError as exc:
-            reply = ("error", (type(exc), exc.args, dict(exc.__dict__)))
+            reply = ("error", exc)  # pkmcheck's errors pickle whole
         except MemoryError:
             reply = ("memory", None)
         except Exception as exc:
@@ -187,8 +178,12 @@ class WorkerPool:
         return sum(1 for f in self._waiters if not f.done())
 
     def has_room(self) -> bool:
-        """Whether a request arriving now would run or wait rather than get 503."""
-        return bool(self._idle) or self.waiting < self.queue_size
+        """Whether a request arriving now would run or wait rather than get 503.
+
+        A process being started (at start-up, or replacing one killed) will take one
+        waiting request beyond the queue's ``queue_size``.
+        """
+        return bool(self._idle) or self.waiting < self.queue_size + self.starting
 
     def check(self) -> None:
         """Replace the idle processes that died (``/readyz`` calls it before answering)."""
@@ -273,7 +268,7 @@ class WorkerPool:
             if worker.alive():
                 return worker
             self._lose(worker, "while idle")
-        if self.waiting >= self.queue_size:
+        if not self.has_room():
             raise BusyError.queue_full(self.waiting, self.retry_after_s)
         waiter: asyncio.Future[_Worker] = asyncio.get_running_loop().create_future()
         self._waiters.append(waiter)
@@ -346,8 +341,7 @@ class WorkerPool:
             result: T = payload
             return result
         if tag == "error":
-            cls, exc_args, state = payload
-            raise _rebuild_error(cls, exc_args, state)
+            raise payload
         if tag == "memory":
             raise MemoryLimitError(self.memory_limit_mb or 0)
         raise WorkerCrashedError(str(payload))

@@ -11,8 +11,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.formats import PlotFormat, TrajectoryFormat
 from pkmcheck.kinematics import MachineDescription
-from pkmcheck.trajectory import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
+from pkmcheck.pipeline import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
 __all__ = [
     "ForwardRequest",
@@ -34,9 +35,7 @@ __all__ = [
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
-TrajectoryFormat = Literal["json", "csv", "gcode"]
-PlotFormat = Literal["svg", "png"]
-OutputFormat = Literal["json", "csv", "gcode", "svg", "png"]
+OutputFormat = TrajectoryFormat | PlotFormat  # the names of pkmcheck.formats.FORMATS
 
 MachineField = Annotated[
     str | dict[str, Any],
@@ -69,7 +68,7 @@ class ValidateRequest(_Request):
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
     tolerance: Annotated[
-        float, Field(ge=MIN_TOLERANCE_MM, le=MAX_TOLERANCE_MM, allow_inf_nan=False)
+        float, Field(ge=MIN_TOLERANCE_MM, lt=MAX_TOLERANCE_MM, allow_inf_nan=False)
     ] = Field(default=0.001, description="trajectory tolerance, mm")
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"

@@ -38,31 +38,29 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import FloatArray
 from pkmcheck.curves import Curves, curves_from_motions
 from pkmcheck.errors import LimitError, OptionError
-from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.frames import machine_to_table, table_to_machine
+from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import kinematics_for
 from pkmcheck.report import TrajectoryData
+from pkmcheck.timing import motion_durations
 
 __all__ = [
-    "MAX_TOLERANCE_MM",
-    "MIN_TOLERANCE_MM",
     "JointTrajectory",
-    "check_tolerance",
     "estimate_points",
     "iter_csv",
     "iter_gcode",
     "iter_json",
     "joint_trajectory",
-    "motion_durations",
     "to_csv",
     "to_gcode",
     "to_json",
     "to_model",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 
@@ -100,61 +98,9 @@ class JointTrajectory:
         return float(self.t_s[-1]) if self.t_s.size else 0.0
 
 
-def motion_durations(motions: Motions, curves: Curves, rapid_rate: float) -> FloatArray:
-    """Duration of every motion, minutes, ``(N,)``.
-
-    G93 moves take ``1/F``; G94 moves ``length / feed``; rapids ``length / rapid_rate``;
-    moves without a usable feed take 0.
-    """
-    length = curves.length
-    inv = motions.inverse_time
-    feed = motions.feed
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g94 = np.where(np.isfinite(feed) & (feed > 0), length / feed, 0.0)
-        g93 = np.where(np.isfinite(inv) & (inv > 0), 1.0 / inv, g94)
-    return np.where(motions.kind == MotionKind.RAPID, length / rapid_rate, g93)
-
-
-def _table(machine: MachineDescription, xyz: FloatArray) -> FloatArray:
-    """Table point ``P = table_origin ∓ (X, Y)`` (DESIGN §4), ``(n, 2)``."""
-    assert machine.table_origin is not None
-    sign = -1.0 if machine.carrier == "table" else 1.0
-    return np.asarray(machine.table_origin)[None, :] + sign * xyz[:, 0:2]
-
-
-def _machine_xy(machine: MachineDescription, p: FloatArray) -> FloatArray:
-    assert machine.table_origin is not None
-    sign = -1.0 if machine.carrier == "table" else 1.0
-    out: FloatArray = sign * (p - np.asarray(machine.table_origin)[None, :])
-    return out
-
-
-#: Smallest trajectory tolerance accepted, mm: 0.1 µm, below any machine's resolution;
-#: the number of points grows as ``1 / sqrt(tolerance)`` and memory with it.
-MIN_TOLERANCE_MM = 1e-4
-#: Largest trajectory tolerance accepted, mm.
-MAX_TOLERANCE_MM = 1000.0
 #: Segments evaluated at once in a subdivision round (bounds the round's temporaries:
 #: 15 probes × 3 joints × 8 bytes × this, about 24 MB per array).
 _CHUNK = 1 << 16
-
-
-def check_tolerance(tolerance: float, option: str = "tolerance") -> float:
-    """``tolerance`` as a float if it is a usable trajectory tolerance, mm.
-
-    Raises
-    ------
-    OptionError
-        Unless ``MIN_TOLERANCE_MM <= tolerance <= MAX_TOLERANCE_MM`` (``option`` names it).
-    """
-    value = float(tolerance)
-    if not (math.isfinite(value) and MIN_TOLERANCE_MM <= value <= MAX_TOLERANCE_MM):
-        raise OptionError(
-            option,
-            f"expected a length from {MIN_TOLERANCE_MM:g} to {MAX_TOLERANCE_MM:g} mm, "
-            f"got {tolerance!r}",
-        )
-    return value
 
 
 def _initial_parts(curves: Curves) -> FloatArray:
@@ -213,8 +159,8 @@ def joint_trajectory(
     machine
         A *resolved* machine (``table_origin`` set; see :func:`pkmcheck.zone.resolve_machine`).
     tolerance
-        Largest deviation of the joint-interpolated path from the programmed one, mm,
-        from ``MIN_TOLERANCE_MM`` to ``MAX_TOLERANCE_MM``.
+        Largest deviation of the joint-interpolated path from the programmed one, mm
+        (requests are held to :func:`pkmcheck.pipeline.check_tolerance`).
     max_points
         Most points the trajectory may have (``None``: no limit). Checked before building
         (:func:`estimate_points`) and before every round of subdivision, so that memory
@@ -228,11 +174,12 @@ def joint_trajectory(
     Raises
     ------
     OptionError
-        A tolerance out of range.
+        A tolerance that is not a positive number.
     LimitError
         The trajectory would have more than ``max_points`` points.
     """
-    tolerance = check_tolerance(tolerance)
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
     kin = kinematics_for(machine)
     curves = curves_from_motions(motions)
     n = len(motions)
@@ -246,7 +193,7 @@ def joint_trajectory(
 
     def joints_at(m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         xyz = curves.points(m, s)
-        rho, _ = kin.inverse_kinematics(_table(machine, xyz))
+        rho, _ = kin.inverse_kinematics(machine_to_table(machine, xyz))
         return xyz, np.concatenate([rho, xyz[:, 2:3]], axis=1)
 
     def within(seg_m: IntArray, seg_a: FloatArray, seg_b: FloatArray) -> BoolArray:
@@ -257,7 +204,7 @@ def joint_trajectory(
         rho = (1.0 - u) * ra[:, None, :] + u * rb[:, None, :]  # (S, P, 3)
         flat = rho.reshape(-1, 3)
         p_hat, _ = kin.forward_kinematics(flat[:, 0:2])
-        xy_hat = _machine_xy(machine, p_hat)
+        xy_hat = table_to_machine(machine, p_hat)
         mm = np.repeat(seg_m, _PROBES.size)
         ss = (seg_a[:, None] + (seg_b - seg_a)[:, None] * _PROBES[None, :]).ravel()
         xyz = curves.points(mm, ss)
@@ -308,7 +255,7 @@ def joint_trajectory(
     pm = np.concatenate([[0], pm])
     ps = np.concatenate([[0.0], pb])
     xyz, rho = joints_at(pm, ps)
-    dur = motion_durations(motions, curves, machine.rapid_rate) * 60.0
+    dur = motion_durations(motions, curves.length, machine.rapid_rate) * 60.0
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     t = t0[pm] + ps * dur[pm]
     return JointTrajectory(

@@ -1,7 +1,8 @@
 """Property-based API tests: schemathesis generates requests from /openapi.json.
 
-Every documented operation of the guarded server (API keys on, so the auth checks have
-something to check) is called with generated valid and invalid inputs; each answer
+Every documented operation of the limited server (API keys on, so the auth checks have
+something to check; the default timeout, so that a slow picture on a loaded machine is
+not a 504) is called with generated valid and invalid inputs; each answer
 must be documented (status, media type, schema), never a 5xx, and invalid input must
 be refused. Data that fits the schema may still be refused with 400 or 422: a string
 is not necessarily a G-code program, an object not necessarily a machine, and no JSON
@@ -28,12 +29,12 @@ CONFIG = SchemathesisConfig.from_dict(
 )
 
 
-def _schema(guarded: Server) -> schemathesis.BaseSchema:
-    return schemathesis.openapi.from_url(f"{guarded.url}/openapi.json", config=CONFIG)
+def _schema(server: Server) -> schemathesis.BaseSchema:
+    return schemathesis.openapi.from_url(f"{server.url}/openapi.json", config=CONFIG)
 
 
-def test_api_conforms_to_its_openapi_document(guarded: Server) -> None:
-    schema = _schema(guarded)
+def test_api_conforms_to_its_openapi_document(limited: Server) -> None:
+    schema = _schema(limited)
     assert len(list(schema.get_all_operations())) == 11  # every route of the API
     failures: list[str] = []
 

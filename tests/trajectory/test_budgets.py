@@ -13,15 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pkmcheck.errors import LimitError, OptionError
-from pkmcheck.gcode.interpreter import interpret
+from pkmcheck.errors import GcodeError, LimitError, OptionError
+from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import preset
-from pkmcheck.trajectory import (
-    MIN_TOLERANCE_MM,
-    check_tolerance,
-    joint_trajectory,
-    to_json,
-)
+from pkmcheck.pipeline import MIN_TOLERANCE_MM, check_tolerance
+from pkmcheck.trajectory import joint_trajectory, to_json
 from pkmcheck.zone import resolve_machine
 
 REPO = Path(__file__).resolve().parents[2]
@@ -30,9 +26,9 @@ ISO = resolve_machine(preset("isotropic"))
 
 def test_tolerance_floor_is_exact() -> None:
     assert check_tolerance(MIN_TOLERANCE_MM) == 1e-4
-    with pytest.raises(OptionError, match=r"from 0\.0001 to 1000 mm"):
+    with pytest.raises(OptionError, match=r"at least 0\.0001 mm"):
         check_tolerance(math.nextafter(MIN_TOLERANCE_MM, 0.0))
-    for bad in (1e-9, 0.0, -1.0, math.nan, math.inf, 1000.5):
+    for bad in (1e-9, 0.0, -1.0, math.nan, math.inf, 1000.0):
         with pytest.raises(OptionError):
             check_tolerance(bad)
 
@@ -45,7 +41,7 @@ def test_cli_tolerance_below_the_floor_is_one_line() -> None:
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        "pkmcheck: error: option '--tolerance': expected a length from 0.0001 to 1000 mm, "
+        "pkmcheck: error: option '--tolerance': expected a length of at least 0.0001 mm, "
         "got 1e-09"
     ]
 
@@ -61,18 +57,25 @@ def test_point_limit_exactly_at_the_count() -> None:
     assert info.value.option == "tolerance" and info.value.limit == k - 1
 
 
-def test_a_billion_turns_is_refused_before_any_allocation() -> None:
-    # G2 with P1000000000: 1.6e10 initial segments of 22.5° (119 GiB as arrays).
-    motions = interpret("G21 G90 G17 G0 X10 Y0\nG2 X10 Y0 I-10 J0 P1000000000 F100\nM2\n",
+def test_a_billion_turns_is_refused_by_the_interpreter() -> None:
+    # G2 with P1000000000: 1.6e10 segments of 22.5° (119 GiB as arrays) once.
+    with pytest.raises(GcodeError) as info:
+        interpret("G21 G90 G17 G0 X10 Y0\nG2 X10 Y0 I-10 J0 P1000000000 F100\nM2\n", ISO)
+    assert info.value.line == 2
+
+
+def test_many_turns_are_refused_before_any_allocation() -> None:
+    # 100,000 turns: 1.6 million initial segments, over a limit of a million points.
+    motions = interpret("G21 G90 G17 G0 X10 Y0\nG2 X10 Y0 I-10 J0 P100000 F100\nM2\n",
                         ISO).motions
     tracemalloc.start()
     try:
-        with pytest.raises(LimitError, match="more than the limit of 2000000"):
-            joint_trajectory(motions, ISO, tolerance=1e-3, max_points=2_000_000)
+        with pytest.raises(LimitError, match="more than the limit of 1000000"):
+            joint_trajectory(motions, ISO, tolerance=1e-3, max_points=1_000_000)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert peak < 50 * 2**20
+    assert peak < 20 * 2**20
 
 
 def test_json_is_strict_where_values_are_not_finite() -> None:

@@ -5,9 +5,9 @@ The rules follow ``src/emc/rs274ngc/interp_read.cc`` (``read_text``,
 ignored anywhere (``X 1 0`` is ``X10``) and letters are case-insensitive; ``( ... )`` is a
 comment that may not nest or stay open, ``;`` comments out the rest of the line; ``N``
 may only open a block; a number is ``[+-]...digits[.digits]`` (a run of signs is read
-as unary operators, as LinuxCNC 2.9 does: ``X--1`` is ``X1``). Constructs of RS274/NGC that
-pkmcheck does not run (``#`` parameters, ``[ ]`` expressions, O-words) are reported with
-the column where they start.
+as unary operators, as LinuxCNC 2.9 does: ``X--1`` is ``X1``). A line that uses the
+language (``#`` parameters, ``[ ]`` expressions, functions, O-words) is marked
+:attr:`Block.language` and read by :mod:`pkmcheck.gcode.expr` instead.
 
 Line ends: a buffer that holds an LF anywhere is split at LF and every CR is blank
 space (CRLF, and CR CR LF as PyCAM writes it, give the same lines as an editor in DOS
@@ -16,17 +16,21 @@ mode and as rs274); a buffer with CRs and no LF at all (classic Mac) is split at
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from pkmcheck.errors import Diagnostic
 
-__all__ = ["Block", "Word", "decode_source", "lex_line", "split_lines"]
+__all__ = ["TOO_LARGE", "Block", "Word", "decode_source", "lex_line", "split_lines"]
 
 _SPACE = frozenset(" \t\r\v\f")
 _DIGITS = frozenset("0123456789")
 #: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table).
 _WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
 #: Comment keywords LinuxCNC acts on (``convert_comment``); pkmcheck reports them.
+#: Unary functions of expressions (a word value may be one: ``Xsin[30]``).
+_FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
+              "round", "sin", "sqrt", "tan")
 _ACTIVE_COMMENTS = ("msg,", "debug,", "print,", "log,", "logopen,", "logappend,", "logclose")
 
 
@@ -50,6 +54,9 @@ class Block:
     block_delete: bool = False
     percent: bool = False
     empty: bool = True
+    #: the line uses the language (parameters, expressions, O-words): read it with
+    #: :func:`pkmcheck.gcode.expr.read_language_line`
+    language: bool = False
 
 
 def decode_source(source: str | bytes) -> str:
@@ -119,6 +126,10 @@ def _number(text: str, start: int) -> tuple[float | None, int, str]:
     return float(s), i, s
 
 
+#: Message for a number that does not fit a finite double.
+TOO_LARGE = "number too large: it does not fit a double (at most about 1.8e308)"
+
+
 def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | None:
     """Words and comments of one line; ``None`` (with diagnostics added) if unreadable.
 
@@ -169,21 +180,19 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         if c == ";":
             block.comments.append((i + 1, text[i + 1 :]))
             break
-        low = c.lower()
+        # LinuxCNC reads ASCII only: no Unicode case folding (KELVIN SIGN is not K)
+        low = c.lower() if c.isascii() else c
         col = i + 1
-        if low == "o":
-            fail(col, "O-word subroutines are not supported")
-            return None
-        if c == "#":
-            fail(col, "'#' parameters are not supported")
-            return None
-        if c == "[":
-            fail(col, "'[ ]' expressions are not supported")
-            return None
+        if low == "o" or c in "#[":
+            block.language = True
+            return block
         if low not in _WORD_LETTERS:
             if low == "e":
                 fail(col, "E word with no G-code to use it (LinuxCNC reads E only with "
                      "G70, G76, M66, M67, M68)")
+            elif c.isprintable() and not c.isascii() and not ("\udc80" <= c <= "\udcff"):
+                fail(col, f"bad character U+{ord(c):04X} {c!r}: G-code is ASCII outside "
+                     "comments")
             elif c.isprintable() and not ("\udc80" <= c <= "\udcff"):
                 fail(col, f"bad character {c!r}: not a G-code word letter")
             else:
@@ -196,22 +205,23 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         j = i + 1
         while j < n and text[j] in _SPACE:
             j += 1
-        if j < n and text[j] == "#":
-            fail(j + 1, "'#' parameters are not supported")
-            return None
-        if j < n and text[j] == "[":
-            fail(j + 1, "'[ ]' expressions are not supported")
-            return None
+        if j < n and text[j] in "#[":
+            block.language = True
+            return block
         value, end, raw = _number(text, i + 1)
-        if value is None and end < n and text[end] in "#[":
-            fail(end + 1, "'#' parameters are not supported" if text[end] == "#" else
-                 "'[ ]' expressions are not supported")
-            return None
+        if value is None and end < n and (text[end] in "#[" or text[end:end + 6].lower(
+                ).startswith(_FUNCTIONS)):
+            # X#1, X[1+2], X-#1, Xsin[30]: values of the language
+            block.language = True
+            return block
         if value is None:
             fail(col, f"{c.upper()} word without a number")
             return None
         if end < n and text[end] == ".":
             fail(end + 1, f"number after {c.upper()} has two decimal points")
+            return None
+        if not math.isfinite(value):
+            fail(col, f"{c.upper()} word: {TOO_LARGE}")
             return None
         block.words.append(Word(low, value, col, raw))
         first_word = False

@@ -1,0 +1,171 @@
+"""``pkmcheck validate FILE``: certified validation of a program on a machine.
+
+::
+
+    pkmcheck validate FILE [--machine NAME|FILE] [--offset X,Y,Z] [--initial X,Y,Z]
+                           [--tools FILE] [--tolerance MM]
+                           [--trajectory OUT.json|OUT.csv|OUT.ngc] [--format text|json]
+                           [--plot OUT.svg|OUT.png]
+
+``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
+machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
+``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
+where the first motion is checked from.
+
+Exit status: 0 when the program is valid (warnings allowed), 1 when a violation of
+severity error was found, 2 for unusable input (positioned errors on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import TYPE_CHECKING
+
+from pkmcheck.cli.common import (
+    EXIT_OK,
+    EXIT_VIOLATION,
+    Subparsers,
+    add_machine_option,
+    add_tools_option,
+    add_vector_option,
+    load_machine_option,
+    parse_vector,
+    read_input,
+    read_tool_table,
+    write_output,
+)
+
+if TYPE_CHECKING:
+    from pkmcheck.report import Report
+
+__all__ = ["add_commands", "format_text"]
+
+def format_text(report: Report, source: str) -> str:
+    """The text form: a summary, then ``FILE:LINE: error|warning: KIND: MESSAGE`` lines."""
+    p, s = report.program, report.summary
+    verdict = "valid" if report.ok else "NOT valid"
+    out = [
+        f"{source}: {verdict} on machine {report.machine.name}: {p.motions} motions, "
+        f"{p.lines} lines, {p.length_mm:.3f} mm, {p.duration_s:.2f} s; "
+        f"{s.errors} error(s), {s.warnings} warning(s)",
+    ]
+    if s.lam is not None and s.joints is not None and s.margin_mm is not None:
+        j = s.joints
+        out.append(
+            f"  lambda [{s.lam[0]:.4f}, {s.lam[1]:.4f}]  rho1 [{j['rho1'][0]:.3f}, "
+            f"{j['rho1'][1]:.3f}]  rho2 [{j['rho2'][0]:.3f}, {j['rho2'][1]:.3f}]  rho3 "
+            f"[{j['rho3'][0]:.3f}, {j['rho3'][1]:.3f}] mm  margin {s.margin_mm:.3f} mm"
+        )
+    if s.by_kind:
+        out.append("  " + ", ".join(f"{k}: {v}" for k, v in sorted(s.by_kind.items())))
+    for v in report.violations:
+        out.append(f"{source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
+    return "\n".join(out) + "\n"
+
+
+def _keep_freed_memory() -> None:
+    """Let glibc's malloc reuse freed blocks instead of returning them to the system.
+
+    The interpreter and the validation allocate and free many arrays of megabytes; by
+    default glibc maps each afresh (``mmap``) and unmaps it on free, and touching fresh
+    pages costs more than the arithmetic on them (~0.4 s on 10⁶ lines). A one-shot CLI
+    process loses nothing by keeping its freed memory until it exits. Elsewhere (no
+    glibc) this does nothing.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    mallopt(m_mmap_threshold, 32 * 1024 * 1024)  # glibc's maximum on 64-bit
+    mallopt(m_trim_threshold, 1 << 30)
+
+
+def _run_validate(args: argparse.Namespace) -> int:
+    from pkmcheck.formats import format_from_path
+    from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
+
+    _keep_freed_memory()
+    machine = load_machine_option(args)
+    offset = parse_vector(args.offset, "--offset") if args.offset else None
+    initial = parse_vector(args.initial, "--initial") if args.initial else None
+    tolerance = DEFAULT_TOLERANCE_MM
+    if args.tolerance is not None:
+        tolerance = check_tolerance(args.tolerance, "--tolerance")
+    export = format_from_path(args.trajectory, "trajectory", "--trajectory") if args.trajectory \
+        else None
+    picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None
+    tools = read_tool_table(args.tools) if args.tools else None
+    checked = check_program(
+        read_input(args.file),
+        machine,
+        name=args.file,
+        tools=tools,
+        offset=offset,
+        initial_position=initial,
+        initial_position_from="the --initial option",
+        tolerance=tolerance,
+        export=export.name if export else None,
+        picture=picture.name if picture else None,
+    )
+    if checked.exported is not None:
+        write_output(args.trajectory, checked.exported, "--trajectory")
+    if checked.picture is not None:
+        write_output(args.plot, checked.picture, "--plot")
+    report = checked.report
+    if args.format == "json":
+        sys.stdout.write(report.to_json() + "\n")
+    else:
+        sys.stdout.write(format_text(report, args.file))
+        for n in report.notices:
+            print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
+    return EXIT_OK if report.ok else EXIT_VIOLATION
+
+
+def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
+    """Register ``validate``."""
+    p = sub.add_parser(
+        "validate",
+        help="prove every motion of a G-code program valid on a machine",
+        description="Check every motion of FILE (the exact curves) against reach, joint "
+        "limits, lambda bounds, singularities, Z travel and joint speeds. Exit 0 when "
+        "valid, 1 on an error violation, 2 for unusable input.",
+    )
+    p.add_argument("file", metavar="FILE", help="G-code program")
+    add_machine_option(p)
+    add_vector_option(
+        p, "--offset", "G54 work offset: the part zero in machine coordinates, mm"
+    )
+    add_vector_option(
+        p,
+        "--initial",
+        "initial machine position, machine coordinates, mm (default: the machine "
+        "description's)",
+    )
+    add_tools_option(p)
+    p.add_argument(
+        "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
+    )
+    p.add_argument(
+        "--trajectory",
+        metavar="OUT",
+        help="write the joint trajectory to OUT.json, OUT.csv or OUT.ngc",
+    )
+    p.add_argument(
+        "--format",
+        choices=("text", "json"),
+        default="text",
+        help="report format on stdout (default: text)",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="OUT",
+        help="draw the toolpath on the machine to OUT.svg or OUT.png",
+    )
+    p.set_defaults(handler=_run_validate)
