@@ -192,6 +192,7 @@ class WorkerPool:
             self._lose(worker, "while idle")
 
     def _lose(self, worker: _Worker, when: str) -> None:
+        self._all.discard(worker)  # now: /readyz must not count it while it is replaced
         self.lost += 1
         log.error(
             "worker process %s died %s (exit code %s); starting another",

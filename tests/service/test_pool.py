@@ -1,0 +1,73 @@
+"""The worker pool on its own, with real processes: the memory limit, the queue's order
+and deadline, cancellation."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import numpy as np
+import pytest
+
+from pkmcheck_service.pool import WorkerPool
+from pkmcheck_service.problems import BusyError, MemoryLimitError
+
+
+def allocate(mib: int) -> int:
+    """Touch ``mib`` MiB (in a worker process)."""
+    return int(np.ones(mib * 2**20 // 8).sum())
+
+
+def sleep(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def test_memory_limit_is_413_and_the_process_replaced() -> None:
+    async def run() -> tuple[int, type[Exception], int, int]:
+        pool = WorkerPool(size=1, timeout_s=60, memory_limit_mb=600)
+        await pool.start()
+        try:
+            small = await pool.run(allocate, 50)
+            with pytest.raises(MemoryLimitError) as info:
+                await pool.run(allocate, 2000)
+            while pool.idle == 0:  # the replacement starts
+                await asyncio.sleep(0.05)
+            again = await pool.run(allocate, 50)
+            return small, type(info.value), info.value.status, again
+        finally:
+            await pool.close()
+
+    small, cls, status, again = asyncio.run(run())
+    assert small == again == 50 * 2**20 // 8
+    assert cls is MemoryLimitError and status == 413
+
+
+def test_queue_waits_in_order_then_refuses_when_full_or_late() -> None:
+    async def run() -> tuple[list[float], BusyError, BusyError, float]:
+        pool = WorkerPool(size=1, timeout_s=60, queue_size=2, queue_timeout_s=3.0)
+        await pool.start()
+        try:
+            first = asyncio.ensure_future(pool.run(sleep, 1.0))
+            await asyncio.sleep(0.2)
+            queued = [asyncio.ensure_future(pool.run(sleep, s)) for s in (0.1, 0.2)]
+            await asyncio.sleep(0.1)
+            with pytest.raises(BusyError) as full:
+                await pool.run(sleep, 0.0)  # a third would wait: the queue holds two
+            done = [await first, *[await q for q in queued]]
+            blocker = asyncio.ensure_future(pool.run(sleep, 5.0))
+            await asyncio.sleep(0.2)
+            start = time.monotonic()
+            with pytest.raises(BusyError) as late:
+                await pool.run(sleep, 0.0)
+            waited = time.monotonic() - start
+            blocker.cancel()  # kills the process at once
+            return done, full.value, late.value, waited
+        finally:
+            await pool.close()
+
+    done, full, late, waited = asyncio.run(run())
+    assert done == [1.0, 0.1, 0.2]
+    assert "2 requests are waiting" in full.detail and full.status == 503
+    assert "within 3 s" in late.detail
+    assert 2.9 < waited < 4.5
