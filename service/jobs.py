@@ -27,9 +27,15 @@ from pkmcheck.kinematics import (
     machine_from_mapping,
     parse_machine_text,
 )
-from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
+from pkmcheck.pipeline import (
+    DEFAULT_TOLERANCE_MM,
+    check_program,
+    check_tolerance,
+    parse_vector,
+)
 
 from .schemas import (
+    FitRequest,
     ForwardRequest,
     ForwardResponse,
     InverseRequest,
@@ -44,6 +50,7 @@ __all__ = [
     "Answer",
     "ProgramStats",
     "RawProgramInput",
+    "fit_job",
     "forward_job",
     "init_worker",
     "inverse_job",
@@ -109,6 +116,7 @@ class _Inputs:
     tolerance: float
     trajectory: bool
     format: OutputFormat | None
+    rotate: bool = False
 
 
 # --- the worker's machines ----------------------------------------------------------------
@@ -134,7 +142,7 @@ def init_worker(config: Mapping[str, Any]) -> None:
     ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int}}``.
     """
     for name, data in config.get("machines", {}).items():
-        _machines[name] = machine_from_mapping(data, source=name)
+        _machines[name] = machine_from_mapping(data, name=name)
     _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
     # The first validation must not pay for the imports and the default machine's zone,
     # nor the first picture for matplotlib's start (its fonts take about a second), nor
@@ -156,12 +164,12 @@ def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> Mach
     if isinstance(spec, str):
         text = spec.strip()
         if text.startswith("{"):  # a description sent as JSON text (multipart forms)
-            return parse_machine_text(text, fmt="json", source=field_name)
+            return parse_machine_text(text, fmt="json", name=field_name)
         if text in _machines:
             return _machines[text]
         known = ", ".join(sorted(_machines))
         raise MachineError("", f"unknown machine {text!r}; expected one of {known}")
-    return machine_from_mapping(spec, source=field_name)
+    return machine_from_mapping(spec, name=field_name)
 
 
 def _parse(model: type[M], body: bytes) -> M:
@@ -173,8 +181,6 @@ def _parse(model: type[M], body: bytes) -> M:
 
 
 def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:
-    from pkmcheck.validate import parse_vector
-
     text = fields.get(name)
     if text is None or not text.strip():
         return None
@@ -208,9 +214,9 @@ _FORM_FIELDS = (
 )
 
 
-def _inputs(raw: RawProgramInput) -> _Inputs:
+def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
     if raw.kind == "json":
-        req = _parse(ValidateRequest, raw.body)
+        req = _parse(FitRequest if fit else ValidateRequest, raw.body)
         return _Inputs(
             program=req.program,
             machine=_machine(req.machine),
@@ -220,9 +226,10 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
             tolerance=req.tolerance,
             trajectory=req.trajectory,
             format=req.format,
+            rotate=isinstance(req, FitRequest) and req.rotate,
         )
     f = raw.fields
-    unknown = sorted(set(f) - set(_FORM_FIELDS))
+    unknown = sorted(set(f) - set(_FORM_FIELDS) - ({"rotate"} if fit else set()))
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
@@ -236,6 +243,7 @@ def _inputs(raw: RawProgramInput) -> _Inputs:
         tolerance=_form_tolerance(f, "tolerance"),
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
+        rotate=_form_bool(f, "rotate"),
     )
 
 
@@ -255,7 +263,7 @@ def _check(
             inputs.program,
             inputs.machine,
             name="program",
-            tools=parse_tool_table(inputs.tools, source="tools") if inputs.tools else None,
+            tools=parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
             offset=inputs.offset,
             initial_position=inputs.initial_position,
             max_motions=_limits["max_motions"],
@@ -335,6 +343,36 @@ def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
         media_type=fmt.media_type,
         headers=_verdict_headers(checked.report),
     )
+
+
+def fit_job(raw: RawProgramInput) -> Answer:
+    """``POST /v1/fit``: the placement search (``pkmcheck fit``) as JSON, or with
+    ``format`` ``svg``/``png`` its picture."""
+    from pkmcheck.fit import fit_placement
+    from pkmcheck.gcode import parse_tool_table
+    from pkmcheck.pipeline import machine_for_request
+
+    inputs = _inputs(raw, fit=True)
+    fmt = format_named(inputs.format, "plot") if inputs.format not in (None, "json") else None
+    machine = machine_for_request(inputs.machine, initial_position=inputs.initial_position)
+    placement = fit_placement(
+        inputs.program,
+        machine,
+        parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
+        name="program",
+        offset=inputs.offset,
+        rotate=inputs.rotate,
+    )
+    result = placement.result
+    headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}
+    if fmt is not None:
+        from pkmcheck.formats import render_figure
+        from pkmcheck.plot.placement import placement_figure
+
+        image = render_figure(placement_figure(placement), fmt.name)
+        return Answer(content=image, media_type=fmt.media_type, headers=headers)
+    return Answer(content=result.to_json().encode(), media_type="application/json",
+                  headers=headers)
 
 
 def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:

@@ -16,6 +16,8 @@ from pkmcheck.kinematics import MachineDescription
 from pkmcheck.pipeline import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
 __all__ = [
+    "FitForm",
+    "FitRequest",
     "ForwardRequest",
     "ForwardResponse",
     "Health",
@@ -42,7 +44,7 @@ MachineField = Annotated[
     Field(
         description=(
             "a machine name (GET /v1/machines lists them) or a whole machine description "
-            "(the schema MachineDescription, DESIGN §2)"
+            "(the schema MachineDescription)"
         ),
     ),
 ]
@@ -101,6 +103,24 @@ class ValidateForm(BaseModel):
     format: str | None = Field(
         default=None, description="json, csv or gcode (trajectory); svg or png (plot)"
     )
+
+
+class FitRequest(ValidateRequest):
+    """The JSON body of ``POST /v1/fit``: the inputs of ``/v1/validate`` plus ``rotate``.
+
+    ``offset`` is where the search starts from (its Z is kept); ``format``: ``svg`` or
+    ``png`` for the picture of the placement instead of the JSON answer.
+    """
+
+    rotate: bool = Field(
+        default=False, description="also search the rotation about Z (G10 L2 R)"
+    )
+
+
+class FitForm(ValidateForm):
+    """The multipart form of ``POST /v1/fit``."""
+
+    rotate: str | None = Field(default=None, description="true or false")
 
 
 class InverseRequest(_Request):

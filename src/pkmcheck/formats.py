@@ -32,6 +32,7 @@ __all__ = [
     "format_named",
     "formats_of",
     "media_types",
+    "openapi_content",
     "render_figure",
 ]
 
@@ -55,12 +56,15 @@ class Format:
     suffixes
         File name suffixes that select it on the command line (the first is the one named
         in messages).
+    binary
+        Whether its content is bytes rather than text.
     """
 
     name: str
     kind: FormatKind
     media_type: str
     suffixes: tuple[str, ...]
+    binary: bool = False
 
 
 #: Every format, in the order messages list them.
@@ -69,7 +73,7 @@ FORMATS: tuple[Format, ...] = (
     Format("csv", "trajectory", "text/csv", (".csv",)),
     Format("gcode", "trajectory", "text/x-gcode", (".ngc", ".nc")),
     Format("svg", "plot", "image/svg+xml", (".svg",)),
-    Format("png", "plot", "image/png", (".png",)),
+    Format("png", "plot", "image/png", (".png",), binary=True),
 )
 
 
@@ -125,6 +129,17 @@ def format_from_path(path: str, kind: FormatKind, option: str) -> Format:
 def media_types(kind: FormatKind) -> dict[str, str]:
     """``{media type: format name}`` of one kind, for content negotiation."""
     return {f.media_type: f.name for f in formats_of(kind)}
+
+
+def openapi_content(kind: FormatKind) -> dict[str, dict[str, object]]:
+    """The OpenAPI ``content`` of an answer in any format of ``kind``."""
+    content: dict[str, dict[str, object]] = {}
+    for f in formats_of(kind):
+        schema: dict[str, str] = {"type": "object" if f.name == "json" else "string"}
+        if f.binary:
+            schema["format"] = "binary"
+        content[f.media_type] = {"schema": schema}
+    return content
 
 
 def export_trajectory(traj: JointTrajectory, name: str) -> str:

@@ -9,7 +9,7 @@ validate → joint trajectory → exports.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -29,6 +29,8 @@ __all__ = [
     "CheckedProgram",
     "check_program",
     "check_tolerance",
+    "machine_for_request",
+    "parse_vector",
 ]
 
 #: Trajectory tolerance when a request sets none, mm (1 µm).
@@ -72,6 +74,66 @@ def check_tolerance(
     return number
 
 
+def parse_vector(text: str, option: str) -> tuple[float, float, float]:
+    """``"X,Y,Z"`` → three finite floats (mm).
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
+    """
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise OptionError(option, f"expected three numbers X,Y,Z in mm, got {text!r}")
+    return values[0], values[1], values[2]
+
+
+def machine_for_request(
+    machine: MachineDescription,
+    *,
+    offset: Sequence[float] | None = None,
+    initial_position: Sequence[float] | None = None,
+) -> MachineDescription:
+    """The machine description a request validates on.
+
+    Parameters
+    ----------
+    machine
+        The chosen machine.
+    offset : (3,), optional
+        Where the part zero is, machine coordinates, mm: it **replaces the G54 work
+        offset** (the default coordinate system of LinuxCNC), so a program that selects
+        no coordinate system runs at ``machine = program + offset`` (+ G92 and tool
+        length). Other systems (G55...) and G53 moves are unaffected.
+    initial_position : (3,), optional
+        Where the machine is when the program starts, machine coordinates, mm; replaces
+        the description's ``initial_position``.
+
+    Raises
+    ------
+    OptionError
+        For a non-finite or mis-shaped vector.
+    """
+    update: dict[str, object] = {}
+    for name, vec in (("offset", offset), ("initial_position", initial_position)):
+        if vec is None:
+            continue
+        vals = tuple(float(v) for v in vec)
+        if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+            raise OptionError(name, f"expected three finite numbers (mm), got {list(vec)!r}")
+        if name == "offset":
+            offsets = dict(machine.work_offsets)
+            offsets["G54"] = vals
+            update["work_offsets"] = offsets
+        else:
+            update["initial_position"] = vals
+    return machine.model_copy(update=update) if update else machine
+
+
 @dataclass(frozen=True, eq=False)
 class CheckedProgram:
     """What :func:`check_program` computed.
@@ -111,6 +173,8 @@ def check_program(
     trajectory: bool = False,
     export: str | None = None,
     picture: str | None = None,
+    subroutine_dirs: Sequence[str] = (),
+    subroutine_sources: Mapping[str, str | bytes] | None = None,
     max_motions: int | None = None,
     max_trajectory_points: int | None = None,
 ) -> CheckedProgram:
@@ -128,7 +192,7 @@ def check_program(
         The tool table (``None``: no tools).
     offset : (3,), optional
         Replaces the G54 work offset, machine coordinates, mm
-        (:func:`pkmcheck.validate.machine_for_request`).
+        (:func:`machine_for_request`).
     initial_position : (3,), optional
         Replaces the machine's initial position, machine coordinates, mm.
     initial_position_from
@@ -146,9 +210,13 @@ def check_program(
         (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``).
     picture
         Also draw the validation picture in this picture format (``svg``, ``png``).
+    subroutine_dirs, subroutine_sources
+        Where ``o<name> call`` finds ``NAME.ngc`` when the program does not define it:
+        folders, and extra files by name (searched first); see
+        :func:`pkmcheck.gcode.interpret`.
     max_motions
-        Most motions the program may make, canned-cycle repeats and arc turns counted
-        before they are expanded (``None``: the interpreter's default).
+        Bound on the motions the program may make (``None``: the interpreter's default,
+        50,000,000); a program beyond it is an error at the loop that runs on.
     max_trajectory_points
         Most points of the joint trajectory, estimated before it is built
         (``None``: no limit; :func:`pkmcheck.trajectory.joint_trajectory`).
@@ -159,21 +227,16 @@ def check_program(
         For unusable input (options, machine, program); a failed validation is a report.
     """
     from pkmcheck.formats import format_named
-    from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
     from pkmcheck.gcode.program import interpret
-    from pkmcheck.validate import machine_for_request, validate_program
+    from pkmcheck.validate import validate_program
 
     tolerance = check_tolerance(tolerance)
     export_fmt = format_named(export, "trajectory") if export is not None else None
     picture_fmt = format_named(picture, "plot") if picture is not None else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial_position)
-    program = interpret(
-        source,
-        machine,
-        tools,
-        name=name,
-        max_motions=DEFAULT_MAX_MOTIONS if max_motions is None else max_motions,
-    )
+    bounds = {} if max_motions is None else {"max_motions": max_motions}
+    program = interpret(source, machine, tools, name=name, subroutine_dirs=subroutine_dirs,
+                        subroutine_sources=subroutine_sources, **bounds)
     report = validate_program(
         program,
         machine,

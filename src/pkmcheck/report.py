@@ -1,4 +1,4 @@
-"""The validation report (ISSUE 4): one pydantic model shared by the CLI and the service.
+"""The validation report: one pydantic model shared by the CLI and the service.
 
 Coordinates in ``from``, ``to`` and ``program.extent`` are *program* coordinates (what the
 CAM programmer wrote), mm; ``s`` is the fraction of the motion's path length; ``motion``
@@ -14,6 +14,7 @@ from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
 from pkmcheck.kinematics.machine import MachineDescription
 
 __all__ = [
@@ -40,7 +41,7 @@ ViolationKind = Literal[
     "joint_speed",
 ]
 
-#: Every kind of DESIGN §5, in the order the report lists them.
+#: Every kind of check (docs/design.md, Checks), in the order the report lists them.
 KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
 
 Axis = Literal["rho1", "rho2", "rho3"]
@@ -135,15 +136,8 @@ class Event(_Model):
     message: str
 
 
-class Notice(_Model):
-    """A remark about the program or about what the validation assumed."""
-
-    line: int
-    message: str
-
-
 class TrajectoryData(_Model):
-    """The joint trajectory (DESIGN §6), column-wise: one entry per point.
+    """The joint trajectory (docs/design.md, Joint trajectory), column-wise: one entry per point.
 
     ``t_s`` time stamps, s; ``line`` source line of the motion a point ends; ``x, y, z``
     machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm.
@@ -179,5 +173,5 @@ class Report(_Model):
     trajectory: TrajectoryData | None = None
 
     def to_json(self, *, indent: int | None = None) -> str:
-        """The report as JSON text, with the field names of ISSUE 4 (``from``, ``lambda``)."""
+        """The report as JSON text, with its public field names (``from``, ``lambda``)."""
         return self.model_dump_json(by_alias=True, indent=indent)

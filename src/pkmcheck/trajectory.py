@@ -1,4 +1,5 @@
-"""Joint trajectories (DESIGN §6): joint-space subdivision, time stamps and exporters.
+"""Joint trajectories: joint-space subdivision, time stamps and exporters
+(docs/design.md, Joint trajectory).
 
 The controller of a parallel machine interpolates *linearly in joint space* between the
 points it is given. :func:`joint_trajectory` chooses points on every motion's exact curve
@@ -36,9 +37,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
-from pkmcheck.arrays import FloatArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.curves import Curves, curves_from_motions
 from pkmcheck.errors import LimitError, OptionError
 from pkmcheck.frames import machine_to_table, table_to_machine
@@ -61,8 +61,6 @@ __all__ = [
     "to_model",
 ]
 
-IntArray = npt.NDArray[np.int64]
-BoolArray = npt.NDArray[np.bool_]
 
 _PROBES = np.arange(1, 16) / 16.0
 _MAX_ROUNDS = 40

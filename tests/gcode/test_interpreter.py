@@ -110,7 +110,12 @@ def test_tool_length_offsets() -> None:
     tools = parse_tool_table("T1 P1 Z10 ;ten\nT2 Z-2.5 D6\n")
     m = interpret(b"G21\nG43 H1\nG0 Z0\nG43.1 Z1\nG0 Z0\nG49 G0 Z0\nM2\n", ISO, tools).motions
     np.testing.assert_allclose(m.end[:, 2], [10, 1, 0])
-    assert errors_of(b"G21\nG43 H1\nM2\n")[0][:2] == (2, 5)
+    assert errors_of(b"G21\nG43 H3\nM2\n", tools=tools)[0][:2] == (2, 5)
+    # without a table: zero length, and a notice naming the tool and the line
+    p = interpret(b"G21\nG43 H1\nG0 Z0\nM2\n", ISO)
+    assert p.motions.end[0, 2] == 0.0
+    assert any(n.line == 2 and "tool 1" in n.message and "no tool table" in n.message
+               for n in p.notices)
 
 
 def test_canned_cycle_g81_g99() -> None:
@@ -127,7 +132,6 @@ def test_all_errors_reported_with_positions() -> None:
         (2, 5, "named parameter #<nope> not defined"),
         (3, 5, "parameter number 0 out of range (1 to 5601)"),
         (4, 7, "attempt to divide by zero"),
-        (5, 1, "cutter radius compensation G41 with a non-zero radius is not supported"),
         (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
         (7, 1, "G76 threading cycle is not supported"),
         (8, 1, "G5 cubic splines are not supported"),

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pkmcheck.errors import OptionError
+from pkmcheck.pipeline import parse_vector  # cheap: the pipeline imports lazily
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.tools import ToolTable
@@ -64,6 +65,13 @@ def add_tools_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tools", metavar="FILE", help="LinuxCNC tool table (lengths in mm)")
 
 
+def add_subroutines_option(parser: argparse.ArgumentParser) -> None:
+    """``--subroutines DIR`` (repeatable): where ``o<name> call`` finds ``NAME.ngc``."""
+    parser.add_argument("--subroutines", metavar="DIR", action="append", default=[],
+                        help="folder of subroutine files NAME.ngc for o<name> call "
+                        "(repeatable; searched in order)")
+
+
 def add_vector_option(parser: argparse.ArgumentParser, flag: str, help: str) -> None:
     """An ``X,Y,Z`` option, parsed by :func:`parse_vector`.
 
@@ -100,19 +108,6 @@ def join_vector_values(argv: Sequence[str]) -> list[str]:
         out.append(word)
         i += 1
     return out
-
-
-def parse_vector(text: str, option: str) -> tuple[float, float, float]:
-    """``"X,Y,Z"`` → three finite floats (mm).
-
-    Raises
-    ------
-    OptionError
-        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
-    """
-    from pkmcheck.validate import parse_vector as parse
-
-    return parse(text, option)
 
 
 def load_machine_option(args: argparse.Namespace) -> MachineDescription:
@@ -154,7 +149,7 @@ def read_tool_table(path: str) -> ToolTable:
     except OSError as exc:
         raise OptionError("--tools", f"cannot read {path}: {exc.strerror}") from None
     try:
-        return parse_tool_table(text, source=path)
+        return parse_tool_table(text, name=path)
     except ToolTableError as exc:
         raise ToolTableError(
             [Diagnostic(d.line, d.column, d.message, path) for d in exc.diagnostics]

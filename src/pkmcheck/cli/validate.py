@@ -5,10 +5,13 @@
     pkmcheck validate FILE [--machine NAME|FILE] [--offset X,Y,Z] [--initial X,Y,Z]
                            [--tools FILE] [--tolerance MM]
                            [--trajectory OUT.json|OUT.csv|OUT.ngc] [--format text|json]
-                           [--plot OUT.svg|OUT.png]
+                           [--plot OUT.svg|OUT.png] [--violations]
+
+The text output lists *events* (consecutive motions that violate the same check on the
+same joint, one line each); ``--violations`` lists every violation under its event.
 
 ``--offset X,Y,Z`` replaces the machine's G54 work offset: where the part zero is, in
-machine coordinates, mm (see :func:`pkmcheck.validate.machine_for_request`).
+machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
 
@@ -27,6 +30,7 @@ from pkmcheck.cli.common import (
     EXIT_VIOLATION,
     Subparsers,
     add_machine_option,
+    add_subroutines_option,
     add_tools_option,
     add_vector_option,
     load_machine_option,
@@ -39,10 +43,12 @@ from pkmcheck.cli.common import (
 if TYPE_CHECKING:
     from pkmcheck.report import Report
 
-__all__ = ["add_commands", "format_text"]
+__all__ = ["add_commands", "format_text", "keep_freed_memory"]
 
-def format_text(report: Report, source: str) -> str:
-    """The text form: a summary, then ``FILE:LINE: error|warning: KIND: MESSAGE`` lines."""
+def format_text(report: Report, source: str, *, violations: bool = False) -> str:
+    """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
+    per event (consecutive motions failing the same check on the same joint, ``LINE`` its
+    first line); with ``violations``, every violation indented under its event."""
     p, s = report.program, report.summary
     verdict = "valid" if report.ok else "NOT valid"
     out = [
@@ -59,12 +65,18 @@ def format_text(report: Report, source: str) -> str:
         )
     if s.by_kind:
         out.append("  " + ", ".join(f"{k}: {v}" for k, v in sorted(s.by_kind.items())))
-    for v in report.violations:
-        out.append(f"{source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
+    for e in report.events:
+        out.append(f"{source}:{e.first_line}: {e.severity}: {e.kind}: {e.message}")
+        if violations:
+            for v in report.violations:
+                if (v.kind, v.axis, v.limit) == (e.kind, e.axis, e.limit) and (
+                    e.motions[0] <= v.motion <= e.motions[1]
+                ):
+                    out.append(f"    {source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
     return "\n".join(out) + "\n"
 
 
-def _keep_freed_memory() -> None:
+def keep_freed_memory() -> None:
     """Let glibc's malloc reuse freed blocks instead of returning them to the system.
 
     The interpreter and the validation allocate and free many arrays of megabytes; by
@@ -91,7 +103,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     from pkmcheck.formats import format_from_path
     from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
-    _keep_freed_memory()
+    keep_freed_memory()
     machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
@@ -113,6 +125,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         tolerance=tolerance,
         export=export.name if export else None,
         picture=picture.name if picture else None,
+        subroutine_dirs=args.subroutines,
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -122,7 +135,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
     else:
-        sys.stdout.write(format_text(report, args.file))
+        sys.stdout.write(format_text(report, args.file, violations=args.violations))
         for n in report.notices:
             print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
     return EXIT_OK if report.ok else EXIT_VIOLATION
@@ -149,6 +162,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "description's)",
     )
     add_tools_option(p)
+    add_subroutines_option(p)
     p.add_argument(
         "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
     )
@@ -167,5 +181,10 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "--plot",
         metavar="OUT",
         help="draw the toolpath on the machine to OUT.svg or OUT.png",
+    )
+    p.add_argument(
+        "--violations",
+        action="store_true",
+        help="text format: list every violation under its event",
     )
     p.set_defaults(handler=_run_validate)

@@ -69,7 +69,7 @@ def _read(st: State, motion: int, col: int, w: dict[str, Word], sc: float) -> _C
     if st.inverse_time:
         raise BlockError(col, "canned cycles cannot be used in inverse time (G93)")
     if st.cutter_comp:
-        raise BlockError(col, "canned cycles cannot be used with cutter compensation on")
+        raise BlockError(col, "Cannot use canned cycles with cutter compensation on")
     ia, ib, ic = PLANE_AXES[st.plane]
     la, lb, lc = AXES[ia], AXES[ib], AXES[ic]
     pname = ("XY", "XZ", "YZ")[st.plane]

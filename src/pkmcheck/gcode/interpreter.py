@@ -22,11 +22,12 @@ from dataclasses import dataclass
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
 from pkmcheck.gcode.cycles import run_cycle
-from pkmcheck.gcode.expr import LangLine, OWord, read_language_line
-from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
+from pkmcheck.gcode.expr import LangLine
+from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
 from pkmcheck.gcode.params import Parameters
+from pkmcheck.gcode.radius_comp import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.rs274 import (
     AXES,
     CYCLE_G,
@@ -41,7 +42,7 @@ from pkmcheck.gcode.rs274 import (
     UNSUPPORTED_G,
 )
 from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
-from pkmcheck.gcode.tools import ToolTable
+from pkmcheck.gcode.tools import ToolEntry, ToolTable
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
 
 __all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
@@ -65,6 +66,9 @@ def _check_finite(st: State, p: _Parsed) -> None:
     may overflow even where each word fits a double)."""
     values = (*st.pos, *st.g92, *st.g5x[st.g5x_index], *st.tool_offset, st.feed,
               st.rot[st.g5x_index], *st.offset(), *st.to_machine(st.pos))
+    total = sum(values)
+    if total - total == 0.0:  # finite (an inf or NaN anywhere makes it NaN)
+        return
     if all(math.isfinite(v) for v in values):
         return
     words = sorted((w for a, w in p.words.items() if a in "xyzijkrf"), key=lambda w: w.column)
@@ -111,6 +115,8 @@ class Interpreter:
         self.keep_lines = False
         #: full turns of arcs beyond the first: they count against max_motions
         self.extra_turns = 0
+        self.cc = RadiusComp(self.state, tools, self.notices, self.emit_line, self.emit_arc,
+                             lambda: self.call_site)
 
     # --- reporting -----------------------------------------------------------------------
 
@@ -129,33 +135,60 @@ class Interpreter:
 
     # --- motions: the one place programmed moves become motions ----------------------------
 
+    def _start(self, start_m: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Where a motion really starts: after G40 the tool is still at its compensated
+        point, and the first motion after goes from there."""
+        st = self.state
+        if st.tool_at is None:
+            return start_m
+        at = st.to_machine(st.tool_at)
+        st.tool_at = None
+        return at
+
     def emit_line(self, kind: int, start_m: tuple[float, float, float],
-                  end_m: tuple[float, float, float]) -> None:
-        """A straight motion (rapid or feed) from ``start_m`` to ``end_m``, machine mm."""
+                  end_m: tuple[float, float, float], *, line: int | None = None,
+                  feed: tuple[float, float] | None = None, site: int | None = None) -> None:
+        """A straight motion (rapid or feed) from ``start_m`` to ``end_m``, machine mm;
+        ``line``, ``feed`` (mm/min, G93 F) and the call ``site`` default to the block's
+        (compensation makes motions of earlier blocks)."""
         st = self.state
         if st.first_motion_units is None:
             st.first_motion_units = st.units_name()
         off = st.offset()
-        rapid = kind == MotionKind.RAPID
-        feed = NAN if rapid or st.inverse_time else st.feed
-        inv = st.feed if (not rapid and st.inverse_time) else NAN
-        self.out.add((float(kind), *start_m, *end_m, NAN, NAN, NAN, 0.0, 0.0, 0.0,
-                      feed, inv, *off, float(self.line), st.rot[st.g5x_index],
-                      float(self.call_site)))
+        if feed is None:
+            rapid = kind == MotionKind.RAPID
+            feed = (NAN if rapid or st.inverse_time else st.feed,
+                    st.feed if (not rapid and st.inverse_time) else NAN)
+            if st.tool_at is not None and not rapid and st.inverse_time:
+                # the exit move after G40 runs at the rate of its programmed length
+                feed = (max(0.1 * st.scale, math.dist(start_m, end_m) * st.feed), NAN)
+        self.out.add((float(kind), *self._start(start_m), *end_m, NAN, NAN, NAN, 0.0, 0.0,
+                      0.0, *feed, *off, float(self.line if line is None else line),
+                      st.rot[st.g5x_index], float(self.call_site if site is None else site)))
 
     def emit_arc(self, start_m: tuple[float, float, float], end_m: tuple[float, float, float],
                  center_m: tuple[float, float, float], plane: int, direction: int,
-                 turns: int) -> None:
+                 turns: int, *, line: int | None = None,
+                 feed: tuple[float, float] | None = None, site: int | None = None) -> None:
         """An arc (``direction`` +1 G3, -1 G2; ``turns`` beyond the first), machine mm."""
         st = self.state
         if st.first_motion_units is None:
             st.first_motion_units = st.units_name()
         off = st.offset()
-        feed = NAN if st.inverse_time else st.feed
-        inv = st.feed if st.inverse_time else NAN
-        self.out.add((float(MotionKind.ARC), *start_m, *end_m, *center_m, float(plane),
-                      float(direction), float(turns), feed, inv, *off, float(self.line),
-                      st.rot[st.g5x_index], float(self.call_site)))
+        if feed is None:
+            feed = (NAN if st.inverse_time else st.feed, st.feed if st.inverse_time else NAN)
+        self.out.add((float(MotionKind.ARC), *self._start(start_m), *end_m, *center_m,
+                      float(plane), float(direction), float(turns), *feed, *off,
+                      float(self.line if line is None else line), st.rot[st.g5x_index],
+                      float(self.call_site if site is None else site)))
+
+    def finish(self) -> None:
+        """The end of the file (or a closing '%'): compensation lets its motions go."""
+        try:
+            self.cc.flush(1, self.line)
+        except BlockError as exc:
+            self.error(self.line, exc.column, exc.message)
+        self.cc.program_end()
 
     def set_call_lines(self, lines: tuple[int, ...]) -> None:
         """The calls in progress changed: motions from now on carry ``lines``."""
@@ -234,6 +267,7 @@ class Interpreter:
         p = self.parse(block)
         motion = self._motion_to_be(p)
         self._check_unused_words(p, motion)
+        check_mode_changes(st, p.g, p.m, p.words)
         self._feed_tool_spindle(p)
         self._modes(p)
         g = p.g
@@ -253,6 +287,7 @@ class Interpreter:
         mg4 = p.m.get(4)
         if mg4:
             code = mg4[0]
+            self.cc.flush(mg4[1].column, self.line)
             if code in (2, 30):
                 self._program_end()
                 raise EndOfProgramError
@@ -313,10 +348,10 @@ class Interpreter:
         # 2. feed mode
         fm = g.get(5)
         if fm is not None:
-            inv = fm[0] == 930
-            if inv != st.inverse_time:
-                st.feed = 0.0
-            st.inverse_time = inv
+            # any G93/G94 sets the feed to 0 (LinuxCNC convert_feed_mode), so the next
+            # feed move needs an F
+            st.inverse_time = fm[0] == 930
+            st.feed = 0.0
         # 3. F: read in the units in force before this block's G20/G21, as LinuxCNC's
         # SET_FEED_RATE precedes USE_LENGTH_UNITS (execute_block order).
         if "f" in w:
@@ -405,7 +440,7 @@ class Interpreter:
         # 13. cutter compensation
         gc = g.get(7)
         if gc:
-            self._cutter_comp(gc, w)
+            self.cc.set_mode(gc[0], gc[1], w, self.line)
         # 14. tool length
         gt = g.get(8)
         if gt:
@@ -413,9 +448,8 @@ class Interpreter:
         # 15. coordinate system
         gcs = g.get(12)
         if gcs:
-            if st.cutter_comp:
-                raise BlockError(gcs[1].column, "cannot change the coordinate system with "
-                                  "cutter compensation on")
+            forbid_with_comp(st, gcs[1].column, "Cannot change coordinate systems with "
+                             "cutter radius compensation on")
             m = st.to_machine(st.pos)
             index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
             if index != st.g5x_index:
@@ -470,30 +504,21 @@ class Interpreter:
                 p.g.get(14) and p.g[14][0] == 960):
             raise BlockError(w["d"].column, "D word with no G41 or G42 to use it")
 
-    def _cutter_comp(self, gc: tuple[int, Word], w: dict[str, Word]) -> None:
-        st = self.state
-        code, word = gc
-        if code == 400:
-            st.cutter_comp = False
-            return
-        if code in (411, 421):
-            radius = w["d"].value * st.scale / 2 if "d" in w else 0.0
-        else:
-            number = int(w["d"].value) if "d" in w else st.tool
-            if number == 0:
-                radius = 0.0
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["d"].column if "d" in w else word.column
-                    raise BlockError(col, f"cutter compensation uses tool {number}, which "
-                                      "is not in the tool table")
-                radius = entry.diameter / 2
-        if radius != 0.0:
-            raise BlockError(word.column, f"cutter radius compensation G{word.text} with a "
-                              "non-zero radius is not supported")
-        st.cutter_comp = True
-        self.note("G41", self.line, "cutter compensation with zero radius: no effect")
+    def tool_entry(self, number: int, col: int, code: str, what: str) -> ToolEntry | None:
+        """Tool ``number`` of the table; ``None`` for tool 0 or when no table was given
+        (a notice says the tool is checked with zero ``what``); an error when the table
+        does not have it."""
+        if number == 0:
+            return None
+        if self.tools is None:
+            self.note(f"no-tool-{number}", self.line, f"{code} uses tool {number}, but no "
+                      f"tool table was given: checked with zero tool {what}")
+            return None
+        entry = self.tools.get(number)
+        if entry is None:
+            raise BlockError(col, f"{code} uses tool {number}, which is not in the tool "
+                             "table")
+        return entry
 
     def _tool_length(self, gt: tuple[int, Word], w: dict[str, Word], sc: float) -> None:
         st = self.state
@@ -508,23 +533,16 @@ class Interpreter:
         else:
             if code == 432 and "h" in w and any(a in w for a in AXES):
                 raise BlockError(word.column, "G43.2: cannot have both H and axis words")
+            number = st.tool
             if "h" in w:
                 h = w["h"].value
                 if h < 0 or h != int(h):
                     raise BlockError(w["h"].column, "H must be a whole number >= 0")
-                number = int(h)
-            else:
-                number = st.tool
-            if number == 0:
-                off: tuple[float, float, float] = (0.0, 0.0, 0.0)
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["h"].column if "h" in w else word.column
-                    what = "no tool table was given" if self.tools is None else \
-                        "it is not in the tool table"
-                    raise BlockError(col, f"G{word.text} uses tool {number}, but {what}")
-                off = entry.offset
+                # H0 is the tool in the spindle (LinuxCNC convert_tool_length_offset)
+                number = int(h) or st.tool
+            col = w["h"].column if "h" in w else word.column
+            entry = self.tool_entry(number, col, f"G{word.text}", "length")
+            off: tuple[float, float, float] = entry.offset if entry else (0.0, 0.0, 0.0)
             if code == 430:
                 st.tool_offset = list(off)
             else:  # G43.2 adds
@@ -553,9 +571,6 @@ class Interpreter:
         elif code == 520:
             # G52 (LinuxCNC 2.9): the given values become the G92-style offsets, in G90
             # and G91 alike; the current point keeps its machine position
-            if st.cutter_comp:
-                raise BlockError(col, "cannot change axis offsets with cutter compensation "
-                                  "on")
             if not any(a in w for a in AXES):
                 raise BlockError(col, "G52 needs at least one axis word")
             for i, a in enumerate(AXES):
@@ -624,7 +639,7 @@ class Interpreter:
         convert_home): both traverses are made, the first one possibly of length 0."""
         st = self.state
         if st.cutter_comp:
-            raise BlockError(1, "cannot use G28 or G30 with cutter compensation on")
+            raise BlockError(1, "Cannot use g28 or g30 with cutter radius comp")
         start = st.to_machine(st.pos)
         inter = self._target(w, sc)
         inter_m = st.to_machine(inter)
@@ -647,7 +662,7 @@ class Interpreter:
         st.plane = 0
         st.incremental = False
         st.inverse_time = False
-        st.cutter_comp = False
+        self.cc.program_end()
         st.spindle = 0
         st.motion = 10
         self.params.reload_offsets()
@@ -661,6 +676,7 @@ class Interpreter:
         w = p.words
         col = motion_word[1].column if motion_word else p.first_col
         if motion in (0, 10):
+            self.cc.straight()
             if motion == 10:
                 if st.inverse_time:
                     if "f" not in w:
@@ -671,6 +687,8 @@ class Interpreter:
                                       "first feed move")
             start = st.to_machine(st.pos)
             if g53:
+                if self.cc.comp is not None:
+                    raise BlockError(col, "Cannot use g53 with cutter radius comp")
                 if st.incremental:
                     raise BlockError(col, "G53 cannot be used in incremental mode (G91)")
                 end_m = list(start)
@@ -683,7 +701,11 @@ class Interpreter:
                 target = self._target(w, sc)
                 end = st.to_machine(target)
             st.motion = motion
-            self.emit_line(MotionKind.RAPID if motion == 0 else MotionKind.LINE, start, end)
+            kind = MotionKind.RAPID if motion == 0 else MotionKind.LINE
+            if self.cc.comp is not None:
+                self.cc.move(kind, self.line, col, target)
+                return
+            self.emit_line(kind, start, end)
             st.pos = target
         elif motion in (20, 30):
             self._arc(motion, col, w, sc)
@@ -697,6 +719,7 @@ class Interpreter:
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
+        self.cc.check_arc(col)
         if st.inverse_time:
             if "f" not in w:
                 raise BlockError(col, "arc in inverse time (G93) needs an F word in its block")
@@ -754,130 +777,19 @@ class Interpreter:
             else:
                 ca, cb = sa + ia_v, sb + ib_v
             arc_centre_ijk(col, (sa, sb), (ca, cb), (ea, eb), (AXES[ia], AXES[ib]), st.scale)
+        if st.rot[st.g5x_index] and st.plane != 0:
+            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
+                              "supported")
+        if self.cc.comp is not None:
+            self.cc.move(MotionKind.ARC, self.line, col, target, (ca, cb),
+                         turns if motion == 30 else -turns)
+            return
         center = list(s)
         center[ia] = ca
         center[ib] = cb
         start_m = st.to_machine(s)
         end_m = st.to_machine(target)
         center_m = st.to_machine(center)
-        if st.rot[st.g5x_index] and st.plane != 0:
-            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
-                              "supported")
         self.emit_arc(start_m, end_m, center_m, st.plane, 1 if motion == 30 else -1,
                       turns - 1)
         st.pos = target
-
-    # --- driver --------------------------------------------------------------------------
-
-    def run_text_line(self, text: str, lineno: int,
-                      key: tuple[str, int] = ("", -1)) -> OWord | None:
-        """Read and execute one line; errors are recorded, never raised.
-
-        Returns the line's O-word (for the caller's control flow) without executing it.
-        ``key`` (source, line index) lets a line run again (in a loop or a subroutine)
-        without being read again, once :attr:`keep_lines` is set.
-        """
-        self.line = lineno
-        self.params.line = lineno
-        block = self.block_cache.get(key)
-        if block is not None:
-            self._execute(block, lineno)
-            return None
-        lang = self.lang_cache.get(key)
-        if lang is None:
-            before = len(self.diags)
-            block = lex_line(text, lineno, self.diags)
-            if block is None:
-                for d in self.diags[before:]:
-                    object.__setattr__(d, "source", self.name)
-                del self.diags[MAX_ERRORS:]
-                return None
-            if not block.language:
-                self._run_block_line(block, text, lineno, key)
-                return None
-            try:
-                lang = read_language_line(text)
-            except BlockError as exc:
-                self.error(lineno, exc.column, exc.message)
-                return None
-            if self.keep_lines:
-                self.lang_cache[key] = lang
-            self._comment_notices(lang.comments, lineno)
-        self.seen_code = True
-        if lang.oword is not None:
-            return lang.oword
-        self._run_language(lang, lineno)
-        return None
-
-    def _comment_notices(self, comments: list[tuple[int, str]], lineno: int) -> None:
-        for _col, comment in comments:
-            kind = active_comment(comment)
-            if kind is not None:
-                self.note(f"({kind}", lineno, f"({kind},...) comment: LinuxCNC would act on "
-                          "it (message, debug output); pkmcheck does not")
-
-    def _run_block_line(self, block: Block, text: str, lineno: int,
-                        key: tuple[str, int]) -> None:
-        """A line without the language: '%', comments, a block."""
-        if block.percent:
-            if not self.seen_code:
-                self.percent_mode = True
-                self.seen_code = True
-                return
-            if self.percent_mode:
-                self.ended = True
-                return
-            # LinuxCNC: '%' opens a program only as its first non-blank line
-            self.error(lineno, text.index("%") + 1, "bad character '%': a '%' line may only "
-                       "open the program (as its first line) and close it")
-            return
-        self._comment_notices(block.comments, lineno)
-        if block.empty:
-            if block.comments:
-                self.seen_code = True
-            return
-        self.seen_code = True
-        if self.keep_lines:
-            self.block_cache[key] = block
-        self._execute(block, lineno)
-
-    def _execute(self, block: Block, lineno: int) -> None:
-        if block.block_delete:
-            self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
-                      "as in rs274)")
-        try:
-            self.run_block(block)
-        except BlockError as exc:
-            self.error(lineno, exc.column, exc.message)
-        except EndOfProgramError:
-            self.ended = True
-
-    def _run_language(self, lang: LangLine, lineno: int) -> None:
-        """Evaluate a line's words and settings (read time), set the parameters, run it."""
-        p = self.params
-        words: list[Word] = []
-        sets: list[tuple[int | str, float, int]] = []
-        try:
-            for letter, v, col in lang.words:
-                val = v if isinstance(v, float) else v(p)
-                words.append(Word(letter, val, col, f"{val:.10g}"))
-            for target, v, col in lang.settings:
-                val = v if isinstance(v, float) else v(p)
-                if isinstance(target, str):
-                    sets.append((target, val, col))
-                else:
-                    index = target if isinstance(target, float) else target(p)
-                    sets.append((p.check_writable(index, col), val, col))
-            for t, val, col in sets:
-                if isinstance(t, str):
-                    p.set_named(t, val, col)
-                else:
-                    p.set_num(t, val)
-        except BlockError as exc:
-            self.error(lineno, exc.column, exc.message)
-            return
-        if words:
-            self._execute(Block(lineno, words, [], lang.block_delete, False, False), lineno)
-        elif lang.block_delete:
-            self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
-                      "as in rs274)")

@@ -10,14 +10,10 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
-import numpy.typing as npt
+
+from pkmcheck.arrays import FloatArray, Int8Array, IntArray
 
 __all__ = ["ArcPlane", "InterpretedProgram", "MotionKind", "Motions", "Notice"]
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
-Int8Array = npt.NDArray[np.int8]
-BoolArray = npt.NDArray[np.bool_]
 
 
 class MotionKind(IntEnum):
@@ -45,7 +41,8 @@ PLANE_AXES: tuple[tuple[int, int, int], ...] = ((0, 1, 2), (2, 0, 1), (1, 2, 0))
 
 @dataclass(frozen=True, slots=True)
 class Notice:
-    """Something the interpreter read and did not act on, or a remark about the program."""
+    """A remark about the program: something the interpreter read and did not act on, or
+    what the validation assumed (the report lists both)."""
 
     line: int
     message: str

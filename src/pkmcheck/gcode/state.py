@@ -45,7 +45,15 @@ class State:
     spindle: int = 0  # 0 stopped, 1 cw, -1 ccw
     tool: int = 0
     selected_tool: int = 0
-    cutter_comp: bool = False
+    cutter_comp: bool = False  # G41/G42 in force (with any radius, zero included)
+    #: 410 tool left, 420 right (after a negative radius swapped them), 400 off: #<_ccomp>
+    cutter_comp_code: int = 400
+    #: while compensation has moved the tool: its point (LinuxCNC's current_x...), program
+    #: coordinates, mm; ``pos`` is then the programmed point
+    comp_current: list[float] | None = None
+    #: program coordinates of the tool when it is not at ``pos``: after G40 the programmed
+    #: point is current again, but the tool stays at its compensated point until it moves
+    tool_at: list[float] | None = None
     stored: dict[str, list[float]] = field(default_factory=dict)
     version: int = 0  # bumped whenever offsets/units/modes the fast path reads change
     #: units of the first motion (``"mm"``/``"inch"``), ``None`` before any

@@ -1,4 +1,5 @@
-"""The machine description (DESIGN §2): one pydantic model shared by the CLI and the service.
+"""The machine description: one pydantic model shared by the CLI and the service
+(docs/design.md, Machine description).
 
 Lengths are mm, speeds mm/min, angles degrees. Positions (work offsets, stored positions,
 the initial position) are machine coordinates. A description is loaded from a preset
@@ -93,8 +94,19 @@ class Leg(BaseModel):
     working_mode: Mode = 1
 
 
+class MachineTool(BaseModel):
+    """One tool of a machine's own tool table (used when a request brings no table)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    number: Annotated[int, Field(ge=1, le=99999)]
+    pocket: Annotated[int, Field(ge=0, le=99999)] | None = None
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    diameter: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+
+
 class MachineDescription(BaseModel):
-    """A whole machine: mechanism geometry, modes, limits, speeds and offsets (DESIGN §2)."""
+    """A whole machine: mechanism geometry, modes, limits, speeds and offsets."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -114,6 +126,8 @@ class MachineDescription(BaseModel):
         default_factory=lambda: {"G28": (0.0, 0.0, 0.0), "G30": (0.0, 0.0, 0.0)}
     )
     initial_position: Vec3 = (0.0, 0.0, 0.0)
+    #: tool lengths (``offset``, mm) and diameters of the machine's own tool table
+    tools: tuple[MachineTool, ...] = ()
 
     @field_validator("lambda_bounds")
     @classmethod
@@ -181,8 +195,9 @@ class MachineDescription(BaseModel):
         return self.stored_positions.get(name, (0.0, 0.0, 0.0))
 
 
-def machine_from_mapping(data: object, *, source: str = "") -> MachineDescription:
-    """Build and check a machine description from already-parsed JSON or TOML data.
+def machine_from_mapping(data: object, *, name: str = "") -> MachineDescription:
+    """Build and check a machine description from already-parsed JSON or TOML data
+    (``name``: where it came from, for messages).
 
     Raises
     ------
@@ -191,14 +206,14 @@ def machine_from_mapping(data: object, *, source: str = "") -> MachineDescriptio
     """
     if not isinstance(data, Mapping):
         raise MachineError(
-            "", "a machine description must be a JSON object / TOML table", source=source
+            "", "a machine description must be a JSON object / TOML table", source=name
         )
     try:
         return MachineDescription.model_validate(dict(data))
     except ValidationError as exc:
         raise from_validation_error(
             exc,
-            machine_source=source,
+            machine_source=name,
             unknown_field="unknown field (a machine description has the fields of the presets;"
             " see docs/design.md, Machine description)",
         ) from None
@@ -219,11 +234,11 @@ def preset(name: str) -> MachineDescription:
             source=name,
         )
     text = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.json").read_text()
-    return machine_from_mapping(json.loads(text), source=name)
+    return machine_from_mapping(json.loads(text), name=name)
 
 
 def parse_machine_text(
-    text: str, *, fmt: Literal["json", "toml"], source: str
+    text: str, *, fmt: Literal["json", "toml"], name: str
 ) -> MachineDescription:
     """Parse a machine description from JSON or TOML text.
 
@@ -240,14 +255,14 @@ def parse_machine_text(
             data = tomllib.loads(text)
     except json.JSONDecodeError as exc:
         raise MachineError(
-            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=source
+            "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=name
         ) from None
     except tomllib.TOMLDecodeError as exc:
-        raise MachineError("", f"not valid TOML: {exc}", source=source) from None
+        raise MachineError("", f"not valid TOML: {exc}", source=name) from None
     except RecursionError:
         message = "not a machine description: nested too deeply"
-        raise MachineError("", message, source=source) from None
-    return machine_from_mapping(data, source=source)
+        raise MachineError("", message, source=name) from None
+    return machine_from_mapping(data, name=name)
 
 
 def load_machine(spec: str | Path) -> MachineDescription:
@@ -271,4 +286,4 @@ def load_machine(spec: str | Path) -> MachineDescription:
     except (OSError, UnicodeDecodeError) as exc:
         raise MachineError("", f"cannot read the machine file: {exc}", source=text_spec) from None
     fmt: Literal["json", "toml"] = "toml" if path.suffix.lower() == ".toml" else "json"
-    return parse_machine_text(text, fmt=fmt, source=text_spec)
+    return parse_machine_text(text, fmt=fmt, name=text_spec)
