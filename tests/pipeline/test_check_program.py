@@ -58,7 +58,7 @@ def test_picture_and_bad_formats() -> None:
 
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, MAX_TOLERANCE_MM, "fine", ""])
 def test_tolerance_rejected(bad: float | str) -> None:
-    with pytest.raises(OptionError, match="option '--tolerance': expected a positive length"):
+    with pytest.raises(OptionError, match="option '--tolerance': expected a length of at least"):
         check_tolerance(bad, "--tolerance")
     with pytest.raises(OptionError, match="option 'tolerance'"):
         check_program("G0 X1\nM2\n", preset("isotropic"), tolerance=bad)  # type: ignore[arg-type]
