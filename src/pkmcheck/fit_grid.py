@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 
@@ -94,7 +95,7 @@ class TableModel:
             modes = np.array([leg.working_mode for leg in machine.legs], dtype=np.float64)
         return TableModel(
             serial=serial,
-            carrier=-1.0 if machine.carrier == "table" else 1.0,
+            carrier=carrier_sign(machine),
             table_origin=np.asarray(machine.table_origin, dtype=np.float64),
             origins=origins,
             dirs=dirs,

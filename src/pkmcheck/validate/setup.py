@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import FloatArray
+from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import KINDS, ViolationKind
 
@@ -94,7 +95,7 @@ def make_setup(machine: MachineDescription) -> Setup:
         raise ValueError("resolve the machine first (joint_limits and table_origin)")
     limits = np.array([*machine.joint_limits, machine.z_travel], dtype=np.float64)
     common = {
-        "carrier": -1.0 if machine.carrier == "table" else 1.0,
+        "carrier": carrier_sign(machine),
         "table_origin": np.asarray(machine.table_origin, dtype=np.float64),
         "limits": limits,
         "lam_bounds": (float(machine.lambda_bounds[0]), float(machine.lambda_bounds[1])),
