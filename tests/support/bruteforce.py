@@ -34,9 +34,17 @@ PARALLEL_THRESHOLD = 0.01
 #: rail (as above).
 SERIAL_THRESHOLD = 0.01
 
+#: A joint speed is over its maximum when the ratio exceeds 1 by more than this: the
+#: validator's decision band (a margin ``1 − |ρ̇|/ρ̇_max`` above −1e-9 is accepted), so
+#: that a move at exactly the maximum (a Z rapid at a Z speed equal to the rapid rate) is
+#: not decided by rounding.
+SPEED_EPS = 1e-9
+
 __all__ = [
-    "EDGE_TOL_MM", "PARALLEL_THRESHOLD", "SAMPLES", "SERIAL_THRESHOLD", "Mechanism", "curve",
-    "make_motions", "mechanism", "path_length", "predicates", "reach_limit", "singular_values",
+    "EDGE_TOL_MM", "PARALLEL_THRESHOLD", "SAMPLES", "SERIAL_THRESHOLD", "SPEED_EPS",
+    "Mechanism", "curve", "curve_derivative",
+    "joint_speeds", "make_motions", "mechanism", "path_length", "predicates", "reach_limit",
+    "singular_values",
     "stretches", "subtract", "table_points",
 ]
 
@@ -199,11 +207,10 @@ def make_motions(rows: Sequence[dict[str, object]]) -> Motions:
     )
 
 
-def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
-    """Machine coordinates of motion ``i`` at fractions ``s`` of its path, ``(n, 3)``."""
+def _arc(motions: Motions, i: int) -> tuple[tuple[int, int, int], FloatArray, float, float,
+                                            float, float]:
+    """(plane axes, centre, start angle, signed sweep, start and end radius) of arc ``i``."""
     st, en = motions.start[i], motions.end[i]
-    if motions.kind[i] != MotionKind.ARC:
-        return st[None, :] + s[:, None] * (en - st)[None, :]
     a, b, nrm = PLANE_AXES[int(motions.plane[i])]
     c = motions.center[i]
     t0 = math.atan2(st[b] - c[b], st[a] - c[a])
@@ -215,6 +222,18 @@ def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     sweep += math.copysign(2 * math.pi * int(motions.turns[i]), sweep)
     r0 = math.hypot(st[a] - c[a], st[b] - c[b])
     r1 = math.hypot(en[a] - c[a], en[b] - c[b])
+    return (a, b, nrm), c, t0, sweep, r0, r1
+
+
+def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
+    """Machine coordinates of motion ``i`` at fractions ``s`` of its path, ``(n, 3)``.
+
+    An arc turns by its sweep at a constant rate in ``s``, its radius and its normal
+    coordinate changing linearly from start to end."""
+    st, en = motions.start[i], motions.end[i]
+    if motions.kind[i] != MotionKind.ARC:
+        return st[None, :] + s[:, None] * (en - st)[None, :]
+    (a, b, nrm), c, t0, sweep, r0, r1 = _arc(motions, i)
     phi = t0 + s * sweep
     r = r0 + s * (r1 - r0)
     out = np.empty((s.size, 3))
@@ -224,10 +243,32 @@ def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     return out
 
 
+def curve_derivative(motions: Motions, i: int, s: FloatArray) -> FloatArray:
+    """``d curve / ds`` of motion ``i`` at fractions ``s``, mm, ``(n, 3)`` (closed form)."""
+    st, en = motions.start[i], motions.end[i]
+    if motions.kind[i] != MotionKind.ARC:
+        return np.broadcast_to((en - st)[None, :], (s.size, 3)).copy()
+    (a, b, nrm), _, t0, sweep, r0, r1 = _arc(motions, i)
+    phi = t0 + s * sweep
+    r = r0 + s * (r1 - r0)
+    out = np.empty((s.size, 3))
+    out[:, a] = (r1 - r0) * np.cos(phi) - r * sweep * np.sin(phi)
+    out[:, b] = (r1 - r0) * np.sin(phi) + r * sweep * np.cos(phi)
+    out[:, nrm] = en[nrm] - st[nrm]
+    return out
+
+
 def path_length(motions: Motions, i: int) -> float:
-    s = np.linspace(0.0, 1.0, 200_001)
-    p = curve(motions, i, s)
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    """Length of motion ``i``, mm: exact for straight motions, Gauss–Legendre (64 points
+    on each of 256 pieces) of ``|curve'|`` for arcs."""
+    if motions.kind[i] != MotionKind.ARC:
+        return math.dist(motions.start[i].tolist(), motions.end[i].tolist())
+    x, w = np.polynomial.legendre.leggauss(64)
+    edges = np.linspace(0.0, 1.0, 257)
+    half = 0.5 * np.diff(edges)
+    s = (edges[:-1, None] + half[:, None] * (x[None, :] + 1.0)).ravel()
+    speed = np.linalg.norm(curve_derivative(motions, i, s), axis=1).reshape(256, 64)
+    return float((speed * w[None, :]).sum(axis=1) @ half)
 
 
 def predicates(
@@ -242,7 +283,6 @@ def predicates(
     ``ell`` is the motion's path length (measured by :func:`path_length` if omitted; a
     caller checking many straight moves passes their exact length)."""
     assert machine.table_origin is not None and machine.joint_limits is not None
-    sign = -1.0 if machine.carrier == "table" else 1.0
     if ell is None:
         ell = path_length(motions, i)
     lam_min, lam_max = machine.lambda_bounds
@@ -289,15 +329,8 @@ def predicates(
         return (z < z_lo) | (z > z_hi)
 
     def speed(s: FloatArray) -> npt.NDArray[np.bool_]:
-        h = 1e-7
-        lo, hi = np.clip(s - h, 0, 1), np.clip(s + h, 0, 1)
-        dm = (curve(motions, i, hi) - curve(motions, i, lo)) / (hi - lo)[:, None]
-        rate = feed / ell if ell > 0 else 0.0  # a zero-length motion has no speed
-        pdot = sign * dm[:, 0:2] * rate
-        ps, _ = post(s)
-        rho_dot = np.einsum("nij,nj->ni", ps.inverse_jacobian, pdot)
-        zdot = dm[:, 2] * rate
-        return (np.abs(rho_dot) > vmax[None, :2]).any(axis=1) | (np.abs(zdot) > vmax[2])
+        ratio = joint_speeds(machine, motions, i, feed, s, ell) / vmax[None, :]
+        return (ratio > 1.0 + SPEED_EPS).any(axis=1)
 
     return {
         "unreachable": unreachable,
@@ -311,10 +344,30 @@ def predicates(
     }
 
 
-def stretches(pred: Predicate, n: int = SAMPLES) -> list[tuple[float, float]]:
-    """Maximal violating stretches of ``pred`` on [0, 1]: dense samples, then bisection
-    of every entry and exit to 1e-13."""
+def joint_speeds(machine: MachineDescription, motions: Motions, i: int, feed: float,
+                 s: FloatArray, ell: float | None = None) -> FloatArray:
+    """``|ρ̇_1|, |ρ̇_2|, |ż|`` (mm/min) at fractions ``s`` of motion ``i`` run at ``feed``
+    mm/min along the path: ``J⁻¹ ṗ`` with ``ṗ`` from :func:`curve_derivative`, ``(n, 3)``.
+    ``ell`` is the path length (measured if omitted)."""
+    if ell is None:
+        ell = path_length(motions, i)
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    dm = curve_derivative(motions, i, s)
+    rate = feed / ell if ell > 0 else 0.0  # a zero-length motion has no speed
+    pdot = sign * dm[:, 0:2] * rate
+    ps = mechanism(machine, table_points(machine, curve(motions, i, s)[:, 0:2]))
+    rho_dot = np.einsum("nij,nj->ni", ps.inverse_jacobian, pdot)
+    return np.column_stack([np.abs(rho_dot), np.abs(dm[:, 2] * rate)])
+
+
+def stretches(pred: Predicate, n: int = SAMPLES,
+              extra: Sequence[float] = ()) -> list[tuple[float, float]]:
+    """Maximal violating stretches of ``pred`` on [0, 1]: dense samples (``n`` evenly
+    spaced, plus the points ``extra`` in [0, 1]), then bisection of every entry and exit
+    to 1e-13."""
     s = np.linspace(0.0, 1.0, n)
+    if len(extra):
+        s = np.union1d(s, np.clip(np.asarray(extra, dtype=np.float64), 0.0, 1.0))
     v = pred(s)
     if not v.any():
         return []

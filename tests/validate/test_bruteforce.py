@@ -8,10 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as hst
 
-from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
+from pkmcheck.gcode.motions import PLANE_AXES, InterpretedProgram, MotionKind, Motions
 from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import validate_program
@@ -75,8 +73,12 @@ def compare(
     # inside a reported unreachable stretch only unreachable and z_limit are reported: the
     # other kinds' truth is cut by the reported stretch (itself checked against the truth)
     cut = sorted(v.s for v in report.violations if v.motion == i and v.kind == "unreachable")
+    # the quantities that blow up at a reach limit (λ_1 → 0, joint speeds → ∞) violate on
+    # a stretch next to it that may be shorter than the samples' spacing: sample there too
+    edges = [e for span in stretches(preds["unreachable"], samples) for e in span]
+    near = [e + sign * 10.0**-k for e in edges for k in range(3, 14) for sign in (-1, 1)]
     for kind in kinds:
-        truth = stretches(preds[kind], samples)
+        truth = stretches(preds[kind], samples, extra=near)
         if kind not in ("unreachable", "z_limit"):
             truth = subtract(truth, cut)
         got = sorted(v.s for v in report.violations if v.motion == i and v.kind == kind)
@@ -299,41 +301,117 @@ MACHINES = {
     "ppp": preset("ppp").model_copy(update={"table_origin": (0.0, 0.0)}),
 }
 
-coord = hst.floats(-150.0, 150.0, allow_nan=False)
+#: Random motions per run, in batches (one validation each, one machine of
+#: :data:`MACHINES` per batch): fixed seeds, CI-sized; ``--slow`` runs ten times as many.
+BATCHES = 30
+BATCHES_SLOW = 300
+PER_BATCH = 8
+#: Random motions (batch, index) the validator gets wrong today, with the reason: they
+#: must still fail (remove the entry when the validator is fixed).
+_REACH = "a λ_min stretch next to a reach limit reported from a piece boundary (see " \
+    "test_lambda_min_stretch_next_to_the_reach_limit_on_biglide)"
+_SPIRAL = "a sliver spiral arc's joint speed too high (see " \
+    "test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp)"
+KNOWN_WRONG: dict[tuple[int, int], str] = {
+    (0, 3): _REACH, (15, 6): _REACH, (21, 1): _REACH, (12, 7): _SPIRAL, (27, 7): _SPIRAL,
+}
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(
-    name=hst.sampled_from(sorted(MACHINES)),
-    a=hst.tuples(coord, coord, hst.floats(-20, 20)),
-    b=hst.tuples(coord, coord, hst.floats(-20, 20)),
-    arc=hst.booleans(),
-    direction=hst.sampled_from([-1, 1]),
-)
-def test_random_motions_match_brute_force(
-    name: str,
-    a: tuple[float, float, float],
-    b: tuple[float, float, float],
-    arc: bool,
-    direction: int,
-) -> None:
-    m = MACHINES[name]
-    if arc:
-        cx, cy = 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])
-        row: dict[str, object] = {
-            "kind": MotionKind.ARC,
-            "start": a,
-            "end": (b[0], b[1], b[2]),
-            "center": (cx, cy, a[2]),
-            "direction": direction,
-        }
-    else:
-        row = {"kind": MotionKind.LINE, "start": a, "end": b, "feed": 20000.0}
-    report, motions = run(m, [row])
-    kinds = KINDS
-    if name != "ppp":
-        # joints are undefined where a leg cannot reach; brute force cannot judge them
-        found = compare(report, motions, 0, kinds=("unreachable",), samples=100_000)
-        if found["unreachable"]:
-            kinds = ("unreachable", "serial_singularity", "z_limit")
-    compare(report, motions, 0, kinds=kinds, samples=200_000)
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    if "random_batch" in metafunc.fixturenames:
+        n = BATCHES_SLOW if metafunc.config.getoption("--slow") else BATCHES
+        metafunc.parametrize("random_batch", range(n))
+
+
+def random_motion(rng: np.random.Generator) -> dict[str, object]:
+    """A random line or arc near the tables of :data:`MACHINES`, often leaving the reach or
+    crossing a limit: arcs of any sweep (a sliver to three turns) either way, in any plane,
+    about any centre, radius 0.01 to 300 mm, with a radius change (spiral) and a rise."""
+    z0 = rng.uniform(-20.0, 20.0)
+    if rng.random() < 0.35:
+        a = (*rng.uniform(-150.0, 150.0, 2), z0)
+        b = (*rng.uniform(-150.0, 150.0, 2), rng.uniform(-20.0, 20.0))
+        return {"kind": MotionKind.LINE, "start": a, "end": b,
+                "feed": float(10 ** rng.uniform(2.0, 4.5))}
+    plane = int(rng.choice([0, 0, 1, 2]))
+    ia, ib, inrm = PLANE_AXES[plane]
+    radius = float(10 ** rng.uniform(-2.0, math.log10(300.0)))
+    centre = np.empty(3)
+    centre[[ia, ib]] = rng.uniform(-150.0, 150.0, 2)
+    direction = int(rng.choice([-1, 1]))
+    turns = int(rng.choice([0, 0, 0, 1, 2]))
+    # the sweep of the partial turn: a sliver, a quarter, up to a full circle
+    partial = float(rng.choice([10 ** rng.uniform(-6.0, 0.0), rng.uniform(0.0, 1.0), 1.0]))
+    partial = min(max(partial, 1e-6), 1.0) * 2 * math.pi
+    theta0 = rng.uniform(-math.pi, math.pi)
+    theta1 = theta0 + direction * partial
+    change = float(rng.choice([0.0, 0.0, rng.uniform(-1e-3, 1e-3) * radius]))
+    start, end = np.empty(3), np.empty(3)
+    start[[ia, ib]] = centre[[ia, ib]] + radius * np.array([math.cos(theta0), math.sin(theta0)])
+    end[[ia, ib]] = centre[[ia, ib]] + (radius + change) * np.array(
+        [math.cos(theta1), math.sin(theta1)])
+    start[inrm] = z0 if inrm == 2 else rng.uniform(-150.0, 150.0)
+    end[inrm] = start[inrm] + float(rng.choice([0.0, rng.uniform(-20.0, 20.0)]))
+    centre[inrm] = start[inrm]
+    return {
+        "kind": MotionKind.ARC, "start": tuple(start), "end": tuple(end), "center": tuple(centre),
+        "plane": plane, "direction": direction, "turns": turns,
+        "feed": float(10 ** rng.uniform(2.0, 4.5)),
+    }
+
+
+def test_random_motions_match_brute_force(random_batch: int) -> None:
+    """Random motions on one of :data:`MACHINES`, joined by rapids, every kind of every
+    motion against brute force; where a part of a motion is out of reach, the truth of
+    the kinds that need the legs is cut by the reported unreachable stretches (themselves
+    checked against brute force)."""
+    name = sorted(MACHINES)[random_batch % len(MACHINES)]
+    rows: list[dict[str, object]] = []
+    mine: list[int] = []
+    for j in range(PER_BATCH):
+        row = random_motion(np.random.default_rng([2026, random_batch, j]))
+        if rows:
+            rows.append({"kind": MotionKind.RAPID, "start": rows[-1]["end"], "end": row["start"]})
+        mine.append(len(rows))
+        rows.append(row)
+    report, motions = run(MACHINES[name], rows)
+    for i in range(len(rows)):
+        j = mine.index(i) if i in mine else -1
+        if (random_batch, j) in KNOWN_WRONG:
+            with pytest.raises(AssertionError):
+                compare(report, motions, i, samples=20_000, slack_mm=1e-5)
+            continue
+        compare(report, motions, i, samples=20_000, slack_mm=1e-5)
+
+
+# --- validator errors found by the random motions (strict: a fix makes them fail) ---------
+
+
+@pytest.mark.xfail(strict=True, reason="a spiral arc's path length is taken as r·Δ without "
+                   "its radius change (assumed ≤ 1e-5 relative; LinuxCNC accepts 0.1 %, or "
+                   "any change up to 0.028 mm): on a sliver arc the joint speeds come out "
+                   "many times too high")
+def test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp() -> None:
+    """On the serial machine ρ = P: no joint moves faster than the feed along the path. A
+    38 mm arc of 3e-5 rad whose end radius is 0.02 mm longer (an arc LinuxCNC accepts):
+    the path is 0.02003 mm long, each joint's speed at most the 10,000 mm/min feed."""
+    r, th, dr = 38.0, 3e-5, 0.02
+    row = {
+        "kind": MotionKind.ARC, "start": (r, 0.0, 0.0),
+        "end": ((r + dr) * math.cos(th), (r + dr) * math.sin(th), 0.0),
+        "center": (0.0, 0.0, 0.0), "direction": 1, "feed": 10_000.0,
+    }
+    report, motions = run(MACHINES["ppp"], [row])
+    assert path_length(motions, 0) == pytest.approx(math.hypot(dr, (r + dr / 2) * th), rel=1e-3)
+    assert not [v for v in report.violations if v.kind == "joint_speed"]
+
+
+@pytest.mark.xfail(strict=True, reason="a λ_min stretch next to a reach limit is reported from "
+                   "a piece boundary (s = 1/2), 9.8 mm of path before its true start, beyond "
+                   "the promised 1 µm")
+def test_lambda_min_stretch_next_to_the_reach_limit_on_biglide() -> None:
+    """A full circle of radius 137 mm on the biglide test machine that leaves leg 1's
+    reach (random case (0, 3)): its stretches against brute force."""
+    row = random_motion(np.random.default_rng([2026, 0, 3]))
+    report, motions = run(MACHINES["biglide"], [row])
+    compare(report, motions, 0, samples=200_000, slack_mm=1e-5)

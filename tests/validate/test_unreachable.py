@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from pkmcheck.gcode import interpret
-from pkmcheck.gcode.motions import Motions
+from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.report import KINDS, Report
 from pkmcheck.validate import machine_for_request, validate_program
@@ -39,6 +39,8 @@ from tests.support.bruteforce import (
     subtract,
     table_points,
 )
+from tests.validate.checks import NO_JOINTS, covers, validate
+from tests.validate.test_bruteforce import compare, iso, machine_xy
 
 ENTRY_TOL_MM = 1e-3  # the issue's 1 µm
 FEED = 1000.0
@@ -194,3 +196,60 @@ def test_wholly_unreachable_program_says_so() -> None:
     lam = report.summary.lam
     assert lam is not None and lam[0] >= 0.0 and not (0.0 < lam[0] < 1e-20)
     assert any("reach of both legs" in n.message for n in report.notices)
+
+
+@pytest.mark.xfail(strict=True, reason="the parallel-singularity stretch next to the reach "
+                   "limit is reported 1.3 mm longer than it is (it ends at a piece boundary, "
+                   "s = 33/64), beyond the promised 1 µm")
+def test_parallel_singularity_exit_next_to_the_reach_limit() -> None:
+    """A 1000 mm line from far out of reach (corpus ``ugs__square.nc``, motion 20): the
+    parallel singularity between the reach limit and δ = 0.01 ends at s ≈ 0.514285."""
+    report, motions = run("G21 G90\nG0 X0 Y1000 Z30\nG1 X0 Y0 F10000\nM2\n")
+    compare(report, motions, 1, samples=400_000)
+
+
+# --- reach limits of custom machines -------------------------------------------------------
+
+
+def test_line_leaving_the_reach_reports_the_joint_limit_before_it() -> None:
+    """Leg 1 of the isotropic design: ρ_1 = Px − √(L² − Py²). Px 300 → 200 while Py goes
+    300 → 450 (out of reach at Py = 400, s = 2/3): ρ_1 climbs steeply to Px = 233.3 at
+    the reach limit, above the upper limit 220 from Py ≈ 399.77 on, 0.27 mm of path
+    before the serial-singularity stretch, while both end values (35.4 and 200) are
+    below it. The engine used to prove the whole move valid for joint limits."""
+    m = iso(joint_limits=((-250.0, 220.0), (-1000.0, 1000.0)), lambda_bounds=(1e-3, 1e3))
+    rows = [
+        {
+            "kind": MotionKind.LINE,
+            "start": (*machine_xy(300.0, 300.0), 0.0),
+            "end": (*machine_xy(200.0, 450.0), 0.0),
+        }
+    ]
+    report, motions = validate(m, rows)
+    compare(report, motions, 0, kinds=NO_JOINTS, samples=200_000)
+    (truth,) = covers(report, motions, 0, "joint_limit", 200_000)
+    serial = [v for v in report.violations if v.kind == "serial_singularity"]
+    assert serial and serial[0].s[0] > truth[0] + 1e-3
+    (v,) = [v for v in report.violations if v.kind == "joint_limit"]
+    ell = path_length(motions, 0)
+    assert (truth[0] - v.s[0]) * ell <= ENTRY_TOL_MM
+    assert v.axis == "rho1" and v.limit == 220.0
+
+
+def test_unreachable_stretch_in_the_middle_of_an_arc() -> None:
+    """A G17 arc whose bulge leaves leg 1's reach (Py > 400) between reachable ends."""
+    m = iso(joint_limits=((-1e4, 1e4), (-1e4, 1e4)), lambda_bounds=(1e-3, 1e3))
+    cx, cy = machine_xy(300.0, 380.0)
+    rows: list[dict[str, object]] = [
+        {
+            "kind": MotionKind.ARC,
+            "start": (cx + 30.0, cy, 0.0),
+            "end": (cx - 30.0, cy, 0.0),
+            "center": (cx, cy, 0.0),
+            "direction": -1,  # machine cw from +X: through machine −Y, i.e. table +Py
+        }
+    ]
+    report, motions = validate(m, rows)
+    found = compare(report, motions, 0, kinds=NO_JOINTS, samples=400_000)
+    (t,) = found["unreachable"]
+    assert 0.0 < t[0] < t[1] < 1.0
