@@ -1,6 +1,6 @@
 """The validation picture of the 1,000,000-line benchmark program: time and size.
 
-Target (issue 6): at most 2 s and 2 MB for the SVG. Uses the interpreter benchmark's
+Target: at most 2 s and 2 MB for the SVG. Uses the interpreter benchmark's
 generator, validates once (not timed), then times the figure and its rendering: first in
 a cold process (matplotlib's first figure loads its fonts), then warm, as in the service.
 
@@ -18,11 +18,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_interpreter import generate
 
+from pkmcheck.formats import render_figure as render
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
-from pkmcheck.plotting import render
+from pkmcheck.plot.program import program_figure
 from pkmcheck.validate import validate_program
-from pkmcheck.validation_plot import program_figure
 
 
 def main() -> None:

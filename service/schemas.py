@@ -11,9 +11,12 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from pkmcheck.formats import PlotFormat, TrajectoryFormat
 from pkmcheck.kinematics import MachineDescription
 
 __all__ = [
+    "FitForm",
+    "FitRequest",
     "ForwardRequest",
     "ForwardResponse",
     "Health",
@@ -33,16 +36,14 @@ __all__ = [
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
-TrajectoryFormat = Literal["json", "csv", "gcode"]
-PlotFormat = Literal["svg", "png"]
-OutputFormat = Literal["json", "csv", "gcode", "svg", "png"]
+OutputFormat = TrajectoryFormat | PlotFormat  # the names of pkmcheck.formats.FORMATS
 
 MachineField = Annotated[
     str | dict[str, Any],
     Field(
         description=(
             "a machine name (GET /v1/machines lists them) or a whole machine description "
-            "(the schema MachineDescription, DESIGN §2)"
+            "(the schema MachineDescription)"
         ),
     ),
 ]
@@ -68,7 +69,7 @@ class ValidateRequest(_Request):
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
     tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
-        default=0.001, description="trajectory tolerance, mm (DESIGN §6)"
+        default=0.001, description="trajectory tolerance, mm"
     )
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"
@@ -101,6 +102,24 @@ class ValidateForm(BaseModel):
     format: str | None = Field(
         default=None, description="json, csv or gcode (trajectory); svg or png (plot)"
     )
+
+
+class FitRequest(ValidateRequest):
+    """The JSON body of ``POST /v1/fit``: the inputs of ``/v1/validate`` plus ``rotate``.
+
+    ``offset`` is where the search starts from (its Z is kept); ``format``: ``svg`` or
+    ``png`` for the picture of the placement instead of the JSON answer.
+    """
+
+    rotate: bool = Field(
+        default=False, description="also search the rotation about Z (G10 L2 R)"
+    )
+
+
+class FitForm(ValidateForm):
+    """The multipart form of ``POST /v1/fit``."""
+
+    rotate: str | None = Field(default=None, description="true or false")
 
 
 class InverseRequest(_Request):

@@ -1,4 +1,4 @@
-"""The useful zone and the useful workspace of a machine (paper §2.5, DESIGN §3).
+"""The useful zone and the useful workspace of a machine (paper §2.5; docs/design.md, Useful zone).
 
 Definitions
 -----------
@@ -50,11 +50,13 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import resources
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from pkmcheck.arrays import BoolArray, FloatArray
 from pkmcheck.kinematics.linalg import singular_values_2x2
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.kinematics.morphology import PppKinematics, Prr2Kinematics, kinematics_for
@@ -72,8 +74,6 @@ __all__ = [
     "zone_to_record",
 ]
 
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 MarginFunction = Callable[[FloatArray], FloatArray]
 
 #: Samples per side of the coarse grids of step 1.
@@ -171,7 +171,7 @@ class UsefulZone:
     tolerance: float
 
     def to_json_dict(self) -> dict[str, object]:
-        """The JSON object of ``pkmcheck zone --format json`` (issue 2), mm."""
+        """The JSON object of ``pkmcheck zone --format json``, mm."""
         (lo1, hi1), (lo2, hi2) = self.joint_limits
         iso = self.isotropic_posture
         return {
@@ -228,7 +228,7 @@ def _joint_space_state(
 
 
 def feasibility_margin(machine: MachineDescription, joints: npt.ArrayLike) -> FloatArray:
-    """A margin that is positive exactly on the feasible joint set (DESIGN §3).
+    """A margin that is positive exactly on the feasible joint set.
 
     ``min(σ_1 cos(θ_1 − α_1), σ_2 cos(θ_2 − α_2), λ_1/λ_min − 1, 1 − λ_2/λ_max)`` on the
     posture assembled in mode τ; −1 where the mechanism does not assemble.
@@ -436,7 +436,7 @@ def _fine_search(
 
 
 def _verify_square(margin: MarginFunction, square: Square, delta: float) -> bool:
-    """Verify ``margin > 0`` on the whole closed square (DESIGN §3); see :func:`_verify_box`."""
+    """Verify ``margin > 0`` on the whole closed square; see :func:`_verify_box`."""
     if square.side <= 0:
         return False
     return _verify_box(margin, np.array(square.lower), np.array(square.upper), delta)
@@ -557,18 +557,21 @@ def _precomputed(key: str) -> UsefulZone | None:
     """The shipped zone of a preset whose geometry is exactly ``key``, else ``None``.
 
     The zone is a pure function of the geometry key, so a preset's zone is computed once
-    (``scripts/gen_zone_presets.py``) and shipped in :mod:`pkmcheck.zone_presets`; this
+    (``scripts/gen_zone_presets.py``) and shipped as the data file
+    ``kinematics/presets/NAME.zone.json`` (``{"geometry_key": ..., "zone": record}``); this
     saves ~0.8 s per process. Any other geometry (an edited preset, a custom machine)
-    misses the table and is computed.
+    misses and is computed.
     """
-    try:
-        from pkmcheck.zone_presets import ZONES
-    except ImportError:  # pragma: no cover - the table is generated, it may be absent
+    name = json.loads(key).get("name")
+    if not isinstance(name, str) or not name.isidentifier():
         return None
-    text = ZONES.get(key)
-    if text is None:
+    path = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.zone.json")
+    if not path.is_file():
         return None
-    return zone_from_record(json.loads(text))
+    shipped = json.loads(path.read_text(encoding="utf-8"))
+    if shipped.get("geometry_key") != key:
+        return None
+    return zone_from_record(shipped["zone"])
 
 
 # --- the whole zone -----------------------------------------------------------------------
@@ -590,7 +593,7 @@ def geometry_key(machine: MachineDescription) -> str:
 
 
 def useful_zone(machine: MachineDescription) -> UsefulZone:
-    """The useful zone, useful workspace and inscribed square of a machine (DESIGN §3).
+    """The useful zone, useful workspace and inscribed square of a machine.
 
     For a machine with explicit ``joint_limits`` the limits are used as they are and
     checked against the feasible set (``verified`` and ``infeasible_joints`` say whether
@@ -613,7 +616,7 @@ def _useful_zone_cached(key: str) -> UsefulZone:
 
 def compute_useful_zone(key: str) -> UsefulZone:
     """Compute the zone of the machine whose :func:`geometry_key` is ``key`` (no cache,
-    no precomputed table: what :mod:`pkmcheck.zone_presets` is generated from and
+    no shipped data: what ``kinematics/presets/NAME.zone.json`` is generated from and
     checked against)."""
     # The key holds every field the zone depends on (the model itself is not hashable:
     # it has dict fields), so the machine is rebuilt from it.
@@ -847,7 +850,7 @@ def _prr2_zone(machine: MachineDescription, kin: Prr2Kinematics) -> UsefulZone:
 
 
 def resolve_machine(machine: MachineDescription) -> MachineDescription:
-    """The machine with ``joint_limits`` and ``table_origin`` filled in (DESIGN §2-§4).
+    """The machine with ``joint_limits`` and ``table_origin`` filled in.
 
     ``joint_limits: null`` becomes the useful zone; ``table_origin: null`` the centre of
     the inscribed square of the useful workspace.

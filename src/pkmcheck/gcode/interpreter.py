@@ -16,14 +16,18 @@ motions.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
 from pkmcheck.gcode.cycles import run_cycle
-from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
+from pkmcheck.gcode.expr import LangLine
+from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
+from pkmcheck.gcode.params import Parameters
+from pkmcheck.gcode.radius_comp import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.rs274 import (
     AXES,
     CYCLE_G,
@@ -38,10 +42,13 @@ from pkmcheck.gcode.rs274 import (
     UNSUPPORTED_G,
 )
 from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
-from pkmcheck.gcode.tools import ToolTable
+from pkmcheck.gcode.tools import ToolEntry, ToolTable
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
 
-__all__ = ["Interpreter"]
+__all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
+
+#: Default bound on the motions a program may make (an endless loop stops there).
+DEFAULT_MAX_MOTIONS = 50_000_000
 
 
 @dataclass
@@ -52,6 +59,23 @@ class _Parsed:
     m: dict[int, tuple[int, Word]]
     words: dict[str, Word]
     first_col: int
+
+
+def _check_finite(st: State, p: _Parsed) -> None:
+    """Every number the block left in the state is finite (a product or a sum of offsets
+    may overflow even where each word fits a double)."""
+    values = (*st.pos, *st.g92, *st.g5x[st.g5x_index], *st.tool_offset, st.feed,
+              st.rot[st.g5x_index], *st.offset(), *st.to_machine(st.pos))
+    total = sum(values)
+    if total - total == 0.0:  # finite (an inf or NaN anywhere makes it NaN)
+        return
+    if all(math.isfinite(v) for v in values):
+        return
+    words = sorted((w for a, w in p.words.items() if a in "xyzijkrf"), key=lambda w: w.column)
+    scaled = [w for w in words if not math.isfinite(w.value * st.scale)]
+    col = (scaled or words)[0].column if words else p.first_col
+    raise BlockError(col, "the block makes a coordinate, offset or feed that is not a "
+                     "finite number (overflow: values must stay within about 1.8e308 mm)")
 
 
 class Interpreter:
@@ -78,6 +102,21 @@ class Interpreter:
         self.percent_mode = False
         self.seen_code = False
         self.line = 0
+        self.params = Parameters(self.state, tools)
+        #: lines of the language read so far, by (source key, line index)
+        self.lang_cache: dict[tuple[str, int], LangLine] = {}
+        self.block_cache: dict[tuple[str, int], Block] = {}
+        #: call site of the motions made now (index into call_stacks)
+        self.call_site = 0
+        self.call_stacks: list[tuple[int, ...]] = [()]
+        self._sites: dict[tuple[int, ...], int] = {(): 0}
+        self.max_motions = DEFAULT_MAX_MOTIONS
+        #: keep the lines read (the program loops or calls: lines run again)
+        self.keep_lines = False
+        #: full turns of arcs beyond the first: they count against max_motions
+        self.extra_turns = 0
+        self.cc = RadiusComp(self.state, tools, self.notices, self.emit_line, self.emit_arc,
+                             lambda: self.call_site)
 
     # --- reporting -----------------------------------------------------------------------
 
@@ -96,32 +135,74 @@ class Interpreter:
 
     # --- motions: the one place programmed moves become motions ----------------------------
 
+    def _start(self, start_m: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Where a motion really starts: after G40 the tool is still at its compensated
+        point, and the first motion after goes from there."""
+        st = self.state
+        if st.tool_at is None:
+            return start_m
+        at = st.to_machine(st.tool_at)
+        st.tool_at = None
+        return at
+
     def emit_line(self, kind: int, start_m: tuple[float, float, float],
-                  end_m: tuple[float, float, float]) -> None:
-        """A straight motion (rapid or feed) from ``start_m`` to ``end_m``, machine mm."""
+                  end_m: tuple[float, float, float], *, line: int | None = None,
+                  feed: tuple[float, float] | None = None, site: int | None = None) -> None:
+        """A straight motion (rapid or feed) from ``start_m`` to ``end_m``, machine mm;
+        ``line``, ``feed`` (mm/min, G93 F) and the call ``site`` default to the block's
+        (compensation makes motions of earlier blocks)."""
         st = self.state
         if st.first_motion_units is None:
             st.first_motion_units = st.units_name()
         off = st.offset()
-        rapid = kind == MotionKind.RAPID
-        feed = NAN if rapid or st.inverse_time else st.feed
-        inv = st.feed if (not rapid and st.inverse_time) else NAN
-        self.out.add((float(kind), *start_m, *end_m, NAN, NAN, NAN, 0.0, 0.0, 0.0,
-                      feed, inv, *off, float(self.line), st.rot[st.g5x_index]))
+        if feed is None:
+            rapid = kind == MotionKind.RAPID
+            feed = (NAN if rapid or st.inverse_time else st.feed,
+                    st.feed if (not rapid and st.inverse_time) else NAN)
+            if st.tool_at is not None and not rapid and st.inverse_time:
+                # the exit move after G40 runs at the rate of its programmed length
+                feed = (max(0.1 * st.scale, math.dist(start_m, end_m) * st.feed), NAN)
+        self.out.add((float(kind), *self._start(start_m), *end_m, NAN, NAN, NAN, 0.0, 0.0,
+                      0.0, *feed, *off, float(self.line if line is None else line),
+                      st.rot[st.g5x_index], float(self.call_site if site is None else site)))
 
     def emit_arc(self, start_m: tuple[float, float, float], end_m: tuple[float, float, float],
                  center_m: tuple[float, float, float], plane: int, direction: int,
-                 turns: int) -> None:
+                 turns: int, *, line: int | None = None,
+                 feed: tuple[float, float] | None = None, site: int | None = None) -> None:
         """An arc (``direction`` +1 G3, -1 G2; ``turns`` beyond the first), machine mm."""
         st = self.state
         if st.first_motion_units is None:
             st.first_motion_units = st.units_name()
         off = st.offset()
-        feed = NAN if st.inverse_time else st.feed
-        inv = st.feed if st.inverse_time else NAN
-        self.out.add((float(MotionKind.ARC), *start_m, *end_m, *center_m, float(plane),
-                      float(direction), float(turns), feed, inv, *off, float(self.line),
-                      st.rot[st.g5x_index]))
+        if feed is None:
+            feed = (NAN if st.inverse_time else st.feed, st.feed if st.inverse_time else NAN)
+        self.out.add((float(MotionKind.ARC), *self._start(start_m), *end_m, *center_m,
+                      float(plane), float(direction), float(turns), *feed, *off,
+                      float(self.line if line is None else line), st.rot[st.g5x_index],
+                      float(self.call_site if site is None else site)))
+
+    def finish(self) -> None:
+        """The end of the file (or a closing '%'): compensation lets its motions go."""
+        try:
+            self.cc.flush(1, self.line)
+        except BlockError as exc:
+            self.error(self.line, exc.column, exc.message)
+        self.cc.program_end()
+
+    def set_call_lines(self, lines: tuple[int, ...]) -> None:
+        """The calls in progress changed: motions from now on carry ``lines``."""
+        site = self._sites.get(lines)
+        if site is None:
+            site = self._sites[lines] = len(self.call_stacks)
+            self.call_stacks.append(lines)
+        self.call_site = site
+
+    def charge(self, motions: int, col: int) -> None:
+        """Count ``motions`` more against :attr:`max_motions` before making them."""
+        if self.out.count + self.extra_turns + motions > self.max_motions:
+            raise BlockError(col, f"the program makes more than {self.max_motions:,} "
+                             "motions (the bound on motions; an endless loop?)")
 
     # --- parsing -------------------------------------------------------------------------
 
@@ -131,6 +212,8 @@ class Interpreter:
         words: dict[str, Word] = {}
         for w in block.words:
             if w.letter == "g":
+                if not abs(w.value) < 10_000:
+                    raise BlockError(w.column, f"G{w.text} is not a G code")
                 code = round(w.value * 10)
                 if abs(w.value * 10 - code) > 1e-4 or code < 0:
                     raise BlockError(w.column, f"G{w.text} is not a G code")
@@ -184,6 +267,7 @@ class Interpreter:
         p = self.parse(block)
         motion = self._motion_to_be(p)
         self._check_unused_words(p, motion)
+        check_mode_changes(st, p.g, p.m, p.words)
         self._feed_tool_spindle(p)
         self._modes(p)
         g = p.g
@@ -203,11 +287,13 @@ class Interpreter:
         mg4 = p.m.get(4)
         if mg4:
             code = mg4[0]
+            self.cc.flush(mg4[1].column, self.line)
             if code in (2, 30):
                 self._program_end()
                 raise EndOfProgramError
             self.note(f"M{code}", self.line, f"M{code} program pause read; the path "
                       "continues")
+        _check_finite(st, p)
         st.version += 1
 
     def _motion_to_be(self, p: _Parsed) -> int:
@@ -262,10 +348,10 @@ class Interpreter:
         # 2. feed mode
         fm = g.get(5)
         if fm is not None:
-            inv = fm[0] == 930
-            if inv != st.inverse_time:
-                st.feed = 0.0
-            st.inverse_time = inv
+            # any G93/G94 sets the feed to 0 (LinuxCNC convert_feed_mode), so the next
+            # feed move needs an F
+            st.inverse_time = fm[0] == 930
+            st.feed = 0.0
         # 3. F: read in the units in force before this block's G20/G21, as LinuxCNC's
         # SET_FEED_RATE precedes USE_LENGTH_UNITS (execute_block order).
         if "f" in w:
@@ -354,7 +440,7 @@ class Interpreter:
         # 13. cutter compensation
         gc = g.get(7)
         if gc:
-            self._cutter_comp(gc, w)
+            self.cc.set_mode(gc[0], gc[1], w, self.line)
         # 14. tool length
         gt = g.get(8)
         if gt:
@@ -362,11 +448,14 @@ class Interpreter:
         # 15. coordinate system
         gcs = g.get(12)
         if gcs:
-            if st.cutter_comp:
-                raise BlockError(gcs[1].column, "cannot change the coordinate system with "
-                                  "cutter compensation on")
+            forbid_with_comp(st, gcs[1].column, "Cannot change coordinate systems with "
+                             "cutter radius compensation on")
             m = st.to_machine(st.pos)
-            st.g5x_index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
+            index = [540, 550, 560, 570, 580, 590, 591, 592, 593].index(gcs[0])
+            if index != st.g5x_index:
+                # parameters written while the system was in force take effect now
+                self.params.reload_offsets()
+            st.g5x_index = index
             st.pos = st.to_program(m)
         # 16. path control
         gpc = g.get(13)
@@ -415,30 +504,21 @@ class Interpreter:
                 p.g.get(14) and p.g[14][0] == 960):
             raise BlockError(w["d"].column, "D word with no G41 or G42 to use it")
 
-    def _cutter_comp(self, gc: tuple[int, Word], w: dict[str, Word]) -> None:
-        st = self.state
-        code, word = gc
-        if code == 400:
-            st.cutter_comp = False
-            return
-        if code in (411, 421):
-            radius = w["d"].value * st.scale / 2 if "d" in w else 0.0
-        else:
-            number = int(w["d"].value) if "d" in w else st.tool
-            if number == 0:
-                radius = 0.0
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["d"].column if "d" in w else word.column
-                    raise BlockError(col, f"cutter compensation uses tool {number}, which "
-                                      "is not in the tool table")
-                radius = entry.diameter / 2
-        if radius != 0.0:
-            raise BlockError(word.column, f"cutter radius compensation G{word.text} with a "
-                              "non-zero radius is not supported")
-        st.cutter_comp = True
-        self.note("G41", self.line, "cutter compensation with zero radius: no effect")
+    def tool_entry(self, number: int, col: int, code: str, what: str) -> ToolEntry | None:
+        """Tool ``number`` of the table; ``None`` for tool 0 or when no table was given
+        (a notice says the tool is checked with zero ``what``); an error when the table
+        does not have it."""
+        if number == 0:
+            return None
+        if self.tools is None:
+            self.note(f"no-tool-{number}", self.line, f"{code} uses tool {number}, but no "
+                      f"tool table was given: checked with zero tool {what}")
+            return None
+        entry = self.tools.get(number)
+        if entry is None:
+            raise BlockError(col, f"{code} uses tool {number}, which is not in the tool "
+                             "table")
+        return entry
 
     def _tool_length(self, gt: tuple[int, Word], w: dict[str, Word], sc: float) -> None:
         st = self.state
@@ -453,23 +533,16 @@ class Interpreter:
         else:
             if code == 432 and "h" in w and any(a in w for a in AXES):
                 raise BlockError(word.column, "G43.2: cannot have both H and axis words")
+            number = st.tool
             if "h" in w:
                 h = w["h"].value
                 if h < 0 or h != int(h):
                     raise BlockError(w["h"].column, "H must be a whole number >= 0")
-                number = int(h)
-            else:
-                number = st.tool
-            if number == 0:
-                off: tuple[float, float, float] = (0.0, 0.0, 0.0)
-            else:
-                entry = self.tools.get(number) if self.tools else None
-                if entry is None:
-                    col = w["h"].column if "h" in w else word.column
-                    what = "no tool table was given" if self.tools is None else \
-                        "it is not in the tool table"
-                    raise BlockError(col, f"G{word.text} uses tool {number}, but {what}")
-                off = entry.offset
+                # H0 is the tool in the spindle (LinuxCNC convert_tool_length_offset)
+                number = int(h) or st.tool
+            col = w["h"].column if "h" in w else word.column
+            entry = self.tool_entry(number, col, f"G{word.text}", "length")
+            off: tuple[float, float, float] = entry.offset if entry else (0.0, 0.0, 0.0)
             if code == 430:
                 st.tool_offset = list(off)
             else:  # G43.2 adds
@@ -498,9 +571,6 @@ class Interpreter:
         elif code == 520:
             # G52 (LinuxCNC 2.9): the given values become the G92-style offsets, in G90
             # and G91 alike; the current point keeps its machine position
-            if st.cutter_comp:
-                raise BlockError(col, "cannot change axis offsets with cutter compensation "
-                                  "on")
             if not any(a in w for a in AXES):
                 raise BlockError(col, "G52 needs at least one axis word")
             for i, a in enumerate(AXES):
@@ -534,6 +604,7 @@ class Interpreter:
         if pv != int(pv) or not 0 <= pv <= 9:
             raise BlockError(w["p"].column, "G10 P must be a coordinate system number 0 to 9")
         index = st.g5x_index if int(pv) == 0 else int(pv) - 1
+        self.params.forget_pending(index)
         m = st.to_machine(st.pos)
         if lval == 2.0:
             for i, a in enumerate(AXES):
@@ -568,7 +639,7 @@ class Interpreter:
         convert_home): both traverses are made, the first one possibly of length 0."""
         st = self.state
         if st.cutter_comp:
-            raise BlockError(1, "cannot use G28 or G30 with cutter compensation on")
+            raise BlockError(1, "Cannot use g28 or g30 with cutter radius comp")
         start = st.to_machine(st.pos)
         inter = self._target(w, sc)
         inter_m = st.to_machine(inter)
@@ -591,9 +662,10 @@ class Interpreter:
         st.plane = 0
         st.incremental = False
         st.inverse_time = False
-        st.cutter_comp = False
+        self.cc.program_end()
         st.spindle = 0
         st.motion = 10
+        self.params.reload_offsets()
         st.pos = st.to_program(m)
 
     # --- motion --------------------------------------------------------------------------
@@ -604,6 +676,7 @@ class Interpreter:
         w = p.words
         col = motion_word[1].column if motion_word else p.first_col
         if motion in (0, 10):
+            self.cc.straight()
             if motion == 10:
                 if st.inverse_time:
                     if "f" not in w:
@@ -614,6 +687,8 @@ class Interpreter:
                                       "first feed move")
             start = st.to_machine(st.pos)
             if g53:
+                if self.cc.comp is not None:
+                    raise BlockError(col, "Cannot use g53 with cutter radius comp")
                 if st.incremental:
                     raise BlockError(col, "G53 cannot be used in incremental mode (G91)")
                 end_m = list(start)
@@ -626,7 +701,11 @@ class Interpreter:
                 target = self._target(w, sc)
                 end = st.to_machine(target)
             st.motion = motion
-            self.emit_line(MotionKind.RAPID if motion == 0 else MotionKind.LINE, start, end)
+            kind = MotionKind.RAPID if motion == 0 else MotionKind.LINE
+            if self.cc.comp is not None:
+                self.cc.move(kind, self.line, col, target)
+                return
+            self.emit_line(kind, start, end)
             st.pos = target
         elif motion in (20, 30):
             self._arc(motion, col, w, sc)
@@ -635,10 +714,12 @@ class Interpreter:
             st.motion = -1
             st.cycle_il_flag = False
         else:
-            run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line)
+            run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line,
+                      self.charge)
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
+        self.cc.check_arc(col)
         if st.inverse_time:
             if "f" not in w:
                 raise BlockError(col, "arc in inverse time (G93) needs an F word in its block")
@@ -674,6 +755,8 @@ class Interpreter:
                 raise BlockError(w["p"].column, f"P (turns) of an arc is too large (at most "
                                   f"{MAX_TURNS})")
             turns = int(pv)
+            self.charge(turns, w["p"].column)
+            self.extra_turns += turns - 1
         target = self._target(w, sc)
         s = st.pos
         sa, sb = s[ia], s[ib]
@@ -694,62 +777,19 @@ class Interpreter:
             else:
                 ca, cb = sa + ia_v, sb + ib_v
             arc_centre_ijk(col, (sa, sb), (ca, cb), (ea, eb), (AXES[ia], AXES[ib]), st.scale)
+        if st.rot[st.g5x_index] and st.plane != 0:
+            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
+                              "supported")
+        if self.cc.comp is not None:
+            self.cc.move(MotionKind.ARC, self.line, col, target, (ca, cb),
+                         turns if motion == 30 else -turns)
+            return
         center = list(s)
         center[ia] = ca
         center[ib] = cb
         start_m = st.to_machine(s)
         end_m = st.to_machine(target)
         center_m = st.to_machine(center)
-        if st.rot[st.g5x_index] and st.plane != 0:
-            raise BlockError(col, "arcs in G18/G19 in a rotated coordinate system are not "
-                              "supported")
         self.emit_arc(start_m, end_m, center_m, st.plane, 1 if motion == 30 else -1,
                       turns - 1)
         st.pos = target
-
-    # --- driver --------------------------------------------------------------------------
-
-    def run_text_line(self, text: str, lineno: int) -> None:
-        """Lex and execute one line; errors are recorded, never raised."""
-        self.line = lineno
-        before = len(self.diags)
-        block = lex_line(text, lineno, self.diags)
-        if block is None:
-            for d in self.diags[before:]:
-                object.__setattr__(d, "source", self.name)
-            del self.diags[MAX_ERRORS:]
-            return
-        if block.percent:
-            if not self.seen_code:
-                self.percent_mode = True
-                self.seen_code = True
-                return
-            if self.percent_mode:
-                self.ended = True
-                return
-            # LinuxCNC: '%' opens a program only as its first non-blank line
-            self.error(lineno, text.index("%") + 1, "bad character '%': a '%' line may only "
-                       "open the program (as its first line) and close it")
-            return
-        for col, comment in block.comments:
-            kind = active_comment(comment)
-            if kind is not None:
-                self.note(f"({kind}", lineno, f"({kind},...) comment: LinuxCNC would act on "
-                          "it (message, debug output); pkmcheck does not")
-            del col
-        if block.empty:
-            if block.comments:
-                self.seen_code = True
-            return
-        self.seen_code = True
-        if block.block_delete:
-            self.note("/", lineno, "block delete '/': the block is run (the switch is off, "
-                      "as in rs274)")
-        try:
-            self.run_block(block)
-        except BlockError as exc:
-            self.error(lineno, exc.column, exc.message)
-        except EndOfProgramError:
-            self.ended = True
-
-

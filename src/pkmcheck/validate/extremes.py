@@ -1,0 +1,373 @@
+"""Extreme values: the worst point of each stretch and the program-wide summary extremes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.curves import Curves
+from pkmcheck.report import KINDS, Notice
+from pkmcheck.validate.enclose import Problem, enclose, make_problem
+from pkmcheck.validate.fastpass import Fast
+from pkmcheck.validate.pave import LEGLESS, Records, inside_stretches
+from pkmcheck.validate.setup import (
+    FLOOR_MM,
+    KIND_OF_SUB,
+    N_QTY,
+    SERIAL_THRESHOLD,
+    Setup,
+)
+
+# --- worst values -----------------------------------------------------------------------
+
+#: Stretches examined together by the worst-value search (memory bound).
+_CHUNK = 4096
+#: Rounds of the worst-value branch and bound, and pieces kept per stretch each round.
+#: Where the extreme is unbounded (a joint speed or λ_1 = 0 at the reach limit, λ_2 at
+#: a parallel singularity) the search stops after these rounds at the most extreme point
+#: found, within 2^-48 of the stretch's length of the point where it blows up.
+_WORST_ROUNDS = 48
+_WORST_KEEP = 64
+_LAMBDA_MIN = KINDS.index("lambda_min")
+_LAMBDA_MAX = KINDS.index("lambda_max")
+_KIND_NAMES = np.array(KINDS)
+
+
+def _objective(
+    kind: IntArray, g: FloatArray, lam1: FloatArray, lam2: FloatArray
+) -> tuple[FloatArray, IntArray]:
+    """The value each stretch's worst point minimizes, and its margin row.
+
+    For a λ kind the quantity itself (``λ_1``, or ``−λ_2``: their margins flatten as λ
+    grows, so their precision would not carry to λ); otherwise the smallest margin of
+    the kind's rows (``g (SUB, n)``), which is affine in the reported quantity or a
+    monotone function of it with a known slope.
+    """
+    rows = KIND_OF_SUB[:, None] == kind[None, :]
+    gk = np.where(rows, g, np.inf)
+    row = gk.argmin(axis=0)
+    f = gk.min(axis=0)
+    f = np.where(kind == _LAMBDA_MIN, lam1, f)
+    f = np.where(kind == _LAMBDA_MAX, -lam2, f)
+    return f, row.astype(np.int64)
+
+
+def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
+    """How close to the true minimum ``best`` of :func:`_objective` must be, so that the
+    reported value is within 1e-6 relative (λ, speeds, distances to a rail) or 1e-6
+    absolute (mm for joints and Z, dimensionless for ``δ`` and ``β``) of the extreme.
+
+    ``unreachable``: ``f = 1 − ν²``, ``n = L|ν|``, so ``dn/n = df / (2(1 − f))``;
+    ``serial_singularity``: ``f = β² − β_min²``, ``dβ = df / (2β)``; ``joint_speed``:
+    ``f = 1 − v/v_max``, ``dv/v = df/(1 − f)``; λ: relative.
+    """
+    name = _KIND_NAMES[kind]
+    b = np.where(np.isfinite(best), best, 0.0)
+    beta2 = np.maximum(b + SERIAL_THRESHOLD**2, 0.0)
+    tol = np.full(kind.shape, 1e-6)
+    tol = np.where(name == "unreachable", 2e-6 * np.abs(1.0 - b), tol)
+    tol = np.where(name == "serial_singularity", 2e-6 * np.sqrt(beta2), tol)
+    # speeds tighter (1e-8): max_feed = F / (1 − f) must not promise a feed the joints
+    # cannot hold by more than a hair
+    tol = np.where(name == "joint_speed", 1e-8 * np.abs(1.0 - b), tol)
+    tol = np.where((kind == _LAMBDA_MIN) | (kind == _LAMBDA_MAX), 1e-6 * np.abs(b), tol)
+    out: FloatArray = tol
+    return out
+
+
+def _attained(
+    pb: Problem, kind: IntArray, mo: IntArray, s: FloatArray
+) -> tuple[FloatArray, IntArray]:
+    """:func:`_objective` at points ``(mo, s)``, ``+inf`` where a kind that needs the
+    mechanism is evaluated out of a leg's reach (or on its limit, where ν is clipped)."""
+    g, _, q, _ = enclose(pb, mo, s, s, points=True)
+    f, row = _objective(kind, g, q[3], q[4])
+    ok = np.isfinite(f) & (LEGLESS[kind] | ((g[0] > 0.0) & (g[1] > 0.0)))
+    return np.where(ok, f, np.inf), row
+
+
+def _best_per_owner(
+    owner: IntArray, f: FloatArray, s: FloatArray, row: IntArray, k: int
+) -> tuple[FloatArray, FloatArray, IntArray]:
+    """Per owner in ``range(k)``: the smallest ``f``, and its ``s`` and ``row``
+    (``inf`` where an owner has no finite value)."""
+    order = np.lexsort((f, owner))
+    first = np.flatnonzero(np.r_[True, owner[order][1:] != owner[order][:-1]])
+    pick = order[first]
+    bf = np.full(k, np.inf)
+    bs = np.zeros(k)
+    br = np.zeros(k, dtype=np.int64)
+    bf[owner[pick]], bs[owner[pick]], br[owner[pick]] = f[pick], s[pick], row[pick]
+    return bf, bs, br
+
+
+def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, FloatArray]:
+    """For every stretch: where its kind is worst, the margin row there, and the margin.
+
+    A branch and bound on the enclosures of :func:`~pkmcheck.validate.enclose.enclose`:
+    the values attained at the ends, midpoints and interior critical points of ρ of the
+    pieces bound the extreme from inside, the pieces' enclosures from outside; a piece
+    that cannot beat the best value by more than the tolerance of :func:`_tolerance` is
+    dropped, the others are halved (the :data:`_WORST_KEEP` most promising per stretch).
+    The reported value is within that tolerance of the true extreme over the stretch —
+    over its reachable points for a kind that needs the mechanism — wherever that extreme
+    is finite. Vectorized over stretches in chunks (bounded memory).
+
+    Returns ``(s_worst, sub_index, margin)``.
+    """
+    ns = st_rec.kind.size
+    best_s = st_rec.s0.copy()
+    best_c = np.zeros(ns, dtype=np.int64)
+    best_g = np.full(ns, np.inf)
+    for c0 in range(0, ns, _CHUNK):
+        sl = slice(c0, min(ns, c0 + _CHUNK))
+        kind, mo, a, b = st_rec.kind[sl], st_rec.motion[sl], st_rec.s0[sl], st_rec.s1[sl]
+        k = kind.size
+        own = np.arange(k, dtype=np.int64)
+        crit = pb.crit[:, mo]
+        # first candidates: the ends, the middle and the critical points of ρ_1, ρ_2
+        cs = [a, b, 0.5 * (a + b)] + [
+            np.clip(np.nan_to_num(crit[i], nan=0.0), a, b) for i in (0, 1)
+        ]
+        co = np.concatenate([own] * len(cs))
+        sv = np.concatenate(cs)
+        f, row = _attained(pb, kind[co], mo[co], sv)
+        bf, bs, br = _best_per_owner(co, f, sv, row, k)
+        p_own, p0, p1 = own, a.copy(), b.copy()
+        for _rnd in range(_WORST_ROUNDS):
+            g_lo, g_hi, q_lo, q_hi = enclose(pb, mo[p_own], p0, p1)
+            kp = kind[p_own]
+            lb, _ = _objective(kp, g_lo, q_lo[3], q_hi[4])  # −λ_2 ≥ −(its upper bound)
+            live = lb < bf[p_own] - _tolerance(kp, bf[p_own])
+            # no point of the mechanism on a piece out of a leg's reach
+            live &= LEGLESS[kp] | (np.minimum(g_hi[0], g_hi[1]) >= 0.0)
+            live &= p1 > p0
+            idx = np.flatnonzero(live)
+            if idx.size == 0:
+                break
+            order = idx[np.lexsort((lb[idx], p_own[idx]))]
+            grp = p_own[order]
+            start = np.flatnonzero(np.r_[True, grp[1:] != grp[:-1]])
+            rank = np.arange(order.size) - np.repeat(start, np.diff(np.r_[start, order.size]))
+            keep = order[rank < _WORST_KEEP]
+            mid = 0.5 * (p0[keep] + p1[keep])
+            p_own = np.concatenate([p_own[keep], p_own[keep]])
+            p0, p1 = np.concatenate([p0[keep], mid]), np.concatenate([mid, p1[keep]])
+            # attained values at the new midpoints (the ends were seen already)
+            sv = 0.5 * (p0 + p1)
+            f, row = _attained(pb, kind[p_own], mo[p_own], sv)
+            nf, ns_, nr = _best_per_owner(p_own, f, sv, row, k)
+            better = nf < bf
+            bf = np.where(better, nf, bf)
+            bs = np.where(better, ns_, bs)
+            br = np.where(better, nr, br)
+        found = np.isfinite(bf)
+        best_s[sl] = np.where(found, bs, a)
+        best_c[sl] = br
+        # the margin at the worst point (λ kinds: their margin row, not the quantity)
+        gw = enclose(pb, mo, best_s[sl], best_s[sl], points=True)[0]
+        best_g[sl] = np.where(found, gw[br, np.arange(k)], np.inf)
+    return best_s, best_c, best_g
+
+
+_SUMMARY_SEARCHES = (
+    (0, 1.0),
+    (0, -1.0),
+    (1, 1.0),
+    (1, -1.0),
+    (2, 1.0),
+    (2, -1.0),
+    (3, 1.0),
+    (4, -1.0),
+)
+
+
+def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> FloatArray:
+    """ρ_1, ρ_2, ρ_3, λ_1, λ_2 ``(5, K)`` at the reach limits next to the ends of the
+    unreachable stretches ``un`` (global motion indices): where ρ_i has an infinite
+    slope and λ_1 → 0, so the summary's branch and bound would only creep towards them.
+
+    Each edge is bracketed between the stretch end and a point 1 µm outside it, on the
+    reachable side, and bisected (60 halvings); the value is taken at the reachable end of
+    the final bracket (both legs reach: a value of the mechanism).
+    """
+    ends_m = np.concatenate([un.motion[un.s0 > 0.0], un.motion[un.s1 < 1.0]])
+    inner = np.concatenate([un.s0[un.s0 > 0.0], un.s1[un.s1 < 1.0]])
+    length = curves.length[ends_m]
+    step = np.where(length > 0, 1e-3 / np.where(length > 0, length, 1.0), 0.0)
+    n0 = int((un.s0 > 0.0).sum())
+    outer = np.concatenate([un.s0[un.s0 > 0.0] - step[:n0], un.s1[un.s1 < 1.0] + step[n0:]])
+    outer = np.clip(outer, 0.0, 1.0)
+    # the reported end may lie up to FLOOR_MM outside the true edge: look 2 FLOOR_MM inside
+    into = 2e3 * FLOOR_MM * step  # step is 1e-3 mm of path
+    inner = np.concatenate(
+        [
+            np.minimum(inner[:n0] + into[:n0], un.s1[un.s0 > 0.0]),
+            np.maximum(inner[n0:] - into[n0:], un.s0[un.s1 < 1.0]),
+        ]
+    )
+    if ends_m.size == 0:
+        return np.zeros((N_QTY, 0))
+    motions_u, mi = np.unique(ends_m, return_inverse=True)
+    pb = make_problem(st, curves.subset(motions_u), feeds[motions_u])
+    m = mi.astype(np.int64)
+
+    def reach(s: FloatArray) -> BoolArray:
+        g = enclose(pb, m, s, s, points=True)[0]
+        out: BoolArray = (g[0] > 0.0) & (g[1] > 0.0)
+        return out
+
+    good = reach(outer) & ~reach(inner)
+    r, u = outer.copy(), inner.copy()  # reachable, unreachable ends of the bracket
+    for _ in range(60):
+        mid = 0.5 * (r + u)
+        ok = reach(mid)
+        r = np.where(ok, mid, r)
+        u = np.where(ok, u, mid)
+    q = enclose(pb, m, r, r, points=True)[2]
+    keep: FloatArray = q[:, good & reach(r)]
+    return keep
+
+
+def global_extremes(
+    st: Setup,
+    curves: Curves,
+    feeds: FloatArray,
+    fast: Fast,
+    rest: IntArray,
+    rest_bounds: tuple[FloatArray, FloatArray],
+    tol: float = 1e-6,
+    unreachable: Records | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Program-wide min and max of ρ_1, ρ_2, ρ_3, min λ_1, max λ_2 by branch and bound.
+
+    The motions the fast pass accepted contribute their exact ρ and z ranges (in
+    ``fast.seen_*``) and per-block λ bounds; the others (``rest``) their first-round
+    enclosures ``rest_bounds`` ``(5, len(rest))`` lo/hi. The best value attained bounds
+    an extreme from inside, the enclosures from outside; only motions whose bound can beat
+    the best by more than ``tol`` are refined (the most promising 4096 are kept each
+    round), so a program whose extremes sit at vertices needs little refinement.
+    Returns ``(5,)`` lows and highs (``lows[4]``, ``highs[3]`` are not searched: NaN).
+
+    With ``unreachable`` (the reported unreachable stretches, global motion indices,
+    sorted as :func:`unreachable_of`), the extremes are those of the reachable parts:
+    pieces wholly inside a stretch are dropped and only points where both legs reach
+    (ν unclipped) count as attained values.
+    """
+    lows = np.full(N_QTY, np.nan)
+    highs = np.full(N_QTY, np.nan)
+    q_lo, q_hi = rest_bounds
+    edge_q = _edge_values(st, curves, feeds, unreachable) if unreachable is not None else None
+    for col, sense in _SUMMARY_SEARCHES:
+        rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
+        best = float(fast.seen_lo[col]) if sense > 0 else -float(fast.seen_hi[col])
+        if edge_q is not None and edge_q.shape[1]:
+            best = min(best, float((sense * edge_q[col]).min()))
+        with np.errstate(invalid="ignore"):
+            pick = np.flatnonzero(~(rest_bound >= best - tol))  # NaN bounds are refined too
+        cand, all_bound = rest[pick], rest_bound[pick]
+        if col >= 3 and fast.lam1_lo.size:
+            block = fast.lam1_lo if sense > 0 else -fast.lam2_hi
+            mark = np.zeros(block.size + 1, dtype=bool)  # last entry: cell −1
+            mark[:-1] = block < best - tol
+            if mark.any():
+                extra = np.flatnonzero(mark[fast.cell])
+                cand = np.concatenate([cand, extra])
+                all_bound = np.concatenate([all_bound, block[fast.cell[extra]]])
+        all_bound = np.nan_to_num(all_bound, nan=-np.inf)
+        if cand.size > 4096:
+            top = np.argpartition(all_bound, 4095)[:4096]
+            cand, all_bound = cand[top], all_bound[top]
+        if cand.size:
+            pb = make_problem(st, curves.subset(cand), feeds[cand])
+            bound = all_bound
+            m = np.arange(cand.size, dtype=np.int64)
+            s0, s1 = np.zeros(cand.size), np.ones(cand.size)
+            for rnd in range(40):
+                if rnd > 2 and not math.isfinite(best):
+                    break  # unbounded (e.g. λ at a serial singularity): reported as such
+                top = np.argpartition(bound, 63)[:64] if bound.size > 64 else np.arange(bound.size)
+                pm = np.concatenate([m[top]] * 3)
+                ps = np.concatenate([s0[top], s1[top], 0.5 * (s0[top] + s1[top])])
+                g_pt, _, q_pt, _ = enclose(pb, pm, ps, ps, points=True)
+                vals = sense * q_pt[col]
+                ok = np.isfinite(vals)
+                if unreachable is not None:
+                    ok &= (g_pt[0] > 0.0) & (g_pt[1] > 0.0)
+                vals = vals[ok]
+                if vals.size:
+                    best = min(best, float(vals.min()))
+                keep = np.flatnonzero(bound < best - tol)
+                if keep.size == 0:
+                    break
+                if keep.size > 4096:
+                    keep = keep[np.argpartition(bound[keep], 4095)[:4096]]
+                m, s0, s1 = m[keep], s0[keep], s1[keep]
+                mid = 0.5 * (s0 + s1)
+                m = np.concatenate([m, m])
+                s0, s1 = np.concatenate([s0, mid]), np.concatenate([mid, s1])
+                if unreachable is not None:
+                    out = inside_stretches(unreachable, cand[m], s0, s1)
+                    if out.any():
+                        m, s0, s1 = m[~out], s0[~out], s1[~out]
+                        if m.size == 0:
+                            break
+                _, _, lo, hi = enclose(pb, m, s0, s1)
+                bound = lo[col] if sense > 0 else -hi[col]
+        if sense > 0:
+            lows[col] = best
+        else:
+            highs[col] = -best
+    return lows, highs
+
+
+def summary_extremes(
+    st: Setup,
+    curves: Curves,
+    feeds: FloatArray,
+    fast: Fast,
+    rest: IntArray,
+    rest_bounds: tuple[FloatArray, FloatArray],
+    un: Records,
+) -> tuple[
+    dict[str, tuple[float, float]] | None, float | None, tuple[float, float] | None, list[Notice]
+]:
+    """The summary's joint ranges, margin to the joint limits (mm) and λ range, with the
+    notice to add when no point of the program is reachable.
+
+    ``un`` are the certified unreachable stretches (global motion indices, sorted as
+    :func:`~pkmcheck.validate.pave.unreachable_of`): the extremes are those of the
+    reachable part. Returns ``None`` values for an empty program.
+    """
+    notices: list[Notice] = []
+    n = len(curves)
+    if n == 0:
+        return None, None, None, notices
+    everywhere = np.zeros(n, dtype=bool)  # motions wholly unreachable
+    everywhere[un.motion[(un.s0 <= 0.0) & (un.s1 >= 1.0)]] = True
+    if everywhere.all():
+        # no point of the program is reachable: the extremes are those of the legs
+        # clipped to their reach (as ever), and the report says so
+        lows, highs = global_extremes(st, curves, feeds, fast, rest, rest_bounds)
+        if lows[3] < 1e-40:  # the clip of q at a serial singularity, not a value
+            lows[3] = 0.0
+        notices.append(
+            Notice(
+                line=0,
+                message=(
+                    "no point of the program is within the reach of both legs: the "
+                    "summary's lambda and joint ranges are those of legs clipped to "
+                    "their reach (lambda1 = 0 at the reach limit), not of the mechanism"
+                ),
+            )
+        )
+    else:
+        lows, highs = global_extremes(
+            st, curves, feeds, fast, rest, rest_bounds, unreachable=un if un.kind.size else None
+        )
+    joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
+    lim = st.limits
+    margin = float(np.min(np.concatenate([lows[:3] - lim[:, 0], lim[:, 1] - highs[:3]])))
+    return joints, margin, (float(lows[3]), float(highs[4])), notices

@@ -1,0 +1,310 @@
+"""The certified paving: pieces of every motion refined until each check is decided.
+
+Also the stretches (maximal unions of violating pieces) and their trimming to the
+reachable part of each motion. The soundness argument is in :mod:`pkmcheck.validate`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.report import KINDS
+from pkmcheck.validate.enclose import Problem, enclose
+from pkmcheck.validate.setup import (
+    DECISION_EPS,
+    FLOOR_MM,
+    KIND_OF_SUB,
+    N_KINDS,
+    N_QTY,
+    N_SUB,
+)
+
+#: Pieces longer than this (mm of path) are split in eight, shorter ones in two.
+_LONG_PIECE_MM = 16.0
+#: Safety cap on the number of pieces examined in one round; beyond it the undecided
+#: pieces are reported as violating (conservative) and a notice says so.
+_MAX_PIECES = 4_000_000
+_MAX_ROUNDS = 64
+
+#: SUB_CHECKS columns are grouped by kind: first column of each group, and the KINDS index
+#: of each group.
+_GROUP_STARTS = np.flatnonzero(np.r_[True, KIND_OF_SUB[1:] != KIND_OF_SUB[:-1]])
+_GROUP_KIND = KIND_OF_SUB[_GROUP_STARTS]
+
+
+def _by_kind(sub: BoolArray, out: BoolArray) -> None:
+    """Any-of over the margin rows of each kind: ``(SUB, n)`` → ``out (KINDS, n)``."""
+    ends = [*_GROUP_STARTS[1:].tolist(), N_SUB]
+    for g, (a, b) in enumerate(zip(_GROUP_STARTS.tolist(), ends, strict=True)):
+        row = out[int(_GROUP_KIND[g])]
+        np.copyto(row, sub[a])
+        for r in range(a + 1, b):
+            np.logical_or(row, sub[r], out=row)
+
+
+@dataclass(frozen=True, eq=False)
+class Records:
+    """Violating pieces: kind index, motion, parameter interval."""
+
+    kind: IntArray
+    motion: IntArray
+    s0: FloatArray
+    s1: FloatArray
+
+
+#: Pieces evaluated together: large enough to amortize numpy's per-call cost, small
+#: enough that temporaries stay in cache and are recycled (whole-array temporaries of
+#: millions of elements cost more in page faults than in arithmetic).
+_BLOCK = 32768
+
+
+UNREACHABLE = KINDS.index("unreachable")
+#: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
+LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
+#: The kinds that need the mechanism (both legs within reach).
+_LEG_KINDS = np.flatnonzero(~LEGLESS)
+
+
+def _classify(
+    pb: Problem,
+    m: IntArray | None,
+    s0: FloatArray,
+    s1: FloatArray,
+    reach_open: BoolArray | None,
+) -> tuple[BoolArray, BoolArray, BoolArray, FloatArray, FloatArray]:
+    """Per kind: not proven valid, proven violating; pieces touching the reach limit; and
+    the quantity enclosures.
+
+    A kind that needs the mechanism is decided only on pieces where it exists: where some
+    leg is proven out of reach on the whole piece there is nothing to report (neither
+    flag); where the reach is not decided (``reach_open``: no ancestor proved it, and
+    this piece's enclosure does not either) the kind is left undecided whatever its
+    enclosure says, since values past the reach are those of legs clipped to it (not
+    valid, not violating: the piece is split). A piece *touches* the reach limit where
+    ``1 − ν_i² ≤ ε`` is not excluded for a leg. Evaluated in blocks of :data:`_BLOCK`
+    pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
+    """
+    n = s0.size
+    touch = np.empty(n, dtype=bool)
+    not_valid = np.empty((N_KINDS, n), dtype=bool)
+    invalid = np.empty((N_KINDS, n), dtype=bool)
+    q_lo = np.empty((N_QTY, n))
+    q_hi = np.empty((N_QTY, n))
+    for a in range(0, n, _BLOCK):
+        b = min(n, a + _BLOCK)
+        mb = np.arange(a, b, dtype=np.int64) if m is None else m[a:b]
+        g_lo, g_hi, ql, qh = enclose(pb, mb, s0[a:b], s1[a:b], first=m is None)
+        # a kind is valid iff all its margins are; violating as soon as one margin is
+        nv, inv = not_valid[:, a:b], invalid[:, a:b]
+        _by_kind(g_lo < -DECISION_EPS, nv)
+        _by_kind(g_hi < -DECISION_EPS, inv)
+        gone = np.minimum(g_hi[0], g_hi[1]) < -DECISION_EPS
+        open_ = (np.minimum(g_lo[0], g_lo[1]) < -DECISION_EPS) & ~gone
+        touch[a:b] = np.minimum(g_lo[0], g_lo[1]) <= DECISION_EPS
+        if reach_open is not None:
+            open_ &= reach_open[a:b]
+        if gone.any() or open_.any():
+            for k in _LEG_KINDS:
+                nv[k] = (nv[k] | open_) & ~gone
+                inv[k] &= ~(gone | open_)
+        q_lo[:, a:b], q_hi[:, a:b] = ql, qh
+    return not_valid, invalid, touch, q_lo, q_hi
+
+
+def _cuts(
+    pb: Problem,
+    mm: IntArray,
+    idx: IntArray,
+    s0: FloatArray,
+    s1: FloatArray,
+    parts: IntArray,
+    at_reach: BoolArray,
+) -> tuple[IntArray, FloatArray, FloatArray]:
+    """Children of the pieces ``idx``: ``parts`` equal parts each, except straight pieces
+    whose reach is undecided (``at_reach``), cut at the roots of ``ν_i(s) = ±1`` inside
+    them (``ν_i`` is affine along a line: the children lie each on one side of the reach
+    limit, up to the rounding of the root). Returns the parent row of each child and the
+    children's intervals; children share their boundary values exactly (needed to merge
+    stretches)."""
+    a, b = s0[idx], s1[idx]
+    k = parts[idx].astype(np.float64)
+    cols = np.arange(7, dtype=np.float64)[None, :] + 1.0
+    cut = np.where(cols < k[:, None], a[:, None] + (b - a)[:, None] * (cols / k[:, None]), np.nan)
+    line = at_reach[idx] & ~pb.curves.is_arc[mm[idx]]
+    if line.any():
+        li = np.flatnonzero(line)
+        mo = mm[idx[li]]
+        roots = []
+        for i in range(2):
+            nu0, nup = pb.fam.a[i, mo], pb.fam.b[i, mo]
+            for side in (-1.0, 1.0):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    r = (side - nu0) / nup
+                roots.append(np.where((r > a[li]) & (r < b[li]), r, np.nan))
+        rts = np.stack(roots, axis=1)  # (len(li), 4)
+        has = np.isfinite(rts).any(axis=1)
+        rows = li[has]
+        cut[rows] = np.nan
+        cut[rows, :4] = rts[has]
+    cut.sort(axis=1)  # NaN last
+    count = np.isfinite(cut).sum(axis=1) + 1
+    rep = np.repeat(np.arange(idx.size), count)
+    starts = np.cumsum(count) - count
+    j = np.arange(rep.size) - np.repeat(starts, count)
+    bounds = np.concatenate([a[:, None], cut, np.full((idx.size, 1), np.nan)], axis=1)
+    # the last child ends at the parent's end: put b after the last finite cut
+    bounds[np.arange(idx.size), count] = b
+    new_s0 = bounds[rep, j]
+    new_s1 = bounds[rep, j + 1]
+    return idx[rep], new_s0, new_s1
+
+
+def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
+    """Run the certified refinement on every motion.
+
+    Returns the violating pieces, the first-round quantity enclosures per motion
+    ``(5, N)`` lo/hi, and whether the safety cap was hit.
+    """
+    n = len(pb.curves)
+    length = pb.curves.length
+    m: IntArray | None = None  # first round: every motion as one piece, no gathering
+    s0 = np.zeros(n)
+    s1 = np.ones(n)
+    pending = np.ones((N_KINDS, n), dtype=bool)
+    out: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
+    first_q: tuple[FloatArray, FloatArray] = (np.zeros((N_QTY, 0)), np.zeros((N_QTY, 0)))
+    capped = False
+    for rnd in range(_MAX_ROUNDS):
+        if s0.size == 0:
+            break
+        reach_open = None if m is None else pending[UNREACHABLE]
+        kind_notvalid, kind_invalid, touch, q_lo, q_hi = _classify(pb, m, s0, s1, reach_open)
+        if rnd == 0:
+            first_q = (q_lo, q_hi)
+        mixed = pending & kind_notvalid & ~kind_invalid
+        invalid = pending & kind_invalid
+        mm = np.arange(n, dtype=np.int64) if m is None else m
+        width = (s1 - s0) * length[mm]
+        at_floor = width <= FLOOR_MM
+        split = mixed.any(axis=0) & ~at_floor
+        parts = np.where(width > _LONG_PIECE_MM, 8, 2)
+        if rnd == _MAX_ROUNDS - 1 or int(parts[split].sum()) > _MAX_PIECES:
+            capped = capped or bool(split.any())
+            at_floor[:] = True
+            split[:] = False
+        # An undecided boundary piece is a violation, except for a kind that needs the
+        # mechanism on a piece touching the reach limit: there λ_2 and δ may be
+        # undecidable at any width (both legs at their limit at once: β_1², β_2² and δ²
+        # vanish together), and such a piece lies within FLOOR_MM of the limit (see the
+        # package docstring).
+        keep = at_floor[None, :] & ~(touch[None, :] & ~LEGLESS[:, None])
+        record = invalid | (mixed & keep)
+        kinds, rows = np.nonzero(record)
+        if rows.size:
+            out.append((kinds.astype(np.int64), mm[rows], s0[rows], s1[rows]))
+        if not split.any():
+            break
+        at_reach = mixed[UNREACHABLE]
+        rep, s0, s1 = _cuts(pb, mm, np.flatnonzero(split), s0, s1, parts, at_reach)
+        pending = mixed[:, rep]
+        m = mm[rep]
+    if not out:
+        empty = Records(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), np.zeros(0))
+        return empty, first_q, capped
+    ks, ms, a0, a1 = (np.concatenate(x) for x in zip(*out, strict=True))
+    return Records(ks, ms, a0, a1), first_q, capped
+
+
+def merge_stretches(rec: Records) -> Records:
+    """Merge adjacent violating pieces into maximal stretches, per motion and kind."""
+    if rec.kind.size == 0:
+        return rec
+    order = np.lexsort((rec.s0, rec.kind, rec.motion))
+    k, mo, a, b = rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order]
+    new = np.ones(k.size, dtype=bool)
+    new[1:] = (k[1:] != k[:-1]) | (mo[1:] != mo[:-1]) | (a[1:] > b[:-1])
+    first = np.flatnonzero(new)
+    ends = np.maximum.reduceat(b, first)
+    return Records(k[first], mo[first], a[first], ends)
+
+
+def unreachable_of(rec: Records) -> Records:
+    """The unreachable stretches of ``rec`` (merged stretches), sorted by motion and s."""
+    sel = np.flatnonzero(rec.kind == UNREACHABLE)
+    order = sel[np.lexsort((rec.s0[sel], rec.motion[sel]))]
+    return Records(rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order])
+
+
+def inside_stretches(un: Records, m: IntArray, a: FloatArray, b: FloatArray) -> BoolArray:
+    """Pieces ``[a, b]`` of motions ``m`` lying wholly inside an unreachable stretch
+    ``un`` (sorted by motion and s, as :func:`unreachable_of`) of the same motion."""
+    n, k = m.size, un.motion.size
+    if n == 0 or k == 0:
+        return np.zeros(n, dtype=bool)
+    mo = np.concatenate([un.motion, m])
+    s = np.concatenate([un.s0, a])
+    tag = np.r_[np.zeros(k, np.int8), np.ones(n, np.int8)]  # a stretch first at ties
+    order = np.lexsort((tag, s, mo))
+    last = np.maximum.accumulate(np.where(order < k, order, -1))
+    j = np.empty(n, dtype=np.int64)
+    is_piece = order >= k
+    j[order[is_piece] - k] = last[is_piece]
+    ok = j >= 0
+    jj = np.where(ok, j, 0)
+    inside: BoolArray = ok & (un.motion[jj] == m) & (un.s1[jj] >= b)
+    return inside
+
+
+def trim_to_reach(rec: Records) -> Records:
+    """Cut every stretch of a leg-dependent kind down to the reachable part of its motion.
+
+    Inside an unreachable stretch the mechanism does not exist (ν is clipped to the
+    reach), so only ``unreachable`` and ``z_limit`` are reported there. The parts removed
+    are exactly the parts lying in a *reported* unreachable stretch of the same motion:
+    a stretch split by one becomes two, one wholly inside is dropped. Nothing outside the
+    reported unreachable stretches is removed, so the no-miss argument is unchanged.
+    """
+    un = unreachable_of(rec)
+    if un.motion.size == 0:
+        return rec
+    by_motion: dict[int, list[tuple[float, float]]] = {}
+    for mo, u0, u1 in zip(un.motion.tolist(), un.s0.tolist(), un.s1.tolist(), strict=True):
+        by_motion.setdefault(mo, []).append((u0, u1))
+    kinds: list[int] = []
+    motions: list[int] = []
+    s0s: list[float] = []
+    s1s: list[float] = []
+    for kd, mo, a, b in zip(
+        rec.kind.tolist(), rec.motion.tolist(), rec.s0.tolist(), rec.s1.tolist(), strict=True
+    ):
+        cuts = by_motion.get(mo) if not LEGLESS[kd] else None
+        parts = [(a, b)]
+        if cuts:
+            parts = []
+            lo = a
+            for u0, u1 in cuts:  # sorted, disjoint
+                if u1 <= lo or u0 >= b:
+                    continue
+                if u0 > lo:
+                    parts.append((lo, u0))
+                lo = max(lo, u1)
+                if lo >= b:
+                    break
+            if lo < b:
+                parts.append((lo, b))
+        for p0, p1 in parts:
+            kinds.append(kd)
+            motions.append(mo)
+            s0s.append(p0)
+            s1s.append(p1)
+    out = Records(
+        np.array(kinds, dtype=np.int64),
+        np.array(motions, dtype=np.int64),
+        np.array(s0s, dtype=np.float64),
+        np.array(s1s, dtype=np.float64),
+    )
+    order = np.lexsort((out.s0, out.kind, out.motion))
+    return Records(out.kind[order], out.motion[order], out.s0[order], out.s1[order])
