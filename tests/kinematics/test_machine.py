@@ -118,7 +118,7 @@ def test_lambda_room_exactly_at_its_limit_is_accepted() -> None:
 def test_deeply_nested_text_is_a_machine_error() -> None:
     deep = '{"name": ' + "[" * 100_000 + "]" * 100_000 + "}"
     with pytest.raises(MachineError, match="nested too deeply"):
-        parse_machine_text(deep, fmt="json", source="m")
+        parse_machine_text(deep, fmt="json", name="m")
 
 
 @pytest.mark.parametrize(
@@ -146,6 +146,6 @@ def test_degenerate_mechanisms_give_a_zone_or_none(
 
     data = preset("isotropic").model_dump(mode="json")
     data["legs"] = legs
-    zone = useful_zone(machine_from_mapping(data, source="m"))
+    zone = useful_zone(machine_from_mapping(data, name="m"))
     assert zone.verified is verified
     assert (zone.zone.side > 50) is verified

@@ -142,7 +142,7 @@ def test_narrow_joint_limits_need_little_memory(width: float) -> None:
         (Path(__file__).resolve().parents[2] / "samples" / "wide-limits.json").read_text()
     )
     data["joint_limits"] = [[-350, 350], [0, width]]
-    machine = machine_from_mapping(data, source="narrow")
+    machine = machine_from_mapping(data, name="narrow")
     tracemalloc.start()
     try:
         zone = useful_zone(machine)
