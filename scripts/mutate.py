@@ -226,7 +226,8 @@ def run_tests(repo: Path, tests: tuple[str, ...], timeout: float) -> tuple[str, 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("-k", dest="select", default="", help="only the mutants whose name or place has this")
+    parser.add_argument("-k", dest="select", default="",
+                        help="only the mutants whose name or place has this")
     parser.add_argument("--list", action="store_true", help="list the mutants and stop")
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds per test run")
     parser.add_argument("--no-baseline", action="store_true",

@@ -16,7 +16,7 @@ from pkmcheck.validate import validate_program
 from tests.support.bruteforce import make_motions, path_length, predicates, stretches, subtract
 
 T0 = (373.0, 87.0)  # table origin of the test machines: P = T0 − (X, Y)
-ENTRY_TOL_MM = 1e-3  # the 1 µm
+ENTRY_TOL_MM = 1e-3  # entry and exit points are promised to 1 µm
 
 
 def iso(**update: object) -> MachineDescription:

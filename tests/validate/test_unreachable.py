@@ -43,7 +43,7 @@ from tests.support.bruteforce import (
 from tests.validate.checks import NO_JOINTS, covers, validate
 from tests.validate.test_bruteforce import compare, iso, machine_xy
 
-ENTRY_TOL_MM = 1e-3  # the 1 µm
+ENTRY_TOL_MM = 1e-3  # entry and exit points are promised to 1 µm
 FEED = 1000.0
 FAR = "G21 G90\nG0 X0 Y0 Z0\nG1 X-900 Y0 F1000\nM2\n"
 # a full circle through X = -500: leg 2 leaves its reach around s = 0.36 and is back at 0.64
