@@ -91,8 +91,9 @@ def test_many_simultaneous_validations_while_health_answers(server: Server) -> N
         assert report == reports[i % 3]
         assert report["ok"] is True
         assert report["program"]["motions"] == 50_002
-    # Two worker processes, twelve clients: most were told to come back.
-    assert sum(refused for _, refused, _ in results) > 0
+    # Two worker processes, twelve clients: the others waited in the queue, none was
+    # told to come back.
+    assert sum(refused for _, refused, _ in results) == 0
     # the health check kept answering while validations were still running
     last = max(t for _, _, t in results)
     during = [t for t in answered_at if start < t < last]
