@@ -308,12 +308,10 @@ BATCHES_SLOW = 300
 PER_BATCH = 8
 #: Random motions (batch, index) the validator gets wrong today, with the reason: they
 #: must still fail (remove the entry when the validator is fixed).
-_REACH = "a λ_min stretch next to a reach limit reported from a piece boundary (see " \
-    "test_lambda_min_stretch_next_to_the_reach_limit_on_biglide)"
 _SPIRAL = "a sliver spiral arc's joint speed too high (see " \
     "test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp)"
 KNOWN_WRONG: dict[tuple[int, int], str] = {
-    (0, 3): _REACH, (15, 6): _REACH, (21, 1): _REACH, (12, 7): _SPIRAL, (27, 7): _SPIRAL,
+    (12, 7): _SPIRAL, (27, 7): _SPIRAL,
 }
 
 
@@ -406,12 +404,10 @@ def test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp() -> None:
     assert not [v for v in report.violations if v.kind == "joint_speed"]
 
 
-@pytest.mark.xfail(strict=True, reason="a λ_min stretch next to a reach limit is reported from "
-                   "a piece boundary (s = 1/2), 9.8 mm of path before its true start, beyond "
-                   "the promised 1 µm")
 def test_lambda_min_stretch_next_to_the_reach_limit_on_biglide() -> None:
     """A full circle of radius 137 mm on the biglide test machine that leaves leg 1's
-    reach (random case (0, 3)): its stretches against brute force."""
+    reach (random case (0, 3)): its stretches against brute force (the λ_min stretch was
+    reported from a piece boundary, s = 1/2, 9.8 mm of path before its true start)."""
     row = random_motion(np.random.default_rng([2026, 0, 3]))
     report, motions = run(MACHINES["biglide"], [row])
     compare(report, motions, 0, samples=200_000, slack_mm=1e-5)

@@ -208,12 +208,10 @@ def test_wholly_unreachable_program_says_so() -> None:
     assert any("reach of both legs" in n.message for n in report.notices)
 
 
-@pytest.mark.xfail(strict=True, reason="the parallel-singularity stretch next to the reach "
-                   "limit is reported 1.3 mm longer than it is (it ends at a piece boundary, "
-                   "s = 33/64), beyond the promised 1 µm")
 def test_parallel_singularity_exit_next_to_the_reach_limit() -> None:
     """A 1000 mm line from far out of reach (corpus ``ugs__square.nc``, motion 20): the
-    parallel singularity between the reach limit and δ = 0.01 ends at s ≈ 0.514285."""
+    parallel singularity between the reach limit and δ = 0.01 ends at s ≈ 0.514285 (it
+    was reported 1.3 mm longer, ending at a piece boundary, s = 33/64)."""
     report, motions = run("G21 G90\nG0 X0 Y1000 Z30\nG1 X0 Y0 F10000\nM2\n")
     compare(report, motions, 1, samples=400_000)
 

@@ -64,6 +64,10 @@ _BLOCK = 32768
 UNREACHABLE = KINDS.index("unreachable")
 #: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
 LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
+#: Both legs within this of their reach limits (``1 − ν_i²``, i.e. within ~2e-4 mm of
+#: ``|n_i| = L_i``): where β_1², β_2² and δ² are all this small together their box
+#: enclosures cannot decide λ_2 (see the package docstring).
+_TOUCH = 1e-6
 #: The kinds that need the mechanism (both legs within reach).
 _LEG_KINDS = np.flatnonzero(~LEGLESS)
 
@@ -84,7 +88,7 @@ def _classify(
     this piece's enclosure does not either) the kind is left undecided whatever its
     enclosure says, since values past the reach are those of legs clipped to it (not
     valid, not violating: the piece is split). A piece *touches* both reach limits where
-    ``1 − ν_i² ≤ ε`` is not excluded for either leg. Evaluated in blocks of :data:`_BLOCK`
+    ``1 − ν_i² ≤`` :data:`_TOUCH` is not excluded for either leg. Evaluated in blocks of :data:`_BLOCK`
     pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
     """
     n = s0.size
@@ -103,7 +107,7 @@ def _classify(
         _by_kind(g_hi < -DECISION_EPS, inv)
         gone = np.minimum(g_hi[0], g_hi[1]) < -DECISION_EPS
         open_ = (np.minimum(g_lo[0], g_lo[1]) < -DECISION_EPS) & ~gone
-        touch[a:b] = np.maximum(g_lo[0], g_lo[1]) <= DECISION_EPS
+        touch[a:b] = np.maximum(g_lo[0], g_lo[1]) <= _TOUCH
         if reach_open is not None:
             open_ &= reach_open[a:b]
         if gone.any() or open_.any():
