@@ -30,8 +30,7 @@ validation error into one of these.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 if TYPE_CHECKING:
     from pydantic import ValidationError
@@ -145,9 +144,9 @@ class LimitError(OptionError):
         self.setting = setting
 
 
-@dataclass(frozen=True, slots=True)
-class Diagnostic:
-    """One positioned problem in a text input.
+class Diagnostic(NamedTuple):
+    """One positioned problem in a text input (a named tuple: no dataclass machinery to
+    import when the command line starts).
 
     Attributes
     ----------

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from pkmcheck.errors import OptionError
 
@@ -134,9 +133,9 @@ def machine_for_request(
     return machine.model_copy(update=update) if update else machine
 
 
-@dataclass(frozen=True, eq=False)
-class CheckedProgram:
-    """What :func:`check_program` computed.
+class CheckedProgram(NamedTuple):
+    """What :func:`check_program` computed (a named tuple: importing the pipeline stays
+    cheap for the command line).
 
     Attributes
     ----------

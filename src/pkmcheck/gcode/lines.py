@@ -61,8 +61,8 @@ class LineInterpreter(Interpreter):
         before = len(self.diags)
         block = lex_line(text, lineno, self.diags)
         if block is None:
-            for d in self.diags[before:]:
-                object.__setattr__(d, "source", self.name)
+            # the lexer does not know the program's name: the diagnostics get it here
+            self.diags[before:] = [d._replace(source=self.name) for d in self.diags[before:]]
             del self.diags[MAX_ERRORS:]
             return None
         if not block.language:
