@@ -2,8 +2,10 @@
 
 Generates ``--lines`` lines (default 1,000,000) of ``G1 X Y Z F`` with 4-decimal
 coordinates, an occasional ``G0`` and ``G2``/``G3``, runs :func:`pkmcheck.gcode.interpret`
-on the bytes and prints lines/s (best of ``--repeat`` runs) and the peak memory the
-interpretation allocates per source line (tracemalloc, a separate run).
+on the bytes and prints lines/s (best of ``--repeat`` runs; wall and CPU time: on a
+shared machine the wall time also counts other processes), the peak memory the
+interpretation allocates per source line (tracemalloc, a separate run), and the time
+LinuxCNC's ``rs274`` takes on the same file when it is installed.
 
     python benchmarks/bench_interpreter.py [--lines N] [--repeat K]
 """
@@ -16,6 +18,7 @@ import time
 import tracemalloc
 
 import numpy as np
+from bench_language import rs274_seconds
 
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
@@ -58,15 +61,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lines", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-rs274", action="store_true", help="do not time rs274")
     args = ap.parse_args()
     machine = load_machine("isotropic")
     data = generate(args.lines)
     nlines = data.count(b"\n")
-    best = math.inf
+    best = best_cpu = math.inf
     motions = 0
     for _ in range(args.repeat):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         program = interpret(data, machine, name="bench.nc")
+        best_cpu = min(best_cpu, time.process_time() - c0)
         dt = time.perf_counter() - t0
         best = min(best, dt)
         motions = len(program.motions)
@@ -78,9 +84,19 @@ def main() -> None:
     del program
     arcs = data.count(b"G2 ") + data.count(b"G3 ")
     print(f"lines: {nlines}  bytes: {len(data)}  motions: {motions}  arcs: {arcs}")
-    print(f"interpretation: {best:.3f} s  ->  {nlines / best:,.0f} lines/s")
+    print(f"interpretation: {best:.3f} s  ->  {nlines / best:,.0f} lines/s (CPU {best_cpu:.3f} s "
+          f"->  {nlines / best_cpu:,.0f} lines/s)")
     print(f"peak memory allocated by interpret(): {peak / nlines:.0f} bytes/line "
           f"(source text itself: {len(data) / nlines:.0f} bytes/line, not counted)")
+    if not args.no_rs274:
+        ref = rs274_seconds(data)
+        if ref is None:
+            print("rs274: not installed")
+        else:
+            wall, cpu = ref
+            print(f"rs274 (LinuxCNC): {wall:.3f} s  ->  {nlines / wall:,.0f} lines/s (CPU "
+                  f"{cpu:.3f} s); pkmcheck is {wall / best:.1f}x its speed by wall time, "
+                  f"{cpu / best_cpu:.1f}x by CPU")
 
 
 if __name__ == "__main__":
