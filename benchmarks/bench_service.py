@@ -93,7 +93,7 @@ def in_process_ms(program: str, tools: str) -> float:
     from pkmcheck.pipeline import check_program
 
     machine = preset("isotropic")
-    table = parse_tool_table(tools, source="tools")
+    table = parse_tool_table(tools, name="tools")
     check_program(program, machine, tools=table)
     times = []
     for _ in range(30):
