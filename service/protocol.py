@@ -10,20 +10,27 @@ closed. (The body has its own deadline, in :class:`~.middleware.BodyLimitMiddlew
 from __future__ import annotations
 
 import asyncio
-from typing import Any
 
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
-__all__ = ["guarded_protocol"]
+from .settings import get_settings
+
+__all__ = ["GuardedH11Protocol"]
 
 
-class _GuardedH11Protocol(H11Protocol):
-    header_timeout_s: float = 10.0
+class GuardedH11Protocol(H11Protocol):
+    """:class:`H11Protocol` that closes a connection whose request headers are late.
+
+    The deadline is ``PKMCHECK_HEADER_TIMEOUT_S``, read from the settings of the process
+    (a plain class, so that uvicorn's worker processes can import it by name).
+    """
+
     _header_timer: asyncio.TimerHandle | None = None
 
     def _arm(self) -> None:
         self._disarm()
-        self._header_timer = self.loop.call_later(self.header_timeout_s, self._too_slow)
+        timeout = get_settings().header_timeout_s
+        self._header_timer = self.loop.call_later(timeout, self._too_slow)
 
     def _disarm(self) -> None:
         if self._header_timer is not None:
@@ -54,8 +61,3 @@ class _GuardedH11Protocol(H11Protocol):
         if not self.transport.is_closing():
             self._arm()
 
-
-def guarded_protocol(header_timeout_s: float) -> type[Any]:
-    """The protocol class for ``uvicorn.run(http=...)`` with this header deadline."""
-    attrs = {"header_timeout_s": header_timeout_s}
-    return type("GuardedH11Protocol", (_GuardedH11Protocol,), attrs)

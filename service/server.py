@@ -10,7 +10,7 @@ from pydantic import ValidationError
 from pkmcheck.errors import OptionError, from_validation_error
 
 from .catalog import MachineCatalog
-from .protocol import guarded_protocol
+from .protocol import GuardedH11Protocol
 from .settings import get_settings
 
 __all__ = ["serve"]
@@ -47,7 +47,7 @@ def serve(host: str | None, port: int | None, workers: int | None) -> int:
         log_level=settings.log_level,
         # Behind a proxy the client's address comes in X-Forwarded-For; trust none by default.
         proxy_headers=False,
-        http=guarded_protocol(settings.header_timeout_s),
+        http=GuardedH11Protocol,
         timeout_keep_alive=max(1, math.ceil(settings.keep_alive_timeout_s)),
         limit_concurrency=settings.max_connections,
         timeout_graceful_shutdown=math.ceil(settings.shutdown_timeout_s),
