@@ -108,12 +108,13 @@ kind's stretches are those of the reachable part, to the same 0.1 µm: their end
 reach limit are the ends of the ``unreachable`` stretch.
 
 One exception, stated: an undecided boundary piece of a kind that needs the mechanism is
-not reported when it touches the reach limit (``1 − ν_i² ≤ ε`` not excluded). There,
-when both legs reach their limits at the same point (rails on one line, as the
-``biglide``'s), ``β_1²``, ``β_2²`` and ``δ²`` vanish together and ``λ_2`` is undecidable on a
-piece of any width; ``lambda_min`` and ``serial_singularity`` are proven violating there
-(``λ_1 → 0``) and are unaffected. A stretch of another kind lying wholly within 0.1 µm of
-a reach limit can thus go unreported; a longer one is reported with its end within 0.1 µm.
+not reported when it touches both legs' reach limits (``1 − ν_i² ≤ ε`` not excluded for
+either leg). Where both legs reach their limits at the same point (rails on one line, as
+the ``biglide``'s), ``β_1²``, ``β_2²`` and ``δ²`` vanish together and ``λ_2`` is undecidable
+on a piece of any width; ``lambda_min`` and ``serial_singularity`` are proven violating
+there (``λ_1 → 0``) and are unaffected. A stretch of another kind lying wholly within
+0.1 µm of such a point can thus go unreported; a longer one is reported with its end
+within 0.1 µm.
 
 Fast pass (:func:`pkmcheck.validate.fastpass.fast_pass`): before the paving, the
 program's XY extent is cut into at most 256 × 256 square tiles and each tile, padded far
@@ -169,6 +170,7 @@ from pkmcheck.trajectory import joint_trajectory, to_model
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
+from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.setup import (
     DECISION_EPS,
@@ -233,8 +235,11 @@ def validate_program(
     resolved = resolve(machine)
     st = make_setup(resolved)
     motions = program.motions
+    check_finite_motions(motions)
     curves = curves_from_motions(motions)
-    feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
+        feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
+    check_finite_motions(motions, curves.length, feeds)
     # Most motions are proven valid by the fast pass; the full refinement takes the rest.
     fast = fast_pass(st, curves, motions, feeds)
     rest = np.flatnonzero(~fast.accepted)
@@ -290,7 +295,7 @@ def validate_program(
     traj: TrajectoryData | None = None
     if trajectory:
         traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
-    return Report(
+    report = Report(
         ok=errors == 0,
         machine=resolved,
         program=info,
@@ -300,3 +305,5 @@ def validate_program(
         notices=notices,
         trajectory=traj,
     )
+    check_finite_report(report)
+    return report
