@@ -29,13 +29,16 @@ from pkmcheck.zone import resolve_machine
 CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode-corpus"
 
 
-def best_of(repeat: int, fn: object) -> float:
-    best = math.inf
+def best_of(repeat: int, fn: object) -> tuple[float, float]:
+    """Best wall-clock and best CPU time (s) of ``repeat`` runs: on a shared machine the
+    CPU time is the steadier figure."""
+    wall = cpu = math.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()  # type: ignore[operator]
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def main() -> None:
@@ -61,8 +64,10 @@ def main() -> None:
     result = fit_program(data, resolved, name=args.file, rotate=args.rotate)
     lines = data.count(b"\n")
     print(f"{Path(args.file).name}: {lines} lines, {result.report.program.motions} motions")
-    print(f"  validate  {t_validate:7.3f} s")
-    print(f"  fit       {t_fit:7.3f} s   ({t_fit / t_validate:.2f} x validate; target <= 5)")
+    (w_v, c_v), (w_f, c_f) = t_validate, t_fit
+    print(f"  validate  {w_v:7.3f} s wall  {c_v:7.3f} s CPU")
+    print(f"  fit       {w_f:7.3f} s wall  {c_f:7.3f} s CPU   ({w_f / w_v:.2f} x validate "
+          f"wall, {c_f / c_v:.2f} x CPU; target <= 5)")
     where = result.offset
     print(f"  fits {result.fits} at {where}, rotation {result.rotation_deg} deg, margin "
           f"{result.margin_mm:.3f} mm" if result.margin_mm is not None else "  no motion")

@@ -340,12 +340,14 @@ class RayTable:
     @staticmethod
     def build(model: TableModel, f: FloatArray, targets: FloatArray, h: float,
               valid: bool, *, around: bool = False,
-              box: tuple[FloatArray, FloatArray] | None = None) -> RayTable:
+              box: tuple[FloatArray, FloatArray] | None = None,
+              max_points: int | None = None) -> RayTable | None:
         """The table from ``f`` covering the machine points ``targets (K, 2)`` (the
         corners of the areas to cover; ``around``: they surround ``f``, all directions),
         with position resolution about ``h`` (mm); ``valid``: infeasible points count as
-        their :func:`valid_margin`; ``box``: the machine points beyond it are never valid, rays stop
-        there."""
+        their :func:`valid_margin`; ``box``: the machine points beyond it are never valid,
+        rays stop there. ``None`` when the table would have more than ``max_points``
+        points."""
         d = targets - f
         r = np.hypot(d[:, 0], d[:, 1])
         rmax = float(r.max())
@@ -369,6 +371,8 @@ class RayTable:
         theta0 = a0 - dtheta
         dr = h / 2.0
         n_r = math.ceil(rmax / dr) + 2
+        if max_points is not None and n_rays * n_r > max_points:
+            return None
         th = theta0 + dtheta * np.arange(n_rays)
         rr = dr * np.arange(n_r)
         pts = f + np.stack(

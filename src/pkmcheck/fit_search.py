@@ -53,8 +53,12 @@ _FINE_H = 0.5
 _FINE_WORK = 1.0e8
 #: Most tangent planes in one linear program of the refinement.
 _LP_ROWS = 40
-#: Least position resolution of the ray tables of hinged lines, mm.
+#: Least position resolution of the ray tables of hinged lines, mm (coarse level).
 _RAY_H = 2.0
+#: On the fine level: the resolution of a table of its own, if it has at most this many
+#: points (else the coarse table serves).
+_FINE_RAY_H = 0.5
+_FINE_RAY_POINTS = 3_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +105,7 @@ def _liberal(field: FloatArray, slack: float) -> FloatArray:
 
 
 def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: tuple[int, int],
-           valid: bool, liberal: bool, tables: dict[int, RayTable],
+           valid: bool, liberal: bool, tables: dict[int, RayTable | None],
            box: tuple[FloatArray, FloatArray]) -> FloatArray:
     """The margin field of shifts on the block of ``lat`` nodes ``lo``/``shape``.
 
@@ -137,13 +141,20 @@ def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: t
             y0 = np.unique(np.round(ends[mine], 9), axis=0)
             targets = (y0[:, None, :] + corners[None, :, :]).reshape(-1, 2)
             f = fixed[mine][0]
-            if k not in tables:
-                rect_lo = y0 + corners.min(axis=0) - 4.0 * h
-                rect_hi = y0 + corners.max(axis=0) + 4.0 * h
-                around = bool(np.any(np.all((rect_lo <= f) & (f <= rect_hi), axis=1)))
-                tables[k] = RayTable.build(model, f, targets, max(h, _RAY_H), valid,
-                                           around=around, box=box if valid else None)
-            table = tables[k]
+            rect_lo = y0 + corners.min(axis=0) - 4.0 * h
+            rect_hi = y0 + corners.max(axis=0) + 4.0 * h
+            around = bool(np.any(np.all((rect_lo <= f) & (f <= rect_hi), axis=1)))
+            table = None
+            if not liberal:  # a sharper table over this (smaller) block, if affordable
+                table = RayTable.build(model, f, targets, max(h, _FINE_RAY_H), valid,
+                                       around=around, box=box if valid else None,
+                                       max_points=_FINE_RAY_POINTS)
+            if table is None:
+                if k not in tables:
+                    tables[k] = RayTable.build(model, f, targets, max(h, _RAY_H), valid,
+                                               around=around, box=box if valid else None)
+                table = tables[k]
+            assert table is not None
             for end in y0:
                 val = table.lookup(deltas + end)
                 if liberal:
@@ -290,7 +301,7 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
     area = float(np.prod(b - a + np.ptp(smp.a, axis=0)))
     lat1 = Lattice(max(0.5, math.sqrt(area / _COARSE_NODES)))
     lo1, shape1 = _block(lat1, a, b)
-    tables: dict[int, RayTable] = {}
+    tables: dict[int, RayTable | None] = {}
     coarse = _level(model, smp, lat1, lo1, shape1, valid=True, liberal=True, tables=tables,
                     box=dom)
     if coarse.max() >= 0.0:
