@@ -217,3 +217,35 @@ def test_fixed_move_off_the_table_fits_nowhere() -> None:
         "stored positions or from the initial position) and is invalid wherever the part is: "
         "leg 1 cannot reach"
     )
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not CORPUS.is_dir(), reason="the shared G-code corpus is not here")
+def test_every_corpus_program_failing_at_zero(request: pytest.FixtureRequest) -> None:
+    """Each corpus program invalid at zero offset either fits, certified, with its offset in
+    its region, or fits nowhere with a reason and an invalid report at the least bad one.
+    (With ``--slow`` only: the two corpus tests above are its CI-sized run.)"""
+    from pkmcheck.errors import GcodeError
+
+    if not request.config.getoption("--slow"):
+        pytest.skip("the whole corpus runs with --slow")
+
+    resolved = resolve_machine(ISOTROPIC)
+    outcomes = {}
+    for path in sorted(p for p in CORPUS.glob("*") if p.suffix in {".nc", ".ngc", ".gcode"}):
+        data = path.read_bytes()
+        try:
+            at_zero = validate_program(interpret(data, resolved, name=path.name), resolved)
+        except GcodeError:
+            continue
+        if at_zero.ok:
+            continue
+        result = fit_program(data, ISOTROPIC, name=path.name)
+        outcomes[path.name] = result.fits
+        if result.fits:
+            assert result.report.ok and result.region is not None and result.offset is not None
+            assert inside(np.asarray(result.region.polygon), np.asarray(result.offset[:2]))
+        else:
+            assert not result.report.ok and result.reason and result.region is None
+    assert len(outcomes) >= 5
+    assert any(outcomes.values()) and not all(outcomes.values())
