@@ -108,13 +108,13 @@ kind's stretches are those of the reachable part, to the same 0.1 µm: their end
 reach limit are the ends of the ``unreachable`` stretch.
 
 One exception, stated: an undecided boundary piece of a kind that needs the mechanism is
-not reported when it touches both legs' reach limits (``1 − ν_i² ≤ 1e-6``, ~0.2 µm
-from ``|n_i| = L_i``, not excluded for either leg). Where both legs reach their limits at the same point (rails on one line, as
-the ``biglide``'s), ``β_1²``, ``β_2²`` and ``δ²`` vanish together and ``λ_2`` is undecidable
-on a piece of any width; ``lambda_min`` and ``serial_singularity`` are proven violating
-there (``λ_1 → 0``) and are unaffected. A stretch of another kind shorter than 0.1 µm
-lying in that band can thus go unreported; a longer one is reported with its ends within
-0.1 µm.
+not reported when it touches both legs' reach limits (``1 − ν_i² ≤ 1e-6``, ~0.2 µm from
+``|n_i| = L_i``, not excluded for either leg). Where both legs reach their limits at the
+same point (rails on one line, as the ``biglide``'s), ``β_1²``, ``β_2²`` and ``δ²``
+vanish together and ``λ_2`` is undecidable on a piece of any width; ``lambda_min`` and
+``serial_singularity`` are proven violating there (``λ_1 → 0``) and are unaffected. A
+stretch of another kind shorter than 0.1 µm lying in that band can thus go unreported; a
+longer one is reported with its ends within 0.1 µm.
 
 Fast pass (:func:`pkmcheck.validate.fastpass.fast_pass`): before the paving, the
 program's XY extent is cut into at most 256 × 256 square tiles and each tile, padded far

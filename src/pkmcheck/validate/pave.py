@@ -88,8 +88,8 @@ def _classify(
     this piece's enclosure does not either) the kind is left undecided whatever its
     enclosure says, since values past the reach are those of legs clipped to it (not
     valid, not violating: the piece is split). A piece *touches* both reach limits where
-    ``1 − ν_i² ≤`` :data:`_TOUCH` is not excluded for either leg. Evaluated in blocks of :data:`_BLOCK`
-    pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
+    ``1 − ν_i² ≤`` :data:`_TOUCH` is not excluded for either leg. Evaluated in blocks of
+    :data:`_BLOCK` pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
     """
     n = s0.size
     touch = np.empty(n, dtype=bool)
