@@ -157,6 +157,11 @@ the fast pass accepted (only motions whose bound can beat the best value are ref
 
 from __future__ import annotations
 
+import functools
+import gc
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
+
 import numpy as np
 
 from pkmcheck.curves import curves_from_motions
@@ -194,6 +199,34 @@ __all__ = [
 ]
 
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _gc_paused(func: Callable[_P, _R]) -> Callable[_P, _R]:
+    """``func`` run with Python's cyclic garbage collector paused (then restored).
+
+    A report with tens of thousands of violations allocates as many objects, none of
+    them in a reference cycle; each allocation burst would otherwise trigger full
+    collections that scan the whole heap again and again (measured: a third of the time
+    of a 57,000-violation validation). Only speed depends on it: reference counting
+    frees everything as usual, and a collector paused elsewhere is left paused.
+    """
+
+    @functools.wraps(func)
+    def run(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        was_enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return func(*args, **kwargs)
+        finally:
+            if was_enabled:
+                gc.enable()
+
+    return run
+
+
+@_gc_paused
 def validate_program(
     program: InterpretedProgram,
     machine: MachineDescription,

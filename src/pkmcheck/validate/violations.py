@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
@@ -50,7 +48,6 @@ def report_violations(
     motions ``index`` of ``motions`` (``feeds`` is per motion of ``pb``)."""
     if rec.kind.size == 0:
         return []
-    st = pb.st
     s_w, sub, g_w = worst_points(pb, rec)
     q = point_quantities(pb, rec.motion, s_w)
     glob = index[rec.motion]
@@ -64,89 +61,141 @@ def report_violations(
     is_speed = np.asarray(KINDS)[rec.kind] == "joint_speed"
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = np.where(is_speed, feeds[rec.motion] / (1.0 - g_w), np.nan)
-    out: list[Violation] = []
-    lim = st.limits.tolist()
-    vmax = st.vmax.tolist()
-    lengths = st.lengths.tolist()
-    lam_min, lam_max = st.lam_bounds
-    # Python lists, not numpy scalars, in the per-violation loop (a report may hold tens of
-    # thousands); the values are checked finite here, before any model is built
-    n_, beta_, rho_, speed_ = (q[k].tolist() for k in ("n", "beta", "rho", "speed"))
-    z_, lam1_, lam2_, delta_ = (q[k].tolist() for k in ("z", "lam1", "lam2", "delta"))
-    feed_of = feeds[rec.motion].tolist()
     _check_finite_rows(p_from, p_to, rec, max_feed, is_speed)
+    worst_a, limit_a = _worst_and_limit(pb, rec.kind, sub, q)
+    bad = ~(np.isfinite(worst_a) & np.isfinite(limit_a))
+    if bad.any():
+        r = int(np.flatnonzero(bad)[0])
+        raise PkmcheckError(
+            f"the validation of line {int(motions.line[glob[r]])} produced a "
+            f"{KINDS[int(rec.kind[r])]} value that is not a finite number; expected every "
+            "result to fit a double"
+        )
+    # Python lists, not numpy scalars, per violation (a report may hold tens of thousands)
     kinds, subs, s0s, s1s = rec.kind.tolist(), sub.tolist(), rec.s0.tolist(), rec.s1.tolist()
+    worsts, limits = worst_a.tolist(), limit_a.tolist()
+    what = _what(rec.kind, sub, worsts, limits, feeds[rec.motion].tolist(), max_feed.tolist())
     lines, globs = motions.line[glob].tolist(), glob.tolist()
     froms, tos, mfs = p_from.tolist(), p_to.tolist(), max_feed.tolist()
-    for r in range(len(kinds)):
-        kind = KINDS[kinds[r]]
-        j = subs[r]
-        axis = SUB_CHECKS[j].axis
-        leg = 0 if axis == "rho1" else 1
-        worst: float
-        limit: float
-        if kind == "unreachable":
-            worst, limit = n_[leg][r], lengths[leg]
-            what = (
-                f"leg {leg + 1} cannot reach: distance to its rail {fmt(worst)} mm"
-                f" > L = {fmt(limit)} mm"
-            )
-        elif kind == "serial_singularity":
-            worst, limit = beta_[leg][r], SERIAL_THRESHOLD
-            what = (
-                f"leg {leg + 1} near a serial singularity:"
-                f" |cos(theta - alpha)| = {fmt(worst)} < {limit}"
-            )
-        elif kind == "joint_limit":
-            worst = rho_[leg][r]
-            upper = j in (5, 7)  # rows of the upper joint limits
-            limit = lim[leg][1 if upper else 0]
-            side = "above its upper" if upper else "below its lower"
-            what = f"{axis} = {fmt(worst)} mm {side} limit {fmt(limit)} mm"
-        elif kind == "z_limit":
-            worst = z_[r]
-            upper = j == 12  # row of z <= z_max
-            limit = lim[2][1 if upper else 0]
-            side = "above the Z travel maximum" if upper else "below the Z travel minimum"
-            what = f"z = {fmt(worst)} mm (machine) {side} {fmt(limit)} mm"
-        elif kind == "lambda_min":
-            worst, limit = lam1_[r], lam_min
-            what = f"lambda1 = {fmt(worst)} not above lambda_min = {fmt(limit)}"
-        elif kind == "lambda_max":
-            worst, limit = lam2_[r], lam_max
-            what = f"lambda2 = {fmt(worst)} not below lambda_max = {fmt(limit)}"
-        elif kind == "parallel_singularity":
-            worst, limit = delta_[r], PARALLEL_THRESHOLD
-            what = f"near a parallel singularity: tau * det A / (L1 L2) = {fmt(worst)} < {limit}"
-        else:  # joint_speed
-            ax = j - 13  # rows 13..15: rho1, rho2, rho3 speeds
-            worst, limit = speed_[ax][r], vmax[ax]
-            what = (
-                f"{axis} speed {fmt(worst)} mm/min exceeds its maximum {fmt(limit)} mm/min "
-                f"at feed {fmt(feed_of[r])} mm/min; the actuators hold "
-                f"{fmt(mfs[r])} mm/min"
-            )
-        if not (math.isfinite(worst) and math.isfinite(limit)):
-            raise PkmcheckError(
-                f"the validation of line {lines[r]} produced a {kind} value that is not a "
-                "finite number; expected every result to fit a double"
-            )
-        s0, s1 = s0s[r], s1s[r]
-        out.append(
-            Violation(
-                kind=kind,
-                severity="warning" if kind == "joint_speed" else "error",
-                line=lines[r],
-                motion=globs[r],
-                s=(s0, s1),
-                from_=tuple(froms[r]),
-                to=tuple(tos[r]),
-                worst=worst,
-                limit=limit,
-                axis=axis,
-                message=f"{what} (s = {s0:.6f}..{s1:.6f} of the motion)",
-                max_feed=mfs[r] if kind == "joint_speed" else None,
-            )
+    names = [KINDS[k] for k in kinds]
+    axes = [SUB_CHECKS[j].axis for j in subs]
+    return [
+        _violation(
+            {
+                "kind": names[r],
+                "severity": "warning" if names[r] == "joint_speed" else "error",
+                "line": lines[r],
+                "motion": globs[r],
+                "s": (s0s[r], s1s[r]),
+                "from_": tuple(froms[r]),
+                "to": tuple(tos[r]),
+                "worst": worsts[r],
+                "limit": limits[r],
+                "axis": axes[r],
+                "message": f"{what[r]} (s = {s0s[r]:.6f}..{s1s[r]:.6f} of the motion)",
+                "max_feed": mfs[r] if names[r] == "joint_speed" else None,
+            }
+        )
+        for r in range(len(kinds))
+    ]
+
+
+_VIOLATION_FIELDS = frozenset(Violation.model_fields)
+
+
+def _violation(fields: dict[str, object]) -> Violation:
+    """A :class:`Violation` from ``fields`` (every field, by name) without pydantic's
+    per-object validation: every value is already of its declared type (Python ints and
+    floats from ``tolist``, checked finite; kinds and axes taken from their literals), and
+    validating tens of thousands of them one by one dominated a large report's cost. The
+    result equals (``==``) and serializes like ``Violation(**fields)``."""
+    v = object.__new__(Violation)
+    object.__setattr__(v, "__dict__", fields)
+    object.__setattr__(v, "__pydantic_fields_set__", set(_VIOLATION_FIELDS))
+    object.__setattr__(v, "__pydantic_extra__", None)
+    object.__setattr__(v, "__pydantic_private__", None)
+    return v
+
+
+def _worst_and_limit(
+    pb: Problem, kind: IntArray, sub: IntArray, q: dict[str, FloatArray]
+) -> tuple[FloatArray, FloatArray]:
+    """Per stretch, the reported quantity at its worst point and the bound it violates
+    (vectorized over stretches; ``sub`` the margin row of :data:`SUB_CHECKS`)."""
+    st = pb.st
+    r = np.arange(kind.size)
+    leg = np.array([0 if c.axis == "rho1" else 1 for c in SUB_CHECKS])[sub]
+    upper = np.isin(sub, (5, 7, 12))  # rows of the upper joint and Z limits
+    name = np.asarray(KINDS)[kind]
+    ax = np.clip(sub - 13, 0, 2)  # rows 13..15: rho1, rho2, rho3 speeds
+    lam_min, lam_max = st.lam_bounds
+    worst = np.full(kind.size, np.nan)
+    limit = np.full(kind.size, np.nan)
+    cases = (
+        ("unreachable", q["n"][leg, r], st.lengths[leg]),
+        ("serial_singularity", q["beta"][leg, r], np.full(kind.size, SERIAL_THRESHOLD)),
+        ("joint_limit", q["rho"][leg, r], st.limits[leg, upper.astype(np.int64)]),
+        ("z_limit", q["z"], st.limits[2, upper.astype(np.int64)]),
+        ("lambda_min", q["lam1"], np.full(kind.size, lam_min)),
+        ("lambda_max", q["lam2"], np.full(kind.size, lam_max)),
+        ("parallel_singularity", q["delta"], np.full(kind.size, PARALLEL_THRESHOLD)),
+        ("joint_speed", q["speed"][ax, r], st.vmax[ax]),
+    )
+    for k, w, lim in cases:
+        sel = name == k
+        worst = np.where(sel, w, worst)
+        limit = np.where(sel, lim, limit)
+    return worst, limit
+
+
+def _what(
+    kind: IntArray,
+    sub: IntArray,
+    worst: list[float],
+    limit: list[float],
+    feed: list[float],
+    max_feed: list[float],
+) -> list[str]:
+    """The first clause of each violation's message (its kind, value and bound)."""
+    out = [""] * kind.size
+    name = np.asarray(KINDS)[kind]
+    subs = sub.tolist()
+
+    def rows(k: str) -> list[int]:
+        rw: list[int] = np.flatnonzero(name == k).tolist()
+        return rw
+
+    for r in rows("unreachable"):
+        leg = 1 if SUB_CHECKS[subs[r]].axis == "rho1" else 2
+        out[r] = (
+            f"leg {leg} cannot reach: distance to its rail {fmt(worst[r])} mm"
+            f" > L = {fmt(limit[r])} mm"
+        )
+    for r in rows("serial_singularity"):
+        leg = 1 if SUB_CHECKS[subs[r]].axis == "rho1" else 2
+        out[r] = (
+            f"leg {leg} near a serial singularity:"
+            f" |cos(theta - alpha)| = {fmt(worst[r])} < {limit[r]}"
+        )
+    for r in rows("joint_limit"):
+        side = "above its upper" if subs[r] in (5, 7) else "below its lower"
+        out[r] = f"{SUB_CHECKS[subs[r]].axis} = {fmt(worst[r])} mm {side} limit {fmt(limit[r])} mm"
+    for r in rows("z_limit"):
+        side = "above the Z travel maximum" if subs[r] == 12 else "below the Z travel minimum"
+        out[r] = f"z = {fmt(worst[r])} mm (machine) {side} {fmt(limit[r])} mm"
+    for r in rows("lambda_min"):
+        out[r] = f"lambda1 = {fmt(worst[r])} not above lambda_min = {fmt(limit[r])}"
+    for r in rows("lambda_max"):
+        out[r] = f"lambda2 = {fmt(worst[r])} not below lambda_max = {fmt(limit[r])}"
+    for r in rows("parallel_singularity"):
+        out[r] = (
+            f"near a parallel singularity: tau * det A / (L1 L2) = {fmt(worst[r])} < {limit[r]}"
+        )
+    for r in rows("joint_speed"):
+        out[r] = (
+            f"{SUB_CHECKS[subs[r]].axis} speed {fmt(worst[r])} mm/min exceeds its maximum "
+            f"{fmt(limit[r])} mm/min at feed {fmt(feed[r])} mm/min; the actuators hold "
+            f"{fmt(max_feed[r])} mm/min"
         )
     return out
 
