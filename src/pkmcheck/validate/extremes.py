@@ -79,52 +79,56 @@ def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
 
 def _attained(
     pb: Problem, kind: IntArray, mo: IntArray, s: FloatArray
-) -> tuple[FloatArray, IntArray]:
+) -> tuple[FloatArray, IntArray, FloatArray, FloatArray]:
     """:func:`_objective` at points ``(mo, s)``, ``+inf`` where a kind that needs the
-    mechanism is evaluated out of a leg's reach (or on its limit, where ν is clipped)."""
+    mechanism is evaluated out of a leg's reach (or on its limit, where ν is clipped),
+    its margin row, the margin of that row, and the smaller reach margin
+    ``min(1 − ν_1², 1 − ν_2²)`` there."""
     g, _, q, _ = enclose(pb, mo, s, s, points=True)
     f, row = _objective(kind, g, q[3], q[4])
     ok = np.isfinite(f) & (LEGLESS[kind] | ((g[0] > 0.0) & (g[1] > 0.0)))
-    return np.where(ok, f, np.inf), row
+    return np.where(ok, f, np.inf), row, g[row, np.arange(row.size)], np.minimum(g[0], g[1])
 
 
 def _best_per_owner(
-    owner: IntArray, f: FloatArray, s: FloatArray, row: IntArray, k: int
-) -> tuple[FloatArray, FloatArray, IntArray]:
-    """Per owner in ``range(k)``: the smallest ``f``, and its ``s`` and ``row``
-    (``inf`` where an owner has no finite value)."""
+    owner: IntArray, f: FloatArray, s: FloatArray, row: IntArray, gr: FloatArray, k: int
+) -> tuple[FloatArray, FloatArray, IntArray, FloatArray]:
+    """Per owner in ``range(k)``: the smallest ``f``, and its ``s``, ``row`` and margin
+    ``gr`` (``inf`` where an owner has no finite value)."""
     order = np.lexsort((f, owner))
     first = np.flatnonzero(np.r_[True, owner[order][1:] != owner[order][:-1]])
     pick = order[first]
     bf = np.full(k, np.inf)
     bs = np.zeros(k)
     br = np.zeros(k, dtype=np.int64)
+    bg = np.full(k, np.inf)
     bf[owner[pick]], bs[owner[pick]], br[owner[pick]] = f[pick], s[pick], row[pick]
-    return bf, bs, br
+    bg[owner[pick]] = gr[pick]
+    return bf, bs, br, bg
 
 
 def _edge_ends(
-    pb: Problem,
     kind: IntArray,
-    mo: IntArray,
     a: FloatArray,
     b: FloatArray,
     f: FloatArray,
     row: IntArray,
-) -> tuple[FloatArray, FloatArray, IntArray]:
+    gr: FloatArray,
+    reach: FloatArray,
+) -> tuple[FloatArray, FloatArray, IntArray, FloatArray]:
     """Per stretch, the objective at whichever of its ends lies on a leg's reach limit
-    (``1 − ν_i² < 1e-9``; ``f``, ``row`` are the values at ``a`` then ``b``), ``inf``
-    where neither does."""
+    (``1 − ν_i² < 1e-9``; ``f``, ``row``, ``gr``, ``reach`` are the values of
+    :func:`_attained` at ``a`` then ``b``), ``inf`` where neither does; its ``s``, row
+    and margin."""
     k = kind.size
-    s = np.concatenate([a, b])
-    g = enclose(pb, np.concatenate([mo, mo]), s, s, points=True)[0]
-    edge = (np.minimum(g[0], g[1]) < 1e-9) & ~LEGLESS[np.concatenate([kind, kind])]
+    edge = (reach < 1e-9) & ~LEGLESS[np.concatenate([kind, kind])]
     fe = np.where(edge, f, np.inf)
     pick_b = fe[k:] < fe[:k]
     return (
         np.where(pick_b, fe[k:], fe[:k]),
         np.where(pick_b, b, a),
         np.where(pick_b, row[k:], row[:k]),
+        np.where(pick_b, gr[k:], gr[:k]),
     )
 
 
@@ -158,9 +162,9 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
         ]
         co = np.concatenate([own] * len(cs))
         sv = np.concatenate(cs)
-        f, row = _attained(pb, kind[co], mo[co], sv)
-        bf, bs, br = _best_per_owner(co, f, sv, row, k)
-        ends = _edge_ends(pb, kind, mo, a, b, f[: 2 * k], row[: 2 * k])
+        f, row, gr, reach = _attained(pb, kind[co], mo[co], sv)
+        bf, bs, br, bg = _best_per_owner(co, f, sv, row, gr, k)
+        ends = _edge_ends(kind, a, b, f[: 2 * k], row[: 2 * k], gr[: 2 * k], reach[: 2 * k])
         p_own, p0, p1 = own, a.copy(), b.copy()
         converged = np.zeros(k, dtype=bool)
         for rnd in range(_WORST_ROUNDS):
@@ -185,23 +189,24 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
             p0, p1 = np.concatenate([p0[keep], mid]), np.concatenate([mid, p1[keep]])
             # attained values at the new midpoints (the ends were seen already)
             sv = 0.5 * (p0 + p1)
-            f, row = _attained(pb, kind[p_own], mo[p_own], sv)
-            nf, ns_, nr = _best_per_owner(p_own, f, sv, row, k)
+            f, row, gr, _ = _attained(pb, kind[p_own], mo[p_own], sv)
+            nf, ns_, nr, ng = _best_per_owner(p_own, f, sv, row, gr, k)
             better = nf < bf
             bf = np.where(better, nf, bf)
             bs = np.where(better, ns_, bs)
             br = np.where(better, nr, br)
+            bg = np.where(better, ng, bg)
         # unbounded at a reach limit (λ_1 → 0, speeds → ∞ there): the value at the stretch's
         # end on the limit, the last point of the mechanism (deeper points found by the
         # halvings differ from it only by the rounding of 1 − ν² there)
         use = ~converged & np.isfinite(ends[0])
-        bf, bs, br = (np.where(use, e, x) for e, x in zip(ends, (bf, bs, br), strict=True))
+        bf, bs, br, bg = (np.where(use, e, x) for e, x in zip(ends, (bf, bs, br, bg), strict=True))
         found = np.isfinite(bf)
         best_s[sl] = np.where(found, bs, a)
         best_c[sl] = br
-        # the margin at the worst point (λ kinds: their margin row, not the quantity)
-        gw = enclose(pb, mo, best_s[sl], best_s[sl], points=True)[0]
-        best_g[sl] = np.where(found, gw[br, np.arange(k)], np.inf)
+        # the margin at the worst point (λ kinds: their margin row, not the quantity),
+        # as evaluated there by _attained
+        best_g[sl] = np.where(found, bg, np.inf)
     return best_s, best_c, best_g
 
 
