@@ -17,6 +17,9 @@ from tests.support.bruteforce import make_motions, path_length, predicates, stre
 
 T0 = (373.0, 87.0)  # table origin of the test machines: P = T0 − (X, Y)
 ENTRY_TOL_MM = 1e-3  # entry and exit points are promised to 1 µm
+#: The validator's refinement floor: an undecided piece this short (mm of path) is counted
+#: as violating (module docstring of pkmcheck.validate).
+FLOOR_MM = 1e-4
 
 
 def iso(**update: object) -> MachineDescription:
@@ -82,6 +85,10 @@ def compare(
         if kind not in ("unreachable", "z_limit"):
             truth = subtract(truth, cut)
         got = sorted(v.s for v in report.violations if v.motion == i and v.kind == kind)
+        # a still undecided piece shorter than the refinement floor (0.1 µm of path) is
+        # reported as violating by design: such a sliver with no truth in it is no miss
+        got = [g for g in got if (g[1] - g[0]) * ell > FLOOR_MM
+               or any(t0 < g[1] and t1 > g[0] for t0, t1 in truth)]
         assert len(got) == len(truth), (kind, got, truth)
         for (g0, g1), (t0, t1) in zip(got, truth, strict=True):
             assert g0 <= t0 + 1e-12 + tol and g1 >= t1 - 1e-12 - tol, (kind, (g0, g1), (t0, t1))
@@ -308,12 +315,10 @@ BATCHES_SLOW = 300
 PER_BATCH = 8
 #: Random motions (batch, index) the validator gets wrong today, with the reason: they
 #: must still fail (remove the entry when the validator is fixed).
-_REACH = "a λ_min stretch next to a reach limit reported from a piece boundary (see " \
-    "test_lambda_min_stretch_next_to_the_reach_limit_on_biglide)"
 _SPIRAL = "a sliver spiral arc's joint speed too high (see " \
     "test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp)"
 KNOWN_WRONG: dict[tuple[int, int], str] = {
-    (0, 3): _REACH, (15, 6): _REACH, (21, 1): _REACH, (12, 7): _SPIRAL, (27, 7): _SPIRAL,
+    (12, 7): _SPIRAL, (27, 7): _SPIRAL,
 }
 
 
@@ -384,7 +389,7 @@ def test_random_motions_match_brute_force(random_batch: int) -> None:
         compare(report, motions, i, samples=20_000, slack_mm=1e-5)
 
 
-# --- validator errors found by the random motions (strict: a fix makes them fail) ---------
+# --- validator errors found by the random motions ------------------------------------------
 
 
 @pytest.mark.xfail(strict=True, reason="a spiral arc's path length is taken as r·Δ without "
@@ -406,12 +411,10 @@ def test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp() -> None:
     assert not [v for v in report.violations if v.kind == "joint_speed"]
 
 
-@pytest.mark.xfail(strict=True, reason="a λ_min stretch next to a reach limit is reported from "
-                   "a piece boundary (s = 1/2), 9.8 mm of path before its true start, beyond "
-                   "the promised 1 µm")
 def test_lambda_min_stretch_next_to_the_reach_limit_on_biglide() -> None:
     """A full circle of radius 137 mm on the biglide test machine that leaves leg 1's
-    reach (random case (0, 3)): its stretches against brute force."""
+    reach (random case (0, 3)): its stretches against brute force (the λ_min stretch
+    next to the reach limit was once reported from a piece boundary, 9.8 mm early)."""
     row = random_motion(np.random.default_rng([2026, 0, 3]))
     report, motions = run(MACHINES["biglide"], [row])
     compare(report, motions, 0, samples=200_000, slack_mm=1e-5)

@@ -21,12 +21,6 @@ from .test_bruteforce import compare
 
 #: Motions per preset compared with brute force: half with a reported violation.
 SAMPLED = 8
-#: Sampled motions the validator gets wrong today, each with its reproducer: they must
-#: still fail (remove the entry when the reproducer passes).
-KNOWN_WRONG = {
-    ("isotropic", "ugs__square.nc", 20): "test_unreachable.py::"
-    "test_parallel_singularity_exit_next_to_the_reach_limit",
-}
 #: Ends of random stretches may sit within the engine's decision band (ε = 1e-9) of the
 #: true ones: a few nm of path.
 SLACK_MM = 1e-5
@@ -78,9 +72,5 @@ def test_corpus_validates(name: str) -> None:
     picks = [violated[k] for k in rng.permutation(len(violated))[: SAMPLED // 2]]
     picks += [clean[k] for k in rng.permutation(len(clean))[: SAMPLED - len(picks)]]
     assert len(picks) == SAMPLED
-    for report, motions, i, program in picks:
-        if (name, program, i) in KNOWN_WRONG:
-            with pytest.raises(AssertionError):
-                compare(report, motions, i, samples=200_000, slack_mm=SLACK_MM)  # type: ignore[arg-type]
-            continue
+    for report, motions, i, _ in picks:
         compare(report, motions, i, samples=200_000, slack_mm=SLACK_MM)  # type: ignore[arg-type]

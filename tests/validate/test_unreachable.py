@@ -8,8 +8,9 @@ the mechanism at reachable points (never the 1e±50 of ν clipped to the reach).
 
 At the reach limit a leg is perpendicular to its rail (a serial singularity): λ_1 → 0,
 joint speeds → ∞ and ρ_i has an infinite slope there. Every worst value equals the
-oracle's extreme over the reported stretch (to 1e-6, relative for the quantities that blow
-up); the summary's λ extremes are finite and at least as extreme as a dense grid, its ρ
+oracle's extreme over the reported stretch (to 1e-6, relative for λ and speeds), or for a
+quantity that blows up at a reach limit the stretch ends on, is at least as extreme; the
+summary's λ extremes are finite and at least as extreme as a dense grid, its ρ
 ranges equal the oracle's over the reachable closure (with the limiting leg's ρ = t at the
 reach limit) to 1e-6 plus the rounding of √(L² − n²) there.
 """
@@ -49,6 +50,9 @@ FAR = "G21 G90\nG0 X0 Y0 Z0\nG1 X-900 Y0 F1000\nM2\n"
 # a full circle through X = -500: leg 2 leaves its reach around s = 0.36 and is back at 0.64
 ARC = "G21 G90\nG0 X-100 Y0 Z0\nG2 X-100 Y0 I-200 J0 F1000\nM2\n"
 LEGLESS = ("unreachable", "z_limit")
+#: What vanishes at a reach limit (λ_1 ≈ |cos β| = √(1 − ν²)) is, at a point within the
+#: validator's decision band (ε = 1e-9 mm) of the limit, at most √(2ε/L), L = 400 mm.
+EDGE_ZERO = math.sqrt(2 * 1e-9 / 400.0)
 
 
 def run(text: str) -> tuple[Report, Motions]:
@@ -117,15 +121,24 @@ def check(text: str, n_split: int) -> None:
             assert q["s"].size
             assert math.isfinite(v.worst) and abs(v.worst) < 1e20, (kind, v.worst)
             assert "e+5" not in v.message and "e-5" not in v.message, v.message
+            # at a reach limit λ_1 and |cos| go to 0 and the speeds to ∞: there the worst
+            # is at least as extreme as every sample (the limit's value is rounding)
+            at_edge = any(abs(e - x) <= tol for e in edges for x in v.s)
             if kind == "lambda_min":
-                assert v.worst == pytest.approx(q["lam1"].min(), rel=1e-6)
+                lam1 = q["lam1"].min()
+                assert 0.0 <= v.worst <= max(lam1 * (1 + 1e-6), EDGE_ZERO) if at_edge else \
+                    v.worst == pytest.approx(lam1, rel=1e-6)
             elif kind == "serial_singularity":
-                assert v.worst == pytest.approx(np.abs(q["cos"]).min(), rel=1e-6)
-                assert 0.0 < v.worst < SERIAL_THRESHOLD
+                cos = np.abs(q["cos"]).min()
+                assert 0.0 <= v.worst <= max(cos * (1 + 1e-6), EDGE_ZERO) if at_edge else \
+                    v.worst == pytest.approx(cos, rel=1e-6)
+                assert v.worst < SERIAL_THRESHOLD
             elif kind == "joint_speed":
                 assert v.axis is not None
                 ax = int(v.axis[-1]) - 1
-                assert v.worst == pytest.approx(q["speed"][:, ax].max(), rel=1e-6)
+                fastest = q["speed"][:, ax].max()
+                assert v.worst >= fastest * (1 - 1e-6) if at_edge else \
+                    v.worst == pytest.approx(fastest, rel=1e-6)
                 assert v.max_feed is not None and math.isfinite(v.max_feed) and v.max_feed > 0
                 vmax = machine.max_joint_speed[ax]
                 assert v.max_feed == pytest.approx(FEED * vmax / v.worst, rel=1e-6)
@@ -199,12 +212,10 @@ def test_wholly_unreachable_program_says_so() -> None:
     assert any("reach of both legs" in n.message for n in report.notices)
 
 
-@pytest.mark.xfail(strict=True, reason="the parallel-singularity stretch next to the reach "
-                   "limit is reported 1.3 mm longer than it is (it ends at a piece boundary, "
-                   "s = 33/64), beyond the promised 1 µm")
 def test_parallel_singularity_exit_next_to_the_reach_limit() -> None:
     """A 1000 mm line from far out of reach (corpus ``ugs__square.nc``, motion 20): the
-    parallel singularity between the reach limit and δ = 0.01 ends at s ≈ 0.514285."""
+    parallel singularity between the reach limit and δ = 0.01 ends at s ≈ 0.514285 (it
+    was once reported to a piece boundary, s = 33/64, 1.3 mm too far)."""
     report, motions = run("G21 G90\nG0 X0 Y1000 Z30\nG1 X0 Y0 F10000\nM2\n")
     compare(report, motions, 1, samples=400_000)
 
