@@ -47,7 +47,7 @@ VALIDATE = "src/pkmcheck/validate"  # validate.py or the validate/ package
 T_KIN = ("tests/kinematics", "tests/support/test_oracle.py")
 T_DIFF = ("tests/gcode/test_differential.py",)
 T_GCODE = ("tests/gcode",)
-T_VALIDATE = ("tests/validate/test_bruteforce.py", "tests/validate/test_fastpath.py")
+T_VALIDATE = ("tests/validate/test_fastpath.py", "tests/validate/test_bruteforce.py")
 T_UPLOAD = ("tests/service/test_upload_limit.py",)
 
 

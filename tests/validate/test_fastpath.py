@@ -105,3 +105,28 @@ def test_rotated_coordinate_system_reports_program_coordinates() -> None:
     assert b.program.extent.min[1] == pytest.approx(-a.program.extent.max[0], abs=1e-9)
     assert b.program.extent.max[0] == pytest.approx(a.program.extent.max[1], abs=1e-9)
     assert math.isclose(a.program.length_mm, b.program.length_mm, rel_tol=1e-12)
+
+
+def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
+    """A random walk of 0.01–0.5 mm moves within 20 mm of the isotropic posture (λ near 1,
+    joints 200 mm from their limits, 1000 mm/min): the fast pass proves moves valid on its
+    own (a tenth at least; it is meant to take most of such moves) and nothing is
+    reported."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.timing import effective_feeds
+    from pkmcheck.validate.fastpass import fast_pass
+    from pkmcheck.validate.setup import make_setup
+
+    m = iso()
+    rng = np.random.default_rng(3)
+    steps = rng.uniform(-1.0, 1.0, (2000, 2))
+    steps *= (rng.uniform(0.01, 0.5, 2000) / np.linalg.norm(steps, axis=1))[:, None]
+    walk = np.cumsum(np.vstack([np.zeros(2), steps]), axis=0)
+    walk = np.clip(walk, -20.0, 20.0) + np.asarray(machine_xy(400.0, 0.0))
+    motions = make_motions(_chain(np.column_stack([walk, np.zeros(walk.shape[0])])))
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, m.rapid_rate, curves.length)
+    fast = fast_pass(make_setup(m), curves, motions, feeds)
+    assert fast.accepted.sum() >= len(motions) // 10, int(fast.accepted.sum())
+    report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
+    assert report.ok and not report.violations
