@@ -11,7 +11,6 @@ the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to 
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
@@ -20,12 +19,13 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
-from pkmcheck.errors import MachineError, OptionError, from_validation_error
+from pkmcheck.errors import LimitError, MachineError, OptionError, from_validation_error
 from pkmcheck.formats import format_named
 from pkmcheck.kinematics import (
     MachineDescription,
     kinematics_for,
     machine_from_mapping,
+    parse_machine_text,
 )
 from pkmcheck.pipeline import (
     DEFAULT_TOLERANCE_MM,
@@ -77,12 +77,19 @@ class ProgramStats:
 
 @dataclass(frozen=True)
 class Answer:
-    """A computed answer: its bytes, media type and extra headers."""
+    """A computed answer: its bytes, media type and extra headers.
+
+    A trajectory comes back as its arrays (``trajectory``, about 100 bytes a point, and
+    ``trajectory_format``) rather than as text: the server streams the text from them,
+    a few thousand rows at a time, instead of holding the whole answer.
+    """
 
     content: bytes
     media_type: str
     headers: dict[str, str] = field(default_factory=dict)
     stats: ProgramStats | None = None
+    trajectory: Any = None
+    trajectory_format: TrajectoryFormat = "json"
 
 
 @dataclass(frozen=True)
@@ -116,38 +123,48 @@ class _Inputs:
 
 #: Machines by name, set once per worker process by :func:`init_worker`.
 _machines: dict[str, MachineDescription] = {}
-_limits: dict[str, int] = {"max_points": 1_000_000}
+#: The budgets of a job (the ``PKMCHECK_*`` settings of the same names).
+_limits: dict[str, int] = {
+    "max_points": 1_000_000,
+    "max_motions": 2_000_000,
+    "max_trajectory_points": 2_000_000,
+}
+
+
+def limits(settings: Any) -> dict[str, int]:
+    """The budgets a worker process needs, from the service's settings."""
+    return {name: int(getattr(settings, name)) for name in _limits}
 
 
 def init_worker(config: Mapping[str, Any]) -> None:
     """Initializer of a worker process: load the machines, import and warm the library.
 
-    ``config``: ``{"machines": {name: description as JSON data}, "max_points": int}``.
+    ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int}}``.
     """
     for name, data in config.get("machines", {}).items():
         _machines[name] = machine_from_mapping(data, name=name)
-    _limits["max_points"] = int(config.get("max_points", _limits["max_points"]))
+    _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
     # The first validation must not pay for the imports and the default machine's zone,
-    # nor the first picture for matplotlib's start (its fonts take about a second).
+    # nor the first picture for matplotlib's start (its fonts take about a second), nor
+    # the first zone of a machine that is not a preset for scipy's (a second or more).
+    import scipy.ndimage
+    import scipy.optimize  # noqa: F401
+
     from pkmcheck.zone import useful_zone
 
-    if "isotropic" in _machines:
-        machine = _machines["isotropic"]
+    # Every named machine's zone once, here (presets are read from data; a machine from
+    # PKMCHECK_MACHINES_DIR is computed, a second or more): never in a request.
+    for machine in _machines.values():
         useful_zone(machine)
-        check_program("G0 X1\nM2\n", machine, picture="svg")
+    if "isotropic" in _machines:
+        check_program("G0 X1\nM2\n", _machines["isotropic"], picture="svg")
 
 
 def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
     if isinstance(spec, str):
         text = spec.strip()
         if text.startswith("{"):  # a description sent as JSON text (multipart forms)
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise MachineError(
-                    "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}"
-                ) from None
-            return machine_from_mapping(data, name=field_name)
+            return parse_machine_text(text, fmt="json", name=field_name)
         if text in _machines:
             return _machines[text]
         known = ", ".join(sorted(_machines))
@@ -233,25 +250,35 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
 def _check(
     inputs: _Inputs,
     *,
+    report_trajectory: bool = False,
     trajectory: bool = False,
-    export: str | None = None,
     picture: str | None = None,
 ) -> CheckedProgram:
-    """Interpret and validate (and export) with :func:`pkmcheck.pipeline.check_program`."""
+    """Interpret and validate (and draw) with :func:`pkmcheck.pipeline.check_program`,
+    within the worker's budgets."""
     from pkmcheck.gcode import parse_tool_table
 
-    return check_program(
-        inputs.program,
-        inputs.machine,
-        name="program",
-        tools=parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
-        offset=inputs.offset,
-        initial_position=inputs.initial_position,
-        tolerance=inputs.tolerance,
-        report_trajectory=trajectory,
-        export=export,
-        picture=picture,
-    )
+    try:
+        return check_program(
+            inputs.program,
+            inputs.machine,
+            name="program",
+            tools=parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
+            offset=inputs.offset,
+            initial_position=inputs.initial_position,
+            max_motions=_limits["max_motions"],
+            max_trajectory_points=_limits["max_trajectory_points"],
+            tolerance=inputs.tolerance,
+            report_trajectory=report_trajectory,
+            trajectory=trajectory,
+            picture=picture,
+        )
+    except LimitError as exc:
+        # Say which setting holds the limit here.
+        setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
+        raise LimitError(
+            exc.option, f"{exc.detail} ({setting})", limit=exc.limit, setting=setting
+        ) from None
 
 
 def _stats(report: Any) -> ProgramStats:
@@ -273,7 +300,7 @@ def _verdict_headers(report: Any) -> dict[str, str]:
 def validate_job(raw: RawProgramInput) -> Answer:
     """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid)."""
     inputs = _inputs(raw)
-    report = _check(inputs, trajectory=inputs.trajectory).report
+    report = _check(inputs, report_trajectory=inputs.trajectory).report
     return Answer(
         content=report.to_json().encode(),
         media_type="application/json",
@@ -290,14 +317,15 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
     """
     inputs = _inputs(raw)
     fmt = format_named(inputs.format or (accepted[0] if accepted else "json"), "trajectory")
-    checked = _check(inputs, export=fmt.name)
+    checked = _check(inputs, trajectory=True)
     report = checked.report
-    assert checked.exported is not None
     return Answer(
-        content=checked.exported.encode(),
+        content=b"",
         media_type=fmt.media_type,
         headers=_verdict_headers(report),
         stats=_stats(report),
+        trajectory=checked.trajectory,
+        trajectory_format=cast(TrajectoryFormat, fmt.name),
     )
 
 

@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from pkmcheck.formats import PlotFormat, TrajectoryFormat
 from pkmcheck.kinematics import MachineDescription
+from pkmcheck.pipeline import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
 __all__ = [
     "FitForm",
@@ -68,9 +69,9 @@ class ValidateRequest(_Request):
         description="where the machine is when the program starts, machine coordinates, mm",
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
-    tolerance: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
-        default=0.001, description="trajectory tolerance, mm"
-    )
+    tolerance: Annotated[
+        float, Field(ge=MIN_TOLERANCE_MM, lt=MAX_TOLERANCE_MM, allow_inf_nan=False)
+    ] = Field(default=0.001, description="trajectory tolerance, mm")
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"
     )

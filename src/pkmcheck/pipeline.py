@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from pkmcheck.errors import OptionError
 
@@ -25,6 +24,7 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_TOLERANCE_MM",
     "MAX_TOLERANCE_MM",
+    "MIN_TOLERANCE_MM",
     "CheckedProgram",
     "check_program",
     "check_tolerance",
@@ -34,12 +34,18 @@ __all__ = [
 
 #: Trajectory tolerance when a request sets none, mm (1 µm).
 DEFAULT_TOLERANCE_MM = 0.001
+#: Smallest accepted trajectory tolerance, mm (0.1 µm, below any machine's resolution): the
+#: number of trajectory points grows as ``1 / sqrt(tolerance)`` and memory with it, so a
+#: tolerance of 1e-9 mm in a 1 kB request must not become gigabytes.
+MIN_TOLERANCE_MM = 1e-4
 #: Largest accepted trajectory tolerance, mm: beyond a metre the joint trajectory would be
 #: the end points alone, which is not what anyone asking for a tolerance means.
 MAX_TOLERANCE_MM = 1e3
 
 
-def check_tolerance(value: float | str, option: str = "tolerance", *, floor: float = 0.0) -> float:
+def check_tolerance(
+    value: float | str, option: str = "tolerance", *, floor: float = MIN_TOLERANCE_MM
+) -> float:
     """The trajectory tolerance of a request, checked: ``floor ≤ value < 1000`` mm, > 0.
 
     Parameters
@@ -49,7 +55,8 @@ def check_tolerance(value: float | str, option: str = "tolerance", *, floor: flo
     option
         How the request named it, for the error (``"tolerance"``, ``"--tolerance"``).
     floor
-        Smallest accepted tolerance, mm (0: any positive value).
+        Smallest accepted tolerance, mm (0: any positive value; default
+        ``MIN_TOLERANCE_MM``).
 
     Raises
     ------
@@ -126,9 +133,9 @@ def machine_for_request(
     return machine.model_copy(update=update) if update else machine
 
 
-@dataclass(frozen=True, eq=False)
-class CheckedProgram:
-    """What :func:`check_program` computed.
+class CheckedProgram(NamedTuple):
+    """What :func:`check_program` computed (a named tuple: importing the pipeline stays
+    cheap for the command line).
 
     Attributes
     ----------
@@ -162,11 +169,13 @@ def check_program(
     initial_position_from: str = "the request",
     tolerance: float = DEFAULT_TOLERANCE_MM,
     report_trajectory: bool = False,
+    trajectory: bool = False,
     export: str | None = None,
     picture: str | None = None,
     subroutine_dirs: Sequence[str] = (),
     subroutine_sources: Mapping[str, str | bytes] | None = None,
     max_motions: int | None = None,
+    max_trajectory_points: int | None = None,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -192,6 +201,9 @@ def check_program(
         Trajectory tolerance, mm (:func:`check_tolerance`).
     report_trajectory
         Put the joint trajectory in the report.
+    trajectory
+        Compute the joint trajectory (``CheckedProgram.trajectory``) for the caller to
+        export itself (the service streams it).
     export
         Also write the joint trajectory in this trajectory format
         (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``).
@@ -204,6 +216,9 @@ def check_program(
     max_motions
         Bound on the motions the program may make (``None``: the interpreter's default,
         50,000,000); a program beyond it is an error at the loop that runs on.
+    max_trajectory_points
+        Most points of the joint trajectory, estimated before it is built
+        (``None``: no limit; :func:`pkmcheck.trajectory.joint_trajectory`).
 
     Raises
     ------
@@ -230,11 +245,16 @@ def check_program(
         ),
     )
     traj = exported = image = None
-    if report_trajectory or export_fmt is not None:
+    if report_trajectory or trajectory or export_fmt is not None:
         from pkmcheck.trajectory import joint_trajectory, to_model
 
         # report.machine is the resolved machine (joint limits and table origin filled in)
-        traj = joint_trajectory(program.motions, report.machine, tolerance=tolerance)
+        traj = joint_trajectory(
+            program.motions,
+            report.machine,
+            tolerance=tolerance,
+            max_points=max_trajectory_points,
+        )
         if report_trajectory:
             report = report.model_copy(update={"trajectory": to_model(traj)})
         if export_fmt is not None:

@@ -7,7 +7,10 @@ timeouts). Two servers are shared by the whole session:
 - ``server``: the default settings (no API key), two worker processes;
 - ``guarded``: API keys, a 4 KiB upload limit, one worker process and a 1.5 s timeout,
   for the 401, 413, 503 and 504 answers, with ``PKMCHECK_MACHINES_DIR`` holding
-  ``samples/wide-limits.json``.
+  ``samples/wide-limits.json``;
+- ``limited``: API keys and small budgets (motions, trajectory points, worker memory,
+  header and body deadlines, an allowed foreign origin), two worker processes and the
+  default timeout, for the limits at their boundaries and the generated requests.
 """
 
 from __future__ import annotations
@@ -117,6 +120,38 @@ def guarded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         "PKMCHECK_REQUEST_TIMEOUT_S": str(GUARDED_TIMEOUT_S),
         "PKMCHECK_MACHINES_DIR": str(machines),
         "PKMCHECK_RETRY_AFTER_S": "3",
+        # No queue: a second simultaneous computation gets 503 at once.
+        "PKMCHECK_QUEUE_SIZE": "0",
+    }
+    srv = start_server(env, root / "server.log")
+    yield srv
+    stop_server(srv)
+
+
+#: Budgets of the ``limited`` server.
+MAX_MOTIONS = 1000
+MAX_TRAJECTORY_POINTS = 500
+WORKER_MEMORY_MB = 1024
+HEADER_TIMEOUT_S = 1.0
+BODY_TIMEOUT_S = 2.0
+ALLOWED_ORIGIN = "https://cam.example"
+
+
+@pytest.fixture(scope="session")
+def limited(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """The service with API keys and small budgets (see the module docstring)."""
+    root = tmp_path_factory.mktemp("limited")
+    env = {
+        "PKMCHECK_API_KEYS": ",".join(API_KEYS),
+        "PKMCHECK_MAX_CONCURRENT": "2",
+        "PKMCHECK_QUEUE_SIZE": "64",
+        "PKMCHECK_MAX_MOTIONS": str(MAX_MOTIONS),
+        "PKMCHECK_MAX_TRAJECTORY_POINTS": str(MAX_TRAJECTORY_POINTS),
+        "PKMCHECK_WORKER_MEMORY_MB": str(WORKER_MEMORY_MB),
+        "PKMCHECK_HEADER_TIMEOUT_S": str(HEADER_TIMEOUT_S),
+        "PKMCHECK_BODY_TIMEOUT_S": str(BODY_TIMEOUT_S),
+        "PKMCHECK_ALLOWED_ORIGINS": ALLOWED_ORIGIN,
+        "PKMCHECK_LOG_LEVEL": "info",
     }
     srv = start_server(env, root / "server.log")
     yield srv
