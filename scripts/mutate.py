@@ -135,8 +135,8 @@ MUTANTS: list[Mutant] = [
     Mutant("fast-pass-joint-upper-limit-dropped", VALIDATE,
            "ok &= (r_lo - lim[i, 0] >= eps) & (lim[i, 1] - r_hi >= eps)",
            "ok &= r_lo - lim[i, 0] >= eps", T_VALIDATE),
-    Mutant("fast-pass-reach-dropped", VALIDATE, "ok &= 1.0 - a2h >= eps  # reach",
-           "pass  # reach", T_VALIDATE),
+    # (dropping the fast pass's reach check is an equivalent mutant: its serial-singularity
+    # check, 1 − β_min² − ν² ≥ 0, implies 1 − ν² ≥ 0)
     # -- service limits ---------------------------------------------------------------------
     Mutant("upload-limit-declared-ge", "service/middleware.py",
            "if declared is not None and declared > self.limit:",

@@ -130,3 +130,20 @@ def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
     assert fast.accepted.sum() >= len(motions) // 10, int(fast.accepted.sum())
     report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
     assert report.ok and not report.violations
+
+
+def test_chain_of_short_lines_over_an_upper_joint_limit() -> None:
+    """The chain of 0.05 mm moves along Px = 300, Py ∈ [−40, 40] with ρ_1's upper limit at
+    −98.5: ρ_1 = 300 − √(400² − Py²) is above it exactly where Py² > 400² − 398.5², i.e.
+    |Py| > 34.609 mm. Exactly the moves reaching there are reported."""
+    m = iso(joint_limits=((-150.0, -98.5), (-100.0, 380.0)))
+    py = np.linspace(-40.0, 40.0, 1601)
+    xy = np.array([machine_xy(300.0, y) for y in py])
+    motions = make_motions(_chain(np.column_stack([xy, np.zeros(py.size)])))
+    report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
+    edge = math.sqrt(400.0**2 - 398.5**2)
+    reach_over = np.maximum(np.abs(py[:-1]), np.abs(py[1:])) > edge
+    bad = sorted({v.motion for v in report.violations if v.kind == "joint_limit"})
+    assert bad == np.flatnonzero(reach_over).tolist()
+    for i in (bad[0], bad[-1]):
+        compare(report, motions, i, kinds=("joint_limit",), samples=20_000)
