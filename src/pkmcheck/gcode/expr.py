@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from pkmcheck.gcode.lexer import comment_close
 from pkmcheck.gcode.state import BlockError
 
 __all__ = [
@@ -107,12 +108,9 @@ def _clean(text: str) -> tuple[str, list[int], list[tuple[int, str]]]:
             i += 1
             continue
         if c == "(":
-            close = text.find(")", i + 1)
-            nested = text.find("(", i + 1)
-            if close < 0:
-                raise BlockError(i + 1, "comment opened here is not closed on this line")
-            if 0 <= nested < close:
-                raise BlockError(nested + 1, "nested comment: '(' inside a comment")
+            close = comment_close(text, i)
+            if isinstance(close, tuple):
+                raise BlockError(*close)
             comments.append((i + 1, text[i + 1 : close]))
             chars.append(COMMENT)
             cols.append(i + 1)

@@ -21,7 +21,15 @@ from dataclasses import dataclass, field
 
 from pkmcheck.errors import Diagnostic
 
-__all__ = ["TOO_LARGE", "Block", "Word", "decode_source", "lex_line", "split_lines"]
+__all__ = [
+    "TOO_LARGE",
+    "Block",
+    "Word",
+    "comment_close",
+    "decode_source",
+    "lex_line",
+    "split_lines",
+]
 
 _SPACE = frozenset(" \t\r\v\f")
 _DIGITS = frozenset("0123456789")
@@ -32,6 +40,19 @@ _WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
 _FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
               "round", "sin", "sqrt", "tan")
 _ACTIVE_COMMENTS = ("msg,", "debug,", "print,", "log,", "logopen,", "logappend,", "logclose")
+
+
+def comment_close(text: str, i: int) -> int | tuple[int, str]:
+    """The index of the ``)`` closing the comment opened by ``text[i] == "("``, or the
+    problem ``(column, message)``: not closed on the line, or a ``(`` nested inside
+    (LinuxCNC's ``close_and_downcase`` rejects both)."""
+    close = text.find(")", i + 1)
+    nested = text.find("(", i + 1)
+    if close < 0:
+        return (i + 1, "comment opened here is not closed on this line")
+    if 0 <= nested < close:
+        return (nested + 1, "nested comment: '(' inside a comment")
+    return close
 
 
 @dataclass(frozen=True, slots=True)
@@ -166,13 +187,9 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
             i += 1
             continue
         if c == "(":
-            close = text.find(")", i + 1)
-            nested = text.find("(", i + 1)
-            if close < 0:
-                fail(i + 1, "comment opened here is not closed on this line")
-                return None
-            if 0 <= nested < close:
-                fail(nested + 1, "nested comment: '(' inside a comment")
+            close = comment_close(text, i)
+            if isinstance(close, tuple):
+                fail(*close)
                 return None
             block.comments.append((i + 1, text[i + 1 : close]))
             i = close + 1
