@@ -104,20 +104,27 @@ def _coarse_square(
     return cand_xy[pick], (float(best) - 0.5) * step, step  # edges lie between cells
 
 
-def _band_boundary(
-    margin: MarginFunction,
-    center: FloatArray,
-    half: float,
-    band: float,
-    delta: float,
-    lo: FloatArray,
-    hi: FloatArray,
-) -> FloatArray:
+@dataclass(frozen=True)
+class _Band:
+    """How step 2 samples the set ``margin > 0`` within the box ``[lo, hi]``: strips of
+    half-width ``band`` at spacing ``delta`` (mm in the set's coordinates)."""
+
+    margin: MarginFunction
+    lo: FloatArray
+    hi: FloatArray
+    band: float
+    delta: float
+
+
+def _band_boundary(strips: _Band, center: FloatArray, half: float) -> FloatArray:
     """Outside samples (spacing δ) next to an inside one, in four strips of half-width
     ``band`` along the sides of the square ``(center, half)``: the sampled boundary of
     the set where the largest square can touch it. Points outside ``[lo, hi]`` count as
     outside. Returns (K, 2)."""
     from scipy import ndimage  # lazy, as in _coarse_square
+
+    margin, lo, hi = strips.margin, strips.lo, strips.hi
+    band, delta = strips.band, strips.delta
 
     cx, cy = float(center[0]), float(center[1])
     along = np.arange(-half - band, half + band + delta, delta)
@@ -174,8 +181,9 @@ def _largest_square(
     # strips then hold at most about (4400 + 2·_BAND_SAMPLES) × _BAND_SAMPLES samples, and
     # the tolerance reported (4δ) says what this costs in accuracy.
     delta = max(2.0 * half * _FINE_FRACTION, band / _BAND_SAMPLES, 1e-6)
+    strips = _Band(margin, lo, hi, band, delta)
     for _ in range(4):
-        center, half, capped = _fine_search(margin, center, half, band, delta, lo, hi, reference)
+        center, half, capped = _fine_search(strips, center, half, reference)
         if not capped:
             break
     # Step 3: shrink by what the sampled boundary may be off by, then verify.
@@ -187,19 +195,12 @@ def _largest_square(
 
 
 def _fine_search(
-    margin: MarginFunction,
-    center: FloatArray,
-    half: float,
-    band: float,
-    delta: float,
-    lo: FloatArray,
-    hi: FloatArray,
-    reference: FloatArray,
+    strips: _Band, center: FloatArray, half: float, reference: FloatArray
 ) -> tuple[FloatArray, float, bool]:
     """One fine pass of step 2: (centre, half-side, whether the band edge capped it)."""
-    obstacles = _band_boundary(margin, center, half, band, delta, lo, hi)
-    center0, reach = center.copy(), half + band
-    radius = band
+    obstacles = _band_boundary(strips, center, half)
+    center0, reach = center.copy(), half + strips.band
+    radius = strips.band
     capped = False
     for _ in range(6):
         offs = np.linspace(-radius, radius, 21)
