@@ -47,7 +47,7 @@ VALIDATE = "src/pkmcheck/validate"  # validate.py or the validate/ package
 T_KIN = ("tests/kinematics", "tests/support/test_oracle.py")
 T_DIFF = ("tests/gcode/test_differential.py",)
 T_GCODE = ("tests/gcode",)
-T_VALIDATE = ("tests/validate/test_bruteforce.py", "tests/validate/test_fastpath.py")
+T_VALIDATE = ("tests/validate/test_fastpath.py", "tests/validate/test_bruteforce.py")
 T_UPLOAD = ("tests/service/test_upload_limit.py",)
 
 
@@ -135,8 +135,8 @@ MUTANTS: list[Mutant] = [
     Mutant("fast-pass-joint-upper-limit-dropped", VALIDATE,
            "ok &= (r_lo - lim[i, 0] >= eps) & (lim[i, 1] - r_hi >= eps)",
            "ok &= r_lo - lim[i, 0] >= eps", T_VALIDATE),
-    Mutant("fast-pass-reach-dropped", VALIDATE, "ok &= 1.0 - a2h >= eps  # reach",
-           "pass  # reach", T_VALIDATE),
+    # (dropping the fast pass's reach check is an equivalent mutant: its serial-singularity
+    # check, 1 − β_min² − ν² ≥ 0, implies 1 − ν² ≥ 0)
     # -- service limits ---------------------------------------------------------------------
     Mutant("upload-limit-declared-ge", "service/middleware.py",
            "if declared is not None and declared > self.limit:",

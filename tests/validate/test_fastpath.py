@@ -105,3 +105,45 @@ def test_rotated_coordinate_system_reports_program_coordinates() -> None:
     assert b.program.extent.min[1] == pytest.approx(-a.program.extent.max[0], abs=1e-9)
     assert b.program.extent.max[0] == pytest.approx(a.program.extent.max[1], abs=1e-9)
     assert math.isclose(a.program.length_mm, b.program.length_mm, rel_tol=1e-12)
+
+
+def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
+    """A random walk of 0.01–0.5 mm moves within 20 mm of the isotropic posture (λ near 1,
+    joints 200 mm from their limits, 1000 mm/min): the fast pass proves moves valid on its
+    own (a tenth at least; it is meant to take most of such moves) and nothing is
+    reported."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.timing import effective_feeds
+    from pkmcheck.validate.fastpass import fast_pass
+    from pkmcheck.validate.setup import make_setup
+
+    m = iso()
+    rng = np.random.default_rng(3)
+    steps = rng.uniform(-1.0, 1.0, (2000, 2))
+    steps *= (rng.uniform(0.01, 0.5, 2000) / np.linalg.norm(steps, axis=1))[:, None]
+    walk = np.cumsum(np.vstack([np.zeros(2), steps]), axis=0)
+    walk = np.clip(walk, -20.0, 20.0) + np.asarray(machine_xy(400.0, 0.0))
+    motions = make_motions(_chain(np.column_stack([walk, np.zeros(walk.shape[0])])))
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, m.rapid_rate, curves.length)
+    fast = fast_pass(make_setup(m), curves, motions, feeds)
+    assert fast.accepted.sum() >= len(motions) // 10, int(fast.accepted.sum())
+    report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
+    assert report.ok and not report.violations
+
+
+def test_chain_of_short_lines_over_an_upper_joint_limit() -> None:
+    """The chain of 0.05 mm moves along Px = 300, Py ∈ [−40, 40] with ρ_1's upper limit at
+    −98.5: ρ_1 = 300 − √(400² − Py²) is above it exactly where Py² > 400² − 398.5², i.e.
+    |Py| > 34.609 mm. Exactly the moves reaching there are reported."""
+    m = iso(joint_limits=((-150.0, -98.5), (-100.0, 380.0)))
+    py = np.linspace(-40.0, 40.0, 1601)
+    xy = np.array([machine_xy(300.0, y) for y in py])
+    motions = make_motions(_chain(np.column_stack([xy, np.zeros(py.size)])))
+    report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
+    edge = math.sqrt(400.0**2 - 398.5**2)
+    reach_over = np.maximum(np.abs(py[:-1]), np.abs(py[1:])) > edge
+    bad = sorted({v.motion for v in report.violations if v.kind == "joint_limit"})
+    assert bad == np.flatnonzero(reach_over).tolist()
+    for i in (bad[0], bad[-1]):
+        compare(report, motions, i, kinds=("joint_limit",), samples=20_000)
