@@ -76,8 +76,9 @@ def main() -> None:
     print(f"lines: {nlines}  machine: {args.machine}  report: {len(proc.stdout)} bytes")
     print(f"end to end: {best:.3f} s  ->  {nlines / best:,.0f} lines/s  (target 500,000)")
     if not args.no_rs274:
-        ref = rs274_seconds(data)
-        if ref is not None:
+        timed = rs274_seconds(data)
+        if timed is not None:
+            ref = timed[0]  # wall-clock seconds, as ``best``
             print(f"rs274 interpretation alone: {ref:.3f} s  ->  pkmcheck {ref / best:.2f}x faster")
     t0 = time.perf_counter()
     machine = resolve_machine(load_machine(args.machine))
