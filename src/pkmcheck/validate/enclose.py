@@ -581,6 +581,41 @@ def _delta_mean_value(
     return delta_m, dmax
 
 
+def point_values(pb: Problem, m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The summary's quantities and the legs' reach margins at points ``(m, s)``.
+
+    A light :func:`enclose` with ``points=True`` for the branch and bounds that only need
+    attained values (a few dozen numpy calls instead of a few hundred).
+
+    Returns
+    -------
+    q : (5, n)
+        ρ_1, ρ_2, ρ_3 (mm), λ_1, λ_2 (ν clipped to the reach, as :func:`enclose`).
+    reach : (2, n)
+        ``1 − ν_i²``: positive where leg ``i`` reaches the point.
+    """
+    st = pb.st
+    val, _ = pb.fam.values(pb.curves, m, s)
+    nu = val[0:2]
+    reach = 1.0 - nu * nu
+    q_out = np.empty((N_QTY, m.shape[0]))
+    q_out[0] = rho_of(st, 0, val[0], val[2])
+    q_out[1] = rho_of(st, 1, val[1], val[3])
+    q_out[2] = val[4]
+    if st.serial:
+        q1 = q2 = np.zeros(m.shape[0])
+    else:
+        q1 = q_of_nu(val[0].copy(), float(st.modes[0]))
+        q2 = q_of_nu(val[1].copy(), float(st.modes[1]))
+    s_f = 2.0 + q1 * q1 + q2 * q2
+    det = st.s12 * (1.0 + q1 * q2) + st.c12 * (q2 - q1)
+    big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
+    with np.errstate(divide="ignore"):
+        q_out[3] = 1.0 / np.sqrt(big)
+        q_out[4] = np.sqrt(big) / np.abs(det)  # 1/σ_min = σ_max / |D|
+    return q_out, reach
+
+
 def point_quantities(pb: Problem, m: IntArray, s: FloatArray) -> dict[str, FloatArray]:
     """Quantities the report shows, at points ``(m, s)``; per-leg arrays are ``(2, n)``."""
     st = pb.st

@@ -7,7 +7,7 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.curves import Curves
 from pkmcheck.report import KINDS, Notice
-from pkmcheck.validate.enclose import Problem, enclose, make_problem
+from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
 from pkmcheck.validate.fastpass import Fast
 from pkmcheck.validate.pave import LEGLESS, Records, inside_stretches
 from pkmcheck.validate.setup import (
@@ -341,6 +341,96 @@ def _top_per_group(group: IntArray, key: FloatArray, idx: IntArray, cap: int) ->
     return out
 
 
+#: The summary's search starts from a grid around each candidate's best sampled point
+#: when it has at most this many candidates (motion and search pairs): pieces growing
+#: geometrically (ratio :data:`_GRID_RATIO`) from :data:`_GRID_FINEST` on either side, so
+#: that most pieces are decided by their first enclosure and a small program pays numpy's
+#: per-call cost for two or three calls instead of a dozen rounds.
+_GRID_CANDIDATES = 512
+#: On a smooth extreme ``f(s*) + f''·(s − s*)²/2``, the mean-value form of a piece
+#: ``[D, r D]`` from ``s*`` is above ``f(s*)`` iff ``(r + 1)²/8 > r (r − 1)/2`` for the
+#: worst slope (``f''·r D``) over the piece: ``r < 2.6``; 1.6 leaves room for the
+#: interval over-estimates of the slope.
+_GRID_RATIO = 1.6
+_GRID_FINEST = 2.0**-22
+_GRID_STEPS = 1.0 / (_GRID_FINEST * _GRID_RATIO ** np.arange(40))
+_GRID_OFFSETS = 1.0 / _GRID_STEPS[_GRID_STEPS >= 1.0]  # d_k = finest · ratio^k ≤ 1
+
+
+def _search_values(
+    pb: Problem,
+    m: IntArray,
+    s: FloatArray,
+    col: IntArray,
+    sense: FloatArray,
+    reach_needed: bool,
+) -> FloatArray:
+    """``sense × q[col]`` at points ``(m, s)`` (:func:`point_values`), ``+inf`` where it
+    is not an attained value (not finite, or a leg out of reach where ``reach_needed``)."""
+    q, reach = point_values(pb, m, s)
+    vals = sense * q[col, np.arange(s.size)]
+    ok = np.isfinite(vals)
+    if reach_needed:
+        ok &= (reach[0] > 0.0) & (reach[1] > 0.0)
+    out: FloatArray = np.where(ok, vals, np.inf)
+    return out
+
+
+def _sampled_minima(
+    pb: Problem,
+    m: IntArray,
+    col: IntArray,
+    sense: FloatArray,
+    reach_needed: bool,
+) -> tuple[FloatArray, FloatArray]:
+    """Per candidate (motion ``m``, objective ``sense × q[col]``): the best value found by
+    sampling 65 points, then zooming four times (17 points over ±h around the best, h
+    shrinking by 8), and where (``s``). An inner bound only: nothing is certified here."""
+    k = m.size
+    grid = np.linspace(0.0, 1.0, 65)
+    s = np.tile(grid, k)
+    own = np.repeat(np.arange(k), grid.size)
+    f = _search_values(pb, m[own], s, col[own], sense[own], reach_needed).reshape(k, -1)
+    j = f.argmin(axis=1)
+    best_f = f[np.arange(k), j]
+    best_s = grid[j]
+    h = 1.0 / 64.0
+    zoom = np.linspace(-1.0, 1.0, 17)
+    own = np.repeat(np.arange(k), zoom.size)
+    for _ in range(4):
+        s = np.clip(np.repeat(best_s, zoom.size) + h * np.tile(zoom, k), 0.0, 1.0)
+        f = _search_values(pb, m[own], s, col[own], sense[own], reach_needed).reshape(k, -1)
+        j = f.argmin(axis=1)
+        fj = f[np.arange(k), j]
+        better = fj < best_f
+        best_f = np.where(better, fj, best_f)
+        best_s = np.where(better, s.reshape(k, -1)[np.arange(k), j], best_s)
+        h /= 8.0
+    return best_f, best_s
+
+
+def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
+    """A partition of ``[0, 1]`` per entry of ``centre`` into pieces growing geometrically
+    away from it (:data:`_GRID_OFFSETS`); returns the entry of each piece and its ends."""
+    k = centre.size
+    d = _GRID_OFFSETS
+    edges = np.concatenate(
+        [
+            np.zeros((k, 1)),
+            centre[:, None] - d[None, ::-1],
+            centre[:, None],
+            centre[:, None] + d[None, :],
+            np.ones((k, 1)),
+        ],
+        axis=1,
+    )
+    edges = np.clip(edges, 0.0, 1.0)
+    a, b = edges[:, :-1], edges[:, 1:]
+    own = np.repeat(np.arange(k), a.shape[1]).reshape(k, -1)
+    keep = b > a  # the clipped ends collapse
+    return own[keep], a[keep], b[keep]
+
+
 def _refine_extremes(
     st: Setup,
     curves: Curves,
@@ -354,7 +444,13 @@ def _refine_extremes(
     enclosure call per round for all of them: a small program pays numpy's per-call cost
     once per round, not once per search and round). ``searches`` are the candidate
     motions of each search of :data:`_SUMMARY_SEARCHES` and their bounds; ``bests`` the
-    values attained so far (``sense × value``, minimized). Returns the refined ``bests``."""
+    values attained so far (``sense × value``, minimized). Returns the refined ``bests``.
+
+    With few candidates, each is first sampled (:func:`_sampled_minima`: attained values
+    that tighten ``bests``) and partitioned around its best sample (:func:`_grid_around`);
+    the branch and bound then starts from those pieces. Only the starting partition
+    changes: every piece is still dropped only on its certified enclosure.
+    """
     bests = bests.copy()
     cols = np.array([c for c, _ in _SUMMARY_SEARCHES], dtype=np.int64)
     senses = np.array([s for _, s in _SUMMARY_SEARCHES])
@@ -367,6 +463,18 @@ def _refine_extremes(
     m = inv.astype(np.int64)
     bound = np.concatenate([b for _, b in searches])
     s0, s1 = np.zeros(m.size), np.ones(m.size)
+    reach_needed = unreachable is not None
+    if sid.size <= _GRID_CANDIDATES:
+        found, centre = _sampled_minima(pb, m, cols[sid], senses[sid], reach_needed)
+        np.minimum.at(bests, sid, found)
+        own, s0, s1 = _grid_around(centre)
+        sid, m = sid[own], m[own]
+        if unreachable is not None:
+            out = inside_stretches(unreachable, union[m], s0, s1)
+            sid, m, s0, s1 = sid[~out], m[~out], s0[~out], s1[~out]
+        _, _, lo, hi = enclose(pb, m, s0, s1)
+        r = np.arange(sid.size)
+        bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
     for rnd in range(40):
         if rnd > 2:
             # unbounded (e.g. λ at a serial singularity): reported as such
@@ -378,12 +486,8 @@ def _refine_extremes(
         pm = np.concatenate([m[top]] * 3)
         psid = np.concatenate([sid[top]] * 3)
         ps = np.concatenate([s0[top], s1[top], 0.5 * (s0[top] + s1[top])])
-        g_pt, _, q_pt, _ = enclose(pb, pm, ps, ps, points=True)
-        vals = senses[psid] * q_pt[cols[psid], np.arange(ps.size)]
-        ok = np.isfinite(vals)
-        if unreachable is not None:
-            ok &= (g_pt[0] > 0.0) & (g_pt[1] > 0.0)
-        np.minimum.at(bests, psid[ok], vals[ok])
+        vals = _search_values(pb, pm, ps, cols[psid], senses[psid], reach_needed)
+        np.minimum.at(bests, psid, vals)
         keep = np.flatnonzero(bound < bests[sid] - tol)
         if keep.size == 0:
             break

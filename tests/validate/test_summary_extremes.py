@@ -1,0 +1,242 @@
+"""The summary's joint ranges and λ range against brute force: random machines and chains
+of lines and arcs (any plane, turns, full circles, small and large), seeded.
+
+The summary's extremes are certified to 1e-6 by a branch and bound that starts from a grid
+around each motion's best sampled point; brute force samples every motion densely and
+polishes each sampled extreme by golden-section search, so its values are attained values
+within far less than 1e-6 of the true extremes of smooth functions. Two sides are checked:
+no extreme is missed (the summary is at least as extreme as brute force, to 1e-6), and
+none is invented (it is attained: no more extreme than brute force, to 1e-6). Programs
+that come within 1 % of a reach limit or near a parallel singularity are skipped (ρ's
+slope and λ_2 blow up there; their tests are in test_reach_limit and test_singularities).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as hs
+
+import pkmcheck.validate.extremes as extremes
+from pkmcheck.gcode.motions import MotionKind
+from pkmcheck.kinematics import MachineDescription
+from tests.support.bruteforce import curve, make_motions, mechanism, table_points
+from tests.validate.checks import validate
+from tests.validate.test_bruteforce import iso
+from tests.validate.test_random_machines import random_machine, random_rows
+
+SAMPLES = 20_001
+TOL = 1e-6
+
+
+def _values(machine: MachineDescription, motions: object, i: int, s: np.ndarray) -> np.ndarray:
+    """``(n, 5)``: ρ_1, ρ_2, z, λ_1, λ_2 of motion ``i`` at fractions ``s``, and the
+    worst reach ``(n,)`` appended as column 5 and ``|det|`` as column 6."""
+    xyz = curve(motions, i, s)  # type: ignore[arg-type]
+    mech = mechanism(machine, table_points(machine, xyz[:, :2]))
+    return np.column_stack(
+        [mech.joints, xyz[:, 2], mech.lam, mech.reach.max(axis=1), np.abs(mech.det)]
+    )
+
+
+def _polish(f: object, a: float, b: float) -> float:
+    """Golden-section minimum of ``f`` on ``[a, b]`` (60 steps)."""
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = f(c), f(d)  # type: ignore[operator]
+    for _ in range(60):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - g * (b - a)
+            fc = f(c)  # type: ignore[operator]
+        else:
+            a, c, fc = c, d, fd
+            d = a + g * (b - a)
+            fd = f(d)  # type: ignore[operator]
+    return float(min(fc, fd))
+
+
+def brute_extremes(machine: MachineDescription, motions: object, n: int) -> np.ndarray | None:
+    """``(8,)``: min and max of ρ_1, ρ_2, z, then min λ_1 and max λ_2 over the program;
+    ``None`` if it comes near a reach limit or a parallel singularity."""
+    s = np.linspace(0.0, 1.0, SAMPLES)
+    step = s[1]
+    best = np.full(8, np.inf)
+    cols, senses = (0, 0, 1, 1, 2, 2, 3, 4), (1, -1, 1, -1, 1, -1, 1, -1)
+    for i in range(n):
+        v = _values(machine, motions, i, s)
+        if v[:, 5].max() > 0.99 or v[:, 6].min() < 0.05:
+            return None
+        for j, (col, sense) in enumerate(zip(cols, senses, strict=True)):
+            k = int(np.argmin(sense * v[:, col]))
+
+            def f(t: float, col: int = col, sense: int = sense, i: int = i) -> float:
+                return float(sense * _values(machine, motions, i, np.array([t]))[0, col])
+
+            lo, hi = max(0.0, s[k] - step), min(1.0, s[k] + step)
+            best[j] = min(best[j], sense * v[k, col], _polish(f, lo, hi))
+    return best * np.array(senses, dtype=float)
+
+
+def reported(report: object) -> np.ndarray:
+    summary = report.summary  # type: ignore[attr-defined]
+    j, lam = summary.joints, summary.lam
+    return np.array([*j["rho1"], *j["rho2"], *j["rho3"], lam[0], lam[1]], dtype=float)
+
+
+def check(machine: MachineDescription, rows: list[dict[str, object]]) -> bool:
+    motions = make_motions(rows)
+    truth = brute_extremes(machine, motions, len(rows))
+    if truth is None:
+        return False
+    report, _ = validate(machine, rows)
+    got = reported(report)
+    scale = np.maximum(1.0, np.abs(truth))
+    lows = np.array([True, False, True, False, True, False, True, False])
+    # no extreme missed: a low is at most the brute-force low (+ tol), a high at least
+    missed = np.where(lows, got - truth, truth - got) > TOL * scale
+    # none invented: an attained value is never beyond the true extreme
+    invented = np.where(lows, truth - got, got - truth) > TOL * scale
+    assert not missed.any() and not invented.any(), (got, truth)
+    return True
+
+
+def test_pocket_of_arcs_on_the_isotropic_machine() -> None:
+    """Full circles and half circles around the table origin: the extremes lie inside
+    the arcs, where the first enclosures are loose."""
+    machine = iso()
+    rows: list[dict[str, object]] = []
+    p = np.array([30.0, 0.0, -1.0])
+    for r in (30.0, 55.0, 80.0):
+        q = np.array([r, 0.0, -1.0])
+        rows.append({"kind": MotionKind.LINE, "start": tuple(p), "end": tuple(q)})
+        rows.append(
+            {
+                "kind": MotionKind.ARC,
+                "start": tuple(q),
+                "end": tuple(q),
+                "center": (0.0, 0.0, -1.0),
+                "direction": -1,
+            }
+        )
+        p = q
+    rows.append(
+        {
+            "kind": MotionKind.ARC,
+            "start": tuple(p),
+            "end": (-80.0, 0.0, -3.0),
+            "center": (0.0, 0.0, -1.0),
+            "direction": 1,
+        }
+    )
+    assert check(machine, rows)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_machines_and_programs(seed: int) -> None:
+    rng = np.random.default_rng(7000 + seed)
+    tried = 0
+    while True:
+        machine = random_machine(rng)
+        rows = random_rows(rng, float(rng.choice([5.0, 20.0, 60.0])), int(rng.integers(1, 6)))
+        tried += 1
+        if check(machine, rows):
+            return
+        assert tried < 40, "no program far enough from the reach limits and singularities"
+
+
+def _near_singular_tangent(machine: MachineDescription) -> tuple[np.ndarray, np.ndarray]:
+    """A point of the isotropic machine's parallel-singular curve (machine XY, on the line
+    Y = −200, by bisection of det's sign) and the curve's unit normal there (det's
+    gradient, by central differences)."""
+
+    def det(xy: np.ndarray) -> float:
+        return float(mechanism(machine, table_points(machine, np.atleast_2d(xy))).det[0])
+
+    a, b = -320.0, -290.0
+    for _ in range(80):
+        c = 0.5 * (a + b)
+        if np.sign(det(np.array([c, -200.0]))) == np.sign(det(np.array([a, -200.0]))):
+            a = c
+        else:
+            b = c
+    p = np.array([a, -200.0])
+    h = 1e-4
+    g = np.array(
+        [
+            det(p + [h, 0.0]) - det(p - [h, 0.0]),
+            det(p + [0.0, h]) - det(p - [0.0, h]),
+        ]
+    )
+    return p, g / np.linalg.norm(g)
+
+
+@pytest.mark.parametrize("gap_mm", [1e-2, 1e-3])
+def test_line_grazing_a_parallel_singularity(gap_mm: float) -> None:
+    """λ_2 peaks sharply (λ_2 ≈ 10⁴–10⁵) where a line runs tangent to the singular curve
+    ``gap_mm`` away from it, off the samples' grid (s = 0.685): the summary's maximum is
+    within 1e-6 relative of brute force's."""
+    machine = iso()
+    p, n = _near_singular_tangent(machine)
+    t = np.array([-n[1], n[0]])
+    for side in (1.0, -1.0):
+        q = p + side * gap_mm * n
+        a, b = q - 137.0 * t, q + 63.0 * t
+        s = np.linspace(0.0, 1.0, 20_001)
+        det = mechanism(
+            machine, table_points(machine, a[None, :] + s[:, None] * (b - a)[None, :])
+        ).det
+        if np.all(np.sign(det) == np.sign(det[0])):
+            break
+    else:
+        raise AssertionError("both sides cross the singular curve")
+    rows: list[dict[str, object]] = [
+        {"kind": MotionKind.LINE, "start": (*a, 0.0), "end": (*b, 0.0)}
+    ]
+    truth = brute_extremes(machine, make_motions(rows), 1)
+    assert truth is None  # |det| < 0.05: the generic check would skip it
+    motions = make_motions(rows)
+    s = np.linspace(0.0, 1.0, SAMPLES)
+    v = _values(machine, motions, 0, s)
+    k = int(np.argmax(v[:, 4]))
+
+    def f(x: float) -> float:
+        return -float(_values(machine, motions, 0, np.array([x]))[0, 4])
+
+    peak = -_polish(f, s[max(k - 1, 0)], s[min(k + 1, SAMPLES - 1)])
+    assert peak > 1e3 / gap_mm * 0.1  # a sharp peak indeed
+    report, _ = validate(machine, rows)
+    lam = report.summary.lam
+    assert lam is not None
+    assert lam[1] == pytest.approx(peak, rel=1e-6)
+
+
+@given(hs.lists(hs.floats(0.0, 1.0), min_size=1, max_size=20))
+def test_the_starting_grid_partitions_every_motion(centres: list[float]) -> None:
+    """The pieces of each candidate tile [0, 1] exactly: contiguous, in order, from 0 to 1,
+    with the centre an edge and the pieces next to it the finest."""
+    c = np.array(centres)
+    own, a, b = extremes._grid_around(c)
+    for k, x in enumerate(c):
+        ak, bk = a[own == k], b[own == k]
+        assert ak[0] == 0.0 and bk[-1] == 1.0
+        assert np.all(bk > ak) and np.array_equal(ak[1:], bk[:-1])
+        assert x in ak or x in bk
+        width = bk - ak
+        j = int(np.flatnonzero((ak == x) | (bk == x))[0])
+        assert width[j] <= extremes._GRID_FINEST * (1 + 1e-12)
+
+
+def test_the_summary_is_certified_without_the_sampling(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sampled minima only choose the starting partition and tighten the inner bound:
+    with them replaced by nothing found and every grid centred at s = 0, the branch and
+    bound alone still reaches brute force's extremes to 1e-6."""
+
+    def nothing(pb: object, m: np.ndarray, *args: object) -> tuple[np.ndarray, np.ndarray]:
+        return np.full(m.size, np.inf), np.zeros(m.size)
+
+    monkeypatch.setattr(extremes, "_sampled_minima", nothing)
+    test_pocket_of_arcs_on_the_isotropic_machine()
+    for seed in range(4):
+        test_random_machines_and_programs(seed)
