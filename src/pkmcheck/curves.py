@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, linear_rows
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
 
 __all__ = ["Curves", "Family", "Ranges", "cos_range", "curves_from_motions", "family_ranges"]
@@ -198,17 +198,11 @@ class Family:
     def of(curves: Curves, w: FloatArray, w0: FloatArray) -> Family:
         """The functions ``M(s)·w_k + w0_k`` for functionals ``w (3, K)``, ``w0 (K,)``."""
 
-        wt = np.ascontiguousarray(w.T)
-
-        def rows(x: FloatArray) -> FloatArray:
-            # (K, 3) @ (3, N): a BLAS product, ~20x faster than the equivalent einsum
-            return np.ascontiguousarray(wt @ x.T)
-
         return Family(
-            a=rows(curves.base) + w0[:, None],
-            b=rows(curves.lin),
-            p=rows(curves.ea),
-            q=rows(curves.eb),
+            a=linear_rows(w, curves.base, w0),
+            b=linear_rows(w, curves.lin),
+            p=linear_rows(w, curves.ea),
+            q=linear_rows(w, curves.eb),
         )
 
     def values(self, curves: Curves, m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:

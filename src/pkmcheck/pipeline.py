@@ -176,6 +176,7 @@ def check_program(
     subroutine_sources: Mapping[str, str | bytes] | None = None,
     max_motions: int | None = None,
     max_trajectory_points: int | None = None,
+    workers: int = 1,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -219,6 +220,9 @@ def check_program(
     max_trajectory_points
         Most points of the joint trajectory, estimated before it is built
         (``None``: no limit; :func:`pkmcheck.trajectory.joint_trajectory`).
+    workers
+        Threads the validation may use for a large program (see
+        :func:`pkmcheck.validate.validate_program`).
 
     Raises
     ------
@@ -243,6 +247,7 @@ def check_program(
         initial_position_source=(
             initial_position_from if initial_position is not None else "the machine description"
         ),
+        workers=workers,
     )
     traj = exported = image = None
     if report_trajectory or trajectory or export_fmt is not None:

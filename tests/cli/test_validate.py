@@ -176,3 +176,26 @@ def test_trajectory_outputs(
     assert main(["validate", str(files["valid"]), "--trajectory", str(tmp_path / "t.txt")]) == 2
     assert main(["validate", str(files["valid"]), "--tolerance", "-1"]) == 2
     capsys.readouterr()
+
+
+def test_jobs_option(
+    tmp_path: Path, files: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--jobs`` changes how many threads check the motions, never the report; a count
+    below 1 is refused with exit status 2."""
+    # 70,000 short lines: two blocks of the fast pass, so two threads do run
+    lines = ["G21 G90 G0 X0 Y0 Z1", "G1 F3000"]
+    lines += [f"X{(k % 400) * 0.05:.2f} Y{(k // 400) * 0.05:.2f}" for k in range(70_000)]
+    big = tmp_path / "big.ngc"
+    big.write_text("\n".join([*lines, "M2"]) + "\n")
+    reports = []
+    for jobs in ("1", "2"):
+        rc = main(["validate", str(big), "--format", "json", "--jobs", jobs])
+        assert rc == 0
+        reports.append(json.loads(capsys.readouterr().out))
+    assert reports[0] == reports[1]
+    assert reports[0]["program"]["motions"] > 65_536
+    with pytest.raises(SystemExit) as exc:
+        main(["validate", str(files["valid"]), "--jobs", "0"])
+    assert exc.value.code == 2
+    assert "--jobs: expected a whole number of threads ≥ 1, got '0'" in capsys.readouterr().err

@@ -5,7 +5,7 @@
     pkmcheck validate FILE [--machine NAME|FILE] [--offset X,Y,Z] [--initial X,Y,Z]
                            [--tools FILE] [--tolerance MM]
                            [--trajectory OUT.json|OUT.csv|OUT.ngc] [--format text|json]
-                           [--plot OUT.svg|OUT.png] [--violations]
+                           [--plot OUT.svg|OUT.png] [--violations] [--jobs N]
 
 The text output lists *events* (consecutive motions that violate the same check on the
 same joint, one line each); ``--violations`` lists every violation under its event.
@@ -14,6 +14,8 @@ same joint, one line each); ``--violations`` lists every violation under its eve
 machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
+``--jobs N`` checks a large program's motions on N threads (default: every CPU the
+process may use; a program of at most 65,536 motions uses one).
 
 Exit status: 0 when the program is valid (warnings allowed), 1 when a violation of
 severity error was found, 2 for unusable input (positioned errors on stderr).
@@ -102,6 +104,26 @@ def keep_freed_memory() -> None:
     mallopt(m_trim_threshold, 1 << 30)
 
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the system has one)."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of threads ≥ 1, got {text!r}")
+    return value
+
+
 def _run_validate(args: argparse.Namespace) -> int:
     from pkmcheck.formats import format_from_path
     from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
@@ -129,6 +151,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         export=export.name if export else None,
         picture=picture.name if picture else None,
         subroutine_dirs=args.subroutines,
+        workers=args.jobs if args.jobs is not None else usable_cpus(),
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -189,5 +212,11 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "--violations",
         action="store_true",
         help="text format: list every violation under its event",
+    )
+    p.add_argument(
+        "--jobs",
+        type=_positive_int,
+        metavar="N",
+        help="threads for a large program's motions (default: every usable CPU)",
     )
     p.set_defaults(handler=_run_validate)

@@ -237,6 +237,7 @@ def validate_program(
     tolerance: float = 0.001,
     trajectory: bool = False,
     initial_position_source: str = "the machine description",
+    workers: int = 1,
 ) -> Report:
     """Prove every motion of ``program`` valid on ``machine``, or say where it is not.
 
@@ -256,6 +257,9 @@ def validate_program(
         Also compute the joint trajectory (:func:`pkmcheck.trajectory.joint_trajectory`).
     initial_position_source
         Wording of the notice saying where the first motion was assumed to start from.
+    workers
+        Threads a large program's motions are checked on (blocks of 65,536 motions; the
+        report does not depend on it).
 
     Returns
     -------
@@ -277,7 +281,7 @@ def validate_program(
         feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
     check_finite_motions(motions, curves.length, feeds)
     # Most motions are proven valid by the fast pass; the full refinement takes the rest.
-    fast = fast_pass(st, curves, motions, feeds)
+    fast = fast_pass(st, curves, motions, feeds, workers)
     rest = np.flatnonzero(~fast.accepted)
     pb = make_problem(st, curves.subset(rest), feeds[rest])
     rec, first_q, capped = pave(pb)

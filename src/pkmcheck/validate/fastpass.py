@@ -7,13 +7,14 @@ Soundness: tile containment plus the box enclosures of :func:`_box_margins` (see
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.arrays import BoolArray, FloatArray
+from pkmcheck.arrays import BoolArray, FloatArray, linear_rows
 from pkmcheck.curves import Curves
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.validate.enclose import (
@@ -136,7 +137,9 @@ _FAST_MIN_MOTIONS = 512
 _FAST_BLOCK = 65536
 
 
-def fast_pass(st: Setup, curves: Curves, motions: Motions, feeds: FloatArray) -> Fast:
+def fast_pass(
+    st: Setup, curves: Curves, motions: Motions, feeds: FloatArray, workers: int = 1
+) -> Fast:
     """Decide most straight motions with one table lookup each (soundness below).
 
     The program's XY extent (machine coordinates) is cut into at most
@@ -149,7 +152,8 @@ def fast_pass(st: Setup, curves: Curves, motions: Motions, feeds: FloatArray) ->
     points); the joint speeds obey ``|ρ̇_i| / F · ℓ = |t_i' + q_i n_i'| ≤ |t_i'| +
     max|q_i| L_i |ν_i'|`` with ``max|q_i|`` over the block. A motion passing all of this is
     proven valid for every check; every other motion (arcs, long or marginal lines) goes
-    to the full refinement of :func:`pave`.
+    to the full refinement of :func:`pave`. With ``workers > 1``, blocks of motions run on
+    that many threads.
     """
     n = len(curves)
     seen_lo, seen_hi = np.full(N_QTY, np.inf), np.full(N_QTY, -np.inf)
@@ -164,20 +168,21 @@ def fast_pass(st: Setup, curves: Curves, motions: Motions, feeds: FloatArray) ->
     if n == 0:
         return none
     w, w0 = functionals(st)
-    wt = np.ascontiguousarray(w.T)
     start, end = motions.start, motions.end
     # start[k+1] == end[k] (the interpreter's invariant, checked): the values at the ends
     # of the motions and at the first start are the values at every vertex
     chained = bool(np.array_equal(start[1:], end[:-1]))
-    _seen(st, wt @ start[:1].T + w0[:, None], none)
+    _seen(st, linear_rows(w, start[:1], w0), none)
     ends = (end, start) if not chained else (end,)
     if n < _FAST_MIN_MOTIONS:
         # a small program: the tile grid (65,536 tiles) costs more than the paving's first
         # round on every motion; only the vertex values are recorded
         for x in ends:
-            _seen(st, wt @ x.T + w0[:, None], none)
+            _seen(st, linear_rows(w, x, w0), none)
         return none
-    bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in (start, end)]
+    # chained, the starts and the last end are every vertex (half the reductions)
+    pts = (start, end[-1:]) if chained else (start, end)
+    bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in pts]
     gx0, gx1 = min(bounds[0][0], bounds[1][0]), max(bounds[0][1], bounds[1][1])
     gy0, gy1 = min(bounds[2][0], bounds[3][0]), max(bounds[2][1], bounds[3][1])
     if not all(math.isfinite(v) for v in (gx0, gx1, gy0, gy1)):
@@ -199,64 +204,121 @@ def fast_pass(st: Setup, curves: Curves, motions: Motions, feeds: FloatArray) ->
     l1 = _block(lam1_lo.reshape(nx, ny), np.inf, np.minimum).ravel()
     l2 = _block(lam2_hi.reshape(nx, ny), -np.inf, np.maximum).ravel()
     fast = Fast(none.accepted, none.cell, l1, l2, seen_lo, seen_hi)
+    grid = _Grid(gx0, gy0, h, nx, ny, ok2, qmax)
+
+    def run(a0: int) -> tuple[FloatArray, FloatArray]:
+        sl = slice(a0, min(n, a0 + _FAST_BLOCK))
+        return _fast_block(st, curves, motions, feeds, w, w0, grid, chained, sl, fast)
+
+    starts = range(0, n, _FAST_BLOCK)
+    if workers > 1 and len(starts) > 1:
+        # numpy releases the GIL in its loops over a block's 65,536 elements: blocks run
+        # in parallel on threads, each writing only its own slice of the outputs
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            parts = list(pool.map(run, starts))
+    else:
+        parts = [run(a0) for a0 in starts]
+    for lo, hi in parts:
+        np.minimum(seen_lo, lo, out=seen_lo)
+        np.maximum(seen_hi, hi, out=seen_hi)
+    return fast
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """The fast pass's proven tile blocks: origin, tile size (mm), counts, whether each
+    2×2 block is proven and the bound of ``|q_i|`` over it."""
+
+    x0: float
+    y0: float
+    h: float
+    nx: int
+    ny: int
+    ok: BoolArray
+    qmax: list[FloatArray]
+
+
+def _fast_block(
+    st: Setup,
+    curves: Curves,
+    motions: Motions,
+    feeds: FloatArray,
+    w: FloatArray,
+    w0: FloatArray,
+    grid: _Grid,
+    chained: bool,
+    sl: slice,
+    fast: Fast,
+) -> tuple[FloatArray, FloatArray]:
+    """The fast pass over the motions ``sl``: fills ``fast.accepted[sl]`` and
+    ``fast.cell[sl]``; returns the extremes seen on them ``(5,)`` lo and hi."""
+    seen = Fast(
+        fast.accepted,
+        fast.cell,
+        fast.lam1_lo,
+        fast.lam2_hi,
+        np.full(N_QTY, np.inf),
+        np.full(N_QTY, -np.inf),
+    )
+    seen_lo, seen_hi = seen.seen_lo, seen.seen_hi
     lim = st.limits
     eps = -DECISION_EPS
-    for a0 in range(0, n, _FAST_BLOCK):
-        sl = slice(a0, min(n, a0 + _FAST_BLOCK))
-        pa, pb = start[sl], end[sl]
-        va = wt @ pa.T + w0[:, None]  # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0
-        vb = wt @ pb.T + w0[:, None]  # ... and at s = 1 (lines)
-        for x in ends:
-            _seen(st, vb if x is end else va, fast)
-        xa, xb, ya, yb = pa[:, 0], pb[:, 0], pa[:, 1], pb[:, 1]
-        i0 = np.floor((np.minimum(xa, xb) - gx0) / h)
-        j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
-        acc = np.floor((np.maximum(xa, xb) - gx0) / h) - i0 <= 1.0
-        acc &= np.floor((np.maximum(ya, yb) - gy0) / h) - j0 <= 1.0
-        acc &= ~curves.is_arc[sl]
-        cell = (np.minimum(i0, nx - 1) * ny + np.minimum(j0, ny - 1)).astype(np.int64)
-        acc &= ok2[cell]
-        # Z travel: exact along a line
-        z_lo, z_hi = np.minimum(va[4], vb[4]), np.maximum(va[4], vb[4])
-        acc &= (z_lo - lim[2, 0] >= eps) & (lim[2, 1] - z_hi >= eps)
-        # joint speeds: ρ̇_i / F · ℓ = t_i' + q_i L_i ν_i' with |q_i| ≤ its max over the block
-        der = vb - va  # f' = f(1) − f(0) along a line
-        length = curves.length[sl]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fol = np.where(length > 0, feeds[sl] / length, 0.0)
-        for i in range(2):
-            k = np.abs(der[2 + i])
-            if not st.serial:
-                k += qmax[i][cell] * (float(st.lengths[i]) * np.abs(der[i]))
-            acc &= 1.0 - k * fol / st.vmax[i] >= eps
-        acc &= 1.0 - np.abs(der[4]) * fol / st.vmax[2] >= eps
-        fast.accepted[sl] = acc
-        fast.cell[sl] = np.where(acc, cell, -1)
-        if not acc.any():
-            continue
-        # over the accepted lines ρ_i (ends and the interior critical point) and z have
-        # exact ranges: fold them into the attained extremes
-        for i in range(2):
-            r0 = rho_of(st, i, va[i], va[2 + i])
-            r1 = rho_of(st, i, vb[i], vb[2 + i])
-            r_lo, r_hi = np.minimum(r0, r1)[acc], np.maximum(r0, r1)[acc]
-            if not st.serial:
-                crit = _line_crit(st, i, va, der)
-                inside = np.flatnonzero(np.isfinite(crit) & acc)
-                if inside.size:
-                    sc = crit[inside]
-                    rc = rho_of(
-                        st,
-                        i,
-                        va[i, inside] + sc * der[i, inside],
-                        va[2 + i, inside] + sc * der[2 + i, inside],
-                    )
-                    r_lo, r_hi = np.concatenate([r_lo, rc]), np.concatenate([r_hi, rc])
-            seen_lo[i] = min(seen_lo[i], float(r_lo.min()))
-            seen_hi[i] = max(seen_hi[i], float(r_hi.max()))
-        seen_lo[2] = min(seen_lo[2], float(z_lo[acc].min()))
-        seen_hi[2] = max(seen_hi[2], float(z_hi[acc].max()))
-    return fast
+    gx0, gy0, h, nx, ny = grid.x0, grid.y0, grid.h, grid.nx, grid.ny
+    pa, pb = motions.start[sl], motions.end[sl]
+    va = linear_rows(w, pa, w0)  # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0
+    vb = linear_rows(w, pb, w0)  # ... and at s = 1 (lines)
+    _seen(st, vb, seen)
+    if not chained:
+        _seen(st, va, seen)
+    xa, xb, ya, yb = pa[:, 0], pb[:, 0], pa[:, 1], pb[:, 1]
+    i0 = np.floor((np.minimum(xa, xb) - gx0) / h)
+    j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
+    acc = np.floor((np.maximum(xa, xb) - gx0) / h) - i0 <= 1.0
+    acc &= np.floor((np.maximum(ya, yb) - gy0) / h) - j0 <= 1.0
+    acc &= ~curves.is_arc[sl]
+    cell = (np.minimum(i0, nx - 1) * ny + np.minimum(j0, ny - 1)).astype(np.int64)
+    acc &= grid.ok[cell]
+    # Z travel: exact along a line
+    z_lo, z_hi = np.minimum(va[4], vb[4]), np.maximum(va[4], vb[4])
+    acc &= (z_lo - lim[2, 0] >= eps) & (lim[2, 1] - z_hi >= eps)
+    # joint speeds: ρ̇_i / F · ℓ = t_i' + q_i L_i ν_i' with |q_i| ≤ its max over the block
+    der = vb - va  # f' = f(1) − f(0) along a line
+    length = curves.length[sl]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fol = np.where(length > 0, feeds[sl] / length, 0.0)
+    for i in range(2):
+        k = np.abs(der[2 + i])
+        if not st.serial:
+            k += grid.qmax[i][cell] * (float(st.lengths[i]) * np.abs(der[i]))
+        acc &= 1.0 - k * fol / st.vmax[i] >= eps
+    acc &= 1.0 - np.abs(der[4]) * fol / st.vmax[2] >= eps
+    fast.accepted[sl] = acc
+    fast.cell[sl] = np.where(acc, cell, -1)
+    if not acc.any():
+        return seen_lo, seen_hi
+    # over the accepted lines ρ_i (ends and the interior critical point) and z have
+    # exact ranges: fold them into the attained extremes
+    for i in range(2):
+        r0 = rho_of(st, i, va[i], va[2 + i])
+        r1 = rho_of(st, i, vb[i], vb[2 + i])
+        r_lo, r_hi = np.minimum(r0, r1)[acc], np.maximum(r0, r1)[acc]
+        if not st.serial:
+            crit = _line_crit(st, i, va, der)
+            inside = np.flatnonzero(np.isfinite(crit) & acc)
+            if inside.size:
+                sc = crit[inside]
+                rc = rho_of(
+                    st,
+                    i,
+                    va[i, inside] + sc * der[i, inside],
+                    va[2 + i, inside] + sc * der[2 + i, inside],
+                )
+                r_lo, r_hi = np.concatenate([r_lo, rc]), np.concatenate([r_hi, rc])
+        seen_lo[i] = min(seen_lo[i], float(r_lo.min()))
+        seen_hi[i] = max(seen_hi[i], float(r_hi.max()))
+    seen_lo[2] = min(seen_lo[2], float(z_lo[acc].min()))
+    seen_hi[2] = max(seen_hi[2], float(z_hi[acc].max()))
+    return seen_lo, seen_hi
 
 
 def _line_crit(st: Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray:
@@ -268,7 +330,8 @@ def _line_crit(st: Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray
     tp, nup = der[2 + i], der[i]
     lp = np.hypot(tp, st.lengths[i] * nup)
     with np.errstate(divide="ignore", invalid="ignore"):
-        nstar = -st.modes[i] * np.sign(tp * nup) * np.abs(tp) / lp
+        # sgn(t' ν') |t'| = sgn(ν') t' (the same value, two operations fewer)
+        nstar = (-st.modes[i] * tp) * np.sign(nup) / lp
         s_star = (nstar - v0[i]) / nup
     ok = (nup != 0) & (lp > 0) & np.isfinite(s_star) & (s_star > 0.0) & (s_star < 1.0)
     return np.where(ok, s_star, np.nan)
@@ -293,7 +356,11 @@ def _seen(st: Setup, vv: FloatArray, fast: Fast) -> None:
     if not st.serial:
         reach = (1.0 - vv[0] * vv[0] > 0.0) & (1.0 - vv[1] * vv[1] > 0.0)
     for col, x in enumerate([*vals, lam1, lam2]):
-        x = x[np.isfinite(x) & (reach | (col == 2))]  # z (column 2) needs no leg
-        if x.size:
-            fast.seen_lo[col] = min(fast.seen_lo[col], float(x.min()))
-            fast.seen_hi[col] = max(fast.seen_hi[col], float(x.max()))
+        use = np.isfinite(x)
+        if col != 2:  # z (column 2) needs no leg
+            use &= reach
+        # reductions over the points used, without gathering them
+        lo = float(np.min(x, where=use, initial=np.inf))
+        hi = float(np.max(x, where=use, initial=-np.inf))
+        fast.seen_lo[col] = min(fast.seen_lo[col], lo)
+        fast.seen_hi[col] = max(fast.seen_hi[col], hi)

@@ -20,14 +20,24 @@ from pkmcheck.report import Report
 __all__ = ["check_finite_motions", "check_finite_report"]
 
 
+def _rows_not_finite(x: FloatArray) -> BoolArray:
+    """Rows of ``x (N, k)`` holding a value that is not finite (one reduction over the
+    whole array first: a row-wise ``all`` over 3 columns costs ten times more)."""
+    if np.isfinite(x).all():
+        return np.zeros(x.shape[0], dtype=bool)
+    out: BoolArray = np.logical_not(np.isfinite(x).all(axis=1))
+    return out
+
+
 def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | None) -> BoolArray:
     """Motions with a non-finite coordinate, offset, centre, feed, length or rotation."""
     bad: BoolArray = np.zeros(len(motions.line), dtype=bool)
-    bad |= ~np.isfinite(motions.start).all(axis=1)
-    bad |= ~np.isfinite(motions.end).all(axis=1)
-    bad |= ~np.isfinite(motions.work_offset).all(axis=1)
+    bad |= _rows_not_finite(motions.start)
+    bad |= _rows_not_finite(motions.end)
+    bad |= _rows_not_finite(motions.work_offset)
     arc = motions.kind == MotionKind.ARC
-    bad |= arc & ~np.isfinite(motions.center).all(axis=1)
+    if arc.any():
+        bad |= arc & _rows_not_finite(motions.center)
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
     bad |= np.isinf(motions.feed) | np.isinf(motions.inverse_time)
     if length is not None and feeds is not None:

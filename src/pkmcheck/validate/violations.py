@@ -205,10 +205,21 @@ def extent_of(curves: Curves, motions: Motions) -> Extent | None:
     n = len(curves)
     if n == 0:
         return None
-    a = machine_to_program(motions, None, motions.start)
-    b = machine_to_program(motions, None, motions.end)
-    lo = np.minimum(a.min(axis=0), b.min(axis=0))
-    hi = np.maximum(a.max(axis=0), b.max(axis=0))
+    off = motions.work_offset
+    rot = motions.xy_rotation
+    if (rot is None or not rot.any()) and bool((off == off[0]).all()):
+        # one frame, no rotation: program = machine − offset, and rounding is monotone,
+        # so min(x − c) = min(x) − c exactly; chained motions' vertices are the starts
+        # and the last end
+        chained = bool(np.array_equal(motions.start[1:], motions.end[:-1]))
+        pts = (motions.start, motions.end[-1:]) if chained else (motions.start, motions.end)
+        lo = np.array([min(float(x[:, c].min()) for x in pts) for c in range(3)]) - off[0]
+        hi = np.array([max(float(x[:, c].max()) for x in pts) for c in range(3)]) - off[0]
+    else:
+        a = machine_to_program(motions, None, motions.start)
+        b = machine_to_program(motions, None, motions.end)
+        lo = np.array([min(a[:, c].min(), b[:, c].min()) for c in range(3)])
+        hi = np.array([max(a[:, c].max(), b[:, c].max()) for c in range(3)])
     arc = np.flatnonzero(curves.is_arc)
     if arc.size:
         sub = curves.subset(arc)
