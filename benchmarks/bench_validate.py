@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import resource
 import subprocess
 import sys
 import tempfile
@@ -52,8 +53,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.ngc"
         path.write_bytes(data)
-        best = math.inf
+        best = best_cpu = math.inf
         for _ in range(args.repeat):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             proc = subprocess.run(
                 [
@@ -71,10 +73,18 @@ def main() -> None:
                 check=False,
             )
             best = min(best, time.perf_counter() - t0)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            best_cpu = min(best_cpu, cpu)
+            peak = r1.ru_maxrss * 1024  # bytes: the largest child so far
             if proc.returncode not in (0, 1):
                 sys.exit(f"pkmcheck validate failed: {proc.stderr.decode()[:500]}")
     print(f"lines: {nlines}  machine: {args.machine}  report: {len(proc.stdout)} bytes")
     print(f"end to end: {best:.3f} s  ->  {nlines / best:,.0f} lines/s  (target 500,000)")
+    print(
+        f"  CPU time of the process {best_cpu:.3f} s (all its threads); peak RSS "
+        f"{peak / 2**20:.0f} MiB = {peak / nlines:.0f} B/line (target 300)"
+    )
     if not args.no_rs274:
         timed = rs274_seconds(data)
         if timed is not None:

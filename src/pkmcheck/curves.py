@@ -36,6 +36,7 @@ rounding error is below 1e-10 in the quantity's unit; the checks of
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +44,16 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, linear_rows
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
 
-__all__ = ["Curves", "Family", "Ranges", "cos_range", "curves_from_motions", "family_ranges"]
+__all__ = [
+    "Curves",
+    "Family",
+    "Paths",
+    "Ranges",
+    "cos_range",
+    "curves_from_motions",
+    "family_ranges",
+    "path_lengths",
+]
 
 
 TWO_PI = 2.0 * np.pi
@@ -124,17 +134,26 @@ class Curves:
         return out
 
 
-def curves_from_motions(motions: Motions) -> Curves:
-    """Build the exact curves of every motion, vectorized.
+def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curves:
+    """Build the exact curves of every motion (or of motions ``which``), vectorized.
 
     Parameters
     ----------
     motions
         The interpreter's motions (machine coordinates, mm).
+    which : (K,), optional
+        Build only the curves of these motions, in this order (a large program's
+        validation builds curves only for the motions it refines).
     """
-    n = len(motions)
-    start, end = motions.start, motions.end
-    base = np.ascontiguousarray(start, dtype=np.float64).copy()
+    if which is None:
+        start, end = motions.start, motions.end
+        kind = motions.kind
+    else:
+        start, end = motions.start[which], motions.end[which]
+        kind = motions.kind[which]
+    n = start.shape[0]
+    # base is the start points themselves (read only here and downstream: no copy)
+    base = np.ascontiguousarray(start, dtype=np.float64)
     with np.errstate(over="ignore"):  # an overflow gives an infinite length, refused later
         lin = end - start
     ea = np.zeros((n, 3))
@@ -143,19 +162,22 @@ def curves_from_motions(motions: Motions) -> Curves:
     dr = np.zeros(n)
     phi0 = np.zeros(n)
     sweep = np.zeros(n)
-    is_arc = np.asarray(motions.kind == MotionKind.ARC)
-    length = np.sqrt(np.einsum("ij,ij->i", lin, lin))
+    is_arc = np.asarray(kind == MotionKind.ARC)
+    length = _row_norms((lin[:, c] for c in range(3)), n)
     idx = np.flatnonzero(is_arc)
     if idx.size:
-        axes = np.asarray(PLANE_AXES, dtype=np.int64)[motions.plane[idx].astype(np.int64)]
+        if which is None:
+            base = base.copy()  # written below: not the motions' own start points
+        g = idx if which is None else which[idx]  # the arcs' indices in ``motions``
+        axes = np.asarray(PLANE_AXES, dtype=np.int64)[motions.plane[g].astype(np.int64)]
         ia, ib, inn = axes[:, 0], axes[:, 1], axes[:, 2]
         k = np.arange(idx.size)
-        st, en, ce = start[idx], end[idx], motions.center[idx]
+        st, en, ce = start[idx], end[idx], motions.center[g]
         sa, sb = st[k, ia] - ce[k, ia], st[k, ib] - ce[k, ib]
         fa, fb = en[k, ia] - ce[k, ia], en[k, ib] - ce[k, ib]
         th0 = np.arctan2(sb, sa)
         th1 = np.arctan2(fb, fa)
-        direction = motions.direction[idx].astype(np.float64)
+        direction = motions.direction[g].astype(np.float64)
         # LinuxCNC (rs274ngc find_turn): counter-clockwise, the end angle is pushed above
         # the start angle (equal angles: a full turn); clockwise, below it.
         ccw = np.mod(th1 - th0, TWO_PI)
@@ -163,7 +185,7 @@ def curves_from_motions(motions: Motions) -> Curves:
         cw = np.mod(th0 - th1, TWO_PI)
         cw = np.where(cw <= 0.0, TWO_PI, cw)
         sw = np.where(direction > 0, ccw, -cw)
-        sw = sw + np.sign(sw) * TWO_PI * motions.turns[idx].astype(np.float64)
+        sw = sw + np.sign(sw) * TWO_PI * motions.turns[g].astype(np.float64)
         rs = np.hypot(sa, sb)
         re = np.hypot(fa, fb)
         b = ce.copy()
@@ -178,6 +200,65 @@ def curves_from_motions(motions: Motions) -> Curves:
         r0[idx], dr[idx], phi0[idx], sweep[idx] = rs, re - rs, th0, sw
         length[idx] = np.hypot(0.5 * (rs + re) * np.abs(sw), li[k, inn])
     return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc)
+
+
+@dataclass(frozen=True, eq=False)
+class Paths:
+    """The paths of N motions, their curves built on demand: a large program's validation
+    needs every length but the curves of only the motions it refines.
+
+    Attributes
+    ----------
+    motions
+        The motions (machine coordinates, mm).
+    length : (N,)
+        Path lengths, mm (:func:`path_lengths`, equal to :attr:`Curves.length`).
+    is_arc : (N,) bool
+    """
+
+    motions: Motions
+    length: FloatArray
+    is_arc: BoolArray
+
+    @staticmethod
+    def of(motions: Motions) -> Paths:
+        return Paths(motions, path_lengths(motions), np.asarray(motions.kind == MotionKind.ARC))
+
+    def __len__(self) -> int:
+        return int(self.length.shape[0])
+
+    def curves(self, which: IntArray) -> Curves:
+        """The curves of motions ``which``, in that order."""
+        return curves_from_motions(self.motions, which)
+
+
+def _row_norms(columns: Iterable[FloatArray], n: int) -> FloatArray:
+    """``√(Σ x²)`` over the columns, ``(n,)``: one summation order wherever it is used,
+    so that :func:`curves_from_motions` and :func:`path_lengths` give the same doubles."""
+    acc = np.zeros(n)
+    for x in columns:
+        acc += x * x
+    out: FloatArray = np.sqrt(acc, out=acc)
+    return out
+
+
+def path_lengths(motions: Motions) -> FloatArray:
+    """Path length of every motion, mm, ``(N,)``: :attr:`Curves.length` without building
+    the curves of the straight motions (column by column: no ``(N, 3)`` temporary).
+
+    Parameters
+    ----------
+    motions
+        The interpreter's motions (machine coordinates, mm).
+    """
+    with np.errstate(over="ignore"):  # an overflow gives an infinite length, refused later
+        length = _row_norms(
+            (motions.end[:, c] - motions.start[:, c] for c in range(3)), len(motions)
+        )
+    arcs = np.flatnonzero(motions.kind == MotionKind.ARC)
+    if arcs.size:
+        length[arcs] = curves_from_motions(motions, arcs).length
+    return length
 
 
 @dataclass(frozen=True, eq=False)

@@ -112,7 +112,7 @@ def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
     joints 200 mm from their limits, 1000 mm/min): the fast pass proves moves valid on its
     own (a tenth at least; it is meant to take most of such moves) and nothing is
     reported."""
-    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.curves import Paths
     from pkmcheck.timing import effective_feeds
     from pkmcheck.validate.fastpass import fast_pass
     from pkmcheck.validate.setup import make_setup
@@ -124,9 +124,9 @@ def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
     walk = np.cumsum(np.vstack([np.zeros(2), steps]), axis=0)
     walk = np.clip(walk, -20.0, 20.0) + np.asarray(machine_xy(400.0, 0.0))
     motions = make_motions(_chain(np.column_stack([walk, np.zeros(walk.shape[0])])))
-    curves = curves_from_motions(motions)
-    feeds = effective_feeds(motions, m.rapid_rate, curves.length)
-    fast = fast_pass(make_setup(m), curves, motions, feeds)
+    paths = Paths.of(motions)
+    feeds = effective_feeds(motions, m.rapid_rate, paths.length)
+    fast = fast_pass(make_setup(m), paths, feeds)
     assert fast.accepted.sum() >= len(motions) // 10, int(fast.accepted.sum())
     report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
     assert report.ok and not report.violations

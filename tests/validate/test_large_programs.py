@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pkmcheck.arrays import linear_rows
-from pkmcheck.curves import curves_from_motions
+from pkmcheck.curves import Paths, curves_from_motions, path_lengths
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.kinematics import preset
@@ -45,10 +45,10 @@ def long_walk() -> Motions:
 def test_threads_decide_what_one_thread_decides(long_walk: Motions) -> None:
     machine = resolve(preset("isotropic"))
     st = make_setup(machine)
-    curves = curves_from_motions(long_walk)
-    feeds = effective_feeds(long_walk, machine.rapid_rate, curves.length)
-    one = fast_pass(st, curves, long_walk, feeds, workers=1)
-    two = fast_pass(st, curves, long_walk, feeds, workers=3)
+    paths = Paths.of(long_walk)
+    feeds = effective_feeds(long_walk, machine.rapid_rate, paths.length)
+    one = fast_pass(st, paths, feeds, workers=1)
+    two = fast_pass(st, paths, feeds, workers=3)
     assert one.accepted.mean() > 0.5  # the pass does decide most of them
     assert np.array_equal(one.accepted, two.accepted)
     assert np.array_equal(one.cell, two.cell)
@@ -75,7 +75,7 @@ def test_one_frame_extent_is_the_pointwise_extent(
                 for k, a, b in zip(m.kind, m.start, end, strict=True)
             ]
         )
-    ext = extent_of(curves_from_motions(m), m)
+    ext = extent_of(Paths.of(m))
     assert ext is not None
     pts = np.concatenate(
         [machine_to_program(m, None, m.start), machine_to_program(m, None, m.end)]
@@ -90,3 +90,19 @@ def test_linear_rows_is_the_matrix_product() -> None:
     product = w.T @ pts.T
     np.testing.assert_allclose(linear_rows(w, pts, w0), product + w0[:, None], rtol=0, atol=1e-12)
     np.testing.assert_allclose(linear_rows(w, pts), product, rtol=0, atol=1e-12)
+
+
+def test_paths_build_the_curves_of_any_motions() -> None:
+    """Lengths without curves equal the curves' lengths to the last bit, and the curves
+    of a subset (arcs in any plane among lines, in any order) equal the subset of all."""
+    from tests.validate.test_random_machines import random_rows
+
+    rows = random_rows(np.random.default_rng(21), 80.0, 300)
+    m = make_motions(rows)
+    full = curves_from_motions(m)
+    assert np.array_equal(path_lengths(m), full.length)
+    assert full.is_arc.sum() > 50
+    which = np.random.default_rng(2).permutation(len(m))[:120]
+    part = Paths.of(m).curves(which)
+    for name in full.__dataclass_fields__:
+        assert np.array_equal(getattr(part, name), getattr(full, name)[which]), name

@@ -167,7 +167,7 @@ from typing import ParamSpec, TypeVar
 
 import numpy as np
 
-from pkmcheck.curves import curves_from_motions
+from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
@@ -276,14 +276,16 @@ def validate_program(
     st = make_setup(resolved)
     motions = program.motions
     check_finite_motions(motions)
-    curves = curves_from_motions(motions)
+    # every length, but curves only where they are refined (memory: a large program's
+    # full curves would take more than its motions)
+    paths = Paths.of(motions)
     with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
-        feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
-    check_finite_motions(motions, curves.length, feeds)
+        feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
+    check_finite_motions(motions, paths.length, feeds)
     # Most motions are proven valid by the fast pass; the full refinement takes the rest.
-    fast = fast_pass(st, curves, motions, feeds, workers)
+    fast = fast_pass(st, paths, feeds, workers)
     rest = np.flatnonzero(~fast.accepted)
-    pb = make_problem(st, curves.subset(rest), feeds[rest])
+    pb = make_problem(st, paths.curves(rest), feeds[rest])
     rec, first_q, capped = pave(pb)
     stretches = merge_stretches(rec)
     un = unreachable_of(stretches)
@@ -309,12 +311,12 @@ def validate_program(
                 message="refinement budget exhausted: undecided pieces are reported as violations",
             )
         )
-    durations_min = motion_durations(motions, curves.length, resolved.rapid_rate)
+    durations_min = motion_durations(motions, paths.length, resolved.rapid_rate)
     by_kind: dict[str, int] = {}
     for v in violations:
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
     errors = sum(1 for v in violations if v.severity == "error")
-    joints, margin, lam, extra = summary_extremes(st, curves, feeds, fast, rest, first_q, un)
+    joints, margin, lam, extra = summary_extremes(st, paths, feeds, fast, rest, first_q, un)
     notices.extend(extra)
     summary = Summary(
         errors=errors,
@@ -328,8 +330,8 @@ def validate_program(
         lines=program.lines,
         motions=len(motions),
         units="inch" if program.units == "inch" else "mm",
-        extent=extent_of(curves, motions),
-        length_mm=float(curves.length.sum()),
+        extent=extent_of(paths),
+        length_mm=float(paths.length.sum()),
         duration_s=float(60.0 * durations_min.sum()),
     )
     traj: TrajectoryData | None = None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.curves import Curves
+from pkmcheck.curves import Paths
 from pkmcheck.report import KINDS, Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
 from pkmcheck.validate.fastpass import Fast
@@ -222,7 +222,7 @@ _SUMMARY_SEARCHES = (
 )
 
 
-def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> FloatArray:
+def _edge_values(st: Setup, paths: Paths, feeds: FloatArray, un: Records) -> FloatArray:
     """ρ_1, ρ_2, ρ_3, λ_1, λ_2 ``(5, K)`` at the reach limits next to the ends of the
     unreachable stretches ``un`` (global motion indices): where ρ_i has an infinite
     slope and λ_1 → 0, so the summary's branch and bound would only creep towards them.
@@ -233,7 +233,7 @@ def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> F
     """
     ends_m = np.concatenate([un.motion[un.s0 > 0.0], un.motion[un.s1 < 1.0]])
     inner = np.concatenate([un.s0[un.s0 > 0.0], un.s1[un.s1 < 1.0]])
-    length = curves.length[ends_m]
+    length = paths.length[ends_m]
     step = np.where(length > 0, 1e-3 / np.where(length > 0, length, 1.0), 0.0)
     n0 = int((un.s0 > 0.0).sum())
     outer = np.concatenate([un.s0[un.s0 > 0.0] - step[:n0], un.s1[un.s1 < 1.0] + step[n0:]])
@@ -249,7 +249,7 @@ def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> F
     if ends_m.size == 0:
         return np.zeros((N_QTY, 0))
     motions_u, mi = np.unique(ends_m, return_inverse=True)
-    pb = make_problem(st, curves.subset(motions_u), feeds[motions_u])
+    pb = make_problem(st, paths.curves(motions_u), feeds[motions_u])
     m = mi.astype(np.int64)
 
     def reach(s: FloatArray) -> BoolArray:
@@ -271,7 +271,7 @@ def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> F
 
 def global_extremes(
     st: Setup,
-    curves: Curves,
+    paths: Paths,
     feeds: FloatArray,
     fast: Fast,
     rest: IntArray,
@@ -297,7 +297,7 @@ def global_extremes(
     lows = np.full(N_QTY, np.nan)
     highs = np.full(N_QTY, np.nan)
     q_lo, q_hi = rest_bounds
-    edge_q = _edge_values(st, curves, feeds, unreachable) if unreachable is not None else None
+    edge_q = _edge_values(st, paths, feeds, unreachable) if unreachable is not None else None
     searches: list[tuple[IntArray, FloatArray]] = []
     bests = np.empty(len(_SUMMARY_SEARCHES))
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
@@ -322,7 +322,7 @@ def global_extremes(
             cand, all_bound = cand[top], all_bound[top]
         searches.append((cand, all_bound))
         bests[j] = best
-    bests = _refine_extremes(st, curves, feeds, searches, bests, tol, unreachable)
+    bests = _refine_extremes(st, paths, feeds, searches, bests, tol, unreachable)
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
         if sense > 0:
             lows[col] = bests[j]
@@ -433,7 +433,7 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
 
 def _refine_extremes(
     st: Setup,
-    curves: Curves,
+    paths: Paths,
     feeds: FloatArray,
     searches: list[tuple[IntArray, FloatArray]],
     bests: FloatArray,
@@ -458,7 +458,7 @@ def _refine_extremes(
     if not any(c.size for c in cands):
         return bests
     union, inv = np.unique(np.concatenate(cands), return_inverse=True)
-    pb = make_problem(st, curves.subset(union), feeds[union])
+    pb = make_problem(st, paths.curves(union), feeds[union])
     sid = np.repeat(np.arange(len(searches), dtype=np.int64), [c.size for c in cands])
     m = inv.astype(np.int64)
     bound = np.concatenate([b for _, b in searches])
@@ -515,7 +515,7 @@ def _refine_extremes(
 
 def summary_extremes(
     st: Setup,
-    curves: Curves,
+    paths: Paths,
     feeds: FloatArray,
     fast: Fast,
     rest: IntArray,
@@ -532,7 +532,7 @@ def summary_extremes(
     reachable part. Returns ``None`` values for an empty program.
     """
     notices: list[Notice] = []
-    n = len(curves)
+    n = len(paths)
     if n == 0:
         return None, None, None, notices
     everywhere = np.zeros(n, dtype=bool)  # motions wholly unreachable
@@ -540,7 +540,7 @@ def summary_extremes(
     if everywhere.all():
         # no point of the program is reachable: the extremes are those of the legs
         # clipped to their reach (as ever), and the report says so
-        lows, highs = global_extremes(st, curves, feeds, fast, rest, rest_bounds)
+        lows, highs = global_extremes(st, paths, feeds, fast, rest, rest_bounds)
         if lows[3] < 1e-40:  # the clip of q at a serial singularity, not a value
             lows[3] = 0.0
         notices.append(
@@ -555,7 +555,7 @@ def summary_extremes(
         )
     else:
         lows, highs = global_extremes(
-            st, curves, feeds, fast, rest, rest_bounds, unreachable=un if un.kind.size else None
+            st, paths, feeds, fast, rest, rest_bounds, unreachable=un if un.kind.size else None
         )
     joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
     lim = st.limits

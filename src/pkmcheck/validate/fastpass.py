@@ -15,8 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, linear_rows
-from pkmcheck.curves import Curves
-from pkmcheck.gcode.motions import Motions
+from pkmcheck.curves import Paths
 from pkmcheck.validate.enclose import (
     d_range,
     mul_range,
@@ -138,7 +137,7 @@ _FAST_BLOCK = 65536
 
 
 def fast_pass(
-    st: Setup, curves: Curves, motions: Motions, feeds: FloatArray, workers: int = 1
+    st: Setup, paths: Paths, feeds: FloatArray, workers: int = 1
 ) -> Fast:
     """Decide most straight motions with one table lookup each (soundness below).
 
@@ -155,7 +154,8 @@ def fast_pass(
     to the full refinement of :func:`pave`. With ``workers > 1``, blocks of motions run on
     that many threads.
     """
-    n = len(curves)
+    n = len(paths)
+    motions = paths.motions
     seen_lo, seen_hi = np.full(N_QTY, np.inf), np.full(N_QTY, -np.inf)
     none = Fast(
         np.zeros(n, dtype=bool),
@@ -208,7 +208,7 @@ def fast_pass(
 
     def run(a0: int) -> tuple[FloatArray, FloatArray]:
         sl = slice(a0, min(n, a0 + _FAST_BLOCK))
-        return _fast_block(st, curves, motions, feeds, w, w0, grid, chained, sl, fast)
+        return _fast_block(st, paths, feeds, w, w0, grid, chained, sl, fast)
 
     starts = range(0, n, _FAST_BLOCK)
     if workers > 1 and len(starts) > 1:
@@ -240,8 +240,7 @@ class _Grid:
 
 def _fast_block(
     st: Setup,
-    curves: Curves,
-    motions: Motions,
+    paths: Paths,
     feeds: FloatArray,
     w: FloatArray,
     w0: FloatArray,
@@ -264,7 +263,7 @@ def _fast_block(
     lim = st.limits
     eps = -DECISION_EPS
     gx0, gy0, h, nx, ny = grid.x0, grid.y0, grid.h, grid.nx, grid.ny
-    pa, pb = motions.start[sl], motions.end[sl]
+    pa, pb = paths.motions.start[sl], paths.motions.end[sl]
     va = linear_rows(w, pa, w0)  # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0
     vb = linear_rows(w, pb, w0)  # ... and at s = 1 (lines)
     _seen(st, vb, seen)
@@ -275,7 +274,7 @@ def _fast_block(
     j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
     acc = np.floor((np.maximum(xa, xb) - gx0) / h) - i0 <= 1.0
     acc &= np.floor((np.maximum(ya, yb) - gy0) / h) - j0 <= 1.0
-    acc &= ~curves.is_arc[sl]
+    acc &= ~paths.is_arc[sl]
     cell = (np.minimum(i0, nx - 1) * ny + np.minimum(j0, ny - 1)).astype(np.int64)
     acc &= grid.ok[cell]
     # Z travel: exact along a line
@@ -283,7 +282,7 @@ def _fast_block(
     acc &= (z_lo - lim[2, 0] >= eps) & (lim[2, 1] - z_hi >= eps)
     # joint speeds: ρ̇_i / F · ℓ = t_i' + q_i L_i ν_i' with |q_i| ≤ its max over the block
     der = vb - va  # f' = f(1) − f(0) along a line
-    length = curves.length[sl]
+    length = paths.length[sl]
     with np.errstate(divide="ignore", invalid="ignore"):
         fol = np.where(length > 0, feeds[sl] / length, 0.0)
     for i in range(2):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.curves import Curves, Family, family_ranges
+from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
@@ -200,9 +200,10 @@ def _what(
     return out
 
 
-def extent_of(curves: Curves, motions: Motions) -> Extent | None:
+def extent_of(paths: Paths) -> Extent | None:
     """Bounding box of every exact curve, program coordinates (:func:`to_program`)."""
-    n = len(curves)
+    motions = paths.motions
+    n = len(paths)
     if n == 0:
         return None
     off = motions.work_offset
@@ -220,9 +221,9 @@ def extent_of(curves: Curves, motions: Motions) -> Extent | None:
         b = machine_to_program(motions, None, motions.end)
         lo = np.array([min(a[:, c].min(), b[:, c].min()) for c in range(3)])
         hi = np.array([max(a[:, c].max(), b[:, c].max()) for c in range(3)])
-    arc = np.flatnonzero(curves.is_arc)
+    arc = np.flatnonzero(paths.is_arc)
     if arc.size:
-        sub = curves.subset(arc)
+        sub = paths.curves(arc)
         # the same curves in program coordinates: C as a point, D, E_a, E_b as vectors
         off = motions.work_offset[arc]
         lin, ea, eb = (machine_to_program(motions, arc, x + off) for x in (sub.lin, sub.ea, sub.eb))
