@@ -212,12 +212,13 @@ def test_line_grazing_a_parallel_singularity(gap_mm: float) -> None:
     assert lam[1] == pytest.approx(peak, rel=1e-6)
 
 
-@given(hs.lists(hs.floats(0.0, 1.0), min_size=1, max_size=20))
+@given(hs.lists(hs.floats(0.0, 1.0), min_size=0, max_size=20))
 def test_the_starting_grid_partitions_every_motion(centres: list[float]) -> None:
     """The pieces of each candidate tile [0, 1] exactly: contiguous, in order, from 0 to 1,
     with the centre an edge and the pieces next to it the finest."""
     c = np.array(centres)
     own, a, b = extremes._grid_around(c)
+    assert own.size == a.size == b.size and (own.size > 0) == (c.size > 0)
     for k, x in enumerate(c):
         ak, bk = a[own == k], b[own == k]
         assert ak[0] == 0.0 and bk[-1] == 1.0

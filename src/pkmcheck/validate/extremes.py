@@ -352,6 +352,9 @@ _GRID_CANDIDATES = 512
 #: worst slope (``f''·r D``) over the piece: ``r < 2.6``; 1.6 leaves room for the
 #: interval over-estimates of the slope.
 _GRID_RATIO = 1.6
+#: Above this many candidates, each whole motion's enclosure is computed before the grids
+#: (most are decided by it, and a grid costs ~35 pieces per candidate).
+_WHOLE_FIRST = 64
 _GRID_FINEST = 2.0**-22
 _GRID_STEPS = 1.0 / (_GRID_FINEST * _GRID_RATIO ** np.arange(40))
 _GRID_OFFSETS = 1.0 / _GRID_STEPS[_GRID_STEPS >= 1.0]  # d_k = finest · ratio^k ≤ 1
@@ -413,6 +416,8 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
     """A partition of ``[0, 1]`` per entry of ``centre`` into pieces growing geometrically
     away from it (:data:`_GRID_OFFSETS`); returns the entry of each piece and its ends."""
     k = centre.size
+    if k == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
     d = _GRID_OFFSETS
     edges = np.concatenate(
         [
@@ -467,6 +472,18 @@ def _refine_extremes(
     if sid.size <= _GRID_CANDIDATES:
         found, centre = _sampled_minima(pb, m, cols[sid], senses[sid], reach_needed)
         np.minimum.at(bests, sid, found)
+        if sid.size > _WHOLE_FIRST:
+            # many candidates (the fast pass's per-block λ bounds are loose): one
+            # enclosure of each whole motion, with the mean-value forms, first
+            _, _, lo, hi = enclose(pb, m, s0, s1)
+            r = np.arange(sid.size)
+            bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
+        # candidates whose bound cannot beat the sampled best are done already
+        with np.errstate(invalid="ignore"):
+            live = ~(bound >= bests[sid] - tol)  # NaN bounds stay
+        sid, m, centre = sid[live], m[live], centre[live]
+        if sid.size == 0:
+            return bests
         own, s0, s1 = _grid_around(centre)
         sid, m = sid[own], m[own]
         if unreachable is not None:
