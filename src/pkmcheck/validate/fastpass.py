@@ -172,14 +172,13 @@ def fast_pass(
     # start[k+1] == end[k] (the interpreter's invariant, checked): the values at the ends
     # of the motions and at the first start are the values at every vertex
     chained = bool(np.array_equal(start[1:], end[:-1]))
-    _seen(st, linear_rows(w, start[:1], w0), none)
-    ends = (end, start) if not chained else (end,)
     if n < _FAST_MIN_MOTIONS:
         # a small program: the tile grid (65,536 tiles) costs more than the paving's first
-        # round on every motion; only the vertex values are recorded
-        for x in ends:
-            _seen(st, linear_rows(w, x, w0), none)
+        # round on every motion; only the vertex values are recorded (in one call)
+        vertices = np.concatenate([start[:1], end] if chained else [start, end])
+        _seen(st, linear_rows(w, vertices, w0), none)
         return none
+    _seen(st, linear_rows(w, start[:1], w0), none)
     # chained, the starts and the last end are every vertex (half the reductions)
     pts = (start, end[-1:]) if chained else (start, end)
     bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in pts]
