@@ -605,8 +605,8 @@ def point_values(pb: Problem, m: IntArray, s: FloatArray) -> tuple[FloatArray, F
     if st.serial:
         q1 = q2 = np.zeros(m.shape[0])
     else:
-        q1 = q_of_nu(val[0].copy(), float(st.modes[0]))
-        q2 = q_of_nu(val[1].copy(), float(st.modes[1]))
+        q1 = q_of_nu(val[0], float(st.modes[0]))
+        q2 = q_of_nu(val[1], float(st.modes[1]))
     s_f = 2.0 + q1 * q1 + q2 * q2
     det = st.s12 * (1.0 + q1 * q2) + st.c12 * (q2 - q1)
     big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))

@@ -263,11 +263,19 @@ def _fast_block(
     eps = -DECISION_EPS
     gx0, gy0, h, nx, ny = grid.x0, grid.y0, grid.h, grid.nx, grid.ny
     pa, pb = paths.motions.start[sl], paths.motions.end[sl]
-    va = linear_rows(w, pa, w0)  # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0
-    vb = linear_rows(w, pb, w0)  # ... and at s = 1 (lines)
-    _seen(st, vb, seen)
-    if not chained:
-        _seen(st, va, seen)
+    # (5, k): ν_1, ν_2, t_1, t_2, z at s = 0 (va) and s = 1 (vb); chained, one vertex row
+    # serves as the end of a motion and the start of the next (half the work)
+    if chained:
+        vv = linear_rows(w, np.concatenate([pa[:1], pb]), w0)
+        va, vb = vv[:, :-1], vv[:, 1:]
+        rho_v = [rho_of(st, i, vv[i], vv[2 + i]) for i in range(2)]
+        rho_a, rho_b = [r[:-1] for r in rho_v], [r[1:] for r in rho_v]
+    else:
+        va, vb = linear_rows(w, pa, w0), linear_rows(w, pb, w0)
+        rho_a = [rho_of(st, i, va[i], va[2 + i]) for i in range(2)]
+        rho_b = [rho_of(st, i, vb[i], vb[2 + i]) for i in range(2)]
+        _seen(st, va, seen, rho_a)
+    _seen(st, vb, seen, rho_b)
     xa, xb, ya, yb = pa[:, 0], pb[:, 0], pa[:, 1], pb[:, 1]
     i0 = np.floor((np.minimum(xa, xb) - gx0) / h)
     j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
@@ -297,9 +305,12 @@ def _fast_block(
     # over the accepted lines ρ_i (ends and the interior critical point) and z have
     # exact ranges: fold them into the attained extremes
     for i in range(2):
-        r0 = rho_of(st, i, va[i], va[2 + i])
-        r1 = rho_of(st, i, vb[i], vb[2 + i])
-        r_lo, r_hi = np.minimum(r0, r1)[acc], np.maximum(r0, r1)[acc]
+        r0, r1 = rho_a[i], rho_b[i]
+        # reductions over the accepted motions, without gathering them
+        r_lo = min(np.min(r0, where=acc, initial=np.inf), np.min(r1, where=acc, initial=np.inf))
+        r_hi = max(
+            np.max(r0, where=acc, initial=-np.inf), np.max(r1, where=acc, initial=-np.inf)
+        )
         if not st.serial:
             crit = _line_crit(st, i, va, der)
             inside = np.flatnonzero(np.isfinite(crit) & acc)
@@ -311,11 +322,11 @@ def _fast_block(
                     va[i, inside] + sc * der[i, inside],
                     va[2 + i, inside] + sc * der[2 + i, inside],
                 )
-                r_lo, r_hi = np.concatenate([r_lo, rc]), np.concatenate([r_hi, rc])
-        seen_lo[i] = min(seen_lo[i], float(r_lo.min()))
-        seen_hi[i] = max(seen_hi[i], float(r_hi.max()))
-    seen_lo[2] = min(seen_lo[2], float(z_lo[acc].min()))
-    seen_hi[2] = max(seen_hi[2], float(z_hi[acc].max()))
+                r_lo, r_hi = min(r_lo, rc.min()), max(r_hi, rc.max())
+        seen_lo[i] = min(seen_lo[i], float(r_lo))
+        seen_hi[i] = max(seen_hi[i], float(r_hi))
+    seen_lo[2] = min(seen_lo[2], float(np.min(z_lo, where=acc, initial=np.inf)))
+    seen_hi[2] = max(seen_hi[2], float(np.max(z_hi, where=acc, initial=-np.inf)))
     return seen_lo, seen_hi
 
 
@@ -335,13 +346,18 @@ def _line_crit(st: Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray
     return np.where(ok, s_star, np.nan)
 
 
-def _seen(st: Setup, vv: FloatArray, fast: Fast) -> None:
-    """Record the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)``."""
-    vals = [rho_of(st, i, vv[i], vv[2 + i]) for i in range(2)] + [vv[4]]
+def _seen(
+    st: Setup, vv: FloatArray, fast: Fast, rho: list[FloatArray] | None = None
+) -> None:
+    """Record the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)`` (``rho``:
+    ρ_1, ρ_2 there when already computed)."""
+    if rho is None:
+        rho = [rho_of(st, i, vv[i], vv[2 + i]) for i in range(2)]
+    vals = [*rho, vv[4]]
     if st.serial:
         lam1 = lam2 = np.ones(vv.shape[1])
     else:
-        q = [q_of_nu(vv[i].copy(), float(st.modes[i])) for i in range(2)]
+        q = [q_of_nu(vv[i], float(st.modes[i])) for i in range(2)]
         s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
         det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
         big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
