@@ -30,8 +30,12 @@ def _rows_not_finite(x: FloatArray) -> BoolArray:
 
 
 def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | None) -> BoolArray:
-    """Motions with a non-finite coordinate, offset, centre, feed, length or rotation."""
+    """Motions with a non-finite coordinate, offset, centre, feed or rotation, or (with
+    ``length`` and ``feeds``, for motions checked already) a non-finite length or feed."""
     bad: BoolArray = np.zeros(len(motions.line), dtype=bool)
+    if length is not None and feeds is not None:
+        bad |= ~np.isfinite(length) | ~np.isfinite(feeds)
+        return bad
     bad |= _rows_not_finite(motions.start)
     bad |= _rows_not_finite(motions.end)
     bad |= _rows_not_finite(motions.work_offset)
@@ -40,8 +44,6 @@ def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | N
         bad |= arc & _rows_not_finite(motions.center)
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
     bad |= np.isinf(motions.feed) | np.isinf(motions.inverse_time)
-    if length is not None and feeds is not None:
-        bad |= ~np.isfinite(length) | ~np.isfinite(feeds)
     if motions.xy_rotation is not None:
         bad |= ~np.isfinite(motions.xy_rotation)
     return bad
@@ -58,7 +60,8 @@ def check_finite_motions(
     motions
         The interpreted motions.
     length, feeds : (N,), optional
-        Their path lengths (mm) and effective feeds (mm/min), checked too when given.
+        Their path lengths (mm) and effective feeds (mm/min): given, only these are
+        checked (the motions themselves were, by a first call without them).
     """
     bad = _bad_rows(motions, length, feeds)
     if not bad.any():
