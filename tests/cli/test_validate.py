@@ -183,9 +183,9 @@ def test_jobs_option(
 ) -> None:
     """``--jobs`` changes how many threads check the motions, never the report; a count
     below 1 is refused with exit status 2."""
-    # 70,000 short lines: two blocks of the fast pass, so two threads do run
+    # 140,000 short lines: three blocks of the fast pass, so two threads do run
     lines = ["G21 G90 G0 X0 Y0 Z1", "G1 F3000"]
-    lines += [f"X{(k % 400) * 0.05:.2f} Y{(k // 400) * 0.05:.2f}" for k in range(70_000)]
+    lines += [f"X{(k % 400) * 0.05:.2f} Y{(k // 400) * 0.05:.2f}" for k in range(140_000)]
     big = tmp_path / "big.ngc"
     big.write_text("\n".join([*lines, "M2"]) + "\n")
     reports = []
@@ -194,7 +194,7 @@ def test_jobs_option(
         assert rc == 0
         reports.append(json.loads(capsys.readouterr().out))
     assert reports[0] == reports[1]
-    assert reports[0]["program"]["motions"] > 65_536
+    assert reports[0]["program"]["motions"] > 131_072
     with pytest.raises(SystemExit) as exc:
         main(["validate", str(files["valid"]), "--jobs", "0"])
     assert exc.value.code == 2

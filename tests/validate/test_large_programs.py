@@ -4,6 +4,8 @@ the functionals' rows equal the matrix product."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pytest
 
@@ -47,8 +49,9 @@ def test_threads_decide_what_one_thread_decides(long_walk: Motions) -> None:
     st = make_setup(machine)
     paths = Paths.of(long_walk)
     feeds = effective_feeds(long_walk, machine.rapid_rate, paths.length)
-    one = fast_pass(st, paths, feeds, workers=1)
-    two = fast_pass(st, paths, feeds, workers=3)
+    one = fast_pass(st, paths, feeds)
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        two = fast_pass(st, paths, feeds, pool)
     assert one.accepted.mean() > 0.5  # the pass does decide most of them
     assert np.array_equal(one.accepted, two.accepted)
     assert np.array_equal(one.cell, two.cell)

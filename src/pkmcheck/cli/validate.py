@@ -15,7 +15,7 @@ machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
 ``--jobs N`` checks a large program's motions on N threads (default: every CPU the
-process may use; a program of at most 65,536 motions uses one).
+process may use; a program under 131,072 motions uses one).
 
 Exit status: 0 when the program is valid (warnings allowed), 1 when a violation of
 severity error was found, 2 for unusable input (positioned errors on stderr).

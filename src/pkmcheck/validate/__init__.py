@@ -160,9 +160,11 @@ their first enclosure; which pieces are dropped still depends on the enclosures 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import gc
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import ParamSpec, TypeVar
 
 import numpy as np
@@ -229,6 +231,22 @@ def _gc_paused(func: Callable[_P, _R]) -> Callable[_P, _R]:
     return run
 
 
+#: Below this many motions a validation runs on the calling thread alone (the fast pass
+#: works in blocks of 65,536 motions: fewer make one block).
+_THREADS_FROM = 2 * 65536
+
+
+@contextlib.contextmanager
+def _threads(workers: int, n: int) -> Iterator[ThreadPoolExecutor | None]:
+    """A pool of ``workers`` threads for a validation of ``n`` motions, or ``None`` when
+    one thread is asked for or the program is small."""
+    if workers <= 1 or n < _THREADS_FROM:
+        yield None
+        return
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pkmcheck") as pool:
+        yield pool
+
+
 @_gc_paused
 def validate_program(
     program: InterpretedProgram,
@@ -258,8 +276,8 @@ def validate_program(
     initial_position_source
         Wording of the notice saying where the first motion was assumed to start from.
     workers
-        Threads a large program's motions are checked on (blocks of 65,536 motions; the
-        report does not depend on it).
+        Threads a large program (over 131,072 motions) is checked on; the report does not
+        depend on it.
 
     Returns
     -------
@@ -282,8 +300,16 @@ def validate_program(
     with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
         feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
     check_finite_motions(motions, paths.length, feeds)
-    # Most motions are proven valid by the fast pass; the full refinement takes the rest.
-    fast = fast_pass(st, paths, feeds, workers)
+    with _threads(workers, len(motions)) as pool:
+        # the program's extent and durations meanwhile, on the same threads
+        extent = pool.submit(extent_of, paths) if pool else None
+        durations = pool.submit(motion_durations, motions, paths.length, resolved.rapid_rate) \
+            if pool else None
+        # Most motions are proven valid by the fast pass; the full refinement the rest.
+        fast = fast_pass(st, paths, feeds, pool)
+        program_extent = extent.result() if extent else extent_of(paths)
+        durations_min = durations.result() if durations else \
+            motion_durations(motions, paths.length, resolved.rapid_rate)
     rest = np.flatnonzero(~fast.accepted)
     pb = make_problem(st, paths.curves(rest), feeds[rest])
     rec, first_q, capped = pave(pb)
@@ -311,7 +337,6 @@ def validate_program(
                 message="refinement budget exhausted: undecided pieces are reported as violations",
             )
         )
-    durations_min = motion_durations(motions, paths.length, resolved.rapid_rate)
     by_kind: dict[str, int] = {}
     for v in violations:
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
@@ -330,7 +355,7 @@ def validate_program(
         lines=program.lines,
         motions=len(motions),
         units="inch" if program.units == "inch" else "mm",
-        extent=extent_of(paths),
+        extent=program_extent,
         length_mm=float(paths.length.sum()),
         duration_s=float(60.0 * durations_min.sum()),
     )

@@ -7,7 +7,7 @@ Soundness: tile containment plus the box enclosures of :func:`_box_margins` (see
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
@@ -137,7 +137,7 @@ _FAST_BLOCK = 65536
 
 
 def fast_pass(
-    st: Setup, paths: Paths, feeds: FloatArray, workers: int = 1
+    st: Setup, paths: Paths, feeds: FloatArray, pool: Executor | None = None
 ) -> Fast:
     """Decide most straight motions with one table lookup each (soundness below).
 
@@ -151,8 +151,8 @@ def fast_pass(
     points); the joint speeds obey ``|ρ̇_i| / F · ℓ = |t_i' + q_i n_i'| ≤ |t_i'| +
     max|q_i| L_i |ν_i'|`` with ``max|q_i|`` over the block. A motion passing all of this is
     proven valid for every check; every other motion (arcs, long or marginal lines) goes
-    to the full refinement of :func:`pave`. With ``workers > 1``, blocks of motions run on
-    that many threads.
+    to the full refinement of :func:`pave`. With a ``pool`` (of threads), blocks of
+    motions run on it.
     """
     n = len(paths)
     motions = paths.motions
@@ -210,11 +210,10 @@ def fast_pass(
         return _fast_block(st, paths, feeds, w, w0, grid, chained, sl, fast)
 
     starts = range(0, n, _FAST_BLOCK)
-    if workers > 1 and len(starts) > 1:
+    if pool is not None and len(starts) > 1:
         # numpy releases the GIL in its loops over a block's 65,536 elements: blocks run
         # in parallel on threads, each writing only its own slice of the outputs
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            parts = list(pool.map(run, starts))
+        parts = list(pool.map(run, starts))
     else:
         parts = [run(a0) for a0 in starts]
     for lo, hi in parts:
