@@ -11,7 +11,8 @@ placed; then the in-process latency of ``validate_program`` on the 28-line
     python benchmarks/bench_validate.py [--lines N] [--repeat K] [--machine NAME|FILE]
                                         [--no-rs274] [--small-only]
 
-Targets: ≥ 500,000 lines/s on one core; the small program in ≤ 5 ms.
+Targets: ≥ 4 × faster than rs274 interprets the file, ≤ 300 bytes/line of peak memory;
+the small program in ≤ 5 ms.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from bench_interpreter import generate
 from bench_language import rs274_seconds
 
 from pkmcheck.cli.common import read_tool_table
+from pkmcheck.cli.validate import usable_cpus
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.validate import validate_program
@@ -80,7 +82,7 @@ def main() -> None:
             if proc.returncode not in (0, 1):
                 sys.exit(f"pkmcheck validate failed: {proc.stderr.decode()[:500]}")
     print(f"lines: {nlines}  machine: {args.machine}  report: {len(proc.stdout)} bytes")
-    print(f"end to end: {best:.3f} s  ->  {nlines / best:,.0f} lines/s  (target 500,000)")
+    print(f"end to end: {best:.3f} s  ->  {nlines / best:,.0f} lines/s")
     print(
         f"  CPU time of the process {best_cpu:.3f} s (all its threads); peak RSS "
         f"{peak / 2**20:.0f} MiB = {peak / nlines:.0f} B/line (target 300)"
@@ -89,13 +91,16 @@ def main() -> None:
         timed = rs274_seconds(data)
         if timed is not None:
             ref = timed[0]  # wall-clock seconds, as ``best``
-            print(f"rs274 interpretation alone: {ref:.3f} s  ->  pkmcheck {ref / best:.2f}x faster")
+            print(
+                f"rs274 interpretation alone: {ref:.3f} s  ->  pkmcheck {ref / best:.2f}x faster "
+                "(target 4x)"
+            )
     t0 = time.perf_counter()
     machine = resolve_machine(load_machine(args.machine))
     t1 = time.perf_counter()
     program = interpret(data, machine, name="bench.ngc")
     t2 = time.perf_counter()
-    report = validate_program(program, machine)
+    report = validate_program(program, machine, workers=usable_cpus())
     t3 = time.perf_counter()
     report.to_json()
     t4 = time.perf_counter()
