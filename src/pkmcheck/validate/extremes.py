@@ -253,8 +253,8 @@ def _edge_values(st: Setup, paths: Paths, feeds: FloatArray, un: Records) -> Flo
     m = mi.astype(np.int64)
 
     def reach(s: FloatArray) -> BoolArray:
-        g = enclose(pb, m, s, s, points=True)[0]
-        out: BoolArray = (g[0] > 0.0) & (g[1] > 0.0)
+        margin = point_values(pb, m, s)[1]  # 1 − ν_i², as enclose's rows 0 and 1
+        out: BoolArray = (margin[0] > 0.0) & (margin[1] > 0.0)
         return out
 
     good = reach(outer) & ~reach(inner)
@@ -264,8 +264,8 @@ def _edge_values(st: Setup, paths: Paths, feeds: FloatArray, un: Records) -> Flo
         ok = reach(mid)
         r = np.where(ok, mid, r)
         u = np.where(ok, u, mid)
-    q = enclose(pb, m, r, r, points=True)[2]
-    keep: FloatArray = q[:, good & reach(r)]
+    q, margin = point_values(pb, m, r)  # the values and the reach from the same ν
+    keep: FloatArray = q[:, good & (margin[0] > 0.0) & (margin[1] > 0.0)]
     return keep
 
 
