@@ -75,11 +75,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         docs_url=None,
         redoc_url=None,
     )
-    if settings is not get_settings():
-        # Explicit settings (a test, an embedding application) win over the environment
-        # for the dependencies too, not only for what is built here.
-        frozen = settings
-        app.dependency_overrides[get_settings] = lambda: frozen
+    # The dependencies read these (explicit settings of a test or an embedding
+    # application win over the environment everywhere, not only for what is built here).
+    app.state.settings = settings
     problems.install(app)
     openapi.install(app)
 

@@ -36,7 +36,7 @@ from .problems import (
     UnsupportedMediaTypeError,
     WorkerLostError,
 )
-from .settings import Settings, get_settings
+from .settings import Settings
 
 __all__ = [
     "ApiKeyDep",
@@ -52,7 +52,19 @@ __all__ = [
 
 T = TypeVar("T")
 
-SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+async def app_settings(request: Request) -> Settings:
+    """The settings the application was built with (:func:`~.app.create_app`).
+
+    A coroutine, as every dependency here: FastAPI runs a plain function in a thread,
+    which costs more than the dependency itself on every request.
+    """
+    settings: Settings = request.app.state.settings
+    return settings
+
+
+SettingsDep = Annotated[Settings, Depends(app_settings)]
 
 
 #: The ``reason`` label of ``pkmcheck_jobs_rejected_total`` for each way a job is refused
@@ -160,7 +172,7 @@ def answer_response(answer: Answer) -> Response:
     return StreamingResponse(body(), media_type=answer.media_type, headers=answer.headers)
 
 
-def get_services(request: Request) -> Services:
+async def get_services(request: Request) -> Services:
     """The application's :class:`Services`."""
     services: Services = request.app.state.services
     return services
@@ -181,7 +193,7 @@ class Runner:
         return await self.services.compute(fn, *args, request=self.request)
 
 
-def get_runner(request: Request, services: ServicesDep) -> Runner:
+async def get_runner(request: Request, services: ServicesDep) -> Runner:
     """The :class:`Runner` of this request."""
     return Runner(services, request)
 
@@ -193,7 +205,7 @@ _bearer = HTTPBearer(auto_error=False, description="Authorization: Bearer KEY")
 _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="X-API-Key: KEY")
 
 
-def require_api_key(
+async def require_api_key(
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     api_key: Annotated[str | None, Depends(_api_key)],
