@@ -105,6 +105,11 @@ class RawProgramInput:
     program: bytes = b""
     fields: Mapping[str, str] = field(default_factory=dict)
 
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the request's data (the worker pool moves small ones on its event loop)."""
+        return len(self.body) + len(self.program) + sum(len(v) for v in self.fields.values())
+
 
 @dataclass(frozen=True)
 class _Inputs:

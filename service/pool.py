@@ -18,6 +18,13 @@ replaced; one that dies during a computation makes that request a 503 with
 
 Processes are started with ``spawn`` (never ``fork``: the parent runs an event loop and
 threads), and import pkmcheck and warm its caches before they are counted as ready.
+
+A request and its answer go through the process's pipe on the event loop itself when
+they are small (at most ``SMALL_MESSAGE_BYTES`` pickled: a write that fits in the pipe's
+buffer, a read that is complete once the pipe is readable), and through a thread when
+they are large, so that the loop never waits on a big transfer. For a small program the
+round trip through a worker then costs a few hundred microseconds rather than the two
+thread hand-offs it would otherwise take.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import contextlib
 import logging
 import multiprocessing
 import multiprocessing.connection
+import pickle
 import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -41,7 +49,7 @@ from pkmcheck.errors import PkmcheckError
 
 from .problems import BusyError, JobTimeoutError, MemoryLimitError, WorkerLostError
 
-__all__ = ["WorkerCrashedError", "WorkerPool"]
+__all__ = ["SMALL_MESSAGE_BYTES", "WorkerCrashedError", "WorkerPool"]
 
 T = TypeVar("T")
 log = logging.getLogger("pkmcheck.service")
@@ -62,6 +70,77 @@ def _limit_memory(limit_mb: int | None) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
+#: Largest pickled message moved on the event loop itself; a larger one goes through a
+#: thread. Linux's socket pairs buffer about 200 KiB, so a write of this size to an idle
+#: worker never blocks.
+SMALL_MESSAGE_BYTES = 64 * 1024
+#: The first byte of a worker's frame: the answer follows in the same frame, or in the
+#: next one (large answers, read in a thread).
+_INLINE, _FOLLOWS = b"\x00", b"\x01"
+
+
+def _send_reply(conn: multiprocessing.connection.Connection, reply: tuple[str, Any]) -> None:
+    """Send ``reply`` to the server in the framing :func:`_receive` reads."""
+    data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
+    if len(data) <= SMALL_MESSAGE_BYTES:
+        conn.send_bytes(_INLINE + data)
+    else:
+        conn.send_bytes(_FOLLOWS)
+        conn.send_bytes(data)
+
+
+async def _readable(conn: multiprocessing.connection.Connection) -> None:
+    """Wait until ``conn`` has data (or its other end is closed), on the event loop."""
+    loop = asyncio.get_running_loop()
+    ready: asyncio.Future[None] = loop.create_future()
+    fd = conn.fileno()
+
+    def wake() -> None:
+        if not ready.done():
+            ready.set_result(None)
+
+    loop.add_reader(fd, wake)
+    try:
+        await ready
+    finally:
+        loop.remove_reader(fd)
+
+
+async def _receive(conn: multiprocessing.connection.Connection) -> Any:
+    """A worker's reply: read on the loop when small, in a thread when large.
+
+    Raises ``EOFError`` or ``OSError`` when the worker is gone.
+    """
+    await _readable(conn)
+    # The worker wrote the whole small frame at once: it is there to read.
+    head = conn.recv_bytes()
+    if head[:1] == _INLINE:
+        return pickle.loads(memoryview(head)[1:])
+    return await anyio.to_thread.run_sync(conn.recv, abandon_on_cancel=True)
+
+
+async def _send(conn: multiprocessing.connection.Connection, message: Any, size: int) -> None:
+    """Send ``message`` (about ``size`` bytes of data) to an idle worker."""
+    if size <= SMALL_MESSAGE_BYTES:
+        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        if len(data) <= SMALL_MESSAGE_BYTES:
+            conn.send_bytes(data)
+            return
+    # Pickling and writing megabytes takes milliseconds: not on the loop.
+    await anyio.to_thread.run_sync(conn.send, message, abandon_on_cancel=True)
+
+
+def _data_size(args: tuple[Any, ...]) -> int:
+    """Bytes of data in a job's arguments: text and bytes, and anything with ``nbytes``."""
+    total = 0
+    for arg in args:
+        if isinstance(arg, str | bytes):
+            total += len(arg)
+        else:
+            total += int(getattr(arg, "nbytes", 0))
+    return total
+
+
 def _worker_main(
     conn: multiprocessing.connection.Connection,
     initializer: Initializer | None,
@@ -73,7 +152,7 @@ def _worker_main(
         initializer(init_arg)
     # After the imports: their address space (libraries, thread stacks) is not the job's.
     _limit_memory(memory_limit_mb)
-    conn.send(("ready", None))
+    _send_reply(conn, ("ready", None))
     while True:
         try:
             fn, args = conn.recv()
@@ -88,9 +167,10 @@ def _worker_main(
         except Exception as exc:
             reply = ("crash", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
         try:
-            conn.send(reply)
+            _send_reply(conn, reply)
         except MemoryError:
-            conn.send(("memory", None))
+            reply = ("memory", None)
+            _send_reply(conn, reply)
         if reply[0] == "memory":
             return  # a fresh process rather than a fragmented heap
 
@@ -224,7 +304,7 @@ class WorkerPool:
 
     async def _await_ready(self, worker: _Worker) -> None:
         try:
-            tag, _ = await anyio.to_thread.run_sync(worker.conn.recv, abandon_on_cancel=True)
+            tag, _ = await _receive(worker.conn)
         except (EOFError, OSError):
             log.error("a worker process failed to start")
             self._all.discard(worker)
@@ -313,12 +393,8 @@ class WorkerPool:
         payload: Any = None
         try:
             with anyio.fail_after(self.timeout_s):
-                # Both ends run in threads: a big program takes time to go through the
-                # pipe, and the event loop must stay free meanwhile.
-                await anyio.to_thread.run_sync(worker.conn.send, (fn, args), abandon_on_cancel=True)
-                tag, payload = await anyio.to_thread.run_sync(
-                    worker.conn.recv, abandon_on_cancel=True
-                )
+                await _send(worker.conn, (fn, args), _data_size(args))
+                tag, payload = await _receive(worker.conn)
             healthy = tag != "memory"
         except TimeoutError:
             raise JobTimeoutError(self.timeout_s) from None
