@@ -10,6 +10,8 @@ import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
+import anyio
+import anyio.to_thread
 from fastapi import APIRouter, FastAPI
 from fastapi.staticfiles import StaticFiles
 
@@ -45,6 +47,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         catalog = MachineCatalog(settings.machines_dir)
+        config = {"machines": catalog.worker_config(), "limits": jobs.limits(settings)}
         pool = WorkerPool(
             size=settings.max_concurrent,
             timeout_s=settings.request_timeout_s,
@@ -53,12 +56,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             queue_timeout_s=settings.queue_timeout_s,
             memory_limit_mb=settings.worker_memory_mb,
             initializer=jobs.init_worker,
-            init_arg={"machines": catalog.worker_config(), "limits": jobs.limits(settings)},
+            init_arg=config,
         )
         app.state.services = Services(
             settings=settings, catalog=catalog, metrics=metrics, pool=pool
         )
-        await pool.start()
+        async with anyio.create_task_group() as tg:
+            tg.start_soon(pool.start)
+            if settings.inline_max_bytes:
+                # Small validations may run here: the same machines and zones as the
+                # workers, prepared while they start.
+                tg.start_soon(anyio.to_thread.run_sync, jobs.init_inline, config)
         log.info("pkmcheck service ready: %d worker processes", pool.size)
         try:
             yield

@@ -9,6 +9,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import hmac
+import math
+import time
 from collections.abc import AsyncIterator, Callable, Coroutine
 from dataclasses import dataclass, field
 from typing import Annotated, Any, TypeVar
@@ -23,7 +25,7 @@ from starlette.requests import ClientDisconnect
 from starlette.responses import Response, StreamingResponse
 
 from .catalog import MachineCatalog
-from .jobs import Answer, RawProgramInput
+from .jobs import Answer, NotInline, RawProgramInput, validate_job
 from .metrics import Metrics
 from .pool import WorkerPool
 from .problems import (
@@ -67,6 +69,11 @@ async def app_settings(request: Request) -> Settings:
 SettingsDep = Annotated[Settings, Depends(app_settings)]
 
 
+#: How long the service must have run no validation before a small one is answered in
+#: the server process (:meth:`Services.validate`), s: longer than the gap between a
+#: client's answer and its next request when it posts back to back.
+INLINE_AFTER_IDLE_S = 0.02
+
 #: The ``reason`` label of ``pkmcheck_jobs_rejected_total`` for each way a job is refused
 #: or stopped.
 _REJECTION_REASONS: dict[type[Exception], str] = {
@@ -88,6 +95,8 @@ class Services:
     pool: WorkerPool
     #: Zone JSON and SVG of named machines, computed once each (machines do not change).
     zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
+    #: When the last validation ended (monotonic clock, s).
+    _last_validation_end: float = field(default=-math.inf, init=False)
 
     async def compute(self, fn: Callable[..., T], *args: Any, request: Request | None = None) -> T:
         """Run ``fn(*args)`` in a worker process, counting it in the metrics.
@@ -115,10 +124,58 @@ class Services:
         ) as exc:
             self.metrics.rejected.labels(_REJECTION_REASONS[type(exc)]).inc()
             raise
+        self._observe(result)
+        return result
+
+    def _observe(self, result: object) -> None:
         if isinstance(result, Answer) and result.stats is not None:
             st = result.stats
             self.metrics.observe_program(st.ok, st.lines, st.by_kind)
-        return result
+
+    def _may_inline(self, raw: RawProgramInput) -> bool:
+        return (
+            raw.nbytes <= self.settings.inline_max_bytes
+            and self.pool.busy == 0
+            and self.pool.waiting == 0
+            and time.monotonic() - self._last_validation_end >= INLINE_AFTER_IDLE_S
+        )
+
+    async def validate(self, raw: RawProgramInput, request: Request | None = None) -> Answer:
+        """``/v1/validate``: in this process when small and the service is idle, else in
+        a worker process.
+
+        A body of at most ``PKMCHECK_INLINE_MAX_BYTES`` that arrives when no computation
+        runs and none ended within ``INLINE_AFTER_IDLE_S`` is validated here, on the
+        event loop, within the inline budgets of :func:`~.jobs.validate_job`
+        (milliseconds). Anything else, or anything that validation declines (a
+        trajectory, a machine sent whole, a program past those budgets or with
+        errors), runs in a worker process with the service's own budgets, memory limit
+        and timeout.
+
+        Why only after idleness: an inline validation saves the hop to a worker (about
+        0.5-0.7 ms measured) but runs on the server's one core. A request that waited
+        behind it would find the workers idle and run here too, and back-to-back or
+        concurrent clients would be served one core's worth instead of one core per
+        worker; their requests follow each other within milliseconds, so they all go
+        to the workers. A CAM tool that validates on an edit now and then gets the
+        shorter path.
+        """
+        try:
+            if self._may_inline(raw):
+                self.metrics.in_progress.inc()
+                try:
+                    answer = validate_job(raw, inline=True)
+                except NotInline:
+                    pass
+                else:
+                    self.metrics.inline.inc()
+                    self._observe(answer)
+                    return answer
+                finally:
+                    self.metrics.in_progress.dec()
+            return await self.compute(validate_job, raw, request=request)
+        finally:
+            self._last_validation_end = time.monotonic()
 
 
 async def _unless_gone(request: Request, work: Coroutine[Any, Any, T]) -> T:
@@ -191,6 +248,10 @@ class Runner:
     async def __call__(self, fn: Callable[..., T], *args: Any) -> T:
         """``fn(*args)`` in a worker process."""
         return await self.services.compute(fn, *args, request=self.request)
+
+    async def validate(self, raw: RawProgramInput) -> Answer:
+        """The validation of ``raw`` (:meth:`Services.validate`)."""
+        return await self.services.validate(raw, request=self.request)
 
 
 async def get_runner(request: Request, services: ServicesDep) -> Runner:

@@ -19,7 +19,13 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
-from pkmcheck.errors import LimitError, MachineError, OptionError, from_validation_error
+from pkmcheck.errors import (
+    GcodeError,
+    LimitError,
+    MachineError,
+    OptionError,
+    from_validation_error,
+)
 from pkmcheck.formats import format_named
 from pkmcheck.kinematics import (
     MachineDescription,
@@ -47,11 +53,15 @@ from .schemas import (
 )
 
 __all__ = [
+    "INLINE_MAX_LINES",
+    "INLINE_MAX_MOTIONS",
     "Answer",
+    "NotInline",
     "ProgramStats",
     "RawProgramInput",
     "fit_job",
     "forward_job",
+    "init_inline",
     "init_worker",
     "inverse_job",
     "plot_job",
@@ -124,6 +134,19 @@ class _Inputs:
     rotate: bool = False
 
 
+class NotInline(Exception):  # noqa: N818 - a signal, not an error of the request
+    """A request :func:`validate_job` does not answer in the server process: a worker must."""
+
+
+#: Budgets of a validation run in the server process (``inline``): it blocks the event
+#: loop meanwhile, so it must stay within milliseconds whatever a small program does.
+#: The interpreter runs a few hundred thousand executed lines a second on its general
+#: path (loops), and a validation of up to a few thousand motions costs about its fixed
+#: cost (10-30 ms measured on a 2-core machine).
+INLINE_MAX_MOTIONS = 2_000
+INLINE_MAX_LINES = 5_000
+
+
 # --- the worker's machines ----------------------------------------------------------------
 
 #: Machines by name, set once per worker process by :func:`init_worker`.
@@ -141,28 +164,41 @@ def limits(settings: Any) -> dict[str, int]:
     return {name: int(getattr(settings, name)) for name in _limits}
 
 
+def _load(config: Mapping[str, Any]) -> None:
+    """Read the machines and the budgets, and compute every named machine's zone once
+    (presets are read from data; a machine from ``PKMCHECK_MACHINES_DIR`` is computed, a
+    second or more): never in a request."""
+    for name, data in config.get("machines", {}).items():
+        _machines[name] = machine_from_mapping(data, name=name)
+    _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
+    from pkmcheck.zone import useful_zone
+
+    for machine in _machines.values():
+        useful_zone(machine)
+
+
 def init_worker(config: Mapping[str, Any]) -> None:
     """Initializer of a worker process: load the machines, import and warm the library.
 
     ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int}}``.
     """
-    for name, data in config.get("machines", {}).items():
-        _machines[name] = machine_from_mapping(data, name=name)
-    _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
     # The first validation must not pay for the imports and the default machine's zone,
     # nor the first picture for matplotlib's start (its fonts take about a second), nor
     # the first zone of a machine that is not a preset for scipy's (a second or more).
     import scipy.ndimage
     import scipy.optimize  # noqa: F401
 
-    from pkmcheck.zone import useful_zone
-
-    # Every named machine's zone once, here (presets are read from data; a machine from
-    # PKMCHECK_MACHINES_DIR is computed, a second or more): never in a request.
-    for machine in _machines.values():
-        useful_zone(machine)
+    _load(config)
     if "isotropic" in _machines:
         check_program("G0 X1\nM2\n", _machines["isotropic"], picture="svg")
+
+
+def init_inline(config: Mapping[str, Any]) -> None:
+    """Prepare the server process for :func:`validate_job` with ``inline=True`` (the
+    machines, their zones and a first validation; no pictures, no fits)."""
+    _load(config)
+    if "isotropic" in _machines:
+        check_program("G0 X1\nM2\n", _machines["isotropic"])
 
 
 def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
@@ -258,11 +294,17 @@ def _check(
     report_trajectory: bool = False,
     trajectory: bool = False,
     picture: str | None = None,
+    inline: bool = False,
 ) -> CheckedProgram:
     """Interpret and validate (and draw) with :func:`pkmcheck.pipeline.check_program`,
-    within the worker's budgets."""
+    within the worker's budgets (``inline``: the smaller ones of the server process)."""
     from pkmcheck.gcode import parse_tool_table
 
+    max_motions = _limits["max_motions"]
+    max_lines = None
+    if inline:
+        max_motions = min(max_motions, INLINE_MAX_MOTIONS)
+        max_lines = INLINE_MAX_LINES
     try:
         return check_program(
             inputs.program,
@@ -271,7 +313,8 @@ def _check(
             tools=parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
             offset=inputs.offset,
             initial_position=inputs.initial_position,
-            max_motions=_limits["max_motions"],
+            max_motions=max_motions,
+            max_lines=max_lines,
             max_trajectory_points=_limits["max_trajectory_points"],
             tolerance=inputs.tolerance,
             report_trajectory=report_trajectory,
@@ -302,10 +345,29 @@ def _verdict_headers(report: Any) -> dict[str, str]:
     }
 
 
-def validate_job(raw: RawProgramInput) -> Answer:
-    """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid)."""
+def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
+    """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid).
+
+    ``inline``: run in the server process, on its event loop, within
+    ``INLINE_MAX_MOTIONS`` and ``INLINE_MAX_LINES``; a request it should not answer there
+    (a trajectory, a machine that is not named, a program beyond those budgets or with
+    errors) raises :class:`NotInline` for a worker process to answer it in full.
+    """
     inputs = _inputs(raw)
-    report = _check(inputs, report_trajectory=inputs.trajectory).report
+    if inline and (
+        inputs.trajectory or not any(inputs.machine is m for m in _machines.values())
+    ):
+        # A trajectory grows with the tolerance; a machine sent whole has its zone to
+        # compute (a second or more): worker processes' work.
+        raise NotInline()
+    try:
+        report = _check(inputs, report_trajectory=inputs.trajectory, inline=inline).report
+    except GcodeError:
+        if inline:
+            # Past the inline budgets, or a real error: the worker's run, with the
+            # service's own budgets, gives the answer either way.
+            raise NotInline() from None
+        raise
     return Answer(
         content=report.to_json().encode(),
         media_type="application/json",

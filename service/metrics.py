@@ -56,6 +56,12 @@ class Metrics:
             ("kind",),
             registry=self.registry,
         )
+        self.inline = Counter(
+            "pkmcheck_inline_validations",
+            "Validations answered in the server process without a worker process "
+            "(small programs on an idle service, PKMCHECK_INLINE_MAX_BYTES).",
+            registry=self.registry,
+        )
         self.in_progress = Gauge(
             "pkmcheck_jobs_in_progress",
             "Computations running in the worker processes now.",

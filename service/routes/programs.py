@@ -38,7 +38,7 @@ _BODY = request_body(ValidateRequest, ValidateForm)
 async def validate(raw: ProgramInputDep, run: RunnerDep) -> Response:
     """Interpret the program as LinuxCNC would and prove every motion valid on the machine,
     or report where it is not. 200 whether or not the program is valid."""
-    return answer_response(await run(jobs.validate_job, raw))
+    return answer_response(await run.validate(raw))
 
 
 @router.post(

@@ -175,6 +175,7 @@ def check_program(
     subroutine_dirs: Sequence[str] = (),
     subroutine_sources: Mapping[str, str | bytes] | None = None,
     max_motions: int | None = None,
+    max_lines: int | None = None,
     max_trajectory_points: int | None = None,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
@@ -216,6 +217,9 @@ def check_program(
     max_motions
         Bound on the motions the program may make (``None``: the interpreter's default,
         50,000,000); a program beyond it is an error at the loop that runs on.
+    max_lines
+        Bound on the lines executed, every pass through a loop counted (``None``: the
+        interpreter's default, 20,000,000); beyond it, the same kind of error.
     max_trajectory_points
         Most points of the joint trajectory, estimated before it is built
         (``None``: no limit; :func:`pkmcheck.trajectory.joint_trajectory`).
@@ -233,7 +237,11 @@ def check_program(
     export_fmt = format_named(export, "trajectory") if export is not None else None
     picture_fmt = format_named(picture, "plot") if picture is not None else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial_position)
-    bounds = {} if max_motions is None else {"max_motions": max_motions}
+    bounds = {
+        name: value
+        for name, value in (("max_motions", max_motions), ("max_lines", max_lines))
+        if value is not None
+    }
     program = interpret(source, machine, tools, name=name, subroutine_dirs=subroutine_dirs,
                         subroutine_sources=subroutine_sources, **bounds)
     report = validate_program(
