@@ -2,13 +2,20 @@
 
 Starts ``pkmcheck serve`` on a free loopback port (two worker processes unless told),
 then for each number of clients posts the sample back to back for ``--seconds`` and
-prints requests/s (200s only), the share of other answers, p50/p95/p99 latency and the
-peak resident memory of the server's process tree (from /proc). Also the in-process
-time of the same validation, so that the service's own overhead can be read off.
+prints requests/s (200s only), the share of other answers, p50/p95/p99 latency, the
+server's CPU time per request (its process tree, from /proc) and the peak resident
+memory of that tree. Also the in-process time of the same validation, so that the
+service's own overhead can be read off. Each row ends with its target and whether it is
+met, in one run.
 
     python benchmarks/bench_service.py [--clients 1,2,8,20] [--seconds 8] [--workers 2]
+                                       [--inline-max-bytes N]
 
-Targets: one client p50 ≤ 10 ms; 8 clients ≥ 150 validations/s (on 2 cores).
+``--inline-max-bytes`` sets ``PKMCHECK_INLINE_MAX_BYTES`` (0: every validation in a
+worker process), to compare the service with and without its in-process path.
+
+Targets: in process ≤ 5 ms; one client p50 ≤ 10 ms; 8 clients ≥ 150 validations/s (on
+2 cores); 20 clients: no 503 and at least 80 % of two clients' throughput.
 """
 
 from __future__ import annotations
@@ -29,30 +36,42 @@ import httpx
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "samples"
+TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
+
+#: Targets: (row, text, test on the row's figures).
+IN_PROCESS_TARGET_MS = 5.0
+P50_TARGET_MS = 10.0
+RPS_8_TARGET = 150.0
+RPS_20_SHARE_OF_2 = 0.8
 
 
-def tree_rss(pid: int) -> int:
-    """Resident bytes of ``pid`` and its descendants."""
+def tree_usage(pid: int) -> tuple[int, float]:
+    """Resident bytes and CPU seconds (user + system) of ``pid`` and its descendants."""
     kids: dict[int, list[int]] = {}
     rss: dict[int, int] = {}
+    cpu: dict[int, float] = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
-            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
             status = (entry / "status").read_text()
         except OSError:
             continue
-        kids.setdefault(ppid, []).append(int(entry.name))
+        child = int(entry.name)
+        kids.setdefault(int(fields[1]), []).append(child)
+        # utime and stime: fields 14 and 15 of /proc/PID/stat, counted after the ')'.
+        cpu[child] = (int(fields[11]) + int(fields[12])) * TICK_S
         for line in status.splitlines():
             if line.startswith("VmRSS:"):
-                rss[int(entry.name)] = int(line.split()[1]) * 1024
-    total, todo = 0, [pid]
+                rss[child] = int(line.split()[1]) * 1024
+    total_rss, total_cpu, todo = 0, 0.0, [pid]
     while todo:
         p = todo.pop()
-        total += rss.get(p, 0)
+        total_rss += rss.get(p, 0)
+        total_cpu += cpu.get(p, 0.0)
         todo.extend(kids.get(p, []))
-    return total
+    return total_rss, total_cpu
 
 
 async def phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str, float]:
@@ -79,7 +98,9 @@ async def phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str
         elapsed = time.perf_counter() - start
     q = statistics.quantiles(latencies, n=100) if len(latencies) > 1 else [0.0] * 99
     return {
+        "ok": len(latencies),
         "rps": len(latencies) / elapsed,
+        "others": others,
         "other": others / max(1, others + len(latencies)),
         "p50": statistics.median(latencies) if latencies else 0.0,
         "p95": q[94],
@@ -87,7 +108,8 @@ async def phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str
     }
 
 
-def in_process_ms(program: str, tools: str) -> float:
+def in_process_ms(program: str, tools: str) -> tuple[float, float]:
+    """Median wall and CPU time of check_program + the report's JSON, ms."""
     from pkmcheck.gcode import parse_tool_table
     from pkmcheck.kinematics import preset
     from pkmcheck.pipeline import check_program
@@ -95,12 +117,50 @@ def in_process_ms(program: str, tools: str) -> float:
     machine = preset("isotropic")
     table = parse_tool_table(tools, name="tools")
     check_program(program, machine, tools=table)
-    times = []
+    wall, cpu = [], []
     for _ in range(30):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         check_program(program, machine, tools=table).report.to_json()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times) * 1e3
+        wall.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    return statistics.median(wall) * 1e3, statistics.median(cpu) * 1e3
+
+
+def verdict(met: bool) -> str:
+    return "met" if met else "NOT met"
+
+
+def target_of(clients: int, res: dict[str, float], rows: dict[int, dict[str, float]]) -> str:
+    """The target of a row and whether it is met ('' for a row without one)."""
+    if clients == 1:
+        return f"p50 ≤ {P50_TARGET_MS:g} ms: {verdict(res['p50'] * 1e3 <= P50_TARGET_MS)}"
+    if clients == 8:
+        return f"≥ {RPS_8_TARGET:g}/s: {verdict(res['rps'] >= RPS_8_TARGET)}"
+    if clients == 20 and 2 in rows:
+        share = res["rps"] / rows[2]["rps"] if rows[2]["rps"] else 0.0
+        met = res["others"] == 0 and share >= RPS_20_SHARE_OF_2
+        return f"no 503, ≥ 80 % of 2 clients' ({share:.0%}): {verdict(met)}"
+    return ""
+
+
+def start_server(port: int, workers: int, inline_max_bytes: int | None) -> subprocess.Popen[bytes]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PKMCHECK_")}
+    env.update({"PKMCHECK_MAX_CONCURRENT": str(workers), "PKMCHECK_LOG_LEVEL": "warning"})
+    if inline_max_bytes is not None:
+        env["PKMCHECK_INLINE_MAX_BYTES"] = str(inline_max_bytes)
+    server = subprocess.Popen(
+        [sys.executable, "-m", "pkmcheck.cli", "serve", "--port", str(port)], env=env, cwd=REPO
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"http://127.0.0.1:{port}/readyz", timeout=2).status_code == 200:
+                return server
+        except httpx.TransportError:
+            pass
+        time.sleep(0.2)
+    server.kill()
+    raise SystemExit("the server did not become ready")
 
 
 def main() -> None:
@@ -108,6 +168,7 @@ def main() -> None:
     ap.add_argument("--clients", default="1,2,8,20")
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--inline-max-bytes", type=int, default=None)
     args = ap.parse_args()
     program = (SAMPLES / "pocket-mm.ngc").read_text()
     tools = (SAMPLES / "tools.tbl").read_text()
@@ -116,41 +177,36 @@ def main() -> None:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PKMCHECK_")}
-    env.update({"PKMCHECK_MAX_CONCURRENT": str(args.workers), "PKMCHECK_LOG_LEVEL": "warning"})
-    server = subprocess.Popen(
-        [sys.executable, "-m", "pkmcheck.cli", "serve", "--port", str(port)], env=env, cwd=REPO
-    )
+    server = start_server(port, args.workers, args.inline_max_bytes)
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            time.sleep(0.2)
         asyncio.run(phase(url, body, args.workers, 2.0))  # warm every worker
-        print(f"in process (check_program + JSON): {in_process_ms(program, tools):.1f} ms")
+        wall, cpu = in_process_ms(program, tools)
+        print(f"in process (check_program + JSON): {wall:.1f} ms wall, {cpu:.1f} ms CPU   "
+              f"target ≤ {IN_PROCESS_TARGET_MS:g} ms: {verdict(wall <= IN_PROCESS_TARGET_MS)}")
         print(f"{'clients':>7} {'req/s':>8} {'non-200':>8} {'p50 ms':>8} {'p95 ms':>8} "
-              f"{'p99 ms':>8} {'peak MiB':>9}")
+              f"{'p99 ms':>8} {'CPU ms/req':>10} {'peak MiB':>9}  target")
+        rows: dict[int, dict[str, float]] = {}
         for clients in (int(c) for c in args.clients.split(",")):
-            peak = [tree_rss(server.pid)]
+            peak = [tree_usage(server.pid)[0]]
             stop = threading.Event()
 
             def sample(stop: threading.Event = stop, peak: list[int] = peak) -> None:
                 while not stop.is_set():
-                    peak[0] = max(peak[0], tree_rss(server.pid))
+                    peak[0] = max(peak[0], tree_usage(server.pid)[0])
                     time.sleep(0.1)
 
             sampler = threading.Thread(target=sample)
             sampler.start()
+            cpu_before = tree_usage(server.pid)[1]
             res = asyncio.run(phase(url, body, clients, args.seconds))
+            cpu_per_req = (tree_usage(server.pid)[1] - cpu_before) / max(1, res["ok"])
             stop.set()
             sampler.join()
+            rows[clients] = res
             print(f"{clients:>7} {res['rps']:>8.1f} {res['other']:>8.1%} {res['p50'] * 1e3:>8.1f} "
-                  f"{res['p95'] * 1e3:>8.1f} {res['p99'] * 1e3:>8.1f} {peak[0] / 2**20:>9.0f}")
+                  f"{res['p95'] * 1e3:>8.1f} {res['p99'] * 1e3:>8.1f} {cpu_per_req * 1e3:>10.1f} "
+                  f"{peak[0] / 2**20:>9.0f}  {target_of(clients, res, rows)}")
     finally:
         server.terminate()
         server.wait(timeout=30)
