@@ -156,6 +156,7 @@ _limits: dict[str, int] = {
     "max_points": 1_000_000,
     "max_motions": 2_000_000,
     "max_trajectory_points": 2_000_000,
+    "validation_threads": 1,
 }
 
 
@@ -316,6 +317,7 @@ def _check(
             max_motions=max_motions,
             max_lines=max_lines,
             max_trajectory_points=_limits["max_trajectory_points"],
+            workers=1 if inline else _limits["validation_threads"],
             tolerance=inputs.tolerance,
             report_trajectory=report_trajectory,
             trajectory=trajectory,

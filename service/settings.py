@@ -76,6 +76,10 @@ class Settings(BaseSettings):
         A folder of extra ``.json``/``.toml`` machine descriptions, served by file stem.
     max_points
         Most points (or joint pairs) one kinematics request may carry.
+    validation_threads
+        Threads one validation in a worker process may check a large program's motions
+        on (blocks of 65,536 motions); with the default 1, the service computes on at
+        most ``max_concurrent`` cores.
     inline_max_bytes
         A ``/v1/validate`` request body up to this size is validated in the server
         process itself, without the hop to a worker process, when the service is idle
@@ -111,6 +115,7 @@ class Settings(BaseSettings):
     api_keys: Annotated[tuple[str, ...], NoDecode, Field(repr=False)] = ()
     machines_dir: Path | None = None
     max_points: Annotated[int, Field(ge=1)] = 1_000_000
+    validation_threads: Annotated[int, Field(ge=1, le=256)] = 1
     inline_max_bytes: Annotated[int, Field(ge=0)] = 16 * 1024
     retry_after_s: Annotated[int, Field(ge=1)] = 2
     log_level: str = "info"

@@ -4,7 +4,8 @@ Every test talks HTTP to a running uvicorn, never to the app in-process: what is
 is what a CAM tool would meet (the worker processes, the body-size middleware, the
 timeouts). Two servers are shared by the whole session:
 
-- ``server``: the default settings (no API key), two worker processes;
+- ``server``: the default settings (no API key), two worker processes of two
+  validation threads each;
 - ``guarded``: API keys, a 4 KiB upload limit, one worker process and a 1.5 s timeout,
   for the 401, 413, 503 and 504 answers, with ``PKMCHECK_MACHINES_DIR`` holding
   ``samples/wide-limits.json``;
@@ -99,9 +100,10 @@ def stop_server(server: Server) -> None:
 
 @pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """The service with its default settings (two worker processes)."""
+    """The service with its default settings but two worker processes of two validation
+    threads each."""
     log = tmp_path_factory.mktemp("server") / "server.log"
-    srv = start_server({"PKMCHECK_MAX_CONCURRENT": "2"}, log)
+    srv = start_server({"PKMCHECK_MAX_CONCURRENT": "2", "PKMCHECK_VALIDATION_THREADS": "2"}, log)
     yield srv
     stop_server(srv)
 

@@ -6,7 +6,8 @@ past the threshold in a worker, and both reports are the same bytes; while a com
 runs, or when the program goes past the inline budgets or has errors, a worker answers.
 Which path answered is read from ``pkmcheck_inline_validations_total`` beside
 ``pkmcheck_programs_validated_total``. (Overload still answers 503 problem+json before the
-body is read, small programs included: ``test_errors.py``.)
+body is read, small programs included: ``test_errors.py``.) A large program validated on
+the server's two validation threads gives the report of one thread in process.
 """
 
 from __future__ import annotations
@@ -129,3 +130,20 @@ def test_small_program_past_the_inline_budgets_is_answered_in_full_by_a_worker(
     assert [(e["line"], e["column"]) for e in wrong.json()["errors"]] == [(3, 4)]
     # Both were tried in the server process, declined, and answered by a worker.
     assert (inline1 - inline0, total1 - total0) == (0, 1)
+
+
+def test_large_program_on_validation_threads_gives_the_in_process_report(
+    server: Server,
+) -> None:
+    # 70,002 motions: two blocks of the fast pass, on the two threads the server's
+    # PKMCHECK_VALIDATION_THREADS allows; the reference runs on one thread here.
+    from pkmcheck.kinematics import preset
+    from pkmcheck.pipeline import check_program
+
+    program = _program(11, lines=70_000)
+    with server.client(timeout=120) as client:
+        answer = _post(client, json.dumps({"program": program}).encode())
+    reference = check_program(program, preset("isotropic"), name="program", workers=1).report
+    assert answer.status_code == 200
+    assert reference.program.motions == 70_002
+    assert answer.content == reference.to_json().encode()
