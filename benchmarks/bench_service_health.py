@@ -11,10 +11,16 @@ to come back (503), and the health check's latency (median, 99th percentile, max
 from __future__ import annotations
 
 import asyncio
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+# The load and the server are the tests' own: run from anywhere, import them from the
+# repository's root.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
 from tests.service.conftest import start_server, stop_server
 from tests.service.test_concurrency import CLIENTS, run_load
 
