@@ -4,9 +4,9 @@ Starts ``pkmcheck serve`` on a free loopback port (two worker processes unless t
 then for each number of clients posts the sample back to back for ``--seconds`` and
 prints requests/s (200s only), the share of other answers, p50/p95/p99 latency, the
 server's CPU time per request (its process tree, from /proc) and the peak resident
-memory of that tree. Also the in-process time of the same validation, so that the
-service's own overhead can be read off. Each row ends with its target and whether it is
-met, in one run.
+memory of that tree, then the clients' own CPU time per request (they share the cores).
+Also the in-process time of the same validation, so that the service's own overhead can
+be read off. Each row ends with its target and whether it is met, in one run.
 
     python benchmarks/bench_service.py [--clients 1,2,8,20] [--seconds 8] [--workers 2]
                                        [--inline-max-bytes N]
@@ -187,6 +187,7 @@ def main() -> None:
         print(f"{'clients':>7} {'req/s':>8} {'non-200':>8} {'p50 ms':>8} {'p95 ms':>8} "
               f"{'p99 ms':>8} {'CPU ms/req':>10} {'peak MiB':>9}  target")
         rows: dict[int, dict[str, float]] = {}
+        client_cpu, client_requests = 0.0, 0
         for clients in (int(c) for c in args.clients.split(",")):
             peak = [tree_usage(server.pid)[0]]
             stop = threading.Event()
@@ -198,15 +199,21 @@ def main() -> None:
 
             sampler = threading.Thread(target=sample)
             sampler.start()
-            cpu_before = tree_usage(server.pid)[1]
+            cpu_before, client_before = tree_usage(server.pid)[1], time.process_time()
             res = asyncio.run(phase(url, body, clients, args.seconds))
             cpu_per_req = (tree_usage(server.pid)[1] - cpu_before) / max(1, res["ok"])
+            client_cpu += time.process_time() - client_before
+            client_requests += res["ok"] + res["others"]
             stop.set()
             sampler.join()
             rows[clients] = res
             print(f"{clients:>7} {res['rps']:>8.1f} {res['other']:>8.1%} {res['p50'] * 1e3:>8.1f} "
                   f"{res['p95'] * 1e3:>8.1f} {res['p99'] * 1e3:>8.1f} {cpu_per_req * 1e3:>10.1f} "
                   f"{peak[0] / 2**20:>9.0f}  {target_of(clients, res, rows)}")
+        # The clients share the machine's cores with the server: what they cost is what
+        # the server could not use.
+        print(f"the clients' own CPU time: {client_cpu / max(1, client_requests) * 1e3:.1f} ms "
+              "a request")
     finally:
         server.terminate()
         server.wait(timeout=30)
