@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import hmac
 import math
 import time
@@ -97,6 +98,8 @@ class Services:
     zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
     #: When the last validation ended (monotonic clock, s).
     _last_validation_end: float = field(default=-math.inf, init=False)
+    #: Whether a validation runs in this process now.
+    _inline_running: bool = field(default=False, init=False)
 
     async def compute(self, fn: Callable[..., T], *args: Any, request: Request | None = None) -> T:
         """Run ``fn(*args)`` in a worker process, counting it in the metrics.
@@ -135,36 +138,39 @@ class Services:
     def _may_inline(self, raw: RawProgramInput) -> bool:
         return (
             raw.nbytes <= self.settings.inline_max_bytes
+            and not self._inline_running
             and self.pool.busy == 0
             and self.pool.waiting == 0
             and time.monotonic() - self._last_validation_end >= INLINE_AFTER_IDLE_S
         )
 
     async def validate(self, raw: RawProgramInput, request: Request | None = None) -> Answer:
-        """``/v1/validate``: in this process when small and the service is idle, else in
-        a worker process.
+        """``/v1/validate``: in a worker process, or in this one when it is small and the
+        service idle (``PKMCHECK_INLINE_MAX_BYTES``, default 0: never).
 
-        A body of at most ``PKMCHECK_INLINE_MAX_BYTES`` that arrives when no computation
-        runs and none ended within ``INLINE_AFTER_IDLE_S`` is validated here, on the
-        event loop, within the inline budgets of :func:`~.jobs.validate_job`
-        (milliseconds). Anything else, or anything that validation declines (a
-        trajectory, a machine sent whole, a program past those budgets or with
-        errors), runs in a worker process with the service's own budgets, memory limit
-        and timeout.
+        A body of at most that many bytes that arrives when no computation runs and
+        none ended within ``INLINE_AFTER_IDLE_S`` is validated in a thread of this
+        process, within the inline budgets of :func:`~.jobs.validate_job`. Anything
+        else, or anything that validation declines (a trajectory, a machine sent whole,
+        a program past those budgets or with errors), runs in a worker process with the
+        service's own budgets, memory limit and timeout.
 
-        Why only after idleness: an inline validation saves the hop to a worker (about
-        0.5-0.7 ms measured) but runs on the server's one core. A request that waited
-        behind it would find the workers idle and run here too, and back-to-back or
-        concurrent clients would be served one core's worth instead of one core per
-        worker; their requests follow each other within milliseconds, so they all go
-        to the workers. A CAM tool that validates on an edit now and then gets the
-        shorter path.
+        A thread, not the event loop: a validation's time is not bounded by the
+        program's size (20 motions far out of reach take most of a second to report),
+        and the loop must keep answering. Only after idleness: the thread runs on the
+        server's one core, and clients that post back to back or at once would
+        otherwise be served one core's worth instead of one core per worker. Off by
+        default: it saves only the hop to a worker (0.5-0.7 ms measured), and such a
+        validation has no timeout, memory limit or cancellation.
         """
         try:
             if self._may_inline(raw):
                 self.metrics.in_progress.inc()
+                self._inline_running = True
                 try:
-                    answer = validate_job(raw, inline=True)
+                    answer = await anyio.to_thread.run_sync(
+                        functools.partial(validate_job, raw, inline=True)
+                    )
                 except NotInline:
                     pass
                 else:
@@ -172,6 +178,7 @@ class Services:
                     self._observe(answer)
                     return answer
                 finally:
+                    self._inline_running = False
                     self.metrics.in_progress.dec()
             return await self.compute(validate_job, raw, request=request)
         finally:

@@ -138,11 +138,9 @@ class NotInline(Exception):  # noqa: N818 - a signal, not an error of the reques
     """A request :func:`validate_job` does not answer in the server process: a worker must."""
 
 
-#: Budgets of a validation run in the server process (``inline``): it blocks the event
-#: loop meanwhile, so it must stay within milliseconds whatever a small program does.
-#: The interpreter runs a few hundred thousand executed lines a second on its general
-#: path (loops), and a validation of up to a few thousand motions costs about its fixed
-#: cost (10-30 ms measured on a 2-core machine).
+#: Budgets of a validation run in the server process (``inline``), where nothing stops
+#: it once started: a program that expands beyond them goes to a worker process. (The
+#: interpreter runs a few hundred thousand executed lines a second on its general path.)
 INLINE_MAX_MOTIONS = 2_000
 INLINE_MAX_LINES = 5_000
 
@@ -350,7 +348,7 @@ def _verdict_headers(report: Any) -> dict[str, str]:
 def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
     """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid).
 
-    ``inline``: run in the server process, on its event loop, within
+    ``inline``: run in the server process (in a thread beside its event loop), within
     ``INLINE_MAX_MOTIONS`` and ``INLINE_MAX_LINES``; a request it should not answer there
     (a trajectory, a machine that is not named, a program beyond those budgets or with
     errors) raises :class:`NotInline` for a worker process to answer it in full.

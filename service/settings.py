@@ -83,7 +83,7 @@ class Settings(BaseSettings):
     inline_max_bytes
         A ``/v1/validate`` request body up to this size is validated in the server
         process itself, without the hop to a worker process, when the service is idle
-        (0: never); see :meth:`~pkmcheck_service.deps.Services.validate`.
+        (0, the default: never); see :meth:`~pkmcheck_service.deps.Services.validate`.
     retry_after_s
         The ``Retry-After`` a 503 advises, seconds.
     log_level
@@ -116,7 +116,7 @@ class Settings(BaseSettings):
     machines_dir: Path | None = None
     max_points: Annotated[int, Field(ge=1)] = 1_000_000
     validation_threads: Annotated[int, Field(ge=1, le=256)] = 1
-    inline_max_bytes: Annotated[int, Field(ge=0)] = 16 * 1024
+    inline_max_bytes: Annotated[int, Field(ge=0)] = 0
     retry_after_s: Annotated[int, Field(ge=1)] = 2
     log_level: str = "info"
 

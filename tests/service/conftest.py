@@ -5,7 +5,7 @@ is what a CAM tool would meet (the worker processes, the body-size middleware, t
 timeouts). Two servers are shared by the whole session:
 
 - ``server``: the default settings (no API key), two worker processes of two
-  validation threads each;
+  validation threads each, small validations in the server process when it is idle;
 - ``guarded``: API keys, a 4 KiB upload limit, one worker process and a 1.5 s timeout,
   for the 401, 413, 503 and 504 answers, with ``PKMCHECK_MACHINES_DIR`` holding
   ``samples/wide-limits.json``;
@@ -32,6 +32,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "samples"
 API_KEYS = ("key-one", "key-two")
+#: ``PKMCHECK_INLINE_MAX_BYTES`` of the ``server``.
+INLINE_MAX_BYTES = 16 * 1024
 UPLOAD_LIMIT = 4096
 GUARDED_TIMEOUT_S = 1.5
 
@@ -101,9 +103,14 @@ def stop_server(server: Server) -> None:
 @pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """The service with its default settings but two worker processes of two validation
-    threads each."""
+    threads each, and small validations in the server process."""
     log = tmp_path_factory.mktemp("server") / "server.log"
-    srv = start_server({"PKMCHECK_MAX_CONCURRENT": "2", "PKMCHECK_VALIDATION_THREADS": "2"}, log)
+    env = {
+        "PKMCHECK_MAX_CONCURRENT": "2",
+        "PKMCHECK_VALIDATION_THREADS": "2",
+        "PKMCHECK_INLINE_MAX_BYTES": str(INLINE_MAX_BYTES),
+    }
+    srv = start_server(env, log)
     yield srv
     stop_server(srv)
 

@@ -1,6 +1,6 @@
 """Small validations answered in the server process, everything else in a worker process.
 
-On the shared ``server`` (default ``PKMCHECK_INLINE_MAX_BYTES``, 16 KiB): a small program
+On the shared ``server`` (``PKMCHECK_INLINE_MAX_BYTES`` 16 KiB): a small program
 sent to an idle service is validated in the server process, the same program in a body
 past the threshold in a worker, and both reports are the same bytes; while a computation
 runs, or when the program goes past the inline budgets or has errors, a worker answers.
@@ -19,14 +19,13 @@ import time
 import httpx
 
 from pkmcheck_service.jobs import INLINE_MAX_LINES, INLINE_MAX_MOTIONS
-from tests.service.conftest import SAMPLES, Server
+from tests.service.conftest import INLINE_MAX_BYTES, SAMPLES, Server
 from tests.service.test_concurrency import _program
 
 POCKET = {
     "program": (SAMPLES / "pocket-mm.ngc").read_text(),
     "tools": (SAMPLES / "tools.tbl").read_text(),
 }
-INLINE_MAX_BYTES = 16 * 1024
 #: 2 + 2 × 1500 motions and 6 + 4 × 1500 executed lines: beyond both inline budgets,
 #: far within the service's.
 LOOP_PROGRAM = """G21 G90 G0 X0 Y0 Z5

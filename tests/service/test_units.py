@@ -15,10 +15,13 @@ from pkmcheck_service.settings import Settings
 
 
 def test_settings_defaults(monkeypatch: pytest.MonkeyPatch) -> None:
-    for name in ("HOST", "PORT", "API_KEYS", "MAX_UPLOAD_BYTES", "MACHINES_DIR", "WORKERS"):
+    for name in ("HOST", "PORT", "API_KEYS", "MAX_UPLOAD_BYTES", "MACHINES_DIR", "WORKERS",
+                 "VALIDATION_THREADS", "INLINE_MAX_BYTES"):
         monkeypatch.delenv(f"PKMCHECK_{name}", raising=False)
     s = Settings()
     assert (s.host, s.port, s.workers) == ("127.0.0.1", 8000, 1)
+    # One thread per validation, every validation in a worker process.
+    assert (s.validation_threads, s.inline_max_bytes) == (1, 0)
     assert s.max_upload_bytes == 64 * 1024 * 1024
     assert s.api_keys == ()
     assert s.machines_dir is None
