@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.curves import Curves
+from pkmcheck.curves import Paths
 from pkmcheck.report import KINDS, Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
 from pkmcheck.validate.fastpass import Fast
@@ -222,7 +222,7 @@ _SUMMARY_SEARCHES = (
 )
 
 
-def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> FloatArray:
+def _edge_values(st: Setup, paths: Paths, feeds: FloatArray, un: Records) -> FloatArray:
     """ρ_1, ρ_2, ρ_3, λ_1, λ_2 ``(5, K)`` at the reach limits next to the ends of the
     unreachable stretches ``un`` (global motion indices): where ρ_i has an infinite
     slope and λ_1 → 0, so the summary's branch and bound would only creep towards them.
@@ -233,7 +233,7 @@ def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> F
     """
     ends_m = np.concatenate([un.motion[un.s0 > 0.0], un.motion[un.s1 < 1.0]])
     inner = np.concatenate([un.s0[un.s0 > 0.0], un.s1[un.s1 < 1.0]])
-    length = curves.length[ends_m]
+    length = paths.length[ends_m]
     step = np.where(length > 0, 1e-3 / np.where(length > 0, length, 1.0), 0.0)
     n0 = int((un.s0 > 0.0).sum())
     outer = np.concatenate([un.s0[un.s0 > 0.0] - step[:n0], un.s1[un.s1 < 1.0] + step[n0:]])
@@ -249,7 +249,7 @@ def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> F
     if ends_m.size == 0:
         return np.zeros((N_QTY, 0))
     motions_u, mi = np.unique(ends_m, return_inverse=True)
-    pb = make_problem(st, curves.subset(motions_u), feeds[motions_u])
+    pb = make_problem(st, paths.curves(motions_u), feeds[motions_u])
     m = mi.astype(np.int64)
 
     def reach(s: FloatArray) -> BoolArray:
@@ -271,7 +271,7 @@ def _edge_values(st: Setup, curves: Curves, feeds: FloatArray, un: Records) -> F
 
 def global_extremes(
     st: Setup,
-    curves: Curves,
+    paths: Paths,
     feeds: FloatArray,
     fast: Fast,
     rest: IntArray,
@@ -297,7 +297,7 @@ def global_extremes(
     lows = np.full(N_QTY, np.nan)
     highs = np.full(N_QTY, np.nan)
     q_lo, q_hi = rest_bounds
-    edge_q = _edge_values(st, curves, feeds, unreachable) if unreachable is not None else None
+    edge_q = _edge_values(st, paths, feeds, unreachable) if unreachable is not None else None
     searches: list[tuple[IntArray, FloatArray]] = []
     bests = np.empty(len(_SUMMARY_SEARCHES))
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
@@ -322,7 +322,7 @@ def global_extremes(
             cand, all_bound = cand[top], all_bound[top]
         searches.append((cand, all_bound))
         bests[j] = best
-    bests = _refine_extremes(st, curves, feeds, searches, bests, tol, unreachable)
+    bests = _refine_extremes(st, paths, feeds, searches, bests, tol, unreachable)
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
         if sense > 0:
             lows[col] = bests[j]
@@ -352,6 +352,9 @@ _GRID_CANDIDATES = 512
 #: worst slope (``f''·r D``) over the piece: ``r < 2.6``; 1.6 leaves room for the
 #: interval over-estimates of the slope.
 _GRID_RATIO = 1.6
+#: Above this many candidates, each whole motion's enclosure is computed before the grids
+#: (most are decided by it, and a grid costs ~35 pieces per candidate).
+_WHOLE_FIRST = 64
 _GRID_FINEST = 2.0**-22
 _GRID_STEPS = 1.0 / (_GRID_FINEST * _GRID_RATIO ** np.arange(40))
 _GRID_OFFSETS = 1.0 / _GRID_STEPS[_GRID_STEPS >= 1.0]  # d_k = finest · ratio^k ≤ 1
@@ -384,8 +387,9 @@ def _sampled_minima(
     reach_needed: bool,
 ) -> tuple[FloatArray, FloatArray]:
     """Per candidate (motion ``m``, objective ``sense × q[col]``): the best value found by
-    sampling 65 points, then zooming four times (17 points over ±h around the best, h
-    shrinking by 8), and where (``s``). An inner bound only: nothing is certified here."""
+    sampling 65 points, then zooming twice (33 points over ±h around the best, h
+    shrinking by 16: a last spacing of 2^-18), and where (``s``). An inner bound only:
+    nothing is certified here."""
     k = m.size
     grid = np.linspace(0.0, 1.0, 65)
     s = np.tile(grid, k)
@@ -395,9 +399,9 @@ def _sampled_minima(
     best_f = f[np.arange(k), j]
     best_s = grid[j]
     h = 1.0 / 64.0
-    zoom = np.linspace(-1.0, 1.0, 17)
+    zoom = np.linspace(-1.0, 1.0, 33)
     own = np.repeat(np.arange(k), zoom.size)
-    for _ in range(4):
+    for _ in range(2):
         s = np.clip(np.repeat(best_s, zoom.size) + h * np.tile(zoom, k), 0.0, 1.0)
         f = _search_values(pb, m[own], s, col[own], sense[own], reach_needed).reshape(k, -1)
         j = f.argmin(axis=1)
@@ -405,7 +409,7 @@ def _sampled_minima(
         better = fj < best_f
         best_f = np.where(better, fj, best_f)
         best_s = np.where(better, s.reshape(k, -1)[np.arange(k), j], best_s)
-        h /= 8.0
+        h /= 16.0
     return best_f, best_s
 
 
@@ -413,6 +417,8 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
     """A partition of ``[0, 1]`` per entry of ``centre`` into pieces growing geometrically
     away from it (:data:`_GRID_OFFSETS`); returns the entry of each piece and its ends."""
     k = centre.size
+    if k == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
     d = _GRID_OFFSETS
     edges = np.concatenate(
         [
@@ -433,7 +439,7 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
 
 def _refine_extremes(
     st: Setup,
-    curves: Curves,
+    paths: Paths,
     feeds: FloatArray,
     searches: list[tuple[IntArray, FloatArray]],
     bests: FloatArray,
@@ -458,7 +464,7 @@ def _refine_extremes(
     if not any(c.size for c in cands):
         return bests
     union, inv = np.unique(np.concatenate(cands), return_inverse=True)
-    pb = make_problem(st, curves.subset(union), feeds[union])
+    pb = make_problem(st, paths.curves(union), feeds[union])
     sid = np.repeat(np.arange(len(searches), dtype=np.int64), [c.size for c in cands])
     m = inv.astype(np.int64)
     bound = np.concatenate([b for _, b in searches])
@@ -467,6 +473,18 @@ def _refine_extremes(
     if sid.size <= _GRID_CANDIDATES:
         found, centre = _sampled_minima(pb, m, cols[sid], senses[sid], reach_needed)
         np.minimum.at(bests, sid, found)
+        if sid.size > _WHOLE_FIRST:
+            # many candidates (the fast pass's per-block λ bounds are loose): one
+            # enclosure of each whole motion, with the mean-value forms, first
+            _, _, lo, hi = enclose(pb, m, s0, s1)
+            r = np.arange(sid.size)
+            bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
+        # candidates whose bound cannot beat the sampled best are done already
+        with np.errstate(invalid="ignore"):
+            live = ~(bound >= bests[sid] - tol)  # NaN bounds stay
+        sid, m, centre = sid[live], m[live], centre[live]
+        if sid.size == 0:
+            return bests
         own, s0, s1 = _grid_around(centre)
         sid, m = sid[own], m[own]
         if unreachable is not None:
@@ -515,7 +533,7 @@ def _refine_extremes(
 
 def summary_extremes(
     st: Setup,
-    curves: Curves,
+    paths: Paths,
     feeds: FloatArray,
     fast: Fast,
     rest: IntArray,
@@ -532,7 +550,7 @@ def summary_extremes(
     reachable part. Returns ``None`` values for an empty program.
     """
     notices: list[Notice] = []
-    n = len(curves)
+    n = len(paths)
     if n == 0:
         return None, None, None, notices
     everywhere = np.zeros(n, dtype=bool)  # motions wholly unreachable
@@ -540,7 +558,7 @@ def summary_extremes(
     if everywhere.all():
         # no point of the program is reachable: the extremes are those of the legs
         # clipped to their reach (as ever), and the report says so
-        lows, highs = global_extremes(st, curves, feeds, fast, rest, rest_bounds)
+        lows, highs = global_extremes(st, paths, feeds, fast, rest, rest_bounds)
         if lows[3] < 1e-40:  # the clip of q at a serial singularity, not a value
             lows[3] = 0.0
         notices.append(
@@ -555,7 +573,7 @@ def summary_extremes(
         )
     else:
         lows, highs = global_extremes(
-            st, curves, feeds, fast, rest, rest_bounds, unreachable=un if un.kind.size else None
+            st, paths, feeds, fast, rest, rest_bounds, unreachable=un if un.kind.size else None
         )
     joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
     lim = st.limits
