@@ -78,8 +78,8 @@ class Settings(BaseSettings):
         Most points (or joint pairs) one kinematics request may carry.
     validation_threads
         Threads one validation in a worker process may check a large program's motions
-        on (blocks of 65,536 motions); with the default 1, the service computes on at
-        most ``max_concurrent`` cores.
+        on (``workers`` of :func:`pkmcheck.validate.validate_program`); with the default
+        1, the service computes on at most ``max_concurrent`` cores.
     inline_max_bytes
         A ``/v1/validate`` request body up to this size is validated in the server
         process itself, without the hop to a worker process, when the service is idle

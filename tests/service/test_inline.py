@@ -134,15 +134,16 @@ def test_small_program_past_the_inline_budgets_is_answered_in_full_by_a_worker(
 def test_large_program_on_validation_threads_gives_the_in_process_report(
     server: Server,
 ) -> None:
-    # 70,002 motions: two blocks of the fast pass, on the two threads the server's
-    # PKMCHECK_VALIDATION_THREADS allows; the reference runs on one thread here.
+    # 140,002 motions: large enough for the validation to use the two threads the
+    # server's PKMCHECK_VALIDATION_THREADS allows (see `pkmcheck validate --jobs`); the
+    # reference runs on one thread here.
     from pkmcheck.kinematics import preset
     from pkmcheck.pipeline import check_program
 
-    program = _program(11, lines=70_000)
+    program = _program(11, lines=140_000)
     with server.client(timeout=120) as client:
         answer = _post(client, json.dumps({"program": program}).encode())
     reference = check_program(program, preset("isotropic"), name="program", workers=1).report
     assert answer.status_code == 200
-    assert reference.program.motions == 70_002
+    assert reference.program.motions == 140_002
     assert answer.content == reference.to_json().encode()
