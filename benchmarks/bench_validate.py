@@ -131,6 +131,24 @@ def small_program(machine_name: str) -> None:
         f"{1e3 * times[len(times) // 2]:.2f} ms median, {1e3 * times[0]:.2f} ms best "
         f"(target 5 ms)"
     )
+    # twenty lines between points 400 mm from the program zero: most leave the reach, and
+    # the worst values and summary extremes sit on reach limits (the slowest small case)
+    far = "G21 G90\n" + "".join(
+        f"G1 X{400 * math.cos(math.tau * k / 20):.3f} Y{400 * math.sin(math.tau * k / 20):.3f} "
+        "F1000\n"
+        for k in range(21)
+    )
+    program = interpret(far.encode(), machine)
+    times = []
+    for _ in range(10):
+        t0 = time.perf_counter()
+        report = validate_program(program, machine)
+        times.append(time.perf_counter() - t0)
+    times.sort()
+    print(
+        f"small program out of reach ({len(program.motions)} motions, "
+        f"{len(report.violations)} violations): validate {1e3 * times[5]:.1f} ms median"
+    )
 
 
 if __name__ == "__main__":

@@ -13,6 +13,8 @@ slope and λ_2 blow up there; their tests are in test_reach_limit and test_singu
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -21,7 +23,7 @@ from hypothesis import strategies as hs
 import pkmcheck.validate.extremes as extremes
 from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import MachineDescription
-from tests.support.bruteforce import curve, make_motions, mechanism, table_points
+from tests.support.bruteforce import EDGE_TOL_MM, curve, make_motions, mechanism, table_points
 from tests.validate.checks import validate
 from tests.validate.test_bruteforce import iso
 from tests.validate.test_random_machines import random_machine, random_rows
@@ -239,5 +241,54 @@ def test_the_summary_is_certified_without_the_sampling(monkeypatch: pytest.Monke
 
     monkeypatch.setattr(extremes, "_sampled_minima", nothing)
     test_pocket_of_arcs_on_the_isotropic_machine()
+    test_joint_ranges_of_a_program_mostly_out_of_reach()
     for seed in range(4):
         test_random_machines_and_programs(seed)
+
+
+def test_joint_ranges_of_a_program_mostly_out_of_reach() -> None:
+    """Twenty lines between points 400 mm from the isotropic machine's table origin, some
+    leaving the legs' reach: the summary's joint ranges are those of the reachable parts,
+    whose extremes lie on the reach limits (where ρ has an infinite slope). Brute force:
+    the reachable samples and every reach edge bisected to the last bit; the values agree
+    to the conditioning of ρ at a reach limit (EDGE_TOL_MM)."""
+    machine = iso()
+    pts = [
+        (400.0 * np.cos(2 * np.pi * k / 20), 400.0 * np.sin(2 * np.pi * k / 20), 0.0)
+        for k in range(21)
+    ]
+    rows: list[dict[str, object]] = [
+        {"kind": MotionKind.LINE, "start": a, "end": b} for a, b in itertools.pairwise(pts)
+    ]
+    motions = make_motions(rows)
+    s = np.linspace(0.0, 1.0, SAMPLES)
+    lo, hi = np.full(2, np.inf), np.full(2, -np.inf)
+    edges = 0
+    for i in range(len(rows)):
+        v = _values(machine, motions, i, s)
+        inside = v[:, 5] < 1.0
+        if inside.any():
+            lo = np.minimum(lo, v[inside, 0:2].min(axis=0))
+            hi = np.maximum(hi, v[inside, 0:2].max(axis=0))
+        for k in np.flatnonzero(inside[:-1] != inside[1:]):
+            a, b = s[k], s[k + 1]  # a reachable, b not (or the other way round)
+            a_in = bool(inside[k])
+            for _ in range(80):
+                mid = 0.5 * (a + b)
+                if _values(machine, motions, i, np.array([mid]))[0, 5] < 1.0:
+                    a, b = (mid, b) if a_in else (a, mid)
+                else:
+                    a, b = (a, mid) if a_in else (mid, b)
+            e = _values(machine, motions, i, np.array([a if a_in else b]))[0]
+            assert e[5] < 1.0
+            lo, hi = np.minimum(lo, e[0:2]), np.maximum(hi, e[0:2])
+            edges += 1
+    assert edges >= 4
+    report, _ = validate(machine, rows)
+    assert report.summary.by_kind["unreachable"] >= 2
+    joints = report.summary.joints
+    assert joints is not None
+    tol = EDGE_TOL_MM + TOL
+    for j, name in enumerate(("rho1", "rho2")):
+        assert joints[name][0] == pytest.approx(lo[j], abs=tol), name
+        assert joints[name][1] == pytest.approx(hi[j], abs=tol), name

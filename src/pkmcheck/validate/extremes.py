@@ -379,6 +379,29 @@ def _search_values(
     return out
 
 
+def _piece_bounds(
+    pb: Problem,
+    m: IntArray,
+    s0: FloatArray,
+    s1: FloatArray,
+    col: IntArray,
+    sense: FloatArray,
+    reach_needed: bool,
+) -> FloatArray:
+    """Lower bounds of ``sense × q[col]`` over pieces ``[s0, s1]`` of motions ``m``
+    (:func:`enclose`); ``+inf`` where ``reach_needed`` and a leg is proven out of reach on
+    the whole piece: it holds no point of the mechanism, so no value to search for (the
+    pieces between a reported unreachable stretch's end and the true reach limit, up to
+    the stretch's precision, would otherwise be split forever)."""
+    _, g_hi, lo, hi = enclose(pb, m, s0, s1)
+    r = np.arange(s0.size)
+    bound = np.where(sense > 0, lo[col, r], -hi[col, r])
+    if reach_needed:
+        bound = np.where(np.minimum(g_hi[0], g_hi[1]) < 0.0, np.inf, bound)
+    out: FloatArray = bound
+    return out
+
+
 def _sampled_minima(
     pb: Problem,
     m: IntArray,
@@ -476,9 +499,7 @@ def _refine_extremes(
         if sid.size > _WHOLE_FIRST:
             # many candidates (the fast pass's per-block λ bounds are loose): one
             # enclosure of each whole motion, with the mean-value forms, first
-            _, _, lo, hi = enclose(pb, m, s0, s1)
-            r = np.arange(sid.size)
-            bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
+            bound = _piece_bounds(pb, m, s0, s1, cols[sid], senses[sid], reach_needed)
         # candidates whose bound cannot beat the sampled best are done already
         with np.errstate(invalid="ignore"):
             live = ~(bound >= bests[sid] - tol)  # NaN bounds stay
@@ -490,9 +511,7 @@ def _refine_extremes(
         if unreachable is not None:
             out = inside_stretches(unreachable, union[m], s0, s1)
             sid, m, s0, s1 = sid[~out], m[~out], s0[~out], s1[~out]
-        _, _, lo, hi = enclose(pb, m, s0, s1)
-        r = np.arange(sid.size)
-        bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
+        bound = _piece_bounds(pb, m, s0, s1, cols[sid], senses[sid], reach_needed)
     for rnd in range(40):
         if rnd > 2:
             # unbounded (e.g. λ at a serial singularity): reported as such
@@ -506,7 +525,10 @@ def _refine_extremes(
         ps = np.concatenate([s0[top], s1[top], 0.5 * (s0[top] + s1[top])])
         vals = _search_values(pb, pm, ps, cols[psid], senses[psid], reach_needed)
         np.minimum.at(bests, psid, vals)
-        keep = np.flatnonzero(bound < bests[sid] - tol)
+        # a piece whose midpoint rounds to an end cannot be split: its bound is as good
+        # as doubles make it (at a reach limit ρ is known to ~√(2 L² ulp) only, 1e-5 mm)
+        mid = 0.5 * (s0 + s1)
+        keep = np.flatnonzero((bound < bests[sid] - tol) & (mid > s0) & (mid < s1))
         if keep.size == 0:
             break
         keep = _top_per_group(sid, bound, keep, 4096)
@@ -519,15 +541,15 @@ def _refine_extremes(
         edges[:, -1] = s1
         sid, m = np.repeat(sid, k), np.repeat(m, k)
         s0, s1 = edges[:, :-1].ravel(), edges[:, 1:].ravel()
+        wide = s1 > s0  # cuts of a few-ulp piece round onto each other
+        sid, m, s0, s1 = sid[wide], m[wide], s0[wide], s1[wide]
         if unreachable is not None:
             out = inside_stretches(unreachable, union[m], s0, s1)
             if out.any():
                 sid, m, s0, s1 = sid[~out], m[~out], s0[~out], s1[~out]
                 if sid.size == 0:
                     break
-        _, _, lo, hi = enclose(pb, m, s0, s1)
-        r = np.arange(sid.size)
-        bound = np.where(senses[sid] > 0, lo[cols[sid], r], -hi[cols[sid], r])
+        bound = _piece_bounds(pb, m, s0, s1, cols[sid], senses[sid], reach_needed)
     return bests
 
 
