@@ -153,6 +153,8 @@ of the mechanism at a point next to where it blows up.
 Program-wide extremes (``summary``) come from a branch and bound on the same enclosures,
 to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
 the fast pass accepted (only motions whose bound can beat the best value are refined).
+At a reach limit ρ is known only to ~√(2 L² ulp) (1e-5 mm for L = 400 mm): pieces too
+narrow to split are left at that precision.
 With few such motions, each is first sampled and zoomed on (inner bounds only) and its
 first pieces grow geometrically away from its best sample, so that most are decided by
 their first enclosure; which pieces are dropped still depends on the enclosures alone.
