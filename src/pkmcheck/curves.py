@@ -36,6 +36,7 @@ rounding error is below 1e-10 in the quantity's unit; the checks of
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -228,8 +229,20 @@ class Paths:
         return int(self.length.shape[0])
 
     def curves(self, which: IntArray) -> Curves:
-        """The curves of motions ``which``, in that order."""
+        """The curves of motions ``which``, in that order (a small program's are built
+        once for all its motions and taken from there)."""
+        if len(self) <= _BUILD_ALL_UP_TO:
+            return self._all.subset(which)
         return curves_from_motions(self.motions, which)
+
+    @functools.cached_property
+    def _all(self) -> Curves:
+        return curves_from_motions(self.motions)
+
+
+#: Up to this many motions :meth:`Paths.curves` builds every curve once (a validation asks
+#: for the curves of a few subsets: each build pays numpy's per-call cost again).
+_BUILD_ALL_UP_TO = 4096
 
 
 def _row_norms(columns: Iterable[FloatArray], n: int) -> FloatArray:

@@ -95,10 +95,17 @@ def test_linear_rows_is_the_matrix_product() -> None:
     np.testing.assert_allclose(linear_rows(w, pts), product, rtol=0, atol=1e-12)
 
 
-def test_paths_build_the_curves_of_any_motions() -> None:
+@pytest.mark.parametrize("build_all_up_to", [0, 4096])
+def test_paths_build_the_curves_of_any_motions(
+    build_all_up_to: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Lengths without curves equal the curves' lengths to the last bit, and the curves
-    of a subset (arcs in any plane among lines, in any order) equal the subset of all."""
+    of a subset (arcs in any plane among lines, in any order) equal the subset of all,
+    whether built for the subset or taken from all the program's curves."""
+    import pkmcheck.curves
     from tests.validate.test_random_machines import random_rows
+
+    monkeypatch.setattr(pkmcheck.curves, "_BUILD_ALL_UP_TO", build_all_up_to)
 
     rows = random_rows(np.random.default_rng(21), 80.0, 300)
     m = make_motions(rows)
