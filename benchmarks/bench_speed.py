@@ -1,0 +1,183 @@
+"""The speed targets in one run: start-up, a small program in process and over HTTP, the
+1,000,000-line program end to end beside LinuxCNC's ``rs274``, and its peak memory.
+
+Each row is measured here as its own benchmark measures it (``bench_startup.py``,
+``bench_validate.py``, ``bench_service.py``, ``bench_motions.py`` print more detail) and
+printed with its target and whether it is met:
+
+- ``pkmcheck --help``: median of 11 fresh processes (≤ 120 ms);
+- ``validate`` of ``samples/pocket-mm.ngc`` in process: median of 50 ``validate_program``
+  calls, the machine resolved once (≤ 5 ms);
+- ``POST /v1/validate`` of it, one client: p50 over 5 s back to back, ``pkmcheck serve``
+  with 2 worker processes (≤ 10 ms);
+- 8 clients on it: validations/s over 5 s (≥ 150/s);
+- ``pkmcheck validate --format json`` of the 1M-line program: fresh process, best of 2,
+  wall time, beside ``rs274`` interpreting the same file (≥ 4 × rs274);
+- ``pkmcheck motions --summary`` of it: the same (≥ 6 × rs274);
+- peak memory of that validation: the validating process's peak RSS per source line
+  (≤ 300 bytes).
+
+    python benchmarks/bench_speed.py [--lines N] [--no-service]
+
+On a machine shared with other work the wall-clock rows vary; the CPU time of the large
+validation is printed beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_interpreter import generate
+from bench_language import rs274_seconds
+from bench_service import phase, start_server
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLES = REPO / "samples"
+CLI = [sys.executable, "-m", "pkmcheck.cli"]
+
+
+#: Runs its arguments as a command and prints its exit status, wall and CPU seconds and
+#: peak RSS: the RSS of the command's own process tree, not of this script's other children.
+_WRAPPER = """
+import json, resource, subprocess, sys, time
+t = time.perf_counter()
+p = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+wall = time.perf_counter() - t
+r = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(json.dumps([p.returncode, wall, r.ru_utime + r.ru_stime, r.ru_maxrss * 1024,
+                  p.stderr.decode(errors="replace")[:500]]))
+"""
+
+
+def fresh_process(cmd: list[str]) -> tuple[float, float, int]:
+    """Wall and CPU seconds and peak RSS (bytes) of ``cmd`` run once in a new process."""
+    out = subprocess.run(
+        [sys.executable, "-c", _WRAPPER, *cmd], capture_output=True, text=True, check=True
+    )
+    code, wall, cpu, peak, err = json.loads(out.stdout)
+    if code not in (0, 1):
+        sys.exit(f"{' '.join(cmd[2:5])} failed: {err}")
+    return float(wall), float(cpu), int(peak)
+
+
+def help_ms() -> float:
+    times = [fresh_process([*CLI, "--help"])[0] for _ in range(11)]
+    return 1e3 * statistics.median(times)
+
+
+def small_in_process_ms() -> float:
+    from pkmcheck.cli.common import read_tool_table
+    from pkmcheck.gcode import interpret
+    from pkmcheck.kinematics.machine import load_machine
+    from pkmcheck.validate import validate_program
+    from pkmcheck.zone import resolve_machine
+
+    machine = resolve_machine(load_machine("isotropic"))
+    tools = read_tool_table(str(SAMPLES / "tools.tbl"))
+    program = interpret((SAMPLES / "pocket-mm.ngc").read_bytes(), machine, tools)
+    for _ in range(5):
+        validate_program(program, machine)
+    times = []
+    for _ in range(50):
+        t0 = time.perf_counter()
+        validate_program(program, machine)
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def service_rows() -> tuple[float, float]:
+    """One client's p50 (ms) and eight clients' validations/s."""
+    body = json.dumps(
+        {
+            "program": (SAMPLES / "pocket-mm.ngc").read_text(),
+            "tools": (SAMPLES / "tools.tbl").read_text(),
+        }
+    ).encode()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = start_server(port, 2, None)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        asyncio.run(phase(url, body, 2, 2.0))  # warm both workers
+        one = asyncio.run(phase(url, body, 1, 5.0))
+        eight = asyncio.run(phase(url, body, 8, 5.0))
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    return 1e3 * one["p50"], eight["rps"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=1_000_000)
+    ap.add_argument("--no-service", action="store_true", help="skip the two HTTP rows")
+    args = ap.parse_args()
+    rows: list[tuple[str, str, str, bool]] = []
+
+    ms = help_ms()
+    rows.append(("pkmcheck --help", f"{ms:.0f} ms", "≤ 120 ms", ms <= 120))
+    ms = small_in_process_ms()
+    rows.append(("validate pocket-mm.ngc in process", f"{ms:.2f} ms", "≤ 5 ms", ms <= 5))
+    if not args.no_service:
+        p50, rps = service_rows()
+        rows.append(("POST /v1/validate, 1 client, p50", f"{p50:.1f} ms", "≤ 10 ms", p50 <= 10))
+        rows.append(("8 clients", f"{rps:.0f} validations/s", "≥ 150/s", rps >= 150))
+
+    data = generate(args.lines)
+    nlines = data.count(b"\n")
+    timed = rs274_seconds(data)
+    ref = timed[0] if timed is not None else None
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.ngc"
+        path.write_bytes(data)
+        runs = [fresh_process([*CLI, "validate", str(path), "--format", "json"]) for _ in range(2)]
+        wall, cpu, peak = min(runs)
+        summary = min(
+            fresh_process([*CLI, "motions", str(path), "--summary"])[0] for _ in range(2)
+        )
+    for what, took, factor in (
+        (f"validate --format json, {nlines:,} lines", wall, 4.0),
+        ("motions --summary of it", summary, 6.0),
+    ):
+        if ref is None:
+            rows.append((what, f"{took:.2f} s (no rs274)", f"≥ {factor:g}× rs274", False))
+        else:
+            rows.append(
+                (
+                    what,
+                    f"{took:.2f} s = {ref / took:.1f}× rs274 ({ref:.2f} s)",
+                    f"≥ {factor:g}× rs274",
+                    ref / took >= factor,
+                )
+            )
+    per_line = peak / nlines
+    rows.append(
+        (
+            "peak memory of that validation",
+            f"{peak / 2**20:.0f} MiB = {per_line:.0f} B/line (CPU {cpu:.2f} s)",
+            "≤ 300 B/line",
+            per_line <= 300,
+        )
+    )
+    width = [max(len(r[i]) for r in rows) for i in range(3)]
+    for what, now, target, met in rows:
+        print(
+            f"{what:<{width[0]}}  {now:<{width[1]}}  {target:<{width[2]}}  "
+            f"{'met' if met else 'NOT met'}"
+        )
+
+
+if __name__ == "__main__":
+    main()
