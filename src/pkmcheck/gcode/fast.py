@@ -35,39 +35,20 @@ from pkmcheck.gcode.rs274 import (
     TINY,
 )
 from pkmcheck.gcode.state import Notices, State
+from pkmcheck.gcode.words import ALLOWED, NLET, parse_words
 
 __all__ = ["Source", "run_fast"]
 
 
-# byte classes
-SPACE, LF, DIGIT, DOT, PLUS, MINUS, LETTER, BAD = range(8)
-_LETTERS = "gxyzijkrfns"
+# table columns, in the order of LETTERS
 G, X, Y, Z, I_, J_, K_, R, F, N, S = range(11)
-NLET = len(_LETTERS)
-
-_CLASS = np.full(256, BAD, dtype=np.uint8)
-for _c in b" \t\r\v\f":
-    _CLASS[_c] = SPACE
-_CLASS[ord("\n")] = LF
-for _c in b"0123456789":
-    _CLASS[_c] = DIGIT
-_CLASS[ord(".")] = DOT
-_CLASS[ord("+")] = PLUS
-_CLASS[ord("-")] = MINUS
-_LETTER_INDEX = np.full(256, 255, dtype=np.uint8)
-for _k, _ch in enumerate(_LETTERS):
-    for _c in (ord(_ch), ord(_ch.upper())):
-        _CLASS[_c] = LETTER
-        _LETTER_INDEX[_c] = _k
-_POW10 = np.array([10.0**k for k in range(23)])
-_MAX_DIGITS = 15
+assert NLET == 11
 
 MIN_CHUNK = 64
-MAX_CHUNK = 1 << 16
+#: Lines per call at most: the per-word arrays of a chunk stay in the caches.
+MAX_CHUNK = 1 << 14
 
 
-_ALLOWED = bytes(sorted(set(b" \t\r\v\f0123456789.+-") | set(_LETTERS.encode())
-                       | set(_LETTERS.upper().encode())))
 
 
 @dataclass
@@ -94,7 +75,7 @@ class Source:
         if not self.lf_lines:
             return False
         line = self.data[int(self.starts[k]) : int(self.ends[k])]
-        return not line.translate(None, _ALLOWED)
+        return not line.translate(None, ALLOWED)
 
     @staticmethod
     def from_bytes(data: bytes) -> Source:
@@ -126,110 +107,6 @@ def _ffill(values: FloatArray, initial: float) -> FloatArray:
     np.maximum.accumulate(idx, out=idx)
     out = np.where(idx >= 0, values[np.maximum(idx, 0)], initial)
     return out
-
-
-def _parse(seg: npt.NDArray[np.uint8], nl: int) -> tuple[FloatArray, BoolArray]:
-    """Words of ``nl`` candidate lines joined by LF: values ``(nl, 11)`` (NaN = absent),
-    and which lines are not plain (to be left to the general interpreter).
-
-    A word is a letter immediately followed by ``[+-]digits[.digits]``; anything else
-    (a blank inside a word, a number without a letter) makes the line "not plain", and
-    the table is only meaningful up to the first such line (the caller stops there).
-    """
-    m = seg.shape[0]
-    cls = np.take(_CLASS, seg)
-    lf = np.flatnonzero(cls == LF)
-    numeric = (cls - DIGIT) <= (MINUS - DIGIT)  # uint8 arithmetic wraps below DIGIT
-    lp = np.flatnonzero(cls == LETTER)
-    # structure: every letter is followed by a number, every number follows a letter
-    nxt = lp + 1
-    ok_letter = np.zeros(lp.shape[0], dtype=bool)
-    inside = nxt < m
-    ok_letter[inside] = numeric[nxt[inside]]
-    run_start = numeric.copy()
-    run_start[1:] &= ~numeric[:-1]
-    rs = np.flatnonzero(run_start)
-    ok_run = rs > 0
-    ok_run[ok_run] = cls[rs[ok_run] - 1] == LETTER
-    signs = np.flatnonzero((cls == MINUS) | (cls == PLUS))
-    inner_sign = signs[(signs == 0) | (cls[np.maximum(signs - 1, 0)] != LETTER)]
-    bad_pos = np.concatenate((lp[~ok_letter], rs[~ok_run], np.flatnonzero(cls == BAD),
-                              inner_sign))
-    cut_line = nl
-    if bad_pos.shape[0]:
-        cut_line = int(np.searchsorted(lf, bad_pos.min()))
-    if cut_line >= nl:
-        cut = m
-    else:
-        cut = int(lf[cut_line - 1]) + 1 if cut_line > 0 else 0
-    lp = lp[: int(np.searchsorted(lp, cut))]
-    run_end = numeric.copy()
-    run_end[:-1] &= ~numeric[1:]
-    ends = np.flatnonzero(run_end[:cut]) + 1
-    del run_start, run_end, numeric
-    n = lp.shape[0]
-    bad_line = np.zeros(nl + 1, dtype=bool)
-    bad_line[cut_line:] = True
-    table = np.full((nl + 1, NLET), np.nan)
-    if n == 0:
-        return table[:nl], bad_line[:nl]
-    per_line = np.diff(np.searchsorted(lp, lf[: max(cut_line, 0)]), prepend=0)
-    line = np.repeat(np.arange(per_line.shape[0]), per_line)
-    if line.shape[0] < n:
-        line = np.concatenate((line, np.full(n - line.shape[0], per_line.shape[0])))
-    length = ends - lp - 1
-    width = int(min(int(length.max()), 16))
-    too_long = length > 16
-    # numbers right-aligned in rows of `width` bytes: row t is seg[end_t - width : end_t]
-    padded = np.concatenate((np.zeros(width, dtype=np.uint8), seg[:cut]))
-    rows = np.lib.stride_tricks.sliding_window_view(padded, width)[ends]
-    valid = np.arange(width) >= (width - length)[:, None]
-    dv = rows - np.uint8(48)  # wraps: non-digits become >= 10
-    digit = dv.astype(np.float64)
-    digit *= valid & (dv < 10)
-    del dv
-    mant_all = digit @ _POW10[width - 1 :: -1][:width]
-    is_dot = rows == 46
-    is_dot &= valid
-    ndots = is_dot.sum(axis=1)
-    # characters right of the (first) dot
-    frac = (width - 1) - np.argmax(is_dot, axis=1)
-    del rows, digit, padded, is_dot, valid
-    # a sign may only open a number (LinuxCNC read_real_number); the first character
-    # after the letter tells the sign
-    first_char = seg[lp + 1]
-    negative = first_char == 45
-    nsigns = (negative | (first_char == 43)).astype(np.int64)
-    ndigits = length - ndots - nsigns
-    bad_tok = too_long | (ndots > 1) | (ndigits < 1) | (ndigits > _MAX_DIGITS)
-    # the dot's slot weighs like a digit in mant_all: digits left of it are 10x too big.
-    # Split at 10**(frac+1) (exact for integers below 2**53) and put the left part back.
-    has_dot = ndots == 1
-    fr = np.clip(frac, 0, 21)
-    right = np.fmod(mant_all, _POW10[fr + 1])
-    mant = np.where(has_dot, (mant_all - right) / 10.0 + right, mant_all)
-    value = mant / _POW10[np.where(has_dot, fr, 0)]
-    value = np.where(negative, -value, value)
-
-    let = _LETTER_INDEX[seg[lp]].astype(np.int64)
-    bad_line[line[bad_tok]] = True
-    key = line * NLET + let
-    counts = np.bincount(key, minlength=(nl + 1) * NLET)
-    bad_line[np.flatnonzero(counts > 1) // NLET] = True
-    # N only as the first word of its line, and a plain integer
-    is_n = np.flatnonzero(let == N)
-    if is_n.shape[0]:
-        first_word = (is_n == 0) | (line[np.maximum(is_n - 1, 0)] != line[is_n])
-        bad_n = ~first_word | (ndots[is_n] > 0) | (nsigns[is_n] > 0)
-        bad_line[line[is_n[bad_n]]] = True
-    flat = table.reshape(-1)
-    flat[key] = value
-    table = table[:nl]
-    gv = table[:, G]
-    bad_g = ~np.isnan(gv) & ~np.isin(gv, (0.0, 1.0, 2.0, 3.0))
-    bad = bad_line[:nl] | bad_g
-    return table, bad
-
 
 
 def _arc_centres(table: FloatArray, mode: FloatArray, pos: FloatArray, arc_rows: IntArray,
@@ -313,7 +190,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     nl = last - first
     b0 = int(src.starts[first])
     b1 = int(src.ends[last - 1])
-    table, bad = _parse(src.arr[b0:b1], nl)
+    table, bad = parse_words(src.data, b0, b1, src.starts[first:last])
     sc = st.scale
     # modal motion per line, 0..3 or -1
     gv = table[:, G]

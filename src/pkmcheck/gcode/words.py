@@ -1,0 +1,222 @@
+"""The words of a run of plain lines, read from the bytes with a few whole-array passes.
+
+The byte classes come from one ``bytes.translate`` (C speed, no index array), the
+structure of every line (each letter followed by a number, each number after a letter, a
+sign only right after its letter, no other character) from a second translate of the
+pairs of adjacent classes, and the numbers from 16-byte windows ending at each number,
+read as two little-endian 64-bit integers and converted eight digits at a time (the
+SWAR method of Lemire's ``parse_eight_digits_unrolled``). The value is the exact integer
+mantissa divided by a power of ten: one correctly rounded division, the same double as
+``float()`` and LinuxCNC's ``strtod`` give (mantissa below 10**15 < 2**53, power at
+most 10**15, both exact).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+
+__all__ = ["ALLOWED", "LETTERS", "NLET", "parse_words"]
+
+U64Array = npt.NDArray[np.uint64]
+
+# byte classes
+SPACE, LF, DIGIT, DOT, PLUS, MINUS, LETTER, BAD = range(8)
+#: Word letters the fast path reads, in table column order (see :mod:`pkmcheck.gcode.fast`).
+LETTERS = "gxyzijkrfns"
+NLET = len(LETTERS)
+_N = LETTERS.index("n")
+_G = LETTERS.index("g")
+#: Every byte a plain line may contain.
+ALLOWED = bytes(sorted(set(b" \t\r\v\f0123456789.+-") | set(LETTERS.encode())
+                       | set(LETTERS.upper().encode())))
+#: Widest number read (sign, digits and dot); longer ones are left to the general path.
+MAX_WIDTH = 16
+#: Most digits in a number (the mantissa stays below 2**53).
+MAX_DIGITS = 15
+
+
+def _class_table() -> bytes:
+    table = bytearray([BAD] * 256)
+    for c in b" \t\r\v\f":
+        table[c] = SPACE
+    table[ord("\n")] = LF
+    for c in b"0123456789":
+        table[c] = DIGIT
+    table[ord(".")] = DOT
+    table[ord("+")] = PLUS
+    table[ord("-")] = MINUS
+    for ch in LETTERS:
+        table[ord(ch)] = table[ord(ch.upper())] = LETTER
+    return bytes(table)
+
+
+def _pair_tables() -> tuple[bytes, bytes]:
+    """For the pair code ``8 * class(previous byte) + class(byte)``: whether the byte
+    breaks the structure of a plain line, and whether the previous byte ends a number."""
+    bad = bytearray(256)
+    num_end = bytearray(256)
+    numeric = (DIGIT, DOT, PLUS, MINUS)
+    for p in range(8):
+        for n in range(8):
+            broken = (
+                n == BAD or p == BAD
+                or (p == LETTER and n not in numeric)  # a letter without a number
+                or (n in (PLUS, MINUS) and p != LETTER)  # a sign only opens a number
+                or (n in (DIGIT, DOT) and p in (SPACE, LF))  # a number without a letter
+                or (p in (PLUS, MINUS) and n not in (DIGIT, DOT))  # a sign alone
+            )
+            bad[8 * p + n] = broken
+            num_end[8 * p + n] = p in numeric and n not in numeric
+    return bytes(bad), bytes(num_end)
+
+
+_CLASS = _class_table()
+_BAD_PAIR, _NUM_END = _pair_tables()
+_LETTER_INDEX = np.full(256, NLET, dtype=np.intp)
+for _k, _ch in enumerate(LETTERS):
+    _LETTER_INDEX[ord(_ch)] = _LETTER_INDEX[ord(_ch.upper())] = _k
+#: Left padding of a chunk, so that every 16-byte window lies inside it (LF: an empty line).
+_PAD = b"\n" * MAX_WIDTH
+#: MASK[k]: the top k bytes of a 64-bit word (the last k characters of its 8).
+_MASK = np.array([0] + [((1 << 64) - 1) << (8 * (8 - k)) & ((1 << 64) - 1)
+                        for k in range(1, 9)], dtype=np.uint64)
+_NO_DOT = MAX_WIDTH + 1
+_P10 = np.array([10**k for k in range(_NO_DOT + 2)], dtype=np.uint64)
+_F10S = np.array([10.0**k for k in range(MAX_WIDTH + 2)]
+                 + [-(10.0**k) for k in range(MAX_WIDTH + 2)])
+_ONES = 0x0101010101010101
+_ZEROS = 0x3030303030303030  # eight '0' characters
+
+
+def _eight_digits(x: U64Array) -> U64Array:
+    """Eight digit values (one per byte, the first character in the lowest byte) as an
+    integer: three multiply-and-shift steps (wrapping uint64 arithmetic is intended)."""
+    x = (x * np.uint64(2561)) >> np.uint64(8)
+    x &= np.uint64(0x00FF00FF00FF00FF)
+    x *= np.uint64(6553601)
+    x >>= np.uint64(16)
+    x &= np.uint64(0x0000FFFF0000FFFF)
+    x *= np.uint64(42949672960001)
+    x >>= np.uint64(32)
+    return x
+
+
+def _halves(rows: npt.NDArray[np.void], width: IntArray) -> tuple[U64Array, U64Array]:
+    """The first and last 8 bytes of each 16-byte row, the bytes left of the number
+    replaced by '0' (a leading zero)."""
+    w = rows.view("<u8").reshape(-1, 2)
+    out = []
+    for half, keep in ((w[:, 0], np.clip(width - 8, 0, 8)), (w[:, 1], np.minimum(width, 8))):
+        mask = _MASK[keep]
+        x = half & mask
+        x |= np.uint64(_ZEROS) & ~mask
+        out.append(x)
+    return out[0], out[1]
+
+
+def _numbers(buf: bytes, lp: IntArray, ends: IntArray
+             ) -> tuple[FloatArray, BoolArray, BoolArray]:
+    """Values of the numbers after the letters at ``lp`` (ending before ``ends``), which
+    are not plain numbers (more than one dot, no digit, too many digits), and which are
+    not plain integers (a dot or a sign)."""
+    length = ends - lp - 1
+    width = np.minimum(length, MAX_WIDTH)
+    windows = np.ndarray(shape=(len(buf) - MAX_WIDTH + 1,), dtype=f"V{MAX_WIDTH}",
+                         buffer=buf, strides=(1,))
+    lo, hi = _halves(windows[ends - MAX_WIDTH], width)
+    # dots: bytes equal to '.' (the zero-byte test is exact here: no byte of a number
+    # xor '.' is 0x01, the only value that could borrow into a false hit)
+    dots = []
+    for x in (lo, hi):
+        t = x ^ np.uint64(0x2E2E2E2E2E2E2E2E)
+        z = (t - np.uint64(_ONES)) & ~t
+        z &= np.uint64(0x8080808080808080)
+        dots.append(z)
+    zl, zh = dots
+    ndots = np.bitwise_count(zl).astype(np.int64) + np.bitwise_count(zh)
+    # characters right of the dot: its byte index k in its half is popcount(flag - 1) // 8;
+    # NO_DOT when there is none
+    one = np.uint64(1)
+    frac = np.where(zh != 0, 7 - np.bitwise_count(zh - one).astype(np.int64) // 8,
+                    np.where(zl != 0, 15 - np.bitwise_count(zl - one).astype(np.int64) // 8,
+                             _NO_DOT))
+    # digit values: '0'-'9' have bit 4 set, '.', '+' and '-' do not
+    digits = []
+    for x in (lo, hi):
+        flag = (x >> np.uint64(4)) & np.uint64(_ONES)
+        flag *= np.uint64(0xFF)
+        flag &= x
+        flag &= np.uint64(0x0F0F0F0F0F0F0F0F)
+        digits.append(_eight_digits(flag))
+    slots = digits[0] * np.uint64(10**8) + digits[1]
+    # the dot's slot weighs like a digit: with slots = left * 10**(frac+1) + right, the
+    # mantissa is left * 10**frac + right = slots - 9 * left * 10**frac (without a dot,
+    # left = 0: slots < 10**16 <= 10**(NO_DOT+1))
+    left = slots // _P10[frac + 1]
+    left *= _P10[frac] * np.uint64(9)
+    mant = slots - left
+    frac[frac == _NO_DOT] = 0
+    first = np.frombuffer(buf, dtype=np.uint8)[lp + 1]
+    negative = first == 45
+    # dividing by -10**frac negates exactly: one pass for the sign
+    value = mant.astype(np.float64)
+    value /= _F10S[frac + (MAX_WIDTH + 2) * negative]
+    nsigns = negative | (first == 43)
+    ndigits = length - ndots - nsigns
+    bad = (length > MAX_WIDTH) | (ndots > 1) | (ndigits < 1) | (ndigits > MAX_DIGITS)
+    return value, bad, (ndots > 0) | nsigns
+
+
+def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
+                ) -> tuple[FloatArray, BoolArray]:
+    """Words of the lines of ``data[b0:b1]`` (LF-terminated lines starting at
+    ``line_starts``, absolute offsets, ``(nl,)``).
+
+    Returns the values ``(nl, NLET)`` (NaN = absent) and which lines are not plain (to
+    be left to the general interpreter). The table is only meaningful up to the first
+    line that breaks the structure: that line and all after it are marked not plain.
+    """
+    nl = int(line_starts.shape[0])
+    buf = _PAD + data[b0:b1] + b"\n"
+    starts = line_starts - (b0 - len(_PAD))
+    cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
+    pair = cls[:-1] * np.uint8(8)
+    pair += cls[1:]
+    codes = pair.tobytes()
+    del pair
+    # pair k is (byte k, byte k + 1): a break at k belongs to byte k + 1's line
+    broken = codes.translate(_BAD_PAIR).find(1)
+    cut_line = nl if broken < 0 else int(np.searchsorted(starts, broken + 1, "right")) - 1
+    cut = len(buf) if cut_line >= nl else int(starts[cut_line])
+    bad_line = np.zeros(nl + 1, dtype=bool)
+    bad_line[cut_line:] = True
+    table = np.full((nl + 1, NLET), np.nan)
+    lp = np.flatnonzero(cls[:cut] == LETTER)
+    ends = np.flatnonzero(np.frombuffer(codes.translate(_NUM_END), dtype=np.bool_)[:cut]) + 1
+    if lp.shape[0] != ends.shape[0]:  # pragma: no cover - the structure check rules it out
+        bad_line[:] = True
+        return table[:nl], bad_line[:nl]
+    if lp.shape[0] == 0:
+        return table[:nl], bad_line[:nl]
+    value, bad_tok, not_integer = _numbers(buf, lp, ends)
+    per_line = np.diff(np.searchsorted(lp, starts[:cut_line]), append=lp.shape[0])
+    line = np.repeat(np.arange(cut_line), per_line)
+    let = _LETTER_INDEX[np.frombuffer(buf, np.uint8)[lp]]
+    bad_line[line[bad_tok]] = True
+    key = line * NLET + let
+    counts = np.bincount(key, minlength=(nl + 1) * NLET)
+    bad_line[np.flatnonzero(counts > 1) // NLET] = True
+    # N only as the first word of its line, and a plain integer
+    is_n = np.flatnonzero(let == _N)
+    if is_n.shape[0]:
+        first_word = (is_n == 0) | (line[np.maximum(is_n - 1, 0)] != line[is_n])
+        bad_n = ~first_word | not_integer[is_n]
+        bad_line[line[is_n[bad_n]]] = True
+    table.reshape(-1)[key] = value
+    table = table[:nl]
+    gv = table[:, _G]
+    bad_g = ~np.isnan(gv) & ~np.isin(gv, (0.0, 1.0, 2.0, 3.0))
+    return table, bad_line[:nl] | bad_g

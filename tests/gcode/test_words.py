@@ -1,0 +1,133 @@
+"""The fast path's word reader: exact numbers, which lines are plain, chunk boundaries."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pkmcheck.gcode.fast import MAX_CHUNK, Source
+from pkmcheck.gcode.program import run
+from pkmcheck.gcode.words import LETTERS, parse_words
+from pkmcheck.kinematics.machine import load_machine
+
+ISO = load_machine("isotropic")
+
+
+def words(text: bytes) -> tuple[np.ndarray, np.ndarray]:
+    src = Source.from_bytes(text)
+    n = src.nlines
+    return parse_words(src.data, int(src.starts[0]), int(src.ends[n - 1]), src.starts)
+
+
+def first_not_plain(text: bytes) -> int:
+    bad = words(text)[1]
+    hits = np.flatnonzero(bad)
+    return int(hits[0]) if hits.shape[0] else len(bad)
+
+
+def random_numbers(rng: np.random.Generator, count: int) -> list[str]:
+    out = []
+    for _ in range(count):
+        nd = int(rng.integers(1, 16))
+        digits = "".join(str(d) for d in rng.integers(0, 10, nd))
+        dot = int(rng.integers(-1, nd + 1))  # -1: no dot
+        body = digits if dot < 0 else digits[:dot] + "." + digits[dot:]
+        sign = ["", "-", "+"][int(rng.integers(0, 3))]
+        if len(sign + body) <= 16:
+            out.append(sign + body)
+    return out
+
+
+def test_numbers_are_the_doubles_float_reads() -> None:
+    rng = np.random.default_rng(7)
+    numbers = random_numbers(rng, 20000) + [
+        "0", "-0", "+0", "-0.0", ".5", "5.", "-.5", "+5.", "000000000000001",
+        "123456789012345", "1234567890.12345", ".123456789012345", "-99999999.999999",
+        "0.1", "0.3", "2.675", "9007199254740.99", "-12345678901.234",
+    ]
+    text = "".join(f"X{v}\n" for v in numbers).encode()
+    table, bad = words(text)
+    assert not bad.any()
+    x = table[:, LETTERS.index("x")]
+    expected = np.array([float(v) for v in numbers])
+    # bit for bit, signed zeros included
+    assert x.tobytes() == expected.tobytes()
+
+
+@pytest.mark.parametrize(("line", "plain"), [
+    (b"G1 X1.5 Y-2 Z+.25 F100", True),
+    (b"x1y2z3", True),
+    (b"N10 G1 X1", True),
+    (b"  \t X1 \r", True),
+    (b"", True),
+    (b"X 1", False),  # a blank inside a word
+    (b"X1 2", False),  # a number without a letter
+    (b"X1-2", False),  # a sign inside a number
+    (b"X--1", False),
+    (b"X-", False),
+    (b"X.", False),  # no digit
+    (b"X1.2.3", False),
+    (b"X1 X2", False),  # a letter twice
+    (b"G1 N10 X1", False),  # N after another word
+    (b"N1.5 X1", False),
+    (b"N-1 X1", False),
+    (b"G4 P1", False),
+    (b"G1.5 X1", False),
+    (b"G21", False),
+    (b"X1 (comment)", False),
+    (b"X1 ; comment", False),
+    (b"M3 X1", False),
+    (b"X1e3", False),
+    (b"X1234567890123456", False),  # 16 digits
+    (b"X-1234567890.12345", False),  # 17 characters
+    (b"X1234567890.12345", True),  # 16 characters, 15 digits
+])
+def test_which_lines_are_plain(line: bytes, plain: bool) -> None:
+    text = b"X0\n" + line + b"\nX1\n"
+    assert first_not_plain(text) == (3 if plain else 1)
+
+
+def test_everything_after_a_broken_line_is_left_to_the_general_path() -> None:
+    # the table is only read up to the first line that breaks the structure
+    text = b"X1\nY2\nX 3\nY4\n"
+    bad = words(text)[1]
+    assert bad.tolist() == [False, False, True, True]
+
+
+def test_a_word_rule_only_marks_its_own_line() -> None:
+    table, bad = words(b"X1\nX2 X3\nY4\n")
+    assert bad.tolist() == [False, True, False]
+    assert table[2, LETTERS.index("y")] == 4.0
+
+
+def assert_same_motions(data: bytes) -> None:
+    a = run(data, ISO, None, fast=True).motions
+    b = run(data, ISO, None, fast=False).motions
+    assert len(a) == len(b)
+    for name in ("kind", "plane", "direction", "turns", "line", "start", "end", "center",
+                 "feed", "inverse_time", "work_offset"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize("breaks", [(), (MAX_CHUNK - 1, MAX_CHUNK, MAX_CHUNK + 1),
+                                    (1, 2 * MAX_CHUNK + 3)])
+def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> None:
+    # more lines than one chunk, with lines the fast path does not read at and around
+    # the chunk boundaries: the motions are the general path's, bit for bit
+    n = 2 * MAX_CHUNK + 50
+    k = np.arange(n)
+    lines = [f"X{(i % 977) * 0.0625:.4f} Y{-(i % 631) * 0.125:.3f} Z{(i % 7) - 3}"
+             for i in k.tolist()]
+    for b in breaks:
+        lines[b] = f"(here) {lines[b]}"
+    lines[100] = "G3 X5 Y5 R10"
+    lines[101] = "G1 X0 Y0"
+    data = ("G21 G90 F500\nG1 " + "\n".join(lines) + "\nM2\n").encode()
+    assert_same_motions(data)
+    m = run(data, ISO, None).motions
+    assert len(m) == n
+    assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625 + 0.0,
+                                     -((n - 1) % 631) * 0.125, (n - 1) % 7 - 3.0]
+    assert math.isclose(float(m.feed[5]), 500.0)
