@@ -57,12 +57,17 @@ def generate(lines: int, seed: int = 1) -> bytes:
     return ("\n".join(out) + "\n").encode()
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def program_arguments(doc: str, repeat: int = 3) -> argparse.Namespace:
+    """``--lines``, ``--repeat`` and ``--no-rs274`` of the benchmarks on :func:`generate`."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--lines", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=repeat)
     ap.add_argument("--no-rs274", action="store_true", help="do not time rs274")
-    args = ap.parse_args()
+    return ap.parse_args()
+
+
+def main() -> None:
+    args = program_arguments(__doc__)
     machine = load_machine("isotropic")
     data = generate(args.lines)
     nlines = data.count(b"\n")

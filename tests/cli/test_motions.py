@@ -68,3 +68,26 @@ def test_summary_length_is_the_validation_length() -> None:
     rapid = math.dist(m.start[0], m.end[0])  # from the machine's initial position
     expected = rapid + 10.0 + 2 * math.pi * 10.0 + math.hypot(math.pi * 5.0, 3.0)
     assert summary(program)["length_mm"] == pytest.approx(expected, abs=1e-6)
+
+
+def test_path_length_is_the_curves_sum_bit_for_bit() -> None:
+    # straight motions in blocks, arcs (with full turns, in the three planes) from their
+    # curves: the very sum the validation's curves give
+    from pkmcheck.cli.motions import path_length
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.gcode import interpret
+    from pkmcheck.kinematics import preset
+
+    lines = ["G21 G90 G17 F300", "G0 X1 Y1 Z0"]
+    for k in range(70000):
+        x, y = 1 + (k % 97) * 0.37, 1 + (k % 89) * 0.29
+        if k % 1000 == 500:
+            lines.append(f"G{2 + k % 2} X{x:.4f} Y{y:.4f} R{20 + k % 7} P{1 + k % 3}")
+        elif k % 1000 == 750:
+            lines.append(f"G18 G2 X{x:.4f} Z1 R30\nG19 G3 Y{y:.4f} Z0 R25\nG17")
+        else:
+            lines.append(f"G1 X{x:.4f} Y{y:.4f} Z{(k % 5) * 0.1:.1f}")
+    program = interpret("\n".join(lines + ["M2"]), preset("isotropic"))
+    m = program.motions
+    assert int((m.kind == 2).sum()) == 70 + 140
+    assert path_length(m) == float(curves_from_motions(m).length.sum())

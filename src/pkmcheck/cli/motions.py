@@ -19,6 +19,7 @@ from pkmcheck.cli.common import (
 )
 
 if TYPE_CHECKING:
+    from pkmcheck.arrays import IntArray
     from pkmcheck.gcode.motions import InterpretedProgram, Motions
 
 __all__ = ["add_commands", "motion_records", "path_length", "summary"]
@@ -65,12 +66,38 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
 
 def path_length(motions: Motions) -> float:
     """Length of the whole path in mm: the exact curves' (arcs and helices, full turns
-    included), as the validation measures it (:func:`pkmcheck.curves.curves_from_motions`)."""
-    from pkmcheck.curves import curves_from_motions
+    included), as the validation measures it (:func:`pkmcheck.curves.curves_from_motions`).
 
-    if len(motions) == 0:
+    The same per-motion lengths, summed in the same order: the straight motions' in
+    blocks (no curve coefficients for them), the arcs' from their curves.
+    """
+    import numpy as np
+
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.gcode.motions import MotionKind
+
+    n = len(motions)
+    if n == 0:
         return 0.0
-    return float(curves_from_motions(motions).length.sum())
+    length = np.empty(n)
+    block = 1 << 16
+    with np.errstate(over="ignore"):  # an overflow gives an infinite length
+        for k in range(0, n, block):
+            lin = motions.end[k : k + block] - motions.start[k : k + block]
+            np.sqrt(np.einsum("ij,ij->i", lin, lin), out=length[k : k + block])
+    arcs = np.flatnonzero(motions.kind == MotionKind.ARC)
+    if arcs.shape[0]:
+        length[arcs] = curves_from_motions(_subset(motions, arcs)).length
+    return float(length.sum())
+
+
+def _subset(motions: Motions, idx: IntArray) -> Motions:
+    """Motions ``idx`` alone."""
+    from dataclasses import fields, replace
+
+    taken = {f.name: getattr(motions, f.name)[idx] for f in fields(motions)
+             if f.name != "call_stacks" and getattr(motions, f.name) is not None}
+    return replace(motions, **taken)
 
 
 def summary(program: InterpretedProgram) -> dict[str, Any]:
@@ -79,9 +106,8 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
 
     m = program.motions
     if len(m):
-        pts = np.concatenate([m.start[:1], m.end])
-        lo = np.round(pts.min(axis=0), 6).tolist()
-        hi = np.round(pts.max(axis=0), 6).tolist()
+        lo = np.round(np.minimum(m.start[0], m.end.min(axis=0)), 6).tolist()
+        hi = np.round(np.maximum(m.start[0], m.end.max(axis=0)), 6).tolist()
     else:
         lo = hi = None
     return {"lines": program.lines, "motions": len(m), "extent": {"min": lo, "max": hi},

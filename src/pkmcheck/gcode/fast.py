@@ -286,12 +286,12 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     feed_out = A["feed"][k0:k1]
     np.copyto(feed_out, feed[mv])
     feed_out[kind == 0] = np.nan
-    A["turns"][k0:k1] = 0
-    A["inverse_time"][k0:k1] = np.nan
-    A["work_offset"][k0:k1] = st.offset()
+    out.fill("turns", k0, k1, 0)
+    out.fill("inverse_time", k0, k1, np.nan)
+    out.fill("work_offset", k0, k1, np.asarray(st.offset()))
     np.add(mv, first + 1, out=A["line"][k0:k1])
-    A["xy_rotation"][k0:k1] = 0.0
-    A["call_site"][k0:k1] = call_site
+    out.fill("xy_rotation", k0, k1, 0.0)
+    out.fill("call_site", k0, k1, call_site)
     # --- state after the run ----------------------------------------------------------------
     if nm:
         st.pos = [float(v) for v in pos[-1]]

@@ -4,6 +4,11 @@ The arrays are allocated once for about one motion per source line and grown if 
 program makes more (canned cycles); the fast path writes its results straight into
 them, so no second copy of the output is ever made (the interpreter's memory budget is
 300 bytes per source line).
+
+The columns that are one value for a whole program in the usual case (turns, G93 time,
+work offset, rotation, call site) are not allocated until a motion needs another value:
+then :meth:`MotionBuffer.build` returns a read-only broadcast view of the value, and
+neither the memory nor the time to write a million copies of it is spent.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ import numpy.typing as npt
 
 from pkmcheck.gcode.motions import Motions
 
-__all__ = ["COLS", "FIELDS", "MotionBuffer"]
+__all__ = ["COLS", "FIELDS", "LAZY", "MotionBuffer"]
 
 #: Column layout of one motion row in the general path:
 #: kind, start(3), end(3), center(3), plane, direction, turns, feed, inverse_time,
@@ -39,6 +44,16 @@ FIELDS: tuple[tuple[str, int, int, type], ...] = (
 
 Array = npt.NDArray[np.generic]
 
+#: Columns kept as one value until a motion differs (see the module's docstring).
+LAZY = frozenset({"turns", "inverse_time", "work_offset", "xy_rotation", "call_site"})
+_WIDTH = {name: width for name, _col, width, _dtype in FIELDS}
+_DTYPE = {name: dtype for name, _col, _width, dtype in FIELDS}
+
+
+def _same(values: Array, constant: Array) -> bool:
+    """Whether every row of ``values`` is ``constant`` (NaN equals NaN)."""
+    return bool(np.all((values == constant) | (np.isnan(values) & np.isnan(constant))))
+
 
 class MotionBuffer:
     """Growable struct-of-arrays store of motions."""
@@ -48,6 +63,8 @@ class MotionBuffer:
         self.n = 0
         self.capacity = 0
         self.arrays: dict[str, Array] = {}
+        #: value of each lazy column not allocated yet (None: no motion so far)
+        self.constant: dict[str, Array | None] = dict.fromkeys(LAZY)
         self._grow(max(capacity, 16))
 
     @property
@@ -57,6 +74,8 @@ class MotionBuffer:
 
     def _grow(self, capacity: int) -> None:
         for name, _col, width, dtype in FIELDS:
+            if name in self.constant:
+                continue
             shape = (capacity, 3) if width == 3 else (capacity,)
             new: Array = np.empty(shape, dtype=dtype)
             old = self.arrays.get(name)
@@ -64,6 +83,29 @@ class MotionBuffer:
                 new[: self.n] = old[: self.n]
             self.arrays[name] = new
         self.capacity = capacity
+
+    def _materialize(self, name: str) -> Array:
+        """Allocate lazy column ``name``, its first motions set to its constant."""
+        shape = (self.capacity, 3) if _WIDTH[name] == 3 else (self.capacity,)
+        arr: Array = np.empty(shape, dtype=_DTYPE[name])
+        constant = self.constant.pop(name)
+        if constant is not None:
+            arr[: self.n] = constant
+        self.arrays[name] = arr
+        return arr
+
+    def fill(self, name: str, k0: int, k1: int, value: float | Array) -> None:
+        """Set column ``name`` of motions ``k0:k1`` (reserved by :meth:`take`) to ``value``."""
+        if name in self.constant:
+            constant = self.constant[name]
+            v: Array = np.array(value, dtype=_DTYPE[name])
+            if constant is None and k0 == 0:
+                self.constant[name] = v
+                return
+            if constant is not None and _same(v, constant):
+                return
+            self._materialize(name)
+        self.arrays[name][k0:k1] = value
 
     def add(self, row: tuple[float, ...]) -> None:
         """One motion, laid out as :data:`COLS` (kept as a row until the next flush)."""
@@ -79,16 +121,21 @@ class MotionBuffer:
         self.rows = []
         k = self.take(a.shape[0])
         for name, col, width, _dtype in FIELDS:
-            dst = self.arrays[name]
-            if width == 1:
-                dst[k : k + a.shape[0]] = a[:, col]
-            else:
-                dst[k : k + a.shape[0]] = a[:, col : col + width]
+            values = a[:, col] if width == 1 else a[:, col : col + width]
+            if name in self.constant:
+                constant = self.constant[name]
+                if constant is None and k == 0:
+                    constant = self.constant[name] = np.array(values[0], dtype=_DTYPE[name])
+                if constant is not None and _same(values, constant):
+                    continue
+                self._materialize(name)
+            self.arrays[name][k : k + a.shape[0]] = values
 
     def take(self, count: int) -> int:
         """Reserve ``count`` motions at the end; returns the index of the first.
 
-        The caller fills every field of ``arrays[name][k : k + count]``.
+        The caller fills every field of ``arrays[name][k : k + count]``, the columns of
+        :data:`LAZY` through :meth:`fill`.
         """
         if self.rows:
             self.flush()
@@ -104,11 +151,19 @@ class MotionBuffer:
         self.flush()
         n = self.n
         out: dict[str, Array] = {}
-        for name, _col, _width, _dtype in FIELDS:
+        for name, _col, width, dtype in FIELDS:
+            if name in self.constant:
+                constant = self.constant[name]
+                if constant is None:
+                    constant = np.zeros(width, dtype=dtype) if width == 3 else dtype(0)
+                shape = (n, 3) if width == 3 else (n,)
+                out[name] = np.broadcast_to(np.asarray(constant, dtype=dtype), shape)
+                continue
             arr = self.arrays[name]
             # keep the allocation when it is mostly used; otherwise free the slack
             out[name] = arr[:n] if n >= self.capacity // 2 else arr[:n].copy()
         self.arrays = {}
+        self.constant = dict.fromkeys(LAZY)
         rotation = out.pop("xy_rotation")
         rotated = bool(np.any(rotation != 0.0))
         site = out.pop("call_site")

@@ -52,6 +52,9 @@ class Notice:
 class Motions:
     """Every motion of a program, struct of arrays, machine coordinates (mm, mm/min).
 
+    The arrays are read-only in use; a column that is one value for every motion (the
+    usual ``turns``, ``inverse_time``, ``work_offset``) may be a broadcast view of it.
+
     Attributes
     ----------
     kind : (N,) int8
