@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.motionbuf import MotionBuffer
@@ -56,7 +55,6 @@ class Source:
     """A program as bytes with its line table."""
 
     data: bytes
-    arr: npt.NDArray[np.uint8]
     starts: IntArray
     ends: IntArray
     lf_lines: bool  # lines end at LF (the fast path needs that)
@@ -80,23 +78,38 @@ class Source:
     @staticmethod
     def from_bytes(data: bytes) -> Source:
         """Line table of ``data`` (see :mod:`pkmcheck.gcode.lexer` for the line-end rule)."""
-        arr = np.frombuffer(data, dtype=np.uint8)
-        n = arr.shape[0]
-        lf = np.flatnonzero(arr == 10)
-        if lf.shape[0] == 0 and n and data.find(b"\r") >= 0:
+        n = len(data)
+        if n and data.find(b"\n") < 0 and data.find(b"\r") >= 0:
             # classic Mac line ends: lines at CR, general path only; such files are rare
-            cr = np.flatnonzero(arr == 13)
+            cr = _positions(data, 13, data.count(b"\r"))
             ends = cr if cr[-1] == n - 1 else np.append(cr, n)
             starts = np.concatenate(([0], cr + 1))[: ends.shape[0]]
-            return Source(data, arr, starts.astype(np.int64), ends.astype(np.int64), False)
-        ends = lf.astype(np.int64)
-        if n and (lf.shape[0] == 0 or lf[-1] != n - 1):
-            ends = np.append(ends, n)
+            return Source(data, starts.astype(np.int64), ends.astype(np.int64), False)
+        count = data.count(b"\n")
+        last_open = n > 0 and data[-1] != 10  # a last line without its LF
+        ends = _positions(data, 10, count, extra=int(last_open))
+        if last_open:
+            ends[-1] = n
         starts = np.empty_like(ends)
         if starts.shape[0]:
             starts[0] = 0
-            starts[1:] = lf[: ends.shape[0] - 1] + 1
-        return Source(data, arr, starts, ends, True)
+            np.add(ends[:-1], 1, out=starts[1:])
+        return Source(data, starts, ends, True)
+
+
+def _positions(data: bytes, byte: int, count: int, extra: int = 0) -> IntArray:
+    """Offsets of ``byte`` in ``data`` (``count`` of them), then ``extra`` free slots:
+    found a block at a time, so that no array as long as the text is made."""
+    out = np.empty(count + extra, dtype=np.int64)
+    arr = np.frombuffer(data, dtype=np.uint8)
+    block = 1 << 20
+    j = 0
+    for k in range(0, arr.shape[0], block):
+        hits = np.flatnonzero(arr[k : k + block] == byte)
+        hits += k
+        out[j : j + hits.shape[0]] = hits
+        j += hits.shape[0]
+    return out
 
 
 def _ffill(values: FloatArray, initial: float) -> FloatArray:
