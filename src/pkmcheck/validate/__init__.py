@@ -153,6 +153,9 @@ of the mechanism at a point next to where it blows up.
 Program-wide extremes (``summary``) come from a branch and bound on the same enclosures,
 to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
 the fast pass accepted (only motions whose bound can beat the best value are refined).
+With few such motions, each is first sampled and zoomed on (inner bounds only) and its
+first pieces grow geometrically away from its best sample, so that most are decided by
+their first enclosure; which pieces are dropped still depends on the enclosures alone.
 """
 
 from __future__ import annotations
@@ -164,7 +167,7 @@ from typing import ParamSpec, TypeVar
 
 import numpy as np
 
-from pkmcheck.curves import curves_from_motions
+from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
@@ -234,6 +237,7 @@ def validate_program(
     tolerance: float = 0.001,
     trajectory: bool = False,
     initial_position_source: str = "the machine description",
+    workers: int = 1,
 ) -> Report:
     """Prove every motion of ``program`` valid on ``machine``, or say where it is not.
 
@@ -253,6 +257,9 @@ def validate_program(
         Also compute the joint trajectory (:func:`pkmcheck.trajectory.joint_trajectory`).
     initial_position_source
         Wording of the notice saying where the first motion was assumed to start from.
+    workers
+        Threads a large program's motions are checked on (blocks of 65,536 motions; the
+        report does not depend on it).
 
     Returns
     -------
@@ -269,14 +276,16 @@ def validate_program(
     st = make_setup(resolved)
     motions = program.motions
     check_finite_motions(motions)
-    curves = curves_from_motions(motions)
+    # every length, but curves only where they are refined (memory: a large program's
+    # full curves would take more than its motions)
+    paths = Paths.of(motions)
     with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
-        feeds = effective_feeds(motions, resolved.rapid_rate, curves.length)
-    check_finite_motions(motions, curves.length, feeds)
+        feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
+    check_finite_motions(motions, paths.length, feeds)
     # Most motions are proven valid by the fast pass; the full refinement takes the rest.
-    fast = fast_pass(st, curves, motions, feeds)
+    fast = fast_pass(st, paths, feeds, workers)
     rest = np.flatnonzero(~fast.accepted)
-    pb = make_problem(st, curves.subset(rest), feeds[rest])
+    pb = make_problem(st, paths.curves(rest), feeds[rest])
     rec, first_q, capped = pave(pb)
     stretches = merge_stretches(rec)
     un = unreachable_of(stretches)
@@ -302,12 +311,12 @@ def validate_program(
                 message="refinement budget exhausted: undecided pieces are reported as violations",
             )
         )
-    durations_min = motion_durations(motions, curves.length, resolved.rapid_rate)
+    durations_min = motion_durations(motions, paths.length, resolved.rapid_rate)
     by_kind: dict[str, int] = {}
     for v in violations:
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
     errors = sum(1 for v in violations if v.severity == "error")
-    joints, margin, lam, extra = summary_extremes(st, curves, feeds, fast, rest, first_q, un)
+    joints, margin, lam, extra = summary_extremes(st, paths, feeds, fast, rest, first_q, un)
     notices.extend(extra)
     summary = Summary(
         errors=errors,
@@ -321,8 +330,8 @@ def validate_program(
         lines=program.lines,
         motions=len(motions),
         units="inch" if program.units == "inch" else "mm",
-        extent=extent_of(curves, motions),
-        length_mm=float(curves.length.sum()),
+        extent=extent_of(paths),
+        length_mm=float(paths.length.sum()),
         duration_s=float(60.0 * durations_min.sum()),
     )
     traj: TrajectoryData | None = None
