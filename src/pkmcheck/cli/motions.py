@@ -115,7 +115,10 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
 
 
 def _run_motions(args: argparse.Namespace) -> int:
+    from pkmcheck.cli.validate import keep_freed_memory
     from pkmcheck.gcode.program import interpret
+
+    keep_freed_memory()
 
     machine = load_machine_option(args)
     tools = read_tool_table(args.tools) if args.tools else None

@@ -77,6 +77,13 @@ class _Runner:
         #: lines of the program known not to be plain (the fast path is not tried there)
         self.not_plain = bytearray(main.nlines + 1)
 
+    def release(self) -> None:
+        """Drop the texts, line tables and caches now: the runner and its flow refer to
+        each other, and would otherwise keep them until the next garbage collection."""
+        self.sources.clear()
+        self.not_plain = bytearray()
+        self.interp.lang_cache.clear()
+
     def _find_file(self, sub: str) -> str | None:
         """Source key of ``SUB.ngc`` from the extra sources or the folders, loaded once."""
         key = f"{sub}.ngc"
@@ -256,33 +263,36 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
         tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
                      subroutine_dirs, subroutine_sources or {})
-    interp = runner.interp
     try:
-        key, i = runner.run()
-    except BlockError as exc:
-        interp.error(interp.line, exc.column, exc.message)
-        key, i = "", 0
-    except _StopError as exc:
-        interp.error(exc.line, exc.column, exc.message)
-        key, i = "", 0
-    if not interp.diags:
-        interp.finish()
-    if interp.diags:
-        raise GcodeError(interp.diags[:MAX_ERRORS])
-    main = runner.sources[""]
-    n = main.nlines
-    if interp.ended and key == "" and i < n and not runner.flow.offsets:
-        after = next((k for k in range(i, n) if main.text(k).strip()), None)
-        if after is not None:
-            interp.note("after-end", after + 1, "lines after the end of the program (M2, M30 "
-                        "or '%') are not read")
-    if not interp.ended:
-        interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted (rs274 "
-                    "rejects a file that ends without one)")
-    motions = interp.out.build(tuple(interp.call_stacks))
-    units = interp.state.first_motion_units or interp.state.units_name()
-    return InterpretedProgram(motions=motions, notices=interp.notices_out(), lines=n,
-                              units=units)
+        interp = runner.interp
+        try:
+            key, i = runner.run()
+        except BlockError as exc:
+            interp.error(interp.line, exc.column, exc.message)
+            key, i = "", 0
+        except _StopError as exc:
+            interp.error(exc.line, exc.column, exc.message)
+            key, i = "", 0
+        if not interp.diags:
+            interp.finish()
+        if interp.diags:
+            raise GcodeError(interp.diags[:MAX_ERRORS])
+        main = runner.sources[""]
+        n = main.nlines
+        if interp.ended and key == "" and i < n and not runner.flow.offsets:
+            after = next((k for k in range(i, n) if main.text(k).strip()), None)
+            if after is not None:
+                interp.note("after-end", after + 1, "lines after the end of the program (M2, M30 "
+                            "or '%') are not read")
+        if not interp.ended:
+            interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted (rs274 "
+                        "rejects a file that ends without one)")
+        motions = interp.out.build(tuple(interp.call_stacks))
+        units = interp.state.first_motion_units or interp.state.units_name()
+        return InterpretedProgram(motions=motions, notices=interp.notices_out(), lines=n,
+                                  units=units)
+    finally:
+        runner.release()
 
 
 def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable | None = None,
