@@ -80,15 +80,27 @@ for _k, _ch in enumerate(LETTERS):
     _LETTER_INDEX[ord(_ch)] = _LETTER_INDEX[ord(_ch.upper())] = _k
 #: Left padding of a chunk, so that every 16-byte window lies inside it (LF: an empty line).
 _PAD = b"\n" * MAX_WIDTH
-#: MASK[k]: the top k bytes of a 64-bit word (the last k characters of its 8).
-_MASK = np.array([0] + [((1 << 64) - 1) << (8 * (8 - k)) & ((1 << 64) - 1)
-                        for k in range(1, 9)], dtype=np.uint64)
+
+
+def _window_masks() -> tuple[U64Array, U64Array]:
+    """For a number of ``w`` characters ending a 16-byte window read as two little-endian
+    64-bit words: KEEP[w], the bits of its characters, and FILL[w], '0' everywhere else."""
+    full = (1 << 64) - 1
+
+    def top(k: int) -> int:  # the top k bytes of a word (its last k characters)
+        return 0 if k == 0 else (full << (8 * (8 - k))) & full
+
+    keep = np.array([(top(min(max(w - 8, 0), 8)), top(min(w, 8))) for w in range(MAX_WIDTH + 1)],
+                    dtype=np.uint64)
+    return keep, np.uint64(0x3030303030303030) & ~keep
+
+
+_KEEP, _FILL = _window_masks()
 _NO_DOT = MAX_WIDTH + 1
 _P10 = np.array([10**k for k in range(_NO_DOT + 2)], dtype=np.uint64)
 _F10S = np.array([10.0**k for k in range(MAX_WIDTH + 2)]
                  + [-(10.0**k) for k in range(MAX_WIDTH + 2)])
 _ONES = 0x0101010101010101
-_ZEROS = 0x3030303030303030  # eight '0' characters
 
 
 def _eight_digits(x: U64Array) -> U64Array:
@@ -104,19 +116,6 @@ def _eight_digits(x: U64Array) -> U64Array:
     return x
 
 
-def _halves(rows: npt.NDArray[np.void], width: IntArray) -> tuple[U64Array, U64Array]:
-    """The first and last 8 bytes of each 16-byte row, the bytes left of the number
-    replaced by '0' (a leading zero)."""
-    w = rows.view("<u8").reshape(-1, 2)
-    out = []
-    for half, keep in ((w[:, 0], np.clip(width - 8, 0, 8)), (w[:, 1], np.minimum(width, 8))):
-        mask = _MASK[keep]
-        x = half & mask
-        x |= np.uint64(_ZEROS) & ~mask
-        out.append(x)
-    return out[0], out[1]
-
-
 def _numbers(buf: bytes, lp: IntArray, ends: IntArray
              ) -> tuple[FloatArray, BoolArray, BoolArray]:
     """Values of the numbers after the letters at ``lp`` (ending before ``ends``), which
@@ -126,48 +125,56 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     width = np.minimum(length, MAX_WIDTH)
     windows = np.ndarray(shape=(len(buf) - MAX_WIDTH + 1,), dtype=f"V{MAX_WIDTH}",
                          buffer=buf, strides=(1,))
-    lo, hi = _halves(windows[ends - MAX_WIDTH], width)
+    # (n, 2): the first and last 8 bytes of the 16 ending at each number, the bytes left
+    # of the number replaced by '0' (a leading zero)
+    x = windows[ends - MAX_WIDTH].view("<u8").reshape(-1, 2)
+    x &= _KEEP[width]
+    x |= _FILL[width]
     # dots: bytes equal to '.' (the zero-byte test is exact here: no byte of a number
     # xor '.' is 0x01, the only value that could borrow into a false hit)
-    dots = []
-    for x in (lo, hi):
-        t = x ^ np.uint64(0x2E2E2E2E2E2E2E2E)
-        z = (t - np.uint64(_ONES)) & ~t
-        z &= np.uint64(0x8080808080808080)
-        dots.append(z)
-    zl, zh = dots
-    ndots = np.bitwise_count(zl).astype(np.int64) + np.bitwise_count(zh)
-    # characters right of the dot: its byte index k in its half is popcount(flag - 1) // 8;
-    # NO_DOT when there is none
-    one = np.uint64(1)
-    frac = np.where(zh != 0, 7 - np.bitwise_count(zh - one).astype(np.int64) // 8,
-                    np.where(zl != 0, 15 - np.bitwise_count(zl - one).astype(np.int64) // 8,
-                             _NO_DOT))
+    t = x ^ np.uint64(0x2E2E2E2E2E2E2E2E)
+    z = t - np.uint64(_ONES)
+    z &= ~t
+    z &= np.uint64(0x8080808080808080)
+    del t
+    zl, zh = z[:, 0], z[:, 1]
+    ndots = np.bitwise_count(zl)
+    ndots += np.bitwise_count(zh)
+    dotted = ndots > 0
+    # characters right of the dot: the dot's flag is bit 8k + 7 of its half (byte k), so
+    # zh + zl / 2**64 = 2**(8k + 7 - 64 [lo]) and frexp's exponent e gives 8 - e / 8
+    where = zh.astype(np.float64)
+    where += zl.astype(np.float64) * 2.0**-64
+    exponent = np.frexp(where)[1]
+    frac = np.where(dotted, 8 - (exponent >> 3), _NO_DOT).astype(np.intp)
+    del where, exponent, z
     # digit values: '0'-'9' have bit 4 set, '.', '+' and '-' do not
-    digits = []
-    for x in (lo, hi):
-        flag = (x >> np.uint64(4)) & np.uint64(_ONES)
-        flag *= np.uint64(0xFF)
-        flag &= x
-        flag &= np.uint64(0x0F0F0F0F0F0F0F0F)
-        digits.append(_eight_digits(flag))
-    slots = digits[0] * np.uint64(10**8) + digits[1]
+    flag = x >> np.uint64(4)
+    flag &= np.uint64(_ONES)
+    flag *= np.uint64(0xFF)
+    flag &= x
+    flag &= np.uint64(0x0F0F0F0F0F0F0F0F)
+    digits = _eight_digits(flag)
+    slots = digits[:, 0] * np.uint64(10**8)
+    slots += digits[:, 1]
+    del digits, flag, x
     # the dot's slot weighs like a digit: with slots = left * 10**(frac+1) + right, the
     # mantissa is left * 10**frac + right = slots - 9 * left * 10**frac (without a dot,
     # left = 0: slots < 10**16 <= 10**(NO_DOT+1))
     left = slots // _P10[frac + 1]
     left *= _P10[frac] * np.uint64(9)
-    mant = slots - left
-    frac[frac == _NO_DOT] = 0
+    slots -= left
+    frac[~dotted] = 0
     first = np.frombuffer(buf, dtype=np.uint8)[lp + 1]
     negative = first == 45
     # dividing by -10**frac negates exactly: one pass for the sign
-    value = mant.astype(np.float64)
-    value /= _F10S[frac + (MAX_WIDTH + 2) * negative]
+    value = slots.astype(np.float64)
+    frac += (MAX_WIDTH + 2) * negative
+    value /= _F10S[frac]
     nsigns = negative | (first == 43)
     ndigits = length - ndots - nsigns
     bad = (length > MAX_WIDTH) | (ndots > 1) | (ndigits < 1) | (ndigits > MAX_DIGITS)
-    return value, bad, (ndots > 0) | nsigns
+    return value, bad, dotted | nsigns
 
 
 def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
