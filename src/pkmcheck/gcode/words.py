@@ -200,30 +200,32 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     cut = len(buf) if cut_line >= nl else int(starts[cut_line])
     bad_line = np.zeros(nl + 1, dtype=bool)
     bad_line[cut_line:] = True
-    table = np.full((nl + 1, NLET), np.nan)
+    # stored a letter per row: the (nl, NLET) table returned is its transpose, whose
+    # columns (one letter for every line, what the caller reads) are contiguous
+    columns = np.full((NLET, nl + 1), np.nan)
+    table = columns[:, :nl].T
     lp = np.flatnonzero(cls[:cut] == LETTER)
     ends = np.flatnonzero(np.frombuffer(codes.translate(_NUM_END), dtype=np.bool_)[:cut]) + 1
     if lp.shape[0] != ends.shape[0]:  # pragma: no cover - the structure check rules it out
         bad_line[:] = True
-        return table[:nl], bad_line[:nl]
+        return table, bad_line[:nl]
     if lp.shape[0] == 0:
-        return table[:nl], bad_line[:nl]
+        return table, bad_line[:nl]
     value, bad_tok, not_integer = _numbers(buf, lp, ends)
     per_line = np.diff(np.searchsorted(lp, starts[:cut_line]), append=lp.shape[0])
     line = np.repeat(np.arange(cut_line), per_line)
     let = _LETTER_INDEX[np.frombuffer(buf, np.uint8)[lp]]
     bad_line[line[bad_tok]] = True
-    key = line * NLET + let
+    key = let * (nl + 1) + line
     counts = np.bincount(key, minlength=(nl + 1) * NLET)
-    bad_line[np.flatnonzero(counts > 1) // NLET] = True
+    bad_line[np.flatnonzero(counts > 1) % (nl + 1)] = True
     # N only as the first word of its line, and a plain integer
     is_n = np.flatnonzero(let == _N)
     if is_n.shape[0]:
         first_word = (is_n == 0) | (line[np.maximum(is_n - 1, 0)] != line[is_n])
         bad_n = ~first_word | not_integer[is_n]
         bad_line[line[is_n[bad_n]]] = True
-    table.reshape(-1)[key] = value
-    table = table[:nl]
-    gv = table[:, _G]
+    columns.reshape(-1)[key] = value
+    gv = columns[_G, :nl]
     bad_g = ~np.isnan(gv) & ~np.isin(gv, (0.0, 1.0, 2.0, 3.0))
     return table, bad_line[:nl] | bad_g
