@@ -128,8 +128,9 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     # (n, 2): the first and last 8 bytes of the 16 ending at each number, the bytes left
     # of the number replaced by '0' (a leading zero)
     x = windows[ends - MAX_WIDTH].view("<u8").reshape(-1, 2)
-    x &= _KEEP[width]
-    x |= _FILL[width]
+    # (np.take: a table lookup, much cheaper than fancy indexing of a 2-D table)
+    x &= np.take(_KEEP, width, axis=0)
+    x |= np.take(_FILL, width, axis=0)
     # dots: bytes equal to '.' (the zero-byte test is exact here: no byte of a number
     # xor '.' is 0x01, the only value that could borrow into a false hit)
     t = x ^ np.uint64(0x2E2E2E2E2E2E2E2E)
@@ -161,8 +162,8 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     # the dot's slot weighs like a digit: with slots = left * 10**(frac+1) + right, the
     # mantissa is left * 10**frac + right = slots - 9 * left * 10**frac (without a dot,
     # left = 0: slots < 10**16 <= 10**(NO_DOT+1))
-    left = slots // _P10[frac + 1]
-    left *= _P10[frac] * np.uint64(9)
+    left = slots // np.take(_P10, frac + 1)
+    left *= np.take(_P10, frac) * np.uint64(9)
     slots -= left
     frac[~dotted] = 0
     first = np.frombuffer(buf, dtype=np.uint8)[lp + 1]
@@ -170,7 +171,7 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     # dividing by -10**frac negates exactly: one pass for the sign
     value = slots.astype(np.float64)
     frac += (MAX_WIDTH + 2) * negative
-    value /= _F10S[frac]
+    value /= np.take(_F10S, frac)
     nsigns = negative | (first == 43)
     ndigits = length - ndots - nsigns
     bad = (length > MAX_WIDTH) | (ndots > 1) | (ndigits < 1) | (ndigits > MAX_DIGITS)
@@ -214,7 +215,7 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     value, bad_tok, not_integer = _numbers(buf, lp, ends)
     per_line = np.diff(np.searchsorted(lp, starts[:cut_line]), append=lp.shape[0])
     line = np.repeat(np.arange(cut_line), per_line)
-    let = _LETTER_INDEX[np.frombuffer(buf, np.uint8)[lp]]
+    let = np.take(_LETTER_INDEX, np.frombuffer(buf, np.uint8)[lp])
     bad_line[line[bad_tok]] = True
     key = let * (nl + 1) + line
     counts = np.bincount(key, minlength=(nl + 1) * NLET)
