@@ -122,6 +122,8 @@ def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> 
              for i in k.tolist()]
     for b in breaks:
         lines[b] = f"(here) {lines[b]}"
+    for i in range(7, n - 1, 13):  # modal axes and feeds filled forward
+        lines[i] = f"Y{i % 11}" if i % 2 else f"Z{i % 5} F{400 + i % 300}"
     lines[100] = "G3 X5 Y5 R10"
     lines[101] = "G1 X0 Y0"
     data = ("G21 G90 F500\nG1 " + "\n".join(lines) + "\nM2\n").encode()
@@ -131,3 +133,6 @@ def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> 
     assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625 + 0.0,
                                      -((n - 1) % 631) * 0.125, (n - 1) % 7 - 3.0]
     assert math.isclose(float(m.feed[5]), 500.0)
+    # move 20 is "Z0 F420": X and Y as before, and the feed from there on
+    assert m.end[20].tolist() == [*m.end[19].tolist()[:2], 0.0]
+    assert m.feed[20] == m.feed[21] == 420.0

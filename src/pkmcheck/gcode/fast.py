@@ -114,12 +114,18 @@ def _positions(data: bytes, byte: int, count: int, extra: int = 0) -> IntArray:
 
 def _ffill(values: FloatArray, initial: float) -> FloatArray:
     """Forward-fill NaNs of ``values`` with the last value before them (or ``initial``)."""
+    missing = np.isnan(values)
+    if not missing.any():  # CAM output: every line has its X, Y and Z
+        return values
     n = values.shape[0]
-    present = ~np.isnan(values)
-    idx = np.where(present, np.arange(n), -1)
+    # index into [initial, values...] of the value in force at each line
+    idx = np.arange(1, n + 1)
+    idx *= ~missing
     np.maximum.accumulate(idx, out=idx)
-    out = np.where(idx >= 0, values[np.maximum(idx, 0)], initial)
-    return out
+    filled = np.empty(n + 1)
+    filled[0] = initial
+    filled[1:] = values
+    return np.take(filled, idx)
 
 
 def _arc_centres(table: FloatArray, mode: FloatArray, pos: FloatArray, arc_rows: IntArray,
