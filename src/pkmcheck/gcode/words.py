@@ -53,11 +53,15 @@ def _class_table() -> bytes:
     return bytes(table)
 
 
-def _pair_tables() -> tuple[bytes, bytes]:
-    """For the pair code ``8 * class(previous byte) + class(byte)``: whether the byte
-    breaks the structure of a plain line, and whether the previous byte ends a number."""
-    bad = bytearray(256)
-    num_end = bytearray(256)
+#: Flags of :data:`_PAIR`.
+_EVENT, _BROKEN = 1, 2
+
+
+def _pair_table() -> bytes:
+    """For the pair code ``8 * class(byte k) + class(byte k + 1)``: EVENT if byte k is a
+    letter or the last character of a number (in a plain line they alternate: letter,
+    number's end, letter...), BROKEN if byte k + 1 breaks the structure of a plain line."""
+    table = bytearray(256)
     numeric = (DIGIT, DOT, PLUS, MINUS)
     for p in range(8):
         for n in range(8):
@@ -68,13 +72,13 @@ def _pair_tables() -> tuple[bytes, bytes]:
                 or (n in (DIGIT, DOT) and p in (SPACE, LF))  # a number without a letter
                 or (p in (PLUS, MINUS) and n not in (DIGIT, DOT))  # a sign alone
             )
-            bad[8 * p + n] = broken
-            num_end[8 * p + n] = p in numeric and n not in numeric
-    return bytes(bad), bytes(num_end)
+            event = p == LETTER or (p in numeric and n not in numeric)
+            table[8 * p + n] = _EVENT * event | _BROKEN * broken
+    return bytes(table)
 
 
 _CLASS = _class_table()
-_BAD_PAIR, _NUM_END = _pair_tables()
+_PAIR = _pair_table()
 _LETTER_INDEX = np.full(256, NLET, dtype=np.intp)
 for _k, _ch in enumerate(LETTERS):
     _LETTER_INDEX[ord(_ch)] = _LETTER_INDEX[ord(_ch.upper())] = _k
@@ -188,15 +192,16 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     line that breaks the structure: that line and all after it are marked not plain.
     """
     nl = int(line_starts.shape[0])
-    buf = _PAD + data[b0:b1] + b"\n"
+    buf = b"".join((_PAD, memoryview(data)[b0:b1], b"\n"))
     starts = line_starts - (b0 - len(_PAD))
     cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
     pair = cls[:-1] * np.uint8(8)
     pair += cls[1:]
-    codes = pair.tobytes()
+    flags = pair.tobytes().translate(_PAIR)
     del pair
     # pair k is (byte k, byte k + 1): a break at k belongs to byte k + 1's line
-    broken = codes.translate(_BAD_PAIR).find(1)
+    hits = [k for k in (flags.find(_BROKEN), flags.find(_BROKEN | _EVENT)) if k >= 0]
+    broken = min(hits, default=-1)
     cut_line = nl if broken < 0 else int(np.searchsorted(starts, broken + 1, "right")) - 1
     cut = len(buf) if cut_line >= nl else int(starts[cut_line])
     bad_line = np.zeros(nl + 1, dtype=bool)
@@ -205,8 +210,11 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     # columns (one letter for every line, what the caller reads) are contiguous
     columns = np.full((NLET, nl + 1), np.nan)
     table = columns[:, :nl].T
-    lp = np.flatnonzero(cls[:cut] == LETTER)
-    ends = np.flatnonzero(np.frombuffer(codes.translate(_NUM_END), dtype=np.bool_)[:cut]) + 1
+    # the pairs inside the lines before the cut (the last one, k = cut - 1, is an LF's and
+    # has no event but may carry the next line's break) are EVENT or nothing
+    events = np.flatnonzero(np.frombuffer(flags, dtype=np.uint8, count=cut - 1))
+    lp = events[0::2]
+    ends = events[1::2] + 1
     if lp.shape[0] != ends.shape[0]:  # pragma: no cover - the structure check rules it out
         bad_line[:] = True
         return table, bad_line[:nl]
