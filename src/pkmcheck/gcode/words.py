@@ -143,8 +143,12 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     z &= np.uint64(0x8080808080808080)
     del t
     zl, zh = z[:, 0], z[:, 1]
-    ndots = np.bitwise_count(zl)
-    ndots += np.bitwise_count(zh)
+    # dots per number: the flags' byte sum (flag >> 7 is 1 per dot byte; multiplying by
+    # 0x0101...01 adds all bytes into the top one; numpy < 2 has no bitwise_count)
+    count = z >> np.uint64(7)
+    count *= np.uint64(_ONES)
+    count >>= np.uint64(56)
+    ndots = (count[:, 0] + count[:, 1]).astype(np.int64)
     dotted = ndots > 0
     # characters right of the dot: the dot's flag is bit 8k + 7 of its half (byte k), so
     # zh + zl / 2**64 = 2**(8k + 7 - 64 [lo]) and frexp's exponent e gives 8 - e / 8
