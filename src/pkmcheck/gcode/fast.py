@@ -1,9 +1,9 @@
 """The vectorized path: runs of plain modal G0/G1/G2/G3 lines, parsed and moved with numpy.
 
 CAM output is almost entirely lines such as ``G1 X12.3456 Y-23.4567 Z-1.2345 F1000``.
-This module takes a run of such lines, finds its words with a byte-class table and
-cumulative sums (no Python loop per line), converts the numbers exactly (integer
-mantissa divided by a power of ten: the same double ``float()`` gives), and computes
+This module takes a run of such lines in chunks of at most :data:`MAX_CHUNK`, reads their
+words (:mod:`pkmcheck.gcode.words`: a few whole-chunk passes, no Python loop per line,
+numbers exact: the same double ``float()`` gives), and computes
 positions (``G90`` forward fill, ``G91`` cumulative sum, in the same order of
 operations as :class:`pkmcheck.gcode.state.State`), arc centres and LinuxCNC's arc checks
 for the whole run at once.

@@ -1,11 +1,12 @@
 """The words of a run of plain lines, read from the bytes with a few whole-array passes.
 
-The byte classes come from one ``bytes.translate`` (C speed, no index array), the
-structure of every line (each letter followed by a number, each number after a letter, a
-sign only right after its letter, no other character) from a second translate of the
-pairs of adjacent classes, and the numbers from 16-byte windows ending at each number,
-read as two little-endian 64-bit integers and converted eight digits at a time (the
-SWAR method of Lemire's ``parse_eight_digits_unrolled``). The value is the exact integer
+The byte classes come from one ``bytes.translate`` (C speed, no index array); a second
+translate of the pairs of adjacent classes gives both where a line breaks the structure
+of a plain line (each letter followed by a number, each number after a letter, a sign
+only right after its letter, no other character) and where the letters and the ends of
+the numbers are. The numbers are read from the 16 bytes ending at each, as two
+little-endian 64-bit integers converted eight digits at a time (the SWAR method of
+simdjson's ``parse_eight_digits_unrolled``, D. Lemire). The value is the exact integer
 mantissa divided by a power of ten: one correctly rounded division, the same double as
 ``float()`` and LinuxCNC's ``strtod`` give (mantissa below 10**15 < 2**53, power at
 most 10**15, both exact).
