@@ -27,20 +27,35 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_interpreter import generate, program_arguments
 from bench_language import rs274_seconds
 
+#: The command in the child: ``pkmcheck motions FILE --summary``, then its own peak RSS in
+#: KiB on stderr: VmHWM, the peak of this program's memory map (``ru_maxrss`` carries the
+#: forked parent's pages over the exec)
+CHILD = """import resource, sys
+from pkmcheck.cli.main import main
+code = main(["motions", sys.argv[1], "--summary"])
+try:
+    with open("/proc/self/status") as f:
+        peak = next(int(s.split()[1]) for s in f if s.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+sys.stderr.write(f"maxrss {peak}\\n")
+sys.exit(code)
+"""
 
-def timed_child(cmd: list[str]) -> tuple[float, float, int, bytes]:
-    """Wall and CPU seconds, peak RSS (bytes) and output of ``cmd`` in a fresh process."""
+
+def timed_child(path: Path) -> tuple[float, float, int, bytes]:
+    """Wall and CPU seconds, peak RSS (bytes) and output of the command on ``path``."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, check=False)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True,
+                          check=False)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
-        sys.exit(f"{' '.join(cmd[:4])} failed: {proc.stderr.decode()[:500]}")
+        sys.exit(f"pkmcheck motions failed: {proc.stderr.decode()[:500]}")
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-    # ru_maxrss of the children is the largest child's so far (KiB on Linux); each run
-    # makes the same allocations, so the last run's figure is the command's
-    return wall, cpu, r1.ru_maxrss * 1024, proc.stdout
+    peak = int(proc.stderr.decode().rsplit("maxrss ", 1)[1]) * 1024
+    return wall, cpu, peak, proc.stdout
 
 
 def main() -> None:
@@ -50,12 +65,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench-motions-") as tmp:
         path = Path(tmp) / "bench.ngc"
         path.write_bytes(data)
-        cmd = [sys.executable, "-m", "pkmcheck.cli", "motions", str(path), "--summary"]
         best = best_cpu = math.inf
         peak = 0
         out = b""
         for _ in range(args.repeat):
-            wall, cpu, peak, out = timed_child(cmd)
+            wall, cpu, peak, out = timed_child(path)
             best = min(best, wall)
             best_cpu = min(best_cpu, cpu)
     print(f"lines: {nlines}  bytes: {len(data)}  summary: {out.decode().strip()}")
