@@ -225,7 +225,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     fv = table[:, F]
     bad |= fv < 0
     bad |= table[:, S] < 0
-    feed = _ffill(fv * sc, st.feed)
+    feed = _ffill(fv * sc if sc != 1.0 else fv, st.feed)
     is_arc = moving & (mode >= 2)
     bad |= moving & (mode >= 1) & (feed == 0.0)
     has_ijkr = ~np.isnan(table[:, I_:R + 1])
@@ -251,10 +251,13 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
         if f == 0:
             return first, max(MIN_CHUNK, chunk // 2)
         mv = np.flatnonzero(moving[:f])
+        every = mv.shape[0] == f  # every line moves: columns are read as slices
         pos = np.empty((mv.shape[0] + 1, 3))
         pos[0] = st.pos
         for a, col in enumerate((X, Y, Z)):
-            v = table[mv, col] * sc
+            v = table[:f, col] if every else table[mv, col]
+            if sc != 1.0:
+                v = v * sc
             if st.incremental:
                 d = np.where(np.isnan(v), 0.0, v)
                 pos[1:, a] = np.cumsum(np.concatenate(([st.pos[a]], d)))[1:]
