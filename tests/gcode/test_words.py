@@ -40,13 +40,16 @@ def random_numbers(rng: np.random.Generator, count: int) -> list[str]:
     return out
 
 
-def test_numbers_are_the_doubles_float_reads() -> None:
+@pytest.mark.parametrize("widest", [8, 16])
+def test_numbers_are_the_doubles_float_reads(widest: int) -> None:
+    # widest 8: every number of the chunk fits in one 64-bit word (the short way)
     rng = np.random.default_rng(7)
     numbers = random_numbers(rng, 20000) + [
         "0", "-0", "+0", "-0.0", ".5", "5.", "-.5", "+5.", "000000000000001",
         "123456789012345", "1234567890.12345", ".123456789012345", "-99999999.999999",
         "0.1", "0.3", "2.675", "9007199254740.99", "-12345678901.234",
     ]
+    numbers = [v for v in numbers if len(v) <= widest]
     text = "".join(f"X{v}\n" for v in numbers).encode()
     table, bad = words(text)
     assert not bad.any()

@@ -100,7 +100,9 @@ def _window_masks() -> tuple[U64Array, U64Array]:
     return keep, np.uint64(0x3030303030303030) & ~keep
 
 
-_KEEP, _FILL = _window_masks()
+#: by the number of 8-byte halves read: {1: the last, 2: both}
+_KEEP = {2: _window_masks()[0], 1: np.ascontiguousarray(_window_masks()[0][:9, 1:])}
+_FILL = {2: _window_masks()[1], 1: np.ascontiguousarray(_window_masks()[1][:9, 1:])}
 _NO_DOT = MAX_WIDTH + 1
 _P10 = np.array([10**k for k in range(_NO_DOT + 2)], dtype=np.uint64)
 _F10S = np.array([10.0**k for k in range(MAX_WIDTH + 2)]
@@ -128,14 +130,17 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     not plain integers (a dot or a sign)."""
     length = ends - lp - 1
     width = np.minimum(length, MAX_WIDTH)
-    windows = np.ndarray(shape=(len(buf) - MAX_WIDTH + 1,), dtype=f"V{MAX_WIDTH}",
-                         buffer=buf, strides=(1,))
-    # (n, 2): the first and last 8 bytes of the 16 ending at each number, the bytes left
-    # of the number replaced by '0' (a leading zero)
-    x = windows[ends - MAX_WIDTH].view("<u8").reshape(-1, 2)
+    # (n, halves): the 8 or 16 bytes ending at each number (8 when every number of the
+    # chunk fits, as most CAM output does: half the work), the bytes left of the number
+    # replaced by '0' (a leading zero)
+    halves = 1 if int(width.max()) <= 8 else 2
+    size = 8 * halves
+    windows = np.ndarray(shape=(len(buf) - size + 1,), dtype=f"V{size}", buffer=buf,
+                         strides=(1,))
+    x = windows[ends - size].view("<u8").reshape(-1, halves)
     # (np.take: a table lookup, much cheaper than fancy indexing of a 2-D table)
-    x &= np.take(_KEEP, width, axis=0)
-    x |= np.take(_FILL, width, axis=0)
+    x &= np.take(_KEEP[halves], width, axis=0)
+    x |= np.take(_FILL[halves], width, axis=0)
     # dots: bytes equal to '.' (the zero-byte test is exact here: no byte of a number
     # xor '.' is 0x01, the only value that could borrow into a false hit)
     t = x ^ np.uint64(0x2E2E2E2E2E2E2E2E)
@@ -143,18 +148,18 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     z &= ~t
     z &= np.uint64(0x8080808080808080)
     del t
-    zl, zh = z[:, 0], z[:, 1]
     # dots per number: the flags' byte sum (flag >> 7 is 1 per dot byte; multiplying by
     # 0x0101...01 adds all bytes into the top one; numpy < 2 has no bitwise_count)
     count = z >> np.uint64(7)
     count *= np.uint64(_ONES)
     count >>= np.uint64(56)
-    ndots = (count[:, 0] + count[:, 1]).astype(np.int64)
+    ndots = (count[:, 0] + count[:, 1] if halves == 2 else count[:, 0]).astype(np.int64)
     dotted = ndots > 0
     # characters right of the dot: the dot's flag is bit 8k + 7 of its half (byte k), so
     # zh + zl / 2**64 = 2**(8k + 7 - 64 [lo]) and frexp's exponent e gives 8 - e / 8
-    where = zh.astype(np.float64)
-    where += zl.astype(np.float64) * 2.0**-64
+    where = z[:, -1].astype(np.float64)
+    if halves == 2:
+        where += z[:, 0].astype(np.float64) * 2.0**-64
     exponent = np.frexp(where)[1]
     frac = np.where(dotted, 8 - (exponent >> 3), _NO_DOT).astype(np.intp)
     del where, exponent, z
@@ -165,8 +170,10 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     flag &= x
     flag &= np.uint64(0x0F0F0F0F0F0F0F0F)
     digits = _eight_digits(flag)
-    slots = digits[:, 0] * np.uint64(10**8)
-    slots += digits[:, 1]
+    slots = digits[:, 0]
+    if halves == 2:
+        slots = slots * np.uint64(10**8)
+        slots += digits[:, 1]
     del digits, flag, x
     # the dot's slot weighs like a digit: with slots = left * 10**(frac+1) + right, the
     # mantissa is left * 10**frac + right = slots - 9 * left * 10**frac (without a dot,
