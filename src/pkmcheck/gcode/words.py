@@ -100,9 +100,10 @@ def _window_masks() -> tuple[U64Array, U64Array]:
     return keep, np.uint64(0x3030303030303030) & ~keep
 
 
-#: by the number of 8-byte halves read: {1: the last, 2: both}
-_KEEP = {2: _window_masks()[0], 1: np.ascontiguousarray(_window_masks()[0][:9, 1:])}
-_FILL = {2: _window_masks()[1], 1: np.ascontiguousarray(_window_masks()[1][:9, 1:])}
+_KEEP2, _FILL2 = _window_masks()
+#: by the number of 8-byte halves read: 2 (both), or 1 (the last: numbers of at most 8)
+_KEEP = {2: _KEEP2, 1: np.ascontiguousarray(_KEEP2[:9, 1:])}
+_FILL = {2: _FILL2, 1: np.ascontiguousarray(_FILL2[:9, 1:])}
 _NO_DOT = MAX_WIDTH + 1
 _P10 = np.array([10**k for k in range(_NO_DOT + 2)], dtype=np.uint64)
 _F10S = np.array([10.0**k for k in range(MAX_WIDTH + 2)]
