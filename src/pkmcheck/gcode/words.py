@@ -224,8 +224,9 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     columns = np.full((NLET, nl + 1), np.nan)
     table = columns[:, :nl].T
     # the pairs inside the lines before the cut (the last one, k = cut - 1, is an LF's and
-    # has no event but may carry the next line's break) are EVENT or nothing
-    events = np.flatnonzero(np.frombuffer(flags, dtype=np.uint8, count=cut - 1))
+    # has no event but may carry the next line's break) are EVENT or nothing: 0 or 1,
+    # read as booleans (numpy's fastest nonzero)
+    events = np.flatnonzero(np.frombuffer(flags, dtype=np.bool_, count=cut - 1))
     lp = events[0::2]
     ends = events[1::2] + 1
     if lp.shape[0] != ends.shape[0]:  # pragma: no cover - the structure check rules it out
