@@ -81,15 +81,13 @@ class Source:
         n = len(data)
         if n and data.find(b"\n") < 0 and data.find(b"\r") >= 0:
             # classic Mac line ends: lines at CR, general path only; such files are rare
-            cr = _positions(data, 13, data.count(b"\r"))
+            cr = _positions(data, 13)
             ends = cr if cr[-1] == n - 1 else np.append(cr, n)
             starts = np.concatenate(([0], cr + 1))[: ends.shape[0]]
             return Source(data, starts.astype(np.int64), ends.astype(np.int64), False)
-        count = data.count(b"\n")
-        last_open = n > 0 and data[-1] != 10  # a last line without its LF
-        ends = _positions(data, 10, count, extra=int(last_open))
-        if last_open:
-            ends[-1] = n
+        ends = _positions(data, 10)
+        if n and data[-1] != 10:  # a last line without its LF
+            ends = np.append(ends, n)
         starts = np.empty_like(ends)
         if starts.shape[0]:
             starts[0] = 0
@@ -97,19 +95,17 @@ class Source:
         return Source(data, starts, ends, True)
 
 
-def _positions(data: bytes, byte: int, count: int, extra: int = 0) -> IntArray:
-    """Offsets of ``byte`` in ``data`` (``count`` of them), then ``extra`` free slots:
-    found a block at a time, so that no array as long as the text is made."""
-    out = np.empty(count + extra, dtype=np.int64)
+def _positions(data: bytes, byte: int) -> IntArray:
+    """Offsets of ``byte`` in ``data``, found a block at a time (no array as long as the
+    text is made)."""
     arr = np.frombuffer(data, dtype=np.uint8)
     block = 1 << 20
-    j = 0
+    found = []
     for k in range(0, arr.shape[0], block):
         hits = np.flatnonzero(arr[k : k + block] == byte)
         hits += k
-        out[j : j + hits.shape[0]] = hits
-        j += hits.shape[0]
-    return out
+        found.append(hits)
+    return np.concatenate(found) if found else np.zeros(0, dtype=np.int64)
 
 
 def _ffill(values: FloatArray, initial: float) -> FloatArray:
