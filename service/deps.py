@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import hmac
+import math
+import time
 from collections.abc import AsyncIterator, Callable, Coroutine
 from dataclasses import dataclass, field
 from typing import Annotated, Any, TypeVar
@@ -23,7 +26,7 @@ from starlette.requests import ClientDisconnect
 from starlette.responses import Response, StreamingResponse
 
 from .catalog import MachineCatalog
-from .jobs import Answer, RawProgramInput
+from .jobs import Answer, NotInline, RawProgramInput, validate_job
 from .metrics import Metrics
 from .pool import WorkerPool
 from .problems import (
@@ -36,7 +39,7 @@ from .problems import (
     UnsupportedMediaTypeError,
     WorkerLostError,
 )
-from .settings import Settings, get_settings
+from .settings import Settings
 
 __all__ = [
     "ApiKeyDep",
@@ -52,8 +55,25 @@ __all__ = [
 
 T = TypeVar("T")
 
-SettingsDep = Annotated[Settings, Depends(get_settings)]
 
+
+async def app_settings(request: Request) -> Settings:
+    """The settings the application was built with (:func:`~.app.create_app`).
+
+    A coroutine, as every dependency here: FastAPI runs a plain function in a thread,
+    which costs more than the dependency itself on every request.
+    """
+    settings: Settings = request.app.state.settings
+    return settings
+
+
+SettingsDep = Annotated[Settings, Depends(app_settings)]
+
+
+#: How long the service must have run no validation before a small one is answered in
+#: the server process (:meth:`Services.validate`), s: longer than the gap between a
+#: client's answer and its next request when it posts back to back.
+INLINE_AFTER_IDLE_S = 0.02
 
 #: The ``reason`` label of ``pkmcheck_jobs_rejected_total`` for each way a job is refused
 #: or stopped.
@@ -76,6 +96,10 @@ class Services:
     pool: WorkerPool
     #: Zone JSON and SVG of named machines, computed once each (machines do not change).
     zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
+    #: When the last validation ended (monotonic clock, s).
+    _last_validation_end: float = field(default=-math.inf, init=False)
+    #: Whether a validation runs in this process now.
+    _inline_running: bool = field(default=False, init=False)
 
     async def compute(self, fn: Callable[..., T], *args: Any, request: Request | None = None) -> T:
         """Run ``fn(*args)`` in a worker process, counting it in the metrics.
@@ -103,10 +127,62 @@ class Services:
         ) as exc:
             self.metrics.rejected.labels(_REJECTION_REASONS[type(exc)]).inc()
             raise
+        self._observe(result)
+        return result
+
+    def _observe(self, result: object) -> None:
         if isinstance(result, Answer) and result.stats is not None:
             st = result.stats
             self.metrics.observe_program(st.ok, st.lines, st.by_kind)
-        return result
+
+    def _may_inline(self, raw: RawProgramInput) -> bool:
+        return (
+            raw.nbytes <= self.settings.inline_max_bytes
+            and not self._inline_running
+            and self.pool.busy == 0
+            and self.pool.waiting == 0
+            and time.monotonic() - self._last_validation_end >= INLINE_AFTER_IDLE_S
+        )
+
+    async def validate(self, raw: RawProgramInput, request: Request | None = None) -> Answer:
+        """``/v1/validate``: in a worker process, or in this one when it is small and the
+        service idle (``PKMCHECK_INLINE_MAX_BYTES``, default 0: never).
+
+        A body of at most that many bytes that arrives when no computation runs and
+        none ended within ``INLINE_AFTER_IDLE_S`` is validated in a thread of this
+        process, within the inline budgets of :func:`~.jobs.validate_job`. Anything
+        else, or anything that validation declines (a trajectory, a machine sent whole,
+        a program past those budgets or with errors), runs in a worker process with the
+        service's own budgets, memory limit and timeout.
+
+        A thread, not the event loop: a validation's time is not bounded by the
+        program's size (20 motions far out of reach take most of a second to report),
+        and the loop must keep answering. Only after idleness: the thread runs on the
+        server's one core, and clients that post back to back or at once would
+        otherwise be served one core's worth instead of one core per worker. Off by
+        default: it saves only the hop to a worker (0.5-0.7 ms measured), and such a
+        validation has no timeout, memory limit or cancellation.
+        """
+        try:
+            if self._may_inline(raw):
+                self.metrics.in_progress.inc()
+                self._inline_running = True
+                try:
+                    answer = await anyio.to_thread.run_sync(
+                        functools.partial(validate_job, raw, inline=True)
+                    )
+                except NotInline:
+                    pass
+                else:
+                    self.metrics.inline.inc()
+                    self._observe(answer)
+                    return answer
+                finally:
+                    self._inline_running = False
+                    self.metrics.in_progress.dec()
+            return await self.compute(validate_job, raw, request=request)
+        finally:
+            self._last_validation_end = time.monotonic()
 
 
 async def _unless_gone(request: Request, work: Coroutine[Any, Any, T]) -> T:
@@ -160,7 +236,7 @@ def answer_response(answer: Answer) -> Response:
     return StreamingResponse(body(), media_type=answer.media_type, headers=answer.headers)
 
 
-def get_services(request: Request) -> Services:
+async def get_services(request: Request) -> Services:
     """The application's :class:`Services`."""
     services: Services = request.app.state.services
     return services
@@ -180,8 +256,12 @@ class Runner:
         """``fn(*args)`` in a worker process."""
         return await self.services.compute(fn, *args, request=self.request)
 
+    async def validate(self, raw: RawProgramInput) -> Answer:
+        """The validation of ``raw`` (:meth:`Services.validate`)."""
+        return await self.services.validate(raw, request=self.request)
 
-def get_runner(request: Request, services: ServicesDep) -> Runner:
+
+async def get_runner(request: Request, services: ServicesDep) -> Runner:
     """The :class:`Runner` of this request."""
     return Runner(services, request)
 
@@ -193,7 +273,7 @@ _bearer = HTTPBearer(auto_error=False, description="Authorization: Bearer KEY")
 _api_key = APIKeyHeader(name="X-API-Key", auto_error=False, description="X-API-Key: KEY")
 
 
-def require_api_key(
+async def require_api_key(
     settings: SettingsDep,
     bearer: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
     api_key: Annotated[str | None, Depends(_api_key)],
