@@ -26,6 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_interpreter import generate, program_arguments
 from bench_language import rs274_seconds
+from fresh import user_env
 
 #: The command in the child: ``pkmcheck motions FILE --summary``, then its own peak RSS in
 #: KiB on stderr: VmHWM, the peak of this program's memory map (``ru_maxrss`` carries the
@@ -48,7 +49,7 @@ def timed_child(path: Path) -> tuple[float, float, int, bytes]:
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", CHILD, str(path)], capture_output=True,
-                          check=False)
+                          check=False, env=user_env())
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
@@ -68,6 +69,7 @@ def main() -> None:
         best = best_cpu = math.inf
         peak = 0
         out = b""
+        timed_child(path)  # once untimed: the bytecode is written (see fresh.py)
         for _ in range(args.repeat):
             wall, cpu, peak, out = timed_child(path)
             best = min(best, wall)

@@ -30,7 +30,6 @@ import asyncio
 import json
 import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -41,34 +40,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_interpreter import generate
 from bench_language import rs274_seconds
 from bench_service import phase, start_server
+from fresh import fresh_process
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "samples"
 CLI = [sys.executable, "-m", "pkmcheck.cli"]
-
-
-#: Runs its arguments as a command and prints its exit status, wall and CPU seconds and
-#: peak RSS: the RSS of the command's own process tree, not of this script's other children.
-_WRAPPER = """
-import json, resource, subprocess, sys, time
-t = time.perf_counter()
-p = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-wall = time.perf_counter() - t
-r = resource.getrusage(resource.RUSAGE_CHILDREN)
-print(json.dumps([p.returncode, wall, r.ru_utime + r.ru_stime, r.ru_maxrss * 1024,
-                  p.stderr.decode(errors="replace")[:500]]))
-"""
-
-
-def fresh_process(cmd: list[str]) -> tuple[float, float, int]:
-    """Wall and CPU seconds and peak RSS (bytes) of ``cmd`` run once in a new process."""
-    out = subprocess.run(
-        [sys.executable, "-c", _WRAPPER, *cmd], capture_output=True, text=True, check=True
-    )
-    code, wall, cpu, peak, err = json.loads(out.stdout)
-    if code not in (0, 1):
-        sys.exit(f"{' '.join(cmd[2:5])} failed: {err}")
-    return float(wall), float(cpu), int(peak)
 
 
 def help_ms() -> float:

@@ -20,12 +20,18 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from fresh import user_env
+
 
 def _median_ms(argv: list[str], repeat: int) -> float:
     times = []
+    env = user_env()
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)  # writes bytecode
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
         times.append(time.perf_counter() - t0)
     return 1000.0 * statistics.median(times)
 

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -30,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_interpreter import generate
 from bench_language import rs274_seconds
+from fresh import fresh_process
 
 from pkmcheck.cli.common import read_tool_table
 from pkmcheck.cli.validate import usable_cpus
@@ -56,32 +55,13 @@ def main() -> None:
         path = Path(tmp) / "bench.ngc"
         path.write_bytes(data)
         best = best_cpu = math.inf
+        peak = 0
+        cmd = [sys.executable, "-m", "pkmcheck.cli", "validate", str(path), "--machine",
+               args.machine, "--format", "json"]
         for _ in range(args.repeat):
-            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            t0 = time.perf_counter()
-            proc = subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "pkmcheck.cli",
-                    "validate",
-                    str(path),
-                    "--machine",
-                    args.machine,
-                    "--format",
-                    "json",
-                ],
-                capture_output=True,
-                check=False,
-            )
-            best = min(best, time.perf_counter() - t0)
-            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-            best_cpu = min(best_cpu, cpu)
-            peak = r1.ru_maxrss * 1024  # bytes: the largest child so far
-            if proc.returncode not in (0, 1):
-                sys.exit(f"pkmcheck validate failed: {proc.stderr.decode()[:500]}")
-    print(f"lines: {nlines}  machine: {args.machine}  report: {len(proc.stdout)} bytes")
+            wall, cpu, rss = fresh_process(cmd)
+            best, best_cpu, peak = min(best, wall), min(best_cpu, cpu), max(peak, rss)
+    print(f"lines: {nlines}  machine: {args.machine}")
     print(f"end to end: {best:.3f} s  ->  {nlines / best:,.0f} lines/s")
     print(
         f"  CPU time of the process {best_cpu:.3f} s (all its threads); peak RSS "

@@ -139,3 +139,29 @@ def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> 
     # move 20 is "Z0 F420": X and Y as before, and the feed from there on
     assert m.end[20].tolist() == [*m.end[19].tolist()[:2], 0.0]
     assert m.feed[20] == m.feed[21] == 420.0
+
+
+@pytest.mark.parametrize("read_ahead", [True, False])
+def test_reading_ahead_on_a_thread_changes_nothing(
+    read_ahead: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a program long enough for the reader thread: chunks read ahead are used only for
+    # the lines asked next; runs broken at, before and after chunk boundaries (the chunk
+    # read ahead is then another range and is dropped) give the general path's motions
+    import pkmcheck.gcode.program as program
+
+    monkeypatch.setattr(program, "_READ_AHEAD_FROM", 1000 if read_ahead else 10**9)
+    n = 5 * MAX_CHUNK + 77
+    lines = [f"X{(i % 977) * 0.0625:.4f} Y{-(i % 631) * 0.125:.3f}" for i in range(n)]
+    # chunks start at source lines 65, 193, 449, ..., 16321, 32705, 49089 (64 lines,
+    # doubling to MAX_CHUNK; lines[k] is source line k + 1): a break at a chunk's first
+    # line leaves the chunk read ahead unused
+    for b in (448, 16320, 32704, 49088, 49090, 3 * MAX_CHUNK, 4 * MAX_CHUNK + 1):
+        lines[b] = f"(here) {lines[b]}"
+    lines[40_000] = "G0 X3 Y3"
+    lines[40_001] = "G1 X1 Y1"
+    data = ("G21 G90 F500\nG1 " + "\n".join(lines) + "\nM2\n").encode()
+    assert_same_motions(data)
+    m = run(data, ISO, None).motions
+    assert len(m) == n
+    assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625, -((n - 1) % 631) * 0.125, 0.0]

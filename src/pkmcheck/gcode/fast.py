@@ -18,6 +18,7 @@ the next run starts after it. The differential tests hold both paths to the same
 from __future__ import annotations
 
 import math
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,12 +53,39 @@ MAX_CHUNK = 1 << 14
 
 @dataclass
 class Source:
-    """A program as bytes with its line table."""
+    """A program as bytes with its line table.
+
+    With a ``reader`` (a thread pool, set by the runner of a large program), the words of
+    the next chunk of plain lines are read on it while the current chunk is executed
+    (:meth:`read_ahead`): reading a chunk depends on its bytes only, and numpy releases
+    the GIL in most of it. The table is used only for exactly the lines asked next, so
+    the result is the same as reading in turn.
+    """
 
     data: bytes
     starts: IntArray
     ends: IntArray
     lf_lines: bool  # lines end at LF (the fast path needs that)
+    reader: Executor | None = None
+    _ahead: tuple[int, int, Future[tuple[FloatArray, BoolArray]]] | None = None
+
+    def words(self, first: int, last: int) -> tuple[FloatArray, BoolArray]:
+        """:func:`~pkmcheck.gcode.words.parse_words` of lines ``first..last - 1``."""
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == first and ahead[1] == last:
+            return ahead[2].result()
+        if ahead is not None:
+            ahead[2].cancel()  # another range: read afresh (a running read just ends)
+        return parse_words(self.data, int(self.starts[first]), int(self.ends[last - 1]),
+                           self.starts[first:last])
+
+    def read_ahead(self, first: int, last: int) -> None:
+        """Start reading lines ``first..last - 1`` on the reader, if there is one."""
+        if self.reader is None or last <= first:
+            return
+        self._ahead = (first, last, self.reader.submit(
+            parse_words, self.data, int(self.starts[first]), int(self.ends[last - 1]),
+            self.starts[first:last]))
 
     @property
     def nlines(self) -> int:
@@ -203,9 +231,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     if last <= first:
         return first, chunk
     nl = last - first
-    b0 = int(src.starts[first])
-    b1 = int(src.ends[last - 1])
-    table, bad = parse_words(src.data, b0, b1, src.starts[first:last])
+    table, bad = src.words(first, last)
     sc = st.scale
     # modal motion per line, 0..3 or -1
     gv = table[:, G]
@@ -242,6 +268,10 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
         return int(hits[0]) if hits.shape[0] else nl
 
     f = stop_at(bad)
+    if f == nl:
+        # the whole chunk is plain: the next call will most likely ask for the next chunk
+        # (of the size returned below), read it meanwhile
+        src.read_ahead(last, min(src.nlines, last + min(MAX_CHUNK, chunk * 2)))
     # positions; arcs are checked after, which may move the stop earlier
     while True:
         if f == 0:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pkmcheck.errors import Diagnostic, GcodeError
@@ -29,6 +30,9 @@ __all__ = ["DEFAULT_MAX_LINES", "DEFAULT_MAX_MOTIONS", "interpret", "run"]
 
 #: Plain lines that must follow for the fast path to be tried.
 LOOKAHEAD = 24
+#: From this many lines, the words of the next chunk are read on a second thread while
+#: the current one is executed (:class:`~pkmcheck.gcode.fast.Source`).
+_READ_AHEAD_FROM = 65536
 #: Default bound on executed lines (a loop that makes no motion stops there).
 DEFAULT_MAX_LINES = 20_000_000
 #: A line whose first word is an O-word (after an optional '/' and N number).
@@ -64,6 +68,8 @@ class _Runner:
                  name: str, fast: bool, max_motions: int, max_lines: int,
                  dirs: SubroutineDirs, extra: SubroutineSources) -> None:
         main = Source.from_bytes(data)
+        if fast and main.nlines >= _READ_AHEAD_FROM:
+            main.reader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pkmcheck-read")
         self.sources: dict[str, Source] = {"": main}
         self.names: dict[str, str] = {"": name}
         self.interp = LineInterpreter(machine, tools, name, capacity=main.nlines + 16)
@@ -79,7 +85,11 @@ class _Runner:
 
     def release(self) -> None:
         """Drop the texts, line tables and caches now: the runner and its flow refer to
-        each other, and would otherwise keep them until the next garbage collection."""
+        each other, and would otherwise keep them until the next garbage collection. Stop
+        the main source's reader thread."""
+        main = self.sources.get("")
+        if main is not None and main.reader is not None:
+            main.reader.shutdown(wait=True, cancel_futures=True)
         self.sources.clear()
         self.not_plain = bytearray()
         self.interp.lang_cache.clear()
