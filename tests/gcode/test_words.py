@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pkmcheck.gcode.fast import MAX_CHUNK, Source
+from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.program import run
 from pkmcheck.gcode.words import LETTERS, parse_words
 from pkmcheck.kinematics.machine import load_machine
@@ -114,6 +115,16 @@ def assert_same_motions(data: bytes) -> None:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
+def run_like_the_general_path(lines: list[str]) -> Motions:
+    """The motions of ``G21 G90 F500``, ``G1`` and ``lines`` (a motion each), checked bit
+    for bit against the general path's."""
+    data = ("G21 G90 F500\nG1 " + "\n".join(lines) + "\nM2\n").encode()
+    assert_same_motions(data)
+    m = run(data, ISO, None).motions
+    assert len(m) == len(lines)
+    return m
+
+
 @pytest.mark.parametrize("breaks", [(), (MAX_CHUNK - 1, MAX_CHUNK, MAX_CHUNK + 1),
                                     (1, 2 * MAX_CHUNK + 3)])
 def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> None:
@@ -129,10 +140,7 @@ def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> 
         lines[i] = f"Y{i % 11}" if i % 2 else f"Z{i % 5} F{400 + i % 300}"
     lines[100] = "G3 X5 Y5 R10"
     lines[101] = "G1 X0 Y0"
-    data = ("G21 G90 F500\nG1 " + "\n".join(lines) + "\nM2\n").encode()
-    assert_same_motions(data)
-    m = run(data, ISO, None).motions
-    assert len(m) == n
+    m = run_like_the_general_path(lines)
     assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625 + 0.0,
                                      -((n - 1) % 631) * 0.125, (n - 1) % 7 - 3.0]
     assert math.isclose(float(m.feed[5]), 500.0)
@@ -160,8 +168,5 @@ def test_reading_ahead_on_a_thread_changes_nothing(
         lines[b] = f"(here) {lines[b]}"
     lines[40_000] = "G0 X3 Y3"
     lines[40_001] = "G1 X1 Y1"
-    data = ("G21 G90 F500\nG1 " + "\n".join(lines) + "\nM2\n").encode()
-    assert_same_motions(data)
-    m = run(data, ISO, None).motions
-    assert len(m) == n
+    m = run_like_the_general_path(lines)
     assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625, -((n - 1) % 631) * 0.125, 0.0]
