@@ -352,12 +352,14 @@ _GRID_CANDIDATES = 512
 #: worst slope (``f''·r D``) over the piece: ``r < 2.6``; 1.6 leaves room for the
 #: interval over-estimates of the slope.
 _GRID_RATIO = 1.6
+#: The pieces next to the best sample (whose spacing is 2^-18 of the motion).
+_GRID_FINEST = 2.0**-22
+#: The grid's edges on either side of the best sample: ``finest · ratio^k ≤ 1``.
+_GRID_OFFSETS = _GRID_FINEST * _GRID_RATIO ** np.arange(40)
+_GRID_OFFSETS = _GRID_OFFSETS[_GRID_OFFSETS <= 1.0]
 #: Above this many candidates, each whole motion's enclosure is computed before the grids
 #: (most are decided by it, and a grid costs ~35 pieces per candidate).
 _WHOLE_FIRST = 64
-_GRID_FINEST = 2.0**-22
-_GRID_STEPS = 1.0 / (_GRID_FINEST * _GRID_RATIO ** np.arange(40))
-_GRID_OFFSETS = 1.0 / _GRID_STEPS[_GRID_STEPS >= 1.0]  # d_k = finest · ratio^k ≤ 1
 
 
 def _search_values(
