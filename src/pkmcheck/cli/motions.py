@@ -19,10 +19,10 @@ from pkmcheck.cli.common import (
 )
 
 if TYPE_CHECKING:
-    from pkmcheck.arrays import IntArray
     from pkmcheck.gcode.motions import InterpretedProgram, Motions
 
 __all__ = ["add_commands", "motion_records", "path_length", "summary"]
+
 
 def motion_records(motions: Motions) -> list[dict[str, Any]]:
     """One JSON-ready dict per motion (the ``pkmcheck motions`` output format)."""
@@ -41,9 +41,9 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
     inverse = np.flatnonzero(~np.isnan(motions.inverse_time))
     if inverse.shape[0]:
         # G93: the feed each move runs at, mm/min, from its length and its time (1/F min)
-        from pkmcheck.curves import curves_from_motions
+        from pkmcheck.curves import path_lengths
 
-        length = curves_from_motions(motions).length
+        length = path_lengths(motions)
         rates = np.round(length[inverse] * motions.inverse_time[inverse], 6).tolist()
         for k, rate in zip(inverse.tolist(), rates, strict=True):
             feeds[k] = rate
@@ -66,38 +66,11 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
 
 def path_length(motions: Motions) -> float:
     """Length of the whole path in mm: the exact curves' (arcs and helices, full turns
-    included), as the validation measures it (:func:`pkmcheck.curves.curves_from_motions`).
+    included), as the validation measures it (:func:`pkmcheck.curves.path_lengths`: no
+    curve coefficients for the straight motions)."""
+    from pkmcheck.curves import path_lengths
 
-    The same per-motion lengths, summed in the same order: the straight motions' in
-    blocks (no curve coefficients for them), the arcs' from their curves.
-    """
-    import numpy as np
-
-    from pkmcheck.curves import curves_from_motions
-    from pkmcheck.gcode.motions import MotionKind
-
-    n = len(motions)
-    if n == 0:
-        return 0.0
-    length = np.empty(n)
-    block = 1 << 16
-    with np.errstate(over="ignore"):  # an overflow gives an infinite length
-        for k in range(0, n, block):
-            lin = motions.end[k : k + block] - motions.start[k : k + block]
-            np.sqrt(np.einsum("ij,ij->i", lin, lin), out=length[k : k + block])
-    arcs = np.flatnonzero(motions.kind == MotionKind.ARC)
-    if arcs.shape[0]:
-        length[arcs] = curves_from_motions(_subset(motions, arcs)).length
-    return float(length.sum())
-
-
-def _subset(motions: Motions, idx: IntArray) -> Motions:
-    """Motions ``idx`` alone."""
-    from dataclasses import fields, replace
-
-    taken = {f.name: getattr(motions, f.name)[idx] for f in fields(motions)
-             if f.name != "call_stacks" and getattr(motions, f.name) is not None}
-    return replace(motions, **taken)
+    return float(path_lengths(motions).sum())
 
 
 def summary(program: InterpretedProgram) -> dict[str, Any]:
