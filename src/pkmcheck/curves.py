@@ -236,6 +236,14 @@ class Paths:
         return curves_from_motions(self.motions, which)
 
     @functools.cached_property
+    def chained(self) -> bool:
+        """Each motion starts where the previous one ended (the interpreter's invariant,
+        checked: motions built by hand may break it), so the starts and the last end are
+        every vertex."""
+        m = self.motions
+        return bool(np.array_equal(m.start[1:], m.end[:-1]))
+
+    @functools.cached_property
     def _all(self) -> Curves:
         return curves_from_motions(self.motions)
 

@@ -302,16 +302,17 @@ def validate_program(
     with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
         feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
     check_finite_motions(motions, paths.length, feeds)
+    # Most motions are proven valid by the fast pass; the full refinement takes the rest.
     with _threads(workers, len(motions)) as pool:
-        # the program's extent and durations meanwhile, on the same threads
-        extent = pool.submit(extent_of, paths) if pool else None
-        durations = pool.submit(motion_durations, motions, paths.length, resolved.rapid_rate) \
-            if pool else None
-        # Most motions are proven valid by the fast pass; the full refinement the rest.
-        fast = fast_pass(st, paths, feeds, pool)
-        program_extent = extent.result() if extent else extent_of(paths)
-        durations_min = durations.result() if durations else \
-            motion_durations(motions, paths.length, resolved.rapid_rate)
+        if pool is None:
+            fast = fast_pass(st, paths, feeds)
+            program_extent = extent_of(paths)
+            durations_min = motion_durations(motions, paths.length, resolved.rapid_rate)
+        else:  # the extent and the durations meanwhile, on the same threads
+            extent = pool.submit(extent_of, paths)
+            durations = pool.submit(motion_durations, motions, paths.length, resolved.rapid_rate)
+            fast = fast_pass(st, paths, feeds, pool)
+            program_extent, durations_min = extent.result(), durations.result()
     rest = np.flatnonzero(~fast.accepted)
     pb = make_problem(st, paths.curves(rest), feeds[rest])
     rec, first_q, capped = pave(pb)

@@ -602,18 +602,30 @@ def point_values(pb: Problem, m: IntArray, s: FloatArray) -> tuple[FloatArray, F
     q_out[0] = rho_of(st, 0, val[0], val[2])
     q_out[1] = rho_of(st, 1, val[1], val[3])
     q_out[2] = val[4]
-    if st.serial:
-        q1 = q2 = np.zeros(m.shape[0])
-    else:
-        q1 = q_of_nu(val[0], float(st.modes[0]))
-        q2 = q_of_nu(val[1], float(st.modes[1]))
-    s_f = 2.0 + q1 * q1 + q2 * q2
-    det = st.s12 * (1.0 + q1 * q2) + st.c12 * (q2 - q1)
-    big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
-    with np.errstate(divide="ignore"):
-        q_out[3] = 1.0 / np.sqrt(big)
-        q_out[4] = np.sqrt(big) / np.abs(det)  # 1/σ_min = σ_max / |D|
+    _, _, q_out[3], q_out[4] = point_lambdas(st, val[0], val[1])
     return q_out, reach
+
+
+def point_lambdas(
+    st: Setup, nu1: FloatArray, nu2: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``q (2, n)``, ``D``, ``λ_1`` and ``λ_2`` at points where the legs' ``ν`` are ``nu1``,
+    ``nu2`` ``(n,)`` (clipped to the reach, as :func:`q_of_nu`; ``q = 0`` for PPP).
+
+    ``σ_max² = (S + √(S² − 4D²))/2`` and ``σ_min² = D²/σ_max²`` of ``J⁻¹``, with
+    ``S = 2 + q_1² + q_2²``; ``λ_1 = 1/σ_max``, ``λ_2 = 1/σ_min``.
+    """
+    if st.serial:
+        q = np.zeros((2, nu1.shape[0]))
+    else:
+        q = np.stack([q_of_nu(nu1, float(st.modes[0])), q_of_nu(nu2, float(st.modes[1]))])
+    s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
+    det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
+    big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
+    small = det * det / np.maximum(big, 1e-300)
+    with np.errstate(divide="ignore"):
+        lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
+    return q, det, lam1, lam2
 
 
 def point_quantities(pb: Problem, m: IntArray, s: FloatArray) -> dict[str, FloatArray]:
@@ -623,15 +635,7 @@ def point_quantities(pb: Problem, m: IntArray, s: FloatArray) -> dict[str, Float
     nu, z = val[0:2], val[4]
     rho = np.stack([rho_of(st, i, val[i], val[2 + i]) for i in range(2)])
     beta = np.sqrt(np.maximum(1.0 - nu * nu, 0.0))
-    q = np.stack([q_of_nu(nu[i].copy(), float(st.modes[i])) for i in range(2)])
-    if st.serial:
-        q[:] = 0.0
-    s_f = 2.0 + q[0] ** 2 + q[1] ** 2
-    det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
-    big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
-    small = det * det / np.maximum(big, 1e-300)
-    with np.errstate(divide="ignore"):
-        lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
+    q, det, lam1, lam2 = point_lambdas(st, nu[0], nu[1])
     sgn = st.tau * st.modes[0] * st.modes[1]
     delta = sgn * beta[0] * beta[1] * det if not st.serial else np.ones(m.shape[0])
     if st.serial:

@@ -19,6 +19,7 @@ from pkmcheck.curves import Paths
 from pkmcheck.validate.enclose import (
     d_range,
     mul_range,
+    point_lambdas,
     q_of_nu,
     rho_of,
     sigma_bounds,
@@ -169,16 +170,16 @@ def fast_pass(
         return none
     w, w0 = functionals(st)
     start, end = motions.start, motions.end
-    # start[k+1] == end[k] (the interpreter's invariant, checked): the values at the ends
-    # of the motions and at the first start are the values at every vertex
-    chained = bool(np.array_equal(start[1:], end[:-1]))
+    # chained: the values at the ends of the motions and at the first start are the values
+    # at every vertex
+    chained = paths.chained
     if n < _FAST_MIN_MOTIONS:
         # a small program: the tile grid (65,536 tiles) costs more than the paving's first
         # round on every motion; only the vertex values are recorded (in one call)
         vertices = np.concatenate([start[:1], end] if chained else [start, end])
-        _seen(st, linear_rows(w, vertices, w0), none)
+        _seen(st, linear_rows(w, vertices, w0), seen_lo, seen_hi)
         return none
-    _seen(st, linear_rows(w, start[:1], w0), none)
+    _seen(st, linear_rows(w, start[:1], w0), seen_lo, seen_hi)
     # chained, the starts and the last end are every vertex (half the reductions)
     pts = (start, end[-1:]) if chained else (start, end)
     bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in pts]
@@ -249,15 +250,7 @@ def _fast_block(
 ) -> tuple[FloatArray, FloatArray]:
     """The fast pass over the motions ``sl``: fills ``fast.accepted[sl]`` and
     ``fast.cell[sl]``; returns the extremes seen on them ``(5,)`` lo and hi."""
-    seen = Fast(
-        fast.accepted,
-        fast.cell,
-        fast.lam1_lo,
-        fast.lam2_hi,
-        np.full(N_QTY, np.inf),
-        np.full(N_QTY, -np.inf),
-    )
-    seen_lo, seen_hi = seen.seen_lo, seen.seen_hi
+    seen_lo, seen_hi = np.full(N_QTY, np.inf), np.full(N_QTY, -np.inf)
     lim = st.limits
     eps = -DECISION_EPS
     gx0, gy0, h, nx, ny = grid.x0, grid.y0, grid.h, grid.nx, grid.ny
@@ -273,8 +266,8 @@ def _fast_block(
         va, vb = linear_rows(w, pa, w0), linear_rows(w, pb, w0)
         rho_a = [rho_of(st, i, va[i], va[2 + i]) for i in range(2)]
         rho_b = [rho_of(st, i, vb[i], vb[2 + i]) for i in range(2)]
-        _seen(st, va, seen, rho_a)
-    _seen(st, vb, seen, rho_b)
+        _seen(st, va, seen_lo, seen_hi, rho_a)
+    _seen(st, vb, seen_lo, seen_hi, rho_b)
     xa, xb, ya, yb = pa[:, 0], pb[:, 0], pa[:, 1], pb[:, 1]
     i0 = np.floor((np.minimum(xa, xb) - gx0) / h)
     j0 = np.floor((np.minimum(ya, yb) - gy0) / h)
@@ -346,34 +339,26 @@ def _line_crit(st: Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray
 
 
 def _seen(
-    st: Setup, vv: FloatArray, fast: Fast, rho: list[FloatArray] | None = None
+    st: Setup,
+    vv: FloatArray,
+    seen_lo: FloatArray,
+    seen_hi: FloatArray,
+    rho: list[FloatArray] | None = None,
 ) -> None:
-    """Record the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)`` (``rho``:
-    ρ_1, ρ_2 there when already computed)."""
+    """Fold the extremes of ρ_1, ρ_2, z, λ_1, λ_2 at the vertices ``vv (5, V)`` into
+    ``seen_lo``, ``seen_hi`` ``(5,)`` (``rho``: ρ_1, ρ_2 there when already computed)."""
     if rho is None:
         rho = [rho_of(st, i, vv[i], vv[2 + i]) for i in range(2)]
-    vals = [*rho, vv[4]]
-    if st.serial:
-        lam1 = lam2 = np.ones(vv.shape[1])
-    else:
-        q = [q_of_nu(vv[i], float(st.modes[i])) for i in range(2)]
-        s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
-        det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
-        big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))
-        small = det * det / np.maximum(big, 1e-300)
-        with np.errstate(divide="ignore"):
-            lam1, lam2 = 1.0 / np.sqrt(big), 1.0 / np.sqrt(small)
+    _, _, lam1, lam2 = point_lambdas(st, vv[0], vv[1])
     # ρ and λ only where both legs reach: beyond, ν is clipped and the values are those
     # of a mechanism that does not exist (the points are reported as unreachable)
     reach = np.ones(vv.shape[1], dtype=bool)
     if not st.serial:
         reach = (1.0 - vv[0] * vv[0] > 0.0) & (1.0 - vv[1] * vv[1] > 0.0)
-    for col, x in enumerate([*vals, lam1, lam2]):
+    for col, x in enumerate([*rho, vv[4], lam1, lam2]):
         use = np.isfinite(x)
         if col != 2:  # z (column 2) needs no leg
             use &= reach
         # reductions over the points used, without gathering them
-        lo = float(np.min(x, where=use, initial=np.inf))
-        hi = float(np.max(x, where=use, initial=-np.inf))
-        fast.seen_lo[col] = min(fast.seen_lo[col], lo)
-        fast.seen_hi[col] = max(fast.seen_hi[col], hi)
+        seen_lo[col] = min(seen_lo[col], float(np.min(x, where=use, initial=np.inf)))
+        seen_hi[col] = max(seen_hi[col], float(np.max(x, where=use, initial=-np.inf)))

@@ -212,8 +212,7 @@ def extent_of(paths: Paths) -> Extent | None:
         # one frame, no rotation: program = machine − offset, and rounding is monotone,
         # so min(x − c) = min(x) − c exactly; chained motions' vertices are the starts
         # and the last end
-        chained = bool(np.array_equal(motions.start[1:], motions.end[:-1]))
-        pts = (motions.start, motions.end[-1:]) if chained else (motions.start, motions.end)
+        pts = (motions.start, motions.end[-1:]) if paths.chained else (motions.start, motions.end)
         lo = np.array([min(float(x[:, c].min()) for x in pts) for c in range(3)]) - off[0]
         hi = np.array([max(float(x[:, c].max()) for x in pts) for c in range(3)]) - off[0]
     else:
