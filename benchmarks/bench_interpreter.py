@@ -12,13 +12,10 @@ LinuxCNC's ``rs274`` takes on the same file when it is installed.
 
 from __future__ import annotations
 
-import argparse
-import math
-import time
 import tracemalloc
 
 import numpy as np
-from bench_language import rs274_seconds
+from bench_language import program_arguments, rs274_seconds, time_interpret
 
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
@@ -57,31 +54,12 @@ def generate(lines: int, seed: int = 1) -> bytes:
     return ("\n".join(out) + "\n").encode()
 
 
-def program_arguments(doc: str, repeat: int = 3) -> argparse.Namespace:
-    """``--lines``, ``--repeat`` and ``--no-rs274`` of the benchmarks on :func:`generate`."""
-    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
-    ap.add_argument("--lines", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=repeat)
-    ap.add_argument("--no-rs274", action="store_true", help="do not time rs274")
-    return ap.parse_args()
-
-
 def main() -> None:
     args = program_arguments(__doc__)
     machine = load_machine("isotropic")
     data = generate(args.lines)
     nlines = data.count(b"\n")
-    best = best_cpu = math.inf
-    motions = 0
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        c0 = time.process_time()
-        program = interpret(data, machine, name="bench.nc")
-        best_cpu = min(best_cpu, time.process_time() - c0)
-        dt = time.perf_counter() - t0
-        best = min(best, dt)
-        motions = len(program.motions)
-        del program
+    best, best_cpu, motions = time_interpret(data, machine, args.repeat)
     tracemalloc.start()
     program = interpret(data, machine, name="bench.nc")
     _, peak = tracemalloc.get_traced_memory()

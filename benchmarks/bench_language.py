@@ -14,6 +14,7 @@ processes, the CPU time only the interpreter's own work.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import shutil
@@ -23,7 +24,7 @@ import time
 from pathlib import Path
 
 from pkmcheck.gcode import interpret
-from pkmcheck.kinematics.machine import load_machine
+from pkmcheck.kinematics.machine import MachineDescription, load_machine
 
 #: Lines executed per pass of the loop (while, two moves, the counter, endwhile).
 LINES_PER_PASS = 5
@@ -51,6 +52,33 @@ M2
 """.encode()
 
 
+def program_arguments(doc: str, repeat: int = 3) -> argparse.Namespace:
+    """``--lines``, ``--repeat`` and ``--no-rs274`` of the benchmarks on :func:`generate`."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=1_000_000)
+    ap.add_argument("--repeat", type=int, default=repeat)
+    ap.add_argument("--no-rs274", action="store_true", help="do not time rs274")
+    return ap.parse_args()
+
+
+def time_interpret(
+    data: bytes, machine: MachineDescription, repeat: int
+) -> tuple[float, float, int]:
+    """Best wall and CPU seconds of ``interpret(data, machine)`` over ``repeat`` runs, and
+    the number of motions it makes."""
+    best = best_cpu = math.inf
+    motions = 0
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        program = interpret(data, machine, name="bench.nc")
+        best_cpu = min(best_cpu, time.process_time() - c0)
+        best = min(best, time.perf_counter() - t0)
+        motions = len(program.motions)
+        del program
+    return best, best_cpu, motions
+
+
 def rs274_seconds(data: bytes) -> tuple[float, float] | None:
     """Wall and CPU time of ``rs274`` on ``data`` (``None`` when it is not installed)."""
     exe = shutil.which("rs274")
@@ -72,23 +100,11 @@ def rs274_seconds(data: bytes) -> tuple[float, float] | None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--lines", type=int, default=1_000_000)
-    ap.add_argument("--repeat", type=int, default=2)
-    ap.add_argument("--no-rs274", action="store_true", help="do not time rs274")
-    args = ap.parse_args()
+    args = program_arguments(__doc__, repeat=2)
     data = generate(args.lines)
     machine = load_machine("isotropic")
     executed = (args.lines // LINES_PER_PASS) * LINES_PER_PASS
-    best = best_cpu = float("inf")
-    motions = 0
-    for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        c0 = time.process_time()
-        program = interpret(data, machine)
-        best_cpu = min(best_cpu, time.process_time() - c0)
-        best = min(best, time.perf_counter() - t0)
-        motions = len(program.motions)
+    best, best_cpu, motions = time_interpret(data, machine, args.repeat)
     source_lines = data.count(b"\n")
     print(f"executed lines: {executed:,}  motions: {motions:,}  source lines: {source_lines}")
     print(f"pkmcheck interpret: wall {best:.3f} s -> {executed / best:,.0f} executed lines/s; "

@@ -24,8 +24,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_interpreter import generate, program_arguments
-from bench_language import rs274_seconds
+from bench_interpreter import generate
+from bench_language import program_arguments, rs274_seconds
 from fresh import user_env
 
 #: The command in the child: ``pkmcheck motions FILE --summary``, then its own peak RSS in

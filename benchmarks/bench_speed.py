@@ -32,7 +32,6 @@ import socket
 import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -40,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_interpreter import generate
 from bench_language import rs274_seconds
 from bench_service import phase, start_server
+from bench_validate import pocket_ms
 from fresh import fresh_process
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,26 +49,6 @@ CLI = [sys.executable, "-m", "pkmcheck.cli"]
 
 def help_ms() -> float:
     times = [fresh_process([*CLI, "--help"])[0] for _ in range(11)]
-    return 1e3 * statistics.median(times)
-
-
-def small_in_process_ms() -> float:
-    from pkmcheck.cli.common import read_tool_table
-    from pkmcheck.gcode import interpret
-    from pkmcheck.kinematics.machine import load_machine
-    from pkmcheck.validate import validate_program
-    from pkmcheck.zone import resolve_machine
-
-    machine = resolve_machine(load_machine("isotropic"))
-    tools = read_tool_table(str(SAMPLES / "tools.tbl"))
-    program = interpret((SAMPLES / "pocket-mm.ngc").read_bytes(), machine, tools)
-    for _ in range(5):
-        validate_program(program, machine)
-    times = []
-    for _ in range(50):
-        t0 = time.perf_counter()
-        validate_program(program, machine)
-        times.append(time.perf_counter() - t0)
     return 1e3 * statistics.median(times)
 
 
@@ -104,7 +84,7 @@ def main() -> None:
 
     ms = help_ms()
     rows.append(("pkmcheck --help", f"{ms:.0f} ms", "≤ 120 ms", ms <= 120))
-    ms = small_in_process_ms()
+    ms = pocket_ms()[0]
     rows.append(("validate pocket-mm.ngc in process", f"{ms:.2f} ms", "≤ 5 ms", ms <= 5))
     if not args.no_service:
         p50, rps = service_rows()

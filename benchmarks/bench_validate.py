@@ -92,8 +92,10 @@ def main() -> None:
     small_program(args.machine)
 
 
-def small_program(machine_name: str) -> None:
-    """Median in-process latency of ``validate_program`` on ``samples/pocket-mm.ngc``."""
+def pocket_ms(machine_name: str = "isotropic") -> tuple[float, float, int]:
+    """Median and best in-process time (ms) of ``validate_program`` on
+    ``samples/pocket-mm.ngc`` (50 runs after 5, the machine resolved once), and its
+    number of motions."""
     root = Path(__file__).resolve().parents[1]
     machine = resolve_machine(load_machine(machine_name))
     tools = read_tool_table(str(root / "samples" / "tools.tbl"))
@@ -106,11 +108,17 @@ def small_program(machine_name: str) -> None:
         validate_program(program, machine)
         times.append(time.perf_counter() - t0)
     times.sort()
+    return 1e3 * times[len(times) // 2], 1e3 * times[0], len(program.motions)
+
+
+def small_program(machine_name: str) -> None:
+    """The small-program latencies: :func:`pocket_ms`, and a small program out of reach."""
+    median, best, motions = pocket_ms(machine_name)
     print(
-        f"small program (pocket-mm.ngc, {len(program.motions)} motions): validate "
-        f"{1e3 * times[len(times) // 2]:.2f} ms median, {1e3 * times[0]:.2f} ms best "
-        f"(target 5 ms)"
+        f"small program (pocket-mm.ngc, {motions} motions): validate {median:.2f} ms "
+        f"median, {best:.2f} ms best (target 5 ms)"
     )
+    machine = resolve_machine(load_machine(machine_name))
     # twenty lines between points 400 mm from the program zero: most leave the reach, and
     # the worst values and summary extremes sit on reach limits (the slowest small case)
     far = "G21 G90\n" + "".join(
