@@ -196,9 +196,8 @@ def test_line_grazing_a_parallel_singularity(gap_mm: float) -> None:
     rows: list[dict[str, object]] = [
         {"kind": MotionKind.LINE, "start": (*a, 0.0), "end": (*b, 0.0)}
     ]
-    truth = brute_extremes(machine, make_motions(rows), 1)
-    assert truth is None  # |det| < 0.05: the generic check would skip it
     motions = make_motions(rows)
+    assert brute_extremes(machine, motions, 1) is None  # |det| < 0.05: check() skips it
     s = np.linspace(0.0, 1.0, SAMPLES)
     v = _values(machine, motions, 0, s)
     k = int(np.argmax(v[:, 4]))
