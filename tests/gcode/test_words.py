@@ -149,16 +149,18 @@ def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> 
     assert m.feed[20] == m.feed[21] == 420.0
 
 
-@pytest.mark.parametrize("read_ahead", [True, False])
-def test_reading_ahead_on_a_thread_changes_nothing(
-    read_ahead: bool, monkeypatch: pytest.MonkeyPatch
+@pytest.mark.parametrize("readers", [0, 1, 2, 3])
+def test_reading_ahead_on_threads_changes_nothing(
+    readers: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # a program long enough for the reader thread: chunks read ahead are used only for
-    # the lines asked next; runs broken at, before and after chunk boundaries (the chunk
-    # read ahead is then another range and is dropped) give the general path's motions
+    # a program long enough for the reader threads: chunks read ahead (1 to 3 at once)
+    # are used only for the lines asked next; runs broken at, before and after chunk
+    # boundaries (the chunks read ahead are then other ranges and are dropped) give the
+    # general path's motions
     import pkmcheck.gcode.program as program
 
-    monkeypatch.setattr(program, "_READ_AHEAD_FROM", 1000 if read_ahead else 10**9)
+    monkeypatch.setattr(program, "_READ_AHEAD_FROM", 1000 if readers else 10**9)
+    monkeypatch.setattr(program, "_READERS", max(readers, 1))
     n = 5 * MAX_CHUNK + 77
     lines = [f"X{(i % 977) * 0.0625:.4f} Y{-(i % 631) * 0.125:.3f}" for i in range(n)]
     # chunks start at source lines 65, 193, 449, ..., 16321, 32705, 49089 (64 lines,

@@ -18,8 +18,9 @@ the next run starts after it. The differential tests hold both paths to the same
 from __future__ import annotations
 
 import math
+from collections import deque
 from concurrent.futures import Executor, Future
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -56,10 +57,10 @@ class Source:
     """A program as bytes with its line table.
 
     With a ``reader`` (a thread pool, set by the runner of a large program), the words of
-    the next chunk of plain lines are read on it while the current chunk is executed
-    (:meth:`read_ahead`): reading a chunk depends on its bytes only, and numpy releases
-    the GIL in most of it. The table is used only for exactly the lines asked next, so
-    the result is the same as reading in turn.
+    the next ``read_depth`` chunks of plain lines are read on it while the current chunk
+    is executed (:meth:`read_ahead`): reading a chunk depends on its bytes only, and numpy
+    releases the GIL in most of it. A table read ahead is used only for exactly the lines
+    asked next, so the result is the same as reading in turn.
     """
 
     data: bytes
@@ -67,25 +68,40 @@ class Source:
     ends: IntArray
     lf_lines: bool  # lines end at LF (the fast path needs that)
     reader: Executor | None = None
-    _ahead: tuple[int, int, Future[tuple[FloatArray, BoolArray]]] | None = None
+    read_depth: int = 1  # chunks kept reading at once on the reader
+    _ahead: deque[tuple[int, int, Future[tuple[FloatArray, BoolArray]]]] = field(
+        default_factory=deque)
 
     def words(self, first: int, last: int) -> tuple[FloatArray, BoolArray]:
         """:func:`~pkmcheck.gcode.words.parse_words` of lines ``first..last - 1``."""
-        ahead, self._ahead = self._ahead, None
-        if ahead is not None and ahead[0] == first and ahead[1] == last:
-            return ahead[2].result()
-        if ahead is not None:
-            ahead[2].cancel()  # another range: read afresh (a running read just ends)
+        if self._ahead and self._ahead[0][:2] == (first, last):
+            return self._ahead.popleft()[2].result()
+        self._drop_ahead()  # another range: read afresh
         return parse_words(self.data, int(self.starts[first]), int(self.ends[last - 1]),
                            self.starts[first:last])
 
-    def read_ahead(self, first: int, last: int) -> None:
-        """Start reading lines ``first..last - 1`` on the reader, if there is one."""
-        if self.reader is None or last <= first:
+    def read_ahead(self, first: int, size: int) -> None:
+        """Keep ``read_depth`` chunks from line ``first`` on reading on the reader (if there
+        is one): ``size`` lines, then twice as many each, as :func:`run_fast` asks for them
+        (up to ``MAX_CHUNK``)."""
+        if self.reader is None:
             return
-        self._ahead = (first, last, self.reader.submit(
-            parse_words, self.data, int(self.starts[first]), int(self.ends[last - 1]),
-            self.starts[first:last]))
+        if self._ahead and self._ahead[0][0] != first:
+            self._drop_ahead()
+        nxt = self._ahead[-1][1] if self._ahead else first
+        for _ in self._ahead:  # the chunks queued already
+            size = min(MAX_CHUNK, size * 2)
+        while len(self._ahead) < self.read_depth and nxt < self.nlines:
+            last = min(self.nlines, nxt + size)
+            self._ahead.append((nxt, last, self.reader.submit(
+                parse_words, self.data, int(self.starts[nxt]), int(self.ends[last - 1]),
+                self.starts[nxt:last])))
+            nxt, size = last, min(MAX_CHUNK, size * 2)
+
+    def _drop_ahead(self) -> None:
+        for *_, future in self._ahead:
+            future.cancel()  # a read already running just ends unused
+        self._ahead.clear()
 
     @property
     def nlines(self) -> int:
@@ -271,7 +287,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     if f == nl:
         # the whole chunk is plain: the next call will most likely ask for the next chunk
         # (of the size returned below), read it meanwhile
-        src.read_ahead(last, min(src.nlines, last + min(MAX_CHUNK, chunk * 2)))
+        src.read_ahead(last, min(MAX_CHUNK, chunk * 2))
     # positions; arcs are checked after, which may move the stop earlier
     while True:
         if f == 0:

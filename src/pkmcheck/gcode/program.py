@@ -33,6 +33,10 @@ LOOKAHEAD = 24
 #: From this many lines, the words of the next chunk are read on a second thread while
 #: the current one is executed (:class:`~pkmcheck.gcode.fast.Source`).
 _READ_AHEAD_FROM = 65536
+#: Chunks read ahead at once, each on its own thread: numpy releases the GIL in about 70%
+#: of the reading, so two readers beside the executing thread use two cores better than
+#: one (10⁶ lines on 2 cores: 0.45 → 0.40 s).
+_READERS = 2
 #: Default bound on executed lines (a loop that makes no motion stops there).
 DEFAULT_MAX_LINES = 20_000_000
 #: A line whose first word is an O-word (after an optional '/' and N number).
@@ -69,7 +73,9 @@ class _Runner:
                  dirs: SubroutineDirs, extra: SubroutineSources) -> None:
         main = Source.from_bytes(data)
         if fast and main.nlines >= _READ_AHEAD_FROM:
-            main.reader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pkmcheck-read")
+            main.reader = ThreadPoolExecutor(max_workers=_READERS,
+                                             thread_name_prefix="pkmcheck-read")
+            main.read_depth = _READERS
         self.sources: dict[str, Source] = {"": main}
         self.names: dict[str, str] = {"": name}
         self.interp = LineInterpreter(machine, tools, name, capacity=main.nlines + 16)
