@@ -71,3 +71,31 @@ def test_help_through_the_module() -> None:
     assert run.returncode == 0
     for command in ("zone", "compare", "motions", "validate", "serve"):
         assert command in run.stdout
+
+
+def test_the_console_script_exits_with_everything_written(tmp_path: Path) -> None:
+    # the script leaves without tearing the interpreter down (os._exit): what it wrote to
+    # a pipe and to files must all be there, with the command's exit status
+    lines = [f"G1 X{k % 50} Y{k % 7} F900" for k in range(3000)]
+    prog = tmp_path / "p.ngc"
+    prog.write_text("G21 G90\n" + "\n".join(lines) + "\nM2\n")
+    cli = [sys.executable, "-m", "pkmcheck.cli"]
+    run = subprocess.run([*cli, "motions", str(prog)], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0
+    records = [json.loads(line) for line in run.stdout.splitlines()]
+    assert len(records) == 3000
+    assert records[-1]["end"] == [2999 % 50, 2999 % 7, 0.0]
+    traj = tmp_path / "t.csv"
+    run = subprocess.run([*cli, "validate", str(prog), "--trajectory", str(traj), "--format",
+                          "json"], capture_output=True, text=True, timeout=120)
+    assert run.returncode in (0, 1), run.stderr
+    assert json.loads(run.stdout)["program"]["motions"] == 3000
+    rows = traj.read_text().splitlines()
+    assert len(rows) > 3000 and rows[-1].count(",") == rows[0].count(",")
+    bad = tmp_path / "bad.ngc"
+    bad.write_text("G1 X1 F100\nG1 X(\n")
+    run = subprocess.run([*cli, "validate", str(bad)], capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 2
+    assert run.stderr.startswith(f"{bad}:2:")

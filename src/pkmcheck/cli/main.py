@@ -12,14 +12,16 @@ the library it runs when it runs (``pkmcheck --help`` loads neither numpy nor py
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
+from typing import NoReturn
 
 from pkmcheck.cli import fit, motions, serve, validate, zone
 from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
 from pkmcheck.errors import PkmcheckError, SourceError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "main", "run"]
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -50,6 +52,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(join_vector_values(sys.argv[1:] if argv is None else argv))
     handler: Handler = args.handler
+    if args.command != "serve":
+        # Pydantic reads the entry points of every installed distribution for its plugins
+        # when it builds its first model (~30 ms with the test tools installed); a
+        # command that runs once and exits uses none. The service keeps them; so does a
+        # user who sets the variable (pydantic's documented switch).
+        os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
     try:
         return handler(args)
     except PkmcheckError as exc:
@@ -59,5 +67,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
 
 
+def run() -> NoReturn:
+    """The ``pkmcheck`` console script (and ``python -m pkmcheck.cli``): :func:`main`, then
+    exit without tearing the interpreter down.
+
+    After a large program, freeing every array and module object one by one takes 70–100
+    ms (measured on 10⁶ lines, a third of a ``motions --summary``); the operating system
+    releases the memory at once. Output is flushed first; every file a command writes is
+    closed when it returns. ``serve`` exits the ordinary way (its server has shut down,
+    and its worker processes are joined by their own handlers).
+    """
+    argv = sys.argv[1:]
+    status = main(argv)
+    if argv[:1] == ["serve"]:
+        sys.exit(status)
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:  # `pkmcheck motions big.nc | head` closed the pipe
+        pass
+    os._exit(status)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
