@@ -38,6 +38,8 @@ OK = {"kind": MotionKind.LINE, "start": (0.0, 0.0, 0.0), "end": (1.0, 0.0, 0.0)}
         # finite ends whose difference overflows: the path length is infinite
         {"start": (-1.7e308, 0.0, 0.0), "end": (1.7e308, 0.0, 0.0)},
         {"kind": MotionKind.ARC, "center": (math.nan, 0.0, 0.0), "direction": 1},
+        {"kind": MotionKind.ARC, "center": (1.5, math.inf, 0.0), "direction": -1},
+        {"feed": -math.inf},
     ],
 )
 def test_non_finite_motion_is_an_error_at_its_line(bad: dict[str, object]) -> None:
@@ -47,6 +49,21 @@ def test_non_finite_motion_is_an_error_at_its_line(bad: dict[str, object]) -> No
         validate_program(prog, iso())
     assert err.value.line == 2  # the second motion's line (make_motions numbers them 1..N)
     assert "not a finite number" in str(err.value)
+
+
+@pytest.mark.parametrize("column", ["work_offset", "inverse_time", "feed"])
+def test_a_column_kept_as_one_value_is_checked(column: str) -> None:
+    # the interpreter keeps a column that does not change as one broadcast value; an
+    # overflow there is in every motion, the first one is named
+    import dataclasses
+
+    motions = make_motions([OK, {**OK, "start": (1.0, 0.0, 0.0), "end": (2.0, 0.0, 0.0)}])
+    shape = getattr(motions, column).shape
+    bad = np.broadcast_to(np.full(shape[1:], math.inf), shape)
+    prog = InterpretedProgram(dataclasses.replace(motions, **{column: bad}), (), 2, "mm")
+    with pytest.raises(GcodeError) as err:
+        validate_program(prog, iso())
+    assert err.value.line == 1
 
 
 def test_finite_program_still_validates() -> None:
