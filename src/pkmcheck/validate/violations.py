@@ -208,7 +208,9 @@ def extent_of(paths: Paths) -> Extent | None:
         return None
     off = motions.work_offset
     rot = motions.xy_rotation
-    if (rot is None or not rot.any()) and bool((off == off[0]).all()):
+    # (a broadcast offset, the interpreter's constant column, is one frame without a look)
+    one_frame = off.strides[0] == 0 or bool((off == off[0]).all())
+    if (rot is None or not rot.any()) and one_frame:
         # one frame, no rotation: program = machine − offset, and rounding is monotone,
         # so min(x − c) = min(x) − c exactly; chained motions' vertices are the starts
         # and the last end
