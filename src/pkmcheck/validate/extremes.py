@@ -521,6 +521,10 @@ def _refine_extremes(
             sid, m, s0, s1, bound = sid[live], m[live], s0[live], s1[live], bound[live]
         if sid.size == 0:
             break
+        # values found can only lower the bests: with no piece able to beat them now,
+        # none will after this round's samples (the usual end: one sampling saved)
+        if not (bound < bests[sid] - tol).any():
+            break
         top = _top_per_group(sid, bound, np.arange(sid.size), 64)
         pm = np.concatenate([m[top]] * 3)
         psid = np.concatenate([sid[top]] * 3)
