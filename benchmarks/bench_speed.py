@@ -11,13 +11,14 @@ printed with its target and whether it is met:
 - ``POST /v1/validate`` of it, one client: p50 over 5 s back to back, ``pkmcheck serve``
   with 2 worker processes (≤ 10 ms);
 - 8 clients on it: validations/s over 5 s (≥ 150/s);
-- ``pkmcheck validate --format json`` of the 1M-line program: fresh process, best of 2,
-  wall time, beside ``rs274`` interpreting the same file (≥ 4 × rs274);
+- ``pkmcheck validate --format json`` of the 1M-line program: fresh process, wall time,
+  beside ``rs274`` interpreting the same file (≥ 4 × rs274); ``rs274``, this and the next
+  row run in turn three times, and the medians are compared;
 - ``pkmcheck motions --summary`` of it: the same (≥ 6 × rs274);
 - peak memory of that validation: the validating process's peak RSS per source line
-  (≤ 300 bytes).
+  (≤ 300 bytes), the largest of the runs.
 
-    python benchmarks/bench_speed.py [--lines N] [--no-service]
+    python benchmarks/bench_speed.py [--lines N] [--no-service] [--repeat K]
 
 On a machine shared with other work the wall-clock rows vary; the CPU time of the large
 validation is printed beside it.
@@ -79,6 +80,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lines", type=int, default=1_000_000)
     ap.add_argument("--no-service", action="store_true", help="skip the two HTTP rows")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of rs274 and of each command, in turn (medians; default 3)")
     args = ap.parse_args()
     rows: list[tuple[str, str, str, bool]] = []
 
@@ -93,16 +96,26 @@ def main() -> None:
 
     data = generate(args.lines)
     nlines = data.count(b"\n")
-    timed = rs274_seconds(data)
-    ref = timed[0] if timed is not None else None
+    # rs274 and both commands in turn, three times: the ratios compare medians taken
+    # over the same stretch of time (on a shared machine the speed drifts by tens of
+    # per cent within a minute)
+    refs: list[float] = []
+    validations: list[tuple[float, float, int]] = []
+    summaries: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.ngc"
         path.write_bytes(data)
-        runs = [fresh_process([*CLI, "validate", str(path), "--format", "json"]) for _ in range(2)]
-        wall, cpu, peak = min(runs)
-        summary = min(
-            fresh_process([*CLI, "motions", str(path), "--summary"])[0] for _ in range(2)
-        )
+        for _ in range(args.repeat):
+            timed = rs274_seconds(data)
+            if timed is not None:
+                refs.append(timed[0])
+            validations.append(fresh_process([*CLI, "validate", str(path), "--format", "json"]))
+            summaries.append(fresh_process([*CLI, "motions", str(path), "--summary"])[0])
+    ref = statistics.median(refs) if refs else None
+    wall = statistics.median(v[0] for v in validations)
+    cpu = statistics.median(v[1] for v in validations)
+    peak = max(v[2] for v in validations)
+    summary = statistics.median(summaries)
     for what, took, factor in (
         (f"validate --format json, {nlines:,} lines", wall, 4.0),
         ("motions --summary of it", summary, 6.0),

@@ -7,7 +7,7 @@ Z, of ``S``, ``D`` and λ, of the parallel singularity; point values for the rep
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -172,6 +172,28 @@ class _Pieces:
     #: (∝ ``(1 − ν²)^−3/2``) are finite and true, and the midpoint is a point of the
     #: mechanism. Elsewhere only the natural forms are used.
     mv_ok: BoolArray
+    #: The functionals at the pieces' midpoints, ``(K, n)``, in refinement rounds (the
+    #: mean-value forms); ``None`` otherwise.
+    mid: FloatArray | None = None
+    #: Per-leg values several sections use, computed once (:meth:`dq`, :meth:`q_mid`).
+    _shared: dict[tuple[str, int], Any] = field(default_factory=dict)
+
+    def dq(self, i: int) -> tuple[FloatArray, FloatArray]:
+        """:func:`_dq_range` of leg ``i`` (the joint speed's and σ's mean-value forms)."""
+        key = ("dq", i)
+        if key not in self._shared:
+            self._shared[key] = _dq_range(self.rg, i, float(self.pb.st.modes[i]))
+        out: tuple[FloatArray, FloatArray] = self._shared[key]
+        return out
+
+    def q_mid(self, i: int) -> FloatArray:
+        """``q_i`` at the pieces' midpoints (needs :attr:`mid`)."""
+        assert self.mid is not None
+        key = ("q_mid", i)
+        if key not in self._shared:
+            self._shared[key] = q_of_nu(self.mid[i], float(self.pb.st.modes[i]))
+        out: FloatArray = self._shared[key]
+        return out
 
 
 def enclose(
@@ -203,17 +225,17 @@ def enclose(
     arc = np.flatnonzero(take(pb.curves.is_arc, m))
     inner = np.minimum(1.0 - rg.lo[0] ** 2, 1.0 - rg.hi[0] ** 2)
     inner = np.minimum(inner, np.minimum(1.0 - rg.lo[1] ** 2, 1.0 - rg.hi[1] ** 2))
-    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= _MV_REACH)
-    g_lo = np.empty((N_SUB, n))
-    g_hi = np.empty((N_SUB, n))
-    q_lo = np.empty((N_QTY, n))
-    q_hi = np.empty((N_QTY, n))
-    fol = take(pb.feed_over_len, m)
     mv = m is not None and not pb.st.serial and n > 0 and not points and not first
     mid: FloatArray | None = None
     mid_der: FloatArray | None = None
     if mv:
         mid, mid_der = pb.fam.values(pb.curves, m, 0.5 * (s0 + s1))  # type: ignore[arg-type]
+    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= _MV_REACH, mid)
+    g_lo = np.empty((N_SUB, n))
+    g_hi = np.empty((N_SUB, n))
+    q_lo = np.empty((N_QTY, n))
+    q_hi = np.empty((N_QTY, n))
+    fol = take(pb.feed_over_len, m)
     qbox = [_leg(pc, i, fol, mid, mid_der, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
     _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
     sig, dd_lo, dd_hi = _sigmas(pc, qbox, mid)
@@ -294,13 +316,12 @@ def _speed_mean_value(
     ``q' = σ ν' (1 − ν²)^−3/2``. Quadratic convergence, so that the worst-speed search
     needs few pieces around a sharp peak."""
     st, rg = pc.pb.st, pc.rg
-    li, sig = float(st.lengths[i]), float(st.modes[i])
-    dq = _dq_range(rg, i, sig)
-    a = mul_range(*dq, rg.d_lo[i], rg.d_hi[i])
+    li = float(st.lengths[i])
+    a = mul_range(*pc.dq(i), rg.d_lo[i], rg.d_hi[i])
     b = mul_range(ql, qh, rg.d2_lo[i], rg.d2_hi[i])
     dk_lo = rg.d2_lo[2 + i] + li * (a[0] + b[0])
     dk_hi = rg.d2_hi[2 + i] + li * (a[1] + b[1])
-    km = mid_der[2 + i] + q_of_nu(mid[i].copy(), sig) * li * mid_der[i]
+    km = mid_der[2 + i] + pc.q_mid(i) * li * mid_der[i]
     h = 0.5 * (pc.s1 - pc.s0)
     dmax = np.maximum(np.abs(dk_lo), np.abs(dk_hi))
     ok = pc.mv_ok
@@ -369,8 +390,11 @@ def _rho_range(
         pl, ph = mul_range(ql[arc], qh[arc], li * rg.d_lo[i, arc], li * rg.d_hi[i, arc])
         der = np.maximum(np.abs(rg.d_lo[2 + i, arc] + pl), np.abs(rg.d_hi[2 + i, arc] + ph))
         sa0, sa1 = s0[arc], s1[arc]
-        ma = arc if m is None else m[arc]
-        val, _ = pb.fam.values(curves, ma, 0.5 * (sa0 + sa1))
+        if pc.mid is not None:  # the same values, computed once for every section
+            val = pc.mid[:, arc]
+        else:
+            ma = arc if m is None else m[arc]
+            val, _ = pb.fam.values(curves, ma, 0.5 * (sa0 + sa1))
         rm = rho_of(st, i, val[i], val[2 + i])
         h = 0.5 * (sa1 - sa0)
         ok = pc.mv_ok[arc]
@@ -413,7 +437,7 @@ def _sigmas(
     sharpened by the mean-value forms along the path where ``mid`` (the functionals at
     the pieces' midpoints) is given and :attr:`_Pieces.mv_ok`. Returns them and the range
     of ``D``."""
-    st, rg = pc.pb.st, pc.rg
+    st = pc.pb.st
     (q1l, q1h), (q2l, q2h) = qbox
     a1l, a1h = sq_range(q1l, q1h)
     a2l, a2h = sq_range(q2l, q2h)
@@ -424,9 +448,9 @@ def _sigmas(
         # the path, which matters where the path runs along a level set of D (e.g. along
         # a singular curve); f(mid) ± h·max|f'| with f' from the chain rule does not.
         ok = pc.mv_ok
-        dq = [_dq_range(rg, i, float(st.modes[i])) for i in range(2)]
+        dq = [pc.dq(i) for i in range(2)]
         h = 0.5 * (pc.s1 - pc.s0)
-        qm = [q_of_nu(mid[i], float(st.modes[i])) for i in range(2)]
+        qm = [pc.q_mid(i) for i in range(2)]
         # S' = 2 q1 q1' + 2 q2 q2'
         t1 = mul_range(2.0 * q1l, 2.0 * q1h, *dq[0])
         t2 = mul_range(2.0 * q2l, 2.0 * q2h, *dq[1])
