@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pkmcheck.gcode.fast import MAX_CHUNK, Source
 from pkmcheck.gcode.motions import Motions
@@ -172,3 +174,21 @@ def test_reading_ahead_on_threads_changes_nothing(
     lines[40_001] = "G1 X1 Y1"
     m = run_like_the_general_path(lines)
     assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625, -((n - 1) % 631) * 0.125, 0.0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.one_of(st.none(), st.floats(-1e6, 1e6, allow_nan=False)), max_size=60),
+    st.floats(-10, 10),
+)
+def test_forward_fill_carries_the_last_word(values: list[float | None], initial: float) -> None:
+    # a column of the word table: NaN where the line has no such word; the modal value in
+    # force is the last word before (or the state's value before the chunk)
+    from pkmcheck.gcode.fast import _ffill
+
+    column = np.array([np.nan if v is None else v for v in values], dtype=float)
+    expected, held = [], initial
+    for v in values:
+        held = held if v is None else v
+        expected.append(held)
+    assert _ffill(column, initial).tolist() == expected

@@ -154,18 +154,20 @@ def _positions(data: bytes, byte: int) -> IntArray:
 
 def _ffill(values: FloatArray, initial: float) -> FloatArray:
     """Forward-fill NaNs of ``values`` with the last value before them (or ``initial``)."""
-    missing = np.isnan(values)
-    if not missing.any():  # CAM output: every line has its X, Y and Z
-        return values
     n = values.shape[0]
-    # index into [initial, values...] of the value in force at each line
-    idx = np.arange(1, n + 1)
-    idx *= ~missing
-    np.maximum.accumulate(idx, out=idx)
-    filled = np.empty(n + 1)
-    filled[0] = initial
-    filled[1:] = values
-    return np.take(filled, idx)
+    if n == 0 or not np.isnan(values.min()):  # no NaN (min propagates one): CAM's X, Y, Z
+        return values
+    # each present value repeated up to the next one: G and F words are sparse, so this
+    # is two to three times cheaper than a running maximum of indices over every line
+    present = np.flatnonzero(~np.isnan(values))
+    out = np.empty(n)
+    if present.shape[0] == 0:
+        out.fill(initial)
+        return out
+    head = int(present[0])
+    out[:head] = initial
+    out[head:] = np.repeat(values[present], np.diff(present, append=n))
+    return out
 
 
 def _arc_centres(table: FloatArray, mode: FloatArray, pos: FloatArray, arc_rows: IntArray,
