@@ -8,7 +8,9 @@ from setuptools import find_packages, setup
 setup(
     packages=[
         *find_packages("src"),
+        "pkmcheck.kinematics.presets",  # data only (the zone presets): no __init__.py
         "pkmcheck_service",
         *(f"pkmcheck_service.{name}" for name in find_packages("service")),
+        "pkmcheck_service.static",  # data only (the page)
     ],
 )
