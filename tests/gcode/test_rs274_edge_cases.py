@@ -182,7 +182,21 @@ def test_edge_case_matches_rs274(program: str, expected: str) -> None:
 PERCENT_ERRORS = [
     ("G21 F100\n(c)\n%\nG0 X1\nM2\n", 3),
     ("G21 F100\nG0 X1\n%\nG0 X2\nM2\n", 3),
+    # the first 41 lines are plain: the fast path runs them, and they are code all the same
+    ("G1 X0 Y0 F100\n" + "".join(f"X{i} Y{i % 3}\n" for i in range(40)) + "%\nX1 Y1\nM2\n",
+     42),
 ]
+
+
+def test_percent_after_blank_lines_run_fast_opens_the_program() -> None:
+    # 40 blank lines (plain: the fast path takes them) are not code: the '%' after them is
+    # the program's first non-blank line, which opens it, as for rs274
+    program = "\n" * 40 + "%\nG21 G1 F100 X1\nM2\n%\n"
+    require_rs274()
+    ref = rs274.run_rs274(program.encode(), feature_machine(), feature_tools())
+    assert ref.error_line is None
+    motions = interpret(program, feature_machine(), feature_tools(), name="edge.ngc").motions
+    assert len(motions) == 1 and motions.line[0] == 42
 
 
 @pytest.mark.parametrize(("program", "line"), PERCENT_ERRORS)

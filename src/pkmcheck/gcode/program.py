@@ -175,6 +175,11 @@ class _Runner:
         if nxt > i:
             state[2] = 1
             self.executed += nxt - i
+            if not interp.seen_code:
+                # a line with a word is code: a '%' after it no longer opens the program
+                # (blank lines are not; plain lines hold only words and blanks)
+                interp.seen_code = bool(
+                    src.data[int(src.starts[i]) : int(src.ends[nxt - 1])].strip())
             return nxt
         state[1] = i + rest
         state[2] = min(rest * 2, 4096)
