@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pkmcheck.errors import GcodeError
 from pkmcheck.gcode.fast import MAX_CHUNK, Source
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.program import run
@@ -82,7 +83,19 @@ def test_numbers_are_the_doubles_float_reads(widest: int) -> None:
     (b"G4 P1", False),
     (b"G1.5 X1", False),
     (b"G21", False),
-    (b"X1 (comment)", False),
+    (b"X1 (comment)", True),  # comments LinuxCNC ignores are blanks
+    (b"X1(c)Y2", True),
+    (b"F100.0(Penetrate)", True),
+    (b"(only a comment)", True),
+    (b"X1 (a;b)", True),
+    (b"X1 (MSG, hello)", False),  # a comment LinuxCNC acts on: the general path's
+    (b"X1 (a, b)", False),  # any comma might be one
+    (b"X1 (logClose)", False),
+    (b"X1 (a (b) c)", False),  # nested: an error
+    (b"X1 (abc", False),  # not closed: an error
+    (b"X1 abc)", False),
+    (b"X1(c)2", False),  # a number without a letter after the comment
+    (b"X(c)1", False),
     (b"X1 ; comment", False),
     (b"M3 X1", False),
     (b"X1e3", False),
@@ -100,6 +113,45 @@ def test_everything_after_a_broken_line_is_left_to_the_general_path() -> None:
     text = b"X1\nY2\nX 3\nY4\n"
     bad = words(text)[1]
     assert bad.tolist() == [False, False, True, True]
+
+
+def test_comments_are_blanks_between_words() -> None:
+    table, bad = words(b"G1 X1.5(c X9 Y9)Y-2\n(Y7)\nX3 (a) (b) Z4\n")
+    assert bad.tolist() == [False, False, False]
+    x, y, z = (LETTERS.index(c) for c in "xyz")
+    assert table[0, x] == 1.5 and table[0, y] == -2.0
+    assert np.isnan(table[1]).all()
+    assert table[2, x] == 3.0 and table[2, z] == 4.0
+
+
+COMMENTED = {
+    "trailing": "\n".join(f"G1 X{i * 0.5:.3f} Y{(i % 7) * 0.25:.3f} F{600 + i} (step {i})"
+                          if i % 3 else f"(only a comment {i})" for i in range(200)),
+    "glued": "\n".join(f"G1 X{i}(c)Y{i % 5} F100.0(Penetrate)" for i in range(100)),
+    "active": "\n".join([*(f"G1 X{i} Y1" for i in range(50)), "(MSG, hello)",
+                         *(f"G1 X{i} Y2 (DEBUG,x)" for i in range(50))]),
+    "nested": "\n".join([*(f"G1 X{i} Y1" for i in range(50)), "G1 X3 (a (b) c)"]),
+    "unclosed": "\n".join([*(f"G1 X{i} Y1" for i in range(50)), "G1 X3 (abc"]),
+    "stray": "\n".join([*(f"G1 X{i} Y1" for i in range(50)), "G1 X3 abc)"]),
+    "split-number": "\n".join("G1 X1(c)2 Y1" for i in range(50)),
+}
+
+
+@pytest.mark.parametrize("name", list(COMMENTED))
+def test_commented_programs_run_as_on_the_general_path(name: str) -> None:
+    # the same motions, notices (an active comment's) or first error as the general path
+    data = ("G21 G90 F500\n" + COMMENTED[name] + "\nM2\n").encode()
+
+    def outcome(fast: bool) -> object:
+        try:
+            r = run(data, ISO, None, fast=fast)
+        except GcodeError as exc:
+            return [(d.line, d.column, d.message) for d in exc.diagnostics]
+        return [(n.line, n.message) for n in r.notices]
+
+    assert outcome(True) == outcome(False)
+    if name in ("trailing", "glued", "active"):
+        assert_same_motions(data)
 
 
 def test_a_word_rule_only_marks_its_own_line() -> None:

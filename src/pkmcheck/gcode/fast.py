@@ -18,6 +18,7 @@ the next run starts after it. The differential tests hold both paths to the same
 from __future__ import annotations
 
 import math
+import re
 from collections import deque
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
@@ -44,6 +45,9 @@ __all__ = ["Source", "run_fast"]
 # table columns, in the order of LETTERS
 G, X, Y, Z, I_, J_, K_, R, F, N, S = range(11)
 assert NLET == 11
+
+#: A comment without a nested '(' (what :meth:`Source.candidate` looks past).
+_COMMENT = re.compile(rb"\([^()]*\)")
 
 MIN_CHUNK = 64
 #: Lines per call at most: the per-word arrays of a chunk stay in the caches.
@@ -117,6 +121,8 @@ class Source:
         if not self.lf_lines:
             return False
         line = self.data[int(self.starts[k]) : int(self.ends[k])]
+        if b"(" in line or b")" in line:  # comments: whether they are plain, the reader says
+            line = _COMMENT.sub(b" ", line)
         return not line.translate(None, ALLOWED)
 
     @staticmethod

@@ -1,5 +1,8 @@
 """The words of a run of plain lines, read from the bytes with a few whole-array passes.
 
+A plain line holds words of the letters :data:`LETTERS` with plain numbers, blanks and
+comments LinuxCNC ignores (:func:`_blank_comments`).
+
 The byte classes come from one ``bytes.translate`` (C speed, no index array); a second
 translate of the pairs of adjacent classes gives both where a line breaks the structure
 of a plain line (each letter followed by a number, each number after a letter, a sign
@@ -195,6 +198,32 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     return value, bad, dotted | nsigns
 
 
+def _blank_comments(buf: bytes, cls: npt.NDArray[np.uint8]) -> tuple[npt.NDArray[np.uint8], int]:
+    """The byte classes with the bytes of plain comments made spaces, and the offset of
+    the first byte that ends the plain lines (-1: none).
+
+    A plain comment is ``(...)`` closed on its line, with no ``(`` inside (LinuxCNC's
+    ``close_and_downcase`` refuses a nested or unclosed one) and nothing LinuxCNC could
+    act on: no comma (``MSG,``, ``DEBUG,``, ``PRINT,``, ``LOG,``...) and no ``LOGCLOSE``
+    in any case. Such a comment is ignored by LinuxCNC and by the general path alike, so
+    its bytes are blanks here (a number it follows ends at its ``(``); any other comment,
+    and a ``)`` outside one, ends the plain lines: the general path reads them.
+    """
+    raw = np.frombuffer(buf, dtype=np.uint8)
+    opens = raw == 40
+    closes = raw == 41
+    depth = np.cumsum(opens.astype(np.int8) - closes, dtype=np.int32)  # after each byte
+    inside = (depth == 1) | closes  # the '(' (depth 1 after it), the text, the ')'
+    bad = (depth < 0) | (depth > 1) | ((raw == 10) & (depth != 0)) | (inside & (raw == 44))
+    breaks = [int(np.argmax(bad))] if bad.any() else []
+    close_word = buf.lower().find(b"logclose")
+    if close_word >= 0:
+        breaks.append(close_word)
+    out = cls.copy()
+    out[inside] = SPACE
+    return out, min(breaks, default=-1)
+
+
 def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
                 ) -> tuple[FloatArray, BoolArray]:
     """Words of the lines of ``data[b0:b1]`` (LF-terminated lines starting at
@@ -208,12 +237,16 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     buf = b"".join((_PAD, memoryview(data)[b0:b1], b"\n"))
     starts = line_starts - (b0 - len(_PAD))
     cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
+    comment_break = -1
+    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
+        cls, comment_break = _blank_comments(buf, cls)
     pair = cls[:-1] * np.uint8(8)
     pair += cls[1:]
     flags = pair.tobytes().translate(_PAIR)
     del pair
     # pair k is (byte k, byte k + 1): a break at k belongs to byte k + 1's line
-    hits = [k for k in (flags.find(_BROKEN), flags.find(_BROKEN | _EVENT)) if k >= 0]
+    hits = [k for k in (flags.find(_BROKEN), flags.find(_BROKEN | _EVENT), comment_break - 1)
+            if k >= 0]
     broken = min(hits, default=-1)
     cut_line = nl if broken < 0 else int(np.searchsorted(starts, broken + 1, "right")) - 1
     cut = len(buf) if cut_line >= nl else int(starts[cut_line])
