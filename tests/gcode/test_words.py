@@ -69,8 +69,9 @@ def test_numbers_are_the_doubles_float_reads(widest: int) -> None:
     (b"N10 G1 X1", True),
     (b"  \t X1 \r", True),
     (b"", True),
-    (b"X 1", False),  # a blank inside a word
-    (b"X1 2", False),  # a number without a letter
+    (b"X 1", True),  # blanks inside a word: LinuxCNC drops them (X1)
+    (b"X1 2", True),  # X12, likewise
+    (b"X1\t. 5", True),
     (b"X1-2", False),  # a sign inside a number
     (b"X--1", False),
     (b"X-", False),
@@ -108,9 +109,17 @@ def test_which_lines_are_plain(line: bytes, plain: bool) -> None:
     assert first_not_plain(text) == (3 if plain else 1)
 
 
+def test_blanks_inside_words_are_dropped() -> None:
+    table, bad = words(b"X 1 . 5 Y1 2\nG 1 X - 2\n")
+    assert bad.tolist() == [False, False]
+    g, x, y = (LETTERS.index(c) for c in "gxy")
+    assert table[0, x] == 1.5 and table[0, y] == 12.0
+    assert table[1, g] == 1.0 and table[1, x] == -2.0
+
+
 def test_everything_after_a_broken_line_is_left_to_the_general_path() -> None:
     # the table is only read up to the first line that breaks the structure
-    text = b"X1\nY2\nX 3\nY4\n"
+    text = b"X1\nY2\nX1-3\nY4\n"
     bad = words(text)[1]
     assert bad.tolist() == [False, False, True, True]
 
@@ -137,6 +146,27 @@ COMMENTED = {
 }
 
 
+COMMENTED.update({
+    "spaced": "\n".join(f"G1 X {i * 0.5:.3f} Y {(i % 7) * 0.25:.3f} F {600 + i}"
+                        for i in range(200)),
+    "in-number": "\n".join(f"G1 X1 . {i} Y - {i % 5}" for i in range(100)),
+    "split": "\n".join(f"G1 X1 2 Y{i}" for i in range(100)),
+    "tabs": "\n".join(f"G1\tX\t{i}\tY 1" for i in range(100)),
+    "spaced-comment": "\n".join(f"N {i} G 1 X {i} (a b c) Y 1" for i in range(100)),
+    "sign-inside": "\n".join([*(f"G1 X {i} Y 1" for i in range(50)), "G1 X1 -2"]),
+})
+
+
+@pytest.mark.parametrize("name", ["spaced", "in-number", "split", "tabs", "spaced-comment",
+                                  "sign-inside", "glued", "trailing"])
+def test_blanks_and_comments_read_as_rs274_reads_them(name: str) -> None:
+    from tests.support.rs274 import check_against_rs274, feature_machine, feature_tools
+
+    data = ("G21 G90 F500\n" + COMMENTED[name] + "\nM2\n").encode()
+    expected = "rejected" if name == "sign-inside" else "accepted"
+    assert check_against_rs274(data, feature_machine(), feature_tools(), f"{name}.ngc") == expected
+
+
 @pytest.mark.parametrize("name", list(COMMENTED))
 def test_commented_programs_run_as_on_the_general_path(name: str) -> None:
     # the same motions, notices (an active comment's) or first error as the general path
@@ -150,7 +180,8 @@ def test_commented_programs_run_as_on_the_general_path(name: str) -> None:
         return [(n.line, n.message) for n in r.notices]
 
     assert outcome(True) == outcome(False)
-    if name in ("trailing", "glued", "active"):
+    if name in ("trailing", "glued", "active", "spaced", "in-number", "split", "tabs",
+                "spaced-comment"):
         assert_same_motions(data)
 
 

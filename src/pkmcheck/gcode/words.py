@@ -1,7 +1,8 @@
 """The words of a run of plain lines, read from the bytes with a few whole-array passes.
 
-A plain line holds words of the letters :data:`LETTERS` with plain numbers, blanks and
-comments LinuxCNC ignores (:func:`_blank_comments`).
+A plain line holds words of the letters :data:`LETTERS` with plain numbers, blanks (also
+inside words and numbers, which LinuxCNC drops) and comments LinuxCNC ignores
+(:func:`_blank_comments`).
 
 The byte classes come from one ``bytes.translate`` (C speed, no index array); a second
 translate of the pairs of adjacent classes gives both where a line breaks the structure
@@ -236,6 +237,29 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     nl = int(line_starts.shape[0])
     buf = b"".join((_PAD, memoryview(data)[b0:b1], b"\n"))
     starts = line_starts - (b0 - len(_PAD))
+    table, bad, cut_line = _read_words(buf, starts, nl)
+    if cut_line < nl:
+        # LinuxCNC drops blanks and tabs outside comments before it reads a line
+        # ("X 1 . 5" is X1.5, "X1 2" is X12): where the structure breaks on a line that
+        # holds one, the chunk is read again without them (the lines before read the
+        # same; comments, blanked, are still found)
+        a = int(starts[cut_line])
+        text = buf[a : buf.find(b"\n", a)]
+        if b" " in text or b"\t" in text:
+            tight = buf.translate(None, b" \t")
+            ends = np.flatnonzero(np.frombuffer(tight, dtype=np.uint8) == 10)[len(_PAD):]
+            tight_starts = np.empty(nl, dtype=np.int64)
+            tight_starts[0] = len(_PAD)
+            np.add(ends[:-1], 1, out=tight_starts[1:])
+            table2, bad2, cut2 = _read_words(tight, tight_starts, nl)
+            if cut2 > cut_line:
+                return table2, bad2
+    return table, bad
+
+
+def _read_words(buf: bytes, starts: IntArray, nl: int) -> tuple[FloatArray, BoolArray, int]:
+    """:func:`parse_words` of the ``nl`` lines of ``buf`` (padded) starting at ``starts``,
+    with the first line that breaks the structure."""
     cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
     comment_break = -1
     if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
@@ -264,9 +288,9 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     ends = events[1::2] + 1
     if lp.shape[0] != ends.shape[0]:  # pragma: no cover - the structure check rules it out
         bad_line[:] = True
-        return table, bad_line[:nl]
+        return table, bad_line[:nl], 0
     if lp.shape[0] == 0:
-        return table, bad_line[:nl]
+        return table, bad_line[:nl], cut_line
     value, bad_tok, not_integer = _numbers(buf, lp, ends)
     per_line = np.diff(np.searchsorted(lp, starts[:cut_line]), append=lp.shape[0])
     line = np.repeat(np.arange(cut_line), per_line)
@@ -284,4 +308,4 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     columns.reshape(-1)[key] = value
     gv = columns[_G, :nl]
     bad_g = ~np.isnan(gv) & ~np.isin(gv, (0.0, 1.0, 2.0, 3.0))
-    return table, bad_line[:nl] | bad_g
+    return table, bad_line[:nl] | bad_g, cut_line
