@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BoolArray", "FloatArray", "Int8Array", "IntArray", "linear_rows"]
+__all__ = ["BoolArray", "FloatArray", "Int8Array", "IntArray", "linear_rows", "stored_rows"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -34,3 +34,10 @@ def linear_rows(w: FloatArray, pts: FloatArray, w0: FloatArray | None = None) ->
         if w0 is not None:
             row += w0[k]
     return out
+
+
+def stored_rows(x: FloatArray) -> FloatArray:
+    """The rows ``x`` holds: its first row alone when ``x`` is a broadcast view of one row
+    (a column the interpreter keeps as one value, see :class:`~pkmcheck.gcode.motions.Motions`),
+    else ``x``. A reduction over them costs one row, not ``N``."""
+    return x[:1] if x.shape[0] and x.strides[0] == 0 else x

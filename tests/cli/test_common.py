@@ -73,7 +73,9 @@ def test_help_through_the_module() -> None:
         assert command in run.stdout
 
 
-def test_the_console_script_exits_with_everything_written(tmp_path: Path) -> None:
+def test_the_console_script_exits_with_everything_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     # the script leaves without tearing the interpreter down (os._exit): what it wrote to
     # a pipe and to files must all be there, with the command's exit status
     lines = [f"G1 X{k % 50} Y{k % 7} F900" for k in range(3000)]
@@ -89,7 +91,10 @@ def test_the_console_script_exits_with_everything_written(tmp_path: Path) -> Non
     traj = tmp_path / "t.csv"
     run = subprocess.run([*cli, "validate", str(prog), "--trajectory", str(traj), "--format",
                           "json"], capture_output=True, text=True, timeout=120)
-    assert run.returncode in (0, 1), run.stderr
+    # the same status and report as the command run in this process
+    status = main(["validate", str(prog), "--format", "json"])
+    assert run.returncode == status, run.stderr
+    assert json.loads(run.stdout) == json.loads(capsys.readouterr().out)
     assert json.loads(run.stdout)["program"]["motions"] == 3000
     rows = traj.read_text().splitlines()
     assert len(rows) > 3000 and rows[-1].count(",") == rows[0].count(",")

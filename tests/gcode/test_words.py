@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode.fast import MAX_CHUNK, Source
 from pkmcheck.gcode.motions import Motions
-from pkmcheck.gcode.program import run
+from pkmcheck.gcode.program import LOOKAHEAD, run
 from pkmcheck.gcode.words import LETTERS, parse_words
 from pkmcheck.kinematics.machine import load_machine
 
@@ -143,10 +143,6 @@ COMMENTED = {
     "unclosed": "\n".join([*(f"G1 X{i} Y1" for i in range(50)), "G1 X3 (abc"]),
     "stray": "\n".join([*(f"G1 X{i} Y1" for i in range(50)), "G1 X3 abc)"]),
     "split-number": "\n".join("G1 X1(c)2 Y1" for i in range(50)),
-}
-
-
-COMMENTED.update({
     "spaced": "\n".join(f"G1 X {i * 0.5:.3f} Y {(i % 7) * 0.25:.3f} F {600 + i}"
                         for i in range(200)),
     "in-number": "\n".join(f"G1 X1 . {i} Y - {i % 5}" for i in range(100)),
@@ -154,7 +150,7 @@ COMMENTED.update({
     "tabs": "\n".join(f"G1\tX\t{i}\tY 1" for i in range(100)),
     "spaced-comment": "\n".join(f"N {i} G 1 X {i} (a b c) Y 1" for i in range(100)),
     "sign-inside": "\n".join([*(f"G1 X {i} Y 1" for i in range(50)), "G1 X1 -2"]),
-})
+}
 
 
 @pytest.mark.parametrize("name", ["spaced", "in-number", "split", "tabs", "spaced-comment",
@@ -179,10 +175,35 @@ def test_commented_programs_run_as_on_the_general_path(name: str) -> None:
             return [(d.line, d.column, d.message) for d in exc.diagnostics]
         return [(n.line, n.message) for n in r.notices]
 
-    assert outcome(True) == outcome(False)
-    if name in ("trailing", "glued", "active", "spaced", "in-number", "split", "tabs",
-                "spaced-comment"):
+    general = outcome(False)
+    assert outcome(True) == general
+    if not (general and isinstance(general[0][1], int)):  # no error: the same motions too
         assert_same_motions(data)
+
+
+@pytest.mark.parametrize("name", ["trailing", "glued", "spaced", "in-number", "split", "tabs",
+                                  "spaced-comment"])
+def test_commented_and_spaced_lines_take_the_fast_path(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # what the fast path now reads must reach it: only the first line, M2 and the run
+    # before it once fewer than LOOKAHEAD plain lines are left go through the general
+    # interpreter, line by line (all of them did before)
+    from pkmcheck.gcode.lines import LineInterpreter
+
+    general: list[int] = []
+    line_by_line = LineInterpreter.run_text_line
+
+    def counted(self: LineInterpreter, text: str, lineno: int, *args: object) -> object:
+        general.append(lineno)
+        return line_by_line(self, text, lineno, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(LineInterpreter, "run_text_line", counted)
+    data = ("G21 G90 F500\n" + COMMENTED[name] + "\nM2\n").encode()
+    run(data, ISO, None)
+    nlines = data.count(b"\n")
+    assert general[0] == 1 and general[-1] == nlines
+    assert len(general) <= LOOKAHEAD + 1  # of 100 lines or more
 
 
 def test_a_word_rule_only_marks_its_own_line() -> None:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pkmcheck.errors import Diagnostic
 
 __all__ = [
+    "ACTIVE_COMMENTS",
     "TOO_LARGE",
     "Block",
     "Word",
@@ -35,11 +36,11 @@ _SPACE = frozenset(" \t\r\v\f")
 _DIGITS = frozenset("0123456789")
 #: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table).
 _WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
-#: Comment keywords LinuxCNC acts on (``convert_comment``); pkmcheck reports them.
 #: Unary functions of expressions (a word value may be one: ``Xsin[30]``).
 _FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
               "round", "sin", "sqrt", "tan")
-_ACTIVE_COMMENTS = ("msg,", "debug,", "print,", "log,", "logopen,", "logappend,", "logclose")
+#: Comment keywords LinuxCNC acts on (``convert_comment``); pkmcheck reports them.
+ACTIVE_COMMENTS = ("msg,", "debug,", "print,", "log,", "logopen,", "logappend,", "logclose")
 
 
 def comment_close(text: str, i: int) -> int | tuple[int, str]:
@@ -250,7 +251,7 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
 def active_comment(comment: str) -> str | None:
     """The keyword if ``comment`` is one LinuxCNC acts on (``MSG,``, ``DEBUG,``...)."""
     low = comment.lstrip(" \t").lower()
-    for key in _ACTIVE_COMMENTS:
+    for key in ACTIVE_COMMENTS:
         if low.startswith(key):
             return key.rstrip(",").upper()
     return None

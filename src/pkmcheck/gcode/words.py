@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.gcode.lexer import ACTIVE_COMMENTS
 
 __all__ = ["ALLOWED", "LETTERS", "NLET", "parse_words"]
 
@@ -199,16 +200,22 @@ def _numbers(buf: bytes, lp: IntArray, ends: IntArray
     return value, bad, dotted | nsigns
 
 
+#: The comment keywords LinuxCNC acts on that a comma does not follow (``LOGCLOSE``): a
+#: comma inside a comment already sends it to the general path.
+_ACTIVE_WITHOUT_COMMA = tuple(k.encode() for k in ACTIVE_COMMENTS if not k.endswith(","))
+
+
 def _blank_comments(buf: bytes, cls: npt.NDArray[np.uint8]) -> tuple[npt.NDArray[np.uint8], int]:
     """The byte classes with the bytes of plain comments made spaces, and the offset of
     the first byte that ends the plain lines (-1: none).
 
     A plain comment is ``(...)`` closed on its line, with no ``(`` inside (LinuxCNC's
     ``close_and_downcase`` refuses a nested or unclosed one) and nothing LinuxCNC could
-    act on: no comma (``MSG,``, ``DEBUG,``, ``PRINT,``, ``LOG,``...) and no ``LOGCLOSE``
-    in any case. Such a comment is ignored by LinuxCNC and by the general path alike, so
-    its bytes are blanks here (a number it follows ends at its ``(``); any other comment,
-    and a ``)`` outside one, ends the plain lines: the general path reads them.
+    act on (:data:`~pkmcheck.gcode.lexer.ACTIVE_COMMENTS`): no comma (``MSG,``,
+    ``DEBUG,``...) and no keyword without one (``LOGCLOSE``), in any case. Such a comment
+    is ignored by LinuxCNC and by the general path alike, so its bytes are blanks here (a
+    number it follows ends at its ``(``); any other comment, and a ``)`` outside one, ends
+    the plain lines: the general path reads them.
     """
     raw = np.frombuffer(buf, dtype=np.uint8)
     opens = raw == 40
@@ -217,9 +224,8 @@ def _blank_comments(buf: bytes, cls: npt.NDArray[np.uint8]) -> tuple[npt.NDArray
     inside = (depth == 1) | closes  # the '(' (depth 1 after it), the text, the ')'
     bad = (depth < 0) | (depth > 1) | ((raw == 10) & (depth != 0)) | (inside & (raw == 44))
     breaks = [int(np.argmax(bad))] if bad.any() else []
-    close_word = buf.lower().find(b"logclose")
-    if close_word >= 0:
-        breaks.append(close_word)
+    low = buf.lower()
+    breaks += [k for k in (low.find(key) for key in _ACTIVE_WITHOUT_COMMA) if k >= 0]
     out = cls.copy()
     out[inside] = SPACE
     return out, min(breaks, default=-1)

@@ -7,7 +7,8 @@ Z, of ``S``, ``D`` and λ, of the parallel singularity; point values for the rep
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -175,25 +176,18 @@ class _Pieces:
     #: The functionals at the pieces' midpoints, ``(K, n)``, in refinement rounds (the
     #: mean-value forms); ``None`` otherwise.
     mid: FloatArray | None = None
-    #: Per-leg values several sections use, computed once (:meth:`dq`, :meth:`q_mid`).
-    _shared: dict[tuple[str, int], Any] = field(default_factory=dict)
 
-    def dq(self, i: int) -> tuple[FloatArray, FloatArray]:
-        """:func:`_dq_range` of leg ``i`` (the joint speed's and σ's mean-value forms)."""
-        key = ("dq", i)
-        if key not in self._shared:
-            self._shared[key] = _dq_range(self.rg, i, float(self.pb.st.modes[i]))
-        out: tuple[FloatArray, FloatArray] = self._shared[key]
-        return out
+    @cached_property
+    def dq(self) -> list[tuple[FloatArray, FloatArray]]:
+        """:func:`_dq_range` of each leg (the joint speeds' and σ's mean-value forms use
+        it), computed once."""
+        return [_dq_range(self.rg, i, float(self.pb.st.modes[i])) for i in range(2)]
 
-    def q_mid(self, i: int) -> FloatArray:
-        """``q_i`` at the pieces' midpoints (needs :attr:`mid`)."""
+    @cached_property
+    def q_mid(self) -> list[FloatArray]:
+        """``q_i`` of each leg at the pieces' midpoints (needs :attr:`mid`), computed once."""
         assert self.mid is not None
-        key = ("q_mid", i)
-        if key not in self._shared:
-            self._shared[key] = q_of_nu(self.mid[i], float(self.pb.st.modes[i]))
-        out: FloatArray = self._shared[key]
-        return out
+        return [q_of_nu(self.mid[i], float(self.pb.st.modes[i])) for i in range(2)]
 
 
 def enclose(
@@ -317,11 +311,11 @@ def _speed_mean_value(
     needs few pieces around a sharp peak."""
     st, rg = pc.pb.st, pc.rg
     li = float(st.lengths[i])
-    a = mul_range(*pc.dq(i), rg.d_lo[i], rg.d_hi[i])
+    a = mul_range(*pc.dq[i], rg.d_lo[i], rg.d_hi[i])
     b = mul_range(ql, qh, rg.d2_lo[i], rg.d2_hi[i])
     dk_lo = rg.d2_lo[2 + i] + li * (a[0] + b[0])
     dk_hi = rg.d2_hi[2 + i] + li * (a[1] + b[1])
-    km = mid_der[2 + i] + pc.q_mid(i) * li * mid_der[i]
+    km = mid_der[2 + i] + pc.q_mid[i] * li * mid_der[i]
     h = 0.5 * (pc.s1 - pc.s0)
     dmax = np.maximum(np.abs(dk_lo), np.abs(dk_hi))
     ok = pc.mv_ok
@@ -448,9 +442,9 @@ def _sigmas(
         # the path, which matters where the path runs along a level set of D (e.g. along
         # a singular curve); f(mid) ± h·max|f'| with f' from the chain rule does not.
         ok = pc.mv_ok
-        dq = [pc.dq(i) for i in range(2)]
+        dq = pc.dq
         h = 0.5 * (pc.s1 - pc.s0)
-        qm = [pc.q_mid(i) for i in range(2)]
+        qm = pc.q_mid
         # S' = 2 q1 q1' + 2 q2 q2'
         t1 = mul_range(2.0 * q1l, 2.0 * q1h, *dq[0])
         t2 = mul_range(2.0 * q2l, 2.0 * q2h, *dq[1])

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray
+from pkmcheck.arrays import BoolArray, FloatArray, stored_rows
 from pkmcheck.errors import Diagnostic, GcodeError, PkmcheckError
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.report import Report
@@ -22,13 +22,18 @@ __all__ = ["check_finite_motions", "check_finite_report"]
 
 def _all_finite(x: FloatArray) -> bool:
     """Whether every value of ``x`` is finite: its minimum and maximum are (NaN
-    propagates through both). Two vectorized reductions over the contiguous data, about
-    four times cheaper than ``isfinite(x).all()`` and its boolean temporary."""
+    propagates through both). Two vectorized reductions over the stored rows, about four
+    times cheaper than ``isfinite(x).all()`` and its boolean temporary."""
+    x = stored_rows(x)
+    return x.size == 0 or bool(np.isfinite(x.min()) and np.isfinite(x.max()))
+
+
+def _no_inf(x: FloatArray) -> bool:
+    """Whether no value of ``x`` is infinite (NaN allowed: ``fmin``/``fmax`` skip it)."""
+    x = stored_rows(x)
     if x.size == 0:
         return True
-    if x.strides[0] == 0:  # a column the interpreter keeps as one value (broadcast)
-        x = x[:1]
-    return bool(np.isfinite(x.min()) and np.isfinite(x.max()))
+    return not (np.isinf(np.fmin.reduce(x, axis=None)) or np.isinf(np.fmax.reduce(x, axis=None)))
 
 
 def _rows_not_finite(x: FloatArray) -> BoolArray:
@@ -56,8 +61,7 @@ def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | N
         bad[arc] |= _rows_not_finite(motions.center[arc])
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
     for column in (motions.feed, motions.inverse_time):
-        one = column[:1] if column.size and column.strides[0] == 0 else column
-        if one.size and not (np.isfinite(np.fmin.reduce(one)) and np.isfinite(np.fmax.reduce(one))):
+        if not _no_inf(column):
             bad |= np.isinf(column)
     if motions.xy_rotation is not None and not _all_finite(motions.xy_rotation):
         bad |= ~np.isfinite(motions.xy_rotation)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, stored_rows
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
@@ -208,9 +208,8 @@ def extent_of(paths: Paths) -> Extent | None:
         return None
     off = motions.work_offset
     rot = motions.xy_rotation
-    # (a broadcast offset, the interpreter's constant column, is one frame without a look)
-    one_frame = off.strides[0] == 0 or bool((off == off[0]).all())
-    if (rot is None or not rot.any()) and one_frame:
+    frames = stored_rows(off)
+    if (rot is None or not rot.any()) and bool((frames == frames[0]).all()):
         # one frame, no rotation: program = machine − offset, and rounding is monotone,
         # so min(x − c) = min(x) − c exactly; chained motions' vertices are the starts
         # and the last end
