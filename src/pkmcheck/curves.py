@@ -53,6 +53,7 @@ __all__ = [
     "cos_range",
     "curves_from_motions",
     "family_ranges",
+    "mul_range",
     "path_lengths",
 ]
 
@@ -359,6 +360,18 @@ class Ranges:
     d2_hi: FloatArray
 
 
+def mul_range(
+    al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Interval product ``[al, ah] × [bl, bh]`` (elementwise: the arrays are small, and
+    ``np.stack`` with reductions would cost more than the arithmetic)."""
+    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
+    return (
+        np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
+        np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)),
+    )
+
+
 def family_ranges(
     fam: Family, curves: Curves, m: IntArray | None, s0: FloatArray, s1: FloatArray
 ) -> Ranges:
@@ -428,9 +441,9 @@ def family_ranges(
         drc = curves.dr[ma]
         e1l, e1h = np.minimum(drc * tl, drc * th), np.maximum(drc * tl, drc * th)
         rsl, rsh = np.minimum(rl * sw, rh * sw), np.maximum(rl * sw, rh * sw)
-        prods = np.stack([rsl * ul, rsl * uh, rsh * ul, rsh * uh])
-        dl = b[:, arc] + e1l + prods.min(axis=0)
-        dh = b[:, arc] + e1h + prods.max(axis=0)
+        dl, dh = mul_range(rsl, rsh, ul, uh)
+        dl += b[:, arc] + e1l
+        dh += b[:, arc] + e1h
         # mean-value form around the midpoint
         sm = 0.5 * (t0 + t1)
         h = 0.5 * (t1 - t0)
@@ -451,7 +464,7 @@ def family_ranges(
             np.maximum(2 * drc * sw * ul, 2 * drc * sw * uh),
         )
         r2l, r2h = rl * sw * sw, rh * sw * sw  # r·Δ² ≥ 0
-        p2 = np.stack([r2l * tl, r2l * th, r2h * tl, r2h * th])
-        d2_lo[:, arc] = a1l - p2.max(axis=0)
-        d2_hi[:, arc] = a1h - p2.min(axis=0)
+        p2_lo, p2_hi = mul_range(r2l, r2h, tl, th)
+        d2_lo[:, arc] = a1l - p2_hi
+        d2_hi[:, arc] = a1h - p2_lo
     return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1, d2_lo, d2_hi)

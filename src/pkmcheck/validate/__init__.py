@@ -344,7 +344,9 @@ def validate_program(
     for v in violations:
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
     errors = sum(1 for v in violations if v.severity == "error")
-    joints, margin, lam, extra = summary_extremes(st, paths, feeds, fast, rest, first_q, un)
+    joints, margin, lam, extra = summary_extremes(
+        st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
+    )
     notices.extend(extra)
     summary = Summary(
         errors=errors,

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.curves import Curves, Family, Ranges, family_ranges
+from pkmcheck.curves import Curves, Family, Ranges, family_ranges, mul_range
 from pkmcheck.validate.setup import (
     N_QTY,
     N_SUB,
@@ -45,25 +45,19 @@ def abs_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
-    """``q = ν / (σ √(1 − ν²))``, clipped to ±1e50 at and beyond ``|ν| = 1``."""
-    rad = 1.0 - nu * nu
-    bad = rad <= 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = nu / (sigma * np.sqrt(rad))
-    if bad.any():
-        q[bad] = np.sign(nu[bad]) * sigma * Q_CLIP
-    return np.clip(q, -Q_CLIP, Q_CLIP, out=q)
+    """``q = ν / (σ √(1 − ν²))``, clipped to ±1e50 at and beyond ``|ν| = 1``.
 
-
-def mul_range(
-    al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Interval product ``[al, ah] × [bl, bh]``."""
-    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
-    return (
-        np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
-        np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)),
-    )
+    ``sigma`` is a working mode, ±1. At and beyond the reach the root is taken as
+    ``+0``, so ``σ · 0`` is a signed zero and the quotient ``sgn(ν) σ ∞`` (IEEE 754
+    division by a signed zero), which the clip turns into ``sgn(ν) σ 1e50``; elsewhere
+    the value is the plain quotient. (No masks and no ``np.clip`` wrapper: this runs
+    a dozen times per enclosure, on arrays small enough for numpy's per-call cost to
+    dominate.)
+    """
+    with np.errstate(divide="ignore"):
+        q = nu / (sigma * np.sqrt(np.maximum(1.0 - nu * nu, 0.0)))
+    np.minimum(q, Q_CLIP, out=q)
+    return np.maximum(q, -Q_CLIP, out=q)
 
 
 @dataclass(frozen=True, eq=False)
@@ -479,7 +473,7 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
     big_lo, big_hi, small_lo, small_hi = sig
     x_lo, x_hi = _beta2_range(rg.lo[0], rg.hi[0])
     y_lo, y_hi = _beta2_range(rg.lo[1], rg.hi[1])
-    e_lo, e_hi = sq_range(np.clip(td[0], -1.0, 1.0), np.clip(td[1], -1.0, 1.0))
+    e_lo, e_hi = sq_range(_unit(td[0]), _unit(td[1]))
 
     def denom(x: FloatArray, y: FloatArray, e: FloatArray) -> FloatArray:
         out: FloatArray = x + y + np.sqrt(np.maximum((x + y) ** 2 - 4.0 * e * x * y, 0.0))
@@ -497,10 +491,17 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
     return big_lo, big_hi, small_lo, small_hi
 
 
+def _unit(x: FloatArray) -> FloatArray:
+    """``x`` clipped to [−1, 1] (NaN stays NaN), without ``np.clip``'s wrapper."""
+    out: FloatArray = np.minimum(np.maximum(x, -1.0), 1.0)
+    return out
+
+
 def _beta2_range(nl: FloatArray, nh: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Range of ``β² = 1 − ν²`` for ``ν ∈ [nl, nh]``, clipped to [0, 1] (the reach)."""
     a2l, a2h = sq_range(nl, nh)
-    return np.maximum(1.0 - a2h, 0.0), np.clip(1.0 - a2l, 0.0, 1.0)
+    hi = np.maximum(1.0 - a2l, 0.0)
+    return np.maximum(1.0 - a2h, 0.0), np.minimum(hi, 1.0, out=hi)
 
 
 def _parallel(
@@ -633,10 +634,10 @@ def point_lambdas(
     ``σ_max² = (S + √(S² − 4D²))/2`` and ``σ_min² = D²/σ_max²`` of ``J⁻¹``, with
     ``S = 2 + q_1² + q_2²``; ``λ_1 = 1/σ_max``, ``λ_2 = 1/σ_min``.
     """
-    if st.serial:
-        q = np.zeros((2, nu1.shape[0]))
-    else:
-        q = np.stack([q_of_nu(nu1, float(st.modes[0])), q_of_nu(nu2, float(st.modes[1]))])
+    q = np.zeros((2, nu1.shape[0]))
+    if not st.serial:
+        q[0] = q_of_nu(nu1, float(st.modes[0]))
+        q[1] = q_of_nu(nu2, float(st.modes[1]))
     s_f = 2.0 + q[0] * q[0] + q[1] * q[1]
     det = st.s12 * (1.0 + q[0] * q[1]) + st.c12 * (q[1] - q[0])
     big = 0.5 * (s_f + np.sqrt(np.maximum(s_f * s_f - 4.0 * det * det, 0.0)))

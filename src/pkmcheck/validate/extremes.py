@@ -278,6 +278,7 @@ def global_extremes(
     rest_bounds: tuple[FloatArray, FloatArray],
     tol: float = 1e-6,
     unreachable: Records | None = None,
+    rest_problem: Problem | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Program-wide min and max of ρ_1, ρ_2, ρ_3, min λ_1, max λ_2 by branch and bound.
 
@@ -293,6 +294,10 @@ def global_extremes(
     sorted as :func:`unreachable_of`), the extremes are those of the reachable parts:
     pieces wholly inside a stretch are dropped and only points where both legs reach
     (ν unclipped) count as attained values.
+
+    ``rest_problem``, the paving's :class:`Problem` of the motions ``rest`` (row ``j``
+    is motion ``rest[j]``), is searched instead of a new one when it holds every
+    candidate.
     """
     lows = np.full(N_QTY, np.nan)
     highs = np.full(N_QTY, np.nan)
@@ -322,7 +327,8 @@ def global_extremes(
             cand, all_bound = cand[top], all_bound[top]
         searches.append((cand, all_bound))
         bests[j] = best
-    bests = _refine_extremes(st, paths, feeds, searches, bests, tol, unreachable)
+    given = None if rest_problem is None else (rest, rest_problem)
+    bests = _refine_extremes(st, paths, feeds, searches, bests, tol, unreachable, given)
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
         if sense > 0:
             lows[col] = bests[j]
@@ -404,6 +410,11 @@ def _piece_bounds(
     return out
 
 
+#: The first samples of :func:`_sampled_minima` along each motion, and its zoom pattern.
+_SAMPLES = np.linspace(0.0, 1.0, 65)
+_ZOOM = np.linspace(-1.0, 1.0, 33)
+
+
 def _sampled_minima(
     pb: Problem,
     m: IntArray,
@@ -416,7 +427,7 @@ def _sampled_minima(
     shrinking by 16: a last spacing of 2^-18), and where (``s``). An inner bound only:
     nothing is certified here."""
     k = m.size
-    grid = np.linspace(0.0, 1.0, 65)
+    grid = _SAMPLES
     s = np.tile(grid, k)
     own = np.repeat(np.arange(k), grid.size)
     f = _search_values(pb, m[own], s, col[own], sense[own], reach_needed).reshape(k, -1)
@@ -424,11 +435,14 @@ def _sampled_minima(
     best_f = f[np.arange(k), j]
     best_s = grid[j]
     h = 1.0 / 64.0
-    zoom = np.linspace(-1.0, 1.0, 33)
+    zoom = _ZOOM
     own = np.repeat(np.arange(k), zoom.size)
+    zooms = np.tile(zoom, k)
+    m_own, col_own, sense_own = m[own], col[own], sense[own]
     for _ in range(2):
-        s = np.clip(np.repeat(best_s, zoom.size) + h * np.tile(zoom, k), 0.0, 1.0)
-        f = _search_values(pb, m[own], s, col[own], sense[own], reach_needed).reshape(k, -1)
+        s = np.repeat(best_s, zoom.size) + h * zooms
+        s = np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)  # np.clip, without its wrapper
+        f = _search_values(pb, m_own, s, col_own, sense_own, reach_needed).reshape(k, -1)
         j = f.argmin(axis=1)
         fj = f[np.arange(k), j]
         better = fj < best_f
@@ -455,11 +469,32 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
         ],
         axis=1,
     )
-    edges = np.clip(edges, 0.0, 1.0)
+    edges = np.minimum(np.maximum(edges, 0.0, out=edges), 1.0, out=edges)  # a clip
     a, b = edges[:, :-1], edges[:, 1:]
     own = np.repeat(np.arange(k), a.shape[1]).reshape(k, -1)
     keep = b > a  # the clipped ends collapse
     return own[keep], a[keep], b[keep]
+
+
+def _candidate_problem(
+    st: Setup,
+    paths: Paths,
+    feeds: FloatArray,
+    union: IntArray,
+    rest_problem: tuple[IntArray, Problem] | None,
+) -> tuple[Problem, IntArray, IntArray]:
+    """The problem the branch and bound works on for the candidate motions ``union``
+    (sorted global indices): the row of each candidate in it, and the global index of
+    each of its rows. The paving's problem when it holds every candidate (a small
+    program's: the fast pass accepts nothing there), else one built for ``union``; a
+    problem's rows depend on their own motion only, so either gives the same values."""
+    if rest_problem is not None:
+        rest, pb = rest_problem
+        pos = np.searchsorted(rest, union)
+        if pos.size and int(pos[-1]) < rest.size and np.array_equal(rest[pos], union):
+            return pb, pos.astype(np.int64), rest
+    pb = make_problem(st, paths.curves(union), feeds[union])
+    return pb, np.arange(union.size, dtype=np.int64), union
 
 
 def _refine_extremes(
@@ -470,6 +505,7 @@ def _refine_extremes(
     bests: FloatArray,
     tol: float,
     unreachable: Records | None,
+    rest_problem: tuple[IntArray, Problem] | None = None,
 ) -> FloatArray:
     """The branch and bound of :func:`global_extremes`, every search at once (one
     enclosure call per round for all of them: a small program pays numpy's per-call cost
@@ -489,9 +525,9 @@ def _refine_extremes(
     if not any(c.size for c in cands):
         return bests
     union, inv = np.unique(np.concatenate(cands), return_inverse=True)
-    pb = make_problem(st, paths.curves(union), feeds[union])
+    pb, row, ids = _candidate_problem(st, paths, feeds, union, rest_problem)
     sid = np.repeat(np.arange(len(searches), dtype=np.int64), [c.size for c in cands])
-    m = inv.astype(np.int64)
+    m = row[inv]
     bound = np.concatenate([b for _, b in searches])
     s0, s1 = np.zeros(m.size), np.ones(m.size)
     reach_needed = unreachable is not None
@@ -511,7 +547,7 @@ def _refine_extremes(
         own, s0, s1 = _grid_around(centre)
         sid, m = sid[own], m[own]
         if unreachable is not None:
-            out = inside_stretches(unreachable, union[m], s0, s1)
+            out = inside_stretches(unreachable, ids[m], s0, s1)
             sid, m, s0, s1 = sid[~out], m[~out], s0[~out], s1[~out]
         bound = _piece_bounds(pb, m, s0, s1, cols[sid], senses[sid], reach_needed)
     for rnd in range(40):
@@ -550,7 +586,7 @@ def _refine_extremes(
         wide = s1 > s0  # cuts of a few-ulp piece round onto each other
         sid, m, s0, s1 = sid[wide], m[wide], s0[wide], s1[wide]
         if unreachable is not None:
-            out = inside_stretches(unreachable, union[m], s0, s1)
+            out = inside_stretches(unreachable, ids[m], s0, s1)
             if out.any():
                 sid, m, s0, s1 = sid[~out], m[~out], s0[~out], s1[~out]
                 if sid.size == 0:
@@ -567,6 +603,7 @@ def summary_extremes(
     rest: IntArray,
     rest_bounds: tuple[FloatArray, FloatArray],
     un: Records,
+    rest_problem: Problem | None = None,
 ) -> tuple[
     dict[str, tuple[float, float]] | None, float | None, tuple[float, float] | None, list[Notice]
 ]:
@@ -575,7 +612,8 @@ def summary_extremes(
 
     ``un`` are the certified unreachable stretches (global motion indices, sorted as
     :func:`~pkmcheck.validate.pave.unreachable_of`): the extremes are those of the
-    reachable part. Returns ``None`` values for an empty program.
+    reachable part. Returns ``None`` values for an empty program. ``rest_problem``: as
+    :func:`global_extremes`.
     """
     notices: list[Notice] = []
     n = len(paths)
@@ -586,7 +624,9 @@ def summary_extremes(
     if everywhere.all():
         # no point of the program is reachable: the extremes are those of the legs
         # clipped to their reach (as ever), and the report says so
-        lows, highs = global_extremes(st, paths, feeds, fast, rest, rest_bounds)
+        lows, highs = global_extremes(
+            st, paths, feeds, fast, rest, rest_bounds, rest_problem=rest_problem
+        )
         if lows[3] < 1e-40:  # the clip of q at a serial singularity, not a value
             lows[3] = 0.0
         notices.append(
@@ -601,7 +641,14 @@ def summary_extremes(
         )
     else:
         lows, highs = global_extremes(
-            st, paths, feeds, fast, rest, rest_bounds, unreachable=un if un.kind.size else None
+            st,
+            paths,
+            feeds,
+            fast,
+            rest,
+            rest_bounds,
+            unreachable=un if un.kind.size else None,
+            rest_problem=rest_problem,
         )
     joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
     lim = st.limits

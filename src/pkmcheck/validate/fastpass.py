@@ -15,10 +15,9 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, linear_rows
-from pkmcheck.curves import Paths
+from pkmcheck.curves import Paths, mul_range
 from pkmcheck.validate.enclose import (
     d_range,
-    mul_range,
     point_lambdas,
     q_of_nu,
     rho_of,
