@@ -9,7 +9,13 @@ Also the in-process time of the same validation, so that the service's own overh
 be read off. Each row ends with its target and whether it is met, in one run.
 
     python benchmarks/bench_service.py [--clients 1,2,8,20] [--seconds 8] [--workers 2]
-                                       [--inline-max-bytes N]
+                                       [--inline-max-bytes N] [--client raw|httpx]
+
+The load generator is a few lines of asyncio streams (``--client raw``, the default) or
+httpx (``--client httpx``); it runs on the same cores as the server, and httpx costs ten
+times more CPU a request. ``steal`` is the share of the machine's CPU time the
+hypervisor gave to other guests meanwhile (``/proc/stat``): on a busy host the cores run
+that much slower.
 
 ``--inline-max-bytes`` sets ``PKMCHECK_INLINE_MAX_BYTES`` (0: every validation in a
 worker process), to compare the service with and without its in-process path.
@@ -74,6 +80,78 @@ def tree_usage(pid: int) -> tuple[int, float]:
     return total_rss, total_cpu
 
 
+def _summary(latencies: list[float], others: int, elapsed: float) -> dict[str, float]:
+    q = statistics.quantiles(latencies, n=100) if len(latencies) > 1 else [0.0] * 99
+    return {
+        "ok": len(latencies),
+        "rps": len(latencies) / elapsed,
+        "others": others,
+        "other": others / max(1, others + len(latencies)),
+        "p50": statistics.median(latencies) if latencies else 0.0,
+        "p95": q[94],
+        "p99": q[98],
+    }
+
+
+def cpu_ticks() -> tuple[int, int] | None:
+    """The machine's CPU time so far, all of it and the part the hypervisor gave to
+    other guests (``steal``), in clock ticks (Linux ``/proc/stat``; ``None`` elsewhere)."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    except OSError:
+        return None
+    ticks = [int(f) for f in fields[:8]]
+    return sum(ticks), ticks[7]
+
+
+def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> str:
+    """The share of CPU time stolen between two :func:`cpu_ticks` readings, as text: on a
+    virtual machine whose host is busy, the cores run that much slower than their clock."""
+    if before is None or after is None or after[0] <= before[0]:
+        return "-"
+    return f"{(after[1] - before[1]) / (after[0] - before[0]):.0%}"
+
+
+async def raw_phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str, float]:
+    """:func:`phase` with a load generator of a few lines of asyncio streams instead of
+    httpx: one kept-alive HTTP/1.1 connection per client, the answer read by its
+    ``Content-Length``. The client runs on the server's cores: httpx spends about 1 ms
+    of CPU per request here, this a tenth of that, so the figures are the service's."""
+    host, port = url.removeprefix("http://").split(":")
+    head = (
+        f"POST /v1/validate HTTP/1.1\r\nHost: {host}:{port}\r\n"
+        f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n\r\n"
+    ).encode()
+    request = head + body
+    latencies: list[float] = []
+    others = 0
+    stop = time.perf_counter() + seconds
+
+    async def one() -> None:
+        nonlocal others
+        reader, writer = await asyncio.open_connection(host, int(port))
+        try:
+            while time.perf_counter() < stop:
+                t = time.perf_counter()
+                writer.write(request)
+                answer = await reader.readuntil(b"\r\n\r\n")
+                size = 0
+                for line in answer.split(b"\r\n"):
+                    if line[:15].lower() == b"content-length:":
+                        size = int(line[15:])
+                await reader.readexactly(size)
+                if answer.startswith(b"HTTP/1.1 200 "):
+                    latencies.append(time.perf_counter() - t)
+                else:
+                    others += 1
+        finally:
+            writer.close()
+
+    start = time.perf_counter()
+    await asyncio.gather(*(one() for _ in range(clients)))
+    return _summary(latencies, others, time.perf_counter() - start)
+
+
 async def phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str, float]:
     latencies: list[float] = []
     others = 0
@@ -96,16 +174,7 @@ async def phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str
 
         await asyncio.gather(*(one() for _ in range(clients)))
         elapsed = time.perf_counter() - start
-    q = statistics.quantiles(latencies, n=100) if len(latencies) > 1 else [0.0] * 99
-    return {
-        "ok": len(latencies),
-        "rps": len(latencies) / elapsed,
-        "others": others,
-        "other": others / max(1, others + len(latencies)),
-        "p50": statistics.median(latencies) if latencies else 0.0,
-        "p95": q[94],
-        "p99": q[98],
-    }
+    return _summary(latencies, others, elapsed)
 
 
 def in_process_ms(program: str, tools: str) -> tuple[float, float]:
@@ -169,7 +238,10 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=8.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--inline-max-bytes", type=int, default=None)
+    ap.add_argument("--client", choices=("raw", "httpx"), default="raw",
+                    help="the load generator: asyncio streams (default) or httpx")
     args = ap.parse_args()
+    load = raw_phase if args.client == "raw" else phase
     program = (SAMPLES / "pocket-mm.ngc").read_text()
     tools = (SAMPLES / "tools.tbl").read_text()
     body = json.dumps({"program": program, "tools": tools}).encode()
@@ -180,12 +252,12 @@ def main() -> None:
     server = start_server(port, args.workers, args.inline_max_bytes)
     url = f"http://127.0.0.1:{port}"
     try:
-        asyncio.run(phase(url, body, args.workers, 2.0))  # warm every worker
+        asyncio.run(load(url, body, args.workers, 2.0))  # warm every worker
         wall, cpu = in_process_ms(program, tools)
         print(f"in process (check_program + JSON): {wall:.1f} ms wall, {cpu:.1f} ms CPU   "
               f"target ≤ {IN_PROCESS_TARGET_MS:g} ms: {verdict(wall <= IN_PROCESS_TARGET_MS)}")
         print(f"{'clients':>7} {'req/s':>8} {'non-200':>8} {'p50 ms':>8} {'p95 ms':>8} "
-              f"{'p99 ms':>8} {'CPU ms/req':>10} {'peak MiB':>9}  target")
+              f"{'p99 ms':>8} {'CPU ms/req':>10} {'peak MiB':>9} {'steal':>6}  target")
         rows: dict[int, dict[str, float]] = {}
         client_cpu, client_requests = 0.0, 0
         for clients in (int(c) for c in args.clients.split(",")):
@@ -200,7 +272,9 @@ def main() -> None:
             sampler = threading.Thread(target=sample)
             sampler.start()
             cpu_before, client_before = tree_usage(server.pid)[1], time.process_time()
-            res = asyncio.run(phase(url, body, clients, args.seconds))
+            steal_before = cpu_ticks()
+            res = asyncio.run(load(url, body, clients, args.seconds))
+            steal = steal_share(steal_before, cpu_ticks())
             cpu_per_req = (tree_usage(server.pid)[1] - cpu_before) / max(1, res["ok"])
             client_cpu += time.process_time() - client_before
             client_requests += res["ok"] + res["others"]
@@ -209,7 +283,7 @@ def main() -> None:
             rows[clients] = res
             print(f"{clients:>7} {res['rps']:>8.1f} {res['other']:>8.1%} {res['p50'] * 1e3:>8.1f} "
                   f"{res['p95'] * 1e3:>8.1f} {res['p99'] * 1e3:>8.1f} {cpu_per_req * 1e3:>10.1f} "
-                  f"{peak[0] / 2**20:>9.0f}  {target_of(clients, res, rows)}")
+                  f"{peak[0] / 2**20:>9.0f} {steal:>6}  {target_of(clients, res, rows)}")
         # The clients share the machine's cores with the server: what they cost is what
         # the server could not use.
         print(f"the clients' own CPU time: {client_cpu / max(1, client_requests) * 1e3:.1f} ms "

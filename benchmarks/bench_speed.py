@@ -21,7 +21,12 @@ printed with its target and whether it is met:
     python benchmarks/bench_speed.py [--lines N] [--no-service] [--repeat K]
 
 On a machine shared with other work the wall-clock rows vary; the CPU time of the large
-validation is printed beside it.
+validation is printed beside it, and the last column is the share of CPU time the
+hypervisor gave to other guests during each row (``/proc/stat``'s steal; the two HTTP
+rows share one reading, as do the three rows of the large program): with 40 % stolen,
+the two cores deliver about 1.2 cores' worth. The HTTP rows' load generator is the
+light one of ``bench_service.py`` (asyncio streams; httpx would spend about 1 ms of
+the same cores a request).
 """
 
 from __future__ import annotations
@@ -39,7 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_interpreter import generate
 from bench_language import rs274_seconds
-from bench_service import phase, start_server
+from bench_service import cpu_ticks, raw_phase, start_server, steal_share
 from bench_validate import pocket_ms
 from fresh import fresh_process
 
@@ -67,9 +72,9 @@ def service_rows() -> tuple[float, float]:
     server = start_server(port, 2, None)
     url = f"http://127.0.0.1:{port}"
     try:
-        asyncio.run(phase(url, body, 2, 2.0))  # warm both workers
-        one = asyncio.run(phase(url, body, 1, 5.0))
-        eight = asyncio.run(phase(url, body, 8, 5.0))
+        asyncio.run(raw_phase(url, body, 2, 2.0))  # warm both workers
+        one = asyncio.run(raw_phase(url, body, 1, 5.0))
+        eight = asyncio.run(raw_phase(url, body, 8, 5.0))
     finally:
         server.terminate()
         server.wait(timeout=30)
@@ -83,16 +88,27 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3,
                     help="runs of rs274 and of each command, in turn (medians; default 3)")
     args = ap.parse_args()
-    rows: list[tuple[str, str, str, bool]] = []
+    rows: list[tuple[str, str, str, bool, str]] = []
+
+    last = [cpu_ticks()]
+
+    def lap() -> str:
+        """The steal since the previous lap."""
+        now = cpu_ticks()
+        share = steal_share(last[0], now)
+        last[0] = now
+        return share
 
     ms = help_ms()
-    rows.append(("pkmcheck --help", f"{ms:.0f} ms", "≤ 120 ms", ms <= 120))
+    rows.append(("pkmcheck --help", f"{ms:.0f} ms", "≤ 120 ms", ms <= 120, lap()))
     ms = pocket_ms()[0]
-    rows.append(("validate pocket-mm.ngc in process", f"{ms:.2f} ms", "≤ 5 ms", ms <= 5))
+    rows.append(("validate pocket-mm.ngc in process", f"{ms:.2f} ms", "≤ 5 ms", ms <= 5, lap()))
     if not args.no_service:
         p50, rps = service_rows()
-        rows.append(("POST /v1/validate, 1 client, p50", f"{p50:.1f} ms", "≤ 10 ms", p50 <= 10))
-        rows.append(("8 clients", f"{rps:.0f} validations/s", "≥ 150/s", rps >= 150))
+        steal = lap()
+        rows.append(("POST /v1/validate, 1 client, p50", f"{p50:.1f} ms", "≤ 10 ms", p50 <= 10,
+                     steal))
+        rows.append(("8 clients", f"{rps:.0f} validations/s", "≥ 150/s", rps >= 150, steal))
 
     data = generate(args.lines)
     nlines = data.count(b"\n")
@@ -111,6 +127,7 @@ def main() -> None:
                 refs.append(timed[0])
             validations.append(fresh_process([*CLI, "validate", str(path), "--format", "json"]))
             summaries.append(fresh_process([*CLI, "motions", str(path), "--summary"])[0])
+    steal = lap()
     ref = statistics.median(refs) if refs else None
     wall = statistics.median(v[0] for v in validations)
     cpu = statistics.median(v[1] for v in validations)
@@ -121,7 +138,7 @@ def main() -> None:
         ("motions --summary of it", summary, 6.0),
     ):
         if ref is None:
-            rows.append((what, f"{took:.2f} s (no rs274)", f"≥ {factor:g}× rs274", False))
+            rows.append((what, f"{took:.2f} s (no rs274)", f"≥ {factor:g}× rs274", False, steal))
         else:
             rows.append(
                 (
@@ -129,6 +146,7 @@ def main() -> None:
                     f"{took:.2f} s = {ref / took:.1f}× rs274 ({ref:.2f} s)",
                     f"≥ {factor:g}× rs274",
                     ref / took >= factor,
+                    steal,
                 )
             )
     per_line = peak / nlines
@@ -138,13 +156,15 @@ def main() -> None:
             f"{peak / 2**20:.0f} MiB = {per_line:.0f} B/line (CPU {cpu:.2f} s)",
             "≤ 300 B/line",
             per_line <= 300,
+            steal,
         )
     )
     width = [max(len(r[i]) for r in rows) for i in range(3)]
-    for what, now, target, met in rows:
+    print(f"{'':<{width[0]}}  {'':<{width[1]}}  {'target':<{width[2]}}  {'':<7}  steal")
+    for what, now, target, met, stolen in rows:
         print(
             f"{what:<{width[0]}}  {now:<{width[1]}}  {target:<{width[2]}}  "
-            f"{'met' if met else 'NOT met'}"
+            f"{'met' if met else 'NOT met':<7}  {stolen}"
         )
 
 
