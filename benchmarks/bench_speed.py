@@ -24,7 +24,8 @@ On a machine shared with other work the wall-clock rows vary; the CPU time of th
 validation is printed beside it, and the last column is the share of CPU time the
 hypervisor gave to other guests during each row (``/proc/stat``'s steal; the two HTTP
 rows share one reading, as do the three rows of the large program): with 40 % stolen,
-the two cores deliver about 1.2 cores' worth. The HTTP rows' load generator is the
+the two cores deliver about 1.2 cores' worth. A last line compares rs274's time with its
+time on the machine the targets were set on. The HTTP rows' load generator is the
 light one of ``bench_service.py`` (asyncio streams; httpx would spend about 1 ms of
 the same cores a request).
 """
@@ -51,6 +52,9 @@ from fresh import fresh_process
 REPO = Path(__file__).resolve().parents[1]
 SAMPLES = REPO / "samples"
 CLI = [sys.executable, "-m", "pkmcheck.cli"]
+#: rs274's time on the 1,000,000-line program on the 2-core machine where the targets
+#: were set (and pkmcheck's times before this work were measured), s.
+REFERENCE_RS274_S = 3.68
 
 
 def help_ms() -> float:
@@ -165,6 +169,14 @@ def main() -> None:
         print(
             f"{what:<{width[0]}}  {now:<{width[1]}}  {target:<{width[2]}}  "
             f"{'met' if met else 'NOT met':<7}  {stolen}"
+        )
+    if ref is not None and args.lines == 1_000_000:
+        # the absolute targets (ms, requests/s) were set on a machine where rs274 took
+        # REFERENCE_RS274_S on this program: its time here says how fast this one is
+        print(
+            f"rs274 took {ref:.2f} s here, {REFERENCE_RS274_S:.2f} s on the machine the "
+            f"targets were set on: this machine runs at {REFERENCE_RS274_S / ref:.0%} of "
+            "its speed"
         )
 
 
