@@ -291,3 +291,76 @@ def test_joint_ranges_of_a_program_mostly_out_of_reach() -> None:
     for j, name in enumerate(("rho1", "rho2")):
         assert joints[name][0] == pytest.approx(lo[j], abs=tol), name
         assert joints[name][1] == pytest.approx(hi[j], abs=tol), name
+
+
+def test_the_pavings_problem_is_searched_when_it_holds_every_candidate(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A small program's summary searches the paving's problem (no second one is built),
+    and finds exactly what a problem of its own candidates gives: rows depend on their
+    own motion only. Three programs: arcs and lines in reach, lines leaving the reach
+    (the unreachable stretches' branch), a random chain."""
+    machine = iso()
+    programs = [
+        [
+            {"kind": MotionKind.LINE, "start": (0.0, 0.0, 0.0), "end": (60.0, 0.0, 0.0)},
+            {"kind": MotionKind.ARC, "start": (60.0, 0.0, 0.0), "end": (60.0, 0.0, -2.0),
+             "center": (30.0, 0.0, 0.0), "direction": 1, "turns": 1},
+            {"kind": MotionKind.LINE, "start": (60.0, 0.0, -2.0), "end": (-50.0, 40.0, 0.0)},
+        ],
+        [
+            {"kind": MotionKind.LINE, "start": a, "end": b}
+            for a, b in itertools.pairwise(
+                [(400.0 * np.cos(k / 3), 400.0 * np.sin(k / 3), 0.0) for k in range(8)]
+            )
+        ],
+        random_rows(np.random.default_rng(7), 150.0, 12),
+    ]
+    choose = extremes._candidate_problem
+    searched: list[bool] = []  # per search: the paving's problem, or one of its own
+
+    def spy(*args: object) -> tuple[object, object, object]:
+        given = args[4]
+        out = choose(*args)  # type: ignore[arg-type]
+        searched.append(given is not None and out[0] is given[1])  # type: ignore[index]
+        return out
+
+    monkeypatch.setattr(extremes, "_candidate_problem", spy)
+    reused = [validate(machine, rows)[0] for rows in programs]
+    assert len(searched) == len(programs) and all(searched)
+
+    def own(*args: object) -> object:
+        out = choose(*args[:4], None)  # type: ignore[arg-type]
+        searched.append(False)
+        return out
+
+    monkeypatch.setattr(extremes, "_candidate_problem", own)
+    for rows, report in zip(programs, reused, strict=True):
+        alone = validate(machine, rows)[0]
+        assert report.summary == alone.summary
+    assert searched.count(False) == len(programs)
+
+
+def test_the_pavings_problem_is_declined_when_a_candidate_is_not_in_it() -> None:
+    """``_candidate_problem`` reuses the paving's problem only when every candidate is one
+    of its motions, and then maps each candidate to its row there."""
+    machine = iso()
+    rows = [
+        {"kind": MotionKind.LINE, "start": (10.0 * k, 0.0, 0.0), "end": (10.0 * k + 10, 0.0, 0.0)}
+        for k in range(6)
+    ]
+    _, motions = validate(machine, rows)
+    from pkmcheck.curves import Paths
+    from pkmcheck.validate.setup import make_setup, resolve
+
+    st = make_setup(resolve(machine))
+    paths = Paths.of(motions)
+    feeds = np.full(len(rows), 600.0)
+    rest = np.array([1, 3, 5])
+    pb = extremes.make_problem(st, paths.curves(rest), feeds[rest])
+    got, row, ids = extremes._candidate_problem(st, paths, feeds, np.array([3, 5]), (rest, pb))
+    assert got is pb and row.tolist() == [1, 2] and ids is rest
+    for union in ([2, 3], [4, 5], [0]):
+        got, row, ids = extremes._candidate_problem(st, paths, feeds, np.array(union), (rest, pb))
+        assert got is not pb and len(got.curves) == len(union)
+        assert row.tolist() == list(range(len(union))) and ids.tolist() == union
