@@ -11,6 +11,7 @@ the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to 
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
@@ -190,6 +191,11 @@ def init_worker(config: Mapping[str, Any]) -> None:
     _load(config)
     if "isotropic" in _machines:
         check_program("G0 X1\nM2\n", _machines["isotropic"], picture="svg")
+    # Everything allocated so far (modules, schemas, zones, matplotlib's fonts) lives as
+    # long as the process: frozen, the cyclic collector never walks it again. Unfrozen,
+    # a busy worker ran a full collection every few hundred requests, each walking it all
+    # (100-125 ms measured, paid by the request that triggered it).
+    gc.freeze()
 
 
 def init_inline(config: Mapping[str, Any]) -> None:

@@ -4,11 +4,14 @@ and deadline, cancellation."""
 from __future__ import annotations
 
 import asyncio
+import gc
 import time
 
 import numpy as np
 import pytest
 
+from pkmcheck_service import jobs
+from pkmcheck_service.catalog import MachineCatalog
 from pkmcheck_service.pool import WorkerPool
 from pkmcheck_service.problems import BusyError, MemoryLimitError
 
@@ -21,6 +24,34 @@ def allocate(mib: int) -> int:
 def sleep(seconds: float) -> float:
     time.sleep(seconds)
     return seconds
+
+
+def frozen_objects() -> int:
+    """Objects the cyclic collector no longer walks (in a worker process)."""
+    return gc.get_freeze_count()
+
+
+def test_a_worker_freezes_what_its_warm_up_allocated_and_still_validates() -> None:
+    """The service's initializer ends by freezing the imports, zones and warm-up objects
+    (a full collection would otherwise walk them all); validations run as before."""
+    body = (
+        b'{"program": "G0 X0 Y0\\nG1 X50 F600\\nG2 X0 Y0 I-25 J0\\nM2\\n"}'
+    )
+
+    async def run() -> tuple[int, bytes]:
+        config = {"machines": MachineCatalog().worker_config(), "limits": {}}
+        pool = WorkerPool(size=1, timeout_s=120, initializer=jobs.init_worker, init_arg=config)
+        await pool.start()
+        try:
+            frozen = await pool.run(frozen_objects)
+            answer = await pool.run(jobs.validate_job, jobs.RawProgramInput("json", body))
+            return frozen, answer.content
+        finally:
+            await pool.close()
+
+    frozen, content = asyncio.run(run())
+    assert frozen > 100_000  # numpy, pydantic, scipy, matplotlib and the zones
+    assert b'"ok":true' in content and b'"motions":3' in content
 
 
 def test_memory_limit_is_413_and_the_process_replaced() -> None:
