@@ -105,8 +105,10 @@ def cpu_ticks() -> tuple[int, int] | None:
 
 
 def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> str:
-    """The share of CPU time stolen between two :func:`cpu_ticks` readings, as text: on a
-    virtual machine whose host is busy, the cores run that much slower than their clock."""
+    """The share of all CPU time (idle included) stolen between two :func:`cpu_ticks`
+    readings, as text. On a virtual machine whose host is busy, a core that wants to run
+    gets that much less; with a core idle (one client, a start-up) the share understates
+    what the busy core lost."""
     if before is None or after is None or after[0] <= before[0]:
         return "-"
     return f"{(after[1] - before[1]) / (after[0] - before[0]):.0%}"
@@ -115,8 +117,9 @@ def steal_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -
 async def raw_phase(url: str, body: bytes, clients: int, seconds: float) -> dict[str, float]:
     """:func:`phase` with a load generator of a few lines of asyncio streams instead of
     httpx: one kept-alive HTTP/1.1 connection per client, the answer read by its
-    ``Content-Length``. The client runs on the server's cores: httpx spends about 1 ms
-    of CPU per request here, this a tenth of that, so the figures are the service's."""
+    ``Content-Length`` (a connection the server closes, as after a 503 of a full queue,
+    is opened again). The client runs on the server's cores: httpx spends about 1 ms of
+    CPU per request here, this a tenth of that, so the figures are the service's."""
     host, port = url.removeprefix("http://").split(":")
     head = (
         f"POST /v1/validate HTTP/1.1\r\nHost: {host}:{port}\r\n"
@@ -127,25 +130,47 @@ async def raw_phase(url: str, body: bytes, clients: int, seconds: float) -> dict
     others = 0
     stop = time.perf_counter() + seconds
 
+    async def exchange(
+        reader: asyncio.StreamReader, writer: asyncio.StreamWriter
+    ) -> tuple[bool, bool]:
+        """One request and its answer: whether it was a 200, and whether the server
+        keeps the connection (a 503 of a full queue comes with ``Connection: close``)."""
+        writer.write(request)
+        answer = await reader.readuntil(b"\r\n\r\n")
+        size, keep = None, True
+        for line in answer.split(b"\r\n")[1:]:
+            name, _, value = line.partition(b":")
+            if name.strip().lower() == b"content-length":
+                size = int(value)
+            elif name.strip().lower() == b"connection" and value.strip().lower() == b"close":
+                keep = False
+        if size is None:
+            raise RuntimeError(f"an answer without Content-Length: {answer[:200]!r}")
+        await reader.readexactly(size)
+        return answer.startswith(b"HTTP/1.1 200 "), keep
+
     async def one() -> None:
         nonlocal others
-        reader, writer = await asyncio.open_connection(host, int(port))
+        connection: tuple[asyncio.StreamReader, asyncio.StreamWriter] | None = None
         try:
             while time.perf_counter() < stop:
+                if connection is None:
+                    connection = await asyncio.open_connection(host, int(port))
                 t = time.perf_counter()
-                writer.write(request)
-                answer = await reader.readuntil(b"\r\n\r\n")
-                size = 0
-                for line in answer.split(b"\r\n"):
-                    if line[:15].lower() == b"content-length:":
-                        size = int(line[15:])
-                await reader.readexactly(size)
-                if answer.startswith(b"HTTP/1.1 200 "):
+                try:
+                    ok, keep = await exchange(*connection)
+                except (asyncio.IncompleteReadError, ConnectionError):
+                    ok, keep = False, False  # closed under us: counted, and reconnect
+                if ok:
                     latencies.append(time.perf_counter() - t)
                 else:
                     others += 1
+                if not keep:
+                    connection[1].close()
+                    connection = None
         finally:
-            writer.close()
+            if connection is not None:
+                connection[1].close()
 
     start = time.perf_counter()
     await asyncio.gather(*(one() for _ in range(clients)))

@@ -24,8 +24,9 @@ On a machine shared with other work the wall-clock rows vary; the CPU time of th
 validation is printed beside it, and the last column is the share of CPU time the
 hypervisor gave to other guests during each row (``/proc/stat``'s steal; the two HTTP
 rows share one reading, as do the three rows of the large program): with 40 % stolen,
-the two cores deliver about 1.2 cores' worth. A last line compares rs274's time with its
-time on the machine the targets were set on. The HTTP rows' load generator is the
+the two cores deliver about 1.2 cores' worth. With ``rs274`` installed and the default
+``--lines``, a last line compares rs274's time with its time on the machine the targets
+were set on. The HTTP rows' load generator is the
 light one of ``bench_service.py`` (asyncio streams; httpx would spend about 1 ms of
 the same cores a request).
 """

@@ -191,10 +191,12 @@ def init_worker(config: Mapping[str, Any]) -> None:
     _load(config)
     if "isotropic" in _machines:
         check_program("G0 X1\nM2\n", _machines["isotropic"], picture="svg")
-    # Everything allocated so far (modules, schemas, zones, matplotlib's fonts) lives as
+    # What survives the warm-up (modules, schemas, zones, matplotlib's fonts) lives as
     # long as the process: frozen, the cyclic collector never walks it again. Unfrozen,
     # a busy worker ran a full collection every few hundred requests, each walking it all
-    # (100-125 ms measured, paid by the request that triggered it).
+    # (100-125 ms measured, paid by the request that triggered it). The warm-up's own
+    # cyclic garbage is collected first, not frozen with it.
+    gc.collect()
     gc.freeze()
 
 

@@ -363,8 +363,22 @@ class Ranges:
 def mul_range(
     al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Interval product ``[al, ah] × [bl, bh]`` (elementwise: the arrays are small, and
-    ``np.stack`` with reductions would cost more than the arithmetic)."""
+    """Interval product ``[al, ah] × [bl, bh]``, elementwise.
+
+    Parameters
+    ----------
+    al, ah, bl, bh : broadcastable arrays
+        The two intervals' ends (``al ≤ ah``, ``bl ≤ bh``), any units.
+
+    Returns
+    -------
+    lo, hi
+        The product's ends, in the product of the operands' units: the least and the
+        greatest of the four corner products (exact up to their rounding).
+
+    Four products and three ``minimum``/``maximum`` each, rather than ``np.stack`` and
+    reductions: on the small arrays of a short program numpy's per-call cost dominates.
+    """
     p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
     return (
         np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),

@@ -26,9 +26,10 @@ def sleep(seconds: float) -> float:
     return seconds
 
 
-def frozen_objects() -> int:
-    """Objects the cyclic collector no longer walks (in a worker process)."""
-    return gc.get_freeze_count()
+def collector_counts() -> tuple[int, int]:
+    """Objects the cyclic collector no longer walks, and those it still tracks (in a
+    worker process)."""
+    return gc.get_freeze_count(), len(gc.get_objects())
 
 
 def test_a_worker_freezes_what_its_warm_up_allocated_and_still_validates() -> None:
@@ -38,19 +39,19 @@ def test_a_worker_freezes_what_its_warm_up_allocated_and_still_validates() -> No
         b'{"program": "G0 X0 Y0\\nG1 X50 F600\\nG2 X0 Y0 I-25 J0\\nM2\\n"}'
     )
 
-    async def run() -> tuple[int, bytes]:
+    async def run() -> tuple[tuple[int, int], bytes]:
         config = {"machines": MachineCatalog().worker_config(), "limits": {}}
         pool = WorkerPool(size=1, timeout_s=120, initializer=jobs.init_worker, init_arg=config)
         await pool.start()
         try:
-            frozen = await pool.run(frozen_objects)
+            counts = await pool.run(collector_counts)
             answer = await pool.run(jobs.validate_job, jobs.RawProgramInput("json", body))
-            return frozen, answer.content
+            return counts, answer.content
         finally:
             await pool.close()
 
-    frozen, content = asyncio.run(run())
-    assert frozen > 100_000  # numpy, pydantic, scipy, matplotlib and the zones
+    (frozen, tracked), content = asyncio.run(run())
+    assert frozen > 10 * tracked  # numpy, pydantic, scipy, matplotlib and the zones
     assert b'"ok":true' in content and b'"motions":3' in content
 
 

@@ -364,3 +364,64 @@ def test_the_pavings_problem_is_declined_when_a_candidate_is_not_in_it() -> None
         got, row, ids = extremes._candidate_problem(st, paths, feeds, np.array(union), (rest, pb))
         assert got is not pb and len(got.curves) == len(union)
         assert row.tolist() == list(range(len(union))) and ids.tolist() == union
+    # a candidate past the paving's last motion
+    short = np.array([1, 3])
+    pb = extremes.make_problem(st, paths.curves(short), feeds[short])
+    got, row, ids = extremes._candidate_problem(st, paths, feeds, np.array([3, 5]), (short, pb))
+    assert got is not pb and ids.tolist() == [3, 5]
+
+
+def test_the_pavings_problem_maps_each_candidate_to_its_row(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With the paving's problem over a strict, non-prefix subset of the motions (its rows
+    are not the motions' indices) and unreachable stretches to leave out, the branch and
+    bound finds exactly what it finds on a problem of its own."""
+    from pkmcheck.curves import Paths
+    from pkmcheck.timing import effective_feeds
+    from pkmcheck.validate.fastpass import fast_pass
+    from pkmcheck.validate.pave import Records, merge_stretches, pave, unreachable_of
+    from pkmcheck.validate.setup import make_setup, resolve
+
+    machine = iso()
+    far = [(500.0 * np.cos(k / 2.5), 500.0 * np.sin(k / 2.5), 0.0) for k in range(5)]
+    rows: list[dict[str, object]] = []
+    for k, (a, b) in enumerate(itertools.pairwise(far)):
+        # a chord leaving the reach, then a short line near the middle of the table
+        # that no search needs (its bounds cannot beat the chords' values)
+        rows.append({"kind": MotionKind.LINE, "start": a, "end": b})
+        rows.append({"kind": MotionKind.LINE, "start": (k, 0.0, 0.0), "end": (k, 1.0, 0.0)})
+    rows[2] = {**rows[2], "kind": MotionKind.ARC, "direction": 1,
+               "center": tuple((np.array(rows[2]["start"]) + rows[2]["end"]) / 2)}
+    motions = make_motions(rows)
+    resolved = resolve(machine)
+    st = make_setup(resolved)
+    paths = Paths.of(motions)
+    feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
+    fast = fast_pass(st, paths, feeds)  # under 512 motions: the vertices only
+    rest = np.arange(1, len(rows))  # every motion but the first: rows are index − 1
+    pb = extremes.make_problem(st, paths.curves(rest), feeds[rest])
+    rec, first_q, _ = pave(pb)
+    un = unreachable_of(merge_stretches(rec))
+    un = Records(un.kind, rest[un.motion], un.s0, un.s1)
+    assert un.kind.size  # stretches to leave out, on motions whose row is not their index
+    choose = extremes._candidate_problem
+    unions: list[np.ndarray] = []
+
+    def spy(*args: object) -> tuple[object, object, object]:
+        out = choose(*args)  # type: ignore[arg-type]
+        if args[4] is not None:
+            assert out[0] is pb
+            unions.append(np.asarray(args[3]))
+        return out
+
+    monkeypatch.setattr(extremes, "_candidate_problem", spy)
+    reused = extremes.global_extremes(
+        st, paths, feeds, fast, rest, first_q, unreachable=un, rest_problem=pb
+    )
+    # some motions of the paving are not candidates: rows and candidates differ
+    (union,) = unions
+    assert 0 < union.size < rest.size
+    alone = extremes.global_extremes(st, paths, feeds, fast, rest, first_q, unreachable=un)
+    for a, b in zip(reused, alone, strict=True):
+        np.testing.assert_array_equal(a, b)

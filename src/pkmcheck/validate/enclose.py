@@ -45,7 +45,8 @@ def abs_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
-    """``q = ν / (σ √(1 − ν²))``, clipped to ±1e50 at and beyond ``|ν| = 1``.
+    """``q = ν / (σ √(1 − ν²))`` of ``nu`` (any shape, dimensionless), clipped to ±1e50
+    at and beyond ``|ν| = 1``.
 
     ``sigma`` is a working mode, ±1. At and beyond the reach the root is taken as
     ``+0``, so ``σ · 0`` is a signed zero and the quotient ``sgn(ν) σ ∞`` (IEEE 754
@@ -492,7 +493,8 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
 
 
 def _unit(x: FloatArray) -> FloatArray:
-    """``x`` clipped to [−1, 1] (NaN stays NaN), without ``np.clip``'s wrapper."""
+    """``x`` clipped to [−1, 1] (NaN stays NaN). Two ufuncs: ``np.clip`` goes through a
+    Python wrapper that costs more than the arithmetic on a short program's arrays."""
     out: FloatArray = np.minimum(np.maximum(x, -1.0), 1.0)
     return out
 

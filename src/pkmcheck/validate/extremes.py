@@ -413,6 +413,7 @@ def _piece_bounds(
 #: The first samples of :func:`_sampled_minima` along each motion, and its zoom pattern.
 _SAMPLES = np.linspace(0.0, 1.0, 65)
 _ZOOM = np.linspace(-1.0, 1.0, 33)
+_SAMPLES.flags.writeable = _ZOOM.flags.writeable = False
 
 
 def _sampled_minima(
@@ -441,7 +442,8 @@ def _sampled_minima(
     m_own, col_own, sense_own = m[own], col[own], sense[own]
     for _ in range(2):
         s = np.repeat(best_s, zoom.size) + h * zooms
-        s = np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)  # np.clip, without its wrapper
+        # a clip to [0, 1] as two ufuncs (np.clip's wrapper costs more on small arrays)
+        s = np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
         f = _search_values(pb, m_own, s, col_own, sense_own, reach_needed).reshape(k, -1)
         j = f.argmin(axis=1)
         fj = f[np.arange(k), j]
@@ -469,7 +471,7 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
         ],
         axis=1,
     )
-    edges = np.minimum(np.maximum(edges, 0.0, out=edges), 1.0, out=edges)  # a clip
+    edges = np.minimum(np.maximum(edges, 0.0, out=edges), 1.0, out=edges)  # as above
     a, b = edges[:, :-1], edges[:, 1:]
     own = np.repeat(np.arange(k), a.shape[1]).reshape(k, -1)
     keep = b > a  # the clipped ends collapse
@@ -485,9 +487,10 @@ def _candidate_problem(
 ) -> tuple[Problem, IntArray, IntArray]:
     """The problem the branch and bound works on for the candidate motions ``union``
     (sorted global indices): the row of each candidate in it, and the global index of
-    each of its rows. The paving's problem when it holds every candidate (a small
-    program's: the fast pass accepts nothing there), else one built for ``union``; a
-    problem's rows depend on their own motion only, so either gives the same values."""
+    each of its rows. The paving's problem when it holds every candidate (always for a
+    small program, whose fast pass accepts nothing; for a large one when no motion the
+    fast pass accepted is a candidate), else one built for ``union``; a problem's rows
+    depend on their own motion only, so either gives the same values."""
     if rest_problem is not None:
         rest, pb = rest_problem
         pos = np.searchsorted(rest, union)
