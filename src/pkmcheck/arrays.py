@@ -8,7 +8,15 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["BoolArray", "FloatArray", "Int8Array", "IntArray", "linear_rows", "stored_rows"]
+__all__ = [
+    "BoolArray",
+    "FloatArray",
+    "Int8Array",
+    "IntArray",
+    "clipped",
+    "linear_rows",
+    "stored_rows",
+]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -41,3 +49,12 @@ def stored_rows(x: FloatArray) -> FloatArray:
     (a column the interpreter keeps as one value, see :class:`~pkmcheck.gcode.motions.Motions`),
     else ``x``. A reduction over them costs one row, not ``N``."""
     return x[:1] if x.shape[0] and x.strides[0] == 0 else x
+
+
+def clipped(x: FloatArray, lo: float, hi: float, out: FloatArray | None = None) -> FloatArray:
+    """``x`` clipped to ``[lo, hi]`` elementwise (NaN stays NaN), into ``out`` if given
+    (``out=x`` clips in place): ``np.clip``'s values, as two ufunc calls. ``np.clip``
+    goes through a Python wrapper that costs more than the arithmetic on the small
+    arrays of a short program, where the enclosures call it dozens of times."""
+    res: FloatArray = np.minimum(np.maximum(x, lo, out=out), hi, out=out)
+    return res

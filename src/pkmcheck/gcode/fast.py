@@ -54,6 +54,11 @@ MIN_CHUNK = 64
 MAX_CHUNK = 1 << 14
 
 
+def _grown(size: int) -> int:
+    """The size of the chunk after one of ``size`` lines that was plain to its end:
+    doubled, up to :data:`MAX_CHUNK` (what :func:`run_fast` asks for next, and so what
+    :meth:`Source.read_ahead` reads)."""
+    return min(MAX_CHUNK, size * 2)
 
 
 @dataclass
@@ -94,13 +99,13 @@ class Source:
             self._drop_ahead()
         nxt = self._ahead[-1][1] if self._ahead else first
         for _ in self._ahead:  # the chunks queued already
-            size = min(MAX_CHUNK, size * 2)
+            size = _grown(size)
         while len(self._ahead) < self.read_depth and nxt < self.nlines:
             last = min(self.nlines, nxt + size)
             self._ahead.append((nxt, last, self.reader.submit(
                 parse_words, self.data, int(self.starts[nxt]), int(self.ends[last - 1]),
                 self.starts[nxt:last])))
-            nxt, size = last, min(MAX_CHUNK, size * 2)
+            nxt, size = last, _grown(size)
 
     def _drop_ahead(self) -> None:
         for *_, future in self._ahead:
@@ -295,7 +300,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     if f == nl:
         # the whole chunk is plain: the next call will most likely ask for the next chunk
         # (of the size returned below), read it meanwhile
-        src.read_ahead(last, min(MAX_CHUNK, chunk * 2))
+        src.read_ahead(last, _grown(chunk))
     # positions; arcs are checked after, which may move the stop earlier
     while True:
         if f == 0:
@@ -380,5 +385,5 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
                      "not part of the motion model", count=int(s_lines.shape[0]))
     st.version += 1
     nxt = first + f
-    grow = min(MAX_CHUNK, chunk * 2) if f == nl else max(MIN_CHUNK, 2 * f)
+    grow = _grown(chunk) if f == nl else max(MIN_CHUNK, 2 * f)
     return nxt, grow

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped
 from pkmcheck.curves import Curves, Family, Ranges, family_ranges, mul_range
 from pkmcheck.validate.setup import (
     N_QTY,
@@ -51,14 +51,12 @@ def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
     ``sigma`` is a working mode, ±1. At and beyond the reach the root is taken as
     ``+0``, so ``σ · 0`` is a signed zero and the quotient ``sgn(ν) σ ∞`` (IEEE 754
     division by a signed zero), which the clip turns into ``sgn(ν) σ 1e50``; elsewhere
-    the value is the plain quotient. (No masks and no ``np.clip`` wrapper: this runs
-    a dozen times per enclosure, on arrays small enough for numpy's per-call cost to
-    dominate.)
+    the value is the plain quotient. (No masks: this runs a dozen times per enclosure,
+    on arrays small enough for numpy's per-call cost to dominate.)
     """
     with np.errstate(divide="ignore"):
         q = nu / (sigma * np.sqrt(np.maximum(1.0 - nu * nu, 0.0)))
-    np.minimum(q, Q_CLIP, out=q)
-    return np.maximum(q, -Q_CLIP, out=q)
+    return clipped(q, -Q_CLIP, Q_CLIP, out=q)
 
 
 @dataclass(frozen=True, eq=False)
@@ -474,7 +472,7 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
     big_lo, big_hi, small_lo, small_hi = sig
     x_lo, x_hi = _beta2_range(rg.lo[0], rg.hi[0])
     y_lo, y_hi = _beta2_range(rg.lo[1], rg.hi[1])
-    e_lo, e_hi = sq_range(_unit(td[0]), _unit(td[1]))
+    e_lo, e_hi = sq_range(clipped(td[0], -1.0, 1.0), clipped(td[1], -1.0, 1.0))
 
     def denom(x: FloatArray, y: FloatArray, e: FloatArray) -> FloatArray:
         out: FloatArray = x + y + np.sqrt(np.maximum((x + y) ** 2 - 4.0 * e * x * y, 0.0))
@@ -492,18 +490,10 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
     return big_lo, big_hi, small_lo, small_hi
 
 
-def _unit(x: FloatArray) -> FloatArray:
-    """``x`` clipped to [−1, 1] (NaN stays NaN). Two ufuncs: ``np.clip`` goes through a
-    Python wrapper that costs more than the arithmetic on a short program's arrays."""
-    out: FloatArray = np.minimum(np.maximum(x, -1.0), 1.0)
-    return out
-
-
 def _beta2_range(nl: FloatArray, nh: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Range of ``β² = 1 − ν²`` for ``ν ∈ [nl, nh]``, clipped to [0, 1] (the reach)."""
     a2l, a2h = sq_range(nl, nh)
-    hi = np.maximum(1.0 - a2l, 0.0)
-    return np.maximum(1.0 - a2h, 0.0), np.minimum(hi, 1.0, out=hi)
+    return np.maximum(1.0 - a2h, 0.0), clipped(1.0 - a2l, 0.0, 1.0)
 
 
 def _parallel(

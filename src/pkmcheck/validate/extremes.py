@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped
 from pkmcheck.curves import Paths
 from pkmcheck.report import KINDS, Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
@@ -442,8 +442,7 @@ def _sampled_minima(
     m_own, col_own, sense_own = m[own], col[own], sense[own]
     for _ in range(2):
         s = np.repeat(best_s, zoom.size) + h * zooms
-        # a clip to [0, 1] as two ufuncs (np.clip's wrapper costs more on small arrays)
-        s = np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
+        s = clipped(s, 0.0, 1.0, out=s)
         f = _search_values(pb, m_own, s, col_own, sense_own, reach_needed).reshape(k, -1)
         j = f.argmin(axis=1)
         fj = f[np.arange(k), j]
@@ -471,7 +470,7 @@ def _grid_around(centre: FloatArray) -> tuple[IntArray, FloatArray, FloatArray]:
         ],
         axis=1,
     )
-    edges = np.minimum(np.maximum(edges, 0.0, out=edges), 1.0, out=edges)  # as above
+    edges = clipped(edges, 0.0, 1.0, out=edges)
     a, b = edges[:, :-1], edges[:, 1:]
     own = np.repeat(np.arange(k), a.shape[1]).reshape(k, -1)
     keep = b > a  # the clipped ends collapse
