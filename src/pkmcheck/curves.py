@@ -347,7 +347,8 @@ class Ranges:
     """Enclosures over pieces, each ``(K, n)``: ``f ∈ [lo, hi]``, ``f' ∈ [d_lo, d_hi]``,
     ``f'' ∈ [d2_lo, d2_hi]``.
 
-    ``v0``, ``v1`` are the values at the piece ends (exact up to rounding).
+    ``v0``, ``v1`` are the values at the piece ends (exact up to rounding); ``d2_lo``,
+    ``d2_hi`` are ``None`` where :func:`family_ranges` was asked for ``second=False``.
     """
 
     lo: FloatArray
@@ -356,8 +357,11 @@ class Ranges:
     d_hi: FloatArray
     v0: FloatArray
     v1: FloatArray
-    d2_lo: FloatArray
-    d2_hi: FloatArray
+    d2_lo: FloatArray | None
+    d2_hi: FloatArray | None
+    #: ``f`` at the midpoints of the pieces on arcs, ``(K, n_arcs)`` in the order of
+    #: ``is_arc.nonzero()`` (the arcs' mean-value forms compute it; their callers reuse it).
+    arc_mid: FloatArray
 
 
 def mul_range(
@@ -387,7 +391,13 @@ def mul_range(
 
 
 def family_ranges(
-    fam: Family, curves: Curves, m: IntArray | None, s0: FloatArray, s1: FloatArray
+    fam: Family,
+    curves: Curves,
+    m: IntArray | None,
+    s0: FloatArray,
+    s1: FloatArray,
+    *,
+    second: bool = True,
 ) -> Ranges:
     """Certified enclosures of ``f`` and ``f'`` over pieces ``[s0, s1]`` of motions ``m``.
 
@@ -401,16 +411,19 @@ def family_ranges(
         Motion index of each piece; ``None`` means one piece per motion, in order.
     s0, s1 : (n,)
         Parameter interval of each piece, ``0 ≤ s0 ≤ s1 ≤ 1``.
+    second
+        Also enclose ``f''`` (only the joint speeds' mean-value forms use it; on a short
+        program its dozen numpy calls are a tenth of the function).
 
     Returns
     -------
     Ranges
-        ``f([s0, s1]) ⊂ [lo, hi]`` and ``f'([s0, s1]) ⊂ [d_lo, d_hi]``, ``(K, n)`` each
+        ``f([s0, s1]) ⊂ [lo, hi]``, ``f'([s0, s1]) ⊂ [d_lo, d_hi]`` and (with
+        ``second``) ``f''([s0, s1]) ⊂ [d2_lo, d2_hi]``, ``(K, n)`` each
         (up to the rounding bound of the module docstring). Exact for straight motions.
     """
     if m is None:
         a, b, is_arc = fam.a, fam.b, curves.is_arc
-        m = np.arange(is_arc.shape[0], dtype=np.int64)
     else:
         a, b, is_arc = fam.a[:, m], fam.b[:, m], curves.is_arc[m]
     v0 = a + s0 * b
@@ -419,13 +432,14 @@ def family_ranges(
     f_hi = np.maximum(v0, v1)
     d_lo = b
     d_hi = b
-    d2_lo = np.zeros_like(b)
-    d2_hi = np.zeros_like(b)
-    arc = np.flatnonzero(is_arc)
+    d2_lo = np.zeros(b.shape) if second else None
+    d2_hi = np.zeros(b.shape) if second else None
+    arc = is_arc.nonzero()[0]
+    fm = np.zeros((a.shape[0], 0))
     if arc.size:
         d_lo = b.copy()
         d_hi = b.copy()
-        ma = m[arc]
+        ma = arc if m is None else m[arc]
         t0, t1 = s0[arc], s1[arc]
         sw = curves.sweep[ma]
         x0 = curves.phi0[ma] + t0 * sw
@@ -472,13 +486,14 @@ def family_ranges(
         f_hi[:, arc] = np.maximum(hi_arc, np.maximum(v0[:, arc], v1[:, arc]))
         d_lo[:, arc] = dl
         d_hi[:, arc] = dh
-        # f'' = 2·dr·Δ·trig⊥ − r·Δ²·trig
-        a1l, a1h = (
-            np.minimum(2 * drc * sw * ul, 2 * drc * sw * uh),
-            np.maximum(2 * drc * sw * ul, 2 * drc * sw * uh),
-        )
-        r2l, r2h = rl * sw * sw, rh * sw * sw  # r·Δ² ≥ 0
-        p2_lo, p2_hi = mul_range(r2l, r2h, tl, th)
-        d2_lo[:, arc] = a1l - p2_hi
-        d2_hi[:, arc] = a1h - p2_lo
-    return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1, d2_lo, d2_hi)
+        if d2_lo is not None and d2_hi is not None:
+            # f'' = 2·dr·Δ·trig⊥ − r·Δ²·trig
+            a1l, a1h = (
+                np.minimum(2 * drc * sw * ul, 2 * drc * sw * uh),
+                np.maximum(2 * drc * sw * ul, 2 * drc * sw * uh),
+            )
+            r2l, r2h = rl * sw * sw, rh * sw * sw  # r·Δ² ≥ 0
+            p2_lo, p2_hi = mul_range(r2l, r2h, tl, th)
+            d2_lo[:, arc] = a1l - p2_hi
+            d2_hi[:, arc] = a1h - p2_lo
+    return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1, d2_lo, d2_hi, fm)

@@ -171,10 +171,34 @@ class _Pieces:
     mid: FloatArray | None = None
 
     @cached_property
+    def nu_sq(self) -> list[tuple[FloatArray, FloatArray]]:
+        """Range of ``ν_i²`` of each leg (:func:`sq_range`), computed once: the reach,
+        the σ bounds, the parallel singularity and the derivative of ``q`` use it."""
+        return [sq_range(self.rg.lo[i], self.rg.hi[i]) for i in range(2)]
+
+    @cached_property
+    def beta_sq(self) -> list[tuple[FloatArray, FloatArray]]:
+        """Range of ``β_i² = 1 − ν_i²`` of each leg, clipped to [0, 1] (the reach),
+        computed once."""
+        return [(np.maximum(1.0 - h, 0.0), clipped(1.0 - lo, 0.0, 1.0)) for lo, h in self.nu_sq]
+
+    @cached_property
+    def signed_beta(self) -> list[tuple[FloatArray, FloatArray]]:
+        """Ranges of the signed ``β_i = σ_i √(1 − ν_i²)`` (ν clipped to the reach),
+        computed once."""
+        out = []
+        for i, (b2l, b2h) in enumerate(self.beta_sq):
+            b_l, b_h = np.sqrt(b2l), np.sqrt(b2h)
+            out.append((b_l, b_h) if self.pb.st.modes[i] > 0 else (-b_h, -b_l))
+        return out
+
+    @cached_property
     def dq(self) -> list[tuple[FloatArray, FloatArray]]:
         """:func:`_dq_range` of each leg (the joint speeds' and σ's mean-value forms use
         it), computed once."""
-        return [_dq_range(self.rg, i, float(self.pb.st.modes[i])) for i in range(2)]
+        return [
+            _dq_range(self.rg, i, self.nu_sq[i], float(self.pb.st.modes[i])) for i in range(2)
+        ]
 
     @cached_property
     def q_mid(self) -> list[FloatArray]:
@@ -191,6 +215,7 @@ def enclose(
     *,
     points: bool = False,
     first: bool = False,
+    speeds: bool = True,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Enclosures of every margin and quantity over pieces ``[s0, s1]`` of motions ``m``.
 
@@ -198,7 +223,9 @@ def enclose(
     ``points=True`` promises ``s0 == s1`` (point values): the mean-value forms, which
     add nothing at zero width, are skipped. ``first=True`` (whole motions, first round)
     skips the mean-value forms of ``S``, ``D`` and ``δ`` for speed: they only sharpen
-    enclosures, which matters on the small pieces of later rounds.
+    enclosures, which matters on the small pieces of later rounds. ``speeds=False`` (the
+    summary's searches, which need the quantities and the reach only) leaves the joint
+    and Z speed margins (rows 13 to 15) NaN.
 
     Returns
     -------
@@ -208,11 +235,11 @@ def enclose(
         Enclosures of ρ_1, ρ_2, ρ_3 (mm), λ_1, λ_2.
     """
     n = s0.shape[0]
-    rg = family_ranges(pb.fam, pb.curves, m, s0, s1)
-    arc = np.flatnonzero(take(pb.curves.is_arc, m))
+    mv = m is not None and not pb.st.serial and n > 0 and not points and not first
+    rg = family_ranges(pb.fam, pb.curves, m, s0, s1, second=mv and speeds)
+    arc = take(pb.curves.is_arc, m).nonzero()[0]
     inner = np.minimum(1.0 - rg.lo[0] ** 2, 1.0 - rg.hi[0] ** 2)
     inner = np.minimum(inner, np.minimum(1.0 - rg.lo[1] ** 2, 1.0 - rg.hi[1] ** 2))
-    mv = m is not None and not pb.st.serial and n > 0 and not points and not first
     mid: FloatArray | None = None
     mid_der: FloatArray | None = None
     if mv:
@@ -222,7 +249,7 @@ def enclose(
     g_hi = np.empty((N_SUB, n))
     q_lo = np.empty((N_QTY, n))
     q_hi = np.empty((N_QTY, n))
-    fol = take(pb.feed_over_len, m)
+    fol = take(pb.feed_over_len, m) if speeds else None
     qbox = [_leg(pc, i, fol, mid, mid_der, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
     _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
     sig, dd_lo, dd_hi = _sigmas(pc, qbox, mid)
@@ -244,7 +271,7 @@ def enclose(
 def _leg(
     pc: _Pieces,
     i: int,
-    fol: FloatArray,
+    fol: FloatArray | None,
     mid: FloatArray | None,
     mid_der: FloatArray | None,
     g_lo: FloatArray,
@@ -253,13 +280,14 @@ def _leg(
     q_hi: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """Reach, serial singularity, joint limits and joint speed of leg ``i`` (rows filled in
-    place); returns the leg's ``q`` range."""
+    place; the speed's NaN without ``fol``, the pieces' ``F / ℓ``); returns the leg's
+    ``q`` range."""
     st, rg = pc.pb.st, pc.rg
     lim = st.limits
     nl, nh = rg.lo[i], rg.hi[i]
     sigma = float(st.modes[i])
     # -- reach and serial singularity: functions of ν² only (exact range) --------
-    a2l, a2h = sq_range(nl, nh)
+    a2l, a2h = pc.nu_sq[i]
     g_lo[i], g_hi[i] = 1.0 - a2h, 1.0 - a2l
     ser = 1.0 - SERIAL_THRESHOLD**2
     g_lo[2 + i], g_hi[2 + i] = ser - a2h, ser - a2l
@@ -274,6 +302,9 @@ def _leg(
     g_lo[5 + 2 * i], g_hi[5 + 2 * i] = lim[i, 1] - r_hi, lim[i, 1] - r_lo
     q_lo[i], q_hi[i] = r_lo, r_hi
     # -- joint speed: ρ̇_i / F = (t_i' + q_i n_i') / ℓ --------------------------------
+    if fol is None:
+        g_lo[13 + i] = g_hi[13 + i] = np.nan
+        return ql, qh
     if st.serial:
         k_lo, k_hi = rg.d_lo[2 + i], rg.d_hi[2 + i]
     else:
@@ -303,6 +334,7 @@ def _speed_mean_value(
     ``q' = σ ν' (1 − ν²)^−3/2``. Quadratic convergence, so that the worst-speed search
     needs few pieces around a sharp peak."""
     st, rg = pc.pb.st, pc.rg
+    assert rg.d2_lo is not None and rg.d2_hi is not None  # asked for where mid is given
     li = float(st.lengths[i])
     a = mul_range(*pc.dq[i], rg.d_lo[i], rg.d_hi[i])
     b = mul_range(ql, qh, rg.d2_lo[i], rg.d2_hi[i])
@@ -318,10 +350,13 @@ def _speed_mean_value(
     )
 
 
-def _dq_range(rg: Ranges, i: int, sig: float) -> tuple[FloatArray, FloatArray]:
+def _dq_range(
+    rg: Ranges, i: int, nu_sq: tuple[FloatArray, FloatArray], sig: float
+) -> tuple[FloatArray, FloatArray]:
     """Range of ``q_i' = σ ν' (1 − ν²)^−3/2`` over the pieces (clipped where ``|ν| → 1``;
-    used only where :attr:`_Pieces.mv_ok`, where it is not clipped)."""
-    a_l, a_h = sq_range(rg.lo[i], rg.hi[i])
+    used only where :attr:`_Pieces.mv_ok`, where it is not clipped); ``nu_sq`` is the
+    range of ``ν_i²``."""
+    a_l, a_h = nu_sq
     with np.errstate(divide="ignore"):
         k_lo = np.minimum(np.maximum(1.0 - a_l, 0.0) ** -1.5, Q_CLIP)
         k_hi = np.minimum(np.maximum(1.0 - a_h, 0.0) ** -1.5, Q_CLIP)
@@ -376,14 +411,10 @@ def _rho_range(
         # mean value: ρ(mid) ± h max|t' + q n'|
         pl, ph = mul_range(ql[arc], qh[arc], li * rg.d_lo[i, arc], li * rg.d_hi[i, arc])
         der = np.maximum(np.abs(rg.d_lo[2 + i, arc] + pl), np.abs(rg.d_hi[2 + i, arc] + ph))
-        sa0, sa1 = s0[arc], s1[arc]
-        if pc.mid is not None:  # the same values, computed once for every section
-            val = pc.mid[:, arc]
-        else:
-            ma = arc if m is None else m[arc]
-            val, _ = pb.fam.values(curves, ma, 0.5 * (sa0 + sa1))
+        # the functionals at the arc pieces' midpoints, as the arcs' ranges computed them
+        val = rg.arc_mid
         rm = rho_of(st, i, val[i], val[2 + i])
-        h = 0.5 * (sa1 - sa0)
+        h = 0.5 * (s1[arc] - s0[arc])
         ok = pc.mv_ok[arc]
         lo_a = np.where(ok, np.maximum(nat_lo, rm - h * der), nat_lo)
         hi_a = np.where(ok, np.minimum(nat_hi, rm + h * der), nat_hi)
@@ -394,19 +425,23 @@ def _rho_range(
 
 def _z(
     pc: _Pieces,
-    fol: FloatArray,
+    fol: FloatArray | None,
     g_lo: FloatArray,
     g_hi: FloatArray,
     q_lo: FloatArray,
     q_hi: FloatArray,
 ) -> None:
-    """Z travel and Z speed (exact: ``z`` is a functional of the curve)."""
+    """Z travel and Z speed (exact: ``z`` is a functional of the curve; the speed NaN
+    without ``fol``)."""
     st, rg = pc.pb.st, pc.rg
     lim = st.limits
     z_lo, z_hi = rg.lo[4], rg.hi[4]
     g_lo[11], g_hi[11] = z_lo - lim[2, 0], z_hi - lim[2, 0]
     g_lo[12], g_hi[12] = lim[2, 1] - z_hi, lim[2, 1] - z_lo
     q_lo[2], q_hi[2] = z_lo, z_hi
+    if fol is None:
+        g_lo[15] = g_hi[15] = np.nan
+        return
     a_lo, a_hi = abs_range(rg.d_lo[4], rg.d_hi[4])
     g_lo[15] = 1.0 - a_hi * fol / st.vmax[2]
     g_hi[15] = 1.0 - a_lo * fol / st.vmax[2]
@@ -468,10 +503,8 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
     which blow up as a leg nears its reach limit (``x → 0``), these stay finite and
     correlated there, so pieces next to the reach limit are decided.
     """
-    rg = pc.rg
     big_lo, big_hi, small_lo, small_hi = sig
-    x_lo, x_hi = _beta2_range(rg.lo[0], rg.hi[0])
-    y_lo, y_hi = _beta2_range(rg.lo[1], rg.hi[1])
+    (x_lo, x_hi), (y_lo, y_hi) = pc.beta_sq
     e_lo, e_hi = sq_range(clipped(td[0], -1.0, 1.0), clipped(td[1], -1.0, 1.0))
 
     def denom(x: FloatArray, y: FloatArray, e: FloatArray) -> FloatArray:
@@ -488,12 +521,6 @@ def _sigmas_bounded(pc: _Pieces, td: tuple[FloatArray, FloatArray], sig: _Sig) -
     small_lo = np.fmax(small_lo, sm_lo)
     small_hi = np.fmin(small_hi, sm_hi)
     return big_lo, big_hi, small_lo, small_hi
-
-
-def _beta2_range(nl: FloatArray, nh: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Range of ``β² = 1 − ν²`` for ``ν ∈ [nl, nh]``, clipped to [0, 1] (the reach)."""
-    a2l, a2h = sq_range(nl, nh)
-    return np.maximum(1.0 - a2h, 0.0), clipped(1.0 - a2l, 0.0, 1.0)
 
 
 def _parallel(
@@ -513,13 +540,13 @@ def _parallel(
         one = np.ones(pc.s0.shape[0])
         return one, one
     # τ δ = τ σ_1 σ_2 |β_1| |β_2| D,  |β_i| = √(1 − ν_i²)
-    (x_lo, x_hi), (y_lo, y_hi) = (_beta2_range(rg.lo[i], rg.hi[i]) for i in range(2))
+    (x_lo, x_hi), (y_lo, y_hi) = pc.beta_sq
     bb_lo, bb_hi = np.sqrt(x_lo * y_lo), np.sqrt(x_hi * y_hi)
     sgn = st.tau * st.modes[0] * st.modes[1]
     dl, dh = (dd_lo, dd_hi) if sgn > 0 else (-dd_hi, -dd_lo)
     td_lo, td_hi = mul_range(bb_lo, bb_hi, dl, dh)
     # and in bounded variables: δ = s12 (β1 β2 + ν1 ν2) + c12 (β1 ν2 − ν1 β2), signed β_i
-    beta = _signed_beta(pc)
+    beta = pc.signed_beta
     nu = [(rg.lo[i], rg.hi[i]) for i in range(2)]
     bb = mul_range(*beta[0], *beta[1])
     nn = mul_range(*nu[0], *nu[1])
@@ -539,16 +566,6 @@ def _parallel(
     return td_lo, td_hi
 
 
-def _signed_beta(pc: _Pieces) -> list[tuple[FloatArray, FloatArray]]:
-    """Ranges of the signed ``β_i = σ_i √(1 − ν_i²)`` (ν clipped to the reach)."""
-    out = []
-    for i in range(2):
-        b2l, b2h = _beta2_range(pc.rg.lo[i], pc.rg.hi[i])
-        b_l, b_h = np.sqrt(b2l), np.sqrt(b2h)
-        out.append((b_l, b_h) if pc.pb.st.modes[i] > 0 else (-b_h, -b_l))
-    return out
-
-
 def _delta_mean_value(
     pc: _Pieces, qbox: list[tuple[FloatArray, FloatArray]], mid: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
@@ -559,7 +576,7 @@ def _delta_mean_value(
     """
     st, rg = pc.pb.st, pc.rg
     n = pc.s0.shape[0]
-    beta = _signed_beta(pc)
+    beta = pc.signed_beta
     dbeta = []
     for i in range(2):
         nd = mul_range(*qbox[i], rg.d_lo[i], rg.d_hi[i])

@@ -387,6 +387,22 @@ def _search_values(
     return out
 
 
+def _distinct_pieces(
+    m: IntArray, s0: FloatArray, s1: FloatArray
+) -> tuple[IntArray, IntArray]:
+    """The first of each distinct piece ``(m, s0, s1)`` (indices into the ``(n,)``
+    arrays), and the distinct piece of each: ``first[inv]`` is a piece equal to each."""
+    n = m.size
+    order = np.lexsort((s1, s0, m))
+    ms, a, b = m[order], s0[order], s1[order]
+    new = np.ones(n, dtype=bool)
+    new[1:] = (ms[1:] != ms[:-1]) | (a[1:] != a[:-1]) | (b[1:] != b[:-1])
+    inv = np.empty(n, dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    first: IntArray = order[new]
+    return first, inv
+
+
 def _piece_bounds(
     pb: Problem,
     m: IntArray,
@@ -401,11 +417,13 @@ def _piece_bounds(
     the whole piece: it holds no point of the mechanism, so no value to search for (the
     pieces between a reported unreachable stretch's end and the true reach limit, up to
     the stretch's precision, would otherwise be split forever)."""
-    _, g_hi, lo, hi = enclose(pb, m, s0, s1)
-    r = np.arange(s0.size)
-    bound = np.where(sense > 0, lo[col, r], -hi[col, r])
+    # searches of one motion share pieces (λ_1's and λ_2's grids around the same sample,
+    # ρ_i's low and high on a short motion): enclose each distinct piece once
+    first, inv = _distinct_pieces(m, s0, s1)
+    _, g_hi, lo, hi = enclose(pb, m[first], s0[first], s1[first], speeds=False)
+    bound = np.where(sense > 0, lo[col, inv], -hi[col, inv])
     if reach_needed:
-        bound = np.where(np.minimum(g_hi[0], g_hi[1]) < 0.0, np.inf, bound)
+        bound = np.where(np.minimum(g_hi[0], g_hi[1])[inv] < 0.0, np.inf, bound)
     out: FloatArray = bound
     return out
 

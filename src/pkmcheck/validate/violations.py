@@ -245,6 +245,7 @@ def extent_of(paths: Paths) -> Extent | None:
             None,
             np.zeros(arc.size),
             np.ones(arc.size),
+            second=False,
         )
         lo = np.minimum(lo, rg.lo.min(axis=1))
         hi = np.maximum(hi, rg.hi.max(axis=1))
