@@ -14,6 +14,7 @@ __all__ = [
     "Int8Array",
     "IntArray",
     "clipped",
+    "indices",
     "linear_rows",
     "stored_rows",
 ]
@@ -58,3 +59,11 @@ def clipped(x: FloatArray, lo: float, hi: float, out: FloatArray | None = None) 
     arrays of a short program, where the enclosures call it dozens of times."""
     res: FloatArray = np.minimum(np.maximum(x, lo, out=out), hi, out=out)
     return res
+
+
+def indices(mask: BoolArray) -> IntArray:
+    """Indices ``(k,)`` where the 1-D ``mask`` is true: ``np.flatnonzero``'s result without
+    its Python wrappers (``ravel`` and ``nonzero``), which cost more than the search on
+    the short masks of a small program, where the validation makes dozens of them."""
+    out: IntArray = mask.nonzero()[0]
+    return out

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray, linear_rows
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices, linear_rows
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Motions
 
 __all__ = [
@@ -166,7 +166,7 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
     sweep = np.zeros(n)
     is_arc = np.asarray(kind == MotionKind.ARC)
     length = _row_norms((lin[:, c] for c in range(3)), n)
-    idx = np.flatnonzero(is_arc)
+    idx = indices(is_arc)
     if idx.size:
         if which is None:
             base = base.copy()  # written below: not the motions' own start points
@@ -224,7 +224,15 @@ class Paths:
 
     @staticmethod
     def of(motions: Motions) -> Paths:
-        return Paths(motions, path_lengths(motions), np.asarray(motions.kind == MotionKind.ARC))
+        is_arc = np.asarray(motions.kind == MotionKind.ARC)
+        if len(motions) <= _BUILD_ALL_UP_TO:
+            # every curve is built anyway (:meth:`curves`): their lengths are the same
+            # doubles as path_lengths' (one summation order, the same arc formula)
+            every = curves_from_motions(motions)
+            paths = Paths(motions, every.length, is_arc)
+            paths.__dict__["_all"] = every  # the cached property's value
+            return paths
+        return Paths(motions, path_lengths(motions), is_arc)
 
     def __len__(self) -> int:
         return int(self.length.shape[0])
@@ -277,7 +285,7 @@ def path_lengths(motions: Motions) -> FloatArray:
         length = _row_norms(
             (motions.end[:, c] - motions.start[:, c] for c in range(3)), len(motions)
         )
-    arcs = np.flatnonzero(motions.kind == MotionKind.ARC)
+    arcs = indices(motions.kind == MotionKind.ARC)
     if arcs.size:
         length[arcs] = curves_from_motions(motions, arcs).length
     return length
@@ -313,7 +321,7 @@ class Family:
         a, b = self.a[:, m], self.b[:, m]
         val = a + s[None, :] * b
         der = b
-        arc = np.flatnonzero(curves.is_arc[m])
+        arc = indices(curves.is_arc[m])
         if arc.size:
             ma = m[arc]
             sa = s[arc]

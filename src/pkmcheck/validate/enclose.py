@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped, indices
 from pkmcheck.curves import Curves, Family, Ranges, family_ranges, mul_range
 from pkmcheck.validate.setup import (
     N_QTY,
@@ -49,13 +49,14 @@ def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
     at and beyond ``|ν| = 1``.
 
     ``sigma`` is a working mode, ±1. At and beyond the reach the root is taken as
-    ``+0``, so ``σ · 0`` is a signed zero and the quotient ``sgn(ν) σ ∞`` (IEEE 754
-    division by a signed zero), which the clip turns into ``sgn(ν) σ 1e50``; elsewhere
-    the value is the plain quotient. (No masks: this runs a dozen times per enclosure,
-    on arrays small enough for numpy's per-call cost to dominate.)
+    ``1e-150`` (``1 − ν²`` floored at 1e-300: where it is positive it is at least
+    ~1.1e-16, so the floor changes nothing else), so the quotient is ``sgn(ν) σ`` times
+    at least 1e150, which the clip turns into ``sgn(ν) σ 1e50``; elsewhere the value is
+    the plain quotient. (No masks and no ``np.errstate`` for a division by zero: this
+    runs a dozen times per enclosure, on arrays small enough for numpy's per-call cost
+    to dominate.)
     """
-    with np.errstate(divide="ignore"):
-        q = nu / (sigma * np.sqrt(np.maximum(1.0 - nu * nu, 0.0)))
+    q = nu / (sigma * np.sqrt(np.maximum(1.0 - nu * nu, 1e-300)))
     return clipped(q, -Q_CLIP, Q_CLIP, out=q)
 
 
@@ -379,7 +380,7 @@ def _rho_range(
     r1 = rho_of(st, i, rg.v1[i], rg.v1[2 + i])
     r_lo, r_hi = np.minimum(r0, r1), np.maximum(r0, r1)
     ci = take(pb.crit, m)[i]
-    inside = np.flatnonzero((ci > s0) & (ci < s1))
+    inside = indices((ci > s0) & (ci < s1))
     if inside.size:
         mi = inside if m is None else m[inside]
         val, _ = pb.fam.values(curves, mi, ci[inside])
@@ -389,7 +390,7 @@ def _rho_range(
     # Where a line leaves the reach (|ν| = 1 inside the piece), ρ (ν clipped) has a
     # kink: its value there, t, is an extreme the end values may not show (the
     # reachable side runs steeply up or down to it), so it joins the range.
-    kink = np.flatnonzero((a2h >= 1.0) & (a2l <= 1.0) & ~take(curves.is_arc, m))
+    kink = indices((a2h >= 1.0) & (a2l <= 1.0) & ~take(curves.is_arc, m))
     if kink.size and not pc.points:
         mk = kink if m is None else m[kink]
         nu0, nup = pb.fam.a[i, mk], pb.fam.b[i, mk]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped, indices
 from pkmcheck.curves import Paths
 from pkmcheck.report import KINDS, Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
@@ -96,7 +96,7 @@ def _best_per_owner(
     """Per owner in ``range(k)``: the smallest ``f``, and its ``s``, ``row`` and margin
     ``gr`` (``inf`` where an owner has no finite value)."""
     order = np.lexsort((f, owner))
-    first = np.flatnonzero(np.r_[True, owner[order][1:] != owner[order][:-1]])
+    first = indices(np.r_[True, owner[order][1:] != owner[order][:-1]])
     pick = order[first]
     bf = np.full(k, np.inf)
     bs = np.zeros(k)
@@ -175,13 +175,13 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
             # no point of the mechanism on a piece out of a leg's reach
             live &= LEGLESS[kp] | (np.minimum(g_hi[0], g_hi[1]) >= 0.0)
             live &= p1 > p0
-            idx = np.flatnonzero(live)
+            idx = indices(live)
             converged = ~np.isin(own, p_own[idx])
             if idx.size == 0 or rnd == _WORST_ROUNDS - 1:
                 break
             order = idx[np.lexsort((lb[idx], p_own[idx]))]
             grp = p_own[order]
-            start = np.flatnonzero(np.r_[True, grp[1:] != grp[:-1]])
+            start = indices(np.r_[True, grp[1:] != grp[:-1]])
             rank = np.arange(order.size) - np.repeat(start, np.diff(np.r_[start, order.size]))
             keep = order[rank < _WORST_KEEP]
             mid = 0.5 * (p0[keep] + p1[keep])
@@ -311,14 +311,14 @@ def global_extremes(
         if edge_q is not None and edge_q.shape[1]:
             best = min(best, float((sense * edge_q[col]).min()))
         with np.errstate(invalid="ignore"):
-            pick = np.flatnonzero(~(rest_bound >= best - tol))  # NaN bounds are refined too
+            pick = indices(~(rest_bound >= best - tol))  # NaN bounds are refined too
         cand, all_bound = rest[pick], rest_bound[pick]
         if col >= 3 and fast.lam1_lo.size:
             block = fast.lam1_lo if sense > 0 else -fast.lam2_hi
             mark = np.zeros(block.size + 1, dtype=bool)  # last entry: cell −1
             mark[:-1] = block < best - tol
             if mark.any():
-                extra = np.flatnonzero(mark[fast.cell])
+                extra = indices(mark[fast.cell])
                 cand = np.concatenate([cand, extra])
                 all_bound = np.concatenate([all_bound, block[fast.cell[extra]]])
         all_bound = np.nan_to_num(all_bound, nan=-np.inf)
@@ -341,7 +341,7 @@ def _top_per_group(group: IntArray, key: FloatArray, idx: IntArray, cap: int) ->
     """The entries ``idx`` with the ``cap`` smallest ``key`` of each ``group``."""
     order = idx[np.lexsort((key[idx], group[idx]))]
     g = group[order]
-    start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
+    start = indices(np.r_[True, g[1:] != g[:-1]])
     rank = np.arange(order.size) - np.repeat(start, np.diff(np.r_[start, order.size]))
     out: IntArray = order[rank < cap]
     return out
@@ -590,7 +590,7 @@ def _refine_extremes(
         # a piece whose midpoint rounds to an end cannot be split: its bound is as good
         # as doubles make it (at a reach limit ρ is known to ~√(2 L² ulp) only, 1e-5 mm)
         mid = 0.5 * (s0 + s1)
-        keep = np.flatnonzero((bound < bests[sid] - tol) & (mid > s0) & (mid < s1))
+        keep = indices((bound < bests[sid] - tol) & (mid > s0) & (mid < s1))
         if keep.size == 0:
             break
         keep = _top_per_group(sid, bound, keep, 4096)

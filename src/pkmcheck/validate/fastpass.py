@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.arrays import BoolArray, FloatArray, linear_rows
+from pkmcheck.arrays import BoolArray, FloatArray, indices, linear_rows
 from pkmcheck.curves import Paths, mul_range
 from pkmcheck.validate.enclose import (
     d_range,
@@ -304,7 +304,7 @@ def _fast_block(
         )
         if not st.serial:
             crit = _line_crit(st, i, va, der)
-            inside = np.flatnonzero(np.isfinite(crit) & acc)
+            inside = indices(np.isfinite(crit) & acc)
             if inside.size:
                 sc = crit[inside]
                 rc = rho_of(

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, stored_rows
+from pkmcheck.arrays import BoolArray, FloatArray, indices, stored_rows
 from pkmcheck.errors import Diagnostic, GcodeError, PkmcheckError
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.report import Report
@@ -56,7 +56,7 @@ def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | N
     bad |= _rows_not_finite(motions.start)
     bad |= _rows_not_finite(motions.end)
     bad |= _rows_not_finite(motions.work_offset)
-    arc = np.flatnonzero(motions.kind == MotionKind.ARC)
+    arc = indices(motions.kind == MotionKind.ARC)
     if arc.size:  # the centres of arcs only (a straight motion's is NaN)
         bad[arc] |= _rows_not_finite(motions.center[arc])
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
@@ -85,7 +85,7 @@ def check_finite_motions(
     bad = _bad_rows(motions, length, feeds)
     if not bad.any():
         return
-    first = int(np.flatnonzero(bad)[0])
+    first = int(indices(bad)[0])
     raise GcodeError(
         [
             Diagnostic(

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.report import KINDS
 from pkmcheck.validate.enclose import Problem, enclose
 from pkmcheck.validate.setup import (
@@ -31,7 +31,7 @@ _MAX_ROUNDS = 64
 
 #: SUB_CHECKS columns are grouped by kind: first column of each group, and the KINDS index
 #: of each group.
-_GROUP_STARTS = np.flatnonzero(np.r_[True, KIND_OF_SUB[1:] != KIND_OF_SUB[:-1]])
+_GROUP_STARTS = indices(np.r_[True, KIND_OF_SUB[1:] != KIND_OF_SUB[:-1]])
 _GROUP_KIND = KIND_OF_SUB[_GROUP_STARTS]
 
 
@@ -69,7 +69,7 @@ LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
 #: enclosures cannot decide λ_2 (see the package docstring).
 _TOUCH = 1e-6
 #: The kinds that need the mechanism (both legs within reach).
-_LEG_KINDS = np.flatnonzero(~LEGLESS)
+_LEG_KINDS = indices(~LEGLESS)
 
 
 def _classify(
@@ -139,7 +139,7 @@ def _cuts(
     cut = np.where(cols < k[:, None], a[:, None] + (b - a)[:, None] * (cols / k[:, None]), np.nan)
     line = at_reach[idx] & ~pb.curves.is_arc[mm[idx]]
     if line.any():
-        li = np.flatnonzero(line)
+        li = indices(line)
         mo = mm[idx[li]]
         roots = []
         for i in range(2):
@@ -211,7 +211,7 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
         if not split.any():
             break
         at_reach = mixed[UNREACHABLE]
-        rep, s0, s1 = _cuts(pb, mm, np.flatnonzero(split), s0, s1, parts, at_reach)
+        rep, s0, s1 = _cuts(pb, mm, indices(split), s0, s1, parts, at_reach)
         pending = mixed[:, rep]
         m = mm[rep]
     if not out:
@@ -229,14 +229,14 @@ def merge_stretches(rec: Records) -> Records:
     k, mo, a, b = rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order]
     new = np.ones(k.size, dtype=bool)
     new[1:] = (k[1:] != k[:-1]) | (mo[1:] != mo[:-1]) | (a[1:] > b[:-1])
-    first = np.flatnonzero(new)
+    first = indices(new)
     ends = np.maximum.reduceat(b, first)
     return Records(k[first], mo[first], a[first], ends)
 
 
 def unreachable_of(rec: Records) -> Records:
     """The unreachable stretches of ``rec`` (merged stretches), sorted by motion and s."""
-    sel = np.flatnonzero(rec.kind == UNREACHABLE)
+    sel = indices(rec.kind == UNREACHABLE)
     order = sel[np.lexsort((rec.s0[sel], rec.motion[sel]))]
     return Records(rec.kind[order], rec.motion[order], rec.s0[order], rec.s1[order])
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray, stored_rows
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices, stored_rows
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
@@ -65,7 +65,7 @@ def report_violations(
     worst_a, limit_a = _worst_and_limit(pb, rec.kind, sub, q)
     bad = ~(np.isfinite(worst_a) & np.isfinite(limit_a))
     if bad.any():
-        r = int(np.flatnonzero(bad)[0])
+        r = int(indices(bad)[0])
         raise PkmcheckError(
             f"the validation of line {int(motions.line[glob[r]])} produced a "
             f"{KINDS[int(rec.kind[r])]} value that is not a finite number; expected every "
@@ -162,7 +162,7 @@ def _what(
     subs = sub.tolist()
 
     def rows(k: str) -> list[int]:
-        rw: list[int] = np.flatnonzero(name == k).tolist()
+        rw: list[int] = indices(name == k).tolist()
         return rw
 
     for r in rows("unreachable"):
@@ -221,7 +221,7 @@ def extent_of(paths: Paths) -> Extent | None:
         b = machine_to_program(motions, None, motions.end)
         lo = np.array([min(a[:, c].min(), b[:, c].min()) for c in range(3)])
         hi = np.array([max(a[:, c].max(), b[:, c].max()) for c in range(3)])
-    arc = np.flatnonzero(paths.is_arc)
+    arc = indices(paths.is_arc)
     if arc.size:
         sub = paths.curves(arc)
         # the same curves in program coordinates: C as a point, D, E_a, E_b as vectors
