@@ -1,19 +1,26 @@
-"""The enclosure's partial forms give exactly what the full one gives where they overlap.
+"""The validation's shortcuts give exactly what the full computations give.
 
 The summary's searches ask :func:`enclose` for the quantities and the reach only
 (``speeds=False``) and enclose each distinct piece once; the first round, the extent and
-the summary ask :func:`family_ranges` for no second derivative. Each is compared, bit for
-bit, with the full computation on random machines and random chains of lines and arcs
-(seeded): a shortcut that changed a single value would change what is certified.
+the summary ask :func:`family_ranges` for no second derivative; a small program's paths
+take their lengths from curves built once. Each is compared, bit for bit, with the full
+computation on random machines and random chains of lines and arcs (seeded): a shortcut
+that changed a single value would change what is certified.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as hs
 
+import pkmcheck.curves as curves_module
 import pkmcheck.validate.extremes as extremes
-from pkmcheck.curves import Paths, family_ranges
+from pkmcheck.arrays import indices
+from pkmcheck.curves import Paths, curves_from_motions, family_ranges, path_lengths
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate.enclose import Problem, enclose, make_problem
 from pkmcheck.validate.setup import make_setup, resolve
@@ -115,3 +122,35 @@ def test_piece_bounds_are_each_pieces_own_enclosure(seed: int) -> None:
             if reach_needed and min(g_hi[0, 0], g_hi[1, 0]) < 0.0:
                 want = np.inf
             assert got[k] == want or (np.isnan(got[k]) and np.isnan(want))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_small_programs_paths_build_every_curve_once(
+    seed: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    rng = np.random.default_rng(seed)
+    motions = make_motions(random_rows(rng, 80.0, 30))
+    assert (motions.kind == 2).any()  # arcs (their lengths come from the curves)
+    built: list[object] = []
+
+    def counted(*args: object) -> object:
+        built.append(args[1:])
+        return curves_from_motions(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(curves_module, "curves_from_motions", counted)
+    paths = Paths.of(motions)
+    np.testing.assert_array_equal(paths.length, path_lengths(motions))
+    built.clear()
+    for which in (np.arange(len(motions)), rng.permutation(len(motions))[:11]):
+        got, want = paths.curves(which), curves_from_motions(motions, which)
+        for f in dataclasses.fields(want):
+            np.testing.assert_array_equal(getattr(got, f.name), getattr(want, f.name))
+    assert built == []  # taken from the curves Paths.of built
+
+
+@given(hs.lists(hs.booleans(), max_size=200))
+def test_indices_are_flatnonzero(mask: list[bool]) -> None:
+    m = np.array(mask, dtype=bool)
+    got = indices(m)
+    np.testing.assert_array_equal(got, np.flatnonzero(m))
+    assert got.dtype == np.flatnonzero(m).dtype
