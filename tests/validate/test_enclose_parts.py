@@ -154,3 +154,30 @@ def test_indices_are_flatnonzero(mask: list[bool]) -> None:
     got = indices(m)
     np.testing.assert_array_equal(got, np.flatnonzero(m))
     assert got.dtype == np.flatnonzero(m).dtype
+
+
+@given(
+    hs.integers(1, 40),
+    hs.integers(1, 5),
+    hs.booleans(),
+    hs.integers(0, 2**32 - 1),
+)
+def test_linear_rows_of_few_points_are_the_rows_of_many(
+    n: int, k: int, offset: bool, seed: int
+) -> None:
+    """The outer-product path for few points gives the doubles of the row-by-row path
+    (each element the same sum of the same products), signed zeros included."""
+    from pkmcheck import arrays
+
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-3, 4, size=(n, 3))
+    pts[rng.random((n, 3)) < 0.2] = -0.0
+    pts[rng.random((n, 3)) < 0.2] = 0.0
+    w = rng.normal(size=(3, k))
+    w[rng.random((3, k)) < 0.3] = 0.0
+    w0 = rng.normal(size=k) if offset else None
+    many = np.concatenate([pts, np.zeros((arrays._OUTER_UP_TO, 3))])  # past the threshold
+    got = arrays.linear_rows(w, pts, w0)
+    want = arrays.linear_rows(w, many, w0)[:, :n]
+    assert got.flags.c_contiguous and got.shape == (k, n)
+    assert got.tobytes() == np.ascontiguousarray(want).tobytes()
