@@ -220,9 +220,6 @@ _SUMMARY_SEARCHES = (
     (3, 1.0),
     (4, -1.0),
 )
-_SEARCH_COLS = np.array([c for c, _ in _SUMMARY_SEARCHES], dtype=np.int64)
-_SEARCH_SENSES = np.array([s for _, s in _SUMMARY_SEARCHES])
-_SEARCH_COLS.flags.writeable = _SEARCH_SENSES.flags.writeable = False
 
 
 def _edge_values(st: Setup, paths: Paths, feeds: FloatArray, un: Records) -> FloatArray:
@@ -307,21 +304,15 @@ def global_extremes(
     q_lo, q_hi = rest_bounds
     edge_q = _edge_values(st, paths, feeds, unreachable) if unreachable is not None else None
     searches: list[tuple[IntArray, FloatArray]] = []
-    # every search at once (row j: search j, ``sense × q[col]`` minimized): its motions'
-    # bounds and the best value attained so far
-    up = _SEARCH_SENSES > 0
-    rest_bounds_all = np.where(up[:, None], q_lo[_SEARCH_COLS], -q_hi[_SEARCH_COLS])
-    bests = np.where(up, fast.seen_lo[_SEARCH_COLS], -fast.seen_hi[_SEARCH_COLS])
-    if edge_q is not None and edge_q.shape[1]:
-        edge_best = (_SEARCH_SENSES[:, None] * edge_q[_SEARCH_COLS]).min(axis=1)
-        bests = np.where(edge_best < bests, edge_best, bests)  # a NaN edge changes nothing
-    with np.errstate(invalid="ignore"):
-        picked = ~(rest_bounds_all >= (bests - tol)[:, None])  # NaN bounds are refined too
-    finite_bounds = np.nan_to_num(rest_bounds_all, nan=-np.inf)
+    bests = np.empty(len(_SUMMARY_SEARCHES))
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
-        best = float(bests[j])
-        pick = indices(picked[j])
-        cand, all_bound = rest[pick], finite_bounds[j, pick]
+        rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
+        best = float(fast.seen_lo[col]) if sense > 0 else -float(fast.seen_hi[col])
+        if edge_q is not None and edge_q.shape[1]:
+            best = min(best, float((sense * edge_q[col]).min()))
+        with np.errstate(invalid="ignore"):
+            pick = indices(~(rest_bound >= best - tol))  # NaN bounds are refined too
+        cand, all_bound = rest[pick], rest_bound[pick]
         if col >= 3 and fast.lam1_lo.size:
             block = fast.lam1_lo if sense > 0 else -fast.lam2_hi
             mark = np.zeros(block.size + 1, dtype=bool)  # last entry: cell −1
@@ -329,12 +320,13 @@ def global_extremes(
             if mark.any():
                 extra = indices(mark[fast.cell])
                 cand = np.concatenate([cand, extra])
-                extra_bound = np.nan_to_num(block[fast.cell[extra]], nan=-np.inf)
-                all_bound = np.concatenate([all_bound, extra_bound])
+                all_bound = np.concatenate([all_bound, block[fast.cell[extra]]])
+        all_bound = np.nan_to_num(all_bound, nan=-np.inf)
         if cand.size > 4096:
             top = np.argpartition(all_bound, 4095)[:4096]
             cand, all_bound = cand[top], all_bound[top]
         searches.append((cand, all_bound))
+        bests[j] = best
     given = None if rest_problem is None else (rest, rest_problem)
     bests = _refine_extremes(st, paths, feeds, searches, bests, tol, unreachable, given)
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
@@ -547,7 +539,8 @@ def _refine_extremes(
     changes: every piece is still dropped only on its certified enclosure.
     """
     bests = bests.copy()
-    cols, senses = _SEARCH_COLS, _SEARCH_SENSES
+    cols = np.array([c for c, _ in _SUMMARY_SEARCHES], dtype=np.int64)
+    senses = np.array([s for _, s in _SUMMARY_SEARCHES])
     cands = [c for c, _ in searches]
     if not any(c.size for c in cands):
         return bests
