@@ -165,7 +165,8 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
     phi0 = np.zeros(n)
     sweep = np.zeros(n)
     is_arc = np.asarray(kind == MotionKind.ARC)
-    length = _row_norms((lin[:, c] for c in range(3)), n)
+    with np.errstate(over="ignore"):  # as path_lengths: an infinite length is refused later
+        length = _row_norms((lin[:, c] for c in range(3)), n)
     idx = indices(is_arc)
     if idx.size:
         if which is None:

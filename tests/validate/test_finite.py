@@ -80,3 +80,21 @@ def test_lambda_text_near_a_singularity() -> None:
     assert lambda_text(1.49e-8) == "0.0000"
     m = preset("isotropic")
     assert np.isfinite(m.lambda_bounds).all()
+
+
+def test_a_huge_finite_coordinate_is_refused_at_its_line_without_a_warning() -> None:
+    """A straight move to X = 10^200 (finite; its length's square overflows) is refused
+    at its line and column, and numpy's overflow inside the length computation stays
+    silent: the answer is the error, not a RuntimeWarning first."""
+    import warnings
+
+    from pkmcheck.gcode import interpret
+
+    machine = preset("isotropic")
+    source = "G21 G90\nG1 X10 Y10 F100\nG1 X1" + "0" * 200 + "\nM2\n"
+    parsed = interpret(source, machine)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(GcodeError) as err:
+            validate_program(parsed, machine)
+    assert err.value.diagnostics[0].line == 3
