@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -217,11 +217,15 @@ class Paths:
     length : (N,)
         Path lengths, mm (:func:`path_lengths`, equal to :attr:`Curves.length`).
     is_arc : (N,) bool
+    built : Curves or None
+        Every motion's curves, when built with the paths (a program of at most
+        :data:`_BUILD_ALL_UP_TO` motions; :meth:`curves` takes its subsets from them).
     """
 
     motions: Motions
     length: FloatArray
     is_arc: BoolArray
+    built: Curves | None = field(default=None, repr=False)
 
     @staticmethod
     def of(motions: Motions) -> Paths:
@@ -230,9 +234,7 @@ class Paths:
             # every curve is built anyway (:meth:`curves`): their lengths are the same
             # doubles as path_lengths' (one summation order, the same arc formula)
             every = curves_from_motions(motions)
-            paths = Paths(motions, every.length, is_arc)
-            paths.__dict__["_all"] = every  # the cached property's value
-            return paths
+            return Paths(motions, every.length, is_arc, every)
         return Paths(motions, path_lengths(motions), is_arc)
 
     def __len__(self) -> int:
@@ -255,7 +257,7 @@ class Paths:
 
     @functools.cached_property
     def _all(self) -> Curves:
-        return curves_from_motions(self.motions)
+        return self.built if self.built is not None else curves_from_motions(self.motions)
 
 
 #: Up to this many motions :meth:`Paths.curves` builds every curve once (a validation asks
@@ -443,7 +445,7 @@ def family_ranges(
     d_hi = b
     d2_lo = np.zeros(b.shape) if second else None
     d2_hi = np.zeros(b.shape) if second else None
-    arc = is_arc.nonzero()[0]
+    arc = indices(is_arc)
     fm = np.zeros((a.shape[0], 0))
     if arc.size:
         d_lo = b.copy()

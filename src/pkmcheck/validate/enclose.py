@@ -238,7 +238,7 @@ def enclose(
     n = s0.shape[0]
     mv = m is not None and not pb.st.serial and n > 0 and not points and not first
     rg = family_ranges(pb.fam, pb.curves, m, s0, s1, second=mv and speeds)
-    arc = take(pb.curves.is_arc, m).nonzero()[0]
+    arc = indices(take(pb.curves.is_arc, m))
     inner = np.minimum(1.0 - rg.lo[0] ** 2, 1.0 - rg.hi[0] ** 2)
     inner = np.minimum(inner, np.minimum(1.0 - rg.lo[1] ** 2, 1.0 - rg.hi[1] ** 2))
     mid: FloatArray | None = None

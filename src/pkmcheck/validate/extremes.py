@@ -358,7 +358,7 @@ _GRID_CANDIDATES = 512
 #: worst slope (``f''·r D``) over the piece: ``r < 2.6``; 1.6 leaves room for the
 #: interval over-estimates of the slope.
 _GRID_RATIO = 1.6
-#: The pieces next to the best sample (whose spacing is 2^-18 of the motion).
+#: The pieces next to the best sample (the last samples are 2^-14 of the motion apart).
 _GRID_FINEST = 2.0**-22
 #: The grid's edges on either side of the best sample: ``finest · ratio^k ≤ 1``.
 _GRID_OFFSETS = _GRID_FINEST * _GRID_RATIO ** np.arange(40)
@@ -443,7 +443,7 @@ def _sampled_minima(
 ) -> tuple[FloatArray, FloatArray]:
     """Per candidate (motion ``m``, objective ``sense × q[col]``): the best value found by
     sampling 65 points, then zooming twice (33 points over ±h around the best, h
-    shrinking by 16: a last spacing of 2^-18), and where (``s``). An inner bound only:
+    shrinking by 16: spacings of 2^-10, then 2^-14), and where (``s``). An inner bound only:
     nothing is certified here."""
     k = m.size
     grid = _SAMPLES
