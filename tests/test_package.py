@@ -61,3 +61,28 @@ def test_importing_the_core_loads_no_http_plotting_or_argparse() -> None:
 def test_importing_the_package_loads_nothing_heavy() -> None:
     mods = _loaded_after("import pkmcheck\npkmcheck.__version__")
     assert not {"numpy", "pydantic", "scipy"} & mods
+
+
+def test_a_small_validation_loads_only_what_it_uses() -> None:
+    # cutter compensation, canned cycles, TOML, thread pools (large programs), the
+    # trajectory and the export formats are loaded by the programs and options that
+    # use them, not by every validation (each costs milliseconds of start-up)
+    mods = _loaded_after(
+        "import pkmcheck\n"
+        "checked = pkmcheck.check_program('G21 G90\\nG0 X10 Y5 Z2\\nG1 X12 F600\\nM2\\n',"
+        " pkmcheck.preset('isotropic'))\n"
+        "assert checked.report.ok"
+    )
+    assert "pkmcheck.validate" in mods and "pkmcheck.gcode.program" in mods
+    unused = {
+        "pkmcheck.gcode.compensation", "pkmcheck.gcode.cycles", "tomllib",
+        "concurrent.futures", "pkmcheck.trajectory", "pkmcheck.formats",
+    }
+    assert not unused & mods, sorted(unused & mods)
+    # and the program that uses them loads them
+    mods = _loaded_after(
+        "import pkmcheck\n"
+        "checked = pkmcheck.check_program('G21 G90\\nG0 X10 Y5 Z2\\nG42.1 D2\\nG1 X20 F600\\n"
+        "G40\\nG81 X12 Y5 Z-1 R1 F100\\nG80\\nM2\\n', pkmcheck.preset('isotropic'))"
+    )
+    assert {"pkmcheck.gcode.compensation", "pkmcheck.gcode.cycles"} <= mods

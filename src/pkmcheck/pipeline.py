@@ -233,13 +233,16 @@ def check_program(
     PkmcheckError
         For unusable input (options, machine, program); a failed validation is a report.
     """
-    from pkmcheck.formats import format_named
     from pkmcheck.gcode.program import interpret
     from pkmcheck.validate import validate_program
 
     tolerance = check_tolerance(tolerance)
-    export_fmt = format_named(export, "trajectory") if export is not None else None
-    picture_fmt = format_named(picture, "plot") if picture is not None else None
+    export_fmt = picture_fmt = None
+    if export is not None or picture is not None:
+        from pkmcheck.formats import format_named
+
+        export_fmt = format_named(export, "trajectory") if export is not None else None
+        picture_fmt = format_named(picture, "plot") if picture is not None else None
     machine = machine_for_request(machine, offset=offset, initial_position=initial_position)
     bounds = {
         name: value

@@ -125,7 +125,6 @@ def _positive_int(text: str) -> int:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
-    from pkmcheck.formats import format_from_path
     from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
     keep_freed_memory()
@@ -135,9 +134,14 @@ def _run_validate(args: argparse.Namespace) -> int:
     tolerance = DEFAULT_TOLERANCE_MM
     if args.tolerance is not None:
         tolerance = check_tolerance(args.tolerance, "--tolerance")
-    export = format_from_path(args.trajectory, "trajectory", "--trajectory") if args.trajectory \
-        else None
-    picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None
+    export = picture = None
+    if args.trajectory or args.plot:
+        from pkmcheck.formats import format_from_path
+
+        if args.trajectory:
+            export = format_from_path(args.trajectory, "trajectory", "--trajectory")
+        if args.plot:
+            picture = format_from_path(args.plot, "plot", "--plot")
     tools = read_tool_table(args.tools) if args.tools else None
     checked = check_program(
         read_input(args.file),

@@ -20,8 +20,8 @@ from __future__ import annotations
 import math
 import re
 from collections import deque
-from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from pkmcheck.gcode.rs274 import (
 )
 from pkmcheck.gcode.state import Notices, State
 from pkmcheck.gcode.words import ALLOWED, NLET, parse_words
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor, Future
 
 __all__ = ["Source", "run_fast"]
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
-from pkmcheck.gcode.cycles import run_cycle
 from pkmcheck.gcode.expr import LangLine
 from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
@@ -714,6 +713,8 @@ class Interpreter:
             st.motion = -1
             st.cycle_il_flag = False
         else:
+            from pkmcheck.gcode.cycles import run_cycle  # loaded by the first canned cycle
+
             run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line,
                       self.charge)
 

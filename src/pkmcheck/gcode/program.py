@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pkmcheck.errors import Diagnostic, GcodeError
@@ -73,6 +72,8 @@ class _Runner:
                  dirs: SubroutineDirs, extra: SubroutineSources) -> None:
         main = Source.from_bytes(data)
         if fast and main.nlines >= _READ_AHEAD_FROM:
+            from concurrent.futures import ThreadPoolExecutor  # large programs only
+
             main.reader = ThreadPoolExecutor(max_workers=_READERS,
                                              thread_name_prefix="pkmcheck-read")
             main.read_depth = _READERS

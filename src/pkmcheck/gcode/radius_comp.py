@@ -19,14 +19,17 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from pkmcheck.errors import GcodeError
-from pkmcheck.gcode.compensation import Compensated, Compensator, Programmed, Side, find_turn
 from pkmcheck.gcode.lexer import Word
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind
 from pkmcheck.gcode.rs274 import NAN
 from pkmcheck.gcode.state import BlockError, Notices, State
 from pkmcheck.gcode.tools import ToolTable
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.compensation import Compensated, Compensator
 
 __all__ = ["RadiusComp", "check_mode_changes", "forbid_with_comp"]
 
@@ -145,6 +148,9 @@ class RadiusComp:
             return
         if st.cutter_comp:
             raise BlockError(word.column, "Cannot turn cutter radius comp on when on")
+        # the compensator's module is loaded by the first program that turns it on
+        from pkmcheck.gcode.compensation import Compensator, Side
+
         if st.plane == 2:
             raise BlockError(word.column, "Cutter radius compensation allowed only in XY, "
                              "XZ planes")
@@ -240,6 +246,8 @@ class RadiusComp:
              center: tuple[float, float] = (NAN, NAN), turn: int = 0) -> None:
         """Hand one programmed motion (program coordinates, mm; arcs: the programmed
         centre in the plane and the signed turn count) to the compensator."""
+        from pkmcheck.gcode.compensation import Programmed, find_turn
+
         st = self.state
         comp = self.comp
         assert comp is not None

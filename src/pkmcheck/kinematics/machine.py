@@ -10,7 +10,6 @@ name, a JSON or TOML file, or a mapping; every problem becomes a
 from __future__ import annotations
 
 import json
-import tomllib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
@@ -237,6 +236,16 @@ def preset(name: str) -> MachineDescription:
     return machine_from_mapping(json.loads(text), name=name)
 
 
+def _toml(text: str, name: str) -> object:
+    """The data of TOML text (tomllib is loaded by the first TOML file: presets are JSON)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise MachineError("", f"not valid TOML: {exc}", source=name) from None
+
+
 def parse_machine_text(
     text: str, *, fmt: Literal["json", "toml"], name: str
 ) -> MachineDescription:
@@ -252,13 +261,11 @@ def parse_machine_text(
         if fmt == "json":
             data = json.loads(text)
         else:
-            data = tomllib.loads(text)
+            data = _toml(text, name)
     except json.JSONDecodeError as exc:
         raise MachineError(
             "", f"not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", source=name
         ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MachineError("", f"not valid TOML: {exc}", source=name) from None
     except RecursionError:
         message = "not a machine description: nested too deeply"
         raise MachineError("", message, source=name) from None

@@ -166,8 +166,7 @@ import contextlib
 import functools
 import gc
 from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
-from typing import ParamSpec, TypeVar
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -178,7 +177,6 @@ from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.pipeline import check_tolerance
 from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData
 from pkmcheck.timing import effective_feeds, motion_durations
-from pkmcheck.trajectory import joint_trajectory, to_model
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
@@ -194,6 +192,9 @@ from pkmcheck.validate.setup import (
     resolve,
 )
 from pkmcheck.validate.violations import extent_of, report_violations
+
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
 
 __all__ = [
     "DECISION_EPS",
@@ -245,6 +246,8 @@ def _threads(workers: int, n: int) -> Iterator[ThreadPoolExecutor | None]:
     if workers <= 1 or n < _THREADS_FROM:
         yield None
         return
+    from concurrent.futures import ThreadPoolExecutor  # large programs only
+
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pkmcheck") as pool:
         yield pool
 
@@ -366,6 +369,8 @@ def validate_program(
     )
     traj: TrajectoryData | None = None
     if trajectory:
+        from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
+
         traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
     report = Report(
         ok=errors == 0,

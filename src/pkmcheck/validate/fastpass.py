@@ -7,9 +7,8 @@ Soundness: tile containment plus the box enclosures of :func:`_box_margins` (see
 from __future__ import annotations
 
 import math
-from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +31,9 @@ from pkmcheck.validate.setup import (
     Setup,
     functionals,
 )
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor
 
 # --- the fast pass: a certified tile grid for short lines ------------------------------
 
