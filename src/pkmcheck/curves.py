@@ -13,9 +13,13 @@ Every motion of :class:`~pkmcheck.gcode.motions.Motions` is written, for ``s ∈
   ``φ_0`` the start angle, ``Δ`` the signed sweep including full turns (LinuxCNC's rule:
   an arc whose end angle equals its start angle is a full turn). ``r`` goes linearly from
   the start radius to the end radius, so the curve passes exactly through both end
-  points even when the interpreter accepted a small radius mismatch (as LinuxCNC's
-  spiral arcs do); ``s`` is then proportional to the angle, which equals the fraction of
-  length to the relative radius mismatch (≤ 1e-5 for accepted arcs).
+  points even when the interpreter accepted a radius mismatch (as LinuxCNC's spiral arcs
+  do: it accepts a change of 0.1 % of the radius, or of any size up to its arc tolerance).
+  ``s`` is then proportional to the angle, and the path speed along ``s``,
+  ``|M'(s)| = √(|D|² + dr² + (r(s)·Δ)²)``, varies with the radius: :attr:`Curves.length`
+  is its integral (:func:`spiral_lengths`), and the joint speeds are divided by
+  ``|M'(s)|`` itself (:meth:`Curves.tangent_norms`, :meth:`Curves.least_tangent_norms`),
+  not by the length. On a sliver arc the radius change is most of the path.
 
 Any quantity that is an affine function of ``M`` (a coordinate, the signed distance
 ``n_i`` of the table point to rail ``i``, its abscissa ``t_i`` along the rail) is then of
@@ -74,7 +78,7 @@ class Curves:
     phi0, sweep : (N,)
         ``φ_0`` and ``Δ``, rad.
     length : (N,)
-        Path length in machine XYZ, mm.
+        Path length in machine XYZ, mm (``∫₀¹ |M'(s)| ds``).
     is_arc : (N,) bool
     """
 
@@ -119,6 +123,25 @@ class Curves:
                 np.cos(phi)[:, None] * self.ea[ma] + np.sin(phi)[:, None] * self.eb[ma]
             )
         return out
+
+    def tangent_norms(self, m: IntArray, s: FloatArray) -> FloatArray:
+        """``|dM/ds|`` for motions ``m`` at parameters ``s`` (same shape ``(K,)``), mm: the
+        path speed per unit of ``s``, ``√(|D|² + dr² + (r(s)·Δ)²)`` (the length of a line;
+        the radial, tangential and rise directions are orthogonal)."""
+        r = self.r0[m] + s * self.dr[m]
+        return _tangent_norms(self.lin[m], self.dr[m], r * self.sweep[m])
+
+    def least_tangent_norms(self, m: IntArray | None, s0: FloatArray, s1: FloatArray
+                            ) -> FloatArray:
+        """The least ``|dM/ds|`` over pieces ``[s0, s1]`` of motions ``m`` (``None``: one
+        piece per motion, in order), ``(K,)`` mm: at the piece's end of smaller radius,
+        ``r`` being affine in ``s``. A joint's speed is at most ``|dρ/ds| · F`` over it."""
+        if m is None:
+            lin, r0, dr, sweep = self.lin, self.r0, self.dr, self.sweep
+        else:
+            lin, r0, dr, sweep = self.lin[m], self.r0[m], self.dr[m], self.sweep[m]
+        r = np.minimum(np.abs(r0 + s0 * dr), np.abs(r0 + s1 * dr))
+        return _tangent_norms(lin, dr, r * sweep)
 
     def derivatives(self, m: IntArray, s: FloatArray) -> FloatArray:
         """``dM/ds`` for motions ``m`` at parameters ``s``, ``(K, 3)`` mm."""
@@ -201,7 +224,7 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
         e_b[k, ib] = 1.0
         base[idx], lin[idx], ea[idx], eb[idx] = b, li, e_a, e_b
         r0[idx], dr[idx], phi0[idx], sweep[idx] = rs, re - rs, th0, sw
-        length[idx] = np.hypot(0.5 * (rs + re) * np.abs(sw), li[k, inn])
+        length[idx] = spiral_lengths(rs, re, sw, li[k, inn])
     return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc)
 
 
@@ -263,6 +286,67 @@ class Paths:
 #: Up to this many motions :meth:`Paths.curves` builds every curve once (a validation asks
 #: for the curves of a few subsets: each build pays numpy's per-call cost again).
 _BUILD_ALL_UP_TO = 4096
+
+
+def _tangent_norms(lin: FloatArray, dr: FloatArray, tangential: FloatArray) -> FloatArray:
+    """``√(|D|² + dr² + t²)`` per row: ``lin`` ``(K, 3)``, ``dr`` and ``t`` ``(K,)``."""
+    acc = dr * dr
+    acc += tangential * tangential
+    for c in range(3):
+        acc += lin[:, c] * lin[:, c]
+    out: FloatArray = np.sqrt(acc, out=acc)
+    return out
+
+
+#: Up to this relative change of ``r·|Δ|`` along an arc, :func:`spiral_lengths` takes the
+#: midpoint value with its second-order term (error ``(δu)⁴ / 1920`` relative at most, below
+#: 1e-15); beyond, the closed form, whose cancellation costs ``1e-16 / δu`` relative (below
+#: 2e-13).
+_MIDPOINT_UP_TO = 1e-3
+
+
+def spiral_lengths(r_start: FloatArray, r_end: FloatArray, sweep: FloatArray,
+                   rise: FloatArray) -> FloatArray:
+    """Lengths of arcs whose radius goes linearly with the angle, mm, ``(K,)``.
+
+    ``∫₀¹ g(u(s)) ds`` with ``g(u) = √(a² + u²)``, ``a² = rise² + (r_end − r_start)²`` and
+    ``u = r(s)·|Δ|`` going linearly from ``u_0 = r_start·|Δ|`` to ``u_1 = r_end·|Δ|``: the
+    closed form ``(F(u_1) − F(u_0)) / (u_1 − u_0)``, ``F(u) = (u g(u) + a² asinh(u / a)) / 2``,
+    or, when ``u`` hardly changes, the midpoint value ``g(ū) + (u_1 − u_0)² g''(ū) / 24``
+    with ``g'' = a² / g³`` (exactly ``√(rise² + (r·Δ)²)`` for a circle or a helix). Relative
+    error below 1e-12 either way.
+
+    Parameters
+    ----------
+    r_start, r_end : (K,)
+        Start and end radius, mm.
+    sweep : (K,)
+        Signed sweep ``Δ``, rad.
+    rise : (K,)
+        Travel along the plane's normal, mm.
+    """
+    u0 = r_start * np.abs(sweep)
+    u1 = r_end * np.abs(sweep)
+    du = u1 - u0
+    a = np.hypot(rise, r_end - r_start)
+    out: FloatArray = np.hypot(a, 0.5 * (u0 + u1))
+    bent = indices(du != 0.0)
+    if bent.size:
+        ab, db, gm = a[bent], du[bent], out[bent]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mid = gm + db * db * (ab * ab) / (24.0 * gm * gm * gm)
+        spiral = np.abs(db) > _MIDPOINT_UP_TO * np.maximum(np.maximum(u0[bent], u1[bent]), ab)
+        k = indices(spiral)
+        if k.size:
+            ak, v0, v1 = ab[k], u0[bent][k], u1[bent][k]
+
+            def big_f(u: FloatArray) -> FloatArray:
+                f: FloatArray = 0.5 * (u * np.hypot(ak, u) + ak * ak * np.arcsinh(u / ak))
+                return f
+
+            mid[k] = (big_f(v1) - big_f(v0)) / db[k]
+        out[bent] = mid
+    return out
 
 
 def _row_norms(columns: Iterable[FloatArray], n: int) -> FloatArray:

@@ -347,17 +347,24 @@ def predicates(
 def joint_speeds(machine: MachineDescription, motions: Motions, i: int, feed: float,
                  s: FloatArray, ell: float | None = None) -> FloatArray:
     """``|ρ̇_1|, |ρ̇_2|, |ż|`` (mm/min) at fractions ``s`` of motion ``i`` run at ``feed``
-    mm/min along the path: ``J⁻¹ ṗ`` with ``ṗ`` from :func:`curve_derivative`, ``(n, 3)``.
-    ``ell`` is the path length (measured if omitted)."""
+    mm/min along the path: ``J⁻¹ ṗ`` with ``ṗ = dM/ds · ds/dt`` from
+    :func:`curve_derivative`, ``(n, 3)``. The tool runs at the feed along the path itself,
+    so ``ds/dt = F / |dM/ds|``; on a spiral arc ``|dM/ds|`` changes with the radius
+    (LinuxCNC's planner advances by arc length and turns it into an angle,
+    ``pmCircleAngleFromProgress``). ``ell`` is the path length, for a zero-length motion's
+    test (no speed); measured if omitted."""
     if ell is None:
         ell = path_length(motions, i)
     sign = -1.0 if machine.carrier == "table" else 1.0
     dm = curve_derivative(motions, i, s)
-    rate = feed / ell if ell > 0 else 0.0  # a zero-length motion has no speed
+    norm = np.linalg.norm(dm, axis=1)
+    # a zero-length motion has no speed
+    rate = np.where(norm > 0, feed / np.where(norm > 0, norm, 1.0), 0.0)[:, None] if ell > 0 \
+        else np.zeros((s.size, 1))
     pdot = sign * dm[:, 0:2] * rate
     ps = mechanism(machine, table_points(machine, curve(motions, i, s)[:, 0:2]))
     rho_dot = np.einsum("nij,nj->ni", ps.inverse_jacobian, pdot)
-    return np.column_stack([np.abs(rho_dot), np.abs(dm[:, 2] * rate)])
+    return np.column_stack([np.abs(rho_dot), np.abs(dm[:, 2] * rate[:, 0])])
 
 
 def stretches(pred: Predicate, n: int = SAMPLES,

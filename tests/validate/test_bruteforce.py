@@ -314,12 +314,10 @@ BATCHES = 30
 BATCHES_SLOW = 300
 PER_BATCH = 8
 #: Random motions (batch, index) the validator gets wrong today, with the reason: they
-#: must still fail (remove the entry when the validator is fixed).
-_SPIRAL = "a sliver spiral arc's joint speed too high (see " \
-    "test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp)"
-KNOWN_WRONG: dict[tuple[int, int], str] = {
-    (12, 7): _SPIRAL, (27, 7): _SPIRAL,
-}
+#: must still fail (remove the entry when the validator is fixed). None at present; the
+#: sliver spiral arcs of batches 12 and 27 (index 7) were here until the joint speeds were
+#: divided by the path speed along the spiral (test_sliver_spiral_arc_joint_speed...).
+KNOWN_WRONG: dict[tuple[int, int], str] = {}
 
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
@@ -392,14 +390,11 @@ def test_random_motions_match_brute_force(random_batch: int) -> None:
 # --- validator errors found by the random motions ------------------------------------------
 
 
-@pytest.mark.xfail(strict=True, reason="a spiral arc's path length is taken as r·Δ without "
-                   "its radius change (assumed ≤ 1e-5 relative; LinuxCNC accepts 0.1 %, or "
-                   "any change up to 0.028 mm): on a sliver arc the joint speeds come out "
-                   "many times too high")
 def test_sliver_spiral_arc_joint_speed_is_at_most_the_feed_on_ppp() -> None:
     """On the serial machine ρ = P: no joint moves faster than the feed along the path. A
     38 mm arc of 3e-5 rad whose end radius is 0.02 mm longer (an arc LinuxCNC accepts):
-    the path is 0.02003 mm long, each joint's speed at most the 10,000 mm/min feed."""
+    the path is 0.02003 mm long, each joint's speed at most the 10,000 mm/min feed (it was
+    once taken as 38 × 3e-5 = 0.00114 mm long, and the joints as 17 times too fast)."""
     r, th, dr = 38.0, 3e-5, 0.02
     row = {
         "kind": MotionKind.ARC, "start": (r, 0.0, 0.0),

@@ -67,15 +67,26 @@ class Problem:
     st: Setup
     curves: Curves
     fam: Family  # rows ν_1, ν_2, t_1, t_2, z
-    feed_over_len: FloatArray  # (N,) F / ℓ, 1/min (0 for zero-length or feedless moves)
+    #: (N,) ``F / min |M'(s)|`` over the motion, 1/min: the most ``s`` advances per minute
+    #: (``F / ℓ`` but on spiral arcs; 0 for zero-length or feedless moves)
+    feed_over_len: FloatArray
     crit: FloatArray  # (2, N) s* of ρ_i along lines (NaN if none)
+    feed: FloatArray  # (N,) F, mm/min
+    #: (N,) arcs whose radius changes: their path speed along ``s`` is not constant
+    spiral: BoolArray
+    any_spiral: bool
 
 
 def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
     w, w0 = functionals(st)
     fam = Family.of(curves, w, w0)
+    spiral = curves.is_arc & (curves.dr != 0.0)
+    least = curves.length
+    if spiral.any():
+        n = len(curves)
+        least = np.where(spiral, curves.least_tangent_norms(None, np.zeros(n), np.ones(n)), least)
     with np.errstate(divide="ignore", invalid="ignore"):
-        fol = np.where(curves.length > 0, feeds / curves.length, 0.0)
+        fol = np.where(least > 0, feeds / least, 0.0)
     crit = np.full((2, len(curves)), np.nan)
     if not st.serial:
         tp = fam.b[2:4]  # t'
@@ -88,7 +99,7 @@ def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
         ok = (~curves.is_arc)[None, :] & (nup != 0) & (lp[None, :] > 0) & np.isfinite(s_star)
         ok &= (s_star > 0.0) & (s_star < 1.0)
         crit = np.where(ok, s_star, np.nan)
-    return Problem(st, curves, fam, fol, crit)
+    return Problem(st, curves, fam, fol, crit, feeds, spiral, bool(spiral.any()))
 
 
 def rho_of(st: Setup, i: int, nu: FloatArray, t: FloatArray) -> FloatArray:
@@ -250,7 +261,7 @@ def enclose(
     g_hi = np.empty((N_SUB, n))
     q_lo = np.empty((N_QTY, n))
     q_hi = np.empty((N_QTY, n))
-    fol = take(pb.feed_over_len, m) if speeds else None
+    fol = _feed_over_len(pb, m, s0, s1) if speeds else None
     qbox = [_leg(pc, i, fol, mid, mid_der, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
     _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
     sig, dd_lo, dd_hi = _sigmas(pc, qbox, mid)
@@ -267,6 +278,23 @@ def enclose(
         q_lo[3], q_hi[3] = 1.0 / np.sqrt(big_hi), 1.0 / np.sqrt(big_lo)
         q_lo[4], q_hi[4] = 1.0 / np.sqrt(small_hi), 1.0 / np.sqrt(small_lo)
     return g_lo, g_hi, q_lo, q_hi
+
+
+def _feed_over_len(pb: Problem, m: IntArray | None, s0: FloatArray, s1: FloatArray
+                   ) -> FloatArray:
+    """``F / min |M'(s)|`` over each piece, 1/min: a joint's speed is at most
+    ``|dρ/ds|`` times it. On a spiral arc ``|M'|`` changes with the radius: the least over
+    the piece, so that the bound tightens as the pieces shrink."""
+    fol = take(pb.feed_over_len, m)
+    if not pb.any_spiral or m is None:
+        return fol
+    k = indices(pb.spiral[m])
+    if k.size:
+        mk = m[k]
+        least = pb.curves.least_tangent_norms(mk, s0[k], s1[k])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fol[k] = np.where(least > 0, pb.feed[mk] / least, 0.0)
+    return fol
 
 
 def _leg(
@@ -671,7 +699,13 @@ def point_quantities(pb: Problem, m: IntArray, s: FloatArray) -> dict[str, Float
         k = der[2:4]
     else:
         k = der[2:4] + q * st.lengths[:, None] * der[0:2]
+    # ds/dt = F / |M'(s)|: |M'| is the length but on spiral arcs
     length = pb.curves.length[m]
+    feed = pb.feed_over_len[m] * length
+    if pb.any_spiral:
+        spiral = pb.spiral[m]
+        length = np.where(spiral, pb.curves.tangent_norms(m, s), length)
+        feed = np.where(spiral, pb.feed[m], feed)
     with np.errstate(divide="ignore", invalid="ignore"):
         per_feed = np.abs(np.concatenate([k, der[4:5]])) / np.where(length > 0, length, np.inf)
     return {
@@ -682,6 +716,6 @@ def point_quantities(pb: Problem, m: IntArray, s: FloatArray) -> dict[str, Float
         "lam1": lam1,
         "lam2": lam2,
         "delta": delta,
-        "speed": per_feed * (pb.feed_over_len[m] * length),
+        "speed": per_feed * feed,
         "speed_per_feed": per_feed,
     }
