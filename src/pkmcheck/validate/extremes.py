@@ -198,8 +198,10 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
             bg = np.where(better, ng, bg)
         # unbounded at a reach limit (λ_1 → 0, speeds → ∞ there): the value at the stretch's
         # end on the limit, the last point of the mechanism (deeper points found by the
-        # halvings differ from it only by the rounding of 1 − ν² there)
-        use = ~converged & np.isfinite(ends[0])
+        # halvings differ from it only by the rounding of 1 − ν² there), unless the
+        # halvings found worse inside: a stretch may also cross a parallel singularity,
+        # where λ_2 is unbounded away from its ends
+        use = ~converged & np.isfinite(ends[0]) & (ends[0] <= bf)
         bf, bs, br, bg = (np.where(use, e, x) for e, x in zip(ends, (bf, bs, br, bg), strict=True))
         found = np.isfinite(bf)
         best_s[sl] = np.where(found, bs, a)
