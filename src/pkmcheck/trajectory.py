@@ -255,7 +255,9 @@ def joint_trajectory(
     xyz, rho = joints_at(pm, ps)
     dur = motion_durations(motions, curves.length, machine.rapid_rate) * 60.0
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
-    t = t0[pm] + ps * dur[pm]
+    # the tool runs at the feed along the path: the time into a motion is its fraction of
+    # the length (s itself, but on a spiral arc)
+    t = t0[pm] + curves.length_fractions(pm, ps) * dur[pm]
     return JointTrajectory(
         t_s=t,
         line=motions.line[pm].astype(np.int64),

@@ -153,3 +153,28 @@ def test_a_spiral_programmed_in_gcode_is_timed_by_its_length() -> None:
     assert info.length_mm == pytest.approx(straight + ell, rel=1e-11)
     rapid = checked.report.machine.rapid_rate
     assert info.duration_s == pytest.approx(60 * (straight / rapid + ell / 600.0), rel=1e-11)
+
+
+def test_a_spiral_trajectory_is_timed_along_its_length() -> None:
+    # the time at each point of the joint trajectory is the length travelled so far over
+    # the feed: on a spiral that grows by 28 %, not proportional to s (up to 14 % off)
+    from pkmcheck.trajectory import joint_trajectory
+
+    m = MACHINES["ppp"]
+    row = _spiral_row(0.1, 0.028, 2.0, feed=60.0)  # 1 mm/s
+    motions = make_motions([row])
+    traj = joint_trajectory(motions, m, tolerance=1e-4)
+    assert traj.t_s.size > 20
+    s = _parameters_of(motions, traj.points)
+    x, w = np.polynomial.legendre.leggauss(64)
+    for sk, tk in zip(s, traj.t_s, strict=True):
+        nodes = 0.5 * sk * (x + 1.0)
+        travelled = 0.5 * sk * float(
+            w @ np.linalg.norm(curve_derivative(motions, 0, nodes), axis=1))
+        assert tk == pytest.approx(travelled, rel=1e-9, abs=1e-12)
+    assert traj.t_s[-1] == pytest.approx(path_length(motions, 0), rel=1e-11)
+
+
+def _parameters_of(motions: object, points: np.ndarray) -> np.ndarray:
+    """``s`` of points on the spiral about the origin: the angle's fraction of 2 rad."""
+    return np.clip(np.unwrap(np.arctan2(points[:, 1], points[:, 0])) / 2.0, 0.0, 1.0)
