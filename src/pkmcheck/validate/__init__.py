@@ -154,7 +154,12 @@ Program-wide extremes (``summary``) come from a branch and bound on the same enc
 to 1e-6, seeded with the values at every vertex and the exact ρ/z ranges of the motions
 the fast pass accepted (only motions whose bound can beat the best value are refined).
 At a reach limit ρ is known only to ~√(2 L² ulp) (1e-5 mm for L = 400 mm): pieces too
-narrow to split are left at that precision.
+narrow to split are left at that precision. The extremes of a program that leaves the reach
+are those of the points outside its certified unreachable stretches, whose ends are known
+to 0.1 µm of path (:data:`FLOOR_MM`); ρ's slope is infinite at the limit, so there the
+reported range may fall short of the values at the true limit by up to √(2 L · 0.1 µm)
+(0.28 mm for L = 400 mm; an independent check found 0.025 mm on a motion that leaves the
+reach 1.8 nm after its start).
 With few such motions, each is first sampled and zoomed on (inner bounds only) and its
 first pieces grow geometrically away from its best sample, so that most are decided by
 their first enclosure; which pieces are dropped still depends on the enclosures alone.
