@@ -197,9 +197,11 @@ def test_endless_recursion_and_huge_cycles() -> None:
 
 
 def test_deep_nesting_of_brackets_and_loops() -> None:
-    depth = 200
+    depth = 123  # as deep as LinuxCNC's 252 characters a line hold
     p = interpret("G21 F100\nG1 X" + "[" * depth + "1" + "]" * depth + "\nM2\n", ISO)
     assert p.motions.end[0, 0] == 1.0
+    with pytest.raises(GcodeError, match="Command too long"):
+        interpret("G21 F100\nG1 X" + "[" * 124 + "1" + "]" * 124 + "\nM2\n", ISO)
     loops = "".join(f"o{k} if [1]\n" for k in range(50)) + "G1 X2\n" + "".join(
         f"o{k} endif\n" for k in reversed(range(50)))
     p = interpret("G21 F100\n" + loops + "M2\n", ISO)
@@ -265,3 +267,33 @@ def test_any_language_text_gives_motions_or_positioned_errors(tokens: list[str])
     else:
         assert len(p.motions) <= 2_000 + 200
         assert np.isfinite(p.motions.end).all()
+
+
+@pytest.mark.parametrize("value", [
+    "[" * 600 + "1" + "]" * 600,  # the reader's own recursion
+    "sin[" * 300 + "0" + "]" * 300,  # 300 nested calls: beyond Python's 200 brackets
+    "[" + "#[" * 300 + "1" + "]" * 300 + "]",
+])
+def test_expressions_nested_beyond_what_python_reads_are_positioned_errors(value: str) -> None:
+    # a LinuxCNC line (252 characters) never nests this deep; a line read directly, without
+    # that limit, gets an error at its position, not a traceback
+    from pkmcheck.gcode.expr import read_language_line
+    from pkmcheck.gcode.state import BlockError
+
+    with pytest.raises(BlockError, match="nested too deeply") as info:
+        read_language_line("G0 X" + value)
+    assert info.value.column >= 1
+
+
+def test_the_compiled_expression_cache_is_bounded() -> None:
+    # a long-lived service process reads program after program of distinct expressions:
+    # the lambdas compiled for them are kept up to a bound, and each still computes its own
+    from pkmcheck.gcode import expr
+
+    program = "G21 G90 F100\n#1=2\n" + "".join(
+        f"G1 X[#1*{k}+{k % 7}] Y[#1+{k}]\n" for k in range(6000)) + "M2\n"
+    motions = interpret(program, ISO).motions
+    assert len(expr._COMPILED) <= 4096  # not the 6,000 lines' lambdas and more
+    k = np.arange(6000)
+    np.testing.assert_array_equal(motions.end[:, 0], 2.0 * k + k % 7)
+    np.testing.assert_array_equal(motions.end[:, 1], 2.0 + k)

@@ -1,4 +1,9 @@
-"""Numbers that do not fit a finite double, and non-finite results, are positioned errors."""
+"""Numbers that do not fit a finite double, and non-finite results, are positioned errors.
+
+A LinuxCNC line holds 252 characters, and no number of that many digits overflows a
+double: in a file such a line is refused as too long first. The reader's own checks are
+exercised here with the line limit lifted (and, in the last test, with it in place).
+"""
 
 from __future__ import annotations
 
@@ -16,6 +21,11 @@ MACHINE = load_machine("isotropic")
 HUGE = "1" + "0" * 309
 #: Every letter that opens a word in LinuxCNC's reader (E is refused on its own).
 WORD_LETTERS = "abcdfghijklmnpqrstuvwxyz"
+
+
+@pytest.fixture(autouse=True)
+def _no_line_limit(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("pkmcheck.gcode.fast.LINE_BYTES_MAX", 10**9)
 
 
 def first_error(program: str) -> tuple[int, int, str]:
@@ -94,3 +104,12 @@ def test_cli_exit_status_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
         assert main([command, str(prog)]) == 2
         err = capsys.readouterr().err
         assert f"{prog}:2:9: error:" in err and "does not fit a double" in err
+
+
+def test_in_a_file_a_line_too_long_for_linuxcnc_is_refused_first(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.undo()  # LinuxCNC's limit again
+    line, col, msg = first_error(f"G21 G90 G1 F100\nX{HUGE} Y1\nM2\n")
+    assert (line, col) == (2, 253)
+    assert "Command too long" in msg
+

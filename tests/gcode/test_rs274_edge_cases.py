@@ -165,6 +165,11 @@ CASES: list[tuple[str, str, str]] = [
     ("two-y", "G21 F100\nG0 X1 y2 Y3\nM2\n", "rejected"),
     ("two-f", "G21 F100\nG1 X1 F100 F200\nM2\n", "rejected"),
     ("m3-m5", "G21 F100\nM3 M5\nM2\n", "rejected"),
+    # --- nesting: as deep as a line holds (the line length itself: test_line_length_*)
+    ("unary-minus-240", "G21 F100\nG0 X[" + "-" * 240 + "1]\nM2\n", "accepted"),
+    ("unary-minus-241", "G21 F100\nG0 X[" + "-" * 241 + "1]\nM2\n", "accepted"),
+    ("indirection-240", "G21 F100\n#1=1\nG0 X" + "#" * 240 + "1\nM2\n", "accepted"),
+    ("brackets-120", "G21 F100\nG0 X" + "[" * 120 + "1" + "]" * 120 + "\nM2\n", "accepted"),
 ]
 
 
@@ -230,3 +235,66 @@ def test_edge_case_fast_and_general_paths_agree(program: str) -> None:
     for name in ("start", "end", "center", "feed"):
         np.testing.assert_allclose(getattr(a.motions, name), getattr(b.motions, name),
                                    rtol=0, atol=1e-9)
+
+
+#: (id, program, line, column of pkmcheck's error or None): rs274 reads at most 252 bytes
+#: before a line feed, the CR of a CRLF included, and 253 in a last line without one
+#: ("Command too long"). rs274 runs them as they are (the shared harness numbers the lines,
+#: which would lengthen them).
+LONG_LINES = [
+    ("lf-252", b"G21 F100\nG0 X1 (" + b"c" * 244 + b")\nM2\n", None),
+    ("lf-253", b"G21 F100\nG0 X1 (" + b"c" * 245 + b")\nM2\n", (2, 253)),
+    ("crlf-251", b"G21 F100\r\nG0 X1 (" + b"c" * 243 + b")\r\nM2\r\n", None),
+    ("crlf-252", b"G21 F100\r\nG0 X1 (" + b"c" * 244 + b")\r\nM2\r\n", (2, 253)),
+    ("last-253", b"G21 F100\nG0 X1\nM2 (" + b"c" * 248 + b")", None),
+    ("last-254", b"G21 F100\nG0 X1\nM2 (" + b"c" * 249 + b")", (3, 254)),
+    # a skipped line is read all the same
+    ("skipped-253", b"G21 F100\no1 if [0]\nG0 X1 (" + b"c" * 245 + b")\no1 endif\nM2\n",
+     (3, 253)),
+    # in a run of plain lines (the vectorized path reads them), and a multi-byte comment:
+    # the column counts characters
+    ("plain-run-253", b"G21 G90 G1 F500\n" + b"".join(b"X%d Y%d\n" % (i, i) for i in range(40))
+     + b"X1 Y1 (" + b"c" * 245 + b")\n" + b"X2 Y2\nM2\n", (42, 253)),
+    ("utf8-253", b"G21 F100\nG0 X1 (\xc3\xa9" + b"c" * 243 + b")\nM2\n", (2, 252)),
+]
+
+
+def _rs274_refuses_as_too_long(data: bytes) -> int | None:
+    """The line rs274 refuses with "Command too long" (None: it reads every line)."""
+    import os
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    require_rs274()
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        (d / "p.ngc").write_bytes(data)
+        (d / "t.tbl").write_text("")
+        (d / "e.var").write_text("5220\t1.0\n")
+        proc = subprocess.run(["rs274", "-g", "-n", "2", "-t", "t.tbl", "-v", "e.var", "p.ngc",
+                               "out.txt"], cwd=tmp, env=dict(os.environ, HOME=tmp),
+                              stdin=subprocess.DEVNULL, capture_output=True, timeout=60)
+    text = (proc.stdout + proc.stderr).decode(errors="replace").splitlines()
+    if "Command too long" not in text:
+        return None
+    shown = text[text.index("Command too long") + 1]  # rs274 prints the line it read
+    lines = data.decode("utf-8", errors="replace").splitlines()
+    return next(k + 1 for k, line in enumerate(lines) if line.startswith(shown[:40]))
+
+
+@pytest.mark.parametrize(("program", "where"), [c[1:] for c in LONG_LINES],
+                         ids=[c[0] for c in LONG_LINES])
+def test_line_length_matches_rs274(program: bytes, where: tuple[int, int] | None) -> None:
+    refused = _rs274_refuses_as_too_long(program)
+    assert refused == (None if where is None else where[0])
+    for fast in (True, False):
+        if where is None:
+            run(program, feature_machine(), feature_tools(), name="long.ngc", fast=fast)
+            continue
+        with pytest.raises(GcodeError) as exc:
+            run(program, feature_machine(), feature_tools(), name="long.ngc", fast=fast)
+        first = exc.value.diagnostics[0]
+        assert (first.line, first.column) == where
+        assert "Command too long" in first.message
+

@@ -162,7 +162,10 @@ class _Reader:
         if c in "+-" and c1 and c1 not in _DIGITS and c1 != ".":
             self.i += 1
             inner = self.value()
-            return inner if c == "+" else f"(-{inner})"
+            # no parentheses: Python's unary minus binds as LinuxCNC's (before * / + -;
+            # ** is a call), and a chain of them ("[------1]") nests no brackets, of
+            # which Python's parser takes at most 200
+            return inner if c == "+" else f"-{inner}"
         if "a" <= c <= "z":
             return self.function()
         return repr(self.number())
@@ -218,7 +221,15 @@ class _Reader:
         self.dynamic = True
         if self.peek() == "<":
             return f"E.named({self.name()!r}, {col})"
+        # '###1': the inner '#' of a run are read by one call, not nested ones (Python's
+        # parser takes at most 200 nested brackets; a LinuxCNC line holds 252 '#')
+        inner: list[int] = []
+        while self.peek() == "#" and self.s[self.i + 1 : self.i + 2] != "<":
+            inner.append(self.col())
+            self.i += 1
         index = self.value()
+        if inner:
+            index = f"_deref(E, {index}, {tuple(reversed(inner))!r})"
         return f"E.num({index}, {col})"
 
     def function(self) -> str:
@@ -446,6 +457,14 @@ _HELPERS: dict[str, object] = {name: obj for name, obj in globals().items()
                                                 "le", "ge", "gt", "lt", "and", "or", "xor")}
 
 
+def _deref(store: Store, index: float, cols: tuple[int, ...]) -> float:
+    """``#…#index``: the parameter numbered by the parameter... (``cols``: the columns of
+    the inner '#', innermost first)."""
+    for col in cols:
+        index = store.num(index, col)
+    return index
+
+
 def _finite(v: float, col: int) -> float:
     if v != v:
         raise BlockError(col, "the calculation gives 'not a number'")
@@ -456,8 +475,35 @@ def _finite(v: float, col: int) -> float:
 
 
 _HELPERS["_finite"] = _finite
+_HELPERS["_deref"] = _deref
 _HELPERS["_exists_number"] = _exists_number
+#: Compiled lambdas by their code: a loop body or a repeated expression compiles once.
 _COMPILED: dict[str, Callable[[Store], Any]] = {}
+#: Most entries kept in :data:`_COMPILED` (then it starts afresh): a program of distinct
+#: expressions would otherwise grow a long-lived worker by its size at every request.
+_COMPILED_MAX = 4096
+_TOO_DEEP = ("expression nested too deeply to be read (LinuxCNC's lines of 252 characters "
+             "never nest this deep)")
+
+
+def _eval(code: str, col: int, what: str = "<g-code expression>") -> Any:
+    """``code`` compiled and evaluated with the helpers; a :class:`BlockError` at ``col``
+    where Python cannot compile it (nesting beyond its parser's limits)."""
+    try:
+        return eval(compile(code, what, "eval"), dict(_HELPERS))
+    except (SyntaxError, RecursionError, MemoryError):
+        raise BlockError(col, _TOO_DEEP) from None
+
+
+def _cached(code: str, col: int, what: str = "<g-code expression>") -> Callable[[Store], Any]:
+    """The lambda ``code``, compiled once (see :data:`_COMPILED_MAX`)."""
+    fn = _COMPILED.get(code)
+    if fn is None:
+        fn = _eval(code, col, what)
+        if len(_COMPILED) >= _COMPILED_MAX:
+            _COMPILED.clear()
+        _COMPILED[code] = fn
+    return fn
 
 
 def _checked(source: str, col: int) -> str:
@@ -469,15 +515,12 @@ def _compile(source: str, col: int) -> Value:
     """A constant, or a function of the store, for the value ``source`` read at ``col``."""
     if "E." not in source:
         try:
-            return float(_finite(eval(source, dict(_HELPERS)), col))
-        except BlockError:
-            pass  # a constant with an error (1/0): raised when the line runs
-    code = f"lambda E: {_checked(source, col)}"
-    fn = _COMPILED.get(code)
-    if fn is None:
-        fn = eval(compile(code, "<g-code expression>", "eval"), dict(_HELPERS))
-        _COMPILED[code] = fn
-    return fn
+            return float(_finite(_eval(source, col), col))
+        except BlockError as exc:
+            if exc.message == _TOO_DEEP:
+                raise
+            # a constant with an error (1/0): raised when the line runs
+    return _cached(f"lambda E: {_checked(source, col)}", col)
 
 
 # --- the line ---------------------------------------------------------------------------------
@@ -492,8 +535,10 @@ def _read_oword(r: _Reader, line: LangLine) -> None:
         start = r.i
         src = r.value()
         try:
-            v = float(eval(src, dict(_HELPERS)))
-        except Exception:  # a computed label (o#1): evaluated when run
+            v = float(_eval(src, r.col(start)))
+        except Exception as exc:  # a computed label (o#1): evaluated when run
+            if isinstance(exc, BlockError) and exc.message == _TOO_DEEP:
+                raise
             v = math.nan
             label_value = _compile(src, r.col(start))
         if label_value is None:
@@ -595,6 +640,13 @@ def _read_items(r: _Reader, line: LangLine) -> None:
 
 def read_language_line(text: str) -> LangLine:
     """Read one line (without its terminator); raises :class:`BlockError` if unreadable."""
+    try:
+        return _read_language_line(text)
+    except RecursionError:  # the reader recurses once per nesting level
+        raise BlockError(1, _TOO_DEEP) from None
+
+
+def _read_language_line(text: str) -> LangLine:
     s, cols, comments = _clean(text)
     line = LangLine(comments=comments)
     r = _Reader(s, cols)
@@ -616,10 +668,6 @@ def read_language_line(text: str) -> LangLine:
         by_letter = {c: s if "E." not in s else _checked(s, col)
                      for c, s, col in line.sources}
         code = "lambda E: (" + ", ".join(by_letter.get(c, "None") for c in "gxyzf") + ")"
-        fn = _COMPILED.get(code)
-        if fn is None:
-            fn = eval(compile(code, "<g-code line>", "eval"), dict(_HELPERS))
-            _COMPILED[code] = fn
-        line.quick_values = fn
+        line.quick_values = _cached(code, 1, "<g-code line>")
     line.sources = []
     return line

@@ -32,6 +32,7 @@ from pkmcheck.gcode.rs274 import (
     ARC_REL_TOL,
     ARC_TOL_INCH_AS_MM,
     ARC_TOL_MM,
+    LINE_BYTES_MAX,
     RADIUS_TOL_INCH_AS_MM,
     RADIUS_TOL_MM,
     TINY,
@@ -123,6 +124,17 @@ class Source:
         """Line ``k`` (0-based) decoded, without its terminator."""
         return self.data[int(self.starts[k]) : int(self.ends[k])].decode(
             "utf-8", errors="surrogateescape")
+
+    def too_long(self, k: int) -> int:
+        """0 if LinuxCNC reads line ``k`` (0-based) whole, else the column (1-based,
+        characters) of its first byte beyond :data:`~pkmcheck.gcode.rs274.LINE_BYTES_MAX`
+        (its line end counted)."""
+        a, b = int(self.starts[k]), int(self.ends[k])
+        ended = b < len(self.data)  # a line feed (or a classic Mac CR) follows
+        keep = LINE_BYTES_MAX - 1 if ended else LINE_BYTES_MAX
+        if b - a <= keep:
+            return 0
+        return len(self.data[a : a + keep].decode("utf-8", errors="surrogateescape")) + 1
 
     def candidate(self, k: int) -> bool:
         """Whether line ``k`` has only bytes the fast path reads (one C-level pass)."""
@@ -279,6 +291,8 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     fv = table[:, F]
     bad |= fv < 0
     bad |= table[:, S] < 0
+    # a line LinuxCNC may refuse as too long goes to the general path, which says so
+    bad |= src.ends[first:last] - src.starts[first:last] >= LINE_BYTES_MAX
     feed = _ffill(fv * sc if sc != 1.0 else fv, st.feed)
     is_arc = moving & (mode >= 2)
     bad |= moving & (mode >= 1) & (feed == 0.0)

@@ -18,7 +18,7 @@ from pkmcheck.gcode.fast import Source
 from pkmcheck.gcode.interpreter import Interpreter
 from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
 from pkmcheck.gcode.motions import MotionKind
-from pkmcheck.gcode.rs274 import MAX_ERRORS
+from pkmcheck.gcode.rs274 import LINE_TOO_LONG, MAX_ERRORS
 from pkmcheck.gcode.state import BlockError, EndOfProgramError
 
 __all__ = ["LineInterpreter"]
@@ -50,6 +50,10 @@ class LineInterpreter(Interpreter):
         block = self.block_cache.get(where)
         if block is not None:
             self._execute(block, lineno)
+            return None
+        col = src.too_long(i)
+        if col:
+            self.error(lineno, col, LINE_TOO_LONG)
             return None
         return self.run_text_line(src.text(i), lineno, where)
 

@@ -20,7 +20,7 @@ from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
 from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
 from pkmcheck.gcode.lines import LineInterpreter
 from pkmcheck.gcode.motions import InterpretedProgram
-from pkmcheck.gcode.rs274 import MAX_ERRORS
+from pkmcheck.gcode.rs274 import LINE_TOO_LONG, MAX_ERRORS
 from pkmcheck.gcode.state import BlockError
 from pkmcheck.gcode.tools import ToolTable, machine_tool_table
 from pkmcheck.kinematics.machine import MachineDescription
@@ -129,6 +129,9 @@ class _Runner:
         interp = self.interp
         lang = interp.lang_cache.get((key, i))
         if lang is None:
+            col = src.too_long(i)  # skipped lines are read too (LinuxCNC's read_text)
+            if col:
+                raise BlockError(col, LINE_TOO_LONG)
             text = src.text(i)
             if not _OLINE.match(text):
                 return None

@@ -43,6 +43,12 @@ ARC_REL_TOL = 0.001
 #: smaller radii are "zero-radius arcs"; also the slack of R-format arcs.
 RADIUS_TOL_MM = 0.00005 * MM_PER_INCH
 RADIUS_TOL_INCH_AS_MM = 0.00005 * MM_PER_INCH
+#: interp_internal.hh LINELEN = 255: read_text's fgets reads at most 254 bytes, and a line
+#: whose bytes with its line feed reach that is refused ("Command too long"): at most 252
+#: bytes before a line feed (a CR of a CRLF counts), 253 in a last line without one.
+LINE_BYTES_MAX = 253
+LINE_TOO_LONG = ("line too long: LinuxCNC reads at most 252 characters before a line's end "
+                 "(253 in a last line without one) and refuses longer lines ('Command too long')")
 #: interp_internal.hh: TINY, for arc_data_r.
 TINY = 1e-12
 #: interp_internal.hh: G83_RAPID_DELTA = 0.010 in; G73/G83 back off this much.
