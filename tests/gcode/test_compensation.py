@@ -310,3 +310,20 @@ def test_plunges_held_back_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
         c.move(line_to(0, 0, 9, z=1))
     assert exc.value.diagnostics[0].line == 9
     assert "more than 5 motions" in exc.value.diagnostics[0].message
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_gouge_is_reported_once_on_its_own_line(fast: bool) -> None:
+    # found by an independent check: the concave corner of line 11 cannot be reached; the
+    # compensator held that motion back, and handing it on at M2 reported the error again
+    # on line 12 (and on 12 and 13 with the exit split over two lines). rs274 reports 11.
+    tools = parse_tool_table("T2 P2 Z0 D5.08\n")
+    head = ("G21 G90 G17 G94\nG0 X0 Y0 Z5\nF100\nT2 M6\nG41 D2\nG1 X30 Y0\n"
+            "G3 X30 Y20 I0 J10\nG1 X10\nG2 X0 Y10 I0 J-10\nG1 Y0\n")
+    for tail, lines in (("G40 G1 X-20\nM2\n", [11]), ("G40\nG1 X-20\nM2\n", None)):
+        with pytest.raises(GcodeError) as info:
+            run(head + tail, load_machine("isotropic"), tools, fast=fast)
+        got = [d.line for d in info.value.diagnostics]
+        assert len(got) == 1, info.value.diagnostics
+        assert lines is None or got == lines
+        assert "gouging" in info.value.diagnostics[0].message

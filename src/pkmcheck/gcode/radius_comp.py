@@ -269,9 +269,9 @@ class RadiusComp:
             done = comp.move(Programmed(kind, end, line, column,
                                         (line, feed, NAN, self.call_site()), center, turn))
         except GcodeError as exc:
-            raise BlockError(column, exc.diagnostics[0].message) from None
+            raise self._failed(column, exc.diagnostics[0].message) from None
         except (ValueError, OverflowError, ZeroDivisionError):
-            raise BlockError(column, _OUT_OF_RANGE) from None
+            raise self._failed(column, _OUT_OF_RANGE) from None
         self._emit(done)
         st.pos = target
         st.comp_current = _program(st, comp.current)
@@ -285,10 +285,17 @@ class RadiusComp:
         try:
             done = comp.flush(line, column)
         except GcodeError as exc:
-            raise BlockError(column, exc.diagnostics[0].message) from None
+            raise self._failed(column, exc.diagnostics[0].message) from None
         except (ValueError, OverflowError, ZeroDivisionError):
-            raise BlockError(column, _OUT_OF_RANGE) from None
+            raise self._failed(column, _OUT_OF_RANGE) from None
         self._emit(done)
+
+    def _failed(self, column: int, message: str) -> BlockError:
+        """The block's error. The compensator is dropped: the motion it holds back is the
+        one in error, and handing it on later (at M2, say) would report the error again on
+        a line without it; what follows runs uncompensated (LinuxCNC stops at the first)."""
+        self.comp = None
+        return BlockError(column, message)
 
     def _emit(self, done: list[Compensated[Tag]]) -> None:
         st = self.state
