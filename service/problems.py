@@ -222,6 +222,27 @@ class JobTimeoutError(ServiceError):
         )
 
 
+def _visible(value: Any) -> Any:
+    """``value`` with the lone surrogates of its strings written out: a byte of the
+    program that is not UTF-8 (read as U+DC80..U+DCFF) becomes ``\\xNN``, any other lone
+    surrogate ``\\uNNNN``. JSON cannot carry them as text (a strict parser, this
+    service's own, refuses the escape)."""
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+            return value
+        except UnicodeEncodeError:
+            try:
+                return value.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+            except UnicodeEncodeError:
+                return value.encode("utf-8", "backslashreplace").decode("utf-8")
+    if isinstance(value, dict):
+        return {k: _visible(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_visible(v) for v in value]
+    return value
+
+
 def problem_bytes(
     status: int,
     slug: str,
@@ -241,7 +262,7 @@ def problem_bytes(
     if instance is not None:
         body["instance"] = instance
     body.update({k: v for k, v in extra.items() if v is not None})
-    return json.dumps(body, allow_nan=False, separators=(",", ":")).encode()
+    return json.dumps(_visible(body), allow_nan=False, separators=(",", ":")).encode()
 
 
 def _response(

@@ -62,6 +62,25 @@ def test_gcode_error_is_422_with_every_positioned_error(server: Server) -> None:
     assert form["errors"] == body["errors"]
 
 
+def test_bytes_that_are_not_utf8_come_back_as_visible_text(server: Server) -> None:
+    # found by an independent check: a byte 0xFF in a parameter name came back as the
+    # lone surrogate escape "\\udcff", which strict JSON parsers (this service's own)
+    # refuse; it is written out as \\xff, and deep or long lines are 422s too
+    program = b"G21\nG0 X#<a\xffb>\nM2\n"
+    deep = "G21\nG0 X[" + "-" * 240 + "1]\n#1=1\nG0 X" + "#" * 240 + "1\nG0 X" + "[" * 130 \
+        + "1" + "]" * 130 + "\nM2\n"
+    with server.client() as client:
+        r = client.post("/v1/validate", files={"program": ("u.ngc", program)})
+        body = problem(r, 422)
+        long = problem(client.post("/v1/validate", json={"program": deep}), 422)
+    assert "\\u" not in r.text
+    assert json.loads(r.text, strict=True) == body
+    assert body["errors"] == [{"line": 2, "column": 5,
+                               "message": "named parameter #<a\\xffb> not defined"}]
+    assert [(e["line"], e["column"]) for e in long["errors"]] == [(5, 253)]
+    assert "Command too long" in long["errors"][0]["message"]
+
+
 def test_several_gcode_errors_are_all_listed(server: Server) -> None:
     program = "G21 G90\nG1 X1 Y F100\nG1 X#1\nG41 D3 X5\nM30\n"
     with server.client() as client:
