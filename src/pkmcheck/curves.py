@@ -147,16 +147,15 @@ class Curves:
         """The fraction of the path length travelled at parameters ``s`` of motions ``m``,
         ``(K,)``: ``s`` itself but on spiral arcs, whose path speed along ``s`` changes with
         the radius (there the length of the spiral from 0 to ``s``, itself a spiral, over
-        the whole one's; 1 at ``s = 1``, bit for bit)."""
+        :attr:`length`; 1 at ``s = 1``)."""
         out = s.copy()
         k = indices(self.is_arc[m] & (self.dr[m] != 0.0))
         if k.size:
             mk, sk = m[k], s[k]
-            r0, sweep = self.r0[mk], self.sweep[mk]
-            rise = self.lin[mk]
-            rise_len = np.sqrt(rise[:, 0] ** 2 + rise[:, 1] ** 2 + rise[:, 2] ** 2)
-            whole = spiral_lengths(r0, r0 + self.dr[mk], sweep, rise_len)
-            part = spiral_lengths(r0, r0 + sk * self.dr[mk], sk * sweep, sk * rise_len)
+            r0 = self.r0[mk]
+            rise = _row_norms((self.lin[mk, c] for c in range(3)), k.size)  # D: the rise
+            part = spiral_lengths(r0, r0 + sk * self.dr[mk], sk * self.sweep[mk], sk * rise)
+            whole = self.length[mk]
             with np.errstate(divide="ignore", invalid="ignore"):
                 out[k] = np.where(sk == 1.0, 1.0, np.where(whole > 0, part / whole, sk))
         return out

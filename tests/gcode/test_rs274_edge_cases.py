@@ -239,8 +239,7 @@ def test_edge_case_fast_and_general_paths_agree(program: str) -> None:
 
 #: (id, program, line, column of pkmcheck's error or None): rs274 reads at most 252 bytes
 #: before a line feed, the CR of a CRLF included, and 253 in a last line without one
-#: ("Command too long"). rs274 runs them as they are (the shared harness numbers the lines,
-#: which would lengthen them).
+#: ("Command too long"). rs274 runs them as they are (numbered, they would be longer).
 LONG_LINES = [
     ("lf-252", b"G21 F100\nG0 X1 (" + b"c" * 244 + b")\nM2\n", None),
     ("lf-253", b"G21 F100\nG0 X1 (" + b"c" * 245 + b")\nM2\n", (2, 253)),
@@ -259,34 +258,12 @@ LONG_LINES = [
 ]
 
 
-def _rs274_refuses_as_too_long(data: bytes) -> int | None:
-    """The line rs274 refuses with "Command too long" (None: it reads every line)."""
-    import os
-    import subprocess
-    import tempfile
-    from pathlib import Path
-
-    require_rs274()
-    with tempfile.TemporaryDirectory() as tmp:
-        d = Path(tmp)
-        (d / "p.ngc").write_bytes(data)
-        (d / "t.tbl").write_text("")
-        (d / "e.var").write_text("5220\t1.0\n")
-        proc = subprocess.run(["rs274", "-g", "-n", "2", "-t", "t.tbl", "-v", "e.var", "p.ngc",
-                               "out.txt"], cwd=tmp, env=dict(os.environ, HOME=tmp),
-                              stdin=subprocess.DEVNULL, capture_output=True, timeout=60)
-    text = (proc.stdout + proc.stderr).decode(errors="replace").splitlines()
-    if "Command too long" not in text:
-        return None
-    shown = text[text.index("Command too long") + 1]  # rs274 prints the line it read
-    lines = data.decode("utf-8", errors="replace").splitlines()
-    return next(k + 1 for k, line in enumerate(lines) if line.startswith(shown[:40]))
-
-
 @pytest.mark.parametrize(("program", "where"), [c[1:] for c in LONG_LINES],
                          ids=[c[0] for c in LONG_LINES])
 def test_line_length_matches_rs274(program: bytes, where: tuple[int, int] | None) -> None:
-    refused = _rs274_refuses_as_too_long(program)
+    require_rs274()
+    ref = rs274.run_rs274(program, feature_machine(), feature_tools(), numbered=False)
+    refused = ref.error_line if ref.error_message == "Command too long" else None
     assert refused == (None if where is None else where[0])
     for fast in (True, False):
         if where is None:

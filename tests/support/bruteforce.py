@@ -357,10 +357,10 @@ def joint_speeds(machine: MachineDescription, motions: Motions, i: int, feed: fl
         ell = path_length(motions, i)
     sign = -1.0 if machine.carrier == "table" else 1.0
     dm = curve_derivative(motions, i, s)
-    norm = np.linalg.norm(dm, axis=1)
+    norm = np.linalg.norm(dm, axis=1, keepdims=True)
     # a zero-length motion has no speed
-    rate = np.where(norm > 0, feed / np.where(norm > 0, norm, 1.0), 0.0)[:, None] if ell > 0 \
-        else np.zeros((s.size, 1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where((norm > 0) & (ell > 0), feed / norm, 0.0)
     pdot = sign * dm[:, 0:2] * rate
     ps = mechanism(machine, table_points(machine, curve(motions, i, s)[:, 0:2]))
     rho_dot = np.einsum("nij,nj->ni", ps.inverse_jacobian, pdot)

@@ -253,11 +253,15 @@ def parse_output(out: str) -> Rs274Result:
 
 
 def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None = None, *,
-              timeout: float = 300.0) -> Rs274Result:
-    """Interpret ``data`` with rs274 (lines numbered with N words) and rebuild its motions."""
+              timeout: float = 300.0, numbered: bool = True) -> Rs274Result:
+    """Interpret ``data`` with rs274 (lines numbered with N words) and rebuild its motions.
+
+    ``numbered=False`` runs the bytes as they are (numbering lengthens the lines: the
+    length tests need them unchanged); an error's line is then the first line that
+    begins as the block rs274 prints."""
     with tempfile.TemporaryDirectory(prefix="rs274-") as tmp:
         d = Path(tmp)
-        (d / "p.ngc").write_bytes(number_lines(data))
+        (d / "p.ngc").write_bytes(number_lines(data) if numbered else data)
         (d / "t.tbl").write_text(_rs274_tools(tools))
         (d / "e.var").write_text(var_file_inches(machine))
         env = dict(os.environ, HOME=tmp)
@@ -279,7 +283,11 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
             if "File ended with no percent sign or program end" in (block + message):
                 return res  # the one intended difference: pkmcheck accepts it
             res.error_message = message
-            if m:
+            if not numbered:
+                lines = data.decode("utf-8", errors="replace").splitlines()
+                res.error_line = next((k + 1 for k, text in enumerate(lines)
+                                       if text.startswith(block[:40])), -1)
+            elif m:
                 n = int(m.group(1))
                 last = res.line[-1] if res.line else 0
                 line = (last // 100000) * 100000 + n

@@ -165,7 +165,7 @@ def test_a_spiral_trajectory_is_timed_along_its_length() -> None:
     motions = make_motions([row])
     traj = joint_trajectory(motions, m, tolerance=1e-4)
     assert traj.t_s.size > 20
-    s = _parameters_of(motions, traj.points)
+    s = _parameters_of(traj.points)
     x, w = np.polynomial.legendre.leggauss(64)
     for sk, tk in zip(s, traj.t_s, strict=True):
         nodes = 0.5 * sk * (x + 1.0)
@@ -175,6 +175,6 @@ def test_a_spiral_trajectory_is_timed_along_its_length() -> None:
     assert traj.t_s[-1] == pytest.approx(path_length(motions, 0), rel=1e-11)
 
 
-def _parameters_of(motions: object, points: np.ndarray) -> np.ndarray:
+def _parameters_of(points: np.ndarray) -> np.ndarray:
     """``s`` of points on the spiral about the origin: the angle's fraction of 2 rad."""
     return np.clip(np.unwrap(np.arctan2(points[:, 1], points[:, 0])) / 2.0, 0.0, 1.0)

@@ -486,13 +486,21 @@ _TOO_DEEP = ("expression nested too deeply to be read (LinuxCNC's lines of 252 c
              "never nest this deep)")
 
 
+class _TooDeepError(BlockError):
+    """An expression Python cannot compile: an error of the line, never deferred to its
+    run (as a constant's 1/0 is)."""
+
+    def __init__(self, column: int) -> None:
+        super().__init__(column, _TOO_DEEP)
+
+
 def _eval(code: str, col: int, what: str = "<g-code expression>") -> Any:
     """``code`` compiled and evaluated with the helpers; a :class:`BlockError` at ``col``
     where Python cannot compile it (nesting beyond its parser's limits)."""
     try:
         return eval(compile(code, what, "eval"), dict(_HELPERS))
     except (SyntaxError, RecursionError, MemoryError):
-        raise BlockError(col, _TOO_DEEP) from None
+        raise _TooDeepError(col) from None
 
 
 def _cached(code: str, col: int, what: str = "<g-code expression>") -> Callable[[Store], Any]:
@@ -516,10 +524,10 @@ def _compile(source: str, col: int) -> Value:
     if "E." not in source:
         try:
             return float(_finite(_eval(source, col), col))
-        except BlockError as exc:
-            if exc.message == _TOO_DEEP:
-                raise
-            # a constant with an error (1/0): raised when the line runs
+        except _TooDeepError:
+            raise
+        except BlockError:
+            pass  # a constant with an error (1/0): raised when the line runs
     return _cached(f"lambda E: {_checked(source, col)}", col)
 
 
@@ -536,9 +544,9 @@ def _read_oword(r: _Reader, line: LangLine) -> None:
         src = r.value()
         try:
             v = float(_eval(src, r.col(start)))
-        except Exception as exc:  # a computed label (o#1): evaluated when run
-            if isinstance(exc, BlockError) and exc.message == _TOO_DEEP:
-                raise
+        except _TooDeepError:
+            raise
+        except Exception:  # a computed label (o#1): evaluated when run
             v = math.nan
             label_value = _compile(src, r.col(start))
         if label_value is None:
@@ -643,7 +651,7 @@ def read_language_line(text: str) -> LangLine:
     try:
         return _read_language_line(text)
     except RecursionError:  # the reader recurses once per nesting level
-        raise BlockError(1, _TOO_DEEP) from None
+        raise _TooDeepError(1) from None
 
 
 def _read_language_line(text: str) -> LangLine:

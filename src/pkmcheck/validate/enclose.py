@@ -74,7 +74,11 @@ class Problem:
     feed: FloatArray  # (N,) F, mm/min
     #: (N,) arcs whose radius changes: their path speed along ``s`` is not constant
     spiral: BoolArray
-    any_spiral: bool
+
+    @cached_property
+    def any_spiral(self) -> bool:
+        """Whether any motion is a spiral (asked by every enclosure)."""
+        return bool(self.spiral.any())
 
 
 def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
@@ -99,7 +103,7 @@ def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
         ok = (~curves.is_arc)[None, :] & (nup != 0) & (lp[None, :] > 0) & np.isfinite(s_star)
         ok &= (s_star > 0.0) & (s_star < 1.0)
         crit = np.where(ok, s_star, np.nan)
-    return Problem(st, curves, fam, fol, crit, feeds, spiral, bool(spiral.any()))
+    return Problem(st, curves, fam, fol, crit, feeds, spiral)
 
 
 def rho_of(st: Setup, i: int, nu: FloatArray, t: FloatArray) -> FloatArray:
