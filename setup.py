@@ -1,9 +1,10 @@
-"""The package list, which pyproject.toml cannot say: service/ is installed as pkmcheck_service.
+"""What pyproject.toml cannot say: the package list (service/ is installed as
+pkmcheck_service) and the optional compiled word scan.
 
 Everything else about the distribution is in pyproject.toml.
 """
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 setup(
     packages=[
@@ -12,5 +13,15 @@ setup(
         "pkmcheck_service",
         *(f"pkmcheck_service.{name}" for name in find_packages("service")),
         "pkmcheck_service.static",  # data only (the page)
+    ],
+    # The word scan of the vectorized interpreter path in C (src/pkmcheck/gcode/_wordscan.c):
+    # optional, so that an install without a C compiler or Python's headers still works
+    # and runs the same scan in numpy (pkmcheck.gcode.words), about ten times slower.
+    ext_modules=[
+        Extension(
+            "pkmcheck.gcode._wordscan",
+            ["src/pkmcheck/gcode/_wordscan.c"],
+            optional=True,
+        )
     ],
 )

@@ -1,4 +1,9 @@
-"""The fast path's word reader: exact numbers, which lines are plain, chunk boundaries."""
+"""The fast path's word reader: exact numbers, which lines are plain, chunk boundaries.
+
+Every test here runs twice: on the compiled scan (``pkmcheck.gcode._wordscan``) and on
+the numpy passes it replaces where no C compiler was there at install time; the last
+tests of ``test_wordscan.py`` hold the two to the same tables on the corpus and on
+random lines."""
 
 from __future__ import annotations
 
@@ -6,17 +11,37 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pkmcheck.errors import GcodeError
+from pkmcheck.gcode import words as words_module
 from pkmcheck.gcode.fast import MAX_CHUNK, Source
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.program import LOOKAHEAD, run
 from pkmcheck.gcode.words import LETTERS, parse_words
 from pkmcheck.kinematics.machine import load_machine
+from tests.support.references import require
 
 ISO = load_machine("isotropic")
+COMPILED = words_module._compiled
+
+
+def require_compiled() -> None:
+    """Fail in CI, else skip, when the compiled scan was not built (setup.py builds it
+    wherever a C compiler and Python's headers are: CI's machine has both)."""
+    require(COMPILED is not None, "the compiled word scan pkmcheck.gcode._wordscan",
+            "setup.py builds it when a C compiler and Python's headers are installed")
+
+
+@pytest.fixture(autouse=True, params=["compiled", "numpy"])
+def scan(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Each test on either scan."""
+    if request.param == "numpy":
+        monkeypatch.setattr(words_module, "_compiled", None)
+    else:
+        require_compiled()
+    return str(request.param)
 
 
 def words(text: bytes) -> tuple[np.ndarray, np.ndarray]:
@@ -280,7 +305,9 @@ def test_reading_ahead_on_threads_changes_nothing(
     assert m.end[n - 1].tolist() == [((n - 1) % 977) * 0.0625, -((n - 1) % 631) * 0.125, 0.0]
 
 
-@settings(max_examples=200, deadline=None)
+# (the scan fixture holds across the examples, as it should: the fill reads no words)
+@settings(max_examples=200, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     st.lists(st.one_of(st.none(), st.floats(-1e6, 1e6, allow_nan=False)), max_size=60),
     st.floats(-10, 10),
@@ -296,3 +323,4 @@ def test_forward_fill_carries_the_last_word(values: list[float | None], initial:
         held = held if v is None else v
         expected.append(held)
     assert _ffill(column, initial).tolist() == expected
+

@@ -14,15 +14,36 @@ simdjson's ``parse_eight_digits_unrolled``, D. Lemire). The value is the exact i
 mantissa divided by a power of ten: one correctly rounded division, the same double as
 ``float()`` and LinuxCNC's ``strtod`` give (mantissa below 10**15 < 2**53, power at
 most 10**15, both exact).
+
+Where a C compiler was there at install time, ``_wordscan.c`` does all of this after the
+byte classes in one pass over the bytes (about ten times faster, and without the GIL, so
+that the reader threads of a large program run beside the executing one); the numpy
+passes (:func:`_read_words_numpy`) are the same rules and the tests hold the two to the
+same tables.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.lexer import ACTIVE_COMMENTS
+
+
+def _compiled_scan() -> Callable[..., int] | None:
+    """The compiled scan (``_wordscan.c``), built at install time where a C compiler and
+    Python's headers are; else None, and the numpy passes read the words."""
+    try:
+        from pkmcheck.gcode._wordscan import scan
+    except ImportError:  # pragma: no cover - depends on the install
+        return None
+    return scan
+
+
+_compiled = _compiled_scan()
 
 __all__ = ["ALLOWED", "LETTERS", "NLET", "parse_words"]
 
@@ -88,6 +109,7 @@ _PAIR = _pair_table()
 _LETTER_INDEX = np.full(256, NLET, dtype=np.intp)
 for _k, _ch in enumerate(LETTERS):
     _LETTER_INDEX[ord(_ch)] = _LETTER_INDEX[ord(_ch.upper())] = _k
+_LETTER_BYTES = _LETTER_INDEX.astype(np.uint8).tobytes()
 #: Left padding of a chunk, so that every 16-byte window lies inside it (LF: an empty line).
 _PAD = b"\n" * MAX_WIDTH
 
@@ -265,7 +287,25 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
 
 def _read_words(buf: bytes, starts: IntArray, nl: int) -> tuple[FloatArray, BoolArray, int]:
     """:func:`parse_words` of the ``nl`` lines of ``buf`` (padded) starting at ``starts``,
-    with the first line that breaks the structure."""
+    with the first line that breaks the structure: the compiled scan if it was built,
+    else :func:`_read_words_numpy`."""
+    if _compiled is None:
+        return _read_words_numpy(buf, starts, nl)
+    cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
+    comment_break = -1
+    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
+        cls, comment_break = _blank_comments(buf, cls)
+    columns = np.full((NLET, nl + 1), np.nan)
+    bad_line = np.zeros(nl + 1, dtype=bool)
+    cut_line = _compiled(buf, cls, _PAIR, _LETTER_BYTES,
+                              np.ascontiguousarray(starts, dtype=np.int64), columns, bad_line,
+                              comment_break, _N, _G)
+    return columns[:, :nl].T, bad_line[:nl], cut_line
+
+
+def _read_words_numpy(buf: bytes, starts: IntArray, nl: int
+                      ) -> tuple[FloatArray, BoolArray, int]:
+    """:func:`_read_words` in whole-array numpy passes (no compiled scan)."""
     cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
     comment_break = -1
     if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
