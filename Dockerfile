@@ -2,12 +2,22 @@
 # (scripts/container-smoke.sh passes --build-arg BASE_IMAGE=...); anywhere else the
 # default python:3.12-slim works as it is.
 ARG BASE_IMAGE=python:3.12-slim
-FROM ${BASE_IMAGE}
+
+# --- build: the package and its compiled word scan, in a virtual environment -------------
+FROM ${BASE_IMAGE} AS build
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
-    PYTHONUNBUFFERED=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PIP_NO_CACHE_DIR=1
+
+# A C compiler for the word scan (src/pkmcheck/gcode/_wordscan.c), and Python's headers
+# where the image lacks them (Debian's python3 keeps them in python3-dev; the python:*
+# images ship them). Only this stage has them: the image below copies the environment.
+RUN apt-get update -qq \
+    && apt-get install -y -qq --no-install-recommends gcc libc6-dev >/dev/null \
+    && if [ ! -e "$(python3 -c 'import sysconfig; print(sysconfig.get_paths()["include"])')/Python.h" ]; then \
+        apt-get install -y -qq --no-install-recommends python3-dev >/dev/null; fi \
+    && rm -rf /var/lib/apt/lists/*
 
 # A virtual environment: the image's system Python stays untouched (and Debian's
 # refuses pip installs into it anyway).
@@ -21,8 +31,17 @@ COPY src ./src
 COPY service ./service
 RUN pip install --upgrade pip setuptools wheel \
     && pip install . \
-    && cd / && rm -rf /build \
-    && python3 -c "import pkmcheck, pkmcheck_service.app"
+    && python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan"
+
+# --- the service: the same base, the environment, no compiler ------------------------------
+FROM ${BASE_IMAGE}
+
+ENV PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PATH=/opt/pkmcheck/bin:$PATH
+
+COPY --from=build /opt/pkmcheck /opt/pkmcheck
+RUN python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan"
 
 RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /nonexistent \
         --shell /usr/sbin/nologin pkmcheck
