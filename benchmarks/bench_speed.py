@@ -179,6 +179,13 @@ def main() -> None:
             f"targets were set on: this machine runs at {REFERENCE_RS274_S / ref:.0%} of "
             "its speed"
         )
+    from pkmcheck.gcode import words
+
+    print(
+        "word scan: "
+        + ("compiled (pkmcheck.gcode._wordscan)" if words._compiled is not None else
+           "numpy passes (the compiled scan was not built: no C compiler at install)")
+    )
 
 
 if __name__ == "__main__":

@@ -5,6 +5,8 @@ random lines."""
 
 from __future__ import annotations
 
+import random
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -104,31 +106,31 @@ def test_the_scans_agree_on_random_words() -> None:
     # numbers, blanks inside words, comments after them, and now and then a character
     # that breaks the structure (all lines after it in the chunk go to the general path);
     # read in chunks of several sizes
-    rng = np.random.default_rng(5)
+    rng = random.Random(5)
     letters = list("GXYZIJKRFNSxyz")
-    pool = random_numbers(rng, 5000) + EDGES * 10
+    pool = random_numbers(np.random.default_rng(5), 5000) + EDGES * 10
     lines = []
     for _ in range(8_000):
         # distinct letters, and one of them twice now and then
-        chosen = list(rng.choice(letters, size=int(rng.integers(0, 6)), replace=False))
+        chosen = rng.sample(letters, rng.randrange(6))
         if chosen and rng.random() < 0.05:
             chosen.append(chosen[0])
         words = []
         for letter in chosen:
-            gap = str(rng.choice(["", "", "", "", "", "", " ", "\t"]))
+            gap = rng.choice(["", "", "", "", "", "", " ", "\t"])
             # G and N mostly with the values they take (G0-G3; N a line number)
             if letter in "Gg" and rng.random() < 0.9:
-                number = str(rng.choice(["0", "1", "2", "3", "01", "+1", "2.0", "4", "38"]))
+                number = rng.choice(["0", "1", "2", "3", "01", "+1", "2.0", "4", "38"])
             elif letter in "Nn" and rng.random() < 0.9:
-                number = str(rng.integers(0, 10**6))
+                number = str(rng.randrange(10**6))
             else:
-                number = str(rng.choice(pool))
+                number = rng.choice(pool)
             after = "(c)" if rng.random() < 0.03 else ""
-            words.append(str(letter) + gap + number + after)
+            words.append(letter + gap + number + after)
         if rng.random() < 0.003:
-            words.insert(int(rng.integers(0, len(words) + 1)),
-                         str(rng.choice(["(", ")", ";", "M3", "(msg,x)", "#1", "X", "Y-"])))
-        lines.append(str(rng.choice(["", " ", "\t"])).join(words))
+            words.insert(rng.randrange(len(words) + 1),
+                         rng.choice(["(", ")", ";", "M3", "(msg,x)", "#1", "X", "Y-"]))
+        lines.append(rng.choice(["", " ", "\t"]).join(words))
     data = ("\n".join(lines) + "\n").encode()
     compared = sum(both_scans(data, chunk) for chunk in (7, 100, 4096))
     assert compared > 8_000
