@@ -273,7 +273,9 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
         out = (d / "out.txt").read_text(errors="replace") if (d / "out.txt").exists() else ""
     res = parse_output(out)
     if proc.returncode != 0:
-        msgs = (proc.stdout + proc.stderr).decode(errors="replace").splitlines()
+        # lines at LF only: splitlines() would also cut a block rs274 prints at its
+        # vertical tab or form feed
+        msgs = (proc.stdout + proc.stderr).decode(errors="replace").split("\n")
         msgs = [m for m in msgs if m.strip() and m.strip() != "executing"]
         # rs274 prints the message, then the offending block text
         if msgs:
@@ -284,7 +286,7 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
                 return res  # the one intended difference: pkmcheck accepts it
             res.error_message = message
             if not numbered:
-                lines = data.decode("utf-8", errors="replace").splitlines()
+                lines = data.decode("utf-8", errors="replace").split("\n")
                 res.error_line = next((k + 1 for k, text in enumerate(lines)
                                        if text.startswith(block[:40])), -1)
             elif m:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from pkmcheck.gcode.lexer import comment_close
+from pkmcheck.gcode.rs274 import LINE_BLANKS, LINE_TRAILING
 from pkmcheck.gcode.state import BlockError
 
 __all__ = [
@@ -33,7 +34,7 @@ __all__ = [
 
 #: Marks a comment in the cleaned line (comments are items, as in LinuxCNC).
 COMMENT = "\x01"
-_BLANK = frozenset(" \t\r\v\f")
+_BLANK = frozenset(LINE_BLANKS)
 _DIGITS = frozenset("0123456789")
 _WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
 #: LinuxCNC's TOLERANCE_EQUAL (interp_internal.hh): EQ, NE, LE, GE compare within it.
@@ -655,7 +656,7 @@ def read_language_line(text: str) -> LangLine:
 
 
 def _read_language_line(text: str) -> LangLine:
-    s, cols, comments = _clean(text)
+    s, cols, comments = _clean(text.rstrip(LINE_TRAILING))
     line = LangLine(comments=comments)
     r = _Reader(s, cols)
     if r.peek() == "/":

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 from pkmcheck.errors import Diagnostic
+from pkmcheck.gcode.rs274 import LINE_BLANKS, LINE_TRAILING
 
 __all__ = [
     "ACTIVE_COMMENTS",
@@ -32,7 +33,7 @@ __all__ = [
     "split_lines",
 ]
 
-_SPACE = frozenset(" \t\r\v\f")
+_SPACE = frozenset(LINE_BLANKS)
 _DIGITS = frozenset("0123456789")
 #: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table).
 _WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
@@ -166,6 +167,7 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         line stops at its first problem).
     """
     block = Block(line)
+    text = text.rstrip(LINE_TRAILING)
     n = len(text)
     i = 0
     while i < n and text[i] in _SPACE:
@@ -213,6 +215,10 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
                      "comments")
             elif c.isprintable() and not ("\udc80" <= c <= "\udcff"):
                 fail(col, f"bad character {c!r}: not a G-code word letter")
+            elif c < " " or c == "\x7f":
+                fail(col, f"bad character (code {ord(c)}): a control character, which "
+                     "LinuxCNC refuses outside comments (a vertical tab or a form feed "
+                     "only ends a line)")
             else:
                 fail(col, f"bad character (code {ord(c) & 0xFF if c >= chr(0xDC80) else ord(c)}"
                      "): G-code is ASCII outside comments")

@@ -49,6 +49,12 @@ RADIUS_TOL_INCH_AS_MM = 0.00005 * MM_PER_INCH
 LINE_BYTES_MAX = 253
 LINE_TOO_LONG = ("line too long: LinuxCNC reads at most 252 characters before a line's end "
                  "(253 in a last line without one) and refuses longer lines ('Command too long')")
+#: What LinuxCNC drops inside a line (close_and_downcase: blanks and tabs; a CR is read as
+#: a blank too, measured with rs274).
+LINE_BLANKS = " \t\r"
+#: What read_text strips from the end of a line: C's isspace (a vertical tab or a form
+#: feed is refused anywhere else, "Bad character used").
+LINE_TRAILING = " \t\r\n\v\f"
 #: interp_internal.hh: TINY, for arc_data_r.
 TINY = 1e-12
 #: interp_internal.hh: G83_RAPID_DELTA = 0.010 in; G73/G83 back off this much.

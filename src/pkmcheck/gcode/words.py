@@ -57,7 +57,7 @@ NLET = len(LETTERS)
 _N = LETTERS.index("n")
 _G = LETTERS.index("g")
 #: Every byte a plain line may contain.
-ALLOWED = bytes(sorted(set(b" \t\r\v\f0123456789.+-") | set(LETTERS.encode())
+ALLOWED = bytes(sorted(set(b" \t\r0123456789.+-") | set(LETTERS.encode())
                        | set(LETTERS.upper().encode())))
 #: Widest number read (sign, digits and dot); longer ones are left to the general path.
 MAX_WIDTH = 16
@@ -67,7 +67,9 @@ MAX_DIGITS = 15
 
 def _class_table() -> bytes:
     table = bytearray([BAD] * 256)
-    for c in b" \t\r\v\f":
+    # (a vertical tab or a form feed is a bad character: a line that ends with one goes
+    # to the general path, which strips it as LinuxCNC does)
+    for c in b" \t\r":
         table[c] = SPACE
     table[ord("\n")] = LF
     for c in b"0123456789":
