@@ -165,6 +165,10 @@ CASES: list[tuple[str, str, str]] = [
      "G21 F100\nG0 X1\x0b\nG0 X2\x0c \nG0 X3 (a)\x0b\n\x0c\n#1 = [1 + 2]\x0c\nG0 X#1\nM2\n",
      "accepted"),
     ("control-characters-in-comments", "G21 F100\nG0 X1 (a\x0bb\x0cc)\nM2\n", "accepted"),
+    # LinuxCNC reads a line as a C string: a NUL byte ends it
+    ("nul-ends-the-line", "G21 F100\nG0 X1\x00Y2\nG0 Z2\n\x00G0 X9\nM2\n", "accepted"),
+    ("nul-in-a-comment", "G21 F100\nG0 X1 (a\x00b)\nM2\n", "rejected"),
+    ("nul-in-an-expression", "G21 F100\n#1 = [1 +\x00 2]\nM2\n", "rejected"),
     ("trailing-form-feed-long-run",
      "G21 F100\n" + "".join(f"G1 X{i} Y1\x0c\n" for i in range(40)) + "M2\n", "accepted"),
     ("percent-with-text", "% comment\nG21 F100\nG0 X1\nM2\n", "rejected"),
@@ -288,3 +292,14 @@ def test_line_length_matches_rs274(program: bytes, where: tuple[int, int] | None
         assert (first.line, first.column) == where
         assert "Command too long" in first.message
 
+
+
+def test_the_end_of_a_line_at_a_nul_byte_is_noticed() -> None:
+    # what LinuxCNC does not read is not dropped silently: a notice names the line and
+    # the column where it stops (the motions are rs274's: nul-ends-the-line above)
+    program = interpret(b"G21 F100\nG0 X1\x00Y2\nG0 Z2\nM2\n", feature_machine())
+    m = program.motions
+    assert m.end[0, 1] == m.start[0, 1]  # Y2, after the NUL, is not read
+    notes = [(n.line, n.message) for n in program.notices if "NUL" in n.message]
+    assert notes == [(2, "a NUL byte ends the line for LinuxCNC: the rest of the line (from "
+                         "column 6) is not read")]

@@ -63,6 +63,13 @@ class LineInterpreter(Interpreter):
         self.line = lineno
         self.params.line = lineno
         before = len(self.diags)
+        nul = text.find("\x00")
+        if nul >= 0:
+            # LinuxCNC reads a line as a C string: it ends at a NUL byte (measured with
+            # rs274: "G0 X1<NUL>Y2" moves to X1; a comment open there is unclosed)
+            text = text[:nul]
+            self.note("NUL", lineno, f"a NUL byte ends the line for LinuxCNC: the rest of "
+                      f"the line (from column {nul + 1}) is not read")
         block = lex_line(text, lineno, self.diags)
         if block is None:
             # the lexer does not know the program's name: the diagnostics get it here

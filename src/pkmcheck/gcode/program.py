@@ -132,7 +132,7 @@ class _Runner:
             col = src.too_long(i)  # skipped lines are read too (LinuxCNC's read_text)
             if col:
                 raise BlockError(col, LINE_TOO_LONG)
-            text = src.text(i)
+            text = src.text(i).split("\x00", 1)[0]  # a C string, as in run_text_line
             if not _OLINE.match(text):
                 return None
             lang = read_language_line(text)
