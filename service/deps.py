@@ -339,6 +339,10 @@ async def read_program_input(request: Request, settings: SettingsDep) -> RawProg
     fields: dict[str, str] = {}
     try:
         for name, value in form.multi_items():
+            if name in fields or (name == "program" and program is not None):
+                # one value each: which of two would be the user's intent is a guess
+                raise BadRequestError(name, f"the form has the field '{name}' more than "
+                                      "once; send it once")
             if isinstance(value, UploadFile):
                 data = await value.read()
                 if name == "program":

@@ -34,7 +34,10 @@ __all__ = [
     "ValidateRequest",
 ]
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+#: A number in JSON (an integer or a decimal), finite: strict, so that ``true`` or ``"1"``
+#: is an error naming the field rather than a coordinate of 1 mm (pydantic's lax mode
+#: takes both).
+Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
 OutputFormat = TrajectoryFormat | PlotFormat  # the names of pkmcheck.formats.FORMATS
@@ -70,7 +73,7 @@ class ValidateRequest(_Request):
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
     tolerance: Annotated[
-        float, Field(ge=MIN_TOLERANCE_MM, lt=MAX_TOLERANCE_MM, allow_inf_nan=False)
+        float, Field(ge=MIN_TOLERANCE_MM, lt=MAX_TOLERANCE_MM, allow_inf_nan=False, strict=True)
     ] = Field(default=0.001, description="trajectory tolerance, mm")
     trajectory: bool = Field(
         default=False, description="include the joint trajectory in the report"

@@ -77,6 +77,11 @@ def test_json_and_toml_files(tmp_path: Path) -> None:
         ({"work_offsets": {"G99": [0, 0, 0]}}, "work_offsets", "unknown work offset"),
         ({"legs": []}, "", "exactly 2 legs"),
         ({"z_travel": [0, "a"]}, "z_travel.1", "valid number"),
+        # numbers only (pydantic's lax mode would read these as 1 and 150)
+        ({"rapid_rate": True}, "rapid_rate", "valid number"),
+        ({"z_travel": [0, "150"]}, "z_travel.1", "valid number"),
+        ({"legs": [{"rail_origin": [0, 0], "rail_angle_deg": 0, "length": True}] * 2},
+         "legs.0.length", "valid number"),
     ],
 )
 def test_bad_machine_names_the_field(

@@ -146,6 +146,10 @@ def test_bad_machine_in_kinematics_and_form(server: Server) -> None:
         ({"program": "G0 X0\nM30\n", "tolerance": "fine"}, "tolerance"),
         ({"program": "G0 X0\nM30\n", "offset": [1, 2]}, "offset"),
         ({"program": "G0 X0\nM30\n", "offset": [1, 2, "z"]}, "offset.2"),
+        # numbers only: lax conversions would make these 1 mm, 3 mm and 1 mm
+        ({"program": "G0 X0\nM30\n", "offset": [True, 0, 0]}, "offset.0"),
+        ({"program": "G0 X0\nM30\n", "initial_position": [0, "3", 0]}, "initial_position.1"),
+        ({"program": "G0 X0\nM30\n", "tolerance": True}, "tolerance"),
         ({"program": "G0 X0\nM30\n", "format": "xml"}, "format"),
         ({"program": "G0 X0\nM30\n", "colour": "red"}, "colour"),
         ({"programme": "G0 X0\nM30\n"}, "program"),
@@ -173,6 +177,27 @@ def test_bad_form_field_is_400(server: Server, data: dict[str, str], field: str)
     with server.client() as client:
         r = client.post("/v1/trajectory", files={"program": ("p.ngc", b"G0 X1\nM30\n")}, data=data)
     assert problem(r, 400)["field"] == field
+
+
+@pytest.mark.parametrize(
+    ("files", "data", "field"),
+    [
+        ([("program", ("a.ngc", b"G0 X1\nM30\n")), ("program", ("b.ngc", b"G0 X2\nM30\n"))],
+         {}, "program"),
+        ([("program", ("a.ngc", b"G0 X1\nM30\n"))], {"machine": ["isotropic", "biglide"]},
+         "machine"),
+    ],
+)
+def test_a_form_field_sent_twice_is_400(
+    server: Server, files: list[tuple[str, tuple[str, bytes]]], data: dict[str, object],
+    field: str,
+) -> None:
+    # nothing the user sent is dropped: of two programs (or machines), neither is guessed
+    with server.client() as client:
+        r = client.post("/v1/validate", files=files, data=data)
+    answer = problem(r, 400)
+    assert answer["field"] == field
+    assert f"'{field}' more than once" in answer["detail"]
 
 
 def test_form_without_program_and_bad_tool_table(server: Server) -> None:

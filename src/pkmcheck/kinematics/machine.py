@@ -53,10 +53,14 @@ MIN_LEG_MM = 1e-3
 #: an interior, which bounds that nearly meet do not leave.
 MIN_LAMBDA_ROOM = 1e-3
 
+# strict: a number (an integer or a decimal), never a boolean or a string that pydantic's
+# lax mode would turn into one (``true`` as a leg of 1 mm)
 Finite = Annotated[
-    float, Field(ge=-MAX_COORDINATE_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False)
+    float, Field(ge=-MAX_COORDINATE_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False, strict=True)
 ]
-Positive = Annotated[float, Field(gt=0, le=MAX_COORDINATE_MM, allow_inf_nan=False)]
+Positive = Annotated[
+    float, Field(gt=0, le=MAX_COORDINATE_MM, allow_inf_nan=False, strict=True)
+]
 Mode = Literal[-1, 1]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
@@ -89,7 +93,9 @@ class Leg(BaseModel):
 
     rail_origin: Vec2
     rail_angle_deg: Finite
-    length: Annotated[float, Field(ge=MIN_LEG_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False)]
+    length: Annotated[
+        float, Field(ge=MIN_LEG_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False, strict=True)
+    ]
     working_mode: Mode = 1
 
 
@@ -101,7 +107,7 @@ class MachineTool(BaseModel):
     number: Annotated[int, Field(ge=1, le=99999)]
     pocket: Annotated[int, Field(ge=0, le=99999)] | None = None
     offset: Vec3 = (0.0, 0.0, 0.0)
-    diameter: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
+    diameter: Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)] = 0.0
 
 
 class MachineDescription(BaseModel):
