@@ -8,6 +8,7 @@ from __future__ import annotations
 import random
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -134,3 +135,28 @@ def test_the_scans_agree_on_random_words() -> None:
     data = ("\n".join(lines) + "\n").encode()
     compared = sum(both_scans(data, chunk) for chunk in (7, 100, 4096))
     assert compared > 8_000
+
+
+def test_the_compiled_scan_refuses_inputs_that_would_read_outside_its_buffers() -> None:
+    # its contract is checked, not assumed: classes index a 64-entry table, and the line
+    # starts bound every read (words.py never breaks either; another caller must not
+    # make the scan read outside its buffers)
+    require_compiled()
+    from pkmcheck.gcode._wordscan import scan
+
+    buf = words_module._PAD + b"X1\nM3\nX2\n"
+    tables = (words_module._PAIR, words_module._LETTER_BYTES)
+
+    def run(classes: np.ndarray, starts: list[int]) -> int:
+        nl = len(starts)
+        return scan(buf, classes, *tables, np.array(starts, dtype=np.int64),
+                    np.full((11, nl + 1), np.nan), np.zeros(nl + 1, dtype=bool), -1, 9, 0)
+
+    good = np.frombuffer(buf.translate(words_module._CLASS), dtype=np.uint8)
+    assert run(good, [16, 19, 22]) == 1  # M3 breaks the structure on the second line
+    with pytest.raises(ValueError, match="class above 7"):
+        run(np.full(len(buf), 200, dtype=np.uint8), [16, 19, 22])
+    with pytest.raises(ValueError, match="not ascending"):
+        run(good, [19, 16, 22])
+    with pytest.raises(ValueError, match="not ascending"):
+        run(good, [16, 19, len(buf) + 1])

@@ -71,8 +71,10 @@ static Py_ssize_t scan_words(const unsigned char *buf, const unsigned char *cls,
     if (comment_break - 1 >= 0 && (broken < 0 || comment_break - 1 < broken))
         broken = comment_break - 1;
     Py_ssize_t cut_line = broken < 0 ? nl : line_at(starts, nl, broken + 1);
+    if (cut_line < 0) /* a break before the first line (the padding rules it out) */
+        cut_line = 0;
     Py_ssize_t cut = cut_line >= nl ? n : (Py_ssize_t)starts[cut_line];
-    for (Py_ssize_t i = cut_line < 0 ? 0 : cut_line; i <= nl; i++)
+    for (Py_ssize_t i = cut_line; i <= nl; i++)
         bad_line[i] = 1;
 
     Py_ssize_t line = 0;         /* the line of the word being read */
@@ -158,14 +160,30 @@ static PyObject *scan(PyObject *self, PyObject *args)
         || bad_line.len != nl + 1 || n_index < 0 || n_index >= nlet || g_index < 0
         || g_index >= nlet) {
         PyErr_SetString(PyExc_ValueError, "scan: buffers of inconsistent sizes");
+    } else if ((uintptr_t)starts.buf % sizeof(int64_t) || (uintptr_t)columns.buf % sizeof(double)) {
+        PyErr_SetString(PyExc_ValueError, "scan: starts and columns must be aligned arrays");
     } else {
-        Py_ssize_t cut_line;
+        Py_ssize_t cut_line = -1;
+        int valid = 1;
+        const unsigned char *c = cls.buf;
+        const int64_t *st = starts.buf;
         Py_BEGIN_ALLOW_THREADS
-        cut_line = scan_words(buf.buf, cls.buf, buf.len, pairs.buf, letters.buf, starts.buf,
-                              nl, columns.buf, (int)nlet, bad_line.buf, comment_break,
-                              n_index, g_index);
+        /* the contract, checked so that no input reads outside the buffers: classes 0-7
+         * (they index the 64 pair codes), line starts ascending inside the chunk */
+        for (Py_ssize_t k = 0; k < buf.len && valid; k++)
+            valid = c[k] < 8;
+        for (Py_ssize_t i = 0; i < nl && valid; i++)
+            valid = st[i] >= 0 && st[i] <= buf.len && (i == 0 || st[i] >= st[i - 1]);
+        if (valid)
+            cut_line = scan_words(buf.buf, cls.buf, buf.len, pairs.buf, letters.buf,
+                                  starts.buf, nl, columns.buf, (int)nlet, bad_line.buf,
+                                  comment_break, n_index, g_index);
         Py_END_ALLOW_THREADS
-        result = PyLong_FromSsize_t(cut_line);
+        if (valid)
+            result = PyLong_FromSsize_t(cut_line);
+        else
+            PyErr_SetString(PyExc_ValueError,
+                            "scan: a class above 7, or line starts not ascending in the chunk");
     }
     PyBuffer_Release(&buf);
     PyBuffer_Release(&cls);
