@@ -15,8 +15,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pkmcheck.errors import GcodeError
+from pkmcheck.gcode import fast
 from pkmcheck.gcode import words as words_module
-from pkmcheck.gcode.fast import MAX_CHUNK, Source
+from pkmcheck.gcode.fast import Source
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.program import LOOKAHEAD, run
 from pkmcheck.gcode.words import LETTERS, parse_words
@@ -256,6 +257,17 @@ def run_like_the_general_path(lines: list[str]) -> Motions:
     return m
 
 
+#: The largest chunk in the tests of chunk boundaries (the mechanics do not depend on the
+#: size: with the real fast.MAX_CHUNK, four times as many lines would take a minute).
+MAX_CHUNK = 1 << 14
+
+
+@pytest.fixture
+def small_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(fast, "MAX_CHUNK", MAX_CHUNK)
+
+
+@pytest.mark.usefixtures("small_chunks")
 @pytest.mark.parametrize("breaks", [(), (MAX_CHUNK - 1, MAX_CHUNK, MAX_CHUNK + 1),
                                     (1, 2 * MAX_CHUNK + 3)])
 def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> None:
@@ -280,6 +292,7 @@ def test_long_runs_in_chunks_match_the_general_path(breaks: tuple[int, ...]) -> 
     assert m.feed[20] == m.feed[21] == 420.0
 
 
+@pytest.mark.usefixtures("small_chunks")
 @pytest.mark.parametrize("readers", [0, 1, 2, 3])
 def test_reading_ahead_on_threads_changes_nothing(
     readers: int, monkeypatch: pytest.MonkeyPatch

@@ -54,8 +54,11 @@ assert NLET == 11
 _COMMENT = re.compile(rb"\([^()]*\)")
 
 MIN_CHUNK = 64
-#: Lines per call at most: the per-word arrays of a chunk stay in the caches.
-MAX_CHUNK = 1 << 14
+#: Lines per call at most. With the compiled word scan, per-chunk work is mostly numpy's
+#: per-call cost: 65,536 lines a chunk took 0.66 s instead of 0.75 s (16,384) to validate
+#: the 10⁶-line benchmark program, medians of 9, for 3 MB more peak memory; 131,072 gained
+#: nothing more.
+MAX_CHUNK = 1 << 16
 
 
 def _grown(size: int) -> int:
