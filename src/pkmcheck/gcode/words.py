@@ -16,10 +16,11 @@ mantissa divided by a power of ten: one correctly rounded division, the same dou
 most 10**15, both exact).
 
 Where a C compiler was there at install time, ``_wordscan.c`` does all of this after the
-byte classes in one pass over the bytes (about ten times faster, and without the GIL, so
-that the reader threads of a large program run beside the executing one); the numpy
-passes (:func:`_read_words_numpy`) are the same rules and the tests hold the two to the
-same tables.
+byte classes in one pass over the bytes (reading the words of the 10⁶-line benchmark
+program took 0.20 s instead of 0.61 s on one core), without the GIL, so that the reader
+threads of a large program run beside the executing one; the numpy passes
+(:func:`_read_words_numpy`) are the same rules and the tests hold the two to the same
+tables.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ import numpy.typing as npt
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.gcode.lexer import ACTIVE_COMMENTS
 
+__all__ = ["ALLOWED", "LETTERS", "NLET", "parse_words"]
+
 
 def _compiled_scan() -> Callable[..., int] | None:
     """The compiled scan (``_wordscan.c``), built at install time where a C compiler and
@@ -43,9 +46,8 @@ def _compiled_scan() -> Callable[..., int] | None:
     return scan
 
 
+#: The compiled scan, or None (the tests set it to None to run the numpy passes).
 _compiled = _compiled_scan()
-
-__all__ = ["ALLOWED", "LETTERS", "NLET", "parse_words"]
 
 U64Array = npt.NDArray[np.uint64]
 
