@@ -96,6 +96,13 @@ class Curves:
     def __len__(self) -> int:
         return int(self.r0.shape[0])
 
+    @functools.cached_property
+    def spiral(self) -> BoolArray:
+        """``(N,)`` the arcs whose radius changes: their path speed along ``s`` is not
+        constant (:meth:`tangent_norms`)."""
+        out: BoolArray = self.is_arc & (self.dr != 0.0)
+        return out
+
     def subset(self, idx: IntArray) -> Curves:
         """The curves of motions ``idx``, in that order."""
         return Curves(
@@ -149,7 +156,7 @@ class Curves:
         the radius (there the length of the spiral from 0 to ``s``, itself a spiral, over
         :attr:`length`; 1 at ``s = 1``)."""
         out = s.copy()
-        k = indices(self.is_arc[m] & (self.dr[m] != 0.0))
+        k = indices(self.spiral[m])
         if k.size:
             mk, sk = m[k], s[k]
             r0 = self.r0[mk]

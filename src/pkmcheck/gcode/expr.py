@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from pkmcheck.gcode.lexer import comment_close
-from pkmcheck.gcode.rs274 import LINE_BLANKS, LINE_TRAILING
+from pkmcheck.gcode.rs274 import LINE_BLANKS
 from pkmcheck.gcode.state import BlockError
 
 __all__ = [
@@ -648,7 +648,8 @@ def _read_items(r: _Reader, line: LangLine) -> None:
 
 
 def read_language_line(text: str) -> LangLine:
-    """Read one line (without its terminator); raises :class:`BlockError` if unreadable."""
+    """Read one line (as :func:`~pkmcheck.gcode.lexer.read_text` leaves it); raises
+    :class:`BlockError` if unreadable."""
     try:
         return _read_language_line(text)
     except RecursionError:  # the reader recurses once per nesting level
@@ -656,7 +657,7 @@ def read_language_line(text: str) -> LangLine:
 
 
 def _read_language_line(text: str) -> LangLine:
-    s, cols, comments = _clean(text.rstrip(LINE_TRAILING))
+    s, cols, comments = _clean(text)
     line = LangLine(comments=comments)
     r = _Reader(s, cols)
     if r.peek() == "/":

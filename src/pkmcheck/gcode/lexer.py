@@ -30,6 +30,7 @@ __all__ = [
     "comment_close",
     "decode_source",
     "lex_line",
+    "read_text",
     "split_lines",
 ]
 
@@ -153,13 +154,27 @@ def _number(text: str, start: int) -> tuple[float | None, int, str]:
 TOO_LARGE = "number too large: it does not fit a double (at most about 1.8e308)"
 
 
+def read_text(text: str) -> tuple[str, int]:
+    """A line as LinuxCNC's ``read_text`` leaves it for reading, and the column (1-based)
+    where a NUL byte cut it (0: none).
+
+    The line is a C string: it ends at a NUL byte (measured with rs274: ``G0 X1<NUL>Y2``
+    moves to X1, and a comment open there is unclosed); C's ``isspace`` is stripped from
+    its end (a vertical tab or a form feed is a bad character anywhere else).
+    """
+    nul = text.find("\x00")
+    if nul >= 0:
+        text = text[:nul]
+    return text.rstrip(LINE_TRAILING), nul + 1
+
+
 def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | None:
     """Words and comments of one line; ``None`` (with diagnostics added) if unreadable.
 
     Parameters
     ----------
     text
-        The line without its terminator.
+        The line as :func:`read_text` leaves it.
     line
         Its 1-based number, for diagnostics.
     diagnostics
@@ -167,7 +182,6 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
         line stops at its first problem).
     """
     block = Block(line)
-    text = text.rstrip(LINE_TRAILING)
     n = len(text)
     i = 0
     while i < n and text[i] in _SPACE:

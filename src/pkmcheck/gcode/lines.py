@@ -16,7 +16,7 @@ from __future__ import annotations
 from pkmcheck.gcode.expr import LangLine, OWord, read_language_line
 from pkmcheck.gcode.fast import Source
 from pkmcheck.gcode.interpreter import Interpreter
-from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line
+from pkmcheck.gcode.lexer import Block, Word, active_comment, lex_line, read_text
 from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.gcode.rs274 import LINE_TOO_LONG, MAX_ERRORS
 from pkmcheck.gcode.state import BlockError, EndOfProgramError
@@ -63,13 +63,10 @@ class LineInterpreter(Interpreter):
         self.line = lineno
         self.params.line = lineno
         before = len(self.diags)
-        nul = text.find("\x00")
-        if nul >= 0:
-            # LinuxCNC reads a line as a C string: it ends at a NUL byte (measured with
-            # rs274: "G0 X1<NUL>Y2" moves to X1; a comment open there is unclosed)
-            text = text[:nul]
+        text, nul = read_text(text)
+        if nul:
             self.note("NUL", lineno, f"a NUL byte ends the line for LinuxCNC: the rest of "
-                      f"the line (from column {nul + 1}) is not read")
+                      f"the line (from column {nul}) is not read")
         block = lex_line(text, lineno, self.diags)
         if block is None:
             # the lexer does not know the program's name: the diagnostics get it here

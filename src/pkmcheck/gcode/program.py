@@ -18,6 +18,7 @@ from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
 from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
+from pkmcheck.gcode.lexer import read_text
 from pkmcheck.gcode.lines import LineInterpreter
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.gcode.rs274 import LINE_TOO_LONG, MAX_ERRORS
@@ -132,7 +133,7 @@ class _Runner:
             col = src.too_long(i)  # skipped lines are read too (LinuxCNC's read_text)
             if col:
                 raise BlockError(col, LINE_TOO_LONG)
-            text = src.text(i).split("\x00", 1)[0]  # a C string, as in run_text_line
+            text = read_text(src.text(i))[0]
             if not _OLINE.match(text):
                 return None
             lang = read_language_line(text)

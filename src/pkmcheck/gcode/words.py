@@ -289,16 +289,22 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     return table, bad
 
 
+def _classes(buf: bytes) -> tuple[npt.NDArray[np.uint8], int]:
+    """The byte classes of ``buf`` with its plain comments blanked, and the offset of the
+    first byte a comment breaks the plain lines at (-1: none; :func:`_blank_comments`)."""
+    cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
+    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
+        return _blank_comments(buf, cls)
+    return cls, -1
+
+
 def _read_words(buf: bytes, starts: IntArray, nl: int) -> tuple[FloatArray, BoolArray, int]:
     """:func:`parse_words` of the ``nl`` lines of ``buf`` (padded) starting at ``starts``,
     with the first line that breaks the structure: the compiled scan if it was built,
     else :func:`_read_words_numpy`."""
     if _compiled is None:
         return _read_words_numpy(buf, starts, nl)
-    cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
-    comment_break = -1
-    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
-        cls, comment_break = _blank_comments(buf, cls)
+    cls, comment_break = _classes(buf)
     columns = np.full((NLET, nl + 1), np.nan)
     bad_line = np.zeros(nl + 1, dtype=bool)
     cut_line = _compiled(buf, cls, _PAIR, _LETTER_BYTES,
@@ -310,10 +316,7 @@ def _read_words(buf: bytes, starts: IntArray, nl: int) -> tuple[FloatArray, Bool
 def _read_words_numpy(buf: bytes, starts: IntArray, nl: int
                       ) -> tuple[FloatArray, BoolArray, int]:
     """:func:`_read_words` in whole-array numpy passes (no compiled scan)."""
-    cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
-    comment_break = -1
-    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
-        cls, comment_break = _blank_comments(buf, cls)
+    cls, comment_break = _classes(buf)
     pair = cls[:-1] * np.uint8(8)
     pair += cls[1:]
     flags = pair.tobytes().translate(_PAIR)

@@ -84,7 +84,7 @@ class Problem:
 def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
     w, w0 = functionals(st)
     fam = Family.of(curves, w, w0)
-    spiral = curves.is_arc & (curves.dr != 0.0)
+    spiral = curves.spiral
     least = curves.length
     if spiral.any():
         n = len(curves)
