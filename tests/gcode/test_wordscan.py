@@ -96,10 +96,13 @@ EDGES = ["1234567890.12345", "-123456789.12345", "-1234567890.12345", "+12345678
 
 
 def test_the_scans_agree_on_numbers_of_every_width() -> None:
+    # each number twice on a plain line (N first, as it must be), the edge numbers too:
+    # the plain lines' values are compared, the others' verdicts
     rng = np.random.default_rng(11)
     numbers = random_numbers(rng, 5000) + EDGES
-    data = "".join(f"G1 X{v} Y-{v[::-1]} N1\n" for v in numbers).encode()
-    both_scans(data, 777)
+    data = "".join(f"N{i} G1 X{v} Y{numbers[i - 1]}\n"
+                   for i, v in enumerate(numbers)).encode()
+    assert both_scans(data, 777) > 4500
 
 
 def test_the_scans_agree_on_random_words() -> None:
