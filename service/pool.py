@@ -35,6 +35,7 @@ import contextlib
 import logging
 import multiprocessing
 import multiprocessing.connection
+import os
 import pickle
 import traceback
 from collections.abc import Callable, Mapping
@@ -104,6 +105,11 @@ async def _readable(conn: multiprocessing.connection.Connection) -> None:
         await ready
     finally:
         loop.remove_reader(fd)
+        # uvloop's add_reader makes the descriptor non-blocking (asyncio's does not), and
+        # the large transfers in threads read and write it as a blocking pipe: with
+        # O_NONBLOCK left set, a large answer fails with EAGAIN as soon as the reader
+        # catches up with the writer (seen as a "worker lost" on half the large answers)
+        os.set_blocking(fd, True)
 
 
 async def _receive(conn: multiprocessing.connection.Connection) -> Any:

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import asyncio
 import gc
+import os
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -53,6 +55,37 @@ def test_a_worker_freezes_what_its_warm_up_allocated_and_still_validates() -> No
     (frozen, tracked), content = asyncio.run(run())
     assert frozen > 10 * tracked  # numpy, pydantic, scipy, matplotlib and the zones
     assert b'"ok":true' in content and b'"motions":3' in content
+
+
+def echo(data: bytes) -> bytes:
+    return data
+
+
+class _NonBlockingReaders(asyncio.SelectorEventLoop):
+    """An event loop whose ``add_reader`` makes the descriptor non-blocking, as uvloop's
+    does (asyncio's leaves it as it is)."""
+
+    def add_reader(self, fd: Any, callback: Any, *args: Any) -> None:
+        os.set_blocking(fd, False)
+        super().add_reader(fd, callback, *args)
+
+
+def test_large_messages_cross_under_a_loop_that_makes_pipes_non_blocking() -> None:
+    # 8 MB each way, five times: far beyond a socket pair's buffer, so the thread that
+    # reads (or writes) catches up with the other side and must wait for it, not fail
+    # with EAGAIN (which the pool took for a dead worker)
+    payload = os.urandom(8 * 2**20)
+
+    async def run() -> list[bool]:
+        pool = WorkerPool(size=1, timeout_s=60)
+        await pool.start()
+        try:
+            return [await pool.run(echo, payload) == payload for _ in range(5)]
+        finally:
+            await pool.close()
+
+    with asyncio.Runner(loop_factory=_NonBlockingReaders) as runner:
+        assert runner.run(run()) == [True] * 5
 
 
 def test_memory_limit_is_413_and_the_process_replaced() -> None:
