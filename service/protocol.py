@@ -5,27 +5,43 @@ its headers every second keeps a connection (and a file descriptor) forever. Her
 connection must deliver the complete headers of each request within ``header_timeout_s``
 of the connection being made or of the previous answer being sent; otherwise it is
 closed. (The body has its own deadline, in :class:`~.middleware.BodyLimitMiddleware`.)
+
+A request that is not valid HTTP/1.1 (a bad request line, a header without a colon, a
+``Content-Length`` that is not a number) gets its 400 as ``application/problem+json``
+like every other error of the service, with h11's sentence naming what was wrong,
+instead of uvicorn's ``text/plain`` "Invalid HTTP request received.".
 """
 
 from __future__ import annotations
 
 import asyncio
+from http import HTTPStatus
+from typing import Any
 
+import h11
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
+from .problems import PROBLEM_MEDIA_TYPE, problem_bytes
 from .settings import get_settings
 
 __all__ = ["GuardedH11Protocol"]
 
 
 class GuardedH11Protocol(H11Protocol):
-    """:class:`H11Protocol` that closes a connection whose request headers are late.
+    """:class:`H11Protocol` that closes a connection whose request headers are late, and
+    answers a request that is not valid HTTP/1.1 with a problem.
 
     The deadline is ``PKMCHECK_HEADER_TIMEOUT_S``, read from the settings of the process
     (a plain class, so that uvicorn's worker processes can import it by name).
     """
 
     _header_timer: asyncio.TimerHandle | None = None
+    _bad_request: h11.RemoteProtocolError | None = None
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._h11_next_event = self.conn.next_event
+        self.conn.next_event = self._next_event  # type: ignore[method-assign]
 
     def _arm(self) -> None:
         self._disarm()
@@ -60,4 +76,41 @@ class GuardedH11Protocol(H11Protocol):
         super().on_response_complete()
         if not self.transport.is_closing():
             self._arm()
+
+    def _next_event(self) -> h11.Event | type[h11.NEED_DATA] | type[h11.PAUSED]:
+        try:
+            return self._h11_next_event()
+        except h11.RemoteProtocolError as exc:
+            # uvicorn's handler answers with a fixed sentence: keep h11's for the answer
+            self._bad_request = exc
+            raise
+
+    def send_400_response(self, msg: str) -> None:
+        exc = self._bad_request
+        status = exc.error_status_hint if exc is not None else 400
+        if not 400 <= status < 500:  # 501: a Transfer-Encoding h11 does not implement
+            status = 400
+        sentence = str(exc) if exc is not None and str(exc) else msg.rstrip(".")
+        body = problem_bytes(
+            status,
+            "bad-request",
+            f"the request is not valid HTTP/1.1 ({sentence}); expected a request line, "
+            "headers of the form 'Name: value' and a Content-Length that is a number",
+        )
+        headers = [
+            (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
+            (b"content-length", str(len(body)).encode()),
+            (b"connection", b"close"),
+        ]
+        for event in (
+            h11.Response(
+                status_code=status, headers=headers, reason=HTTPStatus(status).phrase
+            ),
+            h11.Data(data=body),
+            h11.EndOfMessage(),
+        ):
+            output = self.conn.send(event)
+            if output is not None:
+                self.transport.write(output)
+        self.transport.close()
 

@@ -339,6 +339,36 @@ def test_413_is_decided_before_the_body_arrives(guarded: Server) -> None:
     assert b"application/problem+json" in answer
 
 
+@pytest.mark.parametrize(
+    ("head", "sentence"),
+    [
+        (b"POST /v1/validate HTTP/1.1\r\nHost: x\r\nContent-Length: ten\r\n\r\n",
+         "bad Content-Length"),
+        (b"POST /v1/validate HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\n"
+         b"Content-Length: 6\r\n\r\n", "conflicting Content-Length headers"),
+        (b"POST /v1/validate HTTP/1.1\r\nHost x\r\n\r\n", "illegal header line"),
+        (b"GARBAGE\r\n\r\n", "illegal request line"),
+    ],
+    ids=["content-length-not-a-number", "two-content-lengths", "no-colon", "request-line"],
+)
+def test_invalid_http_gets_a_problem_naming_what_is_wrong(
+    server: Server, head: bytes, sentence: str
+) -> None:
+    # h11 refuses these before any ASGI code runs; the answer is still a problem, with
+    # h11's own sentence, and the connection is closed
+    answer = _raw_request(server.port, head, b"")
+    status_line, rest = answer.split(b"\r\n", 1)
+    assert status_line == b"HTTP/1.1 400 Bad Request"
+    headers, body = rest.split(b"\r\n\r\n", 1)
+    assert b"content-type: application/problem+json" in headers.lower()
+    assert b"connection: close" in headers.lower()
+    problem_body = json.loads(body)
+    assert problem_body["status"] == 400
+    assert problem_body["type"] == "urn:pkmcheck:problem:bad-request"
+    assert problem_body["detail"].startswith("the request is not valid HTTP/1.1 (")
+    assert sentence in problem_body["detail"]
+
+
 def test_413_counts_a_chunked_body_while_it_streams(guarded: Server) -> None:
     # No Content-Length: the limit is found by counting. Only a little more than the limit
     # is sent and the connection is left open: the server must answer without the rest.
