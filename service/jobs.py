@@ -362,6 +362,13 @@ def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
     errors) raises :class:`NotInline` for a worker process to answer it in full.
     """
     inputs = _inputs(raw)
+    if inputs.format not in (None, "json"):
+        # the report is JSON only: another format here is a request for another endpoint
+        raise OptionError(
+            "format",
+            f"expected json (or no format) for a report, got {inputs.format!r}: "
+            "POST /v1/trajectory answers csv or gcode, POST /v1/plot svg or png",
+        )
     if inline and (
         inputs.trajectory or not any(inputs.machine is m for m in _machines.values())
     ):

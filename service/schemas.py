@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from pkmcheck.formats import PlotFormat, TrajectoryFormat
+from pkmcheck.errors import OptionError
+from pkmcheck.formats import PlotFormat, TrajectoryFormat, format_named
 from pkmcheck.kinematics import MachineDescription
 from pkmcheck.pipeline import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
@@ -40,7 +41,9 @@ __all__ = [
 Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 Vec2 = tuple[Finite, Finite]
 Vec3 = tuple[Finite, Finite, Finite]
-OutputFormat = TrajectoryFormat | PlotFormat  # the names of pkmcheck.formats.FORMATS
+#: The names of :data:`pkmcheck.formats.FORMATS`, as one literal (a union of the two
+#: would make pydantic name the field ``format.literal['json','csv','gcode']``).
+OutputFormat = Literal[TrajectoryFormat, PlotFormat]
 
 MachineField = Annotated[
     str | dict[str, Any],
@@ -85,6 +88,17 @@ class ValidateRequest(_Request):
             "POST /v1/trajectory, svg or png for POST /v1/plot"
         ),
     )
+
+    @field_validator("format", mode="before")
+    @classmethod
+    def _known_format(cls, value: object) -> object:
+        # the sentence a form's field gets: every format, by kind
+        if isinstance(value, str):
+            try:
+                format_named(value)
+            except OptionError as exc:
+                raise ValueError(exc.detail) from None
+        return value
 
 
 class ValidateForm(BaseModel):

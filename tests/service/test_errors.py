@@ -144,7 +144,7 @@ def test_bad_machine_in_kinematics_and_form(server: Server) -> None:
     [
         ({"program": "G0 X0\nM30\n", "tolerance": -1}, "tolerance"),
         ({"program": "G0 X0\nM30\n", "tolerance": "fine"}, "tolerance"),
-        ({"program": "G0 X0\nM30\n", "offset": [1, 2]}, "offset"),
+        ({"program": "G0 X0\nM30\n", "offset": [1, 2]}, "offset.2"),  # Z is missing
         ({"program": "G0 X0\nM30\n", "offset": [1, 2, "z"]}, "offset.2"),
         # numbers only: lax conversions would make these 1 mm, 3 mm and 1 mm
         ({"program": "G0 X0\nM30\n", "offset": [True, 0, 0]}, "offset.0"),
@@ -160,7 +160,7 @@ def test_bad_machine_in_kinematics_and_form(server: Server) -> None:
 def test_bad_option_is_400_naming_the_field(server: Server, body: object, field: str) -> None:
     with server.client() as client:
         answer = problem(client.post("/v1/validate", json=body), 400)
-    assert answer["field"] == field or answer["field"].startswith(field + ".")
+    assert answer["field"] == field
 
 
 @pytest.mark.parametrize(
@@ -177,6 +177,41 @@ def test_bad_form_field_is_400(server: Server, data: dict[str, str], field: str)
     with server.client() as client:
         r = client.post("/v1/trajectory", files={"program": ("p.ngc", b"G0 X1\nM30\n")}, data=data)
     assert problem(r, 400)["field"] == field
+
+
+@pytest.mark.parametrize(
+    ("path", "fmt", "detail"),
+    [
+        ("/v1/plot", "bmp",
+         "option 'format': expected json, csv, gcode (trajectory), svg or png (plot), got 'bmp'"),
+        ("/v1/trajectory", "bmp",
+         "option 'format': expected json, csv, gcode (trajectory), svg or png (plot), got 'bmp'"),
+        ("/v1/plot", "csv", "option 'format': expected svg or png for a plot, got 'csv'"),
+        ("/v1/trajectory", "svg",
+         "option 'format': expected json, csv or gcode for a trajectory, got 'svg'"),
+        ("/v1/validate", "csv",
+         "option 'format': expected json (or no format) for a report, got 'csv': "
+         "POST /v1/trajectory answers csv or gcode, POST /v1/plot svg or png"),
+        ("/v1/validate", "svg",
+         "option 'format': expected json (or no format) for a report, got 'svg': "
+         "POST /v1/trajectory answers csv or gcode, POST /v1/plot svg or png"),
+    ],
+)
+@pytest.mark.parametrize("as_form", [False, True], ids=["json", "form"])
+def test_a_format_the_endpoint_does_not_answer_is_400_saying_which_it_does(
+    server: Server, path: str, fmt: str, detail: str, as_form: bool
+) -> None:
+    # the same sentence from a JSON body and from a form (the model once named the
+    # field "format.literal['json','csv','gcode']"; /v1/validate ignored the format)
+    with server.client() as client:
+        if as_form:
+            r = client.post(path, files={"program": ("p.ngc", b"G0 X1\nM30\n")},
+                            data={"format": fmt})
+        else:
+            r = client.post(path, json={"program": "G0 X1\nM30\n", "format": fmt})
+    answer = problem(r, 400)
+    assert answer["field"] == "format"
+    assert answer["detail"] == detail
 
 
 @pytest.mark.parametrize(
