@@ -58,6 +58,7 @@ __all__ = [
     "install",
     "problem_bytes",
     "problem_responses",
+    "status_title",
 ]
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
@@ -243,6 +244,17 @@ def _visible(value: Any) -> Any:
     return value
 
 
+#: The two statuses RFC 9110 renamed, by their RFC 9110 names: Python's ``HTTPStatus``
+#: gives the old ones before 3.13 ("Request Entity Too Large", "Unprocessable Entity"),
+#: and a problem's ``title`` must not depend on the Python the service runs on.
+_RENAMED_IN_RFC_9110 = {413: "Content Too Large", 422: "Unprocessable Content"}
+
+
+def status_title(status: int) -> str:
+    """The phrase of ``status`` (RFC 9110), the same on every Python version."""
+    return _RENAMED_IN_RFC_9110.get(status) or HTTPStatus(status).phrase
+
+
 def problem_bytes(
     status: int,
     slug: str,
@@ -252,7 +264,7 @@ def problem_bytes(
     **extra: Any,
 ) -> bytes:
     """The JSON text of a problem (also used by the ASGI middleware, before FastAPI)."""
-    title = HTTPStatus(status).phrase
+    title = status_title(status)
     body: dict[str, Any] = {
         "type": "about:blank" if slug == "" else _TYPE_BASE + slug,
         "title": title,
@@ -355,7 +367,7 @@ def install(app: FastAPI) -> None:
 
     async def on_http_error(request: Request, exc: Exception) -> Response:
         assert isinstance(exc, StarletteHTTPException)
-        detail = exc.detail if isinstance(exc.detail, str) else HTTPStatus(exc.status_code).phrase
+        detail = exc.detail if isinstance(exc.detail, str) else status_title(exc.status_code)
         return _response(request, exc.status_code, "", detail, headers=exc.headers)
 
     async def on_unexpected(request: Request, exc: Exception) -> Response:
@@ -375,7 +387,7 @@ def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     out: dict[int | str, dict[str, Any]] = {}
     for status in statuses:
         entry: dict[str, Any] = {
-            "description": HTTPStatus(status).phrase,
+            "description": status_title(status),
             "content": {PROBLEM_MEDIA_TYPE: {"schema": {"$ref": "#/components/schemas/Problem"}}},
         }
         if status == 503:

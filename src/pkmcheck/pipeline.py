@@ -79,7 +79,8 @@ def parse_vector(text: str, option: str) -> tuple[float, float, float]:
     Raises
     ------
     OptionError
-        Naming ``option`` when ``text`` is not three finite comma-separated numbers.
+        Naming ``option`` when ``text`` is not three finite comma-separated numbers, or
+        one is beyond ±1,000,000 mm.
     """
     parts = [p.strip() for p in text.split(",")]
     try:
@@ -88,7 +89,21 @@ def parse_vector(text: str, option: str) -> tuple[float, float, float]:
         values = []
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise OptionError(option, f"expected three numbers X,Y,Z in mm, got {text!r}")
+    _check_coordinates(option, values, text)
     return values[0], values[1], values[2]
+
+
+def _check_coordinates(option: str, values: Sequence[float], given: object) -> None:
+    """Refuse a coordinate beyond what a machine description may hold (±1,000,000 mm):
+    the position or offset becomes part of the machine the report describes."""
+    from pkmcheck.kinematics.machine import MAX_COORDINATE_MM
+
+    if any(abs(v) > MAX_COORDINATE_MM for v in values):
+        raise OptionError(
+            option,
+            f"expected coordinates within ±{MAX_COORDINATE_MM:,.0f} mm (machine coordinates), "
+            f"got {given!r}",
+        )
 
 
 def machine_for_request(
@@ -115,7 +130,7 @@ def machine_for_request(
     Raises
     ------
     OptionError
-        For a non-finite or mis-shaped vector.
+        For a non-finite or mis-shaped vector, or a coordinate beyond ±1,000,000 mm.
     """
     update: dict[str, object] = {}
     for name, vec in (("offset", offset), ("initial_position", initial_position)):
@@ -124,6 +139,7 @@ def machine_for_request(
         vals = tuple(float(v) for v in vec)
         if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
             raise OptionError(name, f"expected three finite numbers (mm), got {list(vec)!r}")
+        _check_coordinates(name, vals, list(vals))
         if name == "offset":
             offsets = dict(machine.work_offsets)
             offsets["G54"] = vals

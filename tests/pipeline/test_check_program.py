@@ -10,7 +10,13 @@ import pytest
 from pkmcheck.errors import OptionError
 from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.kinematics import preset
-from pkmcheck.pipeline import MAX_TOLERANCE_MM, check_program, check_tolerance, machine_for_request
+from pkmcheck.pipeline import (
+    MAX_TOLERANCE_MM,
+    check_program,
+    check_tolerance,
+    machine_for_request,
+    parse_vector,
+)
 from pkmcheck.trajectory import joint_trajectory, to_csv
 from pkmcheck.validate import validate_program
 
@@ -71,3 +77,43 @@ def test_tolerance_accepted_and_floor() -> None:
     assert check_tolerance(1e-4, floor=1e-4) == 1e-4
     with pytest.raises(OptionError, match=r"at least 0\.0001 mm, got 5e-05"):
         check_tolerance(5e-5, floor=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("field", "vector"),
+    [
+        ("offset", (0.0, 2e6, 0.0)),
+        ("initial_position", (0.0, 1.1256439980885837e146, 9007199254740992.0)),
+        ("initial_position", (-1_000_000.001, 0.0, 0.0)),
+    ],
+)
+def test_a_coordinate_beyond_what_a_machine_may_hold_is_refused(
+    field: str, vector: tuple[float, float, float]
+) -> None:
+    # the offset and the initial position become part of the machine the report
+    # describes, which holds coordinates within ±1,000,000 mm (a report once described
+    # a machine at 1.1e146 mm that its own schema refuses)
+    with pytest.raises(OptionError) as exc:
+        machine_for_request(preset("isotropic"), **{field: vector})
+    assert exc.value.option == field
+    assert exc.value.detail.startswith(
+        "expected coordinates within ±1,000,000 mm (machine coordinates), got ["
+    )
+
+
+def test_coordinates_at_the_bound_are_kept() -> None:
+    machine = machine_for_request(
+        preset("isotropic"), offset=(1e6, -1e6, 0.0), initial_position=(-1e6, 1e6, 5.0)
+    )
+    assert machine.work_offsets["G54"] == (1e6, -1e6, 0.0)
+    assert machine.initial_position == (-1e6, 1e6, 5.0)
+
+
+def test_parse_vector_refuses_a_coordinate_beyond_the_bound() -> None:
+    assert parse_vector("1e6, -1e6, 0", "--offset") == (1e6, -1e6, 0.0)
+    with pytest.raises(OptionError) as exc:
+        parse_vector("0,2e6,0", "--offset")
+    assert str(exc.value) == (
+        "option '--offset': expected coordinates within ±1,000,000 mm (machine coordinates), "
+        "got '0,2e6,0'"
+    )

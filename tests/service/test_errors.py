@@ -58,6 +58,9 @@ def test_gcode_error_is_422_with_every_positioned_error(server: Server) -> None:
         )
     assert body["errors"] == [{"line": 5, "column": 8, "message": "Y word without a number"}]
     assert body["field"] == "program"
+    # RFC 9110's name, whatever the Python (its HTTPStatus says "Unprocessable Entity"
+    # before 3.13)
+    assert body["title"] == "Unprocessable Content"
     assert body["instance"] == "/v1/validate"
     assert form["errors"] == body["errors"]
 
@@ -150,6 +153,10 @@ def test_bad_machine_in_kinematics_and_form(server: Server) -> None:
         ({"program": "G0 X0\nM30\n", "offset": [True, 0, 0]}, "offset.0"),
         ({"program": "G0 X0\nM30\n", "initial_position": [0, "3", 0]}, "initial_position.1"),
         ({"program": "G0 X0\nM30\n", "tolerance": True}, "tolerance"),
+        # within what a machine description holds (±1,000,000 mm)
+        ({"program": "G0 X0\nM30\n", "offset": [0, 2e6, 0]}, "offset.1"),
+        ({"program": "", "initial_position": [0.0, 1.1256439980885837e146, 0.0]},
+         "initial_position.1"),
         ({"program": "G0 X0\nM30\n", "format": "xml"}, "format"),
         ({"program": "G0 X0\nM30\n", "colour": "red"}, "colour"),
         ({"programme": "G0 X0\nM30\n"}, "program"),
@@ -167,6 +174,8 @@ def test_bad_option_is_400_naming_the_field(server: Server, body: object, field:
     ("data", "field"),
     [
         ({"offset": "1,2"}, "offset"),
+        ({"offset": "0,2e6,0"}, "offset"),
+        ({"initial_position": "[0, 0, -1000000.5]"}, "initial_position"),
         ({"tolerance": "-3"}, "tolerance"),
         ({"trajectory": "maybe"}, "trajectory"),
         ({"format": "pdf"}, "format"),
@@ -372,6 +381,7 @@ def test_413_is_decided_before_the_body_arrives(guarded: Server) -> None:
     answer = _raw_request(guarded.port, head, b"", timeout=30.0)
     assert answer.startswith(b"HTTP/1.1 413 ")
     assert b"application/problem+json" in answer
+    assert json.loads(answer.split(b"\r\n\r\n", 1)[1])["title"] == "Content Too Large"
 
 
 @pytest.mark.parametrize(
