@@ -150,13 +150,19 @@ def test_sigterm_finishes_quickly(tmp_path: Path) -> None:
         {"PKMCHECK_MAX_CONCURRENT": "1", "PKMCHECK_SHUTDOWN_TIMEOUT_S": "1"},
         tmp_path / "server.log",
     )
+    outcome: list[object] = []
+
+    def post() -> None:
+        try:
+            outcome.append(
+                httpx.post(f"{srv.url}/v1/validate", json={"program": SLOW_PROGRAM}, timeout=60)
+            )
+        except httpx.TransportError as exc:
+            outcome.append(exc)
+
+    client_thread = threading.Thread(target=post, daemon=True)
     try:
-        threading.Thread(
-            target=lambda: httpx.post(
-                f"{srv.url}/v1/validate", json={"program": SLOW_PROGRAM}, timeout=60
-            ),
-            daemon=True,
-        ).start()
+        client_thread.start()
         with srv.client() as client:
             _wait_busy(client)
         workers = _children(srv.process.pid)
@@ -168,6 +174,10 @@ def test_sigterm_finishes_quickly(tmp_path: Path) -> None:
         if srv.process.poll() is None:
             stop_server(srv)
     assert elapsed < 6.0, f"{elapsed:.1f} s"
+    # the request in flight past the shutdown timeout is cut, not left hanging
+    client_thread.join(timeout=10)
+    assert len(outcome) == 1
+    assert isinstance(outcome[0], httpx.RemoteProtocolError), outcome
     for pid in workers:
         assert not Path(f"/proc/{pid}").exists() or ") Z " in Path(f"/proc/{pid}/stat").read_text()
 
