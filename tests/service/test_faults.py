@@ -174,10 +174,16 @@ def test_sigterm_finishes_quickly(tmp_path: Path) -> None:
         if srv.process.poll() is None:
             stop_server(srv)
     assert elapsed < 6.0, f"{elapsed:.1f} s"
-    # the request in flight past the shutdown timeout is cut, not left hanging
+    # the request in flight is answered 503 (its worker process stopped) or cut when the
+    # shutdown timeout passes first; never left hanging
     client_thread.join(timeout=10)
     assert len(outcome) == 1
-    assert isinstance(outcome[0], httpx.RemoteProtocolError), outcome
+    answer = outcome[0]
+    if isinstance(answer, httpx.Response):
+        assert answer.status_code == 503, answer.text
+        assert answer.headers["content-type"] == "application/problem+json"
+    else:
+        assert isinstance(answer, httpx.RemoteProtocolError), answer
     for pid in workers:
         assert not Path(f"/proc/{pid}").exists() or ") Z " in Path(f"/proc/{pid}/stat").read_text()
 
