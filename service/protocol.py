@@ -113,4 +113,3 @@ class GuardedH11Protocol(H11Protocol):
             if output is not None:
                 self.transport.write(output)
         self.transport.close()
-
