@@ -308,8 +308,8 @@ def _read_words(buf: bytes, starts: IntArray, nl: int) -> tuple[FloatArray, Bool
     columns = np.full((NLET, nl + 1), np.nan)
     bad_line = np.zeros(nl + 1, dtype=bool)
     cut_line = _compiled(buf, cls, _PAIR, _LETTER_BYTES,
-                              np.ascontiguousarray(starts, dtype=np.int64), columns, bad_line,
-                              comment_break, _N, _G)
+                         np.ascontiguousarray(starts, dtype=np.int64), columns, bad_line,
+                         comment_break, _N, _G)
     return columns[:, :nl].T, bad_line[:nl], cut_line
 
 
