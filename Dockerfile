@@ -3,14 +3,15 @@
 # default python:3.12-slim works as it is.
 ARG BASE_IMAGE=python:3.12-slim
 
-# --- build: the package and its compiled word scan, in a virtual environment -------------
+# --- build: the package and its compiled parts, in a virtual environment ----------------
 FROM ${BASE_IMAGE} AS build
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PIP_NO_CACHE_DIR=1
 
-# A C compiler for the word scan (src/pkmcheck/gcode/_wordscan.c), and Python's headers
+# A C compiler for the word scan and the enclosures (src/pkmcheck/gcode/_wordscan.c,
+# src/pkmcheck/validate/_enclose.c), and Python's headers
 # where the image lacks them (Debian's python3 keeps them in python3-dev; the python:*
 # images ship them). Only this stage has them: the image below copies the environment.
 RUN apt-get update -qq \
@@ -31,7 +32,7 @@ COPY src ./src
 COPY service ./service
 RUN pip install --upgrade pip setuptools wheel \
     && pip install . \
-    && python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan"
+    && python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan, pkmcheck.validate._enclose"
 
 # --- the service: the same base, the environment, no compiler ------------------------------
 FROM ${BASE_IMAGE}
@@ -41,7 +42,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PATH=/opt/pkmcheck/bin:$PATH
 
 COPY --from=build /opt/pkmcheck /opt/pkmcheck
-RUN python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan"
+RUN python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan, pkmcheck.validate._enclose"
 
 RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /nonexistent \
         --shell /usr/sbin/nologin pkmcheck

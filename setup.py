@@ -1,5 +1,5 @@
 """What pyproject.toml cannot say: the package list (service/ is installed as
-pkmcheck_service) and the optional compiled word scan.
+pkmcheck_service) and the optional compiled word scan and enclosures.
 
 Everything else about the distribution is in pyproject.toml.
 """
@@ -22,6 +22,17 @@ setup(
             "pkmcheck.gcode._wordscan",
             ["src/pkmcheck/gcode/_wordscan.c"],
             optional=True,
-        )
+        ),
+        # The enclosures of the validation in C (src/pkmcheck/validate/_enclose.c): as
+        # optional; without it the numpy functions of pkmcheck.validate.enclose compute
+        # the same enclosures, several times slower on a small program. No contraction
+        # of a*b + c into fused multiply-adds: the C follows the numpy expressions'
+        # roundings operation by operation.
+        Extension(
+            "pkmcheck.validate._enclose",
+            ["src/pkmcheck/validate/_enclose.c"],
+            extra_compile_args=["-ffp-contract=off"],
+            optional=True,
+        ),
     ],
 )
