@@ -31,6 +31,7 @@ _WORST_KEEP = 64
 _LAMBDA_MIN = KINDS.index("lambda_min")
 _LAMBDA_MAX = KINDS.index("lambda_max")
 _KIND_NAMES = np.array(KINDS)
+_BIGGEST = float(np.finfo(np.float64).max)
 
 
 def _objective(
@@ -323,7 +324,12 @@ def global_extremes(
                 extra = indices(mark[fast.cell])
                 cand = np.concatenate([cand, extra])
                 all_bound = np.concatenate([all_bound, block[fast.cell[extra]]])
-        all_bound = np.nan_to_num(all_bound, nan=-np.inf)
+        # NaN bounds to −inf (refined first), ±inf to ±the largest double: the values of
+        # np.nan_to_num(all_bound, nan=-np.inf), without its Python wrapper (which cost
+        # more than the search itself on a small program)
+        all_bound = np.where(
+            np.isnan(all_bound), -np.inf, clipped(all_bound, -_BIGGEST, _BIGGEST)
+        )
         if cand.size > 4096:
             top = np.argpartition(all_bound, 4095)[:4096]
             cand, all_bound = cand[top], all_bound[top]
