@@ -10,6 +10,8 @@ A request that is not valid HTTP/1.1 (a bad request line, a header without a col
 ``Content-Length`` that is not a number) gets its 400 as ``application/problem+json``
 like every other error of the service, with h11's sentence naming what was wrong,
 instead of uvicorn's ``text/plain`` "Invalid HTTP request received.".
+
+A response's head and body leave in one write (:class:`_WritesOfOneTurn`).
 """
 
 from __future__ import annotations
@@ -25,6 +27,44 @@ from .problems import PROBLEM_MEDIA_TYPE, problem_bytes
 from .settings import get_settings
 
 __all__ = ["GuardedH11Protocol"]
+
+
+class _WritesOfOneTurn:
+    """A connection's transport whose writes made in one turn of the event loop leave as
+    one ``write``, at the end of the turn.
+
+    uvicorn writes a response's head and its body separately: a second ``send`` system
+    call for every answer, and a second wake-up of the client, which reads the head
+    before the body is there (measured on the one-client benchmark: 0.3-0.5 ms of a 2 ms
+    round trip of a small answer). A streamed answer's pieces come in separate turns and
+    leave as they came. Closing sends what is held first; everything else is the
+    transport's.
+    """
+
+    def __init__(self, transport: asyncio.Transport, loop: asyncio.AbstractEventLoop) -> None:
+        self._transport = transport
+        self._loop = loop
+        self._held: list[bytes] = []
+
+    def write(self, data: bytes) -> None:
+        if not data:
+            return
+        if not self._held:
+            self._loop.call_soon(self.flush)
+        self._held.append(data)
+
+    def flush(self) -> None:
+        if self._held:
+            data = b"".join(self._held)
+            self._held.clear()
+            self._transport.write(data)
+
+    def close(self) -> None:
+        self.flush()
+        self._transport.close()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._transport, name)
 
 
 class GuardedH11Protocol(H11Protocol):
@@ -60,6 +100,8 @@ class GuardedH11Protocol(H11Protocol):
 
     def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
         super().connection_made(transport)
+        # after uvicorn's own set-up, which reads and pauses through the transport itself
+        self.transport = _WritesOfOneTurn(transport, self.loop)  # type: ignore[assignment]
         self._arm()
 
     def connection_lost(self, exc: Exception | None) -> None:
