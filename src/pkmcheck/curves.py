@@ -408,24 +408,26 @@ class Family:
 
     ``f_k(s) = a + b·s + r(s)·(p cos φ(s) + q sin φ(s))`` for motion ``i``: column ``i``
     of row ``k`` (rows are contiguous: every computation runs on 1-D arrays).
-    Built from linear functionals ``f = M·w + w_0`` by :meth:`of`.
+    Built from linear functionals ``f = M·w + w_0`` by :meth:`of`, whose ``a``, ``b``,
+    ``p``, ``q`` are the four planes of one ``(4, K, N)`` array, ``rows`` (the compiled
+    enclosures read it as it is).
     """
 
     a: FloatArray
     b: FloatArray
     p: FloatArray
     q: FloatArray
+    rows: FloatArray | None = None
 
     @staticmethod
     def of(curves: Curves, w: FloatArray, w0: FloatArray) -> Family:
         """The functions ``M(s)·w_k + w0_k`` for functionals ``w (3, K)``, ``w0 (K,)``."""
-
-        return Family(
-            a=linear_rows(w, curves.base, w0),
-            b=linear_rows(w, curves.lin),
-            p=linear_rows(w, curves.ea),
-            q=linear_rows(w, curves.eb),
-        )
+        rows = np.empty((4, w.shape[1], len(curves)))
+        rows[0] = linear_rows(w, curves.base, w0)
+        rows[1] = linear_rows(w, curves.lin)
+        rows[2] = linear_rows(w, curves.ea)
+        rows[3] = linear_rows(w, curves.eb)
+        return Family(a=rows[0], b=rows[1], p=rows[2], q=rows[3], rows=rows)
 
     def values(self, curves: Curves, m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``f(s)`` and ``f'(s)`` at points ``(m, s)``, each ``(K, n)``."""

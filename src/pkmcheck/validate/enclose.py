@@ -112,8 +112,10 @@ class Problem:
         ``a, b, p, q`` ``(4, 5, N)``; the curves' ``φ_0, Δ, r_0, dr`` ``(4, N)``; ``is_arc``
         as bytes; ``crit`` ``(2, N)``; the machine's numbers and the thresholds, in the
         order of ``_enclose.c``'s ``P_*``."""
-        st, c = self.st, self.curves
-        fam = np.ascontiguousarray(np.stack([self.fam.a, self.fam.b, self.fam.p, self.fam.q]))
+        st, c, f = self.st, self.curves, self.fam
+        # the family as it was built (no copy: on a large program it is most of the
+        # problem's memory); the curves' four columns are a small copy
+        fam = f.rows if f.rows is not None else np.stack([f.a, f.b, f.p, f.q])
         arcs = np.ascontiguousarray(np.stack([c.phi0, c.sweep, c.r0, c.dr]), dtype=np.float64)
         params = np.array(
             [
@@ -136,9 +138,9 @@ class Problem:
             dtype=np.float64,
         )
         return (
-            fam,
+            np.ascontiguousarray(fam, dtype=np.float64),
             arcs,
-            np.ascontiguousarray(c.is_arc, dtype=np.uint8),
+            np.ascontiguousarray(c.is_arc).view(np.uint8),
             np.ascontiguousarray(self.crit, dtype=np.float64),
             params,
         )
