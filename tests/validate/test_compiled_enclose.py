@@ -22,14 +22,20 @@ import pytest
 
 import pkmcheck.validate.enclose as enclose_module
 import pkmcheck.validate.extremes as extremes_module
+from pkmcheck.curves import Paths
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
+from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import preset
+from pkmcheck.timing import effective_feeds
 from pkmcheck.validate import validate_program
-from pkmcheck.validate.enclose import Problem, enclose, point_values
+from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
+from pkmcheck.validate.setup import make_setup, resolve
 from pkmcheck.zone import resolve_machine
+from tests.support.bruteforce import make_motions
 from tests.support.references import corpus_files, require
 from tests.validate.test_enclose_parts import _pieces, _problem
+from tests.validate.test_random_machines import random_machine, random_rows
 
 # (the package's ``pave`` is the function: the module by its full name)
 pave_module = importlib.import_module("pkmcheck.validate.pave")
@@ -84,13 +90,36 @@ def both(
     return reference
 
 
-@pytest.mark.parametrize("seed", range(16))
-def test_the_enclosures_agree_on_random_machines(seed: int) -> None:
-    # random 2-PRR machines and chains of lines and arcs, some beyond the reach; pieces
-    # wide and narrow, in every mode the validation calls: whole motions (first round),
-    # refinement pieces with the mean-value forms, the summary's (no speeds), points
+def _spiral_problem(seed: int) -> tuple[Problem, np.random.Generator]:
+    """:func:`_problem`'s chains with every arc's end moved off its circle (up to 0.1 mm,
+    as LinuxCNC accepts): spiral arcs, whose radius changes along the motion."""
+    rng = np.random.default_rng(1000 + seed)
+    machine = random_machine(rng)
+    rows = random_rows(rng, 60.0, 12)
+    for row in rows:
+        if row["kind"] == MotionKind.ARC:
+            end = np.array(row["end"], dtype=float)
+            end[:2] += rng.uniform(-0.1, 0.1, 2)
+            row["end"] = tuple(end)
+    motions = make_motions(rows)
+    resolved = resolve(machine)
+    paths = Paths.of(motions)
+    feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
+    every = np.arange(len(paths))
+    return make_problem(make_setup(resolved), paths.curves(every), feeds), rng
+
+
+@pytest.mark.parametrize("spiral", [False, True])
+@pytest.mark.parametrize("seed", range(12))
+def test_the_enclosures_agree_on_random_machines(seed: int, spiral: bool) -> None:
+    # random 2-PRR machines and chains of lines and arcs (or spiral arcs), some beyond the
+    # reach; pieces wide and narrow, in every mode the validation calls: whole motions
+    # (first round), refinement pieces with the mean-value forms, the summary's (no
+    # speeds), points
     require_compiled()
-    pb, rng = _problem(seed)
+    pb, rng = _spiral_problem(seed) if spiral else _problem(seed)
+    if spiral:
+        assert pb.any_spiral
     n = len(pb.curves)
     whole = (None, np.zeros(n), np.ones(n))
     m, s0, s1 = _pieces(pb, rng, 400)
