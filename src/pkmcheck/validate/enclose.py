@@ -4,11 +4,13 @@ Sections: interval helpers; the problem (functionals along the curves, critical 
 ρ along lines); the enclosure of the legs (reach, serial singularity, ρ, joint speed), of
 Z, of ``S``, ``D`` and λ, of the parallel singularity; point values for the report.
 
-Where a C compiler was there at install time, ``_enclose.c`` computes :func:`enclose` piece
-by piece in one pass, with the same expressions in the same order of operations (a small
-program's enclosure took 0.03 ms instead of 0.6 ms: the numpy functions pay numpy's
-per-call cost a few hundred times per enclosure). The numpy functions here are the
-reference; the tests hold the two to the same enclosures on every piece of the corpus.
+Where a C compiler was there at install time, ``_enclose.c`` computes :func:`enclose` and
+:func:`point_values` piece by piece in one pass, with the same expressions in the same
+order of operations (the first enclosure of an 18-motion program took 0.01 ms instead of
+0.5 ms: the numpy functions pay numpy's per-call cost a few hundred times per
+enclosure). The numpy functions here are the reference and the fallback; the tests
+compare the two on every enclosure the validations of the corpus make and on random
+machines.
 """
 
 from __future__ import annotations
