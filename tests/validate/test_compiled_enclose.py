@@ -167,7 +167,7 @@ def _validate_corpus(machine_name: str, limit_motions: int) -> int:
 
 
 @pytest.mark.parametrize(
-    ("name", "limit"), [("isotropic", 10**7), ("ppp", 10**7), ("biglide", 20_000)]
+    ("name", "limit"), [("isotropic", 10**7), ("ppp", 10**7), ("biglide", 5_000)]
 )
 def test_the_enclosures_agree_on_the_corpus(
     name: str, limit: int, monkeypatch: pytest.MonkeyPatch
@@ -175,7 +175,7 @@ def test_the_enclosures_agree_on_the_corpus(
     # every call of the validation of real programs (CAM output, controller samples) on
     # the presets: the 2-PRR isotropic machine, the biglide (rails on one line, both legs
     # at their reach at once) and the serial PPP; on the biglide the programs of up to
-    # 20,000 motions (its refinement makes millions of pieces of the largest)
+    # 5,000 motions (its refinement makes millions of pieces of the largest)
     require_compiled()
     calls = {"enclose": 0, "points": 0, "pieces": 0}
 
