@@ -51,8 +51,10 @@ enum {
     P_COUNT
 };
 
-static inline double np_min(double a, double b) { return (a <= b || a != a) ? a : b; }
-static inline double np_max(double a, double b) { return (a >= b || a != a) ? a : b; }
+/* numpy's minimum and maximum on x86: NaN if either is NaN, else the second of two equal
+ * values (np.minimum(-0.0, 0.0) is 0.0), so that even the sign of a zero is numpy's */
+static inline double np_min(double a, double b) { return (a < b || a != a) ? a : b; }
+static inline double np_max(double a, double b) { return (a > b || a != a) ? a : b; }
 static inline double np_clip(double x, double lo, double hi) { return np_min(np_max(x, lo), hi); }
 
 typedef struct { double lo, hi; } Iv;
