@@ -35,10 +35,11 @@ class _WritesOfOneTurn:
 
     uvicorn writes a response's head and its body separately: a second ``send`` system
     call for every answer, and a second wake-up of the client, which reads the head
-    before the body is there (measured on the one-client benchmark: 0.3-0.5 ms of a 2 ms
-    round trip of a small answer). A streamed answer's pieces come in separate turns and
-    leave as they came. Closing sends what is held first; everything else is the
-    transport's.
+    before the body is there (11 of 40 first reads held a whole small answer). The time
+    saved is small: on the one-client benchmark, alternated runs gave medians of 2.67
+    against 2.72 ms for a small answer and 6.68 against 6.96 ms for pocket-mm, within
+    this host's noise. A streamed answer's pieces come in separate turns and leave as
+    they came. Closing sends what is held first; everything else is the transport's.
     """
 
     def __init__(self, transport: asyncio.Transport, loop: asyncio.AbstractEventLoop) -> None:
