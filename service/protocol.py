@@ -17,13 +17,12 @@ A response's head and body leave in one write (:class:`_WritesOfOneTurn`).
 from __future__ import annotations
 
 import asyncio
-from http import HTTPStatus
 from typing import Any
 
 import h11
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
-from .problems import PROBLEM_MEDIA_TYPE, problem_bytes
+from .problems import PROBLEM_MEDIA_TYPE, problem_bytes, status_title
 from .settings import get_settings
 
 __all__ = ["GuardedH11Protocol"]
@@ -146,9 +145,7 @@ class GuardedH11Protocol(H11Protocol):
             (b"connection", b"close"),
         ]
         for event in (
-            h11.Response(
-                status_code=status, headers=headers, reason=HTTPStatus(status).phrase
-            ),
+            h11.Response(status_code=status, headers=headers, reason=status_title(status)),
             h11.Data(data=body),
             h11.EndOfMessage(),
         ):

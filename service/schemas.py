@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pkmcheck.errors import OptionError
 from pkmcheck.formats import PlotFormat, TrajectoryFormat, format_named
 from pkmcheck.kinematics import MachineDescription
-from pkmcheck.kinematics.machine import Vec3 as MachineVec3
+from pkmcheck.kinematics.machine import Vec3
 from pkmcheck.pipeline import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
 __all__ = [
@@ -41,9 +41,9 @@ __all__ = [
 #: takes both).
 Finite = Annotated[float, Field(allow_inf_nan=False, strict=True)]
 Vec2 = tuple[Finite, Finite]
-#: A point a machine description may hold (its coordinates within ±1,000,000 mm): an
-#: offset or a position becomes part of the machine the report describes.
-Vec3 = MachineVec3
+# Vec3 (offsets, initial positions) is the machine description's own bounded point
+# (±1,000,000 mm): an offset or a position becomes part of the machine the report
+# describes.
 #: The names of :data:`pkmcheck.formats.FORMATS`, as one literal (a union of the two
 #: would make pydantic name the field ``format.literal['json','csv','gcode']``).
 OutputFormat = Literal[TrajectoryFormat, PlotFormat]

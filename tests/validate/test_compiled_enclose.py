@@ -30,19 +30,17 @@ import pytest
 
 import pkmcheck.validate.enclose as enclose_module
 import pkmcheck.validate.extremes as extremes_module
-from pkmcheck.curves import Curves, Family, Paths
+from pkmcheck.curves import Curves, Family
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import preset
-from pkmcheck.timing import effective_feeds
 from pkmcheck.validate import validate_program
-from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
-from pkmcheck.validate.setup import Setup, make_setup, resolve
+from pkmcheck.validate.enclose import Problem, enclose, point_values
+from pkmcheck.validate.setup import Setup
 from pkmcheck.zone import resolve_machine
-from tests.support.bruteforce import make_motions
 from tests.support.references import corpus_files, require
-from tests.validate.test_enclose_parts import _pieces, _problem
+from tests.validate.test_enclose_parts import _pieces, _problem, problem_of
 from tests.validate.test_random_machines import random_machine, random_rows
 
 # (the package's ``pave`` is the function: the module by its full name)
@@ -111,12 +109,7 @@ def _spiral_problem(seed: int) -> tuple[Problem, np.random.Generator]:
             end = np.array(row["end"], dtype=float)
             end[:2] += rng.uniform(-0.1, 0.1, 2)
             row["end"] = tuple(end)
-    motions = make_motions(rows)
-    resolved = resolve(machine)
-    paths = Paths.of(motions)
-    feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
-    every = np.arange(len(paths))
-    return make_problem(make_setup(resolved), paths.curves(every), feeds), rng
+    return problem_of(machine, rows), rng
 
 
 @pytest.mark.parametrize("spiral", [False, True])

@@ -21,6 +21,7 @@ import pkmcheck.curves as curves_module
 import pkmcheck.validate.extremes as extremes
 from pkmcheck.arrays import indices
 from pkmcheck.curves import Paths, curves_from_motions, family_ranges, path_lengths
+from pkmcheck.kinematics import MachineDescription
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate.enclose import Problem, enclose, make_problem
 from pkmcheck.validate.setup import make_setup, resolve
@@ -34,13 +35,18 @@ SPEED_ROWS = [13, 14, 15]
 def _problem(seed: int) -> tuple[Problem, np.random.Generator]:
     rng = np.random.default_rng(seed)
     machine = random_machine(rng)
-    motions = make_motions(random_rows(rng, 60.0, 12))
+    return problem_of(machine, random_rows(rng, 60.0, 12)), rng
+
+
+def problem_of(machine: MachineDescription, rows: list[dict[str, object]]) -> Problem:
+    """The paving's problem of the motions ``rows`` (:func:`make_motions`) on ``machine``."""
+    motions = make_motions(rows)
     resolved = resolve(machine)
     st = make_setup(resolved)
     paths = Paths.of(motions)
     feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
     every = np.arange(len(paths))
-    return make_problem(st, paths.curves(every), feeds), rng
+    return make_problem(st, paths.curves(every), feeds)
 
 
 def _pieces(pb: Problem, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:

@@ -737,10 +737,5 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__enclose(void)
 {
-    PyObject *mod = PyModule_Create(&module);
-    if (mod && PyModule_AddIntConstant(mod, "P_COUNT", P_COUNT) < 0) {
-        Py_DECREF(mod);
-        return NULL;
-    }
-    return mod;
+    return PyModule_Create(&module);
 }

@@ -3,8 +3,6 @@ and :func:`pkmcheck.validate.enclose.point_values`."""
 
 from typing_extensions import Buffer
 
-P_COUNT: int
-
 def enclose(
     fam: Buffer,
     curves: Buffer,

@@ -49,7 +49,8 @@ def _compiled_functions() -> tuple[Any, Any]:
 #: The compiled enclosure and point values, or None (the tests set them to None to run
 #: the numpy functions).
 _compiled, _compiled_points = _compiled_functions()
-#: ``flags`` of the compiled enclosure: point values; the refinement's mean-value forms.
+#: ``flags`` of the compiled enclosure (``_enclose.c``'s ``FLAG_POINTS``, ``FLAG_MV``):
+#: point values; the refinement's mean-value forms.
 _POINTS, _MV = 1, 2
 
 
