@@ -86,3 +86,27 @@ def test_a_small_validation_loads_only_what_it_uses() -> None:
         "G40\\nG81 X12 Y5 Z-1 R1 F100\\nG80\\nM2\\n', pkmcheck.preset('isotropic'))"
     )
     assert {"pkmcheck.gcode.compensation", "pkmcheck.gcode.cycles"} <= mods
+
+
+def test_the_kinematics_package_names_are_their_home_module_objects() -> None:
+    import pkmcheck.kinematics as kin
+
+    for name in kin.__all__:
+        assert getattr(kin, name) is getattr(importlib.import_module(kin._HOME[name]), name)
+    assert sorted(kin.__all__) == sorted(kin._HOME)
+    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
+        kin.nothing_here  # noqa: B018
+
+
+def test_interpreting_on_a_built_in_machine_loads_no_pydantic() -> None:
+    # `pkmcheck motions` reads a preset's setup from its JSON: the interpreter needs
+    # neither pydantic nor the machine's models (0.25 s of a 10⁶-line program's 0.82 s)
+    mods = _loaded_after(
+        "import sys\n"
+        "from pkmcheck.cli.main import main\n"
+        "open('p.ngc', 'w').write('G21 G90\\nG0 X10 Y5 Z2\\nG55 G1 X12 F600\\nM2\\n')\n"
+        "assert main(['motions', 'p.ngc', '--summary']) == 0\n"
+        "import os; os.remove('p.ngc')"
+    )
+    assert "pkmcheck.gcode.program" in mods and "numpy" in mods
+    assert not {m for m in mods if m.startswith(("pydantic", "pkmcheck.kinematics.machine"))}

@@ -25,8 +25,9 @@ so that the command line starts fast (``pkmcheck --help`` loads neither numpy no
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from pkmcheck._lazy import lazy_names
 
 __version__ = "0.1.0"
 
@@ -148,14 +149,4 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
     from pkmcheck.zone import UsefulZone, resolve_machine, useful_zone
 
 
-def __getattr__(name: str) -> Any:
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module 'pkmcheck' has no attribute {name!r}")
-    value = getattr(importlib.import_module(home), name)
-    globals()[name] = value  # later lookups skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))
+__getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

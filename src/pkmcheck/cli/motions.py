@@ -93,10 +93,13 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
 def _run_motions(args: argparse.Namespace) -> int:
     from pkmcheck.cli.validate import keep_freed_memory
     from pkmcheck.gcode.program import interpret
+    from pkmcheck.kinematics.setup import preset_setup
 
     keep_freed_memory()
 
-    machine = load_machine_option(args)
+    # a built-in machine's offsets and positions straight from its JSON: interpreting
+    # needs no more of it, and so neither pydantic nor the description's models
+    machine = preset_setup(args.machine) or load_machine_option(args)
     tools = read_tool_table(args.tools) if args.tools else None
     program = interpret(read_input(args.file), machine, tools, name=args.file,
                         subroutine_dirs=args.subroutines)

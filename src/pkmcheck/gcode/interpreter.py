@@ -42,7 +42,7 @@ from pkmcheck.gcode.rs274 import (
 )
 from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
 from pkmcheck.gcode.tools import ToolEntry, ToolTable
-from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
+from pkmcheck.kinematics.setup import WORK_OFFSET_NAMES, MachineSetup
 
 __all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
 
@@ -80,7 +80,7 @@ def _check_finite(st: State, p: _Parsed) -> None:
 class Interpreter:
     """Runs a program over a line source; see :func:`interpret`."""
 
-    def __init__(self, machine: MachineDescription, tools: ToolTable | None, name: str,
+    def __init__(self, machine: MachineSetup, tools: ToolTable | None, name: str,
                  capacity: int = 1024) -> None:
         self.machine = machine
         self.tools = tools

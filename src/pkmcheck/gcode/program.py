@@ -24,7 +24,7 @@ from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.gcode.rs274 import LINE_TOO_LONG, MAX_ERRORS
 from pkmcheck.gcode.state import BlockError
 from pkmcheck.gcode.tools import ToolTable, machine_tool_table
-from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.kinematics.setup import MachineSetup
 
 __all__ = ["DEFAULT_MAX_LINES", "DEFAULT_MAX_MOTIONS", "interpret", "run"]
 
@@ -68,7 +68,7 @@ class _StopError(Exception):
 class _Runner:
     """One run of a program (see :func:`interpret`)."""
 
-    def __init__(self, data: bytes, machine: MachineDescription, tools: ToolTable | None,
+    def __init__(self, data: bytes, machine: MachineSetup, tools: ToolTable | None,
                  name: str, fast: bool, max_motions: int, max_lines: int,
                  dirs: SubroutineDirs, extra: SubroutineSources) -> None:
         main = Source.from_bytes(data)
@@ -276,7 +276,7 @@ class _Runner:
         return key, i
 
 
-def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | None, *,
+def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
         name: str = "<program>", fast: bool = True, max_motions: int = DEFAULT_MAX_MOTIONS,
         max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
         subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
@@ -321,7 +321,7 @@ def run(source: str | bytes, machine: MachineDescription, tools: ToolTable | Non
         runner.release()
 
 
-def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable | None = None,
+def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | None = None,
               *, name: str = "<program>", max_motions: int = DEFAULT_MAX_MOTIONS,
               max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
               subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
@@ -333,7 +333,9 @@ def interpret(source: str | bytes, machine: MachineDescription, tools: ToolTable
         The program text (``bytes`` are read as UTF-8; anything may come in).
     machine
         Work offsets (G54-G59.3), stored positions (G28/G30) and the initial position,
-        machine coordinates, mm; they also seed the predefined parameters.
+        machine coordinates, mm; they also seed the predefined parameters. A
+        :class:`~pkmcheck.kinematics.machine.MachineDescription`, or any
+        :class:`~pkmcheck.kinematics.setup.MachineSetup`.
     tools
         Tool table for G43 H / M6 / G41 D (lengths mm), or ``None``: then the machine
         description's own ``tools``, if any; with no table at all, tools are checked with

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 from pkmcheck.errors import Diagnostic, ToolTableError
 
 if TYPE_CHECKING:
-    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.kinematics.setup import MachineSetup
 
 __all__ = ["ToolEntry", "ToolTable", "machine_tool_table", "parse_tool_table"]
 
@@ -195,7 +195,7 @@ def parse_tool_table(text: str, *, name: str = "<tools>") -> ToolTable:
     return ToolTable(MappingProxyType(tools), name)
 
 
-def machine_tool_table(machine: MachineDescription) -> ToolTable | None:
+def machine_tool_table(machine: MachineSetup) -> ToolTable | None:
     """The tool table a machine description carries (its ``tools``), or ``None``."""
     if not machine.tools:
         return None

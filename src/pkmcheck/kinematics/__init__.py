@@ -1,25 +1,36 @@
-"""Machine descriptions, presets and the vectorized kinematics of the morphologies."""
+"""Machine descriptions, presets and the vectorized kinematics of the morphologies.
 
-from pkmcheck.kinematics.linalg import condition_number, inverse_2x2, singular_values_2x2
-from pkmcheck.kinematics.machine import (
-    PRESET_NAMES,
-    WORK_OFFSET_NAMES,
-    Leg,
-    MachineDescription,
-    load_machine,
-    machine_from_mapping,
-    parse_machine_text,
-    preset,
-)
-from pkmcheck.kinematics.morphology import (
-    Kinematics,
-    Postures,
-    PppKinematics,
-    Prr2Kinematics,
-    condition_numbers,
-    jacobian,
-    kinematics_for,
-)
+Each name is imported from its module on first use (the interpreter reads
+:mod:`pkmcheck.kinematics.setup` without loading numpy's kinematics or pydantic's models).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pkmcheck._lazy import lazy_names
+
+#: Every public name and the module it is defined in.
+_HOME: dict[str, str] = {
+    "condition_number": "pkmcheck.kinematics.linalg",
+    "inverse_2x2": "pkmcheck.kinematics.linalg",
+    "singular_values_2x2": "pkmcheck.kinematics.linalg",
+    "PRESET_NAMES": "pkmcheck.kinematics.setup",
+    "WORK_OFFSET_NAMES": "pkmcheck.kinematics.setup",
+    "Leg": "pkmcheck.kinematics.machine",
+    "MachineDescription": "pkmcheck.kinematics.machine",
+    "load_machine": "pkmcheck.kinematics.machine",
+    "machine_from_mapping": "pkmcheck.kinematics.machine",
+    "parse_machine_text": "pkmcheck.kinematics.machine",
+    "preset": "pkmcheck.kinematics.machine",
+    "Kinematics": "pkmcheck.kinematics.morphology",
+    "Postures": "pkmcheck.kinematics.morphology",
+    "PppKinematics": "pkmcheck.kinematics.morphology",
+    "Prr2Kinematics": "pkmcheck.kinematics.morphology",
+    "condition_numbers": "pkmcheck.kinematics.morphology",
+    "jacobian": "pkmcheck.kinematics.morphology",
+    "kinematics_for": "pkmcheck.kinematics.morphology",
+}
 
 __all__ = [
     "PRESET_NAMES",
@@ -41,3 +52,27 @@ __all__ = [
     "preset",
     "singular_values_2x2",
 ]
+
+if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports
+    from pkmcheck.kinematics.linalg import condition_number, inverse_2x2, singular_values_2x2
+    from pkmcheck.kinematics.machine import (
+        Leg,
+        MachineDescription,
+        load_machine,
+        machine_from_mapping,
+        parse_machine_text,
+        preset,
+    )
+    from pkmcheck.kinematics.morphology import (
+        Kinematics,
+        Postures,
+        PppKinematics,
+        Prr2Kinematics,
+        condition_numbers,
+        jacobian,
+        kinematics_for,
+    )
+    from pkmcheck.kinematics.setup import PRESET_NAMES, WORK_OFFSET_NAMES
+
+
+__getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from pkmcheck.errors import MachineError, from_validation_error
+from pkmcheck.kinematics.setup import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAMES
 
 __all__ = [
     "PRESET_NAMES",
@@ -28,21 +28,6 @@ __all__ = [
     "machine_from_mapping",
     "preset",
 ]
-
-PRESET_NAMES: tuple[str, ...] = ("isotropic", "biglide", "ppp")
-
-#: LinuxCNC's nine work coordinate systems, in P-number order (G10 L2 P1 is G54).
-WORK_OFFSET_NAMES: tuple[str, ...] = (
-    "G54",
-    "G55",
-    "G56",
-    "G57",
-    "G58",
-    "G59",
-    "G59.1",
-    "G59.2",
-    "G59.3",
-)
 
 #: Largest coordinate or length a description may hold, mm (1 km): beyond any machine,
 #: and far from where squares and products of lengths overflow double precision.
@@ -238,7 +223,7 @@ def preset(name: str) -> MachineDescription:
             f"unknown machine {name!r}; expected one of {', '.join(PRESET_NAMES)} or a file",
             source=name,
         )
-    text = resources.files("pkmcheck.kinematics").joinpath("presets", f"{name}.json").read_text()
+    text = (PRESETS_DIR / f"{name}.json").read_text(encoding="utf-8")
     return machine_from_mapping(json.loads(text), name=name)
 
 
