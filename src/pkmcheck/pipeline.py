@@ -9,7 +9,7 @@ validate → joint trajectory → exports.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
 from pkmcheck.errors import OptionError
@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import InterpretedProgram
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.kinematics.setup import MachineSetup
     from pkmcheck.report import Report
     from pkmcheck.trajectory import JointTrajectory
 
@@ -174,9 +175,72 @@ class CheckedProgram(NamedTuple):
     picture: bytes | None = None
 
 
+#: Programs of this many bytes or more, on a built-in machine named by the caller, are
+#: interpreted while the machine's description loads (below it the interpretation is
+#: shorter than loading pydantic and the models, 0.1-0.15 s, and nothing is gained).
+OVERLAP_BYTES = 1 << 20
+#: The interpreter's threads and the loading thread take the GIL in turn this often while
+#: both run, s. With CPython's default, 5 ms, the import holds it so long that the
+#: interpreter's numpy calls barely advance: on the 10⁶-line program, 4 runs each, 0.89-1.04
+#: s with the default and 0.84-0.95 s with 0.5 ms, against 0.97 s one after the other.
+OVERLAP_SWITCH_INTERVAL_S = 5e-4
+
+
+def _load_for_validation(spec: str) -> MachineDescription:
+    """The description of machine ``spec``, and the validation's modules imported."""
+    from pkmcheck.kinematics.machine import load_machine
+
+    machine = load_machine(spec)
+    import pkmcheck.validate  # noqa: F401  (its import is part of what is overlapped)
+
+    return machine
+
+
+def _interpret_on(
+    machine: MachineDescription | str,
+    offset: Sequence[float] | None,
+    initial_position: Sequence[float] | None,
+    source_bytes: int,
+    run: Callable[[MachineSetup], InterpretedProgram],
+) -> tuple[InterpretedProgram, MachineDescription]:
+    """``run`` (the interpretation of a program of ``source_bytes``) on the machine for
+    the request, and that machine (``machine`` may be a preset's name or a machine file's
+    path, which is loaded)."""
+    if isinstance(machine, str):
+        from pkmcheck.kinematics.setup import preset_setup
+
+        if source_bytes >= OVERLAP_BYTES and offset is None and initial_position is None:
+            setup = preset_setup(machine)
+            if setup is not None:
+                return _interpret_while_loading(machine, setup, run)
+        machine = _load_for_validation(machine)
+    described = machine_for_request(machine, offset=offset, initial_position=initial_position)
+    return run(described), described
+
+
+def _interpret_while_loading(
+    name: str, setup: MachineSetup, run: Callable[[MachineSetup], InterpretedProgram]
+) -> tuple[InterpretedProgram, MachineDescription]:
+    """``run`` on a built-in machine's setup (read from its JSON, held to the description
+    by the tests) while pydantic, the description and the validation's modules load on a
+    thread."""
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1, thread_name_prefix="pkmcheck-load") as pool:
+        loading = pool.submit(_load_for_validation, name)
+        interval = sys.getswitchinterval()
+        sys.setswitchinterval(min(interval, OVERLAP_SWITCH_INTERVAL_S))
+        try:
+            program = run(setup)
+        finally:
+            sys.setswitchinterval(interval)
+        return program, loading.result()
+
+
 def check_program(
     source: bytes | str,
-    machine: MachineDescription,
+    machine: MachineDescription | str,
     *,
     name: str = "<program>",
     tools: ToolTable | None = None,
@@ -202,7 +266,11 @@ def check_program(
     source
         The G-code program (bytes are decoded as the interpreter does).
     machine
-        The chosen machine, before the request's offset and initial position.
+        The chosen machine, before the request's offset and initial position: its
+        description, or a preset's name or a machine file's path
+        (:func:`~pkmcheck.kinematics.machine.load_machine`). A program of 1 MiB or more
+        on a preset named so, without ``offset`` or ``initial_position``, is interpreted
+        while the description loads.
     name
         The program's name in diagnostics (``FILE:LINE:COL``).
     tools
@@ -249,9 +317,6 @@ def check_program(
     PkmcheckError
         For unusable input (options, machine, program); a failed validation is a report.
     """
-    from pkmcheck.gcode.program import interpret
-    from pkmcheck.validate import validate_program
-
     tolerance = check_tolerance(tolerance)
     export_fmt = picture_fmt = None
     if export is not None or picture is not None:
@@ -259,17 +324,25 @@ def check_program(
 
         export_fmt = format_named(export, "trajectory") if export is not None else None
         picture_fmt = format_named(picture, "plot") if picture is not None else None
-    machine = machine_for_request(machine, offset=offset, initial_position=initial_position)
     bounds = {
         name: value
         for name, value in (("max_motions", max_motions), ("max_lines", max_lines))
         if value is not None
     }
-    program = interpret(source, machine, tools, name=name, subroutine_dirs=subroutine_dirs,
-                        subroutine_sources=subroutine_sources, **bounds)
+
+    def run(on: MachineSetup) -> InterpretedProgram:
+        from pkmcheck.gcode.program import interpret
+
+        return interpret(source, on, tools, name=name, subroutine_dirs=subroutine_dirs,
+                         subroutine_sources=subroutine_sources, **bounds)
+
+    program, described = _interpret_on(machine, offset, initial_position, len(source), run)
+
+    from pkmcheck.validate import validate_program
+
     report = validate_program(
         program,
-        machine,
+        described,
         tolerance=tolerance,
         initial_position_source=(
             initial_position_from if initial_position is not None else "the machine description"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 
 import pytest
 
@@ -117,3 +118,61 @@ def test_parse_vector_refuses_a_coordinate_beyond_the_bound() -> None:
         "option '--offset': expected coordinates within ±1,000,000 mm (machine coordinates), "
         "got '0,2e6,0'"
     )
+
+
+def _large_program(lines: int) -> bytes:
+    """A raster that leaves the isotropic preset's zone now and then, ``lines`` lines."""
+    rows = ["G21 G90 G17", "G0 X0 Y0 Z5", "G1 F1200 Z-1"]
+    for k in range(lines):
+        x, y = (k % 400) * 0.75, (k // 400) * 0.5
+        line = f"X{x:.4f} Y{y:.4f} Z{-1 - 0.001 * (k % 7):.4f}"
+        rows.append({50: f"G2 X{x:.4f} Y{y:.4f} R200 F900", 51: "G1 " + line}.get(k % 97, line))
+    return ("\n".join([*rows, "M2"]) + "\n").encode()
+
+
+def test_a_large_program_on_a_preset_by_name_is_the_same_check(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # by name and at least OVERLAP_BYTES, the program is interpreted on the preset's
+    # setup while its description loads: the report is the description's, bit for bit
+    import pkmcheck.pipeline as pipeline
+
+    data = _large_program(50_000)
+    assert len(data) >= pipeline.OVERLAP_BYTES
+    overlapped: list[str] = []
+    real = pipeline._interpret_while_loading
+
+    def spy(name, setup, run):  # type: ignore[no-untyped-def]
+        overlapped.append(name)
+        return real(name, setup, run)
+
+    monkeypatch.setattr(pipeline, "_interpret_while_loading", spy)
+    interval = sys.getswitchinterval()
+    by_name = check_program(data, "isotropic", name="big.ngc", workers=2)
+    assert overlapped == ["isotropic"]
+    assert sys.getswitchinterval() == interval
+    by_model = check_program(data, preset("isotropic"), name="big.ngc", workers=2)
+    assert overlapped == ["isotropic"]  # a description is used as it is
+    assert not by_model.report.ok and by_model.report.summary.errors > 0
+    assert by_name.report.to_json() == by_model.report.to_json()
+    # with an offset the description is loaded first, then moved
+    moved = check_program(data, "isotropic", name="big.ngc", offset=(50.0, 60.0, 0.0))
+    assert overlapped == ["isotropic"]
+    assert moved.report.machine.work_offsets["G54"] == (50.0, 60.0, 0.0)
+    assert moved.report.to_json() != by_model.report.to_json()
+
+
+def test_errors_on_the_overlapped_path_are_the_program_s(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import pkmcheck.pipeline as pipeline
+    from pkmcheck.errors import GcodeError, MachineError
+
+    monkeypatch.setattr(pipeline, "OVERLAP_BYTES", 0)
+    interval = sys.getswitchinterval()
+    expected = r"p\.ngc:3:5: error: named parameter #<_nope> not defined"
+    with pytest.raises(GcodeError, match=expected):
+        check_program("G21\nG1 X1 F100\nG1 X#<_nope>\nM2\n", "ppp", name="p.ngc")
+    assert sys.getswitchinterval() == interval
+    small = check_program("G21\nG1 X1 F100\nM2\n", "ppp")
+    assert small.report.ok and small.report.machine.name == "ppp"
+    with pytest.raises(MachineError, match="unknown machine 'nope'"):
+        check_program("G21\nM2\n", "nope")

@@ -125,10 +125,13 @@ def _positive_int(text: str) -> int:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
+    from pkmcheck.kinematics.setup import PRESET_NAMES
     from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
 
     keep_freed_memory()
-    machine = load_machine_option(args)
+    # a built-in machine by its name: check_program loads it, while it interprets a large
+    # program; a machine file is read first, so that its errors come before the program's
+    machine = args.machine if args.machine in PRESET_NAMES else load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
     initial = parse_vector(args.initial, "--initial") if args.initial else None
     tolerance = DEFAULT_TOLERANCE_MM
