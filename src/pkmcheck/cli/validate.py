@@ -99,9 +99,13 @@ def keep_freed_memory() -> None:
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return
-    m_trim_threshold, m_mmap_threshold = -1, -3  # <malloc.h>
+    m_trim_threshold, m_mmap_threshold, m_arena_max = -1, -3, -8  # <malloc.h>
     mallopt(m_mmap_threshold, 32 * 1024 * 1024)  # glibc's maximum on 64-bit
     mallopt(m_trim_threshold, 1 << 30)
+    # one arena for every thread: the blocks a reader or loading thread frees are then
+    # reused by the others instead of held in its own arena (peak 232 MiB instead of 271
+    # on the 10⁶-line program; its time unchanged, medians of 8 alternated runs)
+    mallopt(m_arena_max, 1)
 
 
 def usable_cpus() -> int:
