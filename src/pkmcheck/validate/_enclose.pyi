@@ -1,5 +1,6 @@
-"""The compiled enclosures (``_enclose.c``): see :func:`pkmcheck.validate.enclose.enclose`
-and :func:`pkmcheck.validate.enclose.point_values`."""
+"""The compiled enclosures (``_enclose.c``): see :func:`pkmcheck.validate.enclose.enclose`,
+:func:`pkmcheck.validate.enclose.point_values` and, for ``fast_block``,
+:func:`pkmcheck.validate.fastpass._fast_block`."""
 
 from typing_extensions import Buffer
 
@@ -25,5 +26,23 @@ def point_values(
     s: Buffer,
     params: Buffer,
     out: Buffer,
+    /,
+) -> None: ...
+def fast_block(
+    params: Buffer,
+    grid: Buffer,
+    start: Buffer,
+    end: Buffer,
+    is_arc: Buffer,
+    length: Buffer,
+    feeds: Buffer,
+    ok: Buffer,
+    qmax: Buffer,
+    a0: int,
+    a1: int,
+    chained: bool,
+    accepted: Buffer,
+    cell: Buffer,
+    seen: Buffer,
     /,
 ) -> None: ...

@@ -87,6 +87,31 @@ def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
     return clipped(q, -Q_CLIP, Q_CLIP, out=q)
 
 
+def setup_params(st: Setup) -> FloatArray:
+    """The machine's numbers and the thresholds, ``(25,)``, in the order of
+    ``_enclose.c``'s ``P_*`` (the compiled functions' ``params``)."""
+    return np.array(
+        [
+            float(st.serial),
+            *st.modes,
+            *st.lengths,
+            *st.limits.ravel(),
+            *st.vmax,
+            st.s12,
+            st.c12,
+            st.tau,
+            *st.lam_bounds,
+            1.0 - SERIAL_THRESHOLD**2,
+            PARALLEL_THRESHOLD,
+            Q_CLIP,
+            _MV_REACH,
+            np.pi,
+            TWO_PI,
+        ],
+        dtype=np.float64,
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """Everything the enclosures need, for N motions."""
@@ -120,26 +145,7 @@ class Problem:
         # problem's memory); the curves' four columns are a small copy
         fam = f.rows if f.rows is not None else np.stack([f.a, f.b, f.p, f.q])
         arcs = np.ascontiguousarray(np.stack([c.phi0, c.sweep, c.r0, c.dr]), dtype=np.float64)
-        params = np.array(
-            [
-                float(st.serial),
-                *st.modes,
-                *st.lengths,
-                *st.limits.ravel(),
-                *st.vmax,
-                st.s12,
-                st.c12,
-                st.tau,
-                *st.lam_bounds,
-                1.0 - SERIAL_THRESHOLD**2,
-                PARALLEL_THRESHOLD,
-                Q_CLIP,
-                _MV_REACH,
-                np.pi,
-                TWO_PI,
-            ],
-            dtype=np.float64,
-        )
+        params = setup_params(st)
         return (
             np.ascontiguousarray(fam, dtype=np.float64),
             arcs,

@@ -20,6 +20,7 @@ from pkmcheck.validate.enclose import (
     point_lambdas,
     q_of_nu,
     rho_of,
+    setup_params,
     sigma_bounds,
     sq_range,
 )
@@ -33,7 +34,23 @@ from pkmcheck.validate.setup import (
 )
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
     from concurrent.futures import Executor
+
+
+def _compiled_fast_block() -> Any:
+    """The compiled fast pass over a block (``_enclose.c``'s ``fast_block``), or None
+    where it was not built (then :func:`_fast_block`'s numpy runs)."""
+    try:
+        from pkmcheck.validate._enclose import fast_block
+    except ImportError:  # pragma: no cover - depends on the install
+        return None
+    return fast_block
+
+
+#: The compiled block of the fast pass, or None (the tests set it to None to run the numpy
+#: one).
+_compiled_block = _compiled_fast_block()
 
 # --- the fast pass: a certified tile grid for short lines ------------------------------
 
@@ -154,7 +171,9 @@ def fast_pass(
     max|q_i| L_i |ν_i'|`` with ``max|q_i|`` over the block. A motion passing all of this is
     proven valid for every check; every other motion (arcs, long or marginal lines) goes
     to the full refinement of :func:`pave`. With a ``pool`` (of threads), blocks of
-    motions run on it.
+    motions run on it. Each block runs compiled (``_enclose.c``'s ``fast_block``, the
+    expressions of :func:`_fast_block` in their order, without the GIL) where it was
+    built, else in numpy.
     """
     n = len(paths)
     motions = paths.motions
@@ -205,11 +224,13 @@ def fast_pass(
     l1 = _block(lam1_lo.reshape(nx, ny), np.inf, np.minimum).ravel()
     l2 = _block(lam2_hi.reshape(nx, ny), -np.inf, np.maximum).ravel()
     fast = Fast(none.accepted, none.cell, l1, l2, seen_lo, seen_hi)
-    grid = _Grid(gx0, gy0, h, nx, ny, ok2, qmax)
-
-    def run(a0: int) -> tuple[FloatArray, FloatArray]:
-        sl = slice(a0, min(n, a0 + _FAST_BLOCK))
-        return _fast_block(st, paths, feeds, w, w0, grid, chained, sl, fast)
+    inputs = _Inputs(st, paths, feeds, w, w0, _Grid(gx0, gy0, h, nx, ny, ok2, qmax), chained,
+                     fast)
+    if _compiled_block is not None:
+        run = _compiled_run(inputs)
+    else:
+        def run(a0: int) -> tuple[FloatArray, FloatArray]:
+            return _fast_block(inputs, slice(a0, min(n, a0 + _FAST_BLOCK)))
 
     starts = range(0, n, _FAST_BLOCK)
     if pool is not None and len(starts) > 1:
@@ -238,19 +259,27 @@ class _Grid:
     qmax: list[FloatArray]
 
 
-def _fast_block(
-    st: Setup,
-    paths: Paths,
-    feeds: FloatArray,
-    w: FloatArray,
-    w0: FloatArray,
-    grid: _Grid,
-    chained: bool,
-    sl: slice,
-    fast: Fast,
-) -> tuple[FloatArray, FloatArray]:
+@dataclass(frozen=True, eq=False)
+class _Inputs:
+    """What every block of the fast pass reads: the setup, the paths and their feeds
+    (mm/min), the functionals ``w (3, 5)``, ``w0 (5,)`` (:func:`functionals`), the grid,
+    whether the motions are chained, and the outputs (``fast``)."""
+
+    st: Setup
+    paths: Paths
+    feeds: FloatArray
+    w: FloatArray
+    w0: FloatArray
+    grid: _Grid
+    chained: bool
+    fast: Fast
+
+
+def _fast_block(inputs: _Inputs, sl: slice) -> tuple[FloatArray, FloatArray]:
     """The fast pass over the motions ``sl``: fills ``fast.accepted[sl]`` and
     ``fast.cell[sl]``; returns the extremes seen on them ``(5,)`` lo and hi."""
+    st, paths, feeds, w, w0 = inputs.st, inputs.paths, inputs.feeds, inputs.w, inputs.w0
+    grid, chained, fast = inputs.grid, inputs.chained, inputs.fast
     seen_lo, seen_hi = np.full(N_QTY, np.inf), np.full(N_QTY, -np.inf)
     lim = st.limits
     eps = -DECISION_EPS
@@ -321,6 +350,37 @@ def _fast_block(
     seen_lo[2] = min(seen_lo[2], float(np.min(z_lo, where=acc, initial=np.inf)))
     seen_hi[2] = max(seen_hi[2], float(np.max(z_hi, where=acc, initial=-np.inf)))
     return seen_lo, seen_hi
+
+
+def _compiled_run(inputs: _Inputs) -> Callable[[int], tuple[FloatArray, FloatArray]]:
+    """:func:`_fast_block` by block start, in C (``_enclose.c``'s ``fast_block``): the
+    arrays laid out once for every block, each block's extremes returned as ``(5,)`` lo
+    and hi."""
+    assert _compiled_block is not None
+    paths, w, w0, grid, fast = inputs.paths, inputs.w, inputs.w0, inputs.grid, inputs.fast
+    n, chained = len(paths), inputs.chained
+    motions = paths.motions
+    params = setup_params(inputs.st)
+    numbers = np.array([*w.ravel(), *w0, -DECISION_EPS, grid.x0, grid.y0, grid.h, grid.nx,
+                        grid.ny], dtype=np.float64)
+    start = np.ascontiguousarray(motions.start, dtype=np.float64)
+    end = np.ascontiguousarray(motions.end, dtype=np.float64)
+    is_arc = np.ascontiguousarray(paths.is_arc).view(np.uint8)
+    length = np.ascontiguousarray(paths.length, dtype=np.float64)
+    feeds = np.ascontiguousarray(inputs.feeds, dtype=np.float64)
+    ok = np.ascontiguousarray(grid.ok).view(np.uint8)
+    qmax = np.ascontiguousarray(np.stack(grid.qmax), dtype=np.float64)
+    accepted = fast.accepted.view(np.uint8)
+    block = _compiled_block
+
+    def run(a0: int) -> tuple[FloatArray, FloatArray]:
+        seen = np.empty((2, N_QTY))
+        seen[0], seen[1] = np.inf, -np.inf
+        block(params, numbers, start, end, is_arc, length, feeds, ok, qmax, a0,
+              min(n, a0 + _FAST_BLOCK), chained, accepted, fast.cell, seen)
+        return seen[0], seen[1]
+
+    return run
 
 
 def _line_crit(st: Setup, i: int, v0: FloatArray, der: FloatArray) -> FloatArray:
