@@ -150,13 +150,21 @@ def test_the_compiled_scan_refuses_inputs_that_would_read_outside_its_buffers() 
     buf = words_module._PAD + b"X1\nM3\nX2\n"
     tables = (words_module._PAIR, words_module._LETTER_BYTES)
 
-    def run(classes: np.ndarray, starts: list[int]) -> int:
+    def run(classes: np.ndarray | None, starts: list[int],
+            class_table: bytes = words_module._CLASS) -> int:
         nl = len(starts)
-        return scan(buf, classes, *tables, np.array(starts, dtype=np.int64),
+        return scan(buf, classes, class_table, *tables, np.array(starts, dtype=np.int64),
                     np.full((11, nl + 1), np.nan), np.zeros(nl + 1, dtype=bool), -1, 9, 0)
 
     good = np.frombuffer(buf.translate(words_module._CLASS), dtype=np.uint8)
     assert run(good, [16, 19, 22]) == 1  # M3 breaks the structure on the second line
+    assert run(None, [16, 19, 22]) == 1  # the classes from the table, byte by byte
+    with pytest.raises(ValueError, match="class above 7"):
+        run(None, [16, 19, 22], bytes([9]) * 256)
+    with pytest.raises(ValueError, match="inconsistent sizes"):
+        run(None, [16, 19, 22], words_module._CLASS[:255])
+    with pytest.raises(ValueError, match="inconsistent sizes"):
+        run(good[:-1], [16, 19, 22])
     with pytest.raises(ValueError, match="class above 7"):
         run(np.full(len(buf), 200, dtype=np.uint8), [16, 19, 22])
     with pytest.raises(ValueError, match="not ascending"):

@@ -2,11 +2,14 @@
  * _read_words' whole-array passes (optional: without a C compiler at install time the
  * numpy passes run, and the tests hold the two to the same tables).
  *
- * scan(buf, classes, pairs, letters, starts, columns, bad_line, comment_break, n_index,
- *      g_index) -> cut_line
+ * scan(buf, classes, class_table, pairs, letters, starts, columns, bad_line, comment_break,
+ *      n_index, g_index) -> cut_line
  *
  *   buf            the padded chunk (bytes)
- *   classes        its byte classes, plain comments already blanked (bytes-like, len(buf))
+ *   classes        its byte classes, plain comments already blanked (bytes-like, len(buf)),
+ *                  or None: then each byte's class is class_table's (a chunk without
+ *                  comments: no pass to make them)
+ *   class_table    words._CLASS: the class of each byte value (256 bytes)
  *   pairs          words._PAIR: flags EVENT (1) and BROKEN (2) of each pair code
  *                  8 * class(byte k) + class(byte k + 1)  (256 bytes)
  *   letters        words._LETTER_INDEX as bytes: the column of each letter byte (256)
@@ -54,43 +57,44 @@ static Py_ssize_t line_at(const int64_t *starts, Py_ssize_t nl, Py_ssize_t pos)
     return lo - 1;
 }
 
-static Py_ssize_t scan_words(const unsigned char *buf, const unsigned char *cls, Py_ssize_t n,
+static Py_ssize_t scan_words(const unsigned char *buf, const unsigned char *cls,
+                             const unsigned char *class_table, Py_ssize_t n,
                              const unsigned char *pairs, const unsigned char *letters,
                              const int64_t *starts, Py_ssize_t nl, double *columns,
                              int nlet, unsigned char *bad_line, Py_ssize_t comment_break,
                              int n_index, int g_index)
 {
     Py_ssize_t row = nl + 1; /* a column's length in `columns` */
+    /* One pass: the pairs are read up to the first BROKEN one (or the comment break), and
+     * the words met meanwhile are read at once. Those of the line the break falls on are
+     * cleared after: the cut takes whole lines, and the numpy passes read none of its. */
+    Py_ssize_t comment_pair = comment_break - 1 >= 0 ? comment_break - 1 : -1;
+    Py_ssize_t limit = n - 1; /* pairs k, k + 1 for k < limit */
+    if (comment_pair >= 0 && comment_pair < limit)
+        limit = comment_pair;
     Py_ssize_t broken = -1;
-    for (Py_ssize_t k = 0; k + 1 < n; k++) {
-        if (pairs[8 * cls[k] + cls[k + 1]] & BROKEN) {
-            broken = k;
-            break;
-        }
-    }
-    if (comment_break - 1 >= 0 && (broken < 0 || comment_break - 1 < broken))
-        broken = comment_break - 1;
-    Py_ssize_t cut_line = broken < 0 ? nl : line_at(starts, nl, broken + 1);
-    if (cut_line < 0) /* a break before the first line (the padding rules it out) */
-        cut_line = 0;
-    Py_ssize_t cut = cut_line >= nl ? n : (Py_ssize_t)starts[cut_line];
-    for (Py_ssize_t i = cut_line; i <= nl; i++)
-        bad_line[i] = 1;
-
     Py_ssize_t line = 0;         /* the line of the word being read */
     Py_ssize_t prev_line = -1;   /* the line of the previous word */
     unsigned seen = 0;           /* letters met on `line` */
     Py_ssize_t lp = -1;          /* the letter of the word being read, or -1 */
-    for (Py_ssize_t k = 0; k + 1 < cut; k++) {
-        if (!(pairs[8 * cls[k] + cls[k + 1]] & EVENT))
+    unsigned next = n ? (cls ? cls[0] : class_table[buf[0]]) : 0;
+    for (Py_ssize_t k = 0; k < limit; k++) {
+        unsigned here = next;
+        next = cls ? cls[k + 1] : class_table[buf[k + 1]];
+        unsigned char flags = pairs[8 * here + next];
+        if (!flags)
             continue;
+        if (flags & BROKEN) {
+            broken = k;
+            break;
+        }
         if (lp < 0) {
             lp = k;
             continue;
         }
         /* a word: letter at lp, number buf[lp + 1 .. k] */
         Py_ssize_t length = k - lp;
-        while (line + 1 < cut_line && starts[line + 1] <= lp)
+        while (line + 1 < nl && starts[line + 1] <= lp)
             line++;
         int let = letters[buf[lp]];
         int bad = length > MAX_WIDTH;
@@ -134,28 +138,45 @@ static Py_ssize_t scan_words(const unsigned char *buf, const unsigned char *cls,
         prev_line = line;
         lp = -1;
     }
-    if (lp >= 0) { /* a letter without its number: the structure check rules it out */
+    if (broken < 0 && comment_pair >= 0)
+        broken = comment_pair; /* the comment break came first */
+    Py_ssize_t cut_line = broken < 0 ? nl : line_at(starts, nl, broken + 1);
+    if (cut_line < 0) /* a break before the first line (the padding rules it out) */
+        cut_line = 0;
+    Py_ssize_t cut = cut_line >= nl ? n : (Py_ssize_t)starts[cut_line];
+    if (lp >= 0 && lp < cut) { /* a letter without its number: the structure check rules it out */
         memset(bad_line, 1, (size_t)(nl + 1));
         return 0;
     }
+    for (Py_ssize_t i = cut_line; i <= nl; i++)
+        bad_line[i] = 1;
+    if (cut_line < nl) /* the words read on the line the break falls on */
+        for (int let = 0; let < nlet; let++)
+            columns[let * row + cut_line] = NAN;
     return cut_line;
 }
 
 static PyObject *scan(PyObject *self, PyObject *args)
 {
-    Py_buffer buf, cls, pairs, letters, starts, columns, bad_line;
+    Py_buffer buf, cls = {0}, table, pairs, letters, starts, columns, bad_line;
+    PyObject *cls_obj;
     Py_ssize_t comment_break;
     int n_index, g_index;
     (void)self;
-    if (!PyArg_ParseTuple(args, "y*y*y*y*y*w*w*nii", &buf, &cls, &pairs, &letters, &starts,
-                          &columns, &bad_line, &comment_break, &n_index, &g_index))
+    if (!PyArg_ParseTuple(args, "y*Oy*y*y*y*w*w*nii", &buf, &cls_obj, &table, &pairs, &letters,
+                          &starts, &columns, &bad_line, &comment_break, &n_index, &g_index))
         return NULL;
+    int have_cls = cls_obj != Py_None;
+    PyObject *result = NULL;
+    if (have_cls && PyObject_GetBuffer(cls_obj, &cls, PyBUF_SIMPLE) < 0) {
+        have_cls = 0;
+        goto done;
+    }
     Py_ssize_t nl = starts.len / (Py_ssize_t)sizeof(int64_t);
     Py_ssize_t column_bytes = (Py_ssize_t)sizeof(double) * (nl + 1);
     Py_ssize_t nlet = columns.len / column_bytes;
-    PyObject *result = NULL;
-    if (cls.len != buf.len || pairs.len != 256 || letters.len != 256
-        || starts.len % (Py_ssize_t)sizeof(int64_t) != 0
+    if ((have_cls && cls.len != buf.len) || table.len != 256 || pairs.len != 256
+        || letters.len != 256 || starts.len % (Py_ssize_t)sizeof(int64_t) != 0
         || columns.len != nlet * column_bytes || nlet < 1 || nlet > 32
         || bad_line.len != nl + 1 || n_index < 0 || n_index >= nlet || g_index < 0
         || g_index >= nlet) {
@@ -165,19 +186,22 @@ static PyObject *scan(PyObject *self, PyObject *args)
     } else {
         Py_ssize_t cut_line = -1;
         int valid = 1;
-        const unsigned char *c = cls.buf;
+        const unsigned char *c = have_cls ? cls.buf : table.buf;
+        Py_ssize_t nc = have_cls ? cls.len : 256;
         const int64_t *st = starts.buf;
         Py_BEGIN_ALLOW_THREADS
         /* the contract, checked so that no input reads outside the buffers: classes 0-7
          * (they index the 64 pair codes), line starts ascending inside the chunk */
-        for (Py_ssize_t k = 0; k < buf.len && valid; k++)
-            valid = c[k] < 8;
+        unsigned char any = 0;
+        for (Py_ssize_t k = 0; k < nc; k++)
+            any |= c[k];
+        valid = any < 8;
         for (Py_ssize_t i = 0; i < nl && valid; i++)
             valid = st[i] >= 0 && st[i] <= buf.len && (i == 0 || st[i] >= st[i - 1]);
         if (valid)
-            cut_line = scan_words(buf.buf, cls.buf, buf.len, pairs.buf, letters.buf,
-                                  starts.buf, nl, columns.buf, (int)nlet, bad_line.buf,
-                                  comment_break, n_index, g_index);
+            cut_line = scan_words(buf.buf, have_cls ? cls.buf : NULL, table.buf, buf.len,
+                                  pairs.buf, letters.buf, starts.buf, nl, columns.buf,
+                                  (int)nlet, bad_line.buf, comment_break, n_index, g_index);
         Py_END_ALLOW_THREADS
         if (valid)
             result = PyLong_FromSsize_t(cut_line);
@@ -185,8 +209,11 @@ static PyObject *scan(PyObject *self, PyObject *args)
             PyErr_SetString(PyExc_ValueError,
                             "scan: a class above 7, or line starts not ascending in the chunk");
     }
+done:
+    if (have_cls)
+        PyBuffer_Release(&cls);
     PyBuffer_Release(&buf);
-    PyBuffer_Release(&cls);
+    PyBuffer_Release(&table);
     PyBuffer_Release(&pairs);
     PyBuffer_Release(&letters);
     PyBuffer_Release(&starts);
