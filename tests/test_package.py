@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import subprocess
 import sys
 
@@ -110,3 +111,25 @@ def test_interpreting_on_a_built_in_machine_loads_no_pydantic() -> None:
     )
     assert "pkmcheck.gcode.program" in mods and "numpy" in mods
     assert not {m for m in mods if m.startswith(("pydantic", "pkmcheck.kinematics.machine"))}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="counts /proc/self/task")
+def test_a_command_runs_without_blas_threads_unless_told() -> None:
+    # numpy's OpenBLAS starts a spinning thread per core at import; the commands that
+    # make no large products (all but fit and serve) ask for none, and a user's
+    # setting is kept
+    code = (
+        "import os\n"
+        "from pkmcheck.cli.main import main\n"
+        "open('p.ngc', 'w').write('G21 G90\\nG0 X10 Y5 Z2\\nG1 X12 F600\\nM2\\n')\n"
+        "assert main(['motions', 'p.ngc', '--summary']) == 0\n"
+        "os.remove('p.ngc')\n"
+        "print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    for given, expected in ((None, "1 1"), ("2", "2 2")):
+        if given is not None:
+            env["OPENBLAS_NUM_THREADS"] = given
+        run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, timeout=120, env=env)
+        assert run.stdout.split("\n")[-2] == expected, run.stdout

@@ -58,6 +58,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # command that runs once and exits uses none. The service keeps them; so does a
         # user who sets the variable (pydantic's documented switch).
         os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+    if args.command not in ("serve", "fit"):
+        # OpenBLAS (numpy's BLAS) starts a thread per core when numpy is imported, and
+        # they spin for a while: ~50 ms of CPU taken from the command's own threads on
+        # two cores. Only `fit` makes products large enough for them (the validation's
+        # are rows of three, written out: arrays.linear_rows); numpy reads the variable
+        # when it is first imported, which is after this. A user's setting wins.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         return handler(args)
     except PkmcheckError as exc:
