@@ -224,18 +224,47 @@ def _interpret_while_loading(
     """``run`` on a built-in machine's setup (read from its JSON, held to the description
     by the tests) while pydantic, the description and the validation's modules load on a
     thread."""
-    import sys
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(1, thread_name_prefix="pkmcheck-load") as pool:
         loading = pool.submit(_load_for_validation, name)
-        interval = sys.getswitchinterval()
-        sys.setswitchinterval(min(interval, OVERLAP_SWITCH_INTERVAL_S))
-        try:
+        with _SHORT_SWITCH_INTERVAL:
             program = run(setup)
-        finally:
-            sys.setswitchinterval(interval)
         return program, loading.result()
+
+
+class _SwitchInterval:
+    """The process's GIL switch interval lowered to :data:`OVERLAP_SWITCH_INTERVAL_S`
+    while at least one overlapped interpretation runs (they may run on several threads
+    at once: the last to end puts the interval back)."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self._lock = threading.Lock()
+        self._running = 0
+        self._saved = 0.0
+
+    def __enter__(self) -> None:
+        import sys
+
+        with self._lock:
+            if self._running == 0:
+                self._saved = sys.getswitchinterval()
+                sys.setswitchinterval(min(self._saved, OVERLAP_SWITCH_INTERVAL_S))
+            self._running += 1
+
+    def __exit__(self, *exc: object) -> None:
+        import sys
+
+        with self._lock:
+            self._running -= 1
+            if self._running == 0:
+                sys.setswitchinterval(self._saved)
+
+
+#: The one switch-interval holder of the process (the interval is the process's).
+_SHORT_SWITCH_INTERVAL = _SwitchInterval()
 
 
 def check_program(

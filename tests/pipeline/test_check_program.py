@@ -176,3 +176,36 @@ def test_errors_on_the_overlapped_path_are_the_program_s(
     assert small.report.ok and small.report.machine.name == "ppp"
     with pytest.raises(MachineError, match="unknown machine 'nope'"):
         check_program("G21\nM2\n", "nope")
+
+
+def test_overlapping_checks_on_threads_put_the_switch_interval_back(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # two large checks interpreting at once on threads (a barrier holds each until both
+    # are in), each lowering the interval: the first to end leaves it low for the other,
+    # the last restores the caller's
+    import threading
+
+    import pkmcheck.gcode.program as program_module
+    import pkmcheck.pipeline as pipeline
+
+    data = _large_program(50_000)
+    interval = sys.getswitchinterval()
+    both_in = threading.Barrier(2, timeout=60)
+    at_end: list[float] = []
+    real = program_module.interpret
+
+    def interpret(*args, **kw):  # type: ignore[no-untyped-def]
+        both_in.wait()
+        out = real(*args, **kw)
+        at_end.append(sys.getswitchinterval())
+        return out
+
+    monkeypatch.setattr(program_module, "interpret", interpret)
+    threads = [threading.Thread(target=check_program, args=(data, "isotropic"))
+               for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert at_end == [pipeline.OVERLAP_SWITCH_INTERVAL_S] * 2
+    assert sys.getswitchinterval() == interval
