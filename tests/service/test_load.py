@@ -1,7 +1,9 @@
 """Load: twenty clients on a small program all get their answers (they wait in the
 queue, none is refused), and the service's useful throughput holds up against two
 clients'. The figures (req/s, percentiles) are printed by benchmarks/bench_service.py;
-the bounds here are generous behaviour checks."""
+the bounds here are generous behaviour checks: the phases alternate, twice, and the
+better of each kind is compared, so that one phase slowed by the host's other guests (the
+clients run on the same two cores) does not decide."""
 
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ BODY = json.dumps(
         "tools": (SAMPLES / "tools.tbl").read_text(),
     }
 ).encode()
-PHASE_S = 6.0
+PHASE_S = 4.0
 
 
 async def _phase(url: str, clients: int) -> tuple[int, int, float]:
@@ -47,9 +49,13 @@ async def _phase(url: str, clients: int) -> tuple[int, int, float]:
 
 def test_twenty_clients_wait_rather_than_fail(server: Server) -> None:
     asyncio.run(_phase(server.url, 2))  # warm both workers
-    ok2, other2, t2 = asyncio.run(_phase(server.url, 2))
-    ok20, other20, t20 = asyncio.run(_phase(server.url, 20))
-    assert other2 == 0
-    assert ok20 >= 0.95 * (ok20 + other20), (ok20, other20)
-    throughput2, throughput20 = ok2 / t2, ok20 / t20
-    assert throughput20 >= 0.8 * throughput2, (throughput2, throughput20)
+    throughput: dict[int, list[float]] = {2: [], 20: []}
+    for _ in range(2):
+        for clients in (2, 20):
+            ok, other, seconds = asyncio.run(_phase(server.url, clients))
+            if clients == 2:
+                assert other == 0
+            else:
+                assert ok >= 0.95 * (ok + other), (ok, other)
+            throughput[clients].append(ok / seconds)
+    assert max(throughput[20]) >= 0.8 * max(throughput[2]), throughput
