@@ -9,6 +9,8 @@ validate → joint trajectory → exports.
 from __future__ import annotations
 
 import math
+import sys
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -239,15 +241,11 @@ class _SwitchInterval:
     at once: the last to end puts the interval back)."""
 
     def __init__(self) -> None:
-        import threading
-
         self._lock = threading.Lock()
         self._running = 0
         self._saved = 0.0
 
     def __enter__(self) -> None:
-        import sys
-
         with self._lock:
             if self._running == 0:
                 self._saved = sys.getswitchinterval()
@@ -255,8 +253,6 @@ class _SwitchInterval:
             self._running += 1
 
     def __exit__(self, *exc: object) -> None:
-        import sys
-
         with self._lock:
             self._running -= 1
             if self._running == 0:

@@ -51,22 +51,23 @@ def numpy_block() -> Iterator[None]:
         fastpass._compiled_block = COMPILED
 
 
+def fast_of(machine: MachineDescription, motions: Motions, threads: int = 1) -> Fast:
+    """The fast pass of ``motions`` on ``machine``, as the validation runs it."""
+    resolved = resolve_machine(machine)
+    paths = Paths.of(motions)
+    args = (make_setup(resolved), paths,
+            effective_feeds(motions, resolved.rapid_rate, paths.length))
+    if threads == 1:
+        return fast_pass(*args)
+    with ThreadPoolExecutor(threads) as pool:
+        return fast_pass(*args, pool)
+
+
 def both(machine: MachineDescription, motions: Motions, threads: int = 1) -> tuple[Fast, Fast]:
     """The fast pass of ``motions`` compiled and in numpy; checks they agree."""
-    resolved = resolve_machine(machine)
-    st = make_setup(resolved)
-    paths = Paths.of(motions)
-    feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
-
-    def run() -> Fast:
-        if threads == 1:
-            return fast_pass(st, paths, feeds)
-        with ThreadPoolExecutor(threads) as pool:
-            return fast_pass(st, paths, feeds, pool)
-
-    compiled = run()
+    compiled = fast_of(machine, motions, threads)
     with numpy_block():
-        reference = run()
+        reference = fast_of(machine, motions, threads)
     np.testing.assert_array_equal(compiled.accepted, reference.accepted)
     np.testing.assert_array_equal(compiled.cell, reference.cell)
     for a, b in ((compiled.seen_lo, reference.seen_lo), (compiled.seen_hi, reference.seen_hi)):
@@ -159,16 +160,9 @@ def test_an_accepted_line_s_interior_extreme_of_rho_is_folded_in(
     with numpy_block():
         monkeypatch.setattr(fastpass, "_line_crit",
                             lambda st, i, v0, der: np.full_like(v0[0], np.nan))
-        ends_only = both_numpy(machine, motions)
+        ends_only = fast_of(machine, motions)
     # the interior points lower rho_1's least value below every vertex's
     assert fast.seen_lo[0] < ends_only.seen_lo[0] - 1e-5, (fast.seen_lo, ends_only.seen_lo)
-
-
-def both_numpy(machine: MachineDescription, motions: Motions) -> Fast:
-    resolved = resolve_machine(machine)
-    paths = Paths.of(motions)
-    return fast_pass(make_setup(resolved), paths,
-                     effective_feeds(motions, resolved.rapid_rate, paths.length))
 
 
 def test_the_compiled_block_refuses_inputs_that_would_read_outside_its_buffers() -> None:

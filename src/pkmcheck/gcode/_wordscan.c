@@ -66,8 +66,8 @@ static Py_ssize_t scan_words(const unsigned char *buf, const unsigned char *cls,
 {
     Py_ssize_t row = nl + 1; /* a column's length in `columns` */
     /* One pass: the pairs are read up to the first BROKEN one (or the comment break), and
-     * the words met meanwhile are read at once. Those of the line the break falls on are
-     * cleared after: the cut takes whole lines, and the numpy passes read none of its. */
+     * the words met meanwhile are read at once (those of the line the break falls on
+     * too: it is marked bad, and a bad line's words are not read) */
     Py_ssize_t comment_pair = comment_break - 1 >= 0 ? comment_break - 1 : -1;
     Py_ssize_t limit = n - 1; /* pairs k, k + 1 for k < limit */
     if (comment_pair >= 0 && comment_pair < limit)
@@ -150,9 +150,6 @@ static Py_ssize_t scan_words(const unsigned char *buf, const unsigned char *cls,
     }
     for (Py_ssize_t i = cut_line; i <= nl; i++)
         bad_line[i] = 1;
-    if (cut_line < nl) /* the words read on the line the break falls on */
-        for (int let = 0; let < nlet; let++)
-            columns[let * row + cut_line] = NAN;
     return cut_line;
 }
 

@@ -289,11 +289,16 @@ def parse_words(data: bytes, b0: int, b1: int, line_starts: IntArray
     return table, bad
 
 
+def _has_comment(buf: bytes) -> bool:
+    """Whether ``buf`` holds a ``(`` or a ``)`` (two C-level searches)."""
+    return buf.find(b"(") >= 0 or buf.find(b")") >= 0
+
+
 def _classes(buf: bytes) -> tuple[npt.NDArray[np.uint8], int]:
     """The byte classes of ``buf`` with its plain comments blanked, and the offset of the
     first byte a comment breaks the plain lines at (-1: none; :func:`_blank_comments`)."""
     cls = np.frombuffer(buf.translate(_CLASS), dtype=np.uint8)
-    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
+    if _has_comment(buf):
         return _blank_comments(buf, cls)
     return cls, -1
 
@@ -306,8 +311,9 @@ def _read_words(buf: bytes, starts: IntArray, nl: int) -> tuple[FloatArray, Bool
         return _read_words_numpy(buf, starts, nl)
     cls: npt.NDArray[np.uint8] | None = None
     comment_break = -1
-    if buf.find(b"(") >= 0 or buf.find(b")") >= 0:
-        cls, comment_break = _classes(buf)
+    if _has_comment(buf):
+        cls, comment_break = _blank_comments(
+            buf, np.frombuffer(buf.translate(_CLASS), dtype=np.uint8))
     # (without comments the scan takes each byte's class from the table as it goes: no
     # translated copy of the chunk; with the pairs read once, in one loop, 0.15 s instead
     # of 0.23 s for the 10⁶-line program's words)

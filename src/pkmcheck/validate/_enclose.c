@@ -659,6 +659,27 @@ done:
     return result;
 }
 
+/* enclose.point_lambdas at a point whose q are q0, q1: lambda_1 = 1 / sigma_max and
+ * lambda_2 = 1 / sigma_min of J^-1 */
+static inline void point_lambdas(const double *pr, double q0, double q1, double *lam1,
+                                 double *lam2)
+{
+    double s_f = 2.0 + q0 * q0 + q1 * q1;
+    double det = pr[P_S12] * (1.0 + q0 * q1) + pr[P_C12] * (q1 - q0);
+    double big = 0.5 * (s_f + sqrt(np_max(s_f * s_f - 4.0 * det * det, 0.0)));
+    double small = det * det / np_max(big, 1e-300);
+    *lam1 = 1.0 / sqrt(big);
+    *lam2 = 1.0 / sqrt(small);
+}
+
+static inline void fold(double x, double *lo, double *hi)
+{
+    if (x < *lo)
+        *lo = x;
+    if (x > *hi)
+        *hi = x;
+}
+
 /* enclose.point_values at (m[j], s[j]): out (7, n) = rho_1, rho_2, z, lambda_1, lambda_2
  * (the q rows) and 1 - nu_i^2 (the reach rows) */
 static void point_piece(const Problem *pb, Py_ssize_t mi, double s, double *out, Py_ssize_t n)
@@ -678,13 +699,7 @@ static void point_piece(const Problem *pb, Py_ssize_t mi, double s, double *out,
         q1 = q_of_nu(val[1], pr[P_MODE1], pr[P_QCLIP]);
     }
     out[2 * n] = val[4];
-    /* point_lambdas */
-    double s_f = 2.0 + q0 * q0 + q1 * q1;
-    double det = pr[P_S12] * (1.0 + q0 * q1) + pr[P_C12] * (q1 - q0);
-    double big = 0.5 * (s_f + sqrt(np_max(s_f * s_f - 4.0 * det * det, 0.0)));
-    double small = det * det / np_max(big, 1e-300);
-    out[3 * n] = 1.0 / sqrt(big);
-    out[4 * n] = 1.0 / sqrt(small);
+    point_lambdas(pr, q0, q1, out + 3 * n, out + 4 * n);
     out[5 * n] = 1.0 - val[0] * val[0];
     out[6 * n] = 1.0 - val[1] * val[1];
 }
@@ -767,20 +782,12 @@ static inline void fold_vertex(const double *pr, const double *v, const double *
         q0 = q_of_nu(v[0], pr[P_MODE0], pr[P_QCLIP]);
         q1 = q_of_nu(v[1], pr[P_MODE1], pr[P_QCLIP]);
     }
-    double s_f = 2.0 + q0 * q0 + q1 * q1;
-    double det = pr[P_S12] * (1.0 + q0 * q1) + pr[P_C12] * (q1 - q0);
-    double big = 0.5 * (s_f + sqrt(np_max(s_f * s_f - 4.0 * det * det, 0.0)));
-    double small = det * det / np_max(big, 1e-300);
-    double x[N_QTY] = {rho[0], rho[1], v[4], 1.0 / sqrt(big), 1.0 / sqrt(small)};
+    double x[N_QTY] = {rho[0], rho[1], v[4], 0.0, 0.0};
+    point_lambdas(pr, q0, q1, x + 3, x + 4);
     int reach = serial || ((1.0 - v[0] * v[0] > 0.0) && (1.0 - v[1] * v[1] > 0.0));
-    for (int c = 0; c < N_QTY; c++) {
-        if (!isfinite(x[c]) || (c != 2 && !reach))
-            continue;
-        if (x[c] < lo[c])
-            lo[c] = x[c];
-        if (x[c] > hi[c])
-            hi[c] = x[c];
-    }
+    for (int c = 0; c < N_QTY; c++)
+        if (isfinite(x[c]) && (c == 2 || reach))
+            fold(x[c], lo + c, hi + c);
 }
 
 /* floor(x), exact: below 2^52 in magnitude by the truncation to an integer, which the
@@ -792,14 +799,6 @@ static inline double fast_floor(double x)
         return floor(x);
     double t = (double)(int64_t)x;
     return t > x ? t - 1.0 : copysign(t, x); /* copysign: floor(-0.0) is -0.0 */
-}
-
-static inline void fold(double x, double *lo, double *hi)
-{
-    if (x < *lo)
-        *lo = x;
-    if (x > *hi)
-        *hi = x;
 }
 
 static void fast_motions(const FastIn *in, Py_ssize_t a0, Py_ssize_t a1, int chained,

@@ -35,20 +35,20 @@ from pkmcheck.validate.setup import (
 )
 
 
-def _compiled_functions() -> tuple[Any, Any]:
-    """The compiled :func:`enclose` and :func:`point_values` (``_enclose.c``), built at
-    install time where a C compiler and Python's headers are; else None, and the numpy
-    functions compute them."""
+def _compiled_functions() -> tuple[Any, Any, Any]:
+    """The compiled :func:`enclose`, :func:`point_values` and fast-pass block
+    (``_enclose.c``), built at install time where a C compiler and Python's headers are;
+    else None, and the numpy functions compute them."""
     try:
         from pkmcheck.validate import _enclose
     except ImportError:  # pragma: no cover - depends on the install
-        return None, None
-    return _enclose.enclose, _enclose.point_values
+        return None, None, None
+    return _enclose.enclose, _enclose.point_values, _enclose.fast_block
 
 
 #: The compiled enclosure and point values, or None (the tests set them to None to run
-#: the numpy functions).
-_compiled, _compiled_points = _compiled_functions()
+#: the numpy functions); the fast pass's block is :data:`fastpass._compiled_block`.
+_compiled, _compiled_points, compiled_fast_block = _compiled_functions()
 #: ``flags`` of the compiled enclosure (``_enclose.c``'s ``FLAG_POINTS``, ``FLAG_MV``):
 #: point values; the refinement's mean-value forms.
 _POINTS, _MV = 1, 2

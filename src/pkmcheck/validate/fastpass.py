@@ -16,6 +16,7 @@ import numpy.typing as npt
 from pkmcheck.arrays import BoolArray, FloatArray, indices, linear_rows
 from pkmcheck.curves import Paths, mul_range
 from pkmcheck.validate.enclose import (
+    compiled_fast_block,
     d_range,
     point_lambdas,
     q_of_nu,
@@ -37,20 +38,9 @@ if TYPE_CHECKING:
     from collections.abc import Callable
     from concurrent.futures import Executor
 
-
-def _compiled_fast_block() -> Any:
-    """The compiled fast pass over a block (``_enclose.c``'s ``fast_block``), or None
-    where it was not built (then :func:`_fast_block`'s numpy runs)."""
-    try:
-        from pkmcheck.validate._enclose import fast_block
-    except ImportError:  # pragma: no cover - depends on the install
-        return None
-    return fast_block
-
-
-#: The compiled block of the fast pass, or None (the tests set it to None to run the numpy
-#: one).
-_compiled_block = _compiled_fast_block()
+#: The compiled block of the fast pass (``_enclose.c``'s ``fast_block``), or None where it
+#: was not built, and :func:`_fast_block`'s numpy runs (the tests set it to None for that).
+_compiled_block = compiled_fast_block
 
 # --- the fast pass: a certified tile grid for short lines ------------------------------
 
