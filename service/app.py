@@ -6,9 +6,13 @@ builds the machine catalog and starts the worker processes; it stops them at shu
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import signal
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from types import FrameType
 
 import anyio
 import anyio.to_thread
@@ -22,7 +26,12 @@ from .catalog import MachineCatalog
 from .deps import ApiKeyDep, Services
 from .guard import SiteGuardMiddleware
 from .metrics import Metrics
-from .middleware import BodyLimitMiddleware, MetricsMiddleware, RouteTemplates
+from .middleware import (
+    BodyLimitMiddleware,
+    HeadAsGetMiddleware,
+    MetricsMiddleware,
+    RouteTemplates,
+)
 from .pool import WorkerPool
 from .routes import health, kinematics, machines, programs, web
 from .settings import Settings, get_settings
@@ -37,6 +46,32 @@ parallel mechanism (2-PRR). Send a program; get a line-by-line report of every p
 where the path leaves the useful zone or the velocity-amplification bounds, and the
 joint trajectory. Every error is `application/problem+json` (RFC 9457).
 """
+
+
+def stop_before_cut(pool: WorkerPool, shutdown_timeout_s: float) -> None:
+    """On SIGTERM or SIGINT, stop the pool's running computations shortly before uvicorn's
+    graceful shutdown (``PKMCHECK_SHUTDOWN_TIMEOUT_S``) would cut their connections, so
+    that their clients get a 503 with ``Retry-After`` instead of no answer at all.
+
+    uvicorn's own handler is kept (called first): it stops accepting connections and
+    waits for the requests in progress. The pool is stopped ``grace`` seconds later,
+    leaving the rest of the timeout (at most 1 s) for the 503s to be written. Only in
+    the main thread, where signal handlers can be set (not under a test client).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    loop = asyncio.get_running_loop()
+    grace = shutdown_timeout_s - min(1.0, shutdown_timeout_s / 2)
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        handler = previous[signum]
+        if callable(handler):
+            handler(signum, frame)
+        loop.call_soon_threadsafe(loop.call_later, grace, pool.stop)
+
+    previous = {int(sig): signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+    for sig in previous:
+        signal.signal(sig, on_signal)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -55,6 +90,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             queue_size=settings.queue_size,
             queue_timeout_s=settings.queue_timeout_s,
             memory_limit_mb=settings.worker_memory_mb,
+            restart_backoff_s=settings.worker_restart_backoff_s,
+            start_attempts=settings.worker_start_attempts,
             initializer=jobs.init_worker,
             init_arg=config,
         )
@@ -68,9 +105,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 # workers, prepared while they start.
                 tg.start_soon(anyio.to_thread.run_sync, jobs.init_inline, config)
         log.info("pkmcheck service ready: %d worker processes", pool.size)
+        stop_before_cut(pool, settings.shutdown_timeout_s)
         try:
             yield
         finally:
+            log.info("pkmcheck service shutting down: stopping %d worker processes", pool.size)
             await pool.close()
 
     app = FastAPI(
@@ -101,6 +140,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     # add_middleware wraps what is already there: the metrics, added last, see the 413s
     # and the guard's 403s and 503s.
+    app.add_middleware(HeadAsGetMiddleware)
     app.add_middleware(
         SiteGuardMiddleware,
         allowed_hosts=settings.allowed_hosts,

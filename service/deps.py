@@ -35,6 +35,7 @@ from .problems import (
     ClientGoneError,
     JobTimeoutError,
     MemoryLimitError,
+    ShuttingDownError,
     UnauthorizedError,
     UnsupportedMediaTypeError,
     WorkerLostError,
@@ -81,6 +82,7 @@ _REJECTION_REASONS: dict[type[Exception], str] = {
     BusyError: "busy",
     JobTimeoutError: "timeout",
     WorkerLostError: "worker_lost",
+    ShuttingDownError: "shutting_down",
     MemoryLimitError: "memory",
     ClientGoneError: "client_gone",
 }
@@ -124,6 +126,7 @@ class Services:
             WorkerLostError,
             MemoryLimitError,
             ClientGoneError,
+            ShuttingDownError,
         ) as exc:
             self.metrics.rejected.labels(_REJECTION_REASONS[type(exc)]).inc()
             raise

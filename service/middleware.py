@@ -1,4 +1,5 @@
-"""Pure ASGI middlewares: the body-size limit (413) and the request metrics.
+"""Pure ASGI middlewares: the body-size limit (413), the request metrics, and HEAD
+answered as GET.
 
 They are ASGI rather than ``BaseHTTPMiddleware`` because both must see the raw message
 flow: the limit counts body bytes *as they arrive* (a client cannot make the server read
@@ -18,7 +19,25 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from .metrics import Metrics
 from .problems import PROBLEM_MEDIA_TYPE, problem_bytes
 
-__all__ = ["BodyLimitMiddleware", "MetricsMiddleware", "RouteTemplates"]
+__all__ = ["BodyLimitMiddleware", "HeadAsGetMiddleware", "MetricsMiddleware", "RouteTemplates"]
+
+
+class HeadAsGetMiddleware:
+    """Answer ``HEAD`` wherever ``GET`` is answered, with the same status and headers.
+
+    FastAPI's routes declared with ``get`` take no ``HEAD`` (405), although RFC 9110
+    (section 9.3.2) asks for it and monitors and caches use it. The request is passed on
+    as ``GET``; uvicorn sends no body in answer to a ``HEAD`` request whatever the
+    application sends. The metrics, outside this middleware, still see ``HEAD``.
+    """
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "http" and scope["method"] == "HEAD":
+            scope = {**scope, "method": "GET"}
+        await self.app(scope, receive, send)
 
 
 class BodyLimitMiddleware:

@@ -16,6 +16,18 @@ replaced; one that dies during a computation makes that request a 503 with
 (``RLIMIT_AS``): a computation that needs more gets :class:`MemoryError` there, answered
 413, and its process is replaced.
 
+A process that dies before it is ready (the OOM killer picks the newest processes, which
+are the replacements, just when memory is short) is started again, after a back-off that
+doubles from ``restart_backoff_s`` up to ``MAX_RESTART_BACKOFF_S``: the pool never stays
+short of a process. After ``start_attempts`` failed starts in a row with no process
+ready, :attr:`WorkerPool.healthy` is false (``/healthz`` then fails, so that an
+orchestrator restarts the whole service); it keeps trying meanwhile, and is healthy again
+as soon as a process is ready.
+
+At shutdown (:meth:`WorkerPool.stop`), the computations still running are stopped and
+their requests answered 503 with ``Retry-After`` (:class:`ShuttingDownError`) rather than
+cut without an answer.
+
 Processes are started with ``spawn`` (never ``fork``: the parent runs an event loop and
 threads), and import pkmcheck and warm its caches before they are counted as ready.
 
@@ -48,9 +60,15 @@ import anyio.to_thread
 
 from pkmcheck.errors import PkmcheckError
 
-from .problems import BusyError, JobTimeoutError, MemoryLimitError, WorkerLostError
+from .problems import (
+    BusyError,
+    JobTimeoutError,
+    MemoryLimitError,
+    ShuttingDownError,
+    WorkerLostError,
+)
 
-__all__ = ["SMALL_MESSAGE_BYTES", "WorkerCrashedError", "WorkerPool"]
+__all__ = ["MAX_RESTART_BACKOFF_S", "SMALL_MESSAGE_BYTES", "WorkerCrashedError", "WorkerPool"]
 
 T = TypeVar("T")
 log = logging.getLogger("pkmcheck.service")
@@ -75,6 +93,8 @@ def _limit_memory(limit_mb: int | None) -> None:
 #: thread. Linux's socket pairs buffer about 200 KiB, so a write of this size to an idle
 #: worker never blocks.
 SMALL_MESSAGE_BYTES = 64 * 1024
+#: Longest wait before a process that failed to start is started again, s.
+MAX_RESTART_BACKOFF_S = 30.0
 #: The first byte of a worker's frame: the answer follows in the same frame, or in the
 #: next one (large answers, read in a thread).
 _INLINE, _FOLLOWS = b"\x00", b"\x01"
@@ -220,6 +240,12 @@ class WorkerPool:
         Address space a process may use once started, MiB (``None``: no limit).
     check_interval_s
         How often idle processes are checked for life.
+    restart_backoff_s
+        Wait before starting again a process that died before it was ready; it doubles
+        with each failure in a row, up to ``MAX_RESTART_BACKOFF_S``.
+    start_attempts
+        Failed starts in a row, with no process ready, after which the pool is not
+        :attr:`healthy`.
     initializer
         Called once in each new process with ``init_arg`` (loads machines, warms caches).
     """
@@ -231,16 +257,24 @@ class WorkerPool:
     queue_timeout_s: float = 30.0
     memory_limit_mb: int | None = None
     check_interval_s: float = 1.0
+    restart_backoff_s: float = 0.5
+    start_attempts: int = 5
     initializer: Initializer | None = None
     init_arg: Mapping[str, Any] = field(default_factory=dict)
     #: Worker processes found dead (idle or during a computation) and replaced.
     lost: int = field(default=0, init=False)
+    #: Starts that failed since a process was last ready.
+    start_failures: int = field(default=0, init=False)
+    #: Starts waiting out their back-off before their process is spawned.
+    _pending_starts: int = field(default=0, init=False)
     _idle: list[_Worker] = field(default_factory=list, init=False)
     _all: set[_Worker] = field(default_factory=set, init=False)
     _waiters: collections.deque[asyncio.Future[_Worker]] = field(
         default_factory=collections.deque, init=False
     )
     _closed: bool = field(default=False, init=False)
+    #: Set by :meth:`stop`: a computation ending now ends because of the shutdown.
+    _stopping: bool = field(default=False, init=False)
     _tasks: set[asyncio.Task[None]] = field(default_factory=set, init=False)
 
     @property
@@ -250,8 +284,20 @@ class WorkerPool:
 
     @property
     def starting(self) -> int:
-        """Processes started but not ready yet (at start-up, or replacing a lost one)."""
-        return sum(1 for w in self._all if not w.ready)
+        """Processes started but not ready yet (at start-up, or replacing a lost one),
+        and those about to be started again after a failed start."""
+        return sum(1 for w in self._all if not w.ready) + self._pending_starts
+
+    @property
+    def ready(self) -> int:
+        """Processes ready, idle or busy."""
+        return sum(1 for w in self._all if w.ready)
+
+    @property
+    def healthy(self) -> bool:
+        """False when the pool cannot recover by itself: no process is ready and the last
+        ``start_attempts`` starts all failed (``/healthz`` then fails)."""
+        return self.ready > 0 or self.start_failures < self.start_attempts
 
     @property
     def idle(self) -> int:
@@ -309,15 +355,38 @@ class WorkerPool:
         return worker
 
     async def _await_ready(self, worker: _Worker) -> None:
+        """Wait until ``worker`` is ready; if it dies first, start another after the
+        back-off (a pool that only discarded it stayed one process short for good)."""
         try:
             tag, _ = await _receive(worker.conn)
         except (EOFError, OSError):
-            log.error("a worker process failed to start")
-            self._all.discard(worker)
+            tag = "dead"
+        if self._closed:
             return
-        if tag == "ready" and not self._closed:
+        if tag == "ready":
             worker.ready = True
+            self.start_failures = 0
             self._release(worker)
+            return
+        self._all.discard(worker)
+        await anyio.to_thread.run_sync(worker.join)
+        self.start_failures += 1
+        delay = min(MAX_RESTART_BACKOFF_S, self.restart_backoff_s * 2 ** (self.start_failures - 1))
+        log.error(
+            "worker process %s failed to start (exit code %s, %d failure(s) in a row); "
+            "starting another in %.1f s",
+            worker.process.pid,
+            worker.process.exitcode,
+            self.start_failures,
+            delay,
+        )
+        self._pending_starts += 1
+        try:
+            await asyncio.sleep(delay)
+        finally:
+            self._pending_starts -= 1
+        if not self._closed:
+            await self._await_ready(self._spawn())
 
     async def _watch(self) -> None:
         while not self._closed:
@@ -336,8 +405,12 @@ class WorkerPool:
         """Kill ``worker`` and start another in its place (in the background)."""
         self._all.discard(worker)
         worker.kill()
-        await anyio.to_thread.run_sync(worker.join)
-        if not self._closed:
+        self._pending_starts += 1  # counted as starting while the old one is reaped
+        try:
+            await anyio.to_thread.run_sync(worker.join)
+        finally:
+            self._pending_starts -= 1
+        if not (self._closed or self._stopping):
             await self._await_ready(self._spawn())
 
     def _release(self, worker: _Worker) -> None:
@@ -350,6 +423,8 @@ class WorkerPool:
         self._idle.append(worker)
 
     async def _acquire(self) -> _Worker:
+        if self._stopping:
+            raise ShuttingDownError(self.retry_after_s)
         while self._idle:
             worker = self._idle.pop()
             if worker.alive():
@@ -363,7 +438,7 @@ class WorkerPool:
             with anyio.fail_after(self.queue_timeout_s):
                 worker = await waiter
         except BaseException as exc:
-            if waiter.done() and not waiter.cancelled():
+            if waiter.done() and not waiter.cancelled() and waiter.exception() is None:
                 self._release(waiter.result())  # given a process just as the wait ended
             else:
                 waiter.cancel()
@@ -406,6 +481,9 @@ class WorkerPool:
             raise JobTimeoutError(self.timeout_s) from None
         except (EOFError, OSError):
             await anyio.to_thread.run_sync(worker.join)
+            if self._stopping or self._closed:
+                log.info("a request in progress was stopped by the shutdown (answered 503)")
+                raise ShuttingDownError(self.retry_after_s) from None
             self.lost += 1
             log.error(
                 "worker process %s died during a request (exit code %s)",
@@ -429,8 +507,22 @@ class WorkerPool:
             raise MemoryLimitError(self.memory_limit_mb or 0)
         raise WorkerCrashedError(str(payload))
 
+    def stop(self) -> None:
+        """Begin the shutdown: the requests waiting for a process and those whose
+        computation is running are answered 503 (:class:`ShuttingDownError`) at once;
+        new ones get the same. :meth:`close` then stops every process."""
+        self._stopping = True
+        while self._waiters:
+            waiter = self._waiters.popleft()
+            if not waiter.done():
+                waiter.set_exception(ShuttingDownError(self.retry_after_s))
+        busy = [w for w in self._all if w.ready and w not in self._idle]
+        for worker in busy:
+            worker.kill()  # its run() reads EOF and answers 503
+
     async def close(self) -> None:
         """Stop every process."""
+        self._stopping = True
         self._closed = True
         for task in list(self._tasks):
             task.cancel()

@@ -52,6 +52,7 @@ __all__ = [
     "Problem",
     "ProblemError",
     "ServiceError",
+    "ShuttingDownError",
     "UnauthorizedError",
     "UnsupportedMediaTypeError",
     "WorkerLostError",
@@ -185,6 +186,19 @@ class WorkerLostError(ServiceError):
             "worker-lost",
             "the worker process running this request stopped unexpectedly; it is being "
             "replaced, retry the request",
+            headers={"Retry-After": str(retry_after_s)},
+        )
+
+
+class ShuttingDownError(ServiceError):
+    """503: the service is shutting down; the request was stopped or not started, and can
+    be sent again (to this service once restarted, or to another replica)."""
+
+    def __init__(self, retry_after_s: int) -> None:
+        super().__init__(
+            503,
+            "shutting-down",
+            "the service is shutting down and stopped this request; send it again",
             headers={"Retry-After": str(retry_after_s)},
         )
 

@@ -218,15 +218,25 @@ class MachineDetail(BaseModel):
 
 
 class Health(BaseModel):
-    """``GET /healthz``: the process answers."""
+    """``GET /healthz``: the process answers, and its worker pool can recover."""
 
-    status: Literal["ok"]
+    status: Literal["ok", "failing"]
     version: str
+    detail: str | None = Field(
+        default=None, description="why the service is failing (absent when ok)"
+    )
 
 
 class Readiness(BaseModel):
     """``GET /readyz``: every worker process is up."""
 
     status: Literal["ready", "starting"]
-    workers: int
-    busy: int
+    workers: int = Field(description="worker processes the pool keeps (PKMCHECK_MAX_CONCURRENT)")
+    busy: int = Field(description="worker processes running a computation now")
+    ready: int = Field(description="worker processes ready, idle or busy")
+    starting: int = Field(
+        description="worker processes starting, or waiting to start again after a failed start"
+    )
+    start_failures: int = Field(
+        description="failed starts in a row since a worker process was last ready"
+    )

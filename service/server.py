@@ -51,5 +51,7 @@ def serve(host: str | None, port: int | None, workers: int | None) -> int:
         timeout_keep_alive=max(1, math.ceil(settings.keep_alive_timeout_s)),
         limit_concurrency=settings.max_connections,
         timeout_graceful_shutdown=math.ceil(settings.shutdown_timeout_s),
+        # No "Server: uvicorn" banner: it tells an attacker the stack and its version.
+        server_header=False,
     )
     return 0

@@ -86,6 +86,12 @@ class Settings(BaseSettings):
         (0, the default: never); see :meth:`~pkmcheck_service.deps.Services.validate`.
     retry_after_s
         The ``Retry-After`` a 503 advises, seconds.
+    worker_restart_backoff_s
+        Wait before a worker process that died before it was ready is started again, s;
+        it doubles with each failure in a row, up to 30 s.
+    worker_start_attempts
+        Failed starts in a row, with no worker process ready, after which ``/healthz``
+        answers 503 (the pool cannot recover by itself: restart the service).
     log_level
         uvicorn's log level.
     """
@@ -118,6 +124,8 @@ class Settings(BaseSettings):
     validation_threads: Annotated[int, Field(ge=1, le=256)] = 1
     inline_max_bytes: Annotated[int, Field(ge=0)] = 0
     retry_after_s: Annotated[int, Field(ge=1)] = 2
+    worker_restart_backoff_s: Annotated[float, Field(gt=0, le=30)] = 0.5
+    worker_start_attempts: Annotated[int, Field(ge=1)] = 5
     log_level: str = "info"
 
     @field_validator("api_keys", mode="before")

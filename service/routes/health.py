@@ -14,10 +14,28 @@ from ..schemas import Health, Readiness
 router = APIRouter(tags=["operations"])
 
 
-@router.get("/healthz", response_model=Health, summary="Liveness: the process answers")
-async def healthz() -> Health:
-    """Always 200 while the process runs, even when every worker is busy."""
-    return Health(status="ok", version=pkmcheck.__version__)
+@router.get(
+    "/healthz",
+    response_model=Health,
+    summary="Liveness: the process answers and its worker pool can recover",
+    responses={503: {"model": Health, "description": "the worker pool cannot recover"}},
+)
+async def healthz(services: ServicesDep) -> Response:
+    """200 while the process runs, even when every worker is busy or some are being
+    replaced; 503 when no worker process is ready and the last
+    ``PKMCHECK_WORKER_START_ATTEMPTS`` starts in a row failed, so that an orchestrator
+    restarts the service (the pool keeps trying meanwhile)."""
+    pool = services.pool
+    pool.check()
+    if pool.healthy:
+        body = Health(status="ok", version=pkmcheck.__version__)
+        return JSONResponse(body.model_dump(exclude_none=True))
+    detail = (
+        f"no worker process is ready and the last {pool.start_failures} starts failed "
+        "(PKMCHECK_WORKER_START_ATTEMPTS); restart the service"
+    )
+    body = Health(status="failing", version=pkmcheck.__version__, detail=detail)
+    return JSONResponse(body.model_dump(), status_code=503)
 
 
 @router.get(
@@ -28,11 +46,19 @@ async def healthz() -> Health:
 )
 async def readyz(services: ServicesDep) -> Response:
     """200 once every worker process has started; 503 while some are (re)starting
-    (a process found dead is replaced, so the answer is 503 until its successor is up)."""
+    (a process found dead, or dead before it was ready, is replaced, so the answer is
+    503 until its successor is up)."""
     pool = services.pool
     pool.check()
-    ready = pool.starting == 0 and pool.idle + pool.busy >= pool.size
-    body = Readiness(status="ready" if ready else "starting", workers=pool.size, busy=pool.busy)
+    ready = pool.starting == 0 and pool.ready >= pool.size
+    body = Readiness(
+        status="ready" if ready else "starting",
+        workers=pool.size,
+        busy=pool.busy,
+        ready=pool.ready,
+        starting=pool.starting,
+        start_failures=pool.start_failures,
+    )
     return JSONResponse(body.model_dump(), status_code=200 if ready else 503)
 
 

@@ -326,7 +326,9 @@ def test_healthz_and_readyz(server: Server) -> None:
     assert health.status_code == 200
     assert health.json() == {"status": "ok", "version": "0.1.0"}
     assert ready.status_code == 200
-    assert ready.json() == {"status": "ready", "workers": 2, "busy": 0}
+    assert ready.json() == {
+        "status": "ready", "workers": 2, "busy": 0, "ready": 2, "starting": 0, "start_failures": 0
+    }
 
 
 def _metric(text: str, name: str, **labels: str) -> float:

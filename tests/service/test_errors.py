@@ -499,9 +499,15 @@ def test_busy_is_503_with_retry_after_then_timeout_is_504(guarded: Server) -> No
     # would have ended (a generous bound: a loaded machine is slow to kill and answer).
     assert GUARDED_TIMEOUT_S <= elapsed < 30.0
     assert starting.status_code == 503
-    assert starting.json() == {"status": "starting", "workers": 1, "busy": 0}
+    assert starting.json() == {
+        "status": "starting", "workers": 1, "busy": 0, "ready": 0, "starting": 1,
+        "start_failures": 0,
+    }
     # Its process was killed and replaced: the slot serves again.
-    assert ready == {"status": "ready", "workers": 1, "busy": 0}
+    assert ready == {
+        "status": "ready", "workers": 1, "busy": 0, "ready": 1, "starting": 0,
+        "start_failures": 0,
+    }
     workers_after = _children(guarded.process.pid)
     assert len(workers_after) == 1 and workers_after.isdisjoint(workers_before)
     for pid in workers_before:  # gone, or a zombie its parent has not reaped yet

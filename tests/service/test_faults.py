@@ -174,16 +174,18 @@ def test_sigterm_finishes_quickly(tmp_path: Path) -> None:
         if srv.process.poll() is None:
             stop_server(srv)
     assert elapsed < 6.0, f"{elapsed:.1f} s"
-    # the request in flight is answered 503 (its worker process stopped) or cut when the
-    # shutdown timeout passes first; never left hanging
+    # the request in flight is answered 503 with Retry-After before the shutdown timeout
+    # would cut it (it was cut without an answer)
     client_thread.join(timeout=10)
     assert len(outcome) == 1
     answer = outcome[0]
-    if isinstance(answer, httpx.Response):
-        assert answer.status_code == 503, answer.text
-        assert answer.headers["content-type"] == "application/problem+json"
-    else:
-        assert isinstance(answer, httpx.RemoteProtocolError), answer
+    assert isinstance(answer, httpx.Response), answer
+    body = problem(answer, 503)
+    assert body["type"] == "urn:pkmcheck:problem:shutting-down"
+    assert int(answer.headers["retry-after"]) >= 1
+    # logged as a shutdown, not as a worker that died or failed to start
+    log = srv.log.read_text()
+    assert "died during a request" not in log and "failed to start" not in log, log
     for pid in workers:
         assert not Path(f"/proc/{pid}").exists() or ") Z " in Path(f"/proc/{pid}/stat").read_text()
 
