@@ -21,6 +21,7 @@ import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
 from pkmcheck.errors import (
+    BudgetError,
     GcodeError,
     LimitError,
     MachineError,
@@ -154,6 +155,7 @@ _machines: dict[str, MachineDescription] = {}
 _limits: dict[str, int] = {
     "max_points": 1_000_000,
     "max_motions": 2_000_000,
+    "max_lines": 2_000_000,
     "max_trajectory_points": 2_000_000,
     "validation_threads": 1,
 }
@@ -295,6 +297,32 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
     )
 
 
+def _line_count(program: bytes | str) -> int:
+    """Lines of the program's own text (the budget of executed lines comes on top)."""
+    newline: Any = b"\n" if isinstance(program, bytes) else "\n"
+    return program.count(newline) + (0 if program.endswith(newline) else 1)
+
+
+def _budgets(inputs: _Inputs, *, inline: bool = False) -> tuple[int, int]:
+    """``max_motions`` and ``max_lines`` of a job: the service's budgets (``PKMCHECK_MAX_
+    MOTIONS``, ``PKMCHECK_MAX_LINES`` beyond the program's own lines), or the smaller
+    ones of the server process (``inline``). Every route that interprets uses them."""
+    max_motions = _limits["max_motions"]
+    max_lines = _line_count(inputs.program) + _limits["max_lines"]
+    if inline:
+        max_motions = min(max_motions, INLINE_MAX_MOTIONS)
+        max_lines = INLINE_MAX_LINES
+    return max_motions, max_lines
+
+
+def _named(exc: BudgetError) -> BudgetError:
+    """``exc`` naming the setting of the budget it passed, as the user set it."""
+    if exc.bound == "max_lines":
+        return exc.naming(f"PKMCHECK_MAX_LINES = {_limits['max_lines']:,} lines beyond the "
+                          "program's own")
+    return exc.naming(f"PKMCHECK_MAX_MOTIONS = {_limits['max_motions']:,}")
+
+
 def _check(
     inputs: _Inputs,
     *,
@@ -307,11 +335,7 @@ def _check(
     within the worker's budgets (``inline``: the smaller ones of the server process)."""
     from pkmcheck.gcode import parse_tool_table
 
-    max_motions = _limits["max_motions"]
-    max_lines = None
-    if inline:
-        max_motions = min(max_motions, INLINE_MAX_MOTIONS)
-        max_lines = INLINE_MAX_LINES
+    max_motions, max_lines = _budgets(inputs, inline=inline)
     try:
         return check_program(
             inputs.program,
@@ -329,6 +353,10 @@ def _check(
             trajectory=trajectory,
             picture=picture,
         )
+    except BudgetError as exc:
+        if inline:
+            raise
+        raise _named(exc) from None
     except LimitError as exc:
         # Say which setting holds the limit here.
         setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
@@ -437,14 +465,20 @@ def fit_job(raw: RawProgramInput) -> Answer:
     inputs = _inputs(raw, fit=True)
     fmt = format_named(inputs.format, "plot") if inputs.format not in (None, "json") else None
     machine = machine_for_request(inputs.machine, initial_position=inputs.initial_position)
-    placement = fit_placement(
-        inputs.program,
-        machine,
-        parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
-        name="program",
-        offset=inputs.offset,
-        rotate=inputs.rotate,
-    )
+    max_motions, max_lines = _budgets(inputs)
+    try:
+        placement = fit_placement(
+            inputs.program,
+            machine,
+            parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
+            name="program",
+            offset=inputs.offset,
+            rotate=inputs.rotate,
+            max_motions=max_motions,
+            max_lines=max_lines,
+        )
+    except BudgetError as exc:
+        raise _named(exc) from None
     result = placement.result
     headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}
     if fmt is not None:

@@ -211,8 +211,8 @@ class MemoryLimitError(ServiceError):
             413,
             "memory-limit",
             f"the computation needs more memory than the limit of {limit_mb} MiB per "
-            "worker process (PKMCHECK_WORKER_MEMORY_MB); send a smaller program or a "
-            "larger tolerance",
+            "worker process (PKMCHECK_WORKER_MEMORY_MB); send a smaller program (for a "
+            "trajectory, a larger tolerance gives fewer points)",
             extra={"field": "program", "limit": limit_mb},
         )
 

@@ -52,7 +52,12 @@ class Settings(BaseSettings):
         that needs more gets 413 and its process is replaced.
     max_motions
         Most motions one program may expand to (canned-cycle repeats and arc turns
-        counted); one more gets 413.
+        counted); one more gets 422, on every route that interprets a program.
+    max_lines
+        Most lines one program may execute beyond its own (every pass through a loop and
+        every line of a called subroutine counted; a program without loops executes its
+        own lines once, whatever its length); one more gets 422, on every route that
+        interprets a program. The default is about 2 s of an endless loop.
     max_trajectory_points
         Most points of a joint trajectory (estimated from lengths and tolerance before it
         is built); one more gets 413.
@@ -110,6 +115,7 @@ class Settings(BaseSettings):
     request_timeout_s: Annotated[float, Field(gt=0)] = 120.0
     worker_memory_mb: Annotated[int, Field(ge=512)] = 2048
     max_motions: Annotated[int, Field(ge=1)] = 2_000_000
+    max_lines: Annotated[int, Field(ge=1)] = 2_000_000
     max_trajectory_points: Annotated[int, Field(ge=1)] = 2_000_000
     allowed_hosts: Annotated[tuple[str, ...], NoDecode] = ()
     allowed_origins: Annotated[tuple[str, ...], NoDecode] = ()

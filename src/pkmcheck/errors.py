@@ -16,6 +16,8 @@ guessing::
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
         └── GcodeError             a G-code program that cannot be interpreted
+            └── BudgetError        one that does not end within a bound on its work
+                                   (.bound: "max_motions" or "max_lines", .limit)
 
 A failed *validation* is not an error: it is a report with ``ok == False``. Only input
 that cannot be used at all raises.
@@ -36,6 +38,7 @@ if TYPE_CHECKING:
     from pydantic import ValidationError
 
 __all__ = [
+    "BudgetError",
     "Diagnostic",
     "GcodeError",
     "LimitError",
@@ -204,6 +207,41 @@ class ToolTableError(SourceError):
 
 class GcodeError(SourceError):
     """A G-code program that cannot be interpreted (all its errors, capped)."""
+
+
+class BudgetError(GcodeError):
+    """A program that does not end within a bound on its work: more motions or more
+    executed lines than allowed (an endless loop, or a canned cycle repeated millions of
+    times). One of its diagnostics (``index``) points at the loop that runs on, or at the
+    word that asks for the motions.
+
+    Parameters
+    ----------
+    diagnostics
+        The problems found (the bound's among them).
+    bound
+        Which bound: ``"max_motions"`` or ``"max_lines"`` (the keyword of
+        :func:`pkmcheck.gcode.interpret`).
+    limit
+        Its value.
+    index
+        Which diagnostic is the bound's.
+    """
+
+    def __init__(self, diagnostics: Iterable[Diagnostic], *, bound: str, limit: int,
+                 index: int = 0) -> None:
+        super().__init__(diagnostics)
+        self.bound = bound
+        self.limit = limit
+        self.index = index
+
+    def naming(self, setting: str) -> BudgetError:
+        """The same error with the bound's message naming what sets it, and its value as
+        the user set it (``setting``: ``"PKMCHECK_MAX_MOTIONS = 1,000"``)."""
+        diags = list(self.diagnostics)
+        diags[self.index] = diags[self.index]._replace(
+            message=f"{diags[self.index].message} ({setting})")
+        return BudgetError(diags, bound=self.bound, limit=self.limit, index=self.index)
 
 
 def dotted_path(loc: tuple[str | int, ...]) -> str:

@@ -9,10 +9,12 @@ coordinate system (LinuxCNC's ``G10 L2 P1 R``).
 
 How
 ---
-The motions are the interpreter's: the program is interpreted at the given offset and
-at a probe offset, and each motion end is classified as moving with the G54 offset or not
-(the initial position, G53 moves, G28/G30 stored positions stay where the machine puts
-them; the lines joining such a point to the part stretch). The whole path is sampled
+The motions are the interpreter's: the program is interpreted at the given offset and,
+unless it is plain (:func:`_weights_of_plain` then says which points move), at a probe
+offset, and each motion end is classified as
+moving with the G54 offset or not (the initial position, G53 moves, G28/G30 stored
+positions stay where the machine puts them; the lines joining such a point to the part
+stretch). The whole path is sampled
 (every 0.5 mm, arcs as arcs) and :func:`pkmcheck.fit_search.search` finds the set of valid
 shifts (the useful workspace eroded by the path's footprint, the stretched lines by ray
 tables from their fixed ends) and its best point. The motions at the chosen offset
@@ -26,6 +28,7 @@ that report is ``ok``.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -110,6 +113,66 @@ def xy_margin(report: Report) -> float | None:
     )
 
 
+#: What may make a point not move with the G54 offset, or move otherwise than by it:
+#: machine coordinates (G53), stored positions (G28, G30), the other coordinate systems
+#: (G55-G59.3), offsets the program sets (G10, G52, G92), incremental moves from the
+#: fixed initial position (G91), saved modal state (M70-M73), block delete ("/", which
+#: may skip the first X or Y word), and anything computed (parameters, expressions,
+#: O-words), which may read the offsets themselves. LinuxCNC reads a word with spaces
+#: inside it and leading zeros ("G 053"): spaces are removed before the search and zeros
+#: allowed.
+_MAY_NOT_TRANSLATE = re.compile(
+    rb"G0*(?:53|28|30|10|52|92|91|5[5-9])(?![0-9])|M0*7[0-3](?![0-9])|[#\[O(/]",
+    re.IGNORECASE,
+)
+#: A comment: parenthesised on one line, or from a semicolon to the end of the line.
+_COMMENT = re.compile(rb"\([^()\n]*\)|;[^\n]*")
+
+
+def _plain_code(source: str | bytes) -> bytes | None:
+    """The program's text without comments and blanks (lines kept), when nothing in it
+    may make a point move otherwise than with the G54 offset (:data:`_MAY_NOT_TRANSLATE`);
+    else ``None``. Conservative: a ``None`` only costs a second interpretation."""
+    data = source.encode("utf-8", "surrogatepass") if isinstance(source, str) else source
+    code = _COMMENT.sub(b"", data).translate(None, b" \t\r")
+    return None if _MAY_NOT_TRANSLATE.search(code) else code
+
+
+def _weights_of_plain(code: bytes, motions: Motions) -> tuple[FloatArray, FloatArray,
+                                                                FloatArray] | None:
+    """:func:`_weights` of a plain program (:func:`_plain_code`) without a probe, or
+    ``None`` where it takes one.
+
+    In absolute coordinates an axis follows the offset once the program has named it: a
+    motion ends at a moving point from the line where both X and Y have been named, and
+    before it at the initial position (which stays), unless it moved one axis only (it
+    then moves otherwise than by the shift: the probe decides). Each start is the
+    previous end, the first the initial position. The tests hold it to the probe on
+    every program of the corpus.
+    """
+    n = len(motions)
+    first = [code.find(axis) for axis in (b"X", b"Y")]
+    first += [code.find(axis.lower()) for axis in (b"X", b"Y")]
+    named = [min((p for p in pair if p >= 0), default=-1) for pair in zip(first[:2], first[2:],
+                                                                          strict=True)]
+    if min(named) < 0:
+        return None  # an axis never named: its points all stay
+    both = code.count(b"\n", 0, max(named)) + 1  # the line where both are named
+    we = np.ones(n)
+    before = motions.line < both
+    if before.any():
+        if not np.array_equal(motions.end[before, :2],
+                              np.broadcast_to(motions.start[0, :2], (int(before.sum()), 2))):
+            return None
+        we[before] = 0.0
+    ws = np.empty(n)
+    ws[0] = 0.0
+    ws[1:] = we[:-1]
+    if not np.array_equal(motions.start[1:, :2], motions.end[:-1, :2]):
+        return None  # a gap: the probe measures it
+    return ws, we, np.ones(n)
+
+
 def _weights(a: Motions, b: Motions) -> tuple[FloatArray, FloatArray, FloatArray]:
     """How far each motion's start, end and frame (work offset) move per unit of G54
     shift (0 or 1), from the motions at the base offset ``a`` and at the probe ``b``."""
@@ -121,6 +184,27 @@ def _weights(a: Motions, b: Motions) -> tuple[FloatArray, FloatArray, FloatArray
         return np.where(fixed, 0.0, 1.0)
 
     return w(a.start, b.start), w(a.end, b.end), w(a.work_offset, b.work_offset)
+
+
+def _probed_weights(
+    program: InterpretedProgram, probed: InterpretedProgram
+) -> tuple[FloatArray, FloatArray, FloatArray, bool]:
+    """The weights of :func:`_weights` from the program at the base offset and at the
+    probe, and whether its motions at any offset are those at the base with the moving
+    points moved (``affine``; otherwise it is interpreted again at the chosen offset)."""
+    mo = program.motions
+    if len(probed.motions) != len(mo):
+        ones = np.ones(len(mo))  # the program branches on its offset: all move
+        return ones, ones, ones, False
+    ws, we, wo = _weights(mo, probed.motions)
+    # the motions at the probe are those at the base with the moving points moved
+    predicted = _shifted(program, ws, we, wo, np.asarray(_PROBE)).motions
+    affine = all(
+        np.allclose(getattr(predicted, k), getattr(probed.motions, k), rtol=0.0,
+                    atol=1e-9, equal_nan=True)
+        for k in ("start", "end", "center", "work_offset")
+    )
+    return ws, we, wo, affine
 
 
 def _samples(motions: Motions, ws: FloatArray, we: FloatArray) -> Samples:
@@ -284,6 +368,8 @@ def fit_placement(
     name: str = "<program>",
     offset: Sequence[float] | None = None,
     rotate: bool = False,
+    max_motions: int | None = None,
+    max_lines: int | None = None,
 ) -> Placement:
     """Search the G54 work offset (and with ``rotate`` the rotation) that makes the program
     valid with the largest XY margin.
@@ -302,6 +388,9 @@ def fit_placement(
         The G54 offset to start from, machine mm; its Z is kept. Default: the machine's.
     rotate
         Also search the rotation about Z (G10 L2 R).
+    max_motions, max_lines
+        Bounds on the program's work, for each of its interpretations (see
+        :func:`pkmcheck.gcode.interpret`; ``None``: the interpreter's defaults).
 
     Returns
     -------
@@ -318,7 +407,13 @@ def fit_placement(
     base = tuple(float(v) for v in (offset if offset is not None else machine.offset("G54")))
     at_base = machine_for_request(machine, offset=base)
     resolved = resolve_machine(at_base)
-    program = interpret(source, at_base, tools, name=name)
+    from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
+    from pkmcheck.gcode.program import DEFAULT_MAX_LINES
+
+    motions_bound = DEFAULT_MAX_MOTIONS if max_motions is None else max_motions
+    lines_bound = DEFAULT_MAX_LINES if max_lines is None else max_lines
+    program = interpret(source, at_base, tools, name=name,
+                        max_motions=motions_bound, max_lines=lines_bound)
     mo = program.motions
     if len(mo) == 0:
         report = validate_program(program, resolved)
@@ -326,19 +421,17 @@ def fit_placement(
                                    margin_mm=None, region=None, gcode=None, reason=None,
                                    report=report), program)
     probe = (base[0] + _PROBE[0], base[1] + _PROBE[1], base[2])
-    probed = interpret(source, machine_for_request(machine, offset=probe), tools, name=name)
-    if len(probed.motions) != len(mo):
-        ws = we = wo = np.ones(len(mo))  # the program branches on its offset: all move
-        affine = False
+    code = _plain_code(source)
+    plain = _weights_of_plain(code, mo) if code is not None else None
+    if plain is not None:
+        # interpreted once: these are the weights the probe would find
+        ws, we, wo = plain
+        affine = True
     else:
-        ws, we, wo = _weights(mo, probed.motions)
-        # the motions at the probe are those at the base with the moving points moved
-        predicted = _shifted(program, ws, we, wo, np.asarray(_PROBE)).motions
-        affine = all(
-            np.allclose(getattr(predicted, k), getattr(probed.motions, k), rtol=0.0,
-                        atol=1e-9, equal_nan=True)
-            for k in ("start", "end", "center", "work_offset")
-        )
+        ws, we, wo, affine = _probed_weights(
+            program, interpret(source, machine_for_request(machine, offset=probe), tools,
+                               name=name, max_motions=motions_bound,
+                               max_lines=lines_bound))
     model = TableModel.of(resolved, explicit=machine.joint_limits is not None)
     pivot = np.asarray(base[:2])
     if not (we > 0.0).any():
@@ -357,7 +450,8 @@ def fit_placement(
     chosen = (float(xy[0]), float(xy[1]), base[2])
     delta = xy - pivot
     if degrees == 0.0 and not affine:
-        final = interpret(source, machine_for_request(machine, offset=chosen), tools, name=name)
+        final = interpret(source, machine_for_request(machine, offset=chosen), tools, name=name,
+                          max_motions=motions_bound, max_lines=lines_bound)
     elif degrees == 0.0:
         final = _shifted(program, ws, we, wo, delta)
     else:

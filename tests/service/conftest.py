@@ -139,6 +139,7 @@ def guarded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 
 #: Budgets of the ``limited`` server.
 MAX_MOTIONS = 1000
+MAX_LINES = 5000
 MAX_TRAJECTORY_POINTS = 500
 WORKER_MEMORY_MB = 1024
 HEADER_TIMEOUT_S = 1.0
@@ -155,6 +156,7 @@ def limited(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         "PKMCHECK_MAX_CONCURRENT": "2",
         "PKMCHECK_QUEUE_SIZE": "64",
         "PKMCHECK_MAX_MOTIONS": str(MAX_MOTIONS),
+        "PKMCHECK_MAX_LINES": str(MAX_LINES),
         "PKMCHECK_MAX_TRAJECTORY_POINTS": str(MAX_TRAJECTORY_POINTS),
         "PKMCHECK_WORKER_MEMORY_MB": str(WORKER_MEMORY_MB),
         "PKMCHECK_HEADER_TIMEOUT_S": str(HEADER_TIMEOUT_S),

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import socket
+import time
 
-from tests.service.conftest import Server
+from tests.service.conftest import MAX_LINES, MAX_MOTIONS, Server, auth
+from tests.service.test_errors import problem
 
 
 def test_head_is_answered_where_get_is(server: Server) -> None:
@@ -38,3 +40,51 @@ def test_problem_on_bad_http_has_no_banner(server: Server) -> None:
     head = data.split(b"\r\n\r\n")[0].lower()
     assert head.startswith(b"http/1.1 400")
     assert b"\r\nserver:" not in head
+
+
+# --- one budget for every route that interprets --------------------------------------------
+
+#: 40 bytes that never end.
+ENDLESS = "o100 while [1]\no100 endwhile\nM2\n"
+#: A canned cycle of 300,000 holes in 60 bytes.
+HOLES = "G21 G90 G0 X0 Y0 Z5\nG91 G81 X0.001 Z-1 R1 L100000 F500\nM2\n"
+ROUTES = ("/v1/validate", "/v1/trajectory", "/v1/plot", "/v1/fit")
+
+
+def test_every_route_stops_an_endless_loop_at_the_lines_budget(limited: Server) -> None:
+    answers = {}
+    with limited.client(headers=auth()) as client:
+        for route in ROUTES:
+            start = time.monotonic()
+            answers[route] = (client.post(route, json={"program": ENDLESS}),
+                              time.monotonic() - start)
+    for route, (answer, elapsed) in answers.items():
+        body = problem(answer, 422)
+        assert body["errors"][0]["line"] == 1, (route, body)
+        assert f"more than {3 + MAX_LINES:,} executed lines" in body["detail"], body
+        assert f"PKMCHECK_MAX_LINES = {MAX_LINES:,} lines beyond the program's own" in (
+            body["detail"]), body
+        assert elapsed < 10.0, (route, elapsed)
+
+
+def test_every_route_stops_a_huge_cycle_at_the_motions_budget(limited: Server) -> None:
+    with limited.client(headers=auth()) as client:
+        answers = {route: client.post(route, json={"program": HOLES}) for route in ROUTES}
+    for route, answer in answers.items():
+        body = problem(answer, 422)
+        assert f"more than {MAX_MOTIONS:,} motions" in body["detail"], (route, body)
+        assert f"PKMCHECK_MAX_MOTIONS = {MAX_MOTIONS:,}" in body["detail"], (route, body)
+
+
+def test_a_long_program_without_loops_is_within_the_lines_budget(limited: Server) -> None:
+    # twice the budget of lines, each executed once: the budget is on what comes on top
+    program = "(a comment)\n" * (2 * MAX_LINES) + "G21 G0 X10 Y10\nM2\n"
+    looped = "#1 = 0\no100 while [#1 LT 1000]\n#1 = [#1 + 1]\no100 endwhile\nM2\n"
+    with limited.client(headers=auth()) as client:
+        long = client.post("/v1/validate", json={"program": program})
+        fit = client.post("/v1/fit", json={"program": program})
+        loop = client.post("/v1/validate", json={"program": looped})
+    assert long.status_code == 200 and long.json()["ok"] is True, long.text
+    assert fit.status_code == 200 and fit.json()["fits"] is True, fit.text
+    # 1,000 passes of 3 lines: 3,000 executed lines beyond the 5 of the text
+    assert loop.status_code == 200, loop.text

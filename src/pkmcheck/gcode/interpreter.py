@@ -110,6 +110,9 @@ class Interpreter:
         self.call_stacks: list[tuple[int, ...]] = [()]
         self._sites: dict[tuple[int, ...], int] = {(): 0}
         self.max_motions = DEFAULT_MAX_MOTIONS
+        #: Set when :meth:`charge` refused motions: the bound, its value, and the index
+        #: of its diagnostic (raised as :class:`~pkmcheck.errors.BudgetError`).
+        self.budget_hit: tuple[str, int, int] | None = None
         #: keep the lines read (the program loops or calls: lines run again)
         self.keep_lines = False
         #: full turns of arcs beyond the first: they count against max_motions
@@ -200,6 +203,7 @@ class Interpreter:
     def charge(self, motions: int, col: int) -> None:
         """Count ``motions`` more against :attr:`max_motions` before making them."""
         if self.out.count + self.extra_turns + motions > self.max_motions:
+            self.budget_hit = ("max_motions", self.max_motions, len(self.diags))
             raise BlockError(col, f"the program makes more than {self.max_motions:,} "
                              "motions (the bound on motions; an endless loop?)")
 

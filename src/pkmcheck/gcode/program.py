@@ -13,7 +13,7 @@ import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from pkmcheck.errors import Diagnostic, GcodeError
+from pkmcheck.errors import BudgetError, Diagnostic, GcodeError
 from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
@@ -56,13 +56,17 @@ def _as_bytes(source: str | bytes) -> bytes:
 
 
 class _StopError(Exception):
-    """The run stops with an error at ``line`` (1-based), ``column``."""
+    """The run stops with an error at ``line`` (1-based), ``column``; ``bound``: the
+    bound on the program's work that stopped it, if one did, with its ``limit``."""
 
-    def __init__(self, line: int, column: int, message: str) -> None:
+    def __init__(self, line: int, column: int, message: str, bound: str | None = None,
+                 limit: int = 0) -> None:
         super().__init__(message)
         self.line = line
         self.column = column
         self.message = message
+        self.bound = bound
+        self.limit = limit
 
 
 class _Runner:
@@ -144,14 +148,16 @@ class _Runner:
         interp = self.interp
         if interp.out.count + interp.extra_turns > interp.max_motions:
             what = f"more than {interp.max_motions:,} motions"
+            bound, limit = "max_motions", interp.max_motions
         elif self.executed > self.max_lines:
             what = f"more than {self.max_lines:,} executed lines"
+            bound, limit = "max_lines", self.max_lines
         else:
             return
         loop = self.flow.loop_line
         where = "this loop runs on" if loop else "the bound on the program's size"
         raise _StopError(loop or interp.line, 1, f"the program does not end within its bounds: "
-                    f"{what} ({where}; an endless loop?)")
+                    f"{what} ({where}; an endless loop?)", bound, limit)
 
     def _fast_run(self, src: Source, i: int, state: list[int]) -> int:
         """Try the fast path at line ``i``; returns the next line (``i`` if not taken)."""
@@ -297,11 +303,18 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
             interp.error(interp.line, exc.column, exc.message)
             key, i = "", 0
         except _StopError as exc:
+            if exc.bound is not None and not interp.diags:
+                raise BudgetError([Diagnostic(exc.line, exc.column, exc.message, interp.name)],
+                                  bound=exc.bound, limit=exc.limit) from None
             interp.error(exc.line, exc.column, exc.message)
             key, i = "", 0
         if not interp.diags:
             interp.finish()
         if interp.diags:
+            hit = interp.budget_hit
+            if hit is not None and hit[2] < len(interp.diags):
+                raise BudgetError(interp.diags[:MAX_ERRORS], bound=hit[0], limit=hit[1],
+                                  index=hit[2])
             raise GcodeError(interp.diags[:MAX_ERRORS])
         main = runner.sources[""]
         n = main.nlines
