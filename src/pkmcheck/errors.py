@@ -10,8 +10,10 @@ guessing::
     │                              (.field: dotted path such as "legs.0.length")
     ├── OptionError                a request option that is not usable
     │   │                          (.option: its name, e.g. "offset", "tolerance")
-    │   └── LimitError             a request that would need more than a limit allows
-    │                              (.limit: the limit, .setting: what sets it)
+    │   ├── LimitError             a request that would need more than a limit allows
+    │   │                          (.limit: the limit, .setting: what sets it)
+    │   └── InputFileError         a file named on the command line that cannot be read
+    │                              as one (.path: the file as the user named it)
     └── SourceError                text with a position: .diagnostics, each with
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
@@ -41,6 +43,7 @@ __all__ = [
     "BudgetError",
     "Diagnostic",
     "GcodeError",
+    "InputFileError",
     "LimitError",
     "MachineError",
     "OptionError",
@@ -145,6 +148,28 @@ class LimitError(OptionError):
         super().__init__(option, message)
         self.limit = limit
         self.setting = setting
+
+
+class InputFileError(OptionError):
+    """A file named by an option that cannot be read as an input: missing, unreadable,
+    not a regular file (a device, a FIFO, a directory: no end to read), or too large.
+
+    Parameters
+    ----------
+    option
+        The option or argument that names it (``"FILE"``, ``"--tools"``).
+    path
+        The file as the user named it.
+    message
+        What is wrong with it and what was expected.
+    """
+
+    def __init__(self, option: str, path: str, message: str) -> None:
+        super().__init__(option, message)
+        self.path = path
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.detail}"
 
 
 class Diagnostic(NamedTuple):

@@ -1,8 +1,9 @@
 """The ``pkmcheck`` console script: ``zone``, ``compare``, ``motions``, ``validate``, ``fit``,
 ``serve``.
 
-Every command turns library errors into ``FILE:LINE:COL: error: MESSAGE`` (or
-``pkmcheck: error: MESSAGE`` for errors without a position) on stderr and exit status 2;
+Every command turns library errors into ``FILE:LINE:COL: error: MESSAGE`` (``FILE: error:
+MESSAGE`` for an input file that cannot be read, ``pkmcheck: error: MESSAGE`` for errors
+without a file) on stderr and exit status 2;
 it never shows a traceback for bad input.
 
 Only argparse and the command modules' registrations are imported here; a command imports
@@ -19,7 +20,7 @@ from typing import NoReturn
 
 from pkmcheck.cli import fit, motions, serve, validate, zone
 from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
-from pkmcheck.errors import PkmcheckError, SourceError
+from pkmcheck.errors import InputFileError, PkmcheckError, SourceError
 
 __all__ = ["build_parser", "main", "run"]
 
@@ -30,6 +31,8 @@ def _report_error(exc: PkmcheckError) -> None:
     if isinstance(exc, SourceError):
         for diag in exc.diagnostics:
             print(diag.format(), file=sys.stderr)
+    elif isinstance(exc, InputFileError):
+        print(f"{exc.path}: error: {exc.detail}", file=sys.stderr)
     else:
         print(f"pkmcheck: error: {exc}", file=sys.stderr)
 
