@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import shutil
 import signal
+import tempfile
 import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -82,7 +84,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         catalog = MachineCatalog(settings.machines_dir)
-        config = {"machines": catalog.worker_config(), "limits": jobs.limits(settings)}
+        # The large answers' files: a folder of this process, gone with it.
+        spool = tempfile.mkdtemp(prefix="pkmcheck-answers-", dir=settings.spool_dir)
+        config = {"machines": catalog.worker_config(), "limits": jobs.limits(settings),
+                  "spool_dir": spool}
         pool = WorkerPool(
             size=settings.max_concurrent,
             timeout_s=settings.request_timeout_s,
@@ -111,6 +116,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         finally:
             log.info("pkmcheck service shutting down: stopping %d worker processes", pool.size)
             await pool.close()
+            shutil.rmtree(spool, ignore_errors=True)
 
     app = FastAPI(
         title="pkmcheck",

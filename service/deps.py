@@ -11,8 +11,9 @@ import contextlib
 import functools
 import hmac
 import math
+import os
 import time
-from collections.abc import AsyncIterator, Callable, Coroutine
+from collections.abc import Callable, Coroutine
 from dataclasses import dataclass, field
 from typing import Annotated, Any, TypeVar
 
@@ -23,7 +24,7 @@ from fastapi.security import APIKeyHeader, HTTPAuthorizationCredentials, HTTPBea
 from starlette.datastructures import UploadFile
 from starlette.formparsers import MultiPartException
 from starlette.requests import ClientDisconnect
-from starlette.responses import Response, StreamingResponse
+from starlette.responses import Response
 
 from .catalog import MachineCatalog
 from .jobs import Answer, NotInline, RawProgramInput, validate_job
@@ -102,6 +103,33 @@ class Services:
     _last_validation_end: float = field(default=-math.inf, init=False)
     #: Whether a validation runs in this process now.
     _inline_running: bool = field(default=False, init=False)
+    #: Spooled answers being sent now (:class:`SpooledResponse`).
+    streams: int = field(default=0, init=False)
+
+    def stream_room(self) -> None:
+        """Raise 503 (:class:`BusyError`) when ``PKMCHECK_MAX_STREAMS`` spooled answers
+        are being sent: before a trajectory is computed, so that it is not made for
+        nothing."""
+        if self.streams >= self.settings.max_streams:
+            raise BusyError(
+                f"{self.streams} large answers are being sent (PKMCHECK_MAX_STREAMS); "
+                "retry later",
+                self.settings.retry_after_s,
+            )
+
+    def open_stream(self) -> Callable[[], None]:
+        """Count one more spooled answer being sent; returns what ends it (once)."""
+        self.stream_room()
+        self.streams += 1
+        done = False
+
+        def release() -> None:
+            nonlocal done
+            if not done:
+                done = True
+                self.streams -= 1
+
+        return release
 
     async def compute(self, fn: Callable[..., T], *args: Any, request: Request | None = None) -> T:
         """Run ``fn(*args)`` in a worker process, counting it in the metrics.
@@ -213,30 +241,76 @@ async def _unless_gone(request: Request, work: Coroutine[Any, Any, T]) -> T:
     return job.result()
 
 
-def answer_response(answer: Answer) -> Response:
+#: Bytes read from a spooled answer's file and sent at a time.
+STREAM_CHUNK_BYTES = 256 * 1024
+
+
+class SpooledResponse(Response):
+    """An answer streamed from the file a worker wrote (:class:`~.jobs.Answer` ``file``),
+    deleted once sent, or once the client is gone, or if the sending fails.
+
+    The server holds one chunk of it at a time: a client that reads slowly or not at all
+    costs a file on disk, not memory, and is dropped after ``PKMCHECK_SEND_TIMEOUT_S``
+    without progress (:class:`~.protocol.GuardedH11Protocol`). ``release`` is called once
+    the answer is over, to free its place among ``PKMCHECK_MAX_STREAMS``.
+    """
+
+    def __init__(self, answer: Answer, release: Callable[[], None]) -> None:
+        assert answer.file is not None
+        super().__init__(media_type=answer.media_type, headers=answer.headers)
+        self.headers["content-length"] = str(answer.size)
+        self.path = answer.file
+        self.release = release
+
+    async def _send_file(self, send: Any) -> None:
+        await send({"type": "http.response.start", "status": self.status_code,
+                    "headers": self.raw_headers})
+        with open(self.path, "rb") as file:  # read in threads below
+            while chunk := await anyio.to_thread.run_sync(file.read, STREAM_CHUNK_BYTES):
+                await send({"type": "http.response.body", "body": chunk, "more_body": True})
+        await send({"type": "http.response.body", "body": b"", "more_body": False})
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        try:
+            async with anyio.create_task_group() as tg:
+
+                async def until_gone() -> None:
+                    # the body was read: the next message is the disconnect (or the end)
+                    while (await receive())["type"] != "http.disconnect":
+                        pass
+                    tg.cancel_scope.cancel()  # a client gone: nothing more to read
+
+                tg.start_soon(until_gone)
+                await self._send_file(send)
+                tg.cancel_scope.cancel()
+        except OSError:
+            pass  # the client left while it was sent
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)
+            self.release()
+
+
+def answer_response(answer: Answer, services: Services | None = None) -> Response:
     """The HTTP response of a job's answer (Starlette adds ``charset=utf-8`` to text).
 
-    A trajectory is streamed: its text is made a few thousand rows at a time, in a
-    thread (the event loop stays free), and sent as it is made.
+    A large answer comes as a file and is streamed from it (:class:`SpooledResponse`),
+    counted among the ``services``' streams in progress; past ``PKMCHECK_MAX_STREAMS`` of
+    them it is refused with 503 and its file deleted.
     """
-    if answer.trajectory is None:
+    if answer.file is None:
         return Response(
             content=answer.content, media_type=answer.media_type, headers=answer.headers
         )
-    from pkmcheck.trajectory import iter_csv, iter_gcode, iter_json
-
-    exporter = {"json": iter_json, "csv": iter_csv, "gcode": iter_gcode}[answer.trajectory_format]
-    pieces = exporter(answer.trajectory)
-
-    def next_piece() -> bytes | None:
-        piece = next(pieces, None)
-        return None if piece is None else piece.encode()
-
-    async def body() -> AsyncIterator[bytes]:
-        while (piece := await anyio.to_thread.run_sync(next_piece)) is not None:
-            yield piece
-
-    return StreamingResponse(body(), media_type=answer.media_type, headers=answer.headers)
+    if services is None:  # pragma: no cover - every route that may spool passes them
+        raise RuntimeError("a spooled answer needs the services to count its stream")
+    try:
+        release = services.open_stream()
+    except BusyError:
+        with contextlib.suppress(OSError):
+            os.unlink(answer.file)
+        raise
+    return SpooledResponse(answer, release)
 
 
 async def get_services(request: Request) -> Services:
@@ -262,6 +336,16 @@ class Runner:
     async def validate(self, raw: RawProgramInput) -> Answer:
         """The validation of ``raw`` (:meth:`Services.validate`)."""
         return await self.services.validate(raw, request=self.request)
+
+    async def streamed(self, fn: Callable[..., Answer], *args: Any) -> Answer:
+        """``fn(*args)``, whose answer is spooled (a trajectory): refused with 503 before
+        it is computed when ``PKMCHECK_MAX_STREAMS`` answers are being sent."""
+        self.services.stream_room()
+        return await self(fn, *args)
+
+    def response(self, answer: Answer) -> Response:
+        """The HTTP response of ``answer`` (:func:`answer_response`)."""
+        return answer_response(answer, self.services)
 
 
 async def get_runner(request: Request, services: ServicesDep) -> Runner:

@@ -12,7 +12,9 @@ the pool rebuilds in the server process for :mod:`pkmcheck_service.problems` to 
 from __future__ import annotations
 
 import gc
-from collections.abc import Mapping, Sequence
+import os
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
 
@@ -91,17 +93,24 @@ class ProgramStats:
 class Answer:
     """A computed answer: its bytes, media type and extra headers.
 
-    A trajectory comes back as its arrays (``trajectory``, about 100 bytes a point, and
-    ``trajectory_format``) rather than as text: the server streams the text from them,
-    a few thousand rows at a time, instead of holding the whole answer.
+    A large answer (a trajectory, a report that carries one: more than
+    ``SPOOL_MIN_BYTES``) comes back as a file instead (``file``, ``size`` bytes), which
+    the worker wrote in the service's spool folder: the server streams it from disk and
+    deletes it, and holds none of it in memory, whether the client reads fast, slowly or
+    not at all.
     """
 
     content: bytes
     media_type: str
     headers: dict[str, str] = field(default_factory=dict)
     stats: ProgramStats | None = None
-    trajectory: Any = None
-    trajectory_format: TrajectoryFormat = "json"
+    file: str | None = None
+    size: int = 0
+
+
+#: Answers larger than this are written to a spool file by the worker rather than sent
+#: through its pipe and held by the server (bytes).
+SPOOL_MIN_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -149,6 +158,9 @@ INLINE_MAX_LINES = 5_000
 
 # --- the worker's machines ----------------------------------------------------------------
 
+#: Where a worker writes its large answers (:class:`Answer` ``file``), set by
+#: :func:`init_worker` (``None``: the system's temporary folder).
+_spool: dict[str, str | None] = {"dir": None}
 #: Machines by name, set once per worker process by :func:`init_worker`.
 _machines: dict[str, MachineDescription] = {}
 #: The budgets of a job (the ``PKMCHECK_*`` settings of the same names).
@@ -173,6 +185,7 @@ def _load(config: Mapping[str, Any]) -> None:
     for name, data in config.get("machines", {}).items():
         _machines[name] = machine_from_mapping(data, name=name)
     _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
+    _spool["dir"] = config.get("spool_dir")
     from pkmcheck.zone import useful_zone
 
     for machine in _machines.values():
@@ -182,7 +195,8 @@ def _load(config: Mapping[str, Any]) -> None:
 def init_worker(config: Mapping[str, Any]) -> None:
     """Initializer of a worker process: load the machines, import and warm the library.
 
-    ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int}}``.
+    ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int},
+    "spool_dir": folder of large answers}``.
     """
     # The first validation must not pay for the imports and the default machine's zone,
     # nor the first picture for matplotlib's start (its fonts take about a second), nor
@@ -365,6 +379,30 @@ def _check(
         ) from None
 
 
+def _spooled(pieces: Iterable[bytes], media_type: str, headers: dict[str, str],
+             stats: ProgramStats | None) -> Answer:
+    """An answer written piece by piece to a new file of the spool folder."""
+    fd, path = tempfile.mkstemp(prefix="answer-", dir=_spool["dir"])
+    size = 0
+    try:
+        with os.fdopen(fd, "wb") as out:
+            for piece in pieces:
+                out.write(piece)
+                size += len(piece)
+    except BaseException:
+        os.unlink(path)
+        raise
+    return Answer(b"", media_type, headers, stats, file=path, size=size)
+
+
+def _answer(content: bytes, media_type: str, headers: dict[str, str] | None = None,
+            stats: ProgramStats | None = None) -> Answer:
+    """An answer of ``content``, spooled to a file when it is large."""
+    if len(content) > SPOOL_MIN_BYTES:
+        return _spooled((content,), media_type, headers or {}, stats)
+    return Answer(content, media_type, headers or {}, stats)
+
+
 def _stats(report: Any) -> ProgramStats:
     return ProgramStats(
         ok=bool(report.ok),
@@ -411,12 +449,8 @@ def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
             # service's own budgets, gives the answer either way.
             raise NotInline() from None
         raise
-    return Answer(
-        content=report.to_json().encode(),
-        media_type="application/json",
-        headers=_verdict_headers(report),
-        stats=_stats(report),
-    )
+    return _answer(report.to_json().encode(), "application/json", _verdict_headers(report),
+                   _stats(report))
 
 
 def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -> Answer:
@@ -429,14 +463,12 @@ def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -
     fmt = format_named(inputs.format or (accepted[0] if accepted else "json"), "trajectory")
     checked = _check(inputs, trajectory=True)
     report = checked.report
-    return Answer(
-        content=b"",
-        media_type=fmt.media_type,
-        headers=_verdict_headers(report),
-        stats=_stats(report),
-        trajectory=checked.trajectory,
-        trajectory_format=cast(TrajectoryFormat, fmt.name),
-    )
+    from pkmcheck.formats import export_pieces
+
+    assert checked.trajectory is not None  # asked for
+    # Written as it is made, a few thousand rows at a time: never whole in memory.
+    pieces = (piece.encode() for piece in export_pieces(checked.trajectory, fmt.name))
+    return _spooled(pieces, fmt.media_type, _verdict_headers(report), _stats(report))
 
 
 def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
@@ -448,7 +480,7 @@ def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
     assert checked.picture is not None
     # No stats: the page asks for the report and the picture of the same program, and
     # the metrics count validated programs once (from /v1/validate and /v1/trajectory).
-    return Answer(
+    return _answer(
         content=checked.picture,
         media_type=fmt.media_type,
         headers=_verdict_headers(checked.report),
@@ -486,8 +518,8 @@ def fit_job(raw: RawProgramInput) -> Answer:
         from pkmcheck.plot.placement import placement_figure
 
         image = render_figure(placement_figure(placement), fmt.name)
-        return Answer(content=image, media_type=fmt.media_type, headers=headers)
-    return Answer(content=result.to_json().encode(), media_type="application/json",
+        return _answer(content=image, media_type=fmt.media_type, headers=headers)
+    return _answer(content=result.to_json().encode(), media_type="application/json",
                   headers=headers)
 
 
@@ -524,7 +556,7 @@ def inverse_job(body: bytes) -> Answer:
         lam=_nullable(lam),
         det_a=_nullable(det),
     )
-    return Answer(res.model_dump_json(by_alias=True).encode(), "application/json")
+    return _answer(res.model_dump_json(by_alias=True).encode(), "application/json")
 
 
 def forward_job(body: bytes) -> Answer:
@@ -544,7 +576,7 @@ def forward_job(body: bytes) -> Answer:
         lam=_nullable(np.where(ok[:, None], post.amplification_factors, np.nan)),
         det_a=_nullable(np.where(ok, post.normalized_det_a, np.nan)),
     )
-    return Answer(res.model_dump_json(by_alias=True).encode(), "application/json")
+    return _answer(res.model_dump_json(by_alias=True).encode(), "application/json")
 
 
 def zone_json_job(name: str) -> dict[str, Any]:

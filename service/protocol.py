@@ -1,10 +1,14 @@
-"""uvicorn's HTTP/1.1 protocol with a deadline on a request's headers.
+"""uvicorn's HTTP/1.1 protocol with a deadline on a request's headers, and one on an
+answer's progress.
 
 uvicorn closes a kept-alive connection that stays idle, but a client that sends a byte of
 its headers every second keeps a connection (and a file descriptor) forever. Here every
 connection must deliver the complete headers of each request within ``header_timeout_s``
 of the connection being made or of the previous answer being sent; otherwise it is
 closed. (The body has its own deadline, in :class:`~.middleware.BodyLimitMiddleware`.)
+
+A client that stops reading an answer (its socket buffers full) for
+``send_timeout_s`` is dropped: its connection is aborted, and the answer's file deleted.
 
 A request that is not valid HTTP/1.1 (a bad request line, a header without a colon, a
 ``Content-Length`` that is not a number) gets its 400 as ``application/problem+json``
@@ -17,6 +21,8 @@ A response's head and body leave in one write (:class:`_WritesOfOneTurn`).
 from __future__ import annotations
 
 import asyncio
+import socket
+import struct
 from typing import Any
 
 import h11
@@ -76,6 +82,7 @@ class GuardedH11Protocol(H11Protocol):
     """
 
     _header_timer: asyncio.TimerHandle | None = None
+    _stall_timer: asyncio.TimerHandle | None = None
     _bad_request: h11.RemoteProtocolError | None = None
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -106,7 +113,35 @@ class GuardedH11Protocol(H11Protocol):
 
     def connection_lost(self, exc: Exception | None) -> None:
         self._disarm()
+        self._stall_clear()
         super().connection_lost(exc)
+
+    def pause_writing(self) -> None:
+        """The client's socket is full: it must take something within
+        ``PKMCHECK_SEND_TIMEOUT_S``, or it is dropped (a client that stops reading
+        would otherwise hold its answer, its file and its connection for ever)."""
+        super().pause_writing()
+        self._stall_clear()
+        self._stall_timer = self.loop.call_later(get_settings().send_timeout_s, self._stalled)
+
+    def resume_writing(self) -> None:
+        self._stall_clear()
+        super().resume_writing()
+
+    def _stall_clear(self) -> None:
+        if self._stall_timer is not None:
+            self._stall_timer.cancel()
+            self._stall_timer = None
+
+    def _stalled(self) -> None:
+        self._stall_timer = None
+        if not self.transport.is_closing():
+            sock = self.transport.get_extra_info("socket")
+            if sock is not None:
+                # A reset, not a FIN behind the megabytes the kernel still holds for a
+                # client that does not read them: the memory is freed at once.
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            self.transport.abort()
 
     def data_received(self, data: bytes) -> None:
         before = self.cycle

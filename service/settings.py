@@ -89,6 +89,18 @@ class Settings(BaseSettings):
         A ``/v1/validate`` request body up to this size is validated in the server
         process itself, without the hop to a worker process, when the service is idle
         (0, the default: never); see :meth:`~pkmcheck_service.deps.Services.validate`.
+    send_timeout_s
+        Longest time a client may read nothing of an answer whose sending waits on it;
+        then its connection is dropped, s.
+    max_streams
+        Large answers (trajectories, reports with one: over 1 MiB) being sent at once,
+        per uvicorn worker; each is streamed from a file in ``spool_dir``, never held in
+        memory. One more gets 503.
+    spool_dir
+        Where those files are written (a folder of the service's own is made inside it
+        and removed at shutdown); empty: the system's temporary folder. Disk needed: at
+        most ``max_streams`` answers of ``max_trajectory_points`` points, about 100 bytes
+        a point.
     retry_after_s
         The ``Retry-After`` a 503 advises, seconds.
     worker_restart_backoff_s
@@ -129,6 +141,9 @@ class Settings(BaseSettings):
     max_points: Annotated[int, Field(ge=1)] = 1_000_000
     validation_threads: Annotated[int, Field(ge=1, le=256)] = 1
     inline_max_bytes: Annotated[int, Field(ge=0)] = 0
+    send_timeout_s: Annotated[float, Field(gt=0)] = 30.0
+    max_streams: Annotated[int, Field(ge=1)] = 8
+    spool_dir: Path | None = None
     retry_after_s: Annotated[int, Field(ge=1)] = 2
     worker_restart_backoff_s: Annotated[float, Field(gt=0, le=30)] = 0.5
     worker_start_attempts: Annotated[int, Field(ge=1)] = 5
@@ -154,7 +169,7 @@ class Settings(BaseSettings):
             return tuple(name.strip().lower() for name in value.split(",") if name.strip())
         return value
 
-    @field_validator("machines_dir", mode="before")
+    @field_validator("machines_dir", "spool_dir", mode="before")
     @classmethod
     def _empty_dir_is_none(cls, value: object) -> object:
         if isinstance(value, str) and not value.strip():

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 from starlette.responses import Response
 
 from .. import jobs
-from ..deps import JsonBodyDep, RunnerDep, answer_response
+from ..deps import JsonBodyDep, RunnerDep
 from ..openapi import request_body
 from ..problems import problem_responses
 from ..schemas import ForwardRequest, ForwardResponse, InverseRequest, InverseResponse
@@ -26,7 +26,7 @@ _ERRORS = problem_responses(400, 401, 413, 415, 503, 504)
 async def inverse(body: JsonBodyDep, run: RunnerDep) -> Response:
     """``{"machine", "points": [[x, y], ...]}`` (base frame, mm) → joints, reachability,
     λ and ``det A / (L1 L2)`` at each point (``null`` where unreachable)."""
-    return answer_response(await run(jobs.inverse_job, body))
+    return run.response(await run(jobs.inverse_job, body))
 
 
 @router.post(
@@ -39,4 +39,4 @@ async def inverse(body: JsonBodyDep, run: RunnerDep) -> Response:
 async def forward(body: JsonBodyDep, run: RunnerDep) -> Response:
     """``{"machine", "joints": [[rho1, rho2], ...]}`` (mm) → table points in the machine's
     assembly mode, whether it assembles, λ and ``det A / (L1 L2)`` there."""
-    return answer_response(await run(jobs.forward_job, body))
+    return run.response(await run(jobs.forward_job, body))

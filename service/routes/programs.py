@@ -13,7 +13,7 @@ from pkmcheck.formats import openapi_content
 from pkmcheck.report import Report
 
 from .. import jobs
-from ..deps import ProgramInputDep, RunnerDep, answer_response
+from ..deps import ProgramInputDep, RunnerDep
 from ..negotiation import plot_formats, trajectory_formats
 from ..openapi import request_body
 from ..problems import problem_responses
@@ -38,7 +38,7 @@ _BODY = request_body(ValidateRequest, ValidateForm)
 async def validate(raw: ProgramInputDep, run: RunnerDep) -> Response:
     """Interpret the program as LinuxCNC would and prove every motion valid on the machine,
     or report where it is not. 200 whether or not the program is valid."""
-    return answer_response(await run.validate(raw))
+    return run.response(await run.validate(raw))
 
 
 @router.post(
@@ -63,7 +63,7 @@ async def trajectory(
     ``format`` field, else the Accept header (``application/json``, ``text/csv``,
     ``text/x-gcode``), else JSON."""
     formats = trajectory_formats(accept)
-    return answer_response(await run(jobs.trajectory_job, raw, formats))
+    return run.response(await run.streamed(jobs.trajectory_job, raw, formats))
 
 
 @router.post(
@@ -92,7 +92,7 @@ async def plot(
     (``image/svg+xml``, ``image/png``), else SVG. Each violating stretch of the SVG is a
     group with the id ``violation-K`` (toolpath) and ``violation-K-joint`` (joint space),
     ``K`` its index in the report's violations."""
-    return answer_response(await run(jobs.plot_job, raw, plot_formats(accept)))
+    return run.response(await run(jobs.plot_job, raw, plot_formats(accept)))
 
 
 @router.post(
@@ -117,4 +117,4 @@ async def fit(raw: ProgramInputDep, run: RunnerDep) -> Response:
     """Search the G54 XY work offset (Z as ``offset`` gives it) that makes the program
     valid with the largest margin of ρ1, ρ2 to their limits; with ``rotate`` also the
     rotation about Z. 200 whether or not it fits."""
-    return answer_response(await run(jobs.fit_job, raw))
+    return run.response(await run(jobs.fit_job, raw))

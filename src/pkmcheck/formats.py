@@ -10,6 +10,7 @@ Importing this module is cheap: the exporters import what they need when they ru
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -27,6 +28,7 @@ __all__ = [
     "FormatKind",
     "PlotFormat",
     "TrajectoryFormat",
+    "export_pieces",
     "export_trajectory",
     "format_from_path",
     "format_named",
@@ -142,12 +144,18 @@ def openapi_content(kind: FormatKind) -> dict[str, dict[str, object]]:
     return content
 
 
-def export_trajectory(traj: JointTrajectory, name: str) -> str:
-    """The joint trajectory as the text of format ``name`` (``json``, ``csv``, ``gcode``)."""
-    from pkmcheck.trajectory import to_csv, to_gcode, to_json
+def export_pieces(traj: JointTrajectory, name: str) -> Iterator[str]:
+    """The joint trajectory as the text of format ``name`` (``json``, ``csv``, ``gcode``),
+    in pieces of a few thousand rows (to be written or sent as they are made)."""
+    from pkmcheck.trajectory import iter_csv, iter_gcode, iter_json
 
     fmt = format_named(name, "trajectory")
-    return {"json": to_json, "csv": to_csv, "gcode": to_gcode}[fmt.name](traj)
+    return {"json": iter_json, "csv": iter_csv, "gcode": iter_gcode}[fmt.name](traj)
+
+
+def export_trajectory(traj: JointTrajectory, name: str) -> str:
+    """The joint trajectory as the text of format ``name`` (``json``, ``csv``, ``gcode``)."""
+    return "".join(export_pieces(traj, name))
 
 
 def render_figure(fig: Figure, name: str) -> bytes:
