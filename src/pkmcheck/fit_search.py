@@ -51,6 +51,11 @@ _FINE_H = 0.5
 #: Work bound of the fine erosion (runs of footprint cells × window nodes); beyond it
 #: the fine spacing grows.
 _FINE_WORK = 1.0e8
+#: Most nodes of the fine window, whatever the work: its arrays (a few float64 planes of
+#: this many nodes, 16 MB each) bound the search's memory by the program rather than by
+#: the machine's size (a 4-line program on a machine 50 times the isotropic design's
+#: size took 2 GB with the work bound alone: one run, a window of 10^8 nodes).
+_FINE_NODES = 2_000_000
 #: Most tangent planes in one linear program of the refinement.
 _LP_ROWS = 40
 #: Least position resolution of the ray tables of hinged lines, mm (coarse level).
@@ -311,7 +316,8 @@ def search(model: TableModel, smp: Samples) -> SearchResult:
         n_runs = len(runs(boundary_cells(unique_cells(lat1.index(smp.a[smp.w == 1.0])))))
         span = (r_hi - r_lo + 1) * lat1.h
         h = _FINE_H
-        while (span[0] / h) * (span[1] / h) * max(1, n_runs) * lat1.h / h > _FINE_WORK:
+        while ((span[0] / h) * (span[1] / h) * max(1, n_runs) * lat1.h / h > _FINE_WORK
+               or (span[0] / h + 1) * (span[1] / h + 1) > _FINE_NODES):
             h *= 1.25
         lat2 = Lattice(h)
         lo2, shape2 = _block(lat2, r_lo * lat1.h, r_hi * lat1.h)
