@@ -136,8 +136,11 @@ class Services:
             self.metrics.observe_program(st.ok, st.lines, st.by_kind)
 
     def _may_inline(self, raw: RawProgramInput) -> bool:
+        # 0 turns inline validation off: an empty form (0 bytes) must not pass for small,
+        # this process has no machines then (jobs.init_inline never ran)
         return (
-            raw.nbytes <= self.settings.inline_max_bytes
+            self.settings.inline_max_bytes > 0
+            and raw.nbytes <= self.settings.inline_max_bytes
             and not self._inline_running
             and self.pool.busy == 0
             and self.pool.waiting == 0

@@ -3,7 +3,9 @@
 This module is the one place where errors become HTTP: :func:`install` registers the
 exception handlers that turn
 
-- :class:`~pkmcheck.errors.GcodeError` into 422 with ``errors: [{line, column, message}]``;
+- :class:`~pkmcheck.errors.GcodeError` into 422 with ``errors: [{line, column, message}]``
+  (a file that is not text, :class:`~pkmcheck.errors.NotTextError`, is the type
+  ``not-text`` with its one error);
 - :class:`~pkmcheck.errors.ToolTableError` into 400 naming the field ``tools``, with the
   same ``errors`` list;
 - :class:`~pkmcheck.errors.MachineError` into 400 naming ``machine`` or ``machine.<field>``;
@@ -37,6 +39,7 @@ from pkmcheck.errors import (
     GcodeError,
     LimitError,
     MachineError,
+    NotTextError,
     OptionError,
     PkmcheckError,
     SourceError,
@@ -308,6 +311,11 @@ def _field_path(loc: Sequence[int | str]) -> str:
 
 def library_problem(request: Request, exc: PkmcheckError) -> Response:
     """The problem answer of a library error (see the module docstring for the mapping)."""
+    if isinstance(exc, NotTextError):
+        return _response(
+            request, 422, "not-text", exc.diagnostics[0].message, field="program",
+            errors=_diagnostics(exc),
+        )
     if isinstance(exc, GcodeError):
         n = len(exc.diagnostics)
         return _response(

@@ -79,7 +79,8 @@ function showErrors(problem) {
     where.textContent = `line ${e.line}, column ${e.column}: `;
     li.append(where, document.createTextNode(e.message));
     const src = lines[e.line - 1];
-    if (src !== undefined) {
+    // a binary file's "line" is noise: the message says where its binary data starts
+    if (src !== undefined && !String(problem.type).endsWith(":not-text")) {
       const pre = document.createElement("pre");
       pre.textContent = `${String(e.line).padStart(5)} | ${src}\n        ${" ".repeat(Math.max(0, e.column - 1))}^`;
       li.append(pre);
@@ -165,10 +166,16 @@ function showReport(report) {
   $("result").hidden = false;
   const s = report.summary;
   const v = $("verdict");
-  v.textContent = report.ok
-    ? `Valid: the whole path stays inside the machine${s.warnings ? ` (${s.warnings} warning${s.warnings > 1 ? "s" : ""})` : ""}`
-    : `Invalid: ${s.errors} error${s.errors !== 1 ? "s" : ""}, ${s.warnings} warning${s.warnings !== 1 ? "s" : ""}`;
-  v.className = report.ok ? "ok" : "bad";
+  if (report.verdict === "no_motion") {
+    // nothing was proven: neither the green of a valid program nor the red of a failed one
+    v.textContent = "No motion: nothing was checked (the program makes no move)";
+    v.className = "neutral";
+  } else {
+    v.textContent = report.ok
+      ? `Valid: the whole path stays inside the machine${s.warnings ? ` (${s.warnings} warning${s.warnings > 1 ? "s" : ""})` : ""}`
+      : `Invalid: ${s.errors} error${s.errors !== 1 ? "s" : ""}, ${s.warnings} warning${s.warnings !== 1 ? "s" : ""}`;
+    v.className = report.ok ? "ok" : "bad";
+  }
   const p = report.program;
   const figs = [
     ["lines", p.lines], ["motions", p.motions], ["length", fmt(p.length_mm) + " mm"],
@@ -198,7 +205,7 @@ function showReport(report) {
     tbody.append(tr);
   });
   showEvents(report);
-  $("no-violations").hidden = report.violations.length > 0;
+  $("no-violations").hidden = report.violations.length > 0 || report.verdict === "no_motion";
   $("violations").hidden = report.violations.length === 0;
   const notes = $("notices");
   notes.innerHTML = "";
@@ -254,8 +261,10 @@ function showPlacement(fit) {
   const o = fit.offset;
   const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)}` : "";
   const turn = fit.rotation_deg ? `, turned ${fit.rotation_deg}°` : "";
-  v.textContent = fit.fits ? `Fits at ${where}${turn}` : "Does not fit anywhere on this machine";
-  v.className = fit.fits ? "ok" : "bad";
+  const noMotion = fit.report.verdict === "no_motion";
+  v.textContent = noMotion ? "No motion: nothing to place"
+    : fit.fits ? `Fits at ${where}${turn}` : "Does not fit anywhere on this machine";
+  v.className = noMotion ? "neutral" : fit.fits ? "ok" : "bad";
   $("placement-reason").hidden = fit.fits;
   $("placement-reason").textContent = fit.reason ? `Why: ${fit.reason}.` : "";
   const figs = [

@@ -16,6 +16,7 @@ guessing::
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
         └── GcodeError             a G-code program that cannot be interpreted
+            └── NotTextError       a file that is not text at all (binary)
 
 A failed *validation* is not an error: it is a report with ``ok == False``. Only input
 that cannot be used at all raises.
@@ -40,6 +41,7 @@ __all__ = [
     "GcodeError",
     "LimitError",
     "MachineError",
+    "NotTextError",
     "OptionError",
     "PkmcheckError",
     "SourceError",
@@ -204,6 +206,11 @@ class ToolTableError(SourceError):
 
 class GcodeError(SourceError):
     """A G-code program that cannot be interpreted (all its errors, capped)."""
+
+
+class NotTextError(GcodeError):
+    """A program file that is not text (an executable, an image, UTF-16): one error at
+    its first binary byte, instead of one per bad character."""
 
 
 def dotted_path(loc: tuple[str | int, ...]) -> str:

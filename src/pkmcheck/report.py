@@ -20,6 +20,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 __all__ = [
     "KINDS",
     "LAMBDA_TEXT_MAX",
+    "VERDICT_TEXT",
     "Event",
     "Extent",
     "Notice",
@@ -27,6 +28,7 @@ __all__ = [
     "Report",
     "Summary",
     "TrajectoryData",
+    "Verdict",
     "Violation",
     "ViolationKind",
     "lambda_text",
@@ -45,6 +47,17 @@ ViolationKind = Literal[
 
 #: Every kind of check (docs/design.md, Checks), in the order the report lists them.
 KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
+
+#: What a report concludes: every motion proven valid, a violation of severity error, or
+#: nothing to check (a program without motions is never called valid: nothing was proven).
+Verdict = Literal["valid", "not_valid", "no_motion"]
+
+#: The words of each verdict for a reader (the command line, the page).
+VERDICT_TEXT: dict[str, str] = {
+    "valid": "valid",
+    "not_valid": "NOT valid",
+    "no_motion": "no motion: nothing was checked",
+}
 
 Axis = Literal["rho1", "rho2", "rho3"]
 Vec3 = tuple[float, float, float]
@@ -171,11 +184,15 @@ class TrajectoryData(_Model):
 class Report(_Model):
     """The whole answer of ``pkmcheck validate`` and of the service.
 
-    ``ok`` is true iff no violation has severity ``error``. ``events`` groups the
-    violations of consecutive motions (same check, same joint), in program order.
+    ``ok`` is true iff the program makes at least one motion and no violation has
+    severity ``error``; ``verdict`` says which of the three cases holds (``no_motion``:
+    an empty program, or one without motions, has nothing proven and is not ``ok``).
+    ``events`` groups the violations of consecutive motions (same check, same joint), in
+    program order.
     """
 
     ok: bool
+    verdict: Verdict
     machine: MachineDescription
     program: ProgramInfo
     summary: Summary

@@ -49,6 +49,7 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
     assert rc == 1
     assert set(out) == {
         "ok",
+        "verdict",
         "machine",
         "program",
         "summary",
@@ -58,6 +59,7 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
         "trajectory",
     }
     assert out["ok"] is False
+    assert out["verdict"] == "not_valid"
     assert out["machine"]["joint_limits"] == [[-99.9, 260], [-100, 380]]
     assert out["program"]["motions"] == 2 and out["program"]["units"] == "mm"
     assert out["program"]["extent"] == {"min": [0.0, 0.0, 0.0], "max": [73.0, 127.0, 0.0]}
@@ -199,3 +201,49 @@ def test_jobs_option(
         main(["validate", str(files["valid"]), "--jobs", "0"])
     assert exc.value.code == 2
     assert "--jobs: expected a whole number of threads ≥ 1, got '0'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("text", "lines"),
+    [("", 0), ("G21 G90\nM3 S1000\nM8\nM30\n", 4), ("%\n(only a comment)\n%\n", 3)],
+)
+def test_a_program_without_motions_is_not_valid(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, lines: int
+) -> None:
+    path = tmp_path / "nothing.ngc"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert out == (f"{path}: no motion: nothing was checked (machine isotropic, {lines} "
+                   "lines, 0 motions)\n")
+    assert main(["validate", str(path), "--format", "json"]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert (report["ok"], report["verdict"]) == (False, "no_motion")
+    assert report["program"]["motions"] == 0
+
+
+def test_a_binary_file_is_one_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "part.ngc"
+    # an ELF header: DEL at byte 0, then zeros
+    path.write_bytes(b"\x7fELF\x02\x01\x01" + b"\x00" * 9 + b"G0 X1\n" * 20)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"{path}:1:1: error: not a G-code text file: binary data from byte 0 "
+                   "(code 127); 13 of its first 136 bytes are control characters no "
+                   "program holds\n")
+
+
+def test_a_utf16_file_is_not_text_and_a_stray_control_stays_positioned(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    utf16 = tmp_path / "notepad.ngc"
+    utf16.write_bytes("G21\nG0 X1\nM2\n".encode("utf-16-le"))
+    assert main(["validate", str(utf16)]) == 2
+    assert capsys.readouterr().err.startswith(
+        f"{utf16}:1:2: error: not a G-code text file: binary data from byte 1 (code 0)"
+    )
+    stray = tmp_path / "stray.ngc"
+    stray.write_bytes(b"G21 G90\nG0 X1\nG1 X2 F100\x01\nM2\n")
+    assert main(["validate", str(stray)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{stray}:3:11: error: bad character (code 1)")

@@ -401,3 +401,30 @@ def test_openapi_and_docs(server: Server) -> None:
     body = spec["paths"]["/v1/validate"]["post"]["requestBody"]["content"]
     assert set(body) == {"application/json", "multipart/form-data"}
     assert "ValidateRequest" in spec["components"]["schemas"]
+
+
+@pytest.mark.parametrize("which", ["server", "limited"])
+@pytest.mark.parametrize("program", ["", "G21 G90\nM3 S1000\nM30\n"])
+def test_a_program_without_motions_gets_one_report_on_every_path(
+    which: str, program: str, request: pytest.FixtureRequest
+) -> None:
+    # `server` validates small bodies in its own process, `limited` never does: an empty
+    # form used to pass there for a small body and meet a process without machines
+    srv: Server = request.getfixturevalue(which)
+    headers = auth() if which == "limited" else {}
+    with srv.client(headers=headers) as client:
+        answers = [
+            client.post("/v1/validate", json={"program": program}),
+            client.post("/v1/validate", files={"program": ("p.ngc", program.encode())}),
+            client.post("/v1/validate", data={"program": program},
+                        files={"tools": ("t.tbl", b"")}),
+        ]
+    for r in answers:
+        assert r.status_code == 200, r.text
+        assert r.headers["x-pkmcheck-ok"] == "false"
+    reports = [r.json() for r in answers]
+    assert reports[0]["verdict"] == "no_motion"
+    assert reports[0]["ok"] is False
+    assert reports[0]["program"]["motions"] == 0
+    assert reports[1] == reports[0] == reports[2]
+    assert reports[0] == library_report(program)

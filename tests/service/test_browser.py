@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -117,4 +118,39 @@ def test_program_errors_are_shown_next_to_the_source(server: Server, browser: Br
     text = item.text_content() or ""
     assert text.startswith("line 3, column")
     assert "G1 X20 Q" in text  # the source line, with a caret under the column
+    assert page.is_hidden("#result")
+
+
+def test_a_program_without_motions_is_shown_neutral(server: Server, browser: Browser) -> None:
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.fill("#program-text", "G21 G90\nM3 S1000\nM30\n")
+    page.click("#validate")
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    assert page.text_content("#verdict") == (
+        "No motion: nothing was checked (the program makes no move)"
+    )
+    assert page.get_attribute("#verdict", "class") == "neutral"
+    # grey, neither the green of a valid program nor the red of a failed one
+    assert page.eval_on_selector("#verdict", "e => getComputedStyle(e).color") == "rgb(87, 96, 106)"
+    assert page.is_hidden("#no-violations")
+
+
+def test_a_binary_file_is_one_error_on_the_page(
+    server: Server, browser: Browser, tmp_path: Path
+) -> None:
+    # the start of a real executable, as a user might pick it by mistake
+    binary = tmp_path / "a.out"
+    binary.write_bytes(Path(sys.executable).resolve().read_bytes()[:4096])
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.set_input_files("#program-file", str(binary))
+    expect(page.locator("#program-text")).to_have_value(re.compile("ELF"))
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
+    items = page.query_selector_all("#error-list li")
+    assert len(items) == 1
+    text = items[0].text_content() or ""
+    assert text.startswith("line 1, column 1: not a G-code text file: binary data from byte 0")
+    assert items[0].query_selector("pre") is None  # no garbled source line under it
     assert page.is_hidden("#result")

@@ -65,6 +65,25 @@ def test_gcode_error_is_422_with_every_positioned_error(server: Server) -> None:
     assert form["errors"] == body["errors"]
 
 
+def test_a_binary_file_is_one_not_text_problem(server: Server) -> None:
+    elf = b"\x7fELF\x02\x01\x01" + b"\x00" * 9 + b"G0 X1\n" * 20
+    with server.client() as client:
+        form = problem(client.post("/v1/validate", files={"program": ("a.out", elf)}), 422)
+        # the page reads the file as text and sends it in JSON: the same answer
+        body = problem(client.post("/v1/validate", json={"program": elf.decode("latin-1")}),
+                       422)
+    message = ("not a G-code text file: binary data from byte 0 (code 127); 13 of its "
+               "first 136 bytes are control characters no program holds")
+    assert form["type"] == "urn:pkmcheck:problem:not-text"
+    assert form["detail"] == message
+    assert form["field"] == "program"
+    assert form["errors"] == [{"line": 1, "column": 1, "message": message}]
+    assert body["type"] == form["type"]
+    assert len(body["errors"]) == 1
+    assert body["errors"][0]["message"].startswith("not a G-code text file: binary data "
+                                                   "from byte 0 (code 127)")
+
+
 def test_bytes_that_are_not_utf8_come_back_as_visible_text(server: Server) -> None:
     # found by an independent check: a byte 0xFF in a parameter name came back as the
     # lone surrogate escape "\\udcff", which strict JSON parsers (this service's own)

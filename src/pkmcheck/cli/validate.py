@@ -18,7 +18,8 @@ where the first motion is checked from.
 process may use; a program under 131,072 motions uses one).
 
 Exit status: 0 when the program is valid (warnings allowed), 1 when a violation of
-severity error was found, 2 for unusable input (positioned errors on stderr).
+severity error was found or the program makes no motion (nothing was checked), 2 for
+unusable input (positioned errors on stderr).
 """
 
 from __future__ import annotations
@@ -51,10 +52,14 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
     """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
     per event (consecutive motions failing the same check on the same joint, ``LINE`` its
     first line); with ``violations``, every violation indented under its event."""
-    from pkmcheck.report import lambda_text  # loaded already: the report is one of its models
+    # loaded already: the report is one of its models
+    from pkmcheck.report import VERDICT_TEXT, lambda_text
 
     p, s = report.program, report.summary
-    verdict = "valid" if report.ok else "NOT valid"
+    if report.verdict == "no_motion":
+        return (f"{source}: {VERDICT_TEXT['no_motion']} (machine {report.machine.name}, "
+                f"{p.lines} lines, 0 motions)\n")
+    verdict = VERDICT_TEXT[report.verdict]
     out = [
         f"{source}: {verdict} on machine {report.machine.name}: {p.motions} motions, "
         f"{p.lines} lines, {p.length_mm:.3f} mm, {p.duration_s:.2f} s; "
@@ -185,7 +190,8 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         help="prove every motion of a G-code program valid on a machine",
         description="Check every motion of FILE (the exact curves) against reach, joint "
         "limits, lambda bounds, singularities, Z travel and joint speeds. Exit 0 when "
-        "valid, 1 on an error violation, 2 for unusable input.",
+        "valid, 1 on an error violation or when there is no motion to check, 2 for "
+        "unusable input.",
     )
     p.add_argument("file", metavar="FILE", help="G-code program")
     add_machine_option(p)

@@ -13,7 +13,7 @@ import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from pkmcheck.errors import Diagnostic, GcodeError
+from pkmcheck.errors import Diagnostic, GcodeError, NotTextError
 from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
@@ -53,6 +53,46 @@ def _as_bytes(source: str | bytes) -> bytes:
         return bytes(source)
     # lone surrogates (from bytes decoded with surrogateescape, or arbitrary str) survive
     return source.encode("utf-8", errors="surrogatepass")
+
+
+#: How much of a program's start :func:`refuse_binary` reads, bytes: a binary file shows
+#: itself there (headers, tables of zeros), and reading more would cost a large program.
+BINARY_SAMPLE = 65536
+#: Bytes no G-code text holds: C0 controls but tab, line feed, vertical tab, form feed and
+#: carriage return, and DEL. (LinuxCNC refuses each outside a comment; NUL ends a line.)
+_NOT_TEXT = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
+_TEXT_BYTES = bytes(b for b in range(256) if not _NOT_TEXT.match(bytes([b])))
+
+
+def refuse_binary(data: bytes, name: str) -> None:
+    """One error for a file that is not text (an executable, an image, a UTF-16 file),
+    instead of a hundred bad characters.
+
+    The first :data:`BINARY_SAMPLE` bytes decide: more than 1 % of them (and at least 8)
+    are bytes no text holds. A text program with a stray control character stays a text
+    program: its bad characters are errors at their lines, as LinuxCNC reports them.
+
+    Raises
+    ------
+    NotTextError
+        ``not a G-code text file``, at the line and column of the first such byte, with
+        its offset in the file.
+    """
+    sample = data[:BINARY_SAMPLE]
+    bad = len(sample.translate(None, _TEXT_BYTES))  # what is left once text is deleted
+    if bad < max(8, len(sample) / 100):
+        return
+    found = _NOT_TEXT.search(sample)
+    assert found is not None  # bad > 0
+    offset = found.start()
+    line = sample.count(b"\n", 0, offset) + 1
+    column = offset - (sample.rfind(b"\n", 0, offset) + 1) + 1
+    raise NotTextError([Diagnostic(
+        line, column,
+        f"not a G-code text file: binary data from byte {offset} (code {sample[offset]}); "
+        f"{bad} of its first {len(sample)} bytes are control characters no program holds",
+        name,
+    )])
 
 
 class _StopError(Exception):
@@ -285,6 +325,7 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
         data = _as_bytes(source)
     except Exception:  # pragma: no cover - str.encode with surrogatepass does not fail
         raise GcodeError([Diagnostic(1, 1, "the program is not text", name)]) from None
+    refuse_binary(data, name)
     if tools is None:
         tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,

@@ -374,7 +374,9 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     jx.legend(loc="upper right", fontsize=7)
 
     summary = report.summary
-    if report.ok:
+    if report.verdict == "no_motion":
+        verdict = "NO MOTION: nothing was checked"
+    elif report.ok:
         verdict = "VALID"
         if summary.warnings:
             verdict += f", {summary.warnings} warning{'s' if summary.warnings != 1 else ''}"
@@ -387,7 +389,8 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     more = f" (the first {_MAX_DRAWN_VIOLATIONS} violations drawn)" if hidden > 0 else ""
     fig.suptitle(
         f"{verdict} — {report.program.motions} motions on {plain_text(machine.name)}{more}",
-        color="#1a7f37" if report.ok else "#b42318",
+        # neutral grey without motions: nothing was proven, nothing failed
+        color={"valid": "#1a7f37", "not_valid": "#b42318"}.get(report.verdict, "#57606a"),
         fontweight="bold",
     )
     return fig

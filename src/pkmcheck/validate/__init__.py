@@ -180,7 +180,7 @@ from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.pipeline import check_tolerance
-from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData
+from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData, Verdict
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
@@ -292,7 +292,9 @@ def validate_program(
     Returns
     -------
     Report
-        ``ok`` iff no violation of severity ``error``. A failed validation is a result.
+        ``ok`` iff the program makes a motion and no violation has severity ``error``
+        (``verdict`` tells ``no_motion`` from ``not_valid``). A failed validation is a
+        result.
 
     Raises
     ------
@@ -377,8 +379,12 @@ def validate_program(
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
         traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+    verdict: Verdict = (
+        "no_motion" if len(motions) == 0 else "valid" if errors == 0 else "not_valid"
+    )
     report = Report(
-        ok=errors == 0,
+        ok=verdict == "valid",
+        verdict=verdict,
         machine=resolved,
         program=info,
         summary=summary,
