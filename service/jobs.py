@@ -36,6 +36,7 @@ from pkmcheck.kinematics import (
 )
 from pkmcheck.pipeline import (
     DEFAULT_TOLERANCE_MM,
+    check_margin,
     check_program,
     check_tolerance,
     parse_vector,
@@ -133,6 +134,8 @@ class _Inputs:
     trajectory: bool
     format: OutputFormat | None
     rotate: bool = False
+    nearest: bool = False
+    margin: float = 1.0
 
 
 class NotInline(Exception):  # noqa: N818 - a signal, not an error of the request
@@ -275,9 +278,12 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
             trajectory=req.trajectory,
             format=req.format,
             rotate=isinstance(req, FitRequest) and req.rotate,
+            nearest=isinstance(req, FitRequest) and req.nearest,
+            margin=req.margin if isinstance(req, FitRequest) else 1.0,
         )
     f = raw.fields
-    unknown = sorted(set(f) - set(_FORM_FIELDS) - ({"rotate"} if fit else set()))
+    unknown = sorted(set(f) - set(_FORM_FIELDS)
+                     - ({"rotate", "nearest", "margin"} if fit else set()))
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
@@ -292,6 +298,8 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
         rotate=_form_bool(f, "rotate"),
+        nearest=_form_bool(f, "nearest"),
+        margin=check_margin((f.get("margin") or "1").strip(), "margin"),
     )
 
 
@@ -324,6 +332,7 @@ def _check(
             max_lines=max_lines,
             max_trajectory_points=_limits["max_trajectory_points"],
             workers=1 if inline else _limits["validation_threads"],
+            bound_settings={"max_motions": "PKMCHECK_MAX_MOTIONS"},
             tolerance=inputs.tolerance,
             report_trajectory=report_trajectory,
             trajectory=trajectory,
@@ -444,6 +453,8 @@ def fit_job(raw: RawProgramInput) -> Answer:
         name="program",
         offset=inputs.offset,
         rotate=inputs.rotate,
+        nearest=inputs.nearest,
+        margin_wanted=inputs.margin,
     )
     result = placement.result
     headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}

@@ -61,6 +61,7 @@ __all__ = [
     "install",
     "problem_bytes",
     "problem_responses",
+    "problem_title",
     "status_title",
 ]
 
@@ -258,6 +259,44 @@ def status_title(status: int) -> str:
     return _RENAMED_IN_RFC_9110.get(status) or HTTPStatus(status).phrase
 
 
+#: The ``title`` of each problem type, in the words of the person who reads it (a
+#: machinist at the page, a CAM developer at a log) rather than HTTP's reason phrases:
+#: "Unprocessable Content" says nothing of a program. One title per type, as RFC 9457
+#: asks; the ``detail`` says what this occurrence is.
+_TITLES = {
+    "gcode": "The program cannot be interpreted",
+    "not-text": "Not a G-code text file",
+    "tool-table": "The tool table cannot be read",
+    "machine": "The machine description is not usable",
+    "option": "An option of the request is not usable",
+    "bad-request": "The request is not usable",
+    "limit": "The request asks for more than the service allows",
+    "payload-too-large": "The request is too large",
+    "memory-limit": "The computation needs too much memory",
+    "body-timeout": "The request body arrived too slowly",
+    "unauthorized": "An API key is needed",
+    "host": "This service does not answer for that host name",
+    "origin": "Requests from that web page are not accepted",
+    "unsupported-media-type": "The body is neither JSON nor a form",
+    "busy": "The service is busy: retry later",
+    "worker-lost": "The computation stopped unexpectedly: retry",
+    "timeout": "The computation took too long",
+    "internal": "Something went wrong in the service",
+}
+
+#: Titles of the router's own answers (no pkmcheck type: ``about:blank``).
+_STATUS_TITLES = {
+    404: "Nothing here",
+    405: "This method is not allowed here",
+}
+
+
+def problem_title(status: int, slug: str) -> str:
+    """The ``title`` of a problem: its type's, else plain words for the status, else the
+    status's phrase."""
+    return _TITLES.get(slug) or _STATUS_TITLES.get(status) or status_title(status)
+
+
 def problem_bytes(
     status: int,
     slug: str,
@@ -267,7 +306,7 @@ def problem_bytes(
     **extra: Any,
 ) -> bytes:
     """The JSON text of a problem (also used by the ASGI middleware, before FastAPI)."""
-    title = status_title(status)
+    title = problem_title(status, slug)
     body: dict[str, Any] = {
         "type": "about:blank" if slug == "" else _TYPE_BASE + slug,
         "title": title,

@@ -135,12 +135,23 @@ class FitRequest(ValidateRequest):
     rotate: bool = Field(
         default=False, description="also search the rotation about Z (G10 L2 R)"
     )
+    nearest: bool = Field(
+        default=False,
+        description="the smallest move from `offset` that makes the program valid with "
+        "`margin` mm to spare, instead of the largest margin",
+    )
+    margin: float = Field(
+        default=1.0, ge=0.0, le=1000.0,
+        description="with `nearest`: the XY margin the path keeps from the limits, mm",
+    )
 
 
 class FitForm(ValidateForm):
     """The multipart form of ``POST /v1/fit``."""
 
     rotate: str | None = Field(default=None, description="true or false")
+    nearest: str | None = Field(default=None, description="true or false")
+    margin: str | None = Field(default=None, description="mm, default 1")
 
 
 class InverseRequest(_Request):

@@ -162,6 +162,14 @@ $("all-violations").addEventListener("click", (event) => {
   filterViolations(null);
 });
 
+// h:mm:ss.s, as the command line prints it (report.duration_text)
+function durationText(seconds) {
+  const tenths = Math.round(seconds * 10);
+  const h = Math.floor(tenths / 36000), m = Math.floor((tenths % 36000) / 600);
+  const rest = tenths % 600;
+  return `${h}:${String(m).padStart(2, "0")}:${String(Math.floor(rest / 10)).padStart(2, "0")}.${rest % 10}`;
+}
+
 function showReport(report) {
   $("result").hidden = false;
   const s = report.summary;
@@ -179,7 +187,7 @@ function showReport(report) {
   const p = report.program;
   const figs = [
     ["lines", p.lines], ["motions", p.motions], ["length", fmt(p.length_mm) + " mm"],
-    ["duration", fmt(p.duration_s) + " s"], ["units", p.units],
+    ["duration", durationText(p.duration_s)], ["units", p.units],
     ["λ range", s.lambda ? `${fmt(s.lambda[0])} – ${fmt(s.lambda[1])}` : "–"],
     ["joint margin", s.margin_mm === null ? "–" : fmt(s.margin_mm) + " mm"],
     ["machine", report.machine.name],
@@ -259,7 +267,7 @@ function showPlacement(fit) {
   $("placement").hidden = false;
   const v = $("placement-verdict");
   const o = fit.offset;
-  const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)}` : "";
+  const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)} mm` : "";
   const turn = fit.rotation_deg ? `, turned ${fit.rotation_deg}°` : "";
   const noMotion = fit.report.verdict === "no_motion";
   v.textContent = noMotion ? "No motion: nothing to place"

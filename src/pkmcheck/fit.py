@@ -26,7 +26,7 @@ that report is ``ok``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,9 +36,10 @@ from pkmcheck.arrays import FloatArray
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.fit_grid import TableModel
 from pkmcheck.fit_region import region_polygon
-from pkmcheck.fit_search import Samples, SearchResult, score, search
+from pkmcheck.fit_search import Samples, SearchResult, model_lipschitz, score, search
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
+from pkmcheck.gcode.program import SubroutineDirs
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.pipeline import machine_for_request
@@ -46,7 +47,16 @@ from pkmcheck.report import Report
 from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine
 
-__all__ = ["FitRegion", "FitResult", "Placement", "fit_placement", "fit_program", "xy_margin"]
+__all__ = [
+    "NEAREST_MARGIN_MM",
+    "FitRegion",
+    "FitResult",
+    "Placement",
+    "fit_placement",
+    "fit_program",
+    "gcode_line",
+    "xy_margin",
+]
 
 
 #: Probe shift of the G54 offset (mm): exact in binary, so that moving points move by it
@@ -80,8 +90,10 @@ class FitResult(_Model):
     rotation about Z (G10 L2 R), degrees; ``margin_mm``: the XY margin of ``report`` (the
     smallest distance of ρ_1, ρ_2 to their limits, negative when violated); ``region``: the
     valid offsets at that rotation (``None`` when nothing fits); ``gcode``: the line that
-    sets the offset; ``reason``: why nothing fits, else ``None``; ``report``: the certified
-    validation at ``offset``.
+    sets the offset, in the program's units (:func:`gcode_line`); ``reason``: why nothing
+    fits, else ``None``; ``report``: the certified validation at ``offset``; ``shift``: the
+    XY move from the offset searched from, mm; ``nearest``: the placement is the nearest
+    one with the margin asked for rather than the largest margin's.
     """
 
     fits: bool
@@ -92,6 +104,8 @@ class FitResult(_Model):
     gcode: str | None
     reason: str | None
     report: Report
+    shift: tuple[float, float] | None = None
+    nearest: bool = False
 
     def to_json(self, *, indent: int | None = None) -> str:
         """The result as JSON text (the report with its field names ``from``, ``lambda``)."""
@@ -202,9 +216,31 @@ def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray, wo: Fl
     return InterpretedProgram(moved, program.notices, program.lines, program.units)
 
 
-def _gcode(offset: Sequence[float], degrees: float) -> str:
-    x, y, z = (0.0 if abs(v) < 5e-4 else v for v in offset)
-    line = f"G10 L2 P1 X{x:.3f} Y{y:.3f} Z{z:.3f}"
+#: Per program units: mm per unit, the G-code word that sets them, decimals typed.
+_UNITS = {"mm": (1.0, "G21", 3), "inch": (25.4, "G20", 4)}
+
+
+def _typed(xy: FloatArray, units: str) -> FloatArray:
+    """Machine XY (mm) rounded to what a machinist types in the program's units: 1 µm in
+    mm, 0.0001 in in inches (so that the certified offset is the typed one)."""
+    scale, _, digits = _UNITS.get(units, _UNITS["mm"])
+    out: FloatArray = np.round(xy / scale, digits) * scale
+    return out
+
+
+def gcode_line(offset: Sequence[float], degrees: float, units: str = "mm") -> str:
+    """The MDI line that sets the G54 offset: ``G21 G10 L2 P1 X… Y…`` in the program's
+    units (``G20`` and inches for an inch program: LinuxCNC reads G10 in the units in
+    force, so the line sets them first).
+
+    Z is written only when it is not zero: the search moves XY alone, and ``Z0`` would
+    wipe out the Z the machinist touched off.
+    """
+    scale, word, digits = _UNITS.get(units, _UNITS["mm"])
+    x, y, z = (0.0 if abs(v) < 5e-4 else v / scale for v in offset)
+    line = f"{word} G10 L2 P1 X{x:.{digits}f} Y{y:.{digits}f}"
+    if z != 0.0:
+        line += f" Z{z:.{digits}f}"
     return line + (f" R{degrees:.3f}" if degrees else "")
 
 
@@ -254,6 +290,52 @@ def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArra
     return max(finals, key=lambda f: (f[1].fits, f[1].margin))
 
 
+def _badness(report: Report) -> tuple[bool, float]:
+    """How bad a placement that fails is, to compare two: out of reach anywhere first
+    (the joint margin says nothing where a leg cannot reach the path), then the XY
+    margin's shortfall."""
+    unreachable = any(v.kind == "unreachable" for v in report.violations)
+    margin = xy_margin(report)
+    return unreachable, -margin if margin is not None else math.inf
+
+
+#: Default margin of a nearest placement, mm: the path keeps this far from the limits.
+NEAREST_MARGIN_MM = 1.0
+
+_Placed = tuple[tuple[float, float, float], InterpretedProgram, Report]
+
+
+def _nearest(placed: Callable[[FloatArray], _Placed], found: SearchResult,
+             model: TableModel, wanted: float, best: _Placed) -> _Placed:
+    """The smallest shift from the offset searched from whose certified report is valid
+    with an XY margin of at least ``wanted`` mm; ``best`` (the largest margin's) when none
+    nearer is.
+
+    The fine field of shifts (margin of the sampled path at each node) gives the nearest
+    node at least ``wanted`` plus the field's error (its spacing times the margin's
+    Lipschitz bound) deep; the certified report decides, and a shift it refuses is moved
+    towards the best one until one passes.
+    """
+    if found.field is None or found.x is None or found.y is None:
+        return best
+    at_zero = placed(np.zeros(2))
+    if at_zero[2].ok and (xy_margin(at_zero[2]) or -math.inf) >= wanted:
+        return at_zero  # it already fits with that margin: no move
+    h = float(found.x[1] - found.x[0]) if found.x.size > 1 else 0.5
+    deep = found.field >= wanted + model_lipschitz(model) * h
+    if not deep.any():
+        return best
+    iy, ix = np.nonzero(deep)
+    dx, dy = found.x[ix], found.y[iy]
+    k = int(np.argmin(dx * dx + dy * dy))
+    near = np.array([dx[k], dy[k]])
+    for t in (0.0, 0.25, 0.5, 0.75):
+        cand = placed(near + t * (found.delta - near))
+        if cand[2].ok and (xy_margin(cand[2]) or -math.inf) >= wanted:
+            return cand
+    return best
+
+
 @dataclass(frozen=True, eq=False)
 class Placement:
     """:func:`fit_placement`'s answer: the result and the program as placed (its motions
@@ -271,9 +353,14 @@ def fit_program(
     name: str = "<program>",
     offset: Sequence[float] | None = None,
     rotate: bool = False,
+    subroutine_dirs: SubroutineDirs = (),
+    nearest: bool = False,
+    margin_wanted: float = NEAREST_MARGIN_MM,
 ) -> FitResult:
     """:func:`fit_placement`'s result alone."""
-    return fit_placement(source, machine, tools, name=name, offset=offset, rotate=rotate).result
+    return fit_placement(source, machine, tools, name=name, offset=offset, rotate=rotate,
+                         subroutine_dirs=subroutine_dirs, nearest=nearest,
+                         margin_wanted=margin_wanted).result
 
 
 def fit_placement(
@@ -284,6 +371,9 @@ def fit_placement(
     name: str = "<program>",
     offset: Sequence[float] | None = None,
     rotate: bool = False,
+    subroutine_dirs: SubroutineDirs = (),
+    nearest: bool = False,
+    margin_wanted: float = NEAREST_MARGIN_MM,
 ) -> Placement:
     """Search the G54 work offset (and with ``rotate`` the rotation) that makes the program
     valid with the largest XY margin.
@@ -302,11 +392,20 @@ def fit_placement(
         The G54 offset to start from, machine mm; its Z is kept. Default: the machine's.
     rotate
         Also search the rotation about Z (G10 L2 R).
+    subroutine_dirs
+        Folders where ``o<name> call`` finds ``NAME.ngc`` (as for
+        :func:`pkmcheck.gcode.interpret`).
+    nearest
+        Instead of the largest margin, the smallest move from ``offset`` that makes the
+        program valid with an XY margin of at least ``margin_wanted`` mm (no move when
+        it is already so).
 
     Returns
     -------
     Placement
-        ``result.fits`` iff the certified report at ``result.offset`` is ``ok``.
+        ``result.fits`` iff the certified report at ``result.offset`` is ``ok``. When
+        nothing fits, the least bad offset found, or ``offset`` itself where its margin
+        is better.
 
     Raises
     ------
@@ -318,7 +417,7 @@ def fit_placement(
     base = tuple(float(v) for v in (offset if offset is not None else machine.offset("G54")))
     at_base = machine_for_request(machine, offset=base)
     resolved = resolve_machine(at_base)
-    program = interpret(source, at_base, tools, name=name)
+    program = interpret(source, at_base, tools, name=name, subroutine_dirs=subroutine_dirs)
     mo = program.motions
     if len(mo) == 0:
         report = validate_program(program, resolved)
@@ -326,7 +425,8 @@ def fit_placement(
                                    margin_mm=None, region=None, gcode=None, reason=None,
                                    report=report), program)
     probe = (base[0] + _PROBE[0], base[1] + _PROBE[1], base[2])
-    probed = interpret(source, machine_for_request(machine, offset=probe), tools, name=name)
+    probed = interpret(source, machine_for_request(machine, offset=probe), tools, name=name,
+                       subroutine_dirs=subroutine_dirs)
     if len(probed.motions) != len(mo):
         ws = we = wo = np.ones(len(mo))  # the program branches on its offset: all move
         affine = False
@@ -345,26 +445,37 @@ def fit_placement(
         report = validate_program(program, resolved)
         return Placement(FitResult(
             fits=report.ok, offset=base, rotation_deg=0.0, margin_mm=xy_margin(report),
-            region=None, gcode=_gcode(base, 0.0), reason=None if report.ok else "no motion "
-            "moves with the G54 offset (G53 moves and stored positions only)", report=report,
+            region=None, gcode=gcode_line(base, 0.0, program.units),
+            reason=None if report.ok else "no motion moves with the G54 offset (G53 moves "
+            "and stored positions only)", report=report,
         ), program)
     degrees = 0.0
     if rotate and _can_rotate(program, we):
         degrees, found = _best_rotation(model, program, ws, we, wo, pivot)
     else:
         found = search(model, _samples(mo, ws, we))
-    xy = np.round(pivot + found.delta, 3)
-    chosen = (float(xy[0]), float(xy[1]), base[2])
-    delta = xy - pivot
-    if degrees == 0.0 and not affine:
-        final = interpret(source, machine_for_request(machine, offset=chosen), tools, name=name)
-    elif degrees == 0.0:
-        final = _shifted(program, ws, we, wo, delta)
-    else:
-        turned = _rotated(mo, ws, we, wo, pivot, degrees)
-        final = _shifted(InterpretedProgram(turned, program.notices, program.lines,
-                                            program.units), ws, we, wo, delta)
-    report = validate_program(final, machine_for_request(resolved, offset=chosen))
+    def placed(delta_xy: FloatArray) -> tuple[tuple[float, float, float], InterpretedProgram,
+                                               Report]:
+        """The offset typed for ``delta_xy``, the program there and its certified report."""
+        xy = _typed(pivot + delta_xy, program.units)
+        chosen = (float(xy[0]), float(xy[1]), base[2])
+        delta = xy - pivot
+        if degrees == 0.0 and not affine:
+            final = interpret(source, machine_for_request(machine, offset=chosen), tools,
+                              name=name, subroutine_dirs=subroutine_dirs)
+        elif degrees == 0.0:
+            final = _shifted(program, ws, we, wo, delta)
+        else:
+            turned = _rotated(mo, ws, we, wo, pivot, degrees)
+            final = _shifted(InterpretedProgram(turned, program.notices, program.lines,
+                                                program.units), ws, we, wo, delta)
+        return chosen, final, validate_program(final, machine_for_request(resolved,
+                                                                          offset=chosen))
+
+    chosen, final, report = placed(found.delta)
+    if nearest and found.fits:
+        chosen, final, report = _nearest(placed, found, model, margin_wanted,
+                                         (chosen, final, report))
     region = None
     if found.fits and found.field is not None and found.x is not None and found.y is not None:
         poly, area = region_polygon(found.field, found.x, found.y, found.delta)
@@ -373,6 +484,13 @@ def fit_placement(
                                          round(float(py + pivot[1]), 3)) for px, py in poly],
                                area_mm2=round(area, 1))
     fits = found.fits and report.ok
+    if not fits:
+        # the least bad placement is never worse than where the part already is (the
+        # search ranks sampled joint margins; the certified one can disagree)
+        here = validate_program(program, resolved)
+        if here.ok or _badness(here) < _badness(report):
+            chosen, final, report, degrees = (base[0], base[1], base[2]), program, here, 0.0
+            fits = here.ok
     from pkmcheck.fit_reason import reason_for
 
     return Placement(FitResult(
@@ -381,8 +499,10 @@ def fit_placement(
         rotation_deg=degrees,
         margin_mm=xy_margin(report),
         region=region if fits else None,
-        gcode=_gcode(chosen, degrees),
+        gcode=gcode_line(chosen, degrees, final.units),
         reason=None if fits else reason_for(report, final.motions, ws, we,
                                            explicit=machine.joint_limits is not None),
         report=report,
+        shift=(round(chosen[0] - base[0], 6), round(chosen[1] - base[1], 6)),
+        nearest=nearest,
     ), final)

@@ -55,7 +55,9 @@ def reason_for(report: Report, motions: Motions, ws: FloatArray, we: FloatArray,
         if ratio[i] > 1.0:
             n, g = need[i]
             parts.append(f"the part needs {_JOINT[f'rho{i + 1}']} to travel {n:.1f} mm; "
-                         f"{zone} {g:.1f} mm")
+                         f"{zone} {g:.1f} mm, {n - g:.1f} mm too little (it would take a "
+                         "smaller part, the program split in pieces, or a machine with "
+                         "longer joint travel)")
     if any(v.kind == "z_limit" for v in errors) and joints is not None:
         lo, hi = report.machine.z_travel
         z0, z1 = joints["rho3"]

@@ -29,6 +29,7 @@ __all__ = [
     "MAX_TOLERANCE_MM",
     "MIN_TOLERANCE_MM",
     "CheckedProgram",
+    "check_margin",
     "check_program",
     "check_tolerance",
     "machine_for_request",
@@ -73,6 +74,23 @@ def check_tolerance(
     if not (math.isfinite(number) and number > 0 and number >= floor and number < MAX_TOLERANCE_MM):
         expected = "a positive length in mm" if floor <= 0 else f"a length of at least {floor:g} mm"
         raise OptionError(option, f"expected {expected}, got {value!r}")
+    return number
+
+
+def check_margin(value: float | str, option: str = "--margin") -> float:
+    """The XY margin a nearest placement keeps, mm: a finite number from 0 to 1000.
+
+    Raises
+    ------
+    OptionError
+        Naming ``option`` otherwise.
+    """
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not (math.isfinite(number) and 0.0 <= number <= 1000.0):
+        raise OptionError(option, f"expected a margin from 0 to 1000 mm, got {value!r}")
     return number
 
 
@@ -283,6 +301,7 @@ def check_program(
     max_lines: int | None = None,
     max_trajectory_points: int | None = None,
     workers: int = 1,
+    bound_settings: Mapping[str, str] | None = None,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -336,6 +355,9 @@ def check_program(
     workers
         Threads the validation may use for a large program (see
         :func:`pkmcheck.validate.validate_program`).
+    bound_settings
+        What sets ``max_motions`` and ``max_lines`` for the user (an option, a
+        ``PKMCHECK_*`` variable), named by the refusal of a program beyond them.
 
     Raises
     ------
@@ -359,7 +381,8 @@ def check_program(
         from pkmcheck.gcode.program import interpret
 
         return interpret(source, on, tools, name=name, subroutine_dirs=subroutine_dirs,
-                         subroutine_sources=subroutine_sources, **bounds)
+                         subroutine_sources=subroutine_sources,
+                         bound_settings=bound_settings, **bounds)
 
     program, described = _interpret_on(machine, offset, initial_position, len(source), run)
 

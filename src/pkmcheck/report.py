@@ -31,6 +31,7 @@ __all__ = [
     "Verdict",
     "Violation",
     "ViolationKind",
+    "duration_text",
     "lambda_text",
 ]
 
@@ -106,6 +107,15 @@ class Summary(_Model):
 #: Above this a λ is printed as ``>1e6`` in text (a posture next to a singularity: the
 #: number's digits say nothing a machinist can use); JSON keeps the number.
 LAMBDA_TEXT_MAX = 1e6
+
+
+def duration_text(seconds: float) -> str:
+    """A duration as a machinist reads a job's time, ``h:mm:ss.s``: ``4:24:34.9`` rather
+    than ``15874.87 s``."""
+    tenths = round(seconds * 10)
+    hours, rest = divmod(tenths, 36000)
+    minutes, rest = divmod(rest, 600)
+    return f"{hours}:{minutes:02d}:{rest // 10:02d}.{rest % 10}"
 
 
 def lambda_text(value: float) -> str:

@@ -104,3 +104,44 @@ def test_the_console_script_exits_with_everything_written(
                          timeout=120)
     assert run.returncode == 2
     assert run.stderr.startswith(f"{bad}:2:")
+
+
+def test_no_option_is_taken_by_its_prefix(capsys: pytest.CaptureFixture[str]) -> None:
+    # `--ini` used to be completed to `--initial`: a guessed option is an error instead
+    with pytest.raises(SystemExit) as exc:
+        main(["validate", "prog.ngc", "--ini", "1,2,3"])
+    assert exc.value.code == 2
+    assert "unrecognized arguments: --ini 1,2,3" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["fit", "prog.ngc", "--rot"])
+    assert "unrecognized arguments: --rot" in capsys.readouterr().err
+
+
+def test_version_and_every_help_has_a_description(capsys: pytest.CaptureFixture[str]) -> None:
+    import pkmcheck
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out == f"pkmcheck {pkmcheck.__version__}\n"
+    for command in ("zone", "compare", "motions", "validate", "fit", "serve"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        text = capsys.readouterr().out
+        # usage, a blank line, then the description before the options
+        description = text.split("\n\n")[1]
+        assert not description.startswith(("options:", "positional")), command
+        assert len(description) > 60, command
+    with pytest.raises(SystemExit):
+        main(["fit", "--help"])
+    text = capsys.readouterr().out
+    assert "--initial X,Y,Z" in text and "--subroutines DIR" in text
+
+
+def test_durations_read_as_hours_minutes_seconds() -> None:
+    from pkmcheck.report import duration_text
+
+    assert duration_text(15874.87) == "4:24:34.9"
+    assert duration_text(110.9) == "0:01:50.9"
+    assert duration_text(59.96) == "0:01:00.0"
+    assert duration_text(0.0) == "0:00:00.0"

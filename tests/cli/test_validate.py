@@ -247,3 +247,55 @@ def test_a_utf16_file_is_not_text_and_a_stray_control_stays_positioned(
     assert main(["validate", str(stray)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(f"{stray}:3:11: error: bad character (code 1)")
+
+
+def test_the_summary_says_when_the_program_is_in_inches(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    samples = Path(__file__).resolve().parents[2] / "samples"
+    tools = str(samples / "tools.tbl")
+    assert main(["validate", str(samples / "pocket-inch.ngc"), "--tools", tools]) == 0
+    inch = capsys.readouterr().out.splitlines()[0]
+    assert main(["validate", str(samples / "pocket-mm.ngc"), "--tools", tools]) == 0
+    mm = capsys.readouterr().out.splitlines()[0]
+    assert ", 28 lines, program in inches (G20; figures in mm), 2214.228 mm, " in inch
+    assert "inch" not in mm
+    # the same toolpath: the rest of the line is the same
+    assert inch.replace(", program in inches (G20; figures in mm)", "").split(": ", 1)[1] \
+        == mm.split(": ", 1)[1]
+
+
+def test_notices_that_change_the_answer_come_first_and_ignored_words_are_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    prog = str(Path(__file__).resolve().parents[2] / "samples" / "pocket-mm.ngc")
+    assert main(["validate", prog]) == 0
+    notices = capsys.readouterr().err.splitlines()
+    assert notices == [
+        f"{prog}:7: notice: the first motion is checked from the initial position (0, 0, 0) "
+        "mm, machine coordinates, from the machine description",
+        f"{prog}:5: notice: G43 uses tool 1, but no tool table was given: checked with "
+        "zero tool length",
+        f"{prog}:4: notice: T (tool select) read; the tool is only used by G43 without H",
+        f"{prog}:4: notice: M6 tool change: no motion is made for it (the tool-change "
+        "position is not modelled); lengths apply with G43",
+        f"{prog}:6: notice: read but not part of the motion model, nothing to check: M3 "
+        "(spindle) line 6, S (spindle speed) line 6, M5 (spindle) line 26",
+    ]
+
+
+def test_the_motion_bound_names_its_option_and_the_line_it_was_crossed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 70,000 lines: read by the fast path in chunks, where the line being executed is not
+    # the one that crossed the bound
+    path = tmp_path / "long.ngc"
+    path.write_text("G21 G90 F1000\n" + "".join(f"G1 X{i % 7} Y{i % 5}\n" for i in range(70_000))
+                    + "M2\n")
+    assert main(["validate", str(path), "--max-motions", "50,000"]) == 2
+    assert capsys.readouterr().err == (
+        f"{path}:50002:1: error: the program does not end within its bounds: more than "
+        "50,000 motions by line 50002 (the bound is set by --max-motions: raise it for a "
+        "program this long; else an endless loop?)\n")
+    assert main(["validate", str(path), "--max-motions", "70001", "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["program"]["motions"] == 70_000

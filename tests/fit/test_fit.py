@@ -59,8 +59,9 @@ def check_fit(name: str, result: FitResult, machine: MachineDescription, step: f
     report = validate_program(interpret((PROGRAMS / name).read_bytes(), again, name=name), again)
     assert report.ok
     assert xy_margin(report) == pytest.approx(result.margin_mm, abs=1e-6)
+    z = f" Z{result.offset[2]:.3f}" if result.offset[2] else ""
     assert result.gcode == (
-        f"G10 L2 P1 X{result.offset[0]:.3f} Y{result.offset[1]:.3f} Z{result.offset[2]:.3f}"
+        f"G21 G10 L2 P1 X{result.offset[0]:.3f} Y{result.offset[1]:.3f}{z}"
     )
     # the margin is the best one within 0.5 mm or 1 %, by brute force over shifts
     oracle, lo, hi = oracle_for(name, machine)
@@ -120,7 +121,9 @@ def test_square_larger_than_the_zone_does_not_fit() -> None:
     assert result.offset is not None and result.margin_mm is not None
     assert result.margin_mm < 0.0
     match = re.fullmatch(
-        r"the part needs ρ([₁₂]) to travel (\d+\.\d) mm; the useful zone gives (\d+\.\d) mm",
+        r"the part needs ρ([₁₂]) to travel (\d+\.\d) mm; the useful zone gives (\d+\.\d) mm, "
+        r"(\d+\.\d) mm too little \(it would take a smaller part, the program split in pieces, "
+        r"or a machine with longer joint travel\)",
         result.reason or "",
     )
     assert match, result.reason
@@ -129,6 +132,8 @@ def test_square_larger_than_the_zone_does_not_fit() -> None:
     assert joints is not None
     assert float(match.group(2)) == pytest.approx(joints[axis][1] - joints[axis][0], abs=0.05)
     assert float(match.group(2)) > 500.0
+    assert float(match.group(4)) == pytest.approx(
+        float(match.group(2)) - float(match.group(3)), abs=0.11)
     assert float(match.group(3)) == pytest.approx(ZONE_SIDE, abs=0.05)
     # the brute force finds no valid shift either
     oracle, lo, hi = oracle_for("big-square.ngc", ISOTROPIC)
@@ -141,7 +146,10 @@ def test_square_larger_than_the_zone_does_not_fit() -> None:
 def test_long_slot_fits_only_turned() -> None:
     plain = fitted("long-slot.ngc")
     assert not plain.fits
-    assert plain.reason == "the part needs ρ₁ to travel 480.0 mm; the useful zone gives 467.6 mm"
+    assert plain.reason == (
+        "the part needs ρ₁ to travel 480.0 mm; the useful zone gives 467.6 mm, 12.4 mm too "
+        "little (it would take a smaller part, the program split in pieces, or a machine "
+        "with longer joint travel)")
     turned = fitted("long-slot.ngc", rotate=True)
     assert turned.fits and turned.report.ok
     assert turned.gcode is not None and turned.gcode.endswith(f" R{turned.rotation_deg:.3f}")
@@ -179,7 +187,7 @@ def test_corpus_program_that_does_not_fit() -> None:
     assert not result.fits
     assert result.reason is not None
     assert result.reason.startswith("the part needs ρ₂ to travel ")
-    assert result.reason.endswith("; the useful zone gives 467.6 mm")
+    assert "; the useful zone gives 467.6 mm, " in result.reason
     assert len(result.report.events) < 20
 
 
@@ -249,3 +257,56 @@ def test_every_corpus_program_failing_at_zero(request: pytest.FixtureRequest) ->
             assert not result.report.ok and result.reason and result.region is None
     assert len(outcomes) >= 5
     assert any(outcomes.values()) and not all(outcomes.values())
+
+
+def _certified_margin(source: str, offset: tuple[float, float, float]) -> tuple[bool, float]:
+    at = machine_for_request(ISOTROPIC, offset=offset)
+    report = validate_program(interpret(source, at), resolve_machine(at))
+    margin = xy_margin(report)
+    assert margin is not None
+    return report.ok, margin
+
+
+@pytest.mark.parametrize(("name", "wanted"), [("far-pocket.ngc", 1.0), ("far-pocket.ngc", 20.0),
+                                               ("line-dips-out.ngc", 1.0)])
+def test_nearest_is_the_smallest_move_with_the_margin_asked_for(name: str, wanted: float) -> None:
+    source = (REPO / "samples" / name).read_text()
+    best = fit_program(source, ISOTROPIC)
+    near = fit_program(source, ISOTROPIC, nearest=True, margin_wanted=wanted)
+    assert near.fits and near.nearest and near.offset is not None and near.shift is not None
+    assert near.margin_mm is not None and near.margin_mm >= wanted
+    assert near.shift == pytest.approx(near.offset[:2])  # from offset zero
+    assert near.report == validate_program(
+        interpret(source, machine_for_request(ISOTROPIC, offset=near.offset)),
+        resolve_machine(machine_for_request(ISOTROPIC, offset=near.offset)))
+    dist = float(np.hypot(*near.shift))
+    assert best.shift is not None and dist < float(np.hypot(*best.shift))
+    # nearly the nearest: 3 mm less of the same move no longer keeps the margin
+    short = np.asarray(near.shift) * max(0.0, 1.0 - 3.0 / dist)
+    ok, margin = _certified_margin(source, (float(short[0]), float(short[1]), 0.0))
+    assert not ok or margin < wanted
+
+
+def test_nearest_of_a_program_that_fits_already_is_no_move() -> None:
+    source = (REPO / "samples" / "pocket-mm.ngc").read_text()
+    near = fit_program(source, ISOTROPIC, nearest=True)
+    assert near.fits and near.shift == (0.0, 0.0) and near.offset == (0.0, 0.0, 0.0)
+
+
+def test_the_least_bad_placement_is_never_worse_than_where_the_part_is(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import pkmcheck.fit as fit
+    from pkmcheck.fit_search import SearchResult
+
+    source = (REPO / "samples" / "big-square.ngc").read_text()
+    _, here = _certified_margin(source, (0.0, 0.0, 0.0))
+    honest = fit_program(source, ISOTROPIC)
+    assert not honest.fits and honest.margin_mm is not None and honest.margin_mm >= here
+    # a search whose least bad shift is far worse than no shift at all
+    monkeypatch.setattr(fit, "search", lambda model, smp: SearchResult(
+        False, np.array([900.0, -900.0]), -1e3, None, None, None))
+    worse = fit_program(source, ISOTROPIC)
+    assert worse.offset == (0.0, 0.0, 0.0) and worse.shift == (0.0, 0.0)
+    assert worse.margin_mm == pytest.approx(here)
+    assert worse.gcode == "G21 G10 L2 P1 X0.000 Y0.000"

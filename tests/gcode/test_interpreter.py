@@ -156,10 +156,12 @@ def test_feed_move_before_f_is_an_error() -> None:
 def test_notices_and_program_end() -> None:
     p = interpret(b"G21 S1000 M3\nG0 X1\nM8\nG64 P0.01\nM2\nG0 X5\n", ISO)
     text = " | ".join(f"{n.line}:{n.message}" for n in p.notices)
-    assert "1:S (spindle speed)" in text
-    assert "3:M8 (coolant)" in text
-    assert "4:G61/G64" in text
+    # what the answer assumed first, the words outside the motion model last, in one line
+    assert [n.line for n in p.notices] == [4, 6, 1]
+    assert text.startswith("4:G61/G64")
     assert "6:lines after the end" in text
+    assert text.endswith("1:read but not part of the motion model, nothing to check: "
+                         "M3 (spindle) line 1, S (spindle speed) line 1, M8 (coolant) line 3")
     assert len(p.motions) == 1
     p2 = interpret(b"G0 X1\n", ISO)
     assert any("no M2 or M30" in n.message for n in p2.notices)

@@ -70,6 +70,11 @@ def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_
 
     verdict = page.text_content("#verdict") or ""
     assert verdict.startswith("Invalid: 1 error")
+    # the duration as the command line prints it (18.349 s), and the length with its unit
+    figures = dict(zip(page.locator("#figures dt").all_text_contents(),
+                       page.locator("#figures dd").all_text_contents(), strict=True))
+    assert figures["duration"] == "0:00:18.3"
+    assert figures["length"].endswith(" mm")
     assert "bad" in (page.get_attribute("#verdict", "class") or "")
 
     rows = page.query_selector_all("#violations tbody tr")
@@ -134,6 +139,10 @@ def test_a_program_without_motions_is_shown_neutral(server: Server, browser: Bro
     # grey, neither the green of a valid program nor the red of a failed one
     assert page.eval_on_selector("#verdict", "e => getComputedStyle(e).color") == "rgb(87, 96, 106)"
     assert page.is_hidden("#no-violations")
+    # the spindle words are one notice, not one each
+    assert page.locator("#notices li").all_text_contents() == [
+        "line 2: read but not part of the motion model, nothing to check: M3 (spindle) "
+        "line 2, S (spindle speed) line 2"]
 
 
 def test_a_binary_file_is_one_error_on_the_page(

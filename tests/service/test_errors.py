@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 import threading
 import time
@@ -58,9 +59,9 @@ def test_gcode_error_is_422_with_every_positioned_error(server: Server) -> None:
         )
     assert body["errors"] == [{"line": 5, "column": 8, "message": "Y word without a number"}]
     assert body["field"] == "program"
-    # RFC 9110's name, whatever the Python (its HTTPStatus says "Unprocessable Entity"
-    # before 3.13)
-    assert body["title"] == "Unprocessable Content"
+    # plain words for the reader, not HTTP's "Unprocessable Content" (nor, before
+    # Python 3.13, "Unprocessable Entity")
+    assert body["title"] == "The program cannot be interpreted"
     assert body["instance"] == "/v1/validate"
     assert form["errors"] == body["errors"]
 
@@ -75,6 +76,7 @@ def test_a_binary_file_is_one_not_text_problem(server: Server) -> None:
     message = ("not a G-code text file: binary data from byte 0 (code 127); 13 of its "
                "first 136 bytes are control characters no program holds")
     assert form["type"] == "urn:pkmcheck:problem:not-text"
+    assert form["title"] == "Not a G-code text file"
     assert form["detail"] == message
     assert form["field"] == "program"
     assert form["errors"] == [{"line": 1, "column": 1, "message": message}]
@@ -400,7 +402,7 @@ def test_413_is_decided_before_the_body_arrives(guarded: Server) -> None:
     answer = _raw_request(guarded.port, head, b"", timeout=30.0)
     assert answer.startswith(b"HTTP/1.1 413 ")
     assert b"application/problem+json" in answer
-    assert json.loads(answer.split(b"\r\n\r\n", 1)[1])["title"] == "Content Too Large"
+    assert json.loads(answer.split(b"\r\n\r\n", 1)[1])["title"] == "The request is too large"
 
 
 @pytest.mark.parametrize(
@@ -552,3 +554,22 @@ def test_odd_input_never_yields_a_500(server: Server, content: bytes) -> None:
         )
     assert r.status_code < 500, r.text
     assert "Traceback" not in r.text
+
+
+def test_every_problem_type_has_a_title_in_plain_words(guarded: Server) -> None:
+    from http import HTTPStatus
+
+    from pkmcheck_service.problems import problem_title
+
+    phrases = {s.phrase for s in HTTPStatus} | {"Content Too Large", "Unprocessable Content"}
+    service = Path(__file__).resolve().parents[2] / "service"
+    # every problem type the service sends, from its code: a quoted slug after a status
+    text = "\n".join(p.read_text() for p in service.glob("*.py"))
+    slugs = set(re.findall(r"\b[45]\d\d,\s+\"([a-z-]+)\"", text))
+    assert {"gcode", "not-text", "busy", "timeout", "unauthorized", "memory-limit"} <= slugs
+    for slug in slugs - {"client-closed-request"}:  # 499: nobody reads it
+        title = problem_title(400, slug)
+        assert title not in phrases, slug
+    with guarded.client() as client:
+        r = client.post("/v1/validate", json={"program": "G0 X1\n"})
+    assert problem(r, 401)["title"] == "An API key is needed"

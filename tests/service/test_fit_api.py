@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -10,7 +11,8 @@ from pkmcheck.fit import fit_program
 from pkmcheck.kinematics import load_machine, preset
 from tests.service.conftest import SAMPLES, Server
 
-KEYS = {"fits", "offset", "rotation_deg", "margin_mm", "region", "gcode", "reason", "report"}
+KEYS = {"fits", "offset", "rotation_deg", "margin_mm", "region", "gcode", "reason", "report",
+        "shift", "nearest"}
 
 
 def sample(name: str) -> str:
@@ -29,7 +31,8 @@ def test_fit_json_is_the_library_answer(server: Server) -> None:
     assert out["fits"] is True and out["report"]["ok"] is True and out["reason"] is None
     assert out == json.loads(fit_program(program, preset("isotropic")).to_json())
     x, y, z = out["offset"]
-    assert out["gcode"] == f"G10 L2 P1 X{x:.3f} Y{y:.3f} Z{z:.3f}"
+    assert z == 0.0
+    assert out["gcode"] == f"G21 G10 L2 P1 X{x:.3f} Y{y:.3f}"
     # the offset found makes /v1/validate say valid, with the same margin
     with server.client() as client:
         v = client.post("/v1/validate", json={"program": program, "offset": out["offset"]})
@@ -66,7 +69,9 @@ def test_fit_that_does_not_fit_says_why(server: Server) -> None:
     out = r.json()
     assert out["fits"] is False and out["region"] is None and out["report"]["ok"] is False
     assert out["reason"] == (
-        "the part needs ρ₁ to travel 651.2 mm; the useful zone gives 467.6 mm"
+        "the part needs ρ₁ to travel 651.2 mm; the useful zone gives 467.6 mm, 183.6 mm too "
+        "little (it would take a smaller part, the program split in pieces, or a machine "
+        "with longer joint travel)"
     )
     assert out["offset"] is not None and out["margin_mm"] < 0
 
@@ -94,3 +99,22 @@ def test_fit_errors_are_problems(server: Server) -> None:
         assert r.headers["content-type"] == "application/problem+json"
     assert form.json()["field"] == "rotate"
     assert unknown.json()["field"] == "rotation"
+
+
+def test_fit_nearest_as_json_and_form(server: Server) -> None:
+    program = sample("line-dips-out.ngc")
+    expected = json.loads(fit_program(program, preset("isotropic"), nearest=True,
+                                      margin_wanted=2.0).to_json())
+    with server.client(timeout=120) as client:
+        body = client.post("/v1/fit", json={"program": program, "nearest": True, "margin": 2})
+        form = client.post("/v1/fit", files={"program": ("p.ngc", program.encode())},
+                           data={"nearest": "true", "margin": "2"})
+        bad = client.post("/v1/fit", files={"program": ("p.ngc", program.encode())},
+                          data={"nearest": "true", "margin": "-3"})
+    assert body.status_code == 200 and form.status_code == 200
+    assert body.json() == form.json() == expected
+    out = body.json()
+    assert out["nearest"] is True and out["fits"] is True and out["margin_mm"] >= 2.0
+    # a 20 mm move, where the largest margin's placement is much farther
+    assert 0 < math.hypot(*out["shift"]) < 40
+    assert bad.status_code == 400 and bad.json()["field"] == "margin"

@@ -49,7 +49,10 @@ def test_find_a_placement(server: Server, browser: Browser, tmp_path: Path) -> N
     assert expected.fits and expected.offset is not None and expected.margin_mm is not None
     x, y, z = expected.offset
     verdict = page.text_content("#placement-verdict") or ""
-    assert verdict == f"Fits at G54 X{x:.3f} Y{y:.3f} Z{z:.3f}"
+    assert verdict == f"Fits at G54 X{x:.3f} Y{y:.3f} Z{z:.3f} mm"
+    # every offset field says its unit
+    assert [page.text_content(f"label:has(#offset-{a})").strip() for a in "xyz"] == [
+        "Offset X (mm)", "Y (mm)", "Z (mm)"]
     assert "ok" in (page.get_attribute("#placement-verdict", "class") or "")
     assert f"{expected.margin_mm:.3f} mm" in (page.text_content("#placement-figures") or "")
     assert page.text_content("#placement-gcode") == expected.gcode
@@ -70,5 +73,7 @@ def test_find_a_placement(server: Server, browser: Browser, tmp_path: Path) -> N
     assert page.text_content("#placement-verdict") == "Does not fit anywhere on this machine"
     assert page.is_visible("#placement-reason")
     assert page.text_content("#placement-reason") == (
-        "Why: the part needs ρ₁ to travel 651.2 mm; the useful zone gives 467.6 mm."
+        "Why: the part needs ρ₁ to travel 651.2 mm; the useful zone gives 467.6 mm, 183.6 mm "
+        "too little (it would take a smaller part, the program split in pieces, or a "
+        "machine with longer joint travel)."
     )

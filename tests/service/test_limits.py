@@ -114,7 +114,17 @@ def test_motions_limit(limited: Server) -> None:
     assert at.status_code == 200 and at.json()["program"]["motions"] == MAX_MOTIONS
     body = problem(over, 422)
     assert body["field"] == "program" and f"{MAX_MOTIONS:,}" in body["detail"]
-    assert f"{MAX_MOTIONS:,}" in problem(cycles, 422)["detail"]
+    # the refusal names the setting to raise and the line where the bound was crossed:
+    # the last G1 (line MAX_MOTIONS + 2), not line 1
+    assert body["errors"] == [{
+        "line": MAX_MOTIONS + 2, "column": 1,
+        "message": f"the program does not end within its bounds: more than {MAX_MOTIONS:,} "
+        f"motions by line {MAX_MOTIONS + 2} (the bound is set by PKMCHECK_MAX_MOTIONS: "
+        "raise it for a program this long; else an endless loop?)"}]
+    cycle = problem(cycles, 422)["errors"][0]
+    assert (cycle["line"], cycle["column"]) == (2, 22)  # the L word
+    assert f"{MAX_MOTIONS:,} motions" in cycle["message"]
+    assert "PKMCHECK_MAX_MOTIONS" in cycle["message"]
 
 
 def test_trajectory_points_limit(limited: Server) -> None:

@@ -23,8 +23,10 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_OK",
     "EXIT_VIOLATION",
+    "MAX_MOTIONS_SETTING",
     "Subparsers",
     "add_machine_option",
+    "add_max_motions_option",
     "add_tools_option",
     "add_vector_option",
     "join_vector_values",
@@ -70,6 +72,31 @@ def add_subroutines_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--subroutines", metavar="DIR", action="append", default=[],
                         help="folder of subroutine files NAME.ngc for o<name> call "
                         "(repeatable; searched in order)")
+
+
+def add_max_motions_option(parser: argparse.ArgumentParser) -> None:
+    """``--max-motions N``: the bound on the motions a program may make."""
+    from pkmcheck.bounds import DEFAULT_MAX_MOTIONS  # constants only: cheap
+
+    parser.add_argument(
+        "--max-motions", type=_positive_count, metavar="N", default=DEFAULT_MAX_MOTIONS,
+        help=f"refuse a program that makes more than N motions, an endless loop's guard "
+        f"(default {DEFAULT_MAX_MOTIONS:,})",
+    )
+
+
+#: How the refusal of a program past ``--max-motions`` names the bound.
+MAX_MOTIONS_SETTING = {"max_motions": "--max-motions"}
+
+
+def _positive_count(text: str) -> int:
+    try:
+        value = int(text.replace(",", "").replace("_", ""))
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 1, got {text!r}")
+    return value
 
 
 def add_vector_option(parser: argparse.ArgumentParser, flag: str, help: str) -> None:

@@ -2,7 +2,8 @@
 
 ::
 
-    pkmcheck fit FILE [--machine NAME|FILE] [--tools FILE] [--offset X,Y,Z] [--rotate]
+    pkmcheck fit FILE [--machine NAME|FILE] [--tools FILE] [--subroutines DIR]
+                      [--offset X,Y,Z] [--initial X,Y,Z] [--rotate]
                       [--format text|json] [--plot OUT.svg|OUT.png]
 
 Searches the G54 XY work offset (Z as ``--offset`` gives it, default the machine's) that
@@ -23,6 +24,7 @@ from pkmcheck.cli.common import (
     EXIT_VIOLATION,
     Subparsers,
     add_machine_option,
+    add_subroutines_option,
     add_tools_option,
     add_vector_option,
     load_machine_option,
@@ -35,7 +37,16 @@ from pkmcheck.cli.common import (
 if TYPE_CHECKING:
     from pkmcheck.fit import FitResult
 
-__all__ = ["add_commands", "format_fit_text"]
+__all__ = ["add_commands", "add_nearest_options", "format_fit_text", "moved_text"]
+
+
+def moved_text(result: FitResult) -> str:
+    """``if moved X+12.300 Y-4.000 mm (12.9 mm)`` (or ``where it is``): the shift of a
+    placement from the offset searched from."""
+    dx, dy = result.shift or (0.0, 0.0)
+    if dx == 0.0 and dy == 0.0:
+        return "where it is"
+    return f"if moved X{dx:+.3f} Y{dy:+.3f} mm ({(dx * dx + dy * dy) ** 0.5:.1f} mm)"
 
 
 def format_fit_text(result: FitResult, source: str) -> str:
@@ -47,13 +58,24 @@ def format_fit_text(result: FitResult, source: str) -> str:
         out.append(f"{source}: no motion to place on machine {machine}")
         return "\n".join(out) + "\n"
     x, y, z = result.offset
+    where = f"X{x:.3f} Y{y:.3f} Z{z:.3f} mm"
+    if result.report.program.units == "inch":
+        # the G10 line is in inches: the same offset as the machinist types it
+        where += f" (X{x / 25.4:.4f} Y{y / 25.4:.4f} Z{z / 25.4:.4f} in)"
     turn = f", turned {result.rotation_deg:g}°" if result.rotation_deg else ""
     margin = "" if result.margin_mm is None else f"{result.margin_mm:.3f} mm"
     if result.fits:
-        out.append(f"{source}: fits on machine {machine} with the G54 offset "
-                   f"X{x:.3f} Y{y:.3f} Z{z:.3f} mm{turn}")
+        if result.nearest:
+            out.append(f"{source}: fits on machine {machine} {moved_text(result)}: the G54 "
+                       f"offset {where}{turn}")
+        else:
+            out.append(f"{source}: fits on machine {machine} with the G54 offset "
+                       f"{where}{turn}")
         out.append(f"  {result.gcode}")
         out.append(f"  margin {margin} (rho1, rho2 to their limits over the whole path)")
+        if result.nearest:
+            out.append("  the nearest placement with the margin asked for; without "
+                       "--nearest, the one with the largest margin")
         if result.region is not None:
             poly = result.region.polygon
             xs, ys = [p[0] for p in poly], [p[1] for p in poly]
@@ -62,11 +84,30 @@ def format_fit_text(result: FitResult, source: str) -> str:
                 f"[{min(xs):.3f}, {max(xs):.3f}] Y [{min(ys):.3f}, {max(ys):.3f}] mm"
             )
     else:
-        out.append(f"{source}: does NOT fit on machine {machine}: {result.reason}")
-        out.append(f"  least bad offset X{x:.3f} Y{y:.3f} Z{z:.3f} mm{turn}, margin {margin}")
+        out.append(f"{source}: fits nowhere on machine {machine}: {result.reason}")
+        out.append(f"  least bad offset {where}{turn}, margin {margin}")
         for e in result.report.events:
             out.append(f"{source}:{e.first_line}: {e.severity}: {e.kind}: {e.message}")
     return "\n".join(out) + "\n"
+
+
+def add_nearest_options(p: argparse.ArgumentParser) -> None:
+    """``--nearest`` and ``--margin MM`` (``fit``, and ``validate`` of a failing program)."""
+    from pkmcheck.errors import OptionError
+    from pkmcheck.pipeline import check_margin
+
+    def margin(text: str) -> float:
+        try:
+            return check_margin(text)
+        except OptionError as exc:  # argparse's own error: usage and exit status 2
+            raise argparse.ArgumentTypeError(exc.detail) from None
+
+    p.add_argument("--nearest", action="store_true",
+                   help="the smallest move from the offset that makes the program valid "
+                   "(instead of the largest margin)")
+    p.add_argument("--margin", type=margin, default=1.0, metavar="MM",
+                   help="with --nearest: the XY margin the path keeps from the limits, mm "
+                   "(default 1)")
 
 
 def _run_fit(args: argparse.Namespace) -> int:
@@ -75,12 +116,20 @@ def _run_fit(args: argparse.Namespace) -> int:
     from pkmcheck.formats import format_from_path
 
     keep_freed_memory()  # rasters of megabytes, allocated and freed: as validate
+    from pkmcheck.pipeline import machine_for_request
+
     machine = load_machine_option(args)
     offset = parse_vector(args.offset, "--offset") if args.offset else None
+    if args.initial:
+        machine = machine_for_request(
+            machine, initial_position=parse_vector(args.initial, "--initial")
+        )
     picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None
     tools = read_tool_table(args.tools) if args.tools else None
     placement = fit_placement(read_input(args.file), machine, tools, name=args.file,
-                              offset=offset, rotate=args.rotate)
+                              offset=offset, rotate=args.rotate,
+                              subroutine_dirs=args.subroutines, nearest=args.nearest,
+                              margin_wanted=args.margin)
     result = placement.result
     if picture is not None:
         from pkmcheck.formats import render_figure
@@ -107,12 +156,20 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     p.add_argument("file", metavar="FILE", help="G-code program")
     add_machine_option(p)
     add_tools_option(p)
+    add_subroutines_option(p)
     add_vector_option(
         p, "--offset", "G54 work offset to start from, machine coordinates, mm; its Z is "
         "kept (default: the machine description's)"
     )
+    add_vector_option(
+        p,
+        "--initial",
+        "initial machine position, machine coordinates, mm; it stays where it is while "
+        "the part moves (default: the machine description's)",
+    )
     p.add_argument("--rotate", action="store_true",
                    help="also search the rotation about Z (G10 L2 R)")
+    add_nearest_options(p)
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="output format on stdout (default: text)")
     p.add_argument("--plot", metavar="OUT",

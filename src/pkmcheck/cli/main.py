@@ -15,7 +15,7 @@ import argparse
 import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from pkmcheck.cli import fit, motions, serve, validate, zone
 from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
@@ -34,12 +34,28 @@ def _report_error(exc: PkmcheckError) -> None:
         print(f"pkmcheck: error: {exc}", file=sys.stderr)
 
 
+class StrictParser(argparse.ArgumentParser):
+    """An argument parser that takes no abbreviation of an option.
+
+    argparse's default completes a prefix (``--ini`` for ``--initial``): a mistyped or
+    guessed option (``--ini FILE`` meant as a settings file) would be silently taken for
+    another. Sub-commands are built by the parser's own class, so every one is strict.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command."""
-    parser = argparse.ArgumentParser(
+    from pkmcheck import __version__  # a constant: the package's lazy names load nothing
+
+    parser = StrictParser(
         prog="pkmcheck",
         description="Certified toolpath validation for planar parallel XY tables.",
     )
+    parser.add_argument("--version", action="version", version=f"pkmcheck {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     # Each module registers its own sub-commands with a handler returning the exit status.
     for module in (zone, motions, validate, fit, serve):

@@ -9,8 +9,10 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from pkmcheck.cli.common import (
+    MAX_MOTIONS_SETTING,
     Subparsers,
     add_machine_option,
+    add_max_motions_option,
     add_subroutines_option,
     add_tools_option,
     load_machine_option,
@@ -102,7 +104,8 @@ def _run_motions(args: argparse.Namespace) -> int:
     machine = preset_setup(args.machine) or load_machine_option(args)
     tools = read_tool_table(args.tools) if args.tools else None
     program = interpret(read_input(args.file), machine, tools, name=args.file,
-                        subroutine_dirs=args.subroutines)
+                        subroutine_dirs=args.subroutines, max_motions=args.max_motions,
+                        bound_settings=MAX_MOTIONS_SETTING)
     out = sys.stdout
     if args.summary:
         out.write(json.dumps(summary(program)) + "\n")
@@ -124,6 +127,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     add_machine_option(p)
     add_tools_option(p)
     add_subroutines_option(p)
+    add_max_motions_option(p)
     p.add_argument("--summary", action="store_true",
                    help="print one summary object instead of the motions")
     p.set_defaults(handler=_run_motions)

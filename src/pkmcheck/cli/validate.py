@@ -31,8 +31,10 @@ from typing import TYPE_CHECKING
 from pkmcheck.cli.common import (
     EXIT_OK,
     EXIT_VIOLATION,
+    MAX_MOTIONS_SETTING,
     Subparsers,
     add_machine_option,
+    add_max_motions_option,
     add_subroutines_option,
     add_tools_option,
     add_vector_option,
@@ -42,8 +44,10 @@ from pkmcheck.cli.common import (
     read_tool_table,
     write_output,
 )
+from pkmcheck.cli.fit import add_nearest_options
 
 if TYPE_CHECKING:
+    from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.report import Report
 
 __all__ = ["add_commands", "format_text", "keep_freed_memory"]
@@ -53,16 +57,18 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
     per event (consecutive motions failing the same check on the same joint, ``LINE`` its
     first line); with ``violations``, every violation indented under its event."""
     # loaded already: the report is one of its models
-    from pkmcheck.report import VERDICT_TEXT, lambda_text
+    from pkmcheck.report import VERDICT_TEXT, duration_text, lambda_text
 
     p, s = report.program, report.summary
     if report.verdict == "no_motion":
         return (f"{source}: {VERDICT_TEXT['no_motion']} (machine {report.machine.name}, "
                 f"{p.lines} lines, 0 motions)\n")
     verdict = VERDICT_TEXT[report.verdict]
+    # an inch program is easy to miss when every figure is in mm: say so up front
+    inch = ", program in inches (G20; figures in mm)" if p.units == "inch" else ""
     out = [
         f"{source}: {verdict} on machine {report.machine.name}: {p.motions} motions, "
-        f"{p.lines} lines, {p.length_mm:.3f} mm, {p.duration_s:.2f} s; "
+        f"{p.lines} lines{inch}, {p.length_mm:.3f} mm, {duration_text(p.duration_s)}; "
         f"{s.errors} error(s), {s.warnings} warning(s)",
     ]
     if s.lam is not None and s.joints is not None and s.margin_mm is not None:
@@ -155,8 +161,9 @@ def _run_validate(args: argparse.Namespace) -> int:
         if args.plot:
             picture = format_from_path(args.plot, "plot", "--plot")
     tools = read_tool_table(args.tools) if args.tools else None
+    source = read_input(args.file)
     checked = check_program(
-        read_input(args.file),
+        source,
         machine,
         name=args.file,
         tools=tools,
@@ -168,6 +175,8 @@ def _run_validate(args: argparse.Namespace) -> int:
         picture=picture.name if picture else None,
         subroutine_dirs=args.subroutines,
         workers=args.jobs if args.jobs is not None else usable_cpus(),
+        max_motions=args.max_motions,
+        bound_settings=MAX_MOTIONS_SETTING,
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -178,9 +187,33 @@ def _run_validate(args: argparse.Namespace) -> int:
         sys.stdout.write(report.to_json() + "\n")
     else:
         sys.stdout.write(format_text(report, args.file, violations=args.violations))
+        if args.nearest and report.verdict == "not_valid":
+            sys.stdout.write(_nearest_text(args, source, tools, offset, initial))
         for n in report.notices:
             print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
     return EXIT_OK if report.ok else EXIT_VIOLATION
+
+
+def _nearest_text(args: argparse.Namespace, source: bytes, tools: ToolTable | None,
+                  offset: tuple[float, float, float] | None,
+                  initial: tuple[float, float, float] | None) -> str:
+    """``--nearest`` of a failing program: the smallest move that makes it valid, or why
+    it fits nowhere."""
+    from pkmcheck.cli.fit import moved_text
+    from pkmcheck.fit import fit_program
+    from pkmcheck.pipeline import machine_for_request
+
+    # the machine as described: the report's has its zone's limits filled in, and the
+    # search tells explicit limits from the useful zone
+    described = load_machine_option(args)
+    if initial is not None:
+        described = machine_for_request(described, initial_position=initial)
+    result = fit_program(source, described, tools, name=args.file, offset=offset,
+                         subroutine_dirs=args.subroutines, nearest=True,
+                         margin_wanted=args.margin)
+    if result.fits:
+        return f"  fits {moved_text(result)}; {result.gcode}\n"
+    return f"  fits nowhere on this machine: {result.reason}\n"
 
 
 def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
@@ -206,6 +239,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     )
     add_tools_option(p)
     add_subroutines_option(p)
+    add_max_motions_option(p)
     p.add_argument(
         "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
     )
@@ -236,4 +270,5 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         metavar="N",
         help="threads for a large program's motions (default: every usable CPU)",
     )
+    add_nearest_options(p)
     p.set_defaults(handler=_run_validate)

@@ -160,13 +160,29 @@ def _run_compare(args: argparse.Namespace) -> int:
 
 def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     """Register ``zone`` and ``compare``."""
-    zone = sub.add_parser("zone", help="useful zone and useful workspace of a machine")
+    zone = sub.add_parser(
+        "zone",
+        help="useful zone and useful workspace of a machine",
+        description="The useful zone of a machine: the largest square of joint space "
+        "where it assembles, keeps its working modes and its lambda bounds (verified), "
+        "its image the useful workspace, the largest square table inside it, the lambda "
+        "ranges and the isotropic posture; in the mechanism's base frame, mm. Exit 0, "
+        "or 2 for an unusable machine.",
+    )
     add_machine_option(zone)
-    zone.add_argument("--format", choices=("text", "json"), default="text")
+    zone.add_argument("--format", choices=("text", "json"), default="text",
+                      help="output format on stdout (default: text)")
     zone.add_argument("--plot", metavar="FILE", help="draw the zone to FILE.svg or FILE.png")
     zone.set_defaults(handler=_run_zone)
 
-    compare = sub.add_parser("compare", help="the paper's comparison: isotropic, biglide, ppp")
-    compare.add_argument("--format", choices=("text", "json"), default="text")
+    compare = sub.add_parser(
+        "compare",
+        help="the paper's comparison: isotropic, biglide, ppp",
+        description="Compare the three built-in machines (equal rails and legs): the "
+        "side of their joint squares and inscribed squares, the inscribed square's area "
+        "against the biglide's, and the lambda ranges.",
+    )
+    compare.add_argument("--format", choices=("text", "json"), default="text",
+                         help="output format on stdout (default: text)")
     compare.add_argument("--plot", metavar="FILE", help="draw the comparison to FILE.svg/.png")
     compare.set_defaults(handler=_run_compare)

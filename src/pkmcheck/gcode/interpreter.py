@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from pkmcheck.bounds import DEFAULT_MAX_MOTIONS
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
 from pkmcheck.gcode.expr import LangLine
@@ -46,8 +47,6 @@ from pkmcheck.kinematics.setup import WORK_OFFSET_NAMES, MachineSetup
 
 __all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
 
-#: Default bound on the motions a program may make (an endless loop stops there).
-DEFAULT_MAX_MOTIONS = 50_000_000
 
 
 @dataclass
@@ -110,6 +109,8 @@ class Interpreter:
         self.call_stacks: list[tuple[int, ...]] = [()]
         self._sites: dict[tuple[int, ...], int] = {(): 0}
         self.max_motions = DEFAULT_MAX_MOTIONS
+        #: what sets :attr:`max_motions`, for the message that refuses a program beyond it
+        self.motions_setting = "the interpreter's default"
         #: keep the lines read (the program loops or calls: lines run again)
         self.keep_lines = False
         #: full turns of arcs beyond the first: they count against max_motions
@@ -201,7 +202,8 @@ class Interpreter:
         """Count ``motions`` more against :attr:`max_motions` before making them."""
         if self.out.count + self.extra_turns + motions > self.max_motions:
             raise BlockError(col, f"the program makes more than {self.max_motions:,} "
-                             "motions (the bound on motions; an endless loop?)")
+                             f"motions (the bound on motions, set by {self.motions_setting}: "
+                             "raise it for a program this long; else an endless loop?)")
 
     # --- parsing -------------------------------------------------------------------------
 

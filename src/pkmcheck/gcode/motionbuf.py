@@ -107,6 +107,11 @@ class MotionBuffer:
             self._materialize(name)
         self.arrays[name][k0:k1] = value
 
+    def line_of(self, k: int) -> int:
+        """The source line of motion ``k`` (0-based, ``< count``)."""
+        self.flush()
+        return int(self.arrays["line"][k])
+
     def add(self, row: tuple[float, ...]) -> None:
         """One motion, laid out as :data:`COLS` (kept as a row until the next flush)."""
         self.rows.append(row)

@@ -13,11 +13,11 @@ import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
 from pkmcheck.errors import Diagnostic, GcodeError, NotTextError
 from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
-from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
 from pkmcheck.gcode.lexer import read_text
 from pkmcheck.gcode.lines import LineInterpreter
 from pkmcheck.gcode.motions import InterpretedProgram
@@ -37,8 +37,6 @@ _READ_AHEAD_FROM = 65536
 #: of the reading, so two readers beside the executing thread use two cores better than
 #: one (10⁶ lines on 2 cores: 0.45 → 0.40 s).
 _READERS = 2
-#: Default bound on executed lines (a loop that makes no motion stops there).
-DEFAULT_MAX_LINES = 20_000_000
 #: A line whose first word is an O-word (after an optional '/' and N number).
 _OLINE = re.compile(r"^[ \t\r]*/?[ \t\r]*(?:[nN][ \t0-9.]*)?[oO]")
 
@@ -110,7 +108,8 @@ class _Runner:
 
     def __init__(self, data: bytes, machine: MachineSetup, tools: ToolTable | None,
                  name: str, fast: bool, max_motions: int, max_lines: int,
-                 dirs: SubroutineDirs, extra: SubroutineSources) -> None:
+                 dirs: SubroutineDirs, extra: SubroutineSources,
+                 settings: Mapping[str, str] | None = None) -> None:
         main = Source.from_bytes(data)
         if fast and main.nlines >= _READ_AHEAD_FROM:
             from concurrent.futures import ThreadPoolExecutor  # large programs only
@@ -122,6 +121,10 @@ class _Runner:
         self.names: dict[str, str] = {"": name}
         self.interp = LineInterpreter(machine, tools, name, capacity=main.nlines + 16)
         self.interp.max_motions = max_motions
+        named = {"max_motions": "the interpreter's default", "max_lines": "the interpreter's "
+                 "default", **(settings or {})}
+        self.interp.motions_setting = named["max_motions"]
+        self.lines_setting = named["max_lines"]
         self.flow = Flow(self.interp.params, self._find_file, self.interp.set_call_lines)
         self.fast = fast
         self.max_lines = max_lines
@@ -182,16 +185,26 @@ class _Runner:
 
     def _budget(self) -> None:
         interp = self.interp
-        if interp.out.count + interp.extra_turns > interp.max_motions:
+        out = interp.out
+        line = interp.line
+        if out.count + interp.extra_turns > interp.max_motions:
             what = f"more than {interp.max_motions:,} motions"
+            setting = interp.motions_setting
+            # the line of the first motion beyond the bound (the fast path reads a chunk
+            # of lines at once: the line being executed is not where it was crossed)
+            if out.count:
+                line = out.line_of(min(max(interp.max_motions - interp.extra_turns, 0),
+                                       out.count - 1))
         elif self.executed > self.max_lines:
             what = f"more than {self.max_lines:,} executed lines"
+            setting = self.lines_setting
         else:
             return
         loop = self.flow.loop_line
-        where = "this loop runs on" if loop else "the bound on the program's size"
-        raise _StopError(loop or interp.line, 1, f"the program does not end within its bounds: "
-                    f"{what} ({where}; an endless loop?)")
+        where = f"this loop runs on; {what} by line {line}" if loop else f"{what} by line {line}"
+        raise _StopError(loop or line, 1, f"the program does not end within its bounds: "
+                         f"{where} (the bound is set by {setting}: raise it for a program "
+                         "this long; else an endless loop?)")
 
     def _fast_run(self, src: Source, i: int, state: list[int]) -> int:
         """Try the fast path at line ``i``; returns the next line (``i`` if not taken)."""
@@ -281,6 +294,7 @@ class _Runner:
                     executed = self.executed
                     if j > i:
                         i = j
+                        interp.line = j  # the last line the fast path read (1-based)
                         self._budget()
                         continue
                 executed += 1
@@ -319,7 +333,8 @@ class _Runner:
 def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
         name: str = "<program>", fast: bool = True, max_motions: int = DEFAULT_MAX_MOTIONS,
         max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
-        subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
+        subroutine_sources: SubroutineSources | None = None,
+        bound_settings: Mapping[str, str] | None = None) -> InterpretedProgram:
     """See :func:`interpret`; ``fast=False`` uses the general path only."""
     try:
         data = _as_bytes(source)
@@ -329,7 +344,7 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
     if tools is None:
         tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
-                     subroutine_dirs, subroutine_sources or {})
+                     subroutine_dirs, subroutine_sources or {}, bound_settings)
     try:
         interp = runner.interp
         try:
@@ -365,7 +380,8 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
 def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | None = None,
               *, name: str = "<program>", max_motions: int = DEFAULT_MAX_MOTIONS,
               max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
-              subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
+              subroutine_sources: SubroutineSources | None = None,
+              bound_settings: Mapping[str, str] | None = None) -> InterpretedProgram:
     """Turn a G-code program into the motions a LinuxCNC controller would execute.
 
     Parameters
@@ -395,6 +411,10 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
     subroutine_sources
         Extra subroutine files by name (``"name"`` or ``"name.ngc"`` -> text), searched
         before the folders.
+    bound_settings
+        What sets ``max_motions`` and ``max_lines`` for the user (``{"max_motions":
+        "PKMCHECK_MAX_MOTIONS"}``, ``"--max-motions"``): the refusal of a program beyond
+        a bound names it, so that the user knows what to raise.
 
     Returns
     -------
@@ -408,4 +428,4 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
     """
     return run(source, machine, tools, name=name, max_motions=max_motions,
                max_lines=max_lines, subroutine_dirs=subroutine_dirs,
-               subroutine_sources=subroutine_sources)
+               subroutine_sources=subroutine_sources, bound_settings=bound_settings)

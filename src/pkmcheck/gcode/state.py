@@ -114,6 +114,25 @@ class EndOfProgramError(Exception):
     """M2 or M30 was executed."""
 
 
+#: Kinds of notice for words the motion model leaves out (spindle, coolant, overrides,
+#: I/O, dwells), each with the words a reader knows it by. They change no motion and no
+#: verdict: :meth:`Notices.out` says them in one line, after the notices that matter.
+OUTSIDE_MODEL: dict[str, str] = {
+    "S": "S (spindle speed)",
+    "G96": "G96/G97 (spindle speed mode)",
+    "M19": "M19 (spindle orient)",
+    "G4": "dwells",
+    **{f"M{c}": f"M{c} (spindle)" for c in (3, 4, 5)},
+    **{f"M{c}": f"M{c} (coolant)" for c in (7, 8, 9)},
+    **{f"M{c}": f"M{c} (override switch)" for c in range(48, 54)},
+    **{f"M{c}": f"M{c} (I/O)" for c in range(62, 69)},
+}
+
+#: Kinds whose notice says what the answer assumed (a tool without a table, a part of the
+#: file not read, a mode taken as another): listed first.
+_ANSWER_KEYS = ("no-tool-", "radius-T", "G41", "NUL", "after-end", "(", "/", "G6x", "G88")
+
+
 class Notices:
     """Notices by kind: the first line of each kind, and how many blocks had it."""
 
@@ -131,12 +150,27 @@ class Notices:
             entry[1] += count
 
     def out(self) -> tuple[Notice, ...]:
-        """The notices, by line; repeated kinds say how many blocks had them."""
-        out = []
+        """The notices: first those that say what the answer assumed, then the others,
+        each group by line, repeated kinds saying how many blocks had them; last one line
+        for every word outside the motion model (:data:`OUTSIDE_MODEL`), at the first of
+        their lines."""
+        answer: list[Notice] = []
+        other: list[Notice] = []
+        outside: list[tuple[int, str]] = []
         for key, (line, count) in self.first.items():
+            if key in OUTSIDE_MODEL:
+                where = f"line {line}" + (f" and {count - 1} more" if count > 1 else "")
+                outside.append((line, f"{OUTSIDE_MODEL[key]} {where}"))
+                continue
             msg = self.text[key]
             if count > 1:
                 msg = f"{msg} ({count} blocks, the first here)"
-            out.append(Notice(line, msg))
-        out.sort(key=lambda n: n.line)
-        return tuple(out)
+            (answer if key.startswith(_ANSWER_KEYS) else other).append(Notice(line, msg))
+        answer.sort(key=lambda n: n.line)
+        other.sort(key=lambda n: n.line)
+        if outside:
+            outside.sort()
+            words = ", ".join(text for _, text in outside)
+            other.append(Notice(outside[0][0], "read but not part of the motion model, "
+                                f"nothing to check: {words}"))
+        return (*answer, *other)

@@ -330,7 +330,9 @@ def validate_program(
     un = unreachable_of(stretches)
     un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
     violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest)
-    notices = [Notice(line=n.line, message=n.message) for n in program.notices]
+    # what the validation assumed comes before the interpreter's remarks (which put their
+    # own assumptions first and the words outside the motion model last)
+    notices: list[Notice] = []
     if len(motions):
         x0, y0, z0 = (float(v) for v in motions.start[0])
         notices.append(
@@ -358,6 +360,7 @@ def validate_program(
         st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
     )
     notices.extend(extra)
+    notices.extend(Notice(line=n.line, message=n.message) for n in program.notices)
     summary = Summary(
         errors=errors,
         warnings=len(violations) - errors,
