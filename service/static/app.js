@@ -29,6 +29,7 @@ $("machine").addEventListener("change", () => {
   const custom = $("machine").value === "__custom__";
   $("machine-json").hidden = !custom;
   $("machine-json-label").hidden = !custom;
+  $("machine-help").hidden = !custom;
 });
 
 $("program-file").addEventListener("change", async () => {
@@ -67,7 +68,9 @@ function fmt(x) {
 
 function showErrors(problem) {
   $("errors").hidden = false;
-  $("error-title").textContent = problem.title + (problem.detail ? ": " + problem.detail : "");
+  // the field at fault by its path (machine.legs.0.length): what to correct in the box
+  const field = problem.field && problem.field !== "program" ? ` (field ${problem.field})` : "";
+  $("error-title").textContent = problem.title + (problem.detail ? ": " + problem.detail : "") + field;
   const list = $("error-list");
   list.innerHTML = "";
   const lines = programText.split(/\r\n|\r|\n/);
@@ -184,6 +187,12 @@ function showReport(report) {
       : `Invalid: ${s.errors} error${s.errors !== 1 ? "s" : ""}, ${s.warnings} warning${s.warnings !== 1 ? "s" : ""}`;
     v.className = report.ok ? "ok" : "bad";
   }
+  // what is wrong and where, in table terms (the joint terms stay in the events)
+  $("headline").hidden = !report.headline;
+  const xy = report.events.some((e) => e.severity === "error" && e.kind !== "z_limit");
+  $("headline").textContent = !report.headline ? ""
+    : `${report.headline}. ${xy ? "Find a placement looks for where it fits."
+      : "No XY placement changes it: change the Z offset or the tool length."}`;
   const p = report.program;
   const figs = [
     ["lines", p.lines], ["motions", p.motions], ["length", fmt(p.length_mm) + " mm"],

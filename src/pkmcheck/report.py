@@ -203,6 +203,11 @@ class Report(_Model):
 
     ok: bool
     verdict: Verdict
+    headline: str | None = Field(
+        default=None,
+        description="what is wrong and where, in table terms (which edge of the table the "
+        "path leaves, by how much, on which lines); None when nothing is",
+    )
     machine: MachineDescription
     program: ProgramInfo
     summary: Summary

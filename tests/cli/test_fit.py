@@ -148,11 +148,12 @@ def test_nearest_placement_in_fit_and_in_a_failing_validation(
     assert main(["validate", prog, "--nearest", "--margin", "5"]) == 1
     text = capsys.readouterr().out.splitlines()
     assert text[0].startswith(f"{prog}: NOT valid on machine isotropic: ")
-    assert text[-1] == f"  fits {moved}; {expected.gcode}"
+    assert text[1].startswith("  → The path leaves the table past its ")
+    assert text[1].endswith(f"; it fits {moved}: {expected.gcode}")
     # and a program that fits nowhere says so
     assert main(["validate", str(SAMPLES / "big-square.ngc"), "--nearest"]) == 1
-    assert capsys.readouterr().out.splitlines()[-1] == (
-        "  fits nowhere on this machine: the part needs ρ₁ to travel 651.2 mm; the useful "
+    assert capsys.readouterr().out.splitlines()[1].endswith(
+        "; it fits nowhere on this machine: the part needs ρ₁ to travel 651.2 mm; the useful "
         "zone gives 467.6 mm, 183.6 mm too little (it would take a smaller part, the program "
         "split in pieces, or a machine with longer joint travel)")
     with pytest.raises(SystemExit):

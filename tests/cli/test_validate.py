@@ -50,6 +50,7 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
     assert set(out) == {
         "ok",
         "verdict",
+        "headline",
         "machine",
         "program",
         "summary",
@@ -299,3 +300,34 @@ def test_the_motion_bound_names_its_option_and_the_line_it_was_crossed(
         "program this long; else an endless loop?)\n")
     assert main(["validate", str(path), "--max-motions", "70001", "--format", "json"]) == 0
     assert json.loads(capsys.readouterr().out)["program"]["motions"] == 70_000
+
+
+@pytest.mark.parametrize(("sample", "program", "expected"), [
+    # line 7 is G1 X-150 Y190 from Y210: its stretch between Y 207.6 and 192.2 is out of
+    # the zone, 25.8 mm past the table square's +Y edge (side 363.7 mm, centred on zero)
+    ("line-dips-out.ngc", None,
+     "The path leaves the table past its +Y edge by about 25.8 mm (line 7)"),
+    # down to Z-200 and back up: both moves are partly below the travel of ±150 mm
+    (None, "G21 G90\nG0 X0 Y0 Z5\nG1 Z-200 F300\nG0 Z5\nM2\n",
+     "Z goes below its travel by 50.0 mm (lines 3–4)"),
+    # X250 is 68.1 mm past the square's +X edge; X-250 is still in the useful workspace
+    (None, "G21 G90\nG0 X0 Y0 Z5\nG1 X250 F300\nG1 X-250\nG0 X0\nM2\n",
+     "The path leaves the table past its +X edge by about 68.1 mm (lines 3–4)"),
+])
+def test_the_verdict_says_where_in_table_terms(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], sample: str | None,
+    program: str | None, expected: str,
+) -> None:
+    if sample is not None:
+        path = Path(__file__).resolve().parents[2] / "samples" / sample
+    else:
+        path = tmp_path / "p.ngc"
+        path.write_text(program or "")
+    assert main(["validate", str(path)]) == 1
+    second = capsys.readouterr().out.splitlines()[1]
+    then = ("no XY placement changes it: change the Z offset or the tool length"
+            if expected.startswith("Z") else
+            "pkmcheck fit finds where it fits (--nearest: the smallest move)")
+    assert second == f"  → {expected}; {then}"
+    assert main(["validate", str(path), "--format", "json"]) == 1
+    assert json.loads(capsys.readouterr().out)["headline"] == expected

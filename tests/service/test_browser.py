@@ -76,6 +76,10 @@ def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_
     assert figures["duration"] == "0:00:18.3"
     assert figures["length"].endswith(" mm")
     assert "bad" in (page.get_attribute("#verdict", "class") or "")
+    # what is wrong in table terms, before the joint terms of the events
+    assert page.text_content("#headline") == (
+        "The path leaves the table past its +Y edge by about 25.8 mm (line 7). Find a "
+        "placement looks for where it fits.")
 
     rows = page.query_selector_all("#violations tbody tr")
     assert len(rows) == 1
@@ -139,6 +143,7 @@ def test_a_program_without_motions_is_shown_neutral(server: Server, browser: Bro
     # grey, neither the green of a valid program nor the red of a failed one
     assert page.eval_on_selector("#verdict", "e => getComputedStyle(e).color") == "rgb(87, 96, 106)"
     assert page.is_hidden("#no-violations")
+    assert page.is_hidden("#headline")
     # the spindle words are one notice, not one each
     assert page.locator("#notices li").all_text_contents() == [
         "line 2: read but not part of the motion model, nothing to check: M3 (spindle) "
@@ -163,3 +168,34 @@ def test_a_binary_file_is_one_error_on_the_page(
     assert text.startswith("line 1, column 1: not a G-code text file: binary data from byte 0")
     assert items[0].query_selector("pre") is None  # no garbled source line under it
     assert page.is_hidden("#result")
+
+
+def test_the_custom_machine_box_holds_the_documented_sample(
+    server: Server, browser: Browser
+) -> None:
+    import json
+
+    sample = (SAMPLES / "custom-machine.json").read_text()
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    expect(page.locator("#machine option").nth(3)).to_be_attached()
+    page.select_option("#machine", "__custom__")
+    assert page.is_visible("#machine-json") and page.is_visible("#machine-help")
+    assert json.loads(page.input_value("#machine-json")) == json.loads(sample)
+    # the diagram the help links is the sample's
+    served = page.request.get(f"{server.url}/static/machine-fields.svg")
+    assert served.ok and served.body() == (SAMPLES / "custom-machine.svg").read_bytes()
+    page.fill("#program-text", (SAMPLES / "pocket-mm.ngc").read_text())
+    page.click("#validate")
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    assert (page.text_content("#verdict") or "").startswith("Valid")
+    assert "custom-380" in (page.text_content("#figures") or "")
+    # a bad field is named by its path
+    bad = json.loads(sample)
+    bad["legs"][0]["length"] = 0
+    page.fill("#machine-json", json.dumps(bad))
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
+    title = page.text_content("#error-title") or ""
+    assert title.startswith("The machine description is not usable: bad machine: ")
+    assert title.endswith("(field machine.legs.0.length)")

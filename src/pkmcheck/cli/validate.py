@@ -50,9 +50,16 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.report import Report
 
-__all__ = ["add_commands", "format_text", "keep_freed_memory"]
+__all__ = ["FIT_SUGGESTION", "add_commands", "format_text", "keep_freed_memory"]
 
-def format_text(report: Report, source: str, *, violations: bool = False) -> str:
+#: What the headline of a failing report suggests on the command line.
+FIT_SUGGESTION = "pkmcheck fit finds where it fits (--nearest: the smallest move)"
+#: ... when only Z is out of its travel.
+Z_SUGGESTION = "no XY placement changes it: change the Z offset or the tool length"
+
+
+def format_text(report: Report, source: str, *, violations: bool = False,
+                suggestion: str = FIT_SUGGESTION) -> str:
     """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
     per event (consecutive motions failing the same check on the same joint, ``LINE`` its
     first line); with ``violations``, every violation indented under its event."""
@@ -71,6 +78,11 @@ def format_text(report: Report, source: str, *, violations: bool = False) -> str
         f"{p.lines} lines{inch}, {p.length_mm:.3f} mm, {duration_text(p.duration_s)}; "
         f"{s.errors} error(s), {s.warnings} warning(s)",
     ]
+    if report.headline is not None:
+        # what is wrong and where in table terms, and what to do: before the figures
+        if not any(e.severity == "error" and e.kind != "z_limit" for e in report.events):
+            suggestion = Z_SUGGESTION  # Z alone: no XY placement changes it
+        out.append(f"  → {report.headline}; {suggestion}")
     if s.lam is not None and s.joints is not None and s.margin_mm is not None:
         j = s.joints
         out.append(
@@ -186,9 +198,11 @@ def _run_validate(args: argparse.Namespace) -> int:
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
     else:
-        sys.stdout.write(format_text(report, args.file, violations=args.violations))
+        suggestion = FIT_SUGGESTION
         if args.nearest and report.verdict == "not_valid":
-            sys.stdout.write(_nearest_text(args, source, tools, offset, initial))
+            suggestion = _nearest_text(args, source, tools, offset, initial)
+        sys.stdout.write(format_text(report, args.file, violations=args.violations,
+                                     suggestion=suggestion))
         for n in report.notices:
             print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
     return EXIT_OK if report.ok else EXIT_VIOLATION
@@ -212,8 +226,8 @@ def _nearest_text(args: argparse.Namespace, source: bytes, tools: ToolTable | No
                          subroutine_dirs=args.subroutines, nearest=True,
                          margin_wanted=args.margin)
     if result.fits:
-        return f"  fits {moved_text(result)}; {result.gcode}\n"
-    return f"  fits nowhere on this machine: {result.reason}\n"
+        return f"it fits {moved_text(result)}: {result.gcode}"
+    return f"it fits nowhere on this machine: {result.reason}"
 
 
 def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:

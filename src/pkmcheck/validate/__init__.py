@@ -180,7 +180,16 @@ from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.pipeline import check_tolerance
-from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData, Verdict
+from pkmcheck.report import (
+    Event,
+    Notice,
+    ProgramInfo,
+    Report,
+    Summary,
+    TrajectoryData,
+    Verdict,
+    Violation,
+)
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
@@ -255,6 +264,27 @@ def _threads(workers: int, n: int) -> Iterator[ThreadPoolExecutor | None]:
 
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pkmcheck") as pool:
         yield pool
+
+
+def _headline(violations: list[Violation], events: list[Event], machine: MachineDescription,
+              summary: Summary) -> str | None:
+    """:func:`pkmcheck.verdict.headline` on the machine's table, in program coordinates
+    (the inscribed square through the carrier and the table origin, less G54)."""
+    if not any(v.severity == "error" for v in violations):
+        return None
+    from pkmcheck.verdict import headline
+    from pkmcheck.zone import useful_zone
+    from pkmcheck.zone.model import Square
+
+    square = useful_zone(machine).inscribed_square
+    assert machine.table_origin is not None  # resolved
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    g54 = machine.offset("G54")
+    centre = (sign * (square.center[0] - machine.table_origin[0]) - g54[0],
+              sign * (square.center[1] - machine.table_origin[1]) - g54[1])
+    z = summary.joints["rho3"] if summary.joints is not None else None
+    return headline(violations, events, Square(centre, square.side),
+                    tuple(machine.z_travel), z)  # type: ignore[arg-type]
 
 
 @_gc_paused
@@ -385,13 +415,15 @@ def validate_program(
     verdict: Verdict = (
         "no_motion" if len(motions) == 0 else "valid" if errors == 0 else "not_valid"
     )
+    events = group_events(violations)
     report = Report(
         ok=verdict == "valid",
         verdict=verdict,
+        headline=_headline(violations, events, resolved, summary),
         machine=resolved,
         program=info,
         summary=summary,
-        events=group_events(violations),
+        events=events,
         violations=violations,
         notices=notices,
         trajectory=traj,

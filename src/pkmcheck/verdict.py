@@ -1,0 +1,110 @@
+"""The verdict in machine terms: one sentence a machinist reads in five seconds.
+
+A failed report lists violations in joint terms (ρ₁ below its lower limit...), which say
+where the mechanism is in trouble, not where the part is. The headline says it in table
+terms: which side of the table the path leaves and by how much in X and Y (program
+coordinates, the part's own axes), Z beyond its travel, on which lines; or, when the path
+stays over the table, which check fails. The joint terms stay in the events.
+
+The table is the square a machinist can count on, the largest axis-aligned square inside
+the useful workspace (``pkmcheck zone``'s inscribed square), taken to program coordinates
+through the carrier, the table origin and the G54 offset. The useful workspace is larger
+than that square, so a stretch can leave the square and still be valid: only the error
+violations' entry and exit points are measured, and the distances are "about" (the worst
+point of an arc's stretch can lie between them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from pkmcheck.report import Event, Violation
+from pkmcheck.zone.model import Square
+
+__all__ = ["headline"]
+
+#: Kinds of error that say the path leaves the XY table (the useful workspace).
+_XY_KINDS = frozenset({"unreachable", "joint_limit", "lambda_min", "lambda_max",
+                       "parallel_singularity", "serial_singularity"})
+
+#: What each kind means on the shop floor, when the path stays over the table.
+_KIND_WORDS = {
+    "unreachable": "a leg cannot reach the path",
+    "joint_limit": "an actuator runs past its travel",
+    "lambda_min": "the table moves too slowly for its actuators (λ₁ too small)",
+    "lambda_max": "the actuators amplify speed too much (λ₂ too large)",
+    "parallel_singularity": "the legs line up (a singular posture)",
+    "serial_singularity": "a leg stands square to its rail (a singular posture)",
+    "z_limit": "Z leaves its travel",
+}
+
+
+def _lines(events: Sequence[Event]) -> str:
+    """``line 7``, ``lines 6-8``, ``lines 4-6, 9, 12-14`` (at most three runs, then "…")."""
+    runs = sorted({(e.first_line, e.last_line) for e in events})
+    merged: list[list[int]] = []
+    for a, b in runs:
+        if merged and a <= merged[-1][1] + 1:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    text = [f"{a}" if a == b else f"{a}–{b}" for a, b in merged[:3]]
+    more = ", …" if len(merged) > 3 else ""
+    one = len(merged) == 1 and merged[0][0] == merged[0][1]
+    return ("line " if one else "lines ") + ", ".join(text) + more
+
+
+def headline(
+    violations: Sequence[Violation],
+    events: Sequence[Event],
+    table: Square,
+    z_travel: tuple[float, float],
+    z_range: tuple[float, float] | None,
+) -> str | None:
+    """What is wrong and where, in table terms; ``None`` without error violations.
+
+    Parameters
+    ----------
+    violations, events
+        The report's.
+    table
+        The table square in program coordinates (machine XY less the G54 offset), mm.
+    z_travel, z_range
+        The machine's Z travel and the program's ρ₃ range (machine mm), or ``None``.
+    """
+    errors = [v for v in violations if v.severity == "error"]
+    if not errors:
+        return None
+    error_events = [e for e in events if e.severity == "error"]
+    parts: list[str] = []
+    xy = [v for v in errors if v.kind in _XY_KINDS]
+    if xy:
+        xs = [p[0] for v in xy for p in (v.from_, v.to)]
+        ys = [p[1] for v in xy for p in (v.from_, v.to)]
+        (x0, y0), (x1, y1) = table.lower, table.upper
+        beyond = [
+            ("−X", x0 - min(xs)), ("+X", max(xs) - x1), ("−Y", y0 - min(ys)),
+            ("+Y", max(ys) - y1),
+        ]
+        sides = [f"{side} edge by about {d:.1f} mm" for side, d in beyond if d > 0.05]
+        if len(sides) > 1:  # "its −X edge by …, +X edge by … and −Y edge by …"
+            sides = [", ".join(sides[:-1]) + " and " + sides[-1].removeprefix("its ")]
+        where = _lines([e for e in error_events if e.kind in _XY_KINDS])
+        if sides:
+            parts.append(f"the path leaves the table past its {sides[0]} ({where})")
+        else:
+            first = next(e for e in error_events if e.kind in _XY_KINDS)
+            parts.append(f"the path stays over the table but {_KIND_WORDS[first.kind]} "
+                         f"({where})")
+    if any(v.kind == "z_limit" for v in errors) and z_range is not None:
+        lo, hi = z_travel
+        below, above = lo - z_range[0], z_range[1] - hi
+        how = [f"below its travel by {below:.1f} mm" for _ in (0,) if below > 0]
+        how += [f"above its travel by {above:.1f} mm" for _ in (0,) if above > 0]
+        where = _lines([e for e in error_events if e.kind == "z_limit"])
+        parts.append(f"Z goes {' and '.join(how) or 'beyond its travel'} ({where})")
+    if not parts:  # only kinds without a place on the table
+        first = error_events[0]
+        parts.append(f"{_KIND_WORDS.get(first.kind, first.kind)} ({_lines(error_events)})")
+    text = "; ".join(parts)
+    return text[0].upper() + text[1:]
