@@ -73,6 +73,15 @@ def test_violations_are_drawn_with_ids_and_the_verdict() -> None:
     assert "INVALID" in svg
 
 
+def test_a_program_without_motions_is_drawn_in_grey_not_green() -> None:
+    svg, report = _figure_svg("no-motion.ngc")
+    assert report.verdict == "no_motion"  # type: ignore[attr-defined]
+    assert "NO MOTION: nothing was checked" in svg
+    assert "VALID" not in svg.replace("INVALID", "")
+    # the title's colour: neither the valid green nor the failed red
+    assert "#57606a" in svg and "#1a7f37" not in svg and "#b42318" not in svg
+
+
 def test_large_program_stays_light() -> None:
     # a 200,000-move raster over the table: the picture must not grow with the motions
     n_rows, per_row = 200, 1000

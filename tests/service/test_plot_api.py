@@ -86,5 +86,7 @@ def test_page_and_static_files(server: Server) -> None:
             assert url.startswith("/static/"), url
             r = client.get(url)
             assert r.status_code == 200, url
-            assert b"http://" not in r.content
-            assert b"https://" not in r.content
+            # an SVG's namespace is a name, not something fetched
+            content = r.content.replace(b'xmlns="http://www.w3.org/2000/svg"', b"")
+            assert b"http://" not in content
+            assert b"https://" not in content
