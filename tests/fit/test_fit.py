@@ -310,3 +310,16 @@ def test_the_least_bad_placement_is_never_worse_than_where_the_part_is(
     assert worse.offset == (0.0, 0.0, 0.0) and worse.shift == (0.0, 0.0)
     assert worse.margin_mm == pytest.approx(here)
     assert worse.gcode == "G21 G10 L2 P1 X0.000 Y0.000"
+
+
+@pytest.mark.skipif(not CORPUS.is_dir(), reason="the shared G-code corpus is not here")
+def test_a_corpus_program_that_fits_nowhere_keeps_its_own_offset_when_that_is_less_bad() -> None:
+    # ugs__square.nc fits nowhere; the search's least bad shift had a certified margin of
+    # −471 mm against −304 mm where the part already was: the answer is that offset now
+    path = CORPUS / "ugs__square.nc"
+    source = path.read_bytes()
+    result = fit_program(source, ISOTROPIC, name=path.name)
+    ok, here = _certified_margin(source.decode(), (0.0, 0.0, 0.0))
+    assert not ok and not result.fits
+    assert result.margin_mm is not None and result.margin_mm >= here - 1e-9
+    assert here == pytest.approx(-304.1, abs=0.1)
