@@ -279,7 +279,12 @@ function showPlacement(fit) {
   const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)} mm` : "";
   const turn = fit.rotation_deg ? `, turned ${fit.rotation_deg}°` : "";
   const noMotion = fit.report.verdict === "no_motion";
+  const [dx, dy] = fit.shift || [0, 0];
+  const signed = (d) => (d >= 0 ? "+" : "") + d.toFixed(3);
+  const moved = dx === 0 && dy === 0 ? "where it is"
+    : `if moved X${signed(dx)} Y${signed(dy)} mm (${Math.hypot(dx, dy).toFixed(1)} mm)`;
   v.textContent = noMotion ? "No motion: nothing to place"
+    : fit.fits && fit.nearest ? `Fits ${moved}: ${where}${turn}`
     : fit.fits ? `Fits at ${where}${turn}` : "Does not fit anywhere on this machine";
   v.className = noMotion ? "neutral" : fit.fits ? "ok" : "bad";
   $("placement-reason").hidden = fit.fits;
@@ -312,6 +317,8 @@ $("fit").addEventListener("click", async () => {
   let body;
   try { body = requestBody(); } catch (e) { setBusy(false, e.message); return; }
   body.rotate = $("rotate").checked;
+  body.nearest = $("nearest").checked;
+  if (body.nearest) body.margin = Number($("margin").value || "1");
   delete body.tolerance;
   programText = body.program;
   const started = performance.now();
@@ -329,6 +336,8 @@ $("fit").addEventListener("click", async () => {
     showPlacement(fit);
     lastBody = { ...body, offset: fit.offset || body.offset };
     delete lastBody.rotate;
+  delete lastBody.nearest;
+  delete lastBody.margin;
     showReport(fit.report);
     $("picture").innerHTML = pic.ok ? await pic.text() : "<p>(no picture: " + pic.status + ")</p>";
     setBusy(false, `Done in ${((performance.now() - started) / 1000).toFixed(1)} s`);

@@ -77,3 +77,23 @@ def test_find_a_placement(server: Server, browser: Browser, tmp_path: Path) -> N
         "too little (it would take a smaller part, the program split in pieces, or a "
         "machine with longer joint travel)."
     )
+
+
+def test_the_smallest_move_on_the_page(server: Server, browser: Browser) -> None:  # noqa: F811
+    program = (SAMPLES / "line-dips-out.ngc").read_text()
+    expected = fit_program(program, preset("isotropic"), nearest=True, margin_wanted=2.0)
+    assert expected.fits and expected.shift is not None and expected.offset is not None
+    dx, dy = expected.shift
+    x, y, z = expected.offset
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.fill("#program-text", program)
+    page.check("#nearest")
+    page.fill("#margin", "2")
+    page.click("#fit")
+    page.wait_for_selector("#placement:not([hidden])", timeout=120_000)
+    assert page.text_content("#placement-verdict") == (
+        f"Fits if moved X{dx:+.3f} Y{dy:+.3f} mm ({(dx * dx + dy * dy) ** 0.5:.1f} mm): "
+        f"G54 X{x:.3f} Y{y:.3f} Z{z:.3f} mm")
+    assert page.text_content("#placement-gcode") == expected.gcode
+    assert (page.text_content("#verdict") or "").startswith("Valid")
