@@ -133,7 +133,7 @@ class Services:
     def _observe(self, result: object) -> None:
         if isinstance(result, Answer) and result.stats is not None:
             st = result.stats
-            self.metrics.observe_program(st.ok, st.lines, st.by_kind)
+            self.metrics.observe_program(st.ok, st.lines, st.by_kind, motions=st.motions)
 
     def _may_inline(self, raw: RawProgramInput) -> bool:
         # 0 turns inline validation off: an empty form (0 bytes) must not pass for small,

@@ -85,6 +85,7 @@ class ProgramStats:
     ok: bool
     lines: int
     by_kind: dict[str, int]
+    motions: bool = True
 
 
 @dataclass(frozen=True)
@@ -351,6 +352,7 @@ def _stats(report: Any) -> ProgramStats:
         ok=bool(report.ok),
         lines=int(report.program.lines),
         by_kind=dict(report.summary.by_kind),
+        motions=report.verdict != "no_motion",
     )
 
 

@@ -41,7 +41,8 @@ class Metrics:
         )
         self.programs = Counter(
             "pkmcheck_programs_validated",
-            "Programs interpreted and validated, by outcome (ok: no error-severity violation).",
+            "Programs interpreted and validated, by outcome (ok: no error-severity violation; "
+            "no_motion: nothing to check).",
             ("outcome",),
             registry=self.registry,
         )
@@ -80,9 +81,12 @@ class Metrics:
         self.requests.labels(*labels).inc()
         self.latency.labels(*labels).observe(seconds)
 
-    def observe_program(self, ok: bool, lines: int, by_kind: Mapping[str, int]) -> None:
-        """Count one validated program, its lines and its violations by kind."""
-        self.programs.labels("ok" if ok else "violations").inc()
+    def observe_program(
+        self, ok: bool, lines: int, by_kind: Mapping[str, int], *, motions: bool = True
+    ) -> None:
+        """Count one validated program, its lines and its violations by kind (a program
+        without ``motions`` is neither ok nor one with violations)."""
+        self.programs.labels("ok" if ok else "violations" if motions else "no_motion").inc()
         self.lines.inc(lines)
         for kind, count in by_kind.items():
             self.violations.labels(kind).inc(count)

@@ -345,6 +345,7 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
         client.post("/v1/validate", json={"program": sample("line-dips-out.ngc")})
         client.post("/v1/validate", json={"program": sample("arc-bulges-out.ngc")})
         client.post("/v1/validate", json={"program": sample("syntax-error.ngc")})
+        client.post("/v1/validate", json={"program": sample("no-motion.ngc")})
         client.get("/v1/machines/nope")
         after = client.get("/metrics")
     assert after.headers["content-type"].startswith("text/plain")
@@ -354,10 +355,11 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
         return _metric(text, name, **labels) - _metric(before, name, **labels)
 
     assert delta("pkmcheck_programs_validated_total", outcome="violations") == 2
-    assert delta("pkmcheck_program_lines_validated_total") == 11 + 10
+    assert delta("pkmcheck_programs_validated_total", outcome="no_motion") == 1
+    assert delta("pkmcheck_program_lines_validated_total") == 11 + 10 + 6
     assert delta("pkmcheck_violations_total", kind="joint_limit") == 2
     route = "/v1/validate"
-    assert delta("pkmcheck_http_requests_total", route=route, method="POST", status="200") == 2
+    assert delta("pkmcheck_http_requests_total", route=route, method="POST", status="200") == 3
     assert delta("pkmcheck_http_requests_total", route=route, method="POST", status="422") == 1
     assert (
         delta(
@@ -375,7 +377,7 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
             method="POST",
             status="200",
         )
-        == 2
+        == 3
     )
     assert re.search(r"^pkmcheck_jobs_in_progress 0\.0$", text, re.MULTILINE)
 
