@@ -23,7 +23,6 @@ import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
 from pkmcheck.errors import (
-    BudgetError,
     GcodeError,
     LimitError,
     MachineError,
@@ -39,6 +38,7 @@ from pkmcheck.kinematics import (
 )
 from pkmcheck.pipeline import (
     DEFAULT_TOLERANCE_MM,
+    check_margin,
     check_program,
     check_tolerance,
     parse_vector,
@@ -87,6 +87,7 @@ class ProgramStats:
     ok: bool
     lines: int
     by_kind: dict[str, int]
+    motions: bool = True
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,8 @@ class _Inputs:
     trajectory: bool
     format: OutputFormat | None
     rotate: bool = False
+    nearest: bool = False
+    margin: float = 1.0
 
 
 class NotInline(Exception):  # noqa: N818 - a signal, not an error of the request
@@ -291,9 +294,12 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
             trajectory=req.trajectory,
             format=req.format,
             rotate=isinstance(req, FitRequest) and req.rotate,
+            nearest=isinstance(req, FitRequest) and req.nearest,
+            margin=req.margin if isinstance(req, FitRequest) else 1.0,
         )
     f = raw.fields
-    unknown = sorted(set(f) - set(_FORM_FIELDS) - ({"rotate"} if fit else set()))
+    unknown = sorted(set(f) - set(_FORM_FIELDS)
+                     - ({"rotate", "nearest", "margin"} if fit else set()))
     if unknown:
         raise OptionError(unknown[0], "unknown field")
     fmt_text = (f.get("format") or "").strip()
@@ -308,6 +314,8 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
         trajectory=_form_bool(f, "trajectory"),
         format=fmt,
         rotate=_form_bool(f, "rotate"),
+        nearest=_form_bool(f, "nearest"),
+        margin=check_margin((f.get("margin") or "1").strip(), "margin"),
     )
 
 
@@ -329,12 +337,13 @@ def _budgets(inputs: _Inputs, *, inline: bool = False) -> tuple[int, int]:
     return max_motions, max_lines
 
 
-def _named(exc: BudgetError) -> BudgetError:
-    """``exc`` naming the setting of the budget it passed, as the user set it."""
-    if exc.bound == "max_lines":
-        return exc.naming(f"PKMCHECK_MAX_LINES = {_limits['max_lines']:,} lines beyond the "
-                          "program's own")
-    return exc.naming(f"PKMCHECK_MAX_MOTIONS = {_limits['max_motions']:,}")
+def _bound_settings() -> dict[str, str]:
+    """What sets each bound of :func:`_budgets`, as the refusal names it."""
+    return {
+        "max_motions": "PKMCHECK_MAX_MOTIONS",
+        "max_lines": f"PKMCHECK_MAX_LINES = {_limits['max_lines']:,} lines beyond the "
+        "program's own",
+    }
 
 
 def _check(
@@ -362,15 +371,12 @@ def _check(
             max_lines=max_lines,
             max_trajectory_points=_limits["max_trajectory_points"],
             workers=1 if inline else _limits["validation_threads"],
+            bound_settings=_bound_settings(),
             tolerance=inputs.tolerance,
             report_trajectory=report_trajectory,
             trajectory=trajectory,
             picture=picture,
         )
-    except BudgetError as exc:
-        if inline:
-            raise
-        raise _named(exc) from None
     except LimitError as exc:
         # Say which setting holds the limit here.
         setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
@@ -408,6 +414,7 @@ def _stats(report: Any) -> ProgramStats:
         ok=bool(report.ok),
         lines=int(report.program.lines),
         by_kind=dict(report.summary.by_kind),
+        motions=report.verdict != "no_motion",
     )
 
 
@@ -498,19 +505,19 @@ def fit_job(raw: RawProgramInput) -> Answer:
     fmt = format_named(inputs.format, "plot") if inputs.format not in (None, "json") else None
     machine = machine_for_request(inputs.machine, initial_position=inputs.initial_position)
     max_motions, max_lines = _budgets(inputs)
-    try:
-        placement = fit_placement(
-            inputs.program,
-            machine,
-            parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
-            name="program",
-            offset=inputs.offset,
-            rotate=inputs.rotate,
-            max_motions=max_motions,
-            max_lines=max_lines,
-        )
-    except BudgetError as exc:
-        raise _named(exc) from None
+    placement = fit_placement(
+        inputs.program,
+        machine,
+        parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
+        name="program",
+        offset=inputs.offset,
+        rotate=inputs.rotate,
+        nearest=inputs.nearest,
+        margin_wanted=inputs.margin,
+        max_motions=max_motions,
+        max_lines=max_lines,
+        bound_settings=_bound_settings(),
+    )
     result = placement.result
     headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}
     if fmt is not None:

@@ -3,7 +3,9 @@
 This module is the one place where errors become HTTP: :func:`install` registers the
 exception handlers that turn
 
-- :class:`~pkmcheck.errors.GcodeError` into 422 with ``errors: [{line, column, message}]``;
+- :class:`~pkmcheck.errors.GcodeError` into 422 with ``errors: [{line, column, message}]``
+  (a file that is not text, :class:`~pkmcheck.errors.NotTextError`, is the type
+  ``not-text`` with its one error);
 - :class:`~pkmcheck.errors.ToolTableError` into 400 naming the field ``tools``, with the
   same ``errors`` list;
 - :class:`~pkmcheck.errors.MachineError` into 400 naming ``machine`` or ``machine.<field>``;
@@ -37,6 +39,7 @@ from pkmcheck.errors import (
     GcodeError,
     LimitError,
     MachineError,
+    NotTextError,
     OptionError,
     PkmcheckError,
     SourceError,
@@ -59,6 +62,7 @@ __all__ = [
     "install",
     "problem_bytes",
     "problem_responses",
+    "problem_title",
     "status_title",
 ]
 
@@ -269,6 +273,44 @@ def status_title(status: int) -> str:
     return _RENAMED_IN_RFC_9110.get(status) or HTTPStatus(status).phrase
 
 
+#: The ``title`` of each problem type, in the words of the person who reads it (a
+#: machinist at the page, a CAM developer at a log) rather than HTTP's reason phrases:
+#: "Unprocessable Content" says nothing of a program. One title per type, as RFC 9457
+#: asks; the ``detail`` says what this occurrence is.
+_TITLES = {
+    "gcode": "The program cannot be interpreted",
+    "not-text": "Not a G-code text file",
+    "tool-table": "The tool table cannot be read",
+    "machine": "The machine description is not usable",
+    "option": "An option of the request is not usable",
+    "bad-request": "The request is not usable",
+    "limit": "The request asks for more than the service allows",
+    "payload-too-large": "The request is too large",
+    "memory-limit": "The computation needs too much memory",
+    "body-timeout": "The request body arrived too slowly",
+    "unauthorized": "An API key is needed",
+    "host": "This service does not answer for that host name",
+    "origin": "Requests from that web page are not accepted",
+    "unsupported-media-type": "The body is neither JSON nor a form",
+    "busy": "The service is busy: retry later",
+    "worker-lost": "The computation stopped unexpectedly: retry",
+    "timeout": "The computation took too long",
+    "internal": "Something went wrong in the service",
+}
+
+#: Titles of the router's own answers (no pkmcheck type: ``about:blank``).
+_STATUS_TITLES = {
+    404: "Nothing here",
+    405: "This method is not allowed here",
+}
+
+
+def problem_title(status: int, slug: str) -> str:
+    """The ``title`` of a problem: its type's, else plain words for the status, else the
+    status's phrase."""
+    return _TITLES.get(slug) or _STATUS_TITLES.get(status) or status_title(status)
+
+
 def problem_bytes(
     status: int,
     slug: str,
@@ -278,7 +320,7 @@ def problem_bytes(
     **extra: Any,
 ) -> bytes:
     """The JSON text of a problem (also used by the ASGI middleware, before FastAPI)."""
-    title = status_title(status)
+    title = problem_title(status, slug)
     body: dict[str, Any] = {
         "type": "about:blank" if slug == "" else _TYPE_BASE + slug,
         "title": title,
@@ -322,6 +364,11 @@ def _field_path(loc: Sequence[int | str]) -> str:
 
 def library_problem(request: Request, exc: PkmcheckError) -> Response:
     """The problem answer of a library error (see the module docstring for the mapping)."""
+    if isinstance(exc, NotTextError):
+        return _response(
+            request, 422, "not-text", exc.diagnostics[0].message, field="program",
+            errors=_diagnostics(exc),
+        )
     if isinstance(exc, GcodeError):
         n = len(exc.diagnostics)
         return _response(

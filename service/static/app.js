@@ -29,6 +29,7 @@ $("machine").addEventListener("change", () => {
   const custom = $("machine").value === "__custom__";
   $("machine-json").hidden = !custom;
   $("machine-json-label").hidden = !custom;
+  $("machine-help").hidden = !custom;
 });
 
 $("program-file").addEventListener("change", async () => {
@@ -67,7 +68,9 @@ function fmt(x) {
 
 function showErrors(problem) {
   $("errors").hidden = false;
-  $("error-title").textContent = problem.title + (problem.detail ? ": " + problem.detail : "");
+  // the field at fault by its path (machine.legs.0.length): what to correct in the box
+  const field = problem.field && problem.field !== "program" ? ` (field ${problem.field})` : "";
+  $("error-title").textContent = problem.title + (problem.detail ? ": " + problem.detail : "") + field;
   const list = $("error-list");
   list.innerHTML = "";
   const lines = programText.split(/\r\n|\r|\n/);
@@ -79,7 +82,8 @@ function showErrors(problem) {
     where.textContent = `line ${e.line}, column ${e.column}: `;
     li.append(where, document.createTextNode(e.message));
     const src = lines[e.line - 1];
-    if (src !== undefined) {
+    // a binary file's "line" is noise: the message says where its binary data starts
+    if (src !== undefined && !String(problem.type).endsWith(":not-text")) {
       const pre = document.createElement("pre");
       pre.textContent = `${String(e.line).padStart(5)} | ${src}\n        ${" ".repeat(Math.max(0, e.column - 1))}^`;
       li.append(pre);
@@ -161,18 +165,38 @@ $("all-violations").addEventListener("click", (event) => {
   filterViolations(null);
 });
 
+// h:mm:ss.s, as the command line prints it (report.duration_text)
+function durationText(seconds) {
+  const tenths = Math.round(seconds * 10);
+  const h = Math.floor(tenths / 36000), m = Math.floor((tenths % 36000) / 600);
+  const rest = tenths % 600;
+  return `${h}:${String(m).padStart(2, "0")}:${String(Math.floor(rest / 10)).padStart(2, "0")}.${rest % 10}`;
+}
+
 function showReport(report) {
   $("result").hidden = false;
   const s = report.summary;
   const v = $("verdict");
-  v.textContent = report.ok
-    ? `Valid: the whole path stays inside the machine${s.warnings ? ` (${s.warnings} warning${s.warnings > 1 ? "s" : ""})` : ""}`
-    : `Invalid: ${s.errors} error${s.errors !== 1 ? "s" : ""}, ${s.warnings} warning${s.warnings !== 1 ? "s" : ""}`;
-  v.className = report.ok ? "ok" : "bad";
+  if (report.verdict === "no_motion") {
+    // nothing was proven: neither the green of a valid program nor the red of a failed one
+    v.textContent = "No motion: nothing was checked (the program makes no move)";
+    v.className = "neutral";
+  } else {
+    v.textContent = report.ok
+      ? `Valid: the whole path stays inside the machine${s.warnings ? ` (${s.warnings} warning${s.warnings > 1 ? "s" : ""})` : ""}`
+      : `Invalid: ${s.errors} error${s.errors !== 1 ? "s" : ""}, ${s.warnings} warning${s.warnings !== 1 ? "s" : ""}`;
+    v.className = report.ok ? "ok" : "bad";
+  }
+  // what is wrong and where, in table terms (the joint terms stay in the events)
+  $("headline").hidden = !report.headline;
+  const xy = report.events.some((e) => e.severity === "error" && e.kind !== "z_limit");
+  $("headline").textContent = !report.headline ? ""
+    : `${report.headline}. ${xy ? "Find a placement looks for where it fits."
+      : "No XY placement changes it: change the Z offset or the tool length."}`;
   const p = report.program;
   const figs = [
     ["lines", p.lines], ["motions", p.motions], ["length", fmt(p.length_mm) + " mm"],
-    ["duration", fmt(p.duration_s) + " s"], ["units", p.units],
+    ["duration", durationText(p.duration_s)], ["units", p.units],
     ["λ range", s.lambda ? `${fmt(s.lambda[0])} – ${fmt(s.lambda[1])}` : "–"],
     ["joint margin", s.margin_mm === null ? "–" : fmt(s.margin_mm) + " mm"],
     ["machine", report.machine.name],
@@ -198,7 +222,7 @@ function showReport(report) {
     tbody.append(tr);
   });
   showEvents(report);
-  $("no-violations").hidden = report.violations.length > 0;
+  $("no-violations").hidden = report.violations.length > 0 || report.verdict === "no_motion";
   $("violations").hidden = report.violations.length === 0;
   const notes = $("notices");
   notes.innerHTML = "";
@@ -252,10 +276,17 @@ function showPlacement(fit) {
   $("placement").hidden = false;
   const v = $("placement-verdict");
   const o = fit.offset;
-  const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)}` : "";
+  const where = o ? `G54 X${o[0].toFixed(3)} Y${o[1].toFixed(3)} Z${o[2].toFixed(3)} mm` : "";
   const turn = fit.rotation_deg ? `, turned ${fit.rotation_deg}°` : "";
-  v.textContent = fit.fits ? `Fits at ${where}${turn}` : "Does not fit anywhere on this machine";
-  v.className = fit.fits ? "ok" : "bad";
+  const noMotion = fit.report.verdict === "no_motion";
+  const [dx, dy] = fit.shift || [0, 0];
+  const signed = (d) => (d >= 0 ? "+" : "") + d.toFixed(3);
+  const moved = dx === 0 && dy === 0 ? "where it is"
+    : `if moved X${signed(dx)} Y${signed(dy)} mm (${Math.hypot(dx, dy).toFixed(1)} mm)`;
+  v.textContent = noMotion ? "No motion: nothing to place"
+    : fit.fits && fit.nearest ? `Fits ${moved}: ${where}${turn}`
+    : fit.fits ? `Fits at ${where}${turn}` : "Does not fit anywhere on this machine";
+  v.className = noMotion ? "neutral" : fit.fits ? "ok" : "bad";
   $("placement-reason").hidden = fit.fits;
   $("placement-reason").textContent = fit.reason ? `Why: ${fit.reason}.` : "";
   const figs = [
@@ -286,6 +317,8 @@ $("fit").addEventListener("click", async () => {
   let body;
   try { body = requestBody(); } catch (e) { setBusy(false, e.message); return; }
   body.rotate = $("rotate").checked;
+  body.nearest = $("nearest").checked;
+  if (body.nearest) body.margin = Number($("margin").value || "1");
   delete body.tolerance;
   programText = body.program;
   const started = performance.now();
@@ -303,6 +336,8 @@ $("fit").addEventListener("click", async () => {
     showPlacement(fit);
     lastBody = { ...body, offset: fit.offset || body.offset };
     delete lastBody.rotate;
+  delete lastBody.nearest;
+  delete lastBody.margin;
     showReport(fit.report);
     $("picture").innerHTML = pic.ok ? await pic.text() : "<p>(no picture: " + pic.status + ")</p>";
     setBusy(false, `Done in ${((performance.now() - started) / 1000).toFixed(1)} s`);

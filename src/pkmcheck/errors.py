@@ -18,8 +18,9 @@ guessing::
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
         └── GcodeError             a G-code program that cannot be interpreted
-            └── BudgetError        one that does not end within a bound on its work
-                                   (.bound: "max_motions" or "max_lines", .limit)
+            ├── BudgetError        one that does not end within a bound on its work
+            │                      (.bound: "max_motions" or "max_lines", .limit)
+            └── NotTextError       a file that is not text at all (binary)
 
 A failed *validation* is not an error: it is a report with ``ok == False``. Only input
 that cannot be used at all raises.
@@ -46,6 +47,7 @@ __all__ = [
     "InputFileError",
     "LimitError",
     "MachineError",
+    "NotTextError",
     "OptionError",
     "PkmcheckError",
     "SourceError",
@@ -260,13 +262,10 @@ class BudgetError(GcodeError):
         self.limit = limit
         self.index = index
 
-    def naming(self, setting: str) -> BudgetError:
-        """The same error with the bound's message naming what sets it, and its value as
-        the user set it (``setting``: ``"PKMCHECK_MAX_MOTIONS = 1,000"``)."""
-        diags = list(self.diagnostics)
-        diags[self.index] = diags[self.index]._replace(
-            message=f"{diags[self.index].message} ({setting})")
-        return BudgetError(diags, bound=self.bound, limit=self.limit, index=self.index)
+
+class NotTextError(GcodeError):
+    """A program file that is not text (an executable, an image, UTF-16): one error at
+    its first binary byte, instead of one per bad character."""
 
 
 def dotted_path(loc: tuple[str | int, ...]) -> str:

@@ -20,6 +20,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 __all__ = [
     "KINDS",
     "LAMBDA_TEXT_MAX",
+    "VERDICT_TEXT",
     "Event",
     "Extent",
     "Notice",
@@ -27,8 +28,10 @@ __all__ = [
     "Report",
     "Summary",
     "TrajectoryData",
+    "Verdict",
     "Violation",
     "ViolationKind",
+    "duration_text",
     "lambda_text",
 ]
 
@@ -45,6 +48,17 @@ ViolationKind = Literal[
 
 #: Every kind of check (docs/design.md, Checks), in the order the report lists them.
 KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
+
+#: What a report concludes: every motion proven valid, a violation of severity error, or
+#: nothing to check (a program without motions is never called valid: nothing was proven).
+Verdict = Literal["valid", "not_valid", "no_motion"]
+
+#: The words of each verdict for a reader (the command line, the page).
+VERDICT_TEXT: dict[str, str] = {
+    "valid": "valid",
+    "not_valid": "NOT valid",
+    "no_motion": "no motion: nothing was checked",
+}
 
 Axis = Literal["rho1", "rho2", "rho3"]
 Vec3 = tuple[float, float, float]
@@ -93,6 +107,15 @@ class Summary(_Model):
 #: Above this a λ is printed as ``>1e6`` in text (a posture next to a singularity: the
 #: number's digits say nothing a machinist can use); JSON keeps the number.
 LAMBDA_TEXT_MAX = 1e6
+
+
+def duration_text(seconds: float) -> str:
+    """A duration as a machinist reads a job's time, ``h:mm:ss.s``: ``4:24:34.9`` rather
+    than ``15874.87 s``."""
+    tenths = round(seconds * 10)
+    hours, rest = divmod(tenths, 36000)
+    minutes, rest = divmod(rest, 600)
+    return f"{hours}:{minutes:02d}:{rest // 10:02d}.{rest % 10}"
 
 
 def lambda_text(value: float) -> str:
@@ -171,11 +194,20 @@ class TrajectoryData(_Model):
 class Report(_Model):
     """The whole answer of ``pkmcheck validate`` and of the service.
 
-    ``ok`` is true iff no violation has severity ``error``. ``events`` groups the
-    violations of consecutive motions (same check, same joint), in program order.
+    ``ok`` is true iff the program makes at least one motion and no violation has
+    severity ``error``; ``verdict`` says which of the three cases holds (``no_motion``:
+    an empty program, or one without motions, has nothing proven and is not ``ok``).
+    ``events`` groups the violations of consecutive motions (same check, same joint), in
+    program order.
     """
 
     ok: bool
+    verdict: Verdict
+    headline: str | None = Field(
+        default=None,
+        description="what is wrong and where, in table terms (which edge of the table the "
+        "path leaves, by how much, on which lines); None when nothing is",
+    )
     machine: MachineDescription
     program: ProgramInfo
     summary: Summary

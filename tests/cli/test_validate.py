@@ -49,6 +49,8 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
     assert rc == 1
     assert set(out) == {
         "ok",
+        "verdict",
+        "headline",
         "machine",
         "program",
         "summary",
@@ -58,6 +60,7 @@ def test_json_report(files: dict[str, Path], capsys: pytest.CaptureFixture[str])
         "trajectory",
     }
     assert out["ok"] is False
+    assert out["verdict"] == "not_valid"
     assert out["machine"]["joint_limits"] == [[-99.9, 260], [-100, 380]]
     assert out["program"]["motions"] == 2 and out["program"]["units"] == "mm"
     assert out["program"]["extent"] == {"min": [0.0, 0.0, 0.0], "max": [73.0, 127.0, 0.0]}
@@ -199,3 +202,132 @@ def test_jobs_option(
         main(["validate", str(files["valid"]), "--jobs", "0"])
     assert exc.value.code == 2
     assert "--jobs: expected a whole number of threads ≥ 1, got '0'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("text", "lines"),
+    [("", 0), ("G21 G90\nM3 S1000\nM8\nM30\n", 4), ("%\n(only a comment)\n%\n", 3)],
+)
+def test_a_program_without_motions_is_not_valid(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, lines: int
+) -> None:
+    path = tmp_path / "nothing.ngc"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert out == (f"{path}: no motion: nothing was checked (machine isotropic, {lines} "
+                   "lines, 0 motions)\n")
+    assert main(["validate", str(path), "--format", "json"]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert (report["ok"], report["verdict"]) == (False, "no_motion")
+    assert report["program"]["motions"] == 0
+
+
+def test_a_binary_file_is_one_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "part.ngc"
+    # an ELF header: DEL at byte 0, then zeros
+    path.write_bytes(b"\x7fELF\x02\x01\x01" + b"\x00" * 9 + b"G0 X1\n" * 20)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f"{path}:1:1: error: not a G-code text file: binary data from byte 0 "
+                   "(code 127); 13 of its first 136 bytes are control characters no "
+                   "program holds\n")
+
+
+def test_a_utf16_file_is_not_text_and_a_stray_control_stays_positioned(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    utf16 = tmp_path / "notepad.ngc"
+    utf16.write_bytes("G21\nG0 X1\nM2\n".encode("utf-16-le"))
+    assert main(["validate", str(utf16)]) == 2
+    assert capsys.readouterr().err.startswith(
+        f"{utf16}:1:2: error: not a G-code text file: binary data from byte 1 (code 0)"
+    )
+    stray = tmp_path / "stray.ngc"
+    stray.write_bytes(b"G21 G90\nG0 X1\nG1 X2 F100\x01\nM2\n")
+    assert main(["validate", str(stray)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{stray}:3:11: error: bad character (code 1)")
+
+
+def test_the_summary_says_when_the_program_is_in_inches(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    samples = Path(__file__).resolve().parents[2] / "samples"
+    tools = str(samples / "tools.tbl")
+    assert main(["validate", str(samples / "pocket-inch.ngc"), "--tools", tools]) == 0
+    inch = capsys.readouterr().out.splitlines()[0]
+    assert main(["validate", str(samples / "pocket-mm.ngc"), "--tools", tools]) == 0
+    mm = capsys.readouterr().out.splitlines()[0]
+    assert ", 28 lines, program in inches (G20; figures in mm), 2214.228 mm, " in inch
+    assert "inch" not in mm
+    # the same toolpath: the rest of the line is the same
+    assert inch.replace(", program in inches (G20; figures in mm)", "").split(": ", 1)[1] \
+        == mm.split(": ", 1)[1]
+
+
+def test_notices_that_change_the_answer_come_first_and_ignored_words_are_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    prog = str(Path(__file__).resolve().parents[2] / "samples" / "pocket-mm.ngc")
+    assert main(["validate", prog]) == 0
+    notices = capsys.readouterr().err.splitlines()
+    assert notices == [
+        f"{prog}:7: notice: the first motion is checked from the initial position (0, 0, 0) "
+        "mm, machine coordinates, from the machine description",
+        f"{prog}:5: notice: G43 uses tool 1, but no tool table was given: checked with "
+        "zero tool length",
+        f"{prog}:4: notice: T (tool select) read; the tool is only used by G43 without H",
+        f"{prog}:4: notice: M6 tool change: no motion is made for it (the tool-change "
+        "position is not modelled); lengths apply with G43",
+        f"{prog}:6: notice: read but not part of the motion model, nothing to check: M3 "
+        "(spindle) line 6, S (spindle speed) line 6, M5 (spindle) line 26",
+    ]
+
+
+def test_the_motion_bound_names_its_option_and_the_line_it_was_crossed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 70,000 lines: read by the fast path in chunks, where the line being executed is not
+    # the one that crossed the bound
+    path = tmp_path / "long.ngc"
+    path.write_text("G21 G90 F1000\n" + "".join(f"G1 X{i % 7} Y{i % 5}\n" for i in range(70_000))
+                    + "M2\n")
+    assert main(["validate", str(path), "--max-motions", "50,000"]) == 2
+    assert capsys.readouterr().err == (
+        f"{path}:50002:1: error: the program does not end within its bounds: more than "
+        "50,000 motions by line 50002 (the bound is set by --max-motions: raise it for a "
+        "program this long; else an endless loop?)\n")
+    assert main(["validate", str(path), "--max-motions", "70001", "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["program"]["motions"] == 70_000
+
+
+@pytest.mark.parametrize(("sample", "program", "expected"), [
+    # line 7 is G1 X-150 Y190 from Y210: its stretch between Y 207.6 and 192.2 is out of
+    # the zone, 25.8 mm past the table square's +Y edge (side 363.7 mm, centred on zero)
+    ("line-dips-out.ngc", None,
+     "The path leaves the table past its +Y edge by about 25.8 mm (line 7)"),
+    # down to Z-200 and back up: both moves are partly below the travel of ±150 mm
+    (None, "G21 G90\nG0 X0 Y0 Z5\nG1 Z-200 F300\nG0 Z5\nM2\n",
+     "Z goes below its travel by 50.0 mm (lines 3–4)"),
+    # X250 is 68.1 mm past the square's +X edge; X-250 is still in the useful workspace
+    (None, "G21 G90\nG0 X0 Y0 Z5\nG1 X250 F300\nG1 X-250\nG0 X0\nM2\n",
+     "The path leaves the table past its +X edge by about 68.1 mm (lines 3–4)"),
+])
+def test_the_verdict_says_where_in_table_terms(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], sample: str | None,
+    program: str | None, expected: str,
+) -> None:
+    if sample is not None:
+        path = Path(__file__).resolve().parents[2] / "samples" / sample
+    else:
+        path = tmp_path / "p.ngc"
+        path.write_text(program or "")
+    assert main(["validate", str(path)]) == 1
+    second = capsys.readouterr().out.splitlines()[1]
+    then = ("no XY placement changes it: change the Z offset or the tool length"
+            if expected.startswith("Z") else
+            "pkmcheck fit finds where it fits (--nearest: the smallest move)")
+    assert second == f"  → {expected}; {then}"
+    assert main(["validate", str(path), "--format", "json"]) == 1
+    assert json.loads(capsys.readouterr().out)["headline"] == expected

@@ -347,6 +347,7 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
         client.post("/v1/validate", json={"program": sample("line-dips-out.ngc")})
         client.post("/v1/validate", json={"program": sample("arc-bulges-out.ngc")})
         client.post("/v1/validate", json={"program": sample("syntax-error.ngc")})
+        client.post("/v1/validate", json={"program": sample("no-motion.ngc")})
         client.get("/v1/machines/nope")
         after = client.get("/metrics")
     assert after.headers["content-type"].startswith("text/plain")
@@ -356,10 +357,11 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
         return _metric(text, name, **labels) - _metric(before, name, **labels)
 
     assert delta("pkmcheck_programs_validated_total", outcome="violations") == 2
-    assert delta("pkmcheck_program_lines_validated_total") == 11 + 10
+    assert delta("pkmcheck_programs_validated_total", outcome="no_motion") == 1
+    assert delta("pkmcheck_program_lines_validated_total") == 11 + 10 + 6
     assert delta("pkmcheck_violations_total", kind="joint_limit") == 2
     route = "/v1/validate"
-    assert delta("pkmcheck_http_requests_total", route=route, method="POST", status="200") == 2
+    assert delta("pkmcheck_http_requests_total", route=route, method="POST", status="200") == 3
     assert delta("pkmcheck_http_requests_total", route=route, method="POST", status="422") == 1
     assert (
         delta(
@@ -377,7 +379,7 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
             method="POST",
             status="200",
         )
-        == 2
+        == 3
     )
     assert re.search(r"^pkmcheck_jobs_in_progress 0\.0$", text, re.MULTILINE)
 
@@ -403,3 +405,30 @@ def test_openapi_and_docs(server: Server) -> None:
     body = spec["paths"]["/v1/validate"]["post"]["requestBody"]["content"]
     assert set(body) == {"application/json", "multipart/form-data"}
     assert "ValidateRequest" in spec["components"]["schemas"]
+
+
+@pytest.mark.parametrize("which", ["server", "limited"])
+@pytest.mark.parametrize("program", ["", "G21 G90\nM3 S1000\nM30\n"])
+def test_a_program_without_motions_gets_one_report_on_every_path(
+    which: str, program: str, request: pytest.FixtureRequest
+) -> None:
+    # `server` validates small bodies in its own process, `limited` never does: an empty
+    # form used to pass there for a small body and meet a process without machines
+    srv: Server = request.getfixturevalue(which)
+    headers = auth() if which == "limited" else {}
+    with srv.client(headers=headers) as client:
+        answers = [
+            client.post("/v1/validate", json={"program": program}),
+            client.post("/v1/validate", files={"program": ("p.ngc", program.encode())}),
+            client.post("/v1/validate", data={"program": program},
+                        files={"tools": ("t.tbl", b"")}),
+        ]
+    for r in answers:
+        assert r.status_code == 200, r.text
+        assert r.headers["x-pkmcheck-ok"] == "false"
+    reports = [r.json() for r in answers]
+    assert reports[0]["verdict"] == "no_motion"
+    assert reports[0]["ok"] is False
+    assert reports[0]["program"]["motions"] == 0
+    assert reports[1] == reports[0] == reports[2]
+    assert reports[0] == library_report(program)

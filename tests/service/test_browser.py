@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -69,7 +70,16 @@ def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_
 
     verdict = page.text_content("#verdict") or ""
     assert verdict.startswith("Invalid: 1 error")
+    # the duration as the command line prints it (18.349 s), and the length with its unit
+    figures = dict(zip(page.locator("#figures dt").all_text_contents(),
+                       page.locator("#figures dd").all_text_contents(), strict=True))
+    assert figures["duration"] == "0:00:18.3"
+    assert figures["length"].endswith(" mm")
     assert "bad" in (page.get_attribute("#verdict", "class") or "")
+    # what is wrong in table terms, before the joint terms of the events
+    assert page.text_content("#headline") == (
+        "The path leaves the table past its +Y edge by about 25.8 mm (line 7). Find a "
+        "placement looks for where it fits.")
 
     rows = page.query_selector_all("#violations tbody tr")
     assert len(rows) == 1
@@ -118,3 +128,74 @@ def test_program_errors_are_shown_next_to_the_source(server: Server, browser: Br
     assert text.startswith("line 3, column")
     assert "G1 X20 Q" in text  # the source line, with a caret under the column
     assert page.is_hidden("#result")
+
+
+def test_a_program_without_motions_is_shown_neutral(server: Server, browser: Browser) -> None:
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.fill("#program-text", "G21 G90\nM3 S1000\nM30\n")
+    page.click("#validate")
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    assert page.text_content("#verdict") == (
+        "No motion: nothing was checked (the program makes no move)"
+    )
+    assert page.get_attribute("#verdict", "class") == "neutral"
+    # grey, neither the green of a valid program nor the red of a failed one
+    assert page.eval_on_selector("#verdict", "e => getComputedStyle(e).color") == "rgb(87, 96, 106)"
+    assert page.is_hidden("#no-violations")
+    assert page.is_hidden("#headline")
+    # the spindle words are one notice, not one each
+    assert page.locator("#notices li").all_text_contents() == [
+        "line 2: read but not part of the motion model, nothing to check: M3 (spindle) "
+        "line 2, S (spindle speed) line 2"]
+
+
+def test_a_binary_file_is_one_error_on_the_page(
+    server: Server, browser: Browser, tmp_path: Path
+) -> None:
+    # the start of a real executable, as a user might pick it by mistake
+    binary = tmp_path / "a.out"
+    binary.write_bytes(Path(sys.executable).resolve().read_bytes()[:4096])
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.set_input_files("#program-file", str(binary))
+    expect(page.locator("#program-text")).to_have_value(re.compile("ELF"))
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
+    items = page.query_selector_all("#error-list li")
+    assert len(items) == 1
+    text = items[0].text_content() or ""
+    assert text.startswith("line 1, column 1: not a G-code text file: binary data from byte 0")
+    assert items[0].query_selector("pre") is None  # no garbled source line under it
+    assert page.is_hidden("#result")
+
+
+def test_the_custom_machine_box_holds_the_documented_sample(
+    server: Server, browser: Browser
+) -> None:
+    import json
+
+    sample = (SAMPLES / "custom-machine.json").read_text()
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    expect(page.locator("#machine option").nth(3)).to_be_attached()
+    page.select_option("#machine", "__custom__")
+    assert page.is_visible("#machine-json") and page.is_visible("#machine-help")
+    assert json.loads(page.input_value("#machine-json")) == json.loads(sample)
+    # the diagram the help links is the sample's
+    served = page.request.get(f"{server.url}/static/machine-fields.svg")
+    assert served.ok and served.body() == (SAMPLES / "custom-machine.svg").read_bytes()
+    page.fill("#program-text", (SAMPLES / "pocket-mm.ngc").read_text())
+    page.click("#validate")
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    assert (page.text_content("#verdict") or "").startswith("Valid")
+    assert "custom-380" in (page.text_content("#figures") or "")
+    # a bad field is named by its path
+    bad = json.loads(sample)
+    bad["legs"][0]["length"] = 0
+    page.fill("#machine-json", json.dumps(bad))
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
+    title = page.text_content("#error-title") or ""
+    assert title.startswith("The machine description is not usable: bad machine: ")
+    assert title.endswith("(field machine.legs.0.length)")

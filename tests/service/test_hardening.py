@@ -73,7 +73,7 @@ def test_every_route_stops_a_huge_cycle_at_the_motions_budget(limited: Server) -
     for route, answer in answers.items():
         body = problem(answer, 422)
         assert f"more than {MAX_MOTIONS:,} motions" in body["detail"], (route, body)
-        assert f"PKMCHECK_MAX_MOTIONS = {MAX_MOTIONS:,}" in body["detail"], (route, body)
+        assert "set by PKMCHECK_MAX_MOTIONS" in body["detail"], (route, body)
 
 
 def test_a_long_program_without_loops_is_within_the_lines_budget(limited: Server) -> None:

@@ -13,11 +13,11 @@ import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from pkmcheck.errors import BudgetError, Diagnostic, GcodeError
+from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
+from pkmcheck.errors import BudgetError, Diagnostic, GcodeError, NotTextError
 from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
-from pkmcheck.gcode.interpreter import DEFAULT_MAX_MOTIONS
 from pkmcheck.gcode.lexer import read_text
 from pkmcheck.gcode.lines import LineInterpreter
 from pkmcheck.gcode.motions import InterpretedProgram
@@ -37,8 +37,6 @@ _READ_AHEAD_FROM = 65536
 #: of the reading, so two readers beside the executing thread use two cores better than
 #: one (10⁶ lines on 2 cores: 0.45 → 0.40 s).
 _READERS = 2
-#: Default bound on executed lines (a loop that makes no motion stops there).
-DEFAULT_MAX_LINES = 20_000_000
 #: A line whose first word is an O-word (after an optional '/' and N number).
 _OLINE = re.compile(r"^[ \t\r]*/?[ \t\r]*(?:[nN][ \t0-9.]*)?[oO]")
 
@@ -53,6 +51,46 @@ def _as_bytes(source: str | bytes) -> bytes:
         return bytes(source)
     # lone surrogates (from bytes decoded with surrogateescape, or arbitrary str) survive
     return source.encode("utf-8", errors="surrogatepass")
+
+
+#: How much of a program's start :func:`refuse_binary` reads, bytes: a binary file shows
+#: itself there (headers, tables of zeros), and reading more would cost a large program.
+BINARY_SAMPLE = 65536
+#: Bytes no G-code text holds: C0 controls but tab, line feed, vertical tab, form feed and
+#: carriage return, and DEL. (LinuxCNC refuses each outside a comment; NUL ends a line.)
+_NOT_TEXT = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
+_TEXT_BYTES = bytes(b for b in range(256) if not _NOT_TEXT.match(bytes([b])))
+
+
+def refuse_binary(data: bytes, name: str) -> None:
+    """One error for a file that is not text (an executable, an image, a UTF-16 file),
+    instead of a hundred bad characters.
+
+    The first :data:`BINARY_SAMPLE` bytes decide: more than 1 % of them (and at least 8)
+    are bytes no text holds. A text program with a stray control character stays a text
+    program: its bad characters are errors at their lines, as LinuxCNC reports them.
+
+    Raises
+    ------
+    NotTextError
+        ``not a G-code text file``, at the line and column of the first such byte, with
+        its offset in the file.
+    """
+    sample = data[:BINARY_SAMPLE]
+    bad = len(sample.translate(None, _TEXT_BYTES))  # what is left once text is deleted
+    if bad < max(8, len(sample) / 100):
+        return
+    found = _NOT_TEXT.search(sample)
+    assert found is not None  # bad > 0
+    offset = found.start()
+    line = sample.count(b"\n", 0, offset) + 1
+    column = offset - (sample.rfind(b"\n", 0, offset) + 1) + 1
+    raise NotTextError([Diagnostic(
+        line, column,
+        f"not a G-code text file: binary data from byte {offset} (code {sample[offset]}); "
+        f"{bad} of its first {len(sample)} bytes are control characters no program holds",
+        name,
+    )])
 
 
 class _StopError(Exception):
@@ -74,7 +112,8 @@ class _Runner:
 
     def __init__(self, data: bytes, machine: MachineSetup, tools: ToolTable | None,
                  name: str, fast: bool, max_motions: int, max_lines: int,
-                 dirs: SubroutineDirs, extra: SubroutineSources) -> None:
+                 dirs: SubroutineDirs, extra: SubroutineSources,
+                 settings: Mapping[str, str] | None = None) -> None:
         main = Source.from_bytes(data)
         if fast and main.nlines >= _READ_AHEAD_FROM:
             from concurrent.futures import ThreadPoolExecutor  # large programs only
@@ -86,6 +125,10 @@ class _Runner:
         self.names: dict[str, str] = {"": name}
         self.interp = LineInterpreter(machine, tools, name, capacity=main.nlines + 16)
         self.interp.max_motions = max_motions
+        named = {"max_motions": "the interpreter's default", "max_lines": "the interpreter's "
+                 "default", **(settings or {})}
+        self.interp.motions_setting = named["max_motions"]
+        self.lines_setting = named["max_lines"]
         self.flow = Flow(self.interp.params, self._find_file, self.interp.set_call_lines)
         self.fast = fast
         self.max_lines = max_lines
@@ -146,18 +189,28 @@ class _Runner:
 
     def _budget(self) -> None:
         interp = self.interp
-        if interp.out.count + interp.extra_turns > interp.max_motions:
+        out = interp.out
+        line = interp.line
+        if out.count + interp.extra_turns > interp.max_motions:
             what = f"more than {interp.max_motions:,} motions"
             bound, limit = "max_motions", interp.max_motions
+            setting = interp.motions_setting
+            # the line of the first motion beyond the bound (the fast path reads a chunk
+            # of lines at once: the line being executed is not where it was crossed)
+            if out.count:
+                line = out.line_of(min(max(interp.max_motions - interp.extra_turns, 0),
+                                       out.count - 1))
         elif self.executed > self.max_lines:
             what = f"more than {self.max_lines:,} executed lines"
             bound, limit = "max_lines", self.max_lines
+            setting = self.lines_setting
         else:
             return
         loop = self.flow.loop_line
-        where = "this loop runs on" if loop else "the bound on the program's size"
-        raise _StopError(loop or interp.line, 1, f"the program does not end within its bounds: "
-                    f"{what} ({where}; an endless loop?)", bound, limit)
+        where = f"this loop runs on; {what} by line {line}" if loop else f"{what} by line {line}"
+        raise _StopError(loop or line, 1, f"the program does not end within its bounds: "
+                         f"{where} (the bound is set by {setting}: raise it for a program "
+                         "this long; else an endless loop?)", bound, limit)
 
     def _fast_run(self, src: Source, i: int, state: list[int]) -> int:
         """Try the fast path at line ``i``; returns the next line (``i`` if not taken)."""
@@ -247,6 +300,7 @@ class _Runner:
                     executed = self.executed
                     if j > i:
                         i = j
+                        interp.line = j  # the last line the fast path read (1-based)
                         self._budget()
                         continue
                 executed += 1
@@ -285,16 +339,18 @@ class _Runner:
 def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
         name: str = "<program>", fast: bool = True, max_motions: int = DEFAULT_MAX_MOTIONS,
         max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
-        subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
+        subroutine_sources: SubroutineSources | None = None,
+        bound_settings: Mapping[str, str] | None = None) -> InterpretedProgram:
     """See :func:`interpret`; ``fast=False`` uses the general path only."""
     try:
         data = _as_bytes(source)
     except Exception:  # pragma: no cover - str.encode with surrogatepass does not fail
         raise GcodeError([Diagnostic(1, 1, "the program is not text", name)]) from None
+    refuse_binary(data, name)
     if tools is None:
         tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
-                     subroutine_dirs, subroutine_sources or {})
+                     subroutine_dirs, subroutine_sources or {}, bound_settings)
     try:
         interp = runner.interp
         try:
@@ -337,7 +393,8 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
 def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | None = None,
               *, name: str = "<program>", max_motions: int = DEFAULT_MAX_MOTIONS,
               max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
-              subroutine_sources: SubroutineSources | None = None) -> InterpretedProgram:
+              subroutine_sources: SubroutineSources | None = None,
+              bound_settings: Mapping[str, str] | None = None) -> InterpretedProgram:
     """Turn a G-code program into the motions a LinuxCNC controller would execute.
 
     Parameters
@@ -367,6 +424,10 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
     subroutine_sources
         Extra subroutine files by name (``"name"`` or ``"name.ngc"`` -> text), searched
         before the folders.
+    bound_settings
+        What sets ``max_motions`` and ``max_lines`` for the user (``{"max_motions":
+        "PKMCHECK_MAX_MOTIONS"}``, ``"--max-motions"``): the refusal of a program beyond
+        a bound names it, so that the user knows what to raise.
 
     Returns
     -------
@@ -380,4 +441,4 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
     """
     return run(source, machine, tools, name=name, max_motions=max_motions,
                max_lines=max_lines, subroutine_dirs=subroutine_dirs,
-               subroutine_sources=subroutine_sources)
+               subroutine_sources=subroutine_sources, bound_settings=bound_settings)

@@ -180,7 +180,16 @@ from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.pipeline import check_tolerance
-from pkmcheck.report import Notice, ProgramInfo, Report, Summary, TrajectoryData
+from pkmcheck.report import (
+    Event,
+    Notice,
+    ProgramInfo,
+    Report,
+    Summary,
+    TrajectoryData,
+    Verdict,
+    Violation,
+)
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
@@ -257,6 +266,27 @@ def _threads(workers: int, n: int) -> Iterator[ThreadPoolExecutor | None]:
         yield pool
 
 
+def _headline(violations: list[Violation], events: list[Event], machine: MachineDescription,
+              summary: Summary) -> str | None:
+    """:func:`pkmcheck.verdict.headline` on the machine's table, in program coordinates
+    (the inscribed square through the carrier and the table origin, less G54)."""
+    if not any(v.severity == "error" for v in violations):
+        return None
+    from pkmcheck.verdict import headline
+    from pkmcheck.zone import useful_zone
+    from pkmcheck.zone.model import Square
+
+    square = useful_zone(machine).inscribed_square
+    assert machine.table_origin is not None  # resolved
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    g54 = machine.offset("G54")
+    centre = (sign * (square.center[0] - machine.table_origin[0]) - g54[0],
+              sign * (square.center[1] - machine.table_origin[1]) - g54[1])
+    z = summary.joints["rho3"] if summary.joints is not None else None
+    return headline(violations, events, Square(centre, square.side),
+                    tuple(machine.z_travel), z)  # type: ignore[arg-type]
+
+
 @_gc_paused
 def validate_program(
     program: InterpretedProgram,
@@ -292,7 +322,9 @@ def validate_program(
     Returns
     -------
     Report
-        ``ok`` iff no violation of severity ``error``. A failed validation is a result.
+        ``ok`` iff the program makes a motion and no violation has severity ``error``
+        (``verdict`` tells ``no_motion`` from ``not_valid``). A failed validation is a
+        result.
 
     Raises
     ------
@@ -328,7 +360,9 @@ def validate_program(
     un = unreachable_of(stretches)
     un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
     violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest)
-    notices = [Notice(line=n.line, message=n.message) for n in program.notices]
+    # what the validation assumed comes before the interpreter's remarks (which put their
+    # own assumptions first and the words outside the motion model last)
+    notices: list[Notice] = []
     if len(motions):
         x0, y0, z0 = (float(v) for v in motions.start[0])
         notices.append(
@@ -356,6 +390,7 @@ def validate_program(
         st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
     )
     notices.extend(extra)
+    notices.extend(Notice(line=n.line, message=n.message) for n in program.notices)
     summary = Summary(
         errors=errors,
         warnings=len(violations) - errors,
@@ -377,12 +412,18 @@ def validate_program(
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
         traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+    verdict: Verdict = (
+        "no_motion" if len(motions) == 0 else "valid" if errors == 0 else "not_valid"
+    )
+    events = group_events(violations)
     report = Report(
-        ok=errors == 0,
+        ok=verdict == "valid",
+        verdict=verdict,
+        headline=_headline(violations, events, resolved, summary),
         machine=resolved,
         program=info,
         summary=summary,
-        events=group_events(violations),
+        events=events,
         violations=violations,
         notices=notices,
         trajectory=traj,
