@@ -1,5 +1,5 @@
 """The ``pkmcheck`` console script: ``zone``, ``compare``, ``motions``, ``validate``, ``fit``,
-``serve``.
+``linuxcnc``, ``filter``, ``serve``.
 
 Every command turns library errors into ``FILE:LINE:COL: error: MESSAGE`` (or
 ``pkmcheck: error: MESSAGE`` for errors without a position) on stderr and exit status 2;
@@ -17,7 +17,7 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
-from pkmcheck.cli import fit, motions, serve, validate, zone
+from pkmcheck.cli import fit, linuxcnc, motions, serve, validate, zone
 from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
 from pkmcheck.errors import PkmcheckError, SourceError
 
@@ -42,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     # Each module registers its own sub-commands with a handler returning the exit status.
-    for module in (zone, motions, validate, fit, serve):
+    for module in (zone, motions, validate, fit, linuxcnc, serve):
         module.add_commands(sub)
     return parser
 

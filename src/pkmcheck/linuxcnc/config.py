@@ -1,0 +1,426 @@
+"""A LinuxCNC 2.9 configuration for a machine pkmcheck knows (docs/linuxcnc.md).
+
+:func:`linuxcnc_config` returns the files of the configuration folder by name: the INI,
+the HAL files, the kinematics module's C source, the tool table, the parameter file and,
+for a machine given as a file, its description. Every figure comes from the machine
+description as pkmcheck resolves it (``pkmcheck zone``): the joint limits are the
+machine's, the axis limits its inscribed square in machine coordinates, the home its
+initial position, the work offsets and stored positions its own. The program filter is
+``pkmcheck filter`` on the same machine, so that AXIS loads only what pkmcheck certified.
+
+:func:`check_expressible` refuses a machine the generated kinematics module cannot hold,
+naming the field.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pkmcheck.errors import MachineError
+from pkmcheck.frames import machine_to_table
+from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
+from pkmcheck.kinematics.morphology import Prr2Kinematics, kinematics_for
+from pkmcheck.linuxcnc.kins import PARAMETERS, component_name, component_source
+from pkmcheck.zone import UsefulZone
+
+__all__ = [
+    "ACCELERATION_MM_S2",
+    "INI_NAME",
+    "SERVO_PERIOD_NS",
+    "check_expressible",
+    "linuxcnc_config",
+    "parameter_file",
+]
+
+#: The INI file's name in the configuration folder.
+INI_NAME = "pkmcheck.ini"
+#: Servo (and trajectory) period, ns: LinuxCNC's usual 1 kHz.
+SERVO_PERIOD_NS = 1_000_000
+#: The acceleration given to every joint and axis, mm/s²: the machine description has
+#: none, so this is a placeholder to set from the drives (docs/linuxcnc.md).
+ACCELERATION_MM_S2 = 2000.0
+#: Least ``|sin|`` of the legs' angle (and of a leg to its rail's normal) at home: below
+#: it the circle intersection loses digits, and the mode is a matter of rounding.
+_MODE_MARGIN = 1e-6
+
+
+def _num(value: float) -> str:
+    """A number as the INI and HAL files hold it: the shortest text that reads back
+    exactly (LinuxCNC parses it with strtod)."""
+    return repr(float(value))
+
+
+def _joint_box(machine: MachineDescription) -> tuple[tuple[float, float], ...]:
+    if machine.joint_limits is None:
+        raise ValueError("resolve the machine first (its joint_limits are not set)")
+    (lo1, hi1), (lo2, hi2) = machine.joint_limits
+    return ((lo1, hi1), (lo2, hi2), machine.z_travel)
+
+
+def home_joints(machine: MachineDescription) -> tuple[float, float, float]:
+    """The joints at the machine's initial position (where the configuration homes)."""
+    xyz = np.asarray([machine.initial_position], dtype=np.float64)
+    joints, ok = kinematics_for(machine).inverse_kinematics(machine_to_table(machine, xyz))
+    if not bool(ok[0]):
+        return (math.nan, math.nan, float(xyz[0, 2]))
+    return (float(joints[0, 0]), float(joints[0, 1]), float(xyz[0, 2]))
+
+
+def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
+    """Refuse a (resolved) machine the generated configuration cannot hold (``source``:
+    where it came from, for messages).
+
+    - The configuration homes at the initial position: its joints must lie inside the
+      joint limits (and Z inside ``z_travel``).
+    - The kinematics module keeps one assembly mode ``τ`` and one working mode ``σ_i``
+      per leg: its forward kinematics answers only postures in those modes, and LinuxCNC
+      computes the world position at home with it. The posture at the initial position
+      must therefore be in the machine's assembly mode, with no leg perpendicular to
+      its rail; else LinuxCNC would believe the table elsewhere than pkmcheck does.
+      (Joint pairs of the limits where the legs do not meet are not refused: in world
+      mode LinuxCNC commands the joints through the inverse kinematics only.)
+
+    Raises
+    ------
+    MachineError
+        Naming the field at fault and a joint pair where it fails.
+    """
+    box = _joint_box(machine)
+    home = home_joints(machine)
+    names = ("rho1", "rho2", "rho3")
+    for k, (value, (lo, hi)) in enumerate(zip(home, box, strict=True)):
+        if not lo <= value <= hi:
+            where = "unreachable" if math.isnan(value) else f"{names[k]} = {value:.6g} mm"
+            raise MachineError(
+                "initial_position",
+                f"the LinuxCNC configuration homes at the initial position "
+                f"{list(machine.initial_position)}, where {where}, outside the joint "
+                f"limits [{lo:.6g}, {hi:.6g}] mm",
+                source=source or machine.name,
+            )
+    if machine.morphology != "prr2":
+        return
+    kin = Prr2Kinematics.from_machine(machine)
+    joints = np.asarray([home[:2]], dtype=np.float64)
+    # the posture at the initial position, as the inverse kinematics builds it
+    point = machine_to_table(machine, np.asarray([machine.initial_position]))
+    v = point[:, None, :] - kin.slider_positions(joints)  # (1, leg, xy)
+    cross = float(v[0, 0, 0] * v[0, 1, 1] - v[0, 0, 1] * v[0, 1, 0]) / float(
+        np.prod(kin.leg_lengths)
+    )
+    along = np.einsum("nij,ij->ni", v, kin.rail_directions)[0] / kin.leg_lengths
+    at = f"at the initial position {list(machine.initial_position)}"
+    if not machine.assembly_mode * cross > _MODE_MARGIN:
+        raise MachineError(
+            "assembly_mode",
+            f"{at} the mechanism is not assembled in mode {machine.assembly_mode} (its legs' "
+            f"cross product has sign {int(np.sign(cross))}): the LinuxCNC kinematics "
+            "module, which resolves the forward kinematics in that mode, would home "
+            "elsewhere",
+            source=source or machine.name,
+        )
+    for leg in range(2):
+        if not machine.legs[leg].working_mode * float(along[leg]) > _MODE_MARGIN:
+            raise MachineError(
+                f"legs.{leg}.working_mode",
+                f"{at} leg {leg + 1} is perpendicular to its rail (a serial singularity): "
+                "the LinuxCNC kinematics module cannot tell its working mode there",
+                source=source or machine.name,
+            )
+
+
+def _kins_setp(machine: MachineDescription) -> list[str]:
+    """``setp`` lines giving the kinematics module the machine's geometry."""
+    name = component_name(machine.morphology)
+    assert machine.table_origin is not None
+    values: dict[str, float | int] = {
+        "table-origin-x": machine.table_origin[0],
+        "table-origin-y": machine.table_origin[1],
+        "carrier": -1 if machine.carrier == "table" else 1,
+    }
+    if machine.morphology == "prr2":
+        kin = Prr2Kinematics.from_machine(machine)
+        for i, leg in enumerate(machine.legs):
+            p = f"leg{i + 1}."
+            values[p + "origin-x"] = leg.rail_origin[0]
+            values[p + "origin-y"] = leg.rail_origin[1]
+            # the direction as pkmcheck computes it, so that both round alike
+            values[p + "dir-x"] = float(kin.rail_directions[i, 0])
+            values[p + "dir-y"] = float(kin.rail_directions[i, 1])
+            values[p + "length"] = leg.length
+            values[p + "working-mode"] = leg.working_mode
+        values["assembly-mode"] = machine.assembly_mode
+    out = []
+    for param, kind in PARAMETERS[machine.morphology]:
+        v = values[param]
+        out.append(f"setp {name}.{param} {int(v) if kind == 's32' else _num(v)}")
+    return out
+
+
+def parameter_file(machine: MachineDescription) -> str:
+    """LinuxCNC's parameter file (``[RS274NGC]PARAMETER_FILE``) holding the machine's
+    stored positions (G28 ``5161``–, G30 ``5181``–) and work offsets (G54 ``5221``–, each
+    next system 20 further), mm; G54 in use (``5220``)."""
+    rows: list[tuple[int, float]] = []
+    for base, name in ((5161, "G28"), (5181, "G30")):
+        rows += [(base + k, v) for k, v in enumerate(machine.stored_position(name))]
+    rows.append((5220, 1.0))
+    for n, name in enumerate(WORK_OFFSET_NAMES):
+        base = 5221 + 20 * n
+        rows += [(base + k, v) for k, v in enumerate(machine.offset(name))]
+    return "".join(f"{num}\t{value:.6f}\n" for num, value in rows)
+
+
+@dataclass(frozen=True)
+class ConfigInputs:
+    """What the configuration is made from besides the machine.
+
+    Attributes
+    ----------
+    out_dir
+        The configuration folder (absolute: the filter line names files in it).
+    machine_spec
+        How the filter names the machine: a preset's name, or the description file
+        written into the folder.
+    sim
+        Simulated joints (the motor commands looped back) instead of placeholders.
+    tool_table
+        The tool table's text (empty: no tools).
+    python
+        The Python that runs ``pkmcheck filter``.
+    """
+
+    out_dir: Path
+    machine_spec: str
+    sim: bool
+    tool_table: str
+    python: str
+
+
+def _filter_command(inputs: ConfigInputs) -> str:
+    words: Sequence[str] = [
+        inputs.python, "-m", "pkmcheck.cli", "filter",
+        "--machine", inputs.machine_spec,
+        "--tools", str(inputs.out_dir / "tool.tbl"),
+        "--var", str(inputs.out_dir / "pkmcheck.var"),
+    ]
+    return " ".join(shlex.quote(w) for w in words)
+
+
+def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) -> str:
+    assert machine.table_origin is not None
+    kins = component_name(machine.morphology)
+    box = _joint_box(machine)
+    home = home_joints(machine)
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    half = zone.inscribed_square.side / 2
+    centre = [sign * (zone.inscribed_square.center[k] - machine.table_origin[k]) for k in (0, 1)]
+    axis_limits = [(c - half, c + half) for c in centre] + [machine.z_travel]
+    rapid = machine.rapid_rate / 60.0
+    axis_speed = [rapid, rapid, min(rapid, machine.max_joint_speed[2] / 60.0)]
+    filt = _filter_command(inputs)
+    hal = ["pkmcheck.hal", "sim.hal" if inputs.sim else "drives.hal"]
+    lines = [
+        f"# LinuxCNC 2.9 configuration of machine {machine.name}, written by pkmcheck.",
+        "# World coordinates are pkmcheck's machine coordinates (mm); joints 0, 1, 2 are",
+        "# rho1, rho2, rho3. Regenerate it rather than editing the figures: they are the",
+        "# machine description's (pkmcheck zone gives the same).",
+        "",
+        "[EMC]",
+        f"MACHINE = pkmcheck-{machine.name}",
+        "VERSION = 1.1",
+        "DEBUG = 0",
+        "",
+        "[DISPLAY]",
+        "DISPLAY = axis",
+        "POSITION_OFFSET = RELATIVE",
+        "POSITION_FEEDBACK = ACTUAL",
+        "MAX_FEED_OVERRIDE = 1.2",
+        f"MAX_LINEAR_VELOCITY = {_num(rapid)}",
+        f"DEFAULT_LINEAR_VELOCITY = {_num(min(rapid, 25.0))}",
+        "INCREMENTS = 10mm 1mm 0.1mm 0.01mm",
+        f"PROGRAM_PREFIX = {inputs.out_dir}",
+        "",
+        "# AXIS runs every program through pkmcheck filter first: it loads only what",
+        "# pkmcheck certifies on this machine, and shows why not otherwise.",
+        "[FILTER]",
+        "PROGRAM_EXTENSION = .ngc,.nc,.tap G-code checked by pkmcheck",
+        f"ngc = {filt}",
+        f"nc = {filt}",
+        f"tap = {filt}",
+        "",
+        "[KINS]",
+        f"KINEMATICS = {kins}",
+        "JOINTS = 3",
+        "",
+        "[EMCMOT]",
+        "EMCMOT = motmod",
+        "COMM_TIMEOUT = 1.0",
+        f"SERVO_PERIOD = {SERVO_PERIOD_NS}",
+        "",
+        "[TASK]",
+        "TASK = milltask",
+        "CYCLE_TIME = 0.010",
+        "",
+        "[RS274NGC]",
+        "PARAMETER_FILE = pkmcheck.var",
+        "",
+        "[EMCIO]",
+        "EMCIO = io",
+        "CYCLE_TIME = 0.100",
+        "TOOL_TABLE = tool.tbl",
+        "",
+        "[HAL]",
+        *(f"HALFILE = {h}" for h in hal),
+        "",
+        "[TRAJ]",
+        "COORDINATES = X Y Z",
+        "LINEAR_UNITS = mm",
+        "ANGULAR_UNITS = degree",
+        f"DEFAULT_LINEAR_VELOCITY = {_num(min(rapid, 25.0))}",
+        f"MAX_LINEAR_VELOCITY = {_num(rapid)}",
+        f"DEFAULT_LINEAR_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+        f"MAX_LINEAR_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+        "",
+    ]
+    lines.append("# the inscribed square of the useful workspace, in machine coordinates")
+    for letter, (lo, hi), speed in zip("XYZ", axis_limits, axis_speed, strict=True):
+        lines += [
+            f"[AXIS_{letter}]",
+            f"MIN_LIMIT = {_num(lo)}",
+            f"MAX_LIMIT = {_num(hi)}",
+            f"MAX_VELOCITY = {_num(speed)}",
+            f"MAX_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+            "",
+        ]
+    lines.append("# the machine's joint limits (its useful zone) and joint speeds; it homes")
+    lines.append("# at its initial position (HOME_OFFSET: the joints there)")
+    for n, ((lo, hi), speed, h) in enumerate(
+        zip(box, machine.max_joint_speed, home, strict=True)
+    ):
+        lines += [
+            f"[JOINT_{n}]",
+            "TYPE = LINEAR",
+            f"MIN_LIMIT = {_num(lo)}",
+            f"MAX_LIMIT = {_num(hi)}",
+            f"MAX_VELOCITY = {_num(speed / 60.0)}",
+            f"MAX_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+            "FERROR = 1.0",
+            "MIN_FERROR = 0.25",
+            f"HOME = {_num(h)}",
+            f"HOME_OFFSET = {_num(h)}",
+            "HOME_SEARCH_VEL = 0",
+            "HOME_LATCH_VEL = 0",
+            "HOME_USE_INDEX = NO",
+            "HOME_SEQUENCE = 0",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def _core_hal(machine: MachineDescription) -> str:
+    kins = component_name(machine.morphology)
+    return "\n".join([
+        f"# Motion and kinematics of machine {machine.name}, written by pkmcheck.",
+        "",
+        "# the kinematics module (its source is in this folder: halcompile --install "
+        f"{kins}.c)",
+        "loadrt [KINS]KINEMATICS",
+        "# the motion controller; it creates the servo thread",
+        "loadrt [EMCMOT]EMCMOT servo_period_nsec=[EMCMOT]SERVO_PERIOD "
+        "num_joints=[KINS]JOINTS",
+        "",
+        "# the machine's geometry, as pkmcheck holds it",
+        *_kins_setp(machine),
+        "",
+        "addf motion-command-handler servo-thread",
+        "addf motion-controller servo-thread",
+        "",
+        "# emergency stop and tool changes looped back: replace with the machine's own",
+        "net estop-loop iocontrol.0.user-enable-out => iocontrol.0.emc-enable-in",
+        "net tool-prep-loop iocontrol.0.tool-prepare => iocontrol.0.tool-prepared",
+        "net tool-change-loop iocontrol.0.tool-change => iocontrol.0.tool-changed",
+        "",
+    ])
+
+
+_JOINT_NAMES = ("rho1 (leg 1's slide)", "rho2 (leg 2's slide)", "rho3 (the Z slide)")
+
+
+def _sim_hal() -> str:
+    lines = [
+        "# Simulated joints: each motor command is its own feedback, so the configuration",
+        "# runs as is (no drive, no following error). Use drives.hal on a real machine.",
+        "",
+    ]
+    for n, what in enumerate(_JOINT_NAMES):
+        lines += [
+            f"# joint {n}: {what}",
+            f"net j{n}-pos joint.{n}.motor-pos-cmd => joint.{n}.motor-pos-fb",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def _drives_hal() -> str:
+    lines = [
+        "# Drives of the real machine: PLACEHOLDERS. Nothing below is active until you",
+        "# replace each commented line with your hardware's pins (a Mesa card's",
+        "# hm2_*.pwmgen/stepgen/encoder, a servo amplifier's enable...). Joint n's motor",
+        "# command is in mm of its slide: joint.n.motor-pos-cmd; its measured position",
+        "# must come back on joint.n.motor-pos-fb (mm), else motion reports a following",
+        "# error as soon as it moves. The functions of the driver go on servo-thread,",
+        "# before motion-command-handler (addf ... servo-thread 0).",
+        "",
+    ]
+    for n, what in enumerate(_JOINT_NAMES):
+        lines += [
+            f"# joint {n}: {what}",
+            f"# net j{n}-pos-cmd joint.{n}.motor-pos-cmd => <your drive's position command>",
+            f"# net j{n}-pos-fb  <your encoder's position, mm> => joint.{n}.motor-pos-fb",
+            f"# net j{n}-enable  joint.{n}.amp-enable-out => <your drive's enable>",
+            f"# net j{n}-home-sw <your home switch> => joint.{n}.home-sw-in",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def linuxcnc_config(
+    machine: MachineDescription,
+    zone: UsefulZone,
+    inputs: ConfigInputs,
+    *,
+    description: tuple[str, str] | None = None,
+) -> Mapping[str, str]:
+    """The configuration folder's files, by name.
+
+    Parameters
+    ----------
+    machine
+        The resolved machine (joint limits and table origin filled in), already accepted
+        by :func:`check_expressible`.
+    zone
+        Its useful zone (for the inscribed square).
+    inputs
+        The folder, how the filter names the machine, sim or drives, the tool table.
+    description
+        The machine file's name in the folder and its text (``None`` for a preset,
+        which the filter names).
+    """
+    kins = component_name(machine.morphology)
+    files = {
+        INI_NAME: _ini(machine, zone, inputs),
+        "pkmcheck.hal": _core_hal(machine),
+        "sim.hal" if inputs.sim else "drives.hal": _sim_hal() if inputs.sim else _drives_hal(),
+        f"{kins}.c": component_source(machine.morphology),
+        "tool.tbl": inputs.tool_table,
+        "pkmcheck.var": parameter_file(machine),
+    }
+    if description is not None:
+        files[description[0]] = description[1]
+    return files

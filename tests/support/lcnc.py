@@ -1,0 +1,198 @@
+"""(Not named linuxcnc.py: the driver beside it imports LinuxCNC's module of that name.)
+
+Run a configuration ``pkmcheck linuxcnc --sim`` wrote in LinuxCNC itself, headless.
+
+The configuration is used as written, with two additions the tests need: its display is
+``linuxcnc_driver.py`` (homes, runs one program, records errors) and one more HAL file
+samples, every servo period, the commanded world position (``axis.L.pos-cmd``), the
+inverse kinematics of it (``joint.N.coarse-pos-cmd``) and the joint commands after
+LinuxCNC's cubic interpolator (``joint.N.pos-cmd``). ``halsampler`` prints six decimals,
+so each pin is scaled by 1000 first (nm resolution on mm values).
+
+LinuxCNC allows one instance per machine (its launcher kills the previous one by name and
+cleans up through /tmp/linuxcnc.lock): runs are serialised by a file lock. As root, the
+realtime process runs as ``nobody`` (``RTAPI_UID``). With libfaketime (``FAKETIME``
+``x10``) a run takes a tenth of its time with the same trajectory.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import pwd
+import shutil
+import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from tests.support.references import require
+
+__all__ = ["Run", "available", "install_kinematics", "require_linuxcnc", "run_program"]
+
+FloatArray = npt.NDArray[np.float64]
+
+LINUXCNC = "/usr/bin/linuxcnc"
+HALCOMPILE = "/usr/bin/halcompile"
+FAKETIME_LIB = "/usr/lib/x86_64-linux-gnu/faketime/libfaketime.so.1"
+DRIVER = Path(__file__).with_name("linuxcnc_driver.py")
+LOCK = "/tmp/pkmcheck-linuxcnc-tests.lock"
+#: The factor the pins are scaled by before sampling (halsampler's six decimals).
+SCALE = 1000.0
+#: Longest run, s (wall clock), launcher and shutdown included.
+RUN_TIMEOUT_S = 120.0
+
+_RECORD_HAL = """\
+# added by the tests: sample the world command, its IK and the interpolated joints
+loadrt scale count=9
+loadrt sampler depth=100000 cfg=fffffffff
+setp sampler.0.enable 0
+{lines}
+addf sampler.0 servo-thread
+"""
+_PINS = (
+    "axis.x.pos-cmd", "axis.y.pos-cmd", "axis.z.pos-cmd",
+    "joint.0.coarse-pos-cmd", "joint.1.coarse-pos-cmd", "joint.2.coarse-pos-cmd",
+    "joint.0.pos-cmd", "joint.1.pos-cmd", "joint.2.pos-cmd",
+)
+
+
+def available() -> bool:
+    """Whether LinuxCNC, halcompile and libfaketime are installed."""
+    return all(os.path.exists(p) for p in (LINUXCNC, HALCOMPILE, FAKETIME_LIB))
+
+
+def require_linuxcnc() -> None:
+    """Skip (locally) or fail (in CI) without LinuxCNC."""
+    require(available(), "LinuxCNC with halcompile and libfaketime",
+            "apt-get install linuxcnc-uspace linuxcnc-uspace-dev faketime")
+
+
+@cache
+def _installed(source: str) -> None:
+    """``halcompile --install`` of one kinematics source text (once per session)."""
+    name = "pkmprr2kins" if "pkmprr2kins" in source.split("\n", 1)[0] else "pkmpppkins"
+    build = Path(f"/tmp/pkmcheck-kins-build-{os.getpid()}")
+    build.mkdir(exist_ok=True)
+    (build / f"{name}.c").write_text(source)
+    subprocess.run([HALCOMPILE, "--install", f"{name}.c"], cwd=build, check=True,
+                   capture_output=True, timeout=120)
+    shutil.rmtree(build, ignore_errors=True)
+
+
+def install_kinematics(config: Path) -> None:
+    """Build and install the kinematics module whose source is in ``config``."""
+    (source,) = config.glob("pkm*kins.c")
+    _installed(source.read_text())
+
+
+@contextmanager
+def _one_linuxcnc() -> Iterator[None]:
+    with open(LOCK, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+@dataclass(frozen=True)
+class Run:
+    """What one run recorded.
+
+    Attributes
+    ----------
+    result
+        The driver's JSON: ``errors`` (LinuxCNC's operator errors), ``homed``,
+        ``finished``, ``home_position``, ``final_position``, ``overruns``...
+    tags : (K,)
+        The sampler's sample numbers (consecutive when nothing was lost).
+    world, coarse, joints : (K, 3)
+        ``axis.L.pos-cmd``, ``joint.N.coarse-pos-cmd``, ``joint.N.pos-cmd``, mm.
+    output
+        The launcher's stdout and stderr.
+    """
+
+    result: dict[str, object]
+    tags: npt.NDArray[np.int64]
+    world: FloatArray
+    coarse: FloatArray
+    joints: FloatArray
+    output: str
+
+
+def _prepare(config: Path, work: Path, axis_limit: float | None) -> Path:
+    """A copy of the INI with the driver as display and the recording HAL file added
+    (``axis_limit``: X and Y limits widened to ``±axis_limit``)."""
+    ini = (config / "pkmcheck.ini").read_text()
+    section = ""
+    lines = []
+    for k, pin in enumerate(_PINS):
+        lines += [f"setp scale.{k}.gain {SCALE}", f"addf scale.{k} servo-thread",
+                  f"net rec{k} {pin} => scale.{k}.in",
+                  f"net rec{k}-scaled scale.{k}.out => sampler.0.pin.{k}"]
+    (config / "record.hal").write_text(_RECORD_HAL.format(lines="\n".join(lines)))
+    out = []
+    for line in ini.splitlines():
+        if line.startswith("["):
+            section = line
+        if axis_limit is not None and section in ("[AXIS_X]", "[AXIS_Y]"):
+            if line.startswith("MIN_LIMIT = "):
+                line = f"MIN_LIMIT = {-axis_limit}"
+            elif line.startswith("MAX_LIMIT = "):
+                line = f"MAX_LIMIT = {axis_limit}"
+        if line.startswith("DISPLAY = "):
+            line = f"DISPLAY = {DRIVER}"
+        out.append(line)
+        if line.startswith("HALFILE = sim.hal"):
+            out.append("HALFILE = record.hal")
+    path = config / "test.ini"
+    path.write_text("\n".join(out) + "\n")
+    work.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
+                axis_limit: float | None = None) -> Run:
+    """Start LinuxCNC on ``config``, run ``program`` to its end, stop; what it recorded.
+
+    ``speed``: libfaketime's clock rate (1: real time); ``axis_limit``: widen the X and
+    Y axis limits to ``±axis_limit`` mm, so that only the joint limits guard the table.
+    """
+    ini = _prepare(config, work, axis_limit)
+    result_path, samples_path = work / "result.json", work / "samples.txt"
+    for p in (result_path, samples_path):
+        p.unlink(missing_ok=True)
+    env = dict(os.environ)
+    env.update({
+        "RUNTESTS": "1",
+        "PKM_PROGRAM": str(program),
+        "PKM_RESULT": str(result_path),
+        "PKM_SAMPLES": str(samples_path),
+        # a socket the unprivileged realtime process can create: in /tmp itself
+        "RTAPI_FIFO_PATH": f"/tmp/pkmcheck-rtapi-{os.getpid()}",
+    })
+    if os.geteuid() == 0:
+        env["RTAPI_UID"] = str(pwd.getpwnam("nobody").pw_uid)
+    if speed != 1:
+        env["LD_PRELOAD"] = FAKETIME_LIB
+        env["FAKETIME"] = f"+0 x{speed}"
+    with _one_linuxcnc():
+        proc = subprocess.run([LINUXCNC, str(ini)], env=env, capture_output=True, text=True,
+                              timeout=RUN_TIMEOUT_S, stdin=subprocess.DEVNULL)
+    output = proc.stdout + proc.stderr
+    if not result_path.exists():
+        raise AssertionError(f"LinuxCNC did not run the driver:\n{output[-4000:]}")
+    result = json.loads(result_path.read_text())
+    rows = [r.split() for r in samples_path.read_text().splitlines() if r.strip()]
+    data = np.array([[float(v) for v in r] for r in rows if len(r) == 1 + len(_PINS)])
+    data = data.reshape(-1, 1 + len(_PINS))
+    vals = data[:, 1:] / SCALE
+    return Run(result, data[:, 0].astype(np.int64), vals[:, 0:3], vals[:, 3:6], vals[:, 6:9],
+               output)
