@@ -23,7 +23,8 @@ import time
 
 import linuxcnc
 
-TIMEOUT_S = 60.0
+#: Longest wait for each step, s of LinuxCNC's clock (libfaketime's: ten times faster)
+TIMEOUT_S = 600.0
 
 
 def halcmd(*words):

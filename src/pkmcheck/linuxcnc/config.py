@@ -31,6 +31,7 @@ from pkmcheck.zone import UsefulZone
 
 __all__ = [
     "ACCELERATION_MM_S2",
+    "BLEND_TOLERANCE_MM",
     "INI_NAME",
     "SERVO_PERIOD_NS",
     "check_expressible",
@@ -40,6 +41,9 @@ __all__ = [
 
 #: The INI file's name in the configuration folder.
 INI_NAME = "pkmcheck.ini"
+#: The path blending tolerance of the start-up code (G64 P), mm: pkmcheck's default
+#: trajectory tolerance.
+BLEND_TOLERANCE_MM = 0.001
 #: Servo (and trajectory) period, ns: LinuxCNC's usual 1 kHz.
 SERVO_PERIOD_NS = 1_000_000
 #: The acceleration given to every joint and axis, mm/s²: the machine description has
@@ -270,6 +274,10 @@ def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) ->
         "",
         "[RS274NGC]",
         "PARAMETER_FILE = pkmcheck.var",
+        "# pkmcheck certifies the programmed path; LinuxCNC's blending (G64 without P)",
+        "# would cut corners as far as speed asks. Hold it to pkmcheck's tolerance: a",
+        "# program's own G64/G61 replaces this.",
+        f"RS274NGC_STARTUP_CODE = G64 P{BLEND_TOLERANCE_MM:g} Q{BLEND_TOLERANCE_MM:g}",
         "",
         "[EMCIO]",
         "EMCIO = io",

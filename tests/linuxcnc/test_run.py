@@ -1,0 +1,165 @@
+"""The configuration ``pkmcheck linuxcnc --sim`` writes, run in LinuxCNC itself.
+
+Each test starts LinuxCNC headless on a generated configuration (tests/support/lcnc.py),
+homes it, runs one short program and stops it. What LinuxCNC commanded is compared with
+pkmcheck: every servo period's inverse kinematics (``joint.N.coarse-pos-cmd``) equals
+pkmcheck's inverse kinematics of the commanded position (``axis.L.pos-cmd``) to 1e-6 mm,
+on every preset and a custom machine; the joint commands are LinuxCNC's cubic
+interpolation of those; a program pkmcheck certifies never trips LinuxCNC's joint checks,
+and one it refuses trips them on the line pkmcheck names.
+
+One module: LinuxCNC runs once per machine at a time (the helper also holds a file lock).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pkmcheck.cli.main import main
+from pkmcheck.frames import machine_to_table
+from pkmcheck.gcode import parse_tool_table
+from pkmcheck.kinematics.machine import MachineDescription, load_machine
+from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.linuxcnc.config import BLEND_TOLERANCE_MM
+from pkmcheck.pipeline import check_program
+from pkmcheck.zone import resolve_machine, useful_zone
+from tests.support.lcnc import Run, install_kinematics, require_linuxcnc, run_program
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLES = ROOT / "samples"
+WIDE = str(SAMPLES / "wide-limits.json")
+#: pkmcheck and LinuxCNC agree on every joint to this, mm (halsampler's resolution after
+#: the 1000x scaling is 1e-9 mm).
+JOINT_TOL_MM = 1e-6
+
+pytestmark = pytest.mark.slow
+
+
+def square_program(machine: MachineDescription) -> str:
+    """A short cut inside the machine's inscribed square (side ``s``): lines, a G3 and a
+    G2 arc, both bulging inwards; X spans 0.75 ``s``."""
+    zone = useful_zone(machine)
+    resolved = resolve_machine(machine)
+    assert resolved.table_origin is not None
+    s = zone.inscribed_square.side
+    cx, cy = (-(zone.inscribed_square.center[k] - resolved.table_origin[k]) for k in (0, 1))
+
+    def at(fx: float, fy: float) -> str:
+        return f"X{cx + fx * s:.4f} Y{cy + fy * s:.4f}"
+
+    # G64 P: LinuxCNC blends corners as far as speed asks otherwise (1.1 mm measured
+    # here); the configuration's start-up code asks for the same, but LinuxCNC 2.9 does
+    # not pass it to motion before a program sets it (docs/linuxcnc.md)
+    return "\n".join([
+        f"G21 G90 G17 G94 G64 P{BLEND_TOLERANCE_MM}",
+        f"G0 {at(0, 0)} Z5",
+        "G1 Z-1 F1200",
+        f"G1 {at(0.35, 0.2)} F6000",
+        f"G3 {at(0.35, -0.2)} I0 J{-0.2 * s:.4f}",
+        f"G1 {at(-0.3, -0.1)}",
+        f"G2 {at(-0.3, 0.1)} I0 J{0.1 * s:.4f}",
+        "G0 Z5",
+        "G0 X0 Y0",
+        "M2",
+        "",
+    ])
+
+
+@pytest.fixture(scope="module")
+def configs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The ``--sim`` configuration of every machine, its kinematics module installed."""
+    require_linuxcnc()
+    base = tmp_path_factory.mktemp("linuxcnc")
+    out = {}
+    for k, spec in enumerate(("isotropic", "biglide", "ppp", WIDE)):
+        cfg = base / f"cfg{k}"
+        assert main(["linuxcnc", "--machine", spec, "--out", str(cfg), "--sim",
+                     "--tools", str(SAMPLES / "tools.tbl")]) == 0
+        install_kinematics(cfg)
+        out[spec] = cfg
+    return out
+
+
+def assert_run_is_pkmchecks(run: Run, machine: MachineDescription) -> None:
+    """No error, nothing lost, and LinuxCNC's joints are pkmcheck's kinematics."""
+    assert run.result["errors"] == [], run.output[-3000:]
+    assert run.result["homed"] and run.result["finished"]
+    assert run.result["overruns"] == 0
+    assert len(run.tags) > 500
+    assert (np.diff(run.tags) == 1).all()  # every servo period, none lost
+    resolved = resolve_machine(machine)
+    joints, ok = kinematics_for(resolved).inverse_kinematics(
+        machine_to_table(resolved, run.world))
+    assert ok.all()
+    assert np.abs(joints - run.coarse[:, 0:2]).max() <= JOINT_TOL_MM
+    assert np.abs(run.world[:, 2] - run.coarse[:, 2]).max() <= JOINT_TOL_MM
+    # the joints commanded: LinuxCNC's cubic interpolation of the IK outputs c,
+    # joint[k] = (c[k-3] + 4 c[k-2] + c[k-1]) / 6
+    c = run.coarse
+    cubic = (c[:-3] + 4 * c[1:-2] + c[2:-1]) / 6
+    assert np.abs(cubic - run.joints[3:]).max() <= JOINT_TOL_MM
+    assert resolved.joint_limits is not None
+    for n, (lo, hi) in enumerate([*resolved.joint_limits, resolved.z_travel]):
+        assert lo <= run.joints[:, n].min() and run.joints[:, n].max() <= hi
+
+
+@pytest.mark.parametrize("spec", ["isotropic", "biglide", "ppp", WIDE])
+def test_certified_program_runs_and_joints_are_pkmchecks(
+    spec: str, configs: dict[str, Path], tmp_path: Path
+) -> None:
+    machine = load_machine(spec)
+    text = square_program(machine)
+    program = tmp_path / "square.ngc"
+    program.write_text(text)
+    assert check_program(text, machine).report.ok  # pkmcheck certifies it
+    run = run_program(configs[spec], program, tmp_path / "run")
+    assert_run_is_pkmchecks(run, machine)
+    # it went where the program goes (corners blended within G64 P), and ended at X0 Y0 Z5
+    zone = useful_zone(machine)
+    assert np.ptp(run.world[:, 0]) == pytest.approx(0.75 * zone.inscribed_square.side,
+                                                    abs=2 * BLEND_TOLERANCE_MM)
+    assert run.result["final_position"] == pytest.approx([0, 0, 5], abs=1e-9)
+    assert run.result["home_position"] == pytest.approx([0, 0, 0], abs=1e-9)
+
+
+def test_readme_sample_runs_with_its_tools(configs: dict[str, Path], tmp_path: Path) -> None:
+    """pocket-mm.ngc (tool change, G43, helix) on the isotropic machine, as the README."""
+    program = SAMPLES / "pocket-mm.ngc"
+    tools = parse_tool_table((SAMPLES / "tools.tbl").read_text())
+    assert check_program(program.read_bytes(), "isotropic", tools=tools).report.ok
+    run = run_program(configs["isotropic"], program, tmp_path / "run", speed=20)
+    assert_run_is_pkmchecks(run, load_machine("isotropic"))
+    # G43 H1: Z carries the 50 mm tool; the program's highest point is Z10
+    assert run.world[:, 2].max() == pytest.approx(60.0, abs=1e-6)
+
+
+def test_refused_program_trips_linuxcncs_joint_check_where_pkmcheck_says(
+    configs: dict[str, Path], tmp_path: Path
+) -> None:
+    """line-dips-out.ngc: pkmcheck refuses line 7 (rho2 below its limit); with the axis
+    limits opened wide, LinuxCNC's joint check stops the run on line 7, joint 1."""
+    program = SAMPLES / "line-dips-out.ngc"
+    report = check_program(program.read_bytes(), "isotropic").report
+    assert [(e.first_line, e.axis) for e in report.events] == [(7, "rho2")]
+    run = run_program(configs["isotropic"], program, tmp_path / "run", axis_limit=1000.0)
+    assert run.result["errors"][0].startswith("Exceeded NEGATIVE soft limit (-95.01618) on "
+                                              "joint 1")
+    assert run.result["motion_line"] == 7
+    # up to the stop, LinuxCNC's joints were still pkmcheck's
+    resolved = resolve_machine(load_machine("isotropic"))
+    joints, _ = kinematics_for(resolved).inverse_kinematics(
+        machine_to_table(resolved, run.world))
+    assert np.abs(joints - run.coarse[:, 0:2]).max() <= JOINT_TOL_MM
+
+
+def test_axis_limits_refuse_a_program_outside_the_square(
+    configs: dict[str, Path], tmp_path: Path
+) -> None:
+    """As generated, the axis limits (the inscribed square) refuse line-dips-out.ngc
+    before it moves: its line 6 ends at Y210, beyond the square's 181.865."""
+    run = run_program(configs["isotropic"], SAMPLES / "line-dips-out.ngc", tmp_path / "run")
+    assert "Linear move on line 6 would exceed Y's positive limit" in run.result["errors"]
+    assert np.ptp(run.coarse, axis=0).max() == 0.0  # nothing moved
