@@ -178,6 +178,16 @@ def test_machine_linuxcnc_cannot_hold(tmp_path: Path, changes: dict[str, object]
     assert not out.exists()
 
 
+def test_readme_refusal_sample(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = str(SAMPLES / "home-outside.json")
+    assert main(["linuxcnc", "--machine", spec, "--out", str(tmp_path / "c")]) == 2
+    assert capsys.readouterr().err == (
+        f"pkmcheck: error: {spec}: field 'initial_position': the LinuxCNC configuration homes "
+        "at the initial position [0.0, 0.0, 0.0], where rho1 = 0 mm, outside the joint "
+        "limits [10, 350] mm\n"
+    )
+
+
 def test_leg_at_a_serial_singularity_names_its_mode(tmp_path: Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     # table origin (300, 400): leg 1 (rail along X from (0, 0), L = 400) stands straight up

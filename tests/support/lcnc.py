@@ -63,15 +63,21 @@ _PINS = (
 )
 
 
+MODULES = "/usr/lib/linuxcnc/modules"
+
+
 def available() -> bool:
     """Whether LinuxCNC, halcompile and libfaketime are installed."""
     return all(os.path.exists(p) for p in (LINUXCNC, HALCOMPILE, FAKETIME_LIB))
 
 
 def require_linuxcnc() -> None:
-    """Skip (locally) or fail (in CI) without LinuxCNC."""
+    """Skip (locally) or fail (in CI) without LinuxCNC, or where the kinematics module
+    cannot be installed (``halcompile --install`` writes LinuxCNC's module folder)."""
     require(available(), "LinuxCNC with halcompile and libfaketime",
             "apt-get install linuxcnc-uspace linuxcnc-uspace-dev faketime")
+    require(os.access(MODULES, os.W_OK), f"write access to {MODULES}",
+            "run the LinuxCNC tests as root, as CI does")
 
 
 @cache

@@ -97,12 +97,13 @@ class _Progress:
 
 
 def _run_filter(args: argparse.Namespace) -> int:
-    from pkmcheck.cli.validate import format_text
+    from pkmcheck.cli.validate import format_text, keep_freed_memory, usable_cpus
     from pkmcheck.gcode import interpret
     from pkmcheck.linuxcnc.varfile import apply_parameter_file, read_parameter_file
     from pkmcheck.validate import validate_program
     from pkmcheck.zone import resolve_machine
 
+    keep_freed_memory()  # as validate: a large program allocates and frees much
     progress = _Progress()
     progress(0)
     data = read_input(args.file)
@@ -120,7 +121,7 @@ def _run_filter(args: argparse.Namespace) -> int:
             print(diag.format(), file=sys.stderr)
         return EXIT_VIOLATION
     progress(40)
-    report = validate_program(program, resolved)
+    report = validate_program(program, resolved, workers=usable_cpus())
     progress(80)
     if report.ok:
         progress(100)
@@ -132,7 +133,10 @@ def _run_filter(args: argparse.Namespace) -> int:
     for line in text.splitlines()[1:]:
         if line.startswith(f"{args.file}:"):
             print(line, file=sys.stderr)
-    for n in report.notices:  # after the events: AXIS's dialog shows the reason first
+    # the interpreter's notices (a tool without a table...), after the events: AXIS's
+    # dialog shows the reason first. Not the report's note on the initial position: the
+    # configuration homes there.
+    for n in program.notices:
         print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
     from pkmcheck.fit import fit_placement
 
