@@ -163,3 +163,53 @@ def test_axis_limits_refuse_a_program_outside_the_square(
     run = run_program(configs["isotropic"], SAMPLES / "line-dips-out.ngc", tmp_path / "run")
     assert "Linear move on line 6 would exceed Y's positive limit" in run.result["errors"]
     assert np.ptp(run.coarse, axis=0).max() == 0.0  # nothing moved
+
+
+def grazing_program(margin_mm: float) -> str:
+    """On the isotropic machine, a cut along X at the height where ρ₂'s lowest point (in
+    the middle of the cut, where leg 2 is parallel to its rail: ρ₂ = P_y) lies
+    ``margin_mm`` above its lower limit; both end points are 40 mm inside."""
+    resolved = resolve_machine(load_machine("isotropic"))
+    assert resolved.table_origin is not None and resolved.joint_limits is not None
+    # P = table_origin − xy (the table is carried), so ρ₂ min = origin_y − Y
+    y = resolved.table_origin[1] - (resolved.joint_limits[1][0] + margin_mm)
+    return "\n".join([
+        f"G21 G90 G17 G94 G64 P{BLEND_TOLERANCE_MM}",
+        f"G0 X150 Y{y:.6f} Z5",
+        "G1 Z-1 F1200",
+        "G1 X-150 F3000",
+        "G0 Z5",
+        "G0 X0 Y0",
+        "M2",
+        "",
+    ])
+
+
+@pytest.mark.parametrize("margin", [0.005, -0.005])
+def test_pkmcheck_and_linuxcnc_agree_ten_micrometres_from_a_limit(
+    margin: float, configs: dict[str, Path], tmp_path: Path
+) -> None:
+    """5 µm inside ρ₂'s limit: certified, and LinuxCNC runs it (its axis limits opened:
+    the cut is 0.04 mm beyond the inscribed square) without tripping a joint check;
+    5 µm beyond: pkmcheck refuses line 4 and LinuxCNC stops on line 4, joint 1."""
+    text = grazing_program(margin)
+    program = tmp_path / "graze.ngc"
+    program.write_text(text)
+    report = check_program(text, "isotropic").report
+    run = run_program(configs["isotropic"], program, tmp_path / "run", axis_limit=1000.0)
+    machine = load_machine("isotropic")
+    limits = resolve_machine(machine).joint_limits
+    assert limits is not None
+    lo = limits[1][0]
+    if margin > 0:
+        assert report.ok
+        assert_run_is_pkmchecks(run, machine)
+        # it went there: within 1 µm of the 5 µm margin
+        assert run.joints[:, 1].min() - lo == pytest.approx(margin, abs=1e-3)
+    else:
+        assert [(e.first_line, e.axis, e.kind) for e in report.events] == [
+            (4, "rho2", "joint_limit")
+        ]
+        assert run.result["errors"][0].startswith("Exceeded NEGATIVE soft limit (-95.01618) "
+                                                  "on joint 1")
+        assert run.result["motion_line"] == 4
