@@ -38,7 +38,7 @@ JOINT_TOL_MM = 1e-6
 pytestmark = pytest.mark.slow
 
 
-def square_program(machine: MachineDescription) -> str:
+def square_program(machine: MachineDescription, *, blend: bool = True) -> str:
     """A short cut inside the machine's inscribed square (side ``s``): lines, a G3 and a
     G2 arc, both bulging inwards; X spans 0.75 ``s``."""
     zone = useful_zone(machine)
@@ -51,10 +51,10 @@ def square_program(machine: MachineDescription) -> str:
         return f"X{cx + fx * s:.4f} Y{cy + fy * s:.4f}"
 
     # G64 P: LinuxCNC blends corners as far as speed asks otherwise (1.1 mm measured
-    # here); the configuration's start-up code asks for the same, but LinuxCNC 2.9 does
-    # not pass it to motion before a program sets it (docs/linuxcnc.md)
+    # here); the configuration's start-up code asks for the same, but LinuxCNC 2.9 may
+    # drop it when the machine leaves estop (docs/linuxcnc.md, test below)
     return "\n".join([
-        f"G21 G90 G17 G94 G64 P{BLEND_TOLERANCE_MM}",
+        "G21 G90 G17 G94" + (f" G64 P{BLEND_TOLERANCE_MM}" if blend else ""),
         f"G0 {at(0, 0)} Z5",
         "G1 Z-1 F1200",
         f"G1 {at(0.35, 0.2)} F6000",
@@ -213,3 +213,17 @@ def test_pkmcheck_and_linuxcnc_agree_ten_micrometres_from_a_limit(
         assert run.result["errors"][0].startswith("Exceeded NEGATIVE soft limit (-95.01618) "
                                                   "on joint 1")
         assert run.result["motion_line"] == 4
+
+
+def test_start_up_code_holds_the_blending_tolerance(configs: dict[str, Path],
+                                                   tmp_path: Path) -> None:
+    """The start-up code's G64 P0.001 holds a program without its own G64 to the path
+    once the interpreter has run it with the machine on. (Run only at LinuxCNC's start,
+    what it sends to motion is lost when the machine leaves estop in some runs and not in
+    others: lost in 5 of 7 measured; docs/linuxcnc.md, Known limits.)"""
+    program = tmp_path / "square.ngc"
+    program.write_text(square_program(load_machine("ppp"), blend=False))
+    run = run_program(configs["ppp"], program, tmp_path / "run", reset_interpreter=True)
+    assert run.result["errors"] == []
+    cut = 140.0 - run.world[:, 0].max()  # the program's corner at X = 0.35 × 400
+    assert 0 <= cut <= BLEND_TOLERANCE_MM

@@ -165,11 +165,12 @@ def _prepare(config: Path, work: Path, axis_limit: float | None) -> Path:
 
 
 def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
-                axis_limit: float | None = None) -> Run:
+                axis_limit: float | None = None, reset_interpreter: bool = False) -> Run:
     """Start LinuxCNC on ``config``, run ``program`` to its end, stop; what it recorded.
 
     ``speed``: libfaketime's clock rate (1: real time); ``axis_limit``: widen the X and
-    Y axis limits to ``±axis_limit`` mm, so that only the joint limits guard the table.
+    Y axis limits to ``±axis_limit`` mm, so that only the joint limits guard the table;
+    ``reset_interpreter``: reset LinuxCNC's interpreter once the machine is on.
     """
     ini = _prepare(config, work, axis_limit)
     result_path, samples_path = work / "result.json", work / "samples.txt"
@@ -184,6 +185,8 @@ def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
         # a socket the unprivileged realtime process can create: in /tmp itself
         "RTAPI_FIFO_PATH": f"/tmp/pkmcheck-rtapi-{os.getpid()}",
     })
+    if reset_interpreter:
+        env["PKM_RESET_INTERPRETER"] = "1"
     if os.geteuid() == 0:
         env["RTAPI_UID"] = str(pwd.getpwnam("nobody").pw_uid)
     if speed != 1:

@@ -6,7 +6,8 @@ Python modules exist for that interpreter only, so this file uses nothing of pkm
 and no third-party package). What to run comes from the environment:
 
 - ``PKM_PROGRAM``: the G-code file; ``PKM_RESULT``: where to write the JSON result;
-- ``PKM_SAMPLES``: where ``halsampler`` writes the sampled pins (channel 0).
+- ``PKM_SAMPLES``: where ``halsampler`` writes the sampled pins (channel 0);
+- ``PKM_RESET_INTERPRETER``: if set, reset the interpreter before opening the program.
 
 It resets the estop, turns the machine on, homes, opens the program in auto mode with
 ``motion.feed-inhibit`` held until the queue stops growing (motion may start before the
@@ -72,6 +73,10 @@ def main():
             halcmd("setp", "motion.feed-inhibit", "1")
             command.mode(linuxcnc.MODE_AUTO)
             command.wait_complete()
+            if os.environ.get("PKM_RESET_INTERPRETER"):
+                # runs the INI's start-up code again, now that the machine is on
+                command.reset_interpreter()
+                command.wait_complete()
             command.program_open(os.environ["PKM_PROGRAM"])
             command.wait_complete()
             halcmd("setp", "sampler.0.enable", "1")
