@@ -165,6 +165,8 @@ def _bad_machine(tmp_path: Path, **changes: object) -> str:
         # at the table origin the legs' cross product is positive: mode -1 cannot hold it
         ({"assembly_mode": -1}, "assembly_mode"),
         ({"initial_position": [0, 0, 200]}, "initial_position"),
+        # 600 mm from the table origin: beyond both legs
+        ({"initial_position": [-600, 0, 0]}, "initial_position"),
     ],
 )
 def test_machine_linuxcnc_cannot_hold(tmp_path: Path, changes: dict[str, object], field: str,

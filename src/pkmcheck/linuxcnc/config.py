@@ -93,19 +93,22 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
     Raises
     ------
     MachineError
-        Naming the field at fault and a joint pair where it fails.
+        Naming the field at fault and what fails at the initial position.
     """
     box = _joint_box(machine)
     home = home_joints(machine)
     names = ("rho1", "rho2", "rho3")
     for k, (value, (lo, hi)) in enumerate(zip(home, box, strict=True)):
         if not lo <= value <= hi:
-            where = "unreachable" if math.isnan(value) else f"{names[k]} = {value:.6g} mm"
+            why = (
+                "which the legs cannot reach" if math.isnan(value)
+                else f"where {names[k]} = {value:.6g} mm, outside the joint limits "
+                f"[{lo:.6g}, {hi:.6g}] mm"
+            )
             raise MachineError(
                 "initial_position",
                 f"the LinuxCNC configuration homes at the initial position "
-                f"{list(machine.initial_position)}, where {where}, outside the joint "
-                f"limits [{lo:.6g}, {hi:.6g}] mm",
+                f"{list(machine.initial_position)}, {why}",
                 source=source or machine.name,
             )
     if machine.morphology != "prr2":
