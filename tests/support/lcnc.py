@@ -11,8 +11,8 @@ so each pin is scaled by 1000 first (nm resolution on mm values).
 
 LinuxCNC allows one instance per machine (its launcher kills the previous one by name and
 cleans up through /tmp/linuxcnc.lock): runs are serialised by a file lock. As root, the
-realtime process runs as ``nobody`` (``RTAPI_UID``). With libfaketime (``FAKETIME``
-``x10``) a run takes a tenth of its time with the same trajectory.
+realtime process runs as ``nobody`` (``RTAPI_UID``). Under libfaketime (``faketime -f
+"+0 x10"``) a run takes a tenth of its time with the same trajectory.
 """
 
 from __future__ import annotations
@@ -22,9 +22,10 @@ import json
 import os
 import pwd
 import shutil
+import signal
 import subprocess
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -40,7 +41,7 @@ FloatArray = npt.NDArray[np.float64]
 
 LINUXCNC = "/usr/bin/linuxcnc"
 HALCOMPILE = "/usr/bin/halcompile"
-FAKETIME_LIB = "/usr/lib/x86_64-linux-gnu/faketime/libfaketime.so.1"
+FAKETIME = "/usr/bin/faketime"
 DRIVER = Path(__file__).with_name("linuxcnc_driver.py")
 LOCK = "/tmp/pkmcheck-linuxcnc-tests.lock"
 #: The factor the pins are scaled by before sampling (halsampler's six decimals).
@@ -68,7 +69,7 @@ MODULES = "/usr/lib/linuxcnc/modules"
 
 def available() -> bool:
     """Whether LinuxCNC, halcompile and libfaketime are installed."""
-    return all(os.path.exists(p) for p in (LINUXCNC, HALCOMPILE, FAKETIME_LIB))
+    return all(os.path.exists(p) for p in (LINUXCNC, HALCOMPILE, FAKETIME))
 
 
 def require_linuxcnc() -> None:
@@ -133,9 +134,10 @@ class Run:
     output: str
 
 
-def _prepare(config: Path, work: Path, axis_limit: float | None) -> Path:
+def _prepare(config: Path, work: Path, axis_limit: float | None, speed: int) -> Path:
     """A copy of the INI with the driver as display and the recording HAL file added
-    (``axis_limit``: X and Y limits widened to ``±axis_limit``)."""
+    (``axis_limit``: X and Y limits widened to ``±axis_limit``; the task's wait for the
+    motion controller counted in fake seconds, ``speed`` times longer)."""
     ini = (config / "pkmcheck.ini").read_text()
     section = ""
     lines = []
@@ -155,6 +157,8 @@ def _prepare(config: Path, work: Path, axis_limit: float | None) -> Path:
                 line = f"MAX_LIMIT = {axis_limit}"
         if line.startswith("DISPLAY = "):
             line = f"DISPLAY = {DRIVER}"
+        if line.startswith("COMM_TIMEOUT = "):
+            line = f"COMM_TIMEOUT = {float(line.split('=')[1]) * speed}"
         out.append(line)
         if line.startswith("HALFILE = sim.hal"):
             out.append("HALFILE = record.hal")
@@ -172,7 +176,7 @@ def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
     Y axis limits to ``±axis_limit`` mm, so that only the joint limits guard the table;
     ``reset_interpreter``: reset LinuxCNC's interpreter once the machine is on.
     """
-    ini = _prepare(config, work, axis_limit)
+    ini = _prepare(config, work, axis_limit, speed)
     result_path, samples_path = work / "result.json", work / "samples.txt"
     for p in (result_path, samples_path):
         p.unlink(missing_ok=True)
@@ -189,13 +193,29 @@ def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
         env["PKM_RESET_INTERPRETER"] = "1"
     if os.geteuid() == 0:
         env["RTAPI_UID"] = str(pwd.getpwnam("nobody").pw_uid)
+    for name in ("LD_PRELOAD", "FAKETIME", "FAKETIME_SHARED"):
+        env.pop(name, None)
+    command = [LINUXCNC, str(ini)]
     if speed != 1:
-        env["LD_PRELOAD"] = FAKETIME_LIB
-        env["FAKETIME"] = f"+0 x{speed}"
+        # The faketime wrapper owns libfaketime's shared start time for the whole run.
+        # Preloaded into the launcher directly, the launcher (a shell script) owns it,
+        # and a subshell of it that exits removes it: now and then a later process of
+        # LinuxCNC then fails to start (3 runs in about 60).
+        command = [FAKETIME, "-f", f"+0 x{speed}", *command]
     with _one_linuxcnc():
-        proc = subprocess.run([LINUXCNC, str(ini)], env=env, capture_output=True, text=True,
-                              timeout=RUN_TIMEOUT_S, stdin=subprocess.DEVNULL)
-    output = proc.stdout + proc.stderr
+        proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+        try:
+            output, _ = proc.communicate(timeout=RUN_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            output = "(timed out)"
+        finally:
+            # what is left of this run (LinuxCNC's own clean-up misses the io process
+            # when the task failed to start): its process group, none other
+            with suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
     if not result_path.exists():
         raise AssertionError(f"LinuxCNC did not run the driver:\n{output[-4000:]}")
     result = json.loads(result_path.read_text())
