@@ -316,13 +316,18 @@ def test_ini_filter_line_runs_as_axis_runs_it(tmp_path: Path) -> None:
             assert f"{program}:7: error: joint_limit".encode() in proc.stderr
 
 
-def test_kinematics_source_is_pkmchecks_formulas(tmp_path: Path) -> None:
+TURNED = str(ROOT / "tests" / "linuxcnc" / "turned-tool.json")
+
+
+@pytest.mark.parametrize("spec", ["biglide", TURNED])
+def test_kinematics_source_is_pkmchecks_formulas(tmp_path: Path, spec: str) -> None:
     """Compiled with the system's C compiler (no LinuxCNC headers: minimal stand-ins), the
-    module's inverse and forward kinematics agree with pkmcheck's to rounding."""
+    module's inverse and forward kinematics agree with pkmcheck's to rounding, on the
+    biglide (legs in opposite modes) and on rails turned 30° carrying the tool."""
     cc = "/usr/bin/cc"
     if not os.path.exists(cc):
         pytest.skip("no C compiler")
-    out = write_config(tmp_path, "biglide", "--sim")
+    out = write_config(tmp_path, spec, "--sim")
     inc = tmp_path / "inc"
     inc.mkdir()
     for header in ("rtapi.h", "rtapi_app.h", "hal.h"):
@@ -336,12 +341,13 @@ def test_kinematics_source_is_pkmchecks_formulas(tmp_path: Path) -> None:
     exe = tmp_path / "kins"
     subprocess.run([cc, "-O2", "-I", str(inc), "-o", str(exe), str(tmp_path / "main.c"),
                     str(out / "pkmprr2kins.c"), "-lm"], check=True, capture_output=True)
-    machine = resolve_machine(load_machine("biglide"))
+    machine = resolve_machine(load_machine(spec))
+    half = useful_zone(load_machine(spec)).inscribed_square.side / 2
     from pkmcheck.frames import machine_to_table
     from pkmcheck.kinematics.morphology import kinematics_for
 
     rng = np.random.default_rng(7)
-    xy = rng.uniform(-60, 60, size=(200, 2))
+    xy = rng.uniform(-half, half, size=(200, 2))
     feed = "".join(f"{float(x)!r} {float(y)!r}\n" for x, y in xy)
     proc = subprocess.run([str(exe)], input=feed, capture_output=True, text=True, check=True)
     got = np.array([[float(v) for v in r.split()] for r in proc.stdout.splitlines()])

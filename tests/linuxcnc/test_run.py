@@ -4,7 +4,7 @@ Each test starts LinuxCNC headless on a generated configuration (tests/support/l
 homes it, runs one short program and stops it. What LinuxCNC commanded is compared with
 pkmcheck: every servo period's inverse kinematics (``joint.N.coarse-pos-cmd``) equals
 pkmcheck's inverse kinematics of the commanded position (``axis.L.pos-cmd``) to 1e-6 mm,
-on every preset and a custom machine; the joint commands are LinuxCNC's cubic
+on every preset and two custom machines; the joint commands are LinuxCNC's cubic
 interpolation of those; a program pkmcheck certifies never trips LinuxCNC's joint checks,
 and one it refuses trips them on the line pkmcheck names.
 
@@ -31,6 +31,10 @@ from tests.support.lcnc import Run, install_kinematics, require_linuxcnc, run_pr
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "samples"
 WIDE = str(SAMPLES / "wide-limits.json")
+#: the isotropic geometry turned by 30° (rails at 30° and 120°), carrying the tool, its
+#: limits and table origin computed: every term of the module's formulas at work
+TURNED = str(Path(__file__).with_name("turned-tool.json"))
+MACHINES = ("isotropic", "biglide", "ppp", WIDE, TURNED)
 #: pkmcheck and LinuxCNC agree on every joint to this, mm (halsampler's resolution after
 #: the 1000x scaling is 1e-9 mm).
 JOINT_TOL_MM = 1e-6
@@ -74,7 +78,7 @@ def configs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     require_linuxcnc()
     base = tmp_path_factory.mktemp("linuxcnc")
     out = {}
-    for k, spec in enumerate(("isotropic", "biglide", "ppp", WIDE)):
+    for k, spec in enumerate(MACHINES):
         cfg = base / f"cfg{k}"
         assert main(["linuxcnc", "--machine", spec, "--out", str(cfg), "--sim",
                      "--tools", str(SAMPLES / "tools.tbl")]) == 0
@@ -106,7 +110,7 @@ def assert_run_is_pkmchecks(run: Run, machine: MachineDescription) -> None:
         assert lo <= run.joints[:, n].min() and run.joints[:, n].max() <= hi
 
 
-@pytest.mark.parametrize("spec", ["isotropic", "biglide", "ppp", WIDE])
+@pytest.mark.parametrize("spec", MACHINES)
 def test_certified_program_runs_and_joints_are_pkmchecks(
     spec: str, configs: dict[str, Path], tmp_path: Path
 ) -> None:
