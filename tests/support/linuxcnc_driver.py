@@ -21,6 +21,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 
 import linuxcnc
 
@@ -28,23 +29,24 @@ import linuxcnc
 TIMEOUT_S = 600.0
 
 
-def halcmd(*words):
+def halcmd(*words: str) -> str:
     return subprocess.run(["halcmd", *words], check=True, capture_output=True,
                           text=True).stdout.strip()
 
 
-def main():
-    result = {"errors": [], "homed": False, "finished": False}
+def main() -> dict[str, object]:
+    errors_seen: list[str] = []
+    result: dict[str, object] = {"errors": errors_seen, "homed": False, "finished": False}
     stat, command, errors = linuxcnc.stat(), linuxcnc.command(), linuxcnc.error_channel()
 
-    def poll_errors():
+    def poll_errors() -> None:
         while True:
             err = errors.poll()
             if not err:
                 return
-            result["errors"].append(err[1].strip())
+            errors_seen.append(err[1].strip())
 
-    def wait(what, test, timeout=TIMEOUT_S):
+    def wait(what: str, test: Callable[[], bool], timeout: float = TIMEOUT_S) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             stat.poll()
@@ -52,10 +54,10 @@ def main():
             if test():
                 return True
             time.sleep(0.01)
-        result["errors"].append(f"driver: timed out waiting for {what}")
+        errors_seen.append(f"driver: timed out waiting for {what}")
         return False
 
-    sampler = None
+    sampler: subprocess.Popen[bytes] | None = None
     try:
         wait("the task", lambda: stat.task_state != 0)
         command.state(linuxcnc.STATE_ESTOP_RESET)
@@ -104,7 +106,7 @@ def main():
             result["final_position"] = list(stat.position[:3])
             result["motion_line"] = stat.motion_line
     except Exception as exc:  # the test reads the reason from the result
-        result["errors"].append(f"driver: {type(exc).__name__}: {exc}")
+        errors_seen.append(f"driver: {type(exc).__name__}: {exc}")
     finally:
         if sampler is not None:
             sampler.send_signal(signal.SIGTERM)
