@@ -133,6 +133,23 @@ def test_custom_machine_travels_with_the_config(tmp_path: Path) -> None:
     assert (out / "tool.tbl").read_text() == (SAMPLES / "tools.tbl").read_text()
 
 
+def test_toml_machine_travels_as_toml(tmp_path: Path) -> None:
+    wide = json.loads(Path(WIDE).read_text())
+    legs = "".join(
+        f"[[legs]]\nrail_origin = {leg['rail_origin']}\nrail_angle_deg = "
+        f"{leg['rail_angle_deg']}\nlength = {leg['length']}\n" for leg in wide["legs"]
+    )
+    text = (f'name = "wide-toml"\njoint_limits = {wide["joint_limits"]}\n'
+            f"table_origin = {wide['table_origin']}\n{legs}")
+    spec = tmp_path / "m.toml"
+    spec.write_text(text)
+    out = write_config(tmp_path, str(spec), "--sim")
+    assert (out / "machine.toml").read_text() == text
+    assert f"--machine {out / 'machine.toml'}" in value(read_ini(out / "pkmcheck.ini"),
+                                                         "FILTER", "ngc")
+    assert load_machine(str(out / "machine.toml")).name == "wide-toml"
+
+
 def test_parameter_file_holds_the_offsets(tmp_path: Path) -> None:
     machine = json.loads(Path(WIDE).read_text())
     machine["work_offsets"] = {"G54": [1.5, -2.25, 3], "G55": [10, 20, 30]}
@@ -215,8 +232,7 @@ def test_filter_passes_a_certified_program_byte_for_byte() -> None:
     assert proc.returncode == 0
     assert proc.stdout == (SAMPLES / "pocket-mm.ngc").read_bytes()
     progress = [int(m) for m in re.findall(rb"^FILTER_PROGRESS=(\d+)$", proc.stderr, re.M)]
-    assert progress[0] == 0 and progress[-1] == 100 and progress == sorted(progress)
-    assert len(progress) >= 4
+    assert progress == [0, 5, 40, 80, 100]
 
 
 def test_filter_without_axis_prints_no_progress() -> None:
@@ -226,7 +242,7 @@ def test_filter_without_axis_prints_no_progress() -> None:
 
 
 def test_filter_refuses_with_events_then_a_placement() -> None:
-    proc = run_filter("samples/line-dips-out.ngc")
+    proc = run_filter("samples/line-dips-out.ngc", env={"AXIS_PROGRESS_BAR": ""})
     assert proc.returncode == 1
     assert proc.stdout == b""
     lines = proc.stderr.decode().splitlines()
@@ -237,6 +253,13 @@ def test_filter_refuses_with_events_then_a_placement() -> None:
         r"samples/line-dips-out\.ngc:1: note: it runs with the G54 offset X\S+ Y\S+ Z0\.000 mm"
         r" \(margin \S+ mm\): G10 L2 P1 X\S+ Y\S+ Z0\.000", lines[-1]
     )
+
+
+def test_filter_progress_of_a_refused_program_includes_the_search() -> None:
+    proc = run_filter("samples/line-dips-out.ngc", env={"AXIS_PROGRESS_BAR": "1"})
+    assert proc.returncode == 1
+    progress = [int(m) for m in re.findall(rb"^FILTER_PROGRESS=(\d+)$", proc.stderr, re.M)]
+    assert progress == [0, 5, 40, 80, 85, 100]
 
 
 def test_filter_says_when_nothing_fits() -> None:

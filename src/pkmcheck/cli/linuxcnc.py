@@ -15,7 +15,8 @@ written to stdout byte for byte (exit 0); otherwise stderr has ``FILE:LINE: erro
 per event, then where the part would run if pkmcheck's fit finds a place, or
 ``FILE:LINE:COL: error: ...`` for a program that cannot be interpreted (exit 1). With
 ``AXIS_PROGRESS_BAR`` set (AXIS sets it), ``FILTER_PROGRESS=N`` lines on stderr follow the
-stages. A file or machine it cannot read: one line on stderr, exit 2.
+stages (read, interpreted, validated, placement searched). A file or machine it cannot
+read: one line on stderr, exit 2.
 """
 
 from __future__ import annotations
@@ -140,6 +141,7 @@ def _run_filter(args: argparse.Namespace) -> int:
         print(f"{args.file}:{n.line}: notice: {n.message}", file=sys.stderr)
     from pkmcheck.fit import fit_placement
 
+    progress(85)  # the placement search: a few validations' time
     result = fit_placement(data, resolved, tools, name=args.file).result
     progress(100)
     if result.fits and result.offset is not None:
