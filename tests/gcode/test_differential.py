@@ -83,6 +83,13 @@ ERROR_PROGRAMS = [
     b"G21 F10\nG90.1 G2 X1 Y0 I0.5\nM2\n",
     b"G21 F10\nG10 L2 P12 X1\nM2\n",
     b"G21 F10\nT77 M6\nM2\n",
+    # M codes and the words they read: P only with M50-M53, M62-M66 and M19 (0, 1, 2)
+    b"G21 F10\nM48 P1\nM2\n",
+    b"G21 F10\nM19 P3\nM2\n",
+    b"G21 F10\nM19 P1.5\nM2\n",
+    b"G21 F10\nM62 L1 P1\nM2\n",
+    b"G21 F10\nM3 Q1\nM2\n",
+    b"G21 F10\nT4 M6 G41 G1 X10 Y0\nG1 X20\nM52 P0\nG40 G1 X0\nM2\n",
 ]
 
 

@@ -77,6 +77,21 @@ def _check_finite(st: State, p: _Parsed) -> None:
                      "finite number (overflow: values must stay within about 1.8e308 mm)")
 
 
+#: M codes that read a P word (LinuxCNC check_other_codes): the overrides and adaptive
+#: feed M50-M53 (P0 off, otherwise on), the I/O M62-M66 (the pin), M19 (the direction).
+_M_WITH_P = {9: frozenset((50, 51, 52, 53)), 5: frozenset((62, 63, 64, 65, 66)),
+             7: frozenset((19,))}
+
+
+def _m_takes_p(m: dict[int, tuple[int, Word]]) -> bool:
+    """Whether an M code of the block uses the block's P word."""
+    for group, codes in _M_WITH_P.items():
+        code = m.get(group)
+        if code is not None and code[0] in codes:
+            return True
+    return False
+
+
 class Interpreter:
     """Runs a program over a line source; see :func:`interpret`."""
 
@@ -487,15 +502,23 @@ class Interpreter:
             if letter in w and not (arc or motion == 870):
                 raise BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
                                   "to use it")
-        if "r" in w and not (arc or cycle or g0code == 100):
+        m19 = p.m.get(7) is not None and p.m[7][0] == 19
+        m66 = p.m.get(5) is not None and p.m[5][0] == 66
+        if "r" in w and not (arc or cycle or g0code == 100 or m19):
             raise BlockError(w["r"].column, "R word with no G code that uses it")
         if "p" in w and not (arc or motion in (820, 860, 880, 890) or g0code in (40, 100)
-                             or (p.g.get(13) and p.g[13][0] == 640)):
+                             or (p.g.get(13) and p.g[13][0] == 640)
+                             or _m_takes_p(p.m)):
             raise BlockError(w["p"].column, "P word with no G code that uses it")
+        if "p" in w and m19:
+            # LinuxCNC's check_other_codes: M19's P is the direction of the orient
+            pv = w["p"].value
+            if abs(pv - round(pv)) > 0.001 or not 0 <= round(pv) <= 2:
+                raise BlockError(w["p"].column, "P of M19 must be 0, 1 or 2")
         if "q" in w and not (motion in (730, 830) or (p.m.get(6) and p.m[6][0] == 61)
-                             or (p.g.get(13) and p.g[13][0] == 640)):
+                             or (p.g.get(13) and p.g[13][0] == 640) or m19 or m66):
             raise BlockError(w["q"].column, "Q word with no G code that uses it")
-        if "l" in w and not (cycle or g0code == 100):
+        if "l" in w and not (cycle or g0code == 100 or m66):
             raise BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
         if "h" in w and not (p.g.get(8) and p.g[8][0] in (430, 432)):
             raise BlockError(w["h"].column, "H word with no G43 to use it")
