@@ -87,6 +87,13 @@ LANGUAGE_ERRORS = [
     b"G21 F100\n#1=[10**400]\nM2\n",
     b"G21 F100\n#1=3\no1 while [#1 GT 0]\nG1 X#1\n#1=[#1-1]\no1 endwhile\nG1 X[1/#1]\nM2\n",
     b"G21 F100\no<a> sub\nG1 X#<nope>\no<a> endsub\no<a> call\nM2\n",
+    # a definition reads an undefined parameter without an error, its call does not
+    b"G21 F100\no<a> sub\no<a> endsub [#<nope>]\no<a> call\nM2\n",
+    b"G21 F100\no<a> sub\no<a> return [#<nope> + 1]\no<a> endsub\no<a> call\nM2\n",
+    # ... and the rest of its expression is still read
+    b"G21 F100\no<a> sub\no<a> endsub [1/0]\nM2\n",
+    b"G21 F100\n#<_value> = 1\nM2\n",
+    b"G21 F100\n#<_value_returned> = 1\nM2\n",
 ]
 
 
@@ -107,6 +114,18 @@ def test_error_messages_are_clear() -> None:
     line, col, msg = first_error("G21 F1\no1 while [1]\nG1 X1\no1 endwhile\nM2\n",
                                  max_motions=1000)
     assert (line, col) == (2, 1) and "more than 1,000 motions" in msg and "loop" in msg
+
+
+def test_value_of_a_definition_reading_an_undefined_parameter_is_unknown() -> None:
+    # LinuxCNC leaves that value unset (its memory's last contents): reading #<_value>
+    # then is an error at its column, until the next endsub or return sets it
+    program = ("G21 F1\no<a> sub\no<a> endsub [#<nope> + 2]\nG1 X#<_value_returned>\n"
+               "G1 Y#<_value>\nM2\n")
+    line, col, msg = first_error(program)
+    assert (line, col) == (5, 5) and "#<_value> is not known here" in msg
+    p = interpret("G21 F1\no<a> sub\no<a> endsub [#<nope>]\no<b> sub\no<b> endsub [6]\n"
+                  "G1 X#<_value> Y#<_value_returned>\nM2\n", ISO)
+    np.testing.assert_allclose(p.motions.end[0][:2] - p.motions.start[0][:2], [6.0, 1.0])
 
 
 # --- predefined parameters, by hand (rs274 keeps them in inches) -------------------------

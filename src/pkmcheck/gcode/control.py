@@ -17,11 +17,12 @@ return; named locals belong to the call.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pkmcheck.gcode.expr import OWord, Value
-from pkmcheck.gcode.params import Parameters, integer_value
+from pkmcheck.gcode.params import Parameters, UnknownInDefinitionError, integer_value
 from pkmcheck.gcode.state import BlockError
 
 __all__ = ["MAX_CALL_LEVEL", "Flow", "Position"]
@@ -88,8 +89,6 @@ class Flow:
         self.sub_name: str | None = None
         self.test_value = 0.0
         self.loop_line = 0  # 1-based line of the loop jumped back to last
-        self.return_value = 0.0
-        self.value_returned = False
 
     @property
     def call_level(self) -> int:
@@ -135,12 +134,25 @@ class Flow:
                 "endsub", "return")):
             return []
         p = self.params
-        values = [a if a.__class__ is float else a(p) for a in ow.args]  # type: ignore[operator]
+        if self.defining_sub and not self.call_level:
+            # read, not run: a named parameter the definition does not know yet is no
+            # error (LinuxCNC's read_named_parameter while defining_sub)
+            p.defining_sub = True
+            try:
+                values = [a if a.__class__ is float else a(p)  # type: ignore[operator]
+                          for a in ow.args]
+            except UnknownInDefinitionError:
+                values = [math.nan]  # #<_value> is unknown until the next endsub or return
+            finally:
+                p.defining_sub = False
+        else:
+            values = [a if a.__class__ is float else a(p) for a in ow.args]  # type: ignore[operator]
         if ow.keyword in ("if", "elseif", "while", "repeat"):
             self.test_value = values[0]
         elif ow.keyword in ("endsub", "return"):
-            self.return_value = values[0] if values else 0.0
-            self.value_returned = bool(values)
+            # LinuxCNC's #<_value> is the last one read, in a call or in a definition
+            p.return_value = values[0] if values else 0.0
+            p.value_returned = bool(values)
         return values
 
     # --- executing -----------------------------------------------------------------------------
@@ -253,8 +265,6 @@ class Flow:
             frame = self.frames.pop()
             caller = self.frames[-1]
             self.params.values[1:31] = frame.saved
-            self.params.globals["_value"] = self.return_value
-            self.params.globals["_value_returned"] = 1.0 if self.value_returned else 0.0
             self.params.local = caller.locals
             self.params.call_level = self.call_level
             self.sub_name = caller.sub_name

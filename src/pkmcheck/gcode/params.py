@@ -23,7 +23,7 @@ from collections.abc import Callable
 from pkmcheck.gcode.state import BlockError, State
 from pkmcheck.gcode.tools import ToolTable
 
-__all__ = ["MAX_PARAMETER", "Parameters", "integer_value"]
+__all__ = ["MAX_PARAMETER", "Parameters", "UnknownInDefinitionError", "integer_value"]
 
 #: Highest numbered parameter (LinuxCNC 2.9: RS274NGC_MAX_PARAMETERS = 5602).
 MAX_PARAMETER = 5601
@@ -31,6 +31,11 @@ MAX_PARAMETER = 5601
 READONLY = frozenset((*range(5021, 5030), *range(5400, 5414), *range(5420, 5429)))
 #: Parameters whose writes LinuxCNC's standalone interpreter ignores (tool changer faults).
 IGNORED_WRITES = frozenset((5600, 5601))
+
+
+class UnknownInDefinitionError(BlockError):
+    """A named parameter not defined, read in a subroutine being defined: LinuxCNC makes
+    no error of it and leaves the expression's value unset (whatever its memory held)."""
 
 
 def integer_value(v: float, col: int, what: str = "parameter number") -> int:
@@ -66,6 +71,13 @@ class Parameters:
         self.line = 0
         #: writes to the offsets of the system in force, applied when it is reloaded
         self.pending: dict[int, float] = {}
+        #: the value of the last ``endsub``/``return`` read, and whether it had one
+        #: (``#<_value>``, ``#<_value_returned>``: LinuxCNC's return_value, 0 at start)
+        self.return_value = 0.0
+        self.value_returned = False
+        #: a subroutine is being defined (not called): LinuxCNC reads a named parameter
+        #: not yet defined without an error there, since the definition runs nothing
+        self.defining_sub = False
         self.readonly_named: dict[str, Callable[[], float]] = self._named_state()
 
     # --- numbered -----------------------------------------------------------------------------
@@ -170,6 +182,8 @@ class Parameters:
             v = self.globals.get(name)
             if v is not None:
                 return v
+            if name == "_value":
+                return self._returned(col)  # the one read-only value that can be unknown
             fn = self.readonly_named.get(name)
             if fn is not None:
                 return fn()
@@ -177,7 +191,19 @@ class Parameters:
             v = self.local.get(name)
             if v is not None:
                 return v
+        if self.defining_sub:
+            raise UnknownInDefinitionError(col, f"named parameter #<{name}> not defined")
         raise BlockError(col, f"named parameter #<{name}> not defined")
+
+    def _returned(self, col: int) -> float:
+        """``#<_value>``: known unless an endsub read in a definition had an unknown one."""
+        v = self.return_value
+        if v != v:
+            raise BlockError(col, "#<_value> is not known here: the last 'endsub' or "
+                             "'return' read was in a subroutine definition and its value "
+                             "reads a named parameter not defined there (LinuxCNC leaves "
+                             "it unset)")
+        return v
 
     def exists(self, name: str) -> float:
         """``EXISTS[#<name>]``."""
@@ -232,6 +258,8 @@ class Parameters:
             "_current_tool": lambda: float(st.tool),
             "_selected_tool": lambda: float(st.selected_tool),
             "_call_level": lambda: float(self.call_level),
+            "_value": lambda: self.return_value,
+            "_value_returned": lambda: flag(self.value_returned),
             "_x": prog(0), "_y": prog(1), "_z": prog(2),
             "_abs_x": absolute(0), "_abs_y": absolute(1), "_abs_z": absolute(2),
         }
