@@ -155,7 +155,7 @@ class Interpreter:
         st = self.state
         if st.tool_at is None:
             return start_m
-        at = st.to_machine(st.tool_at)
+        at = st.tool_at
         st.tool_at = None
         return at
 

@@ -188,7 +188,7 @@ class RadiusComp:
             return
         at = st.tool_at
         self.comp = Compensator(side, radius, _plane(st, st.pos),
-                                _plane(st, at) if at is not None else None,
+                                _plane(st, st.to_program(at)) if at is not None else None,
                                 inch=st.scale != 1.0)
         st.tool_at = None
 
@@ -217,7 +217,7 @@ class RadiusComp:
                 self.flush(column, line)
                 self.arc_not_allowed = True
             if not comp.first or comp.start is not None:
-                st.tool_at = _program(st, comp.tool)
+                st.tool_at = st.to_machine(_program(st, comp.tool))
             self.comp = None
         st.cutter_comp = False
         st.cutter_comp_code = 400

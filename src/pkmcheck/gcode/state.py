@@ -51,9 +51,11 @@ class State:
     #: while compensation has moved the tool: its point (LinuxCNC's current_x...), program
     #: coordinates, mm; ``pos`` is then the programmed point
     comp_current: list[float] | None = None
-    #: program coordinates of the tool when it is not at ``pos``: after G40 the programmed
-    #: point is current again, but the tool stays at its compensated point until it moves
-    tool_at: list[float] | None = None
+    #: machine coordinates of the tool when it is not at ``pos``: after G40 the programmed
+    #: point is current again, but the tool stays at its compensated point until it moves.
+    #: Kept in machine coordinates: a tool length, G92 or coordinate system change before
+    #: that motion moves the program's origin, not the tool
+    tool_at: tuple[float, float, float] | None = None
     stored: dict[str, list[float]] = field(default_factory=dict)
     version: int = 0  # bumped whenever offsets/units/modes the fast path reads change
     #: units of the first motion (``"mm"``/``"inch"``), ``None`` before any
