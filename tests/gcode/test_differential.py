@@ -90,6 +90,19 @@ ERROR_PROGRAMS = [
     b"G21 F10\nM62 L1 P1\nM2\n",
     b"G21 F10\nM3 Q1\nM2\n",
     b"G21 F10\nT4 M6 G41 G1 X10 Y0\nG1 X20\nM52 P0\nG40 G1 X0\nM2\n",
+    # polar coordinates: motion only, G17 only, never with X or Y or G53, and a direction
+    b"G21 F10\nG0 X1 @3\nM2\n",
+    b"G21 F10\nG0 ^3 Y1\nM2\n",
+    b"G21 F10\nG18 G0 @1\nG0 @2 ^3\nM2\n",
+    b"G21 F10\nG0 X0 Y0\nG0 @1\nM2\n",
+    b"G21 F10\nG0 X0 Y0\nG91 G0 ^30\nM2\n",
+    b"G21 F10\nG92 @1\nM2\n",
+    b"G21 F10\nG28 @1\nM2\n",
+    b"G21 F10\nG53 G0 @1 ^2\nM2\n",
+    b"G21 F10\nG80 ^2\nM2\n",
+    b"G21 F10\n@2\nM2\n",
+    b"G21 F10\nG0 X0 Y0 Z5\nG91 G81 ^60 Z-3 R-1 L3\nM2\n",
+    b"G21 F10\nG0 @1 ^20 Z3\nG2 @1 ^60 I-0.866 J-0.5\nM2\n",
 ]
 
 

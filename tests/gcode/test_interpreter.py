@@ -192,3 +192,31 @@ def test_tool_table_parsing() -> None:
     with pytest.raises(ToolTableError) as exc:
         parse_tool_table("T1 Z1\nT1 Z2\nP3 Z1\nT4 K9\n")
     assert [(d.line, d.column) for d in exc.value.diagnostics] == [(2, 1), (3, 1), (4, 4)]
+
+
+def test_polar_end_points_by_hand() -> None:
+    p = interpret("G21 F100\nG0 @10 ^30\nG1 ^120\nG91 G1 @-4\nG1 ^-90 Z1\n"
+                  "G90 G81 @2 ^180 R3 Z-1\nM2\n", ISO)
+    s3 = math.sqrt(3.0)
+    ends = p.motions.end
+    np.testing.assert_allclose(ends[0], [5 * s3, 5.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ends[1], [-5.0, 5 * s3, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ends[2], [-3.0, 3 * s3, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ends[3], [3 * s3, 3.0, 1.0], atol=1e-12)  # 120 - 90 = 30
+    # the cycle: up to R, over the hole at (-2, 0), down to Z-1, back to R
+    np.testing.assert_allclose(ends[4:], [[3 * s3, 3, 3], [-2, 0, 3], [-2, 0, -1],
+                                          [-2, 0, 3]], atol=1e-12)
+
+
+@pytest.mark.parametrize(("program", "where", "says"), [
+    ("G0 X1 @3", (2, 4), "and an X word"),
+    ("G18\nG0 @1", (3, 4), "only be used in the G17 plane"),
+    ("G0 @1", (2, 4), "without an angle (^) at the origin"),
+    ("G91 G0 X0 ^30", (2, 8), "and an X word"),
+    ("G91 G0 ^30", (2, 8), "(G91) polar motion from the origin"),
+    ("G92 @1", (2, 5), "can only be used for motion"),
+    ("G53 G0 @1 ^2", (2, 8), "cannot be used with G53"),
+])
+def test_polar_errors_name_the_word(program: str, where: tuple[int, int], says: str) -> None:
+    (line, col, message), *_ = errors_of(f"G21 F100\n{program}\nM2\n")
+    assert (line, col) == where and says in message, message

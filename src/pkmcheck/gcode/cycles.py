@@ -7,6 +7,7 @@ LinuxCNC does not convert them when G20/G21 changes the units.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -42,10 +43,14 @@ class _Cycle:
     bb: float
     a_inc: float
     b_inc: float
+    #: polar increments of each repeat in G91 (program units, radians): 0 without @, ^
+    r_inc: float
+    t_inc: float
     repeats: int
     dwell: float
     q: float
     ijk: list[float]
+    polar_col: int = 0  # column of the polar word, for errors of its repeats
 
 
 def _repeats(w: dict[str, Word]) -> int:
@@ -90,15 +95,25 @@ def _read(st: State, motion: int, col: int, w: dict[str, Word], sc: float) -> _C
     else:
         old_cc = st.cycle_il = current_cc
         st.cycle_il_flag = True
+    polar = "@" in w or "^" in w  # in G17 only: a and b are X and Y
+    r_inc = t_inc = 0.0
     if not st.incremental:
         a_inc = b_inc = 0.0
         r = r_number
         cc = cc_number
-        aa = w[la].value if la in w else cur_u[ia]
-        bb = w[lb].value if lb in w else cur_u[ib]
+        if polar:
+            radius = w["@"].value if "@" in w else math.hypot(cur_u[1], cur_u[0])
+            theta = (math.radians(w["^"].value) if "^" in w
+                     else math.atan2(cur_u[1], cur_u[0]))
+            aa, bb = radius * math.cos(theta), radius * math.sin(theta)
+        else:
+            aa = w[la].value if la in w else cur_u[ia]
+            bb = w[lb].value if lb in w else cur_u[ib]
     else:
         a_inc = w[la].value if la in w else 0.0
         b_inc = w[lb].value if lb in w else 0.0
+        r_inc = w["@"].value if "@" in w else 0.0
+        t_inc = math.radians(w["^"].value) if "^" in w else 0.0
         r = r_number + old_cc
         cc = r + cc_number
         aa = cur_u[ia]
@@ -106,7 +121,9 @@ def _read(st: State, motion: int, col: int, w: dict[str, Word], sc: float) -> _C
     if r < cc:
         raise BlockError(col, f"R less than {lc.upper()} in cycle in {pname} plane")
     c = _Cycle(motion, r_number, cc_number, r, cc, old_cc, current_cc, aa, bb, a_inc, b_inc,
-               repeats, -1.0, -1.0, list(st.cycle_ijk))
+               r_inc, t_inc, repeats, -1.0, -1.0, list(st.cycle_ijk))
+    if c.r_inc or c.t_inc:
+        c.polar_col = (w["@"] if "@" in w else w["^"]).column
     _read_words(st, c, col, w)
     return c
 
@@ -150,6 +167,24 @@ def _read_words(st: State, c: _Cycle, col: int, w: dict[str, Word]) -> None:
         raise BlockError(col, f"spindle not turning in G{motion // 10} (give M3 or M4 first)")
 
 
+def _polar_step(aa: float, bb: float, c: _Cycle) -> tuple[float, float]:
+    """One repeat's polar increments in G91 (LinuxCNC's CYCLE_MACRO): the radius, then
+    the angle, of the hole before it."""
+    for inc, is_radius in ((c.r_inc, True), (c.t_inc, False)):
+        if not inc:
+            continue
+        if aa == 0.0 and bb == 0.0:
+            raise BlockError(c.polar_col, "incremental (G91) polar motion from the origin: "
+                             "its direction is not defined")
+        radius, theta = math.hypot(bb, aa), math.atan2(bb, aa)
+        if is_radius:
+            radius += inc
+        else:
+            theta += inc
+        aa, bb = radius * math.cos(theta), radius * math.sin(theta)
+    return aa, bb
+
+
 def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
     """Emit the cycle's motions; returns the clearance level the tool ends at."""
     ia, ib, ic = PLANE_AXES[st.plane]
@@ -185,6 +220,8 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
     for repeat in range(c.repeats):
         aa += c.a_inc
         bb += c.b_inc
+        if c.r_inc or c.t_inc:
+            aa, bb = _polar_step(aa, bb, c)
         if repeat == 0 and current_cc > r:
             trav(aa, bb, current_cc)
             trav(aa, bb, r)

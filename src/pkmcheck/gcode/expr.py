@@ -36,7 +36,7 @@ __all__ = [
 COMMENT = "\x01"
 _BLANK = frozenset(LINE_BLANKS)
 _DIGITS = frozenset("0123456789")
-_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
+_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz@^")
 #: LinuxCNC's TOLERANCE_EQUAL (interp_internal.hh): EQ, NE, LE, GE compare within it.
 TOLERANCE_EQUAL = 1e-6
 #: Binary operators by name, with their precedence.

@@ -77,6 +77,8 @@ def _check_finite(st: State, p: _Parsed) -> None:
                      "finite number (overflow: values must stay within about 1.8e308 mm)")
 
 
+#: The words that give an end point: the axes and the polar radius and angle.
+_AXIS_WORDS = (*AXES, "@", "^")
 #: M codes that read a P word (LinuxCNC check_other_codes): the overrides and adaptive
 #: feed M50-M53 (P0 off, otherwise on), the I/O M62-M66 (the pin), M19 (the direction).
 _M_WITH_P = {9: frozenset((50, 51, 52, 53)), 5: frozenset((62, 63, 64, 65, 66)),
@@ -264,14 +266,29 @@ class Interpreter:
                                       f"(M{m[mgroup][1].text} and M{w.text})")
                 m[mgroup] = (code, w)
             else:
-                if w.letter in words:
+                if w.letter in words and w.letter not in "@^":
+                    # LinuxCNC's read_atsign/read_carat keep the last of a repeated one
                     raise BlockError(w.column, f"{w.letter.upper()} word given twice in one "
                                       "block")
                 if w.letter in "abcuvw":
                     raise BlockError(w.column, f"{w.letter.upper()} axis words are not "
                                       "supported: the machine has X, Y and Z only")
                 words[w.letter] = w
+        if "@" in words or "^" in words:
+            self._check_polar(words)
         return _Parsed(g, m, words, block.words[0].column if block.words else 1)
+
+    def _check_polar(self, words: dict[str, Word]) -> None:
+        """LinuxCNC's enhance_block: polar coordinates replace X and Y, in G17 only (the
+        plane in force before the block)."""
+        polar = words["@"] if "@" in words else words["^"]
+        if self.state.plane != 0:
+            raise BlockError(polar.column, "polar coordinates (@ radius, ^ angle) can only "
+                             "be used in the G17 plane")
+        for a in "xy":
+            if a in words:
+                raise BlockError(words[a].column, "polar coordinates (@, ^) and an "
+                                 f"{a.upper()} word in one block: give one or the other")
 
     # --- the block -------------------------------------------------------------------------
 
@@ -318,7 +335,8 @@ class Interpreter:
         motion_word = g.get(1)
         group0 = g.get(0)
         g0code = group0[0] if group0 else None
-        axis_given = any(a in w for a in AXES)
+        polar = "@" in w or "^" in w
+        axis_given = polar or any(a in w for a in AXES)
         g53 = g0code == 530
         g431 = 8 in g and g[8][0] == 431
         # LinuxCNC's enhance_block: which motion the block makes (motion_to_be), -1 none
@@ -328,7 +346,7 @@ class Interpreter:
             mcol = motion_word[1].column
             if motion_word[0] == 800:
                 if axis_given and not covets:
-                    raise BlockError(w[next(a for a in AXES if a in w)].column,
+                    raise BlockError(w[next(a for a in _AXIS_WORDS if a in w)].column,
                                       "axis words with G80: cancel the cycle in a block of "
                                       "its own")
             else:
@@ -343,12 +361,20 @@ class Interpreter:
             pass
         elif axis_given:
             if st.motion < 0 and not g431:
-                raise BlockError(w[next(a for a in AXES if a in w)].column,
+                raise BlockError(w[next(a for a in _AXIS_WORDS if a in w)].column,
                                   "axis words without a motion mode (G0, G1, ...) to use them")
             if not g431:
                 motion = st.motion
         elif any(k in w for k in "ijk") and st.motion in (20, 30):
             motion = st.motion  # a block like "I1" in arc mode is an arc
+        if polar:
+            pw = w["@"] if "@" in w else w["^"]
+            if covets or motion < 0:
+                raise BlockError(pw.column, "polar coordinates (@, ^) can only be used for "
+                                 "motion")
+            if g53:
+                raise BlockError(pw.column, "polar coordinates (@, ^) cannot be used with "
+                                 "G53")
         if g53 and motion not in (0, 10):
             raise BlockError(group0[1].column if group0 else 1, "G53 needs G0 or G1")
         return motion
@@ -654,7 +680,42 @@ class Interpreter:
             if a in w:
                 v = w[a].value * sc
                 t[i] = st.pos[i] + v if st.incremental else v
+        if "@" in w or "^" in w:
+            t[0], t[1] = self._polar(t[0], t[1], w, sc)
         return t
+
+    def _polar(self, x: float, y: float, w: dict[str, Word], sc: float
+               ) -> tuple[float, float]:
+        """The XY end point of polar words (LinuxCNC find_ends): in G90 the radius and
+        angle around the program origin, a missing one taken from the current point; in
+        G91 the radius and angle added to the current point's."""
+        radius = w.get("@")
+        angle = w.get("^")
+        if not self.state.incremental:
+            if radius is not None and angle is not None:
+                r, theta = radius.value * sc, math.radians(angle.value)
+            elif radius is not None:
+                if x == 0.0 and y == 0.0:
+                    raise BlockError(radius.column, "polar radius (@) without an angle (^) "
+                                     "at the origin: give the angle")
+                r, theta = radius.value * sc, math.atan2(y, x)
+            else:
+                assert angle is not None
+                r, theta = math.hypot(y, x), math.radians(angle.value)
+            return r * math.cos(theta), r * math.sin(theta)
+        for word in (radius, angle):
+            if word is None:
+                continue
+            if x == 0.0 and y == 0.0:
+                raise BlockError(word.column, "incremental (G91) polar motion from the "
+                                 "origin: its direction is not defined")
+            r, theta = math.hypot(y, x), math.atan2(y, x)
+            if word is radius:
+                r += word.value * sc
+            else:
+                theta += math.radians(word.value)
+            x, y = r * math.cos(theta), r * math.sin(theta)
+        return x, y
 
     def _home(self, code: int, w: dict[str, Word], sc: float) -> None:
         """G28/G30: via the given point to the stored position (interp_convert.cc,
@@ -760,7 +821,8 @@ class Interpreter:
                               f"{pname} plane")
         has_r = "r" in w
         has_ij = la in w or lb in w
-        axes_in_plane = AXES[ia] in w or AXES[ib] in w
+        # polar words give an XY end point (they are refused outside G17)
+        axes_in_plane = AXES[ia] in w or AXES[ib] in w or "@" in w or "^" in w
         if has_r and has_ij:
             raise BlockError(w["r"].column, "arc with both R and I/J/K: use one format")
         if not has_r and not has_ij:

@@ -36,8 +36,9 @@ __all__ = [
 
 _SPACE = frozenset(LINE_BLANKS)
 _DIGITS = frozenset("0123456789")
-#: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table).
-_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz")
+#: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table), with
+#: the polar coordinates ``@`` (radius) and ``^`` (angle).
+_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz@^")
 #: Unary functions of expressions (a word value may be one: ``Xsin[30]``).
 _FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
               "round", "sin", "sqrt", "tan")
