@@ -220,3 +220,36 @@ def test_polar_end_points_by_hand() -> None:
 def test_polar_errors_name_the_word(program: str, where: tuple[int, int], says: str) -> None:
     (line, col, message), *_ = errors_of(f"G21 F100\n{program}\nM2\n")
     assert (line, col) == where and says in message, message
+
+
+def test_m72_restores_the_saved_modes_by_hand() -> None:
+    # F comes back with one decimal (LinuxCNC's "F%.1f"), in the restored units
+    p = interpret("G21 F123.45\nM70\nG20 G91\nG1 X1 F2\nM72\nG1 X10\nM2\n", ISO)
+    m = p.motions
+    np.testing.assert_allclose(m.end[:, 0], [25.4, 10.0])
+    assert m.feed.tolist() == [2 * 25.4, 123.5]
+    # ... and only when it differs (rs274 2.9): an unchanged feed keeps its digits
+    p = interpret("G21 F123.45\nM70\nG91\nM72\nG1 X10\nM2\n", ISO)
+    assert p.motions.feed.tolist() == [123.45]
+    # M73 in a call restores on return, M70 does not, M71 stops the restore
+    calls = ("o<s> sub\nM7{}\nG91{}\nG1 X1\no<s> endsub\nG21 F100\nG0 X5\n"
+             "o<s> call\nG1 X1\nM2\n")
+    assert interpret(calls.format(3, ""), ISO).motions.end[-1, 0] == 1.0
+    assert interpret(calls.format(0, ""), ISO).motions.end[-1, 0] == 7.0
+    assert interpret(calls.format(3, "\nM71"), ISO).motions.end[-1, 0] == 7.0
+
+
+def test_m72_without_a_saved_state_is_an_error() -> None:
+    message = "no saved modal state to restore at this call level"
+    for program, where in (("G21\nM72\nM2\n", (2, 1)), ("G21\nM70\nM71\nG0 X1 M72\nM2\n", (4, 7)),
+                           ("G21\nM70\no<s> sub\nM72\no<s> endsub\no<s> call\nM2\n", (4, 1))):
+        (line, col, msg), *_ = errors_of(program)
+        assert (line, col) == where and message in msg, (program, msg)
+    # the restore runs G-code: the plane comes back before G40 does, refused under G41
+    tools = parse_tool_table("T4 P4 Z1 D6\n")
+    with pytest.raises(GcodeError) as exc:
+        interpret("G21 F10\nT4 M6\nG18\nM70\nG17\nG41\nM72\nM2\n", ISO, tools)
+    d = exc.value.diagnostics[0]
+    assert (d.line, d.column) == (7, 1) and d.message == (
+        "restoring the saved modal state ('G18 G40') failed: Cannot change planes with "
+        "cutter radius compensation on")

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
@@ -43,6 +44,9 @@ from pkmcheck.gcode.rs274 import (
 from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
 from pkmcheck.gcode.tools import ToolEntry, ToolTable
 from pkmcheck.kinematics.setup import WORK_OFFSET_NAMES, MachineSetup
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.modal_save import SavedModes as ModesContext
 
 __all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
 
@@ -131,6 +135,8 @@ class Interpreter:
         self.keep_lines = False
         #: full turns of arcs beyond the first: they count against max_motions
         self.extra_turns = 0
+        #: M70/M73 saved modal state, by call level
+        self.contexts: dict[int, ModesContext] = {}
         self.cc = RadiusComp(self.state, tools, self.notices, self.emit_line, self.emit_arc,
                              lambda: self.call_site)
 
@@ -206,8 +212,58 @@ class Interpreter:
             self.error(self.line, exc.column, exc.message)
         self.cc.program_end()
 
+    def _modal_context(self, code: int, col: int) -> None:
+        """M70 save, M71 invalidate, M72 restore, M73 save to restore on return, the
+        context of the current call level (see :mod:`pkmcheck.gcode.modal_save`)."""
+        from pkmcheck.gcode import modal_save  # loaded by the first M70-M73
+
+        level = len(self.call_stacks[self.call_site])
+        if code in (70, 73):
+            self.contexts[level] = modal_save.save(self.state, code == 73 and level > 0)
+            return
+        saved = self.contexts.get(level)
+        if code == 71:
+            if saved is not None:
+                saved.valid = False
+            return
+        if saved is None or not saved.valid:
+            raise BlockError(col, "M72: no saved modal state to restore at this call level "
+                             "(M70 or M73 first; M71 invalidates it)")
+        self._restore_modes(saved, col)
+
+    def _restore_modes(self, saved: ModesContext, col: int) -> None:
+        """Run the blocks that bring the saved modes back, as LinuxCNC does."""
+        from pkmcheck.gcode.lexer import lex_line
+        from pkmcheck.gcode.modal_save import restore_lines
+
+        for text in restore_lines(saved, self.state):
+            diags: list[Diagnostic] = []
+            block = lex_line(text, self.line, diags)
+            assert block is not None, diags
+            try:
+                self.run_block(block)
+            except BlockError as exc:
+                raise BlockError(col, f"restoring the saved modal state ('{text}') "
+                                 f"failed: {exc.message}") from None
+
     def set_call_lines(self, lines: tuple[int, ...]) -> None:
-        """The calls in progress changed: motions from now on carry ``lines``."""
+        """The calls in progress changed: motions from now on carry ``lines``.
+
+        A call starts with no saved modal state; a return restores the one its M73 saved
+        (LinuxCNC leave_context)."""
+        before = len(self.call_stacks[self.call_site])
+        if self.contexts:
+            if len(lines) > before:
+                self.contexts.pop(len(lines), None)
+            elif len(lines) < before:
+                saved = self.contexts.pop(before, None)
+                if saved is not None and saved.auto and saved.valid:
+                    self._set_site(lines)
+                    self._restore_modes(saved, 1)
+                    return
+        self._set_site(lines)
+
+    def _set_site(self, lines: tuple[int, ...]) -> None:
         site = self._sites.get(lines)
         if site is None:
             site = self._sites[lines] = len(self.call_stacks)
@@ -255,9 +311,6 @@ class Interpreter:
                 code = int(w.value)
                 if 100 <= code <= 199:
                     raise BlockError(w.column, f"user M code M{code} is not supported")
-                if 70 <= code <= 73:
-                    raise BlockError(w.column, f"M{code} modal state save/restore is not "
-                                      "supported")
                 mgroup = GROUP_OF_M.get(code)
                 if mgroup is None:
                     raise BlockError(w.column, f"unknown M code M{w.text}")
@@ -434,6 +487,8 @@ class Interpreter:
             code = mg7[0]
             if code == 19:
                 self.note("M19", self.line, "M19 spindle orient not modelled")
+            elif code >= 70:
+                self._modal_context(code, mg7[1].column)
             else:
                 st.spindle = {3: 1, 4: -1, 5: 0}[code]
                 self.note(f"M{code}", self.line, f"M{code} (spindle) read; not part of "
