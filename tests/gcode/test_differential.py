@@ -5,7 +5,7 @@ same plane, direction and turns; end points and arc centres within one printed s
 motion's units (rs274 prints four decimals: 1e-4 mm in G21, 1e-4 in in G20); feeds within
 0.1 %, G93 feeds converted by the test's own arithmetic. For a program rs274 rejects: our
 first error is on the same line. Programs that use constructs pkmcheck rejects by design
-(lathe modes, splines, probing, rigid tapping) must fail with a "not supported" error.
+(lathe modes, splines, probing, rigid tapping) must fail with the error that says why.
 
 rs274 or the corpus missing: the tests fail when ``CI=true`` (never skipped in CI) and skip
 locally with the reason."""

@@ -133,9 +133,9 @@ def test_all_errors_reported_with_positions() -> None:
         (3, 5, "parameter number 0 out of range (1 to 5601)"),
         (4, 7, "attempt to divide by zero"),
         (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
-        (7, 1, "G76 threading cycle is not supported"),
+        (7, 1, "G76 lathe cycle (threading): this machine is a mill"),
         (8, 1, "G5 cubic splines are not supported"),
-        (9, 1, "G7 lathe diameter mode is not supported"),
+        (9, 1, "G7 lathe diameter mode: this machine is a mill"),
         (10, 7, "comment opened here is not closed on this line"),
     ]
 
@@ -253,3 +253,26 @@ def test_m72_without_a_saved_state_is_an_error() -> None:
     assert (d.line, d.column) == (7, 1) and d.message == (
         "restoring the saved modal state ('G18 G40') failed: Cannot change planes with "
         "cutter radius compensation on")
+
+
+@pytest.mark.parametrize(("program", "col", "message"), [
+    ("G7", 1, "G7 lathe diameter mode: this machine is a mill"),
+    ("G0 X1 G8", 7, "G8 lathe radius mode: this machine is a mill"),
+    ("G70 P1 Q2", 1, "G70 lathe cycle (finishing): this machine is a mill"),
+    ("G71 P1 Q2 D1", 1, "G71 lathe cycle (roughing): this machine is a mill"),
+    ("G71.1 P1 Q2", 1, "G71.1 lathe cycle (roughing): this machine is a mill"),
+    ("G71.2 P1 Q2", 1, "G71.2 lathe cycle (roughing): this machine is a mill"),
+    ("G72 P1 Q2", 1, "G72 lathe cycle (facing): this machine is a mill"),
+    ("G72.1 P1 Q2", 1, "G72.1 lathe cycle (facing): this machine is a mill"),
+    ("G72.2 P1 Q2", 1, "G72.2 lathe cycle (facing): this machine is a mill"),
+    ("G76 P1 Z-1 I1 J1 K1", 1, "G76 lathe cycle (threading): this machine is a mill"),
+    ("G[70 + 1] P1 Q2", 1, "G71 lathe cycle (roughing): this machine is a mill"),
+    ("G0 X1 A10", 7, "no A axis on this machine (it has X, Y and Z)"),
+    ("G1 F10 B2", 8, "no B axis on this machine (it has X, Y and Z)"),
+    ("G0 C#1", 4, "no C axis on this machine (it has X, Y and Z)"),
+    ("G0 U1", 4, "no U axis on this machine (it has X, Y and Z)"),
+    ("G0 Y2 v1", 7, "no V axis on this machine (it has X, Y and Z)"),
+    ("G0 W[1 + 2]", 4, "no W axis on this machine (it has X, Y and Z)"),
+])
+def test_lathe_codes_and_missing_axes_say_why(program: str, col: int, message: str) -> None:
+    assert errors_of(f"G21\n{program}\nM2\n") == [(2, col, message)]

@@ -304,12 +304,12 @@ def run_rs274(data: bytes, machine: MachineDescription, tools: ToolTable | None 
 PROGRAMS = Path(__file__).parents[1] / "gcode" / "programs"
 
 #: Corpus files rs274 runs but pkmcheck rejects by design (lathe modes, splines, probing
-#: and rigid tapping are outside the supported dialect), with the reason.
+#: and rigid tapping are outside the supported dialect), with what the first error says.
 UNSUPPORTED_BY_DESIGN = {
-    "linuxcnc__lathe_pawn.ngc": "G8 lathe",
-    "linuxcnc__mmount.ngc": "G33.1 rigid tapping",
-    "linuxcnc__systems.ngc": "G5.1 splines",
-    "pcb2gcode__back.ngc": "G38.2 probing",
+    "linuxcnc__lathe_pawn.ngc": "G8 lathe radius mode: this machine is a mill",
+    "linuxcnc__mmount.ngc": "G33.1 rigid tapping is not supported",
+    "linuxcnc__systems.ngc": "G5.1 quadratic splines are not supported",
+    "pcb2gcode__back.ngc": "G38.2 probing is not supported",
 }
 
 
@@ -429,8 +429,7 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
         if ref.error_line is None:
             reason = UNSUPPORTED_BY_DESIGN.get(name)
             assert reason is not None, f"rs274 accepts {name}, pkmcheck says {first.format()}"
-            assert "not supported" in first.message and reason.split()[0] in first.message, \
-                first.format()
+            assert reason in first.message, first.format()
             return "unsupported"
         assert first.line == ref.error_line, (
             f"rs274 rejects line {ref.error_line} ({ref.error_message}); pkmcheck's first "

@@ -324,8 +324,8 @@ class Interpreter:
                     raise BlockError(w.column, f"{w.letter.upper()} word given twice in one "
                                       "block")
                 if w.letter in "abcuvw":
-                    raise BlockError(w.column, f"{w.letter.upper()} axis words are not "
-                                      "supported: the machine has X, Y and Z only")
+                    raise BlockError(w.column, f"no {w.letter.upper()} axis on this "
+                                      "machine (it has X, Y and Z)")
                 words[w.letter] = w
         if "@" in words or "^" in words:
             self._check_polar(words)

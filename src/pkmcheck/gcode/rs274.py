@@ -100,13 +100,23 @@ for _g in (70, 80):
 for _g in (150, 160):
     GROUP_OF_G[_g] = 16
 
+#: Why lathe codes are refused: the machines pkmcheck checks are mills.
+_MILL = "this machine is a mill"
+#: G codes pkmcheck refuses (code x 10 -> the reason, said at the code's column).
 UNSUPPORTED_G: dict[int, str] = {
     50: "G5 cubic splines are not supported",
     51: "G5.1 quadratic splines are not supported",
     52: "G5.2 NURBS blocks are not supported",
     53: "G5.3 NURBS blocks are not supported",
-    70: "G7 lathe diameter mode is not supported",
-    80: "G8 lathe radius mode is not supported",
+    70: f"G7 lathe diameter mode: {_MILL}",
+    80: f"G8 lathe radius mode: {_MILL}",
+    700: f"G70 lathe cycle (finishing): {_MILL}",
+    710: f"G71 lathe cycle (roughing): {_MILL}",
+    711: f"G71.1 lathe cycle (roughing): {_MILL}",
+    712: f"G71.2 lathe cycle (roughing): {_MILL}",
+    720: f"G72 lathe cycle (facing): {_MILL}",
+    721: f"G72.1 lathe cycle (facing): {_MILL}",
+    722: f"G72.2 lathe cycle (facing): {_MILL}",
     150: "G15 polar coordinates are not supported",
     160: "G16 polar coordinates are not supported",
     171: "G17.1 UV plane is not supported (the machine has X, Y, Z only)",
@@ -119,7 +129,7 @@ UNSUPPORTED_G: dict[int, str] = {
     384: "G38.4 probing is not supported",
     385: "G38.5 probing is not supported",
     740: "G74 left-hand tapping cycle is not supported",
-    760: "G76 threading cycle is not supported",
+    760: f"G76 lathe cycle (threading): {_MILL}",
     950: "G95 feed per revolution is not supported",
 }
 
