@@ -103,6 +103,12 @@ ERROR_PROGRAMS = [
     b"G21 F10\n@2\nM2\n",
     b"G21 F10\nG0 X0 Y0 Z5\nG91 G81 ^60 Z-3 R-1 L3\nM2\n",
     b"G21 F10\nG0 @1 ^20 Z3\nG2 @1 ^60 I-0.866 J-0.5\nM2\n",
+    # probing: never under compensation, never without a feed, a move to probe along
+    b"G21 F10\nT4 M6 G41 G1 X10 Y0\nG38.2 Z-1\nM2\n",
+    b"G21\nG38.2 Z-1\nM2\n",
+    b"G21 F10\nG0 X1 Y1 Z1\nG38.2 X1 Y1 Z1\nM2\n",
+    b"G21 F10\nG0 X1 Y1 Z1\nG38.4 Z1\nM2\n",
+    b"G21 F10\nG38.3\nM2\n",
     # M72 needs a context saved at its call level and still valid; M70-M73 are group 7
     b"G21 F10\nM72\nM2\n",
     b"G21 F10\nM70\nM71\nM72\nM2\n",

@@ -276,3 +276,24 @@ def test_m72_without_a_saved_state_is_an_error() -> None:
 ])
 def test_lathe_codes_and_missing_axes_say_why(program: str, col: int, message: str) -> None:
     assert errors_of(f"G21\n{program}\nM2\n") == [(2, col, message)]
+
+
+def test_probe_moves_by_hand() -> None:
+    p = interpret("G21 F50\nG0 X1 Y2 Z5\nG38.2 Z-3\nG1 X#5061 Y#5062 Z[#5063 + #5070]\n"
+                  "G20 G38.3 X1\nG0 Z[#5063 + 1]\nM2\n", ISO)
+    m = p.motions
+    # the probe is a feed move all the way to its target; the program goes on from there
+    assert m.kind.tolist() == [0, 1, 1, 1, 0]
+    np.testing.assert_allclose(m.start[1], [1, 2, 5])
+    np.testing.assert_allclose(m.end[1], [1, 2, -3])
+    assert m.feed[1] == 50.0
+    np.testing.assert_allclose(m.end[2], [1, 2, -2])  # #5061-#5063 the target, #5070 = 1
+    np.testing.assert_allclose(m.end[3], [25.4, 2, -2])
+    np.testing.assert_allclose(m.end[4], [25.4, 2, -2 + 25.4])  # #5063 in inches
+    assert any(n.line == 3 and "G38.2 probe move" in n.message
+               and "depends on contact" in n.message for n in p.notices)
+    # G38.x is a motion mode: axis words alone probe again
+    m = interpret("G21 F50\nG38.3 Z-1\nZ-2\nM2\n", ISO).motions
+    assert m.kind.tolist() == [1, 1] and m.end[1, 2] == -2.0
+    # in inverse time a probe has no speed (rs274 reads it without F): refused
+    assert errors_of("G21 F50\nG93\nG38.2 Z-1 F5\nM2\n")[0][:2] == (3, 1)

@@ -32,7 +32,8 @@ from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription, l
 from tests.support.references import CORPUS, corpus_files, corpus_params, require
 
 __all__ = [
-    "CORPUS", "PROGRAMS", "UNSUPPORTED_BY_DESIGN", "Rs274Result", "ToolTable", "available",
+    "CORPUS", "PROGRAMS", "STOP_DEPENDENT", "UNSUPPORTED_BY_DESIGN", "Rs274Result",
+    "ToolTable", "available",
     "check_against_rs274", "corpus_files", "corpus_params", "corpus_tools", "feature_machine",
     "feature_tools", "g93_feed", "number_lines", "parse_output", "require_rs274", "run_rs274",
 ]
@@ -119,6 +120,8 @@ class Rs274Result:
     line: list[int] = field(default_factory=list)
     unit_mm: list[float] = field(default_factory=list)  # mm per program unit at the motion
     tolerance: list[float] = field(default_factory=list)  # mm: rounding of end and centre
+    #: index of the first probe move (STRAIGHT_PROBE), if any
+    first_probe: int | None = None
     error_line: int | None = None
     error_message: str = ""
     inch: bool = False
@@ -216,7 +219,8 @@ def parse_output(out: str) -> Rs274Result:
         elif name == "SET_FEED_MODE":
             v = _nums(args)
             inverse = len(v) > 1 and int(v[1]) == 1
-        elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED"):
+        elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "STRAIGHT_PROBE"):
+            # a probe move is a feed move to its target (where pkmcheck checks it to)
             v = _nums(args)
             res.kind.append(0 if name == "STRAIGHT_TRAVERSE" else 1)
             res.end.append(machine(v[:3]))
@@ -228,6 +232,8 @@ def parse_output(out: str) -> Rs274Result:
             res.line.append(line)
             res.unit_mm.append(scale)
             res.tolerance.append(rounding(v[:3]))
+            if name == "STRAIGHT_PROBE" and res.first_probe is None:
+                res.first_probe = len(res.kind) - 1
         elif name == "ARC_FEED":
             v = _nums(args)
             e1, e2, c1, c2, turn, axis_end = v[:6]
@@ -305,11 +311,18 @@ PROGRAMS = Path(__file__).parents[1] / "gcode" / "programs"
 
 #: Corpus files rs274 runs but pkmcheck rejects by design (lathe modes, splines, probing
 #: and rigid tapping are outside the supported dialect), with what the first error says.
+#: Corpus files whose motions after a probe depend on where it stopped (a G10 L20 or G92
+#: there, a move relative to it): rs274's standalone canon stops 0.254 mm (0.01 in) short
+#: of the target, pkmcheck at it (the worst case it checks). Their points are compared up
+#: to the first probe move, their motion count, kinds and lines all through.
+STOP_DEPENDENT = {
+    "pcb2gcode__back.ngc": "G10 L20 P0 Z0 makes the probe's stop point the Z origin",
+}
+
 UNSUPPORTED_BY_DESIGN = {
     "linuxcnc__lathe_pawn.ngc": "G8 lathe radius mode: this machine is a mill",
     "linuxcnc__mmount.ngc": "G33.1 rigid tapping is not supported",
     "linuxcnc__systems.ngc": "G5.1 quadratic splines are not supported",
-    "pcb2gcode__back.ngc": "G38.2 probing is not supported",
 }
 
 
@@ -406,6 +419,14 @@ def g93_feed(m: Motions) -> FloatArray:
     return feed
 
 
+def _up_to(m: Motions, r: dict[str, np.ndarray], n: int) -> tuple[Motions, dict[str,
+                                                                          np.ndarray]]:
+    """The first ``n`` motions of both."""
+    cut = Motions(**{k: (v[:n] if v is not None else None)
+                     for k, v in ((k, getattr(m, k)) for k in m.__dataclass_fields__)})
+    return cut, {k: v[:n] for k, v in r.items()}
+
+
 def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTable,
                         name: str, *, held_back: bool = False) -> str:
     """Compare; returns "accepted" / "rejected" for the caller's bookkeeping.
@@ -441,8 +462,7 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
     m = mine.motions
     n = r["kind"].shape[0]
     if held_back and len(m) > n and any("no M2" in t.message for t in mine.notices):
-        m = Motions(**{k: (v[:n] if v is not None else None)
-                       for k, v in ((k, getattr(m, k)) for k in m.__dataclass_fields__)})
+        m = _up_to(m, r, n)[0]
     assert len(m) == n, f"{len(m)} motions, rs274 {n}"
     if len(m) == 0:
         return "accepted"
@@ -452,6 +472,9 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
             f"source lines {m.line.tolist()}, rs274 {r['line'].tolist()}"
     else:
         np.testing.assert_array_equal(m.line, r["line"], err_msg="source lines")
+    if name in STOP_DEPENDENT:
+        assert ref.first_probe is not None, f"{name} has no probe move"
+        m, r = _up_to(m, r, ref.first_probe + 1)
     tol = r["tolerance"]
     err = np.abs(m.end - r["end"]).max(axis=1)
     worst = int(np.argmax(err - tol))

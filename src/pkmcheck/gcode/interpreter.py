@@ -37,6 +37,7 @@ from pkmcheck.gcode.rs274 import (
     MAX_TURNS,
     MM_PER_INCH,
     NAN,
+    PROBE_G,
     RADIUS_TOL_INCH_AS_MM,
     RADIUS_TOL_MM,
     UNSUPPORTED_G,
@@ -848,6 +849,8 @@ class Interpreter:
         elif motion in (20, 30):
             self._arc(motion, col, w, sc)
             st.motion = motion
+        elif motion in PROBE_G:
+            self._probe(motion, col, w, sc)
         elif motion == 800:
             st.motion = -1
             st.cycle_il_flag = False
@@ -856,6 +859,36 @@ class Interpreter:
 
             run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line,
                       self.charge)
+
+    def _probe(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+        """G38.2-G38.5 (LinuxCNC convert_probe): a straight feed move towards the target
+        that stops where the probe touches (G38.2, G38.3) or leaves contact (G38.4,
+        G38.5). Where that is cannot be known: the whole path to the target is checked,
+        the worst case, and what follows runs as if contact came at the target (its
+        position in #5061-#5063, #5070 = 1)."""
+        st = self.state
+        name = f"G38.{motion - 380}"
+        if st.cutter_comp:
+            raise BlockError(col, f"{name}: cannot probe with cutter radius compensation on")
+        if st.inverse_time:
+            raise BlockError(col, f"{name}: probing in inverse time (G93) has no defined "
+                             "speed: probe in G94")
+        if st.feed == 0.0:
+            raise BlockError(col, f"{name}: cannot probe with zero feed rate (give F)")
+        target = self._target(w, sc)
+        if motion in (382, 384) and target == st.pos:
+            raise BlockError(col, f"{name}: the start point is the probe point (no move to "
+                             "probe along)")
+        self.emit_line(MotionKind.LINE, st.to_machine(st.pos), st.to_machine(target))
+        self.note(name, self.line, f"{name} probe move: its whole path to the target is "
+                  "checked; the real stop point depends on contact, and what follows is "
+                  "checked as if the probe stopped at its target (#5061-#5063 the target, "
+                  "#5070 = 1)")
+        st.pos = target
+        values = self.params.values
+        values[5061:5064] = [v / st.scale for v in target]
+        values[5070] = 1.0
+        st.motion = motion
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
