@@ -109,6 +109,13 @@ ERROR_PROGRAMS = [
     b"G21 F10\nG0 X1 Y1 Z1\nG38.2 X1 Y1 Z1\nM2\n",
     b"G21 F10\nG0 X1 Y1 Z1\nG38.4 Z1\nM2\n",
     b"G21 F10\nG38.3\nM2\n",
+    # G33 and G33.1: K in every block, no F, the spindle turning
+    b"G21 F10 M3 S100\nG33 Z-1\nM2\n",
+    b"G21 F10 M3 S100\nG33 Z-1 K1 F20\nM2\n",
+    b"G21 F10 S100\nG33.1 Z-1 K1\nM2\n",
+    b"G21 F10 M3 S100\nG33 Z-1 K1\nZ-2\nM2\n",
+    b"G21 F10 M3 S100\nG1 Z-1 K1\nM2\n",
+    b"G21 F10 M3 S100\nG33 Z-1 K1 I1\nM2\n",
     # M72 needs a context saved at its call level and still valid; M70-M73 are group 7
     b"G21 F10\nM72\nM2\n",
     b"G21 F10\nM70\nM71\nM72\nM2\n",

@@ -132,7 +132,7 @@ def test_all_errors_reported_with_positions() -> None:
         (2, 5, "named parameter #<nope> not defined"),
         (3, 5, "parameter number 0 out of range (1 to 5601)"),
         (4, 7, "attempt to divide by zero"),
-        (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
+        (6, 1, "spindle not turning in G33 (give M3 or M4 first)"),
         (7, 1, "G76 lathe cycle (threading): this machine is a mill"),
         (8, 1, "G5 cubic splines are not supported"),
         (9, 1, "G7 lathe diameter mode: this machine is a mill"),
@@ -297,3 +297,19 @@ def test_probe_moves_by_hand() -> None:
     assert m.kind.tolist() == [1, 1] and m.end[1, 2] == -2.0
     # in inverse time a probe has no speed (rs274 reads it without F): refused
     assert errors_of("G21 F50\nG93\nG38.2 Z-1 F5\nM2\n")[0][:2] == (3, 1)
+
+
+def test_spindle_synchronised_moves_by_hand() -> None:
+    p = interpret("G21 M3 S400\nG0 X1 Z5\nG33 Z-5 K2\nG33.1 Z-9 K1 I3\nG0 Z5\n"
+                  "G20 G33.1 Z0 K0.1 I0.5\nM2\n", ISO)
+    m = p.motions
+    assert m.kind.tolist() == [0, 1, 1, 1, 0, 1, 1]
+    assert m.feed[1:4].tolist() == [800.0, 400.0, 1200.0]  # K S, and I S K on the way out
+    np.testing.assert_allclose(m.end[2], [1, 0, -9])
+    np.testing.assert_allclose(m.end[3], [1, 0, -5])  # back where the tap began
+    np.testing.assert_allclose(m.feed[5:], [0.1 * 25.4 * 400] * 2)  # I below 1 counts as 1
+    assert any("G33 spindle-synchronised move" in n.message for n in p.notices)
+    # no speed, no move: refused (rs274 accepts S0, where the move never advances)
+    assert errors_of("G21 M3\nG33 Z-1 K1\nM2\n")[0][:2] == (2, 1)
+    assert "cutter radius compensation" in errors_of(
+        "G21 M3 S100 F100\nG41.1 D2 G1 X10\nG33 X20 K1\nM2\n")[0][2]

@@ -32,7 +32,8 @@ from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription, l
 from tests.support.references import CORPUS, corpus_files, corpus_params, require
 
 __all__ = [
-    "CORPUS", "PROGRAMS", "STOP_DEPENDENT", "UNSUPPORTED_BY_DESIGN", "Rs274Result",
+    "CORPUS", "PROGRAMS", "RS274_ARTIFACTS", "STOP_DEPENDENT", "UNSUPPORTED_BY_DESIGN",
+    "Rs274Result",
     "ToolTable", "available",
     "check_against_rs274", "corpus_files", "corpus_params", "corpus_tools", "feature_machine",
     "feature_tools", "g93_feed", "number_lines", "parse_output", "require_rs274", "run_rs274",
@@ -158,6 +159,8 @@ def parse_output(out: str) -> Rs274Result:
     plane = 0
     feed = 0.0
     inverse = False
+    speed = 0.0  # spindle rpm (SET_SPINDLE_SPEED)
+    sync = 0.0  # mm per revolution while a move is synchronised with the spindle
     base = 0
     prev = 0
 
@@ -219,19 +222,32 @@ def parse_output(out: str) -> Rs274Result:
         elif name == "SET_FEED_MODE":
             v = _nums(args)
             inverse = len(v) > 1 and int(v[1]) == 1
-        elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "STRAIGHT_PROBE"):
-            # a probe move is a feed move to its target (where pkmcheck checks it to)
+        elif name == "SET_SPINDLE_SPEED":
+            speed = _nums(args)[1]
+        elif name == "START_SPEED_FEED_SYNC":
+            sync = _nums(args)[0] * scale  # mm per revolution
+        elif name == "STOP_SPEED_FEED_SYNCH":
+            sync = 0.0
+        elif name in ("STRAIGHT_TRAVERSE", "STRAIGHT_FEED", "STRAIGHT_PROBE", "RIGID_TAP"):
+            # a probe move is a feed move to its target (where pkmcheck checks it to); a
+            # feed synchronised with the spindle goes at K times S; a rigid tap goes to
+            # its end and back (LinuxCNC's motion reverses the spindle there)
             v = _nums(args)
-            res.kind.append(0 if name == "STRAIGHT_TRAVERSE" else 1)
-            res.end.append(machine(v[:3]))
-            res.center.append((math.nan, math.nan, math.nan))
-            res.direction.append(0)
-            res.turns.append(0)
-            res.plane.append(0)
-            res.feed.append(math.nan if name == "STRAIGHT_TRAVERSE" else feed)
-            res.line.append(line)
-            res.unit_mm.append(scale)
-            res.tolerance.append(rounding(v[:3]))
+            back = res.end[-1] if name == "RIGID_TAP" and res.end else None
+            ends = [machine(v[:3])] + ([back] if back is not None else [])
+            tols = [rounding(v[:3]), max(res.tolerance[-1:] + [rounding(v[:3])])]
+            for k, end in enumerate(ends):
+                res.kind.append(0 if name == "STRAIGHT_TRAVERSE" else 1)
+                res.end.append(end)
+                res.center.append((math.nan, math.nan, math.nan))
+                res.direction.append(0)
+                res.turns.append(0)
+                res.plane.append(0)
+                res.feed.append(math.nan if name == "STRAIGHT_TRAVERSE" else
+                                sync * speed if sync else feed)
+                res.line.append(line)
+                res.unit_mm.append(scale)
+                res.tolerance.append(tols[k])
             if name == "STRAIGHT_PROBE" and res.first_probe is None:
                 res.first_probe = len(res.kind) - 1
         elif name == "ARC_FEED":
@@ -319,9 +335,19 @@ STOP_DEPENDENT = {
     "pcb2gcode__back.ngc": "G10 L20 P0 Z0 makes the probe's stop point the Z origin",
 }
 
+#: Corpus files where rs274's standalone canon moves where LinuxCNC's controller does not,
+#: from the motion of the line given on: points are compared before it, the motion count,
+#: kinds and lines all through.
+RS274_ARTIFACTS = {
+    # "T1 M6 G43" in one block (its first tool change, before its first motion): after M6
+    # rs274 reads the position back from its canon, which did not apply the offsets since
+    # its last move, so G43 moves Z by the tool length; the controller reads the real
+    # position and keeps it, as pkmcheck does. (G33.1 is compared on a feature program.)
+    "linuxcnc__mmount.ngc": 64,
+}
+
 UNSUPPORTED_BY_DESIGN = {
     "linuxcnc__lathe_pawn.ngc": "G8 lathe radius mode: this machine is a mill",
-    "linuxcnc__mmount.ngc": "G33.1 rigid tapping is not supported",
     "linuxcnc__systems.ngc": "G5.1 quadratic splines are not supported",
 }
 
@@ -475,6 +501,10 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
     if name in STOP_DEPENDENT:
         assert ref.first_probe is not None, f"{name} has no probe move"
         m, r = _up_to(m, r, ref.first_probe + 1)
+    if name in RS274_ARTIFACTS:
+        m, r = _up_to(m, r, int(np.argmax(m.line == RS274_ARTIFACTS[name])))
+        if len(m) == 0:
+            return "accepted"
     tol = r["tolerance"]
     err = np.abs(m.end - r["end"]).max(axis=1)
     worst = int(np.argmax(err - tol))

@@ -167,6 +167,13 @@ def _read_words(st: State, c: _Cycle, col: int, w: dict[str, Word]) -> None:
         raise BlockError(col, f"spindle not turning in G{motion // 10} (give M3 or M4 first)")
 
 
+def _below(a: float, b: float) -> bool:
+    """``a < b`` for levels LinuxCNC compares in program units: a level pkmcheck kept in
+    mm and turned back into inches may be a few units in the last place off (1.5 in is
+    38.1 mm, and 38.1 / 25.4 is 1.4999999999999998), and is then the same level."""
+    return a < b and b - a > 4 * math.ulp(max(abs(a), abs(b)))
+
+
 def _polar_step(aa: float, bb: float, c: _Cycle) -> tuple[float, float]:
     """One repeat's polar increments in G91 (LinuxCNC's CYCLE_MACRO): the radius, then
     the angle, of the hole before it."""
@@ -210,7 +217,7 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
 
     motion, r, cc, q, ijk = c.motion, c.r, c.cc, c.q, c.ijk
     current_cc = c.current_cc
-    if c.old_cc < r:
+    if _below(c.old_cc, r):
         trav(st.pos[ia] / sc, st.pos[ib] / sc, r)
         c.old_cc = r
         current_cc = r
@@ -222,7 +229,7 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
         bb += c.b_inc
         if c.r_inc or c.t_inc:
             aa, bb = _polar_step(aa, bb, c)
-        if repeat == 0 and current_cc > r:
+        if repeat == 0 and _below(r, current_cc):
             trav(aa, bb, current_cc)
             trav(aa, bb, r)
         else:

@@ -457,6 +457,7 @@ class Interpreter:
         if "s" in w:
             if w["s"].value < 0:
                 raise BlockError(w["s"].column, "negative spindle speed (S)")
+            st.speed = w["s"].value
             self.note("S", self.line, "S (spindle speed) read; speeds are not part of the "
                       "motion model")
         # 5. T
@@ -580,10 +581,20 @@ class Interpreter:
         g0code = g0[0] if g0 else None
         arc = motion in (20, 30)
         cycle = motion in CYCLE_G
+        synced = motion in (330, 331)
         for letter in "ijk":
-            if letter in w and not (arc or motion == 870):
+            if letter in w and not (arc or motion == 870 or (synced and letter == "k")
+                                    or (motion == 331 and letter == "i")):
                 raise BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
                                   "to use it")
+        if synced:
+            name = "G33" if motion == 330 else "G33.1"
+            if "k" not in w:
+                raise BlockError(p.first_col, f"{name} needs a K word (the distance per "
+                                 "spindle revolution)")
+            if "f" in w:
+                raise BlockError(w["f"].column, f"F word with {name}: its feed is K times "
+                                 "the spindle speed")
         m19 = p.m.get(7) is not None and p.m[7][0] == 19
         m66 = p.m.get(5) is not None and p.m[5][0] == 66
         if "r" in w and not (arc or cycle or g0code == 100 or m19):
@@ -851,6 +862,8 @@ class Interpreter:
             st.motion = motion
         elif motion in PROBE_G:
             self._probe(motion, col, w, sc)
+        elif motion in (330, 331):
+            self._synced(motion, col, w, sc)
         elif motion == 800:
             st.motion = -1
             st.cycle_il_flag = False
@@ -859,6 +872,39 @@ class Interpreter:
 
             run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line,
                       self.charge)
+
+    def _synced(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+        """G33 and G33.1 (LinuxCNC convert_straight): straight moves whose feed follows the
+        spindle, K (distance per revolution) times S. G33 goes to its end point; G33.1,
+        rigid tapping, goes there and back to where it started, the spindle reversed and
+        I times faster on the way out (I below 1 counts as 1)."""
+        st = self.state
+        name = "G33" if motion == 330 else "G33.1"
+        if st.spindle == 0:
+            raise BlockError(col, f"spindle not turning in {name} (give M3 or M4 first)")
+        if st.cutter_comp:
+            raise BlockError(col, f"{name} with cutter radius compensation on is not "
+                             "supported")
+        if st.speed == 0.0:
+            raise BlockError(col, f"{name} with zero spindle speed: the move would not "
+                             "advance (give S)")
+        feed = w["k"].value * sc * st.speed
+        if feed <= 0.0:
+            raise BlockError(w["k"].column, f"{name} needs a positive K (distance per "
+                             "revolution)")
+        target = self._target(w, sc)
+        start = st.to_machine(st.pos)
+        end = st.to_machine(target)
+        self.emit_line(MotionKind.LINE, start, end, feed=(feed, NAN))
+        if motion == 331:
+            scale = max(w["i"].value, 1.0) if "i" in w else 1.0
+            self.emit_line(MotionKind.LINE, end, start, feed=(feed * scale, NAN))
+        else:
+            st.pos = target
+        self.note(name, self.line, f"{name} spindle-synchronised move: checked at K times "
+                  "S, the speed the spindle is programmed to; the real feed follows the "
+                  "spindle's speed")
+        st.motion = motion
 
     def _probe(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         """G38.2-G38.5 (LinuxCNC convert_probe): a straight feed move towards the target

@@ -66,8 +66,8 @@ MAX_MOTIONS_PER_BLOCK = 100_000
 MAX_TURNS = 2**31 - 1
 
 # G codes, as round(10 * value).
-MOTION_G = {0, 10, 20, 30, 382, 383, 384, 385, 730, 800, 810, 820, 830, 840, 850, 860, 870,
-            880, 890}
+MOTION_G = {0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 800, 810, 820, 830, 840, 850,
+            860, 870, 880, 890}
 #: G38.2-G38.5: straight probe moves.
 PROBE_G = frozenset((382, 383, 384, 385))
 CYCLE_G = {730, 810, 820, 830, 840, 850, 860, 870, 880, 890}
@@ -126,8 +126,6 @@ UNSUPPORTED_G: dict[int, str] = {
     171: "G17.1 UV plane is not supported (the machine has X, Y, Z only)",
     181: "G18.1 WU plane is not supported (the machine has X, Y, Z only)",
     191: "G19.1 VW plane is not supported (the machine has X, Y, Z only)",
-    330: "G33 spindle-synchronized motion (threading) is not supported",
-    331: "G33.1 rigid tapping is not supported",
     740: "G74 left-hand tapping cycle is not supported",
     760: f"G76 lathe cycle (threading): {_MILL}",
     950: "G95 feed per revolution is not supported",

@@ -43,6 +43,7 @@ class State:
     cycle_il_flag: bool = False
     cycle_ijk: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     spindle: int = 0  # 0 stopped, 1 cw, -1 ccw
+    speed: float = 0.0  # S, revolutions per minute (the feed of G33 and G33.1 follows it)
     tool: int = 0
     selected_tool: int = 0
     cutter_comp: bool = False  # G41/G42 in force (with any radius, zero included)
