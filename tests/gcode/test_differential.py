@@ -5,7 +5,7 @@ same plane, direction and turns; end points and arc centres within one printed s
 motion's units (rs274 prints four decimals: 1e-4 mm in G21, 1e-4 in in G20); feeds within
 0.1 %, G93 feeds converted by the test's own arithmetic. For a program rs274 rejects: our
 first error is on the same line. Programs that use constructs pkmcheck rejects by design
-(lathe modes, splines, probing, rigid tapping) must fail with a "not supported" error.
+(lathe modes, splines, probing, rigid tapping) must fail with the error that says why.
 
 rs274 or the corpus missing: the tests fail when ``CI=true`` (never skipped in CI) and skip
 locally with the reason."""
@@ -83,6 +83,44 @@ ERROR_PROGRAMS = [
     b"G21 F10\nG90.1 G2 X1 Y0 I0.5\nM2\n",
     b"G21 F10\nG10 L2 P12 X1\nM2\n",
     b"G21 F10\nT77 M6\nM2\n",
+    # M codes and the words they read: P only with M50-M53, M62-M66 and M19 (0, 1, 2)
+    b"G21 F10\nM48 P1\nM2\n",
+    b"G21 F10\nM19 P3\nM2\n",
+    b"G21 F10\nM19 P1.5\nM2\n",
+    b"G21 F10\nM62 L1 P1\nM2\n",
+    b"G21 F10\nM3 Q1\nM2\n",
+    b"G21 F10\nT4 M6 G41 G1 X10 Y0\nG1 X20\nM52 P0\nG40 G1 X0\nM2\n",
+    # polar coordinates: motion only, G17 only, never with X or Y or G53, and a direction
+    b"G21 F10\nG0 X1 @3\nM2\n",
+    b"G21 F10\nG0 ^3 Y1\nM2\n",
+    b"G21 F10\nG18 G0 @1\nG0 @2 ^3\nM2\n",
+    b"G21 F10\nG0 X0 Y0\nG0 @1\nM2\n",
+    b"G21 F10\nG0 X0 Y0\nG91 G0 ^30\nM2\n",
+    b"G21 F10\nG92 @1\nM2\n",
+    b"G21 F10\nG28 @1\nM2\n",
+    b"G21 F10\nG53 G0 @1 ^2\nM2\n",
+    b"G21 F10\nG80 ^2\nM2\n",
+    b"G21 F10\n@2\nM2\n",
+    b"G21 F10\nG0 X0 Y0 Z5\nG91 G81 ^60 Z-3 R-1 L3\nM2\n",
+    b"G21 F10\nG0 @1 ^20 Z3\nG2 @1 ^60 I-0.866 J-0.5\nM2\n",
+    # probing: never under compensation, never without a feed, a move to probe along
+    b"G21 F10\nT4 M6 G41 G1 X10 Y0\nG38.2 Z-1\nM2\n",
+    b"G21\nG38.2 Z-1\nM2\n",
+    b"G21 F10\nG0 X1 Y1 Z1\nG38.2 X1 Y1 Z1\nM2\n",
+    b"G21 F10\nG0 X1 Y1 Z1\nG38.4 Z1\nM2\n",
+    b"G21 F10\nG38.3\nM2\n",
+    # G33 and G33.1: K in every block, no F, the spindle turning
+    b"G21 F10 M3 S100\nG33 Z-1\nM2\n",
+    b"G21 F10 M3 S100\nG33 Z-1 K1 F20\nM2\n",
+    b"G21 F10 S100\nG33.1 Z-1 K1\nM2\n",
+    b"G21 F10 M3 S100\nG33 Z-1 K1\nZ-2\nM2\n",
+    b"G21 F10 M3 S100\nG1 Z-1 K1\nM2\n",
+    b"G21 F10 M3 S100\nG33 Z-1 K1 I1\nM2\n",
+    # M72 needs a context saved at its call level and still valid; M70-M73 are group 7
+    b"G21 F10\nM72\nM2\n",
+    b"G21 F10\nM70\nM71\nM72\nM2\n",
+    b"G21 F10\nM70\no<s> sub\nM72\no<s> endsub\no<s> call\nM2\n",
+    b"G21 F10\nM3 M70\nM2\n",
 ]
 
 

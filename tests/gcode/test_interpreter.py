@@ -132,10 +132,10 @@ def test_all_errors_reported_with_positions() -> None:
         (2, 5, "named parameter #<nope> not defined"),
         (3, 5, "parameter number 0 out of range (1 to 5601)"),
         (4, 7, "attempt to divide by zero"),
-        (6, 1, "G33 spindle-synchronized motion (threading) is not supported"),
-        (7, 1, "G76 threading cycle is not supported"),
+        (6, 1, "spindle not turning in G33 (give M3 or M4 first)"),
+        (7, 1, "G76 lathe cycle (threading): this machine is a mill"),
         (8, 1, "G5 cubic splines are not supported"),
-        (9, 1, "G7 lathe diameter mode is not supported"),
+        (9, 1, "G7 lathe diameter mode: this machine is a mill"),
         (10, 7, "comment opened here is not closed on this line"),
     ]
 
@@ -194,3 +194,124 @@ def test_tool_table_parsing() -> None:
     with pytest.raises(ToolTableError) as exc:
         parse_tool_table("T1 Z1\nT1 Z2\nP3 Z1\nT4 K9\n")
     assert [(d.line, d.column) for d in exc.value.diagnostics] == [(2, 1), (3, 1), (4, 4)]
+
+
+def test_polar_end_points_by_hand() -> None:
+    p = interpret("G21 F100\nG0 @10 ^30\nG1 ^120\nG91 G1 @-4\nG1 ^-90 Z1\n"
+                  "G90 G81 @2 ^180 R3 Z-1\nM2\n", ISO)
+    s3 = math.sqrt(3.0)
+    ends = p.motions.end
+    np.testing.assert_allclose(ends[0], [5 * s3, 5.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ends[1], [-5.0, 5 * s3, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ends[2], [-3.0, 3 * s3, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ends[3], [3 * s3, 3.0, 1.0], atol=1e-12)  # 120 - 90 = 30
+    # the cycle: up to R, over the hole at (-2, 0), down to Z-1, back to R
+    np.testing.assert_allclose(ends[4:], [[3 * s3, 3, 3], [-2, 0, 3], [-2, 0, -1],
+                                          [-2, 0, 3]], atol=1e-12)
+
+
+@pytest.mark.parametrize(("program", "where", "says"), [
+    ("G0 X1 @3", (2, 4), "and an X word"),
+    ("G18\nG0 @1", (3, 4), "only be used in the G17 plane"),
+    ("G0 @1", (2, 4), "without an angle (^) at the origin"),
+    ("G91 G0 X0 ^30", (2, 8), "and an X word"),
+    ("G91 G0 ^30", (2, 8), "(G91) polar motion from the origin"),
+    ("G92 @1", (2, 5), "can only be used for motion"),
+    ("G53 G0 @1 ^2", (2, 8), "cannot be used with G53"),
+])
+def test_polar_errors_name_the_word(program: str, where: tuple[int, int], says: str) -> None:
+    (line, col, message), *_ = errors_of(f"G21 F100\n{program}\nM2\n")
+    assert (line, col) == where and says in message, message
+
+
+def test_m72_restores_the_saved_modes_by_hand() -> None:
+    # F comes back with one decimal (LinuxCNC's "F%.1f"), in the restored units
+    p = interpret("G21 F123.45\nM70\nG20 G91\nG1 X1 F2\nM72\nG1 X10\nM2\n", ISO)
+    m = p.motions
+    np.testing.assert_allclose(m.end[:, 0], [25.4, 10.0])
+    assert m.feed.tolist() == [2 * 25.4, 123.5]
+    # ... and only when it differs (rs274 2.9): an unchanged feed keeps its digits
+    p = interpret("G21 F123.45\nM70\nG91\nM72\nG1 X10\nM2\n", ISO)
+    assert p.motions.feed.tolist() == [123.45]
+    # M73 in a call restores on return, M70 does not, M71 stops the restore
+    calls = ("o<s> sub\nM7{}\nG91{}\nG1 X1\no<s> endsub\nG21 F100\nG0 X5\n"
+             "o<s> call\nG1 X1\nM2\n")
+    assert interpret(calls.format(3, ""), ISO).motions.end[-1, 0] == 1.0
+    assert interpret(calls.format(0, ""), ISO).motions.end[-1, 0] == 7.0
+    assert interpret(calls.format(3, "\nM71"), ISO).motions.end[-1, 0] == 7.0
+
+
+def test_m72_without_a_saved_state_is_an_error() -> None:
+    message = "no saved modal state to restore at this call level"
+    for program, where in (("G21\nM72\nM2\n", (2, 1)), ("G21\nM70\nM71\nG0 X1 M72\nM2\n", (4, 7)),
+                           ("G21\nM70\no<s> sub\nM72\no<s> endsub\no<s> call\nM2\n", (4, 1))):
+        (line, col, msg), *_ = errors_of(program)
+        assert (line, col) == where and message in msg, (program, msg)
+    # the restore runs G-code: the plane comes back before G40 does, refused under G41
+    tools = parse_tool_table("T4 P4 Z1 D6\n")
+    with pytest.raises(GcodeError) as exc:
+        interpret("G21 F10\nT4 M6\nG18\nM70\nG17\nG41\nM72\nM2\n", ISO, tools)
+    d = exc.value.diagnostics[0]
+    assert (d.line, d.column) == (7, 1) and d.message == (
+        "restoring the saved modal state ('G18 G40') failed: Cannot change planes with "
+        "cutter radius compensation on")
+
+
+@pytest.mark.parametrize(("program", "col", "message"), [
+    ("G7", 1, "G7 lathe diameter mode: this machine is a mill"),
+    ("G0 X1 G8", 7, "G8 lathe radius mode: this machine is a mill"),
+    ("G70 P1 Q2", 1, "G70 lathe cycle (finishing): this machine is a mill"),
+    ("G71 P1 Q2 D1", 1, "G71 lathe cycle (roughing): this machine is a mill"),
+    ("G71.1 P1 Q2", 1, "G71.1 lathe cycle (roughing): this machine is a mill"),
+    ("G71.2 P1 Q2", 1, "G71.2 lathe cycle (roughing): this machine is a mill"),
+    ("G72 P1 Q2", 1, "G72 lathe cycle (facing): this machine is a mill"),
+    ("G72.1 P1 Q2", 1, "G72.1 lathe cycle (facing): this machine is a mill"),
+    ("G72.2 P1 Q2", 1, "G72.2 lathe cycle (facing): this machine is a mill"),
+    ("G76 P1 Z-1 I1 J1 K1", 1, "G76 lathe cycle (threading): this machine is a mill"),
+    ("G[70 + 1] P1 Q2", 1, "G71 lathe cycle (roughing): this machine is a mill"),
+    ("G0 X1 A10", 7, "no A axis on this machine (it has X, Y and Z)"),
+    ("G1 F10 B2", 8, "no B axis on this machine (it has X, Y and Z)"),
+    ("G0 C#1", 4, "no C axis on this machine (it has X, Y and Z)"),
+    ("G0 U1", 4, "no U axis on this machine (it has X, Y and Z)"),
+    ("G0 Y2 v1", 7, "no V axis on this machine (it has X, Y and Z)"),
+    ("G0 W[1 + 2]", 4, "no W axis on this machine (it has X, Y and Z)"),
+])
+def test_lathe_codes_and_missing_axes_say_why(program: str, col: int, message: str) -> None:
+    assert errors_of(f"G21\n{program}\nM2\n") == [(2, col, message)]
+
+
+def test_probe_moves_by_hand() -> None:
+    p = interpret("G21 F50\nG0 X1 Y2 Z5\nG38.2 Z-3\nG1 X#5061 Y#5062 Z[#5063 + #5070]\n"
+                  "G20 G38.3 X1\nG0 Z[#5063 + 1]\nM2\n", ISO)
+    m = p.motions
+    # the probe is a feed move all the way to its target; the program goes on from there
+    assert m.kind.tolist() == [0, 1, 1, 1, 0]
+    np.testing.assert_allclose(m.start[1], [1, 2, 5])
+    np.testing.assert_allclose(m.end[1], [1, 2, -3])
+    assert m.feed[1] == 50.0
+    np.testing.assert_allclose(m.end[2], [1, 2, -2])  # #5061-#5063 the target, #5070 = 1
+    np.testing.assert_allclose(m.end[3], [25.4, 2, -2])
+    np.testing.assert_allclose(m.end[4], [25.4, 2, -2 + 25.4])  # #5063 in inches
+    assert any(n.line == 3 and "G38.2 probe move" in n.message
+               and "depends on contact" in n.message for n in p.notices)
+    # G38.x is a motion mode: axis words alone probe again
+    m = interpret("G21 F50\nG38.3 Z-1\nZ-2\nM2\n", ISO).motions
+    assert m.kind.tolist() == [1, 1] and m.end[1, 2] == -2.0
+    # in inverse time a probe has no speed (rs274 reads it without F): refused
+    assert errors_of("G21 F50\nG93\nG38.2 Z-1 F5\nM2\n")[0][:2] == (3, 1)
+
+
+def test_spindle_synchronised_moves_by_hand() -> None:
+    p = interpret("G21 M3 S400\nG0 X1 Z5\nG33 Z-5 K2\nG33.1 Z-9 K1 I3\nG0 Z5\n"
+                  "G20 G33.1 Z0 K0.1 I0.5\nM2\n", ISO)
+    m = p.motions
+    assert m.kind.tolist() == [0, 1, 1, 1, 0, 1, 1]
+    assert m.feed[1:4].tolist() == [800.0, 400.0, 1200.0]  # K S, and I S K on the way out
+    np.testing.assert_allclose(m.end[2], [1, 0, -9])
+    np.testing.assert_allclose(m.end[3], [1, 0, -5])  # back where the tap began
+    np.testing.assert_allclose(m.feed[5:], [0.1 * 25.4 * 400] * 2)  # I below 1 counts as 1
+    assert any("G33 spindle-synchronised move" in n.message for n in p.notices)
+    # no speed, no move: refused (rs274 accepts S0, where the move never advances)
+    assert errors_of("G21 M3\nG33 Z-1 K1\nM2\n")[0][:2] == (2, 1)
+    assert "cutter radius compensation" in errors_of(
+        "G21 M3 S100 F100\nG41.1 D2 G1 X10\nG33 X20 K1\nM2\n")[0][2]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from pkmcheck.bounds import DEFAULT_MAX_MOTIONS
 from pkmcheck.errors import Diagnostic
@@ -37,6 +38,7 @@ from pkmcheck.gcode.rs274 import (
     MAX_TURNS,
     MM_PER_INCH,
     NAN,
+    PROBE_G,
     RADIUS_TOL_INCH_AS_MM,
     RADIUS_TOL_MM,
     UNSUPPORTED_G,
@@ -44,6 +46,9 @@ from pkmcheck.gcode.rs274 import (
 from pkmcheck.gcode.state import BlockError, EndOfProgramError, Notices, State
 from pkmcheck.gcode.tools import ToolEntry, ToolTable
 from pkmcheck.kinematics.setup import WORK_OFFSET_NAMES, MachineSetup
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.modal_save import SavedModes as ModesContext
 
 __all__ = ["DEFAULT_MAX_MOTIONS", "Interpreter"]
 
@@ -74,6 +79,23 @@ def _check_finite(st: State, p: _Parsed) -> None:
     col = (scaled or words)[0].column if words else p.first_col
     raise BlockError(col, "the block makes a coordinate, offset or feed that is not a "
                      "finite number (overflow: values must stay within about 1.8e308 mm)")
+
+
+#: The words that give an end point: the axes and the polar radius and angle.
+_AXIS_WORDS = (*AXES, "@", "^")
+#: M codes that read a P word (LinuxCNC check_other_codes): the overrides and adaptive
+#: feed M50-M53 (P0 off, otherwise on), the I/O M62-M66 (the pin), M19 (the direction).
+_M_WITH_P = {9: frozenset((50, 51, 52, 53)), 5: frozenset((62, 63, 64, 65, 66)),
+             7: frozenset((19,))}
+
+
+def _m_takes_p(m: dict[int, tuple[int, Word]]) -> bool:
+    """Whether an M code of the block uses the block's P word."""
+    for group, codes in _M_WITH_P.items():
+        code = m.get(group)
+        if code is not None and code[0] in codes:
+            return True
+    return False
 
 
 class Interpreter:
@@ -118,6 +140,8 @@ class Interpreter:
         self.keep_lines = False
         #: full turns of arcs beyond the first: they count against max_motions
         self.extra_turns = 0
+        #: M70/M73 saved modal state, by call level
+        self.contexts: dict[int, ModesContext] = {}
         self.cc = RadiusComp(self.state, tools, self.notices, self.emit_line, self.emit_arc,
                              lambda: self.call_site)
 
@@ -144,7 +168,7 @@ class Interpreter:
         st = self.state
         if st.tool_at is None:
             return start_m
-        at = st.to_machine(st.tool_at)
+        at = st.tool_at
         st.tool_at = None
         return at
 
@@ -193,8 +217,58 @@ class Interpreter:
             self.error(self.line, exc.column, exc.message)
         self.cc.program_end()
 
+    def _modal_context(self, code: int, col: int) -> None:
+        """M70 save, M71 invalidate, M72 restore, M73 save to restore on return, the
+        context of the current call level (see :mod:`pkmcheck.gcode.modal_save`)."""
+        from pkmcheck.gcode import modal_save  # loaded by the first M70-M73
+
+        level = len(self.call_stacks[self.call_site])
+        if code in (70, 73):
+            self.contexts[level] = modal_save.save(self.state, code == 73 and level > 0)
+            return
+        saved = self.contexts.get(level)
+        if code == 71:
+            if saved is not None:
+                saved.valid = False
+            return
+        if saved is None or not saved.valid:
+            raise BlockError(col, "M72: no saved modal state to restore at this call level "
+                             "(M70 or M73 first; M71 invalidates it)")
+        self._restore_modes(saved, col)
+
+    def _restore_modes(self, saved: ModesContext, col: int) -> None:
+        """Run the blocks that bring the saved modes back, as LinuxCNC does."""
+        from pkmcheck.gcode.lexer import lex_line
+        from pkmcheck.gcode.modal_save import restore_lines
+
+        for text in restore_lines(saved, self.state):
+            diags: list[Diagnostic] = []
+            block = lex_line(text, self.line, diags)
+            assert block is not None, diags
+            try:
+                self.run_block(block)
+            except BlockError as exc:
+                raise BlockError(col, f"restoring the saved modal state ('{text}') "
+                                 f"failed: {exc.message}") from None
+
     def set_call_lines(self, lines: tuple[int, ...]) -> None:
-        """The calls in progress changed: motions from now on carry ``lines``."""
+        """The calls in progress changed: motions from now on carry ``lines``.
+
+        A call starts with no saved modal state; a return restores the one its M73 saved
+        (LinuxCNC leave_context)."""
+        before = len(self.call_stacks[self.call_site])
+        if self.contexts:
+            if len(lines) > before:
+                self.contexts.pop(len(lines), None)
+            elif len(lines) < before:
+                saved = self.contexts.pop(before, None)
+                if saved is not None and saved.auto and saved.valid:
+                    self._set_site(lines)
+                    self._restore_modes(saved, 1)
+                    return
+        self._set_site(lines)
+
+    def _set_site(self, lines: tuple[int, ...]) -> None:
         site = self._sites.get(lines)
         if site is None:
             site = self._sites[lines] = len(self.call_stacks)
@@ -244,9 +318,6 @@ class Interpreter:
                 code = int(w.value)
                 if 100 <= code <= 199:
                     raise BlockError(w.column, f"user M code M{code} is not supported")
-                if 70 <= code <= 73:
-                    raise BlockError(w.column, f"M{code} modal state save/restore is not "
-                                      "supported")
                 mgroup = GROUP_OF_M.get(code)
                 if mgroup is None:
                     raise BlockError(w.column, f"unknown M code M{w.text}")
@@ -255,14 +326,29 @@ class Interpreter:
                                       f"(M{m[mgroup][1].text} and M{w.text})")
                 m[mgroup] = (code, w)
             else:
-                if w.letter in words:
+                if w.letter in words and w.letter not in "@^":
+                    # LinuxCNC's read_atsign/read_carat keep the last of a repeated one
                     raise BlockError(w.column, f"{w.letter.upper()} word given twice in one "
                                       "block")
                 if w.letter in "abcuvw":
-                    raise BlockError(w.column, f"{w.letter.upper()} axis words are not "
-                                      "supported: the machine has X, Y and Z only")
+                    raise BlockError(w.column, f"no {w.letter.upper()} axis on this "
+                                      "machine (it has X, Y and Z)")
                 words[w.letter] = w
+        if "@" in words or "^" in words:
+            self._check_polar(words)
         return _Parsed(g, m, words, block.words[0].column if block.words else 1)
+
+    def _check_polar(self, words: dict[str, Word]) -> None:
+        """LinuxCNC's enhance_block: polar coordinates replace X and Y, in G17 only (the
+        plane in force before the block)."""
+        polar = words["@"] if "@" in words else words["^"]
+        if self.state.plane != 0:
+            raise BlockError(polar.column, "polar coordinates (@ radius, ^ angle) can only "
+                             "be used in the G17 plane")
+        for a in "xy":
+            if a in words:
+                raise BlockError(words[a].column, "polar coordinates (@, ^) and an "
+                                 f"{a.upper()} word in one block: give one or the other")
 
     # --- the block -------------------------------------------------------------------------
 
@@ -309,7 +395,8 @@ class Interpreter:
         motion_word = g.get(1)
         group0 = g.get(0)
         g0code = group0[0] if group0 else None
-        axis_given = any(a in w for a in AXES)
+        polar = "@" in w or "^" in w
+        axis_given = polar or any(a in w for a in AXES)
         g53 = g0code == 530
         g431 = 8 in g and g[8][0] == 431
         # LinuxCNC's enhance_block: which motion the block makes (motion_to_be), -1 none
@@ -319,7 +406,7 @@ class Interpreter:
             mcol = motion_word[1].column
             if motion_word[0] == 800:
                 if axis_given and not covets:
-                    raise BlockError(w[next(a for a in AXES if a in w)].column,
+                    raise BlockError(w[next(a for a in _AXIS_WORDS if a in w)].column,
                                       "axis words with G80: cancel the cycle in a block of "
                                       "its own")
             else:
@@ -334,12 +421,20 @@ class Interpreter:
             pass
         elif axis_given:
             if st.motion < 0 and not g431:
-                raise BlockError(w[next(a for a in AXES if a in w)].column,
+                raise BlockError(w[next(a for a in _AXIS_WORDS if a in w)].column,
                                   "axis words without a motion mode (G0, G1, ...) to use them")
             if not g431:
                 motion = st.motion
         elif any(k in w for k in "ijk") and st.motion in (20, 30):
             motion = st.motion  # a block like "I1" in arc mode is an arc
+        if polar:
+            pw = w["@"] if "@" in w else w["^"]
+            if covets or motion < 0:
+                raise BlockError(pw.column, "polar coordinates (@, ^) can only be used for "
+                                 "motion")
+            if g53:
+                raise BlockError(pw.column, "polar coordinates (@, ^) cannot be used with "
+                                 "G53")
         if g53 and motion not in (0, 10):
             raise BlockError(group0[1].column if group0 else 1, "G53 needs G0 or G1")
         return motion
@@ -368,6 +463,7 @@ class Interpreter:
         if "s" in w:
             if w["s"].value < 0:
                 raise BlockError(w["s"].column, "negative spindle speed (S)")
+            st.speed = w["s"].value
             self.note("S", self.line, "S (spindle speed) read; speeds are not part of the "
                       "motion model")
         # 5. T
@@ -399,6 +495,8 @@ class Interpreter:
             code = mg7[0]
             if code == 19:
                 self.note("M19", self.line, "M19 spindle orient not modelled")
+            elif code >= 70:
+                self._modal_context(code, mg7[1].column)
             else:
                 st.spindle = {3: 1, 4: -1, 5: 0}[code]
                 self.note(f"M{code}", self.line, f"M{code} (spindle) read; not part of "
@@ -489,19 +587,37 @@ class Interpreter:
         g0code = g0[0] if g0 else None
         arc = motion in (20, 30)
         cycle = motion in CYCLE_G
+        synced = motion in (330, 331)
         for letter in "ijk":
-            if letter in w and not (arc or motion == 870):
+            if letter in w and not (arc or motion == 870 or (synced and letter == "k")
+                                    or (motion == 331 and letter == "i")):
                 raise BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
                                   "to use it")
-        if "r" in w and not (arc or cycle or g0code == 100):
+        if synced:
+            name = "G33" if motion == 330 else "G33.1"
+            if "k" not in w:
+                raise BlockError(p.first_col, f"{name} needs a K word (the distance per "
+                                 "spindle revolution)")
+            if "f" in w:
+                raise BlockError(w["f"].column, f"F word with {name}: its feed is K times "
+                                 "the spindle speed")
+        m19 = p.m.get(7) is not None and p.m[7][0] == 19
+        m66 = p.m.get(5) is not None and p.m[5][0] == 66
+        if "r" in w and not (arc or cycle or g0code == 100 or m19):
             raise BlockError(w["r"].column, "R word with no G code that uses it")
         if "p" in w and not (arc or motion in (820, 860, 880, 890) or g0code in (40, 100)
-                             or (p.g.get(13) and p.g[13][0] == 640)):
+                             or (p.g.get(13) and p.g[13][0] == 640)
+                             or _m_takes_p(p.m)):
             raise BlockError(w["p"].column, "P word with no G code that uses it")
+        if "p" in w and m19:
+            # LinuxCNC's check_other_codes: M19's P is the direction of the orient
+            pv = w["p"].value
+            if abs(pv - round(pv)) > 0.001 or not 0 <= round(pv) <= 2:
+                raise BlockError(w["p"].column, "P of M19 must be 0, 1 or 2")
         if "q" in w and not (motion in (730, 830) or (p.m.get(6) and p.m[6][0] == 61)
-                             or (p.g.get(13) and p.g[13][0] == 640)):
+                             or (p.g.get(13) and p.g[13][0] == 640) or m19 or m66):
             raise BlockError(w["q"].column, "Q word with no G code that uses it")
-        if "l" in w and not (cycle or g0code == 100):
+        if "l" in w and not (cycle or g0code == 100 or m66):
             raise BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
         if "h" in w and not (p.g.get(8) and p.g[8][0] in (430, 432)):
             raise BlockError(w["h"].column, "H word with no G43 to use it")
@@ -637,7 +753,42 @@ class Interpreter:
             if a in w:
                 v = w[a].value * sc
                 t[i] = st.pos[i] + v if st.incremental else v
+        if "@" in w or "^" in w:
+            t[0], t[1] = self._polar(t[0], t[1], w, sc)
         return t
+
+    def _polar(self, x: float, y: float, w: dict[str, Word], sc: float
+               ) -> tuple[float, float]:
+        """The XY end point of polar words (LinuxCNC find_ends): in G90 the radius and
+        angle around the program origin, a missing one taken from the current point; in
+        G91 the radius and angle added to the current point's."""
+        radius = w.get("@")
+        angle = w.get("^")
+        if not self.state.incremental:
+            if radius is not None and angle is not None:
+                r, theta = radius.value * sc, math.radians(angle.value)
+            elif radius is not None:
+                if x == 0.0 and y == 0.0:
+                    raise BlockError(radius.column, "polar radius (@) without an angle (^) "
+                                     "at the origin: give the angle")
+                r, theta = radius.value * sc, math.atan2(y, x)
+            else:
+                assert angle is not None
+                r, theta = math.hypot(y, x), math.radians(angle.value)
+            return r * math.cos(theta), r * math.sin(theta)
+        for word in (radius, angle):
+            if word is None:
+                continue
+            if x == 0.0 and y == 0.0:
+                raise BlockError(word.column, "incremental (G91) polar motion from the "
+                                 "origin: its direction is not defined")
+            r, theta = math.hypot(y, x), math.atan2(y, x)
+            if word is radius:
+                r += word.value * sc
+            else:
+                theta += math.radians(word.value)
+            x, y = r * math.cos(theta), r * math.sin(theta)
+        return x, y
 
     def _home(self, code: int, w: dict[str, Word], sc: float) -> None:
         """G28/G30: via the given point to the stored position (interp_convert.cc,
@@ -715,6 +866,10 @@ class Interpreter:
         elif motion in (20, 30):
             self._arc(motion, col, w, sc)
             st.motion = motion
+        elif motion in PROBE_G:
+            self._probe(motion, col, w, sc)
+        elif motion in (330, 331):
+            self._synced(motion, col, w, sc)
         elif motion == 800:
             st.motion = -1
             st.cycle_il_flag = False
@@ -723,6 +878,69 @@ class Interpreter:
 
             run_cycle(st, self.notices, self.line, motion, col, w, sc, self.emit_line,
                       self.charge)
+
+    def _synced(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+        """G33 and G33.1 (LinuxCNC convert_straight): straight moves whose feed follows the
+        spindle, K (distance per revolution) times S. G33 goes to its end point; G33.1,
+        rigid tapping, goes there and back to where it started, the spindle reversed and
+        I times faster on the way out (I below 1 counts as 1)."""
+        st = self.state
+        name = "G33" if motion == 330 else "G33.1"
+        if st.spindle == 0:
+            raise BlockError(col, f"spindle not turning in {name} (give M3 or M4 first)")
+        if st.cutter_comp:
+            raise BlockError(col, f"{name} with cutter radius compensation on is not "
+                             "supported")
+        if st.speed == 0.0:
+            raise BlockError(col, f"{name} with zero spindle speed: the move would not "
+                             "advance (give S)")
+        feed = w["k"].value * sc * st.speed
+        if feed <= 0.0:
+            raise BlockError(w["k"].column, f"{name} needs a positive K (distance per "
+                             "revolution)")
+        target = self._target(w, sc)
+        start = st.to_machine(st.pos)
+        end = st.to_machine(target)
+        self.emit_line(MotionKind.LINE, start, end, feed=(feed, NAN))
+        if motion == 331:
+            scale = max(w["i"].value, 1.0) if "i" in w else 1.0
+            self.emit_line(MotionKind.LINE, end, start, feed=(feed * scale, NAN))
+        else:
+            st.pos = target
+        self.note(name, self.line, f"{name} spindle-synchronised move: checked at K times "
+                  "S, the speed the spindle is programmed to; the real feed follows the "
+                  "spindle's speed")
+        st.motion = motion
+
+    def _probe(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+        """G38.2-G38.5 (LinuxCNC convert_probe): a straight feed move towards the target
+        that stops where the probe touches (G38.2, G38.3) or leaves contact (G38.4,
+        G38.5). Where that is cannot be known: the whole path to the target is checked,
+        the worst case, and what follows runs as if contact came at the target (its
+        position in #5061-#5063, #5070 = 1)."""
+        st = self.state
+        name = f"G38.{motion - 380}"
+        if st.cutter_comp:
+            raise BlockError(col, f"{name}: cannot probe with cutter radius compensation on")
+        if st.inverse_time:
+            raise BlockError(col, f"{name}: probing in inverse time (G93) has no defined "
+                             "speed: probe in G94")
+        if st.feed == 0.0:
+            raise BlockError(col, f"{name}: cannot probe with zero feed rate (give F)")
+        target = self._target(w, sc)
+        if motion in (382, 384) and target == st.pos:
+            raise BlockError(col, f"{name}: the start point is the probe point (no move to "
+                             "probe along)")
+        self.emit_line(MotionKind.LINE, st.to_machine(st.pos), st.to_machine(target))
+        self.note(name, self.line, f"{name} probe move: its whole path to the target is "
+                  "checked; the real stop point depends on contact, and what follows is "
+                  "checked as if the probe stopped at its target (#5061-#5063 the target, "
+                  "#5070 = 1)")
+        st.pos = target
+        values = self.params.values
+        values[5061:5064] = [v / st.scale for v in target]
+        values[5070] = 1.0
+        st.motion = motion
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state
@@ -743,7 +961,8 @@ class Interpreter:
                               f"{pname} plane")
         has_r = "r" in w
         has_ij = la in w or lb in w
-        axes_in_plane = AXES[ia] in w or AXES[ib] in w
+        # polar words give an XY end point (they are refused outside G17)
+        axes_in_plane = AXES[ia] in w or AXES[ib] in w or "@" in w or "^" in w
         if has_r and has_ij:
             raise BlockError(w["r"].column, "arc with both R and I/J/K: use one format")
         if not has_r and not has_ij:

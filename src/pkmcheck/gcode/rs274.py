@@ -23,6 +23,7 @@ __all__ = [
     "MM_PER_INCH",
     "MOTION_G",
     "NAN",
+    "PROBE_G",
     "RADIUS_TOL_INCH_AS_MM",
     "RADIUS_TOL_MM",
     "TINY",
@@ -65,7 +66,10 @@ MAX_MOTIONS_PER_BLOCK = 100_000
 MAX_TURNS = 2**31 - 1
 
 # G codes, as round(10 * value).
-MOTION_G = {0, 10, 20, 30, 730, 800, 810, 820, 830, 840, 850, 860, 870, 880, 890}
+MOTION_G = {0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 800, 810, 820, 830, 840, 850,
+            860, 870, 880, 890}
+#: G38.2-G38.5: straight probe moves.
+PROBE_G = frozenset((382, 383, 384, 385))
 CYCLE_G = {730, 810, 820, 830, 840, 850, 860, 870, 880, 890}
 GROUP_OF_G: dict[int, int] = {}
 for _g in (0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 760, 800, 810, 820, 830, 840,
@@ -100,32 +104,37 @@ for _g in (70, 80):
 for _g in (150, 160):
     GROUP_OF_G[_g] = 16
 
+#: Why lathe codes are refused: the machines pkmcheck checks are mills.
+_MILL = "this machine is a mill"
+#: G codes pkmcheck refuses (code x 10 -> the reason, said at the code's column).
 UNSUPPORTED_G: dict[int, str] = {
     50: "G5 cubic splines are not supported",
     51: "G5.1 quadratic splines are not supported",
     52: "G5.2 NURBS blocks are not supported",
     53: "G5.3 NURBS blocks are not supported",
-    70: "G7 lathe diameter mode is not supported",
-    80: "G8 lathe radius mode is not supported",
+    70: f"G7 lathe diameter mode: {_MILL}",
+    80: f"G8 lathe radius mode: {_MILL}",
+    700: f"G70 lathe cycle (finishing): {_MILL}",
+    710: f"G71 lathe cycle (roughing): {_MILL}",
+    711: f"G71.1 lathe cycle (roughing): {_MILL}",
+    712: f"G71.2 lathe cycle (roughing): {_MILL}",
+    720: f"G72 lathe cycle (facing): {_MILL}",
+    721: f"G72.1 lathe cycle (facing): {_MILL}",
+    722: f"G72.2 lathe cycle (facing): {_MILL}",
     150: "G15 polar coordinates are not supported",
     160: "G16 polar coordinates are not supported",
     171: "G17.1 UV plane is not supported (the machine has X, Y, Z only)",
     181: "G18.1 WU plane is not supported (the machine has X, Y, Z only)",
     191: "G19.1 VW plane is not supported (the machine has X, Y, Z only)",
-    330: "G33 spindle-synchronized motion (threading) is not supported",
-    331: "G33.1 rigid tapping is not supported",
-    382: "G38.2 probing is not supported",
-    383: "G38.3 probing is not supported",
-    384: "G38.4 probing is not supported",
-    385: "G38.5 probing is not supported",
     740: "G74 left-hand tapping cycle is not supported",
-    760: "G76 threading cycle is not supported",
+    760: f"G76 lathe cycle (threading): {_MILL}",
     950: "G95 feed per revolution is not supported",
 }
 
 # M codes: LinuxCNC's modal groups (interp_array.cc, _ems).
 GROUP_OF_M: dict[int, int] = {0: 4, 1: 4, 2: 4, 30: 4, 60: 4, 6: 6, 61: 6, 3: 7, 4: 7, 5: 7,
-                              19: 7, 7: 8, 8: 8, 9: 8, 48: 9, 49: 9, 50: 9, 51: 9, 52: 9,
-                              53: 9, 62: 5, 63: 5, 64: 5, 65: 5, 66: 5, 67: 5, 68: 5}
+                              19: 7, 70: 7, 71: 7, 72: 7, 73: 7, 7: 8, 8: 8, 9: 8, 48: 9,
+                              49: 9, 50: 9, 51: 9, 52: 9, 53: 9, 62: 5, 63: 5, 64: 5, 65: 5,
+                              66: 5, 67: 5, 68: 5}
 
 AXES = "xyz"
