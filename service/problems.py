@@ -294,6 +294,7 @@ _TITLES = {
     "unsupported-media-type": "The body is neither JSON nor a form",
     "busy": "The service is busy: retry later",
     "worker-lost": "The computation stopped unexpectedly: retry",
+    "shutting-down": "The service is shutting down: retry",
     "timeout": "The computation took too long",
     "internal": "Something went wrong in the service",
 }

@@ -251,7 +251,7 @@ def test_filter_refuses_with_events_then_a_placement() -> None:
     )
     assert re.fullmatch(
         r"samples/line-dips-out\.ngc:1: note: it runs with the G54 offset X\S+ Y\S+ Z0\.000 mm"
-        r" \(margin \S+ mm\): G10 L2 P1 X\S+ Y\S+ Z0\.000", lines[-1]
+        r" \(margin \S+ mm\): G21 G10 L2 P1 X\S+ Y\S+", lines[-1]
     )
 
 
@@ -267,7 +267,8 @@ def test_filter_says_when_nothing_fits() -> None:
     assert proc.returncode == 1
     assert proc.stderr.decode().splitlines()[-1] == (
         "samples/big-square.ngc:1: note: no G54 offset makes it run: the part needs ρ₁ to "
-        "travel 651.2 mm; the joint limits give 467.6 mm"
+        "travel 651.2 mm; the joint limits give 467.6 mm, 183.6 mm too little (it would take "
+        "a smaller part, the program split in pieces, or a machine with longer joint travel)"
     )
 
 
@@ -280,7 +281,8 @@ def test_filter_syntax_error_has_line_and_column() -> None:
 @pytest.mark.parametrize(
     ("args", "start"),
     [
-        (["samples/no-such.ngc"], "pkmcheck: error: option 'FILE': cannot read samples/no-such"),
+        (["samples/no-such.ngc"],
+         "samples/no-such.ngc: error: cannot read it: No such file or directory"),
         (["samples/pocket-mm.ngc", "--machine", "nosuch"],
          "pkmcheck: error: nosuch: unknown machine 'nosuch'"),
         (["samples/pocket-mm.ngc", "--var", "samples/no-such.var"],

@@ -76,10 +76,17 @@ def test_clients_that_never_read_are_dropped_and_cost_no_memory(tmp_path: Path) 
             refused_in = time.monotonic() - start
             cuts = [_read_until_cut(sock) for sock, _ in stalled]
             cut_after = time.monotonic() - heads_at
-            files_after_cut = list(spool.rglob("*"))
+            deadline = time.monotonic() + 10.0
+            while (files_after_cut := [p for p in spool.rglob("*") if p.is_file()]) and (
+                    time.monotonic() < deadline):
+                time.sleep(0.05)
             # the places are free again: an answer read whole
             whole = client.post("/v1/trajectory", json={"program": SMALL, "format": "csv"})
-        files_after = [p for p in spool.rglob("*") if p.is_file()]
+        # deleted as the answer ends: at once, but possibly just after its last byte left
+        deadline = time.monotonic() + 10.0
+        while (files_after := [p for p in spool.rglob("*") if p.is_file()]) and (
+                time.monotonic() < deadline):
+            time.sleep(0.05)
         after = _rss_mb(srv.process.pid)
     finally:
         for sock in socks:
@@ -103,7 +110,7 @@ def test_clients_that_never_read_are_dropped_and_cost_no_memory(tmp_path: Path) 
     assert whole.text.startswith("t_s,line,x,y,z,rho1,rho2,rho3\n")
     assert 1_000 < rows < 4_000, rows
     # every answer's file is deleted once it is over, cut or sent
-    assert [p for p in files_after_cut if p.is_file()] == [] and files_after == []
+    assert files_after_cut == [] and files_after == []
 
 
 def test_a_trajectory_read_whole_is_the_library_s(tmp_path: Path) -> None:
