@@ -170,7 +170,7 @@ _machines: dict[str, MachineDescription] = {}
 _limits: dict[str, int] = {
     "max_points": 1_000_000,
     "max_motions": 2_000_000,
-    "max_lines": 2_000_000,
+    "max_lines": 300_000,
     "max_trajectory_points": 2_000_000,
     "validation_threads": 1,
 }

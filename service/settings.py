@@ -57,7 +57,10 @@ class Settings(BaseSettings):
         Most lines one program may execute beyond its own (every pass through a loop and
         every line of a called subroutine counted; a program without loops executes its
         own lines once, whatever its length); one more gets 422, on every route that
-        interprets a program. The default is about 2 s of an endless loop.
+        interprets a program. The default is about 2 s of an endless loop of motion lines
+        (the interpreter's general path runs about 150,000 such lines a second, and about
+        1,200,000 a second of an empty loop); the corpus programs that loop execute at
+        most 100,000 lines beyond their own.
     max_trajectory_points
         Most points of a joint trajectory (estimated from lengths and tolerance before it
         is built); one more gets 413.
@@ -127,7 +130,7 @@ class Settings(BaseSettings):
     request_timeout_s: Annotated[float, Field(gt=0)] = 120.0
     worker_memory_mb: Annotated[int, Field(ge=512)] = 2048
     max_motions: Annotated[int, Field(ge=1)] = 2_000_000
-    max_lines: Annotated[int, Field(ge=1)] = 2_000_000
+    max_lines: Annotated[int, Field(ge=1)] = 300_000
     max_trajectory_points: Annotated[int, Field(ge=1)] = 2_000_000
     allowed_hosts: Annotated[tuple[str, ...], NoDecode] = ()
     allowed_origins: Annotated[tuple[str, ...], NoDecode] = ()
