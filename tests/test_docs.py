@@ -1,13 +1,25 @@
-"""The documentation the repository carries: links into docs/design.md resolve, and no
-code or user-facing text cites documents a reader of the repository does not have."""
+"""The documentation the repository carries: every relative link of the README and of
+docs/ resolves to a file and, with a ``#anchor``, to one of its headings; code that cites
+a section of docs/design.md names one that exists; and no code or user-facing text cites
+documents a reader of the repository does not have."""
 
 from __future__ import annotations
 
 import re
+from collections import Counter
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
-DESIGN = ROOT / "docs" / "design.md"
+DOCS = ROOT / "docs"
+DESIGN = DOCS / "design.md"
+DOCUMENTS = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
+# Linked before it is merged: written in parallel with the rest of docs/. A link to it
+# is checked like any other once the file exists; until then only its absence is allowed.
+WRITTEN_ELSEWHERE = {DOCS / "page.md"}
+FENCE = re.compile(r"^```.*?^```", re.MULTILINE | re.DOTALL)
+LINK = re.compile(r"\]\(([^)\s]+)\)")
 
 
 def _slug(heading: str) -> str:
@@ -16,36 +28,80 @@ def _slug(heading: str) -> str:
     return text.replace(" ", "-")
 
 
+def anchors(text: str) -> set[str]:
+    """The anchors GitHub gives the headings of a Markdown text (a repeated heading gets
+    ``-1``, ``-2``...; a ``#`` line inside a code block is no heading)."""
+    seen: Counter[str] = Counter()
+    found = set()
+    for match in re.finditer(r"^#+ (.+)$", FENCE.sub("", text), re.MULTILINE):
+        slug = _slug(match.group(1))
+        found.add(slug if not seen[slug] else f"{slug}-{seen[slug]}")
+        seen[slug] += 1
+    return found
+
+
+def broken_links(path: Path) -> list[str]:
+    """The relative links of a Markdown file (outside code blocks) that do not resolve."""
+    broken = []
+    for target in LINK.findall(FENCE.sub("", path.read_text(encoding="utf-8"))):
+        if re.match(r"[a-z]+:", target):
+            continue  # http:, https:, mailto:
+        name, _, anchor = target.partition("#")
+        linked = (path.parent / name).resolve() if name else path
+        if not linked.exists():
+            if linked not in WRITTEN_ELSEWHERE:
+                broken.append(target)
+        elif anchor and anchor not in anchors(linked.read_text(encoding="utf-8")):
+            broken.append(target)
+    return broken
+
+
 def _texts() -> list[Path]:
-    files = [ROOT / "README.md", DESIGN]
+    files = list(DOCUMENTS)
     for folder in ("src", "service"):
         files += [p for p in (ROOT / folder).rglob("*") if p.suffix in (".py", ".html", ".js")]
     return files
 
 
-def test_links_into_the_design_page_resolve() -> None:
-    anchors = {
-        _slug(m.group(1)) for m in re.finditer(r"^#+ (.+)$", DESIGN.read_text(), re.M)
-    }
-    assert {"mechanism", "checks", "nothing-hides-between-samples", "architecture"} <= anchors
-    links = []
-    for path in _texts():
-        text = path.read_text(encoding="utf-8")
-        links += [(path.name, a) for a in re.findall(r"design\.md#([\w-]+)", text)]
-        links += [(path.name, a) for a in re.findall(r"\]\(#([\w-]+)\)", text)
-                  if path == DESIGN]
-    assert links, "the README links the design page"
-    missing = [(name, a) for name, a in links if a not in anchors]
-    assert not missing, missing
-    # the named sections cited in code ("docs/design.md, Useful zone") exist too
+def test_anchors_follow_github() -> None:
+    text = "# A b\n## `pkmcheck fit FILE`\n```sh\n# not a heading\n```\n## A b\n## Ρ, λ: x\n"
+    assert anchors(text) == {"a-b", "pkmcheck-fit-file", "a-b-1", "ρ-λ-x"}
+
+
+def test_broken_links_are_found(tmp_path: Path) -> None:
+    (tmp_path / "b.md").write_text("# Here\n")
+    doc = tmp_path / "a.md"
+    doc.write_text(
+        "[ok](b.md) [ok](b.md#here) [ok](#top) [web](https://x.org/#y)\n# Top\n"
+        "[no file](c.md) [no anchor](b.md#there) [no local](#bottom)\n"
+        "```\n[in code](d.md)\n```\n"
+    )
+    assert broken_links(doc) == ["c.md", "b.md#there", "#bottom"]
+
+
+@pytest.mark.parametrize("path", DOCUMENTS, ids=[p.name for p in DOCUMENTS])
+def test_relative_links_resolve(path: Path) -> None:
+    assert not broken_links(path)
+
+
+def test_the_readme_links_every_document() -> None:
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    linked = {(ROOT / t.partition("#")[0]).resolve() for t in LINK.findall(readme)}
+    assert set(DOCUMENTS[1:]) | WRITTEN_ELSEWHERE <= linked
+
+
+def test_sections_cited_in_code_exist() -> None:
+    design = anchors(DESIGN.read_text(encoding="utf-8"))
+    assert {"mechanism", "checks", "nothing-hides-between-samples", "architecture"} <= design
+    # the named sections cited in code ("docs/design.md, Useful zone") exist
     cited = set()
     for path in _texts():
         cited |= set(re.findall(r"docs/design\.md, ([A-Z][a-z]+(?: [a-z]+)*)", path.read_text()))
-    assert cited and not {c for c in cited if _slug(c) not in anchors}, cited
+    assert cited and not {c for c in cited if _slug(c) not in design}, cited
 
 
 def test_no_citation_of_documents_outside_the_repository() -> None:
-    pattern = re.compile(r"DESIGN(\.md| ?§)|\bISSUE \d|\([Ii]ssue \d+\)")
+    pattern = re.compile(r"DESIGN(\.md| ?§)|\bISSUE \d|\([Ii]ssue \d+\)|\b[Ii]ssue #?\d")
     found = [
         f"{path.relative_to(ROOT)}:{n}"
         for path in _texts()
