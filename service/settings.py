@@ -1,9 +1,9 @@
 """Service settings, read from ``PKMCHECK_*`` environment variables (pydantic-settings).
 
-Every setting has a default that makes ``pkmcheck serve`` work on a fresh machine; the
-README's "Settings" table lists them. They are read once per process through
-:func:`get_settings` (cached), so a test or a deployment changes them through the
-environment of the process, never at run time.
+Every setting has a default that makes ``pkmcheck serve`` work on a fresh machine; a
+table lists them (docs/api.md, Settings), which a test holds to this class. They are read
+once per process through :func:`get_settings` (cached), so a test or a deployment
+changes them through the environment of the process, never at run time.
 """
 
 from __future__ import annotations

@@ -93,11 +93,19 @@ def test_the_readme_links_every_document() -> None:
 def test_sections_cited_in_code_exist() -> None:
     design = anchors(DESIGN.read_text(encoding="utf-8"))
     assert {"mechanism", "checks", "nothing-hides-between-samples", "architecture"} <= design
-    # the named sections cited in code ("docs/design.md, Useful zone") exist
+    # the named sections cited in code and tests ("docs/design.md, Useful zone") exist
+    code = [p for p in _texts() if p.suffix != ".md"] + list((ROOT / "tests").rglob("*.py"))
     cited = set()
-    for path in _texts():
-        cited |= set(re.findall(r"docs/design\.md, ([A-Z][a-z]+(?: [a-z]+)*)", path.read_text()))
-    assert cited and not {c for c in cited if _slug(c) not in design}, cited
+    for path in code:
+        text = path.read_text(encoding="utf-8")
+        cited |= set(re.findall(r"docs/(\w+\.md), ([A-Z][a-z]+(?: [a-z]+)*)", text))
+    assert {name for name, _ in cited} >= {"design.md", "api.md"}, cited
+    missing = {
+        (name, section) for name, section in cited
+        if not (DOCS / name).exists()
+        or _slug(section) not in anchors((DOCS / name).read_text(encoding="utf-8"))
+    }
+    assert not missing, missing
 
 
 def test_no_citation_of_documents_outside_the_repository() -> None:

@@ -130,7 +130,7 @@ def test_certified_program_runs_and_joints_are_pkmchecks(
 
 
 def test_readme_sample_runs_with_its_tools(configs: dict[str, Path], tmp_path: Path) -> None:
-    """pocket-mm.ngc (tool change, G43, helix) on the isotropic machine, as the README."""
+    """pocket-mm.ngc (tool change, G43, helix) on the isotropic machine, as docs/linuxcnc.md."""
     program = SAMPLES / "pocket-mm.ngc"
     tools = parse_tool_table((SAMPLES / "tools.tbl").read_text())
     assert check_program(program.read_bytes(), "isotropic", tools=tools).report.ok

@@ -1,7 +1,7 @@
 """The references some tests need beside the repository, and what happens without one.
 
 A missing reference fails the tests that need it in CI (``CI=true``). Elsewhere, where the
-README says a user may lack it (rs274, chromium, the G-code corpus), those tests are
+docs/development.md says a user may lack it (rs274, chromium, the G-code corpus), those tests are
 skipped with the reason, visibly, never collected as an empty parametrization.
 """
 

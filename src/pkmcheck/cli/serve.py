@@ -24,7 +24,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         help="run the HTTP service (settings: PKMCHECK_* environment variables)",
         description="Run the pkmcheck HTTP service with uvicorn. Options override the "
         "PKMCHECK_HOST, PKMCHECK_PORT and PKMCHECK_WORKERS settings; the other settings "
-        "are read from the environment (see the README).",
+        "are read from the environment (see docs/api.md, Settings).",
     )
     serve.add_argument("--host", help="address to listen on (default 127.0.0.1)")
     serve.add_argument("--port", type=int, help="port to listen on (default 8000)")
