@@ -117,3 +117,25 @@ def test_no_citation_of_documents_outside_the_repository() -> None:
         if pattern.search(line)
     ]
     assert not found, found
+
+
+def contents_missing(text: str) -> list[str]:
+    """The ``##`` headings a document's "Contents:" line does not link."""
+    contents = re.search(r"^Contents: (.*?)\n\n", text, re.MULTILINE | re.DOTALL)
+    linked = set(re.findall(r"\]\(#([\w-]+)\)", contents.group(1))) if contents else set()
+    headings = re.findall(r"^## (.+)$", FENCE.sub("", text), re.MULTILINE)
+    return [h for h in headings if _slug(h) not in linked]
+
+
+def test_the_readme_is_a_quick_start_with_contents() -> None:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert len(text.splitlines()) < 100
+    assert "\nContents: " in text and not contents_missing(text)
+    assert contents_missing("Contents: [A](#a)\n\n## A\n## B\n") == ["B"]
+
+
+@pytest.mark.parametrize("path", DOCUMENTS[1:], ids=[p.name for p in DOCUMENTS[1:]])
+def test_a_page_s_contents_list_every_section(path: Path) -> None:
+    text = path.read_text(encoding="utf-8")
+    if "\nContents: " in text:
+        assert not contents_missing(text)
