@@ -6,6 +6,8 @@ documents a reader of the repository does not have."""
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -139,3 +141,29 @@ def test_a_page_s_contents_list_every_section(path: Path) -> None:
     text = path.read_text(encoding="utf-8")
     if "\nContents: " in text:
         assert not contents_missing(text)
+
+
+def documented_options(command: str) -> set[str]:
+    """The options the option table of ``command``'s section of docs/cli.md lists."""
+    text = (DOCS / "cli.md").read_text(encoding="utf-8")
+    section = text.split(f"\n## {command}\n", 1)[1].split("\n## ", 1)[0]
+    cells = re.findall(r"^\| (`--.*?) \|", section, re.MULTILINE)
+    return {option for cell in cells for option in re.findall(r"`(--[a-z-]+)", cell)}
+
+
+@pytest.mark.parametrize("command", ["validate", "fit"])
+def test_option_tables_list_every_option(command: str) -> None:
+    help_text = subprocess.run(
+        [sys.executable, "-m", "pkmcheck.cli", command, "--help"],
+        capture_output=True, text=True, check=True, cwd=ROOT,
+    ).stdout
+    options = set(re.findall(r"^ {2}(?:-\w, )?(--[a-z-]+)", help_text, re.MULTILINE))
+    assert "--machine" in options
+    assert documented_options(command) == options - {"--help"}
+
+
+def test_the_benchmarks_table_lists_every_benchmark() -> None:
+    text = (DOCS / "performance.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| `(bench_\w+\.py)` \|", text, re.MULTILINE)
+    assert len(rows) == len(set(rows))
+    assert set(rows) == {p.name for p in (ROOT / "benchmarks").glob("bench_*.py")}
