@@ -12,6 +12,7 @@ from enum import IntEnum
 import numpy as np
 
 from pkmcheck.arrays import FloatArray, Int8Array, IntArray
+from pkmcheck.errors import Diagnostic
 
 __all__ = ["ArcPlane", "InterpretedProgram", "MotionKind", "Motions", "Notice"]
 
@@ -141,7 +142,8 @@ class Motions:
 
 @dataclass(frozen=True, eq=False)
 class InterpretedProgram:
-    """What the interpreter makes of a program that has no error.
+    """What the interpreter makes of a program: of one without errors, or, interpreted
+    with ``partial``, of one with refused lines.
 
     Attributes
     ----------
@@ -154,9 +156,18 @@ class InterpretedProgram:
     units
         Units the program *started* its motion in after its preamble (``"mm"`` or
         ``"inch"``): the units of the first motion, or of the last G20/G21 if no motion.
+    refused
+        The errors of the lines refused (``partial`` only; empty otherwise), in the
+        order they were found, each with line, column and message.
+    stopped_at
+        The line the interpretation stopped at, a refused line whose effect is not known
+        (its motions and the lines after it are not in ``motions``); 0 when it went to the
+        end.
     """
 
     motions: Motions
     notices: tuple[Notice, ...] = field(default_factory=tuple)
     lines: int = 0
     units: str = "mm"
+    refused: tuple[Diagnostic, ...] = field(default_factory=tuple)
+    stopped_at: int = 0

@@ -18,10 +18,10 @@ from pkmcheck.errors import BudgetError, Diagnostic, GcodeError, NotTextError
 from pkmcheck.gcode.control import Flow, Position
 from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
-from pkmcheck.gcode.lexer import read_text
+from pkmcheck.gcode.lexer import lex_line, read_text
 from pkmcheck.gcode.lines import LineInterpreter
 from pkmcheck.gcode.motions import InterpretedProgram
-from pkmcheck.gcode.rs274 import LINE_TOO_LONG, MAX_ERRORS
+from pkmcheck.gcode.rs274 import GROUP_OF_G, GROUP_OF_M, LINE_TOO_LONG, MAX_ERRORS, UNSUPPORTED_G
 from pkmcheck.gcode.state import BlockError
 from pkmcheck.gcode.tools import ToolTable, machine_tool_table
 from pkmcheck.kinematics.setup import MachineSetup
@@ -93,6 +93,35 @@ def refuse_binary(data: bytes, name: str) -> None:
     )])
 
 
+def _effect_known(text: str) -> bool:
+    """Whether a refused line is known to have changed nothing, so that the program after
+    it can be checked from the state before it.
+
+    It is when the line holds one word (a line number, comments and a block delete '/'
+    aside) and that word names no code pkmcheck knows: an unknown G code (``G13``), an
+    unknown or user M code (``M123``). Such a line is refused while it is read, before
+    anything of it runs, and a code pkmcheck does not know moves nothing it models. A
+    known code refused (``G8``, ``G5.2``: a mode the lines after it are written for, an
+    ``F``, a ``T``), an axis word (the motion it asks for is not made, and the next one
+    would start elsewhere), a second word (its effect is lost with the line: ``G18 G8``),
+    the language (parameters set) or text that cannot be read: the effect is not known.
+    """
+    block = lex_line(read_text(text)[0], 1, [])
+    if block is None or block.language:
+        return False
+    words = [w for w in block.words if w.letter != "n"]
+    if len(words) != 1:
+        return False
+    word = words[0]
+    if word.letter == "g":
+        code = round(word.value * 10)
+        return (abs(word.value * 10 - code) <= 1e-4 and code not in UNSUPPORTED_G
+                and code not in GROUP_OF_G)
+    if word.letter == "m":
+        return word.value != int(word.value) or int(word.value) not in GROUP_OF_M
+    return False
+
+
 class _StopError(Exception):
     """The run stops with an error at ``line`` (1-based), ``column``; ``bound``: the
     bound on the program's work that stopped it, if one did, with its ``limit``."""
@@ -113,7 +142,7 @@ class _Runner:
     def __init__(self, data: bytes, machine: MachineSetup, tools: ToolTable | None,
                  name: str, fast: bool, max_motions: int, max_lines: int,
                  dirs: SubroutineDirs, extra: SubroutineSources,
-                 settings: Mapping[str, str] | None = None) -> None:
+                 settings: Mapping[str, str] | None = None, partial: bool = False) -> None:
         main = Source.from_bytes(data)
         if fast and main.nlines >= _READ_AHEAD_FROM:
             from concurrent.futures import ThreadPoolExecutor  # large programs only
@@ -137,6 +166,12 @@ class _Runner:
         self.executed = 0
         #: lines of the program known not to be plain (the fast path is not tried there)
         self.not_plain = bytearray(main.nlines + 1)
+        #: keep checking past a refused line whose effect is known (:meth:`_after_error`)
+        self.partial = partial
+        #: diagnostics of refused lines the run went on after
+        self.passed = 0
+        #: the line the run stopped at in ``partial`` mode (0: it did not stop)
+        self.stopped = 0
 
     def release(self) -> None:
         """Drop the texts, line tables and caches now: the runner and its flow refer to
@@ -269,6 +304,28 @@ class _Runner:
         self.interp.keep_lines = True
         return self.flow.step(ow, here, line)
 
+    def _after_error(self, key: str, src: Source, i: int) -> bool:
+        """Whether the run stops, now that the program has errors (line ``i`` of ``src``
+        the one just run).
+
+        Without ``partial``, errors are collected to :data:`MAX_ERRORS`, or to the first
+        once lines run again (a loop would repeat it). With ``partial``, a line with new
+        errors is refused: the run goes on after it only when :func:`_effect_known` holds
+        (the line changed nothing), in the main file, before any O-word has run; else it
+        stops there (:attr:`stopped`).
+        """
+        interp = self.interp
+        if not self.partial:
+            return interp.keep_lines or len(interp.diags) >= MAX_ERRORS
+        if len(interp.diags) == self.passed:
+            return False  # no new error: the errors are of lines passed before
+        if (key == "" and not interp.keep_lines and len(interp.diags) < MAX_ERRORS
+                and not src.too_long(i) and _effect_known(src.text(i))):
+            self.passed = len(interp.diags)
+            return False
+        self.stopped = i + 1
+        return True
+
     def run(self) -> tuple[str, int]:
         """Run to the end; returns where it stopped (source key, line index)."""
         interp, flow = self.interp, self.flow
@@ -313,7 +370,7 @@ class _Runner:
                     i += 1
                     continue
                 ow = interp.run_line(src, i, key)
-                if interp.diags and (interp.keep_lines or len(interp.diags) >= MAX_ERRORS):
+                if interp.diags and self._after_error(key, src, i):
                     break
                 if ow is None:
                     if (executed > max_lines
@@ -340,7 +397,8 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
         name: str = "<program>", fast: bool = True, max_motions: int = DEFAULT_MAX_MOTIONS,
         max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
         subroutine_sources: SubroutineSources | None = None,
-        bound_settings: Mapping[str, str] | None = None) -> InterpretedProgram:
+        bound_settings: Mapping[str, str] | None = None,
+        partial: bool = False) -> InterpretedProgram:
     """See :func:`interpret`; ``fast=False`` uses the general path only."""
     try:
         data = _as_bytes(source)
@@ -350,42 +408,61 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
     if tools is None:
         tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
-                     subroutine_dirs, subroutine_sources or {}, bound_settings)
+                     subroutine_dirs, subroutine_sources or {}, bound_settings, partial)
     try:
         interp = runner.interp
         try:
             key, i = runner.run()
         except BlockError as exc:
             interp.error(interp.line, exc.column, exc.message)
+            runner.stopped = runner.stopped or interp.line
             key, i = "", 0
         except _StopError as exc:
-            if exc.bound is not None and not interp.diags:
-                raise BudgetError([Diagnostic(exc.line, exc.column, exc.message, interp.name)],
-                                  bound=exc.bound, limit=exc.limit) from None
+            if exc.bound is not None and (partial or not interp.diags):
+                # a program beyond a bound is refused whole, refused lines before it or not
+                diags = [*interp.diags[:MAX_ERRORS - 1],
+                         Diagnostic(exc.line, exc.column, exc.message, interp.name)]
+                raise BudgetError(diags, bound=exc.bound, limit=exc.limit,
+                                  index=len(diags) - 1) from None
             interp.error(exc.line, exc.column, exc.message)
+            runner.stopped = runner.stopped or exc.line
             key, i = "", 0
         if not interp.diags:
             interp.finish()
+        elif partial:
+            before = len(interp.diags)
+            # the motions compensation still holds go, as at an end of the program; after
+            # a stop, what the flush finds wrong follows from the lines not read
+            interp.finish()
+            if runner.stopped:
+                del interp.diags[before:]
+            elif len(interp.diags) > before:
+                runner.stopped = interp.diags[before].line
         if interp.diags:
             hit = interp.budget_hit
             if hit is not None and hit[2] < len(interp.diags):
                 raise BudgetError(interp.diags[:MAX_ERRORS], bound=hit[0], limit=hit[1],
                                   index=hit[2])
-            raise GcodeError(interp.diags[:MAX_ERRORS])
+            if not partial or not interp.out.count:
+                # nothing was made to check: no report, the errors alone
+                raise GcodeError(interp.diags[:MAX_ERRORS])
         main = runner.sources[""]
         n = main.nlines
-        if interp.ended and key == "" and i < n and not runner.flow.offsets:
-            after = next((k for k in range(i, n) if main.text(k).strip()), None)
-            if after is not None:
-                interp.note("after-end", after + 1, "lines after the end of the program (M2, M30 "
-                            "or '%') are not read")
-        if not interp.ended:
-            interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted (rs274 "
-                        "rejects a file that ends without one)")
+        stopped = runner.stopped
+        if not stopped:
+            if interp.ended and key == "" and i < n and not runner.flow.offsets:
+                after = next((k for k in range(i, n) if main.text(k).strip()), None)
+                if after is not None:
+                    interp.note("after-end", after + 1, "lines after the end of the program "
+                                "(M2, M30 or '%') are not read")
+            if not interp.ended:
+                interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted "
+                            "(rs274 rejects a file that ends without one)")
         motions = interp.out.build(tuple(interp.call_stacks))
         units = interp.state.first_motion_units or interp.state.units_name()
         return InterpretedProgram(motions=motions, notices=interp.notices_out(), lines=n,
-                                  units=units)
+                                  units=units, refused=tuple(interp.diags[:MAX_ERRORS]),
+                                  stopped_at=stopped)
     finally:
         runner.release()
 
@@ -394,7 +471,8 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
               *, name: str = "<program>", max_motions: int = DEFAULT_MAX_MOTIONS,
               max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
               subroutine_sources: SubroutineSources | None = None,
-              bound_settings: Mapping[str, str] | None = None) -> InterpretedProgram:
+              bound_settings: Mapping[str, str] | None = None,
+              partial: bool = False) -> InterpretedProgram:
     """Turn a G-code program into the motions a LinuxCNC controller would execute.
 
     Parameters
@@ -428,6 +506,12 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
         What sets ``max_motions`` and ``max_lines`` for the user (``{"max_motions":
         "PKMCHECK_MAX_MOTIONS"}``, ``"--max-motions"``): the refusal of a program beyond
         a bound names it, so that the user knows what to raise.
+    partial
+        A program with errors is still interpreted as far as it can be: each erroneous
+        line is refused (``refused``, none of its words run); the interpretation goes on
+        after a refused line that holds a single unknown G or M code, and stops at any
+        other (``stopped_at``), keeping the motions before it. A refused line inside a
+        loop or subroutine, or after an O-word ran, stops it too.
 
     Returns
     -------
@@ -437,8 +521,12 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
     Raises
     ------
     GcodeError
-        With every error found (at most 100), each with line, column and message.
+        With every error found (at most 100), each with line, column and message;
+        with ``partial``, only when no motion was made to check.
+    BudgetError
+        For a program beyond ``max_motions`` or ``max_lines`` (with ``partial`` too).
     """
     return run(source, machine, tools, name=name, max_motions=max_motions,
                max_lines=max_lines, subroutine_dirs=subroutine_dirs,
-               subroutine_sources=subroutine_sources, bound_settings=bound_settings)
+               subroutine_sources=subroutine_sources, bound_settings=bound_settings,
+               partial=partial)
