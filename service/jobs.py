@@ -353,6 +353,7 @@ def _check(
     trajectory: bool = False,
     picture: str | None = None,
     inline: bool = False,
+    partial: bool = False,
 ) -> CheckedProgram:
     """Interpret and validate (and draw) with :func:`pkmcheck.pipeline.check_program`,
     within the worker's budgets (``inline``: the smaller ones of the server process)."""
@@ -376,6 +377,7 @@ def _check(
             report_trajectory=report_trajectory,
             trajectory=trajectory,
             picture=picture,
+            partial=partial,
         )
     except LimitError as exc:
         # Say which setting holds the limit here.
@@ -432,7 +434,9 @@ def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
     ``inline``: run in the server process (in a thread beside its event loop), within
     ``INLINE_MAX_MOTIONS`` and ``INLINE_MAX_LINES``; a request it should not answer there
     (a trajectory, a machine that is not named, a program beyond those budgets or with
-    errors) raises :class:`NotInline` for a worker process to answer it in full.
+    no motion that can be checked) raises :class:`NotInline` for a worker process to
+    answer it in full. A program with refused lines gets its report (``refused``,
+    ``ok`` false) when a motion of it could be checked; the other routes refuse it whole.
     """
     inputs = _inputs(raw)
     if inputs.format not in (None, "json"):
@@ -449,7 +453,10 @@ def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
         # compute (a second or more): worker processes' work.
         raise NotInline()
     try:
-        report = _check(inputs, report_trajectory=inputs.trajectory, inline=inline).report
+        # a program with refused lines still gets its report (200, ok false, the lines in
+        # ``refused``) when a motion of it could be checked; else it is a 422 problem
+        report = _check(inputs, report_trajectory=inputs.trajectory, inline=inline,
+                        partial=True).report
     except GcodeError:
         if inline:
             # Past the inline budgets, or a real error: the worker's run, with the

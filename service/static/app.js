@@ -221,9 +221,25 @@ function showReport(report) {
     tr.addEventListener("click", () => selectViolation(k, tr, viol.line));
     tbody.append(tr);
   });
+  // the refused lines (kind gcode): errors of their own, no stretch of a motion to draw;
+  // the one where the check stopped says which lines were not checked
+  const refused = report.refused || [];
+  for (const r of refused) {
+    const tr = document.createElement("tr");
+    tr.className = "error refused";
+    tr.dataset.line = r.line;
+    let message = `column ${r.column}: ${r.message}`;
+    if (report.unchecked && report.unchecked.from_line === r.line) message += `. ${report.unchecked.message}`;
+    for (const val of [r.line, r.kind, r.severity, "–", "–", message]) {
+      const td = document.createElement("td"); td.textContent = val; tr.append(td);
+    }
+    tr.addEventListener("click", () => selectViolation(-1, tr, r.line));
+    tbody.append(tr);
+  }
   showEvents(report);
-  $("no-violations").hidden = report.violations.length > 0 || report.verdict === "no_motion";
-  $("violations").hidden = report.violations.length === 0;
+  const rows = report.violations.length + refused.length;
+  $("no-violations").hidden = rows > 0 || report.verdict === "no_motion";
+  $("violations").hidden = rows === 0;
   const notes = $("notices");
   notes.innerHTML = "";
   for (const n of report.notices) {

@@ -302,6 +302,7 @@ def check_program(
     max_trajectory_points: int | None = None,
     workers: int = 1,
     bound_settings: Mapping[str, str] | None = None,
+    partial: bool = False,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -336,7 +337,8 @@ def check_program(
         export itself (the service streams it).
     export
         Also write the joint trajectory in this trajectory format
-        (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``).
+        (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``); not for a program with
+        refused lines (``partial``): ``CheckedProgram.exported`` is then ``None``.
     picture
         Also draw the validation picture in this picture format (``svg``, ``png``).
     subroutine_dirs, subroutine_sources
@@ -358,11 +360,17 @@ def check_program(
     bound_settings
         What sets ``max_motions`` and ``max_lines`` for the user (an option, a
         ``PKMCHECK_*`` variable), named by the refusal of a program beyond them.
+    partial
+        A program with erroneous lines still gets a report when a motion could be checked:
+        each such line is refused, an error of the report (``report.refused``), and the
+        program is checked as far as the state after it is known
+        (:func:`pkmcheck.gcode.interpret`, ``partial``). Without it, any error raises.
 
     Raises
     ------
     PkmcheckError
-        For unusable input (options, machine, program); a failed validation is a report.
+        For unusable input (options, machine, program: with ``partial``, a program only
+        when no motion could be checked); a failed validation is a report.
     """
     tolerance = check_tolerance(tolerance)
     export_fmt = picture_fmt = None
@@ -382,7 +390,7 @@ def check_program(
 
         return interpret(source, on, tools, name=name, subroutine_dirs=subroutine_dirs,
                          subroutine_sources=subroutine_sources,
-                         bound_settings=bound_settings, **bounds)
+                         bound_settings=bound_settings, partial=partial, **bounds)
 
     program, described = _interpret_on(machine, offset, initial_position, len(source), run)
 
@@ -398,6 +406,10 @@ def check_program(
         workers=workers,
     )
     traj = exported = image = None
+    if program.refused:
+        # a trajectory to run is never written for a program with refused lines: it would
+        # not be the program's (the report still has the one it asks for)
+        export_fmt = None
     if report_trajectory or trajectory or export_fmt is not None:
         from pkmcheck.trajectory import joint_trajectory, to_model
 

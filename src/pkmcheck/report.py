@@ -25,9 +25,11 @@ __all__ = [
     "Extent",
     "Notice",
     "ProgramInfo",
+    "Refused",
     "Report",
     "Summary",
     "TrajectoryData",
+    "Unchecked",
     "Verdict",
     "Violation",
     "ViolationKind",
@@ -171,6 +173,29 @@ class Event(_Model):
     message: str
 
 
+class Refused(_Model):
+    """A line of the program that was refused: an error of its own, of kind ``gcode``.
+
+    None of its words ran (its motion, if it asks for one, is not made and not checked).
+    ``line``, ``column``: 1-based, of the word refused; ``message``: what is wrong.
+    """
+
+    kind: Literal["gcode"] = "gcode"
+    severity: Literal["error"] = "error"
+    line: int
+    column: int
+    message: str
+
+
+class Unchecked(_Model):
+    """The lines not checked: from a refused line whose effect on the position and the
+    modes is not known (``from_line``) to the end of the program (``to_line``)."""
+
+    from_line: int
+    to_line: int
+    message: str
+
+
 class TrajectoryData(_Model):
     """The joint trajectory (docs/design.md, Joint trajectory), column-wise: one entry per point.
 
@@ -194,11 +219,16 @@ class TrajectoryData(_Model):
 class Report(_Model):
     """The whole answer of ``pkmcheck validate`` and of the service.
 
-    ``ok`` is true iff the program makes at least one motion and no violation has
-    severity ``error``; ``verdict`` says which of the three cases holds (``no_motion``:
-    an empty program, or one without motions, has nothing proven and is not ``ok``).
-    ``events`` groups the violations of consecutive motions (same check, same joint), in
-    program order.
+    ``ok`` is true iff the program makes at least one motion, no violation has
+    severity ``error`` and no line was refused; ``verdict`` says which of the three cases
+    holds (``no_motion``: an empty program, or one without motions, has nothing proven
+    and is not ``ok``). ``events`` groups the violations of consecutive motions (same
+    check, same joint), in program order.
+
+    ``refused`` lists the lines of the program that were refused (an unknown code, a
+    word that cannot be used...), each an error counted in ``summary`` (kind ``gcode``);
+    ``unchecked`` says which lines were not checked because of one. Both are left out of
+    the JSON when there is none.
     """
 
     ok: bool
@@ -215,6 +245,8 @@ class Report(_Model):
     violations: list[Violation]
     notices: list[Notice]
     trajectory: TrajectoryData | None = None
+    refused: list[Refused] = Field(default_factory=list, exclude_if=lambda v: not v)
+    unchecked: Unchecked | None = Field(default=None, exclude_if=lambda v: v is None)
 
     def to_json(self, *, indent: int | None = None) -> str:
         """The report as JSON text, with its public field names (``from``, ``lambda``)."""

@@ -99,11 +99,11 @@ def test_the_console_script_exits_with_everything_written(
     rows = traj.read_text().splitlines()
     assert len(rows) > 3000 and rows[-1].count(",") == rows[0].count(",")
     bad = tmp_path / "bad.ngc"
-    bad.write_text("G1 X1 F100\nG1 X(\n")
+    bad.write_text("G1 X(\nG1 X1 F100\n")  # refused before any motion: no report
     run = subprocess.run([*cli, "validate", str(bad)], capture_output=True, text=True,
                          timeout=120)
     assert run.returncode == 2
-    assert run.stderr.startswith(f"{bad}:2:")
+    assert run.stderr.startswith(f"{bad}:1:")
 
 
 def test_no_option_is_taken_by_its_prefix(capsys: pytest.CaptureFixture[str]) -> None:

@@ -245,9 +245,17 @@ def test_a_utf16_file_is_not_text_and_a_stray_control_stays_positioned(
     )
     stray = tmp_path / "stray.ngc"
     stray.write_bytes(b"G21 G90\nG0 X1\nG1 X2 F100\x01\nM2\n")
+    # the line is refused, the motion before it checked: a report with the error
+    assert main(["validate", str(stray)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    refused = [t for t in out if t.startswith(f"{stray}:3:")]
+    assert refused[0].startswith(f"{stray}:3:11: error: bad character (code 1)")
+    assert refused[1] == (f"{stray}:3: error: lines 3-4 were not checked: line 3 was "
+                          "refused, and where the tool and the modes are after it is not known")
+    stray.write_bytes(b"G21 G90\nG1 X2 F100\x01\nM2\n")  # nothing before it to check
     assert main(["validate", str(stray)]) == 2
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and err[0].startswith(f"{stray}:3:11: error: bad character (code 1)")
+    assert len(err) == 1 and err[0].startswith(f"{stray}:2:11: error: bad character (code 1)")
 
 
 def test_the_summary_says_when_the_program_is_in_inches(
@@ -331,3 +339,45 @@ def test_the_verdict_says_where_in_table_terms(
     assert second == f"  → {expected}; {then}"
     assert main(["validate", str(path), "--format", "json"]) == 1
     assert json.loads(capsys.readouterr().out)["headline"] == expected
+
+
+def test_a_refused_line_is_an_error_of_the_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """One unknown G code in the middle: the report of every motion, the line as
+    ``FILE:LINE:COL: error: MESSAGE``, exit status 1; a refused line with an axis word
+    stops the check there, said once."""
+    path = tmp_path / "p.ngc"
+    path.write_text("G21 G90\nG0 X0 Y0 Z5\nG1 X10 F600\nG13\nG1 Y10\nG1 X0\nM2\n")
+    assert main(["validate", str(path)]) == 1
+    cap = capsys.readouterr()
+    out = cap.out.splitlines()
+    assert out[0] == (f"{path}: NOT valid on machine isotropic: 4 motions, 7 lines, "
+                      f"{5 + 10 + 10 + 10:.3f} mm, " + out[0].split("mm, ")[1])
+    assert out[0].endswith("1 error(s), 0 warning(s)")
+    assert "  gcode: 1" in out
+    assert f"{path}:4:1: error: unknown G code G13" in out
+    assert "not checked" not in cap.out
+    assert main(["validate", str(path), "--format", "json"]) == 1
+    cap = capsys.readouterr()
+    report = json.loads(cap.out)
+    assert report["ok"] is False and report["verdict"] == "not_valid"
+    assert report["refused"] == [{"kind": "gcode", "severity": "error", "line": 4,
+                                  "column": 1, "message": "unknown G code G13"}]
+    assert "unchecked" not in report
+    assert report["summary"]["errors"] == 1 and report["summary"]["by_kind"] == {"gcode": 1}
+    assert report["program"]["motions"] == 4
+    assert cap.err.splitlines()[0] == f"{path}:4:1: error: unknown G code G13"
+
+    path.write_text("G21 G90\nG0 X0 Y0 Z5\nG1 X10 F600\nG1 Y10 E3\nG1 X0\nM2\n")
+    traj = tmp_path / "t.csv"
+    assert main(["validate", str(path), "--format", "json", "--trajectory", str(traj)]) == 1
+    cap = capsys.readouterr()
+    report = json.loads(cap.out)
+    assert report["program"]["motions"] == 2
+    assert report["unchecked"] == {
+        "from_line": 4, "to_line": 6, "message": "lines 4-6 were not checked: line 4 was "
+        "refused, and where the tool and the modes are after it is not known"}
+    # no trajectory to run is written for a program that is not the one checked
+    assert not traj.exists()
+    assert f"the joint trajectory is not written to {traj}" in cap.err

@@ -346,7 +346,8 @@ def test_metrics_count_requests_programs_lines_and_violations(server: Server) ->
         before = client.get("/metrics").text
         client.post("/v1/validate", json={"program": sample("line-dips-out.ngc")})
         client.post("/v1/validate", json={"program": sample("arc-bulges-out.ngc")})
-        client.post("/v1/validate", json={"program": sample("syntax-error.ngc")})
+        # an error before any motion: nothing to check, a 422
+        client.post("/v1/validate", json={"program": "G21\nG1 X1 Y F100\nM2\n"})
         client.post("/v1/validate", json={"program": sample("no-motion.ngc")})
         client.get("/v1/machines/nope")
         after = client.get("/metrics")

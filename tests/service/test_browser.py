@@ -118,16 +118,38 @@ def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_
 def test_program_errors_are_shown_next_to_the_source(server: Server, browser: Browser) -> None:
     page = browser.new_page()
     page.goto(f"{server.url}/")
-    page.fill("#program-text", "G21 G90\nG1 X10 F100\nG1 X20 Q\nM2\n")
+    # the error comes before any motion: nothing to check, the errors instead of a report
+    page.fill("#program-text", "G21 G90\nG1 X20 Q F100\nG1 X10\nM2\n")
     page.click("#validate")
     page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
     item = page.query_selector("#error-list li")
     assert item is not None
-    assert item.get_attribute("data-line") == "3"
+    assert item.get_attribute("data-line") == "2"
     text = item.text_content() or ""
-    assert text.startswith("line 3, column")
-    assert "G1 X20 Q" in text  # the source line, with a caret under the column
+    assert text.startswith("line 2, column")
+    assert "G1 X20 Q F100" in text  # the source line, with a caret under the column
     assert page.is_hidden("#result")
+
+
+def test_a_refused_line_is_a_row_of_the_violations_table(server: Server,
+                                                         browser: Browser) -> None:
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.fill("#program-text", "G21 G90\nG1 X10 F100\nG13\nG1 X20\nG1 X30 Q\nM2\n")
+    page.click("#validate")
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    assert (page.text_content("#verdict") or "").startswith("Invalid: 2 errors")
+    rows = page.query_selector_all("#violations tbody tr")
+    cells = [[c.text_content() for c in r.query_selector_all("td")] for r in rows]
+    assert cells == [
+        ["3", "gcode", "error", "–", "–", "column 1: unknown G code G13"],
+        ["5", "gcode", "error", "–", "–", "column 8: Q word without a number. lines "
+         "5-6 were not checked: line 5 was refused, and where the tool and the modes are "
+         "after it is not known"],
+    ]
+    assert page.is_hidden("#no-violations")
+    rows[0].click()
+    assert (page.text_content("#source .current") or "").strip() == "3 | G13"
 
 
 def test_a_program_without_motions_is_shown_neutral(server: Server, browser: Browser) -> None:

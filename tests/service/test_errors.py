@@ -51,19 +51,55 @@ def problem(r: httpx.Response, status: int) -> dict:
 
 
 def test_gcode_error_is_422_with_every_positioned_error(server: Server) -> None:
-    program = (SAMPLES / "syntax-error.ngc").read_text()
+    # the error comes before any motion: nothing can be checked, no report
+    program = "G21 G90\nG1 X10 Y F600\nG1 X20 Y10\nM30\n"
     with server.client() as client:
         body = problem(client.post("/v1/validate", json={"program": program}), 422)
         form = problem(
             client.post("/v1/validate", files={"program": ("s.ngc", program.encode())}), 422
         )
-    assert body["errors"] == [{"line": 5, "column": 8, "message": "Y word without a number"}]
+    assert body["errors"] == [{"line": 2, "column": 8, "message": "Y word without a number"}]
     assert body["field"] == "program"
     # plain words for the reader, not HTTP's "Unprocessable Content" (nor, before
     # Python 3.13, "Unprocessable Entity")
     assert body["title"] == "The program cannot be interpreted"
     assert body["instance"] == "/v1/validate"
     assert form["errors"] == body["errors"]
+
+
+def test_a_refused_line_is_in_the_report_and_the_other_routes_refuse_it(
+    server: Server,
+) -> None:
+    """``/v1/validate`` answers 200 with the report of the motions before the refused
+    line, the line an error of kind gcode; trajectory, plot and fit stay 422."""
+    program = (SAMPLES / "syntax-error.ngc").read_text()
+    middle = "G21 G90\nG0 X0 Y0 Z5\nG1 X10 F600\nG13\nG1 Y10\nM30\n"
+    with server.client() as client:
+        r = client.post("/v1/validate", json={"program": program})
+        form = client.post("/v1/validate", files={"program": ("s.ngc", program.encode())})
+        after = client.post("/v1/validate", json={"program": middle})
+        others = {route: client.post(route, json={"program": program})
+                  for route in ("/v1/trajectory", "/v1/plot", "/v1/fit")}
+    assert r.status_code == 200 and r.headers["content-type"] == "application/json"
+    report = r.json()
+    assert form.json() == report
+    assert (report["ok"], report["verdict"]) == (False, "not_valid")
+    assert r.headers["X-Pkmcheck-Ok"] == "false" and r.headers["X-Pkmcheck-Errors"] == "1"
+    assert report["refused"] == [{"kind": "gcode", "severity": "error", "line": 5,
+                                  "column": 8, "message": "Y word without a number"}]
+    assert report["unchecked"]["from_line"] == 5 and report["unchecked"]["to_line"] == 7
+    assert report["program"]["motions"] == 2  # lines 3 and 4
+    assert report["summary"]["by_kind"] == {"gcode": 1}
+    assert after.status_code == 200
+    checked = after.json()
+    assert [(v["line"], v["message"]) for v in checked["refused"]] == [
+        (4, "unknown G code G13")]
+    assert "unchecked" not in checked
+    assert checked["program"]["motions"] == 3  # before and after the refused line
+    for route, answer in others.items():
+        body = problem(answer, 422)
+        assert body["errors"] == [
+            {"line": 5, "column": 8, "message": "Y word without a number"}], route
 
 
 def test_a_binary_file_is_one_not_text_problem(server: Server) -> None:
@@ -96,13 +132,16 @@ def test_bytes_that_are_not_utf8_come_back_as_visible_text(server: Server) -> No
     with server.client() as client:
         r = client.post("/v1/validate", files={"program": ("u.ngc", program)})
         body = problem(r, 422)
-        long = problem(client.post("/v1/validate", json={"program": deep}), 422)
+        # motions before the long line: /v1/validate has a report; trajectory refuses
+        long = problem(client.post("/v1/trajectory", json={"program": deep}), 422)
+        reported = client.post("/v1/validate", json={"program": deep}).json()
     assert "\\u" not in r.text
     assert json.loads(r.text, strict=True) == body
     assert body["errors"] == [{"line": 2, "column": 5,
                                "message": "named parameter #<a\\xffb> not defined"}]
     assert [(e["line"], e["column"]) for e in long["errors"]] == [(5, 253)]
     assert "Command too long" in long["errors"][0]["message"]
+    assert [(e["line"], e["column"]) for e in reported["refused"]] == [(5, 253)]
 
 
 def test_several_gcode_errors_are_all_listed(server: Server) -> None:

@@ -119,14 +119,14 @@ def test_small_program_past_the_inline_budgets_is_answered_in_full_by_a_worker(
         inline0, total0 = _counts(client)
         looped = _post(client, json.dumps({"program": LOOP_PROGRAM}).encode())
         _idle()
-        wrong = _post(client, json.dumps({"program": "G21\nG1 X1 F100\nG1 Q\nM2\n"}).encode())
+        wrong = _post(client, json.dumps({"program": "G21\nG1 Q\nG1 X1 F100\nM2\n"}).encode())
         inline1, total1 = _counts(client)
     assert looped.status_code == 200
     report = looped.json()
     assert report["ok"] is True
     assert (report["program"]["lines"], report["program"]["motions"]) == (9, 3002)
     assert wrong.status_code == 422
-    assert [(e["line"], e["column"]) for e in wrong.json()["errors"]] == [(3, 4)]
+    assert [(e["line"], e["column"]) for e in wrong.json()["errors"]] == [(2, 4)]
     # Both were tried in the server process, declined, and answered by a worker.
     assert (inline1 - inline0, total1 - total0) == (0, 1)
 

@@ -17,9 +17,16 @@ where the first motion is checked from.
 ``--jobs N`` checks a large program's motions on N threads (default: every CPU the
 process may use; a program under 131,072 motions uses one).
 
+A line the interpreter refuses (an unknown code, a word it cannot use) does not cost the
+report: it is an error of the report, printed ``FILE:LINE:COL: error: MESSAGE``, and the
+program is checked before it and, when the line changed nothing (a single unknown G or
+M code), after it; otherwise the report says which lines were not checked. No
+``--trajectory`` file is written for such a program.
+
 Exit status: 0 when the program is valid (warnings allowed), 1 when a violation of
-severity error was found or the program makes no motion (nothing was checked), 2 for
-unusable input (positioned errors on stderr).
+severity error was found, a line was refused, or the program makes no motion (nothing
+was checked), 2 for unusable input, a program included when no motion of it could be
+checked (positioned errors on stderr).
 """
 
 from __future__ import annotations
@@ -60,9 +67,11 @@ Z_SUGGESTION = "no XY placement changes it: change the Z offset or the tool leng
 
 def format_text(report: Report, source: str, *, violations: bool = False,
                 suggestion: str = FIT_SUGGESTION) -> str:
-    """The text form: a summary, then one ``FILE:LINE: error|warning: KIND: MESSAGE`` line
-    per event (consecutive motions failing the same check on the same joint, ``LINE`` its
-    first line); with ``violations``, every violation indented under its event."""
+    """The text form: a summary, one ``FILE:LINE:COL: error: MESSAGE`` line per refused
+    line (and one for the lines not checked, if any), then one ``FILE:LINE:
+    error|warning: KIND: MESSAGE`` line per event (consecutive motions failing the same
+    check on the same joint, ``LINE`` its first line); with ``violations``, every
+    violation indented under its event."""
     # loaded already: the report is one of its models
     from pkmcheck.report import VERDICT_TEXT, duration_text, lambda_text
 
@@ -93,6 +102,10 @@ def format_text(report: Report, source: str, *, violations: bool = False,
         )
     if s.by_kind:
         out.append("  " + ", ".join(f"{k}: {v}" for k, v in sorted(s.by_kind.items())))
+    for r in report.refused:
+        out.append(f"{source}:{r.line}:{r.column}: error: {r.message}")
+    if report.unchecked is not None:
+        out.append(f"{source}:{report.unchecked.from_line}: error: {report.unchecked.message}")
     for e in report.events:
         out.append(f"{source}:{e.first_line}: {e.severity}: {e.kind}: {e.message}")
         if violations:
@@ -189,17 +202,24 @@ def _run_validate(args: argparse.Namespace) -> int:
         workers=args.jobs if args.jobs is not None else usable_cpus(),
         max_motions=args.max_motions,
         bound_settings=MAX_MOTIONS_SETTING,
+        partial=True,
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
+    elif args.trajectory:
+        print(f"{args.file}: the joint trajectory is not written to {args.trajectory}: the "
+              "program has refused lines", file=sys.stderr)
     if checked.picture is not None:
         write_output(args.plot, checked.picture, "--plot")
     report = checked.report
     if args.format == "json":
         sys.stdout.write(report.to_json() + "\n")
+        # the refused lines also where an editor reads them, the JSON staying JSON
+        for r in report.refused:
+            print(f"{args.file}:{r.line}:{r.column}: error: {r.message}", file=sys.stderr)
     else:
         suggestion = FIT_SUGGESTION
-        if args.nearest and report.verdict == "not_valid":
+        if args.nearest and report.verdict == "not_valid" and not report.refused:
             suggestion = _nearest_text(args, source, tools, offset, initial)
         sys.stdout.write(format_text(report, args.file, violations=args.violations,
                                      suggestion=suggestion))
@@ -237,8 +257,8 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         help="prove every motion of a G-code program valid on a machine",
         description="Check every motion of FILE (the exact curves) against reach, joint "
         "limits, lambda bounds, singularities, Z travel and joint speeds. Exit 0 when "
-        "valid, 1 on an error violation or when there is no motion to check, 2 for "
-        "unusable input.",
+        "valid, 1 on an error violation, a refused line or when there is no motion to "
+        "check, 2 for unusable input (a program none of whose motions can be checked).",
     )
     p.add_argument("file", metavar="FILE", help="G-code program")
     add_machine_option(p)

@@ -184,9 +184,11 @@ from pkmcheck.report import (
     Event,
     Notice,
     ProgramInfo,
+    Refused,
     Report,
     Summary,
     TrajectoryData,
+    Unchecked,
     Verdict,
     Violation,
 )
@@ -322,9 +324,11 @@ def validate_program(
     Returns
     -------
     Report
-        ``ok`` iff the program makes a motion and no violation has severity ``error``
-        (``verdict`` tells ``no_motion`` from ``not_valid``). A failed validation is a
-        result.
+        ``ok`` iff the program makes a motion, no violation has severity ``error`` and
+        ``program.refused`` is empty (``verdict`` tells ``no_motion`` from ``not_valid``).
+        Each refused line is an error of kind ``gcode`` (``report.refused``); where the
+        interpretation stopped, ``report.unchecked`` says which lines were not checked.
+        A failed validation is a result.
 
     Raises
     ------
@@ -386,6 +390,11 @@ def validate_program(
     for v in violations:
         by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
     errors = sum(1 for v in violations if v.severity == "error")
+    warnings = len(violations) - errors
+    refused = [Refused(line=d.line, column=d.column, message=d.message) for d in program.refused]
+    if refused:
+        by_kind["gcode"] = len(refused)
+        errors += len(refused)
     joints, margin, lam, extra = summary_extremes(
         st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
     )
@@ -393,7 +402,7 @@ def validate_program(
     notices.extend(Notice(line=n.line, message=n.message) for n in program.notices)
     summary = Summary(
         errors=errors,
-        warnings=len(violations) - errors,
+        warnings=warnings,
         by_kind=by_kind,
         **{"lambda": lam},
         joints=joints,
@@ -416,6 +425,16 @@ def validate_program(
         "no_motion" if len(motions) == 0 else "valid" if errors == 0 else "not_valid"
     )
     events = group_events(violations)
+    unchecked = None
+    if program.stopped_at:
+        first, last = program.stopped_at, max(program.lines, program.stopped_at)
+        lines = f"lines {first}-{last} were" if last > first else f"line {first} was"
+        unchecked = Unchecked(
+            from_line=first,
+            to_line=last,
+            message=f"{lines} not checked: line {first} was refused, and where the tool "
+            "and the modes are after it is not known",
+        )
     report = Report(
         ok=verdict == "valid",
         verdict=verdict,
@@ -427,6 +446,8 @@ def validate_program(
         violations=violations,
         notices=notices,
         trajectory=traj,
+        refused=refused,
+        unchecked=unchecked,
     )
     check_finite_report(report)
     return report
