@@ -30,14 +30,19 @@ _BODY = request_body(ValidateRequest, ValidateForm)
     summary="Validate a program on a machine",
     response_class=Response,
     responses={
-        200: {"model": Report, "description": "the report; `ok` says whether it is valid"},
+        200: {"model": Report, "description": "the report; `ok` says whether it is valid "
+              "(a program with refused lines is reported too: `refused`, `unchecked`)"},
         **_ERRORS,
     },
     openapi_extra=_BODY,
 )
 async def validate(raw: ProgramInputDep, run: RunnerDep) -> Response:
     """Interpret the program as LinuxCNC would and prove every motion valid on the machine,
-    or report where it is not. 200 whether or not the program is valid."""
+    or report where it is not. 200 whether or not the program is valid, and for a program
+    with lines that cannot be interpreted when a motion of it can be checked: each such
+    line is an error of kind ``gcode`` in ``refused``, and ``unchecked`` names the lines
+    not checked after one whose effect is not known. 422 only when no motion can be
+    checked. The other routes answer 422 for a program with any such line."""
     return run.response(await run.validate(raw))
 
 
