@@ -229,7 +229,8 @@ function showReport(report) {
     tr.className = "error refused";
     tr.dataset.line = r.line;
     let message = `column ${r.column}: ${r.message}`;
-    if (report.unchecked && report.unchecked.from_line === r.line) message += `. ${report.unchecked.message}`;
+    const u = report.unchecked;
+    if (u && u.from_line === r.line) message += `. ${u.message[0].toUpperCase()}${u.message.slice(1)}`;
     for (const val of [r.line, r.kind, r.severity, "–", "–", message]) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }

@@ -250,8 +250,9 @@ def test_a_utf16_file_is_not_text_and_a_stray_control_stays_positioned(
     out = capsys.readouterr().out.splitlines()
     refused = [t for t in out if t.startswith(f"{stray}:3:")]
     assert refused[0].startswith(f"{stray}:3:11: error: bad character (code 1)")
-    assert refused[1] == (f"{stray}:3: error: lines 3-4 were not checked: line 3 was "
-                          "refused, and where the tool and the modes are after it is not known")
+    assert refused[1] == (f"{stray}:3: error: the program is not checked from line 3 on: "
+                          "line 3 was refused, and where the tool and the modes are after it "
+                          "is not known")
     stray.write_bytes(b"G21 G90\nG1 X2 F100\x01\nM2\n")  # nothing before it to check
     assert main(["validate", str(stray)]) == 2
     err = capsys.readouterr().err.splitlines()
@@ -376,8 +377,8 @@ def test_a_refused_line_is_an_error_of_the_report(
     report = json.loads(cap.out)
     assert report["program"]["motions"] == 2
     assert report["unchecked"] == {
-        "from_line": 4, "to_line": 6, "message": "lines 4-6 were not checked: line 4 was "
-        "refused, and where the tool and the modes are after it is not known"}
+        "from_line": 4, "to_line": 6, "message": "the program is not checked from line 4 "
+        "on: line 4 was refused, and where the tool and the modes are after it is not known"}
     # no trajectory to run is written for a program that is not the one checked
     assert not traj.exists()
     assert f"the joint trajectory is not written to {traj}" in cap.err

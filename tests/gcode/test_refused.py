@@ -192,3 +192,25 @@ def test_an_unknown_code_in_a_corpus_program_against_rs274() -> None:
     np.testing.assert_array_equal(m.line, r["line"])
     assert np.all(np.abs(m.end - r["end"]).max(axis=1) <= r["tolerance"])
     same_motions(m, interpret(b"\n".join(blank), ISO, corpus_tools()).motions)
+
+
+def test_a_call_of_a_missing_subroutine_stops_at_the_call() -> None:
+    got = partial(text(["G0 X0 Y0 Z1", "G1 X1 F100", "o<nothere> call", "G1 X5", "M2"]))
+    assert [d.line for d in got.refused] == [5]  # found at the end of the file
+    assert "o<nothere> called at line 3" in got.refused[0].message
+    assert got.stopped_at == 3  # the lines after the call were skipped looking for it
+    assert got.motions.line.tolist() == [1, 2]
+
+
+def test_the_motion_compensation_holds_back_is_let_go_at_a_stop() -> None:
+    from pkmcheck.gcode import parse_tool_table
+
+    tools = parse_tool_table("T1 P1 D2 Z0\n")
+    lines = ["G21 G90 T1 M6", "G0 X0 Y0 Z1", "G41 D1", "G1 X10 F100", "G1 Y10",
+             "G1 X20 E1", "G1 Y0", "G40", "M2"]
+    got = partial(text(lines), tools=tools)
+    assert got.stopped_at == 6
+    # line 5's motion waits for the next block's; at the stop it goes as at an M2
+    assert got.motions.line.tolist() == [2, 4, 5]
+    ended = interpret(text([*lines[:5], "M2"]), ISO, tools)
+    same_motions(got.motions, ended.motions)

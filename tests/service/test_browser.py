@@ -143,9 +143,9 @@ def test_a_refused_line_is_a_row_of_the_violations_table(server: Server,
     cells = [[c.text_content() for c in r.query_selector_all("td")] for r in rows]
     assert cells == [
         ["3", "gcode", "error", "–", "–", "column 1: unknown G code G13"],
-        ["5", "gcode", "error", "–", "–", "column 8: Q word without a number. lines "
-         "5-6 were not checked: line 5 was refused, and where the tool and the modes are "
-         "after it is not known"],
+        ["5", "gcode", "error", "–", "–", "column 8: Q word without a number. The "
+         "program is not checked from line 5 on: line 5 was refused, and where the tool "
+         "and the modes are after it is not known"],
     ]
     assert page.is_hidden("#no-violations")
     rows[0].click()

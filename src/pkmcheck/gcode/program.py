@@ -425,7 +425,10 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
                 raise BudgetError(diags, bound=exc.bound, limit=exc.limit,
                                   index=len(diags) - 1) from None
             interp.error(exc.line, exc.column, exc.message)
-            runner.stopped = runner.stopped or exc.line
+            flow = runner.flow
+            skipping = flow.skipping_to_sub is not None or flow.skipping_o is not None
+            # a skip that finds no end stops the run where it began (the call, the 'if')
+            runner.stopped = runner.stopped or (flow.skip_started if skipping else exc.line)
             key, i = "", 0
         if not interp.diags:
             interp.finish()

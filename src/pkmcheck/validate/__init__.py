@@ -427,13 +427,14 @@ def validate_program(
     events = group_events(violations)
     unchecked = None
     if program.stopped_at:
-        first, last = program.stopped_at, max(program.lines, program.stopped_at)
-        lines = f"lines {first}-{last} were" if last > first else f"line {first} was"
+        first = program.stopped_at
+        # "from line N on": in the order the lines run (a loop or a call may come back
+        # to lines above N; none of them is checked after the stop either)
         unchecked = Unchecked(
             from_line=first,
-            to_line=last,
-            message=f"{lines} not checked: line {first} was refused, and where the tool "
-            "and the modes are after it is not known",
+            to_line=max(program.lines, first),
+            message=f"the program is not checked from line {first} on: line {first} was "
+            "refused, and where the tool and the modes are after it is not known",
         )
     report = Report(
         ok=verdict == "valid",
