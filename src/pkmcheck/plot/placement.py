@@ -15,7 +15,7 @@ from matplotlib.patches import Polygon
 
 from pkmcheck.fit import Placement
 from pkmcheck.frames import ProgramFrame
-from pkmcheck.plot.program import program_figure
+from pkmcheck.plot.program import legend_below, program_figure
 
 __all__ = ["placement_figure"]
 
@@ -42,7 +42,7 @@ def placement_figure(placement: Placement) -> Figure:
             ax.set_ylim(centre[1] - half, centre[1] + half)
         ax.plot([0.0], [0.0], marker="+", color="#1a7f37", markersize=12, mew=2,
                 label="part zero at the offset found", zorder=4)
-        ax.legend(loc="upper right", fontsize=7)
+        legend_below(ax, "legend-toolpath")
     x, y, z = result.offset if result.offset is not None else (0.0, 0.0, 0.0)
     verdict = "FITS" if result.fits else "DOES NOT FIT"
     margin = "" if result.margin_mm is None else f", margin {result.margin_mm:.3f} mm"

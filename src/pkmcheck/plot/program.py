@@ -33,7 +33,7 @@ from pkmcheck.zone import useful_zone
 
 LineStyle = Literal["-", "--"]
 
-__all__ = ["program_figure", "simplify_polyline"]
+__all__ = ["legend_below", "program_figure", "simplify_polyline"]
 
 
 #: Figure size in inches and resolution: a panel is about PANEL_PX pixels wide.
@@ -42,11 +42,22 @@ _DPI = 100
 _PANEL_PX = 560.0
 _MAX_SAMPLES_PER_ARC = 256
 _MAX_LABELS = 40
+#: Least distance between two line labels of the toolpath panel, pixels.
+_LABEL_SPACING_PX = 40.0
 #: Violating stretches drawn (each one a group in the SVG); past it the title says how
 #: many more there are. With the vertex cap below, an SVG stays under a few MB.
 _MAX_DRAWN_VIOLATIONS = 1000
 #: Most vertices of one drawn polyline: simplification coarsens until it holds.
 _MAX_VERTICES = 50_000
+
+
+def legend_below(ax: Axes, gid: str) -> None:
+    """The legend of ``ax`` under its axes, outside the drawn region, with the SVG id
+    ``gid``: it never covers the path."""
+    legend = ax.legend(
+        loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=7, frameon=False
+    )
+    legend.set_gid(gid)
 
 
 def _bounded(xy: FloatArray, tolerance_px: float) -> FloatArray:
@@ -322,7 +333,7 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     # Violating stretches, in red, labelled with their line numbers.
     # Each stretch carries an SVG id (``violation-K`` in the toolpath panel,
     # ``violation-K-joint`` in joint space) so that a page can highlight it.
-    labelled = 0
+    labels: list[FloatArray] = []
     for k, v in enumerate(report.violations[:_MAX_DRAWN_VIOLATIONS]):
         red = "#d62728" if v.severity == "error" else "#ff9f1c"
         s = np.linspace(v.s[0], v.s[1], 48)
@@ -334,9 +345,13 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(machine, prog_xy))
         (jline,) = jx.plot(joints[:, 0], joints[:, 1], color=red, linewidth=2.6, zorder=3)
         jline.set_gid(f"violation-{k}-joint")
-        if labelled < _MAX_LABELS:
-            mid = prog_xy[len(s) // 2]
-            ax.annotate(
+        mid = prog_xy[len(s) // 2]
+        # labels do not pile up: one per _LABEL_SPACING_PX, the nearer ones unlabelled
+        # (a page shows the chosen stretch's line itself)
+        if len(labels) < _MAX_LABELS and all(
+            float(np.hypot(*(mid - other))) >= _LABEL_SPACING_PX * mm_per_px for other in labels
+        ):
+            text = ax.annotate(
                 f"L{v.line}",
                 mid,
                 color=red,
@@ -346,7 +361,8 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
                 textcoords="offset points",
                 zorder=4,
             )
-            labelled += 1
+            text.set_gid(f"violation-{k}-label")
+            labels.append(mid)
     ax.plot([], [], color="#d62728", linewidth=2.6, label="violation (error)")
     if any(v.severity == "warning" for v in report.violations):
         ax.plot([], [], color="#ff9f1c", linewidth=2.6, label="violation (warning)")
@@ -357,7 +373,8 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     ax.set_xlabel("X (mm, program)")
     ax.set_ylabel("Y (mm, program)")
     ax.set_title("toolpath on the machinable region")
-    ax.legend(loc="upper right", fontsize=7)
+    ax.patch.set_gid("toolpath-area")
+    legend_below(ax, "legend-toolpath")
 
     finite = [j[np.isfinite(j).all(axis=1)] for j in joint_pts]
     jlo, jhi = np.array([lo1, lo2]), np.array([hi1, hi2])
@@ -371,7 +388,8 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     jx.set_xlabel("ρ1 (mm)")
     jx.set_ylabel("ρ2 (mm)")
     jx.set_title("joint space")
-    jx.legend(loc="upper right", fontsize=7)
+    jx.patch.set_gid("joint-area")
+    legend_below(jx, "legend-joint")
 
     summary = report.summary
     if report.verdict == "no_motion":
