@@ -2,15 +2,120 @@
 "use strict";
 
 const $ = (id) => document.getElementById(id);
-let programText = "";
-let lastBody = null;
+let lastRequest = null;  // what the downloads send again: {fields, file}
 let objectUrls = [];
+let chosenFile = null;  // a chosen file is uploaded as it is, never copied into the text box
+let currentReport = null;
 
-function headers(accept) {
-  const h = { "Content-Type": "application/json", "Accept": accept };
+// The program's source lines, for the errors and the source view: a pasted program's
+// text, or the chosen file read once its answer is in. The line starts are found on the
+// first use (one pass of indexOf, fast on millions of lines).
+const source = { text: "", starts: null, sep: "\n" };
+
+function setSource(text) {
+  source.text = text;
+  source.starts = null;
+  source.sep = text.includes("\n") || !text.includes("\r") ? "\n" : "\r";
+}
+
+function sourceLineCount() {
+  if (source.starts === null) {
+    const starts = [0];
+    for (let i = source.text.indexOf(source.sep); i !== -1; i = source.text.indexOf(source.sep, i + 1)) {
+      starts.push(i + 1);
+    }
+    source.starts = starts;
+  }
+  return source.starts.length;
+}
+
+function sourceLine(n) {
+  if (n < 1 || n > sourceLineCount()) return undefined;
+  const end = n < source.starts.length ? source.starts[n] - 1 : source.text.length;
+  return source.text.slice(source.starts[n - 1], end).replace(/\r$/, "");
+}
+
+function authHeaders(accept) {
+  const h = { "Accept": accept };
   const key = $("api-key").value.trim();
   if (key) h["X-API-Key"] = key;
   return h;
+}
+
+function headers(accept) {
+  return { ...authHeaders(accept), "Content-Type": "application/json" };
+}
+
+function megabytes(n) {
+  return n >= 1e6 ? `${(n / 1e6).toFixed(1)} MB` : n >= 1e3 ? `${(n / 1e3).toFixed(1)} kB` : `${n} bytes`;
+}
+
+// One POST: the fields as JSON, or with a chosen file a multipart form whose `program`
+// field is the file itself. XMLHttpRequest for its upload progress: `onUpload(sent,
+// total)` while the body goes, `onSent()` once the service has all of it and checks.
+// Resolves with {ok, status, type, text, blob}; rejects only when nothing was answered.
+function post(url, fields, file, accept, { onUpload, onSent, binary } = {}) {
+  return new Promise((resolve, reject) => {
+    const xhr = new XMLHttpRequest();
+    xhr.open("POST", url);
+    for (const [k, v] of Object.entries(authHeaders(accept))) xhr.setRequestHeader(k, v);
+    xhr.responseType = binary ? "blob" : "text";
+    let body;
+    if (file) {
+      body = new FormData();
+      body.append("program", file, file.name);
+      for (const [k, v] of Object.entries(fields)) {
+        if (k === "program" || v === undefined || v === null) continue;
+        body.append(k, typeof v === "object" ? (Array.isArray(v) ? v.join(",") : JSON.stringify(v)) : String(v));
+      }
+    } else {
+      xhr.setRequestHeader("Content-Type", "application/json");
+      body = JSON.stringify(fields);
+    }
+    if (onUpload) xhr.upload.addEventListener("progress", (e) => onUpload(e.loaded, e.lengthComputable ? e.total : 0));
+    if (onSent) xhr.upload.addEventListener("load", onSent);
+    xhr.addEventListener("load", () => resolve({
+      ok: xhr.status >= 200 && xhr.status < 300, status: xhr.status,
+      type: xhr.getResponseHeader("Content-Type") || "",
+      text: binary ? "" : xhr.responseText, blob: binary ? xhr.response : null,
+    }));
+    xhr.addEventListener("error", () => reject(new Error(
+      file ? `the upload of ${file.name} (${megabytes(file.size)}) was cut off: the service may refuse `
+        + "files this large (PKMCHECK_MAX_UPLOAD_BYTES) or be unreachable" : "no answer")));
+    xhr.addEventListener("timeout", () => reject(new Error("no answer in time")));
+    xhr.send(body);
+  });
+}
+
+// The problem of a refused request as JSON, or one made up from the status.
+function problemOf(answer) {
+  try {
+    const p = JSON.parse(answer.text);
+    if (p && typeof p === "object" && p.title) return p;
+  } catch (e) { /* not JSON */ }
+  return { title: `The service answered ${answer.status}`, detail: answer.text.slice(0, 300) };
+}
+
+// While a request runs: the upload's share, then "checking… N s" until the answer.
+function progressFor(what) {
+  const started = performance.now();
+  let sentAt = null;
+  const bar = $("upload-progress");
+  const tick = setInterval(() => {
+    if (sentAt !== null) $("progress").textContent = `${what}: checking… ${((performance.now() - sentAt) / 1000).toFixed(0)} s`;
+  }, 250);
+  return {
+    onUpload(sent, total) {
+      if (!total) return;
+      bar.hidden = false; bar.max = total; bar.value = sent;
+      $("progress").textContent = `${what}: uploading… ${Math.floor((100 * sent) / total)} % of ${megabytes(total)}`;
+    },
+    onSent() {
+      sentAt = performance.now(); bar.hidden = true;
+      $("progress").textContent = `${what}: checking… 0 s`;
+    },
+    stop() { clearInterval(tick); bar.hidden = true; return (performance.now() - started) / 1000; },
+  };
 }
 
 async function loadMachines() {
@@ -32,10 +137,18 @@ $("machine").addEventListener("change", () => {
   $("machine-help").hidden = !custom;
 });
 
-$("program-file").addEventListener("change", async () => {
-  const f = $("program-file").files[0];
-  if (f) $("program-text").value = await f.text();
-});
+function showChosenFile(f) {
+  chosenFile = f || null;
+  $("file-chosen").hidden = !chosenFile;
+  $("file-name").textContent = chosenFile ? `${chosenFile.name}, ${megabytes(chosenFile.size)}: uploaded as it is` : "";
+  if (!chosenFile) $("program-file").value = "";
+  else $("program-text").value = "";
+}
+
+$("program-file").addEventListener("change", () => showChosenFile($("program-file").files[0]));
+$("file-clear").addEventListener("click", () => showChosenFile(null));
+// typing a program in the box replaces the chosen file
+$("program-text").addEventListener("input", () => { if (chosenFile && $("program-text").value) showChosenFile(null); });
 
 function requestBody() {
   let machine = $("machine").value;
@@ -44,7 +157,7 @@ function requestBody() {
     catch (e) { throw new Error("The machine description is not valid JSON: " + e.message); }
   }
   const body = {
-    program: $("program-text").value,
+    program: chosenFile ? undefined : $("program-text").value,
     machine: machine,
     offset: ["offset-x", "offset-y", "offset-z"].map((id) => Number($(id).value || 0)),
   };
@@ -73,7 +186,6 @@ function showErrors(problem) {
   $("error-title").textContent = problem.title + (problem.detail ? ": " + problem.detail : "") + field;
   const list = $("error-list");
   list.innerHTML = "";
-  const lines = programText.split(/\r\n|\r|\n/);
   for (const e of problem.errors || []) {
     const li = document.createElement("li");
     li.className = "gcode-error";
@@ -81,7 +193,7 @@ function showErrors(problem) {
     const where = document.createElement("strong");
     where.textContent = `line ${e.line}, column ${e.column}: `;
     li.append(where, document.createTextNode(e.message));
-    const src = lines[e.line - 1];
+    const src = sourceLine(e.line);
     // a binary file's "line" is noise: the message says where its binary data starts
     if (src !== undefined && !String(problem.type).endsWith(":not-text")) {
       const pre = document.createElement("pre");
@@ -93,12 +205,11 @@ function showErrors(problem) {
 }
 
 function showSource(line) {
-  const lines = programText.split(/\r\n|\r|\n/);
   const pre = $("source");
   pre.innerHTML = "";
-  for (let n = Math.max(1, line - 3); n <= Math.min(lines.length, line + 3); n++) {
+  for (let n = Math.max(1, line - 3); n <= Math.min(sourceLineCount(), line + 3); n++) {
     const span = document.createElement("span");
-    span.textContent = `${String(n).padStart(5)} | ${lines[n - 1]}`;
+    span.textContent = `${String(n).padStart(5)} | ${sourceLine(n)}`;
     if (n === line) span.className = "current";
     pre.append(span);
   }
@@ -106,16 +217,181 @@ function showSource(line) {
   $("source-view").hidden = false;
 }
 
-function selectViolation(k, row, line) {
+function stretches(k) {
+  return [`violation-${k}`, `violation-${k}-joint`].map((id) => document.getElementById(id)).filter(Boolean);
+}
+
+// Scroll `el` into view inside its scrolling `box` only, never the window.
+function revealIn(box, el) {
+  const b = box.getBoundingClientRect(), r = el.getBoundingClientRect();
+  if (r.top < b.top) box.scrollTop -= b.top - r.top + 8;
+  else if (r.bottom > b.bottom) box.scrollTop += r.bottom - b.bottom + 8;
+}
+
+// The picture into view only when it is off-screen (the narrow, one-column layout).
+function revealPicture() {
+  const r = $("picture").getBoundingClientRect();
+  if (r.bottom < 0 || r.top > window.innerHeight) $("picture").scrollIntoView({ block: "nearest" });
+}
+
+function selectViolation(k) {
+  const row = document.querySelector(`#violations tbody tr[data-index="${k}"]`);
+  if (!row) return;
+  if (row.classList.contains("filtered")) clearEvent();
   for (const tr of document.querySelectorAll("#violations tbody tr")) tr.classList.remove("selected");
   row.classList.add("selected");
+  revealIn($("lists"), row);
   for (const g of document.querySelectorAll("#picture g.highlight")) g.classList.remove("highlight");
-  for (const id of [`violation-${k}`, `violation-${k}-joint`]) {
-    const g = document.getElementById(id);
-    if (g) g.classList.add("highlight");
-  }
-  showSource(line);
+  const groups = stretches(k);
+  for (const g of groups) g.classList.add("highlight");
+  picture.label(groups[0], `L${currentReport.violations[k].line}`);
+  picture.keepVisible(groups);
+  revealPicture();
+  showSource(currentReport.violations[k].line);
 }
+
+function clearEvent() {
+  for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
+  for (const g of document.querySelectorAll("#picture g.in-event")) g.classList.remove("in-event");
+  filterViolations(null);
+}
+
+// The picture: an SVG from /v1/plot (or /v1/fit) whose violating stretches are groups
+// violation-K (toolpath) and violation-K-joint (joint space). Zoom and pan change its
+// viewBox; pointing at a stretch shows its source line, clicking it chooses its violation.
+const picture = {
+  svg: null, full: null, drag: null,
+
+  show(markup) {
+    const box = $("picture");
+    box.innerHTML = markup;
+    this.svg = box.querySelector("svg");
+    if (!this.svg) return;
+    const vb = this.svg.viewBox.baseVal;
+    this.full = { x: vb.x, y: vb.y, w: vb.width, h: vb.height };
+    // a wide invisible twin of each stretch's path: a thin line is easy to point at
+    for (const g of this.svg.querySelectorAll('g[id^="violation-"]')) {
+      if (g.id.endsWith("-label")) continue;
+      for (const path of g.querySelectorAll("path")) {
+        const hit = path.cloneNode(false);
+        hit.removeAttribute("style");
+        hit.classList.add("hit");
+        g.append(hit);
+      }
+    }
+  },
+
+  view() {
+    const vb = this.svg.viewBox.baseVal;
+    return { x: vb.x, y: vb.y, w: vb.width, h: vb.height };
+  },
+
+  setView(v) {
+    // never smaller than 1/50 of the whole picture, never larger than it
+    const scale = Math.min(1, Math.max(1 / 50, v.w / this.full.w));
+    const w = this.full.w * scale, h = this.full.h * scale;
+    const cx = v.x + v.w / 2, cy = v.y + v.h / 2;
+    this.svg.setAttribute("viewBox", `${cx - w / 2} ${cy - h / 2} ${w} ${h}`);
+  },
+
+  // the point of the picture under a pointer position
+  at(clientX, clientY) {
+    const p = new DOMPoint(clientX, clientY).matrixTransform(this.svg.getScreenCTM().inverse());
+    return { x: p.x, y: p.y };
+  },
+
+  zoom(factor, centre) {
+    if (!this.svg) return;
+    const v = this.view();
+    const c = centre || { x: v.x + v.w / 2, y: v.y + v.h / 2 };
+    this.setView({ x: c.x - (c.x - v.x) / factor, y: c.y - (c.y - v.y) / factor, w: v.w / factor, h: v.h / factor });
+  },
+
+  reset() {
+    if (this.svg) this.svg.setAttribute("viewBox", `${this.full.x} ${this.full.y} ${this.full.w} ${this.full.h}`);
+  },
+
+  // Pan (never zoom) so that the groups' boxes are inside the view when one is not.
+  keepVisible(groups) {
+    if (!this.svg || groups.length === 0) return;
+    const v = this.view();
+    for (const g of groups) {
+      const b = g.getBBox();
+      const inside = b.x >= v.x && b.y >= v.y && b.x + b.width <= v.x + v.w && b.y + b.height <= v.y + v.h;
+      if (!inside) {
+        this.setView({ x: b.x + b.width / 2 - v.w / 2, y: b.y + b.height / 2 - v.h / 2, w: v.w, h: v.h });
+        return;
+      }
+    }
+  },
+
+  // The one line label the page adds: the chosen stretch's, whatever the picture labelled.
+  label(group, text) {
+    if (!this.svg) return;
+    for (const old of this.svg.querySelectorAll("text.chosen-label")) old.remove();
+    if (!group) return;
+    const b = group.getBBox();
+    const t = document.createElementNS(this.svg.namespaceURI, "text");
+    t.setAttribute("class", "chosen-label");
+    t.setAttribute("x", String(b.x + b.width / 2 + 6));
+    t.setAttribute("y", String(b.y + b.height / 2 - 6));
+    t.textContent = text;
+    this.svg.append(t);
+  },
+};
+
+function stretchIndex(target) {
+  const g = target instanceof Element ? target.closest('g[id^="violation-"]') : null;
+  const m = g ? /^violation-(\d+)/.exec(g.id) : null;
+  return m ? Number(m[1]) : null;
+}
+
+function describe(k) {
+  const v = currentReport.violations[k];
+  const src = sourceLine(v.line);
+  return `line ${v.line}${src === undefined ? "" : " | " + src.trim()} — ${v.kind}, ${v.severity}`;
+}
+
+const pictureBox = $("picture");
+pictureBox.addEventListener("wheel", (e) => {
+  if (!picture.svg) return;
+  e.preventDefault();
+  picture.zoom(e.deltaY < 0 ? 1.25 : 0.8, picture.at(e.clientX, e.clientY));
+}, { passive: false });
+pictureBox.addEventListener("pointerdown", (e) => {
+  if (!picture.svg || e.button !== 0) return;
+  picture.drag = { x: e.clientX, y: e.clientY, view: picture.view(), moved: false };
+});
+pictureBox.addEventListener("pointermove", (e) => {
+  const d = picture.drag;
+  if (d) {
+    const dx = e.clientX - d.x, dy = e.clientY - d.y;
+    if (!d.moved && Math.hypot(dx, dy) < 4) return;
+    if (!d.moved) { d.moved = true; pictureBox.setPointerCapture(e.pointerId); pictureBox.classList.add("dragging"); }
+    const units = d.view.w / picture.svg.getBoundingClientRect().width;
+    picture.setView({ ...d.view, x: d.view.x - dx * units, y: d.view.y - dy * units });
+    return;
+  }
+  const k = currentReport ? stretchIndex(e.target) : null;
+  for (const g of pictureBox.querySelectorAll("g.hovered")) g.classList.remove("hovered");
+  if (k === null) return;
+  for (const g of stretches(k)) g.classList.add("hovered");
+  $("picture-tip").textContent = describe(k);
+});
+function endDrag(e) {
+  const d = picture.drag;
+  picture.drag = null;
+  pictureBox.classList.remove("dragging");
+  if (d && !d.moved && e.type === "pointerup") {
+    const k = currentReport ? stretchIndex(e.target) : null;
+    if (k !== null) selectViolation(k);
+  }
+}
+pictureBox.addEventListener("pointerup", endDrag);
+pictureBox.addEventListener("pointercancel", endDrag);
+$("zoom-in").addEventListener("click", () => picture.zoom(1.5));
+$("zoom-out").addEventListener("click", () => picture.zoom(1 / 1.5));
+$("zoom-reset").addEventListener("click", () => picture.reset());
 
 function eventViolations(report, ev) {
   // the violations an event groups: its kind, axis and limit, on its motions
@@ -147,9 +423,15 @@ function showEvents(report) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }
     tr.addEventListener("click", () => {
-      for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
+      clearEvent();
       tr.classList.add("selected");
-      filterViolations(eventViolations(report, ev));
+      const ks = eventViolations(report, ev);
+      filterViolations(ks);
+      // its stretches stand out in the picture, kept in view
+      const groups = ks.flatMap(stretches);
+      for (const g of groups) g.classList.add("in-event");
+      picture.keepVisible(groups);
+      revealPicture();
       showSource(ev.worst_line);
     });
     tbody.append(tr);
@@ -161,8 +443,7 @@ function showEvents(report) {
 
 $("all-violations").addEventListener("click", (event) => {
   event.preventDefault();
-  for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
-  filterViolations(null);
+  clearEvent();
 });
 
 // h:mm:ss.s, as the command line prints it (report.duration_text)
@@ -174,6 +455,7 @@ function durationText(seconds) {
 }
 
 function showReport(report) {
+  currentReport = report;
   $("result").hidden = false;
   const s = report.summary;
   const v = $("verdict");
@@ -218,7 +500,7 @@ function showReport(report) {
     for (const val of [viol.line, viol.kind, viol.severity, fmt(viol.worst), fmt(viol.limit), viol.message]) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }
-    tr.addEventListener("click", () => selectViolation(k, tr, viol.line));
+    tr.addEventListener("click", () => selectViolation(k));
     tbody.append(tr);
   });
   showEvents(report);
@@ -240,11 +522,10 @@ function track(url) { objectUrls.push(url); return url; }
 async function fetchDownload(format, anchor) {
   anchor.textContent = anchor.textContent.replace(/ …$/, "") + " …";
   try {
-    const r = await fetch("/v1/trajectory", {
-      method: "POST", headers: headers("*/*"), body: JSON.stringify({ ...lastBody, format: format }),
-    });
-    if (!r.ok) throw new Error((await r.json()).detail || r.statusText);
-    return await r.blob();
+    const { fields, file } = lastRequest;
+    const r = await post("/v1/trajectory", { ...fields, format: format }, file, "*/*", { binary: true });
+    if (!r.ok) throw new Error(problemOf({ ...r, text: await r.blob.text() }).detail || `status ${r.status}`);
+    return r.blob;
   } finally {
     anchor.textContent = anchor.textContent.replace(/ …$/, "");
   }
@@ -255,7 +536,7 @@ for (const [id, format] of [["download-csv", "csv"], ["download-gcode", "gcode"]
     const a = event.currentTarget;
     if (a.dataset.ready === "1") return;  // the second, programmatic click downloads
     event.preventDefault();
-    if (!lastBody) return;
+    if (!lastRequest) return;
     try {
       const blob = await fetchDownload(format, a);
       a.href = track(URL.createObjectURL(blob));
@@ -294,10 +575,18 @@ function showPlacement(fit) {
   ];
   if (!fit.fits && o) figs.push(["least bad offset", where + turn]);
   if (fit.region) {
-    const xs = fit.region.polygon.map((p) => p[0]);
-    const ys = fit.region.polygon.map((p) => p[1]);
-    const w = Math.max(...xs) - Math.min(...xs), h = Math.max(...ys) - Math.min(...ys);
-    figs.push(["valid offsets", `a region of ${fit.region.area_mm2.toFixed(1)} mm² (${w.toFixed(1)} × ${h.toFixed(1)} mm), green in the picture`]);
+    // The region is of G54 offsets (machine coordinates); the picture is in program
+    // coordinates at the offset found, where the region is drawn as the places the part
+    // zero may go: the same region seen from the found zero, each range in its own terms.
+    const range = (pts, i) => `${Math.min(...pts.map((q) => q[i])).toFixed(1)} … ${Math.max(...pts.map((q) => q[i])).toFixed(1)}`;
+    const poly = fit.region.polygon;
+    const r = -(fit.rotation_deg || 0) * Math.PI / 180;
+    const seen = poly.map(([x, y]) => {
+      const dx = x - o[0], dy = y - o[1];
+      return [dx * Math.cos(r) - dy * Math.sin(r), dx * Math.sin(r) + dy * Math.cos(r)];
+    });
+    figs.push(["valid offsets", `a region of ${fit.region.area_mm2.toFixed(1)} mm²: G54 X ${range(poly, 0)}, Y ${range(poly, 1)} mm (machine coordinates)`]);
+    figs.push(["in the picture", `green, in the picture's program coordinates: X ${range(seen, 0)}, Y ${range(seen, 1)} mm (the part zero may go anywhere in it)`]);
   }
   const dl = $("placement-figures");
   dl.innerHTML = "";
@@ -312,71 +601,67 @@ function showPlacement(fit) {
   }
 }
 
-$("fit").addEventListener("click", async () => {
+// Ask for the JSON answer, then for the picture: each upload with its progress. The
+// verdict is shown as soon as it is in; the picture follows.
+async function run(url, fields, label, onAnswer) {
+  const file = chosenFile;
+  let prog = progressFor(label);
+  setBusy(true, file ? `${label}: uploading ${file.name}…` : `${label}…`);
+  try {
+    const answer = await post(url, fields, file, "application/json", prog);
+    const seconds = prog.stop();
+    if (file) setSource(await file.text());
+    if (!answer.ok) {
+      showErrors(problemOf(answer));
+      setBusy(false, `Refused (${answer.status}) after ${seconds.toFixed(1)} s`);
+      return;
+    }
+    lastRequest = { fields: onAnswer(JSON.parse(answer.text)), file: file };
+    prog = progressFor("Drawing the picture");
+    setBusy(true, "Drawing the picture…");
+    const pic = await post(url === "/v1/fit" ? url : "/v1/plot", { ...fields, format: "svg" }, file, "image/svg+xml", prog);
+    if (pic.ok) picture.show(pic.text);
+    else $("picture").textContent = `(no picture: ${problemOf(pic).title})`;
+    setBusy(false, `Done in ${(prog.stop() + seconds).toFixed(1)} s`);
+  } catch (e) {
+    prog.stop();
+    setBusy(false, "The service did not answer: " + e.message);
+  }
+}
+
+function startRequest() {
   resetResults();
+  currentReport = null;
+  picture.svg = null;
+  $("picture").innerHTML = "";
+  for (const url of objectUrls) URL.revokeObjectURL(url);
+  objectUrls = [];
+  for (const id of ["download-csv", "download-gcode"]) { $(id).dataset.ready = ""; $(id).href = "#"; }
+  const body = requestBody();
+  setSource(chosenFile ? "" : body.program);
+  return body;
+}
+
+$("fit").addEventListener("click", async () => {
   let body;
-  try { body = requestBody(); } catch (e) { setBusy(false, e.message); return; }
+  try { body = startRequest(); } catch (e) { setBusy(false, e.message); return; }
   body.rotate = $("rotate").checked;
   body.nearest = $("nearest").checked;
   if (body.nearest) body.margin = Number($("margin").value || "1");
   delete body.tolerance;
-  programText = body.program;
-  const started = performance.now();
-  setBusy(true, "Searching…");
-  const tick = setInterval(() => {
-    $("progress").textContent = `Searching… ${((performance.now() - started) / 1000).toFixed(1)} s`;
-  }, 200);
-  try {
-    const [res, pic] = await Promise.all([
-      fetch("/v1/fit", { method: "POST", headers: headers("application/json"), body: JSON.stringify(body) }),
-      fetch("/v1/fit", { method: "POST", headers: headers("image/svg+xml"), body: JSON.stringify({ ...body, format: "svg" }) }),
-    ]);
-    if (!res.ok) { showErrors(await res.json()); setBusy(false, ""); return; }
-    const fit = await res.json();
+  await run("/v1/fit", body, "Searching", (fit) => {
     showPlacement(fit);
-    lastBody = { ...body, offset: fit.offset || body.offset };
-    delete lastBody.rotate;
-  delete lastBody.nearest;
-  delete lastBody.margin;
     showReport(fit.report);
-    $("picture").innerHTML = pic.ok ? await pic.text() : "<p>(no picture: " + pic.status + ")</p>";
-    setBusy(false, `Done in ${((performance.now() - started) / 1000).toFixed(1)} s`);
-  } catch (e) {
-    setBusy(false, "The service did not answer: " + e.message);
-  } finally {
-    clearInterval(tick);
-  }
+    const { rotate, nearest, margin, ...rest } = body;
+    return { ...rest, offset: fit.offset || body.offset };
+  });
 });
 
 $("request").addEventListener("submit", async (event) => {
   event.preventDefault();
-  resetResults();
-  for (const url of objectUrls) URL.revokeObjectURL(url);
-  objectUrls = [];
-  for (const id of ["download-csv", "download-gcode"]) { $(id).dataset.ready = ""; $(id).href = "#"; }
   let body;
-  try { body = requestBody(); } catch (e) { setBusy(false, e.message); return; }
-  programText = body.program;
-  lastBody = body;
-  const started = performance.now();
-  setBusy(true, "Validating…");
-  const tick = setInterval(() => {
-    $("progress").textContent = `Validating… ${((performance.now() - started) / 1000).toFixed(1)} s`;
-  }, 200);
-  try {
-    const [rep, pic] = await Promise.all([
-      fetch("/v1/validate", { method: "POST", headers: headers("application/json"), body: JSON.stringify(body) }),
-      fetch("/v1/plot", { method: "POST", headers: headers("image/svg+xml"), body: JSON.stringify(body) }),
-    ]);
-    if (!rep.ok) { showErrors(await rep.json()); setBusy(false, ""); return; }
-    showReport(await rep.json());
-    $("picture").innerHTML = pic.ok ? await pic.text() : "<p>(no picture: " + pic.status + ")</p>";
-    setBusy(false, `Done in ${((performance.now() - started) / 1000).toFixed(1)} s`);
-  } catch (e) {
-    setBusy(false, "The service did not answer: " + e.message);
-  } finally {
-    clearInterval(tick);
-  }
+  try { body = startRequest(); } catch (e) { setBusy(false, e.message); return; }
+  await run("/v1/validate", body, "Validating", (report) => { showReport(report); return body; });
 });
 
 // With PKMCHECK_API_KEYS set, the machine list needs the key: reload it once typed.

@@ -12,7 +12,6 @@ Nothing here downloads a browser: Playwright drives ``/usr/bin/chromium`` (insta
 from __future__ import annotations
 
 import os
-import re
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -63,7 +62,11 @@ def test_validate_a_sample_in_the_browser(server: Server, browser: Browser, tmp_
     assert page.input_value("#machine") == "isotropic"
 
     page.set_input_files("#program-file", str(SAMPLES / "line-dips-out.ngc"))
-    expect(page.locator("#program-text")).to_have_value(re.compile("G1"))
+    # the file is uploaded as it is: its name and size shown, the text box left empty
+    size = (SAMPLES / "line-dips-out.ngc").stat().st_size
+    expect(page.locator("#file-name")).to_have_text(
+        f"line-dips-out.ngc, {size} bytes: uploaded as it is")
+    assert page.input_value("#program-text") == ""
     page.click("#validate")
     page.wait_for_selector("#result:not([hidden])", timeout=60_000)
     page.wait_for_selector("#picture svg", timeout=60_000)
@@ -159,7 +162,7 @@ def test_a_binary_file_is_one_error_on_the_page(
     page = browser.new_page()
     page.goto(f"{server.url}/")
     page.set_input_files("#program-file", str(binary))
-    expect(page.locator("#program-text")).to_have_value(re.compile("ELF"))
+    expect(page.locator("#file-name")).to_have_text("a.out, 4.1 kB: uploaded as it is")
     page.click("#validate")
     page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
     items = page.query_selector_all("#error-list li")

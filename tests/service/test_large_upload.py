@@ -1,0 +1,131 @@
+"""A large program on the page, in Debian's Chromium: the file is uploaded as it is.
+
+The shop-floor case: a CAM program of 2,500,000 lines (about 42 MB, short G1 lines
+zig-zagging inside the table). Choosing it shows its name and size, never its text (the
+text box that once held such a file froze the page for a minute); validating shows the
+upload's share, then ``checking… N s`` while the service works, the page answering
+clicks all the while; then the verdict and the picture. On the default service the
+same file passes the 64 MiB upload limit but not the 2,000,000-motion cap, and the
+refusal, which names ``PKMCHECK_MAX_MOTIONS``, is what the page shows.
+
+Measured on the shared 2-core machine: the validation of the 2.5 M motions takes about
+8 s in the service, its picture about 15 s, the whole test about 40 s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import Browser, Page, expect
+
+from tests.service.conftest import Server, start_server, stop_server
+from tests.service.test_browser import browser  # noqa: F401  (the shared Chromium fixture)
+
+LINES = 2_500_000
+
+# Every text the progress line shows, kept by the page's own observer (installed by the
+# test before the page's script runs; it only reads the DOM).
+_RECORD_PROGRESS = """
+window.__progress = [];
+new MutationObserver(() => {
+  const el = document.getElementById("progress");
+  if (el && window.__progress[window.__progress.length - 1] !== el.textContent) {
+    window.__progress.push(el.textContent);
+  }
+}).observe(document, { subtree: true, childList: true, characterData: true });
+"""
+
+
+def write_program(path: Path, lines: int) -> int:
+    """A valid program of ``lines`` lines on the isotropic machine; its size, bytes."""
+    body = "".join(
+        f"G1 X{60.0 if i % 2 else -60.0:.1f} Y{-60.0 + (i % 12000) * 0.01:.2f}\n"
+        for i in range(lines - 4)
+    )
+    path.write_text("G21 G90 G17\nG0 X0 Y0 Z5\nG1 Z-1 F3000\n" + body + "M2\n")
+    return path.stat().st_size
+
+
+@pytest.fixture(scope="module")
+def big_program(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("big") / "big.ngc"
+    write_program(path, LINES)
+    return path
+
+
+@pytest.fixture(scope="module")
+def roomy(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """The service with room for the program: the motion cap raised (and the worker
+    memory with it, about 850 bytes a motion), two validation threads."""
+    root = tmp_path_factory.mktemp("roomy")
+    env = {
+        "PKMCHECK_MAX_MOTIONS": str(3_000_000),
+        "PKMCHECK_WORKER_MEMORY_MB": "4096",
+        "PKMCHECK_MAX_CONCURRENT": "1",
+        "PKMCHECK_VALIDATION_THREADS": "2",
+    }
+    srv = start_server(env, root / "server.log")
+    yield srv
+    stop_server(srv)
+
+
+def progress_seen(page: Page) -> list[str]:
+    seen: list[str] = page.evaluate("() => window.__progress")
+    return seen
+
+
+def test_a_large_file_is_uploaded_with_progress(
+    roomy: Server, browser: Browser, big_program: Path, tmp_path: Path  # noqa: F811
+) -> None:
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.add_init_script(_RECORD_PROGRESS)
+    page.goto(f"{roomy.url}/")
+    size = big_program.stat().st_size
+    page.set_input_files("#program-file", str(big_program))
+    expect(page.locator("#file-name")).to_have_text(
+        f"big.ngc, {size / 1e6:.1f} MB: uploaded as it is")
+    assert page.input_value("#program-text") == ""
+
+    page.click("#validate")
+    # the service is checking: the page still answers a click on another control
+    expect(page.locator("#progress")).to_contain_text("checking…", timeout=30_000)
+    page.click("#nearest")
+    expect(page.locator("#nearest")).to_be_checked(timeout=1_000)
+    page.click("#nearest")
+    expect(page.locator("#nearest")).not_to_be_checked(timeout=1_000)
+
+    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    assert (page.text_content("#verdict") or "").startswith("Valid")
+    figures = dict(zip(page.locator("#figures dt").all_text_contents(),
+                       page.locator("#figures dd").all_text_contents(), strict=True))
+    assert figures["lines"] == str(LINES)
+    assert figures["motions"] == str(LINES - 2)
+    page.wait_for_selector("#picture svg", timeout=60_000)
+    expect(page.locator("#progress")).to_contain_text("Done in")
+
+    seen = progress_seen(page)
+    uploading = [t for t in seen if "uploading…" in t and "%" in t]
+    checking = [t for t in seen if t.startswith("Validating: checking…")]
+    assert uploading, seen
+    assert uploading[-1].endswith(f"of {size / 1e6:.1f} MB")
+    assert checking, seen
+    # the seconds count while the service works
+    assert len({t for t in checking}) >= 2, checking
+    page.screenshot(path="/tmp/wt29b-large.png", full_page=False)
+
+
+def test_the_motion_cap_refusal_is_shown(
+    server: Server, browser: Browser, big_program: Path  # noqa: F811
+) -> None:
+    page = browser.new_page()
+    page.goto(f"{server.url}/")
+    page.set_input_files("#program-file", str(big_program))
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
+    text = page.text_content("#errors") or ""
+    assert "PKMCHECK_MAX_MOTIONS" in text, text
+    assert page.is_hidden("#result")
+    expect(page.locator("#progress")).to_contain_text("Refused (422)")
+    page.screenshot(path="/tmp/wt29b-refused.png")
