@@ -58,9 +58,26 @@ def test_find_a_placement(server: Server, browser: Browser, tmp_path: Path) -> N
     assert page.text_content("#placement-gcode") == expected.gcode
     assert [float(page.input_value(f"#offset-{a}")) for a in "xyz"] == [x, y, z]
     assert page.is_hidden("#placement-reason")
+    # the region's ranges: the G54 offsets (machine coordinates), and as the picture draws
+    # it, in its program coordinates at the offset found (the same region moved by -offset)
+    assert expected.region is not None
+    poly = expected.region.polygon
+    figs = dict(zip(page.locator("#placement-figures dt").all_text_contents(),
+                    page.locator("#placement-figures dd").all_text_contents(), strict=True))
+
+    def span(values: list[float]) -> str:
+        return f"{min(values):.1f} … {max(values):.1f}"
+
+    assert figs["valid offsets"] == (
+        f"a region of {expected.region.area_mm2:.1f} mm²: G54 X {span([p[0] for p in poly])}, "
+        f"Y {span([p[1] for p in poly])} mm (machine coordinates)")
+    assert figs["in the picture"] == (
+        f"green, in the picture's program coordinates: X {span([p[0] - x for p in poly])}, "
+        f"Y {span([p[1] - y for p in poly])} mm (the part zero may go anywhere in it)")
     # the report shown is the one at that offset: valid, no events
     assert (page.text_content("#verdict") or "").startswith("Valid")
     page.screenshot(path=str(tmp_path / "fit.png"), full_page=True)
+    page.screenshot(path="/tmp/wt29b-fit.png", full_page=True)
 
     # validating now uses the filled offset fields
     page.click("#validate")
