@@ -8,8 +8,10 @@ clicks all the while; then the verdict and the picture. On the default service t
 same file passes the 64 MiB upload limit but not the 2,000,000-motion cap, and the
 refusal, which names ``PKMCHECK_MAX_MOTIONS``, is what the page shows.
 
-Measured on the shared 2-core machine: the validation of the 2.5 M motions takes about
-8 s in the service, its picture about 15 s, the whole test about 40 s.
+The whole 2.5 M lines, as the shop-floor file had. Measured on the shared 2-core machine
+at a load average of 8 to 9: the upload about 1 s, the validation about 10 s, the
+picture (a second upload, interpreted and validated again, then drawn) about 28 s; the
+test itself 40 to 54 s, its setup (writing the file, starting the server) 10 to 16 s.
 """
 
 from __future__ import annotations
