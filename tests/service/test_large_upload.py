@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import Browser, Page, expect
 
-from tests.service.conftest import Server, start_server, stop_server
+from tests.service.conftest import API_KEYS, UPLOAD_LIMIT, Server, start_server, stop_server
 from tests.service.test_browser import browser  # noqa: F401  (the shared Chromium fixture)
 
 LINES = 2_500_000
@@ -131,3 +131,24 @@ def test_the_motion_cap_refusal_is_shown(
     assert page.is_hidden("#result")
     expect(page.locator("#progress")).to_contain_text("Refused (422)")
     page.screenshot(path="/tmp/wt29b-refused.png")
+
+
+def test_a_file_over_the_upload_limit_is_refused_on_the_page(
+    guarded: Server, browser: Browser, tmp_path: Path  # noqa: F811
+) -> None:
+    """The guarded service takes 4 KiB: a 340 kB file gets its 413, shown with the
+    setting that sets the limit."""
+    program = tmp_path / "large.ngc"
+    size = write_program(program, 20_000)
+    assert size > 50 * UPLOAD_LIMIT
+    page = browser.new_page()
+    page.goto(f"{guarded.url}/")
+    page.fill("#api-key", API_KEYS[0])
+    page.set_input_files("#program-file", str(program))
+    page.click("#validate")
+    page.wait_for_selector("#errors:not([hidden])", timeout=30_000)
+    text = page.text_content("#error-title") or ""
+    assert "PKMCHECK_MAX_UPLOAD_BYTES" in text, text
+    assert f"limit of {UPLOAD_LIMIT} bytes" in text, text
+    assert page.is_hidden("#result")
+    page.screenshot(path="/tmp/wt29b-too-large.png")
