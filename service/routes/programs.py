@@ -74,7 +74,8 @@ async def trajectory(
         200: {
             "description": (
                 "the toolpath on the machinable region (program coordinates) with the λ "
-                "field, every violating stretch in red with its line number, and the path "
+                "field, every violating stretch in red (labelled with its line number where "
+                "labels stay 40 px apart), the legends under the panels, and the path "
                 "in joint space (as `pkmcheck validate --plot`)"
             ),
             "content": openapi_content("plot"),

@@ -3,7 +3,9 @@
 Left: the machinable region at the program's work offset (the useful workspace mapped
 to program coordinates, with its inscribed square), the λ field shaded underneath, the
 toolpath (feeds solid, rapids dashed) and every violating stretch in red with its line
-number. Right: the same path in joint space inside the useful-zone square.
+number (labels at least ``_LABEL_SPACING_PX`` apart: the nearer ones go unlabelled).
+Right: the same path in joint space inside the useful-zone square. The legends sit under
+the panels, outside the drawn region.
 
 Large programs stay light: every motion is sampled only as finely as one pixel needs, the
 samples are merged into one polyline per style (NaN-separated runs: one SVG element each,
