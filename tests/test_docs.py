@@ -17,9 +17,6 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 DESIGN = DOCS / "design.md"
 DOCUMENTS = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
-# Linked before it is merged: written in parallel with the rest of docs/. A link to it
-# is checked like any other once the file exists; until then only its absence is allowed.
-WRITTEN_ELSEWHERE = {DOCS / "page.md"}
 FENCE = re.compile(r"^```.*?^```", re.MULTILINE | re.DOTALL)
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
@@ -51,8 +48,7 @@ def broken_links(path: Path) -> list[str]:
         name, _, anchor = target.partition("#")
         linked = (path.parent / name).resolve() if name else path
         if not linked.exists():
-            if linked not in WRITTEN_ELSEWHERE:
-                broken.append(target)
+            broken.append(target)
         elif anchor and anchor not in anchors(linked.read_text(encoding="utf-8")):
             broken.append(target)
     return broken
@@ -89,7 +85,7 @@ def test_relative_links_resolve(path: Path) -> None:
 def test_the_readme_links_every_document() -> None:
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     linked = {(ROOT / t.partition("#")[0]).resolve() for t in LINK.findall(readme)}
-    assert set(DOCUMENTS[1:]) | WRITTEN_ELSEWHERE <= linked
+    assert set(DOCUMENTS[1:]) <= linked
 
 
 def test_sections_cited_in_code_exist() -> None:
