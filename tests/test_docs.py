@@ -47,9 +47,8 @@ def broken_links(path: Path) -> list[str]:
             continue  # http:, https:, mailto:
         name, _, anchor = target.partition("#")
         linked = (path.parent / name).resolve() if name else path
-        if not linked.exists():
-            broken.append(target)
-        elif anchor and anchor not in anchors(linked.read_text(encoding="utf-8")):
+        missing = not linked.exists()
+        if missing or (anchor and anchor not in anchors(linked.read_text(encoding="utf-8"))):
             broken.append(target)
     return broken
 
