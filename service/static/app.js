@@ -250,6 +250,15 @@ function selectViolation(k) {
   showSource(currentReport.violations[k].line);
 }
 
+// A refused line has no stretch in the picture: its row and its source line only.
+function selectRefused(row, line) {
+  for (const tr of document.querySelectorAll("#violations tbody tr")) tr.classList.remove("selected");
+  row.classList.add("selected");
+  revealIn($("lists"), row);
+  for (const g of document.querySelectorAll("#picture g.highlight")) g.classList.remove("highlight");
+  showSource(line);
+}
+
 function clearEvent() {
   for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
   for (const g of document.querySelectorAll("#picture g.in-event")) g.classList.remove("in-event");
@@ -516,7 +525,7 @@ function showReport(report) {
     for (const val of [r.line, r.kind, r.severity, "–", "–", message]) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }
-    tr.addEventListener("click", () => selectViolation(-1, tr, r.line));
+    tr.addEventListener("click", () => selectRefused(tr, r.line));
     tbody.append(tr);
   }
   showEvents(report);

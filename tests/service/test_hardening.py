@@ -6,11 +6,12 @@ import socket
 import time
 
 from tests.service.conftest import MAX_LINES, MAX_MOTIONS, Server, auth
-from tests.service.test_errors import problem
+from tests.service.test_errors import _wait_ready, problem
 
 
 def test_head_is_answered_where_get_is(server: Server) -> None:
     with server.client() as client:
+        _wait_ready(client)  # an earlier test may have killed a worker of this server
         for path in ("/healthz", "/readyz", "/v1/machines", "/", "/openapi.json"):
             get = client.get(path)
             head = client.head(path)
