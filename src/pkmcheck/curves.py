@@ -399,7 +399,43 @@ def path_lengths(motions: Motions) -> FloatArray:
     arcs = indices(motions.kind == MotionKind.ARC)
     if arcs.size:
         length[arcs] = curves_from_motions(motions, arcs).length
+    if motions.control is not None:
+        splines = indices(motions.kind == MotionKind.SPLINE)
+        if splines.size:
+            length[splines] = spline_lengths(
+                motions.start[splines], motions.center[splines], motions.control[splines],
+                motions.end[splines],
+            )
     return length
+
+
+#: Gauss-Legendre nodes on [0, 1] and weights for the lengths of splines.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
+_GL_X, _GL_W = (_GL_X + 1.0) / 2.0, _GL_W / 2.0
+
+
+def spline_lengths(p0: FloatArray, p1: FloatArray, p2: FloatArray, p3: FloatArray
+                   ) -> FloatArray:
+    """Lengths of cubic Bézier curves, mm, ``(K,)``, from their control points ``(K, 3)``.
+
+    ``∫₀¹ |B'(u)| du`` by 16-point Gauss-Legendre on each of 8 equal parts (the speed is
+    the square root of a quartic: smooth wherever it does not vanish, so the rule is
+    accurate to far below a µm on any spline a program writes; where the speed vanishes,
+    at a cusp, the error stays a few digits below the length). A length sets times and
+    the summary's length, never a check's margin.
+    """
+    parts = 8
+    u = ((np.arange(parts)[:, None] + _GL_X[None, :]) / parts).ravel()  # (8·16,)
+    w = np.tile(_GL_W, parts) / parts
+    # B'(u) = 3[(1-u)² (P1-P0) + 2u(1-u) (P2-P1) + u² (P3-P2)]
+    d0, d1, d2 = 3.0 * (p1 - p0), 3.0 * (p2 - p1), 3.0 * (p3 - p2)
+    a, b, c = (1.0 - u) ** 2, 2.0 * u * (1.0 - u), u * u
+    out = np.zeros(p0.shape[0])
+    for k in range(3):  # per coordinate: (K, 128) temporaries
+        v = a[None, :] * d0[:, k, None] + b[None, :] * d1[:, k, None] + c[None, :] * d2[:, k, None]
+        out = out + v * v if k else v * v
+    result: FloatArray = np.sqrt(out) @ w
+    return result
 
 
 @dataclass(frozen=True, eq=False)

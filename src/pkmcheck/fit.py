@@ -276,6 +276,7 @@ def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, wo: FloatArray,
         work_offset=motions.work_offset,
         line=motions.line,
         xy_rotation=rotation,
+        control=None if motions.control is None else turn(motions.control, we),
     )
 
 
@@ -297,6 +298,7 @@ def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray, wo: Fl
         work_offset=mo.work_offset + wo[:, None] * d3,
         line=mo.line,
         xy_rotation=mo.xy_rotation,
+        control=None if mo.control is None else mo.control + we[:, None] * d3,
     )
     return InterpretedProgram(moved, program.notices, program.lines, program.units)
 

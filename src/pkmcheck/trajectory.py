@@ -178,6 +178,9 @@ def joint_trajectory(
     """
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
+    from pkmcheck.validate.finite import refuse_splines  # loaded with the validation
+
+    refuse_splines(motions)
     kin = kinematics_for(machine)
     curves = curves_from_motions(motions)
     n = len(motions)

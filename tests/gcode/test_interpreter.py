@@ -134,7 +134,7 @@ def test_all_errors_reported_with_positions() -> None:
         (4, 7, "attempt to divide by zero"),
         (6, 1, "spindle not turning in G33 (give M3 or M4 first)"),
         (7, 1, "G76 lathe cycle (threading): this machine is a mill"),
-        (8, 1, "G5 cubic splines are not supported"),
+        (8, 1, "G5: cannot convert a spline with cutter radius compensation"),
         (9, 1, "G7 lathe diameter mode: this machine is a mill"),
         (10, 7, "comment opened here is not closed on this line"),
     ]

@@ -111,7 +111,7 @@ def var_file_inches(machine: MachineDescription) -> str:
 class Rs274Result:
     """What rs274 made of a program, in machine mm."""
 
-    kind: list[int] = field(default_factory=list)  # 0 rapid, 1 line, 2 arc
+    kind: list[int] = field(default_factory=list)  # 0 rapid, 1 line, 2 arc, 3 spline
     end: list[tuple[float, float, float]] = field(default_factory=list)
     center: list[tuple[float, float, float]] = field(default_factory=list)
     direction: list[int] = field(default_factory=list)
@@ -126,6 +126,8 @@ class Rs274Result:
     error_line: int | None = None
     error_message: str = ""
     inch: bool = False
+    #: (line, text) of every MESSAGE rs274 printed (a DEBUG comment's expanded text)
+    messages: list[tuple[int, str]] = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -250,6 +252,22 @@ def parse_output(out: str) -> Rs274Result:
                 res.tolerance.append(tols[k])
             if name == "STRAIGHT_PROBE" and res.first_probe is None:
                 res.first_probe = len(res.kind) - 1
+        elif name == "NURBS_FEED":
+            # rs274 prints a spline's order only (3: G5.1, 4: G5), not its points: the
+            # end is unknown here (NaN, not compared); a DEBUG of #5420-#5422 after it
+            # prints where it ended (res.messages); the order is kept in ``turns``
+            res.kind.append(3)
+            res.end.append((math.nan, math.nan, math.nan))
+            res.center.append((math.nan, math.nan, math.nan))
+            res.direction.append(0)
+            res.turns.append(int(_nums(args.split(",")[0])[0]))
+            res.plane.append(plane)
+            res.feed.append(feed)
+            res.line.append(line)
+            res.unit_mm.append(scale)
+            res.tolerance.append(0.0)
+        elif name == "MESSAGE":
+            res.messages.append((line, args.strip().strip('"')))
         elif name == "ARC_FEED":
             v = _nums(args)
             e1, e2, c1, c2, turn, axis_end = v[:6]
@@ -348,7 +366,6 @@ RS274_ARTIFACTS = {
 
 UNSUPPORTED_BY_DESIGN = {
     "linuxcnc__lathe_pawn.ngc": "G8 lathe radius mode: this machine is a mill",
-    "linuxcnc__systems.ngc": "G5.1 quadratic splines are not supported",
 }
 
 
@@ -506,7 +523,9 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
         if len(m) == 0:
             return "accepted"
     tol = r["tolerance"]
-    err = np.abs(m.end - r["end"]).max(axis=1)
+    known_end = ~np.isnan(r["end"])  # a spline's end is not printed (NURBS_FEED)
+    err = np.where(known_end, np.abs(m.end - np.where(known_end, r["end"], 0.0)),
+                   0.0).max(axis=1)
     worst = int(np.argmax(err - tol))
     assert err[worst] <= tol[worst], f"end of motion {worst} (line {m.line[worst]}): " \
         f"{m.end[worst]} vs rs274 {r['end'][worst]}"

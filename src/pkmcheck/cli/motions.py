@@ -62,6 +62,9 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
             rec["center"] = center[i]
             rec["direction"] = "ccw" if motions.direction[i] > 0 else "cw"
             rec["turns"] = int(motions.turns[i])
+        elif k == MotionKind.SPLINE and motions.control is not None:
+            # the cubic Bézier's inner control points (G5.1's raised to a cubic)
+            rec["controls"] = [center[i], np.round(motions.control[i], 6).tolist()]
         out.append(rec)
     return out
 

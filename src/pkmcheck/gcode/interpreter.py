@@ -209,6 +209,20 @@ class Interpreter:
                       float(self.line if line is None else line), st.rot[st.g5x_index],
                       float(self.call_site if site is None else site)))
 
+    def emit_spline(self, start_m: tuple[float, float, float],
+                    controls: tuple[tuple[float, float, float], tuple[float, float, float]],
+                    end_m: tuple[float, float, float]) -> None:
+        """A cubic Bézier curve from ``start_m`` to ``end_m`` with inner control points
+        ``controls``, machine mm (a G5, or a G5.1 raised to a cubic), at the block's feed."""
+        st = self.state
+        if st.first_motion_units is None:
+            st.first_motion_units = st.units_name()
+        off = st.offset()
+        self.out.add_spline((float(MotionKind.SPLINE), *self._start(start_m), *end_m,
+                             *controls[0], 0.0, 0.0, 0.0, st.feed, NAN, *off,
+                             float(self.line), st.rot[st.g5x_index], float(self.call_site)),
+                            controls[1])
+
     def finish(self) -> None:
         """The end of the file (or a closing '%'): compensation lets its motions go."""
         try:
@@ -586,10 +600,12 @@ class Interpreter:
         g0 = p.g.get(0)
         g0code = g0[0] if g0 else None
         arc = motion in (20, 30)
+        spline = motion in (50, 51)
         cycle = motion in CYCLE_G
         synced = motion in (330, 331)
         for letter in "ijk":
             if letter in w and not (arc or motion == 870 or (synced and letter == "k")
+                                    or (spline and letter != "k")
                                     or (motion == 331 and letter == "i")):
                 raise BlockError(w[letter].column, f"{letter.upper()} word with no G2 or G3 "
                                   "to use it")
@@ -605,7 +621,8 @@ class Interpreter:
         m66 = p.m.get(5) is not None and p.m[5][0] == 66
         if "r" in w and not (arc or cycle or g0code == 100 or m19):
             raise BlockError(w["r"].column, "R word with no G code that uses it")
-        if "p" in w and not (arc or motion in (820, 860, 880, 890) or g0code in (40, 100)
+        if "p" in w and not (arc or motion in (50, 820, 860, 880, 890)
+                             or g0code in (40, 100)
                              or (p.g.get(13) and p.g[13][0] == 640)
                              or _m_takes_p(p.m)):
             raise BlockError(w["p"].column, "P word with no G code that uses it")
@@ -614,7 +631,7 @@ class Interpreter:
             pv = w["p"].value
             if abs(pv - round(pv)) > 0.001 or not 0 <= round(pv) <= 2:
                 raise BlockError(w["p"].column, "P of M19 must be 0, 1 or 2")
-        if "q" in w and not (motion in (730, 830) or (p.m.get(6) and p.m[6][0] == 61)
+        if "q" in w and not (motion in (50, 730, 830) or (p.m.get(6) and p.m[6][0] == 61)
                              or (p.g.get(13) and p.g[13][0] == 640) or m19 or m66):
             raise BlockError(w["q"].column, "Q word with no G code that uses it")
         if "l" in w and not (cycle or g0code == 100 or m66):
@@ -866,6 +883,8 @@ class Interpreter:
         elif motion in (20, 30):
             self._arc(motion, col, w, sc)
             st.motion = motion
+        elif motion in (50, 51):
+            self._spline(motion, col, w, sc)
         elif motion in PROBE_G:
             self._probe(motion, col, w, sc)
         elif motion in (330, 331):
@@ -941,6 +960,64 @@ class Interpreter:
         values[5061:5064] = [v / st.scale for v in target]
         values[5070] = 1.0
         st.motion = motion
+
+    def _spline(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+        """G5 (cubic) and G5.1 (quadratic) splines, as LinuxCNC's convert_spline builds
+        them (interp_convert.cc): in XY only, Z not moved. G5's control points are the
+        start, start + (I, J), end + (P, Q) and the end; without I and J the first is
+        the start minus the previous G5's (P, Q) (LinuxCNC's cycle_i, cycle_j, which G87
+        shares), so consecutive G5 blocks join tangentially. G5.1's are the start,
+        start + (I, J) and the end. The motion mode is left as it was (LinuxCNC's
+        convert_spline does not set it). The curve is kept exact: G5.1's quadratic
+        becomes the cubic with the same points at every parameter (degree elevation)."""
+        st = self.state
+        name = "G5" if motion == 50 else "G5.1"
+        if st.cutter_comp:
+            raise BlockError(col, f"{name}: cannot convert a spline with cutter radius "
+                             "compensation")
+        if st.inverse_time:
+            # LinuxCNC computes no inverse-time rate for a spline: it runs at whatever
+            # feed rate was last sent, which the program does not say
+            raise BlockError(col, f"{name} in inverse time (G93) has no defined speed in "
+                             "LinuxCNC: use G94")
+        if st.feed == 0.0:
+            raise BlockError(col, f"{name} with zero feed rate: give F before the first "
+                             "feed move")
+        if st.plane != 0:
+            raise BlockError(col, f"{name}: splines must be in the XY plane (G17)")
+        if "z" in w:
+            raise BlockError(w["z"].column, f"{name}: splines may not have motion in Z")
+        has_i, has_j = "i" in w, "j" in w
+        if motion == 51:
+            if not (has_i and has_j):
+                raise BlockError(col, "must specify both I and J with G5.1")
+        else:
+            if has_i != has_j:
+                raise BlockError(w["i" if has_i else "j"].column, "G5: must specify both I "
+                                 "and J, or neither")
+            if "p" not in w or "q" not in w:
+                raise BlockError(col, "must specify both P and Q with G5")
+        if has_i:
+            di, dj = w["i"].value * sc, w["j"].value * sc
+        else:  # the previous G5's end tangent, in the numbers it was given
+            di, dj = st.cycle_ijk[0] * sc, st.cycle_ijk[1] * sc
+        target = self._target(w, sc)
+        s = st.pos
+        z = s[2]
+        a = (s[0] + di, s[1] + dj, z)
+        if motion == 51:
+            # the quadratic (s, a, e) is the cubic (s, s + 2/3 (a - s), e + 2/3 (a - e), e)
+            p1 = (s[0] + 2.0 / 3.0 * di, s[1] + 2.0 / 3.0 * dj, z)
+            p2 = (target[0] + 2.0 / 3.0 * (a[0] - target[0]),
+                  target[1] + 2.0 / 3.0 * (a[1] - target[1]), z)
+        else:
+            p1 = a
+            pv, qv = w["p"].value, w["q"].value
+            p2 = (target[0] + pv * sc, target[1] + qv * sc, z)
+            st.cycle_ijk[0], st.cycle_ijk[1] = -pv, -qv
+        self.emit_spline(st.to_machine(s), (st.to_machine(list(p1)), st.to_machine(list(p2))),
+                         st.to_machine(target))
+        st.pos = target
 
     def _arc(self, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
         st = self.state

@@ -65,6 +65,9 @@ class MotionBuffer:
         self.arrays: dict[str, Array] = {}
         #: value of each lazy column not allocated yet (None: no motion so far)
         self.constant: dict[str, Array | None] = dict.fromkeys(LAZY)
+        #: the second inner control point of each spline, by motion index (machine mm):
+        #: splines are rare, so they widen no row of the general path
+        self.controls: dict[int, tuple[float, float, float]] = {}
         self._grow(max(capacity, 16))
 
     @property
@@ -117,6 +120,12 @@ class MotionBuffer:
         self.rows.append(row)
         if len(self.rows) >= 4096:
             self.flush()
+
+    def add_spline(self, row: tuple[float, ...], control: tuple[float, float, float]) -> None:
+        """One cubic Bézier motion: ``row`` as for :meth:`add` (its centre the first inner
+        control point), ``control`` its second inner control point, machine mm."""
+        self.controls[self.count] = control
+        self.add(row)
 
     def flush(self) -> None:
         """Write pending rows into the arrays."""
@@ -173,6 +182,12 @@ class MotionBuffer:
         rotated = bool(np.any(rotation != 0.0))
         site = out.pop("call_site")
         called = bool(np.any(site != 0))
+        control: Array | None = None
+        if self.controls:
+            control = np.full((n, 3), np.nan)
+            at = np.fromiter(self.controls.keys(), np.int64, len(self.controls))
+            control[at] = np.array(list(self.controls.values()), dtype=np.float64)
+            self.controls = {}
         return Motions(
             kind=out["kind"],  # type: ignore[arg-type]
             start=out["start"],  # type: ignore[arg-type]
@@ -188,4 +203,5 @@ class MotionBuffer:
             xy_rotation=rotation if rotated else None,  # type: ignore[arg-type]
             call_site=site if called else None,  # type: ignore[arg-type]
             call_stacks=call_stacks if called else ((),),
+            control=control,  # type: ignore[arg-type]
         )

@@ -22,6 +22,9 @@ class MotionKind(IntEnum):
     RAPID = 0  #: G0 (and rapids made by G28/G30, canned cycles): a straight line
     LINE = 1  #: G1 and feed moves of canned cycles: a straight line
     ARC = 2  #: G2/G3: an exact circle in the plane, possibly helical
+    #: G5/G5.1: a cubic Bézier curve in XY at constant Z (G5.1's quadratic raised to the
+    #: cubic of the same curve), control points ``start``, ``center``, ``control``, ``end``
+    SPLINE = 3
 
 
 class ArcPlane(IntEnum):
@@ -63,7 +66,7 @@ class Motions:
         Start and end points, mm. ``start[i + 1] == end[i]`` for consecutive motions.
     center : (N, 3) float64
         Arc centre (for arcs; NaN otherwise). Its normal-axis coordinate equals the
-        start's normal coordinate.
+        start's normal coordinate. For splines, the first inner control point.
     plane : (N,) int8
         :class:`ArcPlane` (meaningful for arcs; 0 otherwise).
     direction : (N,) int8
@@ -94,6 +97,9 @@ class Motions:
     call_stacks : tuple of tuple of int
         For each call site, the 1-based lines of the ``call`` blocks in progress, outermost
         first; entry 0 is ``()`` (top level). See :meth:`called_from`.
+    control : (N, 3) float64 or None
+        For splines (:attr:`MotionKind.SPLINE`), the second inner control point, mm (NaN
+        for other motions); ``None`` when the program has no spline (the usual case).
     """
 
     kind: Int8Array
@@ -110,6 +116,7 @@ class Motions:
     xy_rotation: FloatArray | None = None
     call_site: IntArray | None = None
     call_stacks: tuple[tuple[int, ...], ...] = ((),)
+    control: FloatArray | None = None
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
@@ -119,6 +126,11 @@ class Motions:
         if self.call_site is None:
             return ()
         return self.call_stacks[int(self.call_site[i])]
+
+    def first_spline(self) -> int | None:
+        """The index of the first spline motion, ``None`` if there is none."""
+        k = np.flatnonzero(self.kind == MotionKind.SPLINE)
+        return int(k[0]) if k.size else None
 
     @staticmethod
     def empty() -> Motions:

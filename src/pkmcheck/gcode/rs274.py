@@ -66,7 +66,7 @@ MAX_MOTIONS_PER_BLOCK = 100_000
 MAX_TURNS = 2**31 - 1
 
 # G codes, as round(10 * value).
-MOTION_G = {0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 800, 810, 820, 830, 840, 850,
+MOTION_G = {0, 10, 20, 30, 50, 51, 330, 331, 382, 383, 384, 385, 730, 800, 810, 820, 830, 840, 850,
             860, 870, 880, 890}
 #: G38.2-G38.5: straight probe moves.
 PROBE_G = frozenset((382, 383, 384, 385))
@@ -108,8 +108,6 @@ for _g in (150, 160):
 _MILL = "this machine is a mill"
 #: G codes pkmcheck refuses (code x 10 -> the reason, said at the code's column).
 UNSUPPORTED_G: dict[int, str] = {
-    50: "G5 cubic splines are not supported",
-    51: "G5.1 quadratic splines are not supported",
     52: "G5.2 NURBS blocks are not supported",
     53: "G5.3 NURBS blocks are not supported",
     70: f"G7 lathe diameter mode: {_MILL}",

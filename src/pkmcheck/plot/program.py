@@ -259,8 +259,11 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     program
         The interpreted program the report is about.
     """
+    from pkmcheck.validate.finite import refuse_splines  # loaded with the validation
+
     machine = report.machine
     motions = program.motions
+    refuse_splines(motions)
     zone = useful_zone(machine)
     kin = kinematics_for(machine)
     # one frame for the whole picture: the one the program starts in

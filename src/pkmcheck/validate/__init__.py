@@ -194,7 +194,7 @@ from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
-from pkmcheck.validate.finite import check_finite_motions, check_finite_report
+from pkmcheck.validate.finite import check_finite_motions, check_finite_report, refuse_splines
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.setup import (
     DECISION_EPS,
@@ -335,6 +335,7 @@ def validate_program(
     resolved = resolve(machine)
     st = make_setup(resolved)
     motions = program.motions
+    refuse_splines(motions)
     check_finite_motions(motions)
     # every length, but curves only where they are refined (memory: a large program's
     # full curves would take more than its motions)

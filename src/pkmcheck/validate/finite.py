@@ -17,7 +17,7 @@ from pkmcheck.errors import Diagnostic, GcodeError, PkmcheckError
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.report import Report
 
-__all__ = ["check_finite_motions", "check_finite_report"]
+__all__ = ["check_finite_motions", "check_finite_report", "refuse_splines"]
 
 
 def _all_finite(x: FloatArray) -> bool:
@@ -86,18 +86,34 @@ def check_finite_motions(
     if not bad.any():
         return
     first = int(indices(bad)[0])
-    raise GcodeError(
-        [
-            Diagnostic(
-                line=int(motions.line[first]),
-                column=1,
-                message=(
-                    "this block moves to, at or by a value that is not a finite number "
-                    "(beyond ±1.8e308 once offsets, units and feeds are applied): "
-                    "expected coordinates, offsets and feeds a double can hold"
-                ),
-            )
-        ]
+    raise _at_line(
+        int(motions.line[first]),
+        "this block moves to, at or by a value that is not a finite number "
+        "(beyond ±1.8e308 once offsets, units and feeds are applied): "
+        "expected coordinates, offsets and feeds a double can hold",
+    )
+
+
+def _at_line(line: int, message: str) -> GcodeError:
+    """The error of the block at ``line`` (a motion keeps its line, not its column)."""
+    return GcodeError([Diagnostic(line=line, column=1, message=message)])
+
+
+def refuse_splines(motions: Motions) -> None:
+    """Raise :class:`~pkmcheck.errors.GcodeError` at the first spline (G5, G5.1).
+
+    The interpreter builds splines as LinuxCNC does, but no enclosure of the checks is
+    proven over a spline's curve yet: the validation, the trajectory and the pictures
+    refuse them, at their line, rather than check anything less than the whole curve.
+    """
+    first = motions.first_spline()
+    if first is None:
+        return
+    raise _at_line(
+        int(motions.line[first]),
+        "G5/G5.1 spline: pkmcheck reads it as LinuxCNC does but cannot yet prove the "
+        "checks over a spline's whole curve, so it does not check programs with splines: "
+        "write the curve as G1/G2/G3 moves",
     )
 
 
