@@ -21,6 +21,14 @@ Every motion of :class:`~pkmcheck.gcode.motions.Motions` is written, for ``s ∈
   ``|M'(s)|`` itself (:meth:`Curves.tangent_norms`, :meth:`Curves.least_tangent_norms`),
   not by the length. On a sliver arc the radius change is most of the path.
 
+- splines (G5, G5.1): cubic Bézier curves ``M(s) = Σ B_k(s) P_k`` at Bézier parameter
+  ``s`` (not the fraction of the length), control points ``P_0 = C``, ``P_1 = c1``,
+  ``P_2 = c2``, ``P_3 = C + D`` (:attr:`Curves.c1`, :attr:`Curves.c2`); ``r ≡ 0``. Their
+  length is integrated (:func:`bezier_lengths`) and their path speed varies, so the
+  joint speeds use bounds of ``|M'|`` over each piece (:func:`bezier_speed_bounds`). A
+  linear functional of a spline is a cubic whose Bernstein coefficients are its values
+  at the control points; :func:`family_ranges` gives its exact range on a piece.
+
 Any quantity that is an affine function of ``M`` (a coordinate, the signed distance
 ``n_i`` of the table point to rail ``i``, its abscissa ``t_i`` along the rail) is then of
 the *sinusoid-affine* form ``f(s) = a + b·s + r(s)·(p cos φ(s) + q sin φ(s))``.
@@ -80,6 +88,15 @@ class Curves:
     length : (N,)
         Path length in machine XYZ, mm (``∫₀¹ |M'(s)| ds``).
     is_arc : (N,) bool
+        The curved motions: arcs, and splines (so that every shortcut that holds for
+        straight motions only is kept from both).
+    c1, c2 : (N, 3) or None
+        For splines (:attr:`spline`), the inner control points of the cubic Bézier curve
+        ``M(s) = (1−s)³ C + 3s(1−s)² c1 + 3s²(1−s) c2 + s³ (C + D)`` (``C`` the start,
+        ``C + D`` the end, ``s`` the Bézier parameter, not the fraction of the length);
+        NaN rows for other motions. ``None`` when no motion is a spline.
+    spline : (N,) bool or None
+        The splines; ``None`` when there are none.
     """
 
     base: FloatArray
@@ -92,6 +109,9 @@ class Curves:
     sweep: FloatArray
     length: FloatArray
     is_arc: BoolArray
+    c1: FloatArray | None = None
+    c2: FloatArray | None = None
+    spline: BoolArray | None = None
 
     def __len__(self) -> int:
         return int(self.r0.shape[0])
@@ -101,7 +121,50 @@ class Curves:
         """``(N,)`` the arcs whose radius changes: their path speed along ``s`` is not
         constant (:meth:`tangent_norms`)."""
         out: BoolArray = self.is_arc & (self.dr != 0.0)
+        if self.spline is not None:
+            out |= self.spline
         return out
+
+    @functools.cached_property
+    def is_spline(self) -> BoolArray:
+        """``(N,)`` the splines (all false when there are none)."""
+        if self.spline is None:
+            return np.zeros(len(self), dtype=bool)
+        return self.spline
+
+    @functools.cached_property
+    def speed_bound(self) -> FloatArray:
+        """``(N,)`` mm: an upper bound of ``|dM/ds|`` over each motion, so that a piece
+        ``[s0, s1]`` is at most ``(s1 − s0)·speed_bound`` mm of path: the length, but on
+        splines ``3·max_k |P_{k+1} − P_k|`` (the derivative is a quadratic Bézier curve
+        whose control points are the ``3(P_{k+1} − P_k)``: it lies in their convex hull,
+        and the norm, convex, is largest at a vertex)."""
+        if self.spline is None or self.c1 is None or self.c2 is None:
+            return self.length
+        out = self.length.copy()
+        k = indices(self.spline)
+        p0, p1, p2, p3 = self._controls(k)
+        legs = [np.sqrt(((b - a) ** 2).sum(1)) for a, b in ((p0, p1), (p1, p2), (p2, p3))]
+        out[k] = 3.0 * np.maximum(np.maximum(legs[0], legs[1]), legs[2])
+        return out
+
+    def most_speeds(self, m: IntArray, s0: FloatArray, s1: FloatArray) -> FloatArray:
+        """An upper bound of ``|dM/ds|`` over pieces ``[s0, s1]`` of splines ``m``, ``(K,)``
+        mm (:func:`bezier_speed_bounds`)."""
+        return bezier_speed_bounds(self._controls(m), s0, s1)[1]
+
+    def _round(self, m: IntArray) -> BoolArray:
+        """Of motions ``m``, the arcs proper (curved and not a spline)."""
+        arc: BoolArray = self.is_arc[m]
+        if self.spline is not None:
+            arc = arc & ~self.spline[m]
+        return arc
+
+    def _controls(self, m: IntArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The four control points of splines ``m``, each ``(K, 3)`` mm."""
+        assert self.c1 is not None and self.c2 is not None
+        p0 = self.base[m]
+        return p0, self.c1[m], self.c2[m], p0 + self.lin[m]
 
     def subset(self, idx: IntArray) -> Curves:
         """The curves of motions ``idx``, in that order."""
@@ -116,12 +179,19 @@ class Curves:
             self.sweep[idx],
             self.length[idx],
             self.is_arc[idx],
+            None if self.c1 is None else self.c1[idx],
+            None if self.c2 is None else self.c2[idx],
+            None if self.spline is None else self.spline[idx],
         )
 
     def points(self, m: IntArray, s: FloatArray) -> FloatArray:
         """``M(s)`` for motions ``m`` at parameters ``s`` (same shape ``(K,)``), ``(K, 3)`` mm."""
         out = self.base[m] + s[:, None] * self.lin[m]
-        arc = self.is_arc[m]
+        arc = self._round(m)
+        if self.spline is not None:
+            k = indices(self.spline[m])
+            if k.size:
+                out[k] = bezier_points(self._controls(m[k]), s[k])
         if arc.any():
             ma, sa = m[arc], s[arc]
             phi = self.phi0[ma] + sa * self.sweep[ma]
@@ -136,7 +206,12 @@ class Curves:
         path speed per unit of ``s``, ``√(|D|² + dr² + (r(s)·Δ)²)`` (the length of a line;
         the radial, tangential and rise directions are orthogonal)."""
         r = self.r0[m] + s * self.dr[m]
-        return _tangent_norms(self.lin[m], self.dr[m], r * self.sweep[m])
+        out = _tangent_norms(self.lin[m], self.dr[m], r * self.sweep[m])
+        if self.spline is not None:
+            k = indices(self.spline[m])
+            if k.size:
+                out[k] = np.sqrt((bezier_derivatives(self._controls(m[k]), s[k]) ** 2).sum(1))
+        return out
 
     def least_tangent_norms(self, m: IntArray | None, s0: FloatArray, s1: FloatArray
                             ) -> FloatArray:
@@ -148,7 +223,13 @@ class Curves:
         else:
             lin, r0, dr, sweep = self.lin[m], self.r0[m], self.dr[m], self.sweep[m]
         r = np.minimum(np.abs(r0 + s0 * dr), np.abs(r0 + s1 * dr))
-        return _tangent_norms(lin, dr, r * sweep)
+        out = _tangent_norms(lin, dr, r * sweep)
+        if self.spline is not None:
+            mm = np.arange(len(self)) if m is None else m
+            k = indices(self.spline[mm])
+            if k.size:
+                out[k] = bezier_least_speeds(self._controls(mm[k]), s0[k], s1[k])
+        return out
 
     def length_fractions(self, m: IntArray, s: FloatArray) -> FloatArray:
         """The fraction of the path length travelled at parameters ``s`` of motions ``m``,
@@ -156,7 +237,15 @@ class Curves:
         the radius (there the length of the spiral from 0 to ``s``, itself a spiral, over
         :attr:`length`; 1 at ``s = 1``)."""
         out = s.copy()
-        k = indices(self.spiral[m])
+        if self.spline is not None:
+            j = indices(self.spline[m])
+            if j.size:
+                mj = m[j]
+                part = bezier_lengths(self._controls(mj), s[j])
+                whole = self.length[mj]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    out[j] = np.where(s[j] == 1.0, 1.0, np.where(whole > 0, part / whole, s[j]))
+        k = indices(self.spiral[m] & ~self.is_spline[m])
         if k.size:
             mk, sk = m[k], s[k]
             r0 = self.r0[mk]
@@ -170,7 +259,11 @@ class Curves:
     def derivatives(self, m: IntArray, s: FloatArray) -> FloatArray:
         """``dM/ds`` for motions ``m`` at parameters ``s``, ``(K, 3)`` mm."""
         out = self.lin[m].copy()
-        arc = self.is_arc[m]
+        arc = self._round(m)
+        if self.spline is not None:
+            k = indices(self.spline[m])
+            if k.size:
+                out[k] = bezier_derivatives(self._controls(m[k]), s[k])
         if arc.any():
             ma, sa = m[arc], s[arc]
             phi = self.phi0[ma] + sa * self.sweep[ma]
@@ -215,6 +308,21 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
     with np.errstate(over="ignore"):  # as path_lengths: an infinite length is refused later
         length = _row_norms((lin[:, c] for c in range(3)), n)
     idx = indices(is_arc)
+    c1: FloatArray | None = None
+    c2: FloatArray | None = None
+    spline: BoolArray | None = None
+    if motions.control is not None:
+        spline = np.asarray(kind == MotionKind.SPLINE)
+        sp = indices(spline)
+        if sp.size:
+            g = sp if which is None else which[sp]
+            c1 = np.full((n, 3), np.nan)
+            c2 = np.full((n, 3), np.nan)
+            c1[sp], c2[sp] = motions.center[g], motions.control[g]
+            length[sp] = spline_lengths(start[sp], c1[sp], c2[sp], end[sp])
+            is_arc = is_arc | spline
+        else:
+            spline = None
     if idx.size:
         if which is None:
             base = base.copy()  # written below: not the motions' own start points
@@ -249,7 +357,7 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
         base[idx], lin[idx], ea[idx], eb[idx] = b, li, e_a, e_b
         r0[idx], dr[idx], phi0[idx], sweep[idx] = rs, re - rs, th0, sw
         length[idx] = spiral_lengths(rs, re, sw, li[k, inn])
-    return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc)
+    return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc, c1, c2, spline)
 
 
 @dataclass(frozen=True, eq=False)
@@ -276,7 +384,8 @@ class Paths:
 
     @staticmethod
     def of(motions: Motions) -> Paths:
-        is_arc = np.asarray(motions.kind == MotionKind.ARC)
+        # curved: arcs and splines (MotionKind's order: the straight kinds come first)
+        is_arc = np.asarray(motions.kind >= MotionKind.ARC)
         if len(motions) <= _BUILD_ALL_UP_TO:
             # every curve is built anyway (:meth:`curves`): their lengths are the same
             # doubles as path_lengths' (one summation order, the same arc formula)
@@ -412,30 +521,86 @@ def path_lengths(motions: Motions) -> FloatArray:
 #: Gauss-Legendre nodes on [0, 1] and weights for the lengths of splines.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
 _GL_X, _GL_W = (_GL_X + 1.0) / 2.0, _GL_W / 2.0
+#: The lengths' rule: 16 Gauss-Legendre nodes on each of this many equal parts.
+_GL_PARTS = 8
+
+Controls = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def bezier_points(ctrl: Controls, s: FloatArray) -> FloatArray:
+    """Points of cubic Bézier curves, ``(K, 3)`` mm: control points ``ctrl`` (four
+    ``(K, 3)``), parameters ``s`` ``(K,)``. The Bernstein form: exactly the end control
+    points at ``s = 0`` and ``s = 1``."""
+    p0, p1, p2, p3 = ctrl
+    u = s[:, None]
+    v = 1.0 - u
+    out: FloatArray = v * v * v * p0 + 3.0 * u * v * (v * p1 + u * p2) + u * u * u * p3
+    return out
+
+
+def bezier_derivatives(ctrl: Controls, s: FloatArray) -> FloatArray:
+    """``dM/ds`` of cubic Bézier curves at ``s``, ``(K, 3)`` mm (see :func:`bezier_points`):
+    ``3[(1−s)² (P1−P0) + 2s(1−s) (P2−P1) + s² (P3−P2)]``."""
+    p0, p1, p2, p3 = ctrl
+    u = s[:, None]
+    v = 1.0 - u
+    out: FloatArray = 3.0 * (v * v * (p1 - p0) + 2.0 * u * v * (p2 - p1) + u * u * (p3 - p2))
+    return out
+
+
+def bezier_speed_bounds(ctrl: Controls, s0: FloatArray, s1: FloatArray
+                        ) -> tuple[FloatArray, FloatArray]:
+    """Bounds of ``|dM/ds|`` over pieces ``[s0, s1]`` of cubic Bézier curves, each ``(K,)``
+    mm: ``|M'(m)| ∓ h·max|M''|`` (mean value theorem on the norm, which is 1-Lipschitz),
+    ``m`` the midpoint, ``h`` the half-width; ``M''`` is affine in ``s``, so its norm, convex,
+    is largest at an end. The lower bound never below 0; both converge to the range as
+    pieces shrink. A relative 1e-12 widening covers the rounding of the midpoint speed."""
+    p0, p1, p2, p3 = ctrl
+    e0, e1 = p2 - 2.0 * p1 + p0, p3 - 2.0 * p2 + p1  # M'' = 6[(1−s) e0 + s e1]
+    sm = 0.5 * (s0 + s1)
+    h = 0.5 * (s1 - s0)
+    mid = np.sqrt((bezier_derivatives(ctrl, sm) ** 2).sum(1))
+    acc0 = (1.0 - s0)[:, None] * e0 + s0[:, None] * e1
+    acc1 = (1.0 - s1)[:, None] * e0 + s1[:, None] * e1
+    top = 6.0 * np.maximum(np.sqrt((acc0**2).sum(1)), np.sqrt((acc1**2).sum(1))) * (1.0 + 1e-12)
+    lo: FloatArray = np.maximum(mid * (1.0 - 1e-12) - h * top, 0.0)
+    hi: FloatArray = mid * (1.0 + 1e-12) + h * top
+    return lo, hi
+
+
+def bezier_least_speeds(ctrl: Controls, s0: FloatArray, s1: FloatArray) -> FloatArray:
+    """A lower bound of ``|dM/ds|`` over pieces ``[s0, s1]`` of cubic Bézier curves, ``(K,)``
+    mm (:func:`bezier_speed_bounds`)."""
+    return bezier_speed_bounds(ctrl, s0, s1)[0]
+
+
+def bezier_lengths(ctrl: Controls, s: FloatArray) -> FloatArray:
+    """Lengths of cubic Bézier curves from ``0`` to ``s``, mm, ``(K,)``.
+
+    ``∫₀ˢ |M'(u)| du`` by 16-point Gauss-Legendre on each of 8 equal parts: the speed is
+    the square root of a quartic, smooth wherever it does not vanish, so the rule is
+    accurate to far below a µm on any spline a program writes; where the speed vanishes,
+    at a cusp, a few digits below the length. A length sets times, the summary's length
+    and the fraction of the length the report gives, never a check's margin.
+    """
+    u = ((np.arange(_GL_PARTS)[:, None] + _GL_X[None, :]) / _GL_PARTS).ravel()
+    w = np.tile(_GL_W, _GL_PARTS) / _GL_PARTS
+    k = s.shape[0]
+    su = (s[:, None] * u[None, :]).ravel()
+    rep = [np.repeat(c, u.size, axis=0) for c in ctrl]
+    speed = np.sqrt((bezier_derivatives((rep[0], rep[1], rep[2], rep[3]), su) ** 2).sum(1))
+    # a row-wise sum, not a matrix product: the same doubles whatever the number of
+    # rows (BLAS changes its summation order with the shape), so that a subset's curves
+    # are the subset of all the curves, bit for bit
+    out: FloatArray = s * (speed.reshape(k, u.size) * w[None, :]).sum(axis=1)
+    return out
 
 
 def spline_lengths(p0: FloatArray, p1: FloatArray, p2: FloatArray, p3: FloatArray
                    ) -> FloatArray:
-    """Lengths of cubic Bézier curves, mm, ``(K,)``, from their control points ``(K, 3)``.
-
-    ``∫₀¹ |B'(u)| du`` by 16-point Gauss-Legendre on each of 8 equal parts (the speed is
-    the square root of a quartic: smooth wherever it does not vanish, so the rule is
-    accurate to far below a µm on any spline a program writes; where the speed vanishes,
-    at a cusp, the error stays a few digits below the length). A length sets times and
-    the summary's length, never a check's margin.
-    """
-    parts = 8
-    u = ((np.arange(parts)[:, None] + _GL_X[None, :]) / parts).ravel()  # (8·16,)
-    w = np.tile(_GL_W, parts) / parts
-    # B'(u) = 3[(1-u)² (P1-P0) + 2u(1-u) (P2-P1) + u² (P3-P2)]
-    d0, d1, d2 = 3.0 * (p1 - p0), 3.0 * (p2 - p1), 3.0 * (p3 - p2)
-    a, b, c = (1.0 - u) ** 2, 2.0 * u * (1.0 - u), u * u
-    out = np.zeros(p0.shape[0])
-    for k in range(3):  # per coordinate: (K, 128) temporaries
-        v = a[None, :] * d0[:, k, None] + b[None, :] * d1[:, k, None] + c[None, :] * d2[:, k, None]
-        out = out + v * v if k else v * v
-    result: FloatArray = np.sqrt(out) @ w
-    return result
+    """Lengths of whole cubic Bézier curves, mm, ``(K,)``, from their control points
+    ``(K, 3)`` (:func:`bezier_lengths` to ``s = 1``)."""
+    return bezier_lengths((p0, p1, p2, p3), np.ones(p0.shape[0]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -463,6 +628,12 @@ class Family:
         rows[1] = linear_rows(w, curves.lin)
         rows[2] = linear_rows(w, curves.ea)
         rows[3] = linear_rows(w, curves.eb)
+        if curves.spline is not None and curves.c1 is not None and curves.c2 is not None:
+            # a spline's f is the cubic with Bernstein coefficients f(P0) = a,
+            # f(P1) = p, f(P2) = q, f(P3) = a + b
+            sp = indices(curves.spline)
+            rows[2][:, sp] = linear_rows(w, curves.c1[sp], w0)
+            rows[3][:, sp] = linear_rows(w, curves.c2[sp], w0)
         return Family(a=rows[0], b=rows[1], p=rows[2], q=rows[3], rows=rows)
 
     def values(self, curves: Curves, m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -470,7 +641,14 @@ class Family:
         a, b = self.a[:, m], self.b[:, m]
         val = a + s[None, :] * b
         der = b
-        arc = indices(curves.is_arc[m])
+        if curves.spline is not None:
+            k = indices(curves.spline[m])
+            if k.size:
+                der = b.copy()
+                coef = _bernstein(self, m[k])
+                val[:, k] = _cubic(coef, s[k])
+                der[:, k] = _cubic_der(coef, s[k])
+        arc = indices(curves._round(m))
         if arc.size:
             ma = m[arc]
             sa = s[arc]
@@ -482,6 +660,82 @@ class Family:
             val[:, arc] += r * trig
             der[:, arc] += curves.dr[ma] * trig + r * curves.sweep[ma] * (q * c - p * sn)
         return val, der
+
+
+Bernstein = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def _bernstein(fam: Family, m: IntArray) -> Bernstein:
+    """The Bernstein coefficients ``c_0..c_3`` ``(K, n)`` of the family on splines ``m``."""
+    a = fam.a[:, m]
+    return a, fam.p[:, m], fam.q[:, m], a + fam.b[:, m]
+
+
+def _cubic(c: Bernstein, s: FloatArray) -> FloatArray:
+    """``Σ B_k(s) c_k`` at ``s`` ``(n,)`` (``c_0`` and ``c_3`` exactly at the ends)."""
+    u, v = s[None, :], 1.0 - s[None, :]
+    out: FloatArray = v * v * v * c[0] + 3.0 * u * v * (v * c[1] + u * c[2]) + u * u * u * c[3]
+    return out
+
+
+def _cubic_der(c: Bernstein, s: FloatArray) -> FloatArray:
+    """``d/ds Σ B_k(s) c_k`` at ``s``."""
+    u, v = s[None, :], 1.0 - s[None, :]
+    out: FloatArray = 3.0 * (v * v * (c[1] - c[0]) + 2.0 * u * v * (c[2] - c[1])
+                             + u * u * (c[3] - c[2]))
+    return out
+
+
+def _spline_ranges(c: Bernstein, t0: FloatArray, t1: FloatArray, second: bool
+                   ) -> tuple[FloatArray, ...]:
+    """Exact ranges of a cubic ``f`` (Bernstein coefficients ``c``), of ``f'`` and ``f''``
+    over ``[t0, t1]``, and ``f`` at the ends and the midpoint.
+
+    A cubic's extremes on an interval are at its ends or where ``f' = 0``; ``f'``, a
+    quadratic ``A s² + B s + C``, has its roots by the cancellation-free formula
+    ``q = −(B + sgn(B)√(B² − 4AC))/2``, ``q/A``, ``C/q`` (a vanishing ``A`` leaves the one
+    root ``−C/B``); ``f'``'s own extreme is at its vertex ``−B/(2A)``; ``f''`` is affine.
+    Every candidate is a point of the interval where the value is computed, so the ranges
+    are attained values: exact up to the rounding of the evaluation and of the roots (an
+    error ``δ`` in a root changes the value at it by ``|f''| δ²/2``, below 1e-20 here),
+    which the decision band covers. Returns ``lo, hi, d_lo, d_hi, d2_lo, d2_hi, v0, v1,
+    fm``, each ``(K, n)`` (``d2`` zeros without ``second``).
+    """
+    d0, d1, d2 = c[1] - c[0], c[2] - c[1], c[3] - c[2]
+    qa, qb, qc = d0 - 2.0 * d1 + d2, 2.0 * (d1 - d0), d0  # f'/3 = qa s² + qb s + qc
+    v0, v1 = _cubic(c, t0), _cubic(c, t1)
+    lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
+    lo_s, hi_s = t0[None, :], t1[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = qb * qb - 4.0 * qa * qc
+        q = -0.5 * (qb + np.copysign(np.sqrt(np.maximum(disc, 0.0)), qb))
+        vertex = -qb / (2.0 * qa)
+        cands = (q / qa, qc / q, vertex)
+    for r in cands:
+        inside = np.isfinite(r) & (r > lo_s) & (r < hi_s)
+        if inside.any():
+            rr = np.where(inside, r, lo_s)
+            u, v = rr, 1.0 - rr
+            fr = v * v * v * c[0] + 3.0 * u * v * (v * c[1] + u * c[2]) + u * u * u * c[3]
+            lo = np.where(inside, np.minimum(lo, fr), lo)
+            hi = np.where(inside, np.maximum(hi, fr), hi)
+    e0, e1 = _cubic_der(c, t0), _cubic_der(c, t1)
+    d_lo, d_hi = np.minimum(e0, e1), np.maximum(e0, e1)
+    inside = np.isfinite(vertex) & (vertex > lo_s) & (vertex < hi_s)
+    if inside.any():
+        u = np.where(inside, vertex, lo_s)
+        v = 1.0 - u
+        ev = 3.0 * (v * v * d0 + 2.0 * u * v * d1 + u * u * d2)
+        d_lo = np.where(inside, np.minimum(d_lo, ev), d_lo)
+        d_hi = np.where(inside, np.maximum(d_hi, ev), d_hi)
+    if second:
+        g0 = 6.0 * ((1.0 - t0)[None, :] * (d1 - d0) + t0[None, :] * (d2 - d1))
+        g1 = 6.0 * ((1.0 - t1)[None, :] * (d1 - d0) + t1[None, :] * (d2 - d1))
+        d2_lo, d2_hi = np.minimum(g0, g1), np.maximum(g0, g1)
+    else:
+        d2_lo = d2_hi = np.zeros(v0.shape)
+    fm = _cubic(c, 0.5 * (t0 + t1))
+    return lo, hi, d_lo, d_hi, d2_lo, d2_hi, v0, v1, fm
 
 
 def cos_range(x0: FloatArray, x1: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -591,7 +845,12 @@ def family_ranges(
     d_hi = b
     d2_lo = np.zeros(b.shape) if second else None
     d2_hi = np.zeros(b.shape) if second else None
-    arc = indices(is_arc)
+    arc = curved = indices(is_arc)
+    spl = arc[:0]
+    if curves.spline is not None:
+        sp_mask = curves.spline if m is None else curves.spline[m]
+        spl = indices(sp_mask)
+        arc = indices(is_arc & ~sp_mask)
     fm = np.zeros((a.shape[0], 0))
     if arc.size:
         d_lo = b.copy()
@@ -653,4 +912,20 @@ def family_ranges(
             p2_lo, p2_hi = mul_range(r2l, r2h, tl, th)
             d2_lo[:, arc] = a1l - p2_hi
             d2_hi[:, arc] = a1h - p2_lo
+    if spl.size:
+        if d_lo is b:
+            d_lo, d_hi = b.copy(), b.copy()
+        ms = spl if m is None else m[spl]
+        lo_s, hi_s, dl_s, dh_s, d2l_s, d2h_s, v0_s, v1_s, fm_s = _spline_ranges(
+            _bernstein(fam, ms), s0[spl], s1[spl], second)
+        f_lo[:, spl], f_hi[:, spl] = lo_s, hi_s
+        d_lo[:, spl], d_hi[:, spl] = dl_s, dh_s
+        v0[:, spl], v1[:, spl] = v0_s, v1_s
+        if d2_lo is not None and d2_hi is not None:
+            d2_lo[:, spl], d2_hi[:, spl] = d2l_s, d2h_s
+        # the midpoints in the order of the curved pieces, as the callers read them
+        fm_all = np.empty((a.shape[0], curved.size))
+        fm_all[:, np.searchsorted(curved, arc)] = fm
+        fm_all[:, np.searchsorted(curved, spl)] = fm_s
+        fm = fm_all
     return Ranges(f_lo, f_hi, d_lo, d_hi, v0, v1, d2_lo, d2_hi, fm)

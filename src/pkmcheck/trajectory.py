@@ -102,12 +102,19 @@ _CHUNK = 1 << 16
 
 
 def _initial_parts(curves: Curves) -> FloatArray:
-    """Initial segments of every motion (arcs: one per 22.5° of sweep), as floats so that a
-    huge turn count is a number here, not an allocation."""
+    """Initial segments of every motion (arcs: one per 22.5° of sweep; splines: 8, as a
+    cubic turns at most twice), as floats so that a huge turn count is a number here, not
+    an allocation."""
     with np.errstate(invalid="ignore"):
         parts = np.where(curves.is_arc, np.ceil(np.abs(curves.sweep) / (np.pi / 8)), 1.0)
+    if curves.spline is not None:
+        parts = np.where(curves.spline, _SPLINE_PARTS, parts)
     out: FloatArray = np.maximum(np.nan_to_num(parts, nan=1.0, posinf=np.inf), 1.0)
     return out
+
+
+#: Initial segments of a spline in the trajectory's subdivision.
+_SPLINE_PARTS = 8.0
 
 
 def estimate_points(curves: Curves, machine: MachineDescription, tolerance: float) -> float:
@@ -122,7 +129,8 @@ def estimate_points(curves: Curves, machine: MachineDescription, tolerance: floa
     legs = [leg.length for leg in getattr(machine, "legs", None) or []]
     scale = min(legs) if legs else 1000.0
     radius = np.where(
-        curves.is_arc, np.minimum(np.abs(curves.r0) + np.abs(curves.dr), scale), scale
+        curves.is_arc & ~curves.is_spline,
+        np.minimum(np.abs(curves.r0) + np.abs(curves.dr), scale), scale
     )
     step = np.sqrt(4.0 * np.maximum(radius, 1e-3) * tolerance)
     with np.errstate(invalid="ignore", over="ignore"):
@@ -178,9 +186,6 @@ def joint_trajectory(
     """
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
-    from pkmcheck.validate.finite import refuse_splines  # loaded with the validation
-
-    refuse_splines(motions)
     kin = kinematics_for(machine)
     curves = curves_from_motions(motions)
     n = len(motions)

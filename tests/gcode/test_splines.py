@@ -157,11 +157,13 @@ def test_spline_length_and_feed() -> None:
     np.testing.assert_array_equal(m.feed, [250.0, 250.0])
 
 
-def test_validation_refuses_splines_at_their_line() -> None:
-    program = interpret("G21 F600\nG1 X1\nG5 I0 J3 P0 Q-3 X10 Y10\nM2\n", ISO)
-    with pytest.raises(GcodeError) as exc:
-        validate_program(program, ISO)
-    d = exc.value.diagnostics[0]
-    assert d.line == 3
-    assert "G5/G5.1 spline" in d.message
-    assert "cannot yet prove" in d.message
+def test_validation_checks_splines() -> None:
+    """A spline well inside the isotropic machine's zone is valid; one that leaves the
+    table is reported at its line (the certification itself: tests/validate)."""
+    ok = validate_program(interpret("G21 F600\nG1 X1\nG5 I0 J3 P0 Q-3 X10 Y10\nM2\n", ISO),
+                          ISO)
+    assert ok.ok and ok.program.motions == 2
+    far = validate_program(interpret("G21 F600\nG1 X1\nG5 I0 J3000 P0 Q-3 X10 Y10\nM2\n",
+                                     ISO), ISO)
+    assert not far.ok
+    assert {v.line for v in far.violations if v.severity == "error"} == {3}

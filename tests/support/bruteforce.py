@@ -12,6 +12,7 @@ code, :mod:`pkmcheck.curves` or :mod:`pkmcheck.validate`.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -204,6 +205,8 @@ def make_motions(rows: Sequence[dict[str, object]]) -> Motions:
             [r.get("work_offset", (0.0, 0.0, 0.0)) for r in rows], dtype=np.float64
         ).reshape(n, 3),
         line=np.arange(1, n + 1, dtype=np.int64),
+        control=None if not any("control" in r for r in rows) else np.array(
+            [r.get("control", (math.nan,) * 3) for r in rows], dtype=np.float64).reshape(n, 3),
     )
 
 
@@ -225,12 +228,31 @@ def _arc(motions: Motions, i: int) -> tuple[tuple[int, int, int], FloatArray, fl
     return (a, b, nrm), c, t0, sweep, r0, r1
 
 
+def _casteljau(points: Sequence[FloatArray], s: FloatArray) -> FloatArray:
+    """A Bézier curve with control points ``points`` at parameters ``s``, ``(n, 3)``, by de
+    Casteljau's repeated interpolation (not the Bernstein sums the validator uses)."""
+    level = [np.broadcast_to(p[None, :], (s.size, 3)) for p in points]
+    u = s[:, None]
+    while len(level) > 1:
+        level = [(1.0 - u) * a + u * b for a, b in itertools.pairwise(level)]
+    return np.array(level[0])
+
+
+def _spline_points(motions: Motions, i: int) -> list[FloatArray]:
+    """The four control points of spline ``i``: start, centre, control, end."""
+    assert motions.control is not None
+    return [motions.start[i], motions.center[i], motions.control[i], motions.end[i]]
+
+
 def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     """Machine coordinates of motion ``i`` at fractions ``s`` of its path, ``(n, 3)``.
 
     An arc turns by its sweep at a constant rate in ``s``, its radius and its normal
-    coordinate changing linearly from start to end."""
+    coordinate changing linearly from start to end; a spline is its cubic Bézier curve at
+    Bézier parameter ``s``."""
     st, en = motions.start[i], motions.end[i]
+    if motions.kind[i] == MotionKind.SPLINE:
+        return _casteljau(_spline_points(motions, i), s)
     if motions.kind[i] != MotionKind.ARC:
         return st[None, :] + s[:, None] * (en - st)[None, :]
     (a, b, nrm), c, t0, sweep, r0, r1 = _arc(motions, i)
@@ -246,6 +268,9 @@ def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
 def curve_derivative(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     """``d curve / ds`` of motion ``i`` at fractions ``s``, mm, ``(n, 3)`` (closed form)."""
     st, en = motions.start[i], motions.end[i]
+    if motions.kind[i] == MotionKind.SPLINE:  # 3 × the hodograph, a quadratic Bézier
+        p = _spline_points(motions, i)
+        return 3.0 * _casteljau([p[1] - p[0], p[2] - p[1], p[3] - p[2]], s)
     if motions.kind[i] != MotionKind.ARC:
         return np.broadcast_to((en - st)[None, :], (s.size, 3)).copy()
     (a, b, nrm), _, t0, sweep, r0, r1 = _arc(motions, i)
@@ -260,8 +285,8 @@ def curve_derivative(motions: Motions, i: int, s: FloatArray) -> FloatArray:
 
 def path_length(motions: Motions, i: int) -> float:
     """Length of motion ``i``, mm: exact for straight motions, Gauss–Legendre (64 points
-    on each of 256 pieces) of ``|curve'|`` for arcs."""
-    if motions.kind[i] != MotionKind.ARC:
+    on each of 256 pieces) of ``|curve'|`` for arcs and splines."""
+    if motions.kind[i] not in (MotionKind.ARC, MotionKind.SPLINE):
         return math.dist(motions.start[i].tolist(), motions.end[i].tolist())
     x, w = np.polynomial.legendre.leggauss(64)
     edges = np.linspace(0.0, 1.0, 257)

@@ -61,16 +61,19 @@ def compare(
     kinds: tuple[str, ...] = KINDS,
     samples: int = 1_000_000,
     slack_mm: float = 0.0,
+    scale: float | None = None,
 ) -> dict[str, list[tuple[float, float]]]:
     """Assert that the report's stretches of motion ``i`` are brute force's, per kind:
     same number, each containing the true one, entry and exit within 1 µm of path.
 
     ``slack_mm`` (path mm) relaxes the containment by the engine's decision band (a
     violation shallower than ε = 1e-9 is accepted by design): random motions cross
-    limits at any depth, so their ends may sit a few nm inside the true ones."""
+    limits at any depth, so their ends may sit a few nm inside the true ones. ``scale``
+    (mm of path per unit of ``s``, at most) replaces the length where the path speed
+    along ``s`` varies (splines)."""
     machine = report.machine
     preds = predicates(machine, motions, i, feed_of(machine, motions, i))
-    ell = path_length(motions, i)
+    ell = path_length(motions, i) if scale is None else scale
     tol = slack_mm / ell if ell > 0 else 0.0
     found: dict[str, list[tuple[float, float]]] = {}
     # inside a reported unreachable stretch only unreachable and z_limit are reported: the

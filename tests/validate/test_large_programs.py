@@ -115,4 +115,7 @@ def test_paths_build_the_curves_of_any_motions(
     which = np.random.default_rng(2).permutation(len(m))[:120]
     part = Paths.of(m).curves(which)
     for name in full.__dataclass_fields__:
+        if getattr(full, name) is None:  # the spline columns of a program without splines
+            assert getattr(part, name) is None, name
+            continue
         assert np.array_equal(getattr(part, name), getattr(full, name)[which]), name

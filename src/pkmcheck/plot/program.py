@@ -124,6 +124,8 @@ def _samples(curves: Curves, idx: IntArray, mm_per_px: float) -> FloatArray:
     n = np.ones(idx.size, dtype=np.int64)
     arc = curves.is_arc[idx]
     span = np.abs(curves.sweep[idx]) * np.maximum(curves.r0[idx], curves.r0[idx] + curves.dr[idx])
+    if curves.spline is not None:  # a spline: one point per pixel of its length
+        span = np.where(curves.spline[idx], curves.length[idx], span)
     n[arc] = np.clip(np.ceil(span[arc] / mm_per_px), 4, _MAX_SAMPLES_PER_ARC).astype(np.int64)
     run_start = np.ones(idx.size, dtype=bool)
     run_start[1:] = np.diff(idx) > 1
@@ -259,11 +261,8 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     program
         The interpreted program the report is about.
     """
-    from pkmcheck.validate.finite import refuse_splines  # loaded with the validation
-
     machine = report.machine
     motions = program.motions
-    refuse_splines(motions)
     zone = useful_zone(machine)
     kin = kinematics_for(machine)
     # one frame for the whole picture: the one the program starts in

@@ -3,7 +3,8 @@
 What is checked
 ---------------
 For every motion (rapids and canned-cycle moves included), the *whole continuum* of its
-exact curve (:mod:`pkmcheck.curves`: lines, circles, helices, never chords) is mapped to
+exact curve (:mod:`pkmcheck.curves`: lines, circles, helices, cubic Bézier splines, never
+chords or samples) is mapped to
 the mechanism: machine coordinates ``M = program + work offset``, table point
 ``P = table_origin − (X, Y)`` (``carrier: table``) or ``+ (X, Y)`` (``carrier: tool``),
 ``ρ_3 = z = M_z``. With, for leg ``i``, ``ν_i = n_i / L_i = u_i × (P − O_i) / L_i`` and
@@ -44,8 +45,14 @@ over rounds, never over motions). For each piece an *enclosure* ``[lo, hi]`` of 
 margin is computed:
 
 - ``ν_i``, ``t_i``, ``z`` and their s-derivatives: exact ranges along lines (affine in
-  ``s``); along arcs the intersection of the natural enclosure and the mean-value form
-  (:func:`pkmcheck.curves.family_ranges`);
+  ``s``) and splines (cubic in ``s``: the ends and the roots of the quadratic
+  derivative); along arcs the intersection of the natural enclosure and the mean-value
+  form (:func:`pkmcheck.curves.family_ranges`). Splines take the arcs' path everywhere
+  else (natural ∩ mean-value forms of ``ρ``, no line shortcut), their joint speeds
+  divided by bounds of ``|M'|`` over the piece (the lower bound for the lower margin,
+  the upper for the upper), their floor measured with ``3 max|P_{k+1} − P_k|`` mm of
+  path per unit of ``s``; the compiled enclosures are not used for a problem holding a
+  spline;
 - ``ρ_i`` along lines: the exact range, from the closed-form critical point of
   ``ρ_i(s) = a + b s − σ √(L² − (c + d s)²)`` (at ``n* = −σ sgn(t'n') |t'| L / ℓ_P``)
   and, where the piece leaves the reach, the value ``t_i`` at ``|ν_i| = 1`` (ν is clipped
@@ -194,7 +201,7 @@ from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
-from pkmcheck.validate.finite import check_finite_motions, check_finite_report, refuse_splines
+from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.setup import (
     DECISION_EPS,
@@ -335,7 +342,6 @@ def validate_program(
     resolved = resolve(machine)
     st = make_setup(resolved)
     motions = program.motions
-    refuse_splines(motions)
     check_finite_motions(motions)
     # every length, but curves only where they are refined (memory: a large program's
     # full curves would take more than its motions)

@@ -128,6 +128,13 @@ class Problem:
     spiral: BoolArray
 
     @cached_property
+    def any_spline(self) -> bool:
+        """Whether any motion is a spline: the compiled enclosures know lines and arcs
+        only, so a problem with splines is enclosed by the numpy functions (the
+        reference the compiled ones are held to)."""
+        return self.curves.spline is not None and bool(self.curves.spline.any())
+
+    @cached_property
     def any_spiral(self) -> bool:
         """Whether any motion is a spiral (asked by every enclosure)."""
         return bool(self.spiral.any())
@@ -163,8 +170,7 @@ def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
     if spiral.any():
         n = len(curves)
         least = np.where(spiral, curves.least_tangent_norms(None, np.zeros(n), np.ones(n)), least)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fol = np.where(least > 0, feeds / least, 0.0)
+    fol = _feed_over_least(feeds, least, curves.length)
     crit = np.full((2, len(curves)), np.nan)
     if not st.serial:
         tp = fam.b[2:4]  # t'
@@ -259,6 +265,16 @@ class _Pieces:
     #: The functionals at the pieces' midpoints, ``(K, n)``, in refinement rounds (the
     #: mean-value forms); ``None`` otherwise.
     mid: FloatArray | None = None
+    #: ``(n,)`` a lower bound of ``F / |M'|`` over each piece, 1/min, where it differs
+    #: from the upper bound the joint speeds' lower margins use (splines, whose path
+    #: speed varies): the margins' upper bounds use it, so that a piece is proven
+    #: violating at the slowest advance it may have. ``None``: the same.
+    fol_lo: FloatArray | None = None
+
+    @cached_property
+    def feeds(self) -> FloatArray:
+        """``(n,)`` the feed of each piece's motion, mm/min (the speed along the path)."""
+        return take(self.pb.feed, self.m)
 
     @cached_property
     def nu_sq(self) -> list[tuple[FloatArray, FloatArray]]:
@@ -326,7 +342,7 @@ def enclose(
     """
     n = s0.shape[0]
     mv = m is not None and not pb.st.serial and n > 0 and not points and not first
-    if _compiled is not None:
+    if _compiled is not None and not pb.any_spline:
         fol_c = _feed_over_len(pb, m, s0, s1) if speeds else None
         out = np.empty((2 * N_SUB + 2 * N_QTY, n))
         fam, arcs, is_arc, crit, params = pb.packed
@@ -353,12 +369,13 @@ def enclose(
     mid_der: FloatArray | None = None
     if mv:
         mid, mid_der = pb.fam.values(pb.curves, m, 0.5 * (s0 + s1))  # type: ignore[arg-type]
-    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= _MV_REACH, mid)
+    fol = _feed_over_len(pb, m, s0, s1) if speeds else None
+    fol_lo = _spline_feed_lower(pb, m, s0, s1, fol) if fol is not None else None
+    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= _MV_REACH, mid, fol_lo)
     g_lo = np.empty((N_SUB, n))
     g_hi = np.empty((N_SUB, n))
     q_lo = np.empty((N_QTY, n))
     q_hi = np.empty((N_QTY, n))
-    fol = _feed_over_len(pb, m, s0, s1) if speeds else None
     qbox = [_leg(pc, i, fol, mid, mid_der, g_lo, g_hi, q_lo, q_hi) for i in range(2)]
     _z(pc, fol, g_lo, g_hi, q_lo, q_hi)
     sig, dd_lo, dd_hi = _sigmas(pc, qbox, mid)
@@ -389,9 +406,40 @@ def _feed_over_len(pb: Problem, m: IntArray | None, s0: FloatArray, s1: FloatArr
     if k.size:
         mk = m[k]
         least = pb.curves.least_tangent_norms(mk, s0[k], s1[k])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fol[k] = np.where(least > 0, pb.feed[mk] / least, 0.0)
+        fol[k] = _feed_over_least(pb.feed[mk], least, pb.curves.length[mk])
     return fol
+
+
+def _spline_feed_lower(pb: Problem, m: IntArray | None, s0: FloatArray, s1: FloatArray,
+                       fol: FloatArray) -> FloatArray | None:
+    """``F / max |M'|`` over the pieces, 1/min, on splines (``fol`` elsewhere); ``None``
+    without splines. ``max |M'| ≤ |M'(mid)| + h·max|M''|`` (:meth:`Curves.most_speeds`)."""
+    if not pb.any_spline:
+        return None
+    mm = np.arange(len(pb.curves)) if m is None else m
+    k = indices(pb.curves.is_spline[mm])
+    out = fol.copy()
+    if k.size:
+        most = pb.curves.most_speeds(mm[k], s0[k], s1[k])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[k] = np.where(most > 0, pb.feed[mm[k]] / most, 0.0)
+    return out
+
+
+#: The least path speed a bound may divide by, mm: a spline's lower bound of ``|M'|`` is 0
+#: on a piece where it cannot prove more (a wide piece, a cusp), and the joint speed is
+#: then unbounded, not zero (``F`` / this is finite, so that margins stay numbers).
+_LEAST_SPEED = 1e-200
+
+
+def _feed_over_least(feed: FloatArray, least: FloatArray, length: FloatArray) -> FloatArray:
+    """``F / least |M'|``, 1/min: 0 for a motion of no length (no speed), and for a lower
+    bound of 0 on a motion that has a length, ``F / 1e-200`` (its joints' speed bound
+    is then as good as infinite and the piece is split, never accepted)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out: FloatArray = np.where(
+            least > 0, feed / least, np.where(length > 0, feed / _LEAST_SPEED, 0.0))
+    return out
 
 
 def _leg(
@@ -440,8 +488,16 @@ def _leg(
         if mid is not None and mid_der is not None:
             k_lo, k_hi = _speed_mean_value(pc, i, mid, mid_der, ql, qh, k_lo, k_hi)
     a_lo, a_hi = abs_range(k_lo, k_hi)
-    g_lo[13 + i] = 1.0 - a_hi * fol / st.vmax[i]
-    g_hi[13 + i] = 1.0 - a_lo * fol / st.vmax[i]
+    fast = a_hi * fol
+    if pc.fol_lo is not None:
+        # splines: also |ρ̇_i| = |m_i·ṗ| ≤ |m_i| F = √(1 + q_i²) F (the J⁻¹ row
+        # m_i = u_i + q_i u_i^⊥, the table point moving at most at the feed), a bound that
+        # does not divide by |M'| and so holds where the path speed vanishes (a cusp, a
+        # G5 without I J P Q at rest at its ends)
+        top = np.maximum(ql * ql, qh * qh) if not st.serial else 0.0
+        fast = np.fmin(fast, np.sqrt(1.0 + top) * pc.feeds)
+    g_lo[13 + i] = 1.0 - fast / st.vmax[i]
+    g_hi[13 + i] = 1.0 - a_lo * (fol if pc.fol_lo is None else pc.fol_lo) / st.vmax[i]
     return ql, qh
 
 
@@ -569,8 +625,9 @@ def _z(
         g_lo[15] = g_hi[15] = np.nan
         return
     a_lo, a_hi = abs_range(rg.d_lo[4], rg.d_hi[4])
-    g_lo[15] = 1.0 - a_hi * fol / st.vmax[2]
-    g_hi[15] = 1.0 - a_lo * fol / st.vmax[2]
+    fast = a_hi * fol if pc.fol_lo is None else np.fmin(a_hi * fol, pc.feeds)  # |ż| ≤ F
+    g_lo[15] = 1.0 - fast / st.vmax[2]
+    g_hi[15] = 1.0 - a_lo * (fol if pc.fol_lo is None else pc.fol_lo) / st.vmax[2]
 
 
 _Sig = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
@@ -748,7 +805,7 @@ def point_values(pb: Problem, m: IntArray, s: FloatArray) -> tuple[FloatArray, F
     reach : (2, n)
         ``1 − ν_i²``: positive where leg ``i`` reaches the point.
     """
-    if _compiled_points is not None:
+    if _compiled_points is not None and not pb.any_spline:
         out = np.empty((N_QTY + 2, m.shape[0]))
         fam, arcs, is_arc, _, params = pb.packed
         _compiled_points(

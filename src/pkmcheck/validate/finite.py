@@ -17,7 +17,7 @@ from pkmcheck.errors import Diagnostic, GcodeError, PkmcheckError
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.report import Report
 
-__all__ = ["check_finite_motions", "check_finite_report", "refuse_splines"]
+__all__ = ["check_finite_motions", "check_finite_report"]
 
 
 def _all_finite(x: FloatArray) -> bool:
@@ -59,6 +59,11 @@ def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | N
     arc = indices(motions.kind == MotionKind.ARC)
     if arc.size:  # the centres of arcs only (a straight motion's is NaN)
         bad[arc] |= _rows_not_finite(motions.center[arc])
+    if motions.control is not None:  # a spline's two inner control points
+        sp = indices(motions.kind == MotionKind.SPLINE)
+        if sp.size:
+            bad[sp] |= _rows_not_finite(motions.center[sp]) | _rows_not_finite(
+                motions.control[sp])
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
     for column in (motions.feed, motions.inverse_time):
         if not _no_inf(column):
@@ -97,24 +102,6 @@ def check_finite_motions(
 def _at_line(line: int, message: str) -> GcodeError:
     """The error of the block at ``line`` (a motion keeps its line, not its column)."""
     return GcodeError([Diagnostic(line=line, column=1, message=message)])
-
-
-def refuse_splines(motions: Motions) -> None:
-    """Raise :class:`~pkmcheck.errors.GcodeError` at the first spline (G5, G5.1).
-
-    The interpreter builds splines as LinuxCNC does, but no enclosure of the checks is
-    proven over a spline's curve yet: the validation, the trajectory and the pictures
-    refuse them, at their line, rather than check anything less than the whole curve.
-    """
-    first = motions.first_spline()
-    if first is None:
-        return
-    raise _at_line(
-        int(motions.line[first]),
-        "G5/G5.1 spline: pkmcheck reads it as LinuxCNC does but cannot yet prove the "
-        "checks over a spline's whole curve, so it does not check programs with splines: "
-        "write the curve as G1/G2/G3 moves",
-    )
 
 
 def check_finite_report(report: Report) -> None:

@@ -173,7 +173,8 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
     ``(5, N)`` lo/hi, and whether the safety cap was hit.
     """
     n = len(pb.curves)
-    length = pb.curves.length
+    # path mm per unit of s, at most (the length but on splines, whose speed varies)
+    length = pb.curves.speed_bound
     m: IntArray | None = None  # first round: every motion as one piece, no gathering
     s0 = np.zeros(n)
     s1 = np.ones(n)

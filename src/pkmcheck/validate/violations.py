@@ -238,6 +238,9 @@ def extent_of(paths: Paths) -> Extent | None:
             sub.sweep,
             sub.length,
             sub.is_arc,
+            None if sub.c1 is None else machine_to_program(motions, arc, sub.c1),
+            None if sub.c2 is None else machine_to_program(motions, arc, sub.c2),
+            sub.spline,
         )
         rg = family_ranges(
             Family.of(prog, np.eye(3), np.zeros(3)),
