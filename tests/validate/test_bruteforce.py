@@ -5,6 +5,7 @@ singular postures, λ crossings, rapids."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -62,19 +63,25 @@ def compare(
     samples: int = 1_000_000,
     slack_mm: float = 0.0,
     scale: float | None = None,
+    path: Callable[[float, float], float] | None = None,
 ) -> dict[str, list[tuple[float, float]]]:
     """Assert that the report's stretches of motion ``i`` are brute force's, per kind:
     same number, each containing the true one, entry and exit within 1 µm of path.
 
     ``slack_mm`` (path mm) relaxes the containment by the engine's decision band (a
     violation shallower than ε = 1e-9 is accepted by design): random motions cross
-    limits at any depth, so their ends may sit a few nm inside the true ones. ``scale``
-    (mm of path per unit of ``s``, at most) replaces the length where the path speed
-    along ``s`` varies (splines)."""
+    limits at any depth, so their ends may sit a few nm inside the true ones. Where the
+    path speed along ``s`` varies (splines), ``scale`` (mm of path per unit of ``s``, at
+    most) replaces the length in that slack and ``path(a, b)`` measures the mm of path
+    between two parameters."""
     machine = report.machine
     preds = predicates(machine, motions, i, feed_of(machine, motions, i))
     ell = path_length(motions, i) if scale is None else scale
     tol = slack_mm / ell if ell > 0 else 0.0
+
+    def span(a: float, b: float) -> float:
+        return (b - a) * ell if path is None else path(a, b)
+
     found: dict[str, list[tuple[float, float]]] = {}
     # inside a reported unreachable stretch only unreachable and z_limit are reported: the
     # other kinds' truth is cut by the reported stretch (itself checked against the truth)
@@ -90,13 +97,13 @@ def compare(
         got = sorted(v.s for v in report.violations if v.motion == i and v.kind == kind)
         # a still undecided piece shorter than the refinement floor (0.1 µm of path) is
         # reported as violating by design: such a sliver with no truth in it is no miss
-        got = [g for g in got if (g[1] - g[0]) * ell > FLOOR_MM
+        got = [g for g in got if span(g[0], g[1]) > FLOOR_MM
                or any(t0 < g[1] and t1 > g[0] for t0, t1 in truth)]
         assert len(got) == len(truth), (kind, got, truth)
         for (g0, g1), (t0, t1) in zip(got, truth, strict=True):
             assert g0 <= t0 + 1e-12 + tol and g1 >= t1 - 1e-12 - tol, (kind, (g0, g1), (t0, t1))
-            assert (t0 - g0) * ell <= ENTRY_TOL_MM, (kind, (t0 - g0) * ell)
-            assert (g1 - t1) * ell <= ENTRY_TOL_MM, (kind, (g1 - t1) * ell)
+            assert span(g0, t0) <= ENTRY_TOL_MM, (kind, span(g0, t0))
+            assert span(t1, g1) <= ENTRY_TOL_MM, (kind, span(t1, g1))
         found[kind] = truth
     return found
 

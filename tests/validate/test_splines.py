@@ -39,10 +39,15 @@ def compare_spline(report: Report, motions: Motions, i: int, samples: int = 20_0
                    slack_mm: float = 1e-5) -> dict[str, list[tuple[float, float]]]:
     """The report's stretches of spline ``i`` are brute force's
     (:func:`tests.validate.test_bruteforce.compare`): as many, each containing the true one
-    (up to ``slack_mm`` of path: the decision band), entry and exit within 1 µm of path,
-    measured with the speed bound (an over-estimate of the path between two parameters)."""
+    (up to ``slack_mm`` of path, turned into parameter with the speed bound: the strictest
+    slack), entry and exit within 1 µm of path, measured along the curve itself."""
+
+    def path(a: float, b: float) -> float:
+        pts = curve(motions, i, np.linspace(a, b, 2001))
+        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
     return compare(report, motions, i, samples=samples, slack_mm=slack_mm,
-                   scale=speed_bound(motions, i))
+                   scale=speed_bound(motions, i), path=path)
 
 
 # --- a spline whose end and control points are valid, its curve not -----------------------
@@ -149,8 +154,17 @@ def test_splines_at_rest_at_their_ends_have_bounded_joint_speeds() -> None:
 
 # --- random splines on random machines --------------------------------------------------
 
+#: Random splines per run, in batches (one validation each, one machine of
+#: :data:`MACHINES` per batch): fixed seeds, CI-sized; ``--slow`` runs ten times as many.
 BATCHES = 12
+BATCHES_SLOW = 120
 PER_BATCH = 6
+
+
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    if "batch" in metafunc.fixturenames:
+        n = BATCHES_SLOW if metafunc.config.getoption("--slow") else BATCHES
+        metafunc.parametrize("batch", range(n))
 
 
 def random_spline(rng: np.random.Generator) -> dict[str, object]:
@@ -170,7 +184,6 @@ def random_spline(rng: np.random.Generator) -> dict[str, object]:
             "end": p3[3], "feed": float(10 ** rng.uniform(2.0, 4.5))}
 
 
-@pytest.mark.parametrize("batch", range(BATCHES))
 def test_random_splines_match_brute_force(batch: int) -> None:
     """Splines of fixed seeds on one of :data:`MACHINES` per batch, joined by rapids (each
     spline at an even index), every kind of every spline against brute force."""
