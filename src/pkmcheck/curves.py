@@ -518,11 +518,18 @@ def path_lengths(motions: Motions) -> FloatArray:
     return length
 
 
-#: Gauss-Legendre nodes on [0, 1] and weights for the lengths of splines.
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
-_GL_X, _GL_W = (_GL_X + 1.0) / 2.0, _GL_W / 2.0
 #: The lengths' rule: 16 Gauss-Legendre nodes on each of this many equal parts.
 _GL_PARTS = 8
+
+
+@functools.cache
+def _length_rule() -> tuple[FloatArray, FloatArray]:
+    """Nodes ``(128,)`` in [0, 1] and weights of the splines' length rule (made when a
+    spline is first measured: a program without splines does not load numpy.polynomial)."""
+    x, w = np.polynomial.legendre.leggauss(16)
+    x, w = (x + 1.0) / 2.0, w / 2.0
+    u = ((np.arange(_GL_PARTS)[:, None] + x[None, :]) / _GL_PARTS).ravel()
+    return u, np.tile(w, _GL_PARTS) / _GL_PARTS
 
 Controls = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 
@@ -583,8 +590,7 @@ def bezier_lengths(ctrl: Controls, s: FloatArray) -> FloatArray:
     at a cusp, a few digits below the length. A length sets times, the summary's length
     and the fraction of the length the report gives, never a check's margin.
     """
-    u = ((np.arange(_GL_PARTS)[:, None] + _GL_X[None, :]) / _GL_PARTS).ravel()
-    w = np.tile(_GL_W, _GL_PARTS) / _GL_PARTS
+    u, w = _length_rule()
     k = s.shape[0]
     su = (s[:, None] * u[None, :]).ravel()
     rep = [np.repeat(c, u.size, axis=0) for c in ctrl]
