@@ -59,6 +59,11 @@ def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | N
     arc = indices(motions.kind == MotionKind.ARC)
     if arc.size:  # the centres of arcs only (a straight motion's is NaN)
         bad[arc] |= _rows_not_finite(motions.center[arc])
+    if motions.control is not None:  # a spline's two inner control points
+        sp = indices(motions.kind == MotionKind.SPLINE)
+        if sp.size:
+            bad[sp] |= _rows_not_finite(motions.center[sp]) | _rows_not_finite(
+                motions.control[sp])
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
     for column in (motions.feed, motions.inverse_time):
         if not _no_inf(column):
@@ -86,19 +91,17 @@ def check_finite_motions(
     if not bad.any():
         return
     first = int(indices(bad)[0])
-    raise GcodeError(
-        [
-            Diagnostic(
-                line=int(motions.line[first]),
-                column=1,
-                message=(
-                    "this block moves to, at or by a value that is not a finite number "
-                    "(beyond ±1.8e308 once offsets, units and feeds are applied): "
-                    "expected coordinates, offsets and feeds a double can hold"
-                ),
-            )
-        ]
+    raise _at_line(
+        int(motions.line[first]),
+        "this block moves to, at or by a value that is not a finite number "
+        "(beyond ±1.8e308 once offsets, units and feeds are applied): "
+        "expected coordinates, offsets and feeds a double can hold",
     )
+
+
+def _at_line(line: int, message: str) -> GcodeError:
+    """The error of the block at ``line`` (a motion keeps its line, not its column)."""
+    return GcodeError([Diagnostic(line=line, column=1, message=message)])
 
 
 def check_finite_report(report: Report) -> None:
