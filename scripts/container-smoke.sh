@@ -159,9 +159,18 @@ PY
 check_report pocket-mm.ngc true ""
 check_report line-dips-out.ngc false joint_limit
 
-status=$(curl -s -o /dev/null -w '%{http_code}' -F program=@samples/syntax-error.ngc "$url/v1/validate")
-[[ "$status" == 422 ]] || { echo "container-smoke: syntax error answered $status" >&2; exit 1; }
-echo "  syntax-error.ngc: 422"
+# A refused line is an error of the report on /v1/validate; the trajectory refuses it.
+curl -fsS -F program=@samples/syntax-error.ngc "$url/v1/validate" >"$work/refused.json"
+python3 - "$work/refused.json" <<'PY'
+import json, sys
+report = json.load(open(sys.argv[1]))
+assert report["ok"] is False, report["ok"]
+assert [(r["line"], r["column"]) for r in report["refused"]] == [(5, 8)], report["refused"]
+print("  syntax-error.ngc: report with line 5, column 8 refused")
+PY
+status=$(curl -s -o /dev/null -w '%{http_code}' -F program=@samples/syntax-error.ngc "$url/v1/trajectory")
+[[ "$status" == 422 ]] || { echo "container-smoke: syntax error's trajectory answered $status" >&2; exit 1; }
+echo "  syntax-error.ngc trajectory: 422"
 
 if podman healthcheck run "$cid" >/dev/null 2>&1; then
     echo "  HEALTHCHECK: healthy"
