@@ -42,7 +42,10 @@ def test_enough_programs() -> None:
 def test_programs_and_corpus_have_no_jumps(fast: bool) -> None:
     comp_tools = parse_tool_table((PROGRAMS / "compensation" / "tools.tbl").read_text())
     checked = 0
-    for path in _cases() + corpus_files():
+    # The general path on the corpus gives the fast path's motions to 1e-9 mm
+    # (test_differential's test_fast_and_general_paths_agree_on_corpus): its no-jump
+    # check there would repeat the fast one at six times its cost.
+    for path in _cases() + (corpus_files() if fast else []):
         if path.parent == SAMPLES:
             machine, tools = ISO, None
         elif path.is_relative_to(PROGRAMS / "compensation"):
@@ -57,7 +60,7 @@ def test_programs_and_corpus_have_no_jumps(fast: bool) -> None:
             continue  # refused programs have no motions (their errors are tested elsewhere)
         assert_chained(out.motions, path.name, manual_retract=has_manual_retract(out))
         checked += len(out.motions)
-    assert checked > 100_000
+    assert checked > (100_000 if fast else 1_000), checked
 
 
 def test_exit_move_after_g40_and_a_tool_change_starts_where_the_tool_is() -> None:

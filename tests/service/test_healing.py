@@ -25,7 +25,8 @@ def _new_child(pid: int, known: set[int], deadline_s: float = 10.0) -> int:
 
 def test_workers_killed_while_starting_are_replaced(tmp_path: Path) -> None:
     # One worker: two replacements killed in their start-up used to leave none, for good.
-    srv = start_server({"PKMCHECK_MAX_CONCURRENT": "1"}, tmp_path / "server.log")
+    srv = start_server({"PKMCHECK_MAX_CONCURRENT": "1", "PKMCHECK_WORKER_RESTART_BACKOFF_S": "0.1"},
+                       tmp_path / "server.log")
     try:
         with srv.client() as client:
             known = _children(srv.process.pid)

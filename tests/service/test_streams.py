@@ -14,7 +14,7 @@ import httpx
 from tests.service.conftest import start_server, stop_server
 from tests.service.test_errors import problem
 
-SEND_TIMEOUT_S = 5.0
+SEND_TIMEOUT_S = 3.0
 #: 300 full turns of a 50 mm circle: about 175,000 points, 12 MB of CSV, 17 MB of arrays.
 TURNS = "G21 F1000\nG2 X0 Y0 I50 J0 P300\nM2\n"
 #: 3 turns: about 1,750 points.
