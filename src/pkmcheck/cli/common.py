@@ -10,6 +10,7 @@ import argparse
 import os
 import re
 import stat
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -32,6 +33,7 @@ __all__ = [
     "add_tools_option",
     "add_vector_option",
     "join_vector_values",
+    "keep_freed_memory",
     "load_machine_option",
     "parse_vector",
     "read_input",
@@ -234,3 +236,30 @@ def write_output(path: str, data: bytes | str, option: str) -> None:
             Path(path).write_bytes(data)
     except OSError as exc:
         raise OptionError(option, f"cannot write {path}: {exc.strerror}") from None
+
+
+def keep_freed_memory() -> None:
+    """Let glibc's malloc reuse freed blocks instead of returning them to the system.
+
+    The interpreter and the validation allocate and free many arrays of megabytes; by
+    default glibc maps each afresh (``mmap``) and unmaps it on free, and touching fresh
+    pages costs more than the arithmetic on them (~0.4 s on 10⁶ lines). A one-shot CLI
+    process loses nothing by keeping its freed memory until it exits. Elsewhere (no
+    glibc) this does nothing.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    m_trim_threshold, m_mmap_threshold, m_arena_max = -1, -3, -8  # <malloc.h>
+    mallopt(m_mmap_threshold, 32 * 1024 * 1024)  # glibc's maximum on 64-bit
+    mallopt(m_trim_threshold, 1 << 30)
+    # one arena for every thread: the blocks a reader or loading thread frees are then
+    # reused by the others instead of held in its own arena (peak 232 MiB instead of 271
+    # on the 10⁶-line program; its time unchanged, medians of 8 alternated runs)
+    mallopt(m_arena_max, 1)

@@ -111,7 +111,7 @@ def add_nearest_options(p: argparse.ArgumentParser) -> None:
 
 
 def _run_fit(args: argparse.Namespace) -> int:
-    from pkmcheck.cli.validate import keep_freed_memory
+    from pkmcheck.cli.common import keep_freed_memory
     from pkmcheck.fit import fit_placement
     from pkmcheck.formats import format_from_path
 

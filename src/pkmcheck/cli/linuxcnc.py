@@ -98,7 +98,8 @@ class _Progress:
 
 
 def _run_filter(args: argparse.Namespace) -> int:
-    from pkmcheck.cli.validate import format_text, keep_freed_memory, usable_cpus
+    from pkmcheck.cli.common import keep_freed_memory
+    from pkmcheck.cli.validate import format_text, usable_cpus
     from pkmcheck.gcode import interpret
     from pkmcheck.linuxcnc.varfile import apply_parameter_file, read_parameter_file
     from pkmcheck.validate import validate_program

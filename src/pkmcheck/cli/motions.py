@@ -96,7 +96,7 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
 
 
 def _run_motions(args: argparse.Namespace) -> int:
-    from pkmcheck.cli.validate import keep_freed_memory
+    from pkmcheck.cli.common import keep_freed_memory
     from pkmcheck.gcode.program import interpret
     from pkmcheck.kinematics.setup import preset_setup
 

@@ -45,6 +45,7 @@ from pkmcheck.cli.common import (
     add_subroutines_option,
     add_tools_option,
     add_vector_option,
+    keep_freed_memory,
     load_machine_option,
     parse_vector,
     read_input,
@@ -57,7 +58,7 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.report import Report
 
-__all__ = ["FIT_SUGGESTION", "add_commands", "format_text", "keep_freed_memory"]
+__all__ = ["FIT_SUGGESTION", "add_commands", "format_text"]
 
 #: What the headline of a failing report suggests on the command line.
 FIT_SUGGESTION = "pkmcheck fit finds where it fits (--nearest: the smallest move)"
@@ -115,33 +116,6 @@ def format_text(report: Report, source: str, *, violations: bool = False,
                 ):
                     out.append(f"    {source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
     return "\n".join(out) + "\n"
-
-
-def keep_freed_memory() -> None:
-    """Let glibc's malloc reuse freed blocks instead of returning them to the system.
-
-    The interpreter and the validation allocate and free many arrays of megabytes; by
-    default glibc maps each afresh (``mmap``) and unmaps it on free, and touching fresh
-    pages costs more than the arithmetic on them (~0.4 s on 10⁶ lines). A one-shot CLI
-    process loses nothing by keeping its freed memory until it exits. Elsewhere (no
-    glibc) this does nothing.
-    """
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None)
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):
-        return
-    m_trim_threshold, m_mmap_threshold, m_arena_max = -1, -3, -8  # <malloc.h>
-    mallopt(m_mmap_threshold, 32 * 1024 * 1024)  # glibc's maximum on 64-bit
-    mallopt(m_trim_threshold, 1 << 30)
-    # one arena for every thread: the blocks a reader or loading thread frees are then
-    # reused by the others instead of held in its own arena (peak 232 MiB instead of 271
-    # on the 10⁶-line program; its time unchanged, medians of 8 alternated runs)
-    mallopt(m_arena_max, 1)
 
 
 def usable_cpus() -> int:

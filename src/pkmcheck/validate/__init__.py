@@ -186,7 +186,6 @@ from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.pipeline import check_tolerance
 from pkmcheck.report import (
     Event,
     Notice,
@@ -200,6 +199,7 @@ from pkmcheck.report import (
     Violation,
 )
 from pkmcheck.timing import effective_feeds, motion_durations
+from pkmcheck.tolerance import check_tolerance
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
