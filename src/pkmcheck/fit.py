@@ -166,10 +166,7 @@ def _weights_of_plain(code: bytes, motions: Motions) -> tuple[FloatArray, FloatA
     every program of the corpus.
     """
     n = len(motions)
-    first = [code.find(axis) for axis in (b"X", b"Y")]
-    first += [code.find(axis.lower()) for axis in (b"X", b"Y")]
-    named = [min((p for p in pair if p >= 0), default=-1) for pair in zip(first[:2], first[2:],
-                                                                          strict=True)]
+    named = [m.start() if (m := re.search(axis, code)) else -1 for axis in (rb"[Xx]", rb"[Yy]")]
     if min(named) < 0:
         return None  # an axis never named: its points all stay
     both = code.count(b"\n", 0, max(named)) + 1  # the line where both are named
