@@ -97,6 +97,10 @@ class Curves:
         NaN rows for other motions. ``None`` when no motion is a spline.
     spline : (N,) bool or None
         The splines; ``None`` when there are none.
+    weights : (N, 4) or None
+        For the rational splines (pieces of G5.2/G5.3 NURBS curves), the weights of the
+        four control points, ``M(s) = Σ w_k B_k P_k / Σ w_k B_k`` (:mod:`pkmcheck.rational`);
+        NaN rows for the other motions. ``None`` when no spline is rational.
     """
 
     base: FloatArray
@@ -112,9 +116,16 @@ class Curves:
     c1: FloatArray | None = None
     c2: FloatArray | None = None
     spline: BoolArray | None = None
+    weights: FloatArray | None = None
 
     def __len__(self) -> int:
         return int(self.r0.shape[0])
+
+    def _rational(self, m: IntArray) -> IntArray:
+        """Of motions ``m``, the positions of the rational splines."""
+        if self.weights is None:
+            return m[:0]
+        return indices(np.isfinite(self.weights[m, 0]))
 
     @functools.cached_property
     def spiral(self) -> BoolArray:
@@ -146,12 +157,45 @@ class Curves:
         p0, p1, p2, p3 = self._controls(k)
         legs = [np.sqrt(((b - a) ** 2).sum(1)) for a, b in ((p0, p1), (p1, p2), (p2, p3))]
         out[k] = 3.0 * np.maximum(np.maximum(legs[0], legs[1]), legs[2])
+        r = self._rational(k)
+        if r.size:
+            from pkmcheck.rational import rational_most_speed
+
+            out[k[r]] = rational_most_speed(self._controls(k[r]), self._w(k[r]))
         return out
+
+    def _w(self, m: IntArray) -> FloatArray:
+        """The weights of rational splines ``m``, ``(K, 4)``."""
+        assert self.weights is not None
+        return self.weights[m]
 
     def most_speeds(self, m: IntArray, s0: FloatArray, s1: FloatArray) -> FloatArray:
         """An upper bound of ``|dM/ds|`` over pieces ``[s0, s1]`` of splines ``m``, ``(K,)``
         mm (:func:`bezier_speed_bounds`)."""
-        return bezier_speed_bounds(self._controls(m), s0, s1)[1]
+        out = bezier_speed_bounds(self._controls(m), s0, s1)[1]
+        r = self._rational(m)
+        if r.size:
+            from pkmcheck.rational import rational_speed_bounds
+
+            out[r] = rational_speed_bounds(self._controls(m[r]), self._w(m[r]), s0[r], s1[r])[1]
+        return out
+
+    def _weights_or_none(self, m: IntArray) -> FloatArray | None:
+        """The weights of splines ``m`` (NaN rows: polynomial), ``None`` if none is
+        rational."""
+        if self.weights is None or not self._rational(m).size:
+            return None
+        return self.weights[m]
+
+    def _spline_derivatives(self, m: IntArray, s: FloatArray) -> FloatArray:
+        """``dM/ds`` of splines ``m`` at ``s``, ``(K, 3)`` mm, rational or not."""
+        out = bezier_derivatives(self._controls(m), s)
+        r = self._rational(m)
+        if r.size:
+            from pkmcheck.rational import rational_derivatives
+
+            out[r] = rational_derivatives(self._controls(m[r]), self._w(m[r]), s[r])
+        return out
 
     def _round(self, m: IntArray) -> BoolArray:
         """Of motions ``m``, the arcs proper (curved and not a spline)."""
@@ -182,6 +226,7 @@ class Curves:
             None if self.c1 is None else self.c1[idx],
             None if self.c2 is None else self.c2[idx],
             None if self.spline is None else self.spline[idx],
+            None if self.weights is None else self.weights[idx],
         )
 
     def points(self, m: IntArray, s: FloatArray) -> FloatArray:
@@ -192,6 +237,11 @@ class Curves:
             k = indices(self.spline[m])
             if k.size:
                 out[k] = bezier_points(self._controls(m[k]), s[k])
+                kr = k[self._rational(m[k])]
+                if kr.size:
+                    from pkmcheck.rational import rational_points
+
+                    out[kr] = rational_points(self._controls(m[kr]), self._w(m[kr]), s[kr])
         if arc.any():
             ma, sa = m[arc], s[arc]
             phi = self.phi0[ma] + sa * self.sweep[ma]
@@ -210,7 +260,7 @@ class Curves:
         if self.spline is not None:
             k = indices(self.spline[m])
             if k.size:
-                out[k] = np.sqrt((bezier_derivatives(self._controls(m[k]), s[k]) ** 2).sum(1))
+                out[k] = np.sqrt((self._spline_derivatives(m[k], s[k]) ** 2).sum(1))
         return out
 
     def least_tangent_norms(self, m: IntArray | None, s0: FloatArray, s1: FloatArray
@@ -229,6 +279,13 @@ class Curves:
             k = indices(self.spline[mm])
             if k.size:
                 out[k] = bezier_least_speeds(self._controls(mm[k]), s0[k], s1[k])
+                r = self._rational(mm[k])
+                if r.size:
+                    from pkmcheck.rational import rational_speed_bounds
+
+                    mr, kr = mm[k[r]], k[r]
+                    out[kr] = rational_speed_bounds(self._controls(mr), self._w(mr), s0[kr],
+                                                    s1[kr])[0]
         return out
 
     def length_fractions(self, m: IntArray, s: FloatArray) -> FloatArray:
@@ -241,7 +298,7 @@ class Curves:
             j = indices(self.spline[m])
             if j.size:
                 mj = m[j]
-                part = bezier_lengths(self._controls(mj), s[j])
+                part = bezier_lengths(self._controls(mj), s[j], self._weights_or_none(mj))
                 whole = self.length[mj]
                 with np.errstate(divide="ignore", invalid="ignore"):
                     out[j] = np.where(s[j] == 1.0, 1.0, np.where(whole > 0, part / whole, s[j]))
@@ -263,7 +320,7 @@ class Curves:
         if self.spline is not None:
             k = indices(self.spline[m])
             if k.size:
-                out[k] = bezier_derivatives(self._controls(m[k]), s[k])
+                out[k] = self._spline_derivatives(m[k], s[k])
         if arc.any():
             ma, sa = m[arc], s[arc]
             phi = self.phi0[ma] + sa * self.sweep[ma]
@@ -311,6 +368,7 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
     c1: FloatArray | None = None
     c2: FloatArray | None = None
     spline: BoolArray | None = None
+    weights: FloatArray | None = None
     if motions.control is not None:
         spline = np.asarray(kind == MotionKind.SPLINE)
         sp = indices(spline)
@@ -319,7 +377,13 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
             c1 = np.full((n, 3), np.nan)
             c2 = np.full((n, 3), np.nan)
             c1[sp], c2[sp] = motions.center[g], motions.control[g]
-            length[sp] = spline_lengths(start[sp], c1[sp], c2[sp], end[sp])
+            if motions.weights is not None:
+                weights = np.full((n, 4), np.nan)
+                weights[sp] = motions.weights[g]
+                if not np.isfinite(weights[sp, 0]).any():
+                    weights = None
+            length[sp] = spline_lengths(start[sp], c1[sp], c2[sp], end[sp],
+                                        None if weights is None else weights[sp])
             is_arc = is_arc | spline
         else:
             spline = None
@@ -357,7 +421,8 @@ def curves_from_motions(motions: Motions, which: IntArray | None = None) -> Curv
         base[idx], lin[idx], ea[idx], eb[idx] = b, li, e_a, e_b
         r0[idx], dr[idx], phi0[idx], sweep[idx] = rs, re - rs, th0, sw
         length[idx] = spiral_lengths(rs, re, sw, li[k, inn])
-    return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc, c1, c2, spline)
+    return Curves(base, lin, ea, eb, r0, dr, phi0, sweep, length, is_arc, c1, c2, spline,
+                  weights)
 
 
 @dataclass(frozen=True, eq=False)
@@ -514,6 +579,7 @@ def path_lengths(motions: Motions) -> FloatArray:
             length[splines] = spline_lengths(
                 motions.start[splines], motions.center[splines], motions.control[splines],
                 motions.end[splines],
+                None if motions.weights is None else motions.weights[splines],
             )
     return length
 
@@ -581,8 +647,10 @@ def bezier_least_speeds(ctrl: Controls, s0: FloatArray, s1: FloatArray) -> Float
     return bezier_speed_bounds(ctrl, s0, s1)[0]
 
 
-def bezier_lengths(ctrl: Controls, s: FloatArray) -> FloatArray:
-    """Lengths of cubic Bézier curves from ``0`` to ``s``, mm, ``(K,)``.
+def bezier_lengths(ctrl: Controls, s: FloatArray, weights: FloatArray | None = None
+                   ) -> FloatArray:
+    """Lengths of cubic Bézier curves from ``0`` to ``s``, mm, ``(K,)``; with ``weights
+    (K, 4)``, of the rational ones among them (rows not NaN).
 
     ``∫₀ˢ |M'(u)| du`` by 16-point Gauss-Legendre on each of 8 equal parts: the speed is
     the square root of a quartic, smooth wherever it does not vanish, so the rule is
@@ -594,7 +662,15 @@ def bezier_lengths(ctrl: Controls, s: FloatArray) -> FloatArray:
     k = s.shape[0]
     su = (s[:, None] * u[None, :]).ravel()
     rep = [np.repeat(c, u.size, axis=0) for c in ctrl]
-    speed = np.sqrt((bezier_derivatives((rep[0], rep[1], rep[2], rep[3]), su) ** 2).sum(1))
+    der = bezier_derivatives((rep[0], rep[1], rep[2], rep[3]), su)
+    if weights is not None:
+        r = indices(np.repeat(np.isfinite(weights[:, 0]), u.size))
+        if r.size:
+            from pkmcheck.rational import rational_derivatives
+
+            wr = np.repeat(weights, u.size, axis=0)[r]
+            der[r] = rational_derivatives((rep[0][r], rep[1][r], rep[2][r], rep[3][r]), wr, su[r])
+    speed = np.sqrt((der**2).sum(1))
     # a row-wise sum, not a matrix product: the same doubles whatever the number of
     # rows (BLAS changes its summation order with the shape), so that a subset's curves
     # are the subset of all the curves, bit for bit
@@ -602,11 +678,12 @@ def bezier_lengths(ctrl: Controls, s: FloatArray) -> FloatArray:
     return out
 
 
-def spline_lengths(p0: FloatArray, p1: FloatArray, p2: FloatArray, p3: FloatArray
-                   ) -> FloatArray:
+def spline_lengths(p0: FloatArray, p1: FloatArray, p2: FloatArray, p3: FloatArray,
+                   w: FloatArray | None = None) -> FloatArray:
     """Lengths of whole cubic Bézier curves, mm, ``(K,)``, from their control points
-    ``(K, 3)`` (:func:`bezier_lengths` to ``s = 1``)."""
-    return bezier_lengths((p0, p1, p2, p3), np.ones(p0.shape[0]))
+    ``(K, 3)`` and, for rational ones, weights ``w (K, 4)`` (:func:`bezier_lengths` to
+    ``s = 1``)."""
+    return bezier_lengths((p0, p1, p2, p3), np.ones(p0.shape[0]), w)
 
 
 @dataclass(frozen=True, eq=False)
@@ -654,6 +731,18 @@ class Family:
                 coef = _bernstein(self, m[k])
                 val[:, k] = _cubic(coef, s[k])
                 der[:, k] = _cubic_der(coef, s[k])
+                rat = curves._rational(m[k])
+                if rat.size:  # f = F/W, f' = (F' − f W')/W
+                    kr = k[rat]
+                    w = curves._w(m[kr])
+                    wc = (w[:, 0], w[:, 1], w[:, 2], w[:, 3])
+                    cr = tuple(x[:, rat] * wk for x, wk in zip(coef, wc, strict=True))
+                    hom = (cr[0], cr[1], cr[2], cr[3])
+                    den = _cubic(tuple(x[None, :] for x in wc), s[kr])  # type: ignore[arg-type]
+                    dden = _cubic_der(tuple(x[None, :] for x in wc), s[kr])  # type: ignore[arg-type]
+                    f = _cubic(hom, s[kr]) / den
+                    val[:, kr] = f
+                    der[:, kr] = (_cubic_der(hom, s[kr]) - f * dden) / den
         arc = indices(curves._round(m))
         if arc.size:
             ma = m[arc]
@@ -922,8 +1011,19 @@ def family_ranges(
         if d_lo is b:
             d_lo, d_hi = b.copy(), b.copy()
         ms = spl if m is None else m[spl]
+        coef = _bernstein(fam, ms)
         lo_s, hi_s, dl_s, dh_s, d2l_s, d2h_s, v0_s, v1_s, fm_s = _spline_ranges(
-            _bernstein(fam, ms), s0[spl], s1[spl], second)
+            coef, s0[spl], s1[spl], second)
+        rat = curves._rational(ms)
+        if rat.size:
+            from pkmcheck.rational import rational_ranges
+
+            out = rational_ranges((coef[0][:, rat], coef[1][:, rat], coef[2][:, rat],
+                                   coef[3][:, rat]), curves._w(ms[rat]), s0[spl][rat],
+                                  s1[spl][rat], second)
+            for arr, part in zip((lo_s, hi_s, dl_s, dh_s, d2l_s, d2h_s, v0_s, v1_s, fm_s), out,
+                                 strict=True):
+                arr[:, rat] = part
         f_lo[:, spl], f_hi[:, spl] = lo_s, hi_s
         d_lo[:, spl], d_hi[:, spl] = dl_s, dh_s
         v0[:, spl], v1[:, spl] = v0_s, v1_s

@@ -274,6 +274,7 @@ def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, wo: FloatArray,
         line=motions.line,
         xy_rotation=rotation,
         control=None if motions.control is None else turn(motions.control, we),
+        weights=motions.weights,
     )
 
 
@@ -296,6 +297,7 @@ def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray, wo: Fl
         line=mo.line,
         xy_rotation=mo.xy_rotation,
         control=None if mo.control is None else mo.control + we[:, None] * d3,
+        weights=mo.weights,
     )
     return InterpretedProgram(moved, program.notices, program.lines, program.units)
 

@@ -183,7 +183,8 @@ def table_points(machine: MachineDescription, machine_xy: FloatArray) -> FloatAr
 
 def make_motions(rows: Sequence[dict[str, object]]) -> Motions:
     """Motions from dicts with keys kind, start, end and optionally center, plane,
-    direction, turns, feed, inverse_time, work_offset, line."""
+    direction, turns, feed, inverse_time, work_offset, line, control and weights (a
+    rational spline's four)."""
     n = len(rows)
 
     def col(key: str, default: object, dtype: type) -> npt.NDArray[np.generic]:
@@ -207,6 +208,8 @@ def make_motions(rows: Sequence[dict[str, object]]) -> Motions:
         line=np.arange(1, n + 1, dtype=np.int64),
         control=None if not any("control" in r for r in rows) else np.array(
             [r.get("control", (math.nan,) * 3) for r in rows], dtype=np.float64).reshape(n, 3),
+        weights=None if not any("weights" in r for r in rows) else np.array(
+            [r.get("weights", (math.nan,) * 4) for r in rows], dtype=np.float64).reshape(n, 4),
     )
 
 
@@ -244,6 +247,29 @@ def _spline_points(motions: Motions, i: int) -> list[FloatArray]:
     return [motions.start[i], motions.center[i], motions.control[i], motions.end[i]]
 
 
+def _weights(motions: Motions, i: int) -> FloatArray | None:
+    """The weights of spline ``i`` if it is rational."""
+    if motions.weights is None or not np.isfinite(motions.weights[i, 0]):
+        return None
+    return motions.weights[i]
+
+
+def _homogeneous(motions: Motions, i: int) -> list[FloatArray]:
+    """The homogeneous control points ``(w P, w)`` of rational spline ``i``, each ``(4,)``."""
+    w = _weights(motions, i)
+    assert w is not None
+    return [np.append(p * wk, wk) for p, wk in zip(_spline_points(motions, i), w, strict=True)]
+
+
+def _casteljau4(points: Sequence[FloatArray], s: FloatArray) -> FloatArray:
+    """De Casteljau's construction on 4-vectors (homogeneous points), ``(n, 4)``."""
+    level = [np.broadcast_to(p[None, :], (s.size, 4)) for p in points]
+    u = s[:, None]
+    while len(level) > 1:
+        level = [(1.0 - u) * a + u * b for a, b in itertools.pairwise(level)]
+    return np.array(level[0])
+
+
 def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     """Machine coordinates of motion ``i`` at fractions ``s`` of its path, ``(n, 3)``.
 
@@ -252,6 +278,9 @@ def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     Bézier parameter ``s``."""
     st, en = motions.start[i], motions.end[i]
     if motions.kind[i] == MotionKind.SPLINE:
+        if _weights(motions, i) is not None:  # the projection of the homogeneous curve
+            h = _casteljau4(_homogeneous(motions, i), s)
+            return h[:, :3] / h[:, 3:]
         return _casteljau(_spline_points(motions, i), s)
     if motions.kind[i] != MotionKind.ARC:
         return st[None, :] + s[:, None] * (en - st)[None, :]
@@ -268,6 +297,14 @@ def curve(motions: Motions, i: int, s: FloatArray) -> FloatArray:
 def curve_derivative(motions: Motions, i: int, s: FloatArray) -> FloatArray:
     """``d curve / ds`` of motion ``i`` at fractions ``s``, mm, ``(n, 3)`` (closed form)."""
     st, en = motions.start[i], motions.end[i]
+    if motions.kind[i] == MotionKind.SPLINE and _weights(motions, i) is not None:
+        # (h_xyz / h_w)' = (h_xyz' − M h_w') / h_w, h' 3 × the homogeneous hodograph
+        q = _homogeneous(motions, i)
+        h = _casteljau4(q, s)
+        dh = 3.0 * _casteljau4([q[1] - q[0], q[2] - q[1], q[3] - q[2]], s)
+        point = h[:, :3] / h[:, 3:]
+        out: FloatArray = (dh[:, :3] - point * dh[:, 3:]) / h[:, 3:]
+        return out
     if motions.kind[i] == MotionKind.SPLINE:  # 3 × the hodograph, a quadratic Bézier
         p = _spline_points(motions, i)
         return 3.0 * _casteljau([p[1] - p[0], p[2] - p[1], p[3] - p[2]], s)

@@ -275,7 +275,8 @@ def test_curves_of_a_subset_with_splines(build_all_up_to: int,
     np.testing.assert_array_equal(path_lengths(m), full.length)
     which = np.random.default_rng(3).permutation(len(m))[:25]
     part = Paths.of(m).curves(which)
-    for name in full.__dataclass_fields__:
+    assert full.weights is None and part.weights is None  # no rational spline here
+    for name in full.__dataclass_fields__.keys() - {"weights"}:
         np.testing.assert_array_equal(getattr(part, name), getattr(full, name)[which],
                                       err_msg=name)
     lines = ~full.spline

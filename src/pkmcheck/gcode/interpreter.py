@@ -27,6 +27,13 @@ from pkmcheck.gcode.expr import LangLine
 from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
+from pkmcheck.gcode.nurbs_block import (
+    NurbsPoint,
+    nurbs_end,
+    nurbs_left_open,
+    nurbs_point,
+    refuse_curve_modes,
+)
 from pkmcheck.gcode.params import Parameters
 from pkmcheck.gcode.radius_comp import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.rs274 import (
@@ -144,6 +151,10 @@ class Interpreter:
         self.contexts: dict[int, ModesContext] = {}
         self.cc = RadiusComp(self.state, tools, self.notices, self.emit_line, self.emit_arc,
                              lambda: self.call_site)
+        #: the control points of the G5.2 block read so far (LinuxCNC keeps them until
+        #: G5.3, or until a G5.2 in another motion mode starts again)
+        self.nurbs: list[NurbsPoint] = []
+        self.nurbs_order = 3
 
     # --- reporting -----------------------------------------------------------------------
 
@@ -211,20 +222,25 @@ class Interpreter:
 
     def emit_spline(self, start_m: tuple[float, float, float],
                     controls: tuple[tuple[float, float, float], tuple[float, float, float]],
-                    end_m: tuple[float, float, float]) -> None:
+                    end_m: tuple[float, float, float], *, line: int | None = None,
+                    weights: tuple[float, float, float, float] | None = None) -> None:
         """A cubic Bézier curve from ``start_m`` to ``end_m`` with inner control points
-        ``controls``, machine mm (a G5, or a G5.1 raised to a cubic), at the block's feed."""
+        ``controls``, machine mm (a G5, or a G5.1 raised to a cubic), at the block's feed;
+        with ``weights``, the rational cubic of a NURBS piece (``line`` the line of its
+        last control point)."""
         st = self.state
         if st.first_motion_units is None:
             st.first_motion_units = st.units_name()
         off = st.offset()
         self.out.add_spline((float(MotionKind.SPLINE), *self._start(start_m), *end_m,
                              *controls[0], 0.0, 0.0, 0.0, st.feed, NAN, *off,
-                             float(self.line), st.rot[st.g5x_index], float(self.call_site)),
-                            controls[1])
+                             float(self.line if line is None else line),
+                             st.rot[st.g5x_index], float(self.call_site)),
+                            controls[1], weights)
 
     def finish(self) -> None:
         """The end of the file (or a closing '%'): compensation lets its motions go."""
+        nurbs_left_open(self)
         try:
             self.cc.flush(1, self.line)
         except BlockError as exc:
@@ -427,10 +443,13 @@ class Interpreter:
                 if covets:
                     raise BlockError(mcol, "two G codes that both use axis values (group 0 "
                                       "and motion) in one block")
-                if not axis_given and motion_word[0] not in (0, 10, 20, 30):
+                if not axis_given and motion_word[0] not in (0, 10, 20, 30, 52):
                     raise BlockError(mcol, f"G{motion_word[1].text} without any axis word "
                                       "(all axes missing with motion code)")
             motion = motion_word[0]
+            if g0code == 53 and motion not in (52, 800):
+                raise BlockError(mcol, "Between G5.2 and G5.3 codes, only additional G5.2 "
+                                 "codes are allowed.")
         elif covets:
             pass
         elif axis_given:
@@ -621,7 +640,7 @@ class Interpreter:
         m66 = p.m.get(5) is not None and p.m[5][0] == 66
         if "r" in w and not (arc or cycle or g0code == 100 or m19):
             raise BlockError(w["r"].column, "R word with no G code that uses it")
-        if "p" in w and not (arc or motion in (50, 820, 860, 880, 890)
+        if "p" in w and not (arc or motion in (50, 52, 820, 860, 880, 890)
                              or g0code in (40, 100)
                              or (p.g.get(13) and p.g[13][0] == 640)
                              or _m_takes_p(p.m)):
@@ -634,7 +653,7 @@ class Interpreter:
         if "q" in w and not (motion in (50, 730, 830) or (p.m.get(6) and p.m[6][0] == 61)
                              or (p.g.get(13) and p.g[13][0] == 640) or m19 or m66):
             raise BlockError(w["q"].column, "Q word with no G code that uses it")
-        if "l" in w and not (cycle or g0code == 100 or m66):
+        if "l" in w and not (cycle or g0code == 100 or m66 or motion == 52):
             raise BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
         if "h" in w and not (p.g.get(8) and p.g[8][0] in (430, 432)):
             raise BlockError(w["h"].column, "H word with no G43 to use it")
@@ -706,6 +725,8 @@ class Interpreter:
                     st.g92[i] = st.pos[i] + st.g92[i] - v
                     st.pos[i] = v
             st.g92_saved = list(st.g92)
+        elif code == 53:
+            nurbs_end(self, col)
         elif code == 520:
             # G52 (LinuxCNC 2.9): the given values become the G92-style offsets, in G90
             # and G91 alike; the current point keeps its machine position
@@ -836,6 +857,7 @@ class Interpreter:
         st.incremental = False
         st.inverse_time = False
         self.cc.program_end()
+        nurbs_left_open(self)
         st.spindle = 0
         st.motion = 10
         self.params.reload_offsets()
@@ -885,6 +907,8 @@ class Interpreter:
             st.motion = motion
         elif motion in (50, 51):
             self._spline(motion, col, w, sc)
+        elif motion == 52:
+            nurbs_point(self, col, w, sc)
         elif motion in PROBE_G:
             self._probe(motion, col, w, sc)
         elif motion in (330, 331):
@@ -972,19 +996,10 @@ class Interpreter:
         becomes the cubic with the same points at every parameter (degree elevation)."""
         st = self.state
         name = "G5" if motion == 50 else "G5.1"
-        if st.cutter_comp:
-            raise BlockError(col, f"{name}: cannot convert a spline with cutter radius "
-                             "compensation")
-        if st.inverse_time:
-            # LinuxCNC computes no inverse-time rate for a spline: it runs at whatever
-            # feed rate was last sent, which the program does not say
-            raise BlockError(col, f"{name} in inverse time (G93) has no defined speed in "
-                             "LinuxCNC: use G94")
+        refuse_curve_modes(st, col, name, "a spline", "splines")
         if st.feed == 0.0:
             raise BlockError(col, f"{name} with zero feed rate: give F before the first "
                              "feed move")
-        if st.plane != 0:
-            raise BlockError(col, f"{name}: splines must be in the XY plane (G17)")
         if "z" in w:
             raise BlockError(w["z"].column, f"{name}: splines may not have motion in Z")
         has_i, has_j = "i" in w, "j" in w

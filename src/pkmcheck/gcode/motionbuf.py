@@ -13,6 +13,8 @@ neither the memory nor the time to write a million copies of it is spent.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import numpy.typing as npt
 
@@ -55,6 +57,17 @@ def _same(values: Array, constant: Array) -> bool:
     return bool(np.all((values == constant) | (np.isnan(values) & np.isnan(constant))))
 
 
+def _rows_by_index(rows: Mapping[int, tuple[float, ...]], n: int, width: int) -> Array | None:
+    """An ``(n, width)`` column holding ``rows`` at their motion indices, NaN elsewhere;
+    ``None`` when there are none (the usual case: no memory spent)."""
+    if not rows:
+        return None
+    out = np.full((n, width), np.nan)
+    at = np.fromiter(rows.keys(), np.int64, len(rows))
+    out[at] = np.array(list(rows.values()), dtype=np.float64)
+    return out
+
+
 class MotionBuffer:
     """Growable struct-of-arrays store of motions."""
 
@@ -68,6 +81,8 @@ class MotionBuffer:
         #: the second inner control point of each spline, by motion index (machine mm):
         #: splines are rare, so they widen no row of the general path
         self.controls: dict[int, tuple[float, float, float]] = {}
+        #: the weights of each rational spline (a NURBS piece), by motion index
+        self.weights: dict[int, tuple[float, float, float, float]] = {}
         self._grow(max(capacity, 16))
 
     @property
@@ -121,9 +136,13 @@ class MotionBuffer:
         if len(self.rows) >= 4096:
             self.flush()
 
-    def add_spline(self, row: tuple[float, ...], control: tuple[float, float, float]) -> None:
+    def add_spline(self, row: tuple[float, ...], control: tuple[float, float, float],
+                   weights: tuple[float, float, float, float] | None = None) -> None:
         """One cubic Bézier motion: ``row`` as for :meth:`add` (its centre the first inner
-        control point), ``control`` its second inner control point, machine mm."""
+        control point), ``control`` its second inner control point, machine mm; the
+        ``weights`` of its four control points when it is rational."""
+        if weights is not None:
+            self.weights[self.count] = weights
         self.controls[self.count] = control
         self.add(row)
 
@@ -182,12 +201,9 @@ class MotionBuffer:
         rotated = bool(np.any(rotation != 0.0))
         site = out.pop("call_site")
         called = bool(np.any(site != 0))
-        control: Array | None = None
-        if self.controls:
-            control = np.full((n, 3), np.nan)
-            at = np.fromiter(self.controls.keys(), np.int64, len(self.controls))
-            control[at] = np.array(list(self.controls.values()), dtype=np.float64)
-            self.controls = {}
+        control = _rows_by_index(self.controls, n, 3)
+        weights = _rows_by_index(self.weights, n, 4)
+        self.controls, self.weights = {}, {}
         return Motions(
             kind=out["kind"],  # type: ignore[arg-type]
             start=out["start"],  # type: ignore[arg-type]
@@ -204,4 +220,5 @@ class MotionBuffer:
             call_site=site if called else None,  # type: ignore[arg-type]
             call_stacks=call_stacks if called else ((),),
             control=control,  # type: ignore[arg-type]
+            weights=weights,  # type: ignore[arg-type]
         )

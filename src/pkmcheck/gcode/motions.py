@@ -24,7 +24,8 @@ class MotionKind(IntEnum):
     LINE = 1  #: G1 and feed moves of canned cycles: a straight line
     ARC = 2  #: G2/G3: an exact circle in the plane, possibly helical
     #: G5/G5.1: a cubic Bézier curve in XY at constant Z (G5.1's quadratic raised to the
-    #: cubic of the same curve), control points ``start``, ``center``, ``control``, ``end``
+    #: cubic of the same curve), control points ``start``, ``center``, ``control``, ``end``;
+    #: a piece of a G5.2/G5.3 NURBS curve: a rational cubic, with ``Motions.weights``
     SPLINE = 3
 
 
@@ -101,6 +102,10 @@ class Motions:
     control : (N, 3) float64 or None
         For splines (:attr:`MotionKind.SPLINE`), the second inner control point, mm (NaN
         for other motions); ``None`` when the program has no spline (the usual case).
+    weights : (N, 4) float64 or None
+        For the rational splines (pieces of G5.2/G5.3 NURBS curves), the positive weights
+        of the four control points (NaN rows for the other motions, whose splines are
+        polynomial); ``None`` when no motion is a rational spline (the usual case).
     """
 
     kind: Int8Array
@@ -118,6 +123,7 @@ class Motions:
     call_site: IntArray | None = None
     call_stacks: tuple[tuple[int, ...], ...] = ((),)
     control: FloatArray | None = None
+    weights: FloatArray | None = None
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])

@@ -66,16 +66,17 @@ MAX_MOTIONS_PER_BLOCK = 100_000
 MAX_TURNS = 2**31 - 1
 
 # G codes, as round(10 * value).
-MOTION_G = {0, 10, 20, 30, 50, 51, 330, 331, 382, 383, 384, 385, 730, 800, 810, 820, 830, 840, 850,
-            860, 870, 880, 890}
+MOTION_G = {0, 10, 20, 30, 50, 51, 52, 330, 331, 382, 383, 384, 385, 730, 800, 810, 820, 830,
+            840, 850, 860, 870, 880, 890}
 #: G38.2-G38.5: straight probe moves.
 PROBE_G = frozenset((382, 383, 384, 385))
 CYCLE_G = {730, 810, 820, 830, 840, 850, 860, 870, 880, 890}
 GROUP_OF_G: dict[int, int] = {}
 for _g in (0, 10, 20, 30, 330, 331, 382, 383, 384, 385, 730, 760, 800, 810, 820, 830, 840,
-           850, 860, 870, 880, 890, 50, 51, 52, 53, 740):
+           850, 860, 870, 880, 890, 50, 51, 52, 740):
     GROUP_OF_G[_g] = 1
-for _g in (40, 100, 280, 281, 300, 301, 520, 530, 920, 921, 922, 923):
+# G5.3 ends a NURBS block: group 0 in LinuxCNC (convert_modal_0), not a motion
+for _g in (40, 53, 100, 280, 281, 300, 301, 520, 530, 920, 921, 922, 923):
     GROUP_OF_G[_g] = 0
 for _g in (170, 180, 190, 171, 181, 191):
     GROUP_OF_G[_g] = 2
@@ -108,8 +109,6 @@ for _g in (150, 160):
 _MILL = "this machine is a mill"
 #: G codes pkmcheck refuses (code x 10 -> the reason, said at the code's column).
 UNSUPPORTED_G: dict[int, str] = {
-    52: "G5.2 NURBS blocks are not supported",
-    53: "G5.3 NURBS blocks are not supported",
     70: f"G7 lathe diameter mode: {_MILL}",
     80: f"G8 lathe radius mode: {_MILL}",
     700: f"G70 lathe cycle (finishing): {_MILL}",

@@ -64,6 +64,11 @@ def _bad_rows(motions: Motions, length: FloatArray | None, feeds: FloatArray | N
         if sp.size:
             bad[sp] |= _rows_not_finite(motions.center[sp]) | _rows_not_finite(
                 motions.control[sp])
+    if motions.weights is not None:  # a NURBS piece's weights (NaN: a polynomial spline)
+        rat = indices(np.isfinite(motions.weights[:, 0]))
+        if rat.size:
+            bad[rat] |= _rows_not_finite(motions.weights[rat]) | (
+                motions.weights[rat] <= 0.0).any(axis=1)
     # NaN means "no feed known" (no speed check); an infinite feed is an overflow
     for column in (motions.feed, motions.inverse_time):
         if not _no_inf(column):

@@ -241,6 +241,7 @@ def extent_of(paths: Paths) -> Extent | None:
             None if sub.c1 is None else machine_to_program(motions, arc, sub.c1),
             None if sub.c2 is None else machine_to_program(motions, arc, sub.c2),
             sub.spline,
+            sub.weights,
         )
         rg = family_ranges(
             Family.of(prog, np.eye(3), np.zeros(3)),
