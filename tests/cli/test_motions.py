@@ -23,6 +23,26 @@ def test_motions_json_lines(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
                        "center": [0.0, 0.0, 0.0], "direction": "ccw", "turns": 0}
 
 
+def test_nurbs_pieces_listed_with_weights(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """The quarter circle (10, 0), (10, 10), (0, 10), weights 1, w = √2/2, 1 (order 3): one
+    piece, the quadratic raised to a cubic in homogeneous coordinates: inner points
+    (P0 + 2w Q)/3 and (2w Q + P2)/3 of weight (1 + 2w)/3, projected; the end weights 1
+    are the largest."""
+    prog = tmp_path / "p.nc"
+    w = math.sqrt(0.5)
+    prog.write_text(f"G21 F100\nG0 X10\nG5.2 X10 Y10 P{w!r}\nX0 Y10 P1\nG5.3\nM2\n")
+    assert main(["motions", str(prog)]) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["kind"] for r in rows] == ["rapid", "spline"]
+    piece = rows[1]
+    assert piece["line"] == 4 and piece["end"] == [0.0, 10.0, 0.0]
+    inner = (1 + 2 * w) / 3
+    y1 = 2 * w * 10 / 3 / inner
+    assert piece["controls"] == [[10.0, round(y1, 6), 0.0], [round(y1, 6), 10.0, 0.0]]
+    assert piece["weights"] == [1.0, round(inner, 12), round(inner, 12), 1.0]
+
+
 def test_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     prog = tmp_path / "p.nc"
     prog.write_text("G21 F100\nG0 X10\nG3 X10 Y0 I-10 J0\nG1 Y5\nM2\n")

@@ -65,6 +65,9 @@ def motion_records(motions: Motions) -> list[dict[str, Any]]:
         elif k == MotionKind.SPLINE and motions.control is not None:
             # the cubic Bézier's inner control points (G5.1's raised to a cubic)
             rec["controls"] = [center[i], np.round(motions.control[i], 6).tolist()]
+            if motions.weights is not None and not math.isnan(motions.weights[i, 0]):
+                # a piece of a G5.2/G5.3 NURBS: the rational cubic's four weights
+                rec["weights"] = np.round(motions.weights[i], 12).tolist()
         out.append(rec)
     return out
 
