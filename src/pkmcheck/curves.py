@@ -28,6 +28,9 @@ Every motion of :class:`~pkmcheck.gcode.motions.Motions` is written, for ``s ∈
   joint speeds use bounds of ``|M'|`` over each piece (:func:`bezier_speed_bounds`). A
   linear functional of a spline is a cubic whose Bernstein coefficients are its values
   at the control points; :func:`family_ranges` gives its exact range on a piece.
+- pieces of NURBS (G5.2/G5.3): rational cubics ``M(s) = Σ w_k B_k P_k / Σ w_k B_k``, the
+  same control points with the weights :attr:`Curves.weights`; a linear functional is a
+  ratio of cubics, enclosed on a piece by :func:`pkmcheck.rational.rational_ranges`.
 
 Any quantity that is an affine function of ``M`` (a coordinate, the signed distance
 ``n_i`` of the table point to rail ``i``, its abscissa ``t_i`` along the rail) is then of

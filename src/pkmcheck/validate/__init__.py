@@ -3,8 +3,8 @@
 What is checked
 ---------------
 For every motion (rapids and canned-cycle moves included), the *whole continuum* of its
-exact curve (:mod:`pkmcheck.curves`: lines, circles, helices, cubic Bézier splines, never
-chords or samples) is mapped to
+exact curve (:mod:`pkmcheck.curves`: lines, circles, helices, cubic Bézier splines and
+the rational cubic pieces of NURBS, never chords or samples) is mapped to
 the mechanism: machine coordinates ``M = program + work offset``, table point
 ``P = table_origin − (X, Y)`` (``carrier: table``) or ``+ (X, Y)`` (``carrier: tool``),
 ``ρ_3 = z = M_z``. With, for leg ``i``, ``ν_i = n_i / L_i = u_i × (P − O_i) / L_i`` and
@@ -47,12 +47,18 @@ margin is computed:
 - ``ν_i``, ``t_i``, ``z`` and their s-derivatives: exact ranges along lines (affine in
   ``s``) and splines (cubic in ``s``: the ends and the roots of the quadratic
   derivative); along arcs the intersection of the natural enclosure and the mean-value
-  form (:func:`pkmcheck.curves.family_ranges`). Splines take the arcs' path everywhere
-  else (natural ∩ mean-value forms of ``ρ``, no line shortcut), their joint speeds
-  divided by bounds of ``|M'|`` over the piece (the lower bound for the lower margin,
-  the upper for the upper), their floor measured with ``3 max|P_{k+1} − P_k|`` mm of
-  path per unit of ``s``; the compiled enclosures are not used for a problem holding a
-  spline;
+  form (:func:`pkmcheck.curves.family_ranges`). Along the rational pieces of NURBS
+  (``F/W``, cubics ``F`` and ``W``) each of them and its first two derivatives is a
+  ratio of polynomials whose denominator, a power of ``W``, has positive Bernstein
+  coefficients on the piece: the enclosure is the least and greatest ratio of the
+  Bernstein coefficients on the piece (a weighted mean of them), intersected with the
+  mean-value form (:func:`pkmcheck.rational.rational_ranges`). Splines take the arcs'
+  path everywhere else (natural ∩ mean-value forms of ``ρ``, no line shortcut), their
+  joint speeds divided by bounds of ``|M'|`` over the piece (the lower bound for the
+  lower margin, the upper for the upper), their floor measured with
+  ``3 max|P_{k+1} − P_k|`` mm of path per unit of ``s`` (on a rational piece, the norm of
+  the coordinates' derivative enclosures over the whole piece); the compiled
+  enclosures are not used for a problem holding a spline;
 - ``ρ_i`` along lines: the exact range, from the closed-form critical point of
   ``ρ_i(s) = a + b s − σ √(L² − (c + d s)²)`` (at ``n* = −σ sgn(t'n') |t'| L / ℓ_P``)
   and, where the piece leaves the reach, the value ``t_i`` at ``|ν_i| = 1`` (ν is clipped
