@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
-from pkmcheck.nurbs import knot_vector, nurbs_points
+from pkmcheck.nurbs import knot_vector, nurbs_pieces, nurbs_points
 from tests.support.rs274 import (
     check_against_rs274,
     feature_machine,
@@ -77,6 +79,45 @@ def test_pieces_are_the_nurbs_curve() -> None:
     plain = interpret(text.replace("P2", "P1").replace("P0.5", "P1").replace("P3", "P1"),
                       ISO).motions
     assert plain.weights is None and plain.control is not None
+
+
+@settings(max_examples=60, deadline=None)
+@given(order=st.sampled_from([3, 4]), extra=st.integers(0, 6), seed=st.integers(0, 2**32 - 1))
+def test_pieces_property(order: int, extra: int, seed: int) -> None:
+    """Any NURBS of order 3 or 4: its pieces are its curve (at knot parameters j + s),
+    join end to start, begin and end at the first and last control points, and stay in
+    the convex hull of the control points they depend on (positive weights)."""
+    rng = np.random.default_rng(seed)
+    count = order + extra
+    pts = rng.uniform(-100.0, 100.0, (count, 2))
+    w = 10 ** rng.uniform(-1.0, 1.0, count)
+    pieces = nurbs_pieces(pts, w, order)
+    assert pieces.points.shape == (count - order + 1, 4, 2)
+    assert np.all(pieces.weights > 0)
+    np.testing.assert_array_equal(pieces.points[0, 0], pts[0])
+    np.testing.assert_array_equal(pieces.points[-1, 3], pts[-1])
+    np.testing.assert_array_equal(pieces.points[1:, 0], pieces.points[:-1, 3])
+    s = np.linspace(0.0, 1.0, 33)
+    bern = np.stack([(1 - s) ** 3, 3 * s * (1 - s) ** 2, 3 * s**2 * (1 - s), s**3], axis=1)
+    for j in range(pieces.last.size):
+        wb = bern * pieces.weights[j]
+        mine = (wb @ pieces.points[j]) / wb.sum(axis=1)[:, None]
+        np.testing.assert_allclose(mine, nurbs_points(pts, w, order, j + s), atol=1e-9)
+        # inside the bounding box of the control points it depends on
+        near = pts[pieces.last[j] - order + 1 : pieces.last[j] + 1]
+        assert np.all(mine >= near.min(axis=0) - 1e-9)
+        assert np.all(mine <= near.max(axis=0) + 1e-9)
+
+
+def test_an_unknown_code_inside_a_block_is_refused_and_the_block_goes_on() -> None:
+    """A line of one unknown code changes nothing LinuxCNC's block holds: the block reads
+    on and makes its curve, the line is refused with its position."""
+    text = "G21 F100\nG5.2 X1 Y1 P1\nG13\nX2 Y0 P1\nG5.3\nM2\n"
+    got = interpret(text, ISO, partial=True)
+    assert [(d.line, d.column) for d in got.refused] == [(3, 1)]
+    whole = interpret(text.replace("G13\n", "\n"), ISO)
+    np.testing.assert_array_equal(got.motions.end, whole.motions.end)
+    assert got.motions.kind.tolist() == [3]
 
 
 def test_incremental_points_are_relative_to_the_block_start() -> None:

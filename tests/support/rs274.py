@@ -253,9 +253,10 @@ def parse_output(out: str) -> Rs274Result:
             if name == "STRAIGHT_PROBE" and res.first_probe is None:
                 res.first_probe = len(res.kind) - 1
         elif name == "NURBS_FEED":
-            # rs274 prints a spline's order only (3: G5.1, 4: G5), not its points: the
-            # end is unknown here (NaN, not compared); a DEBUG of #5420-#5422 after it
-            # prints where it ended (res.messages); the order is kept in ``turns``
+            # rs274 prints the number of control points only (3: G5.1, 4: G5, that of a
+            # G5.2 block at its G5.3), not the points: the end is unknown here (NaN, not
+            # compared); a DEBUG of #5420-#5422 after it prints where it ended
+            # (res.messages); the count is kept in ``turns``
             res.kind.append(3)
             res.end.append((math.nan, math.nan, math.nan))
             res.center.append((math.nan, math.nan, math.nan))

@@ -151,7 +151,7 @@ def nurbs_end(it: Interpreter, col: int) -> None:
         raise BlockError(col, "G5.3: cannot make a NURBS with 0 feedrate (give F)")
     sc = st.scale
     z = st.pos[2]
-    start_m = it._start(st.to_machine(st.pos))
+    here = st.to_machine(st.pos)
     last = [pts[-1].x * sc, pts[-1].y * sc, z]
     end_m = st.to_machine(last)
     # program -> machine is affine in XY: its origin and axes, for every point at once
@@ -161,10 +161,13 @@ def nurbs_end(it: Interpreter, col: int) -> None:
     prog = np.array([(p.x * sc, p.y * sc) for p in pts])
     mach = o[None, :2] + prog[:, :1] * ex[None, :2] + prog[:, 1:] * ey[None, :2]
     first = st.to_machine([prog[0, 0], prog[0, 1], z])
-    if math.dist(first[:2], start_m[:2]) > 1e-9 * max(1.0, math.hypot(*start_m[:2])):
+    if math.dist(first[:2], here[:2]) > 1e-9 * max(1.0, math.hypot(*here[:2])):
         raise BlockError(col, "G5.3: the coordinate system or units changed inside the NURBS "
                          "block, so its first control point is not where the tool is "
                          "(LinuxCNC would start the curve away from it)")
+    # after G40 the tool is still at its compensated point: the curve starts there, as a
+    # G5 does (:meth:`Interpreter._start`)
+    start_m = it._start(here)
     mach[0] = start_m[:2]
     mach[-1] = end_m[:2]
     weights = np.array([p.weight for p in pts])

@@ -101,10 +101,11 @@ def _effect_known(text: str) -> bool:
     aside) and that word names no code pkmcheck knows: an unknown G code (``G13``), an
     unknown or user M code (``M123``). Such a line is refused while it is read, before
     anything of it runs, and a code pkmcheck does not know moves nothing it models. A
-    known code refused (``G8``, ``G5.2``: a mode the lines after it are written for, an
-    ``F``, a ``T``), an axis word (the motion it asks for is not made, and the next one
-    would start elsewhere), a second word (its effect is lost with the line: ``G18 G8``),
-    the language (parameters set) or text that cannot be read: the effect is not known.
+    known code refused (``G8``: a mode the lines after it are written for; an ``F``, a
+    ``T``), an axis word (the motion it asks for is not made, and the next one would start
+    elsewhere; in a G5.2 block, a control point lost), a second word (its effect is lost
+    with the line: ``G18 G8``), the language (parameters set) or text that cannot be
+    read: the effect is not known.
     """
     block = lex_line(read_text(text)[0], 1, [])
     if block is None or block.language:
