@@ -592,13 +592,19 @@ _GL_PARTS = 8
 
 
 @functools.cache
-def _length_rule() -> tuple[FloatArray, FloatArray]:
-    """Nodes ``(128,)`` in [0, 1] and weights of the splines' length rule (made when a
+def _length_rule(parts: int = _GL_PARTS) -> tuple[FloatArray, FloatArray]:
+    """Nodes ``(16 parts,)`` in [0, 1] and weights of the splines' length rule (made when a
     spline is first measured: a program without splines does not load numpy.polynomial)."""
     x, w = np.polynomial.legendre.leggauss(16)
     x, w = (x + 1.0) / 2.0, w / 2.0
-    u = ((np.arange(_GL_PARTS)[:, None] + x[None, :]) / _GL_PARTS).ravel()
-    return u, np.tile(w, _GL_PARTS) / _GL_PARTS
+    u = ((np.arange(parts)[:, None] + x[None, :]) / parts).ravel()
+    return u, np.tile(w, parts) / parts
+
+
+#: Parts of the rule on a rational piece: its speed, a ratio, varies far more than a
+#: polynomial's where the weights differ (weights 0.1 to 10: 8 parts err by 1e-4 mm on
+#: 120 mm, 64 parts by 1e-9 mm).
+_GL_PARTS_RATIONAL = 64
 
 Controls = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 
@@ -658,26 +664,30 @@ def bezier_lengths(ctrl: Controls, s: FloatArray, weights: FloatArray | None = N
     ``∫₀ˢ |M'(u)| du`` by 16-point Gauss-Legendre on each of 8 equal parts: the speed is
     the square root of a quartic, smooth wherever it does not vanish, so the rule is
     accurate to far below a µm on any spline a program writes; where the speed vanishes,
-    at a cusp, a few digits below the length. A length sets times, the summary's length
+    at a cusp, a few digits below the length. A rational piece takes 64 parts
+    (:data:`_GL_PARTS_RATIONAL`). A length sets times, the summary's length
     and the fraction of the length the report gives, never a check's margin.
     """
     u, w = _length_rule()
     k = s.shape[0]
     su = (s[:, None] * u[None, :]).ravel()
     rep = [np.repeat(c, u.size, axis=0) for c in ctrl]
-    der = bezier_derivatives((rep[0], rep[1], rep[2], rep[3]), su)
-    if weights is not None:
-        r = indices(np.repeat(np.isfinite(weights[:, 0]), u.size))
-        if r.size:
-            from pkmcheck.rational import rational_derivatives
-
-            wr = np.repeat(weights, u.size, axis=0)[r]
-            der[r] = rational_derivatives((rep[0][r], rep[1][r], rep[2][r], rep[3][r]), wr, su[r])
-    speed = np.sqrt((der**2).sum(1))
+    speed = np.sqrt((bezier_derivatives((rep[0], rep[1], rep[2], rep[3]), su) ** 2).sum(1))
     # a row-wise sum, not a matrix product: the same doubles whatever the number of
     # rows (BLAS changes its summation order with the shape), so that a subset's curves
     # are the subset of all the curves, bit for bit
     out: FloatArray = s * (speed.reshape(k, u.size) * w[None, :]).sum(axis=1)
+    r = indices(np.isfinite(weights[:, 0])) if weights is not None else s[:0].astype(np.int64)
+    if r.size and weights is not None:
+        from pkmcheck.rational import rational_derivatives
+
+        u, w = _length_rule(_GL_PARTS_RATIONAL)
+        su = (s[r, None] * u[None, :]).ravel()
+        rr = [np.repeat(c[r], u.size, axis=0) for c in ctrl]
+        der = rational_derivatives((rr[0], rr[1], rr[2], rr[3]),
+                                   np.repeat(weights[r], u.size, axis=0), su)
+        speed = np.sqrt((der**2).sum(1))
+        out[r] = s[r] * (speed.reshape(r.size, u.size) * w[None, :]).sum(axis=1)
     return out
 
 

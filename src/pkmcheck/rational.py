@@ -165,6 +165,13 @@ def _ratio_hull(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArra
     return lo, hi
 
 
+def _spread(h: FloatArray, dmax: FloatArray) -> FloatArray:
+    """``h · dmax``, the mean-value form's half-width: 0 on a piece of no width even where
+    the derivative bound is infinite (a point's range is its value)."""
+    out: FloatArray = np.where(h > 0.0, h * dmax, 0.0)
+    return out
+
+
 def rational_ranges(c: Coeffs, w: FloatArray, t0: FloatArray, t1: FloatArray, second: bool
                     ) -> tuple[FloatArray, ...]:
     """Enclosures of ``f = F/W`` (a linear functional of rational cubics), ``f'`` and
@@ -209,14 +216,14 @@ def rational_ranges(c: Coeffs, w: FloatArray, t0: FloatArray, t1: FloatArray, se
                                    _on_interval(W3, t0, t1)[None])
         # f' by the mean-value form too
         em = (_bern_der(hom, sm[None, :]) - fm * _bern_der(wc, sm)) / _bern(wc, sm)
-        dd = np.maximum(np.abs(d2_lo), np.abs(d2_hi))
-        d_lo = np.maximum(d_lo, em - h * dd)
-        d_hi = np.minimum(d_hi, em + h * dd)
+        hd = _spread(h, np.maximum(np.abs(d2_lo), np.abs(d2_hi)))
+        d_lo = np.maximum(d_lo, em - hd)
+        d_hi = np.minimum(d_hi, em + hd)
     else:
         d2_lo = d2_hi = np.zeros(v0.shape)
-    dmax = np.maximum(np.abs(d_lo), np.abs(d_hi))
-    lo = np.maximum(lo, fm - h * dmax)
-    hi = np.minimum(hi, fm + h * dmax)
+    hd = _spread(h, np.maximum(np.abs(d_lo), np.abs(d_hi)))
+    lo = np.maximum(lo, fm - hd)
+    hi = np.minimum(hi, fm + hd)
     # the end values belong to the range: keep them inside it despite rounding
     lo = np.minimum(lo, np.minimum(v0, v1))
     hi = np.maximum(hi, np.maximum(v0, v1))

@@ -205,3 +205,38 @@ def test_trajectory_exports_and_picture_follow_the_nurbs() -> None:
     from pkmcheck.plot.program import program_figure
 
     assert program_figure(report, program).axes
+
+
+@pytest.mark.parametrize("build_all_up_to", [0, 4096])
+def test_curves_of_a_subset_with_rational_pieces(build_all_up_to: int,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """The curves of some motions, rational and polynomial splines among lines, equal the
+    subset of all the curves, built for the subset or taken from all (NaN weights on the
+    polynomial splines and the lines), lengths bit for bit."""
+    import pkmcheck.curves
+    from pkmcheck.curves import Paths, curves_from_motions, path_lengths
+
+    monkeypatch.setattr(pkmcheck.curves, "_BUILD_ALL_UP_TO", build_all_up_to)
+    rows: list[dict[str, object]] = []
+    for j in range(30):
+        row = random_piece(np.random.default_rng([11, j]))
+        if j % 3 == 0:
+            row = {"kind": MotionKind.LINE, "start": row["start"], "end": row["end"]}
+        elif j % 3 == 1:
+            row = {k: v for k, v in row.items() if k != "weights"}  # a polynomial spline
+        rows.append(row)
+    m = make_motions(rows)
+    full = curves_from_motions(m)
+    assert full.weights is not None
+    assert int(np.isfinite(full.weights[:, 0]).sum()) == 10
+    np.testing.assert_array_equal(path_lengths(m), full.length)
+    which = np.random.default_rng(5).permutation(len(m))[:17]
+    part = Paths.of(m).curves(which)
+    for name in full.__dataclass_fields__:
+        got, want = getattr(part, name), getattr(full, name)
+        np.testing.assert_array_equal(got, want[which], err_msg=name)
+    # a rational piece's length is its curve's
+    k = int(np.flatnonzero(np.isfinite(full.weights[:, 0]))[0])
+    dense = curve(m, k, np.linspace(0.0, 1.0, 400_001))
+    assert full.length[k] == pytest.approx(
+        float(np.linalg.norm(np.diff(dense, axis=0), axis=1).sum()), rel=1e-7)
