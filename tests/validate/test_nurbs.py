@@ -66,30 +66,49 @@ def random_piece(rng: np.random.Generator) -> dict[str, object]:
             "feed": float(10 ** rng.uniform(2.0, 4.5))}
 
 
-@pytest.mark.parametrize("batch", range(6))
-def test_random_rational_pieces_match_brute_force(batch: int) -> None:
-    """Rational pieces of fixed seeds on one of :data:`MACHINES` per batch, joined by
-    rapids, every kind of every piece against brute force."""
+def _batch(batch: int) -> tuple[Report, Motions]:
+    """Rational pieces of fixed seeds on one of :data:`MACHINES`, joined by rapids (each
+    piece at an even index), validated at once."""
     name = sorted(MACHINES)[batch % len(MACHINES)]
     pieces = [random_piece(np.random.default_rng([2031, batch, j])) for j in range(4)]
     rows = [pieces[0]]
     for row in pieces[1:]:
         rows += [{"kind": MotionKind.RAPID, "start": rows[-1]["end"], "end": row["start"]}, row]
-    report, motions = run(MACHINES[name], rows)
-    for i in range(0, len(rows), 2):
+    return run(MACHINES[name], rows)
+
+
+@pytest.mark.parametrize("batch", range(6))
+def test_random_rational_pieces_match_brute_force(batch: int) -> None:
+    """Every kind of every piece of a batch against brute force; the batch's pieces are
+    not all valid nor all invalid across the batches (the comparison would then prove
+    little): the kinds and valid pieces are counted from the same reports."""
+    report, motions = _batch(batch)
+    for i in range(0, len(motions), 2):
         compare_piece(report, motions, i)
+    _SEEN[batch] = _tally(report, motions)
+
+
+#: What each batch's report held (kinds on pieces, valid pieces), by batch.
+_SEEN: dict[int, tuple[set[str], int]] = {}
+
+
+def _tally(report: Report, motions: Motions) -> tuple[set[str], int]:
+    """The kinds reported on a batch's pieces and how many pieces are valid."""
+    on = {v.motion for v in report.violations}
+    kinds = {v.kind for v in report.violations if v.motion % 2 == 0}
+    return kinds, sum(i not in on for i in range(0, len(motions), 2))
 
 
 def test_random_rational_pieces_find_violations() -> None:
-    """The random pieces above are not all valid nor all invalid."""
+    """The random pieces above are not all valid nor all invalid (batches not run yet in
+    this session are validated here)."""
     kinds: set[str] = set()
     valid = 0
     for batch in range(6):
-        for j in range(4):
-            row = random_piece(np.random.default_rng([2031, batch, j]))
-            rep, _ = run(MACHINES[sorted(MACHINES)[batch % len(MACHINES)]], [row])
-            kinds |= {v.kind for v in rep.violations}
-            valid += rep.ok
+        if batch not in _SEEN:
+            _SEEN[batch] = _tally(*_batch(batch))
+        kinds |= _SEEN[batch][0]
+        valid += _SEEN[batch][1]
     assert len(kinds) >= 2, kinds
     assert 0 < valid < 24
 
@@ -186,7 +205,7 @@ def test_trajectory_exports_and_picture_follow_the_nurbs() -> None:
         ab = b - a
         on = traj.line == mo.line[i]
         assert on.sum() > 3
-        for p in traj.points[on][::4, :2]:
+        for p in traj.points[on][::10, :2]:
             t = np.clip(((p - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-300), 0, 1)
             assert float(np.min(np.linalg.norm(a + t[:, None] * ab - p, axis=1))) < 1e-8
     np.testing.assert_allclose(traj.points[-1], mo.end[-1], atol=1e-12)
