@@ -4,9 +4,10 @@ rs274 prints a NURBS as one ``NURBS_FEED(count, ...)`` on the G5.3 line, the num
 control points and no point: the differential tests compare, per block, that count and
 line, the other motions' kinds and lines, and through ``(DEBUG,#5420 #5421 #5422)`` where
 each block ended. pkmcheck makes ``count − order + 1`` rational cubic pieces of a block;
-their curve is held to the NURBS definition (Cox-de Boor on LinuxCNC's knot vector) and to
-closed forms (a weighted quadratic that is a circle). Programs rs274 rejects must be
-rejected on the same line.
+their curve is held to LinuxCNC's own evaluation of it (the points its preview
+interpreter, the ``gcode`` module, feeds through: :mod:`tests.support.preview`), to the
+NURBS definition (Cox-de Boor on LinuxCNC's knot vector) and to closed forms (a weighted
+quadratic that is a circle). Programs rs274 rejects must be rejected on the same line.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.nurbs import knot_vector, nurbs_pieces, nurbs_points
+from tests.support.preview import preview_feeds, require_preview
 from tests.support.rs274 import (
     check_against_rs274,
     feature_machine,
@@ -190,6 +192,45 @@ def test_nurbs_match_rs274(case: int) -> None:
     back = np.stack([np.cos(th) * d[:, 0] + np.sin(th) * d[:, 1],
                      -np.sin(th) * d[:, 0] + np.cos(th) * d[:, 1], d[:, 2]], axis=1) / unit
     np.testing.assert_allclose(back, ends, atol=2e-6)
+
+
+#: (program, block): G5.2 blocks of orders 3 and 4 with unequal weights, the G5.3 line
+PREVIEW_PROGRAMS = [
+    "G21 G90 F600\nG0 X1 Y1\nG5.2 X5 Y1 P1 L4\nX5 Y5 P2\nX1 Y5 P1\nX3 Y8 P1\nG5.3\nM2\n",
+    "G21 G90 F300\nG1 X2 Y2\nG5.2 P2\nX8 Y4 P1\nX9 Y9 P.5\nX12 Y7 P4\nX13 Y1 P1\n"
+    "X15 Y5 P.2\nG5.3\nM2\n",
+]
+
+
+@pytest.mark.parametrize("program", PREVIEW_PROGRAMS, ids=["order4", "order3"])
+def test_nurbs_points_are_linuxcncs(program: str) -> None:
+    """LinuxCNC's own evaluation of the curve (its preview interpreter's straight feeds
+    through points at knot parameters u = i·u_max/div, accumulated as it accumulates
+    them, on the G5.3 line) lies on pkmcheck's pieces at those parameters, to 1e-9 mm: the
+    knot vector, the order, the weights and the decomposition are LinuxCNC's."""
+    require_preview()
+    moves = preview_feeds(program)
+    mine = interpret(program, ISO).motions
+    pieces = np.flatnonzero(mine.kind == 3)
+    lines = program.split("\n")
+    # the start point and one per X Y
+    count = 1 + sum(1 for text in lines if text.startswith(("G5.2 X", "X")))
+    order = 4 if "L4" in program else 3
+    g53 = lines.index("G5.3") + 1
+    feeds = np.array([(x, y) for kind, line, x, y, _z in moves if kind == "feed" and
+                      line == g53])
+    umax = count - order + 1
+    div = count * 15
+    u, us = 0.0, []
+    while u + umax / div < umax:  # NURBS_FEED's loop, in the same doubles
+        us.append(u + umax / div)
+        u = u + umax / div
+    assert feeds.shape == (len(us) + 1, 2)
+    ua = np.array(us)
+    j = np.minimum(np.floor(ua).astype(np.int64), umax - 1)
+    pts = curves_from_motions(mine).points(pieces[j], ua - j)[:, :2]
+    np.testing.assert_allclose(pts, feeds[:-1], atol=1e-9)
+    np.testing.assert_allclose(mine.end[pieces[-1], :2], feeds[-1], atol=1e-12)
 
 
 NURBS_ERRORS = [
