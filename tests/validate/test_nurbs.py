@@ -259,3 +259,28 @@ def test_curves_of_a_subset_with_rational_pieces(build_all_up_to: int,
     dense = curve(m, k, np.linspace(0.0, 1.0, 400_001))
     assert full.length[k] == pytest.approx(
         float(np.linalg.norm(np.diff(dense, axis=0), axis=1).sum()), rel=1e-7)
+
+
+def test_a_nurbs_program_placed_by_fit_is_the_program_run_there() -> None:
+    """``fit`` turns and moves the motions of a NURBS program (a rational curve is turned
+    and moved with its control points, its weights kept): its report at the placement it
+    finds is the report of the program run with that placement's G10 line."""
+    from pkmcheck.fit import fit_program
+    from pkmcheck.kinematics import preset
+
+    machine = preset("isotropic")
+    # the inner points' weight 5 pulls the curve out to the joints' extremes (the same
+    # points with weights 1 leave ρ_1 8 mm short of them)
+    text = "G21 G90 F600\nG0 X370 Y40\nG5.2 X370 Y140 P5 L4\nX270 Y140 P5\nX270 Y40 P1\nG5.3\nM2\n"
+    assert not validate_program(interpret(text, machine), machine).ok
+    res = fit_program(text.encode(), machine, rotate=True)
+    assert res.fits and res.report.ok and res.gcode is not None
+    again = interpret(res.gcode + "\n" + text, machine)
+    assert again.motions.weights is not None
+    report = validate_program(again, machine)
+    assert report.ok
+    # the same joint ranges (the G10 line rounds the offset to 1 µm, the angle to 0.001°)
+    ours, theirs = report.summary.joints, res.report.summary.joints
+    assert ours is not None and theirs is not None
+    for joint in ("rho1", "rho2"):
+        np.testing.assert_allclose(ours[joint], theirs[joint], atol=5e-3)
