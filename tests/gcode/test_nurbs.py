@@ -183,6 +183,10 @@ def test_nurbs_match_rs274(case: int) -> None:
         else:
             expanded.append(k)
     assert mine.kind.tolist() == expanded
+    # the feed in force at G5.3 (a feed written inside the block included)
+    feeds = [f for k, f, ln in zip(ref.kind, ref.feed, ref.line, strict=True)
+             if k == 3 and ln in g53]
+    np.testing.assert_allclose(mine.feed[last], feeds, rtol=1e-9)
     # where each block ended, in program coordinates and units
     ends = _debug_ends(ref.messages)
     assert ends.shape == (len(blocks), 3)
