@@ -14,6 +14,8 @@ guessing::
     │   │                          (.limit: the limit, .setting: what sets it)
     │   └── InputFileError         a file named on the command line that cannot be read
     │                              as one (.path: the file as the user named it)
+    ├── ClusterError               a Dask scheduler that cannot be reached, or a local
+    │                              cluster that cannot start (.address)
     └── SourceError                text with a position: .diagnostics, each with
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
@@ -42,6 +44,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BudgetError",
+    "ClusterError",
     "Diagnostic",
     "GcodeError",
     "InputFileError",
@@ -172,6 +175,25 @@ class InputFileError(OptionError):
 
     def __str__(self) -> str:
         return f"{self.path}: {self.detail}"
+
+
+class ClusterError(PkmcheckError):
+    """A Dask scheduler that cannot be reached within the time allowed, or a cluster of
+    worker processes on this host that cannot be started.
+
+    Parameters
+    ----------
+    address
+        The scheduler's address as the user gave it (``"tcp://10.0.0.5:8786"``), or
+        ``"local cluster"`` for the one started on this host.
+    message
+        What went wrong and what was expected.
+    """
+
+    def __init__(self, address: str, message: str) -> None:
+        self.address = address
+        super().__init__(f"scheduler {address}: {message}")
+        self.detail = message
 
 
 class Diagnostic(NamedTuple):

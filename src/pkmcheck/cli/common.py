@@ -103,14 +103,20 @@ def _positive_count(text: str) -> int:
     return value
 
 
-def add_vector_option(parser: argparse.ArgumentParser, flag: str, help: str) -> None:
-    """An ``X,Y,Z`` option, parsed by :func:`parse_vector`.
+def add_vector_option(parser: argparse.ArgumentParser, flag: str, help: str, *,
+                      repeatable: bool = False) -> None:
+    """An ``X,Y,Z`` option, parsed by :func:`parse_vector` (``repeatable``: a list of
+    every value given, empty by default).
 
     Its value may start with a minus sign (``--offset -10,0,0``): :func:`join_vector_values`
     joins it to the flag before argparse sees it.
     """
     _VECTOR_FLAGS.add(flag)
-    parser.add_argument(flag, metavar=VECTOR_METAVAR, help=help)
+    if repeatable:
+        parser.add_argument(flag, metavar=VECTOR_METAVAR, help=help, action="append",
+                            default=[])
+    else:
+        parser.add_argument(flag, metavar=VECTOR_METAVAR, help=help)
 
 
 def join_vector_values(argv: Sequence[str]) -> list[str]:
