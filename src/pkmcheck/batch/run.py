@@ -22,7 +22,7 @@ import hashlib
 import os
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -322,7 +322,10 @@ def run_batch(client: distributed.Client, pairs: Sequence[Pair], out: Path, *,
         if pair.problem:
             rows[i] = _row(pair, "unreadable", message=pair.problem)
         elif pair.key in done:
-            rows[i] = done[pair.key]
+            # the same key, so the same report; the names as this batch gives them (an
+            # offset equal to the machine's own G54 resolves to the same machine)
+            rows[i] = replace(done[pair.key], program=pair.program,
+                              machine=pair.machine.spec, offset=offset_text(pair.offset))
         else:
             todo.append(i)
     skipped = sum(pairs[i].key in done for i in rows)
