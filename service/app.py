@@ -14,6 +14,7 @@ import tempfile
 import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from pathlib import Path
 from types import FrameType
 
 import anyio
@@ -24,6 +25,7 @@ from fastapi.staticfiles import StaticFiles
 import pkmcheck
 
 from . import jobs, openapi, problems
+from .batches import BatchRunner, open_store
 from .catalog import MachineCatalog
 from .deps import ApiKeyDep, Services
 from .guard import SiteGuardMiddleware
@@ -35,7 +37,7 @@ from .middleware import (
     RouteTemplates,
 )
 from .pool import WorkerPool
-from .routes import health, kinematics, machines, programs, web
+from .routes import batch, health, kinematics, machines, programs, web
 from .settings import Settings, get_settings
 
 __all__ = ["create_app"]
@@ -100,8 +102,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             initializer=jobs.init_worker,
             init_arg=config,
         )
+        # the batches accepted before a restart resume (a thread of this process)
+        store = open_store(settings.batch_store,
+                           Path(settings.spool_dir or tempfile.gettempdir()))
+        batches = BatchRunner(store, settings.batch_scheduler or None, settings.batch_workers)
+        batches.start()
         app.state.services = Services(
-            settings=settings, catalog=catalog, metrics=metrics, pool=pool
+            settings=settings, catalog=catalog, metrics=metrics, pool=pool, batches=batches
         )
         async with anyio.create_task_group() as tg:
             tg.start_soon(pool.start)
@@ -115,6 +122,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             log.info("pkmcheck service shutting down: stopping %d worker processes", pool.size)
+            await anyio.to_thread.run_sync(batches.stop)
             await pool.close()
             shutil.rmtree(spool, ignore_errors=True)
 
@@ -142,6 +150,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     v1.include_router(programs.router)
     v1.include_router(machines.router)
     v1.include_router(kinematics.router)
+    v1.include_router(batch.router)
     app.include_router(v1)
 
     # add_middleware wraps what is already there: the metrics, added last, see the 413s

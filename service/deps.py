@@ -26,6 +26,7 @@ from starlette.formparsers import MultiPartException
 from starlette.requests import ClientDisconnect
 from starlette.responses import Response
 
+from .batches import BatchRunner
 from .catalog import MachineCatalog
 from .jobs import Answer, NotInline, RawProgramInput, validate_job
 from .metrics import Metrics
@@ -97,6 +98,8 @@ class Services:
     catalog: MachineCatalog
     metrics: Metrics
     pool: WorkerPool
+    #: The thread that computes the accepted batches (``POST /v1/batch``).
+    batches: BatchRunner | None = None
     #: Zone JSON and SVG of named machines, computed once each (machines do not change).
     zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
     #: When the last validation ended (monotonic clock, s).

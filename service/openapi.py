@@ -16,6 +16,8 @@ from pydantic.json_schema import models_json_schema
 
 from .problems import Problem
 from .schemas import (
+    BatchForm,
+    BatchRequest,
     FitForm,
     FitRequest,
     ForwardRequest,
@@ -28,6 +30,8 @@ __all__ = ["install", "request_body"]
 
 _REF = "#/components/schemas/{model}"
 _DOCUMENTED: tuple[type[BaseModel], ...] = (
+    BatchRequest,
+    BatchForm,
     ValidateRequest,
     ValidateForm,
     FitRequest,

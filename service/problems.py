@@ -48,6 +48,7 @@ from pkmcheck.errors import (
 __all__ = [
     "PROBLEM_MEDIA_TYPE",
     "BadRequestError",
+    "BatchNotFoundError",
     "BusyError",
     "ClientGoneError",
     "JobTimeoutError",
@@ -219,6 +220,15 @@ class MemoryLimitError(ServiceError):
             "trajectory, a larger tolerance gives fewer points)",
             extra={"field": "program", "limit": limit_mb},
         )
+
+
+class BatchNotFoundError(ServiceError):
+    """404: no batch has this identifier (or the store it was in is not this one)."""
+
+    def __init__(self, batch_id: str) -> None:
+        super().__init__(404, "batch-not-found", f"no batch {batch_id!r}: POST /v1/batch "
+                         "answers with the Location of the one it accepts",
+                         extra={"field": "batch_id"})
 
 
 class ClientGoneError(ServiceError):

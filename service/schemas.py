@@ -18,6 +18,12 @@ from pkmcheck.kinematics.machine import Vec3
 from pkmcheck.pipeline import MAX_TOLERANCE_MM, MIN_TOLERANCE_MM
 
 __all__ = [
+    "BatchAccepted",
+    "BatchForm",
+    "BatchProgram",
+    "BatchRequest",
+    "BatchResult",
+    "BatchStatus",
     "FitForm",
     "FitRequest",
     "ForwardRequest",
@@ -251,3 +257,78 @@ class Readiness(BaseModel):
     start_failures: int = Field(
         description="failed starts in a row since a worker process was last ready"
     )
+
+
+class BatchProgram(_Request):
+    """One program of a batch."""
+
+    name: Annotated[str, Field(min_length=1, max_length=255)] = Field(
+        description="its name: it names its lines in the report (as a file's path does)")
+    text: str = Field(description="the G-code program (LinuxCNC RS274/NGC)")
+
+
+class BatchRequest(_Request):
+    """The JSON body of ``POST /v1/batch``: every program on every machine (at every
+    offset)."""
+
+    programs: Annotated[list[BatchProgram], Field(min_length=1, max_length=10_000)]
+    # (pydantic copies a mutable default for each request)
+    machines: Annotated[list[MachineField], Field(min_length=1, max_length=100)] = [
+        "isotropic"]
+    offsets: Annotated[list[Vec3], Field(max_length=100)] = Field(
+        default_factory=list,
+        description="G54 offsets, machine coordinates, mm, each replacing the machines' "
+        "(none: the machines' own)",
+    )
+
+
+class BatchResult(BaseModel):
+    """The result of one pair (the columns of ``pkmcheck batch``'s results.csv)."""
+
+    program: str
+    machine: str
+    offset: Vec3 | None
+    status: str = Field(description="valid, not_valid, no_motion, refused or failed")
+    ok: bool
+    errors: int | None = None
+    warnings: int | None = None
+    cycle_time_s: float | None = None
+    margin_mm: float | None = None
+    message: str = Field(description="a failing report's headline, or why there is none")
+    report: dict[str, Any] | None = Field(
+        description="the report (the schema Report), as POST /v1/validate answers it")
+
+
+class BatchAccepted(BaseModel):
+    """The answer of ``POST /v1/batch`` (202; its Location is the status)."""
+
+    id: str
+    status: Literal["queued", "running", "done"]
+    pairs: int
+    location: str
+
+
+class BatchStatus(BaseModel):
+    """The answer of ``GET /v1/batch/{id}``."""
+
+    id: str
+    status: Literal["queued", "running", "done"]
+    pairs: int
+    done: int = Field(description="pairs finished")
+    progress: float = Field(description="done / pairs, from 0 to 1")
+    results: list[BatchResult] | None = Field(
+        description="every pair's result, programs outermost, once the batch is done")
+
+
+class BatchForm(BaseModel):
+    """The multipart form of ``POST /v1/batch``: each field may be repeated."""
+
+    program: list[bytes] = Field(
+        description="a G-code program file (repeated: one part per program; its file name "
+        "names it)", json_schema_extra={"items": {"type": "string", "format": "binary"}},
+    )
+    machine: list[str] = Field(
+        default_factory=lambda: ["isotropic"],
+        description="a machine name, or a machine description as JSON text (repeated)",
+    )
+    offset: list[str] = Field(default_factory=list, description="X,Y,Z, mm (repeated)")

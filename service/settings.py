@@ -112,6 +112,15 @@ class Settings(BaseSettings):
     worker_start_attempts
         Failed starts in a row, with no worker process ready, after which ``/healthz``
         answers 503 (the pool cannot recover by itself: restart the service).
+    batch_store
+        Where accepted batches (``POST /v1/batch``) are kept: ``sqlite:///PATH`` (or a
+        plain path) for an SQLite file; empty: ``batches.sqlite3`` in ``spool_dir`` (the
+        system's temporary folder when that is empty). Kept across restarts.
+    batch_scheduler
+        The Dask scheduler batches run on (``tcp://HOST:PORT``); empty: worker processes
+        of this host, started with the first batch.
+    batch_workers
+        Those worker processes (without ``batch_scheduler``); empty: one per CPU.
     log_level
         uvicorn's log level.
     """
@@ -150,6 +159,9 @@ class Settings(BaseSettings):
     retry_after_s: Annotated[int, Field(ge=1)] = 2
     worker_restart_backoff_s: Annotated[float, Field(gt=0, le=30)] = 0.5
     worker_start_attempts: Annotated[int, Field(ge=1)] = 5
+    batch_store: str = ""
+    batch_scheduler: str = ""
+    batch_workers: Annotated[int, Field(ge=1, le=256)] | None = None
     log_level: str = "info"
 
     @field_validator("api_keys", mode="before")

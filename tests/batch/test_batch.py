@@ -18,20 +18,10 @@ from pkmcheck.batch.cluster import open_client
 from pkmcheck.batch.run import COLUMNS, machines_of, pairs_of, run_batch
 from pkmcheck.cli.main import main
 from tests.batch.crash import crashing_check
+from tests.cli.test_validate import MACHINE  # the isotropic geometry, limits of its own
 from tests.support.references import CORPUS, corpus_files
 
 ROOT = Path(__file__).resolve().parents[2]
-
-#: A machine file: the isotropic geometry with joint limits and a table origin of its own.
-MACHINE = {
-    "name": "iso-explicit",
-    "legs": [
-        {"rail_origin": [0, 0], "rail_angle_deg": 0, "length": 400},
-        {"rail_origin": [400, -400], "rail_angle_deg": 90, "length": 400},
-    ],
-    "joint_limits": [[-250, 260], [-100, 380]],
-    "table_origin": [373, 87],
-}
 
 #: Small corpus programs (a fraction of a second each): valid on both presets (the
 #: thread milling, a helix; join), off the table (square).

@@ -67,6 +67,10 @@ def start_server(env: Mapping[str, str], log: Path) -> Server:
     full_env = {k: v for k, v in os.environ.items() if not k.startswith("PKMCHECK_")}
     full_env.update(env)
     full_env.setdefault("PKMCHECK_LOG_LEVEL", "warning")
+    # each server's own batch store (the default, in the system's temporary folder,
+    # would be shared by the servers of a session), one worker process for batches
+    full_env.setdefault("PKMCHECK_BATCH_STORE", str(log.with_suffix(".batches.sqlite3")))
+    full_env.setdefault("PKMCHECK_BATCH_WORKERS", "1")
     out = log.open("wb")
     process = subprocess.Popen(
         [sys.executable, "-m", "pkmcheck.cli", "serve", "--port", str(port)],

@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import itertools
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,9 +38,11 @@ if TYPE_CHECKING:
 __all__ = [
     "COLUMNS",
     "BatchSummary",
+    "Job",
     "Machine",
     "Pair",
     "Row",
+    "compute",
     "machines_of",
     "pairs_of",
     "run_batch",
@@ -282,6 +285,95 @@ def _in_flight(client: distributed.Client, timeout_s: float) -> int:
     return max(1, sum(threads.values()))
 
 
+@dataclass(frozen=True)
+class Job:
+    """One task to compute: the arguments of :func:`~pkmcheck.batch.task.check_pair`.
+
+    Attributes
+    ----------
+    index
+        The caller's number for it (its place in the batch).
+    key
+        Its content key (:func:`pair_key`): the Dask task's name.
+    source, program, machine, offset
+        As :func:`~pkmcheck.batch.task.check_pair` takes them.
+    """
+
+    index: int
+    key: str
+    source: bytes
+    program: str
+    machine: MachineDescription | str
+    offset: tuple[float, float, float] | None
+
+
+def compute(client: distributed.Client, jobs: Iterable[Job], *, task: Task = check_pair,
+            timeout_s: float = 10.0, stop: Callable[[], bool] | None = None,
+            ) -> Iterator[tuple[Job, str, PairResult | None, str]]:
+    """Run the jobs on the client's cluster, one task each, a task per worker thread at a
+    time; yield each as it finishes.
+
+    Parameters
+    ----------
+    client
+        A client (:func:`pkmcheck.batch.cluster.open_client`).
+    jobs
+        What to compute, read one at a time as room is made (a job's program is read
+        only when it is sent).
+    task
+        What a worker runs for one job (tests put in one that kills its worker).
+    timeout_s
+        Longest wait for a first worker to join the scheduler, s.
+    stop
+        Asked after each job finishes: ``True`` cancels the rest (a service shutting down).
+
+    Yields
+    ------
+    tuple
+        (the job, its status, its result or ``None``, the message of a failure): the
+        status of :class:`~pkmcheck.batch.task.PairResult`, or ``failed`` when its worker
+        died twice or the task raised.
+
+    Raises
+    ------
+    ClusterError
+        If no worker joins within ``timeout_s``.
+    """
+    from distributed import as_completed
+
+    waiting = iter(jobs)
+    first = next(waiting, None)
+    if first is None:
+        return
+    limit = _in_flight(client, timeout_s)
+    queue = itertools.chain([first], waiting)
+    running: dict[object, tuple[Job, distributed.Future[PairResult]]] = {}
+    finished: Any = as_completed(loop=client.loop)  # type: ignore[no-untyped-call]
+
+    def submit_next() -> None:
+        job = next(queue, None)
+        if job is not None:
+            future = client.submit(task, job.source, job.program, job.machine, job.offset,
+                                   key=f"pkmcheck-pair-{job.key}")
+            running[future.key] = job, future
+            finished.add(future)
+
+    for _ in range(limit):
+        submit_next()
+    try:
+        for future in finished:
+            job, _ = running.pop(future.key)
+            status, result, message = _outcome(future)
+            future.release()
+            yield job, status, result, message
+            if stop is not None and stop():
+                return
+            submit_next()
+    finally:
+        if running:  # stopped early: the scheduler forgets what was left
+            client.cancel([future for _, future in running.values()])  # type: ignore[no-untyped-call]
+
+
 def run_batch(client: distributed.Client, pairs: Sequence[Pair], out: Path, *,
               task: Task = check_pair, progress: Callable[[int, int], None] | None = None,
               timeout_s: float = 10.0) -> BatchSummary:
@@ -312,8 +404,6 @@ def run_batch(client: distributed.Client, pairs: Sequence[Pair], out: Path, *,
     ClusterError
         If no worker joins within ``timeout_s``.
     """
-    from distributed import as_completed
-
     (out / "reports").mkdir(parents=True, exist_ok=True)
     done = _done_rows(out)
     rows: dict[int, Row] = {}
@@ -333,51 +423,35 @@ def run_batch(client: distributed.Client, pairs: Sequence[Pair], out: Path, *,
         progress(len(rows), len(pairs))
     table = out / "results.csv"
     _write_table(table, [done[k] for k in done])  # earlier rows kept, any torn row dropped
-    if todo:
-        limit = _in_flight(client, timeout_s)
-        waiting = iter(todo)
-        running: dict[object, int] = {}
-        finished: Any = as_completed(loop=client.loop)  # type: ignore[no-untyped-call]
+    with table.open("a", newline="", encoding="utf-8") as file:
+        writer = csv.writer(file)
 
-        def submit_next() -> None:
-            i = next(waiting, None)
-            if i is None:
-                return
-            pair = pairs[i]
-            try:
-                source = _read(pair.program)
-            except InputFileError as exc:  # gone since it was keyed
-                record(i, _row(pair, "unreadable", message=str(exc)))
-                submit_next()
-                return
-            future = client.submit(task, source, pair.program, pair.machine.argument,
-                                   pair.offset, key=f"pkmcheck-pair-{pair.key}")
-            running[future.key] = i
-            finished.add(future)
+        def record(i: int, row: Row) -> None:
+            rows[i] = row
+            writer.writerow([getattr(row, c) for c in COLUMNS])
+            file.flush()
+            if progress is not None:
+                progress(len(rows), len(pairs))
 
-        with table.open("a", newline="", encoding="utf-8") as file:
-            writer = csv.writer(file)
-
-            def record(i: int, row: Row) -> None:
-                rows[i] = row
-                writer.writerow([getattr(row, c) for c in COLUMNS])
-                file.flush()
-                if progress is not None:
-                    progress(len(rows), len(pairs))
-
-            for _ in range(limit):
-                submit_next()
-            for future in finished:
-                i = running.pop(future.key)
+        def jobs() -> Iterator[Job]:
+            for i in todo:
                 pair = pairs[i]
-                status, result, message = _outcome(future)
-                future.release()
-                report = ""
-                if result is not None and result.report_json is not None:
-                    report = _report_name(pair)
-                    (out / report).write_text(result.report_json, encoding="utf-8")
-                record(i, _row(pair, status, result, report=report, message=message))
-                submit_next()
+                try:
+                    source = _read(pair.program)
+                except InputFileError as exc:  # gone since it was keyed
+                    record(i, _row(pair, "unreadable", message=str(exc)))
+                    continue
+                yield Job(i, pair.key, source, pair.program, pair.machine.argument,
+                          pair.offset)
+
+        for job, status, result, message in compute(client, jobs(), task=task,
+                                                    timeout_s=timeout_s):
+            pair = pairs[job.index]
+            report = ""
+            if result is not None and result.report_json is not None:
+                report = _report_name(pair)
+                (out / report).write_text(result.report_json, encoding="utf-8")
+            record(job.index, _row(pair, status, result, report=report, message=message))
     ordered = tuple(rows[i] for i in range(len(pairs)))
     _write_table(table, ordered)
     return BatchSummary(ordered, ran=len(todo), skipped=skipped)

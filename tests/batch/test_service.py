@@ -1,0 +1,110 @@
+"""``POST /v1/batch`` and ``GET /v1/batch/{id}`` end to end on the real cluster, the
+SQLite store surviving a restart of the application (built twice on the same file)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from pkmcheck.cli.main import main
+from pkmcheck.kinematics import preset
+from pkmcheck_service.app import create_app
+from pkmcheck_service.batches import SQLiteStore, new_batch, open_store
+from pkmcheck_service.settings import Settings
+from tests.batch.test_batch import PROGRAMS
+from tests.cli.test_validate import MACHINE
+from tests.support.references import CORPUS, corpus_files
+
+
+def _app(store: Path, scheduler: str) -> TestClient:
+    settings = Settings(max_concurrent=1, batch_store=f"sqlite://{store}",
+                        batch_scheduler=scheduler)
+    return TestClient(create_app(settings))
+
+
+def _wait_done(client: TestClient, location: str) -> dict[str, Any]:
+    deadline = time.monotonic() + 60
+    while True:
+        answer = client.get(location)
+        assert answer.status_code == 200
+        status: dict[str, Any] = answer.json()
+        assert 0 <= status["done"] <= status["pairs"]
+        if status["status"] == "done" or time.monotonic() > deadline:
+            return status
+        assert status["results"] is None
+        time.sleep(0.2)
+
+
+def test_a_batch_is_validate_s_reports_and_outlives_a_restart(
+    scheduler: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    corpus_files()
+    store = tmp_path / "batches.sqlite3"
+    names = [str(CORPUS / name) for name in PROGRAMS[:2]]
+    body = {"programs": [{"name": n, "text": Path(n).read_text()} for n in names],
+            "machines": ["isotropic", MACHINE]}
+    with _app(store, scheduler) as client:
+        accepted = client.post("/v1/batch", json=body)
+        assert accepted.status_code == 202
+        location = accepted.headers["location"]
+        assert accepted.json() == {"id": location.rsplit("/", 1)[1], "status": "queued",
+                                   "pairs": 4, "location": location}
+        first = _wait_done(client, location)
+    assert first["status"] == "done" and first["progress"] == 1.0
+    machine_file = tmp_path / "m.json"
+    machine_file.write_text(json.dumps(MACHINE))
+    expected = []
+    for name in names:
+        for machine in ("isotropic", str(machine_file)):
+            main(["validate", name, "--machine", machine, "--format", "json"])
+            expected.append(json.loads(capsys.readouterr().out))
+    assert [r["report"] for r in first["results"]] == expected
+    assert [(r["program"], r["machine"], r["status"]) for r in first["results"]] == [
+        (names[0], "isotropic", "valid"), (names[0], "iso-explicit", "valid"),
+        (names[1], "isotropic", "not_valid"), (names[1], "iso-explicit", "not_valid")]
+    # the application built again on the same store: the batch is there, done
+    with _app(store, scheduler) as client:
+        again = client.get(location)
+        assert again.json() == first
+        missing = client.get("/v1/batch/nope")
+        assert missing.status_code == 404
+        assert missing.headers["content-type"] == "application/problem+json"
+        bad = client.post("/v1/batch", json={"programs": body["programs"],
+                                             "machines": ["no-such-machine"]})
+        assert bad.status_code == 400
+        assert bad.headers["content-type"] == "application/problem+json"
+        assert "no-such-machine" in bad.json()["detail"]
+
+
+def test_an_unfinished_batch_resumes_at_start(scheduler: str, tmp_path: Path) -> None:
+    """A batch accepted and one pair done when the service stopped: the next start
+    computes the other pairs only; a form posts programs as files."""
+    corpus_files()
+    store_path = tmp_path / "batches.sqlite3"
+    store = open_store(f"sqlite://{store_path}", tmp_path)
+    assert isinstance(store, SQLiteStore) and store.path == store_path
+    text = (CORPUS / PROGRAMS[2]).read_text()
+    batch_id = new_batch(store, [("a.ngc", text), ("b.ngc", text)],
+                         [("isotropic", "isotropic", preset("isotropic"))], [None])
+    done_before = {"status": "valid", "ok": True, "message": "done before the restart",
+                   "report": None}
+    store.record(batch_id, 0, done_before)
+    assert store.unfinished() == [batch_id]
+    with _app(store_path, scheduler) as client:
+        status = _wait_done(client, f"/v1/batch/{batch_id}")
+        assert status["status"] == "done" and status["done"] == 2
+        kept, computed = status["results"]
+        assert (kept["message"], kept["report"]) == ("done before the restart", None)
+        assert computed["status"] == "valid" and computed["report"]["ok"] is True
+        form = client.post("/v1/batch", files=[("program", ("c.ngc", text.encode()))],
+                           data={"machine": "biglide"})
+        assert form.status_code == 202, form.text
+        result = _wait_done(client, form.headers["location"])["results"]
+        assert [(r["program"], r["machine"], r["status"]) for r in result] == [
+            ("c.ngc", "biglide", "valid")]
+    assert store.unfinished() == []
