@@ -81,9 +81,11 @@ def open_client(scheduler: str | None = None, *, workers: int | None = None,
 
     if workers is not None and workers < 1:
         raise ClusterError(LOCAL, f"expected at least one worker process, got {workers}")
-    # Dask logs every connection attempt and worker start at INFO on stderr; a batch's
-    # output is its own (the errors that matter come back as exceptions).
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    # Dask logs connection attempts and worker starts, a worker's death and the tasks it
+    # took along (up to ERROR, with tracebacks of closed connections when a cluster
+    # stops) on stderr; a batch's output is its own: what matters comes back as
+    # exceptions and rows.
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
     with ExitStack() as stack:
         if scheduler is not None:
             if not _ADDRESS.match(scheduler):
@@ -111,7 +113,7 @@ def open_client(scheduler: str | None = None, *, workers: int | None = None,
                 # (distributed's constructors have no annotations: the ignores below)
                 cluster = stack.enter_context(distributed.LocalCluster(  # type: ignore[no-untyped-call]
                     n_workers=workers or _usable_cpus(), threads_per_worker=1,
-                    processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
+                    processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL,
                     scheduler_port=0,
                 ))
                 client = distributed.Client(  # type: ignore[no-untyped-call]
