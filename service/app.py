@@ -105,7 +105,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # the batches accepted before a restart resume (a thread of this process)
         store = open_store(settings.batch_store,
                            Path(settings.spool_dir or tempfile.gettempdir()))
-        batches = BatchRunner(store, settings.batch_scheduler or None, settings.batch_workers)
+        batches = BatchRunner(store, settings.batch_scheduler or None, settings.batch_workers,
+                              max_motions=settings.max_motions, max_lines=settings.max_lines)
         batches.start()
         app.state.services = Services(
             settings=settings, catalog=catalog, metrics=metrics, pool=pool, batches=batches

@@ -13,6 +13,7 @@ on one file; another store is a class with the same methods, named in
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import queue
@@ -27,6 +28,7 @@ from pathlib import Path
 from typing import Any, Literal, Protocol
 
 from pkmcheck.batch.run import Job, compute, pair_key
+from pkmcheck.batch.task import check_pair
 from pkmcheck.errors import OptionError, PkmcheckError
 from pkmcheck.kinematics import MachineDescription
 
@@ -247,12 +249,20 @@ class BatchRunner:
     scheduler, workers
         As :func:`pkmcheck.batch.cluster.open_client` takes them; the client is opened
         when a first batch comes and kept until :meth:`stop`.
+    max_motions, max_lines
+        The bounds on a program's work (``PKMCHECK_MAX_MOTIONS``, ``_MAX_LINES``).
     """
 
-    def __init__(self, store: BatchStore, scheduler: str | None, workers: int | None) -> None:
+    def __init__(self, store: BatchStore, scheduler: str | None, workers: int | None, *,
+                 max_motions: int | None = None, max_lines: int | None = None) -> None:
         self.store = store
         self.scheduler = scheduler
         self.workers = workers
+        # the bounds of every route that interprets a program, named as the service's
+        self.task = functools.partial(
+            check_pair, max_motions=max_motions, max_lines=max_lines,
+            bound_settings={"max_motions": "PKMCHECK_MAX_MOTIONS",
+                            "max_lines": "PKMCHECK_MAX_LINES"})
         self._queue: queue.Queue[str | None] = queue.Queue()
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="pkmcheck-batches", daemon=True)
@@ -299,7 +309,7 @@ class BatchRunner:
 
     def _compute(self, client: Any, batch: StoredBatch) -> None:
         self.store.set_status(batch.id, "running")
-        for job, status, result, message in compute(client, _jobs(batch),
+        for job, status, result, message in compute(client, _jobs(batch), task=self.task,
                                                     stop=self._stopping.is_set):
             row: dict[str, Any] = {"status": status, "ok": False, "message": message,
                                    "report": None}

@@ -36,8 +36,8 @@ def scheduler(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     folder = tmp_path_factory.mktemp("dask")
     info = folder / "scheduler.json"
     env = dict(os.environ)
-    # as docs/batch.md starts a scheduler: a task whose worker dies is run once more only
-    env["DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES"] = "1"
+    # as docs/batch.md starts a scheduler: a task whose worker dies is the batch's to retry
+    env["DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES"] = "0"
     # the workers import the tests' task functions (tests.batch.crash) by name
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     common = ["--no-dashboard", "--scheduler-file", str(info)]

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import pty
 import socket
 import subprocess
 import sys
@@ -91,11 +93,12 @@ def test_rerun_skips_the_pairs_done(scheduler: str, tmp_path: Path) -> None:
         programs.append(copy)
     out = tmp_path / "out"
 
-    def batch(*extra: str) -> subprocess.CompletedProcess[str]:
+    def batch(*extra: str, stderr: int = subprocess.PIPE) -> subprocess.CompletedProcess[str]:
         return subprocess.run(
             [sys.executable, "-m", "pkmcheck.cli", "batch", *map(str, programs), "--machine",
              "isotropic", "--machine", "biglide", "--out", str(out), "--scheduler",
-             scheduler, *extra], capture_output=True, text=True, cwd=ROOT, check=False)
+             scheduler, *extra], stdout=subprocess.PIPE, stderr=stderr, text=True, cwd=ROOT,
+            check=False)
 
     first = batch()
     assert (first.returncode, first.stderr) == (1, "")
@@ -112,8 +115,16 @@ def test_rerun_skips_the_pairs_done(scheduler: str, tmp_path: Path) -> None:
     assert len(rows) == 8
     assert [r["offset"] for r in rows[:4]] == ["0,0,0", "-10,0,0"] * 2
     assert {r["key"] for r in rows} & keys == {rows[0]["key"], rows[2]["key"]}
-    third = batch("--offset", "0,0,0", "--offset=-10,0,0")
+    # on a terminal, the progress bar on stderr
+    terminal, tty = pty.openpty()
+    try:
+        third = batch("--offset", "0,0,0", "--offset=-10,0,0", stderr=tty)
+        drawn = os.read(terminal, 4096).decode()
+    finally:
+        os.close(tty)
+        os.close(terminal)
     assert "(0 checked, 8 done before)" in third.stdout
+    assert drawn == f"\r[{'#' * 30}] 8/8 pairs\r\n"  # the terminal's newline: CR LF
 
 
 def test_a_worker_killed_is_retried_twice_is_a_row(scheduler: str, tmp_path: Path) -> None:
@@ -129,7 +140,10 @@ def test_a_worker_killed_is_retried_twice_is_a_row(scheduler: str, tmp_path: Pat
     rows = _rows(out)
     assert [(r["status"], r["message"]) for r in rows] == [
         ("failed", "worker died twice while checking it"), ("valid", ""), ("valid", "")]
-    assert (tmp_path / "crash-once.ngc.crashed").exists()  # it did kill a worker once
+    deaths = [len(set((tmp_path / f"{n}.deaths").read_text().split()))
+              for n in names[:2]]
+    assert deaths == [2, 1]  # two workers killed by the first pair, one by the second
+    assert not (tmp_path / "fine.ngc.deaths").exists()
     assert summary.ran == 3
     # the dead pair is not final: a rerun (without the crashing task) checks it alone
     with open_client(scheduler) as client:

@@ -20,10 +20,14 @@ from tests.batch.test_batch import PROGRAMS
 from tests.cli.test_validate import MACHINE
 from tests.support.references import CORPUS, corpus_files
 
+#: The bound on the lines a program executes, for the endless loop below.
+MAX_LINES = 1000
+ENDLESS = "o1 while [1]\nG0 X1\nG0 X2\no1 endwhile\nM2\n"
+
 
 def _app(store: Path, scheduler: str) -> TestClient:
     settings = Settings(max_concurrent=1, batch_store=f"sqlite://{store}",
-                        batch_scheduler=scheduler)
+                        batch_scheduler=scheduler, max_lines=MAX_LINES)
     return TestClient(create_app(settings))
 
 
@@ -47,26 +51,24 @@ def test_a_batch_is_validate_s_reports_and_outlives_a_restart(
     store = tmp_path / "batches.sqlite3"
     names = [str(CORPUS / name) for name in PROGRAMS[:2]]
     body = {"programs": [{"name": n, "text": Path(n).read_text()} for n in names],
-            "machines": ["isotropic", MACHINE]}
+            "machines": [MACHINE]}
     with _app(store, scheduler) as client:
         accepted = client.post("/v1/batch", json=body)
         assert accepted.status_code == 202
         location = accepted.headers["location"]
         assert accepted.json() == {"id": location.rsplit("/", 1)[1], "status": "queued",
-                                   "pairs": 4, "location": location}
+                                   "pairs": 2, "location": location}
         first = _wait_done(client, location)
     assert first["status"] == "done" and first["progress"] == 1.0
     machine_file = tmp_path / "m.json"
     machine_file.write_text(json.dumps(MACHINE))
     expected = []
     for name in names:
-        for machine in ("isotropic", str(machine_file)):
-            main(["validate", name, "--machine", machine, "--format", "json"])
-            expected.append(json.loads(capsys.readouterr().out))
+        main(["validate", name, "--machine", str(machine_file), "--format", "json"])
+        expected.append(json.loads(capsys.readouterr().out))
     assert [r["report"] for r in first["results"]] == expected
     assert [(r["program"], r["machine"], r["status"]) for r in first["results"]] == [
-        (names[0], "isotropic", "valid"), (names[0], "iso-explicit", "valid"),
-        (names[1], "isotropic", "not_valid"), (names[1], "iso-explicit", "not_valid")]
+        (names[0], "iso-explicit", "valid"), (names[1], "iso-explicit", "not_valid")]
     # the application built again on the same store: the batch is there, done
     with _app(store, scheduler) as client:
         again = client.get(location)
@@ -101,10 +103,13 @@ def test_an_unfinished_batch_resumes_at_start(scheduler: str, tmp_path: Path) ->
         kept, computed = status["results"]
         assert (kept["message"], kept["report"]) == ("done before the restart", None)
         assert computed["status"] == "valid" and computed["report"]["ok"] is True
-        form = client.post("/v1/batch", files=[("program", ("c.ngc", text.encode()))],
+        form = client.post("/v1/batch", files=[("program", ("c.ngc", text.encode())),
+                                                ("program", ("loop.ngc", ENDLESS.encode()))],
                            data={"machine": "biglide"})
         assert form.status_code == 202, form.text
         result = _wait_done(client, form.headers["location"])["results"]
         assert [(r["program"], r["machine"], r["status"]) for r in result] == [
-            ("c.ngc", "biglide", "valid")]
+            ("c.ngc", "biglide", "valid"), ("loop.ngc", "biglide", "refused")]
+        # the service's bound on a program's work holds for batches too
+        assert "PKMCHECK_MAX_LINES" in result[1]["message"], result[1]["message"]
     assert store.unfinished() == []

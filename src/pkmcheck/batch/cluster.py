@@ -26,11 +26,13 @@ __all__ = ["ALLOWED_FAILURES", "LOCAL", "open_client"]
 #: How a local cluster is named in errors.
 LOCAL = "local cluster"
 
-#: Worker deaths a task may be part of and still be run again: the scheduler's
-#: ``distributed.scheduler.allowed-failures``. With 1, a task whose worker dies is run
-#: once more; if that worker dies too, the task ends in ``KilledWorker`` (Dask's default,
-#: 3, would let a program that crashes its worker take down four of them).
-ALLOWED_FAILURES = 1
+#: Worker deaths a task may be part of and still be run again by the scheduler itself:
+#: its ``distributed.scheduler.allowed-failures``. With 0, a task whose worker dies
+#: comes back at once as ``KilledWorker``, and the batch decides what to do (it runs the
+#: task again alone, :func:`pkmcheck.batch.run.compute`): the scheduler counts a death
+#: against every task the worker held, and would run a crashing program on four
+#: workers with its default, 3.
+ALLOWED_FAILURES = 0
 
 
 #: A scheduler's address: ``[PROTOCOL://]HOST:PORT`` (the protocols Dask's ``dask

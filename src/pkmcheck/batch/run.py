@@ -10,9 +10,9 @@ Rows are appended as pairs finish, so a stopped batch loses only the pairs in pr
 at the end the table is rewritten with one row per pair of the batch, in the order of
 the programs, then machines, then offsets.
 
-A pair whose worker process dies is run again by the scheduler on another worker; if
-that one dies too it is a row ``failed`` (``worker died twice``) and the batch goes on
-(:data:`pkmcheck.batch.cluster.ALLOWED_FAILURES`). A rerun tries it again.
+A pair whose worker process dies is run again, alone (a dying worker takes along every
+task it holds); if its worker dies then too it is a row ``failed`` (``worker died
+twice``) and the batch goes on (:func:`compute`). A rerun tries it again.
 """
 
 from __future__ import annotations
@@ -256,19 +256,27 @@ def _write_table(path: Path, rows: Sequence[Row]) -> None:
     os.replace(tmp, path)  # a reader never sees half a table
 
 
-def _outcome(future: distributed.Future[PairResult]) -> tuple[str, PairResult | None, str]:
-    """A finished future's status, result and message (a dead worker's too)."""
+#: Worker deaths a pair may be part of before it is a ``failed`` row.
+DEATHS_ALLOWED = 2
+
+
+def _outcome(future: distributed.Future[PairResult]) -> tuple[str, PairResult | None, str, int]:
+    """A finished future's status, result, message, and the worker deaths it was part
+    of (the scheduler's count: its ``allowed-failures`` + 1 when it gave up)."""
     from distributed import KilledWorker
 
     try:
         result: PairResult = future.result()
     except KilledWorker as exc:
-        deaths = exc.allowed_failures + 1
-        times = "twice" if deaths == 2 else f"{deaths} times"
-        return "failed", None, f"worker died {times} while checking it"
+        return "failed", None, "", exc.allowed_failures + 1
     except Exception as exc:  # a defect of the task: its row says it, the batch goes on
-        return "failed", None, f"{type(exc).__name__}: {exc}"
-    return result.status, result, ""
+        return "failed", None, f"{type(exc).__name__}: {exc}", 0
+    return result.status, result, "", 0
+
+
+def _died(deaths: int) -> str:
+    times = "twice" if deaths == 2 else f"{deaths} times"
+    return f"worker died {times} while checking it"
 
 
 def _in_flight(client: distributed.Client, timeout_s: float) -> int:
@@ -349,26 +357,48 @@ def compute(client: distributed.Client, jobs: Iterable[Job], *, task: Task = che
     queue = itertools.chain([first], waiting)
     running: dict[object, tuple[Job, distributed.Future[PairResult]]] = {}
     finished: Any = as_completed(loop=client.loop)  # type: ignore[no-untyped-call]
+    # Worker deaths each pair was part of, and the pairs to run again. A dying worker
+    # takes along every task the scheduler gave it, not only the one that killed it, so
+    # a pair is run again alone, with nothing else in flight: if its worker dies then,
+    # it is the one that kills workers.
+    deaths: dict[str, int] = {}
+    suspects: list[Job] = []
 
-    def submit_next() -> None:
-        job = next(queue, None)
-        if job is not None:
-            future = client.submit(task, job.source, job.program, job.machine, job.offset,
-                                   key=f"pkmcheck-pair-{job.key}")
-            running[future.key] = job, future
-            finished.add(future)
+    def send(job: Job) -> None:
+        attempt = deaths.get(job.key, 0)
+        future = client.submit(task, job.source, job.program, job.machine, job.offset,
+                               key=f"pkmcheck-pair-{job.key}-{attempt}")
+        running[future.key] = job, future
+        finished.add(future)
 
-    for _ in range(limit):
-        submit_next()
+    def refill() -> None:
+        if suspects:
+            if not running:
+                send(suspects.pop(0))
+            return
+        while len(running) < limit:
+            job = next(queue, None)
+            if job is None:
+                return
+            send(job)
+
+    refill()
     try:
         for future in finished:
             job, _ = running.pop(future.key)
-            status, result, message = _outcome(future)
+            status, result, message, died = _outcome(future)
             future.release()
+            if died:
+                deaths[job.key] = deaths.get(job.key, 0) + died
+                if deaths[job.key] < DEATHS_ALLOWED:
+                    suspects.append(job)
+                    refill()
+                    continue
+                message = _died(deaths[job.key])
             yield job, status, result, message
             if stop is not None and stop():
                 return
-            submit_next()
+            refill()
     finally:
         if running:  # stopped early: the scheduler forgets what was left
             client.cancel([future for _, future in running.values()])  # type: ignore[no-untyped-call]

@@ -8,7 +8,7 @@ with the task, never its path.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
 from pkmcheck.errors import PkmcheckError
@@ -54,7 +54,9 @@ class PairResult(NamedTuple):
 
 
 def check_pair(source: bytes, program: str, machine: MachineDescription | str,
-               offset: Sequence[float] | None) -> PairResult:
+               offset: Sequence[float] | None, *, max_motions: int | None = None,
+               max_lines: int | None = None,
+               bound_settings: Mapping[str, str] | None = None) -> PairResult:
     """Validate ``source`` on ``machine`` as ``pkmcheck validate PROGRAM --machine M
     [--offset X,Y,Z] --format json`` does.
 
@@ -69,6 +71,10 @@ def check_pair(source: bytes, program: str, machine: MachineDescription | str,
         a machine file.
     offset : (3,), optional
         Replaces the G54 work offset, machine coordinates, mm.
+    max_motions, max_lines, bound_settings
+        The bounds on the program's work and what sets them, as
+        :func:`pkmcheck.pipeline.check_program` takes them (``None``: the command line's
+        defaults; the service gives its ``PKMCHECK_MAX_MOTIONS`` and ``_MAX_LINES``).
 
     Returns
     -------
@@ -79,7 +85,8 @@ def check_pair(source: bytes, program: str, machine: MachineDescription | str,
 
     try:
         checked = check_program(source, machine, name=program, offset=offset, partial=True,
-                                workers=1)
+                                workers=1, max_motions=max_motions, max_lines=max_lines,
+                                bound_settings=bound_settings)
     except PkmcheckError as exc:
         return PairResult("refused", False, None, None, None, None, str(exc), None)
     report = checked.report
