@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pkmcheck.batch.task import PairResult, check_pair
-from pkmcheck.errors import ClusterError, InputFileError
+from pkmcheck.errors import ClusterError, InputFileError, OptionError
 
 if TYPE_CHECKING:
     import distributed
@@ -433,8 +433,14 @@ def run_batch(client: distributed.Client, pairs: Sequence[Pair], out: Path, *,
     ------
     ClusterError
         If no worker joins within ``timeout_s``.
+    OptionError
+        Naming ``--out`` if the folder cannot be made.
     """
-    (out / "reports").mkdir(parents=True, exist_ok=True)
+    try:
+        (out / "reports").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OptionError("--out", f"cannot make the folder {out / 'reports'}: "
+                          f"{exc.strerror}") from None
     done = _done_rows(out)
     rows: dict[int, Row] = {}
     todo: list[int] = []
