@@ -12,6 +12,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from pkmcheck.cli.main import main
+from pkmcheck.errors import OptionError
 from pkmcheck.kinematics import preset
 from pkmcheck_service.app import create_app
 from pkmcheck_service.batches import SQLiteStore, new_batch, open_store
@@ -113,3 +114,15 @@ def test_an_unfinished_batch_resumes_at_start(scheduler: str, tmp_path: Path) ->
         # the service's bound on a program's work holds for batches too
         assert "PKMCHECK_MAX_LINES" in result[1]["message"], result[1]["message"]
     assert store.unfinished() == []
+
+
+def test_the_store_setting(tmp_path: Path) -> None:
+    plain = open_store(str(tmp_path / "a.sqlite3"), tmp_path)
+    default = open_store("", tmp_path / "spool")
+    assert isinstance(plain, SQLiteStore) and plain.path == tmp_path / "a.sqlite3"
+    assert isinstance(default, SQLiteStore)
+    assert default.path == tmp_path / "spool" / "batches.sqlite3"
+    with pytest.raises(OptionError) as refused:
+        open_store("redis://cache:6379/0", tmp_path)
+    assert str(refused.value) == ("option 'PKMCHECK_BATCH_STORE': no store for 'redis'; "
+                                  "expected sqlite:///PATH")
