@@ -4,16 +4,19 @@ The batch is the corpus programs under ``--max-kib`` KiB (sorted by name, at mos
 ``--programs``) on each of ``--machine`` (default ``isotropic`` and ``biglide``): at
 least 40 pairs. Each cluster is started, every worker warmed up (imports, the presets'
 zones: one tiny validation on each machine), then the batch is timed from its first
-task to its last row, into a fresh folder (nothing to resume). Printed: pairs, seconds,
-pairs/s for each, and the speed-up of two workers over one (the target: ≥ 1.7×, on a
-host whose two cores nothing else uses).
+task to its last row, into a fresh folder (nothing to resume); one worker and two are
+alternated ``--repeat`` times and the best of each kept. Printed: pairs, seconds,
+pairs/s of each run, and the speed-up of two workers over one (the target: ≥ 1.7×, on
+a host whose two cores nothing else uses), with the load average beside.
 
     python benchmarks/bench_batch.py [--programs N] [--max-kib K] [--machine M ...]
+                                     [--repeat K]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tempfile
 import time
@@ -49,6 +52,7 @@ def main() -> None:
     ap.add_argument("--programs", type=int, default=24)
     ap.add_argument("--max-kib", type=int, default=200)
     ap.add_argument("--machine", action="append", default=[])
+    ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
     machines = args.machine or ["isotropic", "biglide"]
     programs = sorted(str(p) for p in CORPUS.iterdir()
@@ -57,13 +61,16 @@ def main() -> None:
     # the machine's load beside the figures: on a shared host the speed-up is bounded by
     # the cores the others leave
     print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
-    results = {}
-    for workers in (1, 2):
-        pairs, seconds = timed_batch(workers, programs, machines)
-        results[workers] = seconds
-        print(f"{workers} worker(s): {pairs} pairs in {seconds:.2f} s, "
-              f"{pairs / seconds:.2f} pairs/s", flush=True)
+    results = {1: math.inf, 2: math.inf}
+    # alternated, best of each: the others' load on a shared host comes and goes
+    for _ in range(args.repeat):
+        for workers in (1, 2):
+            pairs, seconds = timed_batch(workers, programs, machines)
+            results[workers] = min(results[workers], seconds)
+            print(f"{workers} worker(s): {pairs} pairs in {seconds:.2f} s, "
+                  f"{pairs / seconds:.2f} pairs/s", flush=True)
     speedup = results[1] / results[2]
+    print(f"best: 1 worker {results[1]:.2f} s, 2 workers {results[2]:.2f} s")
     verdict = "met" if speedup >= TARGET else "NOT met"
     print(f"speed-up of 2 workers over 1: {speedup:.2f}x (target >= {TARGET}x: {verdict}); "
           f"load average after: {os.getloadavg()[0]:.1f}")

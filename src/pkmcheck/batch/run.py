@@ -97,6 +97,8 @@ class Pair:
         The pair's content key (hex SHA-256), or ``""`` when the program is unreadable.
     problem
         Why the program cannot be read (``""`` when it can).
+    size
+        The program's bytes: the largest are sent first.
     """
 
     program: str
@@ -104,6 +106,7 @@ class Pair:
     offset: tuple[float, float, float] | None
     key: str
     problem: str = ""
+    size: int = 0
 
 
 @dataclass(frozen=True)
@@ -203,7 +206,8 @@ def pairs_of(programs: Sequence[str], machines: Sequence[Machine],
                 if ident in seen:
                     continue
                 seen.add(ident)
-                out.append(Pair(program, machine, offset, key, problem))
+                out.append(Pair(program, machine, offset, key, problem,
+                                len(source) if source is not None else 0))
     return out
 
 
@@ -454,6 +458,10 @@ def run_batch(client: distributed.Client, pairs: Sequence[Pair], out: Path, *,
                               machine=pair.machine.spec, offset=offset_text(pair.offset))
         else:
             todo.append(i)
+    # the largest programs first, the small ones filling in at the end: the batch does
+    # not wait for a long pair started last on one worker while the others idle (rows
+    # are written in the batch's order all the same)
+    todo.sort(key=lambda i: -pairs[i].size)
     skipped = sum(pairs[i].key in done for i in rows)
     if progress is not None:
         progress(len(rows), len(pairs))
