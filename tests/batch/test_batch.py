@@ -174,3 +174,18 @@ def test_a_scheduler_out_of_reach_is_an_error_within_10_s(
                           "10 s")
     assert "Traceback" not in err
     assert elapsed < 10.0  # the bound the command promises, not a speed figure
+
+
+def test_without_a_scheduler_a_local_cluster(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The default: worker processes of this host, started for the batch, no set-up."""
+    corpus_files()
+    program = str(CORPUS / PROGRAMS[2])
+    out = tmp_path / "out"
+    status = main(["batch", program, "--out", str(out), "--workers", "1"])
+    captured = capsys.readouterr()
+    assert (status, captured.err) == (0, "")
+    assert captured.out == f"{out / 'results.csv'}: 1 pair (1 checked, 0 done before): 1 valid\n"
+    (row,) = _rows(out)
+    assert (out / row["report"]).read_text() == _validate_json(capsys, program)

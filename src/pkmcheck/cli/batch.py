@@ -70,8 +70,9 @@ def summary_text(summary: BatchSummary, table: Path) -> str:
     statuses = ("valid", "not_valid", "no_motion", "refused", "unreadable", "failed")
     counts = ", ".join(f"{summary.count(s)} {s.replace('_', ' ')}" for s in statuses
                        if summary.count(s))
-    return (f"{table}: {len(summary.rows)} pairs ({summary.ran} checked, {summary.skipped} "
-            f"done before): {counts or 'none'}\n")
+    pairs = len(summary.rows)
+    return (f"{table}: {pairs} pair{'' if pairs == 1 else 's'} ({summary.ran} checked, "
+            f"{summary.skipped} done before): {counts or 'none'}\n")
 
 
 def _run_batch(args: argparse.Namespace) -> int:
