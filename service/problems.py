@@ -306,6 +306,7 @@ _TITLES = {
     "worker-lost": "The computation stopped unexpectedly: retry",
     "shutting-down": "The service is shutting down: retry",
     "timeout": "The computation took too long",
+    "batch-not-found": "No batch has this identifier",
     "internal": "Something went wrong in the service",
 }
 
