@@ -13,7 +13,7 @@ from starlette.formparsers import MultiPartException
 from starlette.requests import ClientDisconnect
 from starlette.responses import JSONResponse
 
-from pkmcheck.errors import MachineError, from_validation_error
+from pkmcheck.errors import LimitError, MachineError, from_validation_error
 from pkmcheck.kinematics import MachineDescription, machine_from_mapping, parse_machine_text
 from pkmcheck.pipeline import parse_vector
 
@@ -39,6 +39,9 @@ from ..schemas import (
 )
 
 router = APIRouter(tags=["batch"])
+
+#: Most pairs one batch may hold: its status answer carries a report per pair.
+MAX_PAIRS = 100_000
 
 Machines = list[tuple[str, MachineDescription | str, MachineDescription]]
 
@@ -141,12 +144,17 @@ async def post_batch(request: Request, services: ServicesDep) -> JSONResponse:
                    for t in offset_texts]
     else:
         raise UnsupportedMediaTypeError(media_type, (*JSON_TYPES, FORM_TYPE))
+    pairs = len(programs) * len(machines) * max(1, len(offsets))
+    if pairs > MAX_PAIRS:
+        raise LimitError("programs", f"{len(programs)} programs × {len(machines)} machines × "
+                         f"{max(1, len(offsets))} offsets make {pairs:,} pairs, more than the "
+                         f"{MAX_PAIRS:,} of one batch; send it as several",
+                         limit=MAX_PAIRS, setting="the service's batch size")
     batch_id = await anyio.to_thread.run_sync(
         new_batch, runner.store, [(p.name, p.text) for p in programs], machines,
         offsets or [None])
     runner.submit(batch_id)
     location = f"/v1/batch/{batch_id}"
-    pairs = len(programs) * len(machines) * max(1, len(offsets))
     answer = BatchAccepted(id=batch_id, status="queued", pairs=pairs, location=location)
     return JSONResponse(answer.model_dump(mode="json"), status_code=202,
                         headers={"Location": location})

@@ -82,6 +82,12 @@ def test_a_batch_is_validate_s_reports_and_outlives_a_restart(
         assert bad.status_code == 400
         assert bad.headers["content-type"] == "application/problem+json"
         assert "no-such-machine" in bad.json()["detail"]
+        # 1,001 programs on 100 machines: one pair more than a batch may hold
+        many = client.post("/v1/batch", json={
+            "programs": [{"name": f"p{i}", "text": "M2\n"} for i in range(1001)],
+            "machines": ["isotropic"] * 100})
+        assert many.status_code == 413
+        assert (many.json()["field"], many.json()["limit"]) == ("programs", 100_000)
 
 
 def test_an_unfinished_batch_resumes_at_start(scheduler: str, tmp_path: Path) -> None:
