@@ -48,6 +48,7 @@ from pkmcheck.errors import (
 __all__ = [
     "PROBLEM_MEDIA_TYPE",
     "BadRequestError",
+    "BatchNotFoundError",
     "BusyError",
     "ClientGoneError",
     "JobTimeoutError",
@@ -221,6 +222,15 @@ class MemoryLimitError(ServiceError):
         )
 
 
+class BatchNotFoundError(ServiceError):
+    """404: no batch has this identifier (or the store it was in is not this one)."""
+
+    def __init__(self, batch_id: str) -> None:
+        super().__init__(404, "batch-not-found", f"no batch {batch_id!r}: POST /v1/batch "
+                         "answers with the Location of the one it accepts",
+                         extra={"field": "batch_id"})
+
+
 class ClientGoneError(ServiceError):
     """The client closed the connection before its answer: nothing is sent, the metrics
     record status 499 (as nginx does) and the computation is stopped."""
@@ -296,6 +306,7 @@ _TITLES = {
     "worker-lost": "The computation stopped unexpectedly: retry",
     "shutting-down": "The service is shutting down: retry",
     "timeout": "The computation took too long",
+    "batch-not-found": "No batch has this identifier",
     "internal": "Something went wrong in the service",
 }
 
