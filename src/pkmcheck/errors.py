@@ -8,6 +8,8 @@ guessing::
     PkmcheckError                  anything pkmcheck rejects on purpose
     ├── MachineError               a machine description that is not usable
     │                              (.field: dotted path such as "legs.0.length")
+    ├── ClusterError               a Dask scheduler that cannot be reached
+    │                              (.address: the scheduler's address)
     ├── OptionError                a request option that is not usable
     │   │                          (.option: its name, e.g. "offset", "tolerance")
     │   ├── LimitError             a request that would need more than a limit allows
@@ -42,6 +44,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BudgetError",
+    "ClusterError",
     "Diagnostic",
     "GcodeError",
     "InputFileError",
@@ -108,6 +111,24 @@ class MachineError(PkmcheckError):
         where = f"{source}: " if source else ""
         at = f"field '{field}': " if field else ""
         super().__init__(f"{where}{at}{message}")
+        self.detail = message
+
+
+class ClusterError(PkmcheckError):
+    """A Dask scheduler that cannot be reached (or a cluster that cannot be started).
+
+    Parameters
+    ----------
+    address
+        The scheduler's address as the user gave it (``"tcp://host:8786"``), or
+        ``"LocalCluster"`` for a local cluster that did not start.
+    message
+        What went wrong and what was expected.
+    """
+
+    def __init__(self, address: str, message: str) -> None:
+        self.address = address
+        super().__init__(f"scheduler {address}: {message}")
         self.detail = message
 
 

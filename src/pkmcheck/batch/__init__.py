@@ -1,0 +1,1 @@
+"""Sweeps and batches on Dask: the cluster connection they share (:mod:`.cluster`)."""
