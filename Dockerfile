@@ -1,4 +1,5 @@
-# The pkmcheck HTTP service. CI builds it on a local Debian base image
+# The pkmcheck HTTP service, and the Dask scheduler and workers of deploy/dask.yaml (the
+# image holds distributed). CI builds it on a local Debian base image
 # (scripts/container-smoke.sh passes --build-arg BASE_IMAGE=...); anywhere else the
 # default python:3.12-slim works as it is.
 ARG BASE_IMAGE=python:3.12-slim
@@ -32,7 +33,7 @@ COPY src ./src
 COPY service ./service
 RUN pip install --upgrade pip setuptools wheel \
     && pip install . \
-    && python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan, pkmcheck.validate._enclose"
+    && python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan, pkmcheck.validate._enclose, pkmcheck.design.sweep, distributed"
 
 # --- the service: the same base, the environment, no compiler ------------------------------
 FROM ${BASE_IMAGE}
@@ -42,7 +43,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PATH=/opt/pkmcheck/bin:$PATH
 
 COPY --from=build /opt/pkmcheck /opt/pkmcheck
-RUN python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan, pkmcheck.validate._enclose"
+RUN python3 -c "import pkmcheck, pkmcheck_service.app, pkmcheck.gcode._wordscan, pkmcheck.validate._enclose, pkmcheck.design.sweep, distributed"
 
 RUN useradd --system --uid 10001 --user-group --no-create-home --home-dir /nonexistent \
         --shell /usr/sbin/nologin pkmcheck
