@@ -51,3 +51,17 @@ def test_front_is_the_brute_force_front(points: list[tuple[float, float]]) -> No
     side = np.array([p[0] for p in points])
     ratio = np.array([p[1] for p in points])
     np.testing.assert_array_equal(pareto_front(side, ratio), brute_force_front(side, ratio))
+
+
+def test_an_unverified_design_is_never_on_the_front() -> None:
+    from dataclasses import replace
+
+    from pkmcheck.design import Sweep, build_designs, evaluate_design
+    from pkmcheck.kinematics.machine import preset
+
+    ok = evaluate_design(build_designs([preset("isotropic")], [])[0])
+    unverified = replace(ok, status="unverified", square_side=ok.square_side + 1.0)
+    sweep = Sweep.of([ok, unverified])
+    # larger and as even, but not proven: the verified design stays the front
+    assert sweep.front.tolist() == [True, False]
+    assert Sweep.of([ok, replace(unverified, status="ok")]).front.tolist() == [False, True]

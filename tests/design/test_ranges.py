@@ -4,6 +4,7 @@ parameter named (exit status 2, before any cluster starts)."""
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -112,3 +113,5 @@ def test_unreachable_scheduler_is_named(capsys: pytest.CaptureFixture[str]) -> N
             open_client("tcp://127.0.0.1:9", timeout_s=0.5):
         pass
     assert info.value.address == "tcp://127.0.0.1:9"
+    back = pickle.loads(pickle.dumps(info.value))  # errors cross process boundaries whole
+    assert type(back) is ClusterError and back.__dict__ == info.value.__dict__

@@ -46,7 +46,8 @@ class Sweep:
     results
         One per design.
     front : (N,) bool
-        The non-dominated designs (inscribed square's side against λ ratio).
+        The non-dominated designs (inscribed square's side against λ ratio), among
+        those whose zone is verified.
     programs
         The names of the programs placed on every design.
     """
@@ -57,8 +58,9 @@ class Sweep:
 
     @classmethod
     def of(cls, results: Sequence[DesignResult], programs: Sequence[str] = ()) -> Sweep:
-        """The sweep of ``results``, its front computed."""
-        side = np.array([r.square_side if r.has_zone else math.nan for r in results])
+        """The sweep of ``results``, its front computed among the designs whose zone is
+        verified (an unverified square is not a table to build on)."""
+        side = np.array([r.square_side if r.status == "ok" else math.nan for r in results])
         ratio = np.array([r.lambda_ratio for r in results])
         return cls(tuple(results), pareto_front(side, ratio), tuple(programs))
 
