@@ -42,6 +42,10 @@ def test_range_values() -> None:
         (["--lambda-max", "0.2:3:2"], "--lambda-max", "must stay below lambda_max"),
         (["--lambda-min", "-1:0.3:2"], "--lambda-min", "must be > 0"),
         (["--machine", "ppp"], "--machine", "'prr2'"),
+        (["--machine", "samples/wide-limits.json"], "--machine", "own joint limits"),
+        (["--length", "300", "--length", "400"], "--length", "given twice"),
+        (["--scheduler", "tcp://127.0.0.1:9", "--workers", "2"], "--workers",
+         "sizes the LocalCluster"),
     ],
 )
 def test_impossible_ranges_name_the_parameter(

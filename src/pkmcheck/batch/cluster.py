@@ -6,6 +6,7 @@ this exact signature.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -58,6 +59,9 @@ def open_client(
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",
+            # the workers' own warnings (a slow shutdown on a busy machine) are not the
+            # command's output
+            silence_logs=logging.ERROR,
         )
     except (OSError, TimeoutError) as exc:
         raise ClusterError("LocalCluster", f"did not start ({exc})") from None

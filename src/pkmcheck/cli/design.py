@@ -80,7 +80,8 @@ def format_sweep_text(sweep: Sweep) -> str:
     lines += [_row(r, bool(f), n) for r, f in zip(sweep.results, sweep.front, strict=True)]
     zoned = sum(r.has_zone for r in sweep.results)
     lines.append("")
-    lines.append(f"{len(sweep.results)} designs, {zoned} with a useful zone, "
+    count = f"{len(sweep.results)} design{'' if len(sweep.results) == 1 else 's'}"
+    lines.append(f"{count}, {zoned} with a useful zone, "
                  f"{int(sweep.front.sum())} on the Pareto front (*): no other design has "
                  "a larger inscribed square and a smaller λ ratio (max λ2 / min λ1 over it).")
     return "\n".join(lines)
@@ -101,8 +102,15 @@ def _run_design(args: argparse.Namespace) -> int:
     from pkmcheck.gcode import interpret
     from pkmcheck.kinematics.machine import load_machine
 
-    ranges = [parse_range(param, getattr(args, param)) for _, param, _ in _RANGE_OPTIONS
-              if getattr(args, param) is not None]
+    if args.scheduler is not None and args.workers is not None:
+        raise OptionError("--workers", "sizes the LocalCluster; a --scheduler's cluster "
+                          "has the workers it was started with")
+    ranges = []
+    for flag, param, _ in _RANGE_OPTIONS:
+        given: list[str] = getattr(args, param) or []
+        if len(given) > 1:  # argparse would keep the last one silently
+            raise OptionError(flag, f"given twice ({', '.join(given)}); one range each")
+        ranges += [parse_range(param, text) for text in given]
     bases = [load_machine(spec) for spec in (args.machine or ["isotropic"])]
     designs = build_designs(bases, ranges)
     sources = tuple((path, read_input(path, "PROGRAM")) for path in args.programs)
@@ -144,7 +152,8 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     for flag, param, text in _RANGE_OPTIONS:
         # a range may start with a minus sign (--rail-angle-deg -45:45:7)
         _VECTOR_FLAGS.add(flag)
-        p.add_argument(flag, dest=param, metavar="START:STOP:COUNT", help=text)
+        p.add_argument(flag, dest=param, action="append", metavar="START:STOP:COUNT",
+                       help=text)
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="a running Dask scheduler (default: a LocalCluster on this machine)")
     p.add_argument("--workers", type=_positive_count, metavar="N",
