@@ -119,3 +119,19 @@ def test_unreachable_scheduler_is_named(capsys: pytest.CaptureFixture[str]) -> N
     assert info.value.address == "tcp://127.0.0.1:9"
     back = pickle.loads(pickle.dumps(info.value))  # errors cross process boundaries whole
     assert type(back) is ClusterError and back.__dict__ == info.value.__dict__
+
+
+def test_the_table_says_which_design_has_no_zone() -> None:
+    from pkmcheck.cli.design import format_sweep_text
+    from pkmcheck.design import Sweep
+
+    (design,) = build_designs([preset("isotropic")], [parse_range("lambda_min", "5"),
+                                                       parse_range("lambda_max", "6")])
+    empty = evaluate_design(design)
+    ok = evaluate_design(build_designs([preset("isotropic")], [])[0])
+    text = format_sweep_text(Sweep.of([ok, empty]))
+    lines = text.splitlines()
+    assert lines[2].startswith("* isotropic ") and "467.6" in lines[2]
+    assert lines[3].startswith("  isotropic-0 ") and lines[3].endswith(
+        "no useful zone: the mechanism leaves no region to search for a useful zone")
+    assert lines[-1].startswith("2 designs, 1 with a useful zone, 1 on the Pareto front")
