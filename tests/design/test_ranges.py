@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -135,3 +136,13 @@ def test_the_table_says_which_design_has_no_zone() -> None:
     assert lines[3].startswith("  isotropic-0 ") and lines[3].endswith(
         "no useful zone: the mechanism leaves no region to search for a useful zone")
     assert lines[-1].startswith("2 designs, 1 with a useful zone, 1 on the Pareto front")
+
+
+def test_a_program_that_does_not_interpret_is_refused_first(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.ngc"
+    bad.write_text("G21 G90\nG1 X1 Q2 F100\nM2\n", encoding="utf-8")
+    assert main(["design", "--length", "300:400:2", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{bad}:2:") and ": error: " in err and "Traceback" not in err
