@@ -14,6 +14,7 @@ import os
 import time
 
 from pkmcheck.batch.cluster import open_client
+from pkmcheck.cli.common import keep_freed_memory
 from pkmcheck.design import build_designs, evaluate_design, parse_range, run_sweep
 from pkmcheck.kinematics import preset
 
@@ -29,7 +30,11 @@ def _warm() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--designs", type=int, default=8, help="designs (default 8)")
-    n = parser.parse_args().designs
+    parser.add_argument("--trim", action="store_true",
+                        help="leave the workers' malloc as Dask sets it (what pkmcheck design "
+                        "changes)")
+    args = parser.parse_args()
+    n = args.designs
     # lengths no preset has: every zone is computed, none is shipped
     ranges = [parse_range("length", f"301:499:{n}")]
     designs = build_designs([preset("isotropic")], ranges)
@@ -43,6 +48,8 @@ def main() -> None:
     t0 = time.perf_counter()
     with open_client(workers=2) as client:
         client.run(_warm)  # type: ignore[no-untyped-call]
+        if not args.trim:
+            client.run(keep_freed_memory)  # type: ignore[no-untyped-call]
         t1 = time.perf_counter()
         sweep = run_sweep(designs, client)
         t2 = time.perf_counter()

@@ -28,6 +28,7 @@ from pkmcheck.cli.common import (
     EXIT_OK,
     Subparsers,
     _positive_count,
+    keep_freed_memory,
     read_input,
     write_output,
 )
@@ -120,6 +121,11 @@ def _run_design(args: argparse.Namespace) -> int:
         interpret(source, bases[0], name=path)
     out = _out_dir(args.out) if args.out else None
     with open_client(args.scheduler, workers=args.workers) as client:
+        # Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which also has glibc
+        # map every array over 128 KiB afresh: a zone then spends most of its time
+        # touching new pages (1.4 s of CPU a design instead of 0.5 s, measured). The
+        # workers keep their freed memory for reuse, as a one-shot command does.
+        client.run(keep_freed_memory)
         sweep = run_sweep(designs, client, ProgramSet(sources))
     sys.stdout.write(format_sweep_text(sweep) + "\n")
     if out is not None:

@@ -127,6 +127,12 @@ def run_sweep(
     Returns
     -------
     Sweep
+
+    Notes
+    -----
+    Dask's workers return freed memory to the system at once (``MALLOC_TRIM_THRESHOLD_``),
+    which doubles a zone's CPU time; ``pkmcheck design`` first has them keep it
+    (``client.run(pkmcheck.cli.common.keep_freed_memory)``), and a caller should too.
     """
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
