@@ -30,6 +30,7 @@ def test_range_values() -> None:
         (["--length", "-5:10:3"], "--length", "must be > 0"),
         (["--length", "0"], "--length", "must be > 0"),
         (["--rail-distance", "0:100:2"], "--rail-distance", "must be > 0"),
+        (["--rail-bearing-deg", "10:-10:3"], "--rail-bearing-deg", "bounds reversed"),
         (["--length", "400:300:2"], "--length", "bounds reversed"),
         (["--rail-angle-deg", "90:0:3"], "--rail-angle-deg", "bounds reversed"),
         (["--length", "300:400:0"], "--length", "COUNT must be at least 1"),
@@ -80,6 +81,23 @@ def test_varied_design_geometry() -> None:
         assert d.machine.legs[0].rail_angle_deg == 0.0
         assert d.machine.lambda_bounds == (1 / 3, 2.5)
         assert d.rail_distance == pytest.approx(dist, rel=1e-15)
+
+
+def test_rail_turned_about_the_first() -> None:
+    """The isotropic preset's O_2 bears −45° from O_1; turned to 0° at its own distance
+    it lies on the x axis, 400·√2 mm out, where the biglide has it."""
+    (base,) = build_designs([preset("isotropic")], [])
+    assert base.rail_bearing_deg == pytest.approx(-45.0, abs=1e-12)
+    designs = build_designs([preset("isotropic")], [parse_range("rail_bearing_deg", "-90:0:3")])
+    assert [d.rail_bearing_deg for d in designs] == [-90.0, -45.0, 0.0]
+    np.testing.assert_allclose(designs[0].machine.legs[1].rail_origin,
+                               (0.0, -400 * math.sqrt(2)), atol=1e-9)
+    np.testing.assert_allclose(designs[2].machine.legs[1].rail_origin,
+                               preset("biglide").legs[1].rail_origin, atol=1e-9)
+    assert designs[1].machine == preset("isotropic")  # −45°: the preset, unchanged
+    for d in designs:
+        assert d.rail_distance == pytest.approx(400 * math.sqrt(2), rel=1e-15)
+        assert d.machine.legs[1].rail_angle_deg == 90.0
 
 
 def test_a_scaled_preset_has_the_scaled_table() -> None:

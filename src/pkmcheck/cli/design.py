@@ -3,7 +3,7 @@
 ::
 
     pkmcheck design [PROGRAM...] [--machine NAME|FILE]... [--length R] [--rail-distance R]
-                    [--rail-angle-deg R] [--lambda-min R] [--lambda-max R]
+                    [--rail-bearing-deg R] [--rail-angle-deg R] [--lambda-min R] [--lambda-max R]
                     [--scheduler tcp://HOST:PORT | --workers N] [--out DIR]
                     [--plot-format svg|png]
 
@@ -44,6 +44,8 @@ _RANGE_OPTIONS = (
     ("--length", "length", "both legs' length L1 = L2, mm"),
     ("--rail-distance", "rail_distance", "distance between the rails' origins |O1O2|, mm "
      "(rail 2 moved along the base's direction from O1)"),
+    ("--rail-bearing-deg", "rail_bearing_deg", "direction of O1O2 from the x axis, degrees "
+     "(rail 2's origin turned about O1)"),
     ("--rail-angle-deg", "rail_angle_deg", "direction of rail 2, degrees (rail 1 keeps its)"),
     ("--lambda-min", "lambda_min", "lower velocity-amplification bound"),
     ("--lambda-max", "lambda_max", "upper velocity-amplification bound"),
@@ -61,7 +63,7 @@ def _row(r: DesignResult, on_front: bool, programs: int) -> str:
     length = f"{d.length[0]:.1f}" if d.length[0] == d.length[1] else f"{d.length[0]:.1f}/" \
         f"{d.length[1]:.1f}"
     head = (f"{'*' if on_front else ' '} {d.machine.name:<16} {length:>7} {d.rail_distance:>8.1f}"
-            f" {d.rail_angle_deg:>6.1f} {_pair(*d.lambda_bounds):>11}")
+            f" {d.rail_bearing_deg:>6.1f} {d.rail_angle_deg:>6.1f} {_pair(*d.lambda_bounds):>11}")
     if not r.has_zone:
         return f"{head}  {r.status}"
     fits = f"{len(r.programs_fit)}/{programs}" if programs else "-"
@@ -73,7 +75,7 @@ def _row(r: DesignResult, on_front: bool, programs: int) -> str:
 
 def format_sweep_text(sweep: Sweep) -> str:
     """The readable table: one line per design, ``*`` before the non-dominated ones."""
-    head = (f"  {'design':<16} {'L mm':>7} {'|O1O2|':>8} {'α2 °':>6} {'λ bounds':>11}"
+    head = (f"  {'design':<16} {'L mm':>7} {'|O1O2|':>8} {'O1O2 °':>6} {'α2 °':>6} {'λ bounds':>11}"
             f" {'zone mm':>9} {'square':>8} {'area mm²':>9} {'λ inscribed':>11} {'ratio':>6}"
             f" {'λ workspace':>11} {'fits':>5}")
     n = len(sweep.programs)

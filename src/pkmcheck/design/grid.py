@@ -9,6 +9,8 @@ parameter                 what it sets on the base machine                      
 ``length``                both legs' length ``L_1 = L_2``                        mm
 ``rail_distance``         ``|O_2 − O_1|``: rail 2's origin moved along the       mm
                           base's direction from ``O_1`` to ``O_2``
+``rail_bearing_deg``      the direction of ``O_2 − O_1`` from the x axis: rail   degree
+                          2's origin turned about ``O_1``
 ``rail_angle_deg``        ``α_2``, the direction of rail 2 (rail 1 keeps its)   degree
 ``lambda_min``            ``λ_min``, the lower velocity-amplification bound     —
 ``lambda_max``            ``λ_max``, the upper bound                            —
@@ -44,6 +46,7 @@ __all__ = [
 PARAMETERS: tuple[tuple[str, str], ...] = (
     ("length", "--length"),
     ("rail_distance", "--rail-distance"),
+    ("rail_bearing_deg", "--rail-bearing-deg"),
     ("rail_angle_deg", "--rail-angle-deg"),
     ("lambda_min", "--lambda-min"),
     ("lambda_max", "--lambda-max"),
@@ -140,6 +143,8 @@ class Design:
         Leg lengths, mm.
     rail_distance
         ``|O_2 − O_1|``, mm.
+    rail_bearing_deg
+        The direction of ``O_2 − O_1`` from the x axis, degrees.
     rail_angle_deg
         ``α_2``, degrees.
     lambda_bounds : (λ_min, λ_max)
@@ -150,6 +155,7 @@ class Design:
     machine: MachineDescription
     length: tuple[float, float]
     rail_distance: float
+    rail_bearing_deg: float
     rail_angle_deg: float
     lambda_bounds: tuple[float, float]
 
@@ -159,6 +165,7 @@ def _base_values(base: MachineDescription) -> dict[str, float]:
     return {
         "length": float(base.legs[0].length),
         "rail_distance": float(np.hypot(*(o2 - o1))),
+        "rail_bearing_deg": math.degrees(math.atan2(o2[1] - o1[1], o2[0] - o1[0])),
         "rail_angle_deg": float(base.legs[1].rail_angle_deg),
         "lambda_min": float(base.lambda_bounds[0]),
         "lambda_max": float(base.lambda_bounds[1]),
@@ -241,27 +248,28 @@ def build_designs(
 
 def _design(index: int, base: MachineDescription, own: Mapping[str, float], row: FloatArray
             ) -> Design:
-    length, distance, angle, lam_min, lam_max = (float(v) for v in row)
+    length, distance, bearing, angle, lam_min, lam_max = (float(v) for v in row)
     data = base.model_dump(mode="json")
     legs = data["legs"]
     o1 = np.asarray(base.legs[0].rail_origin, dtype=np.float64)
     o2 = np.asarray(base.legs[1].rail_origin, dtype=np.float64)
-    if distance != own["rail_distance"]:
+    if bearing != own["rail_bearing_deg"]:
+        turn = math.radians(bearing)
+        o2 = o1 + distance * np.array([math.cos(turn), math.sin(turn)])
+        legs[1]["rail_origin"] = [float(o2[0]), float(o2[1])]
+    elif distance != own["rail_distance"]:
         if own["rail_distance"] == 0:
             raise OptionError("--rail-distance", f"machine {base.name!r} has both rails "
-                              "through one point: no direction to move rail 2 along")
-        # the base's direction from O_1 to O_2, scaled (the bearing is kept)
+                              "through one point: no direction to move rail 2 along (give "
+                              "--rail-bearing-deg)")
+        # the base's own direction from O_1 to O_2, scaled (no rounding of a turn)
         o2 = o1 + (o2 - o1) * (distance / own["rail_distance"])
         legs[1]["rail_origin"] = [float(o2[0]), float(o2[1])]
     if length != own["length"]:
         legs[0]["length"] = legs[1]["length"] = length
     legs[1]["rail_angle_deg"] = angle
     data["lambda_bounds"] = [lam_min, lam_max]
-    unchanged = (
-        length == own["length"] and distance == own["rail_distance"]
-        and angle == own["rail_angle_deg"] and lam_min == own["lambda_min"]
-        and lam_max == own["lambda_max"]
-    )
+    unchanged = all(float(v) == own[p] for v, (p, _) in zip(row, PARAMETERS, strict=True))
     name = base.name if unchanged else f"{base.name}-{index}"
     data["name"] = name
     machine = base if unchanged else machine_from_mapping(data, name=name)
@@ -271,6 +279,7 @@ def _design(index: int, base: MachineDescription, own: Mapping[str, float], row:
         machine=machine,
         length=(float(machine.legs[0].length), float(machine.legs[1].length)),
         rail_distance=float(np.hypot(*(o2 - o1))),
+        rail_bearing_deg=bearing,
         rail_angle_deg=angle,
         lambda_bounds=(lam_min, lam_max),
     )

@@ -29,9 +29,9 @@ __all__ = ["COLUMNS", "Sweep", "run_sweep"]
 
 #: The columns of ``designs.csv``, in order (lengths mm, angles degrees, areas mm²).
 COLUMNS = (
-    "design", "base", "length1_mm", "length2_mm", "rail_distance_mm", "rail2_x_mm",
-    "rail2_y_mm", "rail_angle_deg", "lambda_min", "lambda_max", "status", "zone_side_mm",
-    "square_side_mm", "square_center_x_mm", "square_center_y_mm", "square_area_mm2",
+    "design", "base", "length1_mm", "length2_mm", "rail_distance_mm", "rail_bearing_deg",
+    "rail2_x_mm", "rail2_y_mm", "rail_angle_deg", "lambda_min", "lambda_max", "status",
+    "zone_side_mm", "square_side_mm", "square_center_x_mm", "square_center_y_mm", "square_area_mm2",
     "lambda_low", "lambda_high", "lambda_ratio", "lambda_workspace_low",
     "lambda_workspace_high", "programs_fit", "programs", "pareto",
 )
@@ -73,7 +73,8 @@ class Sweep:
             out.append({
                 "design": d.machine.name, "base": d.base,
                 "length1_mm": d.length[0], "length2_mm": d.length[1],
-                "rail_distance_mm": d.rail_distance, "rail2_x_mm": o2[0], "rail2_y_mm": o2[1],
+                "rail_distance_mm": d.rail_distance, "rail_bearing_deg": d.rail_bearing_deg,
+                "rail2_x_mm": o2[0], "rail2_y_mm": o2[1],
                 "rail_angle_deg": d.rail_angle_deg,
                 "lambda_min": d.lambda_bounds[0], "lambda_max": d.lambda_bounds[1],
                 "status": r.status, "zone_side_mm": r.zone_side,
