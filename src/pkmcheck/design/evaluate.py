@@ -82,8 +82,8 @@ def evaluate_design(design: Design, programs: ProgramSet = NO_PROGRAMS) -> Desig
 
     The zone is :func:`pkmcheck.zone.useful_zone`'s (cached per geometry in the process,
     the shipped one for an unchanged preset), the fits :func:`pkmcheck.fit.fit_program`'s
-    at the machine's own G54 offset. A design without a useful zone is a result that says
-    so, not an error.
+    (the offset searched from the machine's own G54). A design without a useful zone is
+    a result that says so, not an error.
     """
     from pkmcheck.fit import fit_program
     from pkmcheck.zone import useful_zone
