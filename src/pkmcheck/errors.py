@@ -8,14 +8,14 @@ guessing::
     PkmcheckError                  anything pkmcheck rejects on purpose
     ├── MachineError               a machine description that is not usable
     │                              (.field: dotted path such as "legs.0.length")
+    ├── ClusterError               a Dask scheduler that cannot be reached
+    │                              (.address: the scheduler's address)
     ├── OptionError                a request option that is not usable
     │   │                          (.option: its name, e.g. "offset", "tolerance")
     │   ├── LimitError             a request that would need more than a limit allows
     │   │                          (.limit: the limit, .setting: what sets it)
     │   └── InputFileError         a file named on the command line that cannot be read
     │                              as one (.path: the file as the user named it)
-    ├── ClusterError               a Dask scheduler that cannot be reached, or a local
-    │                              cluster that cannot start (.address)
     └── SourceError                text with a position: .diagnostics, each with
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
@@ -114,6 +114,24 @@ class MachineError(PkmcheckError):
         self.detail = message
 
 
+class ClusterError(PkmcheckError):
+    """A Dask scheduler that cannot be reached (or a cluster that cannot be started).
+
+    Parameters
+    ----------
+    address
+        The scheduler's address as the user gave it (``"tcp://host:8786"``), or
+        ``"LocalCluster"`` for a local cluster that did not start.
+    message
+        What went wrong and what was expected.
+    """
+
+    def __init__(self, address: str, message: str) -> None:
+        self.address = address
+        super().__init__(f"scheduler {address}: {message}")
+        self.detail = message
+
+
 class OptionError(PkmcheckError):
     """A request option (offset, tolerance, format...) that cannot be used.
 
@@ -175,25 +193,6 @@ class InputFileError(OptionError):
 
     def __str__(self) -> str:
         return f"{self.path}: {self.detail}"
-
-
-class ClusterError(PkmcheckError):
-    """A Dask scheduler that cannot be reached within the time allowed, or a cluster of
-    worker processes on this host that cannot be started.
-
-    Parameters
-    ----------
-    address
-        The scheduler's address as the user gave it (``"tcp://10.0.0.5:8786"``), or
-        ``"local cluster"`` for the one started on this host.
-    message
-        What went wrong and what was expected.
-    """
-
-    def __init__(self, address: str, message: str) -> None:
-        self.address = address
-        super().__init__(f"scheduler {address}: {message}")
-        self.detail = message
 
 
 class Diagnostic(NamedTuple):
