@@ -17,6 +17,7 @@ guessing::
     └── SourceError                text with a position: .diagnostics, each with
         │                          (source, line, column, message)
         ├── ToolTableError         a LinuxCNC tool table that cannot be read
+        ├── IniError               a LinuxCNC INI file whose dynamics cannot be used
         └── GcodeError             a G-code program that cannot be interpreted
             ├── BudgetError        one that does not end within a bound on its work
             │                      (.bound: "max_motions" or "max_lines", .limit)
@@ -44,6 +45,7 @@ __all__ = [
     "BudgetError",
     "Diagnostic",
     "GcodeError",
+    "IniError",
     "InputFileError",
     "LimitError",
     "MachineError",
@@ -230,6 +232,11 @@ class SourceError(PkmcheckError):
 
 class ToolTableError(SourceError):
     """A LinuxCNC tool table that cannot be read."""
+
+
+class IniError(SourceError):
+    """A LinuxCNC INI file whose dynamics (velocities, accelerations, servo period)
+    cannot be used: each diagnostic names the INI line and the section and key."""
 
 
 class GcodeError(SourceError):

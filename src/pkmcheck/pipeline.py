@@ -135,6 +135,25 @@ def machine_for_request(
     return machine.model_copy(update=update) if update else machine
 
 
+def _timed(report: Report, program: InterpretedProgram, ini: str | None, ini_name: str
+           ) -> Report:
+    """``report`` with its ``timing`` (and the INI's notices)."""
+    from pkmcheck.dynamics import dynamics_from_ini, dynamics_of
+    from pkmcheck.report import Notice
+    from pkmcheck.timed import timing_of
+
+    machine = report.machine
+    notices = list(report.notices)
+    if ini is not None:
+        read = dynamics_from_ini(ini, machine, name=ini_name)
+        dynamics = read.dynamics
+        notices += [Notice(line=0, message=f"{ini_name}: {n}") for n in read.notices]
+    else:
+        dynamics = dynamics_of(machine)
+    timing = timing_of(program.motions, machine, dynamics, report.program.duration_s)
+    return report.model_copy(update={"timing": timing, "notices": notices})
+
+
 class CheckedProgram(NamedTuple):
     """What :func:`check_program` computed (a named tuple: importing the pipeline stays
     cheap for the command line).
@@ -268,6 +287,8 @@ def check_program(
     workers: int = 1,
     bound_settings: Mapping[str, str] | None = None,
     partial: bool = False,
+    ini: str | None = None,
+    ini_name: str = "<ini>",
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -330,6 +351,11 @@ def check_program(
         each such line is refused, an error of the report (``report.refused``), and the
         program is checked as far as the state after it is known
         (:func:`pkmcheck.gcode.interpret`, ``partial``). Without it, any error raises.
+    ini, ini_name
+        A LinuxCNC INI file's text and its name in diagnostics: its dynamics
+        (:func:`pkmcheck.dynamics.dynamics_from_ini`) time the program
+        (``report.timing``). Without it, a machine that gives ``dynamics`` is timed with
+        them; otherwise the report has no ``timing``.
 
     Raises
     ------
@@ -370,6 +396,8 @@ def check_program(
         ),
         workers=workers,
     )
+    if ini is not None or report.machine.dynamics is not None:
+        report = _timed(report, program, ini, ini_name)
     traj = exported = image = None
     if program.refused:
         # a trajectory to run is never written for a program with refused lines: it would

@@ -15,7 +15,7 @@ from typing import Literal, get_args
 from pydantic import BaseModel, ConfigDict, Field
 
 from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
-from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.kinematics.machine import Dynamics, MachineDescription
 
 __all__ = [
     "KINDS",
@@ -28,6 +28,9 @@ __all__ = [
     "Refused",
     "Report",
     "Summary",
+    "TimedKind",
+    "TimedViolation",
+    "Timing",
     "TrajectoryData",
     "Unchecked",
     "Verdict",
@@ -216,6 +219,60 @@ class TrajectoryData(_Model):
     rho3: list[float]
 
 
+#: The checks of the joints' timed motion (:mod:`pkmcheck.timed`), declared here once.
+TimedKind = Literal["joint_velocity", "joint_acceleration"]
+
+
+class TimedViolation(_Model):
+    """A joint over its ``[JOINT_n]`` velocity or acceleration limit during one motion,
+    as LinuxCNC's planner runs it (docs/timing.md).
+
+    ``worst``: the largest ``|ρ̇|`` (mm/s) or ``|ρ̈|`` (mm/s²) found; ``limit``: the
+    joint's; ``t_start_s``/``t_end_s``: the first and last evaluated instant over the
+    limit, s from the program's start; ``max_feed``: for ``joint_velocity``, the feed
+    (mm/min) at which the motion's cruise keeps every joint within its velocity limit.
+    """
+
+    kind: TimedKind
+    severity: Literal["warning"] = "warning"
+    line: int
+    motion: int
+    axis: Axis
+    worst: float
+    limit: float
+    t_start_s: float
+    t_end_s: float
+    max_feed: float | None = None
+    message: str
+
+
+class Timing(_Model):
+    """The program timed as LinuxCNC's planner runs it (docs/timing.md).
+
+    ``model``: what the planner model assumes (``exact_stop``: every motion starts and
+    ends at rest); ``cycle_time_s``: the sum of the motions' times, s;
+    ``constant_feed_estimate_s``: the same program at constant feed (every motion at its
+    programmed speed, no acceleration: ``program.duration_s``), kept beside it;
+    ``accelerating_s``: time spent speeding up or slowing down. Per motion, in order:
+    ``line``, ``duration_s``, ``peak_velocity`` and ``peak_acceleration`` of each joint
+    (mm/s, mm/s²), ``hold_feed`` (mm/min: the feed at which the cruise keeps every joint
+    within its velocity limit; the programmed speed when it already does). ``dynamics``:
+    the limits used; ``violations``: joints over their limits (warnings).
+    """
+
+    model: Literal["exact_stop"] = "exact_stop"
+    cycle_time_s: float
+    constant_feed_estimate_s: float
+    accelerating_s: float
+    dynamics: Dynamics
+    line: list[int]
+    duration_s: list[float]
+    peak_velocity: dict[Axis, list[float]]
+    peak_acceleration: dict[Axis, list[float]]
+    hold_feed: list[float]
+    violations: list[TimedViolation]
+
+
 class Report(_Model):
     """The whole answer of ``pkmcheck validate`` and of the service.
 
@@ -247,6 +304,9 @@ class Report(_Model):
     trajectory: TrajectoryData | None = None
     refused: list[Refused] = Field(default_factory=list, exclude_if=lambda v: not v)
     unchecked: Unchecked | None = Field(default=None, exclude_if=lambda v: v is None)
+    #: only with dynamics (an INI, or a machine that gives them): reports without keep
+    #: their bytes
+    timing: Timing | None = Field(default=None, exclude_if=lambda v: v is None)
 
     def to_json(self, *, indent: int | None = None) -> str:
         """The report as JSON text, with its public field names (``from``, ``lambda``)."""

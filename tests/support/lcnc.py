@@ -5,8 +5,9 @@ Run a configuration ``pkmcheck linuxcnc --sim`` wrote in LinuxCNC itself, headle
 The configuration is used as written, with two additions the tests need: its display is
 ``linuxcnc_driver.py`` (homes, runs one program, records errors) and one more HAL file
 samples, every servo period, the commanded world position (``axis.L.pos-cmd``), the
-inverse kinematics of it (``joint.N.coarse-pos-cmd``) and the joint commands after
-LinuxCNC's cubic interpolator (``joint.N.pos-cmd``). ``halsampler`` prints six decimals,
+inverse kinematics of it (``joint.N.coarse-pos-cmd``), the joint commands after
+LinuxCNC's cubic interpolator (``joint.N.pos-cmd``) and the line being executed
+(``motion.program-line``). ``halsampler`` prints six decimals,
 so each pin is scaled by 1000 first (nm resolution on mm values).
 
 LinuxCNC allows one instance per machine (its launcher kills the previous one by name and
@@ -52,9 +53,10 @@ RUN_TIMEOUT_S = 120.0
 _RECORD_HAL = """\
 # added by the tests: sample the world command, its IK and the interpolated joints
 loadrt scale count=9
-loadrt sampler depth=100000 cfg=fffffffff
+loadrt sampler depth=100000 cfg=fffffffffs
 setp sampler.0.enable 0
 {lines}
+net rec-line motion.program-line => sampler.0.pin.9
 addf sampler.0 servo-thread
 """
 _PINS = (
@@ -122,6 +124,8 @@ class Run:
         The sampler's sample numbers (consecutive when nothing was lost).
     world, coarse, joints : (K, 3)
         ``axis.L.pos-cmd``, ``joint.N.coarse-pos-cmd``, ``joint.N.pos-cmd``, mm.
+    line : (K,)
+        ``motion.program-line``: the source line of the motion being executed.
     output
         The launcher's stdout and stderr.
     """
@@ -132,6 +136,7 @@ class Run:
     coarse: FloatArray
     joints: FloatArray
     output: str
+    line: npt.NDArray[np.int64]
 
 
 def _prepare(config: Path, work: Path, axis_limit: float | None, speed: int) -> Path:
@@ -220,8 +225,9 @@ def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
         raise AssertionError(f"LinuxCNC did not run the driver:\n{output[-4000:]}")
     result = json.loads(result_path.read_text())
     rows = [r.split() for r in samples_path.read_text().splitlines() if r.strip()]
-    data = np.array([[float(v) for v in r] for r in rows if len(r) == 1 + len(_PINS)])
-    data = data.reshape(-1, 1 + len(_PINS))
-    vals = data[:, 1:] / SCALE
+    width = 2 + len(_PINS)  # the tag, the scaled pins, the program line
+    data = np.array([[float(v) for v in r] for r in rows if len(r) == width])
+    data = data.reshape(-1, width)
+    vals = data[:, 1:-1] / SCALE
     return Run(result, data[:, 0].astype(np.int64), vals[:, 0:3], vals[:, 3:6], vals[:, 6:9],
-               output)
+               output, data[:, -1].astype(np.int64))

@@ -6,6 +6,7 @@
                            [--tools FILE] [--tolerance MM]
                            [--trajectory OUT.json|OUT.csv|OUT.ngc] [--format text|json]
                            [--plot OUT.svg|OUT.png] [--violations] [--jobs N]
+                           [--ini LINUXCNC.ini]
 
 The text output lists *events* (consecutive motions that violate the same check on the
 same joint, one line each); ``--violations`` lists every violation under its event.
@@ -14,6 +15,9 @@ same joint, one line each); ``--violations`` lists every violation under its eve
 machine coordinates, mm (see :func:`pkmcheck.pipeline.machine_for_request`).
 ``--initial X,Y,Z`` replaces the machine's initial position (machine coordinates, mm),
 where the first motion is checked from.
+``--ini FILE`` reads LinuxCNC's limits from its INI file and times the program as
+LinuxCNC's planner runs it, checking the joints' velocities and accelerations against
+their ``[JOINT_n]`` limits (docs/timing.md).
 ``--jobs N`` checks a large program's motions on N threads (default: every CPU the
 process may use; a program under 131,072 motions uses one).
 
@@ -103,6 +107,14 @@ def format_text(report: Report, source: str, *, violations: bool = False,
         )
     if s.by_kind:
         out.append("  " + ", ".join(f"{k}: {v}" for k, v in sorted(s.by_kind.items())))
+    if report.timing is not None:
+        t = report.timing
+        out.append(
+            f"  timed (LinuxCNC's planner, exact stop): {duration_text(t.cycle_time_s)} "
+            f"(constant feed: {duration_text(t.constant_feed_estimate_s)}), "
+            f"{t.accelerating_s:.3f} s accelerating; {len(t.violations)} joint "
+            "velocity/acceleration warning(s)"
+        )
     for r in report.refused:
         out.append(f"{source}:{r.line}:{r.column}: error: {r.message}")
     if report.unchecked is not None:
@@ -115,6 +127,10 @@ def format_text(report: Report, source: str, *, violations: bool = False,
                     e.motions[0] <= v.motion <= e.motions[1]
                 ):
                     out.append(f"    {source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
+    if report.timing is not None:
+        for tv in report.timing.violations:
+            out.append(f"{source}:{tv.line}: {tv.severity}: {tv.kind}: {tv.message} "
+                       f"(t = {tv.t_start_s:.3f}–{tv.t_end_s:.3f} s)")
     return "\n".join(out) + "\n"
 
 
@@ -160,6 +176,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         if args.plot:
             picture = format_from_path(args.plot, "plot", "--plot")
     tools = read_tool_table(args.tools) if args.tools else None
+    ini = read_input(args.ini, "--ini").decode("utf-8", errors="replace") if args.ini else None
     source = read_input(args.file)
     checked = check_program(
         source,
@@ -177,6 +194,8 @@ def _run_validate(args: argparse.Namespace) -> int:
         max_motions=args.max_motions,
         bound_settings=MAX_MOTIONS_SETTING,
         partial=True,
+        ini=ini,
+        ini_name=args.ini or "<ini>",
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -248,6 +267,11 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     add_tools_option(p)
     add_subroutines_option(p)
     add_max_motions_option(p)
+    p.add_argument(
+        "--ini", metavar="FILE",
+        help="LinuxCNC INI file: time the program under its limits and check the joints' "
+        "velocities and accelerations (docs/timing.md)",
+    )
     p.add_argument(
         "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
     )

@@ -22,6 +22,7 @@ from pkmcheck.kinematics.setup import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAM
 __all__ = [
     "PRESET_NAMES",
     "WORK_OFFSET_NAMES",
+    "Dynamics",
     "Leg",
     "MachineDescription",
     "load_machine",
@@ -95,6 +96,42 @@ class MachineTool(BaseModel):
     diameter: Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)] = 0.0
 
 
+#: Longest servo period a description may give, s (LinuxCNC runs at 0.1–1 ms; 0.1 s
+#: is already no controller).
+MAX_SERVO_PERIOD_S = 0.1
+
+
+class Dynamics(BaseModel):
+    """What LinuxCNC's motion controller limits, as its INI file gives it (mm, s).
+
+    ``max_linear_velocity``, ``max_linear_acceleration``: ``[TRAJ]`` (mm/s, mm/s²);
+    ``axis_max_velocity``, ``axis_max_acceleration``: ``[AXIS_X/Y/Z]`` (X, Y, Z);
+    ``joint_max_velocity``, ``joint_max_acceleration``: ``[JOINT_0/1/2]`` (ρ_1, ρ_2, ρ_3);
+    ``servo_period_s``: ``[EMCMOT]SERVO_PERIOD`` in seconds; the ``arc_blend_*`` fields
+    are ``[TRAJ]ARC_BLEND_*`` (read and reported; see docs/timing.md for what the
+    planner model does with them). In world mode LinuxCNC's planner obeys the TRAJ and
+    AXIS limits only; the JOINT limits are what pkmcheck checks the joints against.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    max_linear_velocity: Positive
+    max_linear_acceleration: Positive
+    axis_max_velocity: tuple[Positive, Positive, Positive]
+    axis_max_acceleration: tuple[Positive, Positive, Positive]
+    joint_max_velocity: tuple[Positive, Positive, Positive]
+    joint_max_acceleration: tuple[Positive, Positive, Positive]
+    servo_period_s: Annotated[
+        float, Field(gt=0, le=MAX_SERVO_PERIOD_S, allow_inf_nan=False, strict=True)
+    ] = 0.001
+    # LinuxCNC 2.9's defaults when the INI does not set them (milltask's INI reading)
+    arc_blend_enable: bool = True
+    arc_blend_fallback_enable: bool = False
+    arc_blend_optimization_depth: Annotated[int, Field(ge=0, le=100_000)] = 50
+    arc_blend_gap_cycles: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = 4.0
+    arc_blend_ramp_freq: Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)] = 100.0
+
+
 class MachineDescription(BaseModel):
     """A whole machine: mechanism geometry, modes, limits, speeds and offsets."""
 
@@ -118,6 +155,10 @@ class MachineDescription(BaseModel):
     initial_position: Vec3 = (0.0, 0.0, 0.0)
     #: tool lengths (``offset``, mm) and diameters of the machine's own tool table
     tools: tuple[MachineTool, ...] = ()
+    #: what LinuxCNC's planner limits (``None``: the defaults of
+    #: :func:`pkmcheck.dynamics.default_dynamics`, which the generated configuration
+    #: writes); left out of the JSON when not given
+    dynamics: Dynamics | None = Field(default=None, exclude_if=lambda v: v is None)
 
     @field_validator("lambda_bounds")
     @classmethod

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pkmcheck.dynamics import ACCELERATION_MM_S2, SERVO_PERIOD_NS, dynamics_of
 from pkmcheck.errors import MachineError
 from pkmcheck.frames import machine_to_table
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
@@ -44,11 +45,6 @@ INI_NAME = "pkmcheck.ini"
 #: The path blending tolerance of the start-up code (G64 P), mm: pkmcheck's default
 #: trajectory tolerance.
 BLEND_TOLERANCE_MM = 0.001
-#: Servo (and trajectory) period, ns: LinuxCNC's usual 1 kHz.
-SERVO_PERIOD_NS = 1_000_000
-#: The acceleration given to every joint and axis, mm/s²: the machine description has
-#: none, so this is a placeholder to set from the drives (docs/linuxcnc.md).
-ACCELERATION_MM_S2 = 2000.0
 #: Least ``|sin|`` of the legs' angle (and of a leg to its rail's normal) at home: below
 #: it the circle intersection loses digits, and the mode is a matter of rounding.
 _MODE_MARGIN = 1e-6
@@ -229,8 +225,9 @@ def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) ->
     half = zone.inscribed_square.side / 2
     centre = [sign * (zone.inscribed_square.center[k] - machine.table_origin[k]) for k in (0, 1)]
     axis_limits = [(c - half, c + half) for c in centre] + [machine.z_travel]
-    rapid = machine.rapid_rate / 60.0
-    axis_speed = [rapid, rapid, min(rapid, machine.max_joint_speed[2] / 60.0)]
+    # the planner's limits: the description's dynamics, or the defaults (one source)
+    dyn = dynamics_of(machine)
+    rapid = dyn.max_linear_velocity
     filt = _filter_command(inputs)
     hal = ["pkmcheck.hal", "sim.hal" if inputs.sim else "drives.hal"]
     lines = [
@@ -269,7 +266,7 @@ def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) ->
         "[EMCMOT]",
         "EMCMOT = motmod",
         "COMM_TIMEOUT = 1.0",
-        f"SERVO_PERIOD = {SERVO_PERIOD_NS}",
+        f"SERVO_PERIOD = {round(dyn.servo_period_s * 1e9)}",
         "",
         "[TASK]",
         "TASK = milltask",
@@ -296,32 +293,34 @@ def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) ->
         "ANGULAR_UNITS = degree",
         f"DEFAULT_LINEAR_VELOCITY = {_num(min(rapid, 25.0))}",
         f"MAX_LINEAR_VELOCITY = {_num(rapid)}",
-        f"DEFAULT_LINEAR_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
-        f"MAX_LINEAR_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+        f"DEFAULT_LINEAR_ACCELERATION = {_num(dyn.max_linear_acceleration)}",
+        f"MAX_LINEAR_ACCELERATION = {_num(dyn.max_linear_acceleration)}",
         "",
     ]
     lines.append("# the inscribed square of the useful workspace, in machine coordinates")
-    for letter, (lo, hi), speed in zip("XYZ", axis_limits, axis_speed, strict=True):
+    for letter, (lo, hi), speed, acc in zip(
+        "XYZ", axis_limits, dyn.axis_max_velocity, dyn.axis_max_acceleration, strict=True
+    ):
         lines += [
             f"[AXIS_{letter}]",
             f"MIN_LIMIT = {_num(lo)}",
             f"MAX_LIMIT = {_num(hi)}",
             f"MAX_VELOCITY = {_num(speed)}",
-            f"MAX_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+            f"MAX_ACCELERATION = {_num(acc)}",
             "",
         ]
     lines.append("# the machine's joint limits (its useful zone) and joint speeds; it homes")
     lines.append("# at its initial position (HOME_OFFSET: the joints there)")
-    for n, ((lo, hi), speed, h) in enumerate(
-        zip(box, machine.max_joint_speed, home, strict=True)
+    for n, ((lo, hi), speed, acc, h) in enumerate(
+        zip(box, dyn.joint_max_velocity, dyn.joint_max_acceleration, home, strict=True)
     ):
         lines += [
             f"[JOINT_{n}]",
             "TYPE = LINEAR",
             f"MIN_LIMIT = {_num(lo)}",
             f"MAX_LIMIT = {_num(hi)}",
-            f"MAX_VELOCITY = {_num(speed / 60.0)}",
-            f"MAX_ACCELERATION = {_num(ACCELERATION_MM_S2)}",
+            f"MAX_VELOCITY = {_num(speed)}",
+            f"MAX_ACCELERATION = {_num(acc)}",
             "FERROR = 1.0",
             "MIN_FERROR = 0.25",
             f"HOME = {_num(h)}",

@@ -1,0 +1,142 @@
+"""Per-segment limits as LinuxCNC 2.9 computes them (semantics of ``emccanon.cc``,
+``tc.c`` and ``blendmath.c`` at tag v2.9.0-pre1; our own code).
+
+Straight moves (``STRAIGHT_FEED``, ``STRAIGHT_TRAVERSE``): with ``d_i`` the move's
+displacement on axis ``i`` and ``d = |d|``, the segment's velocity limit is
+``d / maxᵢ(|d_i| / V_i)`` and its acceleration ``d / maxᵢ(|d_i| / A_i)`` (``V_i``, ``A_i``
+the ``[AXIS_*]`` limits); a feed move requests ``min(F, that)``, a rapid the limit itself.
+
+Arcs (``ARC_FEED``): in the arc's plane the velocity is held to ``√(a_n r_eff)`` with
+``a_n = √3/2 · min(A_plane)`` and ``r_eff = √(ṙ² + r_min²)`` (``ṙ`` the radius change
+per radian of a spiral), and to ``min(V_plane)``; the helix and other axes by the straight
+rule on the chord. The planner then splits the acceleration (``tcUpdateCircleAccRatio``):
+with ``a_n = v_max² / r_eff``, a share ``√(1 − (a_n / a)²)`` of ``a`` is tangential, and
+``v_max`` is cut to ``√(√3/2 · a · r_eff)`` where that share would fall below 1/2.
+
+Every segment is also held to ``[TRAJ]MAX_LINEAR_VELOCITY`` (the planner's ``vLimit``)
+and to its length per servo period (``tcClampVelocityByLength``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pkmcheck.arrays import BoolArray, FloatArray
+
+if TYPE_CHECKING:
+    from pkmcheck.curves import Curves
+    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.kinematics.machine import Dynamics
+
+__all__ = ["SegmentLimits", "segment_limits"]
+
+#: ``BLEND_ACC_RATIO_TANGENTIAL`` of blendmath.h: the least tangential share of an arc's
+#: acceleration; the normal share is then √(1 − 0.5²) = √3/2.
+ACC_RATIO_TANGENTIAL = 0.5
+ACC_RATIO_NORMAL = float(np.sqrt(1.0 - ACC_RATIO_TANGENTIAL**2))
+
+
+@dataclass(frozen=True)
+class SegmentLimits:
+    """What the planner runs each motion at.
+
+    Attributes
+    ----------
+    velocity : (N,)
+        The speed the segment cruises at if it is long enough, mm/s (the requested feed
+        capped by every limit).
+    acceleration : (N,)
+        The tangential acceleration (and deceleration), mm/s².
+    requested : (N,)
+        The feed the program asks, mm/s (rapids: the segment's axis limit).
+    arc : (N,) bool
+        Circular motions (the normal acceleration ``v²/r`` adds to the tangential).
+    """
+
+    velocity: FloatArray
+    acceleration: FloatArray
+    requested: FloatArray
+    arc: BoolArray
+
+
+def _straight(d: FloatArray, dtot: FloatArray, limit: FloatArray) -> FloatArray:
+    """``dtot / maxᵢ(|d_i| / limit_i)``, row-wise; 0 where nothing moves."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (np.abs(d) / limit[None, :]).max(axis=1)
+        out: FloatArray = np.where(t > 0, dtot / t, 0.0)
+    return out
+
+
+def segment_limits(motions: Motions, curves: Curves, dynamics: Dynamics,
+                   feed_mm_min: FloatArray) -> SegmentLimits:
+    """Every motion's velocity and acceleration under LinuxCNC's planner.
+
+    Parameters
+    ----------
+    motions
+        The motions (machine coordinates, mm).
+    curves
+        Their exact curves (:func:`pkmcheck.curves.curves_from_motions`).
+    dynamics
+        The controller's limits.
+    feed_mm_min : (N,)
+        The speed each motion is programmed at, mm/min
+        (:func:`pkmcheck.timing.effective_feeds`; rapids are replaced by the axis limit).
+    """
+    from pkmcheck.gcode.motions import PLANE_AXES, MotionKind
+
+    vmax = np.asarray(dynamics.axis_max_velocity, dtype=np.float64)
+    amax = np.asarray(dynamics.axis_max_acceleration, dtype=np.float64)
+    d = motions.end - motions.start
+    chord = np.sqrt((d * d).sum(axis=1))
+    v_line = _straight(d, chord, vmax)
+    a_line = _straight(d, chord, amax)
+    rapid = np.asarray(motions.kind == MotionKind.RAPID)
+    arc = np.asarray(motions.kind == MotionKind.ARC)
+    requested = np.where(rapid, v_line, feed_mm_min / 60.0)
+    vel_cap = v_line.copy()
+    acc = a_line.copy()
+    ratio = np.ones_like(chord)
+    k = np.flatnonzero(arc)
+    if k.size:
+        planes = np.asarray(PLANE_AXES)[motions.plane[k]]  # (K, 3): first, second, normal
+        v_plane = np.minimum(vmax[planes[:, 0]], vmax[planes[:, 1]])
+        a_plane = np.minimum(amax[planes[:, 0]], amax[planes[:, 1]])
+        sweep = np.abs(curves.sweep[k])
+        r0, r1 = curves.r0[k], curves.r0[k] + curves.dr[k]
+        r_min = np.minimum(r0, r1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dr_rad = np.where(sweep > 0, (r1 - r0) / sweep, 0.0)
+        r_eff = np.sqrt(dr_rad**2 + r_min**2)
+        v_radial = np.sqrt(ACC_RATIO_NORMAL * a_plane * r_eff)
+        v_planar = np.minimum(v_radial, v_plane)
+        spiral_len = np.hypot(r_min * sweep, r1 - r0)
+        rise = np.sqrt((curves.lin[k] ** 2).sum(axis=1))
+        total = np.hypot(spiral_len, rise)
+        dk = d[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_v = np.maximum((np.abs(dk) / vmax).max(axis=1), spiral_len / v_planar)
+            t_a = np.maximum((np.abs(dk) / amax).max(axis=1), spiral_len / a_plane)
+            v_arc = np.where(t_v > 0, total / t_v, 0.0)
+            a_arc = np.where(t_a > 0, total / t_a, 0.0)
+            # the planner's split of a_arc between the tangent and the normal
+            a_n = v_arc**2 / np.maximum(r_eff, 1e-300)
+            cut = a_n > ACC_RATIO_NORMAL * a_arc
+            v_arc = np.where(cut, np.sqrt(ACC_RATIO_NORMAL * a_arc * r_eff), v_arc)
+            share = np.where(
+                cut, ACC_RATIO_TANGENTIAL,
+                np.sqrt(np.maximum(1.0 - (a_n / np.where(a_arc > 0, a_arc, 1.0)) ** 2, 0.0)),
+            )
+        vel_cap[k] = v_arc
+        acc[k] = a_arc
+        ratio[k] = share
+        requested[k] = feed_mm_min[k] / 60.0
+    period = dynamics.servo_period_s
+    velocity = np.minimum.reduce([
+        np.maximum(requested, 0.0), vel_cap,
+        np.full_like(chord, dynamics.max_linear_velocity), curves.length / period,
+    ])
+    return SegmentLimits(velocity, acc * ratio, requested, arc)
