@@ -1,0 +1,132 @@
+"""pkmcheck's planner model against LinuxCNC's real controller (tests/support/lcnc.py).
+
+The isotropic machine's ``--sim`` configuration, its joints limited to 100 mm/s and
+1000 mm/s² (the axes keep 250 mm/s and 2000 mm/s²), runs programs in exact stop
+(G61.1): sharp corners, rapids, small fast arcs, a G93 move, a corner of the zone where
+the velocity factors are large. LinuxCNC samples its commanded joints every servo period
+(``joint.N.coarse-pos-cmd``, the inverse kinematics of the planner's output); their
+first and second differences are its joint velocities and accelerations. pkmcheck,
+reading the same INI, must give the cycle time within 1 % + 10 ms, each motion's joint
+peaks within 5 %, and the same (line, joint, kind) over the limits, while LinuxCNC
+itself raises no error (in world mode it does not hold the joints to their limits).
+"""
+
+from __future__ import annotations
+
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pkmcheck.cli.main import main
+from pkmcheck.pipeline import check_program
+from tests.support.lcnc import Run, install_kinematics, require_linuxcnc, run_program
+
+pytestmark = pytest.mark.slow
+
+#: the joints' limits written into the configuration's [JOINT_0] and [JOINT_1]
+JOINT_VELOCITY = 100.0
+JOINT_ACCELERATION = 1000.0
+#: LinuxCNC's servo period in the generated configuration, s
+PERIOD = 1e-3
+AXES = ("rho1", "rho2", "rho3")
+#: below these a peak is compared absolutely (mm/s, mm/s²): a joint barely moving
+FLOOR_V, FLOOR_A = 0.5, 20.0
+
+PROGRAMS = {
+    "corners": """\
+G21 G90 G17 G94 G61.1
+G0 X0 Y0 Z5
+G1 Z0 F1200
+G1 X120 F9000
+G1 Y120
+G1 X-120 Y100
+G2 X-110 Y90 I0 J-10 F6000
+G3 X-100 Y80 I0 J-10 F5400
+G0 X150 Y-120
+G1 X170 Y-170 F12000
+G93 G1 X100 Y-100 F20
+G94 G0 X0 Y0 Z5
+M2
+""",
+}
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The isotropic ``--sim`` configuration with the joints' limits lowered."""
+    require_linuxcnc()
+    cfg = tmp_path_factory.mktemp("timed") / "cfg"
+    assert main(["linuxcnc", "--machine", "isotropic", "--out", str(cfg), "--sim"]) == 0
+    install_kinematics(cfg)
+    ini = cfg / "pkmcheck.ini"
+    section, out = "", []
+    for line in ini.read_text().splitlines():
+        if line.startswith("["):
+            section = line
+        if section in ("[JOINT_0]", "[JOINT_1]"):
+            if line.startswith("MAX_VELOCITY = "):
+                line = f"MAX_VELOCITY = {JOINT_VELOCITY}"
+            elif line.startswith("MAX_ACCELERATION = "):
+                line = f"MAX_ACCELERATION = {JOINT_ACCELERATION}"
+        out.append(line)
+    ini.write_text("\n".join(out) + "\n")
+    return cfg
+
+
+def segments(run: Run) -> list[tuple[int, int, int]]:
+    """``(line, first, last)`` sample of each motion LinuxCNC ran. Every motion ends at
+    rest (exact stop); ``motion.program-line`` changes a few periods after that, so the
+    boundary is the slowest sample just before each change between two lines (line 0
+    is LinuxCNC at rest, before and after the program); a motion is named by the line
+    in its middle."""
+    speed = np.sqrt((np.diff(run.world, axis=0) ** 2).sum(axis=1))
+    moving = np.flatnonzero(speed > 0)
+    changes = np.flatnonzero((np.diff(run.line) != 0) & (run.line[:-1] != 0)
+                             & (run.line[1:] != 0)) + 1
+    bounds = [int(moving[0])]
+    bounds += [int(c - 8 + np.argmin(speed[c - 8:c + 1])) for c in changes]
+    bounds.append(int(moving[-1]) + 1)
+    return [(int(run.line[(b + e) // 2]), b, e)
+            for b, e in pairwise(bounds)]
+
+
+@pytest.mark.parametrize("name", sorted(PROGRAMS))
+def test_planner_model_matches_linuxcnc(name: str, config: Path, tmp_path: Path) -> None:
+    text = PROGRAMS[name]
+    program = tmp_path / f"{name}.ngc"
+    program.write_text(text)
+    report = check_program(text, "isotropic", ini=(config / "pkmcheck.ini").read_text()).report
+    timing = report.timing
+    assert report.ok and timing is not None
+    assert timing.dynamics.joint_max_velocity[:2] == (JOINT_VELOCITY, JOINT_VELOCITY)
+    run = run_program(config, program, tmp_path / "run")
+    assert run.result["errors"] == [], run.output[-3000:]
+    assert run.result["finished"] and run.result["overruns"] == 0
+    assert (np.diff(run.tags) == 1).all()
+    # the cycle: from the first sample that moves to the last
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
+    segs = segments(run)
+    assert [s[0] for s in segs] == timing.line  # one segment per motion, in order
+    vel = np.diff(run.coarse, axis=0) / PERIOD
+    acc = np.diff(run.coarse, n=2, axis=0) / PERIOD**2
+    over_lcnc: set[tuple[int, str, str]] = set()
+    for i, (line, first, last) in enumerate(segs):
+        assert (last - first) * PERIOD == pytest.approx(timing.duration_s[i], abs=0.003)
+        v = np.abs(vel[first + 1:last - 1]).max(axis=0)
+        a = np.abs(acc[first + 1:last - 2]).max(axis=0)
+        for j, axis in enumerate(AXES):
+            pv, pa = timing.peak_velocity[axis][i], timing.peak_acceleration[axis][i]
+            assert v[j] == pytest.approx(pv, rel=0.05, abs=FLOOR_V), (line, axis)
+            assert a[j] == pytest.approx(pa, rel=0.05, abs=FLOOR_A), (line, axis)
+            if j < 2:
+                if v[j] > JOINT_VELOCITY:
+                    over_lcnc.add((line, axis, "joint_velocity"))
+                if a[j] > JOINT_ACCELERATION:
+                    over_lcnc.add((line, axis, "joint_acceleration"))
+    over_pkm = {(t.line, t.axis, t.kind) for t in timing.violations}
+    assert over_pkm == over_lcnc
+    assert len(over_pkm) >= 10  # the program does exceed the joints' limits
