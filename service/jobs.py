@@ -146,6 +146,7 @@ class _Inputs:
     rotate: bool = False
     nearest: bool = False
     margin: float = 1.0
+    ini: str | None = None
 
 
 class NotInline(Exception):  # noqa: N818 - a signal, not an error of the request
@@ -275,6 +276,7 @@ _FORM_FIELDS = (
     "offset",
     "initial_position",
     "tools",
+    "ini",
     "tolerance",
     "trajectory",
     "format",
@@ -296,6 +298,7 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
             rotate=isinstance(req, FitRequest) and req.rotate,
             nearest=isinstance(req, FitRequest) and req.nearest,
             margin=req.margin if isinstance(req, FitRequest) else 1.0,
+            ini=req.ini,
         )
     f = raw.fields
     unknown = sorted(set(f) - set(_FORM_FIELDS)
@@ -316,6 +319,7 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
         rotate=_form_bool(f, "rotate"),
         nearest=_form_bool(f, "nearest"),
         margin=check_margin((f.get("margin") or "1").strip(), "margin"),
+        ini=f.get("ini") or None,
     )
 
 
@@ -378,6 +382,8 @@ def _check(
             trajectory=trajectory,
             picture=picture,
             partial=partial,
+            ini=inputs.ini,
+            ini_name="ini",
         )
     except LimitError as exc:
         # Say which setting holds the limit here.

@@ -37,6 +37,7 @@ from starlette.responses import Response
 
 from pkmcheck.errors import (
     GcodeError,
+    IniError,
     LimitError,
     MachineError,
     NotTextError,
@@ -379,6 +380,16 @@ def library_problem(request: Request, exc: PkmcheckError) -> Response:
             f"the program cannot be interpreted: {n} error{'s' if n > 1 else ''}, "
             f"the first at line {exc.line}, column {exc.column}: {exc.diagnostics[0].message}",
             field="program",
+            errors=_diagnostics(exc),
+        )
+    if isinstance(exc, IniError):  # the INI's dynamics: readable, but not usable
+        return _response(
+            request,
+            422,
+            "ini",
+            f"the INI's dynamics cannot be used: line {exc.line}, column {exc.column}: "
+            f"{exc.diagnostics[0].message}",
+            field="ini",
             errors=_diagnostics(exc),
         )
     if isinstance(exc, SourceError):  # a tool table: an option of the request

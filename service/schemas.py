@@ -78,6 +78,11 @@ class ValidateRequest(_Request):
         description="where the machine is when the program starts, machine coordinates, mm",
     )
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (lengths mm)")
+    ini: str | None = Field(
+        default=None,
+        description="a LinuxCNC INI file's text: the program is timed under its limits and "
+        "the joints' velocities and accelerations are checked (the report's timing)",
+    )
     tolerance: Annotated[
         float, Field(ge=MIN_TOLERANCE_MM, lt=MAX_TOLERANCE_MM, allow_inf_nan=False, strict=True)
     ] = Field(default=0.001, description="trajectory tolerance, mm")
@@ -118,6 +123,7 @@ class ValidateForm(BaseModel):
     offset: str | None = Field(default=None, description="X,Y,Z (or [X, Y, Z]), mm")
     initial_position: str | None = Field(default=None, description="X,Y,Z (or [X, Y, Z]), mm")
     tools: str | None = Field(default=None, description="a LinuxCNC tool table (text or file)")
+    ini: str | None = Field(default=None, description="a LinuxCNC INI file (text or file)")
     tolerance: str | None = Field(default=None, description="trajectory tolerance, mm")
     trajectory: str | None = Field(default=None, description="true or false")
     format: str | None = Field(

@@ -224,21 +224,25 @@ TimedKind = Literal["joint_velocity", "joint_acceleration"]
 
 
 class TimedViolation(_Model):
-    """A joint over its ``[JOINT_n]`` velocity or acceleration limit during one motion,
-    as LinuxCNC's planner runs it (docs/timing.md).
+    """Consecutive motions during which one joint is over its ``[JOINT_n]`` velocity or
+    acceleration limit, as LinuxCNC's planner runs them (docs/timing.md).
 
-    ``worst``: the largest ``|ρ̇|`` (mm/s) or ``|ρ̈|`` (mm/s²) found; ``limit``: the
-    joint's; ``t_start_s``/``t_end_s``: the first and last evaluated instant over the
-    limit, s from the program's start; ``max_feed``: for ``joint_velocity``, the feed
-    (mm/min) at which the motion's cruise keeps every joint within its velocity limit.
+    ``line``/``last_line``: the first and last motion's source lines; ``motions = [first,
+    last]`` (0-based); ``worst``: the largest ``|ρ̇|`` (mm/s) or ``|ρ̈|`` (mm/s²) found,
+    on ``worst_line``; ``limit``: the joint's; ``t_start_s``/``t_end_s``: the first and
+    last evaluated instant over the limit, s from the program's start; ``max_feed``: for
+    ``joint_velocity``, the feed (mm/min) at which the worst motion's cruise keeps the
+    joint within its limit.
     """
 
     kind: TimedKind
     severity: Literal["warning"] = "warning"
     line: int
-    motion: int
+    last_line: int
+    motions: tuple[int, int]
     axis: Axis
     worst: float
+    worst_line: int
     limit: float
     t_start_s: float
     t_end_s: float
@@ -253,11 +257,13 @@ class Timing(_Model):
     ends at rest); ``cycle_time_s``: the sum of the motions' times, s;
     ``constant_feed_estimate_s``: the same program at constant feed (every motion at its
     programmed speed, no acceleration: ``program.duration_s``), kept beside it;
-    ``accelerating_s``: time spent speeding up or slowing down. Per motion, in order:
-    ``line``, ``duration_s``, ``peak_velocity`` and ``peak_acceleration`` of each joint
-    (mm/s, mm/s²), ``hold_feed`` (mm/min: the feed at which the cruise keeps every joint
-    within its velocity limit; the programmed speed when it already does). ``dynamics``:
-    the limits used; ``violations``: joints over their limits (warnings).
+    ``accelerating_s``: time spent speeding up or slowing down. Per motion, in order
+    (``per_motion``: up to :data:`pkmcheck.timed.PER_MOTION_MAX` motions; beyond, these
+    are ``None`` and left out): ``line``, ``duration_s``, ``peak_velocity`` and
+    ``peak_acceleration`` of each joint (mm/s, mm/s²), ``hold_feed`` (mm/min: the feed
+    at which the cruise keeps every joint within its velocity limit; the programmed
+    speed when it already does). ``dynamics``: the limits used; ``violations``: joints
+    over their limits (warnings).
     """
 
     model: Literal["exact_stop"] = "exact_stop"
@@ -265,12 +271,15 @@ class Timing(_Model):
     constant_feed_estimate_s: float
     accelerating_s: float
     dynamics: Dynamics
-    line: list[int]
-    duration_s: list[float]
-    peak_velocity: dict[Axis, list[float]]
-    peak_acceleration: dict[Axis, list[float]]
-    hold_feed: list[float]
+    per_motion: bool
     violations: list[TimedViolation]
+    line: list[int] | None = Field(default=None, exclude_if=lambda v: v is None)
+    duration_s: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    peak_velocity: dict[Axis, list[float]] | None = Field(
+        default=None, exclude_if=lambda v: v is None)
+    peak_acceleration: dict[Axis, list[float]] | None = Field(
+        default=None, exclude_if=lambda v: v is None)
+    hold_feed: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
 
 
 class Report(_Model):

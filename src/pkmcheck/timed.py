@@ -12,33 +12,38 @@ from typing import TYPE_CHECKING, get_args
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.arrays import FloatArray
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
-    from pkmcheck.planner.joints import JointRates
-    from pkmcheck.report import TimedViolation, Timing
+    from pkmcheck.planner.joints import JointPeaks
+    from pkmcheck.report import Axis, TimedViolation, Timing
 
-__all__ = ["timed_violations", "timing_of"]
+__all__ = ["PER_MOTION_MAX", "timed_violations", "timing_of"]
 
-_AXES = ("rho1", "rho2", "rho3")
+#: Up to this many motions the timing lists each motion's duration, peaks and feed; a
+#: larger program's report keeps the totals and the violations only (10⁶ motions' columns
+#: are 150 MB of JSON, more to write than the whole validation costs).
+PER_MOTION_MAX = 100_000
+
+_AXES: tuple[Axis, ...] = ("rho1", "rho2", "rho3")
 #: Relative slack before a joint counts as over its limit: the peaks are evaluated in
 #: double precision from the same formulas that set the planner's limits, so a joint
 #: held exactly at its limit (a serial machine at its axis speed) is not reported.
 _SLACK = 1e-9
 
 
-def timed_violations(motions: Motions, rates: JointRates, dynamics: Dynamics,
+def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
                      cruise_mm_s: FloatArray) -> list[TimedViolation]:
-    """One violation per motion, joint and kind where the joint exceeds its limit.
+    """The violations of one joint and kind over runs of consecutive motions.
 
     Parameters
     ----------
     motions
         The motions (for their lines).
-    rates
-        The joints' rates at the evaluated instants (:func:`pkmcheck.planner.joints.joint_rates`).
+    peaks
+        The joints' peaks and over-limit windows (:func:`pkmcheck.planner.joints.joint_peaks`).
     dynamics
         The limits (``joint_max_velocity``, ``joint_max_acceleration``).
     cruise_mm_s : (N,)
@@ -47,36 +52,34 @@ def timed_violations(motions: Motions, rates: JointRates, dynamics: Dynamics,
     from pkmcheck.report import TimedKind, TimedViolation
 
     kinds = get_args(TimedKind)
-    out: list[TimedViolation] = []
     limits = (np.asarray(dynamics.joint_max_velocity), np.asarray(dynamics.joint_max_acceleration))
-    values = (rates.velocity, rates.acceleration)
-    peaks = (rates.peak_velocity, rates.peak_acceleration)
+    values = (peaks.velocity, peaks.acceleration)
+    windows = (peaks.velocity_over, peaks.acceleration_over)
     units = ("mm/s", "mm/s²")
-    found: list[tuple[int, int, int]] = []  # (motion, kind, joint)
+    found: list[tuple[int, int, int, int]] = []  # (first motion, kind, joint, last motion)
     for k in range(2):
-        over = peaks[k] > limits[k][None, :] * (1 + _SLACK)
-        found += [(int(m), k, int(j)) for m, j in zip(*np.nonzero(over), strict=True)]
+        over = ~np.isnan(windows[k][:, :, 0])
+        for j in range(3):  # two kinds, three joints: runs found by whole-array passes
+            edges = np.diff(np.concatenate([[0], over[:, j].astype(np.int8), [0]]))
+            starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+            found += [(int(a), k, j, int(b)) for a, b in zip(starts, ends, strict=True)]
     found.sort()
-    if not found:
-        return out
-    per = rates.t.size // rates.peak_velocity.shape[0]
-    for m, k, j in found:
-        # each motion's instants are contiguous, the same number for every motion
-        sel: IntArray = np.arange(m * per, (m + 1) * per)
-        hot = sel[np.abs(values[k][sel, j]) > limits[k][j] * (1 + _SLACK)]
-        worst = float(peaks[k][m, j])
+    out: list[TimedViolation] = []
+    for first, k, j, last in found:
+        w = first + int(np.argmax(values[k][first:last + 1, j]))
+        worst = float(values[k][w, j])
         max_feed = None
-        if k == 0:
-            max_feed = float(cruise_mm_s[m] * 60.0 * limits[0][j] / worst)
         what = "velocity" if k == 0 else "acceleration"
         message = (f"{_AXES[j]} {what} {worst:.4g} {units[k]} exceeds its limit "
                    f"{limits[k][j]:.4g} {units[k]}")
-        if max_feed is not None:
+        if k == 0:
+            max_feed = float(cruise_mm_s[w] * 60.0 * limits[0][j] / worst)
             message += f" (the feed that holds: {max_feed:.0f} mm/min)"
         out.append(TimedViolation(
-            kind=kinds[k], line=int(motions.line[m]), motion=m, axis=_AXES[j],
-            worst=worst, limit=float(limits[k][j]), t_start_s=float(rates.t[hot].min()),
-            t_end_s=float(rates.t[hot].max()), max_feed=max_feed, message=message,
+            kind=kinds[k], line=int(motions.line[first]), last_line=int(motions.line[last]),
+            motions=(first, last), axis=_AXES[j], worst=worst, worst_line=int(motions.line[w]),
+            limit=float(limits[k][j]), t_start_s=float(windows[k][first, j, 0]),
+            t_end_s=float(windows[k][last, j, 1]), max_feed=max_feed, message=message,
         ))
     return out
 
@@ -98,29 +101,37 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner import plan
-    from pkmcheck.planner.joints import joint_rates
+    from pkmcheck.planner.joints import joint_peaks
     from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
 
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
     profile = plan(motions, curves, dynamics, feeds)
-    rates = joint_rates(profile, curves, machine)
     limits_v = np.asarray(dynamics.joint_max_velocity)
+    limits_a = np.asarray(dynamics.joint_max_acceleration)
+    # a joint held exactly at its limit (a serial machine at its axis speed) is not over
+    peaks = joint_peaks(profile, curves, machine, limits_v * (1 + _SLACK),
+                        limits_a * (1 + _SLACK))
     with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(rates.peak_velocity > 0, limits_v[None, :] / rates.peak_velocity,
+        scale = np.where(peaks.velocity > 0, limits_v[None, :] / peaks.velocity,
                          np.inf).min(axis=1)
     hold = profile.peak * 60.0 * np.minimum(scale, 1.0)
-    return Timing(
+    per_motion = len(motions) <= PER_MOTION_MAX
+    # built without validation: every column is a float64 or int64 array's list
+    return Timing.model_construct(
+        model="exact_stop",
         cycle_time_s=profile.total,
         constant_feed_estimate_s=constant_feed_s,
         accelerating_s=float((2.0 * profile.ramp).sum()),
         dynamics=dynamics,
-        line=motions.line.tolist(),
-        duration_s=profile.duration.tolist(),
-        peak_velocity={a: rates.peak_velocity[:, j].tolist() for j, a in enumerate(_AXES)},
-        peak_acceleration={a: rates.peak_acceleration[:, j].tolist()
-                           for j, a in enumerate(_AXES)},
-        hold_feed=hold.tolist(),
-        violations=timed_violations(motions, rates, dynamics, profile.peak),
+        per_motion=per_motion,
+        violations=timed_violations(motions, peaks, dynamics, profile.peak),
+        line=motions.line.tolist() if per_motion else None,
+        duration_s=profile.duration.tolist() if per_motion else None,
+        peak_velocity={a: peaks.velocity[:, j].tolist() for j, a in enumerate(_AXES)} if per_motion
+        else None,
+        peak_acceleration={a: peaks.acceleration[:, j].tolist() for j, a in enumerate(_AXES)}
+        if per_motion else None,
+        hold_feed=hold.tolist() if per_motion else None,
     )

@@ -127,6 +127,8 @@ def test_planner_model_matches_linuxcnc(name: str, config: Path, tmp_path: Path)
                     over_lcnc.add((line, axis, "joint_velocity"))
                 if a[j] > JOINT_ACCELERATION:
                     over_lcnc.add((line, axis, "joint_acceleration"))
-    over_pkm = {(t.line, t.axis, t.kind) for t in timing.violations}
+    # each violation groups consecutive motions: one (line, joint, kind) per motion
+    over_pkm = {(timing.line[m], t.axis, t.kind) for t in timing.violations
+                for m in range(t.motions[0], t.motions[1] + 1)}
     assert over_pkm == over_lcnc
     assert len(over_pkm) >= 10  # the program does exceed the joints' limits

@@ -10,8 +10,12 @@ the gradient ``g_i = u_i + σ_i (n_i / r_i) u_i⊥`` (the row of ``J⁻¹``) and
 ``ρ̇_i = g_i·Ṗ`` and ``ρ̈_i = Ṗᵀ H_i Ṗ + g_i·P̈`` — which is ``J⁻¹p̈ + d(J⁻¹)/dt·ṗ``.
 ``ρ_3 = z``.
 
-The peaks are found by dense evaluation: :data:`SAMPLES` instants per profile piece
-(both ends included, each piece with its own acceleration), not certified bounds.
+The peaks are found by evaluation, not certified bounds: :data:`SAMPLES` instants per
+profile piece (both ends included, each piece with its own acceleration) on arcs,
+splines and motions longer than :data:`DENSE_MM`; the ends of each piece on shorter
+straight moves, where the joints' rates change by a fraction ``~ℓ/r`` of themselves
+along the move (``ℓ`` its length, ``r`` the legs' reach across their rails: under
+1/100 for ℓ ≤ 1 mm on the presets).
 """
 
 from __future__ import annotations
@@ -28,10 +32,15 @@ if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
     from pkmcheck.planner.profile import Plan
 
-__all__ = ["SAMPLES", "JointRates", "joint_rates", "second_derivatives"]
+__all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "joint_rates",
+           "second_derivatives"]
 
 #: Instants evaluated per piece of a profile (ramp up, cruise, ramp down), ends included.
 SAMPLES = 9
+#: Straight moves up to this long, mm, are evaluated at their pieces' ends only.
+DENSE_MM = 1.0
+#: Motions evaluated at once (the instants' arrays stay a few tens of MB).
+BLOCK = 32_768
 
 
 @dataclass(frozen=True)
@@ -89,13 +98,14 @@ def second_derivatives(curves: Curves, m: IntArray, s: FloatArray) -> FloatArray
     return out
 
 
-def _instants(profile: Plan) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Motion, time, path position (mm), speed and acceleration of every evaluated
-    instant: :data:`SAMPLES` per piece, pieces of zero duration still evaluated once
-    at their start (a motion's start is at rest)."""
-    n = profile.length.size
-    u = np.linspace(0.0, 1.0, SAMPLES)
-    a, v, tr, tc = profile.acceleration, profile.peak, profile.ramp, profile.cruise
+def _instants(profile: Plan, m: IntArray, samples: int
+              ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Motion, time, path position (mm), speed and acceleration of the evaluated instants
+    of motions ``m``: ``samples`` per piece, ends included (a piece of no duration is
+    evaluated at its start, as often)."""
+    u = np.linspace(0.0, 1.0, samples)
+    a, v = profile.acceleration[m], profile.peak[m]
+    tr, tc = profile.ramp[m], profile.cruise[m]
     d_ramp = 0.5 * v * tr
     # piece 0: accelerate; piece 1: cruise; piece 2: decelerate (local time tau = u·T)
     tau0 = tr[:, None] * u
@@ -110,14 +120,16 @@ def _instants(profile: Plan) -> tuple[IntArray, FloatArray, FloatArray, FloatArr
                             v[:, None] - a[:, None] * tau2], axis=1)
     acc = np.concatenate([np.broadcast_to(a[:, None], tau0.shape), np.zeros_like(tau1),
                           np.broadcast_to(-a[:, None], tau2.shape)], axis=1)
-    t = profile.start[:, None] + np.concatenate(
+    t = profile.start[m][:, None] + np.concatenate(
         [tau0, tr[:, None] + tau1, (tr + tc)[:, None] + tau2], axis=1)
-    motion = np.repeat(np.arange(n), 3 * SAMPLES)
+    motion = np.repeat(m, 3 * samples)
     return motion, t.ravel(), pos.ravel(), speed.ravel(), acc.ravel()
 
 
-def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription) -> JointRates:
-    """``ρ̇`` and ``ρ̈`` at :data:`SAMPLES` instants per profile piece, and the peaks.
+def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
+                m: IntArray | None = None, samples: int = SAMPLES) -> JointRates:
+    """``ρ̇`` and ``ρ̈`` at ``samples`` instants per profile piece of motions ``m`` (all
+    by default), and their peaks (``(len(m), 3)``).
 
     Parameters
     ----------
@@ -127,11 +139,17 @@ def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription) -> J
         Their exact curves, machine mm.
     machine
         The resolved machine (table origin set).
+    m : (K,), optional
+        The motions to evaluate.
+    samples
+        Instants per piece, ends included.
     """
     from pkmcheck.frames import carrier_sign, machine_to_table
     from pkmcheck.kinematics.morphology import Prr2Kinematics
 
-    motion, t, pos, speed, acc = _instants(profile)
+    if m is None:
+        m = np.arange(profile.length.size)
+    motion, t, pos, speed, acc = _instants(profile, m, samples)
     length = profile.length[motion]
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(length > 0, np.clip(pos / length, 0.0, 1.0), 0.0)
@@ -165,7 +183,138 @@ def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription) -> J
             accel[:, i] = h * across * across + ta @ u + q * (ta @ perp)
     else:
         vel[:, :2], accel[:, :2] = tv, ta
-    n_motions = profile.length.size
-    peak_v = np.abs(vel).reshape(n_motions, -1, 3).max(axis=1)
-    peak_a = np.abs(accel).reshape(n_motions, -1, 3).max(axis=1)
-    return JointRates(motion, t, vel, accel, peak_v, peak_a)
+    return JointRates(motion, t, vel, accel, _peaks(vel, m.size), _peaks(accel, m.size))
+
+
+def _peaks(values: FloatArray, n: int) -> FloatArray:
+    """The largest ``|values|`` of each of ``n`` motions' instants, ``(n, 3)``: one
+    elementwise maximum per instant (numpy's reduction across the short middle axis of
+    ``(n, per, 3)`` costs several times more)."""
+    rows = np.abs(values).reshape(n, -1, 3)
+    out: FloatArray = rows[:, 0].copy()
+    for k in range(1, rows.shape[1]):  # the few instants of a motion, not its points
+        np.maximum(out, rows[:, k], out=out)
+    return out
+
+
+@dataclass(frozen=True)
+class JointPeaks:
+    """Each motion's joint peaks, and when a joint is over its limit.
+
+    Attributes
+    ----------
+    velocity, acceleration : (N, 3)
+        The largest ``|ρ̇|`` (mm/s) and ``|ρ̈|`` (mm/s²) of each motion and joint.
+    velocity_over, acceleration_over : (N, 3, 2)
+        The first and last evaluated instant (s from the program's start) at which the
+        joint is over its limit; NaN where it never is.
+    """
+
+    velocity: FloatArray
+    acceleration: FloatArray
+    velocity_over: FloatArray
+    acceleration_over: FloatArray
+
+
+def _windows(t: FloatArray, values: FloatArray, limit: FloatArray, per: int) -> FloatArray:
+    """First and last instant of each motion's ``per`` instants where ``|values|`` is
+    over ``limit`` (per joint), ``(n, 3, 2)``; NaN where never."""
+    over = (np.abs(values) > limit[None, :]).reshape(-1, per, 3)
+    tt = t.reshape(-1, per)[:, :, None]
+    first = np.where(over, tt, np.inf).min(axis=1)
+    last = np.where(over, tt, -np.inf).max(axis=1)
+    out = np.stack([first, last], axis=2)
+    out[~over.any(axis=1)] = np.nan
+    return out
+
+
+def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
+                velocity_limit: FloatArray, acceleration_limit: FloatArray) -> JointPeaks:
+    """Every motion's joint peaks and over-limit windows, in blocks of :data:`BLOCK`
+    motions; :data:`SAMPLES` instants per piece on arcs, splines and moves longer than
+    :data:`DENSE_MM`, the pieces' ends on the others.
+
+    Parameters
+    ----------
+    profile, curves, machine
+        As :func:`joint_rates`.
+    velocity_limit, acceleration_limit : (3,)
+        The joints' limits, mm/s and mm/s².
+    """
+    n = profile.length.size
+    peak_v, peak_a = np.zeros((n, 3)), np.zeros((n, 3))
+    win_v, win_a = np.full((n, 3, 2), np.nan), np.full((n, 3, 2), np.nan)
+    dense = curves.is_arc | (profile.length > DENSE_MM)
+    for chosen, samples in ((np.flatnonzero(dense), SAMPLES), (np.flatnonzero(~dense), 2)):
+        for lo in range(0, chosen.size, BLOCK):  # blocks of motions, not points
+            m = chosen[lo:lo + BLOCK]
+            if samples == 2:
+                r = _line_rates(profile, curves, machine, m)
+            else:
+                r = joint_rates(profile, curves, machine, m, samples)
+            peak_v[m], peak_a[m] = r.peak_velocity, r.peak_acceleration
+            # the windows of the motions over a limit only
+            hot = np.flatnonzero((r.peak_velocity > velocity_limit).any(axis=1)
+                                 | (r.peak_acceleration > acceleration_limit).any(axis=1))
+            if hot.size:
+                per = r.t.size // m.size
+                rows = (hot[:, None] * per + np.arange(per)).ravel()
+                win_v[m[hot]] = _windows(r.t[rows], r.velocity[rows], velocity_limit, per)
+                win_a[m[hot]] = _windows(r.t[rows], r.acceleration[rows], acceleration_limit,
+                                         per)
+    return JointPeaks(peak_v, peak_a, win_v, win_a)
+
+
+def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray
+                ) -> JointRates:
+    """:func:`joint_rates` at the pieces' ends of straight motions ``m`` (two instants
+    per piece), in closed form: along a line of unit direction ``T`` (table frame)
+    ``ρ̇_i = v g_i·T`` and ``ρ̈_i = v² h_i (u_i⊥·T)² + a g_i·T``, with ``g_i`` and ``h_i``
+    computed once at each of the four points where the pieces meet (the short moves of
+    a large program: the same values, fewer operations)."""
+    from pkmcheck.frames import carrier_sign, machine_to_table
+    from pkmcheck.kinematics.morphology import Prr2Kinematics
+
+    length = profile.length[m]
+    v, a = profile.peak[m], profile.acceleration[m]
+    tr, tc, t0 = profile.ramp[m], profile.cruise[m], profile.start[m]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = np.where(length[:, None] > 0, curves.lin[m] / length[:, None], 0.0)
+        sr = np.where(length > 0, 0.5 * v * tr / length, 0.0)
+    # the six instants: ramp up (start, end), cruise (start, end), ramp down (start, end)
+    t = np.stack([t0, t0 + tr, t0 + tr, t0 + tr + tc, t0 + tr + tc, t0 + 2 * tr + tc], axis=1)
+    speed = np.stack([np.zeros_like(v), v, v, v, v, np.zeros_like(v)], axis=1)
+    acc = np.stack([a, a, np.zeros_like(a), np.zeros_like(a), -a, -a], axis=1)
+    point = (0, 1, 1, 2, 2, 3)  # which of the four points each instant is at
+    vel = np.empty((m.size, 6, 3))
+    accel = np.empty((m.size, 6, 3))
+    vel[:, :, 2] = speed * unit[:, 2:3]
+    accel[:, :, 2] = acc * unit[:, 2:3]
+    tt = carrier_sign(machine) * unit[:, :2]
+    if machine.morphology != "prr2":
+        vel[:, :, :2] = speed[:, :, None] * tt[:, None, :]
+        accel[:, :, :2] = acc[:, :, None] * tt[:, None, :]
+    else:
+        kin = Prr2Kinematics.from_machine(machine)
+        base = curves.base[m]
+        at = [machine_to_table(machine, base + f[:, None] * curves.lin[m])
+              for f in (np.zeros_like(sr), sr, 1.0 - sr, np.ones_like(sr))]
+        for i in range(2):  # two legs
+            u = kin.rail_directions[i]
+            perp = np.array([-u[1], u[0]])
+            leg, mode = kin.leg_lengths[i], kin.working_modes[i]
+            along, across = tt @ u, tt @ perp
+            g, h = [], []
+            for p in at:  # the four points where the pieces meet
+                w = p - kin.rail_origins[i]
+                n = u[0] * w[:, 1] - u[1] * w[:, 0]
+                r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    g.append(along + mode * n / r * across)
+                    h.append(mode * leg * leg / r**3 * across * across)
+            for k, q in enumerate(point):  # the six instants
+                vel[:, k, i] = speed[:, k] * g[q]
+                accel[:, k, i] = speed[:, k] ** 2 * h[q] + acc[:, k] * g[q]
+    vel_rows, acc_rows = vel.reshape(-1, 3), accel.reshape(-1, 3)
+    return JointRates(np.repeat(m, 6), t.ravel(), vel_rows, acc_rows,
+                      _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))

@@ -1,0 +1,77 @@
+"""The cost of timing a program with the planner model (``--ini``), printed.
+
+- ``samples/pocket-mm.ngc`` in process: median of 50 :func:`pkmcheck.timed.timing_of`
+  calls on the interpreted program (target ≤ 10 ms), beside the untimed validation;
+- the 1,000,000-line program of ``bench_interpreter.generate``: ``check_program`` with and
+  without dynamics, in process, median of ``--repeat`` alternated runs (target: timed ≤
+  2 × untimed), and the report's JSON size with and without ``timing``.
+
+    python benchmarks/bench_timed.py [--lines N] [--repeat K]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_interpreter import generate
+
+from pkmcheck.dynamics import default_dynamics
+from pkmcheck.gcode import parse_tool_table
+from pkmcheck.pipeline import check_program
+from pkmcheck.timed import timing_of
+from pkmcheck.validate import validate_program
+
+REPO = Path(__file__).resolve().parents[1]
+SAMPLES = REPO / "samples"
+
+
+def _ms(f: object, n: int) -> float:
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        f()  # type: ignore[operator]
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--lines", type=int, default=1_000_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+
+    tools = parse_tool_table((SAMPLES / "tools.tbl").read_text())
+    checked = check_program((SAMPLES / "pocket-mm.ngc").read_bytes(), "isotropic", tools=tools)
+    machine, motions = checked.report.machine, checked.program.motions
+    dyn = default_dynamics(machine)
+    timed = _ms(lambda: timing_of(motions, machine, dyn, 0.0), 50)
+    untimed = _ms(lambda: validate_program(checked.program, machine), 50)
+    print(f"pocket-mm.ngc ({len(motions)} motions): timing {timed:.2f} ms (target ≤ 10), "
+          f"validation {untimed:.2f} ms")
+
+    source = generate(args.lines)
+    ini = (f"[TRAJ]\nMAX_LINEAR_VELOCITY = {dyn.max_linear_velocity}\n").encode().decode()
+    plain, with_ini = [], []
+    sizes = {}
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        report = check_program(source, "isotropic").report
+        plain.append(time.perf_counter() - t0)
+        sizes["untimed"] = len(report.to_json())
+        t0 = time.perf_counter()
+        report = check_program(source, "isotropic", ini=ini).report
+        with_ini.append(time.perf_counter() - t0)
+        sizes["timed"] = len(report.to_json())
+    p, w = statistics.median(plain), statistics.median(with_ini)
+    print(f"{args.lines:,} lines: untimed {p:.2f} s, timed {w:.2f} s, ratio {w / p:.2f} "
+          f"(target ≤ 2); JSON {sizes['untimed']:,} B untimed, {sizes['timed']:,} B timed")
+
+
+if __name__ == "__main__":
+    main()
