@@ -34,5 +34,13 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
+        # The joint rates of short straight moves in C (src/pkmcheck/planner/_lines.c):
+        # optional; without it pkmcheck.planner.joints computes them in numpy.
+        Extension(
+            "pkmcheck.planner._lines",
+            ["src/pkmcheck/planner/_lines.c"],
+            extra_compile_args=["-ffp-contract=off"],
+            optional=True,
+        ),
     ],
 )

@@ -21,7 +21,7 @@ along the move (``ℓ`` its length, ``r`` the legs' reach across their rails: un
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,6 +41,20 @@ SAMPLES = 9
 DENSE_MM = 1.0
 #: Motions evaluated at once (the instants' arrays stay a few tens of MB).
 BLOCK = 32_768
+
+
+def _compiled_function() -> Any:
+    """The compiled :func:`_line_rates` peaks and windows (``_lines.c``), built at install
+    time where a C compiler and Python's headers are; ``None`` elsewhere."""
+    try:
+        from pkmcheck.planner import _lines  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return _lines.line_peaks
+
+
+#: The compiled short-move peaks, or None (the tests set it to None to run numpy's).
+compiled_line_peaks = _compiled_function()
 
 
 @dataclass(frozen=True)
@@ -176,7 +190,7 @@ def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
             r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
             with np.errstate(divide="ignore", invalid="ignore"):
                 q = mode * n / r
-                h = mode * leg * leg / r**3
+                h = mode * leg * leg / (r * r * r)
             along = tv @ u
             across = tv @ perp
             vel[:, i] = along + q * across
@@ -203,17 +217,35 @@ class JointPeaks:
 
     Attributes
     ----------
-    velocity, acceleration : (N, 3)
-        The largest ``|ρ̇|`` (mm/s) and ``|ρ̈|`` (mm/s²) of each motion and joint.
-    velocity_over, acceleration_over : (N, 3, 2)
-        The first and last evaluated instant (s from the program's start) at which the
-        joint is over its limit; NaN where it never is.
+    peaks : (N, 6)
+        The largest ``|ρ̇|`` (mm/s) of ρ_1, ρ_2, ρ_3, then the largest ``|ρ̈|`` (mm/s²).
+    windows : (N, 12)
+        Per joint the first and last evaluated instant (s from the program's start) over
+        its velocity limit, then over its acceleration limit; NaN where never.
     """
 
-    velocity: FloatArray
-    acceleration: FloatArray
-    velocity_over: FloatArray
-    acceleration_over: FloatArray
+    peaks: FloatArray
+    windows: FloatArray
+
+    @property
+    def velocity(self) -> FloatArray:
+        """``(N, 3)``: the velocity peaks."""
+        return self.peaks[:, :3]
+
+    @property
+    def acceleration(self) -> FloatArray:
+        """``(N, 3)``: the acceleration peaks."""
+        return self.peaks[:, 3:]
+
+    @property
+    def velocity_over(self) -> FloatArray:
+        """``(N, 3, 2)``: the windows over the velocity limits."""
+        return self.windows[:, :6].reshape(-1, 3, 2)
+
+    @property
+    def acceleration_over(self) -> FloatArray:
+        """``(N, 3, 2)``: the windows over the acceleration limits."""
+        return self.windows[:, 6:].reshape(-1, 3, 2)
 
 
 def _windows(t: FloatArray, values: FloatArray, limit: FloatArray, per: int) -> FloatArray:
@@ -242,27 +274,65 @@ def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
         The joints' limits, mm/s and mm/s².
     """
     n = profile.length.size
-    peak_v, peak_a = np.zeros((n, 3)), np.zeros((n, 3))
-    win_v, win_a = np.full((n, 3, 2), np.nan), np.full((n, 3, 2), np.nan)
+    peaks, windows = np.empty((n, 6)), np.empty((n, 12))
     dense = curves.is_arc | (profile.length > DENSE_MM)
-    for chosen, samples in ((np.flatnonzero(dense), SAMPLES), (np.flatnonzero(~dense), 2)):
+    sparse = np.flatnonzero(~dense)
+    todo = [(np.flatnonzero(dense), SAMPLES), (sparse, 2)]
+    if compiled_line_peaks is not None and sparse.size:
+        todo.pop()
+        _compiled_lines(profile, curves, machine, sparse, velocity_limit, acceleration_limit,
+                        peaks, windows)
+    for chosen, samples in todo:
         for lo in range(0, chosen.size, BLOCK):  # blocks of motions, not points
             m = chosen[lo:lo + BLOCK]
             if samples == 2:
                 r = _line_rates(profile, curves, machine, m)
             else:
                 r = joint_rates(profile, curves, machine, m, samples)
-            peak_v[m], peak_a[m] = r.peak_velocity, r.peak_acceleration
+            peaks[m, :3], peaks[m, 3:] = r.peak_velocity, r.peak_acceleration
+            windows[m] = np.nan
             # the windows of the motions over a limit only
             hot = np.flatnonzero((r.peak_velocity > velocity_limit).any(axis=1)
                                  | (r.peak_acceleration > acceleration_limit).any(axis=1))
             if hot.size:
                 per = r.t.size // m.size
                 rows = (hot[:, None] * per + np.arange(per)).ravel()
-                win_v[m[hot]] = _windows(r.t[rows], r.velocity[rows], velocity_limit, per)
-                win_a[m[hot]] = _windows(r.t[rows], r.acceleration[rows], acceleration_limit,
-                                         per)
-    return JointPeaks(peak_v, peak_a, win_v, win_a)
+                windows[m[hot], :6] = _windows(r.t[rows], r.velocity[rows], velocity_limit,
+                                               per).reshape(-1, 6)
+                windows[m[hot], 6:] = _windows(r.t[rows], r.acceleration[rows],
+                                               acceleration_limit, per).reshape(-1, 6)
+    return JointPeaks(peaks, windows)
+
+
+def _compiled_lines(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray,
+                    velocity_limit: FloatArray, acceleration_limit: FloatArray,
+                    peaks: FloatArray, windows: FloatArray) -> None:
+    """:func:`_line_rates`' peaks and windows of straight motions ``m`` by ``_lines.c``,
+    written into their rows of ``peaks (N, 6)`` and ``windows (N, 12)``."""
+    from pkmcheck.kinematics.morphology import Prr2Kinematics
+
+    assert machine.table_origin is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    params = [float(machine.morphology != "prr2"), sign, *machine.table_origin]
+    if machine.morphology == "prr2":
+        kin = Prr2Kinematics.from_machine(machine)
+        for i in range(2):
+            params += [*kin.rail_origins[i], *kin.rail_directions[i], kin.leg_lengths[i],
+                       kin.working_modes[i]]
+    else:
+        params += [0.0] * 12
+
+    def flat(x: FloatArray) -> FloatArray:
+        out: FloatArray = np.ascontiguousarray(x, dtype=np.float64)
+        return out
+
+    compiled_line_peaks(
+        np.ascontiguousarray(m, dtype=np.int64), flat(curves.base), flat(curves.lin),
+        flat(profile.length), flat(profile.peak), flat(profile.acceleration),
+        flat(profile.ramp), flat(profile.cruise), flat(profile.start),
+        np.asarray(params, dtype=np.float64),
+        np.concatenate([velocity_limit, acceleration_limit]).astype(np.float64),
+        peaks, windows)
 
 
 def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray
@@ -311,7 +381,7 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
                 r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
                 with np.errstate(divide="ignore", invalid="ignore"):
                     g.append(along + mode * n / r * across)
-                    h.append(mode * leg * leg / r**3 * across * across)
+                    h.append(mode * leg * leg / (r * r * r) * across * across)
             for k, q in enumerate(point):  # the six instants
                 vel[:, k, i] = speed[:, k] * g[q]
                 accel[:, k, i] = speed[:, k] ** 2 * h[q] + acc[:, k] * g[q]
