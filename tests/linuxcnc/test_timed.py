@@ -1,11 +1,12 @@
 """pkmcheck's planner model against LinuxCNC's real controller (tests/support/lcnc.py).
 
-The isotropic machine's ``--sim`` configuration, its joints limited to 100 mm/s and
-1000 mm/s² (the axes keep 250 mm/s and 2000 mm/s²), runs programs in exact stop
-(G61.1): sharp corners, rapids, small fast arcs, a G93 move, a corner of the zone where
-the velocity factors are large. LinuxCNC samples its commanded joints every servo period
-(``joint.N.coarse-pos-cmd``, the inverse kinematics of the planner's output); their
-first and second differences are its joint velocities and accelerations. pkmcheck,
+The ``--sim`` configurations of the isotropic and biglide machines, their joints
+limited to 100 mm/s and 1000 mm/s² (the axes keep 250 mm/s and 2000 mm/s²), run programs
+in exact stop (G61.1): sharp corners, rapids, small fast arcs and a full circle, a G93
+move, corners of the zone where the velocity factors are large. LinuxCNC samples its
+commanded joints every servo period (``joint.N.coarse-pos-cmd``, the inverse kinematics
+of the planner's output); their first and second differences are its joint velocities
+and accelerations. pkmcheck,
 reading the same INI, must give the cycle time within 1 % + 10 ms, each motion's joint
 peaks within 5 %, and the same (line, joint, kind) over the limits, while LinuxCNC
 itself raises no error (in world mode it does not hold the joints to their limits).
@@ -13,6 +14,7 @@ itself raises no error (in world mode it does not hold the joints to their limit
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from itertools import pairwise
 from pathlib import Path
 
@@ -35,7 +37,7 @@ AXES = ("rho1", "rho2", "rho3")
 FLOOR_V, FLOOR_A = 0.5, 20.0
 
 PROGRAMS = {
-    "corners": """\
+    "corners": ("isotropic", """\
 G21 G90 G17 G94 G61.1
 G0 X0 Y0 Z5
 G1 Z0 F1200
@@ -49,30 +51,53 @@ G1 X170 Y-170 F12000
 G93 G1 X100 Y-100 F20
 G94 G0 X0 Y0 Z5
 M2
-""",
+"""),
+    # the biglide machine (both rails along X): a full circle of radius 5 at its arc
+    # limit, rapids to two corners of its square, a sharp triangle, a quarter arc
+    "circles": ("biglide", """\
+G21 G90 G17 G94 G61.1
+G0 X0 Y0 Z2
+G1 X40 Y0 F9000
+G2 X40 Y0 I-5 J0
+G0 X-50 Y-50
+G1 X50 Y-45 F7200
+G1 X-45 Y50
+G3 X-50 Y45 I0 J-5 F3000
+G0 X0 Y0 Z5
+M2
+"""),
 }
 
 
 @pytest.fixture(scope="module")
-def config(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The isotropic ``--sim`` configuration with the joints' limits lowered."""
+def configs(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
+    """The ``--sim`` configuration of a machine with the joints' limits lowered (made
+    once per machine)."""
     require_linuxcnc()
-    cfg = tmp_path_factory.mktemp("timed") / "cfg"
-    assert main(["linuxcnc", "--machine", "isotropic", "--out", str(cfg), "--sim"]) == 0
-    install_kinematics(cfg)
-    ini = cfg / "pkmcheck.ini"
-    section, out = "", []
-    for line in ini.read_text().splitlines():
-        if line.startswith("["):
-            section = line
-        if section in ("[JOINT_0]", "[JOINT_1]"):
-            if line.startswith("MAX_VELOCITY = "):
-                line = f"MAX_VELOCITY = {JOINT_VELOCITY}"
-            elif line.startswith("MAX_ACCELERATION = "):
-                line = f"MAX_ACCELERATION = {JOINT_ACCELERATION}"
-        out.append(line)
-    ini.write_text("\n".join(out) + "\n")
-    return cfg
+    made: dict[str, Path] = {}
+
+    def config(machine: str) -> Path:
+        if machine in made:
+            return made[machine]
+        cfg = tmp_path_factory.mktemp("timed") / machine
+        assert main(["linuxcnc", "--machine", machine, "--out", str(cfg), "--sim"]) == 0
+        install_kinematics(cfg)
+        ini = cfg / "pkmcheck.ini"
+        section, out = "", []
+        for line in ini.read_text().splitlines():
+            if line.startswith("["):
+                section = line
+            if section in ("[JOINT_0]", "[JOINT_1]"):
+                if line.startswith("MAX_VELOCITY = "):
+                    line = f"MAX_VELOCITY = {JOINT_VELOCITY}"
+                elif line.startswith("MAX_ACCELERATION = "):
+                    line = f"MAX_ACCELERATION = {JOINT_ACCELERATION}"
+            out.append(line)
+        ini.write_text("\n".join(out) + "\n")
+        made[machine] = cfg
+        return cfg
+
+    return config
 
 
 def segments(run: Run) -> list[tuple[int, int, int]]:
@@ -93,11 +118,13 @@ def segments(run: Run) -> list[tuple[int, int, int]]:
 
 
 @pytest.mark.parametrize("name", sorted(PROGRAMS))
-def test_planner_model_matches_linuxcnc(name: str, config: Path, tmp_path: Path) -> None:
-    text = PROGRAMS[name]
+def test_planner_model_matches_linuxcnc(name: str, configs: Callable[[str], Path],
+                                        tmp_path: Path) -> None:
+    machine, text = PROGRAMS[name]
+    config = configs(machine)
     program = tmp_path / f"{name}.ngc"
     program.write_text(text)
-    report = check_program(text, "isotropic", ini=(config / "pkmcheck.ini").read_text()).report
+    report = check_program(text, machine, ini=(config / "pkmcheck.ini").read_text()).report
     timing = report.timing
     assert report.ok and timing is not None
     assert timing.dynamics.joint_max_velocity[:2] == (JOINT_VELOCITY, JOINT_VELOCITY)
