@@ -412,6 +412,8 @@ def check_program(
             report.machine,
             tolerance=tolerance,
             max_points=max_trajectory_points,
+            # timed: the planner's time stamps and the joints' rates at each point
+            dynamics=report.timing.dynamics if report.timing is not None else None,
         )
         if report_trajectory:
             report = report.model_copy(update={"trajectory": to_model(traj)})

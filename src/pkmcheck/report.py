@@ -203,7 +203,9 @@ class TrajectoryData(_Model):
     """The joint trajectory (docs/design.md, Joint trajectory), column-wise: one entry per point.
 
     ``t_s`` time stamps, s; ``line`` source line of the motion a point ends; ``x, y, z``
-    machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm.
+    machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm. With
+    dynamics (docs/timing.md) the time stamps are the planner model's and ``rho1_dot``...
+    (mm/s) and ``rho1_ddot``... (mm/s²) the joints' velocities and accelerations.
     """
 
     tolerance_mm: float
@@ -217,6 +219,12 @@ class TrajectoryData(_Model):
     rho1: list[float]
     rho2: list[float]
     rho3: list[float]
+    rho1_dot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho2_dot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho3_dot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho1_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho2_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho3_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
 
 
 #: The checks of the joints' timed motion (:mod:`pkmcheck.timed`), declared here once.

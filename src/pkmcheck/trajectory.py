@@ -20,9 +20,12 @@ kinematics.
 
 Time stamps: every motion runs at constant speed along its path, at its programmed feed
 (G94, mm/min), in ``1/F`` minutes (G93), or at the machine's rapid rate (G0), so a point
-at fraction ``s`` of motion ``i`` has ``t = T_i + s·d_i``.
+at fraction ``s`` of motion ``i`` has ``t = T_i + s·d_i``. With the controller's dynamics
+(``dynamics``) the time stamps are the planner model's instead (docs/timing.md), and each
+point also carries the joints' velocity and acceleration there.
 
-Exporters: :func:`to_csv` (``t_s,line,x,y,z,rho1,rho2,rho3``), :func:`to_json`, and
+Exporters: :func:`to_csv` (``t_s,line,x,y,z,rho1,rho2,rho3``, then with dynamics
+``rho1_dot,rho2_dot,rho3_dot,rho1_ddot,rho2_ddot,rho3_ddot``), :func:`to_json`, and
 :func:`to_gcode`, a joint-space program (axes X Y Z carry ρ_1 ρ_2 ρ_3, G93 inverse-time
 feeds so that every segment keeps its duration) that a trivial-kinematics controller,
 and pkmcheck's own interpreter on a ``ppp`` machine, read as it is. ``x, y, z`` are
@@ -35,6 +38,7 @@ import json
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,7 +52,11 @@ from pkmcheck.kinematics.morphology import kinematics_for
 from pkmcheck.report import TrajectoryData
 from pkmcheck.timing import motion_durations
 
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import Dynamics
+
 __all__ = [
+    "RATE_COLUMNS",
     "JointTrajectory",
     "estimate_points",
     "iter_csv",
@@ -82,6 +90,10 @@ class JointTrajectory:
         ``[ρ_1, ρ_2, ρ_3]``, mm (NaN where the table point is unreachable).
     tolerance_mm : float
         The deviation bound the subdivision was built for, mm.
+    velocity, acceleration : (K, 3) or None
+        With dynamics, ``[ρ̇_1, ρ̇_2, ρ̇_3]`` (mm/s) and ``[ρ̈_1, ρ̈_2, ρ̈_3]`` (mm/s²) at
+        each point under the planner model (at a motion's end, at rest, its
+        deceleration); ``None`` without.
     """
 
     t_s: FloatArray
@@ -89,6 +101,8 @@ class JointTrajectory:
     points: FloatArray
     joints: FloatArray
     tolerance_mm: float
+    velocity: FloatArray | None = None
+    acceleration: FloatArray | None = None
 
     @property
     def duration_s(self) -> float:
@@ -155,6 +169,7 @@ def joint_trajectory(
     *,
     tolerance: float = 0.001,
     max_points: int | None = None,
+    dynamics: Dynamics | None = None,
 ) -> JointTrajectory:
     """Subdivide every motion so joint-linear interpolation stays within ``tolerance``.
 
@@ -172,6 +187,9 @@ def joint_trajectory(
         (:func:`estimate_points`) and before every round of subdivision, so that memory
         stays proportional to the limit: about 100 bytes per point at the end, the
         rounds' temporaries bounded by a fixed chunk.
+    dynamics
+        The controller's limits: time the points with the planner model and give the
+        joints' velocity and acceleration at each (``None``: constant feed, no rates).
 
     Returns
     -------
@@ -265,14 +283,40 @@ def joint_trajectory(
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     # the tool runs at the feed along the path: the time into a motion is its fraction of
     # the length (s itself, but on a spiral arc)
-    t = t0[pm] + curves.length_fractions(pm, ps) * dur[pm]
+    fraction = curves.length_fractions(pm, ps)
+    t = t0[pm] + fraction * dur[pm]
+    velocity = acceleration = None
+    if dynamics is not None:
+        from pkmcheck.planner import plan
+        from pkmcheck.planner.joints import rates_at
+        from pkmcheck.timing import effective_feeds
+
+        profile = plan(motions, curves, dynamics,
+                       effective_feeds(motions, machine.rapid_rate, curves.length))
+        t, speed, acc = profile.at(pm, fraction * curves.length[pm])
+        velocity, acceleration = rates_at(curves, machine, pm, ps, speed, acc,
+                                          curves.length[pm])
     return JointTrajectory(
         t_s=t,
         line=motions.line[pm].astype(np.int64),
         points=xyz,
         joints=rho,
         tolerance_mm=float(tolerance),
+        velocity=velocity,
+        acceleration=acceleration,
     )
+
+
+#: The names of the rate columns of a trajectory with dynamics, in export order.
+RATE_COLUMNS = ("rho1_dot", "rho2_dot", "rho3_dot", "rho1_ddot", "rho2_ddot", "rho3_ddot")
+
+
+def _rates(traj: JointTrajectory) -> FloatArray | None:
+    """``(K, 6)``: the velocity then acceleration columns, or None without dynamics."""
+    if traj.velocity is None or traj.acceleration is None:
+        return None
+    out: FloatArray = np.column_stack([traj.velocity, traj.acceleration])
+    return out
 
 
 def to_model(traj: JointTrajectory) -> TrajectoryData:
@@ -285,6 +329,9 @@ def to_model(traj: JointTrajectory) -> TrajectoryData:
         "rho2": traj.joints[:, 1],
         "rho3": traj.joints[:, 2],
     }
+    rates = _rates(traj)
+    if rates is not None:
+        cols.update({name: rates[:, k] for k, name in enumerate(RATE_COLUMNS)})
     return TrajectoryData(
         tolerance_mm=traj.tolerance_mm,
         duration_s=traj.duration_s,
@@ -333,6 +380,9 @@ def iter_json(traj: JointTrajectory) -> Iterator[str]:
         ("rho2", traj.joints[:, 1]),
         ("rho3", traj.joints[:, 2]),
     ]
+    rates = _rates(traj)
+    if rates is not None:
+        columns += [(name, rates[:, k]) for k, name in enumerate(RATE_COLUMNS)]
     for key, column in columns:
         yield f', "{key}": ['
         for i in range(0, column.size, _ROWS):
@@ -348,9 +398,14 @@ def to_json(traj: JointTrajectory) -> str:
 
 def iter_csv(traj: JointTrajectory) -> Iterator[str]:
     """The CSV text of :func:`to_csv`, in pieces of a few thousand rows."""
-    yield "t_s,line,x,y,z,rho1,rho2,rho3\n"
+    rates = _rates(traj)
+    extra = "".join(f",{name}" for name in RATE_COLUMNS) if rates is not None else ""
+    yield f"t_s,line,x,y,z,rho1,rho2,rho3{extra}\n"
     for i in range(0, traj.t_s.size, _ROWS):
-        data = np.column_stack([traj.points[i : i + _ROWS], traj.joints[i : i + _ROWS]])
+        parts = [traj.points[i : i + _ROWS], traj.joints[i : i + _ROWS]]
+        if rates is not None:
+            parts.append(rates[i : i + _ROWS])
+        data = np.column_stack(parts)
         rows = zip(
             traj.t_s[i : i + _ROWS].tolist(),
             traj.line[i : i + _ROWS].tolist(),
@@ -363,9 +418,10 @@ def iter_csv(traj: JointTrajectory) -> Iterator[str]:
 
 
 def to_csv(traj: JointTrajectory) -> str:
-    """CSV text: header ``t_s,line,x,y,z,rho1,rho2,rho3``, one row per point.
+    """CSV text: header ``t_s,line,x,y,z,rho1,rho2,rho3`` (with dynamics, then the
+    joints' velocities and accelerations, :data:`RATE_COLUMNS`), one row per point.
 
-    Times to the µs, lengths to the nm.
+    Times to the µs, lengths to the nm (rates to 1e-6 mm/s and mm/s²).
     """
     return "".join(iter_csv(traj))
 

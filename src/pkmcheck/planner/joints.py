@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from pkmcheck.planner.profile import Plan
 
 __all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "joint_rates",
-           "second_derivatives"]
+           "rates_at", "second_derivatives"]
 
 #: Instants evaluated per piece of a profile (ramp up, cruise, ramp down), ends included.
 SAMPLES = 9
@@ -140,33 +140,17 @@ def _instants(profile: Plan, m: IntArray, samples: int
     return motion, t.ravel(), pos.ravel(), speed.ravel(), acc.ravel()
 
 
-def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
-                m: IntArray | None = None, samples: int = SAMPLES) -> JointRates:
-    """``ρ̇`` and ``ρ̈`` at ``samples`` instants per profile piece of motions ``m`` (all
-    by default), and their peaks (``(len(m), 3)``).
-
-    Parameters
-    ----------
-    profile
-        The motions' profiles (:func:`pkmcheck.planner.plan`).
-    curves
-        Their exact curves, machine mm.
-    machine
-        The resolved machine (table origin set).
-    m : (K,), optional
-        The motions to evaluate.
-    samples
-        Instants per piece, ends included.
+def rates_at(curves: Curves, machine: MachineDescription, motion: IntArray, s: FloatArray,
+             speed: FloatArray, acc: FloatArray, length: FloatArray
+             ) -> tuple[FloatArray, FloatArray]:
+    """``ρ̇`` (mm/s) and ``ρ̈`` (mm/s²), ``(K, 3)`` each, at parameters ``s`` of motions
+    ``motion`` run at path speed ``speed`` (mm/s) and tangential acceleration ``acc``
+    (mm/s²); ``length`` (mm) each motion's path length (the module docstring's formulas).
     """
     from pkmcheck.frames import carrier_sign, machine_to_table
     from pkmcheck.kinematics.morphology import Prr2Kinematics
 
-    if m is None:
-        m = np.arange(profile.length.size)
-    motion, t, pos, speed, acc = _instants(profile, m, samples)
-    length = profile.length[motion]
     with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.where(length > 0, np.clip(pos / length, 0.0, 1.0), 0.0)
         sd = np.where(length > 0, speed / length, 0.0)
         sdd = np.where(length > 0, acc / length, 0.0)
     d1 = curves.derivatives(motion, s)
@@ -174,8 +158,8 @@ def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
     pdot = d1 * sd[:, None]
     pddot = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
     sign = carrier_sign(machine)
-    vel = np.empty((t.size, 3))
-    accel = np.empty((t.size, 3))
+    vel = np.empty((s.size, 3))
+    accel = np.empty((s.size, 3))
     vel[:, 2], accel[:, 2] = pdot[:, 2], pddot[:, 2]
     tv, ta = sign * pdot[:, :2], sign * pddot[:, :2]  # the table point's rates
     if machine.morphology == "prr2":
@@ -197,6 +181,34 @@ def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
             accel[:, i] = h * across * across + ta @ u + q * (ta @ perp)
     else:
         vel[:, :2], accel[:, :2] = tv, ta
+    return vel, accel
+
+
+def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
+                m: IntArray | None = None, samples: int = SAMPLES) -> JointRates:
+    """``ρ̇`` and ``ρ̈`` at ``samples`` instants per profile piece of motions ``m`` (all
+    by default), and their peaks (``(len(m), 3)``).
+
+    Parameters
+    ----------
+    profile
+        The motions' profiles (:func:`pkmcheck.planner.plan`).
+    curves
+        Their exact curves, machine mm.
+    machine
+        The resolved machine (table origin set).
+    m : (K,), optional
+        The motions to evaluate.
+    samples
+        Instants per piece, ends included.
+    """
+    if m is None:
+        m = np.arange(profile.length.size)
+    motion, t, pos, speed, acc = _instants(profile, m, samples)
+    length = profile.length[motion]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(length > 0, np.clip(pos / length, 0.0, 1.0), 0.0)
+    vel, accel = rates_at(curves, machine, motion, s, speed, acc, length)
     return JointRates(motion, t, vel, accel, _peaks(vel, m.size), _peaks(accel, m.size))
 
 

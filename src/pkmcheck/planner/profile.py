@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray
+from pkmcheck.arrays import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
@@ -60,6 +60,28 @@ class Plan:
         """Every motion's duration, s, ``(N,)``."""
         out: FloatArray = 2.0 * self.ramp + self.cruise
         return out
+
+    def at(self, m: IntArray, distance: FloatArray
+           ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """When motion ``m`` is ``distance`` (mm) along its path, and its speed (mm/s)
+        and tangential acceleration (mm/s²) there, each ``(K,)``: the trapezoid inverted
+        (``t = √(2d/a)`` on the ramp up, ``d/v`` plus the ramp while cruising, the
+        duration minus ``√(2(L − d)/a)`` on the ramp down). At a piece's end the
+        acceleration is the next piece's (a motion's end, at rest: its deceleration)."""
+        a, v = self.acceleration[m], self.peak[m]
+        tr, tc, length = self.ramp[m], self.cruise[m], self.length[m]
+        d = np.clip(distance, 0.0, length)
+        d_ramp = 0.5 * v * tr
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = np.sqrt(2.0 * d / a)
+            flat = tr + (d - d_ramp) / v
+            down = 2.0 * tr + tc - np.sqrt(2.0 * np.maximum(length - d, 0.0) / a)
+        rising, falling = d < d_ramp, d >= d_ramp + v * tc
+        t = np.where(rising, up, np.where(falling, down, flat))
+        t = np.where(v > 0, t, 0.0)
+        speed = np.where(rising, a * t, np.where(falling, a * (2.0 * tr + tc - t), v))
+        acc = np.where(rising, a, np.where(falling, -a, 0.0))
+        return self.start[m] + t, np.where(v > 0, speed, 0.0), np.where(v > 0, acc, 0.0)
 
     @property
     def total(self) -> float:
