@@ -75,3 +75,20 @@ def test_cli_ini_error_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert main(["validate", str(program), "--ini", str(ini)]) == 2
     err = capsys.readouterr().err
     assert f"{ini}:4:16: error: [JOINT_0]MAX_VELOCITY must be a positive number" in err
+
+
+def test_cli_prints_the_timing_and_its_warnings(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """50 mm at 50 mm/s then back: 2 × 1.025 s timed against 2 s at constant feed; the
+    joints held to 40 mm/s, rho1 is over its limit on both lines (one warning)."""
+    program = tmp_path / "p.ngc"
+    program.write_text("G21 G90 G61.1\nG1 X50 F3000\nG1 X0\nM2\n")
+    ini = tmp_path / "m.ini"
+    ini.write_text("[JOINT_0]\nMAX_VELOCITY = 40\n")
+    assert main(["validate", str(program), "--ini", str(ini)]) == 0  # warnings only
+    captured = capsys.readouterr()
+    assert ("timed (LinuxCNC's planner, exact stop): 0:00:02.0 (constant feed: "
+            "0:00:02.0), 0.100 s accelerating; 1 joint velocity/acceleration warning(s)"
+            ) in captured.out
+    assert f"{program}:2: warning: joint_velocity: rho1 velocity" in captured.out
+    assert "the INI has no [TRAJ] section" in captured.err
