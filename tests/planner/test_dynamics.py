@@ -92,3 +92,30 @@ def test_cli_prints_the_timing_and_its_warnings(tmp_path: Path,
             ) in captured.out
     assert f"{program}:2: warning: joint_velocity: rho1 velocity" in captured.out
     assert "the INI has no [TRAJ] section" in captured.err
+
+
+def test_machine_dynamics_time_the_program_and_go_into_the_generated_ini(
+        tmp_path: Path) -> None:
+    """A description's ``dynamics`` times the program without an INI, and the
+    configuration generated for it reads back as the same dynamics."""
+    import json
+
+    from pkmcheck.kinematics.machine import PRESETS_DIR
+    from pkmcheck.pipeline import check_program
+
+    data = json.loads((PRESETS_DIR / "isotropic.json").read_text())
+    data["name"] = "slow"
+    data["dynamics"] = {
+        "max_linear_velocity": 100.0, "max_linear_acceleration": 500.0,
+        "axis_max_velocity": [100.0, 80.0, 50.0], "axis_max_acceleration": [500.0] * 3,
+        "joint_max_velocity": [90.0, 90.0, 50.0], "joint_max_acceleration": [400.0] * 3,
+    }
+    spec = tmp_path / "slow.json"
+    spec.write_text(json.dumps(data))
+    machine = load_machine(str(spec))
+    timing = check_program("G1 X50 F6000\nM2\n", machine).report.timing
+    # 50 mm capped at the X axis's 100 mm/s, a = 500 mm/s²: ramps of 0.2 s
+    assert timing is not None and timing.cycle_time_s == pytest.approx(0.5 + 0.2)
+    assert main(["linuxcnc", "--machine", str(spec), "--out", str(tmp_path / "cfg")]) == 0
+    read = dynamics_from_ini((tmp_path / "cfg" / "pkmcheck.ini").read_text(), machine)
+    assert read.dynamics == machine.dynamics
