@@ -282,6 +282,7 @@ _TITLES = {
     "gcode": "The program cannot be interpreted",
     "not-text": "Not a G-code text file",
     "tool-table": "The tool table cannot be read",
+    "ini": "The INI file's dynamics cannot be used",
     "machine": "The machine description is not usable",
     "option": "An option of the request is not usable",
     "bad-request": "The request is not usable",

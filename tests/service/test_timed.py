@@ -40,5 +40,7 @@ def test_bad_ini_is_422_naming_its_line(server: Server) -> None:
         body = problem(client.post("/v1/validate", json={
             "program": PROGRAM, "ini": "[AXIS_X]\nMAX_VELOCITY = 0\n"}), 422)
     assert body["field"] == "ini"
+    assert body["type"].endswith(":ini")
+    assert body["title"] == "The INI file's dynamics cannot be used"
     assert body["errors"][0]["line"] == 2
     assert "[AXIS_X]MAX_VELOCITY must be a positive number" in body["detail"]
