@@ -113,11 +113,15 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     # a joint held exactly at its limit (a serial machine at its axis speed) is not over
     peaks = joint_peaks(profile, curves, machine, limits_v * (1 + _SLACK),
                         limits_a * (1 + _SLACK))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(peaks.velocity > 0, limits_v[None, :] / peaks.velocity,
-                         np.inf).min(axis=1)
-    hold = profile.peak * 60.0 * np.minimum(scale, 1.0)
     per_motion = len(motions) <= PER_MOTION_MAX
+    hold = None
+    if per_motion:
+        scale = np.ones(len(motions))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for j in range(3):  # three joints: the feed each one holds, the least of them
+                peak = peaks.velocity[:, j]
+                np.minimum(scale, np.where(peak > 0, limits_v[j] / peak, np.inf), out=scale)
+        hold = profile.peak * 60.0 * scale
     # built without validation: every column is a float64 or int64 array's list
     return Timing.model_construct(
         model="exact_stop",
@@ -133,5 +137,5 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         else None,
         peak_acceleration={a: peaks.acceleration[:, j].tolist() for j, a in enumerate(_AXES)}
         if per_motion else None,
-        hold_feed=hold.tolist() if per_motion else None,
+        hold_feed=hold.tolist() if hold is not None else None,
     )

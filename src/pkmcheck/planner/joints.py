@@ -10,12 +10,13 @@ the gradient ``g_i = u_i + σ_i (n_i / r_i) u_i⊥`` (the row of ``J⁻¹``) and
 ``ρ̇_i = g_i·Ṗ`` and ``ρ̈_i = Ṗᵀ H_i Ṗ + g_i·P̈`` — which is ``J⁻¹p̈ + d(J⁻¹)/dt·ṗ``.
 ``ρ_3 = z``.
 
-The peaks are found by evaluation, not certified bounds: :data:`SAMPLES` instants per
-profile piece (both ends included, each piece with its own acceleration) on arcs,
-splines and motions longer than :data:`DENSE_MM`; the ends of each piece on shorter
-straight moves, where the joints' rates change by a fraction ``~ℓ/r`` of themselves
-along the move (``ℓ`` its length, ``r`` the legs' reach across their rails: under
-1/100 for ℓ ≤ 1 mm on the presets).
+The peaks are found by evaluation, not certified bounds: at least :data:`SAMPLES`
+instants per profile piece (both ends included, each piece with its own acceleration)
+on arcs, splines and motions longer than :data:`DENSE_MM`, more where the motion sweeps
+more than :data:`ARC_STEP_RAD` or runs more than :data:`PATH_STEP_MM` between two; the
+ends of each piece on shorter straight moves, where the joints' rates change by a
+fraction ``~ℓ/r`` of themselves along the move (``ℓ`` its length, ``r`` the legs' reach
+across their rails: under 1/100 for ℓ ≤ 1 mm on the presets).
 """
 
 from __future__ import annotations
@@ -39,6 +40,13 @@ __all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "jo
 SAMPLES = 9
 #: Straight moves up to this long, mm, are evaluated at their pieces' ends only.
 DENSE_MM = 1.0
+#: Most sweep between two evaluated instants of an arc, rad (15°): a joint rate that
+#: turns with the tangent, ``∝ cos(θ − θ₀)``, is missed by at most 1 − cos 7.5° = 0.9 %.
+ARC_STEP_RAD = np.pi / 12
+#: Most path between two evaluated instants of a long move or a spline, mm.
+PATH_STEP_MM = 10.0
+#: The instants per piece a motion may get (the least that meets both steps).
+_LADDER = (SAMPLES, 17, 33, 65, 129, 257)
 #: Motions evaluated at once (the instants' arrays stay a few tens of MB).
 BLOCK = 32_768
 
@@ -289,7 +297,18 @@ def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
     peaks, windows = np.empty((n, 6)), np.empty((n, 12))
     dense = curves.is_arc | (profile.length > DENSE_MM)
     sparse = np.flatnonzero(~dense)
-    todo = [(np.flatnonzero(dense), SAMPLES), (sparse, 2)]
+    # instants per piece: enough that no piece has more than ARC_STEP_RAD of sweep or
+    # PATH_STEP_MM of path between two of them (a whole motion's, for every piece)
+    with np.errstate(invalid="ignore", over="ignore"):
+        steps = np.maximum(np.nan_to_num(np.abs(curves.sweep) / ARC_STEP_RAD),
+                           profile.length / PATH_STEP_MM)
+    need = np.searchsorted(np.asarray(_LADDER) - 1, np.ceil(steps))
+    need = np.minimum(need, len(_LADDER) - 1)
+    chosen = np.flatnonzero(dense)
+    groups = need[chosen]
+    # one evaluation per number of instants the motions need, none for those none needs
+    todo = [(chosen[groups == k], _LADDER[k]) for k in np.unique(groups).tolist()]
+    todo.append((sparse, 2))
     if compiled_line_peaks is not None and sparse.size:
         todo.pop()
         _compiled_lines(profile, curves, machine, sparse, velocity_limit, acceleration_limit,
