@@ -283,6 +283,15 @@ _FORM_FIELDS = (
 )
 
 
+def _no_ini_for_fit(ini: str | None, fit: bool) -> str | None:
+    """``ini``, refused on ``/v1/fit`` (the placement search does not time the program):
+    a field that would be ignored is an error."""
+    if fit and ini is not None:
+        raise OptionError("ini", "/v1/fit does not time the program: send the INI to "
+                          "/v1/validate")
+    return ini
+
+
 def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
     if raw.kind == "json":
         req = _parse(FitRequest if fit else ValidateRequest, raw.body)
@@ -298,7 +307,7 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
             rotate=isinstance(req, FitRequest) and req.rotate,
             nearest=isinstance(req, FitRequest) and req.nearest,
             margin=req.margin if isinstance(req, FitRequest) else 1.0,
-            ini=req.ini,
+            ini=_no_ini_for_fit(req.ini, fit),
         )
     f = raw.fields
     unknown = sorted(set(f) - set(_FORM_FIELDS)
@@ -319,7 +328,7 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
         rotate=_form_bool(f, "rotate"),
         nearest=_form_bool(f, "nearest"),
         margin=check_margin((f.get("margin") or "1").strip(), "margin"),
-        ini=f.get("ini") or None,
+        ini=_no_ini_for_fit(f.get("ini") or None, fit),
     )
 
 

@@ -44,3 +44,11 @@ def test_bad_ini_is_422_naming_its_line(server: Server) -> None:
     assert body["title"] == "The INI file's dynamics cannot be used"
     assert body["errors"][0]["line"] == 2
     assert "[AXIS_X]MAX_VELOCITY must be a positive number" in body["detail"]
+
+
+def test_fit_refuses_an_ini(server: Server) -> None:
+    """The placement search does not time the program: an ``ini`` there is refused, not
+    ignored."""
+    with server.client() as client:
+        body = problem(client.post("/v1/fit", json={"program": PROGRAM, "ini": INI}), 400)
+    assert body["field"] == "ini"
