@@ -146,6 +146,7 @@ class _Inputs:
     rotate: bool = False
     nearest: bool = False
     margin: float = 1.0
+    ini: str | None = None
 
 
 class NotInline(Exception):  # noqa: N818 - a signal, not an error of the request
@@ -275,10 +276,20 @@ _FORM_FIELDS = (
     "offset",
     "initial_position",
     "tools",
+    "ini",
     "tolerance",
     "trajectory",
     "format",
 )
+
+
+def _no_ini_for_fit(ini: str | None, fit: bool) -> str | None:
+    """``ini``, refused on ``/v1/fit`` (the placement search does not time the program):
+    a field that would be ignored is an error."""
+    if fit and ini is not None:
+        raise OptionError("ini", "/v1/fit does not time the program: send the INI to "
+                          "/v1/validate")
+    return ini
 
 
 def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
@@ -296,6 +307,7 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
             rotate=isinstance(req, FitRequest) and req.rotate,
             nearest=isinstance(req, FitRequest) and req.nearest,
             margin=req.margin if isinstance(req, FitRequest) else 1.0,
+            ini=_no_ini_for_fit(req.ini, fit),
         )
     f = raw.fields
     unknown = sorted(set(f) - set(_FORM_FIELDS)
@@ -316,6 +328,7 @@ def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
         rotate=_form_bool(f, "rotate"),
         nearest=_form_bool(f, "nearest"),
         margin=check_margin((f.get("margin") or "1").strip(), "margin"),
+        ini=_no_ini_for_fit(f.get("ini") or None, fit),
     )
 
 
@@ -378,6 +391,8 @@ def _check(
             trajectory=trajectory,
             picture=picture,
             partial=partial,
+            ini=inputs.ini,
+            ini_name="ini",
         )
     except LimitError as exc:
         # Say which setting holds the limit here.

@@ -15,7 +15,7 @@ from typing import Literal, get_args
 from pydantic import BaseModel, ConfigDict, Field
 
 from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
-from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.kinematics.machine import Dynamics, MachineDescription
 
 __all__ = [
     "KINDS",
@@ -28,6 +28,9 @@ __all__ = [
     "Refused",
     "Report",
     "Summary",
+    "TimedKind",
+    "TimedViolation",
+    "Timing",
     "TrajectoryData",
     "Unchecked",
     "Verdict",
@@ -200,7 +203,9 @@ class TrajectoryData(_Model):
     """The joint trajectory (docs/design.md, Joint trajectory), column-wise: one entry per point.
 
     ``t_s`` time stamps, s; ``line`` source line of the motion a point ends; ``x, y, z``
-    machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm.
+    machine coordinates of the tool, mm; ``rho1, rho2, rho3`` joint values, mm. With
+    dynamics (docs/timing.md) the time stamps are the planner model's and ``rho1_dot``...
+    (mm/s) and ``rho1_ddot``... (mm/s²) the joints' velocities and accelerations.
     """
 
     tolerance_mm: float
@@ -214,6 +219,75 @@ class TrajectoryData(_Model):
     rho1: list[float]
     rho2: list[float]
     rho3: list[float]
+    rho1_dot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho2_dot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho3_dot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho1_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho2_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    rho3_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+
+
+#: The checks of the joints' timed motion (:mod:`pkmcheck.timed`), declared here once.
+TimedKind = Literal["joint_velocity", "joint_acceleration"]
+
+
+class TimedViolation(_Model):
+    """Consecutive motions during which one joint is over its ``[JOINT_n]`` velocity or
+    acceleration limit, as LinuxCNC's planner runs them (docs/timing.md).
+
+    ``line``/``last_line``: the first and last motion's source lines; ``motions = [first,
+    last]`` (0-based); ``worst``: the largest ``|ρ̇|`` (mm/s) or ``|ρ̈|`` (mm/s²) found,
+    on ``worst_line``; ``limit``: the joint's; ``t_start_s``/``t_end_s``: the first and
+    last evaluated instant over the limit, s from the program's start; ``max_feed``: for
+    ``joint_velocity``, the feed (mm/min) at which the worst motion's cruise keeps the
+    joint within its limit.
+    """
+
+    kind: TimedKind
+    severity: Literal["warning"] = "warning"
+    line: int
+    last_line: int
+    motions: tuple[int, int]
+    axis: Axis
+    worst: float
+    worst_line: int
+    limit: float
+    t_start_s: float
+    t_end_s: float
+    max_feed: float | None = None
+    message: str
+
+
+class Timing(_Model):
+    """The program timed as LinuxCNC's planner runs it (docs/timing.md).
+
+    ``model``: what the planner model assumes (``exact_stop``: every motion starts and
+    ends at rest); ``cycle_time_s``: the sum of the motions' times, s;
+    ``constant_feed_estimate_s``: the same program at constant feed (every motion at its
+    programmed speed, no acceleration: ``program.duration_s``), kept beside it;
+    ``accelerating_s``: time spent speeding up or slowing down. Per motion, in order
+    (``per_motion``: up to :data:`pkmcheck.timed.PER_MOTION_MAX` motions; beyond, these
+    are ``None`` and left out): ``line``, ``duration_s``, ``peak_velocity`` and
+    ``peak_acceleration`` of each joint (mm/s, mm/s²), ``hold_feed`` (mm/min: the feed
+    at which the cruise keeps every joint within its velocity limit; the programmed
+    speed when it already does). ``dynamics``: the limits used; ``violations``: joints
+    over their limits (warnings).
+    """
+
+    model: Literal["exact_stop"] = "exact_stop"
+    cycle_time_s: float
+    constant_feed_estimate_s: float
+    accelerating_s: float
+    dynamics: Dynamics
+    per_motion: bool
+    violations: list[TimedViolation]
+    line: list[int] | None = Field(default=None, exclude_if=lambda v: v is None)
+    duration_s: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
+    peak_velocity: dict[Axis, list[float]] | None = Field(
+        default=None, exclude_if=lambda v: v is None)
+    peak_acceleration: dict[Axis, list[float]] | None = Field(
+        default=None, exclude_if=lambda v: v is None)
+    hold_feed: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
 
 
 class Report(_Model):
@@ -247,6 +321,9 @@ class Report(_Model):
     trajectory: TrajectoryData | None = None
     refused: list[Refused] = Field(default_factory=list, exclude_if=lambda v: not v)
     unchecked: Unchecked | None = Field(default=None, exclude_if=lambda v: v is None)
+    #: only with dynamics (an INI, or a machine that gives them): reports without keep
+    #: their bytes
+    timing: Timing | None = Field(default=None, exclude_if=lambda v: v is None)
 
     def to_json(self, *, indent: int | None = None) -> str:
         """The report as JSON text, with its public field names (``from``, ``lambda``)."""

@@ -1,0 +1,421 @@
+"""Joint velocities and accelerations along planned motions.
+
+Along a motion ``M(s)``, ``s ∈ [0, 1]``, run at path speed ``v(t)`` and tangential
+acceleration ``a(t)``, with ``s`` taken proportional to the path length (exact on lines,
+circles and helices; on spirals and splines an approximation, docs/timing.md):
+``ṡ = v / L``, ``s̈ = a / L``, the tool's ``ṗ = M'ṡ`` and ``p̈ = M''ṡ² + M's̈``. In the
+table frame (``P = origin ∓ p``) each leg's joint ``ρ_i = t_i − σ_i √(L_i² − n_i²)`` has
+the gradient ``g_i = u_i + σ_i (n_i / r_i) u_i⊥`` (the row of ``J⁻¹``) and the Hessian
+``σ_i L_i² / r_i³ · u_i⊥ u_i⊥ᵀ`` (``r_i = √(L_i² − n_i²)``), so that
+``ρ̇_i = g_i·Ṗ`` and ``ρ̈_i = Ṗᵀ H_i Ṗ + g_i·P̈`` — which is ``J⁻¹p̈ + d(J⁻¹)/dt·ṗ``.
+``ρ_3 = z``.
+
+The peaks are found by evaluation, not certified bounds: at least :data:`SAMPLES`
+instants per profile piece (both ends included, each piece with its own acceleration)
+on arcs, splines and motions longer than :data:`DENSE_MM`, more where the motion sweeps
+more than :data:`ARC_STEP_RAD` or runs more than :data:`PATH_STEP_MM` between two; the
+ends of each piece on shorter straight moves, where the joints' rates change by a
+fraction ``~ℓ/r`` of themselves along the move (``ℓ`` its length, ``r`` the legs' reach
+across their rails: under 1/100 for ℓ ≤ 1 mm on the presets).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pkmcheck.arrays import FloatArray, IntArray
+
+if TYPE_CHECKING:
+    from pkmcheck.curves import Curves
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.planner.profile import Plan
+
+__all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "joint_rates",
+           "rates_at", "second_derivatives"]
+
+#: Instants evaluated per piece of a profile (ramp up, cruise, ramp down), ends included.
+SAMPLES = 9
+#: Straight moves up to this long, mm, are evaluated at their pieces' ends only.
+DENSE_MM = 1.0
+#: Most sweep between two evaluated instants of an arc, rad (15°): a joint rate that
+#: turns with the tangent, ``∝ cos(θ − θ₀)``, is missed by at most 1 − cos 7.5° = 0.9 %.
+ARC_STEP_RAD = np.pi / 12
+#: Most path between two evaluated instants of a long move or a spline, mm.
+PATH_STEP_MM = 10.0
+#: The instants per piece a motion may get (the least that meets both steps).
+_LADDER = (SAMPLES, 17, 33, 65, 129, 257)
+#: Motions evaluated at once (the instants' arrays stay a few tens of MB).
+BLOCK = 32_768
+
+
+def _compiled_function() -> Any:
+    """The compiled :func:`_line_rates` peaks and windows (``_lines.c``), built at install
+    time where a C compiler and Python's headers are; ``None`` elsewhere."""
+    try:
+        from pkmcheck.planner import _lines  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return _lines.line_peaks
+
+
+#: The compiled short-move peaks, or None (the tests set it to None to run numpy's).
+compiled_line_peaks = _compiled_function()
+
+
+@dataclass(frozen=True)
+class JointRates:
+    """Joint rates at the evaluated instants, and their peaks per motion.
+
+    Attributes
+    ----------
+    motion : (K,)
+        The motion of each instant.
+    t : (K,)
+        The instant, s from the program's start.
+    velocity, acceleration : (K, 3)
+        ``ρ̇`` (mm/s) and ``ρ̈`` (mm/s²) of ρ_1, ρ_2, ρ_3.
+    peak_velocity, peak_acceleration : (N, 3)
+        The largest ``|ρ̇|`` and ``|ρ̈|`` of each motion.
+    """
+
+    motion: IntArray
+    t: FloatArray
+    velocity: FloatArray
+    acceleration: FloatArray
+    peak_velocity: FloatArray
+    peak_acceleration: FloatArray
+
+
+def second_derivatives(curves: Curves, m: IntArray, s: FloatArray) -> FloatArray:
+    """``d²M/ds²`` for motions ``m`` at parameters ``s``, ``(K, 3)`` mm.
+
+    On an arc ``M = C + s·D + r(s)·e(φ)`` with ``r = r_0 + s·Δr``, ``φ = φ_0 + s·Δ``:
+    ``M'' = 2Δr·Δ·e⊥ − r·Δ²·e``; on a cubic Bézier the usual
+    ``6[(1−s)(P_0 − 2c_1 + c_2) + s(c_1 − 2c_2 + P_3)]``; 0 on a line.
+    """
+    out = np.zeros((m.size, 3))
+    arc = curves.is_arc[m]
+    if curves.spline is not None:
+        arc = arc & ~curves.spline[m]
+        k = np.flatnonzero(curves.spline[m])
+        if k.size and curves.c1 is not None and curves.c2 is not None:
+            mk, sk = m[k], s[k][:, None]
+            p0, p3 = curves.base[mk], curves.base[mk] + curves.lin[mk]
+            c1, c2 = curves.c1[mk], curves.c2[mk]
+            out[k] = 6.0 * ((1 - sk) * (p0 - 2 * c1 + c2) + sk * (c1 - 2 * c2 + p3))
+    k = np.flatnonzero(arc)
+    if k.size:
+        mk, sk = m[k], s[k]
+        sweep, dr = curves.sweep[mk], curves.dr[mk]
+        phi = curves.phi0[mk] + sk * sweep
+        r = curves.r0[mk] + sk * dr
+        c, sn = np.cos(phi)[:, None], np.sin(phi)[:, None]
+        ea, eb = curves.ea[mk], curves.eb[mk]
+        out[k] = (2.0 * dr * sweep)[:, None] * (c * eb - sn * ea) - (r * sweep**2)[:, None] * (
+            c * ea + sn * eb
+        )
+    return out
+
+
+def _instants(profile: Plan, m: IntArray, samples: int
+              ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Motion, time, path position (mm), speed and acceleration of the evaluated instants
+    of motions ``m``: ``samples`` per piece, ends included (a piece of no duration is
+    evaluated at its start, as often)."""
+    u = np.linspace(0.0, 1.0, samples)
+    a, v = profile.acceleration[m], profile.peak[m]
+    tr, tc = profile.ramp[m], profile.cruise[m]
+    d_ramp = 0.5 * v * tr
+    # piece 0: accelerate; piece 1: cruise; piece 2: decelerate (local time tau = u·T)
+    tau0 = tr[:, None] * u
+    tau1 = tc[:, None] * u
+    tau2 = tr[:, None] * u
+    pos = np.concatenate([
+        0.5 * a[:, None] * tau0**2,
+        d_ramp[:, None] + v[:, None] * tau1,
+        (d_ramp + v * tc)[:, None] + v[:, None] * tau2 - 0.5 * a[:, None] * tau2**2,
+    ], axis=1)
+    speed = np.concatenate([a[:, None] * tau0, np.broadcast_to(v[:, None], tau1.shape),
+                            v[:, None] - a[:, None] * tau2], axis=1)
+    acc = np.concatenate([np.broadcast_to(a[:, None], tau0.shape), np.zeros_like(tau1),
+                          np.broadcast_to(-a[:, None], tau2.shape)], axis=1)
+    t = profile.start[m][:, None] + np.concatenate(
+        [tau0, tr[:, None] + tau1, (tr + tc)[:, None] + tau2], axis=1)
+    motion = np.repeat(m, 3 * samples)
+    return motion, t.ravel(), pos.ravel(), speed.ravel(), acc.ravel()
+
+
+def rates_at(curves: Curves, machine: MachineDescription, motion: IntArray, s: FloatArray,
+             speed: FloatArray, acc: FloatArray, length: FloatArray
+             ) -> tuple[FloatArray, FloatArray]:
+    """``ρ̇`` (mm/s) and ``ρ̈`` (mm/s²), ``(K, 3)`` each, at parameters ``s`` of motions
+    ``motion`` run at path speed ``speed`` (mm/s) and tangential acceleration ``acc``
+    (mm/s²); ``length`` (mm) each motion's path length (the module docstring's formulas).
+    """
+    from pkmcheck.frames import carrier_sign, machine_to_table
+    from pkmcheck.kinematics.morphology import Prr2Kinematics
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sd = np.where(length > 0, speed / length, 0.0)
+        sdd = np.where(length > 0, acc / length, 0.0)
+    d1 = curves.derivatives(motion, s)
+    d2 = second_derivatives(curves, motion, s)
+    pdot = d1 * sd[:, None]
+    pddot = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
+    sign = carrier_sign(machine)
+    vel = np.empty((s.size, 3))
+    accel = np.empty((s.size, 3))
+    vel[:, 2], accel[:, 2] = pdot[:, 2], pddot[:, 2]
+    tv, ta = sign * pdot[:, :2], sign * pddot[:, :2]  # the table point's rates
+    if machine.morphology == "prr2":
+        kin = Prr2Kinematics.from_machine(machine)
+        p = machine_to_table(machine, curves.points(motion, s))
+        for i in range(2):  # two legs: the loop is over legs, not points
+            u = kin.rail_directions[i]
+            perp = np.array([-u[1], u[0]])
+            w = p - kin.rail_origins[i]
+            n = u[0] * w[:, 1] - u[1] * w[:, 0]
+            leg, mode = kin.leg_lengths[i], kin.working_modes[i]
+            r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q = mode * n / r
+                h = mode * leg * leg / (r * r * r)
+            along = tv @ u
+            across = tv @ perp
+            vel[:, i] = along + q * across
+            accel[:, i] = h * across * across + ta @ u + q * (ta @ perp)
+    else:
+        vel[:, :2], accel[:, :2] = tv, ta
+    return vel, accel
+
+
+def joint_rates(profile: Plan, curves: Curves, machine: MachineDescription,
+                m: IntArray | None = None, samples: int = SAMPLES) -> JointRates:
+    """``ρ̇`` and ``ρ̈`` at ``samples`` instants per profile piece of motions ``m`` (all
+    by default), and their peaks (``(len(m), 3)``).
+
+    Parameters
+    ----------
+    profile
+        The motions' profiles (:func:`pkmcheck.planner.plan`).
+    curves
+        Their exact curves, machine mm.
+    machine
+        The resolved machine (table origin set).
+    m : (K,), optional
+        The motions to evaluate.
+    samples
+        Instants per piece, ends included.
+    """
+    if m is None:
+        m = np.arange(profile.length.size)
+    motion, t, pos, speed, acc = _instants(profile, m, samples)
+    length = profile.length[motion]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(length > 0, np.clip(pos / length, 0.0, 1.0), 0.0)
+    vel, accel = rates_at(curves, machine, motion, s, speed, acc, length)
+    return JointRates(motion, t, vel, accel, _peaks(vel, m.size), _peaks(accel, m.size))
+
+
+def _peaks(values: FloatArray, n: int) -> FloatArray:
+    """The largest ``|values|`` of each of ``n`` motions' instants, ``(n, 3)``: one
+    elementwise maximum per instant (numpy's reduction across the short middle axis of
+    ``(n, per, 3)`` costs several times more)."""
+    rows = np.abs(values).reshape(n, -1, 3)
+    out: FloatArray = rows[:, 0].copy()
+    for k in range(1, rows.shape[1]):  # the few instants of a motion, not its points
+        np.maximum(out, rows[:, k], out=out)
+    return out
+
+
+@dataclass(frozen=True)
+class JointPeaks:
+    """Each motion's joint peaks, and when a joint is over its limit.
+
+    Attributes
+    ----------
+    peaks : (N, 6)
+        The largest ``|ρ̇|`` (mm/s) of ρ_1, ρ_2, ρ_3, then the largest ``|ρ̈|`` (mm/s²).
+    windows : (N, 12)
+        Per joint the first and last evaluated instant (s from the program's start) over
+        its velocity limit, then over its acceleration limit; NaN where never.
+    """
+
+    peaks: FloatArray
+    windows: FloatArray
+
+    @property
+    def velocity(self) -> FloatArray:
+        """``(N, 3)``: the velocity peaks."""
+        return self.peaks[:, :3]
+
+    @property
+    def acceleration(self) -> FloatArray:
+        """``(N, 3)``: the acceleration peaks."""
+        return self.peaks[:, 3:]
+
+    @property
+    def velocity_over(self) -> FloatArray:
+        """``(N, 3, 2)``: the windows over the velocity limits."""
+        return self.windows[:, :6].reshape(-1, 3, 2)
+
+    @property
+    def acceleration_over(self) -> FloatArray:
+        """``(N, 3, 2)``: the windows over the acceleration limits."""
+        return self.windows[:, 6:].reshape(-1, 3, 2)
+
+
+def _windows(t: FloatArray, values: FloatArray, limit: FloatArray, per: int) -> FloatArray:
+    """First and last instant of each motion's ``per`` instants where ``|values|`` is
+    over ``limit`` (per joint), ``(n, 3, 2)``; NaN where never."""
+    over = (np.abs(values) > limit[None, :]).reshape(-1, per, 3)
+    tt = t.reshape(-1, per)[:, :, None]
+    first = np.where(over, tt, np.inf).min(axis=1)
+    last = np.where(over, tt, -np.inf).max(axis=1)
+    out = np.stack([first, last], axis=2)
+    out[~over.any(axis=1)] = np.nan
+    return out
+
+
+def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
+                velocity_limit: FloatArray, acceleration_limit: FloatArray) -> JointPeaks:
+    """Every motion's joint peaks and over-limit windows, in blocks of :data:`BLOCK`
+    motions; :data:`SAMPLES` instants per piece on arcs, splines and moves longer than
+    :data:`DENSE_MM`, the pieces' ends on the others.
+
+    Parameters
+    ----------
+    profile, curves, machine
+        As :func:`joint_rates`.
+    velocity_limit, acceleration_limit : (3,)
+        The joints' limits, mm/s and mm/s².
+    """
+    n = profile.length.size
+    peaks, windows = np.empty((n, 6)), np.empty((n, 12))
+    dense = curves.is_arc | (profile.length > DENSE_MM)
+    sparse = np.flatnonzero(~dense)
+    # instants per piece: enough that no piece has more than ARC_STEP_RAD of sweep or
+    # PATH_STEP_MM of path between two of them (a whole motion's, for every piece)
+    with np.errstate(invalid="ignore", over="ignore"):
+        steps = np.maximum(np.nan_to_num(np.abs(curves.sweep) / ARC_STEP_RAD),
+                           profile.length / PATH_STEP_MM)
+    need = np.searchsorted(np.asarray(_LADDER) - 1, np.ceil(steps))
+    need = np.minimum(need, len(_LADDER) - 1)
+    chosen = np.flatnonzero(dense)
+    groups = need[chosen]
+    # one evaluation per number of instants the motions need, none for those none needs
+    todo = [(chosen[groups == k], _LADDER[k]) for k in np.unique(groups).tolist()]
+    todo.append((sparse, 2))
+    if compiled_line_peaks is not None and sparse.size:
+        todo.pop()
+        _compiled_lines(profile, curves, machine, sparse, velocity_limit, acceleration_limit,
+                        peaks, windows)
+    for chosen, samples in todo:
+        for lo in range(0, chosen.size, BLOCK):  # blocks of motions, not points
+            m = chosen[lo:lo + BLOCK]
+            if samples == 2:
+                r = _line_rates(profile, curves, machine, m)
+            else:
+                r = joint_rates(profile, curves, machine, m, samples)
+            peaks[m, :3], peaks[m, 3:] = r.peak_velocity, r.peak_acceleration
+            windows[m] = np.nan
+            # the windows of the motions over a limit only
+            hot = np.flatnonzero((r.peak_velocity > velocity_limit).any(axis=1)
+                                 | (r.peak_acceleration > acceleration_limit).any(axis=1))
+            if hot.size:
+                per = r.t.size // m.size
+                rows = (hot[:, None] * per + np.arange(per)).ravel()
+                windows[m[hot], :6] = _windows(r.t[rows], r.velocity[rows], velocity_limit,
+                                               per).reshape(-1, 6)
+                windows[m[hot], 6:] = _windows(r.t[rows], r.acceleration[rows],
+                                               acceleration_limit, per).reshape(-1, 6)
+    return JointPeaks(peaks, windows)
+
+
+def _compiled_lines(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray,
+                    velocity_limit: FloatArray, acceleration_limit: FloatArray,
+                    peaks: FloatArray, windows: FloatArray) -> None:
+    """:func:`_line_rates`' peaks and windows of straight motions ``m`` by ``_lines.c``,
+    written into their rows of ``peaks (N, 6)`` and ``windows (N, 12)``."""
+    from pkmcheck.kinematics.morphology import Prr2Kinematics
+
+    assert machine.table_origin is not None
+    sign = -1.0 if machine.carrier == "table" else 1.0
+    params = [float(machine.morphology != "prr2"), sign, *machine.table_origin]
+    if machine.morphology == "prr2":
+        kin = Prr2Kinematics.from_machine(machine)
+        for i in range(2):
+            params += [*kin.rail_origins[i], *kin.rail_directions[i], kin.leg_lengths[i],
+                       kin.working_modes[i]]
+    else:
+        params += [0.0] * 12
+
+    def flat(x: FloatArray) -> FloatArray:
+        out: FloatArray = np.ascontiguousarray(x, dtype=np.float64)
+        return out
+
+    compiled_line_peaks(
+        np.ascontiguousarray(m, dtype=np.int64), flat(curves.base), flat(curves.lin),
+        flat(profile.length), flat(profile.peak), flat(profile.acceleration),
+        flat(profile.ramp), flat(profile.cruise), flat(profile.start),
+        np.asarray(params, dtype=np.float64),
+        np.concatenate([velocity_limit, acceleration_limit]).astype(np.float64),
+        peaks, windows)
+
+
+def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray
+                ) -> JointRates:
+    """:func:`joint_rates` at the pieces' ends of straight motions ``m`` (two instants
+    per piece), in closed form: along a line of unit direction ``T`` (table frame)
+    ``ρ̇_i = v g_i·T`` and ``ρ̈_i = v² h_i (u_i⊥·T)² + a g_i·T``, with ``g_i`` and ``h_i``
+    computed once at each of the four points where the pieces meet (the short moves of
+    a large program: the same values, fewer operations)."""
+    from pkmcheck.frames import carrier_sign, machine_to_table
+    from pkmcheck.kinematics.morphology import Prr2Kinematics
+
+    length = profile.length[m]
+    v, a = profile.peak[m], profile.acceleration[m]
+    tr, tc, t0 = profile.ramp[m], profile.cruise[m], profile.start[m]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = np.where(length[:, None] > 0, curves.lin[m] / length[:, None], 0.0)
+        sr = np.where(length > 0, 0.5 * v * tr / length, 0.0)
+    # the six instants: ramp up (start, end), cruise (start, end), ramp down (start, end)
+    t = np.stack([t0, t0 + tr, t0 + tr, t0 + tr + tc, t0 + tr + tc, t0 + 2 * tr + tc], axis=1)
+    speed = np.stack([np.zeros_like(v), v, v, v, v, np.zeros_like(v)], axis=1)
+    acc = np.stack([a, a, np.zeros_like(a), np.zeros_like(a), -a, -a], axis=1)
+    point = (0, 1, 1, 2, 2, 3)  # which of the four points each instant is at
+    vel = np.empty((m.size, 6, 3))
+    accel = np.empty((m.size, 6, 3))
+    vel[:, :, 2] = speed * unit[:, 2:3]
+    accel[:, :, 2] = acc * unit[:, 2:3]
+    tt = carrier_sign(machine) * unit[:, :2]
+    if machine.morphology != "prr2":
+        vel[:, :, :2] = speed[:, :, None] * tt[:, None, :]
+        accel[:, :, :2] = acc[:, :, None] * tt[:, None, :]
+    else:
+        kin = Prr2Kinematics.from_machine(machine)
+        base = curves.base[m]
+        at = [machine_to_table(machine, base + f[:, None] * curves.lin[m])
+              for f in (np.zeros_like(sr), sr, 1.0 - sr, np.ones_like(sr))]
+        for i in range(2):  # two legs
+            u = kin.rail_directions[i]
+            perp = np.array([-u[1], u[0]])
+            leg, mode = kin.leg_lengths[i], kin.working_modes[i]
+            along, across = tt @ u, tt @ perp
+            g, h = [], []
+            for p in at:  # the four points where the pieces meet
+                w = p - kin.rail_origins[i]
+                n = u[0] * w[:, 1] - u[1] * w[:, 0]
+                r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    g.append(along + mode * n / r * across)
+                    h.append(mode * leg * leg / (r * r * r) * across * across)
+            for k, q in enumerate(point):  # the six instants
+                vel[:, k, i] = speed[:, k] * g[q]
+                accel[:, k, i] = speed[:, k] ** 2 * h[q] + acc[:, k] * g[q]
+    vel_rows, acc_rows = vel.reshape(-1, 3), accel.reshape(-1, 3)
+    return JointRates(np.repeat(m, 6), t.ravel(), vel_rows, acc_rows,
+                      _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
