@@ -76,7 +76,7 @@ def test_a_small_validation_loads_only_what_it_uses() -> None:
     )
     assert "pkmcheck.validate" in mods and "pkmcheck.gcode.program" in mods
     unused = {
-        "pkmcheck.gcode.compensation", "pkmcheck.gcode.cycles", "tomllib",
+        "pkmcheck.gcode.compensation.compensator", "pkmcheck.gcode.cycles", "tomllib",
         "concurrent.futures", "pkmcheck.trajectory", "pkmcheck.formats",
     }
     assert not unused & mods, sorted(unused & mods)
@@ -86,7 +86,7 @@ def test_a_small_validation_loads_only_what_it_uses() -> None:
         "checked = pkmcheck.check_program('G21 G90\\nG0 X10 Y5 Z2\\nG42.1 D2\\nG1 X20 F600\\n"
         "G40\\nG81 X12 Y5 Z-1 R1 F100\\nG80\\nM2\\n', pkmcheck.preset('isotropic'))"
     )
-    assert {"pkmcheck.gcode.compensation", "pkmcheck.gcode.cycles"} <= mods
+    assert {"pkmcheck.gcode.compensation.compensator", "pkmcheck.gcode.cycles"} <= mods
 
 
 def test_the_kinematics_package_names_are_their_home_module_objects() -> None:

@@ -16,7 +16,13 @@ from hypothesis import strategies as st
 
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import MotionKind, interpret, parse_tool_table
-from pkmcheck.gcode.compensation import Compensated, Compensator, Programmed, Side, find_turn
+from pkmcheck.gcode.compensation.compensator import (
+    Compensated,
+    Compensator,
+    Programmed,
+    Side,
+    find_turn,
+)
 from pkmcheck.gcode.program import run
 from pkmcheck.kinematics.machine import load_machine
 
@@ -271,7 +277,7 @@ def test_compensation_word_soup(lines: list[str]) -> None:
 def test_arc_cut_back_slack_is_in_program_units(inch: bool, gouges: bool) -> None:
     """interp_queue.cc: an arc may end up sweeping .0254 (mm) or .001 (inch) more than
     programmed; here it sweeps 0.01 rad more."""
-    from pkmcheck.gcode.compensation import _Queued
+    from pkmcheck.gcode.compensation.compensator import _Queued
 
     c: Compensator[int] = Compensator(Side.LEFT, 1.0, (1.0, 0.0, 0.0), inch=inch)
     c._enqueue(_Queued(ARC, [0.0, 1.0, 0.0], 1, center=(0.0, 0.0), turn=1,
@@ -299,7 +305,7 @@ def test_held_back_motions_keep_the_call_that_made_them() -> None:
 
 
 def test_plunges_held_back_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
-    import pkmcheck.gcode.compensation as compensation
+    import pkmcheck.gcode.compensation.compensator as compensation
 
     monkeypatch.setattr(compensation, "MAX_HELD_BACK", 5)
     c: Compensator[int] = Compensator(Side.LEFT, 1.0, (0.0, -10.0, 0.0))

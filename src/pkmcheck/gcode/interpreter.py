@@ -23,12 +23,12 @@ from typing import TYPE_CHECKING
 from pkmcheck.bounds import DEFAULT_MAX_MOTIONS
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
+from pkmcheck.gcode.compensation.commands import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.expr import LangLine
 from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
 from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, Notice
 from pkmcheck.gcode.params import Parameters
-from pkmcheck.gcode.radius_comp import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.rs274 import (
     AXES,
     CYCLE_G,

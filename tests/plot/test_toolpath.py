@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from pkmcheck.formats import render_figure as render
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import preset
-from pkmcheck.plot.program import program_figure, simplify_polyline
+from pkmcheck.plot.toolpath import program_figure, simplify_polyline
 from pkmcheck.validate import validate_program
 
 SAMPLES = Path(__file__).resolve().parents[2] / "samples"

@@ -2,7 +2,7 @@
 
 It reads the block's words as LinuxCNC's ``convert_cutter_compensation_on/off`` do (the
 radius from the tool table or from D, a negative radius swapping the side), keeps one
-:class:`~pkmcheck.gcode.compensation.Compensator` from G41/G42 to G40, hands it every
+:class:`~pkmcheck.gcode.compensation.compensator.Compensator` from G41/G42 to G40, hands it every
 programmed motion of the plane, and emits what it lets go through the interpreter's
 ``emit_line``/``emit_arc`` with the line, feed and call site of the block that made each
 motion.
@@ -29,7 +29,7 @@ from pkmcheck.gcode.state import BlockError, Notices, State
 from pkmcheck.gcode.tools import ToolTable
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.compensation import Compensated, Compensator
+    from pkmcheck.gcode.compensation.compensator import Compensated, Compensator
 
 __all__ = ["RadiusComp", "check_mode_changes", "forbid_with_comp"]
 
@@ -149,7 +149,7 @@ class RadiusComp:
         if st.cutter_comp:
             raise BlockError(word.column, "Cannot turn cutter radius comp on when on")
         # the compensator's module is loaded by the first program that turns it on
-        from pkmcheck.gcode.compensation import Compensator, Side
+        from pkmcheck.gcode.compensation.compensator import Compensator, Side
 
         if st.plane == 2:
             raise BlockError(word.column, "Cutter radius compensation allowed only in XY, "
@@ -246,7 +246,7 @@ class RadiusComp:
              center: tuple[float, float] = (NAN, NAN), turn: int = 0) -> None:
         """Hand one programmed motion (program coordinates, mm; arcs: the programmed
         centre in the plane and the signed turn count) to the compensator."""
-        from pkmcheck.gcode.compensation import Programmed, find_turn
+        from pkmcheck.gcode.compensation.compensator import Programmed, find_turn
 
         st = self.state
         comp = self.comp
