@@ -100,15 +100,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             initializer=jobs.init_worker,
             init_arg=config,
         )
-        app.state.services = Services(
-            settings=settings, catalog=catalog, metrics=metrics, pool=pool
-        )
+        services = Services(settings=settings, catalog=catalog, metrics=metrics, pool=pool)
+        app.state.services = services
+
+        async def prepare_inline() -> None:
+            services.inline = await anyio.to_thread.run_sync(jobs.init_inline, config)
+
         async with anyio.create_task_group() as tg:
             tg.start_soon(pool.start)
             if settings.inline_max_bytes:
                 # Small validations may run here: the same machines and zones as the
                 # workers, prepared while they start.
-                tg.start_soon(anyio.to_thread.run_sync, jobs.init_inline, config)
+                tg.start_soon(prepare_inline)
         log.info("pkmcheck service ready: %d worker processes", pool.size)
         stop_before_cut(pool, settings.shutdown_timeout_s)
         try:

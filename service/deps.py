@@ -27,7 +27,7 @@ from starlette.requests import ClientDisconnect
 from starlette.responses import Response
 
 from .catalog import MachineCatalog
-from .jobs import Answer, NotInline, RawProgramInput, validate_job
+from .jobs import Answer, JobContext, NotInline, RawProgramInput, validate_job
 from .metrics import Metrics
 from .pool import WorkerPool
 from .problems import (
@@ -99,6 +99,9 @@ class Services:
     pool: WorkerPool
     #: Zone JSON and SVG of named machines, computed once each (machines do not change).
     zone_cache: dict[tuple[str, str], Any] = field(default_factory=dict)
+    #: What small validations run on in this process (``PKMCHECK_INLINE_MAX_BYTES``): set
+    #: by the lifespan once :func:`~.jobs.init_inline` has prepared it, ``None`` before.
+    inline: JobContext | None = None
     #: When the last validation ended (monotonic clock, s).
     _last_validation_end: float = field(default=-math.inf, init=False)
     #: Whether a validation runs in this process now.
@@ -132,7 +135,8 @@ class Services:
         return release
 
     async def compute(self, fn: Callable[..., T], *args: Any, request: Request | None = None) -> T:
-        """Run ``fn(*args)`` in a worker process, counting it in the metrics.
+        """Run the job ``fn(context, *args)`` in a worker process (``context`` its
+        :class:`~.jobs.JobContext`), counting it in the metrics.
 
         With ``request``, a client that disconnects meanwhile stops the computation at
         once (its process is killed) and :class:`ClientGoneError` is raised.
@@ -143,9 +147,9 @@ class Services:
             self.metrics.in_progress.inc()
             try:
                 if request is None:
-                    result = await self.pool.run(fn, *args)
+                    result = await self.pool.run_job(fn, *args)
                 else:
-                    result = await _unless_gone(request, self.pool.run(fn, *args))
+                    result = await _unless_gone(request, self.pool.run_job(fn, *args))
             finally:
                 self.metrics.in_progress.dec()
         except (
@@ -170,7 +174,8 @@ class Services:
         # 0 turns inline validation off: an empty form (0 bytes) must not pass for small,
         # this process has no machines then (jobs.init_inline never ran)
         return (
-            self.settings.inline_max_bytes > 0
+            self.inline is not None
+            and self.settings.inline_max_bytes > 0
             and raw.nbytes <= self.settings.inline_max_bytes
             and not self._inline_running
             and self.pool.busy == 0
@@ -198,12 +203,12 @@ class Services:
         validation has no timeout, memory limit or cancellation.
         """
         try:
-            if self._may_inline(raw):
+            if self.inline is not None and self._may_inline(raw):
                 self.metrics.in_progress.inc()
                 self._inline_running = True
                 try:
                     answer = await anyio.to_thread.run_sync(
-                        functools.partial(validate_job, raw, inline=True)
+                        functools.partial(validate_job, self.inline, raw, inline=True)
                     )
                 except NotInline:
                     pass
@@ -333,7 +338,7 @@ class Runner:
     request: Request
 
     async def __call__(self, fn: Callable[..., T], *args: Any) -> T:
-        """``fn(*args)`` in a worker process."""
+        """The job ``fn(context, *args)`` in a worker process."""
         return await self.services.compute(fn, *args, request=self.request)
 
     async def validate(self, raw: RawProgramInput) -> Answer:

@@ -16,7 +16,7 @@ import os
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
+from typing import TYPE_CHECKING, Any, Literal, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -36,12 +36,14 @@ from pkmcheck.kinematics import (
     machine_from_mapping,
     parse_machine_text,
 )
-from pkmcheck.pipeline import (
-    DEFAULT_TOLERANCE_MM,
-    check_margin,
-    check_program,
-    check_tolerance,
-    parse_vector,
+from pkmcheck.pipeline import check, check_program
+from pkmcheck.request import (
+    Budgets,
+    CheckRequest,
+    PlacementRequest,
+    Route,
+    inputs_of,
+    read_form,
 )
 
 from .schemas import (
@@ -50,7 +52,6 @@ from .schemas import (
     ForwardResponse,
     InverseRequest,
     InverseResponse,
-    OutputFormat,
     PlotFormat,
     TrajectoryFormat,
     ValidateRequest,
@@ -60,6 +61,7 @@ __all__ = [
     "INLINE_MAX_LINES",
     "INLINE_MAX_MOTIONS",
     "Answer",
+    "JobContext",
     "NotInline",
     "ProgramStats",
     "RawProgramInput",
@@ -133,21 +135,6 @@ class RawProgramInput:
         return len(self.body) + len(self.program) + sum(len(v) for v in self.fields.values())
 
 
-@dataclass(frozen=True)
-class _Inputs:
-    program: bytes | str
-    machine: MachineDescription
-    offset: tuple[float, float, float] | None
-    initial_position: tuple[float, float, float] | None
-    tools: str | None
-    tolerance: float
-    trajectory: bool
-    format: OutputFormat | None
-    rotate: bool = False
-    nearest: bool = False
-    margin: float = 1.0
-
-
 class NotInline(Exception):  # noqa: N818 - a signal, not an error of the request
     """A request :func:`validate_job` does not answer in the server process: a worker must."""
 
@@ -161,13 +148,9 @@ INLINE_MAX_LINES = 5_000
 
 # --- the worker's machines ----------------------------------------------------------------
 
-#: Where a worker writes its large answers (:class:`Answer` ``file``), set by
-#: :func:`init_worker` (``None``: the system's temporary folder).
-_spool: dict[str, str | None] = {"dir": None}
-#: Machines by name, set once per worker process by :func:`init_worker`.
-_machines: dict[str, MachineDescription] = {}
-#: The budgets of a job (the ``PKMCHECK_*`` settings of the same names).
-_limits: dict[str, int] = {
+#: The budgets of a job (the ``PKMCHECK_*`` settings of the same names), and their values
+#: when the service's settings do not say.
+DEFAULT_LIMITS: Mapping[str, int] = {
     "max_points": 1_000_000,
     "max_motions": 2_000_000,
     "max_lines": 300_000,
@@ -176,27 +159,51 @@ _limits: dict[str, int] = {
 }
 
 
+@dataclass(frozen=True)
+class JobContext:
+    """What a process that runs jobs holds for its whole life: built once by
+    :func:`init_worker` (a worker process) or :func:`init_inline` (the server process) and
+    handed to every job.
+
+    Attributes
+    ----------
+    machines
+        The machines known by name (their zones computed once, when this was built).
+    limits
+        The budgets of a job (:data:`DEFAULT_LIMITS`' names).
+    spool_dir
+        Where large answers are written (:class:`Answer` ``file``; ``None``: the system's
+        temporary folder).
+    """
+
+    machines: Mapping[str, MachineDescription] = field(default_factory=dict)
+    limits: Mapping[str, int] = field(default_factory=lambda: dict(DEFAULT_LIMITS))
+    spool_dir: str | None = None
+
+
 def limits(settings: Any) -> dict[str, int]:
     """The budgets a worker process needs, from the service's settings."""
-    return {name: int(getattr(settings, name)) for name in _limits}
+    return {name: int(getattr(settings, name)) for name in DEFAULT_LIMITS}
 
 
-def _load(config: Mapping[str, Any]) -> None:
+def _load(config: Mapping[str, Any]) -> JobContext:
     """Read the machines and the budgets, and compute every named machine's zone once
     (presets are read from data; a machine from ``PKMCHECK_MACHINES_DIR`` is computed, a
     second or more): never in a request."""
-    for name, data in config.get("machines", {}).items():
-        _machines[name] = machine_from_mapping(data, name=name)
-    _limits.update({k: int(v) for k, v in config.get("limits", {}).items() if k in _limits})
-    _spool["dir"] = config.get("spool_dir")
+    machines = {name: machine_from_mapping(data, name=name)
+                for name, data in config.get("machines", {}).items()}
+    budgets = dict(DEFAULT_LIMITS)
+    budgets.update({k: int(v) for k, v in config.get("limits", {}).items() if k in budgets})
     from pkmcheck.zone import useful_zone
 
-    for machine in _machines.values():
+    for machine in machines.values():
         useful_zone(machine)
+    return JobContext(machines, budgets, config.get("spool_dir"))
 
 
-def init_worker(config: Mapping[str, Any]) -> None:
-    """Initializer of a worker process: load the machines, import and warm the library.
+def init_worker(config: Mapping[str, Any]) -> JobContext:
+    """Initializer of a worker process: load the machines, import and warm the library;
+    returns the process's :class:`JobContext`.
 
     ``config``: ``{"machines": {name: description as JSON data}, "limits": {name: int},
     "spool_dir": folder of large answers}``.
@@ -207,9 +214,9 @@ def init_worker(config: Mapping[str, Any]) -> None:
     import scipy.ndimage
     import scipy.optimize  # noqa: F401
 
-    _load(config)
-    if "isotropic" in _machines:
-        check_program("G0 X1\nM2\n", _machines["isotropic"], picture="svg")
+    ctx = _load(config)
+    if "isotropic" in ctx.machines:
+        check_program("G0 X1\nM2\n", ctx.machines["isotropic"], picture="svg")
     # What survives the warm-up (modules, schemas, zones, matplotlib's fonts) lives as
     # long as the process: frozen, the cyclic collector never walks it again. Unfrozen,
     # a busy worker ran a full collection every few hundred requests, each walking it all
@@ -217,24 +224,28 @@ def init_worker(config: Mapping[str, Any]) -> None:
     # cyclic garbage is collected first, not frozen with it.
     gc.collect()
     gc.freeze()
+    return ctx
 
 
-def init_inline(config: Mapping[str, Any]) -> None:
-    """Prepare the server process for :func:`validate_job` with ``inline=True`` (the
-    machines, their zones and a first validation; no pictures, no fits)."""
-    _load(config)
-    if "isotropic" in _machines:
-        check_program("G0 X1\nM2\n", _machines["isotropic"])
+def init_inline(config: Mapping[str, Any]) -> JobContext:
+    """The :class:`JobContext` of the server process for :func:`validate_job` with
+    ``inline=True`` (the machines, their zones and a first validation; no pictures, no
+    fits)."""
+    ctx = _load(config)
+    if "isotropic" in ctx.machines:
+        check_program("G0 X1\nM2\n", ctx.machines["isotropic"])
+    return ctx
 
 
-def _machine(spec: str | Mapping[str, Any], field_name: str = "machine") -> MachineDescription:
+def _machine(ctx: JobContext, spec: str | Mapping[str, Any],
+             field_name: str = "machine") -> MachineDescription:
     if isinstance(spec, str):
         text = spec.strip()
         if text.startswith("{"):  # a description sent as JSON text (multipart forms)
             return parse_machine_text(text, fmt="json", name=field_name)
-        if text in _machines:
-            return _machines[text]
-        known = ", ".join(sorted(_machines))
+        if text in ctx.machines:
+            return ctx.machines[text]
+        known = ", ".join(sorted(ctx.machines))
         raise MachineError("", f"unknown machine {text!r}; expected one of {known}")
     return machine_from_mapping(spec, name=field_name)
 
@@ -247,76 +258,21 @@ def _parse(model: type[M], body: bytes) -> M:
         raise from_validation_error(exc, whole="body") from None
 
 
-def _form_vector(fields: Mapping[str, str], name: str) -> tuple[float, float, float] | None:
-    text = fields.get(name)
-    if text is None or not text.strip():
-        return None
-    return parse_vector(text.strip().removeprefix("[").removesuffix("]"), name)
-
-
-def _form_tolerance(fields: Mapping[str, str], name: str) -> float:
-    text = fields.get(name)
-    if text is None or not text.strip():
-        return DEFAULT_TOLERANCE_MM
-    return check_tolerance(text, name)
-
-
-def _form_bool(fields: Mapping[str, str], name: str) -> bool:
-    text = (fields.get(name) or "false").strip().lower()
-    if text in ("1", "true", "yes", "on"):
-        return True
-    if text in ("", "0", "false", "no", "off"):
-        return False
-    raise OptionError(name, f"expected true or false, got {fields[name]!r}")
-
-
-_FORM_FIELDS = (
-    "machine",
-    "offset",
-    "initial_position",
-    "tools",
-    "tolerance",
-    "trajectory",
-    "format",
-)
-
-
-def _inputs(raw: RawProgramInput, *, fit: bool = False) -> _Inputs:
+def _values(raw: RawProgramInput, route: Route) -> tuple[bytes | str, dict[str, Any]]:
+    """The program and the declared inputs of ``route`` (:data:`pkmcheck.request.INPUTS`),
+    from a JSON body (its pydantic model, which the tests hold to the declaration) or a
+    form (every field text, read by :func:`pkmcheck.request.read_form`)."""
     if raw.kind == "json":
-        req = _parse(FitRequest if fit else ValidateRequest, raw.body)
-        return _Inputs(
-            program=req.program,
-            machine=_machine(req.machine),
-            offset=req.offset,
-            initial_position=req.initial_position,
-            tools=req.tools,
-            tolerance=req.tolerance,
-            trajectory=req.trajectory,
-            format=req.format,
-            rotate=isinstance(req, FitRequest) and req.rotate,
-            nearest=isinstance(req, FitRequest) and req.nearest,
-            margin=req.margin if isinstance(req, FitRequest) else 1.0,
-        )
-    f = raw.fields
-    unknown = sorted(set(f) - set(_FORM_FIELDS)
-                     - ({"rotate", "nearest", "margin"} if fit else set()))
-    if unknown:
-        raise OptionError(unknown[0], "unknown field")
-    fmt_text = (f.get("format") or "").strip()
-    fmt = cast(OutputFormat, format_named(fmt_text).name) if fmt_text else None
-    return _Inputs(
-        program=raw.program,
-        machine=_machine(f.get("machine") or "isotropic"),
-        offset=_form_vector(f, "offset"),
-        initial_position=_form_vector(f, "initial_position"),
-        tools=f.get("tools") or None,
-        tolerance=_form_tolerance(f, "tolerance"),
-        trajectory=_form_bool(f, "trajectory"),
-        format=fmt,
-        rotate=_form_bool(f, "rotate"),
-        nearest=_form_bool(f, "nearest"),
-        margin=check_margin((f.get("margin") or "1").strip(), "margin"),
-    )
+        req = _parse(FitRequest if route == "fit" else ValidateRequest, raw.body)
+        return req.program, {i.name: getattr(req, i.name) for i in inputs_of(route)}
+    return raw.program, read_form(raw.fields, route)
+
+
+def _tools(values: Mapping[str, Any]) -> Any:
+    from pkmcheck.gcode import parse_tool_table
+
+    text = values["tools"]
+    return parse_tool_table(text, name="tools") if text else None
 
 
 def _line_count(program: bytes | str) -> int:
@@ -325,60 +281,43 @@ def _line_count(program: bytes | str) -> int:
     return program.count(newline) + (0 if program.endswith(newline) else 1)
 
 
-def _budgets(inputs: _Inputs, *, inline: bool = False) -> tuple[int, int]:
-    """``max_motions`` and ``max_lines`` of a job: the service's budgets (``PKMCHECK_MAX_
-    MOTIONS``, ``PKMCHECK_MAX_LINES`` beyond the program's own lines), or the smaller
-    ones of the server process (``inline``). Every route that interprets uses them."""
-    max_motions = _limits["max_motions"]
-    max_lines = _line_count(inputs.program) + _limits["max_lines"]
+def _budgets(ctx: JobContext, program: bytes | str, *, inline: bool = False) -> Budgets:
+    """The bounds of a job: the service's budgets (``PKMCHECK_MAX_MOTIONS``,
+    ``PKMCHECK_MAX_LINES`` beyond the program's own lines, ``PKMCHECK_MAX_TRAJECTORY_
+    POINTS``), or the smaller ones of the server process (``inline``), and the settings
+    that hold them. Every route that interprets uses them."""
+    max_motions = ctx.limits["max_motions"]
+    max_lines = _line_count(program) + ctx.limits["max_lines"]
     if inline:
         max_motions = min(max_motions, INLINE_MAX_MOTIONS)
         max_lines = INLINE_MAX_LINES
-    return max_motions, max_lines
-
-
-def _bound_settings() -> dict[str, str]:
-    """What sets each bound of :func:`_budgets`, as the refusal names it."""
-    return {
+    settings = {
         "max_motions": "PKMCHECK_MAX_MOTIONS",
-        "max_lines": f"PKMCHECK_MAX_LINES = {_limits['max_lines']:,} lines beyond the "
+        "max_lines": f"PKMCHECK_MAX_LINES = {ctx.limits['max_lines']:,} lines beyond the "
         "program's own",
     }
+    return Budgets(max_motions, max_lines, ctx.limits["max_trajectory_points"], settings)
 
 
-def _check(
-    inputs: _Inputs,
-    *,
-    report_trajectory: bool = False,
-    trajectory: bool = False,
-    picture: str | None = None,
-    inline: bool = False,
-    partial: bool = False,
-) -> CheckedProgram:
-    """Interpret and validate (and draw) with :func:`pkmcheck.pipeline.check_program`,
-    within the worker's budgets (``inline``: the smaller ones of the server process)."""
-    from pkmcheck.gcode import parse_tool_table
+def _check_request(ctx: JobContext, program: bytes | str, values: Mapping[str, Any],
+                   machine: MachineDescription, *, inline: bool = False,
+                   report_trajectory: bool = False, trajectory: bool = False,
+                   picture: str | None = None, partial: bool = False) -> CheckRequest:
+    """The :class:`~pkmcheck.request.CheckRequest` of a job, within the worker's budgets
+    (``inline``: the smaller ones of the server process)."""
+    return CheckRequest(
+        program=program, machine=machine, name="program", offset=values["offset"],
+        initial_position=values["initial_position"], tools=_tools(values),
+        tolerance=values["tolerance"], budgets=_budgets(ctx, program, inline=inline),
+        workers=1 if inline else ctx.limits["validation_threads"], partial=partial,
+        report_trajectory=report_trajectory, trajectory=trajectory, picture=picture,
+    )
 
-    max_motions, max_lines = _budgets(inputs, inline=inline)
+
+def _check(request: CheckRequest) -> CheckedProgram:
+    """:func:`pkmcheck.pipeline.check`, its trajectory's limit named by its setting."""
     try:
-        return check_program(
-            inputs.program,
-            inputs.machine,
-            name="program",
-            tools=parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
-            offset=inputs.offset,
-            initial_position=inputs.initial_position,
-            max_motions=max_motions,
-            max_lines=max_lines,
-            max_trajectory_points=_limits["max_trajectory_points"],
-            workers=1 if inline else _limits["validation_threads"],
-            bound_settings=_bound_settings(),
-            tolerance=inputs.tolerance,
-            report_trajectory=report_trajectory,
-            trajectory=trajectory,
-            picture=picture,
-            partial=partial,
-        )
+        return check(request)
     except LimitError as exc:
         # Say which setting holds the limit here.
         setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
@@ -387,10 +326,10 @@ def _check(
         ) from None
 
 
-def _spooled(pieces: Iterable[bytes], media_type: str, headers: dict[str, str],
-             stats: ProgramStats | None) -> Answer:
+def _spooled(ctx: JobContext, pieces: Iterable[bytes], media_type: str,
+             headers: dict[str, str], stats: ProgramStats | None) -> Answer:
     """An answer written piece by piece to a new file of the spool folder."""
-    fd, path = tempfile.mkstemp(prefix="answer-", dir=_spool["dir"])
+    fd, path = tempfile.mkstemp(prefix="answer-", dir=ctx.spool_dir)
     size = 0
     try:
         with os.fdopen(fd, "wb") as out:
@@ -403,11 +342,11 @@ def _spooled(pieces: Iterable[bytes], media_type: str, headers: dict[str, str],
     return Answer(b"", media_type, headers, stats, file=path, size=size)
 
 
-def _answer(content: bytes, media_type: str, headers: dict[str, str] | None = None,
-            stats: ProgramStats | None = None) -> Answer:
+def _answer(ctx: JobContext, content: bytes, media_type: str,
+            headers: dict[str, str] | None = None, stats: ProgramStats | None = None) -> Answer:
     """An answer of ``content``, spooled to a file when it is large."""
     if len(content) > SPOOL_MIN_BYTES:
-        return _spooled((content,), media_type, headers or {}, stats)
+        return _spooled(ctx, (content,), media_type, headers or {}, stats)
     return Answer(content, media_type, headers or {}, stats)
 
 
@@ -428,7 +367,7 @@ def _verdict_headers(report: Any) -> dict[str, str]:
     }
 
 
-def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
+def validate_job(ctx: JobContext, raw: RawProgramInput, *, inline: bool = False) -> Answer:
     """``POST /v1/validate``: the report as JSON (``ok`` says whether the program is valid).
 
     ``inline``: run in the server process (in a thread beside its event loop), within
@@ -438,16 +377,17 @@ def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
     answer it in full. A program with refused lines gets its report (``refused``,
     ``ok`` false) when a motion of it could be checked; the other routes refuse it whole.
     """
-    inputs = _inputs(raw)
-    if inputs.format not in (None, "json"):
+    program, values = _values(raw, "check")
+    machine = _machine(ctx, values["machine"])
+    if values["format"] not in (None, "json"):
         # the report is JSON only: another format here is a request for another endpoint
         raise OptionError(
             "format",
-            f"expected json (or no format) for a report, got {inputs.format!r}: "
+            f"expected json (or no format) for a report, got {values['format']!r}: "
             "POST /v1/trajectory answers csv or gcode, POST /v1/plot svg or png",
         )
     if inline and (
-        inputs.trajectory or not any(inputs.machine is m for m in _machines.values())
+        values["trajectory"] or not any(machine is m for m in ctx.machines.values())
     ):
         # A trajectory grows with the tolerance; a machine sent whole has its zone to
         # compute (a second or more): worker processes' work.
@@ -455,76 +395,67 @@ def validate_job(raw: RawProgramInput, *, inline: bool = False) -> Answer:
     try:
         # a program with refused lines still gets its report (200, ok false, the lines in
         # ``refused``) when a motion of it could be checked; else it is a 422 problem
-        report = _check(inputs, report_trajectory=inputs.trajectory, inline=inline,
-                        partial=True).report
+        report = _check(_check_request(ctx, program, values, machine, inline=inline,
+                                       report_trajectory=values["trajectory"],
+                                       partial=True)).report
     except GcodeError:
         if inline:
             # Past the inline budgets, or a real error: the worker's run, with the
             # service's own budgets, gives the answer either way.
             raise NotInline() from None
         raise
-    return _answer(report.to_json().encode(), "application/json", _verdict_headers(report),
-                   _stats(report))
+    return _answer(ctx, report.to_json().encode(), "application/json",
+                   _verdict_headers(report), _stats(report))
 
 
-def trajectory_job(raw: RawProgramInput, accepted: Sequence[TrajectoryFormat]) -> Answer:
+def trajectory_job(ctx: JobContext, raw: RawProgramInput,
+                   accepted: Sequence[TrajectoryFormat]) -> Answer:
     """``POST /v1/trajectory``: the joint trajectory as JSON, CSV or joint-space G-code.
 
     The format is the body's ``format`` field if set, else the first of ``accepted`` (from
     the Accept header), else JSON.
     """
-    inputs = _inputs(raw)
-    fmt = format_named(inputs.format or (accepted[0] if accepted else "json"), "trajectory")
-    checked = _check(inputs, trajectory=True)
+    program, values = _values(raw, "check")
+    machine = _machine(ctx, values["machine"])
+    fmt = format_named(values["format"] or (accepted[0] if accepted else "json"), "trajectory")
+    checked = _check(_check_request(ctx, program, values, machine, trajectory=True))
     report = checked.report
     from pkmcheck.formats import export_pieces
 
     assert checked.trajectory is not None  # asked for
     # Written as it is made, a few thousand rows at a time: never whole in memory.
     pieces = (piece.encode() for piece in export_pieces(checked.trajectory, fmt.name))
-    return _spooled(pieces, fmt.media_type, _verdict_headers(report), _stats(report))
+    return _spooled(ctx, pieces, fmt.media_type, _verdict_headers(report), _stats(report))
 
 
-def plot_job(raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
+def plot_job(ctx: JobContext, raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
     """``POST /v1/plot``: the validation picture (``pkmcheck validate --plot``) as SVG or
     PNG, chosen by the ``format`` field, else the Accept header, else SVG."""
-    inputs = _inputs(raw)
-    fmt = format_named(inputs.format or (accepted[0] if accepted else "svg"), "plot")
-    checked = _check(inputs, picture=fmt.name)
+    program, values = _values(raw, "check")
+    machine = _machine(ctx, values["machine"])
+    fmt = format_named(values["format"] or (accepted[0] if accepted else "svg"), "plot")
+    checked = _check(_check_request(ctx, program, values, machine, picture=fmt.name))
     assert checked.picture is not None
     # No stats: the page asks for the report and the picture of the same program, and
     # the metrics count validated programs once (from /v1/validate and /v1/trajectory).
-    return _answer(
-        content=checked.picture,
-        media_type=fmt.media_type,
-        headers=_verdict_headers(checked.report),
-    )
+    return _answer(ctx, checked.picture, fmt.media_type, _verdict_headers(checked.report))
 
 
-def fit_job(raw: RawProgramInput) -> Answer:
+def fit_job(ctx: JobContext, raw: RawProgramInput) -> Answer:
     """``POST /v1/fit``: the placement search (``pkmcheck fit``) as JSON, or with
     ``format`` ``svg``/``png`` its picture."""
-    from pkmcheck.fit import fit_placement
-    from pkmcheck.gcode import parse_tool_table
-    from pkmcheck.pipeline import machine_for_request
+    from pkmcheck.pipeline import fit
 
-    inputs = _inputs(raw, fit=True)
-    fmt = format_named(inputs.format, "plot") if inputs.format not in (None, "json") else None
-    machine = machine_for_request(inputs.machine, initial_position=inputs.initial_position)
-    max_motions, max_lines = _budgets(inputs)
-    placement = fit_placement(
-        inputs.program,
-        machine,
-        parse_tool_table(inputs.tools, name="tools") if inputs.tools else None,
-        name="program",
-        offset=inputs.offset,
-        rotate=inputs.rotate,
-        nearest=inputs.nearest,
-        margin_wanted=inputs.margin,
-        max_motions=max_motions,
-        max_lines=max_lines,
-        bound_settings=_bound_settings(),
-    )
+    program, values = _values(raw, "fit")
+    machine = _machine(ctx, values["machine"])
+    fmt_name = values["format"]
+    fmt = format_named(fmt_name, "plot") if fmt_name not in (None, "json") else None
+    placement = fit(PlacementRequest(
+        program=program, machine=machine, name="program", offset=values["offset"],
+        initial_position=values["initial_position"], tools=_tools(values),
+        budgets=_budgets(ctx, program), rotate=values["rotate"], nearest=values["nearest"],
+        margin=values["margin"],
+    ))
     result = placement.result
     headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}
     if fmt is not None:
@@ -532,9 +463,8 @@ def fit_job(raw: RawProgramInput) -> Answer:
         from pkmcheck.plot.placement import placement_figure
 
         image = render_figure(placement_figure(placement), fmt.name)
-        return _answer(content=image, media_type=fmt.media_type, headers=headers)
-    return _answer(content=result.to_json().encode(), media_type="application/json",
-                  headers=headers)
+        return _answer(ctx, image, fmt.media_type, headers)
+    return _answer(ctx, result.to_json().encode(), "application/json", headers)
 
 
 def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:
@@ -545,19 +475,19 @@ def _nullable(values: npt.NDArray[np.float64]) -> list[Any]:
     return result
 
 
-def _check_count(n: int, field_name: str) -> None:
-    if n > _limits["max_points"]:
+def _check_count(ctx: JobContext, n: int, field_name: str) -> None:
+    if n > ctx.limits["max_points"]:
         raise OptionError(
             field_name,
-            f"at most {_limits['max_points']} per request (PKMCHECK_MAX_POINTS), got {n}",
+            f"at most {ctx.limits['max_points']} per request (PKMCHECK_MAX_POINTS), got {n}",
         )
 
 
-def inverse_job(body: bytes) -> Answer:
+def inverse_job(ctx: JobContext, body: bytes) -> Answer:
     """``POST /v1/kinematics/inverse``."""
     req = _parse(InverseRequest, body)
-    _check_count(len(req.points), "points")
-    kin = kinematics_for(_machine(req.machine))
+    _check_count(ctx, len(req.points), "points")
+    kin = kinematics_for(_machine(ctx, req.machine))
     points = np.asarray(req.points, dtype=np.float64).reshape(-1, 2)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where out of reach: expected
         post = kin.postures(points)
@@ -570,14 +500,14 @@ def inverse_job(body: bytes) -> Answer:
         lam=_nullable(lam),
         det_a=_nullable(det),
     )
-    return _answer(res.model_dump_json(by_alias=True).encode(), "application/json")
+    return _answer(ctx, res.model_dump_json(by_alias=True).encode(), "application/json")
 
 
-def forward_job(body: bytes) -> Answer:
+def forward_job(ctx: JobContext, body: bytes) -> Answer:
     """``POST /v1/kinematics/forward``."""
     req = _parse(ForwardRequest, body)
-    _check_count(len(req.joints), "joints")
-    kin = kinematics_for(_machine(req.machine))
+    _check_count(ctx, len(req.joints), "joints")
+    kin = kinematics_for(_machine(ctx, req.machine))
     joints = np.asarray(req.joints, dtype=np.float64).reshape(-1, 2)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where it cannot assemble
         points, assembled = kin.forward_kinematics(joints)
@@ -590,19 +520,19 @@ def forward_job(body: bytes) -> Answer:
         lam=_nullable(np.where(ok[:, None], post.amplification_factors, np.nan)),
         det_a=_nullable(np.where(ok, post.normalized_det_a, np.nan)),
     )
-    return _answer(res.model_dump_json(by_alias=True).encode(), "application/json")
+    return _answer(ctx, res.model_dump_json(by_alias=True).encode(), "application/json")
 
 
-def zone_json_job(name: str) -> dict[str, Any]:
+def zone_json_job(ctx: JobContext, name: str) -> dict[str, Any]:
     """The zone JSON of a known machine (``pkmcheck zone --format json``)."""
     from pkmcheck.zone import useful_zone
 
-    return useful_zone(_machine(name)).to_json_dict()
+    return useful_zone(_machine(ctx, name)).to_json_dict()
 
 
-def zone_svg_job(name: str) -> bytes:
+def zone_svg_job(ctx: JobContext, name: str) -> bytes:
     """The zone plot of a known machine, SVG."""
     from pkmcheck.formats import render_figure
     from pkmcheck.plot.zone import zone_figure
 
-    return render_figure(zone_figure(_machine(name)), "svg")
+    return render_figure(zone_figure(_machine(ctx, name)), "svg")

@@ -73,7 +73,9 @@ __all__ = ["MAX_RESTART_BACKOFF_S", "SMALL_MESSAGE_BYTES", "WorkerCrashedError",
 T = TypeVar("T")
 log = logging.getLogger("pkmcheck.service")
 
-Initializer = Callable[[Mapping[str, Any]], None]
+#: Called once in a new process with the pool's ``init_arg``; what it returns is the
+#: process's state, handed to every job sent with :meth:`WorkerPool.run_job`.
+Initializer = Callable[[Mapping[str, Any]], object]
 
 
 class WorkerCrashedError(RuntimeError):
@@ -174,18 +176,18 @@ def _worker_main(
     memory_limit_mb: int | None,
 ) -> None:
     """Body of a worker process: run the jobs it is sent, one at a time, until EOF."""
-    if initializer is not None:
-        initializer(init_arg)
+    # the process's state lives here, in its main function, for its whole life
+    state = initializer(init_arg) if initializer is not None else None
     # After the imports: their address space (libraries, thread stacks) is not the job's.
     _limit_memory(memory_limit_mb)
     _send_reply(conn, ("ready", None))
     while True:
         try:
-            fn, args = conn.recv()
+            fn, args, with_state = conn.recv()
         except (EOFError, OSError, KeyboardInterrupt):
             return
         try:
-            reply: tuple[str, Any] = ("ok", fn(*args))
+            reply: tuple[str, Any] = ("ok", fn(state, *args) if with_state else fn(*args))
         except PkmcheckError as exc:
             reply = ("error", exc)  # pkmcheck's errors pickle whole
         except MemoryError:
@@ -247,7 +249,8 @@ class WorkerPool:
         Failed starts in a row, with no process ready, after which the pool is not
         :attr:`healthy`.
     initializer
-        Called once in each new process with ``init_arg`` (loads machines, warms caches).
+        Called once in each new process with ``init_arg`` (loads machines, warms caches);
+        what it returns is the process's state, which :meth:`run_job` hands to its jobs.
     """
 
     size: int
@@ -448,7 +451,13 @@ class WorkerPool:
         return worker
 
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
-        """Run ``fn(*args)`` in a worker process and return its result.
+        """Run ``fn(*args)`` in a worker process and return its result (as
+        :meth:`run_job`, without the process's state)."""
+        return await self._run(fn, args, with_state=False)
+
+    async def run_job(self, fn: Callable[..., T], *args: Any) -> T:
+        """Run ``fn(state, *args)`` in a worker process, ``state`` what the
+        ``initializer`` returned there, and return its result.
 
         If the caller is cancelled meanwhile (its client left), the process is killed at
         once and replaced.
@@ -468,13 +477,16 @@ class WorkerPool:
         WorkerCrashedError
             The computation raised something unexpected (a bug).
         """
+        return await self._run(fn, args, with_state=True)
+
+    async def _run(self, fn: Callable[..., T], args: tuple[Any, ...], *, with_state: bool) -> T:
         worker = await self._acquire()
         healthy = False
         tag: str = "crash"
         payload: Any = None
         try:
             with anyio.fail_after(self.timeout_s):
-                await _send(worker.conn, (fn, args), _data_size(args))
+                await _send(worker.conn, (fn, args, with_state), _data_size(args))
                 tag, payload = await _receive(worker.conn)
             healthy = tag != "memory"
         except TimeoutError:

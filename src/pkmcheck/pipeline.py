@@ -1,20 +1,30 @@
-"""The one orchestration of a check: tool table → machine for the request → interpret →
-validate → joint trajectory → exports.
+"""The one orchestration of a check: machine for the request → interpret → validate →
+joint trajectory → exports; and of a placement search.
 
 ``pkmcheck validate`` and the service's ``/v1/validate``, ``/v1/trajectory`` and
-``/v1/plot`` all run :func:`check_program`; they differ only in where the inputs come from
-(files and options, a JSON body or a form) and where the outputs go.
+``/v1/plot`` all run :func:`check` on a :class:`~pkmcheck.request.CheckRequest`;
+``pkmcheck fit`` and ``/v1/fit`` run :func:`fit` on a
+:class:`~pkmcheck.request.PlacementRequest`. The front ends differ only in where the
+inputs come from (files and options, a JSON body or a form: :mod:`pkmcheck.request`) and
+where the outputs go. :func:`check_program` is the same check with the request's fields
+as keyword arguments, for the callers written against it.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
-from pkmcheck.errors import OptionError
+from pkmcheck.request import (
+    Budgets,
+    CheckRequest,
+    PlacementRequest,
+    check_margin,
+    machine_for_request,
+    parse_vector,
+)
 from pkmcheck.tolerance import (
     DEFAULT_TOLERANCE_MM,
     MAX_TOLERANCE_MM,
@@ -23,6 +33,7 @@ from pkmcheck.tolerance import (
 )
 
 if TYPE_CHECKING:
+    from pkmcheck.fit import Placement
     from pkmcheck.gcode.motions import InterpretedProgram
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.kinematics.machine import MachineDescription
@@ -34,106 +45,17 @@ __all__ = [
     "DEFAULT_TOLERANCE_MM",
     "MAX_TOLERANCE_MM",
     "MIN_TOLERANCE_MM",
+    "CheckRequest",
     "CheckedProgram",
+    "PlacementRequest",
+    "check",
     "check_margin",
     "check_program",
     "check_tolerance",
+    "fit",
     "machine_for_request",
     "parse_vector",
 ]
-
-def check_margin(value: float | str, option: str = "--margin") -> float:
-    """The XY margin a nearest placement keeps, mm: a finite number from 0 to 1000.
-
-    Raises
-    ------
-    OptionError
-        Naming ``option`` otherwise.
-    """
-    try:
-        number = float(value)
-    except ValueError:
-        number = math.nan
-    if not (math.isfinite(number) and 0.0 <= number <= 1000.0):
-        raise OptionError(option, f"expected a margin from 0 to 1000 mm, got {value!r}")
-    return number
-
-
-def parse_vector(text: str, option: str) -> tuple[float, float, float]:
-    """``"X,Y,Z"`` → three finite floats (mm).
-
-    Raises
-    ------
-    OptionError
-        Naming ``option`` when ``text`` is not three finite comma-separated numbers, or
-        one is beyond ±1,000,000 mm.
-    """
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        values = [float(p) for p in parts]
-    except ValueError:
-        values = []
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise OptionError(option, f"expected three numbers X,Y,Z in mm, got {text!r}")
-    _check_coordinates(option, values, text)
-    return values[0], values[1], values[2]
-
-
-def _check_coordinates(option: str, values: Sequence[float], given: object) -> None:
-    """Refuse a coordinate beyond what a machine description may hold (±1,000,000 mm):
-    the position or offset becomes part of the machine the report describes."""
-    from pkmcheck.kinematics.machine import MAX_COORDINATE_MM
-
-    if any(abs(v) > MAX_COORDINATE_MM for v in values):
-        raise OptionError(
-            option,
-            f"expected coordinates within ±{MAX_COORDINATE_MM:,.0f} mm (machine coordinates), "
-            f"got {given!r}",
-        )
-
-
-def machine_for_request(
-    machine: MachineDescription,
-    *,
-    offset: Sequence[float] | None = None,
-    initial_position: Sequence[float] | None = None,
-) -> MachineDescription:
-    """The machine description a request validates on.
-
-    Parameters
-    ----------
-    machine
-        The chosen machine.
-    offset : (3,), optional
-        Where the part zero is, machine coordinates, mm: it **replaces the G54 work
-        offset** (the default coordinate system of LinuxCNC), so a program that selects
-        no coordinate system runs at ``machine = program + offset`` (+ G92 and tool
-        length). Other systems (G55...) and G53 moves are unaffected.
-    initial_position : (3,), optional
-        Where the machine is when the program starts, machine coordinates, mm; replaces
-        the description's ``initial_position``.
-
-    Raises
-    ------
-    OptionError
-        For a non-finite or mis-shaped vector, or a coordinate beyond ±1,000,000 mm.
-    """
-    update: dict[str, object] = {}
-    for name, vec in (("offset", offset), ("initial_position", initial_position)):
-        if vec is None:
-            continue
-        vals = tuple(float(v) for v in vec)
-        if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-            raise OptionError(name, f"expected three finite numbers (mm), got {list(vec)!r}")
-        _check_coordinates(name, vals, list(vals))
-        if name == "offset":
-            offsets = dict(machine.work_offsets)
-            offsets["G54"] = vals
-            update["work_offsets"] = offsets
-        else:
-            update["initial_position"] = vals
-    return machine.model_copy(update=update) if update else machine
-
 
 class CheckedProgram(NamedTuple):
     """What :func:`check_program` computed (a named tuple: importing the pipeline stays
@@ -269,67 +191,42 @@ def check_program(
     bound_settings: Mapping[str, str] | None = None,
     partial: bool = False,
 ) -> CheckedProgram:
-    """Interpret and validate a program, and produce what the request asks for.
+    """:func:`check` of the :class:`~pkmcheck.request.CheckRequest` of these fields: kept
+    for the callers written against it.
 
     Parameters
     ----------
     source
-        The G-code program (bytes are decoded as the interpreter does).
-    machine
-        The chosen machine, before the request's offset and initial position: its
-        description, or a preset's name or a machine file's path
-        (:func:`~pkmcheck.kinematics.machine.load_machine`). A program of 1 MiB or more
-        on a preset named so, without ``offset`` or ``initial_position``, is interpreted
-        while the description loads.
-    name
-        The program's name in diagnostics (``FILE:LINE:COL``).
-    tools
-        The tool table (``None``: no tools).
-    offset : (3,), optional
-        Replaces the G54 work offset, machine coordinates, mm
-        (:func:`machine_for_request`).
-    initial_position : (3,), optional
-        Replaces the machine's initial position, machine coordinates, mm.
-    initial_position_from
-        How the report names where ``initial_position`` came from (``"the --initial
-        option"``); without one, the report says "the machine description".
-    tolerance
-        Trajectory tolerance, mm (:func:`check_tolerance`).
-    report_trajectory
-        Put the joint trajectory in the report.
-    trajectory
-        Compute the joint trajectory (``CheckedProgram.trajectory``) for the caller to
-        export itself (the service streams it).
-    export
-        Also write the joint trajectory in this trajectory format
-        (:mod:`pkmcheck.formats`: ``json``, ``csv``, ``gcode``); not for a program with
-        refused lines (``partial``): ``CheckedProgram.exported`` is then ``None``.
-    picture
-        Also draw the validation picture in this picture format (``svg``, ``png``).
-    subroutine_dirs, subroutine_sources
-        Where ``o<name> call`` finds ``NAME.ngc`` when the program does not define it:
-        folders, and extra files by name (searched first); see
-        :func:`pkmcheck.gcode.interpret`.
-    max_motions
-        Bound on the motions the program may make (``None``: the interpreter's default,
-        50,000,000); a program beyond it is an error at the loop that runs on.
-    max_lines
-        Bound on the lines executed, every pass through a loop counted (``None``: the
-        interpreter's default, 20,000,000); beyond it, the same kind of error.
-    max_trajectory_points
-        Most points of the joint trajectory, estimated before it is built
-        (``None``: no limit; :func:`pkmcheck.trajectory.joint_trajectory`).
-    workers
-        Threads the validation may use for a large program (see
-        :func:`pkmcheck.validate.validate_program`).
-    bound_settings
-        What sets ``max_motions`` and ``max_lines`` for the user (an option, a
-        ``PKMCHECK_*`` variable), named by the refusal of a program beyond them.
-    partial
-        A program with erroneous lines still gets a report when a motion could be checked:
-        each such line is refused, an error of the report (``report.refused``), and the
-        program is checked as far as the state after it is known
-        (:func:`pkmcheck.gcode.interpret`, ``partial``). Without it, any error raises.
+        The G-code program (the request's ``program``).
+    machine, name, tools, offset, initial_position, initial_position_from, tolerance
+        As the request's attributes of the same names (``offset`` and
+        ``initial_position``: (3,), machine coordinates, mm; ``tolerance`` mm).
+    report_trajectory, trajectory, export, picture
+        What to return, as the request's attributes.
+    subroutine_dirs, subroutine_sources, workers, partial
+        As the request's attributes.
+    max_motions, max_lines, max_trajectory_points, bound_settings
+        The request's :class:`~pkmcheck.request.Budgets` (``bound_settings`` its
+        ``settings``).
+
+    Raises
+    ------
+    PkmcheckError
+        As :func:`check`.
+    """
+    return check(CheckRequest(
+        program=source, machine=machine, name=name, offset=offset,
+        initial_position=initial_position, initial_position_from=initial_position_from,
+        tools=tools, tolerance=tolerance, subroutine_dirs=subroutine_dirs,
+        subroutine_sources=subroutine_sources,
+        budgets=Budgets(max_motions, max_lines, max_trajectory_points, bound_settings),
+        workers=workers, partial=partial, report_trajectory=report_trajectory,
+        trajectory=trajectory, export=export, picture=picture,
+    ))
+
+
+def check(request: CheckRequest) -> CheckedProgram:
+    """Interpret and validate ``request``'s program, and produce what it asks for.
 
     Raises
     ------
@@ -337,27 +234,30 @@ def check_program(
         For unusable input (options, machine, program: with ``partial``, a program only
         when no motion could be checked); a failed validation is a report.
     """
-    tolerance = check_tolerance(tolerance)
+    r, b = request, request.budgets
+    tolerance = check_tolerance(r.tolerance)
     export_fmt = picture_fmt = None
-    if export is not None or picture is not None:
+    if r.export is not None or r.picture is not None:
         from pkmcheck.formats import format_named
 
-        export_fmt = format_named(export, "trajectory") if export is not None else None
-        picture_fmt = format_named(picture, "plot") if picture is not None else None
+        export_fmt = format_named(r.export, "trajectory") if r.export is not None else None
+        picture_fmt = format_named(r.picture, "plot") if r.picture is not None else None
     bounds = {
         name: value
-        for name, value in (("max_motions", max_motions), ("max_lines", max_lines))
+        for name, value in (("max_motions", b.max_motions), ("max_lines", b.max_lines))
         if value is not None
     }
 
     def run(on: MachineSetup) -> InterpretedProgram:
         from pkmcheck.gcode.program import interpret
 
-        return interpret(source, on, tools, name=name, subroutine_dirs=subroutine_dirs,
-                         subroutine_sources=subroutine_sources,
-                         bound_settings=bound_settings, partial=partial, **bounds)
+        return interpret(r.program, on, r.tools, name=r.name,
+                         subroutine_dirs=r.subroutine_dirs,
+                         subroutine_sources=r.subroutine_sources,
+                         bound_settings=b.settings, partial=r.partial, **bounds)
 
-    program, described = _interpret_on(machine, offset, initial_position, len(source), run)
+    program, described = _interpret_on(r.machine, r.offset, r.initial_position,
+                                       len(r.program), run)
 
     from pkmcheck.validate import validate_program
 
@@ -366,16 +266,17 @@ def check_program(
         described,
         tolerance=tolerance,
         initial_position_source=(
-            initial_position_from if initial_position is not None else "the machine description"
+            r.initial_position_from if r.initial_position is not None
+            else "the machine description"
         ),
-        workers=workers,
+        workers=r.workers,
     )
     traj = exported = image = None
     if program.refused:
         # a trajectory to run is never written for a program with refused lines: it would
         # not be the program's (the report still has the one it asks for)
         export_fmt = None
-    if report_trajectory or trajectory or export_fmt is not None:
+    if r.report_trajectory or r.trajectory or export_fmt is not None:
         from pkmcheck.trajectory import joint_trajectory, to_model
 
         # report.machine is the resolved machine (joint limits and table origin filled in)
@@ -383,9 +284,9 @@ def check_program(
             program.motions,
             report.machine,
             tolerance=tolerance,
-            max_points=max_trajectory_points,
+            max_points=b.max_trajectory_points,
         )
-        if report_trajectory:
+        if r.report_trajectory:
             report = report.model_copy(update={"trajectory": to_model(traj)})
         if export_fmt is not None:
             from pkmcheck.formats import export_trajectory
@@ -397,3 +298,28 @@ def check_program(
 
         image = render_figure(program_figure(report, program), picture_fmt.name)
     return CheckedProgram(program, report, traj, exported, image)
+
+
+def fit(request: PlacementRequest) -> Placement:
+    """The placement search of ``request`` (:func:`pkmcheck.fit.fit_placement`): the G54
+    offset (and rotation) at which its program runs with the largest margin, or the
+    nearest one.
+
+    Raises
+    ------
+    PkmcheckError
+        For unusable input (the program, an offset); a program that fits nowhere is a
+        result (``fits`` false).
+    """
+    from pkmcheck.fit import fit_placement
+
+    r = request
+    machine = r.machine
+    if r.initial_position is not None:
+        machine = machine_for_request(machine, initial_position=r.initial_position)
+    return fit_placement(
+        r.program, machine, r.tools, name=r.name, offset=r.offset, rotate=r.rotate,
+        subroutine_dirs=r.subroutine_dirs, nearest=r.nearest, margin_wanted=r.margin,
+        max_motions=r.budgets.max_motions, max_lines=r.budgets.max_lines,
+        bound_settings=r.budgets.settings,
+    )

@@ -47,7 +47,7 @@ def test_a_worker_freezes_what_its_warm_up_allocated_and_still_validates() -> No
         await pool.start()
         try:
             counts = await pool.run(collector_counts)
-            answer = await pool.run(jobs.validate_job, jobs.RawProgramInput("json", body))
+            answer = await pool.run_job(jobs.validate_job, jobs.RawProgramInput("json", body))
             return counts, answer.content
         finally:
             await pool.close()

@@ -1,7 +1,13 @@
-"""What the commands share: ``--machine``, ``--tools``, ``X,Y,Z`` vectors, reading files.
+"""What the commands share: the options of a request's inputs (``--machine``,
+``--offset``, ``--tools`` ...), ``X,Y,Z`` vectors, reading files.
 
-Importing this module is cheap (argparse and :mod:`pkmcheck.errors`): the library is
-imported by the functions that need it, when a command runs.
+The options of a request's inputs are registered from their one declaration,
+:data:`pkmcheck.request.INPUTS` (:func:`add_input_options`), and read back with
+:func:`pkmcheck.request.read_args`.
+
+Importing this module is cheap (argparse, :mod:`pkmcheck.errors` and
+:mod:`pkmcheck.request`): the library is imported by the functions that need it, when a
+command runs.
 """
 
 from __future__ import annotations
@@ -11,12 +17,12 @@ import os
 import re
 import stat
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pkmcheck.errors import InputFileError, OptionError
-from pkmcheck.pipeline import parse_vector  # cheap: the pipeline imports lazily
+from pkmcheck.request import INPUTS, check_margin, parse_vector
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.tools import ToolTable
@@ -28,6 +34,7 @@ __all__ = [
     "EXIT_VIOLATION",
     "MAX_MOTIONS_SETTING",
     "Subparsers",
+    "add_input_options",
     "add_machine_option",
     "add_max_motions_option",
     "add_tools_option",
@@ -56,19 +63,64 @@ _VECTOR_FLAGS: set[str] = set()
 _NEGATIVE_VECTOR = re.compile(r"^-(\d|\.\d)")
 
 
+#: What each input's option says on the command line, and its metavar (the help of a
+#: request's input for a command that has words of its own: ``help`` of
+#: :func:`add_input_options`).
+_OPTION_HELP: dict[str, tuple[str | None, str]] = {
+    "machine": ("NAME|FILE", "preset name or machine file, .json or .toml (default: isotropic)"),
+    "offset": (VECTOR_METAVAR, "G54 work offset: the part zero in machine coordinates, mm"),
+    "initial_position": (VECTOR_METAVAR, "initial machine position, machine coordinates, "
+                         "mm (default: the machine description's)"),
+    "tools": ("FILE", "LinuxCNC tool table (lengths in mm)"),
+    "tolerance": ("MM", "trajectory tolerance, mm (default 0.001)"),
+    "rotate": (None, "also search the rotation about Z (G10 L2 R)"),
+    "nearest": (None, "the smallest move from the offset that makes the program valid "
+                "(instead of the largest margin)"),
+    "margin": ("MM", "with --nearest: the XY margin the path keeps from the limits, mm "
+               "(default 1)"),
+}
+
+
+def _margin(text: str) -> float:
+    try:
+        return check_margin(text)
+    except OptionError as exc:  # argparse's own error: usage and exit status 2
+        raise argparse.ArgumentTypeError(exc.detail) from None
+
+
+def add_input_options(parser: argparse.ArgumentParser, names: Sequence[str],
+                      help: Mapping[str, str] | None = None) -> None:
+    """The options of the request inputs ``names`` (:data:`pkmcheck.request.INPUTS`), by
+    their declared flag, default and kind; ``help`` replaces what an option says.
+
+    Values stay text (a switch a bool, ``--margin`` a number argparse checks): each is read
+    by its kind's parser (:func:`pkmcheck.request.read_args`), which names the option.
+    """
+    declared = {i.name: i for i in INPUTS}
+    for name in names:
+        spec = declared[name]
+        assert spec.flag is not None, f"{name} has no command-line option"
+        metavar, text = _OPTION_HELP[name]
+        text = (help or {}).get(name, text)
+        if spec.kind == "vector":
+            add_vector_option(parser, spec.flag, text)
+        elif spec.kind == "flag":
+            parser.add_argument(spec.flag, action="store_true", help=text)
+        elif spec.kind == "margin":
+            parser.add_argument(spec.flag, type=_margin, default=spec.default,
+                                metavar=metavar, help=text)
+        else:
+            parser.add_argument(spec.flag, default=spec.default, metavar=metavar, help=text)
+
+
 def add_machine_option(parser: argparse.ArgumentParser) -> None:
     """``--machine NAME|FILE`` (default ``isotropic``): read by :func:`load_machine_option`."""
-    parser.add_argument(
-        "--machine",
-        default="isotropic",
-        metavar="NAME|FILE",
-        help="preset name or machine file, .json or .toml (default: isotropic)",
-    )
+    add_input_options(parser, ("machine",))
 
 
 def add_tools_option(parser: argparse.ArgumentParser) -> None:
     """``--tools FILE``: a LinuxCNC tool table, read by :func:`read_tool_table`."""
-    parser.add_argument("--tools", metavar="FILE", help="LinuxCNC tool table (lengths in mm)")
+    add_input_options(parser, ("tools",))
 
 
 def add_subroutines_option(parser: argparse.ArgumentParser) -> None:

@@ -23,12 +23,8 @@ from pkmcheck.cli.common import (
     EXIT_OK,
     EXIT_VIOLATION,
     Subparsers,
-    add_machine_option,
+    add_input_options,
     add_subroutines_option,
-    add_tools_option,
-    add_vector_option,
-    load_machine_option,
-    parse_vector,
     read_input,
     read_tool_table,
     write_output,
@@ -37,7 +33,7 @@ from pkmcheck.cli.common import (
 if TYPE_CHECKING:
     from pkmcheck.fit import FitResult
 
-__all__ = ["add_commands", "add_nearest_options", "format_fit_text", "moved_text"]
+__all__ = ["add_commands", "format_fit_text", "moved_text"]
 
 
 def moved_text(result: FitResult) -> str:
@@ -91,45 +87,24 @@ def format_fit_text(result: FitResult, source: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def add_nearest_options(p: argparse.ArgumentParser) -> None:
-    """``--nearest`` and ``--margin MM`` (``fit``, and ``validate`` of a failing program)."""
-    from pkmcheck.errors import OptionError
-    from pkmcheck.pipeline import check_margin
-
-    def margin(text: str) -> float:
-        try:
-            return check_margin(text)
-        except OptionError as exc:  # argparse's own error: usage and exit status 2
-            raise argparse.ArgumentTypeError(exc.detail) from None
-
-    p.add_argument("--nearest", action="store_true",
-                   help="the smallest move from the offset that makes the program valid "
-                   "(instead of the largest margin)")
-    p.add_argument("--margin", type=margin, default=1.0, metavar="MM",
-                   help="with --nearest: the XY margin the path keeps from the limits, mm "
-                   "(default 1)")
-
-
 def _run_fit(args: argparse.Namespace) -> int:
     from pkmcheck.cli.common import keep_freed_memory
-    from pkmcheck.fit import fit_placement
     from pkmcheck.formats import format_from_path
+    from pkmcheck.kinematics.machine import load_machine
+    from pkmcheck.pipeline import fit
+    from pkmcheck.request import PlacementRequest, read_args
 
     keep_freed_memory()  # rasters of megabytes, allocated and freed: as validate
-    from pkmcheck.pipeline import machine_for_request
-
-    machine = load_machine_option(args)
-    offset = parse_vector(args.offset, "--offset") if args.offset else None
-    if args.initial:
-        machine = machine_for_request(
-            machine, initial_position=parse_vector(args.initial, "--initial")
-        )
+    values = read_args(args, "fit")
+    machine = load_machine(values["machine"])
     picture = format_from_path(args.plot, "plot", "--plot") if args.plot else None
-    tools = read_tool_table(args.tools) if args.tools else None
-    placement = fit_placement(read_input(args.file), machine, tools, name=args.file,
-                              offset=offset, rotate=args.rotate,
-                              subroutine_dirs=args.subroutines, nearest=args.nearest,
-                              margin_wanted=args.margin)
+    tools = read_tool_table(values["tools"]) if values["tools"] else None
+    placement = fit(PlacementRequest(
+        program=read_input(args.file), machine=machine, name=args.file,
+        offset=values["offset"], initial_position=values["initial_position"], tools=tools,
+        subroutine_dirs=args.subroutines, rotate=values["rotate"],
+        nearest=values["nearest"], margin=values["margin"],
+    ))
     result = placement.result
     if picture is not None:
         from pkmcheck.formats import render_figure
@@ -154,22 +129,14 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "their limits. Exit 0 when it fits, 1 when it fits nowhere, 2 for unusable input.",
     )
     p.add_argument("file", metavar="FILE", help="G-code program")
-    add_machine_option(p)
-    add_tools_option(p)
+    add_input_options(p, ("machine", "tools"))
     add_subroutines_option(p)
-    add_vector_option(
-        p, "--offset", "G54 work offset to start from, machine coordinates, mm; its Z is "
-        "kept (default: the machine description's)"
-    )
-    add_vector_option(
-        p,
-        "--initial",
-        "initial machine position, machine coordinates, mm; it stays where it is while "
-        "the part moves (default: the machine description's)",
-    )
-    p.add_argument("--rotate", action="store_true",
-                   help="also search the rotation about Z (G10 L2 R)")
-    add_nearest_options(p)
+    add_input_options(p, ("offset", "initial_position", "rotate", "nearest", "margin"), help={
+        "offset": "G54 work offset to start from, machine coordinates, mm; its Z is kept "
+        "(default: the machine description's)",
+        "initial_position": "initial machine position, machine coordinates, mm; it stays "
+        "where it is while the part moves (default: the machine description's)",
+    })
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="output format on stdout (default: text)")
     p.add_argument("--plot", metavar="OUT",

@@ -40,23 +40,18 @@ from pkmcheck.cli.common import (
     EXIT_VIOLATION,
     MAX_MOTIONS_SETTING,
     Subparsers,
-    add_machine_option,
+    add_input_options,
     add_max_motions_option,
     add_subroutines_option,
-    add_tools_option,
-    add_vector_option,
     keep_freed_memory,
-    load_machine_option,
-    parse_vector,
     read_input,
     read_tool_table,
     write_output,
 )
-from pkmcheck.cli.fit import add_nearest_options
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.report import Report
+    from pkmcheck.request import CheckRequest
 
 __all__ = ["FIT_SUGGESTION", "add_commands", "format_text"]
 
@@ -140,17 +135,18 @@ def _positive_int(text: str) -> int:
 
 def _run_validate(args: argparse.Namespace) -> int:
     from pkmcheck.kinematics.setup import PRESET_NAMES
-    from pkmcheck.pipeline import DEFAULT_TOLERANCE_MM, check_program, check_tolerance
+    from pkmcheck.pipeline import check
+    from pkmcheck.request import Budgets, CheckRequest, read_args
 
     keep_freed_memory()
-    # a built-in machine by its name: check_program loads it, while it interprets a large
+    values = read_args(args, "check")
+    # a built-in machine by its name: the pipeline loads it, while it interprets a large
     # program; a machine file is read first, so that its errors come before the program's
-    machine = args.machine if args.machine in PRESET_NAMES else load_machine_option(args)
-    offset = parse_vector(args.offset, "--offset") if args.offset else None
-    initial = parse_vector(args.initial, "--initial") if args.initial else None
-    tolerance = DEFAULT_TOLERANCE_MM
-    if args.tolerance is not None:
-        tolerance = check_tolerance(args.tolerance, "--tolerance")
+    machine = values["machine"]
+    if machine not in PRESET_NAMES:
+        from pkmcheck.kinematics.machine import load_machine
+
+        machine = load_machine(machine)
     export = picture = None
     if args.trajectory or args.plot:
         from pkmcheck.formats import format_from_path
@@ -159,25 +155,24 @@ def _run_validate(args: argparse.Namespace) -> int:
             export = format_from_path(args.trajectory, "trajectory", "--trajectory")
         if args.plot:
             picture = format_from_path(args.plot, "plot", "--plot")
-    tools = read_tool_table(args.tools) if args.tools else None
-    source = read_input(args.file)
-    checked = check_program(
-        source,
-        machine,
+    tools = read_tool_table(values["tools"]) if values["tools"] else None
+    request = CheckRequest(
+        program=read_input(args.file),
+        machine=machine,
         name=args.file,
         tools=tools,
-        offset=offset,
-        initial_position=initial,
+        offset=values["offset"],
+        initial_position=values["initial_position"],
         initial_position_from="the --initial option",
-        tolerance=tolerance,
+        tolerance=values["tolerance"],
         export=export.name if export else None,
         picture=picture.name if picture else None,
         subroutine_dirs=args.subroutines,
         workers=args.jobs if args.jobs is not None else usable_cpus(),
-        max_motions=args.max_motions,
-        bound_settings=MAX_MOTIONS_SETTING,
+        budgets=Budgets(max_motions=args.max_motions, settings=MAX_MOTIONS_SETTING),
         partial=True,
     )
+    checked = check(request)
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
     elif args.trajectory:
@@ -194,7 +189,7 @@ def _run_validate(args: argparse.Namespace) -> int:
     else:
         suggestion = FIT_SUGGESTION
         if args.nearest and report.verdict == "not_valid" and not report.refused:
-            suggestion = _nearest_text(args, source, tools, offset, initial)
+            suggestion = _nearest_text(request, args.margin)
         sys.stdout.write(format_text(report, args.file, violations=args.violations,
                                      suggestion=suggestion))
         for n in report.notices:
@@ -202,23 +197,24 @@ def _run_validate(args: argparse.Namespace) -> int:
     return EXIT_OK if report.ok else EXIT_VIOLATION
 
 
-def _nearest_text(args: argparse.Namespace, source: bytes, tools: ToolTable | None,
-                  offset: tuple[float, float, float] | None,
-                  initial: tuple[float, float, float] | None) -> str:
+def _nearest_text(request: CheckRequest, margin: float) -> str:
     """``--nearest`` of a failing program: the smallest move that makes it valid, or why
     it fits nowhere."""
     from pkmcheck.cli.fit import moved_text
-    from pkmcheck.fit import fit_program
-    from pkmcheck.pipeline import machine_for_request
+    from pkmcheck.kinematics.machine import load_machine
+    from pkmcheck.pipeline import fit
+    from pkmcheck.request import PlacementRequest
 
     # the machine as described: the report's has its zone's limits filled in, and the
     # search tells explicit limits from the useful zone
-    described = load_machine_option(args)
-    if initial is not None:
-        described = machine_for_request(described, initial_position=initial)
-    result = fit_program(source, described, tools, name=args.file, offset=offset,
-                         subroutine_dirs=args.subroutines, nearest=True,
-                         margin_wanted=args.margin)
+    machine = request.machine
+    described = load_machine(machine) if isinstance(machine, str) else machine
+    result = fit(PlacementRequest(
+        program=request.program, machine=described, name=request.name,
+        offset=request.offset, initial_position=request.initial_position,
+        tools=request.tools, subroutine_dirs=request.subroutine_dirs, nearest=True,
+        margin=margin,
+    )).result
     if result.fits:
         return f"it fits {moved_text(result)}: {result.gcode}"
     return f"it fits nowhere on this machine: {result.reason}"
@@ -235,22 +231,10 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "check, 2 for unusable input (a program none of whose motions can be checked).",
     )
     p.add_argument("file", metavar="FILE", help="G-code program")
-    add_machine_option(p)
-    add_vector_option(
-        p, "--offset", "G54 work offset: the part zero in machine coordinates, mm"
-    )
-    add_vector_option(
-        p,
-        "--initial",
-        "initial machine position, machine coordinates, mm (default: the machine "
-        "description's)",
-    )
-    add_tools_option(p)
+    add_input_options(p, ("machine", "offset", "initial_position", "tools"))
     add_subroutines_option(p)
     add_max_motions_option(p)
-    p.add_argument(
-        "--tolerance", type=float, metavar="MM", help="trajectory tolerance, mm (default 0.001)"
-    )
+    add_input_options(p, ("tolerance",))
     p.add_argument(
         "--trajectory",
         metavar="OUT",
@@ -278,5 +262,5 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         metavar="N",
         help="threads for a large program's motions (default: every usable CPU)",
     )
-    add_nearest_options(p)
+    add_input_options(p, ("nearest", "margin"))
     p.set_defaults(handler=_run_validate)
