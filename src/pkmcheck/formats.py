@@ -10,7 +10,7 @@ Importing this module is cheap: the exporters import what they need when they ru
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -60,6 +60,11 @@ class Format:
         in messages).
     binary
         Whether its content is bytes rather than text.
+    exporter
+        A trajectory format's exporter: the name of the function of
+        :mod:`pkmcheck.trajectory` that yields its text in pieces (named, not imported:
+        importing this registry stays cheap). ``None`` for a picture, which matplotlib
+        writes (:func:`render_figure`).
     """
 
     name: str
@@ -67,13 +72,14 @@ class Format:
     media_type: str
     suffixes: tuple[str, ...]
     binary: bool = False
+    exporter: str | None = None
 
 
 #: Every format, in the order messages list them.
 FORMATS: tuple[Format, ...] = (
-    Format("json", "trajectory", "application/json", (".json",)),
-    Format("csv", "trajectory", "text/csv", (".csv",)),
-    Format("gcode", "trajectory", "text/x-gcode", (".ngc", ".nc")),
+    Format("json", "trajectory", "application/json", (".json",), exporter="iter_json"),
+    Format("csv", "trajectory", "text/csv", (".csv",), exporter="iter_csv"),
+    Format("gcode", "trajectory", "text/x-gcode", (".ngc", ".nc"), exporter="iter_gcode"),
     Format("svg", "plot", "image/svg+xml", (".svg",)),
     Format("png", "plot", "image/png", (".png",), binary=True),
 )
@@ -146,11 +152,15 @@ def openapi_content(kind: FormatKind) -> dict[str, dict[str, object]]:
 
 def export_pieces(traj: JointTrajectory, name: str) -> Iterator[str]:
     """The joint trajectory as the text of format ``name`` (``json``, ``csv``, ``gcode``),
-    in pieces of a few thousand rows (to be written or sent as they are made)."""
-    from pkmcheck.trajectory import iter_csv, iter_gcode, iter_json
+    in pieces of a few thousand rows (to be written or sent as they are made), by the
+    format's :attr:`Format.exporter`."""
+    import pkmcheck.trajectory
 
     fmt = format_named(name, "trajectory")
-    return {"json": iter_json, "csv": iter_csv, "gcode": iter_gcode}[fmt.name](traj)
+    assert fmt.exporter is not None  # every trajectory format has one
+    exporter: Callable[[JointTrajectory], Iterator[str]] = getattr(
+        pkmcheck.trajectory, fmt.exporter)
+    return exporter(traj)
 
 
 def export_trajectory(traj: JointTrajectory, name: str) -> str:

@@ -56,3 +56,26 @@ def test_names_and_media_types() -> None:
     )
     with pytest.raises(OptionError, match="expected svg or png for a plot, got 'json'"):
         format_named("json", "plot")
+
+
+def test_every_trajectory_format_exports_by_its_declared_exporter_and_nothing_else() -> None:
+    import typing
+
+    import pkmcheck.trajectory
+    from pkmcheck.formats import PlotFormat, TrajectoryFormat, export_trajectory
+    from pkmcheck.kinematics.machine import preset
+    from pkmcheck.pipeline import check_program
+
+    assert all((f.exporter is None) == (f.kind == "plot") for f in FORMATS)
+    # the literals the service's schemas use are the registry's names
+    assert typing.get_args(TrajectoryFormat) == tuple(f.name for f in formats_of("trajectory"))
+    assert typing.get_args(PlotFormat) == tuple(f.name for f in formats_of("plot"))
+    traj = check_program("G0 X0 Y0\nG1 X5 F600\nM2\n", preset("isotropic"),
+                         trajectory=True).trajectory
+    assert traj is not None
+    for f in formats_of("trajectory"):
+        assert f.exporter is not None
+        exporter = getattr(pkmcheck.trajectory, f.exporter)
+        assert export_trajectory(traj, f.name) == "".join(exporter(traj))
+    csv = export_trajectory(traj, "csv").splitlines()
+    assert len(csv) == 1 + len(traj.t_s) and csv[0] == "t_s,line,x,y,z,rho1,rho2,rho3"
