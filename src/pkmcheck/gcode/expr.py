@@ -10,6 +10,21 @@ above ``AND OR XOR``, all left-associative; angles are degrees.
 Expressions are compiled once per line into Python functions of the parameter store
 (generated from the parse tree: only numbers, parameter names and operator helpers
 reach the generated code), so a loop body costs a call per word, not a parse.
+
+Why generated source rather than a tree of closures: measured faster, and safe.
+
+- Faster: a word's value is one call with its arithmetic inline, where closures cost a
+  call per operator, parameter and finiteness check (about 14 calls instead of 5 for
+  ``G1 X[#2 + #<i> * #<step>] Y#3 F1200``). A closure version of this reader, with
+  constants folded and ``+ - *`` specialised for a constant side, ran
+  ``benchmarks/bench_language.py --lines 200000`` in 0.465-0.481 s of CPU against
+  0.417-0.451 s for this one (four alternated runs each, same tree otherwise): 8-12 %
+  slower on the general path's hot loop.
+- Safe: nothing of the program's text reaches the generated code but through ``repr``
+  (numbers as ``repr(float)``, parameter names as ``repr(str)`` string literals), the
+  rest being the reader's own operator and helper names and integer columns; the code is
+  evaluated with the helpers as its only globals. A nesting that Python's parser refuses
+  is a positioned error of the line (:class:`_TooDeepError`), never a traceback.
 """
 
 from __future__ import annotations
