@@ -7,9 +7,11 @@ The public API, importable from here (each name lives in the module it is listed
     checked = check_program(open("part.ngc", "rb").read(), preset("isotropic"))
     print(checked.report.ok, checked.report.summary.errors)
 
-- :func:`check_program` (:mod:`pkmcheck.pipeline`): interpret, validate and export in one
-  call, as the command line and the service do; :func:`machine_for_request`,
-  :func:`parse_vector`, :func:`check_tolerance` for the request's options.
+- :func:`check` (:mod:`pkmcheck.pipeline`) of a :class:`CheckRequest`
+  (:mod:`pkmcheck.request`): interpret, validate and export in one call, as the command
+  line and the service do; :func:`check_program`, the same with the request's fields as
+  keywords; :func:`machine_for_request`, :func:`parse_vector`, :func:`check_tolerance`
+  for the request's options, :class:`PlacementRequest` for ``pkmcheck fit``'s.
 - :func:`interpret`, :func:`parse_tool_table` (:mod:`pkmcheck.gcode`): G-code to motions.
 - :class:`MachineDescription`, :func:`load_machine`, :func:`preset`, :func:`kinematics_for`
   (:mod:`pkmcheck.kinematics`): machines and their kinematics.
@@ -66,11 +68,15 @@ _HOME: dict[str, str] = {
     "JointTrajectory": "pkmcheck.trajectory",
     "joint_trajectory": "pkmcheck.trajectory",
     # the one orchestration and its options, the formats
+    "Budgets": "pkmcheck.request",
+    "CheckRequest": "pkmcheck.request",
+    "PlacementRequest": "pkmcheck.request",
     "CheckedProgram": "pkmcheck.pipeline",
+    "check": "pkmcheck.pipeline",
     "check_program": "pkmcheck.pipeline",
     "check_tolerance": "pkmcheck.pipeline",
-    "machine_for_request": "pkmcheck.pipeline",
-    "parse_vector": "pkmcheck.pipeline",
+    "machine_for_request": "pkmcheck.request",
+    "parse_vector": "pkmcheck.request",
     "FORMATS": "pkmcheck.formats",
     "export_trajectory": "pkmcheck.formats",
 }
@@ -78,6 +84,8 @@ _HOME: dict[str, str] = {
 __all__ = [
     "FORMATS",
     "PRESET_NAMES",
+    "Budgets",
+    "CheckRequest",
     "CheckedProgram",
     "Diagnostic",
     "GcodeError",
@@ -90,6 +98,7 @@ __all__ = [
     "Notice",
     "OptionError",
     "PkmcheckError",
+    "PlacementRequest",
     "Report",
     "SourceError",
     "ToolTable",
@@ -97,6 +106,7 @@ __all__ = [
     "UsefulZone",
     "Violation",
     "__version__",
+    "check",
     "check_program",
     "check_tolerance",
     "export_trajectory",
@@ -136,14 +146,15 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         preset,
     )
     from pkmcheck.kinematics.morphology import kinematics_for
-    from pkmcheck.pipeline import (
-        CheckedProgram,
-        check_program,
-        check_tolerance,
+    from pkmcheck.pipeline import CheckedProgram, check, check_program, check_tolerance
+    from pkmcheck.report import Report, Violation
+    from pkmcheck.request import (
+        Budgets,
+        CheckRequest,
+        PlacementRequest,
         machine_for_request,
         parse_vector,
     )
-    from pkmcheck.report import Report, Violation
     from pkmcheck.trajectory import JointTrajectory, joint_trajectory
     from pkmcheck.validate import validate_program
     from pkmcheck.zone import UsefulZone, resolve_machine, useful_zone
