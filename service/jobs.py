@@ -36,7 +36,7 @@ from pkmcheck.kinematics import (
     machine_from_mapping,
     parse_machine_text,
 )
-from pkmcheck.pipeline import check, check_program
+from pkmcheck.pipeline import check
 from pkmcheck.request import (
     Budgets,
     CheckRequest,
@@ -78,6 +78,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
+    from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.pipeline import CheckedProgram
 
 M = TypeVar("M", bound=BaseModel)
@@ -216,7 +217,7 @@ def init_worker(config: Mapping[str, Any]) -> JobContext:
 
     ctx = _load(config)
     if "isotropic" in ctx.machines:
-        check_program("G0 X1\nM2\n", ctx.machines["isotropic"], picture="svg")
+        check(CheckRequest("G0 X1\nM2\n", ctx.machines["isotropic"], picture="svg"))
     # What survives the warm-up (modules, schemas, zones, matplotlib's fonts) lives as
     # long as the process: frozen, the cyclic collector never walks it again. Unfrozen,
     # a busy worker ran a full collection every few hundred requests, each walking it all
@@ -233,7 +234,7 @@ def init_inline(config: Mapping[str, Any]) -> JobContext:
     fits)."""
     ctx = _load(config)
     if "isotropic" in ctx.machines:
-        check_program("G0 X1\nM2\n", ctx.machines["isotropic"])
+        check(CheckRequest("G0 X1\nM2\n", ctx.machines["isotropic"]))
     return ctx
 
 
@@ -268,7 +269,7 @@ def _values(raw: RawProgramInput, route: Route) -> tuple[bytes | str, dict[str, 
     return raw.program, read_form(raw.fields, route)
 
 
-def _tools(values: Mapping[str, Any]) -> Any:
+def _tools(values: Mapping[str, Any]) -> ToolTable | None:
     from pkmcheck.gcode import parse_tool_table
 
     text = values["tools"]

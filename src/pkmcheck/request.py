@@ -17,16 +17,16 @@ these requests from them:
 Values are checked where they are read, each by the one parser of its kind, and errors
 name the input as the front end called it (``--offset``, ``offset``).
 
-Importing this module is cheap (no numpy, no pydantic): the command line builds a
-request before it knows whether the library is needed at all.
+Importing this module is cheap (no numpy, no pydantic, not even :mod:`dataclasses`, whose
+import costs ``pkmcheck --help`` 14 ms: the records are named tuples, immutable as
+frozen dataclasses are): the command line registers its options from it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 from pkmcheck.errors import OptionError
 from pkmcheck.tolerance import DEFAULT_TOLERANCE_MM, check_tolerance
@@ -157,8 +157,7 @@ def machine_for_request(
 # --- the declaration ----------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
-class Input:
+class Input(NamedTuple):
     """One input of a request, as every front end reads it.
 
     Attributes
@@ -309,8 +308,7 @@ def read_args(args: object, route: Route) -> dict[str, Any]:
 # --- the requests -------------------------------------------------------------------------
 
 
-@dataclass(frozen=True, slots=True)
-class Budgets:
+class Budgets(NamedTuple):
     """What a request may cost: bounds on the interpretation and the trajectory.
 
     Attributes
@@ -332,8 +330,7 @@ class Budgets:
     settings: Mapping[str, str] | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class CheckRequest:
+class CheckRequest(NamedTuple):
     """A validation, and what to return with its report.
 
     Attributes
@@ -390,7 +387,7 @@ class CheckRequest:
     tolerance: float = DEFAULT_TOLERANCE_MM
     subroutine_dirs: Sequence[str] = ()
     subroutine_sources: Mapping[str, str | bytes] | None = None
-    budgets: Budgets = field(default_factory=Budgets)
+    budgets: Budgets = Budgets()
     workers: int = 1
     partial: bool = False
     report_trajectory: bool = False
@@ -399,8 +396,7 @@ class CheckRequest:
     picture: str | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class PlacementRequest:
+class PlacementRequest(NamedTuple):
     """A placement search (``pkmcheck fit``, ``POST /v1/fit``).
 
     Attributes
@@ -433,7 +429,7 @@ class PlacementRequest:
     initial_position: Sequence[float] | None = None
     tools: ToolTable | None = None
     subroutine_dirs: Sequence[str] = ()
-    budgets: Budgets = field(default_factory=Budgets)
+    budgets: Budgets = Budgets()
     rotate: bool = False
     nearest: bool = False
     margin: float = DEFAULT_MARGIN_MM
