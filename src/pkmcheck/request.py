@@ -169,13 +169,12 @@ class Input(NamedTuple):
     default
         Its value when it is not given.
     flag
-        The command line's option (``--initial``), or ``None`` where it has none (the
-        command line's ``--trajectory`` and ``--format`` name output files and the text
-        format: other things than the service's fields of the same names).
+        The command line's option (``--initial``), or ``None`` where it has none.
     routes
         The requests that take it.
-    help
-        What it is, for forms and option help (units included).
+
+    What each says to a user is its front end's: the schemas' descriptions (the service,
+    OpenAPI) and the options' help (:mod:`pkmcheck.cli.common`).
     """
 
     name: str
@@ -183,7 +182,6 @@ class Input(NamedTuple):
     default: object
     flag: str | None
     routes: tuple[Route, ...]
-    help: str
 
 
 _BOTH: tuple[Route, ...] = ("check", "fit")
@@ -192,26 +190,20 @@ _BOTH: tuple[Route, ...] = ("check", "fit")
 #: itself (a file, a body's ``program`` field, a form's part) is not among them: each
 #: front end has its own way to send it.
 INPUTS: tuple[Input, ...] = (
-    Input("machine", "machine", "isotropic", "--machine", _BOTH,
-          "a machine name, or a machine description"),
-    Input("offset", "vector", None, "--offset", _BOTH,
-          "where the part zero is, machine coordinates, mm: replaces G54"),
-    Input("initial_position", "vector", None, "--initial", _BOTH,
-          "where the machine is when the program starts, machine coordinates, mm"),
-    Input("tools", "tools", None, "--tools", _BOTH, "a LinuxCNC tool table (lengths mm)"),
-    Input("tolerance", "tolerance", DEFAULT_TOLERANCE_MM, "--tolerance", _BOTH,
-          "trajectory tolerance, mm"),
-    Input("trajectory", "flag", False, None, _BOTH,
-          "include the joint trajectory in the report"),
-    Input("format", "format", None, None, _BOTH,
-          "the answer's format: json, csv or gcode (trajectory); svg or png (plot)"),
-    Input("rotate", "flag", False, "--rotate", ("fit",),
-          "also search the rotation about Z (G10 L2 R)"),
-    Input("nearest", "flag", False, "--nearest", ("fit",),
-          "the smallest move from the offset that makes the program valid with the "
-          "margin to spare, instead of the largest margin"),
-    Input("margin", "margin", DEFAULT_MARGIN_MM, "--margin", ("fit",),
-          "with nearest: the XY margin the path keeps from the limits, mm"),
+    Input("machine", "machine", "isotropic", "--machine", _BOTH),
+    # where the part zero is, machine coordinates, mm: replaces G54
+    Input("offset", "vector", None, "--offset", _BOTH),
+    # where the machine is when the program starts, machine coordinates, mm
+    Input("initial_position", "vector", None, "--initial", _BOTH),
+    Input("tools", "tools", None, "--tools", _BOTH),
+    Input("tolerance", "tolerance", DEFAULT_TOLERANCE_MM, "--tolerance", _BOTH),
+    # the command line's --trajectory and --format name an output file and the text
+    # format: other things than these fields
+    Input("trajectory", "flag", False, None, _BOTH),
+    Input("format", "format", None, None, _BOTH),
+    Input("rotate", "flag", False, "--rotate", ("fit",)),
+    Input("nearest", "flag", False, "--nearest", ("fit",)),
+    Input("margin", "margin", DEFAULT_MARGIN_MM, "--margin", ("fit",)),
 )
 
 
