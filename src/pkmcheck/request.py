@@ -289,9 +289,16 @@ def read_args(args: object, route: Route) -> dict[str, Any]:
         if not hasattr(args, attr):
             continue  # an input this command does not take (fit has no --tolerance)
         given = getattr(args, attr)
-        if given is None or isinstance(given, bool | float):
-            # unset (its default), a switch, or a number argparse checked already
-            out[i.name] = i.default if given is None else given
+        if given is None:
+            out[i.name] = i.default
+        elif isinstance(given, bool) or i.kind == "margin":
+            out[i.name] = given  # a switch, or a margin argparse checked already
+        elif i.kind == "tolerance":
+            # argparse read the number: the range is checked here, naming the option
+            out[i.name] = check_tolerance(given, i.flag)
+        elif i.kind == "vector":
+            # X,Y,Z only: the brackets of a JSON array are a form's convenience
+            out[i.name] = parse_vector(given, i.flag) if given else None
         else:
             out[i.name] = _PARSERS[i.kind](given, i.flag)
     return out

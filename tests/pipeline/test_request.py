@@ -84,11 +84,18 @@ def test_a_bad_form_field_is_named(fields: dict[str, str], name: str, message: s
     assert caught.value.option == name and message in caught.value.detail
 
 
-def test_the_command_line_names_its_option() -> None:
-    args = build_parser().parse_args(["validate", "p.ngc", "--initial", "1,2,x"])
+@pytest.mark.parametrize(("argv", "option", "message"), [
+    (["--initial", "1,2,x"], "--initial", "expected three numbers X,Y,Z in mm, got '1,2,x'"),
+    # a form may send a JSON array's brackets, the command line X,Y,Z as it always took
+    (["--offset", "[1,2,3]"], "--offset", "got '[1,2,3]'"),
+    (["--tolerance", "1e-9"], "--tolerance", "at least 0.0001 mm, got 1e-09"),
+])
+def test_the_command_line_names_its_option(argv: list[str], option: str,
+                                           message: str) -> None:
+    args = build_parser().parse_args(["validate", "p.ngc", *argv])
     with pytest.raises(OptionError) as caught:
         read_args(args, "check")
-    assert caught.value.option == "--initial"
+    assert caught.value.option == option and message in caught.value.detail
 
 
 def test_check_program_is_check_of_its_request() -> None:

@@ -93,8 +93,9 @@ def add_input_options(parser: argparse.ArgumentParser, names: Sequence[str],
     """The options of the request inputs ``names`` (:data:`pkmcheck.request.INPUTS`), by
     their declared flag, default and kind; ``help`` replaces what an option says.
 
-    Values stay text (a switch a bool, ``--margin`` a number argparse checks): each is read
-    by its kind's parser (:func:`pkmcheck.request.read_args`), which names the option.
+    Values stay text (a switch a bool, ``--tolerance`` and ``--margin`` numbers argparse
+    reads): each is read by its kind's parser (:func:`pkmcheck.request.read_args`), which
+    names the option.
     """
     declared = {i.name: i for i in INPUTS}
     for name in names:
@@ -109,6 +110,10 @@ def add_input_options(parser: argparse.ArgumentParser, names: Sequence[str],
         elif spec.kind == "margin":
             parser.add_argument(spec.flag, type=_margin, default=spec.default,
                                 metavar=metavar, help=text)
+        elif spec.kind == "tolerance":
+            # a number first, as argparse reads one; its range is the tolerance's parser's
+            parser.add_argument(spec.flag, type=float, default=None, metavar=metavar,
+                                help=text)
         else:
             parser.add_argument(spec.flag, default=spec.default, metavar=metavar, help=text)
 
