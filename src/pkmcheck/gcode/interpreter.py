@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 from pkmcheck.bounds import DEFAULT_MAX_MOTIONS
 from pkmcheck.errors import Diagnostic
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
+from pkmcheck.gcode.compensation.commands import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.expr import LangLine
 from pkmcheck.gcode.lexer import Block, Word
 from pkmcheck.gcode.motionbuf import MotionBuffer
@@ -35,7 +36,6 @@ from pkmcheck.gcode.nurbs_block import (
     refuse_curve_modes,
 )
 from pkmcheck.gcode.params import Parameters
-from pkmcheck.gcode.radius_comp import RadiusComp, check_mode_changes, forbid_with_comp
 from pkmcheck.gcode.rs274 import (
     AXES,
     CYCLE_G,
