@@ -32,8 +32,10 @@ def _names(route: str) -> set[str]:
 def test_the_http_bodies_and_forms_have_the_declared_inputs_and_the_program() -> None:
     assert set(ValidateRequest.model_fields) == _names("check") | {"program"}
     assert set(ValidateForm.model_fields) == _names("check") | {"program"}
-    assert set(FitRequest.model_fields) == _names("fit") | {"program"}
-    assert set(FitForm.model_fields) == _names("fit") | {"program"}
+    # a fit's body and form hold ``ini`` (inherited) only to refuse it with a sentence:
+    # the placement search does not time the program
+    assert set(FitRequest.model_fields) == _names("fit") | {"program", "ini"}
+    assert set(FitForm.model_fields) == _names("fit") | {"program", "ini"}
     # a JSON body's defaults are the declaration's
     for i in inputs_of("fit"):
         assert FitRequest.model_fields[i.name].default == i.default, i.name
