@@ -170,6 +170,8 @@ _machines: dict[str, MachineDescription] = {}
 _limits: dict[str, int] = {
     "max_points": 1_000_000,
     "max_motions": 2_000_000,
+    "max_report_motions": 50_000_000,
+    "chunk_motions": 250_000,
     "max_lines": 300_000,
     "max_trajectory_points": 2_000_000,
     "validation_threads": 1,
@@ -325,11 +327,14 @@ def _line_count(program: bytes | str) -> int:
     return program.count(newline) + (0 if program.endswith(newline) else 1)
 
 
-def _budgets(inputs: _Inputs, *, inline: bool = False) -> tuple[int, int]:
+def _budgets(inputs: _Inputs, *, inline: bool = False, streamed: bool = False
+             ) -> tuple[int, int]:
     """``max_motions`` and ``max_lines`` of a job: the service's budgets (``PKMCHECK_MAX_
-    MOTIONS``, ``PKMCHECK_MAX_LINES`` beyond the program's own lines), or the smaller
-    ones of the server process (``inline``). Every route that interprets uses them."""
-    max_motions = _limits["max_motions"]
+    MOTIONS``, or ``PKMCHECK_MAX_REPORT_MOTIONS`` for a report validated in chunks
+    (``streamed``); ``PKMCHECK_MAX_LINES`` beyond the program's own lines), or the
+    smaller ones of the server process (``inline``). Every route that interprets uses
+    them."""
+    max_motions = _limits["max_report_motions" if streamed else "max_motions"]
     max_lines = _line_count(inputs.program) + _limits["max_lines"]
     if inline:
         max_motions = min(max_motions, INLINE_MAX_MOTIONS)
@@ -337,10 +342,10 @@ def _budgets(inputs: _Inputs, *, inline: bool = False) -> tuple[int, int]:
     return max_motions, max_lines
 
 
-def _bound_settings() -> dict[str, str]:
+def _bound_settings(*, streamed: bool = False) -> dict[str, str]:
     """What sets each bound of :func:`_budgets`, as the refusal names it."""
     return {
-        "max_motions": "PKMCHECK_MAX_MOTIONS",
+        "max_motions": "PKMCHECK_MAX_REPORT_MOTIONS" if streamed else "PKMCHECK_MAX_MOTIONS",
         "max_lines": f"PKMCHECK_MAX_LINES = {_limits['max_lines']:,} lines beyond the "
         "program's own",
     }
@@ -359,7 +364,9 @@ def _check(
     within the worker's budgets (``inline``: the smaller ones of the server process)."""
     from pkmcheck.gcode import parse_tool_table
 
-    max_motions, max_lines = _budgets(inputs, inline=inline)
+    # a report without its trajectory is validated in chunks: memory does not bound it
+    streamed = not (report_trajectory or trajectory or picture or inline)
+    max_motions, max_lines = _budgets(inputs, inline=inline, streamed=streamed)
     try:
         return check_program(
             inputs.program,
@@ -372,12 +379,13 @@ def _check(
             max_lines=max_lines,
             max_trajectory_points=_limits["max_trajectory_points"],
             workers=1 if inline else _limits["validation_threads"],
-            bound_settings=_bound_settings(),
+            bound_settings=_bound_settings(streamed=streamed),
             tolerance=inputs.tolerance,
             report_trajectory=report_trajectory,
             trajectory=trajectory,
             picture=picture,
             partial=partial,
+            chunk=_limits["chunk_motions"] if streamed else None,
         )
     except LimitError as exc:
         # Say which setting holds the limit here.

@@ -52,7 +52,15 @@ class Settings(BaseSettings):
         that needs more gets 413 and its process is replaced.
     max_motions
         Most motions one program may expand to (canned-cycle repeats and arc turns
-        counted); one more gets 422, on every route that interprets a program.
+        counted) on the routes that hold every motion at once (a trajectory, a picture,
+        a placement, a report with its trajectory); one more gets 422.
+    max_report_motions
+        The same bound for a report without its trajectory (``/v1/validate``, the
+        job route): its program is validated in chunks of ``chunk_motions``, in memory
+        bounded whatever its length, so the bound is far above real programs.
+    chunk_motions
+        A report's program of more motions than this is interpreted twice and validated
+        in chunks of about that many (the same report): what a worker holds at once.
     max_lines
         Most lines one program may execute beyond its own (every pass through a loop and
         every line of a called subroutine counted; a program without loops executes its
@@ -130,6 +138,8 @@ class Settings(BaseSettings):
     request_timeout_s: Annotated[float, Field(gt=0)] = 120.0
     worker_memory_mb: Annotated[int, Field(ge=512)] = 2048
     max_motions: Annotated[int, Field(ge=1)] = 2_000_000
+    max_report_motions: Annotated[int, Field(ge=1)] = 50_000_000
+    chunk_motions: Annotated[int, Field(ge=1)] = 250_000
     max_lines: Annotated[int, Field(ge=1)] = 300_000
     max_trajectory_points: Annotated[int, Field(ge=1)] = 2_000_000
     allowed_hosts: Annotated[tuple[str, ...], NoDecode] = ()

@@ -14,6 +14,7 @@ import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
+from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
 from pkmcheck.errors import OptionError
 from pkmcheck.tolerance import (
     DEFAULT_TOLERANCE_MM,
@@ -23,7 +24,7 @@ from pkmcheck.tolerance import (
 )
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.motions import InterpretedProgram
+    from pkmcheck.gcode.motions import InterpretedProgram, Motions
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.kinematics.machine import MachineDescription
     from pkmcheck.kinematics.setup import MachineSetup
@@ -268,6 +269,7 @@ def check_program(
     workers: int = 1,
     bound_settings: Mapping[str, str] | None = None,
     partial: bool = False,
+    chunk: int | None = None,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -330,6 +332,12 @@ def check_program(
         each such line is refused, an error of the report (``report.refused``), and the
         program is checked as far as the state after it is known
         (:func:`pkmcheck.gcode.interpret`, ``partial``). Without it, any error raises.
+    chunk
+        Validate a program of more than this many motions in chunks of about that many
+        (:mod:`pkmcheck.validate.stream`: memory bounded whatever its length, the same
+        report; the program is interpreted twice) when nothing asks for all its motions
+        at once (a trajectory, a picture); ``CheckedProgram.program`` then holds no
+        motion. ``None``: never.
 
     Raises
     ------
@@ -350,14 +358,40 @@ def check_program(
         if value is not None
     }
 
-    def run(on: MachineSetup) -> InterpretedProgram:
+    whole = report_trajectory or trajectory or export_fmt is not None or picture_fmt is not None
+    streamed = chunk is not None and not whole
+    scan = None
+    if streamed:
+        from pkmcheck.validate.stream import ScanStream
+
+        scan = ScanStream()
+    used: list[MachineSetup] = []
+
+    def run(on: MachineSetup, sink: Callable[[Motions], None] | None = None
+            ) -> InterpretedProgram:
         from pkmcheck.gcode.program import interpret
 
+        used.append(on)
         return interpret(source, on, tools, name=name, subroutine_dirs=subroutine_dirs,
                          subroutine_sources=subroutine_sources,
-                         bound_settings=bound_settings, partial=partial, **bounds)
+                         bound_settings=bound_settings, partial=partial,
+                         max_motions=bounds.get("max_motions", DEFAULT_MAX_MOTIONS),
+                         max_lines=bounds.get("max_lines", DEFAULT_MAX_LINES),
+                         sink=sink if sink is not None else (scan.add if scan else None),
+                         chunk=chunk or 0)
 
     program, described = _interpret_on(machine, offset, initial_position, len(source), run)
+    source_of_start = (
+        initial_position_from if initial_position is not None else "the machine description"
+    )
+    if scan is not None and scan.motions:
+        # more than a chunk: the second pass validates each chunk as it comes
+        from pkmcheck.validate.stream import validate_in_chunks
+
+        program, report = validate_in_chunks(
+            lambda sink: run(used[0], sink), scan, program, described,
+            initial_position_source=source_of_start, workers=workers)
+        return CheckedProgram(program, report, None, None, None)
 
     from pkmcheck.validate import validate_program
 
@@ -365,9 +399,7 @@ def check_program(
         program,
         described,
         tolerance=tolerance,
-        initial_position_source=(
-            initial_position_from if initial_position is not None else "the machine description"
-        ),
+        initial_position_source=source_of_start,
         workers=workers,
     )
     traj = exported = image = None

@@ -35,6 +35,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
+from pkmcheck.bounds import DEFAULT_CHUNK_MOTIONS
 from pkmcheck.cli.common import (
     EXIT_OK,
     EXIT_VIOLATION,
@@ -177,6 +178,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         max_motions=args.max_motions,
         bound_settings=MAX_MOTIONS_SETTING,
         partial=True,
+        chunk=args.chunk,
     )
     if checked.exported is not None:
         write_output(args.trajectory, checked.exported, "--trajectory")
@@ -277,6 +279,15 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         type=_positive_int,
         metavar="N",
         help="threads for a large program's motions (default: every usable CPU)",
+    )
+    p.add_argument(
+        "--chunk",
+        type=_positive_int,
+        metavar="N",
+        default=DEFAULT_CHUNK_MOTIONS,
+        help="validate a program of more than N motions in chunks of about N, in memory "
+        f"bounded whatever its length, the same report (default {DEFAULT_CHUNK_MOTIONS:,}; "
+        "not with --trajectory or --plot, which hold every motion)",
     )
     add_nearest_options(p)
     p.set_defaults(handler=_run_validate)

@@ -61,6 +61,10 @@ class MotionBuffer:
     def __init__(self, capacity: int = 1024) -> None:
         self.rows: list[tuple[float, ...]] = []
         self.n = 0
+        #: motions already handed out by :meth:`drain` (``count`` includes them)
+        self.base = 0
+        #: the source line of the last motion drained (what :meth:`line_of` says of one)
+        self.drained_line = 0
         self.capacity = 0
         self.arrays: dict[str, Array] = {}
         #: value of each lazy column not allocated yet (None: no motion so far)
@@ -72,8 +76,8 @@ class MotionBuffer:
 
     @property
     def count(self) -> int:
-        """Motions stored so far (pending rows included)."""
-        return self.n + len(self.rows)
+        """Motions made so far (pending rows and drained motions included)."""
+        return self.base + self.n + len(self.rows)
 
     def _grow(self, capacity: int) -> None:
         for name, _col, width, dtype in FIELDS:
@@ -102,7 +106,7 @@ class MotionBuffer:
         if name in self.constant:
             constant = self.constant[name]
             v: Array = np.array(value, dtype=_DTYPE[name])
-            if constant is None and k0 == 0:
+            if constant is None and k0 + self.base == 0:
                 self.constant[name] = v
                 return
             if constant is not None and _same(v, constant):
@@ -111,9 +115,12 @@ class MotionBuffer:
         self.arrays[name][k0:k1] = value
 
     def line_of(self, k: int) -> int:
-        """The source line of motion ``k`` (0-based, ``< count``)."""
+        """The source line of motion ``k`` (0-based, ``< count``; of a motion drained
+        already, the line of the last one drained: its own is no longer held)."""
         self.flush()
-        return int(self.arrays["line"][k])
+        if k < self.base:
+            return self.drained_line
+        return int(self.arrays["line"][k - self.base])
 
     def add(self, row: tuple[float, ...]) -> None:
         """One motion, laid out as :data:`COLS` (kept as a row until the next flush)."""
@@ -138,7 +145,7 @@ class MotionBuffer:
             values = a[:, col] if width == 1 else a[:, col : col + width]
             if name in self.constant:
                 constant = self.constant[name]
-                if constant is None and k == 0:
+                if constant is None and k + self.base == 0:
                     constant = self.constant[name] = np.array(values[0], dtype=_DTYPE[name])
                 if constant is not None and _same(values, constant):
                     continue
@@ -161,9 +168,32 @@ class MotionBuffer:
         return k
 
     def build(self, call_stacks: tuple[tuple[int, ...], ...] = ((),)) -> Motions:
-        """All motions, in order; ``call_stacks[k]`` are the call lines of call site ``k``."""
+        """All motions (since the last :meth:`drain`), in order; ``call_stacks[k]`` are the
+        call lines of call site ``k``."""
         self.flush()
         n = self.n
+        # keep the allocation when it is mostly used; otherwise free the slack
+        motions = self._motions(n, call_stacks, copy=n < self.capacity // 2)
+        self.arrays = {}
+        self.constant = dict.fromkeys(LAZY)
+        return motions
+
+    def drain(self, call_stacks: tuple[tuple[int, ...], ...] = ((),)) -> Motions:
+        """The motions made since the last drain (copies), handed out so that the buffer
+        starts again at its first row: a program streamed in chunks holds one chunk at a
+        time. The columns kept as one value stay so; :attr:`count` goes on counting."""
+        self.flush()
+        n = self.n
+        motions = self._motions(n, call_stacks, copy=True)
+        if n:
+            self.drained_line = int(motions.line[-1])
+        self.base += n
+        self.n = 0
+        return motions
+
+    def _motions(self, n: int, call_stacks: tuple[tuple[int, ...], ...], *,
+                 copy: bool) -> Motions:
+        """The first ``n`` rows as :class:`Motions` (``copy``: arrays of their own)."""
         out: dict[str, Array] = {}
         for name, _col, width, dtype in FIELDS:
             if name in self.constant:
@@ -174,10 +204,7 @@ class MotionBuffer:
                 out[name] = np.broadcast_to(np.asarray(constant, dtype=dtype), shape)
                 continue
             arr = self.arrays[name]
-            # keep the allocation when it is mostly used; otherwise free the slack
-            out[name] = arr[:n] if n >= self.capacity // 2 else arr[:n].copy()
-        self.arrays = {}
-        self.constant = dict.fromkeys(LAZY)
+            out[name] = arr[:n].copy() if copy else arr[:n]
         rotation = out.pop("xy_rotation")
         rotated = bool(np.any(rotation != 0.0))
         site = out.pop("call_site")
@@ -185,7 +212,7 @@ class MotionBuffer:
         control: Array | None = None
         if self.controls:
             control = np.full((n, 3), np.nan)
-            at = np.fromiter(self.controls.keys(), np.int64, len(self.controls))
+            at = np.fromiter(self.controls.keys(), np.int64, len(self.controls)) - self.base
             control[at] = np.array(list(self.controls.values()), dtype=np.float64)
             self.controls = {}
         return Motions(

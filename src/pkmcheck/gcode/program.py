@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
@@ -20,7 +21,7 @@ from pkmcheck.gcode.expr import OWord, read_language_line
 from pkmcheck.gcode.fast import MIN_CHUNK, Source, run_fast
 from pkmcheck.gcode.lexer import lex_line, read_text
 from pkmcheck.gcode.lines import LineInterpreter
-from pkmcheck.gcode.motions import InterpretedProgram
+from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.gcode.rs274 import GROUP_OF_G, GROUP_OF_M, LINE_TOO_LONG, MAX_ERRORS, UNSUPPORTED_G
 from pkmcheck.gcode.state import BlockError
 from pkmcheck.gcode.tools import ToolTable, machine_tool_table
@@ -42,6 +43,8 @@ _OLINE = re.compile(r"^[ \t\r]*/?[ \t\r]*(?:[nN][ \t0-9.]*)?[oO]")
 
 SubroutineDirs = Sequence[str | os.PathLike[str]]
 SubroutineSources = Mapping[str, str | bytes]
+#: What takes the motions of a program streamed in chunks (see :func:`interpret`).
+MotionSink = Callable[[Motions], None]
 
 
 def _as_bytes(source: str | bytes) -> bytes:
@@ -142,7 +145,8 @@ class _Runner:
     def __init__(self, data: bytes, machine: MachineSetup, tools: ToolTable | None,
                  name: str, fast: bool, max_motions: int, max_lines: int,
                  dirs: SubroutineDirs, extra: SubroutineSources,
-                 settings: Mapping[str, str] | None = None, partial: bool = False) -> None:
+                 settings: Mapping[str, str] | None = None, partial: bool = False,
+                 sink: MotionSink | None = None, chunk: int = 0) -> None:
         main = Source.from_bytes(data)
         if fast and main.nlines >= _READ_AHEAD_FROM:
             from concurrent.futures import ThreadPoolExecutor  # large programs only
@@ -152,7 +156,14 @@ class _Runner:
             main.read_depth = _READERS
         self.sources: dict[str, Source] = {"": main}
         self.names: dict[str, str] = {"": name}
-        self.interp = LineInterpreter(machine, tools, name, capacity=main.nlines + 16)
+        #: where each chunk of ``chunk`` motions goes (None: every motion is kept)
+        self.sink = sink
+        self.chunk = max(chunk, 1) if sink is not None else 0
+        capacity = main.nlines + 16
+        if sink is not None:
+            # a chunk and the most one step of the run adds (a fast-path run of lines)
+            capacity = min(capacity, self.chunk + 16)
+        self.interp = LineInterpreter(machine, tools, name, capacity=capacity)
         self.interp.max_motions = max_motions
         named = {"max_motions": "the interpreter's default", "max_lines": "the interpreter's "
                  "default", **(settings or {})}
@@ -284,6 +295,15 @@ class _Runner:
         state[2] = min(rest * 2, 4096)
         return i
 
+    def _drain(self) -> int:
+        """Hand the motions made so far to the sink; returns the motions the bound
+        ``max_motions`` still leaves, less those drained (the run's bound check counts
+        the motions the buffer holds)."""
+        interp = self.interp
+        assert self.sink is not None
+        self.sink(interp.out.drain(tuple(interp.call_stacks)))
+        return interp.max_motions - interp.out.base
+
     def _at_end(self, key: str, src: Source) -> None:
         """The end of a file: an error if a skip or a subroutine file is unfinished."""
         flow = self.flow
@@ -331,6 +351,9 @@ class _Runner:
         interp, flow = self.interp, self.flow
         out = interp.out
         max_motions, max_lines = interp.max_motions, self.max_lines
+        # the motions are streamed out every `drain_at` (a chunk); `max_motions` counts
+        # against the motions held, less those streamed out already
+        drain_at = self.chunk if self.sink is not None else sys.maxsize
         not_plain = self.not_plain
         key, i = "", 0
         src = self.sources[key]
@@ -359,6 +382,8 @@ class _Runner:
                         i = j
                         interp.line = j  # the last line the fast path read (1-based)
                         self._budget()
+                        if out.n >= drain_at:
+                            max_motions = self._drain()
                         continue
                 executed += 1
                 interp.line = params.line = i + 1
@@ -367,6 +392,8 @@ class _Runner:
                     if out.n + len(out.rows) + interp.extra_turns > max_motions:
                         self.executed = executed
                         self._budget()
+                    if out.n + len(out.rows) >= drain_at:
+                        max_motions = self._drain()
                     i += 1
                     continue
                 ow = interp.run_line(src, i, key)
@@ -377,6 +404,8 @@ class _Runner:
                             or out.n + len(out.rows) + interp.extra_turns > max_motions):
                         self.executed = executed
                         self._budget()
+                    if out.n + len(out.rows) >= drain_at:
+                        max_motions = self._drain()
                     i += 1
                     continue
                 nxt = self._step(ow, (key, i), i + 1)
@@ -398,7 +427,8 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
         max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
         subroutine_sources: SubroutineSources | None = None,
         bound_settings: Mapping[str, str] | None = None,
-        partial: bool = False) -> InterpretedProgram:
+        partial: bool = False, sink: MotionSink | None = None,
+        chunk: int = 0) -> InterpretedProgram:
     """See :func:`interpret`; ``fast=False`` uses the general path only."""
     try:
         data = _as_bytes(source)
@@ -408,7 +438,8 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
     if tools is None:
         tools = machine_tool_table(machine)
     runner = _Runner(data, machine, tools, name, fast, max_motions, max_lines,
-                     subroutine_dirs, subroutine_sources or {}, bound_settings, partial)
+                     subroutine_dirs, subroutine_sources or {}, bound_settings, partial,
+                     sink, chunk)
     try:
         interp = runner.interp
         try:
@@ -475,7 +506,8 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
               max_lines: int = DEFAULT_MAX_LINES, subroutine_dirs: SubroutineDirs = (),
               subroutine_sources: SubroutineSources | None = None,
               bound_settings: Mapping[str, str] | None = None,
-              partial: bool = False) -> InterpretedProgram:
+              partial: bool = False, sink: MotionSink | None = None,
+              chunk: int = 0) -> InterpretedProgram:
     """Turn a G-code program into the motions a LinuxCNC controller would execute.
 
     Parameters
@@ -515,11 +547,19 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
         after a refused line that holds a single unknown G or M code, and stops at any
         other (``stopped_at``), keeping the motions before it. A refused line inside a
         loop or subroutine, or after an O-word ran, stops it too.
+    sink, chunk
+        Stream the motions out: each time the program has made ``chunk`` motions or a
+        few more (a run of the fast path ends a chunk) since the last chunk, they go to
+        ``sink`` (in order; the interpreter's state carries on) and are no longer held,
+        so that memory stays bounded however long the program. The motions left at the
+        end are the result's; with ``partial``, those the sink was given are checked
+        motions too. ``max_motions`` still counts every motion.
 
     Returns
     -------
     InterpretedProgram
-        Motions ``(N,)``/``(N, 3)`` in machine coordinates, mm and mm/min; notices.
+        Motions ``(N,)``/``(N, 3)`` in machine coordinates, mm and mm/min (with a
+        ``sink``, those made after the last chunk); notices.
 
     Raises
     ------
@@ -532,4 +572,4 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
     return run(source, machine, tools, name=name, max_motions=max_motions,
                max_lines=max_lines, subroutine_dirs=subroutine_dirs,
                subroutine_sources=subroutine_sources, bound_settings=bound_settings,
-               partial=partial)
+               partial=partial, sink=sink, chunk=chunk)

@@ -178,16 +178,19 @@ import contextlib
 import functools
 import gc
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 import numpy as np
 
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
-from pkmcheck.gcode.motions import InterpretedProgram
+from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import (
     Event,
+    Extent,
     Notice,
     ProgramInfo,
     Refused,
@@ -200,9 +203,9 @@ from pkmcheck.report import (
 )
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.tolerance import check_tolerance
-from pkmcheck.validate.enclose import make_problem
+from pkmcheck.validate.enclose import Problem, make_problem
 from pkmcheck.validate.extremes import summary_extremes
-from pkmcheck.validate.fastpass import fast_pass
+from pkmcheck.validate.fastpass import Fast, GridFrame, fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.setup import (
@@ -211,6 +214,7 @@ from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
     SUB_CHECKS,
+    Setup,
     make_setup,
     resolve,
 )
@@ -346,6 +350,67 @@ def validate_program(
     resolved = resolve(machine)
     st = make_setup(resolved)
     motions = program.motions
+    c = check_chunk(st, resolved, motions, workers)
+    summary = summary_extremes(
+        st, c.paths, c.feeds, c.fast, c.rest, c.first_q, c.un, rest_problem=c.pb
+    )
+    traj: TrajectoryData | None = None
+    if trajectory:
+        from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
+
+        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+    info = ProgramInfo(
+        lines=program.lines,
+        motions=len(motions),
+        units="inch" if program.units == "inch" else "mm",
+        extent=c.extent,
+        length_mm=float(c.paths.length.sum()),
+        duration_s=float(60.0 * c.durations_min.sum()),
+    )
+    first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
+    return make_report(program, resolved, info, c.violations, c.capped, summary, first,
+                       initial_position_source, traj)
+
+
+@dataclass(frozen=True, eq=False)
+class Checked:
+    """What the validation of some motions found (:func:`check_chunk`)."""
+
+    paths: Paths
+    #: (N,) effective feeds, mm/min
+    feeds: FloatArray
+    fast: Fast
+    #: the motions the fast pass did not accept (indices into ``paths``), their problem
+    #: and their first-round enclosures
+    rest: IntArray
+    pb: Problem
+    first_q: tuple[FloatArray, FloatArray]
+    #: certified unreachable stretches (indices into ``paths``)
+    un: Records
+    violations: list[Violation]
+    capped: bool
+    extent: Extent | None
+    #: (N,) durations, min
+    durations_min: FloatArray
+
+
+def check_chunk(
+    st: Setup,
+    resolved: MachineDescription,
+    motions: Motions,
+    workers: int,
+    frame: GridFrame | None = None,
+    first: int = 0,
+    reference: bool = False,
+) -> Checked:
+    """The certified checks of ``motions`` on the resolved machine ``resolved``: fast
+    pass, paving, violations, extent and durations (all but the program-wide summary).
+
+    For a chunk of a program checked in chunks: ``frame`` the program's (the fast pass's
+    grid), ``first`` the index of the chunk's first motion in the program (the
+    violations' ``motion``), ``reference`` to enclose with the numpy functions (the
+    program has a spline: its problem would be enclosed so).
+    """
     check_finite_motions(motions)
     # every length, but curves only where they are refined (memory: a large program's
     # full curves would take more than its motions)
@@ -356,29 +421,53 @@ def validate_program(
     # Most motions are proven valid by the fast pass; the full refinement takes the rest.
     with _threads(workers, len(motions)) as pool:
         if pool is None:
-            fast = fast_pass(st, paths, feeds)
+            fast = fast_pass(st, paths, feeds, frame=frame)
             program_extent = extent_of(paths)
             durations_min = motion_durations(motions, paths.length, resolved.rapid_rate)
         else:  # the extent and the durations meanwhile, on the same threads
             extent = pool.submit(extent_of, paths)
             durations = pool.submit(motion_durations, motions, paths.length, resolved.rapid_rate)
-            fast = fast_pass(st, paths, feeds, pool)
+            fast = fast_pass(st, paths, feeds, pool, frame=frame)
             program_extent, durations_min = extent.result(), durations.result()
     rest = np.flatnonzero(~fast.accepted)
-    pb = make_problem(st, paths.curves(rest), feeds[rest])
+    pb = make_problem(st, paths.curves(rest), feeds[rest], reference=reference)
     rec, first_q, capped = pave(pb)
     stretches = merge_stretches(rec)
     un = unreachable_of(stretches)
-    un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
-    violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest)
+    un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # indices into the motions
+    violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest,
+                                   first)
+    return Checked(paths, feeds, fast, rest, pb, first_q, un, violations, capped,
+                   program_extent, durations_min)
+
+
+def make_report(
+    program: InterpretedProgram,
+    resolved: MachineDescription,
+    info: ProgramInfo,
+    violations: list[Violation],
+    capped: bool,
+    summary: tuple[
+        dict[str, tuple[float, float]] | None,
+        float | None,
+        tuple[float, float] | None,
+        list[Notice],
+    ],
+    first: tuple[int, FloatArray] | None,
+    initial_position_source: str,
+    traj: TrajectoryData | None = None,
+) -> Report:
+    """The report of ``program`` from what its checks found: its ``violations`` (in
+    program order), whether the paving was ``capped``, the ``summary`` extremes
+    (:func:`summary_extremes`), the line and start point of its ``first`` motion."""
     # what the validation assumed comes before the interpreter's remarks (which put their
     # own assumptions first and the words outside the motion model last)
     notices: list[Notice] = []
-    if len(motions):
-        x0, y0, z0 = (float(v) for v in motions.start[0])
+    if first is not None:
+        x0, y0, z0 = (float(v) for v in first[1])
         notices.append(
             Notice(
-                line=int(motions.line[0]),
+                line=first[0],
                 message=(
                     f"the first motion is checked from the initial position "
                     f"({x0:g}, {y0:g}, {z0:g}) mm, machine coordinates, from "
@@ -402,12 +491,10 @@ def validate_program(
     if refused:
         by_kind["gcode"] = len(refused)
         errors += len(refused)
-    joints, margin, lam, extra = summary_extremes(
-        st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
-    )
+    joints, margin, lam, extra = summary
     notices.extend(extra)
     notices.extend(Notice(line=n.line, message=n.message) for n in program.notices)
-    summary = Summary(
+    summary_model = Summary(
         errors=errors,
         warnings=warnings,
         by_kind=by_kind,
@@ -415,41 +502,29 @@ def validate_program(
         joints=joints,
         margin_mm=margin,
     )
-    info = ProgramInfo(
-        lines=program.lines,
-        motions=len(motions),
-        units="inch" if program.units == "inch" else "mm",
-        extent=program_extent,
-        length_mm=float(paths.length.sum()),
-        duration_s=float(60.0 * durations_min.sum()),
-    )
-    traj: TrajectoryData | None = None
-    if trajectory:
-        from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
-
-        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
     verdict: Verdict = (
-        "no_motion" if len(motions) == 0 else "valid" if errors == 0 else "not_valid"
+        "no_motion" if info.motions == 0 else "valid" if errors == 0 else "not_valid"
     )
     events = group_events(violations)
     unchecked = None
     if program.stopped_at:
-        first = program.stopped_at
+        first_line = program.stopped_at
         # "from line N on": in the order the lines run (a loop or a call may come back
         # to lines above N; none of them is checked after the stop either)
         unchecked = Unchecked(
-            from_line=first,
-            to_line=max(program.lines, first),
-            message=f"the program is not checked from line {first} on: line {first} was "
-            "refused, and where the tool and the modes are after it is not known",
+            from_line=first_line,
+            to_line=max(program.lines, first_line),
+            message=f"the program is not checked from line {first_line} on: line "
+            f"{first_line} was refused, and where the tool and the modes are after it is "
+            "not known",
         )
     report = Report(
         ok=verdict == "valid",
         verdict=verdict,
-        headline=_headline(violations, events, resolved, summary),
+        headline=_headline(violations, events, resolved, summary_model),
         machine=resolved,
         program=info,
-        summary=summary,
+        summary=summary_model,
         events=events,
         violations=violations,
         notices=notices,

@@ -126,6 +126,10 @@ class Problem:
     feed: FloatArray  # (N,) F, mm/min
     #: (N,) arcs whose radius changes: their path speed along ``s`` is not constant
     spiral: BoolArray
+    #: enclose with the numpy functions even without a spline: a chunk of a program
+    #: streamed in chunks is enclosed as the whole program's problem would be (the
+    #: compiled functions agree with them to 1e-12, not to the last bit)
+    reference: bool = False
 
     @cached_property
     def any_spline(self) -> bool:
@@ -133,6 +137,11 @@ class Problem:
         only, so a problem with splines is enclosed by the numpy functions (the
         reference the compiled ones are held to)."""
         return self.curves.spline is not None and bool(self.curves.spline.any())
+
+    @cached_property
+    def numpy_only(self) -> bool:
+        """Whether the numpy functions enclose this problem (a spline, or ``reference``)."""
+        return self.reference or self.any_spline
 
     @cached_property
     def any_spiral(self) -> bool:
@@ -162,7 +171,10 @@ class Problem:
         )
 
 
-def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
+def make_problem(st: Setup, curves: Curves, feeds: FloatArray, *,
+                 reference: bool = False) -> Problem:
+    """The enclosures' inputs for ``curves`` at ``feeds`` (mm/min); ``reference``: see
+    :attr:`Problem.reference`."""
     w, w0 = functionals(st)
     fam = Family.of(curves, w, w0)
     spiral = curves.spiral
@@ -183,7 +195,7 @@ def make_problem(st: Setup, curves: Curves, feeds: FloatArray) -> Problem:
         ok = (~curves.is_arc)[None, :] & (nup != 0) & (lp[None, :] > 0) & np.isfinite(s_star)
         ok &= (s_star > 0.0) & (s_star < 1.0)
         crit = np.where(ok, s_star, np.nan)
-    return Problem(st, curves, fam, fol, crit, feeds, spiral)
+    return Problem(st, curves, fam, fol, crit, feeds, spiral, reference)
 
 
 def rho_of(st: Setup, i: int, nu: FloatArray, t: FloatArray) -> FloatArray:
@@ -342,7 +354,7 @@ def enclose(
     """
     n = s0.shape[0]
     mv = m is not None and not pb.st.serial and n > 0 and not points and not first
-    if _compiled is not None and not pb.any_spline:
+    if _compiled is not None and not pb.numpy_only:
         fol_c = _feed_over_len(pb, m, s0, s1) if speeds else None
         out = np.empty((2 * N_SUB + 2 * N_QTY, n))
         fam, arcs, is_arc, crit, params = pb.packed
@@ -805,7 +817,7 @@ def point_values(pb: Problem, m: IntArray, s: FloatArray) -> tuple[FloatArray, F
     reach : (2, n)
         ``1 − ν_i²``: positive where leg ``i`` reaches the point.
     """
-    if _compiled_points is not None and not pb.any_spline:
+    if _compiled_points is not None and not pb.numpy_only:
         out = np.empty((N_QTY + 2, m.shape[0]))
         fam, arcs, is_arc, _, params = pb.packed
         _compiled_points(

@@ -6,6 +6,7 @@ import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped, indices
 from pkmcheck.curves import Paths
+from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import KINDS, Notice
 from pkmcheck.validate.enclose import Problem, enclose, make_problem, point_values
 from pkmcheck.validate.fastpass import Fast
@@ -302,47 +303,95 @@ def global_extremes(
     is motion ``rest[j]``), is searched instead of a new one when it holds every
     candidate.
     """
-    lows = np.full(N_QTY, np.nan)
-    highs = np.full(N_QTY, np.nan)
-    q_lo, q_hi = rest_bounds
     edge_q = _edge_values(st, paths, feeds, unreachable) if unreachable is not None else None
+    bests = search_bests(fast.seen_lo, fast.seen_hi, edge_q)
     searches: list[tuple[IntArray, FloatArray]] = []
-    bests = np.empty(len(_SUMMARY_SEARCHES))
-    for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
-        rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
-        best = float(fast.seen_lo[col]) if sense > 0 else -float(fast.seen_hi[col])
-        if edge_q is not None and edge_q.shape[1]:
-            best = min(best, float((sense * edge_q[col]).min()))
-        with np.errstate(invalid="ignore"):
-            pick = indices(~(rest_bound >= best - tol))  # NaN bounds are refined too
-        cand, all_bound = rest[pick], rest_bound[pick]
-        if col >= 3 and fast.lam1_lo.size:
-            block = fast.lam1_lo if sense > 0 else -fast.lam2_hi
-            mark = np.zeros(block.size + 1, dtype=bool)  # last entry: cell −1
-            mark[:-1] = block < best - tol
-            if mark.any():
-                extra = indices(mark[fast.cell])
-                cand = np.concatenate([cand, extra])
-                all_bound = np.concatenate([all_bound, block[fast.cell[extra]]])
-        # NaN bounds to −inf (refined first), ±inf to ±the largest double: the values of
-        # np.nan_to_num(all_bound, nan=-np.inf), without its Python wrapper (which cost
-        # more than the search itself on a small program)
-        all_bound = np.where(
-            np.isnan(all_bound), -np.inf, clipped(all_bound, -_BIGGEST, _BIGGEST)
-        )
-        if cand.size > 4096:
-            top = np.argpartition(all_bound, 4095)[:4096]
-            cand, all_bound = cand[top], all_bound[top]
-        searches.append((cand, all_bound))
-        bests[j] = best
+    for j in range(len(_SUMMARY_SEARCHES)):
+        rc, rb, ec, eb = search_candidates(j, fast, rest, rest_bounds, float(bests[j]), tol)
+        searches.append(select_search(np.concatenate([rc, ec]), np.concatenate([rb, eb])))
     given = None if rest_problem is None else (rest, rest_problem)
     bests = _refine_extremes(st, paths, feeds, searches, bests, tol, unreachable, given)
+    return lows_highs(bests)
+
+
+def search_bests(seen_lo: FloatArray, seen_hi: FloatArray, edge_q: FloatArray | None
+                 ) -> FloatArray:
+    """The best value attained so far of each search of :data:`_SUMMARY_SEARCHES`
+    (``sense × value``, minimized): the extremes seen ``(5,)`` and, if given, the values
+    at the reach limits ``edge_q`` ``(5, K)`` (:func:`_edge_values`)."""
+    bests = np.empty(len(_SUMMARY_SEARCHES))
+    for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
+        best = float(seen_lo[col]) if sense > 0 else -float(seen_hi[col])
+        if edge_q is not None and edge_q.shape[1]:
+            best = min(best, float((sense * edge_q[col]).min()))
+        bests[j] = best
+    return bests
+
+
+def search_candidates(
+    j: int,
+    fast: Fast,
+    rest: IntArray,
+    rest_bounds: tuple[FloatArray, FloatArray],
+    best: float,
+    tol: float,
+) -> tuple[IntArray, FloatArray, IntArray, FloatArray]:
+    """The motions search ``j`` may refine, with the bound of each: those of ``rest``
+    whose first-round bound can beat ``best`` by more than ``tol`` (NaN bounds too), and,
+    for λ, the accepted motions whose block's bound can (in motion order, each list)."""
+    col, sense = _SUMMARY_SEARCHES[j]
+    q_lo, q_hi = rest_bounds
+    rest_bound = q_lo[col] if sense > 0 else -q_hi[col]
+    with np.errstate(invalid="ignore"):
+        pick = indices(~(rest_bound >= best - tol))  # NaN bounds are refined too
+    extra, extra_bound = np.zeros(0, np.int64), np.zeros(0)
+    if col >= 3 and fast.lam1_lo.size:
+        block = fast.lam1_lo if sense > 0 else -fast.lam2_hi
+        mark = np.zeros(block.size + 1, dtype=bool)  # last entry: cell −1
+        mark[:-1] = block < best - tol
+        if mark.any():
+            extra = indices(mark[fast.cell])
+            extra_bound = block[fast.cell[extra]]
+    return rest[pick], rest_bound[pick], extra, extra_bound
+
+
+def select_search(cand: IntArray, all_bound: FloatArray) -> tuple[IntArray, FloatArray]:
+    """A search's candidates and bounds as the branch and bound takes them: NaN bounds to
+    −inf (refined first), ±inf to ±the largest double, the 4096 most promising."""
+    # the values of np.nan_to_num(all_bound, nan=-np.inf), without its Python wrapper
+    # (which cost more than the search itself on a small program)
+    all_bound = np.where(np.isnan(all_bound), -np.inf, clipped(all_bound, -_BIGGEST, _BIGGEST))
+    if cand.size > 4096:
+        top = np.argpartition(all_bound, 4095)[:4096]
+        cand, all_bound = cand[top], all_bound[top]
+    return cand, all_bound
+
+
+def lows_highs(bests: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(5,)`` lows and highs from the refined bests of the searches (``lows[4]``,
+    ``highs[3]`` are not searched: NaN)."""
+    lows = np.full(N_QTY, np.nan)
+    highs = np.full(N_QTY, np.nan)
     for j, (col, sense) in enumerate(_SUMMARY_SEARCHES):
         if sense > 0:
             lows[col] = bests[j]
         else:
             highs[col] = -bests[j]
     return lows, highs
+
+
+def refine_extremes(
+    st: Setup,
+    searches: list[tuple[IntArray, FloatArray]],
+    bests: FloatArray,
+    tol: float,
+    unreachable: Records | None,
+    given: tuple[IntArray, Problem],
+) -> FloatArray:
+    """The branch and bound of :func:`global_extremes` on the problem ``given`` (its
+    rows' global motion indices, sorted, and the problem), which holds every candidate."""
+    empty = Paths.of(Motions.empty())  # not read: ``given`` holds every candidate
+    return _refine_extremes(st, empty, np.zeros(0), searches, bests, tol, unreachable, given)
 
 
 def _top_per_group(group: IntArray, key: FloatArray, idx: IntArray, cap: int) -> IntArray:
@@ -655,6 +704,28 @@ def summary_extremes(
         lows, highs = global_extremes(
             st, paths, feeds, fast, rest, rest_bounds, rest_problem=rest_problem
         )
+    else:
+        lows, highs = global_extremes(
+            st,
+            paths,
+            feeds,
+            fast,
+            rest,
+            rest_bounds,
+            unreachable=un if un.kind.size else None,
+            rest_problem=rest_problem,
+        )
+    return summary_of(st, lows, highs, bool(everywhere.all()))
+
+
+def summary_of(st: Setup, lows: FloatArray, highs: FloatArray, unreachable: bool) -> tuple[
+    dict[str, tuple[float, float]], float, tuple[float, float], list[Notice]
+]:
+    """The summary's joint ranges, margin and λ range from the program-wide extremes
+    ``(5,)`` (:func:`lows_highs`), with the notice of a program none of whose points is
+    within reach when ``unreachable`` (then λ_1's clip is 0)."""
+    notices: list[Notice] = []
+    if unreachable:
         if lows[3] < 1e-40:  # the clip of q at a serial singularity, not a value
             lows[3] = 0.0
         notices.append(
@@ -666,17 +737,6 @@ def summary_extremes(
                     "their reach (lambda1 = 0 at the reach limit), not of the mechanism"
                 ),
             )
-        )
-    else:
-        lows, highs = global_extremes(
-            st,
-            paths,
-            feeds,
-            fast,
-            rest,
-            rest_bounds,
-            unreachable=un if un.kind.size else None,
-            rest_problem=rest_problem,
         )
     joints = {f"rho{i + 1}": (float(lows[i]), float(highs[i])) for i in range(3)}
     lim = st.limits

@@ -145,8 +145,25 @@ _FAST_MIN_MOTIONS = 512
 _FAST_BLOCK = 65536
 
 
+@dataclass(frozen=True)
+class GridFrame:
+    """What the fast pass's grid is made from, for a whole program checked in chunks (a
+    chunk's grid is the whole program's, so that a chunk accepts what the whole would):
+    its number of motions, whether they are chained, and the XY extent of its vertices
+    (machine coordinates, mm)."""
+
+    motions: int
+    chained: bool
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+
 def fast_pass(
-    st: Setup, paths: Paths, feeds: FloatArray, pool: Executor | None = None
+    st: Setup,
+    paths: Paths,
+    feeds: FloatArray,
+    pool: Executor | None = None,
+    frame: GridFrame | None = None,
 ) -> Fast:
     """Decide most straight motions with one table lookup each (soundness below).
 
@@ -163,7 +180,8 @@ def fast_pass(
     to the full refinement of :func:`pave`. With a ``pool`` (of threads), blocks of
     motions run on it. Each block runs compiled (``_enclose.c``'s ``fast_block``, the
     expressions of :func:`_fast_block` in their order, without the GIL) where it was
-    built, else in numpy.
+    built, else in numpy. With a ``frame``, ``paths`` are a chunk of the program
+    ``frame`` describes, and the grid is the program's.
     """
     n = len(paths)
     motions = paths.motions
@@ -182,19 +200,18 @@ def fast_pass(
     start, end = motions.start, motions.end
     # chained: the values at the ends of the motions and at the first start are the values
     # at every vertex
-    chained = paths.chained
-    if n < _FAST_MIN_MOTIONS:
+    chained = paths.chained if frame is None else frame.chained
+    if (n if frame is None else frame.motions) < _FAST_MIN_MOTIONS:
         # a small program: the tile grid (65,536 tiles) costs more than the paving's first
         # round on every motion; only the vertex values are recorded (in one call)
         vertices = np.concatenate([start[:1], end] if chained else [start, end])
         _seen(st, linear_rows(w, vertices, w0), seen_lo, seen_hi)
         return none
     _seen(st, linear_rows(w, start[:1], w0), seen_lo, seen_hi)
-    # chained, the starts and the last end are every vertex (half the reductions)
-    pts = (start, end[-1:]) if chained else (start, end)
-    bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in pts]
-    gx0, gx1 = min(bounds[0][0], bounds[1][0]), max(bounds[0][1], bounds[1][1])
-    gy0, gy1 = min(bounds[2][0], bounds[3][0]), max(bounds[2][1], bounds[3][1])
+    if frame is None:
+        (gx0, gx1), (gy0, gy1) = vertex_extent(start, end, chained)
+    else:
+        (gx0, gx1), (gy0, gy1) = frame.x, frame.y
     if not all(math.isfinite(v) for v in (gx0, gx1, gy0, gy1)):
         return none
     h = max(gx1 - gx0, gy1 - gy0, 1e-3) / _TILES
@@ -233,6 +250,17 @@ def fast_pass(
         np.minimum(seen_lo, lo, out=seen_lo)
         np.maximum(seen_hi, hi, out=seen_hi)
     return fast
+
+
+def vertex_extent(
+    start: FloatArray, end: FloatArray, chained: bool
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The X and Y ranges of the motions' vertices ``(N, 3)`` (machine mm): chained, the
+    starts and the last end are every vertex (half the reductions)."""
+    pts = (start, end[-1:]) if chained else (start, end)
+    bounds = [(float(x[:, c].min()), float(x[:, c].max())) for c in (0, 1) for x in pts]
+    return ((min(bounds[0][0], bounds[1][0]), max(bounds[0][1], bounds[1][1])),
+            (min(bounds[2][0], bounds[3][0]), max(bounds[2][1], bounds[3][1])))
 
 
 @dataclass(frozen=True, eq=False)

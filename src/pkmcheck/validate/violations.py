@@ -42,10 +42,12 @@ def _check_finite_rows(
 
 
 def report_violations(
-    pb: Problem, motions: Motions, rec: Records, feeds: FloatArray, index: IntArray
+    pb: Problem, motions: Motions, rec: Records, feeds: FloatArray, index: IntArray,
+    first: int = 0,
 ) -> list[Violation]:
     """The report's violations of stretches ``rec`` of the motions of ``pb``, which are
-    motions ``index`` of ``motions`` (``feeds`` is per motion of ``pb``)."""
+    motions ``index`` of ``motions`` (``feeds`` is per motion of ``pb``); ``motions`` are
+    the program's from its motion ``first`` on (a chunk of it)."""
     if rec.kind.size == 0:
         return []
     s_w, sub, g_w = worst_points(pb, rec)
@@ -75,7 +77,7 @@ def report_violations(
     kinds, subs, s0s, s1s = rec.kind.tolist(), sub.tolist(), rec.s0.tolist(), rec.s1.tolist()
     worsts, limits = worst_a.tolist(), limit_a.tolist()
     what = _what(rec.kind, sub, worsts, limits, feeds[rec.motion].tolist(), max_feed.tolist())
-    lines, globs = motions.line[glob].tolist(), glob.tolist()
+    lines, globs = motions.line[glob].tolist(), (glob + first).tolist()
     froms, tos, mfs = p_from.tolist(), p_to.tolist(), max_feed.tolist()
     names = [KINDS[k] for k in kinds]
     axes = [SUB_CHECKS[j].axis for j in subs]
