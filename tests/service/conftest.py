@@ -139,6 +139,9 @@ def guarded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 
 #: Budgets of the ``limited`` server.
 MAX_MOTIONS = 1000
+#: the bound of a report (validated in chunks of CHUNK_MOTIONS), far above MAX_MOTIONS
+MAX_REPORT_MOTIONS = 5000
+CHUNK_MOTIONS = 300
 MAX_LINES = 5000
 MAX_TRAJECTORY_POINTS = 500
 WORKER_MEMORY_MB = 1024
@@ -156,6 +159,8 @@ def limited(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         "PKMCHECK_MAX_CONCURRENT": "2",
         "PKMCHECK_QUEUE_SIZE": "64",
         "PKMCHECK_MAX_MOTIONS": str(MAX_MOTIONS),
+        "PKMCHECK_MAX_REPORT_MOTIONS": str(MAX_REPORT_MOTIONS),
+        "PKMCHECK_CHUNK_MOTIONS": str(CHUNK_MOTIONS),
         "PKMCHECK_MAX_LINES": str(MAX_LINES),
         "PKMCHECK_MAX_TRAJECTORY_POINTS": str(MAX_TRAJECTORY_POINTS),
         "PKMCHECK_WORKER_MEMORY_MB": str(WORKER_MEMORY_MB),

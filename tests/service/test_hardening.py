@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import json
 import socket
 import time
 
-from tests.service.conftest import MAX_LINES, MAX_MOTIONS, Server, auth
+from pkmcheck.pipeline import check_program
+from tests.service.conftest import (
+    CHUNK_MOTIONS,
+    MAX_LINES,
+    MAX_MOTIONS,
+    MAX_REPORT_MOTIONS,
+    Server,
+    auth,
+)
 from tests.service.test_errors import _wait_ready, problem
 
 
@@ -73,8 +82,31 @@ def test_every_route_stops_a_huge_cycle_at_the_motions_budget(limited: Server) -
         answers = {route: client.post(route, json={"program": HOLES}) for route in ROUTES}
     for route, answer in answers.items():
         body = problem(answer, 422)
-        assert f"more than {MAX_MOTIONS:,} motions" in body["detail"], (route, body)
-        assert "set by PKMCHECK_MAX_MOTIONS" in body["detail"], (route, body)
+        # a report is validated in chunks: its bound is its own, far above the others'
+        bound, setting = ((MAX_REPORT_MOTIONS, "PKMCHECK_MAX_REPORT_MOTIONS")
+                          if route == "/v1/validate" else (MAX_MOTIONS, "PKMCHECK_MAX_MOTIONS"))
+        assert f"more than {bound:,} motions" in body["detail"], (route, body)
+        assert f"set by {setting}" in body["detail"], (route, body)
+
+
+def test_a_report_is_not_held_to_the_bound_of_the_routes_that_hold_every_motion(
+    limited: Server,
+) -> None:
+    """Four times PKMCHECK_MAX_MOTIONS: the report (validated in chunks of
+    PKMCHECK_CHUNK_MOTIONS) is the one of the whole program; the trajectory, which holds
+    every motion, is refused naming the setting."""
+    moves = "".join(f"G1 X{(i % 50) - 25} Y{(i // 50) - 40}\n" for i in range(4 * MAX_MOTIONS))
+    program = f"G21 G90 G0 X0 Y0 Z5\nG1 Z-1 F2000\n{moves}M2\n"
+    assert CHUNK_MOTIONS < 4 * MAX_MOTIONS < MAX_REPORT_MOTIONS
+    with limited.client(headers=auth()) as client:
+        report = client.post("/v1/validate", json={"program": program})
+        trajectory = client.post("/v1/trajectory", json={"program": program})
+    assert report.status_code == 200, report.text
+    assert report.json()["program"]["motions"] == 4 * MAX_MOTIONS + 2
+    whole = check_program(program, "isotropic", name="program", partial=True).report
+    assert report.json() == json.loads(whole.to_json())
+    body = problem(trajectory, 422)
+    assert "set by PKMCHECK_MAX_MOTIONS" in body["detail"], body
 
 
 def test_a_long_program_without_loops_is_within_the_lines_budget(limited: Server) -> None:

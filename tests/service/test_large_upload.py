@@ -5,8 +5,10 @@ zig-zagging inside the table). Choosing it shows its name and size, never its te
 text box that once held such a file froze the page for a minute); validating shows the
 upload's share, then ``checking… N s`` while the service works, the page answering
 clicks all the while; then the verdict and the picture. On the default service the
-same file passes the 64 MiB upload limit but not the 2,000,000-motion cap, and the
-refusal, which names ``PKMCHECK_MAX_MOTIONS``, is what the page shows.
+same file passes the 64 MiB upload limit, and its report too (it is validated in chunks
+of 250,000 motions, in bounded memory: no motion cap but PKMCHECK_MAX_REPORT_MOTIONS,
+50,000,000); its picture, which holds every motion, is over the 2,000,000-motion cap,
+and the page says there is no picture.
 
 The whole 2.5 M lines, as the shop-floor file had. Measured on the shared 2-core machine
 at a load average of 8 to 9: the upload about 1 s, the validation about 10 s, the
@@ -118,18 +120,20 @@ def test_a_large_file_is_uploaded_with_progress(
     page.screenshot(path="/tmp/wt29b-large.png", full_page=False)
 
 
-def test_the_motion_cap_refusal_is_shown(
+def test_the_report_is_not_capped_but_the_picture_is(
     server: Server, browser: Browser, big_program: Path  # noqa: F811
 ) -> None:
     page = browser.new_page()
     page.goto(f"{server.url}/")
     page.set_input_files("#program-file", str(big_program))
     page.click("#validate")
-    page.wait_for_selector("#errors:not([hidden])", timeout=60_000)
-    text = page.text_content("#errors") or ""
-    assert "PKMCHECK_MAX_MOTIONS" in text, text
-    assert page.is_hidden("#result")
-    expect(page.locator("#progress")).to_contain_text("Refused (422)")
+    page.wait_for_selector("#result:not([hidden])", timeout=90_000)
+    assert (page.text_content("#verdict") or "").startswith("Valid")
+    figures = dict(zip(page.locator("#figures dt").all_text_contents(),
+                       page.locator("#figures dd").all_text_contents(), strict=True))
+    assert figures["motions"] == str(LINES - 2)
+    expect(page.locator("#progress")).to_contain_text("Done in", timeout=90_000)
+    expect(page.locator("#picture")).to_contain_text("no picture")
     page.screenshot(path="/tmp/wt29b-refused.png")
 
 

@@ -19,7 +19,7 @@ import httpx
 import pytest
 
 from tests.service.conftest import (
-    MAX_MOTIONS,
+    MAX_REPORT_MOTIONS,
     MAX_TRAJECTORY_POINTS,
     SAMPLES,
     Server,
@@ -103,28 +103,30 @@ def test_tolerance_floor(limited: Server) -> None:
 
 
 def test_motions_limit(limited: Server) -> None:
+    """A report's bound (its program validated in chunks): PKMCHECK_MAX_REPORT_MOTIONS."""
+    bound = MAX_REPORT_MOTIONS
     with limited.client(headers=auth()) as client:
-        at = client.post("/v1/validate", json={"program": zigzag(MAX_MOTIONS)})
-        over = client.post("/v1/validate", json={"program": zigzag(MAX_MOTIONS + 1)})
+        at = client.post("/v1/validate", json={"program": zigzag(bound)})
+        over = client.post("/v1/validate", json={"program": zigzag(bound + 1)})
         # canned-cycle repeats are counted before they are made
         cycles = client.post(
             "/v1/validate",
             json={"program": "G21 G90 G0 X0 Y0 Z5\nG91 G81 X0.01 Z-1 R1 L100000 F500\nM2\n"},
         )
-    assert at.status_code == 200 and at.json()["program"]["motions"] == MAX_MOTIONS
+    assert at.status_code == 200 and at.json()["program"]["motions"] == bound
     body = problem(over, 422)
-    assert body["field"] == "program" and f"{MAX_MOTIONS:,}" in body["detail"]
+    assert body["field"] == "program" and f"{bound:,}" in body["detail"]
     # the refusal names the setting to raise and the line where the bound was crossed:
-    # the last G1 (line MAX_MOTIONS + 2), not line 1
+    # the last G1 (line bound + 2), not line 1
     assert body["errors"] == [{
-        "line": MAX_MOTIONS + 2, "column": 1,
-        "message": f"the program does not end within its bounds: more than {MAX_MOTIONS:,} "
-        f"motions by line {MAX_MOTIONS + 2} (the bound is set by PKMCHECK_MAX_MOTIONS: "
+        "line": bound + 2, "column": 1,
+        "message": f"the program does not end within its bounds: more than {bound:,} "
+        f"motions by line {bound + 2} (the bound is set by PKMCHECK_MAX_REPORT_MOTIONS: "
         "raise it for a program this long; else an endless loop?)"}]
     cycle = problem(cycles, 422)["errors"][0]
     assert (cycle["line"], cycle["column"]) == (2, 22)  # the L word
-    assert f"{MAX_MOTIONS:,} motions" in cycle["message"]
-    assert "PKMCHECK_MAX_MOTIONS" in cycle["message"]
+    assert f"{bound:,} motions" in cycle["message"]
+    assert "PKMCHECK_MAX_REPORT_MOTIONS" in cycle["message"]
 
 
 def test_trajectory_points_limit(limited: Server) -> None:
