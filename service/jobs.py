@@ -172,6 +172,7 @@ _limits: dict[str, int] = {
     "max_motions": 2_000_000,
     "max_report_motions": 50_000_000,
     "chunk_motions": 250_000,
+    "max_violations": 1_000_000,
     "max_lines": 300_000,
     "max_trajectory_points": 2_000_000,
     "validation_threads": 1,
@@ -346,6 +347,7 @@ def _bound_settings(*, streamed: bool = False) -> dict[str, str]:
     """What sets each bound of :func:`_budgets`, as the refusal names it."""
     return {
         "max_motions": "PKMCHECK_MAX_REPORT_MOTIONS" if streamed else "PKMCHECK_MAX_MOTIONS",
+        "max_violations": "PKMCHECK_MAX_VIOLATIONS",
         "max_lines": f"PKMCHECK_MAX_LINES = {_limits['max_lines']:,} lines beyond the "
         "program's own",
     }
@@ -386,8 +388,11 @@ def _check(
             picture=picture,
             partial=partial,
             chunk=_limits["chunk_motions"] if streamed else None,
+            max_violations=_limits["max_violations"],
         )
     except LimitError as exc:
+        if exc.setting == "PKMCHECK_MAX_VIOLATIONS":
+            raise
         # Say which setting holds the limit here.
         setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
         raise LimitError(

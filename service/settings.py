@@ -61,6 +61,9 @@ class Settings(BaseSettings):
     chunk_motions
         A report's program of more motions than this is interpreted twice and validated
         in chunks of about that many (the same report): what a worker holds at once.
+    max_violations
+        Most violations the report of a program validated in chunks may hold (about a
+        kilobyte each); one more gets 413.
     max_lines
         Most lines one program may execute beyond its own (every pass through a loop and
         every line of a called subroutine counted; a program without loops executes its
@@ -140,6 +143,7 @@ class Settings(BaseSettings):
     max_motions: Annotated[int, Field(ge=1)] = 2_000_000
     max_report_motions: Annotated[int, Field(ge=1)] = 50_000_000
     chunk_motions: Annotated[int, Field(ge=1)] = 250_000
+    max_violations: Annotated[int, Field(ge=1)] = 1_000_000
     max_lines: Annotated[int, Field(ge=1)] = 300_000
     max_trajectory_points: Annotated[int, Field(ge=1)] = 2_000_000
     allowed_hosts: Annotated[tuple[str, ...], NoDecode] = ()

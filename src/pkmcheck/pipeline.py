@@ -270,6 +270,7 @@ def check_program(
     bound_settings: Mapping[str, str] | None = None,
     partial: bool = False,
     chunk: int | None = None,
+    max_violations: int | None = None,
 ) -> CheckedProgram:
     """Interpret and validate a program, and produce what the request asks for.
 
@@ -338,6 +339,10 @@ def check_program(
         report; the program is interpreted twice) when nothing asks for all its motions
         at once (a trajectory, a picture); ``CheckedProgram.program`` then holds no
         motion. ``None``: never.
+    max_violations
+        Refuse a program validated in chunks whose report would hold more violations
+        (:class:`~pkmcheck.errors.LimitError` naming ``bound_settings["max_violations"]``);
+        ``None``: no bound.
 
     Raises
     ------
@@ -390,7 +395,9 @@ def check_program(
 
         program, report = validate_in_chunks(
             lambda sink: run(used[0], sink), scan, program, described,
-            initial_position_source=source_of_start, workers=workers)
+            initial_position_source=source_of_start, workers=workers,
+            max_violations=max_violations,
+            violations_setting=(bound_settings or {}).get("max_violations", "max_violations"))
         return CheckedProgram(program, report, None, None, None)
 
     from pkmcheck.validate import validate_program

@@ -12,6 +12,7 @@ from tests.service.conftest import (
     MAX_LINES,
     MAX_MOTIONS,
     MAX_REPORT_MOTIONS,
+    MAX_VIOLATIONS,
     Server,
     auth,
 )
@@ -121,3 +122,16 @@ def test_a_long_program_without_loops_is_within_the_lines_budget(limited: Server
     assert fit.status_code == 200 and fit.json()["fits"] is True, fit.text
     # 1,000 passes of 3 lines: 3,000 executed lines beyond the 5 of the text
     assert loop.status_code == 200, loop.text
+
+
+def test_a_report_of_too_many_violations_is_refused_naming_the_setting(limited: Server) -> None:
+    """Every motion off the table, in chunks: the report would hold a violation each."""
+    moves = "".join(f"G1 X{250 if i % 2 else -250} Y{(i % 80) - 40}\n"
+                    for i in range(2 * MAX_VIOLATIONS))
+    program = f"G21 G90 G0 X0 Y0 Z5\nG1 F2000\n{moves}M2\n"
+    assert 2 * MAX_VIOLATIONS > CHUNK_MOTIONS
+    with limited.client(headers=auth()) as client:
+        answer = client.post("/v1/validate", json={"program": program})
+    body = problem(answer, 413)
+    assert f"more than {MAX_VIOLATIONS:,} violations" in body["detail"], body
+    assert "PKMCHECK_MAX_VIOLATIONS" in body["detail"], body

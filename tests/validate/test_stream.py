@@ -17,6 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from pkmcheck.errors import LimitError
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.program import interpret
 from pkmcheck.kinematics.setup import preset_setup
@@ -82,6 +83,17 @@ def test_a_chunked_report_has_stretches_across_chunk_ends() -> None:
     assert not report.ok
     # events span motions of several chunks
     assert any(e.motions[1] - e.motions[0] >= 7 for e in report.events), report.events
+
+
+def test_a_report_of_too_many_violations_is_refused_naming_its_bound() -> None:
+    moves = "".join(f"G1 X{250 if i % 2 else -250} Y{i - 20}\n" for i in range(40))
+    program = f"G21 G90 G0 X0 Y0 Z5\nG1 F2000\n{moves}M2\n"
+    assert len(check_program(program, "isotropic", chunk=7).report.violations) > 5
+    with pytest.raises(LimitError) as exc:
+        check_program(program, "isotropic", chunk=7, max_violations=5,
+                      bound_settings={"max_violations": "--max-violations"})
+    assert exc.value.setting == "--max-violations" and exc.value.limit == 5
+    assert "more than 5 violations" in str(exc.value), str(exc.value)
 
 
 _MOVE = st.one_of(

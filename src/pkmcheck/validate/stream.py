@@ -34,6 +34,7 @@ import numpy as np
 
 from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Paths, curves_from_motions
+from pkmcheck.errors import LimitError
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import Extent, Notice, ProgramInfo, Report, Violation
@@ -297,16 +298,24 @@ class ChunkedValidation:
         The first pass's findings over the same program (:meth:`ScanStream.scan`).
     initial_position_source, workers
         As for :func:`~pkmcheck.validate.validate_program`.
+    max_violations, violations_setting
+        Most violations the report may hold (``None``: no bound) and what sets it: the
+        report holds every violation (one object each, about a kilobyte), so a program
+        of millions is refused (:class:`~pkmcheck.errors.LimitError` naming the setting)
+        before they fill the memory.
     """
 
     def __init__(self, machine: MachineDescription, scan: ProgramScan, *,
                  initial_position_source: str = "the machine description",
-                 workers: int = 1) -> None:
+                 workers: int = 1, max_violations: int | None = None,
+                 violations_setting: str = "max_violations") -> None:
         self.resolved = resolve(machine)
         self.st = make_setup(self.resolved)
         self.scan = scan
         self.source = initial_position_source
         self.workers = workers
+        self.max_violations = max_violations
+        self.violations_setting = violations_setting
         self.count = 0
         self.violations: list[Violation] = []
         self.capped = False
@@ -337,6 +346,16 @@ class ChunkedValidation:
             self.first = (int(motions.line[0]), motions.start[0].copy())
         self.count += len(motions)
         self.violations.extend(c.violations)
+        bound = self.max_violations
+        if bound is not None and len(self.violations) > bound:
+            raise LimitError(
+                "program",
+                f"the program has more than {bound:,} violations by line "
+                f"{self.violations[bound].line}: its report would hold them all (the bound "
+                f"is set by {self.violations_setting})",
+                limit=bound,
+                setting=self.violations_setting,
+            )
         self.capped = self.capped or c.capped
         self.extent = _merge_extent(self.extent, c.extent)
         self.length.add(c.paths.length)
@@ -447,15 +466,20 @@ def validate_in_chunks(
     *,
     initial_position_source: str = "the machine description",
     workers: int = 1,
+    max_violations: int | None = None,
+    violations_setting: str = "max_violations",
 ) -> tuple[InterpretedProgram, Report]:
     """The second pass over a program whose first pass streamed chunks to ``scan`` and
     ended with ``last`` (the motions after its last chunk): ``run(sink)`` interprets the
     program again, streaming its chunks to ``sink``, the same way. Returns the second
     pass's result (its motions dropped: they were checked chunk by chunk) and the report,
-    the one :func:`~pkmcheck.validate.validate_program` makes of the whole program."""
+    the one :func:`~pkmcheck.validate.validate_program` makes of the whole program;
+    ``max_violations``: see :class:`ChunkedValidation`."""
     scan.add(last.motions)
     checker = ChunkedValidation(machine, scan.scan(), workers=workers,
-                                initial_position_source=initial_position_source)
+                                initial_position_source=initial_position_source,
+                                max_violations=max_violations,
+                                violations_setting=violations_setting)
     again = run(checker.add)
     checker.add(again.motions)
     return replace(again, motions=Motions.empty()), checker.finish(again)
