@@ -85,6 +85,18 @@ def test_a_chunked_report_has_stretches_across_chunk_ends() -> None:
     assert any(e.motions[1] - e.motions[0] >= 7 for e in report.events), report.events
 
 
+def test_a_long_zigzag_keeps_the_rows_of_the_candidates_its_searches_may_pick() -> None:
+    """60,000 lines of 120 mm across the table in chunks of 6,000: the first-round λ
+    bounds of such lines are loose, so about 15 % of the motions are candidates of the
+    summary's λ searches, more than the 4,096 a search refines; the chunks keep the rows
+    of those it may still pick only, and the report is the whole program's."""
+    lines = "".join(f"G1 X{60.0 if i % 2 else -60.0:.1f} Y{-60.0 + (i % 12000) * 0.01:.2f}\n"
+                    for i in range(60_000))
+    program = f"G21 G90 G17\nG0 X0 Y0 Z5\nG1 Z-1 F3000\n{lines}M2\n"
+    whole, parts = _reports(program, "isotropic", 6000)
+    assert parts == whole
+
+
 def test_a_report_of_too_many_violations_is_refused_naming_its_bound() -> None:
     moves = "".join(f"G1 X{250 if i % 2 else -250} Y{i - 20}\n" for i in range(40))
     program = f"G21 G90 G0 X0 Y0 Z5\nG1 F2000\n{moves}M2\n"

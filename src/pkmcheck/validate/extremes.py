@@ -358,13 +358,26 @@ def search_candidates(
 def select_search(cand: IntArray, all_bound: FloatArray) -> tuple[IntArray, FloatArray]:
     """A search's candidates and bounds as the branch and bound takes them: NaN bounds to
     −inf (refined first), ±inf to ±the largest double, the 4096 most promising."""
-    # the values of np.nan_to_num(all_bound, nan=-np.inf), without its Python wrapper
-    # (which cost more than the search itself on a small program)
-    all_bound = np.where(np.isnan(all_bound), -np.inf, clipped(all_bound, -_BIGGEST, _BIGGEST))
-    if cand.size > 4096:
-        top = np.argpartition(all_bound, 4095)[:4096]
+    all_bound = search_keys(all_bound)
+    if cand.size > SEARCH_CAP:
+        top = np.argpartition(all_bound, SEARCH_CAP - 1)[:SEARCH_CAP]
         cand, all_bound = cand[top], all_bound[top]
     return cand, all_bound
+
+
+#: The most candidates a search of :func:`global_extremes` refines (those of the lowest
+#: keys, :func:`search_keys`).
+SEARCH_CAP = 4096
+
+
+def search_keys(all_bound: FloatArray) -> FloatArray:
+    """The keys :func:`select_search` ranks candidates by: NaN bounds to −inf, ±inf to
+    ±the largest double."""
+    # the values of np.nan_to_num(all_bound, nan=-np.inf), without its Python wrapper
+    # (which cost more than the search itself on a small program)
+    out: FloatArray = np.where(np.isnan(all_bound), -np.inf,
+                               clipped(all_bound, -_BIGGEST, _BIGGEST))
+    return out
 
 
 def lows_highs(bests: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -19,10 +19,11 @@ depends on more than one chunk is carried across them here:
   will: the best only falls) with their first-round bounds, and the search runs once at
   the end on exactly the candidates it would have had, in the same order.
 
-Memory beyond a chunk: the violations (and, for each, its motion when it is unreachable
-at an end), the candidates of the summary (motions whose bound is within reach of the
-best value: a few in a real program) and the leaf sums of the two sums (one double per
-64 to 128 motions).
+Memory beyond a chunk: the violations (and the motions of the unreachable stretches'
+ends), the summary's candidates (the id and bound, 16 bytes, of each motion whose
+first-round bound can still beat the best value, and the rows of those a search may
+still pick: at most its 4,096 lowest keys and their ties) and the leaf sums of the two
+sums (one double per 64 to 128 motions).
 """
 
 from __future__ import annotations
@@ -42,11 +43,13 @@ from pkmcheck.validate import Checked, check_chunk, make_report
 from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import (
     _SUMMARY_SEARCHES,
+    SEARCH_CAP,
     _edge_values,
     lows_highs,
     refine_extremes,
     search_bests,
     search_candidates,
+    search_keys,
     select_search,
     summary_of,
 )
@@ -391,11 +394,25 @@ class ChunkedValidation:
         ))
         self.kept.append(_Kept(local + first, _rows(motions, local), c.feeds[local]))
         needed = np.concatenate(
-            [i for lst in (self.rest_c, self.extra_c) for parts in lst for i, _ in parts]
+            [self._within_cap(j) for j in range(len(_SUMMARY_SEARCHES))]
             + [r.motion[(r.s0 > 0.0) | (r.s1 < 1.0)] for r in self.un]
         )
         self.kept = [k.keep(needed) for k in self.kept]
         self.rest_ids = [r[np.isin(r, needed)] for r in self.rest_ids]
+
+    def _within_cap(self, j: int) -> IntArray:
+        """The candidates of search ``j`` that its selection may still pick: a search
+        refines the :data:`SEARCH_CAP` lowest keys, and that many keys stored bound the
+        last picked key from above (more candidates only lower it). The others' rows are
+        not kept; their ids and bounds are (the selection sees the same array)."""
+        parts = self.rest_c[j] + self.extra_c[j]
+        ids = np.concatenate([np.zeros(0, np.int64)] + [i for i, _ in parts])
+        if ids.size <= SEARCH_CAP:
+            return ids
+        keys = search_keys(np.concatenate([b for _, b in parts]))
+        last = np.partition(keys, SEARCH_CAP - 1)[SEARCH_CAP - 1]
+        out: IntArray = ids[keys <= last]
+        return out
 
     def _summary(self) -> tuple[
         dict[str, tuple[float, float]] | None, float | None, tuple[float, float] | None,
