@@ -154,6 +154,9 @@ INLINE_MAX_LINES = 5_000
 DEFAULT_LIMITS: Mapping[str, int] = {
     "max_points": 1_000_000,
     "max_motions": 2_000_000,
+    "max_report_motions": 50_000_000,
+    "chunk_motions": 250_000,
+    "max_violations": 1_000_000,
     "max_lines": 300_000,
     "max_trajectory_points": 2_000_000,
     "validation_threads": 1,
@@ -293,22 +296,26 @@ def _line_count(program: bytes | str) -> int:
     return program.count(newline) + (0 if program.endswith(newline) else 1)
 
 
-def _budgets(ctx: JobContext, program: bytes | str, *, inline: bool = False) -> Budgets:
-    """The bounds of a job: the service's budgets (``PKMCHECK_MAX_MOTIONS``,
+def _budgets(ctx: JobContext, program: bytes | str, *, inline: bool = False,
+             streamed: bool = False) -> Budgets:
+    """The bounds of a job: the service's budgets (``PKMCHECK_MAX_MOTIONS``, or
+    ``PKMCHECK_MAX_REPORT_MOTIONS`` for a report validated in chunks (``streamed``);
     ``PKMCHECK_MAX_LINES`` beyond the program's own lines, ``PKMCHECK_MAX_TRAJECTORY_
-    POINTS``), or the smaller ones of the server process (``inline``), and the settings
-    that hold them. Every route that interprets uses them."""
-    max_motions = ctx.limits["max_motions"]
+    POINTS``, ``PKMCHECK_MAX_VIOLATIONS``), or the smaller ones of the server process
+    (``inline``), and the settings that hold them. Every route that interprets uses them."""
+    max_motions = ctx.limits["max_report_motions" if streamed else "max_motions"]
     max_lines = _line_count(program) + ctx.limits["max_lines"]
     if inline:
         max_motions = min(max_motions, INLINE_MAX_MOTIONS)
         max_lines = INLINE_MAX_LINES
     settings = {
-        "max_motions": "PKMCHECK_MAX_MOTIONS",
+        "max_motions": "PKMCHECK_MAX_REPORT_MOTIONS" if streamed else "PKMCHECK_MAX_MOTIONS",
+        "max_violations": "PKMCHECK_MAX_VIOLATIONS",
         "max_lines": f"PKMCHECK_MAX_LINES = {ctx.limits['max_lines']:,} lines beyond the "
         "program's own",
     }
-    return Budgets(max_motions, max_lines, ctx.limits["max_trajectory_points"], settings)
+    return Budgets(max_motions, max_lines, ctx.limits["max_trajectory_points"], settings,
+                   ctx.limits["max_violations"])
 
 
 def _check_request(ctx: JobContext, program: bytes | str, values: Mapping[str, Any],
@@ -316,14 +323,18 @@ def _check_request(ctx: JobContext, program: bytes | str, values: Mapping[str, A
                    report_trajectory: bool = False, trajectory: bool = False,
                    picture: str | None = None, partial: bool = False) -> CheckRequest:
     """The :class:`~pkmcheck.request.CheckRequest` of a job, within the worker's budgets
-    (``inline``: the smaller ones of the server process)."""
+    (``inline``: the smaller ones of the server process). A report without its trajectory
+    or picture, and not timed, is validated in chunks: memory does not bound its length."""
+    ini = values.get("ini")
+    streamed = not (report_trajectory or trajectory or picture or inline or ini)
     return CheckRequest(
         program=program, machine=machine, name="program", offset=values["offset"],
         initial_position=values["initial_position"], tools=_tools(values),
-        tolerance=values["tolerance"], budgets=_budgets(ctx, program, inline=inline),
+        tolerance=values["tolerance"],
+        budgets=_budgets(ctx, program, inline=inline, streamed=streamed),
         workers=1 if inline else ctx.limits["validation_threads"], partial=partial,
         report_trajectory=report_trajectory, trajectory=trajectory, picture=picture,
-        ini=values.get("ini"), ini_name="ini",
+        ini=ini, ini_name="ini", chunk=ctx.limits["chunk_motions"] if streamed else None,
     )
 
 
@@ -332,6 +343,8 @@ def _check(request: CheckRequest) -> CheckedProgram:
     try:
         return check(request)
     except LimitError as exc:
+        if exc.setting == "PKMCHECK_MAX_VIOLATIONS":
+            raise
         # Say which setting holds the limit here.
         setting = "PKMCHECK_MAX_TRAJECTORY_POINTS"
         raise LimitError(

@@ -17,6 +17,7 @@ import threading
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
+from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
 from pkmcheck.request import (
     Budgets,
     CheckRequest,
@@ -34,7 +35,7 @@ from pkmcheck.tolerance import (
 
 if TYPE_CHECKING:
     from pkmcheck.fit import Placement
-    from pkmcheck.gcode.motions import InterpretedProgram
+    from pkmcheck.gcode.motions import InterpretedProgram, Motions
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.kinematics.machine import MachineDescription
     from pkmcheck.kinematics.setup import MachineSetup
@@ -211,6 +212,8 @@ def check_program(
     partial: bool = False,
     ini: str | None = None,
     ini_name: str = "<ini>",
+    chunk: int | None = None,
+    max_violations: int | None = None,
 ) -> CheckedProgram:
     """:func:`check` of the :class:`~pkmcheck.request.CheckRequest` of these fields: kept
     for the callers written against it.
@@ -229,8 +232,10 @@ def check_program(
     max_motions, max_lines, max_trajectory_points, bound_settings
         The request's :class:`~pkmcheck.request.Budgets` (``bound_settings`` its
         ``settings``).
-    ini, ini_name
+    ini, ini_name, chunk
         As the request's attributes.
+    max_violations
+        The request's budget of the same name.
 
     Raises
     ------
@@ -242,9 +247,11 @@ def check_program(
         initial_position=initial_position, initial_position_from=initial_position_from,
         tools=tools, tolerance=tolerance, subroutine_dirs=subroutine_dirs,
         subroutine_sources=subroutine_sources,
-        budgets=Budgets(max_motions, max_lines, max_trajectory_points, bound_settings),
+        budgets=Budgets(max_motions, max_lines, max_trajectory_points, bound_settings,
+                        max_violations),
         workers=workers, partial=partial, report_trajectory=report_trajectory,
         trajectory=trajectory, export=export, picture=picture, ini=ini, ini_name=ini_name,
+        chunk=chunk,
     ))
 
 
@@ -271,16 +278,53 @@ def check(request: CheckRequest) -> CheckedProgram:
         if value is not None
     }
 
-    def run(on: MachineSetup) -> InterpretedProgram:
+    # what needs every motion at once: a trajectory, a picture, the planner's timing
+    whole = (r.report_trajectory or r.trajectory or export_fmt is not None
+             or picture_fmt is not None or r.ini is not None)
+    scan = None
+    if r.chunk is not None and not whole:
+        from pkmcheck.validate.stream import ScanStream
+
+        scan = ScanStream()
+    used: list[MachineSetup] = []
+
+    def run(on: MachineSetup, sink: Callable[[Motions], None] | None = None
+            ) -> InterpretedProgram:
         from pkmcheck.gcode.program import interpret
 
+        used.append(on)
         return interpret(r.program, on, r.tools, name=r.name,
                          subroutine_dirs=r.subroutine_dirs,
                          subroutine_sources=r.subroutine_sources,
-                         bound_settings=b.settings, partial=r.partial, **bounds)
+                         bound_settings=b.settings, partial=r.partial,
+                         max_motions=bounds.get("max_motions", DEFAULT_MAX_MOTIONS),
+                         max_lines=bounds.get("max_lines", DEFAULT_MAX_LINES),
+                         sink=sink if sink is not None else (scan.add if scan else None),
+                         chunk=r.chunk or 0)
 
     program, described = _interpret_on(r.machine, r.offset, r.initial_position,
                                        len(r.program), run)
+    source_of_start = (
+        r.initial_position_from if r.initial_position is not None
+        else "the machine description"
+    )
+    if scan is not None and scan.motions:
+        if described.dynamics is not None:
+            # a machine with dynamics is timed, which needs every motion: interpreted
+            # again in one piece (a program of more than a chunk, on such a machine)
+            scan = None
+            program = run(used[0])
+        else:
+            # more than a chunk: the second pass validates each chunk as it comes
+            from pkmcheck.validate.stream import validate_in_chunks
+
+            program, report = validate_in_chunks(
+                lambda sink: run(used[0], sink), scan, program, described,
+                initial_position_source=source_of_start, workers=r.workers,
+                max_violations=b.max_violations,
+                violations_setting=(b.settings or {}).get("max_violations",
+                                                          "max_violations"))
+            return CheckedProgram(program, report, None, None, None)
 
     from pkmcheck.validate import validate_program
 
@@ -288,10 +332,7 @@ def check(request: CheckRequest) -> CheckedProgram:
         program,
         described,
         tolerance=tolerance,
-        initial_position_source=(
-            r.initial_position_from if r.initial_position is not None
-            else "the machine description"
-        ),
+        initial_position_source=source_of_start,
         workers=r.workers,
     )
     if r.ini is not None or report.machine.dynamics is not None:

@@ -323,14 +323,18 @@ class Budgets(NamedTuple):
     max_trajectory_points
         Points of the joint trajectory, estimated before it is built (``None``: no limit).
     settings
-        What sets ``max_motions`` and ``max_lines`` for the user (an option, a
-        ``PKMCHECK_*`` variable), named by the refusal of a program beyond them.
+        What sets ``max_motions``, ``max_lines`` and ``max_violations`` for the user (an
+        option, a ``PKMCHECK_*`` variable), named by the refusal of a program beyond them.
+    max_violations
+        Violations a report validated in chunks may hold (``None``: no bound); beyond it,
+        a :class:`~pkmcheck.errors.LimitError` naming ``settings["max_violations"]``.
     """
 
     max_motions: int | None = None
     max_lines: int | None = None
     max_trajectory_points: int | None = None
     settings: Mapping[str, str] | None = None
+    max_violations: int | None = None
 
 
 class CheckRequest(NamedTuple):
@@ -362,6 +366,11 @@ class CheckRequest(NamedTuple):
         (:func:`pkmcheck.dynamics.dynamics_from_ini`) time the program
         (``report.timing``). Without it, a machine that gives ``dynamics`` is timed with
         them; otherwise the report has no ``timing``.
+    chunk
+        Validate a program of more than this many motions in chunks of about that many
+        (:mod:`pkmcheck.validate.stream`: memory bounded whatever its length, the same
+        report; the program is interpreted twice) when nothing asks for all its motions
+        at once (a trajectory, a picture, the timing); ``None``: never.
     subroutine_dirs, subroutine_sources
         Where ``o<name> call`` finds ``NAME.ngc`` when the program does not define it:
         folders, and extra files by name (searched first).
@@ -395,6 +404,7 @@ class CheckRequest(NamedTuple):
     tolerance: float = DEFAULT_TOLERANCE_MM
     ini: str | None = None
     ini_name: str = "<ini>"
+    chunk: int | None = None
     subroutine_dirs: Sequence[str] = ()
     subroutine_sources: Mapping[str, str | bytes] | None = None
     budgets: Budgets = Budgets()

@@ -39,6 +39,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
+from pkmcheck.bounds import DEFAULT_CHUNK_MOTIONS
 from pkmcheck.cli.common import (
     EXIT_OK,
     EXIT_VIOLATION,
@@ -191,6 +192,7 @@ def _run_validate(args: argparse.Namespace) -> int:
         partial=True,
         ini=ini,
         ini_name=ini_path or "<ini>",
+        chunk=args.chunk,
     )
     checked = check(request)
     if checked.exported is not None:
@@ -281,6 +283,15 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         type=_positive_int,
         metavar="N",
         help="threads for a large program's motions (default: every usable CPU)",
+    )
+    p.add_argument(
+        "--chunk",
+        type=_positive_int,
+        metavar="N",
+        default=DEFAULT_CHUNK_MOTIONS,
+        help="validate a program of more than N motions in chunks of about N, in memory "
+        f"bounded whatever its length, the same report (default {DEFAULT_CHUNK_MOTIONS:,}; "
+        "not with --trajectory or --plot, which hold every motion)",
     )
     add_input_options(p, ("nearest", "margin"))
     p.set_defaults(handler=_run_validate)
