@@ -20,9 +20,11 @@ def _context(**limits: int) -> jobs.JobContext:
 
 
 def test_two_contexts_in_one_process_keep_their_own_budgets_and_machines() -> None:
-    tight, roomy = _context(max_motions=2), _context()
-    assert tight.limits["max_motions"] == 2 and roomy.limits["max_motions"] == 2_000_000
-    with pytest.raises(GcodeError, match=r"more than 2 motions.*PKMCHECK_MAX_MOTIONS"):
+    # a report (no trajectory) is validated in chunks, under the report's motion budget
+    tight, roomy = _context(max_report_motions=2), _context()
+    assert tight.limits["max_report_motions"] == 2
+    assert roomy.limits["max_report_motions"] == 50_000_000
+    with pytest.raises(GcodeError, match=r"more than 2 motions.*PKMCHECK_MAX_REPORT_MOTIONS"):
         jobs.validate_job(tight, jobs.RawProgramInput("json", BODY))
     answer = jobs.validate_job(roomy, jobs.RawProgramInput("json", BODY))
     report = json.loads(answer.content)
