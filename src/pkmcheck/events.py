@@ -16,7 +16,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pkmcheck.report import KINDS, Event, Violation
+from pkmcheck.checks import check_of, kinds
+from pkmcheck.report import Event, Violation
 
 __all__ = ["group_events"]
 
@@ -24,11 +25,8 @@ _AXES = (None, "rho1", "rho2", "rho3")
 
 
 def _unit(kind: str) -> str:
-    if kind in ("unreachable", "joint_limit", "z_limit"):
-        return " mm"
-    if kind == "joint_speed":
-        return " mm/min"
-    return ""
+    unit = check_of(kind).unit
+    return f" {unit}" if unit else ""
 
 
 def _fmt(v: float) -> str:
@@ -36,26 +34,13 @@ def _fmt(v: float) -> str:
 
 
 def _what(kind: str, axis: str | None, worst: float, limit: float) -> str:
-    """What is wrong, in the words of the violations' messages (no value, no place)."""
-    leg = "leg 1" if axis == "rho1" else "leg 2"
-    upper = worst > limit
-    if kind == "unreachable":
-        return f"{leg} cannot reach (distance to its rail > L = {_fmt(limit)} mm)"
-    if kind == "joint_limit":
-        side = "above its upper" if upper else "below its lower"
-        return f"{axis} {side} limit {_fmt(limit)} mm"
-    if kind == "z_limit":
-        side = "above the Z travel maximum" if upper else "below the Z travel minimum"
-        return f"z {side} {_fmt(limit)} mm"
-    if kind == "lambda_min":
-        return f"lambda1 not above lambda_min = {_fmt(limit)}"
-    if kind == "lambda_max":
-        return f"lambda2 not below lambda_max = {_fmt(limit)}"
-    if kind == "parallel_singularity":
-        return f"near a parallel singularity (tau * det A / (L1 L2) < {limit})"
-    if kind == "serial_singularity":
-        return f"{leg} near a serial singularity (|cos(theta - alpha)| < {limit})"
-    return f"{axis} speed above its maximum {_fmt(limit)} mm/min"
+    """What is wrong, in the words of the violations' messages (no value, no place): the
+    check's declared event template."""
+    check = check_of(kind)
+    side = "" if check.sides is None else check.sides[1 if worst > limit else 0]
+    return check.event.format(
+        leg=1 if axis == "rho1" else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
+    )
 
 
 def group_events(violations: Sequence[Violation]) -> list[Event]:
@@ -76,7 +61,8 @@ def group_events(violations: Sequence[Violation]) -> list[Event]:
     n = len(violations)
     if n == 0:
         return []
-    kind = np.fromiter((KINDS.index(v.kind) for v in violations), np.int64, n)
+    order_of = {k: i for i, k in enumerate(kinds())}
+    kind = np.fromiter((order_of[v.kind] for v in violations), np.int64, n)
     axis = np.fromiter((_AXES.index(v.axis) for v in violations), np.int64, n)
     motion = np.fromiter((v.motion for v in violations), np.int64, n)
     line = np.fromiter((v.line for v in violations), np.int64, n)

@@ -10,10 +10,12 @@ amplification factors, singular values of ``J``) is dimensionless.
 
 from __future__ import annotations
 
-from typing import Literal, get_args
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, GetJsonSchemaHandler
+from pydantic_core import CoreSchema
 
+from pkmcheck.checks import BUILTIN, kinds
 from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
 from pkmcheck.kinematics.machine import MachineDescription
 
@@ -37,19 +39,30 @@ __all__ = [
     "lambda_text",
 ]
 
-ViolationKind = Literal[
-    "unreachable",
-    "joint_limit",
-    "lambda_min",
-    "lambda_max",
-    "parallel_singularity",
-    "serial_singularity",
-    "z_limit",
-    "joint_speed",
-]
 
-#: Every kind of check (docs/design.md, Checks), in the order the report lists them.
-KINDS: tuple[ViolationKind, ...] = get_args(ViolationKind)
+def _known_kind(kind: str) -> str:
+    """``kind`` if a check in force has it (:mod:`pkmcheck.checks`)."""
+    if kind not in kinds():
+        raise ValueError(f"unknown check {kind!r}; expected one of {', '.join(kinds())}")
+    return kind
+
+
+class _KindsSchema:
+    """The JSON schema of a kind: the kinds of the checks in force when it is asked."""
+
+    def __get_pydantic_json_schema__(
+        self, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> dict[str, Any]:
+        return {"enum": list(kinds()), "type": "string"}
+
+
+#: A check's kind: one of the checks declared in :mod:`pkmcheck.checks` (the built-in
+#: ones, :data:`KINDS`, and any added at run time).
+ViolationKind = Annotated[str, AfterValidator(_known_kind), _KindsSchema()]
+
+#: Every built-in kind of check (docs/design.md, Checks), in the order the report lists
+#: them.
+KINDS: tuple[str, ...] = tuple(c.kind for c in BUILTIN)
 
 #: What a report concludes: every motion proven valid, a violation of severity error, or
 #: nothing to check (a program without motions is never called valid: nothing was proven).

@@ -30,6 +30,7 @@ import pytest
 
 import pkmcheck.validate.enclose as enclose_module
 import pkmcheck.validate.extremes as extremes_module
+import pkmcheck.validate.worst as worst_module
 from pkmcheck.curves import Curves, Family
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
@@ -191,7 +192,7 @@ def test_the_enclosures_agree_on_the_corpus(
         calls["points"] += 1
         return both(point_values, pb, *args)
 
-    for module in (pave_module, extremes_module):
+    for module in (pave_module, extremes_module, worst_module):
         monkeypatch.setattr(module, "enclose", compared_enclose)
     monkeypatch.setattr(extremes_module, "point_values", compared_points)
     programs = _validate_corpus(name, limit)
@@ -290,7 +291,7 @@ def bit_for_bit() -> None:
         compare(enclose, pb, m, s0, s1, speeds=False)
         compare(enclose, pb, m, s0, s0, points=True)
         compare(point_values, pb, m, s0)
-    for module in (pave_module, extremes_module):
+    for module in (pave_module, extremes_module, worst_module):
         module.enclose = functools.partial(compare, enclose)  # type: ignore[attr-defined]
     extremes_module.point_values = functools.partial(compare, point_values)  # type: ignore[attr-defined]
     _validate_corpus("isotropic", 10**7)

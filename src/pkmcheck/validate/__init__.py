@@ -28,7 +28,7 @@ the mechanism: machine coordinates ``M = program + work offset``, table point
   ``ℓ`` the path length), ``ρ̇_3 = z' F / ℓ``.
 
 Each check is a set of *margins* ``g(s)`` that are ≥ 0 exactly where the
-check holds (table :data:`SUB_CHECKS`): reach ``1 − ν_i²``; serial singularity
+check holds (declared once in :mod:`pkmcheck.checks`): reach ``1 − ν_i²``; serial singularity
 ``1 − β_min² − ν_i²``; joint limits ``ρ_i − lo_i``, ``hi_i − ρ_i``; the λ margins
 above; parallel singularity ``τ δ − δ_min``; Z travel; joint speed ``1 − |ρ̇_i| / ρ̇_max,i``.
 Thresholds (our choice, documented in :data:`PARALLEL_THRESHOLD`,
@@ -210,7 +210,6 @@ from pkmcheck.validate.setup import (
     FLOOR_MM,
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
-    SUB_CHECKS,
     make_setup,
     resolve,
 )
@@ -224,7 +223,6 @@ __all__ = [
     "FLOOR_MM",
     "PARALLEL_THRESHOLD",
     "SERIAL_THRESHOLD",
-    "SUB_CHECKS",
     "effective_feeds",
     "validate_program",
 ]

@@ -18,7 +18,8 @@
  *   params   float64 (P_COUNT,): the machine's numbers and the thresholds (see P_*)
  *   flags    POINTS (1): s0 == s1, no mean-value forms; MV (2): the refinement rounds'
  *            mean-value forms of S, D, delta and the speeds
- *   out      float64 (42, n), written: g_lo (16 rows), g_hi (16), q_lo (5), q_hi (5);
+ *   out      float64 (N_OUT, n), written: g_lo (N_SUB rows), g_hi (N_SUB), q_lo (N_QTY),
+ *            q_hi (N_QTY);
  *            for point_values (7, n): the q rows and the reach rows 1 - nu_i^2 at s
  *
  * Every expression is enclose.py's, term for term and in its order of operations, so that
@@ -37,22 +38,15 @@
 #include <stdint.h>
 #include <string.h>
 
+/* the margin rows (ROW_*), N_SUB, N_QTY and the parameters (P_*), generated from the
+ * checks' declaration in pkmcheck.checks */
+#include "_checks.h"
+
 #define K 5
-#define N_SUB 16
-#define N_QTY 5
 #define N_OUT (2 * N_SUB + 2 * N_QTY)
 
 #define FLAG_POINTS 1
 #define FLAG_MV 2
-
-/* params */
-enum {
-    P_SERIAL, P_MODE0, P_MODE1, P_LEN0, P_LEN1,
-    P_LIM0_LO, P_LIM0_HI, P_LIM1_LO, P_LIM1_HI, P_LIMZ_LO, P_LIMZ_HI,
-    P_VMAX0, P_VMAX1, P_VMAX2, P_S12, P_C12, P_TAU, P_LAM_MIN, P_LAM_MAX,
-    P_SER, P_PARALLEL, P_QCLIP, P_MV_REACH, P_PI, P_TWO_PI,
-    P_COUNT
-};
 
 /* numpy's minimum and maximum on x86: NaN if either is NaN, else the second of two equal
  * values (np.minimum(-0.0, 0.0) is 0.0), so that even the sign of a zero is numpy's */
@@ -338,10 +332,10 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
     for (int i = 0; i < 2; i++) {
         double nl = rg.lo[i], nh = rg.hi[i], sigma = modes[i];
         Iv a2 = nu_sq[i];
-        G_LO(i) = 1.0 - a2.hi;
-        G_HI(i) = 1.0 - a2.lo;
-        G_LO(2 + i) = pr[P_SER] - a2.hi;
-        G_HI(2 + i) = pr[P_SER] - a2.lo;
+        G_LO(ROW_REACH(i)) = 1.0 - a2.hi;
+        G_HI(ROW_REACH(i)) = 1.0 - a2.lo;
+        G_LO(ROW_SERIAL(i)) = pr[P_SER] - a2.hi;
+        G_HI(ROW_SERIAL(i)) = pr[P_SER] - a2.lo;
         double ql, qh;
         if (sigma > 0) {
             ql = q_of_nu(nl, sigma, qclip);
@@ -397,15 +391,15 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
                 r_hi = np_max(hi_a, r_hi);
             }
         }
-        G_LO(4 + 2 * i) = r_lo - lim_lo[i];
-        G_HI(4 + 2 * i) = r_hi - lim_lo[i];
-        G_LO(5 + 2 * i) = lim_hi[i] - r_hi;
-        G_HI(5 + 2 * i) = lim_hi[i] - r_lo;
+        G_LO(ROW_RHO_LO(i)) = r_lo - lim_lo[i];
+        G_HI(ROW_RHO_LO(i)) = r_hi - lim_lo[i];
+        G_LO(ROW_RHO_HI(i)) = lim_hi[i] - r_hi;
+        G_HI(ROW_RHO_HI(i)) = lim_hi[i] - r_lo;
         Q_LO(i) = r_lo;
         Q_HI(i) = r_hi;
         /* joint speed */
         if (!speeds) {
-            G_LO(13 + i) = G_HI(13 + i) = NAN;
+            G_LO(ROW_SPEED(i)) = G_HI(ROW_SPEED(i)) = NAN;
             continue;
         }
         double k_lo, k_hi;
@@ -431,24 +425,24 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
             }
         }
         Iv ab = abs_range(k_lo, k_hi);
-        G_LO(13 + i) = 1.0 - ab.hi * f / vmax[i];
-        G_HI(13 + i) = 1.0 - ab.lo * f / vmax[i];
+        G_LO(ROW_SPEED(i)) = 1.0 - ab.hi * f / vmax[i];
+        G_HI(ROW_SPEED(i)) = 1.0 - ab.lo * f / vmax[i];
     }
     /* _z */
     {
         double z_lo = rg.lo[4], z_hi = rg.hi[4];
-        G_LO(11) = z_lo - lim_lo[2];
-        G_HI(11) = z_hi - lim_lo[2];
-        G_LO(12) = lim_hi[2] - z_hi;
-        G_HI(12) = lim_hi[2] - z_lo;
+        G_LO(ROW_Z_LO) = z_lo - lim_lo[2];
+        G_HI(ROW_Z_LO) = z_hi - lim_lo[2];
+        G_LO(ROW_Z_HI) = lim_hi[2] - z_hi;
+        G_HI(ROW_Z_HI) = lim_hi[2] - z_lo;
         Q_LO(2) = z_lo;
         Q_HI(2) = z_hi;
         if (!speeds) {
-            G_LO(15) = G_HI(15) = NAN;
+            G_LO(ROW_SPEED(2)) = G_HI(ROW_SPEED(2)) = NAN;
         } else {
             Iv ab = abs_range(rg.d_lo[4], rg.d_hi[4]);
-            G_LO(15) = 1.0 - ab.hi * f / vmax[2];
-            G_HI(15) = 1.0 - ab.lo * f / vmax[2];
+            G_LO(ROW_SPEED(2)) = 1.0 - ab.hi * f / vmax[2];
+            G_HI(ROW_SPEED(2)) = 1.0 - ab.lo * f / vmax[2];
         }
     }
     /* _sigmas */
@@ -480,7 +474,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
     /* _parallel */
     Iv td;
     if (serial) {
-        G_LO(10) = G_HI(10) = 1.0 - pr[P_PARALLEL];
+        G_LO(ROW_PARALLEL) = G_HI(ROW_PARALLEL) = 1.0 - pr[P_PARALLEL];
         td.lo = td.hi = 1.0;
     } else {
         double bb_lo = sqrt(beta_sq[0].lo * beta_sq[1].lo), bb_hi = sqrt(beta_sq[0].hi * beta_sq[1].hi);
@@ -527,8 +521,8 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
                 td.hi = np_min(td.hi, tau * delta_m + h * dmax);
             }
         }
-        G_LO(10) = td.lo - pr[P_PARALLEL];
-        G_HI(10) = td.hi - pr[P_PARALLEL];
+        G_LO(ROW_PARALLEL) = td.lo - pr[P_PARALLEL];
+        G_HI(ROW_PARALLEL) = td.hi - pr[P_PARALLEL];
     }
     /* _sigmas_bounded */
     if (!serial) {
@@ -544,10 +538,10 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         sig[3] = fmin(sig[3], sm_hi);
     }
     double lam_min = pr[P_LAM_MIN], lam_max = pr[P_LAM_MAX];
-    G_LO(8) = 1.0 - (lam_min * lam_min) * sig[1];
-    G_HI(8) = 1.0 - (lam_min * lam_min) * sig[0];
-    G_LO(9) = (lam_max * lam_max) * sig[2] - 1.0;
-    G_HI(9) = (lam_max * lam_max) * sig[3] - 1.0;
+    G_LO(ROW_LAMBDA_MIN) = 1.0 - (lam_min * lam_min) * sig[1];
+    G_HI(ROW_LAMBDA_MIN) = 1.0 - (lam_min * lam_min) * sig[0];
+    G_LO(ROW_LAMBDA_MAX) = (lam_max * lam_max) * sig[2] - 1.0;
+    G_HI(ROW_LAMBDA_MAX) = (lam_max * lam_max) * sig[3] - 1.0;
     Q_LO(3) = 1.0 / sqrt(sig[1]);
     Q_HI(3) = 1.0 / sqrt(sig[0]);
     Q_LO(4) = 1.0 / sqrt(sig[3]);

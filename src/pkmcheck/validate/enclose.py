@@ -23,10 +23,25 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, clipped, indices
-from pkmcheck.curves import TWO_PI, Curves, Family, Ranges, family_ranges, mul_range
-from pkmcheck.validate.setup import (
+from pkmcheck.curves import Curves, Family, Ranges, family_ranges, mul_range
+from pkmcheck.validate.layout import (
+    LAMBDA_MAX,
+    LAMBDA_MIN,
+    MV_REACH,
     N_QTY,
     N_SUB,
+    PARALLEL,
+    REACH,
+    RHO_HI,
+    RHO_LO,
+    SERIAL,
+    SPEED,
+    Z_HI,
+    Z_LO,
+    layout,
+    setup_params,
+)
+from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     Q_CLIP,
     SERIAL_THRESHOLD,
@@ -85,31 +100,6 @@ def q_of_nu(nu: FloatArray, sigma: float) -> FloatArray:
     """
     q = nu / (sigma * np.sqrt(np.maximum(1.0 - nu * nu, 1e-300)))
     return clipped(q, -Q_CLIP, Q_CLIP, out=q)
-
-
-def setup_params(st: Setup) -> FloatArray:
-    """The machine's numbers and the thresholds, ``(25,)``, in the order of
-    ``_enclose.c``'s ``P_*`` (the compiled functions' ``params``)."""
-    return np.array(
-        [
-            float(st.serial),
-            *st.modes,
-            *st.lengths,
-            *st.limits.ravel(),
-            *st.vmax,
-            st.s12,
-            st.c12,
-            st.tau,
-            *st.lam_bounds,
-            1.0 - SERIAL_THRESHOLD**2,
-            PARALLEL_THRESHOLD,
-            Q_CLIP,
-            _MV_REACH,
-            np.pi,
-            TWO_PI,
-        ],
-        dtype=np.float64,
-    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -241,11 +231,6 @@ def d_range(
     )
 
 
-#: Mean-value forms are used where ``1 − ν_i² ≥`` this on the whole piece (see
-#: :attr:`_Pieces.mv_ok`).
-_MV_REACH = 1e-12
-
-
 @dataclass(frozen=True, eq=False)
 class _Pieces:
     """The pieces one call of :func:`enclose` examines, and what every section shares."""
@@ -257,7 +242,7 @@ class _Pieces:
     rg: Ranges
     arc: IntArray  # pieces on arcs
     points: bool
-    #: ``(n,)``: both legs stay at least :data:`_MV_REACH` inside their reach
+    #: ``(n,)``: both legs stay at least :data:`MV_REACH` inside their reach
     #: (``1 − ν_i² ≥ 1e-12``) on the piece, so the mean-value forms' derivative bounds
     #: (∝ ``(1 − ν²)^−3/2``) are finite and true, and the midpoint is a point of the
     #: mechanism. Elsewhere only the natural forms are used.
@@ -331,15 +316,41 @@ def enclose(
     skips the mean-value forms of ``S``, ``D`` and ``δ`` for speed: they only sharpen
     enclosures, which matters on the small pieces of later rounds. ``speeds=False`` (the
     summary's searches, which need the quantities and the reach only) leaves the joint
-    and Z speed margins (rows 13 to 15) NaN.
+    and Z speed margins (rows :data:`~pkmcheck.validate.layout.SPEED`) NaN.
 
     Returns
     -------
-    g_lo, g_hi : (len(SUB_CHECKS), n)
-        Margin enclosures (≥ 0 is valid), rows as :data:`SUB_CHECKS`.
+    g_lo, g_hi : (layout().n_sub, n)
+        Margin enclosures (≥ 0 is valid), rows as :mod:`pkmcheck.checks` numbers them:
+        the built-in checks' (the C kernel's), then those of checks added at run time
+        (their ``bound``, numpy only).
     q_lo, q_hi : (5, n)
         Enclosures of ρ_1, ρ_2, ρ_3 (mm), λ_1, λ_2.
     """
+    g_lo, g_hi, q_lo, q_hi = _builtin(pb, m, s0, s1, points, first, speeds)
+    extra = layout().extra
+    if not extra:
+        return g_lo, g_hi, q_lo, q_hi
+    lo, hi = [g_lo], [g_hi]
+    for check in extra:
+        assert check.bound is not None  # checks.registered refuses a check without one
+        b_lo, b_hi = check.bound(pb, m, s0, s1)
+        lo.append(np.asarray(b_lo, dtype=np.float64).reshape(len(check.margins), -1))
+        hi.append(np.asarray(b_hi, dtype=np.float64).reshape(len(check.margins), -1))
+    return np.concatenate(lo), np.concatenate(hi), q_lo, q_hi
+
+
+def _builtin(
+    pb: Problem,
+    m: IntArray | None,
+    s0: FloatArray,
+    s1: FloatArray,
+    points: bool,
+    first: bool,
+    speeds: bool,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`enclose` of the built-in checks' rows: compiled where the C kernel is and
+    the problem has no spline, else the numpy functions below."""
     n = s0.shape[0]
     mv = m is not None and not pb.st.serial and n > 0 and not points and not first
     if _compiled is not None and not pb.any_spline:
@@ -371,7 +382,7 @@ def enclose(
         mid, mid_der = pb.fam.values(pb.curves, m, 0.5 * (s0 + s1))  # type: ignore[arg-type]
     fol = _feed_over_len(pb, m, s0, s1) if speeds else None
     fol_lo = _spline_feed_lower(pb, m, s0, s1, fol) if fol is not None else None
-    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= _MV_REACH, mid, fol_lo)
+    pc = _Pieces(pb, m, s0, s1, rg, arc, points, inner >= MV_REACH, mid, fol_lo)
     g_lo = np.empty((N_SUB, n))
     g_hi = np.empty((N_SUB, n))
     q_lo = np.empty((N_QTY, n))
@@ -386,8 +397,10 @@ def enclose(
     lam_min, lam_max = pb.st.lam_bounds
     # λ_1 = 1/σ_max > λ_min ⟺ 1 − λ_min² σ_max² > 0;  λ_2 = 1/σ_min < λ_max ⟺
     # λ_max² σ_min² − 1 > 0. Both are O(1) near the bound whatever the bounds are.
-    g_lo[8], g_hi[8] = 1.0 - (lam_min * lam_min) * big_hi, 1.0 - (lam_min * lam_min) * big_lo
-    g_lo[9], g_hi[9] = (lam_max * lam_max) * small_lo - 1.0, (lam_max * lam_max) * small_hi - 1.0
+    g_lo[LAMBDA_MIN] = 1.0 - (lam_min * lam_min) * big_hi
+    g_hi[LAMBDA_MIN] = 1.0 - (lam_min * lam_min) * big_lo
+    g_lo[LAMBDA_MAX] = (lam_max * lam_max) * small_lo - 1.0
+    g_hi[LAMBDA_MAX] = (lam_max * lam_max) * small_hi - 1.0
     with np.errstate(divide="ignore"):
         q_lo[3], q_hi[3] = 1.0 / np.sqrt(big_hi), 1.0 / np.sqrt(big_lo)
         q_lo[4], q_hi[4] = 1.0 / np.sqrt(small_hi), 1.0 / np.sqrt(small_lo)
@@ -462,9 +475,9 @@ def _leg(
     sigma = float(st.modes[i])
     # -- reach and serial singularity: functions of ν² only (exact range) --------
     a2l, a2h = pc.nu_sq[i]
-    g_lo[i], g_hi[i] = 1.0 - a2h, 1.0 - a2l
+    g_lo[REACH[i]], g_hi[REACH[i]] = 1.0 - a2h, 1.0 - a2l
     ser = 1.0 - SERIAL_THRESHOLD**2
-    g_lo[2 + i], g_hi[2 + i] = ser - a2h, ser - a2l
+    g_lo[SERIAL[i]], g_hi[SERIAL[i]] = ser - a2h, ser - a2l
     # -- q box: q is monotone in ν ------------------------------------------------
     if sigma > 0:
         ql, qh = q_of_nu(nl, sigma), q_of_nu(nh, sigma)
@@ -472,12 +485,12 @@ def _leg(
         ql, qh = q_of_nu(nh, sigma), q_of_nu(nl, sigma)
     # -- joint ρ_i ----------------------------------------------------------------
     r_lo, r_hi = _rho_range(pc, i, a2l, a2h, ql, qh)
-    g_lo[4 + 2 * i], g_hi[4 + 2 * i] = r_lo - lim[i, 0], r_hi - lim[i, 0]
-    g_lo[5 + 2 * i], g_hi[5 + 2 * i] = lim[i, 1] - r_hi, lim[i, 1] - r_lo
+    g_lo[RHO_LO[i]], g_hi[RHO_LO[i]] = r_lo - lim[i, 0], r_hi - lim[i, 0]
+    g_lo[RHO_HI[i]], g_hi[RHO_HI[i]] = lim[i, 1] - r_hi, lim[i, 1] - r_lo
     q_lo[i], q_hi[i] = r_lo, r_hi
     # -- joint speed: ρ̇_i / F = (t_i' + q_i n_i') / ℓ --------------------------------
     if fol is None:
-        g_lo[13 + i] = g_hi[13 + i] = np.nan
+        g_lo[SPEED[i]] = g_hi[SPEED[i]] = np.nan
         return ql, qh
     if st.serial:
         k_lo, k_hi = rg.d_lo[2 + i], rg.d_hi[2 + i]
@@ -496,8 +509,8 @@ def _leg(
         # G5 without I J P Q at rest at its ends)
         top = np.maximum(ql * ql, qh * qh) if not st.serial else 0.0
         fast = np.fmin(fast, np.sqrt(1.0 + top) * pc.feeds)
-    g_lo[13 + i] = 1.0 - fast / st.vmax[i]
-    g_hi[13 + i] = 1.0 - a_lo * (fol if pc.fol_lo is None else pc.fol_lo) / st.vmax[i]
+    g_lo[SPEED[i]] = 1.0 - fast / st.vmax[i]
+    g_hi[SPEED[i]] = 1.0 - a_lo * (fol if pc.fol_lo is None else pc.fol_lo) / st.vmax[i]
     return ql, qh
 
 
@@ -618,16 +631,16 @@ def _z(
     st, rg = pc.pb.st, pc.rg
     lim = st.limits
     z_lo, z_hi = rg.lo[4], rg.hi[4]
-    g_lo[11], g_hi[11] = z_lo - lim[2, 0], z_hi - lim[2, 0]
-    g_lo[12], g_hi[12] = lim[2, 1] - z_hi, lim[2, 1] - z_lo
+    g_lo[Z_LO], g_hi[Z_LO] = z_lo - lim[2, 0], z_hi - lim[2, 0]
+    g_lo[Z_HI], g_hi[Z_HI] = lim[2, 1] - z_hi, lim[2, 1] - z_lo
     q_lo[2], q_hi[2] = z_lo, z_hi
     if fol is None:
-        g_lo[15] = g_hi[15] = np.nan
+        g_lo[SPEED[2]] = g_hi[SPEED[2]] = np.nan
         return
     a_lo, a_hi = abs_range(rg.d_lo[4], rg.d_hi[4])
     fast = a_hi * fol if pc.fol_lo is None else np.fmin(a_hi * fol, pc.feeds)  # |ż| ≤ F
-    g_lo[15] = 1.0 - fast / st.vmax[2]
-    g_hi[15] = 1.0 - a_lo * (fol if pc.fol_lo is None else pc.fol_lo) / st.vmax[2]
+    g_lo[SPEED[2]] = 1.0 - fast / st.vmax[2]
+    g_hi[SPEED[2]] = 1.0 - a_lo * (fol if pc.fol_lo is None else pc.fol_lo) / st.vmax[2]
 
 
 _Sig = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
@@ -715,11 +728,11 @@ def _parallel(
     g_lo: FloatArray,
     g_hi: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """The parallel-singularity margin ``τ δ − δ_min`` (row 10); returns the range of
+    """The parallel-singularity margin ``τ δ − δ_min`` (row :data:`PARALLEL`); returns the range of
     ``τ δ``."""
     st, rg = pc.pb.st, pc.rg
     if st.serial:
-        g_lo[10] = g_hi[10] = 1.0 - PARALLEL_THRESHOLD
+        g_lo[PARALLEL] = g_hi[PARALLEL] = 1.0 - PARALLEL_THRESHOLD
         one = np.ones(pc.s0.shape[0])
         return one, one
     # τ δ = τ σ_1 σ_2 |β_1| |β_2| D,  |β_i| = √(1 − ν_i²)
@@ -745,7 +758,7 @@ def _parallel(
         ok = pc.mv_ok
         td_lo = np.where(ok, np.maximum(td_lo, st.tau * dm - h * dmax), td_lo)
         td_hi = np.where(ok, np.minimum(td_hi, st.tau * dm + h * dmax), td_hi)
-    g_lo[10], g_hi[10] = td_lo - PARALLEL_THRESHOLD, td_hi - PARALLEL_THRESHOLD
+    g_lo[PARALLEL], g_hi[PARALLEL] = td_lo - PARALLEL_THRESHOLD, td_hi - PARALLEL_THRESHOLD
     return td_lo, td_hi
 
 

@@ -21,13 +21,12 @@ from pkmcheck.validate.enclose import (
     point_lambdas,
     q_of_nu,
     rho_of,
-    setup_params,
     sigma_bounds,
     sq_range,
 )
+from pkmcheck.validate.layout import N_QTY, layout, setup_params
 from pkmcheck.validate.setup import (
     DECISION_EPS,
-    N_QTY,
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
     Setup,
@@ -75,7 +74,7 @@ def _box_margins(
     """Position checks over boxes of ``(ν_1, ν_2, t_1, t_2)`` (rows of the ``(2, n)`` args).
 
     Returns whether every position margin (reach, serial and parallel singularity, joint
-    limits, λ bounds: rows 0-10 of :data:`SUB_CHECKS`) is proven ``≥ −ε`` over the box,
+    limits, λ bounds: every built-in row but Z and the speeds) is proven ``≥ −ε`` over the box,
     the bound ``max |q_i|`` ``(2, n)``, and bounds ``λ_1 ≥ lam1_lo``, ``λ_2 ≤ lam2_hi``.
     The enclosures are those of :func:`enclose` without the path-dependent forms: exact
     ranges of ``ν²``, monotonicity of ``q`` in ``ν``, the natural extension of ``ρ`` and
@@ -160,10 +159,11 @@ def fast_pass(
     points); the joint speeds obey ``|ρ̇_i| / F · ℓ = |t_i' + q_i n_i'| ≤ |t_i'| +
     max|q_i| L_i |ν_i'|`` with ``max|q_i|`` over the block. A motion passing all of this is
     proven valid for every check; every other motion (arcs, long or marginal lines) goes
-    to the full refinement of :func:`pave`. With a ``pool`` (of threads), blocks of
-    motions run on it. Each block runs compiled (``_enclose.c``'s ``fast_block``, the
-    expressions of :func:`_fast_block` in their order, without the GIL) where it was
-    built, else in numpy.
+    to the full refinement of :func:`pave`; so does every motion while a check added at
+    run time is in force (the pass knows the built-in checks only). With a ``pool`` (of
+    threads), blocks of motions run on it. Each block runs compiled (``_enclose.c``'s
+    ``fast_block``, the expressions of :func:`_fast_block` in their order, without the
+    GIL) where it was built, else in numpy.
     """
     n = len(paths)
     motions = paths.motions
@@ -176,7 +176,7 @@ def fast_pass(
         seen_lo,
         seen_hi,
     )
-    if n == 0:
+    if n == 0 or layout().extra:
         return none
     w, w0 = functionals(st)
     start, end = motions.start, motions.end

@@ -11,16 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
-from pkmcheck.report import KINDS
+from pkmcheck.checks import kinds
 from pkmcheck.validate.enclose import Problem, enclose
-from pkmcheck.validate.setup import (
-    DECISION_EPS,
-    FLOOR_MM,
-    KIND_OF_SUB,
-    N_KINDS,
-    N_QTY,
-    N_SUB,
-)
+from pkmcheck.validate.layout import N_QTY, REACH, Layout, layout
+from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM
 
 #: Pieces longer than this (mm of path) are split in eight, shorter ones in two.
 _LONG_PIECE_MM = 16.0
@@ -29,17 +23,12 @@ _LONG_PIECE_MM = 16.0
 _MAX_PIECES = 4_000_000
 _MAX_ROUNDS = 64
 
-#: SUB_CHECKS columns are grouped by kind: first column of each group, and the KINDS index
-#: of each group.
-_GROUP_STARTS = indices(np.r_[True, KIND_OF_SUB[1:] != KIND_OF_SUB[:-1]])
-_GROUP_KIND = KIND_OF_SUB[_GROUP_STARTS]
-
-
-def _by_kind(sub: BoolArray, out: BoolArray) -> None:
-    """Any-of over the margin rows of each kind: ``(SUB, n)`` → ``out (KINDS, n)``."""
-    ends = [*_GROUP_STARTS[1:].tolist(), N_SUB]
-    for g, (a, b) in enumerate(zip(_GROUP_STARTS.tolist(), ends, strict=True)):
-        row = out[int(_GROUP_KIND[g])]
+def _by_kind(lay: Layout, sub: BoolArray, out: BoolArray) -> None:
+    """Any-of over the margin rows of each kind: ``(SUB, n)`` → ``out (KINDS, n)`` (the
+    rows of a kind are consecutive, :mod:`pkmcheck.checks`)."""
+    ends = [*lay.group_starts[1:].tolist(), lay.n_sub]
+    for g, (a, b) in enumerate(zip(lay.group_starts.tolist(), ends, strict=True)):
+        row = out[int(lay.group_kind[g])]
         np.copyto(row, sub[a])
         for r in range(a + 1, b):
             np.logical_or(row, sub[r], out=row)
@@ -61,15 +50,11 @@ class Records:
 _BLOCK = 32768
 
 
-UNREACHABLE = KINDS.index("unreachable")
-#: Kinds reported inside an unreachable stretch: reach itself, and Z travel (no legs).
-LEGLESS = np.array([k in ("unreachable", "z_limit") for k in KINDS])
+UNREACHABLE = kinds().index("unreachable")
 #: Both legs within this of their reach limits (``1 − ν_i²``, i.e. within ~2e-4 mm of
 #: ``|n_i| = L_i``): where β_1², β_2² and δ² are all this small together their box
 #: enclosures cannot decide λ_2 (see the package docstring).
 _TOUCH = 1e-6
-#: The kinds that need the mechanism (both legs within reach).
-_LEG_KINDS = indices(~LEGLESS)
 
 
 def _classify(
@@ -92,9 +77,10 @@ def _classify(
     :data:`_BLOCK` pieces. Returns ``(KINDS, n)``, ``(n,)`` booleans and ``(5, n)`` quantity bounds.
     """
     n = s0.size
+    lay = layout()
     touch = np.empty(n, dtype=bool)
-    not_valid = np.empty((N_KINDS, n), dtype=bool)
-    invalid = np.empty((N_KINDS, n), dtype=bool)
+    not_valid = np.empty((lay.n_kinds, n), dtype=bool)
+    invalid = np.empty((lay.n_kinds, n), dtype=bool)
     q_lo = np.empty((N_QTY, n))
     q_hi = np.empty((N_QTY, n))
     for a in range(0, n, _BLOCK):
@@ -103,15 +89,16 @@ def _classify(
         g_lo, g_hi, ql, qh = enclose(pb, mb, s0[a:b], s1[a:b], first=m is None)
         # a kind is valid iff all its margins are; violating as soon as one margin is
         nv, inv = not_valid[:, a:b], invalid[:, a:b]
-        _by_kind(g_lo < -DECISION_EPS, nv)
-        _by_kind(g_hi < -DECISION_EPS, inv)
-        gone = np.minimum(g_hi[0], g_hi[1]) < -DECISION_EPS
-        open_ = (np.minimum(g_lo[0], g_lo[1]) < -DECISION_EPS) & ~gone
-        touch[a:b] = np.maximum(g_lo[0], g_lo[1]) <= _TOUCH
+        _by_kind(lay, g_lo < -DECISION_EPS, nv)
+        _by_kind(lay, g_hi < -DECISION_EPS, inv)
+        r1, r2 = REACH
+        gone = np.minimum(g_hi[r1], g_hi[r2]) < -DECISION_EPS
+        open_ = (np.minimum(g_lo[r1], g_lo[r2]) < -DECISION_EPS) & ~gone
+        touch[a:b] = np.maximum(g_lo[r1], g_lo[r2]) <= _TOUCH
         if reach_open is not None:
             open_ &= reach_open[a:b]
         if gone.any() or open_.any():
-            for k in _LEG_KINDS:
+            for k in lay.leg_kinds.tolist():
                 nv[k] = (nv[k] | open_) & ~gone
                 inv[k] &= ~(gone | open_)
         q_lo[:, a:b], q_hi[:, a:b] = ql, qh
@@ -178,7 +165,8 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
     m: IntArray | None = None  # first round: every motion as one piece, no gathering
     s0 = np.zeros(n)
     s1 = np.ones(n)
-    pending = np.ones((N_KINDS, n), dtype=bool)
+    legless = layout().legless
+    pending = np.ones((legless.size, n), dtype=bool)
     out: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
     first_q: tuple[FloatArray, FloatArray] = (np.zeros((N_QTY, 0)), np.zeros((N_QTY, 0)))
     capped = False
@@ -204,7 +192,7 @@ def pave(pb: Problem) -> tuple[Records, tuple[FloatArray, FloatArray], bool]:
         # mechanism on a piece touching both legs' reach limits: there λ_2 and δ may be
         # undecidable at any width (β_1², β_2² and δ² vanish together), and such a piece
         # lies within FLOOR_MM of the limit (see the package docstring).
-        keep = at_floor[None, :] & ~(touch[None, :] & ~LEGLESS[:, None])
+        keep = at_floor[None, :] & ~(touch[None, :] & ~legless[:, None])
         record = invalid | (mixed & keep)
         kinds, rows = np.nonzero(record)
         if rows.size:
@@ -271,6 +259,7 @@ def trim_to_reach(rec: Records) -> Records:
     a stretch split by one becomes two, one wholly inside is dropped. Nothing outside the
     reported unreachable stretches is removed, so the no-miss argument is unchanged.
     """
+    legless = layout().legless
     un = unreachable_of(rec)
     if un.motion.size == 0:
         return rec
@@ -284,7 +273,7 @@ def trim_to_reach(rec: Records) -> Records:
     for kd, mo, a, b in zip(
         rec.kind.tolist(), rec.motion.tolist(), rec.s0.tolist(), rec.s1.tolist(), strict=True
     ):
-        cuts = by_motion.get(mo) if not LEGLESS[kd] else None
+        cuts = by_motion.get(mo) if not legless[kd] else None
         parts = [(a, b)]
         if cuts:
             parts = []

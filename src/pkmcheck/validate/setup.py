@@ -2,8 +2,8 @@
 
 :class:`Setup` holds a resolved machine's rails, modes, limits and bounds as arrays;
 :func:`functionals` writes ``ν_1, ν_2, t_1, t_2, z`` as affine functions of the machine
-point; :data:`SUB_CHECKS` lists the margins (≥ 0 where a check holds) in the column order
-every enclosure uses.
+point. The margins (≥ 0 where a check holds) and their rows are declared in
+:mod:`pkmcheck.checks`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import numpy as np
 from pkmcheck.arrays import FloatArray
 from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.report import KINDS, ViolationKind
 
 #: Decision band ε (mm for lengths, dimensionless for normalized margins): a margin whose
 #: enclosure lower bound is ≥ −ε is accepted. It covers the a-priori rounding error
@@ -36,40 +35,6 @@ SERIAL_THRESHOLD = 0.01
 Q_CLIP = 1e50
 
 
-@dataclass(frozen=True, slots=True)
-class SubCheck:
-    """One margin of one check: ``kind``, the joint concerned, and what the margin bounds."""
-
-    kind: ViolationKind
-    axis: str | None
-    what: str
-
-
-#: Columns of the margin arrays, in order. Several columns may make one kind; a kind is
-#: violated where any of its margins is negative.
-SUB_CHECKS: tuple[SubCheck, ...] = (
-    SubCheck("unreachable", "rho1", "leg 1 reach |n1| <= L1"),
-    SubCheck("unreachable", "rho2", "leg 2 reach |n2| <= L2"),
-    SubCheck("serial_singularity", "rho1", "leg 1 |cos(theta1 - alpha1)| >= beta_min"),
-    SubCheck("serial_singularity", "rho2", "leg 2 |cos(theta2 - alpha2)| >= beta_min"),
-    SubCheck("joint_limit", "rho1", "rho1 >= low"),
-    SubCheck("joint_limit", "rho1", "rho1 <= high"),
-    SubCheck("joint_limit", "rho2", "rho2 >= low"),
-    SubCheck("joint_limit", "rho2", "rho2 <= high"),
-    SubCheck("lambda_min", None, "1 - lambda_min^2 sigma_max(J^-1)^2 >= 0"),
-    SubCheck("lambda_max", None, "lambda_max^2 sigma_min(J^-1)^2 - 1 >= 0"),
-    SubCheck("parallel_singularity", None, "tau * det A / (L1 L2) >= delta_min"),
-    SubCheck("z_limit", "rho3", "z >= z_min"),
-    SubCheck("z_limit", "rho3", "z <= z_max"),
-    SubCheck("joint_speed", "rho1", "|rho1'| <= max"),
-    SubCheck("joint_speed", "rho2", "|rho2'| <= max"),
-    SubCheck("joint_speed", "rho3", "|rho3'| <= max"),
-)
-N_SUB = len(SUB_CHECKS)
-KIND_OF_SUB = np.array([KINDS.index(c.kind) for c in SUB_CHECKS], dtype=np.int64)
-N_KINDS = len(KINDS)
-#: Columns of the quantity enclosures used for the summary: ρ_1, ρ_2, ρ_3, λ_1, λ_2.
-N_QTY = 5
 # --- the machine, as the numbers the checks need -----------------------------------------
 
 

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+from string import Formatter
+from typing import Any
+
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices, stored_rows
@@ -9,22 +13,15 @@ from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
-from pkmcheck.report import KINDS, Extent, Violation
+from pkmcheck.report import Extent, Violation
 from pkmcheck.validate.enclose import Problem, point_quantities
-from pkmcheck.validate.extremes import worst_points
+from pkmcheck.validate.layout import Layout, layout
 from pkmcheck.validate.pave import Records
-from pkmcheck.validate.setup import (
-    PARALLEL_THRESHOLD,
-    SERIAL_THRESHOLD,
-    SUB_CHECKS,
-)
+from pkmcheck.validate.worst import worst_points
 
 
 def fmt(v: float) -> str:
     return f"{v:.6g}" if abs(v) < 1e-3 or abs(v) >= 1e6 else f"{v:.4f}"
-
-
-_UNITS = {"unreachable": "mm", "joint_limit": "mm", "z_limit": "mm", "joint_speed": "mm/min"}
 
 
 def _check_finite_rows(
@@ -48,6 +45,8 @@ def report_violations(
     motions ``index`` of ``motions`` (``feeds`` is per motion of ``pb``)."""
     if rec.kind.size == 0:
         return []
+    lay = layout()
+    names_of = [c.kind for c in lay.checks]
     s_w, sub, g_w = worst_points(pb, rec)
     q = point_quantities(pb, rec.motion, s_w)
     glob = index[rec.motion]
@@ -58,32 +57,34 @@ def report_violations(
     # |ρ̇_i| is proportional to the feed, so the feed it holds is F / (1 − g_w) with g_w
     # the margin at the worst point found by the zoomed search of worst_points (coarse samples
     # alone miss a sharp peak and report a feed the actuators cannot hold).
-    is_speed = np.asarray(KINDS)[rec.kind] == "joint_speed"
+    is_speed = rec.kind == names_of.index("joint_speed")
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = np.where(is_speed, feeds[rec.motion] / (1.0 - g_w), np.nan)
     _check_finite_rows(p_from, p_to, rec, max_feed, is_speed)
-    worst_a, limit_a = _worst_and_limit(pb, rec.kind, sub, q)
+    worst_a, limit_a = _worst_and_limit(lay, pb, rec, s_w, sub, q)
     bad = ~(np.isfinite(worst_a) & np.isfinite(limit_a))
     if bad.any():
         r = int(indices(bad)[0])
         raise PkmcheckError(
             f"the validation of line {int(motions.line[glob[r]])} produced a "
-            f"{KINDS[int(rec.kind[r])]} value that is not a finite number; expected every "
+            f"{names_of[int(rec.kind[r])]} value that is not a finite number; expected every "
             "result to fit a double"
         )
     # Python lists, not numpy scalars, per violation (a report may hold tens of thousands)
     kinds, subs, s0s, s1s = rec.kind.tolist(), sub.tolist(), rec.s0.tolist(), rec.s1.tolist()
     worsts, limits = worst_a.tolist(), limit_a.tolist()
-    what = _what(rec.kind, sub, worsts, limits, feeds[rec.motion].tolist(), max_feed.tolist())
+    what = _what(lay, rec.kind, sub, worsts, limits, feeds[rec.motion].tolist(),
+                 max_feed.tolist())
     lines, globs = motions.line[glob].tolist(), glob.tolist()
     froms, tos, mfs = p_from.tolist(), p_to.tolist(), max_feed.tolist()
-    names = [KINDS[k] for k in kinds]
-    axes = [SUB_CHECKS[j].axis for j in subs]
+    names = [names_of[k] for k in kinds]
+    severity = [c.severity for c in lay.checks]
+    axes = [lay.margins[j].axis for j in subs]
     return [
         _violation(
             {
                 "kind": names[r],
-                "severity": "warning" if names[r] == "joint_speed" else "error",
+                "severity": severity[kinds[r]],
                 "line": lines[r],
                 "motion": globs[r],
                 "s": (s0s[r], s1s[r]),
@@ -118,37 +119,68 @@ def _violation(fields: dict[str, object]) -> Violation:
 
 
 def _worst_and_limit(
-    pb: Problem, kind: IntArray, sub: IntArray, q: dict[str, FloatArray]
+    lay: Layout, pb: Problem, rec: Records, s_w: FloatArray, sub: IntArray,
+    q: dict[str, FloatArray],
 ) -> tuple[FloatArray, FloatArray]:
-    """Per stretch, the reported quantity at its worst point and the bound it violates
-    (vectorized over stretches; ``sub`` the margin row of :data:`SUB_CHECKS`)."""
-    st = pb.st
-    r = np.arange(kind.size)
-    leg = np.array([0 if c.axis == "rho1" else 1 for c in SUB_CHECKS])[sub]
-    upper = np.isin(sub, (5, 7, 12))  # rows of the upper joint and Z limits
-    name = np.asarray(KINDS)[kind]
-    ax = np.clip(sub - 13, 0, 2)  # rows 13..15: rho1, rho2, rho3 speeds
-    lam_min, lam_max = st.lam_bounds
-    worst = np.full(kind.size, np.nan)
-    limit = np.full(kind.size, np.nan)
-    cases = (
-        ("unreachable", q["n"][leg, r], st.lengths[leg]),
-        ("serial_singularity", q["beta"][leg, r], np.full(kind.size, SERIAL_THRESHOLD)),
-        ("joint_limit", q["rho"][leg, r], st.limits[leg, upper.astype(np.int64)]),
-        ("z_limit", q["z"], st.limits[2, upper.astype(np.int64)]),
-        ("lambda_min", q["lam1"], np.full(kind.size, lam_min)),
-        ("lambda_max", q["lam2"], np.full(kind.size, lam_max)),
-        ("parallel_singularity", q["delta"], np.full(kind.size, PARALLEL_THRESHOLD)),
-        ("joint_speed", q["speed"][ax, r], st.vmax[ax]),
-    )
-    for k, w, lim in cases:
-        sel = name == k
-        worst = np.where(sel, w, worst)
-        limit = np.where(sel, lim, limit)
+    """Per stretch, the reported quantity at its worst point ``s_w`` and the bound it
+    violates: the declared quantity and limit of its margin row ``sub`` (vectorized over
+    the stretches of each row; ``q`` is :func:`point_quantities` there)."""
+    worst = np.full(sub.size, np.nan)
+    limit = np.full(sub.size, np.nan)
+    for r in np.unique(sub).tolist():
+        sel = indices(sub == r)
+        margin = lay.margins[r]
+        check = lay.checks[int(lay.kind_of_sub[r])]
+        if check.value is not None:  # a check added at run time: its own point values
+            got = np.asarray(check.value(pb, rec.motion[sel], s_w[sel]), dtype=np.float64)
+            worst[sel] = got.reshape(len(check.margins), -1)[r - check.rows[0]]
+        else:
+            v = q[margin.quantity]
+            worst[sel] = v[sel] if margin.index is None else v[margin.index, sel]
+        limit[sel] = margin.limit(pb.st)
     return worst, limit
 
 
+@lru_cache(maxsize=64)
+def _pattern(template: str) -> tuple[str, tuple[str, ...]]:
+    """A check's :meth:`str.format` template as a ``%`` pattern and the names of its
+    fields, in order: ``%`` on a tuple of strings is the cheapest way to write hundreds of
+    thousands of messages (a report of a large program leaving its zone has that many),
+    cheaper than ``format`` with keywords by half."""
+    parts: list[str] = []
+    names: list[str] = []
+    for literal, name, spec, conversion in Formatter().parse(template):
+        parts.append(literal.replace("%", "%%"))
+        if name is not None:
+            if spec or conversion:
+                raise ValueError(f"template {template!r}: a field is a bare name")
+            parts.append("%s")
+            names.append(name)
+    return "".join(parts), tuple(names)
+
+
+def _column(
+    name: str,
+    rows: list[int],
+    subs: list[int],
+    per_row: dict[str, list[Any]],
+    values: dict[str, list[float]],
+) -> list[object]:
+    """The values of field ``name`` of a message template on violations ``rows``: per
+    margin row (``axis``, ``leg``, ``side``), the limit as Python prints it (``bound``),
+    or a number as :func:`fmt` prints it."""
+    if name == "bound":
+        limit = values["limit"]
+        return [limit[r] for r in rows]
+    if name in per_row:
+        of = per_row[name]
+        return [of[subs[r]] for r in rows]
+    v = values[name]
+    return [fmt(v[r]) for r in rows]
+
+
 def _what(
+    lay: Layout,
     kind: IntArray,
     sub: IntArray,
     worst: list[float],
@@ -156,47 +188,28 @@ def _what(
     feed: list[float],
     max_feed: list[float],
 ) -> list[str]:
-    """The first clause of each violation's message (its kind, value and bound)."""
+    """The first clause of each violation's message: its check's declared template
+    (:attr:`pkmcheck.checks.Check.message`) filled with the stretch's values, printed as
+    :func:`fmt` prints them (``bound``: the limit as Python prints it)."""
     out = [""] * kind.size
-    name = np.asarray(KINDS)[kind]
     subs = sub.tolist()
-
-    def rows(k: str) -> list[int]:
-        rw: list[int] = indices(name == k).tolist()
-        return rw
-
-    for r in rows("unreachable"):
-        leg = 1 if SUB_CHECKS[subs[r]].axis == "rho1" else 2
-        out[r] = (
-            f"leg {leg} cannot reach: distance to its rail {fmt(worst[r])} mm"
-            f" > L = {fmt(limit[r])} mm"
-        )
-    for r in rows("serial_singularity"):
-        leg = 1 if SUB_CHECKS[subs[r]].axis == "rho1" else 2
-        out[r] = (
-            f"leg {leg} near a serial singularity:"
-            f" |cos(theta - alpha)| = {fmt(worst[r])} < {limit[r]}"
-        )
-    for r in rows("joint_limit"):
-        side = "above its upper" if subs[r] in (5, 7) else "below its lower"
-        out[r] = f"{SUB_CHECKS[subs[r]].axis} = {fmt(worst[r])} mm {side} limit {fmt(limit[r])} mm"
-    for r in rows("z_limit"):
-        side = "above the Z travel maximum" if subs[r] == 12 else "below the Z travel minimum"
-        out[r] = f"z = {fmt(worst[r])} mm (machine) {side} {fmt(limit[r])} mm"
-    for r in rows("lambda_min"):
-        out[r] = f"lambda1 = {fmt(worst[r])} not above lambda_min = {fmt(limit[r])}"
-    for r in rows("lambda_max"):
-        out[r] = f"lambda2 = {fmt(worst[r])} not below lambda_max = {fmt(limit[r])}"
-    for r in rows("parallel_singularity"):
-        out[r] = (
-            f"near a parallel singularity: tau * det A / (L1 L2) = {fmt(worst[r])} < {limit[r]}"
-        )
-    for r in rows("joint_speed"):
-        out[r] = (
-            f"{SUB_CHECKS[subs[r]].axis} speed {fmt(worst[r])} mm/min exceeds its maximum "
-            f"{fmt(limit[r])} mm/min at feed {fmt(feed[r])} mm/min; the actuators hold "
-            f"{fmt(max_feed[r])} mm/min"
-        )
+    values = {"worst": worst, "limit": limit, "feed": feed, "max_feed": max_feed}
+    axis_of = [m.axis for m in lay.margins]
+    leg_of = [1 if m.axis == "rho1" else 2 for m in lay.margins]
+    for k, check in enumerate(lay.checks):
+        rows: list[int] = indices(kind == k).tolist()
+        if not rows:
+            continue
+        pattern, names = _pattern(check.message)
+        side_of = [
+            "" if check.sides is None or m.side is None else check.sides[m.side]
+            for m in lay.margins
+        ]
+        per_row: dict[str, list[Any]] = {"axis": axis_of, "leg": leg_of, "side": side_of}
+        columns = [_column(n, rows, subs, per_row, values) for n in names]
+        texts = [pattern % row for row in zip(*columns, strict=True)]
+        for r, text in zip(rows, texts, strict=True):
+            out[r] = text
     return out
 
 

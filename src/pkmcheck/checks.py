@@ -1,0 +1,298 @@
+"""The checks, declared once: each check's kind, severity, unit, words and margin rows.
+
+A *check* is what a report's violation names (``kind``); it is made of one or more
+*margins*, functions of the path that are ≥ 0 exactly where the check holds. Every
+margin has a row in the enclosure arrays ``g_lo``, ``g_hi`` ``(rows, n)`` of the
+validation; the rows of one check are consecutive, and a check is violated where any of
+its margins is negative. This module is the one place those rows are numbered:
+
+- the validation's numpy code reads them from :data:`ROWS` (``ROWS["joint_limit"]``) and
+  the table :func:`table` derives (the kind of each row, the kinds that need the legs);
+- the C kernel ``validate/_enclose.c`` reads them from ``validate/_checks.h``, which
+  :func:`pkmcheck.validate.layout.c_header` writes from this table (a test holds the
+  checked-in header to it, byte for byte);
+- the report's kinds (:data:`pkmcheck.report.KINDS`), the violations' and events'
+  messages and units, and the page's table come from here.
+
+The built-in checks (:data:`BUILTIN`) are those of the compiled kernel. A check added at
+run time (:func:`registered`) brings its own enclosure, a numpy function over pieces
+(``bound``), and its own point value (``value``): the C kernel's rows are fixed when it
+is compiled, so such a check's rows come after them, computed by numpy, and the fast
+pass (which knows the built-in rows only) stands aside while one is registered.
+docs/extending.md walks through adding a check.
+
+Pure data: no numpy, so that importing the report loads no numeric code.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:  # the types of the run-time hooks only
+    from pkmcheck.validate.enclose import Problem
+    from pkmcheck.validate.setup import Setup
+
+__all__ = [
+    "BUILTIN",
+    "Check",
+    "Margin",
+    "Severity",
+    "check_of",
+    "checks",
+    "kinds",
+    "registered",
+]
+
+Severity = Literal["error", "warning"]
+Axis = Literal["rho1", "rho2", "rho3"]
+_AXES: tuple[Axis, ...] = ("rho1", "rho2", "rho3")
+#: How close the worst-value search gets to a check's extreme (validate/worst.py):
+#: ``absolute`` 1e-6 of the margin; ``reach``, ``serial`` and ``speed`` relative to the
+#: reported distance, ``β`` or speed; ``relative`` 1e-6 of the quantity (the λ checks,
+#: whose search minimizes the quantity itself, :attr:`Check.objective`).
+Tolerance = Literal["absolute", "reach", "serial", "speed", "relative"]
+
+
+@dataclass(frozen=True, slots=True)
+class Margin:
+    """One margin of a check: one row of the enclosure arrays.
+
+    ``name`` is the row's name in the C kernel (``ROW_<NAME>``, upper-cased);
+    ``axis`` the joint it concerns; ``what`` what it bounds; ``side`` which of the
+    check's bounds it is (0 lower, 1 upper: the words of :attr:`Check.sides`), or None.
+    ``quantity`` and ``index`` name the point value the report gives as the worst value
+    (a key of :func:`pkmcheck.validate.points.point_quantities`, and its row there for a
+    per-leg or per-axis value); ``limit`` is the bound of the row for a machine, in the
+    quantity's unit.
+    """
+
+    name: str
+    axis: Axis | None
+    what: str
+    quantity: str
+    index: int | None
+    limit: Callable[[Setup], float]
+    side: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Check:
+    """One check: what a violation's ``kind`` names.
+
+    Parameters
+    ----------
+    kind, severity, unit
+        The report's ``kind`` and ``severity``; the unit of its worst value and limit
+        (``mm``, ``mm/min``, or ``""``: dimensionless).
+    label
+        What the check asks, in a few words (the page's table, the docs).
+    message
+        The first clause of a violation's message, a :meth:`str.format` template over
+        ``leg`` (1 or 2), ``axis``, ``worst``, ``limit``, ``feed``, ``max_feed`` (each
+        printed to 4 decimals or 6 significant digits), ``bound`` (the limit as Python
+        prints it) and ``side`` (the words of the violated bound, :attr:`sides`).
+    event
+        The same for an event, without the worst value and the place.
+    margins
+        Its rows, in order (``row`` numbers them; the built-in checks' rows are fixed).
+    rows
+        The first and one past the last of its rows in the enclosure arrays.
+    needs_legs
+        Whether it is decided on the mechanism only (both legs in reach; ``False``:
+        reach itself, and the Z travel, which needs no legs).
+    sides
+        The words of its lower and upper bound, for ``side`` in the messages.
+    tolerance, objective
+        How the worst-value search treats it: :data:`Tolerance`, and what it minimizes
+        (``margin``: the smallest of its margins; ``lam1``: ``λ_1``; ``-lam2``: ``−λ_2``).
+    bound, value
+        For a check added at run time only: its enclosure over pieces,
+        ``bound(problem, m, s0, s1) -> (lo, hi)`` with ``lo``, ``hi`` ``(len(margins), n)``
+        (``m`` the pieces' motions, or None for one piece per motion), and its value at
+        points, ``value(problem, m, s) -> (len(margins), n)`` in its unit.
+    """
+
+    kind: str
+    severity: Severity
+    unit: str
+    label: str
+    message: str
+    event: str
+    margins: tuple[Margin, ...]
+    rows: tuple[int, int] = (0, 0)
+    needs_legs: bool = True
+    sides: tuple[str, str] | None = None
+    tolerance: Tolerance = "absolute"
+    objective: Literal["margin", "lam1", "-lam2"] = "margin"
+    bound: Callable[[Problem, Any, Any, Any], tuple[Any, Any]] | None = None
+    value: Callable[[Problem, Any, Any], Any] | None = None
+    compiled: bool = field(default=False)
+
+
+# The thresholds live with the validation's constants; read there when a limit is asked.
+def _serial(st: Setup) -> float:
+    from pkmcheck.validate.setup import SERIAL_THRESHOLD
+
+    return SERIAL_THRESHOLD
+
+
+def _parallel(st: Setup) -> float:
+    from pkmcheck.validate.setup import PARALLEL_THRESHOLD
+
+    return PARALLEL_THRESHOLD
+
+
+def _legs(name: str, what: str, quantity: str, limit: Callable[[Setup, int], float],
+          side: int | None = None) -> tuple[Margin, Margin]:
+    """The margins of one per-leg bound, leg 1 then leg 2."""
+    return tuple(  # type: ignore[return-value]
+        Margin(f"{name}_{i}", "rho1" if i == 0 else "rho2", what.format(i=i + 1), quantity, i,
+               lambda st, i=i: limit(st, i), side)  # type: ignore[misc]
+        for i in range(2)
+    )
+
+
+def _limit_lo(st: Setup, i: int) -> float:
+    return float(st.limits[i, 0])
+
+
+def _limit_hi(st: Setup, i: int) -> float:
+    return float(st.limits[i, 1])
+
+
+def _joint_limits() -> tuple[Margin, ...]:
+    """ρ_1 ≥ lo, ρ_1 ≤ hi, ρ_2 ≥ lo, ρ_2 ≤ hi: the C kernel writes a leg's two rows together."""
+    lo = _legs("rho_lo", "rho{i} >= low", "rho", _limit_lo, 0)
+    hi = _legs("rho_hi", "rho{i} <= high", "rho", _limit_hi, 1)
+    return (lo[0], hi[0], lo[1], hi[1])
+
+
+#: The built-in checks, in the order the report lists kinds. Their rows (``rows``) are the
+#: C kernel's, in the order of the enclosure arrays: reach (0, 1), serial singularity
+#: (2, 3), joint limits (4-7), λ_min (8), λ_max (9), parallel singularity (10), Z travel
+#: (11, 12), joint speeds (13-15).
+BUILTIN: tuple[Check, ...] = (
+    Check(
+        "unreachable", "error", "mm", "the legs reach the point in their working modes",
+        "leg {leg} cannot reach: distance to its rail {worst} mm > L = {limit} mm",
+        "leg {leg} cannot reach (distance to its rail > L = {limit} mm)",
+        _legs("reach", "leg {i} reach |n{i}| <= L{i}", "n",
+              lambda st, i: float(st.lengths[i])),
+        rows=(0, 2), needs_legs=False, tolerance="reach", compiled=True,
+    ),
+    Check(
+        "joint_limit", "error", "mm", "joints within the joint limits (the useful zone)",
+        "{axis} = {worst} mm {side} limit {limit} mm",
+        "{axis} {side} limit {limit} mm",
+        _joint_limits(),
+        rows=(4, 8), sides=("below its lower", "above its upper"), compiled=True,
+    ),
+    Check(
+        "lambda_min", "error", "", "lambda_1 above lambda_min",
+        "lambda1 = {worst} not above lambda_min = {limit}",
+        "lambda1 not above lambda_min = {limit}",
+        (Margin("lambda_min", None, "1 - lambda_min^2 sigma_max(J^-1)^2 >= 0", "lam1", None,
+                lambda st: float(st.lam_bounds[0])),),
+        rows=(8, 9), tolerance="relative", objective="lam1", compiled=True,
+    ),
+    Check(
+        "lambda_max", "error", "", "lambda_2 below lambda_max",
+        "lambda2 = {worst} not below lambda_max = {limit}",
+        "lambda2 not below lambda_max = {limit}",
+        (Margin("lambda_max", None, "lambda_max^2 sigma_min(J^-1)^2 - 1 >= 0", "lam2", None,
+                lambda st: float(st.lam_bounds[1])),),
+        rows=(9, 10), tolerance="relative", objective="-lam2", compiled=True,
+    ),
+    Check(
+        "parallel_singularity", "error", "", "no parallel singularity, tau kept",
+        "near a parallel singularity: tau * det A / (L1 L2) = {worst} < {bound}",
+        "near a parallel singularity (tau * det A / (L1 L2) < {bound})",
+        (Margin("parallel", None, "tau * det A / (L1 L2) >= delta_min", "delta", None,
+                _parallel),),
+        rows=(10, 11), compiled=True,
+    ),
+    Check(
+        "serial_singularity", "error", "", "no serial singularity",
+        "leg {leg} near a serial singularity: |cos(theta - alpha)| = {worst} < {bound}",
+        "leg {leg} near a serial singularity (|cos(theta - alpha)| < {bound})",
+        _legs("serial", "leg {i} |cos(theta{i} - alpha{i})| >= beta_min", "beta",
+              lambda st, i: _serial(st)),
+        rows=(2, 4), tolerance="serial", compiled=True,
+    ),
+    Check(
+        "z_limit", "error", "mm", "Z within its travel",
+        "z = {worst} mm (machine) {side} {limit} mm",
+        "z {side} {limit} mm",
+        (
+            Margin("z_lo", "rho3", "z >= z_min", "z", None,
+                   lambda st: float(st.limits[2, 0]), 0),
+            Margin("z_hi", "rho3", "z <= z_max", "z", None,
+                   lambda st: float(st.limits[2, 1]), 1),
+        ),
+        rows=(11, 13), needs_legs=False,
+        sides=("below the Z travel minimum", "above the Z travel maximum"), compiled=True,
+    ),
+    Check(
+        "joint_speed", "warning", "mm/min", "joint speeds at the programmed feed",
+        "{axis} speed {worst} mm/min exceeds its maximum {limit} mm/min at feed {feed} "
+        "mm/min; the actuators hold {max_feed} mm/min",
+        "{axis} speed above its maximum {limit} mm/min",
+        tuple(
+            Margin(f"speed_{i}", axis, f"|{axis}'| <= max", "speed", i,
+                   lambda st, i=i: float(st.vmax[i]))  # type: ignore[misc]
+            for i, axis in enumerate(_AXES)
+        ),
+        rows=(13, 16), tolerance="speed", compiled=True,
+    ),
+)
+
+#: The checks in force: the built-in ones, then those :func:`registered` (in order).
+_checks: list[Check] = list(BUILTIN)
+
+
+def checks() -> tuple[Check, ...]:
+    """The checks in force, in the order the report lists kinds."""
+    return tuple(_checks)
+
+
+def kinds() -> tuple[str, ...]:
+    """The kinds of the checks in force, in the order the report lists them."""
+    return tuple(c.kind for c in _checks)
+
+
+def check_of(kind: str) -> Check:
+    """The check of ``kind``; ``KeyError`` for a kind no check has."""
+    for c in _checks:
+        if c.kind == kind:
+            return c
+    raise KeyError(kind)
+
+
+def n_rows() -> int:
+    """How many margin rows the checks in force have."""
+    return max(c.rows[1] for c in _checks)
+
+
+@contextmanager
+def registered(check: Check) -> Iterator[Check]:
+    """Add ``check`` to the checks in force for the ``with`` block; yields it as placed.
+
+    Its rows are numbered after every row in force (the C kernel's come first and are
+    fixed); it needs ``bound`` and ``value``, and a kind no other check has.
+    """
+    if check.bound is None or check.value is None:
+        raise ValueError(f"check {check.kind!r}: a check added at run time needs bound and value")
+    if any(c.kind == check.kind for c in _checks):
+        raise ValueError(f"check {check.kind!r} is already declared")
+    first = n_rows()
+    placed = Check(**{f: getattr(check, f) for f in Check.__dataclass_fields__
+                      if f not in ("rows", "compiled")},
+                   rows=(first, first + len(check.margins)), compiled=False)
+    _checks.append(placed)
+    try:
+        yield placed
+    finally:
+        _checks.remove(placed)

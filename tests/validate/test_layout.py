@@ -1,0 +1,87 @@
+"""The checks' one declaration and what is generated from it: the C kernel's header, the
+rows every enclosure writes, the report's kinds."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pkmcheck.checks import BUILTIN, check_of, kinds
+from pkmcheck.curves import Paths
+from pkmcheck.gcode import interpret
+from pkmcheck.kinematics.machine import load_machine
+from pkmcheck.report import KINDS
+from pkmcheck.validate.enclose import enclose, make_problem
+from pkmcheck.validate.layout import (
+    HEADER,
+    N_SUB,
+    PARAMS,
+    RHO_HI,
+    SPEED,
+    Z_HI,
+    Z_LO,
+    c_header,
+    layout,
+    setup_params,
+)
+from pkmcheck.validate.setup import make_setup, resolve
+
+
+def test_the_checked_in_header_is_the_generated_one() -> None:
+    # scripts/gen_checks_header.py rewrites it; the C kernel is compiled from this file
+    assert HEADER.read_bytes() == c_header().encode("utf-8")
+
+
+def test_the_header_numbers_every_built_in_row_once_and_every_parameter_in_order() -> None:
+    text = c_header()
+    rows = {
+        line.split()[1]: int(line.split()[2])
+        for line in text.splitlines()
+        if line.startswith("#define ROW_") and "(i)" not in line
+    }
+    assert sorted(rows.values()) == list(range(N_SUB)) == list(range(16))
+    assert rows["ROW_RHO_HI_0"] == RHO_HI[0] == 5 and rows["ROW_Z_LO"] == Z_LO == 11
+    assert rows["ROW_SPEED_2"] == SPEED[2] == 15
+    names = [ln.strip().rstrip(",") for ln in text.split("enum {")[1].split("};")[0].split()]
+    assert names == [f"P_{n.upper()}" for n, _ in PARAMS] + ["P_COUNT"]
+
+
+def test_the_report_kinds_and_the_rows_of_each_kind_come_from_the_declaration() -> None:
+    assert KINDS == kinds() == tuple(c.kind for c in BUILTIN)
+    assert KINDS[0] == "unreachable" and KINDS[-1] == "joint_speed"
+    lay = layout()
+    # the rows of a kind are consecutive, and each row's check is the kind it belongs to
+    assert lay.kind_of_sub.tolist() == [0, 0, 5, 5, 1, 1, 1, 1, 2, 3, 4, 6, 6, 7, 7, 7]
+    assert [KINDS[k] for k in np.flatnonzero(lay.legless)] == ["unreachable", "z_limit"]
+    assert check_of("joint_speed").severity == "warning"
+    assert {c.severity for c in BUILTIN if c.kind != "joint_speed"} == {"error"}
+
+
+def test_row_limits_and_parameters_are_the_machines_numbers() -> None:
+    machine = resolve(load_machine("isotropic"))
+    st = make_setup(machine)
+    lay = layout()
+    limits = [m.limit(st) for m in lay.margins]
+    assert machine.joint_limits is not None
+    assert limits[RHO_HI[0]] == machine.joint_limits[0][1]
+    assert limits[Z_LO] == machine.z_travel[0]
+    assert limits[SPEED[2]] == machine.max_joint_speed[2]
+    assert limits[0] == limits[1] == 400.0  # the legs' length L
+    params = setup_params(st)
+    assert params.shape == (len(PARAMS),) == (25,)
+    assert params[[n for n, _ in PARAMS].index("len1")] == 400.0
+
+
+def test_a_row_of_the_enclosure_is_the_margin_its_declaration_names() -> None:
+    # a line from Z = -5 to Z = 5 at X = Y = 0: the Z-travel-minimum row is z - z_min
+    machine = resolve(load_machine("isotropic"))
+    st = make_setup(machine)
+    program = interpret(b"G1 Z-5 F600\nG1 Z5\n", machine, name="z.ngc")
+    paths = Paths.of(program.motions)
+    pb = make_problem(st, paths.curves(np.arange(2)), np.full(2, 600.0))
+    g_lo, g_hi, _, _ = enclose(pb, None, np.zeros(2), np.ones(2))
+    assert g_lo.shape == (N_SUB, 2)
+    z_min, z_max = machine.z_travel
+    start_z = float(program.motions.start[0, 2])
+    assert g_lo[Z_LO, 1] == -5.0 - z_min and g_hi[Z_LO, 1] == 5.0 - z_min
+    assert g_lo[Z_HI, 1] == z_max - 5.0 and g_hi[Z_HI, 1] == z_max + 5.0
+    assert g_lo[Z_LO, 0] == min(start_z, -5.0) - z_min
