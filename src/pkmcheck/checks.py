@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
 if TYPE_CHECKING:  # the types of the run-time hooks only
-    from pkmcheck.validate.enclose import Problem
+    from pkmcheck.validate.problem import Problem
     from pkmcheck.validate.setup import Setup
 
 __all__ = [

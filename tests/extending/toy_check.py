@@ -13,7 +13,7 @@ import numpy as np
 from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.checks import Check, Margin
 from pkmcheck.curves import Family, family_ranges
-from pkmcheck.validate.enclose import Problem
+from pkmcheck.validate.problem import Problem
 
 
 def _table_y(pb: Problem) -> Family:

@@ -30,6 +30,7 @@ import pytest
 
 import pkmcheck.validate.enclose as enclose_module
 import pkmcheck.validate.extremes as extremes_module
+import pkmcheck.validate.points as points_module
 import pkmcheck.validate.worst as worst_module
 from pkmcheck.curves import Curves, Family
 from pkmcheck.errors import GcodeError
@@ -37,7 +38,9 @@ from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import preset
 from pkmcheck.validate import validate_program
-from pkmcheck.validate.enclose import Problem, enclose, point_values
+from pkmcheck.validate.enclose import enclose
+from pkmcheck.validate.points import point_values
+from pkmcheck.validate.problem import Problem
 from pkmcheck.validate.setup import Setup
 from pkmcheck.zone import resolve_machine
 from tests.support.references import corpus_files, require
@@ -53,7 +56,7 @@ REPO = Path(__file__).resolve().parents[2]
 REL = 1e-12
 
 COMPILED = enclose_module._compiled
-COMPILED_POINTS = enclose_module._compiled_points
+COMPILED_POINTS = points_module._compiled_points
 
 
 def require_compiled() -> None:
@@ -67,12 +70,12 @@ def require_compiled() -> None:
 @contextmanager
 def numpy_only() -> Iterator[None]:
     """The numpy functions, the compiled ones set aside meanwhile."""
-    enclose_module._compiled = enclose_module._compiled_points = None
+    enclose_module._compiled = points_module._compiled_points = None
     try:
         yield
     finally:
         enclose_module._compiled = COMPILED
-        enclose_module._compiled_points = COMPILED_POINTS
+        points_module._compiled_points = COMPILED_POINTS
 
 
 def assert_same(compiled: np.ndarray, reference: np.ndarray, what: str) -> None:

@@ -26,8 +26,8 @@ from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics import preset
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.timing import effective_feeds
-from pkmcheck.validate.enclose import setup_params
 from pkmcheck.validate.fastpass import Fast, fast_pass
+from pkmcheck.validate.layout import setup_params
 from pkmcheck.validate.setup import make_setup
 from pkmcheck.zone import resolve_machine
 from tests.support.bruteforce import make_motions

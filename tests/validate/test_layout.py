@@ -10,7 +10,7 @@ from pkmcheck.curves import Paths
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.report import KINDS
-from pkmcheck.validate.enclose import enclose, make_problem
+from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.layout import (
     HEADER,
     N_SUB,
@@ -23,6 +23,7 @@ from pkmcheck.validate.layout import (
     layout,
     setup_params,
 )
+from pkmcheck.validate.problem import make_problem
 from pkmcheck.validate.setup import make_setup, resolve
 
 

@@ -200,11 +200,11 @@ from pkmcheck.report import (
 )
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.tolerance import check_tolerance
-from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
+from pkmcheck.validate.problem import make_problem
 from pkmcheck.validate.setup import (
     DECISION_EPS,
     FLOOR_MM,

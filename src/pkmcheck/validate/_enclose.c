@@ -22,7 +22,8 @@
  *            q_hi (N_QTY);
  *            for point_values (7, n): the q rows and the reach rows 1 - nu_i^2 at s
  *
- * Every expression is enclose.py's, term for term and in its order of operations, so that
+ * Every expression is that of enclose.py and its sections (intervals, problem, legs,
+ * sigmas, points), term for term and in its order of operations, so that
  * each piece's doubles are those of the numpy functions (up to the last bit of cos, sin,
  * atan2, hypot and pow, which numpy may compute with its own routines): the soundness
  * argument of pkmcheck.validate holds for both, and the tests compare them on every piece
@@ -64,7 +65,7 @@ static inline Iv mul_range(double al, double ah, double bl, double bh)
     return r;
 }
 
-/* enclose.sq_range */
+/* intervals.sq_range */
 static inline Iv sq_range(double lo, double hi)
 {
     double a = lo * lo, b = hi * hi;
@@ -74,7 +75,7 @@ static inline Iv sq_range(double lo, double hi)
     return r;
 }
 
-/* enclose.abs_range */
+/* intervals.abs_range */
 static inline Iv abs_range(double lo, double hi)
 {
     double al = fabs(lo), ah = fabs(hi);
@@ -84,7 +85,7 @@ static inline Iv abs_range(double lo, double hi)
     return r;
 }
 
-/* enclose._lin */
+/* intervals.lin_range */
 static inline Iv lin(double k, double lo, double hi, double c)
 {
     double a = k * lo + c, b = k * hi + c;
@@ -92,14 +93,14 @@ static inline Iv lin(double k, double lo, double hi, double c)
     return r;
 }
 
-/* enclose.q_of_nu */
+/* intervals.q_of_nu */
 static inline double q_of_nu(double nu, double sigma, double qclip)
 {
     double q = nu / (sigma * sqrt(np_max(1.0 - nu * nu, 1e-300)));
     return np_clip(q, -qclip, qclip);
 }
 
-/* enclose.rho_of (not serial), with sl = sigma_i L_i */
+/* intervals.rho_of (not serial), with sl = sigma_i L_i */
 static inline double rho_of(double sl, double nu, double t)
 {
     return t - sl * sqrt(np_max(1.0 - nu * nu, 0.0));
@@ -239,7 +240,7 @@ static void family_ranges(const Problem *pb, Py_ssize_t mi, double t0, double t1
     }
 }
 
-/* enclose._dq_range */
+/* intervals.dq_range */
 static inline Iv dq_range(const Ranges *rg, int i, Iv nu_sq, double sig, double qclip)
 {
     double k_lo = np_min(pow(np_max(1.0 - nu_sq.lo, 0.0), -1.5), qclip);
@@ -247,7 +248,7 @@ static inline Iv dq_range(const Ranges *rg, int i, Iv nu_sq, double sig, double 
     return mul_range(rg->d_lo[i], rg->d_hi[i], sig * np_min(k_lo, k_hi), sig * np_max(k_lo, k_hi));
 }
 
-/* enclose.sigma_bounds: big_lo, big_hi, small_lo, small_hi */
+/* intervals.sigma_bounds: big_lo, big_hi, small_lo, small_hi */
 static inline void sigma_bounds(double s_lo, double s_hi, double dd_lo, double dd_hi, double *sig)
 {
     Iv d2 = sq_range(dd_lo, dd_hi);
@@ -260,7 +261,7 @@ static inline void sigma_bounds(double s_lo, double s_hi, double dd_lo, double d
                                            : sqrt(d2.hi);
 }
 
-/* enclose.d_range */
+/* intervals.d_range */
 static inline Iv d_range(double s12, double c12, double q1l, double q1h, double q2l, double q2h)
 {
     double c1 = s12 * (1.0 + q1l * q2l) + c12 * (q2l - q1l);
@@ -271,7 +272,7 @@ static inline Iv d_range(double s12, double c12, double q1l, double q1h, double 
     return r;
 }
 
-/* _sigmas_bounded's denom */
+/* sigmas.sigmas_bounded's denom */
 static inline double denom(double x, double y, double e)
 {
     return x + y + sqrt(np_max((x + y) * (x + y) - 4.0 * e * x * y, 0.0));
@@ -309,7 +310,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
     double vmax[3] = {pr[P_VMAX0], pr[P_VMAX1], pr[P_VMAX2]};
     double s12 = pr[P_S12], c12 = pr[P_C12], tau = pr[P_TAU];
     double f = speeds ? *fol : NAN;
-    /* _Pieces' shared ranges */
+    /* pieces.Pieces' shared ranges */
     Iv nu_sq[2], beta_sq[2], signed_beta[2], dq[2], qbox[2];
     double q_mid[2] = {0.0, 0.0};
     for (int i = 0; i < 2; i++) {
@@ -328,7 +329,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         if (mv)
             q_mid[i] = q_of_nu(mid[i], modes[i], qclip);
     }
-    /* _leg */
+    /* legs.leg_margins */
     for (int i = 0; i < 2; i++) {
         double nl = rg.lo[i], nh = rg.hi[i], sigma = modes[i];
         Iv a2 = nu_sq[i];
@@ -346,7 +347,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         }
         qbox[i].lo = ql;
         qbox[i].hi = qh;
-        /* _rho_range */
+        /* legs.rho_range */
         double r_lo, r_hi;
         if (serial) {
             r_lo = rg.lo[2 + i];
@@ -411,7 +412,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
             Iv pp = mul_range(ql, qh, li * rg.d_lo[i], li * rg.d_hi[i]);
             k_lo = rg.d_lo[2 + i] + pp.lo;
             k_hi = rg.d_hi[2 + i] + pp.hi;
-            if (mv) { /* _speed_mean_value */
+            if (mv) { /* legs._speed_mean_value */
                 Iv a = mul_range(dq[i].lo, dq[i].hi, rg.d_lo[i], rg.d_hi[i]);
                 Iv b = mul_range(ql, qh, rg.d2_lo[i], rg.d2_hi[i]);
                 double dk_lo = rg.d2_lo[2 + i] + li * (a.lo + b.lo);
@@ -428,7 +429,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         G_LO(ROW_SPEED(i)) = 1.0 - ab.hi * f / vmax[i];
         G_HI(ROW_SPEED(i)) = 1.0 - ab.lo * f / vmax[i];
     }
-    /* _z */
+    /* enclose._z */
     {
         double z_lo = rg.lo[4], z_hi = rg.hi[4];
         G_LO(ROW_Z_LO) = z_lo - lim_lo[2];
@@ -445,7 +446,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
             G_HI(ROW_SPEED(2)) = 1.0 - ab.lo * f / vmax[2];
         }
     }
-    /* _sigmas */
+    /* sigmas.sigmas */
     double q1l = qbox[0].lo, q1h = qbox[0].hi, q2l = qbox[1].lo, q2h = qbox[1].hi;
     Iv a1 = sq_range(q1l, q1h), a2 = sq_range(q2l, q2h);
     double s_lo = 2.0 + a1.lo + a2.lo, s_hi = 2.0 + a1.hi + a2.hi;
@@ -471,7 +472,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
     }
     double sig[4];
     sigma_bounds(s_lo, s_hi, dd.lo, dd.hi, sig);
-    /* _parallel */
+    /* sigmas.parallel_margin */
     Iv td;
     if (serial) {
         G_LO(ROW_PARALLEL) = G_HI(ROW_PARALLEL) = 1.0 - pr[P_PARALLEL];
@@ -524,7 +525,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         G_LO(ROW_PARALLEL) = td.lo - pr[P_PARALLEL];
         G_HI(ROW_PARALLEL) = td.hi - pr[P_PARALLEL];
     }
-    /* _sigmas_bounded */
+    /* sigmas.sigmas_bounded */
     if (!serial) {
         double x_lo = beta_sq[0].lo, x_hi = beta_sq[0].hi, y_lo = beta_sq[1].lo, y_hi = beta_sq[1].hi;
         Iv e = sq_range(np_clip(td.lo, -1.0, 1.0), np_clip(td.hi, -1.0, 1.0));
@@ -653,7 +654,7 @@ done:
     return result;
 }
 
-/* enclose.point_lambdas at a point whose q are q0, q1: lambda_1 = 1 / sigma_max and
+/* points.point_lambdas at a point whose q are q0, q1: lambda_1 = 1 / sigma_max and
  * lambda_2 = 1 / sigma_min of J^-1 */
 static inline void point_lambdas(const double *pr, double q0, double q1, double *lam1,
                                  double *lam2)
@@ -674,7 +675,7 @@ static inline void fold(double x, double *lo, double *hi)
         *hi = x;
 }
 
-/* enclose.point_values at (m[j], s[j]): out (7, n) = rho_1, rho_2, z, lambda_1, lambda_2
+/* points.point_values at (m[j], s[j]): out (7, n) = rho_1, rho_2, z, lambda_1, lambda_2
  * (the q rows) and 1 - nu_i^2 (the reach rows) */
 static void point_piece(const Problem *pb, Py_ssize_t mi, double s, double *out, Py_ssize_t n)
 {

@@ -1,5 +1,5 @@
 """The compiled enclosures (``_enclose.c``): see :func:`pkmcheck.validate.enclose.enclose`,
-:func:`pkmcheck.validate.enclose.point_values` and, for ``fast_block``,
+:func:`pkmcheck.validate.points.point_values` and, for ``fast_block``,
 :func:`pkmcheck.validate.fastpass._fast_block`."""
 
 from typing_extensions import Buffer

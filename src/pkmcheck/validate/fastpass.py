@@ -15,16 +15,10 @@ import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, indices, linear_rows
 from pkmcheck.curves import Paths, mul_range
-from pkmcheck.validate.enclose import (
-    compiled_fast_block,
-    d_range,
-    point_lambdas,
-    q_of_nu,
-    rho_of,
-    sigma_bounds,
-    sq_range,
-)
+from pkmcheck.validate.intervals import d_range, q_of_nu, rho_of, sigma_bounds, sq_range
 from pkmcheck.validate.layout import N_QTY, layout, setup_params
+from pkmcheck.validate.points import point_lambdas
+from pkmcheck.validate.problem import compiled_fast_block
 from pkmcheck.validate.setup import (
     DECISION_EPS,
     PARALLEL_THRESHOLD,

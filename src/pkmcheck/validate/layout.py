@@ -125,7 +125,7 @@ def layout() -> Layout:
 
 
 #: Mean-value forms are used where ``1 − ν_i² ≥`` this on the whole piece (see
-#: ``enclose._Pieces.mv_ok``).
+#: :attr:`pkmcheck.validate.pieces.Pieces.mv_ok`).
 MV_REACH = 1e-12
 
 #: ``(name, value)`` of each of the kernel's parameters, in the order of ``params``

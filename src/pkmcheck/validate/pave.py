@@ -12,8 +12,9 @@ import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.checks import kinds
-from pkmcheck.validate.enclose import Problem, enclose
+from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.layout import N_QTY, REACH, Layout, layout
+from pkmcheck.validate.problem import Problem
 from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM
 
 #: Pieces longer than this (mm of path) are split in eight, shorter ones in two.

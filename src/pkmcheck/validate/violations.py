@@ -14,9 +14,10 @@ from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import Extent, Violation
-from pkmcheck.validate.enclose import Problem, point_quantities
 from pkmcheck.validate.layout import Layout, layout
 from pkmcheck.validate.pave import Records
+from pkmcheck.validate.points import point_quantities
+from pkmcheck.validate.problem import Problem
 from pkmcheck.validate.worst import worst_points
 
 

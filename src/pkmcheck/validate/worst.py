@@ -10,9 +10,10 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import FloatArray, IntArray, indices
-from pkmcheck.validate.enclose import Problem, enclose
+from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.layout import REACH, Layout, layout
 from pkmcheck.validate.pave import Records
+from pkmcheck.validate.problem import Problem
 from pkmcheck.validate.setup import SERIAL_THRESHOLD
 
 #: Stretches examined together by the worst-value search (memory bound).
