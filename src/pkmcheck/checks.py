@@ -54,6 +54,9 @@ _AXES: tuple[Axis, ...] = ("rho1", "rho2", "rho3")
 #: reported distance, ``β`` or speed; ``relative`` 1e-6 of the quantity (the λ checks,
 #: whose search minimizes the quantity itself, :attr:`Check.objective`).
 Tolerance = Literal["absolute", "reach", "serial", "speed", "relative"]
+#: What the worst-value search minimizes: the smallest of the check's margins, ``λ_1``,
+#: or ``−λ_2`` (the λ margins flatten as λ grows, so their precision would not carry).
+Objective = Literal["margin", "lam1", "-lam2"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,7 +129,7 @@ class Check:
     needs_legs: bool = True
     sides: tuple[str, str] | None = None
     tolerance: Tolerance = "absolute"
-    objective: Literal["margin", "lam1", "-lam2"] = "margin"
+    objective: Objective = "margin"
     bound: Callable[[Problem, Any, Any, Any], tuple[Any, Any]] | None = None
     value: Callable[[Problem, Any, Any], Any] | None = None
     compiled: bool = field(default=False)
@@ -251,6 +254,10 @@ BUILTIN: tuple[Check, ...] = (
 
 #: The checks in force: the built-in ones, then those :func:`registered` (in order).
 _checks: list[Check] = list(BUILTIN)
+#: How many times the checks in force changed: the tables made of them
+#: (:func:`pkmcheck.validate.layout.layout`) are made again when it moves. Read, never
+#: written, outside this module.
+generation = 0
 
 
 def checks() -> tuple[Check, ...]:
@@ -291,8 +298,11 @@ def registered(check: Check) -> Iterator[Check]:
     placed = Check(**{f: getattr(check, f) for f in Check.__dataclass_fields__
                       if f not in ("rows", "compiled")},
                    rows=(first, first + len(check.margins)), compiled=False)
+    global generation
     _checks.append(placed)
+    generation += 1
     try:
         yield placed
     finally:
         _checks.remove(placed)
+        generation += 1

@@ -135,10 +135,13 @@ everything else (arcs, long or marginal lines) goes to the paving below, unchang
 fast pass only ever *accepts* (never reports), so the no-miss argument is the paving's
 plus tile containment.
 
-Rooms: :mod:`~pkmcheck.validate.setup` (the machine as numbers, the margins),
-:mod:`~pkmcheck.validate.enclose` (enclosures over pieces), :mod:`~pkmcheck.validate.pave`
-(the paving and the stretches), :mod:`~pkmcheck.validate.fastpass` (the tile grid),
-:mod:`~pkmcheck.validate.extremes` (worst values, summary extremes),
+Rooms: :mod:`~pkmcheck.validate.setup` (the machine as numbers),
+:mod:`~pkmcheck.validate.layout` (the margin rows of the checks declared in
+:mod:`pkmcheck.checks`, and the C kernel's header),
+:mod:`~pkmcheck.validate.enclose` (enclosures over pieces, with its sections),
+:mod:`~pkmcheck.validate.pave` (the paving and the stretches),
+:mod:`~pkmcheck.validate.fastpass` (the tile grid), :mod:`~pkmcheck.validate.worst` (worst
+values), :mod:`~pkmcheck.validate.extremes` (summary extremes),
 :mod:`~pkmcheck.validate.violations` (the report's violations).
 
 Performance: the fast pass decides short CAM moves well inside the zone with a table
@@ -147,7 +150,7 @@ examines the remaining motions as one piece each, so only long or marginal motio
 refined.
 
 Worst values and ``max_feed`` are certified like the stretches
-(:func:`pkmcheck.validate.extremes.worst_points`): a branch and bound on the same
+(:func:`pkmcheck.validate.worst.worst_points`): a branch and bound on the same
 enclosures (with a mean-value form of the joint speeds, from the curves' second
 derivatives), the values attained at points of the stretch bounding the extreme from
 inside and the enclosures from outside, refined until the reported value is within 1e-6

@@ -17,11 +17,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 
+import pkmcheck.checks as registry
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.checks import BUILTIN, Check, Margin, checks
+from pkmcheck.checks import BUILTIN, Check, Margin, Objective, Tolerance, checks
 from pkmcheck.curves import TWO_PI
 from pkmcheck.validate.setup import PARALLEL_THRESHOLD, Q_CLIP, SERIAL_THRESHOLD, Setup
 
@@ -84,6 +86,11 @@ class Layout:
     extra: tuple[Check, ...]
     #: the margin of each row
     margins: tuple[Margin, ...]
+    #: ``(kinds,)`` masks by value of what the worst-value search of each check
+    #: minimizes and of how close it gets (:attr:`Check.objective`,
+    #: :attr:`Check.tolerance`): ``objective_is["lam1"][k]``, ``tolerance_is["speed"][k]``
+    objective_is: dict[str, BoolArray]
+    tolerance_is: dict[str, BoolArray]
 
     @property
     def n_sub(self) -> int:
@@ -108,19 +115,25 @@ def _make(cs: tuple[Check, ...]) -> Layout:
     return Layout(
         cs, kind_of_sub, legless, np.flatnonzero(~legless), starts, kind_of_sub[starts],
         tuple(c for c in cs if not c.compiled), tuple(margins),
+        _masks([c.objective for c in cs], get_args(Objective)),
+        _masks([c.tolerance for c in cs], get_args(Tolerance)),
     )
 
 
-_cache: list[Layout] = [_make(BUILTIN)]
+def _masks(values: list[str], names: tuple[str, ...]) -> dict[str, BoolArray]:
+    return {name: np.array([v == name for v in values]) for name in names}
+
+
+_cache: list[tuple[int, Layout]] = [(registry.generation, _make(BUILTIN))]
 
 
 def layout() -> Layout:
-    """The layout of the checks in force (made again only when they change)."""
-    cs = checks()
-    got = _cache[0]
-    if got.checks != cs:
-        got = _make(cs)
-        _cache[0] = got
+    """The layout of the checks in force (made again only when they change: the
+    enclosures ask for it hundreds of times per validation)."""
+    made, got = _cache[0]
+    if made != registry.generation:
+        got = _make(checks())
+        _cache[0] = (registry.generation, got)
     return got
 
 

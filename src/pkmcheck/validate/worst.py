@@ -7,7 +7,6 @@ What a check's search minimizes and how close it gets are declared with the chec
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
 
 from pkmcheck.arrays import FloatArray, IntArray, indices
 from pkmcheck.validate.enclose import enclose
@@ -26,13 +25,8 @@ _WORST_ROUNDS = 48
 _WORST_KEEP = 64
 
 
-def _per_kind(lay: Layout, field: str) -> npt.NDArray[np.str_]:
-    """``(kinds,)`` the declared ``field`` of each check in force."""
-    return np.array([getattr(c, field) for c in lay.checks])
-
-
 def _objective(
-    kind: IntArray, g: FloatArray, lam1: FloatArray, lam2: FloatArray
+    lay: Layout, kind: IntArray, g: FloatArray, lam1: FloatArray, lam2: FloatArray
 ) -> tuple[FloatArray, IntArray]:
     """The value each stretch's worst point minimizes, and its margin row.
 
@@ -41,18 +35,16 @@ def _objective(
     the kind's rows (``g (SUB, n)``), which is affine in the reported quantity or a
     monotone function of it with a known slope.
     """
-    lay = layout()
     rows = lay.kind_of_sub[:, None] == kind[None, :]
     gk = np.where(rows, g, np.inf)
     row = gk.argmin(axis=0)
     f = gk.min(axis=0)
-    objective = _per_kind(lay, "objective")[kind]
-    f = np.where(objective == "lam1", lam1, f)
-    f = np.where(objective == "-lam2", -lam2, f)
+    f = np.where(lay.objective_is["lam1"][kind], lam1, f)
+    f = np.where(lay.objective_is["-lam2"][kind], -lam2, f)
     return f, row.astype(np.int64)
 
 
-def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
+def _tolerance(lay: Layout, kind: IntArray, best: FloatArray) -> FloatArray:
     """How close to the true minimum ``best`` of :func:`_objective` must be, so that the
     reported value is within 1e-6 relative (λ, speeds, distances to a rail) or 1e-6
     absolute (mm for joints and Z, dimensionless for ``δ`` and ``β``) of the extreme.
@@ -62,32 +54,32 @@ def _tolerance(kind: IntArray, best: FloatArray) -> FloatArray:
     ``joint_speed``:
     ``f = 1 − v/v_max``, ``dv/v = df/(1 − f)``; λ: relative.
     """
-    name = _per_kind(layout(), "tolerance")[kind]
+    tol_is = {name: mask[kind] for name, mask in lay.tolerance_is.items()}
     b = np.where(np.isfinite(best), best, 0.0)
     beta2 = np.maximum(b + SERIAL_THRESHOLD**2, 0.0)
     tol = np.full(kind.shape, 1e-6)
-    tol = np.where(name == "reach", 2e-6 * np.abs(1.0 - b), tol)
+    tol = np.where(tol_is["reach"], 2e-6 * np.abs(1.0 - b), tol)
     # β = √(f + β_min²): a gap of 1e-6·β in f moves β by < 1e-6 at any β ≥ 0
-    tol = np.where(name == "serial", 1e-6 * np.sqrt(beta2), tol)
+    tol = np.where(tol_is["serial"], 1e-6 * np.sqrt(beta2), tol)
     # speeds tighter (1e-8): max_feed = F / (1 − f) must not promise a feed the joints
     # cannot hold by more than a hair
-    tol = np.where(name == "speed", 1e-8 * np.abs(1.0 - b), tol)
-    tol = np.where(name == "relative", 1e-6 * np.abs(b), tol)
+    tol = np.where(tol_is["speed"], 1e-8 * np.abs(1.0 - b), tol)
+    tol = np.where(tol_is["relative"], 1e-6 * np.abs(b), tol)
     out: FloatArray = tol
     return out
 
 
 def _attained(
-    pb: Problem, kind: IntArray, mo: IntArray, s: FloatArray
+    lay: Layout, pb: Problem, kind: IntArray, mo: IntArray, s: FloatArray
 ) -> tuple[FloatArray, IntArray, FloatArray, FloatArray]:
     """:func:`_objective` at points ``(mo, s)``, ``+inf`` where a kind that needs the
     mechanism is evaluated out of a leg's reach (or on its limit, where ν is clipped),
     its margin row, the margin of that row, and the smaller reach margin
     ``min(1 − ν_1², 1 − ν_2²)`` there."""
     g, _, q, _ = enclose(pb, mo, s, s, points=True)
-    f, row = _objective(kind, g, q[3], q[4])
+    f, row = _objective(lay, kind, g, q[3], q[4])
     reach1, reach2 = g[REACH[0]], g[REACH[1]]
-    ok = np.isfinite(f) & (layout().legless[kind] | ((reach1 > 0.0) & (reach2 > 0.0)))
+    ok = np.isfinite(f) & (lay.legless[kind] | ((reach1 > 0.0) & (reach2 > 0.0)))
     return np.where(ok, f, np.inf), row, g[row, np.arange(row.size)], np.minimum(reach1, reach2)
 
 
@@ -109,6 +101,7 @@ def _best_per_owner(
 
 
 def _edge_ends(
+    lay: Layout,
     kind: IntArray,
     a: FloatArray,
     b: FloatArray,
@@ -122,7 +115,7 @@ def _edge_ends(
     :func:`_attained` at ``a`` then ``b``), ``inf`` where neither does; its ``s``, row
     and margin."""
     k = kind.size
-    edge = (reach < 1e-9) & ~layout().legless[np.concatenate([kind, kind])]
+    edge = (reach < 1e-9) & ~lay.legless[np.concatenate([kind, kind])]
     fe = np.where(edge, f, np.inf)
     pick_b = fe[k:] < fe[:k]
     return (
@@ -148,7 +141,8 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
     Returns ``(s_worst, sub_index, margin)``.
     """
     ns = st_rec.kind.size
-    legless = layout().legless
+    lay = layout()
+    legless = lay.legless
     best_s = st_rec.s0.copy()
     best_c = np.zeros(ns, dtype=np.int64)
     best_g = np.full(ns, np.inf)
@@ -164,16 +158,16 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
         ]
         co = np.concatenate([own] * len(cs))
         sv = np.concatenate(cs)
-        f, row, gr, reach = _attained(pb, kind[co], mo[co], sv)
+        f, row, gr, reach = _attained(lay, pb, kind[co], mo[co], sv)
         bf, bs, br, bg = _best_per_owner(co, f, sv, row, gr, k)
-        ends = _edge_ends(kind, a, b, f[: 2 * k], row[: 2 * k], gr[: 2 * k], reach[: 2 * k])
+        ends = _edge_ends(lay, kind, a, b, f[: 2 * k], row[: 2 * k], gr[: 2 * k], reach[: 2 * k])
         p_own, p0, p1 = own, a.copy(), b.copy()
         converged = np.zeros(k, dtype=bool)
         for rnd in range(_WORST_ROUNDS):
             g_lo, g_hi, q_lo, q_hi = enclose(pb, mo[p_own], p0, p1)
             kp = kind[p_own]
-            lb, _ = _objective(kp, g_lo, q_lo[3], q_hi[4])  # −λ_2 ≥ −(its upper bound)
-            live = lb < bf[p_own] - _tolerance(kp, bf[p_own])
+            lb, _ = _objective(lay, kp, g_lo, q_lo[3], q_hi[4])  # −λ_2 ≥ −(its upper bound)
+            live = lb < bf[p_own] - _tolerance(lay, kp, bf[p_own])
             # no point of the mechanism on a piece out of a leg's reach
             live &= legless[kp] | (np.minimum(g_hi[REACH[0]], g_hi[REACH[1]]) >= 0.0)
             live &= p1 > p0
@@ -191,7 +185,7 @@ def worst_points(pb: Problem, st_rec: Records) -> tuple[FloatArray, IntArray, Fl
             p0, p1 = np.concatenate([p0[keep], mid]), np.concatenate([mid, p1[keep]])
             # attained values at the new midpoints (the ends were seen already)
             sv = 0.5 * (p0 + p1)
-            f, row, gr, _ = _attained(pb, kind[p_own], mo[p_own], sv)
+            f, row, gr, _ = _attained(lay, pb, kind[p_own], mo[p_own], sv)
             nf, ns_, nr, ng = _best_per_owner(p_own, f, sv, row, gr, k)
             better = nf < bf
             bf = np.where(better, nf, bf)
