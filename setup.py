@@ -28,7 +28,7 @@ setup(
         # the same enclosures, several times slower on a small program. No contraction
         # of a*b + c into fused multiply-adds: the C follows the numpy expressions'
         # roundings operation by operation. Its margin rows and parameter order are the
-        # generated _checks.h (scripts/gen_checks_header.py, from pkmcheck.checks).
+        # generated _checks.h (scripts/gen_checks.py, from pkmcheck.checks).
         Extension(
             "pkmcheck.validate._enclose",
             ["src/pkmcheck/validate/_enclose.c"],

@@ -420,6 +420,13 @@ function filterViolations(indices) {
   $("all-violations").hidden = keep === null;
 }
 
+// what a check asks, from checks.js (the built-in checks' declaration): the kind cell's
+// tooltip; a kind it does not list (a check added where the report was made) is its name
+function kindTitle(kind) {
+  const check = typeof CHECKS === "object" ? CHECKS[kind] : undefined;
+  return check === undefined ? kind : check.unit ? `${check.label} (${check.unit})` : check.label;
+}
+
 function showEvents(report) {
   const tbody = document.querySelector("#events tbody");
   tbody.innerHTML = "";
@@ -431,6 +438,7 @@ function showEvents(report) {
     for (const val of [lines, ev.kind, ev.severity, ev.count, fmt(ev.worst), fmt(ev.limit), ev.message]) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }
+    tr.children[1].title = kindTitle(ev.kind);
     tr.addEventListener("click", () => {
       clearEvent();
       tr.classList.add("selected");
@@ -509,6 +517,7 @@ function showReport(report) {
     for (const val of [viol.line, viol.kind, viol.severity, fmt(viol.worst), fmt(viol.limit), viol.message]) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }
+    tr.children[1].title = kindTitle(viol.kind);
     tr.addEventListener("click", () => selectViolation(k));
     tbody.append(tr);
   });

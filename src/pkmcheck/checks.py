@@ -26,6 +26,7 @@ Pure data: no numpy, so that importing the report loads no numeric code.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -281,6 +282,26 @@ def check_of(kind: str) -> Check:
 def n_rows() -> int:
     """How many margin rows the checks in force have."""
     return max(c.rows[1] for c in _checks)
+
+
+def page_table() -> str:
+    """The text of the page's ``service/static/checks.js``: the built-in checks' labels,
+    units and severities by kind, for the page's tables (``scripts/gen_checks.py`` writes
+    it; a test holds the checked-in file to this function)."""
+    rows = [
+        f"  {json.dumps(c.kind)}: "
+        f"{json.dumps({'label': c.label, 'unit': c.unit, 'severity': c.severity})},"
+        for c in BUILTIN
+    ]
+    return "\n".join([
+        "// The checks' labels, units and severities by kind, for the page's tables.",
+        "// Generated from pkmcheck.checks by scripts/gen_checks.py: do not edit.",
+        '"use strict";',
+        "const CHECKS = Object.freeze({",
+        *rows,
+        "});",
+        "",
+    ])
 
 
 @contextmanager

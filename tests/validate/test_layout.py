@@ -3,9 +3,11 @@ rows every enclosure writes, the report's kinds."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from pkmcheck.checks import BUILTIN, check_of, kinds
+from pkmcheck.checks import BUILTIN, check_of, kinds, page_table
 from pkmcheck.curves import Paths
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
@@ -28,8 +30,17 @@ from pkmcheck.validate.setup import make_setup, resolve
 
 
 def test_the_checked_in_header_is_the_generated_one() -> None:
-    # scripts/gen_checks_header.py rewrites it; the C kernel is compiled from this file
+    # scripts/gen_checks.py rewrites it; the C kernel is compiled from this file
     assert HEADER.read_bytes() == c_header().encode("utf-8")
+
+
+def test_the_checked_in_page_table_is_the_generated_one() -> None:
+    # the page's kind cells take their tooltips from it (service/static/checks.js)
+    path = Path(__file__).resolve().parents[2] / "service" / "static" / "checks.js"
+    text = page_table()
+    assert path.read_bytes() == text.encode("utf-8")
+    assert '"z_limit": {"label": "Z within its travel", "unit": "mm", "severity": "error"},' in text
+    assert text.count('"severity": "warning"') == 1
 
 
 def test_the_header_numbers_every_built_in_row_once_and_every_parameter_in_order() -> None:

@@ -1,5 +1,5 @@
 /* The margin rows and the parameters of the compiled enclosures. Generated from
- * pkmcheck.checks by pkmcheck.validate.layout.c_header (scripts/gen_checks_header.py):
+ * pkmcheck.checks by pkmcheck.validate.layout.c_header (scripts/gen_checks.py):
  * do not edit; a test holds this file to the generator. */
 #ifndef PKMCHECK_CHECKS_H
 #define PKMCHECK_CHECKS_H

@@ -8,7 +8,7 @@ checks' one declaration (:mod:`pkmcheck.checks`).
 - :data:`PARAMS` is the packing of a machine's numbers and the thresholds into the
   kernel's ``params`` (:func:`setup_params`);
 - :func:`c_header` writes ``_checks.h``, the same rows and parameters for the C kernel
-  (``scripts/gen_checks_header.py`` rewrites it; a test holds the checked-in file to
+  (``scripts/gen_checks.py`` rewrites it; a test holds the checked-in file to
   this function byte for byte, so neither side is numbered by hand).
 """
 
@@ -182,7 +182,7 @@ def c_header() -> str:
     """The text of ``_checks.h``: the built-in rows and the parameters for the C kernel."""
     out = [
         "/* The margin rows and the parameters of the compiled enclosures. Generated from",
-        " * pkmcheck.checks by pkmcheck.validate.layout.c_header (scripts/gen_checks_header.py):",
+        " * pkmcheck.checks by pkmcheck.validate.layout.c_header (scripts/gen_checks.py):",
         " * do not edit; a test holds this file to the generator. */",
         "#ifndef PKMCHECK_CHECKS_H",
         "#define PKMCHECK_CHECKS_H",
@@ -219,5 +219,5 @@ def c_header() -> str:
     return "\n".join(out) + "\n"
 
 
-#: The generated header, beside the C kernel (``scripts/gen_checks_header.py`` writes it).
+#: The generated header, beside the C kernel (``scripts/gen_checks.py`` writes it).
 HEADER = Path(__file__).with_name("_checks.h")
