@@ -6,8 +6,10 @@ margin has a row in the enclosure arrays ``g_lo``, ``g_hi`` ``(rows, n)`` of the
 validation; the rows of one check are consecutive, and a check is violated where any of
 its margins is negative. This module is the one place those rows are numbered:
 
-- the validation's numpy code reads them from :data:`ROWS` (``ROWS["joint_limit"]``) and
-  the table :func:`table` derives (the kind of each row, the kinds that need the legs);
+- the validation's numpy code reads them through :mod:`pkmcheck.validate.layout`: the
+  named rows of the built-in checks (``REACH[i]``, ``Z_LO``...) and the table
+  :func:`~pkmcheck.validate.layout.layout` derives (the kind of each row, the kinds that
+  need the legs);
 - the C kernel ``validate/_enclose.c`` reads them from ``validate/_checks.h``, which
   :func:`pkmcheck.validate.layout.c_header` writes from this table (a test holds the
   checked-in header to it, byte for byte);
@@ -69,7 +71,8 @@ class Margin:
     check's bounds it is (0 lower, 1 upper: the words of :attr:`Check.sides`), or None.
     ``quantity`` and ``index`` name the point value the report gives as the worst value
     (a key of :func:`pkmcheck.validate.points.point_quantities`, and its row there for a
-    per-leg or per-axis value); ``limit`` is the bound of the row for a machine, in the
+    per-leg or per-axis value; a check added at run time gives its own, :attr:`Check.value`,
+    and these are not read); ``limit`` is the bound of the row for a machine, in the
     quantity's unit.
     """
 
@@ -152,11 +155,19 @@ def _parallel(st: Setup) -> float:
 def _legs(name: str, what: str, quantity: str, limit: Callable[[Setup, int], float],
           side: int | None = None) -> tuple[Margin, Margin]:
     """The margins of one per-leg bound, leg 1 then leg 2."""
-    return tuple(  # type: ignore[return-value]
-        Margin(f"{name}_{i}", "rho1" if i == 0 else "rho2", what.format(i=i + 1), quantity, i,
-               lambda st, i=i: limit(st, i), side)  # type: ignore[misc]
-        for i in range(2)
-    )
+
+    def one(i: int) -> Margin:
+        return Margin(f"{name}_{i}", _AXES[i], what.format(i=i + 1), quantity, i,
+                      lambda st: limit(st, i), side)
+
+    return one(0), one(1)
+
+
+def _speed(i: int) -> Margin:
+    """The margin of the speed of joint ``i`` (ρ_1, ρ_2, ρ_3)."""
+    axis = _AXES[i]
+    return Margin(f"speed_{i}", axis, f"|{axis}'| <= max", "speed", i,
+                  lambda st: float(st.vmax[i]))
 
 
 def _limit_lo(st: Setup, i: int) -> float:
@@ -244,11 +255,7 @@ BUILTIN: tuple[Check, ...] = (
         "{axis} speed {worst} mm/min exceeds its maximum {limit} mm/min at feed {feed} "
         "mm/min; the actuators hold {max_feed} mm/min",
         "{axis} speed above its maximum {limit} mm/min",
-        tuple(
-            Margin(f"speed_{i}", axis, f"|{axis}'| <= max", "speed", i,
-                   lambda st, i=i: float(st.vmax[i]))  # type: ignore[misc]
-            for i, axis in enumerate(_AXES)
-        ),
+        (_speed(0), _speed(1), _speed(2)),
         rows=(13, 16), tolerance="speed", compiled=True,
     ),
 )
