@@ -30,13 +30,17 @@ import pytest
 
 import pkmcheck.validate.enclose as enclose_module
 import pkmcheck.validate.extremes as extremes_module
+import pkmcheck.validate.points as points_module
+import pkmcheck.validate.worst as worst_module
 from pkmcheck.curves import Curves, Family
 from pkmcheck.errors import GcodeError
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import preset
 from pkmcheck.validate import validate_program
-from pkmcheck.validate.enclose import Problem, enclose, point_values
+from pkmcheck.validate.enclose import enclose
+from pkmcheck.validate.points import point_values
+from pkmcheck.validate.problem import Problem
 from pkmcheck.validate.setup import Setup
 from pkmcheck.zone import resolve_machine
 from tests.support.references import corpus_files, require
@@ -52,7 +56,7 @@ REPO = Path(__file__).resolve().parents[2]
 REL = 1e-12
 
 COMPILED = enclose_module._compiled
-COMPILED_POINTS = enclose_module._compiled_points
+COMPILED_POINTS = points_module._compiled_points
 
 
 def require_compiled() -> None:
@@ -66,12 +70,12 @@ def require_compiled() -> None:
 @contextmanager
 def numpy_only() -> Iterator[None]:
     """The numpy functions, the compiled ones set aside meanwhile."""
-    enclose_module._compiled = enclose_module._compiled_points = None
+    enclose_module._compiled = points_module._compiled_points = None
     try:
         yield
     finally:
         enclose_module._compiled = COMPILED
-        enclose_module._compiled_points = COMPILED_POINTS
+        points_module._compiled_points = COMPILED_POINTS
 
 
 def assert_same(compiled: np.ndarray, reference: np.ndarray, what: str) -> None:
@@ -191,7 +195,7 @@ def test_the_enclosures_agree_on_the_corpus(
         calls["points"] += 1
         return both(point_values, pb, *args)
 
-    for module in (pave_module, extremes_module):
+    for module in (pave_module, extremes_module, worst_module):
         monkeypatch.setattr(module, "enclose", compared_enclose)
     monkeypatch.setattr(extremes_module, "point_values", compared_points)
     programs = _validate_corpus(name, limit)
@@ -290,7 +294,7 @@ def bit_for_bit() -> None:
         compare(enclose, pb, m, s0, s1, speeds=False)
         compare(enclose, pb, m, s0, s0, points=True)
         compare(point_values, pb, m, s0)
-    for module in (pave_module, extremes_module):
+    for module in (pave_module, extremes_module, worst_module):
         module.enclose = functools.partial(compare, enclose)  # type: ignore[attr-defined]
     extremes_module.point_values = functools.partial(compare, point_values)  # type: ignore[attr-defined]
     _validate_corpus("isotropic", 10**7)

@@ -28,7 +28,7 @@ the mechanism: machine coordinates ``M = program + work offset``, table point
   ``ℓ`` the path length), ``ρ̇_3 = z' F / ℓ``.
 
 Each check is a set of *margins* ``g(s)`` that are ≥ 0 exactly where the
-check holds (table :data:`SUB_CHECKS`): reach ``1 − ν_i²``; serial singularity
+check holds (declared once in :mod:`pkmcheck.checks`): reach ``1 − ν_i²``; serial singularity
 ``1 − β_min² − ν_i²``; joint limits ``ρ_i − lo_i``, ``hi_i − ρ_i``; the λ margins
 above; parallel singularity ``τ δ − δ_min``; Z travel; joint speed ``1 − |ρ̇_i| / ρ̇_max,i``.
 Thresholds (our choice, documented in :data:`PARALLEL_THRESHOLD`,
@@ -141,10 +141,13 @@ everything else (arcs, long or marginal lines) goes to the paving below, unchang
 fast pass only ever *accepts* (never reports), so the no-miss argument is the paving's
 plus tile containment.
 
-Rooms: :mod:`~pkmcheck.validate.setup` (the machine as numbers, the margins),
-:mod:`~pkmcheck.validate.enclose` (enclosures over pieces), :mod:`~pkmcheck.validate.pave`
-(the paving and the stretches), :mod:`~pkmcheck.validate.fastpass` (the tile grid),
-:mod:`~pkmcheck.validate.extremes` (worst values, summary extremes),
+Rooms: :mod:`~pkmcheck.validate.setup` (the machine as numbers),
+:mod:`~pkmcheck.validate.layout` (the margin rows of the checks declared in
+:mod:`pkmcheck.checks`, and the C kernel's header),
+:mod:`~pkmcheck.validate.enclose` (enclosures over pieces, with its sections),
+:mod:`~pkmcheck.validate.pave` (the paving and the stretches),
+:mod:`~pkmcheck.validate.fastpass` (the tile grid), :mod:`~pkmcheck.validate.worst` (worst
+values), :mod:`~pkmcheck.validate.extremes` (summary extremes),
 :mod:`~pkmcheck.validate.violations` (the report's violations).
 
 Performance: the fast pass decides short CAM moves well inside the zone with a table
@@ -153,7 +156,7 @@ examines the remaining motions as one piece each, so only long or marginal motio
 refined.
 
 Worst values and ``max_feed`` are certified like the stretches
-(:func:`pkmcheck.validate.extremes.worst_points`): a branch and bound on the same
+(:func:`pkmcheck.validate.worst.worst_points`): a branch and bound on the same
 enclosures (with a mean-value form of the joint speeds, from the curves' second
 derivatives), the values attained at points of the stretch bounding the extreme from
 inside and the enclosures from outside, refined until the reported value is within 1e-6
@@ -209,17 +212,16 @@ from pkmcheck.report import (
 )
 from pkmcheck.timing import effective_feeds, motion_durations
 from pkmcheck.tolerance import check_tolerance
-from pkmcheck.validate.enclose import Problem, make_problem
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import Fast, GridFrame, fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
+from pkmcheck.validate.problem import Problem, make_problem
 from pkmcheck.validate.setup import (
     DECISION_EPS,
     FLOOR_MM,
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
-    SUB_CHECKS,
     Setup,
     make_setup,
     resolve,
@@ -234,7 +236,6 @@ __all__ = [
     "FLOOR_MM",
     "PARALLEL_THRESHOLD",
     "SERIAL_THRESHOLD",
-    "SUB_CHECKS",
     "effective_feeds",
     "validate_program",
 ]

@@ -18,10 +18,12 @@
  *   params   float64 (P_COUNT,): the machine's numbers and the thresholds (see P_*)
  *   flags    POINTS (1): s0 == s1, no mean-value forms; MV (2): the refinement rounds'
  *            mean-value forms of S, D, delta and the speeds
- *   out      float64 (42, n), written: g_lo (16 rows), g_hi (16), q_lo (5), q_hi (5);
+ *   out      float64 (N_OUT, n), written: g_lo (N_SUB rows), g_hi (N_SUB), q_lo (N_QTY),
+ *            q_hi (N_QTY);
  *            for point_values (7, n): the q rows and the reach rows 1 - nu_i^2 at s
  *
- * Every expression is enclose.py's, term for term and in its order of operations, so that
+ * Every expression is that of enclose.py and its sections (intervals, problem, legs,
+ * sigmas, points), term for term and in its order of operations, so that
  * each piece's doubles are those of the numpy functions (up to the last bit of cos, sin,
  * atan2, hypot and pow, which numpy may compute with its own routines): the soundness
  * argument of pkmcheck.validate holds for both, and the tests compare them on every piece
@@ -37,22 +39,15 @@
 #include <stdint.h>
 #include <string.h>
 
+/* the margin rows (ROW_*), N_SUB, N_QTY and the parameters (P_*), generated from the
+ * checks' declaration in pkmcheck.checks */
+#include "_checks.h"
+
 #define K 5
-#define N_SUB 16
-#define N_QTY 5
 #define N_OUT (2 * N_SUB + 2 * N_QTY)
 
 #define FLAG_POINTS 1
 #define FLAG_MV 2
-
-/* params */
-enum {
-    P_SERIAL, P_MODE0, P_MODE1, P_LEN0, P_LEN1,
-    P_LIM0_LO, P_LIM0_HI, P_LIM1_LO, P_LIM1_HI, P_LIMZ_LO, P_LIMZ_HI,
-    P_VMAX0, P_VMAX1, P_VMAX2, P_S12, P_C12, P_TAU, P_LAM_MIN, P_LAM_MAX,
-    P_SER, P_PARALLEL, P_QCLIP, P_MV_REACH, P_PI, P_TWO_PI,
-    P_COUNT
-};
 
 /* numpy's minimum and maximum on x86: NaN if either is NaN, else the second of two equal
  * values (np.minimum(-0.0, 0.0) is 0.0), so that even the sign of a zero is numpy's */
@@ -70,7 +65,7 @@ static inline Iv mul_range(double al, double ah, double bl, double bh)
     return r;
 }
 
-/* enclose.sq_range */
+/* intervals.sq_range */
 static inline Iv sq_range(double lo, double hi)
 {
     double a = lo * lo, b = hi * hi;
@@ -80,7 +75,7 @@ static inline Iv sq_range(double lo, double hi)
     return r;
 }
 
-/* enclose.abs_range */
+/* intervals.abs_range */
 static inline Iv abs_range(double lo, double hi)
 {
     double al = fabs(lo), ah = fabs(hi);
@@ -90,7 +85,7 @@ static inline Iv abs_range(double lo, double hi)
     return r;
 }
 
-/* enclose._lin */
+/* intervals.lin_range */
 static inline Iv lin(double k, double lo, double hi, double c)
 {
     double a = k * lo + c, b = k * hi + c;
@@ -98,14 +93,14 @@ static inline Iv lin(double k, double lo, double hi, double c)
     return r;
 }
 
-/* enclose.q_of_nu */
+/* intervals.q_of_nu */
 static inline double q_of_nu(double nu, double sigma, double qclip)
 {
     double q = nu / (sigma * sqrt(np_max(1.0 - nu * nu, 1e-300)));
     return np_clip(q, -qclip, qclip);
 }
 
-/* enclose.rho_of (not serial), with sl = sigma_i L_i */
+/* intervals.rho_of (not serial), with sl = sigma_i L_i */
 static inline double rho_of(double sl, double nu, double t)
 {
     return t - sl * sqrt(np_max(1.0 - nu * nu, 0.0));
@@ -245,7 +240,7 @@ static void family_ranges(const Problem *pb, Py_ssize_t mi, double t0, double t1
     }
 }
 
-/* enclose._dq_range */
+/* intervals.dq_range */
 static inline Iv dq_range(const Ranges *rg, int i, Iv nu_sq, double sig, double qclip)
 {
     double k_lo = np_min(pow(np_max(1.0 - nu_sq.lo, 0.0), -1.5), qclip);
@@ -253,7 +248,7 @@ static inline Iv dq_range(const Ranges *rg, int i, Iv nu_sq, double sig, double 
     return mul_range(rg->d_lo[i], rg->d_hi[i], sig * np_min(k_lo, k_hi), sig * np_max(k_lo, k_hi));
 }
 
-/* enclose.sigma_bounds: big_lo, big_hi, small_lo, small_hi */
+/* intervals.sigma_bounds: big_lo, big_hi, small_lo, small_hi */
 static inline void sigma_bounds(double s_lo, double s_hi, double dd_lo, double dd_hi, double *sig)
 {
     Iv d2 = sq_range(dd_lo, dd_hi);
@@ -266,7 +261,7 @@ static inline void sigma_bounds(double s_lo, double s_hi, double dd_lo, double d
                                            : sqrt(d2.hi);
 }
 
-/* enclose.d_range */
+/* intervals.d_range */
 static inline Iv d_range(double s12, double c12, double q1l, double q1h, double q2l, double q2h)
 {
     double c1 = s12 * (1.0 + q1l * q2l) + c12 * (q2l - q1l);
@@ -277,7 +272,7 @@ static inline Iv d_range(double s12, double c12, double q1l, double q1h, double 
     return r;
 }
 
-/* _sigmas_bounded's denom */
+/* sigmas.sigmas_bounded's denom */
 static inline double denom(double x, double y, double e)
 {
     return x + y + sqrt(np_max((x + y) * (x + y) - 4.0 * e * x * y, 0.0));
@@ -315,7 +310,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
     double vmax[3] = {pr[P_VMAX0], pr[P_VMAX1], pr[P_VMAX2]};
     double s12 = pr[P_S12], c12 = pr[P_C12], tau = pr[P_TAU];
     double f = speeds ? *fol : NAN;
-    /* _Pieces' shared ranges */
+    /* pieces.Pieces' shared ranges */
     Iv nu_sq[2], beta_sq[2], signed_beta[2], dq[2], qbox[2];
     double q_mid[2] = {0.0, 0.0};
     for (int i = 0; i < 2; i++) {
@@ -334,14 +329,14 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         if (mv)
             q_mid[i] = q_of_nu(mid[i], modes[i], qclip);
     }
-    /* _leg */
+    /* legs.leg_margins */
     for (int i = 0; i < 2; i++) {
         double nl = rg.lo[i], nh = rg.hi[i], sigma = modes[i];
         Iv a2 = nu_sq[i];
-        G_LO(i) = 1.0 - a2.hi;
-        G_HI(i) = 1.0 - a2.lo;
-        G_LO(2 + i) = pr[P_SER] - a2.hi;
-        G_HI(2 + i) = pr[P_SER] - a2.lo;
+        G_LO(ROW_REACH(i)) = 1.0 - a2.hi;
+        G_HI(ROW_REACH(i)) = 1.0 - a2.lo;
+        G_LO(ROW_SERIAL(i)) = pr[P_SER] - a2.hi;
+        G_HI(ROW_SERIAL(i)) = pr[P_SER] - a2.lo;
         double ql, qh;
         if (sigma > 0) {
             ql = q_of_nu(nl, sigma, qclip);
@@ -352,7 +347,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         }
         qbox[i].lo = ql;
         qbox[i].hi = qh;
-        /* _rho_range */
+        /* legs.rho_range */
         double r_lo, r_hi;
         if (serial) {
             r_lo = rg.lo[2 + i];
@@ -397,15 +392,15 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
                 r_hi = np_max(hi_a, r_hi);
             }
         }
-        G_LO(4 + 2 * i) = r_lo - lim_lo[i];
-        G_HI(4 + 2 * i) = r_hi - lim_lo[i];
-        G_LO(5 + 2 * i) = lim_hi[i] - r_hi;
-        G_HI(5 + 2 * i) = lim_hi[i] - r_lo;
+        G_LO(ROW_RHO_LO(i)) = r_lo - lim_lo[i];
+        G_HI(ROW_RHO_LO(i)) = r_hi - lim_lo[i];
+        G_LO(ROW_RHO_HI(i)) = lim_hi[i] - r_hi;
+        G_HI(ROW_RHO_HI(i)) = lim_hi[i] - r_lo;
         Q_LO(i) = r_lo;
         Q_HI(i) = r_hi;
         /* joint speed */
         if (!speeds) {
-            G_LO(13 + i) = G_HI(13 + i) = NAN;
+            G_LO(ROW_SPEED(i)) = G_HI(ROW_SPEED(i)) = NAN;
             continue;
         }
         double k_lo, k_hi;
@@ -417,7 +412,7 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
             Iv pp = mul_range(ql, qh, li * rg.d_lo[i], li * rg.d_hi[i]);
             k_lo = rg.d_lo[2 + i] + pp.lo;
             k_hi = rg.d_hi[2 + i] + pp.hi;
-            if (mv) { /* _speed_mean_value */
+            if (mv) { /* legs._speed_mean_value */
                 Iv a = mul_range(dq[i].lo, dq[i].hi, rg.d_lo[i], rg.d_hi[i]);
                 Iv b = mul_range(ql, qh, rg.d2_lo[i], rg.d2_hi[i]);
                 double dk_lo = rg.d2_lo[2 + i] + li * (a.lo + b.lo);
@@ -431,27 +426,27 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
             }
         }
         Iv ab = abs_range(k_lo, k_hi);
-        G_LO(13 + i) = 1.0 - ab.hi * f / vmax[i];
-        G_HI(13 + i) = 1.0 - ab.lo * f / vmax[i];
+        G_LO(ROW_SPEED(i)) = 1.0 - ab.hi * f / vmax[i];
+        G_HI(ROW_SPEED(i)) = 1.0 - ab.lo * f / vmax[i];
     }
-    /* _z */
+    /* enclose._z */
     {
         double z_lo = rg.lo[4], z_hi = rg.hi[4];
-        G_LO(11) = z_lo - lim_lo[2];
-        G_HI(11) = z_hi - lim_lo[2];
-        G_LO(12) = lim_hi[2] - z_hi;
-        G_HI(12) = lim_hi[2] - z_lo;
+        G_LO(ROW_Z_LO) = z_lo - lim_lo[2];
+        G_HI(ROW_Z_LO) = z_hi - lim_lo[2];
+        G_LO(ROW_Z_HI) = lim_hi[2] - z_hi;
+        G_HI(ROW_Z_HI) = lim_hi[2] - z_lo;
         Q_LO(2) = z_lo;
         Q_HI(2) = z_hi;
         if (!speeds) {
-            G_LO(15) = G_HI(15) = NAN;
+            G_LO(ROW_SPEED(2)) = G_HI(ROW_SPEED(2)) = NAN;
         } else {
             Iv ab = abs_range(rg.d_lo[4], rg.d_hi[4]);
-            G_LO(15) = 1.0 - ab.hi * f / vmax[2];
-            G_HI(15) = 1.0 - ab.lo * f / vmax[2];
+            G_LO(ROW_SPEED(2)) = 1.0 - ab.hi * f / vmax[2];
+            G_HI(ROW_SPEED(2)) = 1.0 - ab.lo * f / vmax[2];
         }
     }
-    /* _sigmas */
+    /* sigmas.sigmas */
     double q1l = qbox[0].lo, q1h = qbox[0].hi, q2l = qbox[1].lo, q2h = qbox[1].hi;
     Iv a1 = sq_range(q1l, q1h), a2 = sq_range(q2l, q2h);
     double s_lo = 2.0 + a1.lo + a2.lo, s_hi = 2.0 + a1.hi + a2.hi;
@@ -477,10 +472,10 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
     }
     double sig[4];
     sigma_bounds(s_lo, s_hi, dd.lo, dd.hi, sig);
-    /* _parallel */
+    /* sigmas.parallel_margin */
     Iv td;
     if (serial) {
-        G_LO(10) = G_HI(10) = 1.0 - pr[P_PARALLEL];
+        G_LO(ROW_PARALLEL) = G_HI(ROW_PARALLEL) = 1.0 - pr[P_PARALLEL];
         td.lo = td.hi = 1.0;
     } else {
         double bb_lo = sqrt(beta_sq[0].lo * beta_sq[1].lo), bb_hi = sqrt(beta_sq[0].hi * beta_sq[1].hi);
@@ -527,10 +522,10 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
                 td.hi = np_min(td.hi, tau * delta_m + h * dmax);
             }
         }
-        G_LO(10) = td.lo - pr[P_PARALLEL];
-        G_HI(10) = td.hi - pr[P_PARALLEL];
+        G_LO(ROW_PARALLEL) = td.lo - pr[P_PARALLEL];
+        G_HI(ROW_PARALLEL) = td.hi - pr[P_PARALLEL];
     }
-    /* _sigmas_bounded */
+    /* sigmas.sigmas_bounded */
     if (!serial) {
         double x_lo = beta_sq[0].lo, x_hi = beta_sq[0].hi, y_lo = beta_sq[1].lo, y_hi = beta_sq[1].hi;
         Iv e = sq_range(np_clip(td.lo, -1.0, 1.0), np_clip(td.hi, -1.0, 1.0));
@@ -544,10 +539,10 @@ static void enclose_piece(const Problem *pb, Py_ssize_t mi, double s0, double s1
         sig[3] = fmin(sig[3], sm_hi);
     }
     double lam_min = pr[P_LAM_MIN], lam_max = pr[P_LAM_MAX];
-    G_LO(8) = 1.0 - (lam_min * lam_min) * sig[1];
-    G_HI(8) = 1.0 - (lam_min * lam_min) * sig[0];
-    G_LO(9) = (lam_max * lam_max) * sig[2] - 1.0;
-    G_HI(9) = (lam_max * lam_max) * sig[3] - 1.0;
+    G_LO(ROW_LAMBDA_MIN) = 1.0 - (lam_min * lam_min) * sig[1];
+    G_HI(ROW_LAMBDA_MIN) = 1.0 - (lam_min * lam_min) * sig[0];
+    G_LO(ROW_LAMBDA_MAX) = (lam_max * lam_max) * sig[2] - 1.0;
+    G_HI(ROW_LAMBDA_MAX) = (lam_max * lam_max) * sig[3] - 1.0;
     Q_LO(3) = 1.0 / sqrt(sig[1]);
     Q_HI(3) = 1.0 / sqrt(sig[0]);
     Q_LO(4) = 1.0 / sqrt(sig[3]);
@@ -659,7 +654,7 @@ done:
     return result;
 }
 
-/* enclose.point_lambdas at a point whose q are q0, q1: lambda_1 = 1 / sigma_max and
+/* points.point_lambdas at a point whose q are q0, q1: lambda_1 = 1 / sigma_max and
  * lambda_2 = 1 / sigma_min of J^-1 */
 static inline void point_lambdas(const double *pr, double q0, double q1, double *lam1,
                                  double *lam2)
@@ -680,7 +675,7 @@ static inline void fold(double x, double *lo, double *hi)
         *hi = x;
 }
 
-/* enclose.point_values at (m[j], s[j]): out (7, n) = rho_1, rho_2, z, lambda_1, lambda_2
+/* points.point_values at (m[j], s[j]): out (7, n) = rho_1, rho_2, z, lambda_1, lambda_2
  * (the q rows) and 1 - nu_i^2 (the reach rows) */
 static void point_piece(const Problem *pb, Py_ssize_t mi, double s, double *out, Py_ssize_t n)
 {

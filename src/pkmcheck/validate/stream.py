@@ -40,7 +40,6 @@ from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.report import Extent, Notice, ProgramInfo, Report, Violation
 from pkmcheck.validate import Checked, check_chunk, make_report
-from pkmcheck.validate.enclose import make_problem
 from pkmcheck.validate.extremes import (
     _SUMMARY_SEARCHES,
     SEARCH_CAP,
@@ -55,6 +54,7 @@ from pkmcheck.validate.extremes import (
 )
 from pkmcheck.validate.fastpass import GridFrame
 from pkmcheck.validate.pave import Records
+from pkmcheck.validate.problem import make_problem
 from pkmcheck.validate.setup import make_setup, resolve
 
 __all__ = ["ChunkedValidation", "PairwiseSum", "ProgramScan", "ScanStream", "validate_in_chunks"]
