@@ -52,7 +52,7 @@ _HOME: dict[str, str] = {
     # machines and kinematics
     "MachineDescription": "pkmcheck.kinematics.machine",
     "PRESET_NAMES": "pkmcheck.kinematics.machine",
-    "kinematics_for": "pkmcheck.kinematics.morphology",
+    "kinematics_for": "pkmcheck.mechanisms.parsed",
     "load_machine": "pkmcheck.kinematics.machine",
     "machine_from_mapping": "pkmcheck.kinematics.machine",
     "preset": "pkmcheck.kinematics.machine",
@@ -69,7 +69,7 @@ _HOME: dict[str, str] = {
     "CheckedProgram": "pkmcheck.pipeline",
     "check_program": "pkmcheck.pipeline",
     "check_tolerance": "pkmcheck.pipeline",
-    "machine_for_request": "pkmcheck.pipeline",
+    "machine_for_request": "pkmcheck.offsets",
     "parse_vector": "pkmcheck.pipeline",
     "FORMATS": "pkmcheck.formats",
     "export_trajectory": "pkmcheck.formats",
@@ -135,12 +135,12 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         machine_from_mapping,
         preset,
     )
-    from pkmcheck.kinematics.morphology import kinematics_for
+    from pkmcheck.mechanisms.parsed import kinematics_for
+    from pkmcheck.offsets import machine_for_request
     from pkmcheck.pipeline import (
         CheckedProgram,
         check_program,
         check_tolerance,
-        machine_for_request,
         parse_vector,
     )
     from pkmcheck.report import Report, Violation

@@ -44,7 +44,7 @@ from pkmcheck.errors import LimitError, OptionError
 from pkmcheck.frames import machine_to_table, table_to_machine
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.report import TrajectoryData
 from pkmcheck.timing import motion_durations
 
@@ -186,7 +186,7 @@ def joint_trajectory(
     """
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
-    kin = kinematics_for(machine)
+    kin = mechanism_for(machine)
     curves = curves_from_motions(motions)
     n = len(motions)
     if n == 0:

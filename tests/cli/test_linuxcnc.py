@@ -369,7 +369,7 @@ def test_kinematics_source_is_pkmchecks_formulas(tmp_path: Path, spec: str) -> N
     machine = resolve_machine(load_machine(spec))
     half = useful_zone(load_machine(spec)).inscribed_square.side / 2
     from pkmcheck.frames import machine_to_table
-    from pkmcheck.kinematics.morphology import kinematics_for
+    from pkmcheck.mechanisms import mechanism_for as kinematics_for
 
     rng = np.random.default_rng(7)
     xy = rng.uniform(-half, half, size=(200, 2))

@@ -2,7 +2,7 @@
 
 It shares no code with :mod:`pkmcheck.fit` beyond the interpreter and the kinematics
 module: its own dense sampling of lines and XY arcs, the postures of
-:meth:`pkmcheck.kinematics.Prr2Kinematics.postures` (joints, leg/rail cosines, det A, λ),
+:meth:`pkmcheck.mechanisms.Prr2Mechanism.postures` (joints, leg/rail cosines, det A, λ),
 and an exhaustive search over a grid of shifts refined around its best cells.
 
 Which points move with the G54 offset is read off two interpretations (at offsets 0 and

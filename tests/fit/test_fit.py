@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pkmcheck.fit import FitResult, fit_program, xy_margin
-from pkmcheck.fit_region import inside
+from pkmcheck.fit.region import inside
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import MachineDescription, load_machine, preset
 from pkmcheck.pipeline import machine_for_request
@@ -296,8 +296,8 @@ def test_nearest_of_a_program_that_fits_already_is_no_move() -> None:
 def test_the_least_bad_placement_is_never_worse_than_where_the_part_is(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import pkmcheck.fit as fit
-    from pkmcheck.fit_search import SearchResult
+    import pkmcheck.fit.place as fit
+    from pkmcheck.fit.search import SearchResult
 
     source = (REPO / "samples" / "big-square.ngc").read_text()
     _, here = _certified_margin(source, (0.0, 0.0, 0.0))

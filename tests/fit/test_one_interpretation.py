@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pkmcheck.errors import GcodeError
-from pkmcheck.fit import _PROBE, _plain_code, _probed_weights, _weights_of_plain
+from pkmcheck.fit.place import _PROBE, _plain_code, _probed_weights, _weights_of_plain
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.tools import parse_tool_table
 from pkmcheck.kinematics import preset

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pkmcheck.fit_region import SIMPLIFY_MM, inside, polygon_area, region_polygon, simplify_ring
+from pkmcheck.fit.region import SIMPLIFY_MM, inside, polygon_area, region_polygon, simplify_ring
 
 
 def test_square_area_and_inside() -> None:

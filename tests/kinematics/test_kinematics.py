@@ -17,15 +17,15 @@ from pkmcheck.kinematics import (
     preset,
     singular_values_2x2,
 )
-from pkmcheck.kinematics.morphology import PppKinematics, Prr2Kinematics
+from pkmcheck.mechanisms import PppMechanism, Prr2Mechanism
 from pkmcheck.zone import useful_zone
 
 M = L = 400.0
 
 
-def _prr2(name: str) -> Prr2Kinematics:
+def _prr2(name: str) -> Prr2Mechanism:
     kin = kinematics_for(preset(name))
-    assert isinstance(kin, Prr2Kinematics)
+    assert isinstance(kin, Prr2Mechanism)
     return kin
 
 
@@ -62,7 +62,7 @@ def test_singular_values_closed_form_matches_svd() -> None:
     np.testing.assert_allclose(ours, ref, rtol=1e-10, atol=1e-12 * np.abs(mats).max())
 
 
-def _random_feasible_points(kin: Prr2Kinematics, name: str, n: int, seed: int) -> np.ndarray:
+def _random_feasible_points(kin: Prr2Mechanism, name: str, n: int, seed: int) -> np.ndarray:
     zone = useful_zone(preset(name))
     (lo1, hi1), (lo2, hi2) = zone.joint_limits
     rng = np.random.default_rng(seed)
@@ -155,7 +155,7 @@ def test_serial_singularity_detected() -> None:
 
 def test_ppp_is_trivial() -> None:
     kin = kinematics_for(preset("ppp"))
-    assert isinstance(kin, PppKinematics)
+    assert isinstance(kin, PppMechanism)
     pts = np.array([[1.0, 2.0], [-150.0, 30.0]])
     joints, ok = kin.inverse_kinematics(pts)
     np.testing.assert_array_equal(joints, pts)

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pkmcheck.kinematics import kinematics_for, machine_from_mapping
-from pkmcheck.kinematics.morphology import Prr2Kinematics
+from pkmcheck.mechanisms import Prr2Mechanism
 
 coord = st.floats(-500, 500)
 angle = st.floats(-180, 180)
@@ -16,7 +16,7 @@ mode = st.sampled_from([-1, 1])
 
 
 @st.composite
-def machines(draw: st.DrawFn) -> Prr2Kinematics:
+def machines(draw: st.DrawFn) -> Prr2Mechanism:
     legs = [
         {
             "rail_origin": [draw(coord), draw(coord)],
@@ -28,13 +28,13 @@ def machines(draw: st.DrawFn) -> Prr2Kinematics:
     ]
     machine = machine_from_mapping({"name": "random", "legs": legs, "assembly_mode": draw(mode)})
     kin = kinematics_for(machine)
-    assert isinstance(kin, Prr2Kinematics)
+    assert isinstance(kin, Prr2Mechanism)
     return kin
 
 
 @settings(max_examples=60, deadline=None)
 @given(kin=machines(), seed=st.integers(0, 2**32 - 1))
-def test_ik_fk_round_trip_in_the_machine_modes(kin: Prr2Kinematics, seed: int) -> None:
+def test_ik_fk_round_trip_in_the_machine_modes(kin: Prr2Mechanism, seed: int) -> None:
     rng = np.random.default_rng(seed)
     centre = kin.rail_origins.mean(axis=0)
     points = centre + rng.uniform(-800, 800, size=(4000, 2))
@@ -57,7 +57,7 @@ def test_ik_fk_round_trip_in_the_machine_modes(kin: Prr2Kinematics, seed: int) -
 @settings(max_examples=60, deadline=None)
 @given(kin=machines(), seed=st.integers(0, 2**32 - 1))
 def test_lambda_are_reciprocal_singular_values_of_the_inverse_jacobian(
-    kin: Prr2Kinematics, seed: int
+    kin: Prr2Mechanism, seed: int
 ) -> None:
     rng = np.random.default_rng(seed)
     points = kin.rail_origins.mean(axis=0) + rng.uniform(-600, 600, size=(500, 2))

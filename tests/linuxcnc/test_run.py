@@ -22,8 +22,8 @@ from pkmcheck.cli.main import main
 from pkmcheck.frames import machine_to_table
 from pkmcheck.gcode import parse_tool_table
 from pkmcheck.kinematics.machine import MachineDescription, load_machine
-from pkmcheck.kinematics.morphology import kinematics_for
 from pkmcheck.linuxcnc.config import BLEND_TOLERANCE_MM
+from pkmcheck.mechanisms import mechanism_for as kinematics_for
 from pkmcheck.pipeline import check_program
 from pkmcheck.zone import resolve_machine, useful_zone
 from tests.support.lcnc import Run, install_kinematics, require_linuxcnc, run_program

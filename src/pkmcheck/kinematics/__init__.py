@@ -1,4 +1,5 @@
-"""Machine descriptions, presets and the vectorized kinematics of the morphologies.
+"""Machine descriptions, presets, the 2x2 linear algebra, and the kinematics of the
+morphologies (from :mod:`pkmcheck.mechanisms`).
 
 Each name is imported from its module on first use (the interpreter reads
 :mod:`pkmcheck.kinematics.setup` without loading numpy's kinematics or pydantic's models).
@@ -23,24 +24,18 @@ _HOME: dict[str, str] = {
     "machine_from_mapping": "pkmcheck.kinematics.machine",
     "parse_machine_text": "pkmcheck.kinematics.machine",
     "preset": "pkmcheck.kinematics.machine",
-    "Kinematics": "pkmcheck.kinematics.morphology",
-    "Postures": "pkmcheck.kinematics.morphology",
-    "PppKinematics": "pkmcheck.kinematics.morphology",
-    "Prr2Kinematics": "pkmcheck.kinematics.morphology",
-    "condition_numbers": "pkmcheck.kinematics.morphology",
-    "jacobian": "pkmcheck.kinematics.morphology",
-    "kinematics_for": "pkmcheck.kinematics.morphology",
+    "Postures": "pkmcheck.mechanisms.base",
+    "condition_numbers": "pkmcheck.mechanisms.base",
+    "jacobian": "pkmcheck.mechanisms.base",
+    "kinematics_for": "pkmcheck.mechanisms.parsed",
 }
 
 __all__ = [
     "PRESET_NAMES",
     "WORK_OFFSET_NAMES",
-    "Kinematics",
     "Leg",
     "MachineDescription",
     "Postures",
-    "PppKinematics",
-    "Prr2Kinematics",
     "condition_number",
     "condition_numbers",
     "inverse_2x2",
@@ -63,16 +58,9 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         parse_machine_text,
         preset,
     )
-    from pkmcheck.kinematics.morphology import (
-        Kinematics,
-        Postures,
-        PppKinematics,
-        Prr2Kinematics,
-        condition_numbers,
-        jacobian,
-        kinematics_for,
-    )
     from pkmcheck.kinematics.setup import PRESET_NAMES, WORK_OFFSET_NAMES
+    from pkmcheck.mechanisms.base import Postures, condition_numbers, jacobian
+    from pkmcheck.mechanisms.parsed import kinematics_for
 
 
 __getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from pkmcheck.errors import MachineError, from_validation_error
 from pkmcheck.kinematics.setup import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAMES
+from pkmcheck.mechanisms.registry import morphology
 
 __all__ = [
     "PRESET_NAMES",
@@ -101,7 +102,8 @@ class MachineDescription(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Annotated[str, Field(min_length=1, max_length=200)]
-    morphology: Literal["prr2", "ppp"] = "prr2"
+    #: a registered morphology (:mod:`pkmcheck.mechanisms.registry`): ``prr2`` or ``ppp``
+    morphology: Annotated[str, Field(min_length=1, max_length=64)] = "prr2"
     legs: tuple[Leg, ...] = ()
     assembly_mode: Mode = 1
     lambda_bounds: tuple[Positive, Positive] = (1.0 / 3.0, 3.0)
@@ -118,6 +120,12 @@ class MachineDescription(BaseModel):
     initial_position: Vec3 = (0.0, 0.0, 0.0)
     #: tool lengths (``offset``, mm) and diameters of the machine's own tool table
     tools: tuple[MachineTool, ...] = ()
+
+    @field_validator("morphology")
+    @classmethod
+    def _registered(cls, value: str) -> str:
+        morphology(value)  # raises, naming the registered ones
+        return value
 
     @field_validator("lambda_bounds")
     @classmethod
@@ -166,14 +174,16 @@ class MachineDescription(BaseModel):
 
     @model_validator(mode="after")
     def _morphology_consistent(self) -> MachineDescription:
-        if self.morphology == "prr2":
-            if len(self.legs) != 2:
-                raise ValueError(f"a 'prr2' machine needs exactly 2 legs, got {len(self.legs)}")
-        else:
-            if self.legs:
-                raise ValueError("a 'ppp' machine has no legs; give 'legs': []")
-            if self.joint_limits is None:
-                raise ValueError("a 'ppp' machine needs explicit 'joint_limits'")
+        entry = morphology(self.morphology)
+        name = self.morphology
+        if entry.legs and len(self.legs) != entry.legs:
+            raise ValueError(
+                f"a {name!r} machine needs exactly {entry.legs} legs, got {len(self.legs)}"
+            )
+        if not entry.legs and self.legs:
+            raise ValueError(f"a {name!r} machine has no legs; give 'legs': []")
+        if entry.explicit_limits and self.joint_limits is None:
+            raise ValueError(f"a {name!r} machine needs explicit 'joint_limits'")
         return self
 
     def offset(self, name: str) -> tuple[float, float, float]:

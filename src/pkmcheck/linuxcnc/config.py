@@ -25,8 +25,8 @@ import numpy as np
 from pkmcheck.errors import MachineError
 from pkmcheck.frames import machine_to_table
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
-from pkmcheck.kinematics.morphology import Prr2Kinematics, kinematics_for
 from pkmcheck.linuxcnc.kins import PARAMETERS, component_name, component_source
+from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.zone import UsefulZone
 
 __all__ = [
@@ -70,7 +70,7 @@ def _joint_box(machine: MachineDescription) -> tuple[tuple[float, float], ...]:
 def home_joints(machine: MachineDescription) -> tuple[float, float, float]:
     """The joints at the machine's initial position (where the configuration homes)."""
     xyz = np.asarray([machine.initial_position], dtype=np.float64)
-    joints, ok = kinematics_for(machine).inverse_kinematics(machine_to_table(machine, xyz))
+    joints, ok = mechanism_for(machine).inverse_kinematics(machine_to_table(machine, xyz))
     if not bool(ok[0]):
         return (math.nan, math.nan, float(xyz[0, 2]))
     return (float(joints[0, 0]), float(joints[0, 1]), float(xyz[0, 2]))
@@ -95,6 +95,13 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
     MachineError
         Naming the field at fault and what fails at the initial position.
     """
+    if machine.morphology not in PARAMETERS:
+        raise MachineError(
+            "morphology",
+            f"pkmcheck writes a LinuxCNC kinematics module for the {' and '.join(PARAMETERS)} "
+            f"morphologies only, not {machine.morphology!r}",
+            source=source or machine.name,
+        )
     box = _joint_box(machine)
     home = home_joints(machine)
     names = ("rho1", "rho2", "rho3")
@@ -113,15 +120,11 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
             )
     if machine.morphology != "prr2":
         return
-    kin = Prr2Kinematics.from_machine(machine)
-    joints = np.asarray([home[:2]], dtype=np.float64)
     # the posture at the initial position, as the inverse kinematics builds it
     point = machine_to_table(machine, np.asarray([machine.initial_position]))
-    v = point[:, None, :] - kin.slider_positions(joints)  # (1, leg, xy)
-    cross = float(v[0, 0, 0] * v[0, 1, 1] - v[0, 0, 1] * v[0, 1, 0]) / float(
-        np.prod(kin.leg_lengths)
-    )
-    along = np.einsum("nij,ij->ni", v, kin.rail_directions)[0] / kin.leg_lengths
+    posture = mechanism_for(machine).postures(point)
+    cross = float(posture.normalized_det_a[0])
+    along = posture.leg_rail_cosines[0]
     at = f"at the initial position {list(machine.initial_position)}"
     if not machine.assembly_mode * cross > _MODE_MARGIN:
         raise MachineError(
@@ -152,14 +155,14 @@ def _kins_setp(machine: MachineDescription) -> list[str]:
         "carrier": -1 if machine.carrier == "table" else 1,
     }
     if machine.morphology == "prr2":
-        kin = Prr2Kinematics.from_machine(machine)
+        dirs = mechanism_for(machine).kernel.dirs  # type: ignore[union-attr]
         for i, leg in enumerate(machine.legs):
             p = f"leg{i + 1}."
             values[p + "origin-x"] = leg.rail_origin[0]
             values[p + "origin-y"] = leg.rail_origin[1]
             # the direction as pkmcheck computes it, so that both round alike
-            values[p + "dir-x"] = float(kin.rail_directions[i, 0])
-            values[p + "dir-y"] = float(kin.rail_directions[i, 1])
+            values[p + "dir-x"] = float(dirs[i, 0])
+            values[p + "dir-y"] = float(dirs[i, 1])
             values[p + "length"] = leg.length
             values[p + "working-mode"] = leg.working_mode
         values["assembly-mode"] = machine.assembly_mode

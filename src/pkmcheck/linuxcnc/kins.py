@@ -9,7 +9,7 @@ serves every machine of its morphology.
 
 World coordinates are the machine coordinates pkmcheck reports (mm); joints 0 and 1 are
 ``ρ₁``, ``ρ₂`` and joint 2 is ``ρ₃ = z``. The formulas are those of
-:mod:`pkmcheck.kinematics.morphology` and :mod:`pkmcheck.frames`, operation for operation,
+:mod:`pkmcheck.mechanisms.prr2` and :mod:`pkmcheck.frames`, operation for operation,
 so that the module and pkmcheck agree to rounding:
 
 - table point ``P = table_origin + c·xy`` (``c = −1`` when the mechanism carries the
@@ -24,11 +24,8 @@ so that the module and pkmcheck agree to rounding:
 
 from __future__ import annotations
 
-from typing import Literal
-
 __all__ = ["PARAMETERS", "component_name", "component_source"]
 
-Morphology = Literal["prr2", "ppp"]
 
 #: The HAL parameters of each morphology's module, after ``NAME.``: (name, HAL type).
 PARAMETERS: dict[str, tuple[tuple[str, str], ...]] = {
@@ -48,7 +45,7 @@ PARAMETERS: dict[str, tuple[tuple[str, str], ...]] = {
 }
 
 
-def component_name(morphology: Morphology) -> str:
+def component_name(morphology: str) -> str:
     """The module's name: ``pkmprr2kins`` or ``pkmpppkins`` ([KINS]KINEMATICS)."""
     return f"pkm{morphology}kins"
 
@@ -269,7 +266,7 @@ def _c_field(param: str) -> str:
     return param.replace(".", "_").replace("-", "_")
 
 
-def component_source(morphology: Morphology) -> str:
+def component_source(morphology: str) -> str:
     """The C source of the kinematics module of ``morphology`` (``halcompile --install``).
 
     Its parameters (:data:`PARAMETERS`) start at zero: a module whose parameters were not

@@ -28,7 +28,7 @@ from pkmcheck.curves import Curves, curves_from_motions
 from pkmcheck.frames import ProgramFrame
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.mechanisms.parsed import kinematics_for
 from pkmcheck.plot.zone import plain_text
 from pkmcheck.report import Report
 from pkmcheck.zone import useful_zone

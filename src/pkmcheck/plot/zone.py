@@ -17,7 +17,7 @@ from matplotlib.patches import Rectangle
 
 from pkmcheck.arrays import FloatArray
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.kinematics.morphology import PppKinematics, kinematics_for
+from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.zone import UsefulZone, feasibility_margin, useful_zone
 
 __all__ = ["compare_figure", "plain_text", "zone_figure"]
@@ -86,7 +86,7 @@ def draw_workspace(ax: Axes, machine: MachineDescription, zone: UsefulZone) -> N
     """Panel (b): feasible workspace (shaded), useful workspace and inscribed square."""
     lo, hi = _view(zone, joint=False)
     gx, gy, pts = _grid(lo, hi, 300)
-    kin = kinematics_for(machine)
+    kin = mechanism_for(machine)
     joints, reachable = kin.inverse_kinematics(pts)
     feasible = reachable & (feasibility_margin(machine, np.nan_to_num(joints)) > 0)
     ax.contourf(
@@ -114,7 +114,7 @@ def draw_lambda_contours(ax: Axes, machine: MachineDescription, zone: UsefulZone
     """Panel (c): iso-λ_1 and iso-λ_2 curves over the useful workspace."""
     lo, hi = zone.boundary.min(axis=0), zone.boundary.max(axis=0)
     gx, gy, pts = _grid(lo, hi, 250)
-    kin = kinematics_for(machine)
+    kin = mechanism_for(machine)
     post = kin.postures(pts)
     (lo1, hi1), (lo2, hi2) = zone.joint_limits
     j = post.joints
@@ -123,7 +123,7 @@ def draw_lambda_contours(ax: Axes, machine: MachineDescription, zone: UsefulZone
     )
     lam = np.where(inside[:, None], post.amplification_factors, np.nan)
     levels = [0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2, 1.4, 1.6, 2.0, 2.5, 3.0]
-    if isinstance(kin, PppKinematics):
+    if kin.is_serial:
         ax.text(
             0.5, 0.5, "λ1 = λ2 = 1 everywhere", ha="center", va="center", transform=ax.transAxes
         )

@@ -8,14 +8,13 @@ every enclosure uses.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pkmcheck.arrays import FloatArray
-from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 from pkmcheck.report import KINDS, ViolationKind
 
 #: Decision band ε (mm for lengths, dimensionless for normalized margins): a margin whose
@@ -90,41 +89,39 @@ class Setup:
     vmax: FloatArray  # (3,)
 
 
-def make_setup(machine: MachineDescription) -> Setup:
-    if machine.joint_limits is None or machine.table_origin is None:
+def make_setup(machine: MachineDescription | Machine) -> Setup:
+    """The numbers of the closed-form enclosures, from the machine's mechanism
+    (:attr:`pkmcheck.mechanisms.base.Mechanism.kernel`).
+
+    Raises
+    ------
+    ValueError
+        If the description's joint limits or table origin are not resolved, or the
+        mechanism has no closed-form kernel (the generic paving,
+        :mod:`pkmcheck.validate.generic`, certifies those).
+    """
+    if not isinstance(machine, Machine) and (
+        machine.joint_limits is None or machine.table_origin is None
+    ):
         raise ValueError("resolve the machine first (joint_limits and table_origin)")
-    limits = np.array([*machine.joint_limits, machine.z_travel], dtype=np.float64)
-    common = {
-        "carrier": carrier_sign(machine),
-        "table_origin": np.asarray(machine.table_origin, dtype=np.float64),
-        "limits": limits,
-        "lam_bounds": (float(machine.lambda_bounds[0]), float(machine.lambda_bounds[1])),
-        "vmax": np.asarray(machine.max_joint_speed, dtype=np.float64),
-    }
-    if machine.morphology == "ppp":
-        return Setup(
-            serial=True,
-            origins=np.zeros((2, 2)),
-            dirs=np.eye(2),
-            lengths=np.ones(2),
-            modes=np.ones(2),
-            tau=1.0,
-            s12=1.0,
-            c12=0.0,
-            **common,  # type: ignore[arg-type]
-        )
-    angles = [math.radians(leg.rail_angle_deg) for leg in machine.legs]
-    dirs = np.array([[math.cos(a), math.sin(a)] for a in angles])
+    m = machine_of(machine)
+    kernel = m.mechanism.kernel
+    if kernel is None:
+        raise ValueError(f"no closed-form kernel for the {m.mechanism.morphology!r} morphology")
     return Setup(
-        serial=False,
-        origins=np.array([leg.rail_origin for leg in machine.legs], dtype=np.float64),
-        dirs=dirs,
-        lengths=np.array([leg.length for leg in machine.legs], dtype=np.float64),
-        modes=np.array([leg.working_mode for leg in machine.legs], dtype=np.float64),
-        tau=float(machine.assembly_mode),
-        s12=float(dirs[0, 0] * dirs[1, 1] - dirs[0, 1] * dirs[1, 0]),
-        c12=float(dirs[0] @ dirs[1]),
-        **common,  # type: ignore[arg-type]
+        serial=kernel.serial,
+        carrier=m.carrier,
+        table_origin=m.table_origin,
+        origins=kernel.origins,
+        dirs=kernel.dirs,
+        lengths=kernel.lengths,
+        modes=kernel.modes,
+        tau=kernel.tau,
+        s12=kernel.s12,
+        c12=kernel.c12,
+        limits=m.limits,
+        lam_bounds=m.lambda_bounds,
+        vmax=m.max_joint_speed,
     )
 
 

@@ -34,7 +34,7 @@ import json
 from importlib import resources
 
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.kinematics.morphology import PppKinematics, kinematics_for
+from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.zone.model import (
     IsotropicPosture,
     Square,
@@ -42,7 +42,7 @@ from pkmcheck.zone.model import (
     zone_from_record,
     zone_to_record,
 )
-from pkmcheck.zone.workspace import _ppp_zone, _prr2_zone, feasibility_margin
+from pkmcheck.zone.workspace import _mechanism_zone, _ppp_zone, feasibility_margin
 
 __all__ = [
     "IsotropicPosture",
@@ -126,10 +126,10 @@ def compute_useful_zone(key: str) -> UsefulZone:
     # The key holds every field the zone depends on (the model itself is not hashable:
     # it has dict fields), so the machine is rebuilt from it.
     machine = MachineDescription.model_validate_json(key)
-    kin = kinematics_for(machine)
-    if isinstance(kin, PppKinematics):
+    kin = mechanism_for(machine)
+    if kin.is_serial:
         return _ppp_zone(machine)
-    return _prr2_zone(machine, kin)
+    return _mechanism_zone(machine, kin)
 
 
 def resolve_machine(machine: MachineDescription) -> MachineDescription:

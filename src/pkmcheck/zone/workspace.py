@@ -9,10 +9,10 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.arrays import BoolArray, FloatArray
-from pkmcheck.kinematics.linalg import singular_values_2x2
+from pkmcheck.arrays import FloatArray
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.kinematics.morphology import PppKinematics, Prr2Kinematics, kinematics_for
+from pkmcheck.mechanisms.base import Mechanism
+from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.zone.model import IsotropicPosture, Square, UsefulZone
 from pkmcheck.zone.square import (
     _FINE_FRACTION,
@@ -28,36 +28,18 @@ __all__ = ["feasibility_margin"]
 _BOUNDARY_PER_SIDE = 256
 
 
-def _joint_space_state(
-    kin: Prr2Kinematics, joints: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
-    """Forward kinematics plus, at each joint value, leg cosines and λ of that posture.
-
-    Returns points (N, 2), signed leg/rail cosines (N, 2), λ (N, 2), assembled (N,).
-    The cosines are taken on the forward-kinematics posture itself, so a leg that has
-    flipped to the other working mode shows a cosine of the wrong sign.
-    """
-    points, assembled = kin.forward_kinematics(joints)
-    sliders = kin.slider_positions(joints)
-    v = points[:, None, :] - sliders  # (N, leg, xy)
-    b = np.einsum("nij,ij->ni", v, kin.rail_directions)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_jac = v / b[:, :, None]
-        sv = singular_values_2x2(inv_jac)
-        lam = 1.0 / sv[:, ::-1]
-    return points, b / kin.leg_lengths[None, :], lam, assembled
-
-
 def feasibility_margin(machine: MachineDescription, joints: npt.ArrayLike) -> FloatArray:
     """A margin that is positive exactly on the feasible joint set.
 
-    ``min(σ_1 cos(θ_1 − α_1), σ_2 cos(θ_2 − α_2), λ_1/λ_min − 1, 1 − λ_2/λ_max)`` on the
-    posture assembled in mode τ; −1 where the mechanism does not assemble.
+    The mechanism's own (:meth:`pkmcheck.mechanisms.base.Mechanism.feasibility_margin`):
+    for the 2-PRR ``min(σ_1 cos(θ_1 − α_1), σ_2 cos(θ_2 − α_2), λ_1/λ_min − 1,
+    1 − λ_2/λ_max)`` on the posture assembled in mode τ; −1 where the mechanism does not
+    assemble; 1 everywhere for a serial machine.
 
     Parameters
     ----------
     machine
-        A ``prr2`` machine (a ``ppp`` machine is feasible everywhere: margin 1).
+        The machine.
     joints : (N, 2) array_like
         ``[ρ_1, ρ_2]``, mm.
 
@@ -66,26 +48,12 @@ def feasibility_margin(machine: MachineDescription, joints: npt.ArrayLike) -> Fl
     (N,) ndarray, dimensionless
     """
     rho = np.asarray(joints, dtype=np.float64).reshape(-1, 2)
-    kin = kinematics_for(machine)
-    if isinstance(kin, PppKinematics):
-        return np.ones(rho.shape[0])
-    lam_min, lam_max = machine.lambda_bounds
-    _, cosines, lam, assembled = _joint_space_state(kin, rho)
-    terms = np.stack(
-        [
-            kin.working_modes[0] * cosines[:, 0],
-            kin.working_modes[1] * cosines[:, 1],
-            lam[:, 0] / lam_min - 1.0,
-            1.0 - lam[:, 1] / lam_max,
-        ],
-        axis=1,
-    )
-    margin = np.min(terms, axis=1)
-    return np.where(assembled & np.isfinite(margin), margin, -1.0)
+    lam = (float(machine.lambda_bounds[0]), float(machine.lambda_bounds[1]))
+    return mechanism_for(machine).feasibility_margin(rho, lam)
 
 
 def _limits_margin(
-    kin: Prr2Kinematics, limits: tuple[tuple[float, float], tuple[float, float]]
+    kin: Mechanism, limits: tuple[tuple[float, float], tuple[float, float]]
 ) -> MarginFunction:
     """Cartesian margin: the joints' distance inside ``limits`` (mm), −1 if unreachable."""
     lo = np.array([limits[0][0], limits[1][0]])
@@ -124,13 +92,12 @@ def _ppp_zone(machine: MachineDescription) -> UsefulZone:
 
 
 def _search_box(
-    machine: MachineDescription, kin: Prr2Kinematics
+    machine: MachineDescription, kin: Mechanism
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """A joint-space box holding the feasible set (clipped for unbounded sets) and a
     reference point inside it (the best-conditioned sampled posture)."""
-    reach = float(kin.leg_lengths.sum())
-    lo_xy = kin.rail_origins.min(axis=0) - reach
-    hi_xy = kin.rail_origins.max(axis=0) + reach
+    reach = 2.0 * kin.length_scale
+    lo_xy, hi_xy = kin.search_box()
     xs, ys, _ = _grid(lo_xy, hi_xy, 400)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     points = np.stack([gx.ravel(), gy.ravel()], axis=1)
@@ -160,13 +127,13 @@ def _polygon_area(poly: FloatArray) -> float:
     return float(0.5 * abs(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1])))
 
 
-def _lambda_range(kin: Prr2Kinematics, points: FloatArray) -> tuple[float, float]:
+def _lambda_range(kin: Mechanism, points: FloatArray) -> tuple[float, float]:
     lam = kin.postures(points).amplification_factors
     return float(np.nanmin(lam[:, 0])), float(np.nanmax(lam[:, 1]))
 
 
 def _isotropic_posture(
-    kin: Prr2Kinematics, limits: tuple[tuple[float, float], tuple[float, float]]
+    kin: Mechanism, limits: tuple[tuple[float, float], tuple[float, float]]
 ) -> IsotropicPosture | None:
     """A posture with ``κ(J) = 1`` inside the joint limits, if there is one.
 
@@ -181,7 +148,7 @@ def _isotropic_posture(
     from scipy import optimize  # lazy: only zone computations need it
 
     (lo1, hi1), (lo2, hi2) = limits
-    scale = float(kin.leg_lengths.mean())
+    scale = kin.length_scale
 
     def residuals(joints: FloatArray) -> FloatArray:
         rho = joints.reshape(-1, 2)
@@ -246,7 +213,9 @@ def _isotropic_posture(
     return IsotropicPosture((float(p[0]), float(p[1])), (float(r[0]), float(r[1])), float(lam[0]))
 
 
-def _prr2_zone(machine: MachineDescription, kin: Prr2Kinematics) -> UsefulZone:
+def _mechanism_zone(machine: MachineDescription, kin: Mechanism) -> UsefulZone:
+    """The zone of a mechanism with singularities: searched (or the explicit limits
+    checked) on the feasibility margin, the workspace its forward image."""
     def joint_margin(joints: FloatArray) -> FloatArray:
         return feasibility_margin(machine, joints)
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.fit_grid import (
+from pkmcheck.fit.grid import (
     BAD,
     Lattice,
     RayTable,
@@ -175,7 +175,7 @@ def _level(model: TableModel, smp: Samples, lat: Lattice, lo: IntArray, shape: t
 def model_lipschitz(model: TableModel) -> float:
     """A bound of |∇ρ_i| (joint mm per machine mm) where the mechanism is feasible: the
     rows of J⁻¹ have norm at most 1/λ_1 < 1/λ_min (1 for the serial machine)."""
-    return 1.0 if model.serial else 1.0 / model.lam_bounds[0]
+    return model.machine.mechanism.joint_lipschitz(model.lam_bounds)
 
 
 def _take(smp: Samples, sel: BoolArray | IntArray) -> Samples:

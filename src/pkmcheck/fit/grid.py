@@ -28,9 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 
 __all__ = [
     "BAD",
@@ -62,139 +61,48 @@ def valid_margin(margin: FloatArray, feasible: BoolArray) -> FloatArray:
 
 @dataclass(frozen=True, eq=False)
 class TableModel:
-    """Margins and feasibility of machine XY points on a resolved machine."""
+    """Margins and feasibility of machine XY points on a resolved machine, by its
+    mechanism (:meth:`pkmcheck.mechanisms.base.Mechanism.placement_margins`)."""
 
-    serial: bool
-    carrier: float
-    table_origin: FloatArray  # (2,)
-    origins: FloatArray  # (2, 2)
-    dirs: FloatArray  # (2, 2)
-    lengths: FloatArray  # (2,)
-    modes: FloatArray  # (2,)
-    tau: float
-    s12: float
-    c12: float
-    limits: FloatArray  # (2, 2)
-    lam_bounds: tuple[float, float]
+    machine: Machine
     explicit: bool
 
     @staticmethod
-    def of(machine: MachineDescription, *, explicit: bool) -> TableModel:
+    def of(machine: MachineDescription | Machine, *, explicit: bool) -> TableModel:
         """The model of a machine whose joint limits and table origin are resolved."""
-        if machine.joint_limits is None or machine.table_origin is None:
+        if not isinstance(machine, Machine) and (
+            machine.joint_limits is None or machine.table_origin is None
+        ):
             raise ValueError("resolve the machine first (joint_limits and table_origin)")
-        serial = machine.morphology == "ppp"
-        if serial:
-            origins, dirs = np.zeros((2, 2)), np.eye(2)
-            lengths, modes = np.ones(2), np.ones(2)
-        else:
-            angles = [math.radians(leg.rail_angle_deg) for leg in machine.legs]
-            dirs = np.array([[math.cos(a), math.sin(a)] for a in angles])
-            origins = np.array([leg.rail_origin for leg in machine.legs], dtype=np.float64)
-            lengths = np.array([leg.length for leg in machine.legs], dtype=np.float64)
-            modes = np.array([leg.working_mode for leg in machine.legs], dtype=np.float64)
-        return TableModel(
-            serial=serial,
-            carrier=carrier_sign(machine),
-            table_origin=np.asarray(machine.table_origin, dtype=np.float64),
-            origins=origins,
-            dirs=dirs,
-            lengths=lengths,
-            modes=modes,
-            tau=float(machine.assembly_mode),
-            s12=float(dirs[0, 0] * dirs[1, 1] - dirs[0, 1] * dirs[1, 0]),
-            c12=float(dirs[0] @ dirs[1]),
-            limits=np.asarray(machine.joint_limits, dtype=np.float64),
-            lam_bounds=(float(machine.lambda_bounds[0]), float(machine.lambda_bounds[1])),
-            explicit=explicit,
-        )
+        return TableModel(machine=machine_of(machine), explicit=explicit)
 
-    def joints(self, xy: FloatArray) -> tuple[FloatArray, BoolArray]:
-        """ρ ``(N, 2)`` at machine points ``xy (N, 2)`` (legs clipped to their reach) and
-        whether both legs reach ``(N,)``."""
-        p = self.table_origin + self.carrier * xy
-        if self.serial:
-            return p, np.ones(p.shape[0], dtype=bool)
-        rho = np.empty_like(p)
-        reach = np.ones(p.shape[0], dtype=bool)
-        for i in range(2):
-            w = p - self.origins[i]
-            ux, uy = self.dirs[i]
-            t = ux * w[:, 0] + uy * w[:, 1]
-            nu = (ux * w[:, 1] - uy * w[:, 0]) / self.lengths[i]
-            reach &= np.abs(nu) <= 1.0
-            root = np.sqrt(np.maximum(0.0, 1.0 - nu * nu))
-            rho[:, i] = t - self.modes[i] * self.lengths[i] * root
-        return rho, reach
+    @property
+    def lam_bounds(self) -> tuple[float, float]:
+        """``(λ_min, λ_max)``."""
+        return self.machine.lambda_bounds
 
     def evaluate(self, xy: FloatArray) -> tuple[FloatArray, BoolArray]:
         """Joint margin ``(N,)`` (mm) and feasibility ``(N,)`` at machine points ``xy``.
 
-        Feasible: both legs reach, ``|cos(θ_i − α_i)| ≥`` the serial threshold,
-        ``τ det A / (L_1 L_2) ≥`` the parallel threshold and ``λ_min < λ_1 ≤ λ_2 < λ_max``.
+        Feasible: the validator's position checks other than the joint limits (for the
+        2-PRR: both legs reach, ``|cos(θ_i − α_i)| ≥`` the serial threshold,
+        ``τ det A / (L_1 L_2) ≥`` the parallel threshold and ``λ_min < λ_1 ≤ λ_2 < λ_max``).
         """
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-        px = self.table_origin[0] + self.carrier * xy[:, 0]
-        py = self.table_origin[1] + self.carrier * xy[:, 1]
-        lo, hi = self.limits[:, 0], self.limits[:, 1]
-        if self.serial:
-            margin = np.minimum(np.minimum(px - lo[0], hi[0] - px),
-                                np.minimum(py - lo[1], hi[1] - py))
-            return margin, np.ones(margin.shape[0], dtype=bool)
-        margin = np.full(px.shape[0], np.inf)
-        feasible = np.ones(px.shape[0], dtype=bool)
-        qs = []
-        betas = []
-        for i in range(2):
-            ux, uy = self.dirs[i]
-            wx, wy = px - self.origins[i, 0], py - self.origins[i, 1]
-            t = ux * wx + uy * wy
-            n = ux * wy - uy * wx
-            ln = self.lengths[i]
-            nu = n / ln
-            nu2 = nu * nu
-            root = np.sqrt(np.maximum(0.0, 1.0 - nu2))
-            rho = t - (self.modes[i] * ln) * root
-            m = np.minimum(rho - lo[i], hi[i] - rho) - np.maximum(0.0, np.abs(n) - ln)
-            np.minimum(margin, m, out=margin)
-            feasible &= root >= SERIAL_THRESHOLD
-            beta = self.modes[i] * root
-            with np.errstate(divide="ignore", invalid="ignore"):
-                qs.append(nu / beta)
-            betas.append(beta)
-        with np.errstate(invalid="ignore", over="ignore"):
-            q1, q2 = qs
-            s = 2.0 + q1 * q1 + q2 * q2
-            d = self.s12 * (1.0 + q1 * q2) + self.c12 * (q2 - q1)
-            delta = betas[0] * betas[1] * d
-            disc = np.sqrt(np.maximum(0.0, s * s - 4.0 * d * d))
-            smax2 = 0.5 * (s + disc)
-            smin2 = 2.0 * d * d / (s + disc)
-            lam_min, lam_max = self.lam_bounds
-            feasible &= self.tau * delta >= PARALLEL_THRESHOLD
-            feasible &= 1.0 - lam_min * lam_min * smax2 > 0.0
-            feasible &= lam_max * lam_max * smin2 - 1.0 > 0.0
-        return margin, feasible
+        m = self.machine
+        # column-major: the mechanism reads whole columns, contiguous so
+        p = np.empty(xy.shape, order="F")
+        p[:, 0] = m.table_origin[0] + m.carrier * xy[:, 0]
+        p[:, 1] = m.table_origin[1] + m.carrier * xy[:, 1]
+        return m.mechanism.placement_margins(p, m.limits[:2], m.lambda_bounds)
 
     def domain(self) -> tuple[FloatArray, FloatArray]:
         """A box ``(lo (2,), hi (2,))`` of machine XY holding every point with a
-        non-negative joint margin where both legs reach."""
-        boxes = []
-        for i in range(2):
-            lo, hi = self.limits[i]
-            ln = 0.0 if self.serial else float(self.lengths[i])
-            u = self.dirs[i]
-            perp = np.array([-u[1], u[0]])
-            ts = np.array([lo - ln, hi + ln])
-            ns = np.array([-ln, ln]) if not self.serial else np.array([-1e6, 1e6])
-            pts = np.array(
-                [self.origins[i] + t * u + n * perp for t in ts for n in ns], dtype=np.float64
-            )
-            boxes.append((pts.min(axis=0), pts.max(axis=0)))
-        p_lo = np.maximum(boxes[0][0], boxes[1][0])
-        p_hi = np.minimum(boxes[0][1], boxes[1][1])
-        a = (p_lo - self.table_origin) * self.carrier
-        b = (p_hi - self.table_origin) * self.carrier
+        non-negative joint margin where the mechanism reaches."""
+        m = self.machine
+        p_lo, p_hi = m.mechanism.reach_box(m.limits[:2])
+        a = (p_lo - m.table_origin) * m.carrier
+        b = (p_hi - m.table_origin) * m.carrier
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         # shrink the box to the valid points of a 256 × 256 raster (plus two cells)
         n = 256

@@ -15,7 +15,7 @@ offset, and each motion end is classified as
 moving with the G54 offset or not (the initial position, G53 moves, G28/G30 stored
 positions stay where the machine puts them; the lines joining such a point to the part
 stretch). The whole path is sampled
-(every 0.5 mm, arcs as arcs) and :func:`pkmcheck.fit_search.search` finds the set of valid
+(every 0.5 mm, arcs as arcs) and :func:`pkmcheck.fit.search.search` finds the set of valid
 shifts (the useful workspace eroded by the path's footprint, the stretched lines by ray
 tables from their fixed ends) and its best point. The motions at the chosen offset
 (rounded to 1 µm, what a machinist types) are those at the given offset with the moving
@@ -38,15 +38,15 @@ from pydantic import BaseModel, ConfigDict
 from pkmcheck.arrays import FloatArray
 from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
 from pkmcheck.curves import curves_from_motions
-from pkmcheck.fit_grid import TableModel
-from pkmcheck.fit_region import region_polygon
-from pkmcheck.fit_search import Samples, SearchResult, model_lipschitz, score, search
+from pkmcheck.fit.grid import TableModel
+from pkmcheck.fit.region import region_polygon
+from pkmcheck.fit.search import Samples, SearchResult, model_lipschitz, score, search
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind, Motions
 from pkmcheck.gcode.program import SubroutineDirs
 from pkmcheck.gcode.tools import ToolTable
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.pipeline import machine_for_request
+from pkmcheck.offsets import machine_for_request
 from pkmcheck.report import Report
 from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine
@@ -342,7 +342,7 @@ def _best_rotation(model: TableModel, program: InterpretedProgram, ws: FloatArra
                    pivot: FloatArray) -> tuple[float, SearchResult]:
     """The rotation (degrees, in (−180, 180]) whose best placement has the largest margin.
 
-    Rotations are ranked by the coarse pass (:func:`pkmcheck.fit_search.score`): a scan
+    Rotations are ranked by the coarse pass (:func:`pkmcheck.fit.search.score`): a scan
     every :data:`_ANGLE_STEP`°, halving steps down to 0.25° around the best two, then
     the full search at those two decides.
     """
@@ -583,7 +583,7 @@ def fit_placement(
         if here.ok or _badness(here) < _badness(report):
             chosen, final, report, degrees = (base[0], base[1], base[2]), program, here, 0.0
             fits = here.ok
-    from pkmcheck.fit_reason import reason_for
+    from pkmcheck.fit.reason import reason_for
 
     return Placement(FitResult(
         fits=fits,

@@ -1,0 +1,77 @@
+"""The machines' XY mechanisms: one protocol, one implementation per morphology.
+
+- :mod:`~pkmcheck.mechanisms.base`: the :class:`Mechanism` protocol (everything the
+  validator, fit, zone, trajectory, pictures and exporters may ask of a machine), the
+  postures and the certification bounds;
+- :mod:`~pkmcheck.mechanisms.prr2`, :mod:`~pkmcheck.mechanisms.ppp`: the planar 2-PRR
+  and the serial reference machine;
+- :mod:`~pkmcheck.mechanisms.registry`: morphology name → implementation (import-light);
+- :mod:`~pkmcheck.mechanisms.parsed`: :class:`Machine`, a description parsed once.
+
+Each name is imported from its module on first use.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pkmcheck._lazy import lazy_names
+
+#: Every public name and the module it is defined in.
+_HOME: dict[str, str] = {
+    "BoxBounds": "pkmcheck.mechanisms.base",
+    "KernelGeometry": "pkmcheck.mechanisms.base",
+    "Mechanism": "pkmcheck.mechanisms.base",
+    "Postures": "pkmcheck.mechanisms.base",
+    "condition_numbers": "pkmcheck.mechanisms.base",
+    "jacobian": "pkmcheck.mechanisms.base",
+    "Machine": "pkmcheck.mechanisms.parsed",
+    "machine_of": "pkmcheck.mechanisms.parsed",
+    "mechanism_for": "pkmcheck.mechanisms.parsed",
+    "PppMechanism": "pkmcheck.mechanisms.ppp",
+    "Prr2Mechanism": "pkmcheck.mechanisms.prr2",
+    "Morphology": "pkmcheck.mechanisms.registry",
+    "morphology": "pkmcheck.mechanisms.registry",
+    "morphology_names": "pkmcheck.mechanisms.registry",
+    "register_morphology": "pkmcheck.mechanisms.registry",
+}
+
+__all__ = [
+    "BoxBounds",
+    "KernelGeometry",
+    "Machine",
+    "Mechanism",
+    "Morphology",
+    "Postures",
+    "PppMechanism",
+    "Prr2Mechanism",
+    "condition_numbers",
+    "jacobian",
+    "machine_of",
+    "mechanism_for",
+    "morphology",
+    "morphology_names",
+    "register_morphology",
+]
+
+if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports
+    from pkmcheck.mechanisms.base import (
+        BoxBounds,
+        KernelGeometry,
+        Mechanism,
+        Postures,
+        condition_numbers,
+        jacobian,
+    )
+    from pkmcheck.mechanisms.parsed import Machine, machine_of, mechanism_for
+    from pkmcheck.mechanisms.ppp import PppMechanism
+    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
+    from pkmcheck.mechanisms.registry import (
+        Morphology,
+        morphology,
+        morphology_names,
+        register_morphology,
+    )
+
+
+__getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

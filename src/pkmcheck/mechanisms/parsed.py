@@ -1,0 +1,86 @@
+"""A machine parsed once: its checked description, its mechanism, and the resolved
+numbers every consumer reads (joint limits, the frame, the bounds)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pkmcheck.arrays import FloatArray
+from pkmcheck.frames import carrier_sign
+from pkmcheck.mechanisms.base import Mechanism
+from pkmcheck.mechanisms.registry import morphology
+
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+
+__all__ = ["Machine", "kinematics_for", "machine_of", "mechanism_for"]
+
+
+def mechanism_for(description: MachineDescription) -> Mechanism:
+    """The mechanism of a machine description's morphology (the registry's)."""
+    return morphology(description.morphology).mechanism(description)
+
+
+#: The name the public API has always given :func:`mechanism_for`.
+kinematics_for = mechanism_for
+
+
+@dataclass(frozen=True, eq=False)
+class Machine:
+    """A resolved machine: what the validator, fit, zone and trajectory read.
+
+    Attributes
+    ----------
+    description
+        The checked description, ``joint_limits`` and ``table_origin`` filled in.
+    mechanism
+        Its XY mechanism.
+    carrier : float
+        ``c``: −1 when the mechanism carries the table (``P = T − M_xy``), +1 the tool.
+    table_origin : (2,)
+        ``T``, the table point at machine XY = 0, mm.
+    limits : (3, 2)
+        ``[[lo, hi]]`` of ρ_1, ρ_2 and Z, mm.
+    lambda_bounds : (float, float)
+        ``(λ_min, λ_max)``.
+    max_joint_speed : (3,)
+        ``ρ̇_max`` of the three joints, mm/min.
+    """
+
+    description: MachineDescription
+    mechanism: Mechanism
+    carrier: float
+    table_origin: FloatArray
+    limits: FloatArray
+    lambda_bounds: tuple[float, float]
+    max_joint_speed: FloatArray
+
+    def to_table(self, xy: FloatArray) -> FloatArray:
+        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)``, mm."""
+        out: FloatArray = self.table_origin + self.carrier * np.asarray(xy, dtype=np.float64)
+        return out
+
+
+def machine_of(description: MachineDescription | Machine) -> Machine:
+    """The machine of a description, resolved (``joint_limits`` left ``None`` become the
+    useful zone, ``table_origin`` the centre of its inscribed square); a :class:`Machine`
+    is returned as it is."""
+    if isinstance(description, Machine):
+        return description
+    if description.joint_limits is None or description.table_origin is None:
+        from pkmcheck.zone import resolve_machine  # the zone is computed on first use
+
+        description = resolve_machine(description)
+    assert description.joint_limits is not None and description.table_origin is not None
+    return Machine(
+        description=description,
+        mechanism=mechanism_for(description),
+        carrier=carrier_sign(description),
+        table_origin=np.asarray(description.table_origin, dtype=np.float64),
+        limits=np.array([*description.joint_limits, description.z_travel], dtype=np.float64),
+        lambda_bounds=(float(description.lambda_bounds[0]), float(description.lambda_bounds[1])),
+        max_joint_speed=np.asarray(description.max_joint_speed, dtype=np.float64),
+    )

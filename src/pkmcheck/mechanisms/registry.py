@@ -1,0 +1,90 @@
+"""The morphologies a machine description may name, and how each becomes a mechanism.
+
+Import-light (no numpy): the machine description's model reads it to check a
+description's ``morphology`` and legs, and the interpreter loads neither. A morphology's
+implementation is imported when a machine of it is first built.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.mechanisms.base import Mechanism
+
+__all__ = ["Morphology", "morphology", "morphology_names", "register_morphology"]
+
+
+@dataclass(frozen=True)
+class Morphology:
+    """One morphology: its name, how a description becomes its mechanism, and what a
+    description of it must hold.
+
+    Attributes
+    ----------
+    name
+        The ``morphology`` field's value.
+    build
+        ``description → Mechanism``, or ``"module:attribute"`` naming it (imported on
+        first use).
+    legs
+        How many ``legs`` a description of it holds.
+    explicit_limits
+        Whether a description must give ``joint_limits`` (no computed useful zone).
+    """
+
+    name: str
+    build: Callable[[MachineDescription], Mechanism] | str
+    legs: int
+    explicit_limits: bool
+
+    def mechanism(self, description: MachineDescription) -> Mechanism:
+        """The mechanism of ``description``."""
+        build = self.build
+        if isinstance(build, str):
+            module, _, attr = build.partition(":")
+            target: object = importlib.import_module(module)
+            for part in attr.split("."):
+                target = getattr(target, part)
+            build = target  # type: ignore[assignment]
+        assert callable(build)
+        return build(description)
+
+
+_MORPHOLOGIES: dict[str, Morphology] = {
+    m.name: m
+    for m in (
+        Morphology("prr2", "pkmcheck.mechanisms.prr2:Prr2Mechanism.from_description", 2, False),
+        Morphology("ppp", "pkmcheck.mechanisms.ppp:PppMechanism.from_description", 0, True),
+    )
+}
+
+
+def register_morphology(entry: Morphology) -> None:
+    """Make ``entry.name`` a morphology machine descriptions may name (replacing one of
+    that name). The built-in ones are ``prr2`` and ``ppp``."""
+    _MORPHOLOGIES[entry.name] = entry
+
+
+def morphology_names() -> tuple[str, ...]:
+    """The registered morphologies' names, built-in first."""
+    return tuple(_MORPHOLOGIES)
+
+
+def morphology(name: str) -> Morphology:
+    """The registered morphology ``name``.
+
+    Raises
+    ------
+    ValueError
+        Naming the registered ones, when ``name`` is not one.
+    """
+    try:
+        return _MORPHOLOGIES[name]
+    except KeyError:
+        expected = ", ".join(repr(n) for n in _MORPHOLOGIES)
+        raise ValueError(f"unknown morphology {name!r}; expected one of {expected}") from None
