@@ -124,9 +124,10 @@ class Prr2Mechanism:
 
     @staticmethod
     def from_description(machine: MachineDescription) -> Prr2Mechanism:
-        """Build from a ``prr2`` machine description."""
-        if machine.morphology != "prr2":
-            raise ValueError(f"machine {machine.name!r} is not a prr2 morphology")
+        """Build from a machine description's two legs (a ``prr2`` one, or any other
+        morphology built on the 2-PRR's legs)."""
+        if len(machine.legs) != 2:
+            raise ValueError(f"machine {machine.name!r} has no two legs of a 2-PRR")
         angles = [math.radians(leg.rail_angle_deg) for leg in machine.legs]
         return Prr2Mechanism(
             rail_origins=np.array([leg.rail_origin for leg in machine.legs], dtype=np.float64),
@@ -445,7 +446,7 @@ class Prr2Mechanism:
         serial_hi = (1.0 - beta_min * beta_min) - sq_lo
         beta_lo, beta_hi, q_lo, q_hi = self._q_ranges(nu_lo, nu_hi)
         s12, c12 = self.kernel.s12, self.kernel.c12
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             q1s = _square_range(q_lo[:, 0], q_hi[:, 0])
             q2s = _square_range(q_lo[:, 1], q_hi[:, 1])
             s_lo, s_hi = 2.0 + q1s[0] + q2s[0], 2.0 + q1s[1] + q2s[1]

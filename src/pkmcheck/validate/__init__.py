@@ -178,16 +178,19 @@ import contextlib
 import functools
 import gc
 from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, NamedTuple, ParamSpec, TypeVar
 
 import numpy as np
 
+from pkmcheck.arrays import FloatArray
 from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 from pkmcheck.report import (
     Event,
+    Extent,
     Notice,
     ProgramInfo,
     Refused,
@@ -211,6 +214,7 @@ from pkmcheck.validate.setup import (
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
     SUB_CHECKS,
+    Setup,
     make_setup,
     resolve,
 )
@@ -296,6 +300,59 @@ def _headline(violations: list[Violation], events: list[Event], machine: Machine
                     tuple(machine.z_travel), z)  # type: ignore[arg-type]
 
 
+class _Checked(NamedTuple):
+    """What one of the two certifications found (their report parts)."""
+
+    violations: list[Violation]
+    capped: bool
+    joints: dict[str, tuple[float, float]] | None
+    margin: float | None
+    lam: tuple[float, float] | None
+    notices: list[Notice]
+    extent: Extent | None
+    durations_min: FloatArray
+
+
+def _kernel_check(st: Setup, paths: Paths, feeds: FloatArray, rapid_rate: float,
+                  workers: int) -> _Checked:
+    """The closed-form certification (fast pass, paving, worst points, summary), and the
+    program's extent and durations (on the fast pass's threads, for a large program)."""
+    motions = paths.motions
+    # Most motions are proven valid by the fast pass; the full refinement takes the rest.
+    with _threads(workers, len(motions)) as pool:
+        if pool is None:
+            fast = fast_pass(st, paths, feeds)
+            program_extent = extent_of(paths)
+            durations_min = motion_durations(motions, paths.length, rapid_rate)
+        else:  # the extent and the durations meanwhile, on the same threads
+            extent = pool.submit(extent_of, paths)
+            durations = pool.submit(motion_durations, motions, paths.length, rapid_rate)
+            fast = fast_pass(st, paths, feeds, pool)
+            program_extent, durations_min = extent.result(), durations.result()
+    rest = np.flatnonzero(~fast.accepted)
+    pb = make_problem(st, paths.curves(rest), feeds[rest])
+    rec, first_q, capped = pave(pb)
+    stretches = merge_stretches(rec)
+    un = unreachable_of(stretches)
+    un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
+    violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest)
+    joints, margin, lam, extra = summary_extremes(
+        st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
+    )
+    return _Checked(violations, capped, joints, margin, lam, list(extra), program_extent,
+                    durations_min)
+
+
+def _generic_check(machine: Machine, paths: Paths, feeds: FloatArray) -> _Checked:
+    """The generic certification, by the mechanism's interval hooks."""
+    from pkmcheck.validate.generic import certify
+
+    out = certify(machine, paths, feeds)
+    durations = motion_durations(paths.motions, paths.length, machine.description.rapid_rate)
+    return _Checked(out.violations, out.capped, out.joints, out.margin_mm, out.lam, [],
+                    extent_of(paths), durations)
+
+
 @_gc_paused
 def validate_program(
     program: InterpretedProgram,
@@ -344,7 +401,7 @@ def validate_program(
     """
     tolerance = check_tolerance(tolerance)
     resolved = resolve(machine)
-    st = make_setup(resolved)
+    parsed = machine_of(resolved)
     motions = program.motions
     check_finite_motions(motions)
     # every length, but curves only where they are refined (memory: a large program's
@@ -353,24 +410,11 @@ def validate_program(
     with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
         feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
     check_finite_motions(motions, paths.length, feeds)
-    # Most motions are proven valid by the fast pass; the full refinement takes the rest.
-    with _threads(workers, len(motions)) as pool:
-        if pool is None:
-            fast = fast_pass(st, paths, feeds)
-            program_extent = extent_of(paths)
-            durations_min = motion_durations(motions, paths.length, resolved.rapid_rate)
-        else:  # the extent and the durations meanwhile, on the same threads
-            extent = pool.submit(extent_of, paths)
-            durations = pool.submit(motion_durations, motions, paths.length, resolved.rapid_rate)
-            fast = fast_pass(st, paths, feeds, pool)
-            program_extent, durations_min = extent.result(), durations.result()
-    rest = np.flatnonzero(~fast.accepted)
-    pb = make_problem(st, paths.curves(rest), feeds[rest])
-    rec, first_q, capped = pave(pb)
-    stretches = merge_stretches(rec)
-    un = unreachable_of(stretches)
-    un = Records(un.kind, rest[un.motion], un.s0, un.s1)  # global motion indices
-    violations = report_violations(pb, motions, trim_to_reach(stretches), feeds[rest], rest)
+    if parsed.mechanism.kernel is None:  # a morphology the compiled enclosures do not know
+        checked = _generic_check(parsed, paths, feeds)
+    else:
+        checked = _kernel_check(make_setup(parsed), paths, feeds, resolved.rapid_rate, workers)
+    violations = checked.violations
     # what the validation assumed comes before the interpreter's remarks (which put their
     # own assumptions first and the words outside the motion model last)
     notices: list[Notice] = []
@@ -386,7 +430,7 @@ def validate_program(
                 ),
             )
         )
-    if capped:
+    if checked.capped:
         notices.append(
             Notice(
                 line=0,
@@ -402,10 +446,8 @@ def validate_program(
     if refused:
         by_kind["gcode"] = len(refused)
         errors += len(refused)
-    joints, margin, lam, extra = summary_extremes(
-        st, paths, feeds, fast, rest, first_q, un, rest_problem=pb
-    )
-    notices.extend(extra)
+    joints, margin, lam = checked.joints, checked.margin, checked.lam
+    notices.extend(checked.notices)
     notices.extend(Notice(line=n.line, message=n.message) for n in program.notices)
     summary = Summary(
         errors=errors,
@@ -419,9 +461,9 @@ def validate_program(
         lines=program.lines,
         motions=len(motions),
         units="inch" if program.units == "inch" else "mm",
-        extent=program_extent,
+        extent=checked.extent,
         length_mm=float(paths.length.sum()),
-        duration_s=float(60.0 * durations_min.sum()),
+        duration_s=float(60.0 * checked.durations_min.sum()),
     )
     traj: TrajectoryData | None = None
     if trajectory:

@@ -1,0 +1,70 @@
+"""The generic paving (:mod:`pkmcheck.validate.generic`) against the closed-form one: the
+2-PRR with its compiled kernel hidden goes through the mechanism's interval hooks alone,
+and must find the same violations, their ends within the 1 µm the report promises."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pkmcheck.gcode import interpret
+from pkmcheck.kinematics import MachineDescription, preset
+from pkmcheck.mechanisms import Mechanism, Morphology, Prr2Mechanism, register_morphology
+from pkmcheck.report import Report
+from pkmcheck.validate import validate_program
+from pkmcheck.zone import resolve_machine
+from tests.support.bruteforce import path_length
+
+SAMPLES = Path(__file__).resolve().parents[2] / "samples"
+ENTRY_TOL_MM = 1e-3
+
+
+class _NoKernel:
+    """A 2-PRR that does not tell the validator its closed forms."""
+
+    kernel = None
+
+    def __init__(self, inner: Prr2Mechanism) -> None:
+        self._inner = inner
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._inner, name)
+
+
+def _hidden(description: MachineDescription) -> Mechanism:
+    return _NoKernel(Prr2Mechanism.from_description(description))  # type: ignore[return-value]
+
+
+register_morphology(Morphology("prr2-hidden", _hidden, legs=2, explicit_limits=False))
+
+
+def _spans(report: Report) -> dict[tuple[int, str], tuple[float, float]]:
+    """Per motion and kind, the hull of its stretches (the closed-form path reports one
+    stretch per kind, the generic one per kind and joint)."""
+    out: dict[tuple[int, str], tuple[float, float]] = {}
+    for v in report.violations:
+        a, b = out.get((v.motion, v.kind), (v.s[0], v.s[1]))
+        out[(v.motion, v.kind)] = (min(a, v.s[0]), max(b, v.s[1]))
+    return out
+
+
+@pytest.mark.parametrize("sample", ["far-pocket", "arc-bulges-out", "lambda-crossing"])
+def test_hidden_kernel_finds_the_same_stretches(sample: str) -> None:
+    machine = resolve_machine(preset("isotropic"))
+    hidden = machine.model_copy(update={"morphology": "prr2-hidden"})
+    program = interpret((SAMPLES / f"{sample}.ngc").read_text(), machine)
+    closed = validate_program(program, machine)
+    generic = validate_program(program, hidden)
+    assert not closed.ok and not generic.ok
+    want, got = _spans(closed), _spans(generic)
+    assert set(got) == set(want)
+    for key, (a, b) in want.items():
+        length = path_length(program.motions, key[0])
+        c, d = got[key]
+        assert abs(a - c) * length <= ENTRY_TOL_MM and abs(b - d) * length <= ENTRY_TOL_MM, key
+    # the joints' range: sampled inner bounds inside the certified one
+    assert generic.summary.joints is not None and closed.summary.joints is not None
+    for name, (lo, hi) in generic.summary.joints.items():
+        c_lo, c_hi = closed.summary.joints[name]
+        assert c_lo - 1e-6 <= lo <= hi <= c_hi + 1e-6
