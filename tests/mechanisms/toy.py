@@ -88,7 +88,11 @@ class SkewedPpp:
         return np.full(2, -1e6), np.full(2, 1e6)
 
     def placement_margins(
-        self, points: FloatArray, limits: FloatArray, lambda_bounds: tuple[float, float]
+        self,
+        points: FloatArray,
+        limits: FloatArray,
+        lambda_bounds: tuple[float, float],
+        thresholds: tuple[float, float],
     ) -> tuple[FloatArray, BoolArray]:
         rho, _ = self.inverse_kinematics(points)
         margin = np.min(np.minimum(rho - limits[:, 0], limits[:, 1] - rho), axis=1)

@@ -30,6 +30,7 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.mechanisms.parsed import Machine, machine_of
+from pkmcheck.validate.setup import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 
 __all__ = [
     "BAD",
@@ -70,10 +71,6 @@ class TableModel:
     @staticmethod
     def of(machine: MachineDescription | Machine, *, explicit: bool) -> TableModel:
         """The model of a machine whose joint limits and table origin are resolved."""
-        if not isinstance(machine, Machine) and (
-            machine.joint_limits is None or machine.table_origin is None
-        ):
-            raise ValueError("resolve the machine first (joint_limits and table_origin)")
         return TableModel(machine=machine_of(machine), explicit=explicit)
 
     @property
@@ -94,7 +91,9 @@ class TableModel:
         p = np.empty(xy.shape, order="F")
         p[:, 0] = m.table_origin[0] + m.carrier * xy[:, 0]
         p[:, 1] = m.table_origin[1] + m.carrier * xy[:, 1]
-        return m.mechanism.placement_margins(p, m.limits[:2], m.lambda_bounds)
+        return m.mechanism.placement_margins(
+            p, m.limits[:2], m.lambda_bounds, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD)
+        )
 
     def domain(self) -> tuple[FloatArray, FloatArray]:
         """A box ``(lo (2,), hi (2,))`` of machine XY holding every point with a

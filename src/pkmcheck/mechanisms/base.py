@@ -255,15 +255,19 @@ class Mechanism(Protocol):
         ...
 
     def placement_margins(
-        self, points: FloatArray, limits: FloatArray, lambda_bounds: tuple[float, float]
+        self,
+        points: FloatArray,
+        limits: FloatArray,
+        lambda_bounds: tuple[float, float],
+        thresholds: tuple[float, float],
     ) -> tuple[FloatArray, BoolArray]:
         """The placement search's joint margin ``(N,)`` mm and feasibility ``(N,)``.
 
         The margin is ``min_i min(ρ_i − lo_i, hi_i − ρ_i)``, graded where a chain cannot
         reach (ρ at the reach limit, less the excess distance); feasible is the
-        validator's position checks other than the joint limits (reach, serial and
-        parallel singularity thresholds, the λ bounds), in the same closed forms.
-        ``limits`` is ``(2, 2)`` ``[[lo_1, hi_1], [lo_2, hi_2]]``.
+        validator's position checks other than the joint limits (reach, the serial and
+        parallel singularity ``thresholds`` ``(β_min, δ_min)``, the λ bounds), in the same
+        closed forms. ``limits`` is ``(2, 2)`` ``[[lo_1, hi_1], [lo_2, hi_2]]``.
         """
         ...
 

@@ -65,16 +65,19 @@ class Machine:
 
 
 def machine_of(description: MachineDescription | Machine) -> Machine:
-    """The machine of a description, resolved (``joint_limits`` left ``None`` become the
-    useful zone, ``table_origin`` the centre of its inscribed square); a :class:`Machine`
-    is returned as it is."""
+    """The machine of a resolved description (its ``joint_limits`` and ``table_origin``
+    set: :func:`pkmcheck.zone.resolve_machine` fills them in); a :class:`Machine` is
+    returned as it is.
+
+    Raises
+    ------
+    ValueError
+        If the description is not resolved.
+    """
     if isinstance(description, Machine):
         return description
     if description.joint_limits is None or description.table_origin is None:
-        from pkmcheck.zone import resolve_machine  # the zone is computed on first use
-
-        description = resolve_machine(description)
-    assert description.joint_limits is not None and description.table_origin is not None
+        raise ValueError("resolve the machine first (joint_limits and table_origin)")
     return Machine(
         description=description,
         mechanism=mechanism_for(description),

@@ -92,7 +92,11 @@ class PppMechanism:
         return np.full(2, -_WHOLE_PLANE_MM), np.full(2, _WHOLE_PLANE_MM)
 
     def placement_margins(
-        self, points: FloatArray, limits: FloatArray, lambda_bounds: tuple[float, float]
+        self,
+        points: FloatArray,
+        limits: FloatArray,
+        lambda_bounds: tuple[float, float],
+        thresholds: tuple[float, float],
     ) -> tuple[FloatArray, BoolArray]:
         """The joints' distance inside their limits; feasible everywhere."""
         px, py = points[:, 0], points[:, 1]

@@ -317,13 +317,16 @@ class Prr2Mechanism:
         return self.rail_origins.min(axis=0) - reach, self.rail_origins.max(axis=0) + reach
 
     def placement_margins(
-        self, points: FloatArray, limits: FloatArray, lambda_bounds: tuple[float, float]
+        self,
+        points: FloatArray,
+        limits: FloatArray,
+        lambda_bounds: tuple[float, float],
+        thresholds: tuple[float, float],
     ) -> tuple[FloatArray, BoolArray]:
         """Joint margin (ρ at the reach limit, less the excess distance, where a leg
         cannot reach) and the validator's closed forms of reach, the singularity
         thresholds and the λ bounds (:mod:`pkmcheck.validate`)."""
-        from pkmcheck.validate.setup import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
-
+        serial_threshold, parallel_threshold = thresholds
         px, py = points[:, 0], points[:, 1]
         lo, hi = limits[:, 0], limits[:, 1]
         margin = np.full(px.shape[0], np.inf)
@@ -342,7 +345,7 @@ class Prr2Mechanism:
             rho = t - (self.working_modes[i] * ln) * root
             m = np.minimum(rho - lo[i], hi[i] - rho) - np.maximum(0.0, np.abs(n) - ln)
             np.minimum(margin, m, out=margin)
-            feasible &= root >= SERIAL_THRESHOLD
+            feasible &= root >= serial_threshold
             beta = self.working_modes[i] * root
             with np.errstate(divide="ignore", invalid="ignore"):
                 qs.append(nu / beta)
@@ -359,7 +362,7 @@ class Prr2Mechanism:
             smax2 = 0.5 * (s + disc)
             smin2 = 2.0 * d * d / (s + disc)
             lam_min, lam_max = lambda_bounds
-            feasible &= float(self.assembly_mode) * delta >= PARALLEL_THRESHOLD
+            feasible &= float(self.assembly_mode) * delta >= parallel_threshold
             feasible &= 1.0 - lam_min * lam_min * smax2 > 0.0
             feasible &= lam_max * lam_max * smin2 - 1.0 > 0.0
         return margin, feasible

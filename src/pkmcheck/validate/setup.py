@@ -100,10 +100,6 @@ def make_setup(machine: MachineDescription | Machine) -> Setup:
         mechanism has no closed-form kernel (the generic paving,
         :mod:`pkmcheck.validate.generic`, certifies those).
     """
-    if not isinstance(machine, Machine) and (
-        machine.joint_limits is None or machine.table_origin is None
-    ):
-        raise ValueError("resolve the machine first (joint_limits and table_origin)")
     m = machine_of(machine)
     kernel = m.mechanism.kernel
     if kernel is None:
