@@ -116,6 +116,8 @@ class KernelGeometry:
         Working modes ``σ_i`` in {−1, +1}.
     tau : float
         Assembly mode ``τ``.
+    s12, c12 : float
+        ``u_1 × u_2`` and ``u_1 · u_2``.
     """
 
     serial: bool
@@ -124,17 +126,18 @@ class KernelGeometry:
     lengths: FloatArray
     modes: FloatArray
     tau: float
+    s12: float
+    c12: float
 
-    @property
-    def s12(self) -> float:
-        """``u_1 × u_2``."""
-        d = self.dirs
-        return float(d[0, 0] * d[1, 1] - d[0, 1] * d[1, 0])
-
-    @property
-    def c12(self) -> float:
-        """``u_1 · u_2``."""
-        return float(self.dirs[0] @ self.dirs[1])
+    @staticmethod
+    def of(serial: bool, origins: FloatArray, dirs: FloatArray, lengths: FloatArray,
+           modes: FloatArray, tau: float) -> KernelGeometry:
+        """The geometry with ``s12`` and ``c12`` computed from ``dirs``."""
+        return KernelGeometry(
+            serial, origins, dirs, lengths, modes, tau,
+            s12=float(dirs[0, 0] * dirs[1, 1] - dirs[0, 1] * dirs[1, 0]),
+            c12=float(dirs[0] @ dirs[1]),
+        )
 
 
 @dataclass(frozen=True, eq=False)

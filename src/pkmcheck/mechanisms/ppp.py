@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -38,10 +39,10 @@ class PppMechanism:
     def is_serial(self) -> bool:
         return True
 
-    @property
+    @functools.cached_property
     def kernel(self) -> KernelGeometry:
         """Rails along X and Y through the origin, unit lengths (the kernels skip legs)."""
-        return KernelGeometry(
+        return KernelGeometry.of(
             serial=True,
             origins=np.zeros((2, 2)),
             dirs=np.eye(2),

@@ -23,6 +23,7 @@ Every method takes ``(N, 2)`` arrays and returns arrays; none loops over points.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -105,10 +106,10 @@ class Prr2Mechanism:
     def is_serial(self) -> bool:
         return False
 
-    @property
+    @functools.cached_property
     def kernel(self) -> KernelGeometry:
         """The closed-form enclosures know the 2-PRR (``validate/_enclose.c``)."""
-        return KernelGeometry(
+        return KernelGeometry.of(
             serial=False,
             origins=self.rail_origins,
             dirs=self.rail_directions,

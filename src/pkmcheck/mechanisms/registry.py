@@ -7,6 +7,7 @@ implementation is imported when a machine of it is first built.
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -46,13 +47,19 @@ class Morphology:
         """The mechanism of ``description``."""
         build = self.build
         if isinstance(build, str):
-            module, _, attr = build.partition(":")
-            target: object = importlib.import_module(module)
-            for part in attr.split("."):
-                target = getattr(target, part)
-            build = target  # type: ignore[assignment]
-        assert callable(build)
+            build = _resolved(build)
         return build(description)
+
+
+@functools.cache
+def _resolved(path: str) -> Callable[[MachineDescription], Mechanism]:
+    """The callable ``"module:attribute"`` names (imported once)."""
+    module, _, attr = path.partition(":")
+    target: object = importlib.import_module(module)
+    for part in attr.split("."):
+        target = getattr(target, part)
+    assert callable(target)
+    return target
 
 
 _MORPHOLOGIES: dict[str, Morphology] = {
