@@ -68,3 +68,23 @@ def test_hidden_kernel_finds_the_same_stretches(sample: str) -> None:
     for name, (lo, hi) in generic.summary.joints.items():
         c_lo, c_hi = closed.summary.joints[name]
         assert c_lo - 1e-6 <= lo <= hi <= c_hi + 1e-6
+
+
+def test_hidden_kernel_on_splines_with_cusps() -> None:
+    # a G5 at rest at both ends (|M'| = 0 there) and one joining it: the joint speeds are
+    # bounded without dividing by the path speed, and max_feed never promises more
+    machine = resolve_machine(preset("isotropic"))
+    hidden = machine.model_copy(update={"morphology": "prr2-hidden"})
+    source = ("G21 G90 G17 G1 F1000 X0 Y0\nG5 X40 Y10 P0 Q0 I0 J0 F40000\n"
+              "G5 I30 J0 P-30 Q10 X80 Y20\nG5 P0 Q0 X120 Y10\n")
+    program = interpret(source, machine)
+    closed = validate_program(program, machine)
+    generic = validate_program(program, hidden)
+    assert set(_spans(generic)) == set(_spans(closed)) and closed.violations
+    for key, (a, b) in _spans(closed).items():
+        length = path_length(program.motions, key[0])
+        c, d = _spans(generic)[key]
+        assert abs(a - c) * length <= ENTRY_TOL_MM and abs(b - d) * length <= ENTRY_TOL_MM, key
+    held = {(v.motion, v.axis): v.max_feed for v in closed.violations}
+    for v in generic.violations:
+        assert v.max_feed is not None and v.max_feed <= held[(v.motion, v.axis)] * (1 + 1e-9)

@@ -25,16 +25,18 @@ not reported where a chain is proven not to (there the mechanism does not exist)
 floor it is reported only where the reach is proven. So no stretch of a violation hides
 between pieces, whatever the morphology, as long as its hooks are certified enclosures.
 
-What differs from the closed-form path, stated: the worst value of each stretch, its
-``max_feed`` and the program-wide extremes of the summary are the most extreme of the
-values at 65 points of each stretch (33 of each motion for the summary), inner bounds of
-the true extremes rather than extremes certified to 1e-6; and there is no fast pass
-(every motion is paved, about 20 µs per piece and round on the toy morphology of the
-tests).
+What differs from the closed-form path, stated: the worst value of each stretch and the
+program-wide extremes of the summary are the most extreme of the values at 65 points of
+each stretch (33 of each motion for the summary), inner bounds of the true extremes
+rather than extremes certified to 1e-6; a joint-speed stretch's ``max_feed`` is taken
+from the enclosures' lower bounds over 64 pieces of it, an outer bound (it may promise
+less than the joints hold, never more); and there is no fast pass (every motion is
+paved).
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,20 +154,86 @@ def _path_speeds(curves: Curves, idx: IntArray, s0: FloatArray, s1: FloatArray
     return least, most
 
 
-def _margins(m: Machine, bb: BoxBounds, z: FloatArray, rate: tuple[FloatArray, FloatArray],
-             dz: FloatArray, speed_scale: tuple[FloatArray, FloatArray]
-             ) -> tuple[FloatArray, FloatArray]:
+def _speeds(m: Machine, p_lo: FloatArray, p_hi: FloatArray, rate: tuple[FloatArray, FloatArray],
+            dz: FloatArray, feed: FloatArray, least: FloatArray, most: FloatArray,
+            cone: FloatArray | None) -> list[tuple[FloatArray, FloatArray]]:
+    """The joint-speed margins' enclosures ``1 − |ρ̇_i| / ρ̇_max,i`` of the three joints.
+
+    ``|ρ̇_i| = |dρ_i/ds| · F / |M'(s)|``: its upper bound divides by the least path speed,
+    its lower bound by the greatest. Where the path speed may vanish (a cusp of a spline)
+    the upper bound is also ``‖m_i‖ F``: the table's speed is at most the feed, and
+    ``‖m_i‖₂ ≤ max |m_i · d|`` over ``d ∈ [−1, 1]²`` (the mechanism's rate bounds); Z's is
+    ``F``. On a spline, ``cone`` ``(3, n)`` bounds ``|m_i · M'| / |M'|`` without dividing
+    by ``|M'|`` (:func:`_cone_bounds`). A piece along which the machine point does not
+    move (``|M'| = 0``) moves no joint.
+    """
+    r_lo, r_hi = rate
+    ones = np.ones(p_lo.shape)
+    u_lo, u_hi = m.mechanism.rate_bounds(p_lo, p_hi, -ones, ones)
+    row_norm = np.maximum(np.abs(u_lo), np.abs(u_hi))
+    out = []
+    for i in range(3):
+        a_lo, a_hi = _abs_range(r_lo[:, i], r_hi[:, i]) if i < 2 else _abs_range(dz[0], dz[1])
+        cap = feed * (row_norm[:, i] if i < 2 else 1.0)
+        if cone is not None:
+            cap = np.fmin(cap, feed * cone[i])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            top = np.fmin(np.where(a_hi > 0, a_hi * feed / least, 0.0), cap)
+            low = np.where(most > 0, a_lo * feed / most, 0.0)
+        top = np.where(most > 0, top, 0.0)
+        vmax = m.max_joint_speed[i]
+        out.append((1.0 - top / vmax, 1.0 - low / vmax))
+    return out
+
+
+def _cone_bounds(m: Machine, curves: Curves, idx: IntArray, p_lo: FloatArray,
+                 p_hi: FloatArray) -> FloatArray | None:
+    """On splines, bounds ``(3, n)`` of ``|m_i · M'(s)| / |M'(s)|`` over the pieces, that
+    stay finite where ``|M'|`` vanishes (a cusp: a G5 at rest at an end), else ∞.
+
+    ``M'`` is a quadratic Bézier curve with control vectors ``c_k = 3 (P_{k+1} − P_k)``, a
+    combination ``Σ w_k c_k`` with ``w_k ≥ 0``, so its direction is ``v / |v|`` for ``v``
+    in the hull of the unit vectors ``ĉ_k`` of the nonzero ones; where every two of them
+    make ``ĉ_j · ĉ_k ≥ γ > 0``, ``|v|² ≥ γ`` and ``|m_i · M'| / |M'| ≤ max_k |m_i · ĉ_k| / √γ``
+    (``m_i`` over the table-point box: the mechanism's rate bounds; Z's row is ``e_z``).
+    """
+    if curves.spline is None or curves.c1 is None or curves.c2 is None:
+        return None
+    n = idx.size
+    out = np.full((3, n), np.inf)
+    k = indices(curves.spline[idx])
+    if k.size == 0:
+        return None
+    mk = idx[k]
+    pts = (curves.base[mk], curves.c1[mk], curves.c2[mk], curves.base[mk] + curves.lin[mk])
+    vec = [b - a for a, b in itertools.pairwise(pts)]
+    norm = [np.sqrt((v * v).sum(axis=1)) for v in vec]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = [np.where(nv[:, None] > 0, v / nv[:, None], np.nan) for v, nv in zip(vec, norm,
+                                                                                 strict=True)]
+    gamma = np.full(k.size, 1.0)
+    for a in range(3):
+        for b in range(a + 1, 3):
+            dot = (unit[a] * unit[b]).sum(axis=1)
+            gamma = np.fmin(gamma, dot)  # a zero control vector (NaN) takes no part
+    ok = gamma > 0
+    sign = -1.0 if m.carrier < 0 else 1.0
+    best = np.zeros((3, k.size))
+    for u in unit:
+        d = np.nan_to_num(sign * u[:, :2])
+        r_lo, r_hi = m.mechanism.rate_bounds(p_lo[k], p_hi[k], d, d)
+        best[:2] = np.maximum(best[:2], np.maximum(np.abs(r_lo), np.abs(r_hi)).T)
+        best[2] = np.maximum(best[2], np.abs(np.nan_to_num(u[:, 2])))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[:, k] = np.where(ok, best / np.sqrt(np.where(ok, gamma, 1.0)), np.inf)
+    return out
+
+
+def _margins(m: Machine, bb: BoxBounds, z: FloatArray,
+             speeds: list[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, FloatArray]:
     """Enclosures ``(lo, hi)`` of every row of :data:`_ROWS`, each ``(rows, n)``."""
     lim = m.limits
     lam_min, lam_max = m.lambda_bounds
-    r_lo, r_hi = rate
-    fast, slow = speed_scale  # F / least |M'| and F / most |M'|
-    speeds = []
-    for i in range(3):
-        a_lo, a_hi = _abs_range(r_lo[:, i], r_hi[:, i]) if i < 2 else _abs_range(dz[0], dz[1])
-        with np.errstate(invalid="ignore", over="ignore"):
-            speeds.append((1.0 - a_hi * fast / m.max_joint_speed[i],
-                           1.0 - a_lo * slow / m.max_joint_speed[i]))
     rows = [
         (bb.reach_lo[:, 0], bb.reach_hi[:, 0]),
         (bb.reach_lo[:, 1], bb.reach_hi[:, 1]),
@@ -194,11 +262,9 @@ def _enclose(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, idx: In
     bb = m.mechanism.box_bounds(p_lo, p_hi, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD))
     rate = m.mechanism.rate_bounds(p_lo, p_hi, d_lo, d_hi)
     least, most = _path_speeds(curves, idx, s0, s1)
-    f = feeds[idx]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fast = np.where(least > 0, f / least, np.inf)
-        slow = np.where(most > 0, f / most, 0.0)
-    return _margins(m, bb, z, rate, dz, (fast, slow))
+    cone = _cone_bounds(m, curves, idx, p_lo, p_hi)
+    speeds = _speeds(m, p_lo, p_hi, rate, dz, feeds[idx], least, most, cone)
+    return _margins(m, bb, z, speeds)
 
 
 def _pave(m: Machine, fam: Family, curves: Curves, feeds: FloatArray
@@ -320,8 +386,17 @@ def _violations(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, moti
     g_row = g[np.repeat(rec.kind, u.size), np.arange(k * u.size)]
     worst = g_row.reshape(k, u.size).min(axis=1)
     feed = feeds[rec.motion]
+    # max_feed from the enclosures' lower bounds over the stretch (outer: it never
+    # promises more than the joints hold), the worst value from the samples (inner)
+    cut = np.linspace(0.0, 1.0, _WORST_SAMPLES)
+    a = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, :-1]).ravel()
+    b = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, 1:]).ravel()
+    pieces = np.repeat(rec.motion, cut.size - 1)
+    g_out, _ = _enclose(m, fam, curves, feeds, pieces, a, b)
+    outer = g_out[np.repeat(rec.kind, cut.size - 1), np.arange(pieces.size)]
+    outer = outer.reshape(k, cut.size - 1).min(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        max_feed = feed / (1.0 - worst)
+        max_feed = feed / (1.0 - outer)
     worst, limit = _quantities(m, rec.kind, worst)
     p_from = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s0))
     p_to = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s1))
