@@ -12,7 +12,7 @@ import pytest
 from pkmcheck.curves import curves_from_motions
 from pkmcheck.dynamics import default_dynamics
 from pkmcheck.frames import machine_to_table
-from pkmcheck.kinematics.morphology import kinematics_for
+from pkmcheck.mechanisms.parsed import kinematics_for
 from pkmcheck.pipeline import check_program
 from pkmcheck.planner import plan
 from pkmcheck.planner.joints import joint_rates

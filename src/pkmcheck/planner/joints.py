@@ -156,7 +156,7 @@ def rates_at(curves: Curves, machine: MachineDescription, motion: IntArray, s: F
     (mm/s²); ``length`` (mm) each motion's path length (the module docstring's formulas).
     """
     from pkmcheck.frames import carrier_sign, machine_to_table
-    from pkmcheck.kinematics.morphology import Prr2Kinematics
+    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
 
     with np.errstate(divide="ignore", invalid="ignore"):
         sd = np.where(length > 0, speed / length, 0.0)
@@ -171,7 +171,7 @@ def rates_at(curves: Curves, machine: MachineDescription, motion: IntArray, s: F
     vel[:, 2], accel[:, 2] = pdot[:, 2], pddot[:, 2]
     tv, ta = sign * pdot[:, :2], sign * pddot[:, :2]  # the table point's rates
     if machine.morphology == "prr2":
-        kin = Prr2Kinematics.from_machine(machine)
+        kin = Prr2Mechanism.from_description(machine)
         p = machine_to_table(machine, curves.points(motion, s))
         for i in range(2):  # two legs: the loop is over legs, not points
             u = kin.rail_directions[i]
@@ -340,13 +340,13 @@ def _compiled_lines(profile: Plan, curves: Curves, machine: MachineDescription, 
                     peaks: FloatArray, windows: FloatArray) -> None:
     """:func:`_line_rates`' peaks and windows of straight motions ``m`` by ``_lines.c``,
     written into their rows of ``peaks (N, 6)`` and ``windows (N, 12)``."""
-    from pkmcheck.kinematics.morphology import Prr2Kinematics
+    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
 
     assert machine.table_origin is not None
     sign = -1.0 if machine.carrier == "table" else 1.0
     params = [float(machine.morphology != "prr2"), sign, *machine.table_origin]
     if machine.morphology == "prr2":
-        kin = Prr2Kinematics.from_machine(machine)
+        kin = Prr2Mechanism.from_description(machine)
         for i in range(2):
             params += [*kin.rail_origins[i], *kin.rail_directions[i], kin.leg_lengths[i],
                        kin.working_modes[i]]
@@ -374,7 +374,7 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
     computed once at each of the four points where the pieces meet (the short moves of
     a large program: the same values, fewer operations)."""
     from pkmcheck.frames import carrier_sign, machine_to_table
-    from pkmcheck.kinematics.morphology import Prr2Kinematics
+    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
 
     length = profile.length[m]
     v, a = profile.peak[m], profile.acceleration[m]
@@ -396,7 +396,7 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
         vel[:, :, :2] = speed[:, :, None] * tt[:, None, :]
         accel[:, :, :2] = acc[:, :, None] * tt[:, None, :]
     else:
-        kin = Prr2Kinematics.from_machine(machine)
+        kin = Prr2Mechanism.from_description(machine)
         base = curves.base[m]
         at = [machine_to_table(machine, base + f[:, None] * curves.lin[m])
               for f in (np.zeros_like(sr), sr, 1.0 - sr, np.ones_like(sr))]

@@ -197,6 +197,7 @@ from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 from pkmcheck.report import (
     Event,
     Extent,
@@ -355,8 +356,12 @@ def validate_program(
     """
     tolerance = check_tolerance(tolerance)
     resolved = resolve(machine)
-    st = make_setup(resolved)
+    parsed = machine_of(resolved)
     motions = program.motions
+    if parsed.mechanism.kernel is None:  # a morphology the compiled enclosures do not know
+        return _generic_report(program, parsed, tolerance, initial_position_source,
+                               trajectory)
+    st = make_setup(parsed)
     c = check_chunk(st, resolved, motions, workers)
     summary = summary_extremes(
         st, c.paths, c.feeds, c.fast, c.rest, c.first_q, c.un, rest_problem=c.pb
@@ -376,6 +381,41 @@ def validate_program(
     )
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
     return make_report(program, resolved, info, c.violations, c.capped, summary, first,
+                       initial_position_source, traj)
+
+
+def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: float,
+                    initial_position_source: str, trajectory: bool) -> Report:
+    """The report of ``program`` certified by the generic paving
+    (:mod:`pkmcheck.validate.generic`: the mechanism's interval hooks), for a morphology
+    the compiled enclosures do not know."""
+    from pkmcheck.validate.generic import certify
+
+    resolved = parsed.description
+    motions = program.motions
+    check_finite_motions(motions)
+    paths = Paths.of(motions)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflows are refused just below
+        feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
+    check_finite_motions(motions, paths.length, feeds)
+    out = certify(parsed, paths, feeds)
+    durations = motion_durations(motions, paths.length, resolved.rapid_rate)
+    traj: TrajectoryData | None = None
+    if trajectory:
+        from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
+
+        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+    info = ProgramInfo(
+        lines=program.lines,
+        motions=len(motions),
+        units="inch" if program.units == "inch" else "mm",
+        extent=extent_of(paths),
+        length_mm=float(paths.length.sum()),
+        duration_s=float(60.0 * durations.sum()),
+    )
+    first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
+    return make_report(program, resolved, info, out.violations, out.capped,
+                       (out.joints, out.margin_mm, out.lam, []), first,
                        initial_position_source, traj)
 
 
