@@ -107,11 +107,12 @@ def test_the_console_script_exits_with_everything_written(
 
 
 def test_no_option_is_taken_by_its_prefix(capsys: pytest.CaptureFixture[str]) -> None:
-    # `--ini` used to be completed to `--initial`: a guessed option is an error instead
+    # `--ini` used to be completed to `--initial` (before --ini existed): a guessed option
+    # is an error instead
     with pytest.raises(SystemExit) as exc:
-        main(["validate", "prog.ngc", "--ini", "1,2,3"])
+        main(["validate", "prog.ngc", "--init", "1,2,3"])
     assert exc.value.code == 2
-    assert "unrecognized arguments: --ini 1,2,3" in capsys.readouterr().err
+    assert "unrecognized arguments: --init 1,2,3" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["fit", "prog.ngc", "--rot"])
     assert "unrecognized arguments: --rot" in capsys.readouterr().err
