@@ -138,3 +138,29 @@ def test_trajectory_is_joint_linear_where_the_mechanism_is_linear() -> None:
     mids = 0.5 * (arc[1:] + arc[:-1])
     assert np.all(20.0 - np.hypot(*(mids - centre).T) <= 0.01 + 1e-9)
     assert arc.shape[0] > 3
+
+
+def test_planned_joint_rates_are_the_toys_linear_map() -> None:
+    # ρ = K⁻¹ P: along Y at path speed v, ρ̇ = v K⁻¹ e_y = v (−cot γ, 1/sin γ), and the
+    # ramps' ρ̈ = a K⁻¹ e_y; a long move (sampled) and a 0.5 mm one (its pieces' ends,
+    # in numpy: the toy has no compiled kernel for _lines.c)
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.dynamics import default_dynamics
+    from pkmcheck.planner import joints, plan
+    from pkmcheck.timing import effective_feeds
+
+    machine = toy_machine()
+    program = interpret("G21 G90 G1 F6000 X0 Y0\nG1 Y80\nG1 Y80.5\n", machine)
+    curves = curves_from_motions(program.motions)
+    feeds = effective_feeds(program.motions, machine.rapid_rate, curves.length)
+    profile = plan(program.motions, curves, default_dynamics(machine), feeds)
+    big = np.full(3, np.inf)
+    got = joints.joint_peaks(profile, curves, machine, big, big)
+    row = np.abs(K_INV[:, 1])
+    moving = profile.length > 0
+    assert moving.sum() == 2
+    np.testing.assert_allclose(got.velocity[moving, :2], profile.peak[moving, None] * row,
+                               rtol=1e-12)
+    np.testing.assert_allclose(got.acceleration[moving, :2],
+                               profile.acceleration[moving, None] * row, rtol=1e-12)
+    np.testing.assert_allclose(row, [1.0 / math.tan(GAMMA), 1.0 / math.sin(GAMMA)])

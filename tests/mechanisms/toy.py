@@ -125,6 +125,12 @@ class SkewedPpp:
         m = np.broadcast_to(K_INV, (lo.shape[0], 2, 2))
         return interval_matvec(m, m, d_lo, d_hi)
 
+    def joint_rates(
+        self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        # ρ = K⁻¹ P is linear: its rates are the table point's, mapped by K⁻¹
+        return velocities @ K_INV.T, accelerations @ K_INV.T
+
 
 register_morphology(Morphology("skewed", lambda _: SkewedPpp(), legs=0, explicit_limits=True))
 

@@ -14,6 +14,8 @@ morphology is one implementation (docs/extending.md):
   exactly on the feasible joint set), :meth:`~Mechanism.search_box`,
   :meth:`~Mechanism.placement_margins`, :meth:`~Mechanism.reach_box`,
   :meth:`~Mechanism.joint_lipschitz`;
+- **timing**: :meth:`~Mechanism.joint_rates`, the joints' velocities and accelerations
+  of a moving table point (the planner model);
 - **certification**: :meth:`~Mechanism.box_bounds` and :meth:`~Mechanism.rate_bounds`,
   certified enclosures over axis-aligned boxes of table points, from which the generic
   paving (:mod:`pkmcheck.validate.generic`) proves motions; and the capability
@@ -302,6 +304,17 @@ class Mechanism(Protocol):
         """Certified enclosure ``(K, 2)`` of ``J⁻¹(P) d`` for ``P`` in the boxes
         ``[lo, hi]`` and table-point velocities ``d`` in ``[d_lo, d_hi]`` (each ``(K, 2)``):
         the joints' rates, in the units of ``d``."""
+        ...
+
+    def joint_rates(
+        self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The joints' velocities ``ρ̇ = J⁻¹ Ṗ`` and accelerations
+        ``ρ̈ = J⁻¹ P̈ + (dJ⁻¹/dt) Ṗ``, each ``(N, 2)``, at table points ``points (N, 2)``
+        (mm) moving at ``velocities (N, 2)`` (mm/s) with ``accelerations (N, 2)``
+        (mm/s²): what the planner model's joint limits are checked on
+        (:mod:`pkmcheck.planner.joints`). mm/s and mm/s², NaN or ∞ where a chain does
+        not reach or is at its reach limit."""
         ...
 
 

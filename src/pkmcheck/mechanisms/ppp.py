@@ -127,3 +127,11 @@ class PppMechanism:
         self, lo: FloatArray, hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         return d_lo, d_hi
+
+    def joint_rates(
+        self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``ρ = P``: the joints move as the table point, ``(N, 2)`` mm/s and mm/s²."""
+        vel: FloatArray = np.array(velocities, dtype=np.float64)
+        acc: FloatArray = np.array(accelerations, dtype=np.float64)
+        return vel, acc

@@ -511,3 +511,38 @@ class Prr2Mechanism:
         with np.errstate(over="ignore", invalid="ignore"):
             p_lo, p_hi = _product_range(q_lo, q_hi, c_lo, c_hi)
         return a_lo + p_lo, a_hi + p_hi
+
+    # -- timing ---------------------------------------------------------------------
+
+    def joint_rates(
+        self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``ρ̇_i = g_i·Ṗ`` and ``ρ̈_i = Ṗᵀ H_i Ṗ + g_i·P̈`` at table points ``(N, 2)``.
+
+        Each leg's joint ``ρ_i = t_i − σ_i √(L_i² − n_i²)`` has the gradient
+        ``g_i = u_i + σ_i (n_i / r_i) u_i⊥`` (the row of ``J⁻¹``) and the Hessian
+        ``σ_i L_i² / r_i³ · u_i⊥ u_i⊥ᵀ`` (``r_i = √(L_i² − n_i²)``), so that ``ρ̈`` is
+        ``J⁻¹ P̈ + (dJ⁻¹/dt) Ṗ``. ∞ or NaN where a leg is at its reach limit (``r_i = 0``).
+
+        Returns
+        -------
+        velocity, acceleration : (N, 2)
+            mm/s and mm/s² for velocities in mm/s and accelerations in mm/s².
+        """
+        p = as_points(points)
+        vel = np.empty(p.shape)
+        acc = np.empty(p.shape)
+        for i in range(2):  # two legs: the loop is over legs, not points
+            u = self.rail_directions[i]
+            perp = np.array([-u[1], u[0]])
+            w = p - self.rail_origins[i]
+            n = u[0] * w[:, 1] - u[1] * w[:, 0]
+            leg, mode = self.leg_lengths[i], self.working_modes[i]
+            r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                q = mode * n / r
+                h = mode * leg * leg / (r * r * r)
+                across = velocities @ perp
+                vel[:, i] = velocities @ u + q * across
+                acc[:, i] = h * across * across + accelerations @ u + q * (accelerations @ perp)
+        return vel, acc

@@ -4,11 +4,11 @@ Along a motion ``M(s)``, ``s ∈ [0, 1]``, run at path speed ``v(t)`` and tangen
 acceleration ``a(t)``, with ``s`` taken proportional to the path length (exact on lines,
 circles and helices; on spirals and splines an approximation, docs/timing.md):
 ``ṡ = v / L``, ``s̈ = a / L``, the tool's ``ṗ = M'ṡ`` and ``p̈ = M''ṡ² + M's̈``. In the
-table frame (``P = origin ∓ p``) each leg's joint ``ρ_i = t_i − σ_i √(L_i² − n_i²)`` has
-the gradient ``g_i = u_i + σ_i (n_i / r_i) u_i⊥`` (the row of ``J⁻¹``) and the Hessian
-``σ_i L_i² / r_i³ · u_i⊥ u_i⊥ᵀ`` (``r_i = √(L_i² − n_i²)``), so that
-``ρ̇_i = g_i·Ṗ`` and ``ρ̈_i = Ṗᵀ H_i Ṗ + g_i·P̈`` — which is ``J⁻¹p̈ + d(J⁻¹)/dt·ṗ``.
-``ρ_3 = z``.
+table frame (``P = origin ∓ p``) the machine's mechanism turns the table point's rates
+into the joints' (:meth:`pkmcheck.mechanisms.base.Mechanism.joint_rates`:
+``ρ̇ = J⁻¹Ṗ`` and ``ρ̈ = J⁻¹P̈ + d(J⁻¹)/dt·Ṗ``; the 2-PRR's closed form is in
+``mechanisms/prr2.py``). ``ρ_3 = z``. Straight short moves of a mechanism with compiled
+closed forms (:attr:`~pkmcheck.mechanisms.base.Mechanism.kernel`) go to ``_lines.c``.
 
 The peaks are found by evaluation, not certified bounds: at least :data:`SAMPLES`
 instants per profile piece (both ends included, each piece with its own acceleration)
@@ -31,6 +31,7 @@ from pkmcheck.arrays import FloatArray, IntArray
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
     from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.mechanisms.base import KernelGeometry
     from pkmcheck.planner.profile import Plan
 
 __all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "joint_rates",
@@ -156,7 +157,7 @@ def rates_at(curves: Curves, machine: MachineDescription, motion: IntArray, s: F
     (mm/s²); ``length`` (mm) each motion's path length (the module docstring's formulas).
     """
     from pkmcheck.frames import carrier_sign, machine_to_table
-    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
+    from pkmcheck.mechanisms.parsed import mechanism_for
 
     with np.errstate(divide="ignore", invalid="ignore"):
         sd = np.where(length > 0, speed / length, 0.0)
@@ -170,25 +171,8 @@ def rates_at(curves: Curves, machine: MachineDescription, motion: IntArray, s: F
     accel = np.empty((s.size, 3))
     vel[:, 2], accel[:, 2] = pdot[:, 2], pddot[:, 2]
     tv, ta = sign * pdot[:, :2], sign * pddot[:, :2]  # the table point's rates
-    if machine.morphology == "prr2":
-        kin = Prr2Mechanism.from_description(machine)
-        p = machine_to_table(machine, curves.points(motion, s))
-        for i in range(2):  # two legs: the loop is over legs, not points
-            u = kin.rail_directions[i]
-            perp = np.array([-u[1], u[0]])
-            w = p - kin.rail_origins[i]
-            n = u[0] * w[:, 1] - u[1] * w[:, 0]
-            leg, mode = kin.leg_lengths[i], kin.working_modes[i]
-            r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                q = mode * n / r
-                h = mode * leg * leg / (r * r * r)
-            along = tv @ u
-            across = tv @ perp
-            vel[:, i] = along + q * across
-            accel[:, i] = h * across * across + ta @ u + q * (ta @ perp)
-    else:
-        vel[:, :2], accel[:, :2] = tv, ta
+    p = machine_to_table(machine, curves.points(motion, s))
+    vel[:, :2], accel[:, :2] = mechanism_for(machine).joint_rates(p, tv, ta)
     return vel, accel
 
 
@@ -309,10 +293,13 @@ def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
     # one evaluation per number of instants the motions need, none for those none needs
     todo = [(chosen[groups == k], _LADDER[k]) for k in np.unique(groups).tolist()]
     todo.append((sparse, 2))
-    if compiled_line_peaks is not None and sparse.size:
+    from pkmcheck.mechanisms.parsed import mechanism_for
+
+    kernel = mechanism_for(machine).kernel  # the compiled closed forms' capability
+    if compiled_line_peaks is not None and kernel is not None and sparse.size:
         todo.pop()
-        _compiled_lines(profile, curves, machine, sparse, velocity_limit, acceleration_limit,
-                        peaks, windows)
+        _compiled_lines(profile, curves, machine, kernel, sparse, velocity_limit,
+                        acceleration_limit, peaks, windows)
     for chosen, samples in todo:
         for lo in range(0, chosen.size, BLOCK):  # blocks of motions, not points
             m = chosen[lo:lo + BLOCK]
@@ -335,23 +322,22 @@ def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
     return JointPeaks(peaks, windows)
 
 
-def _compiled_lines(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray,
-                    velocity_limit: FloatArray, acceleration_limit: FloatArray,
-                    peaks: FloatArray, windows: FloatArray) -> None:
+def _compiled_lines(profile: Plan, curves: Curves, machine: MachineDescription,
+                    kernel: KernelGeometry, m: IntArray, velocity_limit: FloatArray,
+                    acceleration_limit: FloatArray, peaks: FloatArray, windows: FloatArray
+                    ) -> None:
     """:func:`_line_rates`' peaks and windows of straight motions ``m`` by ``_lines.c``,
-    written into their rows of ``peaks (N, 6)`` and ``windows (N, 12)``."""
-    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
-
+    written into their rows of ``peaks (N, 6)`` and ``windows (N, 12)``: the closed forms
+    of the mechanisms the compiled kernels know (its ``kernel``: the 2-PRR's legs, or the
+    serial machine's ``ρ = P``)."""
     assert machine.table_origin is not None
     sign = -1.0 if machine.carrier == "table" else 1.0
-    params = [float(machine.morphology != "prr2"), sign, *machine.table_origin]
-    if machine.morphology == "prr2":
-        kin = Prr2Mechanism.from_description(machine)
-        for i in range(2):
-            params += [*kin.rail_origins[i], *kin.rail_directions[i], kin.leg_lengths[i],
-                       kin.working_modes[i]]
-    else:
+    params = [float(kernel.serial), sign, *machine.table_origin]
+    if kernel.serial:
         params += [0.0] * 12
+    else:
+        for i in range(2):
+            params += [*kernel.origins[i], *kernel.dirs[i], kernel.lengths[i], kernel.modes[i]]
 
     def flat(x: FloatArray) -> FloatArray:
         out: FloatArray = np.ascontiguousarray(x, dtype=np.float64)
@@ -370,11 +356,12 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
                 ) -> JointRates:
     """:func:`joint_rates` at the pieces' ends of straight motions ``m`` (two instants
     per piece), in closed form: along a line of unit direction ``T`` (table frame)
-    ``ρ̇_i = v g_i·T`` and ``ρ̈_i = v² h_i (u_i⊥·T)² + a g_i·T``, with ``g_i`` and ``h_i``
+    ``ρ̇_i = v g_i·T`` and ``ρ̈_i = v² Tᵀ H_i T + a g_i·T``, with ``g_i·T`` and ``Tᵀ H_i T``
     computed once at each of the four points where the pieces meet (the short moves of
-    a large program: the same values, fewer operations)."""
+    a large program: the same values, fewer operations). ``g`` and ``h`` are the
+    mechanism's (:meth:`~pkmcheck.mechanisms.base.Mechanism.joint_rates` along ``T``)."""
     from pkmcheck.frames import carrier_sign, machine_to_table
-    from pkmcheck.mechanisms.prr2 import Prr2Mechanism
+    from pkmcheck.mechanisms.parsed import mechanism_for
 
     length = profile.length[m]
     v, a = profile.peak[m], profile.acceleration[m]
@@ -392,30 +379,18 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
     vel[:, :, 2] = speed * unit[:, 2:3]
     accel[:, :, 2] = acc * unit[:, 2:3]
     tt = carrier_sign(machine) * unit[:, :2]
-    if machine.morphology != "prr2":
-        vel[:, :, :2] = speed[:, :, None] * tt[:, None, :]
-        accel[:, :, :2] = acc[:, :, None] * tt[:, None, :]
-    else:
-        kin = Prr2Mechanism.from_description(machine)
-        base = curves.base[m]
-        at = [machine_to_table(machine, base + f[:, None] * curves.lin[m])
-              for f in (np.zeros_like(sr), sr, 1.0 - sr, np.ones_like(sr))]
-        for i in range(2):  # two legs
-            u = kin.rail_directions[i]
-            perp = np.array([-u[1], u[0]])
-            leg, mode = kin.leg_lengths[i], kin.working_modes[i]
-            along, across = tt @ u, tt @ perp
-            g, h = [], []
-            for p in at:  # the four points where the pieces meet
-                w = p - kin.rail_origins[i]
-                n = u[0] * w[:, 1] - u[1] * w[:, 0]
-                r = np.sqrt(np.maximum(leg * leg - n * n, 0.0))
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    g.append(along + mode * n / r * across)
-                    h.append(mode * leg * leg / (r * r * r) * across * across)
-            for k, q in enumerate(point):  # the six instants
-                vel[:, k, i] = speed[:, k] * g[q]
-                accel[:, k, i] = speed[:, k] ** 2 * h[q] + acc[:, k] * g[q]
+    mech = mechanism_for(machine)
+    base = curves.base[m]
+    still = np.zeros_like(tt)
+    for q, f in enumerate((np.zeros_like(sr), sr, 1.0 - sr, np.ones_like(sr))):
+        # at each of the four points where the pieces meet, the joints' rates along the
+        # line's unit tangent (g·T) and their acceleration at unit speed (Tᵀ H T): then
+        # ρ̇ = v g·T and ρ̈ = v² Tᵀ H T + a g·T at the instants there
+        at = machine_to_table(machine, base + f[:, None] * curves.lin[m])
+        g, h = mech.joint_rates(at, tt, still)
+        for k in np.flatnonzero(np.asarray(point) == q).tolist():  # its instants
+            vel[:, k, :2] = speed[:, k, None] * g
+            accel[:, k, :2] = speed[:, k, None] ** 2 * h + acc[:, k, None] * g
     vel_rows, acc_rows = vel.reshape(-1, 3), accel.reshape(-1, 3)
     return JointRates(np.repeat(m, 6), t.ravel(), vel_rows, acc_rows,
                       _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
