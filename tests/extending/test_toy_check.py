@@ -87,3 +87,26 @@ def test_a_check_added_at_run_time_needs_its_enclosure_and_a_new_kind() -> None:
     ):
         pass
     assert kinds() == KINDS
+
+
+def test_the_toy_check_runs_on_the_generic_paving_too() -> None:
+    # the skewed toy morphology has no compiled kernel: the generic paving encloses the
+    # check by its own bound (P_y of the tool-carried table point, P = M here) and takes
+    # its worst value from its own value; line 2 runs from Y 10 to Y −10, so P_y < 0 from
+    # s = 1/2 on, worst −10 mm at its end; line 3 comes back, P_y < 0 until s = 1/2
+    from tests.mechanisms.toy import toy_machine
+
+    machine = toy_machine()
+    source = "G21 G90 G1 F600 X0 Y10\nG1 Y-10\nG1 Y10\n"
+    with registered(Y_POSITIVE):
+        report = validate_program(interpret(source, machine), machine)
+    assert [(v.kind, v.line, v.severity, v.axis) for v in report.violations] == [
+        ("y_positive", 2, "error", None),
+        ("y_positive", 3, "error", None),
+    ]
+    first, second = report.violations
+    assert first.s[0] == pytest.approx(0.5, abs=1e-3 / 20) and first.s[0] <= 0.5
+    assert second.s[1] == pytest.approx(0.5, abs=1e-3 / 20) and second.s[1] >= 0.5
+    assert (first.s[1], second.s[0]) == (1.0, 0.0)
+    assert first.worst == pytest.approx(-10.0, abs=1e-9) and first.limit == 0.0
+    assert first.message.startswith("table Y = -10.0000 mm below 0 mm (s = ")

@@ -4,14 +4,16 @@ and must find the same violations, their ends within the 1 µm the report promis
 
 from __future__ import annotations
 
+import functools
+import re
 from pathlib import Path
 
 import pytest
 
-from pkmcheck.gcode import interpret
+from pkmcheck.gcode import InterpretedProgram, interpret
 from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.mechanisms import Mechanism, Morphology, Prr2Mechanism, register_morphology
-from pkmcheck.report import Report
+from pkmcheck.report import Report, Violation
 from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine
 from tests.support.bruteforce import path_length
@@ -49,13 +51,19 @@ def _spans(report: Report) -> dict[tuple[int, str], tuple[float, float]]:
     return out
 
 
-@pytest.mark.parametrize("sample", ["far-pocket", "arc-bulges-out", "lambda-crossing"])
-def test_hidden_kernel_finds_the_same_stretches(sample: str) -> None:
+@functools.cache
+def _both_paths(sample: str) -> tuple[InterpretedProgram, Report, Report]:
+    """A sample on the isotropic 2-PRR, and its reports by the kernel and by the generic
+    paving (the kernel hidden)."""
     machine = resolve_machine(preset("isotropic"))
     hidden = machine.model_copy(update={"morphology": "prr2-hidden"})
     program = interpret((SAMPLES / f"{sample}.ngc").read_text(), machine)
-    closed = validate_program(program, machine)
-    generic = validate_program(program, hidden)
+    return program, validate_program(program, machine), validate_program(program, hidden)
+
+
+@pytest.mark.parametrize("sample", ["far-pocket", "arc-bulges-out", "lambda-crossing"])
+def test_hidden_kernel_finds_the_same_stretches(sample: str) -> None:
+    program, closed, generic = _both_paths(sample)
     assert not closed.ok and not generic.ok
     want, got = _spans(closed), _spans(generic)
     assert set(got) == set(want)
@@ -88,3 +96,34 @@ def test_hidden_kernel_on_splines_with_cusps() -> None:
     held = {(v.motion, v.axis): v.max_feed for v in closed.violations}
     for v in generic.violations:
         assert v.max_feed is not None and v.max_feed <= held[(v.motion, v.axis)] * (1 + 1e-9)
+
+
+#: A number as a report's message prints it (fmt: 4 decimals or 6 significant digits).
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]\d+)?")
+
+
+@pytest.mark.parametrize("sample", ["far-pocket", "lambda-crossing"])
+def test_hidden_kernel_says_what_the_kernel_says(sample: str) -> None:
+    # both paths fill the check's one declared template (pkmcheck.checks): per motion,
+    # kind and axis found by both, the same words, severity and limit; the worst value
+    # the generic path samples is an inner bound of the certified one
+    _, closed, generic = _both_paths(sample)
+
+    def first(report: Report) -> dict[tuple[int, str, str | None], Violation]:
+        out: dict[tuple[int, str, str | None], Violation] = {}
+        for v in report.violations:
+            out.setdefault((v.motion, v.kind, v.axis), v)
+        return out
+
+    want, got = first(closed), first(generic)
+    both = set(want) & set(got)
+    kinds = {k for _, k, _ in both}
+    assert len(kinds) >= (7 if sample == "far-pocket" else 2), kinds
+    for key in both:
+        a, b = want[key], got[key]
+        words_a, words_b = (_NUMBER.sub("#", v.message.split(" (s = ")[0]) for v in (a, b))
+        assert words_a == words_b, key
+        assert (a.severity, a.limit) == (b.severity, b.limit), key
+        lo, hi = sorted((a.limit, a.worst))
+        if a.kind != "joint_speed":  # the generic worst lies between the limit and it
+            assert lo - 1e-6 * (1 + abs(lo)) <= b.worst <= hi + 1e-6 * (1 + abs(hi)), key

@@ -48,6 +48,10 @@ class SkewedPpp:
     def length_scale(self) -> float:
         return 100.0
 
+    @property
+    def reach_lengths(self) -> FloatArray:
+        return np.ones(2)  # the slides reach every point
+
     def inverse_kinematics(self, points: npt.ArrayLike) -> tuple[FloatArray, BoolArray]:
         p = as_points(points)
         rho = p @ K_INV.T

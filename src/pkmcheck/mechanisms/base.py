@@ -155,14 +155,21 @@ class BoxBounds:
     Attributes
     ----------
     reach_lo, reach_hi : (K, 2)
-        Reach margin of each joint's chain (≥ 0 where it reaches; for the 2-PRR
-        ``1 − ν_i²``), dimensionless.
+        Reach margin of each joint's chain, ``1 − (n_i / L_i)²`` with ``n_i`` the point's
+        distance to what the chain spans and ``L_i`` its :attr:`Mechanism.reach_lengths`
+        (≥ 0 where it reaches; for the 2-PRR ``1 − ν_i²``; 1 for a chain that always
+        reaches), dimensionless.
     joints_lo, joints_hi : (K, 2)
         ``ρ_1``, ``ρ_2``, mm.
     serial_lo, serial_hi : (K, 2)
-        Serial-singularity margin (≥ 0 where the check holds), dimensionless.
+        Serial-singularity margin ``β_i² − β_min²`` with ``β_i`` the chain's
+        ``|cos(θ_i − α_i)|`` (1 for a serial one), dimensionless.
     parallel_lo, parallel_hi : (K,)
-        Parallel-singularity margin (≥ 0 where the check holds), dimensionless.
+        Parallel-singularity margin ``δ − δ_min`` with ``δ`` the measure the
+        ``parallel_singularity`` check bounds (``τ det A / (L_1 L_2)``), dimensionless.
+
+    These are the conventions the generic paving reads a violation's worst value through
+    (:mod:`pkmcheck.validate.generic`: the quantities the checks declare).
     lam_lo, lam_hi : (K, 2)
         ``λ_1``, ``λ_2``.
     """
@@ -222,6 +229,13 @@ class Mechanism(Protocol):
     @property
     def length_scale(self) -> float:
         """A typical length of the mechanism, mm (scales tie-breakers and searches)."""
+        ...
+
+    @property
+    def reach_lengths(self) -> FloatArray:
+        """``(2,)`` mm: each chain's ``L_i``, what its reach margin measures the distance
+        against (:class:`BoxBounds`; the ``unreachable`` check's limit; the 2-PRR's leg
+        lengths, 1 for a chain that always reaches)."""
         ...
 
     def inverse_kinematics(self, points: npt.ArrayLike) -> tuple[FloatArray, BoolArray]:

@@ -52,6 +52,11 @@ class PppMechanism:
         )
 
     @property
+    def reach_lengths(self) -> FloatArray:
+        """Unit lengths: the slides reach every point (their reach margin is 1)."""
+        return np.ones(2)
+
+    @property
     def length_scale(self) -> float:
         return 1.0
 

@@ -123,6 +123,11 @@ class Prr2Mechanism:
         """The mean leg length, mm."""
         return float(self.leg_lengths.mean())
 
+    @property
+    def reach_lengths(self) -> FloatArray:
+        """The legs' lengths ``L_i``, mm."""
+        return self.leg_lengths
+
     @staticmethod
     def from_description(machine: MachineDescription) -> Prr2Mechanism:
         """Build from a machine description's two legs (a ``prr2`` one, or any other

@@ -14,7 +14,16 @@ with enclosures built from the mechanism's own interval hooks instead of closed 
 - the joints' ``s``-rates over the two boxes:
   :meth:`~pkmcheck.mechanisms.base.Mechanism.rate_bounds`; a joint's speed is its rate
   times ``F / |M'(s)|``, bounded with the least and the greatest path speed of the piece;
-- Z and its speed from the ranges of ``M_z`` and ``M_z'``.
+- Z and its speed from the ranges of ``M_z`` and ``M_z'``;
+- a check added at run time (:func:`pkmcheck.checks.registered`) by its own ``bound``
+  and ``value``, over a :class:`~pkmcheck.validate.problem.Problem` of the program's
+  curves whose setup holds the machine's frame and limits (:func:`_setup`).
+
+The checks are the one declaration's (:mod:`pkmcheck.checks`, read through
+:func:`pkmcheck.validate.layout.layout`): the rows, the kinds that need the mechanism,
+the severities, axes, limits and message templates are those the closed-form path
+reads, and the messages are written by the same function
+(:mod:`pkmcheck.validate.violations`), so a check reads the same on both paths.
 
 The decision is the closed-form path's: a margin is proven where its lower bound is
 ≥ −ε (:data:`~pkmcheck.validate.setup.DECISION_EPS`), violated where its upper bound is
@@ -42,46 +51,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
+from pkmcheck.checks import Margin
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.mechanisms.base import BoxBounds
 from pkmcheck.mechanisms.parsed import Machine
-from pkmcheck.report import Violation, ViolationKind
+from pkmcheck.report import Violation
+from pkmcheck.validate.layout import Layout, layout
 from pkmcheck.validate.pave import Records, merge_stretches
+from pkmcheck.validate.problem import Problem, make_problem
 from pkmcheck.validate.setup import (
     DECISION_EPS,
     FLOOR_MM,
     PARALLEL_THRESHOLD,
     SERIAL_THRESHOLD,
+    Setup,
 )
+from pkmcheck.validate.violations import _what
 
 __all__ = ["GenericOutcome", "certify"]
 
-#: The margins of the generic paving, one per (kind, joint, side), in this order; each is
-#: ≥ 0 exactly where its check holds (the same checks as the closed-form path's rows).
-_ROWS: tuple[tuple[ViolationKind, str | None, str], ...] = (
-    ("unreachable", "rho1", "reach"),
-    ("unreachable", "rho2", "reach"),
-    ("serial_singularity", "rho1", "cos"),
-    ("serial_singularity", "rho2", "cos"),
-    ("joint_limit", "rho1", "low"),
-    ("joint_limit", "rho1", "high"),
-    ("joint_limit", "rho2", "low"),
-    ("joint_limit", "rho2", "high"),
-    ("lambda_min", None, "lambda1"),
-    ("lambda_max", None, "lambda2"),
-    ("parallel_singularity", None, "delta"),
-    ("z_limit", "rho3", "low"),
-    ("z_limit", "rho3", "high"),
-    ("joint_speed", "rho1", "speed"),
-    ("joint_speed", "rho2", "speed"),
-    ("joint_speed", "rho3", "speed"),
-)
-_N = len(_ROWS)
-#: Rows that need the mechanism (decided only where both chains reach).
-_LEG = np.array([k not in ("unreachable", "z_limit") and a != "rho3" for k, a, _ in _ROWS])
-_REACH = np.array([k == "unreachable" for k, _, _ in _ROWS])
 #: Rounds of halving before the budget is spent (2⁻⁶⁰ of a motion is below any floor).
 _MAX_ROUNDS = 60
 #: Most pieces one round examines; beyond it the undecided pieces are reported.
@@ -116,6 +106,52 @@ class GenericOutcome:
     joints: dict[str, tuple[float, float]] | None
     margin_mm: float | None
     lam: tuple[float, float] | None
+
+
+@dataclass(frozen=True, eq=False)
+class _Run:
+    """What every enclosure of one certification reads: the machine, the program's
+    curves and feeds, the checks in force (:func:`pkmcheck.validate.layout.layout`, the
+    one declaration both paths read) and, for a check added at run time, the
+    :class:`~pkmcheck.validate.problem.Problem` its hooks take."""
+
+    m: Machine
+    fam: Family
+    curves: Curves
+    feeds: FloatArray
+    lay: Layout
+    st: Setup
+    pb: Problem | None
+
+    @property
+    def reach_rows(self) -> BoolArray:
+        """``(rows,)``: the rows of the ``unreachable`` check."""
+        kinds = [c.kind for c in self.lay.checks]
+        out: BoolArray = self.lay.kind_of_sub == kinds.index("unreachable")
+        return out
+
+    @property
+    def leg_rows(self) -> BoolArray:
+        """``(rows,)``: the rows of the checks that need the mechanism (decided only
+        where both chains reach; :attr:`pkmcheck.checks.Check.needs_legs`)."""
+        out: BoolArray = ~self.lay.legless[self.lay.kind_of_sub]
+        return out
+
+
+def _setup(m: Machine) -> Setup:
+    """The numbers the checks' declared limits (:attr:`pkmcheck.checks.Margin.limit`)
+    and a run-time check's hooks read: the machine's frame, joint limits, λ bounds and
+    joint speeds, and the chains' reach lengths. The compiled kernels' leg numbers
+    (rails, modes, ``τ``) are NaN: a mechanism without a kernel has none, and a hook that
+    read them would get NaN margins, undecided down to the floor (reported), never a
+    silent pass."""
+    nan2 = np.full((2, 2), np.nan)
+    return Setup(
+        serial=m.mechanism.is_serial, carrier=m.carrier, table_origin=m.table_origin,
+        origins=nan2, dirs=nan2, lengths=np.asarray(m.mechanism.reach_lengths, np.float64),
+        modes=np.full(2, np.nan), tau=float("nan"), s12=float("nan"), c12=float("nan"),
+        limits=m.limits, lam_bounds=m.lambda_bounds, vmax=m.max_joint_speed,
+    )
 
 
 def _boxes(m: Machine, fam: Family, curves: Curves, idx: IntArray, s0: FloatArray,
@@ -229,69 +265,91 @@ def _cone_bounds(m: Machine, curves: Curves, idx: IntArray, p_lo: FloatArray,
     return out
 
 
-def _margins(m: Machine, bb: BoxBounds, z: FloatArray,
-             speeds: list[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, FloatArray]:
-    """Enclosures ``(lo, hi)`` of every row of :data:`_ROWS`, each ``(rows, n)``."""
+def _builtin(m: Machine, bb: BoxBounds, z: FloatArray,
+             speeds: list[tuple[FloatArray, FloatArray]]
+             ) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Enclosures ``(lo, hi)`` ``(n,)`` of the built-in checks' margins, by the name the
+    declaration gives each (:attr:`pkmcheck.checks.Margin.name`), from the mechanism's
+    box bounds; each is ≥ 0 exactly where its check holds."""
     lim = m.limits
     lam_min, lam_max = m.lambda_bounds
-    rows = [
-        (bb.reach_lo[:, 0], bb.reach_hi[:, 0]),
-        (bb.reach_lo[:, 1], bb.reach_hi[:, 1]),
-        (bb.serial_lo[:, 0], bb.serial_hi[:, 0]),
-        (bb.serial_lo[:, 1], bb.serial_hi[:, 1]),
-        (bb.joints_lo[:, 0] - lim[0, 0], bb.joints_hi[:, 0] - lim[0, 0]),
-        (lim[0, 1] - bb.joints_hi[:, 0], lim[0, 1] - bb.joints_lo[:, 0]),
-        (bb.joints_lo[:, 1] - lim[1, 0], bb.joints_hi[:, 1] - lim[1, 0]),
-        (lim[1, 1] - bb.joints_hi[:, 1], lim[1, 1] - bb.joints_lo[:, 1]),
-        (bb.lam_lo[:, 0] / lam_min - 1.0, bb.lam_hi[:, 0] / lam_min - 1.0),
-        (1.0 - bb.lam_hi[:, 1] / lam_max, 1.0 - bb.lam_lo[:, 1] / lam_max),
-        (bb.parallel_lo, bb.parallel_hi),
-        (z[0] - lim[2, 0], z[1] - lim[2, 0]),
-        (lim[2, 1] - z[1], lim[2, 1] - z[0]),
-        *speeds,
-    ]
-    lo = np.nan_to_num(np.stack([r[0] for r in rows]), nan=-np.inf)
-    hi = np.nan_to_num(np.stack([r[1] for r in rows]), nan=np.inf)
-    return lo, hi
+    rows: dict[str, tuple[FloatArray, FloatArray]] = {
+        "lambda_min": (bb.lam_lo[:, 0] / lam_min - 1.0, bb.lam_hi[:, 0] / lam_min - 1.0),
+        "lambda_max": (1.0 - bb.lam_hi[:, 1] / lam_max, 1.0 - bb.lam_lo[:, 1] / lam_max),
+        "parallel": (bb.parallel_lo, bb.parallel_hi),
+        "z_lo": (z[0] - lim[2, 0], z[1] - lim[2, 0]),
+        "z_hi": (lim[2, 1] - z[1], lim[2, 1] - z[0]),
+    }
+    for i in range(2):  # the two chains
+        rows[f"reach_{i}"] = (bb.reach_lo[:, i], bb.reach_hi[:, i])
+        rows[f"serial_{i}"] = (bb.serial_lo[:, i], bb.serial_hi[:, i])
+        rows[f"rho_lo_{i}"] = (bb.joints_lo[:, i] - lim[i, 0], bb.joints_hi[:, i] - lim[i, 0])
+        rows[f"rho_hi_{i}"] = (lim[i, 1] - bb.joints_hi[:, i], lim[i, 1] - bb.joints_lo[:, i])
+    for i, speed in enumerate(speeds):
+        rows[f"speed_{i}"] = speed
+    return rows
 
 
-def _enclose(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, idx: IntArray,
-             s0: FloatArray, s1: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _margins(run: _Run, idx: IntArray, s0: FloatArray, s1: FloatArray,
+             builtin: dict[str, tuple[FloatArray, FloatArray]]
+             ) -> tuple[FloatArray, FloatArray]:
+    """Enclosures ``(lo, hi)`` ``(rows, n)`` of every margin row of the checks in force,
+    in the layout's order: the built-in ones from ``builtin``, a check added at run time
+    from its own ``bound``."""
+    lo = np.empty((run.lay.n_sub, idx.size))
+    hi = np.empty((run.lay.n_sub, idx.size))
+    for c in run.lay.checks:  # the few checks, not the pieces
+        a, b = c.rows
+        if c.bound is None:
+            for r in range(a, b):
+                lo[r], hi[r] = builtin[run.lay.margins[r].name]
+        else:
+            assert run.pb is not None
+            got_lo, got_hi = c.bound(run.pb, idx, s0, s1)
+            lo[a:b] = np.asarray(got_lo, np.float64).reshape(b - a, idx.size)
+            hi[a:b] = np.asarray(got_hi, np.float64).reshape(b - a, idx.size)
+    return np.nan_to_num(lo, nan=-np.inf), np.nan_to_num(hi, nan=np.inf)
+
+
+def _enclose(run: _Run, idx: IntArray, s0: FloatArray, s1: FloatArray
+             ) -> tuple[FloatArray, FloatArray]:
     """Every margin's enclosure over pieces ``[s0, s1]`` of motions ``idx``."""
-    p_lo, p_hi, d_lo, d_hi, z, dz = _boxes(m, fam, curves, idx, s0, s1)
+    m, curves = run.m, run.curves
+    p_lo, p_hi, d_lo, d_hi, z, dz = _boxes(m, run.fam, curves, idx, s0, s1)
     bb = m.mechanism.box_bounds(p_lo, p_hi, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD))
     rate = m.mechanism.rate_bounds(p_lo, p_hi, d_lo, d_hi)
     least, most = _path_speeds(curves, idx, s0, s1)
     cone = _cone_bounds(m, curves, idx, p_lo, p_hi)
-    speeds = _speeds(m, p_lo, p_hi, rate, dz, feeds[idx], least, most, cone)
-    return _margins(m, bb, z, speeds)
+    speeds = _speeds(m, p_lo, p_hi, rate, dz, run.feeds[idx], least, most, cone)
+    return _margins(run, idx, s0, s1, _builtin(m, bb, z, speeds))
 
 
-def _pave(m: Machine, fam: Family, curves: Curves, feeds: FloatArray
-          ) -> tuple[Records, bool]:
+def _pave(run: _Run) -> tuple[Records, bool]:
     """Violating pieces ``(row, motion, s0, s1)`` of every motion, and whether the budget
     ran out."""
+    curves = run.curves
     n = len(curves)
     idx = np.arange(n)
     s0, s1 = np.zeros(n), np.ones(n)
-    open_: BoolArray = np.ones((n, _N), dtype=bool)
+    reach_rows, leg_rows = run.reach_rows, run.leg_rows
+    open_: BoolArray = np.ones((n, run.lay.n_sub), dtype=bool)
     found: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
     capped = False
     for _ in range(_MAX_ROUNDS):
-        lo, hi = _enclose(m, fam, curves, feeds, idx, s0, s1)
+        lo, hi = _enclose(run, idx, s0, s1)
         ok: BoolArray = np.ascontiguousarray((lo >= -DECISION_EPS).T)
         bad: BoolArray = np.ascontiguousarray((hi < -DECISION_EPS).T)
-        reach_in: BoolArray = np.all(ok[:, _REACH], axis=1)
-        reach_out: BoolArray = np.any(bad[:, _REACH], axis=1)
+        reach_in: BoolArray = np.all(ok[:, reach_rows], axis=1)
+        reach_out: BoolArray = np.any(bad[:, reach_rows], axis=1)
         # the kinds that need the mechanism: decided only where both chains reach, and
         # nothing to report where one is proven not to
-        bad[:, _LEG] &= reach_in[:, None]
-        ok[:, _LEG] = (ok[:, _LEG] & reach_in[:, None]) | reach_out[:, None]
+        bad[:, leg_rows] &= reach_in[:, None]
+        ok[:, leg_rows] = (ok[:, leg_rows] & reach_in[:, None]) | reach_out[:, None]
         hit: BoolArray = open_ & bad
         open_ = np.asarray(open_ & ~ok & ~bad)
         floor = (s1 - s0) * curves.speed_bound[idx] <= FLOOR_MM
         at_floor: BoolArray = open_ & floor[:, None]
-        at_floor[:, _LEG] &= reach_in[:, None]
+        at_floor[:, leg_rows] &= reach_in[:, None]
         hit |= at_floor
         open_[floor] = False
         r, c = np.nonzero(hit)
@@ -318,73 +376,67 @@ def _pave(m: Machine, fam: Family, curves: Curves, feeds: FloatArray
                    rows[2].astype(np.float64), rows[3].astype(np.float64)), capped
 
 
-def _point_margins(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, idx: IntArray,
-                   s: FloatArray) -> FloatArray:
-    """Every margin's value ``(rows, n)`` at points ``s`` of motions ``idx`` (degenerate
-    pieces: the enclosures of a point are its values)."""
-    lo, _ = _enclose(m, fam, curves, feeds, idx, s, s)
-    return lo
-
-
-def _quantities(m: Machine, rows: IntArray, g: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The checked quantity at margin ``g`` of each row, and the bound it violates: ρ and
-    Z in mm against their limits, λ against its bound, a joint's speed (mm/min) against
-    its maximum; the mechanism's own reach and singularity margins against 0."""
-    lim, (lam_min, lam_max), vmax = m.limits, m.lambda_bounds, m.max_joint_speed
-    value = g.copy()
-    bound = np.zeros(g.size)
-    for r in range(_N):
-        sel = rows == r
-        if not sel.any():
-            continue
-        kind, axis, side = _ROWS[r]
-        j = {"rho1": 0, "rho2": 1, "rho3": 2}.get(axis or "", 0)
-        if kind in ("joint_limit", "z_limit"):
-            edge = lim[j, 0] if side == "low" else lim[j, 1]
-            value[sel] = edge + g[sel] if side == "low" else edge - g[sel]
-            bound[sel] = edge
-        elif kind == "lambda_min":
-            value[sel], bound[sel] = lam_min * (1.0 + g[sel]), lam_min
-        elif kind == "lambda_max":
-            value[sel], bound[sel] = lam_max * (1.0 - g[sel]), lam_max
-        elif kind == "joint_speed":
-            value[sel], bound[sel] = vmax[j] * (1.0 - g[sel]), vmax[j]
-    return value, bound
-
-
-def _messages(rows: IntArray, worst: FloatArray, limit: FloatArray, feed: FloatArray,
-              max_feed: FloatArray) -> list[str]:
-    """The first clause of each violation's message."""
-    out = []
-    for r, w, b, f, mf in zip(rows.tolist(), worst.tolist(), limit.tolist(), feed.tolist(),
-                              max_feed.tolist(), strict=True):
-        kind, axis, side = _ROWS[r]
-        if kind == "joint_speed":
-            out.append(f"{axis} speed {w:.6g} mm/min exceeds its maximum {b:.6g} mm/min at "
-                       f"feed {f:.6g} mm/min; the actuators hold {mf:.6g} mm/min")
-        elif kind in ("joint_limit", "z_limit"):
-            where = "above its upper" if side == "high" else "below its lower"
-            out.append(f"{axis} = {w:.6g} mm {where} limit {b:.6g} mm")
-        elif kind in ("lambda_min", "lambda_max"):
-            out.append(f"{side} = {w:.6g} beyond its bound {b:.6g}")
-        else:
-            what = kind.replace("_", " ") + (f" of {axis}" if axis else "")
-            out.append(f"{what}: the mechanism's margin {w:.6g} is below zero")
+def _quantity(margin: Margin, g: FloatArray, limit: float) -> FloatArray:
+    """The quantity a built-in margin row declares as its worst value
+    (:attr:`pkmcheck.checks.Margin.quantity`) at the generic margin ``g`` of that row,
+    against its declared ``limit``: the inverse of how :func:`_builtin` measures it, by
+    the mechanisms' conventions (:class:`~pkmcheck.mechanisms.base.BoxBounds`): reach
+    ``1 − (n/L)²``, serial ``β² − β_min²``, parallel ``δ − δ_min``."""
+    q = margin.quantity
+    if q in ("rho", "z"):  # the joint's value, from its distance to the bound it violates
+        out: FloatArray = limit + g if margin.side == 0 else limit - g
+    elif q == "lam1":
+        out = limit * (1.0 + g)
+    elif q in ("lam2", "speed"):
+        out = limit * (1.0 - g)
+    elif q == "n":
+        out = limit * np.sqrt(np.maximum(1.0 - g, 0.0))
+    elif q == "beta":
+        out = np.sqrt(np.maximum(g + limit * limit, 0.0))
+    elif q == "delta":
+        out = g + limit
+    else:
+        raise ValueError(f"margin {margin.name!r}: the generic paving has no {q!r} value")
     return out
 
 
-def _violations(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, motions: Motions,
-                rec: Records) -> list[Violation]:
-    """One violation per stretch: its worst quantity among :data:`_WORST_SAMPLES` points."""
+def _worst(run: _Run, rec: Records) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per stretch, the point of :data:`_WORST_SAMPLES` where its margin is least, the
+    declared quantity there (a check added at run time: its own ``value``) and the
+    declared limit."""
     k = rec.kind.size
-    if k == 0:
-        return []
     u = np.linspace(0.0, 1.0, _WORST_SAMPLES)
     idx = np.repeat(rec.motion, u.size)
     s = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * u[None, :]).ravel()
-    g = _point_margins(m, fam, curves, feeds, idx, s)
-    g_row = g[np.repeat(rec.kind, u.size), np.arange(k * u.size)]
-    worst = g_row.reshape(k, u.size).min(axis=1)
+    g, _ = _enclose(run, idx, s, s)  # degenerate pieces: a point's own values
+    g_row = g[np.repeat(rec.kind, u.size), np.arange(k * u.size)].reshape(k, u.size)
+    at = np.argmin(g_row, axis=1)
+    g_w = g_row[np.arange(k), at]
+    s_w = s.reshape(k, u.size)[np.arange(k), at]
+    worst = np.empty(k)
+    limit = np.empty(k)
+    for r in np.unique(rec.kind).tolist():  # the rows found, not the stretches
+        sel = indices(rec.kind == r)
+        margin = run.lay.margins[r]
+        check = run.lay.checks[int(run.lay.kind_of_sub[r])]
+        limit[sel] = margin.limit(run.st)
+        if check.value is not None:
+            assert run.pb is not None
+            got = np.asarray(check.value(run.pb, rec.motion[sel], s_w[sel]), np.float64)
+            worst[sel] = got.reshape(len(check.margins), -1)[r - check.rows[0]]
+        else:
+            worst[sel] = _quantity(margin, g_w[sel], float(limit[sel[0]]))
+    return s_w, worst, limit
+
+
+def _violations(run: _Run, motions: Motions, rec: Records) -> list[Violation]:
+    """One violation per stretch: its check's declared severity, axis and words, its
+    worst quantity among :data:`_WORST_SAMPLES` points."""
+    k = rec.kind.size
+    if k == 0:
+        return []
+    lay, curves, feeds = run.lay, run.curves, run.feeds
+    _, worst, limit = _worst(run, rec)
     feed = feeds[rec.motion]
     # max_feed from the enclosures' lower bounds over the stretch (outer: it never
     # promises more than the joints hold), the worst value from the samples (inner)
@@ -392,22 +444,25 @@ def _violations(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, moti
     a = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, :-1]).ravel()
     b = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, 1:]).ravel()
     pieces = np.repeat(rec.motion, cut.size - 1)
-    g_out, _ = _enclose(m, fam, curves, feeds, pieces, a, b)
+    g_out, _ = _enclose(run, pieces, a, b)
     outer = g_out[np.repeat(rec.kind, cut.size - 1), np.arange(pieces.size)]
     outer = outer.reshape(k, cut.size - 1).min(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = feed / (1.0 - outer)
-    worst, limit = _quantities(m, rec.kind, worst)
     p_from = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s0))
     p_to = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s1))
-    what = _messages(rec.kind, worst, limit, feed, max_feed)
+    kind = lay.kind_of_sub[rec.kind]
+    # the words of the closed-form path: the check's declared template, filled alike
+    what = _what(lay, kind, rec.kind, worst.tolist(), limit.tolist(), feed.tolist(),
+                 max_feed.tolist())
     out = []
     for r in range(k):
-        kind, axis, _ = _ROWS[int(rec.kind[r])]
+        check = lay.checks[int(kind[r])]
+        speed = check.kind == "joint_speed"
         s0, s1 = float(rec.s0[r]), float(rec.s1[r])
         out.append(Violation(
-            kind=kind,
-            severity="warning" if kind == "joint_speed" else "error",
+            kind=check.kind,
+            severity=check.severity,
             line=int(motions.line[rec.motion[r]]),
             motion=int(rec.motion[r]),
             s=(s0, s1),
@@ -415,9 +470,9 @@ def _violations(m: Machine, fam: Family, curves: Curves, feeds: FloatArray, moti
             to=tuple(float(v) for v in p_to[r]),
             worst=float(worst[r]),
             limit=float(limit[r]),
-            axis=axis,
+            axis=lay.margins[int(rec.kind[r])].axis,
             message=f"{what[r]} (s = {s0:.6f}..{s1:.6f} of the motion)",
-            max_feed=float(max_feed[r]) if kind == "joint_speed" else None,
+            max_feed=float(max_feed[r]) if speed else None,
         ))
     return out
 
@@ -466,12 +521,17 @@ def certify(m: Machine, paths: Paths, feeds: FloatArray) -> GenericOutcome:
     n = len(paths)
     curves = paths.curves(np.arange(n))
     fam = Family.of(curves, np.eye(3), np.zeros(3))
-    pieces, capped = _pave(m, fam, curves, feeds)
+    lay = layout()
+    st = _setup(m)
+    # a check added at run time takes the enclosures' problem (its curves and frame)
+    pb = make_problem(st, curves, feeds) if lay.extra else None
+    run = _Run(m, fam, curves, feeds, lay, st, pb)
+    pieces, capped = _pave(run)
     stretches = merge_stretches(pieces)
     order = np.lexsort((stretches.kind, stretches.s0, stretches.motion))
     rec = Records(stretches.kind[order], stretches.motion[order], stretches.s0[order],
                   stretches.s1[order])
-    violations = _violations(m, fam, curves, feeds, paths.motions, rec)
+    violations = _violations(run, paths.motions, rec)
     joints, margin, lam = _summary(m, curves)
     return GenericOutcome(violations, capped, joints, margin, lam)
 
