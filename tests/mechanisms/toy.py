@@ -48,6 +48,10 @@ class SkewedPpp:
     def length_scale(self) -> float:
         return 100.0
 
+    @property
+    def reach_lengths(self) -> FloatArray:
+        return np.ones(2)  # the slides reach every point
+
     def inverse_kinematics(self, points: npt.ArrayLike) -> tuple[FloatArray, BoolArray]:
         p = as_points(points)
         rho = p @ K_INV.T
@@ -124,6 +128,12 @@ class SkewedPpp:
     ) -> tuple[FloatArray, FloatArray]:
         m = np.broadcast_to(K_INV, (lo.shape[0], 2, 2))
         return interval_matvec(m, m, d_lo, d_hi)
+
+    def joint_rates(
+        self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        # ρ = K⁻¹ P is linear: its rates are the table point's, mapped by K⁻¹
+        return velocities @ K_INV.T, accelerations @ K_INV.T
 
 
 register_morphology(Morphology("skewed", lambda _: SkewedPpp(), legs=0, explicit_limits=True))
