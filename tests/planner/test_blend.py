@@ -1,0 +1,141 @@
+"""G64 blending between straight moves (pkmcheck.planner.blend): the blend arc's
+parameters derived by hand, the junction kinds, the look-ahead against its sequential
+recurrence and the trapezoids with entry and exit speeds against their closed forms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pkmcheck.planner.blend import (
+    ARC,
+    STOP,
+    TANGENT,
+    Blends,
+    final_speeds,
+    line_blends,
+    trapezoid_times,
+)
+
+AXIS_V = np.array([250.0, 250.0, 250.0])
+AXIS_A = np.array([2000.0, 2000.0, 2000.0])
+
+
+def corner(points: list[tuple[float, float]], feed: float, p: float,
+           blending: bool = True) -> tuple[Blends, np.ndarray]:
+    pts = np.array([[x, y, 0.0] for x, y in points])
+    start, end = pts[:-1], pts[1:]
+    n = start.shape[0]
+    d = end - start
+    length = np.sqrt((d * d).sum(axis=1))
+    # a move's limits by the axes' rule: its largest component at the axis limit
+    scale = length / np.abs(d).max(axis=1)
+    blends = line_blends(start, end, np.full(n, feed), 250.0 * scale, 2000.0 * scale,
+                         np.full(n, p), np.full(n - 1, blending), AXIS_V, AXIS_A, 1e-3)
+    return blends, length
+
+
+@pytest.mark.parametrize("p", [0.01, 1.0])
+def test_a_right_angle_is_blended_by_the_tolerance(p: float) -> None:
+    b, _ = corner([(0, 0), (100, 0), (100, 100)], feed=100.0, p=p)
+    assert b.kind.tolist() == [ARC]
+    # θ = π/4: the arc may run d = cos θ · P / (1 − sin θ) = P (1 + √2) along each line,
+    # its radius tan θ · d = d, its speed √(√3/2 · 2000 · R); then R = v²/a_n again
+    d = p * (1.0 + math.sqrt(2.0))
+    v = math.sqrt(math.sqrt(3.0) / 2.0 * 2000.0 * d)
+    assert b.theta[0] == pytest.approx(math.pi / 4)
+    assert b.trim[0] == pytest.approx(d, rel=1e-12)
+    assert b.radius[0] == pytest.approx(d, rel=1e-12)
+    assert b.speed[0] == pytest.approx(v, rel=1e-12)
+    assert b.target[0] == pytest.approx(v, rel=1e-12)
+    assert b.arc_length[0] == pytest.approx(d * math.pi / 2, rel=1e-12)
+    assert b.acceleration[0] == pytest.approx(2000.0)
+
+
+def test_a_short_segment_limits_the_blend_to_half_of_it() -> None:
+    # a 1 mm leg: the tolerance (1 mm) would take 2.41 mm, the leg's quarter 0.25 mm
+    # is the tolerance, d = 0.25 (1 + √2), at most half the leg (0.5 mm)
+    b, _ = corner([(0, 0), (100, 0), (100, 1), (0, 1)], feed=200.0, p=1.0)
+    d = min(0.25 * (1.0 + math.sqrt(2.0)), 0.5)
+    assert b.kind.tolist() == [ARC, ARC]
+    assert b.trim == pytest.approx([d, d], rel=1e-12)
+
+
+def test_straight_on_is_tangent_a_reversal_stops_exact_stop_stops() -> None:
+    # 0.01° of turn: the kink's acceleration (100 mm/s per ms + 2000) × 1.7e-4 is
+    # 0.0087 of the axes' 2000, below the ratio 0.1: carried through at the feed
+    b, _ = corner([(0, 0), (100, 0), (200, 100 * math.tan(math.radians(0.01)))],
+                  feed=100.0, p=0.01)
+    assert b.kind.tolist() == [TANGENT]
+    assert b.kink_speed[0] == pytest.approx(100.0)
+    turn = math.radians(0.01)
+    assert b.kink_reduce[0] == pytest.approx((100.0 / 1e-3 + 2000.0) * math.sin(turn)
+                                             / 2000.0, rel=1e-3)
+    back, _ = corner([(0, 0), (100, 0), (0, 0.5)], feed=100.0, p=0.01)
+    assert back.kind.tolist() == [STOP]
+    exact, _ = corner([(0, 0), (100, 0), (100, 100)], feed=100.0, p=0.01, blending=False)
+    assert exact.kind.tolist() == [STOP] and exact.trim[0] == 0.0
+
+
+def sequential(length: np.ndarray, acc: np.ndarray, maxvel: np.ndarray,
+               target: np.ndarray, tangent: np.ndarray, kink: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The look-ahead's recurrence walked one segment at a time, and the runtime's."""
+    m = length.size
+    vf = np.zeros(m)
+    for i in range(m - 2, -1, -1):
+        if tangent[i]:
+            vf[i] = min(math.sqrt(vf[i + 1] ** 2 + 2 * acc[i + 1] * length[i + 1]),
+                        maxvel[i], maxvel[i + 1], kink[i])
+    e = np.zeros(m)
+    prev = 0.0
+    for i in range(m):
+        nxt = target[i + 1] if i + 1 < m else 0.0
+        cap = min(vf[i], target[i], nxt)
+        e[i] = min(cap, math.sqrt(prev**2 + 2 * acc[i] * length[i]))
+        prev = e[i]
+    return vf, e
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40))
+def test_the_look_ahead_solves_its_recurrence(seed: int, m: int) -> None:
+    rng = np.random.default_rng(seed)
+    length = rng.uniform(0.01, 20.0, m)
+    acc = rng.uniform(200.0, 3000.0, m)
+    maxvel = rng.uniform(10.0, 250.0, m)
+    target = np.minimum(maxvel, rng.uniform(5.0, 200.0, m))
+    tangent = rng.random(m) < 0.8
+    kink = np.where(rng.random(m) < 0.3, rng.uniform(1.0, 100.0, m), np.inf)
+    planned, reached = final_speeds(length, acc, maxvel, target, tangent, kink, depth=100)
+    vf, e = sequential(length, acc, maxvel, target, tangent, kink)
+    assert planned == pytest.approx(vf, rel=1e-9, abs=1e-9)
+    assert reached == pytest.approx(e, rel=1e-9, abs=1e-9)
+
+
+def test_the_look_ahead_stops_at_its_depth() -> None:
+    # 10 tangent segments of 1 mm at 1000 mm/s²: with a depth of 3, a segment's end is
+    # planned when the fourth after it is the newest, taken as stopping half way:
+    # v² = 2 a · 3.5 mm; the last four see the program's end
+    m = 10
+    planned, _ = final_speeds(np.ones(m), np.full(m, 1000.0), np.full(m, 500.0),
+                              np.full(m, 500.0), np.ones(m, bool), np.full(m, np.inf),
+                              depth=3)
+    assert planned[:m - 4] == pytest.approx(np.full(m - 4, math.sqrt(7000.0)))
+    assert planned[m - 4:] == pytest.approx(np.sqrt([6000.0, 4000.0, 2000.0, 0.0]))
+
+
+def test_trapezoids_with_entry_and_exit_speeds() -> None:
+    a = np.full(3, 1000.0)
+    # at rest both ends, 100 mm at 100 mm/s: 0.1 s up, 0.1 s down, 90 mm of cruise
+    # entering at 50, leaving at 100 (its peak): 0.05 s up and 96.25 mm at 100
+    # a triangle: 1 mm from 0 to 0, peak √(1000 · 1) = 31.6 mm/s, 2 √(1/1000) s
+    t, peak = trapezoid_times(np.array([100.0, 100.0, 1.0]), a,
+                              np.array([100.0, 100.0, 100.0]),
+                              np.array([0.0, 50.0, 0.0]), np.array([0.0, 100.0, 0.0]))
+    assert t == pytest.approx([1.1, 0.05 + 0.9625, 2.0 * math.sqrt(1e-3)], rel=1e-12)
+    assert peak == pytest.approx([100.0, 100.0, math.sqrt(1000.0)], rel=1e-12)
