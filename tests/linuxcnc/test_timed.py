@@ -159,3 +159,72 @@ def test_planner_model_matches_linuxcnc(name: str, configs: Callable[[str], Path
                 for m in range(t.motions[0], t.motions[1] + 1)}
     assert over_pkm == over_lcnc
     assert len(over_pkm) >= 10  # the program does exceed the joints' limits
+
+
+def polygon(r: float, sides: int) -> str:
+    return "\n".join(f"G1 X{r * np.cos(2 * np.pi * k / sides):.4f} "
+                     f"Y{r * np.sin(2 * np.pi * k / sides):.4f}" for k in range(1, sides + 1))
+
+
+#: sharp corners at 150 mm/s, then a 24-gon of radius 30 (7.8 mm sides, 15° turns) at
+#: 100 mm/s, all in G64 P (the first rapid in exact stop)
+BLENDED = """\
+G21 G90 G17 G94 G61.1
+G0 X30 Y0 Z0
+G64 P{p}
+G1 X120 Y0 F9000
+G1 X120 Y120
+G1 X-120 Y100
+G1 X-100 Y-100
+G1 X30 Y0 F6000
+{polygon}
+M2
+"""
+#: ``[DISPLAY]MAX_FEED_OVERRIDE`` of the generated configuration: blend arcs are sized
+#: for the fastest feed the operator may dial
+MAX_FEED_SCALE = 1.2
+
+
+@pytest.mark.parametrize("p", [0.01, 1.0])
+def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
+                                    tmp_path: Path) -> None:
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.blend import ARC, blended_motions
+    from pkmcheck.timing import effective_feeds
+
+    config = configs("isotropic")
+    text = BLENDED.format(p=p, polygon=polygon(30.0, 24))
+    program = tmp_path / "blended.ngc"
+    program.write_text(text)
+    checked = check_program(text, "isotropic", ini=(config / "pkmcheck.ini").read_text())
+    report, motions = checked.report, checked.program.motions
+    assert report.timing is not None
+    n = len(motions)
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, report.machine.rapid_rate, curves.length)
+    blending = np.arange(n - 1) > 0  # the rapid was queued in exact stop
+    chain = blended_motions(motions, report.timing.dynamics, feeds, np.full(n, p), blending,
+                            max_feed_scale=MAX_FEED_SCALE)
+    assert (chain.blends.kind[1:] == ARC).all()  # every G64 corner gets its arc
+    run = run_program(config, program, tmp_path / "run")
+    assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    assert chain.total == pytest.approx(cycle, rel=0.01, abs=0.010)
+    assert report.timing.cycle_time_s > cycle + 0.5  # exact stop: an upper bound
+    # each motion's time between LinuxCNC's line changes (a constant lag apart), but
+    # the first feed move's (its start is the rapid's stop) and the last's
+    changes = np.flatnonzero(np.diff(run.line) != 0) + 1
+    assert [int(run.line[c]) for c in changes[:-1]] == motions.line.tolist()
+    lcnc = np.diff(changes[:-1]) * PERIOD  # motions 0 to n − 2
+    # the polygon's sides to 4 ms; the sharp corners' moves to 4 ms at P0.01, 20 ms
+    # at P1 (the gap docs/timing.md states: their 2–4 mm blend arcs)
+    durations = chain.motion_durations(n)
+    assert durations[7:-1] == pytest.approx(lcnc[7:], abs=0.004)
+    assert durations[2:7] == pytest.approx(lcnc[2:7], abs=0.004 if p < 0.1 else 0.020)
+    # the joints' peaks over the program, blend arcs included
+    vel = np.abs(np.diff(run.coarse, axis=0) / PERIOD).max(axis=0)
+    acc = np.abs(np.diff(run.coarse, n=2, axis=0) / PERIOD**2).max(axis=0)
+    peaks = chain.joint_peaks(report.machine).max(axis=0)
+    assert peaks[0, :2] == pytest.approx(vel[:2], rel=0.01)
+    assert peaks[1, :2] == pytest.approx(acc[:2], rel=0.10)

@@ -139,3 +139,36 @@ def test_trapezoids_with_entry_and_exit_speeds() -> None:
                               np.array([0.0, 50.0, 0.0]), np.array([0.0, 100.0, 0.0]))
     assert t == pytest.approx([1.1, 0.05 + 0.9625, 2.0 * math.sqrt(1e-3)], rel=1e-12)
     assert peak == pytest.approx([100.0, 100.0, math.sqrt(1000.0)], rel=1e-12)
+
+
+def test_a_blended_right_angle_on_the_serial_machine() -> None:
+    from pkmcheck.kinematics.machine import Dynamics
+    from pkmcheck.pipeline import check_program
+    from pkmcheck.planner.blend import blended_lines
+
+    machine = check_program("G0 X0 Y0\nM2\n", "ppp").report.machine
+    dyn = Dynamics(max_linear_velocity=250.0, max_linear_acceleration=2000.0,
+                   axis_max_velocity=(250.0, 250.0, 250.0),
+                   axis_max_acceleration=(2000.0, 2000.0, 2000.0),
+                   joint_max_velocity=(100.0, 100.0, 100.0),
+                   joint_max_acceleration=(1000.0, 1000.0, 1000.0))
+    start = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0]])
+    end = np.array([[100.0, 0.0, 0.0], [100.0, 100.0, 0.0]])
+    chain = blended_lines(start, end, np.full(2, 100.0), np.full(2, 250.0),
+                          np.full(2, 2000.0), np.full(2, 1.0), np.ones(1, bool), dyn)
+    d = 1.0 + math.sqrt(2.0)  # P1 at 90°: the trim and radius (above)
+    v = math.sqrt(math.sqrt(3.0) / 2.0 * 2000.0 * d)
+    assert chain.owner.tolist() == [0, 0, 1]  # line, its blend arc, line
+    assert chain.length == pytest.approx([100.0 - d, d * math.pi / 2, 100.0 - d])
+    # the arc runs at its limit all along: entered and left at v
+    assert chain.v_start[1:] == pytest.approx([v, v]) and chain.v_end[:2] == pytest.approx([v, v])
+    # each line: 0 → 100 mm/s at 2000, cruise, 100 → v; the arc at v
+    up, down = 100.0 / 2000.0, (100.0 - v) / 2000.0
+    cruise = (100.0 - d - 100.0 * up / 2 - (100.0 + v) * down / 2) / 100.0
+    assert chain.total == pytest.approx(2 * (up + down + cruise) + d * math.pi / 2 / v,
+                                        rel=1e-12)
+    peaks = chain.joint_peaks(machine)
+    # a serial machine's joints are the axes: 100 mm/s along X, and on the arc the
+    # normal acceleration v²/R = √3/2 · 2000 along Y where the arc leaves the first line
+    assert peaks[0, 0, :2] == pytest.approx([100.0, v], rel=1e-9)
+    assert peaks[0, 1, 1] == pytest.approx(math.sqrt(3.0) / 2.0 * 2000.0, rel=1e-9)

@@ -41,14 +41,21 @@ solves that recurrence for all segments at once: with ``W`` the running sum of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.planner.limits import ACC_RATIO_NORMAL
+from pkmcheck.planner.limits import ACC_RATIO_NORMAL, ACC_RATIO_TANGENTIAL
 
-__all__ = ["ARC", "PARABOLIC", "STOP", "TANGENT", "Blends", "final_speeds", "line_blends",
-           "trapezoid_times"]
+if TYPE_CHECKING:
+    from pkmcheck.curves import Curves
+    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.kinematics.machine import Dynamics, MachineDescription
+
+__all__ = ["ARC", "PARABOLIC", "STOP", "TANGENT", "BlendedLines", "Blends", "blended_lines",
+           "blended_motions",
+           "final_speeds", "line_blends", "trapezoid_times"]
 
 #: Junction kinds.
 STOP, TANGENT, ARC, PARABOLIC = 0, 1, 2, 3
@@ -348,3 +355,224 @@ def trapezoid_times(length: FloatArray, acceleration: FloatArray, target: FloatA
         time = np.where(length > 0, up + down + cruise, 0.0)
     out: FloatArray = np.nan_to_num(time)
     return out, peak
+
+
+@dataclass(frozen=True)
+class BlendedLines:
+    """A chain of straight moves as the planner runs it in G64: each line trimmed by its
+    blend arcs, the arcs between them, every segment's entry and exit speed.
+
+    Attributes
+    ----------
+    blends
+        The junctions (:func:`line_blends`).
+    curves
+        The ``M`` segments' exact curves (trimmed lines and blend arcs, in order), mm.
+    owner : (M,)
+        The move each segment belongs to: a blend arc to the move before it, as the
+        planner tags it with that move's line.
+    length, acceleration, target, v_start, v_end, peak, duration, start : (M,)
+        Each segment's length (mm), tangential acceleration (mm/s²), speed at 100 %
+        feed, entry, exit and highest speed (mm/s), duration and start time (s).
+    """
+
+    blends: Blends
+    curves: Curves
+    owner: IntArray
+    length: FloatArray
+    acceleration: FloatArray
+    target: FloatArray
+    v_start: FloatArray
+    v_end: FloatArray
+    peak: FloatArray
+    duration: FloatArray
+    start: FloatArray
+
+    @property
+    def total(self) -> float:
+        """The chain's time, s."""
+        return float(self.duration.sum())
+
+    def motion_durations(self, n: int) -> FloatArray:
+        """Each of the ``n`` moves' time, its blend arc after it included, s ``(n,)``."""
+        out: FloatArray = np.bincount(self.owner, weights=self.duration,
+                                      minlength=n).astype(np.float64)
+        return out
+
+    def joint_peaks(self, machine: MachineDescription, samples: int = 9) -> FloatArray:
+        """The largest ``|ρ̇|`` (mm/s) and ``|ρ̈|`` (mm/s²) of each move, its blend arc
+        included, ``(n, 2, 3)``: ``samples`` instants per piece of every segment's
+        profile (ramp from the entry speed, cruise, ramp to the exit speed)."""
+        from pkmcheck.planner.joints import rates_at
+
+        a, v, v0, v1 = self.acceleration, self.peak, self.v_start, self.v_end
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = np.where(a > 0, (v - v0) / a, 0.0)
+            down = np.where(a > 0, (v - v1) / a, 0.0)
+            d_up = 0.5 * (v + v0) * up
+            d_down = 0.5 * (v + v1) * down
+            cruise = np.where(v > 0, np.maximum(self.length - d_up - d_down, 0.0) / v, 0.0)
+        u = np.linspace(0.0, 1.0, samples)
+        t0, t1, t2 = up[:, None] * u, cruise[:, None] * u, down[:, None] * u
+        pos = np.concatenate([
+            v0[:, None] * t0 + 0.5 * a[:, None] * t0**2,
+            d_up[:, None] + v[:, None] * t1,
+            (d_up + v * cruise)[:, None] + v[:, None] * t2 - 0.5 * a[:, None] * t2**2,
+        ], axis=1)
+        speed = np.concatenate([v0[:, None] + a[:, None] * t0,
+                                np.broadcast_to(v[:, None], t1.shape),
+                                v[:, None] - a[:, None] * t2], axis=1)
+        acc = np.concatenate([np.broadcast_to(a[:, None], t0.shape), np.zeros_like(t1),
+                              np.broadcast_to(-a[:, None], t2.shape)], axis=1)
+        seg = np.repeat(np.arange(self.length.size), 3 * samples)
+        length = self.length[seg]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(length > 0, np.clip(pos.ravel() / length, 0.0, 1.0), 0.0)
+        vel, accel = rates_at(self.curves, machine, seg, s, speed.ravel(), acc.ravel(), length)
+        n = int(self.owner.max()) + 1 if self.owner.size else 0
+        out = np.zeros((n, 2, 3))
+        owner = self.owner[seg]
+        np.maximum.at(out[:, 0, :], owner, np.abs(vel))
+        np.maximum.at(out[:, 1, :], owner, np.abs(accel))
+        return out
+
+
+def blended_lines(start: FloatArray, end: FloatArray, requested: FloatArray,
+                  maxvel: FloatArray, acceleration: FloatArray, tolerance: FloatArray,
+                  blending: BoolArray, dynamics: Dynamics, *, max_feed_scale: float = 1.0
+                  ) -> BlendedLines:
+    """Plan a chain of ``N`` straight moves in G64 as LinuxCNC 2.9 does.
+
+    Parameters
+    ----------
+    start, end : (N, 3)
+        The moves, machine mm.
+    requested, maxvel, acceleration : (N,)
+        Each move's feed and velocity limit (mm/s) and acceleration limit (mm/s²)
+        (:func:`pkmcheck.planner.limits.segment_limits`).
+    tolerance : (N,)
+        Each move's G64 P, mm (0: none).
+    blending : (N − 1,) bool
+        The junctions in G64 (the others stop).
+    dynamics
+        The controller's limits (axes, servo period, ``arc_blend_*``).
+    max_feed_scale
+        ``[DISPLAY]MAX_FEED_OVERRIDE``.
+    """
+    from pkmcheck.curves import Curves
+
+    period = dynamics.servo_period_s
+    blend_on = blending & dynamics.arc_blend_enable
+    b = line_blends(start, end, requested, maxvel, acceleration, tolerance, blend_on,
+                    np.asarray(dynamics.axis_max_velocity),
+                    np.asarray(dynamics.axis_max_acceleration), period,
+                    max_feed_scale=max_feed_scale)
+    n = start.shape[0]
+    d = end - start
+    full = np.sqrt((d * d).sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(full[:, None] > 0, d / full[:, None], 0.0)
+    arc = b.kind == ARC
+    trim_in = np.concatenate([[0.0], b.trim])
+    trim_out = np.concatenate([b.trim, [0.0]])
+    before = np.concatenate([[0], np.cumsum(arc)])  # arcs before each line
+    line_at = np.arange(n) + before
+    k = np.flatnonzero(arc)
+    arc_at = k + 1 + before[k]
+    m = n + k.size
+    # the trimmed lines
+    base = np.zeros((m, 3))
+    lin = np.zeros((m, 3))
+    ea = np.zeros((m, 3))
+    eb = np.zeros((m, 3))
+    r0 = np.zeros(m)
+    sweep = np.zeros(m)
+    is_arc = np.zeros(m, dtype=bool)
+    base[line_at] = start + u * trim_in[:, None]
+    lin[line_at] = (end - u * trim_out[:, None]) - base[line_at]
+    # the arcs: centre on the bisector at R / sin θ from the corner, from the tangent
+    # point on the first line, sweeping π − 2θ
+    corner = end[k]
+    u1, u2 = u[k], u[k + 1]
+    bis = u2 - u1
+    bis /= np.sqrt((bis * bis).sum(axis=1))[:, None]
+    radius, theta = b.radius[k], b.theta[k]
+    centre = corner + bis * (radius / np.sin(theta))[:, None]
+    first = corner - u1 * b.trim[k][:, None]
+    e_a = first - centre
+    e_a /= np.sqrt((e_a * e_a).sum(axis=1))[:, None]
+    base[arc_at], ea[arc_at], eb[arc_at] = centre, e_a, u1
+    r0[arc_at], sweep[arc_at], is_arc[arc_at] = radius, np.pi - 2.0 * theta, True
+    length = np.zeros(m)
+    length[line_at] = np.maximum(full - trim_in - trim_out, 0.0)
+    length[arc_at] = b.arc_length[k]
+    curves = Curves(base, lin, ea, eb, r0, np.zeros(m), np.zeros(m), sweep, length, is_arc)
+    owner = np.zeros(m, dtype=np.int64)
+    owner[line_at] = np.arange(n)
+    owner[arc_at] = k
+    # each segment's limits: a tangent junction's kink takes its share of both moves'
+    # acceleration; the arc runs at half the plane's; every velocity is held to the
+    # segment's length per 1.02 periods (tpComputeOptimalVelocity)
+    reduce = np.maximum(np.concatenate([[0.0], b.kink_reduce]),
+                        np.concatenate([b.kink_reduce, [0.0]]))
+    acc = np.zeros(m)
+    acc[line_at] = acceleration * (1.0 - reduce)
+    acc[arc_at] = b.acceleration[k] * ACC_RATIO_TANGENTIAL
+    vmax = np.zeros(m)
+    vmax[line_at] = np.minimum(maxvel, dynamics.max_linear_velocity)
+    vmax[arc_at] = b.speed[k]
+    # blendCheckConsume: a line left shorter than ARC_BLEND_GAP_CYCLES periods at the
+    # arc's speed is taken into the arc (a straight lead-in of it): it runs at the
+    # arc's limits, not held to its own length per period
+    left = length[line_at[k]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        consumed = left / b.speed[k] < dynamics.arc_blend_gap_cycles * period
+    eaten = line_at[k[consumed]]
+    vmax = np.minimum(vmax, length / (period * MIN_SEGMENT_CYCLES))
+    vmax[eaten] = b.speed[k[consumed]]
+    acc[eaten] = acc[arc_at[consumed]]
+    target = np.zeros(m)
+    target[line_at] = np.minimum(requested, vmax[line_at])
+    target[arc_at] = np.minimum(b.target[k], vmax[arc_at])
+    target[eaten] = target[arc_at[consumed]]
+    tangent = np.ones(m, dtype=bool)
+    tangent[line_at] = np.concatenate([(b.kind == TANGENT) | arc, [False]])
+    kink = np.full(m, np.inf)
+    kink[line_at[:-1]] = b.kink_speed
+    _, reached = final_speeds(length, acc, vmax, target, tangent, kink,
+                              dynamics.arc_blend_optimization_depth)
+    v_start = np.concatenate([[0.0], reached[:-1]])
+    duration, peak = trapezoid_times(length, acc, target, v_start, reached)
+    begin = np.concatenate([[0.0], np.cumsum(duration)[:-1]])
+    return BlendedLines(b, curves, owner, length, acc, target, v_start, reached, peak,
+                        duration, begin)
+
+
+def blended_motions(motions: Motions, dynamics: Dynamics, feed_mm_min: FloatArray,
+                    tolerance: FloatArray, blending: BoolArray, *,
+                    max_feed_scale: float = 1.0) -> BlendedLines:
+    """:func:`blended_lines` of a program's straight motions.
+
+    Parameters
+    ----------
+    motions
+        Straight motions (feeds or rapids), machine mm; arcs and splines are refused.
+    dynamics
+        The controller's limits.
+    feed_mm_min : (N,)
+        Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    tolerance : (N,)
+        Each motion's G64 P, mm (0: none).
+    blending : (N − 1,) bool
+        The junctions in G64: the motion before it was queued in G64 (the others stop).
+    max_feed_scale
+        ``[DISPLAY]MAX_FEED_OVERRIDE``.
+    """
+    from pkmcheck.gcode.motions import MotionKind
+    from pkmcheck.planner.limits import straight_limits
+
+    if bool(np.any((motions.kind == MotionKind.ARC) | (motions.kind == MotionKind.SPLINE))):
+        raise ValueError("blending is modelled between straight motions only")
+    requested, maxvel, acc = straight_limits(motions, dynamics, feed_mm_min)
+    return blended_lines(motions.start, motions.end, requested, maxvel, acc, tolerance,
+                         blending, dynamics, max_feed_scale=max_feed_scale)

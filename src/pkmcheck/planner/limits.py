@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import Dynamics
 
-__all__ = ["SegmentLimits", "segment_limits"]
+__all__ = ["SegmentLimits", "segment_limits", "straight_limits"]
 
 #: ``BLEND_ACC_RATIO_TANGENTIAL`` of blendmath.h: the least tangential share of an arc's
 #: acceleration; the normal share is then √(1 − 0.5²) = √3/2.
@@ -70,6 +70,22 @@ def _straight(d: FloatArray, dtot: FloatArray, limit: FloatArray) -> FloatArray:
     return out
 
 
+def straight_limits(motions: Motions, dynamics: Dynamics, feed_mm_min: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Straight motions' requested feed and velocity limit (mm/s) and acceleration
+    limit (mm/s²), each ``(N,)``, by the axes' rule (a rapid requests its limit); the
+    velocity limit is also held to ``[TRAJ]MAX_LINEAR_VELOCITY``."""
+    from pkmcheck.gcode.motions import MotionKind
+
+    d = motions.end - motions.start
+    chord = np.sqrt((d * d).sum(axis=1))
+    v_line = _straight(d, chord, np.asarray(dynamics.axis_max_velocity, dtype=np.float64))
+    a_line = _straight(d, chord, np.asarray(dynamics.axis_max_acceleration, dtype=np.float64))
+    rapid = np.asarray(motions.kind == MotionKind.RAPID)
+    requested = np.where(rapid, v_line, feed_mm_min / 60.0)
+    return requested, np.minimum(v_line, dynamics.max_linear_velocity), a_line
+
+
 def segment_limits(motions: Motions, curves: Curves, dynamics: Dynamics,
                    feed_mm_min: FloatArray) -> SegmentLimits:
     """Every motion's velocity and acceleration under LinuxCNC's planner.
@@ -92,11 +108,9 @@ def segment_limits(motions: Motions, curves: Curves, dynamics: Dynamics,
     amax = np.asarray(dynamics.axis_max_acceleration, dtype=np.float64)
     d = motions.end - motions.start
     chord = np.sqrt((d * d).sum(axis=1))
-    v_line = _straight(d, chord, vmax)
-    a_line = _straight(d, chord, amax)
-    rapid = np.asarray(motions.kind == MotionKind.RAPID)
+    # every motion by the straight rule first (the arcs' rows are replaced below)
+    requested, v_line, a_line = straight_limits(motions, dynamics, feed_mm_min)
     arc = np.asarray(motions.kind == MotionKind.ARC)
-    requested = np.where(rapid, v_line, feed_mm_min / 60.0)
     vel_cap = v_line.copy()
     acc = a_line.copy()
     ratio = np.ones_like(chord)
