@@ -11,11 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pkmcheck.kinematics.machine import Dynamics
 from pkmcheck.planner.blend import (
     ARC,
     STOP,
     TANGENT,
     Blends,
+    blended_lines,
     final_speeds,
     line_blends,
     trapezoid_times,
@@ -23,6 +25,12 @@ from pkmcheck.planner.blend import (
 
 AXIS_V = np.array([250.0, 250.0, 250.0])
 AXIS_A = np.array([2000.0, 2000.0, 2000.0])
+#: the axes above, the joints at 100 mm/s and 1000 mm/s², a 1 ms servo period
+DYNAMICS = Dynamics(max_linear_velocity=250.0, max_linear_acceleration=2000.0,
+                    axis_max_velocity=(250.0, 250.0, 250.0),
+                    axis_max_acceleration=(2000.0, 2000.0, 2000.0),
+                    joint_max_velocity=(100.0, 100.0, 100.0),
+                    joint_max_acceleration=(1000.0, 1000.0, 1000.0))
 
 
 def corner(points: list[tuple[float, float]], feed: float, p: float,
@@ -142,16 +150,10 @@ def test_trapezoids_with_entry_and_exit_speeds() -> None:
 
 
 def test_a_blended_right_angle_on_the_serial_machine() -> None:
-    from pkmcheck.kinematics.machine import Dynamics
     from pkmcheck.pipeline import check_program
-    from pkmcheck.planner.blend import blended_lines
 
     machine = check_program("G0 X0 Y0\nM2\n", "ppp").report.machine
-    dyn = Dynamics(max_linear_velocity=250.0, max_linear_acceleration=2000.0,
-                   axis_max_velocity=(250.0, 250.0, 250.0),
-                   axis_max_acceleration=(2000.0, 2000.0, 2000.0),
-                   joint_max_velocity=(100.0, 100.0, 100.0),
-                   joint_max_acceleration=(1000.0, 1000.0, 1000.0))
+    dyn = DYNAMICS
     start = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0]])
     end = np.array([[100.0, 0.0, 0.0], [100.0, 100.0, 0.0]])
     chain = blended_lines(start, end, np.full(2, 100.0), np.full(2, 250.0),
@@ -172,3 +174,20 @@ def test_a_blended_right_angle_on_the_serial_machine() -> None:
     # normal acceleration v²/R = √3/2 · 2000 along Y where the arc leaves the first line
     assert peaks[0, 0, :2] == pytest.approx([100.0, v], rel=1e-9)
     assert peaks[0, 1, 1] == pytest.approx(math.sqrt(3.0) / 2.0 * 2000.0, rel=1e-9)
+
+
+def test_one_move_and_a_zero_length_one_are_exact_stops() -> None:
+    dyn = DYNAMICS
+
+    def chain(points: list[list[float]]) -> float:
+        pts = np.asarray(points)
+        n = pts.shape[0] - 1
+        return blended_lines(pts[:-1], pts[1:], np.full(n, 100.0), np.full(n, 250.0),
+                             np.full(n, 2000.0), np.full(n, 0.01), np.ones(n - 1, bool),
+                             dyn).total
+
+    # 10 mm at 100 mm/s and 2000 mm/s²: 0.05 s up, 0.05 s down, 5 mm at 100
+    assert chain([[0, 0, 0], [10, 0, 0]]) == pytest.approx(0.15, rel=1e-12)
+    # a zero-length move between: two stops, the two moves' exact-stop times
+    assert chain([[0, 0, 0], [10, 0, 0], [10, 0, 0], [10, 10, 0]]) == pytest.approx(
+        0.30, rel=1e-12)
