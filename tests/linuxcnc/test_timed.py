@@ -10,6 +10,9 @@ and accelerations. pkmcheck,
 reading the same INI, must give the cycle time within 1 % + 10 ms, each motion's joint
 peaks within 5 %, and the same (line, joint, kind) over the limits, while LinuxCNC
 itself raises no error (in world mode it does not hold the joints to their limits).
+A program of straight moves in G64 at two P values is held to the blend model
+(:mod:`pkmcheck.planner.blend`): its cycle time, path speed, moves' times and the joints'
+peaks on its lines and blend arcs.
 """
 
 from __future__ import annotations
@@ -202,7 +205,7 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
     n = len(motions)
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, report.machine.rapid_rate, curves.length)
-    blending = np.arange(n - 1) > 0  # the rapid was queued in exact stop
+    blending = np.arange(n) > 0  # the rapid was queued in exact stop
     chain = blended_motions(motions, report.timing.dynamics, feeds, np.full(n, p), blending,
                             max_feed_scale=MAX_FEED_SCALE)
     assert (chain.blends.kind[1:] == ARC).all()  # every G64 corner gets its arc
@@ -211,20 +214,28 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
     moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
     cycle = (moving[-1] - moving[0] + 1) * PERIOD
     assert chain.total == pytest.approx(cycle, rel=0.01, abs=0.010)
+    assert chain.total == pytest.approx(cycle, abs=0.003)  # the agreement reached
     assert report.timing.cycle_time_s > cycle + 0.5  # exact stop: an upper bound
+    # the path speed at every servo period (mid-period against LinuxCNC's differences;
+    # a period's shift on a 2000 mm/s² ramp is 2 mm/s)
+    world = run.world[moving[0]:moving[-1] + 2, :3]
+    speed = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
+    model = chain.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
+    assert np.abs(speed - model).max() < 1.5
     # each motion's time between LinuxCNC's line changes (a constant lag apart), but
     # the first feed move's (its start is the rapid's stop) and the last's
     changes = np.flatnonzero(np.diff(run.line) != 0) + 1
     assert [int(run.line[c]) for c in changes[:-1]] == motions.line.tolist()
     lcnc = np.diff(changes[:-1]) * PERIOD  # motions 0 to n − 2
     # the polygon's sides to 4 ms; the sharp corners' moves to 4 ms at P0.01, 20 ms
-    # at P1 (the gap docs/timing.md states: their 2–4 mm blend arcs)
+    # at P1, where LinuxCNC's line signal around their 2–4 mm blend arcs is not the
+    # model's attribution (the speeds above agree; so around the last side's arc)
     durations = chain.motion_durations(n)
-    assert durations[7:-1] == pytest.approx(lcnc[7:], abs=0.004)
+    assert durations[7:-2] == pytest.approx(lcnc[7:-1], abs=0.004)
     assert durations[2:7] == pytest.approx(lcnc[2:7], abs=0.004 if p < 0.1 else 0.020)
     # the joints' peaks over the program, blend arcs included
     vel = np.abs(np.diff(run.coarse, axis=0) / PERIOD).max(axis=0)
     acc = np.abs(np.diff(run.coarse, n=2, axis=0) / PERIOD**2).max(axis=0)
     peaks = chain.joint_peaks(report.machine).max(axis=0)
     assert peaks[0, :2] == pytest.approx(vel[:2], rel=0.01)
-    assert peaks[1, :2] == pytest.approx(acc[:2], rel=0.10)
+    assert peaks[1, :2] == pytest.approx(acc[:2], rel=0.05)

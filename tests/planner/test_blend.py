@@ -157,7 +157,7 @@ def test_a_blended_right_angle_on_the_serial_machine() -> None:
     start = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0]])
     end = np.array([[100.0, 0.0, 0.0], [100.0, 100.0, 0.0]])
     chain = blended_lines(start, end, np.full(2, 100.0), np.full(2, 250.0),
-                          np.full(2, 2000.0), np.full(2, 1.0), np.ones(1, bool), dyn)
+                          np.full(2, 2000.0), np.full(2, 1.0), np.array([True, False]), dyn)
     d = 1.0 + math.sqrt(2.0)  # P1 at 90°: the trim and radius (above)
     v = math.sqrt(math.sqrt(3.0) / 2.0 * 2000.0 * d)
     assert chain.owner.tolist() == [0, 0, 1]  # line, its blend arc, line
@@ -179,15 +179,18 @@ def test_a_blended_right_angle_on_the_serial_machine() -> None:
 def test_one_move_and_a_zero_length_one_are_exact_stops() -> None:
     dyn = DYNAMICS
 
-    def chain(points: list[list[float]]) -> float:
+    def chain(points: list[list[float]], last_g64: bool = False) -> float:
         pts = np.asarray(points)
         n = pts.shape[0] - 1
+        g64 = np.arange(n) < n - 1 if not last_g64 else np.ones(n, bool)
         return blended_lines(pts[:-1], pts[1:], np.full(n, 100.0), np.full(n, 250.0),
-                             np.full(n, 2000.0), np.full(n, 0.01), np.ones(n - 1, bool),
-                             dyn).total
+                             np.full(n, 2000.0), np.full(n, 0.01), g64, dyn).total
 
     # 10 mm at 100 mm/s and 2000 mm/s²: 0.05 s up, 0.05 s down, 5 mm at 100
     assert chain([[0, 0, 0], [10, 0, 0]]) == pytest.approx(0.15, rel=1e-12)
+    # queued in G64 and never followed: its parabolic end halves its acceleration,
+    # 0.1 s up to 100 mm/s over 5 mm and 0.1 s down
+    assert chain([[0, 0, 0], [10, 0, 0]], last_g64=True) == pytest.approx(0.2, rel=1e-12)
     # a zero-length move between: two stops, the two moves' exact-stop times
     assert chain([[0, 0, 0], [10, 0, 0], [10, 0, 0], [10, 10, 0]]) == pytest.approx(
         0.30, rel=1e-12)

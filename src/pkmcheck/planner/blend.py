@@ -36,6 +36,10 @@ kink_i)`` at a tangent end, 0 at a stop, over at most ``ARC_BLEND_OPTIMIZATION_D
 segments (the newest, beyond, is taken as stopping half way along). :func:`final_speeds`
 solves that recurrence for all segments at once: with ``W`` the running sum of
 ``2 a L``, ``v_f,i² = min_k (c_k + W_k) − W_i`` over the window, a sliding minimum.
+:func:`blended_lines` builds the chain (trimmed lines, blend arcs, lines too short to
+keep taken into their arc) and times it; the program's last move, if queued in G64,
+keeps the parabolic end condition (half its acceleration) and was planned as if it
+stopped half way.
 """
 
 from __future__ import annotations
@@ -393,6 +397,22 @@ class BlendedLines:
         """The chain's time, s."""
         return float(self.duration.sum())
 
+    def speed_at(self, t: FloatArray) -> FloatArray:
+        """The path speed (mm/s) at instants ``t`` (s from the chain's start), ``(K,)``:
+        each segment's trapezoid from its entry to its exit speed."""
+        end = self.start + self.duration
+        seg = np.minimum(np.searchsorted(end, t, side="right"), self.duration.size - 1)
+        tau = np.clip(t - self.start[seg], 0.0, self.duration[seg])
+        a, peak = self.acceleration[seg], self.peak[seg]
+        v0, v1 = self.v_start[seg], self.v_end[seg]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up, down = (peak - v0) / a, (peak - v1) / a
+        speed = np.where(tau < up, v0 + a * tau,
+                         np.where(tau > self.duration[seg] - down,
+                                  v1 + a * (self.duration[seg] - tau), peak))
+        out: FloatArray = np.where(t > end[-1], 0.0, speed)
+        return out
+
     def motion_durations(self, n: int) -> FloatArray:
         """Each of the ``n`` moves' time, its blend arc after it included, s ``(n,)``."""
         out: FloatArray = np.bincount(self.owner, weights=self.duration,
@@ -422,8 +442,11 @@ class BlendedLines:
         speed = np.concatenate([v0[:, None] + a[:, None] * t0,
                                 np.broadcast_to(v[:, None], t1.shape),
                                 v[:, None] - a[:, None] * t2], axis=1)
-        acc = np.concatenate([np.broadcast_to(a[:, None], t0.shape), np.zeros_like(t1),
-                              np.broadcast_to(-a[:, None], t2.shape)], axis=1)
+        # a ramp of no duration (a segment entered or left at its peak) accelerates
+        # nothing: its instants are the cruise's
+        a_up, a_down = np.where(up > 0, a, 0.0), np.where(down > 0, -a, 0.0)
+        acc = np.concatenate([np.broadcast_to(a_up[:, None], t0.shape), np.zeros_like(t1),
+                              np.broadcast_to(a_down[:, None], t2.shape)], axis=1)
         seg = np.repeat(np.arange(self.length.size), 3 * samples)
         length = self.length[seg]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -452,8 +475,10 @@ def blended_lines(start: FloatArray, end: FloatArray, requested: FloatArray,
         (:func:`pkmcheck.planner.limits.segment_limits`).
     tolerance : (N,)
         Each move's G64 P, mm (0: none).
-    blending : (N − 1,) bool
-        The junctions in G64 (the others stop).
+    blending : (N,) bool
+        The moves queued in G64: each blends into the next (the others stop at their
+        end). The last one, if in G64, keeps the planner's parabolic end condition and
+        with it half its acceleration (``tcGetOverallMaxAccel``).
     dynamics
         The controller's limits (axes, servo period, ``arc_blend_*``).
     max_feed_scale
@@ -462,7 +487,7 @@ def blended_lines(start: FloatArray, end: FloatArray, requested: FloatArray,
     from pkmcheck.curves import Curves
 
     period = dynamics.servo_period_s
-    blend_on = blending & dynamics.arc_blend_enable
+    blend_on = blending[:-1] & dynamics.arc_blend_enable
     b = line_blends(start, end, requested, maxvel, acceleration, tolerance, blend_on,
                     np.asarray(dynamics.axis_max_velocity),
                     np.asarray(dynamics.axis_max_acceleration), period,
@@ -517,6 +542,8 @@ def blended_lines(start: FloatArray, end: FloatArray, requested: FloatArray,
                         np.concatenate([b.kink_reduce, [0.0]]))
     acc = np.zeros(m)
     acc[line_at] = acceleration * (1.0 - reduce)
+    if n and blending[-1]:
+        acc[line_at[-1]] *= 0.5
     acc[arc_at] = b.acceleration[k] * ACC_RATIO_TANGENTIAL
     vmax = np.zeros(m)
     vmax[line_at] = np.minimum(maxvel, dynamics.max_linear_velocity)
@@ -539,6 +566,10 @@ def blended_lines(start: FloatArray, end: FloatArray, requested: FloatArray,
     tangent[line_at] = np.concatenate([(b.kind == TANGENT) | arc, [False]])
     kink = np.full(m, np.inf)
     kink[line_at[:-1]] = b.kink_speed
+    if n and blending[-1] and m > 1:
+        # the program's last move was never finalized: the look-ahead's last pass took
+        # it as stopping half way, from its triangle speed √(a L) (findVPeak)
+        kink[-2] = min(kink[-2], float(np.sqrt(acc[-1] * length[-1])))
     _, reached = final_speeds(length, acc, vmax, target, tangent, kink,
                               dynamics.arc_blend_optimization_depth)
     v_start = np.concatenate([[0.0], reached[:-1]])
@@ -563,8 +594,8 @@ def blended_motions(motions: Motions, dynamics: Dynamics, feed_mm_min: FloatArra
         Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
     tolerance : (N,)
         Each motion's G64 P, mm (0: none).
-    blending : (N − 1,) bool
-        The junctions in G64: the motion before it was queued in G64 (the others stop).
+    blending : (N,) bool
+        The motions queued in G64 (:func:`blended_lines`).
     max_feed_scale
         ``[DISPLAY]MAX_FEED_OVERRIDE``.
     """
