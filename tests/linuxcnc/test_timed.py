@@ -10,7 +10,7 @@ and accelerations. pkmcheck,
 reading the same INI, must give the cycle time within 1 % + 10 ms, each motion's joint
 peaks within 5 %, and the same (line, joint, kind) over the limits, while LinuxCNC
 itself raises no error (in world mode it does not hold the joints to their limits).
-A program of straight moves in G64 at two P values is held to the blend model
+A program of straight moves in G64 at three P values is held to the blend model
 (:mod:`pkmcheck.planner.blend`): its cycle time, path speed, moves' times and the joints'
 peaks on its lines and blend arcs.
 """
@@ -188,7 +188,7 @@ M2
 MAX_FEED_SCALE = 1.2
 
 
-@pytest.mark.parametrize("p", [0.01, 1.0])
+@pytest.mark.parametrize("p", [0.01, 0.05, 1.0])
 def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
                                     tmp_path: Path) -> None:
     from pkmcheck.curves import curves_from_motions
