@@ -39,11 +39,12 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from pkmcheck.gcode.interpreter.ends import find_end
 from pkmcheck.gcode.lexer import Word
 from pkmcheck.gcode.state import BlockError, State
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.interpreter import Interpreter
+    from pkmcheck.gcode.interpreter.core import Interpreter
 
 __all__ = ["MAX_ORDER", "NurbsPoint", "nurbs_end", "nurbs_left_open", "nurbs_point",
            "refuse_curve_modes"]
@@ -115,7 +116,7 @@ def nurbs_point(it: Interpreter, col: int, w: dict[str, Word], sc: float) -> Non
         if lw.value > 3:
             it.nurbs_order = int(lw.value)
     if has_x:
-        target = it._target(w, sc)  # from the block's start: the current point stays
+        target = find_end(st, w, sc)  # from the block's start: the current point stays
         it.nurbs.append(NurbsPoint(target[0] / sc, target[1] / sc, weight, it.line,
                                    w["x"].column))
     if "z" in w:
