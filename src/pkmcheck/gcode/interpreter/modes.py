@@ -1,10 +1,10 @@
 """Steps 2-18 of a block (LinuxCNC's ``execute_block``): feed to retract mode.
 
-:func:`feed_tool_spindle` is feed mode, F, S, T, M6/M61, spindle, coolant and the
-overrides and I/O (M70-M73, the modal state's save and restore, are of the spindle's
-group: :func:`modal_context`); :func:`set_modes` dwell, plane, units, cutter
-compensation, tool length (:func:`tool_length`), coordinate system, path control,
-distance modes and retract mode.
+:func:`feed_tool_spindle` is feed mode, F, S, T, M6/M61, spindle (with M70-M73, the
+modal state's save and restore: :func:`modal_context`), coolant, the overrides and I/O;
+:func:`set_modes` dwell, plane, units, cutter compensation, tool length
+(:func:`tool_length`), coordinate system, path control, distance modes and retract
+mode.
 """
 
 from __future__ import annotations
