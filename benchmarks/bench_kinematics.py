@@ -9,7 +9,8 @@ import time
 
 import numpy as np
 
-from pkmcheck.kinematics import kinematics_for, preset
+from pkmcheck.kinematics import preset
+from pkmcheck.mechanisms import kinematics_for
 from pkmcheck.zone import useful_zone
 
 N = 1_000_000

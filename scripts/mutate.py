@@ -43,6 +43,7 @@ REPO = Path(__file__).resolve().parents[1]
 KIN = "src/pkmcheck/kinematics"
 GCODE = "src/pkmcheck/gcode"
 VALIDATE = "src/pkmcheck/validate"  # validate.py or the validate/ package
+CHECKS = "src/pkmcheck/checks"  # the checks declared once, with their thresholds
 
 T_KIN = ("tests/kinematics", "tests/support/test_oracle.py")
 T_DIFF = ("tests/gcode/test_differential.py",)
@@ -128,9 +129,9 @@ MUTANTS: list[Mutant] = [
            "1.0 - (lam_min * lam_min) * big_lo",
            "g_lo[8], g_hi[8] = 1.0 - (lam_max * lam_max) * big_hi, "
            "1.0 - (lam_max * lam_max) * big_lo", T_VALIDATE),
-    Mutant("serial-threshold-2x", VALIDATE, "SERIAL_THRESHOLD = 0.01", "SERIAL_THRESHOLD = 0.02",
+    Mutant("serial-threshold-2x", CHECKS, "SERIAL_THRESHOLD = 0.01", "SERIAL_THRESHOLD = 0.02",
            T_VALIDATE),
-    Mutant("parallel-threshold-2x", VALIDATE, "PARALLEL_THRESHOLD = 0.01",
+    Mutant("parallel-threshold-2x", CHECKS, "PARALLEL_THRESHOLD = 0.01",
            "PARALLEL_THRESHOLD = 0.02", T_VALIDATE),
     Mutant("fast-pass-joint-upper-limit-dropped", VALIDATE,
            "ok &= (r_lo - lim[i, 0] >= eps) & (lim[i, 1] - r_hi >= eps)",

@@ -30,12 +30,8 @@ from pkmcheck.errors import (
     from_validation_error,
 )
 from pkmcheck.formats import format_named
-from pkmcheck.kinematics import (
-    MachineDescription,
-    kinematics_for,
-    machine_from_mapping,
-    parse_machine_text,
-)
+from pkmcheck.kinematics import MachineDescription, machine_from_mapping, parse_machine_text
+from pkmcheck.mechanisms import kinematics_for
 from pkmcheck.pipeline import check
 from pkmcheck.request import (
     Budgets,

@@ -32,11 +32,40 @@ import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 if TYPE_CHECKING:  # the types of the run-time hooks only
-    from pkmcheck.validate.problem import Problem
-    from pkmcheck.validate.setup import Setup
+    from pkmcheck.arrays import FloatArray
+
+#: ``δ_min``: smallest accepted ``τ·det A / (L_1 L_2) = τ sin(θ_2 − θ_1)``; 0.01 is legs
+#: at least 0.57° from aligned (our choice; implied by the default λ bounds).
+PARALLEL_THRESHOLD = 0.01
+#: ``β_min``: smallest accepted ``|u_i·v_i| / L_i = |cos(θ_i − α_i)|``; 0.01 is each leg at
+#: least 0.57° from perpendicular to its rail (our choice, as above).
+SERIAL_THRESHOLD = 0.01
+
+
+class MachineNumbers(Protocol):
+    """What a margin's limit reads of the machine: the fields of the validator's
+    ``pkmcheck.validate.setup.Setup`` (declared here as a protocol, so that this
+    declaration, below the validator, does not import it)."""
+
+    @property
+    def limits(self) -> FloatArray: ...  # (3, 2): rho1, rho2, z, mm
+
+    @property
+    def lengths(self) -> FloatArray: ...  # (2,) leg lengths, mm
+
+    @property
+    def vmax(self) -> FloatArray: ...  # (3,) joint speeds, mm/min
+
+    @property
+    def lam_bounds(self) -> tuple[float, float]: ...
+
+
+#: The enclosures' inputs a run-time check's ``bound`` and ``value`` receive
+#: (``pkmcheck.validate.problem.Problem``), opaque to the declaration.
+EnclosureProblem = Any
 
 __all__ = [
     "BUILTIN",
@@ -81,7 +110,7 @@ class Margin:
     what: str
     quantity: str
     index: int | None
-    limit: Callable[[Setup], float]
+    limit: Callable[[MachineNumbers], float]
     side: int | None = None
 
 
@@ -134,25 +163,21 @@ class Check:
     sides: tuple[str, str] | None = None
     tolerance: Tolerance = "absolute"
     objective: Objective = "margin"
-    bound: Callable[[Problem, Any, Any, Any], tuple[Any, Any]] | None = None
-    value: Callable[[Problem, Any, Any], Any] | None = None
+    bound: Callable[[EnclosureProblem, Any, Any, Any], tuple[Any, Any]] | None = None
+    value: Callable[[EnclosureProblem, Any, Any], Any] | None = None
     compiled: bool = field(default=False)
 
 
 # The thresholds live with the validation's constants; read there when a limit is asked.
-def _serial(st: Setup) -> float:
-    from pkmcheck.validate.setup import SERIAL_THRESHOLD
-
+def _serial(st: MachineNumbers) -> float:
     return SERIAL_THRESHOLD
 
 
-def _parallel(st: Setup) -> float:
-    from pkmcheck.validate.setup import PARALLEL_THRESHOLD
-
+def _parallel(st: MachineNumbers) -> float:
     return PARALLEL_THRESHOLD
 
 
-def _legs(name: str, what: str, quantity: str, limit: Callable[[Setup, int], float],
+def _legs(name: str, what: str, quantity: str, limit: Callable[[MachineNumbers, int], float],
           side: int | None = None) -> tuple[Margin, Margin]:
     """The margins of one per-leg bound, leg 1 then leg 2."""
 
@@ -170,11 +195,11 @@ def _speed(i: int) -> Margin:
                   lambda st: float(st.vmax[i]))
 
 
-def _limit_lo(st: Setup, i: int) -> float:
+def _limit_lo(st: MachineNumbers, i: int) -> float:
     return float(st.limits[i, 0])
 
 
-def _limit_hi(st: Setup, i: int) -> float:
+def _limit_hi(st: MachineNumbers, i: int) -> float:
     return float(st.limits[i, 1])
 
 

@@ -17,7 +17,8 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.gcode.motions import MotionKind, Motions
-from pkmcheck.kinematics import MachineDescription, kinematics_for
+from pkmcheck.kinematics import MachineDescription
+from pkmcheck.mechanisms import kinematics_for
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -9,15 +9,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pkmcheck.kinematics import (
-    condition_number,
+from pkmcheck.kinematics import condition_number, preset, singular_values_2x2
+from pkmcheck.mechanisms import (
+    PppMechanism,
+    Prr2Mechanism,
     condition_numbers,
     jacobian,
     kinematics_for,
-    preset,
-    singular_values_2x2,
 )
-from pkmcheck.mechanisms import PppMechanism, Prr2Mechanism
 from pkmcheck.zone import useful_zone
 
 M = L = 400.0

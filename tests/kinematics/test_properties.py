@@ -6,8 +6,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pkmcheck.kinematics import kinematics_for, machine_from_mapping
-from pkmcheck.mechanisms import Prr2Mechanism
+from pkmcheck.kinematics import machine_from_mapping
+from pkmcheck.mechanisms import Prr2Mechanism, kinematics_for
 
 coord = st.floats(-500, 500)
 angle = st.floats(-180, 180)

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.errors import MachineError
 from pkmcheck.kinematics import machine_from_mapping, preset
 from pkmcheck.mechanisms import Mechanism, mechanism_for
-from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 
 THRESHOLDS = (SERIAL_THRESHOLD, PARALLEL_THRESHOLD)
 #: The bounds' rounding (a few dozen operations on mm-sized numbers), far below ε.

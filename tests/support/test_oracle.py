@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-from pkmcheck.kinematics import kinematics_for, preset
+from pkmcheck.kinematics import preset
+from pkmcheck.mechanisms import kinematics_for
 from tests.support.bruteforce import mechanism, singular_values
 
 

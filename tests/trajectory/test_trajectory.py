@@ -13,7 +13,8 @@ from scipy.spatial import cKDTree
 
 from pkmcheck.gcode import interpret
 from pkmcheck.gcode.motions import MotionKind, Motions
-from pkmcheck.kinematics import MachineDescription, kinematics_for, preset
+from pkmcheck.kinematics import MachineDescription, preset
+from pkmcheck.mechanisms import kinematics_for
 from pkmcheck.trajectory import JointTrajectory, joint_trajectory, to_csv, to_gcode, to_json
 from tests.support.bruteforce import curve, make_motions
 

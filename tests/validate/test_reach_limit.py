@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.gcode.motions import MotionKind, Motions
-from pkmcheck.kinematics import MachineDescription, kinematics_for, load_machine, preset
+from pkmcheck.kinematics import MachineDescription, load_machine, preset
+from pkmcheck.mechanisms import kinematics_for
 from pkmcheck.report import KINDS, Report, Violation
-from pkmcheck.validate import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from tests.support.bruteforce import curve, path_length, predicates, stretches, subtract
 
 from .test_bruteforce import ENTRY_TOL_MM, T0, feed_of, iso, machine_xy, run

@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pkmcheck.kinematics import kinematics_for, machine_from_mapping, preset
+from pkmcheck.kinematics import machine_from_mapping, preset
+from pkmcheck.mechanisms import kinematics_for
 from pkmcheck.zone import feasibility_margin, resolve_machine, useful_zone
 
 

@@ -178,7 +178,7 @@ def pair_key(source: bytes, program: str, machine: MachineDescription,
 
 
 def _read(program: str) -> bytes:
-    from pkmcheck.cli.common import read_input
+    from pkmcheck.inputs import read_input
 
     return read_input(program, "PROGRAM")
 

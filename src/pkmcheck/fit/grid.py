@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.mechanisms.parsed import Machine, machine_of
-from pkmcheck.validate.setup import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 
 __all__ = [
     "BAD",

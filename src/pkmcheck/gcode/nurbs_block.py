@@ -36,33 +36,21 @@ or units change inside the block that moves the first control point away from th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from pkmcheck.gcode.interpreter.base import NurbsPoint
 from pkmcheck.gcode.interpreter.ends import find_end
 from pkmcheck.gcode.lexer import Word
 from pkmcheck.gcode.state import BlockError, State
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.interpreter.core import Interpreter
+    from pkmcheck.gcode.interpreter.base import InterpreterBase
 
-__all__ = ["MAX_ORDER", "NurbsPoint", "nurbs_end", "nurbs_left_open", "nurbs_point",
+__all__ = ["MAX_ORDER", "nurbs_end", "nurbs_left_open", "nurbs_point",
            "refuse_curve_modes"]
 
 #: The highest order pkmcheck reads: its pieces are rational cubics.
 MAX_ORDER = 4
-
-
-@dataclass(frozen=True, slots=True)
-class NurbsPoint:
-    """One control point as LinuxCNC keeps it: program coordinates in the program's units
-    at its line (not mm), its weight, and where it was written."""
-
-    x: float
-    y: float
-    weight: float
-    line: int
-    column: int
 
 
 def refuse_curve_modes(st: State, col: int, code: str, thing: str, things: str) -> None:
@@ -80,7 +68,7 @@ def refuse_curve_modes(st: State, col: int, code: str, thing: str, things: str) 
         raise BlockError(col, f"{code}: {things} must be in the XY plane (G17)")
 
 
-def nurbs_point(it: Interpreter, col: int, w: dict[str, Word], sc: float) -> None:
+def nurbs_point(it: InterpreterBase, col: int, w: dict[str, Word], sc: float) -> None:
     """A line in the G5.2 mode: start a block, or add its control point to the block."""
     st = it.state
     has_x, has_y = "x" in w, "y" in w
@@ -125,7 +113,7 @@ def nurbs_point(it: Interpreter, col: int, w: dict[str, Word], sc: float) -> Non
     st.motion = 52
 
 
-def nurbs_end(it: Interpreter, col: int) -> None:
+def nurbs_end(it: InterpreterBase, col: int) -> None:
     """G5.3: the curve of the block's control points, as rational cubic pieces."""
     import numpy as np
 
@@ -167,7 +155,7 @@ def nurbs_end(it: Interpreter, col: int) -> None:
                          "block, so its first control point is not where the tool is "
                          "(LinuxCNC would start the curve away from it)")
     # after G40 the tool is still at its compensated point: the curve starts there, as a
-    # G5 does (:meth:`Interpreter._start`)
+    # G5 does (:meth:`InterpreterBase._start`)
     start_m = it._start(here)
     mach[0] = start_m[:2]
     mach[-1] = end_m[:2]
@@ -191,7 +179,7 @@ def nurbs_end(it: Interpreter, col: int) -> None:
     it.nurbs = []
 
 
-def nurbs_left_open(it: Interpreter) -> None:
+def nurbs_left_open(it: InterpreterBase) -> None:
     """The program ends with a G5.2 block open: its points make no motion (LinuxCNC only
     moves at G5.3); a notice says so."""
     if it.nurbs and it.state.motion == 52:

@@ -1,5 +1,5 @@
-"""Machine descriptions, presets, the 2x2 linear algebra, and the kinematics of the
-morphologies (from :mod:`pkmcheck.mechanisms`).
+"""Machine descriptions, presets, the morphologies' names and the 2x2 linear algebra; the
+kinematics of the morphologies are :mod:`pkmcheck.mechanisms`, above this package.
 
 Each name is imported from its module on first use (the interpreter reads
 :mod:`pkmcheck.kinematics.setup` without loading numpy's kinematics or pydantic's models).
@@ -24,10 +24,6 @@ _HOME: dict[str, str] = {
     "machine_from_mapping": "pkmcheck.kinematics.machine",
     "parse_machine_text": "pkmcheck.kinematics.machine",
     "preset": "pkmcheck.kinematics.machine",
-    "Postures": "pkmcheck.mechanisms.base",
-    "condition_numbers": "pkmcheck.mechanisms.base",
-    "jacobian": "pkmcheck.mechanisms.base",
-    "kinematics_for": "pkmcheck.mechanisms.parsed",
 }
 
 __all__ = [
@@ -35,12 +31,8 @@ __all__ = [
     "WORK_OFFSET_NAMES",
     "Leg",
     "MachineDescription",
-    "Postures",
     "condition_number",
-    "condition_numbers",
     "inverse_2x2",
-    "jacobian",
-    "kinematics_for",
     "load_machine",
     "machine_from_mapping",
     "parse_machine_text",
@@ -59,8 +51,6 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         preset,
     )
     from pkmcheck.kinematics.setup import PRESET_NAMES, WORK_OFFSET_NAMES
-    from pkmcheck.mechanisms.base import Postures, condition_numbers, jacobian
-    from pkmcheck.mechanisms.parsed import kinematics_for
 
 
 __getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

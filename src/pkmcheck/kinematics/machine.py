@@ -17,8 +17,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from pkmcheck.errors import MachineError, from_validation_error
+from pkmcheck.kinematics.morphologies import morphology
 from pkmcheck.kinematics.setup import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAMES
-from pkmcheck.mechanisms.registry import morphology
 
 __all__ = [
     "PRESET_NAMES",
@@ -139,7 +139,7 @@ class MachineDescription(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Annotated[str, Field(min_length=1, max_length=200)]
-    #: a registered morphology (:mod:`pkmcheck.mechanisms.registry`): ``prr2`` or ``ppp``
+    #: a registered morphology (:mod:`pkmcheck.kinematics.morphologies`): ``prr2`` or ``ppp``
     morphology: Annotated[str, Field(min_length=1, max_length=64)] = "prr2"
     legs: tuple[Leg, ...] = ()
     assembly_mode: Mode = 1

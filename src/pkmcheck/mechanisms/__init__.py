@@ -5,7 +5,7 @@
   postures and the certification bounds;
 - :mod:`~pkmcheck.mechanisms.prr2`, :mod:`~pkmcheck.mechanisms.ppp`: the planar 2-PRR
   and the serial reference machine;
-- :mod:`~pkmcheck.mechanisms.registry`: morphology name → implementation (import-light);
+- :mod:`~pkmcheck.kinematics.morphologies`: morphology name → implementation (import-light);
 - :mod:`~pkmcheck.mechanisms.parsed`: :class:`Machine`, a description parsed once.
 
 Each name is imported from its module on first use.
@@ -26,14 +26,15 @@ _HOME: dict[str, str] = {
     "condition_numbers": "pkmcheck.mechanisms.base",
     "jacobian": "pkmcheck.mechanisms.base",
     "Machine": "pkmcheck.mechanisms.parsed",
+    "kinematics_for": "pkmcheck.mechanisms.parsed",
     "machine_of": "pkmcheck.mechanisms.parsed",
     "mechanism_for": "pkmcheck.mechanisms.parsed",
     "PppMechanism": "pkmcheck.mechanisms.ppp",
     "Prr2Mechanism": "pkmcheck.mechanisms.prr2",
-    "Morphology": "pkmcheck.mechanisms.registry",
-    "morphology": "pkmcheck.mechanisms.registry",
-    "morphology_names": "pkmcheck.mechanisms.registry",
-    "register_morphology": "pkmcheck.mechanisms.registry",
+    "Morphology": "pkmcheck.kinematics.morphologies",
+    "morphology": "pkmcheck.kinematics.morphologies",
+    "morphology_names": "pkmcheck.kinematics.morphologies",
+    "register_morphology": "pkmcheck.kinematics.morphologies",
 }
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "Prr2Mechanism",
     "condition_numbers",
     "jacobian",
+    "kinematics_for",
     "machine_of",
     "mechanism_for",
     "morphology",
@@ -55,6 +57,12 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports
+    from pkmcheck.kinematics.morphologies import (
+        Morphology,
+        morphology,
+        morphology_names,
+        register_morphology,
+    )
     from pkmcheck.mechanisms.base import (
         BoxBounds,
         KernelGeometry,
@@ -63,15 +71,9 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         condition_numbers,
         jacobian,
     )
-    from pkmcheck.mechanisms.parsed import Machine, machine_of, mechanism_for
+    from pkmcheck.mechanisms.parsed import Machine, kinematics_for, machine_of, mechanism_for
     from pkmcheck.mechanisms.ppp import PppMechanism
     from pkmcheck.mechanisms.prr2 import Prr2Mechanism
-    from pkmcheck.mechanisms.registry import (
-        Morphology,
-        morphology,
-        morphology_names,
-        register_morphology,
-    )
 
 
 __getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

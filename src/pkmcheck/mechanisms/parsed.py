@@ -4,14 +4,14 @@ numbers every consumer reads (joint limits, the frame, the bounds)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from pkmcheck.arrays import FloatArray
 from pkmcheck.frames import carrier_sign
+from pkmcheck.kinematics.morphologies import morphology
 from pkmcheck.mechanisms.base import Mechanism
-from pkmcheck.mechanisms.registry import morphology
 
 if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
@@ -21,7 +21,7 @@ __all__ = ["Machine", "kinematics_for", "machine_of", "mechanism_for"]
 
 def mechanism_for(description: MachineDescription) -> Mechanism:
     """The mechanism of a machine description's morphology (the registry's)."""
-    return morphology(description.morphology).mechanism(description)
+    return cast(Mechanism, morphology(description.morphology).mechanism(description))
 
 
 #: The name the public API has always given :func:`mechanism_for`.

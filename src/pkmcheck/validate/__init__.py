@@ -193,6 +193,7 @@ from typing import TYPE_CHECKING, ParamSpec, TypeVar
 import numpy as np
 
 from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
@@ -218,15 +219,7 @@ from pkmcheck.validate.fastpass import Fast, GridFrame, fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.problem import Problem, make_problem
-from pkmcheck.validate.setup import (
-    DECISION_EPS,
-    FLOOR_MM,
-    PARALLEL_THRESHOLD,
-    SERIAL_THRESHOLD,
-    Setup,
-    make_setup,
-    resolve,
-)
+from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM, Setup, make_setup, resolve
 from pkmcheck.validate.violations import extent_of, report_violations
 
 if TYPE_CHECKING:

@@ -14,18 +14,13 @@ import numpy as np
 import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, indices, linear_rows
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.curves import Paths, mul_range
 from pkmcheck.validate.intervals import d_range, q_of_nu, rho_of, sigma_bounds, sq_range
 from pkmcheck.validate.layout import N_QTY, layout, setup_params
 from pkmcheck.validate.points import point_lambdas
 from pkmcheck.validate.problem import compiled_fast_block
-from pkmcheck.validate.setup import (
-    DECISION_EPS,
-    PARALLEL_THRESHOLD,
-    SERIAL_THRESHOLD,
-    Setup,
-    functionals,
-)
+from pkmcheck.validate.setup import DECISION_EPS, Setup, functionals
 
 if TYPE_CHECKING:
     from collections.abc import Callable

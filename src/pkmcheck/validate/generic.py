@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
-from pkmcheck.checks import Margin
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD, Margin
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
@@ -61,13 +61,7 @@ from pkmcheck.report import Violation
 from pkmcheck.validate.layout import Layout, layout
 from pkmcheck.validate.pave import Records, merge_stretches
 from pkmcheck.validate.problem import Problem, make_problem
-from pkmcheck.validate.setup import (
-    DECISION_EPS,
-    FLOOR_MM,
-    PARALLEL_THRESHOLD,
-    SERIAL_THRESHOLD,
-    Setup,
-)
+from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM, Setup
 from pkmcheck.validate.violations import _what
 
 __all__ = ["GenericOutcome", "certify"]

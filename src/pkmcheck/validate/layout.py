@@ -23,9 +23,18 @@ import numpy as np
 
 import pkmcheck.checks as registry
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
-from pkmcheck.checks import BUILTIN, Check, Margin, Objective, Tolerance, checks
+from pkmcheck.checks import (
+    BUILTIN,
+    PARALLEL_THRESHOLD,
+    SERIAL_THRESHOLD,
+    Check,
+    Margin,
+    Objective,
+    Tolerance,
+    checks,
+)
 from pkmcheck.curves import TWO_PI
-from pkmcheck.validate.setup import PARALLEL_THRESHOLD, Q_CLIP, SERIAL_THRESHOLD, Setup
+from pkmcheck.validate.setup import Q_CLIP, Setup
 
 __all__ = [
     "N_QTY",

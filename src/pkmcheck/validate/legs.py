@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import FloatArray, indices
+from pkmcheck.checks import SERIAL_THRESHOLD
 from pkmcheck.curves import mul_range
 from pkmcheck.validate.intervals import abs_range, q_of_nu, rho_of, take
 from pkmcheck.validate.layout import REACH, RHO_HI, RHO_LO, SERIAL, SPEED
 from pkmcheck.validate.pieces import Pieces
-from pkmcheck.validate.setup import SERIAL_THRESHOLD
 
 
 def leg_margins(

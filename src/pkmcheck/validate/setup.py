@@ -24,12 +24,6 @@ DECISION_EPS = 1e-9
 #: counted as violating. 0.1 µm, ten times finer than the 1 µm promised for entry
 #: and exit, so that paths 1 µm inside are never flagged.
 FLOOR_MM = 1e-4
-#: ``δ_min``: smallest accepted ``τ·det A / (L_1 L_2) = τ sin(θ_2 − θ_1)``; 0.01 is legs
-#: at least 0.57° from aligned (our choice; implied by the default λ bounds, see above).
-PARALLEL_THRESHOLD = 0.01
-#: ``β_min``: smallest accepted ``|u_i·v_i| / L_i = |cos(θ_i − α_i)|``; 0.01 is each leg at
-#: least 0.57° from perpendicular to its rail (our choice, as above).
-SERIAL_THRESHOLD = 0.01
 #: Clip of ``q_i = ν_i / β_i`` at a serial singularity (keeps the λ polynomials finite).
 Q_CLIP = 1e50
 

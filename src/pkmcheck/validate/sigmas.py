@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import FloatArray, clipped
+from pkmcheck.checks import PARALLEL_THRESHOLD
 from pkmcheck.curves import mul_range
 from pkmcheck.validate.intervals import d_range, lin_range, sigma_bounds, sq_range
 from pkmcheck.validate.layout import PARALLEL
 from pkmcheck.validate.pieces import Pieces
-from pkmcheck.validate.setup import PARALLEL_THRESHOLD
 
 Sig = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import FloatArray, IntArray, indices
+from pkmcheck.checks import SERIAL_THRESHOLD
 from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.layout import REACH, Layout, layout
 from pkmcheck.validate.pave import Records
 from pkmcheck.validate.problem import Problem
-from pkmcheck.validate.setup import SERIAL_THRESHOLD
 
 #: Stretches examined together by the worst-value search (memory bound).
 _CHUNK = 4096

@@ -18,12 +18,12 @@ from pkmcheck.gcode.rs274 import AXES
 from pkmcheck.gcode.state import BlockError
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.interpreter.core import Interpreter
+    from pkmcheck.gcode.interpreter.base import InterpreterBase
 
 __all__ = ["program_end", "run_group0"]
 
 
-def run_group0(it: Interpreter, code: int, word: Word | None, w: dict[str, Word],
+def run_group0(it: InterpreterBase, code: int, word: Word | None, w: dict[str, Word],
                sc: float) -> None:
     """Step 19 of execute_block: the codes of group 0 but G4 and G53 (G10, G28/G30,
     G28.1/G30.1, G92 and its kin, G52, G5.3)."""
@@ -70,7 +70,7 @@ def run_group0(it: Interpreter, code: int, word: Word | None, w: dict[str, Word]
         st.pos = st.to_program(m)
 
 
-def _g10(it: Interpreter, col: int, w: dict[str, Word], sc: float) -> None:
+def _g10(it: InterpreterBase, col: int, w: dict[str, Word], sc: float) -> None:
     """G10 L2 and L20 (LinuxCNC convert_setup): a coordinate system's offsets and
     rotation, the current point kept in machine coordinates."""
     st = it.state
@@ -108,7 +108,7 @@ def _g10(it: Interpreter, col: int, w: dict[str, Word], sc: float) -> None:
     st.pos = st.to_program(m)
 
 
-def _home(it: Interpreter, code: int, w: dict[str, Word], sc: float) -> None:
+def _home(it: InterpreterBase, code: int, w: dict[str, Word], sc: float) -> None:
     """G28/G30: via the given point to the stored position (interp_convert.cc,
     convert_home): both traverses are made, the first one possibly of length 0."""
     st = it.state
@@ -127,7 +127,7 @@ def _home(it: Interpreter, code: int, w: dict[str, Word], sc: float) -> None:
     st.pos = st.to_program(home_m)
 
 
-def program_end(it: Interpreter) -> None:
+def program_end(it: InterpreterBase) -> None:
     """M2/M30 (interp_convert.cc convert_stop): G54, no G92 (kept in its parameters),
     G17, G90, G94, G40, M5, M9, motion mode G1."""
     st = it.state

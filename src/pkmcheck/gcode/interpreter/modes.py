@@ -18,14 +18,14 @@ from pkmcheck.gcode.rs274 import AXES, MM_PER_INCH
 from pkmcheck.gcode.state import BlockError
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.interpreter.core import Interpreter
+    from pkmcheck.gcode.interpreter.base import InterpreterBase
     from pkmcheck.gcode.interpreter.parse import Parsed
     from pkmcheck.gcode.modal_save import SavedModes
 
 __all__ = ["feed_tool_spindle", "modal_context", "restore_modes", "set_modes", "tool_length"]
 
 
-def feed_tool_spindle(it: Interpreter, p: Parsed) -> None:
+def feed_tool_spindle(it: InterpreterBase, p: Parsed) -> None:
     """Steps 2-9 of execute_block: feed mode, F, S, T, M6/M61, spindle, coolant, I/O."""
     st = it.state
     w = p.words
@@ -102,7 +102,7 @@ def feed_tool_spindle(it: Interpreter, p: Parsed) -> None:
                 "modelled")
 
 
-def set_modes(it: Interpreter, p: Parsed) -> None:
+def set_modes(it: InterpreterBase, p: Parsed) -> None:
     """Steps 10-18 of execute_block: dwell, plane, units ... retract mode."""
     st = it.state
     w = p.words
@@ -168,7 +168,7 @@ def set_modes(it: Interpreter, p: Parsed) -> None:
         st.r_plane_retract = gr[0] == 990
 
 
-def tool_length(it: Interpreter, gt: tuple[int, Word], w: dict[str, Word], sc: float
+def tool_length(it: InterpreterBase, gt: tuple[int, Word], w: dict[str, Word], sc: float
                 ) -> None:
     """G43, G43.1, G43.2, G49 (LinuxCNC convert_tool_length_offset): the tool length
     offset changes, the tool stays where it is in machine coordinates."""
@@ -201,7 +201,7 @@ def tool_length(it: Interpreter, gt: tuple[int, Word], w: dict[str, Word], sc: f
     st.pos = st.to_program(m)
 
 
-def modal_context(it: Interpreter, code: int, col: int) -> None:
+def modal_context(it: InterpreterBase, code: int, col: int) -> None:
     """M70 save, M71 invalidate, M72 restore, M73 save to restore on return, the
     context of the current call level (see :mod:`pkmcheck.gcode.modal_save`)."""
     from pkmcheck.gcode import modal_save  # loaded by the first M70-M73
@@ -221,7 +221,7 @@ def modal_context(it: Interpreter, code: int, col: int) -> None:
     restore_modes(it, saved, col)
 
 
-def restore_modes(it: Interpreter, saved: SavedModes, col: int) -> None:
+def restore_modes(it: InterpreterBase, saved: SavedModes, col: int) -> None:
     """Run the blocks that bring the saved modes back, as LinuxCNC does."""
     from pkmcheck.gcode.lexer import lex_line
     from pkmcheck.gcode.modal_save import restore_lines

@@ -27,13 +27,13 @@ from pkmcheck.gcode.rs274 import (
 from pkmcheck.gcode.state import BlockError
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.interpreter.core import Interpreter
+    from pkmcheck.gcode.interpreter.base import InterpreterBase
     from pkmcheck.gcode.interpreter.parse import Parsed
 
 __all__ = ["run_motion"]
 
 
-def run_motion(it: Interpreter, motion: int, motion_word: tuple[int, Word] | None, p: Parsed,
+def run_motion(it: InterpreterBase, motion: int, motion_word: tuple[int, Word] | None, p: Parsed,
                sc: float, g53: bool) -> None:
     """Step 20 of execute_block: the block's motion (G code x 10), handed to the code
     that makes it."""
@@ -93,7 +93,7 @@ def run_motion(it: Interpreter, motion: int, motion_word: tuple[int, Word] | Non
                   it.charge)
 
 
-def _synced(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+def _synced(it: InterpreterBase, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
     """G33 and G33.1 (LinuxCNC convert_straight): straight moves whose feed follows the
     spindle, K (distance per revolution) times S. G33 goes to its end point; G33.1,
     rigid tapping, goes there and back to where it started, the spindle reversed and
@@ -127,7 +127,7 @@ def _synced(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: floa
     st.motion = motion
 
 
-def _probe(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+def _probe(it: InterpreterBase, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
     """G38.2-G38.5 (LinuxCNC convert_probe): a straight feed move towards the target
     that stops where the probe touches (G38.2, G38.3) or leaves contact (G38.4,
     G38.5). Where that is cannot be known: the whole path to the target is checked,
@@ -158,7 +158,7 @@ def _probe(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: float
     st.motion = motion
 
 
-def _spline(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+def _spline(it: InterpreterBase, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
     """G5 (cubic) and G5.1 (quadratic) splines, as LinuxCNC's convert_spline builds
     them (interp_convert.cc): in XY only, Z not moved. G5's control points are the
     start, start + (I, J), end + (P, Q) and the end; without I and J the first is
@@ -208,7 +208,7 @@ def _spline(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: floa
     st.pos = target
 
 
-def _arc(it: Interpreter, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
+def _arc(it: InterpreterBase, motion: int, col: int, w: dict[str, Word], sc: float) -> None:
     """G2 and G3 (LinuxCNC convert_arc): the centre from I, J, K or R, checked against
     the end point; under compensation handed to it."""
     st = it.state

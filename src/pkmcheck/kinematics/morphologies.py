@@ -11,11 +11,7 @@ import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.mechanisms.base import Mechanism
+from typing import Any
 
 __all__ = ["Morphology", "morphology", "morphology_names", "register_morphology"]
 
@@ -39,11 +35,15 @@ class Morphology:
     """
 
     name: str
-    build: Callable[[MachineDescription], Mechanism] | str
+    # a factory takes a ``pkmcheck.kinematics.machine.MachineDescription`` and returns a
+    # ``pkmcheck.mechanisms.base.Mechanism``: the description asks this table which
+    # morphologies exist, and the mechanisms stand above both, so the table names the
+    # types without importing them (``mechanisms.parsed`` gives the result its type)
+    build: Callable[[Any], Any] | str
     legs: int
     explicit_limits: bool
 
-    def mechanism(self, description: MachineDescription) -> Mechanism:
+    def mechanism(self, description: Any) -> Any:
         """The mechanism of ``description``."""
         build = self.build
         if isinstance(build, str):
@@ -52,7 +52,7 @@ class Morphology:
 
 
 @functools.cache
-def _resolved(path: str) -> Callable[[MachineDescription], Mechanism]:
+def _resolved(path: str) -> Callable[[Any], Any]:
     """The callable ``"module:attribute"`` names (imported once)."""
     module, _, attr = path.partition(":")
     target: object = importlib.import_module(module)
