@@ -47,7 +47,7 @@ SERIAL_THRESHOLD = 0.01
 
 class MachineNumbers(Protocol):
     """What a margin's limit reads of the machine: the fields of the validator's
-    ``pkmcheck.validate.setup.Setup`` (declared here as a protocol, so that this
+    ``pkmcheck.validate.machine_numbers.Setup`` (declared here as a protocol, so that this
     declaration, below the validator, does not import it)."""
 
     @property

@@ -37,8 +37,8 @@ if TYPE_CHECKING:
     from pkmcheck.fit import Placement
     from pkmcheck.gcode.motions import InterpretedProgram, Motions
     from pkmcheck.gcode.tools import ToolTable
+    from pkmcheck.kinematics.interpreter_view import MachineSetup
     from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.kinematics.setup import MachineSetup
     from pkmcheck.report import Report
     from pkmcheck.trajectory import JointTrajectory
 
@@ -134,7 +134,7 @@ def _interpret_on(
     the request, and that machine (``machine`` may be a preset's name or a machine file's
     path, which is loaded)."""
     if isinstance(machine, str):
-        from pkmcheck.kinematics.setup import preset_setup
+        from pkmcheck.kinematics.interpreter_view import preset_setup
 
         if source_bytes >= OVERLAP_BYTES and offset is None and initial_position is None:
             setup = preset_setup(machine)

@@ -14,7 +14,7 @@ from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.report import KINDS, Report, Violation
 from pkmcheck.validate import validate_program
-from pkmcheck.validate.setup import resolve
+from pkmcheck.validate.machine_numbers import resolve
 from tests.extending.toy_check import Y_POSITIVE
 
 #: From the isotropic machine's initial position (0, 0): up to Y 80, on to Y 100, back to

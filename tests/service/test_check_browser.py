@@ -16,7 +16,7 @@ from pkmcheck.checks import registered
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.validate import validate_program
-from pkmcheck.validate.setup import resolve
+from pkmcheck.validate.machine_numbers import resolve
 from tests.extending.test_toy_check import PROGRAM
 from tests.extending.toy_check import Y_POSITIVE
 from tests.service.conftest import Server

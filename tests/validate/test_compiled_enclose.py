@@ -39,9 +39,9 @@ from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import preset
 from pkmcheck.validate import validate_program
 from pkmcheck.validate.enclose import enclose
+from pkmcheck.validate.machine_numbers import Setup
 from pkmcheck.validate.points import point_values
 from pkmcheck.validate.problem import Problem
-from pkmcheck.validate.setup import Setup
 from pkmcheck.zone import resolve_machine
 from tests.support.references import corpus_files, require
 from tests.validate.test_enclose_parts import _pieces, _problem, problem_of

@@ -28,7 +28,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate.fastpass import Fast, fast_pass
 from pkmcheck.validate.layout import setup_params
-from pkmcheck.validate.setup import make_setup
+from pkmcheck.validate.machine_numbers import make_setup
 from pkmcheck.zone import resolve_machine
 from tests.support.bruteforce import make_motions
 from tests.support.references import corpus_files, require

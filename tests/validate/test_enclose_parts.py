@@ -24,8 +24,8 @@ from pkmcheck.curves import Paths, curves_from_motions, family_ranges, path_leng
 from pkmcheck.kinematics import MachineDescription
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate.enclose import enclose
+from pkmcheck.validate.machine_numbers import make_setup, resolve
 from pkmcheck.validate.problem import Problem, make_problem
-from pkmcheck.validate.setup import make_setup, resolve
 from tests.support.bruteforce import make_motions
 from tests.validate.test_random_machines import random_machine, random_rows
 

@@ -115,7 +115,7 @@ def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
     from pkmcheck.curves import Paths
     from pkmcheck.timing import effective_feeds
     from pkmcheck.validate.fastpass import fast_pass
-    from pkmcheck.validate.setup import make_setup
+    from pkmcheck.validate.machine_numbers import make_setup
 
     m = iso()
     rng = np.random.default_rng(3)

@@ -17,7 +17,7 @@ from pkmcheck.kinematics import preset
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate import validate_program
 from pkmcheck.validate.fastpass import _FAST_BLOCK, fast_pass
-from pkmcheck.validate.setup import functionals, make_setup, resolve
+from pkmcheck.validate.machine_numbers import functionals, make_setup, resolve
 from pkmcheck.validate.violations import extent_of
 from tests.support.bruteforce import make_motions
 

@@ -25,8 +25,8 @@ from pkmcheck.validate.layout import (
     layout,
     setup_params,
 )
+from pkmcheck.validate.machine_numbers import make_setup, resolve
 from pkmcheck.validate.problem import make_problem
-from pkmcheck.validate.setup import make_setup, resolve
 
 
 def test_the_checked_in_header_is_the_generated_one() -> None:

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from pkmcheck.errors import LimitError
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.gcode.program import interpret
-from pkmcheck.kinematics.setup import preset_setup
+from pkmcheck.kinematics.interpreter_view import preset_setup
 from pkmcheck.pipeline import check_program
 from pkmcheck.validate.stream import PairwiseSum
 

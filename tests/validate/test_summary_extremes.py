@@ -351,7 +351,7 @@ def test_the_pavings_problem_is_declined_when_a_candidate_is_not_in_it() -> None
     ]
     _, motions = validate(machine, rows)
     from pkmcheck.curves import Paths
-    from pkmcheck.validate.setup import make_setup, resolve
+    from pkmcheck.validate.machine_numbers import make_setup, resolve
 
     st = make_setup(resolve(machine))
     paths = Paths.of(motions)
@@ -380,8 +380,8 @@ def test_the_pavings_problem_maps_each_candidate_to_its_row(
     from pkmcheck.curves import Paths
     from pkmcheck.timing import effective_feeds
     from pkmcheck.validate.fastpass import fast_pass
+    from pkmcheck.validate.machine_numbers import make_setup, resolve
     from pkmcheck.validate.pave import Records, merge_stretches, pave, unreachable_of
-    from pkmcheck.validate.setup import make_setup, resolve
 
     machine = iso()
     far = [(500.0 * np.cos(k / 2.5), 500.0 * np.sin(k / 2.5), 0.0) for k in range(5)]

@@ -509,8 +509,8 @@ def machines_of(specs: Sequence[str]) -> list[Machine]:
     MachineError, InputFileError
         For a machine that cannot be used: the whole batch is refused before it starts.
     """
+    from pkmcheck.kinematics.interpreter_view import PRESET_NAMES
     from pkmcheck.kinematics.machine import load_machine
-    from pkmcheck.kinematics.setup import PRESET_NAMES
 
     out = []
     for spec in dict.fromkeys(specs):

@@ -43,7 +43,7 @@ __all__ = ["add_commands"]
 
 
 def _run_linuxcnc(args: argparse.Namespace) -> int:
-    from pkmcheck.kinematics.setup import PRESET_NAMES
+    from pkmcheck.kinematics.interpreter_view import PRESET_NAMES
     from pkmcheck.linuxcnc.config import (
         INI_NAME,
         ConfigInputs,

@@ -101,7 +101,7 @@ def summary(program: InterpretedProgram) -> dict[str, Any]:
 def _run_motions(args: argparse.Namespace) -> int:
     from pkmcheck.cli.common import keep_freed_memory
     from pkmcheck.gcode.program import interpret
-    from pkmcheck.kinematics.setup import preset_setup
+    from pkmcheck.kinematics.interpreter_view import preset_setup
 
     keep_freed_memory()
 

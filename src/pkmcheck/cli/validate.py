@@ -151,7 +151,7 @@ def _positive_int(text: str) -> int:
 
 
 def _run_validate(args: argparse.Namespace) -> int:
-    from pkmcheck.kinematics.setup import PRESET_NAMES
+    from pkmcheck.kinematics.interpreter_view import PRESET_NAMES
     from pkmcheck.pipeline import check
     from pkmcheck.request import Budgets, CheckRequest, read_args
 

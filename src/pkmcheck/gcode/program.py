@@ -25,7 +25,7 @@ from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.gcode.rs274 import GROUP_OF_G, GROUP_OF_M, LINE_TOO_LONG, MAX_ERRORS, UNSUPPORTED_G
 from pkmcheck.gcode.state import BlockError
 from pkmcheck.gcode.tools import ToolTable, machine_tool_table
-from pkmcheck.kinematics.setup import MachineSetup
+from pkmcheck.kinematics.interpreter_view import MachineSetup
 
 __all__ = ["DEFAULT_MAX_LINES", "DEFAULT_MAX_MOTIONS", "interpret", "run"]
 
@@ -519,7 +519,7 @@ def interpret(source: str | bytes, machine: MachineSetup, tools: ToolTable | Non
         Work offsets (G54-G59.3), stored positions (G28/G30) and the initial position,
         machine coordinates, mm; they also seed the predefined parameters. A
         :class:`~pkmcheck.kinematics.machine.MachineDescription`, or any
-        :class:`~pkmcheck.kinematics.setup.MachineSetup`.
+        :class:`~pkmcheck.kinematics.interpreter_view.MachineSetup`.
     tools
         Tool table for G43 H / M6 / G41 D (lengths mm), or ``None``: then the machine
         description's own ``tools``, if any; with no table at all, tools are checked with

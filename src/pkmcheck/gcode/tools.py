@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 from pkmcheck.errors import Diagnostic, ToolTableError
 
 if TYPE_CHECKING:
-    from pkmcheck.kinematics.setup import MachineSetup
+    from pkmcheck.kinematics.interpreter_view import MachineSetup
 
 __all__ = ["ToolEntry", "ToolTable", "machine_tool_table", "parse_tool_table"]
 

@@ -2,7 +2,8 @@
 kinematics of the morphologies are :mod:`pkmcheck.mechanisms`, above this package.
 
 Each name is imported from its module on first use (the interpreter reads
-:mod:`pkmcheck.kinematics.setup` without loading numpy's kinematics or pydantic's models).
+:mod:`pkmcheck.kinematics.interpreter_view` without loading numpy's kinematics or
+pydantic's models).
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ _HOME: dict[str, str] = {
     "condition_number": "pkmcheck.kinematics.linalg",
     "inverse_2x2": "pkmcheck.kinematics.linalg",
     "singular_values_2x2": "pkmcheck.kinematics.linalg",
-    "PRESET_NAMES": "pkmcheck.kinematics.setup",
-    "WORK_OFFSET_NAMES": "pkmcheck.kinematics.setup",
+    "PRESET_NAMES": "pkmcheck.kinematics.interpreter_view",
+    "WORK_OFFSET_NAMES": "pkmcheck.kinematics.interpreter_view",
     "Leg": "pkmcheck.kinematics.machine",
     "MachineDescription": "pkmcheck.kinematics.machine",
     "load_machine": "pkmcheck.kinematics.machine",
@@ -41,6 +42,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports
+    from pkmcheck.kinematics.interpreter_view import PRESET_NAMES, WORK_OFFSET_NAMES
     from pkmcheck.kinematics.linalg import condition_number, inverse_2x2, singular_values_2x2
     from pkmcheck.kinematics.machine import (
         Leg,
@@ -50,7 +52,6 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         parse_machine_text,
         preset,
     )
-    from pkmcheck.kinematics.setup import PRESET_NAMES, WORK_OFFSET_NAMES
 
 
 __getattr__, __dir__ = lazy_names(__name__, _HOME, globals())

@@ -17,8 +17,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from pkmcheck.errors import MachineError, from_validation_error
+from pkmcheck.kinematics.interpreter_view import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAMES
 from pkmcheck.kinematics.morphologies import morphology
-from pkmcheck.kinematics.setup import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAMES
 
 __all__ = [
     "PRESET_NAMES",

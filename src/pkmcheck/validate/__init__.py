@@ -141,7 +141,7 @@ everything else (arcs, long or marginal lines) goes to the paving below, unchang
 fast pass only ever *accepts* (never reports), so the no-miss argument is the paving's
 plus tile containment.
 
-Rooms: :mod:`~pkmcheck.validate.setup` (the machine as numbers),
+Rooms: :mod:`~pkmcheck.validate.machine_numbers` (the machine as numbers),
 :mod:`~pkmcheck.validate.layout` (the margin rows of the checks declared in
 :mod:`pkmcheck.checks`, and the C kernel's header),
 :mod:`~pkmcheck.validate.enclose` (enclosures over pieces, with its sections),
@@ -217,9 +217,9 @@ from pkmcheck.tolerance import check_tolerance
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import Fast, GridFrame, fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
+from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM, Setup, make_setup, resolve
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.problem import Problem, make_problem
-from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM, Setup, make_setup, resolve
 from pkmcheck.validate.violations import extent_of, report_violations
 
 if TYPE_CHECKING:

@@ -13,10 +13,10 @@ from pkmcheck.report import Notice
 from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.fastpass import Fast
 from pkmcheck.validate.layout import N_QTY, REACH
+from pkmcheck.validate.machine_numbers import FLOOR_MM, Setup
 from pkmcheck.validate.pave import Records, inside_stretches
 from pkmcheck.validate.points import point_values
 from pkmcheck.validate.problem import Problem, make_problem
-from pkmcheck.validate.setup import FLOOR_MM, Setup
 
 _BIGGEST = float(np.finfo(np.float64).max)
 

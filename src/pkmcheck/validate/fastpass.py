@@ -18,9 +18,9 @@ from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.curves import Paths, mul_range
 from pkmcheck.validate.intervals import d_range, q_of_nu, rho_of, sigma_bounds, sq_range
 from pkmcheck.validate.layout import N_QTY, layout, setup_params
+from pkmcheck.validate.machine_numbers import DECISION_EPS, Setup, functionals
 from pkmcheck.validate.points import point_lambdas
 from pkmcheck.validate.problem import compiled_fast_block
-from pkmcheck.validate.setup import DECISION_EPS, Setup, functionals
 
 if TYPE_CHECKING:
     from collections.abc import Callable

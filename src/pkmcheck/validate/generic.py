@@ -26,9 +26,9 @@ reads, and the messages are written by the same function
 (:mod:`pkmcheck.validate.violations`), so a check reads the same on both paths.
 
 The decision is the closed-form path's: a margin is proven where its lower bound is
-≥ −ε (:data:`~pkmcheck.validate.setup.DECISION_EPS`), violated where its upper bound is
+≥ −ε (:data:`~pkmcheck.validate.machine_numbers.DECISION_EPS`), violated where its upper bound is
 < −ε, and a piece with an undecided margin is halved until it is no longer than
-:data:`~pkmcheck.validate.setup.FLOOR_MM` of path, where it counts as violating. A kind
+:data:`~pkmcheck.validate.machine_numbers.FLOOR_MM` of path, where it counts as violating. A kind
 that needs the mechanism is decided only where both chains are proven to reach, and is
 not reported where a chain is proven not to (there the mechanism does not exist); at the
 floor it is reported only where the reach is proven. So no stretch of a violation hides
@@ -59,9 +59,9 @@ from pkmcheck.mechanisms.base import BoxBounds
 from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.report import Violation
 from pkmcheck.validate.layout import Layout, layout
+from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM, Setup
 from pkmcheck.validate.pave import Records, merge_stretches
 from pkmcheck.validate.problem import Problem, make_problem
-from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM, Setup
 from pkmcheck.validate.violations import _what
 
 __all__ = ["GenericOutcome", "certify"]

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from pkmcheck.arrays import FloatArray, IntArray, clipped
 from pkmcheck.curves import Ranges, mul_range
-from pkmcheck.validate.setup import Q_CLIP, Setup
+from pkmcheck.validate.machine_numbers import Q_CLIP, Setup
 
 
 def sq_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -34,7 +34,7 @@ from pkmcheck.checks import (
     checks,
 )
 from pkmcheck.curves import TWO_PI
-from pkmcheck.validate.setup import Q_CLIP, Setup
+from pkmcheck.validate.machine_numbers import Q_CLIP, Setup
 
 __all__ = [
     "N_QTY",

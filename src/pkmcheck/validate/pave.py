@@ -14,8 +14,8 @@ from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.checks import kinds
 from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.layout import N_QTY, REACH, Layout, layout
+from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM
 from pkmcheck.validate.problem import Problem
-from pkmcheck.validate.setup import DECISION_EPS, FLOOR_MM
 
 #: Pieces longer than this (mm of path) are split in eight, shorter ones in two.
 _LONG_PIECE_MM = 16.0

@@ -8,8 +8,8 @@ import numpy as np
 from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.validate.intervals import q_of_nu, rho_of
 from pkmcheck.validate.layout import N_QTY
+from pkmcheck.validate.machine_numbers import Setup
 from pkmcheck.validate.problem import Problem, compiled_points
-from pkmcheck.validate.setup import Setup
 
 #: The compiled point values, or None (the tests set it to None to run the numpy ones).
 _compiled_points = compiled_points

@@ -14,7 +14,7 @@ from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.curves import Curves, Family
 from pkmcheck.validate.intervals import take
 from pkmcheck.validate.layout import setup_params
-from pkmcheck.validate.setup import Setup, functionals
+from pkmcheck.validate.machine_numbers import Setup, functionals
 
 
 def _compiled_functions() -> tuple[Any, Any, Any]:

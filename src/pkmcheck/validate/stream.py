@@ -53,9 +53,9 @@ from pkmcheck.validate.extremes import (
     summary_of,
 )
 from pkmcheck.validate.fastpass import GridFrame
+from pkmcheck.validate.machine_numbers import make_setup, resolve
 from pkmcheck.validate.pave import Records
 from pkmcheck.validate.problem import make_problem
-from pkmcheck.validate.setup import make_setup, resolve
 
 __all__ = ["ChunkedValidation", "PairwiseSum", "ProgramScan", "ScanStream", "validate_in_chunks"]
 

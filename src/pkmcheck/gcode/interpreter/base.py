@@ -29,7 +29,7 @@ from pkmcheck.gcode.params import Parameters
 from pkmcheck.gcode.rs274 import MAX_ERRORS, NAN
 from pkmcheck.gcode.state import BlockError, Notices, State
 from pkmcheck.gcode.tools import ToolEntry, ToolTable
-from pkmcheck.kinematics.setup import WORK_OFFSET_NAMES, MachineSetup
+from pkmcheck.kinematics.interpreter_view import WORK_OFFSET_NAMES, MachineSetup
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.modal_save import SavedModes as ModesContext

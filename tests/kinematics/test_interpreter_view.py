@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from pkmcheck.gcode.program import interpret
-from pkmcheck.kinematics import setup
+from pkmcheck.kinematics import interpreter_view as setup
+from pkmcheck.kinematics.interpreter_view import PRESET_NAMES, WORK_OFFSET_NAMES, preset_setup
 from pkmcheck.kinematics.machine import machine_from_mapping, preset
-from pkmcheck.kinematics.setup import PRESET_NAMES, WORK_OFFSET_NAMES, preset_setup
 from tests.support.references import CORPUS
 
 
