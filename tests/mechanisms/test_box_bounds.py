@@ -17,6 +17,14 @@ from pkmcheck.mechanisms import Mechanism, mechanism_for
 THRESHOLDS = (SERIAL_THRESHOLD, PARALLEL_THRESHOLD)
 #: The bounds' rounding (a few dozen operations on mm-sized numbers), far below ε.
 SLACK = 1e-9
+#: Boxes of table points: centre, half-widths (mm), and a seed for the points in them.
+BOXES = {
+    "cx": st.floats(-300.0, 700.0),
+    "cy": st.floats(-400.0, 400.0),
+    "w": st.floats(1e-3, 60.0),
+    "h": st.floats(1e-3, 60.0),
+    "seed": st.integers(0, 2**31),
+}
 
 
 def _values(mech: Mechanism, p: np.ndarray) -> dict[str, np.ndarray]:
@@ -43,13 +51,7 @@ def _within(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
 
 @pytest.mark.parametrize("name", ["isotropic", "biglide", "ppp"])
 @settings(max_examples=40, deadline=None)
-@given(
-    cx=st.floats(-300.0, 700.0),
-    cy=st.floats(-400.0, 400.0),
-    w=st.floats(1e-3, 60.0),
-    h=st.floats(1e-3, 60.0),
-    seed=st.integers(0, 2**31),
-)
+@given(**BOXES)
 def test_every_point_of_a_box_lies_within_its_bounds(
     name: str, cx: float, cy: float, w: float, h: float, seed: int
 ) -> None:
@@ -80,6 +82,60 @@ def test_every_point_of_a_box_lies_within_its_bounds(
     d = d_lo + rng.random((int(inside.sum()), 2)) * (d_hi - d_lo)
     rates = np.einsum("nij,nj->ni", post.inverse_jacobian[inside], d)
     assert _within(rates, r_lo, r_hi)
+
+
+@pytest.mark.parametrize("name", ["isotropic", "biglide", "ppp", "random"])
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(**BOXES)
+def test_the_joints_accelerations_lie_within_their_bounds(
+    name: str, cx: float, cy: float, w: float, h: float, seed: int
+) -> None:
+    """``acceleration_bounds`` holds ``joint_rates``' ``ρ̈`` at every sampled point,
+    velocity and acceleration of its boxes (the Hessian term and ``J⁻¹ P̈``), and the
+    velocity's through ``rate_bounds``; a random custom 2-PRR (any rails, legs, modes)
+    among the machines."""
+    rng = np.random.default_rng(seed)
+    if name == "random":  # around the random machine's table origin, a reachable posture
+        from tests.validate.test_random_machines import random_machine
+
+        machine = random_machine(np.random.default_rng(seed % 64))
+        assert machine.table_origin is not None
+        cx, cy = machine.table_origin[0] + 0.1 * cx, machine.table_origin[1] + 0.1 * cy
+        mech = mechanism_for(machine)
+    else:
+        mech = mechanism_for(preset(name))
+    lo, hi = np.array([[cx - w, cy - h]]), np.array([[cx + w, cy + h]])
+    v_lo = rng.uniform(-300, 300, (1, 2))
+    v_hi = v_lo + rng.uniform(0, 200, (1, 2))
+    a_lo = rng.uniform(-3000, 3000, (1, 2))
+    a_hi = a_lo + rng.uniform(0, 2000, (1, 2))
+    r_lo, r_hi = mech.rate_bounds(lo, hi, v_lo, v_hi)
+    b_lo, b_hi = mech.acceleration_bounds(lo, hi, v_lo, v_hi, a_lo, a_hi)
+    k = 400
+    p = lo + rng.random((k, 2)) * (hi - lo)
+    p[:4] = [lo[0], hi[0], [lo[0, 0], hi[0, 1]], [hi[0, 0], lo[0, 1]]]
+    vel = v_lo + rng.random((k, 2)) * (v_hi - v_lo)
+    acc = a_lo + rng.random((k, 2)) * (a_hi - a_lo)
+    rho_dot, rho_ddot = mech.joint_rates(p, vel, acc)
+    post = mech.postures(p)
+    # off the reach limit's band, where the Hessian is infinite
+    ok = post.reachable & (np.min(post.leg_rail_cosines**2, axis=1) > 1e-6)
+    if not ok.any():
+        return
+    assert _within(rho_dot[ok], r_lo, r_hi)
+    assert _within(rho_ddot[ok], b_lo, b_hi)
+
+
+@pytest.mark.parametrize("name", ["isotropic", "biglide", "ppp"])
+def test_an_acceleration_box_of_one_point_gives_its_values(name: str) -> None:
+    mech = mechanism_for(preset(name))
+    p = np.array([[380.0, 160.0], [350.0, 120.0], [420.0, -90.0]])
+    v = np.array([[100.0, -40.0], [0.0, 250.0], [-30.0, -30.0]])
+    a = np.array([[2000.0, 0.0], [-500.0, 1500.0], [0.0, 0.0]])
+    lo, hi = mech.acceleration_bounds(p, p, v, v, a, a)
+    _, want = mech.joint_rates(p, v, a)
+    np.testing.assert_allclose(lo, want, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(hi, want, rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ["isotropic", "biglide"])

@@ -129,6 +129,14 @@ class SkewedPpp:
         m = np.broadcast_to(K_INV, (lo.shape[0], 2, 2))
         return interval_matvec(m, m, d_lo, d_hi)
 
+    def acceleration_bounds(
+        self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,
+        a_lo: FloatArray, a_hi: FloatArray,
+    ) -> tuple[FloatArray, FloatArray]:
+        # ρ = K⁻¹ P is linear: no Hessian term, ρ̈ = K⁻¹ P̈
+        m = np.broadcast_to(K_INV, (lo.shape[0], 2, 2))
+        return interval_matvec(m, m, a_lo, a_hi)
+
     def joint_rates(
         self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
     ) -> tuple[FloatArray, FloatArray]:

@@ -18,7 +18,10 @@ morphology is one implementation (docs/extending.md):
   of a moving table point (the planner model);
 - **certification**: :meth:`~Mechanism.box_bounds` and :meth:`~Mechanism.rate_bounds`,
   certified enclosures over axis-aligned boxes of table points, from which the generic
-  paving (:mod:`pkmcheck.validate.generic`) proves motions; and the capability
+  paving (:mod:`pkmcheck.validate.generic`) proves motions;
+  :meth:`~Mechanism.acceleration_bounds`, the joints' accelerations over such boxes, from
+  which the planner model's joint peaks are certified
+  (:func:`pkmcheck.planner.joints.certified_joint_peaks`); and the capability
   :attr:`~Mechanism.kernel`: the numbers of the compiled closed-form enclosures, for the
   morphologies they know (``None`` for any other, which the generic paving certifies).
 
@@ -318,6 +321,19 @@ class Mechanism(Protocol):
         """Certified enclosure ``(K, 2)`` of ``J⁻¹(P) d`` for ``P`` in the boxes
         ``[lo, hi]`` and table-point velocities ``d`` in ``[d_lo, d_hi]`` (each ``(K, 2)``):
         the joints' rates, in the units of ``d``."""
+        ...
+
+    def acceleration_bounds(
+        self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,
+        a_lo: FloatArray, a_hi: FloatArray,
+    ) -> tuple[FloatArray, FloatArray]:
+        """Certified enclosure ``(K, 2)`` of the joints' accelerations
+        ``ρ̈ = J⁻¹(P) P̈ + (dJ⁻¹/dt) Ṗ`` for ``P`` in the boxes ``[lo, hi]`` (mm), table-point
+        velocities ``Ṗ`` in ``[v_lo, v_hi]`` (mm/s) and accelerations ``P̈`` in
+        ``[a_lo, a_hi]`` (mm/s²), each ``(K, 2)``: mm/s². Every value
+        :meth:`joint_rates` gives at such a point, velocity and acceleration lies between
+        the bounds (±∞ where a chain may be at its reach limit); a degenerate box gives the
+        point's own values up to rounding."""
         ...
 
     def joint_rates(

@@ -133,6 +133,13 @@ class PppMechanism:
     ) -> tuple[FloatArray, FloatArray]:
         return d_lo, d_hi
 
+    def acceleration_bounds(
+        self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,
+        a_lo: FloatArray, a_hi: FloatArray,
+    ) -> tuple[FloatArray, FloatArray]:
+        """``ρ = P``: the joints accelerate as the table point (no Hessian term)."""
+        return a_lo, a_hi
+
     def joint_rates(
         self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
     ) -> tuple[FloatArray, FloatArray]:

@@ -69,8 +69,11 @@ def _affine_range(
     times ``|w|``."""
     mid = 0.5 * (lo + hi)
     half = 0.5 * (hi - lo)
-    c = mid @ w + w0
-    r = half @ np.abs(w)
+    # two products per functional written out: a matrix product with an inner
+    # dimension of 2 costs numpy several times more
+    c = mid[:, 0:1] * w[0] + mid[:, 1:2] * w[1] + w0
+    aw = np.abs(w)
+    r = half[:, 0:1] * aw[0] + half[:, 1:2] * aw[1]
     return c - r, c + r
 
 
@@ -507,15 +510,53 @@ class Prr2Mechanism:
         functions of ``d`` and the range of ``q_i`` over the box, by interval products."""
         nu_lo, nu_hi, _, _ = self._leg_ranges(lo, hi)
         _, _, q_lo, q_hi = self._q_ranges(nu_lo, nu_hi)
+        return self._row_products(q_lo, q_hi, d_lo, d_hi)
+
+    def _across_ranges(self, d_lo: FloatArray, d_hi: FloatArray
+                       ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Exact ranges of ``u_i·d`` and ``u_i^⊥·d`` over the boxes ``[d_lo, d_hi]``, each
+        ``(K, 2)`` (legs in columns)."""
         u = self.rail_directions
         w_along = u.T  # (2 xy, 2 legs)
         w_across = np.stack([-u[:, 1], u[:, 0]], axis=0)
         zero = np.zeros(2)
         a_lo, a_hi = _affine_range(d_lo, d_hi, w_along, zero)
         c_lo, c_hi = _affine_range(d_lo, d_hi, w_across, zero)
+        return a_lo, a_hi, c_lo, c_hi
+
+    def _row_products(self, q_lo: FloatArray, q_hi: FloatArray, d_lo: FloatArray,
+                      d_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Enclosure of ``g_i·d = u_i·d + q_i (u_i^⊥·d)`` for ``q_i ∈ [q_lo, q_hi]``."""
+        a_lo, a_hi, c_lo, c_hi = self._across_ranges(d_lo, d_hi)
         with np.errstate(over="ignore", invalid="ignore"):
             p_lo, p_hi = _product_range(q_lo, q_hi, c_lo, c_hi)
         return a_lo + p_lo, a_hi + p_hi
+
+    def acceleration_bounds(
+        self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,
+        a_lo: FloatArray, a_hi: FloatArray,
+    ) -> tuple[FloatArray, FloatArray]:
+        """``ρ̈_i = h_i (u_i^⊥·Ṗ)² + g_i·P̈`` (:meth:`joint_rates`), with the Hessian's
+        factor ``h_i = σ_i L_i²/r_i³ = 1/(L_i β_i³)`` decreasing in ``β_i`` (whose sign
+        is the mode's): its range from ``β_i``'s over the box, the square's from the exact
+        range of ``u_i^⊥·Ṗ``, and ``g_i·P̈`` as :meth:`rate_bounds`, by interval products;
+        ±∞ where a leg may be at its reach limit (``β_i = 0``)."""
+        nu_lo, nu_hi, _, _ = self._leg_ranges(lo, hi)
+        beta_lo, beta_hi, q_lo, q_hi = self._q_ranges(nu_lo, nu_hi)
+        legs = self.leg_lengths[None, :]
+        _, _, c_lo, c_hi = self._across_ranges(v_lo, v_hi)
+        sq_lo, sq_hi = _square_range(c_lo, c_hi)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            # 1/β³ decreases on each side of 0; a β_hi of −0.0 (mode −1 at the reach
+            # limit) gives −∞, as it should
+            h_lo = 1.0 / (legs * beta_hi**3)
+            h_hi = 1.0 / (legs * beta_lo**3)
+            t_lo, t_hi = _product_range(h_lo, h_hi, sq_lo, sq_hi)
+        # ∞·0 where h is unbounded and the speed across may vanish: no bound
+        t_lo = np.where(np.isnan(t_lo), -np.inf, t_lo)
+        t_hi = np.where(np.isnan(t_hi), np.inf, t_hi)
+        g_lo, g_hi = self._row_products(q_lo, q_hi, a_lo, a_hi)
+        return t_lo + g_lo, t_hi + g_hi
 
     # -- timing ---------------------------------------------------------------------
 
