@@ -28,7 +28,7 @@ __all__ = ["PER_MOTION_MAX", "timed_violations", "timing_of"]
 PER_MOTION_MAX = 100_000
 
 _AXES: tuple[Axis, ...] = ("rho1", "rho2", "rho3")
-#: Relative slack before a joint counts as over its limit: the peaks are evaluated in
+#: Relative slack before a joint counts as over its limit: the bounds are computed in
 #: double precision from the same formulas that set the planner's limits, so a joint
 #: held exactly at its limit (a serial machine at its axis speed) is not reported.
 _SLACK = 1e-9
@@ -43,7 +43,10 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
     motions
         The motions (for their lines).
     peaks
-        The joints' peaks and over-limit windows (:func:`pkmcheck.planner.joints.joint_peaks`).
+        The joints' certified peaks and over-limit windows
+        (:func:`pkmcheck.planner.joints.certified_joint_peaks`): a motion is over a
+        limit where its upper bound is (its window is set), its ``worst`` the attained
+        peak, its ``max_feed`` from the upper bound (a feed that holds).
     dynamics
         The limits (``joint_max_velocity``, ``joint_max_acceleration``).
     cruise_mm_s : (N,)
@@ -54,6 +57,7 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
     kinds = get_args(TimedKind)
     limits = (np.asarray(dynamics.joint_max_velocity), np.asarray(dynamics.joint_max_acceleration))
     values = (peaks.velocity, peaks.acceleration)
+    bound = peaks.peaks if peaks.upper is None else peaks.upper
     windows = (peaks.velocity_over, peaks.acceleration_over)
     units = ("mm/s", "mm/s²")
     found: list[tuple[int, int, int, int]] = []  # (first motion, kind, joint, last motion)
@@ -70,10 +74,15 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
         worst = float(values[k][w, j])
         max_feed = None
         what = "velocity" if k == 0 else "acceleration"
-        message = (f"{_AXES[j]} {what} {worst:.4g} {units[k]} exceeds its limit "
-                   f"{limits[k][j]:.4g} {units[k]}")
+        if worst > limits[k][j]:
+            message = (f"{_AXES[j]} {what} {worst:.4g} {units[k]} exceeds its limit "
+                       f"{limits[k][j]:.4g} {units[k]}")
+        else:  # within the bounds' precision of the limit: not proven under it
+            message = (f"{_AXES[j]} {what} reaches {worst:.4g} {units[k]}, up to "
+                       f"{bound[w, 3 * k + j]:.4g}: not proven within its limit "
+                       f"{limits[k][j]:.4g} {units[k]}")
         if k == 0:
-            max_feed = float(cruise_mm_s[w] * 60.0 * limits[0][j] / worst)
+            max_feed = float(cruise_mm_s[w] * 60.0 * limits[0][j] / bound[w, j])
             message += f" (the feed that holds: {max_feed:.0f} mm/min)"
         out.append(TimedViolation(
             kind=kinds[k], line=int(motions.line[first]), last_line=int(motions.line[last]),
@@ -101,7 +110,8 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner import plan
-    from pkmcheck.planner.joints import joint_peaks
+    from pkmcheck.planner.joints import certified_joint_peaks
+    from pkmcheck.planner.timeline import timeline_of_plan
     from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
 
@@ -111,15 +121,15 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     limits_v = np.asarray(dynamics.joint_max_velocity)
     limits_a = np.asarray(dynamics.joint_max_acceleration)
     # a joint held exactly at its limit (a serial machine at its axis speed) is not over
-    peaks = joint_peaks(profile, curves, machine, limits_v * (1 + _SLACK),
-                        limits_a * (1 + _SLACK))
+    peaks = certified_joint_peaks(timeline_of_plan(profile, curves), machine,
+                                  limits_v * (1 + _SLACK), limits_a * (1 + _SLACK))
     per_motion = len(motions) <= PER_MOTION_MAX
     hold = None
     if per_motion:
         scale = np.ones(len(motions))
         with np.errstate(divide="ignore", invalid="ignore"):
             for j in range(3):  # three joints: the feed each one holds, the least of them
-                peak = peaks.velocity[:, j]
+                peak = peaks.velocity[:, j] if peaks.upper is None else peaks.upper[:, j]
                 np.minimum(scale, np.where(peak > 0, limits_v[j] / peak, np.inf), out=scale)
         hold = profile.peak * 60.0 * scale
     # built without validation: every column is a float64 or int64 array's list

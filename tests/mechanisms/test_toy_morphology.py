@@ -164,3 +164,19 @@ def test_planned_joint_rates_are_the_toys_linear_map() -> None:
     np.testing.assert_allclose(got.acceleration[moving, :2],
                                profile.acceleration[moving, None] * row, rtol=1e-12)
     np.testing.assert_allclose(row, [1.0 / math.tan(GAMMA), 1.0 / math.sin(GAMMA)])
+    # certified through the toy's own enclosures (its rate and acceleration bounds): the
+    # linear map's rates are constant on each piece, so the bounds are the values, and
+    # under a ρ_2 velocity limit of 60 mm/s (the cruise runs at 100/sin γ = 115.5) the
+    # first move is over it from v/sin γ = 60, v = a t: t = 60 sin γ / a after its start
+    from pkmcheck.planner.timeline import timeline_of_plan
+
+    limit_v = np.array([np.inf, 60.0, np.inf])
+    cert = joints.certified_joint_peaks(timeline_of_plan(profile, curves), machine, limit_v, big)
+    assert cert.upper is not None
+    np.testing.assert_allclose(cert.peaks[moving], got.peaks[moving], rtol=1e-12)
+    np.testing.assert_allclose(cert.upper[moving], got.peaks[moving], rtol=1e-12)
+    first = np.flatnonzero(moving)[0]
+    start = profile.start[first] + 60.0 * math.sin(GAMMA) / profile.acceleration[first]
+    assert cert.velocity_over[first, 1, 0] == pytest.approx(start, abs=1e-3)
+    assert cert.velocity_over[first, 1, 0] <= start
+    assert np.isnan(cert.velocity_over[first, 0]).all()

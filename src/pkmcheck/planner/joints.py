@@ -33,9 +33,10 @@ if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
     from pkmcheck.mechanisms.base import KernelGeometry
     from pkmcheck.planner.profile import Plan
+    from pkmcheck.planner.timeline import Pieces, Timeline
 
-__all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "joint_rates",
-           "rates_at", "second_derivatives"]
+__all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "certified_joint_peaks",
+           "joint_peaks", "joint_rates", "rates_at", "second_derivatives"]
 
 #: Instants evaluated per piece of a profile (ramp up, cruise, ramp down), ends included.
 SAMPLES = 9
@@ -224,12 +225,18 @@ class JointPeaks:
     peaks : (N, 6)
         The largest ``|ρ̇|`` (mm/s) of ρ_1, ρ_2, ρ_3, then the largest ``|ρ̈|`` (mm/s²).
     windows : (N, 12)
-        Per joint the first and last evaluated instant (s from the program's start) over
-        its velocity limit, then over its acceleration limit; NaN where never.
+        Per joint the first and last instant (s from the program's start) over its
+        velocity limit, then over its acceleration limit; NaN where never. Certified
+        (:func:`certified_joint_peaks`): the first and last instant not proven within the
+        limit, of a motion whose upper bound is over it.
+    upper : (N, 6) or None
+        Certified upper bounds of the peaks, in the order of ``peaks``
+        (:func:`certified_joint_peaks`); ``None`` where the peaks are evaluated only.
     """
 
     peaks: FloatArray
     windows: FloatArray
+    upper: FloatArray | None = None
 
     @property
     def velocity(self) -> FloatArray:
@@ -394,3 +401,242 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
     vel_rows, acc_rows = vel.reshape(-1, 3), accel.reshape(-1, 3)
     return JointRates(np.repeat(m, 6), t.ravel(), vel_rows, acc_rows,
                       _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
+
+
+# -- certified peaks ------------------------------------------------------------------
+
+#: The relative precision of a certified peak over its joint's limit: the upper bound
+#: less the attained value, over the attained value.
+PEAK_RTOL = 1e-3
+#: The relative precision of the peaks of a motion proven within its limits (what the
+#: report lists per motion; ``None`` to stop at the proof).
+UNDER_RTOL = 1e-2
+#: The time resolution of an over-limit window's ends, s.
+WINDOW_S = 1e-3
+#: Most halvings of a piece (2⁻⁴⁰ of it): a joint whose peak touches its limit to the
+#: last bits cannot be decided; it is then counted over (the upper bound decides).
+MAX_ROUNDS = 40
+#: Most halvings of an interval whose bounds are not finite.
+_UNBOUNDED_ROUNDS = 12
+
+
+@dataclass(frozen=True)
+class _Frame:
+    """What every enclosure of a timeline needs, computed once."""
+
+    curves: Curves
+    family: Any  # pkmcheck.curves.Family of x, y, z
+    sign: float
+    origin: FloatArray
+    mechanism: Any  # pkmcheck.mechanisms.base.Mechanism
+
+
+def _frame(timeline: Timeline, machine: MachineDescription) -> _Frame:
+    from pkmcheck.curves import Family
+    from pkmcheck.frames import carrier_sign
+    from pkmcheck.mechanisms.parsed import mechanism_for
+
+    assert machine.table_origin is not None
+    fam = Family.of(timeline.curves, np.eye(3), np.zeros(3))
+    return _Frame(timeline.curves, fam, carrier_sign(machine),
+                  np.asarray(machine.table_origin, dtype=np.float64), mechanism_for(machine))
+
+
+def _stretch(pieces: Pieces, k: IntArray, tau: FloatArray, length: FloatArray
+             ) -> tuple[FloatArray, FloatArray]:
+    """Curve parameter ``s`` and path speed ``v`` (mm/s, ≥ 0) of pieces ``k`` at local
+    times ``tau``: ``d = d_0 + v_0 τ + a τ²/2`` held within the piece's stretch, ``s = d/L``
+    (the planner's parameter, proportional to the path: the module docstring)."""
+    v0, a = pieces.v0[k], pieces.a[k]
+    d = np.clip(pieces.d0[k] + v0 * tau + 0.5 * a * tau * tau, pieces.d0[k], pieces.d1[k])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
+    return s, np.maximum(v0 + a * tau, 0.0)
+
+
+def _mul(al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
+         ) -> tuple[FloatArray, FloatArray]:
+    from pkmcheck.curves import mul_range
+
+    return mul_range(al, ah, bl, bh)
+
+
+def _enclose(fr: _Frame, pieces: Pieces, k: IntArray, ta: FloatArray, tb: FloatArray
+             ) -> tuple[FloatArray, FloatArray]:
+    """Certified enclosures ``(K, 6)`` of ``ρ̇_1, ρ̇_2, ρ̇_3`` (mm/s) and ``ρ̈_1, ρ̈_2, ρ̈_3``
+    (mm/s²) over the local times ``[ta, tb]`` of pieces ``k``.
+
+    Along the stretch the curve parameter runs monotonically over ``[s(ta), s(tb)]`` (the
+    speed is ≥ 0) and the speed over the hull of its ends (affine in time): the curve's
+    certified ranges of ``M``, ``M'``, ``M''`` there (:func:`pkmcheck.curves.family_ranges`)
+    give boxes of ``P``, ``Ṗ = M'·v/L`` and ``P̈ = M''·(v/L)² + M'·a/L`` by interval
+    products, and the mechanism turns them into the joints' (``rate_bounds``,
+    ``acceleration_bounds``); ``ρ_3 = z``."""
+    from pkmcheck.curves import family_ranges
+
+    c = pieces.curve[k]
+    length = fr.curves.length[c]
+    sa, va = _stretch(pieces, k, ta, length)
+    sb, vb = _stretch(pieces, k, tb, length)
+    rng = family_ranges(fr.family, fr.curves, c, sa, np.maximum(sa, sb), second=True)
+    assert rng.d2_lo is not None and rng.d2_hi is not None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(length > 0, 1.0 / length, 0.0)
+    w_lo, w_hi = np.minimum(va, vb) * inv, np.maximum(va, vb) * inv  # ṡ, ≥ 0
+    acc = pieces.a[k] * inv  # s̈
+    # machine frame, rows x, y, z: Ṁ = M'ṡ, M̈ = M''ṡ² + M's̈
+    d1l, d1h = _mul(rng.d_lo, rng.d_hi, w_lo, w_hi)
+    d2l, d2h = _mul(rng.d2_lo, rng.d2_hi, w_lo * w_lo, w_hi * w_hi)
+    e_lo, e_hi = _mul(rng.d_lo, rng.d_hi, acc, acc)
+    d2l, d2h = d2l + e_lo, d2h + e_hi
+    out_lo, out_hi = np.empty((k.size, 6)), np.empty((k.size, 6))
+    out_lo[:, 2], out_hi[:, 2] = d1l[2], d1h[2]
+    out_lo[:, 5], out_hi[:, 5] = d2l[2], d2h[2]
+
+    def table(lo: FloatArray, hi: FloatArray, shift: FloatArray | float
+              ) -> tuple[FloatArray, FloatArray]:
+        # P = origin ± M (carrier): a mirrored box when the table carries the part
+        if fr.sign > 0:
+            return (lo[:2].T + shift), (hi[:2].T + shift)
+        return (shift - hi[:2].T), (shift - lo[:2].T)
+
+    p_lo, p_hi = table(rng.lo, rng.hi, fr.origin)
+    v_lo, v_hi = table(d1l, d1h, 0.0)
+    a_lo, a_hi = table(d2l, d2h, 0.0)
+    mech = fr.mechanism
+    out_lo[:, :2], out_hi[:, :2] = mech.rate_bounds(p_lo, p_hi, v_lo, v_hi)
+    out_lo[:, 3:5], out_hi[:, 3:5] = mech.acceleration_bounds(p_lo, p_hi, v_lo, v_hi,
+                                                              a_lo, a_hi)
+    return out_lo, out_hi
+
+
+def _values(fr: _Frame, machine: MachineDescription, pieces: Pieces, k: IntArray,
+            tau: FloatArray) -> FloatArray:
+    """``|ρ̇|`` and ``|ρ̈|`` ``(K, 6)`` at local times ``tau`` of pieces ``k``: attained
+    values (:func:`rates_at`)."""
+    c = pieces.curve[k]
+    length = fr.curves.length[c]
+    s, v = _stretch(pieces, k, tau, length)
+    vel, acc = rates_at(fr.curves, machine, c, s, v, pieces.a[k], length)
+    out: FloatArray = np.abs(np.concatenate([vel, acc], axis=1))
+    return out
+
+
+def _magnitudes(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The range of ``|x|`` for ``x ∈ [lo, hi]``."""
+    top = np.maximum(np.abs(lo), np.abs(hi))
+    low = np.where((lo <= 0.0) & (hi >= 0.0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
+    return low, top
+
+
+def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
+                          limit_v: FloatArray, limit_a: FloatArray, *,
+                          rtol: float = PEAK_RTOL, under_rtol: float | None = UNDER_RTOL
+                          ) -> JointPeaks:
+    """Every motion's joint peaks, certified over the whole of every piece of a timeline.
+
+    Each piece (constant tangential acceleration on an exact curve) starts as one time
+    interval; every interval gets certified enclosures of ``ρ̇`` and ``ρ̈`` (:func:`_enclose`)
+    and its ends their attained values (:func:`rates_at`). An interval is halved, all the
+    undecided ones of the timeline at once, while for some joint and kind its upper bound
+    is over the limit and either over the motion's attained peak by more than ``rtol`` of
+    it or, straddling the limit, it lasts more than :data:`WINDOW_S` (an over-limit
+    window's ends); at most
+    :data:`MAX_ROUNDS` times. So, per motion, joint and kind: either every upper bound is
+    within the limit (proven under it everywhere), or the peak is known to ``rtol``
+    (attained value and upper bound) and the window's ends to :data:`WINDOW_S`.
+
+    Parameters
+    ----------
+    timeline
+        The timed program (:func:`pkmcheck.planner.timeline.timeline_of_plan`).
+    machine
+        The resolved machine (table origin set).
+    limit_v, limit_a : (3,)
+        The joints' limits, mm/s and mm/s².
+    rtol
+        The relative precision of a peak over its limit.
+    under_rtol
+        The relative precision of every other peak (``None``: a motion proven within its
+        limits keeps the attained values of its pieces' ends only).
+
+    Returns
+    -------
+    JointPeaks
+        ``peaks`` the attained values (largest ``|ρ̇|``, ``|ρ̈|`` evaluated), ``upper``
+        their certified upper bounds, ``windows`` the first and last instant not proven
+        within the limit where the upper bound is over it (NaN elsewhere), each per
+        motion.
+    """
+    pieces = timeline.pieces
+    n = timeline.motions
+    lim = np.concatenate([np.asarray(limit_v, float), np.asarray(limit_a, float)])
+    fr = _frame(timeline, machine)
+    attained = np.zeros((n, 6))
+    upper = np.zeros((n, 6))
+    # per motion and quantity: the first and last instant of the intervals not proven
+    # within the limit (retired ones), and of those proven over it or evaluated over it
+    first, last = np.full((n, 6), np.inf), np.full((n, 6), -np.inf)
+    sure_first, sure_last = first.copy(), last.copy()
+    k = np.arange(len(pieces))
+    ta, tb = np.zeros(k.size), pieces.duration.copy()
+    both = _values(fr, machine, pieces, np.concatenate([k, k]), np.concatenate([ta, tb]))
+    va, vb = both[:k.size], both[k.size:]  # each interval's ends' values
+    for depth in range(MAX_ROUNDS + 1):
+        if not k.size:
+            break
+        mot = pieces.motion[k]
+        at, bt = pieces.t0[k] + ta, pieces.t0[k] + tb
+        np.maximum.at(attained, mot, np.maximum(va, vb))
+        lo, hi = _enclose(fr, pieces, k, ta, tb)
+        a_lo, a_hi = _magnitudes(lo, hi)
+        a_hi = np.where(np.isnan(a_hi), np.inf, a_hi)  # no bound: over
+        a_hi = np.maximum(a_hi, np.maximum(va, vb))  # rounding aside, it holds them
+        peak = attained[mot]
+        over = a_hi > lim
+        # what is proven over the limit: an interval's every point, or an end's value
+        np.minimum.at(sure_first, mot, np.where(a_lo > lim, at[:, None], np.inf))
+        np.minimum.at(sure_first, mot, np.where(va > lim, at[:, None], np.inf))
+        np.minimum.at(sure_first, mot, np.where(vb > lim, bt[:, None], np.inf))
+        np.maximum.at(sure_last, mot, np.where(a_lo > lim, bt[:, None], -np.inf))
+        np.maximum.at(sure_last, mot, np.where(va > lim, at[:, None], -np.inf))
+        np.maximum.at(sure_last, mot, np.where(vb > lim, bt[:, None], -np.inf))
+        lead, trail = first.copy(), last.copy()
+        np.minimum.at(lead, mot, np.where(over, at[:, None], np.inf))
+        np.maximum.at(trail, mot, np.where(over, bt[:, None], -np.inf))
+        need = over & (a_hi > peak * (1.0 + rtol))
+        if under_rtol is not None:
+            need |= a_hi > peak * (1.0 + under_rtol)
+        # a window's ends, to WINDOW_S: the first instant over the limit lies between
+        # the first interval not proven within it and the first point proven over it;
+        # while they are further apart the intervals straddling the limit between them
+        # are halved (and the same at the end)
+        # (down to WINDOW_S / 8: a joint that runs along its limit, within the bounds'
+        # rounding, is never proven either side of it)
+        straddle = over & (a_lo <= lim) & ((tb - ta) > 0.125 * WINDOW_S)[:, None]
+        sf, sl = sure_first[mot], sure_last[mot]
+        with np.errstate(invalid="ignore"):  # ∞ − ∞: nothing over, nothing to resolve
+            need |= straddle & (sf - lead[mot] > WINDOW_S) & (at[:, None] < sf)
+            need |= straddle & (trail[mot] - sl > WINDOW_S) & (bt[:, None] > sl)
+        split = need.any(axis=1) if depth < MAX_ROUNDS else np.zeros(k.size, dtype=bool)
+        if depth >= _UNBOUNDED_ROUNDS:
+            # an interval with no finite bound (a leg at its reach limit, a motion out of
+            # reach) is halved a few times only: it would stay unbounded
+            split &= np.isfinite(a_hi).all(axis=1)
+        done = ~split
+        if done.any():
+            md, od = mot[done], over[done]
+            np.maximum.at(upper, md, a_hi[done])
+            np.minimum.at(first, md, np.where(od, at[done][:, None], np.inf))
+            np.maximum.at(last, md, np.where(od, bt[done][:, None], -np.inf))
+        k, ta, tb, va, vb = k[split], ta[split], tb[split], va[split], vb[split]
+        mid = 0.5 * (ta + tb)
+        vm = _values(fr, machine, pieces, k, mid)
+        k = np.concatenate([k, k])
+        ta, tb = np.concatenate([ta, mid]), np.concatenate([mid, tb])
+        va, vb = np.concatenate([va, vm]), np.concatenate([vm, vb])
+    windows = np.full((n, 12), np.nan)
+    hot = upper > lim
+    windows[:, 0::2] = np.where(hot, first, np.nan)
+    windows[:, 1::2] = np.where(hot, last, np.nan)
+    return JointPeaks(attained, windows, upper)
