@@ -36,8 +36,9 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
-        # The joint rates of short straight moves in C (src/pkmcheck/planner/_lines.c):
-        # optional; without it pkmcheck.planner.joints computes them in numpy.
+        # The certified joint peaks' fast pass on straight pieces in C
+        # (src/pkmcheck/planner/_lines.c): optional; without it the numpy bisection of
+        # pkmcheck.planner.joints encloses those pieces too.
         Extension(
             "pkmcheck.planner._lines",
             ["src/pkmcheck/planner/_lines.c"],

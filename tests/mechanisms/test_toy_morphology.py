@@ -142,11 +142,15 @@ def test_trajectory_is_joint_linear_where_the_mechanism_is_linear() -> None:
 
 def test_planned_joint_rates_are_the_toys_linear_map() -> None:
     # ρ = K⁻¹ P: along Y at path speed v, ρ̇ = v K⁻¹ e_y = v (−cot γ, 1/sin γ), and the
-    # ramps' ρ̈ = a K⁻¹ e_y; a long move (sampled) and a 0.5 mm one (its pieces' ends,
-    # in numpy: the toy has no compiled kernel for _lines.c)
+    # ramps' ρ̈ = a K⁻¹ e_y; a long move and a 0.5 mm one, certified through the toy's own
+    # enclosures (its rate and acceleration bounds: the toy has no compiled kernel for
+    # _lines.c): the linear map's rates are constant on each piece, so the bounds are the
+    # values; under a ρ_2 velocity limit of 60 mm/s (the cruise runs at 100/sin γ = 115.5)
+    # the first move is over it from v/sin γ = 60, v = a t: t = 60 sin γ / a after its start
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.dynamics import default_dynamics
     from pkmcheck.planner import joints, plan
+    from pkmcheck.planner.timeline import timeline_of_plan
     from pkmcheck.timing import effective_feeds
 
     machine = toy_machine()
@@ -155,7 +159,8 @@ def test_planned_joint_rates_are_the_toys_linear_map() -> None:
     feeds = effective_feeds(program.motions, machine.rapid_rate, curves.length)
     profile = plan(program.motions, curves, default_dynamics(machine), feeds)
     big = np.full(3, np.inf)
-    got = joints.joint_peaks(profile, curves, machine, big, big)
+    limit_v = np.array([np.inf, 60.0, np.inf])
+    got = joints.certified_joint_peaks(timeline_of_plan(profile, curves), machine, limit_v, big)
     row = np.abs(K_INV[:, 1])
     moving = profile.length > 0
     assert moving.sum() == 2
@@ -164,19 +169,10 @@ def test_planned_joint_rates_are_the_toys_linear_map() -> None:
     np.testing.assert_allclose(got.acceleration[moving, :2],
                                profile.acceleration[moving, None] * row, rtol=1e-12)
     np.testing.assert_allclose(row, [1.0 / math.tan(GAMMA), 1.0 / math.sin(GAMMA)])
-    # certified through the toy's own enclosures (its rate and acceleration bounds): the
-    # linear map's rates are constant on each piece, so the bounds are the values, and
-    # under a ρ_2 velocity limit of 60 mm/s (the cruise runs at 100/sin γ = 115.5) the
-    # first move is over it from v/sin γ = 60, v = a t: t = 60 sin γ / a after its start
-    from pkmcheck.planner.timeline import timeline_of_plan
-
-    limit_v = np.array([np.inf, 60.0, np.inf])
-    cert = joints.certified_joint_peaks(timeline_of_plan(profile, curves), machine, limit_v, big)
-    assert cert.upper is not None
-    np.testing.assert_allclose(cert.peaks[moving], got.peaks[moving], rtol=1e-12)
-    np.testing.assert_allclose(cert.upper[moving], got.peaks[moving], rtol=1e-12)
+    assert got.upper is not None
+    np.testing.assert_allclose(got.upper[moving], got.peaks[moving], rtol=1e-12)
     first = np.flatnonzero(moving)[0]
     start = profile.start[first] + 60.0 * math.sin(GAMMA) / profile.acceleration[first]
-    assert cert.velocity_over[first, 1, 0] == pytest.approx(start, abs=1e-3)
-    assert cert.velocity_over[first, 1, 0] <= start
-    assert np.isnan(cert.velocity_over[first, 0]).all()
+    assert got.velocity_over[first, 1, 0] == pytest.approx(start, abs=1e-3)
+    assert got.velocity_over[first, 1, 0] <= start
+    assert np.isnan(got.velocity_over[first, 0]).all()

@@ -7,16 +7,16 @@ circles and helices; on spirals and splines an approximation, docs/timing.md):
 table frame (``P = origin ∓ p``) the machine's mechanism turns the table point's rates
 into the joints' (:meth:`pkmcheck.mechanisms.base.Mechanism.joint_rates`:
 ``ρ̇ = J⁻¹Ṗ`` and ``ρ̈ = J⁻¹P̈ + d(J⁻¹)/dt·Ṗ``; the 2-PRR's closed form is in
-``mechanisms/prr2.py``). ``ρ_3 = z``. Straight short moves of a mechanism with compiled
-closed forms (:attr:`~pkmcheck.mechanisms.base.Mechanism.kernel`) go to ``_lines.c``.
+``mechanisms/prr2.py``). ``ρ_3 = z``.
 
-The peaks are found by evaluation, not certified bounds: at least :data:`SAMPLES`
-instants per profile piece (both ends included, each piece with its own acceleration)
-on arcs, splines and motions longer than :data:`DENSE_MM`, more where the motion sweeps
-more than :data:`ARC_STEP_RAD` or runs more than :data:`PATH_STEP_MM` between two; the
-ends of each piece on shorter straight moves, where the joints' rates change by a
-fraction ``~ℓ/r`` of themselves along the move (``ℓ`` its length, ``r`` the legs' reach
-across their rails: under 1/100 for ℓ ≤ 1 mm on the presets).
+The peaks are certified (:func:`certified_joint_peaks`): over every piece of a timeline
+the mechanism's enclosures of ``ρ̇`` and ``ρ̈`` (``rate_bounds``, ``acceleration_bounds``)
+on boxes of ``P``, ``Ṗ``, ``P̈`` from the curve's certified ranges, halved where they do
+not decide, beside attained values at the intervals' ends. Straight pieces of a mechanism
+with compiled closed forms (:attr:`~pkmcheck.mechanisms.base.Mechanism.kernel`) first go
+through ``_lines.c``'s fast pass, one closed-form enclosure per piece: a motion it proves
+within every limit (and whose peaks it knows to :data:`UNDER_RTOL`) is done there.
+:func:`joint_rates` evaluates the rates at instants (the timed trajectory's columns).
 """
 
 from __future__ import annotations
@@ -26,45 +26,34 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
     from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.mechanisms.base import KernelGeometry
+    from pkmcheck.mechanisms.base import KernelGeometry, Mechanism
     from pkmcheck.planner.profile import Plan
     from pkmcheck.planner.timeline import Pieces, Timeline
 
-__all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "certified_joint_peaks",
-           "joint_peaks", "joint_rates", "rates_at", "second_derivatives"]
+__all__ = ["PEAK_RTOL", "SAMPLES", "UNDER_RTOL", "WINDOW_S", "JointPeaks", "JointRates",
+           "certified_joint_peaks", "joint_rates", "rates_at", "second_derivatives"]
 
 #: Instants evaluated per piece of a profile (ramp up, cruise, ramp down), ends included.
 SAMPLES = 9
-#: Straight moves up to this long, mm, are evaluated at their pieces' ends only.
-DENSE_MM = 1.0
-#: Most sweep between two evaluated instants of an arc, rad (15°): a joint rate that
-#: turns with the tangent, ``∝ cos(θ − θ₀)``, is missed by at most 1 − cos 7.5° = 0.9 %.
-ARC_STEP_RAD = np.pi / 12
-#: Most path between two evaluated instants of a long move or a spline, mm.
-PATH_STEP_MM = 10.0
-#: The instants per piece a motion may get (the least that meets both steps).
-_LADDER = (SAMPLES, 17, 33, 65, 129, 257)
-#: Motions evaluated at once (the instants' arrays stay a few tens of MB).
-BLOCK = 32_768
 
 
 def _compiled_function() -> Any:
-    """The compiled :func:`_line_rates` peaks and windows (``_lines.c``), built at install
-    time where a C compiler and Python's headers are; ``None`` elsewhere."""
+    """The compiled fast pass of straight pieces (``_lines.c``), built at install time
+    where a C compiler and Python's headers are; ``None`` elsewhere."""
     try:
         from pkmcheck.planner import _lines  # type: ignore[attr-defined]
     except ImportError:
         return None
-    return _lines.line_peaks
+    return _lines.line_bounds
 
 
-#: The compiled short-move peaks, or None (the tests set it to None to run numpy's).
-compiled_line_peaks = _compiled_function()
+#: The compiled fast pass, or None (the tests set it to None to run numpy's alone).
+compiled_line_bounds = _compiled_function()
 
 
 @dataclass(frozen=True)
@@ -259,150 +248,6 @@ class JointPeaks:
         return self.windows[:, 6:].reshape(-1, 3, 2)
 
 
-def _windows(t: FloatArray, values: FloatArray, limit: FloatArray, per: int) -> FloatArray:
-    """First and last instant of each motion's ``per`` instants where ``|values|`` is
-    over ``limit`` (per joint), ``(n, 3, 2)``; NaN where never."""
-    over = (np.abs(values) > limit[None, :]).reshape(-1, per, 3)
-    tt = t.reshape(-1, per)[:, :, None]
-    first = np.where(over, tt, np.inf).min(axis=1)
-    last = np.where(over, tt, -np.inf).max(axis=1)
-    out = np.stack([first, last], axis=2)
-    out[~over.any(axis=1)] = np.nan
-    return out
-
-
-def joint_peaks(profile: Plan, curves: Curves, machine: MachineDescription,
-                velocity_limit: FloatArray, acceleration_limit: FloatArray) -> JointPeaks:
-    """Every motion's joint peaks and over-limit windows, in blocks of :data:`BLOCK`
-    motions; :data:`SAMPLES` instants per piece on arcs, splines and moves longer than
-    :data:`DENSE_MM`, the pieces' ends on the others.
-
-    Parameters
-    ----------
-    profile, curves, machine
-        As :func:`joint_rates`.
-    velocity_limit, acceleration_limit : (3,)
-        The joints' limits, mm/s and mm/s².
-    """
-    n = profile.length.size
-    peaks, windows = np.empty((n, 6)), np.empty((n, 12))
-    dense = curves.is_arc | (profile.length > DENSE_MM)
-    sparse = np.flatnonzero(~dense)
-    # instants per piece: enough that no piece has more than ARC_STEP_RAD of sweep or
-    # PATH_STEP_MM of path between two of them (a whole motion's, for every piece)
-    with np.errstate(invalid="ignore", over="ignore"):
-        steps = np.maximum(np.nan_to_num(np.abs(curves.sweep) / ARC_STEP_RAD),
-                           profile.length / PATH_STEP_MM)
-    need = np.searchsorted(np.asarray(_LADDER) - 1, np.ceil(steps))
-    need = np.minimum(need, len(_LADDER) - 1)
-    chosen = np.flatnonzero(dense)
-    groups = need[chosen]
-    # one evaluation per number of instants the motions need, none for those none needs
-    todo = [(chosen[groups == k], _LADDER[k]) for k in np.unique(groups).tolist()]
-    todo.append((sparse, 2))
-    from pkmcheck.mechanisms.parsed import mechanism_for
-
-    kernel = mechanism_for(machine).kernel  # the compiled closed forms' capability
-    if compiled_line_peaks is not None and kernel is not None and sparse.size:
-        todo.pop()
-        _compiled_lines(profile, curves, machine, kernel, sparse, velocity_limit,
-                        acceleration_limit, peaks, windows)
-    for chosen, samples in todo:
-        for lo in range(0, chosen.size, BLOCK):  # blocks of motions, not points
-            m = chosen[lo:lo + BLOCK]
-            if samples == 2:
-                r = _line_rates(profile, curves, machine, m)
-            else:
-                r = joint_rates(profile, curves, machine, m, samples)
-            peaks[m, :3], peaks[m, 3:] = r.peak_velocity, r.peak_acceleration
-            windows[m] = np.nan
-            # the windows of the motions over a limit only
-            hot = np.flatnonzero((r.peak_velocity > velocity_limit).any(axis=1)
-                                 | (r.peak_acceleration > acceleration_limit).any(axis=1))
-            if hot.size:
-                per = r.t.size // m.size
-                rows = (hot[:, None] * per + np.arange(per)).ravel()
-                windows[m[hot], :6] = _windows(r.t[rows], r.velocity[rows], velocity_limit,
-                                               per).reshape(-1, 6)
-                windows[m[hot], 6:] = _windows(r.t[rows], r.acceleration[rows],
-                                               acceleration_limit, per).reshape(-1, 6)
-    return JointPeaks(peaks, windows)
-
-
-def _compiled_lines(profile: Plan, curves: Curves, machine: MachineDescription,
-                    kernel: KernelGeometry, m: IntArray, velocity_limit: FloatArray,
-                    acceleration_limit: FloatArray, peaks: FloatArray, windows: FloatArray
-                    ) -> None:
-    """:func:`_line_rates`' peaks and windows of straight motions ``m`` by ``_lines.c``,
-    written into their rows of ``peaks (N, 6)`` and ``windows (N, 12)``: the closed forms
-    of the mechanisms the compiled kernels know (its ``kernel``: the 2-PRR's legs, or the
-    serial machine's ``ρ = P``)."""
-    assert machine.table_origin is not None
-    sign = -1.0 if machine.carrier == "table" else 1.0
-    params = [float(kernel.serial), sign, *machine.table_origin]
-    if kernel.serial:
-        params += [0.0] * 12
-    else:
-        for i in range(2):
-            params += [*kernel.origins[i], *kernel.dirs[i], kernel.lengths[i], kernel.modes[i]]
-
-    def flat(x: FloatArray) -> FloatArray:
-        out: FloatArray = np.ascontiguousarray(x, dtype=np.float64)
-        return out
-
-    compiled_line_peaks(
-        np.ascontiguousarray(m, dtype=np.int64), flat(curves.base), flat(curves.lin),
-        flat(profile.length), flat(profile.peak), flat(profile.acceleration),
-        flat(profile.ramp), flat(profile.cruise), flat(profile.start),
-        np.asarray(params, dtype=np.float64),
-        np.concatenate([velocity_limit, acceleration_limit]).astype(np.float64),
-        peaks, windows)
-
-
-def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: IntArray
-                ) -> JointRates:
-    """:func:`joint_rates` at the pieces' ends of straight motions ``m`` (two instants
-    per piece), in closed form: along a line of unit direction ``T`` (table frame)
-    ``ρ̇_i = v g_i·T`` and ``ρ̈_i = v² Tᵀ H_i T + a g_i·T``, with ``g_i·T`` and ``Tᵀ H_i T``
-    computed once at each of the four points where the pieces meet (the short moves of
-    a large program: the same values, fewer operations). ``g`` and ``h`` are the
-    mechanism's (:meth:`~pkmcheck.mechanisms.base.Mechanism.joint_rates` along ``T``)."""
-    from pkmcheck.frames import carrier_sign, machine_to_table
-    from pkmcheck.mechanisms.parsed import mechanism_for
-
-    length = profile.length[m]
-    v, a = profile.peak[m], profile.acceleration[m]
-    tr, tc, t0 = profile.ramp[m], profile.cruise[m], profile.start[m]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        unit = np.where(length[:, None] > 0, curves.lin[m] / length[:, None], 0.0)
-        sr = np.where(length > 0, 0.5 * v * tr / length, 0.0)
-    # the six instants: ramp up (start, end), cruise (start, end), ramp down (start, end)
-    t = np.stack([t0, t0 + tr, t0 + tr, t0 + tr + tc, t0 + tr + tc, t0 + 2 * tr + tc], axis=1)
-    speed = np.stack([np.zeros_like(v), v, v, v, v, np.zeros_like(v)], axis=1)
-    acc = np.stack([a, a, np.zeros_like(a), np.zeros_like(a), -a, -a], axis=1)
-    point = (0, 1, 1, 2, 2, 3)  # which of the four points each instant is at
-    vel = np.empty((m.size, 6, 3))
-    accel = np.empty((m.size, 6, 3))
-    vel[:, :, 2] = speed * unit[:, 2:3]
-    accel[:, :, 2] = acc * unit[:, 2:3]
-    tt = carrier_sign(machine) * unit[:, :2]
-    mech = mechanism_for(machine)
-    base = curves.base[m]
-    still = np.zeros_like(tt)
-    for q, f in enumerate((np.zeros_like(sr), sr, 1.0 - sr, np.ones_like(sr))):
-        # at each of the four points where the pieces meet, the joints' rates along the
-        # line's unit tangent (g·T) and their acceleration at unit speed (Tᵀ H T): then
-        # ρ̇ = v g·T and ρ̈ = v² Tᵀ H T + a g·T at the instants there
-        at = machine_to_table(machine, base + f[:, None] * curves.lin[m])
-        g, h = mech.joint_rates(at, tt, still)
-        for k in np.flatnonzero(np.asarray(point) == q).tolist():  # its instants
-            vel[:, k, :2] = speed[:, k, None] * g
-            accel[:, k, :2] = speed[:, k, None] ** 2 * h + acc[:, k, None] * g
-    vel_rows, acc_rows = vel.reshape(-1, 3), accel.reshape(-1, 3)
-    return JointRates(np.repeat(m, 6), t.ravel(), vel_rows, acc_rows,
-                      _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
-
-
 # -- certified peaks ------------------------------------------------------------------
 
 #: The relative precision of a certified peak over its joint's limit: the upper bound
@@ -428,7 +273,7 @@ class _Frame:
     family: Any  # pkmcheck.curves.Family of x, y, z
     sign: float
     origin: FloatArray
-    mechanism: Any  # pkmcheck.mechanisms.base.Mechanism
+    mechanism: Mechanism
 
 
 def _frame(timeline: Timeline, machine: MachineDescription) -> _Frame:
@@ -522,6 +367,32 @@ def _values(fr: _Frame, machine: MachineDescription, pieces: Pieces, k: IntArray
     return out
 
 
+@dataclass(frozen=True)
+class _Segments:
+    """The runs of equal motion of intervals sorted by motion: per-motion reductions."""
+
+    rows: IntArray
+    starts: IntArray
+
+    @staticmethod
+    def of(motion: IntArray) -> _Segments:
+        """The runs of ``motion (K,)``, sorted."""
+        starts = np.flatnonzero(np.concatenate([[True], motion[1:] != motion[:-1]]))
+        return _Segments(motion[starts], starts)
+
+    def raise_to(self, out: FloatArray, values: FloatArray) -> None:
+        """``out[m] = max(out[m], values of m's intervals)``, ``values (K, 6)``."""
+        if self.starts.size:
+            out[self.rows] = np.maximum(out[self.rows],
+                                        np.maximum.reduceat(values, self.starts, axis=0))
+
+    def lower_to(self, out: FloatArray, values: FloatArray) -> None:
+        """``out[m] = min(out[m], values of m's intervals)``."""
+        if self.starts.size:
+            out[self.rows] = np.minimum(out[self.rows],
+                                        np.minimum.reduceat(values, self.starts, axis=0))
+
+
 def _magnitudes(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
     """The range of ``|x|`` for ``x ∈ [lo, hi]``."""
     top = np.maximum(np.abs(lo), np.abs(hi))
@@ -579,15 +450,22 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     first, last = np.full((n, 6), np.inf), np.full((n, 6), -np.inf)
     sure_first, sure_last = first.copy(), last.copy()
     k = np.arange(len(pieces))
-    ta, tb = np.zeros(k.size), pieces.duration.copy()
+    kernel = fr.mechanism.kernel
+    if compiled_line_bounds is not None and kernel is not None and k.size:
+        k = _fast_pass(timeline, kernel, fr, lim, under_rtol, upper, attained)
+    # the intervals in motion order, kept so (halves replace their parent in place), so
+    # that every per-motion gathering is one segmented reduction
+    k = k[np.argsort(pieces.motion[k], kind="stable")]
+    ta, tb = np.zeros(k.size), pieces.duration[k]
     both = _values(fr, machine, pieces, np.concatenate([k, k]), np.concatenate([ta, tb]))
     va, vb = both[:k.size], both[k.size:]  # each interval's ends' values
     for depth in range(MAX_ROUNDS + 1):
         if not k.size:
             break
         mot = pieces.motion[k]
-        at, bt = pieces.t0[k] + ta, pieces.t0[k] + tb
-        np.maximum.at(attained, mot, np.maximum(va, vb))
+        seg = _Segments.of(mot)
+        at, bt = (pieces.t0[k] + ta)[:, None], (pieces.t0[k] + tb)[:, None]
+        seg.raise_to(attained, np.maximum(va, vb))
         lo, hi = _enclose(fr, pieces, k, ta, tb)
         a_lo, a_hi = _magnitudes(lo, hi)
         a_hi = np.where(np.isnan(a_hi), np.inf, a_hi)  # no bound: over
@@ -595,29 +473,25 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         peak = attained[mot]
         over = a_hi > lim
         # what is proven over the limit: an interval's every point, or an end's value
-        np.minimum.at(sure_first, mot, np.where(a_lo > lim, at[:, None], np.inf))
-        np.minimum.at(sure_first, mot, np.where(va > lim, at[:, None], np.inf))
-        np.minimum.at(sure_first, mot, np.where(vb > lim, bt[:, None], np.inf))
-        np.maximum.at(sure_last, mot, np.where(a_lo > lim, bt[:, None], -np.inf))
-        np.maximum.at(sure_last, mot, np.where(va > lim, at[:, None], -np.inf))
-        np.maximum.at(sure_last, mot, np.where(vb > lim, bt[:, None], -np.inf))
+        sure, end_a, end_b = a_lo > lim, va > lim, vb > lim
+        seg.lower_to(sure_first, np.where(sure | end_a, at, np.where(end_b, bt, np.inf)))
+        seg.raise_to(sure_last, np.where(sure | end_b, bt, np.where(end_a, at, -np.inf)))
         lead, trail = first.copy(), last.copy()
-        np.minimum.at(lead, mot, np.where(over, at[:, None], np.inf))
-        np.maximum.at(trail, mot, np.where(over, bt[:, None], -np.inf))
+        seg.lower_to(lead, np.where(over, at, np.inf))
+        seg.raise_to(trail, np.where(over, bt, -np.inf))
         need = over & (a_hi > peak * (1.0 + rtol))
         if under_rtol is not None:
             need |= a_hi > peak * (1.0 + under_rtol)
         # a window's ends, to WINDOW_S: the first instant over the limit lies between
         # the first interval not proven within it and the first point proven over it;
         # while they are further apart the intervals straddling the limit between them
-        # are halved (and the same at the end)
-        # (down to WINDOW_S / 8: a joint that runs along its limit, within the bounds'
-        # rounding, is never proven either side of it)
+        # are halved (and the same at the end), down to WINDOW_S / 8 (a joint that runs
+        # along its limit, within the bounds' rounding, is never proven either side)
         straddle = over & (a_lo <= lim) & ((tb - ta) > 0.125 * WINDOW_S)[:, None]
         sf, sl = sure_first[mot], sure_last[mot]
         with np.errstate(invalid="ignore"):  # ∞ − ∞: nothing over, nothing to resolve
-            need |= straddle & (sf - lead[mot] > WINDOW_S) & (at[:, None] < sf)
-            need |= straddle & (trail[mot] - sl > WINDOW_S) & (bt[:, None] > sl)
+            need |= straddle & (sf - lead[mot] > WINDOW_S) & (at < sf)
+            need |= straddle & (trail[mot] - sl > WINDOW_S) & (bt > sl)
         split = need.any(axis=1) if depth < MAX_ROUNDS else np.zeros(k.size, dtype=bool)
         if depth >= _UNBOUNDED_ROUNDS:
             # an interval with no finite bound (a leg at its reach limit, a motion out of
@@ -625,18 +499,60 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
             split &= np.isfinite(a_hi).all(axis=1)
         done = ~split
         if done.any():
-            md, od = mot[done], over[done]
-            np.maximum.at(upper, md, a_hi[done])
-            np.minimum.at(first, md, np.where(od, at[done][:, None], np.inf))
-            np.maximum.at(last, md, np.where(od, bt[done][:, None], -np.inf))
+            rest = _Segments.of(mot[done])
+            rest.raise_to(upper, a_hi[done])
+            od = over[done]
+            rest.lower_to(first, np.where(od, at[done], np.inf))
+            rest.raise_to(last, np.where(od, bt[done], -np.inf))
         k, ta, tb, va, vb = k[split], ta[split], tb[split], va[split], vb[split]
         mid = 0.5 * (ta + tb)
         vm = _values(fr, machine, pieces, k, mid)
-        k = np.concatenate([k, k])
-        ta, tb = np.concatenate([ta, mid]), np.concatenate([mid, tb])
-        va, vb = np.concatenate([va, vm]), np.concatenate([vm, vb])
+        # each interval's halves where it stood: the order by motion is kept
+        k = np.repeat(k, 2)
+        ta, tb = np.stack([ta, mid], axis=1).ravel(), np.stack([mid, tb], axis=1).ravel()
+        va = np.stack([va, vm], axis=1).reshape(-1, 6)
+        vb = np.stack([vm, vb], axis=1).reshape(-1, 6)
     windows = np.full((n, 12), np.nan)
     hot = upper > lim
     windows[:, 0::2] = np.where(hot, first, np.nan)
     windows[:, 1::2] = np.where(hot, last, np.nan)
     return JointPeaks(attained, windows, upper)
+
+
+def _fast_pass(timeline: Timeline, kernel: KernelGeometry, fr: _Frame, lim: FloatArray,
+               under_rtol: float | None, upper: FloatArray, attained: FloatArray
+               ) -> IntArray:
+    """``_lines.c`` on every straight piece: one closed-form enclosure each, gathered per
+    motion into ``upper`` and ``attained`` ``(N, 6)``. A motion all of whose pieces are
+    straight and whose bounds are within every limit (and within ``under_rtol`` of its
+    attained values) is done; the pieces of the others are returned, their motions'
+    bounds cleared for the bisection."""
+    pieces, curves = timeline.pieces, timeline.curves
+    curved = curves.is_arc[pieces.curve]
+    straight = np.flatnonzero(~curved)
+    params = [float(kernel.serial), fr.sign, *fr.origin]
+    if kernel.serial:
+        params += [0.0] * 12
+    else:
+        for i in range(2):
+            params += [*kernel.origins[i], *kernel.dirs[i], kernel.lengths[i], kernel.modes[i]]
+
+    def flat(x: FloatArray) -> FloatArray:
+        out: FloatArray = np.ascontiguousarray(x, dtype=np.float64)
+        return out
+
+    def ints(x: IntArray) -> IntArray:
+        out: IntArray = np.ascontiguousarray(x, dtype=np.int64)
+        return out
+
+    compiled_line_bounds(
+        ints(straight), ints(pieces.curve), ints(pieces.motion), flat(pieces.d0),
+        flat(pieces.d1), flat(pieces.duration), flat(pieces.v0), flat(pieces.a),
+        flat(curves.base), flat(curves.lin), flat(curves.length),
+        np.asarray(params, dtype=np.float64), upper, attained)
+    done: BoolArray = np.asarray((upper <= lim).all(axis=1), dtype=np.bool_)
+    if under_rtol is not None:
+        done &= (upper <= attained * (1.0 + under_rtol)).all(axis=1)
+    done[pieces.motion[curved]] = False
+    upper[~done] = 0.0
+    return np.flatnonzero(~done[pieces.motion])
