@@ -11,7 +11,7 @@ into the joints' (:meth:`pkmcheck.mechanisms.base.Mechanism.joint_rates`:
 
 The peaks are certified (:func:`certified_joint_peaks`): over every piece of a timeline
 the mechanism's enclosures of ``ρ̇`` and ``ρ̈`` (``rate_bounds``, ``acceleration_bounds``)
-on boxes of ``P``, ``Ṗ``, ``P̈`` from the curve's certified ranges, halved where they do
+on boxes of ``P``, ``Ṗ``, ``P̈`` from the curve's certified ranges, cut where they do
 not decide, beside attained values at the intervals' ends. Straight pieces of a mechanism
 with compiled closed forms (:attr:`~pkmcheck.mechanisms.base.Mechanism.kernel`) first go
 through ``_lines.c``'s fast pass, one closed-form enclosure per piece: a motion it proves
@@ -258,11 +258,14 @@ PEAK_RTOL = 1e-3
 UNDER_RTOL = 1e-2
 #: The time resolution of an over-limit window's ends, s.
 WINDOW_S = 1e-3
-#: Most halvings of a piece (2⁻⁴⁰ of it): a joint whose peak touches its limit to the
-#: last bits cannot be decided; it is then counted over (the upper bound decides).
-MAX_ROUNDS = 40
-#: Most halvings of an interval whose bounds are not finite.
-_UNBOUNDED_ROUNDS = 12
+#: Most cuts of a piece (4⁻²⁴ of it): a joint whose peak touches its limit to the last
+#: bits cannot be decided; it is then counted over (the upper bound decides).
+MAX_ROUNDS = 24
+#: The parts an undecided interval is cut into (four rather than two: fewer rounds of
+#: whole-array passes, whose count is the cost on a small program).
+_PARTS = 4
+#: Most cuts of an interval whose bounds are not finite.
+_UNBOUNDED_ROUNDS = 6
 
 
 @dataclass(frozen=True)
@@ -367,6 +370,23 @@ def _values(fr: _Frame, machine: MachineDescription, pieces: Pieces, k: IntArray
     return out
 
 
+def _cut(fr: _Frame, machine: MachineDescription, pieces: Pieces, k: IntArray,
+         ta: FloatArray, tb: FloatArray, va: FloatArray, vb: FloatArray, parts: int
+         ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Intervals ``[ta, tb]`` of pieces ``k`` (their ends' values ``va``, ``vb``, ``(K, 6)``)
+    cut into ``parts`` equal ones each, evaluated at the new ends; each interval's parts
+    where it stood, so that the order by motion is kept."""
+    if parts == 1 or not k.size:
+        return k, ta, tb, va, vb
+    u = np.arange(1, parts) / parts
+    inner = ta[:, None] + (tb - ta)[:, None] * u
+    vi = _values(fr, machine, pieces, np.repeat(k, parts - 1), inner.ravel())
+    edges = np.concatenate([ta[:, None], inner, tb[:, None]], axis=1)
+    vals = np.concatenate([va[:, None], vi.reshape(k.size, parts - 1, 6), vb[:, None]], axis=1)
+    return (np.repeat(k, parts), edges[:, :-1].ravel(), edges[:, 1:].ravel(),
+            vals[:, :-1].reshape(-1, 6), vals[:, 1:].reshape(-1, 6))
+
+
 @dataclass(frozen=True)
 class _Segments:
     """The runs of equal motion of intervals sorted by motion: per-motion reductions."""
@@ -408,14 +428,16 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
 
     Each piece (constant tangential acceleration on an exact curve) starts as one time
     interval; every interval gets certified enclosures of ``ρ̇`` and ``ρ̈`` (:func:`_enclose`)
-    and its ends their attained values (:func:`rates_at`). An interval is halved, all the
-    undecided ones of the timeline at once, while for some joint and kind its upper bound
-    is over the limit and either over the motion's attained peak by more than ``rtol`` of
-    it or, straddling the limit, it lasts more than :data:`WINDOW_S` (an over-limit
-    window's ends); at most
+    and its ends their attained values (:func:`rates_at`). An interval is cut in four,
+    all the undecided ones of the timeline at once, while for some joint and kind its
+    upper bound is over the limit and over the motion's attained peak by more than
+    ``rtol`` of it, or is over the attained peak by more than ``under_rtol`` of it, or it
+    straddles the limit between the first (last) instant not proven within it and the
+    first (last) one proven over it, these more than :data:`WINDOW_S` apart; at most
     :data:`MAX_ROUNDS` times. So, per motion, joint and kind: either every upper bound is
-    within the limit (proven under it everywhere), or the peak is known to ``rtol``
-    (attained value and upper bound) and the window's ends to :data:`WINDOW_S`.
+    within the limit (proven under it everywhere; the peak known to ``under_rtol``), or
+    the peak is known to ``rtol`` (attained value and upper bound) and the window's ends
+    to :data:`WINDOW_S` (where a point is proven over the limit).
 
     Parameters
     ----------
@@ -453,7 +475,7 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     kernel = fr.mechanism.kernel
     if compiled_line_bounds is not None and kernel is not None and k.size:
         k = _fast_pass(timeline, kernel, fr, lim, under_rtol, upper, attained)
-    # the intervals in motion order, kept so (halves replace their parent in place), so
+    # the intervals in motion order, kept so (parts replace their parent in place), so
     # that every per-motion gathering is one segmented reduction
     k = k[np.argsort(pieces.motion[k], kind="stable")]
     ta, tb = np.zeros(k.size), pieces.duration[k]
@@ -485,7 +507,7 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         # a window's ends, to WINDOW_S: the first instant over the limit lies between
         # the first interval not proven within it and the first point proven over it;
         # while they are further apart the intervals straddling the limit between them
-        # are halved (and the same at the end), down to WINDOW_S / 8 (a joint that runs
+        # are cut (and the same at the end), down to WINDOW_S / 8 (a joint that runs
         # along its limit, within the bounds' rounding, is never proven either side)
         straddle = over & (a_lo <= lim) & ((tb - ta) > 0.125 * WINDOW_S)[:, None]
         sf, sl = sure_first[mot], sure_last[mot]
@@ -495,7 +517,7 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         split = need.any(axis=1) if depth < MAX_ROUNDS else np.zeros(k.size, dtype=bool)
         if depth >= _UNBOUNDED_ROUNDS:
             # an interval with no finite bound (a leg at its reach limit, a motion out of
-            # reach) is halved a few times only: it would stay unbounded
+            # reach) is cut a few times only: it would stay unbounded
             split &= np.isfinite(a_hi).all(axis=1)
         done = ~split
         if done.any():
@@ -505,13 +527,7 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
             rest.lower_to(first, np.where(od, at[done], np.inf))
             rest.raise_to(last, np.where(od, bt[done], -np.inf))
         k, ta, tb, va, vb = k[split], ta[split], tb[split], va[split], vb[split]
-        mid = 0.5 * (ta + tb)
-        vm = _values(fr, machine, pieces, k, mid)
-        # each interval's halves where it stood: the order by motion is kept
-        k = np.repeat(k, 2)
-        ta, tb = np.stack([ta, mid], axis=1).ravel(), np.stack([mid, tb], axis=1).ravel()
-        va = np.stack([va, vm], axis=1).reshape(-1, 6)
-        vb = np.stack([vm, vb], axis=1).reshape(-1, 6)
+        k, ta, tb, va, vb = _cut(fr, machine, pieces, k, ta, tb, va, vb, _PARTS)
     windows = np.full((n, 12), np.nan)
     hot = upper > lim
     windows[:, 0::2] = np.where(hot, first, np.nan)
