@@ -110,7 +110,7 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner import plan
-    from pkmcheck.planner.joints import certified_joint_peaks
+    from pkmcheck.planner.joints import UNDER_RTOL, certified_joint_peaks
     from pkmcheck.planner.timeline import timeline_of_plan
     from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
@@ -120,10 +120,13 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     profile = plan(motions, curves, dynamics, feeds)
     limits_v = np.asarray(dynamics.joint_max_velocity)
     limits_a = np.asarray(dynamics.joint_max_acceleration)
-    # a joint held exactly at its limit (a serial machine at its axis speed) is not over
-    peaks = certified_joint_peaks(timeline_of_plan(profile, curves), machine,
-                                  limits_v * (1 + _SLACK), limits_a * (1 + _SLACK))
     per_motion = len(motions) <= PER_MOTION_MAX
+    # a joint held exactly at its limit (a serial machine at its axis speed) is not over;
+    # the peaks of motions within their limits are known to UNDER_RTOL where the report
+    # lists them, else only proven within the limits
+    peaks = certified_joint_peaks(timeline_of_plan(profile, curves), machine,
+                                  limits_v * (1 + _SLACK), limits_a * (1 + _SLACK),
+                                  under_rtol=UNDER_RTOL if per_motion else None)
     hold = None
     if per_motion:
         scale = np.ones(len(motions))

@@ -461,9 +461,50 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         within the limit where the upper bound is over it (NaN elsewhere), each per
         motion.
     """
-    pieces = timeline.pieces
+    from pkmcheck.frames import carrier_sign
+    from pkmcheck.mechanisms.parsed import mechanism_for
+
     n = timeline.motions
     lim = np.concatenate([np.asarray(limit_v, float), np.asarray(limit_a, float)])
+    attained, upper = np.zeros((n, 6)), np.zeros((n, 6))
+    windows = np.full((n, 12), np.nan)
+    k = np.arange(len(timeline.pieces))
+    kernel = mechanism_for(machine).kernel
+    if compiled_line_bounds is not None and kernel is not None and k.size:
+        assert machine.table_origin is not None
+        k = _fast_pass(timeline, kernel, carrier_sign(machine), machine.table_origin, lim,
+                       under_rtol, upper, attained)
+    if k.size:  # the rest, on the curves and motions it touches only
+        sub, um = _restrict(timeline, k)
+        att, up, win = _bisect(sub, machine, lim, rtol, under_rtol)
+        attained[um] = np.maximum(attained[um], att)
+        upper[um], windows[um] = up, win
+    return JointPeaks(attained, windows, upper)
+
+
+def _restrict(timeline: Timeline, k: IntArray) -> tuple[Timeline, IntArray]:
+    """The timeline of pieces ``k`` alone (in motion order), on the curves they run and
+    numbering the motions they belong to from 0; and those motions (``(M,)``, sorted)."""
+    from pkmcheck.planner.timeline import Pieces, Timeline
+
+    p = timeline.pieces
+    k = k[np.argsort(p.motion[k], kind="stable")]
+    um, lm = np.unique(p.motion[k], return_inverse=True)
+    uc, lc = np.unique(p.curve[k], return_inverse=True)
+    pieces = Pieces(curve=lc, motion=lm, d0=p.d0[k], d1=p.d1[k], t0=p.t0[k],
+                    duration=p.duration[k], v0=p.v0[k], a=p.a[k])
+    return Timeline(curves=timeline.curves.subset(uc), pieces=pieces, motions=um.size,
+                    duration=timeline.duration[um], total=timeline.total,
+                    model=timeline.model), um
+
+
+def _bisect(timeline: Timeline, machine: MachineDescription, lim: FloatArray, rtol: float,
+            under_rtol: float | None) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`certified_joint_peaks`' bisection over every piece of a timeline (its
+    pieces in motion order): attained values, upper bounds ``(M, 6)`` and windows
+    ``(M, 12)`` of its M motions."""
+    pieces = timeline.pieces
+    n = timeline.motions
     fr = _frame(timeline, machine)
     attained = np.zeros((n, 6))
     upper = np.zeros((n, 6))
@@ -471,14 +512,10 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     # within the limit (retired ones), and of those proven over it or evaluated over it
     first, last = np.full((n, 6), np.inf), np.full((n, 6), -np.inf)
     sure_first, sure_last = first.copy(), last.copy()
-    k = np.arange(len(pieces))
-    kernel = fr.mechanism.kernel
-    if compiled_line_bounds is not None and kernel is not None and k.size:
-        k = _fast_pass(timeline, kernel, fr, lim, under_rtol, upper, attained)
     # the intervals in motion order, kept so (parts replace their parent in place), so
     # that every per-motion gathering is one segmented reduction
-    k = k[np.argsort(pieces.motion[k], kind="stable")]
-    ta, tb = np.zeros(k.size), pieces.duration[k]
+    k = np.arange(len(pieces))
+    ta, tb = np.zeros(k.size), pieces.duration.copy()
     both = _values(fr, machine, pieces, np.concatenate([k, k]), np.concatenate([ta, tb]))
     va, vb = both[:k.size], both[k.size:]  # each interval's ends' values
     for depth in range(MAX_ROUNDS + 1):
@@ -532,12 +569,12 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     hot = upper > lim
     windows[:, 0::2] = np.where(hot, first, np.nan)
     windows[:, 1::2] = np.where(hot, last, np.nan)
-    return JointPeaks(attained, windows, upper)
+    return attained, upper, windows
 
 
-def _fast_pass(timeline: Timeline, kernel: KernelGeometry, fr: _Frame, lim: FloatArray,
-               under_rtol: float | None, upper: FloatArray, attained: FloatArray
-               ) -> IntArray:
+def _fast_pass(timeline: Timeline, kernel: KernelGeometry, sign: float,
+               origin: tuple[float, float], lim: FloatArray, under_rtol: float | None,
+               upper: FloatArray, attained: FloatArray) -> IntArray:
     """``_lines.c`` on every straight piece: one closed-form enclosure each, gathered per
     motion into ``upper`` and ``attained`` ``(N, 6)``. A motion all of whose pieces are
     straight and whose bounds are within every limit (and within ``under_rtol`` of its
@@ -546,7 +583,7 @@ def _fast_pass(timeline: Timeline, kernel: KernelGeometry, fr: _Frame, lim: Floa
     pieces, curves = timeline.pieces, timeline.curves
     curved = curves.is_arc[pieces.curve]
     straight = np.flatnonzero(~curved)
-    params = [float(kernel.serial), fr.sign, *fr.origin]
+    params = [float(kernel.serial), sign, *origin]
     if kernel.serial:
         params += [0.0] * 12
     else:
