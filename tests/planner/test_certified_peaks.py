@@ -153,3 +153,27 @@ def test_serial_machine_closed_forms() -> None:
     assert got.acceleration_over[0, 0] == pytest.approx([0.0, total], abs=1e-12)
     assert np.isnan(got.velocity_over[0, 1:]).all()
     assert math.isnan(got.acceleration_over[0, 2, 0])
+
+
+def test_a_peak_not_proven_within_its_limit_is_reported_with_its_bound() -> None:
+    """The upper bound decides: a joint whose attained peak is under its limit but whose
+    bound is over it is a warning naming both; ``max_feed`` comes from the bound."""
+    from pkmcheck.timed import timed_violations
+
+    checked = check_program("G21 G90 G1 X10 F600\nG1 X20\nM2\n", "isotropic")
+    motions = checked.program.motions
+    dyn = default_dynamics(checked.report.machine).model_copy(
+        update={"joint_max_velocity": (10.0, 10.0, 10.0)})
+    peaks = np.zeros((2, 6))
+    upper = np.zeros((2, 6))
+    peaks[1, 0], upper[1, 0] = 9.995, 10.005  # within PEAK_RTOL of the limit, either side
+    windows = np.full((2, 12), np.nan)
+    windows[1, :2] = (1.1, 1.9)
+    got = timed_violations(motions, JointPeaks(peaks, windows, upper), dyn,
+                           np.array([10.0, 10.0]))
+    assert len(got) == 1
+    v = got[0]
+    assert (v.kind, v.axis, v.line, v.worst, v.t_start_s, v.t_end_s) == (
+        "joint_velocity", "rho1", 2, 9.995, 1.1, 1.9)
+    assert "reaches 9.995 mm/s, up to 10" in v.message and "not proven within" in v.message
+    assert v.max_feed == pytest.approx(10.0 * 60.0 * 10.0 / 10.005)
