@@ -52,7 +52,7 @@ def test_the_fast_pass_is_certified_and_decides_as_numpy(
     # fail in CI, else skip, when setup.py could not build it (CI has a C compiler)
     require(joints.compiled_line_bounds is not None, "the compiled pkmcheck.planner._lines",
             "setup.py builds it when a C compiler and Python's headers are installed")
-    checked = check_program(_program(short_moves(len(machine)), len(machine)), machine)
+    checked = check_program(_program(short_moves(len(machine), 60), len(machine)), machine)
     motions, resolved = checked.program.motions, checked.report.machine
     timeline = _timeline(motions, resolved)
     # limits a little under the typical rates: many motions over, many proven under
