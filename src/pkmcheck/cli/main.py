@@ -1,5 +1,5 @@
 """The ``pkmcheck`` console script: ``zone``, ``compare``, ``motions``, ``validate``, ``fit``,
-``batch``, ``design``, ``linuxcnc``, ``filter``, ``serve``.
+``optimize``, ``batch``, ``design``, ``linuxcnc``, ``filter``, ``serve``.
 
 Every command turns library errors into ``FILE:LINE:COL: error: MESSAGE`` (``FILE: error:
 MESSAGE`` for an input file that cannot be read, ``pkmcheck: error: MESSAGE`` for errors
@@ -18,7 +18,17 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
-from pkmcheck.cli import batch, design, fit, linuxcnc, motions, serve, validate, zone
+from pkmcheck.cli import (
+    batch,
+    design,
+    fit,
+    linuxcnc,
+    motions,
+    optimize,
+    serve,
+    validate,
+    zone,
+)
 from pkmcheck.cli.common import EXIT_BAD_INPUT, EXIT_OK, join_vector_values
 from pkmcheck.errors import InputFileError, PkmcheckError, SourceError
 
@@ -61,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pkmcheck {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     # Each module registers its own sub-commands with a handler returning the exit status.
-    for module in (zone, motions, validate, fit, batch, design, linuxcnc, serve):
+    for module in (zone, motions, validate, fit, optimize, batch, design, linuxcnc, serve):
         module.add_commands(sub)
     return parser
 

@@ -1,0 +1,187 @@
+"""Feed optimisation: the same program, its F words lowered only where the joints cannot
+follow LinuxCNC's planner (``pkmcheck optimize``, ``POST /v1/optimize``; docs/optimize.md).
+
+:func:`optimize` checks the program (:func:`pkmcheck.pipeline.check`, timed), finds each
+motion's highest feed that holds (:mod:`.feeds`), turns them into few F words
+(:mod:`.lines`), writes them into the text (:mod:`.text`), and checks the result again:
+the same motions (feeds aside), every joint within its limits. A motion over a limit at
+any feed (a rapid, an acceleration ramp) is reported, and the program is not rewritten.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.kinematics.machine import Dynamics
+    from pkmcheck.optimize.feeds import FeedPlan, Timed
+    from pkmcheck.optimize.result import CannotHold, JointUse, OptimizeResult
+    from pkmcheck.request import CheckRequest
+
+__all__ = ["optimize"]
+
+#: Rounds of rewriting and checking again: a line run more than once (a loop, a
+#: subroutine) or an arc whose tangential share of the acceleration grows as it slows
+#: may need its feed lowered once more.
+ROUNDS = 4
+_AXES = ("rho1", "rho2", "rho3")
+#: Relative slack before a joint counts as over its limit (as :mod:`.feeds`).
+_SLACK = 1e-9
+
+
+def _same_path(a: Motions, b: Motions) -> bool:
+    """Whether two interpretations make the same motions, feeds aside."""
+    if len(a) != len(b):
+        return False
+    return bool(
+        np.array_equal(a.kind, b.kind) and np.array_equal(a.line, b.line)
+        and np.array_equal(a.start, b.start) and np.array_equal(a.end, b.end)
+        and np.array_equal(a.center, b.center, equal_nan=True)
+        and np.array_equal(a.direction, b.direction) and np.array_equal(a.turns, b.turns))
+
+
+def _worst(motions: Motions, timed: Timed, dynamics: Dynamics) -> JointUse | None:
+    from pkmcheck.optimize.feeds import use
+    from pkmcheck.optimize.result import JointUse
+
+    if not len(motions):
+        return None
+    uv, ua = use(timed, dynamics)
+    iv, ia = np.unravel_index(int(np.argmax(uv)), uv.shape), np.unravel_index(
+        int(np.argmax(ua)), ua.shape)
+    return JointUse(
+        velocity=float(uv[iv]), velocity_axis=_AXES[int(iv[1])],
+        velocity_line=int(motions.line[iv[0]]),
+        acceleration=float(ua[ia]), acceleration_axis=_AXES[int(ia[1])],
+        acceleration_line=int(motions.line[ia[0]]))
+
+
+def _cannot_hold(motions: Motions, plan: FeedPlan, dynamics: Dynamics, lines: list[str]
+                 ) -> list[CannotHold]:
+    """One entry per stuck motion and joint over its limit."""
+    from pkmcheck.gcode.lexer import lex_line, read_text
+    from pkmcheck.optimize.feeds import use
+    from pkmcheck.optimize.result import CannotHold
+
+    out: list[CannotHold] = []
+    uv_b, ua_b = use(plan.before, dynamics)
+    ua_c = use(plan.crawl, dynamics)[1]
+    uv_a, ua_a = use(plan.after, dynamics)
+    lim_v, lim_a = dynamics.joint_max_velocity, dynamics.joint_max_acceleration
+    for m in np.flatnonzero(plan.stuck).tolist():  # the few motions no feed fixes
+        line = int(motions.line[m])
+        code = read_text(lines[line - 1])[0] if line <= len(lines) else ""
+        block = lex_line(code, line, [])
+        column = block.words[0].column if block is not None and block.words else 1
+        if not plan.feedable[m]:
+            why = ("at the rapid's speed: a rapid (G0) runs at the axes' limits "
+                   "([AXIS_*]MAX_VELOCITY, MAX_ACCELERATION), which no F word changes")
+            rows = [("joint_velocity", j, float(plan.before.velocity[m, j]), lim_v[j])
+                    for j in range(3) if uv_b[m, j] > 1 + _SLACK]
+            rows += [("joint_acceleration", j, float(plan.before.acceleration[m, j]),
+                      lim_a[j]) for j in range(3) if ua_b[m, j] > 1 + _SLACK]
+        else:
+            why = ("on the ramps alone, crawling: the planner accelerates at the axes' "
+                   "limit ([AXIS_*]MAX_ACCELERATION) whatever the feed, and any feed "
+                   "adds its v² terms")
+            rows = [("joint_acceleration", j, float(plan.crawl.acceleration[m, j]),
+                     lim_a[j]) for j in range(3)
+                    if ua_c[m, j] > 1 + _SLACK or ua_a[m, j] > 1 + _SLACK]
+            rows += [("joint_velocity", j, float(plan.after.velocity[m, j]), lim_v[j])
+                     for j in range(3) if uv_a[m, j] > 1 + _SLACK]
+        for kind, j, worst, limit in rows:
+            what, unit = (("velocity", "mm/s") if kind == "joint_velocity"
+                          else ("acceleration", "mm/s²"))
+            out.append(CannotHold(
+                line=line, column=column, kind=kind, axis=_AXES[j],
+                worst=worst, limit=float(limit),
+                reason="ramp" if plan.feedable[m] else "rapid",
+                message=f"{_AXES[j]} {what} {worst:.4g} {unit} {why}; its limit "
+                f"{limit:.4g} {unit} holds at no feed"))
+    return out
+
+
+def optimize(request: CheckRequest) -> OptimizeResult:
+    """The request's program with its feeds lowered so that every joint holds.
+
+    Parameters
+    ----------
+    request
+        The program, machine and controller (its ``ini``, else the machine's
+        ``dynamics``, else the defaults of :func:`pkmcheck.dynamics.default_dynamics`).
+
+    Raises
+    ------
+    PkmcheckError
+        For unusable input (the program, with its positioned errors; the INI; the
+        machine), or a line to change whose feed comes from parameters or expressions.
+    """
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.dynamics import dynamics_of
+    from pkmcheck.errors import Diagnostic, GcodeError
+    from pkmcheck.gcode.lexer import decode_source
+    from pkmcheck.optimize.feeds import _timed, over, plan_feeds, slow_down
+    from pkmcheck.optimize.lines import feed_words
+    from pkmcheck.optimize.result import FeedChange, OptimizeResult
+    from pkmcheck.optimize.text import f_lines, rewrite, source_lines
+    from pkmcheck.pipeline import check
+    from pkmcheck.timing import effective_feeds
+
+    request = request._replace(partial=False, report_trajectory=False, trajectory=False,
+                               export=None, picture=None, chunk=None)
+    checked = check(request)
+    report, motions = checked.report, checked.program.motions
+    machine = report.machine
+    dynamics = report.timing.dynamics if report.timing is not None else dynamics_of(machine)
+    source = decode_source(request.program)
+    lines, _ = source_lines(source)
+    plan = plan_feeds(motions, machine, dynamics)
+    worst_before = _worst(motions, plan.before, dynamics)
+    stuck = _cannot_hold(motions, plan, dynamics, lines)
+    if stuck:
+        return OptimizeResult(
+            holds=False, cycle_time_before_s=plan.before.total, cycle_time_after_s=None,
+            lines_changed=0, changes=[], worst_before=worst_before, worst_after=None,
+            cannot_hold=stuck, program=None)
+    has_f = f_lines(source, len(lines))
+    length = curves_from_motions(motions).length
+    mm_per_unit = 25.4 if checked.program.units == "inch" else 1.0
+    for _ in range(ROUNDS):
+        words = feed_words(motions, plan, has_f, mm_per_unit)
+        text = rewrite(source, words, request.name)
+        again = check(request._replace(program=text))
+        moved = again.program.motions
+        if not _same_path(motions, moved):
+            raise GcodeError([Diagnostic(1, 1, "the program with its new feeds makes other "
+                                         "motions than the program: it is not rewritten",
+                                         request.name)])
+        feeds = effective_feeds(moved, machine.rapid_rate, length)
+        after = _timed(moved, machine, dynamics, feeds)
+        faster = plan.feedable & (feeds > plan.programmed * (1 + 1e-9))
+        bad = over(after, dynamics) & plan.feedable
+        if not bad.any() and not faster.any():
+            break
+        # lower those motions' allowed feeds (and a line run at a higher feed than
+        # meant gets its own F word) and write again
+        factor = np.where(bad, slow_down(after, plan.crawl, dynamics), 1.0)
+        allowed = np.minimum(plan.allowed, np.minimum(feeds, after.speed * 60.0) * factor)
+        allowed = np.where(faster, np.minimum(allowed, plan.programmed), allowed)
+        has_f = has_f.copy()
+        has_f[motions.line[faster | bad]] = True
+        plan = replace(plan, allowed=allowed, lossless=np.minimum(plan.lossless, allowed))
+    else:
+        raise GcodeError([Diagnostic(int(motions.line[np.flatnonzero(bad | faster)[0]]), 1,
+                                     "no F word on this line keeps every run of it within "
+                                     "the joints' limits", request.name)])
+    new_lines, _ = source_lines(text)
+    changes = [FeedChange(line=n, before=lines[n - 1].rstrip("\r"),
+                          after=new_lines[n - 1].rstrip("\r"))
+               for n in words.line.tolist() if lines[n - 1] != new_lines[n - 1]]
+    return OptimizeResult(
+        holds=True, cycle_time_before_s=plan.before.total, cycle_time_after_s=after.total,
+        lines_changed=len(changes), changes=changes, worst_before=worst_before,
+        worst_after=_worst(moved, after, dynamics), cannot_hold=[], program=text)

@@ -1,0 +1,105 @@
+"""The program's text with new F values: every other byte kept (docs/optimize.md).
+
+Lines are numbered as the interpreter numbers them (:func:`pkmcheck.gcode.lexer.split_lines`'s
+rule: split at LF, or at CR in a file without LF). On a line that has an F word, only
+its number is replaced (``F1200`` → ``F850``, the letter's case kept); on a line that has
+none, `` F<value>`` goes right after its last word, before any comment and the line's
+end. Values are plain decimals (no exponent, no expression), which LinuxCNC and the
+grbl family read alike.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pkmcheck.arrays import BoolArray
+from pkmcheck.errors import Diagnostic, GcodeError
+
+if TYPE_CHECKING:
+    from pkmcheck.gcode.lexer import Block
+    from pkmcheck.optimize.lines import FeedWords
+
+__all__ = ["f_lines", "format_feed", "rewrite", "source_lines"]
+
+
+def source_lines(text: str) -> tuple[list[str], str]:
+    """The lines of ``text`` as the interpreter numbers them, and the separator to join
+    them back with (each keeps any CR it had, and the last an empty string after a final
+    line end, so that joining gives ``text`` back)."""
+    sep = "\n" if "\n" in text or "\r" not in text else "\r"
+    return text.split(sep), sep
+
+
+def f_lines(text: str, n_lines: int) -> BoolArray:
+    """``(n_lines + 1,)``: whether each line (1-based) holds an ``F`` or ``f`` outside
+    comments. Whole-buffer: the lines with the letter anywhere are found at once, and
+    only those are read by the lexer."""
+    from pkmcheck.gcode.lexer import lex_line, read_text
+
+    out = np.zeros(n_lines + 1, dtype=bool)
+    lines, sep = source_lines(text)
+    raw = np.frombuffer(text.encode("utf-16-le", errors="surrogatepass"), dtype=np.uint16)
+    starts = np.concatenate([[0], np.flatnonzero(raw == ord(sep)) + 1])
+    letters = np.flatnonzero((raw == ord("F")) | (raw == ord("f")))
+    candidates = np.unique(np.searchsorted(starts, letters, side="right"))
+    for number in candidates[candidates <= n_lines].tolist():  # the few lines with an f
+        block = lex_line(read_text(lines[number - 1])[0], number, [])
+        out[number] = block is not None and any(w.letter == "f" for w in block.words)
+    return out
+
+
+def format_feed(value: float) -> str:
+    """A feed as a plain decimal: ten significant digits at most, no exponent, no
+    trailing zeros (``1060.0000000000002`` → ``1060``, ``0.0005`` → ``0.0005``)."""
+    return np.format_float_positional(float(f"{value:.10g}"), trim="-")
+
+
+def _edit(text: str, block: Block, value: str) -> str:
+    """One line with its F number replaced, or `` F<value>`` after its last word."""
+    from pkmcheck.gcode.lexer import _number
+
+    words = [w for w in block.words if w.letter == "f"]
+    if words:
+        start = words[0].column  # the number starts after the letter
+        end = _number(text, start)[1]
+        # the number's own blanks stay out of it: keep what trails it
+        while end > start and text[end - 1] in " \t":
+            end -= 1
+        return text[:start] + value + text[end:]
+    last = block.words[-1]
+    end = _number(text, last.column)[1]
+    while end > last.column and text[end - 1] in " \t":
+        end -= 1
+    return text[:end] + " F" + value + text[end:]
+
+
+def rewrite(source: str, words: FeedWords, name: str) -> str:
+    """``source`` with the F values of ``words`` written on their lines.
+
+    Raises
+    ------
+    GcodeError
+        At a line to change that computes with parameters or expressions (its feed may
+        come from them; only plain lines are rewritten).
+    """
+    from pkmcheck.gcode.lexer import lex_line, read_text
+
+    lines, sep = source_lines(source)
+    problems: list[Diagnostic] = []
+    for number, value in zip(words.line.tolist(), words.value.tolist(), strict=True):
+        text = lines[number - 1]
+        code, _ = read_text(text)
+        block = lex_line(code, number, [])
+        if block is None or block.language or not block.words:
+            column = len(code) - len(code.lstrip()) + 1
+            problems.append(Diagnostic(
+                number, column, "this line's feed must change, but it computes with "
+                "parameters or expressions: only plain lines are rewritten (give it a "
+                f"plain F{format_feed(value)})", name))
+            continue
+        lines[number - 1] = _edit(code, block, format_feed(value)) + text[len(code):]
+    if problems:
+        raise GcodeError(problems)
+    return sep.join(lines)
