@@ -62,8 +62,10 @@ def _edit(text: str, block: Block, value: str) -> str:
 
     words = [w for w in block.words if w.letter == "f"]
     if words:
-        start = words[0].column  # the number starts after the letter
+        start = words[0].column  # the number starts after the letter and any blanks
         end = _number(text, start)[1]
+        while start < end and text[start] in " \t":
+            start += 1
         # the number's own blanks stay out of it: keep what trails it
         while end > start and text[end - 1] in " \t":
             end -= 1
