@@ -66,6 +66,7 @@ __all__ = [
     "init_inline",
     "init_worker",
     "inverse_job",
+    "optimize_job",
     "plot_job",
     "trajectory_job",
     "validate_job",
@@ -486,6 +487,27 @@ def fit_job(ctx: JobContext, raw: RawProgramInput) -> Answer:
 
         image = render_figure(placement_figure(placement), fmt.name)
         return _answer(ctx, image, fmt.media_type, headers)
+    return _answer(ctx, result.to_json().encode(), "application/json", headers)
+
+
+def optimize_job(ctx: JobContext, raw: RawProgramInput) -> Answer:
+    """``POST /v1/optimize``: the program with its feeds lowered where the joints cannot
+    follow the planner (``pkmcheck optimize``), as JSON; ``holds`` false, with
+    ``cannot_hold``, when a motion is over a joint's limit at any feed."""
+    from pkmcheck.optimize import optimize
+
+    program, values = _values(raw, "check")
+    machine = _machine(ctx, values["machine"])
+    if values["trajectory"]:
+        raise OptionError("trajectory", "/v1/optimize answers the optimised program: ask "
+                          "/v1/trajectory for its trajectory")
+    if values["format"] not in (None, "json"):
+        raise OptionError("format", f"expected json (or no format), got {values['format']!r}")
+    # every motion at once (timed), within the worker's budget of motions
+    request = _check_request(ctx, program, values, machine)._replace(
+        budgets=_budgets(ctx, program), chunk=None)
+    result = optimize(request)
+    headers = {"X-Pkmcheck-Holds": "true" if result.holds else "false"}
     return _answer(ctx, result.to_json().encode(), "application/json", headers)
 
 

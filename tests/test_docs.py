@@ -146,7 +146,7 @@ def documented_options(command: str) -> set[str]:
     return {option for cell in cells for option in re.findall(r"`(--[a-z-]+)", cell)}
 
 
-@pytest.mark.parametrize("command", ["validate", "fit"])
+@pytest.mark.parametrize("command", ["validate", "fit", "optimize"])
 def test_option_tables_list_every_option(command: str) -> None:
     help_text = subprocess.run(
         [sys.executable, "-m", "pkmcheck.cli", command, "--help"],

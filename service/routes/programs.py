@@ -1,5 +1,6 @@
-"""``/v1/validate``, ``/v1/trajectory``, ``/v1/plot`` and ``/v1/fit``: a G-code program in;
-a report, a trajectory, a picture or a placement out."""
+"""``/v1/validate``, ``/v1/trajectory``, ``/v1/plot``, ``/v1/fit`` and ``/v1/optimize``: a
+G-code program in; a report, a trajectory, a picture, a placement or the program with
+its feeds lowered out."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from starlette.responses import Response
 
 from pkmcheck.fit import FitResult
 from pkmcheck.formats import openapi_content
+from pkmcheck.optimize.result import OptimizeResult
 from pkmcheck.report import Report
 
 from .. import jobs
@@ -124,3 +126,30 @@ async def fit(raw: ProgramInputDep, run: RunnerDep) -> Response:
     valid with the largest margin of ρ1, ρ2 to their limits; with ``rotate`` also the
     rotation about Z. 200 whether or not it fits."""
     return run.response(await run(jobs.fit_job, raw))
+
+
+@router.post(
+    "/optimize",
+    summary="The program with its feeds lowered where the joints cannot follow",
+    response_class=Response,
+    responses={
+        200: {
+            "model": OptimizeResult,
+            "description": (
+                "`holds` true: `program` is the program with F words lowered (only where "
+                "a joint is over its limit under LinuxCNC's planner, on few lines, every "
+                "other byte kept), with the cycle time before and after, the lines "
+                "changed and the worst joint use after; `holds` false: `cannot_hold` "
+                "lists the motions over a limit at any feed (a rapid, a ramp), and no "
+                "program is given"
+            ),
+        },
+        **_ERRORS,
+    },
+    openapi_extra=_BODY,
+)
+async def optimize(raw: ProgramInputDep, run: RunnerDep) -> Response:
+    """Lower the program's F words so that every joint stays within its ``[JOINT_n]``
+    velocity and acceleration limits (the ``ini`` field's, else the machine's
+    ``dynamics``, else its defaults). 200 whether or not it can be made to hold."""
+    return run.response(await run(jobs.optimize_job, raw))

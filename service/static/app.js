@@ -163,12 +163,14 @@ function requestBody() {
   };
   const tol = $("tolerance").value;
   if (tol !== "") body.tolerance = Number(tol);
+  if ($("ini").value.trim()) body.ini = $("ini").value;
   return body;
 }
 
 function setBusy(busy, text) {
   $("validate").disabled = busy;
   $("fit").disabled = busy;
+  $("optimize").disabled = busy;
   $("progress").className = busy ? "busy" : "";
   $("progress").textContent = text || "";
 }
@@ -585,6 +587,7 @@ function resetResults() {
   $("errors").hidden = true;
   $("result").hidden = true;
   $("placement").hidden = true;
+  $("optimized").hidden = true;
   $("source-view").hidden = true;
 }
 
@@ -636,9 +639,9 @@ function showPlacement(fit) {
   }
 }
 
-// Ask for the JSON answer, then for the picture: each upload with its progress. The
-// verdict is shown as soon as it is in; the picture follows.
-async function run(url, fields, label, onAnswer) {
+// Ask for the JSON answer, then (unless `picture` is false) for the picture: each upload
+// with its progress. The verdict is shown as soon as it is in; the picture follows.
+async function run(url, fields, label, onAnswer, { picture: drawn = true } = {}) {
   const file = chosenFile;
   let prog = progressFor(label);
   setBusy(true, file ? `${label}: uploading ${file.name}…` : `${label}…`);
@@ -652,6 +655,10 @@ async function run(url, fields, label, onAnswer) {
       return;
     }
     lastRequest = { fields: onAnswer(JSON.parse(answer.text)), file: file };
+    if (!drawn) {
+      setBusy(false, `Done in ${seconds.toFixed(1)} s`);
+      return;
+    }
     prog = progressFor("Drawing the picture");
     setBusy(true, "Drawing the picture…");
     const pic = await post(url === "/v1/fit" ? url : "/v1/plot", { ...fields, format: "svg" }, file, "image/svg+xml", prog);
@@ -684,12 +691,70 @@ $("fit").addEventListener("click", async () => {
   body.nearest = $("nearest").checked;
   if (body.nearest) body.margin = Number($("margin").value || "1");
   delete body.tolerance;
+  delete body.ini;  // the placement search does not time the program
   await run("/v1/fit", body, "Searching", (fit) => {
     showPlacement(fit);
     showReport(fit.report);
     const { rotate, nearest, margin, ...rest } = body;
     return { ...rest, offset: fit.offset || body.offset };
   });
+});
+
+function percent(x) { return (100 * x).toFixed(1) + " %"; }
+
+// The answer of /v1/optimize: the cycle times, the joints' worst use, the lines changed
+// and the program to download; or the motions no feed holds.
+function showOptimized(result, name) {
+  $("optimized").hidden = false;
+  const v = $("optimized-verdict");
+  v.className = result.holds ? "ok" : "bad";
+  v.textContent = !result.holds ? "Cannot be made to run within the joints' limits"
+    : result.lines_changed ? `Runs within the joints' limits with ${result.lines_changed} line(s) changed`
+    : "Runs within the joints' limits as it is";
+  const figs = [["cycle time before", result.cycle_time_before_s.toFixed(3) + " s"]];
+  if (result.holds) figs.push(["cycle time after", result.cycle_time_after_s.toFixed(3) + " s"]);
+  const w = result.holds ? result.worst_after : result.worst_before;
+  if (w) {
+    figs.push([`worst joint velocity ${result.holds ? "after" : "before"}`, `${percent(w.velocity)} of its limit (${w.velocity_axis}, line ${w.velocity_line})`]);
+    figs.push([`worst joint acceleration ${result.holds ? "after" : "before"}`, `${percent(w.acceleration)} of its limit (${w.acceleration_axis}, line ${w.acceleration_line})`]);
+  }
+  const dl = $("optimized-figures");
+  dl.innerHTML = "";
+  for (const [k, val] of figs) {
+    const dt = document.createElement("dt"), dd = document.createElement("dd");
+    dt.textContent = k;
+    dd.textContent = val;
+    dl.append(dt, dd);
+  }
+  const list = $("optimized-lines");
+  list.innerHTML = "";
+  const rows = result.holds
+    ? result.changes.map((c) => [c.line, `${c.before}  →  ${c.after}`])
+    : result.cannot_hold.map((c) => [c.line, `column ${c.column}: ${c.message}`]);
+  for (const [line, text] of rows) {
+    const li = document.createElement("li");
+    const where = document.createElement("strong");
+    where.textContent = `line ${line}: `;
+    li.append(where, document.createTextNode(text));
+    list.append(li);
+  }
+  const a = $("download-optimized");
+  a.hidden = !result.holds;
+  if (result.holds) {
+    a.href = track(URL.createObjectURL(new Blob([result.program], { type: "text/plain" })));
+    a.download = name.replace(/(\.[^.]*)?$/, "-optimized$1");
+  }
+}
+
+$("optimize").addEventListener("click", async () => {
+  let body;
+  try { body = startRequest(); } catch (e) { setBusy(false, e.message); return; }
+  delete body.tolerance;
+  const name = chosenFile ? chosenFile.name : "program.ngc";
+  await run("/v1/optimize", body, "Optimising", (result) => {
+    showOptimized(result, name);
+    return body;
+  }, { picture: false });
 });
 
 $("request").addEventListener("submit", async (event) => {

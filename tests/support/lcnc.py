@@ -36,7 +36,8 @@ import numpy.typing as npt
 
 from tests.support.references import require
 
-__all__ = ["Run", "available", "install_kinematics", "require_linuxcnc", "run_program"]
+__all__ = ["Run", "available", "install_kinematics", "require_linuxcnc", "run_program",
+           "set_ini"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -231,3 +232,18 @@ def run_program(config: Path, program: Path, work: Path, *, speed: int = 10,
     vals = data[:, 1:-1] / SCALE
     return Run(result, data[:, 0].astype(np.int64), vals[:, 0:3], vals[:, 3:6], vals[:, 6:9],
                output, data[:, -1].astype(np.int64))
+
+
+def set_ini(config: Path, values: dict[str, dict[str, float]]) -> None:
+    """Set keys of the configuration's ``pkmcheck.ini`` in place: ``{"[JOINT_0]":
+    {"MAX_VELOCITY": 100.0}}`` replaces that section's ``MAX_VELOCITY = ...`` line."""
+    ini = config / "pkmcheck.ini"
+    section, out = "", []
+    for line in ini.read_text().splitlines():
+        if line.startswith("["):
+            section = line
+        key = line.split(" = ", 1)[0]
+        if " = " in line and key in values.get(section, {}):
+            line = f"{key} = {values[section][key]}"
+        out.append(line)
+    ini.write_text("\n".join(out) + "\n")

@@ -1,0 +1,98 @@
+"""``pkmcheck optimize``'s output in LinuxCNC's real controller and interpreter.
+
+The isotropic machine's ``--sim`` configuration, its joints held to 100 mm/s and
+1000 mm/s² and its X and Y axes to 400 mm/s² (ramps a joint follows: every violation is
+one a feed fixes), runs a program of sharp corners, two small arcs and fast diagonals
+in exact stop: at its feeds the planner model has its joints at up to 1.7× their
+velocity limit. The optimised program is run in LinuxCNC (tests/support/lcnc.py): its
+joint commands, sampled every servo period and differentiated as test_timed.py does,
+stay within the limits; LinuxCNC's own interpreter (rs274) makes the same motions of it
+as of the original, every feed at or below the original's and equal to pkmcheck's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pkmcheck.cli.main import main
+from pkmcheck.kinematics import preset
+from pkmcheck.optimize import optimize
+from pkmcheck.pipeline import check_program
+from pkmcheck.request import CheckRequest
+from tests.support.lcnc import install_kinematics, require_linuxcnc, run_program, set_ini
+from tests.support.rs274 import FEED_RTOL, require_rs274, run_rs274
+
+pytestmark = pytest.mark.slow
+
+JOINT_VELOCITY = 100.0
+JOINT_ACCELERATION = 1000.0
+AXIS_ACCELERATION = 400.0
+PERIOD = 1e-3
+
+PROGRAM = """\
+G21 G90 G17 G94 G61.1 (corners, arcs, diagonals)
+G1 X0 Y0 F3000
+G1 X120 F9000
+G1 Y120
+G1 X-120 Y100
+G2 X-110 Y90 I0 J-10 F6000
+G3 X-100 Y80 I0 J-10 F5400
+G1 X100 Y-100 F12000
+G1 X150 Y-120
+G1 X0 Y0
+M2
+"""
+
+
+def _config(base: Path) -> Path:
+    cfg = base / "isotropic"
+    assert main(["linuxcnc", "--machine", "isotropic", "--out", str(cfg), "--sim"]) == 0
+    install_kinematics(cfg)
+    joint = {"MAX_VELOCITY": JOINT_VELOCITY, "MAX_ACCELERATION": JOINT_ACCELERATION}
+    axis = {"MAX_ACCELERATION": AXIS_ACCELERATION}
+    set_ini(cfg, {"[JOINT_0]": joint, "[JOINT_1]": joint, "[AXIS_X]": axis, "[AXIS_Y]": axis})
+    return cfg
+
+
+def test_the_optimised_program_holds_in_linuxcnc(tmp_path: Path) -> None:
+    require_linuxcnc()
+    require_rs274()
+    cfg = _config(tmp_path)
+    ini = (cfg / "pkmcheck.ini").read_text()
+    before = check_program(PROGRAM, "isotropic", ini=ini).report.timing
+    assert before is not None and len(before.violations) >= 3
+    result = optimize(CheckRequest(program=PROGRAM, ini=ini))
+    assert result.holds and result.program is not None
+    assert result.worst_before is not None and result.worst_before.velocity > 1.5
+    text = result.program
+    # the same program but for its F words: four lines changed (measured)
+    assert 1 <= result.lines_changed <= 6
+    program = tmp_path / "optimised.ngc"
+    program.write_text(text)
+    run = run_program(cfg, program, tmp_path / "run")
+    assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
+    assert run.result["overruns"] == 0 and (np.diff(run.tags) == 1).all()
+    vel = np.abs(np.diff(run.coarse, axis=0) / PERIOD).max(axis=0)
+    acc = np.abs(np.diff(run.coarse, n=2, axis=0) / PERIOD**2).max(axis=0)
+    print(f"LinuxCNC's joint peaks: velocity {vel[:2]}, acceleration {acc[:2]}")
+    assert (vel[:2] <= JOINT_VELOCITY).all()
+    assert (acc[:2] <= JOINT_ACCELERATION).all()
+    # the cycle LinuxCNC ran is the model's (1 % + 10 ms, as test_timed.py holds it)
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    assert result.cycle_time_after_s == pytest.approx(cycle, rel=0.01, abs=0.010)
+    # LinuxCNC's interpreter: the same motions, feeds at or below the original's
+    machine = preset("isotropic")
+    a = run_rs274(PROGRAM.encode(), machine).arrays()
+    b = run_rs274(text.encode(), machine).arrays()
+    assert a["kind"].size == b["kind"].size == 9
+    for key in ("kind", "line", "direction", "turns", "plane"):
+        np.testing.assert_array_equal(a[key], b[key])
+    np.testing.assert_array_equal(a["end"], b["end"])
+    np.testing.assert_array_equal(a["center"], b["center"])
+    assert (b["feed"] <= a["feed"] * (1 + FEED_RTOL)).all() and (b["feed"] < a["feed"]).any()
+    mine = check_program(text, "isotropic", ini=ini).program.motions.feed
+    np.testing.assert_allclose(b["feed"], mine, rtol=FEED_RTOL)
