@@ -32,19 +32,9 @@ JOINT_ACCELERATION = 1000.0
 AXIS_ACCELERATION = 400.0
 PERIOD = 1e-3
 
-PROGRAM = """\
-G21 G90 G17 G94 G61.1 (corners, arcs, diagonals)
-G1 X0 Y0 F3000
-G1 X120 F9000
-G1 Y120
-G1 X-120 Y100
-G2 X-110 Y90 I0 J-10 F6000
-G3 X-100 Y80 I0 J-10 F5400
-G1 X100 Y-100 F12000
-G1 X150 Y-120
-G1 X0 Y0
-M2
-"""
+ROOT = Path(__file__).resolve().parents[2]
+#: sharp corners, two small arcs and fast diagonals in exact stop
+PROGRAM = (ROOT / "samples" / "fast-corners.ngc").read_text()
 
 
 def _config(base: Path) -> Path:

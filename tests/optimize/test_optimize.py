@@ -203,7 +203,20 @@ def test_the_optimised_program_holds_and_is_never_faster(
     m = b.program.motions
     np.testing.assert_array_equal(m.end, a.end)
     assert (m.feed <= a.feed).all()
-    assert result.worst_after is not None and result.worst_after.velocity <= 1.0
+    # at most at the limit (a move at exactly 100 mm/s along a joint counts as held)
+    assert result.worst_after is not None and result.worst_after.velocity <= 1 + 1e-9
     # only F words changed: every other character of the lines kept
     for c in result.changes:
         assert c.before.split(" F")[0] == c.after.split(" F")[0]
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    # G93: 50 mm in 1/200 min is 10000 mm/min; 0.98 · 6000 mm/min over 50 mm is 117.6/min,
+    # four digits down (an inverse-time F is the line's own, no ladder)
+    ("G21 G93 G1 X50 F200\nG94\nM2\n", "G21 G93 G1 X50 F117.6\nG94\nM2\n"),
+    # inches: 400 in/min is 169 mm/s; 0.98 · 6000 mm/min is 231.5 in/min, the rung 230
+    ("G20\nG1 X1 F400\nM2\n", "G20\nG1 X1 F230\nM2\n"),
+])
+def test_inverse_time_and_inches(text: str, expected: str) -> None:
+    result = optimize(CheckRequest(program=text, machine="ppp", ini=ini()))
+    assert result.holds and result.program == expected

@@ -29,6 +29,7 @@ from pkmcheck.cli.common import (
     Subparsers,
     add_input_options,
     add_subroutines_option,
+    keep_freed_memory,
     read_input,
     read_tool_table,
     write_output,
@@ -74,6 +75,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
     from pkmcheck.optimize import optimize
     from pkmcheck.request import CheckRequest, read_args
 
+    keep_freed_memory()  # arrays of megabytes, allocated and freed: as validate
     values = read_args(args, "check")
     machine = values["machine"]
     if machine not in PRESET_NAMES:

@@ -1,10 +1,11 @@
 """Feed optimisation: the same program, its F words lowered only where the joints cannot
 follow LinuxCNC's planner (``pkmcheck optimize``, ``POST /v1/optimize``; docs/optimize.md).
 
-:func:`optimize` checks the program (:func:`pkmcheck.pipeline.check`, timed), finds each
-motion's highest feed that holds (:mod:`.feeds`), turns them into few F words
+:func:`optimize` interprets the program (its errors positioned, as every command's),
+finds each motion's highest feed that holds (:mod:`.feeds`), turns them into few F words
 (:mod:`.lines`), writes them into the text (:mod:`.text`), and checks the result again:
-the same motions (feeds aside), every joint within its limits. A motion over a limit at
+the same motions (feeds aside), every joint within its limits (the tests also hold it to
+the report's timed validation, and to LinuxCNC's controller). A motion over a limit at
 any feed (a rapid, an acceleration ramp) is reported, and the program is not rewritten.
 """
 
@@ -16,8 +17,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.motions import Motions
-    from pkmcheck.kinematics.machine import Dynamics
+    from pkmcheck.gcode.motions import InterpretedProgram, Motions
+    from pkmcheck.kinematics.machine import Dynamics, MachineDescription
     from pkmcheck.optimize.feeds import FeedPlan, Timed
     from pkmcheck.optimize.result import CannotHold, JointUse, OptimizeResult
     from pkmcheck.request import CheckRequest
@@ -70,7 +71,7 @@ def _cannot_hold(motions: Motions, plan: FeedPlan, dynamics: Dynamics, lines: li
     out: list[CannotHold] = []
     uv_b, ua_b = use(plan.before, dynamics)
     ua_c = use(plan.crawl, dynamics)[1]
-    uv_a, ua_a = use(plan.after, dynamics)
+    ua_a = use(plan.after, dynamics)[1]
     lim_v, lim_a = dynamics.joint_max_velocity, dynamics.joint_max_acceleration
     for m in np.flatnonzero(plan.stuck).tolist():  # the few motions no feed fixes
         line = int(motions.line[m])
@@ -88,11 +89,11 @@ def _cannot_hold(motions: Motions, plan: FeedPlan, dynamics: Dynamics, lines: li
             why = ("on the ramps alone, crawling: the planner accelerates at the axes' "
                    "limit ([AXIS_*]MAX_ACCELERATION) whatever the feed, and any feed "
                    "adds its v² terms")
-            rows = [("joint_acceleration", j, float(plan.crawl.acceleration[m, j]),
-                     lim_a[j]) for j in range(3)
-                    if ua_c[m, j] > 1 + _SLACK or ua_a[m, j] > 1 + _SLACK]
-            rows += [("joint_velocity", j, float(plan.after.velocity[m, j]), lim_v[j])
-                     for j in range(3) if uv_a[m, j] > 1 + _SLACK]
+            # the joints over their acceleration crawling, or brought no lower
+            over = (ua_c[m] > 1 + _SLACK) | (ua_a[m] > 1 + _SLACK)
+            joints = np.flatnonzero(over) if over.any() else [int(np.argmax(ua_c[m]))]
+            rows = [("joint_acceleration", int(j), float(plan.crawl.acceleration[m, j]),
+                     lim_a[j]) for j in joints]
         for kind, j, worst, limit in rows:
             what, unit = (("velocity", "mm/s") if kind == "joint_velocity"
                           else ("acceleration", "mm/s²"))
@@ -103,6 +104,32 @@ def _cannot_hold(motions: Motions, plan: FeedPlan, dynamics: Dynamics, lines: li
                 message=f"{_AXES[j]} {what} {worst:.4g} {unit} {why}; its limit "
                 f"{limit:.4g} {unit} holds at no feed"))
     return out
+
+
+def _interpreted(request: CheckRequest
+                 ) -> tuple[InterpretedProgram, MachineDescription, Dynamics]:
+    """The request's program interpreted (every error raised, positioned), its resolved
+    machine, and the dynamics that time it (the INI's, else the machine's)."""
+    from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
+    from pkmcheck.dynamics import dynamics_from_ini, dynamics_of
+    from pkmcheck.gcode.program import interpret
+    from pkmcheck.kinematics.machine import load_machine
+    from pkmcheck.request import machine_for_request
+    from pkmcheck.zone import resolve_machine
+
+    r, b = request, request.budgets
+    machine = load_machine(r.machine) if isinstance(r.machine, str) else r.machine
+    described = machine_for_request(machine, offset=r.offset,
+                                    initial_position=r.initial_position)
+    program = interpret(
+        r.program, described, r.tools, name=r.name, subroutine_dirs=r.subroutine_dirs,
+        subroutine_sources=r.subroutine_sources, bound_settings=b.settings,
+        max_motions=b.max_motions or DEFAULT_MAX_MOTIONS,
+        max_lines=b.max_lines or DEFAULT_MAX_LINES)
+    resolved = resolve_machine(described)
+    dynamics = (dynamics_from_ini(r.ini, resolved, name=r.ini_name).dynamics
+                if r.ini is not None else dynamics_of(resolved))
+    return program, resolved, dynamics
 
 
 def optimize(request: CheckRequest) -> OptimizeResult:
@@ -121,22 +148,23 @@ def optimize(request: CheckRequest) -> OptimizeResult:
         machine), or a line to change whose feed comes from parameters or expressions.
     """
     from pkmcheck.curves import curves_from_motions
-    from pkmcheck.dynamics import dynamics_of
     from pkmcheck.errors import Diagnostic, GcodeError
     from pkmcheck.gcode.lexer import decode_source
-    from pkmcheck.optimize.feeds import _timed, over, plan_feeds, slow_down
+    from pkmcheck.optimize.feeds import (
+        _timed,
+        over,
+        plan_feeds,
+        slow_down,
+        subset,
+        with_rows,
+    )
     from pkmcheck.optimize.lines import feed_words
     from pkmcheck.optimize.result import FeedChange, OptimizeResult
     from pkmcheck.optimize.text import f_lines, rewrite, source_lines
-    from pkmcheck.pipeline import check
     from pkmcheck.timing import effective_feeds
 
-    request = request._replace(partial=False, report_trajectory=False, trajectory=False,
-                               export=None, picture=None, chunk=None)
-    checked = check(request)
-    report, motions = checked.report, checked.program.motions
-    machine = report.machine
-    dynamics = report.timing.dynamics if report.timing is not None else dynamics_of(machine)
+    program, machine, dynamics = _interpreted(request)
+    motions = program.motions
     source = decode_source(request.program)
     lines, _ = source_lines(source)
     plan = plan_feeds(motions, machine, dynamics)
@@ -149,18 +177,21 @@ def optimize(request: CheckRequest) -> OptimizeResult:
             cannot_hold=stuck, program=None)
     has_f = f_lines(source, len(lines))
     length = curves_from_motions(motions).length
-    mm_per_unit = 25.4 if checked.program.units == "inch" else 1.0
+    mm_per_unit = 25.4 if program.units == "inch" else 1.0
     for _ in range(ROUNDS):
         words = feed_words(motions, plan, has_f, mm_per_unit)
         text = rewrite(source, words, request.name)
-        again = check(request._replace(program=text))
-        moved = again.program.motions
+        moved = _interpreted(request._replace(program=text))[0].motions
         if not _same_path(motions, moved):
             raise GcodeError([Diagnostic(1, 1, "the program with its new feeds makes other "
                                          "motions than the program: it is not rewritten",
                                          request.name)])
         feeds = effective_feeds(moved, machine.rapid_rate, length)
-        after = _timed(moved, machine, dynamics, feeds)
+        # the motions whose feed changed timed again (in exact stop a motion's profile
+        # and peaks are its own; the others keep the program's)
+        changed = np.flatnonzero(feeds != plan.programmed)
+        after = with_rows(plan.before, changed, _timed(subset(moved, changed), machine,
+                                                         dynamics, feeds[changed]))
         faster = plan.feedable & (feeds > plan.programmed * (1 + 1e-9))
         bad = over(after, dynamics) & plan.feedable
         if not bad.any() and not faster.any():
@@ -178,8 +209,9 @@ def optimize(request: CheckRequest) -> OptimizeResult:
                                      "no F word on this line keeps every run of it within "
                                      "the joints' limits", request.name)])
     new_lines, _ = source_lines(text)
-    changes = [FeedChange(line=n, before=lines[n - 1].rstrip("\r"),
-                          after=new_lines[n - 1].rstrip("\r"))
+    # built without validation: ints and strs (36,000 changes of a 10⁵-line program)
+    changes = [FeedChange.model_construct(line=n, before=lines[n - 1].rstrip("\r"),
+                                          after=new_lines[n - 1].rstrip("\r"))
                for n in words.line.tolist() if lines[n - 1] != new_lines[n - 1]]
     return OptimizeResult(
         holds=True, cycle_time_before_s=plan.before.total, cycle_time_after_s=after.total,

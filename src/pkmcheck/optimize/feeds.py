@@ -29,13 +29,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
 
-__all__ = ["CRAWL", "MARGIN", "FeedPlan", "Timed", "plan_feeds"]
+__all__ = ["CRAWL", "MARGIN", "FeedPlan", "Timed", "over", "plan_feeds", "slow_down", "subset",
+           "use", "with_rows"]
 
 #: What a violating motion's feed is scaled by beyond ``limit / peak``: the peaks are
 #: evaluated at a few instants per piece (docs/timing.md: missed by at most 0.9 % on an
@@ -132,7 +133,8 @@ class FeedPlan:
     before, after
         The program timed at ``programmed`` and at ``allowed``.
     crawl
-        The program timed with every feed divided by :data:`CRAWL`.
+        The motions over an acceleration limit at their feeds timed with every feed
+        divided by :data:`CRAWL` (zeros in the other rows).
     """
 
     programmed: FloatArray
@@ -177,9 +179,37 @@ def slow_down(timed: Timed, crawl: Timed, dynamics: Dynamics) -> FloatArray:
     return out
 
 
+def subset(motions: Motions, idx: IntArray) -> Motions:
+    """The motions ``idx`` as a program of their own (every per-motion column taken)."""
+    from dataclasses import fields, replace
+
+    cut = {f.name: getattr(motions, f.name)[idx] for f in fields(motions)
+           if isinstance(getattr(motions, f.name), np.ndarray)}
+    return replace(motions, **cut)
+
+
+def _rows(timed: Timed, idx: IntArray) -> Timed:
+    return Timed(timed.velocity[idx], timed.acceleration[idx], timed.duration[idx],
+                 timed.speed[idx])
+
+
+def with_rows(timed: Timed, idx: IntArray, part: Timed) -> Timed:
+    """``timed`` with rows ``idx`` replaced by ``part``'s."""
+    out = Timed(timed.velocity.copy(), timed.acceleration.copy(), timed.duration.copy(),
+                timed.speed.copy())
+    out.velocity[idx], out.acceleration[idx] = part.velocity, part.acceleration
+    out.duration[idx], out.speed[idx] = part.duration, part.speed
+    return out
+
+
 def plan_feeds(motions: Motions, machine: MachineDescription, dynamics: Dynamics
                ) -> FeedPlan:
     """The highest feed of every motion that keeps its joints within their limits.
+
+    The whole program is timed once; the motions over a limit are then timed as a
+    program of their own, crawling and at each pass's feeds (in exact stop a motion's
+    profile and peaks are its own: the same figures, for the few motions that need
+    them); :func:`pkmcheck.optimize.optimize` times the whole result again.
 
     Parameters
     ----------
@@ -199,23 +229,43 @@ def plan_feeds(motions: Motions, machine: MachineDescription, dynamics: Dynamics
     programmed = effective_feeds(motions, machine.rapid_rate, length)
     feedable = np.asarray(motions.kind != MotionKind.RAPID) & (programmed > 0)
     before = _timed(motions, machine, dynamics, programmed)
-    crawl = _timed(motions, machine, dynamics,
-                   np.where(feedable, programmed / CRAWL, programmed))
-    stuck = np.where(feedable, over(crawl, dynamics), over(before, dynamics))
+    hot = np.flatnonzero(over(before, dynamics))
+    stuck = np.zeros(len(motions), dtype=bool)
+    stuck[hot] = ~feedable[hot]  # a rapid runs at the axes' limits, not at a feed
+    hot = hot[feedable[hot]]
+    zero = np.zeros((len(motions), 3))
+    crawl = Timed(zero, zero.copy(), np.zeros(len(motions)), np.zeros(len(motions)))
     feeds = programmed.copy()
     timed = before
-    for _ in range(PASSES):  # a few whole-array passes, each re-timing the program
-        factor = slow_down(timed, crawl, dynamics)
-        # a ramp at its joint's limit already: the feed that holds tends to 0
-        stuck |= feedable & (factor * CRAWL < 1.0)
-        todo = feedable & ~stuck & (factor < 1.0)
-        if not todo.any():
-            break
-        # from the speed the motion runs at: a feed above its segment's limit changes
-        # nothing until it is below it
-        run = np.minimum(feeds, timed.speed * 60.0)
-        feeds = np.where(todo, run * factor, feeds)
-        timed = _timed(motions, machine, dynamics, feeds)
-    stuck |= feedable & over(timed, dynamics)  # not brought under in PASSES passes
+    if hot.size:
+        part = subset(motions, hot)
+        # crawling: the motions over an acceleration limit (elsewhere what a crawl keeps
+        # is taken as 0, the acceleration all the feed's)
+        fast = np.flatnonzero((use(before, dynamics)[1][hot] > 1 + _SLACK).any(axis=1))
+        crawling = _rows(crawl, hot)
+        if fast.size:
+            crawling = with_rows(crawling, fast, _timed(
+                subset(part, fast), machine, dynamics, programmed[hot[fast]] / CRAWL))
+        crawl = with_rows(crawl, hot, crawling)
+        stuck_hot = over(crawling, dynamics)
+        sub_feeds = programmed[hot].copy()
+        sub = _rows(before, hot)
+        for _ in range(PASSES):  # a few passes, each re-timing the motions still over
+            factor = slow_down(sub, crawling, dynamics)
+            # a ramp at its joint's limit already: the feed that holds tends to 0
+            stuck_hot |= factor * CRAWL < 1.0
+            todo = np.flatnonzero(~stuck_hot & (factor < 1.0))
+            if not todo.size:
+                break
+            # from the speed the motion runs at: a feed above its segment's limit
+            # changes nothing until it is below it
+            run = np.minimum(sub_feeds[todo], sub.speed[todo] * 60.0)
+            sub_feeds[todo] = run * factor[todo]
+            sub = with_rows(sub, todo, _timed(subset(part, todo), machine, dynamics,
+                                                 sub_feeds[todo]))
+        stuck_hot |= over(sub, dynamics)  # not brought under in PASSES passes
+        stuck[hot] = stuck_hot
+        feeds[hot] = sub_feeds
+        timed = with_rows(before, hot, sub)
     lossless = np.minimum(feeds, timed.speed * 60.0)
     return FeedPlan(programmed, feedable, feeds, lossless, stuck, before, timed, crawl)

@@ -44,10 +44,25 @@ def f_lines(text: str, n_lines: int) -> BoolArray:
     starts = np.concatenate([[0], np.flatnonzero(raw == ord(sep)) + 1])
     letters = np.flatnonzero((raw == ord("F")) | (raw == ord("f")))
     candidates = np.unique(np.searchsorted(starts, letters, side="right"))
-    for number in candidates[candidates <= n_lines].tolist():  # the few lines with an f
-        block = lex_line(read_text(lines[number - 1])[0], number, [])
+    for number in candidates[candidates <= n_lines].tolist():  # the lines with an f
+        code = read_text(lines[number - 1])[0]
+        if _plain(code):  # no comment, no expression: the f is an F word
+            out[number] = True
+            continue
+        block = lex_line(code, number, [])
         out[number] = block is not None and any(w.letter == "f" for w in block.words)
     return out
+
+
+#: Characters that open a comment or the language (parameters, expressions, O-words):
+#: a line without any reads as plain words, no lexer needed to place an F word.
+_NOT_PLAIN = frozenset("(;#[oO")
+
+
+def _plain(code: str) -> bool:
+    """Whether a line holds plain words only (no comment, parameter, expression or
+    O-word), so that any ``f`` in it is an F word and its words end where it ends."""
+    return _NOT_PLAIN.isdisjoint(code)
 
 
 def format_feed(value: float) -> str:
@@ -93,6 +108,10 @@ def rewrite(source: str, words: FeedWords, name: str) -> str:
     for number, value in zip(words.line.tolist(), words.value.tolist(), strict=True):
         text = lines[number - 1]
         code, _ = read_text(text)
+        if _plain(code) and "f" not in code.lower() and code.strip():
+            # the common case, plain words without F: the F word goes at the end
+            lines[number - 1] = code + " F" + format_feed(value) + text[len(code):]
+            continue
         block = lex_line(code, number, [])
         if block is None or block.language or not block.words:
             column = len(code) - len(code.lstrip()) + 1
