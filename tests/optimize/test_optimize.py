@@ -21,6 +21,7 @@ from pkmcheck.cli.main import main
 from pkmcheck.errors import GcodeError
 from pkmcheck.optimize import optimize
 from pkmcheck.optimize.lines import LADDER, preferred_below
+from pkmcheck.optimize.text import f_lines
 from pkmcheck.pipeline import check
 from pkmcheck.request import CheckRequest
 
@@ -220,3 +221,10 @@ def test_the_optimised_program_holds_and_is_never_faster(
 def test_inverse_time_and_inches(text: str, expected: str) -> None:
     result = optimize(CheckRequest(program=text, machine="ppp", ini=ini()))
     assert result.holds and result.program == expected
+
+
+def test_which_lines_hold_an_f_word() -> None:
+    # an F word, an f in a comment, a computed F (an F word all the same), a ; comment,
+    # an F word between a comment and blanks
+    text = "G1 X1 F100\nG1 X2 (feed)\n(F)\nG1 F#1\nX3;f\nN5 G1 f 20 (c)\nG0 X0"
+    assert f_lines(text, 7).tolist() == [False, True, False, False, True, False, True, False]

@@ -10,6 +10,7 @@ grbl family read alike.
 
 from __future__ import annotations
 
+import re
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -34,24 +35,37 @@ def source_lines(text: str) -> tuple[list[str], str]:
 
 def f_lines(text: str, n_lines: int) -> BoolArray:
     """``(n_lines + 1,)``: whether each line (1-based) holds an ``F`` or ``f`` outside
-    comments. Whole-buffer: the lines with the letter anywhere are found at once, and
-    only those are read by the lexer."""
+    comments. Whole-buffer: the lines with the letter, and those with a comment or the
+    language, are found at once; only lines with both are read by the lexer."""
     from pkmcheck.gcode.lexer import lex_line, read_text
 
-    out = np.zeros(n_lines + 1, dtype=bool)
     lines, sep = source_lines(text)
     raw = np.frombuffer(text.encode("utf-16-le", errors="surrogatepass"), dtype=np.uint16)
     starts = np.concatenate([[0], np.flatnonzero(raw == ord(sep)) + 1])
-    letters = np.flatnonzero((raw == ord("F")) | (raw == ord("f")))
-    candidates = np.unique(np.searchsorted(starts, letters, side="right"))
-    for number in candidates[candidates <= n_lines].tolist():  # the lines with an f
+
+    def holding(chars: str) -> BoolArray:
+        at = np.flatnonzero(np.isin(raw, [ord(c) for c in chars]))
+        out = np.zeros(n_lines + 2, dtype=bool)
+        out[np.minimum(np.searchsorted(starts, at, side="right"), n_lines + 1)] = True
+        return out[:n_lines + 1]
+
+    out = holding("Ff")
+    out[0] = False
+    unsure = out & holding("".join(_NOT_PLAIN))
+    for number in np.flatnonzero(unsure).tolist():  # an f and a comment or expression
         code = read_text(lines[number - 1])[0]
-        if _plain(code):  # no comment, no expression: the f is an F word
-            out[number] = True
-            continue
         block = lex_line(code, number, [])
-        out[number] = block is not None and any(w.letter == "f" for w in block.words)
+        if block is not None and block.language:
+            # the lexer stops at the language: an f outside comments (F#1, F[...], a
+            # function's name too: taken as an F word, which only keeps an F word more)
+            out[number] = "f" in _COMMENTS.sub("", code).lower()
+        else:
+            out[number] = block is not None and any(w.letter == "f" for w in block.words)
     return out
+
+
+#: Comments, as LinuxCNC reads them (``( ... )`` on the line, ``;`` to its end).
+_COMMENTS = re.compile(r"\([^)]*\)|;.*")
 
 
 #: Characters that open a comment or the language (parameters, expressions, O-words):
