@@ -155,8 +155,8 @@ def test_a_line_whose_feed_is_computed_is_not_rewritten(
     assert main(["optimize", str(prog), "--machine", "ppp", "--ini",
                  str(tmp_path / "m.ini"), "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"{prog}:2:1: error: this line's feed must change, but it "
-                          "computes with parameters")
+    assert err.startswith(f"{prog}:2:1: error: this line's feed must change, but its F "
+                          "is computed from parameters or expressions")
     assert not out.exists()
     with pytest.raises(GcodeError):
         optimize(CheckRequest(program="#1 = 9000\nG21 G1 X10 F#1\nM2\n", machine="ppp",
@@ -228,3 +228,13 @@ def test_which_lines_hold_an_f_word() -> None:
     # an F word between a comment and blanks
     text = "G1 X1 F100\nG1 X2 (feed)\n(F)\nG1 F#1\nX3;f\nN5 G1 f 20 (c)\nG0 X0"
     assert f_lines(text, 7).tolist() == [False, True, False, False, True, False, True, False]
+
+
+def test_a_subroutine_line_with_a_plain_f_is_rewritten() -> None:
+    # the line computes its X, its F is a plain number: replaced, the rest kept; run
+    # twice (X10, then X40 from X10), it takes the least of its two runs' feeds
+    text = ("O100 sub\nG1 X[#1] F9000 (f)\nO100 endsub\nG21 G90\nO100 call [10]\n"
+            "O100 call [40]\nM2\n")
+    result = optimize(CheckRequest(program=text, machine="ppp", ini=ini()))
+    assert result.holds and result.program == text.replace("F9000", "F5790")
+    assert [c.line for c in result.changes] == [2]

@@ -42,8 +42,8 @@ def test_make_it_run(server: Server, browser: Browser) -> None:  # noqa: F811
 
     page.fill("#program-text", "G21 G0 X50\nM2\n")
     page.click("#optimize")
-    page.wait_for_function(
-        "document.querySelector('#optimized-verdict').textContent.startsWith('Cannot')")
+    page.wait_for_selector("#optimized:not([hidden]) #optimized-verdict.bad", timeout=60_000)
+    assert (page.text_content("#optimized-verdict") or "").startswith("Cannot be made")
     assert page.is_hidden("#download-optimized")
     (item,) = page.query_selector_all("#optimized-lines li")
     assert (item.text_content() or "").startswith("line 1: column 1: rho1 velocity")

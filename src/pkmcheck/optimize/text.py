@@ -106,6 +106,26 @@ def _edit(text: str, block: Block, value: str) -> str:
     return text[:end] + " F" + value + text[end:]
 
 
+#: A plain F word: the letter (not the end of a function's name), blanks, a number.
+_PLAIN_F = re.compile(r"(?<![A-Za-z])[Ff][ \t]*([+-]?(?:\d+\.?\d*|\.\d+))(?![\d.#\[])")
+
+
+def _edit_language(code: str, value: str) -> str | None:
+    """A line that uses the language (``X[#1 + 2]``) with its plain F number replaced,
+    or `` F<value>`` after its last character outside comments when it has no F; ``None``
+    when its F is computed (``F#1``, ``F[...]``)."""
+    masked = _COMMENTS.sub(lambda m: " " * len(m.group()), code)
+    found = list(_PLAIN_F.finditer(masked))
+    letters = sum(1 for c in masked if c in "Ff")
+    if len(found) == 1 and letters == 1:
+        a, b = found[0].span(1)
+        return code[:a] + value + code[b:]
+    if letters == 0:
+        end = len(masked.rstrip())
+        return code[:end] + " F" + value + code[end:]
+    return None
+
+
 def rewrite(source: str, words: FeedWords, name: str) -> str:
     """``source`` with the F values of ``words`` written on their lines.
 
@@ -127,12 +147,17 @@ def rewrite(source: str, words: FeedWords, name: str) -> str:
             lines[number - 1] = code + " F" + format_feed(value) + text[len(code):]
             continue
         block = lex_line(code, number, [])
+        if block is not None and block.language:
+            edited = _edit_language(code, format_feed(value))
+            if edited is not None:
+                lines[number - 1] = edited + text[len(code):]
+                continue
         if block is None or block.language or not block.words:
             column = len(code) - len(code.lstrip()) + 1
             problems.append(Diagnostic(
-                number, column, "this line's feed must change, but it computes with "
-                "parameters or expressions: only plain lines are rewritten (give it a "
-                f"plain F{format_feed(value)})", name))
+                number, column, "this line's feed must change, but its F is computed "
+                "from parameters or expressions: only a plain F number is rewritten "
+                f"(give it a plain F{format_feed(value)})", name))
             continue
         lines[number - 1] = _edit(code, block, format_feed(value)) + text[len(code):]
     if problems:
