@@ -3,7 +3,8 @@ on few lines, every other byte kept; what no feed fixes reported, not rewritten.
 
 The serial machine ``ppp`` (``ρ = P``) gives closed forms: a joint's velocity is the
 tool's along its axis, so ``G1 X10 F9000`` (150 mm/s) on a joint limited to 100 mm/s
-holds at 6000 mm/min, less the 2 % margin (5880), down to the ladder's rung 5790; each
+holds at 6000 mm/min, less the 2 % margin: 5880 (three digits down, the ladder's rung 5790
+only grouping it with its neighbours); each
 motion's time is its trapezoid's, ``L/v + v/a`` (or ``2√(L/a)`` when it never cruises).
 """
 
@@ -20,7 +21,7 @@ from hypothesis import strategies as st
 from pkmcheck.cli.main import main
 from pkmcheck.errors import GcodeError
 from pkmcheck.optimize import optimize
-from pkmcheck.optimize.lines import LADDER, preferred_below
+from pkmcheck.optimize.lines import LADDER, floor_digits, preferred_below
 from pkmcheck.optimize.text import f_lines
 from pkmcheck.pipeline import check
 from pkmcheck.request import CheckRequest
@@ -59,16 +60,16 @@ def test_a_fast_stretch_is_slowed_by_one_f_word_and_the_feed_restored_after_it()
     assert result.holds and not result.cannot_hold
     assert result.program is not None
     out = result.program.splitlines()
-    # 9000 mm/min = 150 mm/s on a 100 mm/s joint: 6000 × 0.98 = 5880, the rung below 5790
-    assert out[1] == "G1 X10 F5790 (fast)"
-    # 0.5 mm never reaches 5790 (it turns at √(2000 · 0.5) = 31.6 mm/s): carried, no F;
-    # the next X move needs the same rung: carried too
+    # 9000 mm/min = 150 mm/s on a 100 mm/s joint: 6000 × 0.98 = 5880
+    assert out[1] == "G1 X10 F5880 (fast)"
+    # 0.5 mm never reaches 5880 (it turns at √(2000 · 0.5) = 31.6 mm/s): carried, no F;
+    # the next X move needs the same feed: carried too
     assert out[2:4] == ["X10.5", "X40"]
     # Z at 150 mm/s holds on its 200 mm/s joint: the programmed feed is given back
     assert out[4] == "G1 Z-30 F9000"
     assert out[5:] == CARRIED.splitlines()[5:]
     assert [c.line for c in result.changes] == [2, 5] and result.lines_changed == 2
-    v, a = 5790 / 60, 2000.0
+    v, a = 5880 / 60, 2000.0
     expected = (trapezoid(10, v, a) + trapezoid(0.5, v, a) + trapezoid(29.5, v, a)
                 + trapezoid(30, 150, a) + trapezoid(40, 50, a))
     # the last move: X40 Y0 Z-30 to X0 Y0 Z-30 at 3000 mm/min; the axes' rule (one axis)
@@ -78,7 +79,7 @@ def test_a_fast_stretch_is_slowed_by_one_f_word_and_the_feed_restored_after_it()
     assert result.cycle_time_before_s == pytest.approx(before, rel=1e-9)
     assert result.worst_before is not None and result.worst_after is not None
     assert result.worst_before.velocity == pytest.approx(1.5)
-    assert result.worst_after.velocity == pytest.approx(5790 / 6000)
+    assert result.worst_after.velocity == pytest.approx(5880 / 6000)
     assert result.worst_after.velocity_line == 2 and result.worst_after.velocity_axis == "rho1"
     # the timed validation of the output: the same motions, no joint over
     again = check(CheckRequest(program=result.program, machine="ppp", ini=ini()))
@@ -105,7 +106,7 @@ def test_every_other_byte_is_kept(tmp_path: Path) -> None:
                  str(tmp_path / "m.ini"), "-o", str(out)]) == 0
     # Y5 Z-30 from the stop: its joints run at 150 · 30/√925 = 148 mm/s on ρ_3 (limit
     # 200) and 25 mm/s on ρ_2: it gets its feed back, the F word after its last word
-    assert out.read_bytes() == source.replace(b"f 9000", b"f 5790").replace(
+    assert out.read_bytes() == source.replace(b"f 9000", b"f 5880").replace(
         b"y 5 z-30", b"y 5 z-30 F9000")
 
 
@@ -119,8 +120,8 @@ def test_the_text_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert lines[0].startswith(f"{prog}: holds with 2 line(s) changed, written to {out}: "
                                "cycle time ")
     assert lines[1].startswith("  worst joint use before: velocity 150.0 % (rho1, line ")
-    assert lines[2].startswith("  worst joint use after:  velocity 96.5 % (rho1, line 2)")
-    assert lines[3] == f"{prog}:2: G1 X10 F9000 (fast)  →  G1 X10 F5790 (fast)"
+    assert lines[2].startswith("  worst joint use after:  velocity 98.0 % (rho1, line 2)")
+    assert lines[3] == f"{prog}:2: G1 X10 F9000 (fast)  →  G1 X10 F5880 (fast)"
     assert lines[4] == f"{prog}:5: G1 Z-30  →  G1 Z-30 F9000"
 
 
@@ -215,8 +216,8 @@ def test_the_optimised_program_holds_and_is_never_faster(
     # G93: 50 mm in 1/200 min is 10000 mm/min; 0.98 · 6000 mm/min over 50 mm is 117.6/min,
     # four digits down (an inverse-time F is the line's own, no ladder)
     ("G21 G93 G1 X50 F200\nG94\nM2\n", "G21 G93 G1 X50 F117.6\nG94\nM2\n"),
-    # inches: 400 in/min is 169 mm/s; 0.98 · 6000 mm/min is 231.5 in/min, the rung 230
-    ("G20\nG1 X1 F400\nM2\n", "G20\nG1 X1 F230\nM2\n"),
+    # inches: 400 in/min is 169 mm/s; 0.98 · 6000 mm/min is 231.5 in/min, three digits
+    ("G20\nG1 X1 F400\nM2\n", "G20\nG1 X1 F231\nM2\n"),
 ])
 def test_inverse_time_and_inches(text: str, expected: str) -> None:
     result = optimize(CheckRequest(program=text, machine="ppp", ini=ini()))
@@ -236,5 +237,10 @@ def test_a_subroutine_line_with_a_plain_f_is_rewritten() -> None:
     text = ("O100 sub\nG1 X[#1] F9000 (f)\nO100 endsub\nG21 G90\nO100 call [10]\n"
             "O100 call [40]\nM2\n")
     result = optimize(CheckRequest(program=text, machine="ppp", ini=ini()))
-    assert result.holds and result.program == text.replace("F9000", "F5790")
+    assert result.holds and result.program == text.replace("F9000", "F5880")
     assert [c.line for c in result.changes] == [2]
+
+
+def test_floor_digits() -> None:
+    np.testing.assert_allclose(floor_digits(np.array([5880.0, 5873.2, 231.5, 0.012345])),
+                               [5880.0, 5870.0, 231.0, 0.0123])

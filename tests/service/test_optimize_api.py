@@ -11,8 +11,8 @@ from tests.service.conftest import Server
 from tests.service.test_errors import problem
 
 PROGRAM = "G21 G90 G61.1\nG1 X50 F3000\nG1 X51\nM2\n"
-#: joints held to 40 mm/s: the 50 mm/s cut is slowed to 0.98 · 2400 = 2352, the rung
-#: below 2300 mm/min; the 1 mm move (√(2000 · 1) = 44.7 mm/s at 3000) carries it
+#: joints held to 40 mm/s: the 50 mm/s cut is slowed to 0.98 · 2400 = 2352, three digits
+#: down 2350 mm/min; the 1 mm move (√(2000 · 1) = 44.7 mm/s at 3000) carries it
 INI = "[TRAJ]\nMAX_LINEAR_VELOCITY = 250\n[JOINT_0]\nMAX_VELOCITY = 40\n"
 
 
@@ -23,7 +23,7 @@ def test_optimize_is_the_library_answer(server: Server) -> None:
                            data={"ini": INI})
     assert r.status_code == 200 and r.headers["x-pkmcheck-holds"] == "true"
     out = r.json()
-    assert out["holds"] is True and out["program"] == PROGRAM.replace("F3000", "F2300")
+    assert out["holds"] is True and out["program"] == PROGRAM.replace("F3000", "F2350")
     assert [c["line"] for c in out["changes"]] == [2] and out["lines_changed"] == 1
     assert out["worst_after"]["velocity"] <= 1.0 < out["worst_before"]["velocity"]
     library = optimize(CheckRequest(program=PROGRAM, ini=INI, ini_name="ini"))

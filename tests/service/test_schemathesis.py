@@ -17,7 +17,7 @@ from schemathesis.config import SchemathesisConfig
 
 from tests.service.conftest import Server, auth
 
-#: Generated requests per operation (fourteen operations).
+#: Generated requests per operation (fifteen operations).
 EXAMPLES = 50
 
 CONFIG = SchemathesisConfig.from_dict(
@@ -35,7 +35,7 @@ def _schema(server: Server) -> schemathesis.BaseSchema:
 
 def test_api_conforms_to_its_openapi_document(limited: Server) -> None:
     schema = _schema(limited)
-    assert len(list(schema.get_all_operations())) == 14  # every route of the API
+    assert len(list(schema.get_all_operations())) == 15  # every route of the API
     failures: list[str] = []
 
     for result in schema.get_all_operations():

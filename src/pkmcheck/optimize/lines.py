@@ -2,11 +2,13 @@
 as possible (docs/optimize.md).
 
 An F word (G94) sets the feed of its line and of every following motion until the next
-one, so consecutive motions share a feed when they can: a slowed motion's feed is the
-largest number of a geometric ladder (10^(k/80), 2.9 % apart: ISO 3's R80
-series) at or below its allowed feed, so that neighbours slowed alike get the same F; and a
-motion that would lose no time at the feed already in force (a short move that never
-reaches its feed, a move programmed no faster) keeps it, with no F word of its own. In
+one, so consecutive motions share a feed when they can: a slowed motion is put on the
+largest rung of a geometric ladder (10^(k/80), 2.9 % apart: ISO 3's R80 series) at or
+below its allowed feed, so that neighbours slowed alike fall on the same rung; a motion
+that would lose no time at the feed already in force (a short move that never reaches
+its feed, a move programmed no faster) keeps it, with no F word of its own; then each
+run of motions sharing a rung gets the least of its allowed feeds, three digits down,
+instead of the rung. In
 G93 (inverse time) every motion line carries its F, scaled as the motion's speed is.
 
 Everything here is whole-array over *groups*: the consecutive feed motions one
@@ -27,7 +29,7 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.optimize.feeds import FeedPlan
 
-__all__ = ["LADDER", "FeedWords", "feed_words", "preferred_below"]
+__all__ = ["LADDER", "FeedWords", "feed_words", "floor_digits", "preferred_below"]
 
 #: The feeds a slowed motion is put on, in [1, 10): the 80 steps of 10^(k/80) (the
 #: geometric ladder of ISO 3's R80 series, here each to two decimals), 2.9 % apart: a
@@ -84,6 +86,32 @@ def _groups(motions: Motions, feedable: BoolArray) -> tuple[IntArray, IntArray]:
     return idx, np.cumsum(new) - 1
 
 
+def floor_digits(value: FloatArray, digits: int = 3) -> FloatArray:
+    """``(N,)``: each positive ``value`` rounded down to ``digits`` significant digits."""
+    v = np.asarray(value, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = 10.0 ** (digits - 1 - np.floor(np.log10(v * (1 + _RTOL))))
+        out: FloatArray = np.floor(v * scale * (1 + _RTOL)) / scale
+    return np.where(v > 0, out, 0.0)
+
+
+def _refined(value: FloatArray, carried: BoolArray, hi: FloatArray, word0: FloatArray,
+             inverse: BoolArray) -> FloatArray:
+    """The groups' values with each run of slowed G94 groups that share one (each
+    carrying the one before) raised from its rung to the least of the run's allowed
+    feeds, three digits down: the same F words, less time lost than to the rung."""
+    if not value.size:
+        return value
+    joined = carried & (value == np.concatenate([[np.nan], value[:-1]]))
+    starts = np.flatnonzero(~joined)
+    run = np.cumsum(~joined) - 1
+    rung = value[starts]
+    refined = np.maximum(floor_digits(np.minimum.reduceat(hi, starts)), rung)
+    slowed = (rung < word0[starts] * (1 - _RTOL)) & ~inverse[starts]
+    out: FloatArray = np.where(slowed[run], refined[run], value)
+    return out
+
+
 def feed_words(motions: Motions, plan: FeedPlan, has_f: BoolArray, mm_per_unit: float
                ) -> FeedWords:
     """The F words that run every motion at or below its allowed feed, on few lines.
@@ -131,6 +159,7 @@ def feed_words(motions: Motions, plan: FeedPlan, has_f: BoolArray, mm_per_unit: 
         if np.array_equal(new, value, equal_nan=True):
             break
         value = new
+    value = _refined(value, carried, hi, word0, inverse)
     before = np.concatenate([[np.nan], value[:-1]])
     free = np.where(carried, before, word0)
     change = value != free
