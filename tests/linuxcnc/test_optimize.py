@@ -3,7 +3,7 @@
 The isotropic machine's ``--sim`` configuration, its joints held to 100 mm/s and
 1000 mm/s² and its X and Y axes to 400 mm/s² (ramps a joint follows: every violation is
 one a feed fixes), runs a program of sharp corners, two small arcs and fast diagonals
-in exact stop: at its feeds the planner model has its joints at up to 1.7× their
+in exact stop: at its feeds the planner model has its joints at up to 1.9× their
 velocity limit. The optimised program is run in LinuxCNC (tests/support/lcnc.py): its
 joint commands, sampled every servo period and differentiated as test_timed.py does,
 stay within the limits; LinuxCNC's own interpreter (rs274) makes the same motions of it

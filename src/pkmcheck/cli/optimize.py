@@ -5,13 +5,14 @@ cannot follow LinuxCNC's planner (docs/optimize.md).
 
     pkmcheck optimize FILE -o OUT [--machine NAME|FILE] [--ini LINUXCNC.ini]
                       [--offset X,Y,Z] [--initial X,Y,Z] [--tools FILE]
-                      [--subroutines DIR] [--format text|json]
+                      [--format text|json]
 
 OUT is FILE with F words changed (lowered only, on as few lines as it takes; every
 other byte kept) so that every joint stays within its ``[JOINT_n]`` velocity and
 acceleration limits. A program with a motion over a limit at any feed (a rapid, an
 acceleration ramp) is not rewritten: one ``FILE:LINE:COL: error: MESSAGE`` line per
-such motion and joint.
+such motion and joint. Only FILE is rewritten: it has no ``--subroutines`` (a
+subroutine of another file is an error where it is called).
 
 Exit status: 0 when OUT was written (every joint holds), 1 when the program cannot be
 made to hold (nothing written), 2 for unusable input (positioned errors on stderr).
@@ -28,7 +29,6 @@ from pkmcheck.cli.common import (
     EXIT_VIOLATION,
     Subparsers,
     add_input_options,
-    add_subroutines_option,
     keep_freed_memory,
     read_input,
     read_tool_table,
@@ -88,8 +88,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
     result = optimize(CheckRequest(
         program=read_input(args.file), machine=machine, name=args.file, tools=tools,
         offset=values["offset"], initial_position=values["initial_position"],
-        initial_position_from="the --initial option", subroutine_dirs=args.subroutines,
-        ini=ini, ini_name=ini_path or "<ini>",
+        initial_position_from="the --initial option", ini=ini, ini_name=ini_path or "<ini>",
     ))
     if result.program is not None:
         # the program's bytes as they came, but for the changed F words
@@ -120,7 +119,6 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
     p.add_argument("-o", "--output", metavar="OUT", required=True,
                    help="where to write the optimised program")
     add_input_options(p, ("machine", "ini", "offset", "initial_position", "tools"))
-    add_subroutines_option(p)
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="result format on stdout (default: text)")
     p.set_defaults(handler=_run_optimize)
