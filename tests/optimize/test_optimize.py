@@ -244,3 +244,15 @@ def test_a_subroutine_line_with_a_plain_f_is_rewritten() -> None:
 def test_floor_digits() -> None:
     np.testing.assert_allclose(floor_digits(np.array([5880.0, 5873.2, 231.5, 0.012345])),
                                [5880.0, 5870.0, 231.0, 0.0123])
+
+
+def test_a_line_run_at_two_feeds_takes_the_least_that_keeps_both() -> None:
+    # the subroutine's line runs first at the modal 9000 (20 mm: slowed to 5880), then at
+    # 3000 (which holds): one F word serves both runs only at or below 3000, three digits
+    # down from 2999.997 (a hair under the second run's feed, never above it)
+    text = ("G21 G90\nG1 F9000\nO10 sub\nG1 X[#1]\nO10 endsub\nO10 call [20]\nG1 F3000\n"
+            "O10 call [40]\nM2\n")
+    result = optimize(CheckRequest(program=text, machine="ppp", ini=ini()))
+    assert result.holds and result.program == text.replace("G1 X[#1]", "G1 X[#1] F2990")
+    a = trapezoid(20, 2990 / 60, 2000.0)
+    assert result.cycle_time_after_s == pytest.approx(2 * a, rel=1e-9)

@@ -198,9 +198,12 @@ def optimize(request: CheckRequest) -> OptimizeResult:
             break
         # lower those motions' allowed feeds (and a line run at a higher feed than
         # meant gets its own F word) and write again
-        factor = np.where(bad, slow_down(after, plan.crawl, dynamics), 1.0)
-        allowed = np.minimum(plan.allowed, np.minimum(feeds, after.speed * 60.0) * factor)
-        allowed = np.where(faster, np.minimum(allowed, plan.programmed), allowed)
+        factor = slow_down(after, plan.crawl, dynamics)
+        allowed = np.where(bad, np.minimum(plan.allowed, np.minimum(feeds, after.speed * 60.0)
+                                           * factor), plan.allowed)
+        # (a hair below its programmed feed: the line gets an F word of its own)
+        allowed = np.where(faster, np.minimum(allowed, plan.programmed * (1 - 1e-6)),
+                           allowed)
         has_f = has_f.copy()
         has_f[motions.line[faster | bad]] = True
         plan = replace(plan, allowed=allowed, lossless=np.minimum(plan.lossless, allowed))

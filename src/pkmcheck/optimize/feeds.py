@@ -119,7 +119,8 @@ class FeedPlan:
         Each motion's programmed speed along its path, mm/min
         (:func:`pkmcheck.timing.effective_feeds`).
     feedable : (N,) bool
-        Feed moves (G1, G2/G3, splines with a feed): an F word sets their speed.
+        Feed moves (G1, G2/G3, splines with a feed) of some length: an F word sets their
+        speed.
     allowed : (N,)
         The highest feed that keeps every joint of the motion within its limits, mm/min
         (``≤ programmed``; ``programmed`` where the motion holds already or where nothing
@@ -227,7 +228,8 @@ def plan_feeds(motions: Motions, machine: MachineDescription, dynamics: Dynamics
 
     length = curves_from_motions(motions).length
     programmed = effective_feeds(motions, machine.rapid_rate, length)
-    feedable = np.asarray(motions.kind != MotionKind.RAPID) & (programmed > 0)
+    # (a block that moves nothing, G1 F3000 alone, makes a motion of no length)
+    feedable = np.asarray(motions.kind != MotionKind.RAPID) & (programmed > 0) & (length > 0)
     before = _timed(motions, machine, dynamics, programmed)
     hot = np.flatnonzero(over(before, dynamics))
     stuck = np.zeros(len(motions), dtype=bool)

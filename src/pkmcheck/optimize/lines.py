@@ -74,15 +74,21 @@ class FeedWords:
     feed: FloatArray
 
 
-def _groups(motions: Motions, feedable: BoolArray) -> tuple[IntArray, IntArray]:
-    """The feed motions' indices and each one's group number (consecutive feed motions
-    of one line share a group; a rapid between them does not split it)."""
+def _groups(motions: Motions, feedable: BoolArray, programmed: FloatArray
+            ) -> tuple[IntArray, IntArray]:
+    """The feed motions' indices and each one's group number: consecutive feed motions
+    of one line, at one programmed feed, from one call site, share a group (a rapid
+    between them does not split it; two runs of a line in a loop at one feed run at its
+    one F either way)."""
     idx = np.flatnonzero(feedable)
     line = motions.line[idx]
     g93 = np.isfinite(motions.inverse_time[idx])
     new = np.ones(idx.size, dtype=bool)
     # a G93 line's motions each take the F of the line as its own time: one per group
-    new[1:] = (line[1:] != line[:-1]) | g93[1:]
+    new[1:] = (line[1:] != line[:-1]) | g93[1:] | (programmed[idx][1:] != programmed[idx][:-1])
+    if motions.call_site is not None:
+        site = motions.call_site[idx]
+        new[1:] |= site[1:] != site[:-1]
     return idx, np.cumsum(new) - 1
 
 
@@ -127,7 +133,7 @@ def feed_words(motions: Motions, plan: FeedPlan, has_f: BoolArray, mm_per_unit: 
     mm_per_unit
         1 for a program in mm, 25.4 in inches (its F words' units).
     """
-    idx, group = _groups(motions, plan.feedable)
+    idx, group = _groups(motions, plan.feedable, plan.programmed)
     n_groups = int(group[-1]) + 1 if group.size else 0
     first = np.flatnonzero(np.diff(group, prepend=-1)) if group.size else group
     f0 = plan.programmed[idx]
