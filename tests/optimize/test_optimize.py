@@ -20,11 +20,14 @@ from hypothesis import strategies as st
 
 from pkmcheck.cli.main import main
 from pkmcheck.errors import GcodeError
+from pkmcheck.kinematics import preset
 from pkmcheck.optimize import optimize
 from pkmcheck.optimize.lines import LADDER, floor_digits, preferred_below
 from pkmcheck.optimize.text import f_lines
 from pkmcheck.pipeline import check
 from pkmcheck.request import CheckRequest
+from tests.support.references import CORPUS, require
+from tests.support.rs274 import FEED_RTOL, require_rs274, run_rs274
 
 
 def ini(joint_v: float = 100.0, joint_a: float = 10000.0, axis_a: float = 2000.0,
@@ -256,3 +259,39 @@ def test_a_line_run_at_two_feeds_takes_the_least_that_keeps_both() -> None:
     assert result.holds and result.program == text.replace("G1 X[#1]", "G1 X[#1] F2990")
     a = trapezoid(20, 2990 / 60, 2000.0)
     assert result.cycle_time_after_s == pytest.approx(2 * a, rel=1e-9)
+
+
+def test_a_corpus_program_against_linuxcnc_s_interpreter() -> None:
+    """``ugs__square.nc`` (Universal G-code Sender's square, layers of 1000 mm sides at
+    10000 mm/min and Z steps) on the serial machine, its X and Y joints held to 30 mm/s:
+    each side slowed to 0.98 · 1800 = 1764, 1760 mm/min, each Z step (its 166.7 mm/s
+    within ρ_3's 200) given its 10000 back. rs274 makes the same motions of the output,
+    at pkmcheck's feeds, none above the program's."""
+    require_rs274()
+    path = CORPUS / "ugs__square.nc"
+    require(path.exists(), str(path), "../shared/gcode-corpus beside the repository")
+    text = path.read_text()
+    limits = ini(joint_v=30.0, joint_a=1000.0, axis_a=400.0)
+    result = optimize(CheckRequest(program=text, machine="ppp", ini=limits))
+    assert result.holds and result.program is not None
+    assert {c.after.rsplit("F", 1)[1] for c in result.changes} == {"1760", "10000"}
+    checked = check(CheckRequest(program=result.program, machine="ppp", ini=limits))
+    assert checked.report.timing is not None and checked.report.timing.violations == []
+    machine = preset("ppp")
+    a = run_rs274(text.encode(), machine).arrays()
+    b = run_rs274(result.program.encode(), machine).arrays()
+    for key in ("kind", "line", "end"):
+        np.testing.assert_array_equal(a[key], b[key])
+    moves = b["kind"] != 0  # feed moves (a rapid has no feed)
+    assert (b["feed"][moves] <= a["feed"][moves] * (1 + FEED_RTOL)).all()
+    assert (b["feed"][moves] < a["feed"][moves]).sum() == 80  # 20 layers of four sides
+    np.testing.assert_allclose(b["feed"][moves], checked.program.motions.feed[moves],
+                               rtol=FEED_RTOL)
+
+
+def test_a_motion_the_legs_do_not_reach_is_an_error() -> None:
+    # X1000 is far beyond the isotropic machine's legs (400 mm): no joint rate, no feed
+    with pytest.raises(GcodeError) as info:
+        optimize(CheckRequest(program="G21 G1 X20 F3000\nG1 X1000\nM2\n", ini=ini()))
+    (d,) = info.value.diagnostics
+    assert (d.line, d.column) == (2, 1) and "does not reach this motion" in d.message

@@ -30,6 +30,8 @@ __all__ = ["optimize"]
 #: may need its feed lowered once more.
 ROUNDS = 4
 _AXES = ("rho1", "rho2", "rho3")
+#: Motions listed at most in an error about unreachable motions.
+MAX_LISTED = 20
 #: Relative slack before a joint counts as over its limit (as :mod:`.feeds`).
 _SLACK = 1e-9
 
@@ -168,6 +170,14 @@ def optimize(request: CheckRequest) -> OptimizeResult:
     source = decode_source(request.program)
     lines, _ = source_lines(source)
     plan = plan_feeds(motions, machine, dynamics)
+    lost = np.flatnonzero(~np.isfinite(plan.before.velocity).all(axis=1)
+                          | ~np.isfinite(plan.before.acceleration).all(axis=1))
+    if lost.size:
+        # a joint rate that is not a number is no peak to hold: the legs do not reach
+        raise GcodeError([Diagnostic(
+            int(motions.line[m]), 1, "the machine does not reach this motion (its joints' "
+            "rates are not defined along it: pkmcheck validate says where); no feed is "
+            "optimised", request.name) for m in lost[:MAX_LISTED].tolist()])
     worst_before = _worst(motions, plan.before, dynamics)
     stuck = _cannot_hold(motions, plan, dynamics, lines)
     if stuck:
