@@ -17,9 +17,14 @@ the feed. So:
 - every other violation is fixed by a lower feed: each violating motion's feed is scaled
   by ``limit / peak`` (velocity) or ``√((limit − A) / (peak − A))`` (acceleration, ``A``
   the crawling peak, what the feed does not change), less :data:`MARGIN`, and the
-  program re-timed, a few whole-array passes until no joint is over.
+  motions still over re-timed, a few whole-array passes until no joint is over.
 
-Only :func:`_timed` asks the planner model for anything.
+Only :func:`_timed` asks the planner model for anything (the integrator's seam: a model
+with blends is reached by re-pointing it). The motions over a limit are timed as a
+program of their own (:func:`subset`), which in exact stop, where a motion's profile
+and peaks are its own, gives the same figures for a fraction of the cost; with blends
+the passes would be estimates, and :func:`pkmcheck.optimize.optimize` would have to time
+the whole result.
 """
 
 from __future__ import annotations

@@ -8,8 +8,8 @@ below its allowed feed, so that neighbours slowed alike fall on the same rung; a
 that would lose no time at the feed already in force (a short move that never reaches
 its feed, a move programmed no faster) keeps it, with no F word of its own; then each
 run of motions sharing a rung gets the least of its allowed feeds, three digits down,
-instead of the rung. In
-G93 (inverse time) every motion line carries its F, scaled as the motion's speed is.
+instead of the rung. In G93 (inverse time) every motion line carries its F, scaled as
+the motion's speed is.
 
 Everything here is whole-array over *groups*: the consecutive feed motions one
 execution of a line makes (a canned cycle, an arc split by compensation), which run at
