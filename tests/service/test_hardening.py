@@ -59,7 +59,7 @@ def test_problem_on_bad_http_has_no_banner(server: Server) -> None:
 ENDLESS = "o100 while [1]\no100 endwhile\nM2\n"
 #: A canned cycle of 300,000 holes in 60 bytes.
 HOLES = "G21 G90 G0 X0 Y0 Z5\nG91 G81 X0.001 Z-1 R1 L100000 F500\nM2\n"
-ROUTES = ("/v1/validate", "/v1/trajectory", "/v1/plot", "/v1/fit")
+ROUTES = ("/v1/validate", "/v1/trajectory", "/v1/plot", "/v1/fit", "/v1/optimize")
 
 
 def test_every_route_stops_an_endless_loop_at_the_lines_budget(limited: Server) -> None:
