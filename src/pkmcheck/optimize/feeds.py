@@ -88,8 +88,10 @@ def _timed(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
            feeds: FloatArray) -> Timed:
     """The planner model's joint peaks and durations of ``motions`` run at ``feeds``.
 
-    The one place this module asks the planner (exact stop: :func:`pkmcheck.planner.plan`
-    and :func:`pkmcheck.planner.joints.joint_peaks`).
+    The one place this module asks the planner (exact stop: :func:`pkmcheck.planner.plan`,
+    and the certified upper bounds of
+    :func:`pkmcheck.planner.joints.certified_joint_peaks`, so that a feed found to hold
+    holds between the evaluated instants too).
 
     Parameters
     ----------
@@ -105,13 +107,16 @@ def _timed(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner import plan
-    from pkmcheck.planner.joints import joint_peaks
+    from pkmcheck.planner.joints import certified_joint_peaks
+    from pkmcheck.planner.timeline import timeline_of_plan
 
     curves = curves_from_motions(motions)
     profile = plan(motions, curves, dynamics, feeds)
-    peaks = joint_peaks(profile, curves, machine, np.asarray(dynamics.joint_max_velocity),
-                        np.asarray(dynamics.joint_max_acceleration))
-    return Timed(peaks.velocity, peaks.acceleration, profile.duration, profile.peak)
+    peaks = certified_joint_peaks(timeline_of_plan(profile, curves), machine,
+                                  np.asarray(dynamics.joint_max_velocity),
+                                  np.asarray(dynamics.joint_max_acceleration))
+    bounds = peaks.upper if peaks.upper is not None else peaks.peaks
+    return Timed(bounds[:, :3], bounds[:, 3:], profile.duration, profile.peak)
 
 
 @dataclass(frozen=True)
