@@ -16,7 +16,16 @@ its margins is negative. This module is the one place those rows are numbered:
 - the report's kinds (:data:`pkmcheck.report.KINDS`), the violations' and events'
   messages and units, and the page's table come from here.
 
-The built-in checks (:data:`BUILTIN`) are those of the compiled kernel. A check added at
+Two families of checks share this declaration (:attr:`Check.family`):
+
+- ``path`` checks are margins enclosed along the exact curves by the validation: the
+  built-in ones (:data:`BUILTIN`) have rows in the compiled kernel, and a check added at
+  run time has rows after them, computed by numpy;
+- ``timed`` checks (:data:`TIMED`: the joints' velocity and acceleration) have no margin
+  row: the planner model (:mod:`pkmcheck.timed`) evaluates them along the program's
+  timing, against the controller's per-joint limits (:attr:`Check.timed` says which).
+
+The built-in path checks (:data:`BUILTIN`) are those of the compiled kernel. A check added at
 run time (:func:`registered`) brings its own enclosure, a numpy function over pieces
 (``bound``), and its own point value (``value``): the C kernel's rows are fixed when it
 is compiled, so such a check's rows come after them, computed by numpy, and the fast
@@ -69,13 +78,19 @@ EnclosureProblem = Any
 
 __all__ = [
     "BUILTIN",
+    "TIMED",
     "Check",
+    "Family",
+    "Leaves",
     "Margin",
     "Severity",
+    "Timed",
     "check_of",
     "checks",
+    "declared",
     "kinds",
     "registered",
+    "timed_kinds",
 ]
 
 Severity = Literal["error", "warning"]
@@ -89,6 +104,14 @@ Tolerance = Literal["absolute", "reach", "serial", "speed", "relative"]
 #: What the worst-value search minimizes: the smallest of the check's margins, ``λ_1``,
 #: or ``−λ_2`` (the λ margins flatten as λ grows, so their precision would not carry).
 Objective = Literal["margin", "lam1", "-lam2"]
+#: How a check is evaluated: ``path``, margins enclosed along the curves by the validation
+#: (rows in ``g_lo``, ``g_hi``); ``timed``, peaks evaluated by the planner model along the
+#: program's timing (no row).
+Family = Literal["path", "timed"]
+#: What a violated check means for the part (the headline's words, :mod:`pkmcheck.verdict`):
+#: ``table``, the path leaves the XY table (the useful workspace); ``z_travel``, Z leaves
+#: its travel; ``None``, neither (a speed, a check of its own).
+Leaves = Literal["table", "z_travel"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,6 +137,37 @@ class Margin:
     side: int | None = None
 
 
+class DynamicsNumbers(Protocol):
+    """What a timed check's limit reads of the controller's limits: the fields of
+    :class:`pkmcheck.kinematics.machine.Dynamics` (a protocol, as above)."""
+
+    @property
+    def joint_max_velocity(self) -> tuple[float, float, float]: ...  # mm/s
+
+    @property
+    def joint_max_acceleration(self) -> tuple[float, float, float]: ...  # mm/s²
+
+
+@dataclass(frozen=True, slots=True)
+class Timed:
+    """What the planner model evaluates for a timed check.
+
+    ``quantity`` names the joints' peaks and over-limit windows of
+    :class:`pkmcheck.planner.joints.JointPeaks` (``velocity`` and ``velocity_over``);
+    ``peaks`` the report's per-motion column of them (a field of
+    :class:`pkmcheck.report.Timing`); ``limit`` the controller's per-joint limits,
+    ``(ρ_1, ρ_2, ρ_3)`` in the check's unit, and ``limits`` the name of that field of
+    the report's ``timing.dynamics`` (the page reads it); ``hold_feed``: whether a
+    violation says the feed at which the worst motion's cruise holds the limit.
+    """
+
+    quantity: Literal["velocity", "acceleration"]
+    peaks: str
+    limits: str
+    limit: Callable[[DynamicsNumbers], tuple[float, float, float]]
+    hold_feed: bool = False
+
+
 @dataclass(frozen=True, slots=True)
 class Check:
     """One check: what a violation's ``kind`` names.
@@ -122,18 +176,27 @@ class Check:
     ----------
     kind, severity, unit
         The report's ``kind`` and ``severity``; the unit of its worst value and limit
-        (``mm``, ``mm/min``, or ``""``: dimensionless).
+        (``mm``, ``mm/min``, ``mm/s``, ``mm/s²``, or ``""``: dimensionless).
     label
         What the check asks, in a few words (the page's table, the docs).
+    words
+        What a violation means on the shop floor, when the path stays over the table
+        (the headline, :mod:`pkmcheck.verdict`); ``""``: the kind itself is said.
+    leaves
+        What a violation says of the path (:data:`Leaves`): ``table``, that it leaves the
+        XY table; ``z_travel``, that Z leaves its travel; ``None``, neither.
     message
         The first clause of a violation's message, a :meth:`str.format` template over
         ``leg`` (1 or 2), ``axis``, ``worst``, ``limit``, ``feed``, ``max_feed`` (each
         printed to 4 decimals or 6 significant digits), ``bound`` (the limit as Python
-        prints it) and ``side`` (the words of the violated bound, :attr:`sides`).
+        prints it) and ``side`` (the words of the violated bound, :attr:`sides`). A timed
+        check's templates get ``axis``, ``worst``, ``limit`` and ``max_feed`` printed to 4
+        significant digits, ``max_feed`` to the mm/min.
     event
         The same for an event, without the worst value and the place.
     margins
-        Its rows, in order (``row`` numbers them; the built-in checks' rows are fixed).
+        Its rows, in order (``row`` numbers them; the built-in checks' rows are fixed);
+        none for a timed check.
     rows
         The first and one past the last of its rows in the enclosure arrays.
     needs_legs
@@ -149,6 +212,9 @@ class Check:
         ``bound(problem, m, s0, s1) -> (lo, hi)`` with ``lo``, ``hi`` ``(len(margins), n)``
         (``m`` the pieces' motions, or None for one piece per motion), and its value at
         points, ``value(problem, m, s) -> (len(margins), n)`` in its unit.
+    family, timed
+        :data:`Family`: ``path`` (margin rows) or ``timed`` (evaluated by the planner
+        model, no row); for a timed check, what the planner model evaluates (:class:`Timed`).
     """
 
     kind: str
@@ -166,6 +232,10 @@ class Check:
     bound: Callable[[EnclosureProblem, Any, Any, Any], tuple[Any, Any]] | None = None
     value: Callable[[EnclosureProblem, Any, Any], Any] | None = None
     compiled: bool = field(default=False)
+    words: str = ""
+    leaves: Leaves | None = None
+    family: Family = "path"
+    timed: Timed | None = None
 
 
 # The thresholds live with the validation's constants; read there when a limit is asked.
@@ -222,6 +292,7 @@ BUILTIN: tuple[Check, ...] = (
         _legs("reach", "leg {i} reach |n{i}| <= L{i}", "n",
               lambda st, i: float(st.lengths[i])),
         rows=(0, 2), needs_legs=False, tolerance="reach", compiled=True,
+        words="a leg cannot reach the path", leaves="table",
     ),
     Check(
         "joint_limit", "error", "mm", "joints within the joint limits (the useful zone)",
@@ -229,6 +300,7 @@ BUILTIN: tuple[Check, ...] = (
         "{axis} {side} limit {limit} mm",
         _joint_limits(),
         rows=(4, 8), sides=("below its lower", "above its upper"), compiled=True,
+        words="an actuator runs past its travel", leaves="table",
     ),
     Check(
         "lambda_min", "error", "", "lambda_1 above lambda_min",
@@ -237,6 +309,7 @@ BUILTIN: tuple[Check, ...] = (
         (Margin("lambda_min", None, "1 - lambda_min^2 sigma_max(J^-1)^2 >= 0", "lam1", None,
                 lambda st: float(st.lam_bounds[0])),),
         rows=(8, 9), tolerance="relative", objective="lam1", compiled=True,
+        words="the table moves too slowly for its actuators (λ₁ too small)", leaves="table",
     ),
     Check(
         "lambda_max", "error", "", "lambda_2 below lambda_max",
@@ -245,6 +318,7 @@ BUILTIN: tuple[Check, ...] = (
         (Margin("lambda_max", None, "lambda_max^2 sigma_min(J^-1)^2 - 1 >= 0", "lam2", None,
                 lambda st: float(st.lam_bounds[1])),),
         rows=(9, 10), tolerance="relative", objective="-lam2", compiled=True,
+        words="the actuators amplify speed too much (λ₂ too large)", leaves="table",
     ),
     Check(
         "parallel_singularity", "error", "", "no parallel singularity, tau kept",
@@ -253,6 +327,7 @@ BUILTIN: tuple[Check, ...] = (
         (Margin("parallel", None, "tau * det A / (L1 L2) >= delta_min", "delta", None,
                 _parallel),),
         rows=(10, 11), compiled=True,
+        words="the legs line up (a singular posture)", leaves="table",
     ),
     Check(
         "serial_singularity", "error", "", "no serial singularity",
@@ -261,6 +336,7 @@ BUILTIN: tuple[Check, ...] = (
         _legs("serial", "leg {i} |cos(theta{i} - alpha{i})| >= beta_min", "beta",
               lambda st, i: _serial(st)),
         rows=(2, 4), tolerance="serial", compiled=True,
+        words="a leg stands square to its rail (a singular posture)", leaves="table",
     ),
     Check(
         "z_limit", "error", "mm", "Z within its travel",
@@ -274,6 +350,7 @@ BUILTIN: tuple[Check, ...] = (
         ),
         rows=(11, 13), needs_legs=False,
         sides=("below the Z travel minimum", "above the Z travel maximum"), compiled=True,
+        words="Z leaves its travel", leaves="z_travel",
     ),
     Check(
         "joint_speed", "warning", "mm/min", "joint speeds at the programmed feed",
@@ -282,6 +359,34 @@ BUILTIN: tuple[Check, ...] = (
         "{axis} speed above its maximum {limit} mm/min",
         (_speed(0), _speed(1), _speed(2)),
         rows=(13, 16), tolerance="speed", compiled=True,
+        words="the actuators cannot hold the programmed feed",
+    ),
+)
+
+#: The checks of the joints' timed motion (docs/timing.md): evaluated by the planner model
+#: along the program's timing (:mod:`pkmcheck.timed`), no margin row; warnings, since in
+#: world mode LinuxCNC's planner holds the Cartesian axes to their limits and lets the
+#: joints exceed theirs (whether the drives follow is the machine's affair).
+TIMED: tuple[Check, ...] = (
+    Check(
+        "joint_velocity", "warning", "mm/s",
+        "joint velocities under LinuxCNC's planner within [JOINT_n]MAX_VELOCITY",
+        "{axis} velocity {worst} mm/s exceeds its limit {limit} mm/s "
+        "(the feed that holds: {max_feed} mm/min)",
+        "{axis} velocity above its limit {limit} mm/s",
+        (), words="the actuators run faster than their drives allow", family="timed",
+        timed=Timed("velocity", "peak_velocity", "joint_max_velocity",
+                    lambda d: d.joint_max_velocity, hold_feed=True),
+    ),
+    Check(
+        "joint_acceleration", "warning", "mm/s²",
+        "joint accelerations under LinuxCNC's planner within [JOINT_n]MAX_ACCELERATION",
+        "{axis} acceleration {worst} mm/s² exceeds its limit {limit} mm/s²",
+        "{axis} acceleration above its limit {limit} mm/s²",
+        (), words="the actuators accelerate harder than their drives allow",
+        family="timed",
+        timed=Timed("acceleration", "peak_acceleration", "joint_max_acceleration",
+                    lambda d: d.joint_max_acceleration),
     ),
 )
 
@@ -294,18 +399,31 @@ generation = 0
 
 
 def checks() -> tuple[Check, ...]:
-    """The checks in force, in the order the report lists kinds."""
+    """The path checks in force (those the validation encloses), in the order the report
+    lists kinds."""
     return tuple(_checks)
 
 
 def kinds() -> tuple[str, ...]:
-    """The kinds of the checks in force, in the order the report lists them."""
+    """The kinds of the path checks in force, in the order the report lists them (the
+    kinds of a report's ``violations``)."""
     return tuple(c.kind for c in _checks)
 
 
+def timed_kinds() -> tuple[str, ...]:
+    """The kinds of the timed checks (the report's ``timing.violations``)."""
+    return tuple(c.kind for c in TIMED)
+
+
+def declared() -> tuple[Check, ...]:
+    """Every check in force: the path checks, then the timed ones (the kinds of the
+    report's events, in the order events of one motion are listed)."""
+    return (*_checks, *TIMED)
+
+
 def check_of(kind: str) -> Check:
-    """The check of ``kind``; ``KeyError`` for a kind no check has."""
-    for c in _checks:
+    """The check of ``kind``, of either family; ``KeyError`` for a kind no check has."""
+    for c in declared():
         if c.kind == kind:
             return c
     raise KeyError(kind)
@@ -316,18 +434,27 @@ def n_rows() -> int:
     return max(c.rows[1] for c in _checks)
 
 
+def _page_entry(c: Check) -> dict[str, Any]:
+    """What the page knows of a check: its words, unit, severity, family and, for a timed
+    one, the report's fields of its peaks and limits (the page's charts)."""
+    entry: dict[str, Any] = {"label": c.label, "unit": c.unit, "severity": c.severity,
+                             "family": c.family, "leaves": c.leaves, "words": c.words}
+    if c.timed is not None:
+        entry |= {"peaks": c.timed.peaks, "limits": c.timed.limits}
+    return entry
+
+
 def page_table() -> str:
-    """The text of the page's ``service/static/checks.js``: the built-in checks' labels,
-    units and severities by kind, for the page's tables (``scripts/gen_checks.py`` writes
-    it; a test holds the checked-in file to this function)."""
-    rows = [
-        f"  {json.dumps(c.kind)}: "
-        f"{json.dumps({'label': c.label, 'unit': c.unit, 'severity': c.severity})},"
-        for c in BUILTIN
-    ]
+    """The text of the page's ``service/static/checks.js``: every built-in check (path and
+    timed) by kind, with its label, unit, severity, family, what it says of the path
+    (``leaves``), its shop-floor words and, for a timed check, the report's fields of its
+    peaks and limits (``scripts/gen_checks.py`` writes it; a test holds the checked-in
+    file to this function)."""
+    rows = [f"  {json.dumps(c.kind)}: {json.dumps(_page_entry(c), ensure_ascii=False)},"
+            for c in (*BUILTIN, *TIMED)]
     return "\n".join([
-        "// The checks' labels, units and severities by kind, for the page's tables.",
-        "// Generated from pkmcheck.checks by scripts/gen_checks.py: do not edit.",
+        "// The checks by kind (words, unit, severity, family...), for the page's tables",
+        "// and charts. Generated from pkmcheck.checks by scripts/gen_checks.py: do not edit.",
         '"use strict";',
         "const CHECKS = Object.freeze({",
         *rows,
@@ -341,11 +468,14 @@ def registered(check: Check) -> Iterator[Check]:
     """Add ``check`` to the checks in force for the ``with`` block; yields it as placed.
 
     Its rows are numbered after every row in force (the C kernel's come first and are
-    fixed); it needs ``bound`` and ``value``, and a kind no other check has.
+    fixed); it needs ``bound`` and ``value``, the ``path`` family, and a kind no other
+    check (of either family) has.
     """
     if check.bound is None or check.value is None:
         raise ValueError(f"check {check.kind!r}: a check added at run time needs bound and value")
-    if any(c.kind == check.kind for c in _checks):
+    if check.family != "path":
+        raise ValueError(f"check {check.kind!r}: only a path check is added at run time")
+    if any(c.kind == check.kind for c in declared()):
         raise ValueError(f"check {check.kind!r} is already declared")
     first = n_rows()
     placed = Check(**{f: getattr(check, f) for f in Check.__dataclass_fields__

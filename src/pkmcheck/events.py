@@ -8,6 +8,11 @@ form one event. Events are listed in program order (by their first motion); the
 violations themselves are unchanged and an event's violations are exactly those of its
 kind and axis whose motion lies in ``motions = [first, last]`` and whose limit is its
 limit.
+
+The timed checks' violations (the report's ``timing.violations``) are already runs of
+consecutive motions of one kind and joint: :func:`timed_events` makes each one event,
+with the window of time it is over its limit, and :func:`with_timed_events` lists them
+among the others, in program order.
 """
 
 from __future__ import annotations
@@ -16,10 +21,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pkmcheck.checks import check_of, kinds
-from pkmcheck.report import Event, Violation
+from pkmcheck.checks import check_of, declared, kinds
+from pkmcheck.report import Event, TimedViolation, Violation
 
-__all__ = ["group_events"]
+__all__ = ["group_events", "timed_events", "with_timed_events"]
 
 _AXES = (None, "rho1", "rho2", "rho3")
 
@@ -31,6 +36,10 @@ def _unit(kind: str) -> str:
 
 def _fmt(v: float) -> str:
     return f"{v:.6g}" if abs(v) < 1e-3 or abs(v) >= 1e6 else f"{v:.4f}"
+
+
+def _where(first: int, last: int) -> str:
+    return f"line {first}" if first == last else f"lines {first}-{last}"
 
 
 def _what(kind: str, axis: str | None, worst: float, limit: float) -> str:
@@ -90,7 +99,7 @@ def group_events(violations: Sequence[Violation]) -> list[Event]:
         v = violations[int(worst_idx[g])]
         l0, l1 = int(first_line[g]), int(last_line[g])
         c = int(count[g])
-        where = f"line {l0}" if l0 == l1 else f"lines {l0}-{l1}"
+        where = _where(l0, l1)
         what = _what(v.kind, v.axis, v.worst, v.limit)
         runs = "1 violation" if c == 1 else f"{c} violations"
         events.append(
@@ -112,3 +121,44 @@ def group_events(violations: Sequence[Violation]) -> list[Event]:
             )
         )
     return events
+
+
+def timed_events(violations: Sequence[TimedViolation]) -> list[Event]:
+    """One event per timed violation (a run of consecutive motions over one joint's limit).
+
+    Parameters
+    ----------
+    violations
+        The report's ``timing.violations``.
+
+    Returns
+    -------
+    list of Event
+        In the order given; ``count`` 1, ``t_start_s``/``t_end_s`` the violation's window
+        (s), the message the check's declared event words, where, the worst value and when.
+    """
+    events: list[Event] = []
+    for v in violations:
+        first, last = min(v.line, v.last_line), max(v.line, v.last_line)
+        n = v.motions[1] - v.motions[0] + 1
+        motions = "1 motion" if n == 1 else f"{n} motions"
+        what = _what(v.kind, v.axis, v.worst, v.limit)
+        events.append(Event(
+            kind=v.kind, severity=v.severity, axis=v.axis, first_line=first, last_line=last,
+            motions=v.motions, count=1, worst=v.worst, worst_line=v.worst_line, limit=v.limit,
+            message=(f"{what} on {_where(first, last)} ({motions}); worst {_fmt(v.worst)}"
+                     f"{_unit(v.kind)} at line {v.worst_line}, "
+                     f"t = {v.t_start_s:.3f}–{v.t_end_s:.3f} s"),
+            t_start_s=v.t_start_s, t_end_s=v.t_end_s,
+        ))
+    return events
+
+
+def with_timed_events(events: Sequence[Event], violations: Sequence[TimedViolation]
+                      ) -> list[Event]:
+    """``events`` and the events of the timed ``violations``, in program order: by first
+    motion, then in the order the checks are declared (path checks before timed ones)."""
+    order = {c.kind: i for i, c in enumerate(declared())}
+    merged = [*events, *timed_events(violations)]
+    # a stable sort: the path events keep their order among themselves
+    return sorted(merged, key=lambda e: (e.motions[0], order[e.kind]))

@@ -60,8 +60,10 @@ __all__ = [
 
 def _timed(report: Report, program: InterpretedProgram, ini: str | None, ini_name: str
            ) -> Report:
-    """``report`` with its ``timing`` (and the INI's notices)."""
+    """``report`` with its ``timing``, the timed violations' events among its events, and
+    the INI's notices."""
     from pkmcheck.dynamics import dynamics_from_ini, dynamics_of
+    from pkmcheck.events import with_timed_events
     from pkmcheck.report import Notice
     from pkmcheck.timed import timing_of
 
@@ -74,7 +76,8 @@ def _timed(report: Report, program: InterpretedProgram, ini: str | None, ini_nam
     else:
         dynamics = dynamics_of(machine)
     timing = timing_of(program.motions, machine, dynamics, report.program.duration_s)
-    return report.model_copy(update={"timing": timing, "notices": notices})
+    events = with_timed_events(report.events, timing.violations)
+    return report.model_copy(update={"timing": timing, "notices": notices, "events": events})
 
 
 class CheckedProgram(NamedTuple):

@@ -10,12 +10,13 @@ amplification factors, singular values of ``J``) is dimensionless.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, GetJsonSchemaHandler
 from pydantic_core import CoreSchema
 
-from pkmcheck.checks import BUILTIN, kinds
+from pkmcheck.checks import BUILTIN, declared, kinds, timed_kinds
 from pkmcheck.gcode.motions import Notice  # the interpreter's and the validation's remarks
 from pkmcheck.kinematics.machine import Dynamics, MachineDescription
 
@@ -24,6 +25,7 @@ __all__ = [
     "LAMBDA_TEXT_MAX",
     "VERDICT_TEXT",
     "Event",
+    "EventKind",
     "Extent",
     "Notice",
     "ProgramInfo",
@@ -43,25 +45,40 @@ __all__ = [
 ]
 
 
-def _known_kind(kind: str) -> str:
-    """``kind`` if a check in force has it (:mod:`pkmcheck.checks`)."""
-    if kind not in kinds():
-        raise ValueError(f"unknown check {kind!r}; expected one of {', '.join(kinds())}")
-    return kind
+def _event_kinds() -> tuple[str, ...]:
+    return tuple(c.kind for c in declared())
 
 
-class _KindsSchema:
-    """The JSON schema of a kind: the kinds of the checks in force when it is asked."""
+class _Kinds:
+    """A kind of one of the checks in force (:mod:`pkmcheck.checks`): ``of()`` lists them
+    when a value is read and when the JSON schema (its ``enum``) is asked."""
+
+    def __init__(self, of: Callable[[], tuple[str, ...]]) -> None:
+        self.of = of
+
+    def __call__(self, kind: str) -> str:
+        known = self.of()
+        if kind not in known:
+            raise ValueError(f"unknown check {kind!r}; expected one of {', '.join(known)}")
+        return kind
 
     def __get_pydantic_json_schema__(
         self, core_schema: CoreSchema, handler: GetJsonSchemaHandler
     ) -> dict[str, Any]:
-        return {"enum": list(kinds()), "type": "string"}
+        return {"enum": list(self.of()), "type": "string"}
 
 
-#: A check's kind: one of the checks declared in :mod:`pkmcheck.checks` (the built-in
-#: ones, :data:`KINDS`, and any added at run time).
-ViolationKind = Annotated[str, AfterValidator(_known_kind), _KindsSchema()]
+_PATH_KINDS = _Kinds(kinds)
+_TIMED_KINDS = _Kinds(timed_kinds)
+_ANY_KINDS = _Kinds(_event_kinds)
+
+#: A violation's kind: one of the path checks declared in :mod:`pkmcheck.checks` (the
+#: built-in ones, :data:`KINDS`, and any added at run time).
+ViolationKind = Annotated[str, AfterValidator(_PATH_KINDS), _PATH_KINDS]
+#: A timed violation's kind: one of the timed checks (:data:`pkmcheck.checks.TIMED`).
+TimedKind = Annotated[str, AfterValidator(_TIMED_KINDS), _TIMED_KINDS]
+#: An event's kind: a check of either family.
+EventKind = Annotated[str, AfterValidator(_ANY_KINDS), _ANY_KINDS]
 
 #: Every built-in kind of check (docs/design.md, Checks), in the order the report lists
 #: them.
@@ -170,13 +187,17 @@ class Event(_Model):
     """Consecutive motions that violate the same check on the same joint, grouped.
 
     Violations of one kind, axis and limit on the same or adjacent motions form one event
-    (:func:`pkmcheck.events.group_events`). ``first_line``/``last_line``: the lowest and
+    (:func:`pkmcheck.events.group_events`); a timed violation (the report's
+    ``timing.violations``, already a run of consecutive motions) is one event of its own
+    (:func:`pkmcheck.events.timed_events`). ``first_line``/``last_line``: the lowest and
     highest source line of its violations; ``motions = [first, last]``: its first and last
     motion (0-based); ``count``: how many violations it groups; ``worst``, ``worst_line``:
-    the value farthest beyond ``limit`` and its line; ``message``: one sentence.
+    the value farthest beyond ``limit`` and its line; ``message``: one sentence;
+    ``t_start_s``/``t_end_s``: for a timed event only (left out of the JSON otherwise),
+    the first and last evaluated instant over the limit, s from the program's start.
     """
 
-    kind: ViolationKind
+    kind: EventKind
     severity: Literal["error", "warning"]
     axis: Axis | None
     first_line: int
@@ -187,6 +208,8 @@ class Event(_Model):
     worst_line: int
     limit: float
     message: str
+    t_start_s: float | None = Field(default=None, exclude_if=lambda v: v is None)
+    t_end_s: float | None = Field(default=None, exclude_if=lambda v: v is None)
 
 
 class Refused(_Model):
@@ -238,10 +261,6 @@ class TrajectoryData(_Model):
     rho1_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
     rho2_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
     rho3_ddot: list[float] | None = Field(default=None, exclude_if=lambda v: v is None)
-
-
-#: The checks of the joints' timed motion (:mod:`pkmcheck.timed`), declared here once.
-TimedKind = Literal["joint_velocity", "joint_acceleration"]
 
 
 class TimedViolation(_Model):

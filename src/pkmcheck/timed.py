@@ -1,18 +1,21 @@
 """The report's ``timing``: the program timed by the planner model, and the joints'
 velocities and accelerations checked against their ``[JOINT_n]`` limits (docs/timing.md).
 
-The two checks (:data:`pkmcheck.report.TimedKind`) are warnings: LinuxCNC's planner, in
-world mode, holds the Cartesian axes to their limits and lets the joints exceed theirs;
-whether the drives follow is the machine's affair.
+The checks are those of the timed family, declared once in :data:`pkmcheck.checks.TIMED`
+(kind, severity, unit, messages, and which of the planner model's peaks and of the
+controller's limits each reads); they are warnings: LinuxCNC's planner, in world mode,
+holds the Cartesian axes to their limits and lets the joints exceed theirs; whether the
+drives follow is the machine's affair.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, get_args
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pkmcheck.arrays import FloatArray
+from pkmcheck.checks import TIMED
 
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
@@ -49,37 +52,35 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
     cruise_mm_s : (N,)
         Each motion's highest path speed, mm/s.
     """
-    from pkmcheck.report import TimedKind, TimedViolation
+    from pkmcheck.report import TimedViolation
 
-    kinds = get_args(TimedKind)
-    limits = (np.asarray(dynamics.joint_max_velocity), np.asarray(dynamics.joint_max_acceleration))
-    values = (peaks.velocity, peaks.acceleration)
-    windows = (peaks.velocity_over, peaks.acceleration_over)
-    units = ("mm/s", "mm/s²")
-    found: list[tuple[int, int, int, int]] = []  # (first motion, kind, joint, last motion)
-    for k in range(2):
-        over = ~np.isnan(windows[k][:, :, 0])
-        for j in range(3):  # two kinds, three joints: runs found by whole-array passes
+    found: list[tuple[int, int, int, int]] = []  # (first motion, check, joint, last motion)
+    for k, check in enumerate(TIMED):
+        assert check.timed is not None  # every check of the timed family says what it reads
+        over = ~np.isnan(getattr(peaks, f"{check.timed.quantity}_over")[:, :, 0])
+        for j in range(3):  # a few checks, three joints: runs found by whole-array passes
             edges = np.diff(np.concatenate([[0], over[:, j].astype(np.int8), [0]]))
             starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
             found += [(int(a), k, j, int(b)) for a, b in zip(starts, ends, strict=True)]
     found.sort()
     out: list[TimedViolation] = []
     for first, k, j, last in found:
-        w = first + int(np.argmax(values[k][first:last + 1, j]))
-        worst = float(values[k][w, j])
-        max_feed = None
-        what = "velocity" if k == 0 else "acceleration"
-        message = (f"{_AXES[j]} {what} {worst:.4g} {units[k]} exceeds its limit "
-                   f"{limits[k][j]:.4g} {units[k]}")
-        if k == 0:
-            max_feed = float(cruise_mm_s[w] * 60.0 * limits[0][j] / worst)
-            message += f" (the feed that holds: {max_feed:.0f} mm/min)"
+        check = TIMED[k]
+        assert check.timed is not None
+        values = getattr(peaks, check.timed.quantity)
+        windows = getattr(peaks, f"{check.timed.quantity}_over")
+        limit = float(check.timed.limit(dynamics)[j])
+        w = first + int(np.argmax(values[first:last + 1, j]))
+        worst = float(values[w, j])
+        max_feed = float(cruise_mm_s[w] * 60.0 * limit / worst) if check.timed.hold_feed else None
+        message = check.message.format(axis=_AXES[j], worst=f"{worst:.4g}", limit=f"{limit:.4g}",
+                                       max_feed=f"{max_feed or 0.0:.0f}")
         out.append(TimedViolation(
-            kind=kinds[k], line=int(motions.line[first]), last_line=int(motions.line[last]),
-            motions=(first, last), axis=_AXES[j], worst=worst, worst_line=int(motions.line[w]),
-            limit=float(limits[k][j]), t_start_s=float(windows[k][first, j, 0]),
-            t_end_s=float(windows[k][last, j, 1]), max_feed=max_feed, message=message,
+            kind=check.kind, line=int(motions.line[first]),
+            last_line=int(motions.line[last]), motions=(first, last), axis=_AXES[j],
+            worst=worst, worst_line=int(motions.line[w]), limit=limit,
+            t_start_s=float(windows[first, j, 0]), t_end_s=float(windows[last, j, 1]),
+            max_feed=max_feed, message=message,
         ))
     return out
 

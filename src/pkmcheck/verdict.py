@@ -4,7 +4,9 @@ A failed report lists violations in joint terms (ρ₁ below its lower limit...)
 where the mechanism is in trouble, not where the part is. The headline says it in table
 terms: which side of the table the path leaves and by how much in X and Y (program
 coordinates, the part's own axes), Z beyond its travel, on which lines; or, when the path
-stays over the table, which check fails. The joint terms stay in the events.
+stays over the table, which check fails. The joint terms stay in the events. What each
+kind says of the path (the table, the Z travel) and its shop-floor words are declared with
+the check (:attr:`pkmcheck.checks.Check.leaves`, :attr:`~pkmcheck.checks.Check.words`).
 
 The table is the square a machinist can count on, the largest axis-aligned square inside
 the useful workspace (``pkmcheck zone``'s inscribed square), taken to program coordinates
@@ -18,25 +20,21 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from pkmcheck.checks import check_of
 from pkmcheck.report import Event, Violation
 from pkmcheck.zone.model import Square
 
 __all__ = ["headline"]
 
-#: Kinds of error that say the path leaves the XY table (the useful workspace).
-_XY_KINDS = frozenset({"unreachable", "joint_limit", "lambda_min", "lambda_max",
-                       "parallel_singularity", "serial_singularity"})
+def _leaves(kind: str) -> str | None:
+    """What a violation of ``kind`` says of the path (:attr:`pkmcheck.checks.Check.leaves`)."""
+    return check_of(kind).leaves
 
-#: What each kind means on the shop floor, when the path stays over the table.
-_KIND_WORDS = {
-    "unreachable": "a leg cannot reach the path",
-    "joint_limit": "an actuator runs past its travel",
-    "lambda_min": "the table moves too slowly for its actuators (λ₁ too small)",
-    "lambda_max": "the actuators amplify speed too much (λ₂ too large)",
-    "parallel_singularity": "the legs line up (a singular posture)",
-    "serial_singularity": "a leg stands square to its rail (a singular posture)",
-    "z_limit": "Z leaves its travel",
-}
+
+def _words(kind: str) -> str:
+    """What ``kind`` means on the shop floor (:attr:`pkmcheck.checks.Check.words`), or the
+    kind itself for a check declared without words."""
+    return check_of(kind).words or kind
 
 
 def _lines(events: Sequence[Event]) -> str:
@@ -77,7 +75,7 @@ def headline(
         return None
     error_events = [e for e in events if e.severity == "error"]
     parts: list[str] = []
-    xy = [v for v in errors if v.kind in _XY_KINDS]
+    xy = [v for v in errors if _leaves(v.kind) == "table"]
     if xy:
         xs = [p[0] for v in xy for p in (v.from_, v.to)]
         ys = [p[1] for v in xy for p in (v.from_, v.to)]
@@ -89,22 +87,22 @@ def headline(
         sides = [f"{side} edge by about {d:.1f} mm" for side, d in beyond if d > 0.05]
         if len(sides) > 1:  # "its −X edge by …, +X edge by … and −Y edge by …"
             sides = [", ".join(sides[:-1]) + " and " + sides[-1].removeprefix("its ")]
-        where = _lines([e for e in error_events if e.kind in _XY_KINDS])
+        where = _lines([e for e in error_events if _leaves(e.kind) == "table"])
         if sides:
             parts.append(f"the path leaves the table past its {sides[0]} ({where})")
         else:
-            first = next(e for e in error_events if e.kind in _XY_KINDS)
-            parts.append(f"the path stays over the table but {_KIND_WORDS[first.kind]} "
+            first = next(e for e in error_events if _leaves(e.kind) == "table")
+            parts.append(f"the path stays over the table but {_words(first.kind)} "
                          f"({where})")
-    if any(v.kind == "z_limit" for v in errors) and z_range is not None:
+    if any(_leaves(v.kind) == "z_travel" for v in errors) and z_range is not None:
         lo, hi = z_travel
         below, above = lo - z_range[0], z_range[1] - hi
         how = [f"below its travel by {below:.1f} mm" for _ in (0,) if below > 0]
         how += [f"above its travel by {above:.1f} mm" for _ in (0,) if above > 0]
-        where = _lines([e for e in error_events if e.kind == "z_limit"])
+        where = _lines([e for e in error_events if _leaves(e.kind) == "z_travel"])
         parts.append(f"Z goes {' and '.join(how) or 'beyond its travel'} ({where})")
     if not parts:  # only kinds without a place on the table
         first = error_events[0]
-        parts.append(f"{_KIND_WORDS.get(first.kind, first.kind)} ({_lines(error_events)})")
+        parts.append(f"{_words(first.kind)} ({_lines(error_events)})")
     text = "; ".join(parts)
     return text[0].upper() + text[1:]

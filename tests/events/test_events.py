@@ -99,3 +99,62 @@ def test_corpus_program_gets_a_few_events() -> None:
     # the report's JSON carries them before the violations
     text = report.to_json()
     assert text.index('"events"') < text.index('"violations"')
+
+
+def test_a_timed_violation_is_an_event_with_its_window_of_time() -> None:
+    """On the serial machine (``ρ = P``) a 50 mm cut at 50 mm/s then 1 mm on, joint 1 held
+    to 40 mm/s: ρ̇_1 is the path speed, over 40 mm/s from the ramp's instant 7/8 · 25 ms
+    (the ramp up to 50 mm/s at 2000 mm/s² takes 25 ms, evaluated at 9 instants) to the
+    1 mm move's peak, √(2000 · 1) = 44.7 mm/s at 1.025 + 1/√2000 s: one timed violation
+    over both motions, one event among the report's events, as the CLI prints it."""
+    from pkmcheck.cli.validate import format_text
+    from pkmcheck.events import timed_events
+    from pkmcheck.pipeline import check_program
+    from pkmcheck.report import Report
+
+    program = "G21 G90 G61.1\nG1 X50 F3000\nG1 X51\nM2\n"
+    report = check_program(program, "ppp", ini="[JOINT_0]\nMAX_VELOCITY = 40\n",
+                           ini_name="m.ini").report
+    assert report.timing is not None
+    (tv,) = report.timing.violations
+    (event,) = report.events
+    assert event == timed_events(report.timing.violations)[0]
+    assert (event.kind, event.severity, event.axis, event.first_line, event.last_line,
+            event.motions, event.count, event.worst_line) == (
+        "joint_velocity", "warning", "rho1", 2, 3, (0, 1), 1, 2)
+    assert (event.worst, event.limit) == (pytest.approx(50.0, rel=1e-12), 40.0)
+    assert event.t_start_s == pytest.approx(7 / 8 * 0.025, abs=1e-12) == tv.t_start_s
+    assert event.t_end_s == pytest.approx(1.025 + 2000 ** -0.5, abs=1e-12) == tv.t_end_s
+    assert event.message == ("rho1 velocity above its limit 40.0000 mm/s on lines 2-3 "
+                             "(2 motions); worst 50.0000 mm/s at line 2, t = 0.022–1.047 s")
+    assert tv.message == ("rho1 velocity 50 mm/s exceeds its limit 40 mm/s (the feed that "
+                          "holds: 2400 mm/min)")
+    assert Report.model_validate_json(report.to_json()) == report
+    text = format_text(report, "p.ngc", violations=True)
+    assert text.count("joint_velocity") == 2 and (
+        "p.ngc:2: warning: joint_velocity: rho1 velocity above its limit 40.0000 mm/s on "
+        "lines 2-3 (2 motions); worst 50.0000 mm/s at line 2, t = 0.022–1.047 s\n"
+        "    p.ngc:2: warning: joint_velocity: rho1 velocity 50 mm/s exceeds its limit "
+        "40 mm/s (the feed that holds: 2400 mm/min) (t = 0.022–1.047 s)\n") in text
+    # without the INI nothing is timed: no event, and no window in any event's JSON
+    plain = check_program(program, "ppp").report
+    assert plain.events == [] and "t_start_s" not in plain.to_json()
+
+
+def test_timed_events_go_among_the_path_events_in_program_order() -> None:
+    from pkmcheck.events import with_timed_events
+    from pkmcheck.report import TimedViolation
+
+    path = group_events([violation("joint_limit", 0, 5.0, 4.0),
+                         violation("joint_limit", 3, 5.0, 4.0)])
+    timed = [TimedViolation(kind=k, line=12, last_line=13, motions=(2, 3), axis="rho2",
+                            worst=9.0, worst_line=12, limit=3.0, t_start_s=0.5,
+                            t_end_s=0.75, message="m")
+             for k in ("joint_acceleration", "joint_velocity")]
+    merged = with_timed_events(path, timed)
+    assert [(e.kind, e.motions[0]) for e in merged] == [
+        ("joint_limit", 0), ("joint_velocity", 2), ("joint_acceleration", 2),
+        ("joint_limit", 3)]
+    assert [e.t_start_s for e in merged] == [None, 0.5, 0.5, None]
+    assert merged[1].message == ("rho2 velocity above its limit 3.0000 mm/s on lines 12-13 "
+                                 "(2 motions); worst 9.0000 mm/s at line 12, t = 0.500–0.750 s")

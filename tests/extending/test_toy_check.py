@@ -66,6 +66,8 @@ def test_the_toy_checks_violations_make_one_event_and_round_trip_through_json() 
         )
         assert event.message.startswith("table Y below 0 mm on lines 2-3 (2 violations); worst ")
         assert event.message.endswith(" mm at line 2")
+        # the headline says it in the check's declared shop-floor words
+        assert report.headline == "The table point's Y goes negative (lines 2–3)"
         text = report.to_json()
         assert Report.model_validate_json(text) == report
         assert "y_positive" in json.dumps(Report.model_json_schema())
@@ -73,6 +75,17 @@ def test_the_toy_checks_violations_make_one_event_and_round_trip_through_json() 
     with pytest.raises(ValueError, match="unknown check 'y_positive'"):
         Report.model_validate_json(text)
     assert "y_positive" not in json.dumps(Violation.model_json_schema())
+
+
+def test_a_check_declared_as_leaving_the_table_is_said_in_table_terms() -> None:
+    # the path goes up to machine Y 100, inside the table square: it stays over the
+    # table, and the headline says which check fails there in its words
+    from dataclasses import replace
+
+    with registered(replace(Y_POSITIVE, leaves="table")):
+        report = report_of_program()
+    assert report.headline == (
+        "The path stays over the table but the table point's Y goes negative (lines 2–3)")
 
 
 def test_a_check_added_at_run_time_needs_its_enclosure_and_a_new_kind() -> None:
@@ -84,6 +97,15 @@ def test_a_check_added_at_run_time_needs_its_enclosure_and_a_new_kind() -> None:
         pass
     with pytest.raises(ValueError, match="already declared"), registered(
         replace(Y_POSITIVE, kind="z_limit")
+    ):
+        pass
+    # nor the kind of a timed check, nor a check of the timed family
+    with pytest.raises(ValueError, match="already declared"), registered(
+        replace(Y_POSITIVE, kind="joint_velocity")
+    ):
+        pass
+    with pytest.raises(ValueError, match="only a path check"), registered(
+        replace(Y_POSITIVE, family="timed")
     ):
         pass
     assert kinds() == KINDS

@@ -45,6 +45,7 @@ Y_POSITIVE = Check(
     "table Y below {limit} mm",
     (Margin("y_positive", None, "table y >= 0", "table_y", None, lambda st: 0.0),),
     needs_legs=False,
+    words="the table point's Y goes negative",
     bound=bound,
     value=value,
 )

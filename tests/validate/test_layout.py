@@ -6,12 +6,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
+from pydantic import ValidationError
 
-from pkmcheck.checks import BUILTIN, check_of, kinds, page_table
+from pkmcheck.checks import BUILTIN, TIMED, check_of, declared, kinds, page_table, timed_kinds
 from pkmcheck.curves import Paths
+from pkmcheck.dynamics import dynamics_of
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
-from pkmcheck.report import KINDS
+from pkmcheck.report import KINDS, TimedViolation, Timing
 from pkmcheck.validate.enclose import enclose
 from pkmcheck.validate.layout import (
     HEADER,
@@ -39,8 +42,43 @@ def test_the_checked_in_page_table_is_the_generated_one() -> None:
     path = Path(__file__).resolve().parents[2] / "service" / "static" / "checks.js"
     text = page_table()
     assert path.read_bytes() == text.encode("utf-8")
-    assert '"z_limit": {"label": "Z within its travel", "unit": "mm", "severity": "error"},' in text
-    assert text.count('"severity": "warning"') == 1
+    assert ('"z_limit": {"label": "Z within its travel", "unit": "mm", "severity": "error", '
+            '"family": "path", "leaves": "z_travel", "words": "Z leaves its travel"},') in text
+    # joint_speed and the two timed checks; the timed ones with the report's fields the
+    # page's charts read
+    assert text.count('"severity": "warning"') == 3
+    assert ('"joint_acceleration": {"label": "joint accelerations under LinuxCNC\'s planner '
+            'within [JOINT_n]MAX_ACCELERATION", "unit": "mm/s²", "severity": "warning", '
+            '"family": "timed", "leaves": null, "words": "the actuators accelerate harder '
+            'than their drives allow", "peaks": "peak_acceleration", '
+            '"limits": "joint_max_acceleration"},') in text
+
+
+def test_the_timed_checks_are_declared_beside_the_path_checks_without_rows() -> None:
+    # evaluated by the planner model: no margin row, no kind of the validation's layout,
+    # no line of the C header; the report's timed kinds are theirs
+    assert timed_kinds() == ("joint_velocity", "joint_acceleration")
+    assert [c.kind for c in declared()] == [*KINDS, *timed_kinds()]
+    assert all(c.family == "path" for c in BUILTIN)
+    assert {(c.family, c.margins, c.rows, c.severity) for c in TIMED} == {
+        ("timed", (), (0, 0), "warning")}
+    assert layout().n_kinds == len(KINDS) and "joint_velocity" not in c_header()
+    assert check_of("joint_acceleration").unit == "mm/s²"
+    # the report's fields the page reads: the per-motion peaks and the dynamics' limits
+    assert [c.timed.peaks for c in TIMED if c.timed] == ["peak_velocity", "peak_acceleration"]
+    assert all(c.timed.peaks in Timing.model_fields for c in TIMED if c.timed)
+    assert set(TimedViolation.model_json_schema()["properties"]["kind"]["enum"]) == set(
+        timed_kinds())
+    with pytest.raises(ValidationError, match="unknown check 'joint_speed'"):
+        TimedViolation(kind="joint_speed", line=1, last_line=1, motions=(0, 0), axis="rho1",
+                       worst=2.0, worst_line=1, limit=1.0, t_start_s=0.0, t_end_s=0.1,
+                       message="")
+    # the limit each reads of the controller's
+    d = dynamics_of(load_machine("isotropic"))
+    assert [c.timed.limit(d) for c in TIMED if c.timed] == [
+        d.joint_max_velocity, d.joint_max_acceleration]
+    assert [c.timed.limits for c in TIMED if c.timed] == [
+        "joint_max_velocity", "joint_max_acceleration"]
 
 
 def test_the_header_numbers_every_built_in_row_once_and_every_parameter_in_order() -> None:

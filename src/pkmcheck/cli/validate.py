@@ -71,9 +71,11 @@ def format_text(report: Report, source: str, *, violations: bool = False,
     """The text form: a summary, one ``FILE:LINE:COL: error: MESSAGE`` line per refused
     line (and one for the lines not checked, if any), then one ``FILE:LINE:
     error|warning: KIND: MESSAGE`` line per event (consecutive motions failing the same
-    check on the same joint, ``LINE`` its first line); with ``violations``, every
-    violation indented under its event."""
+    check on the same joint, ``LINE`` its first line; the timed checks' events among
+    them, with their window of time); with ``violations``, every violation indented under
+    its event."""
     # loaded already: the report is one of its models
+    from pkmcheck.checks import check_of
     from pkmcheck.report import VERDICT_TEXT, duration_text, lambda_text
 
     p, s = report.program, report.summary
@@ -90,7 +92,8 @@ def format_text(report: Report, source: str, *, violations: bool = False,
     ]
     if report.headline is not None:
         # what is wrong and where in table terms, and what to do: before the figures
-        if not any(e.severity == "error" and e.kind != "z_limit" for e in report.events):
+        if not any(e.severity == "error" and check_of(e.kind).leaves != "z_travel"
+                   for e in report.events):
             suggestion = Z_SUGGESTION  # Z alone: no XY placement changes it
         out.append(f"  → {report.headline}; {suggestion}")
     if s.lam is not None and s.joints is not None and s.margin_mm is not None:
@@ -115,18 +118,19 @@ def format_text(report: Report, source: str, *, violations: bool = False,
         out.append(f"{source}:{r.line}:{r.column}: error: {r.message}")
     if report.unchecked is not None:
         out.append(f"{source}:{report.unchecked.from_line}: error: {report.unchecked.message}")
+    timed = report.timing.violations if report.timing is not None else []
     for e in report.events:
         out.append(f"{source}:{e.first_line}: {e.severity}: {e.kind}: {e.message}")
-        if violations:
+        if violations and e.t_start_s is not None:  # a timed event: its one violation
+            out += [f"    {source}:{tv.line}: {tv.severity}: {tv.kind}: {tv.message} "
+                    f"(t = {tv.t_start_s:.3f}–{tv.t_end_s:.3f} s)" for tv in timed
+                    if (tv.kind, tv.axis, tv.motions) == (e.kind, e.axis, e.motions)]
+        elif violations:
             for v in report.violations:
                 if (v.kind, v.axis, v.limit) == (e.kind, e.axis, e.limit) and (
                     e.motions[0] <= v.motion <= e.motions[1]
                 ):
                     out.append(f"    {source}:{v.line}: {v.severity}: {v.kind}: {v.message}")
-    if report.timing is not None:
-        for tv in report.timing.violations:
-            out.append(f"{source}:{tv.line}: {tv.severity}: {tv.kind}: {tv.message} "
-                       f"(t = {tv.t_start_s:.3f}–{tv.t_end_s:.3f} s)")
     return "\n".join(out) + "\n"
 
 
