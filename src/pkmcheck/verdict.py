@@ -101,8 +101,12 @@ def headline(
         how += [f"above its travel by {above:.1f} mm" for _ in (0,) if above > 0]
         where = _lines([e for e in error_events if _leaves(e.kind) == "z_travel"])
         parts.append(f"Z goes {' and '.join(how) or 'beyond its travel'} ({where})")
-    if not parts:  # only kinds without a place on the table
-        first = error_events[0]
-        parts.append(f"{_words(first.kind)} ({_lines(error_events)})")
+    # the kinds that say nothing of the table or the Z travel (a check of its own), in
+    # their words: an error is never left out of the headline
+    other = [e for e in error_events if _leaves(e.kind) is None]
+    for kind in dict.fromkeys(e.kind for e in other):
+        parts.append(f"{_words(kind)} ({_lines([e for e in other if e.kind == kind])})")
+    if not parts:  # Z beyond its travel without the program's Z range
+        parts.append(f"{_words(error_events[0].kind)} ({_lines(error_events)})")
     text = "; ".join(parts)
     return text[0].upper() + text[1:]
