@@ -6,6 +6,7 @@ let lastRequest = null;  // what the downloads send again: {fields, file}
 let objectUrls = [];
 let chosenFile = null;  // a chosen file is uploaded as it is, never copied into the text box
 let currentReport = null;
+let iniText = null;  // the chosen INI's text: the report is then timed (its `ini` field)
 
 // The program's source lines, for the errors and the source view: a pasted program's
 // text, or the chosen file read once its answer is in. The line starts are found on the
@@ -150,6 +151,16 @@ $("file-clear").addEventListener("click", () => showChosenFile(null));
 // typing a program in the box replaces the chosen file
 $("program-text").addEventListener("input", () => { if (chosenFile && $("program-text").value) showChosenFile(null); });
 
+function showChosenIni(f) {
+  $("ini-chosen").hidden = !f;
+  $("ini-name").textContent = f ? `${f.name}: the program is timed under its limits` : "";
+  if (!f) { $("ini-file").value = ""; iniText = null; return; }
+  f.text().then((text) => { iniText = text; });
+}
+
+$("ini-file").addEventListener("change", () => showChosenIni($("ini-file").files[0]));
+$("ini-clear").addEventListener("click", () => showChosenIni(null));
+
 function requestBody() {
   let machine = $("machine").value;
   if (machine === "__custom__") {
@@ -163,6 +174,7 @@ function requestBody() {
   };
   const tol = $("tolerance").value;
   if (tol !== "") body.tolerance = Number(tol);
+  if (iniText !== null) body.ini = iniText;
   return body;
 }
 
@@ -420,11 +432,17 @@ function filterViolations(indices) {
   $("all-violations").hidden = keep === null;
 }
 
-// what a check asks, from checks.js (the built-in checks' declaration): the kind cell's
-// tooltip; a kind it does not list (a check added where the report was made) is its name
-function kindTitle(kind) {
+// a check's declaration from checks.js (the built-in checks'); a kind it does not list (a
+// check added where the report was made) is known by its name only
+function checkOf(kind) {
   const check = typeof CHECKS === "object" ? CHECKS[kind] : undefined;
-  return check === undefined ? kind : check.unit ? `${check.label} (${check.unit})` : check.label;
+  return check === undefined ? { label: kind, unit: "", leaves: null, family: "path" } : check;
+}
+
+// what a check asks: the kind cell's tooltip
+function kindTitle(kind) {
+  const check = checkOf(kind);
+  return check.unit ? `${check.label} (${check.unit})` : check.label;
 }
 
 function showEvents(report) {
@@ -439,6 +457,21 @@ function showEvents(report) {
       const td = document.createElement("td"); td.textContent = val; tr.append(td);
     }
     tr.children[1].title = kindTitle(ev.kind);
+    if (ev.t_start_s !== undefined) {
+      // a timed event: its window in its chart (no stretch of a path to show)
+      tr.addEventListener("click", () => {
+        clearEvent();
+        tr.classList.add("selected");
+        filterViolations([]);
+        const tv = (report.timing.violations || []).find((v) => v.kind === ev.kind && v.axis === ev.axis
+          && v.motions[0] === ev.motions[0] && v.motions[1] === ev.motions[1]);
+        const rect = markTimedWindow($("timing-charts"), tv);
+        if (rect) rect.closest("figure").scrollIntoView({ block: "nearest" });
+        showSource(ev.worst_line);
+      });
+      tbody.append(tr);
+      continue;
+    }
     tr.addEventListener("click", () => {
       clearEvent();
       tr.classList.add("selected");
@@ -488,7 +521,7 @@ function showReport(report) {
   }
   // what is wrong and where, in table terms (the joint terms stay in the events)
   $("headline").hidden = !report.headline;
-  const xy = report.events.some((e) => e.severity === "error" && e.kind !== "z_limit");
+  const xy = report.events.some((e) => e.severity === "error" && checkOf(e.kind).leaves !== "z_travel");
   $("headline").textContent = !report.headline ? ""
     : `${report.headline}. ${xy ? "Find a placement looks for where it fits."
       : "No XY placement changes it: change the Z offset or the tool length."}`;
@@ -548,8 +581,33 @@ function showReport(report) {
     li.textContent = (n.line ? `line ${n.line}: ` : "") + n.message;
     notes.append(li);
   }
+  showTiming(report);
   const blob = new Blob([JSON.stringify(report, null, 2)], { type: "application/json" });
   $("download-report").href = track(URL.createObjectURL(blob));
+}
+
+// The timing (with an INI, or a machine with dynamics): the planner's cycle time and the
+// joints' velocity and acceleration charts (timing.js).
+function showTiming(report) {
+  const t = report.timing;
+  $("timing").hidden = !t;
+  if (!t) { $("timing-charts").innerHTML = ""; return; }
+  $("timing-summary").textContent = `Timed as LinuxCNC's planner runs it (exact stop): ${durationText(t.cycle_time_s)}`
+    + ` (constant feed: ${durationText(t.constant_feed_estimate_s)}), ${fmt(t.accelerating_s)} s accelerating;`
+    + ` ${t.violations.length} joint velocity/acceleration warning${t.violations.length !== 1 ? "s" : ""}`
+    + (t.per_motion ? "" : ". Beyond 100,000 motions the report has no per-motion peaks: the charts show the limits and the windows only");
+  showTimingCharts($("timing-charts"), t, {
+    onPoint(p, values) {
+      const src = p.line === null ? undefined : sourceLine(p.line);
+      $("timing-tip").textContent = `t = ${p.t.toFixed(3)} s`
+        + (p.line === null ? "" : ` · line ${p.line}${src === undefined ? "" : " | " + src.trim()} — ${values}`);
+    },
+    onChoose(p, violation) {
+      markTimedWindow($("timing-charts"), violation);
+      if (violation) showSource(violation.worst_line);
+      else if (p.line !== null) showSource(p.line);
+    },
+  });
 }
 
 function track(url) { objectUrls.push(url); return url; }
@@ -684,6 +742,7 @@ $("fit").addEventListener("click", async () => {
   body.nearest = $("nearest").checked;
   if (body.nearest) body.margin = Number($("margin").value || "1");
   delete body.tolerance;
+  delete body.ini;  // the placement search does not time the program (it refuses an INI)
   await run("/v1/fit", body, "Searching", (fit) => {
     showPlacement(fit);
     showReport(fit.report);

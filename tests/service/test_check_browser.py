@@ -1,6 +1,6 @@
 """The page's tables show the kinds the report declares: a check registered from tests/
-(``y_positive``, :mod:`tests.extending.toy_check`) appears in the events and violations
-tables as any built-in check does.
+(``y_positive``, :mod:`tests.extending.toy_check`) appears in the headline in its own
+words and in the events and violations tables as any built-in check does.
 
 The server's workers know the built-in checks only (the check is registered in this
 process), so the page's ``/v1/validate`` answer is the report this process makes of the
@@ -43,6 +43,12 @@ def test_a_check_registered_from_tests_shows_in_the_pages_tables(
     page.click("#validate")
     page.wait_for_selector("#result:not([hidden])", timeout=60_000)
     assert (page.text_content("#verdict") or "").startswith("Invalid: 3 errors")
+    # the headline: Z's travel, then the toy check in its declared words; Z's kind says
+    # it is not a matter of the XY placement (checks.js), the toy's does not, so a
+    # placement is suggested
+    assert page.text_content("#headline") == (
+        "Z goes below its travel by 10.0 mm (line 4); the table point's Y goes negative "
+        "(lines 2–3). Find a placement looks for where it fits.")
     rows = page.query_selector_all("#violations tbody tr")
     cells = [[c.text_content() for c in r.query_selector_all("td")][:3] for r in rows]
     assert cells == [
