@@ -323,3 +323,18 @@ def test_a_corpus_program_that_fits_nowhere_keeps_its_own_offset_when_that_is_le
     assert not ok and not result.fits
     assert result.margin_mm is not None and result.margin_mm >= here - 1e-9
     assert here == pytest.approx(-304.1, abs=0.1)
+
+
+def test_z_beyond_its_travel_is_the_reason_no_placement_fits() -> None:
+    # 10 mm below the isotropic machine's Z travel [-150, 150]: the check's declaration
+    # says it leaves the Z travel, which no XY placement changes
+    from pkmcheck.pipeline import fit
+    from pkmcheck.request import PlacementRequest
+
+    result = fit(PlacementRequest(program=b"G1 X10 F600\nG1 Z-160\n",
+                                  machine=load_machine("isotropic"), name="z.ngc")).result
+    assert not result.fits
+    assert result.reason == (
+        "Z leaves its travel: the program goes from z = -160.000 to 0.000 mm (machine) and "
+        "the Z travel is [-150, 150] mm; no XY placement changes that (change the Z offset "
+        "or the tool length)")

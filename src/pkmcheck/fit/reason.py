@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from pkmcheck.arrays import FloatArray
+from pkmcheck.checks import check_of
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import Report
 
@@ -58,7 +59,8 @@ def reason_for(report: Report, motions: Motions, ws: FloatArray, we: FloatArray,
                          f"{zone} {g:.1f} mm, {n - g:.1f} mm too little (it would take a "
                          "smaller part, the program split in pieces, or a machine with "
                          "longer joint travel)")
-    if any(v.kind == "z_limit" for v in errors) and joints is not None:
+    # Z beyond its travel: the kinds declared as leaving it (pkmcheck.checks)
+    if any(check_of(v.kind).leaves == "z_travel" for v in errors) and joints is not None:
         lo, hi = report.machine.z_travel
         z0, z1 = joints["rho3"]
         parts.append(
