@@ -274,6 +274,7 @@ function selectRefused(row, line) {
 function clearEvent() {
   for (const r of document.querySelectorAll("#events tbody tr")) r.classList.remove("selected");
   for (const g of document.querySelectorAll("#picture g.in-event")) g.classList.remove("in-event");
+  markTimedWindow($("timing-charts"), null);
   filterViolations(null);
 }
 

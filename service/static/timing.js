@@ -86,17 +86,30 @@ function timedChart(kind, check, timing, { onPoint, onChoose }) {
   const y = (v) => (T + (H - T - B) * (1 - v / top)).toFixed(2);
   const svg = svgEl("svg", { viewBox: `0 0 ${W} ${H}`, class: "timed-chart", "data-kind": kind, role: "img",
     "aria-label": `${check.label}, ${check.unit}, against time` });
-  // the windows over a limit first, under the lines
+  // the windows over a limit first, under the lines: per joint, windows less than a
+  // pixel apart are one rectangle (tens of thousands of short ones would be as many
+  // elements for a few hundred pixels)
   const windows = svgEl("g", { class: "windows" }, svg);
-  timing.violations.forEach((v, i) => {
-    if (v.kind !== kind) return;
-    const rect = svgEl("rect", {
-      class: `window ${v.axis}`, x: x(v.t_start_s), y: T, height: H - T - B,
-      width: Math.max(1, x(v.t_end_s) - x(v.t_start_s)).toFixed(2),
-      "data-index": i, "data-axis": v.axis, "data-t0": v.t_start_s, "data-t1": v.t_end_s,
-    }, windows);
-    svgEl("title", {}, rect).textContent = `${v.message}, t = ${v.t_start_s.toFixed(3)}–${v.t_end_s.toFixed(3)} s (lines ${v.line}–${v.last_line})`;
-  });
+  for (const a of TIMED_AXES) {
+    const runs = [];
+    timing.violations.forEach((v, i) => {
+      if (v.kind !== kind || v.axis !== a) return;
+      const last = runs[runs.length - 1];
+      if (last && x(v.t_start_s) - x(last.t1) < 1) {
+        last.t1 = Math.max(last.t1, v.t_end_s); last.n += 1; last.lastLine = v.last_line;
+      } else runs.push({ i, t0: v.t_start_s, t1: v.t_end_s, n: 1, line: v.line, lastLine: v.last_line });
+    });
+    for (const r of runs) {
+      const rect = svgEl("rect", {
+        class: `window ${a}`, x: x(r.t0), y: T, height: H - T - B,
+        width: Math.max(1, x(r.t1) - x(r.t0)).toFixed(2),
+        "data-index": r.i, "data-count": r.n, "data-axis": a, "data-t0": r.t0, "data-t1": r.t1,
+      }, windows);
+      const v = timing.violations[r.i];
+      svgEl("title", {}, rect).textContent = (r.n === 1 ? v.message : `${r.n} violations of ${TIMED_NAMES[a]}'s limit`)
+        + `, t = ${r.t0.toFixed(3)}–${r.t1.toFixed(3)} s (lines ${r.line}–${r.lastLine})`;
+    }
+  }
   // axes and their ticks
   const axes = svgEl("g", { class: "axes" }, svg);
   svgEl("line", { x1: L, y1: H - B, x2: W - R, y2: H - B }, axes);
@@ -178,8 +191,10 @@ function markTimedWindow(box, violation) {
   if (!violation) return null;
   const chart = box.querySelector(`svg[data-kind="${violation.kind}"]`);
   if (!chart) return null;
+  // the rectangle that holds its window (one of it alone, or of windows a pixel apart)
   const rect = [...chart.querySelectorAll("rect.window")].find(
-    (r) => r.dataset.axis === violation.axis && Number(r.dataset.t0) === violation.t_start_s);
+    (r) => r.dataset.axis === violation.axis && Number(r.dataset.t0) <= violation.t_start_s
+      && violation.t_end_s <= Number(r.dataset.t1));
   if (rect) rect.classList.add("chosen");
   return rect || null;
 }
