@@ -151,11 +151,18 @@ $("file-clear").addEventListener("click", () => showChosenFile(null));
 // typing a program in the box replaces the chosen file
 $("program-text").addEventListener("input", () => { if (chosenFile && $("program-text").value) showChosenFile(null); });
 
+// The chosen INI is read at once (a few kB) and sent as the `ini` field; its name is shown
+// once it is read, so that what is shown is what is sent.
 function showChosenIni(f) {
-  $("ini-chosen").hidden = !f;
-  $("ini-name").textContent = f ? `${f.name}: the program is timed under its limits` : "";
-  if (!f) { $("ini-file").value = ""; iniText = null; return; }
-  f.text().then((text) => { iniText = text; });
+  iniText = null;
+  $("ini-chosen").hidden = true;
+  $("ini-name").textContent = "";
+  if (!f) { $("ini-file").value = ""; return; }
+  f.text().then((text) => {
+    iniText = text;
+    $("ini-name").textContent = `${f.name}: the program is timed under its limits`;
+    $("ini-chosen").hidden = false;
+  });
 }
 
 $("ini-file").addEventListener("change", () => showChosenIni($("ini-file").files[0]));

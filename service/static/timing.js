@@ -5,6 +5,7 @@
 // (timing.dynamics) a dashed line; each timed violation's window (t_start_s … t_end_s)
 // shaded. Pointing at a chart says the time, the motion's line and its source, and the
 // three joints' peaks; clicking shows the source around that line.
+// Loaded before app.js, whose fmt() (the tables' numbers) it calls when drawing.
 "use strict";
 
 const TIMED_AXES = ["rho1", "rho2", "rho3"];
