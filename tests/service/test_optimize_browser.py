@@ -22,7 +22,9 @@ def test_make_it_run(server: Server, browser: Browser) -> None:  # noqa: F811
     page.wait_for_function("document.querySelectorAll('#machine option').length >= 4")
     program = (SAMPLES / "fast-corners.ngc").read_text()
     page.fill("#program-text", program)
-    page.fill("#ini", INI)
+    page.set_input_files("#ini-file", files=[
+        {"name": "m.ini", "mimeType": "text/plain", "buffer": INI.encode()}])
+    page.wait_for_selector("#ini-chosen:not([hidden])")
     page.click("#optimize")
     page.wait_for_selector("#optimized:not([hidden])", timeout=60_000)
     expected = optimize(CheckRequest(program=program, ini=INI, ini_name="ini"))
