@@ -15,18 +15,25 @@ import json
 from pathlib import Path
 
 from pkmcheck.kinematics.machine import PRESET_NAMES, preset
-from pkmcheck.zone import compute_useful_zone, geometry_key, zone_to_record
+from pkmcheck.kinematics.morphologies import morphology
+from pkmcheck.zone import compute_spatial_zone, compute_useful_zone, geometry_key, zone_to_record
+from pkmcheck.zone.spatial import spatial_zone_to_record
 
 OUT = Path(__file__).resolve().parents[1] / "src" / "pkmcheck" / "kinematics" / "presets"
 
 
 def main() -> None:
     for name in PRESET_NAMES:
-        key = geometry_key(preset(name))
+        machine = preset(name)
+        key = geometry_key(machine)
+        if morphology(machine.morphology).spatial:
+            record = spatial_zone_to_record(compute_spatial_zone(key))
+        else:
+            record = zone_to_record(compute_useful_zone(key))
         data = {
             "generated_by": "scripts/gen_zone_presets.py (do not edit)",
             "geometry_key": key,
-            "zone": zone_to_record(compute_useful_zone(key)),
+            "zone": record,
         }
         path = OUT / f"{name}.zone.json"
         path.write_text(json.dumps(data, separators=(",", ":")) + "\n", encoding="utf-8")

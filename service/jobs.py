@@ -194,10 +194,10 @@ def _load(config: Mapping[str, Any]) -> JobContext:
                 for name, data in config.get("machines", {}).items()}
     budgets = dict(DEFAULT_LIMITS)
     budgets.update({k: int(v) for k, v in config.get("limits", {}).items() if k in budgets})
-    from pkmcheck.zone import useful_zone
+    from pkmcheck.zone import machine_zone
 
     for machine in machines.values():
-        useful_zone(machine)
+        machine_zone(machine)  # a spatial machine's cube, a planar one's square
     return JobContext(machines, budgets, config.get("spool_dir"))
 
 
@@ -546,10 +546,11 @@ def forward_job(ctx: JobContext, body: bytes) -> Answer:
 
 
 def zone_json_job(ctx: JobContext, name: str) -> dict[str, Any]:
-    """The zone JSON of a known machine (``pkmcheck zone --format json``)."""
-    from pkmcheck.zone import useful_zone
+    """The zone JSON of a known machine (``pkmcheck zone --format json``; a spatial
+    machine's is its cube's)."""
+    from pkmcheck.zone import machine_zone
 
-    return useful_zone(_machine(ctx, name)).to_json_dict()
+    return machine_zone(_machine(ctx, name)).to_json_dict()
 
 
 def zone_svg_job(ctx: JobContext, name: str) -> bytes:

@@ -221,7 +221,7 @@ class MachineSummary(BaseModel):
     """One machine the service knows by name."""
 
     name: str
-    morphology: Literal["prr2", "ppp"]
+    morphology: Literal["prr2", "ppp", "orthoglide"]
     source: Literal["builtin", "file"]
 
 

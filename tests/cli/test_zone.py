@@ -26,6 +26,7 @@ def test_compare_text_json_and_plots(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert main(["compare", "--format", "json", "--plot", str(png)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert [m["machine"] for m in data["machines"]] == ["isotropic", "biglide", "ppp"]
+    assert [m["machine"] for m in data["spatial_machines"]] == ["orthoglide"]
     iso, big = data["machines"][0], data["machines"][1]
     ratio = iso["inscribed_square"]["side"] ** 2 / big["inscribed_square"]["side"] ** 2
     assert data["area_ratio_isotropic_to_biglide"] == pytest.approx(ratio)
@@ -44,6 +45,7 @@ def test_errors_are_one_line_and_status_2(tmp_path: Path) -> None:
         (["zone", "--machine", str(bad)], "field 'legs'"),
         (["zone", "--machine", "nope"], "unknown machine 'nope'"),
         (["zone", "--plot", "out.gif"], "expected a file name ending in .svg or .png"),
+        (["zone", "--machine", "orthoglide", "--plot", "z.svg"], "field 'morphology'"),
     ):
         proc = subprocess.run(
             [sys.executable, "-m", "pkmcheck.cli", *args],
@@ -55,3 +57,24 @@ def test_errors_are_one_line_and_status_2(tmp_path: Path) -> None:
         assert proc.stderr.startswith("pkmcheck: error: ")
         assert words in proc.stderr
         assert "Traceback" not in proc.stderr
+
+
+def test_zone_of_the_orthoglide(capsys: pytest.CaptureFixture[str]) -> None:
+    """The planar report's shape, with three joints and cubes."""
+    assert main(["zone", "--machine", "orthoglide", "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["machine"] == "orthoglide"
+    assert set(data["joint_limits"]) == {"rho1", "rho2", "rho3"}
+    lo, hi = data["joint_limits"]["rho1"]
+    assert data["useful_zone"]["side"] == pytest.approx(hi - lo)
+    assert data["useful_zone"]["verified"] is True
+    assert len(data["useful_zone"]["center"]) == 3
+    assert data["inscribed_cube"]["verified"] is True and len(data["inscribed_cube"]["center"]) == 3
+    assert data["isotropic_posture"]["point"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-6)
+    lam_lo, lam_hi = data["lambda_range"]["inscribed_cube"]
+    assert 0.5 < lam_lo < 1.0 < lam_hi < 2.0
+    assert main(["zone", "--machine", "orthoglide"]) == 0
+    text = capsys.readouterr().out
+    assert "cube of side" in text and "inscribed cube" in text and "rho3 [" in text
+    assert main(["compare"]) == 0
+    assert "orthoglide" in capsys.readouterr().out

@@ -30,7 +30,7 @@ def test_presets_carry_design_defaults() -> None:
     assert ab == pytest.approx(400 * math.sqrt(2))  # |AB| = M√2, as the isotropic design
     assert [leg.working_mode for leg in big.legs] == [1, -1]
     assert preset("ppp").joint_limits == ((-200.0, 200.0), (-200.0, 200.0))
-    assert set(PRESET_NAMES) == {"isotropic", "biglide", "ppp"}
+    assert set(PRESET_NAMES) == {"isotropic", "biglide", "ppp", "orthoglide"}
 
 
 def test_json_and_toml_files(tmp_path: Path) -> None:

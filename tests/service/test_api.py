@@ -14,7 +14,7 @@ from pkmcheck.gcode import interpret, parse_tool_table
 from pkmcheck.kinematics import load_machine, preset
 from pkmcheck.trajectory import joint_trajectory, to_csv, to_gcode, to_json
 from pkmcheck.validate import validate_program
-from pkmcheck.zone import resolve_machine, useful_zone
+from pkmcheck.zone import machine_zone, resolve_machine, useful_zone
 from tests.service.conftest import SAMPLES, Server, auth
 from tests.support.bruteforce import mechanism, table_points
 
@@ -225,6 +225,7 @@ def test_machines_list(server: Server) -> None:
             {"name": "isotropic", "morphology": "prr2", "source": "builtin"},
             {"name": "biglide", "morphology": "prr2", "source": "builtin"},
             {"name": "ppp", "morphology": "ppp", "source": "builtin"},
+            {"name": "orthoglide", "morphology": "orthoglide", "source": "builtin"},
         ]
     }
 
@@ -239,6 +240,17 @@ def test_machine_detail_is_the_zone_command_json(server: Server) -> None:
     assert detail["description"] == preset("biglide").model_dump(mode="json")
     expected = json.loads(json.dumps(useful_zone(preset("biglide")).to_json_dict()))
     assert detail["zone"] == expected
+
+
+def test_the_orthoglide_answers_its_cube(server: Server) -> None:
+    with server.client() as client:
+        r = client.get("/v1/machines/orthoglide")
+    assert r.status_code == 200
+    detail = r.json()
+    assert detail["description"]["morphology"] == "orthoglide"
+    expected = json.loads(json.dumps(machine_zone(preset("orthoglide")).to_json_dict()))
+    assert detail["zone"] == expected
+    assert detail["zone"]["useful_zone"]["verified"] is True
 
 
 def test_machine_zone_svg(server: Server) -> None:

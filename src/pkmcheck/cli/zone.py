@@ -18,11 +18,13 @@ from pkmcheck.cli.common import (
 
 if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.zone import UsefulZone
+    from pkmcheck.zone import SpatialZone, UsefulZone
 
-__all__ = ["add_commands", "compare_json", "format_zone_text"]
+__all__ = ["add_commands", "compare_json", "format_spatial_zone_text", "format_zone_text"]
 
 COMPARED = ("isotropic", "biglide", "ppp")
+#: The spatial presets set beside the planar ones (their zones are cubes, not squares).
+COMPARED_SPATIAL = ("orthoglide",)
 
 
 def _plot_format(path: str) -> str:
@@ -86,14 +88,82 @@ def format_zone_text(zone: UsefulZone) -> str:
     return "\n".join(lines)
 
 
-def compare_json(zones: list[UsefulZone]) -> dict[str, object]:
-    """The JSON object of ``pkmcheck compare --format json``."""
+def format_spatial_zone_text(zone: SpatialZone) -> str:
+    """A readable summary of a spatial machine's useful zone (the planar one's lines,
+    cubes in place of squares)."""
+    limits = "  ".join(
+        f"rho{i + 1} [{lo:.3f}, {hi:.3f}]" for i, (lo, hi) in enumerate(zone.joint_limits)
+    )
+    cube, box = zone.inscribed_cube, zone.workspace_box
+    lines = [f"machine {zone.machine_name}", f"  joint limits      {limits} mm"]
+    if zone.explicit_limits:
+        state = "inside the feasible set" if zone.verified else "NOT certified feasible"
+        lines.append(f"  explicit limits   {state}")
+    else:
+        verdict = "verified" if zone.verified else "NOT verified"
+        c = zone.zone.center
+        lines.append(
+            f"  useful zone       cube of side {zone.zone.side:.3f} mm centred at"
+            f" ({c[0]:.3f}, {c[1]:.3f}, {c[2]:.3f}), {verdict}"
+            f" (tolerance {zone.tolerance:.3f} mm)"
+        )
+    c = cube.center
+    cube_state = "verified" if zone.inscribed_verified else "NOT verified"
+    lines += [
+        f"  useful workspace  volume {zone.workspace_volume / 1e6:.3f} dm³ within"
+        f" x [{box[0][0]:.1f}, {box[0][1]:.1f}] y [{box[1][0]:.1f}, {box[1][1]:.1f}]"
+        f" z [{box[2][0]:.1f}, {box[2][1]:.1f}] mm",
+        f"  inscribed cube    side {cube.side:.3f} mm centred at"
+        f" ({c[0]:.3f}, {c[1]:.3f}, {c[2]:.3f}), {cube_state}",
+        f"  lambda            [{zone.lambda_inscribed[0]:.3f}, {zone.lambda_inscribed[1]:.3f}]"
+        f" over the inscribed cube (certified within [{zone.lambda_inscribed_bounds[0]:.3f},"
+        f" {zone.lambda_inscribed_bounds[1]:.3f}]), [{zone.lambda_workspace[0]:.3f},"
+        f" {zone.lambda_workspace[1]:.3f}] over the useful workspace",
+    ]
+    iso = zone.isotropic_posture
+    if iso is None:
+        lines.append("  isotropic posture none in the joint limits")
+    else:
+        p, r = iso.point, iso.joints
+        lines.append(
+            f"  isotropic posture P = ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}),"
+            f" rho = ({r[0]:.3f}, {r[1]:.3f}, {r[2]:.3f}), lambda = {iso.amplification:.4f}"
+        )
+    return "\n".join(lines)
+
+
+def compare_json(
+    zones: list[UsefulZone], spatial: list[SpatialZone] | None = None
+) -> dict[str, object]:
+    """The JSON object of ``pkmcheck compare --format json``: the planar presets'
+    zones and their ratio, and beside them (``spatial_machines``) the spatial presets'."""
     by_name = {z.machine_name: z for z in zones}
     ratio = by_name["isotropic"].inscribed_square.area / by_name["biglide"].inscribed_square.area
-    return {
+    out: dict[str, object] = {
         "machines": [z.to_json_dict() for z in zones],
         "area_ratio_isotropic_to_biglide": ratio,
     }
+    if spatial:
+        out["spatial_machines"] = [z.to_json_dict() for z in spatial]
+    return out
+
+
+def _compare_spatial_text(zones: list[SpatialZone]) -> list[str]:
+    """The spatial presets' rows: joint cube, inscribed cube, volume, λ."""
+    head = (
+        f"{'machine':<10} {'joint cube':>13} {'inscribed':>10} {'volume dm³':>11}"
+        f" {'λ inscribed':>15} {'λ workspace':>15}"
+    )
+    rows = ["", "Spatial (cubes of joint and Cartesian space):", head, "-" * len(head)]
+    for z in zones:
+        cube = z.inscribed_cube
+        rows.append(
+            f"{z.machine_name:<10} {z.zone.side:>10.1f} mm {cube.side:>7.1f} mm"
+            f" {cube.volume / 1e6:>11.3f}"
+            f" {z.lambda_inscribed[0]:>7.3f}-{z.lambda_inscribed[1]:<7.3f}"
+            f" {z.lambda_workspace[0]:>7.3f}-{z.lambda_workspace[1]:.3f}"
+        )
+    return rows
 
 
 def _compare_text(zones: list[UsefulZone]) -> str:
@@ -126,14 +196,18 @@ def _emit(text: str, out: TextIO) -> None:
 
 
 def _run_zone(args: argparse.Namespace) -> int:
-    from pkmcheck.zone import useful_zone
+    from pkmcheck.zone import SpatialZone, machine_zone, planar_only
 
     machine = load_machine_option(args)
     if args.plot:
         _plot_format(args.plot)  # reject a bad name before computing anything
-    zone = useful_zone(machine)
+        planar_only(machine, "--plot draws planar zones; its zone is a cube (give "
+                    "--format text or json without --plot)")
+    zone = machine_zone(machine)
     if args.format == "json":
         _emit(json.dumps(zone.to_json_dict()), sys.stdout)
+    elif isinstance(zone, SpatialZone):
+        _emit(format_spatial_zone_text(zone), sys.stdout)
     else:
         _emit(format_zone_text(zone), sys.stdout)
     if args.plot:
@@ -143,16 +217,17 @@ def _run_zone(args: argparse.Namespace) -> int:
 
 def _run_compare(args: argparse.Namespace) -> int:
     from pkmcheck.kinematics.machine import preset
-    from pkmcheck.zone import useful_zone
+    from pkmcheck.zone import spatial_zone, useful_zone
 
     if args.plot:
         _plot_format(args.plot)
     machines = [preset(name) for name in COMPARED]
     zones = [useful_zone(m) for m in machines]
+    spatial = [spatial_zone(preset(name)) for name in COMPARED_SPATIAL]
     if args.format == "json":
-        _emit(json.dumps(compare_json(zones)), sys.stdout)
+        _emit(json.dumps(compare_json(zones, spatial)), sys.stdout)
     else:
-        _emit(_compare_text(zones), sys.stdout)
+        _emit("\n".join([_compare_text(zones), *_compare_spatial_text(spatial)]), sys.stdout)
     if args.plot:
         _write_plot(args.plot, machines)
     return EXIT_OK
@@ -164,6 +239,7 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
         "zone",
         help="useful zone and useful workspace of a machine",
         description="The useful zone of a machine: the largest square of joint space "
+        "(a cube for a spatial machine) "
         "where it assembles, keeps its working modes and its lambda bounds (verified), "
         "its image the useful workspace, the largest square table inside it, the lambda "
         "ranges and the isotropic posture; in the mechanism's base frame, mm. Exit 0, "
@@ -177,10 +253,11 @@ def add_commands(sub: Subparsers[argparse.ArgumentParser]) -> None:
 
     compare = sub.add_parser(
         "compare",
-        help="the paper's comparison: isotropic, biglide, ppp",
-        description="Compare the three built-in machines (equal rails and legs): the "
-        "side of their joint squares and inscribed squares, the inscribed square's area "
-        "against the biglide's, and the lambda ranges.",
+        help="the paper's comparison: isotropic, biglide, ppp (and the orthoglide)",
+        description="Compare the three built-in planar machines (equal rails and legs): "
+        "the side of their joint squares and inscribed squares, the inscribed square's "
+        "area against the biglide's, and the lambda ranges; beside them the spatial "
+        "orthoglide's joint cube, inscribed cube and lambda ranges.",
     )
     compare.add_argument("--format", choices=("text", "json"), default="text",
                          help="output format on stdout (default: text)")

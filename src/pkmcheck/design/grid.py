@@ -166,7 +166,7 @@ def _base_values(base: MachineDescription) -> dict[str, float]:
         "length": float(base.legs[0].length),
         "rail_distance": float(np.hypot(*(o2 - o1))),
         "rail_bearing_deg": math.degrees(math.atan2(o2[1] - o1[1], o2[0] - o1[0])),
-        "rail_angle_deg": float(base.legs[1].rail_angle_deg),
+        "rail_angle_deg": base.legs[1].angle_deg,
         "lambda_min": float(base.lambda_bounds[0]),
         "lambda_max": float(base.lambda_bounds[1]),
     }

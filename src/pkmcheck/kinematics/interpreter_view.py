@@ -32,7 +32,7 @@ __all__ = [
 
 Vec3 = tuple[float, float, float]
 
-PRESET_NAMES: tuple[str, ...] = ("isotropic", "biglide", "ppp")
+PRESET_NAMES: tuple[str, ...] = ("isotropic", "biglide", "ppp", "orthoglide")
 
 #: LinuxCNC's nine work coordinate systems, in P-number order (G10 L2 P1 is G54).
 WORK_OFFSET_NAMES: tuple[str, ...] = (

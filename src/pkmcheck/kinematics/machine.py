@@ -10,11 +10,13 @@ name, a JSON or TOML file, or a mapping; every problem becomes a
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from pkmcheck.errors import MachineError, from_validation_error
 from pkmcheck.kinematics.interpreter_view import PRESET_NAMES, PRESETS_DIR, WORK_OFFSET_NAMES
@@ -39,6 +41,12 @@ MIN_LEG_MM = 1e-3
 #: Least relative room between the λ bounds: the zone computation needs a region with
 #: an interior, which bounds that nearly meet do not leave.
 MIN_LAMBDA_ROOM = 1e-3
+#: Shortest rail direction a spatial leg may give before it is normalised (a zero vector
+#: has no direction; anything above this is rescaled to unit length).
+MIN_DIRECTION_NORM = 1e-9
+#: Least sine of the angle between two spatial rails: rails closer to parallel leave the
+#: three-sphere intersection ill-conditioned (the Orthoglide's rails are orthogonal).
+MIN_RAIL_SINE = 1e-3
 
 # strict: a number (an integer or a decimal), never a boolean or a string that pydantic's
 # lax mode would turn into one (``true`` as a leg of 1 mm)
@@ -61,16 +69,23 @@ def _check_interval(value: tuple[float, float], what: str) -> tuple[float, float
 
 
 class Leg(BaseModel):
-    """One prismatic-revolute-revolute leg: a rail, its slider, a leg of fixed length.
+    """One leg: a rail, its slider, a leg of fixed length to the moving point.
+
+    A planar leg (``prr2``) gives a 2-D ``rail_origin`` and ``rail_angle_deg``; a spatial
+    one (``orthoglide``) a 3-D ``rail_origin`` and ``rail_direction``.
 
     Attributes
     ----------
     rail_origin
-        ``O_i``: origin of the rail in the base frame, mm (the paper's points A and B).
+        ``O_i``: origin of the rail in the base frame, mm (the paper's points A and B);
+        ``(x, y)`` for a planar leg, ``(x, y, z)`` for a spatial one.
     rail_angle_deg
-        ``alpha_i``: direction of the rail from the base x axis, degrees.
+        ``alpha_i``: direction of a planar leg's rail from the base x axis, degrees.
+    rail_direction
+        ``u_i``: direction of a spatial leg's rail, 3-D (normalised when read; a zero
+        vector is refused).
     length
-        ``L_i``: leg length from the slider ``C_i`` to the table point ``P``, mm.
+        ``L_i``: leg length from the slider ``C_i`` to the point ``P``, mm.
     working_mode
         ``sigma_i = sign(u_i . v_i)``: which of the two inverse-kinematic branches the
         leg is built in; fixed for the machine.
@@ -78,12 +93,44 @@ class Leg(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    rail_origin: Vec2
-    rail_angle_deg: Finite
+    rail_origin: tuple[Finite, ...]
+    # optional, and left out of the JSON when not given: a planar leg's dump (and so the
+    # geometry keys of the shipped zones) is what it was before spatial legs existed
+    rail_angle_deg: Finite | None = Field(default=None, exclude_if=lambda v: v is None)
+    rail_direction: Vec3 | None = Field(default=None, exclude_if=lambda v: v is None)
     length: Annotated[
         float, Field(ge=MIN_LEG_MM, le=MAX_COORDINATE_MM, allow_inf_nan=False, strict=True)
     ]
     working_mode: Mode = 1
+
+    @field_validator("rail_origin")
+    @classmethod
+    def _origin_size(cls, value: tuple[float, ...]) -> tuple[float, ...]:
+        if len(value) not in (2, 3):
+            raise ValueError(
+                f"rail_origin must be [x, y] (a planar leg) or [x, y, z] (a spatial leg), "
+                f"got {len(value)} numbers"
+            )
+        return value
+
+    @field_validator("rail_direction")
+    @classmethod
+    def _unit_direction(cls, value: Vec3 | None) -> Vec3 | None:
+        if value is None:
+            return None
+        norm = math.sqrt(sum(c * c for c in value))
+        if not norm > MIN_DIRECTION_NORM:
+            raise ValueError(
+                f"rail_direction must be a non-zero vector [ux, uy, uz], got {list(value)}"
+            )
+        return (value[0] / norm, value[1] / norm, value[2] / norm)
+
+    @property
+    def angle_deg(self) -> float:
+        """``rail_angle_deg`` of a planar leg (the description requires it there)."""
+        if self.rail_angle_deg is None:
+            raise ValueError("a spatial leg has no rail_angle_deg")
+        return self.rail_angle_deg
 
 
 class MachineTool(BaseModel):
@@ -139,15 +186,18 @@ class MachineDescription(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: Annotated[str, Field(min_length=1, max_length=200)]
-    #: a registered morphology (:mod:`pkmcheck.kinematics.morphologies`): ``prr2`` or ``ppp``
+    #: a registered morphology (:mod:`pkmcheck.kinematics.morphologies`): ``prr2``,
+    #: ``ppp`` or ``orthoglide``
     morphology: Annotated[str, Field(min_length=1, max_length=64)] = "prr2"
     legs: tuple[Leg, ...] = ()
     assembly_mode: Mode = 1
     lambda_bounds: tuple[Positive, Positive] = (1.0 / 3.0, 3.0)
-    joint_limits: tuple[tuple[Finite, Finite], tuple[Finite, Finite]] | None = None
+    #: ``[[lo, hi]]`` of ρ_1, ρ_2 (planar) or ρ_1, ρ_2, ρ_3 (spatial), or ``None``
+    joint_limits: tuple[tuple[Finite, Finite], ...] | None = None
     z_travel: tuple[Finite, Finite] = (-150.0, 150.0)
     carrier: Literal["table", "tool"] = "table"
-    table_origin: Vec2 | None = None
+    #: ``T``: (x, y) for a planar machine, (x, y, z) for a spatial one, or ``None``
+    table_origin: tuple[Finite, ...] | None = None
     max_joint_speed: tuple[Positive, Positive, Positive] = (30000.0, 30000.0, 15000.0)
     rapid_rate: Positive = 15000.0
     work_offsets: dict[str, Vec3] = Field(default_factory=lambda: {"G54": (0.0, 0.0, 0.0)})
@@ -161,6 +211,20 @@ class MachineDescription(BaseModel):
     #: :func:`pkmcheck.dynamics.default_dynamics`, which the generated configuration
     #: writes); left out of the JSON when not given
     dynamics: Dynamics | None = Field(default=None, exclude_if=lambda v: v is None)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _spatial_carrier(cls, data: Any) -> Any:
+        # A spatial mechanism (the Orthoglide) moves the tool: that is its default carrier.
+        if isinstance(data, dict) and "carrier" not in data:
+            name = data.get("morphology")
+            try:
+                spatial = isinstance(name, str) and morphology(name).spatial
+            except ValueError:
+                spatial = False  # the field's own validator names the morphology
+            if spatial:
+                return {**data, "carrier": "tool"}
+        return data
 
     @field_validator("morphology")
     @classmethod
@@ -187,11 +251,11 @@ class MachineDescription(BaseModel):
     @field_validator("joint_limits")
     @classmethod
     def _joint_intervals(
-        cls, value: tuple[tuple[float, float], tuple[float, float]] | None
-    ) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        cls, value: tuple[tuple[float, float], ...] | None
+    ) -> tuple[tuple[float, float], ...] | None:
         if value is not None:
-            _check_interval(value[0], "joint_limits[0] (rho1)")
-            _check_interval(value[1], "joint_limits[1] (rho2)")
+            for i, pair in enumerate(value):
+                _check_interval(pair, f"joint_limits[{i}] (rho{i + 1})")
         return value
 
     @field_validator("work_offsets")
@@ -225,6 +289,7 @@ class MachineDescription(BaseModel):
             raise ValueError(f"a {name!r} machine has no legs; give 'legs': []")
         if entry.explicit_limits and self.joint_limits is None:
             raise ValueError(f"a {name!r} machine needs explicit 'joint_limits'")
+        _check_legs(self, entry.spatial)
         return self
 
     def offset(self, name: str) -> tuple[float, float, float]:
@@ -234,6 +299,91 @@ class MachineDescription(BaseModel):
     def stored_position(self, name: str) -> tuple[float, float, float]:
         """Stored position ``"G28"`` or ``"G30"``, zero when not set."""
         return self.stored_positions.get(name, (0.0, 0.0, 0.0))
+
+
+def _field_error(loc: tuple[str | int, ...], message: str, value: object) -> ValidationError:
+    """A validation error at ``loc`` (a model validator's check of one field: pydantic
+    keeps the location, so the error names the field, not the whole description)."""
+    return ValidationError.from_exception_data(
+        "MachineDescription",
+        [
+            InitErrorDetails(
+                type=PydanticCustomError("value_error", message), loc=loc, input=value
+            )
+        ],
+    )
+
+
+def _check_joint_count(machine: MachineDescription, joints: int) -> None:
+    """``joint_limits`` and ``table_origin`` sized for ``joints`` joints (2 or 3)."""
+    limits = machine.joint_limits
+    if limits is not None and len(limits) != joints:
+        raise _field_error(
+            ("joint_limits",),
+            f"a {machine.morphology!r} machine has {joints} joints: give {joints} "
+            f"[low, high] pairs, got {len(limits)}",
+            limits,
+        )
+    origin = machine.table_origin
+    if origin is not None and len(origin) != joints:
+        what = "[x, y]" if joints == 2 else "[x, y, z]"
+        raise _field_error(
+            ("table_origin",),
+            f"a {machine.morphology!r} machine's table_origin is {what}, got "
+            f"{len(origin)} numbers",
+            origin,
+        )
+
+
+def _check_legs(machine: MachineDescription, spatial: bool) -> None:
+    """The legs of a planar machine (2-D origins and rail angles) or of a spatial one
+    (3-D origins and directions, rails pairwise not parallel), and the joint count of its
+    limits and origin."""
+    dims, shape = (3, "[x, y, z]") if spatial else (2, "[x, y]")
+    # the direction a leg of this kind gives, and the other kind's
+    given, other = ("rail_direction", "rail_angle_deg") if spatial else (
+        "rail_angle_deg", "rail_direction"
+    )
+    name = machine.morphology
+    for i, leg in enumerate(machine.legs):
+        if len(leg.rail_origin) != dims:
+            raise _field_error(
+                ("legs", i, "rail_origin"),
+                f"a {name!r} leg's rail_origin is {shape}, got {len(leg.rail_origin)} numbers",
+                leg.rail_origin,
+            )
+        wrong = getattr(leg, other)
+        if wrong is not None:
+            kind = "spatial" if spatial else "planar"
+            raise _field_error(
+                ("legs", i, other), f"a {name!r} leg is {kind}: give {given}, not {other}", wrong
+            )
+        if getattr(leg, given) is None:
+            raise _field_error(("legs", i, given), "this field is required", None)
+    if spatial:
+        _check_independent_rails(machine)
+    _check_joint_count(machine, dims)
+
+
+def _check_independent_rails(machine: MachineDescription) -> None:
+    """No two rails of a spatial machine parallel (the sine of their angle at least
+    :data:`MIN_RAIL_SINE`)."""
+    dirs = [leg.rail_direction for leg in machine.legs if leg.rail_direction is not None]
+    for i in range(len(dirs)):
+        for j in range(i):
+            a, b = dirs[i], dirs[j]
+            cross = (
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            )
+            if math.sqrt(sum(c * c for c in cross)) < MIN_RAIL_SINE:
+                raise _field_error(
+                    ("legs", i, "rail_direction"),
+                    f"rail {i + 1} is parallel to rail {j + 1}: the rails of a "
+                    f"{machine.morphology!r} machine must point in independent directions",
+                    list(a),
+                )
 
 
 def machine_from_mapping(data: object, *, name: str = "") -> MachineDescription:

@@ -32,6 +32,10 @@ class Morphology:
         How many ``legs`` a description of it holds.
     explicit_limits
         Whether a description must give ``joint_limits`` (no computed useful zone).
+    spatial
+        Whether its mechanism is a spatial one (three coupled joints moving the point in
+        X, Y and Z, :class:`~pkmcheck.mechanisms.spatial.SpatialMechanism`): its legs
+        have 3-D rails, its joint limits three pairs, and there is no Z slide.
     """
 
     name: str
@@ -42,6 +46,7 @@ class Morphology:
     build: Callable[[Any], Any] | str
     legs: int
     explicit_limits: bool
+    spatial: bool = False
 
     def mechanism(self, description: Any) -> Any:
         """The mechanism of ``description``."""
@@ -67,13 +72,20 @@ _MORPHOLOGIES: dict[str, Morphology] = {
     for m in (
         Morphology("prr2", "pkmcheck.mechanisms.prr2:Prr2Mechanism.from_description", 2, False),
         Morphology("ppp", "pkmcheck.mechanisms.ppp:PppMechanism.from_description", 0, True),
+        Morphology(
+            "orthoglide",
+            "pkmcheck.mechanisms.orthoglide:OrthoglideMechanism.from_description",
+            3,
+            False,
+            spatial=True,
+        ),
     )
 }
 
 
 def register_morphology(entry: Morphology) -> None:
     """Make ``entry.name`` a morphology machine descriptions may name (replacing one of
-    that name). The built-in ones are ``prr2`` and ``ppp``."""
+    that name). The built-in ones are ``prr2``, ``ppp`` and ``orthoglide``."""
     _MORPHOLOGIES[entry.name] = entry
 
 

@@ -46,15 +46,34 @@ __all__ = [
     "finite_rows",
     "interval_matvec",
     "jacobian",
+    "product_range",
+    "square_range",
 ]
 
 
-def as_points(points: npt.ArrayLike) -> FloatArray:
-    """``points`` as a float ``(N, 2)`` array (mm), or a ValueError naming its shape."""
+def as_points(points: npt.ArrayLike, dim: int = 2) -> FloatArray:
+    """``points`` as a float ``(N, dim)`` array (mm; ``dim`` 3 for a spatial mechanism),
+    or a ValueError naming its shape."""
     p = np.asarray(points, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 2:
-        raise ValueError(f"expected an (N, 2) array, got shape {p.shape}")
+    if p.ndim != 2 or p.shape[1] != dim:
+        raise ValueError(f"expected an (N, {dim}) array, got shape {p.shape}")
     return p
+
+
+def square_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The range of ``x²`` for ``x ∈ [lo, hi]`` (elementwise)."""
+    a, b = lo * lo, hi * hi
+    low = np.where((lo <= 0.0) & (hi >= 0.0), 0.0, np.minimum(a, b))
+    return low, np.maximum(a, b)
+
+
+def product_range(
+    al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The range of ``a b`` for ``a ∈ [al, ah]``, ``b ∈ [bl, bh]`` (its four corners)."""
+    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
+    return (np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
+            np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)))
 
 
 def finite_rows(p: FloatArray) -> BoolArray:
@@ -189,12 +208,13 @@ class BoxBounds:
 def interval_matvec(
     m_lo: FloatArray, m_hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Enclosure of ``M v`` for ``M ∈ [m_lo, m_hi]`` ``(K, 2, 2)``, ``v ∈ [v_lo, v_hi]``
-    ``(K, 2)``: each product's four corners, summed (exact up to rounding).
+    """Enclosure of ``M v`` for ``M ∈ [m_lo, m_hi]`` ``(K, n, n)``, ``v ∈ [v_lo, v_hi]``
+    ``(K, n)`` (``n`` 2, or 3 for a spatial mechanism): each product's four corners,
+    summed (exact up to rounding).
 
     Returns
     -------
-    lo, hi : (K, 2)
+    lo, hi : (K, n)
     """
     a = m_lo * v_lo[:, None, :]
     b = m_lo * v_hi[:, None, :]

@@ -12,6 +12,7 @@ from pkmcheck.arrays import FloatArray
 from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.morphologies import morphology
 from pkmcheck.mechanisms.base import Mechanism
+from pkmcheck.mechanisms.spatial import SpatialMechanism, is_spatial
 
 if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
@@ -37,15 +38,20 @@ class Machine:
     description
         The checked description, ``joint_limits`` and ``table_origin`` filled in.
     mechanism
-        Its XY mechanism.
+        Its XY mechanism; for a spatial morphology (``orthoglide``) a
+        :class:`~pkmcheck.mechanisms.spatial.SpatialMechanism` moving the point in X, Y
+        and Z (:attr:`spatial` gives it with that type).
     carrier : float
-        ``c``: −1 when the mechanism carries the table (``P = T − M_xy``), +1 the tool.
-    table_origin : (2,)
-        ``T``, the table point at machine XY = 0, mm.
+        ``c``: −1 when the mechanism carries the table (``P = T − M_xy``), +1 the tool
+        (a spatial machine: ``P = T + M``, its default).
+    table_origin : (2,) or (3,)
+        ``T``, the table point at machine XY = 0, mm; for a spatial machine the
+        base-frame point at machine XYZ = 0, shape (3,).
     limits : (3, 2)
-        ``[[lo, hi]]`` of ρ_1, ρ_2 and Z, mm.
+        ``[[lo, hi]]`` of ρ_1, ρ_2 and Z, mm; for a spatial machine of ρ_1, ρ_2, ρ_3
+        (Z is a coupled joint there, there is no separate slide).
     lambda_bounds : (float, float)
-        ``(λ_min, λ_max)``.
+        ``(λ_min, λ_max)`` (for a spatial machine, applied to λ_1 and λ_3).
     max_joint_speed : (3,)
         ``ρ̇_max`` of the three joints, mm/min.
     """
@@ -58,8 +64,17 @@ class Machine:
     lambda_bounds: tuple[float, float]
     max_joint_speed: FloatArray
 
+    @property
+    def spatial(self) -> SpatialMechanism | None:
+        """The mechanism as a spatial one, or ``None`` for a planar machine."""
+        if is_spatial(self.mechanism):
+            return cast(SpatialMechanism, self.mechanism)
+        return None
+
     def to_table(self, xy: FloatArray) -> FloatArray:
-        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)``, mm."""
+        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)``, mm
+        (for a spatial machine, base-frame points ``(N, 3)`` of machine points
+        ``(N, 3)``)."""
         out: FloatArray = self.table_origin + self.carrier * np.asarray(xy, dtype=np.float64)
         return out
 
@@ -78,12 +93,17 @@ def machine_of(description: MachineDescription | Machine) -> Machine:
         return description
     if description.joint_limits is None or description.table_origin is None:
         raise ValueError("resolve the machine first (joint_limits and table_origin)")
+    mechanism = mechanism_for(description)
+    if is_spatial(mechanism):
+        limits = np.array(description.joint_limits, dtype=np.float64)  # ρ_1..ρ_3, no Z slide
+    else:
+        limits = np.array([*description.joint_limits, description.z_travel], dtype=np.float64)
     return Machine(
         description=description,
-        mechanism=mechanism_for(description),
+        mechanism=mechanism,
         carrier=carrier_sign(description),
         table_origin=np.asarray(description.table_origin, dtype=np.float64),
-        limits=np.array([*description.joint_limits, description.z_travel], dtype=np.float64),
+        limits=limits,
         lambda_bounds=(float(description.lambda_bounds[0]), float(description.lambda_bounds[1])),
         max_joint_speed=np.asarray(description.max_joint_speed, dtype=np.float64),
     )

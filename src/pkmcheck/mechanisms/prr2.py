@@ -33,7 +33,14 @@ import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray
 from pkmcheck.kinematics.linalg import singular_values_2x2
-from pkmcheck.mechanisms.base import BoxBounds, KernelGeometry, Postures, as_points
+from pkmcheck.mechanisms.base import (
+    BoxBounds,
+    KernelGeometry,
+    Postures,
+    as_points,
+    product_range,
+    square_range,
+)
 
 if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
@@ -43,22 +50,6 @@ __all__ = ["Prr2Mechanism"]
 #: Clip of ``q_i = ν_i / β_i`` at a serial singularity (keeps ``S`` and ``D`` finite, as
 #: the validator's enclosures clip it).
 _Q_CLIP = 1e50
-
-
-def _square_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The range of ``x²`` for ``x ∈ [lo, hi]``."""
-    a, b = lo * lo, hi * hi
-    low = np.where((lo <= 0.0) & (hi >= 0.0), 0.0, np.minimum(a, b))
-    return low, np.maximum(a, b)
-
-
-def _product_range(
-    al: FloatArray, ah: FloatArray, bl: FloatArray, bh: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """The range of ``a b`` for ``a ∈ [al, ah]``, ``b ∈ [bl, bh]`` (its four corners)."""
-    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
-    return (np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
-            np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)))
 
 
 def _affine_range(
@@ -134,7 +125,7 @@ class Prr2Mechanism:
         morphology built on the 2-PRR's legs)."""
         if len(machine.legs) != 2:
             raise ValueError(f"machine {machine.name!r} has no two legs of a 2-PRR")
-        angles = [math.radians(leg.rail_angle_deg) for leg in machine.legs]
+        angles = [math.radians(leg.angle_deg) for leg in machine.legs]
         return Prr2Mechanism(
             rail_origins=np.array([leg.rail_origin for leg in machine.legs], dtype=np.float64),
             rail_directions=np.array([[math.cos(a), math.sin(a)] for a in angles]),
@@ -422,7 +413,7 @@ class Prr2Mechanism:
         a = np.clip(nu_lo, -1.0, 1.0)
         b = np.clip(nu_hi, -1.0, 1.0)
         root_a, root_b = np.sqrt(1.0 - a * a), np.sqrt(1.0 - b * b)
-        sq_lo, sq_hi = _square_range(a, b)
+        sq_lo, sq_hi = square_range(a, b)
         r_lo, r_hi = np.sqrt(1.0 - sq_hi), np.sqrt(1.0 - sq_lo)
         sig = self.working_modes[None, :]
         beta_lo = np.where(sig > 0, r_lo, -r_hi)
@@ -444,7 +435,7 @@ class Prr2Mechanism:
         products."""
         beta_min, delta_min = thresholds
         nu_lo, nu_hi, t_lo, t_hi = self._leg_ranges(lo, hi)
-        sq_lo, sq_hi = _square_range(nu_lo, nu_hi)
+        sq_lo, sq_hi = square_range(nu_lo, nu_hi)
         reach_lo, reach_hi = 1.0 - sq_hi, 1.0 - sq_lo
         root_lo = np.sqrt(np.maximum(0.0, reach_lo))
         root_hi = np.sqrt(np.maximum(0.0, reach_hi))
@@ -456,8 +447,8 @@ class Prr2Mechanism:
         beta_lo, beta_hi, q_lo, q_hi = self._q_ranges(nu_lo, nu_hi)
         s12, c12 = self.kernel.s12, self.kernel.c12
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            q1s = _square_range(q_lo[:, 0], q_hi[:, 0])
-            q2s = _square_range(q_lo[:, 1], q_hi[:, 1])
+            q1s = square_range(q_lo[:, 0], q_hi[:, 0])
+            q2s = square_range(q_lo[:, 1], q_hi[:, 1])
             s_lo, s_hi = 2.0 + q1s[0] + q2s[0], 2.0 + q1s[1] + q2s[1]
             corners = [
                 s12 * (1.0 + a * b) + c12 * (b - a)
@@ -466,7 +457,7 @@ class Prr2Mechanism:
             ]
             d_lo = np.minimum.reduce(corners)
             d_hi = np.maximum.reduce(corners)
-            e_lo, e_hi = _square_range(d_lo, d_hi)
+            e_lo, e_hi = square_range(d_lo, d_hi)
 
             def smax2(s: FloatArray, e: FloatArray) -> FloatArray:
                 out: FloatArray = 0.5 * (s + np.sqrt(np.maximum(0.0, s * s - 4.0 * e)))
@@ -482,8 +473,8 @@ class Prr2Mechanism:
             lam1_hi = 1.0 / np.sqrt(smax2(s_lo, e_hi))
             lam2_lo = 1.0 / np.sqrt(smin2(s_lo, e_hi))
             lam2_hi = 1.0 / np.sqrt(smin2(s_hi, e_lo))
-            b_lo, b_hi = _product_range(beta_lo[:, 0], beta_hi[:, 0], beta_lo[:, 1], beta_hi[:, 1])
-            delta_lo, delta_hi = _product_range(b_lo, b_hi, d_lo, d_hi)
+            b_lo, b_hi = product_range(beta_lo[:, 0], beta_hi[:, 0], beta_lo[:, 1], beta_hi[:, 1])
+            delta_lo, delta_hi = product_range(b_lo, b_hi, d_lo, d_hi)
         tau = float(self.assembly_mode)
         par_lo = np.where(tau > 0, delta_lo, -delta_hi) - delta_min
         par_hi = np.where(tau > 0, delta_hi, -delta_lo) - delta_min
@@ -514,7 +505,7 @@ class Prr2Mechanism:
         a_lo, a_hi = _affine_range(d_lo, d_hi, w_along, zero)
         c_lo, c_hi = _affine_range(d_lo, d_hi, w_across, zero)
         with np.errstate(over="ignore", invalid="ignore"):
-            p_lo, p_hi = _product_range(q_lo, q_hi, c_lo, c_hi)
+            p_lo, p_hi = product_range(q_lo, q_hi, c_lo, c_hi)
         return a_lo + p_lo, a_hi + p_hi
 
     # -- timing ---------------------------------------------------------------------

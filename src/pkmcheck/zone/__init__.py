@@ -21,6 +21,8 @@ Layout
   method and tolerance);
 - :mod:`pkmcheck.zone.workspace`: feasibility margins, the zone of each morphology, the
   useful workspace, inscribed square, λ ranges and isotropic posture;
+- :mod:`pkmcheck.zone.spatial`: the same for a spatial machine (the Orthoglide): the
+  largest joint-space cube, its image, the inscribed cube, certified by interval bounds;
 - here: the geometry key, the shipped preset zones, the cache and :func:`resolve_machine`.
 
 Everything here is deterministic and pure; :func:`useful_zone` caches its result per
@@ -32,8 +34,11 @@ from __future__ import annotations
 import functools
 import json
 from importlib import resources
+from typing import Any
 
+from pkmcheck.errors import MachineError
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.kinematics.morphologies import morphology
 from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.zone.model import (
     IsotropicPosture,
@@ -42,23 +47,32 @@ from pkmcheck.zone.model import (
     zone_from_record,
     zone_to_record,
 )
+from pkmcheck.zone.spatial import (
+    SpatialZone,
+    compute_zone,
+    spatial_zone_from_record,
+)
 from pkmcheck.zone.workspace import _mechanism_zone, _ppp_zone, feasibility_margin
 
 __all__ = [
     "IsotropicPosture",
+    "SpatialZone",
     "Square",
     "UsefulZone",
+    "compute_spatial_zone",
     "compute_useful_zone",
     "feasibility_margin",
     "geometry_key",
+    "machine_zone",
     "resolve_machine",
+    "spatial_zone",
     "useful_zone",
     "zone_from_record",
     "zone_to_record",
 ]
 
 
-def _precomputed(key: str) -> UsefulZone | None:
+def _shipped_record(key: str) -> dict[str, Any] | None:
     """The shipped zone of a preset whose geometry is exactly ``key``, else ``None``.
 
     The zone is a pure function of the geometry key, so a preset's zone is computed once
@@ -76,7 +90,14 @@ def _precomputed(key: str) -> UsefulZone | None:
     shipped = json.loads(path.read_text(encoding="utf-8"))
     if shipped.get("geometry_key") != key:
         return None
-    return zone_from_record(shipped["zone"])
+    record: dict[str, Any] = shipped["zone"]
+    return record
+
+
+def _precomputed(key: str) -> UsefulZone | None:
+    """The shipped zone of a planar preset whose geometry is exactly ``key``."""
+    record = _shipped_record(key)
+    return None if record is None else zone_from_record(record)
 
 
 # --- the whole zone -----------------------------------------------------------------------
@@ -107,8 +128,60 @@ def useful_zone(machine: MachineDescription) -> UsefulZone:
     Returns
     -------
     UsefulZone
+
+    Raises
+    ------
+    MachineError
+        For a spatial machine, whose zone is :func:`spatial_zone`'s (a cube, not a square).
     """
+    planar_only(machine, "its useful zone is a cube of joint space (what pkmcheck zone "
+                "reports), not the planar square this needs")
     return _useful_zone_cached(geometry_key(machine))
+
+
+def planar_only(machine: MachineDescription, why: str) -> None:
+    """Refuse a spatial machine where only a planar one can be used (``why``: what the
+    message says after naming the machine's morphology).
+
+    Raises
+    ------
+    MachineError
+        Naming ``morphology``.
+    """
+    if morphology(machine.morphology).spatial:
+        raise MachineError(
+            "morphology", f"a {machine.morphology!r} machine is spatial: {why}",
+            source=machine.name,
+        )
+
+
+def spatial_zone(machine: MachineDescription) -> SpatialZone:
+    """The useful zone of a spatial machine: the largest certified joint-space cube, its
+    image, the inscribed Cartesian cube, the λ ranges and the isotropic posture
+    (:mod:`pkmcheck.zone.spatial`). Cached per machine geometry; a preset's is shipped."""
+    return _spatial_zone_cached(geometry_key(machine))
+
+
+@functools.lru_cache(maxsize=16)
+def _spatial_zone_cached(key: str) -> SpatialZone:
+    record = _shipped_record(key)
+    if record is not None:
+        return spatial_zone_from_record(record)
+    return compute_spatial_zone(key)
+
+
+def compute_spatial_zone(key: str) -> SpatialZone:
+    """Compute the zone of the spatial machine whose :func:`geometry_key` is ``key`` (no
+    cache, no shipped data)."""
+    return compute_zone(MachineDescription.model_validate_json(key))
+
+
+def machine_zone(machine: MachineDescription) -> UsefulZone | SpatialZone:
+    """The zone of any machine: :func:`spatial_zone` for a spatial one, else
+    :func:`useful_zone`."""
+    if morphology(machine.morphology).spatial:
+        return spatial_zone(machine)
+    return useful_zone(machine)
 
 
 @functools.lru_cache(maxsize=64)
@@ -136,14 +209,19 @@ def resolve_machine(machine: MachineDescription) -> MachineDescription:
     """The machine with ``joint_limits`` and ``table_origin`` filled in.
 
     ``joint_limits: null`` becomes the useful zone; ``table_origin: null`` the centre of
-    the inscribed square of the useful workspace.
+    the inscribed square of the useful workspace (of a spatial machine: three joints'
+    limits, the centre of the inscribed cube).
     """
     if machine.joint_limits is not None and machine.table_origin is not None:
         return machine
-    zone = useful_zone(machine)
+    zone = machine_zone(machine)
+    if isinstance(zone, SpatialZone):
+        center: tuple[float, ...] = zone.inscribed_cube.center
+    else:
+        center = zone.inscribed_square.center
     update: dict[str, object] = {}
     if machine.joint_limits is None:
         update["joint_limits"] = zone.joint_limits
     if machine.table_origin is None:
-        update["table_origin"] = zone.inscribed_square.center
+        update["table_origin"] = center
     return machine.model_copy(update=update)

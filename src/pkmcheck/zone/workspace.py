@@ -5,6 +5,7 @@ isotropic posture (paper §2.4-2.5)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +23,7 @@ from pkmcheck.zone.square import (
     _verify_box,
 )
 
-__all__ = ["feasibility_margin"]
+__all__ = ["feasibility_margin", "isotropic_least_squares"]
 
 #: Samples per side of the useful workspace's boundary polyline (kept in results).
 _BOUNDARY_PER_SIDE = 256
@@ -75,7 +76,7 @@ def _ppp_zone(machine: MachineDescription) -> UsefulZone:
     inscribed = zone
     return UsefulZone(
         machine_name=machine.name,
-        joint_limits=machine.joint_limits,
+        joint_limits=((lo1, hi1), (lo2, hi2)),
         z_travel=machine.z_travel,
         zone=zone,
         verified=True,
@@ -145,8 +146,6 @@ def _isotropic_posture(
     with ``m_1, m_2`` the rows of ``J⁻¹`` and ``S = ‖J⁻¹‖_F²``, isotropy is
     ``|m_1|² = |m_2|²`` and ``m_1·m_2 = 0``, and ``S / 2 = 1/λ²`` there.
     """
-    from scipy import optimize  # lazy: only zone computations need it
-
     (lo1, hi1), (lo2, hi2) = limits
     scale = kin.length_scale
 
@@ -180,25 +179,10 @@ def _isotropic_posture(
     def isotropy_residuals(rho: FloatArray) -> FloatArray:
         return np.asarray(residuals(np.asarray(rho))[0, :2], dtype=np.float64)
 
-    result = optimize.least_squares(
-        all_residuals,
-        starts[int(np.argmin(costs))],
-        method="lm",
-        xtol=1e-15,
-        ftol=1e-15,
-        gtol=1e-15,
+    result = isotropic_least_squares(
+        all_residuals, isotropy_residuals, starts[int(np.argmin(costs))]
     )
-    # The tie-breakers may have traded a little isotropy for λ or small joints (the
-    # biglide's λ cannot reach 1): project back onto the isotropic set, isotropy alone.
-    result = optimize.least_squares(
-        isotropy_residuals,
-        result.x,
-        method="lm",
-        xtol=1e-15,
-        ftol=1e-15,
-        gtol=1e-15,
-    )
-    rho = np.asarray(result.x, dtype=np.float64).reshape(1, 2)
+    rho = result.reshape(1, 2)
     if not (lo1 <= rho[0, 0] <= hi1 and lo2 <= rho[0, 1] <= hi2):
         return None
     point, assembled = kin.forward_kinematics(rho)
@@ -211,6 +195,28 @@ def _isotropic_posture(
     p = np.where(np.abs(point[0]) < 1e-6, 0.0, point[0])
     r = np.where(np.abs(rho[0]) < 1e-6, 0.0, rho[0])
     return IsotropicPosture((float(p[0]), float(p[1])), (float(r[0]), float(r[1])), float(lam[0]))
+
+
+def isotropic_least_squares(
+    with_ties: Callable[[FloatArray], FloatArray],
+    isotropy: Callable[[FloatArray], FloatArray],
+    start: FloatArray,
+) -> FloatArray:
+    """The joints of an isotropic posture from ``start``: Levenberg–Marquardt on the
+    residuals ``with_ties`` (isotropy and the tie-breakers), then on ``isotropy`` alone
+    from there (the tie-breakers may have traded a little isotropy for λ near 1 or small
+    joints: the biglide's λ cannot reach 1)."""
+    from scipy import optimize  # lazy: only zone computations need it
+
+    x = np.asarray(start, dtype=np.float64)
+    for residuals in (with_ties, isotropy):
+        x = np.asarray(
+            optimize.least_squares(
+                residuals, x, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15
+            ).x,
+            dtype=np.float64,
+        )
+    return x
 
 
 def _mechanism_zone(machine: MachineDescription, kin: Mechanism) -> UsefulZone:
@@ -230,8 +236,8 @@ def _mechanism_zone(machine: MachineDescription, kin: Mechanism) -> UsefulZone:
         )
         explicit = False
     else:
-        limits = machine.joint_limits
-        (lo1, hi1), (lo2, hi2) = limits
+        (lo1, hi1), (lo2, hi2) = machine.joint_limits
+        limits = ((lo1, hi1), (lo2, hi2))
         zone = Square(((lo1 + hi1) / 2, (lo2 + hi2) / 2), min(hi1 - lo1, hi2 - lo2))
         g1, g2 = np.meshgrid(np.linspace(lo1, hi1, 401), np.linspace(lo2, hi2, 401), indexing="ij")
         samples = np.stack([g1.ravel(), g2.ravel()], axis=1)

@@ -1,0 +1,488 @@
+"""The Orthoglide: three prismatic joints on fixed rails, three legs of fixed length to a
+platform of fixed orientation (Wenger & Chablat, "Design of a Three-Axis Isotropic
+Parallel Manipulator for Machining Applications: The Orthoglide", 2002; Pashkevich,
+Chablat & Wenger, "The Orthoglide: Kinematics and Workspace Analysis").
+
+Conventions, for each leg ``i`` in {1, 2, 3} (the planar 2-PRR's, one dimension up):
+
+- ``O_i`` rail origin and ``u_i`` unit rail direction, 3-D; the slider sits at
+  ``C_i = O_i + ρ_i u_i``, ``ρ_i`` the actuated joint, mm;
+- a parallelogram leg of length ``L_i`` joins ``C_i`` to the tool point ``P``. The
+  platform keeps its orientation, so the offset of the leg's platform joint from ``P`` is
+  a constant vector, folded into ``O_i``: the constraint is ``|P − C_i| = L_i``;
+- ``v_i = P − C_i`` the leg vector; with ``w = P − O_i``, ``t_i = u_i·w`` (along the rail)
+  and ``n_i = w − t_i u_i`` (across it, ``|n_i|`` the distance of ``P`` to the rail), the
+  leg reaches ``P`` when ``|n_i| ≤ L_i``, and then ``u_i·v_i = t_i − ρ_i = ±r_i`` with
+  ``r_i = √(L_i² − |n_i|²)``;
+- ``σ_i = sign(u_i·v_i)``, the **working mode** (whether the leg leans ahead of its
+  slider along the rail or behind it), fixed for the machine: ``ρ_i = t_i − σ_i r_i``;
+- ``τ = sign(det A)``, the **assembly mode**: ``det A = v_1·((C_2 − C_1) × (C_3 − C_1))``
+  is the signed distance of ``P`` from the plane of the three sliders times twice their
+  triangle's area, so ``τ`` picks one of the two intersections of the three spheres.
+
+Velocity: differentiating ``|P − C_i|² = L_i²`` gives ``v_i·Ṗ = (u_i·v_i) ρ̇_i``, i.e.
+``A Ṗ = B ρ̇`` with ``A = [v_1ᵀ; v_2ᵀ; v_3ᵀ]`` and ``B = diag(u_i·v_i)``; ``J = A⁻¹B`` and
+the rows of ``J⁻¹ = B⁻¹A`` are ``m_i = v_i / (u_i·v_i) = u_i + σ_i n_i / r_i``, the
+gradients of ``ρ_i``. The velocity amplification factors ``λ_1 ≤ λ_2 ≤ λ_3`` are the
+singular values of ``J``. A **serial** singularity is ``u_i·v_i = 0`` (a leg perpendicular
+to its rail: the edge of what it reaches), a **parallel** one ``det A = 0`` (the three
+legs coplanar). The Orthoglide's rails are mutually orthogonal and, at its isotropic
+posture, its legs are parallel to them (``v_i = L_i u_i``): there ``J = I``.
+
+Every method takes ``(N, 3)`` arrays and returns arrays; none loops over points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from pkmcheck.arrays import BoolArray, FloatArray
+from pkmcheck.mechanisms.base import as_points, interval_matvec, product_range, square_range
+from pkmcheck.mechanisms.spatial import SpatialBoxBounds, SpatialPostures
+
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+
+__all__ = ["OrthoglideMechanism", "singular_values"]
+
+
+def _points3(points: npt.ArrayLike) -> FloatArray:
+    """``points`` as a float ``(N, 3)`` array, mm."""
+    return as_points(points, 3)
+
+
+def singular_values(m: FloatArray) -> FloatArray:
+    """Singular values of ``(N, 3, 3)`` matrices, descending, ``(N, 3)``; NaN for a matrix
+    with a non-finite entry. LAPACK's batched SVD on the finite ones, one call: the
+    trigonometric closed form of a symmetric 3 × 3 eigenproblem was only twice as fast
+    and loses half the digits where two singular values are close (1.8e-8 relative on
+    random matrices, against 1e-16), which the certified bounds cannot afford."""
+    out = np.full(m.shape[:2], np.nan)
+    ok = np.isfinite(m).all(axis=(1, 2))
+    if ok.any():
+        out[ok] = np.linalg.svd(m[ok], compute_uv=False)
+    return out
+
+
+def _cross_range(
+    a: tuple[FloatArray, FloatArray], b: tuple[FloatArray, FloatArray]
+) -> tuple[FloatArray, FloatArray]:
+    """An enclosure of ``a × b`` for vectors in the boxes ``a``, ``b`` (each ``(K, 3)``
+    lo/hi), by interval products."""
+    lo = np.empty_like(a[0])
+    hi = np.empty_like(a[0])
+    for k in range(3):  # the three components: whole arrays each
+        i, j = (k + 1) % 3, (k + 2) % 3
+        p_lo, p_hi = product_range(a[0][:, i], a[1][:, i], b[0][:, j], b[1][:, j])
+        q_lo, q_hi = product_range(a[0][:, j], a[1][:, j], b[0][:, i], b[1][:, i])
+        lo[:, k] = p_lo - q_hi
+        hi[:, k] = p_hi - q_lo
+    return lo, hi
+
+
+@dataclass(frozen=True, eq=False)
+class OrthoglideMechanism:
+    """Three prismatic-spherical legs on fixed rails, a platform of fixed orientation.
+
+    Attributes
+    ----------
+    rail_origins : (3, 3)
+        ``O_1, O_2, O_3`` (rows), mm.
+    rail_directions : (3, 3)
+        ``u_1, u_2, u_3`` (rows), unit vectors.
+    leg_lengths : (3,)
+        ``L_1, L_2, L_3``, mm.
+    working_modes : (3,)
+        ``σ_i`` in {−1, +1}.
+    assembly_mode : int
+        ``τ`` in {−1, +1}.
+    """
+
+    rail_origins: FloatArray
+    rail_directions: FloatArray
+    leg_lengths: FloatArray
+    working_modes: FloatArray
+    assembly_mode: int
+
+    @property
+    def dof(self) -> int:
+        """3: the mechanism moves the tool in X, Y and Z."""
+        return 3
+
+    @property
+    def morphology(self) -> str:
+        return "orthoglide"
+
+    @property
+    def is_serial(self) -> bool:
+        """Not a serial machine (what the planar consumers ask first)."""
+        return False
+
+    @property
+    def kernel(self) -> None:
+        """No compiled closed-form enclosures know this morphology."""
+        return None
+
+    @property
+    def length_scale(self) -> float:
+        """The mean leg length, mm."""
+        return float(self.leg_lengths.mean())
+
+    @property
+    def reach_lengths(self) -> FloatArray:
+        """The legs' lengths ``L_i``, mm (what the reach margin measures against)."""
+        return self.leg_lengths
+
+    @staticmethod
+    def from_description(machine: MachineDescription) -> OrthoglideMechanism:
+        """Build from a machine description's three spatial legs (the description has
+        checked them: 3-D origins, unit directions, rails pairwise not parallel)."""
+        legs = machine.legs
+        if len(legs) != 3 or any(leg.rail_direction is None for leg in legs):
+            raise ValueError(f"machine {machine.name!r} has no three spatial legs")
+        return OrthoglideMechanism(
+            rail_origins=np.array([leg.rail_origin for leg in legs], dtype=np.float64),
+            rail_directions=np.array([leg.rail_direction for leg in legs], dtype=np.float64),
+            leg_lengths=np.array([leg.length for leg in legs], dtype=np.float64),
+            working_modes=np.array([leg.working_mode for leg in legs], dtype=np.float64),
+            assembly_mode=int(machine.assembly_mode),
+        )
+
+    # -- position -------------------------------------------------------------------
+
+    def rail_coordinates(self, points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``t_i = u_i·(P − O_i)`` ``(N, 3)`` and ``n_i = w − t_i u_i`` ``(N, 3 legs, 3)``,
+        mm."""
+        p = _points3(points)
+        w = p[:, None, :] - self.rail_origins[None, :, :]
+        t = np.einsum("nij,ij->ni", w, self.rail_directions)
+        n = w - t[:, :, None] * self.rail_directions[None, :, :]
+        return t, n
+
+    def _solve(self, points: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray]:
+        """Joints, ``u_i·v_i = σ_i r_i``, ``n_i`` and reachability."""
+        t, n = self.rail_coordinates(points)
+        radicand = self.leg_lengths[None, :] ** 2 - np.einsum("nij,nij->ni", n, n)
+        reachable = np.all(radicand >= 0.0, axis=1)
+        with np.errstate(invalid="ignore"):
+            u_dot_v = self.working_modes[None, :] * np.sqrt(radicand)
+        return t - u_dot_v, u_dot_v, n, reachable
+
+    def inverse_kinematics(self, points: npt.ArrayLike) -> tuple[FloatArray, BoolArray]:
+        """Joints ``ρ_i = t_i − σ_i √(L_i² − |n_i|²)`` in the machine's working modes.
+
+        Parameters
+        ----------
+        points : (N, 3) array_like
+            Tool points in the base frame, mm.
+
+        Returns
+        -------
+        joints : (N, 3) ndarray
+            mm; NaN where a leg cannot reach.
+        reachable : (N,) bool ndarray
+            ``|n_i| ≤ L_i`` for the three legs.
+        """
+        joints, _, _, reachable = self._solve(points)
+        return joints, reachable
+
+    def slider_positions(self, joints: npt.ArrayLike) -> FloatArray:
+        """``C_i = O_i + ρ_i u_i``, ``(N, 3 legs, 3)``, mm."""
+        rho = _points3(joints)
+        return self.rail_origins[None] + rho[:, :, None] * self.rail_directions[None]
+
+    def forward_kinematics(self, joints: npt.ArrayLike) -> tuple[FloatArray, BoolArray]:
+        """The tool point of joints, in the machine's assembly mode ``τ``.
+
+        ``P`` is on the spheres ``(C_i, L_i)``: subtracting the first sphere's equation
+        from the others leaves two planes, ``2(C_j − C_1)·P = |C_j|² − |C_1|² − L_j² +
+        L_1²``; their line meets the sliders' plane (normal ``N = (C_2 − C_1) × (C_3 −
+        C_1)``) at ``X`` (Cramer's rule by cross products), and ``P = X + τ h N/|N|`` with
+        ``h² = L_1² − |X − C_1|²`` (``det A = τ h |N|``: see the module's conventions).
+
+        Parameters
+        ----------
+        joints : (N, 3) array_like
+            ``ρ``, mm.
+
+        Returns
+        -------
+        points : (N, 3) ndarray
+            mm; NaN where the spheres do not meet (or the sliders are aligned).
+        assembled : (N,) bool ndarray
+        """
+        c = self.slider_positions(joints)
+        c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2]
+        l1, l2, l3 = self.leg_lengths
+        a, b = 2.0 * (c2 - c1), 2.0 * (c3 - c1)
+        normal = np.cross(c2 - c1, c3 - c1)
+        sq1 = np.einsum("ni,ni->n", c1, c1)
+        ra = np.einsum("ni,ni->n", c2, c2) - sq1 - l2 * l2 + l1 * l1
+        rb = np.einsum("ni,ni->n", c3, c3) - sq1 - l3 * l3 + l1 * l1
+        rc = np.einsum("ni,ni->n", normal, c1)
+        bn, na, ab = np.cross(b, normal), np.cross(normal, a), np.cross(a, b)
+        det = np.einsum("ni,ni->n", a, bn)
+        norm = np.sqrt(np.einsum("ni,ni->n", normal, normal))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = (ra[:, None] * bn + rb[:, None] * na + rc[:, None] * ab) / det[:, None]
+            d = x - c1
+            h_sq = l1 * l1 - np.einsum("ni,ni->n", d, d)
+            assembled = (norm > 0) & np.isfinite(h_sq) & (h_sq >= 0)
+            h = np.sqrt(np.where(assembled, h_sq, np.nan))
+            p = x + (self.assembly_mode * h / norm)[:, None] * normal
+        p[~assembled] = np.nan
+        return p, assembled
+
+    def leg_vectors(self, points: npt.ArrayLike) -> FloatArray:
+        """``v_i = P − C_i = n_i + σ_i r_i u_i`` for the working-mode solution,
+        ``(N, 3 legs, 3)``, mm; NaN where unreachable."""
+        _, u_dot_v, n, _ = self._solve(points)
+        return n + u_dot_v[:, :, None] * self.rail_directions[None]
+
+    # -- velocity -------------------------------------------------------------------
+
+    def parallel_jacobian(self, points: npt.ArrayLike) -> FloatArray:
+        """``A = [v_1ᵀ; v_2ᵀ; v_3ᵀ]``, ``(N, 3, 3)``, mm."""
+        return self.leg_vectors(points)
+
+    def serial_jacobian(self, points: npt.ArrayLike) -> FloatArray:
+        """``B = diag(u_i·v_i)``, ``(N, 3, 3)``, mm."""
+        _, u_dot_v, _, _ = self._solve(points)
+        out = np.zeros((u_dot_v.shape[0], 3, 3))
+        idx = np.arange(3)
+        out[:, idx, idx] = u_dot_v
+        return out
+
+    def postures(self, points: npt.ArrayLike) -> SpatialPostures:
+        """Joints, ``J⁻¹``, singularity measures and λ at tool points ``(N, 3)``, mm.
+
+        The serial measures are the signed cosines ``u_i·v_i / L_i`` (``σ_i`` where the
+        leg is along its rail, 0 perpendicular to it); the parallel measure is
+        ``τ det A / (L_1 L_2 L_3)``, the determinant of the legs' unit vectors signed so
+        that it is positive in the machine's assembly mode (1 at the isotropic posture).
+        """
+        p = _points3(points)
+        joints, u_dot_v, n, reachable = self._solve(p)
+        v = n + u_dot_v[:, :, None] * self.rail_directions[None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_jac = v / u_dot_v[:, :, None]
+            # λ_1 ≤ λ_2 ≤ λ_3: the reciprocals of J⁻¹'s singular values (descending)
+            lam = 1.0 / singular_values(inv_jac)
+        det_a = np.linalg.det(np.where(np.isfinite(v), v, 0.0))
+        det_a = np.where(reachable, det_a, np.nan)
+        return SpatialPostures(
+            points=p,
+            joints=joints,
+            reachable=reachable,
+            inverse_jacobian=inv_jac,
+            serial_measures=u_dot_v / self.leg_lengths[None, :],
+            parallel_measure=self.assembly_mode * det_a / float(np.prod(self.leg_lengths)),
+            amplification_factors=lam,
+        )
+
+    # -- the zone ---------------------------------------------------------------------
+
+    def feasibility_margin(
+        self, joints: npt.ArrayLike, lambda_bounds: tuple[float, float]
+    ) -> FloatArray:
+        """``min(σ_i cos_i, λ_1/λ_min − 1, 1 − λ_3/λ_max)`` on the posture assembled in
+        mode τ, ``(N,)``, dimensionless; −1 where it does not assemble.
+
+        ``cos_i = u_i·v_i / L_i`` is taken on the forward-kinematics posture, so a leg
+        that has flipped to the other working mode shows a cosine of the wrong sign. A
+        parallel singularity makes ``λ_3`` infinite, so the margin is negative there.
+        """
+        rho = _points3(joints)
+        points, assembled = self.forward_kinematics(rho)
+        v = points[:, None, :] - self.slider_positions(rho)
+        b = np.einsum("nij,ij->ni", v, self.rail_directions)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = 1.0 / singular_values(v / b[:, :, None])
+        cosines = self.working_modes[None, :] * b / self.leg_lengths[None, :]
+        lam_min, lam_max = lambda_bounds
+        terms = np.concatenate(
+            [cosines, (lam[:, 0] / lam_min - 1.0)[:, None], (1.0 - lam[:, 2] / lam_max)[:, None]],
+            axis=1,
+        )
+        margin = np.min(terms, axis=1)
+        out: FloatArray = np.where(assembled & np.isfinite(margin), margin, -1.0)
+        return out
+
+    def reach_box(self, limits: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """A box ``(lo (3,), hi (3,))`` holding every point reachable with the joints in
+        ``limits`` ``(3, 2)``: ``P`` lies within ``L_i`` of the segment of rail ``i``
+        between its limits, so within the box of that segment grown by ``L_i``; the
+        three boxes' intersection, mm."""
+        ends = self.rail_origins[:, None, :] + limits[:, :, None] * self.rail_directions[:, None, :]
+        grow = self.leg_lengths[:, None]
+        lo = (ends.min(axis=1) - grow).max(axis=0)
+        hi = (ends.max(axis=1) + grow).min(axis=0)
+        return lo, hi
+
+    # -- certification hooks ----------------------------------------------------------
+
+    def _leg_boxes(
+        self, lo: FloatArray, hi: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Over boxes ``[lo, hi]`` ``(K, 3)``: the exact ranges of ``t_i`` ``(K, 3)`` and
+        of the components of ``n_i`` ``(K, 3 legs, 3)`` (both affine in ``P``: the
+        centre's value ∓ the half-widths times the coefficients' moduli), and the range of
+        ``r_i = √(L_i² − |n_i|²)`` ``(K, 3)`` from that of ``|n_i|²`` (the sum of its
+        components' square ranges: exact when the rails are along the axes, since each
+        component then depends on one coordinate only), clipped to the reach."""
+        mid = 0.5 * (lo + hi)
+        half = 0.5 * (hi - lo)
+        u = self.rail_directions
+        wm = mid[:, None, :] - self.rail_origins[None]  # (K, leg, xyz)
+        tc = np.einsum("kij,ij->ki", wm, u)
+        tr = half @ np.abs(u).T
+        proj = np.eye(3)[None, :, :] - u[:, :, None] * u[:, None, :]  # (leg, 3, 3)
+        nc = np.einsum("ijl,kil->kij", proj, wm)
+        nr = np.einsum("ijl,kl->kij", np.abs(proj), half)
+        n_lo, n_hi = nc - nr, nc + nr
+        sq_lo, sq_hi = square_range(n_lo, n_hi)
+        n2_lo, n2_hi = sq_lo.sum(axis=2), sq_hi.sum(axis=2)
+        ll = self.leg_lengths[None, :] ** 2
+        r_lo = np.sqrt(np.maximum(0.0, ll - n2_hi))
+        r_hi = np.sqrt(np.maximum(0.0, ll - n2_lo))
+        return tc - tr, tc + tr, n_lo, n_hi, r_lo, r_hi
+
+    def _inverse_jacobian_box(
+        self, n_lo: FloatArray, n_hi: FloatArray, r_lo: FloatArray, r_hi: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """An enclosure ``(K, 3, 3)`` of ``J⁻¹``'s entries ``u_ij + σ_i n_ij / r_i`` by
+        interval division (``r_i > 0`` on a box that reaches; unbounded otherwise)."""
+        rl, rh = r_lo[:, :, None], r_hi[:, :, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            q = np.stack([n_lo / rl, n_lo / rh, n_hi / rl, n_hi / rh])
+            q_lo = np.nan_to_num(q.min(axis=0), nan=-np.inf)
+            q_hi = np.nan_to_num(q.max(axis=0), nan=np.inf)
+        q_lo = np.where(rl > 0, q_lo, -np.inf)
+        q_hi = np.where(rl > 0, q_hi, np.inf)
+        sig = self.working_modes[None, :, None]
+        u = self.rail_directions[None]
+        return u + np.where(sig > 0, q_lo, -q_hi), u + np.where(sig > 0, q_hi, -q_lo)
+
+    def box_bounds(
+        self, lo: FloatArray, hi: FloatArray, thresholds: tuple[float, float]
+    ) -> SpatialBoxBounds:
+        """Certified enclosures over boxes of tool points ``[lo, hi]`` ``(K, 3)``, mm.
+
+        ``t_i`` and the components of ``n_i`` exactly (affine); ``|n_i|²`` from those;
+        ``ρ_i = t_i − σ_i r_i`` and the reach and serial margins ``1 − |n_i|²/L_i²`` and
+        ``1 − |n_i|²/L_i² − β_min²`` from them; ``J⁻¹``'s entries by interval division,
+        and ``λ_1 = 1/σ_max(J⁻¹)``, ``λ_3 = 1/σ_min(J⁻¹)`` by Weyl's inequality: every
+        singular value of a matrix of the box is within ``‖R‖_F`` (``R`` the entries'
+        half-widths) of that of the box's midpoint matrix; ``δ = τ det A / (L_1 L_2 L_3)``
+        as ``v_1·(v_2 × v_3)`` by interval products, ``v_i = n_i + σ_i r_i u_i``. A
+        degenerate box gives the point's own values.
+        """
+        beta_min, delta_min = thresholds
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        ll = self.leg_lengths[None, :]
+        sq_lo, sq_hi = square_range(n_lo, n_hi)
+        reach_lo = 1.0 - sq_hi.sum(axis=2) / (ll * ll)  # unclipped: < 0 where out of reach
+        reach_hi = 1.0 - sq_lo.sum(axis=2) / (ll * ll)
+        sig = self.working_modes[None, :]
+        joints_lo = t_lo - np.maximum(sig * r_lo, sig * r_hi)
+        joints_hi = t_hi - np.minimum(sig * r_lo, sig * r_hi)
+        serial_lo = reach_lo - beta_min * beta_min
+        serial_hi = reach_hi - beta_min * beta_min
+
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        with np.errstate(invalid="ignore", over="ignore"):
+            centre = 0.5 * (m_lo + m_hi)  # NaN where an entry is unbounded: λ unbounded
+            spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
+            sv = singular_values(centre)
+            spread = np.where(np.isfinite(spread), spread, np.inf)
+            s_max, s_min = sv[:, 0], sv[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam1_lo = 1.0 / (s_max + spread)
+            lam1_hi = 1.0 / np.maximum(s_max - spread, 0.0)
+            lam3_lo = 1.0 / (s_min + spread)
+            lam3_hi = 1.0 / np.maximum(s_min - spread, 0.0)
+        lam_lo = np.nan_to_num(np.stack([lam1_lo, lam3_lo], axis=1), nan=0.0)
+        lam_hi = np.nan_to_num(np.stack([lam1_hi, lam3_hi], axis=1), nan=np.inf, posinf=np.inf)
+
+        # v_i's components: n_ij + σ_i u_ij r_i, an interval sum
+        ur_lo, ur_hi = product_range(
+            (sig[:, :, None] * self.rail_directions[None]),
+            (sig[:, :, None] * self.rail_directions[None]),
+            r_lo[:, :, None],
+            r_hi[:, :, None],
+        )
+        v_lo, v_hi = n_lo + ur_lo, n_hi + ur_hi
+        c_lo, c_hi = _cross_range((v_lo[:, 1], v_hi[:, 1]), (v_lo[:, 2], v_hi[:, 2]))
+        d_lo, d_hi = product_range(v_lo[:, 0], v_hi[:, 0], c_lo, c_hi)
+        det_lo, det_hi = d_lo.sum(axis=1), d_hi.sum(axis=1)
+        scale = float(np.prod(self.leg_lengths))
+        if self.assembly_mode > 0:
+            par_lo, par_hi = det_lo / scale, det_hi / scale
+        else:
+            par_lo, par_hi = -det_hi / scale, -det_lo / scale
+        return SpatialBoxBounds(
+            reach_lo=reach_lo,
+            reach_hi=reach_hi,
+            joints_lo=joints_lo,
+            joints_hi=joints_hi,
+            serial_lo=serial_lo,
+            serial_hi=serial_hi,
+            parallel_lo=par_lo - delta_min,
+            parallel_hi=par_hi - delta_min,
+            lam_lo=lam_lo,
+            lam_hi=lam_hi,
+        )
+
+    def rate_bounds(
+        self, lo: FloatArray, hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """A certified enclosure ``(K, 3)`` of ``J⁻¹(P) d`` for ``P`` in the boxes
+        ``[lo, hi]`` and ``d`` in ``[d_lo, d_hi]`` (each ``(K, 3)``): the enclosure of
+        ``J⁻¹``'s entries (:meth:`box_bounds`) times the velocity box, each product by its
+        four corners, in the units of ``d``."""
+        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        with np.errstate(invalid="ignore"):
+            out_lo, out_hi = interval_matvec(m_lo, m_hi, d_lo, d_hi)
+        return (np.nan_to_num(out_lo, nan=-np.inf), np.nan_to_num(out_hi, nan=np.inf))
+
+    # -- timing ---------------------------------------------------------------------
+
+    def joint_rates(
+        self, points: FloatArray, velocities: FloatArray, accelerations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """``ρ̇_i = m_i·Ṗ`` and ``ρ̈_i = m_i·P̈ + ṖᵀH_iṖ`` at tool points ``(N, 3)``.
+
+        ``ρ_i = t_i − σ_i r_i`` has the gradient ``m_i = u_i + σ_i n_i / r_i`` (the row of
+        ``J⁻¹``) and, with ``Π_i = I − u_i u_iᵀ`` (so ``dn_i = Π_i dP`` and
+        ``dr_i = −n_i·dP / r_i``), the Hessian ``H_i = σ_i (Π_i / r_i + n_i n_iᵀ / r_i³)``:
+        ``ṖᵀH_iṖ = σ_i (|Π_iṖ|² / r_i + (n_i·Ṗ)² / r_i³)``, which makes ``ρ̈`` equal to
+        ``J⁻¹P̈ + (dJ⁻¹/dt)Ṗ``. ∞ or NaN where a leg is at its reach limit.
+
+        Returns
+        -------
+        velocity, acceleration : (N, 3)
+            mm/s and mm/s² for velocities in mm/s and accelerations in mm/s².
+        """
+        _, n = self.rail_coordinates(points)
+        u = self.rail_directions
+        vel_in = np.asarray(velocities, dtype=np.float64)
+        acc_in = np.asarray(accelerations, dtype=np.float64)
+        radicand = self.leg_lengths[None, :] ** 2 - np.einsum("nij,nij->ni", n, n)
+        r = np.sqrt(np.maximum(radicand, 0.0))
+        sig = self.working_modes[None, :]
+        along_v = vel_in @ u.T  # (N, leg): u_i·Ṗ
+        across_v = np.einsum("nij,nj->ni", n, vel_in)  # n_i·Ṗ
+        perp_sq = np.einsum("nj,nj->n", vel_in, vel_in)[:, None] - along_v * along_v  # |Π_iṖ|²
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vel = along_v + sig * across_v / r
+            acc = (
+                acc_in @ u.T
+                + sig * np.einsum("nij,nj->ni", n, acc_in) / r
+                + sig * (perp_sq / r + across_v * across_v / (r * r * r))
+            )
+        return vel, acc
