@@ -31,6 +31,7 @@ from pkmcheck.errors import (
 )
 from pkmcheck.formats import format_named
 from pkmcheck.kinematics import MachineDescription, machine_from_mapping, parse_machine_text
+from pkmcheck.kinematics.morphologies import morphology
 from pkmcheck.mechanisms import kinematics_for
 from pkmcheck.pipeline import check
 from pkmcheck.request import (
@@ -505,11 +506,24 @@ def _check_count(ctx: JobContext, n: int, field_name: str) -> None:
         )
 
 
+def _planar_machine(ctx: JobContext, spec: str | Mapping[str, Any]) -> MachineDescription:
+    """The request's machine, refused (naming ``machine``) when it is spatial: the
+    kinematics endpoints speak of points [x, y] and joints [rho1, rho2]."""
+    machine = _machine(ctx, spec)
+    if morphology(machine.morphology).spatial:
+        raise OptionError(
+            "machine",
+            f"the kinematics endpoints take planar machines (points [x, y]); "
+            f"{machine.name!r} is a spatial {machine.morphology!r} machine",
+        )
+    return machine
+
+
 def inverse_job(ctx: JobContext, body: bytes) -> Answer:
     """``POST /v1/kinematics/inverse``."""
     req = _parse(InverseRequest, body)
     _check_count(ctx, len(req.points), "points")
-    kin = kinematics_for(_machine(ctx, req.machine))
+    kin = kinematics_for(_planar_machine(ctx, req.machine))
     points = np.asarray(req.points, dtype=np.float64).reshape(-1, 2)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where out of reach: expected
         post = kin.postures(points)
@@ -529,7 +543,7 @@ def forward_job(ctx: JobContext, body: bytes) -> Answer:
     """``POST /v1/kinematics/forward``."""
     req = _parse(ForwardRequest, body)
     _check_count(ctx, len(req.joints), "joints")
-    kin = kinematics_for(_machine(ctx, req.machine))
+    kin = kinematics_for(_planar_machine(ctx, req.machine))
     joints = np.asarray(req.joints, dtype=np.float64).reshape(-1, 2)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where it cannot assemble
         points, assembled = kin.forward_kinematics(joints)

@@ -345,8 +345,15 @@ def test_malformed_json_and_bad_points(server: Server) -> None:
             ),
             400,
         )
+        spatial = problem(
+            client.post(
+                "/v1/kinematics/inverse", json={"machine": "orthoglide", "points": [[1, 2]]}
+            ),
+            400,
+        )
     assert broken["field"] == "body"
     assert points["field"].startswith("points.0")
+    assert spatial["field"] == "machine" and "spatial" in spatial["detail"]
     assert nan["field"] in ("body", "joints.0.0")
 
 
