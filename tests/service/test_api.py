@@ -251,6 +251,10 @@ def test_the_orthoglide_answers_its_cube(server: Server) -> None:
     expected = json.loads(json.dumps(machine_zone(preset("orthoglide")).to_json_dict()))
     assert detail["zone"] == expected
     assert detail["zone"]["useful_zone"]["verified"] is True
+    with server.client() as client:
+        svg = client.get("/v1/machines/orthoglide/zone.svg")
+    assert svg.status_code == 400  # the pictures draw planar zones: said, not a trace
+    assert "spatial" in svg.json()["detail"] and "Traceback" not in svg.text
 
 
 def test_machine_zone_svg(server: Server) -> None:

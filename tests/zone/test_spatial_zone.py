@@ -96,6 +96,20 @@ def test_explicit_limits_are_certified_or_refused() -> None:
     assert not _certify_zone(KIN, wide, BOUNDS)
 
 
+def test_the_papers_cube_is_the_workspace_of_its_joint_travel() -> None:
+    """Given the design's joint travel [s1, ρ(Q2)]³ as limits, the prescribed cube (side
+    200 mm, diagonal from Q1 = s1(1, 1, 1) to Q2 = s2(1, 1, 1)) lies in the points those
+    joints reach in the machine's mode, and touches its edge: 1 % more does not."""
+    length = float(KIN.leg_lengths[0])
+    s1, s2 = -length / (3 * np.sqrt(2)), length / np.sqrt(6)
+    top = s2 + length - np.sqrt(length**2 - 2 * s2**2)
+    travel = np.array([[s1, top]] * 3)
+    centre = (0.5 * (s1 + s2),) * 3
+    assert _certify_inscribed(KIN, travel, Cube(centre, 0.998 * (s2 - s1))).proven
+    bigger = Cube(centre, 1.01 * (s2 - s1))
+    assert _limits_margin(KIN, travel)(_surface(bigger)).min() < 0
+
+
 def test_the_planar_zone_refuses_a_spatial_machine() -> None:
     with pytest.raises(MachineError) as info:
         useful_zone(MACHINE)
