@@ -5,6 +5,8 @@
   postures and the certification bounds;
 - :mod:`~pkmcheck.mechanisms.prr2`, :mod:`~pkmcheck.mechanisms.ppp`: the planar 2-PRR
   and the serial reference machine;
+- :mod:`~pkmcheck.mechanisms.spatial`, :mod:`~pkmcheck.mechanisms.orthoglide`: the
+  protocol of a spatial mechanism and the Orthoglide;
 - :mod:`~pkmcheck.kinematics.morphologies`: morphology name → implementation (import-light);
 - :mod:`~pkmcheck.mechanisms.parsed`: :class:`Machine`, a description parsed once.
 
@@ -30,6 +32,11 @@ _HOME: dict[str, str] = {
     "machine_of": "pkmcheck.mechanisms.parsed",
     "mechanism_for": "pkmcheck.mechanisms.parsed",
     "PppMechanism": "pkmcheck.mechanisms.ppp",
+    "OrthoglideMechanism": "pkmcheck.mechanisms.orthoglide",
+    "SpatialBoxBounds": "pkmcheck.mechanisms.spatial",
+    "SpatialMechanism": "pkmcheck.mechanisms.spatial",
+    "SpatialPostures": "pkmcheck.mechanisms.spatial",
+    "is_spatial": "pkmcheck.mechanisms.spatial",
     "Prr2Mechanism": "pkmcheck.mechanisms.prr2",
     "Morphology": "pkmcheck.kinematics.morphologies",
     "morphology": "pkmcheck.kinematics.morphologies",
@@ -43,10 +50,15 @@ __all__ = [
     "Machine",
     "Mechanism",
     "Morphology",
+    "OrthoglideMechanism",
     "Postures",
     "PppMechanism",
     "Prr2Mechanism",
+    "SpatialBoxBounds",
+    "SpatialMechanism",
+    "SpatialPostures",
     "condition_numbers",
+    "is_spatial",
     "jacobian",
     "kinematics_for",
     "machine_of",
@@ -71,9 +83,16 @@ if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__
         condition_numbers,
         jacobian,
     )
+    from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism
     from pkmcheck.mechanisms.parsed import Machine, kinematics_for, machine_of, mechanism_for
     from pkmcheck.mechanisms.ppp import PppMechanism
     from pkmcheck.mechanisms.prr2 import Prr2Mechanism
+    from pkmcheck.mechanisms.spatial import (
+        SpatialBoxBounds,
+        SpatialMechanism,
+        SpatialPostures,
+        is_spatial,
+    )
 
 
 __getattr__, __dir__ = lazy_names(__name__, _HOME, globals())
