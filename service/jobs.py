@@ -506,30 +506,41 @@ def _check_count(ctx: JobContext, n: int, field_name: str) -> None:
         )
 
 
-def _planar_machine(ctx: JobContext, spec: str | Mapping[str, Any]) -> MachineDescription:
-    """The request's machine, refused (naming ``machine``) when it is spatial: the
-    kinematics endpoints speak of points [x, y] and joints [rho1, rho2]."""
-    machine = _machine(ctx, spec)
-    if morphology(machine.morphology).spatial:
-        raise OptionError(
-            "machine",
-            f"the kinematics endpoints take planar machines (points [x, y]); "
-            f"{machine.name!r} is a spatial {machine.morphology!r} machine",
-        )
-    return machine
+def _dimension(machine: MachineDescription, rows: Sequence[Sequence[float]], name: str) -> int:
+    """2 for a planar machine, 3 for a spatial one; an entry of the other size is refused,
+    naming it (``points.4``)."""
+    dim = 3 if morphology(machine.morphology).spatial else 2
+    for i, row in enumerate(rows):
+        if len(row) != dim:
+            kind = "spatial" if dim == 3 else "planar"
+            raise OptionError(
+                f"{name}.{i}",
+                f"{machine.name!r} is a {kind} machine: give {dim} numbers, got {len(row)}",
+            )
+    return dim
+
+
+def _velocity_figures(post: Any) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """λ and the parallel-singularity measure of planar or spatial postures."""
+    if hasattr(post, "parallel_measure"):
+        return post.amplification_factors, post.parallel_measure
+    return post.amplification_factors, post.normalized_det_a
 
 
 def inverse_job(ctx: JobContext, body: bytes) -> Answer:
     """``POST /v1/kinematics/inverse``."""
     req = _parse(InverseRequest, body)
     _check_count(ctx, len(req.points), "points")
-    kin = kinematics_for(_planar_machine(ctx, req.machine))
-    points = np.asarray(req.points, dtype=np.float64).reshape(-1, 2)
+    machine = _machine(ctx, req.machine)
+    dim = _dimension(machine, req.points, "points")
+    kin = kinematics_for(machine)
+    points = np.asarray(req.points, dtype=np.float64).reshape(-1, dim)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where out of reach: expected
         post = kin.postures(points)
+    lam_all, det_all = _velocity_figures(post)
     reach = post.reachable
-    lam = np.where(reach[:, None], post.amplification_factors, np.nan)
-    det = np.where(reach, post.normalized_det_a, np.nan)
+    lam = np.where(reach[:, None], lam_all, np.nan)
+    det = np.where(reach, det_all, np.nan)
     res = InverseResponse(
         joints=_nullable(np.where(reach[:, None], post.joints, np.nan)),
         reachable=reach.tolist(),
@@ -543,18 +554,21 @@ def forward_job(ctx: JobContext, body: bytes) -> Answer:
     """``POST /v1/kinematics/forward``."""
     req = _parse(ForwardRequest, body)
     _check_count(ctx, len(req.joints), "joints")
-    kin = kinematics_for(_planar_machine(ctx, req.machine))
-    joints = np.asarray(req.joints, dtype=np.float64).reshape(-1, 2)
+    machine = _machine(ctx, req.machine)
+    dim = _dimension(machine, req.joints, "joints")
+    kin = kinematics_for(machine)
+    joints = np.asarray(req.joints, dtype=np.float64).reshape(-1, dim)
     with np.errstate(invalid="ignore", divide="ignore"):  # NaN where it cannot assemble
         points, assembled = kin.forward_kinematics(joints)
         safe = np.where(assembled[:, None], points, 0.0)  # postures() wants finite points
         post = kin.postures(safe)
+    lam_all, det_all = _velocity_figures(post)
     ok = assembled & post.reachable
     res = ForwardResponse(
         points=_nullable(np.where(assembled[:, None], points, np.nan)),
         assembled=assembled.tolist(),
-        lam=_nullable(np.where(ok[:, None], post.amplification_factors, np.nan)),
-        det_a=_nullable(np.where(ok, post.normalized_det_a, np.nan)),
+        lam=_nullable(np.where(ok[:, None], lam_all, np.nan)),
+        det_a=_nullable(np.where(ok, det_all, np.nan)),
     )
     return _answer(ctx, res.model_dump_json(by_alias=True).encode(), "application/json")
 

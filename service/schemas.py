@@ -166,23 +166,33 @@ class FitForm(ValidateForm):
     margin: str | None = Field(default=None, description="mm, default 1")
 
 
+#: A point or joint vector of a planar (2) or spatial (3) machine: the machine decides
+#: which (a planar machine refuses three numbers, naming the entry).
+Coordinates = Annotated[list[Finite], Field(min_length=2, max_length=3)]
+
+
 class InverseRequest(_Request):
     """``POST /v1/kinematics/inverse``: table points in the mechanism's base frame, mm."""
 
     machine: MachineField = "isotropic"
-    points: list[Vec2] = Field(description="table points [x, y], mm")
+    points: list[Coordinates] = Field(
+        description="table points [x, y], mm ([x, y, z] for a spatial machine)"
+    )
 
 
 class ForwardRequest(_Request):
     """``POST /v1/kinematics/forward``: joint values ``[ρ1, ρ2]``, mm."""
 
     machine: MachineField = "isotropic"
-    joints: list[Vec2] = Field(description="joint values [rho1, rho2], mm")
+    joints: list[Coordinates] = Field(
+        description="joint values [rho1, rho2], mm ([rho1, rho2, rho3] for a spatial machine)"
+    )
 
 
 # A list of two rather than a tuple: arrays of tuples become nested ``prefixItems``,
-# which some OpenAPI tools still mishandle; the length is stated all the same.
-Pair = Annotated[list[float | None], Field(min_length=2, max_length=2)]
+# which some OpenAPI tools still mishandle; the length is stated all the same (three
+# for a spatial machine).
+Pair = Annotated[list[float | None], Field(min_length=2, max_length=3)]
 
 
 class InverseResponse(BaseModel):
@@ -195,10 +205,13 @@ class InverseResponse(BaseModel):
     lam: list[Pair] = Field(
         alias="lambda",
         serialization_alias="lambda",
-        description="velocity amplification factors [lambda1, lambda2], lambda1 <= lambda2",
+        description="velocity amplification factors [lambda1, lambda2], lambda1 <= lambda2"
+        " ([lambda1, lambda2, lambda3] for a spatial machine)",
     )
     det_a: list[float | None] = Field(
         description="det A / (L1 L2) = sin(theta2 - theta1): 0 at a parallel singularity"
+        " (a spatial machine: tau det A / (L1 L2 L3), the determinant of the legs' unit"
+        " vectors)"
     )
 
 

@@ -257,6 +257,22 @@ def test_the_orthoglide_answers_its_cube(server: Server) -> None:
     assert "spatial" in svg.json()["detail"] and "Traceback" not in svg.text
 
 
+def test_the_orthoglides_kinematics(server: Server) -> None:
+    """At the isotropic posture P = 0: ρ = 0, λ = (1, 1, 1), the legs' unit vectors the
+    axes (det 1); a point farther than L from a rail is out of reach."""
+    body = {"machine": "orthoglide", "points": [[0, 0, 0], [0, 400, 0]]}
+    inv = post_json(server, "/v1/kinematics/inverse", body).json()
+    assert inv["reachable"] == [True, False]
+    assert inv["joints"][0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+    assert inv["lambda"][0] == pytest.approx([1.0, 1.0, 1.0])
+    assert inv["det_a"][0] == pytest.approx(1.0) and inv["joints"][1] == [None] * 3
+    fwd = post_json(
+        server, "/v1/kinematics/forward", {"machine": "orthoglide", "joints": [[0, 0, 0]]}
+    ).json()
+    assert fwd["assembled"] == [True]
+    assert fwd["points"][0] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+
+
 def test_machine_zone_svg(server: Server) -> None:
     with server.client() as client:
         r = client.get("/v1/machines/isotropic/zone.svg")

@@ -337,6 +337,7 @@ def test_malformed_json_and_bad_points(server: Server) -> None:
             400,
         )
         points = problem(client.post("/v1/kinematics/inverse", json={"points": [[1, 2, 3]]}), 400)
+        assert "planar machine: give 2" in points["detail"]
         nan = problem(
             client.post(
                 "/v1/kinematics/forward",
@@ -353,7 +354,7 @@ def test_malformed_json_and_bad_points(server: Server) -> None:
         )
     assert broken["field"] == "body"
     assert points["field"].startswith("points.0")
-    assert spatial["field"] == "machine" and "spatial" in spatial["detail"]
+    assert spatial["field"] == "points.0" and "spatial machine: give 3" in spatial["detail"]
     assert nan["field"] in ("body", "joints.0.0")
 
 
