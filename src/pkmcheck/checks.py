@@ -31,7 +31,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 if TYPE_CHECKING:  # the types of the run-time hooks only
@@ -69,6 +69,7 @@ EnclosureProblem = Any
 
 __all__ = [
     "BUILTIN",
+    "SPATIAL",
     "Check",
     "Margin",
     "Severity",
@@ -178,14 +179,14 @@ def _parallel(st: MachineNumbers) -> float:
 
 
 def _legs(name: str, what: str, quantity: str, limit: Callable[[MachineNumbers, int], float],
-          side: int | None = None) -> tuple[Margin, Margin]:
-    """The margins of one per-leg bound, leg 1 then leg 2."""
+          side: int | None = None, n: int = 2) -> tuple[Margin, ...]:
+    """The margins of one per-leg bound, leg 1 to leg ``n``."""
 
     def one(i: int) -> Margin:
         return Margin(f"{name}_{i}", _AXES[i], what.format(i=i + 1), quantity, i,
                       lambda st: limit(st, i), side)
 
-    return one(0), one(1)
+    return tuple(one(i) for i in range(n))
 
 
 def _speed(i: int) -> Margin:
@@ -203,11 +204,22 @@ def _limit_hi(st: MachineNumbers, i: int) -> float:
     return float(st.limits[i, 1])
 
 
-def _joint_limits() -> tuple[Margin, ...]:
-    """ρ_1 ≥ lo, ρ_1 ≤ hi, ρ_2 ≥ lo, ρ_2 ≤ hi: the C kernel writes a leg's two rows together."""
-    lo = _legs("rho_lo", "rho{i} >= low", "rho", _limit_lo, 0)
-    hi = _legs("rho_hi", "rho{i} <= high", "rho", _limit_hi, 1)
-    return (lo[0], hi[0], lo[1], hi[1])
+def _joint_limits(n: int = 2) -> tuple[Margin, ...]:
+    """ρ_1 ≥ lo, ρ_1 ≤ hi, ρ_2 ≥ lo, ρ_2 ≤ hi (… for ``n`` legs): the C kernel writes a
+    leg's two rows together."""
+    lo = _legs("rho_lo", "rho{i} >= low", "rho", _limit_lo, 0, n)
+    hi = _legs("rho_hi", "rho{i} <= high", "rho", _limit_hi, 1, n)
+    return tuple(m for i in range(n) for m in (lo[i], hi[i]))
+
+
+def _reach(n: int = 2) -> tuple[Margin, ...]:
+    return _legs("reach", "leg {i} reach |n{i}| <= L{i}", "n",
+                 lambda st, i: float(st.lengths[i]), n=n)
+
+
+def _serial_margins(n: int = 2) -> tuple[Margin, ...]:
+    return _legs("serial", "leg {i} |cos(theta{i} - alpha{i})| >= beta_min", "beta",
+                 lambda st, i: _serial(st), n=n)
 
 
 #: The built-in checks, in the order the report lists kinds. Their rows (``rows``) are the
@@ -219,8 +231,7 @@ BUILTIN: tuple[Check, ...] = (
         "unreachable", "error", "mm", "the legs reach the point in their working modes",
         "leg {leg} cannot reach: distance to its rail {worst} mm > L = {limit} mm",
         "leg {leg} cannot reach (distance to its rail > L = {limit} mm)",
-        _legs("reach", "leg {i} reach |n{i}| <= L{i}", "n",
-              lambda st, i: float(st.lengths[i])),
+        _reach(),
         rows=(0, 2), needs_legs=False, tolerance="reach", compiled=True,
     ),
     Check(
@@ -258,8 +269,7 @@ BUILTIN: tuple[Check, ...] = (
         "serial_singularity", "error", "", "no serial singularity",
         "leg {leg} near a serial singularity: |cos(theta - alpha)| = {worst} < {bound}",
         "leg {leg} near a serial singularity (|cos(theta - alpha)| < {bound})",
-        _legs("serial", "leg {i} |cos(theta{i} - alpha{i})| >= beta_min", "beta",
-              lambda st, i: _serial(st)),
+        _serial_margins(),
         rows=(2, 4), tolerance="serial", compiled=True,
     ),
     Check(
@@ -284,6 +294,28 @@ BUILTIN: tuple[Check, ...] = (
         rows=(13, 16), tolerance="speed", compiled=True,
     ),
 )
+
+#: The checks of a spatial mechanism (three coupled joints, no separate Z slide): the
+#: built-in kinds, words and severities with three legs' rows, in the report's order,
+#: without ``z_limit`` (planar only: ρ_3 is a leg of the mechanism, bounded by
+#: ``joint_limit``). ``lambda_max`` bounds the greatest factor (λ_3). Their rows are
+#: numbered in this order; no compiled kernel reads them (:mod:`pkmcheck.validate.spatial`).
+def _spatial() -> tuple[Check, ...]:
+    three = {"unreachable": _reach(3), "joint_limit": _joint_limits(3),
+             "serial_singularity": _serial_margins(3)}
+    out: list[Check] = []
+    first = 0
+    for c in BUILTIN:
+        if c.kind == "z_limit":
+            continue
+        margins = three.get(c.kind, c.margins)
+        out.append(replace(c, margins=margins, rows=(first, first + len(margins)),
+                           compiled=False))
+        first += len(margins)
+    return tuple(out)
+
+
+SPATIAL: tuple[Check, ...] = _spatial()
 
 #: The checks in force: the built-in ones, then those :func:`registered` (in order).
 _checks: list[Check] = list(BUILTIN)

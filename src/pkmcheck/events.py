@@ -39,7 +39,7 @@ def _what(kind: str, axis: str | None, worst: float, limit: float) -> str:
     check = check_of(kind)
     side = "" if check.sides is None else check.sides[1 if worst > limit else 0]
     return check.event.format(
-        leg=1 if axis == "rho1" else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
+        leg=_AXES.index(axis) if axis else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
     )
 
 

@@ -43,6 +43,7 @@ __all__ = [
     "Layout",
     "c_header",
     "layout",
+    "layout_of",
     "setup_params",
 ]
 
@@ -127,6 +128,12 @@ def _make(cs: tuple[Check, ...]) -> Layout:
         _masks([c.objective for c in cs], get_args(Objective)),
         _masks([c.tolerance for c in cs], get_args(Tolerance)),
     )
+
+
+def layout_of(cs: tuple[Check, ...]) -> Layout:
+    """The layout of checks ``cs`` whose rows number ``0..`` in order (the spatial
+    checks, :data:`pkmcheck.checks.SPATIAL`)."""
+    return _make(cs)
 
 
 def _masks(values: list[str], names: tuple[str, ...]) -> dict[str, BoolArray]:

@@ -198,7 +198,9 @@ def _what(
     subs = sub.tolist()
     values = {"worst": worst, "limit": limit, "feed": feed, "max_feed": max_feed}
     axis_of = [m.axis for m in lay.margins]
-    leg_of = [1 if m.axis == "rho1" else 2 for m in lay.margins]
+    # the leg of a per-leg row is its axis's number (rho3: the third leg of a spatial
+    # mechanism); rows without a leg never print one
+    leg_of = [int(m.axis[-1]) if m.axis else 2 for m in lay.margins]
     for k, check in enumerate(lay.checks):
         rows: list[int] = indices(kind == k).tolist()
         if not rows:
