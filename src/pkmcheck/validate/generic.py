@@ -46,17 +46,20 @@ paved).
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
-from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD, Margin
+from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD, MachineNumbers, Margin
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.mechanisms.base import BoxBounds
 from pkmcheck.mechanisms.parsed import Machine
+from pkmcheck.mechanisms.spatial import SpatialBoxBounds
 from pkmcheck.report import Violation
 from pkmcheck.validate.layout import Layout, layout
 from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM, Setup
@@ -102,6 +105,38 @@ class GenericOutcome:
     lam: tuple[float, float] | None
 
 
+class PaveRun(Protocol):
+    """What the paving and the violations read of one certification, whatever the
+    mechanism's dimension (the spatial paving, :mod:`pkmcheck.validate.spatial`, runs
+    the same bisection and writes its violations alike): the checks in force, the
+    curves paved and their feeds, the numbers the declared limits read, and every
+    margin's enclosure over pieces."""
+
+    @property
+    def lay(self) -> Layout: ...
+
+    @property
+    def curves(self) -> Curves: ...
+
+    @property
+    def feeds(self) -> FloatArray: ...
+
+    @property
+    def st(self) -> MachineNumbers: ...
+
+    @property
+    def pb(self) -> Problem | None: ...
+
+    @property
+    def reach_rows(self) -> BoolArray: ...
+
+    @property
+    def leg_rows(self) -> BoolArray: ...
+
+    def enclose(self, idx: IntArray, s0: FloatArray, s1: FloatArray
+                ) -> tuple[FloatArray, FloatArray]: ...
+
+
 @dataclass(frozen=True, eq=False)
 class _Run:
     """What every enclosure of one certification reads: the machine, the program's
@@ -130,6 +165,12 @@ class _Run:
         where both chains reach; :attr:`pkmcheck.checks.Check.needs_legs`)."""
         out: BoolArray = ~self.lay.legless[self.lay.kind_of_sub]
         return out
+
+    def enclose(self, idx: IntArray, s0: FloatArray, s1: FloatArray
+                ) -> tuple[FloatArray, FloatArray]:
+        """Every margin's enclosure ``(rows, n)`` over pieces ``[s0, s1]`` of motions
+        ``idx``."""
+        return _enclose(self, idx, s0, s1)
 
 
 def _setup(m: Machine) -> Setup:
@@ -165,14 +206,14 @@ def _boxes(m: Machine, fam: Family, curves: Curves, idx: IntArray, s0: FloatArra
             np.stack([rg.d_lo[2], rg.d_hi[2]]))
 
 
-def _abs_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+def abs_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
     """The range of ``|x|`` for ``x ∈ [lo, hi]``."""
     top = np.maximum(np.abs(lo), np.abs(hi))
     low = np.where((lo <= 0.0) & (hi >= 0.0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
     return low, top
 
 
-def _path_speeds(curves: Curves, idx: IntArray, s0: FloatArray, s1: FloatArray
+def path_speeds(curves: Curves, idx: IntArray, s0: FloatArray, s1: FloatArray
                  ) -> tuple[FloatArray, FloatArray]:
     """The least and the greatest ``|M'(s)|`` over each piece, mm (``r`` is affine in
     ``s`` on arcs, so the path speed is extreme at an end; splines: their own bounds)."""
@@ -203,7 +244,7 @@ def _speeds(m: Machine, p_lo: FloatArray, p_hi: FloatArray, rate: tuple[FloatArr
     row_norm = np.maximum(np.abs(u_lo), np.abs(u_hi))
     out = []
     for i in range(3):
-        a_lo, a_hi = _abs_range(r_lo[:, i], r_hi[:, i]) if i < 2 else _abs_range(dz[0], dz[1])
+        a_lo, a_hi = abs_range(r_lo[:, i], r_hi[:, i]) if i < 2 else abs_range(dz[0], dz[1])
         cap = feed * (row_norm[:, i] if i < 2 else 1.0)
         if cone is not None:
             cap = np.fmin(cap, feed * cone[i])
@@ -259,32 +300,43 @@ def _cone_bounds(m: Machine, curves: Curves, idx: IntArray, p_lo: FloatArray,
     return out
 
 
-def _builtin(m: Machine, bb: BoxBounds, z: FloatArray,
-             speeds: list[tuple[FloatArray, FloatArray]]
-             ) -> dict[str, tuple[FloatArray, FloatArray]]:
-    """Enclosures ``(lo, hi)`` ``(n,)`` of the built-in checks' margins, by the name the
-    declaration gives each (:attr:`pkmcheck.checks.Margin.name`), from the mechanism's
-    box bounds; each is ≥ 0 exactly where its check holds."""
-    lim = m.limits
-    lam_min, lam_max = m.lambda_bounds
+def position_rows(bb: BoxBounds | SpatialBoxBounds, limits: FloatArray,
+                  lam_bounds: tuple[float, float], j_lo: FloatArray, j_hi: FloatArray
+                  ) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Enclosures ``(lo, hi)`` ``(n,)`` of the position margins, by the name the
+    declaration gives each (:attr:`pkmcheck.checks.Margin.name`), from a mechanism's box
+    bounds (planar or spatial: one row per leg of ``j_lo``, ``j_hi``, the joints'
+    enclosure ``(n, legs)``) and the joint ``limits`` ``(legs, 2)`` or more; each is ≥ 0
+    exactly where its check holds."""
+    lam_min, lam_max = lam_bounds
     rows: dict[str, tuple[FloatArray, FloatArray]] = {
         "lambda_min": (bb.lam_lo[:, 0] / lam_min - 1.0, bb.lam_hi[:, 0] / lam_min - 1.0),
         "lambda_max": (1.0 - bb.lam_hi[:, 1] / lam_max, 1.0 - bb.lam_lo[:, 1] / lam_max),
         "parallel": (bb.parallel_lo, bb.parallel_hi),
-        "z_lo": (z[0] - lim[2, 0], z[1] - lim[2, 0]),
-        "z_hi": (lim[2, 1] - z[1], lim[2, 1] - z[0]),
     }
-    for i in range(2):  # the two chains
+    for i in range(j_lo.shape[1]):  # the legs
         rows[f"reach_{i}"] = (bb.reach_lo[:, i], bb.reach_hi[:, i])
         rows[f"serial_{i}"] = (bb.serial_lo[:, i], bb.serial_hi[:, i])
-        rows[f"rho_lo_{i}"] = (bb.joints_lo[:, i] - lim[i, 0], bb.joints_hi[:, i] - lim[i, 0])
-        rows[f"rho_hi_{i}"] = (lim[i, 1] - bb.joints_hi[:, i], lim[i, 1] - bb.joints_lo[:, i])
+        rows[f"rho_lo_{i}"] = (j_lo[:, i] - limits[i, 0], j_hi[:, i] - limits[i, 0])
+        rows[f"rho_hi_{i}"] = (limits[i, 1] - j_hi[:, i], limits[i, 1] - j_lo[:, i])
+    return rows
+
+
+def _builtin(m: Machine, bb: BoxBounds, z: FloatArray,
+             speeds: list[tuple[FloatArray, FloatArray]]
+             ) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Enclosures ``(lo, hi)`` ``(n,)`` of the built-in checks' margins
+    (:func:`position_rows`, Z travel and the joint speeds)."""
+    lim = m.limits
+    rows = position_rows(bb, lim, m.lambda_bounds, bb.joints_lo, bb.joints_hi)
+    rows["z_lo"] = (z[0] - lim[2, 0], z[1] - lim[2, 0])
+    rows["z_hi"] = (lim[2, 1] - z[1], lim[2, 1] - z[0])
     for i, speed in enumerate(speeds):
         rows[f"speed_{i}"] = speed
     return rows
 
 
-def _margins(run: _Run, idx: IntArray, s0: FloatArray, s1: FloatArray,
+def margin_rows(run: PaveRun, idx: IntArray, s0: FloatArray, s1: FloatArray,
              builtin: dict[str, tuple[FloatArray, FloatArray]]
              ) -> tuple[FloatArray, FloatArray]:
     """Enclosures ``(lo, hi)`` ``(rows, n)`` of every margin row of the checks in force,
@@ -312,13 +364,13 @@ def _enclose(run: _Run, idx: IntArray, s0: FloatArray, s1: FloatArray
     p_lo, p_hi, d_lo, d_hi, z, dz = _boxes(m, run.fam, curves, idx, s0, s1)
     bb = m.mechanism.box_bounds(p_lo, p_hi, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD))
     rate = m.mechanism.rate_bounds(p_lo, p_hi, d_lo, d_hi)
-    least, most = _path_speeds(curves, idx, s0, s1)
+    least, most = path_speeds(curves, idx, s0, s1)
     cone = _cone_bounds(m, curves, idx, p_lo, p_hi)
     speeds = _speeds(m, p_lo, p_hi, rate, dz, run.feeds[idx], least, most, cone)
-    return _margins(run, idx, s0, s1, _builtin(m, bb, z, speeds))
+    return margin_rows(run, idx, s0, s1, _builtin(m, bb, z, speeds))
 
 
-def _pave(run: _Run) -> tuple[Records, bool]:
+def pave_pieces(run: PaveRun) -> tuple[Records, bool]:
     """Violating pieces ``(row, motion, s0, s1)`` of every motion, and whether the budget
     ran out."""
     curves = run.curves
@@ -330,7 +382,7 @@ def _pave(run: _Run) -> tuple[Records, bool]:
     found: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
     capped = False
     for _ in range(_MAX_ROUNDS):
-        lo, hi = _enclose(run, idx, s0, s1)
+        lo, hi = run.enclose(idx, s0, s1)
         ok: BoolArray = np.ascontiguousarray((lo >= -DECISION_EPS).T)
         bad: BoolArray = np.ascontiguousarray((hi < -DECISION_EPS).T)
         reach_in: BoolArray = np.all(ok[:, reach_rows], axis=1)
@@ -394,57 +446,78 @@ def _quantity(margin: Margin, g: FloatArray, limit: float) -> FloatArray:
     return out
 
 
-def _worst(run: _Run, rec: Records) -> tuple[FloatArray, FloatArray, FloatArray]:
+#: What a worst-value search gives per stretch: the parameter of its worst point, the
+#: declared quantity there, the declared limit, and a lower bound of the stretch's
+#: margin over the whole stretch (``max_feed`` is read from it: never more than the
+#: joints hold).
+Worsts = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def _worst(run: PaveRun, rec: Records) -> Worsts:
     """Per stretch, the point of :data:`_WORST_SAMPLES` where its margin is least, the
-    declared quantity there (a check added at run time: its own ``value``) and the
-    declared limit."""
+    declared quantity there (a check added at run time: its own ``value``), the
+    declared limit, and the least lower bound of its margin's enclosures over
+    ``_WORST_SAMPLES − 1`` pieces of it."""
     k = rec.kind.size
     u = np.linspace(0.0, 1.0, _WORST_SAMPLES)
     idx = np.repeat(rec.motion, u.size)
     s = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * u[None, :]).ravel()
-    g, _ = _enclose(run, idx, s, s)  # degenerate pieces: a point's own values
+    g, _ = run.enclose(idx, s, s)  # degenerate pieces: a point's own values
     g_row = g[np.repeat(rec.kind, u.size), np.arange(k * u.size)].reshape(k, u.size)
     at = np.argmin(g_row, axis=1)
     g_w = g_row[np.arange(k), at]
     s_w = s.reshape(k, u.size)[np.arange(k), at]
-    worst = np.empty(k)
+    worst = quantities(run, rec, s_w, g_w)
     limit = np.empty(k)
+    for r in np.unique(rec.kind).tolist():  # the rows found, not the stretches
+        limit[indices(rec.kind == r)] = run.lay.margins[r].limit(run.st)
+    # the outer bound from the enclosures' lower bounds over the stretch's pieces
+    a = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * u[None, :-1]).ravel()
+    b = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * u[None, 1:]).ravel()
+    pieces = np.repeat(rec.motion, u.size - 1)
+    g_out, _ = run.enclose(pieces, a, b)
+    outer = g_out[np.repeat(rec.kind, u.size - 1), np.arange(pieces.size)]
+    return s_w, worst, limit, outer.reshape(k, u.size - 1).min(axis=1)
+
+
+def quantities(run: PaveRun, rec: Records, s_w: FloatArray, g_w: FloatArray) -> FloatArray:
+    """Per stretch of ``rec``, the quantity its margin row declares as the worst value
+    (:attr:`pkmcheck.checks.Margin.quantity`) at its point ``s_w``, where that row's
+    margin is ``g_w`` (a check added at run time: its own ``value`` there)."""
+    worst = np.empty(rec.kind.size)
     for r in np.unique(rec.kind).tolist():  # the rows found, not the stretches
         sel = indices(rec.kind == r)
         margin = run.lay.margins[r]
         check = run.lay.checks[int(run.lay.kind_of_sub[r])]
-        limit[sel] = margin.limit(run.st)
         if check.value is not None:
             assert run.pb is not None
             got = np.asarray(check.value(run.pb, rec.motion[sel], s_w[sel]), np.float64)
             worst[sel] = got.reshape(len(check.margins), -1)[r - check.rows[0]]
         else:
-            worst[sel] = _quantity(margin, g_w[sel], float(limit[sel[0]]))
-    return s_w, worst, limit
+            worst[sel] = _quantity(margin, g_w[sel], float(margin.limit(run.st)))
+    return worst
 
 
-def _violations(run: _Run, motions: Motions, rec: Records) -> list[Violation]:
-    """One violation per stretch: its check's declared severity, axis and words, its
-    worst quantity among :data:`_WORST_SAMPLES` points."""
+def write_violations(run: PaveRun, motions: Motions, rec: Records,
+                     worst_of: Callable[[PaveRun, Records], Worsts] = _worst,
+                     index: IntArray | None = None) -> list[Violation]:
+    """One violation per stretch of ``rec``: its check's declared severity, axis and
+    words, its worst quantity as ``worst_of`` finds it (by default among
+    :data:`_WORST_SAMPLES` points). ``index`` maps the run's curves to ``motions``
+    (``None``: the run paves every motion, in order)."""
     k = rec.kind.size
     if k == 0:
         return []
     lay, curves, feeds = run.lay, run.curves, run.feeds
-    _, worst, limit = _worst(run, rec)
+    _, worst, limit, outer = worst_of(run, rec)
     feed = feeds[rec.motion]
-    # max_feed from the enclosures' lower bounds over the stretch (outer: it never
-    # promises more than the joints hold), the worst value from the samples (inner)
-    cut = np.linspace(0.0, 1.0, _WORST_SAMPLES)
-    a = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, :-1]).ravel()
-    b = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, 1:]).ravel()
-    pieces = np.repeat(rec.motion, cut.size - 1)
-    g_out, _ = _enclose(run, pieces, a, b)
-    outer = g_out[np.repeat(rec.kind, cut.size - 1), np.arange(pieces.size)]
-    outer = outer.reshape(k, cut.size - 1).min(axis=1)
+    # max_feed from the enclosures' lower bound over the stretch (outer: it never
+    # promises more than the joints hold)
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = feed / (1.0 - outer)
-    p_from = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s0))
-    p_to = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s1))
+    glob = rec.motion if index is None else index[rec.motion]
+    p_from = machine_to_program(motions, glob, curves.points(rec.motion, rec.s0))
+    p_to = machine_to_program(motions, glob, curves.points(rec.motion, rec.s1))
     kind = lay.kind_of_sub[rec.kind]
     # the words of the closed-form path: the check's declared template, filled alike
     what = _what(lay, kind, rec.kind, worst.tolist(), limit.tolist(), feed.tolist(),
@@ -457,8 +530,8 @@ def _violations(run: _Run, motions: Motions, rec: Records) -> list[Violation]:
         out.append(Violation(
             kind=check.kind,
             severity=check.severity,
-            line=int(motions.line[rec.motion[r]]),
-            motion=int(rec.motion[r]),
+            line=int(motions.line[glob[r]]),
+            motion=int(glob[r]),
             s=(s0, s1),
             **{"from": tuple(float(v) for v in p_from[r])},
             to=tuple(float(v) for v in p_to[r]),
@@ -520,12 +593,12 @@ def certify(m: Machine, paths: Paths, feeds: FloatArray) -> GenericOutcome:
     # a check added at run time takes the enclosures' problem (its curves and frame)
     pb = make_problem(st, curves, feeds) if lay.extra else None
     run = _Run(m, fam, curves, feeds, lay, st, pb)
-    pieces, capped = _pave(run)
+    pieces, capped = pave_pieces(run)
     stretches = merge_stretches(pieces)
     order = np.lexsort((stretches.kind, stretches.s0, stretches.motion))
     rec = Records(stretches.kind[order], stretches.motion[order], stretches.s0[order],
                   stretches.s1[order])
-    violations = _violations(run, paths.motions, rec)
+    violations = write_violations(run, paths.motions, rec)
     joints, margin, lam = _summary(m, curves)
     return GenericOutcome(violations, capped, joints, margin, lam)
 
