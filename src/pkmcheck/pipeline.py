@@ -255,6 +255,17 @@ def check_program(
     ))
 
 
+def _validates_in_chunks(machine: MachineDescription) -> bool:
+    """Whether ``machine`` can be validated chunk by chunk
+    (:mod:`pkmcheck.validate.stream`: the compiled planar enclosures' setup): not a
+    spatial mechanism, nor a morphology the compiled enclosures do not know."""
+    from pkmcheck.mechanisms.parsed import mechanism_for
+    from pkmcheck.mechanisms.spatial import is_spatial
+
+    mechanism = mechanism_for(machine)
+    return not is_spatial(mechanism) and mechanism.kernel is not None
+
+
 def check(request: CheckRequest) -> CheckedProgram:
     """Interpret and validate ``request``'s program, and produce what it asks for.
 
@@ -309,9 +320,10 @@ def check(request: CheckRequest) -> CheckedProgram:
         else "the machine description"
     )
     if scan is not None and scan.motions:
-        if described.dynamics is not None:
-            # a machine with dynamics is timed, which needs every motion: interpreted
-            # again in one piece (a program of more than a chunk, on such a machine)
+        if described.dynamics is not None or not _validates_in_chunks(described):
+            # a machine with dynamics is timed, which needs every motion, and the chunked
+            # validation runs on the compiled planar enclosures only: interpreted again
+            # in one piece (a program of more than a chunk, on such a machine)
             scan = None
             program = run(used[0])
         else:

@@ -57,7 +57,7 @@ def _lines(events: Sequence[Event]) -> str:
 def headline(
     violations: Sequence[Violation],
     events: Sequence[Event],
-    table: Square,
+    table: Square | None,
     z_travel: tuple[float, float],
     z_range: tuple[float, float] | None,
 ) -> str | None:
@@ -68,7 +68,9 @@ def headline(
     violations, events
         The report's.
     table
-        The table square in program coordinates (machine XY less the G54 offset), mm.
+        The table square in program coordinates (machine XY less the G54 offset), mm;
+        ``None`` where the machine has none (a spatial mechanism): the errors are then
+        said by what fails, on which lines.
     z_travel, z_range
         The machine's Z travel and the program's ρ₃ range (machine mm), or ``None``.
     """
@@ -78,7 +80,7 @@ def headline(
     error_events = [e for e in events if e.severity == "error"]
     parts: list[str] = []
     xy = [v for v in errors if v.kind in _XY_KINDS]
-    if xy:
+    if xy and table is not None:
         xs = [p[0] for v in xy for p in (v.from_, v.to)]
         ys = [p[1] for v in xy for p in (v.from_, v.to)]
         (x0, y0), (x1, y1) = table.lower, table.upper

@@ -195,10 +195,12 @@ import numpy as np
 from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.curves import Paths
+from pkmcheck.errors import OptionError
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.mechanisms.parsed import Machine, machine_of
+from pkmcheck.mechanisms.spatial import is_spatial
 from pkmcheck.report import (
     Event,
     Extent,
@@ -301,10 +303,20 @@ def _headline(violations: list[Violation], events: list[Event], machine: Machine
                     tuple(machine.z_travel), z)  # type: ignore[arg-type]
 
 
+def _spatial_headline(violations: list[Violation], events: list[Event]) -> str | None:
+    """:func:`pkmcheck.verdict.headline` without a table square (a spatial machine's
+    useful workspace is a volume the planar square does not describe)."""
+    if not any(v.severity == "error" for v in violations):
+        return None
+    from pkmcheck.verdict import headline
+
+    return headline(violations, events, None, (0.0, 0.0), None)
+
+
 @_gc_paused
 def validate_program(
     program: InterpretedProgram,
-    machine: MachineDescription,
+    machine: MachineDescription | Machine,
     *,
     tolerance: float = 0.001,
     trajectory: bool = False,
@@ -322,6 +334,9 @@ def validate_program(
     machine
         The machine; ``joint_limits`` / ``table_origin`` left ``None`` are resolved to the
         useful zone and the centre of its inscribed square (:func:`pkmcheck.zone.resolve_machine`).
+        A resolved :class:`~pkmcheck.mechanisms.parsed.Machine` is used as it is. A
+        machine whose mechanism is spatial (:func:`~pkmcheck.mechanisms.spatial.is_spatial`)
+        is certified by :mod:`pkmcheck.validate.spatial`.
     tolerance
         Trajectory tolerance, mm (largest deviation of the joint-linear path), used
         when ``trajectory`` is true.
@@ -345,12 +360,22 @@ def validate_program(
     Raises
     ------
     OptionError
-        If ``tolerance`` is not a positive finite number.
+        If ``tolerance`` is not a positive finite number, or a trajectory is asked of a
+        spatial machine.
     """
     tolerance = check_tolerance(tolerance)
-    resolved = resolve(machine)
-    parsed = machine_of(resolved)
+    if isinstance(machine, Machine):
+        parsed, resolved = machine, machine.description
+    else:
+        resolved = resolve(machine)
+        parsed = machine_of(resolved)
     motions = program.motions
+    if is_spatial(parsed.mechanism):
+        if trajectory:
+            raise OptionError("trajectory", "the joint trajectory of a spatial machine is "
+                              "not computed yet; validate without it")
+        return _generic_report(program, parsed, tolerance, initial_position_source, False,
+                               spatial=True)
     if parsed.mechanism.kernel is None:  # a morphology the compiled enclosures do not know
         return _generic_report(program, parsed, tolerance, initial_position_source,
                                trajectory)
@@ -378,11 +403,16 @@ def validate_program(
 
 
 def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: float,
-                    initial_position_source: str, trajectory: bool) -> Report:
+                    initial_position_source: str, trajectory: bool, *,
+                    spatial: bool = False) -> Report:
     """The report of ``program`` certified by the generic paving
     (:mod:`pkmcheck.validate.generic`: the mechanism's interval hooks), for a morphology
-    the compiled enclosures do not know."""
-    from pkmcheck.validate.generic import certify
+    the compiled enclosures do not know, or (``spatial``) by the spatial paving
+    (:mod:`pkmcheck.validate.spatial`)."""
+    if spatial:
+        from pkmcheck.validate.spatial import certify_spatial as certify
+    else:
+        from pkmcheck.validate.generic import certify
 
     resolved = parsed.description
     motions = program.motions
@@ -407,9 +437,14 @@ def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: flo
         duration_s=float(60.0 * durations.sum()),
     )
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
+    extra: list[Notice] = []
+    if spatial:
+        extra.append(Notice(line=0, message=(
+            "Z travel is not checked on a spatial machine: Z moves with the three coupled "
+            "joints rho1..rho3, each checked against its joint limits")))
     return make_report(program, resolved, info, out.violations, out.capped,
-                       (out.joints, out.margin_mm, out.lam, []), first,
-                       initial_position_source, traj)
+                       (out.joints, out.margin_mm, out.lam, extra), first,
+                       initial_position_source, traj, spatial=spatial)
 
 
 @dataclass(frozen=True, eq=False)
@@ -496,10 +531,14 @@ def make_report(
     first: tuple[int, FloatArray] | None,
     initial_position_source: str,
     traj: TrajectoryData | None = None,
+    *,
+    spatial: bool = False,
 ) -> Report:
     """The report of ``program`` from what its checks found: its ``violations`` (in
     program order), whether the paving was ``capped``, the ``summary`` extremes
-    (:func:`summary_extremes`), the line and start point of its ``first`` motion."""
+    (:func:`summary_extremes`), the line and start point of its ``first`` motion;
+    ``spatial``: the machine's mechanism is spatial (its headline names no table
+    square: the planar zone's does not apply)."""
     # what the validation assumed comes before the interpreter's remarks (which put their
     # own assumptions first and the words outside the motion model last)
     notices: list[Notice] = []
@@ -561,7 +600,8 @@ def make_report(
     report = Report(
         ok=verdict == "valid",
         verdict=verdict,
-        headline=_headline(violations, events, resolved, summary_model),
+        headline=(_spatial_headline(violations, events) if spatial
+                  else _headline(violations, events, resolved, summary_model)),
         machine=resolved,
         program=info,
         summary=summary_model,

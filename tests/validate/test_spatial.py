@@ -1,0 +1,389 @@
+"""The certified validation on a spatial mechanism (:mod:`pkmcheck.validate.spatial`).
+
+Two toy mechanisms defined in tests/support/spatial_toys.py: a linear one,
+``ρ = A P + b`` with a skewed ``A`` (its λ are the singular values of ``A⁻¹``, its joints
+along an arc a sinusoid: closed forms), and three legs of fixed length on orthogonal
+rails (the Orthoglide's morphology), held to the brute-force oracle of
+tests/support/spatial_oracle.py (dense samples, bisected) and to closed forms.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pkmcheck.errors import OptionError
+from pkmcheck.gcode import interpret
+from pkmcheck.mechanisms.parsed import Machine
+from pkmcheck.report import Report
+from pkmcheck.validate import validate_program
+from tests.support.bruteforce import path_length, stretches
+from tests.support.spatial_oracle import kinematics, predicates, speeds
+from tests.support.spatial_toys import LinearToy, OrthoToy, spatial_machine
+
+#: The report's promise for entry and exit, mm of path.
+ENTRY_TOL_MM = 1e-3
+A = np.array([[1.0, 0.3, -0.2], [0.1, 0.9, 0.25], [-0.15, 0.2, 1.1]])
+L = 100.0
+
+
+def _linear(limits: float = 30.0, **kw: object) -> Machine:
+    return spatial_machine(LinearToy(A, np.array([0.5, -0.25, 0.0])), [[-limits, limits]] * 3,
+                           **kw)  # type: ignore[arg-type]
+
+
+def _ortho(limits: object = ((-150.0, 50.0),) * 3, **kw: object) -> Machine:
+    kw.setdefault("lambda_bounds", (0.6, 1.8))
+    return spatial_machine(OrthoToy(np.zeros((3, 3)), L, np.ones(3)), limits,  # type: ignore[arg-type]
+                           **kw)  # type: ignore[arg-type]
+
+
+def _run(m: Machine, text: str) -> Report:
+    return validate_program(interpret(text, m.description), m)
+
+
+def _spans(report: Report, motion: int, kind: str) -> list[tuple[float, float]]:
+    """The reported stretches of ``kind`` on ``motion``, merged across joints."""
+    got = sorted((v.s[0], v.s[1]) for v in report.violations
+                 if v.motion == motion and v.kind == kind)
+    out: list[tuple[float, float]] = []
+    for a, b in got:
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _agree(m: Machine, text: str, samples: int = 4000) -> Report:
+    """Validate ``text`` on ``m`` and hold every motion's stretches of every kind to the
+    oracle's, their ends within :data:`ENTRY_TOL_MM` of path."""
+    program = interpret(text, m.description)
+    report = validate_program(program, m)
+    motions = program.motions
+    from pkmcheck.curves import Paths
+    from pkmcheck.timing import effective_feeds
+
+    paths = Paths.of(motions)
+    feed = effective_feeds(motions, m.description.rapid_rate, paths.length)
+    for i in range(len(motions)):
+        length = path_length(motions, i)
+        tol = ENTRY_TOL_MM / max(length, 1e-9)
+        for kind, pred in predicates(m, motions, i, float(feed[i])).items():
+            want = stretches(pred, samples)
+            got = _spans(report, i, kind)
+            want = [w for w in want if (w[1] - w[0]) > tol]  # slivers the samples may miss
+            got_long = [g for g in got if (g[1] - g[0]) > 2 * tol]
+            assert len(got_long) <= len(want) <= len(got), (i, kind, want, got)
+            for a, b in want:  # every brute-force stretch is reported, ends within 1 µm
+                assert any(abs(a - c) <= tol and abs(b - d) <= tol for c, d in got), (
+                    i, kind, (a, b), got)
+    return report
+
+
+# --- the toys themselves ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("toy", ["linear", "ortho"])
+def test_toy_enclosures_hold_every_sampled_point(toy: str) -> None:
+    """The test mechanisms' box and rate bounds contain the oracle's values at 64
+    random points of each of 200 random boxes (a wrong toy would make every other test
+    here meaningless)."""
+    rng = np.random.default_rng(7)
+    m = _linear() if toy == "linear" else _ortho()
+    mech = m.mechanism
+    centre = rng.uniform(-45, 45, (200, 3))
+    half = rng.uniform(0, 8, (200, 3))
+    lo, hi = centre - half, centre + half
+    bb = mech.box_bounds(lo, hi, (0.01, 0.01))  # type: ignore[arg-type]
+    d = rng.normal(size=(200, 3))
+    r_lo, r_hi = mech.rate_bounds(lo, hi, d, d)  # type: ignore[attr-defined]
+    for k in range(64):
+        u = rng.uniform(size=(200, 3))
+        p = lo + u * (hi - lo)
+        kin = kinematics(mech, p)
+        ok = kin.reach
+        tol = 1e-9
+        assert np.all(bb.joints_lo[ok] - tol <= kin.rho[ok]), k
+        assert np.all(kin.rho[ok] <= bb.joints_hi[ok] + tol), k
+        assert np.all(bb.lam_lo[ok, 0] - tol <= kin.lam[ok, 0])
+        assert np.all(kin.lam[ok, 2] <= bb.lam_hi[ok, 1] + tol)
+        assert np.all(kin.parallel[ok] - 0.01 >= bb.parallel_lo[ok] - tol)
+        assert np.all(kin.parallel[ok] - 0.01 <= bb.parallel_hi[ok] + tol)
+        rate = np.linalg.solve(kin.jac[ok], d[ok][:, :, None])[:, :, 0]
+        assert np.all(r_lo[ok] - tol <= rate) and np.all(rate <= r_hi[ok] + tol)
+
+
+# --- closed forms on the linear toy -------------------------------------------------------
+
+
+def test_linear_toy_lambda_is_the_singular_values_of_a_inverse() -> None:
+    lam = np.sort(np.linalg.svd(np.linalg.inv(A), compute_uv=False))
+    m = _linear(lambda_bounds=(lam[0] + 1e-3, lam[2] - 1e-3))
+    r = _run(m, "G1 X10 Y5 Z2 F500\nG1 X0 Y0 Z0\nM2\n")
+    kinds = {(v.kind, v.motion): v for v in r.violations}
+    for motion in (0, 1):  # every point of every motion, worst = the constant λ
+        low, high = kinds[("lambda_min", motion)], kinds[("lambda_max", motion)]
+        assert low.s == (0.0, 1.0) and high.s == (0.0, 1.0)
+        assert low.worst == pytest.approx(lam[0], abs=1e-9)
+        assert high.worst == pytest.approx(lam[2], abs=1e-9)
+    assert r.summary.lam == pytest.approx((lam[0], lam[2]), abs=1e-9)
+    ok = _run(_linear(lambda_bounds=(lam[0] - 1e-3, lam[2] + 1e-3)), "G1 X10 Y5 Z2 F500\nM2\n")
+    assert ok.ok and not ok.violations
+
+
+@pytest.mark.parametrize(("start", "arc", "row", "axes"), [
+    ("X30 Y0 Z0", "G18 G2 X30 Z0 I-15 K0", 0, (0, 2)),  # XZ, ρ_1
+    ("X15 Y15 Z0", "G19 G2 Y15 Z0 J-15 K0", 1, (1, 2)),  # YZ, ρ_2
+    ("X30 Y0 Z0", "G17 G2 X30 Y0 I-15 J0", 2, (0, 1)),  # XY, ρ_3 (Z coupled)
+])
+@pytest.mark.parametrize("offset", [1e-3, -1e-3])
+def test_arc_graze_one_micron_outside_is_caught_inside_is_not(
+        start: str, arc: str, row: int, axes: tuple[int, int], offset: float) -> None:
+    """A full circle of radius 15 around C = (15, 0, 0): ``ρ_k`` along it is
+    ``a_k·C + b_k + 15 (a_ka cos φ + a_kb sin φ)``, its maximum
+    ``a_k·C + b_k + 15 √(a_ka² + a_kb²)``; the upper limit is put 1 µm (of ρ) below it
+    (caught, worst = the maximum) or above it (valid)."""
+    b = np.array([0.5, -0.25, 0.0])
+    c = np.array([15.0, 0.0, 0.0])
+    top = A[row] @ c + b[row] + 15.0 * math.hypot(A[row, axes[0]], A[row, axes[1]])
+    limits = np.array([[-100.0, 100.0]] * 3)
+    limits[row, 1] = top - offset
+    m = spatial_machine(LinearToy(A, b), limits)
+    r = _run(m, f"G0 {start}\n{arc} F800\nM2\n")
+    on_arc = [v for v in r.violations if v.motion == 1]
+    if offset > 0:
+        assert [v.kind for v in on_arc] == ["joint_limit"], r.violations
+        assert on_arc[0].axis == f"rho{row + 1}"
+        assert on_arc[0].worst == pytest.approx(top, abs=1e-6)
+    else:
+        assert not on_arc, on_arc
+    assert r.summary.joints is not None
+    assert r.summary.joints[f"rho{row + 1}"][1] == pytest.approx(top, abs=1e-6)
+
+
+@pytest.mark.parametrize("ratio", [0.999, 1.001])
+def test_linear_toy_joint_speed_at_the_feed(ratio: float) -> None:
+    """Along a line of direction ``u`` at feed ``F``, ``ρ̇ = A u F`` exactly: a maximum
+    0.1 % under it is a warning whose worst value and ``max_feed`` are the closed form's,
+    0.1 % over it passes."""
+    d = np.array([10.0, 5.0, 2.0])
+    u = d / np.linalg.norm(d)
+    feed = 600.0
+    rate = np.abs(A @ u) * feed
+    vmax = np.full(3, 1e6)
+    vmax[1] = ratio * rate[1]
+    m = _linear(max_joint_speed=vmax)
+    r = _run(m, "G1 X10 Y5 Z2 F600\nM2\n")
+    speed = [v for v in r.violations if v.kind == "joint_speed"]
+    if ratio < 1:
+        assert len(speed) == 1 and speed[0].axis == "rho2" and speed[0].s == (0.0, 1.0)
+        assert speed[0].severity == "warning"
+        assert speed[0].worst == pytest.approx(rate[1], rel=1e-8)
+        assert speed[0].max_feed == pytest.approx(feed * ratio, rel=1e-7)
+        assert speed[0].max_feed <= feed * ratio * (1 + 1e-12)  # never more than it holds
+        assert r.ok  # a warning
+    else:
+        assert not speed
+
+
+def test_linear_helix_leaves_the_limits_between_valid_ends() -> None:
+    """A helix whose ends are inside the limits and whose middle is not: the stretches
+    are the oracle's, to 1 µm."""
+    m = _linear(limits=20.0)
+    r = _agree(m, "G0 X-10 Y0 Z-5\nG17 G2 X-10 Y0 I16 J0 Z5 P1 F900\nM2\n")
+    assert any(v.kind == "joint_limit" and v.motion == 1 for v in r.violations)
+
+
+# --- the orthogonal-rails toy -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("offset", [1e-3, -1e-3])
+def test_ortho_line_dips_below_the_limit_in_its_middle(offset: float) -> None:
+    """Along ``x = 30, z = 0`` from ``y = −40`` to ``y = 40``, ``ρ_1 = 30 − √(L² − y²)``
+    is least at ``y = 0`` (``30 − L``), between two valid ends: with the lower limit
+    1 µm above it the line is caught there, entering and leaving at
+    ``y = ∓√(L² − (30 − lo)²)`` (closed form, to 1 µm); 1 µm below, it is valid."""
+    lo = 30.0 - L + offset
+    m = _ortho(limits=((lo, 50.0), (-150.0, 50.0), (-150.0, 50.0)), lambda_bounds=(0.1, 10.0))
+    r = _run(m, "G0 X30 Y-40 Z0\nG1 Y40 F700\nM2\n")
+    line = [v for v in r.violations if v.motion == 1]
+    if offset < 0:
+        assert not line
+        return
+    assert [(v.kind, v.axis) for v in line] == [("joint_limit", "rho1")]
+    y = math.sqrt(L**2 - (30.0 - lo) ** 2)
+    assert abs(line[0].from_[1] + y) <= ENTRY_TOL_MM and abs(line[0].to[1] - y) <= ENTRY_TOL_MM
+    assert line[0].worst == pytest.approx(30.0 - L, abs=1e-6)
+
+
+def test_ortho_third_leg_out_of_reach_names_leg_3() -> None:
+    """A point 106 mm from the Z rail (75 mm from the others): leg 3 (and only it)
+    cannot reach; the message names leg 3 and the distance to its rail."""
+    m = _ortho(limits=((-300.0, 300.0),) * 3, lambda_bounds=(1e-3, 1e3))
+    r = _run(m, "G0 X0 Y0 Z0\nG1 X-75 Y-75 Z0 F500\nG1 X0 Y0 Z0\nM2\n")
+    un = [v for v in r.violations if v.kind == "unreachable"]
+    assert un and {v.axis for v in un} == {"rho3"}
+    assert all(v.message.startswith("leg 3 cannot reach") for v in un)
+    assert {e.kind for e in r.events} >= {"unreachable"}
+    assert any(e.message.startswith("leg 3 cannot reach") for e in r.events
+               if e.kind == "unreachable")
+
+
+def test_ortho_summary_is_certified_against_dense_samples() -> None:
+    """The joint ranges and λ range hold every sampled value and are within the
+    samples' resolution of the extremes."""
+    m = _ortho()
+    text = ("G0 X10 Y0 Z0\nG1 X25 Y20 Z15 F1000\nG2 X25 Y20 I-15 J0 Z0\n"
+            "G18 G3 X10 Z0 I-7.5 K-7.5\nM2\n")
+    program = interpret(text, m.description)
+    r = validate_program(program, m)
+    motions = program.motions
+    s = np.linspace(0, 1, 20001)
+    from tests.support.bruteforce import curve
+
+    pts = np.concatenate([m.table_origin + curve(motions, i, s) for i in range(len(motions))])
+    kin = kinematics(m.mechanism, pts)
+    assert r.summary.joints is not None and r.summary.lam is not None
+    for j in range(3):
+        lo, hi = r.summary.joints[f"rho{j + 1}"]
+        assert lo - 1e-6 <= kin.rho[:, j].min() <= lo + 1e-4
+        assert hi - 1e-4 <= kin.rho[:, j].max() <= hi + 1e-6
+    lam_lo, lam_hi = r.summary.lam
+    assert lam_lo - 1e-6 <= kin.lam[:, 0].min() <= lam_lo + 1e-4
+    assert lam_hi - 1e-4 <= kin.lam[:, 2].max() <= lam_hi + 1e-6
+
+
+_coord = st.floats(-40, 40, allow_nan=False).map(lambda v: round(v, 3))
+
+
+@st.composite
+def _program(draw: st.DrawFn) -> str:
+    """A few random lines, arcs in G17/G18/G19 and helices from a random start."""
+    x, y, z = draw(_coord), draw(_coord), draw(_coord)
+    lines = [f"G0 X{x} Y{y} Z{z}", f"F{draw(st.integers(100, 4000))}"]
+    axes = {"G17": ("X", "Y", "Z", "I", "J"), "G18": ("Z", "X", "Y", "K", "I"),
+            "G19": ("Y", "Z", "X", "J", "K")}
+    pos = {"X": x, "Y": y, "Z": z}
+    for _ in range(draw(st.integers(1, 3))):
+        if draw(st.booleans()):
+            pos = {k: draw(_coord) for k in "XYZ"}
+            lines.append("G1 " + " ".join(f"{k}{v}" for k, v in pos.items()))
+            continue
+        plane = draw(st.sampled_from(sorted(axes)))
+        a, b, n, ia, ib = axes[plane]
+        r = draw(st.floats(2, 25))
+        phi = draw(st.floats(0, 2 * math.pi))
+        ca, cb = pos[a] - r * math.cos(phi), pos[b] - r * math.sin(phi)  # the centre
+        turn = draw(st.floats(0.3, 6.0))
+        end_phi = phi + turn * (1 if draw(st.booleans()) else -1)
+        ea, eb = ca + r * math.cos(end_phi), cb + r * math.sin(end_phi)
+        rise = draw(st.floats(-15, 15)) if draw(st.booleans()) else 0.0
+        pos = {**pos, a: round(ea, 4), b: round(eb, 4), n: round(pos[n] + rise, 4)}
+        code = "G3" if end_phi > phi else "G2"
+        lines.append(f"{plane} {code} {a}{pos[a]} {b}{pos[b]} {n}{pos[n]} "
+                     f"{ia}{round(-r * math.cos(phi), 4)} {ib}{round(-r * math.sin(phi), 4)}")
+    return "\n".join([*lines, "M2", ""])
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(_program())
+def test_linear_toy_random_motions_match_the_oracle(text: str) -> None:
+    _agree(_linear(limits=30.0, max_joint_speed=(2000.0, 2500.0, 3000.0)), text, 2000)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(_program())
+def test_ortho_toy_random_motions_match_the_oracle(text: str) -> None:
+    _agree(_ortho(limits=((-140.0, -60.0),) * 3, max_joint_speed=(3000.0, 3000.0, 3000.0)),
+           text, 2000)
+
+
+# --- the report ---------------------------------------------------------------------------
+
+
+def test_spatial_report_keeps_its_shape() -> None:
+    m = _ortho()
+    r = _run(m, "G0 X10 Y0 Z0\nG1 X40 Y35 Z30 F1000\nM2\n")
+    assert not r.ok and r.verdict == "not_valid" and r.headline
+    assert all(v.kind != "z_limit" for v in r.violations)
+    assert any("Z travel is not checked on a spatial machine" in n.message for n in r.notices)
+    assert r.summary.joints is not None and set(r.summary.joints) == {"rho1", "rho2", "rho3"}
+    with pytest.raises(OptionError, match="trajectory"):
+        validate_program(interpret("G1 X1 F100\nM2\n", m.description), m, trajectory=True)
+
+
+def test_speed_oracle_agrees_on_a_helix() -> None:
+    """The joint-speed warnings of a fast helix on the orthogonal-rails toy: each
+    stretch's worst speed is the greatest of the oracle's samples in it (to their
+    resolution), never below, and its ``max_feed`` brings that speed to the maximum."""
+    m = _ortho(max_joint_speed=(1500.0, 1500.0, 1500.0))
+    program = interpret("G0 X20 Y0 Z0\nG2 X20 Y0 I-20 J0 Z10 F2000\nM2\n", m.description)
+    r = validate_program(program, m)
+    got = [v for v in r.violations if v.kind == "joint_speed" and v.motion == 1]
+    assert got
+    s = np.linspace(0, 1, 50001)
+    v = speeds(m, program.motions, 1, 2000.0, s)
+    for w in got:
+        j = int(w.axis[-1]) - 1  # type: ignore[index]
+        inside = v[(s >= w.s[0]) & (s <= w.s[1]), j]
+        assert inside.max() <= w.worst * (1 + 1e-8)
+        assert w.worst <= inside.max() * (1 + 1e-4)
+        assert w.max_feed is not None
+        assert w.max_feed * w.worst / 2000.0 <= 1500.0 * (1 + 1e-9)
+
+
+def _raster(rows: int, per_row: int, y0: float, step: float, z: float) -> str:
+    """A surfacing raster of short G1 moves (0.05 mm), rows ``step`` mm apart."""
+    out = [f"G0 X-25 Y{y0} Z{z}", "G1 F1500"]
+    for r in range(rows):
+        y = y0 + r * step
+        out.extend(f"X{-25 + 0.05 * k:.2f} Y{y:.3f} Z{z + 0.01 * math.sin(k / 9):.4f}"
+                   for k in range(per_row))
+    return "\n".join([*out, "M2", ""])
+
+
+@pytest.mark.parametrize("toy", ["linear", "ortho"])
+def test_tile_grid_accepts_only_what_the_paving_accepts(
+        toy: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A raster of 6,000 short moves whose last rows cross a joint limit: the tile grid
+    of the fast pass (made from 4,096 straight motions on) accepts most of them, and the
+    report is the one without the grid (every motion by its own box or paved): the same
+    stretches, the same worst values, the same summary to 1e-6."""
+    import pkmcheck.validate.spatial as spatial
+
+    if toy == "linear":
+        m = _linear(limits=24.0)
+    else:
+        m = _ortho(limits=((-150.0, 50.0), (-130.0, -88.0), (-150.0, 50.0)),
+                   lambda_bounds=(0.3, 3.0))
+    text = _raster(12, 500, -10.0, 3.0, 1.0)
+    accepted: list[int] = []
+    tile_pass = spatial._tile_pass
+
+    def counted(*args: object) -> object:
+        out = tile_pass(*args)  # type: ignore[arg-type]
+        accepted.append(int(out.accepted.sum()))
+        return out
+
+    monkeypatch.setattr(spatial, "_tile_pass", counted)
+    with_grid = _run(m, text)
+    assert accepted and accepted[0] > 3000
+    monkeypatch.setattr(spatial, "_TILE_MIN", 10**9)
+    without = _run(m, text)
+    assert with_grid.violations, "the raster must leave the limits"
+    assert [(v.kind, v.axis, v.motion, v.s) for v in with_grid.violations] == [
+        (v.kind, v.axis, v.motion, v.s) for v in without.violations]
+    for a, b in zip(with_grid.violations, without.violations, strict=True):
+        assert a.worst == pytest.approx(b.worst, abs=2e-6)
+    assert with_grid.summary.joints is not None and without.summary.joints is not None
+    for name, (lo, hi) in with_grid.summary.joints.items():
+        assert lo == pytest.approx(without.summary.joints[name][0], abs=2e-6)
+        assert hi == pytest.approx(without.summary.joints[name][1], abs=2e-6)
+    assert with_grid.summary.lam == pytest.approx(without.summary.lam, rel=2e-6)
