@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -340,44 +341,55 @@ def test_speed_oracle_agrees_on_a_helix() -> None:
 
 
 def _raster(rows: int, per_row: int, y0: float, step: float, z: float) -> str:
-    """A surfacing raster of short G1 moves (0.05 mm), rows ``step`` mm apart."""
+    """A surfacing raster of short G1 moves (0.05 mm), rows ``step`` mm apart, at
+    F1500 but every third row at F1700."""
     out = [f"G0 X-25 Y{y0} Z{z}", "G1 F1500"]
     for r in range(rows):
         y = y0 + r * step
+        out.append(f"F{1700 if r % 3 == 2 else 1500}")
         out.extend(f"X{-25 + 0.05 * k:.2f} Y{y:.3f} Z{z + 0.01 * math.sin(k / 9):.4f}"
                    for k in range(per_row))
+        out.append(f"X{-25 + 0.05 * per_row + 1.2:.2f}")  # a move longer than two tiles
     return "\n".join([*out, "M2", ""])
 
 
 @pytest.mark.parametrize("toy", ["linear", "ortho"])
 def test_tile_grid_accepts_only_what_the_paving_accepts(
         toy: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    """A raster of 6,000 short moves whose last rows cross a joint limit: the tile grid
-    of the fast pass (made from 4,096 straight motions on) accepts most of them, and the
-    report is the one without the grid (every motion by its own box or paved): the same
-    stretches, the same worst values, the same summary to 1e-6."""
+    """A raster of 6,000 short moves whose last rows cross a joint limit, every third
+    row faster than ρ_1 holds (ρ̇_1 ≈ F there; the grid's own bound, ``F‖m_1‖``, passes
+    the others only by their direction): the tile grid of the fast pass (made from
+    4,096 straight motions on) accepts most of them, and the report is the one without
+    the grid (every motion by its own box or paved): the same stretches, the same worst
+    values, the same summary to 1e-6."""
     import pkmcheck.validate.spatial as spatial
 
+    speeds = (1600.0, 1e5, 1e5)
     if toy == "linear":
-        m = _linear(limits=24.0)
+        m = _linear(limits=24.0, max_joint_speed=speeds)
     else:
         m = _ortho(limits=((-150.0, 50.0), (-130.0, -88.0), (-150.0, 50.0)),
-                   lambda_bounds=(0.3, 3.0))
+                   lambda_bounds=(0.3, 3.0), max_joint_speed=speeds)
     text = _raster(12, 500, -10.0, 3.0, 1.0)
-    accepted: list[int] = []
+    accepted: list[npt.NDArray[np.int64]] = []
     tile_pass = spatial._tile_pass
 
     def counted(*args: object) -> object:
         out = tile_pass(*args)  # type: ignore[arg-type]
-        accepted.append(int(out.accepted.sum()))
+        accepted.append(args[3][out.accepted])  # type: ignore[index]
         return out
 
     monkeypatch.setattr(spatial, "_tile_pass", counted)
-    with_grid = _run(m, text)
-    assert accepted and accepted[0] > 3000
+    program = interpret(text, m.description)
+    with_grid = validate_program(program, m)
+    assert accepted and accepted[0].size > 2000  # the rows at F1500 inside the limits
+    # the grid's tiles are 33 mm / 64 = 0.52 mm here: a move of 1.2 mm spans three
+    lengths = np.linalg.norm(program.motions.end - program.motions.start, axis=1)
+    assert lengths[accepted[0]].max() < 1.1
     monkeypatch.setattr(spatial, "_TILE_MIN", 10**9)
     without = _run(m, text)
-    assert with_grid.violations, "the raster must leave the limits"
+    kinds = {v.kind for v in with_grid.violations}
+    assert {"joint_limit", "joint_speed"} <= kinds, "the raster must leave the limits"
     assert [(v.kind, v.axis, v.motion, v.s) for v in with_grid.violations] == [
         (v.kind, v.axis, v.motion, v.s) for v in without.violations]
     for a, b in zip(with_grid.violations, without.violations, strict=True):

@@ -370,9 +370,11 @@ def _enclose(run: _Run, idx: IntArray, s0: FloatArray, s1: FloatArray
     return margin_rows(run, idx, s0, s1, _builtin(m, bb, z, speeds))
 
 
-def pave_pieces(run: PaveRun) -> tuple[Records, bool]:
+def pave_pieces(run: PaveRun, first: tuple[FloatArray, FloatArray] | None = None
+                ) -> tuple[Records, bool]:
     """Violating pieces ``(row, motion, s0, s1)`` of every motion, and whether the budget
-    ran out."""
+    ran out; ``first``: the enclosures ``(lo, hi)`` of every whole motion, when the
+    caller has them (the first round's)."""
     curves = run.curves
     n = len(curves)
     idx = np.arange(n)
@@ -381,8 +383,8 @@ def pave_pieces(run: PaveRun) -> tuple[Records, bool]:
     open_: BoolArray = np.ones((n, run.lay.n_sub), dtype=bool)
     found: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
     capped = False
-    for _ in range(_MAX_ROUNDS):
-        lo, hi = run.enclose(idx, s0, s1)
+    for rnd in range(_MAX_ROUNDS):
+        lo, hi = first if rnd == 0 and first is not None else run.enclose(idx, s0, s1)
         ok: BoolArray = np.ascontiguousarray((lo >= -DECISION_EPS).T)
         bad: BoolArray = np.ascontiguousarray((hi < -DECISION_EPS).T)
         reach_in: BoolArray = np.all(ok[:, reach_rows], axis=1)

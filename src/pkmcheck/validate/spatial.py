@@ -733,19 +733,31 @@ def _worsts(run: PaveRun, rec: Records) -> Worsts:
 # --- the summary -----------------------------------------------------------------------
 
 
-def _summary(m: Machine, st: SpatialNumbers, paths: Paths, fast: _Fast, rest: IntArray
+def _piece_objectives(st: SpatialNumbers, j_lo: FloatArray, j_hi: FloatArray,
+                      bb: SpatialBoxBounds) -> FloatArray:
+    """The summary's lower bounds ``(9, k)`` over pieces from their enclosures: ``−∞``
+    where the reach is not proven (undecided), ``+∞`` where a leg is proven not to
+    reach (no point of the mechanism there)."""
+    obj = np.nan_to_num(_objectives(st, bb, j_lo, j_hi), nan=-np.inf)
+    out = np.where(np.all(bb.reach_lo >= -DECISION_EPS, axis=1), obj, -np.inf)
+    return np.where(np.any(bb.reach_hi < -DECISION_EPS, axis=1), np.inf, out)
+
+
+def _summary(m: Machine, st: SpatialNumbers, paths: Paths, fast: _Fast, rest: IntArray,
+             rest_lower: FloatArray
              ) -> tuple[tuple[dict[str, tuple[float, float]] | None, float | None,
                               tuple[float, float] | None], bool]:
     """The program's joint ranges, least joint margin and λ range (λ_1 min, λ_3 max),
-    certified by :func:`_minimize` over the fast pass's candidates and every motion it
-    did not accept (reachable points only)."""
+    certified by :func:`_minimize` over the fast pass's candidates and the motions it
+    did not accept (``rest``, whose whole-motion lower bounds are ``rest_lower``
+    ``(9, k)``) that could beat them (reachable points only)."""
     n = len(paths)
     if n == 0:
         return (None, None, None), False
     best = fast.best.copy()
     thr = np.where(np.isfinite(best), best - _summary_tol(best[:, None])[:, 0], np.inf)
     cand = fast.candidates[np.any(fast.lower < thr[:, None], axis=0)]
-    todo = np.union1d(cand, rest)
+    todo = np.union1d(cand, rest[np.any(rest_lower < thr[:, None], axis=0)])
     best_m, best_s = fast.best_motion.copy(), fast.best_s.copy()
     curves = paths.curves(todo)
     run = _Run(m, Family.of(curves, np.eye(3), np.zeros(3)), curves, np.zeros(todo.size),
@@ -756,10 +768,7 @@ def _summary(m: Machine, st: SpatialNumbers, paths: Paths, fast: _Fast, rest: In
         if point:
             return _point_objectives(m, st, curves.points(mo, a))
         _, _, j_lo, j_hi, bb = _enclose(run, mo, a, b)
-        obj = _objectives(st, bb, j_lo, j_hi)
-        obj = np.nan_to_num(obj, nan=-np.inf)
-        out = np.where(np.all(bb.reach_lo >= -DECISION_EPS, axis=1), obj, -np.inf)
-        return np.where(np.any(bb.reach_hi < -DECISION_EPS, axis=1), np.inf, out)
+        return _piece_objectives(st, j_lo, j_hi, bb)
 
     k = todo.size
     found = _minimize(bound, curves.speed_bound, np.zeros(k, np.int64), np.arange(k),
@@ -809,11 +818,15 @@ def certify_spatial(m: Machine, paths: Paths, feeds: FloatArray) -> GenericOutco
     rest = indices(~fast.accepted)
     curves = paths.curves(rest)
     run = _Run(m, Family.of(curves, np.eye(3), np.zeros(3)), curves, feeds[rest], st, rest)
-    pieces, capped = pave_pieces(run)
+    # the whole motions' enclosures: the paving's first round and the summary's bounds
+    k = rest.size
+    lo, hi, j_lo, j_hi, bb = _enclose(run, np.arange(k), np.zeros(k), np.ones(k))
+    pieces, capped = pave_pieces(run, (lo, hi))
     stretches = merge_stretches(pieces)
     order = np.lexsort((stretches.kind, stretches.s0, stretches.motion))
     rec = Records(stretches.kind[order], stretches.motion[order], stretches.s0[order],
                   stretches.s1[order])
     violations = write_violations(run, paths.motions, rec, _worsts, rest)
-    (joints, margin, lam), summary_capped = _summary(m, st, paths, fast, rest)
+    (joints, margin, lam), summary_capped = _summary(m, st, paths, fast, rest,
+                                                     _piece_objectives(st, j_lo, j_hi, bb))
     return GenericOutcome(violations, capped or summary_capped, joints, margin, lam)
