@@ -60,9 +60,11 @@ def _spans(report: Report, motion: int, kind: str) -> list[tuple[float, float]]:
     return out
 
 
-def _agree(m: Machine, text: str, samples: int = 4000) -> Report:
+def _agree(m: Machine, text: str, samples: int = 4000, speed_tol_mm: float = ENTRY_TOL_MM
+           ) -> Report:
     """Validate ``text`` on ``m`` and hold every motion's stretches of every kind to the
-    oracle's, their ends within :data:`ENTRY_TOL_MM` of path."""
+    oracle's, their ends within :data:`ENTRY_TOL_MM` of path (the joint speeds' within
+    ``speed_tol_mm``)."""
     program = interpret(text, m.description)
     report = validate_program(program, m)
     motions = program.motions
@@ -73,8 +75,8 @@ def _agree(m: Machine, text: str, samples: int = 4000) -> Report:
     feed = effective_feeds(motions, m.description.rapid_rate, paths.length)
     for i in range(len(motions)):
         length = path_length(motions, i)
-        tol = ENTRY_TOL_MM / max(length, 1e-9)
         for kind, pred in predicates(m, motions, i, float(feed[i])).items():
+            tol = (speed_tol_mm if kind == "joint_speed" else ENTRY_TOL_MM) / max(length, 1e-9)
             want = stretches(pred, samples)
             got = _spans(report, i, kind)
             want = [w for w in want if (w[1] - w[0]) > tol]  # slivers the samples may miss
@@ -399,3 +401,17 @@ def test_tile_grid_accepts_only_what_the_paving_accepts(
         assert lo == pytest.approx(without.summary.joints[name][0], abs=2e-6)
         assert hi == pytest.approx(without.summary.joints[name][1], abs=2e-6)
     assert with_grid.summary.lam == pytest.approx(without.summary.lam, rel=2e-6)
+
+
+def test_ortho_splines_and_a_cusp_match_the_oracle() -> None:
+    """G5 splines in a raised plane, one of them at rest at its end (a cusp: its path
+    speed vanishes there), across a joint limit and a joint's maximum speed: the
+    stretches are the oracle's, the joint limit's ends within 1 µm. A spline's joint
+    speeds divide by bounds of its path speed over each piece, first order in the
+    piece: where the speed crosses its maximum slowly (here 0.1 % of it per mm) the
+    band of undecided floor pieces reported is wider; the test allows 5 µm there."""
+    m = _ortho(limits=((-150.0, -60.0), (-150.0, -62.0), (-150.0, 50.0)),
+               max_joint_speed=(2500.0, 2500.0, 2500.0))
+    r = _agree(m, "G0 X-10 Y-10 Z12\nG5 X30 Y25 I25 J0 P-5 Q-25 F2400\n"
+                  "G5 X0 Y35 I10 J20 P0 Q0\nM2\n", speed_tol_mm=5e-3)
+    assert {v.kind for v in r.violations} >= {"joint_limit", "joint_speed"}
