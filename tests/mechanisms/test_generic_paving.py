@@ -127,3 +127,18 @@ def test_hidden_kernel_says_what_the_kernel_says(sample: str) -> None:
         lo, hi = sorted((a.limit, a.worst))
         if a.kind != "joint_speed":  # the generic worst lies between the limit and it
             assert lo - 1e-6 * (1 + abs(lo)) <= b.worst <= hi + 1e-6 * (1 + abs(hi)), key
+
+
+def test_hidden_kernel_with_chunks_is_validated_in_one_piece() -> None:
+    """The chunked validation runs on the compiled enclosures' setup: asked of a
+    morphology without them (or a spatial one), the program is validated in one piece,
+    and the report is the one without chunks."""
+    from pkmcheck.pipeline import check_program
+
+    machine = resolve_machine(preset("isotropic"))
+    hidden = machine.model_copy(update={"morphology": "prr2-hidden"})
+    text = (SAMPLES / "far-pocket.ngc").read_text()
+    whole = check_program(text, hidden).report
+    chunked = check_program(text, hidden, chunk=7).report
+    assert not whole.ok
+    assert chunked.model_dump() == whole.model_dump()
