@@ -39,11 +39,15 @@ the planar kinds, words and severities with three legs' rows, no ``z_limit`` (ρ
 joint, bounded by ``joint_limit``); the violations are written by the generic path's
 writer (:func:`pkmcheck.validate.generic.write_violations`, the planar templates).
 
-Fast pass: straight motions are first checked as one box each, straight from their end
-points (no curve is built), in blocks of :data:`_BLOCK`: a line lies in the box of its
-ends, so a motion whose every lower bound over its box is ≥ −ε is valid all along (its
-speeds: ``|J⁻¹(P)·u|·F`` over the box, ``u`` its constant direction). It only ever
-accepts; the rest are paved.
+Fast pass: straight motions are first accepted without building their curves. From
+:data:`_TILE_MIN` of them on, the program's extent is cut into at most about
+:data:`_TILE_CELLS` cubic tiles, each padded far beyond the rounding of its index and
+enclosed once (``box_bounds``, and ``J⁻¹``'s entries from ``rate_bounds`` of the unit
+vectors); a line whose ends lie in a 2×2×2 block of proven tiles lies in the block (a
+segment is in its ends' box), and its speeds are at most ``F·‖m_i‖`` over the block
+(``m_i`` row ``i`` of ``J⁻¹``) or, that failing, ``F·|J⁻¹ u|_i`` by interval products
+with its direction ``u``. The other lines are checked as the box of their ends, in
+blocks of :data:`_BLOCK`. The fast pass only ever accepts; the rest are paved.
 
 Worst values and the summary's extremes are certified by a branch and bound on the same
 enclosures (:func:`_minimize`): a value attained at a point of the stretch (of the
@@ -97,6 +101,8 @@ _BLOCK = 65536
 #: floor) and the most pieces it keeps.
 _MAX_ROUNDS = 60
 _MAX_PIECES = 1 << 18
+#: Stretches whose worst values one search looks for together.
+_STRETCHES = 1 << 15
 #: How close a worst value or an extreme gets to the true one, by what it measures:
 #: joints (mm) and the dimensionless margins, speed margins (of the maximum speed).
 _TOL_ABS = {"rho": 1e-6, "speed": 1e-9}
@@ -711,11 +717,14 @@ def _worsts(run: PaveRun, rec: Records) -> Worsts:
         out: FloatArray = row_tol[rec.kind[gr]][None, :]
         return out
 
-    found = _minimize(bound, sp.curves.speed_bound, np.arange(k), rec.motion.copy(),
-                      rec.s0.copy(), rec.s1.copy(), np.full((k, 1), np.inf),
-                      np.zeros((k, 1), np.int64), rec.s0[:, None].copy(), tol)
-    s_w = found.s[:, 0]
-    g_w = found.value[:, 0]
+    s_w, g_w, low = np.empty(k), np.empty(k), np.empty(k)
+    for b0 in range(0, k, _STRETCHES):  # batches: each search's pieces stay bounded
+        sl = slice(b0, min(k, b0 + _STRETCHES))
+        g = np.arange(sl.start, sl.stop)
+        found = _minimize(bound, sp.curves.speed_bound, g, rec.motion[sl], rec.s0[sl],
+                          rec.s1[sl], np.full((k, 1), np.inf), np.zeros((k, 1), np.int64),
+                          rec.s0[:, None].copy(), tol)
+        s_w[sl], g_w[sl], low[sl] = found.s[sl, 0], found.value[sl, 0], found.lower[sl, 0]
     # a stretch with no valid point at all (a sliver at a reach limit): its lower end
     none = ~np.isfinite(g_w)
     if none.any():
@@ -726,7 +735,7 @@ def _worsts(run: PaveRun, rec: Records) -> Worsts:
     limit = np.array([lay.margins[r].limit(sp.st) for r in rec.kind.tolist()], np.float64)
     # the true least margin is at least the pieces' bounds and the attained value less
     # the search's tolerance: max_feed read from it never promises more than is held
-    outer = np.fmin(found.lower[:, 0], g_w - row_tol[rec.kind])
+    outer = np.fmin(low, g_w - row_tol[rec.kind])
     return s_w, worst, limit, outer
 
 
