@@ -415,3 +415,78 @@ def test_ortho_splines_and_a_cusp_match_the_oracle() -> None:
     r = _agree(m, "G0 X-10 Y-10 Z12\nG5 X30 Y25 I25 J0 P-5 Q-25 F2400\n"
                   "G5 X0 Y35 I10 J20 P0 Q0\nM2\n", speed_tol_mm=5e-3)
     assert {v.kind for v in r.violations} >= {"joint_limit", "joint_speed"}
+
+
+@pytest.mark.parametrize("name", ["linuxcnc__flowsnake.ngc", "linuxcnc__arcspiral.ngc",
+                                  "bcnc__sample.gcode"])
+def test_linear_toy_as_the_serial_machine_reports_what_the_planar_path_reports(
+        name: str) -> None:
+    """``ρ = diag(1, 1, −1) P`` with the mechanism carrying the table (``P = T − M``) is
+    the serial ``ppp`` machine, its Z a third joint: on corpus programs, with limits
+    tight enough that they leave them, the spatial certification finds the stretches
+    of the planar closed-form one (its ``z_limit`` a ``joint_limit`` of ``rho3``), their
+    ends within 1 µm of path, and the same joint ranges to 1e-6 mm."""
+    from tests.support.references import CORPUS, require
+
+    path = CORPUS / name
+    require(path.exists(), f"the G-code corpus {CORPUS}", "../shared/gcode-corpus")
+    from pkmcheck.kinematics import preset
+    from pkmcheck.zone import resolve_machine
+
+    planar = resolve_machine(preset("ppp").model_copy(update={
+        "joint_limits": ((-20.0, 20.0), (-15.0, 15.0)), "z_travel": (-1.0, 3.0),
+        "max_joint_speed": (900.0, 30000.0, 400.0)}))
+    assert planar.table_origin is not None
+    spatial = Machine(
+        description=planar, mechanism=LinearToy(np.diag([1.0, 1.0, -1.0]), np.zeros(3)),
+        carrier=-1.0, table_origin=np.array([*planar.table_origin, 0.0]),
+        limits=np.array([[-20.0, 20.0], [-15.0, 15.0], [-1.0, 3.0]]),
+        lambda_bounds=(1 / 3, 3.0), max_joint_speed=np.array([900.0, 30000.0, 400.0]))
+    program = interpret(path.read_text(errors="replace"), planar)
+    want, got = validate_program(program, planar), validate_program(program, spatial)
+    assert want.violations, "the limits must be left"
+
+    def spans(r: Report) -> dict[tuple[int, str], list[tuple[float, float]]]:
+        out: dict[tuple[int, str], list[tuple[float, float]]] = {}
+        for v in r.violations:
+            kind = "joint_limit" if v.kind == "z_limit" else v.kind
+            out.setdefault((v.motion, kind), []).append(v.s)
+        return {k: _merged(s) for k, s in out.items()}
+
+    a, b = spans(want), spans(got)
+    assert set(a) == set(b)
+    from pkmcheck.curves import Paths
+
+    lengths = Paths.of(program.motions).length  # the tolerance's scale only
+    for key, runs in a.items():
+        tol = ENTRY_TOL_MM / max(float(lengths[key[0]]), 1e-9)
+        assert len(runs) == len(b[key]), key
+        for (s0, s1), (t0, t1) in zip(runs, b[key], strict=True):
+            assert abs(s0 - t0) <= tol and abs(s1 - t1) <= tol, (key, runs, b[key])
+    assert want.summary.joints is not None and got.summary.joints is not None
+    for joint, (lo, hi) in want.summary.joints.items():
+        assert got.summary.joints[joint] == pytest.approx((lo, hi), abs=1e-6)
+    assert got.summary.margin_mm == pytest.approx(want.summary.margin_mm, abs=1e-6)
+    # the worst joint value of each motion's joint-limit stretches, by axis
+    def worst(r: Report) -> dict[tuple[int, str], float]:
+        out: dict[tuple[int, str], float] = {}
+        for v in r.violations:
+            if v.kind in ("joint_limit", "z_limit") and v.axis is not None:
+                excess = max(v.worst - v.limit, v.limit - v.worst)
+                key = (v.motion, v.axis)
+                out[key] = max(out.get(key, -np.inf), excess)
+        return out
+
+    w_want, w_got = worst(want), worst(got)
+    for key, excess in w_want.items():  # the planar path reports a stretch's worst joint
+        assert w_got[key] == pytest.approx(excess, abs=1e-6), key
+
+
+def _merged(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    for a, b in sorted(spans):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
