@@ -58,10 +58,14 @@ def main() -> None:
     t_interp = time.perf_counter() - t0
     # one thread each: the spatial path has no threaded fast pass, and on a shared
     # machine the CPU times compare what each costs
-    t_planar, c_planar, r_planar = _best(lambda: validate_program(program, planar),
-                                         args.repeat)
-    t_spatial, c_spatial, r_spatial = _best(lambda: validate_program(program, spatial),
-                                            args.repeat)
+    # alternated, so that a change of the machine's load falls on both alike
+    t_planar = c_planar = t_spatial = c_spatial = float("inf")
+    r_planar = r_spatial = None
+    for _ in range(args.repeat):
+        t, c, r_planar = _best(lambda: validate_program(program, planar), 1)
+        t_planar, c_planar = min(t_planar, t), min(c_planar, c)
+        t, c, r_spatial = _best(lambda: validate_program(program, spatial), 1)
+        t_spatial, c_spatial = min(t_spatial, t), min(c_spatial, c)
     n = len(program.motions)
     print(f"lines: {args.lines:,}  motions: {n:,}  interpret: {t_interp:.3f} s")
     for name, t, c, r in (("planar isotropic", t_planar, c_planar, r_planar),

@@ -278,9 +278,18 @@ def _objectives(st: SpatialNumbers, bb: SpatialBoxBounds, j_lo: FloatArray,
                 j_hi: FloatArray) -> FloatArray:
     """Lower bounds ``(9, n)`` of what the summary minimizes: ρ_1..ρ_3, −ρ_1..−ρ_3,
     λ_1, −λ_3 and the least distance of a joint to its limit."""
+    return np.vstack([j_lo.T, -j_hi.T, bb.lam_lo[:, 0], -bb.lam_hi[:, 1],
+                      _least_margin(st, j_lo, j_hi)])
+
+
+def _least_margin(st: SpatialNumbers, j_lo: FloatArray, j_hi: FloatArray) -> FloatArray:
+    """``(n,)``: a lower bound of the least distance of a joint to its limits, for joints
+    in ``[j_lo, j_hi]`` ``(n, 3)``, mm (column by column)."""
     lim = st.limits
-    margin = np.minimum(j_lo - lim[:, 0], lim[:, 1] - j_hi).min(axis=1)
-    return np.vstack([j_lo.T, -j_hi.T, bb.lam_lo[:, 0], -bb.lam_hi[:, 1], margin])
+    out: FloatArray = np.minimum(j_lo[:, 0] - lim[0, 0], lim[0, 1] - j_hi[:, 0])
+    for i in (1, 2):
+        out = np.minimum(out, np.minimum(j_lo[:, i] - lim[i, 0], lim[i, 1] - j_hi[:, i]))
+    return out
 
 
 _N_OBJ = 9
@@ -298,18 +307,30 @@ def _position_ok(st: SpatialNumbers, bb: SpatialBoxBounds) -> BoolArray:
     return ok
 
 
+def _row_bounds(m_lo: FloatArray, m_hi: FloatArray, d: FloatArray) -> FloatArray:
+    """``max |(J⁻¹ d)_i|`` ``(k, 3)`` for ``J⁻¹`` in ``[m_lo, m_hi]`` ``(k, 3, 3)`` and
+    vectors ``d`` ``(k, 3)`` (interval products, exact per entry since ``d`` is a
+    point), column by column (reductions over an axis of 3 are slow)."""
+    out = np.empty(d.shape)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i in range(3):
+            lo = hi = np.zeros(d.shape[0])
+            for j in range(3):
+                a, b = m_lo[:, i, j] * d[:, j], m_hi[:, i, j] * d[:, j]
+                lo, hi = lo + np.minimum(a, b), hi + np.maximum(a, b)
+            out[:, i] = np.maximum(np.abs(lo), np.abs(hi))
+    return out
+
+
 def _speeds_ok(st: SpatialNumbers, m_lo: FloatArray, m_hi: FloatArray, u: FloatArray,
                feed: FloatArray) -> BoolArray:
     """``(k,)``: ``|ρ̇_i| = F |J⁻¹ u|_i`` within each maximum for ``J⁻¹`` in
-    ``[m_lo, m_hi]`` ``(k, 3, 3)`` and unit directions ``u`` ``(k, 3)`` (interval
-    products, exact per entry since ``u`` is a point)."""
+    ``[m_lo, m_hi]`` ``(k, 3, 3)`` and unit directions ``u`` ``(k, 3)``."""
+    top = _row_bounds(m_lo, m_hi, u)
     ok = np.ones(u.shape[0], dtype=bool)
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(3):
-            a, b = m_lo[:, i, :] * u, m_hi[:, i, :] * u
-            top = np.maximum(np.abs(np.minimum(a, b).sum(axis=1)),
-                             np.abs(np.maximum(a, b).sum(axis=1)))
-            ok &= 1.0 - top * feed / st.vmax[i] >= -DECISION_EPS
+            ok &= 1.0 - top[:, i] * feed / st.vmax[i] >= -DECISION_EPS
     return ok
 
 
@@ -433,8 +454,7 @@ def _line_objectives(m: Machine, st: SpatialNumbers, a: FloatArray, e: FloatArra
     with np.errstate(invalid="ignore", over="ignore"):
         lo = np.fmax(j_lo, rho_m - 0.5 * slope)
         hi = np.fmin(j_hi, rho_m + 0.5 * slope)
-    margin = np.minimum(lo - st.limits[:, 0], st.limits[:, 1] - hi).min(axis=1)
-    return np.vstack([lo.T, -hi.T, lam, margin])
+    return np.vstack([lo.T, -hi.T, lam, _least_margin(st, lo, hi)])
 
 
 def _box_pass(m: Machine, st: SpatialNumbers, motions: Motions, idx: IntArray,
@@ -476,10 +496,7 @@ def _tiled_objectives(m: Machine, st: SpatialNumbers, motions: Motions, idx: Int
         blk, c = idx[b0:b0 + _BLOCK], cell[b0:b0 + _BLOCK]
         a, e = motions.start[blk], motions.end[blk]
         d = m.carrier * (e - a)
-        lo, hi = tiles.inv_lo[c], tiles.inv_hi[c]
-        x, y = lo * d[:, None, :], hi * d[:, None, :]
-        slope = np.maximum(np.abs(np.minimum(x, y).sum(axis=2)),
-                           np.abs(np.maximum(x, y).sum(axis=2)))
+        slope = _row_bounds(tiles.inv_lo[c], tiles.inv_hi[c], d)
         k = blk.size
         out[:, b0:b0 + _BLOCK] = _line_objectives(m, st, a, e, slope, -inf[:k], inf[:k],
                                                   tiles.lower[6:8, c])
