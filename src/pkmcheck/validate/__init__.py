@@ -148,7 +148,11 @@ Rooms: :mod:`~pkmcheck.validate.machine_numbers` (the machine as numbers),
 :mod:`~pkmcheck.validate.pave` (the paving and the stretches),
 :mod:`~pkmcheck.validate.fastpass` (the tile grid), :mod:`~pkmcheck.validate.worst` (worst
 values), :mod:`~pkmcheck.validate.extremes` (summary extremes),
-:mod:`~pkmcheck.validate.violations` (the report's violations).
+:mod:`~pkmcheck.validate.violations` (the report's violations);
+:mod:`~pkmcheck.validate.generic` (a planar morphology without the compiled kernel,
+from the mechanism's interval hooks) and :mod:`~pkmcheck.validate.spatial` (a spatial
+mechanism: three coupled joints, the same guarantee over boxes of 3-D points), where
+:func:`validate_program` sends those machines.
 
 Performance: the fast pass decides short CAM moves well inside the zone with a table
 lookup each, in cache-sized blocks (no N-sized temporaries); the paving's first round
