@@ -490,3 +490,24 @@ def _merged(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
         else:
             out.append((a, b))
     return out
+
+
+class _NoRates(LinearToy):
+    """A linear toy whose rate bounds say nothing (NaN)."""
+
+    def rate_bounds(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
+                    d_lo: npt.NDArray[np.float64], d_hi: npt.NDArray[np.float64]
+                    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        nan = np.full(lo.shape, np.nan)
+        return nan, nan
+
+
+def test_speeds_a_mechanism_does_not_bound_are_never_proven() -> None:
+    """NaN rate bounds prove no joint speed: the motion is not accepted (the speed
+    stretch, whose worst value is not a number, is refused as the closed-form path
+    refuses one), never reported valid."""
+    from pkmcheck.errors import PkmcheckError
+
+    m = spatial_machine(_NoRates(np.eye(3), np.zeros(3)), [[-50.0, 50.0]] * 3)
+    with pytest.raises(PkmcheckError, match="joint_speed value that is not a finite number"):
+        _run(m, "G1 X1 F100\nM2\n")

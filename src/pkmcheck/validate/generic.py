@@ -55,6 +55,7 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD, MachineNumbers, Margin
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
+from pkmcheck.errors import PkmcheckError
 from pkmcheck.frames import machine_to_program
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.mechanisms.base import BoxBounds
@@ -207,9 +208,12 @@ def _boxes(m: Machine, fam: Family, curves: Curves, idx: IntArray, s0: FloatArra
 
 
 def abs_range(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The range of ``|x|`` for ``x ∈ [lo, hi]``."""
-    top = np.maximum(np.abs(lo), np.abs(hi))
+    """The range of ``|x|`` for ``x ∈ [lo, hi]``; an end that is NaN (an enclosure that
+    says nothing) makes it ``[0, ∞]``, so that a speed bounded by it is never proven."""
+    top = np.fmax(np.abs(lo), np.abs(hi))
+    top = np.where(np.isnan(lo) | np.isnan(hi), np.inf, top)
     low = np.where((lo <= 0.0) & (hi >= 0.0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
+    low = np.where(np.isnan(low), 0.0, low)
     return low, top
 
 
@@ -496,7 +500,8 @@ def quantities(run: PaveRun, rec: Records, s_w: FloatArray, g_w: FloatArray) -> 
             got = np.asarray(check.value(run.pb, rec.motion[sel], s_w[sel]), np.float64)
             worst[sel] = got.reshape(len(check.margins), -1)[r - check.rows[0]]
         else:
-            worst[sel] = _quantity(margin, g_w[sel], float(margin.limit(run.st)))
+            with np.errstate(over="ignore", invalid="ignore"):  # refused by the writer
+                worst[sel] = _quantity(margin, g_w[sel], float(margin.limit(run.st)))
     return worst
 
 
@@ -518,6 +523,14 @@ def write_violations(run: PaveRun, motions: Motions, rec: Records,
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = feed / (1.0 - outer)
     glob = rec.motion if index is None else index[rec.motion]
+    bad = ~(np.isfinite(worst) & np.isfinite(limit))
+    if bad.any():  # as the closed-form path refuses them: a report holds finite numbers
+        r = int(indices(bad)[0])
+        name = lay.checks[int(lay.kind_of_sub[rec.kind[r]])].kind
+        raise PkmcheckError(
+            f"the validation of line {int(motions.line[glob[r]])} produced a {name} value "
+            "that is not a finite number (the mechanism's enclosures bound nothing there); "
+            "expected every result to fit a double")
     p_from = machine_to_program(motions, glob, curves.points(rec.motion, rec.s0))
     p_to = machine_to_program(motions, glob, curves.points(rec.motion, rec.s1))
     kind = lay.kind_of_sub[rec.kind]
