@@ -536,13 +536,13 @@ class Prr2Mechanism:
         beta_lo, beta_hi, q_lo, q_hi = self._q_ranges(nu_lo, nu_hi)
         legs = self.leg_lengths[None, :]
         _, _, c_lo, c_hi = self._across_ranges(v_lo, v_hi)
-        sq_lo, sq_hi = _square_range(c_lo, c_hi)
+        sq_lo, sq_hi = square_range(c_lo, c_hi)
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             # 1/β³ decreases on each side of 0; a β_hi of −0.0 (mode −1 at the reach
             # limit) gives −∞, as it should
             h_lo = 1.0 / (legs * beta_hi**3)
             h_hi = 1.0 / (legs * beta_lo**3)
-            t_lo, t_hi = _product_range(h_lo, h_hi, sq_lo, sq_hi)
+            t_lo, t_hi = product_range(h_lo, h_hi, sq_lo, sq_hi)
         # ∞·0 where h is unbounded and the speed across may vanish: no bound
         t_lo = np.where(np.isnan(t_lo), -np.inf, t_lo)
         t_hi = np.where(np.isnan(t_hi), np.inf, t_hi)

@@ -472,7 +472,8 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     kernel = mechanism_for(machine).kernel
     if compiled_line_bounds is not None and kernel is not None and k.size:
         assert machine.table_origin is not None
-        k = _fast_pass(timeline, kernel, carrier_sign(machine), machine.table_origin, lim,
+        origin = (float(machine.table_origin[0]), float(machine.table_origin[1]))
+        k = _fast_pass(timeline, kernel, carrier_sign(machine), origin, lim,
                        under_rtol, upper, attained)
     if k.size:  # the rest, on the curves and motions it touches only
         sub, um = _restrict(timeline, k)
