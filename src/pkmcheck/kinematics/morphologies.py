@@ -2,7 +2,10 @@
 
 Import-light (no numpy): the machine description's model reads it to check a
 description's ``morphology`` and legs, and the interpreter loads neither. A morphology's
-implementation is imported when a machine of it is first built.
+implementation is imported when a machine of it is first built. The factories' types
+(a :class:`~pkmcheck.kinematics.machine.MachineDescription` in, a
+:class:`~pkmcheck.mechanisms.base.Mechanism` out) are imported for type checkers only:
+the description imports this module, and the mechanisms stand above both.
 """
 
 from __future__ import annotations
@@ -11,7 +14,14 @@ import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, TypeAlias, cast
+
+if TYPE_CHECKING:
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.mechanisms.base import Mechanism
+
+    #: How a checked description becomes its mechanism.
+    Factory: TypeAlias = Callable[[MachineDescription], Mechanism]
 
 __all__ = ["Morphology", "morphology", "morphology_names", "register_morphology"]
 
@@ -35,15 +45,11 @@ class Morphology:
     """
 
     name: str
-    # a factory takes a ``pkmcheck.kinematics.machine.MachineDescription`` and returns a
-    # ``pkmcheck.mechanisms.base.Mechanism``: the description asks this table which
-    # morphologies exist, and the mechanisms stand above both, so the table names the
-    # types without importing them (``mechanisms.parsed`` gives the result its type)
-    build: Callable[[Any], Any] | str
+    build: Factory | str
     legs: int
     explicit_limits: bool
 
-    def mechanism(self, description: Any) -> Any:
+    def mechanism(self, description: MachineDescription) -> Mechanism:
         """The mechanism of ``description``."""
         build = self.build
         if isinstance(build, str):
@@ -52,14 +58,17 @@ class Morphology:
 
 
 @functools.cache
-def _resolved(path: str) -> Callable[[Any], Any]:
+def _resolved(path: str) -> Factory:
     """The callable ``"module:attribute"`` names (imported once)."""
     module, _, attr = path.partition(":")
     target: object = importlib.import_module(module)
     for part in attr.split("."):
         target = getattr(target, part)
-    assert callable(target)
-    return target
+    if not callable(target):
+        raise TypeError(f"morphology factory {path!r} is not callable")
+    # what a name imported by its string is, only the registration says: the built-in
+    # entries name the mechanisms' ``from_description``, typed as a Factory
+    return cast("Factory", target)
 
 
 _MORPHOLOGIES: dict[str, Morphology] = {

@@ -4,7 +4,7 @@ numbers every consumer reads (joint limits, the frame, the bounds)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +21,7 @@ __all__ = ["Machine", "kinematics_for", "machine_of", "mechanism_for"]
 
 def mechanism_for(description: MachineDescription) -> Mechanism:
     """The mechanism of a machine description's morphology (the registry's)."""
-    return cast(Mechanism, morphology(description.morphology).mechanism(description))
+    return morphology(description.morphology).mechanism(description)
 
 
 #: The name the public API has always given :func:`mechanism_for`.
