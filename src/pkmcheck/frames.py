@@ -29,6 +29,7 @@ from pkmcheck.arrays import FloatArray, IntArray
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.mechanisms.parsed import Machine
 
 __all__ = [
     "ProgramFrame",
@@ -142,10 +143,10 @@ class ProgramFrame:
         out: FloatArray = p + self.offset[None, 0:2]
         return out
 
-    def table_to_program_xy(self, machine: MachineDescription, p: FloatArray) -> FloatArray:
+    def table_to_program_xy(self, machine: Machine, p: FloatArray) -> FloatArray:
         """Program XY of table points ``p (K, 2)`` of ``machine``."""
-        return self.to_program_xy(table_to_machine(machine, p))
+        return self.to_program_xy(machine.to_machine(p))
 
-    def program_xy_to_table(self, machine: MachineDescription, xy: FloatArray) -> FloatArray:
+    def program_xy_to_table(self, machine: Machine, xy: FloatArray) -> FloatArray:
         """Table points of program points ``xy (K, 2)`` on ``machine``."""
-        return machine_to_table(machine, self.to_machine_xy(xy))
+        return machine.to_table(self.to_machine_xy(xy))

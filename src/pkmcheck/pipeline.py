@@ -308,6 +308,11 @@ def check(request: CheckRequest) -> CheckedProgram:
         r.initial_position_from if r.initial_position is not None
         else "the machine description"
     )
+    from pkmcheck.validate.machine_numbers import parse_machine
+
+    # the machine parsed once (resolved, its mechanism built): the validation, the
+    # trajectory and the picture all read this one
+    machine = parse_machine(described)
     if scan is not None and scan.motions:
         if described.dynamics is not None:
             # a machine with dynamics is timed, which needs every motion: interpreted
@@ -319,7 +324,7 @@ def check(request: CheckRequest) -> CheckedProgram:
             from pkmcheck.validate.stream import validate_in_chunks
 
             program, report = validate_in_chunks(
-                lambda sink: run(used[0], sink), scan, program, described,
+                lambda sink: run(used[0], sink), scan, program, machine,
                 initial_position_source=source_of_start, workers=r.workers,
                 max_violations=b.max_violations,
                 violations_setting=(b.settings or {}).get("max_violations",
@@ -330,7 +335,7 @@ def check(request: CheckRequest) -> CheckedProgram:
 
     report = validate_program(
         program,
-        described,
+        machine,
         tolerance=tolerance,
         initial_position_source=source_of_start,
         workers=r.workers,
@@ -345,10 +350,9 @@ def check(request: CheckRequest) -> CheckedProgram:
     if r.report_trajectory or r.trajectory or export_fmt is not None:
         from pkmcheck.trajectory import joint_trajectory, to_model
 
-        # report.machine is the resolved machine (joint limits and table origin filled in)
         traj = joint_trajectory(
             program.motions,
-            report.machine,
+            machine,
             tolerance=tolerance,
             max_points=b.max_trajectory_points,
             # timed: the planner's time stamps and the joints' rates at each point
@@ -364,7 +368,7 @@ def check(request: CheckRequest) -> CheckedProgram:
         from pkmcheck.formats import render_figure
         from pkmcheck.plot.toolpath import program_figure
 
-        image = render_figure(program_figure(report, program), picture_fmt.name)
+        image = render_figure(program_figure(report, program, machine), picture_fmt.name)
     return CheckedProgram(program, report, traj, exported, image)
 
 

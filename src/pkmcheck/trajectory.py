@@ -45,10 +45,9 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.curves import Curves, curves_from_motions
 from pkmcheck.errors import LimitError, OptionError
-from pkmcheck.frames import machine_to_table, table_to_machine
 from pkmcheck.gcode.motions import Motions
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.mechanisms.parsed import mechanism_for
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 from pkmcheck.report import TrajectoryData
 from pkmcheck.timing import motion_durations
 
@@ -165,7 +164,7 @@ def _too_many(count: float, max_points: int) -> LimitError:
 
 def joint_trajectory(
     motions: Motions,
-    machine: MachineDescription,
+    machine: MachineDescription | Machine,
     *,
     tolerance: float = 0.001,
     max_points: int | None = None,
@@ -178,7 +177,8 @@ def joint_trajectory(
     motions
         The interpreter's motions, machine coordinates (mm, mm/min).
     machine
-        A *resolved* machine (``table_origin`` set; see :func:`pkmcheck.zone.resolve_machine`).
+        The parsed machine, or a *resolved* description (``table_origin`` set; see
+        :func:`pkmcheck.zone.resolve_machine`), parsed here.
     tolerance
         Largest deviation of the joint-interpolated path from the programmed one, mm
         (requests are held to :func:`pkmcheck.pipeline.check_tolerance`).
@@ -204,20 +204,21 @@ def joint_trajectory(
     """
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise OptionError("tolerance", f"expected a positive length in mm, got {tolerance!r}")
-    kin = mechanism_for(machine)
+    parsed = machine_of(machine)
+    described, kin = parsed.description, parsed.mechanism
     curves = curves_from_motions(motions)
     n = len(motions)
     if n == 0:
         e = np.zeros((0, 3))
         return JointTrajectory(np.zeros(0), np.zeros(0, np.int64), e, e.copy(), tolerance)
     if max_points is not None:
-        expected = estimate_points(curves, machine, tolerance)
+        expected = estimate_points(curves, described, tolerance)
         if expected > max_points:
             raise _too_many(expected, max_points)
 
     def joints_at(m: IntArray, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         xyz = curves.points(m, s)
-        rho, _ = kin.inverse_kinematics(machine_to_table(machine, xyz))
+        rho, _ = kin.inverse_kinematics(parsed.to_table(xyz))
         return xyz, np.concatenate([rho, xyz[:, 2:3]], axis=1)
 
     def within(seg_m: IntArray, seg_a: FloatArray, seg_b: FloatArray) -> BoolArray:
@@ -228,7 +229,7 @@ def joint_trajectory(
         rho = (1.0 - u) * ra[:, None, :] + u * rb[:, None, :]  # (S, P, 3)
         flat = rho.reshape(-1, 3)
         p_hat, _ = kin.forward_kinematics(flat[:, 0:2])
-        xy_hat = table_to_machine(machine, p_hat)
+        xy_hat = parsed.to_machine(p_hat)
         mm = np.repeat(seg_m, _PROBES.size)
         ss = (seg_a[:, None] + (seg_b - seg_a)[:, None] * _PROBES[None, :]).ravel()
         xyz = curves.points(mm, ss)
@@ -279,7 +280,7 @@ def joint_trajectory(
     pm = np.concatenate([[0], pm])
     ps = np.concatenate([[0.0], pb])
     xyz, rho = joints_at(pm, ps)
-    dur = motion_durations(motions, curves.length, machine.rapid_rate) * 60.0
+    dur = motion_durations(motions, curves.length, described.rapid_rate) * 60.0
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     # the tool runs at the feed along the path: the time into a motion is its fraction of
     # the length (s itself, but on a spiral arc)
@@ -292,9 +293,9 @@ def joint_trajectory(
         from pkmcheck.timing import effective_feeds
 
         profile = plan(motions, curves, dynamics,
-                       effective_feeds(motions, machine.rapid_rate, curves.length))
+                       effective_feeds(motions, described.rapid_rate, curves.length))
         t, speed, acc = profile.at(pm, fraction * curves.length[pm])
-        velocity, acceleration = rates_at(curves, machine, pm, ps, speed, acc,
+        velocity, acceleration = rates_at(curves, described, pm, ps, speed, acc,
                                           curves.length[pm])
     return JointTrajectory(
         t_s=t,

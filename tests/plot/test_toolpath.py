@@ -148,6 +148,7 @@ def test_rotated_program_is_drawn_in_program_coordinates() -> None:
     # G10 L2 P1 R30 rotates G54 by 30°: the program's X axis is drawn along X, and the
     # machinable region is the zone seen from that rotated frame
     from pkmcheck.frames import ProgramFrame
+    from pkmcheck.mechanisms import machine_of
     from pkmcheck.zone import useful_zone
 
     machine = preset("isotropic")
@@ -165,7 +166,8 @@ def test_rotated_program_is_drawn_in_program_coordinates() -> None:
     frame = ProgramFrame.of_motion(program.motions, 0)
     assert frame.rotation_deg == 30.0
     np.testing.assert_allclose(
-        frame.program_xy_to_table(report.machine, region), useful_zone(report.machine).boundary,
+        frame.program_xy_to_table(machine_of(report.machine), region),
+        useful_zone(report.machine).boundary,
         atol=1e-9,
     )
 

@@ -28,7 +28,7 @@ from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate.fastpass import Fast, fast_pass
 from pkmcheck.validate.layout import setup_params
-from pkmcheck.validate.machine_numbers import make_setup
+from pkmcheck.validate.machine_numbers import make_setup, parse_machine
 from pkmcheck.zone import resolve_machine
 from tests.support.bruteforce import make_motions
 from tests.support.references import corpus_files, require
@@ -55,7 +55,7 @@ def fast_of(machine: MachineDescription, motions: Motions, threads: int = 1) -> 
     """The fast pass of ``motions`` on ``machine``, as the validation runs it."""
     resolved = resolve_machine(machine)
     paths = Paths.of(motions)
-    args = (make_setup(resolved), paths,
+    args = (make_setup(parse_machine(resolved)), paths,
             effective_feeds(motions, resolved.rapid_rate, paths.length))
     if threads == 1:
         return fast_pass(*args)
@@ -168,7 +168,7 @@ def test_an_accepted_line_s_interior_extreme_of_rho_is_folded_in(
 def test_the_compiled_block_refuses_inputs_that_would_read_outside_its_buffers() -> None:
     require_compiled()
     assert COMPILED is not None
-    st = make_setup(resolve_machine(preset("isotropic")))
+    st = make_setup(parse_machine(resolve_machine(preset("isotropic"))))
     n = 10
     start, end = np.zeros((n, 3)), np.ones((n, 3))
     is_arc, ok = np.zeros(n, np.uint8), np.ones(4, np.uint8)

@@ -24,7 +24,7 @@ from pkmcheck.curves import Paths, curves_from_motions, family_ranges, path_leng
 from pkmcheck.kinematics import MachineDescription
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate.enclose import enclose
-from pkmcheck.validate.machine_numbers import make_setup, resolve
+from pkmcheck.validate.machine_numbers import make_setup, parse_machine, resolve
 from pkmcheck.validate.problem import Problem, make_problem
 from tests.support.bruteforce import make_motions
 from tests.validate.test_random_machines import random_machine, random_rows
@@ -43,7 +43,7 @@ def problem_of(machine: MachineDescription, rows: list[dict[str, object]]) -> Pr
     """The paving's problem of the motions ``rows`` (:func:`make_motions`) on ``machine``."""
     motions = make_motions(rows)
     resolved = resolve(machine)
-    st = make_setup(resolved)
+    st = make_setup(parse_machine(resolved))
     paths = Paths.of(motions)
     feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
     every = np.arange(len(paths))

@@ -115,7 +115,7 @@ def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
     from pkmcheck.curves import Paths
     from pkmcheck.timing import effective_feeds
     from pkmcheck.validate.fastpass import fast_pass
-    from pkmcheck.validate.machine_numbers import make_setup
+    from pkmcheck.validate.machine_numbers import make_setup, parse_machine
 
     m = iso()
     rng = np.random.default_rng(3)
@@ -126,7 +126,7 @@ def test_short_moves_well_inside_are_decided_by_the_fast_pass() -> None:
     motions = make_motions(_chain(np.column_stack([walk, np.zeros(walk.shape[0])])))
     paths = Paths.of(motions)
     feeds = effective_feeds(motions, m.rapid_rate, paths.length)
-    fast = fast_pass(make_setup(m), paths, feeds)
+    fast = fast_pass(make_setup(parse_machine(m)), paths, feeds)
     assert fast.accepted.sum() >= len(motions) // 10, int(fast.accepted.sum())
     report = validate_program(InterpretedProgram(motions, (), len(motions), "mm"), m)
     assert report.ok and not report.violations

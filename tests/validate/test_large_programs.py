@@ -17,7 +17,7 @@ from pkmcheck.kinematics import preset
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate import validate_program
 from pkmcheck.validate.fastpass import _FAST_BLOCK, fast_pass
-from pkmcheck.validate.machine_numbers import functionals, make_setup, resolve
+from pkmcheck.validate.machine_numbers import functionals, make_setup, parse_machine, resolve
 from pkmcheck.validate.violations import extent_of
 from tests.support.bruteforce import make_motions
 
@@ -46,7 +46,7 @@ def long_walk() -> Motions:
 
 def test_threads_decide_what_one_thread_decides(long_walk: Motions) -> None:
     machine = resolve(preset("isotropic"))
-    st = make_setup(machine)
+    st = make_setup(parse_machine(machine))
     paths = Paths.of(long_walk)
     feeds = effective_feeds(long_walk, machine.rapid_rate, paths.length)
     one = fast_pass(st, paths, feeds)
@@ -88,7 +88,7 @@ def test_one_frame_extent_is_the_pointwise_extent(
 
 def test_linear_rows_is_the_matrix_product() -> None:
     rng = np.random.default_rng(3)
-    w, w0 = functionals(make_setup(resolve(preset("biglide"))))
+    w, w0 = functionals(make_setup(parse_machine(preset("biglide"))))
     pts = rng.uniform(-500.0, 500.0, (1000, 3))
     product = w.T @ pts.T
     np.testing.assert_allclose(linear_rows(w, pts, w0), product + w0[:, None], rtol=0, atol=1e-12)

@@ -25,7 +25,7 @@ from pkmcheck.validate.layout import (
     layout,
     setup_params,
 )
-from pkmcheck.validate.machine_numbers import make_setup, resolve
+from pkmcheck.validate.machine_numbers import make_setup, parse_machine, resolve
 from pkmcheck.validate.problem import make_problem
 
 
@@ -70,7 +70,7 @@ def test_the_report_kinds_and_the_rows_of_each_kind_come_from_the_declaration() 
 
 def test_row_limits_and_parameters_are_the_machines_numbers() -> None:
     machine = resolve(load_machine("isotropic"))
-    st = make_setup(machine)
+    st = make_setup(parse_machine(machine))
     lay = layout()
     limits = [m.limit(st) for m in lay.margins]
     assert machine.joint_limits is not None
@@ -86,7 +86,7 @@ def test_row_limits_and_parameters_are_the_machines_numbers() -> None:
 def test_a_row_of_the_enclosure_is_the_margin_its_declaration_names() -> None:
     # a line from Z = -5 to Z = 5 at X = Y = 0: the Z-travel-minimum row is z - z_min
     machine = resolve(load_machine("isotropic"))
-    st = make_setup(machine)
+    st = make_setup(parse_machine(machine))
     program = interpret(b"G1 Z-5 F600\nG1 Z5\n", machine, name="z.ngc")
     paths = Paths.of(program.motions)
     pb = make_problem(st, paths.curves(np.arange(2)), np.full(2, 600.0))

@@ -351,9 +351,9 @@ def test_the_pavings_problem_is_declined_when_a_candidate_is_not_in_it() -> None
     ]
     _, motions = validate(machine, rows)
     from pkmcheck.curves import Paths
-    from pkmcheck.validate.machine_numbers import make_setup, resolve
+    from pkmcheck.validate.machine_numbers import make_setup, parse_machine
 
-    st = make_setup(resolve(machine))
+    st = make_setup(parse_machine(machine))
     paths = Paths.of(motions)
     feeds = np.full(len(rows), 600.0)
     rest = np.array([1, 3, 5])
@@ -380,7 +380,7 @@ def test_the_pavings_problem_maps_each_candidate_to_its_row(
     from pkmcheck.curves import Paths
     from pkmcheck.timing import effective_feeds
     from pkmcheck.validate.fastpass import fast_pass
-    from pkmcheck.validate.machine_numbers import make_setup, resolve
+    from pkmcheck.validate.machine_numbers import make_setup, parse_machine, resolve
     from pkmcheck.validate.pave import Records, merge_stretches, pave, unreachable_of
 
     machine = iso()
@@ -395,7 +395,7 @@ def test_the_pavings_problem_maps_each_candidate_to_its_row(
                "center": tuple((np.array(rows[2]["start"]) + rows[2]["end"]) / 2)}
     motions = make_motions(rows)
     resolved = resolve(machine)
-    st = make_setup(resolved)
+    st = make_setup(parse_machine(resolved))
     paths = Paths.of(motions)
     feeds = effective_feeds(motions, resolved.rapid_rate, paths.length)
     fast = fast_pass(st, paths, feeds)  # under 512 motions: the vertices only

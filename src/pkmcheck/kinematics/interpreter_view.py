@@ -6,9 +6,12 @@ position and own tool table (machine coordinates, mm).
 :class:`PresetSetup`, the same part of a built-in machine read straight from its JSON by
 :func:`preset_setup`. A command that only interprets (``pkmcheck motions``) then loads
 neither pydantic nor the description's models: ``motions --summary`` of the 10⁶-line
-benchmark program took 0.57 s instead of 0.82 s (medians of 9 alternated runs). The
-built-in files are the package's own, and the tests hold each :class:`PresetSetup` to
-the checked description of the same preset.
+benchmark program takes 0.27 s with the preset's name against 0.32 s with the same
+preset's file, read through the description (medians of 11 alternated runs, re-measured
+after the machine became one parsed :class:`~pkmcheck.mechanisms.parsed.Machine`: the
+gain, now about a sixth, is why this second, light view of a built-in machine stays).
+The built-in files are the package's own, and the tests hold each :class:`PresetSetup`
+to the checked description of the same preset.
 
 This module imports no third-party package.
 """

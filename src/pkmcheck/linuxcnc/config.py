@@ -24,10 +24,9 @@ import numpy as np
 
 from pkmcheck.dynamics import ACCELERATION_MM_S2, SERVO_PERIOD_NS, dynamics_of
 from pkmcheck.errors import MachineError
-from pkmcheck.frames import machine_to_table
 from pkmcheck.kinematics.machine import WORK_OFFSET_NAMES, MachineDescription
 from pkmcheck.linuxcnc.kins import PARAMETERS, component_name, component_source
-from pkmcheck.mechanisms.parsed import mechanism_for
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 from pkmcheck.zone import UsefulZone
 
 __all__ = [
@@ -56,23 +55,22 @@ def _num(value: float) -> str:
     return repr(float(value))
 
 
-def _joint_box(machine: MachineDescription) -> tuple[tuple[float, float], ...]:
-    if machine.joint_limits is None:
-        raise ValueError("resolve the machine first (its joint_limits are not set)")
-    (lo1, hi1), (lo2, hi2) = machine.joint_limits
-    return ((lo1, hi1), (lo2, hi2), machine.z_travel)
+def _joint_box(m: Machine) -> tuple[tuple[float, float], ...]:
+    """``((lo, hi),) * 3`` of ρ_1, ρ_2 and Z, mm."""
+    return tuple((float(lo), float(hi)) for lo, hi in m.limits)
 
 
-def home_joints(machine: MachineDescription) -> tuple[float, float, float]:
+def home_joints(machine: MachineDescription | Machine) -> tuple[float, float, float]:
     """The joints at the machine's initial position (where the configuration homes)."""
-    xyz = np.asarray([machine.initial_position], dtype=np.float64)
-    joints, ok = mechanism_for(machine).inverse_kinematics(machine_to_table(machine, xyz))
+    m = machine_of(machine)
+    xyz = np.asarray([m.description.initial_position], dtype=np.float64)
+    joints, ok = m.mechanism.inverse_kinematics(m.to_table(xyz))
     if not bool(ok[0]):
         return (math.nan, math.nan, float(xyz[0, 2]))
     return (float(joints[0, 0]), float(joints[0, 1]), float(xyz[0, 2]))
 
 
-def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
+def check_expressible(machine: MachineDescription | Machine, *, source: str = "") -> None:
     """Refuse a (resolved) machine the generated configuration cannot hold (``source``:
     where it came from, for messages).
 
@@ -91,6 +89,8 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
     MachineError
         Naming the field at fault and what fails at the initial position.
     """
+    m = machine_of(machine)
+    machine = m.description
     if machine.morphology not in PARAMETERS:
         raise MachineError(
             "morphology",
@@ -98,8 +98,8 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
             f"morphologies only, not {machine.morphology!r}",
             source=source or machine.name,
         )
-    box = _joint_box(machine)
-    home = home_joints(machine)
+    box = _joint_box(m)
+    home = home_joints(m)
     names = ("rho1", "rho2", "rho3")
     for k, (value, (lo, hi)) in enumerate(zip(home, box, strict=True)):
         if not lo <= value <= hi:
@@ -117,8 +117,8 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
     if machine.morphology != "prr2":
         return
     # the posture at the initial position, as the inverse kinematics builds it
-    point = machine_to_table(machine, np.asarray([machine.initial_position]))
-    posture = mechanism_for(machine).postures(point)
+    point = m.to_table(np.asarray([machine.initial_position], dtype=np.float64))
+    posture = m.mechanism.postures(point)
     cross = float(posture.normalized_det_a[0])
     along = posture.leg_rail_cosines[0]
     at = f"at the initial position {list(machine.initial_position)}"
@@ -141,29 +141,29 @@ def check_expressible(machine: MachineDescription, *, source: str = "") -> None:
             )
 
 
-def _kins_setp(machine: MachineDescription) -> list[str]:
-    """``setp`` lines giving the kinematics module the machine's geometry."""
-    name = component_name(machine.morphology)
-    assert machine.table_origin is not None
+def _kins_setp(m: Machine) -> list[str]:
+    """``setp`` lines giving the kinematics module the machine's geometry (the
+    mechanism's numbers: the directions as pkmcheck computes them, so both round alike)."""
+    morphology = m.description.morphology
+    name = component_name(morphology)
     values: dict[str, float | int] = {
-        "table-origin-x": machine.table_origin[0],
-        "table-origin-y": machine.table_origin[1],
-        "carrier": -1 if machine.carrier == "table" else 1,
+        "table-origin-x": float(m.table_origin[0]),
+        "table-origin-y": float(m.table_origin[1]),
+        "carrier": int(m.carrier),
     }
-    if machine.morphology == "prr2":
-        dirs = mechanism_for(machine).kernel.dirs  # type: ignore[union-attr]
-        for i, leg in enumerate(machine.legs):
+    kernel = m.mechanism.kernel
+    if morphology == "prr2" and kernel is not None:
+        for i in range(2):
             p = f"leg{i + 1}."
-            values[p + "origin-x"] = leg.rail_origin[0]
-            values[p + "origin-y"] = leg.rail_origin[1]
-            # the direction as pkmcheck computes it, so that both round alike
-            values[p + "dir-x"] = float(dirs[i, 0])
-            values[p + "dir-y"] = float(dirs[i, 1])
-            values[p + "length"] = leg.length
-            values[p + "working-mode"] = leg.working_mode
-        values["assembly-mode"] = machine.assembly_mode
+            values[p + "origin-x"] = float(kernel.origins[i, 0])
+            values[p + "origin-y"] = float(kernel.origins[i, 1])
+            values[p + "dir-x"] = float(kernel.dirs[i, 0])
+            values[p + "dir-y"] = float(kernel.dirs[i, 1])
+            values[p + "length"] = float(kernel.lengths[i])
+            values[p + "working-mode"] = int(kernel.modes[i])
+        values["assembly-mode"] = int(kernel.tau)
     out = []
-    for param, kind in PARAMETERS[machine.morphology]:
+    for param, kind in PARAMETERS[morphology]:
         v = values[param]
         out.append(f"setp {name}.{param} {int(v) if kind == 's32' else _num(v)}")
     return out
@@ -219,14 +219,13 @@ def _filter_command(inputs: ConfigInputs) -> str:
     return " ".join(shlex.quote(w) for w in words)
 
 
-def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) -> str:
-    assert machine.table_origin is not None
+def _ini(m: Machine, zone: UsefulZone, inputs: ConfigInputs) -> str:
+    machine = m.description
     kins = component_name(machine.morphology)
-    box = _joint_box(machine)
-    home = home_joints(machine)
-    sign = -1.0 if machine.carrier == "table" else 1.0
+    box = _joint_box(m)
+    home = home_joints(m)
     half = zone.inscribed_square.side / 2
-    centre = [sign * (zone.inscribed_square.center[k] - machine.table_origin[k]) for k in (0, 1)]
+    centre = m.to_machine(np.asarray([zone.inscribed_square.center], dtype=np.float64))[0].tolist()
     axis_limits = [(c - half, c + half) for c in centre] + [machine.z_travel]
     # the planner's limits: the description's dynamics, or the defaults (one source)
     dyn = dynamics_of(machine)
@@ -337,7 +336,8 @@ def _ini(machine: MachineDescription, zone: UsefulZone, inputs: ConfigInputs) ->
     return "\n".join(lines)
 
 
-def _core_hal(machine: MachineDescription) -> str:
+def _core_hal(m: Machine) -> str:
+    machine = m.description
     kins = component_name(machine.morphology)
     return "\n".join([
         f"# Motion and kinematics of machine {machine.name}, written by pkmcheck.",
@@ -350,7 +350,7 @@ def _core_hal(machine: MachineDescription) -> str:
         "num_joints=[KINS]JOINTS",
         "",
         "# the machine's geometry, as pkmcheck holds it",
-        *_kins_setp(machine),
+        *_kins_setp(m),
         "",
         "addf motion-command-handler servo-thread",
         "addf motion-controller servo-thread",
@@ -404,7 +404,7 @@ def _drives_hal() -> str:
 
 
 def linuxcnc_config(
-    machine: MachineDescription,
+    machine: MachineDescription | Machine,
     zone: UsefulZone,
     inputs: ConfigInputs,
     *,
@@ -415,8 +415,8 @@ def linuxcnc_config(
     Parameters
     ----------
     machine
-        The resolved machine (joint limits and table origin filled in), already accepted
-        by :func:`check_expressible`.
+        The parsed machine, or its resolved description (joint limits and table origin
+        filled in), already accepted by :func:`check_expressible`.
     zone
         Its useful zone (for the inscribed square).
     inputs
@@ -425,10 +425,12 @@ def linuxcnc_config(
         The machine file's name in the folder and its text (``None`` for a preset,
         which the filter names).
     """
+    m = machine_of(machine)
+    machine = m.description
     kins = component_name(machine.morphology)
     files = {
-        INI_NAME: _ini(machine, zone, inputs),
-        "pkmcheck.hal": _core_hal(machine),
+        INI_NAME: _ini(m, zone, inputs),
+        "pkmcheck.hal": _core_hal(m),
         "sim.hal" if inputs.sim else "drives.hal": _sim_hal() if inputs.sim else _drives_hal(),
         f"{kins}.c": component_source(machine.morphology),
         "tool.tbl": inputs.tool_table,

@@ -1,5 +1,15 @@
 """A machine parsed once: its checked description, its mechanism, and the resolved
-numbers every consumer reads (joint limits, the frame, the bounds)."""
+numbers every consumer reads (joint limits, the frame, the bounds).
+
+The derivation runs one way: a checked
+:class:`~pkmcheck.kinematics.machine.MachineDescription` is resolved (its joint limits
+and table origin filled in by :func:`pkmcheck.zone.resolve_machine`), made a
+:class:`Machine` once (:func:`machine_of`), and everything after reads the
+:class:`Machine`: the validator's numbers (:func:`pkmcheck.validate.machine_numbers.make_setup`),
+the joint trajectory, the pictures, the LinuxCNC configuration, the placement search.
+A consumer handed a resolved description makes its :class:`Machine` with
+:func:`machine_of`, which returns a :class:`Machine` as it is.
+"""
 
 from __future__ import annotations
 
@@ -59,8 +69,15 @@ class Machine:
     max_joint_speed: FloatArray
 
     def to_table(self, xy: FloatArray) -> FloatArray:
-        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)``, mm."""
-        out: FloatArray = self.table_origin + self.carrier * np.asarray(xy, dtype=np.float64)
+        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)`` (or
+        ``(N, 3)``: Z is ignored), mm."""
+        out: FloatArray = self.table_origin + self.carrier * np.asarray(xy, np.float64)[:, 0:2]
+        return out
+
+    def to_machine(self, p: FloatArray) -> FloatArray:
+        """Machine XY ``(N, 2)`` of table points ``p (N, 2)``, mm: the inverse of
+        :meth:`to_table` (``c = ±1``, so ``xy = c·(P − T)``)."""
+        out: FloatArray = self.carrier * (np.asarray(p, dtype=np.float64) - self.table_origin)
         return out
 
 

@@ -27,8 +27,7 @@ from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Curves, curves_from_motions
 from pkmcheck.frames import ProgramFrame
 from pkmcheck.gcode.motions import InterpretedProgram, MotionKind
-from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.mechanisms.parsed import kinematics_for
+from pkmcheck.mechanisms.parsed import Machine, machine_of
 from pkmcheck.plot.zone import plain_text
 from pkmcheck.report import Report
 from pkmcheck.zone import useful_zone
@@ -172,16 +171,15 @@ def _subdivide(xy: FloatArray, step: float) -> FloatArray:
 
 
 def _draw_region(
-    ax: Axes, machine: MachineDescription, frame: ProgramFrame, bbox: tuple[FloatArray, FloatArray]
+    ax: Axes, machine: Machine, frame: ProgramFrame, bbox: tuple[FloatArray, FloatArray]
 ) -> None:
-    zone = useful_zone(machine)
-    kin = kinematics_for(machine)
+    zone = useful_zone(machine.description)
+    kin = machine.mechanism
     lo, hi = bbox
     gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 220), np.linspace(lo[1], hi[1], 220))
     prog = np.stack([gx.ravel(), gy.ravel()], axis=1)
     post = kin.postures(frame.program_xy_to_table(machine, prog))
-    assert machine.joint_limits is not None
-    (lo1, hi1), (lo2, hi2) = machine.joint_limits
+    (lo1, hi1), (lo2, hi2) = machine.limits[:2].tolist()
     j = post.joints
     inside = (
         post.reachable & (j[:, 0] >= lo1) & (j[:, 0] <= hi1) & (j[:, 1] >= lo2) & (j[:, 1] <= hi2)
@@ -263,7 +261,8 @@ def _styled_lines(
     )
 
 
-def program_figure(report: Report, program: InterpretedProgram) -> Figure:
+def program_figure(report: Report, program: InterpretedProgram,
+                   machine: Machine | None = None) -> Figure:
     """The validation picture of ``program`` as ``report`` judged it.
 
     Parameters
@@ -273,21 +272,25 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         resolved machine (joint limits and table origin filled in).
     program
         The interpreted program the report is about.
+    machine
+        The machine parsed from ``report.machine`` (:class:`~pkmcheck.mechanisms.parsed.Machine`),
+        when the caller holds it; else parsed here.
     """
-    machine = report.machine
+    described = report.machine
+    parsed = machine if machine is not None else machine_of(described)
     motions = program.motions
-    zone = useful_zone(machine)
-    kin = kinematics_for(machine)
+    zone = useful_zone(described)
+    kin = parsed.mechanism
     # one frame for the whole picture: the one the program starts in
     frame = (
         ProgramFrame.of_motion(motions, 0)
         if len(motions)
-        else ProgramFrame(np.asarray(machine.offset("G54"), dtype=np.float64))
+        else ProgramFrame(np.asarray(described.offset("G54"), dtype=np.float64))
     )
     fig = Figure(figsize=_FIG_SIZE, dpi=_DPI, layout="constrained")
     ax, jx = fig.subplots(1, 2, width_ratios=[1.25, 1.0])
 
-    region = frame.table_to_program_xy(machine, zone.boundary)
+    region = frame.table_to_program_xy(parsed, zone.boundary)
     curves = curves_from_motions(motions)
     if len(motions):
         ends = frame.to_program_xy(np.concatenate([motions.start[:1], motions.end]))
@@ -295,11 +298,10 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     else:
         bbox = _bbox(region)
     mm_per_px = float(np.max(bbox[1] - bbox[0])) / _PANEL_PX
-    _draw_region(ax, machine, frame, bbox)
+    _draw_region(ax, parsed, frame, bbox)
 
     # Joint-space panel frame: the zone square and the joint limits.
-    assert machine.joint_limits is not None
-    (lo1, hi1), (lo2, hi2) = machine.joint_limits
+    (lo1, hi1), (lo2, hi2) = parsed.limits[:2].tolist()
     jx.add_patch(
         Rectangle(
             (lo1, lo2),
@@ -329,7 +331,7 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         _styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width, label)
         # A straight move is curved in joint space: subdivide what simplification merged.
         dense = _subdivide(prog_xy, 8.0 * mm_per_px)
-        joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(machine, dense))
+        joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(parsed, dense))
         joint_pts.append(joints)
         j_mm_per_px = max(hi1 - lo1, hi2 - lo2) * 1.3 / _PANEL_PX
         _styled_lines(jx, joints, j_mm_per_px, "#222222", style, width, label)
@@ -346,7 +348,7 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
         prog_xy = frame.to_program_xy(xyz)
         (line,) = ax.plot(prog_xy[:, 0], prog_xy[:, 1], color=red, linewidth=2.6, zorder=3)
         line.set_gid(f"violation-{k}")
-        joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(machine, prog_xy))
+        joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(parsed, prog_xy))
         (jline,) = jx.plot(joints[:, 0], joints[:, 1], color=red, linewidth=2.6, zorder=3)
         jline.set_gid(f"violation-{k}-joint")
         mid = prog_xy[len(s) // 2]
@@ -410,7 +412,7 @@ def program_figure(report: Report, program: InterpretedProgram) -> Figure:
     hidden = len(report.violations) - _MAX_DRAWN_VIOLATIONS
     more = f" (the first {_MAX_DRAWN_VIOLATIONS} violations drawn)" if hidden > 0 else ""
     fig.suptitle(
-        f"{verdict} — {report.program.motions} motions on {plain_text(machine.name)}{more}",
+        f"{verdict} — {report.program.motions} motions on {plain_text(described.name)}{more}",
         # neutral grey without motions: nothing was proven, nothing failed
         color={"valid": "#1a7f37", "not_valid": "#b42318"}.get(report.verdict, "#57606a"),
         fontweight="bold",

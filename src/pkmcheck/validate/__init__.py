@@ -198,7 +198,7 @@ from pkmcheck.curves import Paths
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.mechanisms.parsed import Machine, machine_of
+from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.report import (
     Event,
     Extent,
@@ -217,7 +217,13 @@ from pkmcheck.tolerance import check_tolerance
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import Fast, GridFrame, fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
-from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM, Setup, make_setup, resolve
+from pkmcheck.validate.machine_numbers import (
+    DECISION_EPS,
+    FLOOR_MM,
+    Setup,
+    make_setup,
+    parse_machine,
+)
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.problem import Problem, make_problem
 from pkmcheck.validate.violations import extent_of, report_violations
@@ -280,7 +286,7 @@ def _threads(workers: int, n: int) -> Iterator[ThreadPoolExecutor | None]:
         yield pool
 
 
-def _headline(violations: list[Violation], events: list[Event], machine: MachineDescription,
+def _headline(violations: list[Violation], events: list[Event], m: Machine,
               summary: Summary) -> str | None:
     """:func:`pkmcheck.verdict.headline` on the machine's table, in program coordinates
     (the inscribed square through the carrier and the table origin, less G54)."""
@@ -290,12 +296,11 @@ def _headline(violations: list[Violation], events: list[Event], machine: Machine
     from pkmcheck.zone import useful_zone
     from pkmcheck.zone.model import Square
 
+    machine = m.description
     square = useful_zone(machine).inscribed_square
-    assert machine.table_origin is not None  # resolved
-    sign = -1.0 if machine.carrier == "table" else 1.0
     g54 = machine.offset("G54")
-    centre = (sign * (square.center[0] - machine.table_origin[0]) - g54[0],
-              sign * (square.center[1] - machine.table_origin[1]) - g54[1])
+    xy = m.to_machine(np.asarray([square.center], dtype=np.float64))[0]
+    centre = (float(xy[0]) - g54[0], float(xy[1]) - g54[1])
     z = summary.joints["rho3"] if summary.joints is not None else None
     return headline(violations, events, Square(centre, square.side),
                     tuple(machine.z_travel), z)  # type: ignore[arg-type]
@@ -304,7 +309,7 @@ def _headline(violations: list[Violation], events: list[Event], machine: Machine
 @_gc_paused
 def validate_program(
     program: InterpretedProgram,
-    machine: MachineDescription,
+    machine: MachineDescription | Machine,
     *,
     tolerance: float = 0.001,
     trajectory: bool = False,
@@ -320,8 +325,10 @@ def validate_program(
         :func:`pkmcheck.pipeline.machine_for_request` applied first when the request sets
         an offset or an initial position).
     machine
-        The machine; ``joint_limits`` / ``table_origin`` left ``None`` are resolved to the
-        useful zone and the centre of its inscribed square (:func:`pkmcheck.zone.resolve_machine`).
+        The machine, parsed (:class:`~pkmcheck.mechanisms.parsed.Machine`) or its
+        description, whose ``joint_limits`` / ``table_origin`` left ``None`` are resolved
+        to the useful zone and the centre of its inscribed square
+        (:func:`pkmcheck.zone.resolve_machine`) before it is parsed.
     tolerance
         Trajectory tolerance, mm (largest deviation of the joint-linear path), used
         when ``trajectory`` is true.
@@ -348,8 +355,8 @@ def validate_program(
         If ``tolerance`` is not a positive finite number.
     """
     tolerance = check_tolerance(tolerance)
-    resolved = resolve(machine)
-    parsed = machine_of(resolved)
+    parsed = parse_machine(machine)
+    resolved = parsed.description
     motions = program.motions
     if parsed.mechanism.kernel is None:  # a morphology the compiled enclosures do not know
         return _generic_report(program, parsed, tolerance, initial_position_source,
@@ -363,7 +370,7 @@ def validate_program(
     if trajectory:
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
-        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+        traj = to_model(joint_trajectory(motions, parsed, tolerance=tolerance))
     info = ProgramInfo(
         lines=program.lines,
         motions=len(motions),
@@ -373,7 +380,7 @@ def validate_program(
         duration_s=float(60.0 * c.durations_min.sum()),
     )
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
-    return make_report(program, resolved, info, c.violations, c.capped, summary, first,
+    return make_report(program, parsed, info, c.violations, c.capped, summary, first,
                        initial_position_source, traj)
 
 
@@ -397,7 +404,7 @@ def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: flo
     if trajectory:
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
-        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+        traj = to_model(joint_trajectory(motions, parsed, tolerance=tolerance))
     info = ProgramInfo(
         lines=program.lines,
         motions=len(motions),
@@ -407,7 +414,7 @@ def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: flo
         duration_s=float(60.0 * durations.sum()),
     )
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
-    return make_report(program, resolved, info, out.violations, out.capped,
+    return make_report(program, parsed, info, out.violations, out.capped,
                        (out.joints, out.margin_mm, out.lam, []), first,
                        initial_position_source, traj)
 
@@ -483,7 +490,7 @@ def check_chunk(
 
 def make_report(
     program: InterpretedProgram,
-    resolved: MachineDescription,
+    parsed: Machine,
     info: ProgramInfo,
     violations: list[Violation],
     capped: bool,
@@ -561,8 +568,8 @@ def make_report(
     report = Report(
         ok=verdict == "valid",
         verdict=verdict,
-        headline=_headline(violations, events, resolved, summary_model),
-        machine=resolved,
+        headline=_headline(violations, events, parsed, summary_model),
+        machine=parsed.description,
         program=info,
         summary=summary_model,
         events=events,

@@ -48,18 +48,18 @@ class Setup:
     vmax: FloatArray  # (3,)
 
 
-def make_setup(machine: MachineDescription | Machine) -> Setup:
-    """The numbers of the closed-form enclosures, from the machine's mechanism
-    (:attr:`pkmcheck.mechanisms.base.Mechanism.kernel`).
+def make_setup(m: Machine) -> Setup:
+    """The numbers of the closed-form enclosures, from a parsed machine: its mechanism's
+    kernel (:attr:`pkmcheck.mechanisms.base.Mechanism.kernel`), its frame, limits and
+    bounds. Built from the :class:`~pkmcheck.mechanisms.parsed.Machine`, never from the
+    description (:func:`parse_machine` makes one).
 
     Raises
     ------
     ValueError
-        If the description's joint limits or table origin are not resolved, or the
-        mechanism has no closed-form kernel (the generic paving,
+        If the mechanism has no closed-form kernel (the generic paving,
         :mod:`pkmcheck.validate.generic`, certifies those).
     """
-    m = machine_of(machine)
     kernel = m.mechanism.kernel
     if kernel is None:
         raise ValueError(f"no closed-form kernel for the {m.mechanism.morphology!r} morphology")
@@ -102,8 +102,20 @@ def functionals(st: Setup) -> tuple[FloatArray, FloatArray]:
 
 
 def resolve(machine: MachineDescription) -> MachineDescription:
+    """``machine`` with its joint limits and table origin filled in
+    (:func:`pkmcheck.zone.resolve_machine`; the zone is imported only where one is
+    missing)."""
     if machine.joint_limits is not None and machine.table_origin is not None:
         return machine
     from pkmcheck.zone import resolve_machine
 
     return resolve_machine(machine)
+
+
+def parse_machine(machine: MachineDescription | Machine) -> Machine:
+    """The :class:`~pkmcheck.mechanisms.parsed.Machine` of a description, resolved first
+    where it leaves its joint limits or table origin to the useful zone; a
+    :class:`~pkmcheck.mechanisms.parsed.Machine` is returned as it is."""
+    if isinstance(machine, Machine):
+        return machine
+    return machine_of(resolve(machine))

@@ -38,6 +38,7 @@ from pkmcheck.curves import Paths, curves_from_motions
 from pkmcheck.errors import LimitError
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
+from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.report import Extent, Notice, ProgramInfo, Report, Violation
 from pkmcheck.validate import Checked, check_chunk, make_report
 from pkmcheck.validate.extremes import (
@@ -53,7 +54,7 @@ from pkmcheck.validate.extremes import (
     summary_of,
 )
 from pkmcheck.validate.fastpass import GridFrame
-from pkmcheck.validate.machine_numbers import make_setup, resolve
+from pkmcheck.validate.machine_numbers import make_setup, parse_machine
 from pkmcheck.validate.pave import Records
 from pkmcheck.validate.problem import make_problem
 
@@ -308,12 +309,13 @@ class ChunkedValidation:
         before they fill the memory.
     """
 
-    def __init__(self, machine: MachineDescription, scan: ProgramScan, *,
+    def __init__(self, machine: MachineDescription | Machine, scan: ProgramScan, *,
                  initial_position_source: str = "the machine description",
                  workers: int = 1, max_violations: int | None = None,
                  violations_setting: str = "max_violations") -> None:
-        self.resolved = resolve(machine)
-        self.st = make_setup(self.resolved)
+        self.parsed = parse_machine(machine)
+        self.resolved = self.parsed.description
+        self.st = make_setup(self.parsed)
         self.scan = scan
         self.source = initial_position_source
         self.workers = workers
@@ -471,7 +473,7 @@ class ChunkedValidation:
             length_mm=float(self.length.total()),
             duration_s=float(60.0 * self.duration.total()),
         )
-        return make_report(program, self.resolved, info, self.violations, self.capped,
+        return make_report(program, self.parsed, info, self.violations, self.capped,
                            self._summary(), self.first, self.source)
 
 
@@ -479,7 +481,7 @@ def validate_in_chunks(
     run: Callable[[Callable[[Motions], None]], InterpretedProgram],
     scan: ScanStream,
     last: InterpretedProgram,
-    machine: MachineDescription,
+    machine: MachineDescription | Machine,
     *,
     initial_position_source: str = "the machine description",
     workers: int = 1,
