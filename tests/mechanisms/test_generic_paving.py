@@ -8,34 +8,25 @@ import functools
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pkmcheck.gcode import InterpretedProgram, interpret
+from pkmcheck.gcode.motions import MotionKind
 from pkmcheck.kinematics import MachineDescription, preset
 from pkmcheck.mechanisms import Mechanism, Morphology, Prr2Mechanism, register_morphology
 from pkmcheck.report import Report, Violation
 from pkmcheck.validate import validate_program
 from pkmcheck.zone import resolve_machine
 from tests.support.bruteforce import path_length
+from tests.support.hidden import NoKernel
 
 SAMPLES = Path(__file__).resolve().parents[2] / "samples"
 ENTRY_TOL_MM = 1e-3
 
 
-class _NoKernel:
-    """A 2-PRR that does not tell the validator its closed forms."""
-
-    kernel = None
-
-    def __init__(self, inner: Prr2Mechanism) -> None:
-        self._inner = inner
-
-    def __getattr__(self, name: str) -> object:
-        return getattr(self._inner, name)
-
-
 def _hidden(description: MachineDescription) -> Mechanism:
-    return _NoKernel(Prr2Mechanism.from_description(description))  # type: ignore[return-value]
+    return NoKernel(Prr2Mechanism.from_description(description))  # type: ignore[return-value]
 
 
 register_morphology(Morphology("prr2-hidden", _hidden, legs=2, explicit_limits=False))
@@ -105,8 +96,7 @@ _NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]\d+)?")
 @pytest.mark.parametrize("sample", ["far-pocket", "lambda-crossing"])
 def test_hidden_kernel_says_what_the_kernel_says(sample: str) -> None:
     # both paths fill the check's one declared template (pkmcheck.checks): per motion,
-    # kind and axis found by both, the same words, severity and limit; the worst value
-    # the generic path samples is an inner bound of the certified one
+    # kind and axis found by both, the same words, severity, limit and worst value
     _, closed, generic = _both_paths(sample)
 
     def first(report: Report) -> dict[tuple[int, str, str | None], Violation]:
@@ -124,6 +114,42 @@ def test_hidden_kernel_says_what_the_kernel_says(sample: str) -> None:
         words_a, words_b = (_NUMBER.sub("#", v.message.split(" (s = ")[0]) for v in (a, b))
         assert words_a == words_b, key
         assert (a.severity, a.limit) == (b.severity, b.limit), key
-        lo, hi = sorted((a.limit, a.worst))
-        if a.kind != "joint_speed":  # the generic worst lies between the limit and it
+        if a.kind in ("joint_limit", "z_limit", "unreachable"):
+            # both worst values are certified to 1e-6 of the quantity (the generic one by
+            # branch and bound on the mechanism's boxes): they agree to twice that. Not
+            # asked of the singularity checks: on far-pocket their generic searches end at
+            # their budget (β, λ_1 and δ up to 6e-4 short of the certified ones, λ_2 near
+            # 1e15), where the closed-form path bisects the edges of the reach apart;
+            # there the generic worst is an inner bound (below)
+            assert b.worst == pytest.approx(a.worst, rel=2e-6, abs=2e-6), key
+        if a.kind != "joint_speed":  # never beyond the certified one
+            lo, hi = sorted((a.limit, a.worst))
             assert lo - 1e-6 * (1 + abs(lo)) <= b.worst <= hi + 1e-6 * (1 + abs(hi)), key
+
+
+@pytest.mark.parametrize("sample", ["far-pocket", "lambda-crossing", "arc-bulges-out"])
+def test_the_fast_pass_proves_lines_and_changes_no_report(
+    sample: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the fast pass accepts only motions the paving finds nothing on, and the report is
+    # the one of paving every motion, to the byte
+    from pkmcheck.validate import generic
+
+    program, _, with_fast = _both_paths(sample)
+    seen: list[np.ndarray] = []
+    fast = generic._fast
+
+    def spy(run: generic._Run) -> np.ndarray:
+        seen.append(fast(run))
+        return seen[-1]
+
+    monkeypatch.setattr(generic, "_fast", spy)
+    hidden = with_fast.machine  # the resolved 2-PRR, its kernel hidden
+    assert validate_program(program, hidden).model_dump_json() == with_fast.model_dump_json()
+    accepted = seen[0]
+    straight = program.motions.kind < MotionKind.ARC
+    assert not accepted[~straight].any()
+    assert accepted.any() == (sample != "far-pocket")  # its every motion is off the zone
+    assert not accepted[[v.motion for v in with_fast.violations]].any()
+    monkeypatch.setattr(generic, "_fast", lambda run: np.zeros(len(run.curves), dtype=bool))
+    assert validate_program(program, hidden).model_dump_json() == with_fast.model_dump_json()

@@ -81,9 +81,13 @@ def test_validation_is_certified_against_dense_sampling() -> None:
             # reported stretches hold the true one, their ends within 1 µm of path
             assert a <= c + 1e-12 and b >= d - 1e-12, key
             assert (c - a) * length <= ENTRY_TOL_MM and (b - d) * length <= ENTRY_TOL_MM
-    # the arc leaves ρ_1's limit at the top of its bulge: ρ_1 = x − y cot γ
+    # the arc leaves ρ_1's limit at the top of its bulge: ρ_1 = x − y cot γ is greatest on
+    # the circle (centre (0, 35), radius 115) where its normal is (sin γ, −cos γ), at −30°,
+    # which the clockwise arc from 90° to −90° passes: 115 / sin γ − 35 cot γ. The branch
+    # and bound's worst is an attained value within 1e-6 mm of it
     arc = next(v for v in report.violations if v.motion == 3 and v.axis == "rho1")
-    assert arc.limit == 100.0 and 100.0 < arc.worst < 115.0
+    top = 115.0 / math.sin(GAMMA) - 35.0 / math.tan(GAMMA)
+    assert arc.limit == 100.0 and top - 1e-6 <= arc.worst <= top + 1e-9
     speed = next(v for v in report.violations if v.kind == "joint_speed")
     assert speed.worst == pytest.approx(27000.0 / math.sin(GAMMA))
     assert speed.max_feed == pytest.approx(30000.0 * math.sin(GAMMA))

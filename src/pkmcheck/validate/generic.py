@@ -34,13 +34,23 @@ not reported where a chain is proven not to (there the mechanism does not exist)
 floor it is reported only where the reach is proven. So no stretch of a violation hides
 between pieces, whatever the morphology, as long as its hooks are certified enclosures.
 
-What differs from the closed-form path, stated: the worst value of each stretch and the
-program-wide extremes of the summary are the most extreme of the values at 65 points of
-each stretch (33 of each motion for the summary), inner bounds of the true extremes
-rather than extremes certified to 1e-6; a joint-speed stretch's ``max_feed`` is taken
-from the enclosures' lower bounds over 64 pieces of it, an outer bound (it may promise
-less than the joints hold, never more); and there is no fast pass (every motion is
-paved).
+Before any paving, a fast pass (:func:`_fast`) proves the straight motions it can from
+one box each, all at once: a segment lies in the box of its ends, so every margin over it
+is bounded by one call of each hook over those boxes; only the motions it does not
+prove are paved. (Measured, it saves nothing yet: the paving's first round encloses each
+whole motion in one box too, exactly on lines, at the same cost; the summary's sampling
+below costs several times either. A tile grid sharing the hooks' calls among motions, as
+the closed-form path's has, is what would.) The worst value of each stretch is found by branch and bound on the same
+enclosures (:func:`_worst`): an attained value within 1e-6 of the true extreme of the
+declared quantity (:func:`_tolerances`), unless its budget runs out first.
+
+What differs from the closed-form path, stated: the program-wide extremes of the summary
+are the most extreme of the values at 33 points of each motion, inner bounds of the true
+extremes rather than extremes certified to 1e-6; a joint-speed stretch's ``max_feed`` is
+taken from the enclosures' lower bounds over 64 pieces of it, an outer bound (it may
+promise less than the joints hold, never more); and the fast pass proves straight
+motions one box each, where the closed-form path shares the enclosures of a tile grid
+among the motions of a tile.
 """
 
 from __future__ import annotations
@@ -70,8 +80,12 @@ __all__ = ["GenericOutcome", "certify"]
 _MAX_ROUNDS = 60
 #: Most pieces one round examines; beyond it the undecided pieces are reported.
 _MAX_PIECES = 1 << 20
-#: Points of each stretch at which its worst value is looked for.
+#: Points of each stretch at which its worst-value search starts (64 pieces).
 _WORST_SAMPLES = 65
+#: Rounds of halving of the worst-value search (2⁻⁴⁰ of a stretch is far below 1 µm).
+_MAX_WORST_ROUNDS = 40
+#: Most pieces one round of the worst-value search examines (all stretches together).
+_MAX_WORST_PIECES = 1 << 16
 #: Points of each motion at which the summary's extremes are taken.
 _SUMMARY_SAMPLES = 33
 
@@ -318,27 +332,79 @@ def _enclose(run: _Run, idx: IntArray, s0: FloatArray, s1: FloatArray
     return _margins(run, idx, s0, s1, _builtin(m, bb, z, speeds))
 
 
-def _pave(run: _Run) -> tuple[Records, bool]:
-    """Violating pieces ``(row, motion, s0, s1)`` of every motion, and whether the budget
-    ran out."""
+def _decide(run: _Run, lo: FloatArray, hi: FloatArray) -> tuple[BoolArray, BoolArray, BoolArray]:
+    """Per piece and row (each ``(n, rows)``): proven, violated, and whether both chains
+    are proven to reach ``(n,)``; the kinds that need the mechanism are decided only
+    where both chains reach, and there is nothing to report where one is proven not to."""
+    reach_rows, leg_rows = run.reach_rows, run.leg_rows
+    ok: BoolArray = np.ascontiguousarray((lo >= -DECISION_EPS).T)
+    bad: BoolArray = np.ascontiguousarray((hi < -DECISION_EPS).T)
+    reach_in: BoolArray = np.all(ok[:, reach_rows], axis=1)
+    reach_out: BoolArray = np.any(bad[:, reach_rows], axis=1)
+    bad[:, leg_rows] &= reach_in[:, None]
+    ok[:, leg_rows] = (ok[:, leg_rows] & reach_in[:, None]) | reach_out[:, None]
+    return ok, bad, reach_in
+
+
+def _fast(run: _Run) -> BoolArray:
+    """``(N,)``: the straight motions proven valid for every check from one box each,
+    before any paving (the closed-form path's :mod:`~pkmcheck.validate.fastpass` does the
+    same on its tile grid).
+
+    A segment lies in the box of its two ends, so the table points of a straight motion
+    lie in the box of its ends' table points (exact, no curve ranges needed), and its
+    ``s``-derivative is the constant ``c·D`` (``D`` the motion's displacement, ``|M'| = |D|``
+    all along). One call of each of the mechanism's hooks over those boxes then bounds
+    every margin of every straight motion at once (:func:`_builtin`, :func:`_speeds`: the
+    paving's own enclosures, on these boxes); a motion whose every margin is proven is
+    accepted, and only the others are paved. Arcs and splines, motions with a non-finite
+    value, and every motion while a check added at run time is in force (its hooks take
+    pieces of curves, not boxes) are left to the paving.
+    """
     curves = run.curves
     n = len(curves)
-    idx = np.arange(n)
+    accepted: BoolArray = np.zeros(n, dtype=bool)
+    if n == 0 or run.lay.extra:
+        return accepted
+    m = run.m
+    start, lin = curves.base, curves.lin
+    straight = ~curves.is_arc & np.isfinite(start).all(axis=1) & np.isfinite(lin).all(axis=1)
+    k = indices(straight)
+    if k.size == 0:
+        return accepted
+    a = m.to_table(start[k])
+    b = m.to_table(start[k] + lin[k])
+    p_lo, p_hi = np.minimum(a, b), np.maximum(a, b)
+    d = m.carrier * lin[k, :2]  # dP/ds, constant along the segment
+    z0, z1 = start[k, 2], start[k, 2] + lin[k, 2]
+    z = np.stack([np.minimum(z0, z1), np.maximum(z0, z1)])
+    dz = np.stack([lin[k, 2], lin[k, 2]])
+    speed = curves.length[k]
+    bb = m.mechanism.box_bounds(p_lo, p_hi, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD))
+    rate = m.mechanism.rate_bounds(p_lo, p_hi, d, d)
+    speeds = _speeds(m, p_lo, p_hi, rate, dz, run.feeds[k], speed, speed, None)
+    lo, hi = _margins(run, k, np.zeros(k.size), np.ones(k.size), _builtin(m, bb, z, speeds))
+    ok, _, _ = _decide(run, lo, hi)
+    accepted[k] = np.all(ok, axis=1)
+    return accepted
+
+
+def _pave(run: _Run, idx: IntArray) -> tuple[Records, bool]:
+    """Violating pieces ``(row, motion, s0, s1)`` of motions ``idx``, and whether the
+    budget ran out."""
+    curves = run.curves
+    n = idx.size
+    none = np.zeros(0, np.int64)
+    if n == 0:
+        return Records(none, none, np.zeros(0), np.zeros(0)), False
     s0, s1 = np.zeros(n), np.ones(n)
-    reach_rows, leg_rows = run.reach_rows, run.leg_rows
+    leg_rows = run.leg_rows
     open_: BoolArray = np.ones((n, run.lay.n_sub), dtype=bool)
     found: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
     capped = False
     for _ in range(_MAX_ROUNDS):
         lo, hi = _enclose(run, idx, s0, s1)
-        ok: BoolArray = np.ascontiguousarray((lo >= -DECISION_EPS).T)
-        bad: BoolArray = np.ascontiguousarray((hi < -DECISION_EPS).T)
-        reach_in: BoolArray = np.all(ok[:, reach_rows], axis=1)
-        reach_out: BoolArray = np.any(bad[:, reach_rows], axis=1)
-        # the kinds that need the mechanism: decided only where both chains reach, and
-        # nothing to report where one is proven not to
-        bad[:, leg_rows] &= reach_in[:, None]
-        ok[:, leg_rows] = (ok[:, leg_rows] & reach_in[:, None]) | reach_out[:, None]
+        ok, bad, reach_in = _decide(run, lo, hi)
         hit: BoolArray = open_ & bad
         open_ = np.asarray(open_ & ~ok & ~bad)
         floor = (s1 - s0) * curves.speed_bound[idx] <= FLOOR_MM
@@ -363,7 +429,6 @@ def _pave(run: _Run) -> tuple[Records, bool]:
         r, c = np.nonzero(open_)
         found.append((c, idx[r], s0[r], s1[r]))
     if not found:
-        none = np.zeros(0, np.int64)
         return Records(none, none, np.zeros(0), np.zeros(0)), capped
     rows = [np.concatenate([f[k] for f in found]) for k in range(4)]
     return Records(rows[0].astype(np.int64), rows[1].astype(np.int64),
@@ -394,19 +459,93 @@ def _quantity(margin: Margin, g: FloatArray, limit: float) -> FloatArray:
     return out
 
 
-def _worst(run: _Run, rec: Records) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Per stretch, the point of :data:`_WORST_SAMPLES` where its margin is least, the
-    declared quantity there (a check added at run time: its own ``value``) and the
-    declared limit."""
+def _tolerances(run: _Run, rows: IntArray, g: FloatArray) -> FloatArray:
+    """How close, in each row's margin ``g``, the worst-value search must get so that the
+    quantity the row declares is within 1e-6 of the true extreme (:func:`_quantity`
+    inverts ``g``; the closed-form path's rule, :mod:`pkmcheck.validate.worst`): 1e-6 mm
+    of a joint, of Z and of ``δ``; 1e-6 relative of ``λ``, of a speed and of the distance
+    to a rail (``n = L √(1 − g)``: a gap ``Δg`` moves ``n`` by ``n·Δg / (2 (1 − g))``);
+    ``β = √(g + β_min²)``: a gap ``1e-6 β`` moves ``β`` by < 1e-6 at any ``β ≥ 0``. 1e-6
+    of the margin for a check added at run time. Never below 1e-12 (the search ends)."""
+    tol = np.full(rows.shape, 1e-6)
+    for r in np.unique(rows).tolist():  # the rows found, not the pieces
+        sel = rows == r
+        margin = run.lay.margins[r]
+        if run.lay.checks[int(run.lay.kind_of_sub[r])].bound is not None:
+            continue
+        q, gs = margin.quantity, g[sel]
+        if q == "lam1":
+            tol[sel] = 1e-6 * np.abs(1.0 + gs)
+        elif q in ("lam2", "speed", "n"):
+            tol[sel] = 1e-6 * np.abs(1.0 - gs)
+        elif q == "beta":
+            tol[sel] = 1e-6 * np.sqrt(np.maximum(gs + margin.limit(run.st) ** 2, 0.0))
+    out: FloatArray = np.maximum(np.nan_to_num(tol, nan=1e-12, posinf=1e-6), 1e-12)
+    return out
+
+
+def _row_values(run: _Run, rows: IntArray, m: IntArray, a: FloatArray, b: FloatArray
+                ) -> FloatArray:
+    """The enclosures' lower bound ``(n,)`` of row ``rows[k]`` over piece ``[a, b]`` of
+    motion ``m[k]`` (a degenerate piece ``a == b``: the point's own value)."""
+    lo, _ = _enclose(run, m, a, b)
+    out: FloatArray = lo[rows, np.arange(rows.size)]
+    return out
+
+
+def _worst(run: _Run, rec: Records) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per stretch, where its margin row is least, by branch and bound on the box
+    enclosures: the point found, the declared quantity there (a check added at run time:
+    its own ``value``), the declared limit, and a lower bound of the row's margin over
+    the whole stretch (what its ``max_feed`` is taken from).
+
+    The stretch is cut into :data:`_WORST_SAMPLES` − 1 pieces; the best value is the least
+    of the row's values at the pieces' ends, an attained value. A piece whose enclosure's
+    lower bound cannot beat the best by more than :func:`_tolerances` is dropped, the
+    others are halved and their midpoints evaluated, until no piece is left: the best is
+    then within the tolerance of the true least margin over the stretch. If
+    :data:`_MAX_WORST_ROUNDS` rounds or :data:`_MAX_WORST_PIECES` pieces are spent first,
+    the best stays what was found (an attained value, an inner bound of the extreme): so
+    it does where the extreme is at the edge of the reach (``β`` and ``λ_1`` go to 0 there
+    with an infinite slope, and the enclosures of pieces that straddle the edge are not
+    finite), which the closed-form path bisects apart and this search only creeps
+    towards.
+    """
     k = rec.kind.size
-    u = np.linspace(0.0, 1.0, _WORST_SAMPLES)
-    idx = np.repeat(rec.motion, u.size)
-    s = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * u[None, :]).ravel()
-    g, _ = _enclose(run, idx, s, s)  # degenerate pieces: a point's own values
-    g_row = g[np.repeat(rec.kind, u.size), np.arange(k * u.size)].reshape(k, u.size)
+    cut = np.linspace(0.0, 1.0, _WORST_SAMPLES)
+    # the row's values at the cut points (degenerate pieces: a point's own values)
+    s = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, :]).ravel()
+    g = _row_values(run, np.repeat(rec.kind, cut.size), np.repeat(rec.motion, cut.size), s, s)
+    g_row = g.reshape(k, cut.size)
     at = np.argmin(g_row, axis=1)
-    g_w = g_row[np.arange(k), at]
-    s_w = s.reshape(k, u.size)[np.arange(k), at]
+    best = g_row[np.arange(k), at]
+    s_w = s.reshape(k, cut.size)[np.arange(k), at]
+    # the pieces between them and their enclosures
+    own = np.repeat(np.arange(k), cut.size - 1)
+    a = s.reshape(k, cut.size)[:, :-1].ravel()
+    b = s.reshape(k, cut.size)[:, 1:].ravel()
+    lb = _row_values(run, rec.kind[own], rec.motion[own], a, b)
+    outer = np.full(k, np.inf)
+    np.minimum.at(outer, own, lb)
+    outer = np.minimum(outer, best)
+    for _ in range(_MAX_WORST_ROUNDS):
+        live = indices(lb < best[own] - _tolerances(run, rec.kind[own], best[own]))
+        if live.size == 0 or 2 * live.size > _MAX_WORST_PIECES:
+            break
+        own, a, b = own[live], a[live], b[live]
+        mid = 0.5 * (a + b)
+        g_mid = _row_values(run, rec.kind[own], rec.motion[own], mid, mid)
+        # the least midpoint value of each stretch improves its best
+        order = np.lexsort((g_mid, own))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = own[order][1:] != own[order][:-1]
+        top = order[first]
+        better = g_mid[top] < best[own[top]]
+        best[own[top[better]]] = g_mid[top[better]]
+        s_w[own[top[better]]] = mid[top[better]]
+        own = np.concatenate([own, own])
+        a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
+        lb = _row_values(run, rec.kind[own], rec.motion[own], a, b)
     worst = np.empty(k)
     limit = np.empty(k)
     for r in np.unique(rec.kind).tolist():  # the rows found, not the stretches
@@ -419,8 +558,8 @@ def _worst(run: _Run, rec: Records) -> tuple[FloatArray, FloatArray, FloatArray]
             got = np.asarray(check.value(run.pb, rec.motion[sel], s_w[sel]), np.float64)
             worst[sel] = got.reshape(len(check.margins), -1)[r - check.rows[0]]
         else:
-            worst[sel] = _quantity(margin, g_w[sel], float(limit[sel[0]]))
-    return s_w, worst, limit
+            worst[sel] = _quantity(margin, best[sel], float(limit[sel[0]]))
+    return s_w, worst, limit, outer
 
 
 def _violations(run: _Run, motions: Motions, rec: Records) -> list[Violation]:
@@ -430,17 +569,10 @@ def _violations(run: _Run, motions: Motions, rec: Records) -> list[Violation]:
     if k == 0:
         return []
     lay, curves, feeds = run.lay, run.curves, run.feeds
-    _, worst, limit = _worst(run, rec)
+    _, worst, limit, outer = _worst(run, rec)
     feed = feeds[rec.motion]
-    # max_feed from the enclosures' lower bounds over the stretch (outer: it never
-    # promises more than the joints hold), the worst value from the samples (inner)
-    cut = np.linspace(0.0, 1.0, _WORST_SAMPLES)
-    a = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, :-1]).ravel()
-    b = (rec.s0[:, None] + (rec.s1 - rec.s0)[:, None] * cut[None, 1:]).ravel()
-    pieces = np.repeat(rec.motion, cut.size - 1)
-    g_out, _ = _enclose(run, pieces, a, b)
-    outer = g_out[np.repeat(rec.kind, cut.size - 1), np.arange(pieces.size)]
-    outer = outer.reshape(k, cut.size - 1).min(axis=1)
+    # max_feed from the enclosures' lower bound over the stretch (outer: it never
+    # promises more than the joints hold), the worst value from the search (attained)
     with np.errstate(divide="ignore", invalid="ignore"):
         max_feed = feed / (1.0 - outer)
     p_from = machine_to_program(motions, rec.motion, curves.points(rec.motion, rec.s0))
@@ -520,7 +652,8 @@ def certify(m: Machine, paths: Paths, feeds: FloatArray) -> GenericOutcome:
     # a check added at run time takes the enclosures' problem (its curves and frame)
     pb = make_problem(st, curves, feeds) if lay.extra else None
     run = _Run(m, fam, curves, feeds, lay, st, pb)
-    pieces, capped = _pave(run)
+    accepted = _fast(run)
+    pieces, capped = _pave(run, indices(~accepted))
     stretches = merge_stretches(pieces)
     order = np.lexsort((stretches.kind, stretches.s0, stretches.motion))
     rec = Records(stretches.kind[order], stretches.motion[order], stretches.s0[order],
