@@ -162,3 +162,26 @@ def test_the_benchmarks_table_lists_every_benchmark() -> None:
     rows = re.findall(r"^\| `(bench_\w+\.py)` \|", text, re.MULTILINE)
     assert len(rows) == len(set(rows))
     assert set(rows) == {p.name for p in (ROOT / "benchmarks").glob("bench_*.py")}
+
+
+def test_the_architecture_names_every_module() -> None:
+    # design.md's layout is the layout as it is: every package of the library and of the
+    # service, and every module and compiled source in them, is named in its block
+    text = DESIGN.read_text(encoding="utf-8")
+    section = text[text.index("## Architecture"):]
+    block = FENCE.search(section)
+    assert block is not None
+    words = set(re.findall(r"[\w.]+", block.group(0)))
+    missing = []
+    for root in (ROOT / "src" / "pkmcheck", ROOT / "service"):
+        for path in sorted(root.rglob("*")):
+            if "static" in path.parts or "__pycache__" in path.parts:
+                continue
+            if path.is_dir():
+                if (path / "__init__.py").exists() and f"{path.name}/" not in block.group(0):
+                    missing.append(str(path.relative_to(ROOT)))
+            elif path.suffix in (".py", ".c", ".h") and not path.stem.startswith("__"):
+                named = path.stem in words or path.name in words
+                if not named:
+                    missing.append(str(path.relative_to(ROOT)))
+    assert missing == []
