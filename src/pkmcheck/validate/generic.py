@@ -40,9 +40,10 @@ is bounded by one call of each hook over those boxes; only the motions it does n
 prove are paved. (Measured, it saves nothing yet: the paving's first round encloses each
 whole motion in one box too, exactly on lines, at the same cost; the summary's sampling
 below costs several times either. A tile grid sharing the hooks' calls among motions, as
-the closed-form path's has, is what would.) The worst value of each stretch is found by branch and bound on the same
-enclosures (:func:`_worst`): an attained value within 1e-6 of the true extreme of the
-declared quantity (:func:`_tolerances`), unless its budget runs out first.
+the closed-form path's has, is what would.) The worst value of each stretch is found by
+branch and bound on the same enclosures (:func:`_worst`): an attained value within 1e-6
+of the true extreme of the declared quantity (:func:`_tolerances`), unless its budget
+runs out first.
 
 What differs from the closed-form path, stated: the program-wide extremes of the summary
 are the most extreme of the values at 33 points of each motion, inner bounds of the true
