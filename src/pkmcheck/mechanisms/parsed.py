@@ -1,5 +1,15 @@
 """A machine parsed once: its checked description, its mechanism, and the resolved
-numbers every consumer reads (joint limits, the frame, the bounds)."""
+numbers every consumer reads (joint limits, the frame, the bounds).
+
+The derivation runs one way: a checked
+:class:`~pkmcheck.kinematics.machine.MachineDescription` is resolved (its joint limits
+and table origin filled in by :func:`pkmcheck.zone.resolve_machine`), made a
+:class:`Machine` once (:func:`machine_of`), and everything after reads the
+:class:`Machine`: the validator's numbers (:func:`pkmcheck.validate.machine_numbers.make_setup`),
+the joint trajectory, the pictures, the LinuxCNC configuration, the placement search.
+A consumer handed a resolved description makes its :class:`Machine` with
+:func:`machine_of`, which returns a :class:`Machine` as it is.
+"""
 
 from __future__ import annotations
 
@@ -22,7 +32,7 @@ __all__ = ["Machine", "kinematics_for", "machine_of", "mechanism_for"]
 
 def mechanism_for(description: MachineDescription) -> Mechanism:
     """The mechanism of a machine description's morphology (the registry's)."""
-    return cast(Mechanism, morphology(description.morphology).mechanism(description))
+    return morphology(description.morphology).mechanism(description)
 
 
 #: The name the public API has always given :func:`mechanism_for`.
@@ -72,10 +82,18 @@ class Machine:
         return None
 
     def to_table(self, xy: FloatArray) -> FloatArray:
-        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)``, mm
-        (for a spatial machine, base-frame points ``(N, 3)`` of machine points
-        ``(N, 3)``)."""
-        out: FloatArray = self.table_origin + self.carrier * np.asarray(xy, dtype=np.float64)
+        """Table points ``P = T + c·xy`` ``(N, 2)`` of machine XY points ``(N, 2)`` (or
+        ``(N, 3)``: Z is ignored), mm; for a spatial machine (``T`` of shape ``(3,)``),
+        base-frame points ``(N, 3)`` of machine points ``(N, 3)``."""
+        d = self.table_origin.shape[0]
+        out: FloatArray = self.table_origin + self.carrier * np.asarray(xy, np.float64)[:, 0:d]
+        return out
+
+    def to_machine(self, p: FloatArray) -> FloatArray:
+        """Machine XY ``(N, 2)`` of table points ``p (N, 2)``, mm (XYZ ``(N, 3)`` of
+        base-frame points on a spatial machine): the inverse of :meth:`to_table`
+        (``c = ±1``, so ``xy = c·(P − T)``)."""
+        out: FloatArray = self.carrier * (np.asarray(p, dtype=np.float64) - self.table_origin)
         return out
 
 

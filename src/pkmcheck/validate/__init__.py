@@ -203,7 +203,7 @@ from pkmcheck.errors import OptionError
 from pkmcheck.events import group_events
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
-from pkmcheck.mechanisms.parsed import Machine, machine_of
+from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.mechanisms.spatial import is_spatial
 from pkmcheck.report import (
     Event,
@@ -223,7 +223,13 @@ from pkmcheck.tolerance import check_tolerance
 from pkmcheck.validate.extremes import summary_extremes
 from pkmcheck.validate.fastpass import Fast, GridFrame, fast_pass
 from pkmcheck.validate.finite import check_finite_motions, check_finite_report
-from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM, Setup, make_setup, resolve
+from pkmcheck.validate.machine_numbers import (
+    DECISION_EPS,
+    FLOOR_MM,
+    Setup,
+    make_setup,
+    parse_machine,
+)
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.problem import Problem, make_problem
 from pkmcheck.validate.violations import extent_of, report_violations
@@ -286,7 +292,7 @@ def _threads(workers: int, n: int) -> Iterator[ThreadPoolExecutor | None]:
         yield pool
 
 
-def _headline(violations: list[Violation], events: list[Event], machine: MachineDescription,
+def _headline(violations: list[Violation], events: list[Event], m: Machine,
               summary: Summary) -> str | None:
     """:func:`pkmcheck.verdict.headline` on the machine's table, in program coordinates
     (the inscribed square through the carrier and the table origin, less G54)."""
@@ -296,12 +302,11 @@ def _headline(violations: list[Violation], events: list[Event], machine: Machine
     from pkmcheck.zone import useful_zone
     from pkmcheck.zone.model import Square
 
+    machine = m.description
     square = useful_zone(machine).inscribed_square
-    assert machine.table_origin is not None  # resolved
-    sign = -1.0 if machine.carrier == "table" else 1.0
     g54 = machine.offset("G54")
-    centre = (sign * (square.center[0] - machine.table_origin[0]) - g54[0],
-              sign * (square.center[1] - machine.table_origin[1]) - g54[1])
+    xy = m.to_machine(np.asarray([square.center], dtype=np.float64))[0]
+    centre = (float(xy[0]) - g54[0], float(xy[1]) - g54[1])
     z = summary.joints["rho3"] if summary.joints is not None else None
     return headline(violations, events, Square(centre, square.side),
                     tuple(machine.z_travel), z)  # type: ignore[arg-type]
@@ -336,11 +341,12 @@ def validate_program(
         :func:`pkmcheck.pipeline.machine_for_request` applied first when the request sets
         an offset or an initial position).
     machine
-        The machine; ``joint_limits`` / ``table_origin`` left ``None`` are resolved to the
-        useful zone and the centre of its inscribed square (:func:`pkmcheck.zone.resolve_machine`).
-        A resolved :class:`~pkmcheck.mechanisms.parsed.Machine` is used as it is. A
-        machine whose mechanism is spatial (:func:`~pkmcheck.mechanisms.spatial.is_spatial`)
-        is certified by :mod:`pkmcheck.validate.spatial`.
+        The machine, parsed (:class:`~pkmcheck.mechanisms.parsed.Machine`) or its
+        description, whose ``joint_limits`` / ``table_origin`` left ``None`` are resolved
+        to the useful zone and the centre of its inscribed square
+        (:func:`pkmcheck.zone.resolve_machine`) before it is parsed. A machine whose
+        mechanism is spatial (:func:`~pkmcheck.mechanisms.spatial.is_spatial`) is
+        certified by :mod:`pkmcheck.validate.spatial`.
     tolerance
         Trajectory tolerance, mm (largest deviation of the joint-linear path), used
         when ``trajectory`` is true.
@@ -368,11 +374,8 @@ def validate_program(
         spatial machine.
     """
     tolerance = check_tolerance(tolerance)
-    if isinstance(machine, Machine):
-        parsed, resolved = machine, machine.description
-    else:
-        resolved = resolve(machine)
-        parsed = machine_of(resolved)
+    parsed = parse_machine(machine)
+    resolved = parsed.description
     motions = program.motions
     if is_spatial(parsed.mechanism):
         if trajectory:
@@ -392,7 +395,7 @@ def validate_program(
     if trajectory:
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
-        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+        traj = to_model(joint_trajectory(motions, parsed, tolerance=tolerance))
     info = ProgramInfo(
         lines=program.lines,
         motions=len(motions),
@@ -402,7 +405,7 @@ def validate_program(
         duration_s=float(60.0 * c.durations_min.sum()),
     )
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
-    return make_report(program, resolved, info, c.violations, c.capped, summary, first,
+    return make_report(program, parsed, info, c.violations, c.capped, summary, first,
                        initial_position_source, traj)
 
 
@@ -431,7 +434,7 @@ def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: flo
     if trajectory:
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
-        traj = to_model(joint_trajectory(motions, resolved, tolerance=tolerance))
+        traj = to_model(joint_trajectory(motions, parsed, tolerance=tolerance))
     info = ProgramInfo(
         lines=program.lines,
         motions=len(motions),
@@ -446,7 +449,7 @@ def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: flo
         extra.append(Notice(line=0, message=(
             "Z travel is not checked on a spatial machine: Z moves with the three coupled "
             "joints rho1..rho3, each checked against its joint limits")))
-    return make_report(program, resolved, info, out.violations, out.capped,
+    return make_report(program, parsed, info, out.violations, out.capped,
                        (out.joints, out.margin_mm, out.lam, extra), first,
                        initial_position_source, traj, spatial=spatial)
 
@@ -522,7 +525,7 @@ def check_chunk(
 
 def make_report(
     program: InterpretedProgram,
-    resolved: MachineDescription,
+    parsed: Machine,
     info: ProgramInfo,
     violations: list[Violation],
     capped: bool,
@@ -605,8 +608,8 @@ def make_report(
         ok=verdict == "valid",
         verdict=verdict,
         headline=(_spatial_headline(violations, events) if spatial
-                  else _headline(violations, events, resolved, summary_model)),
-        machine=resolved,
+                  else _headline(violations, events, parsed, summary_model)),
+        machine=parsed.description,
         program=info,
         summary=summary_model,
         events=events,
