@@ -87,6 +87,7 @@ def test_page_and_static_files(server: Server) -> None:
             r = client.get(url)
             assert r.status_code == 200, url
             # an SVG's namespace is a name, not something fetched
-            content = r.content.replace(b'xmlns="http://www.w3.org/2000/svg"', b"")
+            content = r.content.replace(b'xmlns="http://www.w3.org/2000/svg"', b"").replace(
+                b'"http://www.w3.org/2000/svg"', b"")  # createElementNS's argument
             assert b"http://" not in content
             assert b"https://" not in content
