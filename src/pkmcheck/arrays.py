@@ -12,6 +12,7 @@ __all__ = [
     "BoolArray",
     "FloatArray",
     "Int8Array",
+    "Int16Array",
     "IntArray",
     "clipped",
     "indices",
@@ -23,6 +24,7 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 BoolArray = npt.NDArray[np.bool_]
 Int8Array = npt.NDArray[np.int8]
+Int16Array = npt.NDArray[np.int16]
 
 
 #: Up to this many points :func:`linear_rows` computes its rows at once (beyond, the

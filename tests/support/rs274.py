@@ -128,6 +128,14 @@ class Rs274Result:
     inch: bool = False
     #: (line, text) of every MESSAGE rs274 printed (a DEBUG comment's expanded text)
     messages: list[tuple[int, str]] = field(default_factory=list)
+    #: per motion the path control mode in force (canon's CANON_MOTION_MODE: 1 exact stop,
+    #: 2 exact path, 3 continuous; NaN before rs274 printed any: its own start-up mode is
+    #: not the controller's) and G64's P and Q in mm
+    path: list[tuple[float, float, float]] = field(default_factory=list)
+    #: per motion the DWELL seconds printed since the motion before it
+    dwell: list[float] = field(default_factory=list)
+    #: the DWELL seconds printed after the last motion
+    final_dwell: float = 0.0
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {
@@ -141,6 +149,8 @@ class Rs274Result:
             "plane": np.array(self.plane, dtype=np.int64),
             "unit_mm": np.array(self.unit_mm, dtype=np.float64),
             "tolerance": np.array(self.tolerance, dtype=np.float64),
+            "path": np.array(self.path, dtype=np.float64).reshape(-1, 3),
+            "dwell": np.array(self.dwell, dtype=np.float64),
         }
 
 
@@ -165,6 +175,10 @@ def parse_output(out: str) -> Rs274Result:
     sync = 0.0  # mm per revolution while a move is synchronised with the spindle
     base = 0
     prev = 0
+    path = [math.nan, math.nan, math.nan]
+    dwell = 0.0
+    saved: tuple[int, list[float]] | None = None  # (line, mode) before a G61 on that line
+    modes = {"CANON_EXACT_STOP": 1.0, "CANON_EXACT_PATH": 2.0, "CANON_CONTINUOUS": 3.0}
 
     def machine(p: list[float]) -> tuple[float, float, float]:
         x, y, z = p[0] * scale + g92[0], p[1] * scale + g92[1], p[2] * scale + g92[2]
@@ -224,6 +238,20 @@ def parse_output(out: str) -> Rs274Result:
         elif name == "SET_FEED_MODE":
             v = _nums(args)
             inverse = len(v) > 1 and int(v[1]) == 1
+        elif name == "SET_MOTION_CONTROL_MODE":
+            mode, _, rest = args.partition(",")
+            if saved is not None and saved[0] == line:
+                # a canned cycle's restore of the mode before its G61: rs274's own
+                # start-up mode if the program had set none
+                path, saved = saved[1], None
+                continue
+            if mode.strip() == "CANON_EXACT_PATH":
+                saved = (line, list(path))
+            path = [modes[mode.strip()], _nums(rest)[0] * scale if rest else 0.0, path[2]]
+        elif name == "SET_NAIVECAM_TOLERANCE":
+            path[2] = _nums(args)[0] * scale
+        elif name == "DWELL":
+            dwell += _nums(args)[0]
         elif name == "SET_SPINDLE_SPEED":
             speed = _nums(args)[1]
         elif name == "START_SPEED_FEED_SYNC":
@@ -250,6 +278,9 @@ def parse_output(out: str) -> Rs274Result:
                 res.line.append(line)
                 res.unit_mm.append(scale)
                 res.tolerance.append(tols[k])
+                res.path.append((path[0], path[1], path[2]))
+                res.dwell.append(dwell)
+                dwell = 0.0
             if name == "STRAIGHT_PROBE" and res.first_probe is None:
                 res.first_probe = len(res.kind) - 1
         elif name == "NURBS_FEED":
@@ -267,6 +298,9 @@ def parse_output(out: str) -> Rs274Result:
             res.line.append(line)
             res.unit_mm.append(scale)
             res.tolerance.append(0.0)
+            res.path.append((path[0], path[1], path[2]))
+            res.dwell.append(dwell)
+            dwell = 0.0
         elif name == "MESSAGE":
             res.messages.append((line, args.strip().strip('"')))
         elif name == "ARC_FEED":
@@ -290,6 +324,10 @@ def parse_output(out: str) -> Rs274Result:
             res.line.append(line)
             res.unit_mm.append(scale)
             res.tolerance.append(max(rounding(end), rounding([c1, c2, 0.0])))
+            res.path.append((path[0], path[1], path[2]))
+            res.dwell.append(dwell)
+            dwell = 0.0
+    res.final_dwell = dwell
     return res
 
 
@@ -466,7 +504,7 @@ def g93_feed(m: Motions) -> FloatArray:
 def _up_to(m: Motions, r: dict[str, np.ndarray], n: int) -> tuple[Motions, dict[str,
                                                                           np.ndarray]]:
     """The first ``n`` motions of both."""
-    cut = Motions(**{k: (v[:n] if v is not None else None)
+    cut = Motions(**{k: (v[:n] if isinstance(v, np.ndarray) else v)
                      for k, v in ((k, getattr(m, k)) for k in m.__dataclass_fields__)})
     return cut, {k: v[:n] for k, v in r.items()}
 
@@ -560,5 +598,27 @@ def check_against_rs274(data: bytes, machine: MachineDescription, tools: ToolTab
     assert off.size == 0 or off.max() <= 0, (
         f"feed of line {m.line[both][np.argmax(off)]}: {feed[both][np.argmax(off)]} vs "
         f"rs274 {rf[both][np.argmax(off)]}")
+    _compare_path_and_dwells(m, r)
     assert math.isfinite(float(np.abs(m.start).max()))
     return "accepted"
+
+
+def _compare_path_and_dwells(m: Motions, r: dict[str, np.ndarray]) -> None:
+    """Each motion's path control mode, G64 P and Q (to rs274's printed decimals: six for
+    P, four for Q, in the units in force) where rs274 printed one, and the dwells before
+    it (four decimals)."""
+    mode, p, q = m.path_control()
+    ref = r["path"]
+    known = ~np.isnan(ref[:, 0])
+    bad = np.flatnonzero(known & (mode != np.nan_to_num(ref[:, 0])))
+    assert bad.size == 0, (f"path mode of line {m.line[bad[0]]}: {mode[bad[0]]} vs rs274 "
+                           f"{ref[bad[0], 0]}")
+    unit = r["unit_mm"]
+    known &= mode == 3  # P and Q mean something in G64 only
+    for k, (mine, step) in enumerate(((p, 1e-6), (q, 1e-4)), start=1):
+        off = np.where(known, np.abs(mine - np.nan_to_num(ref[:, k])) - step * unit, 0.0)
+        assert off.max(initial=0.0) <= 1e-9, (
+            f"G64 {'PQ'[k - 1]} of line {m.line[int(np.argmax(off))]}: "
+            f"{mine[int(np.argmax(off))]} vs rs274 {ref[int(np.argmax(off)), k]}")
+    dwell = np.zeros(len(m)) if m.dwell is None else m.dwell
+    np.testing.assert_allclose(dwell, r["dwell"], atol=1e-4, err_msg="dwells before motions")

@@ -275,6 +275,10 @@ def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, wo: FloatArray,
         xy_rotation=rotation,
         control=None if motions.control is None else turn(motions.control, we),
         weights=motions.weights,
+        path=motions.path,
+        path_modes=motions.path_modes,
+        dwell=motions.dwell,
+        final_dwell=motions.final_dwell,
     )
 
 
@@ -298,6 +302,10 @@ def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray, wo: Fl
         xy_rotation=mo.xy_rotation,
         control=None if mo.control is None else mo.control + we[:, None] * d3,
         weights=mo.weights,
+        path=mo.path,
+        path_modes=mo.path_modes,
+        dwell=mo.dwell,
+        final_dwell=mo.final_dwell,
     )
     return InterpretedProgram(moved, program.notices, program.lines, program.units)
 

@@ -51,6 +51,7 @@ class _Cycle:
     q: float
     ijk: list[float]
     polar_col: int = 0  # column of the polar word, for errors of its repeats
+    exact_path: int = 0  # the index of G61 among the interpreter's path control modes
 
 
 def _repeats(w: dict[str, Word]) -> int:
@@ -192,8 +193,11 @@ def _polar_step(aa: float, bb: float, c: _Cycle) -> tuple[float, float]:
     return aa, bb
 
 
-def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
-    """Emit the cycle's motions; returns the clearance level the tool ends at."""
+def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine,
+            dwell: Callable[[float], None]) -> float:
+    """Emit the cycle's motions and its dwells at the bottom of each hole (G82, G86, G88,
+    G89, as LinuxCNC's ``convert_cycle_g8x`` calls ``DWELL`` there); returns the clearance
+    level the tool ends at."""
     ia, ib, ic = PLANE_AXES[st.plane]
 
     def pt(a: float, b: float, cz: float) -> Point:
@@ -222,6 +226,9 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
         c.old_cc = r
         current_cc = r
     clear_cc = r if st.r_plane_retract else c.old_cc
+    # the cycle's own motions run in G61 (convert_cycle_xy saves the path control mode
+    # after that first rise to R, sets CANON_EXACT_PATH, and restores the mode after)
+    saved_path, st.path = st.path, c.exact_path
     delta = G83_RAPID_DELTA_MM / MM_PER_INCH if sc != 1.0 else G83_RAPID_DELTA_MM
     aa, bb = c.aa, c.bb
     for repeat in range(c.repeats):
@@ -238,9 +245,13 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
                 trav(aa, bb, r)
         if motion in (810, 820, 860):
             feed(aa, bb, cc)
+            if motion != 810:
+                dwell(c.dwell)
             trav(aa, bb, clear_cc)
         elif motion in (840, 890):
             feed(aa, bb, cc)
+            if motion == 890:
+                dwell(c.dwell)
             feed(aa, bb, clear_cc)
         elif motion == 850:
             feed(aa, bb, cc)
@@ -260,6 +271,7 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
             trav(aa, bb, clear_cc)
         elif motion == 880:
             feed(aa, bb, cc)
+            dwell(c.dwell)
             # the operator retracts the spindle by hand; the interpreter carries on
             # from the clearance plane
             cur[0] = pt(aa, bb, clear_cc)
@@ -274,11 +286,13 @@ def _expand(st: State, c: _Cycle, sc: float, emit: EmitLine) -> float:
             feed(aa, bb, cc)
             trav(aa, bb, clear_cc)
     c.aa, c.bb = aa, bb
+    st.path = saved_path
     return clear_cc
 
 
 def run_cycle(st: State, notices: Notices, line: int, motion: int, col: int,
-              w: dict[str, Word], sc: float, emit: EmitLine, charge: Charge) -> None:
+              w: dict[str, Word], sc: float, emit: EmitLine, charge: Charge,
+              dwell: Callable[[float], None], exact_path: int) -> None:
     """Execute one canned-cycle block: check its words, emit its motions, keep its state.
 
     Parameters
@@ -302,11 +316,16 @@ def run_cycle(st: State, notices: Notices, line: int, motion: int, col: int,
     charge
         Called once, before any motion, with the number of motions the block will make
         at most (repeats times pecks), so that a huge L is refused before it is expanded.
+    dwell
+        Called with each dwell's seconds, where the cycle dwells.
+    exact_path
+        The index of G61 (exact path) among the interpreter's path control modes.
     """
     c = _read(st, motion, col, w, sc)
+    c.exact_path = exact_path
     pecks = int((c.r - c.cc) / c.q) + 1 if c.q > 0 else 0
     charge(c.repeats * (CYCLE_MOTIONS + 3 * pecks), w["l"].column if "l" in w else col)
-    clear_cc = _expand(st, c, sc, emit)
+    clear_cc = _expand(st, c, sc, emit, dwell)
     if motion in (820, 860, 880, 890):
         st.cycle_p = c.dwell
         notices.note("G4", line, "cycle dwell (P): a pause, not a motion")

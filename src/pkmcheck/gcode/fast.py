@@ -389,6 +389,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     np.add(mv, first + 1, out=A["line"][k0:k1])
     out.fill("xy_rotation", k0, k1, 0.0)
     out.fill("call_site", k0, k1, call_site)
+    out.fill("path", k0, k1, st.path)
     # --- state after the run ----------------------------------------------------------------
     if nm:
         st.pos = [float(v) for v in pos[-1]]

@@ -14,18 +14,20 @@ neither the memory nor the time to write a million copies of it is spent.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
 
-from pkmcheck.gcode.motions import Motions
+from pkmcheck.gcode.motions import DEFAULT_PATH_MODES, Motions, PathMode
 
 __all__ = ["COLS", "FIELDS", "LAZY", "MotionBuffer"]
 
 #: Column layout of one motion row in the general path:
 #: kind, start(3), end(3), center(3), plane, direction, turns, feed, inverse_time,
-#: offset(3), line, rotation, call site (index into the interpreter's call stacks).
-COLS = 21
+#: offset(3), line, rotation, call site (index into the interpreter's call stacks), path
+#: control mode (index into the interpreter's path modes).
+COLS = 22
 
 #: Field name, first column, width, dtype.
 FIELDS: tuple[tuple[str, int, int, type], ...] = (
@@ -42,12 +44,14 @@ FIELDS: tuple[tuple[str, int, int, type], ...] = (
     ("line", 18, 1, np.int64),
     ("xy_rotation", 19, 1, np.float64),
     ("call_site", 20, 1, np.int64),
+    ("path", 21, 1, np.int16),
 )
 
 Array = npt.NDArray[np.generic]
 
 #: Columns kept as one value until a motion differs (see the module's docstring).
-LAZY = frozenset({"turns", "inverse_time", "work_offset", "xy_rotation", "call_site"})
+LAZY = frozenset({"turns", "inverse_time", "work_offset", "xy_rotation", "call_site",
+                  "path"})
 _WIDTH = {name: width for name, _col, width, _dtype in FIELDS}
 _DTYPE = {name: dtype for name, _col, _width, dtype in FIELDS}
 
@@ -89,6 +93,9 @@ class MotionBuffer:
         self.controls: dict[int, tuple[float, float, float]] = {}
         #: the weights of each rational spline (a NURBS piece), by motion index
         self.weights: dict[int, tuple[float, float, float, float]] = {}
+        #: the dwells (s) before each motion, by the index of the motion they precede
+        #: (the next one made): dwells are rare, so they widen no row either
+        self.dwells: dict[int, float] = {}
         self._grow(max(capacity, 16))
 
     @property
@@ -155,6 +162,10 @@ class MotionBuffer:
         self.controls[self.count] = control
         self.add(row)
 
+    def add_dwell(self, seconds: float) -> None:
+        """A dwell of ``seconds`` before the next motion made (added to any before it)."""
+        self.dwells[self.count] = self.dwells.get(self.count, 0.0) + seconds
+
     def flush(self) -> None:
         """Write pending rows into the arrays."""
         if not self.rows:
@@ -188,32 +199,38 @@ class MotionBuffer:
         self.n = need
         return k
 
-    def build(self, call_stacks: tuple[tuple[int, ...], ...] = ((),)) -> Motions:
+    def build(self, call_stacks: tuple[tuple[int, ...], ...] = ((),),
+              path_modes: tuple[PathMode, ...] = DEFAULT_PATH_MODES) -> Motions:
         """All motions (since the last :meth:`drain`), in order; ``call_stacks[k]`` are the
-        call lines of call site ``k``."""
+        call lines of call site ``k``, ``path_modes[k]`` path control mode ``k``; the
+        dwells after the last motion are its ``final_dwell``."""
         self.flush()
         n = self.n
         # keep the allocation when it is mostly used; otherwise free the slack
-        motions = self._motions(n, call_stacks, copy=n < self.capacity // 2)
+        motions = self._motions(n, call_stacks, path_modes, copy=n < self.capacity // 2)
+        final = self.dwells.pop(self.count, 0.0)
+        if final:
+            motions = replace(motions, final_dwell=final)
         self.arrays = {}
         self.constant = dict.fromkeys(LAZY)
         return motions
 
-    def drain(self, call_stacks: tuple[tuple[int, ...], ...] = ((),)) -> Motions:
+    def drain(self, call_stacks: tuple[tuple[int, ...], ...] = ((),),
+              path_modes: tuple[PathMode, ...] = DEFAULT_PATH_MODES) -> Motions:
         """The motions made since the last drain (copies), handed out so that the buffer
         starts again at its first row: a program streamed in chunks holds one chunk at a
         time. The columns kept as one value stay so; :attr:`count` goes on counting."""
         self.flush()
         n = self.n
-        motions = self._motions(n, call_stacks, copy=True)
+        motions = self._motions(n, call_stacks, path_modes, copy=True)
         if n:
             self.drained_line = int(motions.line[-1])
         self.base += n
         self.n = 0
         return motions
 
-    def _motions(self, n: int, call_stacks: tuple[tuple[int, ...], ...], *,
-                 copy: bool) -> Motions:
+    def _motions(self, n: int, call_stacks: tuple[tuple[int, ...], ...],
+                 path_modes: tuple[PathMode, ...], *, copy: bool) -> Motions:
         """The first ``n`` rows as :class:`Motions` (``copy``: arrays of their own)."""
         out: dict[str, Array] = {}
         for name, _col, width, dtype in FIELDS:
@@ -234,6 +251,15 @@ class MotionBuffer:
         control = _rows_by_index(self.controls, n, 3, self.base)
         weights = _rows_by_index(self.weights, n, 4, self.base)
         self.controls, self.weights = {}, {}
+        # a dwell before a motion not made yet (after the last) stays for the next chunk
+        end = self.base + n
+        before = {k: v for k, v in self.dwells.items() if k < end}
+        self.dwells = {k: v for k, v in self.dwells.items() if k >= end}
+        dwell = None
+        if before:
+            dwell = np.zeros(n)
+            dwell[np.fromiter(before.keys(), np.int64, len(before)) - self.base] = list(
+                before.values())
         return Motions(
             kind=out["kind"],  # type: ignore[arg-type]
             start=out["start"],  # type: ignore[arg-type]
@@ -251,4 +277,7 @@ class MotionBuffer:
             call_stacks=call_stacks if called else ((),),
             control=control,  # type: ignore[arg-type]
             weights=weights,  # type: ignore[arg-type]
+            path=out["path"],  # type: ignore[arg-type]
+            path_modes=path_modes,
+            dwell=dwell,
         )

@@ -11,10 +11,11 @@ from enum import IntEnum
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, Int8Array, IntArray
+from pkmcheck.arrays import FloatArray, Int8Array, Int16Array, IntArray
 from pkmcheck.errors import Diagnostic
 
-__all__ = ["ArcPlane", "InterpretedProgram", "MotionKind", "Motions", "Notice"]
+__all__ = ["DEFAULT_PATH_MODES", "ArcPlane", "InterpretedProgram", "MotionKind", "Motions",
+           "Notice", "PathControl", "PathMode"]
 
 
 class MotionKind(IntEnum):
@@ -42,6 +43,24 @@ class ArcPlane(IntEnum):
 #: looking from the positive ``normal`` axis. G17: (X, Y, Z); G18: (Z, X, Y); G19: (Y, Z, X),
 #: as in RS274/NGC.
 PLANE_AXES: tuple[tuple[int, int, int], ...] = ((0, 1, 2), (2, 0, 1), (1, 2, 0))
+
+
+class PathControl(IntEnum):
+    """The path control mode a motion was queued in; the values are LinuxCNC's
+    ``CANON_MOTION_MODE`` (canon.hh)."""
+
+    EXACT_STOP = 1  #: G61.1: the motion ends at rest
+    EXACT_PATH = 2  #: G61: the motion ends at rest too (LinuxCNC's planner stops alike)
+    CONTINUOUS = 3  #: G64: the planner blends into the next motion within P
+
+
+#: A path control mode as LinuxCNC's canon keeps it: (:class:`PathControl`, the blend
+#: tolerance P in mm (0: none but the planner's own), the naive CAM tolerance Q in mm).
+PathMode = tuple[int, float, float]
+
+#: The mode LinuxCNC's controller starts in before any G61/G64: ``INIT_CANON``
+#: (emccanon.cc) sets G64 with P 0.001 inch (0.0254 mm on a mm machine) and Q 0.
+DEFAULT_PATH_MODES: tuple[PathMode, ...] = ((int(PathControl.CONTINUOUS), 0.0254, 0.0),)
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +125,19 @@ class Motions:
         For the rational splines (pieces of G5.2/G5.3 NURBS curves), the positive weights
         of the four control points (NaN rows for the other motions, whose splines are
         polynomial); ``None`` when no motion is a rational spline (the usual case).
+    path : (N,) int16
+        The path control mode the motion was queued in: an index into ``path_modes``
+        (a broadcast view when the whole program runs in one mode).
+    path_modes : tuple of PathMode
+        The program's distinct path control modes, ``(mode, P mm, Q mm)``
+        (:data:`PathMode`); entry 0 is the controller's start-up mode
+        (:data:`DEFAULT_PATH_MODES`). See :meth:`path_control`.
+    dwell : (N,) float64 or None
+        The G4 dwells before each motion, s (LinuxCNC's task waits for the motion before
+        to stop, then for the dwell; 0 where none); ``None`` when the program has none
+        before any motion (the usual case).
+    final_dwell : float
+        The dwells after the last motion, s.
     """
 
     kind: Int8Array
@@ -124,6 +156,10 @@ class Motions:
     call_stacks: tuple[tuple[int, ...], ...] = ((),)
     control: FloatArray | None = None
     weights: FloatArray | None = None
+    path: Int16Array | None = None
+    path_modes: tuple[PathMode, ...] = DEFAULT_PATH_MODES
+    dwell: FloatArray | None = None
+    final_dwell: float = 0.0
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
@@ -133,6 +169,16 @@ class Motions:
         if self.call_site is None:
             return ()
         return self.call_stacks[int(self.call_site[i])]
+
+    def path_control(self) -> tuple[Int8Array, FloatArray, FloatArray]:
+        """Each motion's path control: its :class:`PathControl` (int8), G64 P and Q, mm
+        (float64), each ``(N,)``."""
+        table = np.asarray(self.path_modes, dtype=np.float64).reshape(-1, 3)
+        if self.path is None:
+            row = np.broadcast_to(table[0], (len(self), 3))
+        else:
+            row = table[np.asarray(self.path, dtype=np.intp)]
+        return row[:, 0].astype(np.int8), row[:, 1].copy(), row[:, 2].copy()
 
     def first_spline(self) -> int | None:
         """The index of the first spline motion, ``None`` if there is none."""

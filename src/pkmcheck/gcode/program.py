@@ -302,7 +302,7 @@ class _Runner:
         the motions the buffer holds)."""
         interp = self.interp
         assert self.sink is not None
-        self.sink(interp.out.drain(tuple(interp.call_stacks)))
+        self.sink(interp.out.drain(tuple(interp.call_stacks), tuple(interp.path_modes)))
         return interp.max_motions - interp.out.base
 
     def _at_end(self, key: str, src: Source) -> None:
@@ -493,7 +493,7 @@ def run(source: str | bytes, machine: MachineSetup, tools: ToolTable | None, *,
             if not interp.ended:
                 interp.note("no-end", max(n, 1), "the program has no M2 or M30: accepted "
                             "(rs274 rejects a file that ends without one)")
-        motions = interp.out.build(tuple(interp.call_stacks))
+        motions = interp.out.build(tuple(interp.call_stacks), tuple(interp.path_modes))
         units = interp.state.first_motion_units or interp.state.units_name()
         return InterpretedProgram(motions=motions, notices=interp.notices_out(), lines=n,
                                   units=units, refused=tuple(interp.diags[:MAX_ERRORS]),

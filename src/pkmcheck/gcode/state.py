@@ -58,6 +58,9 @@ class State:
     #: that motion moves the program's origin, not the tool
     tool_at: tuple[float, float, float] | None = None
     stored: dict[str, list[float]] = field(default_factory=dict)
+    #: the path control mode in force (G61, G61.1, G64 P Q): an index into the
+    #: interpreter's table of the program's modes (0: the controller's start-up mode)
+    path: int = 0
     version: int = 0  # bumped whenever offsets/units/modes the fast path reads change
     #: units of the first motion (``"mm"``/``"inch"``), ``None`` before any
     first_motion_units: str | None = None

@@ -229,6 +229,9 @@ def _rows(motions: Motions, idx: IntArray) -> Motions:
         line=motions.line[idx],
         xy_rotation=rot,
         control=control,
+        path=None if motions.path is None else motions.path[idx],
+        path_modes=motions.path_modes,
+        dwell=None if motions.dwell is None else motions.dwell[idx],
     )
 
 
@@ -249,6 +252,14 @@ def _concat(parts: list[Motions]) -> Motions:
     if any(p.xy_rotation is not None for p in parts):
         rot = np.concatenate([p.xy_rotation if p.xy_rotation is not None
                               else np.zeros(len(p)) for p in parts])
+    path = None
+    if any(p.path is not None for p in parts):
+        path = np.concatenate([p.path if p.path is not None
+                               else np.zeros(len(p), np.int16) for p in parts])
+    dwell = None
+    if any(p.dwell is not None for p in parts):
+        dwell = np.concatenate([p.dwell if p.dwell is not None else np.zeros(len(p))
+                                for p in parts])
     return Motions(
         kind=cat("kind"),  # type: ignore[arg-type]
         start=cat("start"),
@@ -263,6 +274,11 @@ def _concat(parts: list[Motions]) -> Motions:
         line=cat("line"),  # type: ignore[arg-type]
         xy_rotation=rot,
         control=control,
+        # the parts are chunks of one run: the last one's table holds every mode
+        path=path,
+        path_modes=max((p.path_modes for p in parts), key=len),
+        dwell=dwell,
+        final_dwell=parts[-1].final_dwell,
     )
 
 

@@ -24,7 +24,7 @@ from pkmcheck.gcode.compensation.commands import RadiusComp
 from pkmcheck.gcode.expr import LangLine
 from pkmcheck.gcode.lexer import Block
 from pkmcheck.gcode.motionbuf import MotionBuffer
-from pkmcheck.gcode.motions import MotionKind, Notice
+from pkmcheck.gcode.motions import DEFAULT_PATH_MODES, MotionKind, Notice, PathMode
 from pkmcheck.gcode.params import Parameters
 from pkmcheck.gcode.rs274 import MAX_ERRORS, NAN
 from pkmcheck.gcode.state import BlockError, Notices, State
@@ -34,7 +34,10 @@ from pkmcheck.kinematics.interpreter_view import WORK_OFFSET_NAMES, MachineSetup
 if TYPE_CHECKING:
     from pkmcheck.gcode.modal_save import SavedModes as ModesContext
 
-__all__ = ["InterpreterBase", "NurbsPoint"]
+__all__ = ["MAX_PATH_MODES", "InterpreterBase", "NurbsPoint"]
+
+#: Distinct path control modes a program may set (``Motions.path`` is an int16 index).
+MAX_PATH_MODES = 32_767
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,6 +85,9 @@ class InterpreterBase:
         self.call_site = 0
         self.call_stacks: list[tuple[int, ...]] = [()]
         self._sites: dict[tuple[int, ...], int] = {(): 0}
+        #: the program's path control modes (``state.path`` indexes them)
+        self.path_modes: list[PathMode] = list(DEFAULT_PATH_MODES)
+        self._path_ids: dict[PathMode, int] = {m: k for k, m in enumerate(self.path_modes)}
         self.max_motions = DEFAULT_MAX_MOTIONS
         #: Set when :meth:`charge` refused motions: the bound, its value, and the index
         #: of its diagnostic (raised as :class:`~pkmcheck.errors.BudgetError`).
@@ -147,7 +153,8 @@ class InterpreterBase:
                 feed = (max(0.1 * st.scale, math.dist(start_m, end_m) * st.feed), NAN)
         self.out.add((float(kind), *self._start(start_m), *end_m, NAN, NAN, NAN, 0.0, 0.0,
                       0.0, *feed, *off, float(self.line if line is None else line),
-                      st.rot[st.g5x_index], float(self.call_site if site is None else site)))
+                      st.rot[st.g5x_index], float(self.call_site if site is None else site),
+                      float(st.path)))
 
     def emit_arc(self, start_m: tuple[float, float, float], end_m: tuple[float, float, float],
                  center_m: tuple[float, float, float], plane: int, direction: int,
@@ -163,7 +170,7 @@ class InterpreterBase:
         self.out.add((float(MotionKind.ARC), *self._start(start_m), *end_m, *center_m,
                       float(plane), float(direction), float(turns), *feed, *off,
                       float(self.line if line is None else line), st.rot[st.g5x_index],
-                      float(self.call_site if site is None else site)))
+                      float(self.call_site if site is None else site), float(st.path)))
 
     def emit_spline(self, start_m: tuple[float, float, float],
                     controls: tuple[tuple[float, float, float], tuple[float, float, float]],
@@ -180,8 +187,24 @@ class InterpreterBase:
         self.out.add_spline((float(MotionKind.SPLINE), *self._start(start_m), *end_m,
                              *controls[0], 0.0, 0.0, 0.0, st.feed, NAN, *off,
                              float(self.line if line is None else line),
-                             st.rot[st.g5x_index], float(self.call_site)),
+                             st.rot[st.g5x_index], float(self.call_site), float(st.path)),
                             controls[1], weights)
+
+    def path_index(self, mode: PathMode, col: int) -> int:
+        """The index of path control mode ``mode`` (:data:`~pkmcheck.gcode.motions.
+        PathMode`) in the program's table, added if new."""
+        k = self._path_ids.get(mode)
+        if k is None:
+            if len(self.path_modes) >= MAX_PATH_MODES:
+                raise BlockError(col, f"more than {MAX_PATH_MODES} different G64 P/Q "
+                                 "tolerances in one program")
+            k = self._path_ids[mode] = len(self.path_modes)
+            self.path_modes.append(mode)
+        return k
+
+    def set_path_mode(self, mode: PathMode, col: int) -> None:
+        """Put path control mode ``mode`` in force for the motions made from now on."""
+        self.state.path = self.path_index(mode, col)
 
     def _set_site(self, lines: tuple[int, ...]) -> None:
         site = self._sites.get(lines)

@@ -118,6 +118,9 @@ def set_modes(it: InterpreterBase, p: Parsed) -> None:
         if w["p"].value < 0:
             raise BlockError(w["p"].column, "negative dwell time")
         it.note("G4", it.line, "G4 dwell: a pause, not a motion")
+        # the task runs it after the motions before it stop (emctaskmain.cc: a delay
+        # waits for motion): its time counts in the planner's timing, nothing to check
+        it.out.add_dwell(w["p"].value)
     # 11. plane
     gp = g.get(2)
     if gp:
@@ -151,7 +154,8 @@ def set_modes(it: InterpreterBase, p: Parsed) -> None:
     gpc = g.get(13)
     if gpc:
         it.note("G6x", it.line, "G61/G64 path control read; the path is checked as "
-                "programmed (exact path)")
+                "programmed (exact path), the timing blends as the planner does")
+        path_control(it, gpc[0], w, sc, gpc[1].column)
     if g.get(14):
         it.note("G96", it.line, "G96/G97 spindle speed mode read; speeds are not "
                 "part of the motion model")
@@ -166,6 +170,28 @@ def set_modes(it: InterpreterBase, p: Parsed) -> None:
     gr = g.get(10)
     if gr:
         st.r_plane_retract = gr[0] == 990
+
+
+def path_control(it: InterpreterBase, code: int, w: dict[str, Word], sc: float, col: int
+                 ) -> None:
+    """G61, G61.1, G64 with P and Q (LinuxCNC's ``convert_control_mode``): the mode of the
+    motions from now on. A negative or missing P is 0 (the planner's own limit only); a
+    missing or negative Q is P's if P was given, else 0; both are read in the units in
+    force after this block's G20/G21 (the canon converts them with ``FROM_PROG_LEN``).
+    The path is still checked as programmed: blending is a matter of timing."""
+    from pkmcheck.gcode.motions import PathControl
+
+    if code == 610:
+        it.set_path_mode((int(PathControl.EXACT_PATH), 0.0, 0.0), col)
+        return
+    if code == 611:
+        it.set_path_mode((int(PathControl.EXACT_STOP), 0.0, 0.0), col)
+        return
+    p = w["p"].value if "p" in w else -1.0
+    q = w["q"].value if "q" in w else -1.0
+    tolerance = max(p, 0.0) * sc
+    naive = q * sc if q >= 0 else tolerance
+    it.set_path_mode((int(PathControl.CONTINUOUS), tolerance, naive), col)
 
 
 def tool_length(it: InterpreterBase, gt: tuple[int, Word], w: dict[str, Word], sc: float

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from pkmcheck.gcode.arcs import arc_centre_ijk, arc_centre_r
 from pkmcheck.gcode.interpreter.ends import find_end
 from pkmcheck.gcode.lexer import Word
-from pkmcheck.gcode.motions import PLANE_AXES, MotionKind
+from pkmcheck.gcode.motions import PLANE_AXES, MotionKind, PathControl
 from pkmcheck.gcode.nurbs_block import nurbs_point, refuse_curve_modes
 from pkmcheck.gcode.rs274 import (
     AXES,
@@ -89,8 +89,9 @@ def run_motion(it: InterpreterBase, motion: int, motion_word: tuple[int, Word] |
     else:
         from pkmcheck.gcode.cycles import run_cycle  # loaded by the first canned cycle
 
+        exact_path = it.path_index((int(PathControl.EXACT_PATH), 0.0, 0.0), col)
         run_cycle(st, it.notices, it.line, motion, col, w, sc, it.emit_line,
-                  it.charge)
+                  it.charge, it.out.add_dwell, exact_path)
 
 
 def _synced(it: InterpreterBase, motion: int, col: int, w: dict[str, Word], sc: float) -> None:

@@ -1,0 +1,105 @@
+"""The path control mode (G61, G61.1, G64 P Q) and the dwells each motion is queued with.
+
+rs274's canon output (``SET_MOTION_CONTROL_MODE``, ``SET_NAIVECAM_TOLERANCE``, ``DWELL``)
+is compared with every differential test (tests/support/rs274.py); these tests hold the
+values LinuxCNC's ``convert_control_mode`` gives by hand, the controller's start-up mode,
+the fast path and the chunks a long program is handed out in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pkmcheck.gcode import interpret
+from pkmcheck.gcode.motions import Motions, PathControl
+from pkmcheck.kinematics.machine import load_machine
+
+ISO = load_machine("isotropic")
+STOP, EXACT, G64 = PathControl.EXACT_STOP, PathControl.EXACT_PATH, PathControl.CONTINUOUS
+
+
+def modes(m: Motions) -> list[tuple[int, float, float]]:
+    mode, p, q = m.path_control()
+    return [(int(a), round(float(b), 9), round(float(c), 9)) for a, b, c in zip(mode, p, q,
+                                                                             strict=True)]
+
+
+def test_modes_as_linuxcnc_reads_them() -> None:
+    program = (b"G21 G1 X1 F100\n"          # the controller's start-up G64 P0.001 in
+               b"G64 P0.01 Q0.02\nG1 X2\n"  # P and Q
+               b"G61\nG1 X3\n"
+               b"G61.1\nG1 X4\n"
+               b"G20 G64 P0.001\nG1 X0.1\n"  # inches, Q takes P's value
+               b"G64\nG1 X0.2\n"            # no P: 0, Q 0
+               b"G21 G64 P-1 Q0.5\nG1 X3\n"  # a negative P is 0; Q as given
+               b"M2\n")
+    m = interpret(program, ISO).motions
+    assert modes(m) == [(G64, 0.0254, 0.0), (G64, 0.01, 0.02), (EXACT, 0.0, 0.0),
+                        (STOP, 0.0, 0.0), (G64, 0.0254, 0.0254), (G64, 0.0, 0.0),
+                        (G64, 0.0, 0.5)]
+    assert m.dwell is None and m.final_dwell == 0.0
+
+
+def test_fast_path_runs_carry_the_mode() -> None:
+    # long runs of plain lines go to the vectorised path: each run takes the mode in force
+    run = b"".join(f"G1 X{k % 7} Y{k % 5}\n".encode() for k in range(300))
+    m = interpret(b"G21 G90 F600\nG61.1\n" + run + b"G64 P0.05\n" + run + b"M2\n",
+                  ISO).motions
+    mode, p, _ = m.path_control()
+    assert (mode[:300] == STOP).all() and (mode[300:] == G64).all()
+    assert np.array_equal(p[300:], np.full(300, 0.05))
+    # one mode throughout: a broadcast column, no memory per motion
+    one = interpret(b"G21 G90 F600\n" + run + b"M2\n", ISO).motions
+    assert one.path is not None and one.path.strides == (0,)
+
+
+def test_dwells_before_motions_and_after_the_last() -> None:
+    m = interpret(b"G21 F100\nG4 P0.5\nG1 X1\nG4 P1\nG4 P0.25\nG1 X2\nG1 X3\nG4 P2\nM2\n",
+                  ISO).motions
+    assert m.dwell is not None
+    assert m.dwell.tolist() == [0.5, 1.25, 0.0]
+    assert m.final_dwell == 2.0
+
+
+def test_canned_cycles_run_in_exact_path_and_dwell() -> None:
+    # G82: the rise to R in the mode in force, then the cycle's moves in G61 with the
+    # dwell at the bottom of each hole; G64 P0.1 again after it
+    m = interpret(b"G21 G90 F100 G64 P0.1\nG0 Z-2\nG82 X1 Y1 Z-3 R1 P0.75 L2 G91\n"
+                  b"G90 G1 X0\nM2\n", ISO).motions
+    got = modes(m)
+    assert got[0] == got[1] == (G64, 0.1, 0.1)  # the rapid, the rise to R
+    assert all(g == (EXACT, 0.0, 0.0) for g in got[2:-1])
+    assert got[-1] == (G64, 0.1, 0.1)
+    assert m.dwell is not None
+    bottoms = np.flatnonzero(m.dwell)
+    assert m.dwell[bottoms].tolist() == [0.75, 0.75]
+    # each dwell comes after a feed to the bottom (G91: R at -2 + 1, the bottom 3 below)
+    assert m.kind[bottoms - 1].tolist() == [1, 1]
+    assert m.end[bottoms - 1, 2].tolist() == [-4.0, -4.0]
+
+
+def test_chunks_carry_modes_and_dwells() -> None:
+    run = b"".join(f"G1 X{k % 7}\n".encode() for k in range(50))
+    program = (b"G21 F600 G61\n" + run + b"G4 P1\nG64 P0.2\n" + run + b"G4 P3\nM2\n")
+    whole = interpret(program, ISO).motions
+    parts: list[Motions] = []
+    last = interpret(program, ISO, sink=parts.append, chunk=16)
+    chunks = [*parts, last.motions]
+    assert sum(len(c) for c in chunks) == len(whole) == 100
+    assert np.concatenate([c.path_control()[0] for c in chunks]).tolist() == \
+        whole.path_control()[0].tolist()
+    dwell = np.concatenate([c.dwell if c.dwell is not None else np.zeros(len(c))
+                            for c in chunks])
+    assert whole.dwell is not None
+    assert dwell.tolist() == whole.dwell.tolist() == [0.0] * 50 + [1.0] + [0.0] * 49
+    assert chunks[-1].final_dwell == whole.final_dwell == 3.0
+
+
+def test_mode_change_under_compensation_is_refused() -> None:
+    from pkmcheck.errors import GcodeError
+    from pkmcheck.gcode.tools import parse_tool_table
+
+    tools = parse_tool_table("T1 P1 D2\n")
+    with pytest.raises(GcodeError, match="control mode"):
+        interpret(b"G21 F100 T1 M6\nG0 X-10\nG41 D1\nG61\nG1 X0\nM2\n", ISO, tools)
