@@ -2,8 +2,8 @@
 
 A random walk of ``--moves`` straight moves in XY (steps of 0.2–2 mm turning by up to
 ±57° each, 100 mm/s, G64 P0.01) on the default dynamics: the median of ``--repeat``
-plans, the junctions' kinds, and the joint peaks' evaluation on the isotropic machine
-for a tenth of them.
+plans, the junctions' kinds, and the joint peaks' evaluation along its timeline on the
+isotropic machine for a tenth of them.
 
     python benchmarks/bench_blend.py [--moves N] [--repeat K]
 """
@@ -18,7 +18,8 @@ import numpy as np
 
 from pkmcheck.dynamics import default_dynamics
 from pkmcheck.pipeline import check_program
-from pkmcheck.planner.blend import blended_lines
+from pkmcheck.planner.blend import BlendedChain, blended_lines
+from pkmcheck.planner.joints import timeline_joint_peaks
 
 
 def main() -> None:
@@ -30,7 +31,7 @@ def main() -> None:
     dyn = default_dynamics(machine)
     rng = np.random.default_rng(7)
 
-    def chain(n: int) -> tuple[float, object]:
+    def chain(n: int) -> tuple[float, BlendedChain]:
         heading = np.cumsum(rng.uniform(-1.0, 1.0, n))
         step = rng.uniform(0.2, 2.0, n)
         pts = np.zeros((n + 1, 3))
@@ -43,12 +44,13 @@ def main() -> None:
 
     times = [chain(args.moves)[0] for _ in range(args.repeat)]
     _, plan = chain(args.moves)
-    kinds = np.bincount(plan.blends.kind, minlength=4)  # type: ignore[attr-defined]
+    kinds = np.bincount(plan.blends.kind, minlength=4)
     print(f"{args.moves} moves: planned in {statistics.median(times) * 1e3:.0f} ms "
           f"(median of {args.repeat}); junctions stop/tangent/arc/parabolic {kinds.tolist()}")
     _, small = chain(args.moves // 10)
     t0 = time.perf_counter()
-    small.joint_peaks(machine)  # type: ignore[attr-defined]
+    limits = np.full(3, 1e9)
+    timeline_joint_peaks(small.timeline(), machine, limits, limits)
     print(f"{args.moves // 10} moves: joint peaks in {(time.perf_counter() - t0) * 1e3:.0f} ms")
 
 

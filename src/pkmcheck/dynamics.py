@@ -139,13 +139,16 @@ def _specs() -> list[_Spec]:
     return out
 
 
-#: ``[TRAJ]ARC_BLEND_*`` keys: (field, key, kind); kind ``bool`` is LinuxCNC's 0/1.
+#: The planner's blending keys, ``[TRAJ]ARC_BLEND_*`` and ``[DISPLAY]MAX_FEED_OVERRIDE``:
+#: (field, section, key, kind); kind ``bool`` is LinuxCNC's 0/1.
 _BLEND_KEYS = (
-    ("arc_blend_enable", "ARC_BLEND_ENABLE", "bool"),
-    ("arc_blend_fallback_enable", "ARC_BLEND_FALLBACK_ENABLE", "bool"),
-    ("arc_blend_optimization_depth", "ARC_BLEND_OPTIMIZATION_DEPTH", "int"),
-    ("arc_blend_gap_cycles", "ARC_BLEND_GAP_CYCLES", "float"),
-    ("arc_blend_ramp_freq", "ARC_BLEND_RAMP_FREQ", "float"),
+    ("arc_blend_enable", "TRAJ", "ARC_BLEND_ENABLE", "bool"),
+    ("arc_blend_fallback_enable", "TRAJ", "ARC_BLEND_FALLBACK_ENABLE", "bool"),
+    ("arc_blend_optimization_depth", "TRAJ", "ARC_BLEND_OPTIMIZATION_DEPTH", "int"),
+    ("arc_blend_gap_cycles", "TRAJ", "ARC_BLEND_GAP_CYCLES", "float"),
+    ("arc_blend_ramp_freq", "TRAJ", "ARC_BLEND_RAMP_FREQ", "float"),
+    ("max_feed_override", "DISPLAY", "MAX_FEED_OVERRIDE", "scale"),
+    ("task_cycle_s", "TASK", "CYCLE_TIME", "cycle"),
 )
 
 
@@ -205,8 +208,8 @@ def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<i
             seq = list(values[field])  # type: ignore[call-overload]
             seq[index] = number
             values[field] = tuple(seq)
-    for field, key, kind in _BLEND_KEYS:
-        found = entries.get(("TRAJ", key))
+    for field, section, key, kind in _BLEND_KEYS:
+        found = entries.get((section, key))
         if found is None:
             continue
         value, line, column = found
@@ -216,13 +219,19 @@ def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<i
             ok = ok and number in (0.0, 1.0)
         elif kind == "int":
             ok = ok and number == int(number) and number <= 100_000
+        elif kind == "scale":
+            ok = ok and 0 < number <= 100
+        elif kind == "cycle":
+            ok = ok and 0 < number <= 1
         else:
             ok = ok and number <= 1e6
         if not ok:
             what = {"bool": "0 or 1", "int": "a whole number from 0 to 100000",
-                    "float": "a number from 0 to 1e6"}[kind]
+                    "float": "a number from 0 to 1e6",
+                    "scale": "a positive number up to 100",
+                    "cycle": "a positive number of seconds up to 1"}[kind]
             diags.append(Diagnostic(line, column,
-                                    f"[TRAJ]{key} must be {what}, got {value!r}", name))
+                                    f"[{section}]{key} must be {what}, got {value!r}", name))
             continue
         values[field] = bool(number) if kind == "bool" else (
             int(number) if kind == "int" else number)

@@ -274,8 +274,10 @@ class TimedViolation(_Model):
 class Timing(_Model):
     """The program timed as LinuxCNC's planner runs it (docs/timing.md).
 
-    ``model``: what the planner model assumes (``exact_stop``: every motion starts and
-    ends at rest); ``cycle_time_s``: the sum of the motions' times, s;
+    ``model``: the planner model that ran (``exact_stop``: no motion queued in G64,
+    every one starts and ends at rest; ``blend``: G64 stretches blended as LinuxCNC 2.9's
+    planner does, G61/G61.1 motions stopping at their end); ``cycle_time_s``: the
+    program's time, motions and dwells, s;
     ``constant_feed_estimate_s``: the same program at constant feed (every motion at its
     programmed speed, no acceleration: ``program.duration_s``), kept beside it;
     ``accelerating_s``: time spent speeding up or slowing down. Per motion, in order
@@ -287,7 +289,7 @@ class Timing(_Model):
     over their limits (warnings).
     """
 
-    model: Literal["exact_stop"] = "exact_stop"
+    model: Literal["exact_stop", "blend"] = "exact_stop"
     cycle_time_s: float
     constant_feed_estimate_s: float
     accelerating_s: float

@@ -86,7 +86,10 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
 
 def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
               constant_feed_s: float) -> Timing:
-    """The report's ``timing`` of a program's motions on a resolved machine.
+    """The report's ``timing`` of a program's motions on a resolved machine: the planner
+    LinuxCNC would use, junction by junction (:func:`pkmcheck.planner.timeline.
+    plan_timeline`: exact stop in G61/G61.1, the blend model in G64), its dwells, and
+    the joints' rates along its timeline's pieces.
 
     Parameters
     ----------
@@ -100,19 +103,23 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         The constant-feed estimate of the program's time, s (kept beside the planner's).
     """
     from pkmcheck.curves import curves_from_motions
-    from pkmcheck.planner import plan
-    from pkmcheck.planner.joints import joint_peaks
+    from pkmcheck.planner.joints import timeline_joint_peaks
+    from pkmcheck.planner.timeline import plan_timeline
     from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
 
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
-    profile = plan(motions, curves, dynamics, feeds)
+    timeline = plan_timeline(motions, curves, dynamics, feeds)
     limits_v = np.asarray(dynamics.joint_max_velocity)
     limits_a = np.asarray(dynamics.joint_max_acceleration)
     # a joint held exactly at its limit (a serial machine at its axis speed) is not over
-    peaks = joint_peaks(profile, curves, machine, limits_v * (1 + _SLACK),
-                        limits_a * (1 + _SLACK))
+    peaks = timeline_joint_peaks(timeline, machine, limits_v * (1 + _SLACK),
+                                 limits_a * (1 + _SLACK))
+    pieces = timeline.pieces
+    # each motion's highest path speed (the feed a joint's velocity limit is scaled by)
+    cruise = np.zeros(len(motions))
+    np.maximum.at(cruise, pieces.motion, np.maximum(pieces.v0, pieces.v1))
     per_motion = len(motions) <= PER_MOTION_MAX
     hold = None
     if per_motion:
@@ -121,18 +128,18 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
             for j in range(3):  # three joints: the feed each one holds, the least of them
                 peak = peaks.velocity[:, j]
                 np.minimum(scale, np.where(peak > 0, limits_v[j] / peak, np.inf), out=scale)
-        hold = profile.peak * 60.0 * scale
+        hold = cruise * 60.0 * scale
     # built without validation: every column is a float64 or int64 array's list
     return Timing.model_construct(
-        model="exact_stop",
-        cycle_time_s=profile.total,
+        model="blend" if timeline.model == "blend" else "exact_stop",
+        cycle_time_s=timeline.total,
         constant_feed_estimate_s=constant_feed_s,
-        accelerating_s=float((2.0 * profile.ramp).sum()),
+        accelerating_s=float(pieces.duration[pieces.a != 0].sum()),
         dynamics=dynamics,
         per_motion=per_motion,
-        violations=timed_violations(motions, peaks, dynamics, profile.peak),
+        violations=timed_violations(motions, peaks, dynamics, cruise),
         line=motions.line.tolist() if per_motion else None,
-        duration_s=profile.duration.tolist() if per_motion else None,
+        duration_s=timeline.duration.tolist() if per_motion else None,
         peak_velocity={a: peaks.velocity[:, j].tolist() for j, a in enumerate(_AXES)} if per_motion
         else None,
         peak_acceleration={a: peaks.acceleration[:, j].tolist() for j, a in enumerate(_AXES)}

@@ -287,13 +287,13 @@ def joint_trajectory(
     t = t0[pm] + fraction * dur[pm]
     velocity = acceleration = None
     if dynamics is not None:
-        from pkmcheck.planner import plan
         from pkmcheck.planner.joints import rates_at
+        from pkmcheck.planner.timeline import plan_timeline
         from pkmcheck.timing import effective_feeds
 
-        profile = plan(motions, curves, dynamics,
-                       effective_feeds(motions, machine.rapid_rate, curves.length))
-        t, speed, acc = profile.at(pm, fraction * curves.length[pm])
+        timeline = plan_timeline(motions, curves, dynamics,
+                                 effective_feeds(motions, machine.rapid_rate, curves.length))
+        t, speed, acc = timeline.at(pm, fraction * curves.length[pm])
         velocity, acceleration = rates_at(curves, machine, pm, ps, speed, acc,
                                           curves.length[pm])
     return JointTrajectory(

@@ -26,7 +26,7 @@ import pytest
 
 from pkmcheck.cli.main import main
 from pkmcheck.pipeline import check_program
-from tests.support.lcnc import Run, install_kinematics, require_linuxcnc, run_program
+from tests.support.lcnc import FloatArray, Run, install_kinematics, require_linuxcnc, run_program
 
 pytestmark = pytest.mark.slow
 
@@ -73,15 +73,15 @@ M2
 
 
 @pytest.fixture(scope="module")
-def configs(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
+def configs(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
     """The ``--sim`` configuration of a machine with the joints' limits lowered (made
-    once per machine)."""
+    once per machine and acceleration limit)."""
     require_linuxcnc()
-    made: dict[str, Path] = {}
+    made: dict[tuple[str, float], Path] = {}
 
-    def config(machine: str) -> Path:
-        if machine in made:
-            return made[machine]
+    def config(machine: str, acceleration: float = JOINT_ACCELERATION) -> Path:
+        if (machine, acceleration) in made:
+            return made[machine, acceleration]
         cfg = tmp_path_factory.mktemp("timed") / machine
         assert main(["linuxcnc", "--machine", machine, "--out", str(cfg), "--sim"]) == 0
         install_kinematics(cfg)
@@ -94,10 +94,10 @@ def configs(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
                 if line.startswith("MAX_VELOCITY = "):
                     line = f"MAX_VELOCITY = {JOINT_VELOCITY}"
                 elif line.startswith("MAX_ACCELERATION = "):
-                    line = f"MAX_ACCELERATION = {JOINT_ACCELERATION}"
+                    line = f"MAX_ACCELERATION = {acceleration}"
             out.append(line)
         ini.write_text("\n".join(out) + "\n")
-        made[machine] = cfg
+        made[machine, acceleration] = cfg
         return cfg
 
     return config
@@ -121,7 +121,7 @@ def segments(run: Run) -> list[tuple[int, int, int]]:
 
 
 @pytest.mark.parametrize("name", sorted(PROGRAMS))
-def test_planner_model_matches_linuxcnc(name: str, configs: Callable[[str], Path],
+def test_planner_model_matches_linuxcnc(name: str, configs: Callable[..., Path],
                                         tmp_path: Path) -> None:
     machine, text = PROGRAMS[name]
     config = configs(machine)
@@ -189,10 +189,12 @@ MAX_FEED_SCALE = 1.2
 
 
 @pytest.mark.parametrize("p", [0.01, 0.05, 1.0])
-def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
+def test_line_blends_match_linuxcnc(p: float, configs: Callable[..., Path],
                                     tmp_path: Path) -> None:
     from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner import plan
     from pkmcheck.planner.blend import ARC, blended_motions
+    from pkmcheck.planner.timeline import plan_timeline
     from pkmcheck.timing import effective_feeds
 
     config = configs("isotropic")
@@ -201,26 +203,28 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
     program.write_text(text)
     checked = check_program(text, "isotropic", ini=(config / "pkmcheck.ini").read_text())
     report, motions = checked.report, checked.program.motions
-    assert report.timing is not None
+    timing = report.timing
+    assert timing is not None and timing.model == "blend"
+    assert timing.dynamics.max_feed_override == MAX_FEED_SCALE  # read from [DISPLAY]
     n = len(motions)
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, report.machine.rapid_rate, curves.length)
-    blending = np.arange(n) > 0  # the rapid was queued in exact stop
-    chain = blended_motions(motions, report.timing.dynamics, feeds, np.full(n, p), blending,
-                            max_feed_scale=MAX_FEED_SCALE)
+    chain = blended_motions(motions, curves, timing.dynamics, feeds)
     assert (chain.blends.kind[1:] == ARC).all()  # every G64 corner gets its arc
+    timeline = plan_timeline(motions, curves, timing.dynamics, feeds)
     run = run_program(config, program, tmp_path / "run")
     assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
     moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
     cycle = (moving[-1] - moving[0] + 1) * PERIOD
-    assert chain.total == pytest.approx(cycle, rel=0.01, abs=0.010)
-    assert chain.total == pytest.approx(cycle, abs=0.003)  # the agreement reached
-    assert report.timing.cycle_time_s > cycle + 0.5  # exact stop: an upper bound
+    assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
+    assert timing.cycle_time_s == pytest.approx(cycle, abs=0.003)  # the agreement reached
+    exact = plan(motions, curves, timing.dynamics, feeds).total
+    assert exact > cycle + 0.5  # exact stop would be an upper bound
     # the path speed at every servo period (mid-period against LinuxCNC's differences;
     # a period's shift on a 2000 mm/s² ramp is 2 mm/s)
     world = run.world[moving[0]:moving[-1] + 2, :3]
     speed = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
-    model = chain.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
+    model = timeline.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
     assert np.abs(speed - model).max() < 1.5
     # each motion's time between LinuxCNC's line changes (a constant lag apart), but
     # the first feed move's (its start is the rapid's stop) and the last's
@@ -230,12 +234,144 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[[str], Path],
     # the polygon's sides to 4 ms; the sharp corners' moves to 4 ms at P0.01, 20 ms
     # at P1, where LinuxCNC's line signal around their 2–4 mm blend arcs is not the
     # model's attribution (the speeds above agree; so around the last side's arc)
-    durations = chain.motion_durations(n)
+    durations = np.asarray(timing.duration_s)
+    assert n == durations.size
     assert durations[7:-2] == pytest.approx(lcnc[7:-1], abs=0.004)
     assert durations[2:7] == pytest.approx(lcnc[2:7], abs=0.004 if p < 0.1 else 0.020)
     # the joints' peaks over the program, blend arcs included
     vel = np.abs(np.diff(run.coarse, axis=0) / PERIOD).max(axis=0)
     acc = np.abs(np.diff(run.coarse, n=2, axis=0) / PERIOD**2).max(axis=0)
-    peaks = chain.joint_peaks(report.machine).max(axis=0)
-    assert peaks[0, :2] == pytest.approx(vel[:2], rel=0.01)
-    assert peaks[1, :2] == pytest.approx(acc[:2], rel=0.05)
+    pv = [max(timing.peak_velocity[a]) for a in AXES[:2]]
+    pa = [max(timing.peak_acceleration[a]) for a in AXES[:2]]
+    assert pv == pytest.approx(vel[:2], rel=0.01)
+    assert pa == pytest.approx(acc[:2], rel=0.05)
+
+
+#: Below it a line's velocity peak is compared absolutely, mm/s: a period of a 2000 mm/s²
+#: ramp, what a sample across a line change carries
+MIXED_FLOOR_V = 2.0
+
+#: A two-turn helix (the first turn in G64 P0.05, tangent to the second, which stops in
+#: G61), two moves in G61 (exact path), a dwell, then a CAM-like pocket in G64 P0.01:
+#: lines into tangent arcs (tangent carry-through), a sharp corner (a line-line blend
+#: arc) into small fast arcs at 150 mm/s, a rapid blended into the last line
+POCKET = """\
+G21 G90 G17 G94 G61.1
+G0 X0 Y-10 Z2
+G1 Z0 F1200
+G64 P0.05
+G2 X0 Y-10 Z-4 I0 J-15 F4800
+G61 G2 X0 Y-10 Z-8 I0 J-15
+G1 X0 Y-20 F5400
+G1 X0 Y-10
+G4 P0.3
+G64 P0.01 G1 X0 Y0 Z0
+G1 X40 Y0
+G3 X60 Y20 I0 J20
+G1 X60 Y60
+G3 X40 Y80 I-20 J0
+G1 X-40 Y80
+G3 X-60 Y60 I0 J-20
+G1 X-60 Y20
+G3 X-40 Y0 I20 J0
+G1 X-10 Y0
+G1 X-10 Y-30 F9000
+G3 X0 Y-40 I10 J0
+G1 X20 Y-40
+G3 X30 Y-30 I0 J10
+G1 X30 Y-22
+G0 X0 Y0 Z5
+M2
+"""
+
+MIXED = {"pocket": ("isotropic", POCKET)}
+
+
+def line_peaks(run: Run, first_line: int) -> dict[int, tuple[FloatArray, FloatArray]]:
+    """LinuxCNC's joint velocity and acceleration peaks per source line: its samples
+    attributed by ``motion.program-line`` taken back by its lag (from when the tool
+    starts moving to when the first motion's line shows), the 2 periods either side of
+    each change left out (a blend's samples are the neighbours' as much as the line's)."""
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    shown = int(np.flatnonzero(run.line == first_line)[0])
+    lag = max(shown - int(moving[0]), 0)
+    line = np.concatenate([run.line[lag:], np.full(lag, run.line[-1])])
+    vel = np.abs(np.diff(run.coarse, axis=0)) / PERIOD
+    acc = np.abs(np.diff(run.coarse, n=2, axis=0)) / PERIOD**2
+    change = np.flatnonzero(np.diff(line) != 0) + 1
+    keep = np.ones(line.size, bool)
+    for c in change.tolist():  # the few line changes, not the samples
+        keep[max(c - 2, 0):c + 2] = False
+    out: dict[int, tuple[FloatArray, FloatArray]] = {}
+    for ln in np.unique(line[keep]).tolist():
+        k = np.flatnonzero(keep & (line == ln))
+        kv, ka = k[k < vel.shape[0]], k[k < acc.shape[0]]
+        out[ln] = (vel[kv].max(axis=0) if kv.size else np.zeros(3),
+                   acc[ka].max(axis=0) if ka.size else np.zeros(3))
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(MIXED))
+def test_mixed_programs_match_linuxcnc(name: str, configs: Callable[..., Path],
+                                       tmp_path: Path) -> None:
+    """The cycle time to 1 % + 10 ms, the joints' velocity peaks per line to 5 % and the
+    (line, joint) over the velocity limit alike, on the lines not next to a blend arc
+    (LinuxCNC's line signal puts a blend arc's samples with the next line, the model
+    with the line before). The joints' acceleration peaks per line are printed, not
+    held: LinuxCNC ran parts of this program at 90 % of the axes' acceleration, which
+    the model does not explain (docs/timing.md)."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.blend import ARC, blended_motions
+    from pkmcheck.timing import effective_feeds
+
+    machine, text = MIXED[name]
+    config = configs(machine)
+    program = tmp_path / f"{name}.ngc"
+    program.write_text(text)
+    checked = check_program(text, machine, ini=(config / "pkmcheck.ini").read_text())
+    report, motions = checked.report, checked.program.motions
+    timing = report.timing
+    assert report.ok and timing is not None and timing.model == "blend"
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, report.machine.rapid_rate, curves.length)
+    arcs = np.flatnonzero(blended_motions(motions, curves, timing.dynamics, feeds
+                                          ).blends.kind == ARC)
+    near_arc = set(motions.line[arcs].tolist()) | set(motions.line[arcs + 1].tolist())
+    # in real time: under libfaketime the task's dwell (counted on its clock, in its
+    # cycles) is 20-90 ms longer from run to run
+    run = run_program(config, program, tmp_path / "run", speed=1)
+    assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    print(f"{name}: LinuxCNC {cycle:.3f} s, pkmcheck {timing.cycle_time_s:.3f} s")
+    assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
+    lines = np.asarray(timing.line)
+    lcnc = line_peaks(run, int(lines[0]))
+    over_lcnc: set[tuple[int, str]] = set()
+    worst = [0.0, 0.0]
+    bad: list[tuple[int, str, float, float]] = []
+    held = [ln for ln in np.unique(lines).tolist() if ln not in near_arc]
+    assert len(held) >= 15
+    for ln in held:
+        k = lines == ln
+        v, a = lcnc[ln]
+        for j, axis in enumerate(AXES):
+            pv = max(np.asarray(timing.peak_velocity[axis])[k])
+            pa = max(np.asarray(timing.peak_acceleration[axis])[k])
+            if pv > MIXED_FLOOR_V:
+                worst[0] = max(worst[0], abs(v[j] / pv - 1))
+            if pa > FLOOR_A:
+                worst[1] = max(worst[1], abs(a[j] / pa - 1))
+            if v[j] != pytest.approx(pv, rel=0.05, abs=MIXED_FLOOR_V):
+                bad.append((ln, axis, float(v[j]), pv))
+            if j < 2 and v[j] > JOINT_VELOCITY:
+                over_lcnc.add((ln, axis))
+    print(f"{name}: {len(held)} lines, velocity peaks within {worst[0]:.1%}, acceleration "
+          f"peaks within {worst[1]:.1%} (not held)")
+    assert bad == [], "\n".join(map(str, bad))
+    over_pkm = {(timing.line[m], t.axis) for t in timing.violations
+                if t.kind == "joint_velocity"
+                for m in range(t.motions[0], t.motions[1] + 1)
+                if timing.line[m] not in near_arc}
+    assert over_pkm == over_lcnc
+    assert len(over_pkm) >= 3

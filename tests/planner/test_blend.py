@@ -22,6 +22,7 @@ from pkmcheck.planner.blend import (
     line_blends,
     trapezoid_times,
 )
+from pkmcheck.planner.joints import timeline_joint_peaks
 
 AXIS_V = np.array([250.0, 250.0, 250.0])
 AXIS_A = np.array([2000.0, 2000.0, 2000.0])
@@ -169,11 +170,14 @@ def test_a_blended_right_angle_on_the_serial_machine() -> None:
     cruise = (100.0 - d - 100.0 * up / 2 - (100.0 + v) * down / 2) / 100.0
     assert chain.total == pytest.approx(2 * (up + down + cruise) + d * math.pi / 2 / v,
                                         rel=1e-12)
-    peaks = chain.joint_peaks(machine)
+    big = np.full(3, 1e9)
+    peaks = timeline_joint_peaks(chain.timeline(), machine, big, big)
     # a serial machine's joints are the axes: 100 mm/s along X, and on the arc the
     # normal acceleration v²/R = √3/2 · 2000 along Y where the arc leaves the first line
-    assert peaks[0, 0, :2] == pytest.approx([100.0, v], rel=1e-9)
-    assert peaks[0, 1, 1] == pytest.approx(math.sqrt(3.0) / 2.0 * 2000.0, rel=1e-9)
+    assert peaks.velocity[0, :2] == pytest.approx([100.0, v], rel=1e-9)
+    assert peaks.acceleration[0, 1] == pytest.approx(math.sqrt(3.0) / 2.0 * 2000.0, rel=1e-9)
+    # the second line runs along Y only (the arc's end, along X no more, is the first's)
+    assert peaks.velocity[1, :2] == pytest.approx([0.0, 100.0], abs=1e-9)
 
 
 def test_one_move_and_a_zero_length_one_are_exact_stops() -> None:

@@ -113,9 +113,15 @@ def test_machine_dynamics_time_the_program_and_go_into_the_generated_ini(
     spec = tmp_path / "slow.json"
     spec.write_text(json.dumps(data))
     machine = load_machine(str(spec))
-    timing = check_program("G1 X50 F6000\nM2\n", machine).report.timing
+    timing = check_program("G61.1 G1 X50 F6000\nM2\n", machine).report.timing
     # 50 mm capped at the X axis's 100 mm/s, a = 500 mm/s²: ramps of 0.2 s
     assert timing is not None and timing.cycle_time_s == pytest.approx(0.5 + 0.2)
+    assert timing.model == "exact_stop"
+    # in the controller's start-up G64 the one move keeps its parabolic end condition,
+    # half the acceleration: ramps of 0.4 s over 20 mm each, 10 mm at 100 mm/s
+    timing = check_program("G1 X50 F6000\nM2\n", machine).report.timing
+    assert timing is not None and timing.model == "blend"
+    assert timing.cycle_time_s == pytest.approx(0.8 + 0.1)
     assert main(["linuxcnc", "--machine", str(spec), "--out", str(tmp_path / "cfg")]) == 0
     read = dynamics_from_ini((tmp_path / "cfg" / "pkmcheck.ini").read_text(), machine)
     assert read.dynamics == machine.dynamics

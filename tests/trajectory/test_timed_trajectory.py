@@ -23,7 +23,7 @@ def test_a_straight_move_on_the_serial_machine() -> None:
     """ppp carries the table: ρ_1 = P_x = origin − X. 50 mm at 50 mm/s with ramps of
     25 ms: the end at 1.025 s, at rest at both ends; ρ̈_1 = −Ẍ = −2000 mm/s² as it starts
     and +2000 as it stops (the point ending a motion carries its deceleration)."""
-    checked = check_program("G1 X50 F3000\nM2\n", "ppp", ini=INI)
+    checked = check_program("G61.1 G1 X50 F3000\nM2\n", "ppp", ini=INI)
     machine = checked.report.machine
     traj = joint_trajectory(checked.program.motions, machine,
                             dynamics=default_dynamics(machine))
@@ -37,7 +37,8 @@ def test_points_along_a_long_move_follow_the_trapezoid() -> None:
     """On the isotropic machine a 200 mm cut is subdivided; each point's time inverts
     the trapezoid (d = a t²/2 on the ramp, then d_ramp + v (t − t_ramp)), and cruising
     points carry no tangential acceleration."""
-    checked = check_program("G1 X200 F6000\nM2\n", "isotropic", ini=INI, trajectory=True)
+    checked = check_program("G61.1 G1 X200 F6000\nM2\n", "isotropic", ini=INI,
+                            trajectory=True)
     traj = checked.trajectory
     assert traj is not None and traj.velocity is not None
     assert traj.t_s.size > 4

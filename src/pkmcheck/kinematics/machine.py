@@ -131,6 +131,13 @@ class Dynamics(BaseModel):
     arc_blend_optimization_depth: Annotated[int, Field(ge=0, le=100_000)] = 50
     arc_blend_gap_cycles: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = 4.0
     arc_blend_ramp_freq: Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)] = 100.0
+    #: ``[DISPLAY]MAX_FEED_OVERRIDE``: the planner sizes blend arcs for the fastest feed
+    #: the operator may dial (the generated configuration's 1.2; LinuxCNC reads 1 if
+    #: the INI has none)
+    max_feed_override: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] = 1.2
+    #: ``[TASK]CYCLE_TIME``, s: the task runs a dwell, and waits for the motion before
+    #: it to stop, in steps of it
+    task_cycle_s: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.010
 
 
 class MachineDescription(BaseModel):

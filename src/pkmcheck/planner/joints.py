@@ -33,9 +33,10 @@ if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
     from pkmcheck.mechanisms.base import KernelGeometry
     from pkmcheck.planner.profile import Plan
+    from pkmcheck.planner.timeline import Timeline
 
 __all__ = ["DENSE_MM", "SAMPLES", "JointPeaks", "JointRates", "joint_peaks", "joint_rates",
-           "rates_at", "second_derivatives"]
+           "rates_at", "second_derivatives", "timeline_joint_peaks"]
 
 #: Instants evaluated per piece of a profile (ramp up, cruise, ramp down), ends included.
 SAMPLES = 9
@@ -394,3 +395,76 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
     vel_rows, acc_rows = vel.reshape(-1, 3), accel.reshape(-1, 3)
     return JointRates(np.repeat(m, 6), t.ravel(), vel_rows, acc_rows,
                       _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
+
+
+def timeline_joint_peaks(timeline: Timeline, machine: MachineDescription,
+                         limit_v: FloatArray, limit_a: FloatArray) -> JointPeaks:
+    """Every motion's joint peaks and over-limit windows along a timeline's pieces, by
+    evaluation at instants of each piece (:func:`rates_at`; not certified bounds): both
+    ends of a piece on a straight curve up to :data:`DENSE_MM` long, otherwise at least
+    :data:`SAMPLES` and more so that no two instants are more than :data:`ARC_STEP_RAD`
+    of the piece's sweep or :data:`PATH_STEP_MM` of its path apart. A piece of no
+    duration is not evaluated (its instant is its neighbours'). A piece's instants count
+    for the motion it is reported on.
+
+    Parameters
+    ----------
+    timeline
+        The timed program (:mod:`pkmcheck.planner.timeline`).
+    machine
+        The resolved machine (table origin set).
+    limit_v, limit_a : (3,)
+        The joints' limits, mm/s and mm/s².
+    """
+    n = timeline.motions
+    peaks, windows = np.zeros((n, 6)), np.full((n, 12), np.nan)
+    p, curves = timeline.pieces, timeline.curves
+    live = np.flatnonzero(p.duration > 0)
+    c = p.curve[live]
+    span = p.d1[live] - p.d0[live]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        share = np.where(curves.length[c] > 0, span / curves.length[c], 0.0)
+        steps = np.maximum(np.nan_to_num(np.abs(curves.sweep[c]) * share / ARC_STEP_RAD),
+                           span / PATH_STEP_MM)
+    need = np.minimum(np.searchsorted(np.asarray(_LADDER) - 1, np.ceil(steps)),
+                      len(_LADDER) - 1)
+    ladder = np.asarray(_LADDER)[need]
+    ladder[~curves.is_arc[c] & (curves.length[c] <= DENSE_MM)] = 2
+    limits = np.concatenate([limit_v, limit_a])
+    for samples in np.unique(ladder).tolist():  # one evaluation per number of instants
+        chosen = live[ladder == samples]
+        per_block = max(BLOCK * 2 // samples, 1)
+        for lo in range(0, chosen.size, per_block):  # blocks of pieces, not points
+            k = chosen[lo:lo + per_block]
+            tau = p.duration[k][:, None] * np.linspace(0.0, 1.0, samples)
+            a = p.a[k][:, None]
+            d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
+                           p.d1[k][:, None]).ravel()
+            speed = (p.v0[k][:, None] + a * tau).ravel()
+            curve = np.repeat(p.curve[k], samples)
+            length = curves.length[curve]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
+            vel, acc = rates_at(curves, machine, curve, s, speed,
+                                np.repeat(p.a[k], samples), length)
+            values = np.abs(np.concatenate([vel, acc], axis=1))  # (K·samples, 6)
+            motion = np.repeat(p.motion[k], samples)
+            np.maximum.at(peaks, motion, values)
+            over = values > limits[None, :] * np.ones((1, 6))
+            hot = np.flatnonzero(over.any(axis=1))
+            if hot.size:
+                t = (p.t0[k][:, None] + tau).ravel()[hot]
+                for j in range(6):  # six rates: the instants over each limit
+                    at = hot[over[hot, j]]
+                    if not at.size:
+                        continue
+                    first = np.full(n, np.inf)
+                    last = np.full(n, -np.inf)
+                    tt = t[over[hot, j]]
+                    np.minimum.at(first, motion[at], tt)
+                    np.maximum.at(last, motion[at], tt)
+                    seen = np.isfinite(first)
+                    col = windows[:, 2 * j:2 * j + 2]
+                    col[seen, 0] = np.fmin(col[seen, 0], first[seen])
+                    col[seen, 1] = np.fmax(col[seen, 1], last[seen])
+    return JointPeaks(peaks, windows)

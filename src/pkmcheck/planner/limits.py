@@ -54,12 +54,16 @@ class SegmentLimits:
         The feed the program asks, mm/s (rapids: the segment's axis limit).
     arc : (N,) bool
         Circular motions (the normal acceleration ``v²/r`` adds to the tangential).
+    maxvel : (N,)
+        The segment's velocity limit whatever the feed, mm/s (the axes', an arc's normal
+        acceleration's and ``[TRAJ]MAX_LINEAR_VELOCITY``: the planner's ``maxvel``).
     """
 
     velocity: FloatArray
     acceleration: FloatArray
     requested: FloatArray
     arc: BoolArray
+    maxvel: FloatArray
 
 
 def _straight(d: FloatArray, dtot: FloatArray, limit: FloatArray) -> FloatArray:
@@ -153,4 +157,5 @@ def segment_limits(motions: Motions, curves: Curves, dynamics: Dynamics,
         np.maximum(requested, 0.0), vel_cap,
         np.full_like(chord, dynamics.max_linear_velocity), curves.length / period,
     ])
-    return SegmentLimits(velocity, acc * ratio, requested, arc)
+    maxvel = np.minimum(vel_cap, dynamics.max_linear_velocity)
+    return SegmentLimits(velocity, acc * ratio, requested, arc, maxvel)

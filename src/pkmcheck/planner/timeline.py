@@ -23,9 +23,12 @@ from pkmcheck.arrays import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
+    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.kinematics.machine import Dynamics
     from pkmcheck.planner.profile import Plan
 
-__all__ = ["Pieces", "Timeline", "timeline_of_plan"]
+__all__ = ["DWELL_CYCLES", "Pieces", "Timeline", "plan_timeline", "task_dwells",
+           "timeline_of_plan", "with_dwells"]
 
 
 @dataclass(frozen=True)
@@ -84,10 +87,9 @@ class Timeline:
     motions : int
         N, the program's motions.
     duration : (N,)
-        Each motion's time, s: from the end of the previous motion's last piece to the end
-        of its own (a blend arc counts where its pieces are reported; a dwell before a
-        motion counts in the motion it precedes only if the model says so, see its
-        module).
+        Each motion's time in motion, s: the durations of its pieces (a blend arc counts
+        where its pieces are reported; a dwell is in no motion's, it is the gap before
+        the motion it precedes).
     total : float
         The program's cycle time, s (motions and dwells).
     model : str
@@ -100,6 +102,37 @@ class Timeline:
     duration: FloatArray
     total: float
     model: str
+
+    def at(self, m: IntArray, distance: FloatArray
+           ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """When motion ``m`` is ``distance`` (mm) along its own curve, and its speed
+        (mm/s) and tangential acceleration (mm/s²) there, each ``(K,)``: its pieces on
+        its own curve inverted (three per motion, in order, as both models make them;
+        ``d − d_0 = v_0 τ + a τ²/2``). At a piece's end the acceleration is the next
+        piece's (a motion's end: its last piece's). A point a blend arc cuts off (the
+        tool leaves the line before it) takes the instant the tool leaves it."""
+        p = self.pieces
+        own = np.flatnonzero(p.curve < self.motions).reshape(-1, 3)[m]  # (K, 3) rows
+        d = np.clip(distance, p.d0[own[:, 0]], p.d1[own[:, 2]])
+        j = np.minimum((d >= p.d1[own[:, 0]]).astype(np.int64)
+                       + (d >= p.d1[own[:, 1]]), 2)
+        k = own[np.arange(own.shape[0]), j]
+        a, v0, x = p.a[k], p.v0[k], d - p.d0[k]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = np.where(a != 0, (np.sqrt(np.maximum(v0 * v0 + 2.0 * a * x, 0.0)) - v0) / a,
+                           np.where(v0 > 0, x / v0, 0.0))
+        tau = np.clip(np.nan_to_num(tau), 0.0, p.duration[k])
+        return p.t0[k] + tau, v0 + a * tau, a
+
+    def speed_at(self, t: FloatArray) -> FloatArray:
+        """The path speed (mm/s) at instants ``t`` (s from the program's start), ``(K,)``:
+        the piece running then (0 in a dwell and after the last piece)."""
+        p = self.pieces
+        k = np.clip(np.searchsorted(p.t0, t, side="right") - 1, 0, max(len(p) - 1, 0))
+        tau = t - p.t0[k]
+        inside = (tau >= 0) & (tau <= p.duration[k])
+        out: FloatArray = np.where(inside, p.v0[k] + p.a[k] * tau, 0.0)
+        return out
 
 
 def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
@@ -133,3 +166,64 @@ def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
     )
     return Timeline(curves=curves, pieces=pieces, motions=n, duration=plan.duration,
                     total=plan.total, model="exact_stop")
+
+
+#: What a dwell costs beyond its time, in task cycles (``[TASK]CYCLE_TIME``): the task
+#: sees the motion before it stopped at its next cycle, times the delay from then and
+#: sees it over at a cycle, and sends the next motion (emctaskmain.cc). Measured
+#: against LinuxCNC's controller: a 0.3 s dwell between two motions, 10 ms cycles, took
+#: 0.324 s from the one's stop to the other's start (tests/linuxcnc/test_timed.py).
+DWELL_CYCLES = 2.5
+
+
+def task_dwells(motions: Motions, dynamics: Dynamics) -> tuple[FloatArray | None, float]:
+    """The gaps the dwells leave before each motion (``(N,)``, or ``None`` without any)
+    and after the last, s: each dwell's time and :data:`DWELL_CYCLES` task cycles."""
+    extra = DWELL_CYCLES * dynamics.task_cycle_s
+    gaps = None
+    if motions.dwell is not None:
+        gaps = np.where(motions.dwell > 0, motions.dwell + extra, 0.0)
+    final = motions.final_dwell + extra if motions.final_dwell > 0 else 0.0
+    return gaps, final
+
+
+def with_dwells(timeline: Timeline, gaps: FloatArray | None, final: float) -> Timeline:
+    """``timeline`` (its pieces back to back) with gaps (:func:`task_dwells`): each piece
+    later by the gaps before its motion (``gaps (N,)``, s), the total by every gap and
+    ``final`` (s, after the last motion). A dwell stops the motion before it, so no piece
+    of another motion (a blend arc) falls in a gap."""
+    from dataclasses import replace
+
+    if gaps is None and not final:
+        return timeline
+    waited = np.cumsum(gaps) if gaps is not None else np.zeros(timeline.motions)
+    pieces = replace(timeline.pieces, t0=timeline.pieces.t0 + waited[timeline.pieces.motion])
+    extra = float(waited[-1]) if waited.size else 0.0
+    return replace(timeline, pieces=pieces, total=timeline.total + extra + final)
+
+
+def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
+                  feed_mm_min: FloatArray) -> Timeline:
+    """The program timed by the planner LinuxCNC would use, junction by junction: the
+    exact-stop profile (:func:`pkmcheck.planner.plan`, model ``exact_stop``) when no
+    motion is queued in G64, the blend model (:func:`pkmcheck.planner.blend.
+    blended_motions`, model ``blend``: G61/G61.1 motions stop at their end, G64 ones
+    blend into the next) otherwise; the dwells as gaps.
+
+    Parameters
+    ----------
+    motions, curves
+        The motions and their exact curves, machine mm.
+    dynamics
+        The controller's limits.
+    feed_mm_min : (N,)
+        Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    """
+    from pkmcheck.gcode.motions import PathControl
+    from pkmcheck.planner.blend import blended_motions
+    from pkmcheck.planner.profile import plan
+
+    if not bool(np.any(motions.path_control()[0] == PathControl.CONTINUOUS)):
+        return with_dwells(timeline_of_plan(plan(motions, curves, dynamics, feed_mm_min),
+                                            curves), *task_dwells(motions, dynamics))
+    return blended_motions(motions, curves, dynamics, feed_mm_min).timeline("blend")
