@@ -32,6 +32,7 @@ __all__ = [
     "default_dynamics",
     "dynamics_from_ini",
     "dynamics_of",
+    "startup_path",
 ]
 
 #: Servo (and trajectory) period, ns: LinuxCNC's usual 1 kHz.
@@ -152,6 +153,35 @@ _BLEND_KEYS = (
 )
 
 
+_STARTUP_WORD = re.compile(r"([GPQ])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+
+
+def startup_path(code: str) -> tuple[int, float, float] | None:
+    """The path control mode a start-up code leaves in force, ``(mode, P mm, Q mm)``
+    (1 G61.1, 2 G61, 3 G64: P and Q as ``convert_control_mode`` reads them, in the
+    units of the code's G20/G21, mm without), or ``None`` if it sets none. The start-up
+    code is one block of G-code; its comments are left out."""
+    words = _STARTUP_WORD.findall(re.sub(r"\([^)]*\)|;.*", "", code.upper()))
+    scale, mode = 1.0, None
+    p = q = -1.0
+    for letter, number in words:
+        value = float(number)
+        if letter == "P":
+            p = value
+        elif letter == "Q":
+            q = value
+        elif value in (20.0, 21.0):
+            scale = 25.4 if value == 20.0 else 1.0
+        elif value in (61.0, 61.1, 64.0):
+            mode = value
+    if mode is None:
+        return None
+    if mode != 64.0:
+        return (1 if mode == 61.1 else 2, 0.0, 0.0)
+    tolerance = max(p, 0.0) * scale
+    return (3, tolerance, q * scale if q >= 0 else tolerance)
+
+
 def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<ini>"
                       ) -> IniDynamics:
     """The machine's dynamics with what a LinuxCNC INI file sets in their place.
@@ -235,6 +265,9 @@ def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<i
             continue
         values[field] = bool(number) if kind == "bool" else (
             int(number) if kind == "int" else number)
+    found = entries.get(("RS274NGC", "RS274NGC_STARTUP_CODE"))
+    if found is not None:
+        values["startup_path"] = startup_path(found[0])
     if diags:
         raise IniError(diags)
     notices = tuple(

@@ -88,3 +88,29 @@ def test_exact_stop_program_is_the_exact_stop_model() -> None:
     t, v, a = timeline.at(np.array([1, 1]), np.array([0.0, 50.0]))
     assert t == pytest.approx([0.55 + 1.525, 1.1 + 1.525]) and v == pytest.approx([0.0, 0.0])
     assert a == pytest.approx([2000.0, -2000.0])
+
+
+def test_the_start_up_code_sets_the_mode_before_the_program_s_own() -> None:
+    from pkmcheck.dynamics import dynamics_from_ini, startup_path
+
+    assert startup_path("G64 P0.001 Q0.001") == (3, 0.001, 0.001)
+    assert startup_path("G17 G20 G40 G64 P0.001 (inches)") == (3, 0.0254, 0.0254)
+    assert startup_path("G21 G61.1 G90") == (1, 0.0, 0.0)
+    assert startup_path("G17 G21 G90") is None
+    checked = check_program("G21 G90 F6000\nG1 X50\nG1 X50 Y50\nG64 P0.0254 Q0\nG1 X0\n"
+                            "M2\n", "isotropic")
+    motions, machine = checked.program.motions, checked.report.machine
+    # the program's own G64 P0.0254 Q0 is a mode of its own, not the start-up entry
+    assert motions.path is not None and motions.path.tolist() == [0, 0, 1]
+    ini = "[RS274NGC]\nRS274NGC_STARTUP_CODE = G17 G21 G61.1\n"
+    dyn = dynamics_from_ini(ini, machine).dynamics
+    assert dyn.startup_path == (1, 0.0, 0.0)
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
+    stopped = plan_timeline(motions, curves, dyn, feeds)
+    blended = plan_timeline(motions, curves, default_dynamics(machine), feeds)
+    # in G61.1 from the start the first corner stops: 50 mm each, 0.55 s from rest
+    assert stopped.duration[:2] == pytest.approx([0.55, 0.55], rel=1e-12)
+    # in the controller's start-up G64 P0.001 in the corner blends: not at rest there
+    ends = [t.pieces.v1[t.pieces.motion == 0][-1] for t in (stopped, blended)]
+    assert ends[0] == pytest.approx(0.0, abs=1e-9) and ends[1] > 1.0

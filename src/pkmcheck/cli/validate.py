@@ -106,7 +106,8 @@ def format_text(report: Report, source: str, *, violations: bool = False,
     if report.timing is not None:
         t = report.timing
         out.append(
-            f"  timed (LinuxCNC's planner, exact stop): {duration_text(t.cycle_time_s)} "
+            f"  timed (LinuxCNC's planner, {t.model.replace('_', ' ')}): "
+            f"{duration_text(t.cycle_time_s)} "
             f"(constant feed: {duration_text(t.constant_feed_estimate_s)}), "
             f"{t.accelerating_s:.3f} s accelerating; {len(t.violations)} joint "
             "velocity/acceleration warning(s)"

@@ -130,8 +130,10 @@ class Motions:
         (a broadcast view when the whole program runs in one mode).
     path_modes : tuple of PathMode
         The program's distinct path control modes, ``(mode, P mm, Q mm)``
-        (:data:`PathMode`); entry 0 is the controller's start-up mode
-        (:data:`DEFAULT_PATH_MODES`). See :meth:`path_control`.
+        (:data:`PathMode`); entry 0 is the mode before the program sets one, the
+        controller's start-up mode (:data:`DEFAULT_PATH_MODES`; a configuration's
+        start-up code may set another), never a mode the program sets. See
+        :meth:`path_control`.
     dwell : (N,) float64 or None
         The G4 dwells before each motion, s (LinuxCNC's task waits for the motion before
         to stop, then for the dwell; 0 where none); ``None`` when the program has none

@@ -102,6 +102,10 @@ class MachineTool(BaseModel):
 MAX_SERVO_PERIOD_S = 0.1
 
 
+#: A G64 tolerance, mm.
+Tolerance = Annotated[float, Field(ge=0, le=1e6, allow_inf_nan=False)]
+
+
 class Dynamics(BaseModel):
     """What LinuxCNC's motion controller limits, as its INI file gives it (mm, s).
 
@@ -138,6 +142,12 @@ class Dynamics(BaseModel):
     #: ``[TASK]CYCLE_TIME``, s: the task runs a dwell, and waits for the motion before
     #: it to stop, in steps of it
     task_cycle_s: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.010
+    #: ``[RS274NGC]RS274NGC_STARTUP_CODE``'s path control mode, ``(mode, P mm, Q mm)``
+    #: as in ``Motions.path_modes`` (1 G61.1, 2 G61, 3 G64): what a program runs in
+    #: before its own G61/G64. The default is the generated configuration's start-up
+    #: code, G64 P0.001 Q0.001 (``pkmcheck.linuxcnc.config.BLEND_TOLERANCE_MM``);
+    #: ``None``: the controller's own start-up mode, G64 P0.001 in
+    startup_path: tuple[Literal[1, 2, 3], Tolerance, Tolerance] | None = (3, 0.001, 0.001)
 
 
 class MachineDescription(BaseModel):

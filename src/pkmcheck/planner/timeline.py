@@ -219,9 +219,15 @@ def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
     feed_mm_min : (N,)
         Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
     """
+    from dataclasses import replace
+
     from pkmcheck.gcode.motions import PathControl
     from pkmcheck.planner.blend import blended_motions
     from pkmcheck.planner.profile import plan
+
+    if dynamics.startup_path is not None:
+        # the motions before the program's own G61/G64 run in the start-up code's mode
+        motions = replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
 
     if not bool(np.any(motions.path_control()[0] == PathControl.CONTINUOUS)):
         return with_dwells(timeline_of_plan(plan(motions, curves, dynamics, feed_mm_min),

@@ -87,7 +87,9 @@ class InterpreterBase:
         self._sites: dict[tuple[int, ...], int] = {(): 0}
         #: the program's path control modes (``state.path`` indexes them)
         self.path_modes: list[PathMode] = list(DEFAULT_PATH_MODES)
-        self._path_ids: dict[PathMode, int] = {m: k for k, m in enumerate(self.path_modes)}
+        #: the modes the program sets, by value: never entry 0 (the start-up mode, which
+        #: the timing may replace by a configuration's start-up code)
+        self._path_ids: dict[PathMode, int] = {}
         self.max_motions = DEFAULT_MAX_MOTIONS
         #: Set when :meth:`charge` refused motions: the bound, its value, and the index
         #: of its diagnostic (raised as :class:`~pkmcheck.errors.BudgetError`).
