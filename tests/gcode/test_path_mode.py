@@ -58,8 +58,17 @@ def test_dwells_before_motions_and_after_the_last() -> None:
     m = interpret(b"G21 F100\nG4 P0.5\nG1 X1\nG4 P1\nG4 P0.25\nG1 X2\nG1 X3\nG4 P2\nM2\n",
                   ISO).motions
     assert m.dwell is not None
-    assert m.dwell.tolist() == [0.5, 1.25, 0.0]
+    assert np.nan_to_num(m.dwell, nan=-1.0).tolist() == [0.5, 1.25, -1.0]  # NaN: none
     assert m.final_dwell == 2.0
+
+
+def test_spindle_coolant_and_tool_commands_hold_the_queue() -> None:
+    # the task waits for the motion before M3-M5, M6, M7-M9: 0 s, the queue runs dry
+    m = interpret(b"G21 F100\nG1 X1\nM3 S1000\nG1 X2\nG1 X3\nM8 G1 X4\nT1 M6\nG1 X5\n"
+                  b"M2\n", ISO).motions
+    assert m.dwell is not None
+    assert np.isnan(m.dwell).tolist() == [True, False, True, False, False]
+    assert np.nan_to_num(m.dwell).tolist() == [0.0] * 5
 
 
 def test_canned_cycles_run_in_exact_path_and_dwell() -> None:
@@ -72,7 +81,7 @@ def test_canned_cycles_run_in_exact_path_and_dwell() -> None:
     assert all(g == (EXACT, 0.0, 0.0) for g in got[2:-1])
     assert got[-1] == (G64, 0.1, 0.1)
     assert m.dwell is not None
-    bottoms = np.flatnonzero(m.dwell)
+    bottoms = np.flatnonzero(m.dwell > 0)
     assert m.dwell[bottoms].tolist() == [0.75, 0.75]
     # each dwell comes after a feed to the bottom (G91: R at -2 + 1, the bottom 3 below)
     assert m.kind[bottoms - 1].tolist() == [1, 1]
@@ -89,10 +98,12 @@ def test_chunks_carry_modes_and_dwells() -> None:
     assert sum(len(c) for c in chunks) == len(whole) == 100
     assert np.concatenate([c.path_control()[0] for c in chunks]).tolist() == \
         whole.path_control()[0].tolist()
-    dwell = np.concatenate([c.dwell if c.dwell is not None else np.zeros(len(c))
+    dwell = np.concatenate([c.dwell if c.dwell is not None else np.full(len(c), np.nan)
                             for c in chunks])
     assert whole.dwell is not None
-    assert dwell.tolist() == whole.dwell.tolist() == [0.0] * 50 + [1.0] + [0.0] * 49
+    assert np.nan_to_num(dwell, nan=-1).tolist() == np.nan_to_num(whole.dwell, nan=-1
+                                                                  ).tolist()
+    assert np.nan_to_num(whole.dwell, nan=-1).tolist() == [-1.0] * 50 + [1.0] + [-1.0] * 49
     assert chunks[-1].final_dwell == whole.final_dwell == 3.0
 
 

@@ -284,7 +284,26 @@ G0 X0 Y0 Z5
 M2
 """
 
-MIXED = {"pocket": ("isotropic", POCKET)}
+#: A real CAM program (FreeCAD's profile with tangent arcs, inches, 2.3 mm/s) from the
+#: corpus, its tool change and tool length lines left out (the generated configuration's
+#: tool table has no tool 1); its M5 and M3 hold the queue between two rapids
+CORPUS_PROGRAM = "freecad__test_linuxcnc_imperial_ref.ngc"
+
+
+def corpus_program() -> str:
+    from tests.support.references import CORPUS, require
+
+    path = CORPUS / CORPUS_PROGRAM
+    require(path.is_file(), f"the G-code corpus ({CORPUS_PROGRAM})", "../shared/gcode-corpus")
+    lines = path.read_text(encoding="latin-1").splitlines(keepends=True)
+    return "".join(line for line in lines if not line.startswith(("M6 ", "G43 ")))
+
+
+#: name: (machine, program, at least this many (line, joint) over the velocity limit)
+MIXED: dict[str, tuple[str, Callable[[], str], int]] = {
+    "pocket": ("isotropic", lambda: POCKET, 3),
+    "corpus-profile": ("isotropic", corpus_program, 0),
+}
 
 
 def line_peaks(run: Run, first_line: int) -> dict[int, tuple[FloatArray, FloatArray]]:
@@ -324,7 +343,8 @@ def test_mixed_programs_match_linuxcnc(name: str, configs: Callable[..., Path],
     from pkmcheck.planner.blend import ARC, blended_motions
     from pkmcheck.timing import effective_feeds
 
-    machine, text = MIXED[name]
+    machine, source, least_over = MIXED[name]
+    text = source()
     config = configs(machine)
     program = tmp_path / f"{name}.ngc"
     program.write_text(text)
@@ -350,8 +370,10 @@ def test_mixed_programs_match_linuxcnc(name: str, configs: Callable[..., Path],
     over_lcnc: set[tuple[int, str]] = set()
     worst = [0.0, 0.0]
     bad: list[tuple[int, str, float, float]] = []
-    held = [ln for ln in np.unique(lines).tolist() if ln not in near_arc]
-    assert len(held) >= 15
+    # a zero-length motion is not queued by LinuxCNC: no samples, no peaks
+    ran = set(lines[np.asarray(timing.duration_s) > 0].tolist())
+    held = [ln for ln in np.unique(lines).tolist() if ln not in near_arc and ln in ran]
+    assert len(held) >= 9
     for ln in held:
         k = lines == ln
         v, a = lcnc[ln]
@@ -374,4 +396,4 @@ def test_mixed_programs_match_linuxcnc(name: str, configs: Callable[..., Path],
                 for m in range(t.motions[0], t.motions[1] + 1)
                 if timing.line[m] not in near_arc}
     assert over_pkm == over_lcnc
-    assert len(over_pkm) >= 3
+    assert len(over_pkm) >= least_over

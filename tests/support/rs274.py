@@ -620,5 +620,5 @@ def _compare_path_and_dwells(m: Motions, r: dict[str, np.ndarray]) -> None:
         assert off.max(initial=0.0) <= 1e-9, (
             f"G64 {'PQ'[k - 1]} of line {m.line[int(np.argmax(off))]}: "
             f"{mine[int(np.argmax(off))]} vs rs274 {ref[int(np.argmax(off)), k]}")
-    dwell = np.zeros(len(m)) if m.dwell is None else m.dwell
+    dwell = np.zeros(len(m)) if m.dwell is None else np.nan_to_num(m.dwell)
     np.testing.assert_allclose(dwell, r["dwell"], atol=1e-4, err_msg="dwells before motions")

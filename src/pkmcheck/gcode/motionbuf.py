@@ -163,7 +163,9 @@ class MotionBuffer:
         self.add(row)
 
     def add_dwell(self, seconds: float) -> None:
-        """A dwell of ``seconds`` before the next motion made (added to any before it)."""
+        """A dwell of ``seconds`` before the next motion made (added to any before it);
+        0 for a command the task only waits for the motion before (spindle, coolant,
+        tool change): the motion queue runs dry there all the same."""
         self.dwells[self.count] = self.dwells.get(self.count, 0.0) + seconds
 
     def flush(self) -> None:
@@ -257,7 +259,7 @@ class MotionBuffer:
         self.dwells = {k: v for k, v in self.dwells.items() if k >= end}
         dwell = None
         if before:
-            dwell = np.zeros(n)
+            dwell = np.full(n, np.nan)
             dwell[np.fromiter(before.keys(), np.int64, len(before)) - self.base] = list(
                 before.values())
         return Motions(

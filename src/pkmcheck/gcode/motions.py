@@ -135,9 +135,11 @@ class Motions:
         start-up code may set another), never a mode the program sets. See
         :meth:`path_control`.
     dwell : (N,) float64 or None
-        The G4 dwells before each motion, s (LinuxCNC's task waits for the motion before
-        to stop, then for the dwell; 0 where none); ``None`` when the program has none
-        before any motion (the usual case).
+        Where LinuxCNC's task holds the motion queue before a motion: the seconds of the
+        G4 dwells there (the task waits for the motion before to stop, then dwells), 0
+        for a command it only waits for the motion before (M3, M4, M5, M6, M7, M8, M9);
+        NaN where the queue runs on. ``None`` when there is no such place before any
+        motion.
     final_dwell : float
         The dwells after the last motion, s.
     """

@@ -701,8 +701,9 @@ def blended_motions(motions: Motions, curves: Curves, dynamics: Dynamics,
                     feed_mm_min: FloatArray) -> BlendedChain:
     """:func:`blend_chain` of a program's motions in the path control modes they were
     queued in (:meth:`~pkmcheck.gcode.motions.Motions.path_control`) with their dwells:
-    G61 and G61.1 stop at their end, G64 blends with its P unless a dwell follows (the
-    task waits for the motion to stop before it dwells).
+    G61 and G61.1 stop at their end, G64 blends with its P unless the task holds the
+    queue after it (a dwell, a spindle, coolant or tool command: the task waits for the
+    motion to stop first).
 
     Parameters
     ----------
@@ -722,12 +723,10 @@ def blended_motions(motions: Motions, curves: Curves, dynamics: Dynamics,
     mode, p, _ = motions.path_control()
     g64 = mode == PathControl.CONTINUOUS
     dwell = motions.dwell
-    # the queue runs dry after the last motion and before a dwell
+    # the queue runs dry after the last motion and where the task holds it (a dwell,
+    # a spindle, coolant or tool command)
     ends = np.ones(n, bool)
-    if dwell is not None:
-        ends[:-1] = dwell[1:] > 0
-    else:
-        ends[:-1] = False
+    ends[:-1] = False if dwell is None else ~np.isnan(dwell[1:])
     straight = (motions.kind == MotionKind.RAPID) | (motions.kind == MotionKind.LINE)
     gaps, final = task_dwells(motions, dynamics)
     return blend_chain(curves, np.asarray(straight), np.asarray(~straight), lim.requested,

@@ -49,6 +49,8 @@ ARC_STEP_RAD = np.pi / 12
 PATH_STEP_MM = 10.0
 #: The instants per piece a motion may get (the least that meets both steps).
 _LADDER = (SAMPLES, 17, 33, 65, 129, 257)
+#: The instants per piece on a curve up to :data:`DENSE_MM` long.
+_SHORT_LADDER = (2, 3, 5, SAMPLES)
 #: Motions evaluated at once (the instants' arrays stay a few tens of MB).
 BLOCK = 32_768
 
@@ -397,15 +399,50 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
                       _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
 
 
+def _piece_line_rates(timeline: Timeline, machine: MachineDescription, k: IntArray,
+                      tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``ρ̇`` and ``ρ̈`` at instants ``tau`` (``(K, S)`` s into each piece) of pieces ``k``
+    on straight curves, ``(K·S, 3)`` each, in closed form: along a line of unit
+    direction ``T`` (table frame) ``ρ̇_i = v g_i·T`` and ``ρ̈_i = v² Tᵀ H_i T + a g_i·T``,
+    with ``g_i·T`` and ``Tᵀ H_i T`` the mechanism's rates along ``T`` at unit speed (no
+    curve derivatives to take)."""
+    from pkmcheck.frames import carrier_sign, machine_to_table
+    from pkmcheck.mechanisms.parsed import mechanism_for
+
+    p, curves = timeline.pieces, timeline.curves
+    samples = tau.shape[1]
+    a = p.a[k][:, None]
+    d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
+                   p.d1[k][:, None]).ravel()
+    speed = (p.v0[k][:, None] + a * tau).ravel()
+    c = np.repeat(p.curve[k], samples)
+    length = curves.length[c]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unit = np.where(length[:, None] > 0, curves.lin[c] / length[:, None], 0.0)
+        s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
+    acc_t = np.repeat(p.a[k], samples)
+    at = machine_to_table(machine, curves.base[c] + s[:, None] * curves.lin[c])
+    tt = carrier_sign(machine) * unit[:, :2]
+    g, h = mechanism_for(machine).joint_rates(at, tt, np.zeros_like(tt))
+    vel = np.empty((c.size, 3))
+    acc = np.empty((c.size, 3))
+    vel[:, :2] = speed[:, None] * g
+    acc[:, :2] = (speed * speed)[:, None] * h + acc_t[:, None] * g
+    vel[:, 2], acc[:, 2] = speed * unit[:, 2], acc_t * unit[:, 2]
+    return vel, acc
+
+
 def timeline_joint_peaks(timeline: Timeline, machine: MachineDescription,
                          limit_v: FloatArray, limit_a: FloatArray) -> JointPeaks:
     """Every motion's joint peaks and over-limit windows along a timeline's pieces, by
     evaluation at instants of each piece (:func:`rates_at`; not certified bounds): both
-    ends of a piece on a straight curve up to :data:`DENSE_MM` long, otherwise at least
-    :data:`SAMPLES` and more so that no two instants are more than :data:`ARC_STEP_RAD`
-    of the piece's sweep or :data:`PATH_STEP_MM` of its path apart. A piece of no
-    duration is not evaluated (its instant is its neighbours'). A piece's instants count
-    for the motion it is reported on.
+    ends of a piece on a straight curve up to :data:`DENSE_MM` long (in closed form), on
+    an arc that short (a blend arc) enough that no two are :data:`ARC_STEP_RAD` of the
+    piece's sweep apart; otherwise at least :data:`SAMPLES` and more so that no two
+    instants are more than :data:`ARC_STEP_RAD` of the piece's sweep or
+    :data:`PATH_STEP_MM` of its path apart.
+    A piece of no duration is not evaluated (its instant is its neighbours'). A piece's
+    instants count for the motion it is reported on.
 
     Parameters
     ----------
@@ -429,28 +466,42 @@ def timeline_joint_peaks(timeline: Timeline, machine: MachineDescription,
     need = np.minimum(np.searchsorted(np.asarray(_LADDER) - 1, np.ceil(steps)),
                       len(_LADDER) - 1)
     ladder = np.asarray(_LADDER)[need]
-    ladder[~curves.is_arc[c] & (curves.length[c] <= DENSE_MM)] = 2
+    # on a curve up to DENSE_MM long the joints' rates at unit speed hardly change: the
+    # instants follow only the tangent's turn (a blend arc's normal acceleration turns
+    # with it), ARC_STEP_RAD apart, both ends at least
+    short = curves.length[c] <= DENSE_MM
+    few = np.asarray(_SHORT_LADDER)[np.minimum(
+        np.searchsorted(np.asarray(_SHORT_LADDER) - 1, np.ceil(steps)), len(_SHORT_LADDER) - 1)]
+    ladder[short] = np.where(few[short] <= SAMPLES, few[short], ladder[short])
+    ladder[short & ~curves.is_arc[c]] = 2
     limits = np.concatenate([limit_v, limit_a])
     for samples in np.unique(ladder).tolist():  # one evaluation per number of instants
         chosen = live[ladder == samples]
-        per_block = max(BLOCK * 2 // samples, 1)
+        per_block = max(BLOCK * 4 // samples, 1)
         for lo in range(0, chosen.size, per_block):  # blocks of pieces, not points
             k = chosen[lo:lo + per_block]
             tau = p.duration[k][:, None] * np.linspace(0.0, 1.0, samples)
-            a = p.a[k][:, None]
-            d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
-                           p.d1[k][:, None]).ravel()
-            speed = (p.v0[k][:, None] + a * tau).ravel()
-            curve = np.repeat(p.curve[k], samples)
-            length = curves.length[curve]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
-            vel, acc = rates_at(curves, machine, curve, s, speed,
-                                np.repeat(p.a[k], samples), length)
+            straight = ~curves.is_arc[p.curve[k]]
+            if bool(straight.all()):
+                vel, acc = _piece_line_rates(timeline, machine, k, tau)
+            else:
+                a = p.a[k][:, None]
+                d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
+                               p.d1[k][:, None]).ravel()
+                speed = (p.v0[k][:, None] + a * tau).ravel()
+                curve = np.repeat(p.curve[k], samples)
+                length = curves.length[curve]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
+                vel, acc = rates_at(curves, machine, curve, s, speed,
+                                    np.repeat(p.a[k], samples), length)
             values = np.abs(np.concatenate([vel, acc], axis=1))  # (K·samples, 6)
             motion = np.repeat(p.motion[k], samples)
-            np.maximum.at(peaks, motion, values)
-            over = values > limits[None, :] * np.ones((1, 6))
+            # the pieces are in time order, their motions too: one maximum per run
+            first = np.flatnonzero(np.concatenate([[True], motion[1:] != motion[:-1]]))
+            peaks[motion[first]] = np.maximum(peaks[motion[first]],
+                                              np.maximum.reduceat(values, first, axis=0))
+            over = values > limits[None, :]
             hot = np.flatnonzero(over.any(axis=1))
             if hot.size:
                 t = (p.t0[k][:, None] + tau).ravel()[hot]
@@ -458,13 +509,13 @@ def timeline_joint_peaks(timeline: Timeline, machine: MachineDescription,
                     at = hot[over[hot, j]]
                     if not at.size:
                         continue
-                    first = np.full(n, np.inf)
-                    last = np.full(n, -np.inf)
+                    lo_t = np.full(n, np.inf)
+                    hi_t = np.full(n, -np.inf)
                     tt = t[over[hot, j]]
-                    np.minimum.at(first, motion[at], tt)
-                    np.maximum.at(last, motion[at], tt)
-                    seen = np.isfinite(first)
+                    np.minimum.at(lo_t, motion[at], tt)
+                    np.maximum.at(hi_t, motion[at], tt)
+                    seen = np.isfinite(lo_t)
                     col = windows[:, 2 * j:2 * j + 2]
-                    col[seen, 0] = np.fmin(col[seen, 0], first[seen])
-                    col[seen, 1] = np.fmax(col[seen, 1], last[seen])
+                    col[seen, 0] = np.fmin(col[seen, 0], lo_t[seen])
+                    col[seen, 1] = np.fmax(col[seen, 1], hi_t[seen])
     return JointPeaks(peaks, windows)

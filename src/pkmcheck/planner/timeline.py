@@ -168,21 +168,24 @@ def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
                     total=plan.total, model="exact_stop")
 
 
-#: What a dwell costs beyond its time, in task cycles (``[TASK]CYCLE_TIME``): the task
-#: sees the motion before it stopped at its next cycle, times the delay from then and
-#: sees it over at a cycle, and sends the next motion (emctaskmain.cc). Measured
-#: against LinuxCNC's controller: a 0.3 s dwell between two motions, 10 ms cycles, took
-#: 0.324 s from the one's stop to the other's start (tests/linuxcnc/test_timed.py).
+#: What a dwell, or a command the task waits for the motion before, costs beyond its
+#: time, in task cycles (``[TASK]CYCLE_TIME``): the task sees the motion before it
+#: stopped at its next cycle, times the delay from then and sees it over at a cycle,
+#: and sends the next motion (emctaskmain.cc). Measured against LinuxCNC's controller
+#: with 10 ms cycles: a 0.3 s dwell between two motions took 0.324 s from the one's
+#: stop to the other's start (tests/linuxcnc/test_timed.py); M5 then M3 between two
+#: rapids left 27 ms.
 DWELL_CYCLES = 2.5
 
 
 def task_dwells(motions: Motions, dynamics: Dynamics) -> tuple[FloatArray | None, float]:
-    """The gaps the dwells leave before each motion (``(N,)``, or ``None`` without any)
-    and after the last, s: each dwell's time and :data:`DWELL_CYCLES` task cycles."""
+    """The gaps the task leaves before each motion (``(N,)``, or ``None`` without any)
+    and after the last, s: each dwell's time (0 for a command the task only waits for
+    the motion before) and :data:`DWELL_CYCLES` task cycles."""
     extra = DWELL_CYCLES * dynamics.task_cycle_s
     gaps = None
     if motions.dwell is not None:
-        gaps = np.where(motions.dwell > 0, motions.dwell + extra, 0.0)
+        gaps = np.where(np.isnan(motions.dwell), 0.0, motions.dwell + extra)
     final = motions.final_dwell + extra if motions.final_dwell > 0 else 0.0
     return gaps, final
 

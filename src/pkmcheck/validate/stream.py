@@ -258,7 +258,7 @@ def _concat(parts: list[Motions]) -> Motions:
                                else np.zeros(len(p), np.int16) for p in parts])
     dwell = None
     if any(p.dwell is not None for p in parts):
-        dwell = np.concatenate([p.dwell if p.dwell is not None else np.zeros(len(p))
+        dwell = np.concatenate([p.dwell if p.dwell is not None else np.full(len(p), np.nan)
                                 for p in parts])
     return Motions(
         kind=cat("kind"),  # type: ignore[arg-type]

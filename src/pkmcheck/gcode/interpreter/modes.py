@@ -66,6 +66,10 @@ def feed_tool_spindle(it: InterpreterBase, p: Parsed) -> None:
                 "G43 without H")
     # 6. M6 / M61
     mg6 = p.m.get(6)
+    if mg6 or p.m.get(7) or p.m.get(8):
+        # the task waits for the motion before a tool, spindle or coolant command
+        # (emctaskmain.cc, emcTaskCheckPreconditions): the queue runs dry there
+        it.out.add_dwell(0.0)
     if mg6:
         if mg6[0] == 6:
             st.tool = st.selected_tool
