@@ -399,6 +399,23 @@ def _line_rates(profile: Plan, curves: Curves, machine: MachineDescription, m: I
                       _peaks(vel_rows, m.size), _peaks(acc_rows, m.size))
 
 
+def _piece_instants(timeline: Timeline, k: IntArray, tau: FloatArray
+                    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:
+    """The curve, its parameter ``s`` (the fraction of its length), the speed (mm/s) and
+    the tangential acceleration (mm/s²) at instants ``tau`` (``(K, S)`` s into each of
+    pieces ``k``), each ``(K·S,)``: ``d = d_0 + v_0 τ + a τ²/2``, ``v = v_0 + a τ``."""
+    p, curves = timeline.pieces, timeline.curves
+    samples = tau.shape[1]
+    a = p.a[k][:, None]
+    d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
+                   p.d1[k][:, None]).ravel()
+    curve = np.repeat(p.curve[k], samples)
+    length = curves.length[curve]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
+    return curve, s, (p.v0[k][:, None] + a * tau).ravel(), np.repeat(p.a[k], samples)
+
+
 def _piece_line_rates(timeline: Timeline, machine: MachineDescription, k: IntArray,
                       tau: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``ρ̇`` and ``ρ̈`` at instants ``tau`` (``(K, S)`` s into each piece) of pieces ``k``
@@ -409,18 +426,11 @@ def _piece_line_rates(timeline: Timeline, machine: MachineDescription, k: IntArr
     from pkmcheck.frames import carrier_sign, machine_to_table
     from pkmcheck.mechanisms.parsed import mechanism_for
 
-    p, curves = timeline.pieces, timeline.curves
-    samples = tau.shape[1]
-    a = p.a[k][:, None]
-    d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
-                   p.d1[k][:, None]).ravel()
-    speed = (p.v0[k][:, None] + a * tau).ravel()
-    c = np.repeat(p.curve[k], samples)
+    curves = timeline.curves
+    c, s, speed, acc_t = _piece_instants(timeline, k, tau)
     length = curves.length[c]
     with np.errstate(divide="ignore", invalid="ignore"):
         unit = np.where(length[:, None] > 0, curves.lin[c] / length[:, None], 0.0)
-        s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
-    acc_t = np.repeat(p.a[k], samples)
     at = machine_to_table(machine, curves.base[c] + s[:, None] * curves.lin[c])
     tt = carrier_sign(machine) * unit[:, :2]
     g, h = mechanism_for(machine).joint_rates(at, tt, np.zeros_like(tt))
@@ -485,16 +495,9 @@ def timeline_joint_peaks(timeline: Timeline, machine: MachineDescription,
             if bool(straight.all()):
                 vel, acc = _piece_line_rates(timeline, machine, k, tau)
             else:
-                a = p.a[k][:, None]
-                d = np.minimum(p.d0[k][:, None] + p.v0[k][:, None] * tau + 0.5 * a * tau**2,
-                               p.d1[k][:, None]).ravel()
-                speed = (p.v0[k][:, None] + a * tau).ravel()
-                curve = np.repeat(p.curve[k], samples)
-                length = curves.length[curve]
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    s = np.where(length > 0, np.clip(d / length, 0.0, 1.0), 0.0)
-                vel, acc = rates_at(curves, machine, curve, s, speed,
-                                    np.repeat(p.a[k], samples), length)
+                curve, s, speed, acc_t = _piece_instants(timeline, k, tau)
+                vel, acc = rates_at(curves, machine, curve, s, speed, acc_t,
+                                    curves.length[curve])
             values = np.abs(np.concatenate([vel, acc], axis=1))  # (K·samples, 6)
             motion = np.repeat(p.motion[k], samples)
             # the pieces are in time order, their motions too: one maximum per run
