@@ -125,11 +125,11 @@ def _inscribed(normal: FloatArray, bounds: FloatArray) -> FloatArray:
     """``calculateInscribedDiameter``: the least of ``bound_i / |e_i − n n_i|`` over the
     axes (``(J, 3)`` unit normals, ``(3,)`` bounds), each projection at least 1e-12 on its
     own axis as the planner clamps it."""
-    proj = np.eye(3)[None, :, :] - normal[:, :, None] * normal[:, None, :]  # (J, axis, xyz)
-    proj = np.abs(proj)
-    diag = np.arange(3)
-    proj[:, diag, diag] = np.maximum(proj[:, diag, diag], 1e-12)
-    scale = np.sqrt((proj * proj).sum(axis=2))
+    # row i of I − n nᵀ: its diagonal term 1 − n_i² (clamped), the others −n_i n_j, whose
+    # squares sum to n_i² Σ_{j≠i} n_j²: the (J, 3, 3) projector is never formed
+    n2 = normal * normal
+    diag = np.maximum(np.abs(1.0 - n2), 1e-12)
+    scale = np.sqrt(diag * diag + n2 * (n2.sum(axis=1, keepdims=True) - n2))
     out: FloatArray = (bounds[None, :] / scale).min(axis=1)
     return out
 

@@ -491,13 +491,21 @@ def timeline_joint_peaks(timeline: Timeline, machine: MachineDescription,
         for lo in range(0, chosen.size, per_block):  # blocks of pieces, not points
             k = chosen[lo:lo + per_block]
             tau = p.duration[k][:, None] * np.linspace(0.0, 1.0, samples)
+            # straight pieces in closed form, the others (arcs, splines) by rates_at
             straight = ~curves.is_arc[p.curve[k]]
-            if bool(straight.all()):
-                vel, acc = _piece_line_rates(timeline, machine, k, tau)
-            else:
-                curve, s, speed, acc_t = _piece_instants(timeline, k, tau)
-                vel, acc = rates_at(curves, machine, curve, s, speed, acc_t,
+            vel, acc = np.empty((k.size, samples, 3)), np.empty((k.size, samples, 3))
+            for part, line in ((np.flatnonzero(straight), True),
+                               (np.flatnonzero(~straight), False)):
+                if not part.size:
+                    continue
+                if line:
+                    v, a = _piece_line_rates(timeline, machine, k[part], tau[part])
+                else:
+                    curve, s, speed, acc_t = _piece_instants(timeline, k[part], tau[part])
+                    v, a = rates_at(curves, machine, curve, s, speed, acc_t,
                                     curves.length[curve])
+                vel[part], acc[part] = v.reshape(-1, samples, 3), a.reshape(-1, samples, 3)
+            vel, acc = vel.reshape(-1, 3), acc.reshape(-1, 3)
             values = np.abs(np.concatenate([vel, acc], axis=1))  # (K·samples, 6)
             motion = np.repeat(p.motion[k], samples)
             # the pieces are in time order, their motions too: one maximum per run
