@@ -121,15 +121,21 @@ class Blends:
     kink_reduce: FloatArray
 
 
-def _inscribed(normal: FloatArray, bounds: FloatArray) -> FloatArray:
-    """``calculateInscribedDiameter``: the least of ``bound_i / |e_i − n n_i|`` over the
-    axes (``(J, 3)`` unit normals, ``(3,)`` bounds), each projection at least 1e-12 on its
-    own axis as the planner clamps it."""
+def _inscribed_scale(normal: FloatArray) -> FloatArray:
+    """``|e_i − n n_i|`` of each axis ``i`` for ``(J, 3)`` unit normals, ``(J, 3)``, each
+    projection at least 1e-12 on its own axis as the planner clamps it
+    (``calculateInscribedDiameter`` divides each axis's bound by it)."""
     # row i of I − n nᵀ: its diagonal term 1 − n_i² (clamped), the others −n_i n_j, whose
     # squares sum to n_i² Σ_{j≠i} n_j²: the (J, 3, 3) projector is never formed
     n2 = normal * normal
     diag = np.maximum(np.abs(1.0 - n2), 1e-12)
-    scale = np.sqrt(diag * diag + n2 * (n2.sum(axis=1, keepdims=True) - n2))
+    out: FloatArray = np.sqrt(diag * diag + n2 * (n2.sum(axis=1, keepdims=True) - n2))
+    return out
+
+
+def _inscribed(scale: FloatArray, bounds: FloatArray) -> FloatArray:
+    """``calculateInscribedDiameter``: the least of ``bound_i / |e_i − n n_i|`` over the
+    axes (``scale`` from :func:`_inscribed_scale`, ``(3,)`` bounds)."""
     out: FloatArray = (bounds[None, :] / scale).min(axis=1)
     return out
 
@@ -196,7 +202,8 @@ def line_blends(start: FloatArray, end: FloatArray, requested: FloatArray,
     cn = np.sqrt((cross * cross).sum(axis=1))
     with np.errstate(divide="ignore", invalid="ignore"):
         binormal = np.where(cn[:, None] > 0, cross / cn[:, None], np.array([0.0, 0.0, 1.0]))
-    a_max = _inscribed(binormal, amax_ax)
+    scale = _inscribed_scale(binormal)
+    a_max = _inscribed(scale, amax_ax)
     a_n = a_max * ACC_RATIO_NORMAL
     t1 = np.where(tolerance[:-1] > 0, tolerance[:-1], len1 * TOLERANCE_RATIO)
     t2 = np.where(tolerance[1:] > 0, tolerance[1:], len2 * TOLERANCE_RATIO)
@@ -204,7 +211,7 @@ def line_blends(start: FloatArray, end: FloatArray, requested: FloatArray,
     v_req = np.maximum(np.minimum(req1, max1), np.minimum(req2, max2))
     v_goal = np.maximum(np.minimum(req1 * max_feed_scale, max1),
                         np.minimum(req2 * max_feed_scale, max2))
-    v_planar = _inscribed(binormal, vmax_ax)
+    v_planar = _inscribed(scale, vmax_ax)
     phi = np.pi - 2.0 * theta
     phi_eff = np.minimum(phi, 0.49 * np.pi)
     v_max1 = np.minimum(max1, max2 / np.cos(phi_eff))
