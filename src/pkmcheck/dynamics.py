@@ -32,6 +32,7 @@ __all__ = [
     "default_dynamics",
     "dynamics_from_ini",
     "dynamics_of",
+    "startup_path",
 ]
 
 #: Servo (and trajectory) period, ns: LinuxCNC's usual 1 kHz.
@@ -139,14 +140,46 @@ def _specs() -> list[_Spec]:
     return out
 
 
-#: ``[TRAJ]ARC_BLEND_*`` keys: (field, key, kind); kind ``bool`` is LinuxCNC's 0/1.
+#: The planner's blending keys, ``[TRAJ]ARC_BLEND_*`` and ``[DISPLAY]MAX_FEED_OVERRIDE``:
+#: (field, section, key, kind); kind ``bool`` is LinuxCNC's 0/1.
 _BLEND_KEYS = (
-    ("arc_blend_enable", "ARC_BLEND_ENABLE", "bool"),
-    ("arc_blend_fallback_enable", "ARC_BLEND_FALLBACK_ENABLE", "bool"),
-    ("arc_blend_optimization_depth", "ARC_BLEND_OPTIMIZATION_DEPTH", "int"),
-    ("arc_blend_gap_cycles", "ARC_BLEND_GAP_CYCLES", "float"),
-    ("arc_blend_ramp_freq", "ARC_BLEND_RAMP_FREQ", "float"),
+    ("arc_blend_enable", "TRAJ", "ARC_BLEND_ENABLE", "bool"),
+    ("arc_blend_fallback_enable", "TRAJ", "ARC_BLEND_FALLBACK_ENABLE", "bool"),
+    ("arc_blend_optimization_depth", "TRAJ", "ARC_BLEND_OPTIMIZATION_DEPTH", "int"),
+    ("arc_blend_gap_cycles", "TRAJ", "ARC_BLEND_GAP_CYCLES", "float"),
+    ("arc_blend_ramp_freq", "TRAJ", "ARC_BLEND_RAMP_FREQ", "float"),
+    ("max_feed_override", "DISPLAY", "MAX_FEED_OVERRIDE", "scale"),
+    ("task_cycle_s", "TASK", "CYCLE_TIME", "cycle"),
 )
+
+
+_STARTUP_WORD = re.compile(r"([GPQ])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+
+
+def startup_path(code: str) -> tuple[int, float, float] | None:
+    """The path control mode a start-up code leaves in force, ``(mode, P mm, Q mm)``
+    (1 G61.1, 2 G61, 3 G64: P and Q as ``convert_control_mode`` reads them, in the
+    units of the code's G20/G21, mm without), or ``None`` if it sets none. The start-up
+    code is one block of G-code; its comments are left out."""
+    words = _STARTUP_WORD.findall(re.sub(r"\([^)]*\)|;.*", "", code.upper()))
+    scale, mode = 1.0, None
+    p = q = -1.0
+    for letter, number in words:
+        value = float(number)
+        if letter == "P":
+            p = value
+        elif letter == "Q":
+            q = value
+        elif value in (20.0, 21.0):
+            scale = 25.4 if value == 20.0 else 1.0
+        elif value in (61.0, 61.1, 64.0):
+            mode = value
+    if mode is None:
+        return None
+    if mode != 64.0:
+        return (1 if mode == 61.1 else 2, 0.0, 0.0)
+    tolerance = max(p, 0.0) * scale
+    return (3, tolerance, q * scale if q >= 0 else tolerance)
 
 
 def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<ini>"
@@ -205,8 +238,8 @@ def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<i
             seq = list(values[field])  # type: ignore[call-overload]
             seq[index] = number
             values[field] = tuple(seq)
-    for field, key, kind in _BLEND_KEYS:
-        found = entries.get(("TRAJ", key))
+    for field, section, key, kind in _BLEND_KEYS:
+        found = entries.get((section, key))
         if found is None:
             continue
         value, line, column = found
@@ -216,16 +249,25 @@ def dynamics_from_ini(text: str, machine: MachineDescription, *, name: str = "<i
             ok = ok and number in (0.0, 1.0)
         elif kind == "int":
             ok = ok and number == int(number) and number <= 100_000
+        elif kind == "scale":
+            ok = ok and 0 < number <= 100
+        elif kind == "cycle":
+            ok = ok and 0 < number <= 1
         else:
             ok = ok and number <= 1e6
         if not ok:
             what = {"bool": "0 or 1", "int": "a whole number from 0 to 100000",
-                    "float": "a number from 0 to 1e6"}[kind]
+                    "float": "a number from 0 to 1e6",
+                    "scale": "a positive number up to 100",
+                    "cycle": "a positive number of seconds up to 1"}[kind]
             diags.append(Diagnostic(line, column,
-                                    f"[TRAJ]{key} must be {what}, got {value!r}", name))
+                                    f"[{section}]{key} must be {what}, got {value!r}", name))
             continue
         values[field] = bool(number) if kind == "bool" else (
             int(number) if kind == "int" else number)
+    found = entries.get(("RS274NGC", "RS274NGC_STARTUP_CODE"))
+    if found is not None:
+        values["startup_path"] = startup_path(found[0])
     if diags:
         raise IniError(diags)
     notices = tuple(
