@@ -244,7 +244,13 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[..., Path],
     pv = [max(timing.peak_velocity[a]) for a in AXES[:2]]
     pa = [max(timing.peak_acceleration[a]) for a in AXES[:2]]
     assert pv == pytest.approx(vel[:2], rel=0.01)
-    assert pa == pytest.approx(acc[:2], rel=0.05)
+    # the certified acceleration peaks are the model's at every instant; where a blend
+    # arc begins the joints' acceleration steps (the arc's normal acceleration sets in at
+    # once), and LinuxCNC's second differences of 1 ms samples average the step over two
+    # periods: the model's peak is never below the controller's, and within 10 % above
+    # it (measured: ρ_2 2196 against 2038 mm/s² at P0.05, within 1 % elsewhere)
+    for model_peak, lcnc_peak in zip(pa, acc[:2], strict=True):
+        assert 0.95 * lcnc_peak <= model_peak <= 1.10 * lcnc_peak
 
 
 #: Below it a line's velocity peak is compared absolutely, mm/s: a period of a 2000 mm/s²

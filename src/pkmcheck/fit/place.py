@@ -514,6 +514,10 @@ def fit_placement(
     OptionError
         For a non-finite offset.
     """
+    from pkmcheck.zone import planar_only
+
+    planar_only(machine, "the placement search places a program on a planar machine's "
+                "table; on a spatial one it is not available yet")
     base = tuple(float(v) for v in (offset if offset is not None else machine.offset("G54")))
     at_base = machine_for_request(machine, offset=base)
     resolved = resolve_machine(at_base)

@@ -1,0 +1,73 @@
+"""The Orthoglide preset through the front doors: `pkmcheck validate` and
+`POST /v1/validate` certify a program on it (the joint values read back against the
+mechanism's own inverse kinematics), and what is not computed for a spatial machine yet
+(its timing, trajectory, picture, placement, feed optimisation, LinuxCNC configuration)
+is refused with an error naming the machine's morphology, not a stack trace."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pkmcheck.cli.main import main
+from pkmcheck.kinematics.machine import load_machine
+from pkmcheck.mechanisms.parsed import machine_of
+from pkmcheck.pipeline import check_program
+from pkmcheck.zone import resolve_machine
+from tests.service.conftest import Server
+from tests.service.test_errors import problem
+
+#: a helix and lines about the isotropic point, then a line to X150, beyond rho1's travel
+INSIDE = "G21 G90\nG0 X0 Y0 Z0\nG1 X20 Y10 Z-10 F1000\nG2 X20 Y10 Z10 I-10 J0 P2\nM2\n"
+OUTSIDE = "G21 G90\nG0 X0 Y0 Z0\nG1 X150 Y0 Z0 F1000\nM2\n"
+
+
+def test_validate_certifies_and_names_the_joint_beyond_its_travel() -> None:
+    ok = check_program(INSIDE, "orthoglide").report
+    assert ok.ok and not ok.violations
+    bad = check_program(OUTSIDE, "orthoglide").report
+    assert not bad.ok
+    (v,) = [v for v in bad.violations if v.kind == "joint_limit"]
+    assert (v.line, v.axis) == (3, "rho1")
+    # the worst value is the joint at the line's end, by the mechanism's own IK
+    machine = machine_of(resolve_machine(load_machine("orthoglide")))
+    end = machine.to_table(np.array([[150.0, 0.0, 0.0]]))
+    joints, reachable = machine.mechanism.inverse_kinematics(end)
+    assert reachable[0]
+    assert v.worst == pytest.approx(joints[0, 0], abs=1e-6)
+    assert v.worst > machine.limits[0, 1]
+    assert any("Z travel is not checked" in n.message for n in bad.notices)
+
+
+def test_the_service_validates_on_it(server: Server) -> None:
+    with server.client() as client:
+        r = client.post("/v1/validate", json={"program": OUTSIDE, "machine": "orthoglide"})
+        assert r.status_code == 200
+        assert r.json() == json.loads(check_program(OUTSIDE, "orthoglide").report.to_json())
+        body = problem(client.post("/v1/validate", json={
+            "program": OUTSIDE, "machine": "orthoglide", "ini": "[JOINT_0]\nMAX_VELOCITY = 9\n"}),
+            400)
+    assert body["field"] == "machine.morphology" and "spatial" in body["detail"]
+
+
+@pytest.mark.parametrize("args", [
+    ["validate", "{p}", "--ini", "{ini}"],
+    ["validate", "{p}", "--trajectory", "{out}"],
+    ["fit", "{p}"],
+    ["optimize", "{p}", "--ini", "{ini}", "-o", "{out}"],
+    ["linuxcnc", "--out", "{dir}"],
+])
+def test_what_is_not_computed_yet_is_refused(args: list[str], tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    program, ini = tmp_path / "p.ngc", tmp_path / "m.ini"
+    program.write_text(INSIDE)
+    ini.write_text("[JOINT_0]\nMAX_VELOCITY = 100\n")
+    argv = [a.format(p=program, ini=ini, out=tmp_path / "out.csv", dir=tmp_path / "lc")
+            for a in args] + ["--machine", "orthoglide"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "'morphology'" in err and "Traceback" not in err
+    assert not (tmp_path / "out.csv").exists()
