@@ -479,7 +479,9 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         sub, um = _restrict(timeline, k)
         att, up, win = _bisect(sub, machine, lim, rtol, under_rtol)
         attained[um] = np.maximum(attained[um], att)
-        upper[um], windows[um] = up, win
+        # a motion's straight pieces done by the fast pass keep their bounds beside
+        # those of its curved pieces (within the limits: they add no window)
+        upper[um], windows[um] = np.maximum(upper[um], up), win
     return JointPeaks(attained, windows, upper)
 
 
@@ -577,10 +579,10 @@ def _fast_pass(timeline: Timeline, kernel: KernelGeometry, sign: float,
                origin: tuple[float, float], lim: FloatArray, under_rtol: float | None,
                upper: FloatArray, attained: FloatArray) -> IntArray:
     """``_lines.c`` on every straight piece: one closed-form enclosure each, gathered per
-    motion into ``upper`` and ``attained`` ``(N, 6)``. A motion all of whose pieces are
-    straight and whose bounds are within every limit (and within ``under_rtol`` of its
-    attained values) is done; the pieces of the others are returned, their motions'
-    bounds cleared for the bisection."""
+    motion into ``upper`` and ``attained`` ``(N, 6)``. The straight pieces of a motion
+    whose bounds over them are within every limit (and within ``under_rtol`` of its
+    attained values) are done; the pieces returned for the bisection are every curved
+    piece and the straight pieces of the other motions, whose bounds are cleared."""
     pieces, curves = timeline.pieces, timeline.curves
     curved = curves.is_arc[pieces.curve]
     straight = np.flatnonzero(~curved)
@@ -607,6 +609,8 @@ def _fast_pass(timeline: Timeline, kernel: KernelGeometry, sign: float,
     done: BoolArray = np.asarray((upper <= lim).all(axis=1), dtype=np.bool_)
     if under_rtol is not None:
         done &= (upper <= attained * (1.0 + under_rtol)).all(axis=1)
-    done[pieces.motion[curved]] = False
     upper[~done] = 0.0
-    return np.flatnonzero(~done[pieces.motion])
+    # the curved pieces (arcs, blend arcs) always go on; the straight ones of a motion
+    # only where they are not done (a motion's bounds are then the greater of the two
+    # parts': certified_joint_peaks takes the maximum)
+    return np.flatnonzero(curved | ~done[pieces.motion])
