@@ -102,7 +102,7 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
 def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
               constant_feed_s: float) -> Timing:
     """The report's ``timing`` of a program's motions on a resolved machine: the planner
-    LinuxCNC would use, junction by junction (:func:`pkmcheck.planner.timeline.
+    LinuxCNC would use, junction by junction (:func:`pkmcheck.planner.model.
     plan_timeline`: exact stop in G61/G61.1, the blend model in G64), its dwells, and
     the joints' rates along its timeline's pieces.
 
@@ -119,7 +119,7 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.joints import UNDER_RTOL, certified_joint_peaks
-    from pkmcheck.planner.timeline import plan_timeline
+    from pkmcheck.planner.model import plan_timeline
     from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
 

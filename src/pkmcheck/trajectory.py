@@ -289,7 +289,7 @@ def joint_trajectory(
     velocity = acceleration = None
     if dynamics is not None:
         from pkmcheck.planner.joints import rates_at
-        from pkmcheck.planner.timeline import plan_timeline
+        from pkmcheck.planner.model import plan_timeline
         from pkmcheck.timing import effective_feeds
 
         timeline = plan_timeline(motions, curves, dynamics,

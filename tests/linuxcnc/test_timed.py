@@ -194,7 +194,7 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[..., Path],
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner import plan
     from pkmcheck.planner.blend import ARC, blended_motions
-    from pkmcheck.planner.timeline import plan_timeline
+    from pkmcheck.planner.model import plan_timeline
     from pkmcheck.timing import effective_feeds
 
     config = configs("isotropic")

@@ -2,10 +2,13 @@
 
 Import-light (no numpy): the machine description's model reads it to check a
 description's ``morphology`` and legs, and the interpreter loads neither. A morphology's
-implementation is imported when a machine of it is first built. The factories' types
-(a :class:`~pkmcheck.kinematics.machine.MachineDescription` in, a
-:class:`~pkmcheck.mechanisms.base.Mechanism` out) are imported for type checkers only:
-the description imports this module, and the mechanisms stand above both.
+implementation is imported when a machine of it is first built. A factory takes a
+checked :class:`~pkmcheck.kinematics.machine.MachineDescription` and gives a
+:class:`~pkmcheck.mechanisms.base.Mechanism` (planar) or a
+:class:`~pkmcheck.mechanisms.spatial.SpatialMechanism`; this module names neither type,
+even for type checkers: the description imports it, and the mechanisms stand above
+both (an import of either, even one for type checkers only, would tie the layers in a
+circle). :func:`pkmcheck.mechanisms.parsed.mechanism_for` gives the result its type.
 """
 
 from __future__ import annotations
@@ -14,14 +17,10 @@ import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, TypeAlias, cast
+from typing import Any, TypeAlias, cast
 
-if TYPE_CHECKING:
-    from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.mechanisms.base import Mechanism
-
-    #: How a checked description becomes its mechanism.
-    Factory: TypeAlias = Callable[[MachineDescription], Mechanism]
+#: How a checked description becomes its mechanism (see the module docstring).
+Factory: TypeAlias = Callable[[Any], Any]
 
 __all__ = ["Morphology", "morphology", "morphology_names", "register_morphology"]
 
@@ -54,7 +53,7 @@ class Morphology:
     explicit_limits: bool
     spatial: bool = False
 
-    def mechanism(self, description: MachineDescription) -> Mechanism:
+    def mechanism(self, description: Any) -> Any:
         """The mechanism of ``description``."""
         build = self.build
         if isinstance(build, str):

@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from pkmcheck.arrays import FloatArray
-from pkmcheck.frames import carrier_sign
 from pkmcheck.kinematics.morphologies import morphology
 from pkmcheck.mechanisms.base import Mechanism
 from pkmcheck.mechanisms.spatial import SpatialMechanism, is_spatial
@@ -31,8 +30,11 @@ __all__ = ["Machine", "kinematics_for", "machine_of", "mechanism_for"]
 
 
 def mechanism_for(description: MachineDescription) -> Mechanism:
-    """The mechanism of a machine description's morphology (the registry's)."""
-    return morphology(description.morphology).mechanism(description)
+    """The mechanism of a machine description's morphology (the registry's: its factories
+    are untyped there, below the mechanisms; a spatial one answers
+    :class:`~pkmcheck.mechanisms.spatial.SpatialMechanism`, told apart by
+    :func:`~pkmcheck.mechanisms.spatial.is_spatial`)."""
+    return cast(Mechanism, morphology(description.morphology).mechanism(description))
 
 
 #: The name the public API has always given :func:`mechanism_for`.
@@ -119,7 +121,7 @@ def machine_of(description: MachineDescription | Machine) -> Machine:
     return Machine(
         description=description,
         mechanism=mechanism,
-        carrier=carrier_sign(description),
+        carrier=-1.0 if description.carrier == "table" else 1.0,  # as frames.carrier_sign
         table_origin=np.asarray(description.table_origin, dtype=np.float64),
         limits=limits,
         lambda_bounds=(float(description.lambda_bounds[0]), float(description.lambda_bounds[1])),

@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import Dynamics
     from pkmcheck.planner.profile import Plan
 
-__all__ = ["DWELL_CYCLES", "Pieces", "Timeline", "plan_timeline", "task_dwells",
+__all__ = ["DWELL_CYCLES", "Pieces", "Timeline", "task_dwells",
            "timeline_of_plan", "with_dwells"]
 
 
@@ -203,36 +203,3 @@ def with_dwells(timeline: Timeline, gaps: FloatArray | None, final: float) -> Ti
     pieces = replace(timeline.pieces, t0=timeline.pieces.t0 + waited[timeline.pieces.motion])
     extra = float(waited[-1]) if waited.size else 0.0
     return replace(timeline, pieces=pieces, total=timeline.total + extra + final)
-
-
-def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
-                  feed_mm_min: FloatArray) -> Timeline:
-    """The program timed by the planner LinuxCNC would use, junction by junction: the
-    exact-stop profile (:func:`pkmcheck.planner.plan`, model ``exact_stop``) when no
-    motion is queued in G64, the blend model (:func:`pkmcheck.planner.blend.
-    blended_motions`, model ``blend``: G61/G61.1 motions stop at their end, G64 ones
-    blend into the next) otherwise; the dwells as gaps.
-
-    Parameters
-    ----------
-    motions, curves
-        The motions and their exact curves, machine mm.
-    dynamics
-        The controller's limits.
-    feed_mm_min : (N,)
-        Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
-    """
-    from dataclasses import replace
-
-    from pkmcheck.gcode.motions import PathControl
-    from pkmcheck.planner.blend import blended_motions
-    from pkmcheck.planner.profile import plan
-
-    if dynamics.startup_path is not None:
-        # the motions before the program's own G61/G64 run in the start-up code's mode
-        motions = replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
-
-    if not bool(np.any(motions.path_control()[0] == PathControl.CONTINUOUS)):
-        return with_dwells(timeline_of_plan(plan(motions, curves, dynamics, feed_mm_min),
-                                            curves), *task_dwells(motions, dynamics))
-    return blended_motions(motions, curves, dynamics, feed_mm_min).timeline("blend")

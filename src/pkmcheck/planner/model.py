@@ -1,0 +1,54 @@
+"""Which planner model times a program: the one LinuxCNC would use, junction by junction.
+
+Above both models (:mod:`pkmcheck.planner.profile`, exact stop; :mod:`pkmcheck.planner.
+blend`, G64) and the :class:`~pkmcheck.planner.timeline.Timeline` they hand over.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pkmcheck.arrays import FloatArray
+from pkmcheck.planner.timeline import Timeline, task_dwells, timeline_of_plan, with_dwells
+
+if TYPE_CHECKING:
+    from pkmcheck.curves import Curves
+    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.kinematics.machine import Dynamics
+
+__all__ = ["plan_timeline"]
+
+
+def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
+                  feed_mm_min: FloatArray) -> Timeline:
+    """The program timed by the planner LinuxCNC would use, junction by junction: the
+    exact-stop profile (:func:`pkmcheck.planner.plan`, model ``exact_stop``) when no
+    motion is queued in G64, the blend model (:func:`pkmcheck.planner.blend.
+    blended_motions`, model ``blend``: G61/G61.1 motions stop at their end, G64 ones
+    blend into the next) otherwise; the dwells as gaps.
+
+    Parameters
+    ----------
+    motions, curves
+        The motions and their exact curves, machine mm.
+    dynamics
+        The controller's limits.
+    feed_mm_min : (N,)
+        Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    """
+    from dataclasses import replace
+
+    from pkmcheck.gcode.motions import PathControl
+    from pkmcheck.planner.blend import blended_motions
+    from pkmcheck.planner.profile import plan
+
+    if dynamics.startup_path is not None:
+        # the motions before the program's own G61/G64 run in the start-up code's mode
+        motions = replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
+
+    if not bool(np.any(motions.path_control()[0] == PathControl.CONTINUOUS)):
+        return with_dwells(timeline_of_plan(plan(motions, curves, dynamics, feed_mm_min),
+                                            curves), *task_dwells(motions, dynamics))
+    return blended_motions(motions, curves, dynamics, feed_mm_min).timeline("blend")
