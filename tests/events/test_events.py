@@ -103,10 +103,12 @@ def test_corpus_program_gets_a_few_events() -> None:
 
 def test_a_timed_violation_is_an_event_with_its_window_of_time() -> None:
     """On the serial machine (``ρ = P``) a 50 mm cut at 50 mm/s then 1 mm on, joint 1 held
-    to 40 mm/s: ρ̇_1 is the path speed, over 40 mm/s from the ramp's instant 7/8 · 25 ms
-    (the ramp up to 50 mm/s at 2000 mm/s² takes 25 ms, evaluated at 9 instants) to the
-    1 mm move's peak, √(2000 · 1) = 44.7 mm/s at 1.025 + 1/√2000 s: one timed violation
-    over both motions, one event among the report's events, as the CLI prints it."""
+    to 40 mm/s: ρ̇_1 is the path speed, over 40 mm/s from 4/5 of the ramp up to 50 mm/s
+    at 2000 mm/s² (20 ms) to where the 1 mm move, having peaked at √(2000 · 1) = 44.7 mm/s
+    at 1.025 + 1/√2000 s, slows under 40 mm/s again, (√2000 − 40)/2000 s later: one
+    timed violation over both motions (its window certified: its ends within 1 ms
+    outside the true crossings), one event among the report's events, as the CLI prints
+    it."""
     from pkmcheck.cli.validate import format_text
     from pkmcheck.events import timed_events
     from pkmcheck.pipeline import check_program
@@ -123,19 +125,20 @@ def test_a_timed_violation_is_an_event_with_its_window_of_time() -> None:
             event.motions, event.count, event.worst_line) == (
         "joint_velocity", "warning", "rho1", 2, 3, (0, 1), 1, 2)
     assert (event.worst, event.limit) == (pytest.approx(50.0, rel=1e-12), 40.0)
-    assert event.t_start_s == pytest.approx(7 / 8 * 0.025, abs=1e-12) == tv.t_start_s
-    assert event.t_end_s == pytest.approx(1.025 + 2000 ** -0.5, abs=1e-12) == tv.t_end_s
+    t_in, t_out = 0.8 * 0.025, 1.025 + 2000 ** -0.5 + (2000 ** 0.5 - 40.0) / 2000.0
+    assert event.t_start_s == tv.t_start_s and t_in - 1e-3 <= tv.t_start_s <= t_in
+    assert event.t_end_s == tv.t_end_s and t_out <= tv.t_end_s <= t_out + 1e-3
     assert event.message == ("rho1 velocity above its limit 40.0000 mm/s on lines 2-3 "
-                             "(2 motions); worst 50.0000 mm/s at line 2, t = 0.022–1.047 s")
+                             "(2 motions); worst 50.0000 mm/s at line 2, t = 0.020–1.050 s")
     assert tv.message == ("rho1 velocity 50 mm/s exceeds its limit 40 mm/s (the feed that "
                           "holds: 2400 mm/min)")
     assert Report.model_validate_json(report.to_json()) == report
     text = format_text(report, "p.ngc", violations=True)
     assert text.count("joint_velocity") == 2 and (
         "p.ngc:2: warning: joint_velocity: rho1 velocity above its limit 40.0000 mm/s on "
-        "lines 2-3 (2 motions); worst 50.0000 mm/s at line 2, t = 0.022–1.047 s\n"
+        "lines 2-3 (2 motions); worst 50.0000 mm/s at line 2, t = 0.020–1.050 s\n"
         "    p.ngc:2: warning: joint_velocity: rho1 velocity 50 mm/s exceeds its limit "
-        "40 mm/s (the feed that holds: 2400 mm/min) (t = 0.022–1.047 s)\n") in text
+        "40 mm/s (the feed that holds: 2400 mm/min) (t = 0.020–1.050 s)\n") in text
     # without the INI nothing is timed: no event, and no window in any event's JSON
     plain = check_program(program, "ppp").report
     assert plain.events == [] and "t_start_s" not in plain.to_json()
