@@ -396,17 +396,25 @@ def validate_program(
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
         traj = to_model(joint_trajectory(motions, parsed, tolerance=tolerance))
-    info = ProgramInfo(
-        lines=program.lines,
-        motions=len(motions),
-        units="inch" if program.units == "inch" else "mm",
-        extent=c.extent,
-        length_mm=float(c.paths.length.sum()),
-        duration_s=float(60.0 * c.durations_min.sum()),
-    )
+    info = program_info(program, len(motions), c.extent, float(c.paths.length.sum()),
+                        float(c.durations_min.sum()))
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
     return make_report(program, parsed, info, c.violations, c.capped, summary, first,
                        initial_position_source, traj)
+
+
+def program_info(program: InterpretedProgram, motions: int, extent: Extent | None,
+                 length_mm: float, duration_min: float) -> ProgramInfo:
+    """The report's ``program`` part: the interpreter's lines and units, and the motions'
+    count, extent, path length (mm) and constant-feed time (``duration_min``, min)."""
+    return ProgramInfo(
+        lines=program.lines,
+        motions=motions,
+        units="inch" if program.units == "inch" else "mm",
+        extent=extent,
+        length_mm=length_mm,
+        duration_s=60.0 * duration_min,
+    )
 
 
 def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: float,
@@ -435,14 +443,8 @@ def _generic_report(program: InterpretedProgram, parsed: Machine, tolerance: flo
         from pkmcheck.trajectory import joint_trajectory, to_model  # asked for only
 
         traj = to_model(joint_trajectory(motions, parsed, tolerance=tolerance))
-    info = ProgramInfo(
-        lines=program.lines,
-        motions=len(motions),
-        units="inch" if program.units == "inch" else "mm",
-        extent=extent_of(paths),
-        length_mm=float(paths.length.sum()),
-        duration_s=float(60.0 * durations.sum()),
-    )
+    info = program_info(program, len(motions), extent_of(paths), float(paths.length.sum()),
+                        float(durations.sum()))
     first = (int(motions.line[0]), motions.start[0]) if len(motions) else None
     extra: list[Notice] = []
     if spatial:

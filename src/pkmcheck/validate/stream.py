@@ -39,8 +39,8 @@ from pkmcheck.errors import LimitError
 from pkmcheck.gcode.motions import InterpretedProgram, Motions
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.mechanisms.parsed import Machine
-from pkmcheck.report import Extent, Notice, ProgramInfo, Report, Violation
-from pkmcheck.validate import Checked, check_chunk, make_report
+from pkmcheck.report import Extent, Notice, Report, Violation
+from pkmcheck.validate import Checked, check_chunk, make_report, program_info
 from pkmcheck.validate.extremes import (
     _SUMMARY_SEARCHES,
     SEARCH_CAP,
@@ -481,14 +481,8 @@ class ChunkedValidation:
         """The report, once every chunk was given; ``program`` the interpreter's result
         (its notices, lines, units, refused lines; its motions are not read)."""
         assert self.count == self.scan.frame.motions, "the chunks are not the scanned program"
-        info = ProgramInfo(
-            lines=program.lines,
-            motions=self.count,
-            units="inch" if program.units == "inch" else "mm",
-            extent=self.extent,
-            length_mm=float(self.length.total()),
-            duration_s=float(60.0 * self.duration.total()),
-        )
+        info = program_info(program, self.count, self.extent, float(self.length.total()),
+                            float(self.duration.total()))
         return make_report(program, self.parsed, info, self.violations, self.capped,
                            self._summary(), self.first, self.source)
 
