@@ -61,6 +61,17 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
+        # The G64 chain's junctions, look-ahead, trapezoids and timeline pieces in C
+        # (src/pkmcheck/planner/_chain.c): optional; without it the numpy functions of
+        # pkmcheck.planner.blend, .lookahead and .chain, which it follows operation by
+        # operation, give the same bits.
+        Extension(
+            "pkmcheck.planner._chain",
+            ["src/pkmcheck/planner/_chain.c"],
+            depends=["src/pkmcheck/_buffer.h"],
+            extra_compile_args=["-ffp-contract=off"],
+            optional=True,
+        ),
         # The Orthoglide's fast pass in C (src/pkmcheck/validate/_spatial.c): the tiles'
         # enclosures and the lookup of the straight motions; optional, the numpy fast
         # pass of pkmcheck.validate.spatial_fast does the same without it.

@@ -9,7 +9,7 @@ of :mod:`pkmcheck.planner.lookahead`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,9 +41,24 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import Dynamics
     from pkmcheck.planner.limits import SegmentLimits
-    from pkmcheck.planner.timeline import Timeline
+    from pkmcheck.planner.timeline import Pieces, Timeline
 
 __all__ = ["BlendedChain", "blend_chain", "blended_lines", "blended_motions"]
+
+
+def _compiled() -> Any:
+    """The chain's compiled passes (``_chain.c``), built at install time where a C
+    compiler and Python's headers are; ``None`` elsewhere."""
+    try:
+        from pkmcheck.planner import _chain  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return _chain
+
+
+#: The compiled junctions, look-ahead, trapezoids and pieces of the chain, or None (the
+#: tests set it to None to run numpy's alone, which gives the same bits).
+compiled_chain: Any = _compiled()
 
 
 @dataclass(frozen=True)
@@ -111,7 +126,16 @@ class BlendedChain:
         segment (from its entry speed up to its peak, the cruise, down to its exit
         speed; a piece of no duration kept, so that segment ``k``'s pieces are rows
         ``3k … 3k + 2``)."""
-        from pkmcheck.planner.timeline import Pieces, Timeline
+        from pkmcheck.planner.timeline import Timeline
+
+        pieces = (self._pieces() if compiled_chain is None
+                  else _compiled_pieces(compiled_chain, self))
+        return Timeline(curves=self.curves, pieces=pieces, motions=self.motions,
+                        duration=self.motion_durations(), total=self.total, model=model)
+
+    def _pieces(self) -> Pieces:
+        """:meth:`timeline`'s pieces in numpy."""
+        from pkmcheck.planner.timeline import Pieces
 
         a, v, v0, v1 = self.acceleration, self.peak, self.v_start, self.v_end
         m = a.size
@@ -145,13 +169,28 @@ class BlendedChain:
         speed[:, 0], speed[:, 1], speed[:, 2] = v0, v, v
         acc[:, 0], acc[:, 1] = a, 0.0
         np.negative(a, out=acc[:, 2])
-        pieces = Pieces(
+        return Pieces(
             curve=np.repeat(self.curve, 3), motion=np.repeat(self.owner, 3),
             d0=d0.reshape(-1), d1=d1.reshape(-1), t0=t.reshape(-1),
             duration=duration.reshape(-1), v0=speed.reshape(-1), a=acc.reshape(-1),
         )
-        return Timeline(curves=self.curves, pieces=pieces, motions=self.motions,
-                        duration=self.motion_durations(), total=self.total, model=model)
+
+
+def _compiled_pieces(kernel: Any, chain: BlendedChain) -> Pieces:
+    """:meth:`BlendedChain.timeline`'s pieces by ``_chain.c``'s ``pieces``."""
+    from pkmcheck.planner.timeline import Pieces
+
+    k = 3 * chain.acceleration.size
+    out = Pieces(curve=np.empty(k, np.int64), motion=np.empty(k, np.int64),
+                 d0=np.empty(k), d1=np.empty(k), t0=np.empty(k), duration=np.empty(k),
+                 v0=np.empty(k), a=np.empty(k))
+    kernel.pieces(*(np.ascontiguousarray(x, dtype=t) for x, t in (
+        (chain.curve, np.int64), (chain.owner, np.int64), (chain.offset, np.float64),
+        (chain.length, np.float64), (chain.acceleration, np.float64),
+        (chain.peak, np.float64), (chain.v_start, np.float64), (chain.v_end, np.float64),
+        (chain.duration, np.float64), (chain.start, np.float64))),
+        out.curve, out.motion, out.d0, out.d1, out.t0, out.duration, out.v0, out.a)
+    return out
 
 
 def _unit(x: FloatArray) -> FloatArray:
@@ -298,6 +337,145 @@ def _blend_arcs(b: Blends, corner: FloatArray, u1: FloatArray, u2: FloatArray,
                   np.pi - 2.0 * theta, b.arc_length[k].copy(), np.ones(k.size, bool))
 
 
+def _with_blend_arcs(curves: Curves, b: Blends, k: IntArray) -> Curves:
+    """``curves`` then the blend arcs of junctions ``k`` (:func:`_blend_arcs`), by
+    ``_chain.c`` where it is built: straight to the rows of the whole, the corners and
+    tangents of junctions that involve an arc or a spline taken from the curves."""
+    from pkmcheck.curves import Curves
+
+    ones = np.ones(k.size)
+    if compiled_chain is None:
+        return _appended(curves, _blend_arcs(
+            b, curves.points(k, ones), _unit(curves.derivatives(k, ones)),
+            _unit(curves.derivatives(k + 1, np.zeros(k.size))), k))
+    n, count = len(curves), k.size
+    plain = ~curves.is_arc
+    if curves.spline is not None:
+        plain &= ~curves.spline
+    general = ~(plain[k] & plain[k + 1])
+    corner, u_in, u_out = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 3))
+    g = np.flatnonzero(general)
+    if g.size:
+        kg = k[g]
+        corner[g] = curves.points(kg, ones[g])
+        u_in[g] = _unit(curves.derivatives(kg, ones[g]))
+        u_out[g] = _unit(curves.derivatives(kg + 1, np.zeros(g.size)))
+    optional = (curves.c1, curves.c2, curves.spline, curves.weights)
+    whole = n + count if all(x is None for x in optional) else count
+    at = whole - count  # the arcs' first row: after the motions', or alone
+    rows = {name: np.empty((whole, 3)) for name in ("base", "lin", "ea", "eb")}
+    column = {name: np.empty(whole) for name in ("r0", "dr", "phi0", "sweep", "length")}
+    compiled_chain.blend_arcs(
+        np.ascontiguousarray(k, dtype=np.int64), general, _float64(curves.base),
+        _float64(curves.lin), corner, u_in, u_out, b.radius, b.theta, b.trim,
+        b.arc_length, rows["base"][at:], rows["ea"][at:], rows["eb"][at:],
+        column["r0"][at:], column["sweep"][at:], column["length"][at:])
+    rows["lin"][at:] = 0.0
+    column["dr"][at:] = 0.0
+    column["phi0"][at:] = 0.0
+    is_arc = np.ones(whole, bool)
+    if at:
+        for name, out in (*rows.items(), *column.items()):
+            out[:at] = getattr(curves, name)
+        is_arc[:at] = curves.is_arc
+    arcs = Curves(rows["base"], rows["lin"], rows["ea"], rows["eb"], column["r0"],
+                  column["dr"], column["phi0"], column["sweep"], column["length"], is_arc)
+    return arcs if at else _appended(curves, arcs)
+
+
+@dataclass(frozen=True)
+class _Segments:
+    """The chain's ``M`` segments (its motions' trimmed lines and the blend arcs between
+    them) before the look-ahead: ``line_at (N,)``, the segment of each motion's line;
+    the others ``(M,)``, as :class:`BlendedChain` names them, ``vmax`` the velocity limit
+    the look-ahead bounds, ``tangent`` the segments whose end runs on into the next and
+    ``kink`` the speed such an end carries at most (mm/s, ``inf``: no limit)."""
+
+    line_at: IntArray
+    curve: IntArray
+    owner: IntArray
+    offset: FloatArray
+    length: FloatArray
+    acc: FloatArray
+    vmax: FloatArray
+    target: FloatArray
+    tangent: BoolArray
+    kink: FloatArray
+
+
+def _segments(b: Blends, k: IntArray, curve_length: FloatArray, line_acc: FloatArray,
+              line_vmax: FloatArray, requested: FloatArray, gap_s: float,
+              min_segment_s: float) -> _Segments:
+    """The segments of :func:`blend_chain` from its junctions ``b`` (the blend arcs at
+    junctions ``k``), the motions' curve lengths (mm), their lines' acceleration and
+    velocity limits (mm/s², mm/s) and requested feeds (mm/s) ``(N,)``, the time under
+    which a line left before a blend arc is taken into it (``ARC_BLEND_GAP_CYCLES``
+    periods, s) and the time per segment length a velocity is held to (s)."""
+    n = curve_length.size
+    arc = b.kind == ARC
+    trim_in = np.concatenate([[0.0], b.trim])
+    trim_out = np.concatenate([b.trim, [0.0]])
+    before = np.concatenate([[0], np.cumsum(arc)])  # arcs before each motion
+    line_at = np.arange(n) + before
+    arc_at = k + 1 + before[k]
+    m = n + k.size
+    curve = np.zeros(m, dtype=np.int64)
+    curve[line_at], curve[arc_at] = np.arange(n), n + np.arange(k.size)
+    owner = np.zeros(m, dtype=np.int64)
+    owner[line_at], owner[arc_at] = np.arange(n), k
+    offset = np.zeros(m)
+    offset[line_at] = np.minimum(trim_in, curve_length)
+    length = np.zeros(m)
+    length[line_at] = np.maximum(curve_length - trim_in - trim_out, 0.0)
+    length[arc_at] = b.arc_length[k]
+    acc = np.zeros(m)
+    acc[line_at] = line_acc
+    acc[arc_at] = b.acceleration[k] * ACC_RATIO_TANGENTIAL
+    vmax = np.zeros(m)
+    vmax[line_at] = line_vmax
+    vmax[arc_at] = b.speed[k]
+    # blendCheckConsume: a line left shorter than ARC_BLEND_GAP_CYCLES periods at the
+    # arc's speed is taken into the arc (a straight lead-in of it): it runs at the
+    # arc's limits, not held to its own length per period
+    left = length[line_at[k]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        consumed = left / b.speed[k] < gap_s
+    eaten = line_at[k[consumed]]
+    vmax = np.minimum(vmax, length / min_segment_s)
+    vmax[eaten] = b.speed[k[consumed]]
+    acc[eaten] = acc[arc_at[consumed]]
+    target = np.zeros(m)
+    target[line_at] = np.minimum(requested, vmax[line_at])
+    target[arc_at] = np.minimum(b.target[k], vmax[arc_at])
+    target[eaten] = target[arc_at[consumed]]
+    tangent = np.ones(m, dtype=bool)
+    tangent[line_at] = np.concatenate([(b.kind == TANGENT) | arc, [False]])
+    kink = np.full(m, np.inf)
+    kink[line_at[:-1]] = b.kink_speed
+    return _Segments(line_at, curve, owner, offset, length, acc, vmax, target, tangent,
+                     kink)
+
+
+def _compiled_segments(b: Blends, k: IntArray, curve_length: FloatArray,
+                       line_acc: FloatArray, line_vmax: FloatArray, requested: FloatArray,
+                       gap_s: float, min_segment_s: float) -> _Segments:
+    """:func:`_segments` by ``_chain.c`` (the same bits)."""
+    n = curve_length.size
+    m = n + k.size
+    out = _Segments(np.empty(n, np.int64), np.empty(m, np.int64), np.empty(m, np.int64),
+                    np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
+                    np.empty(m, np.bool_), np.empty(m))
+    params = np.array([ACC_RATIO_TANGENTIAL, gap_s, min_segment_s], dtype=np.float64)
+    compiled_chain.segments(
+        np.ascontiguousarray(b.kind, dtype=np.int64), _float64(b.trim),
+        _float64(b.arc_length), _float64(b.speed), _float64(b.target),
+        _float64(b.acceleration), _float64(b.kink_speed), _float64(curve_length),
+        _float64(line_acc), _float64(line_vmax), _float64(requested), params,
+        out.line_at, out.curve, out.owner, out.offset, out.length, out.acc, out.vmax,
+        out.target, out.tangent, out.kink)
+    return out
+
+
 def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
                 requested: FloatArray, maxvel: FloatArray, acceleration: FloatArray,
                 tolerance: FloatArray, blending: BoolArray, drained: BoolArray,
@@ -357,9 +535,10 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
     blend_on = blending[:-1] & dynamics.arc_blend_enable
     start = curves.base
     end = curves.base + curves.lin  # the chords (a straight motion's own line)
-    b = line_blends(start, end, requested, maxvel, acceleration, tolerance, blend_on,
-                    np.asarray(dynamics.axis_max_velocity), amax_ax, period,
-                    max_feed_scale=max_feed_scale)
+    b = (line_blends if compiled_chain is None else _compiled_line_blends)(
+        start, end, requested, maxvel, acceleration, tolerance, blend_on,
+        np.asarray(dynamics.axis_max_velocity, dtype=np.float64), amax_ax, period,
+        max_feed_scale=max_feed_scale)
     curved = np.flatnonzero(~(straight[:-1] & straight[1:]))
     _curved_junctions(b, curves, curved, requested, maxvel, acceleration, tolerance,
                       blend_on, np.asarray(dynamics.axis_max_velocity, dtype=np.float64),
@@ -369,26 +548,8 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
                               requested, maxvel, acceleration, amax_ax, period,
                               max_feed_scale)
     arc = b.kind == ARC
-    trim_in = np.concatenate([[0.0], b.trim])
-    trim_out = np.concatenate([b.trim, [0.0]])
-    before = np.concatenate([[0], np.cumsum(arc)])  # arcs before each motion
-    line_at = np.arange(n) + before
     k = np.flatnonzero(arc)
-    arc_at = k + 1 + before[k]
-    m = n + k.size
-    ones = np.ones(k.size)
-    all_curves = _appended(curves, _blend_arcs(
-        b, curves.points(k, ones), _unit(curves.derivatives(k, ones)),
-        _unit(curves.derivatives(k + 1, np.zeros(k.size))), k))
-    curve = np.zeros(m, dtype=np.int64)
-    curve[line_at], curve[arc_at] = np.arange(n), n + np.arange(k.size)
-    owner = np.zeros(m, dtype=np.int64)
-    owner[line_at], owner[arc_at] = np.arange(n), k
-    offset = np.zeros(m)
-    offset[line_at] = np.minimum(trim_in, curves.length)
-    length = np.zeros(m)
-    length[line_at] = np.maximum(curves.length - trim_in - trim_out, 0.0)
-    length[arc_at] = b.arc_length[k]
+    all_curves = _with_blend_arcs(curves, b, k)
     # each segment's limits: a tangent junction's kink takes its share of both motions'
     # acceleration; the arc runs at half the plane's; every velocity is held to the
     # segment's length per 1.02 periods (tpComputeOptimalVelocity)
@@ -397,34 +558,19 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
     # a parabolic blend halves both its segments' acceleration, as a drained end does
     par = b.kind == PARABOLIC
     halved = drained | np.concatenate([[False], par]) | np.concatenate([par, [False]])
-    acc = np.zeros(m)
-    acc[line_at] = acceleration * (1.0 - reduce) * np.where(halved, 0.5, 1.0)
-    acc[arc_at] = b.acceleration[k] * ACC_RATIO_TANGENTIAL
-    vmax = np.zeros(m)
-    vmax[line_at] = np.minimum(maxvel, dynamics.max_linear_velocity)
+    line_acc = acceleration * (1.0 - reduce) * np.where(halved, 0.5, 1.0)
+    line_vmax = np.minimum(maxvel, dynamics.max_linear_velocity)
     if limits is not None:
-        acc[line_at], vmax[line_at] = split_arcs(limits, acc[line_at], vmax[line_at],
-                                                 (1.0 - reduce) * np.where(halved, 0.5, 1.0),
-                                                 unfinalized, dynamics.max_linear_velocity)
-    vmax[arc_at] = b.speed[k]
-    # blendCheckConsume: a line left shorter than ARC_BLEND_GAP_CYCLES periods at the
-    # arc's speed is taken into the arc (a straight lead-in of it): it runs at the
-    # arc's limits, not held to its own length per period
-    left = length[line_at[k]]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        consumed = left / b.speed[k] < dynamics.arc_blend_gap_cycles * period
-    eaten = line_at[k[consumed]]
-    vmax = np.minimum(vmax, length / (period * MIN_SEGMENT_CYCLES))
-    vmax[eaten] = b.speed[k[consumed]]
-    acc[eaten] = acc[arc_at[consumed]]
-    target = np.zeros(m)
-    target[line_at] = np.minimum(requested, vmax[line_at])
-    target[arc_at] = np.minimum(b.target[k], vmax[arc_at])
-    target[eaten] = target[arc_at[consumed]]
-    tangent = np.ones(m, dtype=bool)
-    tangent[line_at] = np.concatenate([(b.kind == TANGENT) | arc, [False]])
-    kink = np.full(m, np.inf)
-    kink[line_at[:-1]] = b.kink_speed
+        line_acc, line_vmax = split_arcs(limits, line_acc, line_vmax,
+                                         (1.0 - reduce) * np.where(halved, 0.5, 1.0),
+                                         unfinalized, dynamics.max_linear_velocity)
+    seg = (_segments if compiled_chain is None else _compiled_segments)(
+        b, k, curves.length, line_acc, line_vmax, requested,
+        dynamics.arc_blend_gap_cycles * period, period * MIN_SEGMENT_CYCLES)
+    line_at, curve, owner, offset, length = (seg.line_at, seg.curve, seg.owner, seg.offset,
+                                             seg.length)
+    acc, vmax, target, tangent, kink = seg.acc, seg.vmax, seg.target, seg.tangent, seg.kink
+    m = length.size
     # a parabolic blend: timed as the speed carried through at the lower of its two
     # blend speeds (pkmcheck.planner.arc_blends)
     jp = np.flatnonzero(par)
@@ -440,16 +586,77 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
     last = line_at[np.flatnonzero(drained)]
     last = last[last > 0]
     kink[last - 1] = np.minimum(kink[last - 1], np.sqrt(acc[last] * length[last]))
-    _, reached = final_speeds(length, acc, vmax, target, tangent, kink,
-                              dynamics.arc_blend_optimization_depth)
-    v_start = np.concatenate([[0.0], reached[:-1]])
-    duration, peak = trapezoid_times(length, acc, target, v_start, reached)
     gap = np.zeros(m)
     if dwell is not None:
         gap[line_at] = dwell
-    begin = np.cumsum(gap) + np.concatenate([[0.0], np.cumsum(duration)[:-1]])
+    if compiled_chain is None:
+        _, reached = final_speeds(length, acc, vmax, target, tangent, kink,
+                                  dynamics.arc_blend_optimization_depth)
+        v_start = np.concatenate([[0.0], reached[:-1]])
+        duration, peak = trapezoid_times(length, acc, target, v_start, reached)
+        begin = np.cumsum(gap) + np.concatenate([[0.0], np.cumsum(duration)[:-1]])
+    else:
+        reached, v_start, duration, peak, begin = _compiled_speeds(
+            compiled_chain, length, acc, vmax, target, tangent, kink, gap,
+            dynamics.arc_blend_optimization_depth)
     return BlendedChain(b, all_curves, curve, owner, offset, length, acc, target, v_start,
                         reached, peak, duration, begin, n, final_dwell)
+
+
+def _float64(x: Any) -> FloatArray:
+    """``x`` as a contiguous float64 array (no copy when it is one)."""
+    out: FloatArray = np.ascontiguousarray(x, dtype=np.float64)
+    return out
+
+
+def _compiled_line_blends(start: FloatArray, end: FloatArray, requested: FloatArray,
+                          maxvel: FloatArray, acceleration: FloatArray,
+                          tolerance: FloatArray, blending: BoolArray,
+                          axis_max_velocity: FloatArray, axis_max_acceleration: FloatArray,
+                          servo_period_s: float, *, max_feed_scale: float = 1.0,
+                          kink_ratio: float = KINK_RATIO) -> Blends:
+    """:func:`~pkmcheck.planner.blend.line_blends` by ``_chain.c`` (the same
+    parameters, the same bits)."""
+    from pkmcheck.planner import blend
+    from pkmcheck.planner.limits import ACC_RATIO_NORMAL
+    from pkmcheck.planner.lookahead import MIN_ARC_ANGLE
+
+    j = max(start.shape[0] - 1, 0)
+    params = np.array([
+        servo_period_s, max_feed_scale, float(np.clip(kink_ratio, 0.001, 0.7071)),
+        blend.SHARP_CORNER_RAD**2, blend.ANGLE_EPSILON, blend.MIN_ARC_LENGTH,
+        blend.TOLERANCE_RATIO, blend.DIST_FRACTION, ACC_RATIO_NORMAL,
+        np.cos(np.pi / 2.0 - MIN_ARC_ANGLE), np.pi / 2.0, 0.49 * np.pi], dtype=np.float64)
+    b = Blends(kind=np.empty(j, np.int64), theta=np.empty(j), radius=np.empty(j),
+               trim=np.empty(j), arc_length=np.empty(j), speed=np.empty(j),
+               target=np.empty(j), acceleration=np.empty(j), kink_speed=np.empty(j),
+               kink_reduce=np.empty(j))
+    compiled_chain.line_blends(
+        _float64(start), _float64(end), _float64(requested), _float64(maxvel),
+        _float64(acceleration), _float64(tolerance),
+        np.ascontiguousarray(blending, dtype=np.bool_), _float64(axis_max_velocity),
+        _float64(axis_max_acceleration), params, b.kind, b.theta, b.radius, b.trim,
+        b.arc_length, b.speed, b.target, b.acceleration, b.kink_speed, b.kink_reduce)
+    return b
+
+
+def _compiled_speeds(kernel: Any, length: FloatArray, acceleration: FloatArray,
+                     maxvel: FloatArray, target: FloatArray, tangent: BoolArray,
+                     kink_speed: FloatArray, gap: FloatArray, depth: int
+                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`~pkmcheck.planner.lookahead.final_speeds`' reached speeds, then
+    :func:`~pkmcheck.planner.lookahead.trapezoid_times` and the start times, by
+    ``_chain.c`` (the same bits): ``reached, v_start, duration, peak, start``, each
+    ``(M,)``."""
+    m = length.size
+    reached, v_start, duration, peak, start = (np.empty(m) for _ in range(5))
+    length, acceleration, target = _float64(length), _float64(acceleration), _float64(target)
+    kernel.final_speeds(length, acceleration, _float64(maxvel), target,
+                        np.ascontiguousarray(tangent, dtype=np.bool_), _float64(kink_speed),
+                        reached, int(depth))
+    kernel.segment_times(length, acceleration, target, reached, _float64(gap), v_start,
+                         duration, peak, start)
+    return reached, v_start, duration, peak, start
 
 
 def _straight_curves(start: FloatArray, end: FloatArray) -> Curves:

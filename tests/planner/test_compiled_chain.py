@@ -1,0 +1,152 @@
+"""``_chain.c``, the G64 chain's junctions, blend arcs, segments, look-ahead, trapezoids
+and timeline pieces in C, against the numpy functions it follows: the same bits on
+random G64 programs (lines on a coarse grid, so that collinear runs, right angles,
+reversals and moves of no length come up, arcs, rapids, dwells and changes of mode) and
+on random straight chains with every kind of junction."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pkmcheck.dynamics import default_dynamics
+from pkmcheck.pipeline import check_program
+from pkmcheck.planner import chain
+from pkmcheck.planner.blend import ARC, PARABOLIC, STOP, TANGENT, line_blends
+from pkmcheck.planner.chain import blended_lines
+from tests.planner.test_mixed_modes import timed
+from tests.support.references import require
+
+_MOVE = st.tuples(
+    st.sampled_from(["G1", "G1", "G1", "G0", "G2", "G3", "G4", "G61", "G64"]),
+    st.integers(-3, 3), st.integers(-3, 3), st.integers(-1, 1),
+    st.sampled_from([0.0, 0.013, 0.37]),
+    st.sampled_from([300, 1200, 6000]),
+)
+
+
+def _program(moves: list[tuple[str, int, int, int, float, int]]) -> str:
+    lines = ["G21 G90 G17 G64 P0.01", "G1 X0 Y0 Z0 F1200"]
+    x = y = z = 0.0
+    for code, dx, dy, dz, jitter, feed in moves:
+        if code == "G4":
+            lines.append("G4 P0.05")
+            continue
+        if code in ("G61", "G64"):
+            lines.append("G61" if code == "G61" else f"G64 P{jitter or 0.005}")
+            continue
+        nx, ny, nz = x + 0.5 * dx + jitter, y + 0.5 * dy, z + 0.25 * dz
+        if code in ("G2", "G3"):
+            if (nx, ny) == (x, y):
+                continue
+            # a semicircle in XY, centre half way (a helix where Z changes)
+            lines.append(f"{code} X{nx:.4f} Y{ny:.4f} Z{nz:.4f} I{(nx - x) / 2:.4f} "
+                         f"J{(ny - y) / 2:.4f} F{feed}")
+        else:
+            lines.append(f"{code} X{nx:.4f} Y{ny:.4f} Z{nz:.4f}"
+                         + (f" F{feed}" if code == "G1" else ""))
+        x, y, z = nx, ny, nz
+    return "\n".join([*lines, "M2", ""])
+
+
+def _same(a: object, b: object, what: str) -> None:
+    """Every array field of dataclasses ``a`` and ``b`` equal to the bit (NaN to NaN)."""
+    for f in fields(a):  # type: ignore[arg-type]
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.dtype == y.dtype, (what, f.name)
+            assert x.shape == y.shape, (what, f.name)
+            same = (x.view(np.uint8) == y.view(np.uint8)).all()
+            assert same, (what, f.name, x, y)
+        elif x is not None and hasattr(x, "__dataclass_fields__"):
+            _same(x, y, f"{what}.{f.name}")
+        else:
+            assert x == y, (what, f.name)
+
+
+def _both(monkeypatch: pytest.MonkeyPatch, plan: object) -> tuple[object, object]:
+    require(chain.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
+            "setup.py builds it when a C compiler and Python's headers are installed")
+    compiled = plan()  # type: ignore[operator]
+    with monkeypatch.context() as mp:
+        mp.setattr(chain, "compiled_chain", None)
+        numpy_only = plan()  # type: ignore[operator]
+    return compiled, numpy_only
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(_MOVE, min_size=1, max_size=30))
+def test_compiled_and_numpy_chains_of_random_programs_are_the_same_bits(
+        monkeypatch: pytest.MonkeyPatch,
+        moves: list[tuple[str, int, int, int, float, int]]) -> None:
+    text = _program(moves)
+    compiled, numpy_only = _both(monkeypatch, lambda: timed(text))
+    (c_timeline, c_chain), (n_timeline, n_chain) = compiled, numpy_only  # type: ignore[misc]
+    _same(c_chain, n_chain, "chain")
+    _same(c_timeline, n_timeline, "timeline")
+
+
+def test_a_known_program_s_junctions_and_time_are_numpy_s(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # a square with a reversal, a collinear run, a short lead-in and a dwell: every kind
+    # of junction, and the planned time the same to the bit either way
+    text = _program([("G1", 2, 0, 0, 0.0, 1200), ("G1", 2, 0, 0, 0.0, 1200),
+                     ("G1", 0, 2, 0, 0.0, 1200), ("G1", 0, -2, 0, 0.0, 1200),
+                     ("G1", -3, 1, 1, 0.013, 6000), ("G1", 0, 0, 0, 0.013, 6000),
+                     ("G2", 3, 1, 0, 0.0, 300), ("G4", 0, 0, 0, 0.0, 300),
+                     ("G1", 1, 1, 0, 0.37, 300)])
+    compiled, numpy_only = _both(monkeypatch, lambda: timed(text))
+    (c_timeline, c_chain), (n_timeline, n_chain) = compiled, numpy_only  # type: ignore[misc]
+    kinds = set(n_chain.blends.kind.tolist())
+    assert {STOP, ARC} <= kinds
+    assert c_timeline.total == n_timeline.total > 0
+    _same(c_chain, n_chain, "chain")
+    _same(c_timeline, n_timeline, "timeline")
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.integers(0, 2**32 - 1))
+def test_compiled_line_blends_are_numpy_s_on_every_kind_of_junction(
+        monkeypatch: pytest.MonkeyPatch, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 40
+    steps = rng.normal(0.0, 1.0, (n, 3)) * rng.choice([1e-3, 0.1, 5.0], (n, 1))
+    # repeats (collinear), reversals, near-collinear kinks and moves of no length
+    pick = rng.random(n)
+    for i in range(1, n):
+        if pick[i] < 0.15:
+            steps[i] = steps[i - 1]
+        elif pick[i] < 0.25:
+            steps[i] = -steps[i - 1]
+        elif pick[i] < 0.35:
+            steps[i] = steps[i - 1] + rng.normal(0.0, 1e-4, 3)
+        elif pick[i] < 0.4:
+            steps[i] = 0.0
+    ends = np.cumsum(np.vstack([np.zeros((1, 3)), steps]), axis=0)
+    start, end = ends[:-1], ends[1:]
+    requested = rng.choice([5.0, 20.0, 100.0], n)
+    maxvel = rng.choice([50.0, 200.0], n)
+    acceleration = rng.choice([500.0, 2000.0], n)
+    tolerance = rng.choice([0.0, 0.001, 0.05], n)
+    blending = rng.random(n - 1) < 0.9
+    vmax_ax, amax_ax = np.array([100.0, 150.0, 80.0]), np.array([2000.0, 1500.0, 3000.0])
+    args = (start, end, requested, maxvel, acceleration, tolerance, blending, vmax_ax,
+            amax_ax, 0.001)
+    require(chain.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
+            "setup.py builds it when a C compiler and Python's headers are installed")
+    for scale in (1.0, 1.2):
+        _same(chain._compiled_line_blends(*args, max_feed_scale=scale),
+              line_blends(*args, max_feed_scale=scale), "blends")
+    dyn = default_dynamics(check_program("G0 X1\nM2\n", "isotropic").report.machine)
+    compiled, numpy_only = _both(monkeypatch, lambda: blended_lines(
+        start, end, requested, maxvel, acceleration, tolerance,
+        np.concatenate([blending, [True]]), dyn, max_feed_scale=1.2))
+    _same(compiled, numpy_only, "chain")
+    kinds = set(numpy_only.blends.kind.tolist())  # type: ignore[attr-defined]
+    assert kinds <= {STOP, TANGENT, ARC, PARABOLIC}
