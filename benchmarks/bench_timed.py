@@ -6,9 +6,13 @@
   without dynamics, in process, median of ``--repeat`` alternated runs (target: timed ≤
   2 × untimed), and the report's JSON size with and without ``timing``; with
   ``--numpy`` also timed on the numpy bisection alone (``_bisect.c`` set aside, as
-  without a C compiler), alternated with the others, its report checked identical.
+  without a C compiler), alternated with the others, its report checked identical;
+- with ``--chain``, also timed with the chain's planning in numpy (``_chain.c`` set
+  aside), its report checked identical; and the planning alone (``plan_timeline``,
+  target about the untimed validation's cost), compiled and numpy chain alternated (CPU
+  time of this process beside the wall time), the timelines checked identical.
 
-    python benchmarks/bench_timed.py [--lines N] [--repeat K] [--numpy]
+    python benchmarks/bench_timed.py [--lines N] [--repeat K] [--numpy] [--chain]
 """
 
 from __future__ import annotations
@@ -19,15 +23,21 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_interpreter import generate
 
+from pkmcheck.curves import curves_from_motions
 from pkmcheck.dynamics import default_dynamics
 from pkmcheck.gcode import parse_tool_table
 from pkmcheck.pipeline import check_program
-from pkmcheck.planner import joints
+from pkmcheck.planner import chain, joints
+from pkmcheck.planner.model import plan_timeline
+from pkmcheck.planner.timeline import Timeline
 from pkmcheck.timed import timing_of
+from pkmcheck.timing import effective_feeds
 from pkmcheck.validate import validate_program
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,6 +59,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--numpy", action="store_true",
                     help="also time the numpy bisection alone (the compiled one set aside)")
+    ap.add_argument("--chain", action="store_true",
+                    help="also time the planning alone, compiled and numpy chain")
     args = ap.parse_args()
 
     tools = parse_tool_table((SAMPLES / "tools.tbl").read_text())
@@ -63,19 +75,25 @@ def main() -> None:
     source = generate(args.lines)
     ini = f"[TRAJ]\nMAX_LINEAR_VELOCITY = {dyn.max_linear_velocity}\n"
     compiled = joints.compiled_bisection
-    runs: dict[str, list[float]] = {"untimed": [], "timed": [], "timed, numpy bisection": []}
+    runs: dict[str, list[float]] = {"untimed": [], "timed": [], "timed, numpy bisection": [],
+                                    "timed, numpy chain": []}
+    kernel = chain.compiled_chain
     reports: dict[str, str] = {}
     for _ in range(args.repeat):
         for label in runs:
             if label.endswith("numpy bisection") and not args.numpy:
                 continue
+            if label.endswith("numpy chain") and not args.chain:
+                continue
             joints.compiled_bisection = None if label.endswith("numpy bisection") else compiled
+            chain.compiled_chain = None if label.endswith("numpy chain") else kernel
             t0 = time.perf_counter()
             report = check_program(source, "isotropic",
                                    ini=None if label == "untimed" else ini).report
             runs[label].append(time.perf_counter() - t0)
             reports[label] = report.to_json()
     joints.compiled_bisection = compiled
+    chain.compiled_chain = kernel
     p = statistics.median(runs["untimed"])
     for label, times in runs.items():
         if times:
@@ -86,6 +104,52 @@ def main() -> None:
     if args.numpy:
         same = reports["timed"] == reports["timed, numpy bisection"]
         print(f"timed reports, compiled and numpy bisection: {'identical' if same else 'DIFFER'}")
+    if args.chain:
+        same = reports["timed"] == reports["timed, numpy chain"]
+        print(f"timed reports, compiled and numpy chain: {'identical' if same else 'DIFFER'}")
+        _planning(source, args.repeat, p)
+
+
+def _same_timelines(a: Timeline, b: Timeline) -> bool:
+    pieces = ("curve", "motion", "d0", "d1", "t0", "duration", "v0", "a")
+    curves = ("base", "lin", "ea", "eb", "r0", "dr", "phi0", "sweep", "length", "is_arc")
+    return (a.total == b.total and np.array_equal(a.duration, b.duration)
+            and all(np.array_equal(getattr(a.pieces, f), getattr(b.pieces, f))
+                    for f in pieces)
+            and all(np.array_equal(getattr(a.curves, f), getattr(b.curves, f))
+                    for f in curves))
+
+
+def _planning(source: bytes, repeat: int, untimed_s: float) -> None:
+    """``plan_timeline`` of ``source`` alone, compiled and numpy chain alternated."""
+    checked = check_program(source, "isotropic")
+    motions, machine = checked.program.motions, checked.report.machine
+    dyn = default_dynamics(machine)
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
+    compiled = chain.compiled_chain
+    wall: dict[str, list[float]] = {"compiled chain": [], "numpy chain": []}
+    cpu: dict[str, list[float]] = {"compiled chain": [], "numpy chain": []}
+    reference: Timeline | None = None
+    same = True
+    for _ in range(repeat):
+        for label in wall:
+            chain.compiled_chain = compiled if label == "compiled chain" else None
+            t0, c0 = time.perf_counter(), time.process_time()
+            timeline = plan_timeline(motions, curves, dyn, feeds)
+            wall[label].append(time.perf_counter() - t0)
+            cpu[label].append(time.process_time() - c0)
+            if reference is None:
+                reference = timeline
+            else:
+                same &= _same_timelines(reference, timeline)
+            del timeline
+    chain.compiled_chain = compiled
+    for label in wall:
+        w, c = statistics.median(wall[label]), statistics.median(cpu[label])
+        print(f"planning alone, {label}: {w:.3f} s wall, {c:.3f} s CPU (median of "
+              f"{len(wall[label])}), {w / untimed_s:.2f} × the untimed validation")
+    print(f"timelines, compiled and numpy chain: {'identical' if same else 'DIFFER'}")
 
 
 if __name__ == "__main__":

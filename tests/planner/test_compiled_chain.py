@@ -18,6 +18,7 @@ from pkmcheck.pipeline import check_program
 from pkmcheck.planner import chain
 from pkmcheck.planner.blend import ARC, PARABOLIC, STOP, TANGENT, line_blends
 from pkmcheck.planner.chain import blended_lines
+from pkmcheck.planner.lookahead import final_speeds, trapezoid_times
 from tests.planner.test_mixed_modes import timed
 from tests.support.references import require
 
@@ -150,3 +151,31 @@ def test_compiled_line_blends_are_numpy_s_on_every_kind_of_junction(
     _same(compiled, numpy_only, "chain")
     kinds = set(numpy_only.blends.kind.tolist())  # type: ignore[attr-defined]
     assert kinds <= {STOP, TANGENT, ARC, PARABOLIC}
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 7))
+def test_compiled_look_ahead_and_trapezoids_are_numpy_s_for_any_depth(
+        seed: int, depth: int) -> None:
+    require(chain.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
+            "setup.py builds it when a C compiler and Python's headers are installed")
+    rng = np.random.default_rng(seed)
+    m = 60
+    length = rng.choice([0.0, 1e-3, 0.2, 3.0], m) * rng.random(m)
+    acc = rng.choice([250.0, 1000.0, 2000.0], m)
+    maxvel = rng.choice([5.0, 30.0, 150.0], m)
+    target = np.minimum(maxvel, rng.choice([10.0, 40.0], m))
+    tangent = rng.random(m) < 0.8
+    kink = np.where(rng.random(m) < 0.5, np.inf, rng.uniform(0.0, 50.0, m))
+    gap = np.where(rng.random(m) < 0.1, 0.05, 0.0)
+    reached, v_start, duration, peak, start = chain._compiled_speeds(
+        chain.compiled_chain, length, acc, maxvel, target, tangent, kink, gap, depth)
+    _, expected = final_speeds(length, acc, maxvel, target, tangent, kink, depth)
+    v0 = np.concatenate([[0.0], expected[:-1]])
+    times, peaks = trapezoid_times(length, acc, target, v0, expected)
+    begin = np.cumsum(gap) + np.concatenate([[0.0], np.cumsum(times)[:-1]])
+    for got, want in ((reached, expected), (v_start, v0), (duration, times), (peak, peaks),
+                      (start, begin)):
+        assert (got.view(np.uint8) == want.view(np.uint8)).all(), (got, want)
+    # the last segment stops at the chain's end
+    assert reached[-1] == 0.0

@@ -474,56 +474,69 @@ static PyObject *segments(PyObject *self, PyObject *args)
     return released(b, IN + OUT, bad);
 }
 
-/* lookahead.final_speeds's reached (see there): the window minima of
- * key_i = cap_i + W_{i+1} over [i, i + reach] in blocks (van Herk and Gil-Werman: the
- * block's minimum from i on and the next block's up to i + reach), the stop at the
- * window's edge, then the forward pass's running minimum */
+/* lookahead.final_speeds's cap_i: the speed a tangent end carries at most, squared */
+static inline double end_cap(Py_ssize_t i, Py_ssize_t m, const double *maxv,
+                             const uint8_t *tangent, const double *kink)
+{
+    if (!(tangent[i] && i < m - 1))
+        return 0.0;
+    double c = nmin(nmin(maxv[i], maxv[i + 1]), kink[i]);
+    return c * c;
+}
+
+/* lookahead.final_speeds's reached (see there): the minima of key_i = cap_i + W_{i+1}
+ * over the windows [i, i + reach], walking back with a queue of the window's rising
+ * minima (each key in and out once; a minimum is one of the keys, the bits of the
+ * numpy function's minima in blocks; a NaN in the window wins, as there), the stop at
+ * the window's edge, then the forward pass's running minimum. W's running sum is
+ * taken in the numpy function's order (np.cumsum's, left to right). */
 static int final_speeds_into(Py_ssize_t m, const double *len, const double *acc,
                              const double *maxv, const double *target,
                              const uint8_t *tangent, const double *kink, Py_ssize_t reach,
                              double *reached)
 {
-    double *w = malloc((size_t)m * sizeof(double));
+    Py_ssize_t ring = reach + 2;
     double *big_w = malloc((size_t)(m + 1) * sizeof(double));
-    double *cap = malloc((size_t)m * sizeof(double));
-    Py_ssize_t width = reach + 1, blocks = (m + width - 1) / width + 1;
-    double *head = malloc((size_t)(blocks * width) * sizeof(double));
-    double *tail = malloc((size_t)(blocks * width) * sizeof(double));
-    if (!w || !big_w || !cap || !head || !tail) {
-        free(w); free(big_w); free(cap); free(head); free(tail);
+    double *queue_key = malloc((size_t)ring * sizeof(double));
+    Py_ssize_t *queue_at = malloc((size_t)ring * sizeof(Py_ssize_t));
+    if (!big_w || !queue_key || !queue_at) {
+        free(big_w); free(queue_key); free(queue_at);
         return -1;
     }
     big_w[0] = 0.0;
-    for (Py_ssize_t i = 0; i < m; i++) {
-        int tan = tangent[i] && i < m - 1;
-        w[i] = 2.0 * acc[i] * len[i];
-        double nxt = i < m - 1 ? maxv[i + 1] : 0.0;
-        double c = tan ? nmin(nmin(maxv[i], nxt), kink[i]) : 0.0;
-        cap[i] = c * c;
-        big_w[i + 1] = big_w[i] + w[i];
-    }
-    Py_ssize_t padded = blocks * width;
-    for (Py_ssize_t s = 0; s < padded; s += width) {
-        double run = INFINITY;
-        for (Py_ssize_t i = s; i < s + width; i++) {
-            double key = i < m ? cap[i] + big_w[i + 1] : INFINITY;
-            run = i == s ? key : nmin(run, key);
-            head[i] = run;
+    for (Py_ssize_t i = 0; i < m; i++)
+        big_w[i + 1] = big_w[i] + 2.0 * acc[i] * len[i];
+    /* the queue: positions head .. tail - 1 (mod ring), the oldest (largest index,
+     * smallest key) at head; reached[i] holds the window's minimum until the forward
+     * pass */
+    Py_ssize_t head = 0, tail = 0, last_nan = -1;
+    for (Py_ssize_t i = m - 1; i >= 0; i--) {
+        double key = end_cap(i, m, maxv, tangent, kink) + big_w[i + 1];
+        /* out of the window first, so that at most reach + 1 keys are queued */
+        while (tail != head && queue_at[head] > i + reach)
+            head = (head + 1) % ring;
+        if (key != key) {
+            last_nan = i; /* the nearest NaN: in the window while i + reach reaches it */
+        } else {
+            while (tail != head && queue_key[(tail - 1 + ring) % ring] >= key)
+                tail = (tail - 1 + ring) % ring;
+            queue_key[tail] = key;
+            queue_at[tail] = i;
+            tail = (tail + 1) % ring;
         }
-        for (Py_ssize_t i = s + width - 1; i >= s; i--) {
-            double key = i < m ? cap[i] + big_w[i + 1] : INFINITY;
-            run = i == s + width - 1 ? key : nmin(run, key);
-            tail[i] = run;
-        }
+        double best = tail != head ? queue_key[head] : INFINITY;
+        if (last_nan >= 0 && last_nan <= i + reach)
+            best = NAN;
+        reached[i] = best;
     }
     double floor_ = 0.0;
     for (Py_ssize_t i = 0; i < m; i++) {
         int tan = tangent[i] && i < m - 1;
-        double best = nmin(tail[i], head[i + width - 1]);
         Py_ssize_t edge = i + reach + 1;
-        best = nmin(best, edge < m ? big_w[edge] + 0.5 * w[edge] : INFINITY);
+        double stop = edge < m ? big_w[edge] + 0.5 * (2.0 * acc[edge] * len[edge]) : INFINITY;
+        double best = nmin(reached[i], stop);
         double planned = sqrt(nmax(best - big_w[i + 1], 0.0));
-        planned = tan ? nmin(planned, sqrt(cap[i])) : 0.0;
+        planned = tan ? nmin(planned, sqrt(end_cap(i, m, maxv, tangent, kink))) : 0.0;
         double nxt_target = i < m - 1 ? target[i + 1] : 0.0;
         double fin = nmin(nmin(planned, target[i]), nxt_target);
         double gain = fin * fin - big_w[i + 1];
@@ -531,7 +544,7 @@ static int final_speeds_into(Py_ssize_t m, const double *len, const double *acc,
         double r = sqrt(nmax(big_w[i + 1] + nmin(0.0, floor_), 0.0));
         reached[i] = nmin(r, fin);
     }
-    free(w); free(big_w); free(cap); free(head); free(tail);
+    free(big_w); free(queue_key); free(queue_at);
     return 0;
 }
 
