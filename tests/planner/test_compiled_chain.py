@@ -179,3 +179,20 @@ def test_compiled_look_ahead_and_trapezoids_are_numpy_s_for_any_depth(
         assert (got.view(np.uint8) == want.view(np.uint8)).all(), (got, want)
     # the last segment stops at the chain's end
     assert reached[-1] == 0.0
+
+
+def test_compiled_straight_limits_are_numpy_s(monkeypatch: pytest.MonkeyPatch) -> None:
+    from pkmcheck.planner import limits
+
+    rng = np.random.default_rng(7)
+    d = rng.normal(0.0, 1.0, (200, 3)) * (rng.random((200, 3)) < 0.7)
+    d[:5] = 0.0  # nothing moves: 0
+    d[5] = [-0.0, 0.0, -0.0]
+    chord = np.sqrt((d * d).sum(axis=1))
+    limit = np.array([100.0, 150.0, 80.0])
+    compiled, numpy_only = _both(monkeypatch, lambda: limits._straight(d, chord, limit))
+    assert (compiled.view(np.uint8) == numpy_only.view(np.uint8)).all()  # type: ignore[attr-defined]
+    # a move along X alone: its chord over its time at the X limit, the X limit itself
+    assert numpy_only[np.flatnonzero((d[:, 1] == 0) & (d[:, 2] == 0) & (d[:, 0] != 0))[0]] \
+        == pytest.approx(100.0)  # type: ignore[index]
+    assert (numpy_only[:6] == 0.0).all()  # type: ignore[index]

@@ -33,6 +33,10 @@
  *   line_at int64 (N,), curve and owner int64 (M,), tangent bool (M,) and the others
  *   float64 (M,) out, M = N + the blend arcs
  *
+ * straight_limits(d, chord, limit, out) -> None
+ *   limits._straight: chord / max_i(|d_i| / limit_i) of each row of d (N, 3), 0 where
+ *   nothing moves; chord and out float64 (N,), limit (3,)
+ *
  * final_speeds(length, acceleration, maxvel, target, tangent, kink_speed, reached,
  *              depth) -> None
  *   the look-ahead's final speeds as the runtime reaches them, float64 (M,) out
@@ -474,6 +478,33 @@ static PyObject *segments(PyObject *self, PyObject *args)
     return released(b, IN + OUT, bad);
 }
 
+/* limits._straight, row by row */
+static PyObject *straight_limits(PyObject *self, PyObject *args)
+{
+    Py_buffer b[4];
+    (void)self;
+    if (buffers(args, 3, 1, b))
+        return NULL;
+    const Py_ssize_t d = (Py_ssize_t)sizeof(double);
+    Py_ssize_t n = b[1].len / d;
+    int bad = check(&b[0], 3 * n, d, "d") || check(&b[2], 3, d, "limit")
+              || check(&b[3], n, d, "out");
+    if (!bad) {
+        const double *dd = b[0].buf, *chord = b[1].buf, *limit = b[2].buf;
+        double *out = b[3].buf;
+        Py_BEGIN_ALLOW_THREADS
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double ratio[3];
+            for (int c = 0; c < 3; c++)
+                ratio[c] = fabs(dd[3 * i + c]) / limit[c];
+            double t = max3(ratio);
+            out[i] = t > 0 ? chord[i] / t : 0.0;
+        }
+        Py_END_ALLOW_THREADS
+    }
+    return released(b, 4, bad);
+}
+
 /* lookahead.final_speeds's cap_i: the speed a tangent end carries at most, squared */
 static inline double end_cap(Py_ssize_t i, Py_ssize_t m, const double *maxv,
                              const uint8_t *tangent, const double *kink)
@@ -673,6 +704,8 @@ static PyMethodDef methods[] = {
      "The blend arcs of junctions as arc curves (see the module source)."},
     {"segments", segments, METH_VARARGS,
      "The chain's segments before the look-ahead (see the module source)."},
+    {"straight_limits", straight_limits, METH_VARARGS,
+     "A straight move's limit from the axes' (see the module source)."},
     {"final_speeds", final_speeds, METH_VARARGS,
      "The look-ahead's end speeds as the runtime reaches them (see the module source)."},
     {"segment_times", segment_times, METH_VARARGS,

@@ -77,7 +77,17 @@ class SegmentLimits:
 
 
 def _straight(d: FloatArray, dtot: FloatArray, limit: FloatArray) -> FloatArray:
-    """``dtot / maxᵢ(|d_i| / limit_i)``, row-wise; 0 where nothing moves."""
+    """``dtot / maxᵢ(|d_i| / limit_i)``, row-wise; 0 where nothing moves (by
+    ``_chain.c`` where it is built, the same bits)."""
+    from pkmcheck.planner import chain
+
+    if chain.compiled_chain is not None:
+        fast: FloatArray = np.empty(dtot.shape[0])
+        chain.compiled_chain.straight_limits(
+            np.ascontiguousarray(d, dtype=np.float64),
+            np.ascontiguousarray(dtot, dtype=np.float64),
+            np.ascontiguousarray(limit, dtype=np.float64), fast)
+        return fast
     with np.errstate(divide="ignore", invalid="ignore"):
         t = row_max(np.abs(d) / limit[None, :])
         out: FloatArray = np.where(t > 0, dtot / t, 0.0)
