@@ -61,6 +61,16 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
+        # The interpreter's merging of nearly collinear moves in G64 Q in C
+        # (src/pkmcheck/planner/_naivecam.c): optional; without it the scan of
+        # pkmcheck.planner.naivecam gives the same segments.
+        Extension(
+            "pkmcheck.planner._naivecam",
+            ["src/pkmcheck/planner/_naivecam.c"],
+            depends=["src/pkmcheck/_buffer.h"],
+            extra_compile_args=["-ffp-contract=off"],
+            optional=True,
+        ),
         # The Orthoglide's fast pass in C (src/pkmcheck/validate/_spatial.c): the tiles'
         # enclosures and the lookup of the straight motions; optional, the numpy fast
         # pass of pkmcheck.validate.spatial_fast does the same without it.

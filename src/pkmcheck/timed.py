@@ -119,18 +119,19 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.joints import UNDER_RTOL, certified_joint_peaks
-    from pkmcheck.planner.model import plan_timeline
+    from pkmcheck.planner.naivecam import queued_timeline
     from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
 
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
-    timeline = plan_timeline(motions, curves, dynamics, feeds)
+    # in G64 Q the planner runs the segments the interpreter merges (planner/naivecam.py)
+    timeline, queued = queued_timeline(motions, curves, dynamics, feeds)
     limits_v = np.asarray(dynamics.joint_max_velocity)
     limits_a = np.asarray(dynamics.joint_max_acceleration)
     pieces = timeline.pieces
     # each motion's highest path speed (the feed a joint's velocity limit is scaled by)
-    cruise = np.zeros(len(motions))
+    cruise = np.zeros(timeline.motions)
     np.maximum.at(cruise, pieces.motion, np.maximum(pieces.v0, pieces.v1))
     per_motion = len(motions) <= PER_MOTION_MAX
     # a joint held exactly at its limit (a serial machine at its axis speed) is not over;
@@ -139,6 +140,10 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     peaks = certified_joint_peaks(timeline, machine,
                                   limits_v * (1 + LIMIT_SLACK), limits_a * (1 + LIMIT_SLACK),
                                   under_rtol=UNDER_RTOL if per_motion else None)
+    duration = timeline.duration
+    if queued is not None:  # a segment's peaks count for each motion it covers
+        peaks, cruise = queued.joint_peaks(peaks), queued.largest(cruise)
+        duration = queued.durations(duration)
     hold = None
     if per_motion:
         scale = np.ones(len(motions))
@@ -157,7 +162,7 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         per_motion=per_motion,
         violations=timed_violations(motions, peaks, dynamics, cruise),
         line=motions.line.tolist() if per_motion else None,
-        duration_s=timeline.duration.tolist() if per_motion else None,
+        duration_s=duration.tolist() if per_motion else None,
         peak_velocity={a: peaks.velocity[:, j].tolist() for j, a in enumerate(_AXES)} if per_motion
         else None,
         peak_acceleration={a: peaks.acceleration[:, j].tolist() for j, a in enumerate(_AXES)}

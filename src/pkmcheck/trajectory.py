@@ -297,13 +297,17 @@ def joint_trajectory(
     t = t0[pm] + fraction * dur[pm]
     velocity = acceleration = None
     if dynamics is not None:
-        from pkmcheck.planner.model import plan_timeline
+        from pkmcheck.planner.naivecam import queued_timeline
         from pkmcheck.planner.rates import rates_at
         from pkmcheck.timing import effective_feeds
 
-        timeline = plan_timeline(motions, curves, dynamics,
-                                 effective_feeds(motions, described.rapid_rate, curves.length))
-        t, speed, acc = timeline.at(pm, fraction * curves.length[pm])
+        timeline, queued = queued_timeline(
+            motions, curves, dynamics, effective_feeds(motions, described.rapid_rate,
+                                                       curves.length))
+        # in G64 Q a point's instant is its share of the merged segment it runs in
+        row, along = ((pm, fraction * curves.length[pm]) if queued is None else
+                      queued.along(pm, fraction * curves.length[pm], timeline.curves.length))
+        t, speed, acc = timeline.at(row, along)
         velocity, acceleration = rates_at(curves, described, pm, ps, speed, acc,
                                           curves.length[pm])
     return JointTrajectory(

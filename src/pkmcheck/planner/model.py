@@ -38,15 +38,13 @@ def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
     feed_mm_min : (N,)
         Each motion's programmed speed, mm/min (:func:`pkmcheck.timing.effective_feeds`).
     """
-    from dataclasses import replace
-
     from pkmcheck.gcode.motions import PathControl
     from pkmcheck.planner.chain import blended_motions
+    from pkmcheck.planner.naivecam import in_startup_mode
     from pkmcheck.planner.profile import plan
 
-    if dynamics.startup_path is not None:
-        # the motions before the program's own G61/G64 run in the start-up code's mode
-        motions = replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
+    # the motions before the program's own G61/G64 run in the start-up code's mode
+    motions = in_startup_mode(motions, dynamics)
 
     # exact path (G61) is not exact stop: the planner's tangent check still runs there
     if bool(np.all(motions.path_control()[0] == PathControl.EXACT_STOP)):

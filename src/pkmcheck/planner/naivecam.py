@@ -1,0 +1,407 @@
+"""The segments LinuxCNC queues in G64 Q: the interpreter's merging of nearly collinear
+feed moves ("naive CAM" tolerance), before the planner sees them.
+
+LinuxCNC 2.9's canon (``emccanon.cc``, tag v2.9.0-pre1) does not queue a feed line when
+it is read: ``STRAIGHT_FEED`` hands its end to ``see_segment``, which chains it onto the
+points read before while ``linkable`` holds, and ``flush_segments`` queues one straight
+move from the chain's start (the end of the move queued last) to its last point:
+
+- ``linkable`` holds in G64 with Q > 0 only, for at most 101 chained points, for a point
+  other than the chain's start, when every chained point lies within Q of the segment
+  from the chain's start to the new point (the projection clamped to the segment);
+- anything else the canon is asked to do flushes the chain first: a rapid, an arc it
+  keeps, a spline, a probe, a change of feed (``SET_FEED_RATE`` with another rate), of
+  path mode (``SET_MOTION_CONTROL_MODE``, which G61/G64 always sends), of offsets (G54…,
+  G92, G43: ``send_g5x_msg``, ``send_g92_msg``, ``USE_TOOL_LENGTH_OFFSET``), a dwell and
+  the M-codes the task waits at (spindle, coolant, tool change);
+- ``ARC_FEED`` of an arc in the XY plane in G64 whose chord deviates from it by less than
+  Q (``chord_deviation``: ``r (1 − cos(θ/2))`` of the included angle modulo a turn)
+  hands two points to ``see_segment`` instead: the arc's midpoint and its end;
+- the merged move runs at ``min(F, the straight-move limit of its own displacement)``
+  (``flush_segments``, ``getStraightVelocity``/``getStraightAcceleration``), the limits
+  the planner model gives any line (:mod:`pkmcheck.planner.limits`).
+
+What pkmcheck's interpreter records of the flushes is what decides a chain here: each
+motion's kind, feed, path mode, offsets and the holds before it (``Motions.dwell``).
+``S`` words, messages and digital outputs flush LinuxCNC's chain too and are not
+recorded: a chain across one is merged here and not there.
+
+The scan is sequential (a chain's start is the last one's end): it runs in C
+(``_naivecam.c``), or in numpy with the same operations where that is not built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from pkmcheck.arrays import FloatArray, IntArray
+
+if TYPE_CHECKING:
+    from pkmcheck.curves import Curves
+    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.kinematics.machine import Dynamics
+    from pkmcheck.planner.joints import JointPeaks
+    from pkmcheck.planner.timeline import Timeline
+
+__all__ = ["MAX_CHAINED", "NaiveCamSegments", "chain_segments", "in_startup_mode",
+           "naive_cam_segments", "queued_timeline"]
+
+#: ``linkable`` refuses a point once more than this many are chained (a chain holds at
+#: most 101 points).
+MAX_CHAINED = 100
+
+
+def _compiled() -> Any:
+    """The compiled scan (``_naivecam.c``), built at install time where a C compiler and
+    Python's headers are; ``None`` elsewhere."""
+    try:
+        from pkmcheck.planner import _naivecam  # type: ignore[attr-defined]
+    except ImportError:
+        return None
+    return _naivecam.chain_segments
+
+
+#: The compiled scan, or None (the tests set it to None to run numpy's alone).
+compiled_chain_segments = _compiled()
+
+
+def in_startup_mode(motions: Motions, dynamics: Dynamics) -> Motions:
+    """``motions`` with the motions before the program's own G61/G64 in the start-up
+    code's mode (``dynamics.startup_path``; unchanged without one)."""
+    if dynamics.startup_path is None:
+        return motions
+    return replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
+
+
+def _linkable(points: FloatArray, first: int, last: int, start: FloatArray,
+              new: FloatArray, tol: float) -> bool:
+    """``linkable``'s geometry: every chained point ``points[first..last]`` within ``tol``
+    of the segment from ``start`` to ``new``, operation for operation as ``_naivecam.c``."""
+    m = new - start
+    if m[0] == 0.0 and m[1] == 0.0 and m[2] == 0.0:
+        return False
+    mm = m[0] * m[0] + m[1] * m[1] + m[2] * m[2]
+    p = points[first:last + 1]
+    r = p - start
+    t = np.clip((m[0] * r[:, 0] + m[1] * r[:, 1] + m[2] * r[:, 2]) / mm, 0.0, 1.0)
+    e = p - (start + t[:, None] * m)
+    dist = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
+    return bool(np.all(dist <= tol))
+
+
+def chain_segments(points: FloatArray, origin: FloatArray, fresh: np.ndarray,
+                   q: FloatArray) -> IntArray:
+    """The segment each chain point ends in: ``see_segment``'s greedy scan.
+
+    Parameters
+    ----------
+    points : (M, 3)
+        The chain points in program order, mm.
+    origin : (M, 3)
+        Where the move to each point starts, mm (a chain starts at its first point's).
+    fresh : (M,) bool
+        Where the chain is flushed before the point whatever its geometry.
+    q : (M,)
+        The naive CAM tolerance in force at each point, mm.
+
+    Returns
+    -------
+    (M,) int64
+        Segment indices from 0, non-decreasing.
+    """
+    n = q.shape[0]
+    segment = np.zeros(n, dtype=np.int64)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    origin = np.ascontiguousarray(origin, dtype=np.float64)
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    fresh = np.ascontiguousarray(fresh, dtype=np.uint8)
+    if compiled_chain_segments is not None:
+        compiled_chain_segments(points, origin, fresh, q, segment)
+        return segment
+    # within a run between forced flushes the scan is sequential; the runs are found
+    # at once and only their points after the first are visited
+    current, first = -1, 0
+    for j in range(n):
+        if (j == 0 or fresh[j] or j - first > MAX_CHAINED
+                or not _linkable(points, first, j - 1, origin[first], points[j], float(q[j]))):
+            current += 1
+            first = j
+        segment[j] = current
+    return segment
+
+
+def _arc_chords(motions: Motions) -> tuple[FloatArray, FloatArray]:
+    """Each motion's ``chord_deviation`` as an XY arc (mm; garbage for other motions) and
+    the midpoint ``(N, 3)`` it would be split at (Z halfway, as ``ARC_FEED``)."""
+    s, e, c = motions.start, motions.end, motions.center
+    with np.errstate(invalid="ignore"):
+        th1 = np.arctan2(s[:, 1] - c[:, 1], s[:, 0] - c[:, 0])
+        th2 = np.arctan2(e[:, 1] - c[:, 1], e[:, 0] - c[:, 0])
+        r = np.hypot(s[:, 1] - c[:, 1], s[:, 0] - c[:, 0])
+        cw = motions.direction < 0
+        for _ in range(2):  # the second pass: atan2's -π and π (chord_deviation)
+            dth = th2 - th1
+            th2 = np.where(cw & (dth >= -1e-5), th2 - 2 * np.pi, th2)
+            th2 = np.where(~cw & (dth <= 1e-5), th2 + 2 * np.pi, th2)
+        included = np.abs(th2 - th1)
+        mid = (th2 + th1) / 2
+        midpoint = np.column_stack([c[:, 0] + r * np.cos(mid), c[:, 1] + r * np.sin(mid),
+                                    (s[:, 2] + e[:, 2]) / 2])
+        deviation = r * (1 - np.cos(included / 2))
+    return deviation, midpoint
+
+
+@dataclass(frozen=True)
+class NaiveCamSegments:
+    """The segments LinuxCNC queues, and how they map back to the programmed motions.
+
+    A merged segment (or a half of an arc made a line) is a straight motion of its own;
+    every other motion is kept as it is. Each programmed motion is cut in *parts*, one
+    per chain point (a line: one, an arc made lines: two halves) or one for a motion
+    kept: a segment's time is spread over its parts by their share of its programmed
+    length, its peaks and over-limit windows count for every motion it covers.
+
+    Attributes
+    ----------
+    motions
+        The queued segments, in order (``R`` rows): a merged one is a line from the
+        chain's start to its last point, on its first motion's line, offsets and mode.
+    feed_mm_min : (R,)
+        Each segment's requested speed, mm/min (its chain's feed).
+    part_motion, part_row : (P,) int64
+        Each part's programmed motion and the segment it runs in.
+    part_share : (P,)
+        Each part's share of its segment's programmed length (a segment's shares sum
+        to 1).
+    part_before : (P,)
+        The share of its segment's programmed length before each part.
+    part_offset, part_length : (P,)
+        Each part's start along its motion's curve and its length, mm (an arc's second
+        half starts at half its length).
+    first_part : (N,) int64
+        Each programmed motion's first part (an arc made lines has a second after it).
+    programmed : int
+        How many motions were programmed (``N``).
+    """
+
+    motions: Motions
+    feed_mm_min: FloatArray
+    part_motion: IntArray
+    part_row: IntArray
+    part_share: FloatArray
+    part_before: FloatArray
+    part_offset: FloatArray
+    part_length: FloatArray
+    first_part: IntArray
+    programmed: int
+
+    def durations(self, segment_s: FloatArray) -> FloatArray:
+        """``(N,)``: each programmed motion's time, s, from its segments' ``(R,)``."""
+        out = np.bincount(self.part_motion, segment_s[self.part_row] * self.part_share,
+                          minlength=self.programmed)
+        return out.astype(np.float64)
+
+    def largest(self, per_segment: FloatArray) -> FloatArray:
+        """``(N, ...)``: per programmed motion the largest of its segments' values
+        ``(R, ...)``."""
+        out = np.full((self.programmed, *per_segment.shape[1:]), -np.inf)
+        np.maximum.at(out, self.part_motion, per_segment[self.part_row])
+        return out
+
+    def joint_peaks(self, peaks: JointPeaks) -> JointPeaks:
+        """The segments' joint peaks, bounds and over-limit windows per programmed
+        motion: the largest of the segments it runs in; a window from the first instant
+        of theirs to the last."""
+        from pkmcheck.planner.joints import JointPeaks
+
+        w = peaks.windows[self.part_row]
+        windows = np.full((self.programmed, w.shape[1]), np.nan)
+        starts = np.full((self.programmed, w.shape[1] // 2), np.nan)
+        ends = starts.copy()
+        np.fmin.at(starts, self.part_motion, w[:, 0::2])
+        np.fmax.at(ends, self.part_motion, w[:, 1::2])
+        windows[:, 0::2], windows[:, 1::2] = starts, ends
+        return JointPeaks(self.largest(peaks.peaks), windows,
+                          None if peaks.upper is None else self.largest(peaks.upper))
+
+    def along(self, m: IntArray, distance: FloatArray, segment_length: FloatArray
+              ) -> tuple[IntArray, FloatArray]:
+        """Where the tool is when motion ``m`` is ``distance`` (mm) along its own curve:
+        the segment it runs in and the distance along that, by the share of the
+        segment's programmed length, each ``(K,)``.
+
+        Parameters
+        ----------
+        m, distance : (K,)
+            Programmed motions and distances along them, mm.
+        segment_length : (R,)
+            The segments' lengths, mm.
+        """
+        first = self.first_part[m]
+        later = first + 1 < self.part_motion.size
+        nxt = np.minimum(first + 1, self.part_motion.size - 1)
+        part = first + (later & (self.part_motion[nxt] == m)
+                        & (distance > self.part_offset[nxt]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            into = np.where(self.part_length[part] > 0,
+                            (distance - self.part_offset[part]) / self.part_length[part], 0.0)
+        row = self.part_row[part]
+        fraction = self.part_before[part] + self.part_share[part] * np.clip(into, 0.0, 1.0)
+        return row, fraction * segment_length[row]
+
+
+def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray
+                       ) -> NaiveCamSegments | None:
+    """The segments LinuxCNC's canon queues for ``motions`` in G64 Q (module docstring);
+    ``None`` where it queues the motions as they are (no G64 with Q > 0, or nothing
+    merged and no arc made lines).
+
+    Parameters
+    ----------
+    motions
+        The motions, in the modes they run in (:func:`in_startup_mode`), machine mm.
+    length : (N,)
+        Their lengths, mm.
+    feed_mm_min : (N,)
+        Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    """
+    from pkmcheck.gcode.motions import ArcPlane, MotionKind, PathControl
+
+    n = len(motions)
+    mode, _, q = motions.path_control()
+    links = (mode == PathControl.CONTINUOUS) & (q > 0)
+    if not links.any():
+        return None
+    kind = motions.kind
+    deviation, midpoint = _arc_chords(motions)
+    as_lines = ((kind == MotionKind.ARC) & (motions.plane == ArcPlane.XY) & links
+                & (deviation < q))
+    chained = (kind == MotionKind.LINE) | as_lines
+    counts = chained.astype(np.int64) + as_lines
+    owner = np.repeat(np.arange(n), counts)
+    if owner.size == 0:
+        return None
+    # an arc made lines: its midpoint then its end; a line: its end
+    second = np.zeros(owner.size, dtype=bool)
+    second[1:] = owner[1:] == owner[:-1]
+    halved = as_lines[owner]
+    points = np.where((halved & ~second)[:, None], midpoint[owner], motions.end[owner])
+    origin = np.where(second[:, None], midpoint[owner], motions.start[owner])
+    # what flushes the chain before a motion, whatever its geometry
+    flush = ~links | np.concatenate([[True], ~chained[:-1]])
+    flush[1:] |= feed_mm_min[1:] != feed_mm_min[:-1]
+    flush[1:] |= np.any(motions.work_offset[1:] != motions.work_offset[:-1], axis=1)
+    inverse = np.isfinite(motions.inverse_time)
+    flush[1:] |= inverse[1:] != inverse[:-1]
+    if motions.path is not None:
+        flush[1:] |= motions.path[1:] != motions.path[:-1]
+    if motions.dwell is not None:
+        flush |= ~np.isnan(motions.dwell)
+    fresh = flush[owner] & ~second
+    segment = chain_segments(points, origin, fresh, q[owner])
+    size = np.bincount(segment)
+    if not as_lines.any() and bool(np.all(size == 1)):
+        return None
+    return _segments(motions, length, feed_mm_min, chained, owner, second, halved, points,
+                     origin, segment)
+
+
+def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
+              chained: np.ndarray, owner: IntArray, second: np.ndarray, halved: np.ndarray,
+              points: FloatArray, origin: FloatArray, segment: IntArray) -> NaiveCamSegments:
+    """The queued segments' motions and the parts' map (:class:`NaiveCamSegments`)."""
+    from pkmcheck.gcode.motions import MotionKind
+
+    n = len(motions)
+    kept = np.flatnonzero(~chained)
+    n_seg = int(segment[-1]) + 1
+    head = np.flatnonzero(np.concatenate([[True], segment[1:] != segment[:-1]]))
+    tail = np.concatenate([head[1:] - 1, [segment.size - 1]])
+    # rows in program order: a kept motion at its index, a segment at its first point's
+    order = np.argsort(np.concatenate([2 * kept, 2 * owner[head] + second[head]]),
+                       kind="stable")
+    is_segment = order >= kept.size
+    source = np.concatenate([kept, owner[head]])[order]
+    seg_of_row = np.where(is_segment, order - kept.size, 0)
+    row_of_segment = np.empty(n_seg, dtype=np.int64)
+    row_of_segment[seg_of_row[is_segment]] = np.flatnonzero(is_segment)
+    row_of_kept = np.flatnonzero(~is_segment)
+
+    def rows(column: np.ndarray, segment_value: np.ndarray | float) -> np.ndarray:
+        out: np.ndarray = column[source].copy()
+        out[is_segment] = segment_value
+        return out
+
+    start = rows(motions.start, origin[head][seg_of_row[is_segment]])
+    end = rows(motions.end, points[tail][seg_of_row[is_segment]])
+    feeds = feed_mm_min[source]
+    dwell = None
+    if motions.dwell is not None:
+        dwell = motions.dwell[source].copy()
+        dwell[is_segment & second[head][seg_of_row]] = np.nan
+    queued = replace(
+        motions,
+        kind=rows(motions.kind, int(MotionKind.LINE)),
+        start=start, end=end,
+        center=rows(motions.center, np.nan),
+        plane=rows(motions.plane, 0), direction=rows(motions.direction, 0),
+        turns=rows(motions.turns, 0),
+        feed=rows(motions.feed, feeds[is_segment]),
+        inverse_time=rows(motions.inverse_time, np.nan),
+        work_offset=motions.work_offset[source], line=motions.line[source],
+        xy_rotation=None if motions.xy_rotation is None else motions.xy_rotation[source],
+        call_site=None if motions.call_site is None else motions.call_site[source],
+        control=None if motions.control is None else rows(motions.control, np.nan),
+        weights=None if motions.weights is None else rows(motions.weights, np.nan),
+        path=None if motions.path is None else motions.path[source],
+        dwell=dwell,
+    )
+    # the parts: every chain point, then every kept motion
+    part_motion = np.concatenate([owner, kept])
+    part_row = np.concatenate([row_of_segment[segment], row_of_kept])
+    part_length = np.concatenate([np.where(halved, length[owner] / 2, length[owner]),
+                                  length[kept]])
+    part_offset = np.concatenate([np.where(second, length[owner] / 2, 0.0),
+                                  np.zeros(kept.size)])
+    total = np.bincount(part_row, part_length, minlength=len(order))
+    parts = np.bincount(part_row, minlength=len(order))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(total[part_row] > 0, part_length / total[part_row],
+                         1.0 / parts[part_row])
+    # the chain points' shares before them in their segment
+    chain_share = share[:owner.size]
+    cumulative = np.cumsum(chain_share) - chain_share
+    before = np.concatenate([cumulative - cumulative[head][segment], np.zeros(kept.size)])
+    first_part = np.empty(n, dtype=np.int64)
+    first_part[owner[~second]] = np.flatnonzero(~second)
+    first_part[kept] = owner.size + np.arange(kept.size)
+    return NaiveCamSegments(queued, feeds, part_motion, part_row, share, before,
+                            part_offset, part_length, first_part, n)
+
+
+def queued_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
+                    feed_mm_min: FloatArray) -> tuple[Timeline, NaiveCamSegments | None]:
+    """The program timed as LinuxCNC runs it (:func:`pkmcheck.planner.model.
+    plan_timeline`) on the segments its interpreter queues: the motions themselves, or
+    where G64 Q merges them, the merged segments (and the map back to the motions).
+
+    Parameters
+    ----------
+    motions, curves
+        The programmed motions and their curves, machine mm.
+    dynamics
+        The controller's limits (and its start-up mode).
+    feed_mm_min : (N,)
+        Each motion's requested speed, mm/min.
+    """
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.model import plan_timeline
+
+    queued = naive_cam_segments(in_startup_mode(motions, dynamics), curves.length, feed_mm_min)
+    if queued is None:
+        return plan_timeline(motions, curves, dynamics, feed_mm_min), None
+    return plan_timeline(queued.motions, curves_from_motions(queued.motions), dynamics,
+                         queued.feed_mm_min), queued

@@ -1,0 +1,121 @@
+"""G64 Q's merging of nearly collinear moves (pkmcheck.planner.naivecam) against
+LinuxCNC's real controller (tests/support/lcnc.py, as tests/linuxcnc/test_timed.py).
+
+A CAM-like program of 120 short moves (0.5 mm chords of a radius-150 mm curve, a few
+µm of wobble) at 50 mm/s in G64 P0.05, with Q0.01 (the interpreter queues one segment
+for several moves) and with Q0 (every move queued): the cycle time within 1 % + 10 ms
+and, per source line LinuxCNC reports (a merged segment's last line, ``flush_segments``),
+the joints' velocity peaks (the report's certified ones) and acceleration peaks (the
+model's trajectory sampled every servo period, as LinuxCNC's) within 5 %.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pytest
+
+from pkmcheck.pipeline import check_program
+from tests.linuxcnc.test_timed import (
+    AXES,
+    FLOOR_A,
+    MIXED_FLOOR_V,
+    PERIOD,
+    configs,
+    line_peaks,
+    model_joints,
+    per_line_peaks,
+)
+from tests.support.lcnc import FloatArray, run_program
+
+if TYPE_CHECKING:
+    from pkmcheck.arrays import IntArray
+    from pkmcheck.kinematics.machine import MachineDescription
+    from pkmcheck.planner.timeline import Timeline
+
+__all__ = ["configs"]  # the fixture, shared with test_timed
+
+pytestmark = pytest.mark.slow
+
+RADIUS, CHORD, FEED = 150.0, 0.2, 9000.0
+
+
+def cam_program(q: float) -> str:
+    x = np.arange(-30.0, 30.0 + CHORD / 2, CHORD)
+    wobble = 0.002 * np.where(np.arange(x.size) % 3 == 0, 1.0, -1.0)
+    y = x * x / (2 * RADIUS) + wobble
+    moves = "\n".join(f"G1 X{a:.4f} Y{b:.4f}" for a, b in zip(x[1:], y[1:], strict=True))
+    return (f"G21 G90 G17 G94 G61.1\nG0 X{x[0]:.4f} Y{y[0]:.4f} Z0\n"
+            f"G64 P0.05 Q{q:g}\nF{FEED:g}\n{moves}\nG61.1 G0 X0 Y0 Z5\nM2\n")
+
+
+def sampled_as_linuxcnc(timeline: Timeline, machine: MachineDescription,
+                        last_line: IntArray) -> dict[int, tuple[FloatArray, FloatArray]]:
+    """The model's joints sampled every servo period (:func:`model_joints`), per source
+    line as LinuxCNC's ``motion.program-line`` names them: a segment by its last line,
+    a blend arc by the segment after it."""
+    joints, _ = model_joints(timeline, machine, last_line)
+    p = timeline.pieces
+    t = np.arange(joints.shape[0]) * PERIOD
+    k = np.clip(np.searchsorted(p.t0, t, side="right") - 1, 0, len(p) - 1)
+    after = np.minimum(p.motion[k] + (p.curve[k] >= timeline.motions), last_line.size - 1)
+    return per_line_peaks(joints, last_line[after])
+
+
+@pytest.mark.parametrize("q", [0.01, 0.0])
+def test_merged_cam_moves_match_linuxcnc(q: float, configs: Callable[..., Path],
+                                         tmp_path: Path) -> None:
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.naivecam import queued_timeline
+    from pkmcheck.timing import effective_feeds
+
+    config = configs("isotropic")
+    text = cam_program(q)
+    program = tmp_path / "cam.ngc"
+    program.write_text(text)
+    checked = check_program(text, "isotropic", ini=(config / "pkmcheck.ini").read_text())
+    report, motions = checked.report, checked.program.motions
+    timing = report.timing
+    assert report.ok and timing is not None
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, report.machine.rapid_rate, curves.length)
+    timeline, queued = queued_timeline(motions, curves, timing.dynamics, feeds)
+    if q > 0:
+        assert queued is not None
+        segments = len(queued.motions)
+        assert segments < len(motions) // 5  # several moves per segment
+        # LinuxCNC names a merged segment by its last line
+        last_line = np.zeros(segments, dtype=np.int64)
+        np.maximum.at(last_line, queued.part_row, motions.line[queued.part_motion])
+    else:
+        assert queued is None
+        last_line = motions.line
+    run = run_program(config, program, tmp_path / "run")
+    assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    print(f"Q{q:g}: LinuxCNC {cycle:.3f} s, pkmcheck {timing.cycle_time_s:.3f} s, "
+          f"{len(timeline.duration)} segments for {len(motions)} motions")
+    assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
+    if q == 0:
+        return  # 1.3 ms moves: a line's samples are its neighbours' (LINE_GUARD)
+    lcnc = line_peaks(run, int(last_line[0]))
+    sampled = sampled_as_linuxcnc(timeline, report.machine, last_line)
+    held = sorted(set(lcnc) & set(sampled) & set(last_line[1:-1].tolist()))
+    assert len(held) >= 10
+    worst = [0.0, 0.0]
+    bad = []
+    for ln in held:
+        for j, axis in enumerate(AXES[:2]):
+            for i, floor in enumerate((MIXED_FLOOR_V, FLOOR_A)):
+                theirs, ours = lcnc[ln][i][j], sampled[ln][i][j]
+                if ours > floor:
+                    worst[i] = max(worst[i], abs(theirs / ours - 1))
+                if theirs != pytest.approx(ours, rel=0.05, abs=floor):
+                    bad.append((ln, axis, i, float(theirs), float(ours)))
+    print(f"Q{q:g}: {len(held)} lines, velocity peaks within {worst[0]:.2%}, "
+          f"acceleration peaks within {worst[1]:.2%}")
+    assert bad == [], bad

@@ -1,0 +1,161 @@
+"""The interpreter's merging of nearly collinear feed moves in G64 Q (pkmcheck.planner.
+naivecam, LinuxCNC's ``see_segment``/``linkable``/``flush_segments``): merges derived by
+hand, what breaks a chain, the compiled scan against numpy's, and the timing of a merged
+program in closed form."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pkmcheck.curves import curves_from_motions
+from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.pipeline import check_program
+from pkmcheck.planner import naivecam
+from pkmcheck.planner.naivecam import NaiveCamSegments, chain_segments, naive_cam_segments
+from pkmcheck.timing import effective_feeds
+
+LINE, ARC, RAPID = int(MotionKind.LINE), int(MotionKind.ARC), int(MotionKind.RAPID)
+
+
+def motions_of(body: str) -> Motions:
+    text = f"G21 G90 G17 G94 F600\nG0 X0 Y0 Z0\n{body}M2\n"
+    return check_program(text, "isotropic").program.motions
+
+
+def merged(body: str) -> tuple[Motions, NaiveCamSegments | None]:
+    motions = motions_of(body)
+    length = curves_from_motions(motions).length
+    return motions, naive_cam_segments(motions, length, effective_feeds(motions, 1e4, length))
+
+
+def covered(queued: NaiveCamSegments) -> list[list[int]]:
+    """The programmed motions each queued segment covers, in order."""
+    rows: list[list[int]] = [[] for _ in range(len(queued.motions))]
+    for motion, row in zip(queued.part_motion.tolist(), queued.part_row.tolist(), strict=True):
+        if motion not in rows[row]:
+            rows[row].append(motion)
+    return [sorted(r) for r in rows]
+
+
+def test_points_within_q_merge_and_a_point_over_q_starts_a_new_chain() -> None:
+    """From (0, 0): (1, 0.005) lies 0.005 from the chord to (2, 0), within Q 0.01: merged;
+    with (3, 0.02) next, (2, 0) lies 0.0133 from the chord (0, 0)-(3, 0.02): over Q, the
+    chain is flushed and (3, 0.02) starts the next one from (2, 0)."""
+    motions, queued = merged("G64 P0.05 Q0.01\nG1 X1 Y0.005\nG1 X2 Y0\nG1 X3 Y0.02\n")
+    assert queued is not None
+    assert covered(queued) == [[0], [1, 2], [3]]
+    assert queued.motions.kind.tolist() == [RAPID, LINE, LINE]
+    np.testing.assert_array_equal(queued.motions.start[1], motions.start[1])
+    np.testing.assert_array_equal(queued.motions.end[1], motions.end[2])
+    np.testing.assert_array_equal(queued.motions.end[2], motions.end[3])
+    assert queued.motions.line.tolist() == motions.line[[0, 1, 3]].tolist()
+    # the merged segment's time spread by programmed length: √(1 + 0.005²) and √(1 + 0.005²)
+    assert queued.durations(np.array([1.0, 2.0, 3.0])) == pytest.approx([1.0, 1.0, 1.0, 3.0])
+    # Q defaults to P: at 0.05 the third point links too (0.0017 and 0.0133 from the chord)
+    _, loose = merged("G64 P0.05\nG1 X1 Y0.005\nG1 X2 Y0\nG1 X3 Y0.02\n")
+    assert loose is not None and covered(loose) == [[0], [1, 2, 3]]
+
+
+def test_q0_and_g61_queue_every_line() -> None:
+    body = "G1 X1 Y0.005\nG1 X2 Y0\nG1 X3 Y0\n"
+    assert merged(f"G64 P0.05 Q0\n{body}")[1] is None
+    assert merged(f"G61\n{body}")[1] is None
+    # exactly collinear points still need Q > 0 (``linkable``: no tolerance, no link)
+    assert merged("G64 P0.05 Q0\nG1 X1\nG1 X2\nG1 X3\n")[1] is None
+
+
+@pytest.mark.parametrize(("between", "chains"), [
+    ("G2 X4 Y0 I1 J0\n", [[0], [1, 2], [3], [4, 5]]),  # an arc the canon keeps
+    ("G0 X4 Y0\n", [[0], [1, 2], [3], [4, 5]]),  # a rapid
+    ("G1 X3 F900\n", [[0], [1, 2], [3, 4, 5]]),  # a feed change: the chain after at F900
+    ("G4 P0.1\nG1 X3\n", [[0], [1, 2], [3, 4, 5]]),  # a dwell
+    ("G64 P0.02 Q0.01\nG1 X3\n", [[0], [1, 2], [3, 4, 5]]),  # a mode change
+    ("G1 X0 Y0\n", [[0], [1, 2], [3], [4, 5]]),  # back to the chain's start: no link
+])
+def test_what_breaks_a_chain(between: str, chains: list[list[int]]) -> None:
+    """Two collinear lines, then what comes between, then two more (Q 0.01)."""
+    _, queued = merged(f"G64 P0.05 Q0.01\nG1 X1 Y0\nG1 X2 Y0\n{between}G1 X5 Y0\nG1 X6 Y0\n")
+    assert queued is not None
+    assert covered(queued) == chains
+
+
+def test_a_flat_arc_becomes_two_lines_that_chain() -> None:
+    """G2 from (0, 0) to (2, 0) about (1, −20): r = √401, half-angle asin(1/√401), its
+    chord 0.0250 from the arc, under Q 0.05: ``ARC_FEED`` sends the midpoint (1, 0.0250)
+    and the end; both link with the line to (3, 0) after (0.025 and 0 from the chord)."""
+    motions, queued = merged("G64 P0.05 Q0.05\nG2 X2 Y0 I1 J-20\nG1 X3 Y0\n")
+    assert queued is not None
+    assert covered(queued) == [[0], [1, 2]]
+    assert queued.motions.kind.tolist() == [RAPID, LINE]
+    np.testing.assert_array_equal(queued.motions.end[1], motions.end[2])
+    r = math.sqrt(401.0)
+    arc = 2 * r * math.asin(1 / r)
+    # the arc's two halves and the line share the segment's time by programmed length
+    assert queued.durations(np.array([0.0, 1.0]))[1:] == pytest.approx(
+        [arc / (arc + 1), 1 / (arc + 1)])
+    # at Q 0.02 the chord (0.0250 from it) is too far: the arc is queued as an arc
+    _, kept = merged("G64 P0.05 Q0.02\nG2 X2 Y0 I1 J-20\nG1 X3 Y0\nG1 X4 Y0\n")
+    assert kept is not None and covered(kept) == [[0], [1], [2, 3]]
+    assert kept.motions.kind.tolist() == [RAPID, ARC, LINE]
+
+
+def test_a_chain_holds_at_most_101_points() -> None:
+    body = "".join(f"G1 X{k * 0.1:.1f}\n" for k in range(1, 151))
+    _, queued = merged(f"G64 P0.05 Q0.01\n{body}")
+    assert queued is not None
+    assert [len(c) for c in covered(queued)] == [1, 101, 49]
+
+
+def test_the_compiled_scan_gives_numpys_segments(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random walks of short nearly collinear steps, Q about a step's sideways wander."""
+    rng = np.random.default_rng(5)
+    steps = np.column_stack([np.full(3000, 0.5), rng.normal(0, 0.01, (3000, 2))])
+    steps[rng.integers(0, 3000, 40)] *= -1  # reversals: chains end there
+    ends = np.cumsum(steps, axis=0)
+    origin = np.vstack([[0.0, 0.0, 0.0], ends[:-1]])
+    fresh = rng.random(3000) < 0.01
+    q = np.where(rng.random(3000) < 0.5, 0.01, 0.02)
+    if naivecam.compiled_chain_segments is None:
+        pytest.fail("the compiled scan is not built")
+    compiled = chain_segments(ends, origin, fresh, q)
+    monkeypatch.setattr(naivecam, "compiled_chain_segments", None)
+    fallback = chain_segments(ends, origin, fresh, q)
+    np.testing.assert_array_equal(compiled, fallback)
+    sizes = np.bincount(compiled)
+    assert sizes.max() > 5 and (sizes == 1).any()  # both merges and single points
+
+
+def test_a_merged_program_is_timed_as_one_line() -> None:
+    """Ten 1 mm moves along X at 10 mm/s with a 0.004 mm wobble in Y (Q 0.01): LinuxCNC
+    queues one 10 mm line, in G64 at half the 2000 mm/s² (the rest kept for a blend):
+    up over 0.05 mm in 10 ms, cruise, down likewise; each move a tenth of it. In Q0 the
+    moves are queued one by one (the first and last with their own ramps): another
+    time."""
+    body = "".join(f"G1 X{k} Y{0.004 * (k % 2)}\n" for k in range(1, 11))
+    text = f"G21 G90 G17 G94 F600 G61.1\nG0 X0 Y0 Z0\nG64 P0.05 Q0.01\n{body}M2\n"
+    timing = check_program(text, "isotropic", ini="[JOINT_0]\nMAX_VELOCITY = 100\n"
+                           ).report.timing
+    assert timing is not None
+    rapid = timing.duration_s[0]
+    assert timing.cycle_time_s - rapid == pytest.approx((10 - 0.1) / 10 + 0.02, rel=1e-6)
+    assert timing.duration_s[1:] == pytest.approx([0.101] * 10, rel=1e-6)
+    # each move carries the merged line's peaks
+    assert len(set(timing.peak_velocity["rho1"][1:])) == 1
+    q0 = check_program(text.replace("Q0.01", "Q0"), "isotropic",
+                       ini="[JOINT_0]\nMAX_VELOCITY = 100\n").report.timing
+    assert q0 is not None and abs(q0.cycle_time_s - timing.cycle_time_s) > 1e-3
+
+
+def test_a_violation_on_a_merged_segment_names_its_lines() -> None:
+    """On ``ppp`` (ρ = P), joint 1 held to 5 mm/s: the merged 10 mm line at 10 mm/s is
+    over it, reported on the chain's first to last line."""
+    body = "".join(f"G1 X{k} Y{0.004 * (k % 2)}\n" for k in range(1, 11))
+    text = f"G21 G90 G17 G94 F600 G61.1\nG0 X0 Y0 Z0\nG64 P0.05 Q0.01\n{body}M2\n"
+    report = check_program(text, "ppp", ini="[JOINT_0]\nMAX_VELOCITY = 5\n").report
+    assert report.timing is not None
+    over = [v for v in report.timing.violations if v.kind == "joint_velocity" and v.line > 2]
+    assert [(v.line, v.last_line, v.axis) for v in over] == [(4, 13, "rho1")]
+    assert over[0].worst == pytest.approx(10.0, rel=1e-3)
