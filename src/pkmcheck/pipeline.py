@@ -80,6 +80,21 @@ def _timed(report: Report, program: InterpretedProgram, ini: str | None, ini_nam
     return report.model_copy(update={"timing": timing, "notices": notices, "events": events})
 
 
+def _with_chords(report: Report, program: InterpretedProgram, tolerance: float,
+                 ini: str | None, ini_name: str) -> Report:
+    """``report`` with the violations of the chords LinuxCNC runs where G64 Q merges
+    moves (:mod:`pkmcheck.validate.chords`), in the start-up mode of the INI's or the
+    machine's configuration."""
+    from pkmcheck.dynamics import dynamics_from_ini, dynamics_of
+    from pkmcheck.validate import with_violations
+    from pkmcheck.validate.chords import chord_violations
+
+    dynamics = (dynamics_from_ini(ini, report.machine, name=ini_name).dynamics
+                if ini is not None else dynamics_of(report.machine))
+    return with_violations(report, chord_violations(
+        program, report, tolerance=tolerance, startup_path=dynamics.startup_path))
+
+
 class CheckedProgram(NamedTuple):
     """What :func:`check_program` computed (a named tuple: importing the pipeline stays
     cheap for the command line).
@@ -355,6 +370,7 @@ def check(request: CheckRequest) -> CheckedProgram:
         initial_position_source=source_of_start,
         workers=r.workers,
     )
+    report = _with_chords(report, program, tolerance, r.ini, r.ini_name)
     if r.ini is not None or report.machine.dynamics is not None:
         report = _timed(report, program, r.ini, r.ini_name)
     traj = exported = image = None

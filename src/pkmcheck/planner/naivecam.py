@@ -133,15 +133,16 @@ def chain_segments(points: FloatArray, origin: FloatArray, fresh: np.ndarray,
     return segment
 
 
-def _arc_chords(motions: Motions) -> tuple[FloatArray, FloatArray]:
-    """Each motion's ``chord_deviation`` as an XY arc (mm; garbage for other motions) and
-    the midpoint ``(N, 3)`` it would be split at (Z halfway, as ``ARC_FEED``)."""
-    s, e, c = motions.start, motions.end, motions.center
+def _arc_chords(s: FloatArray, e: FloatArray, c: FloatArray, direction: np.ndarray
+                ) -> tuple[FloatArray, FloatArray]:
+    """``chord_deviation`` of XY arcs from ``s`` to ``e`` about ``c`` (each ``(K, 3)``,
+    mm; ``direction`` +1 counter-clockwise), mm, and the midpoints ``(K, 3)`` they would
+    be split at (Z halfway, as ``ARC_FEED``)."""
     with np.errstate(invalid="ignore"):
         th1 = np.arctan2(s[:, 1] - c[:, 1], s[:, 0] - c[:, 0])
         th2 = np.arctan2(e[:, 1] - c[:, 1], e[:, 0] - c[:, 0])
         r = np.hypot(s[:, 1] - c[:, 1], s[:, 0] - c[:, 0])
-        cw = motions.direction < 0
+        cw = direction < 0
         for _ in range(2):  # the second pass: atan2's -π and π (chord_deviation)
             dth = th2 - th1
             th2 = np.where(cw & (dth >= -1e-5), th2 - 2 * np.pi, th2)
@@ -276,9 +277,14 @@ def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatA
     if not links.any():
         return None
     kind = motions.kind
-    deviation, midpoint = _arc_chords(motions)
-    as_lines = ((kind == MotionKind.ARC) & (motions.plane == ArcPlane.XY) & links
-                & (deviation < q))
+    # the arcs ARC_FEED may make lines: in the XY plane, in G64 with Q > 0
+    flat = np.flatnonzero((kind == MotionKind.ARC) & (motions.plane == ArcPlane.XY) & links)
+    deviation, flat_midpoint = _arc_chords(motions.start[flat], motions.end[flat],
+                                           motions.center[flat], motions.direction[flat])
+    as_lines = np.zeros(n, dtype=bool)
+    as_lines[flat] = deviation < q[flat]
+    midpoint = np.zeros((n, 3))
+    midpoint[flat] = flat_midpoint
     chained = (kind == MotionKind.LINE) | as_lines
     counts = chained.astype(np.int64) + as_lines
     owner = np.repeat(np.arange(n), counts)

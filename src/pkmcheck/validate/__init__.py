@@ -244,6 +244,7 @@ __all__ = [
     "SERIAL_THRESHOLD",
     "effective_feeds",
     "validate_program",
+    "with_violations",
 ]
 
 
@@ -623,3 +624,41 @@ def make_report(
     )
     check_finite_report(report)
     return report
+
+
+def with_violations(report: Report, extra: list[Violation]) -> Report:
+    """``report`` with the violations ``extra`` among its own (in program order), its
+    summary's counts, verdict, events and headline made again; the summary's extremes
+    (joints, margin, λ) stay those of the programmed motions.
+
+    Parameters
+    ----------
+    report
+        A validation report (:func:`validate_program`).
+    extra
+        More violations of its program's motions (the chords LinuxCNC runs in G64 Q:
+        :func:`pkmcheck.validate.chords.chord_violations`).
+    """
+    if not extra:
+        return report
+    violations = sorted([*report.violations, *extra], key=lambda v: (v.motion, v.s[0]))
+    by_kind = dict(report.summary.by_kind)
+    for v in extra:
+        by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
+    added_errors = sum(1 for v in extra if v.severity == "error")
+    summary = report.summary.model_copy(update={
+        "errors": report.summary.errors + added_errors,
+        "warnings": report.summary.warnings + len(extra) - added_errors,
+        "by_kind": by_kind,
+    })
+    verdict: Verdict = ("no_motion" if report.program.motions == 0
+                        else "valid" if summary.errors == 0 else "not_valid")
+    events = group_events(violations)
+    parsed = parse_machine(report.machine)
+    spatial = is_spatial(parsed.mechanism)
+    return report.model_copy(update={
+        "ok": verdict == "valid", "verdict": verdict, "summary": summary,
+        "violations": violations, "events": events,
+        "headline": (_spatial_headline(violations, events) if spatial
+                     else _headline(violations, events, parsed, summary)),
+    })
