@@ -47,6 +47,7 @@ from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
+    from pkmcheck.planner.naivecam import NaiveCamSegments
     from pkmcheck.planner.timeline import Timeline
 
 __all__ = ["CRAWL", "MARGIN", "FeedPlan", "Timed", "changed_motions", "crawled", "lowered",
@@ -89,6 +90,10 @@ class Timed:
         The planner's timeline (what :func:`changed_motions` compares), or ``None``.
     feeds : (N,), optional
         The feeds it was timed at, mm/min.
+    queued
+        Where G64 Q merges moves, the segments the timeline is of and their map back to
+        the motions (:mod:`pkmcheck.planner.naivecam`; nothing reused, every segment
+        certified); ``None`` where the timeline's rows are the motions.
     """
 
     velocity: FloatArray
@@ -99,6 +104,7 @@ class Timed:
     total: float
     timeline: Timeline | None = None
     feeds: FloatArray | None = None
+    queued: NaiveCamSegments | None = None
 
 
 def _limits(dynamics: Dynamics) -> FloatArray:
@@ -213,17 +219,19 @@ def _timed(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         is not given.
     """
     from pkmcheck.curves import curves_from_motions
-    from pkmcheck.planner.model import plan_timeline
+    from pkmcheck.planner.naivecam import queued_timeline
 
-    n = len(motions)
     curves = curves_from_motions(motions)
-    timeline = plan_timeline(motions, curves, dynamics, feeds)
-    if reuse is not None and reuse.timeline is not None:
+    timeline, queued = queued_timeline(motions, curves, dynamics, feeds)
+    n = timeline.motions  # the segments LinuxCNC queues (G64 Q merges moves)
+    reused = reuse is not None and reuse.timeline is not None and reuse.queued is None
+    if reuse is not None and reused and queued is None:
+        assert reuse.timeline is not None
         todo = changed_motions(reuse.timeline, timeline)
     else:
-        todo = np.ones(n, dtype=bool) if only is None else only
+        todo = (np.ones(n, dtype=bool) if only is None or queued is not None else only)
     upper, attained = _certified(timeline, machine, dynamics, todo)
-    if reuse is not None and reuse.timeline is not None:
+    if reuse is not None and reused and queued is None:
         keep = ~todo
         upper[keep] = np.concatenate([reuse.velocity, reuse.acceleration], axis=1)[keep]
         attained[keep] = reuse.attained[keep]
@@ -231,6 +239,10 @@ def _timed(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     own = p.curve < n
     speed = np.zeros(n)
     np.maximum.at(speed, p.motion[own], np.maximum(p.v0[own], p.v1[own]))
+    if queued is not None:  # each programmed motion: the segments it runs in
+        return Timed(queued.largest(upper[:, :3]), queued.largest(upper[:, 3:]),
+                     queued.largest(attained), queued.durations(timeline.duration),
+                     queued.largest(speed), timeline.total, timeline, feeds, queued)
     return Timed(upper[:, :3], upper[:, 3:], attained, timeline.duration, speed,
                  timeline.total, timeline, feeds)
 
@@ -387,7 +399,7 @@ def lowered(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     on_arc = np.zeros(idx.size, dtype=bool)
     arc_v = np.zeros(idx.size)
     tl = timed.timeline
-    if tl is not None:
+    if tl is not None and timed.queued is None:  # (a merged timeline's rows are segments)
         has_arc = np.zeros(len(motions), dtype=bool)
         has_arc[tl.pieces.motion[tl.pieces.curve >= tl.motions]] = True
         split = np.flatnonzero(has_arc[idx])
@@ -468,6 +480,8 @@ def crawled(machine: MachineDescription, dynamics: Dynamics, crawl: Timed,
     """``crawl`` (the program planned crawling, :class:`FeedPlan`'s) with the motions
     ``need (N,)`` certified too."""
     assert crawl.timeline is not None
+    if crawl.queued is not None:
+        return crawl  # every segment is certified where G64 Q merges moves
     upper, attained = _certified(crawl.timeline, machine, dynamics, need)
     vel, acc, att = crawl.velocity.copy(), crawl.acceleration.copy(), crawl.attained.copy()
     vel[need], acc[need], att[need] = upper[need, :3], upper[need, 3:], attained[need]

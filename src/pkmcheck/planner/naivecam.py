@@ -294,14 +294,19 @@ def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatA
     second = np.zeros(owner.size, dtype=bool)
     second[1:] = owner[1:] == owner[:-1]
     halved = as_lines[owner]
-    points = np.where((halved & ~second)[:, None], midpoint[owner], motions.end[owner])
-    origin = np.where(second[:, None], midpoint[owner], motions.start[owner])
+    points, origin = motions.end[owner], motions.start[owner]
+    if as_lines.any():
+        points[halved & ~second] = midpoint[owner[halved & ~second]]
+        origin[second] = midpoint[owner[second]]
     # what flushes the chain before a motion, whatever its geometry
     flush = ~links | np.concatenate([[True], ~chained[:-1]])
     flush[1:] |= feed_mm_min[1:] != feed_mm_min[:-1]
-    flush[1:] |= np.any(motions.work_offset[1:] != motions.work_offset[:-1], axis=1)
-    inverse = np.isfinite(motions.inverse_time)
-    flush[1:] |= inverse[1:] != inverse[:-1]
+    # (a column broadcast from one row, the usual offsets and feed mode, never changes)
+    if motions.work_offset.strides[0] != 0:
+        flush[1:] |= np.any(motions.work_offset[1:] != motions.work_offset[:-1], axis=1)
+    if motions.inverse_time.strides[0] != 0:
+        inverse = np.isfinite(motions.inverse_time)
+        flush[1:] |= inverse[1:] != inverse[:-1]
     if motions.path is not None:
         flush[1:] |= motions.path[1:] != motions.path[:-1]
     if motions.dwell is not None:
@@ -335,18 +340,19 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
     row_of_segment = np.empty(n_seg, dtype=np.int64)
     row_of_segment[seg_of_row[is_segment]] = np.flatnonzero(is_segment)
     row_of_kept = np.flatnonzero(~is_segment)
+    segment_rows = np.flatnonzero(is_segment)
 
     def rows(column: np.ndarray, segment_value: np.ndarray | float) -> np.ndarray:
-        out: np.ndarray = column[source].copy()
-        out[is_segment] = segment_value
+        out: np.ndarray = column[source]  # a new array: fancy indexing copies
+        out[segment_rows] = segment_value
         return out
 
-    start = rows(motions.start, origin[head][seg_of_row[is_segment]])
-    end = rows(motions.end, points[tail][seg_of_row[is_segment]])
+    start = rows(motions.start, origin[head][seg_of_row[segment_rows]])
+    end = rows(motions.end, points[tail][seg_of_row[segment_rows]])
     feeds = feed_mm_min[source]
     dwell = None
     if motions.dwell is not None:
-        dwell = motions.dwell[source].copy()
+        dwell = motions.dwell[source]
         dwell[is_segment & second[head][seg_of_row]] = np.nan
     queued = replace(
         motions,
@@ -355,7 +361,7 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
         center=rows(motions.center, np.nan),
         plane=rows(motions.plane, 0), direction=rows(motions.direction, 0),
         turns=rows(motions.turns, 0),
-        feed=rows(motions.feed, feeds[is_segment]),
+        feed=rows(motions.feed, feeds[segment_rows]),
         inverse_time=rows(motions.inverse_time, np.nan),
         work_offset=motions.work_offset[source], line=motions.line[source],
         xy_rotation=None if motions.xy_rotation is None else motions.xy_rotation[source],
