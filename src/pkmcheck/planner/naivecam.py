@@ -46,8 +46,8 @@ if TYPE_CHECKING:
     from pkmcheck.planner.joints import JointPeaks
     from pkmcheck.planner.timeline import Timeline
 
-__all__ = ["MAX_CHAINED", "NaiveCamSegments", "chain_segments", "in_startup_mode",
-           "naive_cam_segments", "queued_timeline"]
+__all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "as_lines", "chain_points",
+           "chain_segments", "in_startup_mode", "naive_cam_segments", "queued_timeline"]
 
 #: ``linkable`` refuses a point once more than this many are chained (a chain holds at
 #: most 101 points).
@@ -254,18 +254,45 @@ class NaiveCamSegments:
         return row, fraction * segment_length[row]
 
 
-def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray
-                       ) -> NaiveCamSegments | None:
-    """The segments LinuxCNC's canon queues for ``motions`` in G64 Q (module docstring);
-    ``None`` where it queues the motions as they are (no G64 with Q > 0, or nothing
-    merged and no arc made lines).
+@dataclass(frozen=True)
+class ChainPoints:
+    """The chain points of a program in G64 Q and the segment each ends in.
+
+    Attributes
+    ----------
+    owner : (M,) int64
+        Each point's programmed motion (a line: one point, its end; an arc made lines:
+        two, its midpoint then its end).
+    second : (M,) bool
+        The point is an arc's end after its midpoint.
+    halved : (M,) bool
+        The point is one of an arc's two.
+    points, origin : (M, 3)
+        Each point, and where the move to it starts, mm.
+    segment : (M,) int64
+        The segment each point ends in, from 0, non-decreasing.
+    chained : (N,) bool
+        The motions that are chain points (the others are queued as they are).
+    """
+
+    owner: IntArray
+    second: np.ndarray
+    halved: np.ndarray
+    points: FloatArray
+    origin: FloatArray
+    segment: IntArray
+    chained: np.ndarray
+
+
+def chain_points(motions: Motions, feed_mm_min: FloatArray) -> ChainPoints | None:
+    """The chain points of ``motions`` and the segments LinuxCNC's canon queues them in
+    (module docstring); ``None`` where it queues the motions as they are (no G64 with
+    Q > 0, or nothing merged and no arc made lines).
 
     Parameters
     ----------
     motions
         The motions, in the modes they run in (:func:`in_startup_mode`), machine mm.
-    length : (N,)
-        Their lengths, mm.
     feed_mm_min : (N,)
         Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
     """
@@ -313,19 +340,61 @@ def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatA
         flush |= ~np.isnan(motions.dwell)
     fresh = flush[owner] & ~second
     segment = chain_segments(points, origin, fresh, q[owner])
-    size = np.bincount(segment)
-    if not as_lines.any() and bool(np.all(size == 1)):
-        return None
-    return _segments(motions, length, feed_mm_min, chained, owner, second, halved, points,
-                     origin, segment)
+    if not as_lines.any() and int(segment[-1]) + 1 == segment.size:
+        return None  # every point a segment of its own: nothing merged
+    return ChainPoints(owner, second, halved, points, origin, segment, chained)
+
+
+def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray
+                       ) -> NaiveCamSegments | None:
+    """The segments LinuxCNC's canon queues for ``motions`` in G64 Q (module docstring);
+    ``None`` where it queues the motions as they are (:func:`chain_points`).
+
+    Parameters
+    ----------
+    motions
+        The motions, in the modes they run in (:func:`in_startup_mode`), machine mm.
+    length : (N,)
+        Their lengths, mm.
+    feed_mm_min : (N,)
+        Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    """
+    chains = chain_points(motions, feed_mm_min)
+    return None if chains is None else _segments(motions, length, feed_mm_min, chains)
+
+
+def as_lines(motions: Motions, source: IntArray, start: FloatArray, end: FloatArray,
+             feed_mm_min: FloatArray) -> Motions:
+    """Straight feed moves from ``start`` to ``end`` (each ``(K, 3)``, mm) at
+    ``feed_mm_min`` ``(K,)``, each in the context (line, offsets, mode, call site) of
+    motion ``source`` of ``motions``; no dwell before any."""
+    from pkmcheck.gcode.motions import MotionKind
+
+    k = source.size
+
+    def nan_rows(column: np.ndarray | None) -> np.ndarray | None:
+        return None if column is None else np.full((k, *column.shape[1:]), np.nan)
+
+    return replace(
+        motions, kind=np.full(k, int(MotionKind.LINE), dtype=np.int8), start=start, end=end,
+        center=np.full((k, 3), np.nan), plane=np.zeros(k, dtype=np.int8),
+        direction=np.zeros(k, dtype=np.int8), turns=np.zeros(k, dtype=np.int64),
+        feed=feed_mm_min, inverse_time=np.full(k, np.nan),
+        work_offset=motions.work_offset[source], line=motions.line[source],
+        xy_rotation=None if motions.xy_rotation is None else motions.xy_rotation[source],
+        call_site=None if motions.call_site is None else motions.call_site[source],
+        control=nan_rows(motions.control), weights=nan_rows(motions.weights),
+        path=None if motions.path is None else motions.path[source], dwell=None,
+        final_dwell=0.0)
 
 
 def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
-              chained: np.ndarray, owner: IntArray, second: np.ndarray, halved: np.ndarray,
-              points: FloatArray, origin: FloatArray, segment: IntArray) -> NaiveCamSegments:
+              chains: ChainPoints) -> NaiveCamSegments:
     """The queued segments' motions and the parts' map (:class:`NaiveCamSegments`)."""
     from pkmcheck.gcode.motions import MotionKind
 
+    owner, second, halved, segment = chains.owner, chains.second, chains.halved, chains.segment
+    points, origin, chained = chains.points, chains.origin, chains.chained
     n = len(motions)
     kept = np.flatnonzero(~chained)
     n_seg = int(segment[-1]) + 1

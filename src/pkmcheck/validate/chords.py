@@ -43,7 +43,7 @@ def chord_violations(program: InterpretedProgram, report: Report, *, tolerance: 
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.gcode.motions import InterpretedProgram
-    from pkmcheck.planner.naivecam import naive_cam_segments
+    from pkmcheck.planner.naivecam import as_lines, chain_points
     from pkmcheck.timing import effective_feeds
     from pkmcheck.validate import validate_program
 
@@ -52,57 +52,52 @@ def chord_violations(program: InterpretedProgram, report: Report, *, tolerance: 
         return []
     if startup_path is not None:
         motions = replace(motions, path_modes=(startup_path, *motions.path_modes[1:]))
-    length = curves_from_motions(motions).length
     machine = report.machine
-    queued = naive_cam_segments(motions, length,
-                                effective_feeds(motions, machine.rapid_rate, length))
-    if queued is None:
+    # the lengths count for G93's feeds only
+    length = (curves_from_motions(motions).length if np.isfinite(motions.inverse_time).any()
+              else np.zeros(len(motions)))
+    feeds = effective_feeds(motions, machine.rapid_rate, length)
+    chains = chain_points(motions, feeds)
+    if chains is None:
         return []
-    # the chords: the segments of more than one part (a part: a move, or half an arc)
-    # or of half an arc
-    rows = len(queued.motions)
-    halved = (np.bincount(queued.part_motion, minlength=len(motions)) > 1)[queued.part_motion]
-    chords = np.flatnonzero((np.bincount(queued.part_row, minlength=rows) > 1)
-                            | (np.bincount(queued.part_row, halved, minlength=rows) > 0))
+    segment = chains.segment
+    head = np.flatnonzero(np.concatenate([[True], segment[1:] != segment[:-1]]))
+    tail = np.concatenate([head[1:] - 1, [segment.size - 1]])
+    # the chords: the segments of more than one point, or of half an arc
+    chords = np.flatnonzero((tail > head) | chains.halved[head])
     if chords.size == 0:
         return []
-    seg = queued.motions
-    taken = replace(
-        seg, **{name: getattr(seg, name)[chords] for name in (
-            "kind", "start", "end", "center", "plane", "direction", "turns", "feed",
-            "inverse_time", "work_offset", "line")},
-        xy_rotation=None if seg.xy_rotation is None else seg.xy_rotation[chords],
-        call_site=None if seg.call_site is None else seg.call_site[chords],
-        control=None if seg.control is None else seg.control[chords],
-        weights=None if seg.weights is None else seg.weights[chords],
-        path=None if seg.path is None else seg.path[chords],
-        dwell=None, final_dwell=0.0)
+    first, last = head[chords], tail[chords]
+    source = chains.owner[first]
+    taken = as_lines(motions, source, chains.origin[first], chains.points[last],
+                     feeds[source])
     checked = validate_program(InterpretedProgram(motions=taken, lines=program.lines,
                                                   units=program.units),
                                machine, tolerance=tolerance)
-    if not checked.violations:
-        return []
     have = {(v.motion, v.kind, v.axis) for v in report.violations}
     out: list[Violation] = []
     for v in checked.violations:  # the few violations found, not the motions
-        row = int(chords[v.motion])
-        mine = np.flatnonzero(queued.part_row == row)
-        lo, hi = queued.part_before[mine], queued.part_before[mine] + queued.part_share[mine]
-        # the parts the stretch [s0, s1] of the chord runs over (by share of its length)
-        over = mine[(hi >= v.s[0]) & (lo <= v.s[1])]
-        first_line = int(motions.line[queued.part_motion[mine[0]]])
-        last_line = int(motions.line[queued.part_motion[mine[-1]]])
-        for part in over.tolist():
-            m = int(queued.part_motion[part])
+        k = int(v.motion)
+        mine = np.arange(first[k], last[k] + 1)
+        # each point's share of the chord: its move's length over theirs
+        part = np.sqrt(((chains.points[mine] - chains.origin[mine]) ** 2).sum(axis=1))
+        total = float(part.sum())
+        share = part / total if total > 0 else np.full(mine.size, 1.0 / mine.size)
+        lo = np.cumsum(share) - share
+        # the points the stretch [s0, s1] of the chord runs over
+        over = np.flatnonzero((lo + share >= v.s[0]) & (lo <= v.s[1]))
+        first_line = int(motions.line[chains.owner[mine[0]]])
+        last_line = int(motions.line[chains.owner[mine[-1]]])
+        for j in over.tolist():
+            m = int(chains.owner[mine[j]])
             if (m, v.kind, v.axis) in have:
                 continue
             have.add((m, v.kind, v.axis))
-            share = float(queued.part_share[part])
-            s0 = (v.s[0] - float(queued.part_before[part])) / share if share > 0 else 0.0
-            s1 = (v.s[1] - float(queued.part_before[part])) / share if share > 0 else 1.0
+            s0 = (v.s[0] - lo[j]) / share[j] if share[j] > 0 else 0.0
+            s1 = (v.s[1] - lo[j]) / share[j] if share[j] > 0 else 1.0
             out.append(v.model_copy(update={
                 "motion": m, "line": int(motions.line[m]),
-                "s": (min(max(s0, 0.0), 1.0), min(max(s1, 0.0), 1.0)),
+                "s": (float(min(max(s0, 0.0), 1.0)), float(min(max(s1, 0.0), 1.0))),
                 "message": f"{v.message} (on the chord LinuxCNC runs for lines "
                            f"{first_line}-{last_line}, merged in G64 Q)",
             }))
