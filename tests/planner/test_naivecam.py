@@ -159,3 +159,22 @@ def test_a_violation_on_a_merged_segment_names_its_lines() -> None:
     over = [v for v in report.timing.violations if v.kind == "joint_velocity" and v.line > 2]
     assert [(v.line, v.last_line, v.axis) for v in over] == [(4, 13, "rho1")]
     assert over[0].worst == pytest.approx(10.0, rel=1e-3)
+
+
+def test_the_trajectory_is_timed_along_the_merged_line() -> None:
+    """The ten moves of the merged 10 mm line above: a point's instant is where the
+    tool is along the line, its share of the line's length: up over 0.05 mm in 10 ms,
+    then 10 mm/s, so the move to X = k ends at 0.01 + (k − 0.05)/10 s, the last at
+    1.01 s (its own share of the time, 0.101 s, is the report's duration)."""
+    body = "".join(f"G1 X{k} Y{0.004 * (k % 2)}\n" for k in range(1, 11))
+    text = f"G21 G90 G17 G94 F600 G61.1\nG0 X0 Y0 Z0\nG64 P0.05 Q0.01\n{body}M2\n"
+    checked = check_program(text, "isotropic", ini="[JOINT_0]\nMAX_VELOCITY = 100\n",
+                            trajectory=True)
+    timing, traj = checked.report.timing, checked.trajectory
+    assert timing is not None and traj is not None
+    rapid = timing.duration_s[0]
+    ends = [float(traj.t_s[np.flatnonzero(traj.line == 4 + k)[-1]]) for k in range(10)]
+    # the line's length 10 and the programmed length (10 × √(1 + 0.004²)) differ by 8e-6
+    assert ends == pytest.approx([rapid + 0.01 + (k - 0.05) / 10 for k in range(1, 10)]
+                                 + [rapid + 1.01], abs=1e-6)
+    assert np.all(np.diff(traj.t_s) >= 0)
