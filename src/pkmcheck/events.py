@@ -18,6 +18,7 @@ among the others, in program order.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import attrgetter
 
 import numpy as np
 
@@ -70,13 +71,18 @@ def group_events(violations: Sequence[Violation]) -> list[Event]:
     n = len(violations)
     if n == 0:
         return []
+    # the columns read by C-level maps, each kind and axis looked up in a dict (a large
+    # report has tens of thousands of violations)
     order_of = {k: i for i, k in enumerate(kinds())}
-    kind = np.fromiter((order_of[v.kind] for v in violations), np.int64, n)
-    axis = np.fromiter((_AXES.index(v.axis) for v in violations), np.int64, n)
-    motion = np.fromiter((v.motion for v in violations), np.int64, n)
-    line = np.fromiter((v.line for v in violations), np.int64, n)
-    worst = np.fromiter((v.worst for v in violations), np.float64, n)
-    limit = np.fromiter((v.limit for v in violations), np.float64, n)
+    axis_of = {a: i for i, a in enumerate(_AXES)}
+    kind = np.fromiter(map(order_of.__getitem__, map(attrgetter("kind"), violations)),
+                       np.int64, n)
+    axis = np.fromiter(map(axis_of.__getitem__, map(attrgetter("axis"), violations)),
+                       np.int64, n)
+    motion = np.fromiter(map(attrgetter("motion"), violations), np.int64, n)
+    line = np.fromiter(map(attrgetter("line"), violations), np.int64, n)
+    worst = np.fromiter(map(attrgetter("worst"), violations), np.float64, n)
+    limit = np.fromiter(map(attrgetter("limit"), violations), np.float64, n)
     order = np.lexsort((motion, limit, axis, kind))
     k, a, m, lim = kind[order], axis[order], motion[order], limit[order]
     new = np.ones(n, dtype=bool)

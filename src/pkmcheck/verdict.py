@@ -19,6 +19,7 @@ point of an arc's stretch can lie between them).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import attrgetter, itemgetter
 
 from pkmcheck.checks import check_of
 from pkmcheck.report import Event, Violation
@@ -77,10 +78,16 @@ def headline(
         return None
     error_events = [e for e in events if e.severity == "error"]
     parts: list[str] = []
-    xy = [v for v in errors if _leaves(v.kind) == "table"]
+    # what each kind says of the path, looked up once per kind (tens of thousands of
+    # violations have a handful of kinds)
+    leaves = {kind: _leaves(kind) for kind in {v.kind for v in errors}}
+    xy = [v for v in errors if leaves[v.kind] == "table"]
     if xy and table is not None:
-        xs = [p[0] for v in xy for p in (v.from_, v.to)]
-        ys = [p[1] for v in xy for p in (v.from_, v.to)]
+        # the extremes of the entry and exit points, read by C-level maps
+        xs = [*map(itemgetter(0), map(attrgetter("from_"), xy)),
+              *map(itemgetter(0), map(attrgetter("to"), xy))]
+        ys = [*map(itemgetter(1), map(attrgetter("from_"), xy)),
+              *map(itemgetter(1), map(attrgetter("to"), xy))]
         (x0, y0), (x1, y1) = table.lower, table.upper
         beyond = [
             ("−X", x0 - min(xs)), ("+X", max(xs) - x1), ("−Y", y0 - min(ys)),
@@ -96,7 +103,7 @@ def headline(
             first = next(e for e in error_events if _leaves(e.kind) == "table")
             parts.append(f"the path stays over the table but {_words(first.kind)} "
                          f"({where})")
-    if any(_leaves(v.kind) == "z_travel" for v in errors) and z_range is not None:
+    if any(leaf == "z_travel" for leaf in leaves.values()) and z_range is not None:
         lo, hi = z_travel
         below, above = lo - z_range[0], z_range[1] - hi
         how = [f"below its travel by {below:.1f} mm" for _ in (0,) if below > 0]

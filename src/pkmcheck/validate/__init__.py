@@ -190,8 +190,10 @@ from __future__ import annotations
 import contextlib
 import functools
 import gc
+from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 import numpy as np
@@ -570,10 +572,10 @@ def make_report(
                 message="refinement budget exhausted: undecided pieces are reported as violations",
             )
         )
-    by_kind: dict[str, int] = {}
-    for v in violations:
-        by_kind[v.kind] = by_kind.get(v.kind, 0) + 1
-    errors = sum(1 for v in violations if v.severity == "error")
+    # counted by C-level maps (a large report has tens of thousands of violations); a
+    # Counter keeps the kinds in the order they first come, as the report lists them
+    by_kind: dict[str, int] = dict(Counter(map(attrgetter("kind"), violations)))
+    errors = [*map(attrgetter("severity"), violations)].count("error")
     warnings = len(violations) - errors
     refused = [Refused(line=d.line, column=d.column, message=d.message) for d in program.refused]
     if refused:

@@ -17,7 +17,7 @@ from pkmcheck.gcode.motions import Motions
 from pkmcheck.report import Violation
 from pkmcheck.validate.generic_pave import PaveRun
 from pkmcheck.validate.pave import Records
-from pkmcheck.validate.violations import _what
+from pkmcheck.validate.violations import violation_models
 
 __all__ = ["Worsts", "quantities", "write_violations"]
 
@@ -202,27 +202,6 @@ def write_violations(run: PaveRun, motions: Motions, rec: Records,
             "expected every result to fit a double")
     p_from = machine_to_program(motions, glob, curves.points(rec.motion, rec.s0))
     p_to = machine_to_program(motions, glob, curves.points(rec.motion, rec.s1))
-    kind = lay.kind_of_sub[rec.kind]
     # the words of the closed-form path: the check's declared template, filled alike
-    what = _what(lay, kind, rec.kind, worst.tolist(), limit.tolist(), feed.tolist(),
-                 max_feed.tolist())
-    out = []
-    for r in range(k):
-        check = lay.checks[int(kind[r])]
-        speed = check.kind == "joint_speed"
-        s0, s1 = float(rec.s0[r]), float(rec.s1[r])
-        out.append(Violation(
-            kind=check.kind,
-            severity=check.severity,
-            line=int(motions.line[glob[r]]),
-            motion=int(glob[r]),
-            s=(s0, s1),
-            **{"from": tuple(float(v) for v in p_from[r])},
-            to=tuple(float(v) for v in p_to[r]),
-            worst=float(worst[r]),
-            limit=float(limit[r]),
-            axis=lay.margins[int(rec.kind[r])].axis,
-            message=f"{what[r]} (s = {s0:.6f}..{s1:.6f} of the motion)",
-            max_feed=float(max_feed[r]) if speed else None,
-        ))
-    return out
+    return violation_models(lay, lay.kind_of_sub[rec.kind], rec.kind, motions.line[glob], glob,
+                            rec.s0, rec.s1, p_from, p_to, worst, limit, feed, max_feed)

@@ -7,6 +7,7 @@ from string import Formatter
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices, stored_rows
 from pkmcheck.curves import Curves, Family, Paths, family_ranges
@@ -73,52 +74,88 @@ def report_violations(
             f"{names_of[int(rec.kind[r])]} value that is not a finite number; expected every "
             "result to fit a double"
         )
-    # Python lists, not numpy scalars, per violation (a report may hold tens of thousands)
-    kinds, subs, s0s, s1s = rec.kind.tolist(), sub.tolist(), rec.s0.tolist(), rec.s1.tolist()
-    worsts, limits = worst_a.tolist(), limit_a.tolist()
-    what = _what(lay, rec.kind, sub, worsts, limits, feeds[rec.motion].tolist(),
-                 max_feed.tolist())
-    lines, globs = motions.line[glob].tolist(), (glob + first).tolist()
-    froms, tos, mfs = p_from.tolist(), p_to.tolist(), max_feed.tolist()
-    names = [names_of[k] for k in kinds]
-    severity = [c.severity for c in lay.checks]
-    axes = [lay.margins[j].axis for j in subs]
-    return [
-        _violation(
-            {
-                "kind": names[r],
-                "severity": severity[kinds[r]],
-                "line": lines[r],
-                "motion": globs[r],
-                "s": (s0s[r], s1s[r]),
-                "from_": tuple(froms[r]),
-                "to": tuple(tos[r]),
-                "worst": worsts[r],
-                "limit": limits[r],
-                "axis": axes[r],
-                "message": f"{what[r]} (s = {s0s[r]:.6f}..{s1s[r]:.6f} of the motion)",
-                "max_feed": mfs[r] if names[r] == "joint_speed" else None,
-            }
-        )
-        for r in range(len(kinds))
-    ]
+    return violation_models(lay, rec.kind, sub, motions.line[glob], glob + first, rec.s0,
+                            rec.s1, p_from, p_to, worst_a, limit_a, feeds[rec.motion],
+                            max_feed)
 
 
 _VIOLATION_FIELDS = frozenset(Violation.model_fields)
+#: The setters of a pydantic model's slots: its fields, which were set, its extra fields
+#: and its private attributes.
+_SET_DICT, _SET_FIELDS, _SET_EXTRA, _SET_PRIVATE = (
+    vars(BaseModel)[slot].__set__ for slot in (
+        "__dict__", "__pydantic_fields_set__", "__pydantic_extra__", "__pydantic_private__"))
+#: The end of every violation's message: where on its motion the stretch lies.
+_WHERE = " (s = %.6f..%.6f of the motion)"
 
 
-def _violation(fields: dict[str, object]) -> Violation:
-    """A :class:`Violation` from ``fields`` (every field, by name) without pydantic's
-    per-object validation: every value is already of its declared type (Python ints and
-    floats from ``tolist``, checked finite; kinds and axes taken from their literals), and
-    validating tens of thousands of them one by one dominated a large report's cost. The
-    result equals (``==``) and serializes like ``Violation(**fields)``."""
-    v = object.__new__(Violation)
-    object.__setattr__(v, "__dict__", fields)
-    object.__setattr__(v, "__pydantic_fields_set__", set(_VIOLATION_FIELDS))
-    object.__setattr__(v, "__pydantic_extra__", None)
-    object.__setattr__(v, "__pydantic_private__", None)
-    return v
+def violation_models(
+    lay: Layout, kind: IntArray, sub: IntArray, line: IntArray, motion: IntArray,
+    s0: FloatArray, s1: FloatArray, p_from: FloatArray, p_to: FloatArray, worst: FloatArray,
+    limit: FloatArray, feed: FloatArray, max_feed: FloatArray,
+) -> list[Violation]:
+    """The report's violations from their columns, one per stretch.
+
+    Parameters
+    ----------
+    lay
+        The checks' layout: ``kind`` indexes ``lay.checks``, ``sub`` ``lay.margins``.
+    kind, sub : (n,) int
+        Each stretch's check and margin row.
+    line, motion : (n,) int
+        Its source line and motion (0-based, in the program).
+    s0, s1 : (n,) float
+        Its entry and exit, fractions of the motion's path length.
+    p_from, p_to : (n, 3) float
+        Its entry and exit points, program coordinates, mm.
+    worst, limit : (n,) float
+        The checked quantity's worst value and the bound it violates (the check's unit).
+    feed, max_feed : (n,) float
+        The motion's feed and the feed its joints hold, mm/min (``max_feed`` reported for
+        ``joint_speed`` only).
+
+    Returns
+    -------
+    list of Violation
+        In the order of the stretches. Built without pydantic's per-object validation:
+        every column is already of its field's type (kinds, severities
+        and axes taken from the declared checks and margins, numbers Python floats and
+        ints from ``tolist``), and validating tens of thousands of objects one by one
+        dominated a large report's cost; each equals its validated self.
+    """
+    n = kind.size
+    names = np.array([c.kind for c in lay.checks], dtype=object)
+    severity = np.array([c.severity for c in lay.checks], dtype=object)
+    axis = np.array([m.axis for m in lay.margins], dtype=object)
+    speed = np.isin(kind, [k for k, c in enumerate(lay.checks) if c.kind == "joint_speed"])
+    held = np.full(n, None, dtype=object)
+    held[speed] = max_feed[speed]  # Python floats (numpy's float-to-object cast)
+    messages = _messages(lay, kind, sub, s0, s1, {
+        "worst": worst, "limit": limit, "feed": feed, "max_feed": max_feed})
+    # Python ints, floats and tuples of them, column by column (``tolist``, ``zip``)
+    columns = zip(
+        names[kind].tolist(), severity[kind].tolist(), line.tolist(), motion.tolist(),
+        zip(s0.tolist(), s1.tolist(), strict=True), zip(*p_from.T.tolist(), strict=True),
+        zip(*p_to.T.tolist(), strict=True), worst.tolist(), limit.tolist(),
+        axis[sub].tolist(), messages, held.tolist(), strict=True)
+    # each model's slots set as pydantic's model_construct sets them, through the slots'
+    # own descriptors (no attribute lookup per object): the result equals (``==``) and
+    # serializes like ``Violation(**fields)``. Every field is set, so every violation
+    # shares one set of the names set: pydantic copies it before a copy's update
+    # (``model_copy``), and a frozen model's fields are never assigned.
+    out: list[Violation] = []
+    new = object.__new__
+    every = set(_VIOLATION_FIELDS)
+    for k, sev, ln, mo, s, p, q, w, lim, ax, msg, mf in columns:
+        v = new(Violation)
+        _SET_DICT(v, {"kind": k, "severity": sev, "line": ln, "motion": mo, "s": s,
+                      "from_": p, "to": q, "worst": w, "limit": lim, "axis": ax,
+                      "message": msg, "max_feed": mf})
+        _SET_FIELDS(v, every)
+        _SET_EXTRA(v, None)
+        _SET_PRIVATE(v, None)
+        out.append(v)
+    return out
 
 
 def _worst_and_limit(
@@ -145,76 +182,91 @@ def _worst_and_limit(
 
 
 @lru_cache(maxsize=64)
-def _pattern(template: str) -> tuple[str, tuple[str, ...]]:
-    """A check's :meth:`str.format` template as a ``%`` pattern and the names of its
-    fields, in order: ``%`` on a tuple of strings is the cheapest way to write hundreds of
-    thousands of messages (a report of a large program leaving its zone has that many),
-    cheaper than ``format`` with keywords by half."""
-    parts: list[str] = []
+def _pattern(template: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """A check's :meth:`str.format` template as its literal parts, escaped for ``%``
+    (one more than the fields), and the names of its fields, in order: ``%`` on a tuple
+    is the cheapest way to write hundreds of thousands of messages (a report of a large
+    program leaving its zone has that many), cheaper than ``format`` with keywords by
+    half."""
+    parts: list[str] = [""]
     names: list[str] = []
     for literal, name, spec, conversion in Formatter().parse(template):
-        parts.append(literal.replace("%", "%%"))
+        parts[-1] += literal.replace("%", "%%")
         if name is not None:
             if spec or conversion:
                 raise ValueError(f"template {template!r}: a field is a bare name")
-            parts.append("%s")
             names.append(name)
-    return "".join(parts), tuple(names)
+            parts.append("")
+    return tuple(parts), tuple(names)
 
 
-def _column(
-    name: str,
-    rows: list[int],
-    subs: list[int],
-    per_row: dict[str, list[Any]],
-    values: dict[str, list[float]],
-) -> list[object]:
-    """The values of field ``name`` of a message template on violations ``rows``: per
-    margin row (``axis``, ``leg``, ``side``), the limit as Python prints it (``bound``),
-    or a number as :func:`fmt` prints it."""
-    if name == "bound":
-        limit = values["limit"]
-        return [limit[r] for r in rows]
-    if name in per_row:
-        of = per_row[name]
-        return [of[subs[r]] for r in rows]
-    v = values[name]
-    return [fmt(v[r]) for r in rows]
+#: :func:`fmt`'s two forms as ``%`` specifications: ``%.4f``, or ``%.6g`` where
+#: ``|v| < 1e-3`` or ``|v| ≥ 1e6`` (:func:`_wide`).
+_FORMS = ("%.4f", "%.6g")
 
 
-def _what(
-    lay: Layout,
-    kind: IntArray,
-    sub: IntArray,
-    worst: list[float],
-    limit: list[float],
-    feed: list[float],
-    max_feed: list[float],
+def _wide(v: FloatArray) -> BoolArray:
+    """Where :func:`fmt` prints ``v (n,)`` with ``%.6g`` rather than ``%.4f`` (NaN: not)."""
+    a = np.abs(v)
+    with np.errstate(invalid="ignore"):
+        out: BoolArray = (a < 1e-3) | (a >= 1e6)
+    return out
+
+
+def _messages(
+    lay: Layout, kind: IntArray, sub: IntArray, s0: FloatArray, s1: FloatArray,
+    values: dict[str, FloatArray],
 ) -> list[str]:
-    """The first clause of each violation's message: its check's declared template
-    (:attr:`pkmcheck.checks.Check.message`) filled with the stretch's values, printed as
-    :func:`fmt` prints them (``bound``: the limit as Python prints it)."""
-    out = [""] * kind.size
-    subs = sub.tolist()
-    values = {"worst": worst, "limit": limit, "feed": feed, "max_feed": max_feed}
-    axis_of = [m.axis for m in lay.margins]
+    """Each violation's message: its check's declared template
+    (:attr:`pkmcheck.checks.Check.message`) filled with the stretch's ``values`` (each
+    ``(n,)``), printed as :func:`fmt` prints them (``bound``: the limit as Python prints
+    it; ``axis``, ``leg``, ``side``: its margin row ``sub``'s), then where the stretch
+    lies on its motion (``s0``, ``s1``).
+
+    Per check and per combination of :func:`fmt`'s forms of its numbers, one ``%``
+    pattern fills every row's columns at once: no call per value.
+    """
+    n = kind.size
+    out: list[str] = [""] * n
+    axis_of = np.array([m.axis for m in lay.margins], dtype=object)
     # the leg of a per-leg row is its axis's number (rho3: the third leg of a spatial
     # mechanism); rows without a leg never print one
-    leg_of = [int(m.axis[-1]) if m.axis else 2 for m in lay.margins]
-    for k, check in enumerate(lay.checks):
-        rows: list[int] = indices(kind == k).tolist()
-        if not rows:
-            continue
-        pattern, names = _pattern(check.message)
-        side_of = [
-            "" if check.sides is None or m.side is None else check.sides[m.side]
-            for m in lay.margins
-        ]
-        per_row: dict[str, list[Any]] = {"axis": axis_of, "leg": leg_of, "side": side_of}
-        columns = [_column(n, rows, subs, per_row, values) for n in names]
-        texts = [pattern % row for row in zip(*columns, strict=True)]
-        for r, text in zip(rows, texts, strict=True):
-            out[r] = text
+    leg_of = np.array([int(m.axis[-1]) if m.axis else 2 for m in lay.margins], dtype=object)
+    for k in np.unique(kind).tolist():
+        check = lay.checks[k]
+        rows = indices(kind == k)
+        parts, names = _pattern(check.message)
+        side_of = np.array(
+            ["" if check.sides is None or m.side is None else check.sides[m.side]
+             for m in lay.margins], dtype=object)
+        per_row = {"axis": axis_of, "leg": leg_of, "side": side_of}
+        numbers = list(dict.fromkeys(f for f in names if f not in per_row and f != "bound"))
+        # one bit per number of the template: which of fmt's forms it takes
+        form = np.zeros(rows.size, dtype=np.int64)
+        for bit, name in enumerate(numbers):
+            form |= _wide(values[name][rows]).astype(np.int64) << bit
+        for f in np.unique(form).tolist():
+            mask = form == f
+            sel = rows if mask.all() else rows[mask]
+            specs: list[str] = []
+            columns: list[list[Any]] = []
+            for name in names:
+                if name == "bound":
+                    specs.append("%s")
+                    columns.append(values["limit"][sel].tolist())
+                elif name in per_row:
+                    specs.append("%s")
+                    columns.append(per_row[name][sub[sel]].tolist())
+                else:
+                    specs.append(_FORMS[(f >> numbers.index(name)) & 1])
+                    columns.append(values[name][sel].tolist())
+            pattern = "".join(p + s for p, s in zip(parts, [*specs, ""], strict=True)) + _WHERE
+            columns += [s0[sel].tolist(), s1[sel].tolist()]
+            texts = [pattern % row for row in zip(*columns, strict=True)]
+            if sel.size == n:  # one check, one form: the messages in order
+                return texts
+            for r, text in zip(sel.tolist(), texts, strict=True):
+                out[r] = text
     return out
 
 
