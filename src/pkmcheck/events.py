@@ -18,17 +18,14 @@ among the others, in program order.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from operator import attrgetter
 
 import numpy as np
 
 from pkmcheck.checks import check_of, declared, kinds
 from pkmcheck.report import Event, TimedViolation, Violation
+from pkmcheck.violation_columns import AXES, columns_of
 
 __all__ = ["group_events", "timed_events", "with_timed_events"]
-
-_AXES = (None, "rho1", "rho2", "rho3")
-
 
 def _unit(kind: str) -> str:
     unit = check_of(kind).unit
@@ -49,7 +46,7 @@ def _what(kind: str, axis: str | None, worst: float, limit: float) -> str:
     check = check_of(kind)
     side = "" if check.sides is None else check.sides[1 if worst > limit else 0]
     return check.event.format(
-        leg=_AXES.index(axis) if axis else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
+        leg=AXES.index(axis) if axis else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
     )
 
 
@@ -71,18 +68,11 @@ def group_events(violations: Sequence[Violation]) -> list[Event]:
     n = len(violations)
     if n == 0:
         return []
-    # the columns read by C-level maps, each kind and axis looked up in a dict (a large
-    # report has tens of thousands of violations)
+    # the columns (:func:`columns_of`), the kinds coded in the order of the checks in force
+    cols = columns_of(violations)
     order_of = {k: i for i, k in enumerate(kinds())}
-    axis_of = {a: i for i, a in enumerate(_AXES)}
-    kind = np.fromiter(map(order_of.__getitem__, map(attrgetter("kind"), violations)),
-                       np.int64, n)
-    axis = np.fromiter(map(axis_of.__getitem__, map(attrgetter("axis"), violations)),
-                       np.int64, n)
-    motion = np.fromiter(map(attrgetter("motion"), violations), np.int64, n)
-    line = np.fromiter(map(attrgetter("line"), violations), np.int64, n)
-    worst = np.fromiter(map(attrgetter("worst"), violations), np.float64, n)
-    limit = np.fromiter(map(attrgetter("limit"), violations), np.float64, n)
+    kind = np.array([order_of[k] for k in cols.kinds], dtype=np.int64)[cols.kind]
+    axis, motion, line, worst, limit = cols.axis, cols.motion, cols.line, cols.worst, cols.limit
     order = np.lexsort((motion, limit, axis, kind))
     k, a, m, lim = kind[order], axis[order], motion[order], limit[order]
     new = np.ones(n, dtype=bool)

@@ -19,10 +19,12 @@ point of an arc's stretch can lie between them).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from operator import attrgetter, itemgetter
+
+import numpy as np
 
 from pkmcheck.checks import check_of
 from pkmcheck.report import Event, Violation
+from pkmcheck.violation_columns import columns_of
 from pkmcheck.zone.model import Square
 
 __all__ = ["headline"]
@@ -73,25 +75,23 @@ def headline(
     z_travel, z_range
         The machine's Z travel and the program's ρ₃ range (machine mm), or ``None``.
     """
-    errors = [v for v in violations if v.severity == "error"]
-    if not errors:
+    cols = columns_of(violations)
+    if not cols.error.any():
         return None
     error_events = [e for e in events if e.severity == "error"]
     parts: list[str] = []
     # what each kind says of the path, looked up once per kind (tens of thousands of
     # violations have a handful of kinds)
-    leaves = {kind: _leaves(kind) for kind in {v.kind for v in errors}}
-    xy = [v for v in errors if leaves[v.kind] == "table"]
-    if xy and table is not None:
-        # the extremes of the entry and exit points, read by C-level maps
-        xs = [*map(itemgetter(0), map(attrgetter("from_"), xy)),
-              *map(itemgetter(0), map(attrgetter("to"), xy))]
-        ys = [*map(itemgetter(1), map(attrgetter("from_"), xy)),
-              *map(itemgetter(1), map(attrgetter("to"), xy))]
+    leaves = [_leaves(kind) for kind in cols.kinds]
+    error_leaves = {leaves[k] for k in np.unique(cols.kind[cols.error]).tolist()}
+    xy = cols.error & np.array([leaf == "table" for leaf in leaves], dtype=bool)[cols.kind]
+    if xy.any() and table is not None:
+        # the extremes of the error stretches' entry and exit points
+        ends = np.concatenate([cols.p_from[xy, :2], cols.p_to[xy, :2]])
+        (x_lo, y_lo), (x_hi, y_hi) = ends.min(axis=0).tolist(), ends.max(axis=0).tolist()
         (x0, y0), (x1, y1) = table.lower, table.upper
         beyond = [
-            ("−X", x0 - min(xs)), ("+X", max(xs) - x1), ("−Y", y0 - min(ys)),
-            ("+Y", max(ys) - y1),
+            ("−X", x0 - x_lo), ("+X", x_hi - x1), ("−Y", y0 - y_lo), ("+Y", y_hi - y1),
         ]
         sides = [f"{side} edge by about {d:.1f} mm" for side, d in beyond if d > 0.05]
         if len(sides) > 1:  # "its −X edge by …, +X edge by … and −Y edge by …"
@@ -103,7 +103,7 @@ def headline(
             first = next(e for e in error_events if _leaves(e.kind) == "table")
             parts.append(f"the path stays over the table but {_words(first.kind)} "
                          f"({where})")
-    if any(leaf == "z_travel" for leaf in leaves.values()) and z_range is not None:
+    if "z_travel" in error_leaves and z_range is not None:
         lo, hi = z_travel
         below, above = lo - z_range[0], z_range[1] - hi
         how = [f"below its travel by {below:.1f} mm" for _ in (0,) if below > 0]

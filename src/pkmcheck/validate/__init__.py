@@ -190,10 +190,8 @@ from __future__ import annotations
 import contextlib
 import functools
 import gc
-from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from operator import attrgetter
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 import numpy as np
@@ -235,6 +233,7 @@ from pkmcheck.validate.machine_numbers import (
 from pkmcheck.validate.pave import Records, merge_stretches, pave, trim_to_reach, unreachable_of
 from pkmcheck.validate.problem import Problem, make_problem
 from pkmcheck.validate.violations import extent_of, report_violations
+from pkmcheck.violation_columns import columns_of, with_columns
 
 if TYPE_CHECKING:
     from concurrent.futures import ThreadPoolExecutor
@@ -298,7 +297,7 @@ def _headline(violations: list[Violation], events: list[Event], m: Machine,
               summary: Summary) -> str | None:
     """:func:`pkmcheck.verdict.headline` on the machine's table, in program coordinates
     (the inscribed square through the carrier and the table origin, less G54)."""
-    if not any(v.severity == "error" for v in violations):
+    if not columns_of(violations).error.any():
         return None
     from pkmcheck.verdict import headline
     from pkmcheck.zone import useful_zone
@@ -317,7 +316,7 @@ def _headline(violations: list[Violation], events: list[Event], m: Machine,
 def _spatial_headline(violations: list[Violation], events: list[Event]) -> str | None:
     """:func:`pkmcheck.verdict.headline` without a table square (a spatial machine's
     useful workspace is a volume the planar square does not describe)."""
-    if not any(v.severity == "error" for v in violations):
+    if not columns_of(violations).error.any():
         return None
     from pkmcheck.verdict import headline
 
@@ -572,10 +571,15 @@ def make_report(
                 message="refinement budget exhausted: undecided pieces are reported as violations",
             )
         )
-    # counted by C-level maps (a large report has tens of thousands of violations); a
-    # Counter keeps the kinds in the order they first come, as the report lists them
-    by_kind: dict[str, int] = dict(Counter(map(attrgetter("kind"), violations)))
-    errors = [*map(attrgetter("severity"), violations)].count("error")
+    # counted on the violations' columns (a large report has tens of thousands), the
+    # kinds in the order they first come
+    violations = with_columns(violations)
+    cols = violations.columns
+    found, first_at, count = np.unique(cols.kind, return_index=True, return_counts=True)
+    by_kind: dict[str, int] = {
+        cols.kinds[k]: c for _, k, c in sorted(zip(first_at.tolist(), found.tolist(),
+                                                   count.tolist(), strict=True))}
+    errors = int(np.count_nonzero(cols.error))
     warnings = len(violations) - errors
     refused = [Refused(line=d.line, column=d.column, message=d.message) for d in program.refused]
     if refused:

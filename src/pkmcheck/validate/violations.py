@@ -20,6 +20,7 @@ from pkmcheck.validate.pave import Records
 from pkmcheck.validate.points import point_quantities
 from pkmcheck.validate.problem import Problem
 from pkmcheck.validate.worst import worst_points
+from pkmcheck.violation_columns import ViolationColumns, ViolationList, axis_codes
 
 
 def fmt(v: float) -> str:
@@ -93,7 +94,7 @@ def violation_models(
     lay: Layout, kind: IntArray, sub: IntArray, line: IntArray, motion: IntArray,
     s0: FloatArray, s1: FloatArray, p_from: FloatArray, p_to: FloatArray, worst: FloatArray,
     limit: FloatArray, feed: FloatArray, max_feed: FloatArray,
-) -> list[Violation]:
+) -> ViolationList:
     """The report's violations from their columns, one per stretch.
 
     Parameters
@@ -116,11 +117,12 @@ def violation_models(
 
     Returns
     -------
-    list of Violation
-        In the order of the stretches. Built without pydantic's per-object validation:
-        every column is already of its field's type (kinds, severities
-        and axes taken from the declared checks and margins, numbers Python floats and
-        ints from ``tolist``), and validating tens of thousands of objects one by one
+    ViolationList
+        In the order of the stretches, with their columns (what the events, the
+        headline and the summary counts read). Built without pydantic's per-object
+        validation: every column is already of its field's type (kinds, severities and
+        axes taken from the declared checks and margins, numbers Python floats and ints
+        from ``tolist``), and validating tens of thousands of objects one by one
         dominated a large report's cost; each equals its validated self.
     """
     n = kind.size
@@ -155,7 +157,12 @@ def violation_models(
         _SET_EXTRA(v, None)
         _SET_PRIVATE(v, None)
         out.append(v)
-    return out
+    return ViolationList(out, ViolationColumns(
+        kinds=tuple(names.tolist()), kind=kind.astype(np.int64),
+        error=(severity == "error")[kind],
+        axis=axis_codes([m.axis for m in lay.margins])[sub],
+        motion=motion.astype(np.int64), line=line.astype(np.int64), worst=worst,
+        limit=limit, p_from=p_from, p_to=p_to))
 
 
 def _worst_and_limit(
