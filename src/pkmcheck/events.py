@@ -23,11 +23,9 @@ import numpy as np
 
 from pkmcheck.checks import check_of, declared, kinds
 from pkmcheck.report import Event, TimedViolation, Violation
+from pkmcheck.violation_columns import AXES, columns_of
 
 __all__ = ["group_events", "timed_events", "with_timed_events"]
-
-_AXES = (None, "rho1", "rho2", "rho3")
-
 
 def _unit(kind: str) -> str:
     unit = check_of(kind).unit
@@ -48,7 +46,7 @@ def _what(kind: str, axis: str | None, worst: float, limit: float) -> str:
     check = check_of(kind)
     side = "" if check.sides is None else check.sides[1 if worst > limit else 0]
     return check.event.format(
-        leg=_AXES.index(axis) if axis else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
+        leg=AXES.index(axis) if axis else 2, axis=axis, limit=_fmt(limit), bound=limit, side=side
     )
 
 
@@ -70,13 +68,11 @@ def group_events(violations: Sequence[Violation]) -> list[Event]:
     n = len(violations)
     if n == 0:
         return []
+    # the columns (:func:`columns_of`), the kinds coded in the order of the checks in force
+    cols = columns_of(violations)
     order_of = {k: i for i, k in enumerate(kinds())}
-    kind = np.fromiter((order_of[v.kind] for v in violations), np.int64, n)
-    axis = np.fromiter((_AXES.index(v.axis) for v in violations), np.int64, n)
-    motion = np.fromiter((v.motion for v in violations), np.int64, n)
-    line = np.fromiter((v.line for v in violations), np.int64, n)
-    worst = np.fromiter((v.worst for v in violations), np.float64, n)
-    limit = np.fromiter((v.limit for v in violations), np.float64, n)
+    kind = np.array([order_of[k] for k in cols.kinds], dtype=np.int64)[cols.kind]
+    axis, motion, line, worst, limit = cols.axis, cols.motion, cols.line, cols.worst, cols.limit
     order = np.lexsort((motion, limit, axis, kind))
     k, a, m, lim = kind[order], axis[order], motion[order], limit[order]
     new = np.ones(n, dtype=bool)
