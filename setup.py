@@ -41,7 +41,7 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
-        # The certified joint peaks' fast pass on straight pieces in C
+        # The certified joint peaks' fast pass on lines and circular arcs in C
         # (src/pkmcheck/planner/_lines.c): optional; without it the numpy bisection of
         # pkmcheck.planner.joints encloses those pieces too.
         Extension(

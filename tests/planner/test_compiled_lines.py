@@ -41,7 +41,7 @@ def _both(timeline: joints.Timeline, machine: object, lim: np.ndarray,
           monkeypatch: pytest.MonkeyPatch) -> tuple[joints.JointPeaks, joints.JointPeaks]:
     c = joints.certified_joint_peaks(timeline, machine, lim[:3], lim[3:])  # type: ignore[arg-type]
     with monkeypatch.context() as mp:  # numpy's alone: no compiled pass at all
-        mp.setattr(joints, "compiled_line_bounds", None)
+        mp.setattr(joints, "compiled_fast_pass", None)
         mp.setattr(joints, "compiled_bisection", None)
         n = joints.certified_joint_peaks(timeline, machine, lim[:3], lim[3:])  # type: ignore[arg-type]
     return c, n
@@ -51,7 +51,7 @@ def _both(timeline: joints.Timeline, machine: object, lim: np.ndarray,
 def test_the_fast_pass_is_certified_and_decides_as_numpy(
         machine: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # fail in CI, else skip, when setup.py could not build it (CI has a C compiler)
-    require(joints.compiled_line_bounds is not None, "the compiled pkmcheck.planner._lines",
+    require(joints.compiled_fast_pass is not None, "the compiled pkmcheck.planner._lines",
             "setup.py builds it when a C compiler and Python's headers are installed")
     checked = check_program(_program(short_moves(len(machine), 60), len(machine)), machine)
     motions, resolved = checked.program.motions, checked.report.machine
@@ -71,7 +71,7 @@ def test_the_fast_pass_is_certified_and_decides_as_numpy(
 
 @pytest.mark.parametrize("seed", range(3))
 def test_the_fast_pass_on_random_machines(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    require(joints.compiled_line_bounds is not None, "the compiled pkmcheck.planner._lines",
+    require(joints.compiled_fast_pass is not None, "the compiled pkmcheck.planner._lines",
             "setup.py builds it when a C compiler and Python's headers are installed")
     rng = np.random.default_rng(300 + seed)
     machine = random_machine(rng)

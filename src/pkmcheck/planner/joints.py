@@ -13,22 +13,27 @@ joints are its legs', from the tool point's rates in 3-D (``mechanisms/orthoglid
 The peaks are certified (:func:`certified_joint_peaks`): over every piece of a timeline
 the mechanism's enclosures of ``ρ̇`` and ``ρ̈`` (``rate_bounds``, ``acceleration_bounds``)
 on boxes of ``P``, ``Ṗ``, ``P̈`` from the curve's certified ranges, cut where they do
-not decide, beside attained values at the intervals' ends. Straight pieces of a mechanism
-with compiled closed forms (:attr:`~pkmcheck.mechanisms.base.Mechanism.kernel`) first go
-through ``_lines.c``'s fast pass, one closed-form enclosure per piece: a motion it proves
-within every limit (and whose peaks it knows to :data:`UNDER_RTOL`) is done there.
+not decide, beside attained values at the intervals' ends. On a mechanism with compiled
+closed forms (:attr:`~pkmcheck.mechanisms.base.Mechanism.kernel`) the pieces first go
+through ``_lines.c``'s fast pass (:func:`_fast_pass`), closed-form enclosures of straight
+pieces and, where only a proof is asked for (``under_rtol=None``), of arcs: a
+motion it proves within every limit (and whose peaks it knows to :data:`UNDER_RTOL`) is
+done there.
 :func:`pkmcheck.planner.rates.joint_rates` evaluates the rates at instants (the timed
 trajectory's columns).
 """
 
 from __future__ import annotations
 
+import functools
+import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.planner.rates import rates_at
 
 if TYPE_CHECKING:
@@ -51,9 +56,9 @@ def _compiled(module: str, function: str) -> Any:
         return None
 
 
-#: The compiled fast pass of straight pieces, or None (the tests set it to None to run
-#: numpy's alone).
-compiled_line_bounds = _compiled("_lines", "line_bounds")
+#: The compiled fast pass of lines and arcs, or None (the tests set it to None
+#: to run numpy's alone).
+compiled_fast_pass = _compiled("_lines", "fast_pass")
 #: The compiled bisection of lines and arcs, or None (likewise).
 compiled_bisection = _compiled("_bisect", "bisect")
 
@@ -306,7 +311,8 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         The relative precision of a peak over its limit.
     under_rtol
         The relative precision of every other peak (``None``: a motion proven within its
-        limits keeps the attained values of its pieces' ends only).
+        limits keeps attained values at some instants of its pieces only, and upper
+        bounds that prove it).
 
     Returns
     -------
@@ -323,7 +329,6 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     lim = np.concatenate([np.asarray(limit_v, float), np.asarray(limit_a, float)])
     attained, upper = np.zeros((n, 6)), np.zeros((n, 6))
     windows = np.full((n, 12), np.nan)
-    k = np.arange(len(timeline.pieces))
     kernel = mechanism_for(machine).kernel
     params: list[float] = []
     if kernel is not None:
@@ -331,8 +336,10 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         params = _kernel_params(kernel, carrier_sign(machine),
                                 (float(machine.table_origin[0]),
                                  float(machine.table_origin[1])))
-    if compiled_line_bounds is not None and kernel is not None and k.size:
-        k = _fast_pass(timeline, params, lim, under_rtol, upper, attained)
+    if compiled_fast_pass is not None and kernel is not None and len(timeline.pieces):
+        k = _fast_pass(timeline, params, lim, rtol, under_rtol, upper, attained)
+    else:
+        k = np.arange(len(timeline.pieces))
     if k.size and compiled_bisection is not None and kernel is not None:
         # the motions whose pieces are lines and arcs only go to the compiled bisection
         spline = timeline.curves.spline
@@ -397,25 +404,32 @@ def _compiled_bisect(timeline: Timeline, k: IntArray, params: list[float], lim: 
 
 def _by_motion_threads(compiled: Any, k: IntArray, motion: IntArray,
                        shared: tuple[Any, ...]) -> None:
-    """``compiled(k, *shared)`` of a compiled pass (``_lines.c``, ``_bisect.c``) whose
-    pieces ``k`` are in motion order, on parts of ``k`` cut between motions, side by
-    side for a large program: each motion's answer is its own pieces' and is written in
-    its own rows only, and the C releases the GIL, so the parts' results are the one
-    pass's to the bit."""
-    parts = _by_motion_parts(k, motion, _bisect_threads(k.size))
-    if len(parts) == 1:
-        compiled(parts[0], *shared)
+    """``compiled(k, *shared)`` of a compiled pass (``_bisect.c``) whose pieces ``k`` are
+    in motion order, on parts of ``k`` cut between motions, side by side for a large
+    program: each motion's answer is its own pieces' and is written in its own rows
+    only, and the C releases the GIL, so the parts' results are the one pass's to the
+    bit."""
+    _side_by_side([functools.partial(compiled, part, *shared)
+                   for part in _by_motion_parts(k, motion, _bisect_threads(k.size))])
+
+
+def _side_by_side(calls: list[Callable[[], object]]) -> None:
+    """Calls of compiled passes that release the GIL, each on its own thread (one call:
+    on this one)."""
+    if len(calls) == 1:
+        calls[0]()
         return
     from concurrent.futures import ThreadPoolExecutor
 
-    with ThreadPoolExecutor(max_workers=len(parts), thread_name_prefix="pkmcheck") as pool:
-        for done in [pool.submit(compiled, part, *shared) for part in parts]:
+    with ThreadPoolExecutor(max_workers=len(calls), thread_name_prefix="pkmcheck") as pool:
+        for done in [pool.submit(call) for call in calls]:
             done.result()
 
 
-#: Pieces below which a compiled pass runs on one thread (a thread's start costs
-#: more than a small program's whole bisection: the pocket sample has about 100 pieces).
-_THREADED_PIECES = 65_536
+#: Pieces below which a compiled pass runs on one thread (a thread's start, some 0.1 ms,
+#: costs more than a small program's whole bisection: the pocket sample has about 100
+#: pieces; 8,192 pieces take some 5 ms).
+_THREADED_PIECES = 8_192
 
 
 def _bisect_threads(pieces: int) -> int:
@@ -437,13 +451,18 @@ def _by_motion_parts(k: IntArray, motion: IntArray, parts: int) -> list[IntArray
     each cut between two motions (a motion's pieces stay together)."""
     if parts <= 1 or k.size < 2:
         return [k]
-    mk = motion[k]
+    return [np.ascontiguousarray(x) for x in np.split(k, _motion_cuts(motion[k], parts))]
+
+
+def _motion_cuts(mk: IntArray, parts: int) -> list[int]:
+    """Where to cut a sequence of pieces of motions ``mk`` (sorted) into at most
+    ``parts`` runs of about equal size, each cut between two motions."""
     cuts: list[int] = []
     for i in range(1, parts):  # `parts` is at most 2: no loop over the pieces
-        at = int(np.searchsorted(mk, mk[(i * k.size) // parts], side="left"))
-        if 0 < at < k.size and (not cuts or at > cuts[-1]):
+        at = int(np.searchsorted(mk, mk[(i * mk.size) // parts], side="left"))
+        if 0 < at < mk.size and (not cuts or at > cuts[-1]):
             cuts.append(at)
-    return [np.ascontiguousarray(x) for x in np.split(k, cuts)]
+    return cuts
 
 
 def _restrict(timeline: Timeline, k: IntArray) -> tuple[Timeline, IntArray]:
@@ -549,31 +568,53 @@ def _kernel_params(kernel: KernelGeometry, sign: float, origin: tuple[float, flo
     return params
 
 
-def _fast_pass(timeline: Timeline, params: list[float], lim: FloatArray,
+def _fast_pass(timeline: Timeline, params: list[float], lim: FloatArray, rtol: float,
                under_rtol: float | None, upper: FloatArray, attained: FloatArray) -> IntArray:
-    """``_lines.c`` on every straight piece: one closed-form enclosure each, gathered per
-    motion into ``upper`` and ``attained`` ``(N, 6)``. The straight pieces of a motion
-    whose bounds over them are within every limit (and within ``under_rtol`` of its
-    attained values) are done; the pieces returned for the bisection are every curved
-    piece and the straight pieces of the other motions, whose bounds are cleared."""
-    pieces, curves = timeline.pieces, timeline.curves
-    curved = curves.is_arc[pieces.curve]
-    straight = np.flatnonzero(~curved)
+    """``_lines.c``'s closed-form enclosures, one per piece, gathered per motion into
+    ``upper`` and ``attained`` ``(N, 6)``; the pieces left for the bisection (sorted).
 
-    shared = (_ints(pieces.curve), _ints(pieces.motion), _flat(pieces.d0),
-              _flat(pieces.d1), _flat(pieces.duration), _flat(pieces.v0), _flat(pieces.a),
-              _flat(curves.base), _flat(curves.lin), _flat(curves.length),
-              np.asarray(params, dtype=np.float64), upper, attained)
-    mk = pieces.motion[straight]
-    if mk.size > 1 and bool((mk[1:] < mk[:-1]).any()):  # not by motion: in one pass
-        compiled_line_bounds(_ints(straight), *shared)
-    else:
-        _by_motion_threads(compiled_line_bounds, _ints(straight), pieces.motion, shared)
-    done: BoolArray = np.asarray((upper <= lim).all(axis=1), dtype=np.bool_)
-    if under_rtol is not None:
-        done &= (upper <= attained * (1.0 + under_rtol)).all(axis=1)
-    upper[~done] = 0.0
-    # the curved pieces (arcs, blend arcs) always go on; the straight ones of a motion
-    # only where they are not done (a motion's bounds are then the greater of the two
-    # parts': certified_joint_peaks takes the maximum)
-    return np.flatnonzero(curved | ~done[pieces.motion])
+    The straight pieces of a motion whose bounds over them are within every limit (and
+    within ``under_rtol`` of its attained values) are done; the bisection gets every
+    curved piece and the straight pieces of the other motions, whose bounds are cleared.
+    Without ``under_rtol`` (the peaks of a motion within its limits are not asked for)
+    arcs (blend arcs, arcs, helices, spirals) of a motion whose straight pieces are
+    done get a closed form too, their bounds padded by ``1 + rtol``: a motion whose
+    every piece is then within every limit is done, its arcs with it. Its true peaks are
+    then under ``lim / (1 + rtol)``, where the bisection too ends every interval within
+    the limit (it cuts one over the limit only while over the attained peak by
+    ``rtol``): the fast pass decides no motion otherwise than the bisection would. A
+    motion with a spline piece leaves its curved pieces to the bisection. Where only a
+    proof is asked for, a motion is first enclosed once per run of its pieces on one
+    curve (their ranges of speed and acceleration joined: wider than each piece's, so
+    within the limits it proves each piece within), piece by piece only where that does
+    not prove it within."""
+    pieces, curves = timeline.pieces, timeline.curves
+    motion = pieces.motion
+    grouped = motion.size < 2 or not bool((motion[1:] < motion[:-1]).any())
+    order = None if grouped else np.argsort(motion, kind="stable")
+    seq = motion if order is None else motion[order]  # the pieces' motions, in pass order
+    status = np.zeros(timeline.motions, dtype=np.uint8)
+    controls = [*lim, np.nan if under_rtol is None else under_rtol,
+                1.0 + rtol if under_rtol is None else 0.0]
+    spline = (np.zeros(0, dtype=np.bool_) if curves.spline is None
+              else np.ascontiguousarray(curves.spline, dtype=np.bool_))
+    shared = (np.zeros(0, dtype=np.int64) if order is None else _ints(order),
+              _ints(pieces.curve), _ints(motion), _flat(pieces.d0), _flat(pieces.d1),
+              _flat(pieces.duration), _flat(pieces.v0), _flat(pieces.a), _flat(curves.base),
+              _flat(curves.lin), _flat(curves.ea), _flat(curves.eb), _flat(curves.r0),
+              _flat(curves.dr), _flat(curves.phi0), _flat(curves.sweep),
+              _flat(curves.length), np.ascontiguousarray(curves.is_arc, dtype=np.bool_),
+              spline, np.asarray(params, dtype=np.float64),
+              np.asarray(controls, dtype=np.float64), upper, attained, status)
+    ends = [0, *_motion_cuts(seq, _bisect_threads(seq.size)), seq.size]
+    _side_by_side([functools.partial(compiled_fast_pass, lo, hi, *shared)
+                   for lo, hi in itertools.pairwise(ends)])
+    # the pieces of the motions not done (few): status 1, their curved pieces; 2, all
+    left = np.flatnonzero(status)
+    first = np.searchsorted(seq, left, side="left")
+    count = np.searchsorted(seq, left, side="right") - first
+    at = np.arange(int(count.sum())) + np.repeat(first - np.cumsum(count) + count, count)
+    k = at if order is None else order[at]
+    keep = (status[motion[k]] == 2) | curves.is_arc[pieces.curve[k]]
+    out: IntArray = np.sort(k[keep])
+    return out
