@@ -178,3 +178,21 @@ def test_threads_and_the_order_of_motions_change_nothing() -> None:
         np.testing.assert_array_equal(one.peaks, other.peaks)
         np.testing.assert_array_equal(one.upper, other.upper)  # type: ignore[arg-type]
         np.testing.assert_array_equal(one.windows, other.windows)
+
+
+def test_the_fast_pass_rejects_pieces_out_of_order_and_writes_nothing() -> None:
+    _require()
+    two = np.zeros(2)
+    # two 1 mm lines, pieces 0 and 1 of motions 1 and 0: not by motion
+    curves = [np.zeros((1, 3)), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)),
+              np.zeros((1, 3)), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1),
+              np.ones(1), np.zeros(1, dtype=np.bool_), np.zeros(0, dtype=np.bool_)]
+    controls = np.array([*np.full(6, 1e9), np.nan, 1.001])
+    upper, attained = np.full((2, 6), -1.0), np.full((2, 6), -1.0)
+    status = np.full(2, 7, dtype=np.uint8)
+    with pytest.raises(ValueError, match="not by motion"):
+        joints.compiled_fast_pass(0, 2, np.zeros(0, dtype=np.int64),
+                                  np.zeros(2, dtype=np.int64), np.array([1, 0]), two,
+                                  two + 1, two + 1, two + 1, two, *curves, np.zeros(16),
+                                  controls, upper, attained, status)
+    assert (upper == -1).all() and (attained == -1).all() and (status == 7).all()

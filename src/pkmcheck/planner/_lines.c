@@ -521,16 +521,6 @@ static PyObject *fast_pass(PyObject *self, PyObject *args)
         bad = 1;
     }
     const int64_t *ks = nk ? b[F_K].buf : NULL, *cu = b[F_CURVE].buf, *mo = b[F_MOTION].buf;
-    for (Py_ssize_t j = lo; j < hi && !bad; j++) {
-        int64_t i = ks ? ks[j] : j;
-        int64_t before = j > lo ? (ks ? ks[j - 1] : j - 1) : -1;
-        if (i < 0 || i >= np_ || cu[i] < 0 || cu[i] >= nc || mo[i] < 0 || mo[i] >= nm
-            || (before >= 0 && mo[i] < mo[before])) {
-            PyErr_SetString(PyExc_ValueError,
-                            "a piece, curve or motion out of range, or the pieces not by motion");
-            bad = 1;
-        }
-    }
     if (!bad) {
         Program g = {cu, mo, b[F_D0].buf, b[F_D1].buf, b[F_DUR].buf, b[F_V0].buf, b[F_A].buf,
                      b[F_BASE].buf, b[F_LIN].buf, b[F_EA].buf, b[F_EB].buf, b[F_R0].buf,
@@ -539,8 +529,17 @@ static PyObject *fast_pass(PyObject *self, PyObject *args)
         const double *p = b[F_PARAMS].buf, *ctl = b[F_CONTROLS].buf;
         double *up = b[F_UPPER].buf, *att = b[F_ATTAINED].buf;
         char *status = b[F_STATUS].buf;
+        int misplaced = 0;
+        /* the indices checked before anything is written, without the GIL (the threads
+         * of one program check their parts side by side) */
         Py_BEGIN_ALLOW_THREADS
-        for (Py_ssize_t start = lo; start < hi;) {
+        for (Py_ssize_t j = lo; j < hi && !misplaced; j++) {
+            int64_t i = ks ? ks[j] : j;
+            int64_t before = j > lo ? (ks ? ks[j - 1] : j - 1) : -1;
+            misplaced = i < 0 || i >= np_ || cu[i] < 0 || cu[i] >= nc || mo[i] < 0
+                || mo[i] >= nm || (before >= 0 && mo[i] < mo[before]);
+        }
+        for (Py_ssize_t start = lo; start < hi && !misplaced;) {
             Py_ssize_t m = (Py_ssize_t)mo[ks ? ks[start] : start], end = start + 1;
             while (end < hi && mo[ks ? ks[end] : end] == m)
                 end++;
@@ -548,8 +547,13 @@ static PyObject *fast_pass(PyObject *self, PyObject *args)
             start = end;
         }
         Py_END_ALLOW_THREADS
-        result = Py_None;
-        Py_INCREF(result);
+        if (misplaced) {
+            PyErr_SetString(PyExc_ValueError,
+                            "a piece, curve or motion out of range, or the pieces not by motion");
+        } else {
+            result = Py_None;
+            Py_INCREF(result);
+        }
     }
     for (int r = 0; r < F_COUNT; r++)
         PyBuffer_Release(&b[r]);
