@@ -236,31 +236,25 @@ static inline Ball across(double ux, double uy, const double *x, const double *r
     return ball(-uy * x[0] + ux * x[1], fabs(uy) * r[0] + fabs(ux) * r[1]);
 }
 
-/* q = sigma n / sqrt(L² − n²) over n in [nl, nh] (monotone in n), centred on its value
- * at nc; NaN out of reach */
-static inline Ball q_ball(double mode, double len, double nl, double nc, double nh)
+/* A leg's q = sigma n / r and h = sigma L² / r³, r = sqrt(L² − n²), over n in
+ * [nl, nh], centred on their values at nc: q is monotone in n, |h| grows with |n| (its
+ * least at the least |n|, 0 where n crosses); NaN out of reach */
+static inline void leg_balls(double mode, double len, double nl, double nc, double nh,
+                             Ball *q, Ball *hb)
 {
-    double ql = mode * nl / sqrt(len * len - nl * nl);
-    double qc = mode * nc / sqrt(len * len - nc * nc);
-    double qh = mode * nh / sqrt(len * len - nh * nh);
-    if (ql != ql || qh != qh)
-        return ball(NAN, NAN);
-    return ball_around(qc, min2(ql, qh), max2(ql, qh));
-}
-
-/* h = sigma L² / r³ over n in [nl, nh]: |h| grows with |n| (its least at the least |n|,
- * 0 where n crosses), centred on its value at nc; NaN out of reach */
-static inline Ball h_ball(double mode, double len, double nl, double nc, double nh)
-{
-    double nfar = max2(fabs(nl), fabs(nh));
-    double nnear = (nl <= 0.0 && nh >= 0.0) ? 0.0 : min2(fabs(nl), fabs(nh));
-    double rfar = sqrt(len * len - nfar * nfar), rnear = sqrt(len * len - nnear * nnear);
-    double rc = sqrt(len * len - nc * nc);
-    double hfar = len * len / (rfar * rfar * rfar), hnear = len * len / (rnear * rnear * rnear);
-    if (hfar != hfar)
-        return ball(NAN, NAN);
-    return ball_around(mode * len * len / (rc * rc * rc), min2(mode * hfar, mode * hnear),
-                       max2(mode * hfar, mode * hnear));
+    double l2 = len * len;
+    double rl = sqrt(l2 - nl * nl), rc = sqrt(l2 - nc * nc), rh = sqrt(l2 - nh * nh);
+    double ql = mode * nl / rl, qc = mode * nc / rc, qh = mode * nh / rh;
+    if (ql != ql || qh != qh) {
+        *q = *hb = ball(NAN, NAN);
+        return;
+    }
+    *q = ball_around(qc, min2(ql, qh), max2(ql, qh));
+    int low_far = fabs(nl) > fabs(nh);
+    double rfar = low_far ? rl : rh;
+    double rnear = (nl <= 0.0 && nh >= 0.0) ? len : (low_far ? rh : rl);
+    double hfar = mode * l2 / (rfar * rfar * rfar), hnear = mode * l2 / (rnear * rnear * rnear);
+    *hb = ball_around(mode * l2 / (rc * rc * rc), min2(hfar, hnear), max2(hfar, hnear));
 }
 
 /* An arc, helix or spiral: M(s) = C + s D + r(s) (cos phi E_a + sin phi E_b), r(s) =
@@ -325,8 +319,8 @@ static void arc(const double *base, const double *lin, const double *ea, const d
             double ux = leg[2], uy = leg[3], len = leg[4], mode = leg[5];
             double nc = ux * (pt[1] - leg[1]) - uy * (pt[0] - leg[0]);
             double nr = fabs(uy) * pr[0] + fabs(ux) * pr[1];
-            Ball q = q_ball(mode, len, nc - nr, nc, nc + nr);
-            Ball hh = h_ball(mode, len, nc - nr, nc, nc + nr);
+            Ball q, hh;
+            leg_balls(mode, len, nc - nr, nc, nc + nr, &q, &hh);
             Ball c1 = across(ux, uy, t1, m1r), c2 = across(ux, uy, t2, m2r);
             g = ball_add(along(ux, uy, t1, m1r), ball_mul(q, c1));
             /* h_i (u_i⊥.M')² + g_i.M'' */
