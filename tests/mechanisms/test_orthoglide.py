@@ -11,7 +11,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pkmcheck.kinematics import machine_from_mapping, preset
-from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism, singular_values
+from pkmcheck.mechanisms.orthoglide import (
+    SV_SLACK,
+    OrthoglideMechanism,
+    singular_value_brackets,
+    singular_values,
+)
 from pkmcheck.mechanisms.spatial import SpatialMechanism, is_spatial
 
 PRESET = OrthoglideMechanism.from_description(preset("orthoglide"))
@@ -160,6 +165,85 @@ def test_singular_values_are_lapacks() -> None:
     np.testing.assert_allclose(singular_values(m), np.linalg.svd(m, compute_uv=False))
     m[0, 1, 2] = np.nan
     assert np.isnan(singular_values(m)[0]).all()
+
+
+def _posture_matrices(c: tuple[float, float, float], w: float, oblique: bool,
+                      seed: int) -> np.ndarray:
+    """``J⁻¹`` at random reachable points of a box, and at points a hair apart from
+    the isotropic posture (three equal singular values: the closed form's worst case)."""
+    mech = OBLIQUE_MECH if oblique else PRESET
+    rng = np.random.default_rng(seed)
+    p = np.array([c]) + (rng.random((300, 3)) - 0.5) * 2.0 * w
+    iso = rng.normal(scale=1e-9, size=(20, 3))
+    post = mech.postures(np.concatenate([p, iso]))
+    inv = post.inverse_jacobian[post.reachable]
+    return inv[np.isfinite(inv).all(axis=(1, 2))]
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    c=st.tuples(*([st.floats(-80.0, 160.0)] * 3)),
+    w=st.floats(1e-6, 60.0),
+    oblique=st.booleans(),
+    seed=st.integers(0, 2**31),
+)
+def test_singular_value_brackets_hold_lapacks_and_are_narrow(
+    c: tuple[float, float, float], w: float, oblique: bool, seed: int
+) -> None:
+    m = _posture_matrices(c, w, oblique, seed)
+    lo, hi = singular_value_brackets(m)
+    sv = np.linalg.svd(m, compute_uv=False)
+    assert np.all((lo <= sv) & (sv <= hi))
+    # narrow: σ² within SV_SLACK of tr(MᵀM) = Σσ²; the closed form itself (the
+    # midpoint) within a tenth of the slack (it loses half the digits, ~1e-9, where two
+    # singular values meet, as here near the isotropic posture)
+    trace = (sv**2).sum(axis=1, keepdims=True)
+    assert np.all(hi**2 - lo**2 <= 2.0 * SV_SLACK * trace * (1 + 1e-9))
+    mid = 0.5 * (hi**2 + lo**2)
+    unclipped = lo > 0.0  # below the slack, the bracket starts at 0
+    assert np.all((np.abs(mid - sv**2) <= 0.1 * SV_SLACK * trace) | ~unclipped)
+
+
+def test_singular_value_brackets_by_hand() -> None:
+    """diag(3, 2, 1) rotated, a rank-deficient matrix and a non-finite one."""
+    q, _ = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))
+    m = np.stack([q @ np.diag([3.0, 2.0, 1.0]) @ q.T, np.diag([2.0, 1.0, 0.0]),
+                  np.full((3, 3), np.nan)])
+    lo, hi = singular_value_brackets(m)
+    for k, want in enumerate(([3.0, 2.0, 1.0], [2.0, 1.0, 0.0])):
+        assert np.all((lo[k] <= want) & (np.array(want) <= hi[k]))
+    assert lo[1, 2] == 0.0 and hi[1, 2] == pytest.approx(np.sqrt(SV_SLACK * 5.0), rel=1e-6)
+    assert np.isnan(lo[2]).all() and np.isnan(hi[2]).all()
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    c=st.tuples(*([st.floats(-80.0, 160.0)] * 3)),
+    w=st.floats(0.0, 40.0),
+    oblique=st.booleans(),
+)
+def test_the_lean_enclosures_are_box_bounds_to_the_bit(
+    c: tuple[float, float, float], w: float, oblique: bool
+) -> None:
+    mech = OBLIQUE_MECH if oblique else PRESET
+    centre = np.array([c, [0.0, 0.0, 0.0], [S2, S2, S2]])
+    lo, hi = centre - w, centre + w
+    bb = mech.box_bounds(lo, hi, (0.01, 0.01))
+    reach, j_lo, j_hi = mech.joint_bounds(lo, hi)
+    np.testing.assert_array_equal(reach, bb.reach_lo)
+    np.testing.assert_array_equal(j_lo, bb.joints_lo)
+    np.testing.assert_array_equal(j_hi, bb.joints_hi)
+    pt = mech.box_bounds(centre, centre, (0.01, 0.01))
+    reach_p, inv = mech.point_inverse_jacobians(centre)
+    np.testing.assert_array_equal(reach_p, pt.reach_lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sv = singular_values(inv)
+        np.testing.assert_array_equal(np.nan_to_num(1.0 / sv[:, 0], nan=0.0), pt.lam_lo[:, 0])
+    # the inverse kinematics' own: equal up to rounding
+    rho, ok, reach_s, inv_s = mech.solved_points(centre)
+    np.testing.assert_allclose(reach_s[ok], reach_p[ok], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(inv_s[ok], inv[ok], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(rho, mech.inverse_kinematics(centre)[0])
 
 
 def _within(v: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:

@@ -53,7 +53,7 @@ from pkmcheck.mechanisms.spatial import SpatialBoxBounds, SpatialPostures
 if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import MachineDescription
 
-__all__ = ["OrthoglideMechanism", "singular_values"]
+__all__ = ["SV_SLACK", "OrthoglideMechanism", "singular_value_brackets", "singular_values"]
 
 
 def _points3(points: npt.ArrayLike) -> FloatArray:
@@ -72,6 +72,46 @@ def singular_values(m: FloatArray) -> FloatArray:
     if ok.any():
         out[ok] = np.linalg.svd(m[ok], compute_uv=False)
     return out
+
+
+#: The brackets' half-width in the eigenvalues of ``MᵀM`` (:func:`singular_value_brackets`),
+#: relative to its trace: the trigonometric form's error is at most about √ε of it
+#: (1.5e-8: ``acos`` near ±1 where two eigenvalues meet), LAPACK's a few ε.
+SV_SLACK = 1e-6
+
+
+def singular_value_brackets(m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Brackets ``(lo, hi)`` ``(N, 3)``, descending, of the singular values of ``(N, 3, 3)``
+    matrices that hold LAPACK's (:func:`singular_values`), without it: the eigenvalues
+    ``μ`` of the symmetric ``G = MᵀM`` by the trigonometric closed form (Smith, "Eigenvalues
+    of a symmetric 3 × 3 matrix", Comm. ACM 4(4), 1961), widened by :data:`SV_SLACK` of
+    ``tr G``, then ``σ = √μ``. NaN for a matrix with a non-finite entry.
+
+    A screen, not a result: the form loses half the digits where two singular values
+    meet, so a caller that reports a singular value takes LAPACK's where the brackets
+    cannot decide (:func:`pkmcheck.validate.spatial_fast.least_point_objectives`)."""
+    g = np.einsum("nki,nkj->nij", m, m)
+    g00, g11, g22 = g[:, 0, 0], g[:, 1, 1], g[:, 2, 2]
+    g01, g02, g12 = g[:, 0, 1], g[:, 0, 2], g[:, 1, 2]
+    trace = g00 + g11 + g22
+    q = trace / 3.0
+    b00, b11, b22 = g00 - q, g11 - q, g22 - q
+    off = g01 * g01 + g02 * g02 + g12 * g12
+    p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * off) / 6.0)
+    det_b = (b00 * (b11 * b22 - g12 * g12) - g01 * (g01 * b22 - g12 * g02)
+             + g02 * (g01 * g12 - b11 * g02))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(p > 0.0, det_b / (2.0 * p * p * p), 0.0)
+    phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
+    top = q + 2.0 * p * np.cos(phi)
+    least = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    mu = np.stack([top, 3.0 * q - top - least, least], axis=1)
+    slack = (SV_SLACK * trace)[:, None]
+    lo = np.sqrt(np.maximum(mu - slack, 0.0))
+    hi = np.sqrt(np.maximum(mu + slack, 0.0))
+    bad = ~np.isfinite(m).all(axis=(1, 2))
+    lo[bad], hi[bad] = np.nan, np.nan
+    return lo, hi
 
 
 def _cross_range(
@@ -393,6 +433,57 @@ class OrthoglideMechanism(LegLengths):
         u = self.rail_directions[None]
         return u + np.where(sig > 0, q_lo, -q_hi), u + np.where(sig > 0, q_hi, -q_lo)
 
+    def joint_bounds(
+        self, lo: FloatArray, hi: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """What :meth:`box_bounds` gives of the reach and the joints over boxes
+        ``[lo, hi]`` ``(K, 3)`` (mm), the same expressions to the bit, without λ and the
+        singularities: ``reach_lo``, ``joints_lo``, ``joints_hi``, each ``(K, 3)``."""
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        return (self._reach_lo(n_lo, n_hi), *self._joint_range(t_lo, t_hi, r_lo, r_hi))
+
+    def solved_points(
+        self, points: npt.ArrayLike
+    ) -> tuple[FloatArray, BoolArray, FloatArray, FloatArray]:
+        """At tool points ``(N, 3)`` (mm), from one inverse kinematics: the joints
+        ``(N, 3)`` and reachability ``(N,)`` of :meth:`inverse_kinematics`, and the reach
+        margins ``1 − |n_i|²/L_i²`` ``(N, 3)`` and ``J⁻¹`` ``(N, 3, 3)`` (rows
+        ``u_i + n_i/(u_i·v_i)``) of its ``n_i`` and ``u_i·v_i``: equal to
+        :meth:`point_inverse_jacobians`' up to rounding, not to the bit."""
+        joints, u_dot_v, n, reachable = self._solve(points)
+        reach = 1.0 - np.einsum("nij,nij->ni", n, n) / self.leg_lengths[None, :] ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_jac = self.rail_directions[None] + n / u_dot_v[:, :, None]
+        return joints, reachable, reach, inv_jac
+
+    def point_inverse_jacobians(self, points: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """What :meth:`box_bounds` reads over the degenerate boxes ``[P, P]`` of tool points
+        ``(N, 3)`` (mm), the same expressions to the bit: the reach margins
+        ``1 − |n_i|²/L_i²`` ``(N, 3)`` and the matrices ``J⁻¹`` ``(N, 3, 3)`` whose singular
+        values give λ there (``λ_1 = 1/σ_max``, ``λ_3 = 1/σ_min``; NaN entries where a
+        leg is at its reach limit, where :meth:`box_bounds` gives ``λ_1 = 0``,
+        ``λ_3 = ∞``)."""
+        p = _points3(points)
+        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(p, p)
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        with np.errstate(invalid="ignore", over="ignore"):
+            centre = 0.5 * (m_lo + m_hi)
+        return self._reach_lo(n_lo, n_hi), centre
+
+    def _reach_lo(self, n_lo: FloatArray, n_hi: FloatArray) -> FloatArray:
+        """``1 − max|n_i|²/L_i²`` ``(K, 3)``, unclipped: < 0 where out of reach."""
+        ll = self.leg_lengths[None, :]
+        _, sq_hi = square_range(n_lo, n_hi)
+        out: FloatArray = 1.0 - sq_hi.sum(axis=2) / (ll * ll)
+        return out
+
+    def _joint_range(self, t_lo: FloatArray, t_hi: FloatArray, r_lo: FloatArray,
+                     r_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``ρ_i = t_i − σ_i r_i``'s range ``(K, 3)`` from those of ``t_i`` and ``r_i``."""
+        sig = self.working_modes[None, :]
+        return (t_lo - np.maximum(sig * r_lo, sig * r_hi),
+                t_hi - np.minimum(sig * r_lo, sig * r_hi))
+
     def box_bounds(
         self, lo: FloatArray, hi: FloatArray, thresholds: tuple[float, float]
     ) -> SpatialBoxBounds:
@@ -410,12 +501,11 @@ class OrthoglideMechanism(LegLengths):
         beta_min, delta_min = thresholds
         t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
         ll = self.leg_lengths[None, :]
-        sq_lo, sq_hi = square_range(n_lo, n_hi)
-        reach_lo = 1.0 - sq_hi.sum(axis=2) / (ll * ll)  # unclipped: < 0 where out of reach
+        sq_lo, _ = square_range(n_lo, n_hi)
+        reach_lo = self._reach_lo(n_lo, n_hi)  # unclipped: < 0 where out of reach
         reach_hi = 1.0 - sq_lo.sum(axis=2) / (ll * ll)
         sig = self.working_modes[None, :]
-        joints_lo = t_lo - np.maximum(sig * r_lo, sig * r_hi)
-        joints_hi = t_hi - np.minimum(sig * r_lo, sig * r_hi)
+        joints_lo, joints_hi = self._joint_range(t_lo, t_hi, r_lo, r_hi)
         serial_lo = reach_lo - beta_min * beta_min
         serial_hi = reach_hi - beta_min * beta_min
 
