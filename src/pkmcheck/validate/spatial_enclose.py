@@ -26,7 +26,7 @@ from pkmcheck.validate.generic import (
 from pkmcheck.validate.layout import Layout, layout_of
 from pkmcheck.validate.problem import Problem
 
-__all__ = ["LAYOUT", "SpatialNumbers", "SpatialRun", "enclose_run", "numbers",
+__all__ = ["LAYOUT", "SpatialNumbers", "SpatialRun", "enclose_joints", "enclose_run", "numbers",
            "spatial_position_rows", "to_base"]
 
 #: The spatial checks as arrays (the rows of :data:`pkmcheck.checks.SPATIAL`).
@@ -150,11 +150,14 @@ def spatial_position_rows(st: SpatialNumbers, bb: SpatialBoxBounds, j_lo: FloatA
     return position_rows(bb, st.limits, st.lam_bounds, j_lo, j_hi)
 
 
-def enclose_run(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray
-             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, SpatialBoxBounds]:
-    """Every margin's enclosure ``(rows, n)`` over pieces ``[s0, s1]`` of motions
-    ``idx``, the joints' enclosure ``(n, 3)`` (box ∩ mean-value form) and the box
-    bounds."""
+def enclose_joints(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray
+                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                              FloatArray, SpatialBoxBounds]:
+    """What :func:`enclose_run` builds its margins from over pieces ``[s0, s1]`` of
+    motions ``idx``: the base-frame boxes of the points and of their ``s``-derivatives
+    ``(n, 3)`` each (``p_lo``, ``p_hi``, ``d_lo``, ``d_hi``), the joints' enclosure
+    ``(n, 3)`` (box ∩ mean-value form, ``j_lo``, ``j_hi``) and the box bounds. The
+    summary's search reads the last three alone."""
     mech = run.mech
     rg = family_ranges(run.fam, run.curves, idx, s0, s1, second=False)
     p_lo, p_hi = to_base(run.m, rg.lo, rg.hi, True)
@@ -174,8 +177,16 @@ def enclose_run(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray
         with np.errstate(invalid="ignore", over="ignore"):
             j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
             j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
+    return p_lo, p_hi, rate[0], rate[1], j_lo, j_hi, bb
+
+
+def enclose_run(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray
+             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, SpatialBoxBounds]:
+    """Every margin's enclosure ``(rows, n)`` over pieces ``[s0, s1]`` of motions
+    ``idx``, the joints' enclosure ``(n, 3)`` (box ∩ mean-value form) and the box
+    bounds (:func:`enclose_joints`)."""
+    p_lo, p_hi, r_lo, r_hi, j_lo, j_hi, bb = enclose_joints(run, idx, s0, s1)
     rows = spatial_position_rows(run.st, bb, j_lo, j_hi)
-    rows.update(_speed_rows(run, idx, s0, s1, p_lo, p_hi, rate))
+    rows.update(_speed_rows(run, idx, s0, s1, p_lo, p_hi, (r_lo, r_hi)))
     lo, hi = margin_rows(run, idx, s0, s1, rows)
     return lo, hi, j_lo, j_hi, bb
-

@@ -24,6 +24,11 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
 from pkmcheck.gcode.motions import MotionKind, Motions
+from pkmcheck.mechanisms.orthoglide import (
+    OrthoglideMechanism,
+    singular_value_brackets,
+    singular_values,
+)
 from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.mechanisms.spatial import SpatialBoxBounds, SpatialMechanism
 from pkmcheck.validate import spatial_kernel
@@ -33,8 +38,8 @@ from pkmcheck.validate.spatial_kernel import TileEnclosures
 
 # --- the fast pass: tiles, then one box per straight motion --------------------------
 
-__all__ = ["BLOCK", "N_OBJ", "FastResult", "fast_pass", "objectives", "point_objectives",
-           "summary_tol"]
+__all__ = ["BLOCK", "N_OBJ", "FastResult", "fast_pass", "least_point_objectives", "objectives",
+           "point_objectives", "summary_tol"]
 
 #: Straight motions the fast pass checks per call (bounds its temporaries).
 BLOCK = 65536
@@ -399,6 +404,74 @@ def point_objectives(m: Machine, st: SpatialNumbers, pts: FloatArray) -> FloatAr
     rho, ok = mech.inverse_kinematics(p)
     obj = objectives(st, bb, rho, rho)
     return np.where(ok & np.all(bb.reach_lo >= 0.0, axis=1), obj, np.inf)
+
+
+#: The reach margin below which :func:`least_point_objectives` reads a point's validity
+#: and ``J⁻¹`` of the enclosures (``point_inverse_jacobians`` of
+#: :class:`~pkmcheck.mechanisms.orthoglide.OrthoglideMechanism`) rather than of the
+#: inverse kinematics: above it ``r_i² ≥ 10⁻⁶ L_i²``, so the two
+#: differ by less than 10⁻⁹ of ``J⁻¹``, far inside the brackets' :data:`SV_SLACK`, and
+#: the margin's sign is the same in both.
+_NEAR_REACH = 1e-6
+
+
+def least_point_objectives(m: Machine, st: SpatialNumbers, pts: FloatArray) -> FloatArray:
+    """The summary's objectives ``(9, n)`` at machine points ``(n, 3)`` as
+    :func:`point_objectives` gives them (``+∞`` where a leg does not reach) wherever
+    they may be the least of the ``n``; λ's rows elsewhere only bounded below, above
+    that least. The least of each row and the first point that attains it are
+    :func:`point_objectives`'s, to the bit.
+
+    On an Orthoglide, ``J⁻¹`` is first read of the inverse kinematics
+    (:meth:`~pkmcheck.mechanisms.orthoglide.OrthoglideMechanism.solved_points`) and its
+    singular values bracketed in closed form
+    (:func:`~pkmcheck.mechanisms.orthoglide.singular_value_brackets`); the enclosures'
+    own ``J⁻¹`` and LAPACK's singular values are taken only where a point stays in
+    contention: ``λ_1 = 1/σ_max``'s lower bound at most the least upper bound, and
+    likewise ``−λ_3 = −1/σ_min``, or a reach margin within :data:`_NEAR_REACH` of 0.
+    Another mechanism's objectives are :func:`point_objectives`' own."""
+    mech = m.mechanism
+    if not isinstance(mech, OrthoglideMechanism):
+        return point_objectives(m, st, pts)
+    p = m.table_origin + m.carrier * pts
+    rho, ok, reach, inv = mech.solved_points(p)
+    near = indices(ok & (np.any(np.abs(reach) <= _NEAR_REACH, axis=1)
+                         | ~np.isfinite(inv).all(axis=(1, 2))))
+    exact = np.zeros(p.shape[0], dtype=bool)
+    if near.size:  # the enclosures' own, to the bit
+        reach[near], inv[near] = mech.point_inverse_jacobians(p[near])
+        exact[near] = True
+    valid = ok & np.all(reach >= 0.0, axis=1)
+    n = pts.shape[0]
+    # box_bounds' λ at a point: 1/σ_max and 1/σ_min of J⁻¹; 0 and ∞ where J⁻¹ is not
+    # finite (a leg at its reach limit)
+    lam1, lam3 = np.zeros(n), np.full(n, np.inf)
+    finite = np.isfinite(inv).all(axis=(1, 2))
+    fin = indices(valid & finite)
+    if fin.size:
+        s_lo, s_hi = singular_value_brackets(inv[fin])
+        with np.errstate(divide="ignore"):
+            # the objectives' brackets: λ_1 in [1/σ_max,hi, 1/σ_max,lo], −λ_3 in
+            # [−1/σ_min,lo, −1/σ_min,hi]
+            l1_lo, l1_hi = 1.0 / s_hi[:, 0], 1.0 / s_lo[:, 0]
+            n3_lo, n3_hi = -1.0 / s_lo[:, 2], -1.0 / s_hi[:, 2]
+        # a valid point where J⁻¹ is not finite holds both least values (0 and −∞)
+        at_limit = bool(np.any(valid & ~finite))
+        cut1 = 0.0 if at_limit else float(l1_hi.min())
+        cut3 = -np.inf if at_limit else float(n3_hi.min())
+        lam1[fin], lam3[fin] = l1_lo, -n3_lo
+        close = fin[(l1_lo <= cut1) | (n3_lo <= cut3)]
+        if close.size:
+            redo = close[~exact[close]]
+            if redo.size:
+                _, inv[redo] = mech.point_inverse_jacobians(p[redo])
+            sv = singular_values(inv[close])
+            with np.errstate(divide="ignore"):
+                lam1[close] = 1.0 / sv[:, 0]
+                lam3[close] = 1.0 / sv[:, 2]
+    obj = np.vstack([rho.T, -rho.T, lam1, -lam3, least_margin(st, rho, rho)])
+    out: FloatArray = np.where(valid, obj, np.inf)
+    return out
 
 
 def summary_tol(best: FloatArray) -> FloatArray:

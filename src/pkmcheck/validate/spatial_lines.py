@@ -28,9 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
+from pkmcheck.curves import family_ranges
 from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism
 from pkmcheck.validate.pave import Records
-from pkmcheck.validate.spatial_enclose import SpatialRun
+from pkmcheck.validate.spatial_enclose import SpatialRun, to_base
 
 __all__ = ["LineWorsts", "line_frame", "line_worsts", "within_reach"]
 
@@ -134,8 +135,8 @@ def line_worsts(sp: SpatialRun, rec: Records, row_leg: IntArray, row_side: Float
     cc = indices(~convex)
     pts_m = np.concatenate([mo, mo[cc]])
     pts_s = np.concatenate([np.where(convex, at, a), b[cc]])
-    lo, _ = sp.enclose(pts_m, pts_s, pts_s)
-    vals = lo[np.concatenate([rec.kind[cand], rec.kind[cand[cc]]]), np.arange(pts_m.size)]
+    vals = _joint_margins_at(sp, mech, pts_m, pts_s, np.concatenate([leg, leg[cc]]),
+                             np.concatenate([side, side[cc]]))
     value, s_w = vals[:cand.size].copy(), pts_s[:cand.size].copy()
     f_at = vals[:cand.size].copy()
     end = vals[cand.size:] < value[cc]
@@ -146,6 +147,22 @@ def line_worsts(sp: SpatialRun, rec: Records, row_leg: IntArray, row_side: Float
     lower = np.where(convex, np.minimum(tangent, value), value) - _ROUNDING
     good = np.isfinite(value) & (lower >= value - tol[rec.kind[cand]])
     return LineWorsts(cand[good], s_w[good], value[good], lower[good])
+
+
+def _joint_margins_at(sp: SpatialRun, mech: OrthoglideMechanism, motion: IntArray,
+                      s: FloatArray, leg: IntArray, side: FloatArray) -> FloatArray:
+    """The joint-limit margin of leg ``leg`` on side ``side`` ``(K,)`` at the points ``s``
+    of motions ``motion``, as :func:`pkmcheck.validate.spatial_enclose.enclose_run`'s
+    rows give it over the degenerate pieces ``[s, s]`` (the same expressions to the bit,
+    without the other rows), mm; ``−∞`` where unknown."""
+    rg = family_ranges(sp.fam, sp.curves, motion, s, s, second=False)
+    p_lo, p_hi = to_base(sp.m, rg.lo, rg.hi, True)
+    _, j_lo, j_hi = mech.joint_bounds(p_lo, p_hi)
+    k = np.arange(motion.size)
+    lim = sp.st.limits
+    out: FloatArray = np.nan_to_num(
+        np.where(side > 0, j_lo[k, leg] - lim[leg, 0], lim[leg, 1] - j_hi[k, leg]), nan=-np.inf)
+    return out
 
 
 def line_frame(sp: SpatialRun, motion: IntArray) -> tuple[FloatArray, FloatArray]:

@@ -25,11 +25,11 @@ from pkmcheck.validate.generic import (
 from pkmcheck.validate.layout import Layout
 from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM
 from pkmcheck.validate.pave import Records
-from pkmcheck.validate.spatial_enclose import SpatialNumbers, SpatialRun, enclose_run
+from pkmcheck.validate.spatial_enclose import SpatialNumbers, SpatialRun, enclose_joints
 from pkmcheck.validate.spatial_fast import (
     FastResult,
+    least_point_objectives,
     objectives,
-    point_objectives,
     summary_tol,
 )
 from pkmcheck.validate.spatial_lines import LineWorsts, line_frame, line_worsts, within_reach
@@ -75,6 +75,7 @@ def minimize(
     at_m: IntArray,
     at_s: FloatArray,
     tol: Callable[[FloatArray, IntArray], FloatArray],
+    first: FloatArray | None = None,
 ) -> _Found:
     """Minimize O objectives over the pieces of G groups, vectorised over all pieces.
 
@@ -86,6 +87,7 @@ def minimize(
     best by more than ``tol(best, group)`` (``(O, k)``, the pieces' best values and
     groups), and halves the others; a piece no longer than
     :data:`FLOOR_MM` of path is left with its lower bound counted in ``lower``.
+    ``first`` ``(O, k)``, where given, is ``bound`` over the first pieces, known already.
     """
     value, at_m, at_s = value.copy(), at_m.copy(), at_s.copy()
     g_n, o_n = value.shape
@@ -102,6 +104,16 @@ def minimize(
     def attain(mot: IntArray, at: FloatArray, grp: IntArray) -> None:
         """Fold the values at points ``(mot, at)`` into the best of their groups."""
         pv = bound(mot, at, at, grp, True)
+        if g_n == 1:  # one group (the summary's): the first least value of each row
+            with np.errstate(invalid="ignore"):
+                pv = np.where(np.isfinite(pv), pv, np.inf)
+            first = np.argmin(pv, axis=1)
+            v = pv[np.arange(o_n), first]
+            better = indices(v < value[0])
+            value[0, better] = v[better]
+            at_m[0, better] = mot[first[better]]
+            at_s[0, better] = at[first[better]]
+            return
         for o in range(o_n):  # the few objectives, not the pieces
             v = pv[o]
             fin = indices(np.isfinite(v))
@@ -119,7 +131,7 @@ def minimize(
     for rnd in range(_MAX_ROUNDS):
         if motion.size == 0:
             break
-        lb = bound(motion, s0, s1, group, False)
+        lb = first if rnd == 0 and first is not None else bound(motion, s0, s1, group, False)
         # points only on the pieces that may still beat the best (a point's value costs
         # as much as a piece's bound)
         cand = indices(np.asarray(live_of(lb, group).any(axis=0), dtype=bool))
@@ -319,15 +331,24 @@ def summary(m: Machine, st: SpatialNumbers, paths: Paths, fast: FastResult, rest
 
     def bound(mo: IntArray, a: FloatArray, b: FloatArray, gr: IntArray, point: bool
               ) -> FloatArray:
-        if point:
-            return point_objectives(m, st, curves.points(mo, a))
-        _, _, j_lo, j_hi, bb = enclose_run(run, mo, a, b)
+        if point:  # one group: the least of the points is all that counts
+            return least_point_objectives(m, st, curves.points(mo, a))
+        *_, j_lo, j_hi, bb = enclose_joints(run, mo, a, b)
         return piece_objectives(st, j_lo, j_hi, bb)
 
     k = todo.size
+    # the whole motions' bounds: the paved ones' are known (the same enclosures), the
+    # fast pass's candidates' are made
+    pos = np.minimum(np.searchsorted(rest, todo), max(rest.size - 1, 0))
+    paved = rest[pos] == todo if rest.size else np.zeros(k, dtype=bool)
+    first = np.empty((rest_lower.shape[0], k))
+    first[:, paved] = rest_lower[:, pos[paved]]
+    made = indices(~paved)
+    first[:, made] = bound(made, np.zeros(made.size), np.ones(made.size),
+                           np.zeros(made.size, np.int64), False)
     found = minimize(bound, curves.speed_bound, np.zeros(k, np.int64), np.arange(k),
                       np.zeros(k), np.ones(k), best[None, :], best_m[None, :],
-                      best_s[None, :], lambda b, _: summary_tol(b))
+                      best_s[None, :], lambda b, _: summary_tol(b), first)
     v = found.value[0]
     if not np.all(np.isfinite(v[:6])):  # no reachable point at all
         return (None, None, None), found.capped

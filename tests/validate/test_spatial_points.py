@@ -1,0 +1,53 @@
+"""The summary's screened point values (least_point_objectives) against the full ones
+(point_objectives): the same least value, bit for bit, at the same first point."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pkmcheck.kinematics import preset
+from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism
+from pkmcheck.validate.spatial_enclose import numbers
+from pkmcheck.validate.spatial_fast import least_point_objectives, point_objectives
+from tests.support.spatial_toys import spatial_machine
+
+MACHINE = spatial_machine(OrthoglideMechanism.from_description(preset("orthoglide")),
+                          [[-200.0, 200.0]] * 3, lambda_bounds=(0.5, 2.0))
+NUMBERS = numbers(MACHINE)
+
+
+def _same_least(pts: np.ndarray) -> np.ndarray:
+    full = point_objectives(MACHINE, NUMBERS, pts)
+    lean = least_point_objectives(MACHINE, NUMBERS, pts)
+    np.testing.assert_array_equal(lean.argmin(axis=1), full.argmin(axis=1))
+    np.testing.assert_array_equal(lean.min(axis=1), full.min(axis=1))
+    # everywhere else at most the full value (a lower bound), the joints' rows exact
+    assert np.all(lean <= full)
+    np.testing.assert_array_equal(lean[[0, 1, 2, 3, 4, 5, 8]], full[[0, 1, 2, 3, 4, 5, 8]])
+    return full
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    c=st.tuples(*([st.floats(-250.0, 250.0)] * 3)),
+    w=st.floats(0.0, 300.0),
+    seed=st.integers(0, 2**31),
+)
+def test_the_screen_keeps_the_least_values_and_their_points(
+    c: tuple[float, float, float], w: float, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    pts = np.array([c]) + (rng.random((400, 3)) - 0.5) * 2.0 * w
+    # repeated points: the first of equal least values is the one kept
+    _same_least(np.concatenate([pts, pts[:50]]))
+
+
+def test_the_screen_on_a_line_through_the_zone_and_out_of_reach() -> None:
+    """λ_1 and λ_3 have their extremes inside a line's sample and the line leaves the
+    reach (those points are +∞ in both)."""
+    s = np.linspace(-1.0, 1.0, 2001)[:, None]
+    full = _same_least(s * np.array([[400.0, 150.0, -90.0]]))
+    assert np.isinf(full[:, 0]).all() and np.isinf(full[:, -1]).all()
+    assert np.isfinite(full[:, 1000]).all()
