@@ -205,11 +205,14 @@ def test_singular_value_brackets_hold_lapacks_and_are_narrow(
 
 
 def test_singular_value_brackets_by_hand() -> None:
-    """diag(3, 2, 1) rotated, a rank-deficient matrix and a non-finite one."""
+    """diag(3, 2, 1) rotated, a rank-deficient matrix, a non-finite one and the identity
+    a hair off."""
     q, _ = np.linalg.qr(np.random.default_rng(5).normal(size=(3, 3)))
     m = np.stack([q @ np.diag([3.0, 2.0, 1.0]) @ q.T, np.diag([2.0, 1.0, 0.0]),
-                  np.full((3, 3), np.nan)])
+                  np.full((3, 3), np.nan), np.eye(3) + 1e-300])
     lo, hi = singular_value_brackets(m)
+    # the identity a hair off (the spread's cube underflows): three values of 1
+    assert np.all((lo[3] <= 1.0) & (hi[3] >= 1.0) & (hi[3] - lo[3] < 1e-5))
     for k, want in enumerate(([3.0, 2.0, 1.0], [2.0, 1.0, 0.0])):
         assert np.all((lo[k] <= want) & (np.array(want) <= hi[k]))
     assert lo[1, 2] == 0.0 and hi[1, 2] == pytest.approx(np.sqrt(SV_SLACK * 5.0), rel=1e-6)

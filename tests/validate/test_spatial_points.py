@@ -51,3 +51,10 @@ def test_the_screen_on_a_line_through_the_zone_and_out_of_reach() -> None:
     full = _same_least(s * np.array([[400.0, 150.0, -90.0]]))
     assert np.isinf(full[:, 0]).all() and np.isinf(full[:, -1]).all()
     assert np.isfinite(full[:, 1000]).all()
+
+
+def test_the_screen_at_the_isotropic_posture_a_hair_off() -> None:
+    """Three equal singular values, the closed form's spread underflowing."""
+    for c in (0.0, 5e-324, 1e-300, 1e-160):
+        full = _same_least(np.full((5, 3), c))
+        np.testing.assert_allclose(full[6:8, 0], [1.0, -1.0], rtol=1e-15)

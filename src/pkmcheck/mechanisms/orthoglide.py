@@ -98,11 +98,13 @@ def singular_value_brackets(m: FloatArray) -> tuple[FloatArray, FloatArray]:
     b00, b11, b22 = g00 - q, g11 - q, g22 - q
     off = g01 * g01 + g02 * g02 + g12 * g12
     p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * off) / 6.0)
-    det_b = (b00 * (b11 * b22 - g12 * g12) - g01 * (g01 * b22 - g12 * g02)
-             + g02 * (g01 * g12 - b11 * g02))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.where(p > 0.0, det_b / (2.0 * p * p * p), 0.0)
-    phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3.0
+    # r = det(B / p) / 2, B scaled first: p³ underflows where p is tiny but not 0
+    scale = 1.0 / np.where(p > 0.0, p, 1.0)
+    c00, c11, c22 = b00 * scale, b11 * scale, b22 * scale
+    c01, c02, c12 = g01 * scale, g02 * scale, g12 * scale
+    r = 0.5 * (c00 * (c11 * c22 - c12 * c12) - c01 * (c01 * c22 - c12 * c02)
+               + c02 * (c01 * c12 - c11 * c02))
+    phi = np.arccos(np.clip(np.nan_to_num(r), -1.0, 1.0)) / 3.0
     top = q + 2.0 * p * np.cos(phi)
     least = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
     mu = np.stack([top, 3.0 * q - top - least, least], axis=1)
