@@ -351,10 +351,12 @@ def check(request: CheckRequest) -> CheckedProgram:
             program = run(used[0])
         else:
             # more than a chunk: the second pass validates each chunk as it comes
+            from pkmcheck.dynamics import dynamics_of
             from pkmcheck.validate.stream import validate_in_chunks
 
             program, report = validate_in_chunks(
                 lambda sink: run(used[0], sink), scan, program, machine,
+                startup_path=dynamics_of(machine.description).startup_path,
                 initial_position_source=source_of_start, workers=r.workers,
                 max_violations=b.max_violations,
                 violations_setting=(b.settings or {}).get("max_violations",

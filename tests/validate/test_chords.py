@@ -39,3 +39,26 @@ def test_a_chord_over_a_joint_speed_is_reported_on_the_moves_it_covers() -> None
 def test_without_merging_the_moves_hold() -> None:
     report = check("Q0")
     assert report.violations == []
+
+
+@pytest.mark.parametrize("chunk", [1, 2, 3, 4, 5, 7, 9])
+def test_in_chunks_the_chords_are_the_whole_programs(
+    chunk: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Cut in chunks of 1 to 9 motions, the chains run across the cuts: each chain is
+    carried into the next chunk and checked once, the report the whole program's."""
+    import pkmcheck.validate.stream as stream
+
+    machine = load_machine("isotropic").model_copy(update={"max_joint_speed": (599.8, 6e3, 6e3)})
+    # the 2-PRR's ρ1 speed along X near the isotropic posture: the zigzag's 0.04 mm lean
+    # changes it, the 10 mm chord holds it at the feed's
+    text = f"G21 G90 G17 G94 F600\nG61.1 G0 X0 Y0 Z0\nG64 P0.05 Q0.05\n{BODY}G0 X5\nM2\n"
+    whole = check_program(text, machine).report
+    calls: list[int] = []
+    real = stream.validate_in_chunks
+    monkeypatch.setattr(stream, "validate_in_chunks",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    parts = check_program(text, machine, chunk=chunk).report
+    assert calls == [1]  # the chunked path ran
+    assert [v.kind for v in whole.violations if "merged in G64 Q" in v.message]
+    assert parts.to_json() == whole.to_json()

@@ -15,7 +15,7 @@ from pkmcheck.arrays import FloatArray, Int8Array, Int16Array, IntArray
 from pkmcheck.errors import Diagnostic
 
 __all__ = ["DEFAULT_PATH_MODES", "ArcPlane", "InterpretedProgram", "MotionKind", "Motions",
-           "Notice", "PathControl", "PathMode"]
+           "Notice", "PathControl", "PathMode", "concat_motions", "motion_rows"]
 
 
 class MotionKind(IntEnum):
@@ -239,3 +239,75 @@ class InterpretedProgram:
     units: str = "mm"
     refused: tuple[Diagnostic, ...] = field(default_factory=tuple)
     stopped_at: int = 0
+
+
+def motion_rows(motions: Motions, idx: IntArray) -> Motions:
+    """Motions ``idx`` (int, ``(K,)``) of ``motions`` (their curves need no other motion;
+    the final dwell and call sites dropped)."""
+    control = None if motions.control is None else motions.control[idx]
+    rot = None if motions.xy_rotation is None else motions.xy_rotation[idx]
+    return Motions(
+        kind=motions.kind[idx],
+        start=motions.start[idx],
+        end=motions.end[idx],
+        center=motions.center[idx],
+        plane=motions.plane[idx],
+        direction=motions.direction[idx],
+        turns=motions.turns[idx],
+        feed=motions.feed[idx],
+        inverse_time=motions.inverse_time[idx],
+        work_offset=motions.work_offset[idx],
+        line=motions.line[idx],
+        xy_rotation=rot,
+        control=control,
+        path=None if motions.path is None else motions.path[idx],
+        path_modes=motions.path_modes,
+        dwell=None if motions.dwell is None else motions.dwell[idx],
+    )
+
+
+def concat_motions(parts: list[Motions]) -> Motions:
+    """The motions of ``parts``, one after the other (call sites dropped)."""
+    if not parts:
+        return Motions.empty()
+
+    def cat(name: str) -> FloatArray:
+        out: FloatArray = np.concatenate([np.asarray(getattr(p, name)) for p in parts])
+        return out
+
+    control = None
+    if any(p.control is not None for p in parts):
+        control = np.concatenate([p.control if p.control is not None
+                                  else np.full((len(p), 3), np.nan) for p in parts])
+    rot = None
+    if any(p.xy_rotation is not None for p in parts):
+        rot = np.concatenate([p.xy_rotation if p.xy_rotation is not None
+                              else np.zeros(len(p)) for p in parts])
+    path = None
+    if any(p.path is not None for p in parts):
+        path = np.concatenate([p.path if p.path is not None
+                               else np.zeros(len(p), np.int16) for p in parts])
+    dwell = None
+    if any(p.dwell is not None for p in parts):
+        dwell = np.concatenate([p.dwell if p.dwell is not None else np.full(len(p), np.nan)
+                                for p in parts])
+    return Motions(
+        kind=cat("kind"),  # type: ignore[arg-type]
+        start=cat("start"),
+        end=cat("end"),
+        center=cat("center"),
+        plane=cat("plane"),  # type: ignore[arg-type]
+        direction=cat("direction"),  # type: ignore[arg-type]
+        turns=cat("turns"),  # type: ignore[arg-type]
+        feed=cat("feed"),
+        inverse_time=cat("inverse_time"),
+        work_offset=cat("work_offset"),
+        line=cat("line"),  # type: ignore[arg-type]
+        xy_rotation=rot,
+        control=control,
+        # the parts are chunks of one run: the last one's table holds every mode
+        path=path,
+        path_modes=max((p.path_modes for p in parts), key=len),
+        dwell=dwell,
+        final_dwell=parts[-1].final_dwell,
+    )

@@ -284,10 +284,11 @@ class ChainPoints:
     chained: np.ndarray
 
 
-def chain_points(motions: Motions, feed_mm_min: FloatArray) -> ChainPoints | None:
+def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool = True
+                 ) -> ChainPoints | None:
     """The chain points of ``motions`` and the segments LinuxCNC's canon queues them in
     (module docstring); ``None`` where it queues the motions as they are (no G64 with
-    Q > 0, or nothing merged and no arc made lines).
+    Q > 0, or, if ``merged_only``, nothing merged and no arc made lines).
 
     Parameters
     ----------
@@ -295,6 +296,9 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray) -> ChainPoints | Non
         The motions, in the modes they run in (:func:`in_startup_mode`), machine mm.
     feed_mm_min : (N,)
         Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    merged_only
+        ``False``: the chain points even where every one is a segment of its own (a
+        chunk of a program ending in a chain that the next chunk may extend).
     """
     from pkmcheck.gcode.motions import ArcPlane, MotionKind, PathControl
 
@@ -340,7 +344,7 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray) -> ChainPoints | Non
         flush |= ~np.isnan(motions.dwell)
     fresh = flush[owner] & ~second
     segment = chain_segments(points, origin, fresh, q[owner])
-    if not as_lines.any() and int(segment[-1]) + 1 == segment.size:
+    if merged_only and not as_lines.any() and int(segment[-1]) + 1 == segment.size:
         return None  # every point a segment of its own: nothing merged
     return ChainPoints(owner, second, halved, points, origin, segment, chained)
 

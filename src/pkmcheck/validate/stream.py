@@ -36,11 +36,18 @@ import numpy as np
 from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.curves import Paths, curves_from_motions
 from pkmcheck.errors import LimitError
-from pkmcheck.gcode.motions import InterpretedProgram, Motions
+from pkmcheck.gcode.motions import (
+    InterpretedProgram,
+    Motions,
+    PathMode,
+    concat_motions,
+    motion_rows,
+)
 from pkmcheck.kinematics.machine import MachineDescription
 from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.report import Extent, Notice, Report, Violation
-from pkmcheck.validate import Checked, check_chunk, make_report, program_info
+from pkmcheck.validate import Checked, check_chunk, make_report, program_info, with_violations
+from pkmcheck.validate.chords import ChordCheck
 from pkmcheck.validate.extremes import (
     _SUMMARY_SEARCHES,
     SEARCH_CAP,
@@ -212,77 +219,6 @@ class PairwiseSum:
         return node(self.n) if self.n else 0.0
 
 
-def _rows(motions: Motions, idx: IntArray) -> Motions:
-    """Motions ``idx`` of ``motions`` (their curves need no other motion)."""
-    control = None if motions.control is None else motions.control[idx]
-    rot = None if motions.xy_rotation is None else motions.xy_rotation[idx]
-    return Motions(
-        kind=motions.kind[idx],
-        start=motions.start[idx],
-        end=motions.end[idx],
-        center=motions.center[idx],
-        plane=motions.plane[idx],
-        direction=motions.direction[idx],
-        turns=motions.turns[idx],
-        feed=motions.feed[idx],
-        inverse_time=motions.inverse_time[idx],
-        work_offset=motions.work_offset[idx],
-        line=motions.line[idx],
-        xy_rotation=rot,
-        control=control,
-        path=None if motions.path is None else motions.path[idx],
-        path_modes=motions.path_modes,
-        dwell=None if motions.dwell is None else motions.dwell[idx],
-    )
-
-
-def _concat(parts: list[Motions]) -> Motions:
-    """The motions of ``parts``, one after the other (call sites dropped)."""
-    if not parts:
-        return Motions.empty()
-
-    def cat(name: str) -> FloatArray:
-        out: FloatArray = np.concatenate([np.asarray(getattr(p, name)) for p in parts])
-        return out
-
-    control = None
-    if any(p.control is not None for p in parts):
-        control = np.concatenate([p.control if p.control is not None
-                                  else np.full((len(p), 3), np.nan) for p in parts])
-    rot = None
-    if any(p.xy_rotation is not None for p in parts):
-        rot = np.concatenate([p.xy_rotation if p.xy_rotation is not None
-                              else np.zeros(len(p)) for p in parts])
-    path = None
-    if any(p.path is not None for p in parts):
-        path = np.concatenate([p.path if p.path is not None
-                               else np.zeros(len(p), np.int16) for p in parts])
-    dwell = None
-    if any(p.dwell is not None for p in parts):
-        dwell = np.concatenate([p.dwell if p.dwell is not None else np.full(len(p), np.nan)
-                                for p in parts])
-    return Motions(
-        kind=cat("kind"),  # type: ignore[arg-type]
-        start=cat("start"),
-        end=cat("end"),
-        center=cat("center"),
-        plane=cat("plane"),  # type: ignore[arg-type]
-        direction=cat("direction"),  # type: ignore[arg-type]
-        turns=cat("turns"),  # type: ignore[arg-type]
-        feed=cat("feed"),
-        inverse_time=cat("inverse_time"),
-        work_offset=cat("work_offset"),
-        line=cat("line"),  # type: ignore[arg-type]
-        xy_rotation=rot,
-        control=control,
-        # the parts are chunks of one run: the last one's table holds every mode
-        path=path,
-        path_modes=max((p.path_modes for p in parts), key=len),
-        dwell=dwell,
-        final_dwell=parts[-1].final_dwell,
-    )
-
-
 @dataclass
 class _Kept:
     """Motions of the program kept for the summary: their global indices (sorted),
@@ -294,7 +230,7 @@ class _Kept:
 
     def keep(self, needed: IntArray) -> _Kept:
         sel = np.flatnonzero(np.isin(self.ids, needed))
-        return _Kept(self.ids[sel], _rows(self.motions, sel), self.feeds[sel])
+        return _Kept(self.ids[sel], motion_rows(self.motions, sel), self.feeds[sel])
 
 
 def _merge_extent(a: Extent | None, b: Extent | None) -> Extent | None:
@@ -323,12 +259,17 @@ class ChunkedValidation:
         report holds every violation (one object each, about a kilobyte), so a program
         of millions is refused (:class:`~pkmcheck.errors.LimitError` naming the setting)
         before they fill the memory.
+    startup_path
+        The controller's start-up mode ``(mode, P, Q)`` (``None``: the interpreter's):
+        where G64 Q merges moves, the chords LinuxCNC runs are validated too
+        (:class:`~pkmcheck.validate.chords.ChordCheck`), as the whole program's are.
     """
 
     def __init__(self, machine: MachineDescription | Machine, scan: ProgramScan, *,
                  initial_position_source: str = "the machine description",
                  workers: int = 1, max_violations: int | None = None,
-                 violations_setting: str = "max_violations") -> None:
+                 violations_setting: str = "max_violations",
+                 startup_path: PathMode | None = None) -> None:
         self.parsed = parse_machine(machine)
         self.resolved = self.parsed.description
         self.st = make_setup(self.parsed)
@@ -355,6 +296,10 @@ class ChunkedValidation:
         self.extra_c: list[list[tuple[IntArray, FloatArray]]] = [[] for _ in range(nsearch)]
         self.rest_ids: list[IntArray] = []  # candidates that were not accepted
         self.kept: list[_Kept] = []
+        #: the chords LinuxCNC runs where G64 Q merges moves, checked as they close (the
+        #: tolerance sizes a trajectory only, which their validation does not make)
+        self.chords = ChordCheck(self.resolved, tolerance=0.001,
+                                 startup_path=startup_path, lines=0, units="mm")
 
     def add(self, motions: Motions) -> None:
         """The next chunk of the program's motions."""
@@ -367,6 +312,7 @@ class ChunkedValidation:
             self.first = (int(motions.line[0]), motions.start[0].copy())
         self.count += len(motions)
         self.violations.extend(c.violations)
+        self.chords.add(motions, c.violations)
         bound = self.max_violations
         if bound is not None and len(self.violations) > bound:
             raise LimitError(
@@ -410,7 +356,7 @@ class ChunkedValidation:
             [edge] + [i - first for lst in (self.rest_c, self.extra_c) for per in lst
                       for i, _ in per[-1:]]
         ))
-        self.kept.append(_Kept(local + first, _rows(motions, local), c.feeds[local]))
+        self.kept.append(_Kept(local + first, motion_rows(motions, local), c.feeds[local]))
         needed = np.concatenate(
             [self._within_cap(j) for j in range(len(_SUMMARY_SEARCHES))]
             + [r.motion[(r.s0 > 0.0) | (r.s1 < 1.0)] for r in self.un]
@@ -442,7 +388,7 @@ class ChunkedValidation:
             return None, None, None, notices
         st = self.st
         ids = np.concatenate([k.ids for k in self.kept])
-        sub = _concat([k.motions for k in self.kept])
+        sub = concat_motions([k.motions for k in self.kept])
         feeds = np.concatenate([k.feeds for k in self.kept])
         un_all = Records(*(np.concatenate([getattr(r, f) for r in self.un])
                            for f in ("kind", "motion", "s0", "s1")))
@@ -471,7 +417,7 @@ class ChunkedValidation:
         # on a problem of the candidates
         rest_ids = np.concatenate([np.zeros(0, np.int64), *self.rest_ids])
         in_rest = bool(np.isin(union, rest_ids).all())
-        pb = make_problem(st, curves_from_motions(_rows(sub, rows)), feeds[rows],
+        pb = make_problem(st, curves_from_motions(motion_rows(sub, rows)), feeds[rows],
                           reference=in_rest and self.scan.any_spline)
         bests = refine_extremes(st, searches, bests, _TOL, unreachable, (union, pb))
         lows, highs = lows_highs(bests)
@@ -483,8 +429,10 @@ class ChunkedValidation:
         assert self.count == self.scan.frame.motions, "the chunks are not the scanned program"
         info = program_info(program, self.count, self.extent, float(self.length.total()),
                             float(self.duration.total()))
-        return make_report(program, self.parsed, info, self.violations, self.capped,
-                           self._summary(), self.first, self.source)
+        report = make_report(program, self.parsed, info, self.violations, self.capped,
+                             self._summary(), self.first, self.source)
+        self.chords.lines, self.chords.units = program.lines, program.units
+        return with_violations(report, self.chords.finish())
 
 
 def validate_in_chunks(
@@ -497,18 +445,21 @@ def validate_in_chunks(
     workers: int = 1,
     max_violations: int | None = None,
     violations_setting: str = "max_violations",
+    startup_path: PathMode | None = None,
 ) -> tuple[InterpretedProgram, Report]:
     """The second pass over a program whose first pass streamed chunks to ``scan`` and
     ended with ``last`` (the motions after its last chunk): ``run(sink)`` interprets the
     program again, streaming its chunks to ``sink``, the same way. Returns the second
     pass's result (its motions dropped: they were checked chunk by chunk) and the report,
-    the one :func:`~pkmcheck.validate.validate_program` makes of the whole program;
-    ``max_violations``: see :class:`ChunkedValidation`."""
+    the one :func:`~pkmcheck.validate.validate_program` makes of the whole program (and
+    the chords' violations, :func:`pkmcheck.pipeline.check`'s); ``max_violations`` and
+    ``startup_path``: see :class:`ChunkedValidation`."""
     scan.add(last.motions)
     checker = ChunkedValidation(machine, scan.scan(), workers=workers,
                                 initial_position_source=initial_position_source,
                                 max_violations=max_violations,
-                                violations_setting=violations_setting)
+                                violations_setting=violations_setting,
+                                startup_path=startup_path)
     again = run(checker.add)
     checker.add(again.motions)
     return replace(again, motions=Motions.empty()), checker.finish(again)
