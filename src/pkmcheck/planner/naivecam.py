@@ -205,11 +205,20 @@ class NaiveCamSegments:
                           minlength=self.programmed)
         return out.astype(np.float64)
 
+    def _second_parts(self) -> IntArray:
+        """The parts that are a motion's second (an arc made lines' second half: right
+        after its first, the chain points being in program order)."""
+        p = self.part_motion
+        return np.flatnonzero(p[1:] == p[:-1]) + 1
+
     def largest(self, per_segment: FloatArray) -> FloatArray:
         """``(N, ...)``: per programmed motion the largest of its segments' values
-        ``(R, ...)``."""
-        out = np.full((self.programmed, *per_segment.shape[1:]), -np.inf)
-        np.maximum.at(out, self.part_motion, per_segment[self.part_row])
+        ``(R, ...)`` (NaN where one is NaN)."""
+        # a motion has one part or two (whole-array passes, not an unbuffered ufunc.at)
+        out: FloatArray = per_segment[self.part_row[self.first_part]]
+        second = self._second_parts()
+        m = self.part_motion[second]
+        out[m] = np.maximum(out[m], per_segment[self.part_row[second]])
         return out
 
     def joint_peaks(self, peaks: JointPeaks) -> JointPeaks:
@@ -218,13 +227,12 @@ class NaiveCamSegments:
         of theirs to the last."""
         from pkmcheck.planner.joints import JointPeaks
 
-        w = peaks.windows[self.part_row]
-        windows = np.full((self.programmed, w.shape[1]), np.nan)
-        starts = np.full((self.programmed, w.shape[1] // 2), np.nan)
-        ends = starts.copy()
-        np.fmin.at(starts, self.part_motion, w[:, 0::2])
-        np.fmax.at(ends, self.part_motion, w[:, 1::2])
-        windows[:, 0::2], windows[:, 1::2] = starts, ends
+        w = peaks.windows
+        windows: FloatArray = w[self.part_row[self.first_part]]
+        second = self._second_parts()
+        m, later = self.part_motion[second], w[self.part_row[second]]
+        windows[m, 0::2] = np.fmin(windows[m, 0::2], later[:, 0::2])
+        windows[m, 1::2] = np.fmax(windows[m, 1::2], later[:, 1::2])
         return JointPeaks(self.largest(peaks.peaks), windows,
                           None if peaks.upper is None else self.largest(peaks.upper))
 
