@@ -322,9 +322,10 @@ def _check_request(ctx: JobContext, program: bytes | str, values: Mapping[str, A
                    picture: str | None = None, partial: bool = False) -> CheckRequest:
     """The :class:`~pkmcheck.request.CheckRequest` of a job, within the worker's budgets
     (``inline``: the smaller ones of the server process). A report without its trajectory
-    or picture, and not timed, is validated in chunks: memory does not bound its length."""
+    or picture, timed or not, is validated in chunks (and timed in the planner's windows
+    beside them): memory does not bound its length."""
     ini = values.get("ini")
-    streamed = not (report_trajectory or trajectory or picture or inline or ini)
+    streamed = not (report_trajectory or trajectory or picture or inline)
     return CheckRequest(
         program=program, machine=machine, name="program", offset=values["offset"],
         initial_position=values["initial_position"], tools=_tools(values),

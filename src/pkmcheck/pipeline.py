@@ -38,9 +38,12 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import InterpretedProgram, Motions
     from pkmcheck.gcode.tools import ToolTable
     from pkmcheck.kinematics.interpreter_view import MachineSetup
-    from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.report import Report
+    from pkmcheck.kinematics.machine import Dynamics, MachineDescription
+    from pkmcheck.mechanisms.parsed import Machine
+    from pkmcheck.report import Notice, Report, Timing
+    from pkmcheck.timed import PathModes
     from pkmcheck.trajectory import JointTrajectory
+    from pkmcheck.validate.stream import ScanStream
 
 __all__ = [
     "DEFAULT_TOLERANCE_MM",
@@ -58,26 +61,38 @@ __all__ = [
     "parse_vector",
 ]
 
+def _dynamics_for(machine: MachineDescription, ini: str | None, ini_name: str
+                  ) -> tuple[Dynamics, list[Notice]]:
+    """The controller's limits a timed check uses on the resolved ``machine``: the INI's
+    when one is given (with its notices), else the machine's own."""
+    from pkmcheck.dynamics import dynamics_from_ini, dynamics_of
+    from pkmcheck.report import Notice
+
+    if ini is None:
+        return dynamics_of(machine), []
+    read = dynamics_from_ini(ini, machine, name=ini_name)
+    return read.dynamics, [Notice(line=0, message=f"{ini_name}: {n}") for n in read.notices]
+
+
+def _with_timing(report: Report, timing: Timing, notices: list[Notice]) -> Report:
+    """``report`` with its ``timing``, the timed violations' events among its events, and
+    the INI's ``notices``."""
+    from pkmcheck.events import with_timed_events
+
+    events = with_timed_events(report.events, timing.violations)
+    return report.model_copy(update={"timing": timing, "notices": [*report.notices, *notices],
+                                     "events": events})
+
+
 def _timed(report: Report, program: InterpretedProgram, ini: str | None, ini_name: str
            ) -> Report:
     """``report`` with its ``timing``, the timed violations' events among its events, and
     the INI's notices."""
-    from pkmcheck.dynamics import dynamics_from_ini, dynamics_of
-    from pkmcheck.events import with_timed_events
-    from pkmcheck.report import Notice
     from pkmcheck.timed import timing_of
 
-    machine = report.machine
-    notices = list(report.notices)
-    if ini is not None:
-        read = dynamics_from_ini(ini, machine, name=ini_name)
-        dynamics = read.dynamics
-        notices += [Notice(line=0, message=f"{ini_name}: {n}") for n in read.notices]
-    else:
-        dynamics = dynamics_of(machine)
-    timing = timing_of(program.motions, machine, dynamics, report.program.duration_s)
-    events = with_timed_events(report.events, timing.violations)
-    return report.model_copy(update={"timing": timing, "notices": notices, "events": events})
+    dynamics, notices = _dynamics_for(report.machine, ini, ini_name)
+    timing = timing_of(program.motions, report.machine, dynamics, report.program.duration_s)
+    return _with_timing(report, timing, notices)
 
 
 class CheckedProgram(NamedTuple):
@@ -269,6 +284,50 @@ def _validates_in_chunks(machine: MachineDescription) -> bool:
     return not is_spatial(mechanism) and mechanism.kernel is not None
 
 
+def _in_chunks(r: CheckRequest, run: Callable[[MachineSetup, Callable[[Motions], None]],
+                                              InterpretedProgram],
+               on: MachineSetup, scan: ScanStream, modes: PathModes,
+               first: InterpretedProgram, machine: Machine, source_of_start: str
+               ) -> tuple[InterpretedProgram, Report]:
+    """The second pass over a program of more than a chunk (the first streamed its chunks
+    to ``scan`` and ``modes`` and ended with ``first``): each chunk validated as it comes
+    (:func:`pkmcheck.validate.stream.validate_in_chunks`) and, when the check is timed
+    (an INI, or a machine with dynamics), given to the planner's windows
+    (:class:`pkmcheck.timed.ChunkedTiming`) as well: the report of the whole program."""
+    from pkmcheck.timed import ChunkedTiming
+    from pkmcheck.validate.stream import validate_in_chunks
+
+    b = r.budgets
+    described = machine.description
+    timed = None
+    notices: list[Notice] = []
+    if r.ini is not None or described.dynamics is not None:
+        dynamics, notices = _dynamics_for(described, r.ini, r.ini_name)
+        timed = ChunkedTiming(described, dynamics, scan.motions + len(first.motions),
+                              exact_stop=modes.exact_stop(dynamics))
+
+    def second(sink: Callable[[Motions], None]) -> InterpretedProgram:
+        if timed is None:
+            return run(on, sink)
+
+        def both(motions: Motions) -> None:
+            assert timed is not None
+            sink(motions)
+            timed.add(motions)
+
+        again = run(on, both)
+        timed.add(again.motions, last=True)  # the motions after the last chunk
+        return again
+
+    program, report = validate_in_chunks(
+        second, scan, first, machine, initial_position_source=source_of_start,
+        workers=r.workers, max_violations=b.max_violations,
+        violations_setting=(b.settings or {}).get("max_violations", "max_violations"))
+    if timed is not None:
+        report = _with_timing(report, timed.timing(report.program.duration_s), notices)
+    return program, report
+
+
 def check(request: CheckRequest) -> CheckedProgram:
     """Interpret and validate ``request``'s program, and produce what it asks for.
 
@@ -292,14 +351,22 @@ def check(request: CheckRequest) -> CheckedProgram:
         if value is not None
     }
 
-    # what needs every motion at once: a trajectory, a picture, the planner's timing
+    # what needs every motion at once: a trajectory, a picture (the planner's timing
+    # runs window by window beside the chunks: pkmcheck.planner.chunks)
     whole = (r.report_trajectory or r.trajectory or export_fmt is not None
-             or picture_fmt is not None or r.ini is not None)
-    scan = None
+             or picture_fmt is not None)
+    scan = modes = None
+    first_pass: Callable[[Motions], None] | None = None
     if r.chunk is not None and not whole:
+        from pkmcheck.timed import PathModes
         from pkmcheck.validate.stream import ScanStream
 
-        scan = ScanStream()
+        scan, modes = ScanStream(), PathModes()
+
+        def first_pass(motions: Motions) -> None:
+            assert scan is not None and modes is not None
+            scan.add(motions)
+            modes.add(motions)
     used: list[MachineSetup] = []
 
     def run(on: MachineSetup, sink: Callable[[Motions], None] | None = None
@@ -313,7 +380,7 @@ def check(request: CheckRequest) -> CheckedProgram:
                          bound_settings=b.settings, partial=r.partial,
                          max_motions=bounds.get("max_motions", DEFAULT_MAX_MOTIONS),
                          max_lines=bounds.get("max_lines", DEFAULT_MAX_LINES),
-                         sink=sink if sink is not None else (scan.add if scan else None),
+                         sink=sink if sink is not None else first_pass,
                          chunk=r.chunk or 0)
 
     program, described = _interpret_on(r.machine, r.offset, r.initial_position,
@@ -328,22 +395,19 @@ def check(request: CheckRequest) -> CheckedProgram:
     # trajectory and the picture all read this one
     machine = parse_machine(described)
     if scan is not None and scan.motions:
-        if described.dynamics is not None or not _validates_in_chunks(described):
-            # a machine with dynamics is timed, which needs every motion, and the chunked
-            # validation runs on the compiled planar enclosures only: interpreted again
-            # in one piece (a program of more than a chunk, on such a machine)
+        if not _validates_in_chunks(described):
+            # the chunked validation runs on the compiled planar enclosures only:
+            # interpreted again in one piece (a program of more than a chunk, on such a
+            # machine)
             scan = None
             program = run(used[0])
         else:
-            # more than a chunk: the second pass validates each chunk as it comes
-            from pkmcheck.validate.stream import validate_in_chunks
-
-            program, report = validate_in_chunks(
-                lambda sink: run(used[0], sink), scan, program, machine,
-                initial_position_source=source_of_start, workers=r.workers,
-                max_violations=b.max_violations,
-                violations_setting=(b.settings or {}).get("max_violations",
-                                                          "max_violations"))
+            # more than a chunk: the second pass validates each chunk as it comes, and
+            # times it when the check is timed
+            assert modes is not None
+            modes.add(program.motions)
+            program, report = _in_chunks(r, run, used[0], scan, modes, program, machine,
+                                         source_of_start)
             return CheckedProgram(program, report, None, None, None)
 
     from pkmcheck.validate import validate_program

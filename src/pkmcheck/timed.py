@@ -10,20 +10,23 @@ drives follow is the machine's affair.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray
+from pkmcheck.arrays import FloatArray, IntArray
 from pkmcheck.checks import TIMED
 
 if TYPE_CHECKING:
-    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.gcode.motions import Motions, PathMode
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
     from pkmcheck.planner.joints import JointPeaks
+    from pkmcheck.planner.timeline import Timeline
     from pkmcheck.report import Axis, TimedViolation, Timing
 
-__all__ = ["LIMIT_SLACK", "PER_MOTION_MAX", "timed_violations", "timing_of"]
+__all__ = ["LIMIT_SLACK", "PER_MOTION_MAX", "TIMING_WINDOW", "ChunkedTiming", "timed_violations",
+           "timing_of"]
 
 #: Up to this many motions the timing lists each motion's duration, peaks and feed; a
 #: larger program's report keeps the totals and the violations only (10⁶ motions' columns
@@ -35,6 +38,10 @@ _AXES: tuple[Axis, ...] = ("rho1", "rho2", "rho3")
 #: double precision from the same formulas that set the planner's limits, so a joint
 #: held exactly at its limit (a serial machine at its axis speed) is not reported.
 LIMIT_SLACK = 1e-9
+#: A program of more motions is timed in windows of about this many
+#: (:mod:`pkmcheck.planner.chunks`): the planner model and the certified peaks hold about
+#: 1.2 kB a motion, a window about 80 MB.
+TIMING_WINDOW = 65_536
 
 
 def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
@@ -55,17 +62,32 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
     cruise_mm_s : (N,)
         Each motion's highest path speed, mm/s.
     """
+    index = np.arange(len(motions))
+    return _violations(np.asarray(motions.line), index, peaks, dynamics, cruise_mm_s)
+
+
+def _violations(line: IntArray, index: IntArray, peaks: JointPeaks, dynamics: Dynamics,
+                cruise_mm_s: FloatArray) -> list[TimedViolation]:
+    """:func:`timed_violations` of rows of motions: row ``r`` is the program's motion
+    ``index[r]`` (``(R,)``, increasing), its line ``line[r]``; runs join rows of
+    consecutive motions only."""
     from pkmcheck.report import TimedViolation
 
     bound = peaks.peaks if peaks.upper is None else peaks.upper
-    found: list[tuple[int, int, int, int]] = []  # (first motion, check, joint, last motion)
+    # a row between motions that are not consecutive breaks every run
+    apart = np.flatnonzero(np.diff(index) > 1) + 1
+    broken = np.insert(np.ones(index.size, np.int8), apart, 0)
+    row_of = np.cumsum(broken) - 1  # each broken row's row (runs never end on a break)
+    found: list[tuple[int, int, int, int]] = []  # (first row, check, joint, last row)
     for k, check in enumerate(TIMED):
         assert check.timed is not None  # every check of the timed family says what it reads
         over = ~np.isnan(getattr(peaks, f"{check.timed.quantity}_over")[:, :, 0])
         for j in range(3):  # a few checks, three joints: runs found by whole-array passes
-            edges = np.diff(np.concatenate([[0], over[:, j].astype(np.int8), [0]]))
+            flags = np.insert(over[:, j].astype(np.int8), apart, 0)
+            edges = np.diff(np.concatenate([[0], flags, [0]]))
             starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-            found += [(int(a), k, j, int(b)) for a, b in zip(starts, ends, strict=True)]
+            found += [(int(row_of[a]), k, j, int(row_of[b]))
+                      for a, b in zip(starts, ends, strict=True)]
     found.sort()
     out: list[TimedViolation] = []
     for first, k, j, last in found:
@@ -90,17 +112,120 @@ def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
             if max_feed is not None:
                 message += f" (the feed that holds: {max_feed:.0f} mm/min)"
         out.append(TimedViolation(
-            kind=check.kind, line=int(motions.line[first]),
-            last_line=int(motions.line[last]), motions=(first, last), axis=_AXES[j],
-            worst=worst, worst_line=int(motions.line[w]), limit=limit,
+            kind=check.kind, line=int(line[first]),
+            last_line=int(line[last]), motions=(int(index[first]), int(index[last])),
+            axis=_AXES[j], worst=worst, worst_line=int(line[w]), limit=limit,
             t_start_s=float(windows[first, j, 0]), t_end_s=float(windows[last, j, 1]),
             max_feed=max_feed, message=message,
         ))
     return out
 
 
+class _TimedParts:
+    """The report's timing gathered from the timelines of consecutive runs of a
+    program's motions (the whole program's, or its windows': :mod:`pkmcheck.planner.
+    chunks`): each motion's certified peaks are its own pieces' (certified_joint_peaks
+    answers each motion from its pieces alone), so a window's are the whole program's.
+
+    Memory: the per-motion columns when the report lists them (at most
+    :data:`PER_MOTION_MAX` motions), the rows of the motions over a limit (for the
+    violations), one double per accelerating piece (for their time's sum, in numpy's
+    order over the whole program)."""
+
+    def __init__(self, machine: MachineDescription, dynamics: Dynamics, motions: int) -> None:
+        from pkmcheck.planner.joints import UNDER_RTOL
+
+        self.machine, self.dynamics = machine, dynamics
+        self.per_motion = motions <= PER_MOTION_MAX
+        self.limits_v = np.asarray(dynamics.joint_max_velocity)
+        self.limits_a = np.asarray(dynamics.joint_max_acceleration)
+        self.under_rtol = UNDER_RTOL if self.per_motion else None
+        self.columns: list[tuple[IntArray, FloatArray, FloatArray, FloatArray,
+                                 FloatArray]] = []
+        #: the rows of the motions over a limit: index, peaks, upper, windows, cruise, line
+        self.hot: dict[str, list[Any]] = {
+            k: [] for k in ("index", "peaks", "upper", "windows", "cruise", "line")}
+        self.accelerating: list[FloatArray] = []
+
+    def add(self, first: int, timeline: Timeline, line: IntArray) -> None:
+        """The timeline of the program's motions ``first …`` (numbered from 0 in it) and
+        their lines ``(n,)``."""
+        from pkmcheck.planner.joints import certified_joint_peaks
+
+        pieces = timeline.pieces
+        n = timeline.motions
+        # each motion's highest path speed (the feed a joint's velocity limit is scaled by)
+        cruise = np.zeros(n)
+        np.maximum.at(cruise, pieces.motion, np.maximum(pieces.v0, pieces.v1))
+        # a joint held exactly at its limit (a serial machine at its axis speed) is not
+        # over; the peaks of motions within their limits are known to UNDER_RTOL where
+        # the report lists them, else only proven within the limits
+        peaks = certified_joint_peaks(timeline, self.machine,
+                                      self.limits_v * (1 + LIMIT_SLACK),
+                                      self.limits_a * (1 + LIMIT_SLACK),
+                                      under_rtol=self.under_rtol)
+        self.accelerating.append(pieces.duration[pieces.a != 0])
+        if self.per_motion:
+            scale = np.ones(n)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                for j in range(3):  # three joints: the feed each one holds, the least
+                    peak = peaks.velocity[:, j] if peaks.upper is None else peaks.upper[:, j]
+                    np.minimum(scale, np.where(peak > 0, self.limits_v[j] / peak, np.inf),
+                               out=scale)
+            self.columns.append((line, timeline.duration, peaks.velocity,
+                                 peaks.acceleration, cruise * 60.0 * scale))
+        hot = np.flatnonzero(~np.isnan(peaks.windows).all(axis=1))
+        upper = peaks.peaks if peaks.upper is None else peaks.upper
+        for name, rows in (("index", first + hot), ("peaks", peaks.peaks[hot]),
+                           ("upper", upper[hot]), ("windows", peaks.windows[hot]),
+                           ("cruise", cruise[hot]), ("line", line[hot])):
+            self.hot[name].append(rows)
+
+    def timing(self, model: str, total: float, constant_feed_s: float) -> Timing:
+        """The report's ``timing`` (every motion added)."""
+        from pkmcheck.planner.joints import JointPeaks
+        from pkmcheck.report import Timing
+
+        def cat(name: str, width: int = 0) -> Any:
+            parts = self.hot[name]
+            return np.concatenate(parts) if parts else np.zeros((0, width) if width else 0)
+
+        peaks = JointPeaks(cat("peaks", 6), cat("windows", 12), cat("upper", 6))
+        violations = _violations(cat("line").astype(np.int64), cat("index").astype(np.int64),
+                                 peaks, self.dynamics, cat("cruise"))
+        if len(self.accelerating) == 1:
+            accelerating = float(self.accelerating[0].sum())
+        else:
+            from pkmcheck.validate.stream import PairwiseSum
+
+            summed = PairwiseSum(sum(a.size for a in self.accelerating))
+            for part in self.accelerating:
+                summed.add(part)
+            accelerating = summed.total()
+        per_motion = self.per_motion
+        columns = [np.concatenate(c) for c in zip(*self.columns, strict=True)] \
+            if per_motion and self.columns else None
+        # built without validation: every column is a float64 or int64 array's list
+        return Timing.model_construct(
+            model="blend" if model == "blend" else "exact_stop",
+            cycle_time_s=total,
+            constant_feed_estimate_s=constant_feed_s,
+            accelerating_s=accelerating,
+            dynamics=self.dynamics,
+            per_motion=per_motion,
+            violations=violations,
+            line=columns[0].tolist() if columns else ([] if per_motion else None),
+            duration_s=columns[1].tolist() if columns else ([] if per_motion else None),
+            peak_velocity={a: columns[2][:, j].tolist() if columns else []
+                           for j, a in enumerate(_AXES)} if per_motion else None,
+            peak_acceleration={a: columns[3][:, j].tolist() if columns else []
+                               for j, a in enumerate(_AXES)} if per_motion else None,
+            hold_feed=columns[4].tolist() if columns else ([] if per_motion else None),
+        )
+
+
 def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
-              constant_feed_s: float) -> Timing:
+              constant_feed_s: float, *, window: int | None = None) -> Timing:
     """The report's ``timing`` of a program's motions on a resolved machine: the planner
     LinuxCNC would use, junction by junction (:func:`pkmcheck.planner.model.
     plan_timeline`: exact stop if all is in G61.1, else the blend model), its dwells, and
@@ -116,51 +241,113 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         The controller's limits.
     constant_feed_s
         The constant-feed estimate of the program's time, s (kept beside the planner's).
+    window
+        A program of more motions is timed in windows of about this many
+        (:mod:`pkmcheck.planner.chunks`: the same report, to the byte, in the memory of
+        a window); ``None``: :data:`TIMING_WINDOW`.
     """
     from pkmcheck.curves import curves_from_motions
-    from pkmcheck.planner.joints import UNDER_RTOL, certified_joint_peaks
     from pkmcheck.planner.model import plan_timeline
-    from pkmcheck.report import Timing
     from pkmcheck.timing import effective_feeds
 
+    n = len(motions)
+    window = window or TIMING_WINDOW
+    if n > window:
+        timed = ChunkedTiming(machine, dynamics, n, exact_stop=_exact_stop(motions, dynamics),
+                              window=window)
+        from pkmcheck.planner.chunks import motion_rows
+
+        for at in range(0, n, window):
+            timed.add(motion_rows(motions, at, at + window), last=at + window >= n)
+        return timed.timing(constant_feed_s)
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
     timeline = plan_timeline(motions, curves, dynamics, feeds)
-    limits_v = np.asarray(dynamics.joint_max_velocity)
-    limits_a = np.asarray(dynamics.joint_max_acceleration)
-    pieces = timeline.pieces
-    # each motion's highest path speed (the feed a joint's velocity limit is scaled by)
-    cruise = np.zeros(len(motions))
-    np.maximum.at(cruise, pieces.motion, np.maximum(pieces.v0, pieces.v1))
-    per_motion = len(motions) <= PER_MOTION_MAX
-    # a joint held exactly at its limit (a serial machine at its axis speed) is not over;
-    # the peaks of motions within their limits are known to UNDER_RTOL where the report
-    # lists them, else only proven within the limits
-    peaks = certified_joint_peaks(timeline, machine,
-                                  limits_v * (1 + LIMIT_SLACK), limits_a * (1 + LIMIT_SLACK),
-                                  under_rtol=UNDER_RTOL if per_motion else None)
-    hold = None
-    if per_motion:
-        scale = np.ones(len(motions))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for j in range(3):  # three joints: the feed each one holds, the least of them
-                peak = peaks.velocity[:, j] if peaks.upper is None else peaks.upper[:, j]
-                np.minimum(scale, np.where(peak > 0, limits_v[j] / peak, np.inf), out=scale)
-        hold = cruise * 60.0 * scale
-    # built without validation: every column is a float64 or int64 array's list
-    return Timing.model_construct(
-        model="blend" if timeline.model == "blend" else "exact_stop",
-        cycle_time_s=timeline.total,
-        constant_feed_estimate_s=constant_feed_s,
-        accelerating_s=float(pieces.duration[pieces.a != 0].sum()),
-        dynamics=dynamics,
-        per_motion=per_motion,
-        violations=timed_violations(motions, peaks, dynamics, cruise),
-        line=motions.line.tolist() if per_motion else None,
-        duration_s=timeline.duration.tolist() if per_motion else None,
-        peak_velocity={a: peaks.velocity[:, j].tolist() for j, a in enumerate(_AXES)} if per_motion
-        else None,
-        peak_acceleration={a: peaks.acceleration[:, j].tolist() for j, a in enumerate(_AXES)}
-        if per_motion else None,
-        hold_feed=hold.tolist() if hold is not None else None,
-    )
+    parts = _TimedParts(machine, dynamics, n)
+    parts.add(0, timeline, np.asarray(motions.line))
+    return parts.timing(timeline.model, timeline.total, constant_feed_s)
+
+
+def _exact_stop(motions: Motions, dynamics: Dynamics) -> bool:
+    """Whether :func:`~pkmcheck.planner.model.plan_timeline` times ``motions`` in exact
+    stop: every motion queued in G61.1, the start-up code's mode applied."""
+    from pkmcheck.gcode.motions import PathControl
+
+    if dynamics.startup_path is not None:
+        motions = replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
+    return bool(np.all(motions.path_control()[0] == PathControl.EXACT_STOP))
+
+
+class ChunkedTiming:
+    """The report's ``timing`` of a program given in chunks of motions, in order
+    (:meth:`add`), then :meth:`timing`: the planner run window by window
+    (:class:`~pkmcheck.planner.chunks.WindowPlanner`), each window's peaks certified as
+    it is settled.
+
+    Parameters
+    ----------
+    machine, dynamics
+        As :func:`timing_of`'s.
+    motions
+        The program's number of motions (whether the report lists them).
+    exact_stop
+        Whether the whole program is timed in exact stop (:func:`_exact_stop`).
+    window
+        About how many motions a window holds (``None``: :data:`TIMING_WINDOW`).
+    """
+
+    def __init__(self, machine: MachineDescription, dynamics: Dynamics, motions: int, *,
+                 exact_stop: bool, window: int | None = None) -> None:
+        from pkmcheck.planner.chunks import WindowPlanner
+
+        self.window = window or TIMING_WINDOW
+        self.planner = WindowPlanner(dynamics, machine.rapid_rate, exact_stop)
+        self.parts = _TimedParts(machine, dynamics, motions)
+        self.model = "exact_stop" if exact_stop else "blend"
+        self.lines: list[IntArray] = []
+
+    def add(self, motions: Motions, *, last: bool = False) -> None:
+        """The next motions (``last``: the program's end; its ``final_dwell`` is the
+        program's)."""
+        self.lines.append(np.asarray(motions.line))
+        held = np.concatenate(self.lines)
+        used = 0
+        for w in self.planner.plan(motions, self.window, last=last):
+            n = w.timeline.motions
+            self.parts.add(w.first, w.timeline, held[used:used + n])
+            used += n
+        self.lines = [held[used:]]
+
+    def timing(self, constant_feed_s: float) -> Timing:
+        """The report's ``timing`` (every motion added)."""
+        return self.parts.timing(self.model, self.planner.total, constant_feed_s)
+
+
+class PathModes:
+    """The path control modes a program streamed in chunks queues its motions in (give
+    it every chunk in order, :meth:`add`): whether :func:`~pkmcheck.planner.model.
+    plan_timeline` times the whole program in exact stop, known before its motions are
+    planned (:meth:`exact_stop`). Memory: the mode table's rows used."""
+
+    def __init__(self) -> None:
+        self.used: set[int] = set()
+        self.table: tuple[PathMode, ...] = ()
+
+    def add(self, motions: Motions) -> None:
+        """One chunk (not kept)."""
+        if not len(motions):
+            return
+        rows = [0] if motions.path is None else np.unique(motions.path).tolist()
+        self.used.update(int(r) for r in rows)
+        self.table = motions.path_modes  # a later chunk's table holds every earlier mode
+
+    def exact_stop(self, dynamics: Dynamics) -> bool:
+        """Whether every motion is queued in G61.1 (the start-up code's mode in place of
+        the table's first row, as :func:`_exact_stop` takes it)."""
+        from pkmcheck.gcode.motions import PathControl
+
+        table = [list(map(float, m)) for m in self.table]
+        if dynamics.startup_path is not None and table:
+            table[0] = list(map(float, dynamics.startup_path))
+        modes = np.asarray(table, dtype=np.float64).reshape(-1, 3)[sorted(self.used), 0]
+        return bool(np.all(modes.astype(np.int8) == PathControl.EXACT_STOP))

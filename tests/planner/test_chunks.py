@@ -1,0 +1,118 @@
+"""A program timed in windows of motions gets the timing of the whole program, to the
+byte (pkmcheck.planner.chunks, pkmcheck.timed.ChunkedTiming).
+
+The windows are made tiny (1 to 7 motions) so that every cut the planner may take is
+taken: at the stops of G64 corners, the rapid/feed switches, the dwells, in exact stop
+between any two motions; the G61 corners, which keep a share of the next motion's
+acceleration, are never cut.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pkmcheck.timed as timed
+from pkmcheck.optimize import _interpreted
+from pkmcheck.pipeline import check_program
+from pkmcheck.planner.chunks import WindowPlanner, joined, motion_rows
+from pkmcheck.request import CheckRequest
+from pkmcheck.timed import timing_of
+
+CORPUS = Path(__file__).resolve().parents[3] / "shared" / "gcode-corpus"
+INI = "[TRAJ]\nMAX_LINEAR_VELOCITY = 100\n"
+#: slow joints: violations over runs of motions that cross the windows' cuts
+SLOW = "[JOINT_0]\nMAX_VELOCITY = 20\nMAX_ACCELERATION = 300\n" \
+       "[JOINT_1]\nMAX_VELOCITY = 20\nMAX_ACCELERATION = 300\n"
+#: more motions than any program here: the whole program in one piece
+WHOLE = 10**9
+
+
+def _walk(mode: str, seed: int, n: int = 60) -> str:
+    """A random walk of G1 moves in ``mode`` with arcs, a dwell, a rapid and a few
+    short and zero-length moves among them."""
+    rng = np.random.default_rng(seed)
+    lines = [f"G1 X{x:.3f} Y{y:.3f}" for x, y in rng.uniform(-40.0, 40.0, (n, 2))]
+    lines[10:10] = ["G1 X0 Y0", "G2 X10 Y0 I5 J0", "G3 X20 Y0 I5 J0 F1500"]
+    lines[20:20] = ["G4 P0.2"]
+    lines[25:25] = ["G0 X10 Y10", "G1 X30 Y0 F3000", "G1 X40 Y0.001", "G1 X41 Y0.0015",
+                    "G1 X41 Y0.0015"]
+    return f"G21 G90 {mode}\nG0 X0 Y0 Z5\nG1 Z-1 F3000\n" + "\n".join(lines) + "\nM2\n"
+
+
+def _timings(text: str, machine: str, ini: str, windows: tuple[int, ...]
+             ) -> tuple[str, list[str]]:
+    program, resolved, dynamics = _interpreted(CheckRequest(program=text, machine=machine,
+                                                            ini=ini))
+    motions = program.motions
+
+    def json(window: int) -> str:
+        return timing_of(motions, resolved, dynamics, 1.5, window=window).model_dump_json()
+
+    return json(WHOLE), [json(w) for w in windows]
+
+
+@pytest.mark.parametrize("mode", ["G64", "G64 P0.05", "G61", "G61.1"])
+def test_generated_programs_timed_in_windows_of_1_and_7_motions(mode: str) -> None:
+    whole, parts = _timings(_walk(mode, 3, 40), "isotropic", INI, (1, 7))
+    assert all(p == whole for p in parts)
+    assert ('"model":"exact_stop"' in whole) == (mode == "G61.1")
+
+
+def test_violations_across_the_cuts_are_the_whole_programs() -> None:
+    """Joints slower than the feeds: runs of consecutive motions over a limit, on both
+    sides of many cuts, joined into one violation each as in the whole program."""
+    whole, parts = _timings(_walk("G64", 5, 40), "isotropic", SLOW, (2, 5))
+    assert all(p == whole for p in parts)
+    report = check_program(_walk("G64", 5), "isotropic", ini=SLOW).report
+    assert report.timing is not None
+    runs = [v.motions for v in report.timing.violations]
+    assert any(last > first for first, last in runs)
+
+
+@pytest.mark.parametrize(("name", "machine", "windows"), [
+    ("bcnc__sample.gcode", "isotropic", (7,)),
+    ("linuxcnc__arcspiral.ngc", "biglide", (97,)),
+    ("mattvenn-cad__polarplotterbd.ngc", "isotropic", (3,)),
+])
+def test_corpus_programs_timed_in_windows(name: str, machine: str,
+                                          windows: tuple[int, ...]) -> None:
+    whole, parts = _timings((CORPUS / name).read_text(), machine, INI, windows)
+    assert all(p == whole for p in parts)
+
+
+def test_the_windows_cut_where_the_program_stops() -> None:
+    """The windows of a G64 walk, at most 3 motions each: each starts and ends at rest
+    (the cut after a motion that stops), and together they are the first motions."""
+    program, _, dynamics = _interpreted(CheckRequest(program=_walk("G64", 3, 40), ini=INI))
+    planner = WindowPlanner(dynamics, 3000.0, exact_stop=False)
+    settled = planner.plan(motion_rows(program.motions, 0, 20), 3, last=False)
+    assert settled and [w.first for w in settled] == list(
+        np.cumsum([0] + [w.timeline.motions for w in settled[:-1]]))
+    for w in settled:
+        pieces = w.timeline.pieces
+        assert 1 <= w.timeline.motions <= 3
+        assert pieces.v0[0] == 0.0 and abs(pieces.v1[-1]) < 1e-9
+
+
+def test_chunks_of_a_stream_join_to_the_program() -> None:
+    program, _, _ = _interpreted(CheckRequest(program=_walk("G64", 3), ini=INI))
+    motions = program.motions
+    parts = [motion_rows(motions, a, a + 7) for a in range(0, len(motions), 7)]
+    back = joined(parts)
+    for name in ("kind", "start", "end", "center", "feed", "line", "path", "dwell"):
+        assert np.array_equal(getattr(back, name), getattr(motions, name), equal_nan=True)
+
+
+@pytest.mark.parametrize("mode", ["G64", "G61.1"])
+def test_a_timed_check_in_chunks_is_the_whole_programs(
+        mode: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The pipeline's chunks (7 motions) validated and timed as they come, in windows of
+    5: the report of the whole program, to the byte."""
+    text = _walk(mode, 4, 30)
+    whole = check_program(text, "isotropic", ini=SLOW, partial=True).report.to_json()
+    monkeypatch.setattr(timed, "TIMING_WINDOW", 5)
+    parts = check_program(text, "isotropic", ini=SLOW, partial=True, chunk=7).report.to_json()
+    assert parts == whole
