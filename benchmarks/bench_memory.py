@@ -13,8 +13,8 @@ lines inside the isotropic machine's table is written to the system's temporary 
 - with ``--whole``, the same two with one chunk for the whole program (the validation
   before chunks); their reports are compared with the chunked ones byte for byte;
 - with ``--ini FILE``, every run times the program as well (``--ini``, the ``ini`` of
-  ``POST /v1/validate``): the planner model and the certified joint peaks, on the whole
-  program.
+  ``POST /v1/validate``): the planner model and the certified joint peaks, in windows of
+  65,536 motions beside the chunks (``pkmcheck.planner.chunks``).
 
     python benchmarks/bench_memory.py [--lines 2500000,20000000] [--whole] [--keep]
                                       [--ini FILE]
