@@ -99,6 +99,7 @@ class WindowPlanner:
     _last_time: float = 0.0  # the last piece's end (its segment's start + duration)
     _any: bool = False
     _final_dwell: float = 0.0
+    _size: int = 0  # motions a window is planned on (doubled while no cut comes)
     _pending: list[Motions] = field(default_factory=list)
 
     def plan(self, motions: Motions, window: int, *, last: bool) -> list[TimedWindow]:
@@ -110,28 +111,29 @@ class WindowPlanner:
         if last:
             self._final_dwell = motions.final_dwell
         out: list[TimedWindow] = []
-        size = window + (0 if self.exact_stop else LOOK_PAST)
+        look = 0 if self.exact_stop else LOOK_PAST
+        self._size = max(self._size, window + look)
         while self._pending:
             held = sum(len(p) for p in self._pending)
-            if held < size and not last:
+            if held < self._size and not last:
                 break
             buffered = joined(self._pending)
             n = len(buffered)
-            take = n if (last and n <= size) else min(n, size)
+            take = min(n, self._size)
             part = buffered if take == n else motion_rows(buffered, 0, take)
-            settled = self._window(part, min(window, take), last=last and take == n)
+            settled = self._window(part, min(self._size - look, take),
+                                   last=last and take == n)
             if settled is None:
-                if take == n:  # no cut yet: wait for more motions, or the end
-                    self._pending = [buffered]
-                    break
-                size += window  # no cut in this window: plan a longer one
+                # no cut: a window twice as long (once as many motions are held), so that
+                # a program without cuts is planned a bounded number of times over
                 self._pending = [buffered]
+                self._size *= 2
                 continue
             out.append(settled)
             kept = settled.timeline.motions
             self._first += kept
             self._pending = [] if kept == n else [motion_rows(buffered, kept, n)]
-            size = window + (0 if self.exact_stop else LOOK_PAST)
+            self._size = window + look
         return out
 
     @property
