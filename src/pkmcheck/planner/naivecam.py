@@ -47,7 +47,7 @@ if TYPE_CHECKING:
     from pkmcheck.planner.timeline import Timeline
 
 __all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "as_lines", "chain_points",
-           "chain_segments", "in_startup_mode", "naive_cam_segments", "queued_timeline"]
+           "chain_segments", "in_startup_mode", "merges", "naive_cam_segments", "queued_timeline"]
 
 #: ``linkable`` refuses a point once more than this many are chained (a chain holds at
 #: most 101 points).
@@ -74,6 +74,15 @@ def in_startup_mode(motions: Motions, dynamics: Dynamics) -> Motions:
     if dynamics.startup_path is None:
         return motions
     return replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
+
+
+def merges(motions: Motions, dynamics: Dynamics) -> bool:
+    """Whether a motion of ``motions`` is queued in G64 with Q > 0 (the start-up code's
+    mode applied), where LinuxCNC's canon may merge it with its neighbours."""
+    from pkmcheck.gcode.motions import PathControl
+
+    mode, _, q = in_startup_mode(motions, dynamics).path_control()
+    return bool(np.any((mode == PathControl.CONTINUOUS) & (q > 0)))
 
 
 def _linkable(points: FloatArray, first: int, last: int, start: FloatArray,
