@@ -395,7 +395,10 @@ def check(request: CheckRequest) -> CheckedProgram:
                          bound_settings=b.settings, partial=r.partial,
                          max_motions=bounds.get("max_motions", DEFAULT_MAX_MOTIONS),
                          max_lines=bounds.get("max_lines", DEFAULT_MAX_LINES),
-                         sink=sink if sink is not None else first_pass,
+                         # once set aside (a program interpreted again in one
+                         # piece), the first pass's sink takes nothing more
+                         sink=sink if sink is not None else (
+                             first_pass if scan is not None else None),
                          chunk=r.chunk or 0)
 
     program, described = _interpret_on(r.machine, r.offset, r.initial_position,

@@ -18,11 +18,14 @@ import pkmcheck.timed as timed
 from pkmcheck.optimize import _interpreted
 from pkmcheck.pipeline import check_program
 from pkmcheck.planner.chunks import WindowPlanner, joined, motion_rows
+from pkmcheck.planner.naivecam import merges
 from pkmcheck.request import CheckRequest
 from pkmcheck.timed import timing_of
 
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "gcode-corpus"
-INI = "[TRAJ]\nMAX_LINEAR_VELOCITY = 100\n"
+#: G64 Q0 at start-up: the corpus programs' motions before a G61/G64 of their own are not
+#: merged (G64 Q's merged programs are timed whole, not in windows)
+INI = "[TRAJ]\nMAX_LINEAR_VELOCITY = 100\n[RS274NGC]\nRS274NGC_STARTUP_CODE = G64 P0.001 Q0\n"
 #: slow joints: violations over runs of motions that cross the windows' cuts
 SLOW = "[JOINT_0]\nMAX_VELOCITY = 20\nMAX_ACCELERATION = 300\n" \
        "[JOINT_1]\nMAX_VELOCITY = 20\nMAX_ACCELERATION = 300\n"
@@ -47,6 +50,7 @@ def _timings(text: str, machine: str, ini: str, windows: tuple[int, ...]
     program, resolved, dynamics = _interpreted(CheckRequest(program=text, machine=machine,
                                                             ini=ini))
     motions = program.motions
+    assert not merges(motions, dynamics)  # timed in windows, not whole
 
     def json(window: int) -> str:
         return timing_of(motions, resolved, dynamics, 1.5, window=window).model_dump_json()
@@ -54,7 +58,7 @@ def _timings(text: str, machine: str, ini: str, windows: tuple[int, ...]
     return json(WHOLE), [json(w) for w in windows]
 
 
-@pytest.mark.parametrize("mode", ["G64", "G64 P0.05", "G61", "G61.1"])
+@pytest.mark.parametrize("mode", ["G64", "G64 P0.05 Q0", "G61", "G61.1"])
 def test_generated_programs_timed_in_windows_of_1_and_7_motions(mode: str) -> None:
     whole, parts = _timings(_walk(mode, 3, 40), "isotropic", INI, (1, 7))
     assert all(p == whole for p in parts)
@@ -106,11 +110,12 @@ def test_chunks_of_a_stream_join_to_the_program() -> None:
         assert np.array_equal(getattr(back, name), getattr(motions, name), equal_nan=True)
 
 
-@pytest.mark.parametrize("mode", ["G64", "G61.1"])
+@pytest.mark.parametrize("mode", ["G64", "G61.1", "G64 P0.05"])
 def test_a_timed_check_in_chunks_is_the_whole_programs(
         mode: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """The pipeline's chunks (7 motions) validated and timed as they come, in windows of
-    5: the report of the whole program, to the byte."""
+    5: the report of the whole program, to the byte (in G64 P0.05, Q taken from P, the
+    moves G64 Q merges: validated in chunks, timed whole)."""
     text = _walk(mode, 4, 30)
     whole = check_program(text, "isotropic", ini=SLOW, partial=True).report.to_json()
     monkeypatch.setattr(timed, "TIMING_WINDOW", 5)

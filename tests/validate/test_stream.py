@@ -149,3 +149,11 @@ def test_pairwise_sum_in_pieces_is_numpys_sum(n: int, cuts: list[int], seed: int
     for a, b in itertools.pairwise(edges):
         acc.add(values[a:b])
     assert acc.total() == float(values.sum())
+
+
+def test_a_spatial_machine_asked_for_chunks_is_interpreted_in_one_piece() -> None:
+    """The chunked validation runs on the planar enclosures: on the Orthoglide, a chunk
+    size asked for interprets the program again in one piece (nothing streamed to the
+    first pass's sink after it is set aside), the same report."""
+    source = (CORPUS / "bcnc__sample.gcode").read_bytes()
+    assert _reports(source, "orthoglide", 7)[1] == _reports(source, "orthoglide", 7)[0]
