@@ -40,6 +40,7 @@ if TYPE_CHECKING:
     from pkmcheck.kinematics.interpreter_view import MachineSetup
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
     from pkmcheck.mechanisms.parsed import Machine
+    from pkmcheck.planner.naivecam import ProgramChains
     from pkmcheck.report import Notice, Report, Timing
     from pkmcheck.timed import PathModes
     from pkmcheck.trajectory import JointTrajectory
@@ -84,28 +85,29 @@ def _with_timing(report: Report, timing: Timing, notices: list[Notice]) -> Repor
                                      "events": events})
 
 
-def _timed(report: Report, program: InterpretedProgram, ini: str | None, ini_name: str
-           ) -> Report:
-    """``report`` with its ``timing``, the timed violations' events among its events, and
-    the INI's notices."""
+def _timed(report: Report, program: InterpretedProgram, dynamics: Dynamics,
+           notices: list[Notice], chains: ProgramChains) -> Report:
+    """``report`` with its ``timing`` under ``dynamics``, the timed violations' events
+    among its events, and the INI's ``notices``; ``chains``: the program's chain points
+    in ``dynamics``' start-up mode."""
     from pkmcheck.timed import timing_of
 
-    dynamics, notices = _dynamics_for(report.machine, ini, ini_name)
-    timing = timing_of(program.motions, report.machine, dynamics, report.program.duration_s)
+    timing = timing_of(program.motions, report.machine, dynamics, report.program.duration_s,
+                       chains=chains)
     return _with_timing(report, timing, notices)
 
 
 def _with_chords(report: Report, program: InterpretedProgram, tolerance: float,
-                 ini: str | None, ini_name: str) -> Report:
+                 dynamics: Dynamics, chains: ProgramChains) -> Report:
     """``report`` with the violations of the chords LinuxCNC runs where G64 Q merges
-    moves (:mod:`pkmcheck.validate.chords`), in the start-up mode of the INI's or the
-    machine's configuration."""
+    moves (:mod:`pkmcheck.validate.chords`), in the start-up mode of ``dynamics`` (the
+    INI's or the machine's configuration); ``chains``: the program's chain points in it."""
     from pkmcheck.validate import with_violations
     from pkmcheck.validate.chords import chord_violations
 
-    dynamics, _ = _dynamics_for(report.machine, ini, ini_name)
     return with_violations(report, chord_violations(
-        program, report, tolerance=tolerance, startup_path=dynamics.startup_path))
+        program, report, tolerance=tolerance, startup_path=dynamics.startup_path,
+        chains=chains))
 
 
 class CheckedProgram(NamedTuple):
@@ -445,9 +447,15 @@ def check(request: CheckRequest) -> CheckedProgram:
         initial_position_source=source_of_start,
         workers=r.workers,
     )
-    report = _with_chords(report, program, tolerance, r.ini, r.ini_name)
+    from pkmcheck.planner.naivecam import program_chains
+
+    dynamics, notices = _dynamics_for(report.machine, r.ini, r.ini_name)
+    # the chain points G64 Q merges, found once: the chords' validation and the timing
+    # read the same
+    chains = program_chains(program.motions, report.machine.rapid_rate, dynamics.startup_path)
+    report = _with_chords(report, program, tolerance, dynamics, chains)
     if r.ini is not None or report.machine.dynamics is not None:
-        report = _timed(report, program, r.ini, r.ini_name)
+        report = _timed(report, program, dynamics, notices, chains)
     traj = exported = image = None
     if program.refused:
         # a trajectory to run is never written for a program with refused lines: it would

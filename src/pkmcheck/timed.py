@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions, PathMode
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
     from pkmcheck.planner.joints import JointPeaks
-    from pkmcheck.planner.naivecam import NaiveCamSegments
+    from pkmcheck.planner.naivecam import NaiveCamSegments, ProgramChains
     from pkmcheck.planner.timeline import Timeline
     from pkmcheck.report import Axis, TimedViolation, Timing
 
@@ -232,7 +232,8 @@ class _TimedParts:
 
 
 def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
-              constant_feed_s: float, *, window: int | None = None) -> Timing:
+              constant_feed_s: float, *, window: int | None = None,
+              chains: ProgramChains | None = None) -> Timing:
     """The report's ``timing`` of a program's motions on a resolved machine: the planner
     LinuxCNC would use, junction by junction (:func:`pkmcheck.planner.model.
     plan_timeline`: exact stop if all is in G61.1, else the blend model), its dwells, and
@@ -252,6 +253,10 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         A program of more motions is timed in windows of about this many
         (:mod:`pkmcheck.planner.chunks`: the same report, to the byte, in the memory of
         a window); ``None``: :data:`TIMING_WINDOW`.
+    chains
+        The motions' chain points in ``dynamics``' start-up mode, where the check has
+        them already (:func:`pkmcheck.planner.naivecam.program_chains`, shared with the
+        chords' validation); ``None``: found where needed.
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.naivecam import merges, queued_timeline
@@ -272,7 +277,7 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
     # in G64 Q the planner runs the segments the interpreter merges (planner/naivecam.py)
-    timeline, queued = queued_timeline(motions, curves, dynamics, feeds)
+    timeline, queued = queued_timeline(motions, curves, dynamics, feeds, chains)
     parts = _TimedParts(machine, dynamics, n)
     parts.add(0, timeline, np.asarray(motions.line), queued)
     return parts.timing(timeline.model, timeline.total, constant_feed_s)

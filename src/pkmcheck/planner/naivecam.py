@@ -41,13 +41,14 @@ from pkmcheck.arrays import FloatArray, IntArray
 
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
-    from pkmcheck.gcode.motions import Motions
+    from pkmcheck.gcode.motions import Motions, PathMode
     from pkmcheck.kinematics.machine import Dynamics
     from pkmcheck.planner.joints import JointPeaks
     from pkmcheck.planner.timeline import Timeline
 
-__all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "as_lines", "chain_points",
-           "chain_segments", "in_startup_mode", "merges", "naive_cam_segments", "queued_timeline"]
+__all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "ProgramChains", "as_lines",
+           "chain_points", "chain_segments", "in_startup_mode", "merges", "naive_cam_segments",
+           "program_chains", "queued_timeline"]
 
 #: ``linkable`` refuses a point once more than this many are chained (a chain holds at
 #: most 101 points).
@@ -361,9 +362,66 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
         flush |= ~np.isnan(motions.dwell)
     fresh = flush[owner] & ~second
     segment = chain_segments(points, origin, fresh, q[owner])
-    if merged_only and not as_lines.any() and int(segment[-1]) + 1 == segment.size:
-        return None  # every point a segment of its own: nothing merged
-    return ChainPoints(owner, second, halved, points, origin, segment, chained)
+    chains = ChainPoints(owner, second, halved, points, origin, segment, chained)
+    return _merging(chains) if merged_only else chains
+
+
+def _merging(chains: ChainPoints | None) -> ChainPoints | None:
+    """``chains``, or ``None`` where every point is a segment of its own and no arc is
+    made lines: the canon queues the motions as they are."""
+    if chains is None or (not chains.halved.any()
+                          and int(chains.segment[-1]) + 1 == chains.segment.size):
+        return None
+    return chains
+
+
+@dataclass(frozen=True)
+class ProgramChains:
+    """A program's motions in the modes they run in, their requested speeds and their
+    chain points (:func:`program_chains`): computed once per check, read by the chords'
+    validation (:mod:`pkmcheck.validate.chords`) and by the timing
+    (:func:`queued_timeline`).
+
+    Attributes
+    ----------
+    motions
+        The motions, the start-up code's mode applied (:func:`in_startup_mode`).
+    feed_mm_min : (N,)
+        Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
+    chains
+        Their chain points, merged or not (``chain_points(..., merged_only=False)``);
+        ``None`` where no motion is queued in G64 with Q > 0.
+    """
+
+    motions: Motions
+    feed_mm_min: FloatArray
+    chains: ChainPoints | None
+
+
+def program_chains(motions: Motions, rapid_rate: float, startup_path: PathMode | None
+                   ) -> ProgramChains:
+    """The chain points of ``motions`` in the start-up mode ``startup_path`` (``None``:
+    the interpreter's), at the requested speeds with rapids at ``rapid_rate`` (mm/min).
+
+    Parameters
+    ----------
+    motions
+        The programmed motions, machine mm.
+    rapid_rate
+        The rapids' speed, mm/min.
+    startup_path
+        The controller's start-up mode ``(mode, P, Q)``.
+    """
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.timing import effective_feeds
+
+    if startup_path is not None:
+        motions = replace(motions, path_modes=(startup_path, *motions.path_modes[1:]))
+    # the lengths count for G93's feeds only
+    length = (curves_from_motions(motions).length
+              if np.isfinite(motions.inverse_time).any() else np.zeros(len(motions)))
+    feeds = effective_feeds(motions, rapid_rate, length)
+    return ProgramChains(motions, feeds, chain_points(motions, feeds, merged_only=False))
 
 
 def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray
@@ -485,7 +543,8 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
 
 
 def queued_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
-                    feed_mm_min: FloatArray) -> tuple[Timeline, NaiveCamSegments | None]:
+                    feed_mm_min: FloatArray, chains: ProgramChains | None = None
+                    ) -> tuple[Timeline, NaiveCamSegments | None]:
     """The program timed as LinuxCNC runs it (:func:`pkmcheck.planner.model.
     plan_timeline`) on the segments its interpreter queues: the motions themselves, or
     where G64 Q merges them, the merged segments (and the map back to the motions).
@@ -498,11 +557,16 @@ def queued_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
         The controller's limits (and its start-up mode).
     feed_mm_min : (N,)
         Each motion's requested speed, mm/min.
+    chains
+        The motions' chain points in ``dynamics``' start-up mode, where the check has
+        them already (:func:`program_chains`); ``None``: found here.
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.model import plan_timeline
 
-    queued = naive_cam_segments(in_startup_mode(motions, dynamics), curves.length, feed_mm_min)
+    run_in = in_startup_mode(motions, dynamics)
+    points = chain_points(run_in, feed_mm_min) if chains is None else _merging(chains.chains)
+    queued = None if points is None else _segments(run_in, curves.length, feed_mm_min, points)
     if queued is None:
         return plan_timeline(motions, curves, dynamics, feed_mm_min), None
     return plan_timeline(queued.motions, curves_from_motions(queued.motions), dynamics,

@@ -11,7 +11,6 @@ on one is reported on the programmed motions it covers, at their lines.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,14 +18,15 @@ import numpy as np
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import InterpretedProgram, Motions, PathMode
     from pkmcheck.kinematics.machine import MachineDescription
-    from pkmcheck.planner.naivecam import ChainPoints
+    from pkmcheck.planner.naivecam import ChainPoints, ProgramChains
     from pkmcheck.report import Report, Violation
 
 __all__ = ["ChordCheck", "chord_violations"]
 
 
 def chord_violations(program: InterpretedProgram, report: Report, *, tolerance: float,
-                     startup_path: PathMode | None) -> list[Violation]:
+                     startup_path: PathMode | None, chains: ProgramChains | None = None
+                     ) -> list[Violation]:
     """The violations on the chords LinuxCNC runs in place of merged moves, each on the
     programmed motions it covers, none where the motion already has one of that kind and
     axis.
@@ -42,10 +42,13 @@ def chord_violations(program: InterpretedProgram, report: Report, *, tolerance: 
         The trajectory tolerance, mm (as the program's validation).
     startup_path
         The controller's start-up mode ``(mode, P, Q)`` (``None``: the interpreter's).
+    chains
+        The program's chain points in that mode, where the check has them already
+        (:func:`pkmcheck.planner.naivecam.program_chains`); ``None``: found here.
     """
     check = ChordCheck(report.machine, tolerance=tolerance, startup_path=startup_path,
                        lines=program.lines, units=program.units)
-    check.add(program.motions, report.violations)
+    check.add(program.motions, report.violations, chains)
     return check.finish()
 
 
@@ -87,10 +90,13 @@ class ChordCheck:
         self.found: list[Violation] = []
         self.have: set[tuple[int, str, str | None]] = set()
 
-    def add(self, motions: Motions, violations: list[Violation]) -> None:
+    def add(self, motions: Motions, violations: list[Violation],
+            chains: ProgramChains | None = None) -> None:
         """The next motions of the program, and the violations found on them (on them
         or earlier: a chord's violation is not repeated where its motion has one of
-        that kind and axis)."""
+        that kind and axis); ``chains``: their chain points in the start-up mode, where
+        the check has them already (:func:`pkmcheck.planner.naivecam.program_chains`;
+        not read where a chain is carried into them)."""
         self.have.update((v.motion, v.kind, v.axis) for v in violations)
         first = self.count
         self.count += len(motions)
@@ -98,9 +104,10 @@ class ChordCheck:
             from pkmcheck.gcode.motions import concat_motions
 
             motions, first = concat_motions([self.carry, motions]), self.carry_first
+            chains = None  # of the given motions alone, not of the carried ones before
         done, self.carry = self.carry_done, None
         self.carry_done = 0
-        self._check(motions, first, done, closed=False)
+        self._check(motions, first, done, closed=False, given=chains)
 
     def finish(self) -> list[Violation]:
         """The violations found on the chords, once every motion was given (the last
@@ -110,27 +117,21 @@ class ChordCheck:
             self._check(carry, self.carry_first, self.carry_done, closed=True)
         return self.found
 
-    def _check(self, motions: Motions, first: int, done: int, *, closed: bool) -> None:
+    def _check(self, motions: Motions, first: int, done: int, *, closed: bool,
+               given: ProgramChains | None = None) -> None:
         """Validate the chords of ``motions`` (global index of the first: ``first``)
         whose segments start at point ``done`` or later; unless ``closed``, carry the
-        last chain if the motions end in it."""
-        from pkmcheck.curves import curves_from_motions
+        last chain if the motions end in it. ``given``: their chain points, where known."""
         from pkmcheck.gcode.motions import InterpretedProgram, motion_rows
-        from pkmcheck.planner.naivecam import as_lines, chain_points
-        from pkmcheck.timing import effective_feeds
+        from pkmcheck.planner.naivecam import as_lines, program_chains
         from pkmcheck.validate import validate_program
 
         if len(motions) == 0:
             return
-        if self.startup_path is not None:
-            motions = replace(motions,
-                              path_modes=(self.startup_path, *motions.path_modes[1:]))
         machine = self.machine
-        # the lengths count for G93's feeds only
-        length = (curves_from_motions(motions).length
-                  if np.isfinite(motions.inverse_time).any() else np.zeros(len(motions)))
-        feeds = effective_feeds(motions, machine.rapid_rate, length)
-        chains = chain_points(motions, feeds, merged_only=False)
+        found = (given if given is not None
+                 else program_chains(motions, machine.rapid_rate, self.startup_path))
+        motions, feeds, chains = found.motions, found.feed_mm_min, found.chains
         if chains is None:
             return
         segment = chains.segment
