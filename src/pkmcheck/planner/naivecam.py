@@ -477,46 +477,69 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
     n = len(motions)
     kept = np.flatnonzero(~chained)
     n_seg = int(segment[-1]) + 1
-    head = np.flatnonzero(np.concatenate([[True], segment[1:] != segment[:-1]]))
-    tail = np.concatenate([head[1:] - 1, [segment.size - 1]])
-    # rows in program order: a kept motion at its index, a segment at its first point's
-    order = np.argsort(np.concatenate([2 * kept, 2 * owner[head] + second[head]]),
-                       kind="stable")
-    is_segment = order >= kept.size
-    source = np.concatenate([kept, owner[head]])[order]
-    seg_of_row = np.where(is_segment, order - kept.size, 0)
-    row_of_segment = np.empty(n_seg, dtype=np.int64)
-    row_of_segment[seg_of_row[is_segment]] = np.flatnonzero(is_segment)
-    row_of_kept = np.flatnonzero(~is_segment)
-    segment_rows = np.flatnonzero(is_segment)
+    opens = np.empty(segment.size, dtype=bool)
+    opens[0] = True
+    np.not_equal(segment[1:], segment[:-1], out=opens[1:])
+    head = np.flatnonzero(opens)
+    tail = np.empty_like(head)
+    tail[:-1] = head[1:] - 1
+    tail[-1] = segment.size - 1
+    # rows in program order, a kept motion at its index, a segment at its first point's:
+    # both are in program order already (and no kept motion is a segment's first), so
+    # the rows are a merge of the two
+    head_motion = owner[head]
+    row_of_segment = np.arange(n_seg) + np.searchsorted(kept, head_motion)
+    row_of_kept = np.arange(kept.size) + np.searchsorted(head_motion, kept)
+    n_rows = n_seg + kept.size
+    source = np.empty(n_rows, dtype=np.int64)
+    source[row_of_segment] = head_motion
+    source[row_of_kept] = kept
 
-    def rows(column: np.ndarray, segment_value: np.ndarray | float) -> np.ndarray:
-        out: np.ndarray = column[source]  # a new array: fancy indexing copies
-        out[segment_rows] = segment_value
+    def taken(column: np.ndarray) -> np.ndarray:
+        """``column``'s rows of the queued motions (a column broadcast from one row
+        stays so)."""
+        if column.strides[0] == 0:
+            return np.broadcast_to(column[0], (n_rows, *column.shape[1:]))
+        out: np.ndarray = column[source]
         return out
 
-    start = rows(motions.start, origin[head][seg_of_row[segment_rows]])
-    end = rows(motions.end, points[tail][seg_of_row[segment_rows]])
+    def rows(column: np.ndarray, segment_value: float) -> np.ndarray:
+        """``column``'s rows, ``segment_value`` on a segment's."""
+        value = np.full(column.shape[1:], segment_value, dtype=column.dtype)
+        if column.strides[0] == 0 and value.tobytes() == column[0].tobytes():
+            return np.broadcast_to(column[0], (n_rows, *column.shape[1:]))
+        out = np.empty((n_rows, *column.shape[1:]), dtype=column.dtype)
+        out[...] = value  # a segment's rows are most rows: filled, then the kept taken
+        out[row_of_kept] = column[kept]
+        return out
+
+    def placed(column: np.ndarray, segment_values: np.ndarray) -> np.ndarray:
+        """``column``'s rows, ``segment_values`` on the segments' rows, in order."""
+        out = np.empty((n_rows, *column.shape[1:]), dtype=column.dtype)
+        out[row_of_segment] = segment_values
+        out[row_of_kept] = column[kept]
+        return out
+
     feeds = feed_mm_min[source]
     dwell = None
     if motions.dwell is not None:
         dwell = motions.dwell[source]
-        dwell[is_segment & second[head][seg_of_row]] = np.nan
+        dwell[row_of_segment[second[head]]] = np.nan
     queued = replace(
         motions,
         kind=rows(motions.kind, int(MotionKind.LINE)),
-        start=start, end=end,
+        start=placed(motions.start, origin[head]), end=placed(motions.end, points[tail]),
         center=rows(motions.center, np.nan),
         plane=rows(motions.plane, 0), direction=rows(motions.direction, 0),
         turns=rows(motions.turns, 0),
-        feed=rows(motions.feed, feeds[segment_rows]),
+        feed=placed(motions.feed, feed_mm_min[head_motion]),
         inverse_time=rows(motions.inverse_time, np.nan),
-        work_offset=motions.work_offset[source], line=motions.line[source],
-        xy_rotation=None if motions.xy_rotation is None else motions.xy_rotation[source],
-        call_site=None if motions.call_site is None else motions.call_site[source],
+        work_offset=taken(motions.work_offset), line=motions.line[source],
+        xy_rotation=None if motions.xy_rotation is None else taken(motions.xy_rotation),
+        call_site=None if motions.call_site is None else taken(motions.call_site),
         control=None if motions.control is None else rows(motions.control, np.nan),
         weights=None if motions.weights is None else rows(motions.weights, np.nan),
-        path=None if motions.path is None else motions.path[source],
+        path=None if motions.path is None else taken(motions.path),
         dwell=dwell,
     )
     # the parts: every chain point, then every kept motion
@@ -526,8 +549,8 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
                                   length[kept]])
     part_offset = np.concatenate([np.where(second, length[owner] / 2, 0.0),
                                   np.zeros(kept.size)])
-    total = np.bincount(part_row, part_length, minlength=len(order))
-    parts = np.bincount(part_row, minlength=len(order))
+    total = np.bincount(part_row, part_length, minlength=n_rows)
+    parts = np.bincount(part_row, minlength=n_rows)
     with np.errstate(divide="ignore", invalid="ignore"):
         share = np.where(total[part_row] > 0, part_length / total[part_row],
                          1.0 / parts[part_row])
