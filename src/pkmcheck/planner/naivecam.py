@@ -224,12 +224,18 @@ class NaiveCamSegments:
     def largest(self, per_segment: FloatArray) -> FloatArray:
         """``(N, ...)``: per programmed motion the largest of its segments' values
         ``(R, ...)`` (NaN where one is NaN)."""
-        # a motion has one part or two (whole-array passes, not an unbuffered ufunc.at)
-        out: FloatArray = per_segment[self.part_row[self.first_part]]
+        # a motion has one part or two (whole-array passes, not an unbuffered ufunc.at;
+        # rows taken by np.take, a few times faster than fancy indexing on 2-D arrays)
+        out: FloatArray = np.take(per_segment, self._first_rows(), axis=0)
         second = self._second_parts()
         m = self.part_motion[second]
-        out[m] = np.maximum(out[m], per_segment[self.part_row[second]])
+        out[m] = np.maximum(out[m], np.take(per_segment, self.part_row[second], axis=0))
         return out
+
+    def _first_rows(self) -> IntArray:
+        """``(N,)``: the segment each programmed motion's first part runs in."""
+        rows: IntArray = np.take(self.part_row, self.first_part)
+        return rows
 
     def joint_peaks(self, peaks: JointPeaks) -> JointPeaks:
         """The segments' joint peaks, bounds and over-limit windows per programmed
@@ -238,9 +244,9 @@ class NaiveCamSegments:
         from pkmcheck.planner.joints import JointPeaks
 
         w = peaks.windows
-        windows: FloatArray = w[self.part_row[self.first_part]]
+        windows: FloatArray = np.take(w, self._first_rows(), axis=0)
         second = self._second_parts()
-        m, later = self.part_motion[second], w[self.part_row[second]]
+        m, later = self.part_motion[second], np.take(w, self.part_row[second], axis=0)
         windows[m, 0::2] = np.fmin(windows[m, 0::2], later[:, 0::2])
         windows[m, 1::2] = np.fmax(windows[m, 1::2], later[:, 1::2])
         return JointPeaks(self.largest(peaks.peaks), windows,
@@ -487,20 +493,25 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
     # rows in program order, a kept motion at its index, a segment at its first point's:
     # both are in program order already (and no kept motion is a segment's first), so
     # the rows are a merge of the two
-    head_motion = owner[head]
-    row_of_segment = np.arange(n_seg) + np.searchsorted(kept, head_motion)
+    head_motion = np.take(owner, head)
+    # (the kept motions before a segment's first: those up to it, it being a chain point)
+    row_of_segment = np.arange(n_seg) + np.take(np.cumsum(~chained), head_motion)
     row_of_kept = np.arange(kept.size) + np.searchsorted(head_motion, kept)
     n_rows = n_seg + kept.size
     source = np.empty(n_rows, dtype=np.int64)
     source[row_of_segment] = head_motion
     source[row_of_kept] = kept
+    # each row's place among the segments' values then the kept motions'
+    pick = np.empty(n_rows, dtype=np.int64)
+    pick[row_of_segment] = np.arange(n_seg)
+    pick[row_of_kept] = n_seg + np.arange(kept.size)
 
     def taken(column: np.ndarray) -> np.ndarray:
         """``column``'s rows of the queued motions (a column broadcast from one row
         stays so)."""
         if column.strides[0] == 0:
             return np.broadcast_to(column[0], (n_rows, *column.shape[1:]))
-        out: np.ndarray = column[source]
+        out: np.ndarray = np.take(column, source, axis=0)
         return out
 
     def rows(column: np.ndarray, segment_value: float) -> np.ndarray:
@@ -514,13 +525,12 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
         return out
 
     def placed(column: np.ndarray, segment_values: np.ndarray) -> np.ndarray:
-        """``column``'s rows, ``segment_values`` on the segments' rows, in order."""
-        out = np.empty((n_rows, *column.shape[1:]), dtype=column.dtype)
-        out[row_of_segment] = segment_values
-        out[row_of_kept] = column[kept]
+        """``column``'s rows, ``segment_values`` on the segments' rows, in order (one
+        np.take: a few times faster than fancy indexing on 2-D arrays)."""
+        out: np.ndarray = np.take(np.concatenate([segment_values, column[kept]]), pick, axis=0)
         return out
 
-    feeds = feed_mm_min[source]
+    feeds = np.take(feed_mm_min, source)
     dwell = None
     if motions.dwell is not None:
         dwell = motions.dwell[source]
@@ -528,13 +538,14 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
     queued = replace(
         motions,
         kind=rows(motions.kind, int(MotionKind.LINE)),
-        start=placed(motions.start, origin[head]), end=placed(motions.end, points[tail]),
+        start=placed(motions.start, np.take(origin, head, axis=0)),
+        end=placed(motions.end, np.take(points, tail, axis=0)),
         center=rows(motions.center, np.nan),
         plane=rows(motions.plane, 0), direction=rows(motions.direction, 0),
         turns=rows(motions.turns, 0),
-        feed=placed(motions.feed, feed_mm_min[head_motion]),
+        feed=placed(motions.feed, np.take(feed_mm_min, head_motion)),
         inverse_time=rows(motions.inverse_time, np.nan),
-        work_offset=taken(motions.work_offset), line=motions.line[source],
+        work_offset=taken(motions.work_offset), line=taken(motions.line),
         xy_rotation=None if motions.xy_rotation is None else taken(motions.xy_rotation),
         call_site=None if motions.call_site is None else taken(motions.call_site),
         control=None if motions.control is None else rows(motions.control, np.nan),
@@ -544,20 +555,23 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
     )
     # the parts: every chain point, then every kept motion
     part_motion = np.concatenate([owner, kept])
-    part_row = np.concatenate([row_of_segment[segment], row_of_kept])
-    part_length = np.concatenate([np.where(halved, length[owner] / 2, length[owner]),
+    part_row = np.concatenate([np.take(row_of_segment, segment), row_of_kept])
+    owner_length = np.take(length, owner)
+    part_length = np.concatenate([np.where(halved, owner_length / 2, owner_length),
                                   length[kept]])
-    part_offset = np.concatenate([np.where(second, length[owner] / 2, 0.0),
+    part_offset = np.concatenate([np.where(second, owner_length / 2, 0.0),
                                   np.zeros(kept.size)])
     total = np.bincount(part_row, part_length, minlength=n_rows)
     parts = np.bincount(part_row, minlength=n_rows)
     with np.errstate(divide="ignore", invalid="ignore"):
-        share = np.where(total[part_row] > 0, part_length / total[part_row],
-                         1.0 / parts[part_row])
+        part_total = np.take(total, part_row)
+        share = np.where(part_total > 0, part_length / part_total,
+                         1.0 / np.take(parts, part_row))
     # the chain points' shares before them in their segment
     chain_share = share[:owner.size]
     cumulative = np.cumsum(chain_share) - chain_share
-    before = np.concatenate([cumulative - cumulative[head][segment], np.zeros(kept.size)])
+    before = np.concatenate([cumulative - np.take(np.take(cumulative, head), segment),
+                             np.zeros(kept.size)])
     first_part = np.empty(n, dtype=np.int64)
     first_part[owner[~second]] = np.flatnonzero(~second)
     first_part[kept] = owner.size + np.arange(kept.size)
