@@ -180,8 +180,11 @@ class Motions:
         table = np.asarray(self.path_modes, dtype=np.float64).reshape(-1, 3)
         if self.path is None:
             row = np.broadcast_to(table[0], (len(self), 3))
-        else:
-            row = table[np.asarray(self.path, dtype=np.intp)]
+        elif self.path.strides[0] == 0:  # one mode broadcast over every motion
+            row = np.broadcast_to(table[int(self.path[0])] if len(self) else table[0],
+                                  (len(self), 3))
+        else:  # np.take: a few times faster than fancy indexing on 2-D arrays
+            row = np.take(table, self.path, axis=0)
         return row[:, 0].astype(np.int8), row[:, 1].copy(), row[:, 2].copy()
 
     def first_spline(self) -> int | None:
