@@ -178,3 +178,43 @@ def test_the_trajectory_is_timed_along_the_merged_line() -> None:
     assert ends == pytest.approx([rapid + 0.01 + (k - 0.05) / 10 for k in range(1, 10)]
                                  + [rapid + 1.01], abs=1e-6)
     assert np.all(np.diff(traj.t_s) >= 0)
+
+
+def test_queued_rows_keep_program_order_and_broadcast_columns() -> None:
+    """Merged lines, an arc kept (its chord √5 − 2 = 0.236 from it, over Q 0.02) and a
+    dwell that flushes the chain: the rows are in program order, a segment on its first
+    motion's dwell, and the columns broadcast from one row stay broadcast."""
+    motions, queued = merged("G64 P0.05 Q0.02\nG1 X1\nG1 X2\nG2 X4 Y0 I1 J-2\nG1 X5\n"
+                             "G4 P0.5\nG1 X6\nG1 X7\n")
+    assert queued is not None
+    assert covered(queued) == [[0], [1, 2], [3], [4], [5, 6]]
+    q = queued.motions
+    assert q.kind.tolist() == [RAPID, LINE, ARC, LINE, LINE]
+    assert q.start[:, 0].tolist() == [0.0, 0.0, 2.0, 4.0, 5.0]
+    assert q.end[:, 0].tolist() == [0.0, 2.0, 4.0, 5.0, 7.0]
+    np.testing.assert_array_equal(q.center[2], motions.center[3])
+    assert np.isnan(q.center[[0, 1, 3, 4]]).all()
+    assert q.line.tolist() == [int(motions.line[k]) for k in (0, 1, 3, 4, 5)]
+    assert q.dwell is not None and q.dwell[4] == 0.5 and np.isnan(q.dwell[:4]).all()
+    for column in (q.work_offset, q.inverse_time, q.turns):
+        assert column.strides[0] == 0 and column.shape[0] == 5
+
+
+def test_shared_chain_points_time_as_found_alone() -> None:
+    """The chain points found once (program_chains, as the pipeline shares them with
+    the chords' check) time the program as queued_timeline finding them itself."""
+    from pkmcheck.dynamics import default_dynamics
+    from pkmcheck.kinematics.machine import load_machine
+
+    motions = motions_of("G64 P0.05 Q0.05\n" + "".join(
+        f"G1 X{k} Y{0.01 * (k % 2)}\n" for k in range(1, 8)) + "G2 X9 Y0 I1 J-20\nG1 X10\n")
+    dynamics = default_dynamics(load_machine("isotropic"))
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, 1e4, curves.length)
+    chains = naivecam.program_chains(motions, 1e4, dynamics.startup_path)
+    alone, queued_alone = naivecam.queued_timeline(motions, curves, dynamics, feeds)
+    shared, queued_shared = naivecam.queued_timeline(motions, curves, dynamics, feeds, chains)
+    assert queued_alone is not None and queued_shared is not None
+    assert covered(queued_shared) == covered(queued_alone) == [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
+    assert shared.total == alone.total > 0
+    np.testing.assert_array_equal(shared.duration, alone.duration)
