@@ -131,6 +131,45 @@ def _lambda_rows(got: FloatArray, ref: FloatArray) -> None:
 @settings(max_examples=12, derandomize=True, deadline=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**31 - 1))
+def test_lambda_line_bounds_are_the_tiles_lambda_rows(seed: int) -> None:
+    """λ's worst-value search's bound over 3,000 pieces of 300 random lines (a tenth of
+    them points, ``s0 = s1``, and pieces either way along their line): to the bit the
+    tiles' λ rows over the box of each piece's ends, read as the search reads them
+    (``λ_1/λ_min − 1`` or ``1 − λ_3/λ_max``, NaN as ``−∞``, ``±∞`` as the largest finite
+    float), rows of both kinds and boxes where a leg's reach is not proven (``J⁻¹``
+    unbounded: λ_1's bound 0, so −1, and λ_3's +∞, so −DBL_MAX) among them."""
+    rng = np.random.default_rng(seed + 3)
+    m = _machine(_mechanism(seed), seed)
+    nums = numbers(m)
+    w = rng.uniform(-40.0, 40.0, (300, 3))
+    # a fifth of the lines run 600 mm and more: out of some leg's reach along them
+    v = rng.uniform(-60.0, 60.0, (300, 3)) * np.where(rng.random((300, 1)) < 0.2, 10.0, 1.0)
+    least = rng.random(300) < 0.5
+    line = rng.integers(0, 300, 3000)
+    s0 = rng.uniform(0.0, 1.0, 3000)
+    s1 = np.where(rng.random(3000) < 0.1, s0, rng.uniform(0.0, 1.0, 3000))
+    p0, p1 = w[line] + s0[:, None] * v[line], w[line] + s1[:, None] * v[line]
+    obj = spatial_kernel.tile_enclosures(m.mechanism, nums, np.minimum(p0, p1),
+                                         np.maximum(p0, p1)).objectives
+    lam_min, lam_max = nums.lam_bounds
+    with np.errstate(invalid="ignore"):
+        ref = np.nan_to_num(np.where(least[line], obj[6] / lam_min - 1.0,
+                                     1.0 + obj[7] / lam_max), nan=-np.inf)
+    got = spatial_kernel.lambda_line_bounds(m.mechanism, nums, w, v, least, line, s0, s1)
+    assert np.array_equal(got.view(np.int64), ref.view(np.int64))  # the bits, ±0 too
+    on_least = least[line]
+    assert np.any(on_least & np.isfinite(obj[6]) & (obj[6] > 0.0))
+    assert np.any(~on_least & np.isfinite(obj[7]))
+    unbounded = np.isneginf(obj[7]) & ~on_least
+    assert np.any(unbounded) and np.all(got[unbounded] == -np.finfo(np.float64).max)
+    with pytest.raises(IndexError):
+        spatial_kernel.lambda_line_bounds(m.mechanism, nums, w, v, least,
+                                          np.array([0, 300]), s0[:2], s1[:2])
+
+
+@settings(max_examples=12, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
 def test_line_boxes_are_the_box_pass(seed: int) -> None:
     """Straight motions (3,000, some of no length, feeds up to 2e4 mm/min) decided by
     their own boxes: the same accepted motions and the same summary bounds as the numpy

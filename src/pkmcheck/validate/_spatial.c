@@ -60,6 +60,14 @@
  *            max |J^-1 (e − a)|_i (the mean-value form), met with the box's joints
  *            (pkmcheck.validate.spatial_fast._line_objectives)
  *
+ * lambda_lines(params, w, v, least, line, s0, s1, out) -> None
+ *   params   as tiles'; w, v float64 (n, 3): lines w + s v, base-frame mm; least uint8
+ *            (n,): each line's row is lambda_1's (else lambda_3's)
+ *   line     int64 (K,): each piece's line; s0, s1 float64 (K,): its ends on it
+ *   out      float64 (K,), out: the row's margin's lower bound over the box of the
+ *            piece's ends, as tiles' obj gives it (lambda_1/lambda_min - 1 or
+ *            1 - lambda_3/lambda_max; NaN -> -inf, +-inf -> +-DBL_MAX): the lambda
+ *            worst-value search's bound, without the tiles' other outputs
  * A motion's tile per axis is trunc((x − g0) / h) (x >= g0), the tiles being padded far
  * beyond that rounding; its ends' tiles at most one apart on each axis put the segment
  * (inside its ends' box) inside the block. Its speed: feed <= held, or else
@@ -67,6 +75,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 
@@ -156,9 +165,14 @@ static void sv_extremes(const double m[9], double *smax, double *smin)
 
 static inline int proven(double lo, double eps) { return lo >= -eps; } /* NaN: not */
 
-static void one_tile(const double *p, const double *blo, const double *bhi,
-                     unsigned char *ok, double *inv_lo, double *inv_hi, double *obj,
-                     Py_ssize_t k, Py_ssize_t K)
+/* The legs over the box [blo, bhi] of tool points: n_i's components (nlo, nhi), r_i's
+ * range (rlo, rhi), J^-1's entries (m_lo, m_hi, row major) and the joints' range (jlo,
+ * jhi); *finite false where some r_i may be 0 (J^-1 unbounded), *good false unless the
+ * reach, serial and joint-limit margins are proven. */
+static void leg_boxes(const double *p, const double *blo, const double *bhi,
+                      double nlo[3][3], double nhi[3][3], double rlo[3], double rhi[3],
+                      double m_lo[9], double m_hi[9], double jlo[3], double jhi[3],
+                      int *good_out, int *finite_out)
 {
     double mid[3], half[3];
     for (int j = 0; j < 3; j++) {
@@ -166,8 +180,6 @@ static void one_tile(const double *p, const double *blo, const double *bhi,
         half[j] = 0.5 * (bhi[j] - blo[j]);
     }
     const double eps = p[P_EPS], beta = p[P_BETA];
-    double jlo[3], jhi[3], nlo[3][3], nhi[3][3], rlo[3], rhi[3];
-    double m_lo[9], m_hi[9];
     int good = 1, finite = 1;
     for (int i = 0; i < 3; i++) {
         const double *o = p + P_LEGS + 8 * i, *u = o + 3;
@@ -215,8 +227,16 @@ static void one_tile(const double *p, const double *blo, const double *bhi,
             m_hi[3 * i + j] = u[j] + (sig > 0 ? qhi : -qlo);
         }
     }
-    /* lambda_1 and lambda_3 by Weyl's inequality around the centre matrix: the checks
-     * read lambda_1's lower bound and lambda_3's upper one */
+    *good_out = good;
+    *finite_out = finite;
+}
+
+/* lambda_1's lower bound and lambda_3's upper one over J^-1 in [m_lo, m_hi] (the checks
+ * read those two) by Weyl's inequality around the centre matrix; 0 and +inf where J^-1
+ * is unbounded (not finite). */
+static void weyl_lambdas(const double m_lo[9], const double m_hi[9], int finite,
+                         double *l1lo_out, double *l3hi_out)
+{
     double l1lo = 0.0, l3hi = INFINITY;
     if (finite) {
         double c[9], spread = 0.0, fro = 0.0, smax, smin;
@@ -231,6 +251,20 @@ static void one_tile(const double *p, const double *blo, const double *bhi,
         l1lo = 1.0 / (smax + spread);
         l3hi = smin - spread > 0.0 ? 1.0 / (smin - spread) : INFINITY;
     }
+    *l1lo_out = l1lo;
+    *l3hi_out = l3hi;
+}
+
+static void one_tile(const double *p, const double *blo, const double *bhi,
+                     unsigned char *ok, double *inv_lo, double *inv_hi, double *obj,
+                     Py_ssize_t k, Py_ssize_t K)
+{
+    const double eps = p[P_EPS];
+    double jlo[3], jhi[3], nlo[3][3], nhi[3][3], rlo[3], rhi[3];
+    double m_lo[9], m_hi[9], l1lo, l3hi;
+    int good, finite;
+    leg_boxes(p, blo, bhi, nlo, nhi, rlo, rhi, m_lo, m_hi, jlo, jhi, &good, &finite);
+    weyl_lambdas(m_lo, m_hi, finite, &l1lo, &l3hi);
     good &= proven(l1lo / p[P_LAM_MIN] - 1.0, eps) && proven(1.0 - l3hi / p[P_LAM_MAX], eps);
     /* the parallel measure: v_i = n_i + sigma_i r_i u_i, det A = v_1·(v_2 × v_3) */
     double vlo[3][3], vhi[3][3];
@@ -546,6 +580,72 @@ static PyObject *lines(PyObject *self, PyObject *args)
     return result;
 }
 
+/* One piece [s0, s1] of a line w + s v (base frame, mm): the box of its ends
+ * (min/max per axis), enclosed as tiles' are, and the lambda row's margin's lower bound
+ * over it, lambda_1/lambda_min - 1 (least) or 1 - lambda_3/lambda_max, as
+ * spatial_search._lambda_lines read it of tiles' obj before: NaN -> -inf, +-inf -> the
+ * largest finite double of that sign (numpy's nan_to_num). */
+static double lambda_piece(const double *p, const double *w, const double *v, double s0,
+                           double s1, int least)
+{
+    double blo[3], bhi[3];
+    for (int j = 0; j < 3; j++) {
+        double a = w[j] + s0 * v[j], b = w[j] + s1 * v[j];
+        blo[j] = a < b ? a : b;
+        bhi[j] = a > b ? a : b;
+    }
+    double jlo[3], jhi[3], nlo[3][3], nhi[3][3], rlo[3], rhi[3];
+    double m_lo[9], m_hi[9], l1lo, l3hi;
+    int good, finite;
+    leg_boxes(p, blo, bhi, nlo, nhi, rlo, rhi, m_lo, m_hi, jlo, jhi, &good, &finite);
+    weyl_lambdas(m_lo, m_hi, finite, &l1lo, &l3hi);
+    double g = least ? l1lo / p[P_LAM_MIN] - 1.0 : 1.0 + (-l3hi) / p[P_LAM_MAX];
+    if (g != g)
+        return -INFINITY;
+    if (isinf(g))
+        return g > 0 ? DBL_MAX : -DBL_MAX;
+    return g;
+}
+
+static PyObject *lambda_lines(PyObject *self, PyObject *args)
+{
+    Py_buffer par, wb, vb, lb, jb, ab, bb, gb;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*", &par, &wb, &vb, &lb, &jb, &ab, &bb, &gb))
+        return NULL;
+    const Py_ssize_t d = (Py_ssize_t)sizeof(double), q = (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t n = lb.len, K = gb.len / d;
+    PyObject *result = NULL;
+    if (!(check(&par, P_COUNT, d, "params") || check(&wb, 3 * n, d, "w")
+          || check(&vb, 3 * n, d, "v") || check(&jb, K, q, "line")
+          || check(&ab, K, d, "s0") || check(&bb, K, d, "s1") || check(&gb, K, d, "out"))) {
+        const double *p = par.buf, *w = wb.buf, *v = vb.buf, *s0 = ab.buf, *s1 = bb.buf;
+        const unsigned char *least = lb.buf;
+        const int64_t *line = jb.buf;
+        double *g = gb.buf;
+        Py_ssize_t bad = -1;
+        for (Py_ssize_t k = 0; k < K && bad < 0; k++)
+            if (line[k] < 0 || line[k] >= n)
+                bad = k;
+        if (bad >= 0) {
+            PyErr_Format(PyExc_IndexError, "line[%zd] out of range", bad);
+        } else {
+            Py_BEGIN_ALLOW_THREADS
+            for (Py_ssize_t k = 0; k < K; k++) {
+                const Py_ssize_t j = (Py_ssize_t)line[k];
+                g[k] = lambda_piece(p, w + 3 * j, v + 3 * j, s0[k], s1[k], least[j]);
+            }
+            Py_END_ALLOW_THREADS
+            result = Py_None;
+            Py_INCREF(result);
+        }
+    }
+    PyBuffer_Release(&par); PyBuffer_Release(&wb); PyBuffer_Release(&vb);
+    PyBuffer_Release(&lb); PyBuffer_Release(&jb); PyBuffer_Release(&ab);
+    PyBuffer_Release(&bb); PyBuffer_Release(&gb);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"tiles", tiles, METH_VARARGS,
      "The Orthoglide's certified enclosures over boxes (see the module source)."},
@@ -553,6 +653,8 @@ static PyMethodDef methods[] = {
      "Straight motions accepted by a grid of proven tiles (see the module source)."},
     {"lines", lines, METH_VARARGS,
      "Straight motions decided by their own boxes, and their summary's bounds."},
+    {"lambda_lines", lambda_lines, METH_VARARGS,
+     "The lambda rows' lower bounds over pieces of lines (see the module source)."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -32,8 +32,8 @@ from pkmcheck.mechanisms.spatial import SpatialMechanism
 from pkmcheck.validate.machine_numbers import DECISION_EPS
 from pkmcheck.validate.spatial_enclose import SpatialNumbers
 
-__all__ = ["TileEnclosures", "compiled", "line_boxes", "lookup", "tile_enclosures",
-           "tiled_objectives", "usable"]
+__all__ = ["TileEnclosures", "compiled", "lambda_line_bounds", "line_boxes", "lookup",
+           "tile_enclosures", "tiled_objectives", "usable"]
 
 
 def _module() -> Any:
@@ -99,6 +99,41 @@ def tile_enclosures(mech: SpatialMechanism, st: SpatialNumbers, lo: FloatArray,
     compiled.tiles(params, np.ascontiguousarray(lo, np.float64),
                    np.ascontiguousarray(hi, np.float64), ok, inv_lo, inv_hi, obj)
     return TileEnclosures(ok.view(bool), inv_lo, inv_hi, obj)
+
+
+def lambda_line_bounds(mech: SpatialMechanism, st: SpatialNumbers, w: FloatArray,
+                       v: FloatArray, least: BoolArray, line: IntArray, s0: FloatArray,
+                       s1: FloatArray) -> FloatArray:
+    """The λ rows' lower bounds ``(K,)`` over pieces ``[s0, s1]`` of lines ``w + s v``.
+
+    The bits of :func:`tile_enclosures` over the box of each piece's ends, read as λ's
+    worst-value search reads them: ``λ_1/λ_min − 1`` where the line's row is λ_1's
+    (``least``), else ``1 − λ_3/λ_max``; NaN as ``−∞``, ``±∞`` as the largest finite
+    float of that sign (:func:`numpy.nan_to_num`). One pass over the pieces, without
+    the tiles' other outputs (``J⁻¹``'s entries, the joints', the parallel measure).
+
+    Parameters
+    ----------
+    mech, st
+        A mechanism the kernel knows (:func:`usable`) and the checks' numbers.
+    w, v : (n, 3)
+        The lines' points at ``s = 0`` and their ``s``-derivatives, base-frame mm.
+    least : (n,) bool
+        Each line's row is λ_1's (else λ_3's).
+    line : (K,) int
+        Each piece's line.
+    s0, s1 : (K,)
+        The pieces' ends on their lines.
+    """
+    out = np.empty(line.size)
+    compiled.lambda_lines(_params(cast(OrthoglideMechanism, mech), st),
+                          np.ascontiguousarray(w, np.float64),
+                          np.ascontiguousarray(v, np.float64),
+                          np.ascontiguousarray(least, np.uint8),
+                          np.ascontiguousarray(line, np.int64),
+                          np.ascontiguousarray(s0, np.float64),
+                          np.ascontiguousarray(s1, np.float64), out)
+    return out
 
 
 def lookup(st: SpatialNumbers, carrier: float, g0: FloatArray, inv_h: float,

@@ -208,19 +208,17 @@ def _lambda_lines(sp: SpatialRun, rec: Records, rest: IntArray, row_tol: FloatAr
     k = cand.size
     if k == 0:
         return none
-    lam_min, lam_max = sp.st.lam_bounds
     least = names[rec.kind[cand]] == "lambda_min"
     kind_tol = row_tol[rec.kind[cand]]
+
+    w, v = np.ascontiguousarray(w), np.ascontiguousarray(v)
+    least_u8 = least.astype(np.uint8)
 
     def bound(j: IntArray, s0: FloatArray, s1: FloatArray, gr: IntArray, point: bool
               ) -> FloatArray:
         # every point of these lines is the mechanism's: no reach to test
-        p0, p1 = w[j] + s0[:, None] * v[j], w[j] + s1[:, None] * v[j]
-        obj = spatial_kernel.tile_enclosures(mech, sp.st, np.minimum(p0, p1),
-                                             np.maximum(p0, p1)).objectives
-        with np.errstate(invalid="ignore"):
-            g = np.where(least[j], obj[6] / lam_min - 1.0, 1.0 + obj[7] / lam_max)
-        out: FloatArray = np.nan_to_num(g, nan=-np.inf)[None, :]
+        out: FloatArray = spatial_kernel.lambda_line_bounds(mech, sp.st, w, v, least_u8,
+                                                            j, s0, s1)[None, :]
         return out
 
     def tol(best: FloatArray, gr: IntArray) -> FloatArray:
