@@ -33,7 +33,7 @@ from pkmcheck.curves import curves_from_motions
 from pkmcheck.dynamics import default_dynamics
 from pkmcheck.gcode import parse_tool_table
 from pkmcheck.pipeline import check_program
-from pkmcheck.planner import chain, joints
+from pkmcheck.planner import chain_kernel, joints
 from pkmcheck.planner.model import plan_timeline
 from pkmcheck.planner.timeline import Timeline
 from pkmcheck.timed import timing_of
@@ -77,7 +77,7 @@ def main() -> None:
     compiled = joints.compiled_bisection
     runs: dict[str, list[float]] = {"untimed": [], "timed": [], "timed, numpy bisection": [],
                                     "timed, numpy chain": []}
-    kernel = chain.compiled_chain
+    kernel = chain_kernel.compiled_chain
     reports: dict[str, str] = {}
     for _ in range(args.repeat):
         for label in runs:
@@ -86,14 +86,14 @@ def main() -> None:
             if label.endswith("numpy chain") and not args.chain:
                 continue
             joints.compiled_bisection = None if label.endswith("numpy bisection") else compiled
-            chain.compiled_chain = None if label.endswith("numpy chain") else kernel
+            chain_kernel.compiled_chain = None if label.endswith("numpy chain") else kernel
             t0 = time.perf_counter()
             report = check_program(source, "isotropic",
                                    ini=None if label == "untimed" else ini).report
             runs[label].append(time.perf_counter() - t0)
             reports[label] = report.to_json()
     joints.compiled_bisection = compiled
-    chain.compiled_chain = kernel
+    chain_kernel.compiled_chain = kernel
     p = statistics.median(runs["untimed"])
     for label, times in runs.items():
         if times:
@@ -127,14 +127,14 @@ def _planning(source: bytes, repeat: int, untimed_s: float) -> None:
     dyn = default_dynamics(machine)
     curves = curves_from_motions(motions)
     feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
-    compiled = chain.compiled_chain
+    compiled = chain_kernel.compiled_chain
     wall: dict[str, list[float]] = {"compiled chain": [], "numpy chain": []}
     cpu: dict[str, list[float]] = {"compiled chain": [], "numpy chain": []}
     reference: Timeline | None = None
     same = True
     for _ in range(repeat):
         for label in wall:
-            chain.compiled_chain = compiled if label == "compiled chain" else None
+            chain_kernel.compiled_chain = compiled if label == "compiled chain" else None
             t0, c0 = time.perf_counter(), time.process_time()
             timeline = plan_timeline(motions, curves, dyn, feeds)
             wall[label].append(time.perf_counter() - t0)
@@ -144,7 +144,7 @@ def _planning(source: bytes, repeat: int, untimed_s: float) -> None:
             else:
                 same &= _same_timelines(reference, timeline)
             del timeline
-    chain.compiled_chain = compiled
+    chain_kernel.compiled_chain = compiled
     for label in wall:
         w, c = statistics.median(wall[label]), statistics.median(cpu[label])
         print(f"planning alone, {label}: {w:.3f} s wall, {c:.3f} s CPU (median of "

@@ -10,7 +10,6 @@ drives follow is the machine's affair.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -287,10 +286,10 @@ def _exact_stop(motions: Motions, dynamics: Dynamics) -> bool:
     """Whether :func:`~pkmcheck.planner.model.plan_timeline` times ``motions`` in exact
     stop: every motion queued in G61.1, the start-up code's mode applied."""
     from pkmcheck.gcode.motions import PathControl
+    from pkmcheck.planner.model import in_startup_mode
 
-    if dynamics.startup_path is not None:
-        motions = replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
-    return bool(np.all(motions.path_control()[0] == PathControl.EXACT_STOP))
+    mode = in_startup_mode(motions, dynamics).path_control()[0]
+    return bool(np.all(mode == PathControl.EXACT_STOP))
 
 
 class ChunkedTiming:

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from pkmcheck.dynamics import default_dynamics
 from pkmcheck.pipeline import check_program
-from pkmcheck.planner import chain
+from pkmcheck.planner import chain, chain_kernel
 from pkmcheck.planner.blend import ARC, PARABOLIC, STOP, TANGENT, line_blends
 from pkmcheck.planner.chain import blended_lines
 from pkmcheck.planner.lookahead import final_speeds, trapezoid_times
@@ -70,11 +70,11 @@ def _same(a: object, b: object, what: str) -> None:
 
 
 def _both(monkeypatch: pytest.MonkeyPatch, plan: object) -> tuple[object, object]:
-    require(chain.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
+    require(chain_kernel.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
             "setup.py builds it when a C compiler and Python's headers are installed")
     compiled = plan()  # type: ignore[operator]
     with monkeypatch.context() as mp:
-        mp.setattr(chain, "compiled_chain", None)
+        mp.setattr(chain_kernel, "compiled_chain", None)
         numpy_only = plan()  # type: ignore[operator]
     return compiled, numpy_only
 
@@ -139,7 +139,7 @@ def test_compiled_line_blends_are_numpy_s_on_every_kind_of_junction(
     vmax_ax, amax_ax = np.array([100.0, 150.0, 80.0]), np.array([2000.0, 1500.0, 3000.0])
     args = (start, end, requested, maxvel, acceleration, tolerance, blending, vmax_ax,
             amax_ax, 0.001)
-    require(chain.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
+    require(chain_kernel.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
             "setup.py builds it when a C compiler and Python's headers are installed")
     for scale in (1.0, 1.2):
         _same(chain._compiled_line_blends(*args, max_feed_scale=scale),
@@ -157,7 +157,7 @@ def test_compiled_line_blends_are_numpy_s_on_every_kind_of_junction(
 @given(st.integers(0, 2**32 - 1), st.integers(0, 7))
 def test_compiled_look_ahead_and_trapezoids_are_numpy_s_for_any_depth(
         seed: int, depth: int) -> None:
-    require(chain.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
+    require(chain_kernel.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
             "setup.py builds it when a C compiler and Python's headers are installed")
     rng = np.random.default_rng(seed)
     m = 60
@@ -169,7 +169,7 @@ def test_compiled_look_ahead_and_trapezoids_are_numpy_s_for_any_depth(
     kink = np.where(rng.random(m) < 0.5, np.inf, rng.uniform(0.0, 50.0, m))
     gap = np.where(rng.random(m) < 0.1, 0.05, 0.0)
     reached, v_start, duration, peak, start = chain._compiled_speeds(
-        chain.compiled_chain, length, acc, maxvel, target, tangent, kink, gap, depth)
+        chain_kernel.compiled_chain, length, acc, maxvel, target, tangent, kink, gap, depth)
     _, expected = final_speeds(length, acc, maxvel, target, tangent, kink, depth)
     v0 = np.concatenate([[0.0], expected[:-1]])
     times, peaks = trapezoid_times(length, acc, target, v0, expected)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
+from pkmcheck.planner import chain_kernel
 from pkmcheck.planner._rows import row_dot, row_norm
 from pkmcheck.planner.arc_blends import (
     Kinks,
@@ -46,19 +47,6 @@ if TYPE_CHECKING:
 __all__ = ["BlendedChain", "blend_chain", "blended_lines", "blended_motions"]
 
 
-def _compiled() -> Any:
-    """The chain's compiled passes (``_chain.c``), built at install time where a C
-    compiler and Python's headers are; ``None`` elsewhere."""
-    try:
-        from pkmcheck.planner import _chain  # type: ignore[attr-defined]
-    except ImportError:
-        return None
-    return _chain
-
-
-#: The compiled junctions, look-ahead, trapezoids and pieces of the chain, or None (the
-#: tests set it to None to run numpy's alone, which gives the same bits).
-compiled_chain: Any = _compiled()
 
 
 @dataclass(frozen=True)
@@ -128,8 +116,8 @@ class BlendedChain:
         ``3k … 3k + 2``)."""
         from pkmcheck.planner.timeline import Timeline
 
-        pieces = (self._pieces() if compiled_chain is None
-                  else _compiled_pieces(compiled_chain, self))
+        pieces = (self._pieces() if chain_kernel.compiled_chain is None
+                  else _compiled_pieces(chain_kernel.compiled_chain, self))
         return Timeline(curves=self.curves, pieces=pieces, motions=self.motions,
                         duration=self.motion_durations(), total=self.total, model=model)
 
@@ -344,7 +332,7 @@ def _with_blend_arcs(curves: Curves, b: Blends, k: IntArray) -> Curves:
     from pkmcheck.curves import Curves
 
     ones = np.ones(k.size)
-    if compiled_chain is None:
+    if chain_kernel.compiled_chain is None:
         return _appended(curves, _blend_arcs(
             b, curves.points(k, ones), _unit(curves.derivatives(k, ones)),
             _unit(curves.derivatives(k + 1, np.zeros(k.size))), k))
@@ -365,7 +353,7 @@ def _with_blend_arcs(curves: Curves, b: Blends, k: IntArray) -> Curves:
     at = whole - count  # the arcs' first row: after the motions', or alone
     rows = {name: np.empty((whole, 3)) for name in ("base", "lin", "ea", "eb")}
     column = {name: np.empty(whole) for name in ("r0", "dr", "phi0", "sweep", "length")}
-    compiled_chain.blend_arcs(
+    chain_kernel.compiled_chain.blend_arcs(
         np.ascontiguousarray(k, dtype=np.int64), general, _float64(curves.base),
         _float64(curves.lin), corner, u_in, u_out, b.radius, b.theta, b.trim,
         b.arc_length, rows["base"][at:], rows["ea"][at:], rows["eb"][at:],
@@ -466,7 +454,7 @@ def _compiled_segments(b: Blends, k: IntArray, curve_length: FloatArray,
                     np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
                     np.empty(m, np.bool_), np.empty(m))
     params = np.array([ACC_RATIO_TANGENTIAL, gap_s, min_segment_s], dtype=np.float64)
-    compiled_chain.segments(
+    chain_kernel.compiled_chain.segments(
         np.ascontiguousarray(b.kind, dtype=np.int64), _float64(b.trim),
         _float64(b.arc_length), _float64(b.speed), _float64(b.target),
         _float64(b.acceleration), _float64(b.kink_speed), _float64(curve_length),
@@ -535,7 +523,7 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
     blend_on = blending[:-1] & dynamics.arc_blend_enable
     start = curves.base
     end = curves.base + curves.lin  # the chords (a straight motion's own line)
-    b = (line_blends if compiled_chain is None else _compiled_line_blends)(
+    b = (line_blends if chain_kernel.compiled_chain is None else _compiled_line_blends)(
         start, end, requested, maxvel, acceleration, tolerance, blend_on,
         np.asarray(dynamics.axis_max_velocity, dtype=np.float64), amax_ax, period,
         max_feed_scale=max_feed_scale)
@@ -564,7 +552,7 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
         line_acc, line_vmax = split_arcs(limits, line_acc, line_vmax,
                                          (1.0 - reduce) * np.where(halved, 0.5, 1.0),
                                          unfinalized, dynamics.max_linear_velocity)
-    seg = (_segments if compiled_chain is None else _compiled_segments)(
+    seg = (_segments if chain_kernel.compiled_chain is None else _compiled_segments)(
         b, k, curves.length, line_acc, line_vmax, requested,
         dynamics.arc_blend_gap_cycles * period, period * MIN_SEGMENT_CYCLES)
     line_at, curve, owner, offset, length = (seg.line_at, seg.curve, seg.owner, seg.offset,
@@ -589,7 +577,7 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
     gap = np.zeros(m)
     if dwell is not None:
         gap[line_at] = dwell
-    if compiled_chain is None:
+    if chain_kernel.compiled_chain is None:
         _, reached = final_speeds(length, acc, vmax, target, tangent, kink,
                                   dynamics.arc_blend_optimization_depth)
         v_start = np.concatenate([[0.0], reached[:-1]])
@@ -597,7 +585,7 @@ def blend_chain(curves: Curves, straight: BoolArray, circular: BoolArray,
         begin = np.cumsum(gap) + np.concatenate([[0.0], np.cumsum(duration)[:-1]])
     else:
         reached, v_start, duration, peak, begin = _compiled_speeds(
-            compiled_chain, length, acc, vmax, target, tangent, kink, gap,
+            chain_kernel.compiled_chain, length, acc, vmax, target, tangent, kink, gap,
             dynamics.arc_blend_optimization_depth)
     return BlendedChain(b, all_curves, curve, owner, offset, length, acc, target, v_start,
                         reached, peak, duration, begin, n, final_dwell)
@@ -631,7 +619,7 @@ def _compiled_line_blends(start: FloatArray, end: FloatArray, requested: FloatAr
                trim=np.empty(j), arc_length=np.empty(j), speed=np.empty(j),
                target=np.empty(j), acceleration=np.empty(j), kink_speed=np.empty(j),
                kink_reduce=np.empty(j))
-    compiled_chain.line_blends(
+    chain_kernel.compiled_chain.line_blends(
         _float64(start), _float64(end), _float64(requested), _float64(maxvel),
         _float64(acceleration), _float64(tolerance),
         np.ascontiguousarray(blending, dtype=np.bool_), _float64(axis_max_velocity),

@@ -79,11 +79,11 @@ class SegmentLimits:
 def _straight(d: FloatArray, dtot: FloatArray, limit: FloatArray) -> FloatArray:
     """``dtot / maxᵢ(|d_i| / limit_i)``, row-wise; 0 where nothing moves (by
     ``_chain.c`` where it is built, the same bits)."""
-    from pkmcheck.planner import chain
+    from pkmcheck.planner import chain_kernel
 
-    if chain.compiled_chain is not None:
+    if chain_kernel.compiled_chain is not None:
         fast: FloatArray = np.empty(dtot.shape[0])
-        chain.compiled_chain.straight_limits(
+        chain_kernel.compiled_chain.straight_limits(
             np.ascontiguousarray(d, dtype=np.float64),
             np.ascontiguousarray(dtot, dtype=np.float64),
             np.ascontiguousarray(limit, dtype=np.float64), fast)

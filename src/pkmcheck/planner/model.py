@@ -6,6 +6,7 @@ blend`, G64) and the :class:`~pkmcheck.planner.timeline.Timeline` they hand over
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -18,7 +19,15 @@ if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions
     from pkmcheck.kinematics.machine import Dynamics
 
-__all__ = ["plan_timeline"]
+__all__ = ["in_startup_mode", "plan_timeline"]
+
+
+def in_startup_mode(motions: Motions, dynamics: Dynamics) -> Motions:
+    """``motions`` with the motions before the program's own G61/G64 in the start-up
+    code's mode (``dynamics.startup_path``; unchanged without one)."""
+    if dynamics.startup_path is None:
+        return motions
+    return replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
 
 
 def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
@@ -40,7 +49,6 @@ def plan_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
     """
     from pkmcheck.gcode.motions import PathControl
     from pkmcheck.planner.chain import blended_motions
-    from pkmcheck.planner.naivecam import in_startup_mode
     from pkmcheck.planner.profile import plan
 
     # the motions before the program's own G61/G64 run in the start-up code's mode

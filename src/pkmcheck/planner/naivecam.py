@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.planner.model import in_startup_mode
 
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
@@ -47,7 +48,7 @@ if TYPE_CHECKING:
     from pkmcheck.planner.timeline import Timeline
 
 __all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "ProgramChains", "as_lines",
-           "chain_points", "chain_segments", "in_startup_mode", "merges", "naive_cam_segments",
+           "chain_points", "chain_segments", "merges", "naive_cam_segments",
            "program_chains", "queued_timeline"]
 
 #: ``linkable`` refuses a point once more than this many are chained (a chain holds at
@@ -67,14 +68,6 @@ def _compiled() -> Any:
 
 #: The compiled scan, or None (the tests set it to None to run numpy's alone).
 compiled_chain_segments = _compiled()
-
-
-def in_startup_mode(motions: Motions, dynamics: Dynamics) -> Motions:
-    """``motions`` with the motions before the program's own G61/G64 in the start-up
-    code's mode (``dynamics.startup_path``; unchanged without one)."""
-    if dynamics.startup_path is None:
-        return motions
-    return replace(motions, path_modes=(dynamics.startup_path, *motions.path_modes[1:]))
 
 
 def merges(motions: Motions, dynamics: Dynamics) -> bool:
@@ -317,7 +310,7 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
     Parameters
     ----------
     motions
-        The motions, in the modes they run in (:func:`in_startup_mode`), machine mm.
+        The motions, in the modes they run in (:func:`~.model.in_startup_mode`), machine mm.
     feed_mm_min : (N,)
         Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
     merged_only
@@ -391,7 +384,7 @@ class ProgramChains:
     Attributes
     ----------
     motions
-        The motions, the start-up code's mode applied (:func:`in_startup_mode`).
+        The motions, the start-up code's mode applied (:func:`~.model.in_startup_mode`).
     feed_mm_min : (N,)
         Their requested speeds, mm/min (:func:`pkmcheck.timing.effective_feeds`).
     chains
@@ -438,7 +431,7 @@ def naive_cam_segments(motions: Motions, length: FloatArray, feed_mm_min: FloatA
     Parameters
     ----------
     motions
-        The motions, in the modes they run in (:func:`in_startup_mode`), machine mm.
+        The motions, in the modes they run in (:func:`~.model.in_startup_mode`), machine mm.
     length : (N,)
         Their lengths, mm.
     feed_mm_min : (N,)
