@@ -2,21 +2,23 @@
  * optional; without a C compiler at install time the numpy functions they follow
  * operation by operation (planner/blend.py line_blends, planner/lookahead.py
  * final_speeds and trapezoid_times, chain.BlendedChain.timeline) give the same bits
- * (libm's sqrt, sin, cos, tan and acos are numpy's own on float64; no fused
- * multiply-adds). Semantics of LinuxCNC 2.9's tp.c, blendmath.c and tc.c, as those
+ * (libm's sqrt, sin and cos are numpy's own on float64; the junctions' acos and tan
+ * are not on AVX-512 machines, where numpy takes SVML's: numpy computes theta and
+ * tan(theta) for the kernel, blend.half_angles; no fused multiply-adds). Semantics of LinuxCNC 2.9's tp.c, blendmath.c and tc.c, as those
  * numpy functions document them; our own code. Every minimum and maximum propagates NaN
  * as numpy's do. The GIL is released during the loops.
  *
  * line_blends(start, end, requested, maxvel, acceleration, tolerance, blending,
- *             axis_vmax, axis_amax, params,
- *             kind, theta, radius, trim, arc_length, speed, target, a_max,
- *             kink_speed, kink_reduce) -> None
+ *             axis_vmax, axis_amax, params, tan_theta,
+ *             kind, theta (in: numpy's half angles, kept), radius, trim, arc_length,
+ *             speed, target, a_max, kink_speed, kink_reduce) -> None
  *   start, end            float64 (N, 3), machine mm
  *   requested, maxvel, acceleration, tolerance
  *                         float64 (N,)
  *   blending              bool (N - 1,)
  *   axis_vmax, axis_amax  float64 (3,)
  *   params                float64 (LB_COUNT,): see LB_*
+ *   tan_theta             float64 (N - 1,): numpy's tan of theta
  *   kind                  int64 (N - 1,), out; the other outputs float64 (N - 1,)
  *
  * blend_arcs(k, general, base, lin, corner, u_in, u_out, radius, theta, trim,
@@ -156,7 +158,7 @@ static double parabolic_net(double len1, double len2, double target1, double tar
 typedef struct {
     const double *start, *end, *req, *maxv, *acc, *tol;
     const uint8_t *blending;
-    const double *vmax_ax, *amax_ax, *p;
+    const double *vmax_ax, *amax_ax, *p, *tan_theta;
     int64_t *kind;
     double *theta, *radius, *trim, *arc_length, *speed, *target, *a_max, *kink_speed,
         *kink_reduce;
@@ -184,9 +186,10 @@ static void junction(const Junctions *J, Py_ssize_t j, const double *u1, double 
     int tangent = acc_scale < kink;
     double kink_speed = tangent ? v_tan : v_tan * kink / acc_scale;
     double kink_reduce = tangent ? acc_scale : kink;
-    /* the blend arc */
-    double dot = nmin(nmax(dot3(u1, u2), -1.0), 1.0);
-    double theta = acos(-dot) / 2.0;
+    /* the blend arc: theta and tan(theta) are numpy's (blend.half_angles), given in:
+     * numpy's arccos and tan are SVML's on AVX-512 machines, an ulp or so from libm's,
+     * and the same bits either way is what the tests hold the two paths to */
+    double theta = J->theta[j];
     double cross[3], normal[3];
     for (int i = 0; i < 3; i++) {
         int a = (i + 1) % 3, b = (i + 2) % 3;
@@ -215,7 +218,7 @@ static void junction(const Junctions *J, Py_ssize_t j, const double *u1, double 
         /* only a candidate past the tangent check needs its arc and its parabolic blend
          * (the numpy function computes them everywhere and keeps them here alone); each
          * of sin, cos and tan of theta taken once, the same bits as numpy's twice */
-        double sin_t = sin(theta), cos_t = cos(theta), tan_t = tan(theta);
+        double sin_t = sin(theta), cos_t = cos(theta), tan_t = J->tan_theta[j];
         int fits = (p[LB_HALF_PI] - theta >= p[LB_ANGLE_EPSILON])
                    & (theta >= p[LB_ANGLE_EPSILON]);
         double v_planar = min3(on_v);
@@ -283,10 +286,10 @@ static void junction(const Junctions *J, Py_ssize_t j, const double *u1, double 
 
 static PyObject *line_blends(PyObject *self, PyObject *args)
 {
-    enum { IN = 10, OUT = 10 };
+    enum { IN = 11, OUT = 10 };
     Py_buffer b[IN + OUT];
     (void)self;
-    if (buffers(args, 10, 10, b))
+    if (buffers(args, IN, OUT, b))
         return NULL;
     const Py_ssize_t d = (Py_ssize_t)sizeof(double);
     Py_ssize_t n = b[2].len / d, nj = n > 0 ? n - 1 : 0;
@@ -295,14 +298,16 @@ static PyObject *line_blends(PyObject *self, PyObject *args)
         bad = check(&b[r], n, d, "limits");
     bad = bad || check(&b[6], nj, 1, "blending") || check(&b[7], 3, d, "axis_vmax")
           || check(&b[8], 3, d, "axis_amax") || check(&b[9], LB_COUNT, d, "params")
-          || check(&b[10], nj, (Py_ssize_t)sizeof(int64_t), "kind");
-    for (int r = 11; r < IN + OUT && !bad; r++)
+          || check(&b[10], nj, d, "tan_theta")
+          || check(&b[11], nj, (Py_ssize_t)sizeof(int64_t), "kind");
+    for (int r = 12; r < IN + OUT && !bad; r++)
         bad = check(&b[r], nj, d, "junctions");
     if (!bad) {
+        /* b[12], theta, is read (numpy's half angles) and written back unchanged */
         Junctions J = {b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf, b[5].buf,
                        b[6].buf, b[7].buf, b[8].buf, b[9].buf, b[10].buf, b[11].buf,
                        b[12].buf, b[13].buf, b[14].buf, b[15].buf, b[16].buf, b[17].buf,
-                       b[18].buf, b[19].buf};
+                       b[18].buf, b[19].buf, b[20].buf};
         Py_BEGIN_ALLOW_THREADS
         double u[2][3];
         double len[2];

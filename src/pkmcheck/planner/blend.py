@@ -138,6 +138,35 @@ def _inscribed(scale: FloatArray, bounds: FloatArray) -> FloatArray:
     return out
 
 
+def _directions(start: FloatArray, end: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The moves' unit directions ``(N, 3)`` (zero for a move of no length) and lengths
+    ``(N,)``, mm, from their ends ``(N, 3)``."""
+    d = end - start
+    length = row_norm(d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u: FloatArray = np.where(length[:, None] > 0, d / length[:, None], 0.0)
+    return u, length
+
+
+def _half_angles(u1: FloatArray, u2: FloatArray) -> FloatArray:
+    """``(J,)``: θ, half the angle between the directions of the moves ``u1`` and ``u2``
+    ``(J, 3)`` seen from the corner (``acos(−u1·u2) / 2``, rad: π/2 straight on)."""
+    theta: FloatArray = np.arccos(-np.clip(row_dot(u1, u2), -1.0, 1.0)) / 2.0
+    return theta
+
+
+def half_angles(start: FloatArray, end: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """θ of each junction of consecutive moves from ``start`` to ``end`` ``(N, 3)``, mm
+    (:func:`line_blends`' ``theta``, rad), and ``tan θ``, each ``(N − 1,)``: what the
+    compiled junctions read, numpy's arccos and tan being SVML's on AVX-512 machines
+    (an ulp or so from the C library's)."""
+    u, _ = _directions(start, end)
+    theta = _half_angles(u[:-1], u[1:])
+    with np.errstate(invalid="ignore"):
+        tan_theta: FloatArray = np.tan(theta)
+    return theta, tan_theta
+
+
 def line_blends(start: FloatArray, end: FloatArray, requested: FloatArray,
                 maxvel: FloatArray, acceleration: FloatArray, tolerance: FloatArray,
                 blending: BoolArray, axis_max_velocity: FloatArray,
@@ -170,10 +199,7 @@ def line_blends(start: FloatArray, end: FloatArray, requested: FloatArray,
     """
     vmax_ax = np.asarray(axis_max_velocity, dtype=np.float64)
     amax_ax = np.asarray(axis_max_acceleration, dtype=np.float64)
-    d = end - start
-    length = row_norm(d)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = np.where(length[:, None] > 0, d / length[:, None], 0.0)
+    u, length = _directions(start, end)
     u1, u2 = u[:-1], u[1:]
     len1, len2 = length[:-1], length[1:]
     req1, req2 = requested[:-1], requested[1:]
@@ -193,8 +219,7 @@ def line_blends(start: FloatArray, end: FloatArray, requested: FloatArray,
         kink_speed = np.where(tangent, v_tan, v_tan * kink / acc_scale)
     kink_reduce = np.where(tangent, acc_scale, kink)
     # the blend arc (blendInit3FromLineLine, blendParamKinematics, blendComputeParameters)
-    dot = np.clip(row_dot(u1, u2), -1.0, 1.0)
-    theta = np.arccos(-dot) / 2.0
+    theta = _half_angles(u1, u2)
     fits = (np.pi / 2.0 - theta >= ANGLE_EPSILON) & (theta >= ANGLE_EPSILON)
     cross = row_cross(u1, u2)
     cn = row_norm(cross)

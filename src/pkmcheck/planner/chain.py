@@ -615,15 +615,18 @@ def _compiled_line_blends(start: FloatArray, end: FloatArray, requested: FloatAr
         blend.SHARP_CORNER_RAD**2, blend.ANGLE_EPSILON, blend.MIN_ARC_LENGTH,
         blend.TOLERANCE_RATIO, blend.DIST_FRACTION, ACC_RATIO_NORMAL,
         np.cos(np.pi / 2.0 - MIN_ARC_ANGLE), np.pi / 2.0, 0.49 * np.pi], dtype=np.float64)
-    b = Blends(kind=np.empty(j, np.int64), theta=np.empty(j), radius=np.empty(j),
+    start, end = _float64(start), _float64(end)
+    # θ and tan θ by numpy (the kernel reads them: numpy's bits on every machine)
+    theta, tan_theta = blend.half_angles(start, end)
+    b = Blends(kind=np.empty(j, np.int64), theta=theta, radius=np.empty(j),
                trim=np.empty(j), arc_length=np.empty(j), speed=np.empty(j),
                target=np.empty(j), acceleration=np.empty(j), kink_speed=np.empty(j),
                kink_reduce=np.empty(j))
     chain_kernel.compiled_chain.line_blends(
-        _float64(start), _float64(end), _float64(requested), _float64(maxvel),
+        start, end, _float64(requested), _float64(maxvel),
         _float64(acceleration), _float64(tolerance),
         np.ascontiguousarray(blending, dtype=np.bool_), _float64(axis_max_velocity),
-        _float64(axis_max_acceleration), params, b.kind, b.theta, b.radius, b.trim,
+        _float64(axis_max_acceleration), params, tan_theta, b.kind, b.theta, b.radius, b.trim,
         b.arc_length, b.speed, b.target, b.acceleration, b.kink_speed, b.kink_reduce)
     return b
 
