@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.checks import TIMED
 
 if TYPE_CHECKING:
@@ -152,7 +152,7 @@ class _TimedParts:
         """The timeline of the program's motions ``first …`` (numbered from 0 in it) and
         their lines ``(n,)``; ``queued``: the timeline is of the segments G64 Q merges
         them in (:func:`pkmcheck.planner.naivecam.queued_timeline`), mapped back."""
-        from pkmcheck.planner.joints import certified_joint_peaks
+        from pkmcheck.planner.joints import JointPeaks, certified_joint_peaks
 
         pieces = timeline.pieces
         # each motion's highest path speed (the feed a joint's velocity limit is scaled by)
@@ -166,11 +166,19 @@ class _TimedParts:
                                       self.limits_a * (1 + LIMIT_SLACK),
                                       under_rtol=self.under_rtol)
         duration = timeline.duration
+        self.accelerating.append(pieces.duration[pieces.a != 0])
+        if queued is not None and not self.per_motion:
+            # the report keeps the motions over a limit only: those of the segments over
+            # one (a motion's peaks are the largest of its segments')
+            over: BoolArray = np.isnan(peaks.windows).sum(axis=1) < peaks.windows.shape[1]
+            m = queued.motions_in(over)
+            self._add_hot(first + m, queued.joint_peaks(peaks, m), queued.largest_of(cruise, m),
+                          line[m])
+            return
         if queued is not None:  # a segment's peaks count for each motion it covers
             peaks, cruise = queued.joint_peaks(peaks), queued.largest(cruise)
             duration = queued.durations(duration)
         n = cruise.shape[0]
-        self.accelerating.append(pieces.duration[pieces.a != 0])
         if self.per_motion:
             scale = np.ones(n)
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -181,10 +189,18 @@ class _TimedParts:
             self.columns.append((line, duration, peaks.velocity,
                                  peaks.acceleration, cruise * 60.0 * scale))
         hot = np.flatnonzero(~np.isnan(peaks.windows).all(axis=1))
+        self._add_hot(first + hot, JointPeaks(peaks.peaks[hot], peaks.windows[hot],
+                                              None if peaks.upper is None
+                                              else peaks.upper[hot]),
+                      cruise[hot], line[hot])
+
+    def _add_hot(self, index: IntArray, peaks: JointPeaks, cruise: FloatArray,
+                 line: IntArray) -> None:
+        """The rows of the motions over a limit: the program's motions ``index``
+        ``(K,)``, their peaks, highest path speeds (mm/s) and lines, each ``(K, ...)``."""
         upper = peaks.peaks if peaks.upper is None else peaks.upper
-        for name, rows in (("index", first + hot), ("peaks", peaks.peaks[hot]),
-                           ("upper", upper[hot]), ("windows", peaks.windows[hot]),
-                           ("cruise", cruise[hot]), ("line", line[hot])):
+        for name, rows in (("index", index), ("peaks", peaks.peaks), ("upper", upper),
+                           ("windows", peaks.windows), ("cruise", cruise), ("line", line)):
             self.hot[name].append(rows)
 
     def timing(self, model: str, total: float, constant_feed_s: float) -> Timing:

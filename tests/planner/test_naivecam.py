@@ -218,3 +218,69 @@ def test_shared_chain_points_time_as_found_alone() -> None:
     assert covered(queued_shared) == covered(queued_alone) == [[0], [1, 2, 3, 4, 5, 6, 7, 8, 9]]
     assert shared.total == alone.total > 0
     np.testing.assert_array_equal(shared.duration, alone.duration)
+
+
+def test_a_long_programs_violations_are_mapped_from_the_hot_segments_alone(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A report that does not list every motion maps back only the motions of the
+    segments over a limit; its violations are those of the whole mapping: merged wobbly
+    lines, flat arcs made two lines (an arc's halves in two segments), fast and slow
+    stretches, a joint held to 12 mm/s."""
+    from pkmcheck import timed
+
+    rng = np.random.default_rng(3)
+    body = ["G64 P0.05 Q0.02"]
+    x = 0.0
+    for k in range(300):
+        feed = 600 if (k // 40) % 2 else 1500
+        x += 1.0
+        if k % 7 == 3:  # a flat arc (sagitta 0.0125, under Q): two lines, chained
+            body.append(f"G2 X{x:.4f} Y0 I0.5 J-10 F{feed}")
+        else:
+            body.append(f"G1 X{x:.4f} Y{rng.normal(0, 0.004):.4f} F{feed}")
+    text = "G21 G90 G17 G94 G0 X0 Y0 Z0\n" + "\n".join(body) + "\nM2\n"
+    ini = "[JOINT_0]\nMAX_VELOCITY = 12\n"
+    listed = check_program(text, "ppp", ini=ini).report.timing
+    monkeypatch.setattr(timed, "PER_MOTION_MAX", 10)
+    hot = check_program(text, "ppp", ini=ini).report.timing
+    assert listed is not None and hot is not None
+    assert listed.per_motion and not hot.per_motion
+    assert len(listed.violations) > 3  # the fast stretches, each a run across segments
+    assert [v.model_dump() for v in hot.violations] == [
+        v.model_dump() for v in listed.violations]
+    assert hot.cycle_time_s == listed.cycle_time_s
+
+
+def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
+    """``joint_peaks`` and ``largest_of`` of some motions are the rows of the whole
+    mapping, random values on the segments, an arc's halves in two segments among them."""
+    from pkmcheck.planner.joints import JointPeaks
+
+    rng = np.random.default_rng(3)
+    body, x = ["G64 P0.05 Q0.02"], 0.0
+    for k in range(300):
+        x += 1.0
+        body.append(f"G2 X{x:.4f} Y0 I0.5 J-10" if k % 7 == 3
+                    else f"G1 X{x:.4f} Y{rng.normal(0, 0.004):.4f}")
+    motions, queued = merged("\n".join(body) + "\n")
+    assert queued is not None
+    rows_of = covered(queued)
+    straddling = [m for m in range(len(motions))
+                  if sum(m in r for r in rows_of) == 2]
+    assert straddling  # an arc's midpoint ends one segment, its end is in the next
+    r = len(queued.motions)
+    windows = rng.uniform(0, 10, (r, 12))
+    windows[rng.random((r, 12)) < 0.5] = np.nan
+    peaks = JointPeaks(rng.random((r, 6)), windows, rng.random((r, 6)))
+    whole = queued.joint_peaks(peaks)
+    m = np.array(sorted({*straddling, 0, 5, len(motions) - 1}))
+    some = queued.joint_peaks(peaks, m)
+    assert some.upper is not None and whole.upper is not None
+    for a, b in ((some.peaks, whole.peaks[m]), (some.windows, whole.windows[m]),
+                 (some.upper, whole.upper[m])):
+        np.testing.assert_array_equal(a, b)
+    cruise = rng.random(r)
+    np.testing.assert_array_equal(queued.largest_of(cruise, m), queued.largest(cruise)[m])
+    hot = rng.random(r) < 0.2
+    assert queued.motions_in(hot).tolist() == [
+        k for k in range(len(motions)) if any(hot[i] for i, c in enumerate(rows_of) if k in c)]

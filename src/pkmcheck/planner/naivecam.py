@@ -230,20 +230,53 @@ class NaiveCamSegments:
         rows: IntArray = np.take(self.part_row, self.first_part)
         return rows
 
-    def joint_peaks(self, peaks: JointPeaks) -> JointPeaks:
+    def motions_in(self, rows: np.ndarray) -> IntArray:
+        """``(K,)``: the programmed motions, increasing, that run in a segment flagged in
+        ``rows`` (``(R,)`` bool), in part or whole."""
+        found: IntArray = np.unique(self.part_motion[rows[self.part_row]])
+        return found
+
+    def _rows_of(self, m: IntArray) -> tuple[IntArray, IntArray]:
+        """The segments motions ``m`` ``(K,)`` run in: their first part's, and their
+        second's (the first's again where a motion has one part), each ``(K,)``."""
+        first = self.first_part[m]
+        nxt = np.minimum(first + 1, self.part_motion.size - 1)
+        two = (first + 1 < self.part_motion.size) & (self.part_motion[nxt] == m)
+        return self.part_row[first], self.part_row[np.where(two, nxt, first)]
+
+    def joint_peaks(self, peaks: JointPeaks, m: IntArray | None = None) -> JointPeaks:
         """The segments' joint peaks, bounds and over-limit windows per programmed
-        motion: the largest of the segments it runs in; a window from the first instant
-        of theirs to the last."""
+        motion (``m``: of those motions only, ``(K,)``): the largest of the segments it
+        runs in; a window from the first instant of theirs to the last."""
         from pkmcheck.planner.joints import JointPeaks
 
+        if m is not None:  # a few motions: both parts' rows taken (the same one twice)
+            a, b = self._rows_of(m)
+            w = peaks.windows
+            windows = np.empty((m.size, w.shape[1]))
+            windows[:, 0::2] = np.fmin(w[a, 0::2], w[b, 0::2])
+            windows[:, 1::2] = np.fmax(w[a, 1::2], w[b, 1::2])
+
+            def largest(x: FloatArray) -> FloatArray:
+                out: FloatArray = np.maximum(x[a], x[b])
+                return out
+
+            return JointPeaks(largest(peaks.peaks), windows,
+                              None if peaks.upper is None else largest(peaks.upper))
         w = peaks.windows
-        windows: FloatArray = np.take(w, self._first_rows(), axis=0)
+        windows = np.take(w, self._first_rows(), axis=0)
         second = self._second_parts()
-        m, later = self.part_motion[second], np.take(w, self.part_row[second], axis=0)
-        windows[m, 0::2] = np.fmin(windows[m, 0::2], later[:, 0::2])
-        windows[m, 1::2] = np.fmax(windows[m, 1::2], later[:, 1::2])
+        mm, later = self.part_motion[second], np.take(w, self.part_row[second], axis=0)
+        windows[mm, 0::2] = np.fmin(windows[mm, 0::2], later[:, 0::2])
+        windows[mm, 1::2] = np.fmax(windows[mm, 1::2], later[:, 1::2])
         return JointPeaks(self.largest(peaks.peaks), windows,
                           None if peaks.upper is None else self.largest(peaks.upper))
+
+    def largest_of(self, per_segment: FloatArray, m: IntArray) -> FloatArray:
+        """``(K, ...)``: :meth:`largest` for motions ``m`` ``(K,)`` only."""
+        a, b = self._rows_of(m)
+        out: FloatArray = np.maximum(per_segment[a], per_segment[b])
+        return out
 
     def along(self, m: IntArray, distance: FloatArray, segment_length: FloatArray
               ) -> tuple[IntArray, FloatArray]:
