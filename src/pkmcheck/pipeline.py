@@ -15,7 +15,7 @@ from __future__ import annotations
 import sys
 import threading
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from pkmcheck.bounds import DEFAULT_MAX_LINES, DEFAULT_MAX_MOTIONS
 from pkmcheck.request import (
@@ -219,6 +219,82 @@ class _SwitchInterval:
 
 #: The one switch-interval holder of the process (the interval is the process's).
 _SHORT_SWITCH_INTERVAL = _SwitchInterval()
+
+
+class _Beside:
+    """``run()`` on a daemon thread of its own (one that never holds up the process's
+    exit: an interrupted check does not wait for it); :meth:`result` waits for it and
+    gives its answer, or raises what it raised."""
+
+    def __init__(self, run: Callable[[], Any], name: str) -> None:
+        self._run: Callable[[], Any] = run
+        self._answer: Any = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._body, name=name, daemon=True)
+        self._thread.start()
+
+    def _body(self) -> None:
+        try:
+            self._answer = self._run()
+        except BaseException as exc:  # handed to the caller of result()
+            self._error = exc
+
+    def result(self) -> Any:
+        """The answer of ``run()`` (its exception raised here)."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._answer
+
+
+class _TimingBeside:
+    """The program's chain points and, when the check is timed, its timing, computed on
+    a thread of their own while the validation runs on the caller's: the validation is
+    one thread's work (a core idle beside it), and the planner's compiled passes and
+    numpy's large operations let go of the GIL, so the two overlap."""
+
+    def __init__(self, program: InterpretedProgram, machine: MachineDescription,
+                 ini: str | None, ini_name: str) -> None:
+        self.program, self.machine = program, machine
+        self.dynamics, self.notices = _dynamics_for(machine, ini, ini_name)
+        self.timed = ini is not None or machine.dynamics is not None
+        self._found = threading.Event()
+        self._chains: ProgramChains | None = None
+        self._work = _Beside(self._chains_then_timing, "pkmcheck-timing")
+
+    def _chains_then_timing(self) -> tuple[ProgramChains, Timing | None]:
+        from pkmcheck.planner.naivecam import program_chains
+
+        try:
+            chains = program_chains(self.program.motions, self.machine.rapid_rate,
+                                    self.dynamics.startup_path)
+            self._chains = chains  # read by chains() before the timing is done
+        finally:
+            self._found.set()
+        if not self.timed:
+            return chains, None
+        from pkmcheck.timed import timing_of
+
+        # the constant-feed estimate is the validation's: set once both are done
+        return chains, timing_of(self.program.motions, self.machine, self.dynamics, 0.0,
+                                 chains=chains)
+
+    def chains(self) -> ProgramChains:
+        """The chain points G64 Q merges (the chords' validation and the timing read the
+        same), once found."""
+        self._found.wait()
+        if self._chains is None:  # finding them failed: its error raised
+            self._work.result()
+            raise AssertionError("the chain points were not found")
+        return self._chains
+
+    def added_to(self, report: Report) -> Report:
+        """``report`` with its timing, when the check is timed."""
+        _, timing = self._work.result()
+        if timing is None:
+            return report
+        timing = timing.model_copy(update={"constant_feed_estimate_s": report.program.duration_s})
+        return _with_timing(report, timing, self.notices)
 
 
 def check_program(
@@ -440,6 +516,7 @@ def check(request: CheckRequest) -> CheckedProgram:
 
     from pkmcheck.validate import validate_program
 
+    timing = _TimingBeside(program, machine.description, r.ini, r.ini_name)
     report = validate_program(
         program,
         machine,
@@ -447,15 +524,8 @@ def check(request: CheckRequest) -> CheckedProgram:
         initial_position_source=source_of_start,
         workers=r.workers,
     )
-    from pkmcheck.planner.naivecam import program_chains
-
-    dynamics, notices = _dynamics_for(report.machine, r.ini, r.ini_name)
-    # the chain points G64 Q merges, found once: the chords' validation and the timing
-    # read the same
-    chains = program_chains(program.motions, report.machine.rapid_rate, dynamics.startup_path)
-    report = _with_chords(report, program, tolerance, dynamics, chains)
-    if r.ini is not None or report.machine.dynamics is not None:
-        report = _timed(report, program, dynamics, notices, chains)
+    report = _with_chords(report, program, tolerance, timing.dynamics, timing.chains())
+    report = timing.added_to(report)
     traj = exported = image = None
     if program.refused:
         # a trajectory to run is never written for a program with refused lines: it would

@@ -209,3 +209,32 @@ def test_overlapping_checks_on_threads_put_the_switch_interval_back(
         t.join()
     assert at_end == [pipeline.OVERLAP_SWITCH_INTERVAL_S] * 2
     assert sys.getswitchinterval() == interval
+
+
+def test_the_timing_beside_the_validation_is_the_one_after_it(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The timing runs on a thread beside the validation: its report is the one the
+    steps give in turn (the timing's constant-feed estimate the validation's), and what
+    the timing or the chain points raise is raised by the check."""
+    from pkmcheck import timed
+    from pkmcheck.dynamics import dynamics_from_ini
+    from pkmcheck.planner import naivecam
+
+    ini = "[JOINT_0]\nMAX_VELOCITY = 5\n"
+    checked = check_program(PROGRAM, "isotropic", tools=parse_tool_table(TOOLS), ini=ini)
+    report, timing = checked.report, checked.report.timing
+    assert timing is not None and timing.violations
+    dynamics = dynamics_from_ini(ini, report.machine, name="<ini>").dynamics
+    alone = timed.timing_of(checked.program.motions, report.machine, dynamics,
+                            report.program.duration_s)
+    assert timing.model_dump() == alone.model_dump()
+    assert timing.constant_feed_estimate_s == report.program.duration_s > 0
+
+    def fails(*args: object, **kwargs: object) -> None:
+        raise OptionError("ini", "the planner failed here")
+
+    for module, name in ((timed, "timing_of"), (naivecam, "program_chains")):
+        with monkeypatch.context() as mp:
+            mp.setattr(module, name, fails)
+            with pytest.raises(OptionError, match="the planner failed here"):
+                check_program(PROGRAM, "isotropic", tools=parse_tool_table(TOOLS), ini=ini)
