@@ -147,12 +147,11 @@ class _TimedParts:
             k: [] for k in ("index", "peaks", "upper", "windows", "cruise", "line")}
         self.accelerating: list[FloatArray] = []
 
-    def add(self, first: int, timeline: Timeline, line: IntArray,
-            queued: NaiveCamSegments | None = None) -> None:
-        """The timeline of the program's motions ``first …`` (numbered from 0 in it) and
-        their lines ``(n,)``; ``queued``: the timeline is of the segments G64 Q merges
-        them in (:func:`pkmcheck.planner.naivecam.queued_timeline`), mapped back."""
-        from pkmcheck.planner.joints import JointPeaks, certified_joint_peaks
+    def segment_values(self, timeline: Timeline) -> tuple[FloatArray, JointPeaks, FloatArray]:
+        """Each timed motion's (or segment's) highest path speed (mm/s), certified joint
+        peaks and duration (s) on ``timeline``, each ``(n, ...)``; its accelerating
+        pieces' time kept for the sum."""
+        from pkmcheck.planner.joints import certified_joint_peaks
 
         pieces = timeline.pieces
         # each motion's highest path speed (the feed a joint's velocity limit is scaled by)
@@ -165,19 +164,34 @@ class _TimedParts:
                                       self.limits_v * (1 + LIMIT_SLACK),
                                       self.limits_a * (1 + LIMIT_SLACK),
                                       under_rtol=self.under_rtol)
-        duration = timeline.duration
         self.accelerating.append(pieces.duration[pieces.a != 0])
+        return cruise, peaks, timeline.duration
+
+    def add(self, first: int, timeline: Timeline, line: IntArray,
+            queued: NaiveCamSegments | None = None) -> None:
+        """The timeline of the program's motions ``first …`` (numbered from 0 in it) and
+        their lines ``(n,)``; ``queued``: the timeline is of the segments G64 Q merges
+        them in (:func:`pkmcheck.planner.naivecam.queued_timeline`), mapped back."""
+        cruise, peaks, duration = self.segment_values(timeline)
         if queued is not None and not self.per_motion:
             # the report keeps the motions over a limit only: those of the segments over
             # one (a motion's peaks are the largest of its segments')
             over: BoolArray = np.isnan(peaks.windows).sum(axis=1) < peaks.windows.shape[1]
             m = queued.motions_in(over)
-            self._add_hot(first + m, queued.joint_peaks(peaks, m), queued.largest_of(cruise, m),
+            self.add_hot(first + m, queued.joint_peaks(peaks, m), queued.largest_of(cruise, m),
                           line[m])
             return
         if queued is not None:  # a segment's peaks count for each motion it covers
             peaks, cruise = queued.joint_peaks(peaks), queued.largest(cruise)
             duration = queued.durations(duration)
+        self.add_motions(first, line, cruise, peaks, duration)
+
+    def add_motions(self, first: int, line: IntArray, cruise: FloatArray, peaks: JointPeaks,
+                    duration: FloatArray) -> None:
+        """The program's motions ``first …``: their lines, highest path speeds (mm/s),
+        certified joint peaks and durations (s), each ``(n, ...)``."""
+        from pkmcheck.planner.joints import JointPeaks
+
         n = cruise.shape[0]
         if self.per_motion:
             scale = np.ones(n)
@@ -189,12 +203,12 @@ class _TimedParts:
             self.columns.append((line, duration, peaks.velocity,
                                  peaks.acceleration, cruise * 60.0 * scale))
         hot = np.flatnonzero(~np.isnan(peaks.windows).all(axis=1))
-        self._add_hot(first + hot, JointPeaks(peaks.peaks[hot], peaks.windows[hot],
+        self.add_hot(first + hot, JointPeaks(peaks.peaks[hot], peaks.windows[hot],
                                               None if peaks.upper is None
                                               else peaks.upper[hot]),
                       cruise[hot], line[hot])
 
-    def _add_hot(self, index: IntArray, peaks: JointPeaks, cruise: FloatArray,
+    def add_hot(self, index: IntArray, peaks: JointPeaks, cruise: FloatArray,
                  line: IntArray) -> None:
         """The rows of the motions over a limit: the program's motions ``index``
         ``(K,)``, their peaks, highest path speeds (mm/s) and lines, each ``(K, ...)``."""
@@ -279,9 +293,13 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
 
     n = len(motions)
     window = window or TIMING_WINDOW
-    # the windows cut between the programmed motions: where G64 Q merges them, the
-    # program is timed whole (its segments, then mapped back)
-    if n > window and not merges(motions, dynamics):
+    if n > window and merges(motions, dynamics):
+        # the windows cut between the segments G64 Q merges the motions in
+        in_windows = _queued_in_windows(motions, machine, dynamics, constant_feed_s, window,
+                                        chains)
+        if in_windows is not None:
+            return in_windows
+    if n > window:
         timed = ChunkedTiming(machine, dynamics, n, exact_stop=_exact_stop(motions, dynamics),
                               window=window)
         from pkmcheck.planner.chunks import motion_rows
@@ -296,6 +314,89 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     parts = _TimedParts(machine, dynamics, n)
     parts.add(0, timeline, np.asarray(motions.line), queued)
     return parts.timing(timeline.model, timeline.total, constant_feed_s)
+
+
+def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
+                       constant_feed_s: float, window: int, chains: ProgramChains | None
+                       ) -> Timing | None:
+    """:func:`timing_of` of a program G64 Q merges, timed in windows of about ``window``
+    of the segments LinuxCNC queues (:mod:`pkmcheck.planner.chunks` on them, each window
+    mapped back to the programmed motions as it is settled: :class:`_SegmentWindows`);
+    ``None`` where no motion is merged (the motions' own windows then). Memory: the
+    segments and their map (about 200 bytes a motion), and a window's planning."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.chunks import WindowPlanner, motion_rows
+    from pkmcheck.planner.naivecam import queued_segments
+    from pkmcheck.timing import effective_feeds
+
+    n = len(motions)
+    # the motions' lengths, a window's curves at a time (only the lengths are kept)
+    length = np.concatenate([curves_from_motions(motion_rows(motions, at, at + window)).length
+                             for at in range(0, n, window)])
+    feeds = effective_feeds(motions, machine.rapid_rate, length)
+    queued = queued_segments(motions, length, dynamics, feeds, chains)
+    if queued is None:
+        return None
+    segments = queued.motions
+    exact_stop = _exact_stop(segments, dynamics)
+    parts = _TimedParts(machine, dynamics, n)
+    mapped = _SegmentWindows(parts, queued, np.asarray(motions.line))
+    planner = WindowPlanner(dynamics, machine.rapid_rate, exact_stop)
+    rows = len(segments)
+    for at in range(0, rows, window):
+        for w in planner.plan(motion_rows(segments, at, at + window), window,
+                              last=at + window >= rows):
+            mapped.add(w.first, w.timeline)
+    return parts.timing("exact_stop" if exact_stop else "blend", planner.total,
+                        constant_feed_s)
+
+
+class _SegmentWindows:
+    """The timelines of consecutive windows of G64 Q's segments mapped back to the
+    programmed motions (:class:`_TimedParts`): a window settles the motions whose every
+    part runs in it or before; a motion whose halves run in two windows (an arc made two
+    lines, its midpoint a window's last segment's end) takes the last segment of the
+    window before, carried."""
+
+    def __init__(self, parts: _TimedParts, queued: NaiveCamSegments, line: IntArray) -> None:
+        self.parts, self.queued, self.line = parts, queued, line
+        self.last_row = queued.last_rows()
+        self.done = 0  # the programmed motions mapped so far
+        self.carry: tuple[FloatArray, JointPeaks, FloatArray] | None = None
+
+    def add(self, first: int, timeline: Timeline) -> None:
+        """The timeline of the segments ``first …`` (the next ones)."""
+        from pkmcheck.planner.joints import JointPeaks
+
+        cruise, peaks, duration = self.parts.segment_values(timeline)
+        base = first
+        if self.carry is not None:  # the window before's last segment, in front
+            c_cruise, c_peaks, c_duration = self.carry
+            cruise = np.concatenate([c_cruise, cruise])
+            duration = np.concatenate([c_duration, duration])
+            peaks = JointPeaks(
+                np.concatenate([c_peaks.peaks, peaks.peaks]),
+                np.concatenate([c_peaks.windows, peaks.windows]),
+                None if peaks.upper is None or c_peaks.upper is None
+                else np.concatenate([c_peaks.upper, peaks.upper]))
+            base -= 1
+        end = first + timeline.motions
+        settled = int(np.searchsorted(self.last_row, end, side="left"))
+        m = np.arange(self.done, settled)
+        if self.parts.per_motion:
+            m_cruise, m_peaks, m_duration = self.queued.motion_values(m, base, cruise, peaks,
+                                                                     duration)
+            self.parts.add_motions(self.done, self.line[m], m_cruise, m_peaks, m_duration)
+        else:  # the report keeps the motions over a limit only: of the segments over one
+            over: BoolArray = np.isnan(peaks.windows).sum(axis=1) < peaks.windows.shape[1]
+            m = m[self.queued.runs_in(m, over, base)]
+            m_cruise, m_peaks, _ = self.queued.motion_values(m, base, cruise, peaks, duration)
+            self.parts.add_hot(m, m_peaks, m_cruise, self.line[m])
+        self.done = settled
+        last = slice(cruise.size - 1, cruise.size)
+        self.carry = (cruise[last], JointPeaks(peaks.peaks[last], peaks.windows[last],
+                                               None if peaks.upper is None
+                                               else peaks.upper[last]), duration[last])
 
 
 def _exact_stop(motions: Motions, dynamics: Dynamics) -> bool:

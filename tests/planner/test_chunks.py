@@ -24,7 +24,7 @@ from pkmcheck.timed import timing_of
 
 CORPUS = Path(__file__).resolve().parents[3] / "shared" / "gcode-corpus"
 #: G64 Q0 at start-up: the corpus programs' motions before a G61/G64 of their own are not
-#: merged (G64 Q's merged programs are timed whole, not in windows)
+#: merged (the windows cut between the programmed motions)
 INI = "[TRAJ]\nMAX_LINEAR_VELOCITY = 100\n[RS274NGC]\nRS274NGC_STARTUP_CODE = G64 P0.001 Q0\n"
 #: slow joints: violations over runs of motions that cross the windows' cuts
 SLOW = "[JOINT_0]\nMAX_VELOCITY = 20\nMAX_ACCELERATION = 300\n" \
@@ -45,12 +45,13 @@ def _walk(mode: str, seed: int, n: int = 60) -> str:
     return f"G21 G90 {mode}\nG0 X0 Y0 Z5\nG1 Z-1 F3000\n" + "\n".join(lines) + "\nM2\n"
 
 
-def _timings(text: str, machine: str, ini: str, windows: tuple[int, ...]
-             ) -> tuple[str, list[str]]:
+def _timings(text: str, machine: str, ini: str, windows: tuple[int, ...], *,
+             merged: bool = False) -> tuple[str, list[str]]:
     program, resolved, dynamics = _interpreted(CheckRequest(program=text, machine=machine,
                                                             ini=ini))
     motions = program.motions
-    assert not merges(motions, dynamics)  # timed in windows, not whole
+    # windows of the motions, or (G64 Q) of the segments they are merged in
+    assert merges(motions, dynamics) == merged
 
     def json(window: int) -> str:
         return timing_of(motions, resolved, dynamics, 1.5, window=window).model_dump_json()
@@ -121,3 +122,48 @@ def test_a_timed_check_in_chunks_is_the_whole_programs(
     monkeypatch.setattr(timed, "TIMING_WINDOW", 5)
     parts = check_program(text, "isotropic", ini=SLOW, partial=True, chunk=7).report.to_json()
     assert parts == whole
+
+
+def _wobble(seed: int, n: int = 80) -> str:
+    """G64 Q merging: nearly collinear lines (a wobble of a few µm), flat arcs made two
+    lines (an arc's halves may end in two segments), sharp corners, a dwell, a rapid,
+    changes of feed."""
+    rng = np.random.default_rng(seed)
+    body, x, y = [], 0.0, 0.0
+    for k in range(n):
+        if k % 23 == 11:
+            y += 5.0  # a sharp corner: the chain breaks, the planner stops
+            body.append(f"G1 Y{y:.4f}")
+        elif k == 40:
+            body += ["G4 P0.1", "G0 X0 Y0", "G1 X0.5 F900"]
+            x = 0.5
+        else:
+            x += 1.0
+            body.append(f"G2 X{x:.4f} Y{y:.4f} I0.5 J-10" if k % 7 == 3
+                        else f"G1 X{x:.4f} Y{y + rng.normal(0, 0.004):.4f}"
+                        + (" F1500" if k % 19 == 0 else ""))
+    return "G21 G90 G17 G64 P0.05 Q0.02\nG0 X0 Y0 Z0\nG1 F1200\n" + "\n".join(body) + "\nM2\n"
+
+
+@pytest.mark.parametrize("listed", [True, False])
+def test_a_merged_program_is_timed_in_windows_of_its_segments(
+        listed: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """G64 Q: the windows cut between the segments LinuxCNC queues, each mapped back to
+    the motions as it is settled (an arc's halves across a cut carried): the whole
+    program's timing, to the byte, with the per-motion columns and (a long program's
+    report) without them, joints slow enough for violations across the cuts."""
+    if not listed:
+        monkeypatch.setattr(timed, "PER_MOTION_MAX", 10)
+    whole, parts = _timings(_wobble(2), "ppp", SLOW, (1, 2, 3, 7, 40), merged=True)
+    assert all(p == whole for p in parts)
+    assert ('"per_motion":true' in whole) == listed
+    assert '"joint_velocity"' in whole
+
+
+def test_a_corpus_program_merged_at_start_up_is_timed_in_windows() -> None:
+    """The generated configuration's start-up mode, G64 P0.001 Q0.001, merges what a CAM
+    program's lines allow: in windows of its segments, the whole program's timing."""
+    ini = "[TRAJ]\nMAX_LINEAR_VELOCITY = 100\n"
+    whole, parts = _timings((CORPUS / "bcnc__sample.gcode").read_text(), "isotropic", ini,
+                            (5, 64), merged=True)
+    assert all(p == whole for p in parts)

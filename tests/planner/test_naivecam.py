@@ -5,6 +5,7 @@ program in closed form."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -284,3 +285,54 @@ def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
     hot = rng.random(r) < 0.2
     assert queued.motions_in(hot).tolist() == [
         k for k in range(len(motions)) if any(hot[i] for i, c in enumerate(rows_of) if k in c)]
+
+
+def test_windows_of_segments_map_back_as_the_whole_mapping(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The timing's windows of G64 Q's segments, each mapped back as it is settled,
+    give the whole mapping's rows, cut anywhere: right after an arc's first half too
+    (its second half in the next window: the window before's last segment carried)."""
+    from pkmcheck import timed
+    from pkmcheck.dynamics import default_dynamics
+    from pkmcheck.kinematics.machine import load_machine
+    from pkmcheck.planner.joints import JointPeaks
+
+    rng = np.random.default_rng(3)
+    body, x = ["G64 P0.05 Q0.02"], 0.0
+    for k in range(300):
+        x += 1.0
+        body.append(f"G2 X{x:.4f} Y0 I0.5 J-10" if k % 7 == 3
+                    else f"G1 X{x:.4f} Y{rng.normal(0, 0.004):.4f}")
+    motions, queued = merged("\n".join(body) + "\n")
+    assert queued is not None
+    r = len(queued.motions)
+    first, second, _ = queued._parts_of(np.arange(len(motions)))
+    split = queued.part_row[first] != queued.part_row[second]
+    assert split.any()
+    straddle_row = int(queued.part_row[first][split][0])  # an arc's first half ends here
+    windows = rng.uniform(0, 10, (r, 12))
+    windows[rng.random((r, 12)) < 0.7] = np.nan
+    values = (rng.random(r), JointPeaks(rng.random((r, 6)), windows, rng.random((r, 6))),
+              rng.random(r))
+    machine = load_machine("isotropic")
+    for listed in (True, False):
+        monkeypatch.setattr(timed, "PER_MOTION_MAX", 10**6 if listed else 1)
+        whole = timed._TimedParts(machine, default_dynamics(machine), len(motions))
+        cruise, peaks, duration = values
+        whole.add_motions(0, motions.line, queued.largest(cruise), queued.joint_peaks(peaks),
+                          queued.durations(duration))
+        parts = timed._TimedParts(machine, default_dynamics(machine), len(motions))
+        mapped = timed._SegmentWindows(parts, queued, np.asarray(motions.line))
+        cuts = [0, 1, straddle_row + 1, straddle_row + 2, r // 2, r]
+        for a, b in itertools.pairwise(cuts):
+            window = (cruise[a:b], JointPeaks(peaks.peaks[a:b], peaks.windows[a:b],
+                                              peaks.upper[a:b]), duration[a:b])
+            monkeypatch.setattr(parts, "segment_values", lambda _t, w=window: w)
+            mapped.add(a, type("Window", (), {"motions": b - a})())  # type: ignore[arg-type]
+        assert mapped.done == len(motions)
+        for name in whole.hot:
+            np.testing.assert_array_equal(np.concatenate(parts.hot[name]),
+                                          np.concatenate(whole.hot[name]))
+        if listed:
+            for a, b in zip(zip(*parts.columns, strict=True), whole.columns[0], strict=True):
+                np.testing.assert_array_equal(np.concatenate(a), b)

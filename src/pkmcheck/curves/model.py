@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -161,21 +162,25 @@ class Curves:
 
     def subset(self, idx: IntArray) -> Curves:
         """The curves of motions ``idx``, in that order."""
+        def rows(column: np.ndarray[Any, Any]) -> Any:
+            # np.take: a few times faster than fancy indexing on 2-D arrays
+            return np.take(column, idx, axis=0)
+
         return Curves(
-            self.base[idx],
-            self.lin[idx],
-            self.ea[idx],
-            self.eb[idx],
-            self.r0[idx],
-            self.dr[idx],
-            self.phi0[idx],
-            self.sweep[idx],
-            self.length[idx],
-            self.is_arc[idx],
-            None if self.c1 is None else self.c1[idx],
-            None if self.c2 is None else self.c2[idx],
-            None if self.spline is None else self.spline[idx],
-            None if self.weights is None else self.weights[idx],
+            rows(self.base),
+            rows(self.lin),
+            rows(self.ea),
+            rows(self.eb),
+            rows(self.r0),
+            rows(self.dr),
+            rows(self.phi0),
+            rows(self.sweep),
+            rows(self.length),
+            rows(self.is_arc),
+            None if self.c1 is None else rows(self.c1),
+            None if self.c2 is None else rows(self.c2),
+            None if self.spline is None else rows(self.spline),
+            None if self.weights is None else rows(self.weights),
         )
 
     def points(self, m: IntArray, s: FloatArray) -> FloatArray:

@@ -313,7 +313,9 @@ def _kept_curves(curves: Curves, curve: IntArray, motions: int) -> tuple[Curves,
     """The curves of the kept segments (their ``curve`` rows of the window's ``curves``,
     the lead's row 0 and the motions' rows 1 … first): the ``motions`` motions' own
     curves, then the blend arcs among them, and the segments' rows in those."""
-    arcs = np.unique(curve[curve > motions])
+    arcs = curve[curve > motions]
+    if np.any(arcs[1:] <= arcs[:-1]):  # the blend arcs' rows come in order, each once
+        arcs = np.unique(arcs)
     rows = np.concatenate([np.arange(1, motions + 1), arcs])
     where = np.zeros(len(curves), dtype=np.int64)
     where[rows] = np.arange(rows.size)

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.planner.model import in_startup_mode
 
 if TYPE_CHECKING:
@@ -49,7 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "ProgramChains", "as_lines",
            "chain_points", "chain_segments", "merges", "naive_cam_segments",
-           "program_chains", "queued_timeline"]
+           "program_chains", "queued_segments", "queued_timeline"]
 
 #: ``linkable`` refuses a point once more than this many are chained (a chain holds at
 #: most 101 points).
@@ -236,13 +236,60 @@ class NaiveCamSegments:
         found: IntArray = np.unique(self.part_motion[rows[self.part_row]])
         return found
 
+    def _parts_of(self, m: IntArray) -> tuple[IntArray, IntArray, BoolArray]:
+        """Motions ``m``' ``(K,)`` first part, their second (the first again where a
+        motion has one part) and whether they have two, each ``(K,)``."""
+        first = self.first_part[m]
+        nxt = np.minimum(first + 1, self.part_motion.size - 1)
+        two: BoolArray = (first + 1 < self.part_motion.size) & (self.part_motion[nxt] == m)
+        second: IntArray = np.where(two, nxt, first)
+        return first, second, two
+
     def _rows_of(self, m: IntArray) -> tuple[IntArray, IntArray]:
         """The segments motions ``m`` ``(K,)`` run in: their first part's, and their
         second's (the first's again where a motion has one part), each ``(K,)``."""
-        first = self.first_part[m]
-        nxt = np.minimum(first + 1, self.part_motion.size - 1)
-        two = (first + 1 < self.part_motion.size) & (self.part_motion[nxt] == m)
-        return self.part_row[first], self.part_row[np.where(two, nxt, first)]
+        first, second, _ = self._parts_of(m)
+        return self.part_row[first], self.part_row[second]
+
+    def runs_in(self, m: IntArray, rows: BoolArray, base: int) -> BoolArray:
+        """``(K,)``: which motions ``m`` run in a segment flagged in ``rows`` (those of the
+        segments ``base …``, ``(R',)`` bool), in part or whole."""
+        a, b = self._rows_of(m)
+        out: BoolArray = rows[a - base] | rows[b - base]
+        return out
+
+    def last_rows(self) -> IntArray:
+        """``(N,)``: the segment each programmed motion's last part runs in
+        (non-decreasing: the segments are in program order)."""
+        return self._rows_of(np.arange(self.programmed))[1]
+
+    def motion_values(self, m: IntArray, base: int, cruise: FloatArray, peaks: JointPeaks,
+                      segment_s: FloatArray) -> tuple[FloatArray, JointPeaks, FloatArray]:
+        """Motions ``m``' ``(K,)`` highest path speed, peaks and duration from those of
+        the segments ``base …`` they run in (``(R', ...)``, a window of the segments):
+        :meth:`largest`, :meth:`joint_peaks` and :meth:`durations` for those motions,
+        the same bits."""
+        first, second, two = self._parts_of(m)
+        a, b = self.part_row[first] - base, self.part_row[second] - base
+        w = peaks.windows
+        windows = np.empty((m.size, w.shape[1]))
+        windows[:, 0::2] = np.fmin(w[a, 0::2], w[b, 0::2])
+        windows[:, 1::2] = np.fmax(w[a, 1::2], w[b, 1::2])
+
+        def largest(x: FloatArray) -> FloatArray:
+            out: FloatArray = np.maximum(x[a], x[b])
+            return out
+
+        from pkmcheck.planner.joints import JointPeaks
+
+        # durations' bincount adds a motion's parts in order onto 0: x1, then x1 + x2
+        share = self.part_share
+        duration = segment_s[a] * share[first]
+        duration = np.where(two, duration + segment_s[b] * share[second], duration)
+        return (largest(cruise),
+                JointPeaks(largest(peaks.peaks), windows,
+                           None if peaks.upper is None else largest(peaks.upper)),
+                duration)
 
     def joint_peaks(self, peaks: JointPeaks, m: IntArray | None = None) -> JointPeaks:
         """The segments' joint peaks, bounds and over-limit windows per programmed
@@ -605,6 +652,31 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
                             part_offset, part_length, first_part, n)
 
 
+def queued_segments(motions: Motions, length: FloatArray, dynamics: Dynamics,
+                    feed_mm_min: FloatArray, chains: ProgramChains | None = None
+                    ) -> NaiveCamSegments | None:
+    """The segments LinuxCNC queues for ``motions`` in ``dynamics``' start-up mode
+    (:func:`naive_cam_segments`); ``None`` where it queues the motions as they are.
+
+    Parameters
+    ----------
+    motions
+        The programmed motions, machine mm.
+    length : (N,)
+        Their lengths, mm.
+    dynamics
+        The controller's limits (and its start-up mode).
+    feed_mm_min : (N,)
+        Each motion's requested speed, mm/min.
+    chains
+        The motions' chain points in that mode, where the check has them already
+        (:func:`program_chains`); ``None``: found here.
+    """
+    run_in = in_startup_mode(motions, dynamics)
+    points = chain_points(run_in, feed_mm_min) if chains is None else _merging(chains.chains)
+    return None if points is None else _segments(run_in, length, feed_mm_min, points)
+
+
 def queued_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
                     feed_mm_min: FloatArray, chains: ProgramChains | None = None
                     ) -> tuple[Timeline, NaiveCamSegments | None]:
@@ -627,9 +699,7 @@ def queued_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.model import plan_timeline
 
-    run_in = in_startup_mode(motions, dynamics)
-    points = chain_points(run_in, feed_mm_min) if chains is None else _merging(chains.chains)
-    queued = None if points is None else _segments(run_in, curves.length, feed_mm_min, points)
+    queued = queued_segments(motions, curves.length, dynamics, feed_mm_min, chains)
     if queued is None:
         return plan_timeline(motions, curves, dynamics, feed_mm_min), None
     return plan_timeline(queued.motions, curves_from_motions(queued.motions), dynamics,
