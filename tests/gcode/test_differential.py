@@ -121,6 +121,13 @@ ERROR_PROGRAMS = [
     b"G21 F10\nM70\nM71\nM72\nM2\n",
     b"G21 F10\nM70\no<s> sub\nM72\no<s> endsub\no<s> call\nM2\n",
     b"G21 F10\nM3 M70\nM2\n",
+    # E words: only with what reads them; the analog I/O's own
+    b"G21 F10\nG1 X1 E2\nM2\n",
+    b"G21 F10\nM67 Q1\nM2\n",
+    b"G21 F10\nM68 E-1 Q1\nM2\n",
+    b"G21 F10\nM66 P1 E0\nM2\n",
+    b"G21 F10\nM66 E0 L1 Q1\nM2\n",
+    b"G21 F10\nM66 L0\nM2\n",
 ]
 
 

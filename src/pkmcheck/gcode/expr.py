@@ -51,7 +51,7 @@ __all__ = [
 COMMENT = "\x01"
 _BLANK = frozenset(LINE_BLANKS)
 _DIGITS = frozenset("0123456789")
-_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz@^")
+_WORD_LETTERS = frozenset("abcdefghijklmnpqrstuvwxyz@^")
 #: LinuxCNC's TOLERANCE_EQUAL (interp_internal.hh): EQ, NE, LE, GE compare within it.
 TOLERANCE_EQUAL = 1e-6
 #: Binary operators by name, with their precedence.
@@ -639,9 +639,6 @@ def _read_items(r: _Reader, line: LangLine) -> None:
         if c == "o":
             raise r.fail("an O-word must open its line (after the N number)")
         if c not in _WORD_LETTERS:
-            if c == "e":
-                raise r.fail("E word with no G-code to use it (LinuxCNC reads E only with "
-                             "G70, G76, M66, M67, M68)")
             if c.isascii() and c.isprintable():
                 raise r.fail(f"bad character {c!r}: not a G-code word letter")
             if c.isprintable() and not ("\udc80" <= c <= "\udcff"):

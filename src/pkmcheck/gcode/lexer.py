@@ -38,7 +38,7 @@ _SPACE = frozenset(LINE_BLANKS)
 _DIGITS = frozenset("0123456789")
 #: Letters that start a word in LinuxCNC's reader (``read_items`` dispatch table), with
 #: the polar coordinates ``@`` (radius) and ``^`` (angle).
-_WORD_LETTERS = frozenset("abcdfghijklmnpqrstuvwxyz@^")
+_WORD_LETTERS = frozenset("abcdefghijklmnpqrstuvwxyz@^")
 #: Unary functions of expressions (a word value may be one: ``Xsin[30]``).
 _FUNCTIONS = ("abs", "acos", "asin", "atan", "cos", "exists", "exp", "fix", "fup", "ln",
               "round", "sin", "sqrt", "tan")
@@ -222,10 +222,7 @@ def lex_line(text: str, line: int, diagnostics: list[Diagnostic]) -> Block | Non
             block.language = True
             return block
         if low not in _WORD_LETTERS:
-            if low == "e":
-                fail(col, "E word with no G-code to use it (LinuxCNC reads E only with "
-                     "G70, G76, M66, M67, M68)")
-            elif c.isprintable() and not c.isascii() and not ("\udc80" <= c <= "\udcff"):
+            if c.isprintable() and not c.isascii() and not ("\udc80" <= c <= "\udcff"):
                 fail(col, f"bad character U+{ord(c):04X} {c!r}: G-code is ASCII outside "
                      "comments")
             elif c.isprintable() and not ("\udc80" <= c <= "\udcff"):

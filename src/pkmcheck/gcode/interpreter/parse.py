@@ -211,7 +211,24 @@ def check_unused_words(p: Parsed, motion: int) -> None:
             raise BlockError(w["f"].column, f"F word with {name}: its feed is K times "
                              "the spindle speed")
     m19 = p.m.get(7) is not None and p.m[7][0] == 19
-    m66 = p.m.get(5) is not None and p.m[5][0] == 66
+    io = p.m[5][0] if p.m.get(5) is not None else None
+    m66 = io == 66
+    analog_out = io in (67, 68)
+    if "e" in w and not (synced or io in (66, 67, 68)
+                         or (p.m.get(9) is not None and p.m[9][0] == 51)):
+        raise BlockError(w["e"].column, "E word with no M66, M67 or M68 to use it")
+    if analog_out and ("e" not in w or round(w["e"].value) < 0):
+        # convert_m: the analog output's index (E) and its value (Q)
+        raise BlockError(p.m[5][1].column, f"M{io} needs an E word (the analog output, "
+                         "0 or more)")
+    if m66:
+        # convert_m's checks of an input wait: a digital (P) or an analog (E) input
+        if ("p" in w) == ("e" in w):
+            raise BlockError(p.m[5][1].column, "M66 needs a P word (a digital input) or "
+                             "an E word (an analog input), not both")
+        if "e" in w and "l" in w and round(w["l"].value) != 0:
+            raise BlockError(w["l"].column, "M66 waits on an analog input (E) only "
+                             "immediately (L0)")
     if "r" in w and not (arc or cycle or g0code == 100 or m19):
         raise BlockError(w["r"].column, "R word with no G code that uses it")
     if "p" in w and not (arc or motion in (50, 52, 820, 860, 880, 890)
@@ -225,7 +242,8 @@ def check_unused_words(p: Parsed, motion: int) -> None:
         if abs(pv - round(pv)) > 0.001 or not 0 <= round(pv) <= 2:
             raise BlockError(w["p"].column, "P of M19 must be 0, 1 or 2")
     if "q" in w and not (motion in (50, 730, 830) or (p.m.get(6) and p.m[6][0] == 61)
-                         or (p.g.get(13) and p.g[13][0] == 640) or m19 or m66):
+                         or (p.g.get(13) and p.g[13][0] == 640) or m19 or m66
+                         or analog_out):
         raise BlockError(w["q"].column, "Q word with no G code that uses it")
     if "l" in w and not (cycle or g0code == 100 or m66 or motion == 52):
         raise BlockError(w["l"].column, "L word with no canned cycle or G10 to use it")
