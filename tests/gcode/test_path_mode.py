@@ -71,6 +71,35 @@ def test_spindle_coolant_and_tool_commands_hold_the_queue() -> None:
     assert np.nan_to_num(m.dwell).tolist() == [0.0] * 5
 
 
+@pytest.mark.parametrize(("between", "holds"), [
+    ("S1200", True),                # SET_SPINDLE_SPEED: every S word, its value or not
+    ("S1200 G1 X1.5", True),        # before the block's own motion
+    ("(MSG, look)", True),          # MESSAGE: the operator display
+    ("(DEBUG, at #5420)", True),    # #5599 is 1 at start: DEBUG is a message
+    ("#5599 = 0\n(DEBUG, x)", False),
+    ("(PRINT, x)", False),          # to the terminal only
+    ("M64 P0", True), ("M65 P0", True), ("M66 P0 L0", True), ("M68 E0 Q1", True),
+    ("M52 P1", True),               # adaptive feed
+    ("M62 P0", False), ("M63 P0", False), ("M67 E0 Q1", False),  # with the next motion
+    ("M50 P0", False), ("M53 P0", False),
+])
+def test_what_linuxcnc_s_task_waits_for_holds_the_queue(between: str, holds: bool) -> None:
+    """The commands the task waits for the motion before (emcTaskCheckPreconditions):
+    a hold (0 s) before the next motion; the others go on with the queue. The same from
+    a file whose other lines the fast path reads."""
+    text = f"G21 F100\nG1 X1\n{between}\nG1 X2\nG1 X3\nM2\n".encode()
+    m = interpret(text, ISO).motions
+    held = [] if m.dwell is None else np.flatnonzero(~np.isnan(m.dwell)).tolist()
+    assert held == ([1] if holds else [])
+    if holds:
+        assert m.dwell is not None and float(np.nansum(m.dwell)) == 0.0
+    fast = b"G21 F100\n" + b"".join(b"G1 X%d\n" % k for k in range(1, 200)) + \
+        between.encode() + b"\n" + b"".join(b"G1 X%d\n" % k for k in range(200, 400)) + b"M2\n"
+    m = interpret(fast, ISO).motions
+    held = [] if m.dwell is None else np.flatnonzero(~np.isnan(m.dwell)).tolist()
+    assert held == ([199] if holds else [])
+
+
 def test_canned_cycles_run_in_exact_path_and_dwell() -> None:
     # G82: the rise to R in the mode in force, then the cycle's moves in G61 with the
     # dwell at the bottom of each hole; G64 P0.1 again after it

@@ -119,3 +119,50 @@ def test_merged_cam_moves_match_linuxcnc(q: float, configs: Callable[..., Path],
     print(f"Q{q:g}: {len(held)} lines, velocity peaks within {worst[0]:.2%}, "
           f"acceleration peaks within {worst[1]:.2%}")
     assert bad == [], bad
+
+
+#: G64 corners with, between the moves, an S word, a message, immediate outputs (M64,
+#: M65: the task waits for the motion before each) and a motion-synchronised one (M62:
+#: no wait)
+HOLDS = """\
+G21 G90 G17 G94 G61.1
+G0 X0 Y0 Z0
+G64 P0.05
+G1 X60 Y0 F6000
+S1000 G1 X60 Y60
+(MSG, half way)
+G1 X0 Y60
+M64 P0
+G1 X0 Y0
+M62 P1
+G1 X30 Y-30
+M65 P0
+G1 X60 Y0
+G61.1 G0 X0 Y0 Z5
+M2
+"""
+
+
+def test_the_queue_holds_where_linuxcnc_s_task_waits(configs: Callable[..., Path],
+                                                     tmp_path: Path) -> None:
+    """Where the task waits for the motion before a command (an S word, a message, an
+    immediate output) the queue runs dry and the machine stops: the cycle time within
+    1 % + 10 ms, and longer by more than that than the same program without them."""
+    config = configs("isotropic")
+    ini = (config / "pkmcheck.ini").read_text()
+    program = tmp_path / "holds.ngc"
+    program.write_text(HOLDS)
+    timing = check_program(HOLDS, "isotropic", ini=ini).report.timing
+    plain = "".join(line for line in HOLDS.splitlines(keepends=True)
+                    if not line.startswith(("(MSG", "M6"))).replace("S1000 ", "")
+    blended = check_program(plain, "isotropic", ini=ini).report.timing
+    assert timing is not None and blended is not None
+    run = run_program(config, program, tmp_path / "run")
+    # the harness hears the message among the operator's texts
+    assert run.result["errors"] == ["half way"] and run.result["finished"], run.output[-3000:]
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    print(f"holds: LinuxCNC {cycle:.3f} s, pkmcheck {timing.cycle_time_s:.3f} s, "
+          f"without the holds {blended.cycle_time_s:.3f} s")
+    assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
+    assert timing.cycle_time_s - blended.cycle_time_s > 0.01 * cycle + 0.010

@@ -265,8 +265,7 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
              chunk: int, call_site: int = 0) -> tuple[int, int]:
     """Execute plain lines from ``first`` on; returns (next line, next chunk size).
 
-    ``st`` is updated, the motions are appended to ``out`` (with ``call_site``), the S
-    notice to ``notices``.
+    ``st`` is updated, the motions are appended to ``out`` (with ``call_site``).
     Returns ``first`` itself if the very first line is not plain (the caller runs it
     through the general path).
     """
@@ -293,7 +292,9 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     bad |= moving & (mode < 0)
     fv = table[:, F]
     bad |= fv < 0
-    bad |= table[:, S] < 0
+    # an S word holds the motion queue (the task waits for the motion before it: see
+    # interpreter/modes.py): the general path records the hold
+    bad |= ~np.isnan(table[:, S])
     # a line LinuxCNC may refuse as too long goes to the general path, which says so
     bad |= src.ends[first:last] - src.starts[first:last] >= LINE_BYTES_MAX
     feed = _ffill(fv * sc if sc != 1.0 else fv, st.feed)
@@ -400,10 +401,6 @@ def run_fast(src: Source, first: int, st: State, out: MotionBuffer, notices: Not
     if g_lines.shape[0]:
         st.motion = int(gv[g_lines[-1]]) * 10
         st.cycle_il_flag = False
-    s_lines = np.flatnonzero(~np.isnan(table[:f, S]))
-    if s_lines.shape[0]:
-        notices.note("S", first + 1 + int(s_lines[0]), "S (spindle speed) read; speeds are "
-                     "not part of the motion model", count=int(s_lines.shape[0]))
     st.version += 1
     nxt = first + f
     grow = _grown(chunk) if f == nl else max(MIN_CHUNK, 2 * f)

@@ -148,6 +148,11 @@ class LineInterpreter(Interpreter):
             if kind is not None:
                 self.note(f"({kind}", lineno, f"({kind},...) comment: LinuxCNC would act on "
                           "it (message, debug output); pkmcheck does not")
+                if kind == "MSG" or (kind == "DEBUG" and self.params.values[5599] > 0):
+                    # a message to the operator (convert_comment's MESSAGE; DEBUG while
+                    # #5599 is set, as it is at start): the task waits for the motion
+                    # before it (EMC_OPERATOR_DISPLAY, emcTaskCheckPreconditions)
+                    self.out.add_dwell(0.0)
 
     def _run_block_line(self, block: Block, text: str, lineno: int,
                         key: tuple[str, int]) -> None:

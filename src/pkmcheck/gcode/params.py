@@ -63,6 +63,8 @@ class Parameters:
 
     def __init__(self, st: State, tools: ToolTable | None) -> None:
         self.values = [0.0] * (MAX_PARAMETER + 1)
+        # (DEBUG,) comments shown, as LinuxCNC's interpreter starts (rs274ngc_pre.cc init)
+        self.values[5599] = 1.0
         self.st = st
         self.tools = tools
         self.globals: dict[str, float] = {}

@@ -52,6 +52,10 @@ def feed_tool_spindle(it: InterpreterBase, p: Parsed) -> None:
         st.speed = w["s"].value
         it.note("S", it.line, "S (spindle speed) read; speeds are not part of the "
                 "motion model")
+        # LinuxCNC's canon sends every S word to the task (SET_SPINDLE_SPEED, emccanon.cc),
+        # which waits for the motion before it (emcTaskCheckPreconditions: the spindle
+        # speed waits for motion and I/O): the queue runs dry there
+        it.out.add_dwell(0.0)
     # 5. T
     if "t" in w:
         t = w["t"].value
@@ -100,10 +104,19 @@ def feed_tool_spindle(it: InterpreterBase, p: Parsed) -> None:
     if mg9:
         it.note(f"M{mg9[0]}", it.line, f"M{mg9[0]} (override switch) read; not "
                 "modelled")
+        if mg9[0] == 52:
+            # adaptive feed: the task waits for the motion before it (EMC_MOTION_ADAPTIVE,
+            # emcTaskCheckPreconditions); the other switches do not wait
+            it.out.add_dwell(0.0)
     mg5 = p.m.get(5)
     if mg5:
         it.note(f"M{mg5[0]}", it.line, f"M{mg5[0]} (digital/analog I/O) read; not "
                 "modelled")
+        if mg5[0] in (64, 65, 66, 68):
+            # the immediate outputs and the input wait: the task waits for the motion
+            # before them (emccanon.cc SET_AUX_OUTPUT_BIT/VALUE, WAIT, "now" set;
+            # emcTaskCheckPreconditions); M62, M63 and M67 go with the next motion
+            it.out.add_dwell(0.0)
 
 
 def set_modes(it: InterpreterBase, p: Parsed) -> None:
