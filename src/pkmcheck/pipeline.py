@@ -502,9 +502,9 @@ def check(request: CheckRequest) -> CheckedProgram:
             modes.add(program.motions)
             if (r.ini is not None or described.dynamics is not None) and modes.merges(
                     _dynamics_for(described, r.ini, r.ini_name)[0]):
-                # the planner's windows cut between programmed motions, not in the
-                # segments G64 Q merges them in: timed whole (interpreted again in one
-                # piece)
+                # the segments G64 Q merges the motions in are found over the whole
+                # program (a chain may run across chunks): interpreted again in one
+                # piece, then timed in windows of its segments
                 scan = None
                 program = run(used[0])
             else:

@@ -42,6 +42,10 @@ LIMIT_SLACK = 1e-9
 #: (:mod:`pkmcheck.planner.chunks`): the planner model and the certified peaks hold about
 #: 1.2 kB a motion, a window about 80 MB.
 TIMING_WINDOW = 65_536
+#: Up to this many accelerating pieces, the windows' durations are joined into one array
+#: for their sum (64 MB more for a moment; faster than the block-wise pairwise sum, which
+#: holds one double a block instead: 50 ms of Python for a 10⁶-line program's 3·10⁶).
+_JOINED_SUM_MAX = 8 << 20
 
 
 def timed_violations(motions: Motions, peaks: JointPeaks, dynamics: Dynamics,
@@ -229,12 +233,16 @@ class _TimedParts:
         peaks = JointPeaks(cat("peaks", 6), cat("windows", 12), cat("upper", 6))
         violations = _violations(cat("line").astype(np.int64), cat("index").astype(np.int64),
                                  peaks, self.dynamics, cat("cruise"))
-        if len(self.accelerating) == 1:
-            accelerating = float(self.accelerating[0].sum())
+        held = sum(a.size for a in self.accelerating)
+        if not self.accelerating:
+            accelerating = 0.0
+        elif len(self.accelerating) == 1 or held <= _JOINED_SUM_MAX:
+            # the one array numpy sums pairwise, the same bits as its windows' joined sums
+            accelerating = float(np.concatenate(self.accelerating).sum())
         else:
             from pkmcheck.validate.stream import PairwiseSum
 
-            summed = PairwiseSum(sum(a.size for a in self.accelerating))
+            summed = PairwiseSum(held)
             for part in self.accelerating:
                 summed.add(part)
             accelerating = summed.total()

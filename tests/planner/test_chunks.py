@@ -167,3 +167,13 @@ def test_a_corpus_program_merged_at_start_up_is_timed_in_windows() -> None:
     whole, parts = _timings((CORPUS / "bcnc__sample.gcode").read_text(), "isotropic", ini,
                             (5, 64), merged=True)
     assert all(p == whole for p in parts)
+
+
+def test_the_accelerating_time_summed_block_by_block_is_the_joined_sum(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Past the bound on joining the windows' accelerating pieces, their time is summed
+    block by block as numpy sums the whole array: the same report."""
+    whole, parts = _timings(_walk("G64", 3, 40), "isotropic", INI, (3,))
+    monkeypatch.setattr(timed, "_JOINED_SUM_MAX", 0)
+    _, blocks = _timings(_walk("G64", 3, 40), "isotropic", INI, (3,))
+    assert parts == blocks == [whole]

@@ -137,7 +137,8 @@ class Motions:
     dwell : (N,) float64 or None
         Where LinuxCNC's task holds the motion queue before a motion: the seconds of the
         G4 dwells there (the task waits for the motion before to stop, then dwells), 0
-        for a command it only waits for the motion before (M3, M4, M5, M6, M7, M8, M9);
+        for a command it only waits for the motion before (M3, M4, M5, M6, M7, M8, M9,
+        M52, M64, M65, M66, M68, an S word, a ``(MSG,)`` or ``(DEBUG,)`` message);
         NaN where the queue runs on. ``None`` when there is no such place before any
         motion.
     final_dwell : float
