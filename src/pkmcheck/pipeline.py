@@ -516,16 +516,17 @@ def check(request: CheckRequest) -> CheckedProgram:
 
     from pkmcheck.validate import validate_program
 
-    timing = _TimingBeside(program, machine.description, r.ini, r.ini_name)
-    report = validate_program(
-        program,
-        machine,
-        tolerance=tolerance,
-        initial_position_source=source_of_start,
-        workers=r.workers,
-    )
-    report = _with_chords(report, program, tolerance, timing.dynamics, timing.chains())
-    report = timing.added_to(report)
+    with _SHORT_SWITCH_INTERVAL:  # two threads of numpy calls: the GIL passed often
+        timing = _TimingBeside(program, machine.description, r.ini, r.ini_name)
+        report = validate_program(
+            program,
+            machine,
+            tolerance=tolerance,
+            initial_position_source=source_of_start,
+            workers=r.workers,
+        )
+        report = _with_chords(report, program, tolerance, timing.dynamics, timing.chains())
+        report = timing.added_to(report)
     traj = exported = image = None
     if program.refused:
         # a trajectory to run is never written for a program with refused lines: it would
