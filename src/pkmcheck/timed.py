@@ -10,6 +10,7 @@ drives follow is the machine's affair.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -351,12 +352,54 @@ def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: 
     mapped = _SegmentWindows(parts, queued, np.asarray(motions.line))
     planner = WindowPlanner(dynamics, machine.rapid_rate, exact_stop)
     rows = len(segments)
-    for at in range(0, rows, window):
-        for w in planner.plan(motion_rows(segments, at, at + window), window,
-                              last=at + window >= rows):
-            mapped.add(w.first, w.timeline)
+    with _InTurn(mapped.add) as peaks:  # a window's peaks while the next is planned
+        for at in range(0, rows, window):
+            for w in planner.plan(motion_rows(segments, at, at + window), window,
+                                  last=at + window >= rows):
+                peaks.give(w.first, w.timeline)
     return parts.timing("exact_stop" if exact_stop else "blend", planner.total,
                         constant_feed_s)
+
+
+class _InTurn:
+    """``work(*args)`` for each :meth:`give`, in order, on a thread of its own: the
+    certified peaks of a settled window (compiled passes and numpy's large operations,
+    which let go of the GIL) while the planner settles the next. At most one window
+    waits, so the memory is about three windows'; what ``work`` raises is raised on
+    leaving."""
+
+    def __init__(self, work: Callable[..., None]) -> None:
+        import queue
+        import threading
+
+        self._work = work
+        self._queue: queue.Queue[tuple[Any, ...] | None] = queue.Queue(maxsize=1)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="pkmcheck-peaks", daemon=True)
+
+    def __enter__(self) -> _InTurn:
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        while (args := self._queue.get()) is not None:
+            if self._error is None:
+                try:
+                    self._work(*args)
+                except BaseException as exc:  # raised by __exit__, on the caller's thread
+                    self._error = exc
+
+    def give(self, *args: Any) -> None:
+        """The next window's arguments (waits while one is already waiting)."""
+        if self._error is not None:
+            raise self._error
+        self._queue.put(args)
+
+    def __exit__(self, *exc: object) -> None:
+        self._queue.put(None)
+        self._thread.join()
+        if self._error is not None and exc[0] is None:
+            raise self._error
 
 
 class _SegmentWindows:

@@ -126,14 +126,16 @@ def test_a_timed_check_in_chunks_is_the_whole_programs(
 
 def _wobble(seed: int, n: int = 80) -> str:
     """G64 Q merging: nearly collinear lines (a wobble of a few µm), flat arcs made two
-    lines (an arc's halves may end in two segments), sharp corners, a dwell, a rapid,
-    changes of feed."""
+    lines (an arc's halves may end in two segments), sharp corners, holds (where the
+    windows are cut), a dwell, a rapid, changes of feed."""
     rng = np.random.default_rng(seed)
     body, x, y = [], 0.0, 0.0
     for k in range(n):
         if k % 23 == 11:
-            y += 5.0  # a sharp corner: the chain breaks, the planner stops
+            y += 5.0  # a sharp corner: the chain breaks, a blend arc
             body.append(f"G1 Y{y:.4f}")
+        elif k % 9 == 5:
+            body.append("M64 P0")  # a hold: the planner stops, a window may be cut
         elif k == 40:
             body += ["G4 P0.1", "G0 X0 Y0", "G1 X0.5 F900"]
             x = 0.5
@@ -177,3 +179,23 @@ def test_the_accelerating_time_summed_block_by_block_is_the_joined_sum(
     monkeypatch.setattr(timed, "_JOINED_SUM_MAX", 0)
     _, blocks = _timings(_walk("G64", 3, 40), "isotropic", INI, (3,))
     assert parts == blocks == [whole]
+
+
+def test_a_failure_in_a_window_s_peaks_is_the_timing_s(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A window's peaks run on their own thread while the next window is planned: what
+    they raise is raised by the timing, and the windows are mapped in their order."""
+    program, resolved, dynamics = _interpreted(CheckRequest(program=_wobble(2),
+                                                            machine="ppp", ini=SLOW))
+    seen: list[int] = []
+    add = timed._SegmentWindows.add
+
+    def failing(self: timed._SegmentWindows, first: int, timeline: object) -> None:
+        seen.append(first)
+        if len(seen) == 3:
+            raise MemoryError("the third window")
+        add(self, first, timeline)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(timed._SegmentWindows, "add", failing)
+    with pytest.raises(MemoryError, match="the third window"):
+        timing_of(program.motions, resolved, dynamics, 1.5, window=2)
+    assert seen[:3] == sorted(seen[:3]) and len(seen) == 3

@@ -419,11 +419,26 @@ def _side_by_side(calls: list[Callable[[], object]]) -> None:
     if len(calls) == 1:
         calls[0]()
         return
-    from concurrent.futures import ThreadPoolExecutor
+    import threading
 
-    with ThreadPoolExecutor(max_workers=len(calls), thread_name_prefix="pkmcheck") as pool:
-        for done in [pool.submit(call) for call in calls]:
-            done.result()
+    errors: list[BaseException] = []
+
+    def run(call: Callable[[], object]) -> None:
+        try:
+            call()
+        except BaseException as exc:  # raised on the caller's thread below
+            errors.append(exc)
+
+    # the first call on this thread: one thread fewer to start (a window's passes are
+    # short, a thread's start is not free)
+    others = [threading.Thread(target=run, args=(c,), name="pkmcheck") for c in calls[1:]]
+    for t in others:
+        t.start()
+    run(calls[0])
+    for t in others:
+        t.join()
+    if errors:
+        raise errors[0]
 
 
 #: Pieces below which a compiled pass runs on one thread (a thread's start, some 0.1 ms,
