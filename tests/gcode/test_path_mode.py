@@ -82,6 +82,12 @@ def test_spindle_coolant_and_tool_commands_hold_the_queue() -> None:
     ("M52 P1", True),               # adaptive feed
     ("M62 P0", False), ("M63 P0", False), ("M67 E0 Q1", False),  # with the next motion
     ("M50 P0", False), ("M53 P0", False),
+    # the offsets: SET_G92_OFFSET, USE_TOOL_LENGTH_OFFSET, SET_G5X_OFFSET
+    ("G92 X1", True), ("G92.1", True), ("G92.2", True), ("G52 X1", True),
+    ("G43.1 Z1", True), ("G49", True),
+    ("G55", True), ("G54", False),  # the system in force: nothing sent
+    ("G10 L2 P1 X1", True), ("G10 L2 P0 X1", True), ("G10 L2 P3 X1", False),
+    ("G10 L20 P1 X1", True),
 ])
 def test_what_linuxcnc_s_task_waits_for_holds_the_queue(between: str, holds: bool) -> None:
     """The commands the task waits for the motion before (emcTaskCheckPreconditions):
@@ -98,6 +104,15 @@ def test_what_linuxcnc_s_task_waits_for_holds_the_queue(between: str, holds: boo
     m = interpret(fast, ISO).motions
     held = [] if m.dwell is None else np.flatnonzero(~np.isnan(m.dwell)).tolist()
     assert held == ([199] if holds else [])
+
+
+def test_a_probe_holds_the_queue_before_and_after_it() -> None:
+    """The task waits for the motion before a probe, and the interpreter for the probe
+    before it reads on: holds before the probe move and after it."""
+    m = interpret(b"G21 F100\nG1 X1\nG38.2 Z-5\nG1 X2\nG1 X3\nM2\n", ISO).motions
+    assert m.dwell is not None
+    assert np.flatnonzero(~np.isnan(m.dwell)).tolist() == [1, 2]
+    assert np.nansum(m.dwell) == 0.0
 
 
 def test_canned_cycles_run_in_exact_path_and_dwell() -> None:

@@ -143,26 +143,59 @@ M2
 """
 
 
-def test_the_queue_holds_where_linuxcnc_s_task_waits(configs: Callable[..., Path],
-                                                     tmp_path: Path) -> None:
+#: G64 corners with, between the moves, what changes the offsets: G92 (here of no
+#: effect), G43.1 and G49, another coordinate system, G10 L2 on the one in force
+OFFSETS = """\
+G21 G90 G17 G94 G61.1
+G0 X0 Y0 Z0
+G64 P0.05
+G1 X60 Y0 F6000
+G92 X60 Y0
+G1 X60 Y60
+G43.1 Z0
+G1 X0 Y60
+G49
+G1 X0 Y0
+G55
+G1 X30 Y-30
+G10 L2 P0 X0 Y0 Z0
+G1 X60 Y0
+G54 G92.1
+G61.1 G0 X0 Y0 Z5
+M2
+"""
+
+
+@pytest.mark.parametrize(("name", "text", "plain", "messages"), [
+    ("commands", HOLDS, ("(MSG", "M6", "S1000 "), ["half way"]),
+    ("offsets", OFFSETS, ("G92", "G43", "G49", "G55", "G10", "G54"), []),
+])
+def test_the_queue_holds_where_linuxcnc_s_task_waits(
+        name: str, text: str, plain: tuple[str, ...], messages: list[str],
+        configs: Callable[..., Path], tmp_path: Path) -> None:
     """Where the task waits for the motion before a command (an S word, a message, an
-    immediate output) the queue runs dry and the machine stops: the cycle time within
-    1 % + 10 ms, and longer by more than that than the same program without them."""
+    immediate output, an offset) the queue runs dry and the machine stops: the cycle
+    time within 1 % + 10 ms, and longer by more than that than the same program without
+    them."""
     config = configs("isotropic")
     ini = (config / "pkmcheck.ini").read_text()
-    program = tmp_path / "holds.ngc"
-    program.write_text(HOLDS)
-    timing = check_program(HOLDS, "isotropic", ini=ini).report.timing
-    plain = "".join(line for line in HOLDS.splitlines(keepends=True)
-                    if not line.startswith(("(MSG", "M6"))).replace("S1000 ", "")
-    blended = check_program(plain, "isotropic", ini=ini).report.timing
+    program = tmp_path / f"{name}.ngc"
+    program.write_text(text)
+    timing = check_program(text, "isotropic", ini=ini).report.timing
+    kept = []
+    for line in text.splitlines(keepends=True):
+        for word in plain:
+            if line.startswith(word):
+                line = "" if not word.endswith(" ") else line.replace(word, "")
+        kept.append(line)
+    blended = check_program("".join(kept), "isotropic", ini=ini).report.timing
     assert timing is not None and blended is not None
     run = run_program(config, program, tmp_path / "run")
-    # the harness hears the message among the operator's texts
-    assert run.result["errors"] == ["half way"] and run.result["finished"], run.output[-3000:]
+    # the harness hears a message among the operator's texts
+    assert run.result["errors"] == messages and run.result["finished"], run.output[-3000:]
     moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
     cycle = (moving[-1] - moving[0] + 1) * PERIOD
-    print(f"holds: LinuxCNC {cycle:.3f} s, pkmcheck {timing.cycle_time_s:.3f} s, "
+    print(f"{name}: LinuxCNC {cycle:.3f} s, pkmcheck {timing.cycle_time_s:.3f} s, "
           f"without the holds {blended.cycle_time_s:.3f} s")
     assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
     assert timing.cycle_time_s - blended.cycle_time_s > 0.01 * cycle + 0.010

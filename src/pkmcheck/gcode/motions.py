@@ -138,7 +138,9 @@ class Motions:
         Where LinuxCNC's task holds the motion queue before a motion: the seconds of the
         G4 dwells there (the task waits for the motion before to stop, then dwells), 0
         for a command it only waits for the motion before (M3, M4, M5, M6, M7, M8, M9,
-        M52, M64, M65, M66, M68, an S word, a ``(MSG,)`` or ``(DEBUG,)`` message);
+        M52, M64, M65, M66, M68, an S word, a ``(MSG,)`` or ``(DEBUG,)`` message, an
+        offset: G92 and its kin, G43/G49, another coordinate system, G10 L2/L20 on the
+        one in force; a probe move, before and after it);
         NaN where the queue runs on. ``None`` when there is no such place before any
         motion.
     final_dwell : float

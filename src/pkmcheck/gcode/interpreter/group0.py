@@ -29,6 +29,11 @@ def run_group0(it: InterpreterBase, code: int, word: Word | None, w: dict[str, W
     G28.1/G30.1, G92 and its kin, G52, G5.3)."""
     st = it.state
     col = word.column if word else 1
+    if code in (920, 520, 921, 922, 923):
+        # every G92-style change sends the offsets to the task (SET_G92_OFFSET,
+        # emccanon.cc send_g92_msg), which waits for the motion before it
+        # (emcTaskCheckPreconditions: EMC_TRAJ_SET_G92): the queue runs dry there
+        it.out.add_dwell(0.0)
     if code == 100:
         _g10(it, col, w, sc)
     elif code in (280, 300):
@@ -86,6 +91,10 @@ def _g10(it: InterpreterBase, col: int, w: dict[str, Word], sc: float) -> None:
     if pv != int(pv) or not 0 <= pv <= 9:
         raise BlockError(w["p"].column, "G10 P must be a coordinate system number 0 to 9")
     index = st.g5x_index if int(pv) == 0 else int(pv) - 1
+    if index == st.g5x_index:
+        # the system in force: its offsets and rotation go to the task (convert_setup's
+        # SET_G5X_OFFSET and SET_XY_ROTATION), which waits for the motion before them
+        it.out.add_dwell(0.0)
     it.params.forget_pending(index)
     m = st.to_machine(st.pos)
     if lval == 2.0:

@@ -165,6 +165,10 @@ def set_modes(it: InterpreterBase, p: Parsed) -> None:
         if index != st.g5x_index:
             # parameters written while the system was in force take effect now
             it.params.reload_offsets()
+            # another system: its offsets go to the task (convert_coordinate_system's
+            # SET_G5X_OFFSET, SET_G92_OFFSET, SET_XY_ROTATION; the same system sends
+            # nothing), which waits for the motion before them
+            it.out.add_dwell(0.0)
         st.g5x_index = index
         st.pos = st.to_program(m)
     # 16. path control
@@ -218,6 +222,9 @@ def tool_length(it: InterpreterBase, gt: tuple[int, Word], w: dict[str, Word], s
     st = it.state
     code, word = gt
     m = st.to_machine(st.pos)
+    # every G43/G49 sends the offset to the task (USE_TOOL_LENGTH_OFFSET), which waits for
+    # the motion before it (emcTaskCheckPreconditions: EMC_TRAJ_SET_OFFSET)
+    it.out.add_dwell(0.0)
     if code == 490:
         st.tool_offset = [0.0, 0.0, 0.0]
     elif code == 431:

@@ -147,7 +147,13 @@ def _probe(it: InterpreterBase, motion: int, col: int, w: dict[str, Word], sc: f
     if motion in (382, 384) and target == st.pos:
         raise BlockError(col, f"{name}: the start point is the probe point (no move to "
                          "probe along)")
+    # the task waits for the motion before a probe (EMC_TRAJ_PROBE: "prevent blending of
+    # this", emcTaskCheckPreconditions), and the interpreter for the probe's end before
+    # it reads on (convert_probe sets probe_flag, and execute_block returns
+    # INTERP_EXECUTE_FINISH): the queue runs dry on both sides
+    it.out.add_dwell(0.0)
     it.emit_line(MotionKind.LINE, st.to_machine(st.pos), st.to_machine(target))
+    it.out.add_dwell(0.0)
     it.note(name, it.line, f"{name} probe move: its whole path to the target is "
             "checked; the real stop point depends on contact, and what follows is "
             "checked as if the probe stopped at its target (#5061-#5063 the target, "
