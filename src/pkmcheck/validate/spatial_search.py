@@ -32,6 +32,7 @@ from pkmcheck.validate.spatial_fast import (
     objectives,
     summary_tol,
 )
+from pkmcheck.validate.spatial_lambda import lambda_ends
 from pkmcheck.validate.spatial_lines import LineWorsts, line_frame, line_worsts, within_reach
 
 # --- branch and bound ----------------------------------------------------------------
@@ -270,6 +271,10 @@ def worsts(run: PaveRun, rec: Records) -> Worsts:
     s_w[lw.done], g_w[lw.done], low[lw.done] = lw.s, lw.value, lw.lower
     todo = np.ones(k, dtype=bool)
     todo[lw.done] = False
+    # λ on lines where it is proven monotone: at an end (an Orthoglide's), the rest searched
+    ends = lambda_ends(sp, rec, indices(todo))
+    s_w[ends.done], g_w[ends.done], low[ends.done] = ends.s, ends.value, ends.lower
+    todo[ends.done] = False
     lam = _lambda_lines(sp, rec, indices(todo), row_tol)
     s_w[lam.done], g_w[lam.done], low[lam.done] = lam.s, lam.value, lam.lower
     todo[lam.done] = False
