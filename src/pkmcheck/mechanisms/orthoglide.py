@@ -486,6 +486,37 @@ class OrthoglideMechanism(LegLengths):
         return (t_lo - np.maximum(sig * r_lo, sig * r_hi),
                 t_hi - np.minimum(sig * r_lo, sig * r_hi))
 
+    def _lambda_range(self, n_lo: FloatArray, n_hi: FloatArray, r_lo: FloatArray,
+                      r_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``[λ_1, λ_3]``'s lower and upper bounds ``(K, 2)`` each from the legs' ranges
+        (:meth:`_leg_boxes`): ``1/σ_max`` and ``1/σ_min`` of ``J⁻¹`` by Weyl's inequality
+        around the midpoint matrix of its entries' box (:meth:`box_bounds`)."""
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        with np.errstate(invalid="ignore", over="ignore"):
+            centre = 0.5 * (m_lo + m_hi)  # NaN where an entry is unbounded: λ unbounded
+            spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
+            sv = singular_values(centre)
+            spread = np.where(np.isfinite(spread), spread, np.inf)
+            s_max, s_min = sv[:, 0], sv[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam1_lo = 1.0 / (s_max + spread)
+            lam1_hi = 1.0 / np.maximum(s_max - spread, 0.0)
+            lam3_lo = 1.0 / (s_min + spread)
+            lam3_hi = 1.0 / np.maximum(s_min - spread, 0.0)
+        lam_lo = np.nan_to_num(np.stack([lam1_lo, lam3_lo], axis=1), nan=0.0)
+        lam_hi = np.nan_to_num(np.stack([lam1_hi, lam3_hi], axis=1), nan=np.inf, posinf=np.inf)
+        return lam_lo, lam_hi
+
+    def lambda_bounds(
+        self, lo: FloatArray, hi: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """What :meth:`box_bounds` gives of the reach and λ over boxes ``[lo, hi]``
+        ``(K, 3)`` (mm), the same expressions to the bit, without the joints and the
+        singularities: ``reach_lo`` ``(K, 3)``, ``lam_lo`` and ``lam_hi`` ``(K, 2)``
+        (``[λ_1, λ_3]``)."""
+        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        return (self._reach_lo(n_lo, n_hi), *self._lambda_range(n_lo, n_hi, r_lo, r_hi))
+
     def box_bounds(
         self, lo: FloatArray, hi: FloatArray, thresholds: tuple[float, float]
     ) -> SpatialBoxBounds:
@@ -511,20 +542,7 @@ class OrthoglideMechanism(LegLengths):
         serial_lo = reach_lo - beta_min * beta_min
         serial_hi = reach_hi - beta_min * beta_min
 
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
-        with np.errstate(invalid="ignore", over="ignore"):
-            centre = 0.5 * (m_lo + m_hi)  # NaN where an entry is unbounded: λ unbounded
-            spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
-            sv = singular_values(centre)
-            spread = np.where(np.isfinite(spread), spread, np.inf)
-            s_max, s_min = sv[:, 0], sv[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam1_lo = 1.0 / (s_max + spread)
-            lam1_hi = 1.0 / np.maximum(s_max - spread, 0.0)
-            lam3_lo = 1.0 / (s_min + spread)
-            lam3_hi = 1.0 / np.maximum(s_min - spread, 0.0)
-        lam_lo = np.nan_to_num(np.stack([lam1_lo, lam3_lo], axis=1), nan=0.0)
-        lam_hi = np.nan_to_num(np.stack([lam1_hi, lam3_hi], axis=1), nan=np.inf, posinf=np.inf)
+        lam_lo, lam_hi = self._lambda_range(n_lo, n_hi, r_lo, r_hi)
 
         # v_i's components: n_ij + σ_i u_ij r_i, an interval sum
         ur_lo, ur_hi = product_range(

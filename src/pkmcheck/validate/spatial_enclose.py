@@ -15,6 +15,7 @@ import numpy as np
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD, SPATIAL
 from pkmcheck.curves import Curves, Family, family_ranges
+from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism
 from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.mechanisms.spatial import SpatialBoxBounds, SpatialMechanism
 from pkmcheck.validate.generic import (
@@ -26,8 +27,9 @@ from pkmcheck.validate.generic import (
 from pkmcheck.validate.layout import Layout, layout_of
 from pkmcheck.validate.problem import Problem
 
-__all__ = ["LAYOUT", "SpatialNumbers", "SpatialRun", "enclose_joints", "enclose_run", "numbers",
-           "spatial_position_rows", "to_base"]
+__all__ = ["LAYOUT", "SpatialNumbers", "SpatialRun", "enclose_joints", "enclose_lambda",
+           "enclose_reach_joints", "enclose_run", "numbers", "spatial_position_rows",
+           "to_base"]
 
 #: The spatial checks as arrays (the rows of :data:`pkmcheck.checks.SPATIAL`).
 LAYOUT = layout_of(SPATIAL)
@@ -178,6 +180,48 @@ def enclose_joints(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArra
             j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
             j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
     return p_lo, p_hi, rate[0], rate[1], j_lo, j_hi, bb
+
+
+def enclose_reach_joints(run: SpatialRun, mech: OrthoglideMechanism, idx: IntArray,
+                         s0: FloatArray, s1: FloatArray
+                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """What :func:`enclose_joints` gives of the reach and the joints over pieces
+    ``[s0, s1]`` of motions ``idx`` on an Orthoglide, the same bits, without ``λ``, the
+    singularities and the speeds (the mechanism's ``joint_bounds``, and ``rate_bounds``
+    only where the mean-value form applies): the reach margins' lower bounds ``(n, 3)``
+    (unclipped) and the joints' enclosure ``(n, 3)``, mm."""
+    rg = family_ranges(run.fam, run.curves, idx, s0, s1, second=False)
+    p_lo, p_hi = to_base(run.m, rg.lo, rg.hi, True)
+    reach_lo, j_lo, j_hi = mech.joint_bounds(p_lo, p_hi)
+    # the mean-value form where the whole box is within every leg's reach, as there
+    mv = indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
+    if mv.size:
+        d_lo, d_hi = to_base(run.m, rg.d_lo[:, mv], rg.d_hi[:, mv], False)
+        rate = mech.rate_bounds(p_lo[mv], p_hi[mv], d_lo, d_hi)
+        mid = 0.5 * (s0[mv] + s1[mv])
+        pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
+        rho_m, _ = mech.inverse_kinematics(pm)
+        h = (0.5 * (s1[mv] - s0[mv]))[:, None]
+        slope = np.maximum(np.abs(rate[0]), np.abs(rate[1]))
+        with np.errstate(invalid="ignore", over="ignore"):
+            j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
+            j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
+    return reach_lo, j_lo, j_hi
+
+
+def enclose_lambda(run: SpatialRun, mech: OrthoglideMechanism, idx: IntArray,
+                   s0: FloatArray, s1: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """What :func:`enclose_run` gives of the reach and of λ's two margins over pieces
+    ``[s0, s1]`` of motions ``idx`` on an Orthoglide, the same bits, without the joints,
+    the singularities and the speeds (the mechanism's ``lambda_bounds``): the reach
+    margins' lower bounds ``(n, 3)`` (unclipped) and the lower bounds ``(2, n)`` of
+    ``λ_1/λ_min − 1`` and ``1 − λ_3/λ_max`` (−∞ where unknown)."""
+    rg = family_ranges(run.fam, run.curves, idx, s0, s1, second=False)
+    p_lo, p_hi = to_base(run.m, rg.lo, rg.hi, True)
+    reach_lo, lam_lo, lam_hi = mech.lambda_bounds(p_lo, p_hi)
+    lam_min, lam_max = run.st.lam_bounds
+    rows = np.stack([lam_lo[:, 0] / lam_min - 1.0, 1.0 - lam_hi[:, 1] / lam_max])
+    return reach_lo, np.nan_to_num(rows, nan=-np.inf)
 
 
 def enclose_run(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray

@@ -26,7 +26,9 @@ is at one of its ends, exactly: the value reported is the enclosure at that end 
 the branch and bound reads at its points), and its lower bound too. The other stretches
 are left to the branch and bound.
 
-The interval evaluation rounds to nearest, as the enclosures do; a decision is taken only
+``∂q/∂μ`` is evaluated in its centred form in ``μ`` (around the middle of ``I``), the
+others in their natural forms over the boxes of ``M`` and ``M'``. The interval
+evaluation rounds to nearest, as the enclosures do; a decision is taken only
 with a margin of :data:`_ROUNDING` of the magnitudes of the terms, far above the
 rounding of a few dozen operations (10⁻¹⁴ of them).
 """
@@ -39,10 +41,10 @@ from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
 from pkmcheck.mechanisms.base import product_range, square_range
 from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism, singular_values
 from pkmcheck.validate.pave import Records
-from pkmcheck.validate.spatial_enclose import SpatialRun
+from pkmcheck.validate.spatial_enclose import SpatialRun, enclose_lambda
 from pkmcheck.validate.spatial_lines import LineWorsts, line_frame, within_reach
 
-__all__ = ["lambda_ends", "monotone_ends"]
+__all__ = ["lambda_ends", "monotone_ends", "monotone_pieces"]
 
 #: The relative margin of the decisions (of the magnitudes of the terms summed).
 _ROUNDING = 1e-9
@@ -70,39 +72,77 @@ def _magnitude(x: Interval) -> FloatArray:
     return out
 
 
-def _rows(mech: OrthoglideMechanism, w: FloatArray, v: FloatArray, a: FloatArray,
-          b: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
-    """Enclosures over ``s ∈ [a, b]`` of ``M = J⁻¹`` and ``M' = dM/ds`` ``(K, 3, 3)``
-    (lo, hi of each; ``M'`` per unit of ``s``) on the lines ``W + s·V`` (``w``, ``v``
-    ``(K, 3)``, base-frame mm), and where every ``r_i`` is bounded away from 0."""
-    k = a.size
-    m_lo, m_hi = np.empty((k, 3, 3)), np.empty((k, 3, 3))
-    d_lo, d_hi = np.empty((k, 3, 3)), np.empty((k, 3, 3))
-    ok = np.ones(k, dtype=bool)
+#: Per leg, over a piece: ``n_i``'s components, ``n_i' = dn_i/ds``'s and ``n_i·n_i'``,
+#: as intervals (``(K, 3)``, ``(K, 3)``, ``(K, 1)``).
+LegRanges = tuple[Interval, Interval, Interval]
+
+
+def _line_legs(mech: OrthoglideMechanism, w: FloatArray, v: FloatArray, a: FloatArray,
+               b: FloatArray) -> list[LegRanges]:
+    """:data:`LegRanges` over ``s ∈ [a, b]`` on the lines ``W + s·V`` (``w``, ``v``
+    ``(K, 3)``, base-frame mm): ``n_i`` affine (exact ranges), ``n_i' = Π_i V`` constant,
+    ``n_i·n_i'`` affine (its ends')."""
+    out: list[LegRanges] = []
     c, h = 0.5 * (a + b), 0.5 * (b - a)
     for i in range(3):  # the three legs, each over every stretch
         u = mech.rail_directions[i]
         proj = np.eye(3) - np.outer(u, u)
-        n1 = v @ proj  # n_i' (K, 3), constant along the line
+        n1 = v @ proj
         nc = (w + c[:, None] * v - mech.rail_origins[i]) @ proj
         nr = h[:, None] * np.abs(n1)
-        n_lo, n_hi = nc - nr, nc + nr
-        sq_lo, sq_hi = square_range(n_lo, n_hi)
+        n0 = (w - mech.rail_origins[i]) @ proj
+        dot0, dot1 = np.einsum("kj,kj->k", n0, n1), np.einsum("kj,kj->k", n1, n1)
+        da, db = dot0 + a * dot1, dot0 + b * dot1
+        out.append(((nc - nr, nc + nr), (n1, n1),
+                    (np.minimum(da, db)[:, None], np.maximum(da, db)[:, None])))
+    return out
+
+
+def _box_legs(mech: OrthoglideMechanism, p_lo: FloatArray, p_hi: FloatArray,
+              d_lo: FloatArray, d_hi: FloatArray) -> list[LegRanges]:
+    """:data:`LegRanges` over pieces of any curve whose points lie in the boxes
+    ``[p_lo, p_hi]`` and their ``s``-derivatives in ``[d_lo, d_hi]`` (each ``(K, 3)``,
+    base-frame mm and mm per unit of ``s``): ``n_i = Π_i (P − O_i)`` and
+    ``n_i' = Π_i P'`` affine (exact ranges over the boxes), ``n_i·n_i'`` by interval
+    products."""
+    out: list[LegRanges] = []
+    mid, half = 0.5 * (p_lo + p_hi), 0.5 * (p_hi - p_lo)
+    dmid, dhalf = 0.5 * (d_lo + d_hi), 0.5 * (d_hi - d_lo)
+    for i in range(3):  # the three legs, each over every piece
+        u = mech.rail_directions[i]
+        proj = np.eye(3) - np.outer(u, u)
+        nc, nr = (mid - mech.rail_origins[i]) @ proj, half @ np.abs(proj)
+        ec, er = dmid @ proj, dhalf @ np.abs(proj)
+        n, n1 = (nc - nr, nc + nr), (ec - er, ec + er)
+        dot = _mul((n[0][:, 0], n[1][:, 0]), (n1[0][:, 0], n1[1][:, 0]))
+        for j in (1, 2):
+            dot = _add(dot, _mul((n[0][:, j], n[1][:, j]), (n1[0][:, j], n1[1][:, j])))
+        out.append((n, n1, (dot[0][:, None], dot[1][:, None])))
+    return out
+
+
+def _rows(mech: OrthoglideMechanism, legs: list[LegRanges]
+          ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
+    """Enclosures of ``M = J⁻¹`` and ``M' = dM/ds`` ``(K, 3, 3)`` (lo, hi of each; ``M'``
+    per unit of ``s``) from each leg's :data:`LegRanges`, and where every ``r_i`` is
+    bounded away from 0."""
+    k = legs[0][0][0].shape[0]
+    m_lo, m_hi = np.empty((k, 3, 3)), np.empty((k, 3, 3))
+    d_lo, d_hi = np.empty((k, 3, 3)), np.empty((k, 3, 3))
+    ok = np.ones(k, dtype=bool)
+    for i, (n, n1, dot) in enumerate(legs):  # the three legs
+        u = mech.rail_directions[i]
+        sq_lo, sq_hi = square_range(*n)
         ll = mech.leg_lengths[i] ** 2
         r_lo = np.sqrt(np.maximum(0.0, ll - sq_hi.sum(axis=1)))[:, None]
         r_hi = np.sqrt(np.maximum(0.0, ll - sq_lo.sum(axis=1)))[:, None]
         ok &= r_lo[:, 0] > 0.0
-        # n_i·n_i' is affine in s: its range is its ends'
-        n0 = (w - mech.rail_origins[i]) @ proj
-        dot0, dot1 = np.einsum("kj,kj->k", n0, n1), np.einsum("kj,kj->k", n1, n1)
-        da, db = dot0 + a * dot1, dot0 + b * dot1
-        dot = (np.minimum(da, db)[:, None], np.maximum(da, db)[:, None])
         sig = mech.working_modes[i]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             inv_r = (1.0 / r_hi, 1.0 / r_lo)
-            q = _mul((n_lo, n_hi), inv_r)  # n_i / r_i
+            q = _mul(n, inv_r)  # n_i / r_i
             inv_r3 = (inv_r[0] ** 3, inv_r[1] ** 3)
-            e = _add(_mul((n1, n1), inv_r), _mul(_mul((n_lo, n_hi), dot), inv_r3))
+            e = _add(_mul(n1, inv_r), _mul(_mul(n, dot), inv_r3))
         if sig > 0:
             m_lo[:, i], m_hi[:, i] = u + q[0], u + q[1]
             d_lo[:, i], d_hi[:, i] = e
@@ -137,13 +177,28 @@ def monotone_ends(mech: OrthoglideMechanism, w: FloatArray, v: FloatArray, a: Fl
     monotone, increasing : (K,) bool
         Proven strictly monotone; and then increasing in ``s`` (else decreasing).
     """
-    m_lo, m_hi, d_lo, d_hi, ok = _rows(mech, w, v, a, b)
+    return _monotone(*_rows(mech, _line_legs(mech, w, v, a, b)), greatest)
+
+
+def monotone_pieces(mech: OrthoglideMechanism, p_lo: FloatArray, p_hi: FloatArray,
+                    d_lo: FloatArray, d_hi: FloatArray, greatest: BoolArray
+                    ) -> tuple[BoolArray, BoolArray]:
+    """:func:`monotone_ends` over pieces of any curve, from the boxes of their points
+    ``[p_lo, p_hi]`` and of their ``s``-derivatives ``[d_lo, d_hi]`` (each ``(K, 3)``,
+    base-frame mm and mm per unit of ``s``): ``(K,)`` each."""
+    return _monotone(*_rows(mech, _box_legs(mech, p_lo, p_hi, d_lo, d_hi)), greatest)
+
+
+def _monotone(m_lo: FloatArray, m_hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray,
+              ok: BoolArray, greatest: BoolArray) -> tuple[BoolArray, BoolArray]:
+    """:func:`monotone_ends`' decision from the enclosures of ``M`` and ``M'``
+    ``(K, 3, 3)`` over the pieces (:func:`_rows`)."""
     m, d = (m_lo, m_hi), (d_lo, d_hi)
+    zero = np.zeros(ok.size)
 
     def at(x: Interval, i: int, j: int) -> Interval:
         return x[0][:, i, j], x[1][:, i, j]
 
-    zero = np.zeros(a.size)
     c2, c2d = (zero, zero), (zero, zero)
     c1, c1d = (zero, zero), (zero, zero)
     det_d = (zero, zero)
@@ -176,7 +231,7 @@ def monotone_ends(mech: OrthoglideMechanism, w: FloatArray, v: FloatArray, a: Fl
         centre = 0.5 * (m_lo + m_hi)
         spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
         spread = spread + _SVD_MARGIN * np.sqrt(np.sum(centre * centre, axis=(1, 2)))
-    sv = np.full((a.size, 3), np.nan)
+    sv = np.full((ok.size, 3), np.nan)
     fin = indices(ok)
     if fin.size:
         sv[fin] = singular_values(centre[fin])
@@ -185,8 +240,15 @@ def monotone_ends(mech: OrthoglideMechanism, w: FloatArray, v: FloatArray, a: Fl
     mu = (s_lo * s_lo, s_hi * s_hi)
     mu2 = (mu[0] * mu[0], mu[1] * mu[1])
     with np.errstate(invalid="ignore", over="ignore"):
-        # ∂q/∂μ = 3μ² − 2 c_2 μ + c_1 > 0: the root alone in the enclosure
-        dq = _add(_sub((3.0 * mu2[0], 3.0 * mu2[1]), _mul((2.0 * c2[0], 2.0 * c2[1]), mu)), c1)
+        # ∂q/∂μ = 3μ² − 2 c_2 μ + c_1 > 0: the root alone in the enclosure. Its centred
+        # form in μ (∂²q/∂μ² = 6μ − 2 c_2 nearly vanishes where the three σ meet, which
+        # the natural form's two terms in μ would not see)
+        mu_c = 0.5 * (mu[0] + mu[1])
+        rad = np.maximum(mu[1] - mu_c, mu_c - mu[0])
+        at_c = _add(_sub((3.0 * mu_c * mu_c,) * 2, _mul((2.0 * c2[0], 2.0 * c2[1]),
+                                                        (mu_c, mu_c))), c1)
+        curve = _magnitude(_sub((6.0 * mu[0], 6.0 * mu[1]), (2.0 * c2[0], 2.0 * c2[1])))
+        dq = (at_c[0] - curve * rad, at_c[1] + curve * rad)
         dq_mag = 3.0 * mu2[1] + 2.0 * _magnitude(c2) * mu[1] + _magnitude(c1)
         # the sign of dμ/ds: c_2' μ² − c_1' μ + c_0'
         slope = _add(_sub(_mul(c2d, mu2), _mul(c1d, mu)), c0d)
@@ -226,6 +288,7 @@ def lambda_ends(sp: SpatialRun, rec: Records, todo: IntArray) -> LineWorsts:
     # λ_1's margin falls as σ_max rises, λ_3's rises with σ_min: the least margin is at
     # the end where σ_max is greatest or σ_min least
     s_w = np.where(up == greatest, b, a)
-    lo, _ = sp.enclose(rec.motion[cand], s_w, s_w)
-    value = lo[rec.kind[cand], np.arange(cand.size)]
+    # the enclosure at that end, λ's rows alone (the same bits as all the rows')
+    _, lam = enclose_lambda(sp, mech, rec.motion[cand], s_w, s_w)
+    value = lam[(~greatest).astype(np.int64), np.arange(cand.size)]
     return LineWorsts(cand, s_w, value, value)

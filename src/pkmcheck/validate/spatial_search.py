@@ -12,7 +12,7 @@ from typing import cast
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray, indices
-from pkmcheck.curves import Family, Paths
+from pkmcheck.curves import Family, Paths, family_ranges
 from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism
 from pkmcheck.mechanisms.parsed import Machine
 from pkmcheck.mechanisms.spatial import SpatialBoxBounds
@@ -25,14 +25,21 @@ from pkmcheck.validate.generic import (
 from pkmcheck.validate.layout import Layout
 from pkmcheck.validate.machine_numbers import DECISION_EPS, FLOOR_MM
 from pkmcheck.validate.pave import Records
-from pkmcheck.validate.spatial_enclose import SpatialNumbers, SpatialRun, enclose_joints
+from pkmcheck.validate.spatial_enclose import (
+    SpatialNumbers,
+    SpatialRun,
+    enclose_joints,
+    enclose_lambda,
+    enclose_reach_joints,
+    to_base,
+)
 from pkmcheck.validate.spatial_fast import (
     FastResult,
     least_point_objectives,
     objectives,
     summary_tol,
 )
-from pkmcheck.validate.spatial_lambda import lambda_ends
+from pkmcheck.validate.spatial_lambda import lambda_ends, monotone_ends, monotone_pieces
 from pkmcheck.validate.spatial_lines import LineWorsts, line_frame, line_worsts, within_reach
 
 # --- branch and bound ----------------------------------------------------------------
@@ -77,6 +84,7 @@ def minimize(
     at_s: FloatArray,
     tol: Callable[[FloatArray, IntArray], FloatArray],
     first: FloatArray | None = None,
+    monotone: Callable[[IntArray, FloatArray, FloatArray, IntArray], BoolArray] | None = None,
 ) -> _Found:
     """Minimize O objectives over the pieces of G groups, vectorised over all pieces.
 
@@ -89,6 +97,10 @@ def minimize(
     groups), and halves the others; a piece no longer than
     :data:`FLOOR_MM` of path is left with its lower bound counted in ``lower``.
     ``first`` ``(O, k)``, where given, is ``bound`` over the first pieces, known already.
+    ``monotone(motion, s0, s1, group)``, where given (one objective), marks the pieces
+    ``(k,)`` along which the objective is proven monotone: least at an end, and both ends
+    of a piece still searched are points already valued (the first pieces' ends, then
+    midpoints), so such a piece is dropped, its least value being attained already.
     """
     value, at_m, at_s = value.copy(), at_m.copy(), at_s.copy()
     g_n, o_n = value.shape
@@ -145,6 +157,10 @@ def minimize(
                 attain(mc, 0.5 * (a + b), gc)
         live = live_of(lb, group)
         floor = (s1 - s0) * speed_bound[motion] <= FLOOR_MM
+        if monotone is not None:  # the pieces left to halve, and proven least at an end
+            test = indices(live[0] & ~floor)
+            if test.size:
+                live[0, test[monotone(motion[test], s0[test], s1[test], group[test])]] = False
         done = live & floor[None, :]
         if done.any():
             r, c = np.nonzero(done)
@@ -226,12 +242,18 @@ def _lambda_lines(sp: SpatialRun, rec: Records, rest: IntArray, row_tol: FloatAr
         out: FloatArray = kind_tol[gr][None, :]
         return out
 
+    def monotone(j: IntArray, s0: FloatArray, s1: FloatArray, gr: IntArray) -> BoolArray:
+        # the decisions of numpy's search on the same pieces (its lines' own form)
+        mono, _ = monotone_ends(cast(OrthoglideMechanism, mech), w[j], v[j], s0, s1, least[j])
+        return mono
+
     speed = sp.curves.speed_bound[rec.motion[cand]]
     s_w, low = np.empty(k), np.empty(k)
     for b0 in range(0, k, _STRETCHES):  # batches: each search's pieces stay bounded
         g = np.arange(b0, min(k, b0 + _STRETCHES))
         found = minimize(bound, speed, g, g, a[g], b[g], np.full((k, 1), np.inf),
-                          np.zeros((k, 1), np.int64), a[:, None].copy(), tol)
+                          np.zeros((k, 1), np.int64), a[:, None].copy(), tol,
+                          monotone=monotone)
         s_w[g], low[g] = found.s[g, 0], found.lower[g, 0]
     lo, _ = sp.enclose(rec.motion[cand], s_w, s_w)
     value = lo[rec.kind[cand], np.arange(k)]
@@ -250,12 +272,48 @@ def worsts(run: PaveRun, rec: Records) -> Worsts:
     row_tol = np.array([TOL_ABS.get(lay.margins[r].quantity, TOL_DEFAULT)
                         for r in range(lay.n_sub)])
 
+    row_leg, row_side = _joint_rows(lay)
+    mech = sp.mech
+    ortho = isinstance(mech, OrthoglideMechanism)
+    names = np.array([mg.name for mg in lay.margins])
+    is_lam = np.isin(names, ["lambda_min", "lambda_max"])
+
+    def rows_of(mo: IntArray, a: FloatArray, b: FloatArray, row: IntArray
+                ) -> tuple[FloatArray, FloatArray]:
+        """Each piece's row's margin and its least reach margin, ``(k,)`` each: the
+        joint rows and λ's on an Orthoglide from the reach and the joints or λ alone
+        (the same bits)."""
+        g, r_lo = np.empty(mo.size), np.empty(mo.size)
+        none = np.zeros(mo.size, dtype=bool)
+        joint = (row_leg[row] >= 0) if ortho else none
+        lam_row = is_lam[row] if ortho else none
+        sel = indices(lam_row)
+        if sel.size:
+            reach_lo, lam = enclose_lambda(sp, cast(OrthoglideMechanism, mech), mo[sel],
+                                           a[sel], b[sel])
+            g[sel] = lam[(names[row[sel]] == "lambda_max").astype(np.int64),
+                         np.arange(sel.size)]
+            r_lo[sel] = np.nan_to_num(reach_lo, nan=-np.inf).min(axis=1)
+        sel = indices(joint)
+        if sel.size:
+            reach_lo, j_lo, j_hi = enclose_reach_joints(
+                sp, cast(OrthoglideMechanism, mech), mo[sel], a[sel], b[sel])
+            leg, k = row_leg[row[sel]], np.arange(sel.size)
+            lim = sp.st.limits
+            g[sel] = np.nan_to_num(np.where(row_side[row[sel]] > 0, j_lo[k, leg] - lim[leg, 0],
+                                            lim[leg, 1] - j_hi[k, leg]), nan=-np.inf)
+            r_lo[sel] = np.nan_to_num(reach_lo, nan=-np.inf).min(axis=1)
+        rest = indices(~joint & ~lam_row)
+        if rest.size:
+            lo, _ = sp.enclose(mo[rest], a[rest], b[rest])
+            g[rest] = lo[row[rest], np.arange(rest.size)]
+            r_lo[rest] = lo[reach].min(axis=0)
+        return g, r_lo
+
     def bound(mo: IntArray, a: FloatArray, b: FloatArray, gr: IntArray, point: bool
               ) -> FloatArray:
-        lo, _ = sp.enclose(mo, a, b)
         row = rec.kind[gr]
-        g = lo[row, np.arange(mo.size)]
-        r_lo = lo[reach].min(axis=0)
+        g, r_lo = rows_of(mo, a, b, row)
         if point:  # a point counts if it is one of the mechanism's, for a leg row
             return np.where(legs[row] & (r_lo < 0.0), np.inf, g)[None, :]
         return np.where(legs[row] & (r_lo < -DECISION_EPS), -np.inf, g)[None, :]
@@ -264,9 +322,32 @@ def worsts(run: PaveRun, rec: Records) -> Worsts:
         out: FloatArray = row_tol[rec.kind[gr]][None, :]
         return out
 
+    def monotone(mo: IntArray, a: FloatArray, b: FloatArray, gr: IntArray) -> BoolArray:
+        """λ's rows on an Orthoglide: the pieces along which σ_max (λ_1's row) or σ_min
+        (λ_3's) is proven monotone, on lines by their own form (:func:`monotone_ends`,
+        as the compiled search decides them), on other curves from the boxes of their
+        points and derivatives (:func:`monotone_pieces`)."""
+        row = rec.kind[gr]
+        out = np.zeros(mo.size, dtype=bool)
+        lam_row = is_lam[row]
+        line = lam_row & ~sp.curves.is_arc[mo]
+        orth = cast(OrthoglideMechanism, mech)
+        sel = indices(line)
+        if sel.size:
+            w, v = line_frame(sp, mo[sel])
+            out[sel], _ = monotone_ends(orth, w, v, a[sel], b[sel],
+                                        names[row[sel]] == "lambda_min")
+        sel = indices(lam_row & ~line)
+        if sel.size:
+            rg = family_ranges(sp.fam, sp.curves, mo[sel], a[sel], b[sel], second=False)
+            p_lo, p_hi = to_base(sp.m, rg.lo, rg.hi, True)
+            d_lo, d_hi = to_base(sp.m, rg.d_lo, rg.d_hi, False)
+            out[sel], _ = monotone_pieces(orth, p_lo, p_hi, d_lo, d_hi,
+                                          names[row[sel]] == "lambda_min")
+        return out
+
     s_w, g_w, low = np.empty(k), np.empty(k), np.empty(k)
     # the joint limits on lines in closed form (an Orthoglide's), the rest searched
-    row_leg, row_side = _joint_rows(lay)
     lw = line_worsts(sp, rec, row_leg, row_side, row_tol)
     s_w[lw.done], g_w[lw.done], low[lw.done] = lw.s, lw.value, lw.lower
     todo = np.ones(k, dtype=bool)
@@ -283,7 +364,7 @@ def worsts(run: PaveRun, rec: Records) -> Worsts:
         g = rest[b0:b0 + _STRETCHES]
         found = minimize(bound, sp.curves.speed_bound, g, rec.motion[g], rec.s0[g],
                           rec.s1[g], np.full((k, 1), np.inf), np.zeros((k, 1), np.int64),
-                          rec.s0[:, None].copy(), tol)
+                          rec.s0[:, None].copy(), tol, monotone=monotone if ortho else None)
         s_w[g], g_w[g], low[g] = found.s[g, 0], found.value[g, 0], found.lower[g, 0]
     # a stretch with no valid point at all (a sliver at a reach limit): its lower end
     none = ~np.isfinite(g_w)
