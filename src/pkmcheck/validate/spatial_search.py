@@ -34,6 +34,7 @@ from pkmcheck.validate.spatial_enclose import (
     to_base,
 )
 from pkmcheck.validate.spatial_fast import (
+    N_OBJ,
     FastResult,
     least_point_objectives,
     objectives,
@@ -393,6 +394,30 @@ def piece_objectives(st: SpatialNumbers, j_lo: FloatArray, j_hi: FloatArray,
     return np.where(np.any(bb.reach_hi < -DECISION_EPS, axis=1), np.inf, out)
 
 
+def _shared_ends(todo: IntArray, mo: IntArray, s: FloatArray, pts: FloatArray) -> IntArray:
+    """Per point ``(K,)`` (of motions ``todo[mo]`` at ``s``, machine points ``pts``
+    ``(K, 3)``): where a motion's end is, to the bit, a point of the next motion's start
+    among them (the program's motions join end to start), that start's position (its
+    values are the end's), else −1. A start comes first of the two in the summary's
+    first round (the first pieces' starts, midpoints, then ends), so the first point
+    attaining a least value is the same."""
+    twin = np.full(mo.size, -1, np.int64)
+    ends, starts = indices(s == 1.0), indices(s == 0.0)
+    if ends.size == 0 or starts.size == 0:
+        return twin
+    start_at = np.full(todo.size + 1, -1, np.int64)
+    start_at[mo[starts]] = starts
+    nxt = mo[ends] + 1
+    follows = np.zeros(ends.size, dtype=bool)
+    inside = indices(nxt < todo.size)
+    follows[inside] = todo[nxt[inside]] == todo[mo[ends[inside]]] + 1
+    cand = start_at[np.where(follows, nxt, todo.size)]
+    sel = indices(cand >= 0)
+    same = np.all(pts[ends[sel]] == pts[cand[sel]], axis=1)
+    twin[ends[sel[same]]] = cand[sel[same]]
+    return twin
+
+
 def summary(m: Machine, st: SpatialNumbers, paths: Paths, fast: FastResult, rest: IntArray,
              rest_lower: FloatArray
              ) -> tuple[tuple[dict[str, tuple[float, float]] | None, float | None,
@@ -416,7 +441,16 @@ def summary(m: Machine, st: SpatialNumbers, paths: Paths, fast: FastResult, rest
     def bound(mo: IntArray, a: FloatArray, b: FloatArray, gr: IntArray, point: bool
               ) -> FloatArray:
         if point:  # one group: the least of the points is all that counts
-            return least_point_objectives(m, st, curves.points(mo, a))
+            pts = curves.points(mo, a)
+            twin = _shared_ends(todo, mo, a, pts)
+            own = indices(twin < 0)
+            if own.size == mo.size:
+                return least_point_objectives(m, st, pts)
+            out = np.empty((N_OBJ, mo.size))
+            out[:, own] = least_point_objectives(m, st, pts[own])
+            dup = indices(twin >= 0)
+            out[:, dup] = out[:, twin[dup]]
+            return out
         *_, j_lo, j_hi, bb = enclose_joints(run, mo, a, b)
         return piece_objectives(st, j_lo, j_hi, bb)
 
