@@ -493,6 +493,18 @@ static void one_line(const double *p, const double *fr, const double *a, const d
             blo[j] = c > 0 ? fr[F_ORIGIN + j] + lo : fr[F_ORIGIN + j] - hi;
             bhi[j] = c > 0 ? fr[F_ORIGIN + j] + hi : fr[F_ORIGIN + j] - lo;
         }
+        /* the legs' margins first: where one is not proven the motion is refused and
+         * its bounds are -inf whatever λ and the parallel measure are (the box of a
+         * motion that leaves the zone: no singular values, no determinant) */
+        double nlo[3][3], nhi[3][3], rlo[3], rhi[3], mlo_b[9], mhi_b[9];
+        int legs_ok, finite;
+        leg_boxes(p, blo, bhi, nlo, nhi, rlo, rhi, mlo_b, mhi_b, jlo, jhi, &legs_ok, &finite);
+        if (!legs_ok) {
+            ok[k] = 0;
+            for (int r = 0; r < 9; r++)
+                obj[r * K + k] = -INFINITY;
+            return;
+        }
         one_tile(p, blo, bhi, &bok, ilo, ihi, o9, 0, 1);
         slopes(ilo, ihi, d, slope);
         good = bok;
