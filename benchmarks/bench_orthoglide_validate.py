@@ -10,8 +10,9 @@ so that a change of the shared machine's load falls on all alike, medians printe
 
 - in process, the validation alone (``validate_program`` on the interpreted program,
   interpretation excluded), CPU and wall-clock seconds, with the compiled Orthoglide
-  kernel (the fast pass and λ's worst-value search) and, for comparison, without it
-  (numpy's fast pass and search; the joint limits' closed form is numpy's in both);
+  kernel (the fast pass and λ's worst-value search where λ is not proven monotone along
+  a stretch) and, for comparison, without it (numpy's fast pass and search; the joint
+  limits' closed form and λ's monotone ends are numpy's in both);
 - ``pkmcheck validate FILE --machine M --format json`` in fresh processes (bytecode
   written first, :mod:`fresh`): CPU and wall-clock seconds of the whole command.
 

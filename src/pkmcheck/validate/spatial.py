@@ -61,10 +61,16 @@ The modules, by role:
   bound (it never promises more than the joints hold). Only reachable points count.
   On an Orthoglide, on straight motions wholly within reach, λ's search runs on the
   compiled enclosures (:mod:`~pkmcheck.validate.spatial_kernel`) and is valued by numpy's
-  at the point found;
+  at the point found; every λ search drops the pieces along which λ is proven monotone
+  (their least value is at an end, already valued), and numpy's search encloses a joint
+  or λ row alone;
 - :mod:`~pkmcheck.validate.spatial_lines`: an Orthoglide's joint-limit worst values on
   straight motions wholly within reach in closed form (each margin is convex or concave
   along a line), in place of the search;
+- :mod:`~pkmcheck.validate.spatial_lambda`: an Orthoglide's λ worst values on straight
+  motions wholly within reach where λ is proven monotone along the stretch (the
+  characteristic polynomial's implicit derivative, enclosed): at an end, in place of the
+  search; and the same proof over pieces of any curve, for the searches;
 - this module: the certification, in that order, and the report's violations (the
   generic path's writer).
 """
