@@ -236,6 +236,17 @@ def test_the_lean_enclosures_are_box_bounds_to_the_bit(
     np.testing.assert_array_equal(reach, bb.reach_lo)
     np.testing.assert_array_equal(j_lo, bb.joints_lo)
     np.testing.assert_array_equal(j_hi, bb.joints_hi)
+    # λ alone, and the box bounds made with the rate bounds: the same bits
+    reach_l, lam_lo, lam_hi = mech.lambda_bounds(lo, hi)
+    np.testing.assert_array_equal(reach_l, bb.reach_lo)
+    np.testing.assert_array_equal(lam_lo, bb.lam_lo)
+    np.testing.assert_array_equal(lam_hi, bb.lam_hi)
+    d_lo = np.array([[1.0, -2.0, 0.5], [0.0, 0.0, 0.0], [-3.0, 1.0, 2.0]])
+    both, rate = mech.box_and_rate_bounds(lo, hi, d_lo, d_lo + w, (0.01, 0.01))
+    for name in vars(bb):
+        np.testing.assert_array_equal(getattr(both, name), getattr(bb, name))
+    for x, y in zip(rate, mech.rate_bounds(lo, hi, d_lo, d_lo + w), strict=True):
+        np.testing.assert_array_equal(x, y)
     pt = mech.box_bounds(centre, centre, (0.01, 0.01))
     reach_p, inv = mech.point_inverse_jacobians(centre)
     np.testing.assert_array_equal(reach_p, pt.reach_lo)

@@ -486,12 +486,11 @@ class OrthoglideMechanism(LegLengths):
         return (t_lo - np.maximum(sig * r_lo, sig * r_hi),
                 t_hi - np.minimum(sig * r_lo, sig * r_hi))
 
-    def _lambda_range(self, n_lo: FloatArray, n_hi: FloatArray, r_lo: FloatArray,
-                      r_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """``[λ_1, λ_3]``'s lower and upper bounds ``(K, 2)`` each from the legs' ranges
-        (:meth:`_leg_boxes`): ``1/σ_max`` and ``1/σ_min`` of ``J⁻¹`` by Weyl's inequality
-        around the midpoint matrix of its entries' box (:meth:`box_bounds`)."""
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+    def _lambda_range(self, m_lo: FloatArray, m_hi: FloatArray
+                      ) -> tuple[FloatArray, FloatArray]:
+        """``[λ_1, λ_3]``'s lower and upper bounds ``(K, 2)`` each from the box of ``J⁻¹``'s
+        entries ``(K, 3, 3)`` (:meth:`_inverse_jacobian_box`): ``1/σ_max`` and ``1/σ_min``
+        by Weyl's inequality around its midpoint matrix (:meth:`box_bounds`)."""
         with np.errstate(invalid="ignore", over="ignore"):
             centre = 0.5 * (m_lo + m_hi)  # NaN where an entry is unbounded: λ unbounded
             spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
@@ -515,7 +514,8 @@ class OrthoglideMechanism(LegLengths):
         singularities: ``reach_lo`` ``(K, 3)``, ``lam_lo`` and ``lam_hi`` ``(K, 2)``
         (``[λ_1, λ_3]``)."""
         _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
-        return (self._reach_lo(n_lo, n_hi), *self._lambda_range(n_lo, n_hi, r_lo, r_hi))
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        return (self._reach_lo(n_lo, n_hi), *self._lambda_range(m_lo, m_hi))
 
     def box_bounds(
         self, lo: FloatArray, hi: FloatArray, thresholds: tuple[float, float]
@@ -531,8 +531,18 @@ class OrthoglideMechanism(LegLengths):
         as ``v_1·(v_2 × v_3)`` by interval products, ``v_i = n_i + σ_i r_i u_i``. A
         degenerate box gives the point's own values.
         """
+        legs = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(*legs[2:])
+        return self._box_bounds(legs, m_lo, m_hi, thresholds)
+
+    def _box_bounds(self, legs: tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                                      FloatArray, FloatArray],
+                    m_lo: FloatArray, m_hi: FloatArray, thresholds: tuple[float, float]
+                    ) -> SpatialBoxBounds:
+        """:meth:`box_bounds` from the legs' ranges (:meth:`_leg_boxes`) and the box of
+        ``J⁻¹``'s entries (:meth:`_inverse_jacobian_box`)."""
         beta_min, delta_min = thresholds
-        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = legs
         ll = self.leg_lengths[None, :]
         sq_lo, _ = square_range(n_lo, n_hi)
         reach_lo = self._reach_lo(n_lo, n_hi)  # unclipped: < 0 where out of reach
@@ -542,7 +552,7 @@ class OrthoglideMechanism(LegLengths):
         serial_lo = reach_lo - beta_min * beta_min
         serial_hi = reach_hi - beta_min * beta_min
 
-        lam_lo, lam_hi = self._lambda_range(n_lo, n_hi, r_lo, r_hi)
+        lam_lo, lam_hi = self._lambda_range(m_lo, m_hi)
 
         # v_i's components: n_ij + σ_i u_ij r_i, an interval sum
         ur_lo, ur_hi = product_range(
@@ -582,9 +592,27 @@ class OrthoglideMechanism(LegLengths):
         four corners, in the units of ``d``."""
         _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
         m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        return self._rates(m_lo, m_hi, d_lo, d_hi)
+
+    @staticmethod
+    def _rates(m_lo: FloatArray, m_hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray
+               ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`rate_bounds` from the box of ``J⁻¹``'s entries ``(K, 3, 3)``."""
         with np.errstate(invalid="ignore"):
             out_lo, out_hi = interval_matvec(m_lo, m_hi, d_lo, d_hi)
         return (np.nan_to_num(out_lo, nan=-np.inf), np.nan_to_num(out_hi, nan=np.inf))
+
+    def box_and_rate_bounds(
+        self, lo: FloatArray, hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray,
+        thresholds: tuple[float, float],
+    ) -> tuple[SpatialBoxBounds, tuple[FloatArray, FloatArray]]:
+        """:meth:`box_bounds` and :meth:`rate_bounds` over the same boxes ``[lo, hi]``
+        ``(K, 3)`` (mm), with ``d`` in ``[d_lo, d_hi]`` ``(K, 3)``, the same bits, the legs'
+        ranges and ``J⁻¹``'s box made once for both."""
+        legs = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(*legs[2:])
+        return (self._box_bounds(legs, m_lo, m_hi, thresholds),
+                self._rates(m_lo, m_hi, d_lo, d_hi))
 
     def acceleration_bounds(
         self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,

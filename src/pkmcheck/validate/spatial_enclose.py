@@ -164,8 +164,12 @@ def enclose_joints(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArra
     rg = family_ranges(run.fam, run.curves, idx, s0, s1, second=False)
     p_lo, p_hi = to_base(run.m, rg.lo, rg.hi, True)
     d_lo, d_hi = to_base(run.m, rg.d_lo, rg.d_hi, False)
-    bb = mech.box_bounds(p_lo, p_hi, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD))
-    rate = mech.rate_bounds(p_lo, p_hi, d_lo, d_hi)
+    thresholds = (SERIAL_THRESHOLD, PARALLEL_THRESHOLD)
+    if isinstance(mech, OrthoglideMechanism):  # the legs' ranges made once for both
+        bb, rate = mech.box_and_rate_bounds(p_lo, p_hi, d_lo, d_hi, thresholds)
+    else:
+        bb = mech.box_bounds(p_lo, p_hi, thresholds)
+        rate = mech.rate_bounds(p_lo, p_hi, d_lo, d_hi)
     j_lo, j_hi = bb.joints_lo.copy(), bb.joints_hi.copy()
     # the mean-value form where the whole box is within every leg's reach (ρ is then
     # differentiable along the piece, dρ/ds within the rate bounds)

@@ -287,9 +287,13 @@ def _box_pass(m: Machine, st: SpatialNumbers, motions: Motions, idx: IntArray,
                 m, st, a, e, lengths[blk], feeds[blk])
             continue
         p_lo, p_hi = to_base(m, np.minimum(a, e).T, np.maximum(a, e).T, True)
-        bb = mech.box_bounds(p_lo, p_hi, (SERIAL_THRESHOLD, PARALLEL_THRESHOLD))
         d = m.carrier * (e - a)  # dP/ds along the line
-        r_lo, r_hi = mech.rate_bounds(p_lo, p_hi, d, d)
+        thresholds = (SERIAL_THRESHOLD, PARALLEL_THRESHOLD)
+        if isinstance(mech, OrthoglideMechanism):  # the legs' ranges made once for both
+            bb, (r_lo, r_hi) = mech.box_and_rate_bounds(p_lo, p_hi, d, d, thresholds)
+        else:
+            bb = mech.box_bounds(p_lo, p_hi, thresholds)
+            r_lo, r_hi = mech.rate_bounds(p_lo, p_hi, d, d)
         length = lengths[blk]
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # ∞: not reached
             slope = np.maximum(np.abs(r_lo), np.abs(r_hi))
