@@ -374,7 +374,9 @@ def worsts(run: PaveRun, rec: Records) -> Worsts:
         g_w[none] = lo[rec.kind[none], np.arange(int(none.sum()))]
         s_w[none] = rec.s0[none]
     worst = quantities(run, rec, s_w, g_w)
-    limit = np.array([lay.margins[r].limit(sp.st) for r in rec.kind.tolist()], np.float64)
+    limit = np.empty(k)
+    for r in np.unique(rec.kind).tolist():  # the rows found, not the stretches
+        limit[rec.kind == r] = lay.margins[r].limit(sp.st)
     # the true least margin is at least the pieces' bounds and the attained value less
     # the search's tolerance: max_feed read from it never promises more than is held
     outer = np.fmin(low, g_w - row_tol[rec.kind])
