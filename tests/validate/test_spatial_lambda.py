@@ -25,6 +25,7 @@ from pkmcheck.validate.spatial_enclose import (
     SpatialRun,
     enclose_joints,
     enclose_lambda,
+    enclose_lean,
     enclose_reach_joints,
     numbers,
     to_base,
@@ -314,3 +315,40 @@ def test_reach_joints_and_lambda_alone_are_the_full_enclosures(seed: int) -> Non
         lo, _ = run.enclose(rec.motion, a, b)
         assert np.array_equal(reach, ref[0], equal_nan=True)
         assert np.array_equal(lam, lo[rows])
+
+
+@settings(max_examples=3, derandomize=True, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_the_open_rows_alone_are_the_full_enclosures_and_pave_alike(seed: int) -> None:
+    """On random Orthoglides, pieces of arcs and lines: the rows a paving round still
+    reads (the joints', λ's, or any, with the reach) enclosed alone are the full
+    enclosures' to the bit, the others deciding nothing (the least and greatest
+    doubles; every row where another is read, the speeds); and the paving of the
+    program finds the same stretches as with every row enclosed."""
+    from pkmcheck.validate.generic_pave import pave_pieces
+
+    run, rec = _arc_case(seed)
+    lo, hi = run.enclose(rec.motion, rec.s0, rec.s1)
+    names = [mg.name for mg in LAYOUT.margins]
+    groups = {"joints": [n.startswith("rho_") for n in names],
+              "lambda": [n.startswith("lambda") for n in names],
+              "both": [n.startswith(("rho_", "lambda")) for n in names],
+              "speed": [n.startswith("speed") for n in names]}
+    for need in groups.values():
+        mask = np.array(need) | run.reach_rows
+        got_lo, got_hi = enclose_lean(run, rec.motion, rec.s0, rec.s1, np.array(need))
+        assert np.array_equal(got_lo[mask], lo[mask]) and np.array_equal(got_hi[mask], hi[mask])
+        decide_nothing = np.all(got_lo[~mask] < -1e300) and np.all(got_hi[~mask] > 1e300)
+        assert decide_nothing or (np.array_equal(got_lo, lo) and np.array_equal(got_hi, hi))
+    got, _ = pave_pieces(run)
+    mp = pytest.MonkeyPatch()
+    mp.delattr(SpatialRun, "enclose_rows")
+    try:
+        ref, _ = pave_pieces(run)
+    finally:
+        mp.undo()
+    assert got.kind.size > 0
+    for x, y in ((got.kind, ref.kind), (got.motion, ref.motion), (got.s0, ref.s0),
+                 (got.s1, ref.s1)):
+        assert np.array_equal(x, y)

@@ -479,6 +479,29 @@ class OrthoglideMechanism(LegLengths):
         out: FloatArray = 1.0 - sq_hi.sum(axis=2) / (ll * ll)
         return out
 
+    def _reach_hi(self, n_lo: FloatArray, n_hi: FloatArray) -> FloatArray:
+        """``1 − min|n_i|²/L_i²`` ``(K, 3)``: the reach margins' upper bounds."""
+        ll = self.leg_lengths[None, :]
+        sq_lo, _ = square_range(n_lo, n_hi)
+        out: FloatArray = 1.0 - sq_lo.sum(axis=2) / (ll * ll)
+        return out
+
+    def reach_joint_rate_bounds(
+        self, lo: FloatArray, hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray, lam: bool
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+               tuple[FloatArray, FloatArray] | None, tuple[FloatArray, FloatArray]]:
+        """What :meth:`box_and_rate_bounds` gives of the reach, the joints, λ (where
+        ``lam``, else ``None``) and the rates over boxes ``[lo, hi]`` ``(K, 3)`` (mm),
+        ``d`` in ``[d_lo, d_hi]`` ``(K, 3)``, the same bits, without the singularities:
+        ``reach_lo``, ``reach_hi``, ``joints_lo``, ``joints_hi`` ``(K, 3)`` each,
+        ``(lam_lo, lam_hi)`` ``(K, 2)`` each and the rates' ``(lo, hi)`` ``(K, 3)``."""
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        joints = self._joint_range(t_lo, t_hi, r_lo, r_hi)
+        return (self._reach_lo(n_lo, n_hi), self._reach_hi(n_lo, n_hi), *joints,
+                self._lambda_range(m_lo, m_hi) if lam else None,
+                self._rates(m_lo, m_hi, d_lo, d_hi))
+
     def _joint_range(self, t_lo: FloatArray, t_hi: FloatArray, r_lo: FloatArray,
                      r_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``ρ_i = t_i − σ_i r_i``'s range ``(K, 3)`` from those of ``t_i`` and ``r_i``."""
@@ -543,10 +566,8 @@ class OrthoglideMechanism(LegLengths):
         ``J⁻¹``'s entries (:meth:`_inverse_jacobian_box`)."""
         beta_min, delta_min = thresholds
         t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = legs
-        ll = self.leg_lengths[None, :]
-        sq_lo, _ = square_range(n_lo, n_hi)
         reach_lo = self._reach_lo(n_lo, n_hi)  # unclipped: < 0 where out of reach
-        reach_hi = 1.0 - sq_lo.sum(axis=2) / (ll * ll)
+        reach_hi = self._reach_hi(n_lo, n_hi)
         sig = self.working_modes[None, :]
         joints_lo, joints_hi = self._joint_range(t_lo, t_hi, r_lo, r_hi)
         serial_lo = reach_lo - beta_min * beta_min

@@ -88,7 +88,12 @@ def pave_pieces(run: PaveRun, first: tuple[FloatArray, FloatArray] | None = None
     found: list[tuple[IntArray, IntArray, FloatArray, FloatArray]] = []
     capped = False
     for rnd in range(_MAX_ROUNDS):
-        lo, hi = first if rnd == 0 and first is not None else run.enclose(idx, s0, s1)
+        if rnd == 0 and first is not None:
+            lo, hi = first
+        else:  # a piece's rows decided on its parent stay decided: the open ones alone
+            rows_of = getattr(run, "enclose_rows", None)
+            lo, hi = (run.enclose(idx, s0, s1) if rows_of is None
+                      else rows_of(idx, s0, s1, np.any(open_, axis=0)))
         ok, bad, reach_in = _decide(run, lo, hi)
         hit: BoolArray = open_ & bad
         open_ = np.asarray(open_ & ~ok & ~bad)

@@ -28,8 +28,8 @@ from pkmcheck.validate.layout import Layout, layout_of
 from pkmcheck.validate.problem import Problem
 
 __all__ = ["LAYOUT", "SpatialNumbers", "SpatialRun", "enclose_joints", "enclose_lambda",
-           "enclose_reach_joints", "enclose_run", "numbers", "spatial_position_rows",
-           "to_base"]
+           "enclose_lean", "enclose_reach_joints", "enclose_run", "numbers",
+           "spatial_position_rows", "to_base"]
 
 #: The spatial checks as arrays (the rows of :data:`pkmcheck.checks.SPATIAL`).
 LAYOUT = layout_of(SPATIAL)
@@ -107,6 +107,12 @@ class SpatialRun:
                 ) -> tuple[FloatArray, FloatArray]:
         lo, hi, _, _, _ = enclose_run(self, idx, s0, s1)
         return lo, hi
+
+    def enclose_rows(self, idx: IntArray, s0: FloatArray, s1: FloatArray, need: BoolArray
+                     ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`enclose` where only the rows ``need`` ``(rows,)`` and the reach are
+        read (:func:`enclose_lean`)."""
+        return enclose_lean(self, idx, s0, s1, need)
 
 
 def to_base(m: Machine, lo: FloatArray, hi: FloatArray, point: bool
@@ -226,6 +232,61 @@ def enclose_lambda(run: SpatialRun, mech: OrthoglideMechanism, idx: IntArray,
     lam_min, lam_max = run.st.lam_bounds
     rows = np.stack([lam_lo[:, 0] / lam_min - 1.0, 1.0 - lam_hi[:, 1] / lam_max])
     return reach_lo, np.nan_to_num(rows, nan=-np.inf)
+
+
+#: The margin rows :func:`enclose_lean` makes alone: the reach, the joints and λ.
+_LEAN = ("reach_", "rho_lo_", "rho_hi_", "lambda_min", "lambda_max")
+
+
+def enclose_lean(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray,
+                 need: BoolArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`enclose_run`'s margin rows ``(rows, n)`` (lo, hi) where only the rows
+    ``need`` ``(rows,)`` and the reach rows are read: on an Orthoglide, where those are
+    the reach, the joints and λ alone, those rows to the bit
+    (:meth:`~pkmcheck.mechanisms.orthoglide.OrthoglideMechanism.reach_joint_rate_bounds`,
+    the joints' mean-value form as :func:`enclose_joints`), the others the least (lo) and
+    the greatest (hi) doubles, which decide nothing (``nan_to_num`` makes them of ±∞, as
+    on every row of :func:`enclose_run`); else every row."""
+    mech = run.mech
+    names = [mg.name for mg in run.lay.margins]
+    want = need | run.reach_rows
+    lean = (isinstance(mech, OrthoglideMechanism) and run.lay is LAYOUT
+            and all(names[r].startswith(_LEAN) for r in indices(want).tolist()))
+    if not lean:
+        return run.enclose(idx, s0, s1)
+    orth = cast(OrthoglideMechanism, mech)
+    rg = family_ranges(run.fam, run.curves, idx, s0, s1, second=False)
+    p_lo, p_hi = to_base(run.m, rg.lo, rg.hi, True)
+    d_lo, d_hi = to_base(run.m, rg.d_lo, rg.d_hi, False)
+    lam_rows = [r for r, nm in enumerate(names) if nm in ("lambda_min", "lambda_max")]
+    reach_lo, reach_hi, j_lo, j_hi, lam, rate = orth.reach_joint_rate_bounds(
+        p_lo, p_hi, d_lo, d_hi, bool(want[lam_rows].any()))
+    # the mean-value form where the whole box is within every leg's reach, as there
+    mv = indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
+    if mv.size:
+        mid = 0.5 * (s0[mv] + s1[mv])
+        pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
+        rho_m, _ = mech.inverse_kinematics(pm)
+        h = (0.5 * (s1[mv] - s0[mv]))[:, None]
+        slope = np.maximum(np.abs(rate[0][mv]), np.abs(rate[1][mv]))
+        with np.errstate(invalid="ignore", over="ignore"):
+            j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
+            j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
+    lim = run.st.limits
+    rows: dict[str, tuple[FloatArray, FloatArray]] = {}
+    for i in range(3):  # the legs, as generic_boxes.position_rows writes them
+        rows[f"reach_{i}"] = (reach_lo[:, i], reach_hi[:, i])
+        rows[f"rho_lo_{i}"] = (j_lo[:, i] - lim[i, 0], j_hi[:, i] - lim[i, 0])
+        rows[f"rho_hi_{i}"] = (lim[i, 1] - j_hi[:, i], lim[i, 1] - j_lo[:, i])
+    if lam is not None:
+        lam_min, lam_max = run.st.lam_bounds
+        rows["lambda_min"] = (lam[0][:, 0] / lam_min - 1.0, lam[1][:, 0] / lam_min - 1.0)
+        rows["lambda_max"] = (1.0 - lam[1][:, 1] / lam_max, 1.0 - lam[0][:, 1] / lam_max)
+    lo = np.full((run.lay.n_sub, idx.size), -np.inf)
+    hi = np.full((run.lay.n_sub, idx.size), np.inf)
+    for r in indices(want).tolist():
+        lo[r], hi[r] = rows[names[r]]
+    return np.nan_to_num(lo, nan=-np.inf), np.nan_to_num(hi, nan=np.inf)
 
 
 def enclose_run(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray
