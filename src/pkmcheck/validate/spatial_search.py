@@ -399,10 +399,10 @@ def piece_objectives(st: SpatialNumbers, j_lo: FloatArray, j_hi: FloatArray,
 def _shared_ends(todo: IntArray, mo: IntArray, s: FloatArray, pts: FloatArray) -> IntArray:
     """Per point ``(K,)`` (of motions ``todo[mo]`` at ``s``, machine points ``pts``
     ``(K, 3)``): where a motion's end is, to the bit, a point of the next motion's start
-    among them (the program's motions join end to start), that start's position (its
-    values are the end's), else −1. A start comes first of the two in the summary's
-    first round (the first pieces' starts, midpoints, then ends), so the first point
-    attaining a least value is the same."""
+    among them (the program's motions join end to start), that start's position, else
+    −1. The same point's values are the same bits, and the screen of
+    :func:`~pkmcheck.validate.spatial_fast.least_point_objectives` reads the least of
+    the points, which a twin does not change: copied, they are every point's own."""
     twin = np.full(mo.size, -1, np.int64)
     ends, starts = indices(s == 1.0), indices(s == 0.0)
     if ends.size == 0 or starts.size == 0:
