@@ -479,12 +479,66 @@ class OrthoglideMechanism(LegLengths):
         out: FloatArray = 1.0 - sq_hi.sum(axis=2) / (ll * ll)
         return out
 
+    def _reach_hi(self, n_lo: FloatArray, n_hi: FloatArray) -> FloatArray:
+        """``1 − min|n_i|²/L_i²`` ``(K, 3)``: the reach margins' upper bounds."""
+        ll = self.leg_lengths[None, :]
+        sq_lo, _ = square_range(n_lo, n_hi)
+        out: FloatArray = 1.0 - sq_lo.sum(axis=2) / (ll * ll)
+        return out
+
+    def reach_joint_rate_bounds(
+        self, lo: FloatArray, hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray, lam: bool
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+               tuple[FloatArray, FloatArray] | None, tuple[FloatArray, FloatArray]]:
+        """What :meth:`box_and_rate_bounds` gives of the reach, the joints, λ (where
+        ``lam``, else ``None``) and the rates over boxes ``[lo, hi]`` ``(K, 3)`` (mm),
+        ``d`` in ``[d_lo, d_hi]`` ``(K, 3)``, the same bits, without the singularities:
+        ``reach_lo``, ``reach_hi``, ``joints_lo``, ``joints_hi`` ``(K, 3)`` each,
+        ``(lam_lo, lam_hi)`` ``(K, 2)`` each and the rates' ``(lo, hi)`` ``(K, 3)``."""
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        joints = self._joint_range(t_lo, t_hi, r_lo, r_hi)
+        return (self._reach_lo(n_lo, n_hi), self._reach_hi(n_lo, n_hi), *joints,
+                self._lambda_range(m_lo, m_hi) if lam else None,
+                self._rates(m_lo, m_hi, d_lo, d_hi))
+
     def _joint_range(self, t_lo: FloatArray, t_hi: FloatArray, r_lo: FloatArray,
                      r_hi: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``ρ_i = t_i − σ_i r_i``'s range ``(K, 3)`` from those of ``t_i`` and ``r_i``."""
         sig = self.working_modes[None, :]
         return (t_lo - np.maximum(sig * r_lo, sig * r_hi),
                 t_hi - np.minimum(sig * r_lo, sig * r_hi))
+
+    def _lambda_range(self, m_lo: FloatArray, m_hi: FloatArray
+                      ) -> tuple[FloatArray, FloatArray]:
+        """``[λ_1, λ_3]``'s lower and upper bounds ``(K, 2)`` each from the box of ``J⁻¹``'s
+        entries ``(K, 3, 3)`` (:meth:`_inverse_jacobian_box`): ``1/σ_max`` and ``1/σ_min``
+        by Weyl's inequality around its midpoint matrix (:meth:`box_bounds`)."""
+        with np.errstate(invalid="ignore", over="ignore"):
+            centre = 0.5 * (m_lo + m_hi)  # NaN where an entry is unbounded: λ unbounded
+            spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
+            sv = singular_values(centre)
+            spread = np.where(np.isfinite(spread), spread, np.inf)
+            s_max, s_min = sv[:, 0], sv[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam1_lo = 1.0 / (s_max + spread)
+            lam1_hi = 1.0 / np.maximum(s_max - spread, 0.0)
+            lam3_lo = 1.0 / (s_min + spread)
+            lam3_hi = 1.0 / np.maximum(s_min - spread, 0.0)
+        lam_lo = np.nan_to_num(np.stack([lam1_lo, lam3_lo], axis=1), nan=0.0)
+        lam_hi = np.nan_to_num(np.stack([lam1_hi, lam3_hi], axis=1), nan=np.inf, posinf=np.inf)
+        return lam_lo, lam_hi
+
+    def lambda_bounds(
+        self, lo: FloatArray, hi: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """What :meth:`box_bounds` gives of the reach and λ over boxes ``[lo, hi]``
+        ``(K, 3)`` (mm), the same expressions to the bit, without the joints and the
+        singularities: ``reach_lo`` ``(K, 3)``, ``lam_lo`` and ``lam_hi`` ``(K, 2)``
+        (``[λ_1, λ_3]``)."""
+        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        return (self._reach_lo(n_lo, n_hi), *self._lambda_range(m_lo, m_hi))
 
     def box_bounds(
         self, lo: FloatArray, hi: FloatArray, thresholds: tuple[float, float]
@@ -500,31 +554,26 @@ class OrthoglideMechanism(LegLengths):
         as ``v_1·(v_2 × v_3)`` by interval products, ``v_i = n_i + σ_i r_i u_i``. A
         degenerate box gives the point's own values.
         """
+        legs = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(*legs[2:])
+        return self._box_bounds(legs, m_lo, m_hi, thresholds)
+
+    def _box_bounds(self, legs: tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                                      FloatArray, FloatArray],
+                    m_lo: FloatArray, m_hi: FloatArray, thresholds: tuple[float, float]
+                    ) -> SpatialBoxBounds:
+        """:meth:`box_bounds` from the legs' ranges (:meth:`_leg_boxes`) and the box of
+        ``J⁻¹``'s entries (:meth:`_inverse_jacobian_box`)."""
         beta_min, delta_min = thresholds
-        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
-        ll = self.leg_lengths[None, :]
-        sq_lo, _ = square_range(n_lo, n_hi)
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = legs
         reach_lo = self._reach_lo(n_lo, n_hi)  # unclipped: < 0 where out of reach
-        reach_hi = 1.0 - sq_lo.sum(axis=2) / (ll * ll)
+        reach_hi = self._reach_hi(n_lo, n_hi)
         sig = self.working_modes[None, :]
         joints_lo, joints_hi = self._joint_range(t_lo, t_hi, r_lo, r_hi)
         serial_lo = reach_lo - beta_min * beta_min
         serial_hi = reach_hi - beta_min * beta_min
 
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
-        with np.errstate(invalid="ignore", over="ignore"):
-            centre = 0.5 * (m_lo + m_hi)  # NaN where an entry is unbounded: λ unbounded
-            spread = np.sqrt(np.sum((0.5 * (m_hi - m_lo)) ** 2, axis=(1, 2)))
-            sv = singular_values(centre)
-            spread = np.where(np.isfinite(spread), spread, np.inf)
-            s_max, s_min = sv[:, 0], sv[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam1_lo = 1.0 / (s_max + spread)
-            lam1_hi = 1.0 / np.maximum(s_max - spread, 0.0)
-            lam3_lo = 1.0 / (s_min + spread)
-            lam3_hi = 1.0 / np.maximum(s_min - spread, 0.0)
-        lam_lo = np.nan_to_num(np.stack([lam1_lo, lam3_lo], axis=1), nan=0.0)
-        lam_hi = np.nan_to_num(np.stack([lam1_hi, lam3_hi], axis=1), nan=np.inf, posinf=np.inf)
+        lam_lo, lam_hi = self._lambda_range(m_lo, m_hi)
 
         # v_i's components: n_ij + σ_i u_ij r_i, an interval sum
         ur_lo, ur_hi = product_range(
@@ -564,9 +613,27 @@ class OrthoglideMechanism(LegLengths):
         four corners, in the units of ``d``."""
         _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
         m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        return self._rates(m_lo, m_hi, d_lo, d_hi)
+
+    @staticmethod
+    def _rates(m_lo: FloatArray, m_hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray
+               ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`rate_bounds` from the box of ``J⁻¹``'s entries ``(K, 3, 3)``."""
         with np.errstate(invalid="ignore"):
             out_lo, out_hi = interval_matvec(m_lo, m_hi, d_lo, d_hi)
         return (np.nan_to_num(out_lo, nan=-np.inf), np.nan_to_num(out_hi, nan=np.inf))
+
+    def box_and_rate_bounds(
+        self, lo: FloatArray, hi: FloatArray, d_lo: FloatArray, d_hi: FloatArray,
+        thresholds: tuple[float, float],
+    ) -> tuple[SpatialBoxBounds, tuple[FloatArray, FloatArray]]:
+        """:meth:`box_bounds` and :meth:`rate_bounds` over the same boxes ``[lo, hi]``
+        ``(K, 3)`` (mm), with ``d`` in ``[d_lo, d_hi]`` ``(K, 3)``, the same bits, the legs'
+        ranges and ``J⁻¹``'s box made once for both."""
+        legs = self._leg_boxes(lo, hi)
+        m_lo, m_hi = self._inverse_jacobian_box(*legs[2:])
+        return (self._box_bounds(legs, m_lo, m_hi, thresholds),
+                self._rates(m_lo, m_hi, d_lo, d_hi))
 
     def acceleration_bounds(
         self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,
