@@ -252,12 +252,10 @@ def test_a_long_programs_violations_are_mapped_from_the_hot_segments_alone(
     assert hot.cycle_time_s == listed.cycle_time_s
 
 
-def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
-    """``joint_peaks`` and ``largest_of`` of some motions are the rows of the whole
-    mapping, random values on the segments, an arc's halves in two segments among them."""
-    from pkmcheck.planner.joints import JointPeaks
-
-    rng = np.random.default_rng(3)
+def _flat_arcs_among_wobbly_lines(rng: np.random.Generator
+                                  ) -> tuple[Motions, NaiveCamSegments]:
+    """300 moves in G64 Q0.02: lines a few µm off X, every seventh a flat arc (made two
+    lines; once, its halves end in two segments), merged."""
     body, x = ["G64 P0.05 Q0.02"], 0.0
     for k in range(300):
         x += 1.0
@@ -265,6 +263,16 @@ def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
                     else f"G1 X{x:.4f} Y{rng.normal(0, 0.004):.4f}")
     motions, queued = merged("\n".join(body) + "\n")
     assert queued is not None
+    return motions, queued
+
+
+def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
+    """``joint_peaks`` and ``largest_of`` of some motions are the rows of the whole
+    mapping, random values on the segments, an arc's halves in two segments among them."""
+    from pkmcheck.planner.joints import JointPeaks
+
+    rng = np.random.default_rng(3)
+    motions, queued = _flat_arcs_among_wobbly_lines(rng)
     rows_of = covered(queued)
     straddling = [m for m in range(len(motions))
                   if sum(m in r for r in rows_of) == 2]
@@ -298,13 +306,7 @@ def test_windows_of_segments_map_back_as_the_whole_mapping(
     from pkmcheck.planner.joints import JointPeaks
 
     rng = np.random.default_rng(3)
-    body, x = ["G64 P0.05 Q0.02"], 0.0
-    for k in range(300):
-        x += 1.0
-        body.append(f"G2 X{x:.4f} Y0 I0.5 J-10" if k % 7 == 3
-                    else f"G1 X{x:.4f} Y{rng.normal(0, 0.004):.4f}")
-    motions, queued = merged("\n".join(body) + "\n")
-    assert queued is not None
+    motions, queued = _flat_arcs_among_wobbly_lines(rng)
     r = len(queued.motions)
     first, second, _ = queued._parts_of(np.arange(len(motions)))
     split = queued.part_row[first] != queued.part_row[second]

@@ -273,25 +273,11 @@ class NaiveCamSegments:
         the same bits."""
         first, second, two = self._parts_of(m)
         a, b = self.part_row[first] - base, self.part_row[second] - base
-        w = peaks.windows
-        windows = np.empty((m.size, w.shape[1]))
-        windows[:, 0::2] = np.fmin(w[a, 0::2], w[b, 0::2])
-        windows[:, 1::2] = np.fmax(w[a, 1::2], w[b, 1::2])
-
-        def largest(x: FloatArray) -> FloatArray:
-            out: FloatArray = np.maximum(x[a], x[b])
-            return out
-
-        from pkmcheck.planner.joints import JointPeaks
-
         # durations' bincount adds a motion's parts in order onto 0: x1, then x1 + x2
         share = self.part_share
         duration = segment_s[a] * share[first]
         duration = np.where(two, duration + segment_s[b] * share[second], duration)
-        return (largest(cruise),
-                JointPeaks(largest(peaks.peaks), windows,
-                           None if peaks.upper is None else largest(peaks.upper)),
-                duration)
+        return np.maximum(cruise[a], cruise[b]), _peaks_of_rows(peaks, a, b), duration
 
     def joint_peaks(self, peaks: JointPeaks, m: IntArray | None = None) -> JointPeaks:
         """The segments' joint peaks, bounds and over-limit windows per programmed
@@ -300,18 +286,7 @@ class NaiveCamSegments:
         from pkmcheck.planner.joints import JointPeaks
 
         if m is not None:  # a few motions: both parts' rows taken (the same one twice)
-            a, b = self._rows_of(m)
-            w = peaks.windows
-            windows = np.empty((m.size, w.shape[1]))
-            windows[:, 0::2] = np.fmin(w[a, 0::2], w[b, 0::2])
-            windows[:, 1::2] = np.fmax(w[a, 1::2], w[b, 1::2])
-
-            def largest(x: FloatArray) -> FloatArray:
-                out: FloatArray = np.maximum(x[a], x[b])
-                return out
-
-            return JointPeaks(largest(peaks.peaks), windows,
-                              None if peaks.upper is None else largest(peaks.upper))
+            return _peaks_of_rows(peaks, *self._rows_of(m))
         w = peaks.windows
         windows = np.take(w, self._first_rows(), axis=0)
         second = self._second_parts()
@@ -351,6 +326,25 @@ class NaiveCamSegments:
         row = self.part_row[part]
         fraction = self.part_before[part] + self.part_share[part] * np.clip(into, 0.0, 1.0)
         return row, fraction * segment_length[row]
+
+
+def _peaks_of_rows(peaks: JointPeaks, a: IntArray, b: IntArray) -> JointPeaks:
+    """The peaks, bounds and over-limit windows of motions running in the segments
+    ``a`` and ``b`` ``(K,)`` (the same row twice for a motion in one): the largest of
+    both rows, a window from the first instant of theirs to the last."""
+    from pkmcheck.planner.joints import JointPeaks
+
+    w = peaks.windows
+    windows = np.empty((a.size, w.shape[1]))
+    windows[:, 0::2] = np.fmin(w[a, 0::2], w[b, 0::2])
+    windows[:, 1::2] = np.fmax(w[a, 1::2], w[b, 1::2])
+
+    def largest(x: FloatArray) -> FloatArray:
+        out: FloatArray = np.maximum(x[a], x[b])
+        return out
+
+    return JointPeaks(largest(peaks.peaks), windows,
+                      None if peaks.upper is None else largest(peaks.upper))
 
 
 @dataclass(frozen=True)

@@ -177,19 +177,29 @@ def enclose_joints(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArra
         bb = mech.box_bounds(p_lo, p_hi, thresholds)
         rate = mech.rate_bounds(p_lo, p_hi, d_lo, d_hi)
     j_lo, j_hi = bb.joints_lo.copy(), bb.joints_hi.copy()
-    # the mean-value form where the whole box is within every leg's reach (ρ is then
-    # differentiable along the piece, dρ/ds within the rate bounds)
-    mv = indices(np.all(bb.reach_lo >= 0.0, axis=1) & (s1 > s0))
-    if mv.size:
-        mid = 0.5 * (s0[mv] + s1[mv])
-        pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
-        rho_m, _ = mech.inverse_kinematics(pm)
-        h = (0.5 * (s1[mv] - s0[mv]))[:, None]
-        slope = np.maximum(np.abs(rate[0][mv]), np.abs(rate[1][mv]))
-        with np.errstate(invalid="ignore", over="ignore"):
-            j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
-            j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
+    _mean_value_joints(run, mech, idx, s0, s1, bb.reach_lo, rate, j_lo, j_hi)
     return p_lo, p_hi, rate[0], rate[1], j_lo, j_hi, bb
+
+
+def _mean_value_joints(run: SpatialRun, mech: SpatialMechanism, idx: IntArray,
+                       s0: FloatArray, s1: FloatArray, reach_lo: FloatArray,
+                       rate: tuple[FloatArray, FloatArray], j_lo: FloatArray,
+                       j_hi: FloatArray) -> None:
+    """The joints' bounds ``j_lo``, ``j_hi`` ``(K, 3)`` of pieces ``idx`` (``s0 … s1``)
+    narrowed in place by the mean-value form where the whole box is within every leg's
+    reach (``reach_lo (K, 3)`` ≥ 0: ρ is then differentiable along the piece, dρ/ds
+    within the rate bounds ``rate``, each ``(K, 3)`` mm per unit of s)."""
+    mv = indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
+    if not mv.size:
+        return
+    mid = 0.5 * (s0[mv] + s1[mv])
+    pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
+    rho_m, _ = mech.inverse_kinematics(pm)
+    h = (0.5 * (s1[mv] - s0[mv]))[:, None]
+    slope = np.maximum(np.abs(rate[0][mv]), np.abs(rate[1][mv]))
+    with np.errstate(invalid="ignore", over="ignore"):
+        j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
+        j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
 
 
 def enclose_reach_joints(run: SpatialRun, mech: OrthoglideMechanism, idx: IntArray,
@@ -261,17 +271,7 @@ def enclose_lean(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray,
     lam_rows = [r for r, nm in enumerate(names) if nm in ("lambda_min", "lambda_max")]
     reach_lo, reach_hi, j_lo, j_hi, lam, rate = orth.reach_joint_rate_bounds(
         p_lo, p_hi, d_lo, d_hi, bool(want[lam_rows].any()))
-    # the mean-value form where the whole box is within every leg's reach, as there
-    mv = indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
-    if mv.size:
-        mid = 0.5 * (s0[mv] + s1[mv])
-        pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
-        rho_m, _ = mech.inverse_kinematics(pm)
-        h = (0.5 * (s1[mv] - s0[mv]))[:, None]
-        slope = np.maximum(np.abs(rate[0][mv]), np.abs(rate[1][mv]))
-        with np.errstate(invalid="ignore", over="ignore"):
-            j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
-            j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
+    _mean_value_joints(run, orth, idx, s0, s1, reach_lo, rate, j_lo, j_hi)
     lim = run.st.limits
     rows: dict[str, tuple[FloatArray, FloatArray]] = {}
     for i in range(3):  # the legs, as generic_boxes.position_rows writes them
