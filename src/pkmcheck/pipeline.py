@@ -260,24 +260,34 @@ class _TimingBeside:
         self.timed = ini is not None or machine.dynamics is not None
         self._found = threading.Event()
         self._chains: ProgramChains | None = None
-        self._work = _Beside(self._chains_then_timing, "pkmcheck-timing")
+        self._work = _Beside(self._beside, "pkmcheck-timing")
+        if self.timed:
+            # the chain points on this thread while the timing's finds the motions'
+            # lengths: both come before the planning, which is the longest part
+            self._find_chains()
 
-    def _chains_then_timing(self) -> tuple[ProgramChains, Timing | None]:
+    def _find_chains(self) -> None:
         from pkmcheck.planner.naivecam import program_chains
 
         try:
-            chains = program_chains(self.program.motions, self.machine.rapid_rate,
-                                    self.dynamics.startup_path)
-            self._chains = chains  # read by chains() before the timing is done
+            self._chains = program_chains(self.program.motions, self.machine.rapid_rate,
+                                          self.dynamics.startup_path)
         finally:
-            self._found.set()
-        if not self.timed:
-            return chains, None
-        from pkmcheck.timed import timing_of
+            self._found.set()  # found or failed: chains() and the timing go on
 
+    def _beside(self) -> Timing | None:
+        if not self.timed:
+            self._find_chains()
+            return None
+        from pkmcheck.timed import motion_lengths, timing_of
+
+        length = motion_lengths(self.program.motions)
+        self._found.wait()
+        if self._chains is None:  # their error is raised on the caller's thread
+            return None
         # the constant-feed estimate is the validation's: set once both are done
-        return chains, timing_of(self.program.motions, self.machine, self.dynamics, 0.0,
-                                 chains=chains)
+        return timing_of(self.program.motions, self.machine, self.dynamics, 0.0,
+                         chains=self._chains, length=length)
 
     def chains(self) -> ProgramChains:
         """The chain points G64 Q merges (the chords' validation and the timing read the
@@ -290,7 +300,7 @@ class _TimingBeside:
 
     def added_to(self, report: Report) -> Report:
         """``report`` with its timing, when the check is timed."""
-        _, timing = self._work.result()
+        timing = self._work.result()
         if timing is None:
             return report
         timing = timing.model_copy(update={"constant_feed_estimate_s": report.program.duration_s})

@@ -26,8 +26,8 @@ if TYPE_CHECKING:
     from pkmcheck.planner.timeline import Timeline
     from pkmcheck.report import Axis, TimedViolation, Timing
 
-__all__ = ["LIMIT_SLACK", "PER_MOTION_MAX", "TIMING_WINDOW", "ChunkedTiming", "timed_violations",
-           "timing_of"]
+__all__ = ["LIMIT_SLACK", "PER_MOTION_MAX", "TIMING_WINDOW", "ChunkedTiming", "motion_lengths",
+           "timed_violations", "timing_of"]
 
 #: Up to this many motions the timing lists each motion's duration, peaks and feed; a
 #: larger program's report keeps the totals and the violations only (10⁶ motions' columns
@@ -269,9 +269,25 @@ class _TimedParts:
         )
 
 
+def motion_lengths(motions: Motions, window: int | None = None) -> FloatArray:
+    """``(N,)``: the motions' lengths, mm, their curves built a window (``None``:
+    :data:`TIMING_WINDOW`) at a time, only the lengths kept."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.chunks import motion_rows
+
+    w = window or TIMING_WINDOW
+    if len(motions) <= w:
+        return curves_from_motions(motions).length
+    out: FloatArray = np.concatenate([
+        curves_from_motions(motion_rows(motions, at, at + w)).length
+        for at in range(0, len(motions), w)])
+    return out
+
+
 def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
               constant_feed_s: float, *, window: int | None = None,
-              chains: ProgramChains | None = None) -> Timing:
+              chains: ProgramChains | None = None, length: FloatArray | None = None
+              ) -> Timing:
     """The report's ``timing`` of a program's motions on a resolved machine: the planner
     LinuxCNC would use, junction by junction (:func:`pkmcheck.planner.model.
     plan_timeline`: exact stop if all is in G61.1, else the blend model), its dwells, and
@@ -295,6 +311,8 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
         The motions' chain points in ``dynamics``' start-up mode, where the check has
         them already (:func:`pkmcheck.planner.naivecam.program_chains`, shared with the
         chords' validation); ``None``: found where needed.
+    length : (N,), optional
+        The motions' lengths, mm (:func:`motion_lengths`), where the check has them.
     """
     from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.naivecam import merges, queued_timeline
@@ -305,7 +323,7 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     if n > window and merges(motions, dynamics):
         # the windows cut between the segments G64 Q merges the motions in
         in_windows = _queued_in_windows(motions, machine, dynamics, constant_feed_s, window,
-                                        chains)
+                                        chains, length)
         if in_windows is not None:
             return in_windows
     if n > window:
@@ -326,23 +344,23 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
 
 
 def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
-                       constant_feed_s: float, window: int, chains: ProgramChains | None
-                       ) -> Timing | None:
+                       constant_feed_s: float, window: int, chains: ProgramChains | None,
+                       length: FloatArray | None) -> Timing | None:
     """:func:`timing_of` of a program G64 Q merges, timed in windows of about ``window``
     of the segments LinuxCNC queues (:mod:`pkmcheck.planner.chunks` on them, each window
     mapped back to the programmed motions as it is settled: :class:`_SegmentWindows`);
     ``None`` where no motion is merged (the motions' own windows then). Memory: the
     segments and their map (about 200 bytes a motion), and a window's planning."""
-    from pkmcheck.curves import curves_from_motions
     from pkmcheck.planner.chunks import WindowPlanner, motion_rows
     from pkmcheck.planner.naivecam import queued_segments
     from pkmcheck.timing import effective_feeds
 
     n = len(motions)
-    # the motions' lengths, a window's curves at a time (only the lengths are kept)
-    length = np.concatenate([curves_from_motions(motion_rows(motions, at, at + window)).length
-                             for at in range(0, n, window)])
-    feeds = effective_feeds(motions, machine.rapid_rate, length)
+    if length is None:
+        length = motion_lengths(motions, window)
+    # the chain points' requested speeds are these (their lengths count for G93 only)
+    feeds = (chains.feed_mm_min if chains is not None
+             else effective_feeds(motions, machine.rapid_rate, length))
     queued = queued_segments(motions, length, dynamics, feeds, chains)
     if queued is None:
         return None
