@@ -85,18 +85,6 @@ def _with_timing(report: Report, timing: Timing, notices: list[Notice]) -> Repor
                                      "events": events})
 
 
-def _timed(report: Report, program: InterpretedProgram, dynamics: Dynamics,
-           notices: list[Notice], chains: ProgramChains) -> Report:
-    """``report`` with its ``timing`` under ``dynamics``, the timed violations' events
-    among its events, and the INI's ``notices``; ``chains``: the program's chain points
-    in ``dynamics``' start-up mode."""
-    from pkmcheck.timed import timing_of
-
-    timing = timing_of(program.motions, report.machine, dynamics, report.program.duration_s,
-                       chains=chains)
-    return _with_timing(report, timing, notices)
-
-
 def _with_chords(report: Report, program: InterpretedProgram, tolerance: float,
                  dynamics: Dynamics, chains: ProgramChains) -> Report:
     """``report`` with the violations of the chords LinuxCNC runs where G64 Q merges
@@ -254,10 +242,9 @@ class _TimingBeside:
     numpy's large operations let go of the GIL, so the two overlap."""
 
     def __init__(self, program: InterpretedProgram, machine: MachineDescription,
-                 ini: str | None, ini_name: str) -> None:
+                 dynamics: Dynamics, notices: list[Notice], *, timed: bool) -> None:
         self.program, self.machine = program, machine
-        self.dynamics, self.notices = _dynamics_for(machine, ini, ini_name)
-        self.timed = ini is not None or machine.dynamics is not None
+        self.dynamics, self.notices, self.timed = dynamics, notices, timed
         self._found = threading.Event()
         self._chains: ProgramChains | None = None
         self._work = _Beside(self._beside, "pkmcheck-timing")
@@ -388,7 +375,8 @@ def _validates_in_chunks(machine: MachineDescription) -> bool:
 def _in_chunks(r: CheckRequest, run: Callable[[MachineSetup, Callable[[Motions], None]],
                                               InterpretedProgram],
                on: MachineSetup, scan: ScanStream, modes: PathModes,
-               first: InterpretedProgram, machine: Machine, source_of_start: str
+               first: InterpretedProgram, machine: Machine, source_of_start: str,
+               dynamics: Dynamics, notices: list[Notice], *, timed: bool
                ) -> tuple[InterpretedProgram, Report]:
     """The second pass over a program of more than a chunk (the first streamed its chunks
     to ``scan`` and ``modes`` and ended with ``first``): each chunk validated as it comes
@@ -399,26 +387,20 @@ def _in_chunks(r: CheckRequest, run: Callable[[MachineSetup, Callable[[Motions],
     from pkmcheck.validate.stream import validate_in_chunks
 
     b = r.budgets
-    described = machine.description
-    timed = None
-    dynamics, notices = _dynamics_for(described, r.ini, r.ini_name)
-    if r.ini is not None or described.dynamics is not None:
-        timed = ChunkedTiming(described, dynamics, scan.motions + len(first.motions),
-                              exact_stop=modes.exact_stop(dynamics))
-    else:
-        notices = []
+    timing = (ChunkedTiming(machine.description, dynamics, scan.motions + len(first.motions),
+                            exact_stop=modes.exact_stop(dynamics)) if timed else None)
 
     def second(sink: Callable[[Motions], None]) -> InterpretedProgram:
-        if timed is None:
+        if timing is None:
             return run(on, sink)
 
         def both(motions: Motions) -> None:
-            assert timed is not None
+            assert timing is not None
             sink(motions)
-            timed.add(motions)
+            timing.add(motions)
 
         again = run(on, both)
-        timed.add(again.motions, last=True)  # the motions after the last chunk
+        timing.add(again.motions, last=True)  # the motions after the last chunk
         return again
 
     program, report = validate_in_chunks(
@@ -426,8 +408,8 @@ def _in_chunks(r: CheckRequest, run: Callable[[MachineSetup, Callable[[Motions],
         initial_position_source=source_of_start,
         workers=r.workers, max_violations=b.max_violations,
         violations_setting=(b.settings or {}).get("max_violations", "max_violations"))
-    if timed is not None:
-        report = _with_timing(report, timed.timing(report.program.duration_s), notices)
+    if timing is not None:
+        report = _with_timing(report, timing.timing(report.program.duration_s), notices)
     return program, report
 
 
@@ -500,6 +482,9 @@ def check(request: CheckRequest) -> CheckedProgram:
     # the machine parsed once (resolved, its mechanism built): the validation, the
     # trajectory and the picture all read this one
     machine = parse_machine(described)
+    # the controller's limits, read once: the INI's, else the machine's own
+    dynamics, notices = _dynamics_for(machine.description, r.ini, r.ini_name)
+    timed = r.ini is not None or machine.description.dynamics is not None
     if scan is not None and scan.motions:
         if not _validates_in_chunks(described):
             # the chunked validation runs on the compiled planar enclosures only:
@@ -510,8 +495,7 @@ def check(request: CheckRequest) -> CheckedProgram:
         else:
             assert modes is not None
             modes.add(program.motions)
-            if (r.ini is not None or described.dynamics is not None) and modes.merges(
-                    _dynamics_for(described, r.ini, r.ini_name)[0]):
+            if timed and modes.merges(dynamics):
                 # the segments G64 Q merges the motions in are found over the whole
                 # program (a chain may run across chunks): interpreted again in one
                 # piece, then timed in windows of its segments
@@ -521,13 +505,14 @@ def check(request: CheckRequest) -> CheckedProgram:
                 # more than a chunk: the second pass validates each chunk as it comes,
                 # and times it when the check is timed
                 program, report = _in_chunks(r, run, used[0], scan, modes, program,
-                                             machine, source_of_start)
+                                             machine, source_of_start, dynamics, notices,
+                                             timed=timed)
                 return CheckedProgram(program, report, None, None, None)
 
     from pkmcheck.validate import validate_program
 
     with _SHORT_SWITCH_INTERVAL:  # two threads of numpy calls: the GIL passed often
-        timing = _TimingBeside(program, machine.description, r.ini, r.ini_name)
+        beside = _TimingBeside(program, machine.description, dynamics, notices, timed=timed)
         report = validate_program(
             program,
             machine,
@@ -535,8 +520,8 @@ def check(request: CheckRequest) -> CheckedProgram:
             initial_position_source=source_of_start,
             workers=r.workers,
         )
-        report = _with_chords(report, program, tolerance, timing.dynamics, timing.chains())
-        report = timing.added_to(report)
+        report = _with_chords(report, program, tolerance, dynamics, beside.chains())
+        report = beside.added_to(report)
     traj = exported = image = None
     if program.refused:
         # a trajectory to run is never written for a program with refused lines: it would

@@ -172,23 +172,11 @@ class _TimedParts:
         self.accelerating.append(pieces.duration[pieces.a != 0])
         return cruise, peaks, timeline.duration
 
-    def add(self, first: int, timeline: Timeline, line: IntArray,
-            queued: NaiveCamSegments | None = None) -> None:
+    def add(self, first: int, timeline: Timeline, line: IntArray) -> None:
         """The timeline of the program's motions ``first …`` (numbered from 0 in it) and
-        their lines ``(n,)``; ``queued``: the timeline is of the segments G64 Q merges
-        them in (:func:`pkmcheck.planner.naivecam.queued_timeline`), mapped back."""
+        their lines ``(n,)`` (the segments G64 Q merges motions in:
+        :class:`_SegmentWindows`)."""
         cruise, peaks, duration = self.segment_values(timeline)
-        if queued is not None and not self.per_motion:
-            # the report keeps the motions over a limit only: those of the segments over
-            # one (a motion's peaks are the largest of its segments')
-            over: BoolArray = np.isnan(peaks.windows).sum(axis=1) < peaks.windows.shape[1]
-            m = queued.motions_in(over)
-            self.add_hot(first + m, queued.joint_peaks(peaks, m), queued.largest_of(cruise, m),
-                          line[m])
-            return
-        if queued is not None:  # a segment's peaks count for each motion it covers
-            peaks, cruise = queued.joint_peaks(peaks), queued.largest(cruise)
-            duration = queued.durations(duration)
         self.add_motions(first, line, cruise, peaks, duration)
 
     def add_motions(self, first: int, line: IntArray, cruise: FloatArray, peaks: JointPeaks,
@@ -339,7 +327,10 @@ def timing_of(motions: Motions, machine: MachineDescription, dynamics: Dynamics,
     # in G64 Q the planner runs the segments the interpreter merges (planner/naivecam.py)
     timeline, queued = queued_timeline(motions, curves, dynamics, feeds, chains)
     parts = _TimedParts(machine, dynamics, n)
-    parts.add(0, timeline, np.asarray(motions.line), queued)
+    if queued is None:
+        parts.add(0, timeline, np.asarray(motions.line))
+    else:  # the segments mapped back: the whole program one window of them
+        _SegmentWindows(parts, queued, np.asarray(motions.line)).add(0, timeline)
     return parts.timing(timeline.model, timeline.total, constant_feed_s)
 
 

@@ -267,8 +267,9 @@ def _flat_arcs_among_wobbly_lines(rng: np.random.Generator
 
 
 def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
-    """``joint_peaks`` and ``largest_of`` of some motions are the rows of the whole
-    mapping, random values on the segments, an arc's halves in two segments among them."""
+    """``motion_values`` of some motions are the rows of the whole mapping (``largest``,
+    ``joint_peaks``, ``durations``), random values on the segments, an arc's halves in
+    two segments among them; ``runs_in`` flags the motions of the segments flagged."""
     from pkmcheck.planner.joints import JointPeaks
 
     rng = np.random.default_rng(3)
@@ -281,17 +282,18 @@ def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
     windows = rng.uniform(0, 10, (r, 12))
     windows[rng.random((r, 12)) < 0.5] = np.nan
     peaks = JointPeaks(rng.random((r, 6)), windows, rng.random((r, 6)))
+    cruise, segment_s = rng.random(r), rng.random(r)
     whole = queued.joint_peaks(peaks)
     m = np.array(sorted({*straddling, 0, 5, len(motions) - 1}))
-    some = queued.joint_peaks(peaks, m)
+    some_cruise, some, some_s = queued.motion_values(m, 0, cruise, peaks, segment_s)
     assert some.upper is not None and whole.upper is not None
     for a, b in ((some.peaks, whole.peaks[m]), (some.windows, whole.windows[m]),
-                 (some.upper, whole.upper[m])):
+                 (some.upper, whole.upper[m]), (some_cruise, queued.largest(cruise)[m]),
+                 (some_s, queued.durations(segment_s)[m])):
         np.testing.assert_array_equal(a, b)
-    cruise = rng.random(r)
-    np.testing.assert_array_equal(queued.largest_of(cruise, m), queued.largest(cruise)[m])
     hot = rng.random(r) < 0.2
-    assert queued.motions_in(hot).tolist() == [
+    every = np.arange(len(motions))
+    assert every[queued.runs_in(every, hot, 0)].tolist() == [
         k for k in range(len(motions)) if any(hot[i] for i, c in enumerate(rows_of) if k in c)]
 
 

@@ -232,12 +232,6 @@ class NaiveCamSegments:
         rows: IntArray = np.take(self.part_row, self.first_part)
         return rows
 
-    def motions_in(self, rows: np.ndarray) -> IntArray:
-        """``(K,)``: the programmed motions, increasing, that run in a segment flagged in
-        ``rows`` (``(R,)`` bool), in part or whole."""
-        found: IntArray = np.unique(self.part_motion[rows[self.part_row]])
-        return found
-
     def _parts_of(self, m: IntArray) -> tuple[IntArray, IntArray, BoolArray]:
         """Motions ``m``' ``(K,)`` first part, their second (the first again where a
         motion has one part) and whether they have two, each ``(K,)``."""
@@ -279,14 +273,12 @@ class NaiveCamSegments:
         duration = np.where(two, duration + segment_s[b] * share[second], duration)
         return np.maximum(cruise[a], cruise[b]), _peaks_of_rows(peaks, a, b), duration
 
-    def joint_peaks(self, peaks: JointPeaks, m: IntArray | None = None) -> JointPeaks:
+    def joint_peaks(self, peaks: JointPeaks) -> JointPeaks:
         """The segments' joint peaks, bounds and over-limit windows per programmed
-        motion (``m``: of those motions only, ``(K,)``): the largest of the segments it
-        runs in; a window from the first instant of theirs to the last."""
+        motion: the largest of the segments it runs in; a window from the first instant
+        of theirs to the last."""
         from pkmcheck.planner.joints import JointPeaks
 
-        if m is not None:  # a few motions: both parts' rows taken (the same one twice)
-            return _peaks_of_rows(peaks, *self._rows_of(m))
         w = peaks.windows
         windows = np.take(w, self._first_rows(), axis=0)
         second = self._second_parts()
@@ -295,12 +287,6 @@ class NaiveCamSegments:
         windows[mm, 1::2] = np.fmax(windows[mm, 1::2], later[:, 1::2])
         return JointPeaks(self.largest(peaks.peaks), windows,
                           None if peaks.upper is None else self.largest(peaks.upper))
-
-    def largest_of(self, per_segment: FloatArray, m: IntArray) -> FloatArray:
-        """``(K, ...)``: :meth:`largest` for motions ``m`` ``(K,)`` only."""
-        a, b = self._rows_of(m)
-        out: FloatArray = np.maximum(per_segment[a], per_segment[b])
-        return out
 
     def along(self, m: IntArray, distance: FloatArray, segment_length: FloatArray
               ) -> tuple[IntArray, FloatArray]:
