@@ -12,7 +12,11 @@
   target about the untimed validation's cost), compiled and numpy chain alternated (CPU
   time of this process beside the wall time), the timelines checked identical.
 
+The process runs as the CLI and the service's workers do, numpy's huge-page advice off
+(:func:`pkmcheck.process.prefer_small_pages`; ``--hugepages`` keeps it).
+
     python benchmarks/bench_timed.py [--lines N] [--repeat K] [--numpy] [--chain]
+                                     [--hugepages]
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from pkmcheck.pipeline import check_program
 from pkmcheck.planner import chain_kernel, joints
 from pkmcheck.planner.model import plan_timeline
 from pkmcheck.planner.timeline import Timeline
+from pkmcheck.process import prefer_small_pages
 from pkmcheck.timed import timing_of
 from pkmcheck.timing import effective_feeds
 from pkmcheck.validate import validate_program
@@ -61,7 +66,12 @@ def main() -> None:
                     help="also time the numpy bisection alone (the compiled one set aside)")
     ap.add_argument("--chain", action="store_true",
                     help="also time the planning alone, compiled and numpy chain")
+    ap.add_argument("--hugepages", action="store_true",
+                    help="keep numpy's huge-page advice (the CLI and the service turn it off)")
     args = ap.parse_args()
+    if not args.hugepages:
+        prefer_small_pages()
+    print(f"numpy's huge-page advice: {'kept' if args.hugepages else 'off, as the CLI runs'}")
 
     tools = parse_tool_table((SAMPLES / "tools.tbl").read_text())
     checked = check_program((SAMPLES / "pocket-mm.ngc").read_bytes(), "isotropic", tools=tools)

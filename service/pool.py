@@ -176,6 +176,9 @@ def _worker_main(
     memory_limit_mb: int | None,
 ) -> None:
     """Body of a worker process: run the jobs it is sent, one at a time, until EOF."""
+    from pkmcheck.process import prefer_small_pages
+
+    prefer_small_pages()  # before the first check's arrays (a user's setting wins)
     # the process's state lives here, in its main function, for its whole life
     state = initializer(init_arg) if initializer is not None else None
     # After the imports: their address space (libraries, thread stacks) is not the job's.

@@ -133,3 +133,40 @@ def test_a_command_runs_without_blas_threads_unless_told() -> None:
         run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True, timeout=120, env=env)
         assert run.stdout.split("\n")[-2] == expected, run.stdout
+
+
+def _hugepage_advice_after(code: str, given: str | None) -> str:
+    """What numpy's huge-page switch was after ``code`` ran in a fresh interpreter (its
+    private setter answers the value it replaces), ``NUMPY_MADVISE_HUGEPAGE`` set to
+    ``given`` (``None``: unset)."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    if given is not None:
+        env["NUMPY_MADVISE_HUGEPAGE"] = given
+    probe = (code + "\nfrom numpy._core import multiarray\n"
+             "print(multiarray._set_madvise_hugepage(True))\n")
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True, timeout=120, env=env)
+    return run.stdout.split("\n")[-2]
+
+
+def test_a_command_turns_numpys_huge_page_advice_off_unless_told() -> None:
+    # numpy advises huge pages on its large arrays, and a long program's first touches
+    # then compact memory (pkmcheck.process); the commands turn it off, a user's
+    # setting is kept
+    code = (
+        "import os\n"
+        "from pkmcheck.cli.main import main\n"
+        "open('h.ngc', 'w').write('G21 G90\\nG0 X10 Y5 Z2\\nG1 X12 F600\\nM2\\n')\n"
+        "assert main(['motions', 'h.ngc', '--summary']) == 0\n"
+        "os.remove('h.ngc')\n"
+    )
+    assert _hugepage_advice_after("import numpy", None) == "True"  # numpy's default here
+    assert _hugepage_advice_after(code, None) == "False"
+    assert _hugepage_advice_after(code, "1") == "True"
+
+
+def test_a_worker_process_turns_the_advice_off_unless_told() -> None:
+    code = "from pkmcheck.process import prefer_small_pages\nprint(prefer_small_pages())\n"
+    assert _hugepage_advice_after(code, None) == "False"
+    assert _hugepage_advice_after(code, "1") == "True"
+    assert _hugepage_advice_after(code, "0") == "False"

@@ -61,6 +61,35 @@ def echo(data: bytes) -> bytes:
     return data
 
 
+def hugepage_advice() -> bool:
+    """numpy's huge-page switch (in a worker process; its setter answers the value it
+    replaces, which is put back)."""
+    from numpy._core import multiarray
+
+    was = bool(multiarray._set_madvise_hugepage(True))
+    multiarray._set_madvise_hugepage(was)
+    return was
+
+
+def test_a_worker_checks_without_numpys_huge_page_advice() -> None:
+    # a long program's arrays would compact memory on their first touch
+    # (pkmcheck.process); the parent process keeps numpy's default
+    async def run() -> bool:
+        pool = WorkerPool(size=1, timeout_s=60)
+        await pool.start()
+        try:
+            return await pool.run(hugepage_advice)
+        finally:
+            await pool.close()
+
+    env = os.environ.pop("NUMPY_MADVISE_HUGEPAGE", None)
+    try:
+        assert asyncio.run(run()) is False
+    finally:
+        if env is not None:
+            os.environ["NUMPY_MADVISE_HUGEPAGE"] = env
+
+
 class _NonBlockingReaders(asyncio.SelectorEventLoop):
     """An event loop whose ``add_reader`` makes the descriptor non-blocking, as uvloop's
     does (asyncio's leaves it as it is)."""

@@ -82,7 +82,9 @@ def check_pair(source: bytes, program: str, machine: MachineDescription | str,
         A report's figures, or ``refused`` with the first error of unusable input.
     """
     from pkmcheck.pipeline import check_program
+    from pkmcheck.process import prefer_small_pages
 
+    prefer_small_pages()  # the worker process runs pkmcheck's checks (a user's setting wins)
     try:
         checked = check_program(source, machine, name=program, offset=offset, partial=True,
                                 workers=1, max_motions=max_motions, max_lines=max_lines,

@@ -94,6 +94,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # are rows of three, written out: arrays.linear_rows); numpy reads the variable
         # when it is first imported, which is after this. A user's setting wins.
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    # numpy's huge-page advice makes a long program's arrays compact memory on their
+    # first touch (pkmcheck.process); numpy reads the variable at its import, after this,
+    # and `serve`'s workers inherit it. A user's setting wins.
+    os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
     try:
         return handler(args)
     except PkmcheckError as exc:
