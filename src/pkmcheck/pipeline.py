@@ -212,16 +212,23 @@ _SHORT_SWITCH_INTERVAL = _SwitchInterval()
 class _Beside:
     """``run()`` on a daemon thread of its own (one that never holds up the process's
     exit: an interrupted check does not wait for it); :meth:`result` waits for it and
-    gives its answer, or raises what it raised."""
+    gives its answer, or raises what it raised. A ``background`` thread is scheduled
+    after the process's others (:func:`pkmcheck.process.yield_to_other_threads`)."""
 
-    def __init__(self, run: Callable[[], Any], name: str) -> None:
+    def __init__(self, run: Callable[[], Any], name: str, *, background: bool = False
+                 ) -> None:
         self._run: Callable[[], Any] = run
+        self._background = background
         self._answer: Any = None
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._body, name=name, daemon=True)
         self._thread.start()
 
     def _body(self) -> None:
+        if self._background:  # not what the caller waits for last (pkmcheck.process)
+            from pkmcheck.process import yield_to_other_threads
+
+            yield_to_other_threads()
         try:
             self._answer = self._run()
         except BaseException as exc:  # handed to the caller of result()
@@ -513,14 +520,24 @@ def check(request: CheckRequest) -> CheckedProgram:
 
     with _SHORT_SWITCH_INTERVAL:  # two threads of numpy calls: the GIL passed often
         beside = _TimingBeside(program, machine.description, dynamics, notices, timed=timed)
-        report = validate_program(
-            program,
-            machine,
-            tolerance=tolerance,
-            initial_position_source=source_of_start,
-            workers=r.workers,
-        )
-        report = _with_chords(report, program, tolerance, dynamics, beside.chains())
+
+        def validated() -> Report:
+            report = validate_program(
+                program,
+                machine,
+                tolerance=tolerance,
+                initial_position_source=source_of_start,
+                workers=r.workers,
+            )
+            return _with_chords(report, program, tolerance, dynamics, beside.chains())
+
+        if timed:
+            # the timing ends last (its planner, then its peaks on a third thread, on a
+            # 10⁶-line program about twice the validation's time): the validation runs
+            # behind it, on a thread scheduled after it, this one waiting
+            report = _Beside(validated, "pkmcheck-validation", background=True).result()
+        else:
+            report = validated()
         report = beside.added_to(report)
     traj = exported = image = None
     if program.refused:

@@ -1,19 +1,25 @@
-"""What a pkmcheck process (the CLI, a service worker, a batch worker) sets for itself.
+"""What a pkmcheck process (the CLI, a service worker, a batch worker) sets for itself,
+and what the library sets on the threads it starts.
 
 The library's functions never change the process they run in; its entry points call
-these once, before the first check.
+:func:`prefer_small_pages` once, before the first check.
 
 - :func:`prefer_small_pages`: numpy's advice to back large arrays with transparent huge
   pages turned off.
+- :func:`yield_to_other_threads`: a thread of the library's own, whose work is not what
+  the check waits for last, scheduled after the others.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+import threading
 from collections.abc import Callable
 from typing import cast
 
-__all__ = ["HUGEPAGE_VARIABLE", "prefer_small_pages"]
+__all__ = ["BACKGROUND_NICE", "HUGEPAGE_VARIABLE", "prefer_small_pages",
+           "yield_to_other_threads"]
 
 #: numpy's own switch for its huge-page advice, read when numpy is imported
 #: (``numpy/__init__.py``, ``hugepage_setup``): a user who sets it is obeyed.
@@ -51,4 +57,37 @@ def prefer_small_pages() -> bool:
     if setter is None:  # pragma: no cover - a numpy without the switch
         return False
     cast(Callable[[bool], bool], setter)(False)
+    return True
+
+
+#: How much lower than the process's threads a background thread is scheduled: a nice
+#: value added to its own (Linux's scheduler gives a thread of nice +10 about a tenth of
+#: the CPU time of one of nice 0 when both wait for one core).
+BACKGROUND_NICE = 10
+
+
+def yield_to_other_threads() -> bool:
+    """Schedule the calling thread after the process's others (Linux: its own nice value
+    raised by :data:`BACKGROUND_NICE`; the threads it then starts inherit it).
+
+    Call it first thing on a thread the library started for work that is not what its
+    caller waits for last: a timed check runs the validation, the planner and the
+    certified peaks on three threads, and on two cores the planner, which ends last,
+    lost a third of its core to the other two. It only ever lowers the priority (which
+    needs no privilege), and the thread ends with its work.
+
+    Returns
+    -------
+    bool
+        Whether the priority was lowered (``False`` off Linux, where a thread has no
+        nice value of its own, or where the system refuses).
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid,
+                       min(os.getpriority(os.PRIO_PROCESS, tid) + BACKGROUND_NICE, 19))
+    except OSError:  # a sandbox without the call: the thread keeps its priority
+        return False
     return True

@@ -21,6 +21,7 @@ from pkmcheck.checks import TIMED
 if TYPE_CHECKING:
     from pkmcheck.gcode.motions import Motions, PathMode
     from pkmcheck.kinematics.machine import Dynamics, MachineDescription
+    from pkmcheck.planner.chunks import TimedWindow
     from pkmcheck.planner.joints import JointPeaks
     from pkmcheck.planner.naivecam import NaiveCamSegments, ProgramChains
     from pkmcheck.planner.timeline import Timeline
@@ -361,11 +362,12 @@ def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: 
     mapped = _SegmentWindows(parts, queued, np.asarray(motions.line))
     planner = WindowPlanner(dynamics, machine.rapid_rate, exact_stop)
     rows = len(segments)
-    with _InTurn(mapped.add) as peaks:  # a window's peaks while the next is planned
+    with _InTurn(mapped.add_window) as peaks:  # a window's peaks while the next is planned
         for at in range(0, rows, window):
             for w in planner.plan(motion_rows(segments, at, at + window), window,
                                   last=at + window >= rows):
-                peaks.give(w.first, w.timeline)
+                # its timeline made on the peaks' thread (planner.chunks.TimedWindow)
+                peaks.give(w)
     return parts.timing("exact_stop" if exact_stop else "blend", planner.total,
                         constant_feed_s)
 
@@ -391,6 +393,10 @@ class _InTurn:
         return self
 
     def _run(self) -> None:
+        from pkmcheck.process import yield_to_other_threads
+
+        # the planner, on the caller's thread, ends last: it gets a core first
+        yield_to_other_threads()
         while (args := self._queue.get()) is not None:
             if self._error is None:
                 try:
@@ -423,6 +429,10 @@ class _SegmentWindows:
         self.last_row = queued.last_rows()
         self.done = 0  # the programmed motions mapped so far
         self.carry: tuple[FloatArray, JointPeaks, FloatArray] | None = None
+
+    def add_window(self, window: TimedWindow) -> None:
+        """:meth:`add` of a window of the segments."""
+        self.add(window.first, window.timeline)
 
     def add(self, first: int, timeline: Timeline) -> None:
         """The timeline of the segments ``first …`` (the next ones)."""
@@ -504,7 +514,7 @@ class ChunkedTiming:
         held = np.concatenate(self.lines)
         used = 0
         for w in self.planner.plan(motions, self.window, last=last):
-            n = w.timeline.motions
+            n = w.motions
             self.parts.add(w.first, w.timeline, held[used:used + n])
             used += n
         self.lines = [held[used:]]

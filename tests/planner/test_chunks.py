@@ -9,15 +9,19 @@ acceleration, are never cut.
 
 from __future__ import annotations
 
+import os
+import sys
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import pkmcheck.process as process
 import pkmcheck.timed as timed
 from pkmcheck.optimize import _interpreted
 from pkmcheck.pipeline import check_program
-from pkmcheck.planner.chunks import WindowPlanner, joined, motion_rows
+from pkmcheck.planner.chunks import TimedWindow, WindowPlanner, joined, motion_rows
 from pkmcheck.planner.naivecam import merges
 from pkmcheck.request import CheckRequest
 from pkmcheck.timed import timing_of
@@ -98,7 +102,7 @@ def test_the_windows_cut_where_the_program_stops() -> None:
         np.cumsum([0] + [w.timeline.motions for w in settled[:-1]]))
     for w in settled:
         pieces = w.timeline.pieces
-        assert 1 <= w.timeline.motions <= 3
+        assert 1 <= w.timeline.motions == w.motions <= 3
         assert pieces.v0[0] == 0.0 and abs(pieces.v1[-1]) < 1e-9
 
 
@@ -199,3 +203,44 @@ def test_a_failure_in_a_window_s_peaks_is_the_timing_s(monkeypatch: pytest.Monke
     with pytest.raises(MemoryError, match="the third window"):
         timing_of(program.motions, resolved, dynamics, 1.5, window=2)
     assert seen[:3] == sorted(seen[:3]) and len(seen) == 3
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a thread's own nice value")
+def test_the_validation_and_the_peaks_run_behind_the_planner(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A timed check's validation and its windows' peaks run on threads scheduled after
+    the planner's (nice +10 over it: the planner ends last), the windows' timelines made
+    on the peaks' thread; the caller's thread keeps its priority; the report is the one
+    of the same check untimed in windows."""
+    lowered: dict[str, tuple[int, int]] = {}
+    real = process.yield_to_other_threads
+
+    def spy() -> bool:
+        tid = threading.get_native_id()
+        before = os.getpriority(os.PRIO_PROCESS, tid)
+        assert real()
+        lowered[threading.current_thread().name] = (before, os.getpriority(os.PRIO_PROCESS,
+                                                                           tid))
+        return True
+
+    made_on: set[str] = set()
+    timeline = TimedWindow.timeline.fget
+    assert timeline is not None
+
+    def made(self: TimedWindow) -> object:
+        if self._timeline is None:
+            made_on.add(threading.current_thread().name)
+        return timeline(self)
+
+    whole = check_program(_wobble(2), "ppp", ini=SLOW).report.to_json()
+    monkeypatch.setattr(process, "yield_to_other_threads", spy)
+    monkeypatch.setattr(TimedWindow, "timeline", property(made))
+    monkeypatch.setattr(timed, "TIMING_WINDOW", 4)
+    mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    report = check_program(_wobble(2), "ppp", ini=SLOW).report.to_json()
+    assert report == whole
+    assert set(lowered) == {"pkmcheck-validation", "pkmcheck-peaks"}
+    assert all(after == min(before + process.BACKGROUND_NICE, 19)
+               for before, after in lowered.values())
+    assert made_on == {"pkmcheck-peaks"}
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine

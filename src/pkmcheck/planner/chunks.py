@@ -31,6 +31,7 @@ are cut anywhere, and only the start times and the dwells carry.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -52,22 +53,46 @@ __all__ = ["LOOK_PAST", "TimedWindow", "WindowPlanner", "joined", "motion_rows"]
 LOOK_PAST = 8
 
 
-@dataclass(frozen=True)
 class TimedWindow:
     """The timeline of the motions ``first … first + motions − 1`` of a program, its
     pieces' times from the program's start, as the whole program's timeline has them.
 
-    Attributes
+    The planner settles a window (its speeds, its times, what it carries into the next)
+    before its timeline's curves and pieces are made: those are made where
+    :attr:`timeline` is first read, which may be another thread's (the timing reads
+    them on the thread that certifies the joints' peaks, while the planner settles the
+    next window).
+
+    Parameters
     ----------
     first
         The program's index of the window's first motion.
+    motions
+        How many motions the window settles (its timeline's ``motions``).
     timeline
         The window's timeline (its motions numbered from 0; its ``total`` not the
-        program's).
+        program's), or what makes it (called once).
     """
 
-    first: int
-    timeline: Timeline
+    __slots__ = ("_make", "_timeline", "first", "motions")
+
+    def __init__(self, first: int, motions: int,
+                 timeline: Timeline | Callable[[], Timeline]) -> None:
+        self.first, self.motions = first, motions
+        self._timeline: Timeline | None = None
+        self._make: Callable[[], Timeline] | None = None
+        if callable(timeline):
+            self._make = timeline
+        else:
+            self._timeline = timeline
+
+    @property
+    def timeline(self) -> Timeline:
+        """The window's timeline (made on the first read, what made it then let go)."""
+        if self._timeline is None:
+            assert self._make is not None
+            self._timeline, self._make = self._make(), None
+        return self._timeline
 
 
 @dataclass
@@ -130,7 +155,7 @@ class WindowPlanner:
                 self._size *= 2
                 continue
             out.append(settled)
-            kept = settled.timeline.motions
+            kept = settled.motions
             self._first += kept
             self._pending = [] if kept == n else [motion_rows(buffered, kept, n)]
             self._size = window + look
@@ -197,7 +222,7 @@ class WindowPlanner:
         if len(motions):
             self._last_time = float(profile.start[-1] + profile.duration[-1])
         first = self._first
-        return TimedWindow(first, replace(timeline, pieces=pieces))
+        return TimedWindow(first, timeline.motions, replace(timeline, pieces=pieces))
 
     def _blended(self, motions: Motions, curves: Curves, feeds: FloatArray, window: int,
                  *, last: bool) -> TimedWindow | None:
@@ -259,13 +284,18 @@ class WindowPlanner:
         self._any = self._any or end > 1
         if end > 1:
             self._last_time = float(start[-1] + chain.duration[end - 1])
-        kept_curves, curve = _kept_curves(chain.curves, chain.curve[seg], cut + 1)
-        kept = BlendedChain(chain.blends, kept_curves, curve, chain.owner[seg] - 1,
-                            chain.offset[seg], chain.length[seg], chain.acceleration[seg],
-                            chain.target[seg], chain.v_start[seg], chain.v_end[seg],
-                            chain.peak[seg], chain.duration[seg], start, cut + 1)
-        first = self._first
-        return TimedWindow(first, kept.timeline("blend"))
+
+        def timeline() -> Timeline:
+            """The kept segments' timeline (what the window carries is settled above)."""
+            kept_curves, curve = _kept_curves(chain.curves, chain.curve[seg], cut + 1)
+            kept = BlendedChain(chain.blends, kept_curves, curve, chain.owner[seg] - 1,
+                                chain.offset[seg], chain.length[seg],
+                                chain.acceleration[seg], chain.target[seg],
+                                chain.v_start[seg], chain.v_end[seg], chain.peak[seg],
+                                chain.duration[seg], start, cut + 1)
+            return kept.timeline("blend")
+
+        return TimedWindow(self._first, cut + 1, timeline)
 
 
 def _lead(x: FloatArray, value: float) -> FloatArray:

@@ -403,8 +403,10 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
     # an arc made lines: its midpoint then its end; a line: its end
     second = np.zeros(owner.size, dtype=bool)
     second[1:] = owner[1:] == owner[:-1]
-    halved = as_lines[owner]
-    points, origin = motions.end[owner], motions.start[owner]
+    halved = np.take(as_lines, owner)
+    # (np.take: a few times faster than fancy indexing on rows of 2-D arrays)
+    points = np.take(motions.end, owner, axis=0)
+    origin = np.take(motions.start, owner, axis=0)
     if as_lines.any():
         points[halved & ~second] = midpoint[owner[halved & ~second]]
         origin[second] = midpoint[owner[second]]
@@ -421,8 +423,8 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
         flush[1:] |= motions.path[1:] != motions.path[:-1]
     if motions.dwell is not None:
         flush |= ~np.isnan(motions.dwell)
-    fresh = flush[owner] & ~second
-    segment = chain_segments(points, origin, fresh, q[owner])
+    fresh = np.take(flush, owner) & ~second
+    segment = chain_segments(points, origin, fresh, np.take(q, owner))
     chains = ChainPoints(owner, second, halved, points, origin, segment, chained)
     return _merging(chains) if merged_only else chains
 
