@@ -255,12 +255,11 @@ class _TimingBeside:
         self._found = threading.Event()
         self._chains: ProgramChains | None = None
         self._work = _Beside(self._beside, "pkmcheck-timing")
-        if self.timed:
-            # the chain points on this thread while the timing's finds the motions'
-            # lengths: both come before the planning, which is the longest part
-            self._find_chains()
 
-    def _find_chains(self) -> None:
+    def find_chains(self) -> None:
+        """The chain points, found on the calling thread (a timed check's: the timing's
+        thread finds the motions' lengths meanwhile, then waits for them; both come
+        before the planning, which is the longest part)."""
         from pkmcheck.planner.naivecam import program_chains
 
         try:
@@ -271,7 +270,7 @@ class _TimingBeside:
 
     def _beside(self) -> Timing | None:
         if not self.timed:
-            self._find_chains()
+            self.find_chains()
             return None
         from pkmcheck.timed import motion_lengths, timing_of
 
@@ -534,8 +533,11 @@ def check(request: CheckRequest) -> CheckedProgram:
         if timed:
             # the timing ends last (its planner, then its peaks on a third thread, on a
             # 10⁶-line program about twice the validation's time): the validation runs
-            # behind it, on a thread scheduled after it, this one waiting
-            report = _Beside(validated, "pkmcheck-validation", background=True).result()
+            # behind it, on a thread scheduled after it, from now on (the chords' wait
+            # for the chain points, which this thread finds meanwhile)
+            validating = _Beside(validated, "pkmcheck-validation", background=True)
+            beside.find_chains()
+            report = validating.result()
         else:
             report = validated()
         report = beside.added_to(report)
