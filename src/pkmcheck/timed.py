@@ -344,7 +344,7 @@ def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: 
     ``None`` where no motion is merged (the motions' own windows then). Memory: the
     segments and their map (about 200 bytes a motion), and a window's planning."""
     from pkmcheck.planner.chunks import WindowPlanner, motion_rows
-    from pkmcheck.planner.naivecam import queued_segments
+    from pkmcheck.planner.naivecam import queued_rows
     from pkmcheck.timing import effective_feeds
 
     n = len(motions)
@@ -353,13 +353,16 @@ def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: 
     # the chain points' requested speeds are these (their lengths count for G93 only)
     feeds = (chains.feed_mm_min if chains is not None
              else effective_feeds(motions, machine.rapid_rate, length))
-    queued = queued_segments(motions, length, dynamics, feeds, chains)
+    queued = queued_rows(motions, dynamics, feeds, chains)
     if queued is None:
         return None
     segments = queued.motions
     exact_stop = _exact_stop(segments, dynamics)
     parts = _TimedParts(machine, dynamics, n)
-    mapped = _SegmentWindows(parts, queued, np.asarray(motions.line))
+    # the map back to the motions made on the peaks' thread, while the first window is
+    # planned
+    known: FloatArray = length  # (the closure's, narrowed)
+    mapped = _SegmentWindows(parts, lambda: queued.mapped(known), np.asarray(motions.line))
     planner = WindowPlanner(dynamics, machine.rapid_rate, exact_stop)
     rows = len(segments)
     with _InTurn(mapped.add_window) as peaks:  # a window's peaks while the next is planned
@@ -424,11 +427,29 @@ class _SegmentWindows:
     lines, its midpoint a window's last segment's end) takes the last segment of the
     window before, carried."""
 
-    def __init__(self, parts: _TimedParts, queued: NaiveCamSegments, line: IntArray) -> None:
-        self.parts, self.queued, self.line = parts, queued, line
-        self.last_row = queued.last_rows()
+    def __init__(self, parts: _TimedParts,
+                 queued: NaiveCamSegments | Callable[[], NaiveCamSegments],
+                 line: IntArray) -> None:
+        self.parts, self.line = parts, line
+        # the segments and their map, or what makes them (on the first window's add)
+        self._queued = queued
+        self._last_row: IntArray | None = None
         self.done = 0  # the programmed motions mapped so far
         self.carry: tuple[FloatArray, JointPeaks, FloatArray] | None = None
+
+    @property
+    def queued(self) -> NaiveCamSegments:
+        """The segments and their map back to the motions."""
+        if callable(self._queued):
+            self._queued = self._queued()
+        return self._queued
+
+    @property
+    def last_row(self) -> IntArray:
+        """The segment each programmed motion's last part runs in."""
+        if self._last_row is None:
+            self._last_row = self.queued.last_rows()
+        return self._last_row
 
     def add_window(self, window: TimedWindow) -> None:
         """:meth:`add` of a window of the segments."""

@@ -49,9 +49,10 @@ if TYPE_CHECKING:
     from pkmcheck.planner.joints import JointPeaks
     from pkmcheck.planner.timeline import Timeline
 
-__all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "ProgramChains", "as_lines",
+__all__ = ["MAX_CHAINED", "ChainPoints", "NaiveCamSegments", "ProgramChains", "QueuedRows",
+           "as_lines",
            "chain_points", "chain_segments", "merges", "naive_cam_segments",
-           "program_chains", "queued_segments", "queued_timeline"]
+           "program_chains", "queued_rows", "queued_segments", "queued_timeline"]
 
 #: ``linkable`` refuses a point once more than this many are chained (a chain holds at
 #: most 101 points).
@@ -530,12 +531,84 @@ def as_lines(motions: Motions, source: IntArray, start: FloatArray, end: FloatAr
         final_dwell=0.0)
 
 
+@dataclass(frozen=True)
+class QueuedRows:
+    """The segments LinuxCNC queues, before their map back to the programmed motions
+    (:meth:`mapped` makes it): what the planner reads (:func:`queued_rows`).
+
+    Attributes
+    ----------
+    motions
+        The queued segments, in order (``R`` rows), as :class:`NaiveCamSegments` has
+        them.
+    feed_mm_min : (R,)
+        Each segment's requested speed, mm/min.
+    chains
+        The chain points they come from.
+    kept : (K,) int64
+        The programmed motions queued as they are.
+    head : (S,) int64
+        Each merged segment's first chain point.
+    row_of_segment, row_of_kept : (S,), (K,) int64
+        The rows of the merged segments and of the kept motions.
+    programmed : int
+        How many motions were programmed (``N``).
+    """
+
+    motions: Motions
+    feed_mm_min: FloatArray
+    chains: ChainPoints
+    kept: IntArray
+    head: IntArray
+    row_of_segment: IntArray
+    row_of_kept: IntArray
+    programmed: int
+
+    def mapped(self, length: FloatArray) -> NaiveCamSegments:
+        """The segments with their map back to the programmed motions, whose lengths
+        (mm) are ``length`` ``(N,)``."""
+        c, kept, n = self.chains, self.kept, self.programmed
+        owner, second, halved, segment = c.owner, c.second, c.halved, c.segment
+        row_of_segment, row_of_kept = self.row_of_segment, self.row_of_kept
+        n_rows = row_of_segment.size + kept.size
+        # the parts: every chain point, then every kept motion
+        part_motion = np.concatenate([owner, kept])
+        part_row = np.concatenate([np.take(row_of_segment, segment), row_of_kept])
+        owner_length = np.take(length, owner)
+        part_length = np.concatenate([np.where(halved, owner_length / 2, owner_length),
+                                      length[kept]])
+        part_offset = np.concatenate([np.where(second, owner_length / 2, 0.0),
+                                      np.zeros(kept.size)])
+        total = np.bincount(part_row, part_length, minlength=n_rows)
+        parts = np.bincount(part_row, minlength=n_rows)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            part_total = np.take(total, part_row)
+            share = np.where(part_total > 0, part_length / part_total,
+                             1.0 / np.take(parts, part_row))
+        # the chain points' shares before them in their segment
+        chain_share = share[:owner.size]
+        cumulative = np.cumsum(chain_share) - chain_share
+        before = np.concatenate([cumulative - np.take(np.take(cumulative, self.head), segment),
+                                 np.zeros(kept.size)])
+        first_part = np.empty(n, dtype=np.int64)
+        first_part[owner[~second]] = np.flatnonzero(~second)
+        first_part[kept] = owner.size + np.arange(kept.size)
+        return NaiveCamSegments(self.motions, self.feed_mm_min, part_motion, part_row, share,
+                                before, part_offset, part_length, first_part, n)
+
+
 def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
               chains: ChainPoints) -> NaiveCamSegments:
     """The queued segments' motions and the parts' map (:class:`NaiveCamSegments`)."""
+    return _queued_rows(motions, feed_mm_min, chains).mapped(length)
+
+
+def _queued_rows(motions: Motions, feed_mm_min: FloatArray, chains: ChainPoints
+                 ) -> QueuedRows:
+    """The queued segments' motions (:class:`QueuedRows`)."""
     from pkmcheck.gcode.motions import MotionKind
 
-    owner, second, halved, segment = chains.owner, chains.second, chains.halved, chains.segment
+    owner, second, segment = chains.owner, chains.second, chains.segment
     points, origin, chained = chains.points, chains.origin, chains.chained
     n = len(motions)
     kept = np.flatnonzero(~chained)
@@ -610,30 +683,7 @@ def _segments(motions: Motions, length: FloatArray, feed_mm_min: FloatArray,
         path=None if motions.path is None else taken(motions.path),
         dwell=dwell,
     )
-    # the parts: every chain point, then every kept motion
-    part_motion = np.concatenate([owner, kept])
-    part_row = np.concatenate([np.take(row_of_segment, segment), row_of_kept])
-    owner_length = np.take(length, owner)
-    part_length = np.concatenate([np.where(halved, owner_length / 2, owner_length),
-                                  length[kept]])
-    part_offset = np.concatenate([np.where(second, owner_length / 2, 0.0),
-                                  np.zeros(kept.size)])
-    total = np.bincount(part_row, part_length, minlength=n_rows)
-    parts = np.bincount(part_row, minlength=n_rows)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        part_total = np.take(total, part_row)
-        share = np.where(part_total > 0, part_length / part_total,
-                         1.0 / np.take(parts, part_row))
-    # the chain points' shares before them in their segment
-    chain_share = share[:owner.size]
-    cumulative = np.cumsum(chain_share) - chain_share
-    before = np.concatenate([cumulative - np.take(np.take(cumulative, head), segment),
-                             np.zeros(kept.size)])
-    first_part = np.empty(n, dtype=np.int64)
-    first_part[owner[~second]] = np.flatnonzero(~second)
-    first_part[kept] = owner.size + np.arange(kept.size)
-    return NaiveCamSegments(queued, feeds, part_motion, part_row, share, before,
-                            part_offset, part_length, first_part, n)
+    return QueuedRows(queued, feeds, chains, kept, head, row_of_segment, row_of_kept, n)
 
 
 def queued_segments(motions: Motions, length: FloatArray, dynamics: Dynamics,
@@ -656,9 +706,18 @@ def queued_segments(motions: Motions, length: FloatArray, dynamics: Dynamics,
         The motions' chain points in that mode, where the check has them already
         (:func:`program_chains`); ``None``: found here.
     """
+    rows = queued_rows(motions, dynamics, feed_mm_min, chains)
+    return None if rows is None else rows.mapped(length)
+
+
+def queued_rows(motions: Motions, dynamics: Dynamics, feed_mm_min: FloatArray,
+                chains: ProgramChains | None = None) -> QueuedRows | None:
+    """:func:`queued_segments`' segments before their map back to the motions (made by
+    :meth:`QueuedRows.mapped`: a timing in windows makes it beside the planner); the
+    same parameters, the lengths aside."""
     run_in = in_startup_mode(motions, dynamics)
     points = chain_points(run_in, feed_mm_min) if chains is None else _merging(chains.chains)
-    return None if points is None else _segments(run_in, length, feed_mm_min, points)
+    return None if points is None else _queued_rows(run_in, feed_mm_min, points)
 
 
 def queued_timeline(motions: Motions, curves: Curves, dynamics: Dynamics,
