@@ -313,17 +313,26 @@ def _lead_flag(x: BoolArray, value: bool) -> BoolArray:
 def _behind_lead(curves: Curves, lead: float) -> Curves:
     """``curves`` behind the lead segment: a straight line of length ``lead`` (mm) along
     X from the origin (``lead`` is the carried sum; the line only carries it)."""
-    rows = np.concatenate([[0], np.arange(len(curves))]) if len(curves) else np.zeros(1, int)
-    out = curves.subset(rows)
-    for name in ("base", "lin", "ea", "eb"):
-        getattr(out, name)[0] = 0.0
+    from pkmcheck.curves import Curves
+
+    def behind(column: np.ndarray[Any, Any] | None, first: Any = None) -> Any:
+        """``column`` behind the lead's row: ``first``, or (``None``) a copy of the first
+        motion's row, which the lead, no spline, never reads (a copy of the column, no
+        gather)."""
+        if column is None:
+            return None
+        out = np.empty((len(column) + 1, *column.shape[1:]), dtype=column.dtype)
+        out[0] = first if first is not None or not len(column) else column[0]
+        out[1:] = column
+        return out
+
+    out = Curves(behind(curves.base, 0.0), behind(curves.lin, 0.0), behind(curves.ea, 0.0),
+                 behind(curves.eb, 0.0), behind(curves.r0, 0.0), behind(curves.dr, 0.0),
+                 behind(curves.phi0, 0.0), behind(curves.sweep, 0.0),
+                 behind(curves.length, lead), behind(curves.is_arc, False),
+                 behind(curves.c1), behind(curves.c2), behind(curves.spline, False),
+                 behind(curves.weights))
     out.lin[0, 0] = lead
-    for name in ("r0", "dr", "phi0", "sweep"):
-        getattr(out, name)[0] = 0.0
-    out.length[0] = lead
-    out.is_arc[0] = False
-    if out.spline is not None:
-        out.spline[0] = False
     return out
 
 
