@@ -106,6 +106,39 @@ def test_what_linuxcnc_s_task_waits_for_holds_the_queue(between: str, holds: boo
     assert held == ([199] if holds else [])
 
 
+@pytest.mark.parametrize(("between", "flushes"), [
+    ("G64 P0.01 Q0.01", True),  # SET_MOTION_CONTROL_MODE: every G61, G61.1, G64 word
+    ("G64", True), ("G61", True), ("G61.1", True),
+    ("M48", True), ("M49", True), ("M50 P1", True), ("M51 P0", True), ("M53 P1", True),
+    ("M62 P0", True), ("M63 P1", True), ("M67 E0 Q1", True),  # synchronised outputs
+    ("(LOG,a line)", True),
+    ("(LOGOPEN,f.txt)", False), ("(LOGCLOSE)", False), ("(PRINT, x)", False),
+    ("(a comment)", False), ("M52 P1", False),  # a hold (the dwell column) instead
+    ("G17", False), ("F100", False),  # the feed unchanged
+])
+def test_what_ends_g64_q_s_chain_without_a_hold(between: str, flushes: bool) -> None:
+    """The canon calls that flush the chain of merged moves (``flush_segments``) while
+    the queue runs on: the next motion's ``segment_flush``, from the general path and
+    from a file the fast path reads, and in the chunks a long program is handed out in."""
+    from pkmcheck.gcode.motions import concat_motions
+
+    text = f"G21 F100 G64 P0.01 Q0.01\nG1 X1\n{between}\nG1 X2\nG1 X3\nM2\n".encode()
+    m = interpret(text, ISO).motions
+    assert m.segment_flush is not None  # the first line's G64
+    assert np.flatnonzero(m.segment_flush).tolist() == ([0, 1] if flushes else [0])
+    fast = b"G21 F100\n" + b"".join(b"G1 X%d\n" % k for k in range(1, 200)) + \
+        between.encode() + b"\n" + b"".join(b"G1 X%d\n" % k for k in range(200, 400)) + b"M2\n"
+    m = interpret(fast, ISO).motions
+    flushed = [] if m.segment_flush is None else np.flatnonzero(m.segment_flush).tolist()
+    assert flushed == ([199] if flushes else [])
+    chunks: list[Motions] = []
+    rest = interpret(fast, ISO, sink=chunks.append, chunk=64).motions  # after the last
+    whole = concat_motions([*chunks, rest])
+    assert len(chunks) > 2 and len(whole) == len(m)
+    assert (np.array_equal(whole.segment_flush, m.segment_flush) if flushes
+            else whole.segment_flush is None)
+
+
 def test_a_probe_holds_the_queue_before_and_after_it() -> None:
     """The task waits for the motion before a probe, and the interpreter for the probe
     before it reads on: holds before the probe move and after it."""

@@ -199,3 +199,80 @@ def test_the_queue_holds_where_linuxcnc_s_task_waits(
           f"without the holds {blended.cycle_time_s:.3f} s")
     assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
     assert timing.cycle_time_s - blended.cycle_time_s > 0.01 * cycle + 0.010
+
+
+#: What ends G64 Q's chain without a hold (flush_segments in emccanon.cc): the
+#: interpreter queues the moves before it as a segment of their own, and the queue runs
+#: on. Placed after every ninth move of the CAM program, then (the outputs synchronised
+#: with motion) after every 31st, inside the chains: there LinuxCNC's cycle takes some
+#: 43 ms longer per output (1.385 s against 0.999 s), which is not modelled, so only the
+#: segments are compared.
+FLUSHES = ("(LOG,a chain ends here)", "G64 P0.05 Q0.01", "M48", "M50 P1", "M53 P1", "M51 P1",
+           "(LOG,another)", "G64 P0.05 Q0.01", "M49", "M53 P0", "M48")
+OUTPUTS = ("M62 P0", "M63 P0", "M67 E0 Q1") * 3
+
+
+def flushed_program(commands: tuple[str, ...], every: int) -> tuple[str, list[int]]:
+    """:func:`cam_program` at Q0.01 with ``commands`` between its moves, one after every
+    ``every``-th, and the lines of the moves each comes after."""
+    out: list[str] = []
+    before: list[int] = []
+    moves = 0
+    for line in cam_program(0.01).splitlines():
+        out.append(line)
+        if line.startswith("G1 X") and moves < every * len(commands):
+            moves += 1
+            if moves % every == 0:
+                before.append(len(out))
+                out.append(commands[moves // every - 1])
+    return "\n".join(out) + "\n", before
+
+
+@pytest.mark.parametrize(("commands", "every"), [(FLUSHES, 9), (OUTPUTS, 31)])
+def test_a_chain_ends_where_linuxcnc_s_canon_flushes_it(
+        commands: tuple[str, ...], every: int, configs: Callable[..., Path],
+        tmp_path: Path) -> None:
+    """G64 words, M48, M50, M51, M53, M62, M63, M67 and (LOG,) end the chain of merged
+    moves (the queue running on, no hold): LinuxCNC's controller names the move before
+    each as a segment's last line, as pkmcheck's segments end there, and (the outputs
+    aside) the cycle time is within 1 % + 10 ms."""
+    from dataclasses import replace
+
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.naivecam import queued_segments
+    from pkmcheck.timed import timing_of
+    from pkmcheck.timing import effective_feeds
+
+    config = configs("isotropic")
+    text, before = flushed_program(commands, every)
+    program = tmp_path / "flushed.ngc"
+    program.write_text(text)
+    checked = check_program(text, "isotropic", ini=(config / "pkmcheck.ini").read_text())
+    timing, motions = checked.report.timing, checked.program.motions
+    machine = checked.report.machine
+    assert timing is not None and motions.segment_flush is not None
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
+    queued = queued_segments(motions, curves.length, timing.dynamics, feeds)
+    unflushed = replace(motions, segment_flush=None)
+    merged = queued_segments(unflushed, curves.length, timing.dynamics, feeds)
+    assert queued is not None and merged is not None
+    last_line = np.zeros(len(queued.motions), dtype=np.int64)
+    np.maximum.at(last_line, queued.part_row, motions.line[queued.part_motion])
+    # pkmcheck's segments end at each move before a flush, as they did not without it
+    assert set(before) <= set(last_line.tolist())
+    assert len(queued.motions) > len(merged.motions)
+    run = run_program(config, program, tmp_path / "run")
+    assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
+    # LinuxCNC names a merged segment by its last line (motion.program-line, sampled
+    # every servo period): the lines it shows are pkmcheck's segments' ends
+    named = set(np.unique(run.line).tolist()) - {0}
+    assert named == set(last_line.tolist()), sorted(named ^ set(last_line.tolist()))
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    without = timing_of(unflushed, machine, timing.dynamics, 0.0).cycle_time_s
+    print(f"flushed every {every}: LinuxCNC {cycle:.3f} s, pkmcheck "
+          f"{timing.cycle_time_s:.3f} s ({without:.3f} s without the flushes), "
+          f"{len(queued.motions)} segments ({len(merged.motions)} without)")
+    if commands is FLUSHES:
+        assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)

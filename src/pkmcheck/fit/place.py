@@ -272,6 +272,7 @@ def _rotated(motions: Motions, ws: FloatArray, we: FloatArray, wo: FloatArray,
         path=motions.path,
         path_modes=motions.path_modes,
         dwell=motions.dwell,
+        segment_flush=motions.segment_flush,
         final_dwell=motions.final_dwell,
     )
 
@@ -299,6 +300,7 @@ def _shifted(program: InterpretedProgram, ws: FloatArray, we: FloatArray, wo: Fl
         path=mo.path,
         path_modes=mo.path_modes,
         dwell=mo.dwell,
+        segment_flush=mo.segment_flush,
         final_dwell=mo.final_dwell,
     )
     return InterpretedProgram(moved, program.notices, program.lines, program.units)

@@ -153,6 +153,10 @@ class LineInterpreter(Interpreter):
                     # #5599 is set, as it is at start): the task waits for the motion
                     # before it (EMC_OPERATOR_DISPLAY, emcTaskCheckPreconditions)
                     self.out.add_dwell(0.0)
+                elif kind == "LOG":
+                    # convert_comment's LOG ends G64 Q's chain (flush_segments,
+                    # emccanon.cc) and the queue runs on
+                    self.out.add_segment_flush()
 
     def _run_block_line(self, block: Block, text: str, lineno: int,
                         key: tuple[str, int]) -> None:

@@ -96,6 +96,9 @@ class MotionBuffer:
         #: the dwells (s) before each motion, by the index of the motion they precede
         #: (the next one made): dwells are rare, so they widen no row either
         self.dwells: dict[int, float] = {}
+        #: the motions before which G64 Q's chain is ended (flush_segments) without a
+        #: hold, by index (rare, as the dwells)
+        self.flushes: set[int] = set()
         self._grow(max(capacity, 16))
 
     @property
@@ -167,6 +170,11 @@ class MotionBuffer:
         0 for a command the task only waits for the motion before (spindle, coolant,
         tool change): the motion queue runs dry there all the same."""
         self.dwells[self.count] = self.dwells.get(self.count, 0.0) + seconds
+
+    def add_segment_flush(self) -> None:
+        """LinuxCNC's canon ends G64 Q's chain of merged moves before the next motion
+        made (``flush_segments``), the queue running on."""
+        self.flushes.add(self.count)
 
     def flush(self) -> None:
         """Write pending rows into the arrays."""
@@ -262,6 +270,13 @@ class MotionBuffer:
             dwell = np.full(n, np.nan)
             dwell[np.fromiter(before.keys(), np.int64, len(before)) - self.base] = list(
                 before.values())
+        # (a flush after the last motion ends no chain: kept for the next chunk's first)
+        flushed = [k - self.base for k in self.flushes if k < end]
+        self.flushes = {k for k in self.flushes if k >= end}
+        segment_flush = None
+        if flushed:
+            segment_flush = np.zeros(n, dtype=bool)
+            segment_flush[flushed] = True
         return Motions(
             kind=out["kind"],  # type: ignore[arg-type]
             start=out["start"],  # type: ignore[arg-type]
@@ -282,4 +297,5 @@ class MotionBuffer:
             path=out["path"],  # type: ignore[arg-type]
             path_modes=path_modes,
             dwell=dwell,
+            segment_flush=segment_flush,
         )

@@ -11,7 +11,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from pkmcheck.arrays import FloatArray, Int8Array, Int16Array, IntArray
+from pkmcheck.arrays import BoolArray, FloatArray, Int8Array, Int16Array, IntArray
 from pkmcheck.errors import Diagnostic
 
 __all__ = ["DEFAULT_PATH_MODES", "ArcPlane", "InterpretedProgram", "MotionKind", "Motions",
@@ -143,6 +143,11 @@ class Motions:
         one in force; a probe move, before and after it);
         NaN where the queue runs on. ``None`` when there is no such place before any
         motion.
+    segment_flush : (N,) bool or None
+        Where LinuxCNC's canon ends G64 Q's chain of merged moves before a motion
+        (``flush_segments``, emccanon.cc) while the queue runs on: a G61, G61.1 or G64
+        word, M48 to M51, M53, M62, M63, M67, a ``(LOG,)`` comment. ``None`` when there
+        is none (the holds of ``dwell`` end the chain as well).
     final_dwell : float
         The dwells after the last motion, s.
     """
@@ -166,6 +171,7 @@ class Motions:
     path: Int16Array | None = None
     path_modes: tuple[PathMode, ...] = DEFAULT_PATH_MODES
     dwell: FloatArray | None = None
+    segment_flush: BoolArray | None = None
     final_dwell: float = 0.0
 
     def __len__(self) -> int:
@@ -269,6 +275,7 @@ def motion_rows(motions: Motions, idx: IntArray) -> Motions:
         path=None if motions.path is None else motions.path[idx],
         path_modes=motions.path_modes,
         dwell=None if motions.dwell is None else motions.dwell[idx],
+        segment_flush=None if motions.segment_flush is None else motions.segment_flush[idx],
     )
 
 
@@ -297,6 +304,10 @@ def concat_motions(parts: list[Motions]) -> Motions:
     if any(p.dwell is not None for p in parts):
         dwell = np.concatenate([p.dwell if p.dwell is not None else np.full(len(p), np.nan)
                                 for p in parts])
+    segment_flush = None
+    if any(p.segment_flush is not None for p in parts):
+        segment_flush = np.concatenate([p.segment_flush if p.segment_flush is not None
+                                        else np.zeros(len(p), bool) for p in parts])
     return Motions(
         kind=cat("kind"),  # type: ignore[arg-type]
         start=cat("start"),
@@ -315,5 +326,6 @@ def concat_motions(parts: list[Motions]) -> Motions:
         path=path,
         path_modes=max((p.path_modes for p in parts), key=len),
         dwell=dwell,
+        segment_flush=segment_flush,
         final_dwell=parts[-1].final_dwell,
     )

@@ -365,7 +365,7 @@ def _kept_curves(curves: Curves, curve: IntArray, motions: int) -> tuple[Curves,
 #: What a motion's row of an optional column holds where a part of the program has no
 #: such column (:class:`~pkmcheck.gcode.motions.Motions`' own conventions).
 _ABSENT: dict[str, float] = {"xy_rotation": 0.0, "control": np.nan, "weights": np.nan,
-                             "path": 0, "dwell": np.nan}
+                             "path": 0, "dwell": np.nan, "segment_flush": False}
 
 
 def motion_rows(motions: Motions, start: int, stop: int) -> Motions:

@@ -424,6 +424,8 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
         flush[1:] |= motions.path[1:] != motions.path[:-1]
     if motions.dwell is not None:
         flush |= ~np.isnan(motions.dwell)
+    if motions.segment_flush is not None:  # flush_segments with no hold
+        flush |= motions.segment_flush
     fresh = np.take(flush, owner) & ~second
     segment = chain_segments(points, origin, fresh, np.take(q, owner))
     chains = ChainPoints(owner, second, halved, points, origin, segment, chained)
@@ -528,6 +530,7 @@ def as_lines(motions: Motions, source: IntArray, start: FloatArray, end: FloatAr
         call_site=None if motions.call_site is None else motions.call_site[source],
         control=nan_rows(motions.control), weights=nan_rows(motions.weights),
         path=None if motions.path is None else motions.path[source], dwell=None,
+        segment_flush=None,
         final_dwell=0.0)
 
 
@@ -682,6 +685,7 @@ def _queued_rows(motions: Motions, feed_mm_min: FloatArray, chains: ChainPoints
         weights=None if motions.weights is None else rows(motions.weights, np.nan),
         path=None if motions.path is None else taken(motions.path),
         dwell=dwell,
+        segment_flush=None,  # the segments are the chains' ends: the planner reads none
     )
     return QueuedRows(queued, feeds, chains, kept, head, row_of_segment, row_of_kept, n)
 

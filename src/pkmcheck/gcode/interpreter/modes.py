@@ -108,6 +108,10 @@ def feed_tool_spindle(it: InterpreterBase, p: Parsed) -> None:
             # adaptive feed: the task waits for the motion before it (EMC_MOTION_ADAPTIVE,
             # emcTaskCheckPreconditions); the other switches do not wait
             it.out.add_dwell(0.0)
+        else:
+            # but each ends G64 Q's chain (ENABLE/DISABLE_FEED_OVERRIDE, _SPEED_OVERRIDE,
+            # _FEED_HOLD: flush_segments, emccanon.cc)
+            it.out.add_segment_flush()
     mg5 = p.m.get(5)
     if mg5:
         it.note(f"M{mg5[0]}", it.line, f"M{mg5[0]} (digital/analog I/O) read; not "
@@ -117,6 +121,10 @@ def feed_tool_spindle(it: InterpreterBase, p: Parsed) -> None:
             # before them (emccanon.cc SET_AUX_OUTPUT_BIT/VALUE, WAIT, "now" set;
             # emcTaskCheckPreconditions); M62, M63 and M67 go with the next motion
             it.out.add_dwell(0.0)
+        elif mg5[0] in (62, 63, 67):
+            # which is a segment of its own: SET_MOTION_OUTPUT_BIT/VALUE end G64 Q's
+            # chain (flush_segments, emccanon.cc)
+            it.out.add_segment_flush()
 
 
 def set_modes(it: InterpreterBase, p: Parsed) -> None:
@@ -202,6 +210,9 @@ def path_control(it: InterpreterBase, code: int, w: dict[str, Word], sc: float, 
     The path is still checked as programmed: blending is a matter of timing."""
     from pkmcheck.gcode.motions import PathControl
 
+    # every G61, G61.1 and G64 word ends G64 Q's chain, the mode the same or not
+    # (SET_MOTION_CONTROL_MODE: flush_segments, emccanon.cc)
+    it.out.add_segment_flush()
     if code == 610:
         it.set_path_mode((int(PathControl.EXACT_PATH), 0.0, 0.0), col)
         return
