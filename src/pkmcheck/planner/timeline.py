@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from pkmcheck.kinematics.machine import Dynamics
     from pkmcheck.planner.profile import Plan
 
-__all__ = ["DWELL_CYCLES", "Pieces", "Timeline", "task_dwells",
+__all__ = ["DWELL_CYCLES", "HOLD_CYCLES", "Pieces", "Timeline", "task_dwells",
            "timeline_of_plan", "with_dwells"]
 
 
@@ -177,15 +177,26 @@ def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
 #: rapids left 27 ms.
 DWELL_CYCLES = 2.5
 
+#: What a command the task only waits for the motion before costs (a hold: an S word, a
+#: message, an immediate output, an offset), in task cycles: the task sees the motion
+#: stopped at its next cycle, issues the command and sends the next motion, with no
+#: delay to time. Measured against LinuxCNC's controller with 10 ms cycles
+#: (tests/linuxcnc/test_naivecam_timed.py): four such holds between G64 corners took
+#: 4.114-4.134 s where 2.5 cycles each gave 4.147 s, five offsets' 4.253-4.273 s where
+#: they gave 4.305 s; 1.8 cycles gives 4.119 s and 4.263 s.
+HOLD_CYCLES = 1.8
+
 
 def task_dwells(motions: Motions, dynamics: Dynamics) -> tuple[FloatArray | None, float]:
     """The gaps the task leaves before each motion (``(N,)``, or ``None`` without any)
-    and after the last, s: each dwell's time (0 for a command the task only waits for
-    the motion before) and :data:`DWELL_CYCLES` task cycles."""
+    and after the last, s: each dwell's time and :data:`DWELL_CYCLES` task cycles, or
+    for a command the task only waits for the motion before (a dwell of 0 s)
+    :data:`HOLD_CYCLES`."""
     extra = DWELL_CYCLES * dynamics.task_cycle_s
     gaps = None
     if motions.dwell is not None:
-        gaps = np.where(np.isnan(motions.dwell), 0.0, motions.dwell + extra)
+        held = np.where(motions.dwell == 0.0, HOLD_CYCLES * dynamics.task_cycle_s, extra)
+        gaps = np.where(np.isnan(motions.dwell), 0.0, motions.dwell + held)
     final = motions.final_dwell + extra if motions.final_dwell > 0 else 0.0
     return gaps, final
 
