@@ -16,7 +16,11 @@ so that a change of the shared machine's load falls on all alike, medians printe
 - ``pkmcheck validate FILE --machine M --format json`` in fresh processes (bytecode
   written first, :mod:`fresh`): CPU and wall-clock seconds of the whole command.
 
+The in-process runs turn numpy's huge-page advice off as the CLI does
+(:func:`pkmcheck.process.prefer_small_pages`; ``--hugepages`` keeps it).
+
     python benchmarks/bench_orthoglide_validate.py [--lines N] [--repeat K] [--no-cli]
+                                                   [--hugepages]
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from fresh import fresh_process
 
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics import preset
+from pkmcheck.process import prefer_small_pages
 from pkmcheck.validate import spatial_kernel, validate_program
 from pkmcheck.zone import resolve_machine
 
@@ -117,7 +122,11 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--no-cli", action="store_true", help="the in-process figures only")
+    ap.add_argument("--hugepages", action="store_true",
+                    help="keep numpy's huge-page advice in process (the CLI turns it off)")
     args = ap.parse_args()
+    if not args.hugepages:
+        prefer_small_pages()  # as the CLI and the service's workers run
     data = generate(args.lines)
     print(f"lines: {args.lines:,}  orthoglide kernel built: {spatial_kernel.compiled is not None}")
     in_process(data, args.repeat)
