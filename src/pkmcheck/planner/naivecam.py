@@ -394,8 +394,6 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
                                            motions.center[flat], motions.direction[flat])
     as_lines = np.zeros(n, dtype=bool)
     as_lines[flat] = deviation < q[flat]
-    midpoint = np.zeros((n, 3))
-    midpoint[flat] = flat_midpoint
     chained = (kind == MotionKind.LINE) | as_lines
     counts = chained.astype(np.int64) + as_lines
     owner = np.repeat(np.arange(n), counts)
@@ -409,8 +407,14 @@ def chain_points(motions: Motions, feed_mm_min: FloatArray, *, merged_only: bool
     points = np.take(motions.end, owner, axis=0)
     origin = np.take(motions.start, owner, axis=0)
     if as_lines.any():
-        points[halved & ~second] = midpoint[owner[halved & ~second]]
-        origin[second] = midpoint[owner[second]]
+        # the midpoints of the arcs made lines, looked up among the flat arcs' (sorted):
+        # no (N, 3) array of them written row by row over the whole program
+        def midpoint(m: IntArray) -> FloatArray:
+            out: FloatArray = flat_midpoint[np.searchsorted(flat, m)]
+            return out
+
+        points[halved & ~second] = midpoint(owner[halved & ~second])
+        origin[second] = midpoint(owner[second])
     # what flushes the chain before a motion, whatever its geometry
     flush = ~links | np.concatenate([[True], ~chained[:-1]])
     flush[1:] |= feed_mm_min[1:] != feed_mm_min[:-1]
