@@ -352,6 +352,8 @@ def _kept_curves(curves: Curves, curve: IntArray, motions: int) -> tuple[Curves,
     """The curves of the kept segments (their ``curve`` rows of the window's ``curves``,
     the lead's row 0 and the motions' rows 1 … first): the ``motions`` motions' own
     curves, then the blend arcs among them, and the segments' rows in those."""
+    from pkmcheck.curves import Curves
+
     arcs = curve[curve > motions]
     if np.any(arcs[1:] <= arcs[:-1]):  # the blend arcs' rows come in order, each once
         arcs = np.unique(arcs)
@@ -359,7 +361,17 @@ def _kept_curves(curves: Curves, curve: IntArray, motions: int) -> tuple[Curves,
     where = np.zeros(len(curves), dtype=np.int64)
     where[rows] = np.arange(rows.size)
     out: IntArray = where[curve]
-    return curves.subset(rows), out
+
+    def kept(column: np.ndarray[Any, Any] | None) -> Any:
+        """``column``'s rows ``rows``: the motions' a slice, the blend arcs' taken."""
+        if column is None:
+            return None
+        return np.concatenate([column[1:motions + 1], np.take(column, arcs, axis=0)])
+
+    return Curves(kept(curves.base), kept(curves.lin), kept(curves.ea), kept(curves.eb),
+                  kept(curves.r0), kept(curves.dr), kept(curves.phi0), kept(curves.sweep),
+                  kept(curves.length), kept(curves.is_arc), kept(curves.c1),
+                  kept(curves.c2), kept(curves.spline), kept(curves.weights)), out
 
 
 #: What a motion's row of an optional column holds where a part of the program has no
