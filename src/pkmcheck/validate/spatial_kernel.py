@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from pkmcheck.arrays import BoolArray, FloatArray, IntArray
 from pkmcheck.checks import PARALLEL_THRESHOLD, SERIAL_THRESHOLD
@@ -102,7 +103,8 @@ def tile_enclosures(mech: SpatialMechanism, st: SpatialNumbers, lo: FloatArray,
 
 
 def lambda_line_bounds(mech: SpatialMechanism, st: SpatialNumbers, w: FloatArray,
-                       v: FloatArray, least: BoolArray, line: IntArray, s0: FloatArray,
+                       v: FloatArray, least: BoolArray | npt.NDArray[np.uint8],
+                       line: IntArray, s0: FloatArray,
                        s1: FloatArray) -> FloatArray:
     """The λ rows' lower bounds ``(K,)`` over pieces ``[s0, s1]`` of lines ``w + s v``.
 
@@ -118,7 +120,7 @@ def lambda_line_bounds(mech: SpatialMechanism, st: SpatialNumbers, w: FloatArray
         A mechanism the kernel knows (:func:`usable`) and the checks' numbers.
     w, v : (n, 3)
         The lines' points at ``s = 0`` and their ``s``-derivatives, base-frame mm.
-    least : (n,) bool
+    least : (n,) bool (or uint8: no copy per call)
         Each line's row is λ_1's (else λ_3's).
     line : (K,) int
         Each piece's line.

@@ -42,7 +42,7 @@ from pkmcheck.mechanisms.base import product_range, square_range
 from pkmcheck.mechanisms.orthoglide import OrthoglideMechanism, singular_values
 from pkmcheck.validate.pave import Records
 from pkmcheck.validate.spatial_enclose import SpatialRun, enclose_lambda
-from pkmcheck.validate.spatial_lines import LineWorsts, line_frame, within_reach
+from pkmcheck.validate.spatial_lines import LineWorsts, lambda_lines
 
 __all__ = ["lambda_ends", "monotone_ends", "monotone_pieces"]
 
@@ -271,17 +271,10 @@ def lambda_ends(sp: SpatialRun, rec: Records, todo: IntArray) -> LineWorsts:
     mech = sp.mech
     if not isinstance(mech, OrthoglideMechanism) or todo.size == 0:
         return none
-    names = np.array([mg.name for mg in sp.lay.margins])
-    is_lam = np.isin(names, ["lambda_min", "lambda_max"])
-    cand = todo[is_lam[rec.kind[todo]] & ~sp.curves.is_arc[rec.motion[todo]]
-                & (rec.s1[todo] > rec.s0[todo])]
-    w, v = line_frame(sp, rec.motion[cand])
-    a, b = rec.s0[cand], rec.s1[cand]
-    keep = indices(within_reach(mech, w, v, a, b))
-    cand, w, v, a, b = cand[keep], w[keep], v[keep], a[keep], b[keep]
+    lines = lambda_lines(sp, mech, rec, todo)
+    cand, w, v, a, b, greatest = lines.at, lines.w, lines.v, lines.a, lines.b, lines.least
     if cand.size == 0:
         return none
-    greatest = names[rec.kind[cand]] == "lambda_min"
     mono, up = monotone_ends(mech, w, v, a, b, greatest)
     sel = indices(mono)
     cand, a, b, greatest, up = cand[sel], a[sel], b[sel], greatest[sel], up[sel]

@@ -172,6 +172,46 @@ def line_frame(sp: SpatialRun, motion: IntArray) -> tuple[FloatArray, FloatArray
     return sp.m.table_origin + c * sp.curves.base[motion], c * sp.curves.lin[motion]
 
 
+@dataclass(frozen=True)
+class LambdaLines:
+    """The λ stretches on straight motions wholly within reach (:func:`lambda_lines`).
+
+    Attributes
+    ----------
+    at : (K,) int
+        Positions in the records of the stretches.
+    w, v : (K, 3)
+        Their motions as base-frame lines ``W + s·V`` (:func:`line_frame`), mm.
+    a, b : (K,)
+        The stretches' ends (the motions' parameter).
+    least : (K,) bool
+        The stretch is of ``lambda_min`` (its margin least where λ is greatest).
+    """
+
+    at: IntArray
+    w: FloatArray
+    v: FloatArray
+    a: FloatArray
+    b: FloatArray
+    least: BoolArray
+
+
+def lambda_lines(sp: SpatialRun, mech: OrthoglideMechanism, rec: Records, todo: IntArray
+                 ) -> LambdaLines:
+    """Of the stretches ``todo``, those of λ's rows (``lambda_min``, ``lambda_max``) on
+    straight motions, not degenerate, every point within reach of every leg."""
+    names = np.array([mg.name for mg in sp.lay.margins])
+    is_lam = np.isin(names, ["lambda_min", "lambda_max"])
+    cand = todo[is_lam[rec.kind[todo]] & ~sp.curves.is_arc[rec.motion[todo]]
+                & (rec.s1[todo] > rec.s0[todo])]
+    w, v = line_frame(sp, rec.motion[cand])
+    a, b = rec.s0[cand], rec.s1[cand]
+    keep = indices(within_reach(mech, w, v, a, b))
+    cand = cand[keep]
+    return LambdaLines(cand, w[keep], v[keep], a[keep], b[keep],
+                       names[rec.kind[cand]] == "lambda_min")
+
+
 def within_reach(mech: OrthoglideMechanism, w: FloatArray, v: FloatArray, a: FloatArray,
                  b: FloatArray) -> BoolArray:
     """Whether every leg reaches, with a margin, every point of the lines ``W + s·V``

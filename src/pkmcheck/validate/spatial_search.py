@@ -41,7 +41,12 @@ from pkmcheck.validate.spatial_fast import (
     summary_tol,
 )
 from pkmcheck.validate.spatial_lambda import lambda_ends, monotone_ends, monotone_pieces
-from pkmcheck.validate.spatial_lines import LineWorsts, line_frame, line_worsts, within_reach
+from pkmcheck.validate.spatial_lines import (
+    LineWorsts,
+    lambda_lines,
+    line_frame,
+    line_worsts,
+)
 
 # --- branch and bound ----------------------------------------------------------------
 
@@ -215,18 +220,11 @@ def _lambda_lines(sp: SpatialRun, rec: Records, rest: IntArray, row_tol: FloatAr
     mech = sp.mech
     if not spatial_kernel.usable(mech) or rest.size == 0:
         return none
-    names = np.array([mg.name for mg in sp.lay.margins])
-    is_lam = np.isin(names, ["lambda_min", "lambda_max"])
-    cand = rest[is_lam[rec.kind[rest]] & ~sp.curves.is_arc[rec.motion[rest]]
-                & (rec.s1[rest] > rec.s0[rest])]
-    w, v = line_frame(sp, rec.motion[cand])
-    a, b = rec.s0[cand], rec.s1[cand]
-    keep = indices(within_reach(cast(OrthoglideMechanism, mech), w, v, a, b))
-    cand, w, v, a, b = cand[keep], w[keep], v[keep], a[keep], b[keep]
+    lines = lambda_lines(sp, cast(OrthoglideMechanism, mech), rec, rest)
+    cand, w, v, a, b, least = lines.at, lines.w, lines.v, lines.a, lines.b, lines.least
     k = cand.size
     if k == 0:
         return none
-    least = names[rec.kind[cand]] == "lambda_min"
     kind_tol = row_tol[rec.kind[cand]]
 
     w, v = np.ascontiguousarray(w), np.ascontiguousarray(v)
