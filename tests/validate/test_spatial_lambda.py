@@ -90,10 +90,7 @@ def test_monotone_where_the_samples_are(seed: int) -> None:
         greatest = np.array([LAYOUT.margins[r].name == "lambda_min" for r in rec.kind])
         mono, up = monotone_ends(mech, w, v, rec.s0, rec.s1, greatest)
         sigma, _ = _sampled(run, rec)
-        step = np.diff(sigma, axis=1)
-        noise = 1e-12 * np.abs(sigma).max(axis=1)
-        rising = np.all(step >= -noise[:, None], axis=1)
-        falling = np.all(step <= noise[:, None], axis=1)
+        rising, falling = _directions(sigma)
         assert np.all(rising[mono & up]) and np.all(falling[mono & ~up])
         turns = ~rising & ~falling
         assert not np.any(mono & turns)
@@ -227,13 +224,19 @@ def test_monotone_pieces_on_arcs_where_the_samples_are(seed: int) -> None:
     greatest = np.array([LAYOUT.margins[r].name == "lambda_min" for r in piece.kind])
     mono, up = monotone_pieces(mech, p_lo, p_hi, d_lo, d_hi, greatest)
     sigma, _ = _sampled_curve_sigma(run, piece)
-    step = np.diff(sigma, axis=1)
-    noise = 1e-12 * np.abs(sigma).max(axis=1)
-    rising = np.all(step >= -noise[:, None], axis=1)
-    falling = np.all(step <= noise[:, None], axis=1)
+    rising, falling = _directions(sigma)
     assert np.all(rising[mono & up]) and np.all(falling[mono & ~up])
     assert not np.any(mono & ~rising & ~falling)
     assert mono.mean() > 0.3
+
+
+def _directions(sigma: FloatArray) -> tuple[np.ndarray, np.ndarray]:
+    """Whether each row of samples ``(K, S)`` never falls, and never rises, beyond the
+    rounding of its largest value."""
+    step = np.diff(sigma, axis=1)
+    noise = 1e-12 * np.abs(sigma).max(axis=1)
+    return (np.all(step >= -noise[:, None], axis=1),
+            np.all(step <= noise[:, None], axis=1))
 
 
 def _sampled_curve_sigma(run: SpatialRun, rec: Records) -> tuple[FloatArray, FloatArray]:
