@@ -15,6 +15,7 @@ from pkmcheck.curves import curves_from_motions
 from pkmcheck.gcode.motions import MotionKind, Motions
 from pkmcheck.pipeline import check_program
 from pkmcheck.planner import naivecam
+from pkmcheck.planner.joints import JointPeaks
 from pkmcheck.planner.naivecam import NaiveCamSegments, chain_segments, naive_cam_segments
 from pkmcheck.timing import effective_feeds
 
@@ -268,7 +269,7 @@ def _flat_arcs_among_wobbly_lines(rng: np.random.Generator
 
 def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
     """``motion_values`` of some motions are the rows of the whole mapping (``largest``,
-    ``joint_peaks``, ``durations``), random values on the segments, an arc's halves in
+    :func:`whole_joint_peaks`, ``durations``), random values on the segments, an arc's halves in
     two segments among them; ``runs_in`` flags the motions of the segments flagged."""
     from pkmcheck.planner.joints import JointPeaks
 
@@ -283,7 +284,7 @@ def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
     windows[rng.random((r, 12)) < 0.5] = np.nan
     peaks = JointPeaks(rng.random((r, 6)), windows, rng.random((r, 6)))
     cruise, segment_s = rng.random(r), rng.random(r)
-    whole = queued.joint_peaks(peaks)
+    whole = whole_joint_peaks(queued, peaks)
     m = np.array(sorted({*straddling, 0, 5, len(motions) - 1}))
     some_cruise, some, some_s = queued.motion_values(m, 0, cruise, peaks, segment_s)
     assert some.upper is not None and whole.upper is not None
@@ -295,6 +296,21 @@ def test_the_selected_motions_map_as_the_whole_mapping_does() -> None:
     every = np.arange(len(motions))
     assert every[queued.runs_in(every, hot, 0)].tolist() == [
         k for k in range(len(motions)) if any(hot[i] for i, c in enumerate(rows_of) if k in c)]
+
+
+def whole_joint_peaks(queued: NaiveCamSegments, peaks: JointPeaks) -> JointPeaks:
+    """The segments' joint peaks, bounds and over-limit windows per programmed motion,
+    over the whole program at once (the reference for the windows' ``motion_values``):
+    the largest of the segments it runs in; a window from the first instant of theirs to
+    the last."""
+    w = peaks.windows
+    windows = np.take(w, queued._first_rows(), axis=0)
+    second = queued._second_parts()
+    mm, later = queued.part_motion[second], np.take(w, queued.part_row[second], axis=0)
+    windows[mm, 0::2] = np.fmin(windows[mm, 0::2], later[:, 0::2])
+    windows[mm, 1::2] = np.fmax(windows[mm, 1::2], later[:, 1::2])
+    return JointPeaks(queued.largest(peaks.peaks), windows,
+                      None if peaks.upper is None else queued.largest(peaks.upper))
 
 
 def test_windows_of_segments_map_back_as_the_whole_mapping(
@@ -323,7 +339,7 @@ def test_windows_of_segments_map_back_as_the_whole_mapping(
         monkeypatch.setattr(timed, "PER_MOTION_MAX", 10**6 if listed else 1)
         whole = timed._TimedParts(machine, default_dynamics(machine), len(motions))
         cruise, peaks, duration = values
-        whole.add_motions(0, motions.line, queued.largest(cruise), queued.joint_peaks(peaks),
+        whole.add_motions(0, motions.line, queued.largest(cruise), whole_joint_peaks(queued, peaks),
                           queued.durations(duration))
         parts = timed._TimedParts(machine, default_dynamics(machine), len(motions))
         mapped = timed._SegmentWindows(parts, queued, np.asarray(motions.line))

@@ -264,8 +264,9 @@ class NaiveCamSegments:
                       segment_s: FloatArray) -> tuple[FloatArray, JointPeaks, FloatArray]:
         """Motions ``m``' ``(K,)`` highest path speed, peaks and duration from those of
         the segments ``base …`` they run in (``(R', ...)``, a window of the segments):
-        :meth:`largest`, :meth:`joint_peaks` and :meth:`durations` for those motions,
-        the same bits."""
+        :meth:`largest` and :meth:`durations` for those motions, the same bits; each
+        peak the largest of the segments the motion runs in, each over-limit window from
+        the first instant of theirs to the last."""
         first, second, two = self._parts_of(m)
         a, b = self.part_row[first] - base, self.part_row[second] - base
         # durations' bincount adds a motion's parts in order onto 0: x1, then x1 + x2
@@ -273,21 +274,6 @@ class NaiveCamSegments:
         duration = segment_s[a] * share[first]
         duration = np.where(two, duration + segment_s[b] * share[second], duration)
         return np.maximum(cruise[a], cruise[b]), _peaks_of_rows(peaks, a, b), duration
-
-    def joint_peaks(self, peaks: JointPeaks) -> JointPeaks:
-        """The segments' joint peaks, bounds and over-limit windows per programmed
-        motion: the largest of the segments it runs in; a window from the first instant
-        of theirs to the last."""
-        from pkmcheck.planner.joints import JointPeaks
-
-        w = peaks.windows
-        windows = np.take(w, self._first_rows(), axis=0)
-        second = self._second_parts()
-        mm, later = self.part_motion[second], np.take(w, self.part_row[second], axis=0)
-        windows[mm, 0::2] = np.fmin(windows[mm, 0::2], later[:, 0::2])
-        windows[mm, 1::2] = np.fmax(windows[mm, 1::2], later[:, 1::2])
-        return JointPeaks(self.largest(peaks.peaks), windows,
-                          None if peaks.upper is None else self.largest(peaks.upper))
 
     def along(self, m: IntArray, distance: FloatArray, segment_length: FloatArray
               ) -> tuple[IntArray, FloatArray]:
