@@ -5,7 +5,8 @@ parameters (the formula is the one of :mod:`pkmcheck.curves`)."""
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -162,26 +163,15 @@ class Curves:
 
     def subset(self, idx: IntArray) -> Curves:
         """The curves of motions ``idx``, in that order."""
-        def rows(column: np.ndarray[Any, Any]) -> Any:
-            # np.take: a few times faster than fancy indexing on 2-D arrays
-            return np.take(column, idx, axis=0)
+        # np.take: a few times faster than fancy indexing on 2-D arrays
+        return self.with_columns(lambda _name, column: np.take(column, idx, axis=0))
 
-        return Curves(
-            rows(self.base),
-            rows(self.lin),
-            rows(self.ea),
-            rows(self.eb),
-            rows(self.r0),
-            rows(self.dr),
-            rows(self.phi0),
-            rows(self.sweep),
-            rows(self.length),
-            rows(self.is_arc),
-            None if self.c1 is None else rows(self.c1),
-            None if self.c2 is None else rows(self.c2),
-            None if self.spline is None else rows(self.spline),
-            None if self.weights is None else rows(self.weights),
-        )
+    def with_columns(self, make: Callable[[str, np.ndarray[Any, Any]], Any]) -> Curves:
+        """Curves whose every column is ``make(name, column)`` of this one's (an absent
+        optional column stays absent): rows taken, joined, put behind others."""
+        columns: dict[str, Any] = {f.name: None if (c := getattr(self, f.name)) is None
+                                   else make(f.name, c) for f in fields(self)}
+        return Curves(**columns)
 
     def points(self, m: IntArray, s: FloatArray) -> FloatArray:
         """``M(s)`` for motions ``m`` at parameters ``s`` (same shape ``(K,)``), ``(K, 3)`` mm."""

@@ -313,25 +313,20 @@ def _lead_flag(x: BoolArray, value: bool) -> BoolArray:
 def _behind_lead(curves: Curves, lead: float) -> Curves:
     """``curves`` behind the lead segment: a straight line of length ``lead`` (mm) along
     X from the origin (``lead`` is the carried sum; the line only carries it)."""
-    from pkmcheck.curves import Curves
+    # the lead's own values; the spline columns' (c1, c2, weights) a copy of the first
+    # motion's row, which the lead, no spline, never reads
+    first: dict[str, Any] = {"base": 0.0, "lin": 0.0, "ea": 0.0, "eb": 0.0, "r0": 0.0,
+                             "dr": 0.0, "phi0": 0.0, "sweep": 0.0, "length": lead,
+                             "is_arc": False, "spline": False}
 
-    def behind(column: np.ndarray[Any, Any] | None, first: Any = None) -> Any:
-        """``column`` behind the lead's row: ``first``, or (``None``) a copy of the first
-        motion's row, which the lead, no spline, never reads (a copy of the column, no
-        gather)."""
-        if column is None:
-            return None
+    def behind(name: str, column: np.ndarray[Any, Any]) -> Any:
+        """``column`` behind the lead's row (a copy of the column, no gather)."""
         out = np.empty((len(column) + 1, *column.shape[1:]), dtype=column.dtype)
-        out[0] = first if first is not None or not len(column) else column[0]
+        out[0] = first[name] if name in first else (column[0] if len(column) else np.nan)
         out[1:] = column
         return out
 
-    out = Curves(behind(curves.base, 0.0), behind(curves.lin, 0.0), behind(curves.ea, 0.0),
-                 behind(curves.eb, 0.0), behind(curves.r0, 0.0), behind(curves.dr, 0.0),
-                 behind(curves.phi0, 0.0), behind(curves.sweep, 0.0),
-                 behind(curves.length, lead), behind(curves.is_arc, False),
-                 behind(curves.c1), behind(curves.c2), behind(curves.spline, False),
-                 behind(curves.weights))
+    out = curves.with_columns(behind)
     out.lin[0, 0] = lead
     return out
 
@@ -352,7 +347,6 @@ def _kept_curves(curves: Curves, curve: IntArray, motions: int) -> tuple[Curves,
     """The curves of the kept segments (their ``curve`` rows of the window's ``curves``,
     the lead's row 0 and the motions' rows 1 … first): the ``motions`` motions' own
     curves, then the blend arcs among them, and the segments' rows in those."""
-    from pkmcheck.curves import Curves
 
     arcs = curve[curve > motions]
     if np.any(arcs[1:] <= arcs[:-1]):  # the blend arcs' rows come in order, each once
@@ -362,16 +356,9 @@ def _kept_curves(curves: Curves, curve: IntArray, motions: int) -> tuple[Curves,
     where[rows] = np.arange(rows.size)
     out: IntArray = where[curve]
 
-    def kept(column: np.ndarray[Any, Any] | None) -> Any:
-        """``column``'s rows ``rows``: the motions' a slice, the blend arcs' taken."""
-        if column is None:
-            return None
-        return np.concatenate([column[1:motions + 1], np.take(column, arcs, axis=0)])
-
-    return Curves(kept(curves.base), kept(curves.lin), kept(curves.ea), kept(curves.eb),
-                  kept(curves.r0), kept(curves.dr), kept(curves.phi0), kept(curves.sweep),
-                  kept(curves.length), kept(curves.is_arc), kept(curves.c1),
-                  kept(curves.c2), kept(curves.spline), kept(curves.weights)), out
+    # ``rows``' rows: the motions' a slice, the blend arcs' taken (no gather of them all)
+    return curves.with_columns(lambda _name, column: np.concatenate(
+        [column[1:motions + 1], np.take(column, arcs, axis=0)])), out
 
 
 #: What a motion's row of an optional column holds where a part of the program has no
