@@ -243,10 +243,12 @@ class _Beside:
 
 
 class _TimingBeside:
-    """The program's chain points and, when the check is timed, its timing, computed on
-    a thread of their own while the validation runs on the caller's: the validation is
-    one thread's work (a core idle beside it), and the planner's compiled passes and
-    numpy's large operations let go of the GIL, so the two overlap."""
+    """The program's timing, when the check is timed, on a thread of its own, and its
+    chain points: found on that thread while the caller validates (untimed), or by the
+    caller while the timing's thread finds the motions' lengths and the validation runs
+    on a third, behind the planner (timed: :meth:`find_chains`). The validation is one
+    thread's work, and the planner's compiled passes and numpy's large operations let go
+    of the GIL, so they overlap."""
 
     def __init__(self, program: InterpretedProgram, machine: MachineDescription,
                  dynamics: Dynamics, notices: list[Notice], *, timed: bool) -> None:

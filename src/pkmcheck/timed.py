@@ -376,9 +376,10 @@ def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: 
 
 
 class _InTurn:
-    """``work(*args)`` for each :meth:`give`, in order, on a thread of its own: the
-    certified peaks of a settled window (compiled passes and numpy's large operations,
-    which let go of the GIL) while the planner settles the next. At most one window
+    """``work(*args)`` for each :meth:`give`, in order, on a thread of its own: a settled
+    window's timeline, its certified peaks and its mapping back to the motions (compiled
+    passes and numpy's large operations, which let go of the GIL) while the planner
+    settles the next. At most one window
     waits, so the memory is about three windows'; what ``work`` raises is raised on
     leaving."""
 
@@ -479,7 +480,7 @@ class _SegmentWindows:
                                                                      duration)
             self.parts.add_motions(self.done, self.line[m], m_cruise, m_peaks, m_duration)
         else:  # the report keeps the motions over a limit only: of the segments over one
-            over: BoolArray = np.isnan(peaks.windows).sum(axis=1) < peaks.windows.shape[1]
+            over: BoolArray = ~np.all(np.isnan(peaks.windows), axis=1)
             m = m[self.queued.runs_in(m, over, base)]
             m_cruise, m_peaks, _ = self.queued.motion_values(m, base, cruise, peaks, duration)
             self.parts.add_hot(m, m_peaks, m_cruise, self.line[m])

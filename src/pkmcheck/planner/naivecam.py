@@ -22,11 +22,10 @@ move from the chain's start (the end of the move queued last) to its last point:
   the planner model gives any line (:mod:`pkmcheck.planner.limits`).
 
 What pkmcheck's interpreter records of the flushes is what decides a chain here: each
-motion's kind, feed, path mode, offsets and the holds before it (``Motions.dwell``).
-The holds (``S`` words, messages, M64–M66, M68, offsets, probes: ``Motions.dwell``)
-break a chain here as there; ``(LOG,…)``, M62, M63, M67 and the override switches flush
-LinuxCNC's chain too and are not recorded: a chain across one is merged here and not
-there.
+motion's kind, feed, path mode, offsets, the holds before it (``Motions.dwell``: ``S``
+words, messages, M64–M66, M68, offsets, probes) and the flushes the queue runs on
+through (``Motions.segment_flush``: every G61/G61.1/G64 word, M48–M51, M53, M62, M63,
+M67, ``(LOG,…)``).
 
 The scan is sequential (a chain's start is the last one's end): it runs in C
 (``_naivecam.c``), or in numpy with the same operations where that is not built.
