@@ -177,26 +177,33 @@ def enclose_joints(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArra
         bb = mech.box_bounds(p_lo, p_hi, thresholds)
         rate = mech.rate_bounds(p_lo, p_hi, d_lo, d_hi)
     j_lo, j_hi = bb.joints_lo.copy(), bb.joints_hi.copy()
-    _mean_value_joints(run, mech, idx, s0, s1, bb.reach_lo, rate, j_lo, j_hi)
+    mv = _mean_value_rows(bb.reach_lo, s0, s1)
+    _mean_value_joints(run, mech, idx, s0, s1, mv, (rate[0][mv], rate[1][mv]), j_lo, j_hi)
     return p_lo, p_hi, rate[0], rate[1], j_lo, j_hi, bb
 
 
+def _mean_value_rows(reach_lo: FloatArray, s0: FloatArray, s1: FloatArray) -> IntArray:
+    """The pieces (of ``s0 … s1``) whose whole box is within every leg's reach
+    (``reach_lo (K, 3)`` ≥ 0): ρ is differentiable along them, the mean-value form
+    applies."""
+    return indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
+
+
 def _mean_value_joints(run: SpatialRun, mech: SpatialMechanism, idx: IntArray,
-                       s0: FloatArray, s1: FloatArray, reach_lo: FloatArray,
+                       s0: FloatArray, s1: FloatArray, mv: IntArray,
                        rate: tuple[FloatArray, FloatArray], j_lo: FloatArray,
                        j_hi: FloatArray) -> None:
     """The joints' bounds ``j_lo``, ``j_hi`` ``(K, 3)`` of pieces ``idx`` (``s0 … s1``)
-    narrowed in place by the mean-value form where the whole box is within every leg's
-    reach (``reach_lo (K, 3)`` ≥ 0: ρ is then differentiable along the piece, dρ/ds
-    within the rate bounds ``rate``, each ``(K, 3)`` mm per unit of s)."""
-    mv = indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
+    narrowed in place on the pieces ``mv`` (:func:`_mean_value_rows`) by the mean-value
+    form, dρ/ds within the rate bounds ``rate`` of those pieces, each ``(M, 3)`` mm per
+    unit of s."""
     if not mv.size:
         return
     mid = 0.5 * (s0[mv] + s1[mv])
     pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
     rho_m, _ = mech.inverse_kinematics(pm)
     h = (0.5 * (s1[mv] - s0[mv]))[:, None]
-    slope = np.maximum(np.abs(rate[0][mv]), np.abs(rate[1][mv]))
+    slope = np.maximum(np.abs(rate[0]), np.abs(rate[1]))
     with np.errstate(invalid="ignore", over="ignore"):
         j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
         j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
@@ -213,19 +220,12 @@ def enclose_reach_joints(run: SpatialRun, mech: OrthoglideMechanism, idx: IntArr
     rg = family_ranges(run.fam, run.curves, idx, s0, s1, second=False)
     p_lo, p_hi = to_base(run.m, rg.lo, rg.hi, True)
     reach_lo, j_lo, j_hi = mech.joint_bounds(p_lo, p_hi)
-    # the mean-value form where the whole box is within every leg's reach, as there
-    mv = indices(np.all(reach_lo >= 0.0, axis=1) & (s1 > s0))
+    # the mean-value form, as there: the rates made on its pieces alone
+    mv = _mean_value_rows(reach_lo, s0, s1)
     if mv.size:
         d_lo, d_hi = to_base(run.m, rg.d_lo[:, mv], rg.d_hi[:, mv], False)
         rate = mech.rate_bounds(p_lo[mv], p_hi[mv], d_lo, d_hi)
-        mid = 0.5 * (s0[mv] + s1[mv])
-        pm = run.m.table_origin + run.m.carrier * run.curves.points(idx[mv], mid)
-        rho_m, _ = mech.inverse_kinematics(pm)
-        h = (0.5 * (s1[mv] - s0[mv]))[:, None]
-        slope = np.maximum(np.abs(rate[0]), np.abs(rate[1]))
-        with np.errstate(invalid="ignore", over="ignore"):
-            j_lo[mv] = np.fmax(j_lo[mv], rho_m - h * slope)
-            j_hi[mv] = np.fmin(j_hi[mv], rho_m + h * slope)
+        _mean_value_joints(run, mech, idx, s0, s1, mv, rate, j_lo, j_hi)
     return reach_lo, j_lo, j_hi
 
 
@@ -271,7 +271,8 @@ def enclose_lean(run: SpatialRun, idx: IntArray, s0: FloatArray, s1: FloatArray,
     lam_rows = [r for r, nm in enumerate(names) if nm in ("lambda_min", "lambda_max")]
     reach_lo, reach_hi, j_lo, j_hi, lam, rate = orth.reach_joint_rate_bounds(
         p_lo, p_hi, d_lo, d_hi, bool(want[lam_rows].any()))
-    _mean_value_joints(run, orth, idx, s0, s1, reach_lo, rate, j_lo, j_hi)
+    mv = _mean_value_rows(reach_lo, s0, s1)
+    _mean_value_joints(run, orth, idx, s0, s1, mv, (rate[0][mv], rate[1][mv]), j_lo, j_hi)
     lim = run.st.limits
     rows: dict[str, tuple[FloatArray, FloatArray]] = {}
     for i in range(3):  # the legs, as generic_boxes.position_rows writes them
