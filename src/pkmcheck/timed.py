@@ -365,7 +365,9 @@ def _queued_in_windows(motions: Motions, machine: MachineDescription, dynamics: 
     mapped = _SegmentWindows(parts, lambda: queued.mapped(known), np.asarray(motions.line))
     planner = WindowPlanner(dynamics, machine.rapid_rate, exact_stop)
     rows = len(segments)
-    with _InTurn(mapped.add_window) as peaks:  # a window's peaks while the next is planned
+    # a window's peaks while the next is planned; the map first, while the first window
+    # is planned (made by the first window's peaks, it held the planner up a window)
+    with _InTurn(mapped.add_window, first=lambda: mapped.last_row) as peaks:
         for at in range(0, rows, window):
             for w in planner.plan(motion_rows(segments, at, at + window), window,
                                   last=at + window >= rows):
@@ -379,15 +381,16 @@ class _InTurn:
     """``work(*args)`` for each :meth:`give`, in order, on a thread of its own: a settled
     window's timeline, its certified peaks and its mapping back to the motions (compiled
     passes and numpy's large operations, which let go of the GIL) while the planner
-    settles the next. At most one window
-    waits, so the memory is about three windows'; what ``work`` raises is raised on
-    leaving."""
+    settles the next; ``first()``, where given, runs on that thread before the first
+    window's ``work``. At most one window waits, so the memory is about three windows';
+    what ``work`` (or ``first``) raises is raised on leaving."""
 
-    def __init__(self, work: Callable[..., None]) -> None:
+    def __init__(self, work: Callable[..., None],
+                 first: Callable[[], object] | None = None) -> None:
         import queue
         import threading
 
-        self._work = work
+        self._work, self._first = work, first
         self._queue: queue.Queue[tuple[Any, ...] | None] = queue.Queue(maxsize=1)
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="pkmcheck-peaks", daemon=True)
@@ -401,6 +404,11 @@ class _InTurn:
 
         # the planner, on the caller's thread, ends last: it gets a core first
         yield_to_other_threads()
+        if self._first is not None:
+            try:
+                self._first()
+            except BaseException as exc:  # raised by __exit__, on the caller's thread
+                self._error = exc
         while (args := self._queue.get()) is not None:
             if self._error is None:
                 try:

@@ -13,6 +13,7 @@ import os
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -22,7 +23,7 @@ import pkmcheck.timed as timed
 from pkmcheck.optimize import _interpreted
 from pkmcheck.pipeline import check_program
 from pkmcheck.planner.chunks import TimedWindow, WindowPlanner, joined, motion_rows
-from pkmcheck.planner.naivecam import merges
+from pkmcheck.planner.naivecam import QueuedRows, merges
 from pkmcheck.request import CheckRequest
 from pkmcheck.timed import timing_of
 
@@ -224,17 +225,26 @@ def test_the_validation_and_the_peaks_run_behind_the_planner(
         return True
 
     made_on: set[str] = set()
+    order: list[tuple[str, str]] = []  # what the threads made, in turn
     timeline = TimedWindow.timeline.fget
     assert timeline is not None
 
     def made(self: TimedWindow) -> object:
         if self._timeline is None:
             made_on.add(threading.current_thread().name)
+            order.append(("timeline", threading.current_thread().name))
         return timeline(self)
+
+    mapped = QueuedRows.mapped
+
+    def mapping(self: QueuedRows, length: Any) -> object:
+        order.append(("map", threading.current_thread().name))
+        return mapped(self, length)
 
     whole = check_program(_wobble(2), "ppp", ini=SLOW).report.to_json()
     monkeypatch.setattr(process, "yield_to_other_threads", spy)
     monkeypatch.setattr(TimedWindow, "timeline", property(made))
+    monkeypatch.setattr(QueuedRows, "mapped", mapping)
     monkeypatch.setattr(timed, "TIMING_WINDOW", 4)
     mine = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
     report = check_program(_wobble(2), "ppp", ini=SLOW).report.to_json()
@@ -243,4 +253,8 @@ def test_the_validation_and_the_peaks_run_behind_the_planner(
     assert all(after == min(before + process.BACKGROUND_NICE, 19)
                for before, after in lowered.values())
     assert made_on == {"pkmcheck-peaks"}
+    # the segments' map is made once, on the peaks' thread, before the first window's
+    # timeline: not by the first window, while the planner waits to hand it the second
+    assert order[0] == ("map", "pkmcheck-peaks")
+    assert [what for what, _ in order].count("map") == 1 and len(order) > 2
     assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == mine
