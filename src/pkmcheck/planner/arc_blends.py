@@ -203,13 +203,22 @@ def _unit_rows(x: FloatArray) -> FloatArray:
     return out
 
 
-def coplanar(curves: Curves, k: IntArray) -> BoolArray:
+def end_tangents(curves: Curves, k: IntArray) -> tuple[FloatArray, FloatArray]:
+    """The unit tangents at junctions ``k``: curve ``k``'s at its end and curve
+    ``k + 1``'s at its start, ``(K, 3)`` each (a zero derivative gives a zero row)."""
+    one, zero = np.ones(k.size), np.zeros(k.size)
+    return (_unit_rows(curves.derivatives(k, one)),
+            _unit_rows(curves.derivatives(k + 1, zero)))
+
+
+def coplanar(curves: Curves, k: IntArray,
+             tangents: tuple[FloatArray, FloatArray] | None = None) -> BoolArray:
     """Whether junctions ``k`` (between curves ``k`` and ``k + 1``) lie in one plane with
     the arcs on either side (``pmUnitCartsColinear`` of the corner's binormal and each
-    circle's normal): no helix, no spline, ``(K,)``."""
-    one, zero = np.ones(k.size), np.zeros(k.size)
-    binormal = _unit_rows(row_cross(_unit_rows(curves.derivatives(k, one)),
-                                    _unit_rows(curves.derivatives(k + 1, zero))))
+    circle's normal): no helix, no spline, ``(K,)``. ``tangents``: the junctions'
+    :func:`end_tangents`, where the caller has them."""
+    u1, u2 = end_tangents(curves, k) if tangents is None else tangents
+    binormal = _unit_rows(row_cross(u1, u2))
     ok = np.ones(k.size, bool)
     for m in (k, k + 1):
         if curves.spline is not None:
@@ -225,7 +234,8 @@ def tangent_blend_arcs(curves: Curves, k: IntArray, requested: FloatArray,
                        maxvel: FloatArray, acceleration: FloatArray,
                        tolerance: FloatArray, axis_max_velocity: FloatArray,
                        axis_max_acceleration: FloatArray, servo_period_s: float,
-                       max_feed_scale: float) -> Blends:
+                       max_feed_scale: float,
+                       tangents: tuple[FloatArray, FloatArray] | None = None) -> Blends:
     """The blends of junctions ``k`` as :func:`~pkmcheck.planner.blend.line_blends`
     decides them between the corner's two tangent lines, each as long as its motion:
     ``(K,)`` records (:data:`~pkmcheck.planner.blend.ARC` where the blend arc wins).
@@ -245,11 +255,11 @@ def tangent_blend_arcs(curves: Curves, k: IntArray, requested: FloatArray,
         The planner's period, s.
     max_feed_scale
         ``[DISPLAY]MAX_FEED_OVERRIDE``.
+    tangents : ((K, 3), (K, 3)), optional
+        The junctions' :func:`end_tangents`, where the caller has them.
     """
-    one, zero = np.ones(k.size), np.zeros(k.size)
-    corner = curves.points(k, one)
-    u1 = _unit_rows(curves.derivatives(k, one))
-    u2 = _unit_rows(curves.derivatives(k + 1, zero))
+    corner = curves.points(k, np.ones(k.size))
+    u1, u2 = end_tangents(curves, k) if tangents is None else tangents
     len1, len2 = curves.length[k][:, None], curves.length[k + 1][:, None]
     # the pairs of tangent lines, one after the other; only each pair's own junction
     start = np.stack([corner - u1 * len1, corner], axis=1).reshape(-1, 3)

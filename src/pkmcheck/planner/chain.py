@@ -19,6 +19,7 @@ from pkmcheck.planner._rows import row_dot, row_norm
 from pkmcheck.planner.arc_blends import (
     Kinks,
     coplanar,
+    end_tangents,
     parabolic_junction_speeds,
     split_arcs,
     tangent_blend_arcs,
@@ -192,12 +193,13 @@ def _unit(x: FloatArray) -> FloatArray:
 def _junction_kinks(curves: Curves, k: IntArray, requested: FloatArray,
                     maxvel: FloatArray, acceleration: FloatArray, circular: BoolArray,
                     axis_max_acceleration: FloatArray, servo_period_s: float,
-                    max_feed_scale: float) -> Kinks:
+                    max_feed_scale: float,
+                    tangents: tuple[FloatArray, FloatArray] | None = None) -> Kinks:
     """:func:`~pkmcheck.planner.arc_blends.tangent_kinks` of junctions ``k`` (between
-    motions ``k`` and ``k + 1``) on the curves' own end and start tangents."""
-    one, zero = np.ones(k.size), np.zeros(k.size)
-    u1 = _unit(curves.derivatives(k, one))
-    u2 = _unit(curves.derivatives(k + 1, zero))
+    motions ``k`` and ``k + 1``) on the curves' own end and start tangents
+    (``tangents``, :func:`~pkmcheck.planner.arc_blends.end_tangents`, where the caller
+    has them)."""
+    u1, u2 = end_tangents(curves, k) if tangents is None else tangents
     v_tan = np.minimum(np.minimum(requested[k] * max_feed_scale, maxvel[k]),
                        np.minimum(requested[k + 1] * max_feed_scale, maxvel[k + 1]))
     return tangent_kinks(u1, u2, v_tan, acceleration[k + 1], circular,
@@ -221,14 +223,14 @@ def _curved_junctions(b: Blends, curves: Curves, k: IntArray, requested: FloatAr
     estimate halved) and the tangent carry-through at its reduced speed."""
     if not k.size:
         return
+    # the tangents at the junctions, found once for the kinks, the angles and the plane
+    tangents = end_tangents(curves, k)
     kinks = _junction_kinks(curves, k, requested, maxvel, acceleration,
                             np.ones(k.size, bool), axis_max_acceleration, servo_period_s,
-                            max_feed_scale)
+                            max_feed_scale, tangents)
     moving = (curves.length[k] > 0) & (curves.length[k + 1] > 0)
     candidate = blending[k] & moving & ~kinks.sharp
-    one, zero = np.ones(k.size), np.zeros(k.size)
-    dot = np.clip(row_dot(_unit(curves.derivatives(k, one)),
-                          _unit(curves.derivatives(k + 1, zero))), -1.0, 1.0)
+    dot = np.clip(row_dot(*tangents), -1.0, 1.0)
     _, _, net = parabolic_speeds(
         curves.length[k], curves.length[k + 1],
         np.minimum(requested[k] * max_feed_scale, maxvel[k]),
@@ -243,12 +245,12 @@ def _curved_junctions(b: Blends, curves: Curves, k: IntArray, requested: FloatAr
     b.kink_speed[k] = np.where(tangent, kinks.speed, np.inf)
     b.kink_reduce[k] = np.where(tangent, kinks.reduce, 0.0)
     # a junction in one plane gets its blend arc, sized as between the two tangents
-    flat = candidate & ~kinks.tangent & coplanar(curves, k)
+    flat = candidate & ~kinks.tangent & coplanar(curves, k, tangents)
     if flat.any():
         j = k[flat]
         tb = tangent_blend_arcs(curves, j, requested, maxvel, acceleration, tolerance,
                                 axis_max_velocity, axis_max_acceleration, servo_period_s,
-                                max_feed_scale)
+                                max_feed_scale, (tangents[0][flat], tangents[1][flat]))
         arc = tb.kind == ARC
         at = j[arc]
         for name in ("kind", "theta", "radius", "trim", "arc_length", "speed", "target",
