@@ -177,3 +177,58 @@ def test_a_peak_not_proven_within_its_limit_is_reported_with_its_bound() -> None
         "joint_velocity", "rho1", 2, 9.995, 1.1, 1.9)
     assert "reaches 9.995 mm/s, up to 10" in v.message and "not proven within" in v.message
     assert v.max_feed == pytest.approx(10.0 * 60.0 * 10.0 / 10.005)
+
+
+def test_a_motion_that_only_cruises_accelerates_no_joint() -> None:
+    """A chain of collinear G64 lines at 10 mm/s on the serial machine (ρ = P): the first
+    line ramps up at 2000 mm/s² for 5 ms, the last, the queue's drained end, down at
+    half that, and every line between runs at constant speed, so its ρ̈ is 0 exactly.
+    The trapezoids of those lines have ramps of no duration, and such a ramp carries no
+    acceleration: given the segment's, it made every line peak at 2000 mm/s² and one
+    warning of 7.8 s over a 1000 mm/s² joint limit out of a 5 ms ramp."""
+    source = "G21 G90 G64\nG1 X0 Y0 F600\n" + "".join(f"X{2 * k}\n" for k in range(1, 41))
+    timing = check_program(source + "M2\n", "ppp",
+                           ini="[JOINT_0]\nMAX_ACCELERATION = 1000\n").report.timing
+    assert timing is not None
+    assert timing.line == list(range(2, 43))
+    assert timing.peak_velocity is not None and timing.peak_acceleration is not None
+    # line 2 does not move (the tool is at X0 Y0 already)
+    assert timing.peak_velocity["rho1"] == pytest.approx([0.0] + [10.0] * 40, abs=1e-9)
+    assert timing.peak_acceleration["rho1"] == pytest.approx(
+        [0.0, 2000.0] + [0.0] * 38 + [1000.0], abs=1e-9)
+    (over,) = timing.violations  # the last line's 1000 mm/s² is at the limit, not over
+    assert (over.kind, over.axis, over.line, over.last_line) == (
+        "joint_acceleration", "rho1", 3, 3)
+    assert (over.t_start_s, over.t_end_s) == pytest.approx((0.0, 10.0 / 2000.0), abs=1e-9)
+
+
+def test_a_cruising_parallel_machine_s_joints_accelerate_as_the_ik_does() -> None:
+    """Off the isotropic point, the joints of a parallel machine accelerate along a line
+    run at constant speed (ρ̈ = v² H): the certified peaks of the chain's cruising lines
+    hold the largest central second difference of the inverse kinematics along each, to
+    ``UNDER_RTOL``, some 0.07–0.2 mm/s² at 10 mm/s where the segments' own 2000 mm/s² had
+    been taken."""
+    from pkmcheck.frames import machine_to_table
+    from pkmcheck.mechanisms.parsed import kinematics_for
+    from pkmcheck.planner.joints import UNDER_RTOL
+
+    step = np.array([0.5, 0.3])
+    source = "G21 G90 G17 G64\nG0 X10 Y40\nG1 F600 X11 Y40\n" + "".join(
+        f"X{11 + k * step[0]:.3f} Y{40 + k * step[1]:.3f}\n" for k in range(1, 60))
+    checked = check_program(source + "M2\n", "isotropic", ini="[TRAJ]\n")
+    timing, machine = checked.report.timing, checked.report.machine
+    assert timing is not None and timing.peak_acceleration is not None
+    kin = kinematics_for(machine)
+    v = 10.0  # mm/s along the chain, its lines' direction
+    h = 1e-3  # s
+    for m in range(10, 50):  # lines 14 … 53, far from the chain's ends
+        start = np.array([11.0, 40.0]) + m * step
+        t = np.linspace(h, np.linalg.norm(step) / v - h, 200)
+        along = step / np.linalg.norm(step)
+        rho = [kin.inverse_kinematics(machine_to_table(
+            machine, start + np.outer((t + d) * v, along)))[0] for d in (-h, 0.0, h)]
+        second = np.abs((rho[2] - 2 * rho[1] + rho[0]) / h**2).max(axis=0)
+        for i, axis in enumerate(("rho1", "rho2")):
+            peak = timing.peak_acceleration[axis][m + 2]
+            assert peak == pytest.approx(second[i], rel=UNDER_RTOL + 1e-4), (m, axis)
+            assert peak < 1.0

@@ -51,7 +51,12 @@ class Pieces:
     v0 : (K,)
         The tangential speed at its start, mm/s.
     a : (K,)
-        Its tangential acceleration, mm/s².
+        Its tangential acceleration, mm/s²; 0 for a piece of no duration (a trapezoid's
+        ramp or cruise the planner leaves out). Such a piece is an instant between two
+        others, where the acceleration jumps: the machine never runs at its ``a``, and
+        given it, the certified joint peaks took ``a`` times the joints' velocity
+        factor for one (on a chain of tangent lines cruising at 10 mm/s, 2,141 mm/s²
+        where the joints' true acceleration is 0.07 mm/s²).
     """
 
     curve: IntArray
@@ -162,7 +167,9 @@ def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
         t0=t.ravel(),
         duration=np.stack([tr, tc, tr], axis=1).ravel(),
         v0=np.stack([np.zeros(n), v, v], axis=1).ravel(),
-        a=np.stack([a, np.zeros(n), -a], axis=1).ravel(),
+        # a ramp of no duration (a motion that does not move) carries no acceleration
+        a=np.stack([ramp_a := np.where(tr == 0.0, 0.0, a), np.zeros(n), -ramp_a],
+                   axis=1).ravel(),
     )
     return Timeline(curves=curves, pieces=pieces, motions=n, duration=plan.duration,
                     total=plan.total, model="exact_stop")
