@@ -262,7 +262,8 @@ def assert_run_is_pkmchecks(run: Run, machine: MachineDescription) -> None:
     sample's ``joint.N.coarse-pos-cmd`` is pkmcheck's inverse kinematics of the sampled
     ``axis.L.pos-cmd`` (planar: joint 2 is the Z slide, ``ρ₃ = z``; spatial: three
     coupled joints), the joint commands its cubic interpolation, inside the limits."""
-    assert run.result["errors"] == [], run.output[-3000:]
+    # LinuxCNC's own words first: the console's tail alone hid which error it was
+    assert run.result["errors"] == [], f"{run.result['errors']}\n{run.output[-3000:]}"
     assert run.result["homed"] and run.result["finished"]
     assert run.result["overruns"] == 0
     assert len(run.tags) > 500
