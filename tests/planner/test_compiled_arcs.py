@@ -196,3 +196,34 @@ def test_the_fast_pass_rejects_pieces_out_of_order_and_writes_nothing() -> None:
                                   two + 1, two + 1, two + 1, two, *curves, np.zeros(16),
                                   controls, upper, attained, status)
     assert (upper == -1).all() and (attained == -1).all() and (status == 7).all()
+
+
+def test_a_window_ends_where_the_joint_comes_back_under_its_limit() -> None:
+    """On biglide's blend arcs with ρ̈₁ held to 2409.863 mm/s², motion 1's line slows
+    down over the limit until 45.46 ms, then its blend arc runs at 6.12 mm/s with ρ̈₁
+    rising to 2375 mm/s², 1.4 % under the limit, until 52.70 ms. The arc's last eighth
+    of a millisecond was never proven within (its enclosure 2 % wide), and the window
+    ran to the arc's end, 7 ms past the last instant over the limit; an interval whose
+    ends are within the limit by the peaks' precision is now cut further, and the window
+    ends within ``WINDOW_S`` of that instant, compiled and in numpy alike."""
+    _require()
+    timeline, resolved = _blended("biglide")
+    lim = np.array([52.49573, 53.00487, 1e-3, 2409.863002031114, 2385.854, 1e-3])
+    motion, t, val = _dense(timeline, resolved)
+    rows = motion == 1
+    hot = t[rows][val[rows][:, 3] > lim[3]]
+    step = float(np.diff(t[rows]).max())
+    assert hot.max() == pytest.approx(0.045464, abs=1e-6)
+    assert val[rows][t[rows] > hot.max() + 1e-6][:, 3].max() == pytest.approx(2375.19, abs=0.01)
+    compiled = joints.certified_joint_peaks(timeline, resolved, lim[:3], lim[3:],
+                                            under_rtol=None)
+    with pytest.MonkeyPatch.context() as mp:  # numpy's alone
+        mp.setattr(joints, "compiled_fast_pass", None)
+        mp.setattr(joints, "compiled_bisection", None)
+        alone = joints.certified_joint_peaks(timeline, resolved, lim[:3], lim[3:],
+                                             under_rtol=None)
+    for got in (compiled, alone):
+        start, end = got.windows[1, 6:8]
+        assert start <= hot.min() + 1e-9 and end >= hot.max() - 1e-9
+        assert end <= hot.max() + joints.WINDOW_S + step
+    np.testing.assert_allclose(compiled.windows, alone.windows, rtol=0, atol=1e-12)

@@ -489,7 +489,8 @@ static int one_motion(Scratch *w, const Program *g, const int64_t *ks, Py_ssize_
                 if (has_under)
                     nj = nj || ahi[j] > attained[j] * (1.0 + under);
                 /* a window's ends, to the resolution (joints._bisect) */
-                int straddle = over && alo[j] <= lim[j] && wide;
+                int clear = iv->va[j] * (1.0 + rtol) < lim[j] && iv->vb[j] * (1.0 + rtol) < lim[j];
+                int straddle = over && alo[j] <= lim[j] && (wide || clear);
                 nj = nj || (straddle && sure_first[j] - lead[j] > window && at < sure_first[j]);
                 nj = nj || (straddle && trail[j] - sure_last[j] > window && bt > sure_last[j]);
                 need = need || nj;

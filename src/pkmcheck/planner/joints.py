@@ -543,8 +543,12 @@ def _bisect(timeline: Timeline, machine: MachineDescription, lim: FloatArray, rt
         # the first interval not proven within it and the first point proven over it;
         # while they are further apart the intervals straddling the limit between them
         # are cut (and the same at the end), down to WINDOW_S / 8 (a joint that runs
-        # along its limit, within the bounds' rounding, is never proven either side)
-        straddle = over & (a_lo <= lim) & ((tb - ta) > 0.125 * WINDOW_S)[:, None]
+        # along its limit, within the bounds' rounding, is never proven either side),
+        # and below it while both its ends are within the limit by the peaks' precision
+        # (a stretch that comes near the limit, not along it: at a 1.4 % margin a blend
+        # arc's last eighth of a millisecond was left over, the window 7 ms too long)
+        clear = (va * (1.0 + rtol) < lim) & (vb * (1.0 + rtol) < lim)
+        straddle = over & (a_lo <= lim) & (((tb - ta) > 0.125 * WINDOW_S)[:, None] | clear)
         sf, sl = sure_first[mot], sure_last[mot]
         with np.errstate(invalid="ignore"):  # ∞ − ∞: nothing over, nothing to resolve
             need |= straddle & (sf - lead[mot] > WINDOW_S) & (at < sf)
