@@ -695,8 +695,11 @@ static PyObject *pieces(PyObject *self, PyObject *args)
             t0[k] = start[i] + 0.0; t0[k + 1] = start[i] + up; t0[k + 2] = start[i] + (up + cruise);
             pd[k] = up; pd[k + 1] = cruise; pd[k + 2] = down;
             v0[k] = vs[i]; v0[k + 1] = v; v0[k + 2] = v;
-            /* a piece of no duration carries no acceleration (timeline.Pieces) */
-            pa[k] = up == 0.0 ? 0.0 : a; pa[k + 1] = 0.0; pa[k + 2] = down == 0.0 ? 0.0 : -a;
+            /* a ramp of at most timeline.INSTANT_S carries no acceleration
+             * (timeline.Pieces; a NaN duration keeps it) */
+            pa[k] = up <= 1e-9 ? 0.0 : a;
+            pa[k + 1] = 0.0;
+            pa[k + 2] = down <= 1e-9 ? 0.0 : -a;
         }
         Py_END_ALLOW_THREADS
     }

@@ -124,7 +124,7 @@ class BlendedChain:
 
     def _pieces(self) -> Pieces:
         """:meth:`timeline`'s pieces in numpy."""
-        from pkmcheck.planner.timeline import Pieces
+        from pkmcheck.planner.timeline import INSTANT_S, Pieces
 
         a, v, v0, v1 = self.acceleration, self.peak, self.v_start, self.v_end
         m = a.size
@@ -156,9 +156,9 @@ class BlendedChain:
         np.add(self.start, up + cruise, out=t[:, 2])
         speed, acc = np.empty((m, 3)), np.empty((m, 3))
         speed[:, 0], speed[:, 1], speed[:, 2] = v0, v, v
-        # a piece of no duration carries no acceleration (Pieces)
-        acc[:, 0], acc[:, 1] = np.where(up == 0.0, 0.0, a), 0.0
-        acc[:, 2] = np.where(down == 0.0, 0.0, -a)
+        # a ramp of at most an instant carries no acceleration (Pieces)
+        acc[:, 0], acc[:, 1] = np.where(up <= INSTANT_S, 0.0, a), 0.0
+        acc[:, 2] = np.where(down <= INSTANT_S, 0.0, -a)
         return Pieces(
             curve=np.repeat(self.curve, 3), motion=np.repeat(self.owner, 3),
             d0=d0.reshape(-1), d1=d1.reshape(-1), t0=t.reshape(-1),

@@ -51,9 +51,10 @@ class Pieces:
     v0 : (K,)
         The tangential speed at its start, mm/s.
     a : (K,)
-        Its tangential acceleration, mm/s²; 0 for a piece of no duration (a trapezoid's
-        ramp or cruise the planner leaves out). Such a piece is an instant between two
-        others, where the acceleration jumps: the machine never runs at its ``a``, and
+        Its tangential acceleration, mm/s²; 0 for a ramp of at most :data:`INSTANT_S`
+        (of no duration, or of some 10⁻¹⁴ s between two speeds the planner meant
+        equal). Such a ramp is an instant between two pieces, where the acceleration
+        jumps: the machine never runs at its ``a``, and
         given it, the certified joint peaks took ``a`` times the joints' velocity
         factor for one (on a chain of tangent lines cruising at 10 mm/s, 2,141 mm/s²
         where the joints' true acceleration is 0.07 mm/s²).
@@ -140,6 +141,14 @@ class Timeline:
         return out
 
 
+#: A trapezoid's ramp that lasts at most this long, s, is an instant
+#: (:attr:`Pieces.a`): the planner's speeds meant equal come out a few roundings apart
+#: (on the corpus up to 10⁻⁷ of them), ramps of at most 10⁻¹¹ s between them; a
+#: nanosecond is a millionth of LinuxCNC's 1 ms servo period, whose loop sees such a
+#: ramp's speed change as a step of ``a · 10⁻⁹`` mm/s.
+INSTANT_S = 1e-9
+
+
 def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
     """The exact-stop profile as a timeline: three pieces per motion (accelerate,
     cruise, decelerate; a piece of no duration is kept, so that motion ``i``'s pieces
@@ -167,8 +176,9 @@ def timeline_of_plan(plan: Plan, curves: Curves) -> Timeline:
         t0=t.ravel(),
         duration=np.stack([tr, tc, tr], axis=1).ravel(),
         v0=np.stack([np.zeros(n), v, v], axis=1).ravel(),
-        # a ramp of no duration (a motion that does not move) carries no acceleration
-        a=np.stack([ramp_a := np.where(tr == 0.0, 0.0, a), np.zeros(n), -ramp_a],
+        # a ramp of at most an instant (a motion that does not move) carries no
+        # acceleration
+        a=np.stack([ramp_a := np.where(tr <= INSTANT_S, 0.0, a), np.zeros(n), -ramp_a],
                    axis=1).ravel(),
     )
     return Timeline(curves=curves, pieces=pieces, motions=n, duration=plan.duration,
