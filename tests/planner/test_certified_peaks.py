@@ -5,6 +5,7 @@ arcs, a helix and a spline, and closed forms on the serial machine. Seeded."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -25,7 +26,7 @@ from pkmcheck.planner.joints import (
     certified_joint_peaks,
 )
 from pkmcheck.planner.rates import rates_at
-from pkmcheck.planner.timeline import Timeline, timeline_of_plan
+from pkmcheck.planner.timeline import INSTANT_S, Pieces, Timeline, timeline_of_plan
 from pkmcheck.timing import effective_feeds
 from tests.support.bruteforce import make_motions
 from tests.validate.test_random_machines import random_machine, random_rows
@@ -43,8 +44,11 @@ def _timeline(motions: Motions, machine: MachineDescription) -> Timeline:
 def _dense(timeline: Timeline, machine: MachineDescription
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Motion, time and ``|ρ̇|, |ρ̈|`` ``(K, 6)`` at DENSE instants of every piece, from
-    the piece's own speed law (``d = d_0 + v_0 τ + a τ²/2``) and the closed-form rates."""
+    the piece's own speed law (``d = d_0 + v_0 τ + a τ²/2``) and the closed-form rates;
+    a piece of at most ``INSTANT_S`` is an instant, not a stretch the machine runs."""
     p = timeline.pieces
+    real = p.duration > INSTANT_S
+    p = Pieces(**{f.name: getattr(p, f.name)[real] for f in dataclasses.fields(p)})
     u = np.linspace(0.0, 1.0, DENSE)
     tau = p.duration[:, None] * u
     dist = p.d0[:, None] + p.v0[:, None] * tau + 0.5 * p.a[:, None] * tau**2
@@ -68,6 +72,9 @@ def _check(timeline: Timeline, machine: MachineDescription, lim: np.ndarray,
     for m in range(timeline.motions):
         rows = motion == m
         v = val[rows]
+        if not rows.any():  # instants only (a motion that does not move): nothing runs
+            assert (got.upper[m] == 0).all() and (got.peaks[m] == 0).all(), m
+            continue
         if not np.isfinite(v).all():  # out of reach: no bound promised
             continue
         dense_max = v.max(axis=0)
@@ -232,3 +239,37 @@ def test_a_cruising_parallel_machine_s_joints_accelerate_as_the_ik_does() -> Non
             peak = timing.peak_acceleration[axis][m + 2]
             assert peak == pytest.approx(second[i], rel=UNDER_RTOL + 1e-4), (m, axis)
             assert peak < 1.0
+
+
+def test_an_instant_at_a_jump_of_curvature_is_no_peak() -> None:
+    """LinuxCNC's 3D_Chips sample, timed on ``isotropic``: where a blend arc ends at its
+    peak speed, its cruise and its ramp down last no time, and the next curve has another
+    curvature; evaluated on their own (the arc's centripetal term, no tangential
+    acceleration) those instants gave 46 of its 1,215 segments a joint acceleration more
+    than 1 % over anything the machine runs. The instants are left out: every attained
+    peak is within 1 % of the densely sampled rates of the pieces that last."""
+    from pkmcheck.planner.naivecam import queued_timeline
+    from tests.support.references import CORPUS, require
+
+    path = CORPUS / "linuxcnc__3D_Chips.ngc"
+    require(path.is_file(), str(path), "../shared/gcode-corpus beside the repository")
+    checked = check_program(path.read_bytes(), "isotropic")
+    machine, motions = checked.report.machine, checked.program.motions
+    curves = curves_from_motions(motions)
+    timeline, _ = queued_timeline(motions, curves, default_dynamics(machine),
+                                  effective_feeds(motions, machine.rapid_rate, curves.length),
+                                  None)
+    p = timeline.pieces
+    # the segments with an instant on an arc, sampled densely (the others' pieces meet
+    # end to end on one curve, where an instant is its neighbours' value)
+    hit = np.unique(p.motion[(p.duration <= INSTANT_S) & timeline.curves.is_arc[p.curve]])
+    assert timeline.motions == 1215 and hit.size >= 46
+    big = np.full(3, 1e12)
+    got = certified_joint_peaks(timeline, machine, big, big, under_rtol=0.01)
+    keep = np.isin(p.motion, hit)
+    sampled = dataclasses.replace(timeline, pieces=Pieces(
+        **{f.name: getattr(p, f.name)[keep] for f in dataclasses.fields(p)}))
+    motion, _, val = _dense(sampled, machine)
+    dense = np.zeros((timeline.motions, 6))
+    np.maximum.at(dense, motion, val)
+    assert (got.peaks[hit, 3:5] <= dense[hit, 3:5] * 1.01 + 1e-9).all()

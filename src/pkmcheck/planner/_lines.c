@@ -350,6 +350,11 @@ static inline Stretch stretch_of(const Program *g, Py_ssize_t i)
                          g->a[i]);
 }
 
+/* a piece of at most timeline.INSTANT_S: an instant between two pieces, where the
+ * acceleration jumps, not a stretch the machine runs (joints.certified_joint_peaks
+ * leaves it out) */
+static inline int instant(const Program *g, Py_ssize_t i) { return g->dur[i] <= 1e-9; }
+
 /* an arc, helix or spiral, which arc() encloses: not a spline */
 static inline int circular(const Program *g, Py_ssize_t c)
 {
@@ -366,6 +371,10 @@ static int by_runs(const Program *g, const int64_t *ks, Py_ssize_t lo, Py_ssize_
 {
     for (Py_ssize_t j = lo; j < hi;) {
         Py_ssize_t i = ks ? (Py_ssize_t)ks[j] : j, c = (Py_ssize_t)g->curve[i];
+        if (instant(g, i)) {
+            j++;
+            continue;
+        }
         if ((g->arc[c] && !circular(g, c)) || g->d1[i] < g->d0[i])
             return 0;
         Py_ssize_t last = i, widest = i;
@@ -376,6 +385,8 @@ static int by_runs(const Program *g, const int64_t *ks, Py_ssize_t lo, Py_ssize_
             Py_ssize_t n = ks ? (Py_ssize_t)ks[j] : j;
             if (g->curve[n] != c)
                 break;
+            if (instant(g, n))
+                continue;
             if (g->d0[n] < g->d1[last] || g->d1[n] < g->d0[n])
                 return 0;
             double v0 = max2(g->v0[n], 0.0), v1 = max2(g->v0[n] + g->a[n] * g->dur[n], 0.0);
@@ -434,6 +445,8 @@ static char one_motion(const Program *g, const int64_t *ks, Py_ssize_t lo, Py_ss
     int curved = 0, other = 0, line_done = 1;
     for (Py_ssize_t j = lo; j < hi; j++) {
         Py_ssize_t i = ks ? (Py_ssize_t)ks[j] : j, c = (Py_ssize_t)g->curve[i];
+        if (instant(g, i))
+            continue;
         if (!g->arc[c]) {
             Stretch st = stretch_of(g, i);
             line(g->base + 3 * c, g->lin + 3 * c, g->length[c], &st, p, up, att);
@@ -458,7 +471,7 @@ static char one_motion(const Program *g, const int64_t *ks, Py_ssize_t lo, Py_ss
         double aup[6] = {0}, aatt[6] = {0};
         for (Py_ssize_t j = lo; j < hi; j++) {
             Py_ssize_t i = ks ? (Py_ssize_t)ks[j] : j, c = (Py_ssize_t)g->curve[i];
-            if (!g->arc[c])
+            if (!g->arc[c] || instant(g, i))
                 continue;
             Stretch st = stretch_of(g, i);
             arc(g->base + 3 * c, g->lin + 3 * c, g->ea + 3 * c, g->eb + 3 * c, g->r0[c],

@@ -324,6 +324,7 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
     """
     from pkmcheck.frames import carrier_sign
     from pkmcheck.mechanisms.parsed import mechanism_for
+    from pkmcheck.planner.timeline import INSTANT_S
 
     n = timeline.motions
     lim = np.concatenate([np.asarray(limit_v, float), np.asarray(limit_a, float)])
@@ -336,10 +337,15 @@ def certified_joint_peaks(timeline: Timeline, machine: MachineDescription,
         params = _kernel_params(kernel, carrier_sign(machine),
                                 (float(machine.table_origin[0]),
                                  float(machine.table_origin[1])))
+    # a piece of at most an instant (timeline.INSTANT_S) is left out: it is the jump of
+    # the acceleration between two pieces, whose one-sided values the pieces on either
+    # side attain; evaluated on its own (at a jump of curvature, with the acceleration
+    # of neither side) it gave values the machine never has
     if compiled_fast_pass is not None and kernel is not None and len(timeline.pieces):
         k = _fast_pass(timeline, params, lim, rtol, under_rtol, upper, attained)
+        k = k[timeline.pieces.duration[k] > INSTANT_S]
     else:
-        k = np.arange(len(timeline.pieces))
+        k = np.flatnonzero(timeline.pieces.duration > INSTANT_S)
     if k.size and compiled_bisection is not None and kernel is not None:
         # the motions whose pieces are lines and arcs only go to the compiled bisection
         spline = timeline.curves.spline

@@ -54,7 +54,7 @@ class Pieces:
         Its tangential acceleration, mm/s²; 0 for a ramp of at most :data:`INSTANT_S`
         (of no duration, or of some 10⁻¹⁴ s between two speeds the planner meant
         equal). Such a ramp is an instant between two pieces, where the acceleration
-        jumps: the machine never runs at its ``a``, and
+        jumps (the certified peaks leave it out): the machine never runs at its ``a``, and
         given it, the certified joint peaks took ``a`` times the joints' velocity
         factor for one (on a chain of tangent lines cruising at 10 mm/s, 2,141 mm/s²
         where the joints' true acceleration is 0.07 mm/s²).
