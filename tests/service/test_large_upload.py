@@ -100,13 +100,15 @@ def test_a_large_file_is_uploaded_with_progress(
     page.click("#nearest")
     expect(page.locator("#nearest")).not_to_be_checked(timeout=1_000)
 
-    page.wait_for_selector("#result:not([hidden])", timeout=60_000)
+    # 34 s alone on the shared 2-core machine; with the suite's other worker beside it,
+    # past 60 s (a hang still fails)
+    page.wait_for_selector("#result:not([hidden])", timeout=150_000)
     assert (page.text_content("#verdict") or "").startswith("Valid")
     figures = dict(zip(page.locator("#figures dt").all_text_contents(),
                        page.locator("#figures dd").all_text_contents(), strict=True))
     assert figures["lines"] == str(LINES)
     assert figures["motions"] == str(LINES - 2)
-    page.wait_for_selector("#picture svg", timeout=60_000)
+    page.wait_for_selector("#picture svg", timeout=150_000)
     expect(page.locator("#progress")).to_contain_text("Done in")
 
     seen = progress_seen(page)
