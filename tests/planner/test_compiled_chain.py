@@ -225,3 +225,18 @@ def test_a_ramp_of_an_instant_carries_no_acceleration() -> None:
         assert pieces.duration[0] == up  # the timing is kept, to the bit
         assert pieces.a.tolist() == [0.0, 0.0, 0.0, 1000.0, 0.0, -1000.0]
         assert pieces.duration[3] == pytest.approx((peak - 20.0) / 1000.0)
+
+
+def test_the_compiled_passes_take_an_instant_as_the_timeline_does() -> None:
+    """``timeline.INSTANT_S`` is written as a literal in ``_chain.c`` (the pieces'
+    accelerations) and ``_lines.c`` (the instants the fast pass skips): the three agree."""
+    from pathlib import Path
+
+    from pkmcheck.planner.timeline import INSTANT_S
+
+    planner = Path(chain.__file__).parent
+    pieces = (planner / "_chain.c").read_text()
+    fast = (planner / "_lines.c").read_text()
+    assert pieces.count("<= 1e-9 ? 0.0 :") == 2
+    assert "return g->dur[i] <= 1e-9;" in fast
+    assert float("1e-9") == INSTANT_S
