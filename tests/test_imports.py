@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import ast
 import importlib
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -32,15 +35,39 @@ def _loaded(tree: ast.Module) -> list[str]:
     return out
 
 
+def _parsed(paths: list[Path]) -> dict[str, list[str]]:
+    """Each file's :func:`_loaded` modules, parsed in a fresh interpreter.
+
+    CPython 3.11 keeps the AST constructor's recursion depth in one per-interpreter
+    counter (python/cpython#106905): an ``ast.parse`` that runs while another parse is
+    under way, in a thread or in a finalizer that formats a traceback (3.11's carets parse
+    the line), fails with ``SystemError: AST constructor recursion depth mismatch``. The
+    suite's worker holds what earlier tests left behind; a fresh process holds nothing.
+    """
+    script = (
+        "import json, sys, ast\n"
+        "from tests.test_imports import _loaded\n"
+        "paths = json.load(sys.stdin)\n"
+        "json.dump({p: _loaded(ast.parse(open(p, encoding='utf-8').read())) "
+        "for p in paths}, sys.stdout)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], input=json.dumps(list(map(str, paths))),
+                         capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[1])
+    parsed: dict[str, list[str]] = json.loads(out.stdout)
+    return parsed
+
+
 def import_graph(root: Path) -> dict[str, set[str]]:
     """Each module of ``root``'s packages and the modules loading it loads, among them:
     the module named and the packages above it (their ``__init__`` runs first), but not
     the packages the importer is itself inside (those are already being loaded)."""
     modules = {_name(p, root): p for p in root.rglob("*.py")}
+    loaded = _parsed(sorted(modules.values()))
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():
         edges: set[str] = set()
-        for target in _loaded(ast.parse(path.read_text(encoding="utf-8"))):
+        for target in loaded[str(path)]:
             parts = target.split(".")
             for k in range(1, len(parts) + 1):
                 above = ".".join(parts[:k])
