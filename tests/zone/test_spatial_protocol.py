@@ -5,12 +5,14 @@ against a brute-force search on a grid of joints judged by the test's own rule."
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 from scipy import ndimage
 
 from pkmcheck.kinematics import preset
 from pkmcheck.zone import spatial_zone
-from pkmcheck.zone.spatial import mechanism_zone
+from pkmcheck.zone.spatial import SpatialZone, mechanism_zone
 from tests.support.spatial_toys import OrthoToy
 
 # The Orthoglide preset's geometry: rails along the axes through −L e_i, legs of length L,
@@ -18,7 +20,13 @@ from tests.support.spatial_toys import OrthoToy
 L = 310.5828541230249
 TOY = OrthoToy(-L * np.eye(3), L, np.ones(3))
 BOUNDS = (0.5, 2.0)
-ZONE = mechanism_zone(TOY, BOUNDS, None, "toy")
+
+
+@cache
+def toy_zone() -> SpatialZone:
+    """The toy's zone, searched once, by the worker that runs these tests (some 5 s: at
+    import, every worker paid it while collecting)."""
+    return mechanism_zone(TOY, BOUNDS, None, "toy")
 
 
 def _feasible(joints: np.ndarray) -> np.ndarray:
@@ -40,15 +48,16 @@ def _feasible(joints: np.ndarray) -> np.ndarray:
 
 
 def test_the_toys_zone_is_verified_and_its_closed_form_points_hold() -> None:
-    assert ZONE.verified and ZONE.inscribed_verified
+    zone = toy_zone()
+    assert zone.verified and zone.inscribed_verified
     # at P = 0 every leg lies along its rail (ρ = t − √L² = 0) and J = I: the isotropic
     # posture, λ = 1
-    iso = ZONE.isotropic_posture
+    iso = zone.isotropic_posture
     assert iso is not None
     assert iso.point == (0.0, 0.0, 0.0) and iso.joints == (0.0, 0.0, 0.0)
     assert abs(iso.amplification - 1.0) < 1e-9
     # the toy is symmetric in its three legs: the cube's centre is on the diagonal
-    assert np.ptp(ZONE.zone.center) < 0.01 * ZONE.zone.side
+    assert np.ptp(zone.zone.center) < 0.01 * zone.zone.side
 
 
 def test_the_toys_joint_cube_is_the_brute_force_largest() -> None:
@@ -56,7 +65,8 @@ def test_the_toys_joint_cube_is_the_brute_force_largest() -> None:
     41³ grid of joints around the cube (its side grown by 30 %), the largest cube of
     feasible nodes (repeated chessboard erosion) is the zone's within its tolerance and
     the grid's step; the faces of the cube 1 % larger hold infeasible joints."""
-    c, side = np.array(ZONE.zone.center), ZONE.zone.side
+    zone = toy_zone()
+    c, side = np.array(zone.zone.center), zone.zone.side
     s = np.linspace(-0.5, 0.5, 9) * side
     inner = np.stack([a.ravel() for a in np.meshgrid(s, s, s, indexing="ij")], axis=1) + c
     assert _feasible(inner).all()
@@ -75,7 +85,7 @@ def test_the_toys_joint_cube_is_the_brute_force_largest() -> None:
             break
         eroded, k = nxt, k + 1
     brute = 2 * k * step
-    assert brute <= side + ZONE.tolerance + 2 * step
+    assert brute <= side + zone.tolerance + 2 * step
     assert brute >= side - 2 * step
     # and finer where the grid is coarse: 1 % more about the same centre is not feasible
     t = np.linspace(-0.505, 0.505, 21) * side
@@ -88,8 +98,9 @@ def test_the_toys_joint_cube_is_the_brute_force_largest() -> None:
 def test_the_toy_agrees_with_the_orthoglide_of_its_geometry() -> None:
     """Two independent mechanisms of one geometry (the toy's interval bounds are its own):
     the same cubes within the searches' tolerances."""
+    zone = toy_zone()
     ortho = spatial_zone(preset("orthoglide"))
-    tol = ZONE.tolerance + ortho.tolerance
-    assert abs(ZONE.zone.side - ortho.zone.side) < tol
-    assert np.abs(np.subtract(ZONE.zone.center, ortho.zone.center)).max() < tol
-    assert abs(ZONE.inscribed_cube.side - ortho.inscribed_cube.side) < tol
+    tol = zone.tolerance + ortho.tolerance
+    assert abs(zone.zone.side - ortho.zone.side) < tol
+    assert np.abs(np.subtract(zone.zone.center, ortho.zone.center)).max() < tol
+    assert abs(zone.inscribed_cube.side - ortho.inscribed_cube.side) < tol
