@@ -271,6 +271,65 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[..., Path],
     assert sampled[:2] == pytest.approx(acc[:2], rel=0.05)
 
 
+#: A feed drop where a line turns down a shallow ramp in Z (gsender's KB-17 test, lines
+#: 103–104, in mm): at G64 P0.001 the blend arc is 0.11 mm long, entered at 33.9 mm/s
+#: (F2032) and too short to slow to the ramp's 21.2 mm/s (F1270) at its 1000 mm/s²;
+#: twice, down and up
+FEED_DROP = """\
+G21 G90 G17 G94 G64 P0.001 Q0.001
+G0 X-60 Y0 Z0
+G1 X-25.4 F2032
+G1 X0 Z-1.778 F1270
+G1 X60 F2032
+G1 X85.4 Z0 F1270
+G1 X120 F2032
+M2
+"""
+
+
+def test_a_feed_drop_after_a_short_blend_arc_brakes_on_into_the_next_line(
+        configs: Callable[..., Path], tmp_path: Path) -> None:
+    """LinuxCNC brakes all along the arc at its acceleration, leaves it faster than the
+    ramp's feed and brakes on into the ramp: the model follows it period by period (a
+    model ending the arc at the ramp's feed runs the rest of the program 11 ms late:
+    20 mm/s off at the next stop, 10 ms on the cycle)."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner.model import plan_timeline
+    from pkmcheck.timing import effective_feeds
+
+    config = configs("isotropic")
+    program = tmp_path / "feed-drop.ngc"
+    program.write_text(FEED_DROP)
+    checked = check_program(FEED_DROP, "isotropic",
+                            ini=(config / "pkmcheck.ini").read_text())
+    report, motions = checked.report, checked.program.motions
+    timing = report.timing
+    assert timing is not None and timing.model == "blend"
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, report.machine.rapid_rate, curves.length)
+    timeline = plan_timeline(motions, curves, timing.dynamics, feeds)
+    p = timeline.pieces
+    # the arcs' pieces cover their length at their speeds (no piece runs past its curve)
+    assert p.d1 - p.d0 == pytest.approx(p.v0 * p.duration + 0.5 * p.a * p.duration**2,
+                                        abs=1e-9)
+    arcs = p.curve >= timeline.motions
+    braking = arcs & (p.a < 0)
+    assert braking.sum() == 2  # one brake per feed drop, on its arc
+    assert (p.v1[braking] > 21.17).all()  # left faster than the ramp's feed
+    run = run_program(config, program, tmp_path / "run")
+    assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    assert timing.cycle_time_s == pytest.approx(cycle, abs=0.003)
+    world = run.world[moving[0]:moving[-1] + 2, :3]
+    speed = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
+    model = timeline.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
+    assert np.abs(speed - model).max() < 1.5
+    # LinuxCNC's path acceleration stays within the segments' (the arc's 1000, the
+    # lines' 2000 and the ramp's 2005 mm/s²): it brakes on rather than jumps
+    assert (np.abs(np.diff(speed)) / PERIOD).max() < 2010.0
+
+
 #: Below it a line's velocity peak is compared absolutely, mm/s: a period of a 2000 mm/s²
 #: ramp, what a sample across a line change carries
 MIXED_FLOOR_V = 2.0

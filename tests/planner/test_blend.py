@@ -86,7 +86,9 @@ def test_straight_on_is_tangent_a_reversal_stops_exact_stop_stops() -> None:
 def sequential(length: np.ndarray, acc: np.ndarray, maxvel: np.ndarray,
                target: np.ndarray, tangent: np.ndarray, kink: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
-    """The look-ahead's recurrence walked one segment at a time, and the runtime's."""
+    """The look-ahead's recurrence walked one segment at a time, and the runtime's (its
+    end speed at most the look-ahead's and the two targets, what it reaches from the
+    previous end, and at least what it can brake to from there)."""
     m = length.size
     vf = np.zeros(m)
     for i in range(m - 2, -1, -1):
@@ -99,6 +101,10 @@ def sequential(length: np.ndarray, acc: np.ndarray, maxvel: np.ndarray,
         nxt = target[i + 1] if i + 1 < m else 0.0
         cap = min(vf[i], target[i], nxt)
         e[i] = min(cap, math.sqrt(prev**2 + 2 * acc[i] * length[i]))
+        # entered too fast to slow down to it, the segment brakes all along and leaves
+        # faster (tpCheckEndCondition at the saturated acceleration)
+        if tangent[i] and i + 1 < m and prev**2 - 2 * acc[i] * length[i] > e[i] ** 2:
+            e[i] = math.sqrt(prev**2 - 2 * acc[i] * length[i])
         prev = e[i]
     return vf, e
 
@@ -141,6 +147,45 @@ def test_trapezoids_with_entry_and_exit_speeds() -> None:
                               np.array([0.0, 50.0, 0.0]), np.array([0.0, 100.0, 0.0]))
     assert t == pytest.approx([1.1, 0.05 + 0.9625, 2.0 * math.sqrt(1e-3)], rel=1e-12)
     assert peak == pytest.approx([100.0, 100.0, math.sqrt(1000.0)], rel=1e-12)
+
+
+def test_a_segment_too_short_to_slow_down_carries_its_speed_into_the_next() -> None:
+    """A feed drop after a short tangent segment (a blend arc): 40 mm/s into 0.1 mm at
+    1000 mm/s², the next segment's target 20 mm/s. The runtime brakes all along the short
+    segment and leaves it at √(40² − 2·1000·0.1) = √1400 = 37.42 mm/s; the next one
+    brakes on from there at its own 2000 mm/s² to 20 mm/s, cruises and stops."""
+    from pkmcheck.planner.chain import BlendedChain, _straight_curves
+    from pkmcheck.planner.lookahead import trapezoid_times as times
+
+    length = np.array([50.0, 0.1, 50.0])
+    acc = np.array([2000.0, 1000.0, 2000.0])
+    target = np.array([40.0, 40.0, 20.0])
+    tangent = np.array([True, True, False])
+    _, reached = final_speeds(length, acc, np.full(3, 250.0), target, tangent,
+                              np.full(3, np.inf), depth=10)
+    assert reached == pytest.approx([40.0, math.sqrt(1400.0), 0.0], rel=1e-12)
+    v0 = np.concatenate([[0.0], reached[:-1]])
+    t, peak = times(length, acc, target, v0, reached)
+    # the short one: one ramp down, (40 − √1400)/1000 s; the next: √1400 → 20 at 2000,
+    # the cruise at 20, 20 → 0 at 2000
+    brake = (1400.0 - 400.0) / 4000.0
+    assert peak[1:] == pytest.approx([40.0, 20.0], rel=1e-12)
+    assert t[1] == pytest.approx((40.0 - math.sqrt(1400.0)) / 1000.0, rel=1e-12)
+    assert t[2] == pytest.approx((math.sqrt(1400.0) - 20.0) / 2000.0
+                                 + (50.0 - brake - 0.1) / 20.0 + 0.01, rel=1e-12)
+    # the pieces cover their stretches: d1 − d0 = v0 T + a T²/2, braking first
+    ends = np.array([[50.0, 0.0, 0.0], [50.1, 0.0, 0.0], [100.1, 0.0, 0.0]])
+    straight = _straight_curves(np.concatenate([np.zeros((1, 3)), ends[:-1]]), ends)
+    start = np.concatenate([[0.0], np.cumsum(t)[:-1]])
+    chain = BlendedChain(
+        blends=None, curves=straight, curve=np.arange(3),  # type: ignore[arg-type]
+        owner=np.arange(3), offset=np.zeros(3), length=length, acceleration=acc,
+        target=target, v_start=v0, v_end=reached, peak=peak, duration=t, start=start,
+        motions=3)
+    p = chain._pieces()
+    assert p.a[3:].tolist() == [0.0, 0.0, -1000.0, -2000.0, 0.0, -2000.0]
+    assert p.d1 - p.d0 == pytest.approx(p.v0 * p.duration + 0.5 * p.a * p.duration**2,
+                                        abs=1e-12)
 
 
 def test_a_blended_right_angle_on_the_serial_machine() -> None:

@@ -510,6 +510,9 @@ static PyObject *straight_limits(PyObject *self, PyObject *args)
     return released(b, 4, bad);
 }
 
+/* lookahead.OVERSHOOT_RTOL */
+#define OVERSHOOT_RTOL 1e-9
+
 /* lookahead.final_speeds's cap_i: the speed a tangent end carries at most, squared */
 static inline double end_cap(Py_ssize_t i, Py_ssize_t m, const double *maxv,
                              const uint8_t *tangent, const double *kink)
@@ -566,6 +569,9 @@ static int final_speeds_into(Py_ssize_t m, const double *len, const double *acc,
         reached[i] = best;
     }
     double floor_ = 0.0;
+    /* lookahead._carry_overshoots, inline: in_run while the recurrence runs (from an
+     * overshoot until it meets the forward pass's speeds again) */
+    int in_run = 0;
     for (Py_ssize_t i = 0; i < m; i++) {
         int tan = tangent[i] && i < m - 1;
         Py_ssize_t edge = i + reach + 1;
@@ -578,7 +584,23 @@ static int final_speeds_into(Py_ssize_t m, const double *len, const double *acc,
         double gain = fin * fin - big_w[i + 1];
         floor_ = i == 0 ? gain : nmin(floor_, gain);
         double r = sqrt(nmax(big_w[i + 1] + nmin(0.0, floor_), 0.0));
-        reached[i] = nmin(r, fin);
+        r = nmin(r, fin);
+        double prev = i > 0 ? reached[i - 1] : 0.0, e2 = prev * prev;
+        double w = 2.0 * acc[i] * len[i], low = e2 - w;
+        if (!in_run) {
+            if (tan && low > r * r + OVERSHOOT_RTOL * e2) {
+                r = sqrt(low);
+                in_run = 1;
+            }
+        } else {
+            double cand = nmin(fin * fin, e2 + w);
+            double v = sqrt(tan && low > cand + OVERSHOOT_RTOL * e2 ? low : cand);
+            if (v <= r)
+                in_run = 0;
+            else
+                r = v;
+        }
+        reached[i] = r;
     }
     free(big_w); free(queue_key); free(queue_at);
     return 0;
@@ -636,9 +658,10 @@ static PyObject *segment_times(PyObject *self, PyObject *args)
             double v0 = i > 0 ? reached[i - 1] : 0.0, v1 = reached[i];
             double a = acc[i], l = len[i];
             double peak = nmin(target[i], sqrt(a * l + 0.5 * (v0 * v0 + v1 * v1)));
-            peak = nmax(peak, nmax(v0, v1));
-            double up = (peak - v0) / a, down = (peak - v1) / a;
-            double ramps = (2.0 * (peak * peak) - v0 * v0 - v1 * v1) / (2.0 * a);
+            peak = nmax(peak, nmax(nmin(v0, target[i]), v1));
+            double up = fabs(peak - v0) / a, down = (peak - v1) / a;
+            double ramps = (v0 <= peak ? 2.0 * (peak * peak) - v0 * v0 - v1 * v1
+                                       : v0 * v0 - v1 * v1) / (2.0 * a);
             double cruise = peak > 0 ? nmax(l - ramps, 0.0) / peak : 0.0;
             double time = l > 0 ? up + down + cruise : 0.0;
             v_start[i] = v0;
@@ -679,7 +702,7 @@ static PyObject *pieces(PyObject *self, PyObject *args)
         Py_BEGIN_ALLOW_THREADS
         for (Py_ssize_t i = 0; i < m; i++) {
             double a = acc[i], v = peak[i], base = offset[i];
-            double up = a > 0 ? (v - vs[i]) / a : 0.0;
+            double up = a > 0 ? fabs(v - vs[i]) / a : 0.0;
             double down = a > 0 ? (v - ve[i]) / a : 0.0;
             double cruise = nmax(dur[i] - up - down, 0.0);
             double end = base + len[i];
@@ -697,7 +720,7 @@ static PyObject *pieces(PyObject *self, PyObject *args)
             v0[k] = vs[i]; v0[k + 1] = v; v0[k + 2] = v;
             /* a ramp of at most timeline.INSTANT_S carries no acceleration
              * (timeline.Pieces; a NaN duration keeps it) */
-            pa[k] = up <= 1e-9 ? 0.0 : a;
+            pa[k] = up <= 1e-9 ? 0.0 : (vs[i] > v ? -a : a);
             pa[k + 1] = 0.0;
             pa[k + 2] = down <= 1e-9 ? 0.0 : -a;
         }

@@ -133,7 +133,9 @@ class BlendedChain:
         up, down = np.zeros(m), np.zeros(m)
         with np.errstate(divide="ignore", invalid="ignore"):
             moving = a > 0
-            np.divide(v - v0, a, out=up, where=moving)
+            # above its target on entry (an overshoot carried in) a segment brakes to
+            # its peak (lookahead.trapezoid_times)
+            np.divide(np.abs(v - v0), a, out=up, where=moving)
             np.divide(v - v1, a, out=down, where=moving)
         duration = np.empty((m, 3))
         duration[:, 0], duration[:, 2] = up, down
@@ -157,7 +159,7 @@ class BlendedChain:
         speed, acc = np.empty((m, 3)), np.empty((m, 3))
         speed[:, 0], speed[:, 1], speed[:, 2] = v0, v, v
         # a ramp of at most an instant carries no acceleration (Pieces)
-        acc[:, 0], acc[:, 1] = np.where(up <= INSTANT_S, 0.0, a), 0.0
+        acc[:, 0], acc[:, 1] = np.where(up <= INSTANT_S, 0.0, np.where(v0 > v, -a, a)), 0.0
         acc[:, 2] = np.where(down <= INSTANT_S, 0.0, -a)
         return Pieces(
             curve=np.repeat(self.curve, 3), motion=np.repeat(self.owner, 3),

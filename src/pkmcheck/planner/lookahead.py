@@ -8,6 +8,8 @@ in :mod:`pkmcheck.planner.chain`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pkmcheck.arrays import BoolArray, FloatArray
@@ -78,7 +80,59 @@ def final_speeds(length: FloatArray, acceleration: FloatArray, maxvel: FloatArra
     big_v = np.cumsum(w)
     reached = np.sqrt(np.maximum(
         big_v + np.minimum(0.0, np.minimum.accumulate(final**2 - big_v)), 0.0))
-    return planned, np.minimum(reached, final)
+    reached = np.minimum(reached, final)
+    _carry_overshoots(reached, final, w, tan)
+    return planned, reached
+
+
+#: A segment entered faster than it can slow down to its end speed carries the excess
+#: into the next one when ``v_in² − 2aL`` exceeds ``v_end²`` by more than this fraction
+#: of ``v_in²`` (below it, the rounding of the look-ahead's sums, not an overshoot).
+OVERSHOOT_RTOL = 1e-9
+
+
+def _carry_overshoots(reached: FloatArray, final: FloatArray, w: FloatArray,
+                      tangent: BoolArray) -> None:
+    """The end speeds of segments that cannot slow down to their runtime end speed, in
+    place in ``reached (M,)``.
+
+    The runtime ends a tangent segment at the least of the look-ahead's ``v_f`` and the
+    two segments' targets (``tpGetRealFinalVel``), but the look-ahead bounds ``v_f`` by
+    the next segment's velocity limit, not its target. Where the next target is lower
+    (a feed drop at a blend arc) a short segment may be entered faster than it can slow
+    to it: the runtime then brakes at the segment's acceleration all along
+    (``tpCalculateTrapezoidalAccel`` saturates the acceleration) and leaves at
+    ``√(v_in² − 2aL)`` (``tpCheckEndCondition`` solves the end at that acceleration),
+    and the next segment goes on braking from there. Measured on LinuxCNC 2.9's
+    controller (a 0.11 mm blend arc from 33.9 to 21.2 mm/s at 1000 mm/s², G64 P0.001):
+    the path speed never exceeds the segment's acceleration, and the motions after it
+    run 11 ms earlier than a model that ends the arc at 21.2 mm/s.
+
+    The same operations in the same order as ``_chain.c``'s ``final_speeds`` (the same
+    bits): the forward pass's speeds are kept up to the first overshoot, then the
+    recurrence ``e_i² = max(min(f_i², e_{i−1}² + w_i), e_{i−1}² − w_i)`` runs until it
+    meets them again."""
+    prev = np.concatenate([[0.0], reached[:-1]])
+    lo = prev * prev - w
+    over = np.flatnonzero(tangent & (lo > reached * reached + OVERSHOOT_RTOL * (prev * prev)))
+    done = -1  # the segments up to here are settled
+    for first in over.tolist():
+        if first <= done:
+            continue
+        reached[first] = math.sqrt(lo[first])
+        i = first + 1
+        while i < reached.size:
+            e2 = float(reached[i - 1]) * float(reached[i - 1])
+            wi = float(w[i])
+            fi = float(final[i])
+            cand = min(fi * fi, e2 + wi)
+            low = e2 - wi
+            v = math.sqrt(low if tangent[i] and low > cand + OVERSHOOT_RTOL * e2 else cand)
+            if v <= reached[i]:
+                break
+            reached[i] = v
+            i += 1
+        done = i
 
 
 def _window_minima(key: FloatArray, w: int) -> FloatArray:
@@ -104,14 +158,19 @@ def trapezoid_times(length: FloatArray, acceleration: FloatArray, target: FloatA
                     ) -> tuple[FloatArray, FloatArray]:
     """Each segment's duration (s) and peak speed (mm/s) when it enters at ``v_start``,
     leaves at ``v_end`` and runs at most ``target`` at its acceleration, all ``(M,)``:
-    the peak ``min(target, √(a L + (v_0² + v_1²)/2))``, the ramps ``(peak − v)/a`` and
-    the cruise the rest of the length at the peak."""
+    the peak ``min(target, √(a L + (v_0² + v_1²)/2))``, the ramps ``|peak − v|/a`` and
+    the cruise the rest of the length at the peak. A segment entered above its target
+    (an overshoot carried in, :func:`final_speeds`) brakes to its peak first, as the
+    runtime does (its acceleration saturated)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         peak = np.minimum(target, np.sqrt(acceleration * length
                                           + 0.5 * (v_start**2 + v_end**2)))
-        peak = np.maximum(peak, np.maximum(v_start, v_end))
-        up, down = (peak - v_start) / acceleration, (peak - v_end) / acceleration
-        ramps = (2.0 * peak**2 - v_start**2 - v_end**2) / (2.0 * acceleration)
+        # entered above its target (an overshoot carried in, final_speeds), the segment
+        # first brakes down to it
+        peak = np.maximum(peak, np.maximum(np.minimum(v_start, target), v_end))
+        up, down = np.abs(peak - v_start) / acceleration, (peak - v_end) / acceleration
+        ramps = np.where(v_start <= peak, 2.0 * peak**2 - v_start**2 - v_end**2,
+                         v_start**2 - v_end**2) / (2.0 * acceleration)
         cruise = np.where(peak > 0, np.maximum(length - ramps, 0.0) / peak, 0.0)
         time = np.where(length > 0, up + down + cruise, 0.0)
     out: FloatArray = np.nan_to_num(time)
