@@ -131,6 +131,16 @@ def segments(run: Run) -> list[tuple[int, int, int]]:
             for b, e in pairwise(bounds)]
 
 
+def path_speed(run: Run) -> tuple[float, FloatArray]:
+    """LinuxCNC's cycle time (s, from the first to the last period the tool moves) and
+    its path speed over each of those periods (mm/s, the world position's differences:
+    compare a model at mid-period)."""
+    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
+    world = run.world[moving[0]:moving[-1] + 2, :3]
+    speed: FloatArray = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
+    return float(moving[-1] - moving[0] + 1) * PERIOD, speed
+
+
 @pytest.mark.parametrize("name", sorted(PROGRAMS))
 def test_planner_model_matches_linuxcnc(name: str, configs: Callable[..., Path],
                                         tmp_path: Path) -> None:
@@ -147,8 +157,7 @@ def test_planner_model_matches_linuxcnc(name: str, configs: Callable[..., Path],
     assert run.result["finished"] and run.result["overruns"] == 0
     assert (np.diff(run.tags) == 1).all()
     # the cycle: from the first sample that moves to the last
-    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
-    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    cycle, _ = path_speed(run)
     assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
     segs = segments(run)
     assert [s[0] for s in segs] == timing.line  # one segment per motion, in order
@@ -226,16 +235,13 @@ def test_line_blends_match_linuxcnc(p: float, configs: Callable[..., Path],
     timeline = plan_timeline(motions, curves, timing.dynamics, feeds)
     run = run_program(config, program, tmp_path / "run")
     assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
-    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
-    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    cycle, speed = path_speed(run)
     assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
     assert timing.cycle_time_s == pytest.approx(cycle, abs=0.003)  # the agreement reached
     exact = plan(motions, curves, timing.dynamics, feeds).total
     assert exact > cycle + 0.5  # exact stop would be an upper bound
     # the path speed at every servo period (mid-period against LinuxCNC's differences;
     # a period's shift on a 2000 mm/s² ramp is 2 mm/s)
-    world = run.world[moving[0]:moving[-1] + 2, :3]
-    speed = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
     model = timeline.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
     assert np.abs(speed - model).max() < 1.5
     # each motion's time between LinuxCNC's line changes (a constant lag apart), but
@@ -318,11 +324,8 @@ def test_a_feed_drop_after_a_short_blend_arc_brakes_on_into_the_next_line(
     assert (p.v1[braking] > 21.17).all()  # left faster than the ramp's feed
     run = run_program(config, program, tmp_path / "run")
     assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
-    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
-    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    cycle, speed = path_speed(run)
     assert timing.cycle_time_s == pytest.approx(cycle, abs=0.003)
-    world = run.world[moving[0]:moving[-1] + 2, :3]
-    speed = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
     model = timeline.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
     assert np.abs(speed - model).max() < 1.5
     # LinuxCNC's path acceleration stays within the segments' (the arc's 1000, the
@@ -546,8 +549,7 @@ def test_mixed_programs_match_linuxcnc(name: str, configs: Callable[..., Path],
     # cycles) is 20-90 ms longer from run to run
     run = run_program(config, program, tmp_path / "run", speed=1)
     assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
-    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
-    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    cycle, _ = path_speed(run)
     print(f"{name}: LinuxCNC {cycle:.3f} s, pkmcheck {timing.cycle_time_s:.3f} s")
     assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
     lines = np.asarray(timing.line)
@@ -622,13 +624,10 @@ def test_arc_blends_match_linuxcnc(name: str, configs: Callable[..., Path],
     assert [names[int(c)] for c in chain.blends.kind[1:]] == kinds
     run = run_program(config, program, tmp_path / "run")
     assert run.result["errors"] == [] and run.result["finished"], run.output[-3000:]
-    moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
-    cycle = (moving[-1] - moving[0] + 1) * PERIOD
+    cycle, speed = path_speed(run)
     print(f"{name}: LinuxCNC {cycle:.4f} s, pkmcheck {timing.cycle_time_s:.4f} s")
     assert timing.cycle_time_s == pytest.approx(cycle, rel=0.01, abs=0.010)
     assert timing.cycle_time_s == pytest.approx(cycle, abs=reached)
-    world = run.world[moving[0]:moving[-1] + 2, :3]
-    speed = np.sqrt((np.diff(world, axis=0) ** 2).sum(axis=1)) / PERIOD
     timeline = plan_timeline(motions, curves, timing.dynamics, feeds)
     model = timeline.speed_at((np.arange(speed.size) + 0.5) * PERIOD)
     print(f"{name}: path speed within {np.abs(speed - model).max():.2f} mm/s")

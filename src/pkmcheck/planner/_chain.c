@@ -40,8 +40,9 @@
  *   nothing moves; chord and out float64 (N,), limit (3,)
  *
  * final_speeds(length, acceleration, maxvel, target, tangent, kink_speed, reached,
- *              depth) -> None
- *   the look-ahead's final speeds as the runtime reaches them, float64 (M,) out
+ *              depth, overshoot_rtol) -> None
+ *   the look-ahead's final speeds as the runtime reaches them, float64 (M,) out;
+ *   overshoot_rtol is lookahead.OVERSHOOT_RTOL
  *
  * segment_times(length, acceleration, target, reached, gap, v_start, duration, peak,
  *               start) -> None
@@ -510,9 +511,6 @@ static PyObject *straight_limits(PyObject *self, PyObject *args)
     return released(b, 4, bad);
 }
 
-/* lookahead.OVERSHOOT_RTOL */
-#define OVERSHOOT_RTOL 1e-9
-
 /* lookahead.final_speeds's cap_i: the speed a tangent end carries at most, squared */
 static inline double end_cap(Py_ssize_t i, Py_ssize_t m, const double *maxv,
                              const uint8_t *tangent, const double *kink)
@@ -532,7 +530,7 @@ static inline double end_cap(Py_ssize_t i, Py_ssize_t m, const double *maxv,
 static int final_speeds_into(Py_ssize_t m, const double *len, const double *acc,
                              const double *maxv, const double *target,
                              const uint8_t *tangent, const double *kink, Py_ssize_t reach,
-                             double *reached)
+                             double overshoot_rtol, double *reached)
 {
     Py_ssize_t ring = reach + 2;
     double *big_w = malloc((size_t)(m + 1) * sizeof(double));
@@ -588,13 +586,13 @@ static int final_speeds_into(Py_ssize_t m, const double *len, const double *acc,
         double prev = i > 0 ? reached[i - 1] : 0.0, e2 = prev * prev;
         double w = 2.0 * acc[i] * len[i], low = e2 - w;
         if (!in_run) {
-            if (tan && low > r * r + OVERSHOOT_RTOL * e2) {
+            if (tan && low > r * r + overshoot_rtol * e2) {
                 r = sqrt(low);
                 in_run = 1;
             }
         } else {
             double cand = nmin(fin * fin, e2 + w);
-            double v = sqrt(tan && low > cand + OVERSHOOT_RTOL * e2 ? low : cand);
+            double v = sqrt(tan && low > cand + overshoot_rtol * e2 ? low : cand);
             if (v <= r)
                 in_run = 0;
             else
@@ -610,23 +608,26 @@ static PyObject *final_speeds(PyObject *self, PyObject *args)
 {
     Py_buffer b[7];
     (void)self;
-    if (PyTuple_Check(args) && PyTuple_GET_SIZE(args) != 8) {
-        PyErr_SetString(PyExc_TypeError, "final_speeds: expected 7 buffers and the depth");
+    if (PyTuple_Check(args) && PyTuple_GET_SIZE(args) != 9) {
+        PyErr_SetString(PyExc_TypeError,
+                        "final_speeds: expected 7 buffers, the depth and the overshoot rtol");
         return NULL;
     }
     if (buffers(args, 6, 1, b))
         return NULL;
     Py_ssize_t depth = PyLong_AsSsize_t(PyTuple_GET_ITEM(args, 7));
+    double rtol = PyFloat_AsDouble(PyTuple_GET_ITEM(args, 8));
     const Py_ssize_t d = (Py_ssize_t)sizeof(double);
     Py_ssize_t m = b[0].len / d;
-    int bad = (depth == -1 && PyErr_Occurred()) || check(&b[4], m, 1, "tangent");
+    int bad = (depth == -1 && PyErr_Occurred()) || (rtol == -1.0 && PyErr_Occurred())
+              || check(&b[4], m, 1, "tangent");
     for (int r = 1; r < 7 && !bad; r++)
         bad = r != 4 && check(&b[r], m, d, "segments");
     if (!bad) {
         Py_ssize_t reach = depth > 1 ? depth : 1;
         Py_BEGIN_ALLOW_THREADS
         bad = final_speeds_into(m, b[0].buf, b[1].buf, b[2].buf, b[3].buf, b[4].buf,
-                                b[5].buf, reach, b[6].buf);
+                                b[5].buf, reach, rtol, b[6].buf);
         Py_END_ALLOW_THREADS
         if (bad)
             PyErr_NoMemory();

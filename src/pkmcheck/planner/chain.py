@@ -36,7 +36,12 @@ from pkmcheck.planner.blend import (
     line_blends,
 )
 from pkmcheck.planner.limits import ACC_RATIO_TANGENTIAL
-from pkmcheck.planner.lookahead import final_speeds, parabolic_speeds, trapezoid_times
+from pkmcheck.planner.lookahead import (
+    OVERSHOOT_RTOL,
+    final_speeds,
+    parabolic_speeds,
+    trapezoid_times,
+)
 
 if TYPE_CHECKING:
     from pkmcheck.curves import Curves
@@ -649,7 +654,7 @@ def _compiled_speeds(kernel: Any, length: FloatArray, acceleration: FloatArray,
     length, acceleration, target = _float64(length), _float64(acceleration), _float64(target)
     kernel.final_speeds(length, acceleration, _float64(maxvel), target,
                         np.ascontiguousarray(tangent, dtype=np.bool_), _float64(kink_speed),
-                        reached, int(depth))
+                        reached, int(depth), OVERSHOOT_RTOL)
     kernel.segment_times(length, acceleration, target, reached, _float64(gap), v_start,
                          duration, peak, start)
     return reached, v_start, duration, peak, start
