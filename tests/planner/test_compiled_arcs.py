@@ -23,7 +23,7 @@ from pkmcheck.mechanisms.parsed import mechanism_for
 from pkmcheck.pipeline import check_program
 from pkmcheck.planner import joints
 from pkmcheck.planner.model import plan_timeline
-from pkmcheck.planner.timeline import Pieces, Timeline
+from pkmcheck.planner.timeline import INSTANT_S, Pieces, Timeline
 from pkmcheck.timing import effective_feeds
 from tests.planner.test_certified_peaks import _check, _dense, _timeline
 from tests.planner.test_compiled_bisection import _blended
@@ -187,7 +187,7 @@ def test_the_fast_pass_rejects_pieces_out_of_order_and_writes_nothing() -> None:
     curves = [np.zeros((1, 3)), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)),
               np.zeros((1, 3)), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1),
               np.ones(1), np.zeros(1, dtype=np.bool_), np.zeros(0, dtype=np.bool_)]
-    controls = np.array([*np.full(6, 1e9), np.nan, 1.001])
+    controls = np.array([*np.full(6, 1e9), np.nan, 1.001, INSTANT_S])
     upper, attained = np.full((2, 6), -1.0), np.full((2, 6), -1.0)
     status = np.full(2, 7, dtype=np.uint8)
     with pytest.raises(ValueError, match="not by motion"):

@@ -227,16 +227,39 @@ def test_a_ramp_of_an_instant_carries_no_acceleration() -> None:
         assert pieces.duration[3] == pytest.approx((peak - 20.0) / 1000.0)
 
 
-def test_the_compiled_passes_take_an_instant_as_the_timeline_does() -> None:
-    """``timeline.INSTANT_S`` is written as a literal in ``_chain.c`` (the pieces'
-    accelerations) and ``_lines.c`` (the instants the fast pass skips): the three agree."""
-    from pathlib import Path
+def test_the_compiled_passes_take_their_instant_from_the_timeline(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """``_chain.c``'s pieces and ``_lines.c``'s fast pass are given
+    ``timeline.INSTANT_S``: raised to a second, every ramp of a short program is an
+    instant in the compiled pieces as in numpy's (no acceleration), and the compiled fast
+    pass leaves every piece out (no joint peak)."""
+    from pkmcheck.curves import curves_from_motions
+    from pkmcheck.planner import joints, timeline
+    from pkmcheck.planner.model import plan_timeline
+    from pkmcheck.planner.timeline import Pieces
+    from pkmcheck.timing import effective_feeds
 
-    from pkmcheck.planner.timeline import INSTANT_S
+    require(chain_kernel.compiled_chain is not None and joints.compiled_fast_pass is not None,
+            "the compiled pkmcheck.planner._chain and _lines",
+            "setup.py builds them when a C compiler and Python's headers are installed")
+    checked = check_program("G21 G90 G64\nG1 X10 Y5 F3000\nX20 Y-5\nX30 Y0\nM2\n",
+                            "isotropic")
+    machine, motions = checked.report.machine, checked.program.motions
+    curves = curves_from_motions(motions)
+    feeds = effective_feeds(motions, machine.rapid_rate, curves.length)
+    dyn = default_dynamics(machine)
+    big = np.full(3, 1e12)
 
-    planner = Path(chain.__file__).parent
-    pieces = (planner / "_chain.c").read_text()
-    fast = (planner / "_lines.c").read_text()
-    assert pieces.count("<= 1e-9 ? 0.0 :") == 2
-    assert "return g->dur[i] <= 1e-9;" in fast
-    assert float("1e-9") == INSTANT_S
+    def planned() -> tuple[Pieces, np.ndarray]:
+        tl = plan_timeline(motions, curves, dyn, feeds)
+        return tl.pieces, joints.certified_joint_peaks(tl, machine, big, big).peaks
+
+    pieces, peaks = planned()
+    assert (pieces.a != 0).any() and (peaks[:, 3:] > 0).any()
+    monkeypatch.setattr(timeline, "INSTANT_S", 1.0)
+    pieces, peaks = planned()
+    assert (pieces.duration < 1.0).all()
+    assert (pieces.a == 0).all() and (peaks == 0).all()
+    numpy_pieces = chain.blended_motions(
+        motions, curves, dyn, feeds)._pieces()  # the same chain's pieces in numpy
+    assert (numpy_pieces.a == 0).all()

@@ -49,8 +49,9 @@
  *   each segment's trapezoid and start time (the gaps' and durations' running sums)
  *
  * pieces(curve, owner, offset, length, acceleration, peak, v_start, v_end, duration,
- *        start, p_curve, p_motion, d0, d1, t0, p_duration, v0, a) -> None
- *   the timeline's three pieces per segment, rows 3k .. 3k + 2
+ *        start, p_curve, p_motion, d0, d1, t0, p_duration, v0, a, instant) -> None
+ *   the timeline's three pieces per segment, rows 3k .. 3k + 2; a ramp of at most
+ *   instant (timeline.INSTANT_S, s) carries no acceleration
  */
 #include "../_buffer.h"
 #include <math.h>
@@ -683,6 +684,13 @@ static PyObject *pieces(PyObject *self, PyObject *args)
     enum { IN = 10, OUT = 8 };
     Py_buffer b[IN + OUT];
     (void)self;
+    if (PyTuple_Check(args) && PyTuple_GET_SIZE(args) != IN + OUT + 1) {
+        PyErr_SetString(PyExc_TypeError, "pieces: expected 18 buffers and the instant");
+        return NULL;
+    }
+    double instant = PyFloat_AsDouble(PyTuple_GET_ITEM(args, IN + OUT));
+    if (instant == -1.0 && PyErr_Occurred())
+        return NULL;
     if (buffers(args, 10, 8, b))
         return NULL;
     const Py_ssize_t d = (Py_ssize_t)sizeof(double), q = (Py_ssize_t)sizeof(int64_t);
@@ -719,11 +727,11 @@ static PyObject *pieces(PyObject *self, PyObject *args)
             t0[k] = start[i] + 0.0; t0[k + 1] = start[i] + up; t0[k + 2] = start[i] + (up + cruise);
             pd[k] = up; pd[k + 1] = cruise; pd[k + 2] = down;
             v0[k] = vs[i]; v0[k + 1] = v; v0[k + 2] = v;
-            /* a ramp of at most timeline.INSTANT_S carries no acceleration
+            /* a ramp of at most an instant (timeline.INSTANT_S) carries no acceleration
              * (timeline.Pieces; a NaN duration keeps it) */
-            pa[k] = up <= 1e-9 ? 0.0 : (vs[i] > v ? -a : a);
+            pa[k] = up <= instant ? 0.0 : (vs[i] > v ? -a : a);
             pa[k + 1] = 0.0;
-            pa[k + 2] = down <= 1e-9 ? 0.0 : -a;
+            pa[k + 2] = down <= instant ? 0.0 : -a;
         }
         Py_END_ALLOW_THREADS
     }

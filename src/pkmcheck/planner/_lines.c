@@ -25,7 +25,7 @@
  *   spline     bool (C,) or (0,): the splines (none)
  *   params     float64 (P_COUNT,): see P_* (the mechanism and the frame)
  *   controls   float64 (C_COUNT,): the limits (6), under_rtol (NaN: none), the arcs' pad
- *              (1 + rtol; 0: the straight pieces alone)
+ *              (1 + rtol; 0: the straight pieces alone), timeline.INSTANT_S (s)
  *   upper, attained
  *              float64 (N, 6), the rows of the pieces' motions written: upper bounds of
  *              |rho dot| (3, mm/s) then |rho ddot| (3, mm/s²), and attained values
@@ -334,7 +334,7 @@ static void arc(const double *base, const double *lin, const double *ea, const d
     }
 }
 
-enum { C_LIM = 0, C_UNDER = 6, C_PAD, C_COUNT };
+enum { C_LIM = 0, C_UNDER = 6, C_PAD, C_INSTANT, C_COUNT };
 
 /* the timeline's columns, as numpy holds them */
 typedef struct {
@@ -342,6 +342,7 @@ typedef struct {
     const double *d0, *d1, *dur, *v0, *a;
     const double *base, *lin, *ea, *eb, *r0, *dr, *phi0, *sweep, *length;
     const uint8_t *arc, *spline; /* spline NULL: none */
+    double instant; /* timeline.INSTANT_S, s */
 } Program;
 
 static inline Stretch stretch_of(const Program *g, Py_ssize_t i)
@@ -353,7 +354,7 @@ static inline Stretch stretch_of(const Program *g, Py_ssize_t i)
 /* a piece of at most timeline.INSTANT_S: an instant between two pieces, where the
  * acceleration jumps, not a stretch the machine runs (joints.certified_joint_peaks
  * leaves it out) */
-static inline int instant(const Program *g, Py_ssize_t i) { return g->dur[i] <= 1e-9; }
+static inline int instant(const Program *g, Py_ssize_t i) { return g->dur[i] <= g->instant; }
 
 /* an arc, helix or spiral, which arc() encloses: not a spline */
 static inline int circular(const Program *g, Py_ssize_t c)
@@ -532,8 +533,9 @@ static PyObject *fast_pass(PyObject *self, PyObject *args)
         Program g = {cu, mo, b[F_D0].buf, b[F_D1].buf, b[F_DUR].buf, b[F_V0].buf, b[F_A].buf,
                      b[F_BASE].buf, b[F_LIN].buf, b[F_EA].buf, b[F_EB].buf, b[F_R0].buf,
                      b[F_DR].buf, b[F_PHI0].buf, b[F_SWEEP].buf, b[F_LENGTH].buf,
-                     b[F_ARC].buf, b[F_SPLINE].len ? b[F_SPLINE].buf : NULL};
+                     b[F_ARC].buf, b[F_SPLINE].len ? b[F_SPLINE].buf : NULL, 0.0};
         const double *p = b[F_PARAMS].buf, *ctl = b[F_CONTROLS].buf;
+        g.instant = ctl[C_INSTANT];
         double *up = b[F_UPPER].buf, *att = b[F_ATTAINED].buf;
         char *status = b[F_STATUS].buf;
         int misplaced = 0;

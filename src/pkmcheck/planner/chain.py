@@ -175,7 +175,7 @@ class BlendedChain:
 
 def _compiled_pieces(kernel: Any, chain: BlendedChain) -> Pieces:
     """:meth:`BlendedChain.timeline`'s pieces by ``_chain.c``'s ``pieces``."""
-    from pkmcheck.planner.timeline import Pieces
+    from pkmcheck.planner.timeline import INSTANT_S, Pieces
 
     k = 3 * chain.acceleration.size
     out = Pieces(curve=np.empty(k, np.int64), motion=np.empty(k, np.int64),
@@ -186,7 +186,8 @@ def _compiled_pieces(kernel: Any, chain: BlendedChain) -> Pieces:
         (chain.length, np.float64), (chain.acceleration, np.float64),
         (chain.peak, np.float64), (chain.v_start, np.float64), (chain.v_end, np.float64),
         (chain.duration, np.float64), (chain.start, np.float64))),
-        out.curve, out.motion, out.d0, out.d1, out.t0, out.duration, out.v0, out.a)
+        out.curve, out.motion, out.d0, out.d1, out.t0, out.duration, out.v0, out.a,
+        INSTANT_S)
     return out
 
 

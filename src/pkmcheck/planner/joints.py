@@ -613,6 +613,8 @@ def _fast_pass(timeline: Timeline, params: list[float], lim: FloatArray, rtol: f
     curve (their ranges of speed and acceleration joined: wider than each piece's, so
     within the limits it proves each piece within), piece by piece only where that does
     not prove it within."""
+    from pkmcheck.planner.timeline import INSTANT_S
+
     pieces, curves = timeline.pieces, timeline.curves
     motion = pieces.motion
     grouped = motion.size < 2 or not bool((motion[1:] < motion[:-1]).any())
@@ -620,7 +622,7 @@ def _fast_pass(timeline: Timeline, params: list[float], lim: FloatArray, rtol: f
     seq = motion if order is None else motion[order]  # the pieces' motions, in pass order
     status = np.zeros(timeline.motions, dtype=np.uint8)
     controls = [*lim, np.nan if under_rtol is None else under_rtol,
-                1.0 + rtol if under_rtol is None else 0.0]
+                1.0 + rtol if under_rtol is None else 0.0, INSTANT_S]
     spline = (np.zeros(0, dtype=np.bool_) if curves.spline is None
               else np.ascontiguousarray(curves.spline, dtype=np.bool_))
     shared = (np.zeros(0, dtype=np.int64) if order is None else _ints(order),
