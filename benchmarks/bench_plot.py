@@ -22,7 +22,7 @@ from bench_interpreter import generate
 from pkmcheck.formats import render_figure as render
 from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
-from pkmcheck.plot.toolpath import program_figure
+from pkmcheck.plot.pictures import program_figure
 from pkmcheck.validate import validate_program
 
 

@@ -22,14 +22,22 @@ SAMPLES = Path(__file__).resolve().parents[2] / "samples"
 
 
 def _distance_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Each point's distance to the nearest segment of ``poly`` (NaN rows break it)."""
     a, b = poly[:-1], poly[1:]
+    drawn = ~np.isnan(a).any(axis=1) & ~np.isnan(b).any(axis=1)
+    a, b = a[drawn], b[drawn]
     ab = b - a
     t = np.einsum("pk,sk->ps", points, ab) - np.einsum("sk,sk->s", a, ab)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.clip(t / np.einsum("sk,sk->s", ab, ab), 0.0, 1.0)
     t = np.nan_to_num(t)
     nearest = a[None] + t[:, :, None] * ab[None]
-    return np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1)
+    to_segments = np.min(np.linalg.norm(points[:, None, :] - nearest, axis=2), axis=1,
+                         initial=np.inf)
+    # a run of one vertex is drawn as that point
+    vertices = poly[~np.isnan(poly).any(axis=1)]
+    to_vertices = np.min(np.linalg.norm(points[:, None, :] - vertices[None], axis=2), axis=1)
+    return np.minimum(to_segments, to_vertices)
 
 
 @settings(max_examples=120, deadline=None)
@@ -43,10 +51,60 @@ def test_simplified_polyline_stays_within_tolerance(seed: int, n: int, roughness
     walk = np.cumsum(rng.normal(0, roughness, (n, 2)) + [0.3, 0.0], axis=0)
     tol = 0.5
     out = simplify_polyline(walk, tol)
-    assert out.shape[0] <= n
+    assert out.shape[0] <= n + np.isnan(out[:, 0]).sum()
     np.testing.assert_array_equal(out[0], walk[0])
-    np.testing.assert_array_equal(out[-1], walk[-1])
     assert _distance_to_polyline(walk, out).max() <= tol + 1e-9
+
+
+@settings(max_examples=120, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(3, 2000), side=st.integers(2, 6))
+def test_a_path_that_retraces_itself_stays_within_tolerance(seed: int, n: int,
+                                                            side: int) -> None:
+    # vertices on a few lattice points (0.8 px apart, jittered by less than a tenth of
+    # a pixel), NaN separators among them: most segments retrace an earlier one
+    rng = np.random.default_rng(seed)
+    walk = rng.integers(0, side, (n, 2)) * 0.8 + rng.uniform(-0.05, 0.05, (n, 2))
+    walk[rng.random(n) < 0.05] = np.nan
+    out = simplify_polyline(walk, 0.5, retraced=True)
+    finite = walk[~np.isnan(walk[:, 0])]
+    assert _distance_to_polyline(finite, out).max() <= 0.5 + 1e-9
+    assert np.isfinite(out).all(axis=1).sum() <= finite.shape[0]
+
+
+def test_a_dense_zigzag_is_drawn_whole_in_few_vertices() -> None:
+    # 200,000 passes across 240 px, 0.004 px apart (a raster finish seen whole): every
+    # pass within half a pixel of the drawing, the drawing a few thousand vertices, its
+    # extent the zig-zag's (it once came out a triangle, simplified at 2048 px)
+    i = np.arange(200_000)
+    zigzag = np.stack([np.where(i % 2, 120.0, -120.0), -60.0 + (i % 30_000) * 0.004], axis=1)
+    assert simplify_polyline(zigzag, 0.5).shape[0] > 190_000  # no vertex to spare
+    out = simplify_polyline(zigzag, 0.5, retraced=True)
+    assert out.shape[0] < 10_000
+    drawn = out[~np.isnan(out[:, 0])]
+    np.testing.assert_allclose(drawn.min(axis=0), zigzag.min(axis=0), atol=0.5)
+    np.testing.assert_allclose(drawn.max(axis=0), zigzag.max(axis=0), atol=0.5)
+    sample = zigzag[::97]
+    assert _distance_to_polyline(sample, out).max() <= 0.5 + 1e-9
+
+
+def test_a_raster_of_a_hundred_thousand_passes_is_drawn_as_it_is_cut() -> None:
+    # 120,000 G1 passes across a 120 mm square, 0.01 mm apart: the picture's feed path
+    # is over the vertex cap until the retraced passes are dropped; drawn, it spans the
+    # square (coarsened to fit the cap it came out a triangle)
+    body = "".join(f"G1 X{60 if i % 2 else -60} Y{-60 + i * 0.001:.3f}\n"
+                   for i in range(120_000))
+    machine = preset("isotropic")
+    program = interpret(f"G21 G90 G0 X-60 Y-60\nG1 F3000\n{body}M2\n", machine)
+    figure = program_figure(validate_program(program, machine), program)
+    (feed,) = [line for line in figure.axes[0].lines if line.get_label() == "feed"]
+    xy = np.asarray(feed.get_xydata())
+    xy = xy[~np.isnan(xy[:, 0])]
+    assert xy.shape[0] < 10_000
+    # within a pixel (about 2.5 mm) of the square's corners
+    np.testing.assert_allclose(xy.min(axis=0), [-60.0, -60.0], atol=2.5)
+    np.testing.assert_allclose(xy.max(axis=0), [60.0, 60.0], atol=2.5)
+    for corner in ([-60, -60], [60, -60], [-60, 60], [60, 60]):
+        assert np.hypot(*(xy - corner).T).min() < 2.5, corner
 
 
 def test_nan_separators_are_kept() -> None:

@@ -10,10 +10,12 @@ of 250,000 motions, in bounded memory: no motion cap but PKMCHECK_MAX_REPORT_MOT
 50,000,000); its picture, which holds every motion, is over the 2,000,000-motion cap,
 and the page says there is no picture.
 
-The whole 2.5 M lines, as the shop-floor file had. Measured on the shared 2-core machine
-at a load average of 8 to 9: the upload about 1 s, the validation about 10 s, the
-picture (a second upload, interpreted and validated again, then drawn) about 28 s; the
-test itself 40 to 54 s, its setup (writing the file, starting the server) 10 to 16 s.
+The whole 2.5 M lines, as the shop-floor file had. Measured on the shared 2-core machine,
+idle: the upload about 1 s, the validation about 5 s, the picture (a second upload,
+interpreted and validated again, then drawn) about 6 s ("Done in 11.4 s"); the test
+itself 13 s, its setup (writing the file, starting the server) 6 s. At a load average of
+8 to 9, before the picture dropped the passes that retrace others (it coarsened the
+zig-zag instead, 13 times over, to a triangle), the picture alone took about 28 s.
 """
 
 from __future__ import annotations
@@ -100,8 +102,8 @@ def test_a_large_file_is_uploaded_with_progress(
     page.click("#nearest")
     expect(page.locator("#nearest")).not_to_be_checked(timeout=1_000)
 
-    # 34 s alone on the shared 2-core machine; with the suite's other worker beside it,
-    # past 60 s (a hang still fails)
+    # 5 s alone on the idle 2-core machine; the timeouts leave room for a loaded host
+    # (a hang still fails)
     page.wait_for_selector("#result:not([hidden])", timeout=150_000)
     assert (page.text_content("#verdict") or "").startswith("Valid")
     figures = dict(zip(page.locator("#figures dt").all_text_contents(),

@@ -71,15 +71,21 @@ def legend_below(ax: Axes, gid: str) -> None:
 
 
 def _bounded(xy: FloatArray, tolerance_px: float) -> FloatArray:
-    """``simplify_polyline`` at ``tolerance_px``, coarser until at most ``_MAX_VERTICES``."""
+    """``simplify_polyline`` at ``tolerance_px``; over ``_MAX_VERTICES``, with the
+    segments that retrace others dropped, at the same tolerance; then coarser until at
+    most ``_MAX_VERTICES``."""
     out = simplify_polyline(xy, tolerance_px)
+    if out.shape[0] > _MAX_VERTICES:
+        out = simplify_polyline(xy, tolerance_px, retraced=True)
     while out.shape[0] > _MAX_VERTICES:
         tolerance_px *= 2.0
-        out = simplify_polyline(out, tolerance_px)
+        out = simplify_polyline(out, tolerance_px, retraced=True)
     return out
 
 
-def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
+def simplify_polyline(
+    xy: FloatArray, tolerance: float, *, retraced: bool = False
+) -> FloatArray:
     """Drop the vertices a viewer cannot see, keeping the polyline within ``tolerance``.
 
     NaN rows separate runs and are kept. Vectorized passes, each bounded so that the
@@ -87,7 +93,15 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
 
     1. consecutive vertices in the same square cell of side ``tolerance / 4`` collapse to
        the first (moves the polyline by at most the cell's diagonal, 0.36·tolerance);
-    2. six times, every other vertex whose distance to the chord of its neighbours is
+       with ``retraced``, cells of side ``tolerance / 7.5`` (0.19·tolerance);
+    2. with ``retraced`` only, a segment whose two ends are in the cells of an earlier
+       segment's two ends (in either order) is dropped, the polyline broken there by a
+       NaN row: it lies within the cell's diagonal of that segment everywhere (the
+       distance between two segments taken at the same fraction is convex, so largest at
+       the ends), 0.19·tolerance more. A zig-zag of a million passes a fraction of a
+       pixel apart is then drawn as the few hundred segments a viewer can tell apart,
+       where a coarser tolerance would draw another shape;
+    3. six times, every other vertex whose distance to the chord of its neighbours is
        below ``tolerance / 10`` is removed (alternating keeps neighbours from going
        together; removing a vertex moves the polyline by less than that distance), so
        these passes add at most 0.6·tolerance.
@@ -98,22 +112,30 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
         Vertices in display units (pixels), NaN rows as separators.
     tolerance
         Half a pixel, typically.
+    retraced
+        Drop the segments that retrace earlier ones (step 2).
 
     Returns
     -------
-    (M, 2) ndarray, M ≤ N
+    (M, 2) ndarray
+        At most N rows; with ``retraced``, plus at most one NaN row per segment dropped
+        (in practice far fewer: segments dropped one after another share one).
     """
     if xy.shape[0] < 3:
         return xy
     breaks = np.isnan(xy[:, 0])
-    cells = np.floor(np.nan_to_num(xy) / (tolerance / 4.0)).astype(np.int64)
+    cell = tolerance / (7.5 if retraced else 4.0)
+    cells = np.floor(np.nan_to_num(xy) / cell).astype(np.int64)
     same = np.zeros(xy.shape[0], dtype=bool)
     same[1:] = (cells[1:] == cells[:-1]).all(axis=1) & ~breaks[1:] & ~breaks[:-1]
     # keep the last vertex of a run even when it shares the cell of the previous one
     last = np.zeros(xy.shape[0], dtype=bool)
     last[-1] = True
     last[:-1] = breaks[1:]
-    pts = xy[~same | last]
+    kept = ~same | last
+    pts = xy[kept]
+    if retraced:
+        pts = _drop_repeated_segments(pts, cells[kept], breaks[kept])
     step = tolerance / 10.0
     for parity in (0, 1, 0, 1, 0, 1):
         if pts.shape[0] < 3:
@@ -133,6 +155,48 @@ def simplify_polyline(xy: FloatArray, tolerance: float) -> FloatArray:
         keep[1:-1] = ~drop
         pts = pts[keep]
     return pts
+
+
+def _drop_repeated_segments(pts: FloatArray, cells: IntArray,
+                             breaks: npt.NDArray[np.bool_]) -> FloatArray:
+    """``pts`` (N, 2) without the segments whose ends are in the cells (N, 2) of an
+    earlier segment's ends, in either order; NaN rows where the polyline is broken.
+    ``breaks`` (N,) marks the NaN rows of ``pts``."""
+    n = pts.shape[0]
+    if n < 3:
+        return pts
+    # the segments between two vertices (not touching a NaN row), by their ends' cells
+    segment = np.flatnonzero(~breaks[:-1] & ~breaks[1:])
+    a, b = cells[segment], cells[segment + 1]
+    swap = (a[:, 0] > b[:, 0]) | ((a[:, 0] == b[:, 0]) & (a[:, 1] > b[:, 1]))
+    lo = np.where(swap[:, None], b, a)
+    hi = np.where(swap[:, None], a, b)
+    # np.lexsort is stable: among equal keys the earliest segment comes first
+    order = np.lexsort((hi[:, 1], hi[:, 0], lo[:, 1], lo[:, 0]))
+    lo, hi = lo[order], hi[order]
+    first = np.ones(order.size, dtype=bool)
+    first[1:] = (lo[1:] != lo[:-1]).any(axis=1) | (hi[1:] != hi[:-1]).any(axis=1)
+    if first.all():
+        return pts
+    keep_segment = np.zeros(n - 1, dtype=bool)
+    keep_segment[segment[order[first]]] = True
+    # the vertices a kept segment touches, in order; a NaN row between two of them that
+    # no kept segment joins (the original separators among them)
+    vertex = np.zeros(n, dtype=bool)
+    vertex[:-1] |= keep_segment
+    vertex[1:] |= keep_segment
+    # a run of one vertex has no segment to drop: it stays as it was
+    alone = ~breaks
+    alone[:-1] &= breaks[1:]
+    alone[1:] &= breaks[:-1]
+    vertex |= alone
+    rows = np.flatnonzero(vertex)
+    joined = (np.diff(rows) == 1) & keep_segment[rows[:-1]]
+    gap = np.zeros(rows.size, dtype=np.int64)
+    gap[:-1] = ~joined
+    out = np.repeat(pts[rows], 1 + gap, axis=0)
+    out[(np.cumsum(1 + gap) - 1)[gap == 1]] = np.nan
+    return out
 
 
 def sampled_path(curves: Curves, idx: IntArray, mm_per_px: float) -> FloatArray:
