@@ -21,7 +21,7 @@ BODY = json.dumps(
         "tools": (SAMPLES / "tools.tbl").read_text(),
     }
 ).encode()
-PHASE_S = 4.0
+PHASE_S = 2.5
 
 
 async def _phase(url: str, clients: int) -> tuple[int, int, float]:
