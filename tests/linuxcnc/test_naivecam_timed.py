@@ -190,7 +190,10 @@ def test_the_queue_holds_where_linuxcnc_s_task_waits(
         kept.append(line)
     blended = check_program("".join(kept), "isotropic", ini=ini).report.timing
     assert timing is not None and blended is not None
-    run = run_program(config, program, tmp_path / "run")
+    # in real time: under libfaketime a hold's wait, the task's cycles on its clock,
+    # stretches with the host's load ten times over (45 ms more over five holds, seen
+    # with three test processes on two cores)
+    run = run_program(config, program, tmp_path / "run", speed=1)
     # the harness hears a message among the operator's texts
     assert run.result["errors"] == messages and run.result["finished"], run.output[-3000:]
     moving = np.flatnonzero(np.abs(np.diff(run.world, axis=0)).max(axis=1) > 0)
