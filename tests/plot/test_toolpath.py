@@ -107,6 +107,23 @@ def test_a_raster_of_a_hundred_thousand_passes_is_drawn_as_it_is_cut() -> None:
         assert np.hypot(*(xy - corner).T).min() < 2.5, corner
 
 
+def test_a_path_too_dense_to_draw_within_half_a_pixel_says_so() -> None:
+    # 60,000 random moves across the table, none retracing another: over the vertex cap
+    # at half a pixel, so the path is coarsened, and its legend entry says how far
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(-60, 60, (60_000, 2))
+    body = "".join(f"G1 X{x:.3f} Y{y:.3f}\n" for x, y in xy.tolist())
+    machine = preset("isotropic")
+    program = interpret(f"G21 G90 G0 X0 Y0\nG1 F3000\n{body}M2\n", machine)
+    figure = program_figure(validate_program(program, machine), program)
+    labels = [str(line.get_label()) for line in figure.axes[0].lines]
+    (feed,) = [label for label in labels if label.startswith("feed")]
+    assert re.fullmatch(r"feed \(drawn within (\d+\.?\d*) px\)", feed), labels
+    # long random moves leave little to drop: coarsened far (0.5 + 1 + 2 + ... px)
+    assert float(feed.split("within ")[1].split(" px")[0]) > 0.5
+    assert b"feed (drawn within" in render(figure, "svg")
+
+
 def test_nan_separators_are_kept() -> None:
     line = np.stack([np.linspace(0, 100, 200), np.zeros(200)], axis=1)
     runs = np.concatenate([line, [[np.nan, np.nan]], line + [0, 50]])

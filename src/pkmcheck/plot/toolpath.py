@@ -59,6 +59,8 @@ _LABEL_SPACING_PX = 40.0
 MAX_DRAWN_VIOLATIONS = 1000
 #: Most vertices of one drawn polyline: simplification coarsens until it holds.
 _MAX_VERTICES = 50_000
+#: How far a drawn path may be from the motions it draws, pixels: half a pixel.
+_DRAWN_PX = 0.5
 
 
 def legend_below(ax: Axes, gid: str) -> None:
@@ -70,17 +72,27 @@ def legend_below(ax: Axes, gid: str) -> None:
     legend.set_gid(gid)
 
 
-def _bounded(xy: FloatArray, tolerance_px: float) -> FloatArray:
+def _bounded(xy: FloatArray, tolerance_px: float) -> tuple[FloatArray, float]:
     """``simplify_polyline`` at ``tolerance_px``; over ``_MAX_VERTICES``, with the
     segments that retrace others dropped, at the same tolerance; then coarser until at
-    most ``_MAX_VERTICES``."""
+    most ``_MAX_VERTICES``. The polyline, and the tolerance it is drawn within, px (each
+    coarser pass adds its tolerance to the ones before)."""
     out = simplify_polyline(xy, tolerance_px)
     if out.shape[0] > _MAX_VERTICES:
         out = simplify_polyline(xy, tolerance_px, retraced=True)
+    within = tolerance_px
     while out.shape[0] > _MAX_VERTICES:
         tolerance_px *= 2.0
+        within += tolerance_px
         out = simplify_polyline(out, tolerance_px, retraced=True)
-    return out
+    return out, within
+
+
+def _drawn_label(label: str, within_px: float) -> str:
+    """A path's legend entry: ``label``, and past half a pixel how far from the motions
+    the drawn path may be (a path too dense to draw within half a pixel under the
+    vertex cap is coarsened, and says so)."""
+    return label if within_px <= _DRAWN_PX else f"{label} (drawn within {within_px:g} px)"
 
 
 def simplify_polyline(
@@ -320,7 +332,9 @@ def styled_lines(
 ) -> None:
     if xy.shape[0] == 0:
         return
-    px = _bounded(xy / mm_per_px, 0.5) * mm_per_px
+    scaled, within = _bounded(xy / mm_per_px, _DRAWN_PX)
+    px = scaled * mm_per_px
+    label = _drawn_label(label, within)
     ax.add_line(
         Line2D(
             px[:, 0],
@@ -440,8 +454,10 @@ def planar_program_figure(report: Report, program: InterpretedProgram,
         if idx.size == 0:
             continue
         prog_xy = frame.to_program_xy(sampled_path(curves, idx, mm_per_px))
-        prog_xy = _bounded(prog_xy / mm_per_px, 0.5) * mm_per_px
-        styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width, label)
+        scaled, within = _bounded(prog_xy / mm_per_px, _DRAWN_PX)
+        prog_xy = scaled * mm_per_px
+        styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width,
+                     _drawn_label(label, within))
         # A straight move is curved in joint space: subdivide what simplification merged.
         dense = _subdivide(prog_xy, 8.0 * mm_per_px)
         joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(parsed, dense))
