@@ -329,12 +329,19 @@ def styled_lines(
     linestyle: LineStyle,
     linewidth: float,
     label: str,
+    *,
+    simplified: bool = False,
 ) -> None:
+    """The polyline ``xy`` (N, 2), mm, NaN rows between runs, on ``ax`` at ``mm_per_px``,
+    simplified (:func:`simplify_polyline`) unless it already is (``simplified``: a
+    second pass would move it by up to a second tolerance)."""
     if xy.shape[0] == 0:
         return
-    scaled, within = _bounded(xy / mm_per_px, _DRAWN_PX)
-    px = scaled * mm_per_px
-    label = _drawn_label(label, within)
+    px = xy
+    if not simplified:
+        scaled, within = _bounded(xy / mm_per_px, _DRAWN_PX)
+        px = scaled * mm_per_px
+        label = _drawn_label(label, within)
     ax.add_line(
         Line2D(
             px[:, 0],
@@ -457,7 +464,7 @@ def planar_program_figure(report: Report, program: InterpretedProgram,
         scaled, within = _bounded(prog_xy / mm_per_px, _DRAWN_PX)
         prog_xy = scaled * mm_per_px
         styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width,
-                     _drawn_label(label, within))
+                     _drawn_label(label, within), simplified=True)
         # A straight move is curved in joint space: subdivide what simplification merged.
         dense = _subdivide(prog_xy, 8.0 * mm_per_px)
         joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(parsed, dense))
