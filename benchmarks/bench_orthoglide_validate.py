@@ -6,7 +6,9 @@ origin: it leaves the Orthoglide's zone, some 42,000 violations each with its wo
 value) and (b) the same program placed inside the zone, ``G10 L2 P1 X-50 Y-62.5 Z-2``
 first (its centre on the inscribed cube's, where it validates with no violation).
 Two measures, each alternated run by run (isotropic, orthoglide (a), orthoglide (b))
-so that a change of the shared machine's load falls on all alike, medians printed:
+so that a change of the shared machine's load falls on all alike, medians printed; and,
+beside (a), ``isotropic`` on the program moved out of its zone (``G10 L2 P1 Y70``: 43,107
+violations, as many as (a)'s), the planar validation with as much to report:
 
 - in process, the validation alone (``validate_program`` on the interpreted program,
   interpretation excluded), CPU and wall-clock seconds, with the compiled Orthoglide
@@ -47,6 +49,10 @@ from pkmcheck.zone import resolve_machine
 #: The offset that centres the generated program (X 0..100, Y 0..125, Z about −1.5..5)
 #: on the machine's origin, the centre of the Orthoglide's inscribed cube.
 PLACE = b"G10 L2 P1 X-50 Y-62.5 Z-2\n"
+#: The offset that moves the generated program out of ``isotropic``'s zone by about as
+#: many stretches as (a) leaves the Orthoglide's (43,107 against 41,999): the planar
+#: validation's cost with as much to report, beside (a).
+LEAVE_PLANAR = b"G10 L2 P1 Y70\n"
 
 
 def _timed(run: Callable[[], object]) -> tuple[float, float, object]:
@@ -69,6 +75,8 @@ def in_process(data: bytes, repeat: int) -> None:
         "orthoglide (b) placed": (interpret(PLACE + data, orth, name="bench.ngc"), orth, True),
         "orthoglide (b) placed, numpy fast pass": (
             interpret(PLACE + data, orth, name="bench.ngc"), orth, False),
+        "isotropic, leaving its zone (beside (a))": (
+            interpret(LEAVE_PLANAR + data, iso, name="bench.ngc"), iso, True),
     }
     kernel = spatial_kernel.compiled
     wall: dict[str, list[float]] = {k: [] for k in programs}
@@ -91,6 +99,11 @@ def in_process(data: bytes, repeat: int) -> None:
         w, c = _median(wall[name]), _median(cpu[name])
         print(f"  {name:45s} {c:6.3f} s CPU ({c / base_c:5.2f} x)  {w:6.3f} s wall "
               f"({w / base_w:5.2f} x)  {found[name]}")
+    leaving = "isotropic, leaving its zone (beside (a))"
+    a_c, l_c = _median(cpu["orthoglide (a) as generated"]), _median(cpu[leaving])
+    a_w, l_w = _median(wall["orthoglide (a) as generated"]), _median(wall[leaving])
+    print(f"  (a) beside the planar machine with as much to report: {a_c / l_c:.2f} x CPU, "
+          f"{a_w / l_w:.2f} x wall")
 
 
 def cli(data: bytes, repeat: int) -> None:
