@@ -16,6 +16,7 @@ so that the steps never import the module that calls them.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -53,9 +54,9 @@ class NurbsPoint:
     column: int
 
 
-class InterpreterBase:
+class InterpreterBase(ABC):
     """A program run's state and its motions; :class:`~pkmcheck.gcode.interpreter.core.
-    Interpreter` runs the blocks."""
+    Interpreter` runs the blocks (:meth:`run_block`, abstract here)."""
 
     def __init__(self, machine: MachineSetup, tools: ToolTable | None, name: str,
                  capacity: int = 1024) -> None:
@@ -242,7 +243,7 @@ class InterpreterBase:
                              "table")
         return entry
 
+    @abstractmethod
     def run_block(self, block: Block) -> None:
         """Execute one block (:meth:`pkmcheck.gcode.interpreter.core.Interpreter.run_block`:
         a replay of saved modes runs blocks too)."""
-        raise NotImplementedError
