@@ -82,13 +82,23 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
+        # The singular values of 3 x 3 matrices in C (src/pkmcheck/mechanisms/_svd3.c), the
+        # Orthoglide's λ: optional; without it LAPACK's batched SVD gives the same values
+        # to a few units of the last bit, five times slower.
+        Extension(
+            "pkmcheck.mechanisms._svd3",
+            ["src/pkmcheck/mechanisms/_svd3.c"],
+            depends=["src/pkmcheck/_buffer.h", "src/pkmcheck/_jacobi3.h"],
+            extra_compile_args=["-ffp-contract=off"],
+            optional=True,
+        ),
         # The Orthoglide's fast pass in C (src/pkmcheck/validate/_spatial.c): the tiles'
         # enclosures and the lookup of the straight motions; optional, the numpy fast
         # pass of pkmcheck.validate.spatial_fast does the same without it.
         Extension(
             "pkmcheck.validate._spatial",
             ["src/pkmcheck/validate/_spatial.c"],
-            depends=["src/pkmcheck/_buffer.h"],
+            depends=["src/pkmcheck/_buffer.h", "src/pkmcheck/_jacobi3.h"],
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),

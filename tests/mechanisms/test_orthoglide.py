@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pkmcheck.kinematics import machine_from_mapping, preset
+from pkmcheck.mechanisms import orthoglide
 from pkmcheck.mechanisms.orthoglide import (
     SV_SLACK,
     OrthoglideMechanism,
@@ -159,12 +160,38 @@ def test_joint_rates_are_the_derivatives_of_the_joints() -> None:
         )
 
 
-def test_singular_values_are_lapacks() -> None:
+@pytest.fixture(params=["compiled", "lapack"])
+def svd_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Each path of :func:`singular_values`: the compiled Jacobi iteration (where it is
+    built: CI builds it) and LAPACK's SVD."""
+    if request.param == "lapack":
+        monkeypatch.setattr(orthoglide, "compiled_svd3", None)
+    elif orthoglide.compiled_svd3 is None:
+        pytest.skip("the compiled singular values are not built")
+    return str(request.param)
+
+
+def test_singular_values_are_lapacks(svd_path: str) -> None:
+    """Random matrices, the Orthoglide's J⁻¹ a hair from its isotropic posture (three equal
+    singular values), a rank-deficient one, diag(3, 2, 1) rotated; NaN and ∞ rows; none."""
     rng = np.random.default_rng(3)
-    m = rng.normal(size=(50, 3, 3))
-    np.testing.assert_allclose(singular_values(m), np.linalg.svd(m, compute_uv=False))
-    m[0, 1, 2] = np.nan
-    assert np.isnan(singular_values(m)[0]).all()
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    m = np.concatenate([
+        rng.normal(size=(500, 3, 3)),
+        _posture_matrices((0.0, 0.0, 0.0), 1e-6, False, 4),
+        np.stack([np.diag([2.0, 1.0, 0.0]), q @ np.diag([3.0, 2.0, 1.0]) @ q.T]),
+    ])
+    m[0, 1, 2], m[1, 0, 0] = np.nan, -np.inf
+    sv = singular_values(m)
+    finite = m[2:]
+    want = np.linalg.svd(finite, compute_uv=False)
+    # a few units of 2⁻⁵³ of the Frobenius norm, either way (20 of them allowed)
+    fro = np.linalg.norm(finite, axis=(1, 2))[:, None]
+    assert np.all(np.abs(sv[2:] - want) <= 20 * 2.0**-53 * fro)
+    assert np.all(np.diff(sv[2:], axis=1) <= 0.0)  # descending
+    np.testing.assert_allclose(sv[-2:], [[2.0, 1.0, 0.0], [3.0, 2.0, 1.0]], atol=1e-15)
+    assert np.isnan(sv[:2]).all()
+    assert singular_values(np.empty((0, 3, 3))).shape == (0, 3)
 
 
 def _posture_matrices(c: tuple[float, float, float], w: float, oblique: bool,

@@ -35,7 +35,7 @@ Every method takes ``(N, 3)`` arrays and returns arrays; none loops over points.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -61,12 +61,39 @@ def _points3(points: npt.ArrayLike) -> FloatArray:
     return as_points(points, 3)
 
 
+def _compiled_svd3() -> Any:
+    """The compiled singular values (``_svd3.c``), built at install time where a C
+    compiler and Python's headers are; ``None`` elsewhere."""
+    try:
+        from pkmcheck.mechanisms import _svd3
+    except ImportError:
+        return None
+    return _svd3
+
+
+#: The compiled singular values, or None (the tests set it to None to run LAPACK's).
+compiled_svd3 = _compiled_svd3()
+
+
 def singular_values(m: FloatArray) -> FloatArray:
     """Singular values of ``(N, 3, 3)`` matrices, descending, ``(N, 3)``; NaN for a matrix
-    with a non-finite entry. LAPACK's batched SVD on the finite ones, one call: the
-    trigonometric closed form of a symmetric 3 × 3 eigenproblem was only twice as fast
-    and loses half the digits where two singular values are close (1.8e-8 relative on
-    random matrices, against 1e-16), which the certified bounds cannot afford."""
+    with a non-finite entry.
+
+    One-sided Jacobi rotations in C where :data:`compiled_svd3` is built, LAPACK's batched
+    SVD on the finite matrices otherwise: both accurate to a few units of 2⁻⁵³ of each
+    matrix's Frobenius norm (Demmel and Veselić, SIAM J. Matrix Anal. Appl. 13(4), 1992),
+    far inside the validation's decision band on the margins they enter (1e-9,
+    :data:`pkmcheck.validate.machine_numbers.DECISION_EPS`); the C is five times faster
+    than LAPACK on 200,000 matrices (0.11 s against 0.57 s). The trigonometric closed
+    form of a symmetric 3 × 3 eigenproblem was only twice as fast as LAPACK and loses
+    half the digits where two singular values are close (1.8e-8 relative on random
+    matrices, against 1e-16), which the certified bounds cannot afford
+    (:func:`singular_value_brackets` is a screen)."""
+    if compiled_svd3 is not None:
+        flat = np.ascontiguousarray(m, dtype=np.float64).reshape(-1, 9)
+        values = np.empty((flat.shape[0], 3))
+        compiled_svd3.singular_values(flat, values)
+        return values
     out = np.full(m.shape[:2], np.nan)
     ok = np.isfinite(m).all(axis=(1, 2))
     if ok.any():
@@ -405,12 +432,19 @@ class OrthoglideMechanism(LegLengths):
         mid = 0.5 * (lo + hi)
         half = 0.5 * (hi - lo)
         u = self.rail_directions
+        au = np.abs(u)
         wm = mid[:, None, :] - self.rail_origins[None]  # (K, leg, xyz)
-        tc = np.einsum("kij,ij->ki", wm, u)
-        tr = half @ np.abs(u).T
         proj = np.eye(3)[None, :, :] - u[:, :, None] * u[:, None, :]  # (leg, 3, 3)
-        nc = np.einsum("ijl,kil->kij", proj, wm)
-        nr = np.einsum("ijl,kl->kij", np.abs(proj), half)
+        aproj = np.abs(proj)
+        # the sums over the coordinate written out, left to right as the compiled kernel
+        # adds them (the same bits; einsum took a third longer on these small axes)
+        tc = wm[:, :, 0] * u[:, 0] + wm[:, :, 1] * u[:, 1] + wm[:, :, 2] * u[:, 2]
+        tr = half[:, None, 0] * au[:, 0] + half[:, None, 1] * au[:, 1] + half[:, None, 2] * au[:, 2]
+        nc = (proj[None, :, :, 0] * wm[:, :, None, 0] + proj[None, :, :, 1] * wm[:, :, None, 1]
+              + proj[None, :, :, 2] * wm[:, :, None, 2])
+        nr = (aproj[None, :, :, 0] * half[:, None, None, 0]
+              + aproj[None, :, :, 1] * half[:, None, None, 1]
+              + aproj[None, :, :, 2] * half[:, None, None, 2])
         n_lo, n_hi = nc - nr, nc + nr
         sq_lo, sq_hi = square_range(n_lo, n_hi)
         n2_lo, n2_hi = sq_lo.sum(axis=2), sq_hi.sum(axis=2)

@@ -80,6 +80,7 @@
 #include <stdint.h>
 
 #include "../_buffer.h"
+#include "../_jacobi3.h"
 
 enum {
     P_LEGS = 0,      /* per leg i: O (3), u (3), L, sigma at P_LEGS + 8 i */
@@ -122,45 +123,13 @@ static void square(double lo, double hi, double *slo, double *shi)
     *shi = max2(a, b);
 }
 
-/* The singular values of a 3x3 matrix (row major), largest and least, by one-sided
- * Jacobi rotations of its columns until they are orthogonal to 1e-15 relative (their
- * norms, the singular values, then within a few units of 2^-53 of the norm). */
+/* The largest and least singular values of a 3x3 matrix (row major), _jacobi3.h's. */
 static void sv_extremes(const double m[9], double *smax, double *smin)
 {
-    double a[3][3]; /* a[column][row] */
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++)
-            a[c][r] = m[3 * r + c];
-    for (int sweep = 0; sweep < 40; sweep++) {
-        int rotated = 0;
-        for (int p = 0; p < 2; p++)
-            for (int q = p + 1; q < 3; q++) {
-                double al = 0.0, be = 0.0, ga = 0.0;
-                for (int r = 0; r < 3; r++) {
-                    al += a[p][r] * a[p][r];
-                    be += a[q][r] * a[q][r];
-                    ga += a[p][r] * a[q][r];
-                }
-                if (ga == 0.0 || fabs(ga) <= 1e-15 * sqrt(al * be))
-                    continue;
-                rotated = 1;
-                double zeta = (be - al) / (2.0 * ga);
-                double t = (zeta >= 0 ? 1.0 : -1.0) / (fabs(zeta) + sqrt(1.0 + zeta * zeta));
-                double c = 1.0 / sqrt(1.0 + t * t), s = c * t;
-                for (int r = 0; r < 3; r++) {
-                    double x = a[p][r], y = a[q][r];
-                    a[p][r] = c * x - s * y;
-                    a[q][r] = s * x + c * y;
-                }
-            }
-        if (!rotated)
-            break;
-    }
-    double n[3];
-    for (int c = 0; c < 3; c++)
-        n[c] = sqrt(a[c][0] * a[c][0] + a[c][1] * a[c][1] + a[c][2] * a[c][2]);
-    *smax = max2(n[0], max2(n[1], n[2]));
-    *smin = min2(n[0], min2(n[1], n[2]));
+    double sv[3];
+    singular_values_3x3(m, sv);
+    *smax = sv[0];
+    *smin = sv[2];
 }
 
 static inline int proven(double lo, double eps) { return lo >= -eps; } /* NaN: not */
