@@ -82,13 +82,15 @@ setup(
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
-        # The singular values of 3 x 3 matrices in C (src/pkmcheck/mechanisms/_svd3.c), the
-        # Orthoglide's λ: optional; without it LAPACK's batched SVD gives the same values
-        # to a few units of the last bit, five times slower.
+        # The Orthoglide's singular values and legs' boxes in C
+        # (src/pkmcheck/mechanisms/_orthoglide.c): optional; without it LAPACK's batched
+        # SVD gives the same singular values to a few units of the last bit, five times
+        # slower, and numpy the same boxes, the same bits.
         Extension(
-            "pkmcheck.mechanisms._svd3",
-            ["src/pkmcheck/mechanisms/_svd3.c"],
-            depends=["src/pkmcheck/_buffer.h", "src/pkmcheck/_jacobi3.h"],
+            "pkmcheck.mechanisms._orthoglide",
+            ["src/pkmcheck/mechanisms/_orthoglide.c"],
+            depends=["src/pkmcheck/_buffer.h", "src/pkmcheck/_jacobi3.h",
+                     "src/pkmcheck/_orthoglide_legs.h"],
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),
@@ -98,7 +100,8 @@ setup(
         Extension(
             "pkmcheck.validate._spatial",
             ["src/pkmcheck/validate/_spatial.c"],
-            depends=["src/pkmcheck/_buffer.h", "src/pkmcheck/_jacobi3.h"],
+            depends=["src/pkmcheck/_buffer.h", "src/pkmcheck/_jacobi3.h",
+                     "src/pkmcheck/_orthoglide_legs.h"],
             extra_compile_args=["-ffp-contract=off"],
             optional=True,
         ),

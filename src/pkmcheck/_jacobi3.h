@@ -1,5 +1,5 @@
 /* The singular values of a 3x3 matrix by one-sided Jacobi rotations (Hestenes), one
- * definition for the compiled passes that need them (mechanisms/_svd3.c, the
+ * definition for the compiled passes that need them (mechanisms/_orthoglide.c, the
  * Orthoglide's lambda; validate/_spatial.c, its fast pass). */
 #ifndef PKMCHECK_JACOBI3_H
 #define PKMCHECK_JACOBI3_H

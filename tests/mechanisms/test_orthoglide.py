@@ -165,8 +165,8 @@ def svd_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) ->
     """Each path of :func:`singular_values`: the compiled Jacobi iteration (where it is
     built: CI builds it) and LAPACK's SVD."""
     if request.param == "lapack":
-        monkeypatch.setattr(orthoglide, "compiled_svd3", None)
-    elif orthoglide.compiled_svd3 is None:
+        monkeypatch.setattr(orthoglide, "compiled", None)
+    elif orthoglide.compiled is None:
         pytest.skip("the compiled singular values are not built")
     return str(request.param)
 
@@ -413,3 +413,30 @@ def test_an_acceleration_box_of_one_point_gives_its_values_and_shrinks_to_them()
         widths.append(float((hi - lo).max()))
     ratios = np.array(widths[:-1]) / np.array(widths[1:])
     assert np.all((ratios > 1.7) & (ratios < 2.3))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    c=st.tuples(*([st.floats(-200.0, 250.0)] * 3)),
+    w=st.floats(0.0, 80.0),
+    oblique=st.booleans(),
+    seed=st.integers(0, 2**31),
+)
+def test_the_compiled_legs_boxes_are_numpys_to_the_bit(
+    c: tuple[float, float, float], w: float, oblique: bool, seed: int
+) -> None:
+    """``_orthoglide.c``'s legs and ``J⁻¹`` boxes against numpy's expressions, bit for bit
+    (±0 too), on boxes of every size around points in reach, at its edge and past it
+    (rows of ±∞ where a leg may be at full stretch), degenerate boxes among them."""
+    if orthoglide.compiled is None:
+        pytest.skip("the compiled legs' boxes are not built")
+    mech = OBLIQUE_MECH if oblique else PRESET
+    rng = np.random.default_rng(seed)
+    lo = np.array([c]) + (rng.random((200, 3)) - 0.5) * 2.0 * w
+    hi = lo + rng.random((200, 3)) * w * rng.integers(0, 2, (200, 1))
+    got = mech._legs(lo, hi)
+    legs = mech._leg_boxes(lo, hi)
+    want = (*legs, *mech._inverse_jacobian_box(*legs[2:]))
+    for g, e in zip(got, want, strict=True):
+        assert g.shape == e.shape
+        assert np.array_equal(g.view(np.int64), e.view(np.int64))

@@ -61,25 +61,26 @@ def _points3(points: npt.ArrayLike) -> FloatArray:
     return as_points(points, 3)
 
 
-def _compiled_svd3() -> Any:
-    """The compiled singular values (``_svd3.c``), built at install time where a C
-    compiler and Python's headers are; ``None`` elsewhere."""
+def _compiled() -> Any:
+    """The compiled singular values and legs' boxes (``_orthoglide.c``), built at install
+    time where a C compiler and Python's headers are; ``None`` elsewhere."""
     try:
-        from pkmcheck.mechanisms import _svd3
+        from pkmcheck.mechanisms import _orthoglide
     except ImportError:
         return None
-    return _svd3
+    return _orthoglide
 
 
-#: The compiled singular values, or None (the tests set it to None to run LAPACK's).
-compiled_svd3 = _compiled_svd3()
+#: The compiled singular values and legs' boxes, or None (the tests set it to None to run
+#: LAPACK's and numpy's).
+compiled = _compiled()
 
 
 def singular_values(m: FloatArray) -> FloatArray:
     """Singular values of ``(N, 3, 3)`` matrices, descending, ``(N, 3)``; NaN for a matrix
     with a non-finite entry.
 
-    One-sided Jacobi rotations in C where :data:`compiled_svd3` is built, LAPACK's batched
+    One-sided Jacobi rotations in C where :data:`compiled` is built, LAPACK's batched
     SVD on the finite matrices otherwise: both accurate to a few units of 2⁻⁵³ of each
     matrix's Frobenius norm (Demmel and Veselić, SIAM J. Matrix Anal. Appl. 13(4), 1992),
     far inside the validation's decision band on the margins they enter (1e-9,
@@ -89,10 +90,10 @@ def singular_values(m: FloatArray) -> FloatArray:
     half the digits where two singular values are close (1.8e-8 relative on random
     matrices, against 1e-16), which the certified bounds cannot afford
     (:func:`singular_value_brackets` is a screen)."""
-    if compiled_svd3 is not None:
+    if compiled is not None:
         flat = np.ascontiguousarray(m, dtype=np.float64).reshape(-1, 9)
         values = np.empty((flat.shape[0], 3))
-        compiled_svd3.singular_values(flat, values)
+        compiled.singular_values(flat, values)
         return values
     out = np.full(m.shape[:2], np.nan)
     ok = np.isfinite(m).all(axis=(1, 2))
@@ -420,6 +421,35 @@ class OrthoglideMechanism(LegLengths):
 
     # -- certification hooks ----------------------------------------------------------
 
+    @property
+    def leg_parameters(self) -> FloatArray:
+        """``(24,)``: per leg ``i`` at ``8 i`` its rail's origin ``O_i`` (3, mm), direction
+        ``u_i`` (3), length ``L_i`` (mm) and working mode ``σ_i``: the compiled passes'
+        layout (``_orthoglide_legs.h``)."""
+        return np.concatenate([self.rail_origins, self.rail_directions,
+                               self.leg_lengths[:, None], self.working_modes[:, None]],
+                              axis=1).ravel()
+
+    def _legs(self, lo: FloatArray, hi: FloatArray) -> tuple[
+        FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+        FloatArray
+    ]:
+        """:meth:`_leg_boxes` and :meth:`_inverse_jacobian_box` over boxes ``[lo, hi]``
+        ``(K, 3)`` (mm): ``t_lo, t_hi, n_lo, n_hi, r_lo, r_hi, m_lo, m_hi``. In one
+        compiled pass where :data:`compiled` is built and the boxes are finite (the same
+        expressions, operation by operation, so the same bits: ``_orthoglide_legs.h``),
+        by numpy's otherwise."""
+        if compiled is not None and np.isfinite(lo).all() and np.isfinite(hi).all():
+            k = lo.shape[0]
+            t_lo, t_hi, r_lo, r_hi = (np.empty((k, 3)) for _ in range(4))
+            n_lo, n_hi, m_lo, m_hi = (np.empty((k, 3, 3)) for _ in range(4))
+            compiled.leg_boxes(self.leg_parameters, np.ascontiguousarray(lo, np.float64),
+                               np.ascontiguousarray(hi, np.float64), t_lo, t_hi, n_lo, n_hi,
+                               r_lo, r_hi, m_lo, m_hi)
+            return t_lo, t_hi, n_lo, n_hi, r_lo, r_hi, m_lo, m_hi
+        legs = self._leg_boxes(lo, hi)
+        return (*legs, *self._inverse_jacobian_box(*legs[2:]))
+
     def _leg_boxes(
         self, lo: FloatArray, hi: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -475,7 +505,7 @@ class OrthoglideMechanism(LegLengths):
         """What :meth:`box_bounds` gives of the reach and the joints over boxes
         ``[lo, hi]`` ``(K, 3)`` (mm), the same expressions to the bit, without λ and the
         singularities: ``reach_lo``, ``joints_lo``, ``joints_hi``, each ``(K, 3)``."""
-        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi, _, _ = self._legs(lo, hi)
         return (self._reach_lo(n_lo, n_hi), *self._joint_range(t_lo, t_hi, r_lo, r_hi))
 
     def solved_points(
@@ -500,8 +530,7 @@ class OrthoglideMechanism(LegLengths):
         leg is at its reach limit, where :meth:`box_bounds` gives ``λ_1 = 0``,
         ``λ_3 = ∞``)."""
         p = _points3(points)
-        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(p, p)
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        _, _, n_lo, n_hi, _, _, m_lo, m_hi = self._legs(p, p)
         with np.errstate(invalid="ignore", over="ignore"):
             centre = 0.5 * (m_lo + m_hi)
         return self._reach_lo(n_lo, n_hi), centre
@@ -529,8 +558,7 @@ class OrthoglideMechanism(LegLengths):
         ``d`` in ``[d_lo, d_hi]`` ``(K, 3)``, the same bits, without the singularities:
         ``reach_lo``, ``reach_hi``, ``joints_lo``, ``joints_hi`` ``(K, 3)`` each,
         ``(lam_lo, lam_hi)`` ``(K, 2)`` each and the rates' ``(lo, hi)`` ``(K, 3)``."""
-        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        t_lo, t_hi, n_lo, n_hi, r_lo, r_hi, m_lo, m_hi = self._legs(lo, hi)
         joints = self._joint_range(t_lo, t_hi, r_lo, r_hi)
         return (self._reach_lo(n_lo, n_hi), self._reach_hi(n_lo, n_hi), *joints,
                 self._lambda_range(m_lo, m_hi) if lam else None,
@@ -570,8 +598,7 @@ class OrthoglideMechanism(LegLengths):
         ``(K, 3)`` (mm), the same expressions to the bit, without the joints and the
         singularities: ``reach_lo`` ``(K, 3)``, ``lam_lo`` and ``lam_hi`` ``(K, 2)``
         (``[λ_1, λ_3]``)."""
-        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        _, _, n_lo, n_hi, _, _, m_lo, m_hi = self._legs(lo, hi)
         return (self._reach_lo(n_lo, n_hi), *self._lambda_range(m_lo, m_hi))
 
     def box_bounds(
@@ -588,9 +615,8 @@ class OrthoglideMechanism(LegLengths):
         as ``v_1·(v_2 × v_3)`` by interval products, ``v_i = n_i + σ_i r_i u_i``. A
         degenerate box gives the point's own values.
         """
-        legs = self._leg_boxes(lo, hi)
-        m_lo, m_hi = self._inverse_jacobian_box(*legs[2:])
-        return self._box_bounds(legs, m_lo, m_hi, thresholds)
+        legs = self._legs(lo, hi)
+        return self._box_bounds(legs[:6], legs[6], legs[7], thresholds)
 
     def _box_bounds(self, legs: tuple[FloatArray, FloatArray, FloatArray, FloatArray,
                                       FloatArray, FloatArray],
@@ -645,8 +671,7 @@ class OrthoglideMechanism(LegLengths):
         ``[lo, hi]`` and ``d`` in ``[d_lo, d_hi]`` (each ``(K, 3)``): the enclosure of
         ``J⁻¹``'s entries (:meth:`box_bounds`) times the velocity box, each product by its
         four corners, in the units of ``d``."""
-        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        *_, m_lo, m_hi = self._legs(lo, hi)
         return self._rates(m_lo, m_hi, d_lo, d_hi)
 
     @staticmethod
@@ -664,10 +689,9 @@ class OrthoglideMechanism(LegLengths):
         """:meth:`box_bounds` and :meth:`rate_bounds` over the same boxes ``[lo, hi]``
         ``(K, 3)`` (mm), with ``d`` in ``[d_lo, d_hi]`` ``(K, 3)``, the same bits, the legs'
         ranges and ``J⁻¹``'s box made once for both."""
-        legs = self._leg_boxes(lo, hi)
-        m_lo, m_hi = self._inverse_jacobian_box(*legs[2:])
-        return (self._box_bounds(legs, m_lo, m_hi, thresholds),
-                self._rates(m_lo, m_hi, d_lo, d_hi))
+        legs = self._legs(lo, hi)
+        return (self._box_bounds(legs[:6], legs[6], legs[7], thresholds),
+                self._rates(legs[6], legs[7], d_lo, d_hi))
 
     def acceleration_bounds(
         self, lo: FloatArray, hi: FloatArray, v_lo: FloatArray, v_hi: FloatArray,
@@ -685,8 +709,7 @@ class OrthoglideMechanism(LegLengths):
         :meth:`_leg_boxes`. ±∞ where a leg may be at its reach limit (``r_i = 0``); a
         degenerate box gives the point's own values up to rounding.
         """
-        _, _, n_lo, n_hi, r_lo, r_hi = self._leg_boxes(lo, hi)
-        m_lo, m_hi = self._inverse_jacobian_box(n_lo, n_hi, r_lo, r_hi)
+        _, _, n_lo, n_hi, r_lo, r_hi, m_lo, m_hi = self._legs(lo, hi)
         u = self.rail_directions
         vc, vr = 0.5 * (v_lo + v_hi), 0.5 * (v_hi - v_lo)
         proj = np.eye(3)[None, :, :] - u[:, :, None] * u[:, None, :]  # Π_i, (leg, 3, 3)

@@ -81,6 +81,7 @@
 
 #include "../_buffer.h"
 #include "../_jacobi3.h"
+#include "../_orthoglide_legs.h"
 
 enum {
     P_LEGS = 0,      /* per leg i: O (3), u (3), L, sigma at P_LEGS + 8 i */
@@ -106,8 +107,6 @@ enum {
 
 #define SVD_MARGIN 1e-13
 
-static inline double max2(double a, double b) { return a > b ? a : b; }
-static inline double min2(double a, double b) { return a < b ? a : b; }
 
 static void mul(double xl, double xh, double yl, double yh, double *lo, double *hi)
 {
@@ -116,12 +115,6 @@ static void mul(double xl, double xh, double yl, double yh, double *lo, double *
     *hi = max2(max2(p1, p2), max2(p3, p4));
 }
 
-static void square(double lo, double hi, double *slo, double *shi)
-{
-    double a = lo * lo, b = hi * hi;
-    *slo = (lo <= 0.0 && hi >= 0.0) ? 0.0 : min2(a, b);
-    *shi = max2(a, b);
-}
 
 /* The largest and least singular values of a 3x3 matrix (row major), _jacobi3.h's. */
 static void sv_extremes(const double m[9], double *smax, double *smin)
@@ -143,61 +136,21 @@ static void leg_boxes(const double *p, const double *blo, const double *bhi,
                       double m_lo[9], double m_hi[9], double jlo[3], double jhi[3],
                       int *good_out, int *finite_out)
 {
-    double mid[3], half[3];
-    for (int j = 0; j < 3; j++) {
-        mid[j] = 0.5 * (blo[j] + bhi[j]);
-        half[j] = 0.5 * (bhi[j] - blo[j]);
-    }
+    double tlo[3], thi[3], n2hi[3];
+    orthoglide_legs(p + P_LEGS, blo, bhi, tlo, thi, nlo, nhi, n2hi, rlo, rhi, m_lo, m_hi,
+                    finite_out);
     const double eps = p[P_EPS], beta = p[P_BETA];
-    int good = 1, finite = 1;
+    int good = 1;
     for (int i = 0; i < 3; i++) {
-        const double *o = p + P_LEGS + 8 * i, *u = o + 3;
-        const double len = o[6], sig = o[7], ll = len * len;
-        double wm[3], tc = 0.0, tr = 0.0, n2lo = 0.0, n2hi = 0.0;
-        for (int j = 0; j < 3; j++)
-            wm[j] = mid[j] - o[j];
-        for (int j = 0; j < 3; j++) {
-            tc += wm[j] * u[j];
-            tr += half[j] * fabs(u[j]);
-        }
-        for (int j = 0; j < 3; j++) {
-            double nc = 0.0, nr = 0.0;
-            for (int l = 0; l < 3; l++) {
-                double pr = (j == l ? 1.0 : 0.0) - u[j] * u[l];
-                nc += pr * wm[l];
-                nr += fabs(pr) * half[l];
-            }
-            nlo[i][j] = nc - nr;
-            nhi[i][j] = nc + nr;
-            double slo, shi;
-            square(nlo[i][j], nhi[i][j], &slo, &shi);
-            n2lo += slo;
-            n2hi += shi;
-        }
-        rlo[i] = sqrt(max2(0.0, ll - n2hi));
-        rhi[i] = sqrt(max2(0.0, ll - n2lo));
-        double reach_lo = 1.0 - n2hi / ll;
-        jlo[i] = (tc - tr) - max2(sig * rlo[i], sig * rhi[i]);
-        jhi[i] = (tc + tr) - min2(sig * rlo[i], sig * rhi[i]);
+        const double len = p[P_LEGS + 8 * i + 6], sig = p[P_LEGS + 8 * i + 7];
+        double reach_lo = 1.0 - n2hi[i] / (len * len);
+        jlo[i] = tlo[i] - max2(sig * rlo[i], sig * rhi[i]);
+        jhi[i] = thi[i] - min2(sig * rlo[i], sig * rhi[i]);
         good &= proven(reach_lo, eps) && proven(reach_lo - beta * beta, eps)
             && proven(jlo[i] - p[P_LIM + 2 * i], eps)
             && proven(p[P_LIM + 2 * i + 1] - jhi[i], eps);
-        for (int j = 0; j < 3; j++) {
-            double qlo = -INFINITY, qhi = INFINITY;
-            if (rlo[i] > 0.0) {
-                double q1 = nlo[i][j] / rlo[i], q2 = nlo[i][j] / rhi[i];
-                double q3 = nhi[i][j] / rlo[i], q4 = nhi[i][j] / rhi[i];
-                qlo = min2(min2(q1, q2), min2(q3, q4));
-                qhi = max2(max2(q1, q2), max2(q3, q4));
-            } else {
-                finite = 0;
-            }
-            m_lo[3 * i + j] = u[j] + (sig > 0 ? qlo : -qhi);
-            m_hi[3 * i + j] = u[j] + (sig > 0 ? qhi : -qlo);
-        }
     }
     *good_out = good;
-    *finite_out = finite;
 }
 
 /* lambda_1's lower bound and lambda_3's upper one over J^-1 in [m_lo, m_hi] (the checks

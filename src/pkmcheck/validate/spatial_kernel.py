@@ -82,9 +82,7 @@ def usable(mech: object) -> bool:
 def _params(mech: OrthoglideMechanism, st: SpatialNumbers) -> FloatArray:
     """The kernel's ``P_*`` parameters: per leg ``O_i``, ``u_i``, ``L_i``, ``σ_i``; then
     ``τ``, the singularity thresholds, the λ bounds, the limits and ε."""
-    legs = [np.concatenate([mech.rail_origins[i], mech.rail_directions[i],
-                            [mech.leg_lengths[i], mech.working_modes[i]]]) for i in range(3)]
-    return np.concatenate([*legs, [float(mech.assembly_mode), SERIAL_THRESHOLD,
+    return np.concatenate([mech.leg_parameters, [float(mech.assembly_mode), SERIAL_THRESHOLD,
                                    PARALLEL_THRESHOLD, *st.lam_bounds],
                            st.limits.ravel(), [DECISION_EPS]]).astype(np.float64)
 
