@@ -130,6 +130,50 @@ def test_the_compiled_scan_gives_numpys_segments(monkeypatch: pytest.MonkeyPatch
     assert sizes.max() > 5 and (sizes == 1).any()  # both merges and single points
 
 
+def test_the_compiled_map_is_numpys_to_the_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The map of the queued segments back to the motions (``QueuedRows.mapped``),
+    compiled and numpy's, on 600 random moves: nearly collinear lines that merge, flat
+    arcs the interpreter halves into lines (their sagitta under Q), round ones kept,
+    dwells that flush a chain; every column the same bits."""
+    rng = np.random.default_rng(11)
+    body, x = ["G64 P0.05 Q0.02\n"], 0.0
+    for _ in range(600):
+        x += 1.0
+        y = 0.005 * rng.standard_normal()
+        roll = rng.random()
+        if roll < 0.15:  # a flat arc: radius 200 mm over a 1 mm chord
+            body.append(f"G2 X{x:.4f} Y{y:.4f} R200\n")
+        elif roll < 0.2:  # a round one: radius 0.6 mm over the same chord
+            body.append(f"G3 X{x:.4f} Y{y:.4f} R0.6\n")
+        else:
+            body.append(f"G1 X{x:.4f} Y{y:.4f}\n")
+        if rng.random() < 0.02:
+            body.append("G4 P0.1\n")
+    motions = motions_of("".join(body))
+    length = curves_from_motions(motions).length
+    feeds = effective_feeds(motions, 1e4, length)
+    chains = naivecam.program_chains(motions, 1e4, None)
+    if naivecam.compiled_mapped_parts is None:
+        pytest.fail("the compiled map is not built")
+    from pkmcheck.dynamics import default_dynamics
+    from pkmcheck.kinematics.machine import load_machine
+
+    queued = naivecam.queued_rows(motions, default_dynamics(load_machine("isotropic")),
+                                  feeds, chains)
+    assert queued is not None
+    compiled = queued.mapped(length)
+    monkeypatch.setattr(naivecam, "compiled_mapped_parts", None)
+    fallback = queued.mapped(length)
+    for column in ("part_motion", "part_row", "part_share", "part_before", "part_offset",
+                   "part_length", "first_part"):
+        got, want = getattr(compiled, column), getattr(fallback, column)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got.view(np.int64), want.view(np.int64)), column
+    # merged segments, halved arcs and kept motions all there
+    assert np.bincount(compiled.part_row).max() > 3
+    assert queued.chains.halved.any() and queued.kept.size > 0
+
+
 def test_a_merged_program_is_timed_as_one_line() -> None:
     """Ten 1 mm moves along X at 10 mm/s with a 0.004 mm wobble in Y (Q 0.01): LinuxCNC
     queues one 10 mm line, in G64 at half the 2000 mm/s² (the rest kept for a blend):

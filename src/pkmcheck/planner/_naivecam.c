@@ -14,6 +14,20 @@
  *     mode that does not link: not G64, or Q 0);
  *   q (M,) float64: the naive CAM tolerance in force at each point, mm;
  *   segment (M,) int64, written: the index of the segment each point ends in, from 0.
+ *
+ * mapped_parts(owner, second, halved, segment, kept, row_of_segment, row_of_kept, head,
+ *              length, part_motion, part_row, share, before, offset, part_length,
+ *              first_part, total, parts)
+ *   the map of the queued segments back to the programmed motions
+ *   (QueuedRows.mapped: its numpy expressions, operation by operation, the same bits):
+ *   owner, segment (M,) int64, second, halved (M,) uint8: the chain points' motions,
+ *     segments, and whether each is an arc's second half or a half at all;
+ *   kept (K,) int64: the motions queued as they are; row_of_segment (S,), row_of_kept
+ *     (K,) int64 their rows; head (S,) int64 each merged segment's first chain point;
+ *   length (N,) float64: the programmed motions' lengths, mm;
+ *   part_motion, part_row (M + K,) int64, share, before, offset, part_length (M + K,)
+ *     float64, first_part (N,) int64, written: NaiveCamSegments' columns;
+ *   total (R,) float64, parts (R,) int64: scratch, R the rows.
  */
 #include <math.h>
 #include <stdint.h>
@@ -82,9 +96,112 @@ static PyObject *chain_segments(PyObject *self, PyObject *args)
     return result;
 }
 
+static PyObject *mapped_parts(PyObject *self, PyObject *args)
+{
+    Py_buffer ob, sb, hb, gb, kb, rsb, rkb, headb, lb, pmb, prb, shb, beb, ofb, plb, fpb,
+        tb, cb;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*y*y*w*w*w*w*w*w*w*w*w*", &ob, &sb, &hb, &gb,
+                          &kb, &rsb, &rkb, &headb, &lb, &pmb, &prb, &shb, &beb, &ofb, &plb,
+                          &fpb, &tb, &cb))
+        return NULL;
+    const Py_ssize_t d = (Py_ssize_t)sizeof(double), q = (Py_ssize_t)sizeof(int64_t);
+    const Py_ssize_t m = ob.len / q, k = kb.len / q, s = rsb.len / q, n = lb.len / d;
+    const Py_ssize_t rows = tb.len / d, p = m + k;
+    PyObject *result = NULL;
+    if (!(check(&sb, m, 1, "second") || check(&hb, m, 1, "halved")
+          || check(&gb, m, q, "segment") || check(&rkb, k, q, "row_of_kept")
+          || check(&headb, s, q, "head") || check(&pmb, p, q, "part_motion")
+          || check(&prb, p, q, "part_row") || check(&shb, p, d, "share")
+          || check(&beb, p, d, "before") || check(&ofb, p, d, "offset")
+          || check(&plb, p, d, "part_length") || check(&fpb, n, q, "first_part")
+          || check(&cb, rows, q, "parts"))) {
+        const int64_t *owner = ob.buf, *segment = gb.buf, *kept = kb.buf;
+        const int64_t *row_of_segment = rsb.buf, *row_of_kept = rkb.buf, *head = headb.buf;
+        const uint8_t *second = sb.buf, *halved = hb.buf;
+        const double *length = lb.buf;
+        int64_t *part_motion = pmb.buf, *part_row = prb.buf, *first_part = fpb.buf;
+        int64_t *parts = cb.buf;
+        double *share = shb.buf, *before = beb.buf, *offset = ofb.buf;
+        double *part_length = plb.buf, *total = tb.buf;
+        /* every index read is checked first (and each point's head at or before it): a
+         * bad one is an IndexError, not a crash */
+        Py_ssize_t bad = -1;
+        for (Py_ssize_t j = 0; j < m && bad < 0; j++)
+            if (owner[j] < 0 || owner[j] >= n || segment[j] < 0 || segment[j] >= s
+                || row_of_segment[segment[j]] < 0 || row_of_segment[segment[j]] >= rows
+                || head[segment[j]] < 0 || head[segment[j]] > j)
+                bad = j;
+        for (Py_ssize_t j = 0; j < k && bad < 0; j++)
+            if (kept[j] < 0 || kept[j] >= n || row_of_kept[j] < 0 || row_of_kept[j] >= rows)
+                bad = m + j;
+        if (bad >= 0) {
+            PyErr_Format(PyExc_IndexError, "part %zd: an index out of range", bad);
+        } else {
+            Py_BEGIN_ALLOW_THREADS
+            for (Py_ssize_t r = 0; r < rows; r++) {
+                total[r] = 0.0;
+                parts[r] = 0;
+            }
+            for (Py_ssize_t j = 0; j < m; j++) {
+                double ol = length[owner[j]];
+                part_motion[j] = owner[j];
+                part_row[j] = row_of_segment[segment[j]];
+                part_length[j] = halved[j] ? ol / 2 : ol;
+                offset[j] = second[j] ? ol / 2 : 0.0;
+            }
+            for (Py_ssize_t j = 0; j < k; j++) {
+                part_motion[m + j] = kept[j];
+                part_row[m + j] = row_of_kept[j];
+                part_length[m + j] = length[kept[j]];
+                offset[m + j] = 0.0;
+            }
+            /* np.bincount: each row's sum in the parts' order */
+            for (Py_ssize_t j = 0; j < p; j++) {
+                total[part_row[j]] += part_length[j];
+                parts[part_row[j]] += 1;
+            }
+            for (Py_ssize_t j = 0; j < p; j++) {
+                double t = total[part_row[j]];
+                share[j] = t > 0 ? part_length[j] / t : 1.0 / (double)parts[part_row[j]];
+            }
+            /* before: the inclusive running sum of the chain points' shares less their
+             * own (np.cumsum(s) - s), less that of their segment's head */
+            double run = 0.0;
+            for (Py_ssize_t j = 0; j < m; j++) {
+                run += share[j];
+                before[j] = run - share[j];
+            }
+            /* downwards: a point's head comes before it (checked), so it is read before
+             * it is written */
+            for (Py_ssize_t j = m - 1; j >= 0; j--)
+                before[j] = before[j] - before[head[segment[j]]];
+            for (Py_ssize_t j = 0; j < k; j++)
+                before[m + j] = 0.0;
+            for (Py_ssize_t j = 0; j < m; j++)
+                if (!second[j])
+                    first_part[owner[j]] = j;
+            for (Py_ssize_t j = 0; j < k; j++)
+                first_part[kept[j]] = m + j;
+            Py_END_ALLOW_THREADS
+            result = Py_None;
+            Py_INCREF(result);
+        }
+    }
+    PyBuffer_Release(&ob); PyBuffer_Release(&sb); PyBuffer_Release(&hb);
+    PyBuffer_Release(&gb); PyBuffer_Release(&kb); PyBuffer_Release(&rsb);
+    PyBuffer_Release(&rkb); PyBuffer_Release(&headb); PyBuffer_Release(&lb);
+    PyBuffer_Release(&pmb); PyBuffer_Release(&prb); PyBuffer_Release(&shb);
+    PyBuffer_Release(&beb); PyBuffer_Release(&ofb); PyBuffer_Release(&plb);
+    PyBuffer_Release(&fpb); PyBuffer_Release(&tb); PyBuffer_Release(&cb);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"chain_segments", chain_segments, METH_VARARGS,
      "The segment each chain point of G64 Q ends in (see the module source)."},
+    {"mapped_parts", mapped_parts, METH_VARARGS,
+     "The queued segments' map back to the programmed motions (see the module source)."},
     {NULL, NULL, 0, NULL},
 };
 
