@@ -19,6 +19,7 @@ from pkmcheck.mechanisms.orthoglide import (
     singular_values,
 )
 from pkmcheck.mechanisms.spatial import SpatialMechanism, is_spatial
+from tests.support.references import require
 
 PRESET = OrthoglideMechanism.from_description(preset("orthoglide"))
 L = float(PRESET.leg_lengths[0])
@@ -166,8 +167,9 @@ def svd_path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) ->
     built: CI builds it) and LAPACK's SVD."""
     if request.param == "lapack":
         monkeypatch.setattr(orthoglide, "compiled", None)
-    elif orthoglide.compiled is None:
-        pytest.skip("the compiled singular values are not built")
+    else:
+        require(orthoglide.compiled is not None, "the compiled Orthoglide module",
+                "built by pip install where a C compiler and Python's headers are")
     return str(request.param)
 
 
@@ -428,8 +430,8 @@ def test_the_compiled_legs_boxes_are_numpys_to_the_bit(
     """``_orthoglide.c``'s legs and ``J⁻¹`` boxes against numpy's expressions, bit for bit
     (±0 too), on boxes of every size around points in reach, at its edge and past it
     (rows of ±∞ where a leg may be at full stretch), degenerate boxes among them."""
-    if orthoglide.compiled is None:
-        pytest.skip("the compiled legs' boxes are not built")
+    require(orthoglide.compiled is not None, "the compiled Orthoglide module",
+            "built by pip install where a C compiler and Python's headers are")
     mech = OBLIQUE_MECH if oblique else PRESET
     rng = np.random.default_rng(seed)
     lo = np.array([c]) + (rng.random((200, 3)) - 0.5) * 2.0 * w
