@@ -23,6 +23,7 @@ import numpy.typing as npt
 from pydantic import BaseModel, ValidationError
 
 from pkmcheck.errors import (
+    BudgetError,
     GcodeError,
     LimitError,
     MachineError,
@@ -43,6 +44,7 @@ from pkmcheck.request import (
     read_form,
 )
 
+from .parts import multipart_mixed
 from .schemas import (
     FitRequest,
     ForwardRequest,
@@ -453,28 +455,68 @@ def trajectory_job(ctx: JobContext, raw: RawProgramInput,
     return _spooled(ctx, pieces, fmt.media_type, _verdict_headers(report), _stats(report))
 
 
-def plot_job(ctx: JobContext, raw: RawProgramInput, accepted: Sequence[PlotFormat]) -> Answer:
+def plot_job(ctx: JobContext, raw: RawProgramInput, accepted: Sequence[PlotFormat],
+             with_report: bool = False) -> Answer:
     """``POST /v1/plot``: the validation picture (``pkmcheck validate --plot``) as SVG or
-    PNG, chosen by the ``format`` field, else the Accept header, else SVG."""
+    PNG, chosen by the ``format`` field, else the Accept header, else SVG.
+
+    ``with_report`` (``Accept: multipart/mixed``): the report and the picture of one
+    validation, as ``/v1/validate`` and ``/v1/plot`` give them, in two parts
+    (:mod:`.parts`); a program with refused lines gets both when a motion of it could be
+    checked, as from ``/v1/validate``. A program too long to draw
+    (``PKMCHECK_MAX_MOTIONS``) still gets its report, validated in chunks as
+    ``/v1/validate`` does, and a problem in place of the picture.
+    """
     program, values = _values(raw, "check")
     machine = _machine(ctx, values["machine"])
     fmt = format_named(values["format"] or (accepted[0] if accepted else "svg"), "plot")
-    checked = _check(_check_request(ctx, program, values, machine, picture=fmt.name))
+    if not with_report:
+        checked = _check(_check_request(ctx, program, values, machine, picture=fmt.name))
+        assert checked.picture is not None
+        # No stats: the page asks for the report and the picture of the same program in
+        # one request (with_report); the metrics count validated programs once.
+        return _answer(ctx, checked.picture, fmt.media_type,
+                       _verdict_headers(checked.report))
+    try:
+        checked = _check(_check_request(ctx, program, values, machine, picture=fmt.name,
+                                        partial=True))
+    except BudgetError as exc:
+        if exc.bound != "max_motions":
+            raise  # an endless loop runs on in chunks as well
+        # too long to hold whole for its picture: the report in chunks, as /v1/validate
+        from .problems import PROBLEM_MEDIA_TYPE, problem_bytes
+
+        report = _check(_check_request(ctx, program, values, machine, partial=True)).report
+        why = exc.diagnostics[exc.index].message
+        refused = problem_bytes(413, "limit", f"the picture holds every motion at once: {why}",
+                                field="program", limit=exc.limit,
+                                setting="PKMCHECK_MAX_MOTIONS")
+        return _parts(ctx, report, (PROBLEM_MEDIA_TYPE, refused))
     assert checked.picture is not None
-    # No stats: the page asks for the report and the picture of the same program, and
-    # the metrics count validated programs once (from /v1/validate and /v1/trajectory).
-    return _answer(ctx, checked.picture, fmt.media_type, _verdict_headers(checked.report))
+    return _parts(ctx, checked.report, (fmt.media_type, checked.picture))
 
 
-def fit_job(ctx: JobContext, raw: RawProgramInput) -> Answer:
+def _parts(ctx: JobContext, report: Any, picture: tuple[str, bytes]) -> Answer:
+    """A report and its picture (or the problem that stands for it) in one
+    ``multipart/mixed`` answer, counted in the metrics as a validated program."""
+    body, media_type = multipart_mixed([("application/json", report.to_json().encode()),
+                                        picture])
+    return _answer(ctx, body, media_type, _verdict_headers(report), _stats(report))
+
+
+def fit_job(ctx: JobContext, raw: RawProgramInput, with_result: bool = False) -> Answer:
     """``POST /v1/fit``: the placement search (``pkmcheck fit``) as JSON, or with
-    ``format`` ``svg``/``png`` its picture."""
+    ``format`` ``svg``/``png`` its picture; ``with_result`` (``Accept:
+    multipart/mixed``): both from one search, in two parts (:mod:`.parts`), the picture
+    SVG unless ``format`` says PNG."""
     from pkmcheck.pipeline import fit
 
     program, values = _values(raw, "fit")
     machine = _machine(ctx, values["machine"])
     fmt_name = values["format"]
     fmt = format_named(fmt_name, "plot") if fmt_name not in (None, "json") else None
+    if with_result and fmt is None:
+        fmt = format_named("svg", "plot")
     placement = fit(PlacementRequest(
         program=program, machine=machine, name="program", offset=values["offset"],
         initial_position=values["initial_position"], tools=_tools(values),
@@ -483,13 +525,17 @@ def fit_job(ctx: JobContext, raw: RawProgramInput) -> Answer:
     ))
     result = placement.result
     headers = {"X-Pkmcheck-Fits": "true" if result.fits else "false"}
-    if fmt is not None:
-        from pkmcheck.formats import render_figure
-        from pkmcheck.plot.placement import placement_figure
+    if fmt is None:
+        return _answer(ctx, result.to_json().encode(), "application/json", headers)
+    from pkmcheck.formats import render_figure
+    from pkmcheck.plot.placement import placement_figure
 
-        image = render_figure(placement_figure(placement), fmt.name)
+    image = render_figure(placement_figure(placement), fmt.name)
+    if not with_result:
         return _answer(ctx, image, fmt.media_type, headers)
-    return _answer(ctx, result.to_json().encode(), "application/json", headers)
+    body, media_type = multipart_mixed([("application/json", result.to_json().encode()),
+                                        (fmt.media_type, image)])
+    return _answer(ctx, body, media_type, headers)
 
 
 def optimize_job(ctx: JobContext, raw: RawProgramInput) -> Answer:

@@ -1,5 +1,5 @@
-"""Content negotiation of ``/v1/trajectory`` and ``/v1/plot`` from the Accept header
-(RFC 9110 §12.5.1)."""
+"""Content negotiation of ``/v1/trajectory``, ``/v1/plot`` and ``/v1/fit`` from the
+Accept header (RFC 9110 §12.5.1)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pkmcheck.formats import media_types
 
 from .schemas import PlotFormat, TrajectoryFormat
 
-__all__ = ["plot_formats", "trajectory_formats"]
+__all__ = ["plot_formats", "trajectory_formats", "wants_parts"]
 
 F = TypeVar("F", bound=str)
 
@@ -34,13 +34,17 @@ def plot_formats(accept: str | None) -> list[PlotFormat]:
     return _ranked(accept, _PLOT_TYPES, {"image/*": "svg", "*/*": "svg"})
 
 
-def _ranked(accept: str | None, exact: dict[str, F], wildcards: dict[str, F]) -> list[F]:
-    """Formats by the Accept header's weights; a wildcard ranks just below an exact type
-    of the same weight; unknown types are ignored."""
-    if not accept:
-        return []
-    ranked: list[tuple[float, int, F]] = []
-    for order, part in enumerate(accept.split(",")):
+def wants_parts(accept: str | None) -> bool:
+    """Whether the Accept header lists ``multipart/mixed`` with a weight above 0: the
+    answer and its picture in one response (:mod:`.parts`)."""
+    return any(media == "multipart/mixed" for media, _, _ in _accepted(accept))
+
+
+def _accepted(accept: str | None) -> list[tuple[str, float, int]]:
+    """The Accept header's media ranges ``(type, weight, order)``, lower case, those of
+    weight 0 left out."""
+    out: list[tuple[str, float, int]] = []
+    for order, part in enumerate((accept or "").split(",")):
         media, *params = (p.strip() for p in part.split(";"))
         q = 1.0
         for param in params:
@@ -50,9 +54,16 @@ def _ranked(accept: str | None, exact: dict[str, F], wildcards: dict[str, F]) ->
                     q = float(value)
                 except ValueError:
                     q = 0.0
-        media = media.lower()
-        if q <= 0:
-            continue
+        if q > 0 and media:
+            out.append((media.lower(), q, order))
+    return out
+
+
+def _ranked(accept: str | None, exact: dict[str, F], wildcards: dict[str, F]) -> list[F]:
+    """Formats by the Accept header's weights; a wildcard ranks just below an exact type
+    of the same weight; unknown types are ignored."""
+    ranked: list[tuple[float, int, F]] = []
+    for media, q, order in _accepted(accept):
         if media in exact:
             ranked.append((q, order, exact[media]))
         elif media in wildcards:

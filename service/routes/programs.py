@@ -16,7 +16,7 @@ from pkmcheck.report import Report
 
 from .. import jobs
 from ..deps import ProgramInputDep, RunnerDep
-from ..negotiation import plot_formats, trajectory_formats
+from ..negotiation import plot_formats, trajectory_formats, wants_parts
 from ..openapi import request_body
 from ..problems import problem_responses
 from ..schemas import FitForm, FitRequest, ValidateForm, ValidateRequest
@@ -25,6 +25,14 @@ router = APIRouter(tags=["programs"])
 
 _ERRORS = problem_responses(400, 401, 413, 415, 422, 503, 504)
 _BODY = request_body(ValidateRequest, ValidateForm)
+#: ``Accept: multipart/mixed``: the JSON answer and the picture of one request.
+_PARTS = {"multipart/mixed": {"schema": {
+    "type": "string",
+    "description": "two parts, each with its Content-Type and Content-Length: the JSON "
+                   "answer (the report, or the placement), then the picture (SVG unless "
+                   "`format` is png), or the application/problem+json that says why "
+                   "there is none",
+}}}
 
 
 @router.post(
@@ -86,7 +94,7 @@ async def trajectory(
                 "in joint space (as `pkmcheck validate --plot`); on a spatial machine the "
                 "path's XY, XZ and YZ projections over the useful workspace's slices"
             ),
-            "content": openapi_content("plot"),
+            "content": {**openapi_content("plot"), **_PARTS},
         },
         **_ERRORS,
     },
@@ -100,8 +108,11 @@ async def plot(
     """SVG or PNG, chosen by the ``format`` field, else the Accept header
     (``image/svg+xml``, ``image/png``), else SVG. Each violating stretch of the SVG is a
     group with the id ``violation-K`` (toolpath) and ``violation-K-joint`` (joint space),
-    ``K`` its index in the report's violations."""
-    return run.response(await run(jobs.plot_job, raw, plot_formats(accept)))
+    ``K`` its index in the report's violations. With ``Accept: multipart/mixed``, the
+    report (as ``/v1/validate`` answers it) and the picture of one validation, in two
+    parts; where the program is too long to draw, a problem stands for the picture."""
+    return run.response(await run(jobs.plot_job, raw, plot_formats(accept),
+                                  wants_parts(accept)))
 
 
 @router.post(
@@ -116,17 +127,22 @@ async def plot(
                 "valid offsets and the certified report there; `fits` false with the least "
                 "bad offset and a `reason` when nothing fits (or, with `format`, the picture)"
             ),
-            "content": openapi_content("plot"),
+            "content": {**openapi_content("plot"), **_PARTS},
         },
         **_ERRORS,
     },
     openapi_extra=request_body(FitRequest, FitForm),
 )
-async def fit(raw: ProgramInputDep, run: RunnerDep) -> Response:
+async def fit(
+    raw: ProgramInputDep,
+    run: RunnerDep,
+    accept: Annotated[str | None, Header(include_in_schema=False)] = None,
+) -> Response:
     """Search the G54 XY work offset (Z as ``offset`` gives it) that makes the program
     valid with the largest margin of ρ1, ρ2 to their limits; with ``rotate`` also the
-    rotation about Z. 200 whether or not it fits."""
-    return run.response(await run(jobs.fit_job, raw))
+    rotation about Z. 200 whether or not it fits. With ``Accept: multipart/mixed``, the
+    result and its picture from one search, in two parts."""
+    return run.response(await run(jobs.fit_job, raw, wants_parts(accept)))
 
 
 @router.post(

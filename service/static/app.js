@@ -567,14 +567,31 @@ function showPlacement(fit) {
   }
 }
 
-// Ask for the JSON answer, then (unless `picture` is false) for the picture: each upload
-// with its progress. The verdict is shown as soon as it is in; the picture follows.
+// The parts of a multipart/mixed answer (the JSON answer, then the picture or the problem
+// that stands for it), each { type, text }.
+function partsOf(answer) {
+  const m = /boundary="?([^";]+)"?/.exec(answer.type);
+  if (!m) throw new Error(`the service answered ${answer.type || "nothing"} where two parts were asked for`);
+  // the body: --B CRLF headers CRLF CRLF body CRLF --B ... --B-- (the service draws B so
+  // that it occurs in no part)
+  return answer.text.split("--" + m[1]).slice(1, -1).map((chunk) => {
+    const at = chunk.indexOf("\r\n\r\n");
+    const type = (/^content-type:\s*(.+)$/im.exec(chunk.slice(0, at)) || ["", ""])[1].trim();
+    return { type, text: chunk.slice(at + 4, -2) };
+  });
+}
+
+// Ask for the JSON answer and (unless `picture` is false) its picture in one request, so
+// that the program is uploaded and checked once: /v1/validate's report comes with the
+// picture from /v1/plot, /v1/fit's placement with its own, in two parts.
 async function run(url, fields, label, onAnswer, { picture: drawn = true } = {}) {
   const file = chosenFile;
-  let prog = progressFor(label);
+  const prog = progressFor(label);
   setBusy(true, file ? `${label}: uploading ${file.name}…` : `${label}…`);
   try {
-    const answer = await post(url, fields, file, "application/json", prog);
+    const answer = drawn
+      ? await post(url === "/v1/fit" ? url : "/v1/plot", { ...fields, format: "svg" }, file, "multipart/mixed", prog)
+      : await post(url, fields, file, "application/json", prog);
     const seconds = prog.stop();
     if (file) setSource(await file.text());
     if (!answer.ok) {
@@ -582,17 +599,14 @@ async function run(url, fields, label, onAnswer, { picture: drawn = true } = {})
       setBusy(false, `Refused (${answer.status}) after ${seconds.toFixed(1)} s`);
       return;
     }
-    lastRequest = { fields: onAnswer(JSON.parse(answer.text)), file: file };
-    if (!drawn) {
-      setBusy(false, `Done in ${seconds.toFixed(1)} s`);
-      return;
+    const [first, pic] = drawn ? partsOf(answer) : [answer, null];
+    lastRequest = { fields: onAnswer(JSON.parse(first.text)), file: file };
+    if (pic && pic.type.startsWith("image/svg+xml")) picture.show(pic.text);
+    else if (pic) {
+      const p = problemOf({ text: pic.text, status: 0 });
+      $("picture").textContent = `(no picture: ${p.detail || p.title})`;
     }
-    prog = progressFor("Drawing the picture");
-    setBusy(true, "Drawing the picture…");
-    const pic = await post(url === "/v1/fit" ? url : "/v1/plot", { ...fields, format: "svg" }, file, "image/svg+xml", prog);
-    if (pic.ok) picture.show(pic.text);
-    else $("picture").textContent = `(no picture: ${problemOf(pic).title})`;
-    setBusy(false, `Done in ${(prog.stop() + seconds).toFixed(1)} s`);
+    setBusy(false, `Done in ${seconds.toFixed(1)} s`);
   } catch (e) {
     prog.stop();
     setBusy(false, "The service did not answer: " + e.message);

@@ -10,12 +10,14 @@ of 250,000 motions, in bounded memory: no motion cap but PKMCHECK_MAX_REPORT_MOT
 50,000,000); its picture, which holds every motion, is over the 2,000,000-motion cap,
 and the page says there is no picture.
 
-The whole 2.5 M lines, as the shop-floor file had. Measured on the shared 2-core machine,
-idle: the upload about 1 s, the validation about 5 s, the picture (a second upload,
-interpreted and validated again, then drawn) about 6 s ("Done in 11.4 s"); the test
-itself 13 s, its setup (writing the file, starting the server) 6 s. At a load average of
-8 to 9, before the picture dropped the passes that retrace others (it coarsened the
-zig-zag instead, 13 times over, to a triangle), the picture alone took about 28 s.
+The whole 2.5 M lines, as the shop-floor file had. The page asks for the report and the
+picture in one request (``/v1/plot``, ``Accept: multipart/mixed``): measured on the
+shared 2-core machine, idle, "Done in 8.7 s" (upload, validation and drawing; 11.4 s when
+the picture was a second upload, interpreted and validated again), and 5.1 s where the
+picture is refused (the report validated in chunks, a problem for the picture). At a
+load average of 8 to 9, before the picture dropped the passes that retrace others (it
+coarsened the zig-zag instead, 13 times over, to a triangle), the picture alone took
+about 28 s.
 """
 
 from __future__ import annotations
