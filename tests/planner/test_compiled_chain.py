@@ -204,24 +204,26 @@ def test_a_ramp_of_an_instant_carries_no_acceleration() -> None:
     3.9·10⁻¹⁴ s at 1000 mm/s²: an instant (``INSTANT_S``), whose acceleration is 0 in
     the compiled pieces and numpy's alike; the segment after it, entered at 20 mm/s,
     ramps for 1.17 ms and keeps its 1000 mm/s² (and its −1000 down to 0.5 mm/s)."""
-    from types import SimpleNamespace
-
-    from pkmcheck.planner.chain import BlendedChain, _compiled_pieces
+    from pkmcheck.planner.chain import BlendedChain, _compiled_pieces, _straight_curves
     from pkmcheck.planner.timeline import INSTANT_S
 
     require(chain_kernel.compiled_chain is not None, "the compiled pkmcheck.planner._chain",
             "setup.py builds it when a C compiler and Python's headers are installed")
     peak = 21.166666666666668
-    segments = SimpleNamespace(
+    ends = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    segments = BlendedChain(
+        blends=None,  # type: ignore[arg-type]  # the pieces read the segments alone
+        curves=_straight_curves(np.array([[0.0, 0.0, 0.0], ends[0]]), ends),
         curve=np.array([0, 1]), owner=np.array([0, 1]), offset=np.zeros(2),
         length=np.array([1.0, 1.0]), acceleration=np.array([1000.0, 1000.0]),
-        peak=np.array([peak, peak]), v_start=np.array([21.166666666627556, 20.0]),
-        v_end=np.array([peak, 0.5]), duration=np.array([1.0 / peak, 0.06]),
-        start=np.array([0.0, 1.0 / peak]))
+        target=np.array([peak, peak]), peak=np.array([peak, peak]),
+        v_start=np.array([21.166666666627556, 20.0]), v_end=np.array([peak, 0.5]),
+        duration=np.array([1.0 / peak, 0.06]), start=np.array([0.0, 1.0 / peak]),
+        motions=2)
     up = (peak - 21.166666666627556) / 1000.0
     assert 0.0 < up < 1e-13 < INSTANT_S
-    for pieces in (BlendedChain._pieces(segments),  # type: ignore[arg-type]
-                   _compiled_pieces(chain_kernel.compiled_chain, segments)):  # type: ignore[arg-type]
+    for pieces in (segments._pieces(),
+                   _compiled_pieces(chain_kernel.compiled_chain, segments)):
         assert pieces.duration[0] == up  # the timing is kept, to the bit
         assert pieces.a.tolist() == [0.0, 0.0, 0.0, 1000.0, 0.0, -1000.0]
         assert pieces.duration[3] == pytest.approx((peak - 20.0) / 1000.0)
