@@ -581,15 +581,23 @@ function partsOf(answer) {
   });
 }
 
-// Ask for the JSON answer and (unless `picture` is false) its picture in one request, so
-// that the program is uploaded and checked once: /v1/validate's report comes with the
-// picture from /v1/plot, /v1/fit's placement with its own, in two parts.
+// From this size of program (bytes) the page asks for a validation's report and picture
+// in one request: uploading and checking it twice costs more than the report waiting
+// for its picture (a small program's verdict is shown at once, its picture after it).
+const ONE_REQUEST_BYTES = 1 << 20;
+
+// Ask for the JSON answer and (unless `picture` is false) its picture. A placement, and a
+// large program's validation, in one request (two parts: the JSON of /v1/fit, or the
+// report of /v1/validate from /v1/plot, then the picture), so that the program is
+// uploaded and checked or placed once; a small program's report, then its picture.
 async function run(url, fields, label, onAnswer, { picture: drawn = true } = {}) {
   const file = chosenFile;
-  const prog = progressFor(label);
+  const size = file ? file.size : (fields.program || "").length;
+  const together = drawn && (url === "/v1/fit" || size >= ONE_REQUEST_BYTES);
+  let prog = progressFor(label);
   setBusy(true, file ? `${label}: uploading ${file.name}…` : `${label}…`);
   try {
-    const answer = drawn
+    const answer = together
       ? await post(url === "/v1/fit" ? url : "/v1/plot", { ...fields, format: "svg" }, file, "multipart/mixed", prog)
       : await post(url, fields, file, "application/json", prog);
     const seconds = prog.stop();
@@ -599,14 +607,24 @@ async function run(url, fields, label, onAnswer, { picture: drawn = true } = {})
       setBusy(false, `Refused (${answer.status}) after ${seconds.toFixed(1)} s`);
       return;
     }
-    const [first, pic] = drawn ? partsOf(answer) : [answer, null];
+    const [first, pic] = together ? partsOf(answer) : [answer, null];
     lastRequest = { fields: onAnswer(JSON.parse(first.text)), file: file };
-    if (pic && pic.type.startsWith("image/svg+xml")) picture.show(pic.text);
-    else if (pic) {
-      const p = problemOf({ text: pic.text, status: 0 });
-      $("picture").textContent = `(no picture: ${p.detail || p.title})`;
+    if (together) {
+      if (pic && pic.type.startsWith("image/svg+xml")) picture.show(pic.text);
+      else $("picture").textContent = `(no picture: ${pic ? problemOf({ text: pic.text, status: 0 }).detail : "none sent"})`;
+      setBusy(false, `Done in ${seconds.toFixed(1)} s`);
+      return;
     }
-    setBusy(false, `Done in ${seconds.toFixed(1)} s`);
+    if (!drawn) {
+      setBusy(false, `Done in ${seconds.toFixed(1)} s`);
+      return;
+    }
+    prog = progressFor("Drawing the picture");
+    setBusy(true, "Drawing the picture…");
+    const drawing = await post("/v1/plot", { ...fields, format: "svg" }, file, "image/svg+xml", prog);
+    if (drawing.ok) picture.show(drawing.text);
+    else $("picture").textContent = `(no picture: ${problemOf(drawing).title})`;
+    setBusy(false, `Done in ${(prog.stop() + seconds).toFixed(1)} s`);
   } catch (e) {
     prog.stop();
     setBusy(false, "The service did not answer: " + e.message);

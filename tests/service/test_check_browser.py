@@ -3,9 +3,9 @@
 words and in the events and violations tables as any built-in check does.
 
 The server's workers know the built-in checks only (the check is registered in this
-process), so the report in the page's answer (``/v1/plot``, the report and the picture in
-two parts) is the one this process makes of the same program with the check in force;
-the rest (the machines, the picture) is the real server's.
+process), so the page's ``/v1/validate`` answer is the report this process makes of the
+same program with the check in force; the rest (the machines, the picture) is the real
+server's.
 """
 
 from __future__ import annotations
@@ -17,12 +17,10 @@ from pkmcheck.gcode import interpret
 from pkmcheck.kinematics.machine import load_machine
 from pkmcheck.validate import validate_program
 from pkmcheck.validate.machine_numbers import resolve
-from pkmcheck_service.parts import multipart_mixed
 from tests.extending.test_toy_check import PROGRAM
 from tests.extending.toy_check import Y_POSITIVE
 from tests.service.conftest import Server
 from tests.service.test_browser import browser  # noqa: F401 - the fixture
-from tests.service.test_parts import parts_of
 
 
 def test_a_check_registered_from_tests_shows_in_the_pages_tables(
@@ -35,13 +33,10 @@ def test_a_check_registered_from_tests_shows_in_the_pages_tables(
         report = validate_program(program, machine).to_json()
 
     def answer(route: Route) -> None:
-        real = route.fetch()
-        (_, _), picture = parts_of(real.headers["content-type"], real.body())
-        body, media_type = multipart_mixed([("application/json", report.encode()), picture])
-        route.fulfill(status=200, content_type=media_type, body=body)
+        route.fulfill(status=200, content_type="application/json", body=report)
 
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
-    page.route("**/v1/plot", answer)
+    page.route("**/v1/validate", answer)
     page.goto(f"{server.url}/")
     expect(page.locator("#machine option").nth(3)).to_be_attached()
     page.fill("#program-text", PROGRAM.decode())
