@@ -14,7 +14,8 @@ violations, as many as (a)'s), the planar validation with as much to report:
   interpretation excluded), CPU and wall-clock seconds, with the compiled Orthoglide
   kernel (the fast pass and λ's worst-value search where λ is not proven monotone along
   a stretch) and, for comparison, without it (numpy's fast pass and search; the joint
-  limits' closed form and λ's monotone ends are numpy's in both);
+  limits' closed form and λ's monotone ends are numpy's in both, the mechanism's
+  compiled singular values and legs' boxes, ``mechanisms/_orthoglide.c``, used in both);
 - ``pkmcheck validate FILE --machine M --format json`` in fresh processes (bytecode
   written first, :mod:`fresh`): CPU and wall-clock seconds of the whole command.
 

@@ -51,8 +51,9 @@ def test_simplified_polyline_stays_within_tolerance(seed: int, n: int, roughness
     walk = np.cumsum(rng.normal(0, roughness, (n, 2)) + [0.3, 0.0], axis=0)
     tol = 0.5
     out = simplify_polyline(walk, tol)
-    assert out.shape[0] <= n + np.isnan(out[:, 0]).sum()
+    assert out.shape[0] <= n
     np.testing.assert_array_equal(out[0], walk[0])
+    np.testing.assert_array_equal(out[-1], walk[-1])
     assert _distance_to_polyline(walk, out).max() <= tol + 1e-9
 
 

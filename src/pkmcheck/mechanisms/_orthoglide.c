@@ -27,16 +27,15 @@
 
 static PyObject *singular_values(PyObject *self, PyObject *args)
 {
-    Py_buffer mb, ob;
+    Py_buffer b[2]; /* m, out */
     (void)self;
-    if (!PyArg_ParseTuple(args, "y*w*", &mb, &ob))
+    if (buffers(args, 1, 1, b))
         return NULL;
-    const Py_ssize_t d = (Py_ssize_t)sizeof(double);
-    Py_ssize_t K = mb.len / (9 * d);
-    PyObject *result = NULL;
-    if (!(check(&mb, 9 * K, d, "m") || check(&ob, 3 * K, d, "out"))) {
-        const double *m = mb.buf;
-        double *out = ob.buf;
+    const Py_ssize_t d = (Py_ssize_t)sizeof(double), K = b[0].len / (9 * d);
+    int bad = check(&b[0], 9 * K, d, "m") || check(&b[1], 3 * K, d, "out");
+    if (!bad) {
+        const double *m = b[0].buf;
+        double *out = b[1].buf;
         Py_BEGIN_ALLOW_THREADS
         for (Py_ssize_t k = 0; k < K; k++) {
             const double *mk = m + 9 * k;
@@ -50,59 +49,41 @@ static PyObject *singular_values(PyObject *self, PyObject *args)
             }
         }
         Py_END_ALLOW_THREADS
-        result = Py_None;
-        Py_INCREF(result);
     }
-    PyBuffer_Release(&mb);
-    PyBuffer_Release(&ob);
-    return result;
+    return released(b, 2, bad);
 }
 
 static PyObject *leg_boxes(PyObject *self, PyObject *args)
 {
-    Py_buffer lb, lob, hib, b[8];
+    enum { IN = 3, OUT = 8 };
+    /* legs, lo, hi; t_lo, t_hi, n_lo, n_hi, r_lo, r_hi, m_lo, m_hi */
+    Py_buffer b[IN + OUT];
+    static const Py_ssize_t width[IN + OUT] = {0, 3, 3, 3, 3, 9, 9, 3, 3, 9, 9};
+    static const char *names[IN + OUT] = {"legs", "lo", "hi", "t_lo", "t_hi", "n_lo",
+                                          "n_hi", "r_lo", "r_hi", "m_lo", "m_hi"};
     (void)self;
-    if (!PyArg_ParseTuple(args, "y*y*y*w*w*w*w*w*w*w*w*", &lb, &lob, &hib, &b[0], &b[1],
-                          &b[2], &b[3], &b[4], &b[5], &b[6], &b[7]))
+    if (buffers(args, IN, OUT, b))
         return NULL;
-    const Py_ssize_t d = (Py_ssize_t)sizeof(double);
-    Py_ssize_t K = lob.len / (3 * d);
-    /* t_lo, t_hi, n_lo, n_hi, r_lo, r_hi, m_lo, m_hi: items per box */
-    static const Py_ssize_t width[8] = {3, 3, 9, 9, 3, 3, 9, 9};
-    static const char *names[8] = {"t_lo", "t_hi", "n_lo", "n_hi", "r_lo", "r_hi", "m_lo",
-                                   "m_hi"};
-    int bad = check(&lb, 24, d, "legs") || check(&lob, 3 * K, d, "lo")
-        || check(&hib, 3 * K, d, "hi");
-    for (int e = 0; e < 8 && !bad; e++)
+    const Py_ssize_t d = (Py_ssize_t)sizeof(double), K = b[1].len / (3 * d);
+    int bad = check(&b[0], 24, d, "legs");
+    for (int e = 1; e < IN + OUT && !bad; e++)
         bad = check(&b[e], width[e] * K, d, names[e]);
-    PyObject *result = NULL;
     if (!bad) {
-        const double *legs = lb.buf, *lo = lob.buf, *hi = hib.buf;
-        double *tlo = b[0].buf, *thi = b[1].buf, *nlo = b[2].buf, *nhi = b[3].buf;
-        double *rlo = b[4].buf, *rhi = b[5].buf, *mlo = b[6].buf, *mhi = b[7].buf;
+        const double *legs = b[0].buf, *lo = b[1].buf, *hi = b[2].buf;
+        double *tlo = b[3].buf, *thi = b[4].buf, *rlo = b[7].buf, *rhi = b[8].buf;
+        double (*nlo)[3] = b[5].buf, (*nhi)[3] = b[6].buf; /* (K * 3, 3): row major */
+        double *mlo = b[9].buf, *mhi = b[10].buf;
         Py_BEGIN_ALLOW_THREADS
         for (Py_ssize_t k = 0; k < K; k++) {
-            double n_lo[3][3], n_hi[3][3], n2hi[3];
+            double n2hi[3];
             int finite;
-            orthoglide_legs(legs, lo + 3 * k, hi + 3 * k, tlo + 3 * k, thi + 3 * k, n_lo,
-                            n_hi, n2hi, rlo + 3 * k, rhi + 3 * k, mlo + 9 * k, mhi + 9 * k,
-                            &finite);
-            for (int i = 0; i < 3; i++)
-                for (int j = 0; j < 3; j++) {
-                    nlo[9 * k + 3 * i + j] = n_lo[i][j];
-                    nhi[9 * k + 3 * i + j] = n_hi[i][j];
-                }
+            orthoglide_legs(legs, lo + 3 * k, hi + 3 * k, tlo + 3 * k, thi + 3 * k,
+                            nlo + 3 * k, nhi + 3 * k, n2hi, rlo + 3 * k, rhi + 3 * k,
+                            mlo + 9 * k, mhi + 9 * k, &finite);
         }
         Py_END_ALLOW_THREADS
-        result = Py_None;
-        Py_INCREF(result);
     }
-    PyBuffer_Release(&lb);
-    PyBuffer_Release(&lob);
-    PyBuffer_Release(&hib);
-    for (int e = 0; e < 8; e++)
-        PyBuffer_Release(&b[e]);
-    return result;
+    return released(b, IN + OUT, bad);
 }
 
 static PyMethodDef methods[] = {

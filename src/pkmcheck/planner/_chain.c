@@ -84,35 +84,6 @@ static inline double finite_or(double x)
     return x;
 }
 
-/* the first n_in + n_out items of args as buffers, the inputs read-only and the outputs
- * writable (contiguous either way); -1 with an exception set, none kept, otherwise */
-static int buffers(PyObject *args, Py_ssize_t n_in, Py_ssize_t n_out, Py_buffer *b)
-{
-    if (!PyTuple_Check(args) || PyTuple_GET_SIZE(args) < n_in + n_out) {
-        PyErr_Format(PyExc_TypeError, "expected %zd buffers", n_in + n_out);
-        return -1;
-    }
-    for (Py_ssize_t i = 0; i < n_in + n_out; i++) {
-        if (PyObject_GetBuffer(PyTuple_GET_ITEM(args, i), &b[i],
-                               i < n_in ? PyBUF_SIMPLE : PyBUF_WRITABLE) < 0) {
-            while (i-- > 0)
-                PyBuffer_Release(&b[i]);
-            return -1;
-        }
-    }
-    return 0;
-}
-
-/* the buffers released; None, or NULL when the call failed (its exception set) */
-static PyObject *released(Py_buffer *b, Py_ssize_t count, int failed)
-{
-    for (Py_ssize_t i = 0; i < count; i++)
-        PyBuffer_Release(&b[i]);
-    if (failed)
-        return NULL;
-    Py_RETURN_NONE;
-}
-
 /* _rows.row_dot's order: ((a0 b0 + 0) + a1 b1) + a2 b2 */
 static inline double dot3(const double *a, const double *b)
 {

@@ -98,45 +98,47 @@ static PyObject *chain_segments(PyObject *self, PyObject *args)
 
 static PyObject *mapped_parts(PyObject *self, PyObject *args)
 {
-    Py_buffer ob, sb, hb, gb, kb, rsb, rkb, headb, lb, pmb, prb, shb, beb, ofb, plb, fpb,
-        tb, cb;
+    enum { IN = 9, OUT = 9 };
+    /* in: owner, second, halved, segment, kept, row_of_segment, row_of_kept, head,
+     * length; out: part_motion, part_row, share, before, offset, part_length,
+     * first_part, total, parts */
+    Py_buffer b[IN + OUT];
     (void)self;
-    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*y*y*w*w*w*w*w*w*w*w*w*", &ob, &sb, &hb, &gb,
-                          &kb, &rsb, &rkb, &headb, &lb, &pmb, &prb, &shb, &beb, &ofb, &plb,
-                          &fpb, &tb, &cb))
+    if (buffers(args, IN, OUT, b))
         return NULL;
     const Py_ssize_t d = (Py_ssize_t)sizeof(double), q = (Py_ssize_t)sizeof(int64_t);
-    const Py_ssize_t m = ob.len / q, k = kb.len / q, s = rsb.len / q, n = lb.len / d;
-    const Py_ssize_t rows = tb.len / d, p = m + k;
-    PyObject *result = NULL;
-    if (!(check(&sb, m, 1, "second") || check(&hb, m, 1, "halved")
-          || check(&gb, m, q, "segment") || check(&rkb, k, q, "row_of_kept")
-          || check(&headb, s, q, "head") || check(&pmb, p, q, "part_motion")
-          || check(&prb, p, q, "part_row") || check(&shb, p, d, "share")
-          || check(&beb, p, d, "before") || check(&ofb, p, d, "offset")
-          || check(&plb, p, d, "part_length") || check(&fpb, n, q, "first_part")
-          || check(&cb, rows, q, "parts"))) {
-        const int64_t *owner = ob.buf, *segment = gb.buf, *kept = kb.buf;
-        const int64_t *row_of_segment = rsb.buf, *row_of_kept = rkb.buf, *head = headb.buf;
-        const uint8_t *second = sb.buf, *halved = hb.buf;
-        const double *length = lb.buf;
-        int64_t *part_motion = pmb.buf, *part_row = prb.buf, *first_part = fpb.buf;
-        int64_t *parts = cb.buf;
-        double *share = shb.buf, *before = beb.buf, *offset = ofb.buf;
-        double *part_length = plb.buf, *total = tb.buf;
+    const Py_ssize_t m = b[0].len / q, k = b[4].len / q, s = b[5].len / q, n = b[8].len / d;
+    const Py_ssize_t rows = b[16].len / d, p = m + k;
+    int bad = check(&b[1], m, 1, "second") || check(&b[2], m, 1, "halved")
+              || check(&b[3], m, q, "segment") || check(&b[6], k, q, "row_of_kept")
+              || check(&b[7], s, q, "head") || check(&b[9], p, q, "part_motion")
+              || check(&b[10], p, q, "part_row") || check(&b[11], p, d, "share")
+              || check(&b[12], p, d, "before") || check(&b[13], p, d, "offset")
+              || check(&b[14], p, d, "part_length") || check(&b[15], n, q, "first_part")
+              || check(&b[17], rows, q, "parts");
+    if (!bad) {
+        const int64_t *owner = b[0].buf, *segment = b[3].buf, *kept = b[4].buf;
+        const int64_t *row_of_segment = b[5].buf, *row_of_kept = b[6].buf, *head = b[7].buf;
+        const uint8_t *second = b[1].buf, *halved = b[2].buf;
+        const double *length = b[8].buf;
+        int64_t *part_motion = b[9].buf, *part_row = b[10].buf, *first_part = b[15].buf;
+        int64_t *parts = b[17].buf;
+        double *share = b[11].buf, *before = b[12].buf, *offset = b[13].buf;
+        double *part_length = b[14].buf, *total = b[16].buf;
         /* every index read is checked first (and each point's head at or before it): a
          * bad one is an IndexError, not a crash */
-        Py_ssize_t bad = -1;
-        for (Py_ssize_t j = 0; j < m && bad < 0; j++)
+        Py_ssize_t wrong = -1;
+        for (Py_ssize_t j = 0; j < m && wrong < 0; j++)
             if (owner[j] < 0 || owner[j] >= n || segment[j] < 0 || segment[j] >= s
                 || row_of_segment[segment[j]] < 0 || row_of_segment[segment[j]] >= rows
                 || head[segment[j]] < 0 || head[segment[j]] > j)
-                bad = j;
-        for (Py_ssize_t j = 0; j < k && bad < 0; j++)
+                wrong = j;
+        for (Py_ssize_t j = 0; j < k && wrong < 0; j++)
             if (kept[j] < 0 || kept[j] >= n || row_of_kept[j] < 0 || row_of_kept[j] >= rows)
-                bad = m + j;
-        if (bad >= 0) {
-            PyErr_Format(PyExc_IndexError, "part %zd: an index out of range", bad);
+                wrong = m + j;
+        if (wrong >= 0) {
+            PyErr_Format(PyExc_IndexError, "part %zd: an index out of range", wrong);
+            bad = 1;
         } else {
             Py_BEGIN_ALLOW_THREADS
             for (Py_ssize_t r = 0; r < rows; r++) {
@@ -184,17 +186,9 @@ static PyObject *mapped_parts(PyObject *self, PyObject *args)
             for (Py_ssize_t j = 0; j < k; j++)
                 first_part[kept[j]] = m + j;
             Py_END_ALLOW_THREADS
-            result = Py_None;
-            Py_INCREF(result);
         }
     }
-    PyBuffer_Release(&ob); PyBuffer_Release(&sb); PyBuffer_Release(&hb);
-    PyBuffer_Release(&gb); PyBuffer_Release(&kb); PyBuffer_Release(&rsb);
-    PyBuffer_Release(&rkb); PyBuffer_Release(&headb); PyBuffer_Release(&lb);
-    PyBuffer_Release(&pmb); PyBuffer_Release(&prb); PyBuffer_Release(&shb);
-    PyBuffer_Release(&beb); PyBuffer_Release(&ofb); PyBuffer_Release(&plb);
-    PyBuffer_Release(&fpb); PyBuffer_Release(&tb); PyBuffer_Release(&cb);
-    return result;
+    return released(b, IN + OUT, bad);
 }
 
 static PyMethodDef methods[] = {

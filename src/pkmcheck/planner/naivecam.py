@@ -68,11 +68,12 @@ def _compiled() -> Any:
     return _naivecam
 
 
+_kernel = _compiled()
 #: The compiled scan, or None (the tests set it to None to run numpy's alone).
-compiled_chain_segments = None if _compiled() is None else _compiled().chain_segments
+compiled_chain_segments = None if _kernel is None else _kernel.chain_segments
 #: The compiled map of the segments back to the motions (:meth:`QueuedRows.mapped`), or
 #: None (the tests set it to None to run numpy's alone).
-compiled_mapped_parts = None if _compiled() is None else _compiled().mapped_parts
+compiled_mapped_parts = None if _kernel is None else _kernel.mapped_parts
 
 
 def merges(motions: Motions, dynamics: Dynamics) -> bool:

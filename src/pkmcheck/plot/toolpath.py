@@ -88,11 +88,15 @@ def _bounded(xy: FloatArray, tolerance_px: float) -> tuple[FloatArray, float]:
     return out, within
 
 
-def _drawn_label(label: str, within_px: float) -> str:
-    """A path's legend entry: ``label``, and past half a pixel how far from the motions
-    the drawn path may be (a path too dense to draw within half a pixel under the
-    vertex cap is coarsened, and says so)."""
-    return label if within_px <= _DRAWN_PX else f"{label} (drawn within {within_px:g} px)"
+def _drawn_path(xy: FloatArray, mm_per_px: float, label: str) -> tuple[FloatArray, str]:
+    """The polyline ``xy`` (N, 2), mm, as it is drawn at ``mm_per_px`` (:func:`_bounded`
+    at half a pixel), and its legend entry: ``label``, and past half a pixel how far from
+    the motions the drawn path may be (a path too dense to draw within half a pixel under
+    the vertex cap is coarsened, and says so)."""
+    scaled, within = _bounded(xy / mm_per_px, _DRAWN_PX)
+    if within > _DRAWN_PX:
+        label = f"{label} (drawn within {within:g} px)"
+    return scaled * mm_per_px, label
 
 
 def simplify_polyline(
@@ -339,9 +343,7 @@ def styled_lines(
         return
     px = xy
     if not simplified:
-        scaled, within = _bounded(xy / mm_per_px, _DRAWN_PX)
-        px = scaled * mm_per_px
-        label = _drawn_label(label, within)
+        px, label = _drawn_path(xy, mm_per_px, label)
     ax.add_line(
         Line2D(
             px[:, 0],
@@ -461,10 +463,9 @@ def planar_program_figure(report: Report, program: InterpretedProgram,
         if idx.size == 0:
             continue
         prog_xy = frame.to_program_xy(sampled_path(curves, idx, mm_per_px))
-        scaled, within = _bounded(prog_xy / mm_per_px, _DRAWN_PX)
-        prog_xy = scaled * mm_per_px
-        styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width,
-                     _drawn_label(label, within), simplified=True)
+        prog_xy, drawn_label = _drawn_path(prog_xy, mm_per_px, label)
+        styled_lines(ax, prog_xy, mm_per_px, "#222222", style, width, drawn_label,
+                     simplified=True)
         # A straight move is curved in joint space: subdivide what simplification merged.
         dense = _subdivide(prog_xy, 8.0 * mm_per_px)
         joints, _ = kin.inverse_kinematics(frame.program_xy_to_table(parsed, dense))
